@@ -1,0 +1,5 @@
+"""smocknb — computational smocking in notebooks."""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Shared numerics: polygons, mean value coordinates, sparse least squares."""

@@ -1,0 +1,135 @@
+"""Sparse Levenberg–Marquardt for sums of squares with analytic Jacobians, and edge-length residuals.
+
+Edges are lifted: ``(i, j, s)`` is the vector ``x_j + s @ T − x_i`` with period vectors ``T`` (rows) as
+unknowns when ``periodic``. The unknown vector is ``z = [x.ravel(), T.ravel()]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+@dataclass(frozen=True)
+class LMResult:
+    z: np.ndarray
+    cost: float  # 0.5 * |r|^2
+    iterations: int
+    converged: bool
+    message: str
+
+
+def levenberg_marquardt(
+    fun: Callable[[np.ndarray], tuple[np.ndarray, sp.csr_matrix]],
+    z0: np.ndarray,
+    max_iterations: int = 200,
+    ftol: float = 1e-30,
+    gtol: float = 1e-15,
+    xtol: float = 1e-15,
+) -> LMResult:
+    """Minimise ``0.5 |r(z)|²`` with Marquardt-scaled damping and a sparse direct solve per step.
+
+    ``fun(z)`` returns the residual vector and its sparse Jacobian. Rank deficiency from gauge freedoms
+    (rigid motions) is handled by the damping term.
+    """
+    z = np.array(z0, dtype=np.float64)
+    r, J = fun(z)
+    cost = 0.5 * float(r @ r)
+    lam = 1e-4
+    n = len(z)
+    message = "maximum iterations reached"
+    converged = False
+    it = 0
+    for it in range(1, max_iterations + 1):  # noqa: B007
+        g = J.T @ r
+        if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
+            converged, message = True, "gradient or cost below tolerance"
+            break
+        H = (J.T @ J).tocsc()
+        D = H.diagonal()
+        D = np.maximum(D, 1e-12 * max(float(D.max(initial=0.0)), 1.0))
+        accepted = False
+        for _ in range(30):
+            A = (H + sp.diags(lam * D)).tocsc()
+            try:
+                dz = -spla.splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True}).solve(g)
+            except RuntimeError:
+                lam *= 10.0
+                continue
+            r_new, J_new = fun(z + dz)
+            cost_new = 0.5 * float(r_new @ r_new)
+            if np.isfinite(cost_new) and cost_new < cost:
+                step = float(np.linalg.norm(dz))
+                z = z + dz
+                r, J = r_new, J_new
+                rel = (cost - cost_new) / max(cost, 1e-300)
+                cost = cost_new
+                lam = max(lam / 3.0, 1e-15)
+                accepted = True
+                if step <= xtol * (1.0 + float(np.linalg.norm(z))) or (rel < 1e-15 and cost < 1e-20):
+                    converged, message = True, "step below tolerance"
+                break
+            lam *= 4.0
+        if not accepted:
+            converged = cost <= 1e-20
+            message = "no further decrease"
+            break
+        if converged:
+            break
+    del n
+    return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)
+
+
+def edge_vectors(x: np.ndarray, T: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(e, 2) lifted edge vectors ``x_j + s @ T − x_i``."""
+    return x[j] + s @ T - x[i]
+
+
+def length_jacobian(d: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray, n_x: int, periodic: bool,
+                    row0: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """COO triplets of ``∂|d_e| / ∂z`` for lifted edges (rows ``row0 + e``)."""
+    L = np.linalg.norm(d, axis=1)
+    u = d / np.maximum(L, 1e-300)[:, None]
+    e = np.arange(len(d)) + row0
+    rows = [e, e, e, e]
+    cols = [2 * j, 2 * j + 1, 2 * i, 2 * i + 1]
+    vals = [u[:, 0], u[:, 1], -u[:, 0], -u[:, 1]]
+    if periodic:
+        for k in range(2):
+            for c in range(2):
+                rows.append(e)
+                cols.append(np.full(len(d), 2 * n_x + 2 * k + c))
+                vals.append(s[:, k] * u[:, c])
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+
+def vector_jacobian(i: np.ndarray, j: np.ndarray, s: np.ndarray, n_x: int, periodic: bool,
+                    row0: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """COO triplets of ``∂d_e / ∂z`` (two rows per edge: x then y)."""
+    m = len(i)
+    rows, cols, vals = [], [], []
+    for c in range(2):
+        r = row0 + 2 * np.arange(m) + c
+        rows += [r, r]
+        cols += [2 * j + c, 2 * i + c]
+        vals += [np.ones(m), -np.ones(m)]
+        if periodic:
+            for k in range(2):
+                rows.append(r)
+                cols.append(np.full(m, 2 * n_x + 2 * k + c))
+                vals.append(s[:, k].astype(np.float64))
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+
+def procrustes_2d(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation ``R`` (2, 2) and translation ``t`` (2,) minimising ``|A @ R.T + t − B|`` (no reflection)."""
+    ca, cb = A.mean(axis=0), B.mean(axis=0)
+    H = (A - ca).T @ (B - cb)
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
+    R = Vt.T @ np.diag([1.0, d]) @ U.T
+    return R, cb - ca @ R.T

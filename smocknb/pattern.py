@@ -1,0 +1,499 @@
+"""Smocking patterns: periodic unit patterns and finite (tiled or hand-made) full patterns.
+
+A *unit pattern* (Sec. 4.1) is a rectangular grid of ``X × Y`` cells with stitching lines given as ordered
+integer grid points. It is periodic with period ``(X, Y)``: a point on the last column/row is the periodic
+copy of the point on the first one. A *finite pattern* is a flat fabric graph (vertex positions, grid
+faces, candidate edges) with stitching lines over its vertices; tiling a unit pattern ``m × n`` times gives
+one, and the full-pattern OBJ dialect (see :mod:`smocknb.interop`) reads and writes one.
+
+Loaders never evaluate code: JSON and plain text only, every field validated with a one-line error.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import PatternError, suggest
+
+SCHEMA_FORMAT = "smocknb-unit-pattern"
+SCHEMA_VERSION = 1
+MAX_GRID = 256
+SYMMETRIES = (2, 3, 4, 6)
+FAMILIES = ("translational", "rotational")
+
+Point = tuple[int, int]
+
+
+def _as_int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise PatternError(f"{what} must be an integer; got {value!r}.")
+    if not np.isfinite(value) or float(value) != int(value):
+        raise PatternError(f"{what} must be an integer; got {value!r}.")
+    return int(value)
+
+
+def _as_positive_floats(value: Any, count: int, what: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        raise PatternError(f"{what} must be a list of {count} positive numbers; got {value!r}.")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise PatternError(f"{what} must hold positive finite numbers; got {v!r}.")
+        out.append(float(v))
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class UnitPattern:
+    """A periodic unit smocking pattern on a grid of ``X × Y`` cells.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, e.g. ``"arrow"``.
+    grid : (2,) int
+        Number of cells ``(X, Y)``; the period of the pattern.
+    lines : tuple of tuple of (x, y)
+        Stitching lines, each an ordered sequence of integer grid points in stitching order, with
+        ``0 <= x <= X`` and ``0 <= y <= Y``.
+    symmetry : int
+        Symmetry order N of the closed Tangram (2 for translational patterns; 3, 4, 6 rotational).
+    column_widths, row_heights : tuple of float, optional
+        Non-uniform cell sizes (``X`` widths and ``Y`` heights); unit cells when omitted.
+    """
+
+    name: str
+    grid: tuple[int, int]
+    lines: tuple[tuple[Point, ...], ...]
+    symmetry: int = 2
+    family: str = "translational"
+    column_widths: tuple[float, ...] | None = None
+    row_heights: tuple[float, ...] | None = None
+    provenance: str = ""
+    description: str = ""
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise PatternError(f"pattern name must be a non-empty string; got {self.name!r}.")
+        if not isinstance(self.grid, (list, tuple)) or len(self.grid) != 2:
+            raise PatternError(f"grid must be two positive integers [X, Y] (cells); got {self.grid!r}.")
+        X, Y = (_as_int(g, "grid size") for g in self.grid)
+        if not (1 <= X <= MAX_GRID and 1 <= Y <= MAX_GRID):
+            raise PatternError(f"grid must be between 1 and {MAX_GRID} cells per side; got {X}×{Y}.")
+        object.__setattr__(self, "grid", (X, Y))
+        if not isinstance(self.lines, (list, tuple)) or len(self.lines) == 0:
+            raise PatternError(f"pattern '{self.name}' has no stitching lines; give at least one line.")
+        lines: list[tuple[Point, ...]] = []
+        owner: dict[Point, int] = {}
+        for k, line in enumerate(self.lines):
+            if not isinstance(line, (list, tuple)) or len(line) == 0:
+                raise PatternError(f"line {k} of '{self.name}' is empty; a stitching line needs at least two points.")
+            if len(line) < 2:
+                raise PatternError(
+                    f"line {k} of '{self.name}' has a single point; a stitching line needs at least two points."
+                )
+            pts: list[Point] = []
+            for p in line:
+                if not isinstance(p, (list, tuple)) or len(p) != 2:
+                    raise PatternError(f"line {k} of '{self.name}': a point must be [x, y]; got {p!r}.")
+                x, y = _as_int(p[0], f"line {k} x"), _as_int(p[1], f"line {k} y")
+                if not (0 <= x <= X and 0 <= y <= Y):
+                    raise PatternError(
+                        f"line {k} of '{self.name}': point ({x}, {y}) lies outside the {X}×{Y} grid "
+                        f"(coordinates run 0..{X} × 0..{Y})."
+                    )
+                key = (x % X, y % Y)
+                if key in owner:
+                    other = owner[key]
+                    who = "twice in that line" if other == k else f"by lines {other} and {k}"
+                    raise PatternError(
+                        f"grid point ({x}, {y}) of '{self.name}' is used {who} (the last row/column is the "
+                        "periodic copy of the first); a grid point may belong to one stitching line once."
+                    )
+                owner[key] = k
+                pts.append((x, y))
+            lines.append(tuple(pts))
+        object.__setattr__(self, "lines", tuple(lines))
+        sym = _as_int(self.symmetry, "symmetry")
+        if sym not in SYMMETRIES:
+            raise PatternError(f"symmetry must be one of {SYMMETRIES}; got {sym}.")
+        object.__setattr__(self, "symmetry", sym)
+        if self.family not in FAMILIES:
+            raise PatternError(f"family must be one of {FAMILIES}; got {self.family!r}.")
+        if self.column_widths is not None:
+            object.__setattr__(self, "column_widths", _as_positive_floats(self.column_widths, X, "column_widths"))
+        if self.row_heights is not None:
+            object.__setattr__(self, "row_heights", _as_positive_floats(self.row_heights, Y, "row_heights"))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def X(self) -> int:
+        return self.grid[0]
+
+    @property
+    def Y(self) -> int:
+        return self.grid[1]
+
+    @cached_property
+    def x_coords(self) -> np.ndarray:
+        """(X+1,) float64 — positions of the grid columns."""
+        w = np.ones(self.X) if self.column_widths is None else np.asarray(self.column_widths)
+        out = np.concatenate([[0.0], np.cumsum(w)])
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def y_coords(self) -> np.ndarray:
+        """(Y+1,) float64 — positions of the grid rows."""
+        h = np.ones(self.Y) if self.row_heights is None else np.asarray(self.row_heights)
+        out = np.concatenate([[0.0], np.cumsum(h)])
+        out.flags.writeable = False
+        return out
+
+    @property
+    def period(self) -> tuple[float, float]:
+        """Physical period (width, height) of the unit cell."""
+        return float(self.x_coords[-1]), float(self.y_coords[-1])
+
+    def position(self, x: int, y: int) -> np.ndarray:
+        """2D position of integer grid point (x, y) of the unbounded periodic grid."""
+        qx, rx = divmod(x, self.X)
+        qy, ry = divmod(y, self.Y)
+        W, H = self.period
+        return np.array([self.x_coords[rx] + qx * W, self.y_coords[ry] + qy * H])
+
+    @property
+    def n_lines(self) -> int:
+        return len(self.lines)
+
+    @property
+    def is_uniform(self) -> bool:
+        return self.column_widths is None and self.row_heights is None
+
+    # ------------------------------------------------------------------ tiling
+    def tile(self, m: int, n: int) -> FinitePattern:
+        """Tile the unit pattern ``m × n`` times into a finite pattern on ``(mX+1) × (nY+1)`` vertices."""
+        m = _as_int(m, "tiles m")
+        n = _as_int(n, "tiles n")
+        if m < 1 or n < 1 or m * n > 40000:
+            raise PatternError(f"tiles must be at least 1×1 and at most 40000 tiles in all; got {m}×{n}.")
+        X, Y = self.grid
+        nx, ny = m * X + 1, n * Y + 1
+        W, H = self.period
+        xs = np.concatenate([self.x_coords[:-1] + i * W for i in range(m)] + [[m * W]])
+        ys = np.concatenate([self.y_coords[:-1] + j * H for j in range(n)] + [[n * H]])
+        gx, gy = np.meshgrid(xs, ys)  # (ny, nx)
+        vertices = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        # cells (CCW): bl, br, tr, tl
+        cx, cy = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1))
+        bl = (cy * nx + cx).ravel()
+        quads = np.stack([bl, bl + 1, bl + 1 + nx, bl + nx], axis=1)
+        base = [np.array(line, dtype=np.int64) for line in self.lines]
+        lines = []
+        for j in range(n):
+            for i in range(m):
+                for pts in base:
+                    px = pts[:, 0] + i * X
+                    py = pts[:, 1] + j * Y
+                    lines.append((py * nx + px).astype(np.int64))
+        return FinitePattern(
+            name=f"{self.name} {m}x{n}",
+            vertices=vertices,
+            faces=quads,
+            lines=tuple(lines),
+            grid_shape=(nx, ny),
+            symmetry=self.symmetry,
+            unit=self,
+            tiles=(m, n),
+        )
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "format": SCHEMA_FORMAT,
+            "version": SCHEMA_VERSION,
+            "name": self.name,
+            "grid": list(self.grid),
+            "lines": [[list(p) for p in line] for line in self.lines],
+            "symmetry": self.symmetry,
+            "family": self.family,
+            "provenance": self.provenance,
+            "description": self.description,
+        }
+        if self.column_widths is not None:
+            d["column_widths"] = list(self.column_widths)
+        if self.row_heights is not None:
+            d["row_heights"] = list(self.row_heights)
+        return d
+
+    def to_json(self) -> str:
+        """Compact JSON with one line per stitching line, stable for diffs."""
+        d = self.to_dict()
+        lines = d.pop("lines")
+        head = json.dumps(d, indent=2, ensure_ascii=False)[:-2]
+        body = ",\n".join("    " + json.dumps(line) for line in lines)
+        return f'{head},\n  "lines": [\n{body}\n  ]\n}}\n'
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "pattern") -> UnitPattern:
+        if not isinstance(data, dict):
+            raise PatternError(f"{source}: a unit pattern must be a JSON object; got {type(data).__name__}.")
+        fmt = data.get("format", SCHEMA_FORMAT)
+        if fmt != SCHEMA_FORMAT:
+            raise PatternError(f"{source}: 'format' must be '{SCHEMA_FORMAT}'; got {fmt!r}.")
+        version = data.get("version", SCHEMA_VERSION)
+        if version != SCHEMA_VERSION:
+            raise PatternError(f"{source}: unsupported unit-pattern version {version!r}; this smocknb reads 1.")
+        missing = [k for k in ("name", "grid", "lines") if k not in data]
+        if missing:
+            raise PatternError(f"{source}: missing key(s) {', '.join(missing)}; a unit pattern needs name, grid, lines.")
+        for key in ("provenance", "description", "family"):
+            if key in data and not isinstance(data[key], str):
+                raise PatternError(f"{source}: '{key}' must be a string; got {data[key]!r}.")
+        try:
+            return cls(
+                name=data["name"],
+                grid=data["grid"],
+                lines=data["lines"],
+                symmetry=data.get("symmetry", 2),
+                family=data.get("family", "translational"),
+                column_widths=data.get("column_widths"),
+                row_heights=data.get("row_heights"),
+                provenance=data.get("provenance", ""),
+                description=data.get("description", ""),
+            )
+        except PatternError as exc:
+            raise PatternError(f"{source}: {exc}") from None
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "pattern") -> UnitPattern:
+        try:
+            data = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise PatternError(f"{source}: not valid JSON ({exc}); fix the file or regenerate it.") from None
+        return cls.from_dict(data, source)
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        if path.suffix.lower() == ".usp":
+            from .interop import write_usp
+
+            write_usp(self, path)
+        else:
+            path.write_text(self.to_json(), encoding="utf-8")
+        return path
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """Content hash (name excluded: two names for the same pattern share a Tangram)."""
+        d = self.to_dict()
+        for key in ("name", "provenance", "description"):
+            d.pop(key)
+        return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+    def with_lines(self, lines: Iterable[Sequence[Point]], **changes: Any) -> UnitPattern:
+        """A copy with other stitching lines (and optionally other fields)."""
+        d = dict(
+            name=self.name,
+            grid=self.grid,
+            lines=tuple(tuple(tuple(p) for p in line) for line in lines),
+            symmetry=self.symmetry,
+            family=self.family,
+            column_widths=self.column_widths,
+            row_heights=self.row_heights,
+            provenance=self.provenance,
+            description=self.description,
+        )
+        d.update(changes)
+        return UnitPattern(**d)  # type: ignore[arg-type]
+
+    def __repr__(self) -> str:
+        widths = "" if self.is_uniform else ", non-uniform cells"
+        return f"UnitPattern('{self.name}', {self.X}×{self.Y} cells, {self.n_lines} lines{widths})"
+
+    def _repr_svg_(self) -> str:
+        from .svg import unit_pattern_svg
+
+        return unit_pattern_svg(self)
+
+
+@dataclass(frozen=True, eq=False)
+class FinitePattern:
+    """A finite flat smocking pattern: fabric vertices, grid faces, candidate edges and stitching lines.
+
+    Parameters
+    ----------
+    vertices : (n, 2) float64
+        Fabric positions of the grid vertices.
+    faces : (f, 4) or (f, 3) int64, or a sequence of index tuples
+        Grid faces, counter-clockwise; quads are split along one diagonal by the Tangram.
+    lines : tuple of (k,) int64
+        Stitching lines as vertex indices in stitching order.
+    edges : (e, 2) int64, optional
+        Candidate edges (grid edges and diagonals). When omitted: face sides plus both quad diagonals.
+    """
+
+    name: str
+    vertices: np.ndarray
+    faces: Any
+    lines: tuple[np.ndarray, ...]
+    edges: np.ndarray | None = None
+    grid_shape: tuple[int, int] | None = None
+    symmetry: int = 2
+    unit: UnitPattern | None = None
+    tiles: tuple[int, int] | None = None
+
+    def __post_init__(self) -> None:
+        V = np.asarray(self.vertices, dtype=np.float64)
+        if V.ndim != 2 or V.shape[1] != 2 or len(V) == 0:
+            raise PatternError(f"pattern vertices must have shape (n, 2); got {V.shape}.")
+        if not np.all(np.isfinite(V)):
+            raise PatternError("pattern vertices contain NaN or infinite coordinates; fix the file.")
+        V.flags.writeable = False
+        object.__setattr__(self, "vertices", V)
+        n = len(V)
+        faces = [np.asarray(f, dtype=np.int64).ravel() for f in self.faces]
+        for k, f in enumerate(faces):
+            if len(f) not in (3, 4):
+                raise PatternError(f"face {k} has {len(f)} corners; full patterns need triangles or quads.")
+            if f.min() < 0 or f.max() >= n:
+                raise PatternError(f"face {k} refers to vertex {int(f.max()) + 1} but there are only {n} vertices.")
+            if len(set(f.tolist())) != len(f):
+                raise PatternError(f"face {k} repeats a vertex; remove the degenerate face.")
+        object.__setattr__(self, "faces", tuple(faces))
+        if len(self.lines) == 0:
+            raise PatternError(f"pattern '{self.name}' has no stitching lines; give at least one line.")
+        owner = np.full(n, -1, dtype=np.int64)
+        lines = []
+        for k, line in enumerate(self.lines):
+            arr = np.asarray(line, dtype=np.int64).ravel()
+            if len(arr) < 2:
+                raise PatternError(
+                    f"line {k} of '{self.name}' has {len(arr)} point(s); a stitching line needs at least two."
+                )
+            if arr.min() < 0 or arr.max() >= n:
+                raise PatternError(f"line {k} refers to a vertex outside the {n} pattern vertices.")
+            for v in arr:
+                if owner[v] >= 0:
+                    who = "twice in that line" if owner[v] == k else f"by lines {owner[v]} and {k}"
+                    p = V[v]
+                    raise PatternError(
+                        f"vertex {v} at ({p[0]:g}, {p[1]:g}) is used {who}; "
+                        "a vertex may belong to one stitching line once."
+                    )
+                owner[v] = k
+            arr.flags.writeable = False
+            lines.append(arr)
+        object.__setattr__(self, "lines", tuple(lines))
+        if self.edges is not None:
+            E = np.asarray(self.edges, dtype=np.int64).reshape(-1, 2)
+            if len(E) and (E.min() < 0 or E.max() >= n):
+                raise PatternError(f"an edge refers to a vertex outside the {n} pattern vertices.")
+            object.__setattr__(self, "edges", E)
+
+    @property
+    def n_lines(self) -> int:
+        return len(self.lines)
+
+    @cached_property
+    def line_of(self) -> np.ndarray:
+        """(n,) int64 — stitching line of each vertex, -1 for pleat vertices."""
+        out = np.full(len(self.vertices), -1, dtype=np.int64)
+        for k, line in enumerate(self.lines):
+            out[line] = k
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def fingerprint(self) -> str:
+        h = hashlib.sha1()
+        h.update(np.ascontiguousarray(self.vertices).tobytes())
+        for f in self.faces:
+            h.update(f.tobytes() + b"|")
+        for line in self.lines:
+            h.update(line.tobytes() + b";")
+        if self.edges is not None:
+            h.update(self.edges.tobytes())
+        return h.hexdigest()[:16]
+
+    def __repr__(self) -> str:
+        return f"FinitePattern('{self.name}', {len(self.vertices)} vertices, {self.n_lines} lines)"
+
+    def _repr_svg_(self) -> str:
+        from .svg import finite_pattern_svg
+
+        return finite_pattern_svg(self)
+
+
+# ---------------------------------------------------------------------- built-ins
+
+
+def _builtin_dir() -> Path:
+    packaged = resources.files("smocknb").joinpath("patterns")
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / "patterns"
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in unit patterns, sorted."""
+    d = _builtin_dir()
+    return sorted(p.stem for p in d.glob("*.json")) if d.is_dir() else []
+
+
+def list_patterns() -> list[UnitPattern]:
+    """All built-in unit patterns."""
+    return [load_pattern(n) for n in builtin_names()]
+
+
+def load_pattern(spec: str | Path | UnitPattern | FinitePattern) -> UnitPattern | FinitePattern:
+    """Load a pattern by built-in name or from a file.
+
+    ``spec`` is a built-in name (``"arrow"``), or a path to a unit-pattern JSON, a ``.usp`` unit pattern or
+    a full-pattern ``.obj`` (a finite pattern). Raises :class:`PatternError` with a one-line message.
+    """
+    if isinstance(spec, (UnitPattern, FinitePattern)):
+        return spec
+    if not isinstance(spec, (str, Path)):
+        raise PatternError(f"a pattern is a built-in name or a file path; got {type(spec).__name__}.")
+    text = str(spec)
+    path = Path(text)
+    looks_like_file = path.suffix.lower() in (".json", ".usp", ".obj") or "/" in text or "\\" in text
+    if not looks_like_file:
+        names = builtin_names()
+        key = text.strip().lower().replace("-", "_").replace(" ", "_")
+        if key in names:
+            f = _builtin_dir() / f"{key}.json"
+            return UnitPattern.from_json(f.read_text(encoding="utf-8"), source=f"built-in '{key}'")
+        raise PatternError(
+            f"unknown pattern '{text}'.{suggest(key, names)} Built-in patterns: {', '.join(names)}; "
+            "or give a .json, .usp or .obj file."
+        )
+    if not path.is_file():
+        raise PatternError(f"pattern file '{text}' does not exist; check the path.")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PatternError(f"cannot read pattern file '{text}': {exc.strerror}.") from None
+    try:
+        content = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise PatternError(f"pattern file '{text}' is not UTF-8 text; give a .json, .usp or .obj file.") from None
+    suffix = path.suffix.lower()
+    from .interop import read_full_obj, read_usp
+
+    if suffix == ".usp":
+        return read_usp(content, source=path.name)
+    if suffix == ".obj":
+        return read_full_obj(content, source=path.name)
+    return UnitPattern.from_json(content, source=path.name)

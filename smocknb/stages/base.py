@@ -1,0 +1,103 @@
+"""Stage parameters with metadata (bounds, choices, docs) shared by the Pipeline, the CLI and widgets."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import ParameterError, suggest
+
+
+@dataclass(frozen=True)
+class Param:
+    """One stage parameter. ``kind`` is 'float', 'int', 'bool' or 'choice'."""
+
+    name: str
+    default: Any
+    doc: str
+    kind: str = "float"
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[Any, ...] | None = None
+
+    def validate(self, value: Any, key: str) -> Any:
+        if self.kind == "choice":
+            assert self.choices is not None
+            if value not in self.choices:
+                opts = ", ".join(repr(c) for c in self.choices)
+                raise ParameterError(f"'{key}' must be one of {opts}; got {value!r}.")
+            return value
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise ParameterError(f"'{key}' must be True or False; got {value!r}.")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"'{key}' must be a number; got {value!r}.")
+        if self.kind == "int":
+            if float(value) != int(value):
+                raise ParameterError(f"'{key}' must be an integer; got {value!r}.")
+            value = int(value)
+        else:
+            value = float(value)
+            if value != value or value in (float("inf"), float("-inf")):
+                raise ParameterError(f"'{key}' must be finite; got {value!r}.")
+        if self.low is not None and value < self.low or self.high is not None and value > self.high:
+            raise ParameterError(f"'{key}' must lie in [{self.low}, {self.high}]; got {value!r}.")
+        return value
+
+
+class Params(Mapping[str, Any]):
+    """Frozen, validated parameter values of one stage, readable as attributes."""
+
+    __slots__ = ("_stage", "_values")
+
+    def __init__(self, stage: str, specs: tuple[Param, ...], values: Mapping[str, Any] | None = None) -> None:
+        names = [p.name for p in specs]
+        given = dict(values or {})
+        for k in given:
+            if k not in names:
+                raise ParameterError(f"Unknown parameter '{stage}__{k}'.{suggest(k, names)}")
+        out = {}
+        for p in specs:
+            out[p.name] = p.validate(given[p.name], f"{stage}__{p.name}") if p.name in given else p.default
+        object.__setattr__(self, "_stage", stage)
+        object.__setattr__(self, "_values", out)
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("stage parameters are frozen; use Pipeline.set_params")
+
+    def __getitem__(self, key: str) -> Any:
+        return self._values[key]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={v!r}" for k, v in self._values.items())
+        return f"Params[{self._stage}]({inner})"
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """A pipeline stage: its parameters, its inputs and its pure function (None: not in this release)."""
+
+    name: str
+    title: str
+    paper: str
+    params: tuple[Param, ...]
+    needs: tuple[str, ...]
+    run: Callable[..., Any] | None
+    arrives_with: str = ""
+
+    def make_params(self, values: Mapping[str, Any] | None = None) -> Params:
+        return Params(self.name, self.params, values)

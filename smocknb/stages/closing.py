@@ -1,0 +1,389 @@
+"""The ``closing`` stage: the closed configuration of the Tangram (Sec. 4.3, Eq. 1; App. B, Remark B.1).
+
+Eq. (1) is solved as the sum of squares it is: underlay (and triangulation) edges keep their open length
+(1b), stitching segments shrink to ``η`` times theirs (1c). On a periodic cell the two period vectors are
+unknowns, so the closed cell tiles the plane. At ``η = 0`` the stitching residual is the segment vector
+itself, which is smooth where the segment vanishes and has the same energy ``|d|²``. The closed
+configuration is reached by continuation in ``η`` from the open one (Fig. 6), each step a sparse
+Levenberg–Marquardt solve with analytic Jacobian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import ParameterError
+from ..geometry.lsq import (
+    edge_vectors,
+    length_jacobian,
+    levenberg_marquardt,
+    procrustes_2d,
+    vector_jacobian,
+)
+from ..geometry.mvc import polygon_area
+from ..pattern import FinitePattern, UnitPattern
+from ..tangram import Tangram, build_tangram
+from .base import Param, Params
+
+PARAMS = (
+    Param("eta", 0.0, "Stitching progress η of Eq. (1c): 1 = open pattern, 0 = fully closed.", "float", 0.0, 1.0),
+    Param("steps", 10, "Continuation steps in η from the open configuration.", "int", 1, 200),
+    Param("max_iterations", 200, "Levenberg–Marquardt iterations per continuation step.", "int", 1, 10000),
+    Param("tolerance", 1e-9, "Residual below which a closed configuration exists (Remark B.1).", "float",
+          1e-15, 1e-2),
+    Param("alpha_rigid", 1.0, "Weight α_r of the rigidity term (1b).", "float", 1e-6, 1e6),
+    Param("alpha_stitch", 1.0, "Weight α_s of the stitching term (1c).", "float", 1e-6, 1e6),
+)
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """A solved configuration of the Tangram at one η."""
+
+    eta: float
+    X: np.ndarray  # (n_u, 2) underlay vertex positions
+    periods: np.ndarray  # (2, 2)
+    stitch_residual: float  # max over segments of | |d| − η l |
+    rigid_residual: float  # max over rigid edges of | |d| − l |
+    iterations: int
+
+
+class _System:
+    """Residuals and Jacobian of Eq. (1) for one Tangram (uid space)."""
+
+    def __init__(self, tg: Tangram, alpha_rigid: float = 1.0, alpha_stitch: float = 1.0) -> None:
+        self.tg = tg
+        self.periodic = tg.periodic
+        self.n = len(tg.underlay)
+        uid = tg.uid
+        (RE, RS), (SE, SS) = tg.rigid_edges, tg.stitch_edges
+        self.ri, self.rj, self.rs = uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64)
+        self.si, self.sj, self.ss = uid[SE[:, 0]], uid[SE[:, 1]], SS.astype(np.float64)
+        X0, T0 = tg.X_open, tg.periods
+        self.rl = np.linalg.norm(edge_vectors(X0, T0, self.ri, self.rj, self.rs), axis=1)
+        self.sl = np.linalg.norm(edge_vectors(X0, T0, self.si, self.sj, self.ss), axis=1)
+        self.wr = np.sqrt(alpha_rigid)
+        self.ws = np.sqrt(alpha_stitch)
+        self.n_z = 2 * self.n + (4 if self.periodic else 0)
+
+    def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
+        return np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
+
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X = z[: 2 * self.n].reshape(-1, 2)
+        T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods
+        return X, T
+
+    def residuals(self, z: np.ndarray, eta: float, jac: bool = True) -> tuple[np.ndarray, Any]:
+        X, T = self.unpack(z)
+        dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
+        ds = edge_vectors(X, T, self.si, self.sj, self.ss)
+        r_rig = self.wr * (np.linalg.norm(dr, axis=1) - self.rl)
+        nr = len(dr)
+        if eta > 0:
+            r_st = self.ws * (np.linalg.norm(ds, axis=1) - eta * self.sl)
+        else:
+            r_st = self.ws * ds.ravel()
+        r = np.concatenate([r_rig, r_st])
+        if not jac:
+            return r, None
+        a, b, c = length_jacobian(dr, self.ri, self.rj, self.rs, self.n, self.periodic)
+        if eta > 0:
+            a2, b2, c2 = length_jacobian(ds, self.si, self.sj, self.ss, self.n, self.periodic, row0=nr)
+        else:
+            a2, b2, c2 = vector_jacobian(self.si, self.sj, self.ss, self.n, self.periodic, row0=nr)
+        J = sp.coo_matrix(
+            (np.concatenate([self.wr * c, self.ws * c2]), (np.concatenate([a, a2]), np.concatenate([b, b2]))),
+            shape=(len(r), self.n_z),
+        ).tocsr()
+        return r, J
+
+    def measure(self, z: np.ndarray, eta: float) -> tuple[float, float]:
+        X, T = self.unpack(z)
+        dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
+        ds = edge_vectors(X, T, self.si, self.sj, self.ss)
+        rig = float(np.max(np.abs(np.linalg.norm(dr, axis=1) - self.rl), initial=0.0))
+        st = float(np.max(np.abs(np.linalg.norm(ds, axis=1) - eta * self.sl), initial=0.0))
+        return st, rig
+
+    def solve(self, z0: np.ndarray, eta: float, max_iterations: int) -> tuple[np.ndarray, int]:
+        """LM solve with three gauge rows (centroid and mean rotation relative to ``z0``).
+
+        The gauge rows vanish at the best-aligned solution, so they select a representative of the rigid
+        motions without changing which configurations solve Eq. (1); they keep the normal equations
+        non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
+        """
+        X0, _ = self.unpack(z0)
+        X0 = X0.copy()
+        c0 = X0.mean(axis=0)
+        Q = X0 - c0
+        n = self.n
+        gw = 1.0 / np.sqrt(n)
+        rows = np.concatenate([np.zeros(n), np.ones(n), np.full(n, 2), np.full(n, 2)])
+        cols = np.concatenate([2 * np.arange(n), 2 * np.arange(n) + 1, 2 * np.arange(n), 2 * np.arange(n) + 1])
+        vals = gw * np.concatenate([np.full(n, 1.0 / n) * np.sqrt(n), np.full(n, 1.0 / n) * np.sqrt(n),
+                                    -Q[:, 1], Q[:, 0]])
+        G = sp.coo_matrix((vals, (rows, cols)), shape=(3, self.n_z)).tocsr()
+
+        def fun(z: np.ndarray):
+            r, J = self.residuals(z, eta)
+            X, _ = self.unpack(z)
+            c = X.mean(axis=0)
+            P = X - c
+            g = gw * np.array([np.sqrt(n) * (c[0] - c0[0]), np.sqrt(n) * (c[1] - c0[1]),
+                               float(np.sum(Q[:, 0] * P[:, 1] - Q[:, 1] * P[:, 0]))])
+            return np.concatenate([r, g]), sp.vstack([J, G]).tocsr()
+
+        res = levenberg_marquardt(fun, z0, max_iterations=max_iterations)
+        return res.z, res.iterations
+
+    def align(self, z: np.ndarray) -> np.ndarray:
+        """Remove the rigid motion: best fit (rotation + translation) to the open configuration."""
+        X, T = self.unpack(z)
+        R, t = procrustes_2d(X, self.tg.X_open)
+        X2 = X @ R.T + t
+        T2 = T @ R.T if self.periodic else T
+        return self.pack(X2, T2)
+
+
+def _flexes(tg: Tangram, X: np.ndarray, T: np.ndarray, max_columns: int = 4000) -> int:
+    """Infinitesimal flexes of the closed Tangram beyond rigid motions (−1 when too large to count).
+
+    Stitching lines are collapsed to one point each; the Jacobian of the rigid-edge lengths over line
+    points (and periods) has ``nullity − 3`` extra flexes (2 translations, 1 rotation).
+    """
+    n_lines = tg.n_lines
+    periodic = tg.periodic
+    n_cols = 2 * n_lines + (4 if periodic else 0)
+    if n_cols > max_columns:
+        return -1
+    (RE, RS) = tg.rigid_edges
+    li, lj = tg.line_of[RE[:, 0]], tg.line_of[RE[:, 1]]
+    rel = (RS - tg.line_shift[RE[:, 1]] + tg.line_shift[RE[:, 0]]).astype(np.float64)
+    uid = tg.uid
+    d = edge_vectors(X, T, uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64))
+    a, b, c = length_jacobian(d, li, lj, rel, n_lines, periodic)
+    J = sp.coo_matrix((c, (a, b)), shape=(len(d), n_cols)).toarray()
+    if len(J) == 0:
+        return n_cols - 3
+    s = np.linalg.svd(J, compute_uv=False)
+    tol = max(J.shape) * np.finfo(float).eps * max(float(s[0]), 1.0) * 1e3
+    rank = int(np.sum(s > tol))
+    return max(n_cols - rank - 3, 0)
+
+
+@dataclass(frozen=True, eq=False)
+class ClosingResult:
+    """Open and closed configuration of a Tangram and the well-constrained verdict (Remark B.1)."""
+
+    pattern: UnitPattern | FinitePattern
+    tangram: Tangram
+    params: Params
+    open: Configuration
+    closed: Configuration  # at params.eta (η = 0: fully closed)
+    fully_closed: Configuration  # at η = 0
+    path: tuple[Configuration, ...]  # continuation steps from η = 1 down to 0
+    well_constrained: bool
+    flexes: int
+    reason: str
+
+    @property
+    def X_open(self) -> np.ndarray:
+        return self.open.X
+
+    @property
+    def X_closed(self) -> np.ndarray:
+        return self.fully_closed.X
+
+    @property
+    def periods_open(self) -> np.ndarray | None:
+        return self.open.periods if self.tangram.periodic else None
+
+    @property
+    def periods_closed(self) -> np.ndarray | None:
+        return self.fully_closed.periods if self.tangram.periodic else None
+
+    @property
+    def symmetry(self) -> int:
+        return int(self.pattern.symmetry)
+
+    @property
+    def stitch_residual(self) -> float:
+        return self.fully_closed.stitch_residual
+
+    @property
+    def rigid_residual(self) -> float:
+        return self.fully_closed.rigid_residual
+
+    @cached_property
+    def line_points_closed(self) -> np.ndarray:
+        """(n_lines, 2) — the point each stitching line is sewn into (mean of its closed points)."""
+        tg = self.tangram
+        out = np.zeros((tg.n_lines, 2))
+        for k, (ids, sh) in enumerate(tg.lines):
+            out[k] = self.lift(ids, sh, self.fully_closed).mean(axis=0)
+        return out
+
+    def lift(self, ids: np.ndarray, shifts: np.ndarray, config: Configuration | None = None) -> np.ndarray:
+        """Positions of lifted grid vertices (underlay ids) in a configuration (default: fully closed)."""
+        c = self.fully_closed if config is None else config
+        uid = self.tangram.uid[ids]
+        if np.any(uid < 0):
+            raise ValueError("only underlay vertices have closed positions")
+        return c.X[uid] + np.asarray(shifts, dtype=np.float64) @ c.periods
+
+    def face_areas(self, config: Configuration | None = None, kind: str = "pleat") -> np.ndarray:
+        """Signed areas (all loops: outer minus holes) of the bounded faces of a kind in a configuration."""
+        out = []
+        for f in self.tangram.faces:
+            if f.kind == kind and f.closed:
+                out.append(sum(polygon_area(self.lift(*loop, config)) for loop in f.loops))
+        return np.asarray(out)
+
+    @cached_property
+    def area_ratio(self) -> float:
+        """Closed over open fabric area: period parallelograms for a cell; face areas for a finite pattern."""
+        if self.tangram.periodic:
+            return float(abs(np.linalg.det(self.fully_closed.periods)) / abs(np.linalg.det(self.open.periods)))
+        closed = sum(float(self.face_areas(self.fully_closed, k).sum()) for k in ("underlay", "pleat"))
+        opened = sum(float(self.face_areas(self.open, k).sum()) for k in ("underlay", "pleat"))
+        return closed / opened if opened else float("nan")
+
+    def configuration(self, eta: float) -> Configuration:
+        """Solve Eq. (1) at any η ∈ [0, 1], warm-started from the nearest continuation step (Fig. 6)."""
+        if not 0.0 <= eta <= 1.0:
+            raise ParameterError(f"η must lie in [0, 1]; got {eta!r}.")
+        near = min(self.path, key=lambda c: abs(c.eta - eta))
+        if near.eta == eta:
+            return near
+        system = _System(self.tangram, self.params.alpha_rigid, self.params.alpha_stitch)
+        z, its = system.solve(system.pack(near.X, near.periods), eta, self.params.max_iterations)
+        z = system.align(z)
+        st, rig = system.measure(z, eta)
+        X, T = system.unpack(z)
+        return Configuration(eta, X, T, st, rig, its)
+
+    def summary(self) -> dict[str, Any]:
+        tg = self.tangram
+        s = tg.summary()
+        T = self.periods_closed
+        return {
+            "name": self.pattern.name,
+            "symmetry": self.symmetry,
+            **s,
+            "closed_periods": None if T is None else np.round(T, 12).tolist(),
+            "area_ratio": self.area_ratio,
+            "stitch_residual": self.stitch_residual,
+            "rigid_residual": self.rigid_residual,
+            "well_constrained": self.well_constrained,
+            "flexes": self.flexes,
+            "reason": self.reason,
+        }
+
+    def rows(self) -> list[tuple[str, str]]:
+        s = self.summary()
+        out = []
+        for k, v in s.items():
+            if isinstance(v, float):
+                v = f"{v:.3g}"
+            elif isinstance(v, list):
+                v = "[" + ", ".join("(" + ", ".join(f"{c:.3g}" for c in row) + ")" for row in v) + "]"
+            out.append((k, str(v)))
+        return out
+
+    def __repr__(self) -> str:
+        body = "\n".join(f"  {k:<18} {v}" for k, v in self.rows())
+        return f"ClosingResult\n{body}"
+
+    def _repr_html_(self) -> str:
+        from ..svg import closing_svg, html_table
+
+        return html_table("ClosingResult", self.rows()) + closing_svg(self)
+
+    def svg(self, which: str = "closed", **kw: Any) -> str:
+        from ..svg import closing_svg
+
+        return closing_svg(self, which=which, **kw)
+
+
+def close_tangram(
+    pattern: UnitPattern | FinitePattern | Tangram, params: Params | dict[str, Any] | None = None
+) -> ClosingResult:
+    """Close the Tangram of a pattern (Eq. 1) and decide whether it is well-constrained (Remark B.1).
+
+    Parameters
+    ----------
+    pattern : UnitPattern (one periodic cell, periods as unknowns), FinitePattern, or a built Tangram.
+    params : closing parameters (see ``PARAMS``).
+    """
+    if not isinstance(params, Params):
+        params = Params("closing", PARAMS, params)
+    tg = pattern if isinstance(pattern, Tangram) else build_tangram(pattern)
+    src = tg.source
+    system = _System(tg, params.alpha_rigid, params.alpha_stitch)
+    z = system.pack(tg.X_open, tg.periods)
+    open_cfg = Configuration(1.0, tg.X_open.copy(), tg.periods.copy(), 0.0, 0.0, 0)
+    path = [open_cfg]
+    etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
+    for eta in etas:
+        z, its = system.solve(z, float(eta), params.max_iterations)
+        z = system.align(z)
+        st, rig = system.measure(z, float(eta))
+        X, T = system.unpack(z)
+        path.append(Configuration(float(eta), X.copy(), T.copy(), st, rig, its))
+    # Uniform shrinking (one η for all lines) is not always feasible with rigid faces, and continuation
+    # can then end in a local minimum; the closed configuration is also sought from other starts.
+    tol = params.tolerance
+
+    def worst(c: Configuration) -> float:
+        return max(c.stitch_residual, c.rigid_residual)
+
+    full = path[-1]
+    if worst(full) >= tol:
+        for start in (path[0], path[len(path) // 2], *path[1:-1]):
+            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500))
+            zz = system.align(zz)
+            st, rig = system.measure(zz, 0.0)
+            if max(st, rig) < worst(full):
+                X, T = system.unpack(zz)
+                full = Configuration(0.0, X.copy(), T.copy(), st, rig, its)
+                path[-1] = full
+            if worst(full) < tol:
+                break
+    ok = full.stitch_residual < tol and full.rigid_residual < tol
+    if ok:
+        reason = "a closed configuration exists: every stitching line closes with rigid underlay faces"
+    else:
+        reason = (
+            f"no closed configuration: closing leaves stitching residual {full.stitch_residual:.3g} and "
+            f"rigid residual {full.rigid_residual:.3g} (tolerance {tol:g}); underlay faces would distort"
+        )
+    flexes = _flexes(tg, full.X, full.periods) if ok else -1
+    closed_cfg = full
+    if params.eta > 0:
+        near = min(path, key=lambda c: abs(c.eta - params.eta))
+        if near.eta != params.eta:
+            zz, its = system.solve(system.pack(near.X, near.periods), params.eta, params.max_iterations)
+            zz = system.align(zz)
+            st, rig = system.measure(zz, params.eta)
+            X, T = system.unpack(zz)
+            closed_cfg = Configuration(params.eta, X, T, st, rig, its)
+        else:
+            closed_cfg = near
+    return ClosingResult(
+        pattern=src,
+        tangram=tg,
+        params=params,
+        open=open_cfg,
+        closed=closed_cfg,
+        fully_closed=full,
+        path=tuple(path),
+        well_constrained=bool(ok),
+        flexes=int(flexes),
+        reason=reason,
+    )

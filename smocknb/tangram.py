@@ -1,0 +1,569 @@
+"""The Tangram graph of a smocking pattern (Sec. 4.1–4.2, Def. 4.1–4.2).
+
+The fabric grid is triangulated; underlay edges (grid edges and cell diagonals joining two different
+stitching lines at their minimum distance) cut it into *graph faces*. A face is a **pleat face** when it
+contains a stitching line (an edge joining two points of one line) or a pleat vertex, and an **underlay
+face** otherwise. Underlay faces are triangulated by the grid triangles; their edges that are not underlay
+edges are the diagonals added for rigidity (Sec. 4.3).
+
+Periodic unit cells and finite patterns share one representation: every reference to a vertex carries an
+integer lattice shift ``s``, and an edge ``(i, j, s)`` is the vector ``x_j + s @ T - x_i`` for the period
+vectors ``T`` (rows). For a finite pattern all shifts are zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import PatternError
+from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area
+from .pattern import FinitePattern, UnitPattern
+
+_SHIFT_BASE = 9  # shifts are encoded in [-4, 4]
+
+
+def _edge_keys(i: np.ndarray, j: np.ndarray, s: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical int64 keys of edges (i, j, s) ~ (j, i, -s); also whether each edge was flipped."""
+    i = np.asarray(i, dtype=np.int64)
+    j = np.asarray(j, dtype=np.int64)
+    s = np.asarray(s, dtype=np.int64).reshape(-1, 2)
+    flip = (i > j) | ((i == j) & ((s[:, 0] < 0) | ((s[:, 0] == 0) & (s[:, 1] < 0))))
+    a = np.where(flip, j, i)
+    b = np.where(flip, i, j)
+    ss = np.where(flip[:, None], -s, s)
+    if np.abs(ss).max(initial=0) > 4:
+        raise PatternError("a stitching line spans more than four periods; shorten the line.")
+    key = ((a * n + b) * _SHIFT_BASE + ss[:, 0] + 4) * _SHIFT_BASE + ss[:, 1] + 4
+    return key, flip
+
+
+@dataclass(frozen=True)
+class TangramFace:
+    """One graph face. ``loops[k]`` is an ordered boundary loop of lifted vertices (ids, shifts)."""
+
+    kind: str  # "underlay" | "pleat"
+    loops: tuple[tuple[np.ndarray, np.ndarray], ...]
+    closed: bool  # a disk bounded by underlay edges only (False at the fabric border or when wrapping)
+    triangles: np.ndarray  # indices into Tangram.triangles
+    wraps: bool = False  # the face wraps around the period (an infinite strip in the tiled pattern)
+
+    @property
+    def outer(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.loops[0]
+
+
+@dataclass(frozen=True, eq=False)
+class Tangram:
+    """Tangram graph of a periodic unit cell or of a finite pattern.
+
+    Attributes
+    ----------
+    positions : (n, 2) float64
+        Open (fabric) positions of all grid vertices (base copies).
+    periods : (2, 2) float64
+        Period vectors as rows (zeros for a finite pattern).
+    line_of : (n,) int64
+        Stitching line of each grid vertex (-1: pleat vertex).
+    line_shift : (n, 2) int64
+        Lattice shift at which a vertex occurs in its line's canonical copy.
+    lines : tuple of ((k,) int64, (k, 2) int64)
+        Stitching lines in stitching order as lifted vertices.
+    underlay : (n_u,) int64
+        Grid ids of the underlay vertices; ``uid`` maps grid id -> underlay index (-1 for pleat vertices).
+    underlay_edges, rigid_edges, stitch_edges : ((e, 2) int64, (e, 2) int64)
+        Edges as grid ids and the shift of the second end. ``rigid_edges`` = underlay edges plus the edges
+        of the underlay-face triangulation (Eq. 1b); ``stitch_edges`` join consecutive points of a line.
+    triangles : ((t, 3) int64, (t, 3, 2) int64)
+        Triangulated fabric grid with lifted corners; ``tri_face`` gives each triangle's face.
+    underlay_triangles : ((u, 3) int64, (u, 3, 2) int64)
+        Triangulation of the underlay faces over underlay vertices (Sec. 4.3: diagonals make them rigid).
+    faces : tuple of TangramFace
+    """
+
+    source: Any
+    periodic: bool
+    positions: np.ndarray
+    periods: np.ndarray
+    line_of: np.ndarray
+    line_shift: np.ndarray
+    lines: tuple[tuple[np.ndarray, np.ndarray], ...]
+    underlay_edges: tuple[np.ndarray, np.ndarray]
+    rigid_edges: tuple[np.ndarray, np.ndarray]
+    stitch_edges: tuple[np.ndarray, np.ndarray]
+    triangles: tuple[np.ndarray, np.ndarray]
+    tri_face: np.ndarray
+    underlay_triangles: tuple[np.ndarray, np.ndarray]
+    faces: tuple[TangramFace, ...]
+    warnings: tuple[str, ...] = field(default=())
+
+    # ------------------------------------------------------------------ derived
+    @cached_property
+    def underlay(self) -> np.ndarray:
+        out = np.flatnonzero(self.line_of >= 0)
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def uid(self) -> np.ndarray:
+        out = np.full(len(self.positions), -1, dtype=np.int64)
+        out[self.underlay] = np.arange(len(self.underlay))
+        out.flags.writeable = False
+        return out
+
+    @property
+    def X_open(self) -> np.ndarray:
+        """(n_u, 2) float64 — open positions of the underlay vertices."""
+        return self.positions[self.underlay]
+
+    @property
+    def n_lines(self) -> int:
+        return len(self.lines)
+
+    @cached_property
+    def underlay_faces(self) -> tuple[TangramFace, ...]:
+        return tuple(f for f in self.faces if f.kind == "underlay")
+
+    @cached_property
+    def pleat_faces(self) -> tuple[TangramFace, ...]:
+        return tuple(f for f in self.faces if f.kind == "pleat")
+
+    @cached_property
+    def pleat_vertex_mvc(self) -> dict[int, tuple[int, np.ndarray]]:
+        """Mean value coordinates of every pleat vertex inside a closed pleat face.
+
+        Maps grid id -> (face index, (k,) weights over ``faces[face].outer``), computed in the open
+        configuration so that ``x = Σ w_i x_i`` there (Sec. 6, Fig. 20).
+        """
+        out: dict[int, tuple[int, np.ndarray]] = {}
+        tri, tri_s = self.triangles
+        offsets = self._tri_offsets
+        for t in range(len(tri)):
+            fi = int(self.tri_face[t])
+            face = self.faces[fi]
+            if not face.closed:
+                continue
+            for c in range(3):
+                v = int(tri[t, c])
+                if self.line_of[v] >= 0 or v in out:
+                    continue
+                p = self.positions[v] + (tri_s[t, c] + offsets[t]) @ self.periods
+                poly = self.lift(*face.outer)
+                out[v] = (fi, mean_value_coordinates(poly, p))
+        return out
+
+    @cached_property
+    def pleat_face_centers(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Per closed pleat face: (open centre point (2,), MVC weights over its outer loop)."""
+        out = {}
+        for fi, face in enumerate(self.faces):
+            if face.kind == "pleat" and face.closed:
+                poly = self.lift(*face.outer)
+                c = poly.mean(axis=0)
+                out[fi] = (c, mean_value_coordinates(poly, c))
+        return out
+
+    _tri_offsets: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+
+    # ------------------------------------------------------------------ helpers
+    def lift(self, ids: np.ndarray, shifts: np.ndarray, X: np.ndarray | None = None,
+             periods: np.ndarray | None = None) -> np.ndarray:
+        """Positions of lifted vertices in a configuration ``X`` (grid positions, default open)."""
+        X = self.positions if X is None else X
+        T = self.periods if periods is None else periods
+        return X[ids] + np.asarray(shifts, dtype=np.float64) @ T
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "lines": self.n_lines,
+            "underlay_vertices": len(self.underlay),
+            "underlay_edges": len(self.underlay_edges[0]),
+            "rigid_edges": len(self.rigid_edges[0]),
+            "underlay_faces": len(self.underlay_faces),
+            "pleat_faces": len(self.pleat_faces),
+        }
+
+    def __repr__(self) -> str:
+        s = self.summary()
+        kind = "periodic cell" if self.periodic else "finite pattern"
+        return (f"Tangram({kind}: {s['lines']} lines, {s['underlay_vertices']} underlay vertices, "
+                f"{s['underlay_edges']} underlay edges, {s['underlay_faces']} underlay faces, "
+                f"{s['pleat_faces']} pleat faces)")
+
+    def _repr_svg_(self) -> str:
+        from .svg import tangram_svg
+
+        return tangram_svg(self)
+
+
+# ---------------------------------------------------------------------- construction
+
+
+def build_tangram(pattern: UnitPattern | FinitePattern) -> Tangram:
+    """Tangram graph of a unit pattern (one periodic cell) or of a finite pattern."""
+    if isinstance(pattern, UnitPattern):
+        return _build(pattern, *_periodic_grid(pattern))
+    if isinstance(pattern, FinitePattern):
+        return _build(pattern, *_finite_grid(pattern))
+    raise PatternError(f"expected a UnitPattern or FinitePattern; got {type(pattern).__name__}.")
+
+
+def _periodic_grid(p: UnitPattern):
+    X, Y = p.grid
+    gx, gy = np.meshgrid(np.arange(X), np.arange(Y))
+    gx, gy = gx.ravel(), gy.ravel()
+    positions = np.stack([p.x_coords[gx], p.y_coords[gy]], axis=1)
+    W, H = p.period
+    periods = np.array([[W, 0.0], [0.0, H]])
+
+    def vid(x, y):
+        x = np.asarray(x)
+        y = np.asarray(y)
+        return (y % Y) * X + (x % X), np.stack([x // X, y // Y], axis=-1)
+
+    corners = [(gx, gy), (gx + 1, gy), (gx + 1, gy + 1), (gx, gy + 1)]
+    q_ids, q_sh = zip(*(vid(cx, cy) for cx, cy in corners), strict=True)
+    quads = np.stack(q_ids, axis=1)
+    quad_shifts = np.stack(q_sh, axis=1)
+    lines = []
+    for line in p.lines:
+        arr = np.asarray(line)
+        ids, sh = vid(arr[:, 0], arr[:, 1])
+        lines.append((ids.astype(np.int64), sh.astype(np.int64)))
+    # candidate edges: sides and both diagonals of every cell
+    cand = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
+    ci = np.concatenate([quads[:, a] for a, _ in cand])
+    cj = np.concatenate([quads[:, b] for _, b in cand])
+    cs = np.concatenate([quad_shifts[:, b] - quad_shifts[:, a] for a, b in cand])
+    return True, positions, periods, quads, quad_shifts, [], lines, (ci, cj, cs)
+
+
+def _finite_grid(p: FinitePattern):
+    from .interop import candidate_edges
+
+    n = len(p.vertices)
+    quads = np.array([f for f in p.faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
+    tris = np.array([f for f in p.faces if len(f) == 3], dtype=np.int64).reshape(-1, 3)
+    lines = [(line.astype(np.int64), np.zeros((len(line), 2), dtype=np.int64)) for line in p.lines]
+    E = candidate_edges(p)
+    zeros = np.zeros((len(E), 2), dtype=np.int64)
+    # orient faces counter-clockwise
+    def ccw(F):
+        if len(F) == 0:
+            return F
+        P = p.vertices[F]
+        area = 0.5 * np.sum(P[:, :, 0] * np.roll(P[:, :, 1], -1, 1) - np.roll(P[:, :, 0], -1, 1) * P[:, :, 1], 1)
+        F = F.copy()
+        F[area < 0] = F[area < 0, ::-1]
+        return F
+    quads, tris = ccw(quads), ccw(tris)
+    del n
+    return (False, p.vertices, np.zeros((2, 2)), quads, np.zeros((*quads.shape, 2), dtype=np.int64),
+            tris, lines, (E[:, 0], E[:, 1], zeros))
+
+
+def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines, cand) -> Tangram:
+    n = len(positions)
+    warnings: list[str] = []
+    line_of = np.full(n, -1, dtype=np.int64)
+    line_shift = np.zeros((n, 2), dtype=np.int64)
+    for k, (ids, sh) in enumerate(lines):
+        line_of[ids] = k
+        line_shift[ids] = sh
+
+    def line_copy_rel(i, j, s):
+        """(same_line, pair_key) for lifted edges: which line copies they join."""
+        li, lj = line_of[i], line_of[j]
+        rel = s - line_shift[j] + line_shift[i]
+        same = (li == lj) & (li >= 0) & np.all(rel == 0, axis=1)
+        return same, li, lj, rel
+
+    # ---- underlay edges among the candidates (Def. 4.1, "at their minimum distance")
+    ci, cj, cs = cand
+    ckey, _ = _edge_keys(ci, cj, cs, n)
+    ckey, first = np.unique(ckey, return_index=True)
+    ci, cj, cs = ci[first], cj[first], cs[first]
+    clen = np.linalg.norm(positions[cj] + cs @ periods - positions[ci], axis=1)
+    same, li, lj, rel = line_copy_rel(ci, cj, cs)
+    between = (li >= 0) & (lj >= 0) & ~same
+    pkey, _ = _edge_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0),
+                         max(len(lines), 1))
+    is_under = np.zeros(len(ci), dtype=bool)
+    if between.any():
+        pk = pkey[between]
+        uk, inv = np.unique(pk, return_inverse=True)
+        dmin = np.full(len(uk), np.inf)
+        np.minimum.at(dmin, inv, clen[between])
+        scale = max(float(np.max(clen)), 1.0)
+        is_under[between] = clen[between] <= dmin[inv] + 1e-9 * scale
+    stitch_cand = same
+
+    def lookup(i, j, s):
+        k, _ = _edge_keys(i, j, s, n)
+        pos = np.searchsorted(ckey, k)
+        pos = np.minimum(pos, len(ckey) - 1)
+        found = ckey[pos] == k
+        return np.where(found, pos, -1)
+
+    # ---- triangulate the cells along underlay diagonals (or stitching ones)
+    tri_list, tri_sh_list = [], []
+    crossing_d1 = np.empty(0, dtype=np.int64)
+    crossing_tris = np.empty(0, dtype=np.int64)
+    if len(quads):
+        s = quad_shifts
+        d1 = lookup(quads[:, 0], quads[:, 2], s[:, 2] - s[:, 0])
+        d2 = lookup(quads[:, 1], quads[:, 3], s[:, 3] - s[:, 1])
+        u1 = (d1 >= 0) & is_under[np.maximum(d1, 0)]
+        u2 = (d2 >= 0) & is_under[np.maximum(d2, 0)]
+        st2 = (d2 >= 0) & stitch_cand[np.maximum(d2, 0)]
+        # Both diagonals underlay: the cell is a rigid quad of four lines. It is triangulated along d1,
+        # which then does not separate faces; both diagonals stay rigid underlay edges.
+        crossing = u1 & u2
+        crossing_d1 = d1[crossing]
+        crossing_tris = np.flatnonzero(crossing)
+        use1 = u1 | (~u2 & (st2 | (d1 >= 0)))
+        a = np.where(use1[:, None], quads[:, [0, 1, 2]], quads[:, [0, 1, 3]])
+        b = np.where(use1[:, None], quads[:, [0, 2, 3]], quads[:, [1, 2, 3]])
+        sa = np.where(use1[:, None, None], s[:, [0, 1, 2]], s[:, [0, 1, 3]])
+        sb = np.where(use1[:, None, None], s[:, [0, 2, 3]], s[:, [1, 2, 3]])
+        tri_list += [a, b]
+        tri_sh_list += [sa, sb]
+    if len(tris):
+        tri_list.append(np.asarray(tris))
+        tri_sh_list.append(np.zeros((len(tris), 3, 2), dtype=np.int64))
+    T = np.concatenate(tri_list).astype(np.int64)
+    TS = np.concatenate(tri_sh_list).astype(np.int64)
+    nt = len(T)
+
+    # ---- half-edges
+    h_from = T.ravel()
+    h_to = T[:, [1, 2, 0]].ravel()
+    h_shift = (TS[:, [1, 2, 0]] - TS).reshape(-1, 2)
+    h_key, _ = _edge_keys(h_from, h_to, h_shift, n)
+    uk, inv, counts = np.unique(h_key, return_inverse=True, return_counts=True)
+    if counts.max() > 2:
+        e = int(np.flatnonzero(counts > 2)[0])
+        a = int(h_from[np.flatnonzero(inv == e)[0]])
+        raise PatternError(f"the fabric grid is non-manifold at vertex {a}: an edge is shared by more than two faces.")
+    order = np.argsort(inv, kind="stable")
+    twin = np.full(len(h_key), -1, dtype=np.int64)
+    starts = np.searchsorted(inv[order], np.arange(len(uk)))
+    paired = counts == 2
+    h1 = order[starts[paired]]
+    h2 = order[starts[paired] + 1]
+    twin[h1] = h2
+    twin[h2] = h1
+    pos = np.searchsorted(ckey, h_key)
+    pos = np.minimum(pos, len(ckey) - 1)
+    in_cand = ckey[pos] == h_key
+    h_under = in_cand & is_under[pos]
+    h_sep = h_under & ~np.isin(pos, crossing_d1 if len(quads) else np.empty(0, dtype=np.int64))
+    same_h, *_ = line_copy_rel(h_from, h_to, h_shift)
+
+    # ---- graph faces: triangles connected across non-underlay interior edges
+    joins = (twin >= 0) & ~h_sep
+    hs = np.flatnonzero(joins)
+    A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, twin[hs] // 3)), shape=(nt, nt))
+    n_comp, comp = connected_components(A, directed=False)
+
+    # ---- consistent lifts inside each component (periodic cells only)
+    offsets = np.zeros((nt, 2), dtype=np.int64)
+    wraps = np.zeros(n_comp, dtype=bool)
+    if periodic:
+        seen = np.zeros(nt, dtype=bool)
+        for t0 in range(nt):
+            if seen[t0]:
+                continue
+            seen[t0] = True
+            stack = [t0]
+            while stack:
+                t = stack.pop()
+                for k in range(3):
+                    h = 3 * t + k
+                    g = twin[h]
+                    if g < 0 or h_sep[h]:
+                        continue
+                    t2, m = divmod(int(g), 3)
+                    # shared vertex h_from[h] == corner (m+1)%3 of t2
+                    off = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
+                    if not seen[t2]:
+                        seen[t2] = True
+                        offsets[t2] = off
+                        stack.append(t2)
+                    elif np.any(offsets[t2] != off):
+                        wraps[comp[t2]] = True
+
+    # ---- classify faces
+    has_stitch = np.zeros(n_comp, dtype=bool)
+    np.logical_or.at(has_stitch, comp[np.arange(len(h_key)) // 3], same_h)
+    # stitching segments that are not grid edges: locate sample points on them
+    seg_i, seg_j, seg_s = [], [], []
+    for ids, sh in lines:
+        seg_i.append(ids[:-1])
+        seg_j.append(ids[1:])
+        seg_s.append(sh[1:] - sh[:-1])
+    seg_i, seg_j, seg_s = np.concatenate(seg_i), np.concatenate(seg_j), np.concatenate(seg_s)
+    seg_key, _ = _edge_keys(seg_i, seg_j, seg_s, n)
+    long = ~np.isin(seg_key, h_key)
+    if long.any():
+        a = positions[seg_i[long]] + (line_shift[seg_i[long]] * 0)
+        b = positions[seg_j[long]] + seg_s[long] @ periods
+        samples = np.concatenate([a + (b - a) * t for t in (0.25, 0.5, 0.75)])
+        hit = _locate(samples, positions, periods, T, TS, periodic)
+        if (hit < 0).any():
+            raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
+        has_stitch[comp[hit]] = True
+    has_pleat_v = np.zeros(n_comp, dtype=bool)
+    np.logical_or.at(has_pleat_v, np.repeat(comp, 3), line_of[T.ravel()] < 0)
+    on_border = np.zeros(n_comp, dtype=bool)
+    np.logical_or.at(on_border, comp[np.arange(len(h_key)) // 3], twin < 0)
+
+    # ---- boundary loops: rotate around the end vertex to the next boundary half-edge
+    is_b = h_sep | (twin < 0)
+    bh = np.flatnonzero(is_b)
+    tri_next = (np.arange(len(h_key)) // 3) * 3 + (np.arange(len(h_key)) + 1) % 3
+    g = tri_next[bh]
+    for _ in range(64):
+        m = ~is_b[g]
+        if not m.any():
+            break
+        g[m] = tri_next[twin[g[m]]]
+    else:  # pragma: no cover - a fan of > 64 triangles around one vertex
+        raise PatternError("a grid vertex has more than 64 triangles around it; the fabric grid is malformed.")
+    nxt = np.full(len(h_key), -1, dtype=np.int64)
+    nxt[bh] = g
+    loops_of: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n_comp)]
+    visited = np.zeros(len(h_key), dtype=bool)
+    lifted_from = TS.reshape(-1, 2) + np.repeat(offsets, 3, axis=0)
+    # ids along a loop are lifted by walking it, so a face that wraps the period gets an open strip
+    for h0 in bh:
+        if visited[h0]:
+            continue
+        ids, shs = [], []
+        h = int(h0)
+        cur = lifted_from[h].copy()
+        while not visited[h]:
+            visited[h] = True
+            ids.append(int(h_from[h]))
+            shs.append(cur.copy())
+            cur = cur + h_shift[h]
+            h = int(nxt[h])
+        loops_of[int(comp[h0 // 3])].append((np.array(ids, dtype=np.int64), np.array(shs, dtype=np.int64)))
+    faces = []
+    comp_to_face = np.full(n_comp, -1, dtype=np.int64)
+    for c in range(n_comp):
+        loops = loops_of[c]
+        if not loops:
+            continue  # a component with no boundary: the whole torus
+        areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
+        order_l = np.argsort(areas)[::-1]
+        loops = [loops[k] for k in order_l]
+        kind = "pleat" if has_stitch[c] else "underlay"
+        comp_to_face[c] = len(faces)
+        faces.append(TangramFace(kind=kind, loops=tuple(loops), closed=not (on_border[c] or wraps[c]),
+                                 triangles=np.flatnonzero(comp == c), wraps=bool(wraps[c])))
+    if (comp_to_face < 0).any():
+        raise PatternError("the stitching lines do not cut the fabric into faces (no underlay edges); "
+                           "the pattern has no Tangram.")
+    tri_face = comp_to_face[comp]
+    bad = [t for t in crossing_tris if faces[tri_face[t]].kind != "underlay"]
+    if bad:
+        P = positions[T[bad[0], 0]]
+        raise PatternError(
+            f"both diagonals of the grid cell at ({P[0]:g}, {P[1]:g}) are underlay edges and cross inside a "
+            "pleat face; the Tangram of this pattern is not planar. Move one of the four stitching lines."
+        )
+
+    # ---- triangulation of the underlay faces (over underlay vertices only)
+    ut_ids, ut_sh = [], []
+    for fi, face in enumerate(faces):
+        if face.kind != "underlay":
+            continue
+        if not has_pleat_v[np.flatnonzero(comp_to_face == fi)[0]]:
+            ut_ids.append(T[face.triangles])
+            ut_sh.append(TS[face.triangles])
+            continue
+        if len(face.loops) != 1 or face.wraps:
+            raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
+                               "this pattern is not supported yet.")
+        ids, shs = face.outer
+        tri_idx = ear_clip(positions[ids] + shs @ periods)
+        ut_ids.append(ids[tri_idx])
+        ut_sh.append(shs[tri_idx])
+    U = np.concatenate(ut_ids) if ut_ids else np.zeros((0, 3), dtype=np.int64)
+    US = np.concatenate(ut_sh) if ut_sh else np.zeros((0, 3, 2), dtype=np.int64)
+
+    # ---- edge sets
+    ue = np.flatnonzero(is_under)
+    underlay_edges = (np.stack([ci[ue], cj[ue]], axis=1), cs[ue])
+    ri = np.concatenate([ci[ue], U.ravel()])
+    rj = np.concatenate([cj[ue], U[:, [1, 2, 0]].ravel()])
+    rs = np.concatenate([cs[ue], (US[:, [1, 2, 0]] - US).reshape(-1, 2)])
+    rkey, rfirst = np.unique(_edge_keys(ri, rj, rs, n)[0], return_index=True)
+    rigid_edges = (np.stack([ri[rfirst], rj[rfirst]], axis=1), rs[rfirst])
+    si, sj, ss = [], [], []
+    for ids, sh in lines:
+        si.append(ids[:-1])
+        sj.append(ids[1:])
+        ss.append(sh[1:] - sh[:-1])
+    stitch_edges = (np.stack([np.concatenate(si), np.concatenate(sj)], axis=1), np.concatenate(ss))
+    if len(ue) == 0:
+        raise PatternError("no underlay edges: no two stitching lines are neighbours on the grid; "
+                           "the pattern has no Tangram.")
+
+    def ro(a):
+        a = np.ascontiguousarray(a)
+        a.flags.writeable = False
+        return a
+
+    tg = Tangram(
+        source=source,
+        periodic=periodic,
+        positions=ro(positions),
+        periods=ro(periods),
+        line_of=ro(line_of),
+        line_shift=ro(line_shift),
+        lines=tuple((ro(i), ro(s)) for i, s in lines),
+        underlay_edges=(ro(underlay_edges[0]), ro(underlay_edges[1])),
+        rigid_edges=(ro(rigid_edges[0]), ro(rigid_edges[1])),
+        stitch_edges=(ro(stitch_edges[0]), ro(stitch_edges[1])),
+        triangles=(ro(T), ro(TS)),
+        tri_face=ro(tri_face),
+        underlay_triangles=(ro(U), ro(US)),
+        faces=tuple(faces),
+        warnings=tuple(warnings),
+        _tri_offsets=ro(offsets),
+    )
+    return tg
+
+
+def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
+            periodic: bool) -> np.ndarray:
+    """Index of the grid triangle containing each point (-1 if none); points reduced into the cell."""
+    from scipy.spatial import cKDTree
+
+    P = positions[T] + TS.astype(np.float64) @ periods  # (t, 3, 2)
+    q = np.asarray(points, dtype=np.float64)
+    if periodic:
+        W, H = periods[0, 0], periods[1, 1]
+        q = np.stack([np.mod(q[:, 0], W), np.mod(q[:, 1], H)], axis=1)
+    tree = cKDTree(P.mean(axis=1))
+    k = min(12, len(T))
+    _, cand = tree.query(q, k=k)
+    cand = np.asarray(cand).reshape(len(q), k)
+    out = np.full(len(q), -1, dtype=np.int64)
+    for c in range(k):
+        t = cand[:, c]
+        a, b, d = P[t, 0], P[t, 1], P[t, 2]
+        v0, v1, v2 = b - a, d - a, q - a
+        den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+        u = (v2[:, 0] * v1[:, 1] - v2[:, 1] * v1[:, 0]) / den
+        w = (v0[:, 0] * v2[:, 1] - v0[:, 1] * v2[:, 0]) / den
+        inside = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9) & (out < 0)
+        out[inside] = t[inside]
+    return out
