@@ -460,6 +460,11 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         loops = loops_of[c]
         if not loops:
             continue  # a component with no boundary: the whole torus
+        if periodic and not wraps[c]:
+            # lift the face so that its open centroid lies in the base cell
+            P = positions[loops[0][0]] + loops[0][1] @ periods
+            k = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
+            loops = [(i, s - k) for i, s in loops]
         areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
         order_l = np.argsort(areas)[::-1]
         loops = [loops[k] for k in order_l]
@@ -497,6 +502,10 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         ut_sh.append(shs[tri_idx])
     U = np.concatenate(ut_ids) if ut_ids else np.zeros((0, 3), dtype=np.int64)
     US = np.concatenate(ut_sh) if ut_sh else np.zeros((0, 3, 2), dtype=np.int64)
+    if periodic and len(U):
+        C = (positions[U] + US @ periods).mean(axis=1)
+        k = np.floor(np.linalg.solve(periods.T, C.T).T + 1e-9).astype(np.int64)
+        US = US - k[:, None, :]
 
     # ---- edge sets
     ue = np.flatnonzero(is_under)

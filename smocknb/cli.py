@@ -1,0 +1,137 @@
+"""The ``smocknb`` command line.
+
+``smocknb patterns`` lists the built-in unit patterns; ``smocknb pattern NAME|FILE`` builds the Tangram of
+a unit pattern (one periodic cell, or ``--tiles MxN`` of them as a finite pattern) or of a full-pattern
+OBJ, closes it and prints the summary. User mistakes end with one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .errors import SmockError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"smocknb: error: {message} (see 'smocknb --help')\n")
+
+
+def _parse_tiles(text: str) -> tuple[int, int]:
+    parts = text.lower().replace("×", "x").split("x")
+    try:
+        m, n = (int(p) for p in parts)
+    except ValueError:
+        raise SmockError(f"--tiles must look like 6x4 (columns x rows); got '{text}'.") from None
+    if m < 1 or n < 1 or m * n > 2500:
+        raise SmockError(f"--tiles must be at least 1x1 and at most 2500 tiles; got '{text}'.")
+    return m, n
+
+
+def _cmd_patterns(args: argparse.Namespace) -> int:
+    from .pattern import builtin_names, load_pattern
+
+    rows = []
+    for name in builtin_names():
+        p = load_pattern(name)
+        rows.append((name, f"{p.X}x{p.Y}", str(p.n_lines), getattr(p, "description", "")))
+    if args.json:
+        print(json.dumps([{"name": r[0], "grid": r[1], "lines": int(r[2]), "description": r[3]} for r in rows]))
+        return 0
+    w = max(len(r[0]) for r in rows)
+    for r in rows:
+        print(f"{r[0]:<{w}}  {r[1]:>5}  {r[2]:>2} lines  {r[3]}")
+    return 0
+
+
+def _cmd_pattern(args: argparse.Namespace) -> int:
+    from .pattern import FinitePattern, UnitPattern, load_pattern
+    from .stages.closing import close_tangram
+    from .svg import closing_svg
+
+    pattern = load_pattern(args.pattern)
+    unit_closed = None
+    if args.tiles:
+        if not isinstance(pattern, UnitPattern):
+            raise SmockError("--tiles applies to unit patterns; a full-pattern .obj is already tiled.")
+        m, n = _parse_tiles(args.tiles)
+        unit_closed = close_tangram(pattern)
+        target: UnitPattern | FinitePattern = pattern.tile(m, n)
+    else:
+        target = pattern
+    res = close_tangram(target)
+    s: dict[str, Any] = res.summary()
+    s["kind"] = "unit cell" if isinstance(target, UnitPattern) else "finite pattern"
+    if unit_closed is not None:
+        s["closed_periods"] = np.round(unit_closed.periods_closed, 12).tolist()
+        s["tiles"] = args.tiles
+    if args.svg:
+        Path(args.svg).write_text(closing_svg(res, which="both"), encoding="utf-8")
+    if args.save:
+        out = Path(args.save)
+        suffix = out.suffix.lower()
+        if suffix == ".obj":
+            from .interop import write_full_obj
+
+            write_full_obj(target, out)
+        elif isinstance(pattern, UnitPattern) and suffix in (".json", ".usp"):
+            pattern.save(out)
+        else:
+            raise SmockError(f"--save writes .json or .usp (unit patterns) or .obj; got '{out.name}'.")
+    if args.json:
+        print(json.dumps(s))
+        return 0
+    for k, v in s.items():
+        if isinstance(v, float):
+            v = f"{v:.3g}"
+        print(f"{k:<18} {v}")
+    if not res.well_constrained:
+        print(f"note: '{pattern.name}' is ill-constrained: {res.reason}.", file=sys.stderr)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="smocknb", description="Computational smocking: patterns, Tangrams, closing.")
+    ap.add_argument("--version", action="version", version=f"smocknb {__version__}")
+    sub = ap.add_subparsers(dest="command", parser_class=_Parser)
+    p = sub.add_parser("patterns", help="list the built-in unit patterns")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_patterns)
+    p = sub.add_parser("pattern", help="build and close the Tangram of a pattern, print its summary")
+    p.add_argument("pattern", help="built-in name, unit-pattern .json, .usp, or full-pattern .obj")
+    p.add_argument("--tiles", metavar="MxN", help="tile the unit pattern M x N times (a finite pattern)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--svg", metavar="OUT", help="write the open and closed Tangram as SVG")
+    p.add_argument("--save", metavar="OUT", help="write the pattern as .json, .usp or full-pattern .obj")
+    p.set_defaults(func=_cmd_pattern)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if not getattr(args, "func", None):
+        ap.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except SmockError as exc:
+        print(f"smocknb: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"smocknb: error: {exc.strerror or exc}: {getattr(exc, 'filename', '')}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("smocknb: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,176 @@
+"""The Pipeline: six stages with ``stage__param`` parameters, a content-fingerprint cache, status and repr.
+
+>>> pipe = Pipeline(pattern="arrow")
+>>> pipe.set_params(closing__eta=0.5)
+>>> pipe.run(until="closing").closing.well_constrained
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+from .errors import ParameterError, StageNotAvailableError, suggest
+from .pattern import FinitePattern, UnitPattern, load_pattern
+from .stages.base import Params, StageSpec
+from .stages.registry import STAGE_NAMES, STAGES
+
+
+def _fp(obj: Any) -> str:
+    return hashlib.sha1(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+class Pipeline:
+    """A step-by-step smocking pipeline whose stages can be inspected, changed and re-run.
+
+    Parameters
+    ----------
+    mesh : path, built-in name or None
+        Target surface (used from the ``field`` stage on).
+    pattern : str, path, UnitPattern or FinitePattern
+        Unit smocking pattern (built-in name or file).
+    **params : ``stage__name=value`` parameters, validated against each stage's metadata.
+    """
+
+    stages: tuple[StageSpec, ...] = STAGES
+
+    def __init__(self, mesh: Any = None, pattern: str | UnitPattern | FinitePattern = "arrow", **params: Any):
+        self.mesh = mesh
+        self.pattern = load_pattern(pattern)
+        self._values: dict[str, dict[str, Any]] = {s.name: {} for s in self.stages}
+        self._cache: dict[str, tuple[str, Any]] = {}
+        self.set_params(**params)
+
+    # ------------------------------------------------------------------ parameters
+    def _spec(self, stage: str) -> StageSpec:
+        for s in self.stages:
+            if s.name == stage:
+                return s
+        raise ParameterError(f"Unknown stage '{stage}'.{suggest(stage, STAGE_NAMES)} Stages: {', '.join(STAGE_NAMES)}.")
+
+    def get_params(self) -> dict[str, Any]:
+        """All parameters as ``{'stage__name': value}``."""
+        out = {}
+        for s in self.stages:
+            p = self.params(s.name)
+            out.update({f"{s.name}__{k}": v for k, v in p.items()})
+        return out
+
+    def params(self, stage: str) -> Params:
+        """The validated parameters of one stage."""
+        return self._spec(stage).make_params(self._values[stage])
+
+    def set_params(self, **params: Any) -> Pipeline:
+        """Set ``stage__name=value`` parameters; ``pattern=`` replaces the pattern. Returns self."""
+        keys = list(self.get_params())
+        staged: dict[str, dict[str, Any]] = {s: dict(v) for s, v in self._values.items()}
+        new_pattern = None
+        for key, value in params.items():
+            if key == "pattern":
+                new_pattern = load_pattern(value)
+                continue
+            if key == "mesh":
+                self.mesh = value
+                continue
+            if "__" not in key:
+                raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)} Parameters are named stage__name.")
+            stage, name = key.split("__", 1)
+            if stage not in staged:
+                raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)}")
+            spec = self._spec(stage)
+            names = [p.name for p in spec.params]
+            if name not in names:
+                raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)}")
+            staged[stage][name] = spec.params[names.index(name)].validate(value, key)
+        self._values = staged
+        if new_pattern is not None:
+            self.pattern = new_pattern
+        return self
+
+    # ------------------------------------------------------------------ cache and status
+    def fingerprint(self, stage: str) -> str:
+        """Content fingerprint of a stage's inputs: its parameters, the pattern/mesh, upstream fingerprints."""
+        spec = self._spec(stage)
+        up = [self.fingerprint(n) for n in spec.needs]
+        src = {"pattern": self.pattern.fingerprint} if stage == "closing" else {"mesh": str(self.mesh)}
+        return _fp([stage, dict(self.params(stage)), src, up])
+
+    def status(self) -> dict[str, str]:
+        """Per stage: 'ready' (cached result is current), 'stale' (inputs changed) or 'missing'."""
+        out = {}
+        for s in self.stages:
+            if s.name not in self._cache:
+                out[s.name] = "missing"
+            else:
+                out[s.name] = "ready" if self._cache[s.name][0] == self.fingerprint(s.name) else "stale"
+        return out
+
+    def result(self, stage: str) -> Any:
+        """The cached result of a stage (None when missing)."""
+        self._spec(stage)
+        hit = self._cache.get(stage)
+        return None if hit is None else hit[1]
+
+    def __getattr__(self, name: str) -> Any:
+        if name in STAGE_NAMES:
+            return self.result(name)
+        raise AttributeError(name)
+
+    def run(self, until: str = "closing", force: bool = False) -> Pipeline:
+        """Compute the stages up to and including ``until``; current cached results are reused."""
+        target = self._spec(until)
+        order = list(STAGE_NAMES[: STAGE_NAMES.index(target.name) + 1])
+        for name in order:
+            spec = self._spec(name)
+            fp = self.fingerprint(name)
+            hit = self._cache.get(name)
+            if hit is not None and hit[0] == fp and not force:
+                continue
+            if spec.run is None:
+                raise StageNotAvailableError(
+                    f"stage '{name}' ({spec.title}) is not in this release; it arrives with {spec.arrives_with}. "
+                    f"Run until='closing' for now."
+                )
+            inputs = [self._cache[n][1] for n in spec.needs]
+            if name == "closing":
+                result = spec.run(self.pattern, self.params(name))
+            else:  # pragma: no cover - no other stage computes yet
+                result = spec.run(*inputs, self.params(name))
+            self._cache[name] = (fp, result)
+        return self
+
+    # ------------------------------------------------------------------ display
+    def rows(self) -> list[tuple[str, str, str]]:
+        st = self.status()
+        rows = []
+        for s in self.stages:
+            p = ", ".join(f"{k}={_fmt(v)}" for k, v in self.params(s.name).items())
+            rows.append((s.name, st[s.name] if s.run else f"{st[s.name]} (arrives with {s.arrives_with})", p))
+        return rows
+
+    def __repr__(self) -> str:
+        head = f"Pipeline(pattern='{self.pattern.name}', mesh={self.mesh!r})"
+        body = "\n".join(f"  {n:<9} {st:<9} {p}" for n, st, p in self.rows())
+        return head + "\n" + body
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(
+            f"<tr><td><b>{html.escape(n)}</b></td><td>{html.escape(st)}</td><td style='text-align:left'>"
+            f"{html.escape(p)}</td></tr>" for n, st, p in self.rows()
+        )
+        return (f"<table><caption style='text-align:left'>Pipeline: pattern <b>{html.escape(self.pattern.name)}"
+                f"</b>, mesh {html.escape(repr(self.mesh))}</caption><tr><th>stage</th><th>status</th>"
+                f"<th>parameters</th></tr>{rows}</table>")
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return repr(v)
+
+
+__all__ = ["Pipeline"]
