@@ -57,7 +57,8 @@ class Params(Mapping[str, Any]):
         given = dict(values or {})
         for k in given:
             if k not in names:
-                raise ParameterError(f"Unknown parameter '{stage}__{k}'.{suggest(k, names)}")
+                full = [f"{stage}__{n}" for n in names]
+                raise ParameterError(f"Unknown parameter '{stage}__{k}'.{suggest(f'{stage}__{k}', full)}")
         out = {}
         for p in specs:
             out[p.name] = p.validate(given[p.name], f"{stage}__{p.name}") if p.name in given else p.default

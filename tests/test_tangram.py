@@ -1,0 +1,127 @@
+import numpy as np
+import pytest
+
+from smocknb import PatternError, build_tangram, builtin_names, load_pattern
+from smocknb.geometry.mvc import ear_clip, mean_value_coordinates, polygon_area
+from smocknb.pattern import FinitePattern
+
+
+def _lens(tg, edges):
+    E, S = edges
+    return np.linalg.norm(tg.positions[E[:, 1]] + S @ tg.periods - tg.positions[E[:, 0]], axis=1)
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_underlay_edges_join_different_lines_at_min_distance(name):
+    tg = build_tangram(load_pattern(name))
+    E, S = tg.underlay_edges
+    li, lj = tg.line_of[E[:, 0]], tg.line_of[E[:, 1]]
+    assert (li >= 0).all() and (lj >= 0).all()
+    rel = S - tg.line_shift[E[:, 1]] + tg.line_shift[E[:, 0]]
+    assert not np.any((li == lj) & np.all(rel == 0, axis=1)), "an underlay edge inside one line"
+    L = _lens(tg, tg.underlay_edges)
+    assert np.all((np.isclose(L, 1.0)) | np.isclose(L, np.sqrt(2)))
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_faces_partition_the_triangulated_cell(name):
+    tg = build_tangram(load_pattern(name))
+    tris = np.concatenate([f.triangles for f in tg.faces])
+    assert sorted(tris.tolist()) == list(range(len(tg.triangles[0])))
+    P = tg.positions[tg.triangles[0]] + tg.triangles[1] @ tg.periods
+    total = sum(polygon_area(t) for t in P)
+    assert total == pytest.approx(abs(np.linalg.det(tg.periods)))
+    # bounded faces: the signed areas of their loops add up to the area of their triangles
+    for f in tg.faces:
+        if f.closed:
+            loops = sum(polygon_area(tg.lift(*loop)) for loop in f.loops)
+            assert loops == pytest.approx(sum(polygon_area(P[t]) for t in f.triangles))
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_rigid_edges_contain_underlay_edges_and_triangulate_underlay_faces(name):
+    tg = build_tangram(load_pattern(name))
+    rig = {(int(a), int(b), int(s[0]), int(s[1])) for (a, b), s in zip(*tg.rigid_edges, strict=True)}
+    rig |= {(b, a, -sx, -sy) for a, b, sx, sy in rig}
+    for (a, b), s in zip(*tg.underlay_edges, strict=True):
+        assert (int(a), int(b), int(s[0]), int(s[1])) in rig
+    U, US = tg.underlay_triangles
+    assert (tg.line_of[U] >= 0).all()
+    for t, s in zip(U, US, strict=True):
+        for k in range(3):
+            d = s[(k + 1) % 3] - s[k]
+            assert (int(t[k]), int(t[(k + 1) % 3]), int(d[0]), int(d[1])) in rig
+
+
+def test_arrow_counts():
+    tg = build_tangram(load_pattern("arrow"))
+    assert tg.summary() == {"lines": 2, "underlay_vertices": 6, "underlay_edges": 12, "rigid_edges": 12,
+                            "underlay_faces": 4, "pleat_faces": 2}
+    assert all(len(f.outer[0]) == 3 for f in tg.underlay_faces)
+
+
+def _underlay_components(tg):
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    vs = [set(np.concatenate([loop[0] for loop in f.loops]).tolist()) for f in tg.underlay_faces]
+    A = np.array([[i != j and bool(a & b) for j, b in enumerate(vs)] for i, a in enumerate(vs)], dtype=float)
+    isolated = int(sum(1 for row in A if not row.any()))
+    return connected_components(csr_matrix(A))[0], isolated
+
+
+def test_diamond_has_disconnected_underlay_faces():
+    n_comp, isolated = _underlay_components(build_tangram(load_pattern("diamond")))
+    assert n_comp > 2 and isolated > 0
+    # whereas ARROW's underlay faces hang together through hinge vertices
+    assert _underlay_components(build_tangram(load_pattern("arrow"))) == (1, 0)
+    # DIAMOND's underlay faces include squares around a free grid point
+    assert any(len(f.outer[0]) == 4 for f in build_tangram(load_pattern("diamond")).underlay_faces)
+
+
+def test_pleat_mvc_reproduces_open_positions():
+    for name in ["arrow", "braid", "diamond", "box"]:
+        tg = build_tangram(load_pattern(name))
+        assert tg.pleat_vertex_mvc, name
+        for fi, w in tg.pleat_vertex_mvc.values():
+            assert w.sum() == pytest.approx(1.0)
+        for fi, (c, w) in tg.pleat_face_centers.items():
+            np.testing.assert_allclose(w @ tg.lift(*tg.faces[fi].outer), c, atol=1e-12)
+
+
+def test_mvc_linear_precision_and_vertex():
+    P = np.array([[0, 0], [3, 0], [4, 2], [1, 3], [-1, 1.5]], dtype=float)
+    p = np.array([1.2, 1.1])
+    w = mean_value_coordinates(P, p)
+    np.testing.assert_allclose(w @ P, p, atol=1e-12)
+    np.testing.assert_allclose(mean_value_coordinates(P, P[2]), [0, 0, 1, 0, 0])
+
+
+def test_ear_clip_covers_polygon():
+    P = np.array([[0, 0], [4, 0], [4, 3], [2, 1], [0, 3]], dtype=float)
+    T = ear_clip(P)
+    assert len(T) == 3
+    assert sum(abs(polygon_area(P[t])) for t in T) == pytest.approx(polygon_area(P))
+
+
+def test_tiled_tangram_has_the_unit_faces_inside():
+    unit = build_tangram(load_pattern("arrow"))
+    tiled = build_tangram(load_pattern("arrow").tile(5, 5))
+    inner = [f for f in tiled.underlay_faces if f.closed]
+    # interior tiles carry the unit cell's underlay faces
+    assert len(inner) >= 9 * len(unit.underlay_faces)
+    assert not tiled.periodic and np.all(tiled.periods == 0)
+
+
+def test_no_underlay_edges_is_reported():
+    fp = FinitePattern(name="lonely", vertices=np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]]),
+                       faces=[[0, 1, 2, 3]], lines=(np.array([0, 2]),))
+    with pytest.raises(PatternError, match="no underlay edges|no Tangram"):
+        build_tangram(fp)
+
+
+def test_non_manifold_grid_is_reported():
+    V = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [-1, -1.0]])
+    fp = FinitePattern(name="nm", vertices=V, faces=[[0, 1, 2], [1, 3, 2], [0, 2, 1]], lines=(np.array([0, 3]),))
+    with pytest.raises(PatternError, match="non-manifold"):
+        build_tangram(fp)
