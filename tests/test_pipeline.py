@@ -1,0 +1,103 @@
+import pytest
+
+from smocknb import ParameterError, Pipeline, load_pattern
+from smocknb.errors import StageNotAvailableError
+from smocknb.stages.registry import STAGE_NAMES, STAGES
+
+
+def test_six_stages_in_order():
+    assert STAGE_NAMES == ("closing", "field", "cut", "open", "optimize", "preview")
+
+
+def test_params_round_trip():
+    p = Pipeline(pattern="braid", closing__eta=0.25)
+    params = p.get_params()
+    assert params["closing__eta"] == 0.25
+    q = Pipeline(pattern="braid").set_params(**params)
+    assert q.get_params() == params
+
+
+@pytest.mark.parametrize("key, msg", [("feild__symmetry", "Did you mean 'field__symmetry'"),
+                                      ("closing__etta", "Did you mean 'closing__eta'"),
+                                      ("eta", "stage__name")])
+def test_unknown_parameter_suggests(key, msg):
+    with pytest.raises(ParameterError, match=msg):
+        Pipeline(pattern="arrow").set_params(**{key: 1})
+
+
+@pytest.mark.parametrize("key, value", [("closing__eta", 2.0), ("closing__eta", "a"), ("closing__steps", 0),
+                                        ("closing__steps", 2.5), ("field__symmetry", 5), ("closing__eta", float("nan"))])
+def test_bad_values_rejected(key, value):
+    p = Pipeline(pattern="arrow")
+    with pytest.raises(ParameterError):
+        p.set_params(**{key: value})
+    assert p.get_params()[key] == Pipeline(pattern="arrow").get_params()[key]  # unchanged
+
+
+def test_status_cache_and_invalidation():
+    p = Pipeline(pattern="arrow")
+    assert set(p.status().values()) == {"missing"}
+    p.run(until="closing")
+    assert p.status()["closing"] == "ready"
+    first = p.closing
+    p.run(until="closing")
+    assert p.closing is first  # cached
+    p.set_params(closing__eta=0.5)
+    assert p.status()["closing"] == "stale"
+    p.run()
+    assert p.closing is not first and p.closing.closed.eta == 0.5
+    p.set_params(closing__eta=0.0)
+    p.run()
+    assert p.status()["closing"] == "ready"
+
+
+def test_changing_the_pattern_invalidates():
+    p = Pipeline(pattern="arrow").run()
+    p.set_params(pattern="braid")
+    assert p.status()["closing"] == "stale"
+    assert p.run().closing.pattern.name == "braid"
+
+
+def test_fingerprint_depends_on_content_not_name():
+    a = load_pattern("arrow")
+    b = a.with_lines(a.lines, name="my_arrow")
+    assert Pipeline(pattern=a).fingerprint("closing") == Pipeline(pattern=b).fingerprint("closing")
+
+
+def test_later_stages_say_which_issue_brings_them():
+    p = Pipeline(pattern="arrow")
+    with pytest.raises(StageNotAvailableError, match="arrives with issue #3"):
+        p.run(until="optimize")
+    assert p.status()["closing"] == "ready"
+    for s in STAGES[1:]:
+        assert s.run is None and s.arrives_with
+
+
+def test_unknown_stage():
+    with pytest.raises(ParameterError, match="Did you mean 'preview'"):
+        Pipeline().run(until="preveiw")
+
+
+def test_repr_is_deterministic_and_html():
+    a, b = Pipeline(pattern="arrow"), Pipeline(pattern="arrow")
+    assert repr(a) == repr(b)
+    assert "closing" in a._repr_html_() and "<table" in a._repr_html_()
+    a.run()
+    b.run()
+    assert repr(a.closing) == repr(b.closing)
+    assert "<svg" in a.closing._repr_html_()
+
+
+def test_inputs_are_not_mutated():
+    pat = load_pattern("arrow")
+    before = pat.to_json()
+    Pipeline(pattern=pat).run()
+    assert pat.to_json() == before
+
+
+def test_results_are_frozen():
+    r = Pipeline(pattern="arrow").run().closing
+    with pytest.raises(AttributeError):
+        r.flexes = 3
+    with pytest.raises(ValueError):
+        r.tangram.positions[0, 0] = 9.0
