@@ -11,7 +11,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from .errors import SmockError
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
         self.exit(2, f"smocknb: error: {message} (see 'smocknb --help')\n")
 
 
@@ -36,12 +36,9 @@ def _parse_tiles(text: str) -> tuple[int, int]:
 
 
 def _cmd_patterns(args: argparse.Namespace) -> int:
-    from .pattern import builtin_names, load_pattern
+    from .pattern import list_patterns
 
-    rows = []
-    for name in builtin_names():
-        p = load_pattern(name)
-        rows.append((name, f"{p.X}x{p.Y}", str(p.n_lines), getattr(p, "description", "")))
+    rows = [(p.name, f"{p.X}x{p.Y}", str(p.n_lines), p.description) for p in list_patterns()]
     if args.json:
         print(json.dumps([{"name": r[0], "grid": r[1], "lines": int(r[2]), "description": r[3]} for r in rows]))
         return 0
@@ -69,7 +66,7 @@ def _cmd_pattern(args: argparse.Namespace) -> int:
     res = close_tangram(target)
     s: dict[str, Any] = res.summary()
     s["kind"] = "unit cell" if isinstance(target, UnitPattern) else "finite pattern"
-    if unit_closed is not None:
+    if unit_closed is not None and unit_closed.periods_closed is not None:
         s["closed_periods"] = np.round(unit_closed.periods_closed, 12).tolist()
         s["tiles"] = args.tiles
     if args.svg:

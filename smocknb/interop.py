@@ -107,7 +107,7 @@ def read_usp(text: str, source: str = "pattern.usp", name: str | None = None) ->
         return UnitPattern(
             name=name or Path(source).stem or "pattern",
             grid=(gx, gy),
-            lines=tuple(tuple(p) for p in lines),  # type: ignore[arg-type]
+            lines=tuple(tuple(p) for p in lines),
             provenance=f"read from {Path(source).name}",
         )
     except PatternError as exc:

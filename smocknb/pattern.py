@@ -256,7 +256,9 @@ class UnitPattern:
             raise PatternError(f"{source}: unsupported unit-pattern version {version!r}; this smocknb reads 1.")
         missing = [k for k in ("name", "grid", "lines") if k not in data]
         if missing:
-            raise PatternError(f"{source}: missing key(s) {', '.join(missing)}; a unit pattern needs name, grid, lines.")
+            raise PatternError(
+                f"{source}: missing key(s) {', '.join(missing)}; a unit pattern needs name, grid, lines."
+            )
         for key in ("provenance", "description", "family"):
             if key in data and not isinstance(data[key], str):
                 raise PatternError(f"{source}: '{key}' must be a string; got {data[key]!r}.")
@@ -453,7 +455,12 @@ def builtin_names() -> list[str]:
 
 def list_patterns() -> list[UnitPattern]:
     """All built-in unit patterns."""
-    return [load_pattern(n) for n in builtin_names()]
+    out = []
+    for n in builtin_names():
+        p = load_pattern(n)
+        assert isinstance(p, UnitPattern)
+        out.append(p)
+    return out
 
 
 def load_pattern(spec: str | Path | UnitPattern | FinitePattern) -> UnitPattern | FinitePattern:

@@ -75,7 +75,9 @@ class Pipeline:
                 self.mesh = value
                 continue
             if "__" not in key:
-                raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)} Parameters are named stage__name.")
+                raise ParameterError(
+                    f"Unknown parameter '{key}'.{suggest(key, keys)} Parameters are named stage__name."
+                )
             stage, name = key.split("__", 1)
             if stage not in staged:
                 raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)}")

@@ -168,7 +168,7 @@ class Tangram:
                 out[fi] = (c, mean_value_coordinates(poly, c))
         return out
 
-    _tri_offsets: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    _tri_offsets: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64), repr=False)
 
     # ------------------------------------------------------------------ helpers
     def lift(self, ids: np.ndarray, shifts: np.ndarray, X: np.ndarray | None = None,
@@ -215,8 +215,8 @@ def build_tangram(pattern: UnitPattern | FinitePattern) -> Tangram:
 
 def _periodic_grid(p: UnitPattern):
     X, Y = p.grid
-    gx, gy = np.meshgrid(np.arange(X), np.arange(Y))
-    gx, gy = gx.ravel(), gy.ravel()
+    mx, my = np.meshgrid(np.arange(X), np.arange(Y))
+    gx, gy = mx.ravel(), my.ravel()
     positions = np.stack([p.x_coords[gx], p.y_coords[gy]], axis=1)
     W, H = p.period
     periods = np.array([[W, 0.0], [0.0, H]])
@@ -402,12 +402,9 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     has_stitch = np.zeros(n_comp, dtype=bool)
     np.logical_or.at(has_stitch, comp[np.arange(len(h_key)) // 3], same_h)
     # stitching segments that are not grid edges: locate sample points on them
-    seg_i, seg_j, seg_s = [], [], []
-    for ids, sh in lines:
-        seg_i.append(ids[:-1])
-        seg_j.append(ids[1:])
-        seg_s.append(sh[1:] - sh[:-1])
-    seg_i, seg_j, seg_s = np.concatenate(seg_i), np.concatenate(seg_j), np.concatenate(seg_s)
+    seg_i = np.concatenate([ids[:-1] for ids, _ in lines])
+    seg_j = np.concatenate([ids[1:] for ids, _ in lines])
+    seg_s = np.concatenate([sh[1:] - sh[:-1] for _, sh in lines])
     seg_key, _ = _edge_keys(seg_i, seg_j, seg_s, n)
     long = ~np.isin(seg_key, h_key)
     if long.any():
@@ -454,7 +451,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
             cur = cur + h_shift[h]
             h = int(nxt[h])
         loops_of[int(comp[h0 // 3])].append((np.array(ids, dtype=np.int64), np.array(shs, dtype=np.int64)))
-    faces = []
+    faces: list[TangramFace] = []
     comp_to_face = np.full(n_comp, -1, dtype=np.int64)
     for c in range(n_comp):
         loops = loops_of[c]
@@ -463,8 +460,8 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         if periodic and not wraps[c]:
             # lift the face so that its open centroid lies in the base cell
             P = positions[loops[0][0]] + loops[0][1] @ periods
-            k = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
-            loops = [(i, s - k) for i, s in loops]
+            kk = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
+            loops = [(i, sh - kk) for i, sh in loops]
         areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
         order_l = np.argsort(areas)[::-1]
         loops = [loops[k] for k in order_l]
@@ -496,10 +493,10 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         if len(face.loops) != 1 or face.wraps:
             raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
                                "this pattern is not supported yet.")
-        ids, shs = face.outer
-        tri_idx = ear_clip(positions[ids] + shs @ periods)
-        ut_ids.append(ids[tri_idx])
-        ut_sh.append(shs[tri_idx])
+        o_ids, o_sh = face.outer
+        tri_idx = ear_clip(positions[o_ids] + o_sh @ periods)
+        ut_ids.append(o_ids[tri_idx])
+        ut_sh.append(o_sh[tri_idx])
     U = np.concatenate(ut_ids) if ut_ids else np.zeros((0, 3), dtype=np.int64)
     US = np.concatenate(ut_sh) if ut_sh else np.zeros((0, 3, 2), dtype=np.int64)
     if periodic and len(U):
@@ -513,7 +510,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     ri = np.concatenate([ci[ue], U.ravel()])
     rj = np.concatenate([cj[ue], U[:, [1, 2, 0]].ravel()])
     rs = np.concatenate([cs[ue], (US[:, [1, 2, 0]] - US).reshape(-1, 2)])
-    rkey, rfirst = np.unique(_edge_keys(ri, rj, rs, n)[0], return_index=True)
+    _rkey, rfirst = np.unique(_edge_keys(ri, rj, rs, n)[0], return_index=True)
     rigid_edges = (np.stack([ri[rfirst], rj[rfirst]], axis=1), rs[rfirst])
     si, sj, ss = [], [], []
     for ids, sh in lines:

@@ -54,7 +54,7 @@ def test_pattern_from_files(capsys, tmp_path):
 
 
 def _one_line_error(capsys, *args):
-    code, out, err = run(capsys, *args)
+    code, _out, err = run(capsys, *args)
     assert code == 2
     assert err.startswith("smocknb: error:") and err.count("\n") == 1
     return err

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import PAPER_PATTERNS
+
 from smocknb import ParameterError, close_tangram, load_pattern
 from smocknb.geometry.lsq import edge_vectors
 
@@ -117,7 +117,7 @@ def test_jacobian_matches_finite_differences():
     rng = np.random.default_rng(1)
     z = s.pack(s.tg.X_open, s.tg.periods) + 0.05 * rng.standard_normal(s.n_z)
     for eta in (0.0, 0.4):
-        r, J = s.residuals(z, eta)
+        _r, J = s.residuals(z, eta)
         num = np.zeros_like(J.toarray())
         h = 1e-7
         for k in range(len(z)):

@@ -25,8 +25,10 @@ def test_unknown_parameter_suggests(key, msg):
         Pipeline(pattern="arrow").set_params(**{key: 1})
 
 
-@pytest.mark.parametrize("key, value", [("closing__eta", 2.0), ("closing__eta", "a"), ("closing__steps", 0),
-                                        ("closing__steps", 2.5), ("field__symmetry", 5), ("closing__eta", float("nan"))])
+@pytest.mark.parametrize("key, value", [("closing__eta", 2.0), ("closing__eta", "a"),
+                                        ("closing__steps", 0),
+                                        ("closing__steps", 2.5), ("field__symmetry", 5),
+                                        ("closing__eta", float("nan"))])
 def test_bad_values_rejected(key, value):
     p = Pipeline(pattern="arrow")
     with pytest.raises(ParameterError):

@@ -83,7 +83,7 @@ def test_pleat_mvc_reproduces_open_positions():
     for name in ["arrow", "braid", "diamond", "box"]:
         tg = build_tangram(load_pattern(name))
         assert tg.pleat_vertex_mvc, name
-        for fi, w in tg.pleat_vertex_mvc.values():
+        for _fi, w in tg.pleat_vertex_mvc.values():
             assert w.sum() == pytest.approx(1.0)
         for fi, (c, w) in tg.pleat_face_centers.items():
             np.testing.assert_allclose(w @ tg.lift(*tg.faces[fi].outer), c, atol=1e-12)
@@ -116,7 +116,7 @@ def test_tiled_tangram_has_the_unit_faces_inside():
 def test_no_underlay_edges_is_reported():
     fp = FinitePattern(name="lonely", vertices=np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]]),
                        faces=[[0, 1, 2, 3]], lines=(np.array([0, 2]),))
-    with pytest.raises(PatternError, match="no underlay edges|no Tangram"):
+    with pytest.raises(PatternError, match=r"no underlay edges|no Tangram"):
         build_tangram(fp)
 
 

@@ -42,7 +42,7 @@ class Param:
             value = float(value)
             if value != value or value in (float("inf"), float("-inf")):
                 raise ParameterError(f"'{key}' must be finite; got {value!r}.")
-        if self.low is not None and value < self.low or self.high is not None and value > self.high:
+        if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
             raise ParameterError(f"'{key}' must lie in [{self.low}, {self.high}]; got {value!r}.")
         return value
 
