@@ -30,11 +30,14 @@ def levenberg_marquardt(
     ftol: float = 1e-30,
     gtol: float = 1e-15,
     xtol: float = 1e-15,
+    stall_window: int = 25,
+    stall_rtol: float = 1e-6,
 ) -> LMResult:
     """Minimise ``0.5 |r(z)|²`` with Marquardt-scaled damping and a sparse direct solve per step.
 
     ``fun(z)`` returns the residual vector and its sparse Jacobian. Rank deficiency from gauge freedoms
-    (rigid motions) is handled by the damping term.
+    (rigid motions) is handled by the damping term. The solve stops early when the cost has fallen by
+    less than ``stall_rtol`` (relative) over ``stall_window`` iterations: a positive local minimum.
     """
     z = np.array(z0, dtype=np.float64)
     r, J = fun(z)
@@ -44,7 +47,12 @@ def levenberg_marquardt(
     message = "maximum iterations reached"
     converged = False
     it = 0
+    history: list[float] = []
     for it in range(1, max_iterations + 1):  # noqa: B007
+        history.append(cost)
+        if len(history) > stall_window and history[-stall_window - 1] - cost <= stall_rtol * history[-stall_window - 1]:
+            message = "stalled: no progress over the last iterations"
+            break
         g = J.T @ r
         if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
             converged, message = True, "gradient or cost below tolerance"

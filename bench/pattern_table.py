@@ -1,0 +1,21 @@
+"""Print the closing verdict of every built-in pattern (README table): python bench/pattern_table.py"""
+
+import time
+
+import numpy as np
+
+import smocknb
+
+print("| pattern | grid | lines | well-constrained | flexes | closed/open area | max closed pleat area | "
+      "stitch residual | rigid residual | time (s) |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for name in smocknb.builtin_names():
+    p = smocknb.load_pattern(name)
+    t0 = time.perf_counter()
+    r = smocknb.close_tangram(p)
+    dt = time.perf_counter() - t0
+    a = np.abs(r.face_areas())
+    pa = f"{a.max():.3g}" if len(a) else "—"
+    print(f"| {name} | {p.X}×{p.Y} | {p.n_lines} | {'yes' if r.well_constrained else '**no**'} | "
+          f"{r.flexes if r.flexes >= 0 else '—'} | {r.area_ratio:.3f} | {pa} | {r.stitch_residual:.1e} | "
+          f"{r.rigid_residual:.1e} | {dt:.2f} |")
