@@ -1,0 +1,449 @@
+"""Target meshes: loading (OBJ, OFF, PLY, STL), welding, cleaning, validation, topology, built-ins.
+
+Every problem a user can cause ends in a :class:`MeshError` with one line that names it and the remedy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import MeshError, suggest
+
+MIN_FACES = 8
+FORMATS = (".obj", ".off", ".ply", ".stl")
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A validated, manifold, consistently oriented, connected triangle mesh.
+
+    Attributes
+    ----------
+    V : (n, 3) float64
+    F : (m, 3) int64
+    name : str
+    cleaning : dict — what loading changed (welded vertices, removed faces / vertices)
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    name: str = "mesh"
+    cleaning: dict[str, int] = field(default_factory=dict)
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """(e, 2) int64 — unique undirected edges, sorted."""
+        E = np.sort(self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        return np.unique(E, axis=0)
+
+    @cached_property
+    def boundary_edges(self) -> np.ndarray:
+        """(b, 2) int64 — directed boundary edges (as they appear in their face)."""
+        H = self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        key = np.sort(H, axis=1)
+        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        return H[cnt[inv.ravel()] == 1]
+
+    @cached_property
+    def boundary_loops(self) -> list[np.ndarray]:
+        """Ordered vertex loops of the boundary."""
+        B = self.boundary_edges
+        nxt = dict(zip(B[:, 0].tolist(), B[:, 1].tolist(), strict=True))
+        loops, seen = [], set()
+        for start in B[:, 0].tolist():
+            if start in seen:
+                continue
+            loop, v = [], start
+            while v not in seen:
+                seen.add(v)
+                loop.append(v)
+                v = nxt[v]
+            loops.append(np.asarray(loop, dtype=np.int64))
+        return loops
+
+    @property
+    def euler_characteristic(self) -> int:
+        return len(self.V) - len(self.edges) + len(self.F)
+
+    @property
+    def genus(self) -> int:
+        return (2 - self.euler_characteristic - len(self.boundary_loops)) // 2
+
+    @property
+    def is_disk(self) -> bool:
+        return len(self.boundary_loops) == 1 and self.genus == 0
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        n = np.cross(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], self.V[self.F[:, 2]] - self.V[self.F[:, 0]])
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        n = np.cross(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], self.V[self.F[:, 2]] - self.V[self.F[:, 0]])
+        return 0.5 * np.linalg.norm(n, axis=1)
+
+    @property
+    def area(self) -> float:
+        return float(self.face_areas.sum())
+
+    @property
+    def bbox_diagonal(self) -> float:
+        return float(np.linalg.norm(np.ptp(self.V, axis=0)))
+
+    @cached_property
+    def vertex_normals(self) -> np.ndarray:
+        N = np.zeros_like(self.V)
+        fn = self.face_normals * self.face_areas[:, None]
+        for k in range(3):
+            np.add.at(N, self.F[:, k], fn)
+        return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+    @cached_property
+    def fingerprint(self) -> str:
+        h = hashlib.sha1(np.ascontiguousarray(self.V).tobytes() + np.ascontiguousarray(self.F).tobytes())
+        return h.hexdigest()[:16]
+
+    def topology(self) -> dict[str, Any]:
+        return {
+            "vertices": len(self.V),
+            "faces": len(self.F),
+            "boundary_loops": len(self.boundary_loops),
+            "genus": self.genus,
+            "euler_characteristic": self.euler_characteristic,
+            "disk": self.is_disk,
+        }
+
+    def __repr__(self) -> str:
+        t = self.topology()
+        return (f"Mesh('{self.name}', {t['vertices']} vertices, {t['faces']} faces, "
+                f"{t['boundary_loops']} boundary loops, genus {t['genus']}, χ={t['euler_characteristic']})")
+
+
+# ---------------------------------------------------------------------- cleaning and validation
+
+
+def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = False) -> Mesh:
+    """Weld exact duplicate vertices, drop degenerate faces and unreferenced vertices, then validate."""
+    try:
+        V = np.asarray(V, dtype=np.float64)
+        F = np.asarray(F)
+    except (TypeError, ValueError):
+        raise MeshError(f"{name}: vertices and faces must be numeric arrays.") from None
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise MeshError(f"{name}: vertices must have shape (n, 3); got {V.shape}.")
+    if F.ndim != 2 or F.shape[1] != 3 or (F.size and not np.issubdtype(F.dtype, np.integer)):
+        raise MeshError(f"{name}: faces must have shape (m, 3) of integer vertex indices; got {F.shape} {F.dtype}.")
+    F = F.astype(np.int64)
+    if not np.all(np.isfinite(V)):
+        raise MeshError(f"{name}: {int((~np.isfinite(V)).any(axis=1).sum())} vertices have NaN or infinite "
+                        "coordinates; fix or remove them.")
+    if F.size and (F.min() < 0 or F.max() >= len(V)):
+        raise MeshError(f"{name}: a face refers to vertex {int(F.max())} but there are only {len(V)} vertices; "
+                        "the file is truncated or corrupt.")
+    report: dict[str, int] = {}
+    # weld exact duplicates
+    Vu, inv = np.unique(V, axis=0, return_inverse=True)
+    report["welded_vertices"] = len(V) - len(Vu)
+    F = inv.ravel()[F]
+    V = Vu
+    # degenerate faces: repeated index or zero area
+    rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
+    cr = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    zero = np.linalg.norm(cr, axis=1) == 0.0
+    bad = rep | zero
+    report["degenerate_faces_removed"] = int(bad.sum())
+    F = F[~bad]
+    # duplicate faces (same vertex set)
+    key = np.sort(F, axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    report["duplicate_faces_removed"] = len(F) - len(first)
+    F = F[np.sort(first)]
+    if len(F) < MIN_FACES:
+        raise MeshError(f"{name}: only {len(F)} usable faces; a target surface needs at least {MIN_FACES} "
+                        "triangles (remesh it finer).")
+    # components
+    n_comp, labels = _face_components(F, len(V))
+    if n_comp > 1:
+        sizes = np.bincount(labels)
+        if not largest_component:
+            raise MeshError(f"{name}: the mesh has {n_comp} separate components (largest: {sizes.max()} of "
+                            f"{len(F)} faces); keep the largest with largest_component=True "
+                            "(command line: --largest-component) or split the file.")
+        F = F[labels == int(np.argmax(sizes))]
+        report["faces_in_dropped_components"] = int(len(labels) - sizes.max())
+    used = np.unique(F)
+    report["unreferenced_vertices_removed"] = len(V) - len(used)
+    remap = np.full(len(V), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    V, F = V[used], remap[F]
+    _check_manifold(F, len(V), name)
+    V.flags.writeable = False
+    F.flags.writeable = False
+    return Mesh(V=V, F=F, name=name, cleaning={k: v for k, v in report.items() if v})
+
+
+def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
+    m = len(F)
+    rows = np.repeat(np.arange(m), 3)
+    A = sp.coo_matrix((np.ones(3 * m), (rows, F.ravel())), shape=(m, n)).tocsr()
+    n_comp, lab = connected_components(A @ A.T, directed=False)
+    return int(n_comp), lab
+
+
+def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.sort(H, axis=1)
+    uk, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    if (cnt > 2).any():
+        e = uk[np.argmax(cnt)]
+        raise MeshError(f"{name}: non-manifold edge ({e[0]}, {e[1]}) is shared by {cnt.max()} faces; repair the "
+                        "mesh (e.g. remove the extra faces) before smocking it.")
+    # orientation: an interior edge must appear once in each direction
+    _, dcnt = np.unique(H, axis=0, return_counts=True)
+    if (dcnt > 1).any():
+        raise MeshError(f"{name}: faces are not consistently oriented ({int((dcnt > 1).sum())} edges traversed "
+                        "twice in the same direction); fix the winding, e.g. trimesh.repair.fix_winding.")
+    # non-manifold vertices: corners around a vertex must form one fan
+    h = np.arange(len(H))
+    order = np.argsort(inv, kind="stable")
+    starts = np.searchsorted(inv[order], np.arange(len(uk)))
+    paired = cnt == 2
+    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
+    f1, f2 = h1 // 3, h2 // 3
+    a, b = H[h1, 0], H[h1, 1]
+    corner = {}
+    del h
+    # corner id = 3 * face + local index of the vertex
+    loc = {}
+    for k in range(3):
+        loc[k] = F[:, k]
+
+    def cid(f: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return 3 * f + np.argmax(F[f] == v[:, None], axis=1)
+
+    rows = np.concatenate([cid(f1, a), cid(f1, b)])
+    cols = np.concatenate([cid(f2, a), cid(f2, b)])
+    G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * len(F), 3 * len(F)))
+    _, lab = connected_components(G, directed=False)
+    verts = F.ravel()
+    pairs = np.unique(np.stack([verts, lab], axis=1), axis=0)
+    fans = np.bincount(pairs[:, 0], minlength=n)
+    if (fans > 1).any():
+        v = int(np.argmax(fans))
+        raise MeshError(f"{name}: non-manifold vertex {v} joins {fans.max()} separate fans of faces; split it or "
+                        "remove one fan before smocking.")
+    del corner, loc
+
+
+# ---------------------------------------------------------------------- loading
+
+
+def load_mesh(spec: str | Path | Mesh, largest_component: bool = False) -> Mesh:
+    """Load and validate a target mesh: a path (OBJ, OFF, PLY, STL) or ``builtin:NAME``."""
+    if isinstance(spec, Mesh):
+        return spec
+    text = str(spec)
+    if text.startswith("builtin:"):
+        return builtin_mesh(text.split(":", 1)[1])
+    path = Path(text)
+    if not path.is_file():
+        hint = " Built-in surfaces: " + ", ".join(f"builtin:{n}" for n in BUILTINS) + "."
+        raise MeshError(f"mesh file '{text}' does not exist; check the path.{hint}")
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise MeshError(f"'{path.name}': unsupported mesh format '{suffix or '(none)'}'; use one of "
+                        f"{', '.join(FORMATS)}.")
+    V, F = _read(path, suffix)
+    return clean_mesh(V, F, name=path.stem, largest_component=largest_component)
+
+
+def _read(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray]:
+    data = path.read_bytes()
+    if len(data) == 0:
+        raise MeshError(f"'{path.name}' is empty.")
+    if suffix == ".obj":
+        return _read_obj(data, path.name)
+    if suffix == ".off":
+        return _read_off(data, path.name)
+    import io
+
+    import trimesh
+
+    try:
+        m = trimesh.load(io.BytesIO(data), file_type=suffix[1:], process=False, force="mesh")
+        V = np.asarray(m.vertices, dtype=np.float64)
+        F = np.asarray(m.faces)
+    except Exception as exc:  # trimesh raises many kinds on corrupt input
+        raise MeshError(f"cannot read '{path.name}' as {suffix[1:].upper()}: {str(exc).splitlines()[0][:120]}") \
+            from None
+    if F.size == 0:
+        raise MeshError(f"'{path.name}' holds no triangles.")
+    return V, F
+
+
+def _decode(data: bytes, name: str) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("latin-1")
+        except UnicodeDecodeError:  # pragma: no cover
+            raise MeshError(f"'{name}' is not a text file.") from None
+
+
+def _read_obj(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
+    V: list[list[float]] = []
+    F: list[list[int]] = []
+    for k, raw in enumerate(_decode(data, name).splitlines(), start=1):
+        toks = raw.split("#", 1)[0].split()
+        if not toks:
+            continue
+        try:
+            if toks[0] == "v":
+                V.append([float(t) for t in toks[1:4]])
+                if len(V[-1]) != 3:
+                    raise ValueError
+            elif toks[0] == "f":
+                idx = []
+                for t in toks[1:]:
+                    i = int(t.split("/", 1)[0])
+                    idx.append(i - 1 if i > 0 else len(V) + i)
+                if len(idx) < 3:
+                    raise ValueError
+                for j in range(1, len(idx) - 1):  # fan-triangulate polygons
+                    F.append([idx[0], idx[j], idx[j + 1]])
+        except ValueError:
+            raise MeshError(f"'{name}' line {k}: malformed '{toks[0]}' record: {raw.strip()[:60]!r}.") from None
+    if not V or not F:
+        raise MeshError(f"'{name}' holds no {'vertices' if not V else 'faces'}; is it a mesh?")
+    return np.asarray(V), np.asarray(F, dtype=np.int64)
+
+
+def _read_off(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
+    toks = []
+    for raw in _decode(data, name).splitlines():
+        toks += raw.split("#", 1)[0].split()
+    if not toks or not toks[0].endswith("OFF"):
+        raise MeshError(f"'{name}' does not start with 'OFF'; it is not an OFF file.")
+    try:
+        nv, nf = int(toks[1]), int(toks[2])
+        if nv < 0 or nf < 0 or 4 + 3 * nv > len(toks) + 1:
+            raise ValueError
+        V = np.asarray([float(t) for t in toks[4 : 4 + 3 * nv]]).reshape(nv, 3)
+        F: list[list[int]] = []
+        p = 4 + 3 * nv
+        for _ in range(nf):
+            c = int(toks[p])
+            idx = [int(t) for t in toks[p + 1 : p + 1 + c]]
+            if c < 3 or len(idx) != c:
+                raise ValueError
+            F += [[idx[0], idx[j], idx[j + 1]] for j in range(1, c - 1)]
+            p += 1 + c
+    except (ValueError, IndexError):
+        raise MeshError(f"'{name}': truncated or malformed OFF data.") from None
+    return V, np.asarray(F, dtype=np.int64).reshape(-1, 3)
+
+
+def save_obj(path: str | Path, V: np.ndarray, F: np.ndarray, header: str = "") -> Path:
+    path = Path(path)
+    lines = [f"# {header}"] if header else []
+    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in V]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+# ---------------------------------------------------------------------- built-in surfaces
+
+
+def _disk_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Triangulated unit disk: a square grid pushed onto the disk (elliptical grid mapping)."""
+    t = np.linspace(-1.0, 1.0, n + 1)
+    x, y = np.meshgrid(t, t)
+    u = x * np.sqrt(1 - y**2 / 2)
+    v = y * np.sqrt(1 - x**2 / 2)
+    P = np.stack([u.ravel(), v.ravel()], axis=1)
+    return P, _grid_faces(n, n)
+
+
+def _grid_faces(nx: int, ny: int) -> np.ndarray:
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+    a = (j * (nx + 1) + i).ravel()
+    b, c, d = a + 1, a + nx + 2, a + nx + 1
+    # alternate diagonals for symmetry
+    flip = ((i + j) % 2 == 0).ravel()
+    t1 = np.where(flip[:, None], np.stack([a, b, c], 1), np.stack([a, b, d], 1))
+    t2 = np.where(flip[:, None], np.stack([a, c, d], 1), np.stack([b, c, d], 1))
+    return np.concatenate([t1, t2])
+
+
+def _hemisphere(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    P, F = _disk_grid(n)
+    r = np.linalg.norm(P, axis=1)
+    theta = r * (np.pi / 2)  # polar angle: equal-distance map of the disk to the hemisphere
+    phi = np.arctan2(P[:, 1], P[:, 0])
+    V = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=1)
+    return V, F
+
+
+def _saddle(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    P, F = _disk_grid(n)
+    return np.column_stack([P, 0.5 * (P[:, 0] ** 2 - P[:, 1] ** 2)]), F
+
+
+def _hyperboloid(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(-1, 1, n + 1)
+    a, z = np.meshgrid(t * np.pi / 3, t * 0.8)
+    r = np.sqrt(1 + z**2)
+    V = np.stack([r * np.cos(a), r * np.sin(a), z], axis=-1).reshape(-1, 3)
+    return V, _grid_faces(n, n)
+
+
+def _bump(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    P, F = _disk_grid(n)
+    return np.column_stack([P, 0.45 * np.exp(-np.sum(P**2, axis=1) / 0.25)]), F
+
+
+def _wavy(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(t, t)
+    z = 0.12 * np.sin(2.5 * x) * np.cos(2.0 * y)
+    return np.stack([x, y, z], axis=-1).reshape(-1, 3), _grid_faces(n, n)
+
+
+def _flat(n: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(t, t)
+    return np.stack([x, y, 0 * x], axis=-1).reshape(-1, 3), _grid_faces(n, n)
+
+
+BUILTINS = {
+    "saddle": (_saddle, "hyperbolic paraboloid z = (x² − y²)/2 over the unit disk (the 'Pringle')"),
+    "hemisphere": (_hemisphere, "unit hemisphere (positive curvature)"),
+    "hyperboloid": (_hyperboloid, "patch of the one-sheet hyperboloid x² + y² − z² = 1 (negative curvature)"),
+    "bump": (_bump, "Gaussian bump over the unit disk (curvature of both signs)"),
+    "wavy": (_wavy, "wavy sheet z = 0.12 sin 2.5x cos 2y over a square"),
+    "flat": (_flat, "flat square (a target that smocking reproduces exactly)"),
+}
+
+
+def builtin_mesh(name: str, resolution: int = 24) -> Mesh:
+    """A procedural example surface by name (``saddle``, ``hemisphere``, ``hyperboloid``, ``bump``, ...)."""
+    key = name.strip().lower()
+    if key not in BUILTINS:
+        raise MeshError(f"unknown built-in surface '{name}'.{suggest(key, list(BUILTINS))} Built-ins: "
+                        + ", ".join(f"builtin:{n}" for n in BUILTINS) + ".")
+    if not 2 <= resolution <= 512:
+        raise MeshError(f"built-in resolution must lie in [2, 512]; got {resolution}.")
+    V, F = BUILTINS[key][0](resolution)
+    return clean_mesh(V, F, name=f"builtin:{key}")
