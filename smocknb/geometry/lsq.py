@@ -141,3 +141,13 @@ def procrustes_2d(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
     R = Vt.T @ np.diag([1.0, d]) @ U.T
     return R, cb - ca @ R.T
+
+
+def spd_factor(A: sp.spmatrix):
+    """Sparse LU of a symmetric positive (semi)definite matrix in symmetric mode (fast for meshes)."""
+    return spla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+
+
+def spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    """Solve ``A x = b`` for a symmetric positive definite sparse ``A``."""
+    return spd_factor(A).solve(np.ascontiguousarray(b))

@@ -1,0 +1,255 @@
+"""Directional fields and their integration into a parameterization (App. C, Alg. 2).
+
+Tangent vectors of a face are complex numbers in a per-face frame ``(e1, e2)`` with ``e1`` along the face's
+first edge. For translational patterns (N = 2 in the paper's sense) the field is a *coupled pair* of
+singularity-free vector fields ``U, V``; on a disk-like surface a curl-free field is a gradient, so the
+curl-free projection (Eq. 12) is a Poisson solve, factorized once and reused in every iteration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .lsq import spd_solve
+
+
+@dataclass(frozen=True)
+class FaceFrames:
+    """Per-face orthonormal frames and the intrinsic operators of a triangle mesh.
+
+    Attributes
+    ----------
+    e1, e2, n : (m, 3) float64 — frame axes and unit normal
+    area : (m,) float64
+    G : (2m, n) sparse — gradient of a vertex function in frame coordinates (rows: x of all faces, then y)
+    edge_f, edge_g : (k,) int64 — the two faces of every interior edge
+    ef, eg : (k,) complex128 — unit direction of the shared edge in the frames of f and g
+    w_edge : (k,) float64 — smoothness weights A_e = (A_f + A_g) / 3 (Sec. C.1.7)
+    """
+
+    e1: np.ndarray
+    e2: np.ndarray
+    n: np.ndarray
+    area: np.ndarray
+    G: sp.csr_matrix
+    edge_f: np.ndarray
+    edge_g: np.ndarray
+    ef: np.ndarray
+    eg: np.ndarray
+    w_edge: np.ndarray
+
+    def to_complex(self, vec3: np.ndarray) -> np.ndarray:
+        """(m, 3) tangent vectors -> (m,) complex in the face frames."""
+        return np.einsum("ij,ij->i", vec3, self.e1) + 1j * np.einsum("ij,ij->i", vec3, self.e2)
+
+    def to_world(self, z: np.ndarray) -> np.ndarray:
+        """(m,) complex -> (m, 3) world vectors."""
+        return z.real[:, None] * self.e1 + z.imag[:, None] * self.e2
+
+    def gradient(self, u: np.ndarray) -> np.ndarray:
+        """(n,) vertex function -> (m,) complex per-face gradient."""
+        g = self.G @ u
+        m = len(self.area)
+        return g[:m] + 1j * g[m:]
+
+
+def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    m, n = len(F), len(V)
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    cr = np.cross(p1 - p0, p2 - p0)
+    dbl = np.linalg.norm(cr, axis=1)
+    nrm = cr / dbl[:, None]
+    e1 = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1)[:, None]
+    e2 = np.cross(nrm, e1)
+    area = 0.5 * dbl
+    # gradient: ∇u = Σ_i u_i (n × e_i) / (2A), e_i the edge opposite vertex i (counter-clockwise)
+    rows, cols, vals = [], [], []
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        ei = V[F[:, b]] - V[F[:, a]]
+        gi = np.cross(nrm, ei) / dbl[:, None]
+        gx = np.einsum("ij,ij->i", gi, e1)
+        gy = np.einsum("ij,ij->i", gi, e2)
+        rows += [np.arange(m), m + np.arange(m)]
+        cols += [F[:, i], F[:, i]]
+        vals += [gx, gy]
+    G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * m, n)).tocsr()
+    # interior edges and their directions in both frames
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.sort(H, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    order = np.argsort(inv, kind="stable")
+    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
+    paired = cnt == 2
+    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
+    f, g = h1 // 3, h2 // 3
+    E = V[H[h1, 1]] - V[H[h1, 0]]
+    E = E / np.linalg.norm(E, axis=1)[:, None]
+    ef = np.einsum("ij,ij->i", E, e1[f]) + 1j * np.einsum("ij,ij->i", E, e2[f])
+    eg = np.einsum("ij,ij->i", E, e1[g]) + 1j * np.einsum("ij,ij->i", E, e2[g])
+    return FaceFrames(e1, e2, nrm, area, G, f, g, ef, eg, (area[f] + area[g]) / 3.0)
+
+
+def _complex_to_real(A: sp.spmatrix) -> sp.csr_matrix:
+    """Real (2r × 2c) form of a complex sparse matrix acting on [Re z; Im z]."""
+    A = sp.csr_matrix(A)
+    R, Im = A.real, A.imag
+    return sp.bmat([[R, -Im], [Im, R]]).tocsr()
+
+
+def smoothness_operator(fr: FaceFrames) -> sp.csr_matrix:
+    """Complex D (k × m) with ``E_smooth(U) = |D U|²`` for a vector field (N = 1 of Eq. 17)."""
+    k = len(fr.edge_f)
+    w = np.sqrt(fr.w_edge)
+    rows = np.concatenate([np.arange(k), np.arange(k)])
+    cols = np.concatenate([fr.edge_f, fr.edge_g])
+    vals = np.concatenate([w * np.conj(fr.ef), -w * np.conj(fr.eg)])
+    return sp.coo_matrix((vals, (rows, cols)), shape=(k, len(fr.area))).tocsr()
+
+
+def smoothest_field(fr: FaceFrames, D: sp.csr_matrix) -> np.ndarray:
+    """Unit-norm (area-weighted) minimiser of E_smooth: the lowest generalised eigenvector."""
+    m = len(fr.area)
+    A = _complex_to_real(D.conj().T @ D)
+    M = sp.diags(np.concatenate([fr.area, fr.area]))
+    shift = 1e-8 * float(A.diagonal().mean())
+    try:
+        vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM")
+        x = vecs[:, 0]
+    except Exception:  # pragma: no cover - eigsh failure falls back to inverse iteration
+        lu = spla.splu((A + shift * M).tocsc())
+        x = np.ones(2 * m)
+        for _ in range(50):
+            x = lu.solve(M @ x)
+            x /= np.sqrt(x @ (M @ x))
+    z = x[:m] + 1j * x[m:]
+    return z / np.maximum(np.abs(z), 1e-300)
+
+
+class Poisson:
+    """Least-squares integration ``min Σ A_f |∇u − X_f|²`` with one vertex pinned; factorized once."""
+
+    def __init__(self, fr: FaceFrames) -> None:
+        m = len(fr.area)
+        self.fr = fr
+        W = sp.diags(np.concatenate([fr.area, fr.area]))
+        self.GtW = (fr.G.T @ W).tocsr()
+        L = (self.GtW @ fr.G).tocsc()
+        n = L.shape[0]
+        keep = np.arange(1, n)
+        self.keep = keep
+        self.lu = spla.splu(L[keep][:, keep].tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        self.n = n
+        self.m = m
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """(m,) complex target gradient(s) -> (n,) function; (m, c) -> (n, c)."""
+        X = np.asarray(X)
+        single = X.ndim == 1
+        Xs = X[:, None] if single else X
+        rhs = self.GtW @ np.concatenate([Xs.real, Xs.imag], axis=0)
+        out = np.zeros((self.n, Xs.shape[1]))
+        out[self.keep] = self.lu.solve(np.ascontiguousarray(rhs[self.keep]))
+        return out[:, 0] if single else out
+
+
+@dataclass(frozen=True)
+class Distortion:
+    """Per-face singular values of the parameterization's Jacobian and their summaries (Fig. 30)."""
+
+    sigma: np.ndarray  # (m, 2) σ1 ≥ σ2 (signed σ2 < 0 for flipped faces)
+    area_mean: float  # area-weighted mean |σ1 σ2 − 1|
+    area_max: float
+    angle_mean: float  # area-weighted mean σ1/|σ2| − 1
+    angle_max: float
+    stretch_mean: float  # area-weighted mean of max(|σ1 − 1|, |σ2 − 1|)
+    flipped: int
+
+    def as_dict(self) -> dict[str, float]:
+        return {"area_mean": self.area_mean, "area_max": self.area_max, "angle_mean": self.angle_mean,
+                "angle_max": self.angle_max, "stretch_mean": self.stretch_mean, "flipped_faces": self.flipped}
+
+
+def distortion(fr: FaceFrames, u: np.ndarray, v: np.ndarray) -> Distortion:
+    gu, gv = fr.gradient(u), fr.gradient(v)
+    J = np.stack([np.stack([gu.real, gu.imag], -1), np.stack([gv.real, gv.imag], -1)], axis=1)  # (m, 2, 2)
+    s = np.linalg.svd(J, compute_uv=False)
+    det = np.linalg.det(J)
+    s2 = np.where(det < 0, -s[:, 1], s[:, 1])
+    w = fr.area / fr.area.sum()
+    area_d = np.abs(s[:, 0] * s2 - 1)
+    ang = s[:, 0] / np.maximum(np.abs(s2), 1e-300) - 1
+    stretch = np.maximum(np.abs(s[:, 0] - 1), np.abs(s[:, 1] - 1))
+    return Distortion(np.stack([s[:, 0], s2], 1), float(w @ area_d), float(area_d.max()), float(w @ ang),
+                      float(ang.max()), float(w @ stretch), int((det <= 0).sum()))
+
+
+@dataclass(frozen=True)
+class FieldIteration:
+    iteration: int
+    lambda_s: float
+    curl_residual: float  # area-weighted |Y − proj(Y)| before projection
+    unit_residual: float  # area-weighted ||∇u| − 1| after projection
+
+
+def orthogonalize(U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closest orthonormal, positively oriented pair per face: keep the bisector, open the angle to 90°."""
+    U = U / np.maximum(np.abs(U), 1e-300)
+    V = V / np.maximum(np.abs(V), 1e-300)
+    W = V * np.conj(U)  # V relative to U
+    phi = np.angle(W)  # angle from U to V, in (-π, π]
+    mid = np.angle(U) + phi / 2  # bisector of U and V
+    # bisector of a positively oriented orthonormal pair sits at +45° from U
+    Un = np.exp(1j * (mid - np.pi / 4))
+    return Un, 1j * Un
+
+
+def coupled_curl_free_fields(
+    fr: FaceFrames,
+    U0: np.ndarray,
+    iterations: int = 30,
+    lambda_s: float = 10.0,
+    lambda_c: float = 0.1,
+    decay: float = 0.8,
+    tol: float = 1e-4,
+) -> tuple[np.ndarray, np.ndarray, list[FieldIteration]]:
+    """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
+
+    Each iteration minimises ``λ_s E_smooth + λ_c E_closeness`` for both fields (one complex Hermitian
+    factorization serves U and V), makes the pair orthonormal face by face (the orthogonality term, taken
+    as a projection), and projects onto curl-free fields by integration (the Poisson system is factorized
+    once for all iterations). ``λ_s`` decays by ``decay`` per iteration; it stops when the projected field
+    changes by less than ``tol`` (area-weighted RMS).
+    """
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tocsc()
+    M = sp.diags(fr.area.astype(np.complex128))
+    poisson = Poisson(fr)
+    w = fr.area / fr.area.sum()
+    uv = poisson(np.stack([U0, 1j * U0], axis=1))
+    U, V = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+    hist: list[FieldIteration] = []
+    for k in range(iterations):
+        Uk, Vk = orthogonalize(U, V)
+        lu = spla.splu((lambda_s * S + lambda_c * M).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                       options={"SymmetricMode": True})
+        X = lu.solve(np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1))))
+        Un, Vn = orthogonalize(X[:, 0], X[:, 1])
+        uv = poisson(np.stack([Un, Vn], axis=1))
+        Up, Vp = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+        curl = float(np.sqrt(w @ (np.abs(Un - Up) ** 2 + np.abs(Vn - Vp) ** 2)))
+        unit = float(w @ (np.abs(np.abs(Up) - 1) + np.abs(np.abs(Vp) - 1)) / 2)
+        change = float(np.sqrt(w @ (np.abs(Up - U) ** 2 + np.abs(Vp - V) ** 2)))
+        hist.append(FieldIteration(k, lambda_s, curl, unit))
+        U, V = Up, Vp
+        lambda_s *= decay
+        if change < tol:
+            break
+    return uv[:, 0], uv[:, 1], hist
