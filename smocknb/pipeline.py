@@ -12,7 +12,10 @@ import hashlib
 import json
 from typing import Any
 
+import time
+
 from .errors import ParameterError, StageNotAvailableError, suggest
+from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
 from .stages.registry import STAGE_NAMES, STAGES
@@ -38,6 +41,8 @@ class Pipeline:
 
     def __init__(self, mesh: Any = None, pattern: str | UnitPattern | FinitePattern = "arrow", **params: Any):
         self.mesh = mesh
+        self._mesh_cache: tuple[Any, Mesh] | None = None
+        self.timings: dict[str, float] = {}
         self.pattern = load_pattern(pattern)
         self._values: dict[str, dict[str, Any]] = {s.name: {} for s in self.stages}
         self._cache: dict[str, tuple[str, Any]] = {}
@@ -73,6 +78,7 @@ class Pipeline:
                 continue
             if key == "mesh":
                 self.mesh = value
+                self._mesh_cache = None
                 continue
             if "__" not in key:
                 raise ParameterError(
@@ -91,12 +97,22 @@ class Pipeline:
             self.pattern = new_pattern
         return self
 
+    def target(self) -> Mesh:
+        """The target surface, loaded and validated once per ``mesh`` value."""
+        if self.mesh is None:
+            raise ParameterError("no target surface; set mesh='builtin:saddle' or a mesh file path.")
+        if self._mesh_cache is None or self._mesh_cache[0] is not self.mesh:
+            self._mesh_cache = (self.mesh, load_mesh(self.mesh))
+        return self._mesh_cache[1]
+
     # ------------------------------------------------------------------ cache and status
     def fingerprint(self, stage: str) -> str:
         """Content fingerprint of a stage's inputs: its parameters, the pattern/mesh, upstream fingerprints."""
         spec = self._spec(stage)
         up = [self.fingerprint(n) for n in spec.needs]
-        src = {"pattern": self.pattern.fingerprint} if stage == "closing" else {"mesh": str(self.mesh)}
+        src = {"pattern": self.pattern.fingerprint} if stage == "closing" else {}
+        if stage == "field":
+            src = {"mesh": self.target().fingerprint if self.mesh is not None else None}
         return _fp([stage, dict(self.params(stage)), src, up])
 
     def status(self) -> dict[str, str]:
@@ -133,13 +149,18 @@ class Pipeline:
             if spec.run is None:
                 raise StageNotAvailableError(
                     f"stage '{name}' ({spec.title}) is not in this release; it arrives with {spec.arrives_with}. "
-                    f"Run until='closing' for now."
+                    "Run an earlier stage for now."
                 )
-            inputs = [self._cache[n][1] for n in spec.needs]
-            if name == "closing":
-                result = spec.run(self.pattern, self.params(name))
-            else:  # pragma: no cover - no other stage computes yet
-                result = spec.run(*inputs, self.params(name))
+            inputs: dict[str, Any] = {n: self._cache[n][1] for n in spec.needs}
+            inputs["pattern"] = self.pattern
+            if name == "field":
+                if self.mesh is None:
+                    raise ParameterError("the field stage needs a target surface: Pipeline(mesh='builtin:saddle' "
+                                         "or a path to an OBJ/OFF/PLY/STL file).")
+                inputs["mesh"] = self.target()
+            t0 = time.perf_counter()
+            result = spec.run(inputs, self.params(name))
+            self.timings[name] = time.perf_counter() - t0
             self._cache[name] = (fp, result)
         return self
 

@@ -66,13 +66,20 @@ def test_fingerprint_depends_on_content_not_name():
     assert Pipeline(pattern=a).fingerprint("closing") == Pipeline(pattern=b).fingerprint("closing")
 
 
-def test_later_stages_say_which_issue_brings_them():
+def test_field_needs_a_mesh():
     p = Pipeline(pattern="arrow")
-    with pytest.raises(StageNotAvailableError, match="arrives with issue #3"):
-        p.run(until="optimize")
+    with pytest.raises(ParameterError, match="needs a target surface"):
+        p.run(until="field")
     assert p.status()["closing"] == "ready"
-    for s in STAGES[1:]:
-        assert s.run is None and s.arrives_with
+
+
+def test_preview_says_which_issue_brings_it():
+    for s in STAGES:
+        assert (s.run is None) == (s.name == "preview")
+    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40)
+    with pytest.raises(StageNotAvailableError, match="arrives with issue #4"):
+        p.run(until="preview")
+    assert p.status()["optimize"] == "ready"
 
 
 def test_unknown_stage():

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .lsq import spd_solve
+from .lsq import spd_factor
 
 
 @dataclass(frozen=True)
@@ -145,7 +145,7 @@ class Poisson:
         n = L.shape[0]
         keep = np.arange(1, n)
         self.keep = keep
-        self.lu = spla.splu(L[keep][:, keep].tocsc(), permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        self.lu = spd_factor(L[keep][:, keep])
         self.n = n
         self.m = m
 
@@ -238,8 +238,7 @@ def coupled_curl_free_fields(
     hist: list[FieldIteration] = []
     for k in range(iterations):
         Uk, Vk = orthogonalize(U, V)
-        lu = spla.splu((lambda_s * S + lambda_c * M).tocsc(), permc_spec="MMD_AT_PLUS_A",
-                       options={"SymmetricMode": True})
+        lu = spd_factor(lambda_s * S + lambda_c * M)
         X = lu.solve(np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1))))
         Un, Vn = orthogonalize(X[:, 0], X[:, 1])
         uv = poisson(np.stack([Un, Vn], axis=1))

@@ -33,7 +33,9 @@ from .base import Param, Params
 PARAMS = (
     Param("eta", 0.0, "Stitching progress η of Eq. (1c): 1 = open pattern, 0 = fully closed.", "float", 0.0, 1.0),
     Param("steps", 10, "Continuation steps in η from the open configuration.", "int", 1, 200),
-    Param("max_iterations", 200, "Levenberg–Marquardt iterations per continuation step.", "int", 1, 10000),
+    Param("max_iterations", 200, "Levenberg–Marquardt iterations for the closed configuration.", "int", 1, 10000),
+    Param("path_iterations", 40, "Levenberg–Marquardt iterations per intermediate continuation step (these are "
+          "warm starts and animation frames; where one η for all lines is infeasible they stall).", "int", 1, 10000),
     Param("tolerance", 1e-9, "Residual below which a closed configuration exists (Remark B.1).", "float",
           1e-15, 1e-2),
     Param("alpha_rigid", 1.0, "Weight α_r of the rigidity term (1b).", "float", 1e-6, 1e6),
@@ -331,7 +333,7 @@ def close_tangram(
     path = [open_cfg]
     etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
     for eta in etas:
-        z, its = system.solve(z, float(eta), params.max_iterations)
+        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations)
         z = system.align(z)
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)

@@ -3,7 +3,8 @@ capability brings them."""
 
 from __future__ import annotations
 
-from . import closing
+from . import closing, cut, field, optimize
+from . import open as open_
 from .base import Param, StageSpec
 
 STAGES: tuple[StageSpec, ...] = (
@@ -13,51 +14,39 @@ STAGES: tuple[StageSpec, ...] = (
         paper="Sec. 4.3, Eq. (1), App. B",
         params=closing.PARAMS,
         needs=(),
-        run=closing.close_tangram,
+        run=lambda inputs, params: closing.close_tangram(inputs["pattern"], params),
     ),
     StageSpec(
         name="field",
-        title="Direction field and parameterization",
+        title="Direction field, parameterization and Y_closed",
         paper="Sec. 5.2.3, App. C",
-        params=(
-            Param("symmetry", 2, "Symmetry N of the direction field.", "choice", choices=(2, 3, 4, 6)),
-            Param("lines", 300, "About how many stitching lines the pattern should have.", "int", 4, 100000),
-            Param("rotation", 0.0, "Rotation of the tiling in degrees.", "float", -180.0, 180.0),
-        ),
+        params=field.PARAMS,
         needs=("closing",),
-        run=None,
-        arrives_with="issue #3 (inverse design with translational patterns)",
+        run=field.compute_field,
     ),
     StageSpec(
         name="cut",
-        title="Cut the closed pattern open",
+        title="Cut open: X_closed of the whole pattern",
         paper="Sec. 5.2.4",
-        params=(),
-        needs=("field",),
-        run=None,
-        arrives_with="issue #3 (inverse design with translational patterns)",
+        params=cut.PARAMS,
+        needs=("field", "closing"),
+        run=cut.cut_closed,
     ),
     StageSpec(
         name="open",
-        title="Open embedding of the whole Tangram",
+        title="Open embedding X_open and targets",
         paper="Sec. 5.2.4",
-        params=(Param("eta", 1.0, "Start from a half-closed Tangram (Fig. 16).", "float", 0.0, 1.0),),
+        params=open_.PARAMS,
         needs=("cut", "closing"),
-        run=None,
-        arrives_with="issue #3 (inverse design with translational patterns)",
+        run=open_.open_tangram,
     ),
     StageSpec(
         name="optimize",
         title="Optimize the smocking pattern",
         paper="Sec. 5.3, Eqs. (2)–(5)",
-        params=(
-            Param("w_pleat", 100.0, "Initial pleat weight w_p.", "float", 0.0, 1e6),
-            Param("decay", 0.8, "Pleat weight factor per outer iteration.", "float", 0.0, 1.0),
-            Param("max_outer", 100, "Maximum outer iterations.", "int", 1, 10000),
-        ),
-        needs=("open",),
-        run=None,
-        arrives_with="issue #3 (inverse design with translational patterns)",
+        params=optimize.PARAMS,
+        needs=("open", "cut"),
+        run=optimize.optimize_tangram,
     ),
     StageSpec(
         name="preview",

@@ -1,0 +1,108 @@
+"""The ``cut`` stage: the closed planar embedding ``X_closed`` of the whole cropped pattern (Sec. 5.2.4).
+
+For translational patterns on a disk ``Y_closed`` needs no cut: ``X_closed`` is the part of the tiled grid
+that was pulled back, and the seams are empty (the result type carries them for the rotational family).
+Cropping keeps whole stitching lines inside the domain, the underlay faces between kept lines, and only
+the largest connected piece of the closed Tangram (isolated lines would have nothing to hold them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import MeshError
+from ..whole import PatternTangram, replicate
+from .base import Params
+
+PARAMS = ()
+
+
+@dataclass(frozen=True, eq=False)
+class CutResult:
+    """The whole pattern's Tangram with its closed planar (``X_closed``) and 3D (``Y_closed``) embeddings.
+
+    Attributes
+    ----------
+    tangram : PatternTangram
+    X_closed : (L, 2) float64 — closed positions of the stitching lines in the parameter plane
+    Y_closed : (L, 3) float64 — the same pulled back to the surface
+    seams : (s, 2, 2) int64 — fabric edges sewn together (empty for translational patterns)
+    seam_rotation : (s,) float64
+    coverage : float — fraction of the parameter domain (≈ surface area) covered by the closed Tangram's faces
+    dropped_lines : int — lines inside the domain dropped because they were not connected
+    """
+
+    tangram: PatternTangram
+    X_closed: np.ndarray
+    Y_closed: np.ndarray
+    seams: np.ndarray
+    seam_rotation: np.ndarray
+    coverage: float
+    dropped_lines: int
+
+    @property
+    def n_lines(self) -> int:
+        return self.tangram.n_lines
+
+    def rows(self) -> list[tuple[str, str]]:
+        pt = self.tangram
+        return [("stitching lines", str(pt.n_lines)), ("underlay vertices", str(len(pt.X_open))),
+                ("rigid edges", str(len(pt.rigid_edges))), ("underlay triangles", str(len(pt.underlay_triangles))),
+                ("pleat faces", str(len(pt.pleat_faces))), ("seams", str(len(self.seams))),
+                ("coverage", f"{self.coverage:.3g}"), ("dropped lines", str(self.dropped_lines))]
+
+    def __repr__(self) -> str:
+        return "CutResult\n" + "\n".join(f"  {k:<20} {v}" for k, v in self.rows())
+
+    def _repr_html_(self) -> str:
+        from ..svg import html_table
+
+        return html_table("CutResult", self.rows())
+
+
+def closed_area(pt: PatternTangram, X: np.ndarray) -> float:
+    """Signed area of the closed Tangram's faces in the plane (``X`` (L, 2) per line): underlay triangles
+    plus complete pleat faces (their outer loops minus holes). Closed faces tile without overlap."""
+    T = pt.closed_triangles
+    a, b, c = X[T[:, 0]], X[T[:, 1]], X[T[:, 2]]
+    area = 0.5 * float(np.sum((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])))
+    for s, e in zip(pt.area_ptr[:-1], pt.area_ptr[1:], strict=True):
+        P = X[pt.vertex_line[pt.area_idx[s:e]]]
+        area += 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+    return area
+
+
+def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
+    field = inputs["field"]
+    closing = inputs["closing"]
+    tg = closing.tangram
+    keep = field.keep.copy()
+    pt = replicate(tg, keep, field.lattice_lo)
+    if pt.n_lines == 0:
+        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+    E = pt.line_rigid_edges
+    G = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(pt.n_lines, pt.n_lines))
+    n_comp, lab = connected_components(G, directed=False)
+    dropped = 0
+    if n_comp > 1:
+        big = int(np.argmax(np.bincount(lab)))
+        drop = pt.line_copy[lab != big]
+        dropped = len(drop)
+        keep[drop[:, 1] - field.lattice_lo[0], drop[:, 2] - field.lattice_lo[1], drop[:, 0]] = False
+        pt = replicate(tg, keep, field.lattice_lo)
+    idx = (pt.line_copy[:, 1] - field.lattice_lo[0], pt.line_copy[:, 2] - field.lattice_lo[1], pt.line_copy[:, 0])
+    X_closed = field.line_uv[idx]
+    Y_closed = field.line_xyz[idx]
+    P = field.uv[field.mesh.F]
+    uv_area = 0.5 * float(np.abs((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
+                                 - (P[:, 2, 0] - P[:, 0, 0]) * (P[:, 1, 1] - P[:, 0, 1])).sum())
+    coverage = closed_area(pt, X_closed) / uv_area
+    for a in (X_closed, Y_closed):
+        a.flags.writeable = False
+    return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=pt.seams, seam_rotation=pt.seam_rotation,
+                     coverage=float(coverage), dropped_lines=dropped)

@@ -1,0 +1,196 @@
+"""The ``field`` stage: direction field, parameterization and the pulled-back closed Tangram ``Y_closed``
+(Sec. 5.2.3, App. C, Alg. 2).
+
+For translational patterns (N = 2) a coupled pair of unit, orthogonal, smooth, curl-free fields is
+integrated into a near-isometric parameterization (u, v). The closed unit Tangram is tiled over the
+parameter domain at the scale that gives about ``lines`` stitching lines, every tiled stitching-line point
+is located in the parameterization (KD-tree, no scan over faces) and mapped to 3D barycentrically.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import MeshError, ParameterError
+from ..geometry.field import (
+    Distortion,
+    FieldIteration,
+    coupled_curl_free_fields,
+    distortion,
+    face_frames,
+    smoothest_field,
+    smoothness_operator,
+)
+from ..geometry.locate import TriangleLocator
+from ..mesh import Mesh
+from .base import Param, Params
+
+PARAMS = (
+    Param("symmetry", 2, "Symmetry N of the field: 2 for translational patterns (3, 4, 6: rotational, later).",
+          "choice", choices=(2, 3, 4, 6)),
+    Param("lines", 300, "About how many stitching lines the pattern should have.", "int", 4, 200000),
+    Param("rotation", 0.0, "Rotation of the field and of the tiling, in degrees.", "float", -180.0, 180.0),
+    Param("shift_u", 0.0, "Shift of the tiling along its first period, in periods.", "float", -1.0, 1.0),
+    Param("shift_v", 0.0, "Shift of the tiling along its second period, in periods.", "float", -1.0, 1.0),
+    Param("align", "none", "Align the field to the boundary (best global rotation) or not.", "choice",
+          choices=("none", "boundary")),
+    Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class FieldResult:
+    """Direction field, parameterization and the tiled closed Tangram pulled back to the surface.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    U, V : (m,) complex128 — the coupled fields (gradients of u, v) in the face frames
+    uv : (n, 2) float64 — the parameterization
+    distortion : Distortion — area / angle distortion of the parameterization (Fig. 30)
+    symmetry : int — N (2 here)
+    singularities : (k, 2) int64 — (vertex, index numerator over N); empty for N = 2 on a disk
+    scale : float — size of one closed unit cell in parameter units
+    rotation : float — tiling rotation (radians)
+    keep : (A, B, n_unit_lines) bool ; lattice_lo : (2,) int64 — which tiled line copies fall inside
+    line_uv : (A, B, n_unit_lines, 2) float64 — their positions in the parameter plane
+    line_xyz : (A, B, n_unit_lines, 3) float64 — their 3D positions (valid where ``keep``)
+    """
+
+    mesh: Mesh
+    U: np.ndarray
+    V: np.ndarray
+    uv: np.ndarray
+    distortion: Distortion
+    history: tuple[FieldIteration, ...]
+    symmetry: int
+    singularities: np.ndarray
+    scale: float
+    rotation: float
+    keep: np.ndarray
+    lattice_lo: np.ndarray
+    line_uv: np.ndarray
+    line_xyz: np.ndarray
+    params: Params
+
+    @property
+    def n_lines(self) -> int:
+        return int(self.keep.sum())
+
+    def rows(self) -> list[tuple[str, str]]:
+        d = self.distortion
+        return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
+                ("stitching lines (tiled inside)", str(self.n_lines)), ("cell scale", f"{self.scale:.3g}"),
+                ("area distortion (mean)", f"{d.area_mean:.3g}"), ("angle distortion (mean)", f"{d.angle_mean:.3g}"),
+                ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history)))]
+
+    def __repr__(self) -> str:
+        return "FieldResult\n" + "\n".join(f"  {k:<30} {v}" for k, v in self.rows())
+
+    def _repr_html_(self) -> str:
+        from ..svg import html_table
+
+        return html_table("FieldResult", self.rows())
+
+
+def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
+    """Global rotation that best aligns U (4-fold: U, V, −U, −V) with the boundary tangents."""
+    B = mesh.boundary_edges
+    if len(B) == 0:
+        return 0.0
+    H = mesh.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    face_of = {(int(a), int(b)): i // 3 for i, (a, b) in enumerate(H)}
+    f = np.array([face_of[(int(a), int(b))] for a, b in B])
+    t = fr.to_complex(mesh.V[B[:, 1]] - mesh.V[B[:, 0]])
+    t = t / np.abs(t)
+    z = np.sum(np.abs(mesh.V[B[:, 1]] - mesh.V[B[:, 0]]).sum(axis=1) * (t / U[f]) ** 4)
+    return float(np.angle(z) / 4)
+
+
+def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
+    """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
+    mesh: Mesh = inputs["mesh"]
+    closing = inputs["closing"]
+    if params.symmetry != 2:
+        raise ParameterError(
+            f"field__symmetry={params.symmetry} is for rotational (RESCH) patterns, which arrive in a later "
+            "release; translational patterns use field__symmetry=2."
+        )
+    if closing.symmetry != 2:
+        raise ParameterError(f"pattern '{closing.pattern.name}' has symmetry {closing.symmetry}; this release "
+                             "smocks translational patterns (symmetry 2) only.")
+    if not closing.well_constrained:
+        raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
+                             "a pattern that closes (smocknb patterns).")
+    if not mesh.is_disk:
+        t = mesh.topology()
+        raise MeshError(
+            f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
+            "translational patterns need a disk-like surface for now — cylinders, tori and closed surfaces "
+            "come with the rotational patterns."
+        )
+    fr = face_frames(mesh.V, mesh.F)
+    U0 = smoothest_field(fr, smoothness_operator(fr))
+    if params.align == "boundary":
+        U0 = U0 * np.exp(1j * _boundary_phase(mesh, fr, U0))
+    U0 = U0 * np.exp(1j * np.deg2rad(params.rotation))
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations)
+    uv = np.stack([u, v], axis=1)
+    dist = distortion(fr, u, v)
+    if dist.flipped > 0.05 * len(mesh.F):
+        raise MeshError(f"the parameterization of '{mesh.name}' folds over ({dist.flipped} flipped faces); the "
+                        "surface is too curved for a singularity-free translational pattern.")
+    U, V = fr.gradient(u), fr.gradient(v)
+    keep, lo, line_uv, line_xyz, scale = _pullback(mesh, uv, closing, params)
+    return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(hist), symmetry=2,
+                       singularities=np.zeros((0, 2), dtype=np.int64), scale=scale, rotation=0.0, keep=keep,
+                       lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz, params=params)
+
+
+def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):
+    P = uv[mesh.F]
+    uv_area = 0.5 * np.abs((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
+                           - (P[:, 2, 0] - P[:, 0, 0]) * (P[:, 1, 1] - P[:, 0, 1]))
+    A_uv = float(uv_area.sum())
+    center = (uv_area @ P.mean(axis=1)) / A_uv
+    T = closing.periods_closed
+    Y = closing.line_points_closed
+    Y = Y - Y.mean(axis=0)
+    n_unit = len(Y)
+    det = abs(float(np.linalg.det(T)))
+    loc = TriangleLocator(uv, mesh.F)
+    scale = float(np.sqrt(A_uv * n_unit / (params.lines * det)))
+    for _ in range(3):
+        keep, lo, line_uv, tri, bary = _tile(uv, center, Y, T, scale, params, loc)
+        got = int(keep.sum())
+        if got == 0:
+            scale *= 0.5
+            continue
+        ratio = got / params.lines
+        if abs(ratio - 1) < 0.03:
+            break
+        scale *= float(np.sqrt(ratio))
+    if not keep.any():
+        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+    xyz = np.einsum("...k,...kd->...d", bary, mesh.V[mesh.F[np.maximum(tri, 0)]])
+    return keep, lo, line_uv, xyz, scale
+
+
+def _tile(uv, center, Y, T, scale, params, loc):
+    lo_uv, hi_uv = uv.min(axis=0) - center, uv.max(axis=0) - center
+    corners = np.array([[lo_uv[0], lo_uv[1]], [hi_uv[0], lo_uv[1]], [lo_uv[0], hi_uv[1]], [hi_uv[0], hi_uv[1]]])
+    M = scale * T  # rows: scaled period vectors
+    ab = np.linalg.solve(M.T, corners.T).T
+    lo = np.floor(ab.min(axis=0)).astype(np.int64) - 2
+    hi = np.ceil(ab.max(axis=0)).astype(np.int64) + 2
+    a = np.arange(lo[0], hi[0] + 1)
+    b = np.arange(lo[1], hi[1] + 1)
+    shift = params.shift_u * M[0] + params.shift_v * M[1]
+    pts = (center + shift + scale * Y[None, None, :, :] + a[:, None, None, None] * M[0]
+           + b[None, :, None, None] * M[1])  # (A, B, L, 2)
+    tri, bary = loc.locate(pts.reshape(-1, 2))
+    shape = pts.shape[:3]
+    return (tri >= 0).reshape(shape), lo, pts, tri.reshape(shape), bary.reshape(*shape, 3)

@@ -1,0 +1,76 @@
+"""The ``open`` stage: the open embedding ``X_open`` of the whole Tangram and the target edge lengths
+(Sec. 5.2.4, Fig. 16).
+
+``X_open`` is the regularly tiled pattern (at ``open__eta`` < 1 the half-closed one, for smaller pleats),
+uniformly rescaled so that its rigid edges match the target lengths of ``Y_closed`` on average.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..whole import _angles
+from .base import Param, Params
+
+PARAMS = (
+    Param("eta", 1.0, "Start from the Tangram closed to η (Fig. 16: η < 1 gives smaller pleats).", "float", 0.0, 1.0),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class OpenResult:
+    """Initial fabric layout and targets of the optimization.
+
+    Attributes
+    ----------
+    X_open : (n, 2) float64 — initial fabric positions of the underlay vertices (target-mesh units)
+    targets : (r, 2) int64 rigid edges and (r,) float64 target lengths ``|y_i^c − y_j^c|`` (Eq. 2)
+    pleat_rest : (a,) float64 — rest angles of the pleat-face corners (Eq. 3)
+    scale : float — uniform scale from unit-cell units to target units
+    eta : float
+    """
+
+    X_open: np.ndarray
+    rigid_edges: np.ndarray
+    targets: np.ndarray
+    pleat_angles: np.ndarray
+    pleat_rest: np.ndarray
+    scale: float
+    eta: float
+
+    def rows(self) -> list[tuple[str, str]]:
+        rel = np.linalg.norm(self.X_open[self.rigid_edges[:, 1]] - self.X_open[self.rigid_edges[:, 0]], axis=1)
+        err = np.abs(rel / self.targets - 1)
+        return [("eta", f"{self.eta:.3g}"), ("scale", f"{self.scale:.3g}"), ("vertices", str(len(self.X_open))),
+                ("initial edge error (mean)", f"{err.mean():.3g}"), ("initial edge error (max)", f"{err.max():.3g}")]
+
+    def __repr__(self) -> str:
+        return "OpenResult\n" + "\n".join(f"  {k:<26} {v}" for k, v in self.rows())
+
+    def _repr_html_(self) -> str:
+        from ..svg import html_table
+
+        return html_table("OpenResult", self.rows())
+
+
+def open_tangram(inputs: dict[str, Any], params: Params) -> OpenResult:
+    closing = inputs["closing"]
+    cut = inputs["cut"]
+    pt = cut.tangram
+    tg = closing.tangram
+    cfg = closing.open if params.eta >= 1.0 else closing.configuration(params.eta)
+    X = cfg.X[tg.uid[pt.vertex_unit]] + pt.vertex_cell @ cfg.periods
+    E = pt.rigid_edges
+    L = pt.vertex_line[E]
+    targets = np.linalg.norm(cut.Y_closed[L[:, 1]] - cut.Y_closed[L[:, 0]], axis=1)
+    lengths = np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1)
+    s = float(targets.sum() / lengths.sum())
+    X_open = (X - X.mean(axis=0)) * s
+    rest = _angles(X_open, pt.pleat_angles) if len(pt.pleat_angles) else np.zeros(0)
+    for a in (X_open, targets, rest):
+        a.flags.writeable = False
+    return OpenResult(X_open=X_open, rigid_edges=E, targets=targets, pleat_angles=pt.pleat_angles,
+                      pleat_rest=rest, scale=s, eta=float(params.eta))
