@@ -94,6 +94,35 @@ def _cmd_pattern(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_design(args: argparse.Namespace) -> int:
+    import warnings
+
+    from .export import write_design
+    from .mesh import load_mesh
+    from .pipeline import Pipeline
+
+    if not 1.0 <= args.size <= 1e5:
+        raise SmockError(f"--size must be between 1 and 100000 mm; got {args.size:g}.")
+    mesh = load_mesh(args.mesh, largest_component=args.largest_component)
+    params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
+                              "optimize__schedule": args.schedule, "open__eta": args.eta}
+    pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pipe.run(until="optimize")
+    report = write_design(pipe, args.out, args.size)
+    print(f"{pipe.pattern.name} on {mesh.name}: {report['stitching_lines']} stitching lines, "
+          f"E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
+          f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm -> {args.out}/")
+    if not args.no_preview:
+        print("note: the 3D preview is not in this release; pattern files are written.", file=sys.stderr)
+    if not report["converged"]:
+        print(f"smocknb: error: optimize did not converge (E_shape {report['E_shape']:.3g} > tolerance); the "
+              "files are written with converged=false. Try fewer --lines or another --pattern.", file=sys.stderr)
+        return 3
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="smocknb", description="Computational smocking: patterns, Tangrams, closing.")
     ap.add_argument("--version", action="version", version=f"smocknb {__version__}")
@@ -108,6 +137,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--svg", metavar="OUT", help="write the open and closed Tangram as SVG")
     p.add_argument("--save", metavar="OUT", help="write the pattern as .json, .usp or full-pattern .obj")
     p.set_defaults(func=_cmd_pattern)
+    p = sub.add_parser("design", help="inverse design: the smocking pattern that smocks into a surface")
+    p.add_argument("mesh", nargs="?", default="builtin:saddle",
+                   help="target surface: OBJ/OFF/PLY/STL file or builtin:NAME (default builtin:saddle)")
+    p.add_argument("--pattern", default="arrow", help="built-in unit pattern name or file (default arrow)")
+    p.add_argument("--out", default="smocknb-out", help="output folder (default smocknb-out)")
+    p.add_argument("--lines", type=int, default=300, help="about how many stitching lines (default 300)")
+    p.add_argument("--size", type=float, default=200.0,
+                   help="longest side of the smocked result in mm (default 200)")
+    p.add_argument("--rotation", type=float, default=0.0, help="rotation of the tiling in degrees")
+    p.add_argument("--eta", type=float, default=1.0, help="start half-closed (Fig. 16): 0 < eta < 1")
+    p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
+    p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
+    p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")
+    p.set_defaults(func=_cmd_design)
     return ap
 
 

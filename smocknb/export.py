@@ -1,0 +1,155 @@
+"""Writers for the fabrication and sharing files of a design (DESIGN.md §3).
+
+``pattern.json`` (schema version 1, millimetres), ``pattern.svg`` at true scale, ``closed.obj`` (one vertex
+per stitching line, in the target mesh's frame scaled by ``mm_per_unit``), ``report.json``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "smocknb-smocking-pattern"
+VERSION = 1
+
+
+def mm_per_unit(V: np.ndarray, size_mm: float) -> float:
+    """Scale from target-mesh units to millimetres so that the bounding box's longest side is ``size_mm``."""
+    ext = float(np.ptp(np.asarray(V), axis=0).max())
+    return size_mm / ext
+
+
+def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
+    """The ``pattern.json`` content of a pipeline run up to ``optimize``; lengths in millimetres."""
+    cut, opt = pipe.cut, pipe.optimize
+    pt = cut.tangram
+    Y = np.asarray(opt.Y_open) * scale
+    Y = Y - Y.min(axis=0)  # fabric starts at the origin
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "units": "mm",
+        "pattern": pipe.pattern.name,
+        "symmetry": int(pipe.pattern.symmetry),
+        "fabric": {
+            "vertices": np.round(Y, 6).tolist(),
+            "stitching_lines": [ln.tolist() for ln in pt.lines],
+            "underlay_edges": pt.rigid_edges.tolist(),
+            "underlay_faces": pt.underlay_triangles.tolist(),
+            "pleat_faces": [f.tolist() for f in pt.pleat_faces],
+            "seams": cut.seams.tolist(),
+        },
+        "closed": {
+            "vertices": np.round(np.asarray(cut.Y_closed) * scale, 6).tolist(),
+            "faces": pt.closed_triangles.tolist(),
+        },
+    }
+
+
+def e_shape_from_pattern(data: dict[str, Any]) -> float:
+    """Recompute E_shape (Eq. 2) from a ``pattern.json`` alone."""
+    V = np.asarray(data["fabric"]["vertices"], dtype=np.float64)
+    E = np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64)
+    line_of = np.full(len(V), -1, dtype=np.int64)
+    for k, line in enumerate(data["fabric"]["stitching_lines"]):
+        line_of[line] = k
+    C = np.asarray(data["closed"]["vertices"], dtype=np.float64)
+    e = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
+    t = np.linalg.norm(C[line_of[E[:, 1]]] - C[line_of[E[:, 0]]], axis=1)
+    return float(np.sum((e / t - 1) ** 2))
+
+
+def pattern_svg(data: dict[str, Any], title: str = "") -> str:
+    """True-scale SVG (millimetres) of the stitching pattern: lines with their points and numbers, the
+    underlay edges faintly, a 50 mm check square and a title."""
+    V = np.asarray(data["fabric"]["vertices"], dtype=np.float64)
+    lines = data["fabric"]["stitching_lines"]
+    margin, head = 15.0, 22.0
+    W = float(V[:, 0].max()) + 2 * margin
+    sq = 50.0
+    H = float(V[:, 1].max()) + 2 * margin + head + sq + 10
+
+    def P(p: np.ndarray) -> tuple[float, float]:  # y up in the pattern, down in SVG
+        return margin + float(p[0]), head + margin + float(V[:, 1].max() - p[1])
+
+    spacing = float(np.median(np.linalg.norm(V[np.asarray(data["fabric"]["underlay_edges"])[:, 1]]
+                                             - V[np.asarray(data["fabric"]["underlay_edges"])[:, 0]], axis=1)))
+    r = max(0.35, min(1.2, 0.12 * spacing))
+    fs = max(1.2, min(4.0, 0.35 * spacing))
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.2f}mm" height="{H:.2f}mm" '
+           f'viewBox="0 0 {W:.3f} {H:.3f}">', '<rect width="100%" height="100%" fill="white"/>',
+           f'<text x="{margin}" y="{margin}" font-family="sans-serif" font-size="6">{html.escape(title)}</text>']
+    E = np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64)
+    d = " ".join(f"M{P(V[a])[0]:.3f},{P(V[a])[1]:.3f} L{P(V[b])[0]:.3f},{P(V[b])[1]:.3f}" for a, b in E)
+    out.append(f'<path d="{d}" stroke="#9bbbe0" stroke-width="0.15" fill="none"/>')
+    for k, line in enumerate(lines):
+        pts = [P(V[i]) for i in line]
+        out.append('<polyline points="' + " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
+                   + f'" stroke="#111" stroke-width="{0.4 * r:.3f}" fill="none" stroke-linecap="round"/>')
+        out.append("".join(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="{r:.3f}" fill="#111"/>' for x, y in pts))
+        cx = float(np.mean([p[0] for p in pts]))
+        cy = float(np.mean([p[1] for p in pts]))
+        out.append(f'<text x="{cx + r:.3f}" y="{cy - r:.3f}" font-family="sans-serif" font-size="{fs:.2f}" '
+                   f'fill="#b0002a">{k + 1}</text>')
+    y0 = H - margin - sq + 5
+    out.append(f'<rect x="{margin}" y="{y0:.3f}" width="{sq}" height="{sq}" fill="none" stroke="#000" '
+               'stroke-width="0.3"/>')
+    out.append(f'<text x="{margin + sq + 4}" y="{y0 + sq / 2:.3f}" font-family="sans-serif" font-size="4">'
+               "50 mm check square: measure it after printing</text>")
+    out.append("</svg>")
+    return "\n".join(out)
+
+
+def closed_obj_text(data: dict[str, Any]) -> str:
+    C = data["closed"]["vertices"]
+    F = data["closed"]["faces"]
+    lines = [f"# smocknb closed Tangram: one vertex per stitching line, millimetres ({data['pattern']})"]
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in C]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
+    return "\n".join(lines) + "\n"
+
+
+def write_design(pipe: Any, out: str | Path, size_mm: float) -> dict[str, Any]:
+    """Write pattern.json, pattern.svg, closed.obj and report.json for a pipeline run to ``optimize``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    mesh = pipe.target()
+    scale = mm_per_unit(mesh.V, size_mm)
+    data = pattern_dict(pipe, scale)
+    (out / "pattern.json").write_text(json.dumps(data, separators=(",", ":")), encoding="utf-8")
+    V = np.asarray(data["fabric"]["vertices"])
+    w, h = np.ptp(V, axis=0)
+    title = (f"smocknb · {pipe.pattern.name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
+             f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
+    (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
+    (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
+    report = design_report(pipe, scale, data)
+    (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
+    return report
+
+
+def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, Any]:
+    opt, cut, fld = pipe.optimize, pipe.cut, pipe.field
+    V = np.asarray(data["fabric"]["vertices"])
+    return {
+        "pattern": pipe.pattern.name,
+        "mesh": pipe.target().name,
+        "topology": pipe.target().topology(),
+        "E_shape": opt.E_shape,
+        "E_pleat": opt.E_pleat,
+        "converged": opt.converged,
+        "outer_iterations": opt.iterations,
+        "flipped_underlay_triangles": opt.flipped,
+        "stitching_lines": cut.n_lines,
+        "coverage": cut.coverage,
+        "mm_per_unit": scale,
+        "fabric_size_mm": np.round(np.ptp(V, axis=0), 3).tolist(),
+        "distortion": fld.distortion.as_dict(),
+        "timings_s": {k: round(v, 4) for k, v in pipe.timings.items()},
+        "preview_vertices": None,
+        "params": {k: v for k, v in pipe.get_params().items()},
+    }
