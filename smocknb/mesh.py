@@ -221,13 +221,9 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     h1, h2 = order[starts[paired]], order[starts[paired] + 1]
     f1, f2 = h1 // 3, h2 // 3
     a, b = H[h1, 0], H[h1, 1]
-    corner = {}
     del h
-    # corner id = 3 * face + local index of the vertex
-    loc = {}
-    for k in range(3):
-        loc[k] = F[:, k]
 
+    # corner id = 3 * face + local index of the vertex
     def cid(f: np.ndarray, v: np.ndarray) -> np.ndarray:
         return 3 * f + np.argmax(F[f] == v[:, None], axis=1)
 
@@ -242,7 +238,6 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
         v = int(np.argmax(fans))
         raise MeshError(f"{name}: non-manifold vertex {v} joins {fans.max()} separate fans of faces; split it or "
                         "remove one fan before smocking.")
-    del corner, loc
 
 
 # ---------------------------------------------------------------------- loading
@@ -281,8 +276,8 @@ def _read(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray]:
 
     try:
         m = trimesh.load(io.BytesIO(data), file_type=suffix[1:], process=False, force="mesh")
-        V = np.asarray(m.vertices, dtype=np.float64)
-        F = np.asarray(m.faces)
+        V = np.asarray(getattr(m, "vertices"), dtype=np.float64)  # noqa: B009
+        F = np.asarray(getattr(m, "faces"))  # noqa: B009
     except Exception as exc:  # trimesh raises many kinds on corrupt input
         raise MeshError(f"cannot read '{path.name}' as {suffix[1:].upper()}: {str(exc).splitlines()[0][:120]}") \
             from None

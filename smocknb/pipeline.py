@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Any
-
 import time
+from typing import Any
 
 from .errors import ParameterError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
@@ -110,7 +109,7 @@ class Pipeline:
         """Content fingerprint of a stage's inputs: its parameters, the pattern/mesh, upstream fingerprints."""
         spec = self._spec(stage)
         up = [self.fingerprint(n) for n in spec.needs]
-        src = {"pattern": self.pattern.fingerprint} if stage == "closing" else {}
+        src: dict[str, str | None] = {"pattern": self.pattern.fingerprint} if stage == "closing" else {}
         if stage == "field":
             src = {"mesh": self.target().fingerprint if self.mesh is not None else None}
         return _fp([stage, dict(self.params(stage)), src, up])

@@ -119,7 +119,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     ci, vi = np.nonzero(kept)
     cell_ix = cells[ci] - clo
     gid[cell_ix[:, 0], cell_ix[:, 1], U[vi]] = np.arange(len(ci))
-    n = len(ci)
+    len(ci)
     X_open = tg.positions[U[vi]] + cells[ci] @ tg.periods
     # kept lines, numbered in lattice order
     li, lj, lk = np.nonzero(keep_line)

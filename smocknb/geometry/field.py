@@ -121,7 +121,8 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix) -> np.ndarray:
     M = sp.diags(np.concatenate([fr.area, fr.area]))
     shift = 1e-8 * float(A.diagonal().mean())
     try:
-        vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM")
+        v0 = np.ones(2 * m)  # deterministic start (ARPACK would pick a random one)
+        _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=v0)
         x = vecs[:, 0]
     except Exception:  # pragma: no cover - eigsh failure falls back to inverse iteration
         lu = spla.splu((A + shift * M).tocsc())

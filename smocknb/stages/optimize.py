@@ -30,8 +30,9 @@ PARAMS = (
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
     Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
     Param("w_seam", 0.1, "Weight w_c of E_seam (Eq. 5); used when there are seams.", "float", 0.0, 1e6),
-    Param("w_line", 1e-3, "Weight of keeping stitching segments at their start length (not in the paper; "
-          "holds line points that no rigid edge reaches).", "float", 0.0, 1e3),
+    Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
+          "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
+          "never competes with E_shape.", "float", 0.0, 1e3),
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom').", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
@@ -168,6 +169,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     n = len(Y)
     pt = inputs["cut"].tangram
     segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in pt.lines]) if pt.n_lines else None
+    floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
+    if segs is not None:
+        # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
+        segs = segs[floating[segs].any(axis=1)]
     en = TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y, segs, params.w_line)
     ws, wp = params.w_shape, params.w_pleat
     t0 = time.perf_counter()
@@ -199,12 +204,32 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             if not step_ok or rel < 1e-10:
                 break
         E_shape, E_pleat = en.energies(Y)
-        Yc = Y.copy()
-        Yc.flags.writeable = False
+        Yc = place_floating(Y, op.X_open, pt.lines, floating)
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0)
         if E_shape < params.tolerance:
             return
         wp *= decay
+
+
+def place_floating(Y: np.ndarray, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> np.ndarray:
+    """Copy of ``Y`` with the line points that no energy term reaches moved rigidly with their line: the
+    best rigid motion of the line's other points from ``X0`` to ``Y`` is applied to them."""
+    Y = Y.copy()
+    if floating.any():
+        from ..geometry.lsq import procrustes_2d
+
+        for ln in lines:
+            f = floating[ln]
+            if not f.any() or f.all():
+                continue
+            fixed = ln[~f]
+            if len(fixed) == 1:
+                Y[ln[f]] = X0[ln[f]] - X0[fixed[0]] + Y[fixed[0]]
+            else:
+                R, t = procrustes_2d(X0[fixed], Y[fixed])
+                Y[ln[f]] = X0[ln[f]] @ R.T + t
+    Y.flags.writeable = False
+    return Y
 
 
 def gauge_free_columns(Y: np.ndarray) -> np.ndarray:

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+
+from smocknb import Pipeline
+from smocknb.errors import MeshError, ParameterError
+from smocknb.geometry.field import (
+    Poisson,
+    coupled_curl_free_fields,
+    distortion,
+    face_frames,
+    orthogonalize,
+    smoothest_field,
+    smoothness_operator,
+)
+from smocknb.geometry.locate import TriangleLocator
+from smocknb.mesh import builtin_mesh, clean_mesh
+
+
+@pytest.fixture(scope="module")
+def saddle():
+    return builtin_mesh("saddle", resolution=12)
+
+
+def test_frames_are_orthonormal_and_tangent(saddle):
+    fr = face_frames(saddle.V, saddle.F)
+    for a, b in [(fr.e1, fr.e1), (fr.e2, fr.e2), (fr.n, fr.n)]:
+        np.testing.assert_allclose(np.einsum("ij,ij->i", a, b), 1.0)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", fr.e1, fr.e2), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", fr.e1, fr.n), 0.0, atol=1e-12)
+
+
+def test_gradient_of_linear_function_is_exact():
+    m = builtin_mesh("flat", resolution=6)
+    fr = face_frames(m.V, m.F)
+    g = fr.gradient(2.0 * m.V[:, 0] - 3.0 * m.V[:, 1])
+    np.testing.assert_allclose(fr.to_world(g), np.tile([2.0, -3.0, 0.0], (len(m.F), 1)), atol=1e-12)
+
+
+def test_laplacian_identity(saddle):
+    """GᵀMG is the symmetric cotangent Laplacian: constants in its kernel."""
+    fr = face_frames(saddle.V, saddle.F)
+    M = np.concatenate([fr.area, fr.area])
+    L = (fr.G.T @ (M[:, None] * fr.G.toarray()))
+    np.testing.assert_allclose(L, L.T, atol=1e-12)
+    np.testing.assert_allclose(L @ np.ones(len(saddle.V)), 0.0, atol=1e-10)
+
+
+def test_poisson_integrates_a_gradient(saddle):
+    fr = face_frames(saddle.V, saddle.F)
+    f = np.sin(saddle.V[:, 0]) + saddle.V[:, 1] ** 2
+    u = Poisson(fr)(fr.gradient(f))
+    np.testing.assert_allclose(u - u[0], f - f[0], atol=1e-9)
+
+
+def test_smoothest_field_is_parallel_on_a_plane():
+    m = builtin_mesh("flat", resolution=6)
+    fr = face_frames(m.V, m.F)
+    U = smoothest_field(fr, smoothness_operator(fr))
+    W = fr.to_world(U)
+    np.testing.assert_allclose(np.abs(W @ W[0]), 1.0, atol=1e-6)
+
+
+def test_orthogonalize_gives_orthonormal_positive_pairs():
+    rng = np.random.default_rng(0)
+    U = np.exp(1j * rng.uniform(-3, 3, 50))
+    V = U * np.exp(1j * rng.uniform(0.3, 2.8, 50))
+    Un, Vn = orthogonalize(U, V)
+    np.testing.assert_allclose(np.abs(Un), 1)
+    np.testing.assert_allclose(Vn, 1j * Un)
+
+
+def test_flat_target_parameterization_is_isometric():
+    m = builtin_mesh("flat", resolution=8)
+    fr = face_frames(m.V, m.F)
+    u, v, _ = coupled_curl_free_fields(fr, smoothest_field(fr, smoothness_operator(fr)))
+    d = distortion(fr, u, v)
+    assert d.area_max < 1e-8 and d.angle_max < 1e-8 and d.flipped == 0
+
+
+def test_curved_target_is_near_isometric(saddle):
+    fr = face_frames(saddle.V, saddle.F)
+    u, v, _hist = coupled_curl_free_fields(fr, smoothest_field(fr, smoothness_operator(fr)))
+    d = distortion(fr, u, v)
+    assert d.flipped == 0 and d.stretch_mean < 0.1 and d.angle_mean < 0.1
+
+
+def test_locator_finds_points_and_rejects_outside():
+    m = builtin_mesh("flat", resolution=10)
+    loc = TriangleLocator(m.V[:, :2], m.F)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1, 1, (500, 2))
+    tri, bary = loc.locate(q)
+    assert (tri >= 0).all()
+    np.testing.assert_allclose(np.einsum("pk,pkd->pd", bary, m.V[m.F[tri]][:, :, :2]), q, atol=1e-12)
+    tri, _ = loc.locate(np.array([[1.5, 0.0], [0.0, -1.2]]))
+    assert (tri == -1).all()
+
+
+def test_non_disk_surfaces_are_refused():
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=2)
+    sphere = clean_mesh(s.vertices, s.faces, name="sphere")
+    with pytest.raises(MeshError, match="translational patterns need a disk-like surface"):
+        Pipeline(mesh=sphere, pattern="arrow").run(until="field")
+    c = trimesh.creation.cylinder(radius=1, height=2, sections=16)
+    tube = trimesh.Trimesh(c.vertices, c.faces[np.abs(c.face_normals[:, 2]) < 0.5], process=True)
+    cyl = clean_mesh(tube.vertices, tube.faces, name="tube", largest_component=True)
+    assert len(cyl.boundary_loops) == 2
+    with pytest.raises(MeshError, match="2 boundary loops"):
+        Pipeline(mesh=cyl, pattern="arrow").run(until="field")
+
+
+def test_rotational_symmetry_and_ill_constrained_patterns_are_refused():
+    with pytest.raises(ParameterError, match="rotational"):
+        Pipeline(mesh="builtin:saddle", pattern="arrow", field__symmetry=3).run(until="field")
+    with pytest.raises(ParameterError, match="ill-constrained"):
+        Pipeline(mesh="builtin:saddle", pattern="flower").run(until="field")
+
+
+def test_lines_parameter_sets_density():
+    for n in (60, 240):
+        p = Pipeline(mesh="builtin:saddle", pattern="braid", field__lines=n).run(until="field")
+        assert abs(p.field.n_lines - n) <= 0.1 * n + 2
+
+
+def test_rotation_and_shift_move_the_tiling():
+    a = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=80).run(until="field").field
+    b = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=80, field__rotation=30.0).run(until="field").field
+    c = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=80, field__shift_u=0.5).run(until="field").field
+    ka, kb, kc = (x.line_xyz[x.keep] for x in (a, b, c))
+    assert not np.allclose(ka[:10], kb[:10]) and not np.allclose(ka[:10], kc[:10])
