@@ -159,3 +159,37 @@ def spd_factor(A: sp.spmatrix):
 def spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
     """Solve ``A x = b`` for a symmetric positive definite sparse ``A``."""
     return spd_factor(A).solve(np.ascontiguousarray(b))
+
+
+class ReusedFactorSolver:
+    """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
+
+    Each system is solved by conjugate gradients preconditioned with the last sparse factorization; a new
+    factorization is made only when CG needs more than ``max_cg`` iterations. ``factorizations`` and
+    ``cg_iterations`` count the work.
+    """
+
+    def __init__(self, max_cg: int = 20, rtol: float = 1e-9) -> None:
+        self.max_cg = max_cg
+        self.rtol = rtol
+        self.lu = None
+        self.factorizations = 0
+        self.cg_iterations = 0
+
+    def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+        A = sp.csc_matrix(A)
+        if self.lu is not None and self.lu.shape == A.shape:
+            lu = self.lu
+            M = spla.LinearOperator(A.shape, matvec=lambda v: lu.solve(np.ascontiguousarray(v)), dtype=np.float64)
+            its = [0]
+
+            def count(_: np.ndarray) -> None:
+                its[0] += 1
+
+            x, info = spla.cg(A, b, M=M, rtol=self.rtol, maxiter=self.max_cg, callback=count)
+            self.cg_iterations += its[0]
+            if info == 0:
+                return x
+        self.lu = spd_factor(A)
+        self.factorizations += 1
+        return self.lu.solve(np.ascontiguousarray(b))

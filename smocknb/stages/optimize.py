@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry.lsq import spd_factor
+from ..geometry.lsq import ReusedFactorSolver
 from .base import Param, Params
 
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
@@ -178,6 +178,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     t0 = time.perf_counter()
     lam = 1e-6
     free = gauge_free_columns(Y)
+    solver = ReusedFactorSolver()
     for k in range(max_outer):
         r, J = en.residuals(Y, ws, wp)
         cost = float(r @ r)
@@ -190,7 +191,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             for _ in range(20):
                 A = H + sp.diags(lam * (D + 1e-12))
                 dz = np.zeros(2 * n)
-                dz[free] = -spd_factor(A).solve(g)
+                dz[free] = -solver.solve(A, g)
                 Y_new = Y + dz.reshape(-1, 2)
                 r_new, J_new = en.residuals(Y_new, ws, wp)
                 c_new = float(r_new @ r_new)
