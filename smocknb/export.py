@@ -1,7 +1,8 @@
 """Writers for the fabrication and sharing files of a design (DESIGN.md §3).
 
-``pattern.json`` (schema version 1, millimetres), ``pattern.svg`` at true scale, ``closed.obj`` (one vertex
-per stitching line, in the target mesh's frame scaled by ``mm_per_unit``), ``report.json``.
+``pattern.json`` (schema version 1, millimetres), ``pattern.svg``, ``pattern.pdf`` (one page) and
+``pattern.dxf`` at true scale, ``closed.obj`` (one vertex per stitching line, in the target mesh's frame
+scaled by ``mm_per_unit``), ``report.json``.
 """
 
 from __future__ import annotations
@@ -126,6 +127,8 @@ def write_design(pipe: Any, out: str | Path, size_mm: float) -> dict[str, Any]:
     title = (f"smocknb · {pipe.pattern.name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
              f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
     (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
+    (out / "pattern.pdf").write_bytes(pattern_pdf(data, title.replace("·", "-").replace("×", "x")))
+    (out / "pattern.dxf").write_text(pattern_dxf(data), encoding="ascii")
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
     report = design_report(pipe, scale, data)
     (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
@@ -153,3 +156,81 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "preview_vertices": None,
         "params": {k: v for k, v in pipe.get_params().items()},
     }
+
+
+# ---------------------------------------------------------------------- PDF and DXF (single sheet, true scale)
+
+PT_PER_MM = 72.0 / 25.4
+
+
+def _sheet(data: dict[str, Any], margin: float = 15.0) -> tuple[np.ndarray, float, float]:
+    V = np.asarray(data["fabric"]["vertices"], dtype=np.float64)
+    return V + margin, float(V[:, 0].max() + 2 * margin), float(V[:, 1].max() + 2 * margin + 60.0)
+
+
+def pattern_pdf(data: dict[str, Any], title: str = "") -> bytes:
+    """One true-scale PDF page holding the whole pattern (points, lines, numbers, a 50 mm check square).
+    Lengths are millimetres converted to PDF points (1 mm = 72/25.4 pt)."""
+    V, W, H = _sheet(data)
+    s = PT_PER_MM
+    ops = ["0.1 0.1 0.1 RG 0.1 0.1 0.1 rg 0.3 w 1 J 1 j"]
+    r = 0.6
+    for k, line in enumerate(data["fabric"]["stitching_lines"]):
+        P = V[line] * s
+        ops.append(f"{P[0, 0]:.2f} {P[0, 1]:.2f} m " + " ".join(f"{x:.2f} {y:.2f} l" for x, y in P[1:]) + " S")
+        for x, y in P:  # a small filled square per stitch point (exact position at its centre)
+            ops.append(f"{x - r * s / 2:.2f} {y - r * s / 2:.2f} {r * s:.2f} {r * s:.2f} re f")
+        c = P.mean(axis=0)
+        ops.append(f"BT /F1 4 Tf {c[0] + 1.5:.2f} {c[1] + 1.5:.2f} Td ({k + 1}) Tj ET")
+    y0 = (V[:, 1].max() + 15.0) * s
+    ops.append(f"0.5 w {15 * s:.2f} {y0:.2f} {50 * s:.2f} {50 * s:.2f} re S")
+    ops.append(f"BT /F1 9 Tf {70 * s:.2f} {y0 + 25 * s:.2f} Td (50 mm check square) Tj ET")
+    safe = title.encode("latin-1", "replace").decode("latin-1").replace("\\", "\\\\").replace("(", "\\(") \
+        .replace(")", "\\)")
+    ops.append(f"BT /F1 12 Tf {15 * s:.2f} {(H - 12) * s:.2f} Td ({safe}) Tj ET")
+    content = "\n".join(ops).encode("latin-1")
+    objs = [
+        b"<< /Type /Catalog /Pages 2 0 R >>",
+        b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
+        (f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {W * s:.2f} {H * s:.2f}] /Contents 4 0 R "
+         "/Resources << /Font << /F1 5 0 R >> >> >>").encode(),
+        b"<< /Length " + str(len(content)).encode() + b" >>\nstream\n" + content + b"\nendstream",
+        b"<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica >>",
+    ]
+    out = bytearray(b"%PDF-1.4\n")
+    offsets = []
+    for i, o in enumerate(objs, start=1):
+        offsets.append(len(out))
+        out += f"{i} 0 obj\n".encode() + o + b"\nendobj\n"
+    xref = len(out)
+    out += f"xref\n0 {len(objs) + 1}\n0000000000 65535 f \n".encode()
+    out += b"".join(f"{o:010d} 00000 n \n".encode() for o in offsets)
+    out += f"trailer\n<< /Size {len(objs) + 1} /Root 1 0 R >>\nstartxref\n{xref}\n%%EOF\n".encode()
+    return bytes(out)
+
+
+def pattern_dxf(data: dict[str, Any]) -> str:
+    """DXF (R12, millimetres) with layers STITCH_POINTS (a point per stitch), STITCH_LINES, NUMBERS and
+    CUT (the fabric outline rectangle with the margin), for laser engravers."""
+    V, W, H = _sheet(data)
+    out = ["0", "SECTION", "2", "HEADER", "9", "$ACADVER", "1", "AC1009", "0", "ENDSEC",
+           "0", "SECTION", "2", "TABLES", "0", "TABLE", "2", "LAYER", "70", "4"]
+    for name, color in (("STITCH_POINTS", 1), ("STITCH_LINES", 7), ("NUMBERS", 3), ("CUT", 5)):
+        out += ["0", "LAYER", "2", name, "70", "0", "62", str(color), "6", "CONTINUOUS"]
+    out += ["0", "ENDTAB", "0", "ENDSEC", "0", "SECTION", "2", "ENTITIES"]
+    for k, line in enumerate(data["fabric"]["stitching_lines"]):
+        P = V[line]
+        for (x1, y1), (x2, y2) in zip(P[:-1], P[1:], strict=True):
+            out += ["0", "LINE", "8", "STITCH_LINES", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
+                    "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0"]
+        for x, y in P:
+            out += ["0", "POINT", "8", "STITCH_POINTS", "10", f"{x:.4f}", "20", f"{y:.4f}", "30", "0"]
+        c = P.mean(axis=0)
+        out += ["0", "TEXT", "8", "NUMBERS", "10", f"{c[0] + 1:.4f}", "20", f"{c[1] + 1:.4f}", "30", "0",
+                "40", "2.0", "1", str(k + 1)]
+    w, h = W, float(V[:, 1].max() + 15.0)
+    for (x1, y1), (x2, y2) in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
+        out += ["0", "LINE", "8", "CUT", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
+                "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0"]
+    out += ["0", "ENDSEC", "0", "EOF"]
+    return "\n".join(out) + "\n"

@@ -52,6 +52,7 @@ class TangramFace:
     closed: bool  # a disk bounded by underlay edges only (False at the fabric border or when wrapping)
     triangles: np.ndarray  # indices into Tangram.triangles
     wraps: bool = False  # the face wraps around the period (an infinite strip in the tiled pattern)
+    lift_shift: tuple[int, int] = (0, 0)  # subtracted from the triangles' lifts to place the face in the base cell
 
     @property
     def outer(self) -> tuple[np.ndarray, np.ndarray]:
@@ -134,13 +135,15 @@ class Tangram:
         return tuple(f for f in self.faces if f.kind == "pleat")
 
     @cached_property
-    def pleat_vertex_mvc(self) -> dict[int, tuple[int, np.ndarray]]:
-        """Mean value coordinates of every pleat vertex inside a closed pleat face.
+    def pleat_vertex_mvc(self) -> dict[int, tuple[int, np.ndarray, np.ndarray]]:
+        """Mean value coordinates of every pleat vertex inside a bounded face.
 
-        Maps grid id -> (face index, (k,) weights over ``faces[face].outer``), computed in the open
-        configuration so that ``x = Σ w_i x_i`` there (Sec. 6, Fig. 20).
+        Maps grid id -> (face index, (k,) weights over ``faces[face].outer``, (2,) lattice shift of the vertex
+        in the face's lift), computed in the open configuration so that ``x = Σ w_i x_i`` there (Sec. 6,
+        Fig. 20). In a tiled pattern the copy of the vertex in cell ``c`` belongs to the face copy whose loop
+        is lifted by ``c − shift``.
         """
-        out: dict[int, tuple[int, np.ndarray]] = {}
+        out: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
         tri, tri_s = self.triangles
         offsets = self._tri_offsets
         for t in range(len(tri)):
@@ -152,9 +155,10 @@ class Tangram:
                 v = int(tri[t, c])
                 if self.line_of[v] >= 0 or v in out:
                     continue
-                p = self.positions[v] + (tri_s[t, c] + offsets[t]) @ self.periods
+                sv = tri_s[t, c] + offsets[t] - np.asarray(face.lift_shift)
+                p = self.positions[v] + sv @ self.periods
                 poly = self.lift(*face.outer)
-                out[v] = (fi, mean_value_coordinates(poly, p))
+                out[v] = (fi, mean_value_coordinates(poly, p), sv)
         return out
 
     @cached_property
@@ -457,6 +461,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         loops = loops_of[c]
         if not loops:
             continue  # a component with no boundary: the whole torus
+        kk = np.zeros(2, dtype=np.int64)
         if periodic and not wraps[c]:
             # lift the face so that its open centroid lies in the base cell
             P = positions[loops[0][0]] + loops[0][1] @ periods
@@ -468,7 +473,8 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         kind = "pleat" if has_stitch[c] else "underlay"
         comp_to_face[c] = len(faces)
         faces.append(TangramFace(kind=kind, loops=tuple(loops), closed=not (on_border[c] or wraps[c]),
-                                 triangles=np.flatnonzero(comp == c), wraps=bool(wraps[c])))
+                                 triangles=np.flatnonzero(comp == c), wraps=bool(wraps[c]),
+                                 lift_shift=(int(kk[0]), int(kk[1]))))
     if (comp_to_face < 0).any():
         raise PatternError("the stitching lines do not cut the fabric into faces (no underlay edges); "
                            "the pattern has no Tangram.")

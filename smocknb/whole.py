@@ -192,3 +192,91 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
         pleat_ptr=pleat_ptr, pleat_idx=pleat_idx, pleat_angles=pleat_angles, pleat_rest=pleat_rest,
         vertex_unit=U[vi], vertex_cell=cells[ci], area_ptr=area_ptr, area_idx=area_idx,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class FabricGrid:
+    """The fabric grid of a whole pattern: underlay vertices (the PatternTangram's, first) plus the pleat
+    vertices of complete faces, with the grid triangles between them.
+
+    Attributes
+    ----------
+    n_underlay : int — vertices ``0 .. n_underlay−1`` are the PatternTangram's underlay vertices
+    mvc_ptr, mvc_idx, mvc_w : CSR — each pleat vertex as mean value coordinates over underlay vertices
+    triangles : (t, 3) int64 — grid triangles, counter-clockwise in the open fabric
+    tri_pleat : (t,) int64 — pleat-face copy of each triangle (−1 for underlay faces)
+    """
+
+    n_underlay: int
+    n: int
+    mvc_ptr: np.ndarray
+    mvc_idx: np.ndarray
+    mvc_w: np.ndarray
+    triangles: np.ndarray
+    tri_pleat: np.ndarray
+
+    def positions(self, Y_underlay: np.ndarray) -> np.ndarray:
+        """(n, d) — all grid vertices from the underlay positions (pleat vertices by their MVC)."""
+        Y = np.asarray(Y_underlay)
+        out = np.zeros((self.n, Y.shape[1]))
+        out[: self.n_underlay] = Y
+        seg = np.repeat(np.arange(self.n - self.n_underlay), np.diff(self.mvc_ptr))
+        acc = np.zeros((self.n - self.n_underlay, Y.shape[1]))
+        np.add.at(acc, seg, self.mvc_w[:, None] * Y[self.mvc_idx])
+        out[self.n_underlay :] = acc
+        return out
+
+
+def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
+    """Replicate the unit cell's grid triangles over the cells of a PatternTangram."""
+    n_grid = len(tg.positions)
+    cells_used = pt.vertex_cell
+    lo = cells_used.min(axis=0) - 2
+    hi = cells_used.max(axis=0) + 2
+    CA, CB = hi - lo + 1
+    gid = np.full((CA, CB, n_grid), -1, dtype=np.int64)
+    gid[pt.vertex_cell[:, 0] - lo[0], pt.vertex_cell[:, 1] - lo[1], pt.vertex_unit] = np.arange(len(pt.X_open))
+
+    def lookup(ids: np.ndarray, cellabs: np.ndarray) -> np.ndarray:
+        rel = cellabs - lo
+        ok = (rel[..., 0] >= 0) & (rel[..., 0] < CA) & (rel[..., 1] >= 0) & (rel[..., 1] < CB)
+        out = np.full(ids.shape, -1, dtype=np.int64)
+        out[ok] = gid[rel[..., 0][ok], rel[..., 1][ok], ids[ok]]
+        return out
+
+    ca, cb = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
+    cells = np.stack([ca.ravel(), cb.ravel()], axis=1)
+    n = len(pt.X_open)
+    ptr, idx, wts = [0], [], []
+    for v, (fi, w, sv) in sorted(tg.pleat_vertex_mvc.items()):
+        ids, sh = tg.faces[fi].outer
+        g = lookup(np.broadcast_to(ids[None], (len(cells), len(ids))), (cells - sv)[:, None] + sh[None])
+        ok = np.flatnonzero((g >= 0).all(axis=1))
+        rel = cells[ok] - lo
+        gid[rel[:, 0], rel[:, 1], v] = n + np.arange(len(ok))
+        n += len(ok)
+        for row in g[ok]:
+            idx.append(row)
+            wts.append(w)
+            ptr.append(ptr[-1] + len(row))
+    T, TS = tg.triangles
+    tri = lookup(np.broadcast_to(T[None], (len(cells), *T.shape)), cells[:, None, None] + TS[None])
+    keep = (tri >= 0).all(axis=2)
+    faces = np.broadcast_to(tg.tri_face[None], keep.shape)[keep]
+    kind_pleat = np.array([f.kind == "pleat" for f in tg.faces])
+    cell_of = np.broadcast_to(np.arange(len(cells))[:, None], keep.shape)[keep]
+    # a pleat-face copy is identified by (face, cell of the triangle − its lift): use the triangle's own cell
+    # shifted by the face's normalisation so that all triangles of one copy agree
+    offs = tg._tri_offsets[np.broadcast_to(np.arange(len(T))[None], keep.shape)[keep]]
+    lift = np.array([f.lift_shift for f in tg.faces])[faces]
+    anchor = cells[cell_of] + offs - lift
+    key = np.where(kind_pleat[faces], (faces * 100003 + anchor[:, 0]) * 100003 + anchor[:, 1], -1)
+    uk, inv = np.unique(key, return_inverse=True)
+    tri_pleat = np.where(key >= 0, inv - (1 if (uk < 0).any() else 0), -1)
+    return FabricGrid(
+        n_underlay=len(pt.X_open), n=n,
+        mvc_ptr=np.asarray(ptr, dtype=np.int64),
+        mvc_idx=np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64),
+        mvc_w=np.concatenate(wts) if wts else np.zeros(0),
+        triangles=tri[keep], tri_pleat=tri_pleat.astype(np.int64),
+    )

@@ -52,7 +52,7 @@ def test_output_file_checks(tmp_path):
     code = main(["design", "builtin:saddle", "--pattern", "arrow", "--lines", "120", "--out", str(tmp_path),
                  "--size", "150"])
     assert code == 0
-    for f in ("pattern.json", "pattern.svg", "closed.obj", "report.json"):
+    for f in ("pattern.json", "pattern.svg", "pattern.pdf", "pattern.dxf", "closed.obj", "report.json"):
         assert (tmp_path / f).is_file()
     data = json.loads((tmp_path / "pattern.json").read_text())
     report = json.loads((tmp_path / "report.json").read_text())
@@ -170,3 +170,27 @@ def test_design_nonconvergence_exit_code(capsys, tmp_path, monkeypatch):
         code = main(["design", "--lines", "40", "--out", str(tmp_path)])
     assert code == 3 and "did not converge" in capsys.readouterr().err
     assert json.loads((tmp_path / "report.json").read_text())["converged"] is False
+
+
+def test_pdf_and_dxf_are_true_scale(tmp_path):
+    import ezdxf
+    import pypdf
+
+    code = main(["design", "--pattern", "braid", "--lines", "60", "--out", str(tmp_path)])
+    assert code == 0
+    data = json.loads((tmp_path / "pattern.json").read_text())
+    V = np.asarray(data["fabric"]["vertices"])
+    page = pypdf.PdfReader(tmp_path / "pattern.pdf").pages[0]
+    w_mm = float(page.mediabox.width) * 25.4 / 72
+    assert w_mm == pytest.approx(V[:, 0].max() + 30.0, abs=0.01)  # fabric plus two 15 mm margins
+    doc = ezdxf.readfile(tmp_path / "pattern.dxf")
+    counts = {}
+    for e in doc.modelspace():
+        counts[(e.dxftype(), e.dxf.layer)] = counts.get((e.dxftype(), e.dxf.layer), 0) + 1
+    n_points = sum(len(ln) for ln in data["fabric"]["stitching_lines"])
+    assert counts[("POINT", "STITCH_POINTS")] == n_points
+    assert counts[("TEXT", "NUMBERS")] == len(data["fabric"]["stitching_lines"])
+    assert counts[("LINE", "CUT")] == 4
+    pts = np.array([[e.dxf.location.x, e.dxf.location.y] for e in doc.modelspace() if e.dxftype() == "POINT"])
+    order = np.concatenate(data["fabric"]["stitching_lines"])
+    np.testing.assert_allclose(pts, V[order] + 15.0, atol=1e-3)  # millimetres, same layout

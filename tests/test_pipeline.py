@@ -1,7 +1,6 @@
 import pytest
 
 from smocknb import ParameterError, Pipeline, load_pattern
-from smocknb.errors import StageNotAvailableError
 from smocknb.stages.registry import STAGE_NAMES, STAGES
 
 
@@ -73,13 +72,17 @@ def test_field_needs_a_mesh():
     assert p.status()["closing"] == "ready"
 
 
-def test_preview_says_which_issue_brings_it():
-    for s in STAGES:
-        assert (s.run is None) == (s.name == "preview")
-    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40)
-    with pytest.raises(StageNotAvailableError, match="arrives with issue #4"):
-        p.run(until="preview")
-    assert p.status()["optimize"] == "ready"
+def test_all_stages_compute_and_only_stale_ones_rerun():
+    assert all(s.run is not None for s in STAGES)
+    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, preview__subdivisions=0)
+    p.run(until="preview")
+    assert set(p.status().values()) == {"ready"}
+    field = p.field
+    p.set_params(optimize__schedule="authors")
+    assert p.status() == {"closing": "ready", "field": "ready", "cut": "ready", "open": "ready",
+                          "optimize": "stale", "preview": "stale"}
+    p.run(until="preview")
+    assert p.field is field
 
 
 def test_unknown_stage():

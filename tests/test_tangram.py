@@ -83,8 +83,10 @@ def test_pleat_mvc_reproduces_open_positions():
     for name in ["arrow", "braid", "diamond", "box"]:
         tg = build_tangram(load_pattern(name))
         assert tg.pleat_vertex_mvc, name
-        for _fi, w in tg.pleat_vertex_mvc.values():
+        for v, (fi, w, sv) in tg.pleat_vertex_mvc.items():
             assert w.sum() == pytest.approx(1.0)
+            p = tg.positions[v] + sv @ tg.periods
+            np.testing.assert_allclose(w @ tg.lift(*tg.faces[fi].outer), p, atol=1e-12)
         for fi, (c, w) in tg.pleat_face_centers.items():
             np.testing.assert_allclose(w @ tg.lift(*tg.faces[fi].outer), c, atol=1e-12)
 

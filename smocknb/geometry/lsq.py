@@ -143,17 +143,19 @@ def procrustes_2d(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return R, cb - ca @ R.T
 
 
-def spd_factor(A: sp.spmatrix):
+def spd_factor(A: sp.spmatrix, ordering: str = "MMD_AT_PLUS_A"):
     """Sparse LU of a symmetric positive definite matrix: symmetric ordering, no pivoting.
 
-    Without pivoting SuperLU keeps the fill of a Cholesky factor (about 10× less work on meshes than with
-    its default threshold pivoting); an indefinite or singular matrix falls back to pivoting.
+    Without pivoting SuperLU keeps the fill of a Cholesky factor (up to 10× less work on meshes than with its
+    default threshold pivoting); an indefinite or singular matrix falls back to pivoting. ``ordering``:
+    MMD on A + Aᵀ gives the least fill on Gauss–Newton systems; COLAMD orders some fabric Laplacians in
+    0.05 s where MMD took 2.3 s (15K unknowns).
     """
     A = sp.csc_matrix(A)
     try:
-        return spla.splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
+        return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
     except RuntimeError:
-        return spla.splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True})
 
 
 def spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:

@@ -3,9 +3,9 @@ capability brings them."""
 
 from __future__ import annotations
 
-from . import closing, cut, field, optimize
+from . import closing, cut, field, optimize, preview
 from . import open as open_
-from .base import Param, StageSpec
+from .base import StageSpec
 
 STAGES: tuple[StageSpec, ...] = (
     StageSpec(
@@ -52,10 +52,9 @@ STAGES: tuple[StageSpec, ...] = (
         name="preview",
         title="Preview the smocked fabric",
         paper="Sec. 6",
-        params=(Param("subdivisions", 3, "Refinement of the fabric mesh.", "int", 0, 8),),
-        needs=("optimize", "field"),
-        run=None,
-        arrives_with="issue #4 (seamless ARAP preview)",
+        params=preview.PARAMS,
+        needs=("optimize", "open", "cut", "field", "closing"),
+        run=preview.preview_smocking,
     ),
 )
 

@@ -1,0 +1,209 @@
+"""As-rigid-as-possible deformation of a flat fabric mesh into 3D (Sorkine & Alexa 2007), per-face rotations.
+
+Each triangle has its own rotation (local step: batched 3×3 SVD with reflection fix); the global step is
+one cotangent Poisson system whose factorization is made once and reused. Seams are handled by merging
+the vertices paired across a seam into one unknown: with per-face rotations, the rest shape of every
+triangle is intrinsic, so the one-rings on both sides of a seam are transported by the seam rotation
+automatically, in the local and in the global step (the seamless ARAP of Sec. 6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .lsq import spd_factor
+
+
+def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1):
+    """Midpoint subdivision, ``levels`` times. Returns (T, fields..., labels): per-vertex arrays get the
+    midpoints of their edges, per-face ``labels`` are inherited by the four children."""
+    T = np.asarray(T, dtype=np.int64)
+    F = [np.asarray(f, dtype=np.float64) for f in fields]
+    lab = None if labels is None else np.asarray(labels)
+    for _ in range(levels):
+        n = len(F[0]) if F else int(T.max()) + 1
+        E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        uk, inv = np.unique(E, axis=0, return_inverse=True)
+        inv = inv.reshape(-1, 3) + n
+        F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
+        a, b, c = T[:, 0], T[:, 1], T[:, 2]
+        ab, bc, ca = inv[:, 0], inv[:, 1], inv[:, 2]
+        T = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1), np.stack([ca, bc, c], 1),
+                            np.stack([ab, bc, ca], 1)])
+        if lab is not None:
+            lab = np.tile(lab, 4)
+    return (T, *F, lab)
+
+
+def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
+    W = np.zeros((len(T), 3))
+    for k in range(3):
+        i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
+        u, v = P[i] - P[o], P[j] - P[o]
+        cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
+                                     np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
+        W[:, k] = 0.5 * np.sum(u * v, axis=1) / np.maximum(cr, 1e-300)
+    return W
+
+
+def merge_map(n: int, pairs: np.ndarray | None) -> np.ndarray:
+    """(n,) — representative unknown of every vertex once seam pairs are merged (0 .. m−1)."""
+    if pairs is None or len(pairs) == 0:
+        return np.arange(n)
+    pairs = np.asarray(pairs, dtype=np.int64)
+    G = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, lab = connected_components(G, directed=False)
+    return lab
+
+
+def _svd_rotations(S: np.ndarray) -> np.ndarray:
+    """Rotations maximising tr(R S) for covariances S (t, 3, 3) = Σ w e_rest e_defᵀ, reflection fixed."""
+    U, _, Vt = np.linalg.svd(S)
+    R = np.transpose(Vt, (0, 2, 1)) @ np.transpose(U, (0, 2, 1))
+    bad = np.linalg.det(R) < 0
+    if bad.any():
+        Vt2 = Vt[bad].copy()
+        Vt2[:, 2, :] *= -1
+        R[bad] = np.transpose(Vt2, (0, 2, 1)) @ np.transpose(U[bad], (0, 2, 1))
+    return R
+
+
+@dataclass
+class ARAPReport:
+    energies: list[float]
+    iterations: int
+
+
+class ARAP:
+    """Precomputed ARAP of a rest mesh ``(P, T)`` (2D or 3D rest positions) with fixed vertices.
+
+    Parameters
+    ----------
+    P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
+    merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
+        the first iteration (the pleat direction hints of Sec. 6).
+    """
+
+    def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
+                 first_fixed: np.ndarray | None = None) -> None:
+        P = np.asarray(P, dtype=np.float64)
+        self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
+        self.T = np.asarray(T, dtype=np.int64)
+        self.flat = bool(np.all(self.P[:, 2] == 0))
+        n = len(self.P)
+        self.rep = merge_map(n, merge)
+        _, self.rep = np.unique(self.rep, return_inverse=True)
+        m = int(self.rep.max()) + 1
+        self.m = m
+        self.W = cotangent_weights(self.P, self.T)
+        Tm = self.rep[self.T]
+        rows, cols, vals = [], [], []
+        for k in range(3):
+            i, j, w = Tm[:, k], Tm[:, (k + 1) % 3], self.W[:, k]
+            rows += [i, j, i, j]
+            cols += [j, i, i, j]
+            vals += [-w, -w, w, w]
+        self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                               shape=(m, m)).tocsr()
+        self.Tm = Tm
+        self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
+        self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
+                            if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
+        self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
+
+    def _system(self, with_first: bool):
+        if with_first not in self._systems:
+            fx = np.union1d(self.fixed, self.first_fixed) if with_first else self.fixed
+            free = np.setdiff1d(np.arange(self.m), fx)
+            Lff = self.L[free][:, free]
+            Lfk = self.L[free][:, fx]
+            self._systems[with_first] = (free, fx, spd_factor(Lff, ordering="COLAMD"), Lfk.tocsr())
+        return self._systems[with_first]
+
+    def rotations(self, X: np.ndarray) -> np.ndarray:
+        """Local step: (t, 3, 3) best rotations of every triangle from rest to ``X`` (merged ids).
+
+        For a flat rest mesh (z = 0) the covariance has rank 2: the first two columns of the rotation are
+        the polar factor ``M (MᵀM)^(-1/2)`` of the 3 × 2 block (closed form for 2 × 2), the third their cross
+        product, so the result is always a proper rotation. Otherwise: batched SVD with reflection fix.
+        """
+        if self.flat:
+            M = np.zeros((len(self.T), 3, 2))
+            for k in range(3):
+                a, b = self.T[:, k], self.T[:, (k + 1) % 3]
+                e0 = self.P[a, :2] - self.P[b, :2]
+                e1 = X[self.Tm[:, k]] - X[self.Tm[:, (k + 1) % 3]]
+                M += self.W[:, k, None, None] * e1[:, :, None] * e0[:, None, :]
+            A = np.einsum("tki,tkj->tij", M, M)  # MᵀM, 2 × 2
+            s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
+            tr = A[:, 0, 0] + A[:, 1, 1]
+            d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
+            # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form
+            B = (A + s[:, None, None] * np.eye(2)) / d[:, None, None]
+            det = B[:, 0, 0] * B[:, 1, 1] - B[:, 0, 1] * B[:, 1, 0]
+            Binv = np.stack([np.stack([B[:, 1, 1], -B[:, 0, 1]], -1), np.stack([-B[:, 1, 0], B[:, 0, 0]], -1)], 1)
+            Binv /= np.maximum(det, 1e-300)[:, None, None]
+            bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
+            Binv[bad] = 0.0
+            Q = M @ Binv
+            r3 = np.cross(Q[:, :, 0], Q[:, :, 1])
+            R = np.concatenate([Q, r3[:, :, None]], axis=2)
+            if bad.any():
+                S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
+                R[bad] = _svd_rotations(S)
+            return R
+        S = np.zeros((len(self.T), 3, 3))
+        for k in range(3):
+            a, b = self.T[:, k], self.T[:, (k + 1) % 3]
+            ia, ib = self.Tm[:, k], self.Tm[:, (k + 1) % 3]
+            e0 = self.P[a] - self.P[b]
+            e1 = X[ia] - X[ib]
+            S += self.W[:, k, None, None] * e0[:, :, None] * e1[:, None, :]
+        return _svd_rotations(S)
+
+    def energy(self, X: np.ndarray, R: np.ndarray) -> float:
+        e = 0.0
+        for k in range(3):
+            a, b = self.T[:, k], self.T[:, (k + 1) % 3]
+            d = (X[self.Tm[:, k]] - X[self.Tm[:, (k + 1) % 3]]) - np.einsum("tij,tj->ti", R, self.P[a] - self.P[b])
+            e += float(np.sum(self.W[:, k] * np.sum(d * d, axis=1)))
+        return e
+
+    def rhs(self, R: np.ndarray) -> np.ndarray:
+        b = np.zeros((self.m, 3))
+        for k in range(3):
+            a, c = self.T[:, k], self.T[:, (k + 1) % 3]
+            r = self.W[:, k, None] * np.einsum("tij,tj->ti", R, self.P[a] - self.P[c])
+            np.add.at(b, self.Tm[:, k], r)
+            np.add.at(b, self.Tm[:, (k + 1) % 3], -r)
+        return b
+
+    def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6) -> tuple[np.ndarray, ARAPReport]:
+        """Iterate local/global steps from ``X0`` (n, 3); fixed (and first-iteration) vertices keep their
+        ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration."""
+        X0 = np.asarray(X0, dtype=np.float64)
+        X = np.zeros((self.m, 3))
+        np.add.at(X, self.rep, X0)
+        X /= np.bincount(self.rep, minlength=self.m)[:, None]
+        target = X.copy()
+        energies: list[float] = []
+        it = 0
+        for it in range(1, iterations + 1):
+            R = self.rotations(X)
+            free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
+            b = self.rhs(R)
+            X[fx] = target[fx]
+            rhs = b[free] - Lfk @ X[fx]
+            X[free] = lu.solve(np.ascontiguousarray(rhs))
+            if it == 1 and len(self.first_fixed):
+                pass  # released from now on
+            R = self.rotations(X)
+            energies.append(self.energy(X, R))
+            if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
+                break
+        return X[self.rep], ARAPReport(energies, it)

@@ -1,0 +1,152 @@
+"""The ``preview`` stage: the smocked fabric, by seamless ARAP from ``Y_open`` to ``Y_closed`` (Sec. 6).
+
+The fabric grid (underlay and pleat faces) is refined by midpoint subdivision; every underlay vertex is
+held at the closed position of its stitching line. To decide on which side each pleat pops out, one point
+per pleat face — its mean value coordinates taken on the open layout, applied to the closed underlay
+positions and lifted along the surface normal by ``h`` (the average target edge length) — is held in the
+first iteration only and then released. The cotangent system is factorized once per constraint set.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..geometry.arap import ARAP, subdivide
+from ..whole import fabric_grid
+from .base import Param, Params
+
+PARAMS = (
+    Param("subdivisions", 2, "Midpoint subdivisions of the fabric grid (×4 triangles each).", "int", 0, 7),
+    Param("target_vertices", 0, "If > 0, subdivide until the preview has at least this many vertices.", "int",
+          0, 5_000_000),
+    Param("iterations", 12, "Maximum ARAP iterations.", "int", 1, 1000),
+    Param("tolerance", 1e-4, "Stop when the ARAP energy changes by less than this (relative).", "float", 0.0, 1.0),
+    Param("side", "front", "Side the pleats pop out to (front: along the surface normal).", "choice",
+          choices=("front", "back")),
+    Param("height", 1.0, "Pleat hint height, in average target edge lengths (Sec. 6: h).", "float", 0.0, 10.0),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class PreviewResult:
+    """The preview mesh (in the target mesh's frame and units) and its quality measures.
+
+    Attributes
+    ----------
+    V : (n, 3) float64 ; F : (m, 3) int64 — the smocked fabric
+    rest : (n, 2) float64 — the same vertices on the flat fabric (``Y_open`` refined)
+    energies : list of float — ARAP energy per iteration
+    metrics : dict — distance to the target (mean, max, relative to the bounding-box diagonal), pleat
+        heights, ARAP energy, iterations, vertices, seconds
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    rest: np.ndarray
+    energies: tuple[float, ...]
+    metrics: dict[str, Any]
+
+    def rows(self) -> list[tuple[str, str]]:
+        return [(k, f"{v:.3g}" if isinstance(v, float) else str(v)) for k, v in self.metrics.items()
+                if k != "seconds"]
+
+    def __repr__(self) -> str:
+        return "PreviewResult\n" + "\n".join(f"  {k:<26} {v}" for k, v in self.rows())
+
+    def _repr_html_(self) -> str:
+        from ..svg import html_table
+
+        return html_table("PreviewResult", self.rows())
+
+
+def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N = np.zeros_like(V)
+    for k in range(3):
+        np.add.at(N, F[:, k], n)
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+
+def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underlay: int) -> np.ndarray:
+    """One interior vertex per labelled face group, nearest to the group's centroid."""
+    n = len(rest)
+    lo = np.full(n, np.iinfo(np.int64).max)
+    hi = np.full(n, -2)
+    lab3 = np.repeat(label, 3)
+    np.minimum.at(lo, T.ravel(), lab3)
+    np.maximum.at(hi, T.ravel(), lab3)
+    inner = (lo == hi) & (hi >= 0)
+    inner[:n_underlay] = False
+    v = np.flatnonzero(inner)
+    if len(v) == 0:
+        return v
+    g = hi[v]
+    cen = np.zeros((int(label.max()) + 1, rest.shape[1]))
+    cnt = np.bincount(label[label >= 0], minlength=len(cen)).astype(float)
+    tc = rest[T].mean(axis=1)
+    np.add.at(cen, label[label >= 0], tc[label >= 0])
+    cen /= np.maximum(cnt, 1)[:, None]
+    d = np.linalg.norm(rest[v] - cen[g], axis=1)
+    order = np.lexsort((d, g))
+    first = np.concatenate([[True], g[order][1:] != g[order][:-1]])
+    return v[order][first]
+
+
+def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
+    t0 = time.perf_counter()
+    closing, cut, opt, op, fld = inputs["closing"], inputs["cut"], inputs["optimize"], inputs["open"], inputs["field"]
+    pt = cut.tangram
+    fg = fabric_grid(closing.tangram, pt)
+    rest0 = fg.positions(opt.Y_open)
+    Yc = np.asarray(cut.Y_closed)
+    Nl = _vertex_normals(Yc, pt.closed_triangles) if len(pt.closed_triangles) else np.tile([0, 0, 1.0], (len(Yc), 1))
+    X0 = fg.positions(Yc[pt.vertex_line])  # pleat vertices: MVC on the open layout, closed underlay points
+    N0 = fg.positions(Nl[pt.vertex_line])
+    levels = params.subdivisions
+    if params.target_vertices > 0:
+        levels, est = 0, fg.n
+        while est < params.target_vertices and levels < 8:
+            levels += 1
+            est = est * 4 - int(0.5 * est)  # a grid gains about 3 vertices per vertex per level
+    T, rest, X, N, label = subdivide(fg.triangles, rest0, X0, N0, labels=fg.tri_pleat, levels=levels)
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    h = params.height * float(np.mean(op.targets))
+    sign = 1.0 if params.side == "front" else -1.0
+    centres = _pleat_centres(T, label, rest, fg.n_underlay)
+    X = X.copy()
+    X[centres] += sign * h * N[centres]
+    t_setup = time.perf_counter()
+    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=centres)
+    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance)
+    t_end = time.perf_counter()
+    # metrics
+    mesh = fld.mesh
+    diag = mesh.bbox_diagonal
+    spacing = float(np.mean(op.targets))
+    near = cKDTree(Yc).query(mesh.V)[0] <= spacing  # target vertices inside the smocked region
+    d = cKDTree(V).query(mesh.V[near])[0] if near.any() else np.zeros(1)
+    heights = np.einsum("ij,ij->i", V[centres] - (X[centres] - sign * h * N[centres]), N[centres]) * sign \
+        if len(centres) else np.zeros(1)
+    metrics = {
+        "vertices": len(V),
+        "faces": len(T),
+        "subdivisions": levels,
+        "distance_mean": float(d.mean() / diag),
+        "distance_max": float(d.max() / diag),
+        "pleat_height_mean": float(heights.mean() / diag),
+        "pleat_height_max": float(heights.max() / diag),
+        "pleat_hint_height": float(h / diag),
+        "arap_energy": float(rep.energies[-1]),
+        "iterations": rep.iterations,
+        "seconds_setup": round(t_setup - t0, 4),
+        "seconds_arap": round(t_end - t_setup, 4),
+        "seconds": round(t_end - t0, 4),
+    }
+    for a in (V, T, rest):
+        a.flags.writeable = False
+    return PreviewResult(V=V, F=T, rest=rest, energies=tuple(rep.energies), metrics=metrics)
