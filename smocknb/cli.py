@@ -105,17 +105,19 @@ def _cmd_design(args: argparse.Namespace) -> int:
         raise SmockError(f"--size must be between 1 and 100000 mm; got {args.size:g}.")
     mesh = load_mesh(args.mesh, largest_component=args.largest_component)
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
-                              "optimize__schedule": args.schedule, "open__eta": args.eta}
+                              "optimize__schedule": args.schedule, "open__eta": args.eta,
+                              "preview__side": args.side, "preview__subdivisions": args.subdivisions}
     pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         pipe.run(until="optimize")
+        if not args.no_preview and pipe.optimize.converged:
+            pipe.run(until="preview")
     report = write_design(pipe, args.out, args.size)
+    prev = f", preview {report['preview_vertices']} vertices" if report.get("preview_vertices") else ""
     print(f"{pipe.pattern.name} on {mesh.name}: {report['stitching_lines']} stitching lines, "
           f"E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
-          f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm -> {args.out}/")
-    if not args.no_preview:
-        print("note: the 3D preview is not in this release; pattern files are written.", file=sys.stderr)
+          f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> {args.out}/")
     if not report["converged"]:
         print(f"smocknb: error: optimize did not converge (E_shape {report['E_shape']:.3g} > tolerance); the "
               "files are written with converged=false. Try fewer --lines or another --pattern.", file=sys.stderr)
@@ -150,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
     p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")
+    p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
+    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")
     p.set_defaults(func=_cmd_design)
     return ap
 

@@ -131,8 +131,25 @@ def write_design(pipe: Any, out: str | Path, size_mm: float) -> dict[str, Any]:
     (out / "pattern.dxf").write_text(pattern_dxf(data), encoding="ascii")
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
     report = design_report(pipe, scale, data)
+    if pipe.preview is not None and pipe.status()["preview"] == "ready":
+        write_preview(pipe.preview, out, scale, f"smocknb preview · {pipe.pattern.name} on {mesh.name}")
+        report["preview"] = pipe.preview.metrics
+        report["preview_vertices"] = pipe.preview.metrics["vertices"]
     (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
     return report
+
+
+def write_preview(prev: Any, out: Path, scale: float, title: str) -> None:
+    """preview.obj, preview.glb and a self-contained preview.html, in millimetres, in the mesh's frame."""
+    import trimesh
+
+    from .mesh import save_obj
+    from .viewer import mesh_html
+
+    V = np.asarray(prev.V) * scale
+    save_obj(out / "preview.obj", V, prev.F, header=title + " (millimetres)")
+    trimesh.Trimesh(V, prev.F, process=False).export(out / "preview.glb")
+    (out / "preview.html").write_text(mesh_html(V, prev.F, title), encoding="utf-8")
 
 
 def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, Any]:

@@ -111,6 +111,13 @@ class ARAP:
         self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
+        # b = D r: half-edge k of triangle t adds r to its first vertex and subtracts it from its second
+        t = len(self.T)
+        hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
+        hcols = np.concatenate([np.arange(t) * 3 + k for k in range(3)] * 2)
+        hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
+        self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
+        self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -132,14 +139,10 @@ class ARAP:
         the polar factor ``M (MᵀM)^(-1/2)`` of the 3 × 2 block (closed form for 2 × 2), the third their cross
         product, so the result is always a proper rotation. Otherwise: batched SVD with reflection fix.
         """
+        E1 = X[self.Tm] - X[np.roll(self.Tm, -1, axis=1)]  # (t, 3, 3) deformed half-edge vectors
         if self.flat:
-            M = np.zeros((len(self.T), 3, 2))
-            for k in range(3):
-                a, b = self.T[:, k], self.T[:, (k + 1) % 3]
-                e0 = self.P[a, :2] - self.P[b, :2]
-                e1 = X[self.Tm[:, k]] - X[self.Tm[:, (k + 1) % 3]]
-                M += self.W[:, k, None, None] * e1[:, :, None] * e0[:, None, :]
-            A = np.einsum("tki,tkj->tij", M, M)  # MᵀM, 2 × 2
+            M = np.matmul(np.transpose(E1 * self.W[:, :, None], (0, 2, 1)), self.E0[:, :, :2])  # (t, 3, 2)
+            A = np.matmul(np.transpose(M, (0, 2, 1)), M)  # MᵀM, 2 × 2
             s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
             tr = A[:, 0, 0] + A[:, 1, 1]
             d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
@@ -150,38 +153,26 @@ class ARAP:
             Binv /= np.maximum(det, 1e-300)[:, None, None]
             bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
             Binv[bad] = 0.0
-            Q = M @ Binv
+            Q = np.matmul(M, Binv)
             r3 = np.cross(Q[:, :, 0], Q[:, :, 1])
             R = np.concatenate([Q, r3[:, :, None]], axis=2)
             if bad.any():
                 S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
                 R[bad] = _svd_rotations(S)
             return R
-        S = np.zeros((len(self.T), 3, 3))
-        for k in range(3):
-            a, b = self.T[:, k], self.T[:, (k + 1) % 3]
-            ia, ib = self.Tm[:, k], self.Tm[:, (k + 1) % 3]
-            e0 = self.P[a] - self.P[b]
-            e1 = X[ia] - X[ib]
-            S += self.W[:, k, None, None] * e0[:, :, None] * e1[:, None, :]
+        S = np.matmul(np.transpose(self.E0 * self.W[:, :, None], (0, 2, 1)), E1)
         return _svd_rotations(S)
 
     def energy(self, X: np.ndarray, R: np.ndarray) -> float:
-        e = 0.0
-        for k in range(3):
-            a, b = self.T[:, k], self.T[:, (k + 1) % 3]
-            d = (X[self.Tm[:, k]] - X[self.Tm[:, (k + 1) % 3]]) - np.einsum("tij,tj->ti", R, self.P[a] - self.P[b])
-            e += float(np.sum(self.W[:, k] * np.sum(d * d, axis=1)))
-        return e
+        """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``."""
+        E1 = X[self.Tm] - X[np.roll(self.Tm, -1, axis=1)]
+        d = E1 - np.matmul(self.E0, np.transpose(R, (0, 2, 1)))
+        return float(np.sum(self.W * np.sum(d * d, axis=2)))
 
     def rhs(self, R: np.ndarray) -> np.ndarray:
-        b = np.zeros((self.m, 3))
-        for k in range(3):
-            a, c = self.T[:, k], self.T[:, (k + 1) % 3]
-            r = self.W[:, k, None] * np.einsum("tij,tj->ti", R, self.P[a] - self.P[c])
-            np.add.at(b, self.Tm[:, k], r)
-            np.add.at(b, self.Tm[:, (k + 1) % 3], -r)
-        return b
+        """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
+        r = self.W[:, :, None] * np.matmul(self.E0, np.transpose(R, (0, 2, 1)))  # (t, 3, 3): per half-edge
+        return self.D @ r.reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6) -> tuple[np.ndarray, ARAPReport]:
         """Iterate local/global steps from ``X0`` (n, 3); fixed (and first-iteration) vertices keep their
@@ -193,16 +184,15 @@ class ARAP:
         target = X.copy()
         energies: list[float] = []
         it = 0
+        R = self.rotations(X)
         for it in range(1, iterations + 1):
-            R = self.rotations(X)
+            # the first global step also holds the first-iteration vertices; they are released after it
             free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
             b = self.rhs(R)
             X[fx] = target[fx]
             rhs = b[free] - Lfk @ X[fx]
             X[free] = lu.solve(np.ascontiguousarray(rhs))
-            if it == 1 and len(self.first_fixed):
-                pass  # released from now on
-            R = self.rotations(X)
+            R = self.rotations(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
                 break

@@ -1,0 +1,44 @@
+"""Preview (ARAP) time at several fabric resolutions: setup, per iteration, total (README table).
+
+    python bench/preview.py [--sizes 25000,50000,100000,200000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+import smocknb
+from smocknb.geometry.arap import ARAP, subdivide
+from smocknb.whole import fabric_grid
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--sizes", default="25000,50000,100000,200000")
+ap.add_argument("--iterations", type=int, default=10)
+args = ap.parse_args()
+print("| vertices | triangles | setup (s) | factorization (s) | per iteration (s) | iterations | total (s) |")
+print("|---|---|---|---|---|---|---|")
+for target in (int(s) for s in args.sizes.split(",")):
+    # choose the number of stitching lines so that two subdivisions give about `target` vertices
+    lines = max(50, int(target / 16 / 3.2))
+    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p.run(until="optimize")
+    t0 = time.perf_counter()
+    fg = fabric_grid(p.closing.tangram, p.cut.tangram)
+    rest0 = fg.positions(p.optimize.Y_open)
+    Yc = np.asarray(p.cut.Y_closed)
+    X0 = fg.positions(Yc[p.cut.tangram.vertex_line])
+    T, rest, X = subdivide(fg.triangles, rest0, X0, levels=2)[:3]
+    t1 = time.perf_counter()
+    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay))
+    arap._system(False)
+    t2 = time.perf_counter()
+    V, rep = arap.solve(X, iterations=args.iterations, tol=0)
+    t3 = time.perf_counter()
+    print(f"| {len(rest)} | {len(T)} | {t1 - t0:.2f} | {t2 - t1:.2f} | {(t3 - t2) / rep.iterations:.3f} | "
+          f"{rep.iterations} | {t3 - t0:.2f} |", flush=True)

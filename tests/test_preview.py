@@ -1,0 +1,130 @@
+import json
+
+import numpy as np
+import pytest
+
+from smocknb import Pipeline
+from smocknb.cli import main
+from smocknb.geometry.arap import ARAP, merge_map, subdivide
+
+
+@pytest.fixture(scope="module")
+def saddle():
+    p = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1)
+    p.run(until="preview")
+    return p
+
+
+def test_stitched_points_coincide_with_closed_positions(saddle):
+    prev, cut = saddle.preview, saddle.cut
+    pt = cut.tangram
+    V = prev.V[: len(pt.X_open)]
+    np.testing.assert_allclose(V, cut.Y_closed[pt.vertex_line], atol=1e-12)
+    # all points of one stitching line are one point
+    for ln in pt.lines[:20]:
+        assert np.ptp(prev.V[ln], axis=0).max() < 1e-12
+
+
+def test_energy_non_increasing_after_first_iteration(saddle):
+    e = np.asarray(saddle.preview.energies)
+    assert len(e) >= 3
+    assert np.all(np.diff(e[1:]) <= 1e-9 * e[1])
+
+
+def test_preview_is_close_to_target_relative_to_pleats(saddle):
+    m = saddle.preview.metrics
+    assert m["distance_mean"] < m["pleat_height_mean"]
+    assert m["pleat_height_mean"] > 0  # pleats pop to the front
+    back = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1,
+                    preview__side="back").run(until="preview").preview
+    assert back.metrics["pleat_height_mean"] > 0  # measured along the chosen side
+    # the two sides differ: front pleats lie on the normal side of the surface
+    assert not np.allclose(back.V, saddle.preview.V)
+
+
+def test_flat_target_without_pleats_is_reproduced_exactly():
+    """ARAP from a flat sheet to the same flat sheet (every vertex of a grid fixed on the boundary)."""
+    t = np.linspace(0, 1, 6)
+    x, y = np.meshgrid(t, t)
+    P = np.stack([x.ravel(), y.ravel()], 1)
+    i, j = np.meshgrid(np.arange(5), np.arange(5))
+    a = (j * 6 + i).ravel()
+    T = np.concatenate([np.stack([a, a + 1, a + 7], 1), np.stack([a, a + 7, a + 6], 1)])
+    T, P = subdivide(T, P, levels=1)[:2]
+    border = np.flatnonzero((P[:, 0] % 1 == 0) | (P[:, 1] % 1 == 0))
+    X0 = np.column_stack([P, np.zeros(len(P))])
+    X, rep = ARAP(P, T, fixed=border).solve(X0, iterations=3, tol=0)  # from the rest shape: stays there
+    np.testing.assert_allclose(X, X0, atol=1e-12)
+    assert max(rep.energies) < 1e-20
+    noise = np.random.default_rng(0).normal(0, 0.01, X0.shape)
+    noise[border] = 0
+    noise[:, 2] = 0  # in-plane: out-of-plane bumps cost only fourth order in their height, so ARAP is slow there
+    X, rep = ARAP(P, T, fixed=border).solve(X0 + noise, iterations=200, tol=0)  # and returns to it
+    np.testing.assert_allclose(X, X0, atol=1e-8)
+
+
+def test_seam_merge_is_watertight():
+    """A flat sheet cut in two along x = 0.5, the right half laid out rotated by 30° in the fabric and
+    rejoined by a seam: seamless ARAP gives one watertight sheet, the original one."""
+    t = np.linspace(0, 1, 9)
+    x, y = np.meshgrid(t, t)
+    P = np.stack([x.ravel(), y.ravel()], 1)
+    i, j = np.meshgrid(np.arange(8), np.arange(8))
+    a = (j * 9 + i).ravel()
+    T = np.concatenate([np.stack([a, a + 1, a + 10], 1), np.stack([a, a + 10, a + 9], 1)])
+    # duplicate the seam column (x = 0.5) for the right half
+    seam = np.flatnonzero(np.isclose(P[:, 0], 0.5))
+    dup = np.arange(len(P), len(P) + len(seam))
+    remap = np.arange(len(P))
+    remap[seam] = dup
+    right = P[T].mean(axis=1)[:, 0] > 0.5
+    T2 = T.copy()
+    T2[right] = remap[T[right]]
+    P2 = np.concatenate([P, P[seam]])
+    th = np.deg2rad(30)
+    R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    moved = np.zeros(len(P2), dtype=bool)
+    moved[np.unique(T2[right])] = True
+    P2[moved] = (P2[moved] - [0.5, 0.0]) @ R.T + [3.0, 1.0]  # the right half elsewhere on the fabric
+    pairs = np.stack([seam, dup], 1)
+    fixed = np.flatnonzero(np.isclose(P[:, 0], 0.0) | np.isclose(P[:, 0], 1.0))
+    fixed = np.concatenate([fixed[P[fixed, 0] < 0.5], remap[fixed[P[fixed, 0] > 0.5]]])
+    target = np.zeros((len(P2), 3))
+    target[: len(P), :2] = P
+    target[dup, :2] = P[seam]
+    start = target.copy()
+    start[:, :2] += 0.02 * np.stack([np.sin(np.arange(len(P2))), np.cos(3 * np.arange(len(P2)))], 1)
+    start[dup] = start[seam]
+    start[fixed] = target[fixed]
+    arap = ARAP(P2, T2, fixed=fixed, merge=pairs)
+    X, rep = arap.solve(start, iterations=200, tol=0)
+    np.testing.assert_allclose(X[seam], X[dup], atol=1e-12)  # watertight: paired vertices are one point
+    np.testing.assert_allclose(X[: len(P), :2], P, atol=1e-7)  # the rotated half came back into place
+    np.testing.assert_allclose(X[:, 2], 0, atol=1e-9)
+    assert merge_map(4, np.array([[0, 2]])).tolist() in ([0, 1, 0, 2], [0, 1, 0, 3])
+
+
+def test_subdivide_counts_and_labels():
+    T = np.array([[0, 1, 2], [1, 3, 2]])
+    P = np.array([[0, 0], [1, 0], [0, 1], [1, 1.0]])
+    T2, P2, lab = subdivide(T, P, labels=np.array([7, 9]), levels=2)
+    assert len(T2) == 32 and len(P2) == 25
+    assert sorted(set(lab.tolist())) == [7, 9] and (lab == 7).sum() == 16
+
+
+def test_design_writes_preview_files(tmp_path):
+    assert main(["design", "--lines", "60", "--subdivisions", "1", "--out", str(tmp_path)]) == 0
+    for f in ("preview.obj", "preview.glb", "preview.html"):
+        assert (tmp_path / f).stat().st_size > 1000
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["preview_vertices"] == report["preview"]["vertices"] > 0
+    html = (tmp_path / "preview.html").read_text()
+    assert "<canvas" in html and "http" not in html.split("<script>")[1]  # offline: nothing fetched
+    n_v = sum(1 for ln in (tmp_path / "preview.obj").read_text().splitlines() if ln.startswith("v "))
+    assert n_v == report["preview_vertices"]
+
+
+def test_no_preview_flag(tmp_path):
+    assert main(["design", "--lines", "40", "--no-preview", "--out", str(tmp_path)]) == 0
+    assert not (tmp_path / "preview.obj").exists()
+    assert json.loads((tmp_path / "report.json").read_text())["preview_vertices"] is None
