@@ -229,7 +229,7 @@ def pattern_pdf(data: dict[str, Any], title: str = "") -> bytes:
 def pattern_dxf(data: dict[str, Any]) -> str:
     """DXF (R12, millimetres) with layers STITCH_POINTS (a point per stitch), STITCH_LINES, NUMBERS and
     CUT (the fabric outline rectangle with the margin), for laser engravers."""
-    V, W, H = _sheet(data)
+    V, W, _H = _sheet(data)
     out = ["0", "SECTION", "2", "HEADER", "9", "$ACADVER", "1", "AC1009", "0", "ENDSEC",
            "0", "SECTION", "2", "TABLES", "0", "TABLE", "2", "LAYER", "70", "4"]
     for name, color in (("STITCH_POINTS", 1), ("STITCH_LINES", 7), ("NUMBERS", 3), ("CUT", 5)):

@@ -38,7 +38,7 @@ function buf(d,t){const b=gl.createBuffer();gl.bindBuffer(t,b);gl.bufferData(t,d
 buf(P,gl.ARRAY_BUFFER);const lp=gl.getAttribLocation(pr,"p");gl.enableVertexAttribArray(lp);gl.vertexAttribPointer(lp,3,gl.FLOAT,false,0,0);
 buf(N,gl.ARRAY_BUFFER);const lq=gl.getAttribLocation(pr,"q");gl.enableVertexAttribArray(lq);gl.vertexAttribPointer(lq,3,gl.FLOAT,false,0,0);
 buf(I,gl.ELEMENT_ARRAY_BUFFER);gl.enable(gl.DEPTH_TEST);
-let yaw=-0.6,pitch=0.6,dist=3.0,pan=[0,0];
+let yaw=-0.6,pitch=0.6,dist=2.4,pan=[0,0];
 function mul(a,b){const o=new Float32Array(16);for(let i=0;i<4;i++)for(let j=0;j<4;j++){let s=0;for(let k=0;k<4;k++)s+=a[k*4+j]*b[i*4+k];o[i*4+j]=s;}return o;}
 function draw(){const w=cv.clientWidth,h=cv.clientHeight;cv.width=w*devicePixelRatio;cv.height=h*devicePixelRatio;
 gl.viewport(0,0,cv.width,cv.height);gl.clearColor(.96,.96,.95,1);gl.clear(gl.COLOR_BUFFER_BIT|gl.DEPTH_BUFFER_BIT);

@@ -97,7 +97,7 @@ def test_seam_merge_is_watertight():
     start[dup] = start[seam]
     start[fixed] = target[fixed]
     arap = ARAP(P2, T2, fixed=fixed, merge=pairs)
-    X, rep = arap.solve(start, iterations=200, tol=0)
+    X, _rep = arap.solve(start, iterations=200, tol=0)
     np.testing.assert_allclose(X[seam], X[dup], atol=1e-12)  # watertight: paired vertices are one point
     np.testing.assert_allclose(X[: len(P), :2], P, atol=1e-7)  # the rotated half came back into place
     np.testing.assert_allclose(X[:, 2], 0, atol=1e-9)
@@ -128,3 +128,35 @@ def test_no_preview_flag(tmp_path):
     assert main(["design", "--lines", "40", "--no-preview", "--out", str(tmp_path)]) == 0
     assert not (tmp_path / "preview.obj").exists()
     assert json.loads((tmp_path / "report.json").read_text())["preview_vertices"] is None
+
+
+def test_preview_html_draws_in_a_real_browser(tmp_path):
+    """Headless Chromium (WebGL through SwiftShader) renders the mesh: count non-background pixels."""
+    import shutil
+    import subprocess
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("chromium is not installed (.ci/run installs it)")
+    from smocknb.viewer import mesh_html
+
+    t = np.linspace(-1, 1, 20)
+    x, y = np.meshgrid(t, t)
+    V = np.stack([x.ravel(), y.ravel(), 0.3 * np.sin(3 * x.ravel())], 1)
+    i, j = np.meshgrid(np.arange(19), np.arange(19))
+    a = (j * 20 + i).ravel()
+    F = np.concatenate([np.stack([a, a + 1, a + 21], 1), np.stack([a, a + 21, a + 20], 1)])
+    page = tmp_path / "m.html"
+    page.write_text(mesh_html(V, F, "test"))
+    shot = tmp_path / "shot.png"
+    subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                    "--use-gl=swiftshader", "--enable-unsafe-swiftshader", f"--user-data-dir={tmp_path / 'ud'}",
+                    "--window-size=400,300", f"--screenshot={shot}", page.as_uri()],
+                   capture_output=True, timeout=120)
+    import matplotlib.image
+
+    img = matplotlib.image.imread(str(shot))[40:, :, :3]  # below the caption
+    background = np.array([0.96, 0.96, 0.95])
+    drawn = np.abs(img - background).sum(axis=2) > 0.1
+    assert drawn.mean() > 0.05, drawn.mean()

@@ -174,7 +174,7 @@ class ReusedFactorSolver:
     def __init__(self, max_cg: int = 20, rtol: float = 1e-9) -> None:
         self.max_cg = max_cg
         self.rtol = rtol
-        self.lu = None
+        self.lu: spla.SuperLU | None = None
         self.factorizations = 0
         self.cg_iterations = 0
 
@@ -192,6 +192,7 @@ class ReusedFactorSolver:
             self.cg_iterations += its[0]
             if info == 0:
                 return x
-        self.lu = spd_factor(A)
+        lu_new = spd_factor(A)
+        self.lu = lu_new
         self.factorizations += 1
-        return self.lu.solve(np.ascontiguousarray(b))
+        return lu_new.solve(np.ascontiguousarray(b))
