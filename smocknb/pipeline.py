@@ -135,8 +135,41 @@ class Pipeline:
             return self.result(name)
         raise AttributeError(name)
 
-    def run(self, until: str = "closing", force: bool = False) -> Pipeline:
-        """Compute the stages up to and including ``until``; current cached results are reused."""
+    def iterate_optimize(self):
+        """Run the stages before ``optimize``, then yield its snapshots one outer iteration at a time.
+
+        Whenever the iteration ends — converged, out of iterations, or closed early by the caller (a Stop
+        button) — the result so far is cached as the ``optimize`` result (``stopped=True`` when closed early).
+        """
+        from .stages import optimize as opt_stage
+
+        self.run(until="open")
+        inputs = {"open": self.result("open"), "cut": self.result("cut")}
+        params = self.params("optimize")
+        fp = self.fingerprint("optimize")
+        snaps: list[Any] = []
+        finished = False
+        t0 = time.perf_counter()
+        try:
+            for snap in opt_stage.iterate_optimize(inputs, params):
+                snaps.append(snap)
+                yield snap
+            finished = True
+        finally:
+            if snaps:
+                import warnings
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    result = opt_stage.result_from_snapshots(inputs, params, snaps, stopped=not finished)
+                self._cache["optimize"] = (fp, result)
+                self.timings["optimize"] = time.perf_counter() - t0
+
+    def run(self, until: str = "closing", force: bool = False, progress: Any = None) -> Pipeline:
+        """Compute the stages up to and including ``until``; current cached results are reused.
+
+        ``progress(stage, step, value)``, if given, is called by long stages (optimize per outer iteration
+        with E_shape, preview per ARAP iteration with the energy)."""
         target = self._spec(until)
         order = list(STAGE_NAMES[: STAGE_NAMES.index(target.name) + 1])
         for name in order:
@@ -152,6 +185,8 @@ class Pipeline:
                 )
             inputs: dict[str, Any] = {n: self._cache[n][1] for n in spec.needs}
             inputs["pattern"] = self.pattern
+            if progress is not None:
+                inputs["progress"] = progress
             if name == "field":
                 if self.mesh is None:
                     raise ParameterError("the field stage needs a target surface: Pipeline(mesh='builtin:saddle' "

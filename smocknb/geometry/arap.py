@@ -10,6 +10,7 @@ automatically, in the local and in the global step (the seamless ARAP of Sec. 6)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -174,7 +175,8 @@ class ARAP:
         r = self.W[:, :, None] * np.matmul(self.E0, np.transpose(R, (0, 2, 1)))  # (t, 3, 3): per half-edge
         return self.D @ r.reshape(-1, 3)
 
-    def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6) -> tuple[np.ndarray, ARAPReport]:
+    def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
+              callback: Any = None) -> tuple[np.ndarray, ARAPReport]:
         """Iterate local/global steps from ``X0`` (n, 3); fixed (and first-iteration) vertices keep their
         ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration."""
         X0 = np.asarray(X0, dtype=np.float64)
@@ -194,6 +196,8 @@ class ARAP:
             X[free] = lu.solve(np.ascontiguousarray(rhs))
             R = self.rotations(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
+            if callback is not None:
+                callback(it, energies[-1])
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
                 break
         return X[self.rep], ARAPReport(energies, it)

@@ -72,6 +72,7 @@ class OptimizeResult:
     flipped: int
     elapsed_s: float
     params: Params
+    stopped: bool = False
 
     @property
     def iterations(self) -> int:
@@ -253,25 +254,34 @@ def gauge_free_columns(Y: np.ndarray) -> np.ndarray:
 
 def optimize_tangram(inputs: dict[str, Any], params: Params) -> OptimizeResult:
     """Blocking twin of :func:`iterate_optimize`; warns when E_shape does not reach the tolerance."""
-    t0 = time.perf_counter()
-    hist = []
-    last = None
+    progress = inputs.get("progress")
+    snaps = []
     for snap in iterate_optimize(inputs, params):
-        last = snap
-        hist.append(OptimizeSnapshot(snap.iteration, snap.E_shape, snap.E_pleat, snap.w_pleat,
-                                     np.zeros((0, 2)), snap.elapsed_s))
-    assert last is not None
-    hist[-1] = last
+        snaps.append(snap)
+        if progress is not None:
+            progress("optimize", snap.iteration, snap.E_shape)
+    return result_from_snapshots(inputs, params, snaps)
+
+
+def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[OptimizeSnapshot],
+                          stopped: bool = False) -> OptimizeResult:
+    """The OptimizeResult of the snapshots seen so far (``stopped``: the user ended the run early)."""
+    if not snaps:
+        raise ValueError("optimize was stopped before its first iteration")
+    last = snaps[-1]
+    hist = [OptimizeSnapshot(s.iteration, s.E_shape, s.E_pleat, s.w_pleat, np.zeros((0, 2)), s.elapsed_s)
+            for s in snaps[:-1]] + [last]
     converged = last.E_shape < params.tolerance
     op = inputs["open"]
     T = inputs["cut"].tangram.underlay_triangles
     flipped = int(np.sum(_signed_areas(last.Y, T) * _signed_areas(op.X_open, T) <= 0)) if len(T) else 0
     if not converged:
-        warnings.warn(f"optimize did not converge: E_shape = {last.E_shape:.3g} after {len(hist)} outer "
-                      f"iterations (tolerance {params.tolerance:g}).", RuntimeWarning, stacklevel=2)
+        how = "was stopped" if stopped else "did not converge"
+        warnings.warn(f"optimize {how}: E_shape = {last.E_shape:.3g} after {len(hist)} outer "
+                      f"iterations (tolerance {params.tolerance:g}).", RuntimeWarning, stacklevel=3)
     return OptimizeResult(Y_open=last.Y, history=tuple(hist), E_shape=last.E_shape, E_pleat=last.E_pleat,
-                          converged=bool(converged), flipped=flipped, elapsed_s=time.perf_counter() - t0,
-                          params=params)
+                          converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
+                          params=params, stopped=stopped)
 
 
 def _signed_areas(Y: np.ndarray, T: np.ndarray) -> np.ndarray:

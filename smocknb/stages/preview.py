@@ -122,7 +122,9 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
     arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=centres)
-    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance)
+    progress = inputs.get("progress")
+    cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
+    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)
     t_end = time.perf_counter()
     # metrics
     mesh = fld.mesh

@@ -1,0 +1,229 @@
+"""Write the tutorial notebooks (outputs stripped): python docs/make_notebooks.py"""
+
+from pathlib import Path
+
+import nbformat as nbf
+
+md, code = nbf.v4.new_markdown_cell, nbf.v4.new_code_cell
+OUT = Path(__file__).resolve().parent.parent / "notebooks"
+
+NOTEBOOKS = {
+    "00_quickstart": [
+        md("""# 00 · Quickstart: from a surface to a smocking pattern
+
+**What this teaches.** The whole pipeline in a dozen cells: pick a surface and a smocking pattern, compute
+the pattern that smocks into that surface, look at it in 3D, change a control, re-run, save the files.
+
+**Paper.** *Fabric Tessellation* (SIGGRAPH 2024), Sec. 3 (overview) and Fig. 3."""),
+        code("""import smocknb
+from smocknb.notebook import PipelinePanel
+
+pipe = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1)
+pipe"""),
+        md("Run every stage. Each result is cached; the table shows each stage's status."),
+        code("""pipe.run(until="preview")
+pipe"""),
+        md("The target surface with its direction field, the closed Tangram (underlay faces blue, pleat faces pink) and the preview of the smocked fabric, as layers of one 3D view — tick the boxes to switch."),
+        code("""from smocknb.notebook import pipeline_scene
+
+scene = pipeline_scene(pipe)
+scene.widget"""),
+        md("The fabric pattern to print (numbers mark the stitching lines; in the files it is at true scale):"),
+        code("""from IPython.display import SVG
+from smocknb.export import pattern_dict, pattern_svg
+
+SVG(pattern_svg(pattern_dict(pipe, 100.0), "arrow on the saddle"))"""),
+        code("""print(pipe.optimize)
+print(pipe.preview)"""),
+        md("""## The panel
+
+Everything above, as controls: change the pattern or the density, press **Run all** (or a stage's Run),
+then **Save files**. Changing a control marks the stages after it stale; nothing recomputes until you run."""),
+        code("""panel = PipelinePanel(pipe)
+panel.widget"""),
+        md("The same from Python (this is what the buttons do):"),
+        code("""panel.controls["field"]["lines"].value = 80
+print(pipe.status())
+panel.run_all()
+print(pipe.status(), pipe.cut.n_lines)"""),
+        code("""panel.save_dir.value = "smocknb-out-quickstart"
+panel.save_button.click()
+panel.message.value"""),
+    ],
+    "02_field_and_parameterization": [
+        md("""# 02 · Direction field and parameterization
+
+**What this teaches.** How smocknb maps the tiled closed Tangram onto a surface: a pair of orthogonal,
+unit, curl-free vector fields is integrated into a near-isometric parameterization (u, v), and why
+isometric beats conformal for smocking (Fig. 30).
+
+**Paper.** Sec. 5.2.3 and App. C (Alg. 2)."""),
+        code("""import numpy as np
+import smocknb
+from smocknb.notebook import distortion_figure, pipeline_scene
+
+pipe = smocknb.Pipeline(mesh="builtin:hemisphere", pattern="leaf", field__lines=150)
+pipe.run(until="field")
+pipe.field"""),
+        md("Red and green glyphs are the two fields; the parameterization's gradients follow them."),
+        code("""pipeline_scene(pipe).widget"""),
+        code("""fig = distortion_figure(pipe.field)"""),
+        md("Rotating the field rotates the tiling on the surface; the distortion stays the same."),
+        code("""for angle in (0.0, 30.0):
+    p = smocknb.Pipeline(mesh="builtin:hemisphere", pattern="leaf", field__lines=150, field__rotation=angle)
+    p.run(until="field")
+    d = p.field.distortion
+    print(f"rotation {angle:4.0f}°: area distortion {d.area_mean:.3f}, angle distortion {d.angle_mean:.3f}, "
+          f"{p.field.n_lines} lines inside")"""),
+        md("A closed surface needs singularities, which translational patterns cannot have: smocknb says so."),
+        code("""import trimesh
+from smocknb.mesh import clean_mesh
+
+s = trimesh.creation.icosphere(subdivisions=2)
+try:
+    smocknb.Pipeline(mesh=clean_mesh(s.vertices, s.faces, name="sphere"), pattern="arrow").run(until="field")
+except smocknb.SmockError as exc:
+    print(exc)"""),
+    ],
+    "03_cut_open_optimize": [
+        md("""# 03 · Cut, open, optimize
+
+**What this teaches.** How the pulled-back closed Tangram becomes a sewable pattern: the whole pattern's
+Tangram is cropped to the surface (cut), laid out as the regular open pattern (open), then optimized so that
+its closed configuration reproduces the surface while the pleats stay regular.
+
+**Paper.** Sec. 5.2.4, 5.3 (Eqs. 2, 3, 5), Fig. 15, Fig. 16."""),
+        code("""import smocknb
+from smocknb.notebook import energy_figure
+
+pipe = smocknb.Pipeline(mesh="builtin:saddle", pattern="box", field__lines=120)
+pipe.run(until="open")
+print(pipe.cut)
+print(pipe.open)"""),
+        md("Optimize, watching the outer iterations as they come (the panel draws a progress bar from them):"),
+        code("""for snap in pipe.iterate_optimize():
+    if snap.iteration % 10 == 0:
+        print(f"{snap.iteration:3d}  E_shape {snap.E_shape:.2e}  E_pleat {snap.E_pleat:.3f}  w_p {snap.w_pleat:.3g}")
+pipe.optimize"""),
+        code("""fig = energy_figure(pipe.optimize)"""),
+        md("Anyone can check the result from the pattern file alone: E_shape recomputed from `pattern.json`."),
+        code("""from smocknb.export import e_shape_from_pattern, pattern_dict
+
+data = pattern_dict(pipe, 1.0)
+print(e_shape_from_pattern(data), pipe.optimize.E_shape)"""),
+        md("A half-closed start (Fig. 16) gives smaller pleats, the authors' schedule decays the pleat weight faster:"),
+        code("""for params in ({"open__eta": 0.5}, {"optimize__schedule": "authors"}):
+    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="box", field__lines=120, **params)
+    p.run(until="optimize")
+    print(params, f"E_shape {p.optimize.E_shape:.2e}", p.optimize.iterations, "iterations")"""),
+    ],
+    "04_preview_and_export": [
+        md("""# 04 · Preview and export
+
+**What this teaches.** The preview of the smocked fabric (ARAP from the flat fabric to the closed
+Tangram, pleats popping to the chosen side) and the files for printing, engraving and sharing.
+
+**Paper.** Sec. 6, Fig. 20."""),
+        code("""import smocknb
+from smocknb.notebook import pipeline_scene
+
+pipe = smocknb.Pipeline(mesh="builtin:bump", pattern="arrow", field__lines=120, preview__subdivisions=1)
+pipe.run(until="preview")
+pipe.preview"""),
+        code("""pipeline_scene(pipe).widget"""),
+        md("Pleats to the back instead: only the preview is recomputed."),
+        code("""pipe.set_params(preview__side="back")
+print(pipe.status())
+pipe.run(until="preview")
+print(pipe.preview.metrics["pleat_height_mean"])"""),
+        md("The files: pattern (JSON, SVG, PDF, DXF), closed Tangram, preview (OBJ, GLB, offline HTML), report."),
+        code("""from pathlib import Path
+from smocknb.export import write_design
+
+report = write_design(pipe, "smocknb-out-04", size_mm=180)
+sorted(p.name for p in Path("smocknb-out-04").iterdir())"""),
+    ],
+    "05_your_own_mesh": [
+        md("""# 05 · Your own mesh
+
+**What this teaches.** Loading your own surface (OBJ, OFF, PLY, STL), what the loader checks and repairs,
+and what it refuses — with the message that says how to fix it. Upload a file with the widget or give a path.
+
+**Paper.** Sec. 5.1 (input)."""),
+        code("""import numpy as np
+import smocknb
+from smocknb.mesh import builtin_mesh, load_mesh, save_obj
+
+# stand-in for your file: a wavy sheet written to disk
+m = builtin_mesh("wavy", resolution=16)
+save_obj("my_surface.obj", m.V, m.F)
+mesh = load_mesh("my_surface.obj")
+print(mesh, mesh.topology(), mesh.cleaning)"""),
+        code("""import ipywidgets as W
+
+upload = W.FileUpload(accept=".obj,.off,.ply,.stl", multiple=False, description="mesh file")
+
+def on_upload(change):
+    for f in change["new"]:
+        Path_ = __import__("pathlib").Path
+        Path_(f["name"]).write_bytes(bytes(f["content"]))
+        print(load_mesh(f["name"]))
+
+upload.observe(on_upload, names="value")
+upload"""),
+        md("Problems get one line each:"),
+        code("""for bad in ("missing.obj", "builtin:sadle"):
+    try:
+        load_mesh(bad)
+    except smocknb.SmockError as exc:
+        print(exc)
+V = np.concatenate([m.V, m.V + [5, 0, 0]])
+F = np.concatenate([m.F, m.F + len(m.V)])
+try:
+    smocknb.mesh.clean_mesh(V, F, name="two pieces")
+except smocknb.SmockError as exc:
+    print(exc)"""),
+        code("""pipe = smocknb.Pipeline(mesh=mesh, pattern="braid", field__lines=100)
+pipe.run(until="optimize")
+print(pipe.optimize)"""),
+    ],
+    "06_pipeline_panel": [
+        md("""# 06 · The pipeline panel
+
+**What this teaches.** The Pipeline object behind the panel: parameters named `stage__name`, generated
+controls with their limits, the status of each stage, what goes stale when, running a stage, stopping the
+optimization, readable errors.
+
+**Paper.** The pipeline of Fig. 3 (Sec. 3)."""),
+        code("""import smocknb
+from smocknb.notebook import PipelinePanel, doctor
+
+doctor()"""),
+        code("""pipe = smocknb.Pipeline(mesh="builtin:hyperboloid", pattern="heart", field__lines=80, preview__subdivisions=1)
+panel = PipelinePanel(pipe)
+panel.widget"""),
+        md("Controls come from each stage's parameter metadata, so their limits are the validator's:"),
+        code("""w = panel.controls["field"]["lines"]
+print(type(w).__name__, w.min, w.max, w.tooltip)
+try:
+    pipe.set_params(field__lines=1)
+except smocknb.SmockError as exc:
+    print(exc)"""),
+        code("""panel.run_all()
+print(pipe.status())
+panel.controls["optimize"]["w_pleat"].value = 50.0
+print(pipe.status())"""),
+        md("An error from a stage appears in the panel as a message, not a traceback:"),
+        code("""panel.pattern.value = "flower"
+panel.run("closing"); panel.run("field")
+print(panel.message.value)"""),
+    ],
+}
+
+for name, cells in NOTEBOOKS.items():
+    nb = nbf.v4.new_notebook()
+    nb.cells = cells
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.metadata["language_info"] = {"name": "python"}
+    nbf.write(nb, OUT / f"{name}.ipynb")
+print("wrote", ", ".join(NOTEBOOKS))
