@@ -49,6 +49,9 @@ print(pipe.status(), pipe.cut.n_lines)"""),
         code("""panel.save_dir.value = "smocknb-out-quickstart"
 panel.save_button.click()
 panel.message.value"""),
+        md("Now change a control — here the pleat weight — and press **Run all** in the panel above: the stale stages recompute."),
+        code("""panel.controls["optimize"]["w_pleat"].value = 60.0
+pipe.status()"""),
     ],
     "02_field_and_parameterization": [
         md("""# 02 · Direction field and parameterization

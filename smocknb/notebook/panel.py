@@ -78,7 +78,14 @@ class PipelinePanel:
             W.HBox([self.progress, self.progress_label]), self.message,
             W.HBox([self.save_dir, self.save_size, self.save_button]),
         ])
+        self.widget.add_class("smocknb-panel")
+        self.eta.add_class("smocknb-eta")
+        self.closing_view.add_class("smocknb-closing-view")
+        self.run_all_button.add_class("smocknb-run-all")
+        self.status.add_class("smocknb-status-strip")
         self.refresh()
+        if any(v == "ready" for v in pipe.status().values()):
+            self.show()
 
     def _ipython_display_(self) -> None:  # pragma: no cover - display hook
         from IPython.display import display

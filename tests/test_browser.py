@@ -1,0 +1,115 @@
+"""JupyterLab in headless Chromium: the quickstart notebook runs, the pythreejs canvas draws the mesh, a
+slider moved in the browser changes the view, and the panel's Run button works.
+
+Needs Debian's ``chromium`` and the ``playwright`` Python package (no browser download:
+``executable_path`` is the system chromium). Run by ``.ci/run`` as ``pytest -m browser``; screenshots go to
+``artifacts/browser/``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ART = ROOT / "artifacts" / "browser"
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+def _free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def _drawn_fraction(png: Path, background: tuple[float, float, float] | None = None) -> float:
+    import matplotlib.image
+
+    img = matplotlib.image.imread(str(png))[..., :3]
+    bg = np.asarray(background) if background is not None else np.median(img.reshape(-1, 3), axis=0)
+    return float((np.abs(img - bg).sum(axis=2) > 0.08).mean())
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("chromium is not installed")
+    pytest.importorskip("playwright")
+    work = tmp_path_factory.mktemp("lab")
+    shutil.copy(ROOT / "notebooks" / "00_quickstart.ipynb", work)
+    port, token = _free_port(), uuid.uuid4().hex
+    jupyter = Path(sys.executable).parent / "jupyter"
+    proc = subprocess.Popen(
+        [str(jupyter), "lab", "--allow-root", "--no-browser", "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
+         "--LabApp.expose_app_in_browser=True", f"--ServerApp.root_dir={work}", "--ServerApp.open_browser=False"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "JUPYTER_PLATFORM_DIRS": "1"})
+    for _ in range(120):
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            time.sleep(0.5)
+    yield chromium, port, token
+    proc.terminate()
+    proc.wait(timeout=30)
+
+
+@pytest.mark.browser
+def test_quickstart_in_jupyterlab(lab):
+    from playwright.sync_api import sync_playwright
+
+    chromium, port, token = lab
+    ART.mkdir(parents=True, exist_ok=True)
+    url = f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/00_quickstart.ipynb?reset&token={token}"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=chromium, headless=True, args=ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        page.goto(url)
+        page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
+        page.wait_for_selector(".jp-Notebook", timeout=120_000)
+        time.sleep(3)  # the kernel starts
+        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        # the 3D view: a pythreejs canvas appears in the outputs
+        page.wait_for_selector(".jp-OutputArea canvas", timeout=300_000)
+        page.wait_for_selector(".smocknb-status-strip", timeout=300_000)
+        time.sleep(4)
+        canvas = page.locator(".jp-OutputArea canvas").first
+        canvas.scroll_into_view_if_needed()
+        time.sleep(2)
+        canvas.screenshot(path=str(ART / "canvas.png"))
+        page.screenshot(path=str(ART / "notebook.png"), full_page=False)
+        assert _drawn_fraction(ART / "canvas.png") > 0.02, "the pythreejs canvas shows no mesh"
+        # a slider moved in the browser changes the view: the panel's live η slider redraws the Tangram
+        panel = page.locator(".smocknb-panel").first
+        panel.scroll_into_view_if_needed()
+        view = page.locator(".smocknb-closing-view").first
+        before = view.inner_html()
+        handle = page.locator(".smocknb-eta .ui-slider-handle, .smocknb-eta .noUi-handle").first
+        handle.click()
+        for _ in range(6):
+            page.keyboard.press("ArrowRight")
+        page.wait_for_function("(b) => document.querySelector('.smocknb-closing-view').innerHTML !== b",
+                               arg=before, timeout=60_000)
+        panel.screenshot(path=str(ART / "panel-eta.png"))
+        # the panel's Run button works: the notebook's last cell made optimize and preview stale
+        strip = page.locator(".smocknb-status-strip").first
+        assert "stale" in strip.inner_text()
+        page.locator("button.smocknb-run-all").first.click()
+        page.wait_for_function("() => { const t = document.querySelector('.smocknb-status-strip').innerText;"
+                               " return !t.includes('stale') && !t.includes('running'); }", timeout=300_000)
+        assert "missing" not in strip.inner_text()
+        panel.screenshot(path=str(ART / "panel-run.png"))
+        browser.close()
