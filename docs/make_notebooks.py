@@ -52,6 +52,10 @@ panel.message.value"""),
         md("Now change a control — here the pleat weight — and press **Run all** in the panel above: the stale stages recompute."),
         code("""panel.controls["optimize"]["w_pleat"].value = 60.0
 pipe.status()"""),
+        md("To see **Stop** at work, ask for a long optimization (a tolerance it cannot reach), press **Run all** and then **Stop**: the result so far is kept and marked as stopped."),
+        code("""panel.controls["optimize"]["schedule"].value = "custom"
+panel.controls["optimize"]["max_outer"].value = 5000
+panel.controls["optimize"]["tolerance"].value = 1e-14"""),
     ],
     "02_field_and_parameterization": [
         md("""# 02 · Direction field and parameterization

@@ -105,9 +105,21 @@ def test_quickstart_in_jupyterlab(lab):
         page.wait_for_function("(b) => document.querySelector('.smocknb-closing-view').innerHTML !== b",
                                arg=before, timeout=60_000)
         panel.screenshot(path=str(ART / "panel-eta.png"))
-        # the panel's Run button works: the notebook's last cell made optimize and preview stale
+        # the panel's Run button works, and Stop is honoured: the notebook's last cells made optimize stale
+        # and asked for a run that cannot converge
         strip = page.locator(".smocknb-status-strip").first
         assert "stale" in strip.inner_text()
+        label = page.locator(".smocknb-progress-label").first
+        page.locator("button.smocknb-run-all").first.click()
+        page.wait_for_function("() => /optimize: iteration ([2-9]|[1-9][0-9]+),/.test("
+                               "document.querySelector('.smocknb-progress-label').innerText)", timeout=120_000)
+        page.locator("button.smocknb-stop").first.click()
+        page.wait_for_function("() => !document.querySelector('.smocknb-status-strip').innerText.includes('running')",
+                               timeout=120_000)
+        stopped_at = int(label.inner_text().split("iteration")[1].split(",")[0])
+        assert stopped_at < 4000, label.inner_text()
+        assert "optimize: ready" in strip.inner_text() and "preview: stale" in strip.inner_text()
+        panel.screenshot(path=str(ART / "panel-stopped.png"))
         page.locator("button.smocknb-run-all").first.click()
         page.wait_for_function("() => { const t = document.querySelector('.smocknb-status-strip').innerText;"
                                " return !t.includes('stale') && !t.includes('running'); }", timeout=300_000)

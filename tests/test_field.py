@@ -130,3 +130,15 @@ def test_rotation_and_shift_move_the_tiling():
     c = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=80, field__shift_u=0.5).run(until="field").field
     ka, kb, kc = (x.line_xyz[x.keep] for x in (a, b, c))
     assert not np.allclose(ka[:10], kb[:10]) and not np.allclose(ka[:10], kc[:10])
+
+
+def test_alignment_to_a_world_direction():
+    m = builtin_mesh("flat", resolution=6)
+    for deg in (0.0, 35.0):
+        p = Pipeline(mesh=m, pattern="braid", field__lines=40, field__align="direction", field__direction=deg)
+        p.run(until="field")
+        from smocknb.geometry.field import face_frames
+
+        W = face_frames(m.V, m.F).to_world(p.field.U)
+        ang = np.rad2deg(np.arctan2(W[:, 1], W[:, 0]))
+        np.testing.assert_allclose(ang, deg, atol=1e-6)

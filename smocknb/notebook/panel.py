@@ -48,7 +48,7 @@ class PipelinePanel:
         self.stop_button = W.Button(description="Stop", icon="stop", button_style="danger", disabled=True)
         self.stop_button.on_click(self._on_stop)
         self.run_all_button = W.Button(description="Run all", icon="forward", button_style="success")
-        self.run_all_button.on_click(lambda _b: self.run_all())
+        self.run_all_button.on_click(self._on_run_all_click)
         sections = []
         for spec in pipe.stages:
             ctl = stage_controls(pipe, spec.name)
@@ -60,8 +60,7 @@ class PipelinePanel:
             self.run_buttons[spec.name] = b
             head = W.HTML(f"<b>{html.escape(spec.title)}</b> "
                           f"<span style='color:#777'>({html.escape(spec.paper)})</span>")
-            extra = [self.stop_button] if spec.name == "optimize" else []
-            sections.append(W.VBox([head, *ctl.values(), W.HBox([b, *extra])]))
+            sections.append(W.VBox([head, *ctl.values(), b]))
         self.accordion = W.Accordion(children=sections, titles=tuple(s.name for s in pipe.stages))
         self.views = W.Tab()
         self.save_dir = W.Text(value="smocknb-out", description="folder")
@@ -75,13 +74,15 @@ class PipelinePanel:
         self.widget = W.VBox([
             W.HBox([self.pattern, self.mesh, self.run_all_button]), self.status,
             W.HBox([self.accordion, W.VBox([self.views], layout=W.Layout(width="680px"))]),
-            W.HBox([self.progress, self.progress_label]), self.message,
+            W.HBox([self.progress, self.stop_button, self.progress_label]), self.message,
             W.HBox([self.save_dir, self.save_size, self.save_button]),
         ])
         self.widget.add_class("smocknb-panel")
         self.eta.add_class("smocknb-eta")
         self.closing_view.add_class("smocknb-closing-view")
         self.run_all_button.add_class("smocknb-run-all")
+        self.stop_button.add_class("smocknb-stop")
+        self.progress_label.add_class("smocknb-progress-label")
         self.status.add_class("smocknb-status-strip")
         self.refresh()
         if any(v == "ready" for v in pipe.status().values()):
@@ -157,8 +158,31 @@ class PipelinePanel:
         if ok:
             self.show()
 
+    def _on_run_all_click(self, _b: Any) -> None:
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            self.run_all()
+            return
+        self._task = loop.create_task(self._run_all_async())
+
+    async def _run_all_async(self) -> None:
+        """Run all from the button in a kernel: optimize yields to the event loop, so Stop works."""
+        for spec in self.pipe.stages:
+            if self.pipe.status()[spec.name] == "ready":
+                continue
+            if spec.name == "optimize":
+                await self._run_optimize_async()
+                if self.pipe.optimize is not None and self.pipe.optimize.stopped:
+                    return
+            else:
+                self.run(spec.name)
+                await asyncio.sleep(0)
+            if self.pipe.status()[spec.name] != "ready":
+                return
+
     def run_all(self) -> None:
-        """Run every stage that is not ready, in order (optimize blocking here, so no Stop)."""
+        """Run every stage that is not ready, in order (blocking; the Run all button runs it as a task)."""
         for spec in self.pipe.stages:
             if self.pipe.status()[spec.name] != "ready":
                 if spec.name == "optimize":

@@ -35,8 +35,11 @@ PARAMS = (
     Param("rotation", 0.0, "Rotation of the field and of the tiling, in degrees.", "float", -180.0, 180.0),
     Param("shift_u", 0.0, "Shift of the tiling along its first period, in periods.", "float", -1.0, 1.0),
     Param("shift_v", 0.0, "Shift of the tiling along its second period, in periods.", "float", -1.0, 1.0),
-    Param("align", "none", "Align the field to the boundary (best global rotation) or not.", "choice",
-          choices=("none", "boundary")),
+    Param("align", "none", "Align the field: 'boundary' (best global rotation to the boundary tangents), "
+          "'direction' (to the world direction at field__direction degrees in the xy-plane) or 'none'.",
+          "choice", choices=("none", "boundary", "direction")),
+    Param("direction", 0.0, "World direction for align='direction': angle in the xy-plane, degrees from +x.",
+          "float", -180.0, 180.0),
     Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
 )
 
@@ -110,6 +113,14 @@ def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
     return float(np.angle(z) / 4)
 
 
+def _direction_phase(fr: Any, U: np.ndarray, angle: float) -> float:
+    """Global rotation that best aligns U with a world direction (projected onto every face)."""
+    d = np.array([np.cos(angle), np.sin(angle), 0.0])
+    z = fr.to_complex(np.broadcast_to(d, fr.e1.shape))
+    w = fr.area * np.abs(z)
+    return float(np.angle(np.sum(w * (z / np.maximum(np.abs(z), 1e-300)) / U)))
+
+
 def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
     mesh: Mesh = inputs["mesh"]
@@ -136,6 +147,8 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     U0 = smoothest_field(fr, smoothness_operator(fr))
     if params.align == "boundary":
         U0 = U0 * np.exp(1j * _boundary_phase(mesh, fr, U0))
+    elif params.align == "direction":
+        U0 = U0 * np.exp(1j * _direction_phase(fr, U0, np.deg2rad(params.direction)))
     U0 = U0 * np.exp(1j * np.deg2rad(params.rotation))
     u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations)
     uv = np.stack([u, v], axis=1)

@@ -165,6 +165,10 @@ class TangramEnergy:
 def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[OptimizeSnapshot]:
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
+    if len(inputs["cut"].seams):
+        # E_seam (Eq. 4) enters here with weight w_seam once rotational patterns bring seams
+        raise NotImplementedError("the seam energy (Eq. 4) arrives with the rotational patterns; this pattern has "
+                                  f"{len(inputs['cut'].seams)} seams")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
