@@ -85,6 +85,18 @@ def _angles(P: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)), 2 * np.pi)
 
 
+def _lookup(gid: np.ndarray, lo: np.ndarray, ids: np.ndarray, cellabs: np.ndarray) -> np.ndarray:
+    """Global ids of unit-grid vertices ``ids`` in absolute lattice cells ``cellabs`` (−1 where absent).
+
+    ``gid`` (CA, CB, n_grid) holds the global id of every (cell − lo, unit vertex)."""
+    rel = cellabs - lo
+    CA, CB = gid.shape[:2]
+    ok = (rel[..., 0] >= 0) & (rel[..., 0] < CA) & (rel[..., 1] >= 0) & (rel[..., 1] < CB)
+    out = np.full(ids.shape, -1, dtype=np.int64)
+    out[ok] = gid[rel[..., 0][ok], rel[..., 1][ok], ids[ok]]
+    return out
+
+
 def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> PatternTangram:
     """Replicate a unit cell's Tangram over a lattice and keep the given line copies.
 
@@ -129,11 +141,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     vertex_line = lid[la[ci, vi], lb[ci, vi], lv[vi]]
 
     def lookup(ids: np.ndarray, cellabs: np.ndarray) -> np.ndarray:
-        rel = cellabs - clo
-        ok = (rel[..., 0] >= 0) & (rel[..., 0] < CA) & (rel[..., 1] >= 0) & (rel[..., 1] < CB)
-        out = np.full(ids.shape, -1, dtype=np.int64)
-        out[ok] = gid[rel[..., 0][ok], rel[..., 1][ok], ids[ok]]
-        return out
+        return _lookup(gid, clo, ids, cellabs)
 
     def rep_edges(E: np.ndarray, S: np.ndarray) -> np.ndarray:
         a = lookup(np.broadcast_to(E[None, :, 0], (C, len(E))), np.broadcast_to(cells[:, None], (C, len(E), 2)))
@@ -238,11 +246,7 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
     gid[pt.vertex_cell[:, 0] - lo[0], pt.vertex_cell[:, 1] - lo[1], pt.vertex_unit] = np.arange(len(pt.X_open))
 
     def lookup(ids: np.ndarray, cellabs: np.ndarray) -> np.ndarray:
-        rel = cellabs - lo
-        ok = (rel[..., 0] >= 0) & (rel[..., 0] < CA) & (rel[..., 1] >= 0) & (rel[..., 1] < CB)
-        out = np.full(ids.shape, -1, dtype=np.int64)
-        out[ok] = gid[rel[..., 0][ok], rel[..., 1][ok], ids[ok]]
-        return out
+        return _lookup(gid, lo, ids, cellabs)
 
     ca, cb = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     cells = np.stack([ca.ravel(), cb.ravel()], axis=1)

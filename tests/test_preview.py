@@ -42,14 +42,20 @@ def test_preview_is_close_to_target_relative_to_pleats(saddle):
     assert not np.allclose(back.V, saddle.preview.V)
 
 
-def test_flat_target_without_pleats_is_reproduced_exactly():
-    """ARAP from a flat sheet to the same flat sheet (every vertex of a grid fixed on the boundary)."""
-    t = np.linspace(0, 1, 6)
+def _sheet(k):
+    """A unit square of k × k cells, two triangles each: (P (n, 2), T (t, 3))."""
+    t = np.linspace(0, 1, k + 1)
     x, y = np.meshgrid(t, t)
     P = np.stack([x.ravel(), y.ravel()], 1)
-    i, j = np.meshgrid(np.arange(5), np.arange(5))
-    a = (j * 6 + i).ravel()
-    T = np.concatenate([np.stack([a, a + 1, a + 7], 1), np.stack([a, a + 7, a + 6], 1)])
+    i, j = np.meshgrid(np.arange(k), np.arange(k))
+    a = (j * (k + 1) + i).ravel()
+    T = np.concatenate([np.stack([a, a + 1, a + k + 2], 1), np.stack([a, a + k + 2, a + k + 1], 1)])
+    return P, T
+
+
+def test_flat_target_without_pleats_is_reproduced_exactly():
+    """ARAP from a flat sheet to the same flat sheet (every vertex of a grid fixed on the boundary)."""
+    P, T = _sheet(5)
     T, P = subdivide(T, P, levels=1)[:2]
     border = np.flatnonzero((P[:, 0] % 1 == 0) | (P[:, 1] % 1 == 0))
     X0 = np.column_stack([P, np.zeros(len(P))])
@@ -66,12 +72,7 @@ def test_flat_target_without_pleats_is_reproduced_exactly():
 def test_seam_merge_is_watertight():
     """A flat sheet cut in two along x = 0.5, the right half laid out rotated by 30° in the fabric and
     rejoined by a seam: seamless ARAP gives one watertight sheet, the original one."""
-    t = np.linspace(0, 1, 9)
-    x, y = np.meshgrid(t, t)
-    P = np.stack([x.ravel(), y.ravel()], 1)
-    i, j = np.meshgrid(np.arange(8), np.arange(8))
-    a = (j * 9 + i).ravel()
-    T = np.concatenate([np.stack([a, a + 1, a + 10], 1), np.stack([a, a + 10, a + 9], 1)])
+    P, T = _sheet(8)
     # duplicate the seam column (x = 0.5) for the right half
     seam = np.flatnonzero(np.isclose(P[:, 0], 0.5))
     dup = np.arange(len(P), len(P) + len(seam))
