@@ -125,6 +125,28 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_preview_pattern(args: argparse.Namespace) -> int:
+    from .export import write_preview
+    from .forward import preview_pattern
+    from .pattern import UnitPattern, load_pattern
+
+    pattern = load_pattern(args.pattern)
+    tiles = _parse_tiles(args.tiles)
+    if not isinstance(pattern, UnitPattern) and args.tiles != "6x6":
+        raise SmockError("--tiles applies to unit patterns; a full-pattern .obj is previewed as it is.")
+    if not 0 <= args.subdivisions <= 5:
+        raise SmockError(f"--subdivisions must be between 0 and 5; got {args.subdivisions}.")
+    fp = preview_pattern(pattern, tiles=tiles, subdivisions=args.subdivisions, side=args.side)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_preview(fp, out, args.cell_mm, f"smocknb forward preview · {pattern.name}")
+    (out / "report.json").write_text(json.dumps({"pattern": pattern.name, "tiles": args.tiles, **fp.metrics,
+                                                 "mm_per_grid_cell": args.cell_mm}, indent=2), encoding="utf-8")
+    print(f"{pattern.name}: {fp.metrics['lines']} stitching lines, {fp.metrics['vertices']} preview vertices "
+          f"-> {out}/preview.html")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="smocknb", description="Computational smocking: patterns, Tangrams, closing.")
     ap.add_argument("--version", action="version", version=f"smocknb {__version__}")
@@ -155,6 +177,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")
     p.set_defaults(func=_cmd_design)
+    p = sub.add_parser("preview-pattern", help="forward preview: the smocked fabric of a flat pattern")
+    p.add_argument("pattern", help="built-in name, unit-pattern .json, .usp, or full-pattern .obj")
+    p.add_argument("--tiles", default="6x6", metavar="MxN", help="tiling of a unit pattern (default 6x6)")
+    p.add_argument("--out", default="smocknb-preview", help="output folder")
+    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the fabric mesh (default 2)")
+    p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
+    p.add_argument("--cell-mm", type=float, default=10.0, help="size of one grid cell in mm (default 10)")
+    p.set_defaults(func=_cmd_preview_pattern)
     return ap
 
 

@@ -201,3 +201,14 @@ class ARAP:
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
                 break
         return X[self.rep], ARAPReport(energies, it)
+
+
+def harmonic_extension(P: np.ndarray, T: np.ndarray, fixed: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Extend ``values`` (k, d) given at vertices ``fixed`` to all vertices by the cotangent Laplacian of the
+    rest mesh ``(P, T)`` (harmonic interpolation); returns (n, d)."""
+    a = ARAP(P, T, fixed=fixed)
+    free, fx, lu, Lfk = a._system(False)
+    out = np.zeros((a.m, values.shape[1]))
+    out[a.rep[np.asarray(fixed)]] = values
+    out[free] = lu.solve(np.ascontiguousarray(-(Lfk @ out[fx])))
+    return out[a.rep]
