@@ -113,7 +113,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         pipe.run(until="optimize")
         if not args.no_preview and pipe.optimize.converged:
             pipe.run(until="preview")
-    report = write_design(pipe, args.out, args.size)
+    report = write_design(pipe, args.out, args.size, paper=args.paper)
     prev = f", preview {report['preview_vertices']} vertices" if report.get("preview_vertices") else ""
     print(f"{pipe.pattern.name} on {mesh.name}: {report['stitching_lines']} stitching lines, "
           f"E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
@@ -173,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, default=1.0, help="start half-closed (Fig. 16): 0 < eta < 1")
     p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
+    p.add_argument("--paper", default="a4", choices=("a4", "letter"), help="paper of the tiled pattern.pdf")
     p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")

@@ -114,7 +114,7 @@ def closed_obj_text(data: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_design(pipe: Any, out: str | Path, size_mm: float) -> dict[str, Any]:
+def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4") -> dict[str, Any]:
     """Write pattern.json, pattern.svg, closed.obj and report.json for a pipeline run to ``optimize``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -127,10 +127,16 @@ def write_design(pipe: Any, out: str | Path, size_mm: float) -> dict[str, Any]:
     title = (f"smocknb · {pipe.pattern.name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
              f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
     (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
-    (out / "pattern.pdf").write_bytes(pattern_pdf(data, title.replace("·", "-").replace("×", "x")))
+    from .printing import sewing_sheet_html, tiled_pdf
+
+    plain = title.replace("·", "-").replace("×", "x")
+    (out / "pattern.pdf").write_bytes(tiled_pdf(data, paper=paper, title=plain))
+    (out / "pattern_single_page.pdf").write_bytes(pattern_pdf(data, plain))
     (out / "pattern.dxf").write_text(pattern_dxf(data), encoding="ascii")
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
     report = design_report(pipe, scale, data)
+    report["smocked_size_mm"] = size_mm
+    (out / "sewing_sheet.html").write_text(sewing_sheet_html(data, report), encoding="utf-8")
     if pipe.preview is not None and pipe.status()["preview"] == "ready":
         write_preview(pipe.preview, out, scale, f"smocknb preview · {pipe.pattern.name} on {mesh.name}")
         report["preview"] = pipe.preview.metrics

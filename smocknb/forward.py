@@ -54,7 +54,7 @@ def preview_pattern(pattern: UnitPattern | FinitePattern, tiles: tuple[int, int]
 
     centres = _pleat_centres(T2, lab, rest, 0)
     centres = centres[~np.isin(centres, under)]
-    E, S = tg.rigid_edges
+    E = tg.rigid_edges[0]
     h = height * float(np.mean(np.linalg.norm(P[E[:, 1]] - P[E[:, 0]], axis=1)))
     sign = 1.0 if side == "front" else -1.0
     X = X.copy()
