@@ -225,6 +225,36 @@ print(pipe.status())"""),
 panel.run("closing"); panel.run("field")
 print(panel.message.value)"""),
     ],
+    "07_pattern_designer": [
+        md("""# 07 · Pattern designer and forward preview
+
+**What this teaches.** Designing your own unit smocking pattern by clicking grid points, seeing its Tangram,
+its closing and whether it is well-constrained (Remark B.1, with the reason when it is not), saving it, and
+previewing the flat pattern smocked (the forward problem of Ren et al. 2024).
+
+**Paper.** Sec. 4 (Def. 4.1–4.3), App. B (Remark B.1, Fig. 28), Fig. 9."""),
+        code("""from smocknb.notebook import PatternDesigner
+
+designer = PatternDesigner("braid")
+designer.widget"""),
+        md("Click a point to add it to the current line (its number is the stitching order), click it again to remove it, click another line's point to edit that line. The same from Python:"),
+        code("""designer.new_line.click()
+for p in [(0, 0), (1, 0)]:
+    designer.click(*p)
+print(designer.verdict.value)
+designer.delete_line.click()
+print(designer.verdict.value)"""),
+        code("""designer.save("my_pattern.json")
+designer.save("my_pattern.usp")"""),
+        md("The smocked result of the flat pattern, tiled 6 × 6 (compare Fig. 9):"),
+        code("""from smocknb.forward import preview_pattern
+from smocknb.notebook import SceneView
+
+fp = preview_pattern(designer.pattern(), (6, 6), subdivisions=1)
+view = SceneView()
+view.add_mesh("smocked braid", fp.V, fp.F)
+view.widget"""),
+    ],
 }
 
 for name, cells in NOTEBOOKS.items():

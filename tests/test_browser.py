@@ -50,6 +50,7 @@ def lab(tmp_path_factory):
     pytest.importorskip("playwright")
     work = tmp_path_factory.mktemp("lab")
     shutil.copy(ROOT / "notebooks" / "00_quickstart.ipynb", work)
+    shutil.copy(ROOT / "notebooks" / "07_pattern_designer.ipynb", work)
     port, token = _free_port(), uuid.uuid4().hex
     jupyter = Path(sys.executable).parent / "jupyter"
     proc = subprocess.Popen(
@@ -125,4 +126,34 @@ def test_quickstart_in_jupyterlab(lab):
                                " return !t.includes('stale') && !t.includes('running'); }", timeout=300_000)
         assert "missing" not in strip.inner_text()
         panel.screenshot(path=str(ART / "panel-run.png"))
+        browser.close()
+
+
+@pytest.mark.browser
+def test_pattern_designer_in_jupyterlab(lab):
+    from playwright.sync_api import sync_playwright
+
+    chromium, port, token = lab
+    ART.mkdir(parents=True, exist_ok=True)
+    url = (f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/07_pattern_designer.ipynb"
+           f"?reset&token={token}")
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=chromium, headless=True, args=ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        page.goto(url)
+        page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
+        page.wait_for_selector(".jp-Notebook", timeout=120_000)
+        time.sleep(3)
+        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        page.wait_for_selector(".smocknb-designer-verdict", timeout=300_000)
+        page.wait_for_selector(".jp-OutputArea canvas", timeout=300_000)  # the forward preview
+        time.sleep(2)
+        verdict = page.locator(".smocknb-designer-verdict").first
+        assert "well-constrained" in verdict.inner_text()
+        before = verdict.inner_text()
+        # click grid point (0, 0) in the browser: it joins the current line, the verdict is recomputed
+        page.locator(".smocknb-designer button[title='(0, 0)']").first.click()
+        page.wait_for_function("(b) => document.querySelector('.smocknb-designer-verdict').innerText !== b",
+                               arg=before, timeout=60_000)
+        page.locator(".smocknb-designer").first.screenshot(path=str(ART / "designer.png"))
         browser.close()

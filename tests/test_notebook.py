@@ -120,3 +120,52 @@ def test_doctor_reports_versions():
     info = doctor(as_dict=True)
     assert info["ipywidgets"].startswith("8.") and info["pythreejs"] == "2.4.2"
     assert isinstance(info["problems"], list)
+
+
+def test_pattern_designer_builds_saves_and_loads(tmp_path):
+    from smocknb import load_pattern
+    from smocknb.notebook import PatternDesigner
+
+    d = PatternDesigner(grid=(4, 2))
+    assert "not a pattern yet" in d.verdict.value
+    for p in [(0, 2), (1, 1), (2, 2)]:
+        d.button(*p).click()
+    d.new_line.click()
+    for p in [(2, 1), (3, 0), (4, 1)]:
+        d.button(*p).click()
+    assert "well-constrained" in d.verdict.value and "<svg" in d.tangram_view.value
+    before = d.tangram_view.value
+    d.eta.value = 0.6
+    assert d.tangram_view.value != before  # the closing animation follows the slider
+    d.name.value = "arrow_again"
+    out = d.save(tmp_path / "a.json")
+    assert load_pattern(out).lines == load_pattern("arrow").lines
+    d.save(tmp_path / "a.usp")
+    assert load_pattern(tmp_path / "a.usp").lines == load_pattern("arrow").lines
+    # editing: a click on the current line's point removes it, on another line's point selects that line
+    d.button(4, 1).click()
+    assert d.lines[1] == [(2, 1), (3, 0)]
+    d.button(1, 1).click()
+    assert d.current == 0
+    d.delete_line.click()
+    assert len(d.lines) == 1
+    # the verdict says why a pattern fails
+    d.load_choice.value = "flower"
+    d.load_button.click()
+    assert "ill-constrained" in d.verdict.value and "no closed configuration" in d.verdict.value
+    d.gx.value = 5
+    assert len(d.grid_box.children) == 6 * 5
+
+
+def test_pattern_designer_reports_bad_input(tmp_path):
+    from smocknb.notebook import PatternDesigner
+
+    d = PatternDesigner(grid=(2, 2))
+    d.button(0, 0).click()
+    assert "single point" in d.verdict.value
+    with pytest.raises(smocknb.SmockError):
+        d.save(tmp_path / "x.json")
+    assert "error" in d.message.value
+    d.path.value = str(tmp_path / "missing.json")
+    d.load_button.click()
+    assert "does not exist" in d.message.value

@@ -17,12 +17,14 @@ except ImportError as exc:  # pragma: no cover - exercised in a venv without the
     ) from None
 
 from .controls import param_widget, stage_controls
+from .designer import PatternDesigner
 from .doctor import doctor
 from .panel import PipelinePanel
 from .views2d import distortion_figure, energy_figure, svg_view
 from .views3d import SceneView, pipeline_scene
 
 __all__ = [
+    "PatternDesigner",
     "PipelinePanel",
     "SceneView",
     "distortion_figure",
