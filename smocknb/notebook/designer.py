@@ -119,7 +119,7 @@ class PatternDesigner:
                 cells.append(b)
         self.grid_box.children = cells
         self.grid_box.layout = W.Layout(grid_template_columns=f"repeat({X + 1}, 30px)", grid_gap="2px",
-                                        width=f"{32 * (X + 1) + 8}px", flex="0 0 auto", align_content="start")
+                                        width=f"{32 * (X + 1) + 8}px", flex="0 0 auto")
         self._changed()
 
     # ------------------------------------------------------------------ pattern and closing
@@ -127,7 +127,7 @@ class PatternDesigner:
         """The pattern drawn so far (raises PatternError with the reason when it is not valid)."""
         lines = tuple(tuple(line) for line in self.lines if line)
         unit = UnitPattern(name=self.name.value or "pattern", grid=(int(self.gx.value), int(self.gy.value)),
-                           lines=lines, provenance="drawn in smocknb's PatternDesigner")  # type: ignore[arg-type]
+                           lines=lines, provenance="drawn in smocknb's PatternDesigner")
         if self.periodic.value:
             return unit
         X = unit.X
@@ -136,7 +136,7 @@ class PatternDesigner:
                              lines=tuple(fp.lines), grid_shape=(X + 1, unit.Y + 1))
 
     def _changed(self) -> None:
-        for (x, y), b in self._buttons.items():
+        for b in self._buttons.values():
             b.style.button_color = None
             b.description = ""
         for k, line in enumerate(self.lines):
