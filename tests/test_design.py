@@ -180,7 +180,7 @@ def test_pdf_and_dxf_are_true_scale(tmp_path):
     assert code == 0
     data = json.loads((tmp_path / "pattern.json").read_text())
     V = np.asarray(data["fabric"]["vertices"])
-    page = pypdf.PdfReader(tmp_path / "pattern.pdf").pages[0]
+    page = pypdf.PdfReader(tmp_path / "pattern_single_page.pdf").pages[0]  # one sheet (plotters)
     w_mm = float(page.mediabox.width) * 25.4 / 72
     assert w_mm == pytest.approx(V[:, 0].max() + 30.0, abs=0.01)  # fabric plus two 15 mm margins
     doc = ezdxf.readfile(tmp_path / "pattern.dxf")
