@@ -124,6 +124,11 @@ def tiled_pdf(data: dict[str, Any], paper: str = "a4", margin: float = 12.0, ove
             page_ids.append(pid)
     objs[0] = b"<< /Type /Catalog /Pages 2 0 R >>"
     objs[1] = (f"<< /Type /Pages /Kids [{' '.join(f'{p} 0 R' for p in page_ids)}] /Count {len(page_ids)} >>").encode()
+    return pdf_bytes(objs)
+
+
+def pdf_bytes(objs: list[bytes]) -> bytes:
+    """A PDF file from its numbered objects (object 1 is the catalog), with the cross-reference table."""
     out = bytearray(b"%PDF-1.4\n")
     offsets = []
     for i, o in enumerate(objs, start=1):

@@ -42,6 +42,19 @@ def _drawn_fraction(png: Path, background: tuple[float, float, float] | None = N
     return float((np.abs(img - bg).sum(axis=2) > 0.08).mean())
 
 
+def _run_notebook(pw, chromium: str, port: int, token: str, name: str):
+    """Open a notebook in a fresh JupyterLab workspace and run all its cells; returns (browser, page)."""
+    url = f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/{name}?reset&token={token}"
+    browser = pw.chromium.launch(executable_path=chromium, headless=True, args=ARGS)
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.goto(url)
+    page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
+    page.wait_for_selector(".jp-Notebook", timeout=120_000)
+    time.sleep(3)  # the kernel starts
+    page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+    return browser, page
+
+
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -75,15 +88,8 @@ def test_quickstart_in_jupyterlab(lab):
 
     chromium, port, token = lab
     ART.mkdir(parents=True, exist_ok=True)
-    url = f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/00_quickstart.ipynb?reset&token={token}"
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=chromium, headless=True, args=ARGS)
-        page = browser.new_page(viewport={"width": 1400, "height": 1000})
-        page.goto(url)
-        page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
-        page.wait_for_selector(".jp-Notebook", timeout=120_000)
-        time.sleep(3)  # the kernel starts
-        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        browser, page = _run_notebook(pw, chromium, port, token, "00_quickstart.ipynb")
         # the 3D view: a pythreejs canvas appears in the outputs
         page.wait_for_selector(".jp-OutputArea canvas", timeout=300_000)
         page.wait_for_selector(".smocknb-status-strip", timeout=300_000)
@@ -135,16 +141,8 @@ def test_pattern_designer_in_jupyterlab(lab):
 
     chromium, port, token = lab
     ART.mkdir(parents=True, exist_ok=True)
-    url = (f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/07_pattern_designer.ipynb"
-           f"?reset&token={token}")
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=chromium, headless=True, args=ARGS)
-        page = browser.new_page(viewport={"width": 1400, "height": 1000})
-        page.goto(url)
-        page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
-        page.wait_for_selector(".jp-Notebook", timeout=120_000)
-        time.sleep(3)
-        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        browser, page = _run_notebook(pw, chromium, port, token, "07_pattern_designer.ipynb")
         page.wait_for_selector(".smocknb-designer-verdict", timeout=300_000)
         page.wait_for_selector(".jp-OutputArea canvas", timeout=300_000)  # the forward preview
         time.sleep(2)
