@@ -96,6 +96,13 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
         cy = float(np.mean([p[1] for p in pts]))
         out.append(f'<text x="{cx + r:.3f}" y="{cy - r:.3f}" font-family="sans-serif" font-size="{fs:.2f}" '
                    f'fill="#b0002a">{k + 1}</text>')
+    for k, ((i, j), (a, b)) in enumerate(data["fabric"].get("seams", [])):
+        for (p, q), tag in (((i, j), "a"), ((a, b), "b")):
+            (x1, y1), (x2, y2) = P(V[p]), P(V[q])
+            out.append(f'<line x1="{x1:.3f}" y1="{y1:.3f}" x2="{x2:.3f}" y2="{y2:.3f}" stroke="#c00000" '
+                       'stroke-width="0.5"/>')
+            out.append(f'<text x="{(x1 + x2) / 2:.3f}" y="{(y1 + y2) / 2:.3f}" font-family="sans-serif" '
+                       f'font-size="{fs:.2f}" fill="#c00000">S{k + 1}{tag}</text>')
     y0 = H - margin - sq + 5
     out.append(f'<rect x="{margin}" y="{y0:.3f}" width="{sq}" height="{sq}" fill="none" stroke="#000" '
                'stroke-width="0.3"/>')
@@ -226,12 +233,12 @@ def pattern_pdf(data: dict[str, Any], title: str = "") -> bytes:
 
 
 def pattern_dxf(data: dict[str, Any]) -> str:
-    """DXF (R12, millimetres) with layers STITCH_POINTS (a point per stitch), STITCH_LINES, NUMBERS and
-    CUT (the fabric outline rectangle with the margin), for laser engravers."""
+    """DXF (R12, millimetres) with layers STITCH_POINTS (a point per stitch), STITCH_LINES, NUMBERS, CUT (the
+    fabric outline rectangle with the margin) and SEAMS (edges to sew together, labelled on both sides)."""
     V, W, _H = _sheet(data)
     out = ["0", "SECTION", "2", "HEADER", "9", "$ACADVER", "1", "AC1009", "0", "ENDSEC",
-           "0", "SECTION", "2", "TABLES", "0", "TABLE", "2", "LAYER", "70", "4"]
-    for name, color in (("STITCH_POINTS", 1), ("STITCH_LINES", 7), ("NUMBERS", 3), ("CUT", 5)):
+           "0", "SECTION", "2", "TABLES", "0", "TABLE", "2", "LAYER", "70", "5"]
+    for name, color in (("STITCH_POINTS", 1), ("STITCH_LINES", 7), ("NUMBERS", 3), ("CUT", 5), ("SEAMS", 6)):
         out += ["0", "LAYER", "2", name, "70", "0", "62", str(color), "6", "CONTINUOUS"]
     out += ["0", "ENDTAB", "0", "ENDSEC", "0", "SECTION", "2", "ENTITIES"]
     for k, line in enumerate(data["fabric"]["stitching_lines"]):
@@ -244,6 +251,13 @@ def pattern_dxf(data: dict[str, Any]) -> str:
         c = P.mean(axis=0)
         out += ["0", "TEXT", "8", "NUMBERS", "10", f"{c[0] + 1:.4f}", "20", f"{c[1] + 1:.4f}", "30", "0",
                 "40", "2.0", "1", str(k + 1)]
+    for k, ((i, j), (a, b)) in enumerate(data["fabric"].get("seams", [])):
+        for (p, q), tag in (((i, j), "a"), ((a, b), "b")):
+            (x1, y1), (x2, y2) = V[p], V[q]
+            out += ["0", "LINE", "8", "SEAMS", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
+                    "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0",
+                    "0", "TEXT", "8", "SEAMS", "10", f"{(x1 + x2) / 2:.4f}", "20", f"{(y1 + y2) / 2:.4f}", "30", "0",
+                    "40", "2.0", "1", f"S{k + 1}{tag}"]
     w, h = W, float(V[:, 1].max() + 15.0)
     for (x1, y1), (x2, y2) in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
         out += ["0", "LINE", "8", "CUT", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",

@@ -108,3 +108,18 @@ def test_preview_pattern_command(tmp_path, capsys):
     assert rep["lines"] == 32
     assert main(["preview-pattern", "nope", "--out", str(tmp_path)]) == 2
     assert "unknown pattern" in capsys.readouterr().err
+
+
+def test_seams_in_svg_and_dxf(tmp_path):
+    import ezdxf
+
+    from smocknb.export import pattern_dxf, pattern_svg
+
+    data = _data(60, 40)
+    svg = pattern_svg(data, "seams")
+    assert "S1a" in svg and "S1b" in svg
+    (tmp_path / "s.dxf").write_text(pattern_dxf(data))
+    doc = ezdxf.readfile(tmp_path / "s.dxf")
+    seams = [e for e in doc.modelspace() if e.dxf.layer == "SEAMS"]
+    assert sum(1 for e in seams if e.dxftype() == "LINE") == 2
+    assert {e.dxf.text for e in seams if e.dxftype() == "TEXT"} == {"S1a", "S1b"}
