@@ -154,20 +154,15 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     T, TS = tg.underlay_triangles
     tri = lookup(np.broadcast_to(T[None], (C, *T.shape)), cells[:, None, None] + TS[None])
     underlay_triangles = tri[(tri >= 0).all(axis=2)]
-    # lines in stitching order
-    line_parts = []
+    # lines in stitching order (CSR, filled one unit line at a time)
+    unit_len = np.array([len(ids) for ids, _ in tg.lines], dtype=np.int64)
+    line_ptr = np.concatenate([[0], np.cumsum(unit_len[lk])]).astype(np.int64)
+    line_idx = np.zeros(int(line_ptr[-1]), dtype=np.int64)
     for k, (ids, sh) in enumerate(tg.lines):
-        m = lk == k
-        base = line_copy[m, 1:]  # lattice of each kept copy
+        rows = np.flatnonzero(lk == k)
+        base = line_copy[rows, 1:]  # lattice of each kept copy
         g = lookup(np.broadcast_to(ids[None], (len(base), len(ids))), base[:, None] + sh[None])
-        line_parts.append((np.flatnonzero(m), g))
-    order = np.empty(len(line_copy), dtype=object)
-    for rows, g in line_parts:
-        for r, row in zip(rows, g, strict=True):
-            order[r] = row
-    lens = np.array([len(o) for o in order], dtype=np.int64)
-    line_ptr = np.concatenate([[0], np.cumsum(lens)])
-    line_idx = np.concatenate(list(order)) if len(order) else np.zeros(0, dtype=np.int64)
+        line_idx[(line_ptr[rows][:, None] + np.arange(len(ids))).ravel()] = g.ravel()
     # pleat faces (outer loops) and their angle triples
     p_loops, p_triples, p_rest, p_area_loops = [], [], [], []
     for f in tg.pleat_faces:
@@ -251,7 +246,7 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
     ca, cb = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     cells = np.stack([ca.ravel(), cb.ravel()], axis=1)
     n = len(pt.X_open)
-    ptr, idx, wts = [0], [], []
+    lens, idx, wts = [], [], []
     for v, (fi, w, sv) in sorted(tg.pleat_vertex_mvc.items()):
         ids, sh = tg.faces[fi].outer
         g = lookup(np.broadcast_to(ids[None], (len(cells), len(ids))), (cells - sv)[:, None] + sh[None])
@@ -259,10 +254,9 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
         rel = cells[ok] - lo
         gid[rel[:, 0], rel[:, 1], v] = n + np.arange(len(ok))
         n += len(ok)
-        for row in g[ok]:
-            idx.append(row)
-            wts.append(w)
-            ptr.append(ptr[-1] + len(row))
+        idx.append(g[ok].ravel())
+        wts.append(np.tile(w, len(ok)))
+        lens.append(np.full(len(ok), len(ids), dtype=np.int64))
     T, TS = tg.triangles
     tri = lookup(np.broadcast_to(T[None], (len(cells), *T.shape)), cells[:, None, None] + TS[None])
     keep = (tri >= 0).all(axis=2)
@@ -279,7 +273,8 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
     tri_pleat = np.where(key >= 0, inv - (1 if (uk < 0).any() else 0), -1)
     return FabricGrid(
         n_underlay=len(pt.X_open), n=n,
-        mvc_ptr=np.asarray(ptr, dtype=np.int64),
+        mvc_ptr=np.concatenate([[0], np.cumsum(np.concatenate(lens))]).astype(np.int64) if lens
+        else np.zeros(1, dtype=np.int64),
         mvc_idx=np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64),
         mvc_w=np.concatenate(wts) if wts else np.zeros(0),
         triangles=tri[keep], tri_pleat=tri_pleat.astype(np.int64),
