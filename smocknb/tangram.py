@@ -250,7 +250,6 @@ def _periodic_grid(p: UnitPattern):
 def _finite_grid(p: FinitePattern):
     from .interop import candidate_edges
 
-    n = len(p.vertices)
     quads = np.array([f for f in p.faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
     tris = np.array([f for f in p.faces if len(f) == 3], dtype=np.int64).reshape(-1, 3)
     lines = [(line.astype(np.int64), np.zeros((len(line), 2), dtype=np.int64)) for line in p.lines]
@@ -266,7 +265,6 @@ def _finite_grid(p: FinitePattern):
         F[area < 0] = F[area < 0, ::-1]
         return F
     quads, tris = ccw(quads), ccw(tris)
-    del n
     return (False, p.vertices, np.zeros((2, 2)), quads, np.zeros((*quads.shape, 2), dtype=np.int64),
             tris, lines, (E[:, 0], E[:, 1], zeros))
 

@@ -43,7 +43,6 @@ def levenberg_marquardt(
     r, J = fun(z)
     cost = 0.5 * float(r @ r)
     lam = 1e-4
-    n = len(z)
     message = "maximum iterations reached"
     converged = False
     it = 0
@@ -88,7 +87,6 @@ def levenberg_marquardt(
             break
         if converged:
             break
-    del n
     return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)
 
 
