@@ -57,7 +57,7 @@ def test_output_file_checks(tmp_path):
     data = json.loads((tmp_path / "pattern.json").read_text())
     report = json.loads((tmp_path / "report.json").read_text())
     assert data["format"] == "smocknb-smocking-pattern" and data["version"] == 1 and data["units"] == "mm"
-    assert e_shape_from_pattern(data) == pytest.approx(report["E_shape"], rel=1e-5)
+    assert e_shape_from_pattern(data) == pytest.approx(report["E_shape"], rel=1e-4)  # written to 1e-6 mm
     assert report["converged"] and report["E_shape"] < 1e-4
     for k in ("E_shape", "converged", "stitching_lines", "coverage", "mm_per_unit", "timings_s", "preview_vertices"):
         assert k in report

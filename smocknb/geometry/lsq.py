@@ -161,34 +161,126 @@ def spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
     return spd_factor(A).solve(np.ascontiguousarray(b))
 
 
+class NormalEquations:
+    """``JᵀJ`` and ``Jᵀr`` over a subset of columns for Jacobians that keep one sparsity pattern.
+
+    The pattern of ``J`` (any scipy sparse format) is analysed once: every pair of entries in a row that
+    meets in ``JᵀJ`` gets its slot in a fixed CSC structure of the result (the diagonal always included).
+    Each call then costs two weighted ``bincount``s instead of a sparse matrix product, a column slice and
+    format conversions. A new pattern (another residual block) is analysed again, so callers need not care.
+
+    Parameters
+    ----------
+    free : (f,) int64 — the columns of ``J`` that are unknowns (others are held fixed)
+    n_cols : int — number of columns of ``J``
+    """
+
+    def __init__(self, free: np.ndarray, n_cols: int) -> None:
+        self.free = np.asarray(free, dtype=np.int64)
+        self.colmap = np.full(n_cols, -1, dtype=np.int64)
+        self.colmap[self.free] = np.arange(len(self.free))
+        self._row: np.ndarray | None = None
+        self._col: np.ndarray | None = None
+
+    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int) -> None:
+        nf = len(self.free)
+        order = np.argsort(row, kind="stable")
+        counts = np.bincount(row, minlength=m)
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        ia, ib = [], []
+        for k in np.unique(counts[counts > 0]):
+            rs = np.flatnonzero(counts == k)
+            E = order[starts[rs][:, None] + np.arange(k)]  # (rows, k) entry ids of the rows of length k
+            ia.append(np.repeat(E, k, axis=1).ravel())
+            ib.append(np.tile(E, (1, k)).ravel())
+        a = np.concatenate(ia) if ia else np.zeros(0, dtype=np.int64)
+        b = np.concatenate(ib) if ib else np.zeros(0, dtype=np.int64)
+        ca, cb = self.colmap[col[a]], self.colmap[col[b]]
+        ok = (ca >= 0) & (cb >= 0)
+        self.ia, self.ib = a[ok], b[ok]
+        key = np.concatenate([cb[ok] * nf + ca[ok], np.arange(nf, dtype=np.int64) * (nf + 1)])
+        uniq, inv = np.unique(key, return_inverse=True)
+        self.pos = inv[: len(self.ia)]
+        self.nnz = len(uniq)
+        self.indices = (uniq % nf).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
+        self.diagpos = inv[len(self.ia):]
+        gc = self.colmap[col]
+        self.gsel = np.flatnonzero(gc >= 0)
+        self.gcol = gc[self.gsel]
+        self._row, self._col = row.copy(), col.copy()
+
+    def assemble(self, J: sp.spmatrix, r: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
+        """(f, f) CSC ``JᵀJ`` and (f,) ``Jᵀr`` over the free columns."""
+        C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
+        row, col, v = C.row, C.col, C.data
+        if (self._row is None or self._col is None or len(row) != len(self._row)
+                or not np.array_equal(row, self._row) or not np.array_equal(col, self._col)):
+            self._analyse(row.astype(np.int64), col.astype(np.int64), C.shape[0])
+        nf = len(self.free)
+        data = np.bincount(self.pos, weights=v[self.ia] * v[self.ib], minlength=self.nnz)
+        H = sp.csc_matrix((data, self.indices, self.indptr), shape=(nf, nf))
+        g = np.bincount(self.gcol, weights=v[self.gsel] * r[row[self.gsel]], minlength=nf)
+        return H, g
+
+
+def _pcg(A: sp.spmatrix, b: np.ndarray, precond: Callable[[np.ndarray], np.ndarray], rtol: float,
+         maxiter: int) -> tuple[np.ndarray, int, bool]:
+    """Preconditioned conjugate gradients from zero; returns (x, iterations, converged).
+
+    Written out (rather than ``scipy.sparse.linalg.cg``) to keep the per-iteration overhead to the two
+    products that matter; dot products are plain sums so that no threaded BLAS call is made per vector.
+    """
+    x = np.zeros_like(b)
+    r = b.copy()
+    bn = float(np.sqrt(np.sum(b * b)))
+    if bn == 0.0:
+        return x, 0, True
+    z = precond(r)
+    p = z.copy()
+    rz = float(np.sum(r * z))
+    for it in range(1, maxiter + 1):
+        Ap = A @ p
+        pAp = float(np.sum(p * Ap))
+        if not pAp > 0.0:
+            return x, it, False
+        alpha = rz / pAp
+        x += alpha * p
+        r -= alpha * Ap
+        if float(np.sqrt(np.sum(r * r))) <= rtol * bn:
+            return x, it, True
+        z = precond(r)
+        rz_new = float(np.sum(r * z))
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return x, maxiter, False
+
+
 class ReusedFactorSolver:
     """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
 
-    Each system is solved by conjugate gradients preconditioned with the last sparse factorization; a new
-    factorization is made only when CG needs more than ``max_cg`` iterations. ``factorizations`` and
-    ``cg_iterations`` count the work.
+    Each system is solved by conjugate gradients preconditioned with the last sparse factorization, to a
+    relative residual ``rtol`` (an inexact Gauss–Newton step: the step is accepted or rejected by the
+    caller's cost test anyway); a new factorization is made only when CG needs more than ``max_cg``
+    iterations. ``factorizations``, ``solves`` and ``cg_iterations`` count the work.
     """
 
-    def __init__(self, max_cg: int = 20, rtol: float = 1e-9) -> None:
+    def __init__(self, max_cg: int = 6, rtol: float = 1e-2) -> None:
         self.max_cg = max_cg
         self.rtol = rtol
         self.lu: spla.SuperLU | None = None
         self.factorizations = 0
+        self.solves = 0
         self.cg_iterations = 0
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
+        self.solves += 1
         if self.lu is not None and self.lu.shape == A.shape:
             lu = self.lu
-            M = spla.LinearOperator(A.shape, matvec=lambda v: lu.solve(np.ascontiguousarray(v)), dtype=np.float64)
-            its = [0]
-
-            def count(_: np.ndarray) -> None:
-                its[0] += 1
-
-            x, info = spla.cg(A, b, M=M, rtol=self.rtol, maxiter=self.max_cg, callback=count)
-            self.cg_iterations += its[0]
-            if info == 0:
+            x, its, ok = _pcg(A, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
+            self.cg_iterations += its
+            if ok:
                 return x
         lu_new = spd_factor(A)
         self.lu = lu_new

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry.lsq import ReusedFactorSolver
+from ..geometry.lsq import NormalEquations, ReusedFactorSolver
+from ..geometry.threads import serial_blas
 from .base import Param, Params
 
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
@@ -158,7 +159,7 @@ class TangramEnergy:
             gb = np.stack([-b[:, 1], b[:, 0]], axis=1) / np.sum(b * b, axis=1)[:, None]
             vals.append((swp * np.concatenate([ga, gb, -(ga + gb)], axis=1)).ravel())
         r = np.concatenate([r_s, r_p])
-        J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, 2 * n)).tocsc()
+        J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, 2 * n))
         return r, J
 
 
@@ -183,59 +184,82 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     t0 = time.perf_counter()
     lam = 1e-6
     free = gauge_free_columns(Y)
+    normal = NormalEquations(free, 2 * n)
     solver = ReusedFactorSolver()
+    placer = FloatingPlacer(op.X_open, pt.lines, floating)
     for k in range(max_outer):
-        r, J = en.residuals(Y, ws, wp)
-        cost = float(r @ r)
-        for _ in range(params.max_inner):
-            Jf = J[:, free]
-            g = Jf.T @ r
-            H = (Jf.T @ Jf).tocsc()
-            D = H.diagonal()
-            step_ok = False
-            for _ in range(20):
-                A = H + sp.diags(lam * (D + 1e-12))
-                dz = np.zeros(2 * n)
-                dz[free] = -solver.solve(A, g)
-                Y_new = Y + dz.reshape(-1, 2)
-                r_new, J_new = en.residuals(Y_new, ws, wp)
-                c_new = float(r_new @ r_new)
-                if c_new < cost:
-                    step_ok = True
-                    rel = (cost - c_new) / max(cost, 1e-300)
-                    Y, r, J, cost = Y_new, r_new, J_new, c_new
-                    lam = max(lam / 3, 1e-12)
+        with serial_blas():
+            r, J = en.residuals(Y, ws, wp)
+            cost = float(r @ r)
+            for _ in range(params.max_inner):
+                H, g = normal.assemble(J, r)
+                D = H.diagonal()
+                step_ok = False
+                for _ in range(20):
+                    A = H + sp.diags(lam * (D + 1e-12))
+                    dz = np.zeros(2 * n)
+                    dz[free] = -solver.solve(A, g)
+                    Y_new = Y + dz.reshape(-1, 2)
+                    r_new, J_new = en.residuals(Y_new, ws, wp)
+                    c_new = float(r_new @ r_new)
+                    if c_new < cost:
+                        step_ok = True
+                        rel = (cost - c_new) / max(cost, 1e-300)
+                        Y, r, J, cost = Y_new, r_new, J_new, c_new
+                        lam = max(lam / 3, 1e-12)
+                        break
+                    lam *= 5
+                if not step_ok or rel < 1e-10:
                     break
-                lam *= 5
-            if not step_ok or rel < 1e-10:
-                break
-        E_shape, E_pleat = en.energies(Y)
-        Yc = place_floating(Y, op.X_open, pt.lines, floating)
+            E_shape, E_pleat = en.energies(Y)
+            Yc = placer(Y)
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0)
         if E_shape < params.tolerance:
             return
         wp *= decay
 
 
+class FloatingPlacer:
+    """Moves the line points that no energy term reaches rigidly with their line (vectorised over lines).
+
+    For every line with both kinds of points, the best rigid motion (2D Procrustes, closed form: the angle
+    of Σ a × b, Σ a · b over the centred fixed points) of its other points from ``X0`` to ``Y`` is applied
+    to its floating points; a line with one other point is translated.
+    """
+
+    def __init__(self, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> None:
+        self.X0 = np.asarray(X0, dtype=np.float64)
+        sel = [ln for ln in lines if floating[ln].any() and not floating[ln].all()]
+        idx = np.concatenate(sel) if sel else np.zeros(0, dtype=np.int64)
+        grp = np.repeat(np.arange(len(sel)), [len(ln) for ln in sel])
+        f = floating[idx]
+        self.fv, self.fg = idx[f], grp[f]
+        self.xv, self.xg = idx[~f], grp[~f]
+        self.ng = len(sel)
+        cnt = np.bincount(self.xg, minlength=self.ng).astype(np.float64)
+        self.inv_cnt = 1.0 / np.maximum(cnt, 1.0)
+
+    def __call__(self, Y: np.ndarray) -> np.ndarray:
+        """Read-only copy of ``Y`` (n, 2) with the floating points placed."""
+        Y = np.array(Y, dtype=np.float64)
+        if self.ng:
+            A0, B0 = self.X0[self.xv], Y[self.xv]
+            ca = np.stack([np.bincount(self.xg, A0[:, c], self.ng) for c in range(2)], 1) * self.inv_cnt[:, None]
+            cb = np.stack([np.bincount(self.xg, B0[:, c], self.ng) for c in range(2)], 1) * self.inv_cnt[:, None]
+            a, b = A0 - ca[self.xg], B0 - cb[self.xg]
+            th = np.arctan2(np.bincount(self.xg, a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], self.ng),
+                            np.bincount(self.xg, a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], self.ng))
+            c, s = np.cos(th)[self.fg], np.sin(th)[self.fg]
+            p = self.X0[self.fv] - ca[self.fg]
+            Y[self.fv] = np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], 1) + cb[self.fg]
+        Y.flags.writeable = False
+        return Y
+
+
 def place_floating(Y: np.ndarray, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> np.ndarray:
     """Copy of ``Y`` with the line points that no energy term reaches moved rigidly with their line: the
     best rigid motion of the line's other points from ``X0`` to ``Y`` is applied to them."""
-    Y = Y.copy()
-    if floating.any():
-        from ..geometry.lsq import procrustes_2d
-
-        for ln in lines:
-            f = floating[ln]
-            if not f.any() or f.all():
-                continue
-            fixed = ln[~f]
-            if len(fixed) == 1:
-                Y[ln[f]] = X0[ln[f]] - X0[fixed[0]] + Y[fixed[0]]
-            else:
-                R, t = procrustes_2d(X0[fixed], Y[fixed])
-                Y[ln[f]] = X0[ln[f]] @ R.T + t
-    Y.flags.writeable = False
-    return Y
+    return FloatingPlacer(X0, lines, floating)(Y)
 
 
 def gauge_free_columns(Y: np.ndarray) -> np.ndarray:

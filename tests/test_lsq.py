@@ -1,0 +1,75 @@
+"""The sparse least-squares building blocks of the optimize loop: identities against plain scipy."""
+
+import numpy as np
+import scipy.sparse as sp
+
+from smocknb.geometry.lsq import NormalEquations, ReusedFactorSolver, procrustes_2d
+from smocknb.stages.optimize import FloatingPlacer
+
+
+def _random_jacobian(rng, m=60, n=40, per_row=(2, 4, 6)):
+    rows, cols, vals = [], [], []
+    for r in range(m):
+        k = per_row[r % len(per_row)]
+        c = rng.choice(n, size=k, replace=False)
+        rows += [r] * k
+        cols += list(c)
+        vals += list(rng.normal(size=k))
+    return np.array(rows), np.array(cols), np.array(vals)
+
+
+def test_normal_equations_equal_the_sparse_product_over_free_columns():
+    rng = np.random.default_rng(1)
+    rows, cols, vals = _random_jacobian(rng)
+    free = np.setdiff1d(np.arange(40), [0, 7, 8])
+    ne = NormalEquations(free, 40)
+    for fmt in ("coo", "csc", "csr"):
+        vals = rng.normal(size=len(vals))
+        J = sp.coo_matrix((vals, (rows, cols)), shape=(60, 40)).asformat(fmt)
+        r = rng.normal(size=60)
+        H, g = ne.assemble(J, r)
+        Jf = sp.csc_matrix(J)[:, free]
+        assert abs(H - (Jf.T @ Jf)).max() < 1e-12
+        assert np.allclose(g, Jf.T @ r)
+    # a new pattern (another residual block) is analysed again
+    J2 = sp.vstack([J, sp.coo_matrix(([1.0], ([0], [5])), shape=(1, 40))])
+    H2, _ = ne.assemble(J2, np.ones(61))
+    Jf2 = sp.csc_matrix(J2)[:, free]
+    assert abs(H2 - Jf2.T @ Jf2).max() < 1e-12
+
+
+def test_reused_factor_solver_solves_a_drifting_sequence():
+    rng = np.random.default_rng(2)
+    A0 = sp.random(200, 200, density=0.02, random_state=3)
+    A0 = (A0 @ A0.T + sp.eye(200)).tocsc()
+    s = ReusedFactorSolver(rtol=1e-10, max_cg=50)
+    for k in range(5):
+        A = A0 + sp.eye(200) * (0.1 * k)
+        b = rng.normal(size=200)
+        x = s.solve(A, b)
+        assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
+    assert s.factorizations == 1 and s.solves == 5
+
+
+def test_floating_placer_matches_procrustes_line_by_line():
+    rng = np.random.default_rng(0)
+    X0 = rng.random((30, 2))
+    lines = [np.arange(i, i + 3) for i in range(0, 30, 3)]
+    floating = rng.random(30) < 0.4
+    th = 0.7
+    R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    Y = X0 @ R.T + [1, 2] + 0.01 * rng.random((30, 2))
+    out = FloatingPlacer(X0, lines, floating)(Y)
+    ref = Y.copy()
+    for ln in lines:
+        f = floating[ln]
+        if not f.any() or f.all():
+            continue
+        fixed = ln[~f]
+        if len(fixed) == 1:
+            ref[ln[f]] = X0[ln[f]] - X0[fixed[0]] + Y[fixed[0]]
+        else:
+            Rr, t = procrustes_2d(X0[fixed], Y[fixed])
+            ref[ln[f]] = X0[ln[f]] @ Rr.T + t
+    assert np.abs(out - ref).max() < 1e-12
+    assert not out.flags.writeable
