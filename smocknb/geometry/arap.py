@@ -170,6 +170,11 @@ class ARAP:
         d = E1 - np.matmul(self.E0, np.transpose(R, (0, 2, 1)))
         return float(np.sum(self.W * np.sum(d * d, axis=2)))
 
+    def energy_scale(self) -> float:
+        """``Σ_f Σ_(i,j) w_ij |p_i − p_j|²`` of the rest mesh: dividing the ARAP energy by it gives a number
+        that does not depend on the units (the energy of a uniform 2× stretch is 1)."""
+        return float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+
     def rhs(self, R: np.ndarray) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
         r = self.W[:, :, None] * np.matmul(self.E0, np.transpose(R, (0, 2, 1)))  # (t, 3, 3): per half-edge

@@ -32,7 +32,8 @@ PARAMS = (
     Param("symmetry", 2, "Symmetry N of the field: 2 for translational patterns (3, 4, 6: rotational, later).",
           "choice", choices=(2, 3, 4, 6)),
     Param("lines", 300, "About how many stitching lines the pattern should have.", "int", 4, 200000),
-    Param("rotation", 0.0, "Rotation of the field and of the tiling, in degrees.", "float", -180.0, 180.0),
+    Param("rotation", 0.0, "Rotation of the field and of the tiling, in degrees, from the canonical orientation "
+          "(the first lattice direction along the longest side of the mesh's bounding box).", "float", -180.0, 180.0),
     Param("shift_u", 0.0, "Shift of the tiling along its first period, in periods.", "float", -1.0, 1.0),
     Param("shift_v", 0.0, "Shift of the tiling along its second period, in periods.", "float", -1.0, 1.0),
     Param("align", "none", "Align the field: 'boundary' (best global rotation to the boundary tangents), "
@@ -57,7 +58,8 @@ class FieldResult:
     symmetry : int — N (2 here)
     singularities : (k, 2) int64 — (vertex, index numerator over N); empty for N = 2 on a disk
     scale : float — size of one closed unit cell in parameter units
-    rotation : float — tiling rotation (radians)
+    rotation : float — rotation applied to the field (radians, counter-clockwise about the normal), measured
+        from the canonical orientation (the first field direction along the longest bounding-box axis)
     keep : (A, B, n_unit_lines) bool ; lattice_lo : (2,) int64 — which tiled line copies fall inside
     line_uv : (A, B, n_unit_lines, 2) float64 — their positions in the parameter plane
     line_xyz : (A, B, n_unit_lines, 3) float64 — their 3D positions (valid where ``keep``)
@@ -115,10 +117,32 @@ def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
 
 def _direction_phase(fr: Any, U: np.ndarray, angle: float) -> float:
     """Global rotation that best aligns U with a world direction (projected onto every face)."""
-    d = np.array([np.cos(angle), np.sin(angle), 0.0])
-    z = fr.to_complex(np.broadcast_to(d, fr.e1.shape))
+    return _vector_phase(fr, U, np.array([np.cos(angle), np.sin(angle), 0.0]))
+
+
+def _vector_phase(fr: Any, U: np.ndarray, d: np.ndarray) -> float:
+    """Global rotation that best aligns U with the 3D direction ``d`` projected onto every face (faces
+    weighted by area and by how much of ``d`` lies in them)."""
+    z = fr.to_complex(np.broadcast_to(np.asarray(d, dtype=np.float64), fr.e1.shape))
     w = fr.area * np.abs(z)
     return float(np.angle(np.sum(w * (z / np.maximum(np.abs(z), 1e-300)) / U)))
+
+
+def canonical_axis(V: np.ndarray) -> np.ndarray:
+    """(3,) — the world axis (+x, +y or +z) along the longest side of the bounding box of ``V``.
+
+    Sides within 1e-6 (relative) of the longest count as equally long and the first of x, y, z is taken,
+    so the choice is exact for symmetric meshes and does not depend on units.
+    """
+    ext = np.ptp(np.asarray(V, dtype=np.float64), axis=0)
+    k = int(np.flatnonzero(ext >= ext.max() * (1 - 1e-6))[0])
+    return np.eye(3)[k]
+
+
+def canonical_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
+    """Global rotation that turns the smoothest field ``U`` (whose phase is whatever the eigen-solver
+    returned) to the canonical orientation: ``U`` along :func:`canonical_axis` projected onto the faces."""
+    return _vector_phase(fr, U, canonical_axis(mesh.V))
 
 
 def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
@@ -145,11 +169,14 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         )
     fr = face_frames(mesh.V, mesh.F)
     U0 = smoothest_field(fr, smoothness_operator(fr))
+    U0 = U0 * np.exp(1j * canonical_phase(mesh, fr, U0))  # no dependence on the eigen-solver's phase
+    applied = 0.0
     if params.align == "boundary":
-        U0 = U0 * np.exp(1j * _boundary_phase(mesh, fr, U0))
+        applied = _boundary_phase(mesh, fr, U0)
     elif params.align == "direction":
-        U0 = U0 * np.exp(1j * _direction_phase(fr, U0, np.deg2rad(params.direction)))
-    U0 = U0 * np.exp(1j * np.deg2rad(params.rotation))
+        applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
+    applied += np.deg2rad(params.rotation)
+    U0 = U0 * np.exp(1j * applied)
     u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations)
     uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
@@ -159,7 +186,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     U, V = fr.gradient(u), fr.gradient(v)
     keep, lo, line_uv, line_xyz, scale = _pullback(mesh, uv, closing, params)
     return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(hist), symmetry=2,
-                       singularities=np.zeros((0, 2), dtype=np.int64), scale=scale, rotation=0.0, keep=keep,
+                       singularities=np.zeros((0, 2), dtype=np.int64), scale=scale, rotation=float(applied), keep=keep,
                        lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz, params=params)
 
 

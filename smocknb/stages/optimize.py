@@ -196,7 +196,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 D = H.diagonal()
                 step_ok = False
                 for _ in range(20):
-                    A = H + sp.diags(lam * (D + 1e-12))
+                    A = H + sp.diags(lam * (D + 1e-12 * float(D.max(initial=1e-300))))
                     dz = np.zeros(2 * n)
                     dz[free] = -solver.solve(A, g)
                     Y_new = Y + dz.reshape(-1, 2)

@@ -42,7 +42,7 @@ class PreviewResult:
     rest : (n, 2) float64 — the same vertices on the flat fabric (``Y_open`` refined)
     energies : list of float — ARAP energy per iteration
     metrics : dict — distance to the target (mean, max, relative to the bounding-box diagonal), pleat
-        heights, ARAP energy, iterations, vertices, seconds
+        heights, ARAP energy (divided by the rest mesh's Σ w|p_i − p_j|², so unit-free), iterations, vertices, seconds
     """
 
     V: np.ndarray
@@ -143,7 +143,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
         "pleat_height_mean": float(heights.mean() / diag),
         "pleat_height_max": float(heights.max() / diag),
         "pleat_hint_height": float(h / diag),
-        "arap_energy": float(rep.energies[-1]),
+        "arap_energy": float(rep.energies[-1]) / max(arap.energy_scale(), 1e-300),
         "iterations": rep.iterations,
         "seconds_setup": round(t_setup - t0, 4),
         "seconds_arap": round(t_end - t_setup, 4),
