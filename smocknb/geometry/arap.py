@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .lsq import spd_factor
+from .threads import serial_blas
 
 
 def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1):
@@ -74,6 +75,45 @@ def _svd_rotations(S: np.ndarray) -> np.ndarray:
     return R
 
 
+class _PreconditionedSolve:
+    """Solve ``A X = B`` (columns) for a principal submatrix ``A`` of a factorized SPD matrix by conjugate
+    gradients, the factor (with zeros at the extra fixed unknowns) as preconditioner."""
+
+    def __init__(self, A: sp.csr_matrix, lu: Any, pos: np.ndarray, n_full: int, rtol: float = 1e-10,
+                 maxiter: int = 60) -> None:
+        self.A, self.lu, self.pos, self.n_full = A, lu, pos, n_full
+        self.rtol, self.maxiter = rtol, maxiter
+        self._fallback: Any = None
+
+    def _precond(self, R: np.ndarray) -> np.ndarray:
+        full = np.zeros((self.n_full, R.shape[1]))
+        full[self.pos] = R
+        return self.lu.solve(full)[self.pos]
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        B = np.asarray(B, dtype=np.float64).reshape(len(self.pos), -1)
+        if self._fallback is None:
+            X = np.zeros_like(B)
+            R = B.copy()
+            Z = self._precond(R)
+            P = Z.copy()
+            rz = np.sum(R * Z, axis=0)
+            bn = np.sqrt(np.sum(B * B, axis=0))
+            for _ in range(self.maxiter):
+                AP = self.A @ P
+                alpha = rz / np.maximum(np.sum(P * AP, axis=0), 1e-300)
+                X += alpha * P
+                R -= alpha * AP
+                if np.all(np.sqrt(np.sum(R * R, axis=0)) <= self.rtol * np.maximum(bn, 1e-300)):
+                    return X
+                Z = self._precond(R)
+                rz_new = np.sum(R * Z, axis=0)
+                P = Z + (rz_new / np.maximum(rz, 1e-300)) * P
+                rz = rz_new
+            self._fallback = spd_factor(self.A.tocsc(), ordering="COLAMD")
+        return self._fallback.solve(np.ascontiguousarray(B))
+
+
 @dataclass
 class ARAPReport:
     energies: list[float]
@@ -119,18 +159,28 @@ class ARAP:
         hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
         self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
+        self._Tnext = np.roll(Tm, -1, axis=1)
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
 
     def _system(self, with_first: bool):
+        """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
+        first-iteration vertices is not factorized: it is solved by conjugate gradients preconditioned with
+        the factor of the main system (a few iterations; a factorization only if CG fails)."""
         if with_first not in self._systems:
             fx = np.union1d(self.fixed, self.first_fixed) if with_first else self.fixed
             free = np.setdiff1d(np.arange(self.m), fx)
-            Lff = self.L[free][:, free]
+            Lff = self.L[free][:, free].tocsr()
             Lfk = self.L[free][:, fx]
-            self._systems[with_first] = (free, fx, spd_factor(Lff, ordering="COLAMD"), Lfk.tocsr())
+            if with_first:
+                free0, _, lu0, _ = self._system(False)
+                pos = np.searchsorted(free0, free)  # free of the first system inside the main one
+                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0))
+            else:
+                solver = spd_factor(Lff, ordering="COLAMD")
+            self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
     def rotations(self, X: np.ndarray) -> np.ndarray:
@@ -140,10 +190,12 @@ class ARAP:
         the polar factor ``M (MᵀM)^(-1/2)`` of the 3 × 2 block (closed form for 2 × 2), the third their cross
         product, so the result is always a proper rotation. Otherwise: batched SVD with reflection fix.
         """
-        E1 = X[self.Tm] - X[np.roll(self.Tm, -1, axis=1)]  # (t, 3, 3) deformed half-edge vectors
+        E1 = self._deformed_edges(X)
         if self.flat:
-            M = np.matmul(np.transpose(E1 * self.W[:, :, None], (0, 2, 1)), self.E0[:, :, :2])  # (t, 3, 2)
-            A = np.matmul(np.transpose(M, (0, 2, 1)), M)  # MᵀM, 2 × 2
+            WE = E1 * self.W[:, :, None]
+            M = np.stack([np.einsum("tk,tk->t", WE[:, :, a], self.E0[:, :, b]) for a in range(3) for b in range(2)],
+                         axis=1).reshape(-1, 3, 2)  # Σ_k w_k e1_k e0_kᵀ
+            A = np.einsum("tab,tac->tbc", M, M)  # MᵀM, 2 × 2
             s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
             tr = A[:, 0, 0] + A[:, 1, 1]
             d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
@@ -161,13 +213,25 @@ class ARAP:
                 S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
                 R[bad] = _svd_rotations(S)
             return R
-        S = np.matmul(np.transpose(self.E0 * self.W[:, :, None], (0, 2, 1)), E1)
+        S = np.einsum("tka,tkb->tab", self.E0 * self.W[:, :, None], E1)
         return _svd_rotations(S)
+
+    def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
+        """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""
+        self._E1 = X[self.Tm] - X[self._Tnext]
+        self._E1_of = X
+        return self._E1
+
+    def _rotated_rest(self, R: np.ndarray) -> np.ndarray:
+        """(t, 3, 3) ``R_f (p_i − p_j)`` per half-edge (the rest mesh is flat: two columns of R suffice)."""
+        if self.flat:
+            return self.E0[:, :, 0:1] * R[:, None, :, 0] + self.E0[:, :, 1:2] * R[:, None, :, 1]
+        return np.einsum("tkb,tab->tka", self.E0, R)
 
     def energy(self, X: np.ndarray, R: np.ndarray) -> float:
         """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``."""
-        E1 = X[self.Tm] - X[np.roll(self.Tm, -1, axis=1)]
-        d = E1 - np.matmul(self.E0, np.transpose(R, (0, 2, 1)))
+        E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
+        d = E1 - self._rotated_rest(R)
         return float(np.sum(self.W * np.sum(d * d, axis=2)))
 
     def energy_scale(self) -> float:
@@ -177,7 +241,7 @@ class ARAP:
 
     def rhs(self, R: np.ndarray) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
-        r = self.W[:, :, None] * np.matmul(self.E0, np.transpose(R, (0, 2, 1)))  # (t, 3, 3): per half-edge
+        r = self.W[:, :, None] * self._rotated_rest(R)  # (t, 3, 3): per half-edge
         return self.D @ r.reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
@@ -188,6 +252,11 @@ class ARAP:
         X = np.zeros((self.m, 3))
         np.add.at(X, self.rep, X0)
         X /= np.bincount(self.rep, minlength=self.m)[:, None]
+        with serial_blas():
+            return self._iterate(X, iterations, tol, callback)
+
+    def _iterate(self, X: np.ndarray, iterations: int, tol: float,
+                 callback: Any) -> tuple[np.ndarray, ARAPReport]:
         target = X.copy()
         energies: list[float] = []
         it = 0
