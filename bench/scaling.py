@@ -1,36 +1,78 @@
 """Scaling of the design pipeline with the number of stitching lines (README table).
 
-    python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 100,400,1600,5000,20000]
+    python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 300,1000,3000,20000]
+
+Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
+lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
+factorizations / solves / CG iterations, seconds per stage (wall clock) and the optimize stage's CPU seconds
+(less sensitive to other work on the machine), and the process's peak resident memory.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import resource
+import subprocess
+import sys
 import time
 import warnings
 
-import smocknb
-from smocknb.mesh import builtin_mesh, load_mesh
 
-ap = argparse.ArgumentParser()
-ap.add_argument("--mesh", default="builtin:saddle")
-ap.add_argument("--pattern", default="arrow")
-ap.add_argument("--lines", default="100,400,1600,5000,20000")
-ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
-args = ap.parse_args()
-mesh = (builtin_mesh(args.mesh.split(":", 1)[1], resolution=args.resolution) if args.mesh.startswith("builtin:")
-        else load_mesh(args.mesh))
-print(f"mesh {mesh.name}: {len(mesh.V)} vertices, {len(mesh.F)} faces; pattern {args.pattern}")
-print("| lines | vertices | closing | field | cut | open | optimize | outer its | E_shape | total |")
-print("|---|---|---|---|---|---|---|---|---|---|")
-for n in (int(x) for x in args.lines.split(",")):
-    p = smocknb.Pipeline(mesh=mesh, pattern=args.pattern, field__lines=n)
-    t0 = time.perf_counter()
+def one(mesh_name: str, pattern: str, lines: int, resolution: int) -> dict:
+    import smocknb
+    from smocknb.geometry import lsq
+    from smocknb.mesh import builtin_mesh, load_mesh
+
+    mesh = (builtin_mesh(mesh_name.split(":", 1)[1], resolution=resolution) if mesh_name.startswith("builtin:")
+            else load_mesh(mesh_name))
+    solvers: list = []
+    init = lsq.ReusedFactorSolver.__init__
+
+    def counting_init(self, *a, **k):  # count the optimize loop's linear-algebra work
+        init(self, *a, **k)
+        solvers.append(self)
+
+    lsq.ReusedFactorSolver.__init__ = counting_init  # type: ignore[method-assign]
+    p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        p.run(until="open")
+        c0 = time.process_time()
         p.run(until="optimize")
-    total = time.perf_counter() - t0
-    t = p.timings
-    print(f"| {p.cut.n_lines} | {len(p.open.X_open)} | {t['closing']:.2f} | {t['field']:.2f} | {t['cut']:.2f} | "
-          f"{t['open']:.3f} | {t['optimize']:.2f} | {p.optimize.iterations} | {p.optimize.E_shape:.1e} | {total:.2f} |",
-          flush=True)
+        cpu = time.process_time() - c0
+    s = solvers[-1]
+    return {"lines": p.cut.n_lines, "unknowns": 2 * len(p.open.X_open), "its": p.optimize.iterations,
+            "E_shape": p.optimize.E_shape, "converged": p.optimize.converged, "fact": s.factorizations,
+            "solves": s.solves, "cg": s.cg_iterations, "t": p.timings, "cpu": cpu,
+            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mesh", default="builtin:saddle")
+    ap.add_argument("--pattern", default="arrow")
+    ap.add_argument("--lines", default="300,1000,3000,20000")
+    ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
+    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(args.mesh, args.pattern, args.one, args.resolution)))
+        return
+    print(f"mesh {args.mesh} (resolution {args.resolution}); pattern {args.pattern}")
+    print("| lines | unknowns | outer its | E_shape | converged | factorizations / solves / CG its | closing | field "
+          "| cut | open | optimize (s) | optimize CPU (s) | peak memory (MB) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in (int(x) for x in args.lines.split(",")):
+        out = subprocess.run([sys.executable, __file__, "--mesh", args.mesh, "--pattern", args.pattern,
+                              "--resolution", str(args.resolution), "--one", str(n)],
+                             capture_output=True, text=True, check=True)
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        t = r["t"]
+        print(f"| {r['lines']} | {r['unknowns']} | {r['its']} | {r['E_shape']:.1e} | {r['converged']} | "
+              f"{r['fact']} / {r['solves']} / {r['cg']} | {t['closing']:.2f} | {t['field']:.2f} | {t['cut']:.2f} | "
+              f"{t['open']:.3f} | {t['optimize']:.2f} | {r['cpu']:.2f} | {r['rss_mb']:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -28,7 +28,7 @@ class FaceFrames:
     G : (2m, n) sparse — gradient of a vertex function in frame coordinates (rows: x of all faces, then y)
     edge_f, edge_g : (k,) int64 — the two faces of every interior edge
     ef, eg : (k,) complex128 — unit direction of the shared edge in the frames of f and g
-    w_edge : (k,) float64 — smoothness weights A_e = (A_f + A_g) / 3 (Sec. C.1.7)
+    w_edge : (k,) float64 — smoothness weights A_e = |e| / |e_dual| · (A_f + A_g) / 2 (App. C.1.7)
     """
 
     e1: np.ndarray
@@ -94,7 +94,14 @@ def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
     E = E / np.linalg.norm(E, axis=1)[:, None]
     ef = np.einsum("ij,ij->i", E, e1[f]) + 1j * np.einsum("ij,ij->i", E, e2[f])
     eg = np.einsum("ij,ij->i", E, e1[g]) + 1j * np.einsum("ij,ij->i", E, e2[g])
-    return FaceFrames(e1, e2, nrm, area, G, f, g, ef, eg, (area[f] + area[g]) / 3.0)
+    # App. C.1.7 (after Verhoeven et al. 2022): A_e = |e| / |e_dual| · (A_f + A_g) / 2, with |e_dual| the
+    # lengths from the two face centroids to the edge's midpoint
+    a, b = V[H[h1, 0]], V[H[h1, 1]]
+    mid = 0.5 * (a + b)
+    cen = (p0 + p1 + p2) / 3.0
+    dual = np.linalg.norm(cen[f] - mid, axis=1) + np.linalg.norm(cen[g] - mid, axis=1)
+    w_edge = np.linalg.norm(b - a, axis=1) / np.maximum(dual, 1e-300) * (area[f] + area[g]) / 2.0
+    return FaceFrames(e1, e2, nrm, area, G, f, g, ef, eg, w_edge)
 
 
 def _complex_to_real(A: sp.spmatrix) -> sp.csr_matrix:

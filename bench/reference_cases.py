@@ -1,0 +1,68 @@
+"""The side-by-side cases of DESIGN.md §4: per-stage seconds (medians of 3) beside the authors' C++ code.
+
+    python bench/reference_cases.py [--runs 3]
+
+Meshes are read from ``../shared/meshes/reference/`` next to the repository (skipped when absent). Each
+run is a fresh Pipeline (closing included, nothing cached), preview included; "total" is the sum of the
+stages. The C++ figures and the goals (5x faster) are those of DESIGN.md §4, measured on the same kind of
+2-core machine; absolute seconds move by about ±30 % with the load of the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+import warnings
+from pathlib import Path
+
+import smocknb
+from smocknb.mesh import load_mesh
+
+REF = Path(__file__).resolve().parent.parent / ".." / "shared" / "meshes" / "reference"
+# (mesh, pattern, lines, C++ optimize, C++ total, goal optimize, goal total)
+CASES = [
+    ("hemisphere", "arrow", 241, 0.47, 2.72, 0.09, 0.54),
+    ("hemisphere", "box", 246, 3.13, 4.95, None, 0.99),
+    ("pringle", "leaf", 121, 0.24, 1.16, 0.05, 0.23),
+    ("hemisphere", "twisted_square", 281, 0.18, 1.67, 0.04, 0.33),
+]
+STAGES = ("closing", "field", "cut", "open", "optimize", "preview")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+    print("| case | lines | " + " | ".join(STAGES) + " | optimize | total | C++ optimize | C++ total | "
+          "goal optimize | goal total | E_shape |")
+    print("|---|---|" + "---|" * len(STAGES) + "---|---|---|---|---|---|---|")
+    for mesh_name, pattern, lines, cpp_opt, cpp_tot, goal_opt, goal_tot in CASES:
+        path = REF / f"{mesh_name}.obj"
+        if not path.is_file():
+            print(f"| {mesh_name}, {pattern} | skipped: {path} not found |")
+            continue
+        mesh = load_mesh(str(path))
+        per_stage: dict[str, list[float]] = {s: [] for s in STAGES}
+        totals = []
+        for _ in range(args.runs):
+            p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p.run(until="preview")
+            _ = time.perf_counter() - t0
+            for s in STAGES:
+                per_stage[s].append(p.timings[s])
+            totals.append(sum(p.timings[s] for s in STAGES))
+        med = {s: statistics.median(v) for s, v in per_stage.items()}
+        tot = statistics.median(totals)
+        g_opt = f"≤ {goal_opt}" if goal_opt is not None else "–"
+        print(f"| {mesh_name}, {pattern} | {p.cut.n_lines} | " + " | ".join(f"{med[s]:.3f}" for s in STAGES)
+              + f" | {med['optimize']:.3f} ({cpp_opt / max(med['optimize'], 1e-9):.1f}× C++) | {tot:.2f} "
+              f"({cpp_tot / tot:.1f}× C++) | {cpp_opt} | {cpp_tot} | {g_opt} | ≤ {goal_tot} | "
+              f"{p.optimize.E_shape:.1e} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
