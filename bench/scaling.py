@@ -44,7 +44,7 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int) -> dict:
     s = solvers[-1]
     return {"lines": p.cut.n_lines, "unknowns": 2 * len(p.open.X_open), "its": p.optimize.iterations,
             "E_shape": p.optimize.E_shape, "converged": p.optimize.converged, "fact": s.factorizations,
-            "solves": s.solves, "cg": s.cg_iterations, "t": p.timings, "cpu": cpu,
+            "solves": getattr(s, "solves", -1), "cg": s.cg_iterations, "t": p.timings, "cpu": cpu,
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
