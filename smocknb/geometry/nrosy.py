@@ -1,0 +1,252 @@
+"""N-direction fields with singularities on any manifold triangle mesh (App. C.1–C.2, Alg. 1).
+
+A field with N-fold rotational symmetry (N = 1, 2, 3, 4, 6) is stored per face as the PolyVector of a
+rotationally symmetric set of N unit vectors: the polynomial ``z^N − a_f`` whose roots are the N directions,
+so the single coefficient ``a_f = X_f^N`` (complex, in the face frames of :func:`face_frames`) carries the
+field. Smoothness between faces ``f, g`` sharing an edge of unit direction ``e`` compares the coefficients
+after bringing both to the edge's frame, ``|a_f ē_f^N − a_g ē_g^N|²`` — a Hermitian quadratic form, so the
+smoothest unit field is an eigenvector (closed surfaces) or a linear solve when alignment to the boundary
+or to user directions is asked for; the result is normalised per face (the unit-norm term). The curl of
+the field is not optimised here: the integer-grid integration (:mod:`.seamless`) takes the least-squares
+curl-free part.
+
+From the coefficients: the roots (a principal root per face), the principal matching across every
+interior edge (the integer rotation ``k_e`` that best matches the two faces' roots after parallel
+transport) and the index of every interior vertex, an exact multiple of 1/N computed from the discrete
+Gaussian curvature and the matched rotations so that the indices of a closed surface sum to χ exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .field import FaceFrames, face_frames
+from .lsq import spd_factor
+
+SUPPORTED_N = (1, 2, 3, 4, 6)
+
+
+@dataclass(frozen=True, eq=False)
+class NField:
+    """An N-direction field on a triangle mesh.
+
+    Attributes
+    ----------
+    N : int
+    V : (n, 3) float64 ; F : (m, 3) int64 — the mesh
+    frames : FaceFrames
+    coeff : (m,) complex128 — PolyVector coefficient ``a_f = X_f^N``, unit modulus
+    X : (m,) complex128 — the principal root of every face (one of the N directions), unit
+    edge_f, edge_g : (k,) int64 — faces of every interior edge; ``edge_v`` (k, 2) its vertices, so that
+        ``edge_v[:, 0] -> edge_v[:, 1]`` is a half-edge of ``edge_f``
+    matching : (k,) int64 — principal matching: ``X_g ≈ transport(X_f) · exp(−2πi k / N)``, in [0, N)
+    index : (n,) int64 — vertex index numerators: the index of vertex v is ``index[v] / N`` (0 on the
+        boundary)
+    """
+
+    N: int
+    V: np.ndarray
+    F: np.ndarray
+    frames: FaceFrames
+    coeff: np.ndarray
+    X: np.ndarray
+    edge_f: np.ndarray
+    edge_g: np.ndarray
+    edge_v: np.ndarray
+    matching: np.ndarray
+    index: np.ndarray
+
+    @property
+    def singularities(self) -> np.ndarray:
+        """(s, 2) int64 — rows (vertex, index numerator over N)."""
+        v = np.flatnonzero(self.index)
+        return np.stack([v, self.index[v]], axis=1)
+
+    @property
+    def index_sum(self) -> float:
+        return float(self.index.sum()) / self.N
+
+    def report(self) -> dict[str, object]:
+        s = self.singularities
+        return {"N": self.N, "singularities": len(s), "index_sum": self.index_sum,
+                "indices": {f"{k}/{self.N}": int((s[:, 1] == k).sum()) for k in np.unique(s[:, 1])},
+                "positions": self.V[s[:, 0]].tolist()}
+
+
+def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Interior edges of a manifold mesh.
+
+    Returns
+    -------
+    ef, eg : (k,) int64 — the two faces; ``ev`` (k, 2) int64 — vertices, ``ev[:,0] -> ev[:,1]`` in ``ef``;
+    corner : (k,) int64 — local index (0..2) in ``ef`` of the half-edge (edge ``corner`` goes from corner
+        ``corner`` to ``corner + 1``)
+    """
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.sort(H, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    order = np.argsort(inv, kind="stable")
+    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
+    paired = cnt == 2
+    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
+    return h1 // 3, h2 // 3, H[h1], h1 % 3
+
+
+def corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) interior angle at every face corner."""
+    P = V[F]
+    out = np.empty((len(F), 3))
+    for i in range(3):
+        a = P[:, (i + 1) % 3] - P[:, i]
+        b = P[:, (i + 2) % 3] - P[:, i]
+        out[:, i] = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+    return out
+
+
+def gaussian_curvature(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angle defect ``2π − Σθ`` per vertex (0 on the boundary) and the boundary-vertex mask."""
+    n = len(V)
+    ang = np.bincount(F.ravel(), weights=corner_angles(V, F).ravel(), minlength=n)
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.sort(H, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    bnd = np.zeros(n, dtype=bool)
+    bnd[H[cnt[inv.ravel()] == 1].ravel()] = True
+    return np.where(bnd, 0.0, 2 * np.pi - ang), bnd
+
+
+def _connection(fr: FaceFrames, ef: np.ndarray, eg: np.ndarray, ev: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """(k,) unit complex ``ρ_e`` with ``transport_{f→g}(z) = z · ρ_e`` across every interior edge."""
+    E = V[ev[:, 1]] - V[ev[:, 0]]
+    zf = np.einsum("ij,ij->i", E, fr.e1[ef]) + 1j * np.einsum("ij,ij->i", E, fr.e2[ef])
+    zg = np.einsum("ij,ij->i", E, fr.e1[eg]) + 1j * np.einsum("ij,ij->i", E, fr.e2[eg])
+    r = zg / zf
+    return r / np.abs(r)
+
+
+def _smoothness(fr: FaceFrames, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray, N: int) -> sp.csr_matrix:
+    """Complex D (k × m): ``|D a|² = Σ_e w_e |a_f ρ_e^N − a_g|²``."""
+    A = fr.area
+    w = np.sqrt((A[ef] + A[eg]) / 3.0)
+    k = len(ef)
+    rows = np.concatenate([np.arange(k), np.arange(k)])
+    return sp.coo_matrix((np.concatenate([w * rho**N, -w.astype(np.complex128)]), (rows, np.concatenate([ef, eg]))),
+                         shape=(k, len(A))).tocsr()
+
+
+def _real(A: sp.spmatrix) -> sp.csr_matrix:
+    A = sp.csr_matrix(A)
+    return sp.bmat([[A.real, -A.imag], [A.imag, A.real]]).tocsr()
+
+
+def nfield(
+    V: np.ndarray,
+    F: np.ndarray,
+    N: int,
+    align_boundary: bool = False,
+    constraints: tuple[np.ndarray, np.ndarray] | None = None,
+    weight: float = 100.0,
+    rotation: float = 0.0,
+) -> NField:
+    """Smoothest unit N-field, optionally aligned, with its matching and singularities.
+
+    Parameters
+    ----------
+    V : (n, 3) ; F : (m, 3) — a manifold, consistently oriented triangle mesh
+    N : int — symmetry, one of 1, 2, 3, 4, 6
+    align_boundary : bool — make one of the N directions follow the boundary tangent in boundary faces
+    constraints : ((c,) int64 faces, (c, 3) world directions) or None — user directions (projected)
+    weight : float — weight of the alignment terms relative to smoothness (soft constraints)
+    rotation : float — global rotation (radians) of an unconstrained field
+    """
+    if N not in SUPPORTED_N:
+        raise ValueError(f"N={N} is not supported (use one of {SUPPORTED_N})")
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    fr = face_frames(V, F)
+    ef, eg, ev, _ = interior_edges(F)
+    rho = _connection(fr, ef, eg, ev, V)
+    D = _smoothness(fr, ef, eg, rho, N)
+    S = (D.conj().T @ D).tocsc()
+    m = len(F)
+    tf: list[np.ndarray] = []
+    tz: list[np.ndarray] = []
+    tw: list[np.ndarray] = []
+    if align_boundary:
+        H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        key = np.sort(H, axis=1)
+        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        hb = np.flatnonzero(cnt[inv.ravel()] == 1)
+        if len(hb):
+            f = hb // 3
+            d = V[H[hb, 1]] - V[H[hb, 0]]
+            tf.append(f)
+            tz.append(np.einsum("ij,ij->i", d, fr.e1[f]) + 1j * np.einsum("ij,ij->i", d, fr.e2[f]))
+            tw.append(np.linalg.norm(d, axis=1) ** 2)
+    if constraints is not None:
+        cf = np.asarray(constraints[0], dtype=np.int64)
+        cd = np.asarray(constraints[1], dtype=np.float64)
+        tf.append(cf)
+        tz.append(np.einsum("ij,ij->i", cd, fr.e1[cf]) + 1j * np.einsum("ij,ij->i", cd, fr.e2[cf]))
+        tw.append(fr.area[cf])
+    if tf:
+        f = np.concatenate(tf)
+        z = np.concatenate(tz)
+        z = (z / np.maximum(np.abs(z), 1e-300)) ** N
+        w = np.concatenate(tw)
+        w = weight * w * (float(S.diagonal().real.mean()) / max(float(w.mean()), 1e-300))
+        Wd = np.bincount(f, weights=w, minlength=m)
+        rhs = np.bincount(f, weights=w * z.real, minlength=m) + 1j * np.bincount(f, weights=w * z.imag, minlength=m)
+        M = S + sp.diags(Wd + 1e-9 * float(S.diagonal().real.mean()))
+        a = spd_factor(_real(M)).solve(np.concatenate([rhs.real, rhs.imag]))
+        a = a[:m] + 1j * a[m:]
+    else:
+        a = _lowest_eigvec(S, fr.area)
+        a = a * np.exp(1j * N * rotation)
+    a = a / np.maximum(np.abs(a), 1e-300)
+    X = np.exp(1j * np.angle(a) / N)
+    match = principal_matching(X, ef, eg, rho, N)
+    index = vertex_indices(V, F, X, ef, eg, ev, rho, match, N)
+    return NField(N=N, V=V, F=F, frames=fr, coeff=a, X=X, edge_f=ef, edge_g=eg, edge_v=ev, matching=match,
+                  index=index)
+
+
+def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray) -> np.ndarray:
+    m = len(area)
+    A = _real(S)
+    M = sp.diags(np.concatenate([area, area]))
+    shift = 1e-8 * float(A.diagonal().mean())
+    try:
+        _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=np.ones(2 * m))
+        x = vecs[:, 0]
+    except Exception:  # pragma: no cover - inverse iteration fallback
+        lu = spla.splu((A + shift * M).tocsc())
+        x = np.ones(2 * m)
+        for _ in range(50):
+            x = lu.solve(M @ x)
+            x /= np.sqrt(x @ (M @ x))
+    return x[:m] + 1j * x[m:]
+
+
+def principal_matching(X: np.ndarray, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray, N: int) -> np.ndarray:
+    """(k,) int in [0, N): ``X_g ≈ transport(X_f) · exp(−2πi k/N)`` with the smallest residual rotation."""
+    d = np.angle(X[ef] * rho / X[eg])  # rotation from X_g to transported X_f
+    return np.mod(np.rint(d * N / (2 * np.pi)).astype(np.int64), N)
+
+
+def vertex_indices(V, F, X, ef, eg, ev, rho, match, N) -> np.ndarray:
+    """(n,) int: N × index of every interior vertex (0 on the boundary); sums to N·χ on closed meshes."""
+    K, bnd = gaussian_curvature(V, F)
+    # residual rotation of the field relative to transport, crossing f → g: δ ∈ (−π/N, π/N]
+    delta = np.angle(X[eg] / (X[ef] * rho * np.exp(-2j * np.pi * match / N)))
+    n = len(V)
+    # counter-clockwise around ev[:,1] the crossing is f → g, around ev[:,0] it is g → f
+    tot = K + np.bincount(ev[:, 1], weights=delta, minlength=n) - np.bincount(ev[:, 0], weights=delta, minlength=n)
+    idx = np.rint(tot * N / (2 * np.pi)).astype(np.int64)
+    idx[bnd] = 0
+    return idx

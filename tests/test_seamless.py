@@ -1,0 +1,152 @@
+"""N-fields with singularities, the cut graph and the seamless integer-grid map."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from closed_surfaces import annulus, euler, genus2, sphere, torus
+
+from smocknb.geometry.cutgraph import cut_graph
+from smocknb.geometry.nrosy import nfield
+from smocknb.geometry.seamless import lattice_rotations, seamless_map
+from smocknb.mesh import builtin_mesh
+
+SURFACES = {
+    "sphere": (lambda: sphere(10, seed=3), 2),
+    "sphere_rough": (lambda: sphere(7, seed=5, jitter=0.9), 2),
+    "torus": (lambda: torus(36, 14, seed=1), 0),
+    "torus_rough": (lambda: torus(24, 11, seed=2, jitter=0.8), 0),
+    "genus2": (lambda: genus2(3), -2),
+}
+_cache: dict = {}
+
+
+def mesh(name):
+    if name not in _cache:
+        _cache[name] = SURFACES[name][0]()
+    return _cache[name]
+
+
+def mean_edge(V, F):
+    return float(np.linalg.norm(V[F[:, 0]] - V[F[:, 1]], axis=1).mean())
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+@pytest.mark.parametrize("N", [1, 2, 3, 4, 6])
+def test_index_sum_is_euler_characteristic(name, N):
+    V, F = mesh(name)
+    chi = SURFACES[name][1]
+    assert euler(V, F) == chi
+    nf = nfield(V, F, N)
+    assert int(nf.index.sum()) == N * chi  # exactly, as integers
+    rep = nf.report()
+    assert rep["singularities"] == len(nf.singularities)
+    assert np.allclose(np.abs(nf.coeff), 1.0)
+
+
+def test_boundary_alignment_follows_the_rim():
+    d = builtin_mesh("hemisphere", 12)
+    nf = nfield(d.V, d.F, 4, align_boundary=True)
+    B = d.boundary_edges
+    H = d.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    face = {(int(a), int(b)): i // 3 for i, (a, b) in enumerate(H)}
+    f = np.array([face[(int(a), int(b))] for a, b in B])
+    t = d.V[B[:, 1]] - d.V[B[:, 0]]
+    z = np.einsum("ij,ij->i", t, nf.frames.e1[f]) + 1j * np.einsum("ij,ij->i", t, nf.frames.e2[f])
+    err = np.abs(np.angle((z / np.abs(z)) ** 4 / nf.coeff[f]))
+    assert np.median(err) < 0.1
+    free = nfield(d.V, d.F, 4)
+    err_free = np.abs(np.angle((z / np.abs(z)) ** 4 / free.coeff[f]))
+    assert np.median(err) < np.median(err_free)
+
+
+def test_bad_symmetry_is_refused():
+    V, F = mesh("sphere")
+    with pytest.raises(ValueError, match="N=5"):
+        nfield(V, F, 5)
+
+
+@pytest.mark.parametrize("name", ["sphere", "torus", "genus2"])
+@pytest.mark.parametrize("N", [3, 4, 6])
+def test_cut_makes_a_disk_through_every_singularity(name, N):
+    V, F = mesh(name)
+    nf = nfield(V, F, N)
+    cg = cut_graph(nf)
+    Fc = cg.corner_vertex
+    assert euler(np.zeros((cg.n_cut_vertices, 3)), Fc) == 1  # a disk
+    on_cut = np.concatenate([ch.vertices for ch in cg.chains]) if cg.chains else np.zeros(0, np.int64)
+    assert np.isin(np.flatnonzero(nf.index), on_cut).all()
+    # combed: matching zero off the cut, constant along every chain
+    assert (cg.matching[~cg.seam] == 0).all()
+    for ch in cg.chains:
+        k = np.where(ch.forward, cg.matching[ch.edges], -cg.matching[ch.edges]) % N
+        assert (k == ch.k).all()
+    if name != "sphere":  # handles are cut: the cut graph has a cycle (2g independent loops)
+        se = np.flatnonzero(cg.seam)
+        nv = len(np.unique(nf.edge_v[se]))
+        assert len(se) - nv + 1 == 2 * (1 if name == "torus" else 2)
+
+
+def test_cut_joins_boundary_loops():
+    V, F = annulus()
+    nf = nfield(V, F, 4)
+    cg = cut_graph(nf)
+    assert euler(np.zeros((cg.n_cut_vertices, 3)), cg.corner_vertex) == 1
+    assert len(cg.chains) == 1  # one seam from the waist to the hem
+
+
+def _check_map(nf, cg, sm, N):
+    Rk = lattice_rotations(N)
+    # exact transitions across every seam pair (after rounding): right = R left + t, t integer
+    if len(sm.pairs):
+        L, Rr, c = sm.pairs[:, 0], sm.pairs[:, 1], sm.pairs[:, 2]
+        res = sm.pq[Rr] - np.einsum("nij,nj->ni", sm.R[c], sm.pq[L]) - sm.t[c]
+        assert np.abs(res).max() < 1e-9
+        assert np.abs(sm.t - np.rint(sm.t)).max() < 1e-9
+        for ch, R in zip(cg.chains, sm.R, strict=True):
+            assert (R == Rk[ch.k]).all()
+    assert sm.closure_residual < 1e-9
+    sp = sm.pq[sm.singular_copies]
+    assert np.abs(sp - np.rint(sp)).max(initial=0) < 1e-9  # singularities on lattice points
+    assert sm.integer_residual < 1e-9
+
+
+@pytest.mark.parametrize("name,N", [("sphere", 3), ("sphere", 4), ("sphere", 6), ("torus", 4), ("torus", 6),
+                                    ("torus_rough", 4), ("genus2", 3), ("genus2", 4)])
+def test_seamless_map_is_exact_and_fold_free(name, N):
+    V, F = mesh(name)
+    nf = nfield(V, F, N)
+    cg = cut_graph(nf)
+    sm = seamless_map(nf, cg, h=0.8 * mean_edge(V, F))
+    _check_map(nf, cg, sm, N)
+    assert sm.flipped == 0
+    assert (sm.face_orientation() > 0).all()
+
+
+def test_folds_are_counted_never_hidden():
+    V, F = mesh("genus2")
+    nf = nfield(V, F, 6)
+    cg = cut_graph(nf)
+    sm = seamless_map(nf, cg, h=4 * mean_edge(V, F), max_trials=3)  # far too coarse a lattice
+    _check_map(nf, cg, sm, 6)
+    assert sm.flipped == int((sm.face_orientation() <= 0).sum())
+    assert sm.flipped > 0
+
+
+@pytest.mark.parametrize("N", [3, 4, 6])
+def test_flat_disk_gives_the_plain_lattice(N):
+    d = builtin_mesh("flat", 12)
+    nf = nfield(d.V, d.F, N)
+    cg = cut_graph(nf)
+    assert cg.chains == [] and len(nf.singularities) == 0
+    h = 0.1
+    sm = seamless_map(nf, cg, h=h)
+    uv = sm.uv * h
+    xy = d.V[cg.cut_to_vertex, :2]
+    # an exact similarity: uv = R xy + c with a rotation R (isometry at scale 1/h)
+    A = np.c_[xy, np.ones(len(xy))]
+    coef, *_ = np.linalg.lstsq(A, uv, rcond=None)
+    assert np.abs(A @ coef - uv).max() < 1e-8
+    M = coef[:2].T
+    assert np.allclose(M @ M.T, np.eye(2), atol=1e-8) and np.linalg.det(M) > 0
+    assert sm.flipped == 0
