@@ -150,3 +150,50 @@ def test_flat_disk_gives_the_plain_lattice(N):
     M = coef[:2].T
     assert np.allclose(M @ M.T, np.eye(2), atol=1e-8) and np.linalg.det(M) > 0
     assert sm.flipped == 0
+
+
+def _yc(V, F, N, h):
+    from smocknb.geometry.latticemesh import lattice_mesh
+
+    nf = nfield(V, F, N)
+    cg = cut_graph(nf)
+    sm = seamless_map(nf, cg, h=h)
+    return nf, sm, lattice_mesh(nf, cg, sm)
+
+
+@pytest.mark.parametrize("N", [3, 4, 6])
+def test_flat_disk_lattice_mesh_is_regular(N):
+    d = builtin_mesh("flat", 12)
+    _, _, lm = _yc(d.V, d.F, N, 0.1)
+    rep = lm.report(d.V, d.F)
+    assert lm.F.shape[1] == (4 if N == 4 else 3)
+    assert rep["flipped_faces"] == 0 and rep["irregular_interior"] == 0
+    assert rep["edge_length_spread"] < 1e-6 and rep["angle_deviation_deg"] < 1e-4
+    assert abs(rep["edge_length_mean"] - 0.1) < 1e-6
+    assert rep["distance_to_surface_max"] < 1e-9
+
+
+@pytest.mark.parametrize("N,valence", [(3, 4), (4, 3), (6, 5)])
+def test_sphere_lattice_mesh_valences(N, valence):
+    V, F = mesh("sphere")
+    nf, _, lm = _yc(V, F, N, 0.8 * mean_edge(V, F))
+    rep = lm.report(V, F)
+    assert rep["flipped_faces"] == 0 and rep["irregular_interior"] == 0
+    assert len(rep["singular_vertices"]) == len(nf.singularities)  # every singularity is a lattice point
+    assert {s["valence"] for s in rep["singular_vertices"]} == {valence}
+    # closed surface: a boundary in Y^c is a cell that was not assembled (a few, next to some cones)
+    assert rep["boundary_vertices"] <= 0.01 * len(lm.V)
+    regular = (lm.singular == 0) & ~lm.boundary_vertices()
+    assert (lm.valence()[regular] == (4 if N == 4 else 6)).all()
+
+
+@pytest.mark.parametrize("N", [3, 4, 6])
+def test_annulus_lattice_mesh_is_one_piece_across_the_seam(N):
+    V, F = annulus()
+    _, sm, lm = _yc(V, F, N, 0.8 * mean_edge(V, F))
+    assert sm.flipped == 0 and len(sm.pairs) > 0
+    k = lm.F.shape[1]
+    E = lm.edges()
+    assert len(lm.V) - len(E) + len(lm.F) == 0  # an annulus: connected across its seam, no duplicates
+    assert lm.report(V, F)["flipped_faces"] == 0
+    assert k == (4 if N == 4 else 3)
