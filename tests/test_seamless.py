@@ -197,3 +197,17 @@ def test_annulus_lattice_mesh_is_one_piece_across_the_seam(N):
     assert len(lm.V) - len(E) + len(lm.F) == 0  # an annulus: connected across its seam, no duplicates
     assert lm.report(V, F)["flipped_faces"] == 0
     assert k == (4 if N == 4 else 3)
+
+
+@pytest.mark.parametrize("name", ["torus", "genus2"])
+def test_quad_lattice_mesh_valences_with_negative_cones(name):
+    V, F = mesh(name)
+    nf, sm, lm = _yc(V, F, 4, 0.8 * mean_edge(V, F))
+    assert sm.flipped == 0
+    rep = lm.report(V, F)
+    assert rep["flipped_faces"] == 0 and rep["irregular_interior"] == 0
+    val = lm.valence()
+    s = lm.singular != 0
+    assert s.sum() == len(nf.singularities)
+    assert (val[s] == 4 - lm.singular[s]).all()  # index +1/4 -> valence 3, -1/4 -> 5
+    assert rep["boundary_vertices"] <= 0.01 * len(lm.V)

@@ -254,6 +254,8 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
         cells = [np.array([[0, 0], [1, 0], [0, 1]]), np.array([[0, 0], [1, -1], [1, 0]])]
     else:
         cells = [np.array([[0, 0], [1, 0], [1, 1], [0, 1]])]
+    # every cell is looked for from each of its corners as anchor: near a cone only some charts hold it all
+    cells = [c - c[j] for c in cells for j in range(len(c))]
     out = []
     for cell in cells:
         # every corner is taken where the anchor's chart expects it (the right sheet near a cone point)
