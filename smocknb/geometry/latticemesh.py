@@ -277,7 +277,9 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     k = Fy.shape[1]
     Lmax = np.max([np.linalg.norm(P[:, i] - P[:, (i + 1) % k], axis=1) for i in range(k)], axis=0) if len(Fy) else 0
     good = (cosn > 0.0) & (Lmax < 3.0 * sm.h)
-    Fy = Fy[good]
+    n_bad = int((~good).sum())
+    Fy = _manifold(Fy[good], Vout, np.pi / 2 if Fy.shape[1] == 4 else np.pi / 3)
+    n_bad += int(good.sum()) - len(Fy)
     used = np.zeros(len(Vout), dtype=bool)
     used[Fy.ravel()] = True
     remap = np.cumsum(used) - 1
@@ -285,4 +287,34 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     on_v = ukey[:, 0] == 0
     sing[on_v] = nf.index[ukey[on_v, 1]]
     return LatticeMesh(V=Vout[used], F=remap[Fy], face=face_out[used], bary=bary_out[used], singular=sing[used],
-                       N=N, h=sm.h, dropped_faces=int((~good).sum()))
+                       N=N, h=sm.h, dropped_faces=n_bad)
+
+
+def _manifold(Fy: np.ndarray, V: np.ndarray, target: float) -> np.ndarray:
+    """Drop the worst-shaped cells on edges used more than twice (cells assembled from a wrong sheet)."""
+    k = Fy.shape[1]
+    if len(Fy) == 0:
+        return Fy
+    P = V[Fy]
+    dev = np.zeros(len(Fy))
+    for i in range(k):
+        a = P[:, (i + 1) % k] - P[:, i]
+        b = P[:, (i - 1) % k] - P[:, i]
+        ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+        dev = np.maximum(dev, np.abs(ang - target))
+    keep = np.ones(len(Fy), dtype=bool)
+    for _ in range(8):  # a few rounds: each drops the worst cell of every over-used edge
+        idx = np.flatnonzero(keep)
+        E = np.sort(np.concatenate([Fy[idx][:, [i, (i + 1) % k]] for i in range(k)]), axis=1)
+        owner = np.tile(idx, k)
+        _, inv, cnt = np.unique(E, axis=0, return_inverse=True, return_counts=True)
+        inv = inv.ravel()
+        over = cnt[inv] > 2
+        if not over.any():
+            break
+        e, o = inv[over], owner[over]
+        order = np.lexsort((-dev[o], e))  # per over-used edge, worst cell first
+        e, o = e[order], o[order]
+        first = np.r_[True, e[1:] != e[:-1]]
+        keep[o[first]] = False
+    return Fy[keep]
