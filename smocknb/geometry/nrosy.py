@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .field import FaceFrames, face_frames
 from .lsq import spd_factor
@@ -216,20 +215,24 @@ def nfield(
                   index=index)
 
 
-def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray) -> np.ndarray:
+def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray, iterations: int = 40, tol: float = 1e-10) -> np.ndarray:
+    """Smoothest unit-norm coefficient field: inverse iteration on ``(S + εM) x = M x`` with one sparse
+    factorization (complex Hermitian S, area mass matrix M), from a deterministic start."""
     m = len(area)
     A = _real(S)
-    M = sp.diags(np.concatenate([area, area]))
+    Md = np.concatenate([area, area])
     shift = 1e-8 * float(A.diagonal().mean())
-    try:
-        _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=np.ones(2 * m))
-        x = vecs[:, 0]
-    except Exception:  # pragma: no cover - inverse iteration fallback
-        lu = spla.splu((A + shift * M).tocsc())
-        x = np.ones(2 * m)
-        for _ in range(50):
-            x = lu.solve(M @ x)
-            x /= np.sqrt(x @ (M @ x))
+    lu = spd_factor(A + sp.diags(shift * Md))
+    x = np.concatenate([np.ones(m), np.zeros(m)])
+    x /= np.sqrt(x @ (Md * x))
+    ray = np.inf
+    for _ in range(iterations):
+        x = lu.solve(Md * x)
+        x /= np.sqrt(x @ (Md * x))
+        r = float(x @ (A @ x))
+        if abs(ray - r) <= tol * max(abs(r), 1e-300):
+            break
+        ray = r
     return x[:m] + 1j * x[m:]
 
 

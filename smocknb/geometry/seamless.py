@@ -293,7 +293,7 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
                 vals = state["vals"]
                 dist = np.abs(vals[idx] - np.rint(vals[idx]))
                 j = int(idx[np.argmin(dist)])
-                fix(j, float(np.rint(vals[j])))
+                fix(j, _admissible(state["K"], vals, fixed, j, S, cand_lo=ncl))
         return state["alpha"], state["vals"], float(np.abs(state["vals"][:ncl]).max(initial=0.0))
 
     def assemble(alpha: np.ndarray) -> np.ndarray:
@@ -382,3 +382,24 @@ def run_closure_only(S: np.ndarray, v0: np.ndarray, ncl: int) -> np.ndarray:
     mu = U[:, keep] @ ((U[:, keep].T @ (-v0[:ncl])) / lam[keep])
     alpha[:ncl] = mu
     return alpha
+
+
+def _admissible(K: np.ndarray, vals: np.ndarray, fixed: np.ndarray, j: int, S: np.ndarray, cand_lo: int) -> float:
+    """Integer for functional j, nearest first, such that every candidate it then determines is an integer
+    too (a singularity fixed by a rotation seam can otherwise land on a half-integer); the nearest if none."""
+    piv = K[j, j]
+    v = vals[j]
+    base = float(np.rint(v))
+    cands = sorted({base, float(np.floor(v)), float(np.ceil(v)), base - 1.0, base + 1.0}, key=lambda d: abs(d - v))
+    dS = np.maximum(np.diag(S), 1e-300)
+    after = np.diag(K) - K[:, j] ** 2 / piv
+    det = ~fixed & (after <= 1e-9 * dS) & (np.diag(K) > 1e-9 * dS)
+    det[:cand_lo] = False
+    det[j] = False
+    if not det.any():
+        return base
+    for d in cands:
+        nv = vals[det] + K[det, j] * ((d - v) / piv)
+        if np.all(np.abs(nv - np.rint(nv)) < 1e-6):
+            return d
+    return base
