@@ -214,3 +214,19 @@ def test_quad_lattice_mesh_valences_with_negative_cones(name):
     # index -1/4 -> valence 5; a cell next to a negative cone is occasionally not assembled (see README)
     assert (val[neg] == 5).mean() >= 0.9
     assert rep["boundary_vertices"] <= 0.03 * len(lm.V)
+
+
+def test_closed_genus0_translational_refused_with_reason():
+    from smocknb import Pipeline
+    from smocknb.errors import MeshError
+    from smocknb.mesh import clean_mesh
+
+    V, F = sphere(6, seed=0)
+    m = clean_mesh(V, F, name="ball")
+    with pytest.raises(MeshError, match="needs singularities") as e:
+        Pipeline(mesh=m, pattern="arrow").run(until="field")
+    msg = str(e.value)
+    assert "\n" not in msg and "rotational patterns (symmetry 3, 4 or 6)" in msg and "'ball'" in msg
+    Vt, Ft = torus(20, 8)
+    with pytest.raises(MeshError, match="genus 1"):
+        Pipeline(mesh=clean_mesh(Vt, Ft, name="ring"), pattern="arrow").run(until="field")

@@ -121,6 +121,20 @@ def _direction_phase(fr: Any, U: np.ndarray, angle: float) -> float:
     return float(np.angle(np.sum(w * (z / np.maximum(np.abs(z), 1e-300)) / U)))
 
 
+def _non_disk_message(mesh: Mesh) -> str:
+    """One line: why a translational pattern cannot smock this surface (yet), and what can."""
+    t = mesh.topology()
+    if t["boundary_loops"] == 0 and t["genus"] == 0:
+        return (f"'{mesh.name}' is a closed surface of genus 0: a translational pattern cannot cover it, because "
+                "any direction field on it needs singularities (their indices sum to 2) and a translational "
+                "pattern has no rotational symmetry to absorb them; only rotational patterns (symmetry 3, 4 or 6) "
+                "can, and translational patterns need a disk-like surface — cut the surface open or choose a "
+                "disk-like part.")
+    return (f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
+            "translational patterns need a disk-like surface for now — tiling a pattern across the seams of "
+            "cylinders and tori is not available yet; cut the surface into a disk.")
+
+
 def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
     mesh: Mesh = inputs["mesh"]
@@ -137,12 +151,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
     if not mesh.is_disk:
-        t = mesh.topology()
-        raise MeshError(
-            f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
-            "translational patterns need a disk-like surface for now — cylinders, tori and closed surfaces "
-            "come with the rotational patterns."
-        )
+        raise MeshError(_non_disk_message(mesh))
     fr = face_frames(mesh.V, mesh.F)
     U0 = smoothest_field(fr, smoothness_operator(fr))
     if params.align == "boundary":
