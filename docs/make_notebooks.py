@@ -255,6 +255,89 @@ view = SceneView()
 view.add_mesh("smocked braid", fp.V, fp.F)
 view.widget"""),
     ],
+    "08_seamless_parameterization": [
+        md("""# 08 · Seamless parameterization: N-fields, singularities, the cut and the lattice mesh Y^c
+
+**What this teaches.** How a surface that is not a disk — a closed ball, a torus, a shell with holes — gets
+a direction field with N-fold symmetry and its singularities, a cut that opens it into a disk, an
+integer-grid map whose seams match exactly, and the semi-regular mesh `Y^c` pulled back from the lattice.
+This is the parameterization half of seamless smocking; the rotational patterns that smock it are a
+separate part of the library.
+
+**Paper.** Sec. 5.2.2–5.2.4, App. C (Alg. 1), Figs. 12 and 7."""),
+        code("""import numpy as np
+import trimesh
+
+from smocknb.geometry.cutgraph import cut_graph
+from smocknb.geometry.latticemesh import lattice_mesh
+from smocknb.geometry.nrosy import nfield
+from smocknb.geometry.seamless import seamless_map
+
+ball = trimesh.creation.icosphere(subdivisions=3)
+ring = trimesh.creation.torus(1.0, 0.4, major_sections=40, minor_sections=16)
+# a shell with three holes: a sphere with three caps removed
+c = ball.triangles_center
+keep = np.all([np.linalg.norm(c - p, axis=1) > 0.45 for p in ([0, 0, 1], [1, 0, 0], [0, -1, 0])], axis=0)
+shell = trimesh.Trimesh(ball.vertices, ball.faces[keep], process=True)
+surfaces = {"ball": ball, "torus": ring, "shell with holes": shell}
+{k: (len(m.faces), m.euler_number) for k, m in surfaces.items()}"""),
+        md("""## 1. N-fields and their singularities
+
+The field is the smoothest unit PolyVector field; its singularities have indices k/N, and on a closed surface
+they add up to the Euler characteristic χ exactly (Poincaré–Hopf)."""),
+        code("""fields = {}
+for name, m in surfaces.items():
+    nf = nfield(np.asarray(m.vertices), np.asarray(m.faces), 4)
+    fields[name] = nf
+    r = nf.report()
+    print(f"{name:>17}: χ = {m.euler_number:2d}, {r['singularities']} singularities {r['indices']}, "
+          f"index sum {r['index_sum']:.0f}")"""),
+        md("""## 2. The cut and the seamless map
+
+The cut passes through every singularity, cuts the torus's two loops and joins the shell's holes; the cut
+surface is a disk. Across every seam the two sides differ by a rotation by a multiple of 90° and an integer
+translation, exactly."""),
+        code("""maps = {}
+for name, nf in fields.items():
+    cg = cut_graph(nf)
+    h = 0.8 * float(np.linalg.norm(nf.V[nf.F[:, 0]] - nf.V[nf.F[:, 1]], axis=1).mean())
+    sm = seamless_map(nf, cg, h)
+    maps[name] = (cg, sm)
+    print(f"{name:>17}: {len(cg.chains)} seams, flipped triangles {sm.flipped}, seam residual "
+          f"{sm.seam_residual:.1e}, closure residual {sm.closure_residual:.1e}, "
+          f"integers off by {sm.integer_residual:.1e}")"""),
+        md("""## 3. The lattice mesh Y^c
+
+Each lattice point is found once, cells are joined across the seams; singular points have valence 3 (index
++1/4) or 5 (−1/4)."""),
+        code("""meshes = {}
+for name, nf in fields.items():
+    cg, sm = maps[name]
+    lm = lattice_mesh(nf, cg, sm)
+    meshes[name] = lm
+    r = lm.report(nf.V, nf.F)
+    print(f"{name:>17}: {r['faces']} quads, flipped {r['flipped_faces']}, edge-length spread "
+          f"{r['edge_length_spread']:.2f}, angle deviation {r['angle_deviation_deg']:.1f}°, singular valences "
+          f"{sorted({s['valence'] for s in r['singular_vertices']})}")"""),
+        md("The field, its singularities (red: positive index, blue: negative), the cut and Y^c as layers (tick the boxes):"),
+        code("""from smocknb.notebook.views3d import seamless_scene
+
+name = "torus"
+view = seamless_scene(fields[name], maps[name][0], meshes[name])
+view.widget"""),
+        md("""## 4. Translational patterns need a disk (for now)
+
+A translational pattern has no rotational symmetry to absorb singularities: on a closed ball it is refused,
+with the reason."""),
+        code("""import smocknb
+from smocknb.errors import MeshError
+from smocknb.mesh import clean_mesh
+
+try:
+    smocknb.Pipeline(mesh=clean_mesh(ball.vertices, ball.faces, name="ball"), pattern="arrow").run(until="field")
+except MeshError as e:
+    print(e)"""),
+    ],
 }
 
 for name, cells in NOTEBOOKS.items():

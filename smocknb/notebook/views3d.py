@@ -156,3 +156,41 @@ def pipeline_scene(pipe: Any, width: int = 640, height: int = 420) -> SceneView:
     if prev is not None and st["preview"] == "ready":
         view.add_mesh("preview", prev.V, prev.F, color="#4a7ab0")
     return view
+
+
+def seamless_scene(nf: Any, cg: Any = None, lm: Any = None, width: int = 640, height: int = 420) -> SceneView:
+    """Layers of the seamless half: surface, N-field, singularities coloured by index (red > 0, blue < 0),
+    the cut (seam chains) and the semi-regular mesh ``Y^c`` (its edges).
+
+    Parameters
+    ----------
+    nf : NField ; cg : CutGraph or None ; lm : LatticeMesh or None
+    """
+    V, F = nf.V, nf.F
+    view = SceneView(width=width, height=height)
+    view.add_mesh("surface", V, F, color="#c9d6e8")
+    c = V[F].mean(axis=1)
+    L = 0.35 * float(np.linalg.norm(V[F[:, 0]] - V[F[:, 1]], axis=1).mean())
+    X = nf.X if cg is None else cg.X
+    segs_a, segs_b = [], []
+    for r in range(nf.N):  # the N directions of every face
+        d = nf.frames.to_world(X * np.exp(2j * np.pi * r / nf.N))
+        segs_a.append(c)
+        segs_b.append(c + L * d)
+    view.add_lines("field", np.concatenate(segs_a), np.concatenate(segs_b), color="#333333")
+    s = nf.singularities
+    size = 4 * L
+    if len(s):
+        pos, neg = s[s[:, 1] > 0, 0], s[s[:, 1] < 0, 0]
+        if len(pos):
+            view.add_points("singularities +", V[pos], color="#d62728", size=size)
+        if len(neg):
+            view.add_points("singularities −", V[neg], color="#1f77b4", size=size)
+    if cg is not None and cg.seam.any():
+        e = nf.edge_v[cg.seam]
+        view.add_lines("cut", V[e[:, 0]], V[e[:, 1]], color="#ff7f0e")
+    if lm is not None and len(lm.F):
+        E = lm.edges()
+        view.add_lines("Y^c", lm.V[E[:, 0]], lm.V[E[:, 1]], color="#2ca02c")
+    view.fit()
+    return view
