@@ -24,24 +24,7 @@ from scipy.sparse.csgraph import connected_components
 from .errors import PatternError
 from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area
 from .pattern import FinitePattern, UnitPattern
-
-_SHIFT_BASE = 9  # shifts are encoded in [-4, 4]
-
-
-def _edge_keys(i: np.ndarray, j: np.ndarray, s: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Canonical int64 keys of edges (i, j, s) ~ (j, i, -s); also whether each edge was flipped."""
-    i = np.asarray(i, dtype=np.int64)
-    j = np.asarray(j, dtype=np.int64)
-    s = np.asarray(s, dtype=np.int64).reshape(-1, 2)
-    flip = (i > j) | ((i == j) & ((s[:, 0] < 0) | ((s[:, 0] == 0) & (s[:, 1] < 0))))
-    a = np.where(flip, j, i)
-    b = np.where(flip, i, j)
-    ss = np.where(flip[:, None], -s, s)
-    if np.abs(ss).max(initial=0) > 4:
-        raise PatternError("a stitching line spans more than four periods; shorten the line.")
-    key = ((a * n + b) * _SHIFT_BASE + ss[:, 0] + 4) * _SHIFT_BASE + ss[:, 1] + 4
-    return key, flip
-
+from .symmetry import EdgeKeyer, Lattice
 
 @dataclass(frozen=True)
 class TangramFace:
@@ -221,9 +204,8 @@ def _periodic_grid(p: UnitPattern):
     X, Y = p.grid
     mx, my = np.meshgrid(np.arange(X), np.arange(Y))
     gx, gy = mx.ravel(), my.ravel()
-    positions = np.stack([p.x_coords[gx], p.y_coords[gy]], axis=1)
-    W, H = p.period
-    periods = np.array([[W, 0.0], [0.0, H]])
+    positions = p.grid_positions(gx, gy)
+    periods = p.periods
 
     def vid(x, y):
         x = np.asarray(x)
@@ -239,12 +221,25 @@ def _periodic_grid(p: UnitPattern):
         arr = np.asarray(line)
         ids, sh = vid(arr[:, 0], arr[:, 1])
         lines.append((ids.astype(np.int64), sh.astype(np.int64)))
+    if p.lattice == "triangular":
+        # each rhombic cell is two unit triangles (bl, br, tl) and (br, tr, tl); candidates are their sides
+        split = [[0, 1, 3], [1, 2, 3]]
+        tris = np.concatenate([quads[:, s] for s in split])
+        tri_shifts = np.concatenate([quad_shifts[:, s] for s in split])
+        cand = [(0, 1), (1, 2), (2, 0)]
+        ci = np.concatenate([tris[:, a] for a, _ in cand])
+        cj = np.concatenate([tris[:, b] for _, b in cand])
+        cs = np.concatenate([tri_shifts[:, b] - tri_shifts[:, a] for a, b in cand])
+        empty = np.zeros((0, 4), dtype=np.int64)
+        return (True, positions, periods, empty, np.zeros((0, 4, 2), dtype=np.int64), tris, tri_shifts, lines,
+                (ci, cj, cs))
     # candidate edges: sides and both diagonals of every cell
     cand = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
     ci = np.concatenate([quads[:, a] for a, _ in cand])
     cj = np.concatenate([quads[:, b] for _, b in cand])
     cs = np.concatenate([quad_shifts[:, b] - quad_shifts[:, a] for a, b in cand])
-    return True, positions, periods, quads, quad_shifts, [], lines, (ci, cj, cs)
+    return (True, positions, periods, quads, quad_shifts, np.zeros((0, 3), dtype=np.int64),
+            np.zeros((0, 3, 2), dtype=np.int64), lines, (ci, cj, cs))
 
 
 def _finite_grid(p: FinitePattern):
@@ -266,12 +261,17 @@ def _finite_grid(p: FinitePattern):
         return F
     quads, tris = ccw(quads), ccw(tris)
     return (False, p.vertices, np.zeros((2, 2)), quads, np.zeros((*quads.shape, 2), dtype=np.int64),
-            tris, lines, (E[:, 0], E[:, 1], zeros))
+            tris, np.zeros((*tris.shape, 2), dtype=np.int64), lines, (E[:, 0], E[:, 1], zeros))
 
 
-def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines, cand) -> Tangram:
+def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_shifts, lines, cand) -> Tangram:
     n = len(positions)
     warnings: list[str] = []
+    ci, cj, cs = cand
+    line_sh = [np.abs(sh).max(initial=0) for _, sh in lines]
+    bound = 2 * int(max(np.abs(cs).max(initial=0), np.abs(quad_shifts).max(initial=0),
+                        np.abs(tri_shifts).max(initial=0), *line_sh, 0)) + 2
+    _edge_keys = EdgeKeyer(n, bound)
     line_of = np.full(n, -1, dtype=np.int64)
     line_shift = np.zeros((n, 2), dtype=np.int64)
     for k, (ids, sh) in enumerate(lines):
@@ -286,15 +286,14 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         return same, li, lj, rel
 
     # ---- underlay edges among the candidates (Def. 4.1, "at their minimum distance")
-    ci, cj, cs = cand
-    ckey, _ = _edge_keys(ci, cj, cs, n)
+    ckey, _ = _edge_keys(ci, cj, cs)
     ckey, first = np.unique(ckey, return_index=True)
     ci, cj, cs = ci[first], cj[first], cs[first]
     clen = np.linalg.norm(positions[cj] + cs @ periods - positions[ci], axis=1)
     same, li, lj, rel = line_copy_rel(ci, cj, cs)
     between = (li >= 0) & (lj >= 0) & ~same
-    pkey, _ = _edge_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0),
-                         max(len(lines), 1))
+    pair_keys = EdgeKeyer(max(len(lines), 1), bound)
+    pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
     if between.any():
         pk = pkey[between]
@@ -306,7 +305,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     stitch_cand = same
 
     def lookup(i, j, s):
-        k, _ = _edge_keys(i, j, s, n)
+        k, _ = _edge_keys(i, j, s)
         pos = np.searchsorted(ckey, k)
         pos = np.minimum(pos, len(ckey) - 1)
         found = ckey[pos] == k
@@ -337,7 +336,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
         tri_sh_list += [sa, sb]
     if len(tris):
         tri_list.append(np.asarray(tris))
-        tri_sh_list.append(np.zeros((len(tris), 3, 2), dtype=np.int64))
+        tri_sh_list.append(np.asarray(tri_shifts, dtype=np.int64).reshape(-1, 3, 2))
     T = np.concatenate(tri_list).astype(np.int64)
     TS = np.concatenate(tri_sh_list).astype(np.int64)
     nt = len(T)
@@ -346,7 +345,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     h_from = T.ravel()
     h_to = T[:, [1, 2, 0]].ravel()
     h_shift = (TS[:, [1, 2, 0]] - TS).reshape(-1, 2)
-    h_key, _ = _edge_keys(h_from, h_to, h_shift, n)
+    h_key, _ = _edge_keys(h_from, h_to, h_shift)
     uk, inv, counts = np.unique(h_key, return_inverse=True, return_counts=True)
     if counts.max() > 2:
         e = int(np.flatnonzero(counts > 2)[0])
@@ -407,7 +406,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     seg_i = np.concatenate([ids[:-1] for ids, _ in lines])
     seg_j = np.concatenate([ids[1:] for ids, _ in lines])
     seg_s = np.concatenate([sh[1:] - sh[:-1] for _, sh in lines])
-    seg_key, _ = _edge_keys(seg_i, seg_j, seg_s, n)
+    seg_key, _ = _edge_keys(seg_i, seg_j, seg_s)
     long = ~np.isin(seg_key, h_key)
     if long.any():
         a = positions[seg_i[long]] + (line_shift[seg_i[long]] * 0)
@@ -514,7 +513,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
     ri = np.concatenate([ci[ue], U.ravel()])
     rj = np.concatenate([cj[ue], U[:, [1, 2, 0]].ravel()])
     rs = np.concatenate([cs[ue], (US[:, [1, 2, 0]] - US).reshape(-1, 2)])
-    _rkey, rfirst = np.unique(_edge_keys(ri, rj, rs, n)[0], return_index=True)
+    _rkey, rfirst = np.unique(_edge_keys(ri, rj, rs)[0], return_index=True)
     rigid_edges = (np.stack([ri[rfirst], rj[rfirst]], axis=1), rs[rfirst])
     si, sj, ss = [], [], []
     for ids, sh in lines:
@@ -560,8 +559,7 @@ def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: n
     P = positions[T] + TS.astype(np.float64) @ periods  # (t, 3, 2)
     q = np.asarray(points, dtype=np.float64)
     if periodic:
-        W, H = periods[0, 0], periods[1, 1]
-        q = np.stack([np.mod(q[:, 0], W), np.mod(q[:, 1], H)], axis=1)
+        q, _ = Lattice(periods).reduce(q, eps=0.0)
     tree = cKDTree(P.mean(axis=1))
     k = min(12, len(T))
     _, cand = tree.query(q, k=k)
