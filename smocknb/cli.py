@@ -38,13 +38,15 @@ def _parse_tiles(text: str) -> tuple[int, int]:
 def _cmd_patterns(args: argparse.Namespace) -> int:
     from .pattern import list_patterns
 
-    rows = [(p.name, f"{p.X}x{p.Y}", str(p.n_lines), p.description) for p in list_patterns()]
+    pats = list_patterns()
+    rows = [(p.name, f"{p.X}x{p.Y}", str(p.n_lines), p.description) for p in pats]
     if args.json:
-        print(json.dumps([{"name": r[0], "grid": r[1], "lines": int(r[2]), "description": r[3]} for r in rows]))
+        print(json.dumps([{"name": r[0], "grid": r[1], "lines": int(r[2]), "description": r[3], "symmetry": p.symmetry,
+                           "lattice": p.lattice_kind, "family": p.family} for r, p in zip(rows, pats, strict=True)]))
         return 0
     w = max(len(r[0]) for r in rows)
-    for r in rows:
-        print(f"{r[0]:<{w}}  {r[1]:>5}  {r[2]:>2} lines  {r[3]}")
+    for r, p in zip(rows, pats, strict=True):
+        print(f"{r[0]:<{w}}  {r[1]:>5}  {r[2]:>2} lines  N={p.symmetry} {p.lattice_kind:<11}  {r[3]}")
     return 0
 
 

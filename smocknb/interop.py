@@ -115,7 +115,17 @@ def read_usp(text: str, source: str = "pattern.usp", name: str | None = None) ->
 
 
 def usp_text(pattern: UnitPattern) -> str:
-    """The ``.usp`` text of a unit pattern (uniform grids only)."""
+    """The ``.usp`` text of a unit pattern (uniform square grids only)."""
+    if pattern.lattice != "square":
+        raise PatternError(
+            f"pattern '{pattern.name}' lies on a {pattern.lattice} grid; the .usp format holds square grids only. "
+            "Save it as .json."
+        )
+    if pattern.positions:
+        raise PatternError(
+            f"pattern '{pattern.name}' places grid points off the lattice (positions), which .usp cannot store; "
+            "save it as .json."
+        )
     if not pattern.is_uniform:
         raise PatternError(
             f"pattern '{pattern.name}' has non-uniform cells, which .usp cannot store; save it as .json."

@@ -29,6 +29,8 @@ SCHEMA_VERSION = 1
 MAX_GRID = 256
 SYMMETRIES = (2, 3, 4, 6)
 FAMILIES = ("translational", "rotational")
+LATTICES = ("square", "triangular")
+_SQRT3_2 = float(np.sqrt(3.0) / 2.0)
 
 Point = tuple[int, int]
 
@@ -52,9 +54,36 @@ def _as_positive_floats(value: Any, count: int, what: str) -> tuple[float, ...]:
     return tuple(out)
 
 
+def _as_moved_points(value: Any, X: int, Y: int) -> tuple[tuple[int, int, float, float], ...]:
+    if not isinstance(value, (list, tuple)):
+        raise PatternError(f"positions must be a list of [x, y, px, py]; got {value!r}.")
+    out: list[tuple[int, int, float, float]] = []
+    seen: set[tuple[int, int]] = set()
+    for p in value:
+        if not isinstance(p, (list, tuple)) or len(p) != 4:
+            raise PatternError(f"positions: each entry must be [x, y, px, py]; got {p!r}.")
+        x, y = _as_int(p[0], "positions x"), _as_int(p[1], "positions y")
+        if not (0 <= x < X and 0 <= y < Y):
+            raise PatternError(f"positions: grid point ({x}, {y}) must lie in the cell (0..{X - 1} × 0..{Y - 1}).")
+        if (x, y) in seen:
+            raise PatternError(f"positions: grid point ({x}, {y}) is placed twice.")
+        seen.add((x, y))
+        px, py = p[2], p[3]
+        for v in (px, py):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+                raise PatternError(f"positions: coordinates of ({x}, {y}) must be finite numbers; got {p!r}.")
+        out.append((x, y, float(px), float(py)))
+    return tuple(out)
+
+
 @dataclass(frozen=True, eq=False)
 class UnitPattern:
     """A periodic unit smocking pattern on a grid of ``X × Y`` cells.
+
+    The grid is square (cells of size 1, or of the given column widths and row heights: a rectangular
+    lattice) or triangular: grid point ``(x, y)`` lies at ``x·(1, 0) + y·(1/2, √3/2)``, each rhombic cell
+    split along its short diagonal into two unit equilateral triangles. The period vectors are the two
+    sides of the ``X × Y`` cell block, whatever their direction.
 
     Parameters
     ----------
@@ -67,6 +96,13 @@ class UnitPattern:
         ``0 <= x <= X`` and ``0 <= y <= Y``.
     symmetry : int
         Symmetry order N of the closed Tangram (2 for translational patterns; 3, 4, 6 rotational).
+    lattice : str
+        ``"square"`` (default) or ``"triangular"``.
+    positions : tuple of (x, y, px, py), optional
+        Grid points of the cell placed away from their lattice position: point ``(x, y)`` (``0 <= x < X``,
+        ``0 <= y < Y``) sits at ``(px, py)`` in the cell's frame, and so do all its periodic copies shifted
+        by the periods. This is how a cell that is not a union of lattice cells (a regular octagon, a
+        twisted kagome) is stated; the grid's combinatorics stays that of the lattice.
     column_widths, row_heights : tuple of float, optional
         Non-uniform cell sizes (``X`` widths and ``Y`` heights); unit cells when omitted.
     """
@@ -81,6 +117,8 @@ class UnitPattern:
     provenance: str = ""
     description: str = ""
     meta: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    lattice: str = "square"
+    positions: tuple[tuple[int, int, float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -130,6 +168,12 @@ class UnitPattern:
         object.__setattr__(self, "symmetry", sym)
         if self.family not in FAMILIES:
             raise PatternError(f"family must be one of {FAMILIES}; got {self.family!r}.")
+        if self.lattice not in LATTICES:
+            raise PatternError(f"lattice must be one of {LATTICES}; got {self.lattice!r}.")
+        if self.lattice == "triangular" and (self.column_widths is not None or self.row_heights is not None):
+            raise PatternError("a triangular grid has unit cells; remove column_widths and row_heights.")
+        if self.positions is not None:
+            object.__setattr__(self, "positions", _as_moved_points(self.positions, X, Y))
         if self.column_widths is not None:
             object.__setattr__(self, "column_widths", _as_positive_floats(self.column_widths, X, "column_widths"))
         if self.row_heights is not None:
@@ -162,15 +206,53 @@ class UnitPattern:
 
     @property
     def period(self) -> tuple[float, float]:
-        """Physical period (width, height) of the unit cell."""
+        """Lengths of the two period vectors (width and height of a square-lattice cell)."""
         return float(self.x_coords[-1]), float(self.y_coords[-1])
+
+    @property
+    def periods(self) -> np.ndarray:
+        """(2, 2) float64 — the period vectors of the unit cell as rows (not necessarily axis-aligned)."""
+        W, H = self.period
+        if self.lattice == "triangular":
+            return np.array([[W, 0.0], [0.5 * H, _SQRT3_2 * H]])
+        return np.array([[W, 0.0], [0.0, H]])
+
+    @property
+    def lattice_kind(self) -> str:
+        """``"square"``, ``"rectangular"`` (unequal periods or non-uniform cells) or ``"triangular"``."""
+        if self.lattice == "triangular":
+            return "triangular"
+        W, H = self.period
+        uniform = self.column_widths is None and self.row_heights is None
+        return "square" if W == H and uniform else "rectangular"
+
+    def grid_positions(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(m, 2) float64 — positions of integer grid points of the unbounded periodic grid."""
+        x = np.asarray(x, dtype=np.int64)
+        y = np.asarray(y, dtype=np.int64)
+        qx, rx = np.divmod(x, self.X)
+        qy, ry = np.divmod(y, self.Y)
+        W, H = self.period
+        px = self.x_coords[rx] + qx * W
+        py = self.y_coords[ry] + qy * H
+        if self.lattice == "triangular":
+            out = np.stack([px + 0.5 * py, _SQRT3_2 * py], axis=-1)
+        else:
+            out = np.stack([px, py], axis=-1)
+        if self.positions:
+            moved = np.full((self.Y, self.X, 2), np.nan)
+            for gx, gy, mx, my in self.positions:
+                moved[gy, gx] = (mx, my)
+            m = moved[ry, rx]
+            has = ~np.isnan(m[..., 0])
+            if has.any():
+                base = np.stack([qx, qy], axis=-1).astype(np.float64) @ self.periods
+                out[has] = (m + base)[has]
+        return out
 
     def position(self, x: int, y: int) -> np.ndarray:
         """2D position of integer grid point (x, y) of the unbounded periodic grid."""
-        qx, rx = divmod(x, self.X)
-        qy, ry = divmod(y, self.Y)
-        W, H = self.period
-        return np.array([self.x_coords[rx] + qx * W, self.y_coords[ry] + qy * H])
+        return self.grid_positions(np.array([x]), np.array([y]))[0]
 
     @property
     def n_lines(self) -> int:
@@ -178,7 +260,7 @@ class UnitPattern:
 
     @property
     def is_uniform(self) -> bool:
-        return self.column_widths is None and self.row_heights is None
+        return self.column_widths is None and self.row_heights is None and not self.positions
 
     # ------------------------------------------------------------------ tiling
     def tile(self, m: int, n: int) -> FinitePattern:
@@ -197,7 +279,13 @@ class UnitPattern:
         # cells (CCW): bl, br, tr, tl
         cx, cy = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1))
         bl = (cy * nx + cx).ravel()
-        quads = np.stack([bl, bl + 1, bl + 1 + nx, bl + nx], axis=1)
+        quads: Any = np.stack([bl, bl + 1, bl + 1 + nx, bl + nx], axis=1)
+        if self.lattice == "triangular" or self.positions:
+            iy, ix = np.divmod(np.arange(nx * ny), nx)
+            vertices = self.grid_positions(ix, iy)
+        if self.lattice == "triangular":
+            # each rhombus split along its short diagonal br–tl into two equilateral triangles
+            quads = np.concatenate([quads[:, [0, 1, 3]], quads[:, [1, 2, 3]]])
         base = [np.array(line, dtype=np.int64) for line in self.lines]
         lines = []
         for j in range(n):
@@ -234,13 +322,21 @@ class UnitPattern:
             d["column_widths"] = list(self.column_widths)
         if self.row_heights is not None:
             d["row_heights"] = list(self.row_heights)
+        if self.lattice != "square":
+            d["lattice"] = self.lattice
+        if self.positions:
+            d["positions"] = [list(p) for p in self.positions]
         return d
 
     def to_json(self) -> str:
         """Compact JSON with one line per stitching line, stable for diffs."""
         d = self.to_dict()
         lines = d.pop("lines")
+        positions = d.pop("positions", None)
         head = json.dumps(d, indent=2, ensure_ascii=False)[:-2]
+        if positions is not None:
+            rows = ",\n".join("    " + json.dumps(p) for p in positions)
+            head += f',\n  "positions": [\n{rows}\n  ]'
         body = ",\n".join("    " + json.dumps(line) for line in lines)
         return f'{head},\n  "lines": [\n{body}\n  ]\n}}\n'
 
@@ -259,7 +355,7 @@ class UnitPattern:
             raise PatternError(
                 f"{source}: missing key(s) {', '.join(missing)}; a unit pattern needs name, grid, lines."
             )
-        for key in ("provenance", "description", "family"):
+        for key in ("provenance", "description", "family", "lattice"):
             if key in data and not isinstance(data[key], str):
                 raise PatternError(f"{source}: '{key}' must be a string; got {data[key]!r}.")
         try:
@@ -273,6 +369,8 @@ class UnitPattern:
                 row_heights=data.get("row_heights"),
                 provenance=data.get("provenance", ""),
                 description=data.get("description", ""),
+                lattice=data.get("lattice", "square"),
+                positions=data.get("positions"),
             )
         except PatternError as exc:
             raise PatternError(f"{source}: {exc}") from None
@@ -315,13 +413,16 @@ class UnitPattern:
             row_heights=self.row_heights,
             provenance=self.provenance,
             description=self.description,
+            lattice=self.lattice,
+            positions=self.positions,
         )
         d.update(changes)
         return UnitPattern(**d)  # type: ignore[arg-type]
 
     def __repr__(self) -> str:
         widths = "" if self.is_uniform else ", non-uniform cells"
-        return f"UnitPattern('{self.name}', {self.X}×{self.Y} cells, {self.n_lines} lines{widths})"
+        grid = ", triangular grid" if self.lattice == "triangular" else ""
+        return f"UnitPattern('{self.name}', {self.X}×{self.Y} cells{grid}, {self.n_lines} lines{widths})"
 
     def _repr_svg_(self) -> str:
         from .svg import unit_pattern_svg

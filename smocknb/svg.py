@@ -107,22 +107,31 @@ class _Canvas:
                 + "".join(self.items) + "</svg>")
 
 
-def _grid_lines(c: _Canvas, xs: np.ndarray, ys: np.ndarray) -> None:
-    A = [[x, ys[0]] for x in xs] + [[xs[0], y] for y in ys]
-    B = [[x, ys[-1]] for x in xs] + [[xs[-1], y] for y in ys]
-    c.segments(np.array(A), np.array(B), GRID, 1.0)
+def _grid_segments(p: UnitPattern) -> tuple[np.ndarray, np.ndarray]:
+    """Grid edges of a unit cell (0..X × 0..Y points): sides, plus the short diagonals of a triangular grid."""
+    X, Y = p.grid
+    mx, my = np.meshgrid(np.arange(X + 1), np.arange(Y + 1))
+    gx, gy = mx.ravel(), my.ravel()
+    steps = [(1, 0), (0, 1)] + ([(-1, 1)] if p.lattice == "triangular" else [])
+    A, B = [], []
+    for dx, dy in steps:
+        ok = (gx + dx >= 0) & (gx + dx <= X) & (gy + dy <= Y)
+        A.append(p.grid_positions(gx[ok], gy[ok]))
+        B.append(p.grid_positions(gx[ok] + dx, gy[ok] + dy))
+    return np.concatenate(A), np.concatenate(B)
 
 
 def unit_pattern_svg(p: UnitPattern, tiles: tuple[int, int] = (1, 1), width: float = 360.0) -> str:
-    """The unit pattern on its grid; periodic copies on the last row/column drawn hollow."""
+    """The unit pattern on its grid (square or triangular, moved points where the pattern places them)."""
     if tiles != (1, 1):
         return finite_pattern_svg(p.tile(*tiles), width=width)
-    xs, ys = p.x_coords, p.y_coords
-    c = _Canvas(np.array([[xs[0], ys[0]], [xs[-1], ys[-1]]]), width=width, margin=0.08)
-    _grid_lines(c, xs, ys)
+    A, B = _grid_segments(p)
+    c = _Canvas(np.concatenate([A, B]), width=width, margin=0.08)
+    c.segments(A, B, GRID, 1.0)
     r = max(2.5, min(6.0, 0.12 * c.s))
     for line in p.lines:
-        P = np.array([[xs[x], ys[y]] for x, y in line])
+        arr = np.asarray(line)
+        P = p.grid_positions(arr[:, 0], arr[:, 1])
         c.polyline(P, STITCH, max(1.5, 0.06 * c.s))
         c.dots(P, r, STITCH)
     return c.render(f"{p.name} unit pattern {p.X}x{p.Y}")

@@ -26,6 +26,7 @@ from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area
 from .pattern import FinitePattern, UnitPattern
 from .symmetry import EdgeKeyer, Lattice
 
+
 @dataclass(frozen=True)
 class TangramFace:
     """One graph face. ``loops[k]`` is an ordered boundary loop of lifted vertices (ids, shifts)."""

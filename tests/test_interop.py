@@ -15,8 +15,10 @@ from smocknb import (
 )
 from smocknb.interop import full_obj_text, usp_text
 
+USP_NAMES = [n for n in builtin_names() if load_pattern(n).is_uniform and load_pattern(n).lattice == "square"]
 
-@pytest.mark.parametrize("name", builtin_names())
+
+@pytest.mark.parametrize("name", USP_NAMES)
 def test_usp_round_trip(name, tmp_path):
     p = load_pattern(name)
     q = read_usp(usp_text(p), name=name)

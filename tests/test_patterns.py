@@ -12,10 +12,21 @@ EXPECTED = {
     "zigzag": ((4, 2), 2), "double_heart": ((4, 3), 4), "rotated_box": ((4, 4), 4), "star": ((4, 4), 2),
     "flower": ((4, 4), 5), "leaf_reverse": ((6, 2), 4),
 }
+ROTATIONAL = {"resch_3": ((2, 2), 1, 3, "triangular"), "resch_4": ((3, 3), 1, 4, "square"),
+              "resch_6": ((3, 3), 2, 6, "triangular")}
 
 
 def test_builtins_are_all_there():
-    assert sorted(EXPECTED) == builtin_names()
+    assert sorted([*EXPECTED, *ROTATIONAL]) == builtin_names()
+
+
+@pytest.mark.parametrize("name", sorted(ROTATIONAL))
+def test_rotational_builtin_states_lattice_and_symmetry(name):
+    p = load_pattern(name)
+    grid, n_lines, N, lattice = ROTATIONAL[name]
+    assert isinstance(p, UnitPattern)
+    assert (p.grid, p.n_lines, p.symmetry, p.lattice, p.family) == (grid, n_lines, N, lattice, "rotational")
+    assert p.provenance and p.description
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))

@@ -20,7 +20,10 @@ def test_underlay_edges_join_different_lines_at_min_distance(name):
     rel = S - tg.line_shift[E[:, 1]] + tg.line_shift[E[:, 0]]
     assert not np.any((li == lj) & np.all(rel == 0, axis=1)), "an underlay edge inside one line"
     L = _lens(tg, tg.underlay_edges)
-    assert np.all((np.isclose(L, 1.0)) | np.isclose(L, np.sqrt(2)))
+    if tg.source.family == "rotational":  # regular tilings: one edge length
+        assert np.allclose(L, L[0])
+    else:
+        assert np.all((np.isclose(L, 1.0)) | np.isclose(L, np.sqrt(2)))
 
 
 @pytest.mark.parametrize("name", builtin_names())

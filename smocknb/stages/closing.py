@@ -270,13 +270,31 @@ class ClosingResult:
         X, T = system.unpack(z)
         return Configuration(eta, X, T, st, rig, its)
 
+    @cached_property
+    def measured_symmetry(self) -> Any:
+        """The rotational symmetry of the closed Tangram, measured (a periodic, well-constrained cell only).
+
+        A :class:`smocknb.closed_tiling.SymmetryReport`, or None for a finite pattern or a cell that does not
+        close.
+        """
+        if not self.tangram.periodic or not self.well_constrained:
+            return None
+        from ..closed_tiling import measure_symmetry
+
+        return measure_symmetry(self)
+
     def summary(self) -> dict[str, Any]:
         tg = self.tangram
         s = tg.summary()
         T = self.periods_closed
+        sym = self.measured_symmetry
+        lattice = self.pattern.lattice_kind if isinstance(self.pattern, UnitPattern) else None
         return {
             "name": self.pattern.name,
             "symmetry": self.symmetry,
+            "symmetry_order": None if sym is None else sym.order,
+            "symmetry_centres": None if sym is None else {k: len(v) for k, v in sym.centres.items() if len(v)},
+            "lattice": lattice,
             **s,
             "closed_periods": None if T is None else np.round(T, 12).tolist(),
             "area_ratio": self.area_ratio,

@@ -1,0 +1,178 @@
+"""RESCH patterns: closing, measured symmetry, lattices, schema, and where the tools refuse them."""
+
+import json
+
+import numpy as np
+import pytest
+
+from smocknb import ParameterError, PatternError, UnitPattern, close_tangram, load_pattern
+from smocknb.cli import main
+from smocknb.closed_tiling import closed_tiling, is_symmetric, measure_symmetry
+from smocknb.resch import resch_3, resch_4, resch_6
+from smocknb.svg import closing_svg, unit_pattern_svg
+
+AREA = {"resch_3": 0.25, "resch_4": 3.0 - 2.0 * np.sqrt(2.0), "resch_6": 1.0 / 3.0}
+CORNERS = {"resch_3": 3, "resch_4": 4, "resch_6": 6}
+ORDER = {"resch_3": 3, "resch_4": 4, "resch_6": 6}
+
+
+@pytest.fixture(scope="module")
+def closed():
+    return {n: close_tangram(load_pattern(n)) for n in ORDER}
+
+
+def test_builtin_files_are_what_the_generators_write():
+    for make in (resch_3, resch_4, resch_6):
+        p = make()
+        assert load_pattern(p.name).to_dict() == p.to_dict()
+
+
+@pytest.mark.parametrize("name", sorted(ORDER))
+def test_closing_is_well_constrained_and_regular(closed, name):
+    r = closed[name]
+    assert r.well_constrained and r.flexes == 0
+    assert r.stitch_residual < 1e-9 and r.rigid_residual < 1e-9
+    assert r.area_ratio == pytest.approx(AREA[name], rel=1e-9)
+    ct = closed_tiling(r)
+    # the closed underlay faces are regular polygons of one size: the regular tiling of Fig. 10
+    sides = []
+    for f in ct.faces:
+        assert len(f) == CORNERS[name]
+        d = np.linalg.norm(f - np.roll(f, -1, axis=0), axis=1)
+        sides.append(d)
+        c = f.mean(axis=0)
+        assert np.allclose(np.linalg.norm(f - c, axis=1), np.linalg.norm(f[0] - c), atol=1e-9)
+    sides = np.concatenate(sides)
+    assert np.allclose(sides, sides[0], atol=1e-9)
+    # closed points: every one is shared by the regular number of faces (6, 4, 3)
+    valence = {"resch_3": 6, "resch_4": 4, "resch_6": 3}[name]
+    per_cell = sum(len(f) for f in ct.faces) / len(ct.points)
+    assert per_cell == valence
+
+
+@pytest.mark.parametrize("name", sorted(ORDER))
+def test_symmetry_is_measured(closed, name):
+    rep = measure_symmetry(closed[name])
+    assert rep.order == ORDER[name]
+    if name == "resch_6":  # 6-fold about the underlay hexagons only
+        assert rep.orders_at["face"] == 6 and rep.orders_at["vertex"] == 3
+    else:  # vertex-centred
+        assert rep.orders_at["vertex"] == ORDER[name]
+    s = closed[name].summary()
+    assert s["symmetry_order"] == ORDER[name] and s["lattice"] in ("triangular", "square")
+
+
+def test_resch_3_closed_tangram_is_three_fold_with_its_pleats_six_fold_without(closed):
+    r = closed["resch_3"]
+    ct = closed_tiling(r)
+    P = ct.points[0]
+    assert is_symmetric(ct, P, 3) and not is_symmetric(ct, P, 6)
+    # the underlay triangles alone are the 6-fold triangular tiling; the pleats fold onto every other edge
+    assert is_symmetric(ct, P, 6, pleats=False)
+    assert measure_symmetry(r, pleats=False).order == 6
+    assert len(ct.spokes) > 0
+
+
+def test_translational_patterns_measure_no_rotation_beyond_two():
+    for name in ("arrow", "braid", "leaf", "box"):
+        rep = measure_symmetry(close_tangram(load_pattern(name)))
+        assert rep.order <= 2
+
+
+@pytest.mark.parametrize("angle", [75.0, 100.0, 140.0, 170.0])
+def test_resch_3_opening_angles_close_to_the_same_tiling(angle):
+    p = resch_3(angle)
+    assert p.positions and p.lattice == "triangular"
+    r = close_tangram(p)
+    assert r.well_constrained and r.flexes == 0 and max(r.stitch_residual, r.rigid_residual) < 1e-9
+    assert measure_symmetry(r).order == 3
+    # the opening angle: the pleat hexagon's interior angle at the corners its line joins
+    tg = r.tangram
+    face = tg.pleat_faces[0]
+    ids, sh = face.outer
+    X = tg.lift(ids, sh)
+    line = tg.line_of[ids]
+    k = int(np.flatnonzero(line == line[0])[0])
+    a, b, c = X[k - 1], X[k], X[(k + 1) % len(X)]
+    u, v = a - b, c - b
+    inner = np.degrees(np.arccos(np.dot(u, v) / np.linalg.norm(u) / np.linalg.norm(v)))
+    counts = np.bincount(line)
+    assert counts.max() == 6  # one line, all six corners (three of them are periodic copies)
+    assert inner == pytest.approx(angle, abs=1e-6) or inner == pytest.approx(240.0 - angle, abs=1e-6)
+
+
+@pytest.mark.parametrize("angle", [60.0, 180.0, float("nan"), 10.0])
+def test_resch_3_refuses_impossible_opening_angles(angle):
+    with pytest.raises(ParameterError, match="opening angle"):
+        resch_3(angle)
+
+
+def test_lattice_field_round_trips_and_old_files_are_unchanged(tmp_path):
+    arrow = load_pattern("arrow")
+    assert "lattice" not in arrow.to_dict() and "positions" not in arrow.to_dict()
+    p = load_pattern("resch_4")
+    q = UnitPattern.from_json(p.to_json())
+    assert q.to_dict() == p.to_dict() and q.fingerprint == p.fingerprint
+    assert load_pattern(p.save(tmp_path / "r4.json")).positions == p.positions
+    assert resch_3(100.0).fingerprint != resch_3().fingerprint
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"lattice": "hexagonal"}, "lattice must be one of"),
+        ({"lattice": 3}, "'lattice' must be a string"),
+        ({"positions": [[0, 0, 1.0]]}, r"each entry must be \[x, y, px, py\]"),
+        ({"positions": [[5, 0, 1.0, 0.0]]}, "must lie in the cell"),
+        ({"positions": [[0, 0, 1.0, 0.0], [0, 0, 1.0, 0.0]]}, "placed twice"),
+        ({"positions": [[0, 0, "a", 0.0]]}, "finite numbers"),
+        ({"positions": {"0": 1}}, "list of"),
+        ({"lattice": "triangular", "column_widths": [1, 1]}, "triangular grid has unit cells"),
+    ],
+)
+def test_bad_lattice_fields_are_refused(changes, message):
+    d = load_pattern("resch_3").to_dict()
+    d.update(changes)
+    with pytest.raises(PatternError, match=message):
+        UnitPattern.from_dict(d)
+
+
+def test_usp_refuses_triangular_and_moved_grids(tmp_path):
+    with pytest.raises(PatternError, match=r"triangular grid; the \.usp format holds square grids only"):
+        load_pattern("resch_3").save(tmp_path / "r3.usp")
+    with pytest.raises(PatternError, match="off the lattice"):
+        load_pattern("resch_4").save(tmp_path / "r4.usp")
+
+
+def test_tiled_triangular_pattern_closes_as_a_finite_pattern():
+    p = load_pattern("resch_3")
+    fp = p.tile(3, 2)
+    assert fp.n_lines == 6 and all(len(f) == 3 for f in fp.faces)
+    # the tiled fabric is the triangular grid: every grid edge has unit length
+    r = close_tangram(fp)
+    assert r.stitch_residual < 1e-6 and r.rigid_residual < 1e-6
+
+
+def test_drawings(closed):
+    for r in closed.values():
+        s = unit_pattern_svg(r.pattern) + closing_svg(r)
+        assert s.count("<svg") == 3 and "<polyline" in s
+
+
+def test_cli_pattern_json_reports_order_and_lattice(capsys):
+    assert main(["pattern", "resch_6", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["symmetry_order"] == 6 and d["lattice"] == "triangular" and d["well_constrained"] is True
+    assert d["stitch_residual"] < 1e-9 and d["rigid_residual"] < 1e-9
+    assert main(["patterns", "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["resch_3"]["lattice"] == "triangular" and rows["resch_4"]["symmetry"] == 4
+
+
+def test_design_with_a_rotational_pattern_ends_with_one_line(capsys, tmp_path):
+    code = main(["design", "--pattern", "resch_3", "--out", str(tmp_path / "out"), "--no-preview", "--lines", "40"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "resch_3" in err and "translational" in err
+    assert not (tmp_path / "out" / "pattern.json").exists()
