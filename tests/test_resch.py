@@ -176,3 +176,34 @@ def test_design_with_a_rotational_pattern_ends_with_one_line(capsys, tmp_path):
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert "resch_3" in err and "translational" in err
     assert not (tmp_path / "out" / "pattern.json").exists()
+
+
+@pytest.mark.parametrize("name, N", [("resch_3", 3), ("resch_4", 4)])
+@pytest.mark.parametrize("sign", [1, -1, 0])
+def test_local_rule_builds_singularities_that_close(closed, name, N, sign):
+    """One closed vertex of index +1/N, −1/N (and the regular one): faces stay regular, cone 2π(1 − index)."""
+    from smocknb.local_rule import close_patch, local_patch, sector_of
+
+    sector = sector_of(closed[name], N)
+    patch = local_patch(sector, N - sign)
+    assert patch.index == ((sign, N) if sign else (0, 1))
+    cp = close_patch(patch)
+    assert cp.rigid_residual < 1e-9 and cp.stitch_residual < 1e-9
+    assert cp.fan_closed
+    assert cp.cone_angle == pytest.approx(2 * np.pi * (1 - sign / N), abs=1e-7)
+    # every underlay face of the closed patch is the regular polygon it was
+    for f in patch.faces:
+        P = cp.Y[f]
+        d = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
+        assert np.allclose(d, d[0], atol=1e-8)
+    # the centre line has one stitched corner per sector
+    assert len(patch.groups[0]) == N - sign
+
+
+def test_local_rule_refuses_face_centred_and_too_few_sectors(closed):
+    from smocknb.local_rule import local_patch, sector_of
+
+    with pytest.raises(PatternError):
+        sector_of(closed["resch_3"], 4)
+    with pytest.raises(PatternError, match="at least 2 sectors"):
+        local_patch(sector_of(closed["resch_3"], 3), 1)

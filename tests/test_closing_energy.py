@@ -1,0 +1,54 @@
+"""The closing energy (Eq. 1) as residual blocks: finite-difference Jacobian and rigid-motion invariance."""
+
+import numpy as np
+import pytest
+
+from smocknb import build_tangram, load_pattern
+from smocknb.stages.closing import _System
+from smocknb.symmetry import rotation
+
+CASES = ["arrow", "braid", "resch_3", "resch_4", "resch_6"]
+
+
+def _z(system, tg, seed):
+    rng = np.random.default_rng(seed)
+    X = tg.X_open + 0.05 * rng.normal(size=tg.X_open.shape)
+    T = tg.periods + 0.05 * rng.normal(size=(2, 2))
+    return system.pack(X, T)
+
+
+@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("eta", [0.0, 0.4])
+def test_jacobian_matches_finite_differences(name, eta):
+    tg = build_tangram(load_pattern(name))
+    system = _System(tg, alpha_rigid=2.0, alpha_stitch=0.5)
+    z = _z(system, tg, 1)
+    r, J = system.residuals(z, eta)
+    J = J.toarray()
+    h = 1e-6
+    Jfd = np.zeros_like(J)
+    for k in range(len(z)):
+        e = np.zeros_like(z)
+        e[k] = h
+        Jfd[:, k] = (system.residuals(z + e, eta, jac=False)[0] - system.residuals(z - e, eta, jac=False)[0]) / (2 * h)
+    np.testing.assert_allclose(J, Jfd, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_residuals_are_invariant_under_rigid_motions(name):
+    tg = build_tangram(load_pattern(name))
+    system = _System(tg)
+    z = _z(system, tg, 2)
+    X, T = system.unpack(z)
+    R = rotation(0.83)
+    z2 = system.pack(X @ R.T + np.array([3.0, -1.5]), T @ R.T)
+    for eta in (0.3, 1.0):
+        np.testing.assert_allclose(system.residuals(z2, eta, jac=False)[0], system.residuals(z, eta, jac=False)[0],
+                                   atol=1e-12)
+    # at η = 0 the stitching block is the segment vectors themselves: they turn with the motion, their norms stay
+    r0 = system.residuals(z, 0.0, jac=False)[0]
+    r2 = system.residuals(z2, 0.0, jac=False)[0]
+    nr = len(system.rl)
+    np.testing.assert_allclose(r2[:nr], r0[:nr], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(r2[nr:].reshape(-1, 2), axis=1),
+                               np.linalg.norm(r0[nr:].reshape(-1, 2), axis=1), atol=1e-12)
