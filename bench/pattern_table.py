@@ -6,16 +6,20 @@ import numpy as np
 
 import smocknb
 
-print("| pattern | grid | lines | well-constrained | flexes | closed/open area | max closed pleat area | "
-      "stitch residual | rigid residual | time (s) |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+print("| pattern | grid | lattice | lines | well-constrained | flexes | closed/open area | max closed pleat area | "
+      "stitch residual | rigid residual | rotation order (measured) | time (s) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name in smocknb.builtin_names():
     p = smocknb.load_pattern(name)
     t0 = time.perf_counter()
     r = smocknb.close_tangram(p)
-    dt = time.perf_counter() - t0
+    dt = time.perf_counter() - t0  # closing only; the symmetry measurement below is not timed
     a = np.abs(r.face_areas())
     pa = f"{a.max():.3g}" if len(a) else "—"
-    print(f"| {name} | {p.X}×{p.Y} | {p.n_lines} | {'yes' if r.well_constrained else '**no**'} | "
+    sym = r.measured_symmetry
+    order = "—" if sym is None else str(sym.order)
+    if sym is not None and sym.order > 2:
+        order += " (" + ", ".join(k for k, v in sym.centres.items() if len(v)) + ")"
+    print(f"| {name} | {p.X}×{p.Y} | {p.lattice_kind} | {p.n_lines} | {'yes' if r.well_constrained else '**no**'} | "
           f"{r.flexes if r.flexes >= 0 else '—'} | {r.area_ratio:.3f} | {pa} | {r.stitch_residual:.1e} | "
-          f"{r.rigid_residual:.1e} | {dt:.2f} |")
+          f"{r.rigid_residual:.1e} | {order} | {dt:.2f} |")

@@ -158,9 +158,11 @@ def _draw_tangram(c: _Canvas, tg: Tangram, lift: Any, periods: np.ndarray, tiles
     pleats = [[lift(*loop) for loop in f.loops] for f in tg.pleat_faces if f.closed]
     (UE, UES) = tg.underlay_edges
     A, B = lift(UE[:, 0], np.zeros_like(UES)), lift(UE[:, 1], UES)
+    # all pleat faces first: a pleat face's lift may reach into a neighbouring copy's underlay faces
     for o in offs:
         for loops in pleats:
             c.path([L + o for L in loops], PLEAT)
+    for o in offs:
         for t in tri:
             c.polygon(t + o, UNDERLAY, UNDERLAY, 0.6)
     for o in offs:

@@ -23,7 +23,7 @@ def test_jacobian_matches_finite_differences(name, eta):
     tg = build_tangram(load_pattern(name))
     system = _System(tg, alpha_rigid=2.0, alpha_stitch=0.5)
     z = _z(system, tg, 1)
-    r, J = system.residuals(z, eta)
+    _, J = system.residuals(z, eta)
     J = J.toarray()
     h = 1e-6
     Jfd = np.zeros_like(J)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import ParameterError
 from ..geometry.lsq import ReusedFactorSolver
 from .base import Param, Params
 
@@ -29,7 +30,6 @@ PARAMS = (
           "'custom' (decay, max_outer below).", "choice", choices=("paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
     Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
-    Param("w_seam", 0.1, "Weight w_c of E_seam (Eq. 5); used when there are seams.", "float", 0.0, 1e6),
     Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
@@ -166,9 +166,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
     if len(inputs["cut"].seams):
-        # E_seam (Eq. 4) enters here with weight w_seam once rotational patterns bring seams
-        raise NotImplementedError("the seam energy (Eq. 4) arrives with the rotational patterns; this pattern has "
-                                  f"{len(inputs['cut'].seams)} seams")
+        # E_seam (Eq. 4) is not implemented: a design with seams cannot be optimized yet
+        raise ParameterError(f"this design has {len(inputs['cut'].seams)} seams, and optimizing across seams "
+                             "(E_seam, Eq. 4) is not implemented yet; use a translational pattern on a disk.")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
