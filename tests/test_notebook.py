@@ -169,3 +169,26 @@ def test_pattern_designer_reports_bad_input(tmp_path):
     d.path.value = str(tmp_path / "missing.json")
     d.load_button.click()
     assert "does not exist" in d.message.value
+
+
+def test_pattern_designer_on_a_triangular_grid(tmp_path):
+    from smocknb import load_pattern
+    from smocknb.notebook import PatternDesigner
+
+    d = PatternDesigner(grid=(2, 2))
+    d.lattice.value = "triangular"
+    assert d.grid_box.children[0].layout.grid_column is not None  # rows drawn sheared
+    for p in [(2, 1), (0, 2), (1, 0)]:
+        d.button(*p).click()
+    assert "well-constrained" in d.verdict.value
+    pat = d.pattern()
+    assert pat.lattice == "triangular" and pat.lines == load_pattern("resch_3").lines
+    assert load_pattern(d.save(tmp_path / "r3.json")).lattice == "triangular"
+    with pytest.raises(smocknb.SmockError, match="square grids only"):
+        d.save(tmp_path / "r3.usp")
+    # a loaded pattern with moved points keeps them while its grid is kept
+    d.load("resch_4")
+    assert d.lattice.value == "square" and d.pattern().positions == load_pattern("resch_4").positions
+    assert "well-constrained" in d.verdict.value
+    d.gx.value = 4
+    assert d.pattern().positions is None

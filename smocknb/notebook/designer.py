@@ -1,5 +1,6 @@
-"""PatternDesigner: draw a unit smocking pattern on a grid by clicking points, and see live its Tangram,
-its closing (η slider) and the well-constrained verdict of Remark B.1 with the reason when it fails."""
+"""PatternDesigner: draw a unit smocking pattern on a square or triangular grid by clicking points, and see
+live its Tangram, its closing (η slider) and the well-constrained verdict of Remark B.1 with the reason when
+it fails."""
 
 from __future__ import annotations
 
@@ -29,6 +30,9 @@ class PatternDesigner:
         self.gx = W.BoundedIntText(value=grid[0], min=1, max=24, description="cells x", layout=W.Layout(width="160px"))
         self.gy = W.BoundedIntText(value=grid[1], min=1, max=24, description="cells y", layout=W.Layout(width="160px"))
         self.periodic = W.Checkbox(value=True, description="periodic (unit pattern)", indent=False)
+        self.lattice = W.Dropdown(options=["square", "triangular"], value="square", description="grid",
+                                  layout=W.Layout(width="200px"))
+        self._positions: Any = None  # moved grid points of a loaded pattern, kept while its grid is kept
         self.new_line = W.Button(description="new line", icon="plus")
         self.delete_line = W.Button(description="delete line", icon="trash")
         self.clear = W.Button(description="clear", icon="eraser")
@@ -46,11 +50,11 @@ class PatternDesigner:
         self.clear.on_click(lambda _b: self._clear())
         self.save_button.on_click(lambda _b: self.save(self.path.value))
         self.load_button.on_click(lambda _b: self._load_clicked())
-        for w in (self.gx, self.gy, self.periodic):
+        for w in (self.gx, self.gy, self.periodic, self.lattice):
             w.observe(lambda _c: self._rebuild_grid(), names="value")
         self.eta.observe(lambda _c: self._draw(), names="value")
         self.widget = W.VBox([
-            W.HBox([self.name, self.gx, self.gy, self.periodic]),
+            W.HBox([self.name, self.gx, self.gy, self.lattice, self.periodic]),
             W.HBox([self.new_line, self.delete_line, self.clear]),
             W.HBox([self.grid_box, W.VBox([self.verdict, self.eta, self.tangram_view])]),
             W.HBox([self.path, self.save_button, self.load_choice, self.load_button]), self.message,
@@ -108,26 +112,40 @@ class PatternDesigner:
 
     def _rebuild_grid(self) -> None:
         X, Y = int(self.gx.value), int(self.gy.value)
+        if self._positions is not None and self._positions[0] != (X, Y, self.lattice.value):
+            self._positions = None
         self.lines = [[p for p in line if p[0] <= X and p[1] <= Y] for line in self.lines]
         self._buttons: dict[tuple[int, int], W.Button] = {}
+        tri = self.lattice.value == "triangular"
         cells = []
         for y in range(Y, -1, -1):
             for x in range(X + 1):
-                b = W.Button(description="", tooltip=f"({x}, {y})", layout=W.Layout(width="28px", height="28px"))
+                lay = W.Layout(width="28px", height="28px")
+                if tri:  # row y is shifted by y half cells: point (x, y) sits at x + y/2
+                    lay = W.Layout(width="28px", height="28px", grid_row=str(Y - y + 1),
+                                   grid_column=f"{2 * x + y + 1} / span 2")
+                b = W.Button(description="", tooltip=f"({x}, {y})", layout=lay)
                 b.on_click(lambda _b, x=x, y=y: self.click(x, y))
                 self._buttons[(x, y)] = b
                 cells.append(b)
         self.grid_box.children = cells
-        self.grid_box.layout = W.Layout(grid_template_columns=f"repeat({X + 1}, 30px)", grid_gap="2px",
-                                        width=f"{32 * (X + 1) + 8}px", flex="0 0 auto")
+        if tri:
+            cols = 2 * (X + 1) + Y
+            self.grid_box.layout = W.Layout(grid_template_columns=f"repeat({cols}, 15px)", grid_gap="2px 0px",
+                                            width=f"{15 * cols + 8}px", flex="0 0 auto")
+        else:
+            self.grid_box.layout = W.Layout(grid_template_columns=f"repeat({X + 1}, 30px)", grid_gap="2px",
+                                            width=f"{32 * (X + 1) + 8}px", flex="0 0 auto")
         self._changed()
 
     # ------------------------------------------------------------------ pattern and closing
     def pattern(self) -> UnitPattern | FinitePattern:
         """The pattern drawn so far (raises PatternError with the reason when it is not valid)."""
         lines = tuple(tuple(line) for line in self.lines if line)
+        pos = self._positions[1] if self._positions is not None else None
         unit = UnitPattern(name=self.name.value or "pattern", grid=(int(self.gx.value), int(self.gy.value)),
-                           lines=lines, provenance="drawn in smocknb's PatternDesigner")
+                           lines=lines, provenance="drawn in smocknb's PatternDesigner", lattice=self.lattice.value,
+                           positions=pos)
         if self.periodic.value:
             return unit
         X = unit.X
@@ -200,8 +218,11 @@ class PatternDesigner:
         self.lines = [list(line) for line in pat.lines]
         self.current = len(self.lines) - 1
         self.name.value = pat.name
-        with self.gx.hold_trait_notifications(), self.gy.hold_trait_notifications():
+        self._positions = (pat.grid + (pat.lattice,), pat.positions) if pat.positions else None
+        with self.gx.hold_trait_notifications(), self.gy.hold_trait_notifications(), \
+                self.lattice.hold_trait_notifications():
             self.gx.value, self.gy.value = pat.grid
+            self.lattice.value = pat.lattice
         self.periodic.value = True
         self._rebuild_grid()
         self.message.value = f"loaded {html.escape(pat.name)}"
