@@ -212,19 +212,8 @@ def read_full_obj(text: str, source: str = "pattern.obj", name: str | None = Non
 
 
 def candidate_edges(pattern: FinitePattern) -> np.ndarray:
-    """(e, 2) int64 — the pattern's candidate edges: its ``edges``, or face sides plus quad diagonals."""
-    if pattern.edges is not None:
-        sides = [np.stack([f, np.roll(f, -1)], axis=1) for f in pattern.faces]
-        E = np.concatenate([pattern.edges, *sides])
-    else:
-        parts = []
-        for f in pattern.faces:
-            parts.append(np.stack([f, np.roll(f, -1)], axis=1))
-            if len(f) == 4:
-                parts.append(np.array([[f[0], f[2]], [f[1], f[3]]]))
-        E = np.concatenate(parts)
-    E = np.sort(E, axis=1)
-    return np.unique(E, axis=0)
+    """(e, 2) int64 — the pattern's candidate edges (see :meth:`FinitePattern.candidate_edges`)."""
+    return pattern.candidate_edges()
 
 
 def full_obj_text(pattern: FinitePattern) -> str:

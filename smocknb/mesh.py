@@ -16,6 +16,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .errors import MeshError, suggest
+from .geometry import meshops
 
 MIN_FACES = 8
 FORMATS = (".obj", ".off", ".ply", ".stl")
@@ -83,13 +84,11 @@ class Mesh:
 
     @cached_property
     def face_normals(self) -> np.ndarray:
-        n = np.cross(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], self.V[self.F[:, 2]] - self.V[self.F[:, 0]])
-        return n / np.linalg.norm(n, axis=1, keepdims=True)
+        return meshops.face_normals(self.V, self.F)
 
     @cached_property
     def face_areas(self) -> np.ndarray:
-        n = np.cross(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], self.V[self.F[:, 2]] - self.V[self.F[:, 0]])
-        return 0.5 * np.linalg.norm(n, axis=1)
+        return meshops.triangle_areas(self.V, self.F)
 
     @property
     def area(self) -> float:
@@ -101,11 +100,7 @@ class Mesh:
 
     @cached_property
     def vertex_normals(self) -> np.ndarray:
-        N = np.zeros_like(self.V)
-        fn = self.face_normals * self.face_areas[:, None]
-        for k in range(3):
-            np.add.at(N, self.F[:, k], fn)
-        return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+        return meshops.vertex_normals(self.V, self.F)
 
     @cached_property
     def fingerprint(self) -> str:

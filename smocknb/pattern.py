@@ -517,6 +517,21 @@ class FinitePattern:
         out.flags.writeable = False
         return out
 
+    def candidate_edges(self) -> np.ndarray:
+        """(e, 2) int64 — candidate edges: the given ``edges`` plus face sides, or face sides plus quad diagonals."""
+        if self.edges is not None:
+            sides = [np.stack([f, np.roll(f, -1)], axis=1) for f in self.faces]
+            E = np.concatenate([self.edges, *sides])
+        else:
+            parts = []
+            for f in self.faces:
+                parts.append(np.stack([f, np.roll(f, -1)], axis=1))
+                if len(f) == 4:
+                    parts.append(np.array([[f[0], f[2]], [f[1], f[3]]]))
+            E = np.concatenate(parts)
+        E = np.sort(E, axis=1)
+        return np.unique(E, axis=0)
+
     @cached_property
     def fingerprint(self) -> str:
         h = hashlib.sha1()

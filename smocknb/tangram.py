@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .errors import PatternError
-from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area
+from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area, polygon_areas
 from .pattern import FinitePattern, UnitPattern
 from .symmetry import EdgeKeyer, Lattice
 
@@ -244,19 +244,16 @@ def _periodic_grid(p: UnitPattern):
 
 
 def _finite_grid(p: FinitePattern):
-    from .interop import candidate_edges
-
     quads = np.array([f for f in p.faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
     tris = np.array([f for f in p.faces if len(f) == 3], dtype=np.int64).reshape(-1, 3)
     lines = [(line.astype(np.int64), np.zeros((len(line), 2), dtype=np.int64)) for line in p.lines]
-    E = candidate_edges(p)
+    E = p.candidate_edges()
     zeros = np.zeros((len(E), 2), dtype=np.int64)
     # orient faces counter-clockwise
     def ccw(F):
         if len(F) == 0:
             return F
-        P = p.vertices[F]
-        area = 0.5 * np.sum(P[:, :, 0] * np.roll(P[:, :, 1], -1, 1) - np.roll(P[:, :, 0], -1, 1) * P[:, :, 1], 1)
+        area = polygon_areas(p.vertices[F])
         F = F.copy()
         F[area < 0] = F[area < 0, ::-1]
         return F

@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .geometry.meshops import turning_angles
 from .tangram import Tangram
 
 
@@ -79,10 +80,7 @@ class PatternTangram:
         return self.vertex_line[self.underlay_triangles]
 
 
-def _angles(P: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    a = P[tri[:, 0]] - P[tri[:, 1]]
-    b = P[tri[:, 2]] - P[tri[:, 1]]
-    return np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)), 2 * np.pi)
+_angles = turning_angles
 
 
 def _lookup(gid: np.ndarray, lo: np.ndarray, ids: np.ndarray, cellabs: np.ndarray) -> np.ndarray:

@@ -15,13 +15,11 @@ import ipywidgets as W
 import numpy as np
 import pythreejs as p3
 
+from ..geometry.meshops import vertex_normals
+
 
 def _normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    N = np.zeros_like(V)
-    for k in range(3):
-        np.add.at(N, F[:, k], n)
-    return (N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-30)).astype(np.float32)
+    return vertex_normals(V, F).astype(np.float32)
 
 
 class SceneView:

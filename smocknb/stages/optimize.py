@@ -21,6 +21,7 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from ..geometry.lsq import ReusedFactorSolver
+from ..geometry.meshops import signed_areas_2d
 from .base import Param, Params
 
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
@@ -288,6 +289,4 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           params=params, stopped=stopped)
 
 
-def _signed_areas(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
-    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
-    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+_signed_areas = signed_areas_2d

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.arap import ARAP, subdivide
+from ..geometry.meshops import vertex_normals
 from ..whole import fabric_grid
 from .base import Param, Params
 
@@ -64,14 +65,6 @@ class PreviewResult:
         return html_table("PreviewResult", self.rows())
 
 
-def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    N = np.zeros_like(V)
-    for k in range(3):
-        np.add.at(N, F[:, k], n)
-    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-
-
 def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underlay: int) -> np.ndarray:
     """One interior vertex per labelled face group, nearest to the group's centroid."""
     n = len(rest)
@@ -104,7 +97,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     fg = fabric_grid(closing.tangram, pt)
     rest0 = fg.positions(opt.Y_open)
     Yc = np.asarray(cut.Y_closed)
-    Nl = _vertex_normals(Yc, pt.closed_triangles) if len(pt.closed_triangles) else np.tile([0, 0, 1.0], (len(Yc), 1))
+    Nl = vertex_normals(Yc, pt.closed_triangles) if len(pt.closed_triangles) else np.tile([0, 0, 1.0], (len(Yc), 1))
     X0 = fg.positions(Yc[pt.vertex_line])  # pleat vertices: MVC on the open layout, closed underlay points
     N0 = fg.positions(Nl[pt.vertex_line])
     levels = params.subdivisions

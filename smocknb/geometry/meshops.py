@@ -1,0 +1,44 @@
+"""Mesh helpers shared by every module: normals, areas, corner angles (vectorised, no loops over elements)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def face_cross(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) — ``(v1 − v0) × (v2 − v0)`` per triangle: twice the area times the unit normal."""
+    V = np.asarray(V, dtype=np.float64)
+    return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) unit normals of the triangles ``F`` (m, 3) over vertices ``V`` (n, 3)."""
+    n = face_cross(V, F)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+
+def triangle_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m,) areas of 3D triangles."""
+    return 0.5 * np.linalg.norm(face_cross(V, F), axis=1)
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(n, 3) area-weighted unit vertex normals (zero vectors stay zero)."""
+    n = face_cross(V, F)
+    N = np.zeros((len(V), 3))
+    for k in range(3):  # three scatter-adds, not a loop over elements
+        np.add.at(N, F[:, k], n)
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+
+def signed_areas_2d(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(m,) signed areas of 2D triangles ``T`` (m, 3) over points ``Y`` (n, 2); positive counter-clockwise."""
+    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+
+
+def turning_angles(P: np.ndarray, triples: np.ndarray) -> np.ndarray:
+    """(a,) angles ∠(p_i − p_j, p_k − p_j) ∈ [0, 2π) measured counter-clockwise, for triples (i, j, k)."""
+    a = P[triples[:, 0]] - P[triples[:, 1]]
+    b = P[triples[:, 2]] - P[triples[:, 1]]
+    return np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)), 2 * np.pi)
