@@ -9,6 +9,29 @@ from typing import Any
 from ..errors import ParameterError, suggest
 
 
+class ResultDisplay:
+    """Shared display of stage results: ``rows()`` gives (key, value) strings; repr and HTML follow from it.
+
+    Subclasses implement ``rows``; ``_html_extra`` may add a drawing below the HTML table.
+    """
+
+    def rows(self) -> list[tuple[str, str]]:  # pragma: no cover - every result overrides it
+        raise NotImplementedError
+
+    def _html_extra(self) -> str:
+        return ""
+
+    def __repr__(self) -> str:
+        rows = self.rows()
+        w = max((len(k) for k, _ in rows), default=0) + 2
+        return type(self).__name__ + "".join(f"\n  {k:<{w}} {v}" for k, v in rows)
+
+    def _repr_html_(self) -> str:
+        from ..svg import html_table
+
+        return html_table(type(self).__name__, self.rows()) + self._html_extra()
+
+
 @dataclass(frozen=True)
 class Param:
     """One stage parameter. ``kind`` is 'float', 'int', 'bool' or 'choice'."""

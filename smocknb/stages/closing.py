@@ -28,7 +28,7 @@ from ..geometry.lsq import (
 from ..geometry.mvc import polygon_area
 from ..pattern import FinitePattern, UnitPattern
 from ..tangram import Tangram, build_tangram
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 PARAMS = (
     Param("eta", 0.0, "Stitching progress η of Eq. (1c): 1 = open pattern, 0 = fully closed.", "float", 0.0, 1.0),
@@ -179,8 +179,8 @@ def _flexes(tg: Tangram, X: np.ndarray, T: np.ndarray, max_columns: int = 4000) 
     return max(n_cols - rank - 3, 0)
 
 
-@dataclass(frozen=True, eq=False)
-class ClosingResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ClosingResult(ResultDisplay):
     """Open and closed configuration of a Tangram and the well-constrained verdict (Remark B.1)."""
 
     pattern: UnitPattern | FinitePattern
@@ -316,14 +316,10 @@ class ClosingResult:
             out.append((k, str(v)))
         return out
 
-    def __repr__(self) -> str:
-        body = "\n".join(f"  {k:<18} {v}" for k, v in self.rows())
-        return f"ClosingResult\n{body}"
+    def _html_extra(self) -> str:
+        from ..svg import closing_svg
 
-    def _repr_html_(self) -> str:
-        from ..svg import closing_svg, html_table
-
-        return html_table("ClosingResult", self.rows()) + closing_svg(self)
+        return closing_svg(self)
 
     def svg(self, which: str = "closed", **kw: Any) -> str:
         from ..svg import closing_svg

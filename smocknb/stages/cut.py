@@ -17,13 +17,13 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import MeshError
 from ..whole import PatternTangram, replicate
-from .base import Params
+from .base import Params, ResultDisplay
 
 PARAMS = ()
 
 
-@dataclass(frozen=True, eq=False)
-class CutResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class CutResult(ResultDisplay):
     """The whole pattern's Tangram with its closed planar (``X_closed``) and 3D (``Y_closed``) embeddings.
 
     Attributes
@@ -55,14 +55,6 @@ class CutResult:
                 ("rigid edges", str(len(pt.rigid_edges))), ("underlay triangles", str(len(pt.underlay_triangles))),
                 ("pleat faces", str(len(pt.pleat_faces))), ("seams", str(len(self.seams))),
                 ("coverage", f"{self.coverage:.3g}"), ("dropped lines", str(self.dropped_lines))]
-
-    def __repr__(self) -> str:
-        return "CutResult\n" + "\n".join(f"  {k:<20} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("CutResult", self.rows())
 
 
 def closed_area(pt: PatternTangram, X: np.ndarray) -> float:

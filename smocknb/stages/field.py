@@ -26,7 +26,7 @@ from ..geometry.field import (
 )
 from ..geometry.locate import TriangleLocator
 from ..mesh import Mesh
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 PARAMS = (
     Param("symmetry", 2, "Symmetry N of the field: 2 for translational patterns (3, 4, 6: rotational, later).",
@@ -44,8 +44,8 @@ PARAMS = (
 )
 
 
-@dataclass(frozen=True, eq=False)
-class FieldResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class FieldResult(ResultDisplay):
     """Direction field, parameterization and the tiled closed Tangram pulled back to the surface.
 
     Attributes
@@ -89,14 +89,6 @@ class FieldResult:
                 ("stitching lines (tiled inside)", str(self.n_lines)), ("cell scale", f"{self.scale:.3g}"),
                 ("area distortion (mean)", f"{d.area_mean:.3g}"), ("angle distortion (mean)", f"{d.angle_mean:.3g}"),
                 ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history)))]
-
-    def __repr__(self) -> str:
-        return "FieldResult\n" + "\n".join(f"  {k:<30} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("FieldResult", self.rows())
 
 
 def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:

@@ -13,15 +13,15 @@ from typing import Any
 import numpy as np
 
 from ..whole import _angles
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 PARAMS = (
     Param("eta", 1.0, "Start from the Tangram closed to η (Fig. 16: η < 1 gives smaller pleats).", "float", 0.0, 1.0),
 )
 
 
-@dataclass(frozen=True, eq=False)
-class OpenResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OpenResult(ResultDisplay):
     """Initial fabric layout and targets of the optimization.
 
     Attributes
@@ -46,14 +46,6 @@ class OpenResult:
         err = np.abs(rel / self.targets - 1)
         return [("eta", f"{self.eta:.3g}"), ("scale", f"{self.scale:.3g}"), ("vertices", str(len(self.X_open))),
                 ("initial edge error (mean)", f"{err.mean():.3g}"), ("initial edge error (max)", f"{err.max():.3g}")]
-
-    def __repr__(self) -> str:
-        return "OpenResult\n" + "\n".join(f"  {k:<26} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("OpenResult", self.rows())
 
 
 def open_tangram(inputs: dict[str, Any], params: Params) -> OpenResult:

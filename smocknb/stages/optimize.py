@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..geometry.lsq import ReusedFactorSolver
 from ..geometry.meshops import signed_areas_2d
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
 
@@ -54,8 +54,8 @@ class OptimizeSnapshot:
     elapsed_s: float
 
 
-@dataclass(frozen=True, eq=False)
-class OptimizeResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OptimizeResult(ResultDisplay):
     """The optimized fabric layout and its history.
 
     Attributes
@@ -83,14 +83,6 @@ class OptimizeResult:
         return [("E_shape", f"{self.E_shape:.3g}"), ("E_pleat", f"{self.E_pleat:.3g}"),
                 ("converged", str(self.converged)), ("outer iterations", str(self.iterations)),
                 ("flipped underlay triangles", str(self.flipped))]
-
-    def __repr__(self) -> str:
-        return "OptimizeResult\n" + "\n".join(f"  {k:<28} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("OptimizeResult", self.rows())
 
 
 class TangramEnergy:

@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 from ..geometry.arap import ARAP, subdivide
 from ..geometry.meshops import vertex_normals
 from ..whole import fabric_grid
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 PARAMS = (
     Param("subdivisions", 2, "Midpoint subdivisions of the fabric grid (×4 triangles each).", "int", 0, 7),
@@ -33,8 +33,8 @@ PARAMS = (
 )
 
 
-@dataclass(frozen=True, eq=False)
-class PreviewResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class PreviewResult(ResultDisplay):
     """The preview mesh (in the target mesh's frame and units) and its quality measures.
 
     Attributes
@@ -55,14 +55,6 @@ class PreviewResult:
     def rows(self) -> list[tuple[str, str]]:
         return [(k, f"{v:.3g}" if isinstance(v, float) else str(v)) for k, v in self.metrics.items()
                 if k != "seconds"]
-
-    def __repr__(self) -> str:
-        return "PreviewResult\n" + "\n".join(f"  {k:<26} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("PreviewResult", self.rows())
 
 
 def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underlay: int) -> np.ndarray:
