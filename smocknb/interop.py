@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PatternError
-from .pattern import FinitePattern, UnitPattern
+from .pattern import FORMAT_READERS, FORMAT_WRITERS, FinitePattern, UnitPattern
 
 # ---------------------------------------------------------------------- .usp
 
@@ -234,3 +234,8 @@ def write_full_obj(pattern: FinitePattern | UnitPattern, path: str | Path, tiles
     path = Path(path)
     path.write_text(full_obj_text(pattern), encoding="utf-8")
     return path
+
+
+FORMAT_READERS[".usp"] = lambda text, source: read_usp(text, source=source)
+FORMAT_READERS[".obj"] = lambda text, source: read_full_obj(text, source=source)
+FORMAT_WRITERS[".usp"] = write_usp

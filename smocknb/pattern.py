@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
@@ -385,10 +385,9 @@ class UnitPattern:
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        if path.suffix.lower() == ".usp":
-            from .interop import write_usp
-
-            write_usp(self, path)
+        writer = FORMAT_WRITERS.get(path.suffix.lower())
+        if writer is not None:
+            writer(self, path)
         else:
             path.write_text(self.to_json(), encoding="utf-8")
         return path
@@ -553,6 +552,15 @@ class FinitePattern:
         return finite_pattern_svg(self)
 
 
+# ---------------------------------------------------------------------- other file formats
+
+# Readers (text, source name) -> pattern and writers (unit pattern, path) of other formats, by suffix. The
+# model does not import them: :mod:`smocknb.interop` registers .usp and the full-pattern .obj on import
+# (``import smocknb`` does that), so this module stays below the format modules.
+FORMAT_READERS: dict[str, Callable[[str, str], UnitPattern | FinitePattern]] = {}
+FORMAT_WRITERS: dict[str, Callable[[UnitPattern, Path], Any]] = {}
+
+
 # ---------------------------------------------------------------------- built-ins
 
 
@@ -612,11 +620,7 @@ def load_pattern(spec: str | Path | UnitPattern | FinitePattern) -> UnitPattern 
         content = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise PatternError(f"pattern file '{text}' is not UTF-8 text; give a .json, .usp or .obj file.") from None
-    suffix = path.suffix.lower()
-    from .interop import read_full_obj, read_usp
-
-    if suffix == ".usp":
-        return read_usp(content, source=path.name)
-    if suffix == ".obj":
-        return read_full_obj(content, source=path.name)
+    reader = FORMAT_READERS.get(path.suffix.lower())
+    if reader is not None:
+        return reader(content, path.name)
     return UnitPattern.from_json(content, source=path.name)
