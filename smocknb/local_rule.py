@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.optimize import least_squares
 
 from .errors import PatternError
@@ -319,7 +320,7 @@ class ClosedPatch:
     fan_closed: bool  # every closed neighbour of the centre is shared by exactly two faces around it
 
 
-def close_patch(patch: Patch, seed: int = 0) -> ClosedPatch:
+def close_patch(patch: Patch, seed: int = 0, height: float = 0.3) -> ClosedPatch:
     """Solve Eq. (1) at η = 0 for the patch in 3D: rigid edges keep their length, sewn groups meet."""
     X0 = np.c_[patch.X_open, np.zeros(len(patch.X_open))]
     rng = np.random.default_rng(seed)
@@ -327,7 +328,7 @@ def close_patch(patch: Patch, seed: int = 0) -> ClosedPatch:
     r = np.linalg.norm(patch.X_open - patch.X_open.mean(axis=0), axis=1)
     sign = 1.0 if patch.m < patch.N else -1.0
     Z0 = X0.copy()
-    Z0[:, 2] = sign * 0.3 * (r.max() - r) + 1e-3 * rng.normal(size=len(r))
+    Z0[:, 2] = sign * height * (r.max() - r) + 1e-3 * rng.normal(size=len(r))
     a, b = patch.rigid[:, 0], patch.rigid[:, 1]
     L = np.linalg.norm(X0[a] - X0[b], axis=1)
     pairs = np.array([(gp[k], gp[k + 1]) for gp in patch.groups for k in range(len(gp) - 1)], dtype=np.int64)
@@ -338,7 +339,24 @@ def close_patch(patch: Patch, seed: int = 0) -> ClosedPatch:
         r2 = (Y[pairs[:, 0]] - Y[pairs[:, 1]]).ravel()
         return np.concatenate([r1, r2])
 
-    sol = least_squares(fun, Z0.ravel(), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=20000)
+    n3 = 3 * len(X0)
+    ne, npairs = len(a), len(pairs)
+    rows2 = np.repeat(ne + np.arange(3 * npairs), 2)
+    cols2 = np.stack([3 * np.repeat(pairs[:, 0], 3) + np.tile(np.arange(3), npairs),
+                      3 * np.repeat(pairs[:, 1], 3) + np.tile(np.arange(3), npairs)], axis=1).ravel()
+    vals2 = np.tile([1.0, -1.0], 3 * npairs)
+
+    def jac(z: np.ndarray) -> sp.csr_matrix:
+        Y = z.reshape(-1, 3)
+        d = Y[a] - Y[b]
+        u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+        rows1 = np.repeat(np.arange(ne), 6)
+        cols1 = np.concatenate([3 * a[:, None] + np.arange(3), 3 * b[:, None] + np.arange(3)], axis=1).ravel()
+        vals1 = np.concatenate([u, -u], axis=1).ravel()
+        return sp.csr_matrix((np.concatenate([vals1, vals2]), (np.concatenate([rows1, rows2]),
+                              np.concatenate([cols1, cols2]))), shape=(ne + 3 * npairs, n3))
+
+    sol = least_squares(fun, Z0.ravel(), jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
     Y = sol.x.reshape(-1, 3)
     res = fun(sol.x)
     rig = float(np.abs(res[: len(L)]).max(initial=0.0))
@@ -360,3 +378,4 @@ def close_patch(patch: Patch, seed: int = 0) -> ClosedPatch:
     near = np.linalg.norm(S[:, None] - S[None], axis=2) < tol
     fan = bool(np.all(near.sum(axis=1) == 2)) and len(S) == 2 * n_centre_faces
     return ClosedPatch(patch=patch, Y=Y, rigid_residual=rig, stitch_residual=st, cone_angle=cone, fan_closed=fan)
+

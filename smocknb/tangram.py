@@ -495,6 +495,11 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
             raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
                                "this pattern is not supported yet.")
         o_ids, o_sh = face.outer
+        # at the fabric border the loop may pass through pleat vertices: the rigid face spans its lines only
+        on_line = line_of[o_ids] >= 0
+        o_ids, o_sh = o_ids[on_line], o_sh[on_line]
+        if len(o_ids) < 3:
+            continue
         tri_idx = ear_clip(positions[o_ids] + o_sh @ periods)
         ut_ids.append(o_ids[tri_idx])
         ut_sh.append(o_sh[tri_idx])

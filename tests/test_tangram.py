@@ -130,3 +130,13 @@ def test_non_manifold_grid_is_reported():
     fp = FinitePattern(name="nm", vertices=V, faces=[[0, 1, 2], [1, 3, 2], [0, 2, 1]], lines=(np.array([0, 3]),))
     with pytest.raises(PatternError, match="non-manifold"):
         build_tangram(fp)
+
+
+def test_border_faces_with_pleat_vertices_stay_rigid_over_lines_only():
+    # a tiled DIAMOND has underlay faces at the fabric border whose loop passes through pleat vertices
+    from smocknb import close_tangram
+
+    tg = build_tangram(load_pattern("diamond").tile(2, 2))
+    assert (tg.line_of[tg.rigid_edges[0]] >= 0).all()
+    r = close_tangram(tg)
+    assert r.well_constrained and max(r.stitch_residual, r.rigid_residual) < 1e-9
