@@ -371,31 +371,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     n_comp, comp = connected_components(A, directed=False)
 
     # ---- consistent lifts inside each component (periodic cells only)
-    offsets = np.zeros((nt, 2), dtype=np.int64)
-    wraps = np.zeros(n_comp, dtype=bool)
-    if periodic:
-        seen = np.zeros(nt, dtype=bool)
-        for t0 in range(nt):
-            if seen[t0]:
-                continue
-            seen[t0] = True
-            stack = [t0]
-            while stack:
-                t = stack.pop()
-                for k in range(3):
-                    h = 3 * t + k
-                    g = twin[h]
-                    if g < 0 or h_sep[h]:
-                        continue
-                    t2, m = divmod(int(g), 3)
-                    # shared vertex h_from[h] == corner (m+1)%3 of t2
-                    off = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
-                    if not seen[t2]:
-                        seen[t2] = True
-                        offsets[t2] = off
-                        stack.append(t2)
-                    elif np.any(offsets[t2] != off):
-                        wraps[comp[t2]] = True
+    offsets, wraps = _consistent_lifts(periodic, nt, n_comp, comp, twin, h_sep, TS)
 
     # ---- classify faces
     has_stitch = np.zeros(n_comp, dtype=bool)
@@ -482,33 +458,8 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
             "pleat face; the Tangram of this pattern is not planar. Move one of the four stitching lines."
         )
 
-    # ---- triangulation of the underlay faces (over underlay vertices only)
-    ut_ids, ut_sh = [], []
-    for fi, face in enumerate(faces):
-        if face.kind != "underlay":
-            continue
-        if not has_pleat_v[np.flatnonzero(comp_to_face == fi)[0]]:
-            ut_ids.append(T[face.triangles])
-            ut_sh.append(TS[face.triangles])
-            continue
-        if len(face.loops) != 1 or face.wraps:
-            raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
-                               "this pattern is not supported yet.")
-        o_ids, o_sh = face.outer
-        # at the fabric border the loop may pass through pleat vertices: the rigid face spans its lines only
-        on_line = line_of[o_ids] >= 0
-        o_ids, o_sh = o_ids[on_line], o_sh[on_line]
-        if len(o_ids) < 3:
-            continue
-        tri_idx = ear_clip(positions[o_ids] + o_sh @ periods)
-        ut_ids.append(o_ids[tri_idx])
-        ut_sh.append(o_sh[tri_idx])
-    U = np.concatenate(ut_ids) if ut_ids else np.zeros((0, 3), dtype=np.int64)
-    US = np.concatenate(ut_sh) if ut_sh else np.zeros((0, 3, 2), dtype=np.int64)
-    if periodic and len(U):
-        C = (positions[U] + US @ periods).mean(axis=1)
-        k = np.floor(np.linalg.solve(periods.T, C.T).T + 1e-9).astype(np.int64)
-        US = US - k[:, None, :]
+    # ---- triangulation of the underlay faces (over underlay vertices only; Sec. 4.3)
+    U, US = _underlay_triangulation(faces, comp_to_face, has_pleat_v, T, TS, line_of, positions, periods, periodic)
 
     # ---- edge sets
     ue = np.flatnonzero(is_under)
@@ -552,6 +503,74 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         _tri_offsets=ro(offsets),
     )
     return tg
+
+
+def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, twin: np.ndarray,
+                      h_sep: np.ndarray, TS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lattice offset of every triangle so that the triangles of one graph face fit together (Sec. 4.2).
+
+    Walks each face across its non-separating edges; a face reached with two different offsets wraps around
+    the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
+    """
+    offsets = np.zeros((nt, 2), dtype=np.int64)
+    wraps = np.zeros(n_comp, dtype=bool)
+    if periodic:
+        seen = np.zeros(nt, dtype=bool)
+        for t0 in range(nt):
+            if seen[t0]:
+                continue
+            seen[t0] = True
+            stack = [t0]
+            while stack:
+                t = stack.pop()
+                for k in range(3):
+                    h = 3 * t + k
+                    g = twin[h]
+                    if g < 0 or h_sep[h]:
+                        continue
+                    t2, m = divmod(int(g), 3)
+                    # shared vertex h_from[h] == corner (m+1)%3 of t2
+                    off = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
+                    if not seen[t2]:
+                        seen[t2] = True
+                        offsets[t2] = off
+                        stack.append(t2)
+                    elif np.any(offsets[t2] != off):
+                        wraps[comp[t2]] = True
+    return offsets, wraps
+
+
+def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, has_pleat_v: np.ndarray,
+                            T: np.ndarray, TS: np.ndarray, line_of: np.ndarray, positions: np.ndarray,
+                            periods: np.ndarray, periodic: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles over underlay vertices that make every underlay face rigid (the diagonals of Sec. 4.3)."""
+    ut_ids, ut_sh = [], []
+    for fi, face in enumerate(faces):
+        if face.kind != "underlay":
+            continue
+        if not has_pleat_v[np.flatnonzero(comp_to_face == fi)[0]]:
+            ut_ids.append(T[face.triangles])
+            ut_sh.append(TS[face.triangles])
+            continue
+        if len(face.loops) != 1 or face.wraps:
+            raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
+                               "this pattern is not supported yet.")
+        o_ids, o_sh = face.outer
+        # at the fabric border the loop may pass through pleat vertices: the rigid face spans its lines only
+        on_line = line_of[o_ids] >= 0
+        o_ids, o_sh = o_ids[on_line], o_sh[on_line]
+        if len(o_ids) < 3:
+            continue
+        tri_idx = ear_clip(positions[o_ids] + o_sh @ periods)
+        ut_ids.append(o_ids[tri_idx])
+        ut_sh.append(o_sh[tri_idx])
+    U = np.concatenate(ut_ids) if ut_ids else np.zeros((0, 3), dtype=np.int64)
+    US = np.concatenate(ut_sh) if ut_sh else np.zeros((0, 3, 2), dtype=np.int64)
+    if periodic and len(U):
+        C = (positions[U] + US @ periods).mean(axis=1)
+        k = np.floor(np.linalg.solve(periods.T, C.T).T + 1e-9).astype(np.int64)
+        US = US - k[:, None, :]
+    return U, US
 
 
 def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
