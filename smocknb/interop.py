@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PatternError
-from .pattern import FinitePattern, UnitPattern
+from .pattern import FORMAT_READERS, FORMAT_WRITERS, FinitePattern, UnitPattern
 
 # ---------------------------------------------------------------------- .usp
 
@@ -115,7 +115,17 @@ def read_usp(text: str, source: str = "pattern.usp", name: str | None = None) ->
 
 
 def usp_text(pattern: UnitPattern) -> str:
-    """The ``.usp`` text of a unit pattern (uniform grids only)."""
+    """The ``.usp`` text of a unit pattern (uniform square grids only)."""
+    if pattern.lattice != "square":
+        raise PatternError(
+            f"pattern '{pattern.name}' lies on a {pattern.lattice} grid; the .usp format holds square grids only. "
+            "Save it as .json."
+        )
+    if pattern.positions:
+        raise PatternError(
+            f"pattern '{pattern.name}' places grid points off the lattice (positions), which .usp cannot store; "
+            "save it as .json."
+        )
     if not pattern.is_uniform:
         raise PatternError(
             f"pattern '{pattern.name}' has non-uniform cells, which .usp cannot store; save it as .json."
@@ -202,19 +212,8 @@ def read_full_obj(text: str, source: str = "pattern.obj", name: str | None = Non
 
 
 def candidate_edges(pattern: FinitePattern) -> np.ndarray:
-    """(e, 2) int64 — the pattern's candidate edges: its ``edges``, or face sides plus quad diagonals."""
-    if pattern.edges is not None:
-        sides = [np.stack([f, np.roll(f, -1)], axis=1) for f in pattern.faces]
-        E = np.concatenate([pattern.edges, *sides])
-    else:
-        parts = []
-        for f in pattern.faces:
-            parts.append(np.stack([f, np.roll(f, -1)], axis=1))
-            if len(f) == 4:
-                parts.append(np.array([[f[0], f[2]], [f[1], f[3]]]))
-        E = np.concatenate(parts)
-    E = np.sort(E, axis=1)
-    return np.unique(E, axis=0)
+    """(e, 2) int64 — the pattern's candidate edges (see :meth:`FinitePattern.candidate_edges`)."""
+    return pattern.candidate_edges()
 
 
 def full_obj_text(pattern: FinitePattern) -> str:
@@ -235,3 +234,8 @@ def write_full_obj(pattern: FinitePattern | UnitPattern, path: str | Path, tiles
     path = Path(path)
     path.write_text(full_obj_text(pattern), encoding="utf-8")
     return path
+
+
+FORMAT_READERS[".usp"] = lambda text, source: read_usp(text, source=source)
+FORMAT_READERS[".obj"] = lambda text, source: read_full_obj(text, source=source)
+FORMAT_WRITERS[".usp"] = write_usp

@@ -20,7 +20,10 @@ def test_underlay_edges_join_different_lines_at_min_distance(name):
     rel = S - tg.line_shift[E[:, 1]] + tg.line_shift[E[:, 0]]
     assert not np.any((li == lj) & np.all(rel == 0, axis=1)), "an underlay edge inside one line"
     L = _lens(tg, tg.underlay_edges)
-    assert np.all((np.isclose(L, 1.0)) | np.isclose(L, np.sqrt(2)))
+    if tg.source.family == "rotational":  # regular tilings: one edge length
+        assert np.allclose(L, L[0])
+    else:
+        assert np.all((np.isclose(L, 1.0)) | np.isclose(L, np.sqrt(2)))
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -127,3 +130,13 @@ def test_non_manifold_grid_is_reported():
     fp = FinitePattern(name="nm", vertices=V, faces=[[0, 1, 2], [1, 3, 2], [0, 2, 1]], lines=(np.array([0, 3]),))
     with pytest.raises(PatternError, match="non-manifold"):
         build_tangram(fp)
+
+
+def test_border_faces_with_pleat_vertices_stay_rigid_over_lines_only():
+    # a tiled DIAMOND has underlay faces at the fabric border whose loop passes through pleat vertices
+    from smocknb import close_tangram
+
+    tg = build_tangram(load_pattern("diamond").tile(2, 2))
+    assert (tg.line_of[tg.rigid_edges[0]] >= 0).all()
+    r = close_tangram(tg)
+    assert r.well_constrained and max(r.stitch_residual, r.rigid_residual) < 1e-9

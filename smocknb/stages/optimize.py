@@ -19,9 +19,11 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import ParameterError
 from ..geometry.lsq import NormalEquations, ReusedFactorSolver
+from ..geometry.meshops import signed_areas_2d
 from ..geometry.threads import serial_blas
-from .base import Param, Params
+from .base import Param, Params, ResultDisplay
 
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
 
@@ -30,7 +32,6 @@ PARAMS = (
           "'custom' (decay, max_outer below).", "choice", choices=("paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
     Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
-    Param("w_seam", 0.1, "Weight w_c of E_seam (Eq. 5); used when there are seams.", "float", 0.0, 1e6),
     Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
@@ -54,8 +55,8 @@ class OptimizeSnapshot:
     elapsed_s: float
 
 
-@dataclass(frozen=True, eq=False)
-class OptimizeResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OptimizeResult(ResultDisplay):
     """The optimized fabric layout and its history.
 
     Attributes
@@ -83,14 +84,6 @@ class OptimizeResult:
         return [("E_shape", f"{self.E_shape:.3g}"), ("E_pleat", f"{self.E_pleat:.3g}"),
                 ("converged", str(self.converged)), ("outer iterations", str(self.iterations)),
                 ("flipped underlay triangles", str(self.flipped))]
-
-    def __repr__(self) -> str:
-        return "OptimizeResult\n" + "\n".join(f"  {k:<28} {v}" for k, v in self.rows())
-
-    def _repr_html_(self) -> str:
-        from ..svg import html_table
-
-        return html_table("OptimizeResult", self.rows())
 
 
 class TangramEnergy:
@@ -167,9 +160,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
     if len(inputs["cut"].seams):
-        # E_seam (Eq. 4) enters here with weight w_seam once rotational patterns bring seams
-        raise NotImplementedError("the seam energy (Eq. 4) arrives with the rotational patterns; this pattern has "
-                                  f"{len(inputs['cut'].seams)} seams")
+        # E_seam (Eq. 4) is not implemented: a design with seams cannot be optimized yet
+        raise ParameterError(f"this design has {len(inputs['cut'].seams)} seams, and optimizing across seams "
+                             "(E_seam, Eq. 4) is not implemented yet; use a translational pattern on a disk.")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
@@ -312,6 +305,4 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           params=params, stopped=stopped)
 
 
-def _signed_areas(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
-    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
-    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+_signed_areas = signed_areas_2d
