@@ -174,7 +174,7 @@ def test_design_with_a_rotational_pattern_ends_with_one_line(capsys, tmp_path):
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert "resch_3" in err and "translational" in err
+    assert "resch_3" in err and "translational" in err and "seamless" in err
     assert not (tmp_path / "out" / "pattern.json").exists()
 
 

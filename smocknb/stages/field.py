@@ -161,8 +161,10 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
             "release; translational patterns use field__symmetry=2."
         )
     if closing.symmetry != 2:
-        raise ParameterError(f"pattern '{closing.pattern.name}' has symmetry {closing.symmetry}; this release "
-                             "smocks translational patterns (symmetry 2) only.")
+        raise ParameterError(f"pattern '{closing.pattern.name}' is rotational (symmetry {closing.symmetry}): "
+                             "designing with it needs the seamless pipeline (a Tangram on the semi-regular mesh, "
+                             "seams and singularities), which this release does not have yet; smock this surface "
+                             "with a translational pattern (smocknb patterns lists them with N = 2).")
     if not closing.well_constrained:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
