@@ -2,21 +2,24 @@
 
 ``smocknb patterns`` lists the built-in unit patterns; ``smocknb pattern NAME|FILE`` builds the Tangram of
 a unit pattern (one periodic cell, or ``--tiles MxN`` of them as a finite pattern) or of a full-pattern
-OBJ, closes it and prints the summary. User mistakes end with one line on stderr and exit status 2.
+OBJ, closes it and prints the summary; ``smocknb design`` and ``smocknb preview-pattern`` write an output
+folder (see :mod:`smocknb.outdir`). User mistakes end with one line on stderr and exit status 2; an
+unexpected error ends with one line and status 1 (``--debug`` shows the traceback); Ctrl-C ends with one
+line and status 130 and leaves no half-written folder.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import warnings
 from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
-
 from . import __version__
-from .errors import SmockError
+from .errors import ParameterError, SmockError, clean_text
 
 
 class _Parser(argparse.ArgumentParser):
@@ -25,14 +28,32 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parse_tiles(text: str) -> tuple[int, int]:
+    from . import limits
+
     parts = text.lower().replace("×", "x").split("x")
     try:
+        if len(parts) != 2 or any(len(p.strip()) > 6 for p in parts):
+            raise ValueError
         m, n = (int(p) for p in parts)
     except ValueError:
-        raise SmockError(f"--tiles must look like 6x4 (columns x rows); got '{text}'.") from None
-    if m < 1 or n < 1 or m * n > 2500:
-        raise SmockError(f"--tiles must be at least 1x1 and at most 2500 tiles; got '{text}'.")
+        raise SmockError(f"--tiles must look like 6x4 (columns x rows); got '{clean_text(text, 40)}'.") from None
+    limits.check_tiles(m, n)
     return m, n
+
+
+def _finite(value: float, option: str, low: float, high: float, open_low: bool = False) -> float:
+    """Refuse NaN, infinities and values outside [low, high] (or (low, high]) for a float option."""
+    bad = not math.isfinite(value) or value > high or (value <= low if open_low else value < low)
+    if bad:
+        rng = f"{'more than' if open_low else 'at least'} {low:g} and at most {high:g}"
+        raise ParameterError(f"{option} must be a finite number {rng}; got {value!r}.")
+    return value
+
+
+def _out_file(path: str, inputs: list[str], option: str) -> Path:
+    from .outdir import check_single_output
+
+    return check_single_output(path, inputs, what=option)
 
 
 def _cmd_patterns(args: argparse.Namespace) -> int:
@@ -49,75 +70,116 @@ def _cmd_patterns(args: argparse.Namespace) -> int:
 
 
 def _cmd_pattern(args: argparse.Namespace) -> int:
+    from . import limits
+    from .outdir import atomic_write
     from .pattern import FinitePattern, UnitPattern, load_pattern
     from .stages.closing import close_tangram
     from .svg import closing_svg
 
+    svg_out = _out_file(args.svg, [args.pattern], "--svg") if args.svg is not None else None
+    save_out = _out_file(args.save, [args.pattern], "--save") if args.save is not None else None
     pattern = load_pattern(args.pattern)
+    limits.check_pattern(pattern)
     unit_closed = None
     if args.tiles:
         if not isinstance(pattern, UnitPattern):
             raise SmockError("--tiles applies to unit patterns; a full-pattern .obj is already tiled.")
         m, n = _parse_tiles(args.tiles)
-        unit_closed = close_tangram(pattern)
         target: UnitPattern | FinitePattern = pattern.tile(m, n)
+        limits.check_pattern(target)
+        unit_closed = close_tangram(pattern)
     else:
         target = pattern
+    if save_out is not None:
+        suffix = save_out.suffix.lower()
+        if not (suffix == ".obj" or (isinstance(pattern, UnitPattern) and suffix in (".json", ".usp"))):
+            raise SmockError(f"--save writes .json or .usp (unit patterns) or .obj; got "
+                             f"'{clean_text(save_out.name)}'.")
     res = close_tangram(target)
     s: dict[str, Any] = res.summary()
     s["kind"] = "unit cell" if isinstance(target, UnitPattern) else "finite pattern"
     if unit_closed is not None and unit_closed.periods_closed is not None:
+        import numpy as np
+
         s["closed_periods"] = np.round(unit_closed.periods_closed, 12).tolist()
         s["tiles"] = args.tiles
-    if args.svg:
-        Path(args.svg).write_text(closing_svg(res, which="both"), encoding="utf-8")
-    if args.save:
-        out = Path(args.save)
-        suffix = out.suffix.lower()
+    if svg_out is not None:
+        atomic_write(svg_out, closing_svg(res, which="both"))
+    if save_out is not None:
+        suffix = save_out.suffix.lower()
         if suffix == ".obj":
-            from .interop import write_full_obj
+            from .interop import full_obj_text
 
-            write_full_obj(target, out)
-        elif isinstance(pattern, UnitPattern) and suffix in (".json", ".usp"):
-            pattern.save(out)
+            atomic_write(save_out, full_obj_text(target))
+        elif suffix == ".usp":
+            from .interop import usp_text
+
+            assert isinstance(pattern, UnitPattern)
+            atomic_write(save_out, usp_text(pattern))
         else:
-            raise SmockError(f"--save writes .json or .usp (unit patterns) or .obj; got '{out.name}'.")
+            assert isinstance(pattern, UnitPattern)
+            atomic_write(save_out, pattern.to_json())
     if args.json:
-        print(json.dumps(s))
+        print(json.dumps(_json_safe(s), allow_nan=False))
         return 0
     for k, v in s.items():
         if isinstance(v, float):
             v = f"{v:.3g}"
-        print(f"{k:<18} {v}")
+        print(f"{k:<18} {clean_text(v, 200)}")
     if not res.well_constrained:
-        print(f"note: '{pattern.name}' is ill-constrained: {res.reason}.", file=sys.stderr)
+        print(f"note: '{clean_text(pattern.name)}' is ill-constrained: {clean_text(res.reason, 300)}.",
+              file=sys.stderr)
     return 0
 
 
-def _cmd_design(args: argparse.Namespace) -> int:
-    import warnings
+def _json_safe(obj: Any) -> Any:
+    from .export import json_safe
 
+    return json_safe(obj)
+
+
+def _check_design_args(args: argparse.Namespace) -> None:
+    """Every option of ``design`` checked before any work starts."""
+    from . import limits
+
+    limits.check_size_mm(args.size)
+    _finite(args.eta, "--eta", 0.0, 1.0, open_low=True)
+    _finite(args.rotation, "--rotation", -180.0, 180.0)
+    if args.lines < 4:
+        raise ParameterError(f"--lines must be at least 4; got {args.lines}.")
+    limits.check_lines(args.lines)
+    if args.subdivisions < 0:
+        raise ParameterError(f"--subdivisions must be 0 or more; got {args.subdivisions}.")
+    limits.check_subdivisions(args.subdivisions)
+    if args.max_faces is not None and args.max_faces < 8:
+        raise ParameterError(f"--max-faces must be at least 8; got {args.max_faces}.")
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
     from .export import write_design
     from .mesh import load_mesh
+    from .outdir import OutputFolder
     from .pipeline import Pipeline
 
-    if not 1.0 <= args.size <= 1e5:
-        raise SmockError(f"--size must be between 1 and 100000 mm; got {args.size:g}.")
-    mesh = load_mesh(args.mesh, largest_component=args.largest_component)
+    _check_design_args(args)
+    inputs = [a for a in (args.mesh, args.pattern) if not str(a).startswith("builtin:")]
+    OutputFolder(args.out, inputs=inputs, force=args.force)  # refuse a bad --out before any work
+    mesh = load_mesh(args.mesh, largest_component=args.largest_component, max_faces=args.max_faces)
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
     pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        pipe.run(until="optimize")
-        if not args.no_preview and pipe.optimize.converged:
-            pipe.run(until="preview")
-    report = write_design(pipe, args.out, args.size, paper=args.paper)
+    pipe.check(until="optimize" if args.no_preview else "preview")
+    pipe.run(until="optimize")
+    if not args.no_preview and pipe.optimize.converged:
+        pipe.run(until="preview")
+    report = write_design(pipe, args.out, args.size, paper=args.paper, force=args.force, inputs=inputs)
+    folder = report.pop("_folder")
     prev = f", preview {report['preview_vertices']} vertices" if report.get("preview_vertices") else ""
-    print(f"{pipe.pattern.name} on {mesh.name}: {report['stitching_lines']} stitching lines, "
-          f"E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
-          f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> {args.out}/")
+    print(f"{clean_text(pipe.pattern.name)} on {clean_text(mesh.name)}: {report['stitching_lines']} stitching "
+          f"lines, E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
+          f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> "
+          f"{clean_text(folder, 300)}/")
     if not report["converged"]:
         print(f"smocknb: error: optimize did not converge (E_shape {report['E_shape']:.3g} > tolerance); the "
               "files are written with converged=false. Try fewer --lines or another --pattern.", file=sys.stderr)
@@ -126,46 +188,67 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_preview_pattern(args: argparse.Namespace) -> int:
-    from .export import write_preview
+    from . import limits
+    from .export import json_safe, write_preview
     from .forward import preview_pattern
+    from .outdir import OutputFolder
     from .pattern import UnitPattern, load_pattern
 
-    pattern = load_pattern(args.pattern)
+    _finite(args.cell_mm, "--cell-mm", 0.0, 1000.0, open_low=True)
+    if not 0 <= args.subdivisions <= limits.MAX_SUBDIVISIONS:
+        raise ParameterError(f"--subdivisions must be between 0 and {limits.MAX_SUBDIVISIONS} (MAX_SUBDIVISIONS); "
+                             f"got {args.subdivisions}.")
     tiles = _parse_tiles(args.tiles)
+    folder = OutputFolder(args.out, inputs=[args.pattern], force=args.force)
+    pattern = load_pattern(args.pattern)
     if not isinstance(pattern, UnitPattern) and args.tiles != "6x6":
         raise SmockError("--tiles applies to unit patterns; a full-pattern .obj is previewed as it is.")
-    if not 0 <= args.subdivisions <= 5:
-        raise SmockError(f"--subdivisions must be between 0 and 5; got {args.subdivisions}.")
+    limits.check_pattern(pattern)
+    if isinstance(pattern, UnitPattern):
+        n_faces = 2 * pattern.X * pattern.Y * tiles[0] * tiles[1]
+    else:
+        n_faces = 2 * len(pattern.faces)
+    limits.check_preview_faces(n_faces, args.subdivisions)
     fp = preview_pattern(pattern, tiles=tiles, subdivisions=args.subdivisions, side=args.side)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_preview(fp, out, args.cell_mm, f"smocknb forward preview · {pattern.name}")
-    (out / "report.json").write_text(json.dumps({"pattern": pattern.name, "tiles": args.tiles, **fp.metrics,
-                                                 "mm_per_grid_cell": args.cell_mm}, indent=2), encoding="utf-8")
-    print(f"{pattern.name}: {fp.metrics['lines']} stitching lines, {fp.metrics['vertices']} preview vertices "
-          f"-> {out}/preview.html")
+    with folder as tmp:
+        write_preview(fp, tmp, args.cell_mm, f"smocknb forward preview · {clean_text(pattern.name)}")
+        report = json_safe({"pattern": pattern.name, "tiles": args.tiles, **fp.metrics,
+                            "mm_per_grid_cell": args.cell_mm})
+        (tmp / "report.json").write_text(json.dumps(report, indent=2, allow_nan=False), encoding="utf-8")
+    print(f"{clean_text(pattern.name)}: {fp.metrics['lines']} stitching lines, {fp.metrics['vertices']} preview "
+          f"vertices -> {clean_text(folder.path, 300)}/preview.html")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="smocknb", description="Computational smocking: patterns, Tangrams, closing.")
     ap.add_argument("--version", action="version", version=f"smocknb {__version__}")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
+    common = _Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the traceback of an unexpected error")
     sub = ap.add_subparsers(dest="command", parser_class=_Parser)
-    p = sub.add_parser("patterns", help="list the built-in unit patterns")
+    p = sub.add_parser("patterns", parents=[common], help="list the built-in unit patterns")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_patterns)
-    p = sub.add_parser("pattern", help="build and close the Tangram of a pattern, print its summary")
+    p = sub.add_parser("pattern", parents=[common], help="build and close the Tangram of a pattern, print its summary")
     p.add_argument("pattern", help="built-in name, unit-pattern .json, .usp, or full-pattern .obj")
     p.add_argument("--tiles", metavar="MxN", help="tile the unit pattern M x N times (a finite pattern)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--svg", metavar="OUT", help="write the open and closed Tangram as SVG")
     p.add_argument("--save", metavar="OUT", help="write the pattern as .json, .usp or full-pattern .obj")
     p.set_defaults(func=_cmd_pattern)
-    p = sub.add_parser("design", help="inverse design: the smocking pattern that smocks into a surface")
+    p = sub.add_parser("design", parents=[common],
+                       help="inverse design: the smocking pattern that smocks into a surface")
     p.add_argument("mesh", nargs="?", default="builtin:saddle",
                    help="target surface: OBJ/OFF/PLY/STL file or builtin:NAME (default builtin:saddle)")
     p.add_argument("--pattern", default="arrow", help="built-in unit pattern name or file (default arrow)")
-    p.add_argument("--out", default="smocknb-out", help="output folder (default smocknb-out)")
+    p.add_argument("--out", default="smocknb-out",
+                   help="output folder (default smocknb-out); replaced as a whole by the next run")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
+    p.add_argument("--max-faces", type=int, default=None,
+                   help="largest target mesh accepted, in triangles (default 200000: simplify larger meshes)")
     p.add_argument("--lines", type=int, default=300, help="about how many stitching lines (default 300)")
     p.add_argument("--size", type=float, default=200.0,
                    help="longest side of the smocked result in mm (default 200)")
@@ -178,10 +261,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")
     p.set_defaults(func=_cmd_design)
-    p = sub.add_parser("preview-pattern", help="forward preview: the smocked fabric of a flat pattern")
+    p = sub.add_parser("preview-pattern", parents=[common],
+                       help="forward preview: the smocked fabric of a flat pattern")
     p.add_argument("pattern", help="built-in name, unit-pattern .json, .usp, or full-pattern .obj")
     p.add_argument("--tiles", default="6x6", metavar="MxN", help="tiling of a unit pattern (default 6x6)")
-    p.add_argument("--out", default="smocknb-preview", help="output folder")
+    p.add_argument("--out", default="smocknb-preview", help="output folder (replaced as a whole by the next run)")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
     p.add_argument("--subdivisions", type=int, default=2, help="refinement of the fabric mesh (default 2)")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--cell-mm", type=float, default=10.0, help="size of one grid cell in mm (default 10)")
@@ -190,22 +276,41 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    if not getattr(args, "func", None):
-        ap.print_help()
-        return 2
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args))
+        ap = build_parser()
+        args = ap.parse_args(argv)
+        if not getattr(args, "func", None):
+            ap.print_help()
+            return 2
+        with warnings.catch_warnings():
+            if not debug:  # numeric warnings are not printed before (or instead of) the one-line result
+                warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.func(args))
     except SmockError as exc:
-        print(f"smocknb: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"smocknb: error: {exc.strerror or exc}: {getattr(exc, 'filename', '')}", file=sys.stderr)
+        print(f"smocknb: error: {clean_text(exc, 600)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("smocknb: interrupted", file=sys.stderr)
+        print("smocknb: interrupted; no output folder was changed", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("smocknb: error: out of memory; the request is too large for this machine: use fewer --lines, "
+              "--subdivisions or --tiles, or a smaller mesh (see the limits in the README).", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = getattr(exc, "filename", None)
+        print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}",
+              file=sys.stderr)
+        return 2
+    except Exception as exc:  # last resort: one line, never a traceback unless asked for
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"smocknb: internal error: {type(exc).__name__}: {clean_text(exc, 300)}. This is a bug in smocknb; "
+              "please report it to its developers with the command and its input (add --debug for the traceback).",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -35,6 +35,22 @@ class ConvergenceError(SmockError):
     """A stage did not reach its tolerance."""
 
 
+class LimitError(ParameterError):
+    """A request above one of the size limits of :mod:`smocknb.limits` (it names the limit and the way around)."""
+
+
+class OutputError(SmockError):
+    """An output folder or file cannot be written safely (it exists with other files, holds the input, ...)."""
+
+
+def clean_text(text: object, limit: int = 120) -> str:
+    """``text`` as one printable line: control characters (newlines, escapes) become spaces, at most ``limit``
+    characters. Use it wherever a user-given name reaches a file header or the terminal."""
+    s = "".join(ch if ch.isprintable() else " " for ch in str(text))
+    s = " ".join(s.split())
+    return s if len(s) <= limit else s[: limit - 1] + "…"
+
+
 def suggest(name: str, options: list[str] | tuple[str, ...]) -> str:
     """Return ' Did you mean 'x'?' for the closest option, or ''."""
     import difflib

@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import html
 import json
+import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .errors import clean_text
 
 FORMAT = "smocknb-smocking-pattern"
 VERSION = 1
@@ -24,9 +28,41 @@ def mm_per_unit(V: np.ndarray, size_mm: float) -> float:
     return size_mm / ext
 
 
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None and numpy scalars by Python numbers, so that
+    ``json.dumps(..., allow_nan=False)`` always gives valid JSON."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def _dumps(obj: Any, **kw: Any) -> str:
+    return json.dumps(json_safe(obj), allow_nan=False, **kw)
+
+
+def world_offset(mesh: Any, scale: float) -> np.ndarray:
+    """(3,) mm — the shift that puts points of a normalised mesh (``Mesh.normalized``), scaled by ``scale``,
+    back into the mesh's own frame."""
+    origin = getattr(mesh, "origin", None)
+    if origin is None:
+        return np.zeros(3)
+    return np.asarray(origin, dtype=np.float64) * (scale / float(getattr(mesh, "unit", 1.0)))
+
+
 def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
     """The ``pattern.json`` content of a pipeline run up to ``optimize``; lengths in millimetres."""
     cut, opt = pipe.cut, pipe.optimize
+    offset = world_offset(pipe.target(), scale)
     pt = cut.tangram
     Y = np.asarray(opt.Y_open) * scale
     Y = Y - Y.min(axis=0)  # fabric starts at the origin
@@ -45,7 +81,7 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
             "seams": cut.seams.tolist(),
         },
         "closed": {
-            "vertices": np.round(np.asarray(cut.Y_closed) * scale, 6).tolist(),
+            "vertices": np.round(np.asarray(cut.Y_closed) * scale + offset, 6).tolist(),
             "faces": pt.closed_triangles.tolist(),
         },
     }
@@ -115,29 +151,47 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
 def closed_obj_text(data: dict[str, Any]) -> str:
     C = data["closed"]["vertices"]
     F = data["closed"]["faces"]
-    lines = [f"# smocknb closed Tangram: one vertex per stitching line, millimetres ({data['pattern']})"]
+    lines = [f"# smocknb closed Tangram: one vertex per stitching line, millimetres ({clean_text(data['pattern'])})"]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in C]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
     return "\n".join(lines) + "\n"
 
 
-def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4") -> dict[str, Any]:
-    """Write pattern.json, pattern.svg, closed.obj and report.json for a pipeline run to ``optimize``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4", force: bool = False,
+                 inputs: Iterable[str | Path] = ()) -> dict[str, Any]:
+    """Write the design files of a pipeline run to ``optimize`` (and ``preview``) into the folder ``out``.
+
+    The files are written into a temporary folder beside ``out`` and moved into place when all are written
+    (:class:`smocknb.outdir.OutputFolder`: a previous smocknb output is replaced as a whole, another
+    non-empty folder is refused unless ``force``, an input inside ``out`` is refused). Returns the report;
+    its key ``_folder`` is the folder written (not stored in report.json)."""
+    from . import limits
+    from .outdir import OutputFolder
+
+    limits.check_size_mm(size_mm)
+    folder = OutputFolder(out, inputs=inputs, force=force)
+    with folder as tmp:
+        report = _write_design_files(pipe, tmp, size_mm, paper)
+    report["_folder"] = str(folder.path)
+    return report
+
+
+def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dict[str, Any]:
     mesh = pipe.target()
     scale = mm_per_unit(mesh.V, size_mm)
     data = pattern_dict(pipe, scale)
-    (out / "pattern.json").write_text(json.dumps(data, separators=(",", ":")), encoding="utf-8")
-    V = np.asarray(data["fabric"]["vertices"])
-    w, h = np.ptp(V, axis=0)
-    title = (f"smocknb · {pipe.pattern.name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
-             f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
-    (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
     from .printing import sewing_sheet_html, tiled_pdf
 
+    V = np.asarray(data["fabric"]["vertices"])
+    w, h = np.ptp(V, axis=0)
+    name = clean_text(pipe.pattern.name)
+    title = (f"smocknb · {name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
+             f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
     plain = title.replace("·", "-").replace("×", "x")
-    (out / "pattern.pdf").write_bytes(tiled_pdf(data, paper=paper, title=plain))
+    pdf = tiled_pdf(data, paper=paper, title=plain)  # checks the page limit first
+    (out / "pattern.json").write_text(_dumps(data, separators=(",", ":")), encoding="utf-8")
+    (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
+    (out / "pattern.pdf").write_bytes(pdf)
     (out / "pattern_single_page.pdf").write_bytes(pattern_pdf(data, plain))
     (out / "pattern.dxf").write_text(pattern_dxf(data), encoding="ascii")
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
@@ -145,21 +199,27 @@ def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4") 
     report["smocked_size_mm"] = size_mm
     (out / "sewing_sheet.html").write_text(sewing_sheet_html(data, report), encoding="utf-8")
     if pipe.preview is not None and pipe.status()["preview"] == "ready":
-        write_preview(pipe.preview, out, scale, f"smocknb preview · {pipe.pattern.name} on {mesh.name}")
+        write_preview(pipe.preview, out, scale, f"smocknb preview · {name} on {clean_text(mesh.name)}",
+                      offset=world_offset(mesh, scale))
         report["preview"] = pipe.preview.metrics
         report["preview_vertices"] = pipe.preview.metrics["vertices"]
-    (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
+    report = json_safe(report)
+    (out / "report.json").write_text(json.dumps(report, indent=2, allow_nan=False), encoding="utf-8")
     return report
 
 
-def write_preview(prev: Any, out: Path, scale: float, title: str) -> None:
-    """preview.obj, preview.glb and a self-contained preview.html, in millimetres, in the mesh's frame."""
+def write_preview(prev: Any, out: Path, scale: float, title: str, offset: Any = None) -> None:
+    """preview.obj, preview.glb and a self-contained preview.html, in millimetres, in the mesh's frame
+    (``offset``, (3,) mm, shifts a normalised mesh's points back)."""
     import trimesh
 
     from .mesh import save_obj
     from .viewer import mesh_html
 
     V = np.asarray(prev.V) * scale
+    if offset is not None:
+        V = V + np.asarray(offset, dtype=np.float64)
+    title = clean_text(title, 200)
     save_obj(out / "preview.obj", V, prev.F, header=title + " (millimetres)")
     trimesh.Trimesh(V, prev.F, process=False).export(out / "preview.glb")
     (out / "preview.html").write_text(mesh_html(V, prev.F, title), encoding="utf-8")
@@ -179,7 +239,7 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "flipped_underlay_triangles": opt.flipped,
         "stitching_lines": cut.n_lines,
         "coverage": cut.coverage,
-        "mm_per_unit": scale,
+        "mm_per_unit": scale / float(getattr(pipe.target(), "unit", 1.0)),
         "fabric_size_mm": np.round(np.ptp(V, axis=0), 3).tolist(),
         "distortion": fld.distortion.as_dict(),
         "timings_s": {k: round(v, 4) for k, v in pipe.timings.items()},
@@ -215,8 +275,9 @@ def pattern_pdf(data: dict[str, Any], title: str = "") -> bytes:
     y0 = (V[:, 1].max() + 15.0) * s
     ops.append(f"0.5 w {15 * s:.2f} {y0:.2f} {50 * s:.2f} {50 * s:.2f} re S")
     ops.append(f"BT /F1 9 Tf {70 * s:.2f} {y0 + 25 * s:.2f} Td (50 mm check square) Tj ET")
-    safe = title.encode("latin-1", "replace").decode("latin-1").replace("\\", "\\\\").replace("(", "\\(") \
-        .replace(")", "\\)")
+    from .printing import _esc
+
+    safe = _esc(title)
     ops.append(f"BT /F1 12 Tf {15 * s:.2f} {(H - 12) * s:.2f} Td ({safe}) Tj ET")
     content = "\n".join(ops).encode("latin-1")
     objs = [

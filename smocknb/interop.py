@@ -6,7 +6,10 @@ full-pattern OBJ dialect.
 
 Full-pattern OBJ: ``v x y z`` grid vertices, ``f`` faces, non-standard ``e a b`` edges (diagonals
 included), ``l a b`` stitching segments; a new stitching line starts when an ``l`` record's first index
-differs from the previous record's second index.
+differs from the previous record's second index. Faces with more than four corners (the tool writes them
+at the rims of its letter-shaped patterns) are triangulated; a file with ``e`` records and no ``f`` records
+gets its faces from the planar graph of its edges (edges that cross another edge, i.e. both diagonals of a
+cell, are candidate edges but do not bound faces).
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import PatternError
+from .errors import PatternError, clean_text
 from .pattern import FinitePattern, UnitPattern
 
 # ---------------------------------------------------------------------- .usp
@@ -32,18 +35,22 @@ def _tokens(text: str) -> list[tuple[int, list[str]]]:
 
 def _int_token(tok: str, where: str) -> int:
     try:
+        if len(tok) > 18:  # beyond any index or size this reader accepts (and int64)
+            raise OverflowError
         return int(tok)
     except ValueError:
-        raise PatternError(f"{where}: expected an integer, got '{tok[:20]}'.") from None
+        raise PatternError(f"{where}: expected an integer, got '{clean_text(tok, 20)}'.") from None
+    except OverflowError:
+        raise PatternError(f"{where}: integer '{clean_text(tok, 20)}' is far too large.") from None
 
 
 def _float_token(tok: str, where: str) -> float:
     try:
         v = float(tok)
     except ValueError:
-        raise PatternError(f"{where}: expected a number, got '{tok[:20]}'.") from None
-    if not np.isfinite(v):
-        raise PatternError(f"{where}: coordinate is not finite ('{tok[:20]}').")
+        raise PatternError(f"{where}: expected a number, got '{clean_text(tok, 20)}'.") from None
+    if not np.isfinite(v) or abs(v) > 1e12:
+        raise PatternError(f"{where}: coordinate '{clean_text(tok, 20)}' is not finite or beyond ±1e12.")
     return v
 
 
@@ -185,13 +192,19 @@ def read_full_obj(text: str, source: str = "pattern.obj", name: str | None = Non
     span = float(np.ptp(V[:, :2], axis=0).max()) if len(V) > 1 else 1.0
     if np.ptp(V[:, 2]) > 1e-6 * max(span, 1e-12):
         raise PatternError(f"{source}: vertices are not flat (z varies); a smocking pattern lies in a plane.")
-    if not faces:
-        raise PatternError(f"{source}: no faces ('f' records); the fabric grid is needed to find the Tangram.")
     if not lines:
         raise PatternError(f"{source}: no stitching segments ('l' records); add the stitching lines.")
+    if not faces:
+        if not edges:
+            raise PatternError(f"{source}: no faces ('f' records) and no edges ('e' records); the fabric grid is "
+                               "needed to find the Tangram.")
+        faces = faces_from_edges(V[:, :2], np.asarray(edges, dtype=np.int64))
+        if not faces:
+            raise PatternError(f"{source}: the 'e' records bound no faces; add 'f' records for the fabric grid.")
+    faces = _split_polygons(V[:, :2], faces, source)
     try:
         return FinitePattern(
-            name=name or Path(source).stem or "pattern",
+            name=name or clean_text(Path(source).stem, 80) or "pattern",
             vertices=V[:, :2],
             faces=faces,
             lines=tuple(np.asarray(line) for line in lines),
@@ -199,6 +212,103 @@ def read_full_obj(text: str, source: str = "pattern.obj", name: str | None = Non
         )
     except PatternError as exc:
         raise PatternError(f"{source}: {exc}") from None
+
+
+def _split_polygons(P: np.ndarray, faces: list[list[int]], source: str) -> list[list[int]]:
+    """Faces with more than four corners split into triangles (ear clipping); others unchanged."""
+    from .geometry.mvc import ear_clip
+
+    out: list[list[int]] = []
+    for k, f in enumerate(faces):
+        if len(f) <= 4:
+            out.append(f)
+            continue
+        if len(set(f)) != len(f):
+            raise PatternError(f"{source}: face {k} repeats a vertex; remove the degenerate face.")
+        tri = ear_clip(P[f])
+        if len(tri) != len(f) - 2:
+            raise PatternError(f"{source}: face {k} with {len(f)} corners is not a simple polygon.")
+        fa = np.asarray(f, dtype=np.int64)
+        out += [fa[t].tolist() for t in tri]
+    return out
+
+
+def _crossing_edges(P: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """(e,) bool — edges whose interior properly crosses another edge's interior."""
+    from scipy.spatial import cKDTree
+
+    A, B = P[E[:, 0]], P[E[:, 1]]
+    length = np.linalg.norm(B - A, axis=1)
+    if len(E) < 2:
+        return np.zeros(len(E), dtype=bool)
+    pairs = cKDTree(0.5 * (A + B)).query_pairs(float(length.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return np.zeros(len(E), dtype=bool)
+    i, j = pairs[:, 0], pairs[:, 1]
+    shared = (E[i, :, None] == E[j, None, :]).any(axis=(1, 2))
+    i, j = i[~shared], j[~shared]
+
+    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    tol = 1e-12 * float(length.max()) ** 2
+    d1, d2 = orient(A[i], B[i], A[j]), orient(A[i], B[i], B[j])
+    d3, d4 = orient(A[j], B[j], A[i]), orient(A[j], B[j], B[i])
+    cross = (d1 * d2 < -tol * tol) & (d3 * d4 < -tol * tol)
+    out = np.zeros(len(E), dtype=bool)
+    out[i[cross]] = True
+    out[j[cross]] = True
+    return out
+
+
+def faces_from_edges(P: np.ndarray, edges: np.ndarray) -> list[list[int]]:
+    """The bounded faces (counter-clockwise vertex lists) of the planar straight-line graph of ``edges``.
+
+    Parameters
+    ----------
+    P : (n, 2) float64 — vertex positions
+    edges : (e, 2) int64 — undirected edges (duplicates and both directions allowed); edges that cross
+        another edge are left out, so a cell with both diagonals is one quad face.
+    """
+    E = np.sort(np.asarray(edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    E = np.unique(E[E[:, 0] != E[:, 1]], axis=0)
+    E = E[~_crossing_edges(P, E)]
+    if len(E) < 3:
+        return []
+    # half-edges sorted by angle around their origin
+    h_from = np.concatenate([E[:, 0], E[:, 1]])
+    h_to = np.concatenate([E[:, 1], E[:, 0]])
+    d = P[h_to] - P[h_from]
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    order = np.lexsort((ang, h_from))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    start = np.searchsorted(h_from[order], np.arange(len(P)))
+    deg = np.bincount(h_from, minlength=len(P))
+    m = len(E)
+    twin = np.concatenate([np.arange(m, 2 * m), np.arange(m)])
+    # the face left of u->v continues with v->w, w the neighbour of v just clockwise of u
+    t = twin
+    v = h_to
+    pos = rank[t] - start[v]
+    nxt = order[start[v] + (pos - 1) % deg[v]]
+    seen = np.zeros(len(h_from), dtype=bool)
+    faces: list[list[int]] = []
+    for h0 in range(len(h_from)):
+        if seen[h0]:
+            continue
+        cyc = []
+        h = h0
+        while not seen[h]:
+            seen[h] = True
+            cyc.append(int(h_from[h]))
+            h = int(nxt[h])
+        if len(cyc) >= 3:
+            Q = P[cyc]
+            area = 0.5 * float(np.sum(Q[:, 0] * np.roll(Q[:, 1], -1) - np.roll(Q[:, 0], -1) * Q[:, 1]))
+            if area > 0 and len(set(cyc)) == len(cyc):
+                faces.append(cyc)
+    return faces
 
 
 def candidate_edges(pattern: FinitePattern) -> np.ndarray:

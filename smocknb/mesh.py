@@ -15,10 +15,18 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .errors import MeshError, suggest
+from .errors import MeshError, clean_text, suggest
 
 MIN_FACES = 8
 FORMATS = (".obj", ".off", ".ply", ".stl")
+#: extents (longest bounding-box side) outside [MIN_EXTENT, MAX_EXTENT] are refused: squares of lengths must
+#: stay finite and normal in float64.
+MIN_EXTENT, MAX_EXTENT = 1e-100, 1e100
+#: meshes whose extent lies outside this range (or that lie far from the origin) are normalised for the
+#: computation by a power of two (exact) and a shift; every output is mapped back to the mesh's own frame.
+COMFORT_EXTENT = (2.0**-10, 2.0**10)
+#: refuse a mesh whose extent is more than this many median edge lengths: an outlier vertex.
+MAX_EXTENT_PER_EDGE = 1e5
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +45,31 @@ class Mesh:
     F: np.ndarray
     name: str = "mesh"
     cleaning: dict[str, int] = field(default_factory=dict)
+    #: the mesh's own frame: its file coordinates are ``V * unit + origin`` (see :meth:`normalized`)
+    origin: np.ndarray | None = None
+    unit: float = 1.0
+
+    def to_world(self, P: np.ndarray) -> np.ndarray:
+        """(k, 3) points of this mesh's frame in the frame of the file it was loaded from."""
+        P = np.asarray(P, dtype=np.float64) * self.unit
+        return P if self.origin is None else P + self.origin
+
+    def normalized(self) -> Mesh:
+        """This mesh, or — when its extent lies outside ``COMFORT_EXTENT`` or it lies far from the origin — a
+        copy scaled by a power of two (exact) and centred; ``to_world`` maps its points back."""
+        if self.origin is not None or self.unit != 1.0:
+            return self
+        lo, hi = self.V.min(axis=0), self.V.max(axis=0)
+        ext = float((hi - lo).max())
+        centre = 0.5 * (lo + hi)
+        far = float(np.abs(centre).max()) > 1e4 * ext
+        if COMFORT_EXTENT[0] <= ext <= COMFORT_EXTENT[1] and not far:
+            return self
+        unit = float(2.0 ** np.round(np.log2(ext)))
+        origin = centre if far or not COMFORT_EXTENT[0] <= ext <= COMFORT_EXTENT[1] else np.zeros(3)
+        V = (self.V - origin) / unit
+        V.flags.writeable = False
+        return Mesh(V=V, F=self.F, name=self.name, cleaning=self.cleaning, origin=origin, unit=unit)
 
     @cached_property
     def edges(self) -> np.ndarray:
@@ -142,13 +175,25 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
         raise MeshError(f"{name}: vertices must have shape (n, 3); got {V.shape}.")
     if F.ndim != 2 or F.shape[1] != 3 or (F.size and not np.issubdtype(F.dtype, np.integer)):
         raise MeshError(f"{name}: faces must have shape (m, 3) of integer vertex indices; got {F.shape} {F.dtype}.")
-    F = F.astype(np.int64)
+    try:
+        F = F.astype(np.int64, casting="safe") if F.dtype.kind == "u" and F.dtype.itemsize >= 8 \
+            else F.astype(np.int64)
+    except TypeError:
+        raise MeshError(f"{name}: face indices do not fit in 64-bit integers; the file is corrupt.") from None
     if not np.all(np.isfinite(V)):
         raise MeshError(f"{name}: {int((~np.isfinite(V)).any(axis=1).sum())} vertices have NaN or infinite "
                         "coordinates; fix or remove them.")
     if F.size and (F.min() < 0 or F.max() >= len(V)):
         raise MeshError(f"{name}: a face refers to vertex {int(F.max())} but there are only {len(V)} vertices; "
                         "the file is truncated or corrupt.")
+    if len(V):
+        ext = float(np.ptp(V, axis=0).max())
+        if not MIN_EXTENT <= ext <= MAX_EXTENT:
+            raise MeshError(f"{name}: the mesh extent {ext:.3g} (longest bounding-box side) lies outside "
+                            f"[{MIN_EXTENT:g}, {MAX_EXTENT:g}] units; rescale the file (e.g. to millimetres).")
+        if float(np.abs(V).max()) > 1e12 * ext:
+            raise MeshError(f"{name}: the mesh lies {float(np.abs(V).max()):.3g} units from the origin but is only "
+                            f"{ext:.3g} across; float64 cannot hold its shape there. Move it near the origin.")
     report: dict[str, int] = {}
     # weld exact duplicates
     Vu, inv = np.unique(V, axis=0, return_inverse=True)
@@ -157,7 +202,8 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
     V = Vu
     # degenerate faces: repeated index or zero area
     rep = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0])
-    cr = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    Vs = V / float(np.ptp(V, axis=0).max() or 1.0)  # relative test: no underflow for tiny units
+    cr = np.cross(Vs[F[:, 1]] - Vs[F[:, 0]], Vs[F[:, 2]] - Vs[F[:, 0]])
     zero = np.linalg.norm(cr, axis=1) == 0.0
     bad = rep | zero
     report["degenerate_faces_removed"] = int(bad.sum())
@@ -185,10 +231,24 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
     remap = np.full(len(V), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     V, F = V[used], remap[F]
+    _check_outliers(V, F, name)
     _check_manifold(F, len(V), name)
     V.flags.writeable = False
     F.flags.writeable = False
     return Mesh(V=V, F=F, name=name, cleaning={k: v for k, v in report.items() if v})
+
+
+def _check_outliers(V: np.ndarray, F: np.ndarray, name: str) -> None:
+    """Refuse a mesh whose extent is far larger than its edges (an outlier vertex stretches the box)."""
+    E = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    ext = float(np.ptp(V, axis=0).max())
+    med = float(np.median(np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)))
+    if ext > MAX_EXTENT_PER_EDGE * med:
+        centre = np.median(V, axis=0)
+        far = int(np.argmax(np.linalg.norm(V - centre, axis=1)))
+        raise MeshError(f"{name}: vertex {far} at {np.array2string(V[far], precision=3)} is an outlier: the mesh "
+                        f"extent {ext:.3g} is {ext / med:.3g} times its median edge length {med:.3g} (limit "
+                        f"{MAX_EXTENT_PER_EDGE:g}); remove the stray vertex or its faces.")
 
 
 def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
@@ -243,23 +303,45 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
 # ---------------------------------------------------------------------- loading
 
 
-def load_mesh(spec: str | Path | Mesh, largest_component: bool = False) -> Mesh:
-    """Load and validate a target mesh: a path (OBJ, OFF, PLY, STL) or ``builtin:NAME``."""
+def load_mesh(spec: str | Path | Mesh, largest_component: bool = False, max_faces: int | None = None) -> Mesh:
+    """Load and validate a target mesh: a path (OBJ, OFF, PLY, STL) or ``builtin:NAME``.
+
+    More than ``max_faces`` triangles (default :data:`smocknb.limits.MAX_FACES`) are refused before cleaning.
+    """
     if isinstance(spec, Mesh):
+        _check_faces(len(spec.F), spec.name, max_faces)
         return spec
+    if not isinstance(spec, (str, Path)):
+        raise MeshError(f"a mesh is a file path, 'builtin:NAME' or a Mesh; got {type(spec).__name__}.")
     text = str(spec)
     if text.startswith("builtin:"):
         return builtin_mesh(text.split(":", 1)[1])
     path = Path(text)
+    shown = clean_text(text)
+    if path.is_dir():
+        raise MeshError(f"'{shown}' is a folder, not a mesh file; give an OBJ/OFF/PLY/STL file inside it.")
     if not path.is_file():
         hint = " Built-in surfaces: " + ", ".join(f"builtin:{n}" for n in BUILTINS) + "."
-        raise MeshError(f"mesh file '{text}' does not exist; check the path.{hint}")
+        raise MeshError(f"mesh file '{shown}' does not exist; check the path.{hint}")
     suffix = path.suffix.lower()
     if suffix not in FORMATS:
-        raise MeshError(f"'{path.name}': unsupported mesh format '{suffix or '(none)'}'; use one of "
-                        f"{', '.join(FORMATS)}.")
+        raise MeshError(f"'{clean_text(path.name)}': unsupported mesh format '{clean_text(suffix) or '(none)'}'; use "
+                        f"one of {', '.join(FORMATS)}.")
     V, F = _read(path, suffix)
-    return clean_mesh(V, F, name=path.stem, largest_component=largest_component)
+    name = clean_text(path.stem, 80) or "mesh"
+    _check_faces(len(F), name, max_faces)
+    return clean_mesh(V, F, name=name, largest_component=largest_component)
+
+
+def _check_faces(n: int, name: str, max_faces: int | None) -> None:
+    from . import limits
+    from .errors import LimitError
+
+    if max_faces is None:
+        limits.check_faces(n, name)
+    elif n > max_faces:
+        raise LimitError(f"{name}: {n:,} faces exceed max_faces={max_faces:,}; simplify the mesh or raise "
+                         "max_faces.")
 
 
 def _read(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray]:
@@ -317,11 +399,23 @@ def _read_obj(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
                     raise ValueError
                 for j in range(1, len(idx) - 1):  # fan-triangulate polygons
                     F.append([idx[0], idx[j], idx[j + 1]])
-        except ValueError:
-            raise MeshError(f"'{name}' line {k}: malformed '{toks[0]}' record: {raw.strip()[:60]!r}.") from None
+        except (ValueError, OverflowError):
+            raise MeshError(f"'{name}' line {k}: malformed '{clean_text(toks[0], 20)}' record: "
+                            f"{clean_text(raw.strip(), 60)!r}.") from None
     if not V or not F:
         raise MeshError(f"'{name}' holds no {'vertices' if not V else 'faces'}; is it a mesh?")
-    return np.asarray(V), np.asarray(F, dtype=np.int64)
+    return np.asarray(V), _index_array(F, len(V), name)
+
+
+def _index_array(F: list[list[int]], n: int, name: str) -> np.ndarray:
+    """(m, 3) int64 of parsed face indices; an index beyond any vertex (or int64) is a one-line error."""
+    flat = [i for f in F for i in f]
+    bad = next((i for i in flat if not 0 <= i < n), None)
+    if bad is not None:
+        shown = str(bad) if len(str(bad)) <= 24 else str(bad)[:20] + "..."
+        raise MeshError(f"'{name}': a face refers to vertex {shown} but there are only {n} vertices; the file is "
+                        "truncated or corrupt.")
+    return np.asarray(F, dtype=np.int64).reshape(-1, 3)
 
 
 def _read_off(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -344,14 +438,14 @@ def _read_off(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
                 raise ValueError
             F += [[idx[0], idx[j], idx[j + 1]] for j in range(1, c - 1)]
             p += 1 + c
-    except (ValueError, IndexError):
+    except (ValueError, IndexError, OverflowError, MemoryError):
         raise MeshError(f"'{name}': truncated or malformed OFF data.") from None
-    return V, np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    return V, _index_array(F, len(V), name)
 
 
 def save_obj(path: str | Path, V: np.ndarray, F: np.ndarray, header: str = "") -> Path:
     path = Path(path)
-    lines = [f"# {header}"] if header else []
+    lines = [f"# {clean_text(header, 200)}"] if header else []
     lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in V]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")

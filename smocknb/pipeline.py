@@ -13,7 +13,8 @@ import json
 import time
 from typing import Any
 
-from .errors import ParameterError, StageNotAvailableError, suggest
+from . import limits
+from .errors import MeshError, ParameterError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -49,6 +50,8 @@ class Pipeline:
 
     # ------------------------------------------------------------------ parameters
     def _spec(self, stage: str) -> StageSpec:
+        if not isinstance(stage, str):
+            raise ParameterError(f"a stage is named by a string ({', '.join(STAGE_NAMES)}); got {stage!r}.")
         for s in self.stages:
             if s.name == stage:
                 return s
@@ -67,17 +70,24 @@ class Pipeline:
         return self._spec(stage).make_params(self._values[stage])
 
     def set_params(self, **params: Any) -> Pipeline:
-        """Set ``stage__name=value`` parameters; ``pattern=`` replaces the pattern. Returns self."""
+        """Set ``stage__name=value`` parameters; ``pattern=`` replaces the pattern, ``mesh=`` the surface.
+
+        All or nothing: every value is validated (and a new pattern loaded) before any is applied, so a
+        refused call leaves the pipeline as it was. Returns self."""
         keys = list(self.get_params())
         staged: dict[str, dict[str, Any]] = {s: dict(v) for s, v in self._values.items()}
         new_pattern = None
+        new_mesh: tuple[bool, Any] = (False, None)
         for key, value in params.items():
             if key == "pattern":
                 new_pattern = load_pattern(value)
+                limits.check_pattern(new_pattern)
                 continue
             if key == "mesh":
-                self.mesh = value
-                self._mesh_cache = None
+                if value is not None and not isinstance(value, (str, Mesh)) and not hasattr(value, "__fspath__"):
+                    raise ParameterError(f"mesh must be a file path, 'builtin:NAME' or a Mesh; got "
+                                         f"{type(value).__name__}.")
+                new_mesh = (True, value)
                 continue
             if "__" not in key:
                 raise ParameterError(
@@ -91,18 +101,62 @@ class Pipeline:
             if name not in names:
                 raise ParameterError(f"Unknown parameter '{key}'.{suggest(key, keys)}")
             staged[stage][name] = spec.params[names.index(name)].validate(value, key)
+        _check_limits(staged)
         self._values = staged
         if new_pattern is not None:
             self.pattern = new_pattern
+        if new_mesh[0]:
+            self.mesh = new_mesh[1]
+            self._mesh_cache = None
         return self
 
     def target(self) -> Mesh:
-        """The target surface, loaded and validated once per ``mesh`` value."""
+        """The target surface, loaded and validated once per ``mesh`` value.
+
+        A mesh of extreme units (extent outside ``mesh.COMFORT_EXTENT``) or far from the origin is normalised
+        for the computation (:meth:`Mesh.normalized`); ``target().to_world`` maps back, and every written file
+        is in the mesh's own frame."""
         if self.mesh is None:
             raise ParameterError("no target surface; set mesh='builtin:saddle' or a mesh file path.")
         if self._mesh_cache is None or self._mesh_cache[0] is not self.mesh:
-            self._mesh_cache = (self.mesh, load_mesh(self.mesh))
+            self._mesh_cache = (self.mesh, load_mesh(self.mesh).normalized())
         return self._mesh_cache[1]
+
+    def check(self, until: str = "closing") -> list[str]:
+        """The checks ``run(until)`` makes before any work: stage name, size limits of the pattern and of the
+        preview, the surface's topology. Raises a :class:`SmockError` subclass; returns the stages to run."""
+        if not isinstance(until, str):
+            raise ParameterError(f"until must be a stage name ({', '.join(STAGE_NAMES)}); got {until!r}.")
+        target = self._spec(until)
+        order = list(STAGE_NAMES[: STAGE_NAMES.index(target.name) + 1])
+        limits.check_pattern(self.pattern)
+        if "field" in order and self.mesh is not None:
+            self._check_topology()
+        if "preview" in order and isinstance(self.pattern, UnitPattern):
+            cells_per_line = self.pattern.X * self.pattern.Y / max(1, self.pattern.n_lines)
+            est = int(2 * cells_per_line * self.params("field").lines)
+            limits.check_preview_faces(est, self.params("preview").subdivisions)
+        return order
+
+    def _check_topology(self) -> None:
+        """Refuse a surface the field stage cannot smock before the (slower) closing stage runs.
+
+        The field stage may publish ``check_topology(mesh, pattern)`` (raising :class:`MeshError`); without it
+        the rule of this release applies: translational patterns need a disk-like surface."""
+        from .stages import field as field_stage
+
+        mesh = self.target()
+        check = getattr(field_stage, "check_topology", None)
+        if check is not None:
+            check(mesh, self.pattern)
+            return
+        if not mesh.is_disk:
+            t = mesh.topology()
+            raise MeshError(
+                f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
+                "translational patterns need a disk-like surface for now — cylinders, tori and closed surfaces "
+                "come with the rotational patterns."
+            )
 
     # ------------------------------------------------------------------ cache and status
     def fingerprint(self, stage: str) -> str:
@@ -115,13 +169,16 @@ class Pipeline:
         return _fp([stage, dict(self.params(stage)), src, up])
 
     def status(self) -> dict[str, str]:
-        """Per stage: 'ready' (cached result is current), 'stale' (inputs changed) or 'missing'."""
+        """Per stage: 'ready' (cached result is current), 'stopped' (current inputs, but the run was ended early
+        by the caller: ``run`` starts it again), 'stale' (inputs changed) or 'missing'."""
         out = {}
         for s in self.stages:
             if s.name not in self._cache:
                 out[s.name] = "missing"
+            elif self._cache[s.name][0] != self.fingerprint(s.name):
+                out[s.name] = "stale"
             else:
-                out[s.name] = "ready" if self._cache[s.name][0] == self.fingerprint(s.name) else "stale"
+                out[s.name] = "stopped" if _stopped(self._cache[s.name][1]) else "ready"
         return out
 
     def result(self, stage: str) -> Any:
@@ -170,14 +227,13 @@ class Pipeline:
 
         ``progress(stage, step, value)``, if given, is called by long stages (optimize per outer iteration
         with E_shape, preview per ARAP iteration with the energy)."""
-        target = self._spec(until)
-        order = list(STAGE_NAMES[: STAGE_NAMES.index(target.name) + 1])
+        order = self.check(until)
         for name in order:
             spec = self._spec(name)
             fp = self.fingerprint(name)
             hit = self._cache.get(name)
-            if hit is not None and hit[0] == fp and not force:
-                continue
+            if hit is not None and hit[0] == fp and not force and not _stopped(hit[1]):
+                continue  # a stopped optimize is run again: nothing downstream builds on it
             if spec.run is None:
                 raise StageNotAvailableError(
                     f"stage '{name}' ({spec.title}) is not in this release; it arrives with {spec.arrives_with}. "
@@ -222,6 +278,20 @@ class Pipeline:
         return (f"<table><caption style='text-align:left'>Pipeline: pattern <b>{html.escape(self.pattern.name)}"
                 f"</b>, mesh {html.escape(repr(self.mesh))}</caption><tr><th>stage</th><th>status</th>"
                 f"<th>parameters</th></tr>{rows}</table>")
+
+
+def _stopped(result: Any) -> bool:
+    return bool(getattr(result, "stopped", False))
+
+
+def _check_limits(values: dict[str, dict[str, Any]]) -> None:
+    """Size limits on the parameters (checked before anything runs)."""
+    lines = values["field"].get("lines")
+    if lines is not None:
+        limits.check_lines(lines)
+    sub = values["preview"].get("subdivisions")
+    if sub is not None:
+        limits.check_subdivisions(sub)
 
 
 def _fmt(v: Any) -> str:

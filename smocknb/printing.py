@@ -11,14 +11,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SmockError
+from .errors import SmockError, clean_text
 
 PT = 72.0 / 25.4  # PDF points per millimetre
 PAPERS = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
 
 
 def _esc(s: str) -> str:
-    s = s.encode("latin-1", "replace").decode("latin-1")
+    s = clean_text(s, 300).encode("latin-1", "replace").decode("latin-1")
     return s.replace("\\", "\\\\").replace("(", "\\(").replace(")", "\\)")
 
 
@@ -85,6 +85,9 @@ def tiled_pdf(data: dict[str, Any], paper: str = "a4", margin: float = 12.0, ove
             best = (cols * rows, pw, ph, aw, ah, sx, sy, cols, rows)
     assert best is not None
     n_pages, pw, ph, aw, ah, sx, sy, cols, rows = best
+    from .limits import check_pages
+
+    check_pages(n_pages)
     form = "\n".join(_pattern_ops(data, grid, allowance)).encode("latin-1")
     objs: list[bytes] = [b"", b""]  # catalog, pages: filled in below
     font_id = 3

@@ -6,7 +6,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..errors import ParameterError, suggest
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:30] + f"... ({len(text)} characters)"
 
 
 @dataclass(frozen=True)
@@ -24,26 +31,30 @@ class Param:
     def validate(self, value: Any, key: str) -> Any:
         if self.kind == "choice":
             assert self.choices is not None
-            if value not in self.choices:
+            if not isinstance(value, (str, int, float)) or value not in self.choices:
                 opts = ", ".join(repr(c) for c in self.choices)
-                raise ParameterError(f"'{key}' must be one of {opts}; got {value!r}.")
+                raise ParameterError(f"'{key}' must be one of {opts}; got {_short(value)}.")
             return value
         if self.kind == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(f"'{key}' must be True or False; got {value!r}.")
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"'{key}' must be a number; got {value!r}.")
+            if not isinstance(value, (bool, np.bool_)):
+                raise ParameterError(f"'{key}' must be True or False; got {_short(value)}.")
+            return bool(value)
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"'{key}' must be a number; got {_short(value)}.")
+        try:
+            as_float = float(value)
+        except OverflowError:  # an int beyond float64
+            as_float = float("inf") if value > 0 else float("-inf")
+        if not np.isfinite(as_float):
+            raise ParameterError(f"'{key}' must be a finite number; got {_short(value)}.")
         if self.kind == "int":
-            if float(value) != int(value):
-                raise ParameterError(f"'{key}' must be an integer; got {value!r}.")
+            if as_float != int(value):
+                raise ParameterError(f"'{key}' must be an integer; got {_short(value)}.")
             value = int(value)
         else:
-            value = float(value)
-            if value != value or value in (float("inf"), float("-inf")):
-                raise ParameterError(f"'{key}' must be finite; got {value!r}.")
+            value = as_float
         if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
-            raise ParameterError(f"'{key}' must lie in [{self.low}, {self.high}]; got {value!r}.")
+            raise ParameterError(f"'{key}' must lie in [{self.low}, {self.high}]; got {_short(value)}.")
         return value
 
 
