@@ -3,7 +3,8 @@
 The files are not part of smocknb (their licence forbids copying them): this script reads every version of
 every ``.usp`` and ``.obj`` file in the history of a local git mirror of that tool's repository
 (``llorz/SmockingDesign``), writes each to a temporary folder and runs the command line on it with a time
-limit. A file *gives a verdict* when the command ends with status 0 (well- or ill-constrained, with the
+limit (in this process, one file after the other; the times are CPU seconds of the load and closing). A
+file *gives a verdict* when the command ends with status 0 (well- or ill-constrained, with the
 reason); it *is refused* when it ends with status 2 and one line naming the problem; anything else (an
 internal error, a traceback, the time limit) is a failure.
 
@@ -16,8 +17,11 @@ the script says so and exits 0.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -44,10 +48,47 @@ def blobs(git_dir: Path) -> list[tuple[str, str]]:
     return sorted(seen.items(), key=lambda kv: kv[1])
 
 
+class _Timeout(BaseException):  # not caught by the command line's last-resort handler
+    pass
+
+
+def _alarm(signum: int, frame: object) -> None:
+    raise _Timeout
+
+
+def run_one(f: Path, timeout: float) -> tuple[str, str, float, float]:
+    """Run ``smocknb pattern F --json`` in this process: (kind, what, CPU seconds, wall seconds)."""
+    from smocknb.cli import main as cli
+
+    out, err = io.StringIO(), io.StringIO()
+    t0, c0 = time.perf_counter(), time.process_time()
+    signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, timeout)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = cli(["pattern", str(f), "--json"])
+    except _Timeout:
+        code = -1
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+    dt, wall = time.process_time() - c0, time.perf_counter() - t0
+    if code == -1:
+        return "failed", f"wall-time limit of {timeout:g} s", dt, wall
+    if code == 0:
+        s = json.loads(out.getvalue())
+        what = "well-constrained" if s.get("well_constrained") else f"ill-constrained: {s.get('reason', '')}"
+        return "verdict", what, dt, wall
+    lines = err.getvalue().strip().splitlines()
+    if code == 2 and len(lines) == 1:
+        return "refused", lines[0], dt, wall
+    return "failed", (lines or ["(no output)"])[-1], dt, wall
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mirror", nargs="?", help="git directory of a mirror of llorz/SmockingDesign")
-    ap.add_argument("--timeout", type=float, default=10.0, help="seconds per file (default 10)")
+    ap.add_argument("--timeout", type=float, default=120.0,
+                    help="wall-clock seconds per file (default 120; the time quoted is CPU time)")
     args = ap.parse_args()
     git_dir = next((Path(p) for p in [args.mirror or "", *CANDIDATES] if p and Path(p).is_dir()), None)
     if git_dir is None:
@@ -63,29 +104,13 @@ def main() -> int:
             f = Path(tmp) / blob[:8] / Path(path).name
             f.parent.mkdir()
             f.write_bytes(data)
-            t0 = time.perf_counter()
-            try:
-                r = subprocess.run([sys.executable, "-m", "smocknb", "pattern", str(f), "--json"],
-                                   capture_output=True, text=True, timeout=args.timeout)
-                dt = time.perf_counter() - t0
-                if r.returncode == 0:
-                    s = json.loads(r.stdout)
-                    kind, what = "verdict", ("well-constrained" if s.get("well_constrained") else
-                                             f"ill-constrained: {s.get('reason', '')}")
-                elif r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1:
-                    kind, what = "refused", r.stderr.strip()
-                else:
-                    kind, what = "failed", (r.stderr.strip().splitlines() or ["(no output)"])[-1]
-            except subprocess.TimeoutExpired:
-                dt = time.perf_counter() - t0
-                kind, what = "failed", f"time limit of {args.timeout:g} s"
+            kind, what, dt, wall = run_one(f, args.timeout)
             counts[kind] += 1
             slowest = max(slowest, (dt, path))
-            print(f"{kind:<8} {dt:6.2f} s  {path} ({blob[:8]}): {what[:150]}")
+            print(f"{kind:<8} {dt:6.2f} s cpu {wall:6.2f} s wall  {path} ({blob[:8]}): {what[:150]}")
     n = len(files)
     print(f"\n{n} distinct file versions: {counts['verdict']} give a verdict, {counts['refused']} are refused with "
-          f"a reason, {counts['failed']} fail; slowest {slowest[0]:.2f} s ({slowest[1]}); wall times include "
-          "the start of one python process per file")
+          f"a reason, {counts['failed']} fail; slowest {slowest[0]:.2f} s CPU ({slowest[1]})")
     return 0
 
 

@@ -23,10 +23,10 @@ FORMATS = (".obj", ".off", ".ply", ".stl")
 #: stay finite and normal in float64.
 MIN_EXTENT, MAX_EXTENT = 1e-100, 1e100
 #: meshes whose extent lies outside this range (or that lie far from the origin) are normalised for the
-#: computation by a power of two (exact) and a shift; every output is mapped back to the mesh's own frame.
+#: computation (centred, extent 1); every output is mapped back to the mesh's own frame.
 COMFORT_EXTENT = (2.0**-10, 2.0**10)
 #: refuse a mesh whose extent is more than this many median edge lengths: an outlier vertex.
-MAX_EXTENT_PER_EDGE = 1e5
+MAX_EXTENT_PER_EDGE = 1e4
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,7 +56,7 @@ class Mesh:
 
     def normalized(self) -> Mesh:
         """This mesh, or — when its extent lies outside ``COMFORT_EXTENT`` or it lies far from the origin — a
-        copy scaled by a power of two (exact) and centred; ``to_world`` maps its points back."""
+        copy centred on its bounding box and scaled to extent 1; ``to_world`` maps its points back."""
         if self.origin is not None or self.unit != 1.0:
             return self
         lo, hi = self.V.min(axis=0), self.V.max(axis=0)
@@ -65,8 +65,7 @@ class Mesh:
         far = float(np.abs(centre).max()) > 1e4 * ext
         if COMFORT_EXTENT[0] <= ext <= COMFORT_EXTENT[1] and not far:
             return self
-        unit = float(2.0 ** np.round(np.log2(ext)))
-        origin = centre if far or not COMFORT_EXTENT[0] <= ext <= COMFORT_EXTENT[1] else np.zeros(3)
+        unit, origin = ext, centre
         V = (self.V - origin) / unit
         V.flags.writeable = False
         return Mesh(V=V, F=self.F, name=self.name, cleaning=self.cleaning, origin=origin, unit=unit)
@@ -245,8 +244,8 @@ def _check_outliers(V: np.ndarray, F: np.ndarray, name: str) -> None:
     med = float(np.median(np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)))
     if ext > MAX_EXTENT_PER_EDGE * med:
         centre = np.median(V, axis=0)
-        far = int(np.argmax(np.linalg.norm(V - centre, axis=1)))
-        raise MeshError(f"{name}: vertex {far} at {np.array2string(V[far], precision=3)} is an outlier: the mesh "
+        far = int(np.argmax(np.linalg.norm(V - centre, axis=1)))  # reported by position: indices are renumbered
+        raise MeshError(f"{name}: the vertex at {np.array2string(V[far], precision=3)} is an outlier: the mesh "
                         f"extent {ext:.3g} is {ext / med:.3g} times its median edge length {med:.3g} (limit "
                         f"{MAX_EXTENT_PER_EDGE:g}); remove the stray vertex or its faces.")
 

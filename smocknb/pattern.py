@@ -36,6 +36,8 @@ Point = tuple[int, int]
 def _as_int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise PatternError(f"{what} must be an integer; got {value!r}.")
+    if isinstance(value, (int, np.integer)):
+        return int(value)
     if not np.isfinite(value) or float(value) != int(value):
         raise PatternError(f"{what} must be an integer; got {value!r}.")
     return int(value)
@@ -46,8 +48,8 @@ def _as_positive_floats(value: Any, count: int, what: str) -> tuple[float, ...]:
         raise PatternError(f"{what} must be a list of {count} positive numbers; got {value!r}.")
     out = []
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-            raise PatternError(f"{what} must hold positive finite numbers; got {v!r}.")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 1e-6 <= float(v) <= 1e6:
+            raise PatternError(f"{what} must hold positive numbers between 1e-6 and 1e6; got {str(v)[:30]}.")
         out.append(float(v))
     return tuple(out)
 
@@ -281,8 +283,9 @@ class UnitPattern:
     def from_json(cls, text: str, source: str = "pattern") -> UnitPattern:
         try:
             data = json.loads(text)
-        except (json.JSONDecodeError, RecursionError) as exc:
-            raise PatternError(f"{source}: not valid JSON ({exc}); fix the file or regenerate it.") from None
+        except (json.JSONDecodeError, RecursionError, ValueError) as exc:  # ValueError: ints of > 4300 digits
+            raise PatternError(f"{source}: not valid JSON ({str(exc)[:100]}); fix the file or regenerate it.") \
+                from None
         return cls.from_dict(data, source)
 
     def save(self, path: str | Path) -> Path:
