@@ -498,6 +498,10 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, lines
             raise PatternError("an underlay face with pleat vertices has holes or wraps the period; "
                                "this pattern is not supported yet.")
         o_ids, o_sh = face.outer
+        keep = line_of[o_ids] >= 0  # a face on the fabric border reaches pleat vertices along the border
+        o_ids, o_sh = o_ids[keep], o_sh[keep]
+        if len(o_ids) < 3:
+            continue
         tri_idx = ear_clip(positions[o_ids] + o_sh @ periods)
         ut_ids.append(o_ids[tri_idx])
         ut_sh.append(o_sh[tri_idx])
