@@ -110,7 +110,7 @@ def _cmd_pattern(args: argparse.Namespace) -> int:
         if suffix == ".obj":
             from .interop import full_obj_text
 
-            atomic_write(save_out, full_obj_text(target))
+            atomic_write(save_out, full_obj_text(target.tile(1, 1) if isinstance(target, UnitPattern) else target))
         elif suffix == ".usp":
             from .interop import usp_text
 

@@ -161,7 +161,7 @@ def test_fuzz_parameters_are_validated_atomically(key, value):
     assert pipe.params("closing").eta == 0.25
 
 
-@pytest.mark.parametrize("data", [b"\x00" * 10, "v 1 2 3\n".encode() * 3, b"solid x\nendsolid\n"])
+@pytest.mark.parametrize("data", [b"\x00" * 10, b"v 1 2 3\n" * 3, b"solid x\nendsolid\n"])
 def test_binary_junk_is_refused(tmp_path, data):
     for ext in (".obj", ".off", ".stl", ".ply"):
         f = tmp_path / f"j{ext}"

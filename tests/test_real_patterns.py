@@ -17,7 +17,7 @@ def _obj(P, faces, lines, edges=()):
     out += ["f " + " ".join(str(i + 1) for i in f) for f in faces]
     out += [f"e {a + 1} {b + 1}" for a, b in edges]
     for ln in lines:
-        out += [f"l {a + 1} {b + 1}" for a, b in zip(ln[:-1], ln[1:])]
+        out += [f"l {a + 1} {b + 1}" for a, b in zip(ln[:-1], ln[1:], strict=True)]
     return "\n".join(out) + "\n"
 
 
