@@ -45,10 +45,16 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
             "seams": cut.seams.tolist(),
         },
         "closed": {
-            "vertices": np.round(np.asarray(cut.Y_closed) * scale, 6).tolist(),
+            "vertices": np.round(np.asarray(closed_points(pipe)) * scale, 6).tolist(),
             "faces": pt.closed_triangles.tolist(),
         },
     }
+
+
+def closed_points(pipe: Any) -> np.ndarray:
+    """(L, 3) — the closed points the optimized fabric realises (the cut's when optimize kept them)."""
+    Z = getattr(pipe.optimize, "Y_closed", None)
+    return np.asarray(pipe.cut.Y_closed if Z is None else Z)
 
 
 def e_shape_from_pattern(data: dict[str, Any]) -> float:

@@ -4,6 +4,8 @@ For translational patterns on a disk ``Y_closed`` needs no cut: ``X_closed`` is 
 that was pulled back, and the seams are empty (the result type carries them for the rotational family).
 Cropping keeps whole stitching lines inside the domain, the underlay faces between kept lines, and only
 the largest connected piece of the closed Tangram (isolated lines would have nothing to hold them).
+Patterns whose pleat faces wrap around the unit cell are refused (no pleat term can hold their pleats
+while shaping).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import MeshError
+from ..errors import MeshError, PatternError
 from ..whole import PatternTangram, replicate
 from .base import Params
 
@@ -35,6 +37,7 @@ class CutResult:
     seam_rotation : (s,) float64
     coverage : float — fraction of the parameter domain (≈ surface area) covered by the closed Tangram's faces
     dropped_lines : int — lines inside the domain dropped because they were not connected
+    mesh : Mesh — the target surface (the optimization lets the closed points slide on it)
     """
 
     tangram: PatternTangram
@@ -44,6 +47,7 @@ class CutResult:
     seam_rotation: np.ndarray
     coverage: float
     dropped_lines: int
+    mesh: Any = None
 
     @property
     def n_lines(self) -> int:
@@ -81,6 +85,12 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     field = inputs["field"]
     closing = inputs["closing"]
     tg = closing.tangram
+    wraps = [f for f in tg.pleat_faces if f.wraps]
+    if wraps:
+        raise PatternError(
+            f"pattern '{closing.pattern.name}' has {len(wraps)} pleat face(s) that wrap around the unit cell, so "
+            "its pleat shape cannot be kept while shaping a surface (there is no E_pleat term for them); use it "
+            "for flat smocking (smocknb preview-pattern) or choose a pattern such as arrow, leaf or braid.")
     keep = field.keep.copy()
     pt = replicate(tg, keep, field.lattice_lo)
     if pt.n_lines == 0:
@@ -105,4 +115,4 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     for a in (X_closed, Y_closed):
         a.flags.writeable = False
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=pt.seams, seam_rotation=pt.seam_rotation,
-                     coverage=float(coverage), dropped_lines=dropped)
+                     coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh)

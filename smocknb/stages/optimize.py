@@ -20,8 +20,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..geometry.lsq import ReusedFactorSolver
+from ..geometry.project import SurfaceProjector
+from ..validity import Validity, fabric_validity
+from ..validity import signed_areas as _signed_areas
 from .base import Param, Params
 
+# weight of the proximal term of sliding closed points (per round, relative to h²): 1e-2 and more slow the
+# sliding so much that BOX stalls on a monkey saddle; without it, tangent steps overshoot the surface
+PROX = 1e-3
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
 
 PARAMS = (
@@ -36,6 +42,12 @@ PARAMS = (
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom').", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
+    Param("slide", True, "Let the closed points slide on the surface while optimizing (not in the paper): their "
+          "tangent-plane motions become unknowns, re-projected onto the mesh after every step, so patterns whose "
+          "rigid underlay has fewer degrees of freedom than edges (BOX, BRICK) can still reach the tolerance.",
+          "bool"),
+    Param("w_anchor", 0.1, "Weight keeping sliding closed points near the pulled-back remesh (relative to the "
+          "mean edge length); decays like the pleat weight.", "float", 0.0, 1e6),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -51,6 +63,7 @@ class OptimizeSnapshot:
     w_pleat: float
     Y: np.ndarray
     elapsed_s: float
+    Y_closed: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,7 +74,10 @@ class OptimizeResult:
     ----------
     Y_open : (n, 2) float64 — fabric positions of the underlay vertices (target-mesh units)
     history : tuple of OptimizeSnapshot (``Y`` kept for the last one only)
-    converged : bool — E_shape reached the tolerance
+    converged : bool — E_shape reached the tolerance and the fabric is valid (no overlap, crossing or flip)
+    validity : Validity — overlap area, stitching-line crossings and flips of ``Y_open`` (smocknb.validity)
+    Y_closed : (L, 3) float64 — the closed points the fabric realises (on the surface; they differ from the
+        cut's pulled-back ones when ``slide`` is on)
     """
 
     Y_open: np.ndarray
@@ -73,7 +89,12 @@ class OptimizeResult:
     elapsed_s: float
     params: Params
     stopped: bool = False
+    Y_closed: np.ndarray | None = None
+    validity: Validity | None = None
 
+    @property
+    def reached_tolerance(self) -> bool:
+        return self.E_shape < self.params.tolerance
     @property
     def iterations(self) -> int:
         return len(self.history)
@@ -81,7 +102,10 @@ class OptimizeResult:
     def rows(self) -> list[tuple[str, str]]:
         return [("E_shape", f"{self.E_shape:.3g}"), ("E_pleat", f"{self.E_pleat:.3g}"),
                 ("converged", str(self.converged)), ("outer iterations", str(self.iterations)),
-                ("flipped underlay triangles", str(self.flipped))]
+                ("flipped underlay triangles", str(self.flipped))] + (
+            [("overlap area (fraction)", f"{self.validity.overlap_fraction:.3g}"),
+             ("stitching-line crossings", str(self.validity.stitch_crossings + self.validity.stitch_edge_crossings))]
+            if self.validity is not None else [])
 
     def __repr__(self) -> str:
         return "OptimizeResult\n" + "\n".join(f"  {k:<28} {v}" for k, v in self.rows())
@@ -93,10 +117,18 @@ class OptimizeResult:
 
 
 class TangramEnergy:
-    """Stacked residuals of Eq. (5) and their sparse Jacobian over ``Y`` (n, 2)."""
+    """Stacked residuals of Eq. (5) and their sparse Jacobian over ``Y`` (n, 2).
+
+    With ``closed_edges`` (the stitching lines at the ends of each rigid edge) the closed points ``Z``
+    (L, 3) are unknowns too: each moves in its tangent plane, ``Z = Z_c + B t`` with ``B`` (L, 3, 2), and the
+    targets of Eq. (2) are the chords ``|z_b − z_a|`` of the current closed points. An anchor term
+    ``w_a |Z − Z_pull|² / h²`` (``h``: mean target length) keeps them near the pulled-back remesh. The unknown
+    vector is ``[Y.ravel(), t.ravel()]`` (2n + 2L).
+    """
 
     def __init__(self, n: int, edges: np.ndarray, targets: np.ndarray, corners: np.ndarray, rest: np.ndarray,
-                 Y0: np.ndarray, line_edges: np.ndarray | None = None, w_line: float = 0.0) -> None:
+                 Y0: np.ndarray, line_edges: np.ndarray | None = None, w_line: float = 0.0,
+                 closed_edges: np.ndarray | None = None, n_closed: int = 0) -> None:
         self.n = n
         self.n_shape = len(edges)
         if line_edges is not None and len(line_edges) and w_line > 0:
@@ -109,25 +141,47 @@ class TangramEnergy:
         else:
             self.wrow = np.ones(len(edges))
         self.i, self.j = edges[:, 0], edges[:, 1]
-        self.t = targets
+        self.t = np.array(targets, dtype=np.float64)
+        self.h = float(np.mean(targets[: self.n_shape])) if self.n_shape else 1.0
         self.c = corners
         self.rest = rest
         self.ne, self.na = len(edges), len(corners)
+        self.sliding = closed_edges is not None and n_closed > 0
+        self.L = n_closed if self.sliding else 0
         # fixed sparsity: rows of the shape and pleat terms
         e = np.arange(self.ne)
         a = np.arange(self.na) + self.ne
-        self.rows = np.concatenate([np.repeat(e, 4), np.repeat(a, 6)])
+        rows = [np.repeat(e, 4), np.repeat(a, 6)]
         ci, cj, ck = (corners[:, k] if len(corners) else np.zeros(0, dtype=np.int64) for k in range(3))
-        self.cols = np.concatenate([
+        cols = [
             np.stack([2 * self.i, 2 * self.i + 1, 2 * self.j, 2 * self.j + 1], axis=1).ravel(),
             np.stack([2 * ci, 2 * ci + 1, 2 * ck, 2 * ck + 1, 2 * cj, 2 * cj + 1], axis=1).ravel(),
-        ])
+        ]
         self.m = self.ne + self.na
+        if self.sliding:
+            assert closed_edges is not None
+            self.la, self.lb = closed_edges[:, 0], closed_edges[:, 1]
+            o = 2 * n
+            rows.append(np.repeat(np.arange(self.n_shape), 4))
+            cols.append(np.stack([o + 2 * self.la, o + 2 * self.la + 1, o + 2 * self.lb, o + 2 * self.lb + 1],
+                                 axis=1).ravel())
+            # anchor rows: 3 per closed point, each over its 2 tangent unknowns
+            rows.append(self.m + np.repeat(np.arange(3 * self.L), 2))
+            cols.append(o + 2 * np.repeat(np.arange(self.L), 6) + np.tile([0, 1], 3 * self.L))
+            self.m += 3 * self.L
+        self.rows = np.concatenate(rows)
+        self.cols = np.concatenate(cols)
+        self.n_unknowns = 2 * n + 2 * self.L
 
-    def energies(self, Y: np.ndarray) -> tuple[float, float]:
+    def shape_residual(self, Y: np.ndarray, Z: np.ndarray | None = None) -> np.ndarray:
+        """(r,) — relative edge errors of Eq. (2) (targets from ``Z`` when the closed points slide)."""
         m = self.n_shape
         d = Y[self.j[:m]] - Y[self.i[:m]]
-        rs = np.linalg.norm(d, axis=1) / self.t[:m] - 1
+        t = self.t[:m] if Z is None or not self.sliding else np.linalg.norm(Z[self.lb] - Z[self.la], axis=1)
+        return np.linalg.norm(d, axis=1) / t - 1
+
+    def energies(self, Y: np.ndarray, Z: np.ndarray | None = None) -> tuple[float, float]:
+        rs = self.shape_residual(Y, Z)
         dp = self._angle_residual(Y)
         return float(rs @ rs), float(dp @ dp / (2 * np.pi))
 
@@ -139,14 +193,23 @@ class TangramEnergy:
         phi = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1))
         return np.mod(phi - self.rest + np.pi, 2 * np.pi) - np.pi
 
-    def residuals(self, Y: np.ndarray, ws: float, wp: float) -> tuple[np.ndarray, sp.csr_matrix]:
-        n = self.n
+    def residuals(self, Y: np.ndarray, ws: float, wp: float, Z: np.ndarray | None = None,
+                  B: np.ndarray | None = None, wa: float = 0.0, Z_anchor: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, sp.csr_matrix]:
+        """Residuals and Jacobian at ``Y`` (and, when sliding, at closed points ``Z`` with tangent bases
+        ``B`` (L, 3, 2), anchor weight ``wa`` towards ``Z_anchor``); the Jacobian is over the unknowns."""
         d = Y[self.j] - Y[self.i]
         L = np.linalg.norm(d, axis=1)
         u = d / np.maximum(L, 1e-300)[:, None]
         sws = np.sqrt(ws) * self.wrow
-        r_s = sws * (L / self.t - 1)
-        js = (sws / self.t)[:, None] * u
+        t = self.t.copy()
+        slide = self.sliding and Z is not None
+        if slide:
+            assert Z is not None
+            w = Z[self.lb] - Z[self.la]
+            t[: self.n_shape] = np.linalg.norm(w, axis=1)
+        r_s = sws * (L / t - 1)
+        js = (sws / t)[:, None] * u
         vals = [np.concatenate([-js, js], axis=1).ravel()]
         r_p = np.zeros(0)
         if self.na:
@@ -157,35 +220,74 @@ class TangramEnergy:
             ga = np.stack([a[:, 1], -a[:, 0]], axis=1) / np.sum(a * a, axis=1)[:, None]
             gb = np.stack([-b[:, 1], b[:, 0]], axis=1) / np.sum(b * b, axis=1)[:, None]
             vals.append((swp * np.concatenate([ga, gb, -(ga + gb)], axis=1)).ravel())
-        r = np.concatenate([r_s, r_p])
-        J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, 2 * n)).tocsc()
+        parts = [r_s, r_p]
+        if self.sliding:
+            if slide:
+                assert B is not None and Z_anchor is not None and Z is not None
+                m = self.n_shape
+                tm = t[:m]
+                # d(L/T)/dz_b = −L/T³ (z_b − z_a); through z = z_c + B t
+                g = (-(sws[:m] * L[:m] / tm ** 3))[:, None] * w
+                gb_ = np.einsum("ek,ekq->eq", g, B[self.lb])
+                ga_ = -np.einsum("ek,ekq->eq", g, B[self.la])
+                vals.append(np.concatenate([ga_, gb_], axis=1).ravel())
+                swa = np.sqrt(wa) / self.h
+                parts.append((swa * (Z - Z_anchor)).ravel())
+                vals.append((swa * B).ravel())
+            else:
+                vals.append(np.zeros(4 * self.n_shape))
+                parts.append(np.zeros(3 * self.L))
+                vals.append(np.zeros(6 * self.L))
+        r = np.concatenate(parts)
+        J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, self.n_unknowns)).tocsc()
         return r, J
 
 
 def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[OptimizeSnapshot]:
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
-    if len(inputs["cut"].seams):
+    cut = inputs["cut"]
+    if len(cut.seams):
         # E_seam (Eq. 4) enters here with weight w_seam once rotational patterns bring seams
         raise NotImplementedError("the seam energy (Eq. 4) arrives with the rotational patterns; this pattern has "
-                                  f"{len(inputs['cut'].seams)} seams")
+                                  f"{len(cut.seams)} seams")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
-    pt = inputs["cut"].tangram
+    pt = cut.tangram
     segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in pt.lines]) if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
         segs = segs[floating[segs].any(axis=1)]
-    en = TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y, segs, params.w_line)
+    mesh = getattr(cut, "mesh", None)
+    sliding = bool(params.slide) and mesh is not None
+    Z0 = np.array(cut.Y_closed, dtype=np.float64)
+    en = TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y, segs, params.w_line,
+                       closed_edges=pt.vertex_line[op.rigid_edges] if sliding else None, n_closed=len(Z0))
+    state = _SlideState(mesh, Z0) if sliding else None
+    guard = TangleGuard(Y, pt.underlay_triangles)
     ws, wp = params.w_shape, params.w_pleat
+    wa = params.w_anchor
     t0 = time.perf_counter()
     lam = 1e-6
     free = gauge_free_columns(Y)
+    if sliding:
+        free = np.concatenate([free, 2 * n + np.arange(2 * len(Z0))])
     solver = ReusedFactorSolver()
+
+    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.csc_matrix]:
+        if st is None:
+            return en.residuals(Yk, ws, wp)
+        # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
+        # this round (weight PROX): one quadratic, so one residual block
+        return en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
+
+    Z_target = Z0
     for k in range(max_outer):
-        r, J = en.residuals(Y, ws, wp)
+        if state is not None:
+            Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
+        r, J = evaluate(Y, state)
         cost = float(r @ r)
         for _ in range(params.max_inner):
             Jf = J[:, free]
@@ -195,26 +297,70 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             step_ok = False
             for _ in range(20):
                 A = H + sp.diags(lam * (D + 1e-12))
-                dz = np.zeros(2 * n)
+                dz = np.zeros(en.n_unknowns)
                 dz[free] = -solver.solve(A, g)
-                Y_new = Y + dz.reshape(-1, 2)
-                r_new, J_new = en.residuals(Y_new, ws, wp)
+                Y_new = Y + dz[: 2 * n].reshape(-1, 2)
+                st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
+                if guard.tangles(Y_new):
+                    lam *= 5
+                    continue
+                r_new, J_new = evaluate(Y_new, st_new)
                 c_new = float(r_new @ r_new)
                 if c_new < cost:
                     step_ok = True
                     rel = (cost - c_new) / max(cost, 1e-300)
-                    Y, r, J, cost = Y_new, r_new, J_new, c_new
+                    Y, state, r, J, cost = Y_new, st_new, r_new, J_new, c_new
                     lam = max(lam / 3, 1e-12)
                     break
                 lam *= 5
             if not step_ok or rel < 1e-10:
                 break
-        E_shape, E_pleat = en.energies(Y)
+        if state is not None:
+            state = state.projected()
+        Z = state.Z if state is not None else None
+        E_shape, E_pleat = en.energies(Y, Z)
         Yc = place_floating(Y, op.X_open, pt.lines, floating)
-        yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0)
+        Zc = (Z if Z is not None else Z0).copy()
+        Zc.flags.writeable = False
+        yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
         wp *= decay
+        wa *= decay
+
+
+class _SlideState:
+    """Closed points on the surface with their tangent bases (immutable use: :meth:`moved` copies)."""
+
+    def __init__(self, mesh: Any, Z: np.ndarray, proj: SurfaceProjector | None = None) -> None:
+        self.proj = proj if proj is not None else SurfaceProjector(mesh.V, mesh.F)
+        self.Z, faces = self.proj.project(Z)
+        self.B = self.proj.tangent_basis(faces)
+
+    def moved(self, dt: np.ndarray) -> _SlideState:
+        """The state after tangent steps ``dt`` (L, 2), in the tangent planes (smooth in ``dt``)."""
+        new = object.__new__(_SlideState)
+        new.proj = self.proj
+        new.Z = self.Z + np.einsum("lkq,lq->lk", self.B, dt)
+        new.B = self.B
+        return new
+
+    def projected(self) -> _SlideState:
+        """The same points projected onto the surface, with the tangent planes there."""
+        return _SlideState(None, self.Z, self.proj)
+
+
+class TangleGuard:
+    """Rejects fabric layouts that flip an underlay triangle (a cheap test run on every trial step)."""
+
+    def __init__(self, Y0: np.ndarray, T: np.ndarray) -> None:
+        self.T = T
+        self.sign = np.sign(_signed_areas(Y0, T)) if len(T) else np.zeros(0)
+
+    def tangles(self, Y: np.ndarray) -> bool:
+        if len(self.T) == 0:
+            return False
+        return bool(np.any(_signed_areas(Y, self.T) * self.sign <= 0))
 
 
 def place_floating(Y: np.ndarray, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> np.ndarray:
@@ -273,21 +419,26 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     if not snaps:
         raise ValueError("optimize was stopped before its first iteration")
     last = snaps[-1]
-    hist = [OptimizeSnapshot(s.iteration, s.E_shape, s.E_pleat, s.w_pleat, np.zeros((0, 2)), s.elapsed_s)
+    hist = [OptimizeSnapshot(s.iteration, s.E_shape, s.E_pleat, s.w_pleat, np.zeros((0, 2)), s.elapsed_s, None)
             for s in snaps[:-1]] + [last]
-    converged = last.E_shape < params.tolerance
     op = inputs["open"]
-    T = inputs["cut"].tangram.underlay_triangles
-    flipped = int(np.sum(_signed_areas(last.Y, T) * _signed_areas(op.X_open, T) <= 0)) if len(T) else 0
+    pt = inputs["cut"].tangram
+    T = pt.underlay_triangles
+    val = fabric_validity(last.Y, T, pt.lines, pt.rigid_edges, reference=op.X_open)
+    flipped = val.flipped
+    reached = last.E_shape < params.tolerance
+    converged = reached and val.valid
     if not converged:
         how = "was stopped" if stopped else "did not converge"
-        warnings.warn(f"optimize {how}: E_shape = {last.E_shape:.3g} after {len(hist)} outer "
-                      f"iterations (tolerance {params.tolerance:g}).", RuntimeWarning, stacklevel=3)
+        why = (f"E_shape = {last.E_shape:.3g} after {len(hist)} outer iterations (tolerance {params.tolerance:g})"
+               if not reached else "")
+        if not val.valid:
+            why += ("; " if why else "") + (
+                f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
+                f"{val.stitch_crossings + val.stitch_edge_crossings} stitching-line crossings, {val.flipped} flipped "
+                "faces)")
+        warnings.warn(f"optimize {how}: {why}.", RuntimeWarning, stacklevel=3)
     return OptimizeResult(Y_open=last.Y, history=tuple(hist), E_shape=last.E_shape, E_pleat=last.E_pleat,
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
-                          params=params, stopped=stopped)
-
-
-def _signed_areas(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
-    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
-    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+                          params=params, stopped=stopped, validity=val,
+                          Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)

@@ -103,7 +103,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     pt = cut.tangram
     fg = fabric_grid(closing.tangram, pt)
     rest0 = fg.positions(opt.Y_open)
-    Yc = np.asarray(cut.Y_closed)
+    Yc = np.asarray(cut.Y_closed if getattr(opt, "Y_closed", None) is None else opt.Y_closed)
     Nl = _vertex_normals(Yc, pt.closed_triangles) if len(pt.closed_triangles) else np.tile([0, 0, 1.0], (len(Yc), 1))
     X0 = fg.positions(Yc[pt.vertex_line])  # pleat vertices: MVC on the open layout, closed underlay points
     N0 = fg.positions(Nl[pt.vertex_line])

@@ -1,0 +1,97 @@
+"""Every closing translational pattern on realistic procedural disk meshes (README table).
+
+    python bench/realistic.py                      # all surfaces x patterns, 300 lines
+    python bench/realistic.py --lines 300 1000 --surfaces bumpy_cap shell --patterns box brick
+
+Each run writes its files like ``smocknb design`` does, then the independent checker
+(:func:`smocknb.validity.check_pattern`) reads back ``pattern.json`` alone (plus the mesh) and recomputes
+E_shape, the surface distance of the closed points, the coverage, the overlap, the crossings and the flips.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+import warnings
+
+import numpy as np
+
+import smocknb
+from smocknb.export import write_design
+from smocknb.pipeline import Pipeline
+from smocknb.surfaces import SURFACES, realistic_surface
+from smocknb.validity import check_pattern
+
+
+def closing_translational() -> list[str]:
+    out = []
+    for name in smocknb.builtin_names():
+        p = smocknb.load_pattern(name)
+        if p.symmetry == 2 and smocknb.close_tangram(p).well_constrained:
+            out.append(name)
+    return out
+
+
+def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int) -> dict:
+    mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            pipe.run(until="optimize")
+        except smocknb.SmockError as e:
+            return {"surface": surface, "pattern": pattern, "error": str(e)}
+    dt = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as out:
+        report = write_design(pipe, out, 300.0)
+        with open(f"{out}/pattern.json") as f:
+            data = json.load(f)
+    chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
+    opt = pipe.optimize
+    return {"surface": surface, "pattern": pattern, "lines": pipe.cut.n_lines, "E_shape": chk["E_shape"],
+            "E_pleat": opt.E_pleat, "max_pleat_error_deg": report.get("max_pleat_error_deg", float("nan")),
+            "converged": opt.converged, "overlap": chk["overlap_fraction"],
+            "crossings": chk["stitch_crossings"] + chk["stitch_edge_crossings"], "flipped": chk["flipped"],
+            "surface_distance": chk["surface_distance"], "coverage": chk["coverage"],
+            "iterations": opt.iterations, "optimize_s": pipe.timings["optimize"], "total_s": dt}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--lines", type=int, nargs="+", default=[300])
+    ap.add_argument("--surfaces", nargs="+", default=list(SURFACES))
+    ap.add_argument("--patterns", nargs="+", default=None)
+    ap.add_argument("--vertices", type=int, default=1500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None, help="also write all rows to this file")
+    a = ap.parse_args()
+    patterns = a.patterns or closing_translational()
+    rows = []
+    print("| surface | pattern | lines | E_shape | E_pleat | max pleat-angle error (°) | converged | overlap | "
+          "crossings | flips | surface dist. | coverage | iterations | optimize (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in a.lines:
+        for s in a.surfaces:
+            for p in patterns:
+                r = run(s, p, n, a.vertices, a.seed)
+                rows.append(r)
+                if "error" in r:
+                    print(f"| {s} | {p} | {n} | refused: {r['error']} |||||||||||")
+                    continue
+                print(f"| {s} | {p} | {r['lines']} | {r['E_shape']:.1e} | {r['E_pleat']:.1e} | "
+                      f"{r['max_pleat_error_deg']:.2g} | {'yes' if r['converged'] else '**no**'} | "
+                      f"{r['overlap']:.1%} | {r['crossings']} | {r['flipped']} | {r['surface_distance']:.1e} | "
+                      f"{r['coverage']:.2f} | {r['iterations']} | {r['optimize_s']:.2f} |", flush=True)
+    ok = [r for r in rows if "error" not in r]
+    conv = sum(r["converged"] for r in ok)
+    print(f"\n{conv} of {len(ok)} runs converged; median optimize {np.median([r['optimize_s'] for r in ok]):.2f} s")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,291 @@
+"""Validity of a flat fabric layout: overlapping underlay faces, crossing stitching lines, flipped faces.
+
+A smocking pattern is drawn on *one* sheet of fabric, so its underlay faces must not cover the same fabric
+twice, no stitching line may cross another one or an underlay edge, and no underlay face may be mirrored.
+All checks are vectorised: candidate pairs come from KD-trees over face centroids / segment midpoints,
+then exact tests run on the arrays of pairs (triangle–triangle clipping, segment orientation tests).
+
+:func:`check_pattern` is an independent checker of a written ``pattern.json`` (and, optionally, the target
+mesh): it recomputes E_shape (Eq. 2), the distance of the closed points to the surface, the coverage, and
+the three validity counts from the file alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+MAX_POLY = 9  # a triangle clipped by three half-planes has at most 6 corners; slack for ties
+
+
+def signed_areas(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(t,) — signed areas of triangles ``T`` (t, 3) over points ``Y`` (n, 2)."""
+    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+
+
+def _near_pairs(P: np.ndarray, r: np.ndarray, Q: np.ndarray | None = None, s: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i, j) of discs (centre P_i, radius r_i) and (Q_j, s_j) that may intersect (i < j when Q is
+    None). Discs are found with one KD-tree query at the largest radius sum, then filtered exactly."""
+    if len(P) == 0 or (Q is not None and len(Q) == 0):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    tp = cKDTree(P)
+    if Q is None:
+        R = 2 * float(r.max())
+        pairs = tp.query_pairs(R, output_type="ndarray")
+        i, j = pairs[:, 0], pairs[:, 1]
+        ok = np.linalg.norm(P[i] - P[j], axis=1) <= r[i] + r[j]
+        return i[ok].astype(np.int64), j[ok].astype(np.int64)
+    assert s is not None
+    R = float(r.max() + s.max())
+    sd = tp.sparse_distance_matrix(cKDTree(Q), R, output_type="ndarray")
+    i, j = sd["i"].astype(np.int64), sd["j"].astype(np.int64)
+    ok = sd["v"] <= r[i] + s[j]
+    return i[ok], j[ok]
+
+
+def _bounding_discs(Y: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    C = Y[S].mean(axis=1)
+    r = np.linalg.norm(Y[S] - C[:, None], axis=2).max(axis=1)
+    return C, r * (1 + 1e-9) + 1e-300
+
+
+def _clip_area(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(k,) — area of A_k ∩ B_k for triangles A, B (k, 3, 2); B counter-clockwise (Sutherland–Hodgman)."""
+    k = len(A)
+    poly = np.zeros((k, MAX_POLY, 2))
+    poly[:, :3] = A
+    cnt = np.full(k, 3)
+    rows = np.arange(k)
+    for e in range(3):
+        p0, p1 = B[:, e], B[:, (e + 1) % 3]
+        n = np.stack([p0[:, 1] - p1[:, 1], p1[:, 0] - p0[:, 0]], axis=1)  # inward normal (left of p0→p1)
+        out = np.zeros((k, 2 * MAX_POLY, 2))
+        emit = np.zeros((k, 2 * MAX_POLY), dtype=bool)
+        for i in range(MAX_POLY):
+            valid = i < cnt
+            cur = poly[:, i]
+            nxt = poly[rows, np.where(cnt > 0, (i + 1) % np.maximum(cnt, 1), 0)]
+            dc = np.sum((cur - p0) * n, axis=1)
+            dn = np.sum((nxt - p0) * n, axis=1)
+            cin, nin = dc >= 0, dn >= 0
+            out[:, 2 * i] = cur
+            emit[:, 2 * i] = valid & cin
+            t = dc / np.where(dc == dn, 1.0, dc - dn)
+            out[:, 2 * i + 1] = cur + t[:, None] * (nxt - cur)
+            emit[:, 2 * i + 1] = valid & (cin != nin)
+        pos = np.cumsum(emit, axis=1) - 1
+        cnt = emit.sum(axis=1)
+        # keep at most MAX_POLY corners (more only arise from exact ties, of no area)
+        keep = emit & (pos < MAX_POLY)
+        cnt = np.minimum(cnt, MAX_POLY)
+        poly = np.zeros((k, MAX_POLY, 2))
+        r_, c_ = np.nonzero(keep)
+        poly[r_, pos[r_, c_]] = out[r_, c_]
+    # shoelace over the first cnt corners
+    idx = np.arange(MAX_POLY)
+    nxt = (idx[None] + 1) * (idx[None] + 1 < cnt[:, None])  # wraps to corner 0
+    x, y = poly[..., 0], poly[..., 1]
+    xn = np.take_along_axis(x, nxt, axis=1)
+    yn = np.take_along_axis(y, nxt, axis=1)
+    term = np.where(idx[None] < cnt[:, None], x * yn - xn * y, 0.0)
+    return 0.5 * np.abs(term.sum(axis=1)) * (cnt >= 3)
+
+
+def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
+    """Fabric area covered by two (or more) underlay triangles: the sum over pairs of their intersection.
+
+    Parameters
+    ----------
+    Y : (n, 2) float64 ; T : (t, 3) int64
+    """
+    if len(T) < 2:
+        return 0.0
+    C, r = _bounding_discs(Y, T)
+    i, j = _near_pairs(C, r)
+    if len(i) == 0:
+        return 0.0
+    A, B = Y[T[i]], Y[T[j]]
+    sa = signed_areas(Y, T[j])
+    B = np.where((sa < 0)[:, None, None], B[:, ::-1], B)
+    area = _clip_area(A, B)
+    tol = 1e-9 * float(np.median(np.abs(signed_areas(Y, T))))
+    return float(area[area > tol].sum())
+
+
+def _orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+def _crossing(Y: np.ndarray, S1: np.ndarray, S2: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Mask over candidate pairs: segment S1[i] properly crosses S2[j] (no shared endpoint)."""
+    a, b, c, d = (S1[i, 0], S1[i, 1], S2[j, 0], S2[j, 1])
+    shared = (a == c) | (a == d) | (b == c) | (b == d)
+    pa, pb, pc, pd = Y[a], Y[b], Y[c], Y[d]
+    o1, o2 = _orient(pa, pb, pc), _orient(pa, pb, pd)
+    o3, o4 = _orient(pc, pd, pa), _orient(pc, pd, pb)
+    return ~shared & (o1 * o2 < 0) & (o3 * o4 < 0)
+
+
+def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
+    """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
+    segs, ids = [], []
+    for k, ln in enumerate(lines):
+        ln = np.asarray(ln, dtype=np.int64)
+        if len(ln) > 1:
+            segs.append(np.stack([ln[:-1], ln[1:]], axis=1))
+            ids.append(np.full(len(ln) - 1, k))
+    if not segs:
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(segs), np.concatenate(ids)
+
+
+def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray) -> tuple[int, int]:
+    """Crossings of stitching-line segments with each other (different lines) and with underlay edges.
+
+    Returns
+    -------
+    (line–line crossings, line–underlay-edge crossings)
+    """
+    S, sid = line_segments(lines)
+    if len(S) == 0:
+        return 0, 0
+    C, r = _bounding_discs(Y, S)
+    i, j = _near_pairs(C, r)
+    diff = sid[i] != sid[j]
+    ll = int(_crossing(Y, S, S, i[diff], j[diff]).sum())
+    if len(edges) == 0:
+        return ll, 0
+    C2, r2 = _bounding_discs(Y, edges)
+    i, j = _near_pairs(C, r, C2, r2)
+    le = int(_crossing(Y, S, edges, i, j).sum())
+    return ll, le
+
+
+def flipped_faces(Y: np.ndarray, T: np.ndarray, reference: np.ndarray | None = None) -> int:
+    """Underlay triangles whose orientation differs from ``reference`` (n, 2) or, without one, from the
+    orientation of the majority."""
+    if len(T) == 0:
+        return 0
+    s = signed_areas(Y, T)
+    ref = np.sign(signed_areas(reference, T)) if reference is not None else np.sign(np.sum(np.sign(s)) or 1.0)
+    return int(np.sum(s * ref <= 0))
+
+
+@dataclass(frozen=True)
+class Validity:
+    """Validity of a fabric layout (areas in the layout's units squared)."""
+
+    overlap_area: float
+    overlap_fraction: float
+    stitch_crossings: int
+    stitch_edge_crossings: int
+    flipped: int
+
+    @property
+    def valid(self) -> bool:
+        return (self.overlap_fraction < 1e-6 and self.stitch_crossings == 0 and self.stitch_edge_crossings == 0
+                and self.flipped == 0)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def fabric_validity(Y: np.ndarray, triangles: np.ndarray, lines: list[Any], edges: np.ndarray,
+                    reference: np.ndarray | None = None) -> Validity:
+    """All validity checks of a fabric layout ``Y`` (n, 2)."""
+    ov = overlap_area(Y, triangles)
+    total = float(np.abs(signed_areas(Y, triangles)).sum()) if len(triangles) else 1.0
+    ll, le = stitch_crossings(Y, lines, edges)
+    return Validity(overlap_area=ov, overlap_fraction=ov / max(total, 1e-300), stitch_crossings=ll,
+                    stitch_edge_crossings=le, flipped=flipped_faces(Y, triangles, reference))
+
+
+# ---------------------------------------------------------------------- the independent checker
+
+
+def _surface_distance(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    import igl
+
+    d2, _, _ = igl.point_mesh_squared_distance(np.ascontiguousarray(P, dtype=np.float64),
+                                               np.ascontiguousarray(V, dtype=np.float64),
+                                               np.ascontiguousarray(F, dtype=np.int64))
+    return np.sqrt(d2)
+
+
+def _estimate_scale(C: np.ndarray, V: np.ndarray, F: np.ndarray) -> float:
+    """Scale s (mm per mesh unit) such that the closed points C / s lie on the mesh (golden section)."""
+    s0 = float(np.ptp(C, axis=0).max() / np.ptp(V, axis=0).max())
+    lo, hi = 0.7 * s0, 1.4 * s0
+    g = (np.sqrt(5) - 1) / 2
+
+    def f(s: float) -> float:
+        return float(np.mean(_surface_distance(C / s, V, F) ** 2))
+
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = f(a), f(b)
+    for _ in range(40):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = f(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = f(b)
+    return 0.5 * (lo + hi)
+
+
+def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarray | None = None,
+                  mm_per_unit: float | None = None) -> dict[str, Any]:
+    """Check a ``pattern.json`` (as a dict) on its own, and against the target mesh (V, F) when given.
+
+    Returns a dict with ``E_shape`` (recomputed, Eq. 2), ``max_edge_error`` (largest relative edge-length
+    error), ``overlap_area`` / ``overlap_fraction`` (of the fabric's underlay area), ``stitch_crossings``,
+    ``stitch_edge_crossings``, ``flipped`` (minority orientation) and, with a mesh,
+    ``surface_distance`` (largest distance of a closed point to the surface over the median closed edge
+    length) and ``coverage`` (closed underlay + pleat area over the surface area).
+    """
+    fab = data["fabric"]
+    Y = np.asarray(fab["vertices"], dtype=np.float64).reshape(-1, 2)
+    lines = [np.asarray(ln, dtype=np.int64) for ln in fab["stitching_lines"]]
+    E = np.asarray(fab["underlay_edges"], dtype=np.int64).reshape(-1, 2)
+    T = np.asarray(fab["underlay_faces"], dtype=np.int64).reshape(-1, 3)
+    Cl = np.asarray(data["closed"]["vertices"], dtype=np.float64).reshape(-1, 3)
+    line_of = np.full(len(Y), -1, dtype=np.int64)
+    for k, ln in enumerate(lines):
+        line_of[ln] = k
+    e = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)
+    t = np.linalg.norm(Cl[line_of[E[:, 1]]] - Cl[line_of[E[:, 0]]], axis=1)
+    rel = e / np.maximum(t, 1e-300) - 1
+    val = fabric_validity(Y, T, lines, E)
+    out: dict[str, Any] = {
+        "E_shape": float(rel @ rel), "max_edge_error": float(np.abs(rel).max()) if len(rel) else 0.0,
+        "stitching_lines": len(lines), "unreferenced_vertices": int(np.sum(line_of < 0)),
+        **val.as_dict(),
+    }
+    if V is not None and F is not None:
+        V = np.asarray(V, dtype=np.float64)
+        F = np.asarray(F, dtype=np.int64)
+        s = mm_per_unit if mm_per_unit is not None else _estimate_scale(Cl, V, F)
+        dist = _surface_distance(Cl / s, V, F) * s
+        out["surface_distance"] = float(dist.max() / max(float(np.median(t)), 1e-300))
+        ct = line_of[T]
+        a, b, c = Cl[ct[:, 0]], Cl[ct[:, 1]], Cl[ct[:, 2]]
+        area = 0.5 * float(np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+        for f in fab["pleat_faces"]:
+            P = Cl[line_of[np.asarray(f, dtype=np.int64)]]
+            area += 0.5 * float(np.linalg.norm(np.cross(P, np.roll(P, -1, axis=0)).sum(axis=0)))
+        tri = V[F]
+        surf = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+        out["coverage"] = area / (surf * s * s)
+        out["mm_per_unit"] = s
+    return out
+
+
+__all__ = ["Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments", "overlap_area",
+           "signed_areas", "stitch_crossings"]
