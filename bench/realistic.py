@@ -79,7 +79,7 @@ def main() -> None:
                 r = run(s, p, n, a.vertices, a.seed)
                 rows.append(r)
                 if "error" in r:
-                    print(f"| {s} | {p} | {n} | refused: {r['error']} |||||||||||")
+                    print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} |||||||||||", flush=True)
                     continue
                 print(f"| {s} | {p} | {r['lines']} | {r['E_shape']:.1e} | {r['E_pleat']:.1e} | "
                       f"{r['max_pleat_error_deg']:.2g} | {'yes' if r['converged'] else '**no**'} | "

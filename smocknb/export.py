@@ -34,6 +34,7 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
         "format": FORMAT,
         "version": VERSION,
         "units": "mm",
+        "converged": bool(opt.converged),
         "pattern": pipe.pattern.name,
         "symmetry": int(pipe.pattern.symmetry),
         "fabric": {
@@ -89,7 +90,9 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
     fs = max(1.2, min(4.0, 0.35 * spacing))
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.2f}mm" height="{H:.2f}mm" '
            f'viewBox="0 0 {W:.3f} {H:.3f}">', '<rect width="100%" height="100%" fill="white"/>',
-           f'<text x="{margin}" y="{margin}" font-family="sans-serif" font-size="6">{html.escape(title)}</text>']
+           f'<text x="{margin}" y="{margin}" font-family="sans-serif" font-size="6"'
+           + (' fill="#c00000" font-weight="bold"' if data.get("converged") is False else "")
+           + f'>{html.escape(title)}</text>']
     E = np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64)
     d = " ".join(f"M{P(V[a])[0]:.3f},{P(V[a])[1]:.3f} L{P(V[b])[0]:.3f},{P(V[b])[1]:.3f}" for a, b in E)
     out.append(f'<path d="{d}" stroke="#9bbbe0" stroke-width="0.15" fill="none"/>')
@@ -124,6 +127,18 @@ def closed_obj_text(data: dict[str, Any]) -> str:
     lines = [f"# smocknb closed Tangram: one vertex per stitching line, millimetres ({data['pattern']})"]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in C]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
+    # a stitching line on no underlay face still gets its closed edges, as OBJ line elements, so that no
+    # vertex of the file is unreferenced
+    in_face = np.zeros(len(C), dtype=bool)
+    if len(F):
+        in_face[np.asarray(F, dtype=np.int64).ravel()] = True
+    if not in_face.all():
+        line_of = np.full(len(data["fabric"]["vertices"]), -1, dtype=np.int64)
+        for k, ln in enumerate(data["fabric"]["stitching_lines"]):
+            line_of[ln] = k
+        E = line_of[np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64).reshape(-1, 2)]
+        E = np.unique(np.sort(E[(E >= 0).all(axis=1) & ~in_face[E].all(axis=1)], axis=1), axis=0)
+        lines += [f"l {a + 1} {b + 1}" for a, b in E]
     return "\n".join(lines) + "\n"
 
 
@@ -139,6 +154,9 @@ def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4") 
     w, h = np.ptp(V, axis=0)
     title = (f"smocknb · {pipe.pattern.name} · {len(data['fabric']['stitching_lines'])} stitching lines · "
              f"fabric {w:.0f} × {h:.0f} mm · smocked size {size_mm:g} mm")
+    warning = not_converged_banner(pipe)
+    if warning:
+        title = warning + " · " + title
     (out / "pattern.svg").write_text(pattern_svg(data, title), encoding="utf-8")
     from .printing import sewing_sheet_html, tiled_pdf
 
@@ -149,6 +167,8 @@ def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4") 
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
     report = design_report(pipe, scale, data)
     report["smocked_size_mm"] = size_mm
+    if warning:
+        report["not_converged"] = warning
     (out / "sewing_sheet.html").write_text(sewing_sheet_html(data, report), encoding="utf-8")
     if pipe.preview is not None and pipe.status()["preview"] == "ready":
         write_preview(pipe.preview, out, scale, f"smocknb preview · {pipe.pattern.name} on {mesh.name}")
@@ -165,10 +185,48 @@ def write_preview(prev: Any, out: Path, scale: float, title: str) -> None:
     from .mesh import save_obj
     from .viewer import mesh_html
 
-    V = np.asarray(prev.V) * scale
-    save_obj(out / "preview.obj", V, prev.F, header=title + " (millimetres)")
-    trimesh.Trimesh(V, prev.F, process=False).export(out / "preview.glb")
-    (out / "preview.html").write_text(mesh_html(V, prev.F, title), encoding="utf-8")
+    V, F = referenced_only(np.asarray(prev.V) * scale, np.asarray(prev.F))
+    save_obj(out / "preview.obj", V, F, header=title + " (millimetres)")
+    trimesh.Trimesh(V, F, process=False).export(out / "preview.glb")
+    (out / "preview.html").write_text(mesh_html(V, F, title), encoding="utf-8")
+
+
+def referenced_only(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(V', F') without the vertices that no face uses (F re-indexed)."""
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    if used.all():
+        return V, F
+    new = np.cumsum(used) - 1
+    return V[used], new[F]
+
+
+def not_converged_banner(pipe: Any) -> str:
+    """One line saying why a design is not usable as a shaped piece ('' when it converged)."""
+    opt = pipe.optimize
+    if opt.converged:
+        return ""
+    why = []
+    if opt.E_shape >= opt.params.tolerance:
+        why.append(f"E_shape {opt.E_shape:.2g} > tolerance {opt.params.tolerance:g}")
+    v = opt.validity
+    if v is not None and not v.valid:
+        why.append(f"tangled fabric: {v.overlap_fraction:.1%} overlap, "
+                   f"{v.stitch_crossings + v.stitch_edge_crossings} crossings, {v.flipped} flips")
+    if opt.stopped:
+        why.append("stopped early")
+    return "NOT CONVERGED (" + "; ".join(why) + "): this pattern will not take the target shape"
+
+
+def max_pleat_error_deg(pipe: Any) -> float:
+    """Largest deviation (degrees) of a pleat-face corner angle from the unit pattern's (E_pleat, Eq. 3)."""
+    op = pipe.open
+    if len(op.pleat_angles) == 0:
+        return 0.0
+    from .whole import _angles
+
+    d = _angles(np.asarray(pipe.optimize.Y_open), op.pleat_angles) - op.pleat_rest
+    return float(np.degrees(np.abs(np.mod(d + np.pi, 2 * np.pi) - np.pi).max()))
 
 
 def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, Any]:
@@ -183,6 +241,11 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "converged": opt.converged,
         "outer_iterations": opt.iterations,
         "flipped_underlay_triangles": opt.flipped,
+        "max_pleat_error_deg": max_pleat_error_deg(pipe),
+        "overlap_area": (opt.validity.overlap_fraction if opt.validity is not None else None),
+        "overlap_area_mm2": (opt.validity.overlap_area * scale * scale if opt.validity is not None else None),
+        "stitch_crossings": (opt.validity.stitch_crossings + opt.validity.stitch_edge_crossings
+                             if opt.validity is not None else None),
         "stitching_lines": cut.n_lines,
         "coverage": cut.coverage,
         "mm_per_unit": scale,

@@ -159,10 +159,19 @@ def sewing_sheet_html(data: dict[str, Any], report: dict[str, Any]) -> str:
         ("seams", str(len(data["fabric"].get("seams", [])))),
         ("shape error E_shape", f"{report.get('E_shape', float('nan')):.2e}"),
     ]
+    if report.get("max_pleat_error_deg") is not None:
+        rows.append(("largest pleat-angle error", f"{report['max_pleat_error_deg']:.2g}°"))
+    if report.get("overlap_area") is not None:
+        rows.append(("overlapping underlay area", f"{report['overlap_area']:.2%}"))
+        rows.append(("stitching-line crossings", str(report.get("stitch_crossings"))))
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
+    banner = "" if data.get("converged", True) else (
+        '<p style="color:#c00000;font-weight:bold;border:2px solid #c00000;padding:.5em">NOT CONVERGED: '
+        f"{html.escape(str(report.get('not_converged', 'the optimization did not reach its tolerance')))}. "
+        "This pattern will not take the target shape; do not sew it as a shaped piece.</p>")
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Sewing sheet</title>
 <style>body{{font-family:sans-serif;max-width:46em;margin:2em auto}}th{{text-align:left;padding-right:2em}}</style></head>
-<body><h1>Sewing sheet: {html.escape(str(data.get('pattern', '')))}</h1><table>{body}</table>
+<body><h1>Sewing sheet: {html.escape(str(data.get('pattern', '')))}</h1>{banner}<table>{body}</table>
 <h2>Legend</h2><ul>
 <li><b>black disc</b>: a stitch point; <b>black segment</b>: a stitching line — pick up every point of a line in the
 small numbered order beside its points, pull them together and knot (paper Fig. 4).</li>

@@ -88,10 +88,10 @@ def _clip_area(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         poly[r_, pos[r_, c_]] = out[r_, c_]
     # shoelace over the first cnt corners
     idx = np.arange(MAX_POLY)
-    nxt = (idx[None] + 1) * (idx[None] + 1 < cnt[:, None])  # wraps to corner 0
+    succ = np.asarray((idx[None] + 1) * (idx[None] + 1 < cnt[:, None]), dtype=np.intp)  # wraps to corner 0
     x, y = poly[..., 0], poly[..., 1]
-    xn = np.take_along_axis(x, nxt, axis=1)
-    yn = np.take_along_axis(y, nxt, axis=1)
+    xn = np.take_along_axis(x, succ, axis=1)
+    yn = np.take_along_axis(y, succ, axis=1)
     term = np.where(idx[None] < cnt[:, None], x * yn - xn * y, 0.0)
     return 0.5 * np.abs(term.sum(axis=1)) * (cnt >= 3)
 

@@ -42,10 +42,11 @@ PARAMS = (
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom').", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
-    Param("slide", True, "Let the closed points slide on the surface while optimizing (not in the paper): their "
-          "tangent-plane motions become unknowns, re-projected onto the mesh after every step, so patterns whose "
-          "rigid underlay has fewer degrees of freedom than edges (BOX, BRICK) can still reach the tolerance.",
-          "bool"),
+    Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
+          "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
+          "more rigid edges than free motions (BOX, BRICK) reach the tolerance on rough or strongly curved meshes. "
+          "'auto': only once E_shape stalls after the pleat weight has decayed; 'always'; 'never' (the paper).",
+          "choice", choices=("auto", "always", "never")),
     Param("w_anchor", 0.1, "Weight keeping sliding closed points near the pulled-back remesh (relative to the "
           "mean edge length); decays like the pleat weight.", "float", 0.0, 1e6),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
@@ -261,19 +262,19 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
         segs = segs[floating[segs].any(axis=1)]
     mesh = getattr(cut, "mesh", None)
-    sliding = bool(params.slide) and mesh is not None
+    can_slide = params.slide != "never" and mesh is not None
     Z0 = np.array(cut.Y_closed, dtype=np.float64)
     en = TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y, segs, params.w_line,
-                       closed_edges=pt.vertex_line[op.rigid_edges] if sliding else None, n_closed=len(Z0))
-    state = _SlideState(mesh, Z0) if sliding else None
+                       closed_edges=pt.vertex_line[op.rigid_edges] if can_slide else None, n_closed=len(Z0))
+    state = _SlideState(mesh, Z0) if can_slide and params.slide == "always" else None
+    history: list[float] = []
     guard = TangleGuard(Y, pt.underlay_triangles)
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
     t0 = time.perf_counter()
     lam = 1e-6
-    free = gauge_free_columns(Y)
-    if sliding:
-        free = np.concatenate([free, 2 * n + np.arange(2 * len(Z0))])
+    fixed_free = gauge_free_columns(Y)
+    slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))])
     solver = ReusedFactorSolver()
 
     def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.csc_matrix]:
@@ -287,6 +288,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     for k in range(max_outer):
         if state is not None:
             Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
+        if state is None and can_slide and _stalled(history, wp, ws, params.tolerance):
+            state = _SlideState(mesh, Z0)
+            wa = params.w_anchor
+        free = fixed_free if state is None else slide_free
         r, J = evaluate(Y, state)
         cost = float(r @ r)
         for _ in range(params.max_inner):
@@ -319,6 +324,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             state = state.projected()
         Z = state.Z if state is not None else None
         E_shape, E_pleat = en.energies(Y, Z)
+        history.append(E_shape)
         Yc = place_floating(Y, op.X_open, pt.lines, floating)
         Zc = (Z if Z is not None else Z0).copy()
         Zc.flags.writeable = False
@@ -327,6 +333,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             return
         wp *= decay
         wa *= decay
+
+
+def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:
+    """E_shape above the tolerance has fallen by less than 30 % over ``window`` rounds while the pleat weight
+    is no larger than the shape weight (before that, the pleat term legitimately holds E_shape up)."""
+    if len(history) <= window or history[-1] < tol or wp > ws:
+        return False
+    return history[-1] > 0.7 * history[-1 - window]
 
 
 class _SlideState:

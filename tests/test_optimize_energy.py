@@ -1,0 +1,99 @@
+"""The Tangram energy with sliding closed points: analytic Jacobian, rigid-motion invariance, the guard."""
+
+import numpy as np
+import pytest
+
+from smocknb.geometry.project import SurfaceProjector, closest_on_triangles
+from smocknb.stages.optimize import TangleGuard, TangramEnergy
+
+
+def problem(seed=0):
+    rng = np.random.default_rng(seed)
+    n, L = 12, 6
+    Y = rng.normal(size=(n, 2))
+    edges = np.array([[i, j] for i in range(n) for j in range(i + 1, n) if (i + j) % 3 == 0])[:20]
+    vline = np.arange(n) % L
+    edges = edges[vline[edges[:, 0]] != vline[edges[:, 1]]]
+    corners = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
+    rest = np.array([1.0, 2.0, 0.5])
+    Z = rng.normal(size=(L, 3))
+    B = np.linalg.qr(rng.normal(size=(L, 3, 3)))[0][..., :2]
+    targets = np.linalg.norm(Z[vline[edges[:, 1]]] - Z[vline[edges[:, 0]]], axis=1)
+    en = TangramEnergy(n, edges, targets, corners, rest, Y, closed_edges=vline[edges], n_closed=L)
+    return en, Y, Z, B, rng.normal(size=(L, 3))
+
+
+def test_sliding_jacobian_matches_finite_differences():
+    en, Y, Z, B, Za = problem()
+    r, J = en.residuals(Y, 1.0, 3.0, Z, B, 0.7, Za)
+    x = np.concatenate([Y.ravel(), np.zeros(2 * len(Z))])
+    assert J.shape == (len(r), len(x)) == (en.m, en.n_unknowns)
+
+    def f(x):
+        Yx = x[: 2 * en.n].reshape(-1, 2)
+        Zx = Z + np.einsum("lkq,lq->lk", B, x[2 * en.n:].reshape(-1, 2))
+        return en.residuals(Yx, 1.0, 3.0, Zx, B, 0.7, Za)[0]
+
+    h = 1e-6
+    Jfd = np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))], axis=1)
+    assert np.allclose(J.toarray(), Jfd, atol=1e-6)
+
+
+def test_fixed_target_jacobian_matches_finite_differences():
+    en, Y, _Z, _B, _Za = problem(1)
+    en0 = TangramEnergy(en.n, np.stack([en.i, en.j], 1), en.t, en.c, en.rest, Y)
+    _r, J = en0.residuals(Y, 1.0, 2.0)
+    h = 1e-6
+    x = Y.ravel()
+    Jfd = np.stack([(en0.residuals((x + h * e).reshape(-1, 2), 1.0, 2.0)[0]
+                     - en0.residuals((x - h * e).reshape(-1, 2), 1.0, 2.0)[0]) / (2 * h) for e in np.eye(len(x))], 1)
+    assert np.allclose(J.toarray(), Jfd, atol=1e-6)
+
+
+def test_energies_are_invariant_under_rigid_motions():
+    en, Y, Z, B, Za = problem(2)
+    c, s = np.cos(0.7), np.sin(0.7)
+    R2 = np.array([[c, -s], [s, c]])
+    Q = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))[0]
+    e0 = en.energies(Y, Z)
+    e1 = en.energies(Y @ R2.T + [3.0, -1.0], Z @ Q.T + [1.0, 2.0, 3.0])
+    assert np.allclose(e0, e1, rtol=1e-12)
+    # the shape and pleat residuals too (the anchor, a pull towards fixed points, is deliberately not)
+    r0 = en.residuals(Y, 1.0, 1.0, Z, B, 0.0, Za)[0][: en.ne + en.na]
+    r1 = en.residuals(Y @ R2.T, 1.0, 1.0, Z @ Q.T, np.einsum("ij,ljq->liq", Q, B), 0.0, Za @ Q.T)[0][: en.ne + en.na]
+    assert np.allclose(r0, r1, atol=1e-12)
+
+
+def test_projection_finds_the_closest_point_on_a_mesh():
+    from smocknb.surfaces import realistic_surface
+
+    m = realistic_surface("shell", n_vertices=400)
+    pr = SurfaceProjector(m.V, m.F)
+    rng = np.random.default_rng(0)
+    P = m.V[rng.choice(len(m.V), 40)] + 0.01 * rng.normal(size=(40, 3))
+    X, f = pr.project(P)
+    T = m.V[m.F]
+    # brute force over all faces
+    Xa = np.stack([closest_on_triangles(np.repeat(p[None], len(T), 0), T[:, 0], T[:, 1], T[:, 2]) for p in P])
+    best = np.min(np.linalg.norm(Xa - P[:, None], axis=2), axis=1)
+    assert np.allclose(np.linalg.norm(X - P, axis=1), best, atol=1e-12)
+    B = pr.tangent_basis(f)
+    assert np.allclose(np.einsum("lkq,lk->lq", B, pr.normals[f]), 0, atol=1e-12)
+
+
+def test_guard_rejects_a_layout_that_flips_a_face():
+    Y = np.array([[0, 0], [1, 0], [0, 1.0]])
+    g = TangleGuard(Y, np.array([[0, 1, 2]]))
+    assert not g.tangles(Y + 0.1)
+    assert g.tangles(Y * [1, -1])
+
+
+@pytest.mark.parametrize("slide", ["never", "always"])
+def test_optimize_reproduces_a_flat_target(slide):
+    from smocknb.pipeline import Pipeline
+
+    pipe = Pipeline(mesh="builtin:flat", pattern="arrow", field__lines=60, optimize__slide=slide)
+    pipe.run(until="optimize")
+    o = pipe.optimize
+    assert o.converged and o.validity.valid and o.iterations <= 3
+    assert np.abs(np.asarray(o.Y_closed)[:, 2]).max() < 1e-9  # closed points stay on the plane

@@ -1,0 +1,108 @@
+"""The validity checks (overlap, crossings, flips), the independent checker and the realistic surfaces."""
+
+import numpy as np
+import pytest
+
+from smocknb.errors import ParameterError
+from smocknb.surfaces import SURFACES, realistic_surface
+from smocknb.validity import (
+    check_pattern,
+    fabric_validity,
+    flipped_faces,
+    overlap_area,
+    stitch_crossings,
+)
+
+
+def grid(n=4):
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    Y = np.stack([x.ravel(), y.ravel()], axis=1)
+    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = vid[:-1, :-1].ravel(), vid[1:, :-1].ravel(), vid[1:, 1:].ravel(), vid[:-1, 1:].ravel()
+    T = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return Y, T
+
+
+def test_a_triangulated_grid_has_no_overlap():
+    Y, T = grid()
+    assert overlap_area(Y, T) < 1e-12
+    assert flipped_faces(Y, T) == 0
+
+
+def test_overlap_of_two_shifted_squares_is_their_intersection():
+    # two unit squares (two triangles each), the second shifted by (0.5, 0.25): intersection 0.5 * 0.75
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    Y = np.concatenate([sq, sq + [0.5, 0.25]])
+    T = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
+    assert overlap_area(Y, T) == pytest.approx(0.375, rel=1e-9)
+
+
+def test_overlap_is_found_for_a_clockwise_face_too():
+    Y = np.array([[0, 0], [1, 0], [0, 1.0], [0.2, 0.2], [0.2, 0.6], [0.6, 0.2]])
+    T = np.array([[0, 1, 2], [3, 4, 5]])  # the second is clockwise and lies inside the first
+    assert overlap_area(Y, T) == pytest.approx(0.08, rel=1e-9)
+    assert flipped_faces(Y, T) == 1
+
+
+def test_a_folded_grid_flips_and_overlaps():
+    Y, T = grid(3)
+    Yf = Y.copy()
+    Yf[5] = [2.6, 2.6]  # drag an interior vertex across its neighbours
+    v = fabric_validity(Yf, T, [], np.zeros((0, 2), dtype=np.int64), reference=Y)
+    assert v.flipped > 0 and v.overlap_area > 0 and not v.valid
+    assert fabric_validity(Y, T, [], np.zeros((0, 2), dtype=np.int64), reference=Y).valid
+
+
+def test_crossing_lines_are_counted_and_touching_ones_are_not():
+    Y = np.array([[0, 0], [1, 1], [0, 1], [1, 0], [1, 1.0], [2, 2]])
+    lines = [np.array([0, 1]), np.array([2, 3])]
+    assert stitch_crossings(Y, lines, np.zeros((0, 2), dtype=np.int64)) == (1, 0)
+    # a line that only touches another one at a shared point does not cross it
+    assert stitch_crossings(Y, [np.array([0, 1]), np.array([1, 5])], np.zeros((0, 2), dtype=np.int64)) == (0, 0)
+    # the stitching line 0-1 crosses the underlay edge 2-3
+    assert stitch_crossings(Y, [np.array([0, 1])], np.array([[2, 3]])) == (0, 1)
+
+
+def test_checker_reads_a_pattern_alone_and_sees_a_bad_edge():
+    Y, T = grid(2)
+    E = np.unique(np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    lines = [[i] for i in range(len(Y))]
+    closed = np.column_stack([Y, np.zeros(len(Y))])
+    data = {"fabric": {"vertices": Y.tolist(), "stitching_lines": lines, "underlay_edges": E.tolist(),
+                       "underlay_faces": T.tolist(), "pleat_faces": []},
+            "closed": {"vertices": closed.tolist(), "faces": T.tolist()}}
+    ok = check_pattern(data, closed, T, mm_per_unit=1.0)
+    assert ok["E_shape"] < 1e-20 and ok["surface_distance"] < 1e-12 and ok["coverage"] == pytest.approx(1.0)
+    assert ok["stitch_crossings"] == 0 and ok["overlap_area"] == 0 and ok["flipped"] == 0
+    closed[4, 2] = 0.3  # lift the middle point: its four edges get longer targets
+    data["closed"]["vertices"] = closed.tolist()
+    bad = check_pattern(data)
+    assert bad["E_shape"] > 1e-3 and bad["max_edge_error"] > 0.02
+
+
+def test_checker_estimates_the_scale_from_the_mesh():
+    m = realistic_surface("bumpy_cap", n_vertices=300)
+    idx = np.arange(0, len(m.V), 7)
+    data = {"fabric": {"vertices": np.zeros((len(idx), 2)).tolist(), "stitching_lines": [[i] for i in range(len(idx))],
+                       "underlay_edges": [[0, 1]], "underlay_faces": [], "pleat_faces": []},
+            "closed": {"vertices": (m.V[idx] * 250.0).tolist(), "faces": []}}
+    out = check_pattern(data, m.V, m.F)
+    assert out["mm_per_unit"] == pytest.approx(250.0, rel=1e-3)
+    assert out["surface_distance"] < 1e-3
+
+
+@pytest.mark.parametrize("name", SURFACES)
+def test_realistic_surfaces_are_uneven_deterministic_disks(name):
+    a = realistic_surface(name, n_vertices=400, seed=3)
+    b = realistic_surface(name, n_vertices=400, seed=3)
+    assert a.is_disk and np.array_equal(a.V, b.V) and np.array_equal(a.F, b.F)
+    el = np.linalg.norm(a.V[a.edges[:, 1]] - a.V[a.edges[:, 0]], axis=1)
+    assert np.percentile(el, 95) / np.percentile(el, 5) > 2.5  # an uneven triangulation
+    assert not np.array_equal(realistic_surface(name, n_vertices=400, seed=4).V, a.V)
+
+
+def test_realistic_surface_rejects_bad_input():
+    with pytest.raises(ParameterError, match="unknown realistic surface 'lily'"):
+        realistic_surface("lily")
+    with pytest.raises(ParameterError, match="at least 30"):
+        realistic_surface("shell", n_vertices=5)
