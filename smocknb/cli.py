@@ -119,7 +119,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
           f"E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
           f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> {args.out}/")
     if not report["converged"]:
-        print(f"smocknb: error: {report.get('not_converged', 'optimize did not converge')}; the files are "
+        print(f"smocknb: error: optimize did not converge ({report.get('not_converged', '')}); the files are "
               "written with converged=false. Try another --pattern or --rotation, or smooth a noisy mesh.",
               file=sys.stderr)
         return 3

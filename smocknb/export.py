@@ -215,7 +215,7 @@ def not_converged_banner(pipe: Any) -> str:
                    f"{v.stitch_crossings + v.stitch_edge_crossings} crossings, {v.flipped} flips")
     if opt.stopped:
         why.append("stopped early")
-    return "NOT CONVERGED (" + "; ".join(why) + "): this pattern will not take the target shape"
+    return "NOT CONVERGED: " + "; ".join(why) + " - this pattern will not take the target shape"
 
 
 def max_pleat_error_deg(pipe: Any) -> float:

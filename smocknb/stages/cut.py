@@ -37,6 +37,7 @@ class CutResult:
     seam_rotation : (s,) float64
     coverage : float — fraction of the parameter domain (≈ surface area) covered by the closed Tangram's faces
     dropped_lines : int — lines inside the domain dropped because they were not connected
+    dropped_points : int — stitch points at the rim removed because no rigid edge held them
     mesh : Mesh — the target surface (the optimization lets the closed points slide on it)
     """
 
@@ -48,6 +49,7 @@ class CutResult:
     coverage: float
     dropped_lines: int
     mesh: Any = None
+    dropped_points: int = 0
 
     @property
     def n_lines(self) -> int:
@@ -58,7 +60,8 @@ class CutResult:
         return [("stitching lines", str(pt.n_lines)), ("underlay vertices", str(len(pt.X_open))),
                 ("rigid edges", str(len(pt.rigid_edges))), ("underlay triangles", str(len(pt.underlay_triangles))),
                 ("pleat faces", str(len(pt.pleat_faces))), ("seams", str(len(self.seams))),
-                ("coverage", f"{self.coverage:.3g}"), ("dropped lines", str(self.dropped_lines))]
+                ("coverage", f"{self.coverage:.3g}"), ("dropped lines", str(self.dropped_lines)),
+                ("dropped rim points", str(self.dropped_points))]
 
     def __repr__(self) -> str:
         return "CutResult\n" + "\n".join(f"  {k:<20} {v}" for k, v in self.rows())
@@ -79,6 +82,61 @@ def closed_area(pt: PatternTangram, X: np.ndarray) -> float:
         P = X[pt.vertex_line[pt.area_idx[s:e]]]
         area += 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
     return area
+
+
+def _csr_filter(ptr: np.ndarray, idx: np.ndarray, keep_v: np.ndarray, new_id: np.ndarray, whole: bool
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Filter a CSR of vertex lists: ``whole`` drops every list with a removed vertex, else only the removed
+    entries (empty lists are dropped). Returns (ptr, idx, kept list mask)."""
+    seg = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+    ok_e = keep_v[idx]
+    if whole:
+        bad = np.zeros(len(ptr) - 1, dtype=bool)
+        bad[seg[~ok_e]] = True
+        ok_e = ~bad[seg]
+    cnt = np.bincount(seg[ok_e], minlength=len(ptr) - 1)
+    kept = cnt > 0
+    return np.concatenate([[0], np.cumsum(cnt[kept])]).astype(np.int64), new_id[idx[ok_e]], kept
+
+
+def drop_vertices(pt: PatternTangram, drop: np.ndarray) -> PatternTangram:
+    """The PatternTangram without the fabric vertices ``drop`` (n,) bool: their lines lose them (a line left
+    empty goes); edges, triangles, pleat faces and corner triples through them go."""
+    keep_v = ~drop
+    ue = pt.underlay_edges[keep_v[pt.underlay_edges].all(axis=1)]
+    re_ = pt.rigid_edges[keep_v[pt.rigid_edges].all(axis=1)]
+    tri = pt.underlay_triangles[keep_v[pt.underlay_triangles].all(axis=1)]
+    new_id = np.cumsum(keep_v) - 1
+    line_ptr, line_idx, keep_l = _csr_filter(pt.line_ptr, pt.line_idx, keep_v, new_id, whole=False)
+    new_line = np.cumsum(keep_l) - 1
+    pleat_ptr, pleat_idx, _ = _csr_filter(pt.pleat_ptr, pt.pleat_idx, keep_v, new_id, whole=True)
+    area_ptr, area_idx, _ = _csr_filter(pt.area_ptr, pt.area_idx, keep_v, new_id, whole=True)
+    ok_a = keep_v[pt.pleat_angles].all(axis=1) if len(pt.pleat_angles) else np.zeros(0, dtype=bool)
+    return PatternTangram(
+        X_open=pt.X_open[keep_v], vertex_line=new_line[pt.vertex_line[keep_v]], line_copy=pt.line_copy[keep_l],
+        line_ptr=line_ptr, line_idx=line_idx, underlay_edges=new_id[ue],
+        rigid_edges=new_id[re_], underlay_triangles=new_id[tri],
+        pleat_ptr=pleat_ptr, pleat_idx=pleat_idx, pleat_angles=new_id[pt.pleat_angles[ok_a]],
+        pleat_rest=pt.pleat_rest[ok_a], vertex_unit=pt.vertex_unit[keep_v], area_ptr=area_ptr, area_idx=area_idx,
+        vertex_cell=pt.vertex_cell[keep_v], seams=pt.seams, seam_rotation=pt.seam_rotation)
+
+
+def clean_boundary(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
+    """Remove the fabric vertices held by no rigid edge or by a single one where the tiling gives them more:
+    cropped at the rim, they would float or be pulled out into long stitches. Repeated until none is left.
+    Returns the cleaned Tangram and the number of points removed."""
+    (E, _S) = tg.rigid_edges
+    full = np.bincount(E.ravel(), minlength=len(tg.positions))
+    removed = 0
+    for _ in range(50):
+        deg = np.bincount(pt.rigid_edges.ravel(), minlength=len(pt.X_open))
+        fu = full[pt.vertex_unit]
+        drop = ((deg == 0) & (fu > 0)) | ((deg == 1) & (fu >= 2))
+        if not drop.any():
+            break
+        pt = drop_vertices(pt, drop)
+        removed += int(drop.sum())
+    return pt, removed
 
 
 def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
@@ -105,6 +163,14 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
         dropped = len(drop)
         keep[drop[:, 1] - field.lattice_lo[0], drop[:, 2] - field.lattice_lo[1], drop[:, 0]] = False
         pt = replicate(tg, keep, field.lattice_lo)
+    pt, removed = clean_boundary(tg, pt)
+    E = pt.line_rigid_edges
+    G = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(pt.n_lines, pt.n_lines))
+    n_comp, lab = connected_components(G, directed=False)
+    if n_comp > 1:  # cleaning cut a pendant line off
+        big = int(np.argmax(np.bincount(lab)))
+        dropped += int(np.sum(lab != big))
+        pt = drop_vertices(pt, lab[pt.vertex_line] != big)
     idx = (pt.line_copy[:, 1] - field.lattice_lo[0], pt.line_copy[:, 2] - field.lattice_lo[1], pt.line_copy[:, 0])
     X_closed = field.line_uv[idx]
     Y_closed = field.line_xyz[idx]
@@ -115,4 +181,5 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     for a in (X_closed, Y_closed):
         a.flags.writeable = False
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=pt.seams, seam_rotation=pt.seam_rotation,
-                     coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh)
+                     coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh,
+                     dropped_points=removed)
