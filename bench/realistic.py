@@ -34,9 +34,9 @@ def closing_translational() -> list[str]:
     return out
 
 
-def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int) -> dict:
+def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto") -> dict:
     mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed)
-    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -66,6 +66,8 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=None)
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--slide", default="auto", choices=("auto", "always", "never"),
+                    help="optimize__slide (never: the paper's method, closed points fixed)")
     ap.add_argument("--json", default=None, help="also write all rows to this file")
     a = ap.parse_args()
     patterns = a.patterns or closing_translational()
@@ -76,7 +78,7 @@ def main() -> None:
     for n in a.lines:
         for s in a.surfaces:
             for p in patterns:
-                r = run(s, p, n, a.vertices, a.seed)
+                r = run(s, p, n, a.vertices, a.seed, a.slide)
                 rows.append(r)
                 if "error" in r:
                     print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} |||||||||||", flush=True)

@@ -1,0 +1,65 @@
+"""Translational patterns on realistic procedural disk meshes (smocknb.surfaces), each output checked
+independently from its pattern.json alone (smocknb.validity.check_pattern).
+
+The default suite runs a few cases that exercise sliding closed points; ``pytest -m slow`` runs every
+closing translational pattern on all six surfaces at 300 lines (``python bench/realistic.py`` prints the
+same matrix with timings).
+"""
+
+import json
+import warnings
+
+import pytest
+
+from smocknb import Pipeline
+from smocknb.export import write_design
+from smocknb.surfaces import SURFACES, realistic_surface
+from smocknb.validity import check_pattern
+
+SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
+           "twisted_square"]
+# measured with bench/realistic.py at 300 lines: still above the tolerance (BOX, BRICK: strong mixed
+# curvature) or tangled (DIAMOND: disconnected underlay faces slide over each other); reported as not converged
+KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("monkey_saddle", "diamond"), ("mixed", "box"),
+         ("shell", "box"),
+         ("mixed", "brick"), ("shell", "brick"), ("bumpy_cap", "diamond"), ("wavy_lily", "box")}
+
+
+def design(tmp_path, surface, pattern, lines=300, n_vertices=1500):
+    mesh = realistic_surface(surface, n_vertices=n_vertices)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pipe.run(until="optimize")
+    rep = write_design(pipe, tmp_path, 300.0)
+    data = json.loads((tmp_path / "pattern.json").read_text())
+    return pipe, rep, data, check_pattern(data, mesh.V, mesh.F, mm_per_unit=rep["mm_per_unit"])
+
+
+def assert_honest(pipe, rep, data, chk):
+    """converged ⇔ the independent check passes; either way the files say which."""
+    tol = pipe.params("optimize").tolerance
+    passes = (chk["E_shape"] < tol * 1.001 and chk["overlap_fraction"] < 1e-6 and chk["stitch_crossings"] == 0
+              and chk["stitch_edge_crossings"] == 0 and chk["flipped"] == 0)
+    assert data["converged"] is rep["converged"] is pipe.optimize.converged
+    assert passes == pipe.optimize.converged
+    assert chk["surface_distance"] < 1e-5  # closed points on the surface, sliding or not
+    assert chk["coverage"] > 0.5 and chk["unreferenced_vertices"] == 0
+
+
+@pytest.mark.parametrize("surface, pattern", [("wavy_lily", "twisted_square"), ("turtle_shell", "box"),
+                                              ("shell", "leaf")])
+def test_converges_on_realistic_meshes(tmp_path, surface, pattern):
+    pipe, rep, data, chk = design(tmp_path, surface, pattern)
+    assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("surface", SURFACES)
+@pytest.mark.parametrize("pattern", SHAPING)
+def test_every_pattern_on_every_realistic_mesh(tmp_path, surface, pattern):
+    pipe, rep, data, chk = design(tmp_path, surface, pattern)
+    assert_honest(pipe, rep, data, chk)
+    if (surface, pattern) not in KNOWN:
+        assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
