@@ -15,7 +15,7 @@ from ..pattern import builtin_names
 from .controls import stage_controls
 from .views2d import svg_view
 
-COLORS = {"ready": "#2e8b57", "stale": "#d08c00", "missing": "#999999", "running": "#1f6fb5"}
+COLORS = {"ready": "#2e8b57", "stale": "#d08c00", "missing": "#999999", "running": "#1f6fb5", "stopped": "#b03a2e"}
 
 
 class PipelinePanel:
