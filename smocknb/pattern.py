@@ -388,7 +388,7 @@ class UnitPattern:
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        writer = FORMAT_WRITERS.get(path.suffix.lower())
+        writer = _formats()[1].get(path.suffix.lower())
         if writer is not None:
             writer(self, path)
         else:
@@ -558,10 +558,18 @@ class FinitePattern:
 # ---------------------------------------------------------------------- other file formats
 
 # Readers (text, source name) -> pattern and writers (unit pattern, path) of other formats, by suffix. The
-# model does not import them: :mod:`smocknb.interop` registers .usp and the full-pattern .obj on import
-# (``import smocknb`` does that), so this module stays below the format modules.
+# model does not import them at module level: :mod:`smocknb.interop` registers .usp and the full-pattern .obj
+# on import, and :func:`_formats` imports it on first use (``import smocknb`` imports lazily), so this module
+# stays below the format modules.
 FORMAT_READERS: dict[str, Callable[[str, str], UnitPattern | FinitePattern]] = {}
 FORMAT_WRITERS: dict[str, Callable[[UnitPattern, Path], Any]] = {}
+
+
+def _formats() -> tuple[dict[str, Any], dict[str, Any]]:
+    """The registered readers and writers, with the built-in formats of :mod:`smocknb.interop` loaded."""
+    from . import interop  # noqa: F401  (registers .usp and .obj)
+
+    return FORMAT_READERS, FORMAT_WRITERS
 
 
 # ---------------------------------------------------------------------- built-ins
@@ -623,7 +631,7 @@ def load_pattern(spec: str | Path | UnitPattern | FinitePattern) -> UnitPattern 
         content = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise PatternError(f"pattern file '{text}' is not UTF-8 text; give a .json, .usp or .obj file.") from None
-    reader = FORMAT_READERS.get(path.suffix.lower())
+    reader = _formats()[0].get(path.suffix.lower())
     if reader is not None:
         return reader(content, path.name)
     return UnitPattern.from_json(content, source=path.name)

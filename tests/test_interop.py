@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -149,3 +152,13 @@ def test_load_pattern_dispatch_by_suffix(tmp_path):
     (tmp_path / "b.obj").write_text(full_obj_text(p.tile(2, 2)))
     assert isinstance(load_pattern(tmp_path / "b.usp"), UnitPattern)
     assert isinstance(load_pattern(tmp_path / "b.obj"), FinitePattern)
+
+
+def test_usp_format_known_without_importing_interop(tmp_path):
+    """Saving and loading .usp works in a fresh process that imported only the pattern model."""
+    code = ("import sys; from smocknb.pattern import load_pattern; p = load_pattern('arrow'); "
+            f"out = p.save(r'{tmp_path / 'a.usp'}'); text = out.read_text(); "
+            "assert 'gridX' in text and not text.lstrip().startswith('{'), text[:40]; "
+            "assert load_pattern(str(out)).lines == p.lines")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
