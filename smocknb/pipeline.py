@@ -14,7 +14,7 @@ import time
 from typing import Any
 
 from . import limits
-from .errors import MeshError, ParameterError, StageNotAvailableError, suggest
+from .errors import ParameterError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -139,24 +139,10 @@ class Pipeline:
         return order
 
     def _check_topology(self) -> None:
-        """Refuse a surface the field stage cannot smock before the (slower) closing stage runs.
+        """Refuse a surface the field stage cannot smock before the (slower) closing stage runs."""
+        from .stages.field import check_topology
 
-        The field stage may publish ``check_topology(mesh, pattern)`` (raising :class:`MeshError`); without it
-        the rule of this release applies: translational patterns need a disk-like surface."""
-        from .stages import field as field_stage
-
-        mesh = self.target()
-        check = getattr(field_stage, "check_topology", None)
-        if check is not None:
-            check(mesh, self.pattern)
-            return
-        if not mesh.is_disk:
-            t = mesh.topology()
-            raise MeshError(
-                f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
-                "translational patterns need a disk-like surface for now — cylinders, tori and closed surfaces "
-                "come with the rotational patterns."
-            )
+        check_topology(self.target(), self.pattern)
 
     # ------------------------------------------------------------------ cache and status
     def fingerprint(self, stage: str) -> str:

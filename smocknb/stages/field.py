@@ -151,6 +151,14 @@ def _non_disk_message(mesh: Mesh) -> str:
             "cylinders and tori is not available yet; cut the surface into a disk.")
 
 
+def check_topology(mesh: Mesh, pattern: Any = None) -> None:
+    """Raise :class:`MeshError` when the field stage of this release cannot serve ``mesh`` (not disk-like).
+
+    Cheap (topology only), so the Pipeline calls it before the closing stage."""
+    if not mesh.is_disk:
+        raise MeshError(_non_disk_message(mesh))
+
+
 def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
     mesh: Mesh = inputs["mesh"]
@@ -168,8 +176,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     if not closing.well_constrained:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
-    if not mesh.is_disk:
-        raise MeshError(_non_disk_message(mesh))
+    check_topology(mesh)
     fr = face_frames(mesh.V, mesh.F)
     U0 = smoothest_field(fr, smoothness_operator(fr))
     U0 = U0 * np.exp(1j * canonical_phase(mesh, fr, U0))  # no dependence on the eigen-solver's phase
