@@ -267,8 +267,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     t0 = time.perf_counter()
     lam = 1e-6
     fixed_free = gauge_free_columns(Y)
-    slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))])
-    normals = {False: NormalEquations(fixed_free, en.n_unknowns), True: NormalEquations(slide_free, en.n_unknowns)}
+    slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
+    normals = {False: NormalEquations(fixed_free, en.n_unknowns)}
+    if can_slide:
+        normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
     placer = FloatingPlacer(op.X_open, pt.lines, floating)
 
