@@ -50,7 +50,8 @@ def test_the_same_mesh_in_any_unit_gives_the_same_pattern_up_to_scale():
     runs = {}
     for s in (1e-3, 1.0, 1e3):
         p = _run(Mesh(m.V * s, m.F, name=m.name))
-        runs[s] = (p.cut.n_lines, p.optimize.iterations, p.optimize.E_shape, np.asarray(p.optimize.Y_open) * p.target().unit / s)  # in the mesh's own units
+        Y = np.asarray(p.optimize.Y_open) * p.target().unit / s  # in the mesh's own units, then unscaled
+        runs[s] = (p.cut.n_lines, p.optimize.iterations, p.optimize.E_shape, Y)
     n, its, E, Y = runs[1.0]
     size = float(np.ptp(Y, axis=0).max())
     for s in (1e-3, 1e3):
