@@ -15,6 +15,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .lsq import spd_factor
+from .meshops import interior_edges
 
 
 @dataclass(frozen=True)
@@ -81,22 +82,14 @@ def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
         vals += [gx, gy]
     G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * m, n)).tocsr()
     # interior edges and their directions in both frames
-    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    order = np.argsort(inv, kind="stable")
-    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
-    paired = cnt == 2
-    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
-    f, g = h1 // 3, h2 // 3
-    E = V[H[h1, 1]] - V[H[h1, 0]]
+    f, g, ev, _ = interior_edges(F)
+    E = V[ev[:, 1]] - V[ev[:, 0]]
     E = E / np.linalg.norm(E, axis=1)[:, None]
     ef = np.einsum("ij,ij->i", E, e1[f]) + 1j * np.einsum("ij,ij->i", E, e2[f])
     eg = np.einsum("ij,ij->i", E, e1[g]) + 1j * np.einsum("ij,ij->i", E, e2[g])
     # App. C.1.7 (after Verhoeven et al. 2022): A_e = |e| / |e_dual| · (A_f + A_g) / 2, with |e_dual| the
     # lengths from the two face centroids to the edge's midpoint
-    a, b = V[H[h1, 0]], V[H[h1, 1]]
+    a, b = V[ev[:, 0]], V[ev[:, 1]]
     mid = 0.5 * (a + b)
     cen = (p0 + p1 + p2) / 3.0
     dual = np.linalg.norm(cen[f] - mid, axis=1) + np.linalg.norm(cen[g] - mid, axis=1)

@@ -42,3 +42,23 @@ def turning_angles(P: np.ndarray, triples: np.ndarray) -> np.ndarray:
     a = P[triples[:, 0]] - P[triples[:, 1]]
     b = P[triples[:, 2]] - P[triples[:, 1]]
     return np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)), 2 * np.pi)
+
+
+def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Interior edges of a manifold mesh.
+
+    Returns
+    -------
+    ef, eg : (k,) int64 — the two faces; ``ev`` (k, 2) int64 — vertices, ``ev[:,0] -> ev[:,1]`` in ``ef``;
+    corner : (k,) int64 — local index (0..2) in ``ef`` of the half-edge (edge ``corner`` goes from corner
+        ``corner`` to ``corner + 1``)
+    """
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key = np.sort(H, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    order = np.argsort(inv, kind="stable")
+    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
+    paired = cnt == 2
+    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
+    return h1 // 3, h2 // 3, H[h1], h1 % 3

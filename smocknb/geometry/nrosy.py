@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from .field import FaceFrames, face_frames
 from .lsq import spd_factor
+from .meshops import interior_edges
 
 SUPPORTED_N = (1, 2, 3, 4, 6)
 
@@ -74,26 +75,6 @@ class NField:
         return {"N": self.N, "singularities": len(s), "index_sum": self.index_sum,
                 "indices": {f"{k}/{self.N}": int((s[:, 1] == k).sum()) for k in np.unique(s[:, 1])},
                 "positions": self.V[s[:, 0]].tolist()}
-
-
-def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Interior edges of a manifold mesh.
-
-    Returns
-    -------
-    ef, eg : (k,) int64 — the two faces; ``ev`` (k, 2) int64 — vertices, ``ev[:,0] -> ev[:,1]`` in ``ef``;
-    corner : (k,) int64 — local index (0..2) in ``ef`` of the half-edge (edge ``corner`` goes from corner
-        ``corner`` to ``corner + 1``)
-    """
-    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    order = np.argsort(inv, kind="stable")
-    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
-    paired = cnt == 2
-    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
-    return h1 // 3, h2 // 3, H[h1], h1 % 3
 
 
 def corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
