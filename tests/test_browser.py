@@ -125,7 +125,7 @@ def test_quickstart_in_jupyterlab(lab):
                                timeout=120_000)
         stopped_at = int(label.inner_text().split("iteration")[1].split(",")[0])
         assert stopped_at < 4000, label.inner_text()
-        assert "optimize: ready" in strip.inner_text() and "preview: stale" in strip.inner_text()
+        assert "optimize: stopped" in strip.inner_text() and "preview: stale" in strip.inner_text()
         panel.screenshot(path=str(ART / "panel-stopped.png"))
         page.locator("button.smocknb-run-all").first.click()
         page.wait_for_function("() => { const t = document.querySelector('.smocknb-status-strip').innerText;"
