@@ -43,7 +43,7 @@ MAX_TILES = 2_500
 
 
 def table() -> list[tuple[str, float]]:
-    """(name, value) of every limit, for documentation and ``smocknb --limits``."""
+    """(name, value) of every limit, for documentation (the README table)."""
     return [(k, v) for k, v in globals().items() if k.startswith("MAX_")]
 
 
