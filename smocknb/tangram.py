@@ -262,35 +262,126 @@ def _finite_grid(p: FinitePattern):
             tris, np.zeros((*tris.shape, 2), dtype=np.int64), lines, (E[:, 0], E[:, 1], zeros))
 
 
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """The triangulated fabric grid every construction step reads (base copies, lifted references)."""
+
+    periodic: bool
+    positions: np.ndarray  # (n, 2)
+    periods: np.ndarray  # (2, 2)
+    line_of: np.ndarray  # (n,) stitching line of each grid vertex, -1 for pleat vertices
+    line_shift: np.ndarray  # (n, 2) lattice shift of each vertex in its line's canonical copy
+    keys: EdgeKeyer  # keys of lifted edges (i, j, s)
+
+    def same_line(self, i: np.ndarray, j: np.ndarray, s: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For lifted edges: (joins two points of one line copy, line of i, line of j, relative line shift)."""
+        li, lj = self.line_of[i], self.line_of[j]
+        rel = s - self.line_shift[j] + self.line_shift[i]
+        same = (li == lj) & (li >= 0) & np.all(rel == 0, axis=1)
+        return same, li, lj, rel
+
+    def lengths(self, i: np.ndarray, j: np.ndarray, s: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(self.positions[j] + s @ self.periods - self.positions[i], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidates:
+    """Deduplicated candidate edges (sorted by key) and which are underlay edges or stitching-line edges."""
+
+    key: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    s: np.ndarray
+    is_under: np.ndarray
+    is_stitch: np.ndarray
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        """Index of each key among the candidates (-1 where absent)."""
+        pos = np.minimum(np.searchsorted(self.key, keys), len(self.key) - 1)
+        return np.where(self.key[pos] == keys, pos, -1)
+
+
+@dataclass(frozen=True, eq=False)
+class _HalfEdges:
+    """Half-edges of the triangulated grid: half-edge ``3t + c`` runs from corner c of triangle t to c + 1."""
+
+    start: np.ndarray
+    end: np.ndarray
+    shift: np.ndarray  # (h, 2) lattice shift of the end relative to the start
+    key: np.ndarray
+    twin: np.ndarray  # -1 at the fabric border
+    separates: np.ndarray  # an underlay edge that bounds graph faces
+    stitch: np.ndarray  # joins two points of one line copy
+
+
 def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_shifts, lines, cand) -> Tangram:
+    """Build the Tangram graph step by step, in the order of Sec. 4.1–4.3 of the paper."""
+    grid = _index_lines(periodic, positions, periods, lines, cand, quad_shifts, tri_shifts)
+    C = _underlay_candidates(grid, *cand)  # Def. 4.1
+    T, TS, crossing_d1, crossing_tris = _triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
+    H = _half_edges(grid, C, T, TS, crossing_d1)
+    n_comp, comp = _graph_faces(H, len(T))
+    offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+    has_stitch, has_pleat_v, on_border = _classify_faces(grid, H, T, TS, comp, n_comp, lines)  # Def. 4.2
+    loops_of = _boundary_loops(H, TS, offsets, comp, n_comp)
+    faces, comp_to_face = _faces(grid, loops_of, comp, wraps, has_stitch, on_border)
+    tri_face = comp_to_face[comp]
+    _check_crossing_diagonals(grid, faces, tri_face, T, crossing_tris)
+    U, US = _underlay_triangulation(faces, comp_to_face, has_pleat_v, T, TS, grid.line_of, positions, periods,
+                                    periodic)  # Sec. 4.3
+    underlay_edges, rigid_edges, stitch_edges = _edge_sets(grid, C, U, US, lines)
+
+    def ro(a):
+        a = np.ascontiguousarray(a)
+        a.flags.writeable = False
+        return a
+
+    return Tangram(
+        source=source,
+        periodic=periodic,
+        positions=ro(positions),
+        periods=ro(periods),
+        line_of=ro(grid.line_of),
+        line_shift=ro(grid.line_shift),
+        lines=tuple((ro(i), ro(s)) for i, s in lines),
+        underlay_edges=(ro(underlay_edges[0]), ro(underlay_edges[1])),
+        rigid_edges=(ro(rigid_edges[0]), ro(rigid_edges[1])),
+        stitch_edges=(ro(stitch_edges[0]), ro(stitch_edges[1])),
+        triangles=(ro(T), ro(TS)),
+        tri_face=ro(tri_face),
+        underlay_triangles=(ro(U), ro(US)),
+        faces=tuple(faces),
+        warnings=(),
+        _tri_offsets=ro(offsets),
+    )
+
+
+def _index_lines(periodic: bool, positions: np.ndarray, periods: np.ndarray, lines, cand, quad_shifts: np.ndarray,
+                 tri_shifts: np.ndarray) -> _Grid:
+    """Step 0: the line of every grid vertex and the edge keyer, sized by the largest shift in use."""
     n = len(positions)
-    warnings: list[str] = []
-    ci, cj, cs = cand
     line_sh = [np.abs(sh).max(initial=0) for _, sh in lines]
-    bound = 2 * int(max(np.abs(cs).max(initial=0), np.abs(quad_shifts).max(initial=0),
+    bound = 2 * int(max(np.abs(cand[2]).max(initial=0), np.abs(quad_shifts).max(initial=0),
                         np.abs(tri_shifts).max(initial=0), *line_sh, 0)) + 2
-    _edge_keys = EdgeKeyer(n, bound)
     line_of = np.full(n, -1, dtype=np.int64)
     line_shift = np.zeros((n, 2), dtype=np.int64)
     for k, (ids, sh) in enumerate(lines):
         line_of[ids] = k
         line_shift[ids] = sh
+    return _Grid(periodic, positions, periods, line_of, line_shift, EdgeKeyer(n, bound))
 
-    def line_copy_rel(i, j, s):
-        """(same_line, pair_key) for lifted edges: which line copies they join."""
-        li, lj = line_of[i], line_of[j]
-        rel = s - line_shift[j] + line_shift[i]
-        same = (li == lj) & (li >= 0) & np.all(rel == 0, axis=1)
-        return same, li, lj, rel
 
-    # ---- underlay edges among the candidates (Def. 4.1, "at their minimum distance")
-    ckey, _ = _edge_keys(ci, cj, cs)
+def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray) -> _Candidates:
+    """Step 1 (Def. 4.1): underlay edges are the candidate edges (grid edges and cell diagonals) that join two
+    different stitching-line copies at their minimum distance."""
+    ckey, _ = grid.keys(ci, cj, cs)
     ckey, first = np.unique(ckey, return_index=True)
     ci, cj, cs = ci[first], cj[first], cs[first]
-    clen = np.linalg.norm(positions[cj] + cs @ periods - positions[ci], axis=1)
-    same, li, lj, rel = line_copy_rel(ci, cj, cs)
+    clen = grid.lengths(ci, cj, cs)
+    same, li, lj, rel = grid.same_line(ci, cj, cs)
     between = (li >= 0) & (lj >= 0) & ~same
-    pair_keys = EdgeKeyer(max(len(lines), 1), bound)
+    pair_keys = EdgeKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
     pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
     if between.any():
@@ -300,28 +391,27 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         np.minimum.at(dmin, inv, clen[between])
         scale = max(float(np.max(clen)), 1.0)
         is_under[between] = clen[between] <= dmin[inv] + 1e-9 * scale
-    stitch_cand = same
+    return _Candidates(ckey, ci, cj, cs, is_under, same)
 
-    def lookup(i, j, s):
-        k, _ = _edge_keys(i, j, s)
-        pos = np.searchsorted(ckey, k)
-        pos = np.minimum(pos, len(ckey) - 1)
-        found = ckey[pos] == k
-        return np.where(found, pos, -1)
 
-    # ---- triangulate the cells along underlay diagonals (or stitching ones)
+def _triangulate_cells(grid: _Grid, C: _Candidates, quads: np.ndarray, quad_shifts: np.ndarray, tris: np.ndarray,
+                       tri_shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step 2: split every grid cell into two triangles along its underlay (else stitching) diagonal.
+
+    Returns triangles (t, 3), their lifts (t, 3, 2), the candidates that are the first diagonal of a cell
+    whose two diagonals are both underlay edges (such a cell is a rigid quad of four lines: it is split along
+    one diagonal, which then does not separate faces) and those cells' triangle indices.
+    """
     tri_list, tri_sh_list = [], []
     crossing_d1 = np.empty(0, dtype=np.int64)
     crossing_tris = np.empty(0, dtype=np.int64)
     if len(quads):
         s = quad_shifts
-        d1 = lookup(quads[:, 0], quads[:, 2], s[:, 2] - s[:, 0])
-        d2 = lookup(quads[:, 1], quads[:, 3], s[:, 3] - s[:, 1])
-        u1 = (d1 >= 0) & is_under[np.maximum(d1, 0)]
-        u2 = (d2 >= 0) & is_under[np.maximum(d2, 0)]
-        st2 = (d2 >= 0) & stitch_cand[np.maximum(d2, 0)]
-        # Both diagonals underlay: the cell is a rigid quad of four lines. It is triangulated along d1,
-        # which then does not separate faces; both diagonals stay rigid underlay edges.
+        d1 = C.lookup(grid.keys(quads[:, 0], quads[:, 2], s[:, 2] - s[:, 0])[0])
+        d2 = C.lookup(grid.keys(quads[:, 1], quads[:, 3], s[:, 3] - s[:, 1])[0])
+        u1 = (d1 >= 0) & C.is_under[np.maximum(d1, 0)]
+        u2 = (d2 >= 0) & C.is_under[np.maximum(d2, 0)]
+        st2 = (d2 >= 0) & C.is_stitch[np.maximum(d2, 0)]
         crossing = u1 & u2
         crossing_d1 = d1[crossing]
         crossing_tris = np.flatnonzero(crossing)
@@ -337,13 +427,15 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         tri_sh_list.append(np.asarray(tri_shifts, dtype=np.int64).reshape(-1, 3, 2))
     T = np.concatenate(tri_list).astype(np.int64)
     TS = np.concatenate(tri_sh_list).astype(np.int64)
-    nt = len(T)
+    return T, TS, crossing_d1, crossing_tris
 
-    # ---- half-edges
+
+def _half_edges(grid: _Grid, C: _Candidates, T: np.ndarray, TS: np.ndarray, crossing_d1: np.ndarray) -> _HalfEdges:
+    """Step 3: half-edges of the triangles, their twins, and which of them are face-separating underlay edges."""
     h_from = T.ravel()
     h_to = T[:, [1, 2, 0]].ravel()
     h_shift = (TS[:, [1, 2, 0]] - TS).reshape(-1, 2)
-    h_key, _ = _edge_keys(h_from, h_to, h_shift)
+    h_key, _ = grid.keys(h_from, h_to, h_shift)
     uk, inv, counts = np.unique(h_key, return_inverse=True, return_counts=True)
     if counts.max() > 2:
         e = int(np.flatnonzero(counts > 2)[0])
@@ -357,62 +449,78 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     h2 = order[starts[paired] + 1]
     twin[h1] = h2
     twin[h2] = h1
-    pos = np.searchsorted(ckey, h_key)
-    pos = np.minimum(pos, len(ckey) - 1)
-    in_cand = ckey[pos] == h_key
-    h_under = in_cand & is_under[pos]
-    h_sep = h_under & ~np.isin(pos, crossing_d1 if len(quads) else np.empty(0, dtype=np.int64))
-    same_h, *_ = line_copy_rel(h_from, h_to, h_shift)
+    pos = C.lookup(h_key)
+    h_under = (pos >= 0) & C.is_under[np.maximum(pos, 0)]
+    h_sep = h_under & ~np.isin(pos, crossing_d1)
+    same_h, *_ = grid.same_line(h_from, h_to, h_shift)
+    return _HalfEdges(h_from, h_to, h_shift, h_key, twin, h_sep, same_h)
 
-    # ---- graph faces: triangles connected across non-underlay interior edges
-    joins = (twin >= 0) & ~h_sep
+
+def _graph_faces(H: _HalfEdges, nt: int) -> tuple[int, np.ndarray]:
+    """Step 4: graph faces are the triangles connected across interior edges that are not underlay edges."""
+    joins = (H.twin >= 0) & ~H.separates
     hs = np.flatnonzero(joins)
-    A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, twin[hs] // 3)), shape=(nt, nt))
+    A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, H.twin[hs] // 3)), shape=(nt, nt))
     n_comp, comp = connected_components(A, directed=False)
+    return int(n_comp), comp
 
-    # ---- consistent lifts inside each component (periodic cells only)
-    offsets, wraps = _consistent_lifts(periodic, nt, n_comp, comp, twin, h_sep, TS)
 
-    # ---- classify faces
+def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, comp: np.ndarray, n_comp: int,
+                    lines) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 5 (Def. 4.2): a face is a pleat face when it holds a stitching-line edge (a grid edge, or a longer
+    segment located by sample points) or a pleat vertex. Returns (has stitch, has pleat vertex, on border)."""
+    positions, periods = grid.positions, grid.periods
+    h_comp = comp[np.arange(len(H.key)) // 3]
     has_stitch = np.zeros(n_comp, dtype=bool)
-    np.logical_or.at(has_stitch, comp[np.arange(len(h_key)) // 3], same_h)
-    # stitching segments that are not grid edges: locate sample points on them
+    np.logical_or.at(has_stitch, h_comp, H.stitch)
     seg_i = np.concatenate([ids[:-1] for ids, _ in lines])
     seg_j = np.concatenate([ids[1:] for ids, _ in lines])
     seg_s = np.concatenate([sh[1:] - sh[:-1] for _, sh in lines])
-    seg_key, _ = _edge_keys(seg_i, seg_j, seg_s)
-    long = ~np.isin(seg_key, h_key)
+    seg_key, _ = grid.keys(seg_i, seg_j, seg_s)
+    long = ~np.isin(seg_key, H.key)
     if long.any():
-        a = positions[seg_i[long]] + (line_shift[seg_i[long]] * 0)
+        a = positions[seg_i[long]]
         b = positions[seg_j[long]] + seg_s[long] @ periods
         samples = np.concatenate([a + (b - a) * t for t in (0.25, 0.5, 0.75)])
-        hit = _locate(samples, positions, periods, T, TS, periodic)
-        if (hit < 0).any():
+        hits = _locate_all(samples, positions, periods, T, TS, grid.periodic)
+        found = (hits >= 0).any(axis=1)
+        if not found.all():
             raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
-        has_stitch[comp[hit]] = True
+        # a sample on an edge or corner between different faces (a segment running along the faces' border)
+        # marks none of them
+        hc = np.where(hits >= 0, comp[np.maximum(hits, 0)], -1)
+        first = hc[np.arange(len(hc)), np.argmax(hits >= 0, axis=1)]
+        one_face = np.all((hc < 0) | (hc == first[:, None]), axis=1)
+        has_stitch[first[one_face]] = True
     has_pleat_v = np.zeros(n_comp, dtype=bool)
-    np.logical_or.at(has_pleat_v, np.repeat(comp, 3), line_of[T.ravel()] < 0)
+    np.logical_or.at(has_pleat_v, np.repeat(comp, 3), grid.line_of[T.ravel()] < 0)
     on_border = np.zeros(n_comp, dtype=bool)
-    np.logical_or.at(on_border, comp[np.arange(len(h_key)) // 3], twin < 0)
+    np.logical_or.at(on_border, h_comp, H.twin < 0)
+    return has_stitch, has_pleat_v, on_border
 
-    # ---- boundary loops: rotate around the end vertex to the next boundary half-edge
-    is_b = h_sep | (twin < 0)
+
+def _boundary_loops(H: _HalfEdges, TS: np.ndarray, offsets: np.ndarray, comp: np.ndarray, n_comp: int
+                    ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Step 6: the boundary loops of every face, as lifted vertices, walking from boundary half-edge to the next
+    one around its end vertex. Ids along a loop are lifted by walking it, so a face that wraps the period gets
+    an open strip."""
+    is_b = H.separates | (H.twin < 0)
     bh = np.flatnonzero(is_b)
-    tri_next = (np.arange(len(h_key)) // 3) * 3 + (np.arange(len(h_key)) + 1) % 3
+    nh = len(H.key)
+    tri_next = (np.arange(nh) // 3) * 3 + (np.arange(nh) + 1) % 3
     g = tri_next[bh]
     for _ in range(64):
         m = ~is_b[g]
         if not m.any():
             break
-        g[m] = tri_next[twin[g[m]]]
+        g[m] = tri_next[H.twin[g[m]]]
     else:  # pragma: no cover - a fan of > 64 triangles around one vertex
         raise PatternError("a grid vertex has more than 64 triangles around it; the fabric grid is malformed.")
-    nxt = np.full(len(h_key), -1, dtype=np.int64)
+    nxt = np.full(nh, -1, dtype=np.int64)
     nxt[bh] = g
     loops_of: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n_comp)]
-    visited = np.zeros(len(h_key), dtype=bool)
+    visited = np.zeros(nh, dtype=bool)
     lifted_from = TS.reshape(-1, 2) + np.repeat(offsets, 3, axis=0)
-    # ids along a loop are lifted by walking it, so a face that wraps the period gets an open strip
     for h0 in bh:
         if visited[h0]:
             continue
@@ -421,20 +529,26 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         cur = lifted_from[h].copy()
         while not visited[h]:
             visited[h] = True
-            ids.append(int(h_from[h]))
+            ids.append(int(H.start[h]))
             shs.append(cur.copy())
-            cur = cur + h_shift[h]
+            cur = cur + H.shift[h]
             h = int(nxt[h])
         loops_of[int(comp[h0 // 3])].append((np.array(ids, dtype=np.int64), np.array(shs, dtype=np.int64)))
+    return loops_of
+
+
+def _faces(grid: _Grid, loops_of, comp: np.ndarray, wraps: np.ndarray, has_stitch: np.ndarray,
+           on_border: np.ndarray) -> tuple[list[TangramFace], np.ndarray]:
+    """Step 7: one TangramFace per component, lifted so that its open centroid lies in the base cell, with its
+    outer loop first. Returns the faces and the face index of every component."""
+    positions, periods = grid.positions, grid.periods
     faces: list[TangramFace] = []
-    comp_to_face = np.full(n_comp, -1, dtype=np.int64)
-    for c in range(n_comp):
-        loops = loops_of[c]
+    comp_to_face = np.full(len(loops_of), -1, dtype=np.int64)
+    for c, loops in enumerate(loops_of):
         if not loops:
             continue  # a component with no boundary: the whole torus
         kk = np.zeros(2, dtype=np.int64)
-        if periodic and not wraps[c]:
-            # lift the face so that its open centroid lies in the base cell
+        if grid.periodic and not wraps[c]:
             P = positions[loops[0][0]] + loops[0][1] @ periods
             kk = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
             loops = [(i, sh - kk) for i, sh in loops]
@@ -449,60 +563,40 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     if (comp_to_face < 0).any():
         raise PatternError("the stitching lines do not cut the fabric into faces (no underlay edges); "
                            "the pattern has no Tangram.")
-    tri_face = comp_to_face[comp]
+    return faces, comp_to_face
+
+
+def _check_crossing_diagonals(grid: _Grid, faces: list[TangramFace], tri_face: np.ndarray, T: np.ndarray,
+                              crossing_tris: np.ndarray) -> None:
+    """A cell whose two underlay diagonals cross must lie inside an underlay face (else the Tangram is not planar)."""
     bad = [t for t in crossing_tris if faces[tri_face[t]].kind != "underlay"]
     if bad:
-        P = positions[T[bad[0], 0]]
+        P = grid.positions[T[bad[0], 0]]
         raise PatternError(
             f"both diagonals of the grid cell at ({P[0]:g}, {P[1]:g}) are underlay edges and cross inside a "
             "pleat face; the Tangram of this pattern is not planar. Move one of the four stitching lines."
         )
 
-    # ---- triangulation of the underlay faces (over underlay vertices only; Sec. 4.3)
-    U, US = _underlay_triangulation(faces, comp_to_face, has_pleat_v, T, TS, line_of, positions, periods, periodic)
 
-    # ---- edge sets
-    ue = np.flatnonzero(is_under)
-    underlay_edges = (np.stack([ci[ue], cj[ue]], axis=1), cs[ue])
-    ri = np.concatenate([ci[ue], U.ravel()])
-    rj = np.concatenate([cj[ue], U[:, [1, 2, 0]].ravel()])
-    rs = np.concatenate([cs[ue], (US[:, [1, 2, 0]] - US).reshape(-1, 2)])
-    _rkey, rfirst = np.unique(_edge_keys(ri, rj, rs)[0], return_index=True)
+def _edge_sets(grid: _Grid, C: _Candidates, U: np.ndarray, US: np.ndarray, lines
+               ) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Step 8: underlay edges, rigid edges (underlay edges plus the underlay faces' triangulation, Eq. 1b) and
+    stitching edges (consecutive points of a line), as (ids (e, 2), shift of the second end (e, 2))."""
+    ue = np.flatnonzero(C.is_under)
+    underlay_edges = (np.stack([C.i[ue], C.j[ue]], axis=1), C.s[ue])
+    ri = np.concatenate([C.i[ue], U.ravel()])
+    rj = np.concatenate([C.j[ue], U[:, [1, 2, 0]].ravel()])
+    rs = np.concatenate([C.s[ue], (US[:, [1, 2, 0]] - US).reshape(-1, 2)])
+    _rkey, rfirst = np.unique(grid.keys(ri, rj, rs)[0], return_index=True)
     rigid_edges = (np.stack([ri[rfirst], rj[rfirst]], axis=1), rs[rfirst])
-    si, sj, ss = [], [], []
-    for ids, sh in lines:
-        si.append(ids[:-1])
-        sj.append(ids[1:])
-        ss.append(sh[1:] - sh[:-1])
-    stitch_edges = (np.stack([np.concatenate(si), np.concatenate(sj)], axis=1), np.concatenate(ss))
+    si = np.concatenate([ids[:-1] for ids, _ in lines])
+    sj = np.concatenate([ids[1:] for ids, _ in lines])
+    ss = np.concatenate([sh[1:] - sh[:-1] for _, sh in lines])
+    stitch_edges = (np.stack([si, sj], axis=1), ss)
     if len(ue) == 0:
         raise PatternError("no underlay edges: no two stitching lines are neighbours on the grid; "
                            "the pattern has no Tangram.")
-
-    def ro(a):
-        a = np.ascontiguousarray(a)
-        a.flags.writeable = False
-        return a
-
-    tg = Tangram(
-        source=source,
-        periodic=periodic,
-        positions=ro(positions),
-        periods=ro(periods),
-        line_of=ro(line_of),
-        line_shift=ro(line_shift),
-        lines=tuple((ro(i), ro(s)) for i, s in lines),
-        underlay_edges=(ro(underlay_edges[0]), ro(underlay_edges[1])),
-        rigid_edges=(ro(rigid_edges[0]), ro(rigid_edges[1])),
-        stitch_edges=(ro(stitch_edges[0]), ro(stitch_edges[1])),
-        triangles=(ro(T), ro(TS)),
-        tri_face=ro(tri_face),
-        underlay_triangles=(ro(U), ro(US)),
-        faces=tuple(faces),
-        warnings=tuple(warnings),
-        _tri_offsets=ro(offsets),
-    )
-    return tg
+    return underlay_edges, rigid_edges, stitch_edges
 
 
 def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, twin: np.ndarray,
@@ -573,9 +667,13 @@ def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, 
     return U, US
 
 
-def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
-            periodic: bool) -> np.ndarray:
-    """Index of the grid triangle containing each point (-1 if none); points reduced into the cell."""
+def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
+                periodic: bool) -> np.ndarray:
+    """(m, k) — the grid triangles containing each point among its k nearest (-1 elsewhere), nearest first.
+
+    A point inside a triangle is found once; a point on an edge or a corner is found in every triangle
+    around it (that the search reaches). Points are reduced into the cell first.
+    """
     from scipy.spatial import cKDTree
 
     P = positions[T] + TS.astype(np.float64) @ periods  # (t, 3, 2)
@@ -586,7 +684,7 @@ def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: n
     k = min(12, len(T))
     _, cand = tree.query(q, k=k)
     cand = np.asarray(cand).reshape(len(q), k)
-    out = np.full(len(q), -1, dtype=np.int64)
+    out = np.full((len(q), k), -1, dtype=np.int64)
     for c in range(k):
         t = cand[:, c]
         a, b, d = P[t, 0], P[t, 1], P[t, 2]
@@ -594,6 +692,6 @@ def _locate(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: n
         den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
         u = (v2[:, 0] * v1[:, 1] - v2[:, 1] * v1[:, 0]) / den
         w = (v0[:, 0] * v2[:, 1] - v0[:, 1] * v2[:, 0]) / den
-        inside = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9) & (out < 0)
-        out[inside] = t[inside]
+        inside = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9)
+        out[inside, c] = t[inside]
     return out
