@@ -11,7 +11,7 @@ from smocknb.closed_tiling import closed_tiling, is_symmetric, measure_symmetry
 from smocknb.resch import resch_3, resch_4, resch_6
 from smocknb.svg import closing_svg, unit_pattern_svg
 
-AREA = {"resch_3": 0.25, "resch_4": 3.0 - 2.0 * np.sqrt(2.0), "resch_6": 1.0 / 3.0}
+AREA = {"resch_3": 0.25, "resch_4": 0.2, "resch_6": 1.0 / 3.0}
 CORNERS = {"resch_3": 3, "resch_4": 4, "resch_6": 6}
 ORDER = {"resch_3": 3, "resch_4": 4, "resch_6": 6}
 
