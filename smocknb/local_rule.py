@@ -320,8 +320,11 @@ class ClosedPatch:
     fan_closed: bool  # every closed neighbour of the centre is shared by exactly two faces around it
 
 
-def close_patch(patch: Patch, seed: int = 0, height: float = 0.3) -> ClosedPatch:
-    """Solve Eq. (1) at η = 0 for the patch in 3D: rigid edges keep their length, sewn groups meet."""
+def close_patch(patch: Patch, seed: int = 0, height: float = 0.3, rest: np.ndarray | None = None) -> ClosedPatch:
+    """Solve Eq. (1) at η = 0 for the patch in 3D: rigid edges keep their length, sewn groups meet.
+
+    ``rest`` (e,) gives the rigid edges' lengths (default: their lengths in the open patch).
+    """
     X0 = np.c_[patch.X_open, np.zeros(len(patch.X_open))]
     rng = np.random.default_rng(seed)
     # start from the open patch lifted a little out of the plane (a cone bends off it)
@@ -330,7 +333,7 @@ def close_patch(patch: Patch, seed: int = 0, height: float = 0.3) -> ClosedPatch
     Z0 = X0.copy()
     Z0[:, 2] = sign * height * (r.max() - r) + 1e-3 * rng.normal(size=len(r))
     a, b = patch.rigid[:, 0], patch.rigid[:, 1]
-    L = np.linalg.norm(X0[a] - X0[b], axis=1)
+    L = np.linalg.norm(X0[a] - X0[b], axis=1) if rest is None else np.asarray(rest, dtype=np.float64)
     pairs = np.array([(gp[k], gp[k + 1]) for gp in patch.groups for k in range(len(gp) - 1)], dtype=np.int64)
 
     def fun(z: np.ndarray) -> np.ndarray:
@@ -356,9 +359,15 @@ def close_patch(patch: Patch, seed: int = 0, height: float = 0.3) -> ClosedPatch
         return sp.csr_matrix((np.concatenate([vals1, vals2]), (np.concatenate([rows1, rows2]),
                               np.concatenate([cols1, cols2]))), shape=(ne + 3 * npairs, n3))
 
-    sol = least_squares(fun, Z0.ravel(), jac=jac, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
-    Y = sol.x.reshape(-1, 3)
-    res = fun(sol.x)
+    def dense(z: np.ndarray) -> np.ndarray:  # a patch has a few hundred unknowns: dense steps are exact and fast
+        return jac(z).toarray()
+
+    sol = least_squares(fun, Z0.ravel(), jac=dense, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=500)
+    z = sol.x
+    if len(sol.fun) >= len(z):  # polish: the trust region stalls a little short of machine precision here
+        z = least_squares(fun, z, jac=dense, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200).x
+    Y = z.reshape(-1, 3)
+    res = fun(z)
     rig = float(np.abs(res[: len(L)]).max(initial=0.0))
     st = float(np.abs(res[len(L):]).max(initial=0.0))
     centre = set(patch.groups[0].tolist())

@@ -207,3 +207,53 @@ def test_local_rule_refuses_face_centred_and_too_few_sectors(closed):
         sector_of(closed["resch_3"], 4)
     with pytest.raises(PatternError, match="at least 2 sectors"):
         local_patch(sector_of(closed["resch_3"], 3), 1)
+
+
+@pytest.mark.parametrize("sign", [1, -1, 0])
+def test_face_rule_builds_singular_faces_of_resch_6(closed, sign):
+    """One closed face of index +1/6, −1/6 (and the regular one): a flat open patch with every rigid edge at its
+    rest length, faces regular, cone angle 2π(1 − index) around the face."""
+    from smocknb.face_rule import close_face_patch, face_patch, face_sector_of, glued_angles
+
+    m = 6 - sign
+    patch = face_patch(face_sector_of(closed["resch_6"], 6), m)
+    assert patch.index == ((sign, 6) if sign else (0, 1))
+    # the open patch is a flat open Tangram: every rigid edge (underlay faces, underlay edges, the pleat faces'
+    # sides) at its regular length; the pleat faces take up the changed angle
+    X = patch.X_open
+    L = np.linalg.norm(X[patch.rigid[:, 0]] - X[patch.rigid[:, 1]], axis=1)
+    assert patch.layout_residual < 1e-12 and np.allclose(L, patch.rest, atol=1e-12)
+    centre, *ring = patch.faces
+    assert len(centre) == m and len(ring) == m and all(len(f) == 6 for f in ring)
+    assert len(patch.pleats) == m and all(len(f) == 6 for f in patch.pleats)
+    for f in patch.faces:
+        P = X[f]
+        d = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
+        r = np.linalg.norm(P - P.mean(axis=0), axis=1)
+        assert np.allclose(d, 1.0, atol=1e-12) and np.allclose(r, r[0], atol=1e-12)
+    # every corner of the centre face is sewn to one corner of each of two ring faces
+    assert sorted(len(g) for g in patch.groups).count(3) == m
+    ga = glued_angles(patch)
+    assert ga.fans_closed
+    assert np.allclose(ga.corner_sums, np.pi * (m - 2) / m + 4 * np.pi / 3, atol=1e-12)
+    assert ga.cone_angle == pytest.approx(2 * np.pi * (1 - sign / 6), abs=1e-12)
+    cp = close_face_patch(patch)
+    if sign >= 0:  # closes in 3D: the faces stay regular, the cone angle is the same
+        assert cp.rigid_residual < 1e-9 and cp.stitch_residual < 1e-9
+        assert cp.cone_angle == pytest.approx(2 * np.pi * (1 - sign / 6), abs=1e-7)
+        for f in patch.faces:
+            D3 = np.linalg.norm(cp.Y[f][:, None] - cp.Y[f][None], axis=2)
+            D2 = np.linalg.norm(X[f][:, None] - X[f][None], axis=2)
+            assert np.allclose(D3, D2, atol=1e-8)
+    else:  # three planar faces around a point of R³ have angles summing to at most 2π; these sum to more
+        assert ga.corner_sums.min() > 2 * np.pi
+        assert max(cp.rigid_residual, cp.stitch_residual) > 1e-3
+
+
+def test_face_rule_refuses_vertex_centred_patterns_and_too_few_sides(closed):
+    from smocknb.face_rule import face_patch, face_sector_of
+
+    with pytest.raises(PatternError, match="not face-centred"):
+        face_sector_of(closed["resch_3"], 6)
+    with pytest.raises(PatternError, match="at least 3 sides"):
+        face_patch(face_sector_of(closed["resch_6"], 6), 2)
