@@ -173,12 +173,44 @@ class SymmetryGroup:
         ki = np.mod(-k, self.N)
         return ki, -self.rotate_shift(ki, s)
 
-    def apply(self, k: np.ndarray, s: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(m, 2) — ``g(x) = R^k x + s @ T`` for points ``x`` (m, 2), elementwise."""
-        k = np.mod(np.asarray(k, dtype=np.int64), self.N)
+    def apply(self, k: np.ndarray | None, s: np.ndarray, points: np.ndarray,
+              periods: np.ndarray | None = None) -> np.ndarray:
+        """(m, 2) — ``g(x) = R^k x + s @ T`` for points ``x`` (m, 2), elementwise.
+
+        ``periods`` replaces the lattice's period vectors ``T`` (the same elements acting on a configuration
+        whose periods have moved, e.g. the closed cell); ``k`` None means all rotations are zero.
+        """
+        T = self.lattice.periods if periods is None else np.asarray(periods, dtype=np.float64)
         P = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        s = np.asarray(s, dtype=np.float64).reshape(-1, 2)
-        return np.einsum("mij,mj->mi", self._R[k], P) + s @ self.lattice.periods
+        s = np.asarray(s).reshape(-1, 2)
+        if k is None or not np.any(k):  # the translational case: exactly x + s @ T
+            return P + s @ T
+        k = np.mod(np.asarray(k, dtype=np.int64), self.N)
+        return np.einsum("mij,mj->mi", self._R[k], P) + s @ T
+
+    def compose_grid(self, k1: np.ndarray | None, s1: np.ndarray, k2: np.ndarray | None, s2: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """``g1[a] ∘ g2[..., b]`` for every pair: elements (A,) and (A, B) or (B,) → rotations (A, B), shifts (A, B, 2).
+
+        This is how a lifted reference inside a cell (``g2``) is carried to the copy of that cell at ``g1``.
+        """
+        s1 = np.asarray(s1, dtype=np.int64).reshape(-1, 2)
+        s2 = np.asarray(s2, dtype=np.int64)
+        A = len(s1)
+        s2 = np.broadcast_to(s2, (A, *s2.shape[-2:]) if s2.ndim == 2 else s2.shape)
+        B = s2.shape[1]
+        K1 = np.zeros(A, dtype=np.int64) if k1 is None else np.asarray(k1, dtype=np.int64)
+        K2 = np.zeros((A, B), dtype=np.int64) if k2 is None else np.broadcast_to(np.asarray(k2, dtype=np.int64),
+                                                                                 (A, B))
+        if not K1.any():  # rotations of the cell are zero: s1 + s2 exactly
+            return np.broadcast_to(K2, (A, B)).copy(), s1[:, None, :] + s2
+        k, s = self.compose(np.repeat(K1, B), np.repeat(s1, B, axis=0), K2.ravel(), s2.reshape(-1, 2))
+        return k.reshape(A, B), s.reshape(A, B, 2)
+
+    @classmethod
+    def translational(cls, periods: np.ndarray, kind: str = "rectangular") -> SymmetryGroup:
+        """The group of a translational pattern: elements ``(0, s)`` of the lattice spanned by ``periods``."""
+        return cls(1, Lattice(np.asarray(periods, dtype=np.float64), kind))
 
     def canonical_edges(self, i: np.ndarray, j: np.ndarray, k: np.ndarray, s: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:

@@ -4,6 +4,10 @@ This is the structure the inverse design optimizes and exports. It is built by r
 Tangram over lattice cells (index arithmetic, no geometry recomputed) and keeping the stitching-line copies
 chosen by the caller; edges and faces are kept when all their vertices are. Seams (pairs of fabric edges
 sewn together, with the rotation between them) are part of the type; translational patterns have none.
+
+Every copy of a unit-cell vertex is a lifted reference: the vertex and a symmetry element ``g = (k, s)``
+(:mod:`smocknb.symmetry`). Replication composes the cell's element with the references inside the cell and
+places points by ``g(x)``; a translational pattern has ``k = 0`` everywhere (``g(x) = x + s @ T``).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .geometry.meshops import turning_angles
+from .symmetry import SymmetryGroup, row_ids
 from .tangram import Tangram
 
 
@@ -32,7 +37,10 @@ class PatternTangram:
     pleat_ptr, pleat_idx : CSR of pleat-face boundary loops (complete faces only)
     pleat_angles : (a, 3) int64 — consecutive boundary triples (i, j, k) of pleat faces, all kept
     pleat_rest : (a,) float64 — their angles in the unit pattern, ∠(e_ij, e_kj) ∈ [0, 2π)
-    vertex_unit, vertex_cell : (n,), (n, 2) int64 — unit-cell grid id and lattice cell of every vertex
+    vertex_unit : (n,) int64 — unit-cell grid id of every vertex
+    vertex_cell, vertex_rot : (n, 2), (n,) int64 — the symmetry element (k, s) placing the unit-cell vertex:
+        lattice shift s and rotation k (all zero for a translational pattern)
+    group : SymmetryGroup of the elements (None: translational, k = 0)
     area_ptr, area_idx : CSR of all boundary loops (outer and holes) of complete pleat faces
     seams : (s, 2, 2) int64 — fabric edge (i, j) sewn to (k, l); empty for translational patterns
     seam_rotation : (s,) float64 — rotation angle from the first edge to the second
@@ -56,6 +64,17 @@ class PatternTangram:
     vertex_cell: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     seams: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2), dtype=np.int64))
     seam_rotation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    vertex_rot: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    group: SymmetryGroup | None = None
+
+    def place(self, X_cell: np.ndarray, periods: np.ndarray) -> np.ndarray:
+        """(n, 2) — every vertex placed by its element: ``g(x)`` for its unit-cell position ``x``.
+
+        ``X_cell`` (n, 2) holds the unit-cell positions of ``vertex_unit`` in some configuration (open, half
+        closed) and ``periods`` that configuration's period vectors."""
+        k = self.vertex_rot if len(self.vertex_rot) else None
+        group = self.group if self.group is not None else SymmetryGroup.translational(periods)
+        return group.apply(k, self.vertex_cell, X_cell, periods=periods)
 
     @property
     def n_lines(self) -> int:
@@ -110,6 +129,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     lo = np.asarray(lattice_lo, dtype=np.int64)
     n_grid = len(tg.positions)
     U = tg.underlay
+    group = SymmetryGroup.translational(tg.periods)
     # cells that can hold a vertex of a kept line: cell c = line lattice + σ_v
     sig = tg.line_shift[U]
     smin, smax = sig.min(axis=0), sig.max(axis=0)
@@ -118,10 +138,17 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     ca, cb = np.meshgrid(np.arange(CA), np.arange(CB), indexing="ij")
     cells = np.stack([ca.ravel(), cb.ravel()], axis=1) + clo  # (C, 2) absolute cell coordinates
     C = len(cells)
-    # vertex (v, c) belongs to line copy (ℓ_v, c − σ_v)
+
+    def carry(S: np.ndarray) -> np.ndarray:
+        """(C, ..., 2) — references lifted by ``S`` (..., 2) inside the cell, carried to every cell."""
+        _, out = group.compose_grid(None, cells, None, S.reshape(-1, 2))
+        return out.reshape(C, *S.shape)
+
+    # vertex (v, c) belongs to line copy (ℓ_v, c ∘ σ_v⁻¹)
     lv = tg.line_of[U]
-    la = cells[:, None, 0] - sig[None, :, 0] - lo[0]
-    lb = cells[:, None, 1] - sig[None, :, 1] - lo[1]
+    _, sig_inv = group.inverse(np.zeros(len(U), dtype=np.int64), sig)
+    line_cell = carry(sig_inv) - lo
+    la, lb = line_cell[..., 0], line_cell[..., 1]
     inside = (la >= 0) & (la < A) & (lb >= 0) & (lb < B)
     kept = np.zeros((C, len(U)), dtype=bool)
     kept[inside] = keep_line[la[inside], lb[inside], np.broadcast_to(lv, (C, len(U)))[inside]]
@@ -129,8 +156,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     ci, vi = np.nonzero(kept)
     cell_ix = cells[ci] - clo
     gid[cell_ix[:, 0], cell_ix[:, 1], U[vi]] = np.arange(len(ci))
-    len(ci)
-    X_open = tg.positions[U[vi]] + cells[ci] @ tg.periods
+    X_open = group.apply(None, cells[ci], tg.positions[U[vi]])
     # kept lines, numbered in lattice order
     li, lj, lk = np.nonzero(keep_line)
     line_copy = np.stack([lk, li + lo[0], lj + lo[1]], axis=1)
@@ -143,14 +169,14 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
 
     def rep_edges(E: np.ndarray, S: np.ndarray) -> np.ndarray:
         a = lookup(np.broadcast_to(E[None, :, 0], (C, len(E))), np.broadcast_to(cells[:, None], (C, len(E), 2)))
-        b = lookup(np.broadcast_to(E[None, :, 1], (C, len(E))), cells[:, None] + S[None])
+        b = lookup(np.broadcast_to(E[None, :, 1], (C, len(E))), carry(S))
         ok = (a >= 0) & (b >= 0)
         return np.stack([a[ok], b[ok]], axis=1)
 
     underlay_edges = rep_edges(*tg.underlay_edges)
     rigid_edges = rep_edges(*tg.rigid_edges)
     T, TS = tg.underlay_triangles
-    tri = lookup(np.broadcast_to(T[None], (C, *T.shape)), cells[:, None, None] + TS[None])
+    tri = lookup(np.broadcast_to(T[None], (C, *T.shape)), carry(TS))
     underlay_triangles = tri[(tri >= 0).all(axis=2)]
     # lines in stitching order (CSR, filled one unit line at a time)
     unit_len = np.array([len(ids) for ids, _ in tg.lines], dtype=np.int64)
@@ -159,7 +185,8 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     for k, (ids, sh) in enumerate(tg.lines):
         rows = np.flatnonzero(lk == k)
         base = line_copy[rows, 1:]  # lattice of each kept copy
-        g = lookup(np.broadcast_to(ids[None], (len(base), len(ids))), base[:, None] + sh[None])
+        _, at = group.compose_grid(None, base, None, sh)
+        g = lookup(np.broadcast_to(ids[None], (len(base), len(ids))), at)
         line_idx[(line_ptr[rows][:, None] + np.arange(len(ids))).ravel()] = g.ravel()
     # pleat faces (outer loops) and their angle triples
     p_loops, p_triples, p_rest, p_area_loops = [], [], [], []
@@ -171,7 +198,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
             k = len(ids)
             trip = np.stack([np.roll(np.arange(k), 1), np.arange(k), np.roll(np.arange(k), -1)], axis=1)
             rest = _angles(P, trip)
-            g = lookup(np.broadcast_to(ids[None], (C, k)), cells[:, None] + sh[None])
+            g = lookup(np.broadcast_to(ids[None], (C, k)), carry(sh))
             if f.closed:
                 full = (g >= 0).all(axis=1)
                 if loop_k == 0:
@@ -192,6 +219,7 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
         underlay_edges=underlay_edges, rigid_edges=rigid_edges, underlay_triangles=underlay_triangles,
         pleat_ptr=pleat_ptr, pleat_idx=pleat_idx, pleat_angles=pleat_angles, pleat_rest=pleat_rest,
         vertex_unit=U[vi], vertex_cell=cells[ci], area_ptr=area_ptr, area_idx=area_idx,
+        vertex_rot=np.zeros(len(ci), dtype=np.int64), group=group,
     )
 
 
@@ -231,6 +259,7 @@ class FabricGrid:
 def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
     """Replicate the unit cell's grid triangles over the cells of a PatternTangram."""
     n_grid = len(tg.positions)
+    group = pt.group if pt.group is not None else SymmetryGroup.translational(tg.periods)
     cells_used = pt.vertex_cell
     lo = cells_used.min(axis=0) - 2
     hi = cells_used.max(axis=0) + 2
@@ -243,11 +272,18 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
 
     ca, cb = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     cells = np.stack([ca.ravel(), cb.ravel()], axis=1)
+
+    def carry(at: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """(len(at), ..., 2) — references lifted by ``S`` (..., 2) inside the cell, carried to the cells ``at``."""
+        _, out = group.compose_grid(None, at, None, S.reshape(-1, 2))
+        return out.reshape(len(at), *S.shape)
+
     n = len(pt.X_open)
     lens, idx, wts = [], [], []
     for v, (fi, w, sv) in sorted(tg.pleat_vertex_mvc.items()):
         ids, sh = tg.faces[fi].outer
-        g = lookup(np.broadcast_to(ids[None], (len(cells), len(ids))), (cells - sv)[:, None] + sh[None])
+        _, sv_inv = group.inverse(np.zeros(1, dtype=np.int64), sv[None])
+        g = lookup(np.broadcast_to(ids[None], (len(cells), len(ids))), carry(carry(cells, sv_inv)[:, 0], sh))
         ok = np.flatnonzero((g >= 0).all(axis=1))
         rel = cells[ok] - lo
         gid[rel[:, 0], rel[:, 1], v] = n + np.arange(len(ok))
@@ -256,7 +292,7 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
         wts.append(np.tile(w, len(ok)))
         lens.append(np.full(len(ok), len(ids), dtype=np.int64))
     T, TS = tg.triangles
-    tri = lookup(np.broadcast_to(T[None], (len(cells), *T.shape)), cells[:, None, None] + TS[None])
+    tri = lookup(np.broadcast_to(T[None], (len(cells), *T.shape)), carry(cells, TS))
     keep = (tri >= 0).all(axis=2)
     faces = np.broadcast_to(tg.tri_face[None], keep.shape)[keep]
     kind_pleat = np.array([f.kind == "pleat" for f in tg.faces])
@@ -265,10 +301,13 @@ def fabric_grid(tg: Tangram, pt: PatternTangram) -> FabricGrid:
     # shifted by the face's normalisation so that all triangles of one copy agree
     offs = tg._tri_offsets[np.broadcast_to(np.arange(len(T))[None], keep.shape)[keep]]
     lift = np.array([f.lift_shift for f in tg.faces])[faces]
-    anchor = cells[cell_of] + offs - lift
-    key = np.where(kind_pleat[faces], (faces * 100003 + anchor[:, 0]) * 100003 + anchor[:, 1], -1)
-    uk, inv = np.unique(key, return_inverse=True)
-    tri_pleat = np.where(key >= 0, inv - (1 if (uk < 0).any() else 0), -1)
+    _, lift_inv = group.inverse(np.zeros(len(lift), dtype=np.int64), lift)
+    anchor = cells[cell_of] + offs + lift_inv
+    # one id per (pleat face, anchor) in lexicographic order; underlay triangles get -1
+    is_p = kind_pleat[faces]
+    rows = np.where(is_p[:, None], np.stack([faces, anchor[:, 0], anchor[:, 1]], axis=1), -1)
+    (rank,) = row_ids(rows)
+    tri_pleat = np.where(is_p, rank - (1 if (~is_p).any() else 0), -1)
     return FabricGrid(
         n_underlay=len(pt.X_open), n=n,
         mvc_ptr=np.concatenate([[0], np.cumsum(np.concatenate(lens))]).astype(np.int64) if lens

@@ -80,3 +80,47 @@ def test_point_location_on_a_tilted_lattice():
     np.testing.assert_allclose(q + s @ L.periods, P, atol=1e-9)
     f = L.fractional(q)
     assert np.all(f >= -1e-9) and np.all(f < 1 + 1e-9)
+
+
+def test_compose_grid_carries_references_to_every_cell_and_apply_takes_moved_periods():
+    G = SymmetryGroup(6, Lattice.triangular())
+    rng = np.random.default_rng(1)
+    k1 = rng.integers(0, 6, 5)
+    s1 = rng.integers(-4, 5, (5, 2))
+    k2 = rng.integers(0, 6, (5, 3))
+    s2 = rng.integers(-4, 5, (3, 2))
+    k, s = G.compose_grid(k1, s1, k2, s2)
+    x = rng.normal(size=(1, 2))
+    for a in range(5):
+        for b in range(3):
+            kk, ss = G.compose(k1[a:a + 1], s1[a:a + 1], k2[a, b:b + 1], s2[b:b + 1])
+            assert k[a, b] == kk[0] and np.array_equal(s[a, b], ss[0])
+            # the composed element acts as the two in turn
+            inner = G.apply(k2[a, b:b + 1], s2[b:b + 1], x)
+            np.testing.assert_allclose(G.apply(k[a, b:b + 1], s[a, b:b + 1], x),
+                                       G.apply(k1[a:a + 1], s1[a:a + 1], inner), atol=1e-12)
+    # a translational group: exactly the integer sums and x + s @ T, with any configuration's periods
+    T = SymmetryGroup.translational(np.array([[2.0, 0.0], [0.0, 3.0]]))
+    _, s = T.compose_grid(None, s1, None, s2)
+    assert np.array_equal(s, s1[:, None] + s2[None])
+    X = rng.normal(size=(5, 2))
+    moved = np.array([[2.5, 0.1], [0.3, 1.0]])
+    assert np.array_equal(T.apply(None, s1, X, periods=moved), X + s1 @ moved)
+
+
+def test_whole_pattern_labels_every_pleat_copy_wherever_the_lattice_starts():
+    from smocknb import load_pattern
+    from smocknb.tangram import build_tangram
+    from smocknb.whole import fabric_grid, replicate
+
+    for name in ("braid", "arrow"):
+        tg = build_tangram(load_pattern(name))
+        keep = np.ones((3, 3, tg.n_lines), dtype=bool)
+        counts = []
+        for lo in ((-4, -4), (0, 0), (5, 2)):
+            pt = replicate(tg, keep, np.array(lo))
+            assert np.array_equal(pt.vertex_rot, np.zeros(len(pt.X_open), dtype=np.int64))
+            np.testing.assert_array_equal(pt.place(tg.positions[pt.vertex_unit], tg.periods), pt.X_open)
+            fg = fabric_grid(tg, pt)
+            counts.append((len(np.unique(fg.tri_pleat[fg.tri_pleat >= 0])), int((fg.tri_pleat >= 0).sum())))
+        assert counts[0] == counts[1] == counts[2] and counts[0][0] > 0

@@ -110,7 +110,8 @@ def drop_vertices(pt: PatternTangram, drop: np.ndarray) -> PatternTangram:
         rigid_edges=new_id[re_], underlay_triangles=new_id[tri],
         pleat_ptr=pleat_ptr, pleat_idx=pleat_idx, pleat_angles=new_id[pt.pleat_angles[ok_a]],
         pleat_rest=pt.pleat_rest[ok_a], vertex_unit=pt.vertex_unit[keep_v], area_ptr=area_ptr, area_idx=area_idx,
-        vertex_cell=pt.vertex_cell[keep_v], seams=pt.seams, seam_rotation=pt.seam_rotation)
+        vertex_cell=pt.vertex_cell[keep_v], seams=pt.seams, seam_rotation=pt.seam_rotation,
+        vertex_rot=pt.vertex_rot[keep_v] if len(pt.vertex_rot) else pt.vertex_rot, group=pt.group)
 
 
 def clean_boundary(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:

@@ -54,7 +54,7 @@ def open_tangram(inputs: dict[str, Any], params: Params) -> OpenResult:
     pt = cut.tangram
     tg = closing.tangram
     cfg = closing.open if params.eta >= 1.0 else closing.configuration(params.eta)
-    X = cfg.X[tg.uid[pt.vertex_unit]] + pt.vertex_cell @ cfg.periods
+    X = pt.place(cfg.X[tg.uid[pt.vertex_unit]], cfg.periods)  # each vertex by its element g = (k, s)
     E = pt.rigid_edges
     L = pt.vertex_line[E]
     targets = np.linalg.norm(cut.Y_closed[L[:, 1]] - cut.Y_closed[L[:, 0]], axis=1)
