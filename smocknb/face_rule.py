@@ -39,7 +39,8 @@ class FaceSector:
     N : int — regular valence of the centre face
     side : float — side length of the centre face
     local : (n, 2) float64 — the sector's vertices in the frame of side 0; vertex 0 is the side's first corner
-    faces : tuple of (k,) int64 — the sector's underlay faces (``n + v``: vertex v of the next sector)
+    faces : tuple of (k,) int64 — the sector's underlay faces (``n + v``: vertex v of the next sector,
+        ``2n + v``: of the previous one)
     pleats : tuple of (k,) int64 — the sector's pleat-face loops (same numbering)
     edges : (e, 2) int64 — rigid edges (same numbering), ``rest`` (e,) their open lengths
     merge_self, merge_next : (q, 2) int64 — sewn pairs within the sector / (v, u) with vertex u of the next
@@ -220,7 +221,14 @@ def face_sector_of(res: ClosingResult, N: int) -> FaceSector:
                 merge_self.add((min(pa, pb), max(pa, pb)))
 
     def local_loop(loop: list[int]) -> np.ndarray:
-        return np.array([where[v][1] if where[v][0] == 0 else nv + where[v][1] for v in loop], dtype=np.int64)
+        """Sector-0 numbering: own vertices u, the next sector's n + u, the previous sector's 2n + u."""
+        out = []
+        for v in loop:
+            j, u = where[v]
+            if j not in (0, 1, N - 1):
+                raise PatternError("a face of the sector reaches beyond its neighbouring sectors")
+            out.append(u if j == 0 else (nv + u if j == 1 else 2 * nv + u))
+        return np.array(out, dtype=np.int64)
 
     # F's own edges and diagonals are rebuilt for every valence: drop those among F's corners
     f_local = {0}
@@ -260,18 +268,11 @@ def face_patch(sector: FaceSector, m: int) -> FacePatch:
     if m < 3:
         raise PatternError(f"a closed face needs at least 3 sides; got {m}.")
     nv = len(sector.local)
-    ang = 2 * np.pi / m
-    R_circ = sector.side / (2 * np.sin(np.pi / m))
-    C = R_circ * np.stack([np.cos(ang * np.arange(m) - np.pi / 2 - ang / 2),
-                           np.sin(ang * np.arange(m) - np.pi / 2 - ang / 2)], axis=1)
-    X = np.zeros((m * nv, 2))
-    for j in range(m):
-        o, e = C[j], C[(j + 1) % m]
-        d = (e - o) / np.linalg.norm(e - o)
-        X[j * nv: (j + 1) * nv] = o + sector.local[:, :1] * d + sector.local[:, 1:] * np.array([-d[1], d[0]])
+    X = _frame_layout(sector, m)
+    C = X[::nv]
 
     def g(j: int, v: int) -> int:
-        return ((j + 1) % m) * nv + (v - nv) if v >= nv else j * nv + v
+        return _global(j, v, m, nv)
 
     centre = np.array([g(j, 0) for j in range(m)])
     faces = (centre,) + tuple(np.array([g(j, int(v)) for v in f]) for j in range(m) for f in sector.faces)
@@ -285,17 +286,28 @@ def face_patch(sector: FaceSector, m: int) -> FacePatch:
             rest.append(float(np.linalg.norm(C[p_] - C[q_])))
     rigid = np.array(pairs, dtype=np.int64)
     rest_a = np.array(rest)
-    # flat layout: keep every rest length (the pleat faces take up the changed angle); start from the frames
+    # flat layout: keep every rest length, the pleat faces take up the changed angle. First pull every pleat
+    # corner's signed angle towards the regular pattern's (so no pleat face folds over), then project exactly.
     a, b = rigid[:, 0], rigid[:, 1]
+    prev, here, nxt = _corners(pleats)
+    # the regular corner angles: sector 0's pleat faces in the regular (N-sided) layout, repeated m times
+    first = [np.array([_global(0, int(v), sector.N, nv) for v in f]) for f in sector.pleats]
+    regular = np.tile(_corner_angles(_frame_layout(sector, sector.N), *_corners(first)), m)
+
+    def corner_angles(Y: np.ndarray) -> np.ndarray:
+        return _corner_angles(Y, prev, here, nxt)
 
     def fun(z: np.ndarray) -> np.ndarray:
         Y = z.reshape(-1, 2)
         return np.linalg.norm(Y[a] - Y[b], axis=1) - rest_a
 
-    fixed = np.linalg.norm(X[a] - X[b], axis=1) - rest_a
-    if np.abs(fixed).max() > 1e-12:
-        sol = least_squares(fun, X.ravel(), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
-        X = sol.x.reshape(-1, 2)
+    def fun_soft(z: np.ndarray) -> np.ndarray:
+        d = corner_angles(z.reshape(-1, 2)) - regular
+        return np.concatenate([fun(z), 0.05 * np.angle(np.exp(1j * d))])
+
+    if np.abs(fun(X.ravel())).max() > 1e-12:
+        z = least_squares(fun_soft, X.ravel(), xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=500).x
+        X = least_squares(fun, z, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=500).x.reshape(-1, 2)
     layout = float(np.abs(fun(X.ravel())).max())
     parent = list(range(m * nv))
 
@@ -316,6 +328,45 @@ def face_patch(sector: FaceSector, m: int) -> FacePatch:
     groups = tuple(np.array(v) for v in roots.values() if len(v) > 1)
     return FacePatch(m=m, N=sector.N, X_open=X, faces=faces, rigid=rigid, groups=groups, rest=rest_a,
                      pleats=pleats, layout_residual=layout)
+
+
+def _global(j: int, v: int, m: int, nv: int) -> int:
+    """Patch index of vertex v in sector j's numbering (n + u: next sector's u, 2n + u: previous sector's u)."""
+    if v >= 2 * nv:
+        return ((j - 1) % m) * nv + (v - 2 * nv)
+    if v >= nv:
+        return ((j + 1) % m) * nv + (v - nv)
+    return j * nv + v
+
+
+def _corners(loops) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(previous, corner, next) vertex of every corner of the loops, concatenated."""
+    if not loops:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, z
+    return (np.concatenate([np.roll(f, 1) for f in loops]), np.concatenate(loops),
+            np.concatenate([np.roll(f, -1) for f in loops]))
+
+
+def _corner_angles(Y: np.ndarray, prev: np.ndarray, here: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Signed angle at every corner (from the edge to the previous vertex to the edge to the next one)."""
+    u, w = Y[prev] - Y[here], Y[nxt] - Y[here]
+    return np.arctan2(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0], (u * w).sum(axis=1))
+
+
+def _frame_layout(sector: FaceSector, m: int) -> np.ndarray:
+    """(m·n, 2) — sector j placed in the frame of side j of the regular m-gon (exact for m = N only)."""
+    nv = len(sector.local)
+    ang = 2 * np.pi / m
+    R_circ = sector.side / (2 * np.sin(np.pi / m))
+    C = R_circ * np.stack([np.cos(ang * np.arange(m) - np.pi / 2 - ang / 2),
+                           np.sin(ang * np.arange(m) - np.pi / 2 - ang / 2)], axis=1)
+    X = np.zeros((m * nv, 2))
+    for j in range(m):
+        o, e = C[j], C[(j + 1) % m]
+        d = (e - o) / np.linalg.norm(e - o)
+        X[j * nv: (j + 1) * nv] = o + sector.local[:, :1] * d + sector.local[:, 1:] * np.array([-d[1], d[0]])
+    return X
 
 
 @dataclass(frozen=True)

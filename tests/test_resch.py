@@ -226,6 +226,13 @@ def test_face_rule_builds_singular_faces_of_resch_6(closed, sign):
     centre, *ring = patch.faces
     assert len(centre) == m and len(ring) == m and all(len(f) == 6 for f in ring)
     assert len(patch.pleats) == m and all(len(f) == 6 for f in patch.pleats)
+    for f in patch.pleats:  # each pleat face stays a simple polygon, oriented as in the regular pattern
+        P = X[f]
+        e = np.roll(P, -1, axis=0) - P
+        n = np.roll(e, -1, axis=0)
+        turn = np.arctan2(e[:, 0] * n[:, 1] - e[:, 1] * n[:, 0], (e * n).sum(axis=1))
+        area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
+        assert turn.sum() == pytest.approx(2 * np.pi * np.sign(area), abs=1e-9) and area > 0.5
     for f in patch.faces:
         P = X[f]
         d = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
