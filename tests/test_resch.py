@@ -264,3 +264,34 @@ def test_face_rule_refuses_vertex_centred_patterns_and_too_few_sides(closed):
         face_sector_of(closed["resch_3"], 6)
     with pytest.raises(PatternError, match="at least 3 sides"):
         face_patch(face_sector_of(closed["resch_6"], 6), 2)
+
+
+@pytest.mark.parametrize("angle", [90.0, 110.0, 135.0, 160.0])
+def test_resch_4_opening_angles_and_square_pleat_faces(angle):
+    """At 90° (the default) every pleat face is a square twice the underlay side (Fig. 13: the pleat faces along
+    a seam combine into a perfect square); at 135° a regular octagon. All close to the square grid."""
+    p = resch_4(angle)
+    r = close_tangram(p)
+    assert r.well_constrained and r.flexes == 0 and max(r.stitch_residual, r.rigid_residual) < 1e-9
+    assert measure_symmetry(r).order == 4
+    tg = r.tangram
+    (face,) = [f for f in tg.pleat_faces if f.closed]
+    X = tg.lift(*face.outer)
+    own = tg.line_of[face.outer[0]] == tg.line_of[face.outer[0][0]]
+    k = len(X)
+    u, v = np.roll(X, 1, axis=0) - X, np.roll(X, -1, axis=0) - X
+    inner = np.degrees(np.arccos(np.clip((u * v).sum(1) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1),
+                                         -1, 1)))
+    assert k == 8 and np.allclose(np.linalg.norm(v, axis=1), np.linalg.norm(v[0]), atol=1e-12)
+    # the angle at the corners of one line (the stitched ones of this face) and 270° − angle at the others
+    a, b = np.unique(np.round(inner[own], 5)), np.unique(np.round(inner[~own], 5))
+    assert len(a) == 1 and len(b) == 1 and sorted([a[0], b[0]]) == pytest.approx(sorted([angle, 270 - angle]))
+    if angle == 90.0:  # a square: four right-angle corners, four straight ones at the side midpoints
+        assert min(a[0], b[0]) == pytest.approx(90.0) and max(a[0], b[0]) == pytest.approx(180.0)
+        assert r.area_ratio == pytest.approx(0.2, rel=1e-12)  # squares of sides 1 and 2: 1 / (1 + 4)
+
+
+@pytest.mark.parametrize("angle", [89.0, 180.0, float("nan"), 200.0])
+def test_resch_4_refuses_impossible_opening_angles(angle):
+    with pytest.raises(ParameterError, match="opening angle"):
+        resch_4(angle)
