@@ -277,7 +277,10 @@ def test_resch_4_opening_angles_and_square_pleat_faces(angle):
     tg = r.tangram
     (face,) = [f for f in tg.pleat_faces if f.closed]
     X = tg.lift(*face.outer)
-    own = tg.line_of[face.outer[0]] == tg.line_of[face.outer[0][0]]
+    ids, sh = face.outer
+    copy = [(int(tg.line_of[i]), *(s - tg.line_shift[i]).tolist()) for i, s in zip(ids, sh, strict=True)]
+    own = np.array([c == max(copy, key=copy.count) for c in copy])  # the corners of the face's own line copy
+    assert own.sum() == 4
     k = len(X)
     u, v = np.roll(X, 1, axis=0) - X, np.roll(X, -1, axis=0) - X
     inner = np.degrees(np.arccos(np.clip((u * v).sum(1) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1),
