@@ -2,8 +2,12 @@
 
 from pathlib import Path
 
+import numpy as np
+
 import smocknb
-from smocknb.resch import resch_3
+from smocknb.face_rule import face_patch, face_sector_of
+from smocknb.local_rule import local_patch, sector_of
+from smocknb.resch import resch_3, resch_4
 from smocknb.svg import configuration_svg, finite_pattern_svg, unit_pattern_svg
 
 out = Path(__file__).parent / "img"
@@ -15,14 +19,54 @@ for name in ("arrow", "braid"):
     (out / f"{name}_open.svg").write_text(configuration_svg(res, res.open, tiles=(3, 3), width=320))
     (out / f"{name}_closed.svg").write_text(configuration_svg(res, res.fully_closed, tiles=(3, 3), width=320))
 
-# the RESCH family: unit cell on its grid, open and closed Tangram, and the closing at η = 1/2 (Fig. 6)
+# the RESCH family: unit cell on its grid, open and closed Tangram, and the closing at η = 3/4, 1/2, 1/4 (Fig. 6)
 for name in ("resch_3", "resch_4", "resch_6"):
     p = smocknb.load_pattern(name)
     res = smocknb.close_tangram(p)
     (out / f"{name}_unit.svg").write_text(unit_pattern_svg(p, width=220))
     (out / f"{name}_open.svg").write_text(configuration_svg(res, res.open, tiles=(3, 3), width=260))
     (out / f"{name}_half.svg").write_text(configuration_svg(res, res.configuration(0.5), tiles=(3, 3), width=260))
+    for eta in (0.75, 0.25):
+        (out / f"{name}_eta{int(eta * 100)}.svg").write_text(
+            configuration_svg(res, res.configuration(eta), tiles=(3, 3), width=200))
     (out / f"{name}_closed.svg").write_text(configuration_svg(res, res.fully_closed, tiles=(4, 4), width=260))
+res = smocknb.close_tangram(resch_4(135.0))
+(out / "resch_4_135_open.svg").write_text(configuration_svg(res, res.open, tiles=(3, 3), width=220))
+
+
+def patch_svg(X: np.ndarray, faces, pleats, groups, width: int = 240) -> str:
+    """Open patch around a singularity: underlay faces blue, pleat faces pink, sewn corners in one colour."""
+    lo, hi = X.min(axis=0) - 0.3, X.max(axis=0) + 0.3
+    s = width / float((hi - lo).max())
+    h = int(np.ceil((hi - lo)[1] * s))
+
+    def pts(f) -> str:
+        return " ".join(f"{(x - lo[0]) * s:.2f},{(hi[1] - y) * s:.2f}" for x, y in X[f])
+
+    body = [f'<polygon points="{pts(f)}" fill="#f6c6d0" stroke="#b05" stroke-width="0.8"/>' for f in pleats]
+    body += [f'<polygon points="{pts(f)}" fill="#9cc3e6" stroke="#135" stroke-width="0.8"/>' for f in faces]
+    palette = ["#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2", "#bcbd22"]
+    for gi, g in enumerate(groups):
+        for v in g:
+            x, y = X[v]
+            body.append(f'<circle cx="{(x - lo[0]) * s:.2f}" cy="{(hi[1] - y) * s:.2f}" r="2.6" '
+                        f'fill="{palette[gi % len(palette)]}"/>')
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" '
+            f'viewBox="0 0 {width} {h}">' + "".join(body) + "</svg>\n")
+
+
+# the local rule (Fig. 12): open Tangram around a singular vertex (RESCH-3, RESCH-4) or face (RESCH-6)
+for name, N in (("resch_3", 3), ("resch_4", 4)):
+    sector = sector_of(smocknb.close_tangram(smocknb.load_pattern(name)), N)
+    for m in (N - 1, N + 1):
+        patch = local_patch(sector, m)
+        (out / f"{name}_singular_{m}.svg").write_text(
+            patch_svg(patch.X_open, patch.faces, [], [g for g in patch.groups if len(g) > 2], width=200))
+sector6 = face_sector_of(smocknb.close_tangram(smocknb.load_pattern("resch_6")), 6)
+for m in (5, 7):
+    patch = face_patch(sector6, m)
+    (out / f"resch_6_singular_{m}.svg").write_text(
+        patch_svg(patch.X_open, patch.faces, patch.pleats, [g for g in patch.groups if len(g) > 2], width=220))
 for angle in (90.0, 150.0):
     p = resch_3(angle)
     res = smocknb.close_tangram(p)
