@@ -1,5 +1,6 @@
 """Regenerate the figures shown in the README: python docs/make_figures.py"""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,23 @@ for name in ("arrow", "braid"):
     (out / f"{name}_open.svg").write_text(configuration_svg(res, res.open, tiles=(3, 3), width=320))
     (out / f"{name}_closed.svg").write_text(configuration_svg(res, res.fully_closed, tiles=(3, 3), width=320))
 
+def closing_animation(res, etas=(1.0, 0.75, 0.5, 0.25, 0.0), seconds: float = 1.2, width: int = 260) -> str:
+    """An animated SVG (SMIL, no script): the Tangram at each η in turn, open to closed, repeating."""
+    frames = [configuration_svg(res, res.open if eta == 1.0 else res.fully_closed if eta == 0.0
+                                else res.configuration(eta), tiles=(3, 3), width=width) for eta in etas]
+    h = max(float(re.search(r'height="([0-9.]+)"', f).group(1)) for f in frames)
+    n = len(frames)
+    parts = []
+    for i, f in enumerate(frames):
+        vis = ";".join("visible" if j == i else "hidden" for j in range(n))
+        inner = f.replace("<svg ", '<svg x="0" y="0" ', 1)
+        parts.append(f'<g visibility="{"visible" if i == 0 else "hidden"}"><animate attributeName="visibility" '
+                     f'values="{vis}" dur="{n * seconds:g}s" calcMode="discrete" repeatCount="indefinite"/>'
+                     f"{inner}</g>")
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h:.0f}" viewBox="0 0 {width} {h:.0f}">'
+            "<title>closing, eta = " + ", ".join(f"{e:g}" for e in etas) + "</title>" + "".join(parts) + "</svg>\n")
+
+
 # the RESCH family: unit cell on its grid, open and closed Tangram, and the closing at η = 3/4, 1/2, 1/4 (Fig. 6)
 for name in ("resch_3", "resch_4", "resch_6"):
     p = smocknb.load_pattern(name)
@@ -30,6 +48,7 @@ for name in ("resch_3", "resch_4", "resch_6"):
         (out / f"{name}_eta{int(eta * 100)}.svg").write_text(
             configuration_svg(res, res.configuration(eta), tiles=(3, 3), width=200))
     (out / f"{name}_closed.svg").write_text(configuration_svg(res, res.fully_closed, tiles=(4, 4), width=260))
+    (out / f"{name}_closing.svg").write_text(closing_animation(res))
 res = smocknb.close_tangram(resch_4(135.0))
 (out / "resch_4_135_open.svg").write_text(configuration_svg(res, res.open, tiles=(3, 3), width=220))
 
