@@ -99,7 +99,7 @@ def fan_chart(he: HalfEdges, ref: PatternReference, start: np.ndarray, length: n
         if not alive.any():
             break
         a = np.flatnonzero(alive)
-        f, ia = np.divmod(inc[a], k)
+        ia = inc[a] % k
         g, jb = np.divmod(nxt[a], k)
         Q[a, o + i] = unfold(Q[a, o + i - 1], ia, jb)
         face[a, o + i], vc[a, o + i] = g, jb
@@ -107,7 +107,7 @@ def fan_chart(he: HalfEdges, ref: PatternReference, start: np.ndarray, length: n
     if back:
         tw = he.twin[start]
         a = np.flatnonzero(tw >= 0)
-        f, ia = np.divmod(start[a], k)
+        _f, ia = np.divmod(start[a], k)
         g, jb = np.divmod(tw[a], k)
         Q[a, 0] = unfold(Q[a, 1], ia, jb)
         face[a, 0] = g
@@ -124,7 +124,7 @@ def fan_chart(he: HalfEdges, ref: PatternReference, start: np.ndarray, length: n
 def _ring_positions(ref: PatternReference, refs: np.ndarray, used: np.ndarray, vc: np.ndarray, cell: np.ndarray,
                     o: int) -> np.ndarray:
     """Unwrapped ring positions of every corner (OFF_RING off the ring)."""
-    s, L, k = refs.shape[:3]
+    s, L, _k = refs.shape[:3]
     K = 2 * ref.N
     ring = ref.pleat_refs[None].repeat(s, 0).copy()  # (s, K, 3)
     ring[:, :, 1:] += cell[:, None, :]

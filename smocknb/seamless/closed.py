@@ -117,7 +117,7 @@ def closed_tangram(cut: CutYc, ref: PatternReference) -> ClosedTangram:
     for j in np.flatnonzero(fans.cycle):
         n = int(size[j])
         m = n // ref.faces_per_sector
-        ring, slot = _ring_of(ch, j, n, k, wrap=2 * m)
+        ring, slot = _ring_of(ch, int(j), n, k, wrap=2 * m)
         if len(ring) != 2 * m:
             raise PatternError(f"the pleat face at closed point {int(fans.vertex[j])} has {len(ring)} corners, not "
                                f"2·{m} ({ref.name}).")

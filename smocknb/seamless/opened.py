@@ -186,8 +186,7 @@ def open_tangram(cut: CutYc, ref: PatternReference, xc: ClosedTangram) -> OpenTa
                                    f"of the cut ({ref.name}).")
             lo, hi = int(u[0]), int(u[-1])
             centre_pos = ref.pleat_centre + ch.cell[r].astype(np.float64) @ ref.periods
-            poly: list[int] = []
-            ends = []
+            ends: list[int | None] = []
             for side, (pl, want_same, want_next) in enumerate(((0, lo, lo - 1), (n + 1, hi, hi + 1))):
                 ru = ch.ring[r, pl]
                 if ch.face[r, pl] < 0:
@@ -213,7 +212,7 @@ def open_tangram(cut: CutYc, ref: PatternReference, xc: ClosedTangram) -> OpenTa
                     extra_kind.append(2)
                 ends.append(mids[key])
             body = slot_o[slots].tolist()
-            poly = ([ends[0]] if ends[0] is not None else []) + body + ([ends[1]] if ends[1] is not None else [])
+            poly = [e for e in ends[:1] if e is not None] + body + [e for e in ends[1:] if e is not None]
             cid = next_id
             next_id += 1
             extra_X.append(centre_pos)
