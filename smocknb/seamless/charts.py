@@ -53,8 +53,8 @@ class FanChart:
     vcorner : (s, L) int64 — the corner of the closed point in that face
     q : (s, L, k, 2) int64 — lattice coordinates of the placement
     refs : (s, L, k, 3) int64 — open references of its corners
-    ring : (s, L, k) int64 — unwrapped position of every corner on the point's pleat ring (a large
-        negative number for corners off the ring); the point's own corner of the start face is at 0 or 1...
+    ring : (s, L, k) int64 — position of every corner on the point's pleat ring, unwrapped around the fan
+        (consecutive faces continue the count past ``2N``); ``OFF_RING`` for corners off the ring
     cell : (s, 2) int64 — the closed cell of the point in the chart
     """
 

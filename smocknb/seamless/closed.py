@@ -19,6 +19,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import PatternError
 from .charts import OFF_RING, FanChart, fan_chart
 from .cut import Cone, CutYc
+from .fans import Fans
 from .reference import PatternReference
 
 
@@ -94,7 +95,6 @@ def closed_tangram(cut: CutYc, ref: PatternReference) -> ClosedTangram:
     k = he.k
     nslot = len(cut.F) * k
     ch, _ = closed_fan_charts(cut, ref)
-    size = fans.size
     # merge the closed point's corners of consecutive faces whose references agree
     rows, cols = [], []
     for i in range(ch.face.shape[1] - 1):
@@ -113,38 +113,35 @@ def closed_tangram(cut: CutYc, ref: PatternReference) -> ClosedTangram:
     _, first, slot_vertex = np.unique(lab, return_index=True, return_inverse=True)
     slot_vertex = slot_vertex.ravel().astype(np.int64)
     line = cut.F.ravel()[first].astype(np.int64)
-    pleats, pslots, plines = [], [], []
-    for j in np.flatnonzero(fans.cycle):
-        n = int(size[j])
-        m = n // ref.faces_per_sector
-        ring, slot = _ring_of(ch, int(j), n, k, wrap=2 * m)
-        if len(ring) != 2 * m:
-            raise PatternError(f"the pleat face at closed point {int(fans.vertex[j])} has {len(ring)} corners, not "
-                               f"2·{m} ({ref.name}).")
-        pleats.append(slot_vertex[slot])
-        pslots.append(slot)
-        plines.append(int(fans.vertex[j]))
+    pslots, plines = _rings(ch, fans, ref, k)
+    pleats = tuple(slot_vertex[x] for x in pslots)
     return ClosedTangram(slot_vertex=slot_vertex, line=line, underlay=slot_vertex.reshape(-1, k),
-                         pleats=tuple(pleats), pleat_line=np.array(plines, dtype=np.int64),
-                         pleat_slots=tuple(pslots), open_lines=np.unique(fans.vertex[~fans.cycle]), cones=cut.cones)
+                         pleats=pleats, pleat_line=plines, pleat_slots=pslots,
+                         open_lines=np.unique(fans.vertex[~fans.cycle]), cones=cut.cones)
 
 
-def _ring_of(ch: FanChart, j: int, n: int, k: int, lo: int = 0, wrap: int | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """Ring corners seen from placements ``lo .. lo+n−1`` of chart ``j``: (positions, slots), sorted.
-
-    With ``wrap`` (a closed fan: ``2m`` ring corners) positions are taken modulo ``wrap`` from the start
-    face's own corner, so the ring starts at a stitched corner.
-    """
-    u = ch.ring[j, lo:lo + n].ravel()
-    if wrap is not None:
-        u0 = ch.ring[j, lo, ch.vcorner[j, lo]]
-        u = np.where(u != OFF_RING, np.mod(u - u0, wrap), OFF_RING)
-    f = np.repeat(ch.face[j, lo:lo + n], k)
-    slot = f * k + np.tile(np.arange(k), n)
-    keep = u != OFF_RING
-    u, slot = u[keep], slot[keep]
-    o = np.lexsort((slot, u))
-    u, slot = u[o], slot[o]
-    first = np.r_[True, u[1:] != u[:-1]]
-    return u[first], slot[first]
+def _rings(ch: FanChart, fans: Fans, ref: PatternReference, k: int) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Pleat rings of all closed fans at once: (slots of every ring, from a stitched corner), closed points."""
+    js = np.flatnonzero(fans.cycle)
+    size = fans.size[js]
+    wrap = 2 * ref.sectors(size)
+    L = ch.face.shape[1]
+    inside = np.arange(L)[None, :] < size[:, None]  # the fan's own placements (not the return to the start)
+    u = ch.ring[js]  # (r, L, k)
+    u0 = ch.ring[js, 0, ch.vcorner[js, 0]]
+    on = (u != OFF_RING) & inside[:, :, None]
+    um = np.mod(u - u0[:, None, None], wrap[:, None, None])
+    slot = ch.face[js][:, :, None] * k + np.arange(k)[None, None, :]
+    fan = np.broadcast_to(np.arange(len(js))[:, None, None], u.shape)
+    fan, um, slot = fan[on], um[on], slot[on]
+    o = np.lexsort((slot, um, fan))
+    fan, um, slot = fan[o], um[o], slot[o]
+    first = np.r_[True, (fan[1:] != fan[:-1]) | (um[1:] != um[:-1])]
+    fan, um, slot = fan[first], um[first], slot[first]
+    cnt = np.bincount(fan, minlength=len(js))
+    bad = np.flatnonzero(cnt != wrap)
+    if len(bad):
+        b = int(bad[0])
+        raise PatternError(f"the pleat face at closed point {int(fans.vertex[js[b]])} has {int(cnt[b])} corners, not "
+                           f"{int(wrap[b])} ({ref.name}).")
+    return tuple(np.split(slot, np.cumsum(cnt)[:-1])), fans.vertex[js].astype(np.int64)
