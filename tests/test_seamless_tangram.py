@@ -301,3 +301,41 @@ def test_fans_walk_boundary_and_cut_vertices():
     cut = vertex_fans(he, blocked)
     assert sorted(cut.size[cut.vertex == 0].tolist()) == [4]  # cut once: one open fan of four faces
     assert not cut.cycle[cut.vertex == 0].any()
+
+
+@pytest.mark.parametrize("name,N", [("sphere", 4), ("pringle", 3), ("hemisphere", 3)])
+def test_seam_energy_vanishes_on_the_opened_pattern_and_its_jacobian_is_exact(name, N):
+    from smocknb.seamless.energy import seam_energy, seam_residuals, seam_terms
+
+    _, _, cut, _, xo = build(name, N)
+    terms = seam_terms(xo)
+    assert len(terms.lengths) == len(xo.seam_edges()) and len(terms.angles) > 0
+    cone_halves = [h for h in xo.halves if h.line in {c.vertex for c in cut.cones}]
+    assert len(terms.cones) == len(cone_halves) >= 1
+    for c in cut.cones:  # the parts of a cone's pleat keep angles summing to its cone angle
+        assert abs(sum(t for t, (j, _, _) in zip(terms.theta, terms.cones, strict=True)
+                       if xo.line[j] == c.vertex) - c.theta) < 1e-9
+    assert seam_energy(xo.X, terms) < 1e-20  # X^o is seamless as built: equal twins, cone angles exact
+    rng = np.random.default_rng(0)
+    Y = xo.X + 0.05 * rng.normal(size=xo.X.shape)
+    r, J = seam_residuals(Y, terms)
+    assert seam_energy(Y, terms) > 1e-4 and J.shape == (terms.n_residuals, 2 * len(Y))
+    touched = np.unique(np.concatenate([terms.lengths.ravel(), terms.angles.ravel(), terms.cones.ravel()]))
+    cols = np.concatenate([2 * touched, 2 * touched + 1])
+    h = 1e-6
+    for c in rng.choice(cols, size=min(40, len(cols)), replace=False):
+        dY = np.zeros(Y.size)
+        dY[c] = h
+        rp, _ = seam_residuals(Y + dY.reshape(Y.shape), terms)
+        rm, _ = seam_residuals(Y - dY.reshape(Y.shape), terms)
+        fd = (rp - rm) / (2 * h)
+        assert np.abs(fd - J[:, c].toarray().ravel()).max() < 1e-6 * max(1.0, np.abs(fd).max())
+
+
+def test_seam_energy_sees_a_wrong_cone_angle():
+    from smocknb.seamless.energy import SeamTerms, seam_energy, seam_terms
+
+    _, _, _, _, xo = build("sphere", 4)
+    t = seam_terms(xo)
+    wrong = SeamTerms(lengths=t.lengths[:0], angles=t.angles[:0], cones=t.cones, theta=t.theta + 0.3)
+    assert abs(seam_energy(xo.X, wrong) - len(t.cones) * 0.09 / (2 * np.pi)) < 1e-12

@@ -1,0 +1,159 @@
+"""The seam energy ``E_seam`` (Eqs. 4a–4c) as a residual block with its analytic Jacobian.
+
+For every seam, chain ``C`` and its twin ``C′`` (:class:`~smocknb.seamless.opened.SeamPair`):
+
+- (4a) every twin edge pair keeps one length: ``r = e/e′ − e′/e``;
+- (4b) every two consecutive edges keep the angle between them on both sides:
+  ``r = (∠(e_ij, e_kj) − ∠(e′_ij, e′_kj)) / √(2π)``;
+- (4c) at a singular end, where ``C`` and ``C′`` meet at the cone's centre ``j``, the angle between the
+  first (last) edges of ``C`` and ``C′`` is the cone angle: ``r = (∠(e_ij, e′_kj) − θ_j) / √(2π)``; where
+  several seams leave one cone, each side's part of its pleat keeps its own angle (they sum to ``θ_j``).
+
+``E_seam = Σ r²``. Angles are signed (counter-clockwise), differences are wrapped to (−π, π], so a cone
+angle above π (``θ = 3π/2`` at index 1/4) or above 2π (index −1/4) is matched modulo 2π.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .opened import OpenTangram
+
+_S = 1.0 / np.sqrt(2.0 * np.pi)
+
+
+@dataclass(frozen=True, eq=False)
+class SeamTerms:
+    """Index arrays of the three seam terms over fabric vertices.
+
+    Attributes
+    ----------
+    lengths : (a, 4) int64 — twin edges ``(i, j)`` and ``(i′, j′)``
+    angles : (b, 6) int64 — consecutive edges ``(i, j, k)`` on ``C`` and ``(i′, j′, k′)`` on ``C′``
+    cones : (c, 3) int64 — ``(j, i, k)``: a cone's centre ``j`` (one per side of the cut there) and the far ends
+        of its two seam edges, oriented so the material turns counter-clockwise from ``i`` to ``k``
+    theta : (c,) float64 — the angle of material between them (the cone angle when the cone is cut once)
+    """
+
+    lengths: np.ndarray
+    angles: np.ndarray
+    cones: np.ndarray
+    theta: np.ndarray
+
+    @property
+    def n_residuals(self) -> int:
+        return len(self.lengths) + len(self.angles) + len(self.cones)
+
+
+def seam_terms(xo: OpenTangram) -> SeamTerms:
+    """Collect the terms of Eqs. 4a–4c from the seams of an open Tangram."""
+    L, A, Cn, th = [], [], [], []
+    for s in xo.seams:
+        if len(s.C) == 0:
+            continue
+        L.append(np.c_[s.C, s.C_twin])
+        conn = s.C[:-1, 1] == s.C[1:, 0]
+        conn &= s.C_twin[:-1, 1] == s.C_twin[1:, 0]
+        i = np.flatnonzero(conn)
+        A.append(np.c_[s.C[i, 0], s.C[i, 1], s.C[i + 1, 1], s.C_twin[i, 0], s.C_twin[i, 1], s.C_twin[i + 1, 1]])
+    # Eq. 4c at every cone: the material around the centre between the seam edges keeps its angle. With one
+    # cut at the cone that is the paper's term (C and C' meet at the centre, θ_j = 2π m/N); a cone cut
+    # several times keeps the angle of each side's part, the parts summing to θ_j.
+    cones = ({s.cone_start for s in xo.seams} | {s.cone_end for s in xo.seams}) - {-1}
+    for h in xo.halves:
+        if h.line in cones:
+            Cn.append([h.centre, int(h.polygon[0]), int(h.polygon[-2])])
+            th.append(xo.centre_angle(h))
+    return SeamTerms(lengths=np.concatenate(L).astype(np.int64) if L else np.zeros((0, 4), np.int64),
+                     angles=np.concatenate(A).astype(np.int64) if A else np.zeros((0, 6), np.int64),
+                     cones=np.array(Cn, dtype=np.int64).reshape(-1, 3), theta=np.array(th, dtype=np.float64))
+
+
+def _wrap(x: np.ndarray) -> np.ndarray:
+    return np.mod(x + np.pi, 2 * np.pi) - np.pi
+
+
+def _angle(Y: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Signed angle at ``j`` from ``y_i − y_j`` to ``y_k − y_j`` and its gradients wrt y_i, y_j, y_k (m, 2)."""
+    u = Y[i] - Y[j]
+    w = Y[k] - Y[j]
+    a = np.arctan2(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0], np.einsum("ij,ij->i", u, w))
+    pu = np.stack([-u[:, 1], u[:, 0]], axis=1) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-300)[:, None]
+    pw = np.stack([-w[:, 1], w[:, 0]], axis=1) / np.maximum(np.einsum("ij,ij->i", w, w), 1e-300)[:, None]
+    gi, gk = -pu, pw
+    return a, gi, -(gi + gk), gk
+
+
+def seam_residuals(Y: np.ndarray, terms: SeamTerms) -> tuple[np.ndarray, sp.csr_matrix]:
+    """Residuals ``r`` (E_seam = Σ r²) and their Jacobian wrt the flattened fabric positions.
+
+    Parameters
+    ----------
+    Y : (n, 2) float64 — fabric positions
+    terms : SeamTerms
+
+    Returns
+    -------
+    r : (terms.n_residuals,) float64 ; J : (terms.n_residuals, 2n) csr_matrix
+    """
+    Y = np.asarray(Y, dtype=np.float64).reshape(-1, 2)
+    n = len(Y)
+    rows, cols, vals, res = [], [], [], []
+    row0 = 0
+
+    def put(r: np.ndarray, idx: np.ndarray, g: np.ndarray) -> None:
+        """Gradient g (m, 2) of residuals (rows row0 + arange(m)) wrt vertices idx (m,)."""
+        m = len(idx)
+        rr = np.repeat(row0 + np.arange(m), 2)
+        rows.append(rr)
+        cols.append((2 * idx[:, None] + np.arange(2)).ravel())
+        vals.append(g.ravel())
+
+    Lt = terms.lengths
+    if len(Lt):
+        d1 = Y[Lt[:, 0]] - Y[Lt[:, 1]]
+        d2 = Y[Lt[:, 2]] - Y[Lt[:, 3]]
+        e1 = np.maximum(np.linalg.norm(d1, axis=1), 1e-300)
+        e2 = np.maximum(np.linalg.norm(d2, axis=1), 1e-300)
+        res.append(e1 / e2 - e2 / e1)
+        de1 = 1.0 / e2 + e2 / e1**2
+        de2 = -e1 / e2**2 - 1.0 / e1
+        g1 = (de1 / e1)[:, None] * d1
+        g2 = (de2 / e2)[:, None] * d2
+        put(res[-1], Lt[:, 0], g1)
+        put(res[-1], Lt[:, 1], -g1)
+        put(res[-1], Lt[:, 2], g2)
+        put(res[-1], Lt[:, 3], -g2)
+        row0 += len(Lt)
+    At = terms.angles
+    if len(At):
+        a1, gi, gj, gk = _angle(Y, At[:, 0], At[:, 1], At[:, 2])
+        a2, hi, hj, hk = _angle(Y, At[:, 3], At[:, 4], At[:, 5])
+        res.append(_S * _wrap(a1 - a2))
+        for idx, g in ((At[:, 0], gi), (At[:, 1], gj), (At[:, 2], gk)):
+            put(res[-1], idx, _S * g)
+        for idx, g in ((At[:, 3], hi), (At[:, 4], hj), (At[:, 5], hk)):
+            put(res[-1], idx, -_S * g)
+        row0 += len(At)
+    Ct = terms.cones
+    if len(Ct):
+        a, gi, gj, gk = _angle(Y, Ct[:, 1], Ct[:, 0], Ct[:, 2])
+        res.append(_S * _wrap(a - terms.theta))
+        for idx, g in ((Ct[:, 1], gi), (Ct[:, 0], gj), (Ct[:, 2], gk)):
+            put(res[-1], idx, _S * g)
+        row0 += len(Ct)
+    r = np.concatenate(res) if res else np.zeros(0)
+    if not rows:
+        return r, sp.csr_matrix((0, 2 * n))
+    J = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(row0, 2 * n))
+    return r, J.tocsr()
+
+
+def seam_energy(Y: np.ndarray, terms: SeamTerms) -> float:
+    """``E_seam`` (Eq. 4)."""
+    r, _ = seam_residuals(Y, terms)
+    return float(r @ r)
