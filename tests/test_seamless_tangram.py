@@ -318,7 +318,7 @@ def test_seam_energy_vanishes_on_the_opened_pattern_and_its_jacobian_is_exact(na
     assert seam_energy(xo.X, terms) < 1e-20  # X^o is seamless as built: equal twins, cone angles exact
     rng = np.random.default_rng(0)
     Y = xo.X + 0.05 * rng.normal(size=xo.X.shape)
-    r, J = seam_residuals(Y, terms)
+    _, J = seam_residuals(Y, terms)
     assert seam_energy(Y, terms) > 1e-4 and J.shape == (terms.n_residuals, 2 * len(Y))
     touched = np.unique(np.concatenate([terms.lengths.ravel(), terms.angles.ravel(), terms.cones.ravel()]))
     cols = np.concatenate([2 * touched, 2 * touched + 1])
