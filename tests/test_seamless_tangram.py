@@ -6,7 +6,7 @@ from collections import defaultdict
 
 import numpy as np
 import pytest
-from closed_surfaces import sphere
+from closed_surfaces import sphere, torus
 
 from smocknb.errors import MeshError, PatternError
 from smocknb.geometry.cutgraph import cut_graph
@@ -44,6 +44,9 @@ def _surface(name, N):
     if name == "sphere":
         V, F = sphere(8, seed=3)
         return _yc(V, F, N, 0.8 * _mean_edge(V, F))
+    if name == "torus":
+        V, F = torus(30, 12, seed=1)
+        return _yc(V, F, N, 0.8 * _mean_edge(V, F))
     if name == "pringle":
         d = builtin_mesh("saddle", 16)
         return _yc(d.V, d.F, N, _mean_edge(d.V, d.F), index=-1.0 / N)
@@ -67,7 +70,7 @@ def build(name, N):
     return _cache[key]
 
 
-CASES = [(s, N) for s in ("sphere", "pringle", "hemisphere") for N in (3, 4)]
+CASES = [(s, N) for s in ("sphere", "torus", "pringle", "hemisphere") for N in (3, 4)]
 
 
 def _components(n, faces):
@@ -102,7 +105,9 @@ def test_reference_reads_sectors_and_refuses_face_centred_patterns():
 def test_cut_is_a_lattice_disk_through_every_singularity(name, N):
     lm, _ref, cut, _, _ = build(name, N)
     assert cut.euler_characteristic() == 1
-    sing = np.flatnonzero(lm.singular)
+    inner = np.zeros(len(lm.V), dtype=bool)
+    inner[cut.fans.vertex[cut.fans.cycle]] = True
+    sing = np.flatnonzero((lm.singular != 0) & inner)  # a singularity on a hole of Y^c is on the rim, not a cone
     assert len(cut.cones) >= 1 and {c.vertex for c in cut.cones} >= set(sing.tolist())
     on_cut = np.concatenate([ch.vertices for ch in cut.chains])
     assert all(c.vertex in on_cut for c in cut.cones)
@@ -132,8 +137,10 @@ def test_closed_tangram_tiles_the_surface(name, N):
     lm, ref, cut, xc, _ = build(name, N)
     # rim closed points keep no pleat: a cell whose corners all lie on the rim then stands alone (a disk)
     extra = _components(xc.n_vertices, xc.faces()) - 1
-    assert xc.euler_characteristic() - extra == _euler_yc(lm.F)
-    assert name != "sphere" or extra == 0
+    # a vertex of Y^c where two holes touch has two fans: X^c keeps them apart (Y^c split there)
+    split = len(cut.fans) - len(lm.edges()) + len(lm.F)
+    assert xc.euler_characteristic() - extra == split
+    assert name != "sphere" or (extra == 0 and split == _euler_yc(lm.F))
     S = xc.sides()
     assert len(np.unique(S, axis=0)) == len(S)  # every directed side once: an oriented surface
     _und, cnt = np.unique(np.sort(S, axis=1), axis=0, return_counts=True)

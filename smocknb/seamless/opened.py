@@ -87,6 +87,8 @@ class OpenTangram:
     sewn : (n,) int64 — identity after sewing the seams (twins share it)
     underlay : (q, k) int64 ; pleats : whole pleat faces ; pleat_line : (p,) ; halves : list[HalfPleat]
     seams : list[SeamPair]
+    lost_seam_edges : int — fabric seam edges not made because both ends of their cut edge are rim points
+        of ``Y^c`` (no pleat on either side to split: nothing to sew there)
     """
 
     X: np.ndarray
@@ -151,15 +153,19 @@ def open_tangram(cut: CutYc, ref: PatternReference, xc: ClosedTangram) -> OpenTa
     kind = [np.zeros(n0, dtype=np.int8)]
     # whole pleat faces: closed points whose disk fan is their whole (uncut) fan
     full = cut.fans
-    whole_line = set(full.vertex[full.cycle].tolist()) - set(df.vertex[~df.cycle].tolist())
+    uncut = np.zeros(len(he.twin), dtype=bool)  # outgoing half-edges of closed fans the cut leaves whole
+    uncut[df.he[np.isin(df.fan_of_he(), np.flatnonzero(df.cycle))]] = True
     pleats, plines = [], []
     for ring_slots, v in zip(xc.pleat_slots, xc.pleat_line, strict=True):
-        if int(v) in whole_line:
+        own = ring_slots[xc.line[xc.slot_vertex[ring_slots]] == v]  # the ring's own corners are slots at v
+        if uncut[own].all():
             pleats.append(slot_o[ring_slots])
             plines.append(int(v))
     # half pleat faces: sub-fans (disk fans that are not cycles) of closed points whose Y^c fan is a cycle
-    cyc_line = set(full.vertex[full.cycle].tolist())
-    sub = np.array([j for j in np.flatnonzero(~df.cycle) if int(df.vertex[j]) in cyc_line], dtype=np.int64)
+    full_of = np.full(len(he.twin), -1, dtype=np.int64)
+    full_of[full.he] = full.fan_of_he()
+    sub = np.flatnonzero(~df.cycle)
+    sub = sub[full.cycle[full_of[df.he[df.ptr[sub]]]]]
     halves: list[HalfPleat] = []
     next_id = n0
     mids: dict[tuple[int, int, int], int] = {}
