@@ -67,7 +67,7 @@ def main() -> None:
         refs[N] = pattern_reference(p)
         print(f"# cell rule of {p.name}: {time.perf_counter() - t:.2f} s (closing the unit cell once)")
     print("| surface | pattern | Y^c V/F | cones | seam edges | X^c open vertices / pleats | X^o vertices / half "
-          "pleats / seam pairs | χ X^c, X^o | Y^c (s) | cut (s) | X^c (s) | X^o (s) | E_seam+J (s) |")
+          "pleats / seam edge pairs | χ Y^c, X^c, X^o | Y^c (s) | cut (s) | X^c (s) | X^o (s) | E_seam+J (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, V, F, index in surfaces():
         for pts in args.points:
@@ -92,6 +92,7 @@ def main() -> None:
                         T[key].append(dt)
                 med = {k: statistics.median(v) for k, v in T.items()}
                 S = xo.seam_edges()
+                chi_y = len(cut.fans) - len(lm.edges()) + len(lm.F)  # Y^c split at pinched vertices
                 mism = 0.0
                 if len(S):
                     a = np.linalg.norm(xo.X[S[:, 0, 0]] - xo.X[S[:, 0, 1]], axis=1)
@@ -99,7 +100,7 @@ def main() -> None:
                     mism = float(np.abs(a - b).max())
                 print(f"| {name} ~{pts} pts | {ref.name} | {len(lm.V)}/{len(lm.F)} | {len(cut.cones)} | "
                       f"{int(cut.seam.sum())} | {xc.n_vertices} / {len(xc.pleats)} | {len(xo.X)} / {len(xo.halves)} / "
-                      f"{len(S)} | {xc.euler_characteristic()}, {xo.euler_characteristic()} | {t_yc:.2f} | "
+                      f"{len(S)} | {chi_y}, {xc.euler_characteristic()}, {xo.euler_characteristic()} | {t_yc:.2f} | "
                       f"{med['cut']:.3f} | {med['xc']:.3f} | {med['xo']:.3f} | {med['es']:.4f} |")
                 print(f"#   max twin seam-edge length mismatch {mism:.1e}; dropped Y^c cells {lm.dropped_faces}; "
                       f"rim points without pleat {len(xc.open_lines)}", flush=True)
