@@ -155,12 +155,14 @@ def open_tangram(cut: CutYc, ref: PatternReference, xc: ClosedTangram) -> OpenTa
     full = cut.fans
     uncut = np.zeros(len(he.twin), dtype=bool)  # outgoing half-edges of closed fans the cut leaves whole
     uncut[df.he[np.isin(df.fan_of_he(), np.flatnonzero(df.cycle))]] = True
-    pleats, plines = [], []
-    for ring_slots, v in zip(xc.pleat_slots, xc.pleat_line, strict=True):
-        own = ring_slots[xc.line[xc.slot_vertex[ring_slots]] == v]  # the ring's own corners are slots at v
-        if uncut[own].all():
-            pleats.append(slot_o[ring_slots])
-            plines.append(int(v))
+    lens = np.array([len(r) for r in xc.pleat_slots], dtype=np.int64)
+    ring_all = np.concatenate(xc.pleat_slots) if len(lens) else np.zeros(0, dtype=np.int64)
+    pid = np.repeat(np.arange(len(lens)), lens)
+    own = xc.line[xc.slot_vertex[ring_all]] == xc.pleat_line[pid]  # the ring's own corners are slots at v
+    whole = np.bincount(pid[own & ~uncut[ring_all]], minlength=len(lens)) == 0
+    keep = whole[pid]
+    pleats = tuple(np.split(slot_o[ring_all[keep]], np.cumsum(lens[whole])[:-1])) if whole.any() else ()
+    plines = xc.pleat_line[whole]
     # half pleat faces: sub-fans (disk fans that are not cycles) of closed points whose Y^c fan is a cycle
     full_of = np.full(len(he.twin), -1, dtype=np.int64)
     full_of[full.he] = full.fan_of_he()
@@ -237,7 +239,7 @@ def open_tangram(cut: CutYc, ref: PatternReference, xc: ClosedTangram) -> OpenTa
     seams, lost = _seams(cut, halves, xc)
     sewn = _sewn(np.concatenate(to_closed), kinds, np.concatenate(line), mids, xc.n_vertices, len(Xa))
     return OpenTangram(X=Xa, line=np.concatenate(line), to_closed=np.concatenate(to_closed), kind=kinds, sewn=sewn,
-                       underlay=slot_o.reshape(-1, k), pleats=tuple(pleats), pleat_line=np.array(plines, np.int64),
+                       underlay=slot_o.reshape(-1, k), pleats=pleats, pleat_line=plines.astype(np.int64),
                        halves=halves, seams=seams, lost_seam_edges=lost)
 
 
