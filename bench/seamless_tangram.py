@@ -34,6 +34,7 @@ from smocknb.mesh import builtin_mesh  # noqa: E402
 from smocknb.resch import resch_3, resch_4  # noqa: E402
 from smocknb.seamless import closed_tangram, cut_yc, open_tangram, pattern_reference  # noqa: E402
 from smocknb.seamless.energy import seam_residuals, seam_terms  # noqa: E402
+from smocknb.seamless.overlap import overlapping_faces  # noqa: E402
 
 
 def surfaces():
@@ -103,7 +104,8 @@ def main() -> None:
                       f"{len(S)} | {chi_y}, {xc.euler_characteristic()}, {xo.euler_characteristic()} | {t_yc:.2f} | "
                       f"{med['cut']:.3f} | {med['xc']:.3f} | {med['xo']:.3f} | {med['es']:.4f} |")
                 print(f"#   max twin seam-edge length mismatch {mism:.1e}; dropped Y^c cells {lm.dropped_faces}; "
-                      f"rim points without pleat {len(xc.open_lines)}", flush=True)
+                      f"rim points without pleat {len(xc.open_lines)}; overlapping underlay face pairs in X^o "
+                      f"{len(overlapping_faces(xo.X, xo.underlay))}", flush=True)
 
 
 if __name__ == "__main__":

@@ -346,3 +346,32 @@ def test_seam_energy_sees_a_wrong_cone_angle():
     t = seam_terms(xo)
     wrong = SeamTerms(lengths=t.lengths[:0], angles=t.angles[:0], cones=t.cones, theta=t.theta + 0.3)
     assert abs(seam_energy(xo.X, wrong) - len(t.cones) * 0.09 / (2 * np.pi)) < 1e-12
+
+
+def test_overlapping_faces_found_exactly():
+    from smocknb.seamless.overlap import overlapping_faces
+
+    X = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5], [2, 0], [2, 1],
+                  [3, 0], [4, 0], [4, 1], [3, 1]], dtype=float)
+    F = np.array([[0, 1, 2, 3], [4, 5, 6, 7], [1, 8, 9, 2], [10, 11, 12, 13]])
+    assert overlapping_faces(X, F).tolist() == [[0, 1], [1, 2]]  # 0 and 2 only share an edge; 3 touches 2 at none
+    assert overlapping_faces(X, F[[0, 2, 3]]).tolist() == []
+
+
+def test_open_tangram_overlaps_itself_only_around_a_negative_cone():
+    from smocknb.seamless.overlap import overlapping_faces
+
+    for N in (3, 4):
+        _, _, cut, _, xo = build("pringle", N)
+        assert all(c.m > N for c in cut.cones)  # index −1/N: more than 2π of material around the cone
+        ov = overlapping_faces(xo.X, xo.underlay)
+        assert len(ov) > 0
+        # the overlap is the fan around the cone laid over itself: it contains faces at the cone
+        at_cone = np.isin(cut.F, [c.vertex for c in cut.cones]).any(axis=1)
+        assert at_cone[np.unique(ov)].any()
+    d = builtin_mesh("flat", 8)
+    lm = _yc(d.V, d.F, 4, 0.15)
+    ref = pattern_reference(resch_4())
+    cut = cut_yc(lm.F, ref)
+    xo = open_tangram(cut, ref, closed_tangram(cut, ref))
+    assert len(overlapping_faces(xo.X, xo.underlay)) == 0
