@@ -50,7 +50,7 @@ def overlapping_faces(X: np.ndarray, faces: np.ndarray, tol: float = 1e-9) -> np
     tol : float — overlap depth below ``tol`` × the mean edge length counts as touching
     """
     P = np.asarray(X, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]  # (q, k, 2)
-    q, k = P.shape[:2]
+    q = P.shape[0]
     if q < 2:
         return np.zeros((0, 2), dtype=np.int64)
     E = np.roll(P, -1, axis=1) - P
