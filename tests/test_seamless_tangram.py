@@ -293,6 +293,12 @@ def test_bad_lattice_meshes_are_refused():
         cut_yc(F, ref3)
     with pytest.raises(MeshError, match="non-manifold or not consistently oriented"):
         cut_yc(np.r_[lm.F, lm.F[:1]], ref4)
+    with pytest.raises(MeshError, match="non-negative"):
+        cut_yc(np.r_[lm.F, [[-1, 0, 1, 2]]], ref4)
+    with pytest.raises(MeshError, match="repeats a vertex"):
+        cut_yc(np.r_[lm.F, [[0, 0, 1, 2]]], ref4)
+    with pytest.raises(MeshError, match="integer index array"):
+        cut_yc(lm.F.astype(float), ref4)
 
 
 def test_fans_walk_boundary_and_cut_vertices():

@@ -58,12 +58,14 @@ class CutYc:
     F : (q, k) int64 — faces of ``Y^c`` ; he : HalfEdges ; N : int
     edges : (e, 2) int64 — interior edges ``(a, b)``; the left face ``edge_f`` holds ``a → b``
     edge_f, edge_g : (e,) int64 — faces left and right of every interior edge
+    edge_h : (e,) int64 — the half-edge ``a → b`` of every interior edge (in ``edge_f``)
     seam : (e,) bool — interior edges on the cut
     q : (q, k, 2) int64 — lattice coordinates of every face corner in the disk's layout
     rotation : (e,) int64 — on cut edges, the turn (units of 2π/N) taking the right face's placement onto the
         left face's; 0 elsewhere
     translation : (e, 2) int64 — the lattice translation of the same element (``q_f = R q_g + t``)
-    chains : list[SeamChain] — ordered cut chains with their rotation ``k`` (left → right)
+    chains : list[SeamChain] — ordered cut chains; ``k`` is the turn (units of 2π/N) of the lattice element
+        taking the placement on the chain's right onto the placement on its left
     cones : list[Cone] — singular closed points (interior vertices whose fan is not regular)
     fans : Fans — closed fans of ``Y^c`` (uncut)
     """
@@ -155,14 +157,15 @@ def cut_yc(F: np.ndarray, ref: PatternReference, root: int | None = None) -> Cut
 
     Raises
     ------
+    MeshError — ``F`` is not a valid index array, or is non-manifold or inconsistently oriented.
     PatternError — a seam turns by an angle the pattern is not symmetric under (a triangle mesh that is not
         3-colourable, for RESCH-3), or the mesh's cells do not match the pattern's.
     """
     N = ref.N
-    F = np.asarray(F, dtype=np.int64)
+    he = half_edges(F)  # validates the index array
+    F = he.F
     if F.shape[1] != ref.k:
         raise PatternError(f"pattern {ref.name!r} needs a lattice mesh of {ref.k}-gons; Y^c has {F.shape[1]}-gons.")
-    he = half_edges(F)
     k = F.shape[1]
     h, ht = he.interior_edges()
     edges = np.stack([he.origin[h], he.target[h]], axis=1)

@@ -62,9 +62,16 @@ class HalfEdges:
 
 def half_edges(F: np.ndarray) -> HalfEdges:
     """Twin half-edges of a polygon mesh; a non-manifold or inconsistently oriented edge is refused."""
-    F = np.asarray(F, dtype=np.int64)
-    if F.ndim != 2 or F.shape[1] < 3:
-        raise MeshError(f"faces must be a (q, k ≥ 3) index array; got shape {F.shape}.")
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] < 3 or len(F) == 0 or not np.issubdtype(F.dtype, np.integer):
+        raise MeshError(f"faces must be a non-empty (q, k ≥ 3) integer index array; got shape {F.shape}, "
+                        f"dtype {F.dtype}.")
+    F = F.astype(np.int64)
+    if F.min() < 0:
+        raise MeshError(f"face indices must be non-negative; found {int(F.min())}.")
+    S = np.sort(F, axis=1)
+    if np.any(S[:, 1:] == S[:, :-1]):
+        raise MeshError("a face repeats a vertex (a degenerate cell); rebuild Y^c.")
     a = F.ravel()
     b = np.roll(F, -1, axis=1).ravel()
     n = int(F.max(initial=0)) + 1
