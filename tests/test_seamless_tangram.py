@@ -381,3 +381,30 @@ def test_open_tangram_overlaps_itself_only_around_a_negative_cone():
     cut = cut_yc(lm.F, ref)
     xo = open_tangram(cut, ref, closed_tangram(cut, ref))
     assert len(overlapping_faces(xo.X, xo.underlay)) == 0
+
+
+@pytest.mark.parametrize("N", [3, 4])
+def test_negative_cone_split_into_pieces_that_do_not_overlap(N):
+    from smocknb.seamless.energy import seam_energy, seam_terms
+    from smocknb.seamless.overlap import overlapping_faces
+    from smocknb.seamless.pieces import pieces, split_negative_cones, spread_pieces, vertex_pieces
+
+    _, ref, cut0, _, _ = build("pringle", N)
+    cut = split_negative_cones(cut0)
+    assert cut.seam.sum() > cut0.seam.sum() and (cut.seam | ~cut0.seam).all()  # only cuts added
+    xc = closed_tangram(cut, ref)
+    xo = open_tangram(cut, ref, xc)
+    face_piece = pieces(cut)
+    n_pieces = len(np.unique(face_piece))
+    assert n_pieces >= 2
+    ov = overlapping_faces(xo.X, xo.underlay)
+    assert len(ov) > 0 and (face_piece[ov[:, 0]] != face_piece[ov[:, 1]]).all()  # no overlap inside a piece
+    lab = vertex_pieces(xo, face_piece)
+    assert (lab >= 0).all() and len(np.unique(lab)) == n_pieces
+    extra = _components(len(xo.X), xo.faces()) - n_pieces  # cells standing alone at the rim
+    assert xo.euler_characteristic() - extra == n_pieces  # every piece a disk
+    X = spread_pieces(xo, face_piece)
+    assert len(overlapping_faces(X, xo.underlay)) == 0
+    assert seam_energy(X, seam_terms(xo)) < 1e-20  # pieces moved rigidly: the seams still match
+    between = [s for s in xo.seams if (lab[s.C[:, 0]] != lab[s.C_twin[:, 0]]).any()]
+    assert between  # seams joining two pieces

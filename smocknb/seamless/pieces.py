@@ -1,0 +1,104 @@
+"""Several fabric pieces where the opening overlaps itself around a negative cone (Fig. 14).
+
+Around a cone of negative index the material turns by ``θ = 2π m/N > 2π`` and the laid-out disk lies on
+itself. :func:`split_negative_cones` cuts ``Y^c`` once more at every such cone: a straight lattice ray that
+leaves the cone half-way round its fan and runs on (the opposite edge at every regular point) until it
+meets the rim or another cut. Each part of the fan then spans ``θ/2 < 2π`` and the disk falls into pieces.
+The new seams join faces laid out in one chart (rotation 0, translation 0), so :func:`.opened.open_tangram`
+opens the result unchanged; :func:`pieces` numbers the fabric pieces and :func:`spread_pieces` lays them
+side by side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..geometry.cutgraph import seam_chains
+from .cut import CutYc
+from .opened import OpenTangram
+
+
+def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
+    """``cut`` with one more cut (a lattice ray) from every cone of negative index that the cut enters once."""
+    he, fans = cut.he, cut.fans
+    k = he.k
+    n = int(cut.F.max()) + 1
+    nh = len(he.twin)
+    on_cut = np.zeros(n, dtype=bool)
+    on_cut[cut.edges[cut.seam].ravel()] = True
+    on_cut[he.origin[he.twin < 0]] = True
+    edge_of_he = np.full(nh, -1, dtype=np.int64)
+    edge_of_he[cut.edge_h] = np.arange(len(cut.edge_h))
+    edge_of_he[he.twin[cut.edge_h]] = np.arange(len(cut.edge_h))
+    seam = cut.seam.copy()
+    regular = cut.N * (2 if k == 3 else 1)  # valence of a regular lattice vertex
+    fan_he = {int(fans.vertex[j]): fans.he[fans.ptr[j]:fans.ptr[j + 1]] for j in np.flatnonzero(fans.cycle)}
+    steps = max_steps if max_steps is not None else len(cut.F)
+    for c in cut.cones:
+        if c.m <= c.N:
+            continue
+        ring = fan_he[c.vertex]
+        cut_at = np.flatnonzero(seam[edge_of_he[ring]])  # outgoing half-edges of the fan that are cut
+        if len(cut_at) != 1:
+            continue  # cut several times already: each part spans less
+        h = int(ring[(cut_at[0] + len(ring) // 2) % len(ring)])
+        for _ in range(steps):
+            e = edge_of_he[h]
+            if e < 0 or seam[e]:
+                break
+            seam[e] = True
+            v = int(he.target[h])
+            if on_cut[v] or v not in fan_he or len(fan_he[v]) != regular:
+                break
+            on_cut[v] = True
+            out = fan_he[v]
+            back = int(np.flatnonzero(out == he.twin[h])[0])  # the edge we came in by, as an outgoing one
+            h = int(out[(back + regular // 2) % regular])
+    if np.array_equal(seam, cut.seam):
+        return cut
+    sing = np.zeros(n, dtype=bool)
+    sing[[cc.vertex for cc in cut.cones]] = True
+    bnd = np.zeros(n, dtype=bool)
+    bnd[he.origin[he.twin < 0]] = True
+    chains = seam_chains(n, cut.edges, seam, cut.rotation, sing | bnd, cut.N)
+    return replace(cut, seam=seam, chains=chains)
+
+
+def pieces(cut: CutYc) -> np.ndarray:
+    """(q,) int64 — fabric piece of every face (faces joined across uncut interior edges)."""
+    keep = ~cut.seam
+    f, g = cut.edge_f[keep], cut.edge_g[keep]
+    q = len(cut.F)
+    _, lab = connected_components(coo_matrix((np.ones(len(f)), (f, g)), shape=(q, q)), directed=False)
+    return lab.astype(np.int64)
+
+
+def vertex_pieces(xo: OpenTangram, face_piece: np.ndarray) -> np.ndarray:
+    """(n,) int64 — fabric piece of every vertex of ``X^o``, from the pieces of the underlay faces (q,).
+
+    A corner of an underlay face takes its face's piece; a seam vertex (pleat centre, side midpoint) the
+    piece of the slot corners of its half pleat face.
+    """
+    lab = np.full(len(xo.X), -1, dtype=np.int64)
+    lab[xo.underlay.ravel()] = np.repeat(np.asarray(face_piece, dtype=np.int64), xo.underlay.shape[1])
+    for h in xo.halves:
+        poly = h.polygon
+        known = lab[poly] >= 0
+        lab[poly[~known]] = lab[poly[known]][0]
+    return lab
+
+
+def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> np.ndarray:
+    """(n, 2) — ``X^o`` with its pieces translated apart along x (each piece rigid; seams keep their lengths)."""
+    lab = vertex_pieces(xo, face_piece)
+    X = xo.X.copy()
+    x0 = 0.0
+    for p in range(int(lab.max(initial=-1)) + 1):
+        sel = lab == p
+        X[sel, 0] += x0 - X[sel, 0].min()
+        x0 = float(X[sel, 0].max()) + gap
+    return X
