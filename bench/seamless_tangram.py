@@ -35,6 +35,7 @@ from smocknb.resch import resch_3, resch_4  # noqa: E402
 from smocknb.seamless import closed_tangram, cut_yc, open_tangram, pattern_reference  # noqa: E402
 from smocknb.seamless.energy import seam_residuals, seam_terms  # noqa: E402
 from smocknb.seamless.overlap import overlapping_faces  # noqa: E402
+from smocknb.seamless.pieces import pieces, split_negative_cones  # noqa: E402
 
 
 def surfaces():
@@ -106,6 +107,16 @@ def main() -> None:
                 print(f"#   max twin seam-edge length mismatch {mism:.1e}; dropped Y^c cells {lm.dropped_faces}; "
                       f"rim points without pleat {len(xc.open_lines)}; overlapping underlay face pairs in X^o "
                       f"{len(overlapping_faces(xo.X, xo.underlay))}", flush=True)
+                if any(c.m > c.N for c in cut.cones):
+                    t = time.perf_counter()
+                    cut2 = split_negative_cones(cut)
+                    xo2 = open_tangram(cut2, ref, closed_tangram(cut2, ref))
+                    t_split = time.perf_counter() - t
+                    fp = pieces(cut2)
+                    ov = overlapping_faces(xo2.X, xo2.underlay)
+                    inside = int((fp[ov[:, 0]] == fp[ov[:, 1]]).sum())
+                    print(f"#   split at negative cones: {len(np.unique(fp))} pieces, overlapping pairs inside a piece "
+                          f"{inside} (cut + X^c + X^o again: {t_split:.2f} s)", flush=True)
 
 
 if __name__ == "__main__":
