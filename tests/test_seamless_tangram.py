@@ -178,12 +178,15 @@ def test_star_of_every_closed_point_is_the_local_rule(name, N):
     sector = sector_of(close_tangram(PATTERNS[N]()), N)
     fans = cut.fans
     cones = [c.vertex for c in cut.cones]
+    wants: dict = {}
     seen_regular = seen_singular = 0
     for j in np.flatnonzero(fans.cycle):
         v = int(fans.vertex[j])
         m = int(ref.sectors(fans.size[j]))
-        patch = local_patch(sector, m)
-        want = (len(patch.faces), len(patch.X_open), sorted(len(g) for g in patch.groups))
+        if m not in wants:
+            patch = local_patch(sector, m)
+            wants[m] = (len(patch.faces), len(patch.X_open), sorted(len(g) for g in patch.groups))
+        want = wants[m]
         star = _star(xc, cut, v)
         # the local rule describes one isolated point: skip points next to the rim or to another cone
         nb = np.unique(xc.line[np.unique(xc.underlay[fans.he[fans.ptr[j]:fans.ptr[j + 1]] // cut.he.k])])
