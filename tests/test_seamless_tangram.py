@@ -411,3 +411,19 @@ def test_negative_cone_split_into_pieces_that_do_not_overlap(N):
     assert seam_energy(X, seam_terms(xo)) < 1e-20  # pieces moved rigidly: the seams still match
     between = [s for s in xo.seams if (lab[s.C[:, 0]] != lab[s.C_twin[:, 0]]).any()]
     assert between  # seams joining two pieces
+
+
+def test_twisted_resch_3_opens_seamlessly_too():
+    from smocknb.seamless import seamless_tangram
+    from smocknb.seamless.energy import seam_energy, seam_terms
+
+    lm, _, cut, xc, _ = build("sphere", 3)
+    st = seamless_tangram(lm.F, resch_3(100.0))  # same cell rule, other open geometry (Fig. 24)
+    xo = st.open
+    assert xo.euler_characteristic() == 1 and st.closed.n_vertices == xc.n_vertices
+    assert seam_energy(xo.X, seam_terms(xo)) < 1e-20
+    swept = defaultdict(float)
+    for h in xo.halves:
+        swept[h.line] += xo.centre_angle(h)
+    cones = {c.vertex: c.theta for c in cut.cones}
+    assert all(abs(a - cones.get(v, 2 * np.pi)) < 1e-9 for v, a in swept.items())
