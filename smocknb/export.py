@@ -66,7 +66,7 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
     pt = cut.tangram
     Y = np.asarray(opt.Y_open) * scale
     Y = Y - Y.min(axis=0)  # fabric starts at the origin
-    return {
+    data = {
         "format": FORMAT,
         "version": VERSION,
         "units": "mm",
@@ -86,6 +86,27 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
             "faces": pt.closed_triangles.tolist(),
         },
     }
+    if getattr(cut, "seam_data", None) is not None:
+        _add_seams(data, pipe)
+    return data
+
+
+def _add_seams(data: dict[str, Any], pipe: Any) -> None:
+    """A design tiled across seams: the ghost parts of its lines (each a line of its own, with its line's
+    closed point, so no stitch spans the fabric across a seam), closed faces over those stitching lines, and
+    the seam chains (``edges``: indices into ``fabric.seams``; ``side`` 0 is the first edge of each pair)."""
+    cut = pipe.cut
+    pt = cut.tangram
+    parts, part_line = cut.seam_data.parts, cut.seam_data.part_line
+    L = pt.n_lines
+    stitch_of = pt.vertex_line.copy()
+    for k, part in enumerate(parts):
+        stitch_of[part] = L + k
+    fab, closed = data["fabric"], data["closed"]
+    fab["stitching_lines"] += [p.tolist() for p in parts]
+    closed["vertices"] += [closed["vertices"][int(a)] for a in part_line]
+    closed["faces"] = stitch_of[pt.underlay_triangles].tolist()
+    fab["seam_chains"] = cut.seam_data.as_json()
 
 
 def closed_points(pipe: Any) -> np.ndarray:

@@ -239,6 +239,26 @@ def _estimate_scale(C: np.ndarray, V: np.ndarray, F: np.ndarray) -> float:
     return 0.5 * (lo + hi)
 
 
+def _check_seams(fab: dict[str, Any], Y: np.ndarray, T: np.ndarray) -> dict[str, Any]:
+    """Seam checks of a pattern with seams (DESIGN §3): the two edges of every seam pair have equal lengths
+    (``seam_length_error``: largest relative difference; ``seams_ok`` within 1 %), and no underlay faces
+    overlap inside one piece (``piece_overlap_fraction``, pieces from ``fabric.pieces``)."""
+    S = np.asarray(fab.get("seams", []), dtype=np.int64).reshape(-1, 2, 2)
+    if len(S) == 0:
+        return {}
+    a = np.linalg.norm(Y[S[:, 0, 1]] - Y[S[:, 0, 0]], axis=1)
+    b = np.linalg.norm(Y[S[:, 1, 1]] - Y[S[:, 1, 0]], axis=1)
+    err = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-300)
+    pieces = np.asarray(fab.get("pieces", np.zeros(len(Y))), dtype=np.int64)
+    ov, total = 0.0, float(np.abs(signed_areas(Y, T)).sum()) if len(T) else 1.0
+    for p in np.unique(pieces):  # pieces of fabric: a few
+        Tp = T[pieces[T[:, 0]] == p]
+        ov += overlap_area(Y, Tp) if len(Tp) else 0.0
+    worst = float(err.max())
+    return {"seam_pairs": int(len(S)), "seam_length_error": worst, "seams_ok": bool(worst <= 0.01),
+            "piece_overlap_fraction": ov / max(total, 1e-300)}
+
+
 def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarray | None = None,
                   mm_per_unit: float | None = None) -> dict[str, Any]:
     """Check a ``pattern.json`` (as a dict) on its own, and against the target mesh (V, F) when given.
@@ -246,6 +266,7 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
     Returns a dict with ``E_shape`` (recomputed, Eq. 2), ``max_edge_error`` (largest relative edge-length
     error), ``overlap_area`` / ``overlap_fraction`` (of the fabric's underlay area), ``stitch_crossings``,
     ``stitch_edge_crossings``, ``flipped`` (minority orientation) and, with a mesh,
+    ``seam_length_error`` / ``seams_ok`` / ``piece_overlap_fraction`` for a pattern with seams, and,
     ``surface_distance`` (largest distance of a closed point to the surface over the median closed edge
     length) and ``coverage`` (closed underlay + pleat area over the surface area).
     """
@@ -267,6 +288,7 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
         "stitching_lines": len(lines), "unreferenced_vertices": int(np.sum(line_of < 0)),
         **val.as_dict(),
     }
+    out.update(_check_seams(fab, Y, T))
     if V is not None and F is not None:
         V = np.asarray(V, dtype=np.float64)
         F = np.asarray(F, dtype=np.int64)

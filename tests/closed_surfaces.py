@@ -134,3 +134,17 @@ def annulus(nr: int = 8, nt: int = 48, r0: float = 0.5, r1: float = 1.0,
 def euler(V: np.ndarray, F: np.ndarray) -> int:
     E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
     return len(V) - len(E) + len(F)
+
+
+def open_torus(nu: int = 48, nv: int = 24, R: float = 1.0, r: float = 0.4, opening: float = 0.9, seed: int = 0,
+               jitter: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """A torus with its top left open (Fig. 7): the faces above ``z > opening · r`` removed, so genus 1 with
+    one boundary loop; irregular (jittered vertices, random diagonals, a wavy tube radius)."""
+    V, F = torus(nu, nv, R, r, seed, jitter)
+    top = V[F].mean(axis=1)[:, 2] > opening * r * np.cos(np.pi / 4)
+    top &= V[F].mean(axis=1)[:, 0] > 0.3
+    F = F[~top]
+    used = np.unique(F)
+    new = np.full(len(V), -1, dtype=np.int64)
+    new[used] = np.arange(len(used))
+    return V[used], new[F]

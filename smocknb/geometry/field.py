@@ -9,6 +9,7 @@ curl-free projection (Eq. 12) is a Poisson solve, factorized once and reused in 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -220,6 +221,8 @@ def coupled_curl_free_fields(
     lambda_c: float = 0.1,
     decay: float = 0.8,
     tol: float = 1e-4,
+    poisson: Any = None,
+    grad_frames: FaceFrames | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[FieldIteration]]:
     """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
 
@@ -228,14 +231,19 @@ def coupled_curl_free_fields(
     as a projection), and projects onto curl-free fields by integration (the Poisson system is factorized
     once for all iterations). ``λ_s`` decays by ``decay`` per iteration; it stops when the projected field
     changes by less than ``tol`` (area-weighted RMS).
+
+    ``poisson`` replaces the exact projection on a disk by another integration (the periodic one of
+    :mod:`.periodic` on cylinders and tori); ``grad_frames`` are then the frames of its (cut) mesh, whose
+    faces are those of ``fr``. The returned ``u, v`` live on that mesh's vertices.
     """
     D = smoothness_operator(fr)
     S = (D.conj().T @ D).tocsc()
     M = sp.diags(fr.area.astype(np.complex128))
-    poisson = Poisson(fr)
+    poisson = Poisson(fr) if poisson is None else poisson
+    gf = fr if grad_frames is None else grad_frames
     w = fr.area / fr.area.sum()
     uv = poisson(np.stack([U0, 1j * U0], axis=1))
-    U, V = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+    U, V = gf.gradient(uv[:, 0]), gf.gradient(uv[:, 1])
     hist: list[FieldIteration] = []
     for k in range(iterations):
         Uk, Vk = orthogonalize(U, V)
@@ -243,7 +251,7 @@ def coupled_curl_free_fields(
         X = lu.solve(np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1))))
         Un, Vn = orthogonalize(X[:, 0], X[:, 1])
         uv = poisson(np.stack([Un, Vn], axis=1))
-        Up, Vp = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+        Up, Vp = gf.gradient(uv[:, 0]), gf.gradient(uv[:, 1])
         curl = float(np.sqrt(w @ (np.abs(Un - Up) ** 2 + np.abs(Vn - Vp) ** 2)))
         unit = float(w @ (np.abs(np.abs(Up) - 1) + np.abs(np.abs(Vp) - 1)) / 2)
         change = float(np.sqrt(w @ (np.abs(Up - U) ** 2 + np.abs(Vp - V) ** 2)))

@@ -10,7 +10,7 @@ while shaping).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,7 @@ class CutResult(ResultDisplay):
     dropped_lines: int
     mesh: Any = None
     dropped_points: int = 0
+    seam_data: Any = None  # smocknb.seams.Seams when the surface was tiled across seams
 
     @property
     def n_lines(self) -> int:
@@ -141,6 +142,8 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
             f"pattern '{closing.pattern.name}' has {len(wraps)} pleat face(s) that wrap around the unit cell, so "
             "its pleat shape cannot be kept while shaping a surface (there is no E_pleat term for them); use it "
             "for flat smocking (smocknb preview-pattern) or choose a pattern such as arrow, leaf or braid.")
+    if getattr(field, "uv_faces", None) is not None:
+        return _cut_seamed(field, closing)
     keep = field.keep.copy()
     pt = replicate(tg, keep, field.lattice_lo)
     if pt.n_lines == 0:
@@ -175,3 +178,55 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=pt.seams, seam_rotation=pt.seam_rotation,
                      coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh,
                      dropped_points=removed)
+
+
+def _cut_seamed(field: Any, closing: Any) -> CutResult:
+    """The seam branch: one fabric piece of the tiling across the seams of a cylinder or torus."""
+    from ..seams import (clean_seamed, closed_area_vertices, find_seams, seamed_tangram, unjoined_copies,
+                         stitch_parts, vertex_closed_uv, with_seams)
+
+    tg = closing.tangram
+    pt = seamed_tangram(tg, field.keep, field.lattice_lo, field.seam_translations)
+    if pt.n_lines == 0:
+        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+    dropped = 0
+    removed = 0
+    for _ in range(3):  # components, then the rim (cleaning can cut a pendant line off)
+        E = pt.line_rigid_edges
+        G = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(pt.n_lines, pt.n_lines))
+        n_comp, lab = connected_components(G, directed=False)
+        if n_comp > 1:
+            big = int(np.argmax(np.bincount(lab)))
+            dropped += int(np.sum(lab != big))
+            pt = drop_vertices(pt, lab[pt.vertex_line] != big)
+        pt, r = clean_seamed(tg, pt)
+        removed += r
+        if r == 0:
+            break
+    seams = find_seams(pt, len(tg.positions))
+    for _ in range(5):  # copies cut off at the rim where a seam meets a boundary go, with their faces
+        off = unjoined_copies(pt, seams, len(tg.positions))
+        if not off.any():
+            break
+        removed += int(off.sum())
+        pt, r = clean_seamed(tg, drop_vertices(pt, off))
+        removed += r
+        seams = find_seams(pt, len(tg.positions))
+    pt = with_seams(pt, seams)
+    parts, part_line = stitch_parts(pt, tg)
+    seams = replace(seams, parts=parts, part_line=part_line)
+    lo = field.lattice_lo
+    idx = (pt.line_copy[:, 1] - lo[0], pt.line_copy[:, 2] - lo[1], pt.line_copy[:, 0])
+    X_closed = field.line_uv[idx]
+    Y_closed = field.line_xyz[idx]
+    lattice = field.scale * np.asarray(closing.periods_closed, dtype=np.float64)
+    Xv = vertex_closed_uv(pt, X_closed, lattice, tg.line_shift)
+    P = field.uv[field.uv_faces]
+    uv_area = 0.5 * float(np.abs((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
+                                 - (P[:, 2, 0] - P[:, 0, 0]) * (P[:, 1, 1] - P[:, 0, 1])).sum())
+    coverage = closed_area_vertices(pt, Xv) / uv_area
+    for a in (X_closed, Y_closed):
+        a.flags.writeable = False
+    return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=seams.pairs, seam_rotation=seams.rotation,
+                     coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh, dropped_points=removed,
+                     seam_data=seams)

@@ -9,7 +9,7 @@ is located in the parameterization (KD-tree, no scan over faces) and mapped to 3
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -63,6 +63,11 @@ class FieldResult(ResultDisplay):
     keep : (A, B, n_unit_lines) bool ; lattice_lo : (2,) int64 — which tiled line copies fall inside
     line_uv : (A, B, n_unit_lines, 2) float64 — their positions in the parameter plane
     line_xyz : (A, B, n_unit_lines, 3) float64 — their 3D positions (valid where ``keep``)
+    uv_faces : (m, 3) int64 or None — faces over the rows of ``uv`` when the surface was cut open (not a disk:
+        ``uv`` then lives on the cut mesh, ``uv_vertex`` (nc,) gives the mesh vertex of each row); None on disks
+    seam_translations : (g, 2) int64 — lattice translations (in periods) identifying line copies across the
+        seams, ``±k_c`` and their pairwise sums; empty on disks
+    seam_vertices : tuple of (L+1,) int64 — mesh vertices along every seam chain of the cut (empty on disks)
     """
 
     mesh: Mesh
@@ -80,6 +85,10 @@ class FieldResult(ResultDisplay):
     line_uv: np.ndarray
     line_xyz: np.ndarray
     params: Params
+    uv_faces: np.ndarray | None = None
+    uv_vertex: np.ndarray | None = None
+    seam_translations: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    seam_vertices: tuple[np.ndarray, ...] = ()
 
     @property
     def n_lines(self) -> int:
@@ -90,7 +99,14 @@ class FieldResult(ResultDisplay):
         return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
                 ("stitching lines (tiled inside)", str(self.n_lines)), ("cell scale", f"{self.scale:.3g}"),
                 ("area distortion (mean)", f"{d.area_mean:.3g}"), ("angle distortion (mean)", f"{d.angle_mean:.3g}"),
-                ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history)))]
+                ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history))),
+                ("seams", f"{len(self.seam_vertices)} chains, translations {self.chain_translations()}")
+                if self.uv_faces is not None else ("seams", "none (disk)")]
+
+    def chain_translations(self) -> str:
+        g = self.seam_translations
+        pos = g[(g[:, 0] > 0) | ((g[:, 0] == 0) & (g[:, 1] > 0))] if len(g) else g
+        return ", ".join(f"({a}, {b})" for a, b in pos[:4]) or "0"
 
 
 def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
@@ -144,18 +160,21 @@ def _non_disk_message(mesh: Mesh) -> str:
         return (f"'{mesh.name}' is a closed surface of genus 0: a translational pattern cannot cover it, because "
                 "any direction field on it needs singularities (their indices sum to 2) and a translational "
                 "pattern has no rotational symmetry to absorb them; only rotational patterns (symmetry 3, 4 or 6) "
-                "can, and translational patterns need a disk-like surface — cut the surface open or choose a "
-                "disk-like part.")
-    return (f"'{mesh.name}' is not disk-like ({t['boundary_loops']} boundary loops, genus {t['genus']}); "
-            "translational patterns need a disk-like surface for now — tiling a pattern across the seams of "
-            "cylinders and tori is not available yet; cut the surface into a disk.")
+                "can; leave a part of it open (a hole makes it a disk, two make a cylinder) to smock it "
+                "with a translational pattern.")
+    return (f"'{mesh.name}' is a closed surface of genus {t['genus']}: a translational pattern cannot cover it "
+            f"(a direction field on it needs singularities, their indices summing to {2 - 2 * t['genus']}); only "
+            "rotational patterns (symmetry 3, 4 or 6) can — or leave a part of the surface open (cut a hole).")
 
 
 def check_topology(mesh: Mesh, pattern: Any = None) -> None:
-    """Raise :class:`MeshError` when the field stage of this release cannot serve ``mesh`` (not disk-like).
+    """Raise :class:`MeshError` when a translational pattern cannot serve ``mesh``: a closed surface other than
+    a torus needs singularities. Disks, cylinders (several boundary loops), tori and surfaces with handles and
+    at least one boundary loop are tiled (across seams when not a disk).
 
     Cheap (topology only), so the Pipeline calls it before the closing stage."""
-    if not mesh.is_disk:
+    t = mesh.topology()
+    if t["boundary_loops"] == 0 and t["genus"] != 1:
         raise MeshError(_non_disk_message(mesh))
 
 
@@ -187,6 +206,8 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
     applied += np.deg2rad(params.rotation)
     U0 = U0 * np.exp(1j * applied)
+    if not mesh.is_disk:
+        return _compute_periodic(mesh, fr, U0, closing, params, applied)
     u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations)
     uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
@@ -198,6 +219,22 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(hist), symmetry=2,
                        singularities=np.zeros((0, 2), dtype=np.int64), scale=scale, rotation=float(applied), keep=keep,
                        lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz, params=params)
+
+
+def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params: Params,
+                      applied: float) -> FieldResult:
+    """The non-disk branch: Alg. 2 with period jumps, seam translations on the pattern's lattice."""
+    from .periodic_field import periodic_distortion, periodic_tiling
+
+    pt = periodic_tiling(mesh, fr, U0, closing, params, _tile)
+    dist = periodic_distortion(pt)
+    uv = pt.map.uv
+    U, V = pt.frames.gradient(uv[:, 0]), pt.frames.gradient(uv[:, 1])
+    return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(pt.history), symmetry=2,
+                       singularities=np.zeros((0, 2), dtype=np.int64), scale=pt.scale, rotation=float(applied),
+                       keep=pt.keep, lattice_lo=pt.lattice_lo, line_uv=pt.line_uv, line_xyz=pt.line_xyz,
+                       params=params, uv_faces=pt.map.faces, uv_vertex=pt.map.cut_to_vertex,
+                       seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices))
 
 
 def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):

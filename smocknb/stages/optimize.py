@@ -25,6 +25,7 @@ from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
 from ..validity import Validity, fabric_validity
 from ..validity import signed_areas as _signed_areas
+from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 from .base import Param, Params, ResultDisplay
 
 # weight of the proximal term of sliding closed points (per round, relative to h²): 1e-2 and more slow the
@@ -241,16 +242,16 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
     cut = inputs["cut"]
-    if len(cut.seams):
-        # E_seam (Eq. 4) is not implemented: a design with seams cannot be optimized yet
-        raise ParameterError(f"this design has {len(cut.seams)} seams, and optimizing across seams "
-                             "(E_seam, Eq. 4) is not implemented yet; use a translational pattern on a disk.")
+    if len(cut.seams) and getattr(cut, "seam_data", None) is None:
+        raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
+                             "cannot handle; translational patterns on disks, cylinders and tori can.")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
     segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in pt.lines]) if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
+    floating &= ~seam_vertices(cut, n)  # E_seam holds the points of a seam
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
         segs = segs[floating[segs].any(axis=1)]
@@ -274,7 +275,13 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     solver = ReusedFactorSolver()
     placer = FloatingPlacer(op.X_open, pt.lines, floating)
 
+    seam_term = seam_energy_for(cut, en.n_unknowns)  # E_seam (Eq. 4a, 4b); None without seams
+
     def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
+        r, J = _evaluate(Yk, st)
+        return (r, J) if seam_term is None else seam_term.stack(Yk, r, J)
+
+    def _evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
         if st is None:
             return en.residuals(Yk, ws, wp)
         # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
@@ -451,7 +458,7 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     op = inputs["open"]
     pt = inputs["cut"].tangram
     T = pt.underlay_triangles
-    val = fabric_validity(last.Y, T, pt.lines, pt.rigid_edges, reference=op.X_open)
+    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open)
     flipped = val.flipped
     reached = last.E_shape < params.tolerance
     converged = reached and val.valid
