@@ -158,7 +158,7 @@ def test_design_refuses_closed_surface(capsys, tmp_path):
     s = trimesh.creation.icosphere(subdivisions=2)
     s.export(tmp_path / "sphere.obj")
     code = main(["design", str(tmp_path / "sphere.obj"), "--out", str(tmp_path / "o")])
-    assert code == 2 and "disk-like" in capsys.readouterr().err
+    assert code == 2 and "closed surface of genus 0" in capsys.readouterr().err
 
 
 def test_design_nonconvergence_exit_code(capsys, tmp_path, monkeypatch):

@@ -96,19 +96,20 @@ def test_locator_finds_points_and_rejects_outside():
     assert (tri == -1).all()
 
 
-def test_non_disk_surfaces_are_refused():
+def test_closed_genus0_surface_is_refused_and_a_cylinder_is_cut():
     import trimesh
 
     s = trimesh.creation.icosphere(subdivisions=2)
     sphere = clean_mesh(s.vertices, s.faces, name="sphere")
-    with pytest.raises(MeshError, match="translational patterns need a disk-like surface"):
+    with pytest.raises(MeshError, match="closed surface of genus 0.*leave a part of it open"):
         Pipeline(mesh=sphere, pattern="arrow").run(until="field")
-    c = trimesh.creation.cylinder(radius=1, height=2, sections=16)
+    c = trimesh.creation.cylinder(radius=1, height=2, sections=24)
     tube = trimesh.Trimesh(c.vertices, c.faces[np.abs(c.face_normals[:, 2]) < 0.5], process=True)
+    tube = tube.subdivide().subdivide()
     cyl = clean_mesh(tube.vertices, tube.faces, name="tube", largest_component=True)
     assert len(cyl.boundary_loops) == 2
-    with pytest.raises(MeshError, match="2 boundary loops"):
-        Pipeline(mesh=cyl, pattern="arrow").run(until="field")
+    f = Pipeline(mesh=cyl, pattern="arrow", field__lines=120).run(until="field").field
+    assert f.uv_faces is not None and len(f.seam_vertices) == 1 and f.n_lines > 60
 
 
 def test_rotational_symmetry_and_ill_constrained_patterns_are_refused():

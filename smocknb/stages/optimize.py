@@ -249,9 +249,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
-    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in pt.lines]) if pt.n_lines else None
+    lines = stitch_lines(cut)  # with the parts of lines across a seam
+    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines]) if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
-    floating &= ~seam_vertices(cut, n)  # E_seam holds the points of a seam
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
         segs = segs[floating[segs].any(axis=1)]
@@ -273,9 +273,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if can_slide:
         normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
-    placer = FloatingPlacer(op.X_open, pt.lines, floating)
+    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
 
-    seam_term = seam_energy_for(cut, en.n_unknowns)  # E_seam (Eq. 4a, 4b); None without seams
+    seam_term = seam_energy_for(cut, en.n_unknowns, op)  # E_seam (Eq. 4a, 4b); None without seams
 
     def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
         r, J = _evaluate(Yk, st)

@@ -82,6 +82,13 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     return v[order][first]
 
 
+def seam_merge(cut: Any) -> np.ndarray | None:
+    """(q, 2) fabric vertex pairs that the seams sew into one point (None without seams): seamless ARAP
+    (Sec. 6) joins their neighbourhoods across the seam. Underlay vertices keep their ids in the fabric grid."""
+    data = getattr(cut, "seam_data", None)
+    return None if data is None or len(data) == 0 else data.merge_pairs()
+
+
 def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     t0 = time.perf_counter()
     closing, cut, opt, op, fld = inputs["closing"], inputs["cut"], inputs["optimize"], inputs["open"], inputs["field"]
@@ -106,7 +113,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X = X.copy()
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
-    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=centres)
+    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge(cut), first_fixed=centres)
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
     V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)

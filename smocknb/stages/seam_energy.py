@@ -24,8 +24,11 @@ W_SEAM = 0.1  # w_c of Sec. 5.3.3
 class SeamEnergy:
     """Residuals and Jacobian of E_seam over fabric positions ``Y`` (n, 2) within ``n_unknowns`` columns."""
 
-    def __init__(self, pairs: np.ndarray, chains: list[np.ndarray], n_unknowns: int, weight: float = W_SEAM) -> None:
+    def __init__(self, pairs: np.ndarray, chains: list[np.ndarray], n_unknowns: int, weight: float = W_SEAM,
+                 hold: np.ndarray | None = None, hold_rest: np.ndarray | None = None) -> None:
         self.P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2, 2)
+        self.H = np.zeros((0, 2), dtype=np.int64) if hold is None else np.asarray(hold, dtype=np.int64)
+        self.h0 = np.zeros(0) if hold_rest is None else np.asarray(hold_rest, dtype=np.float64)
         trip0, trip1 = [], []
         for ch in chains:  # chains: a handful
             if len(ch) < 2:
@@ -45,8 +48,12 @@ class SeamEnergy:
         cols_b = np.concatenate([np.stack([2 * t[:, 0], 2 * t[:, 0] + 1, 2 * t[:, 2], 2 * t[:, 2] + 1,
                                            2 * t[:, 1], 2 * t[:, 1] + 1], axis=1) for t in (self.t0, self.t1)],
                                 axis=1) if q else np.zeros((0, 12), dtype=np.int64)
-        self.rows = np.concatenate([np.repeat(np.arange(s), 8), s + np.repeat(np.arange(q), 12)])
-        self.cols = np.concatenate([cols_a.ravel(), cols_b.ravel()])
+        nh = len(self.H)
+        cols_h = np.stack([2 * self.H[:, 0], 2 * self.H[:, 0] + 1, 2 * self.H[:, 1], 2 * self.H[:, 1] + 1], axis=1)
+        self.rows = np.concatenate([np.repeat(np.arange(s), 8), s + np.repeat(np.arange(q), 12),
+                                    s + q + np.repeat(np.arange(nh), 4)])
+        self.cols = np.concatenate([cols_a.ravel(), cols_b.ravel(), cols_h.ravel()])
+        self.m += nh
 
     @staticmethod
     def _angle(Y: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -78,6 +85,12 @@ class SeamEnergy:
             dif = np.angle(np.exp(1j * (a0 - a1)))
             parts.append(swb * dif)
             vals.append((swb * np.concatenate([ga0, gb0, -(ga0 + gb0), -ga1, -gb1, ga1 + gb1], axis=1)).ravel())
+        if len(self.H):  # seam points that no rigid edge reaches keep their distances along their line
+            d = Y[self.H[:, 1]] - Y[self.H[:, 0]]
+            ln = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
+            parts.append(ln / self.h0 - 1)
+            g = d / (ln * self.h0)[:, None]
+            vals.append(np.concatenate([-g, g], axis=1).ravel())
         J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, self.n_unknowns)).tocsr()
         return np.concatenate(parts), J
 
@@ -91,9 +104,13 @@ class SeamEnergy:
         return np.concatenate([r, rs]), sp.vstack([sp.csr_matrix(J), Js]).tocoo()
 
 
-def seam_energy_for(cut: Any, n_unknowns: int) -> SeamEnergy | None:
+def seam_energy_for(cut: Any, n_unknowns: int, op: Any = None) -> SeamEnergy | None:
     """The E_seam term of a cut result with seams (None without). Rotational seams (a nonzero rotation) are
-    refused: Eq. (4c) and rotated transitions belong to the seamless pipeline."""
+    refused: Eq. (4c) and rotated transitions belong to the seamless pipeline.
+
+    With the open result ``op``, the seam points that no rigid edge reaches (elsewhere they follow their line
+    rigidly, after each round) keep their open distances to the other points of their line (weight 1): on a
+    seam they must stay where the twin side expects them."""
     data = getattr(cut, "seam_data", None)
     if data is None or len(data) == 0:
         return None
@@ -102,7 +119,25 @@ def seam_energy_for(cut: Any, n_unknowns: int) -> SeamEnergy | None:
 
         raise ParameterError("this design has seams with rotations (singularities), which optimize does not handle; "
                              "translational patterns on cylinders and tori have translations only.")
-    return SeamEnergy(data.pairs, data.chains, n_unknowns)
+    hold, rest = None, None
+    if op is not None:
+        X = np.asarray(op.X_open)
+        n = len(X)
+        floating = (np.bincount(np.asarray(op.rigid_edges).ravel(), minlength=n) == 0) & data.vertex_mask(n)
+        segs = []
+        for ln in data.stitch_lines(cut.tangram):  # lines: a few hundred
+            f = ln[floating[ln]]
+            if len(f) and len(ln) > 1:
+                others = ln[~floating[ln]]
+                anchors = others if len(others) else ln[:1]
+                segs.append(np.stack(np.meshgrid(f, anchors, indexing="ij"), axis=-1).reshape(-1, 2))
+        if segs:
+            hold = np.concatenate(segs)
+            hold = hold[hold[:, 0] != hold[:, 1]]
+            rest = np.linalg.norm(X[hold[:, 1]] - X[hold[:, 0]], axis=1)
+            ok = rest > 1e-12
+            hold, rest = hold[ok], rest[ok]
+    return SeamEnergy(data.pairs, data.chains, n_unknowns, hold=hold, hold_rest=rest)
 
 
 def seam_vertices(cut: Any, n: int) -> np.ndarray:
