@@ -170,14 +170,25 @@ def seamed_tangram(tg: Any, keep: np.ndarray, lattice_lo: np.ndarray, g: np.ndar
     tri_e_all = edge_key(pt.underlay_triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2))
     tri_e_kept = edge_key(tri[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2))
 
+    kept_loops = [lp for lp, k in zip(loops, keep_loop, strict=True) if k]
+    in_face = np.zeros(n, dtype=bool)
+    for arr in (tri.ravel(), *kept_loops):
+        in_face[arr] = True
+    pkey = cls * len(tg.positions) + pt.vertex_unit
+
     def keep_edges(E: np.ndarray) -> np.ndarray:
+        """Edges of kept triangles; an edge of no triangle (an edge between two lines) where the faces
+        around both its ends are kept, else (at a rim) its anchored copy."""
         k = edge_key(E)
         on_kept = np.isin(k, tri_e_kept)
-        free = ~np.isin(k, tri_e_all) & in_rep[E[:, 0]]
-        return E[on_kept | free]
+        free = ~np.isin(k, tri_e_all)
+        near = free & in_face[E].all(axis=1)
+        ck = np.sort(pkey[E], axis=1)
+        ck = ck[:, 0] * (int(pkey.max()) + 1) + ck[:, 1]
+        served = np.isin(ck, ck[near])
+        return E[on_kept | near | (free & ~served & in_rep[E[:, 0]])]
 
     ue, re_ = keep_edges(pt.underlay_edges), keep_edges(pt.rigid_edges)
-    kept_loops = [lp for lp, k in zip(loops, keep_loop, strict=True) if k]
     trip = [np.stack([np.roll(lp, 1), lp, np.roll(lp, -1)], axis=1) for lp in kept_loops]
     tkey = (np.concatenate(trip) if trip else np.zeros((0, 3), np.int64)) @ np.array([n * n, n, 1])
     pa = pt.pleat_angles
@@ -185,12 +196,27 @@ def seamed_tangram(tg: Any, keep: np.ndarray, lattice_lo: np.ndarray, g: np.ndar
     used = np.zeros(n, dtype=bool)
     for arr in (tri.ravel(), ue.ravel(), re_.ravel(), *kept_loops):
         used[arr] = True
-    used |= in_rep
-    # lines: the representative copies in stitching order; the vertices of ghost copies belong to their line
-    # (vertex_line) but are listed by :func:`stitch_parts`
+    # a representative's point that no kept face or edge uses stays only if no other copy of it does (its
+    # faces lie across a seam, on its ghost copies)
+    uk, inv = np.unique(pkey, return_inverse=True)
+    has_other = np.bincount(inv, weights=used, minlength=len(uk)) > 0
+    covered = has_other[inv]
+    used |= in_rep & ~covered
+    # lines: per line the copy with the most points in the piece (its representative on ties), in stitching
+    # order; the points of its other copies belong to the line (vertex_line) and are listed by
+    # :func:`stitch_parts`
     seg = np.repeat(np.arange(len(lc)), np.diff(pt.line_ptr))
-    mine = is_rep[seg]
-    idx = pt.line_idx[mine]
+    ok = used[pt.line_idx]
+    cnt_copy = np.bincount(seg[ok], minlength=len(lc)) + 0.5 * is_rep
+    best = np.full(len(rep_ids), -1.0)
+    np.maximum.at(best, rep_num, cnt_copy)
+    cand = np.flatnonzero(cnt_copy >= best[rep_num])
+    _, first = np.unique(rep_num[cand], return_index=True)
+    chosen = np.zeros(len(lc), dtype=bool)
+    chosen[cand[first]] = True
+    mine = chosen[seg] & ok
+    ordr = np.argsort(rep_num[seg[mine]], kind="stable")
+    idx = pt.line_idx[mine][ordr]
     cnt = np.bincount(rep_num[seg[mine]], minlength=len(rep_ids))
     line_ptr = np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64)
 
@@ -205,16 +231,23 @@ def seamed_tangram(tg: Any, keep: np.ndarray, lattice_lo: np.ndarray, g: np.ndar
         underlay_edges=ue, rigid_edges=re_, underlay_triangles=tri, pleat_ptr=pleat_ptr, pleat_idx=pleat_idx,
         pleat_angles=pa[ok_a], pleat_rest=pt.pleat_rest[ok_a], vertex_unit=pt.vertex_unit, area_ptr=area_ptr,
         area_idx=area_idx, vertex_cell=pt.vertex_cell)
+    return drop_seamed(piece, ~used)
+
+
+def drop_seamed(pt: PatternTangram, drop: np.ndarray) -> PatternTangram:
+    """:func:`~smocknb.stages.cut.drop_vertices` for a piece across seams: a line whose listed points all go
+    goes with all its copies (its ghost parts would otherwise lose their line)."""
     from .stages.cut import drop_vertices
 
-    return drop_vertices(piece, ~used)
+    drop = np.asarray(drop, dtype=bool).copy()
+    left = np.bincount(pt.vertex_line[pt.line_idx][~drop[pt.line_idx]], minlength=pt.n_lines)
+    drop |= left[pt.vertex_line] == 0
+    return drop_vertices(pt, drop)
 
 
 def clean_seamed(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
     """:func:`~smocknb.stages.cut.clean_boundary` counting the rigid edges of a physical point over all its
     copies (a point on a seam has part of its edges on each side)."""
-    from .stages.cut import drop_vertices
-
     (E, _S) = tg.rigid_edges
     full = np.bincount(E.ravel(), minlength=len(tg.positions))
     n_grid = len(tg.positions)
@@ -229,7 +262,7 @@ def clean_seamed(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
         drop = ((deg == 0) & (fu > 0)) | ((deg == 1) & (fu >= 2))
         if not drop.any():
             break
-        pt = drop_vertices(pt, drop)
+        pt = drop_seamed(pt, drop)
         removed += int(len(np.unique(key[drop])))
     return pt, removed
 

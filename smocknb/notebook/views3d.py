@@ -132,6 +132,11 @@ def pipeline_scene(pipe: Any, width: int = 640, height: int = 420) -> SceneView:
         V = fr.to_world(field.V / np.maximum(np.abs(field.V), 1e-12))[::step]
         view.add_lines("field u", C[::step] - L * U, C[::step] + L * U, color="#c0392b", visible=show_target)
         view.add_lines("field v", C[::step] - L * V, C[::step] + L * V, color="#27ae60", visible=show_target)
+        chains = getattr(field, "seam_vertices", ())
+        if chains:  # a cylinder or torus: the cut along which the tiling continues through a translation
+            a = np.concatenate([mesh.V[c[:-1]] for c in chains])
+            b = np.concatenate([mesh.V[c[1:]] for c in chains])
+            view.add_lines("seams (cut)", a, b, color="#8e44ad")
     if cut is not None and st["cut"] == "ready":
         pt = cut.tangram
         Y = np.asarray(cut.Y_closed)

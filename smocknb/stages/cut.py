@@ -182,7 +182,7 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
 
 def _cut_seamed(field: Any, closing: Any) -> CutResult:
     """The seam branch: one fabric piece of the tiling across the seams of a cylinder or torus."""
-    from ..seams import (clean_seamed, closed_area_vertices, find_seams, seamed_tangram, unjoined_copies,
+    from ..seams import (clean_seamed, closed_area_vertices, drop_seamed, find_seams, seamed_tangram, unjoined_copies,
                          stitch_parts, vertex_closed_uv, with_seams)
 
     tg = closing.tangram
@@ -198,7 +198,7 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
         if n_comp > 1:
             big = int(np.argmax(np.bincount(lab)))
             dropped += int(np.sum(lab != big))
-            pt = drop_vertices(pt, lab[pt.vertex_line] != big)
+            pt = drop_seamed(pt, lab[pt.vertex_line] != big)
         pt, r = clean_seamed(tg, pt)
         removed += r
         if r == 0:
@@ -209,7 +209,7 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
         if not off.any():
             break
         removed += int(off.sum())
-        pt, r = clean_seamed(tg, drop_vertices(pt, off))
+        pt, r = clean_seamed(tg, drop_seamed(pt, off))
         removed += r
         seams = find_seams(pt, len(tg.positions))
     pt = with_seams(pt, seams)

@@ -1,0 +1,71 @@
+"""Translational patterns across seams: a skirt (annulus) and opened tori, designed end to end and checked.
+
+Every surface is procedural and irregular (tests/closed_surfaces.py: jittered vertices, random diagonals,
+a wavy hem or tube). For each surface and pattern the whole pipeline runs up to ``optimize`` and the
+independent checker (``smocknb.validity.check_pattern``) reads the written ``pattern.json`` alone.
+
+    OPENBLAS_NUM_THREADS=1 python bench/seams.py [--lines 300] [--patterns braid leaf twisted_square arrow]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from closed_surfaces import annulus, open_torus  # noqa: E402
+
+from smocknb import Pipeline  # noqa: E402
+from smocknb.export import pattern_dict  # noqa: E402
+from smocknb.mesh import clean_mesh  # noqa: E402
+from smocknb.validity import check_pattern  # noqa: E402
+
+SURFACES = {
+    "skirt (annulus, waist 0.5, hem 1.0)": lambda: annulus(10, 60),
+    "opened torus r/R = 0.2": lambda: open_torus(nu=56, nv=20, r=0.2, seed=1),
+    "opened torus r/R = 0.3": lambda: open_torus(nu=56, nv=20, r=0.3, seed=1),
+    "opened torus r/R = 0.4": lambda: open_torus(nu=48, nv=24, r=0.4, seed=0),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--lines", type=int, default=300)
+    ap.add_argument("--patterns", nargs="+", default=["braid", "leaf", "twisted_square", "arrow"])
+    ap.add_argument("--surfaces", nargs="+", default=None, help="substrings of the surface names")
+    a = ap.parse_args()
+    print("| surface | faces | pattern | lines | seam pairs | E_shape (checker) | seam length error | "
+          "overlap | crossings | converged | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, build in SURFACES.items():
+        if a.surfaces and not any(s in name for s in a.surfaces):
+            continue
+        V, F = build()
+        mesh = clean_mesh(V, F, name=name.split(" (")[0])
+        for pat in a.patterns:
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p = Pipeline(mesh=mesh, pattern=pat, field__lines=a.lines)
+                try:
+                    p.run(until="optimize")
+                except Exception as e:  # noqa: BLE001 - a benchmark reports every outcome
+                    print(f"| {name} | {len(F)} | {pat} | – | – | – | – | – | – | refused: {e} | – |")
+                    continue
+            dt = time.perf_counter() - t0
+            d = pattern_dict(p, 1.0)
+            r = check_pattern(d)
+            cross = r["stitch_crossings"] + r["stitch_edge_crossings"]
+            ok = d["converged"]
+            print(f"| {name} | {len(F)} | {pat} | {p.cut.n_lines} | {r.get('seam_pairs', 0)} | {r['E_shape']:.2e} | "
+                  f"{r.get('seam_length_error', 0):.2%} | {r['overlap_fraction']:.2%} | {cross} | "
+                  f"{'yes' if ok else 'no'} | {dt:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
