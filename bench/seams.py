@@ -54,7 +54,7 @@ def main() -> None:
                 p = Pipeline(mesh=mesh, pattern=pat, field__lines=a.lines)
                 try:
                     p.run(until="optimize")
-                except Exception as e:  # noqa: BLE001 - a benchmark reports every outcome
+                except Exception as e:
                     print(f"| {name} | {len(F)} | {pat} | – | – | – | – | – | – | refused: {e} | – |")
                     continue
             dt = time.perf_counter() - t0

@@ -87,10 +87,10 @@ def physical_key(pt: PatternTangram, n_grid: int) -> np.ndarray:
     return pt.vertex_line.astype(np.int64) * n_grid + pt.vertex_unit.astype(np.int64)
 
 
-def _ghosts(keep: np.ndarray, g: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _ghosts(keep: np.ndarray, g: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Line copies one seam translation away from a kept copy, in a band of ``reach`` cells around the kept
     cells. Returns (ghost copies (q, 3) as (a, b, l) relative to the kept array, their source (q, 3), pad)."""
-    A, B, L = keep.shape
+    A, B, _ = keep.shape
     pad = int(np.abs(g).max(initial=0)) + reach + 1
     occ = keep.any(axis=2)
     big = np.zeros((A + 2 * pad, B + 2 * pad), dtype=bool)
@@ -263,7 +263,7 @@ def clean_seamed(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
         if not drop.any():
             break
         pt = drop_seamed(pt, drop)
-        removed += int(len(np.unique(key[drop])))
+        removed += len(np.unique(key[drop]))
     return pt, removed
 
 
@@ -317,9 +317,12 @@ def _chains(P: np.ndarray) -> list[np.ndarray]:
     for k0 in range(len(P)):  # seam pairs (a few hundred at most)
         if seen[k0]:
             continue
-        k = k0
-        while prv[k] is not None and prv[k] != k0 and not seen[prv[k]]:
-            k = prv[k]
+        k: int | None = k0
+        for _ in range(len(P)):  # back to the start of the chain (bounded: chains may be cycles)
+            q = prv[k] if k is not None else None
+            if q is None or q == k0 or seen[q]:
+                break
+            k = q
         ch = []
         while k is not None and not seen[k]:
             seen[k] = True

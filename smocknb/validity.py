@@ -255,7 +255,7 @@ def _check_seams(fab: dict[str, Any], Y: np.ndarray, T: np.ndarray) -> dict[str,
         Tp = T[pieces[T[:, 0]] == p]
         ov += overlap_area(Y, Tp) if len(Tp) else 0.0
     worst = float(err.max())
-    return {"seam_pairs": int(len(S)), "seam_length_error": worst, "seams_ok": bool(worst <= 0.01),
+    return {"seam_pairs": len(S), "seam_length_error": worst, "seams_ok": bool(worst <= 0.01),
             "piece_overlap_fraction": ov / max(total, 1e-300)}
 
 

@@ -101,7 +101,7 @@ def test_closed_genus0_surface_is_refused_and_a_cylinder_is_cut():
 
     s = trimesh.creation.icosphere(subdivisions=2)
     sphere = clean_mesh(s.vertices, s.faces, name="sphere")
-    with pytest.raises(MeshError, match="closed surface of genus 0.*leave a part of it open"):
+    with pytest.raises(MeshError, match=r"closed surface of genus 0.*leave a part of it open"):
         Pipeline(mesh=sphere, pattern="arrow").run(until="field")
     c = trimesh.creation.cylinder(radius=1, height=2, sections=24)
     tube = trimesh.Trimesh(c.vertices, c.faces[np.abs(c.face_normals[:, 2]) < 0.5], process=True)

@@ -11,8 +11,8 @@ import warnings
 
 import numpy as np
 import pytest
-
 from closed_surfaces import annulus, open_torus, torus
+
 from smocknb import Pipeline
 from smocknb.errors import MeshError
 from smocknb.geometry.field import face_frames, smoothest_field, smoothness_operator
@@ -69,16 +69,6 @@ def test_seam_energy_jacobian_matches_finite_differences():
     Y2[6:10] = Y[0:4] + [3.0, -1.0]
     Y2[10:12] = Y[4:6] + [3.0, -1.0]
     assert se.energy(Y2) < 1e-20
-
-
-def _design(mesh, pattern, lines, tmp_path):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        p = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
-        p.run(until="optimize")
-    out = tmp_path / pattern
-    p.export(out, preview=False) if hasattr(p, "export") else None
-    return p
 
 
 def test_skirt_design_is_sewable(tmp_path):
@@ -140,7 +130,7 @@ def test_closed_surfaces_without_a_flat_metric_are_refused():
 
     s = trimesh.creation.icosphere(subdivisions=2)
     sphere = clean_mesh(s.vertices, s.faces, name="sphere")
-    with pytest.raises(MeshError, match="genus 0.*only rotational patterns"):
+    with pytest.raises(MeshError, match=r"genus 0.*only rotational patterns"):
         Pipeline(mesh=sphere, pattern="arrow").run(until="field")
 
 

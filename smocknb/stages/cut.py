@@ -182,8 +182,17 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
 
 def _cut_seamed(field: Any, closing: Any) -> CutResult:
     """The seam branch: one fabric piece of the tiling across the seams of a cylinder or torus."""
-    from ..seams import (clean_seamed, closed_area_vertices, drop_seamed, find_seams, seamed_tangram, unjoined_copies,
-                         stitch_parts, vertex_closed_uv, with_seams)
+    from ..seams import (
+        clean_seamed,
+        closed_area_vertices,
+        drop_seamed,
+        find_seams,
+        seamed_tangram,
+        stitch_parts,
+        unjoined_copies,
+        vertex_closed_uv,
+        with_seams,
+    )
 
     tg = closing.tangram
     pt = seamed_tangram(tg, field.keep, field.lattice_lo, field.seam_translations)

@@ -25,8 +25,8 @@ from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
 from ..validity import Validity, fabric_validity
 from ..validity import signed_areas as _signed_areas
-from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 from .base import Param, Params, ResultDisplay
+from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 
 # weight of the proximal term of sliding closed points (per round, relative to h²): 1e-2 and more slow the
 # sliding so much that BOX stalls on a monkey saddle; without it, tangent steps overshoot the surface
