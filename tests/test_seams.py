@@ -142,3 +142,22 @@ def test_closed_torus_field_has_two_periods():
     assert f.uv_faces is not None and len(f.seam_vertices) >= 2
     assert np.linalg.matrix_rank(f.seam_translations.astype(float)) == 2
     assert f.distortion.flipped == 0
+
+
+def test_opened_torus_design_is_sewable():
+    """Fig. 7: a torus left open at the top (genus 1, one boundary loop), a thin irregular tube."""
+    from smocknb.export import pattern_dict
+
+    V, F = open_torus(nu=44, nv=16, r=0.2, seed=5)
+    mesh = clean_mesh(V, F, name="opened torus")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = Pipeline(mesh=mesh, pattern="twisted_square", field__lines=180)
+        p.run(until="optimize")
+    assert p.optimize.converged
+    assert np.linalg.matrix_rank(p.field.seam_translations.astype(float)) == 2  # both periods of the torus
+    data = json.loads(json.dumps(pattern_dict(p, 1.0)))
+    res = check_pattern(data)
+    assert res["E_shape"] < 1e-4 and res["seams_ok"] and res["seam_pairs"] > 20
+    assert res["overlap_fraction"] == 0 and res["stitch_crossings"] == 0 and res["stitch_edge_crossings"] == 0
+    _seams_consistent(data)
