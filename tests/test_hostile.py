@@ -374,18 +374,15 @@ def test_stopped_optimize_is_marked_and_rerun():
 
 
 def test_topology_is_checked_before_closing(monkeypatch):
+    import trimesh
+
     import smocknb.stages.closing as closing
 
-    nr, nt = 4, 24  # an annulus: two boundary loops
-    r, t = np.meshgrid(np.linspace(0.5, 1.0, nr + 1), np.linspace(0, 2 * np.pi, nt, endpoint=False))
-    V = np.stack([r * np.cos(t), r * np.sin(t), 0.1 * r**2], axis=-1).reshape(-1, 3)
-    idx = np.arange(nt * (nr + 1)).reshape(nt, nr + 1)
-    a, b = idx[:, :-1].ravel(), idx[:, 1:].ravel()
-    c, d = np.roll(idx, -1, axis=0)[:, 1:].ravel(), np.roll(idx, -1, axis=0)[:, :-1].ravel()
-    closed = clean_mesh(V, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]), name="annulus")
+    s = trimesh.creation.icosphere(subdivisions=1)  # closed, genus 0: no translational pattern can cover it
+    closed = clean_mesh(s.vertices, s.faces, name="ball")
     called = []
     monkeypatch.setattr(closing, "close_tangram", lambda *a, **k: called.append(1))
-    with pytest.raises(MeshError, match="disk"):
+    with pytest.raises(MeshError, match="genus 0"):
         Pipeline(mesh=closed).run(until="field")
     assert not called
 

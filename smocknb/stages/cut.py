@@ -1,7 +1,8 @@
 """The ``cut`` stage: the closed planar embedding ``X_closed`` of the whole cropped pattern (Sec. 5.2.4).
 
 For translational patterns on a disk ``Y_closed`` needs no cut: ``X_closed`` is the part of the tiled grid
-that was pulled back, and the seams are empty (the result type carries them for the rotational family).
+that was pulled back, and the seams are empty. On cylinders and tori (the field cut the surface open) the
+fabric is one piece of the tiling across the seams, with the seams as fabric edge pairs (:mod:`smocknb.seams`).
 Cropping keeps whole stitching lines inside the domain, the underlay faces between kept lines, and only
 the largest connected piece of the closed Tangram (isolated lines would have nothing to hold them).
 Patterns whose pleat faces wrap around the unit cell are refused (no pleat term can hold their pleats

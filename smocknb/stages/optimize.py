@@ -4,7 +4,7 @@
 Residuals are stacked and solved by Gauss–Newton with Levenberg–Marquardt damping and a sparse analytic
 Jacobian: ``E_shape`` (Eq. 2) over rigid edges, ``E_pleat`` (Eq. 3) over pleat-face corners with the
 pattern's angles as rest values, the difference wrapped to (−π, π] so angles never jump by 2π, and
-``E_seam`` (Eq. 4) as a hook for seams (none for translational patterns). The pleat weight decays per
+``E_seam`` (Eq. 4a, 4b; :mod:`.seam_energy`) for designs tiled across seams (none on disks). The pleat weight decays per
 outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4.
 """
 
