@@ -227,6 +227,7 @@ def test_closed_genus0_translational_refused_with_reason():
         Pipeline(mesh=m, pattern="arrow").run(until="field")
     msg = str(e.value)
     assert "\n" not in msg and "rotational patterns (symmetry 3, 4 or 6)" in msg and "'ball'" in msg
-    Vt, Ft = torus(20, 8)
-    with pytest.raises(MeshError, match="genus 1"):
-        Pipeline(mesh=clean_mesh(Vt, Ft, name="ring"), pattern="arrow").run(until="field")
+    # a closed torus admits a field without singularities (tiled across its seams); genus 2 is refused
+    Vg, Fg = genus2(3, smooth=4)
+    with pytest.raises(MeshError, match=r"genus 2.*needs singularities"):
+        Pipeline(mesh=clean_mesh(Vg, Fg, name="pretzel"), pattern="arrow").run(until="field")
