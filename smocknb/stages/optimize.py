@@ -4,7 +4,7 @@
 Residuals are stacked and solved by Gauss–Newton with Levenberg–Marquardt damping and a sparse analytic
 Jacobian: ``E_shape`` (Eq. 2) over rigid edges, ``E_pleat`` (Eq. 3) over pleat-face corners with the
 pattern's angles as rest values, the difference wrapped to (−π, π] so angles never jump by 2π, and
-``E_seam`` (Eq. 4) as a hook for seams (none for translational patterns). The pleat weight decays per
+``E_seam`` (Eq. 4a, 4b; :mod:`.seam_energy`) for designs tiled across seams (none on disks). The pleat weight decays per
 outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4.
 """
 
@@ -26,6 +26,7 @@ from ..geometry.threads import serial_blas
 from ..validity import Validity, fabric_validity
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
+from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 
 # weight of the proximal term of sliding closed points (per round, relative to h²): 1e-2 and more slow the
 # sliding so much that BOX stalls on a monkey saddle; without it, tangent steps overshoot the surface
@@ -241,15 +242,15 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     """Run the optimization, yielding an immutable snapshot after every outer iteration."""
     op = inputs["open"]
     cut = inputs["cut"]
-    if len(cut.seams):
-        # E_seam (Eq. 4) is not implemented: a design with seams cannot be optimized yet
-        raise ParameterError(f"this design has {len(cut.seams)} seams, and optimizing across seams "
-                             "(E_seam, Eq. 4) is not implemented yet; use a translational pattern on a disk.")
+    if len(cut.seams) and getattr(cut, "seam_data", None) is None:
+        raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
+                             "cannot handle; translational patterns on disks, cylinders and tori can.")
     decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
-    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in pt.lines]) if pt.n_lines else None
+    lines = stitch_lines(cut)  # with the parts of lines across a seam
+    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines]) if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
@@ -272,9 +273,15 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if can_slide:
         normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
-    placer = FloatingPlacer(op.X_open, pt.lines, floating)
+    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
+
+    seam_term = seam_energy_for(cut, en.n_unknowns, op)  # E_seam (Eq. 4a, 4b); None without seams
 
     def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
+        r, J = _evaluate(Yk, st)
+        return (r, J) if seam_term is None else seam_term.stack(Yk, r, J)
+
+    def _evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
         if st is None:
             return en.residuals(Yk, ws, wp)
         # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
@@ -451,7 +458,7 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     op = inputs["open"]
     pt = inputs["cut"].tangram
     T = pt.underlay_triangles
-    val = fabric_validity(last.Y, T, pt.lines, pt.rigid_edges, reference=op.X_open)
+    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open)
     flipped = val.flipped
     reached = last.E_shape < params.tolerance
     converged = reached and val.valid
