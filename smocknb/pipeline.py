@@ -156,7 +156,8 @@ class Pipeline:
 
     def status(self) -> dict[str, str]:
         """Per stage: 'ready' (cached result is current), 'stopped' (current inputs, but the run was ended early
-        by the caller: ``run`` starts it again), 'stale' (inputs changed) or 'missing'."""
+        by the caller: ``run`` and ``iterate_optimize`` go on from its last iterate), 'stale' (inputs changed)
+        or 'missing'."""
         out = {}
         for s in self.stages:
             if s.name not in self._cache:
@@ -187,10 +188,14 @@ class Pipeline:
         from .stages import optimize as opt_stage
 
         self.run(until="open")
-        inputs = {"open": self.result("open"), "cut": self.result("cut")}
+        inputs: dict[str, Any] = {"open": self.result("open"), "cut": self.result("cut")}
         params = self.params("optimize")
         fp = self.fingerprint("optimize")
         snaps: list[Any] = []
+        hit = self._cache.get("optimize")
+        if hit is not None and hit[0] == fp and _stopped(hit[1]):
+            inputs["resume"] = hit[1]  # go on from the stopped iterate
+            snaps = list(hit[1].history)
         finished = False
         t0 = time.perf_counter()
         try:
@@ -219,7 +224,8 @@ class Pipeline:
             fp = self.fingerprint(name)
             hit = self._cache.get(name)
             if hit is not None and hit[0] == fp and not force and not _stopped(hit[1]):
-                continue  # a stopped optimize is run again: nothing downstream builds on it
+                continue
+            # a stopped optimize is never built on: it is run on, warm-started from its last iterate
             if spec.run is None:
                 raise StageNotAvailableError(
                     f"stage '{name}' ({spec.title}) is not in this release; it arrives with {spec.arrives_with}. "
@@ -227,6 +233,8 @@ class Pipeline:
                 )
             inputs: dict[str, Any] = {n: self._cache[n][1] for n in spec.needs}
             inputs["pattern"] = self.pattern
+            if hit is not None and hit[0] == fp and not force and _stopped(hit[1]):
+                inputs["resume"] = hit[1]
             if progress is not None:
                 inputs["progress"] = progress
             if name == "field":

@@ -388,8 +388,16 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         samples = np.concatenate([a + (b - a) * t for t in (0.25, 0.5, 0.75)])
         hit = _locate(samples, positions, periods, T, TS, periodic)
         if (hit < 0).any():
-            raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
-        has_stitch[comp[hit]] = True
+            # A finite fabric with a notch in its outline (a letter's inner corner) may be stitched across
+            # the notch: the thread spans the gap and the segment lies in no face there. Only the faces the
+            # segment does cross hold the stitch; the gap closes with the line (Eq. 1c needs no face).
+            out = np.flatnonzero(long)[np.unique(np.flatnonzero(hit < 0) % int(long.sum()))]
+            if periodic:  # pragma: no cover - a periodic grid covers the plane
+                raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
+            a0 = positions[seg_i[out[0]]]
+            warnings.append(f"{len(out)} stitching segment(s) cross outside the fabric (a notch of its outline), "
+                            f"the first from ({a0[0]:g}, {a0[1]:g}); the thread spans the gap")
+        has_stitch[comp[hit[hit >= 0]]] = True
     has_pleat_v = np.zeros(n_comp, dtype=bool)
     np.logical_or.at(has_pleat_v, np.repeat(comp, 3), line_of[T.ravel()] < 0)
     on_border = np.zeros(n_comp, dtype=bool)
@@ -452,11 +460,13 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     tri_face = comp_to_face[comp]
     bad = [t for t in crossing_tris if faces[tri_face[t]].kind != "underlay"]
     if bad:
+        # Both diagonals join their lines at the minimum distance (Def. 4.1), so both are underlay edges and
+        # both stay rigid; they cross inside a pleat face, so the Tangram is not a planar graph there. Eq. (1)
+        # needs no planarity: closing decides whether the pattern closes (Remark B.1; the widened pattern of
+        # Fig. 28 is of this kind).
         P = positions[T[bad[0], 0]]
-        raise PatternError(
-            f"both diagonals of the grid cell at ({P[0]:g}, {P[1]:g}) are underlay edges and cross inside a "
-            "pleat face; the Tangram of this pattern is not planar. Move one of the four stitching lines."
-        )
+        warnings.append(f"both diagonals of {len(bad)} grid cell(s) are underlay edges crossing inside a pleat "
+                        f"face, the first at ({P[0]:g}, {P[1]:g}): the Tangram is not planar there")
 
     # ---- triangulation of the underlay faces (over underlay vertices only; Sec. 4.3)
     U, US = _underlay_triangulation(faces, comp_to_face, has_pleat_v, T, TS, line_of, positions, periods, periodic)

@@ -373,6 +373,30 @@ def test_stopped_optimize_is_marked_and_rerun():
     assert pipe.status()["optimize"] == "ready" and not pipe.optimize.stopped
 
 
+def test_stopped_optimize_resumes_from_its_iterate():
+    """Stop, then run again: the optimize goes on at the next outer iteration from the stopped fabric (warm
+    start), keeps the history it had, and the preview is never built on the stopped result."""
+    pipe = Pipeline(mesh=builtin_mesh("saddle", 10), field__lines=40)
+    it = pipe.iterate_optimize()
+    snaps = [next(it), next(it)]
+    it.close()  # the Stop button
+    stopped = pipe.optimize
+    assert stopped.stopped and stopped.iterations == 2 and pipe.status()["preview"] == "missing"
+    # again through the generator: the first new snapshot is outer iteration 2, started from the stopped Y
+    it = pipe.iterate_optimize()
+    third = next(it)
+    it.close()
+    assert third.iteration == 2 and pipe.optimize.stopped and pipe.optimize.iterations == 3
+    assert third.E_shape <= snaps[-1].E_shape * (1 + 1e-9)
+    # and through run(): it continues at iteration 3 and finishes
+    seen: list[int] = []
+    pipe.run(until="optimize", progress=lambda stage, k, value: seen.append(k) if stage == "optimize" else None)
+    res = pipe.optimize
+    assert seen and seen[0] == 3 and not res.stopped and pipe.status()["optimize"] == "ready"
+    assert [h.E_shape for h in res.history[:3]] == [s.E_shape for s in (*snaps, third)]
+    assert res.iterations == 3 + len(seen)
+
+
 def test_topology_is_checked_before_closing(monkeypatch):
     import smocknb.stages.closing as closing
 

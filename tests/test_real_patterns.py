@@ -101,3 +101,63 @@ def test_cli_gives_a_verdict_for_a_cut_fabric(tmp_path, capsys):
     f.write_text(full_obj_text(q), encoding="utf-8")
     assert main(["pattern", str(f), "--json"]) == 0
     assert '"well_constrained"' in capsys.readouterr().out
+
+
+def _pinwheel(w):
+    """Four diagonal stitches turning around the middle cell of a 3×3 grid whose middle column is ``w`` wide
+    (the widened pattern of the paper's Fig. 28, after Ren et al. 2024, Fig. 14, has ``w`` about 2)."""
+    xs = np.array([0.0, 1.0, 1.0 + w, 2.0 + w])
+    V = np.array([(x, y) for y in range(4) for x in xs], dtype=float)
+
+    def vid(i, j):
+        return 4 * j + i
+
+    faces = [(vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)) for j in range(3) for i in range(3)]
+    lines = ((vid(1, 0), vid(2, 1)), (vid(3, 1), vid(2, 2)), (vid(2, 3), vid(1, 2)), (vid(0, 2), vid(1, 1)))
+    return FinitePattern(name=f"pinwheel_{w:g}", vertices=V, faces=faces, lines=tuple(np.array(ln) for ln in lines))
+
+
+def test_widened_pinwheel_is_ill_constrained_not_refused(tmp_path, capsys):
+    """Fig. 28 / Remark B.1: widening the middle column makes both diagonals of the middle cell underlay edges
+    that cross inside a pleat face. The Tangram is not planar there, but Eq. (1) is still posed: the verdict is
+    computed (ill-constrained, with the residuals), while the same pattern of unit width closes."""
+    unit = close_tangram(_pinwheel(1.0))
+    assert unit.well_constrained and not unit.tangram.warnings
+    wide = close_tangram(_pinwheel(2.0))
+    assert not wide.well_constrained
+    assert "no closed configuration" in wide.reason
+    assert max(wide.stitch_residual, wide.rigid_residual) > 1e-2
+    assert any("not planar" in w for w in wide.tangram.warnings)
+    f = tmp_path / "wide.obj"
+    f.write_text(full_obj_text(_pinwheel(2.0)))
+    assert main(["pattern", str(f), "--json"]) == 0
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert d["well_constrained"] is False and "no closed configuration" in d["reason"]
+
+
+def test_stitch_across_a_notch_of_the_outline(tmp_path, capsys):
+    """Letter-shaped fabrics may be stitched across an inner corner of their outline: the segment runs
+    through no face (this was refused with 'a stitching segment leaves the fabric grid')."""
+    p = load_pattern("box").tile(3, 3)
+    V = np.asarray(p.vertices)
+    faces = [np.asarray(f) for f in p.faces]
+    on_line = np.zeros(len(V), dtype=bool)
+    for ln in p.lines:
+        on_line[ln] = True
+    lo = V.min(axis=0)
+    # a cell on the bottom rim (not at a corner) none of whose corners is stitched: cut it out of the fabric
+    # (a notch in the outline) and stitch across it, corner to opposite corner
+    corner = next(k for k, f in enumerate(faces) if not on_line[f].any() and np.isclose(V[f, 1], lo[1]).any()
+                  and not np.isclose(V[f, 0], lo[0]).any() and not np.isclose(V[f, 0], V[:, 0].max()).any())
+    a, b = (int(i) for i in faces[corner][[0, 2]])
+    q = FinitePattern(name="notch", vertices=V, faces=[g for k, g in enumerate(faces) if k != corner],
+                      lines=(*p.lines, np.array([a, b])))
+    tg = build_tangram(q)
+    assert any("cross outside the fabric" in w for w in tg.warnings)
+    res = close_tangram(q)
+    assert isinstance(res.well_constrained, bool) and res.reason
+    path = tmp_path / "notch.obj"
+    path.write_text(full_obj_text(q))
+    assert main(["pattern", str(path), "--json"]) == 0

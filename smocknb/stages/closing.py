@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from ..geometry.lsq import (
     edge_vectors,
     length_jacobian,
-    levenberg_marquardt,
+    levenberg_marquardt_reused,
     procrustes_2d,
     vector_jacobian,
 )
@@ -41,6 +41,13 @@ PARAMS = (
     Param("alpha_rigid", 1.0, "Weight α_r of the rigidity term (1b).", "float", 1e-6, 1e6),
     Param("alpha_stitch", 1.0, "Weight α_s of the stitching term (1c).", "float", 1e-6, 1e6),
 )
+
+
+# (window, relative decrease) below which a Levenberg–Marquardt solve ends as stalled, for intermediate
+# continuation steps, the final step and the restarts from other starts
+PATH_STALL = (4, 1e-2)
+FINAL_STALL = (25, 1e-6)
+RESTART_STALL = (10, 1e-4)
 
 
 @dataclass(frozen=True)
@@ -81,7 +88,7 @@ class _System:
         T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods
         return X, T
 
-    def residuals(self, z: np.ndarray, eta: float, jac: bool = True) -> tuple[np.ndarray, Any]:
+    def residuals(self, z: np.ndarray, eta: float, jac: bool = True, coo: bool = False) -> tuple[np.ndarray, Any]:
         X, T = self.unpack(z)
         dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
         ds = edge_vectors(X, T, self.si, self.sj, self.ss)
@@ -102,8 +109,8 @@ class _System:
         J = sp.coo_matrix(
             (np.concatenate([self.wr * c, self.ws * c2]), (np.concatenate([a, a2]), np.concatenate([b, b2]))),
             shape=(len(r), self.n_z),
-        ).tocsr()
-        return r, J
+        )
+        return r, (J if coo else J.tocsr())
 
     def measure(self, z: np.ndarray, eta: float) -> tuple[float, float]:
         X, T = self.unpack(z)
@@ -113,35 +120,41 @@ class _System:
         st = float(np.max(np.abs(np.linalg.norm(ds, axis=1) - eta * self.sl), initial=0.0))
         return st, rig
 
-    def solve(self, z0: np.ndarray, eta: float, max_iterations: int) -> tuple[np.ndarray, int]:
-        """LM solve with three gauge rows (centroid and mean rotation relative to ``z0``).
+    def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
+              stall: tuple[int, float] = (25, 1e-6)) -> tuple[np.ndarray, int]:
+        """LM solve with three sparse gauge rows: vertex ``a`` stays put, ``b`` keeps its direction from ``a``.
 
-        The gauge rows vanish at the best-aligned solution, so they select a representative of the rigid
-        motions without changing which configurations solve Eq. (1); they keep the normal equations
-        non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
+        ``a`` is the underlay vertex nearest the centroid of ``z0``, ``b`` the one farthest from ``a``. The rows
+        vanish at the solution that has ``a`` where it was and ``b`` on the ray from ``a`` it was on, so they
+        select a representative of the rigid motions without changing which configurations solve Eq. (1);
+        they keep the normal equations non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
+        Rows that involve only two vertices keep ``JᵀJ`` as sparse as the Tangram (rows over all vertices made
+        it dense, and each factorization cost a dense one). ``stall``: (window, relative decrease) below which
+        the solve ends at a positive minimum.
         """
         X0, _ = self.unpack(z0)
         X0 = X0.copy()
-        c0 = X0.mean(axis=0)
-        Q = X0 - c0
-        n = self.n
-        gw = 1.0 / np.sqrt(n)
-        rows = np.concatenate([np.zeros(n), np.ones(n), np.full(n, 2), np.full(n, 2)])
-        cols = np.concatenate([2 * np.arange(n), 2 * np.arange(n) + 1, 2 * np.arange(n), 2 * np.arange(n) + 1])
-        vals = gw * np.concatenate([np.full(n, 1.0 / n) * np.sqrt(n), np.full(n, 1.0 / n) * np.sqrt(n),
-                                    -Q[:, 1], Q[:, 0]])
-        G = sp.coo_matrix((vals, (rows, cols)), shape=(3, self.n_z)).tocsr()
+        a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
+        b = int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1)))
+        q = X0[b] - X0[a]
+        q = q / max(float(np.linalg.norm(q)), 1e-300)
+        pa = X0[a].copy()
+        rows = np.array([0, 1, 2, 2, 2, 2])
+        cols = np.array([2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1])
+        vals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
+        nr = len(self.ri) + (len(self.si) if eta > 0 else 2 * len(self.si))
 
         def fun(z: np.ndarray):
-            r, J = self.residuals(z, eta)
+            r, J = self.residuals(z, eta, coo=True)
             X, _ = self.unpack(z)
-            c = X.mean(axis=0)
-            P = X - c
-            g = gw * np.array([np.sqrt(n) * (c[0] - c0[0]), np.sqrt(n) * (c[1] - c0[1]),
-                               float(np.sum(Q[:, 0] * P[:, 1] - Q[:, 1] * P[:, 0]))])
-            return np.concatenate([r, g]), sp.vstack([J, G]).tocsr()
+            d = X[b] - X[a]
+            g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
+            Jg = sp.coo_matrix((np.concatenate([J.data, vals]), (np.concatenate([J.row, rows + nr]),
+                                np.concatenate([J.col, cols]))), shape=(nr + 3, self.n_z))
+            return np.concatenate([r, g]), Jg
 
-        res = levenberg_marquardt(fun, z0, max_iterations=max_iterations)
+        res = levenberg_marquardt_reused(fun, z0, max_iterations=max_iterations, stall_window=stall[0],
+                                         stall_rtol=stall[1])
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
@@ -347,7 +360,10 @@ def close_tangram(
     path = [open_cfg]
     etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
     for eta in etas:
-        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations)
+        # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
+        # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
+        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
+                              stall=PATH_STALL if eta > 0 else FINAL_STALL)
         z = system.align(z)
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)
@@ -362,7 +378,8 @@ def close_tangram(
     full = path[-1]
     if worst(full) >= tol:
         for start in (path[0], path[len(path) // 2], *path[1:-1]):
-            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500))
+            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
+                                   stall=RESTART_STALL)
             zz = system.align(zz)
             st, rig = system.measure(zz, 0.0)
             if max(st, rig) < worst(full):

@@ -238,7 +238,10 @@ class TangramEnergy:
 
 
 def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[OptimizeSnapshot]:
-    """Run the optimization, yielding an immutable snapshot after every outer iteration."""
+    """Run the optimization, yielding an immutable snapshot after every outer iteration.
+
+    ``inputs["resume"]``, a stopped :class:`OptimizeResult` of the same inputs, warm-starts the run: it goes
+    on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
     op = inputs["open"]
     cut = inputs["cut"]
     if len(cut.seams):
@@ -264,7 +267,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     guard = TangleGuard(Y, pt.underlay_triangles)
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
-    t0 = time.perf_counter()
+    k0 = 0
+    resume = inputs.get("resume")
+    if resume is not None and resume.history and resume.Y_open.shape == Y.shape:
+        last = resume.history[-1]
+        Y = np.array(resume.Y_open, dtype=np.float64)
+        k0 = last.iteration + 1
+        wp, wa = last.w_pleat * decay, wa * decay ** k0
+    t0 = time.perf_counter() - (resume.elapsed_s if k0 else 0.0)
     lam = 1e-6
     fixed_free = gauge_free_columns(Y)
     slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
@@ -282,7 +292,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         return en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
 
     Z_target = Z0
-    for k in range(max_outer):
+    for k in range(k0, max_outer):
         if state is not None:
             Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
         if state is None and can_slide and _stalled(history, wp, ws, params.tolerance):
@@ -432,7 +442,8 @@ def gauge_free_columns(Y: np.ndarray) -> np.ndarray:
 def optimize_tangram(inputs: dict[str, Any], params: Params) -> OptimizeResult:
     """Blocking twin of :func:`iterate_optimize`; warns when E_shape does not reach the tolerance."""
     progress = inputs.get("progress")
-    snaps = []
+    resume = inputs.get("resume")
+    snaps = list(resume.history) if resume is not None else []
     for snap in iterate_optimize(inputs, params):
         snaps.append(snap)
         if progress is not None:
