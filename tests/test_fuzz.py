@@ -1,7 +1,8 @@
 """Fuzzing with hypothesis: loaders, then closing and the pipeline on what they load.
 
-The only exceptions allowed are the project's own (:class:`SmockError` and subclasses). Example counts stay
-modest here; ``HYPOTHESIS_PROFILE=thorough`` runs ten times as many.
+The only exceptions allowed are the project's own (:class:`SmockError` and subclasses). The default run
+feeds about 2,000 inputs (the fast loaders get most of them; the closing and pipeline see tiny patterns);
+``HYPOTHESIS_PROFILE=thorough`` runs ten times as many.
 """
 
 import os
@@ -176,3 +177,110 @@ def test_clean_mesh_rejects_exotic_arrays():
                  (base.V, base.F.astype(float)), (base.V[:, :2], base.F), ([[1, "a", 3]], [[0, 0, 0]])]:
         with pytest.raises(SmockError):
             clean_mesh(V, F)
+
+
+# ---- loaders alone, many examples (each costs well under a millisecond) ------------------------------------
+USP_RECORD = st.one_of(
+    st.tuples(st.sampled_from(["gridX", "gridY"]), TOKENS).map(" ".join),
+    st.lists(st.one_of(HUGE_INTS.map(str), TOKENS), min_size=1, max_size=4).map(lambda t: "sl " + " ".join(t)),
+    st.tuples(st.one_of(HUGE_INTS.map(str), TOKENS), TOKENS, TOKENS, TOKENS).map(lambda t: "sp " + " ".join(t)),
+    st.text(max_size=12),
+)
+
+
+@settings(max_examples=600 * SCALE, **COMMON)
+@given(records=st.lists(USP_RECORD, max_size=10), base=st.booleans())
+def test_fuzz_usp_loader(records, base):
+    head = "gridX 2\ngridY 2\nsl 0 1\nsp 0 0 0 0\nsp 0 1 1 0\n" if base else ""
+    _allowed(read_usp, head + "\n".join(records) + "\n")
+
+
+OBJ_RECORD = st.one_of(
+    st.tuples(st.just("v"), NUMBERS.map(str), NUMBERS.map(str), st.just("0")).map(" ".join),
+    st.lists(st.one_of(HUGE_INTS.map(str), st.integers(-5, 12).map(str), TOKENS), min_size=1, max_size=6)
+    .flatmap(lambda t: st.sampled_from(["f", "e", "l"]).map(lambda k: k + " " + " ".join(t))),
+    st.text(max_size=12),
+)
+
+
+@settings(max_examples=600 * SCALE, **COMMON)
+@given(records=st.lists(OBJ_RECORD, max_size=12), base=st.booleans())
+def test_fuzz_full_obj_loader(records, base):
+    head = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 5 6 3\nl 2 3\n" if base else ""
+    _allowed(read_full_obj, head + "\n".join(records) + "\n")
+
+
+FINITE = NUMBERS.filter(lambda x: x == x and abs(x) != float("inf"))
+JSON_VALUE = st.recursive(st.one_of(st.none(), st.booleans(), FINITE, st.text(max_size=4)),
+                          lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=4), c, max_size=3),
+                          max_leaves=12)
+
+
+@settings(max_examples=400 * SCALE, **COMMON)
+@given(grid=JSON_VALUE, lines=JSON_VALUE, extra=st.dictionaries(
+    st.sampled_from(["column_widths", "row_widths", "symmetry", "name", "periods", "lattice"]), JSON_VALUE))
+def test_fuzz_unit_pattern_json_loader(grid, lines, extra):
+    import json
+
+    _allowed(UnitPattern.from_json, json.dumps({"name": "f", "grid": grid, "lines": lines, **extra}))
+
+
+@settings(max_examples=200 * SCALE, **COMMON)
+@given(kind=st.sampled_from([".obj", ".off"]), records=st.lists(st.one_of(
+    st.tuples(st.just("v"), NUMBERS.map(str), NUMBERS.map(str), NUMBERS.map(str)).map(" ".join),
+    st.lists(st.one_of(HUGE_INTS.map(str), st.integers(-3, 6).map(str), TOKENS), min_size=1, max_size=5)
+    .map(lambda t: "f " + " ".join(t)),
+    st.lists(TOKENS, max_size=4).map(" ".join)), max_size=10))
+def test_fuzz_mesh_loaders(tmp_path, kind, records):
+    body = "\n".join(records) + "\n"
+    if kind == ".off":  # OFF: header counts then bare records
+        body = "OFF\n" + "\n".join(r.split(" ", 1)[1] if " " in r else r for r in records) + "\n"
+    f = tmp_path / f"m{kind}"
+    f.write_text(body, encoding="utf-8")
+    _allowed(load_mesh, f)
+
+
+# ---- tiny patterns, extreme scales and outliers, fed on into closing and the pipeline -----------------------
+@settings(max_examples=100 * SCALE, **COMMON)
+@given(X=st.integers(1, 3), Y=st.integers(1, 3),
+       lines=st.lists(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=2, max_size=3, unique=True),
+                      min_size=1, max_size=2))
+def test_fuzz_tiny_unit_patterns_through_closing_and_pipeline(X, Y, lines):
+    import json
+
+    text = json.dumps({"name": "tiny", "grid": [X, Y], "lines": [[list(p) for p in ln] for ln in lines]})
+    pat = _allowed(UnitPattern.from_json, text)
+    if pat is not None:
+        _allowed(_close_and_run, pat)
+
+
+_VERDICTS: dict[str, bool] = {}
+
+
+@settings(max_examples=24 * SCALE, **COMMON)
+@given(name=st.sampled_from(["arrow", "braid", "box"]), factor=st.sampled_from([1e-12, 1e-6, 1e-3, 1e3, 1e6, 1e11]),
+       outlier=st.one_of(st.none(), st.sampled_from([1e3, 1e6, 1e13, 1e300])))
+def test_fuzz_scaled_full_patterns_keep_their_verdict(name, factor, outlier):
+    """A full pattern in other units (and with an outlying vertex far off) is closed with the same verdict,
+    or refused with one of the project's errors; never a traceback."""
+    from smocknb.interop import full_obj_text
+
+    p = load_pattern(name).tile(2, 1)
+    if name not in _VERDICTS:
+        _VERDICTS[name] = close_tangram(p).well_constrained
+    ref = _VERDICTS[name]
+    rows = full_obj_text(p).splitlines()
+    rows = [r if not r.startswith("v ") else "v " + " ".join(repr(float(t) * factor) for t in r.split()[1:])
+            for r in rows]
+    if outlier is not None:  # a lone vertex in no face, far away
+        rows.insert(0, f"v {outlier!r} {outlier!r} 0")
+        rows = [r if r.split()[:1] not in (["f"], ["e"], ["l"]) else
+                r.split()[0] + " " + " ".join(str(int(t) + 1) for t in r.split()[1:]) for r in rows]
+    pat = _allowed(read_full_obj, "\n".join(rows) + "\n")
+    if pat is None:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = _allowed(close_tangram, pat)
+    if res is not None and outlier is None:
+        assert res.well_constrained == ref

@@ -297,23 +297,20 @@ def levenberg_marquardt_reused(
     xtol: float = 1e-15,
     stall_window: int = 25,
     stall_rtol: float = 1e-6,
-    max_cg: int = 4,
-    cg_rtol: float = 1e-12,
 ) -> LMResult:
-    """The steps of :func:`levenberg_marquardt` with the work reused across iterations.
+    """The steps of :func:`levenberg_marquardt` with the structure of the normal equations reused.
 
     For Jacobians that keep one sparsity pattern (``fun`` returns the residuals and a COO Jacobian):
-    ``JᵀJ`` is assembled by :class:`NormalEquations` into a fixed structure and damped in place; each
-    damped system is solved by conjugate gradients preconditioned with the last sparse factorization, to a
-    relative residual ``cg_rtol`` (so a step equals the direct one to rounding), and a new factorization is
-    made only when CG needs more than ``max_cg`` iterations. The solve also ends, as at a positive local
-    minimum, when the model predicts a decrease below ``1e-13`` of the cost for a step the damping allows
-    (where the direct version refused up to 30 steps first).
+    ``JᵀJ`` is assembled by :class:`NormalEquations` into a fixed structure and damped in place (no sparse
+    product, sum or format conversion per step). The solve also ends, as at a positive local minimum, when
+    the model predicts a decrease below ``1e-13`` of the cost for a step the damping allows (where the
+    direct version refused up to 30 steps first). Conjugate gradients preconditioned by the last factor
+    were tried and not kept: the closing needs steps exact to rounding, and CG took as long as a new
+    factorization.
     """
     z = np.array(z0, dtype=np.float64)
     r, J = fun(z)
     normal = NormalEquations(np.arange(J.shape[1]), J.shape[1])
-    solver = ReusedFactorSolver(max_cg=max_cg, rtol=cg_rtol)
     cost = 0.5 * float(r @ r)
     lam = 1e-4
     message = "maximum iterations reached"
@@ -337,7 +334,7 @@ def levenberg_marquardt_reused(
             A = H.copy()
             A.data[normal.diagpos] += lam * D
             try:
-                dz = -solver.solve(A, g)
+                dz = -spd_factor(A).solve(g)
             except RuntimeError:
                 lam *= 10.0
                 continue

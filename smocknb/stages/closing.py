@@ -48,6 +48,7 @@ PARAMS = (
 PATH_STALL = (4, 1e-2)
 FINAL_STALL = (25, 1e-6)
 RESTART_STALL = (10, 1e-4)
+MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
 
 
 @dataclass(frozen=True)
@@ -377,7 +378,11 @@ def close_tangram(
 
     full = path[-1]
     if worst(full) >= tol:
-        for start in (path[0], path[len(path) // 2], *path[1:-1]):
+        # other starts: the open configuration, the middle of the path, then the intermediate steps that
+        # reached their η (a stalled step is no new start); MAX_RESTARTS in all
+        feasible = [c for c in path[1:-1] if worst(c) < tol]
+        starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
+        for start in (path[k] for k in starts):
             zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
                                    stall=RESTART_STALL)
             zz = system.align(zz)
