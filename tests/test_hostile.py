@@ -143,6 +143,46 @@ def test_cli_ctrl_c_writes_nothing(capsys, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_cli_ctrl_c_during_imports(capsys, monkeypatch):
+    """Ctrl-C while a command loads its modules (numpy, scipy and the stages are imported on first use)."""
+    import importlib.abc
+    import sys
+
+    class Interrupting(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "smocknb.svg":
+                raise KeyboardInterrupt
+            return None
+
+    monkeypatch.delitem(sys.modules, "smocknb.svg", raising=False)
+    monkeypatch.setattr(sys, "meta_path", [Interrupting(), *sys.meta_path])
+    assert "interrupted" in one_line_error(capsys, main(["pattern", "arrow"]), 130)
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_cli_tiled_mutated_star(tmp_path, capsys, k):
+    """`pattern FILE --tiles 2x2` with a STAR whose k-th line point is moved by one grid step (this crashed
+    with 'negative axis 1 index' in the closing): a verdict or one line, never a traceback."""
+    from smocknb.pattern import load_pattern
+
+    star = load_pattern("star")
+    lines = [[tuple(p) for p in ln] for ln in star.lines]
+    flat = [(i, j) for i, ln in enumerate(lines) for j in range(len(ln))]
+    i, j = flat[k % len(flat)]
+    x, y = lines[i][j]
+    lines[i][j] = ((x + 1) % star.X, y)
+    f = tmp_path / "star.json"
+    f.write_text(UnitPattern(name="star_mut", grid=(star.X, star.Y), lines=tuple(tuple(ln) for ln in lines))
+                 .to_json(), encoding="utf-8")
+    code = main(["pattern", str(f), "--tiles", "2x2", "--json"])
+    out = capsys.readouterr()
+    assert code in (0, 2) and "Traceback" not in out.err
+    if code == 0:
+        assert "well_constrained" in json.loads(out.out)
+    else:
+        assert len(out.err.strip().splitlines()) == 1
+
+
 # ---------------------------------------------------------------------- limits, each checked before work
 
 
