@@ -267,14 +267,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     guard = TangleGuard(Y, pt.underlay_triangles)
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
-    k0 = 0
+    k0, elapsed0 = 0, 0.0
     resume = inputs.get("resume")
     if resume is not None and resume.history and resume.Y_open.shape == Y.shape:
         last = resume.history[-1]
         Y = np.array(resume.Y_open, dtype=np.float64)
-        k0 = last.iteration + 1
+        k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
         wp, wa = last.w_pleat * decay, wa * decay ** k0
-    t0 = time.perf_counter() - (resume.elapsed_s if k0 else 0.0)
+    t0 = time.perf_counter() - elapsed0
     lam = 1e-6
     fixed_free = gauge_free_columns(Y)
     slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
