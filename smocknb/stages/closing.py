@@ -379,7 +379,8 @@ def close_tangram(
     full = path[-1]
     if worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
-        # reached their η (a stalled step is no new start); MAX_RESTARTS in all
+        # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
+        # ends in the minimum already found (to 0.1 %)
         feasible = [c for c in path[1:-1] if worst(c) < tol]
         starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
         for start in (path[k] for k in starts):
@@ -387,11 +388,12 @@ def close_tangram(
                                    stall=RESTART_STALL)
             zz = system.align(zz)
             st, rig = system.measure(zz, 0.0)
+            same = abs(max(st, rig) - worst(full)) <= 1e-3 * worst(full)
             if max(st, rig) < worst(full):
                 X, T = system.unpack(zz)
                 full = Configuration(0.0, X.copy(), T.copy(), st, rig, its)
                 path[-1] = full
-            if worst(full) < tol:
+            if worst(full) < tol or same:  # closed, or the same minimum again: other starts find it too
                 break
     ok = full.stitch_residual < tol and full.rigid_residual < tol
     if ok:
