@@ -258,7 +258,8 @@ _VERDICTS: dict[str, bool] = {}
 
 
 @settings(max_examples=24 * SCALE, **COMMON)
-@given(name=st.sampled_from(["arrow", "braid", "box"]), factor=st.sampled_from([1e-12, 1e-6, 1e-3, 1e3, 1e6, 1e11]),
+@given(name=st.sampled_from(["arrow", "braid", "box", "flower"]),
+       factor=st.sampled_from([1e-12, 1e-6, 1e-3, 1e3, 1e6, 1e11]),
        outlier=st.one_of(st.none(), st.sampled_from([1e3, 1e6, 1e13, 1e300])))
 def test_fuzz_scaled_full_patterns_keep_their_verdict(name, factor, outlier):
     """A full pattern in other units (and with an outlying vertex far off) is closed with the same verdict,

@@ -36,7 +36,8 @@ PARAMS = (
     Param("max_iterations", 200, "Levenberg–Marquardt iterations for the closed configuration.", "int", 1, 10000),
     Param("path_iterations", 40, "Levenberg–Marquardt iterations per intermediate continuation step (these are "
           "warm starts and animation frames; where one η for all lines is infeasible they stall).", "int", 1, 10000),
-    Param("tolerance", 1e-9, "Residual below which a closed configuration exists (Remark B.1).", "float",
+    Param("tolerance", 1e-9, "Residual, per unit of the pattern's edge length, below which a closed "
+          "configuration exists (Remark B.1).", "float",
           1e-15, 1e-2),
     Param("alpha_rigid", 1.0, "Weight α_r of the rigidity term (1b).", "float", 1e-6, 1e6),
     Param("alpha_stitch", 1.0, "Weight α_s of the stitching term (1c).", "float", 1e-6, 1e6),
@@ -64,7 +65,13 @@ class Configuration:
 
 
 class _System:
-    """Residuals and Jacobian of Eq. (1) for one Tangram (uid space)."""
+    """Residuals and Jacobian of Eq. (1) for one Tangram (uid space).
+
+    The unknowns ``z`` are in units of ``unit``: 1, or for a median rigid-edge length outside [1/16, 16] the
+    power of two nearest it, so a pattern drawn in micrometres or in kilometres is solved as the same numbers
+    (a power of two scales exactly); ``pack`` / ``unpack`` convert from and to the pattern's own units,
+    ``measure`` reports in them.
+    """
 
     def __init__(self, tg: Tangram, alpha_rigid: float = 1.0, alpha_stitch: float = 1.0) -> None:
         self.tg = tg
@@ -75,22 +82,33 @@ class _System:
         self.ri, self.rj, self.rs = uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64)
         self.si, self.sj, self.ss = uid[SE[:, 0]], uid[SE[:, 1]], SS.astype(np.float64)
         X0, T0 = tg.X_open, tg.periods
-        self.rl = np.linalg.norm(edge_vectors(X0, T0, self.ri, self.rj, self.rs), axis=1)
-        self.sl = np.linalg.norm(edge_vectors(X0, T0, self.si, self.sj, self.ss), axis=1)
+        rl = np.linalg.norm(edge_vectors(X0, T0, self.ri, self.rj, self.rs), axis=1)
+        typical = float(np.median(rl[rl > 0])) if np.any(rl > 0) else 1.0
+        self.unit = 1.0
+        if np.isfinite(typical) and typical > 0 and not 2.0**-4 <= typical <= 2.0**4:
+            self.unit = float(2.0 ** np.round(np.log2(typical)))
+        self.rl = rl / self.unit
+        self.sl = np.linalg.norm(edge_vectors(X0, T0, self.si, self.sj, self.ss), axis=1) / self.unit
         self.wr = np.sqrt(alpha_rigid)
         self.ws = np.sqrt(alpha_stitch)
         self.n_z = 2 * self.n + (4 if self.periodic else 0)
 
     def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
+        z = np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
+        return z / self.unit
 
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X, T = self._xt(z)
+        return X * self.unit, T * self.unit
+
+    def _xt(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and periods in units of ``unit``."""
         X = z[: 2 * self.n].reshape(-1, 2)
-        T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods
+        T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods / self.unit
         return X, T
 
     def residuals(self, z: np.ndarray, eta: float, jac: bool = True, coo: bool = False) -> tuple[np.ndarray, Any]:
-        X, T = self.unpack(z)
+        X, T = self._xt(z)
         dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
         ds = edge_vectors(X, T, self.si, self.sj, self.ss)
         r_rig = self.wr * (np.linalg.norm(dr, axis=1) - self.rl)
@@ -114,12 +132,13 @@ class _System:
         return r, (J if coo else J.tocsr())
 
     def measure(self, z: np.ndarray, eta: float) -> tuple[float, float]:
-        X, T = self.unpack(z)
+        """(stitching, rigid) residual: max over edges of the length error, in the pattern's units."""
+        X, T = self._xt(z)
         dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
         ds = edge_vectors(X, T, self.si, self.sj, self.ss)
         rig = float(np.max(np.abs(np.linalg.norm(dr, axis=1) - self.rl), initial=0.0))
         st = float(np.max(np.abs(np.linalg.norm(ds, axis=1) - eta * self.sl), initial=0.0))
-        return st, rig
+        return st * self.unit, rig * self.unit
 
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
               stall: tuple[int, float] = (25, 1e-6)) -> tuple[np.ndarray, int]:
@@ -133,7 +152,7 @@ class _System:
         it dense, and each factorization cost a dense one). ``stall``: (window, relative decrease) below which
         the solve ends at a positive minimum.
         """
-        X0, _ = self.unpack(z0)
+        X0, _ = self._xt(z0)
         X0 = X0.copy()
         a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
         b = int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1)))
@@ -147,7 +166,7 @@ class _System:
 
         def fun(z: np.ndarray):
             r, J = self.residuals(z, eta, coo=True)
-            X, _ = self.unpack(z)
+            X, _ = self._xt(z)
             d = X[b] - X[a]
             g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
             Jg = sp.coo_matrix((np.concatenate([J.data, vals]), (np.concatenate([J.row, rows + nr]),
@@ -371,7 +390,7 @@ def close_tangram(
         path.append(Configuration(float(eta), X.copy(), T.copy(), st, rig, its))
     # Uniform shrinking (one η for all lines) is not always feasible with rigid faces, and continuation
     # can then end in a local minimum; the closed configuration is also sought from other starts.
-    tol = params.tolerance
+    tol = params.tolerance * system.unit  # in the pattern's units (the tolerance is per unit length)
 
     def worst(c: Configuration) -> float:
         return max(c.stitch_residual, c.rigid_residual)
