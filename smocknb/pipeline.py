@@ -243,10 +243,28 @@ class Pipeline:
                                          "or a path to an OBJ/OFF/PLY/STL file).")
                 inputs["mesh"] = self.target()
             t0 = time.perf_counter()
-            result = spec.run(inputs, self.params(name))
+            snaps: list[Any] = []
+            if name == "optimize":
+                inputs["snapshots"] = snaps
+            try:
+                result = spec.run(inputs, self.params(name))
+            except KeyboardInterrupt:
+                if snaps:  # Ctrl-C (or a progress callback that raises it): keep the run so far, as stopped
+                    self._cache[name] = (fp, self._stopped_optimize(inputs, snaps))
+                    self.timings[name] = time.perf_counter() - t0
+                raise
             self.timings[name] = time.perf_counter() - t0
             self._cache[name] = (fp, result)
         return self
+
+    def _stopped_optimize(self, inputs: dict[str, Any], snaps: list[Any]) -> Any:
+        import warnings
+
+        from .stages import optimize as opt_stage
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return opt_stage.result_from_snapshots(inputs, self.params("optimize"), list(snaps), stopped=True)
 
     # ------------------------------------------------------------------ display
     def rows(self) -> list[tuple[str, str, str]]:

@@ -437,6 +437,24 @@ def test_stopped_optimize_resumes_from_its_iterate():
     assert res.iterations == 3 + len(seen)
 
 
+def test_interrupted_run_keeps_a_stopped_optimize_and_resumes():
+    """Ctrl-C during ``run()`` (here: a progress callback raising KeyboardInterrupt) keeps the optimize so far
+    as stopped; the next run goes on from it."""
+    pipe = Pipeline(mesh=builtin_mesh("saddle", 10), field__lines=40)
+
+    def stop_at_second(stage, k, value):
+        if stage == "optimize" and k == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pipe.run(until="preview", progress=stop_at_second)
+    assert pipe.status()["optimize"] == "stopped" and pipe.optimize.iterations == 2
+    assert pipe.status()["preview"] == "missing"
+    seen: list[int] = []
+    pipe.run(until="optimize", progress=lambda stage, k, value: seen.append(k) if stage == "optimize" else None)
+    assert seen[0] == 2 and pipe.status()["optimize"] == "ready"
+
+
 def test_topology_is_checked_before_closing(monkeypatch):
     import smocknb.stages.closing as closing
 

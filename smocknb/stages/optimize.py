@@ -443,7 +443,9 @@ def optimize_tangram(inputs: dict[str, Any], params: Params) -> OptimizeResult:
     """Blocking twin of :func:`iterate_optimize`; warns when E_shape does not reach the tolerance."""
     progress = inputs.get("progress")
     resume = inputs.get("resume")
-    snaps = list(resume.history) if resume is not None else []
+    # ``inputs["snapshots"]``, a list, collects the snapshots for a caller that keeps them when interrupted
+    snaps: list[OptimizeSnapshot] = inputs["snapshots"] if isinstance(inputs.get("snapshots"), list) else []
+    snaps[:] = list(resume.history) if resume is not None else []
     for snap in iterate_optimize(inputs, params):
         snaps.append(snap)
         if progress is not None:
