@@ -323,11 +323,12 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     H = _half_edges(grid, C, T, TS, crossing_d1)
     n_comp, comp = _graph_faces(H, len(T))
     offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
-    has_stitch, has_pleat_v, on_border = _classify_faces(grid, H, T, TS, comp, n_comp, lines)  # Def. 4.2
+    warnings: list[str] = []
+    has_stitch, has_pleat_v, on_border = _classify_faces(grid, H, T, TS, comp, n_comp, lines, warnings)  # Def. 4.2
     loops_of = _boundary_loops(H, TS, offsets, comp, n_comp)
     faces, comp_to_face = _faces(grid, loops_of, comp, wraps, has_stitch, on_border)
     tri_face = comp_to_face[comp]
-    _check_crossing_diagonals(grid, faces, tri_face, T, crossing_tris)
+    _check_crossing_diagonals(grid, faces, tri_face, T, crossing_tris, warnings)
     U, US = _underlay_triangulation(faces, comp_to_face, has_pleat_v, T, TS, grid.line_of, positions, periods,
                                     periodic)  # Sec. 4.3
     underlay_edges, rigid_edges, stitch_edges = _edge_sets(grid, C, U, US, lines)
@@ -352,7 +353,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
         tri_face=ro(tri_face),
         underlay_triangles=(ro(U), ro(US)),
         faces=tuple(faces),
-        warnings=(),
+        warnings=tuple(warnings),
         _tri_offsets=ro(offsets),
     )
 
@@ -466,9 +467,10 @@ def _graph_faces(H: _HalfEdges, nt: int) -> tuple[int, np.ndarray]:
 
 
 def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, comp: np.ndarray, n_comp: int,
-                    lines) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    lines, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step 5 (Def. 4.2): a face is a pleat face when it holds a stitching-line edge (a grid edge, or a longer
-    segment located by sample points) or a pleat vertex. Returns (has stitch, has pleat vertex, on border)."""
+    segment located by sample points) or a pleat vertex. Returns (has stitch, has pleat vertex, on border);
+    a segment stitched across a notch of a finite fabric's outline adds to ``warnings``."""
     positions, periods = grid.positions, grid.periods
     h_comp = comp[np.arange(len(H.key)) // 3]
     has_stitch = np.zeros(n_comp, dtype=bool)
@@ -485,9 +487,18 @@ def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, c
         hits = _locate_all(samples, positions, periods, T, TS, grid.periodic)
         found = (hits >= 0).any(axis=1)
         if not found.all():
-            raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
+            # A finite fabric with a notch in its outline (a letter's inner corner) may be stitched across
+            # the notch: the thread spans the gap and the segment lies in no face there. Only the faces the
+            # segment does cross hold the stitch; the gap closes with the line (Eq. 1c needs no face).
+            if grid.periodic:  # pragma: no cover - a periodic grid covers the plane
+                raise PatternError("a stitching segment leaves the fabric grid; check the pattern's lines.")
+            out = np.flatnonzero(long)[np.unique(np.flatnonzero(~found) % int(long.sum()))]
+            a0 = positions[seg_i[out[0]]]
+            warnings.append(f"{len(out)} stitching segment(s) cross outside the fabric (a notch of its outline), "
+                            f"the first from ({a0[0]:g}, {a0[1]:g}); the thread spans the gap")
         # a sample on an edge or corner between different faces (a segment running along the faces' border)
         # marks none of them
+        hits, found = hits[found], np.flatnonzero(found)
         hc = np.where(hits >= 0, comp[np.maximum(hits, 0)], -1)
         first = hc[np.arange(len(hc)), np.argmax(hits >= 0, axis=1)]
         one_face = np.all((hc < 0) | (hc == first[:, None]), axis=1)
@@ -567,15 +578,18 @@ def _faces(grid: _Grid, loops_of, comp: np.ndarray, wraps: np.ndarray, has_stitc
 
 
 def _check_crossing_diagonals(grid: _Grid, faces: list[TangramFace], tri_face: np.ndarray, T: np.ndarray,
-                              crossing_tris: np.ndarray) -> None:
-    """A cell whose two underlay diagonals cross must lie inside an underlay face (else the Tangram is not planar)."""
+                              crossing_tris: np.ndarray, warnings: list[str]) -> None:
+    """A cell whose two underlay diagonals cross inside a pleat face makes the Tangram non-planar there: both
+    diagonals stay rigid and ``warnings`` says so (the closing decides whether such a pattern closes)."""
     bad = [t for t in crossing_tris if faces[tri_face[t]].kind != "underlay"]
     if bad:
+        # Both diagonals join their lines at the minimum distance (Def. 4.1), so both are underlay edges and
+        # both stay rigid; they cross inside a pleat face, so the Tangram is not a planar graph there. Eq. (1)
+        # needs no planarity: closing decides whether the pattern closes (Remark B.1; the widened pattern of
+        # Fig. 28 is of this kind).
         P = grid.positions[T[bad[0], 0]]
-        raise PatternError(
-            f"both diagonals of the grid cell at ({P[0]:g}, {P[1]:g}) are underlay edges and cross inside a "
-            "pleat face; the Tangram of this pattern is not planar. Move one of the four stitching lines."
-        )
+        warnings.append(f"both diagonals of {len(bad)} grid cell(s) are underlay edges crossing inside a pleat "
+                        f"face, the first at ({P[0]:g}, {P[1]:g}): the Tangram is not planar there")
 
 
 def _edge_sets(grid: _Grid, C: _Candidates, U: np.ndarray, US: np.ndarray, lines

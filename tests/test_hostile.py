@@ -143,6 +143,46 @@ def test_cli_ctrl_c_writes_nothing(capsys, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_cli_ctrl_c_during_imports(capsys, monkeypatch):
+    """Ctrl-C while a command loads its modules (numpy, scipy and the stages are imported on first use)."""
+    import importlib.abc
+    import sys
+
+    class Interrupting(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "smocknb.svg":
+                raise KeyboardInterrupt
+            return None
+
+    monkeypatch.delitem(sys.modules, "smocknb.svg", raising=False)
+    monkeypatch.setattr(sys, "meta_path", [Interrupting(), *sys.meta_path])
+    assert "interrupted" in one_line_error(capsys, main(["pattern", "arrow"]), 130)
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_cli_tiled_mutated_star(tmp_path, capsys, k):
+    """`pattern FILE --tiles 2x2` with a STAR whose k-th line point is moved by one grid step (this crashed
+    with 'negative axis 1 index' in the closing): a verdict or one line, never a traceback."""
+    from smocknb.pattern import load_pattern
+
+    star = load_pattern("star")
+    lines = [[tuple(p) for p in ln] for ln in star.lines]
+    flat = [(i, j) for i, ln in enumerate(lines) for j in range(len(ln))]
+    i, j = flat[k % len(flat)]
+    x, y = lines[i][j]
+    lines[i][j] = ((x + 1) % star.X, y)
+    f = tmp_path / "star.json"
+    f.write_text(UnitPattern(name="star_mut", grid=(star.X, star.Y), lines=tuple(tuple(ln) for ln in lines))
+                 .to_json(), encoding="utf-8")
+    code = main(["pattern", str(f), "--tiles", "2x2", "--json"])
+    out = capsys.readouterr()
+    assert code in (0, 2) and "Traceback" not in out.err
+    if code == 0:
+        assert "well_constrained" in json.loads(out.out)
+    else:
+        assert len(out.err.strip().splitlines()) == 1
+
+
 # ---------------------------------------------------------------------- limits, each checked before work
 
 
@@ -371,6 +411,48 @@ def test_stopped_optimize_is_marked_and_rerun():
     assert pipe.status()["optimize"] == "stopped" and pipe.optimize.stopped
     pipe.run(until="optimize")
     assert pipe.status()["optimize"] == "ready" and not pipe.optimize.stopped
+
+
+def test_stopped_optimize_resumes_from_its_iterate():
+    """Stop, then run again: the optimize goes on at the next outer iteration from the stopped fabric (warm
+    start), keeps the history it had, and the preview is never built on the stopped result."""
+    pipe = Pipeline(mesh=builtin_mesh("saddle", 10), field__lines=40)
+    it = pipe.iterate_optimize()
+    snaps = [next(it), next(it)]
+    it.close()  # the Stop button
+    stopped = pipe.optimize
+    assert stopped.stopped and stopped.iterations == 2 and pipe.status()["preview"] == "missing"
+    # again through the generator: the first new snapshot is outer iteration 2, started from the stopped Y
+    it = pipe.iterate_optimize()
+    third = next(it)
+    it.close()
+    assert third.iteration == 2 and pipe.optimize.stopped and pipe.optimize.iterations == 3
+    assert third.E_shape <= snaps[-1].E_shape * (1 + 1e-9)
+    # and through run(): it continues at iteration 3 and finishes
+    seen: list[int] = []
+    pipe.run(until="optimize", progress=lambda stage, k, value: seen.append(k) if stage == "optimize" else None)
+    res = pipe.optimize
+    assert seen and seen[0] == 3 and not res.stopped and pipe.status()["optimize"] == "ready"
+    assert [h.E_shape for h in res.history[:3]] == [s.E_shape for s in (*snaps, third)]
+    assert res.iterations == 3 + len(seen)
+
+
+def test_interrupted_run_keeps_a_stopped_optimize_and_resumes():
+    """Ctrl-C during ``run()`` (here: a progress callback raising KeyboardInterrupt) keeps the optimize so far
+    as stopped; the next run goes on from it."""
+    pipe = Pipeline(mesh=builtin_mesh("saddle", 10), field__lines=40)
+
+    def stop_at_second(stage, k, value):
+        if stage == "optimize" and k == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        pipe.run(until="preview", progress=stop_at_second)
+    assert pipe.status()["optimize"] == "stopped" and pipe.optimize.iterations == 2
+    assert pipe.status()["preview"] == "missing"
+    seen: list[int] = []
+    pipe.run(until="optimize", progress=lambda stage, k, value: seen.append(k) if stage == "optimize" else None)
+    assert seen[0] == 2 and pipe.status()["optimize"] == "ready"
 
 
 def test_topology_is_checked_before_closing(monkeypatch):

@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from ..geometry.lsq import (
     edge_vectors,
     length_jacobian,
-    levenberg_marquardt,
+    levenberg_marquardt_reused,
     procrustes_2d,
     vector_jacobian,
 )
@@ -36,11 +36,20 @@ PARAMS = (
     Param("max_iterations", 200, "Levenberg–Marquardt iterations for the closed configuration.", "int", 1, 10000),
     Param("path_iterations", 40, "Levenberg–Marquardt iterations per intermediate continuation step (these are "
           "warm starts and animation frames; where one η for all lines is infeasible they stall).", "int", 1, 10000),
-    Param("tolerance", 1e-9, "Residual below which a closed configuration exists (Remark B.1).", "float",
+    Param("tolerance", 1e-9, "Residual, per unit of the pattern's edge length, below which a closed "
+          "configuration exists (Remark B.1).", "float",
           1e-15, 1e-2),
     Param("alpha_rigid", 1.0, "Weight α_r of the rigidity term (1b).", "float", 1e-6, 1e6),
     Param("alpha_stitch", 1.0, "Weight α_s of the stitching term (1c).", "float", 1e-6, 1e6),
 )
+
+
+# (window, relative decrease) below which a Levenberg–Marquardt solve ends as stalled, for intermediate
+# continuation steps, the final step and the restarts from other starts
+PATH_STALL = (4, 1e-2)
+FINAL_STALL = (25, 1e-6)
+RESTART_STALL = (10, 1e-4)
+MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
 
 
 @dataclass(frozen=True)
@@ -56,7 +65,13 @@ class Configuration:
 
 
 class _System:
-    """Residuals and Jacobian of Eq. (1) for one Tangram (uid space)."""
+    """Residuals and Jacobian of Eq. (1) for one Tangram (uid space).
+
+    The unknowns ``z`` are in units of ``unit``: 1, or for a median rigid-edge length outside [1/16, 16] the
+    power of two nearest it, so a pattern drawn in micrometres or in kilometres is solved as the same numbers
+    (a power of two scales exactly); ``pack`` / ``unpack`` convert from and to the pattern's own units,
+    ``measure`` reports in them.
+    """
 
     def __init__(self, tg: Tangram, alpha_rigid: float = 1.0, alpha_stitch: float = 1.0) -> None:
         self.tg = tg
@@ -67,22 +82,33 @@ class _System:
         self.ri, self.rj, self.rs = uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64)
         self.si, self.sj, self.ss = uid[SE[:, 0]], uid[SE[:, 1]], SS.astype(np.float64)
         X0, T0 = tg.X_open, tg.periods
-        self.rl = np.linalg.norm(edge_vectors(X0, T0, self.ri, self.rj, self.rs), axis=1)
-        self.sl = np.linalg.norm(edge_vectors(X0, T0, self.si, self.sj, self.ss), axis=1)
+        rl = np.linalg.norm(edge_vectors(X0, T0, self.ri, self.rj, self.rs), axis=1)
+        typical = float(np.median(rl[rl > 0])) if np.any(rl > 0) else 1.0
+        self.unit = 1.0
+        if np.isfinite(typical) and typical > 0 and not 2.0**-4 <= typical <= 2.0**4:
+            self.unit = float(2.0 ** np.round(np.log2(typical)))
+        self.rl = rl / self.unit
+        self.sl = np.linalg.norm(edge_vectors(X0, T0, self.si, self.sj, self.ss), axis=1) / self.unit
         self.wr = np.sqrt(alpha_rigid)
         self.ws = np.sqrt(alpha_stitch)
         self.n_z = 2 * self.n + (4 if self.periodic else 0)
 
     def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
+        z = np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
+        return z / self.unit
 
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X, T = self._xt(z)
+        return X * self.unit, T * self.unit
+
+    def _xt(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and periods in units of ``unit``."""
         X = z[: 2 * self.n].reshape(-1, 2)
-        T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods
+        T = z[2 * self.n :].reshape(2, 2) if self.periodic else self.tg.periods / self.unit
         return X, T
 
-    def residuals(self, z: np.ndarray, eta: float, jac: bool = True) -> tuple[np.ndarray, Any]:
-        X, T = self.unpack(z)
+    def residuals(self, z: np.ndarray, eta: float, jac: bool = True, coo: bool = False) -> tuple[np.ndarray, Any]:
+        X, T = self._xt(z)
         dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
         ds = edge_vectors(X, T, self.si, self.sj, self.ss)
         r_rig = self.wr * (np.linalg.norm(dr, axis=1) - self.rl)
@@ -102,46 +128,53 @@ class _System:
         J = sp.coo_matrix(
             (np.concatenate([self.wr * c, self.ws * c2]), (np.concatenate([a, a2]), np.concatenate([b, b2]))),
             shape=(len(r), self.n_z),
-        ).tocsr()
-        return r, J
+        )
+        return r, (J if coo else J.tocsr())
 
     def measure(self, z: np.ndarray, eta: float) -> tuple[float, float]:
-        X, T = self.unpack(z)
+        """(stitching, rigid) residual: max over edges of the length error, in the pattern's units."""
+        X, T = self._xt(z)
         dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
         ds = edge_vectors(X, T, self.si, self.sj, self.ss)
         rig = float(np.max(np.abs(np.linalg.norm(dr, axis=1) - self.rl), initial=0.0))
         st = float(np.max(np.abs(np.linalg.norm(ds, axis=1) - eta * self.sl), initial=0.0))
-        return st, rig
+        return st * self.unit, rig * self.unit
 
-    def solve(self, z0: np.ndarray, eta: float, max_iterations: int) -> tuple[np.ndarray, int]:
-        """LM solve with three gauge rows (centroid and mean rotation relative to ``z0``).
+    def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
+              stall: tuple[int, float] = (25, 1e-6)) -> tuple[np.ndarray, int]:
+        """LM solve with three sparse gauge rows: vertex ``a`` stays put, ``b`` keeps its direction from ``a``.
 
-        The gauge rows vanish at the best-aligned solution, so they select a representative of the rigid
-        motions without changing which configurations solve Eq. (1); they keep the normal equations
-        non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
+        ``a`` is the underlay vertex nearest the centroid of ``z0``, ``b`` the one farthest from ``a``. The rows
+        vanish at the solution that has ``a`` where it was and ``b`` on the ray from ``a`` it was on, so they
+        select a representative of the rigid motions without changing which configurations solve Eq. (1);
+        they keep the normal equations non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
+        Rows that involve only two vertices keep ``JᵀJ`` as sparse as the Tangram (rows over all vertices made
+        it dense, and each factorization cost a dense one). ``stall``: (window, relative decrease) below which
+        the solve ends at a positive minimum.
         """
-        X0, _ = self.unpack(z0)
+        X0, _ = self._xt(z0)
         X0 = X0.copy()
-        c0 = X0.mean(axis=0)
-        Q = X0 - c0
-        n = self.n
-        gw = 1.0 / np.sqrt(n)
-        rows = np.concatenate([np.zeros(n), np.ones(n), np.full(n, 2), np.full(n, 2)])
-        cols = np.concatenate([2 * np.arange(n), 2 * np.arange(n) + 1, 2 * np.arange(n), 2 * np.arange(n) + 1])
-        vals = gw * np.concatenate([np.full(n, 1.0 / n) * np.sqrt(n), np.full(n, 1.0 / n) * np.sqrt(n),
-                                    -Q[:, 1], Q[:, 0]])
-        G = sp.coo_matrix((vals, (rows, cols)), shape=(3, self.n_z)).tocsr()
+        a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
+        b = int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1)))
+        q = X0[b] - X0[a]
+        q = q / max(float(np.linalg.norm(q)), 1e-300)
+        pa = X0[a].copy()
+        rows = np.array([0, 1, 2, 2, 2, 2])
+        cols = np.array([2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1])
+        vals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
+        nr = len(self.ri) + (len(self.si) if eta > 0 else 2 * len(self.si))
 
         def fun(z: np.ndarray):
-            r, J = self.residuals(z, eta)
-            X, _ = self.unpack(z)
-            c = X.mean(axis=0)
-            P = X - c
-            g = gw * np.array([np.sqrt(n) * (c[0] - c0[0]), np.sqrt(n) * (c[1] - c0[1]),
-                               float(np.sum(Q[:, 0] * P[:, 1] - Q[:, 1] * P[:, 0]))])
-            return np.concatenate([r, g]), sp.vstack([J, G]).tocsr()
+            r, J = self.residuals(z, eta, coo=True)
+            X, _ = self._xt(z)
+            d = X[b] - X[a]
+            g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
+            Jg = sp.coo_matrix((np.concatenate([J.data, vals]), (np.concatenate([J.row, rows + nr]),
+                                np.concatenate([J.col, cols]))), shape=(nr + 3, self.n_z))
+            return np.concatenate([r, g]), Jg
 
-        res = levenberg_marquardt(fun, z0, max_iterations=max_iterations)
+        res = levenberg_marquardt_reused(fun, z0, max_iterations=max_iterations, stall_window=stall[0],
+                                         stall_rtol=stall[1])
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
@@ -347,29 +380,39 @@ def close_tangram(
     path = [open_cfg]
     etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
     for eta in etas:
-        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations)
+        # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
+        # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
+        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
+                              stall=PATH_STALL if eta > 0 else FINAL_STALL)
         z = system.align(z)
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)
         path.append(Configuration(float(eta), X.copy(), T.copy(), st, rig, its))
     # Uniform shrinking (one η for all lines) is not always feasible with rigid faces, and continuation
     # can then end in a local minimum; the closed configuration is also sought from other starts.
-    tol = params.tolerance
+    tol = params.tolerance * system.unit  # in the pattern's units (the tolerance is per unit length)
 
     def worst(c: Configuration) -> float:
         return max(c.stitch_residual, c.rigid_residual)
 
     full = path[-1]
     if worst(full) >= tol:
-        for start in (path[0], path[len(path) // 2], *path[1:-1]):
-            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500))
+        # other starts: the open configuration, the middle of the path, then the intermediate steps that
+        # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
+        # ends in the minimum already found (to 0.1 %)
+        feasible = [c for c in path[1:-1] if worst(c) < tol]
+        starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
+        for start in (path[k] for k in starts):
+            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
+                                   stall=RESTART_STALL)
             zz = system.align(zz)
             st, rig = system.measure(zz, 0.0)
+            same = abs(max(st, rig) - worst(full)) <= 1e-3 * worst(full)
             if max(st, rig) < worst(full):
                 X, T = system.unpack(zz)
                 full = Configuration(0.0, X.copy(), T.copy(), st, rig, its)
                 path[-1] = full
-            if worst(full) < tol:
+            if worst(full) < tol or same:  # closed, or the same minimum again: other starts find it too
                 break
     ok = full.stitch_residual < tol and full.rigid_residual < tol
     if ok:
