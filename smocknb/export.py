@@ -292,7 +292,7 @@ def not_converged_banner(pipe: Any) -> str:
         why.append(f"E_shape {opt.E_shape:.2g} > tolerance {opt.params.tolerance:g}")
     v = opt.validity
     if v is not None and not v.valid:
-        why.append(f"tangled fabric: {v.overlap_fraction:.1%} overlap, "
+        why.append(f"tangled fabric: {100 * v.overlap_fraction:.2g}% overlap, "
                    f"{v.stitch_crossings + v.stitch_edge_crossings} crossings, {v.flipped} flips")
     if opt.stopped:
         why.append("stopped early")

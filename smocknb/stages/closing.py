@@ -6,6 +6,12 @@ unknowns, so the closed cell tiles the plane. At ``η = 0`` the stitching residu
 itself, which is smooth where the segment vanishes and has the same energy ``|d|²``. The closed
 configuration is reached by continuation in ``η`` from the open one (Fig. 6), each step a sparse
 Levenberg–Marquardt solve with analytic Jacobian.
+
+Lifted references are elements ``g = (0, s)`` of the cell's translation group (``smocknb.symmetry``): the
+closing acts on the periodic cell with its period vectors as unknowns, so every lifted edge vector is
+``g(x_j) − x_i = x_j + s @ T − x_i`` with the current ``T``. A rotational pattern (RESCH) is closed on its
+translational cell too; its rotations are measured on the result (``closed_tiling.measure_symmetry``),
+never imposed.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from ..geometry.lsq import (
 )
 from ..geometry.mvc import polygon_area
 from ..pattern import FinitePattern, UnitPattern
+from ..symmetry import SymmetryGroup
 from ..tangram import Tangram, build_tangram
 from .base import Param, Params, ResultDisplay
 
@@ -270,7 +277,10 @@ class ClosingResult(ResultDisplay):
         uid = self.tangram.uid[ids]
         if np.any(uid < 0):
             raise ValueError("only underlay vertices have closed positions")
-        return c.X[uid] + np.asarray(shifts, dtype=np.float64) @ c.periods
+        shifts = np.asarray(shifts, dtype=np.float64)
+        if not self.tangram.periodic:  # a finite pattern: no lattice, every shift is zero
+            return c.X[uid] + shifts @ c.periods
+        return SymmetryGroup.translational(c.periods).apply(None, shifts, c.X[uid])
 
     def face_areas(self, config: Configuration | None = None, kind: str = "pleat") -> np.ndarray:
         """Signed areas (all loops: outer minus holes) of the bounded faces of a kind in a configuration."""
