@@ -344,14 +344,23 @@ def vertex_closed_uv(pt: PatternTangram, X_line: np.ndarray, lattice: np.ndarray
     return X_line[pt.vertex_line] + (own - rep) @ lattice
 
 
-def closed_area_vertices(pt: PatternTangram, Xv: np.ndarray) -> float:
-    """Area of the closed Tangram's faces from per-vertex closed positions ``Xv`` (n, 2)."""
+def closed_area_surface(pt: PatternTangram, Y_line: np.ndarray, Xv: np.ndarray) -> float:
+    """Area of the closed Tangram's faces on the surface: underlay triangles and complete pleat faces with their
+    closed points ``Y_line`` (L, 3) per line, as the independent check measures it from ``pattern.json``.
+
+    In the plane a face straddling a seam has corners in two charts, so its planar area depends on which copy
+    is counted; on the surface every copy of a line is one point. A loop counts positive or negative (a hole)
+    by its orientation in the closed parameter plane ``Xv`` (n, 2) per fabric vertex.
+    """
     T = pt.underlay_triangles
-    a, b, c = Xv[T[:, 0]], Xv[T[:, 1]], Xv[T[:, 2]]
-    area = 0.5 * float(np.sum((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])))
-    for s, e in zip(pt.area_ptr[:-1], pt.area_ptr[1:], strict=True):
-        P = Xv[pt.area_idx[s:e]]
-        area += 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+    P = Y_line[pt.vertex_line[T]]
+    area = 0.5 * float(np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1).sum())
+    for s, e in zip(pt.area_ptr[:-1], pt.area_ptr[1:], strict=True):  # complete pleat faces: a few hundred
+        idx = pt.area_idx[s:e]
+        Q = Y_line[pt.vertex_line[idx]]
+        q = Xv[idx]
+        sign = 1.0 if np.sum(q[:, 0] * np.roll(q[:, 1], -1) - np.roll(q[:, 0], -1) * q[:, 1]) >= 0 else -1.0
+        area += sign * 0.5 * float(np.linalg.norm(np.cross(Q, np.roll(Q, -1, axis=0)).sum(axis=0)))
     return area
 
 

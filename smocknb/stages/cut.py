@@ -186,7 +186,7 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
     """The seam branch: one fabric piece of the tiling across the seams of a cylinder or torus."""
     from ..seams import (
         clean_seamed,
-        closed_area_vertices,
+        closed_area_surface,
         drop_seamed,
         find_seams,
         seamed_tangram,
@@ -232,10 +232,11 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
     Y_closed = field.line_xyz[idx]
     lattice = field.scale * np.asarray(closing.periods_closed, dtype=np.float64)
     Xv = vertex_closed_uv(pt, X_closed, lattice, tg.line_shift)
-    P = field.uv[field.uv_faces]
-    uv_area = 0.5 * float(np.abs((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
-                                 - (P[:, 2, 0] - P[:, 0, 0]) * (P[:, 1, 1] - P[:, 0, 1])).sum())
-    coverage = closed_area_vertices(pt, Xv) / uv_area
+    # coverage on the surface (planar areas of faces across a seam depend on the chart they are counted in)
+    M = field.mesh
+    tri = np.asarray(M.V, dtype=np.float64)[np.asarray(M.F)]
+    surface = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+    coverage = closed_area_surface(pt, Y_closed, Xv) / surface
     for a in (X_closed, Y_closed):
         a.flags.writeable = False
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=seams.pairs, seam_rotation=seams.rotation,
