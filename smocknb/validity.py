@@ -165,6 +165,56 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray) -> tupl
     return ll, le
 
 
+class CrossingGuard:
+    """Counts proper crossings among the stitching-line segments and the underlay edges of a moving layout,
+    cheaply enough to run on every trial step of an optimization (vectorised, candidate pairs reused).
+
+    Candidate pairs are the segments whose bounding discs, widened by a margin ``m`` (half the median
+    segment length), meet at a reference layout; they stay complete while no vertex has moved more than
+    ``m / 2`` from it (disc centres and radii move at most that much each), after which they are rebuilt.
+    Underlay edges crossing each other are counted too: that is how disconnected underlay faces (DIAMOND)
+    begin to slide over each other.
+
+    Parameters
+    ----------
+    Y0 : (n, 2) float64 start layout ; lines : stitching lines (vertex ids) ; edges : (e, 2) int64 underlay edges
+    """
+
+    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray) -> None:
+        S, sid = line_segments(lines)
+        E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.S = np.concatenate([S, E])
+        # edges get ids of their own, so that no edge pair is skipped as "the same line"
+        self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
+        self._ref: np.ndarray | None = None
+        self._i = self._j = np.zeros(0, dtype=np.int64)
+        self.margin = 0.0
+        self.base = self.count(Y0)
+
+    def _rebuild(self, Y: np.ndarray) -> None:
+        C, r = _bounding_discs(Y, self.S)
+        lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
+        self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
+        i, j = _near_pairs(C, r + self.margin)
+        keep = self.sid[i] != self.sid[j]
+        a, b = self.S[i[keep]], self.S[j[keep]]
+        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
+        self._i, self._j = i[keep][~shared], j[keep][~shared]
+        self._ref = np.array(Y, dtype=np.float64)
+
+    def count(self, Y: np.ndarray) -> int:
+        """Proper crossings in layout ``Y`` (n, 2)."""
+        if len(self.S) < 2:
+            return 0
+        if self._ref is None or float(np.linalg.norm(Y - self._ref, axis=1).max()) > 0.5 * self.margin:
+            self._rebuild(Y)
+        return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
+
+    def grows(self, Y: np.ndarray) -> bool:
+        """True when ``Y`` has more crossings than the start layout."""
+        return self.count(Y) > self.base
+
+
 def flipped_faces(Y: np.ndarray, T: np.ndarray, reference: np.ndarray | None = None) -> int:
     """Underlay triangles whose orientation differs from ``reference`` (n, 2) or, without one, from the
     orientation of the majority."""
@@ -286,5 +336,5 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
     return out
 
 
-__all__ = ["Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments", "overlap_area",
+__all__ = ["CrossingGuard", "Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments", "overlap_area",
            "signed_areas", "stitch_crossings"]

@@ -20,10 +20,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ParameterError
+from ..geometry.barrier import InjectivityBarrier
 from ..geometry.lsq import NormalEquations, ReusedFactorSolver
 from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
-from ..validity import Validity, fabric_validity
+from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 
@@ -50,6 +51,12 @@ PARAMS = (
           "choice", choices=("auto", "always", "never")),
     Param("w_anchor", 0.1, "Weight keeping sliding closed points near the pulled-back remesh (relative to the "
           "mean edge length); decays like the pleat weight.", "float", 0.0, 1e6),
+    Param("w_barrier", 1.0, "Initial weight of the injectivity barrier that keeps fabric vertices away from the "
+          "stitching lines and underlay edges they are not on (not in the paper; decays like the pleat weight). "
+          "Steps that make lines cross are rejected whatever the weight; the barrier steers the layout around "
+          "such steps. 0: rejection only.", "float", 0.0, 1e6),
+    Param("barrier_reach", 0.1, "Distance, in mean target edge lengths, below which the barrier acts.", "float",
+          1e-4, 1.0),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -262,6 +269,13 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     state = _SlideState(mesh, Z0) if can_slide and params.slide == "always" else None
     history: list[float] = []
     guard = TangleGuard(Y, pt.underlay_triangles)
+    placer = FloatingPlacer(op.X_open, pt.lines, floating)
+    crossings = CrossingGuard(placer(Y), pt.lines, pt.rigid_edges)
+    lsegs, lids = line_segments(pt.lines)
+    barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
+                                 np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
+                                 pt.underlay_triangles, params.barrier_reach * en.h)
+    wb = params.w_barrier
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
     t0 = time.perf_counter()
@@ -272,14 +286,18 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if can_slide:
         normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
-    placer = FloatingPlacer(op.X_open, pt.lines, floating)
 
-    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
+    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix, np.ndarray,
+                                                                  sp.coo_matrix]:
+        # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
+        rb, Jb = barrier.residuals(Yk, en.n_unknowns)
+        rb = np.sqrt(wb) * rb
+        Jb = Jb * np.sqrt(wb)
         if st is None:
-            return en.residuals(Yk, ws, wp)
+            return (*en.residuals(Yk, ws, wp), rb, Jb)
         # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
         # this round (weight PROX): one quadratic, so one residual block
-        return en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
+        return (*en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target), rb, Jb)
 
     Z_target = Z0
     for k in range(max_outer):
@@ -291,10 +309,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         free = fixed_free if state is None else slide_free
         normal = normals[state is not None]
         with serial_blas():
-            r, J = evaluate(Y, state)
-            cost = float(r @ r)
+            r, J, rb, Jb = evaluate(Y, state)
+            cost = float(r @ r) + float(rb @ rb)
             for _ in range(params.max_inner):
                 H, g = normal.assemble(J, r)
+                if len(rb):
+                    Jbf = sp.csc_matrix(Jb)[:, free]
+                    H = (H + (Jbf.T @ Jbf)).tocsc()
+                    g = g + Jbf.T @ rb
                 D = H.diagonal()
                 step_ok = False
                 for _ in range(20):
@@ -303,15 +325,15 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     dz[free] = -solver.solve(A, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
-                    if guard.tangles(Y_new):
+                    if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
                         lam *= 5
                         continue
-                    r_new, J_new = evaluate(Y_new, st_new)
-                    c_new = float(r_new @ r_new)
+                    r_new, J_new, rb_new, Jb_new = evaluate(Y_new, st_new)
+                    c_new = float(r_new @ r_new) + float(rb_new @ rb_new)
                     if c_new < cost:
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
-                        Y, state, r, J, cost = Y_new, st_new, r_new, J_new, c_new
+                        Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -330,6 +352,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             return
         wp *= decay
         wa *= decay
+        wb *= decay
 
 
 def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:

@@ -1,0 +1,129 @@
+"""An injectivity barrier for flat fabric layouts: keeps every vertex away from the segments it is not on.
+
+Two segments of a continuously moving layout can only begin to cross when an endpoint of one touches the
+other. So a residual per (vertex, segment) pair that grows as their distance ``d`` falls below ``δ``,
+
+    r = √w · (1 − d / δ)    for d < δ,   0 otherwise,
+
+pushes stitching lines and underlay edges apart before they meet (its square is C¹ in the layout). The
+optimizer's line search rejects any step that crosses anyway, so the barrier only has to steer. Pairs that
+are already closer than ``δ`` in the start layout, a vertex and a segment of the same underlay triangle
+(the flip guard covers those) and a vertex on the segment's own stitching line are left out.
+
+Candidate pairs come from one KD-tree query with a margin and are reused while no vertex has moved by more
+than half of it (the same reasoning as :class:`smocknb.validity.CrossingGuard`); all of it is vectorised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+
+def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                               np.ndarray]:
+    """Distances (k,) of points P to segments AB (all (k, 2)), the parameter t (k,) of the closest point
+    ``A + t (B − A)`` and the unit vector (k, 2) from it to P."""
+    ab = B - A
+    t = np.clip(np.sum((P - A) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
+    w = P - (A + t[:, None] * ab)
+    d = np.linalg.norm(w, axis=1)
+    return d, t, w / np.maximum(d, 1e-300)[:, None]
+
+
+class InjectivityBarrier:
+    """Barrier residuals of a layout with ``n`` vertices over its segments ``S`` (s, 2).
+
+    Parameters
+    ----------
+    Y0 : (n, 2) float64 start layout (must be valid: no crossings)
+    S : (s, 2) int64 segments (stitching-line segments and underlay edges)
+    owner : (s,) int64 — the stitching line of a segment, −1 for underlay edges
+    vertex_line : (n,) int64 — the stitching line of each vertex (−1: none)
+    triangles : (t, 3) int64 underlay triangles
+    delta : float — the barrier's reach (layout units)
+    weight : float — w
+    """
+
+    def __init__(self, Y0: np.ndarray, S: np.ndarray, owner: np.ndarray, vertex_line: np.ndarray,
+                 triangles: np.ndarray, delta: float, weight: float = 1.0) -> None:
+        self.S = np.asarray(S, dtype=np.int64).reshape(-1, 2)
+        self.owner = np.asarray(owner, dtype=np.int64)
+        self.vline = np.asarray(vertex_line, dtype=np.int64)
+        self.n = len(Y0)
+        self.delta = float(delta)
+        self.sw = float(np.sqrt(weight))
+        ns = len(self.S)
+        T = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+        # (vertex, segment) keys of a triangle's vertex and its opposite edge, in both edge directions
+        seg_key = {}
+        if ns:
+            a = np.minimum(self.S[:, 0], self.S[:, 1])
+            b = np.maximum(self.S[:, 0], self.S[:, 1])
+            seg_key = {"keys": a * self.n + b, "ids": np.arange(ns)}
+        excl = []
+        if len(T) and ns:
+            order = np.argsort(seg_key["keys"])
+            sk = seg_key["keys"][order]
+            for k in range(3):
+                v, e0, e1 = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
+                key = np.minimum(e0, e1) * self.n + np.maximum(e0, e1)
+                pos = np.clip(np.searchsorted(sk, key), 0, len(sk) - 1)
+                hit = sk[pos] == key
+                excl.append(v[hit] * ns + seg_key["ids"][order[pos[hit]]])
+        self._ns = ns
+        self._margin = 0.0
+        self._ref: np.ndarray | None = None
+        self._v = self._s = np.zeros(0, dtype=np.int64)
+        self._excluded = np.unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
+        v, s = self._candidates(np.asarray(Y0, dtype=np.float64))
+        d = point_segment_distance(Y0[v], Y0[self.S[s, 0]], Y0[self.S[s, 1]])[0]
+        near = d < self.delta
+        self._excluded = np.union1d(self._excluded, v[near] * ns + s[near])
+        self._ref = None  # rebuild candidates without the newly excluded pairs
+
+    def _candidates(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._ref is not None and float(np.linalg.norm(Y - self._ref, axis=1).max()) <= 0.5 * self._margin:
+            return self._v, self._s
+        if self._ns == 0 or self.n == 0:
+            return self._v, self._s
+        A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
+        C = 0.5 * (A + B)
+        rad = 0.5 * np.linalg.norm(B - A, axis=1)
+        self._margin = max(self.delta, 1e-300)
+        reach = float(rad.max()) + self.delta + self._margin
+        lists = cKDTree(C).query_ball_point(Y, reach)
+        cnt = np.fromiter((len(x) for x in lists), dtype=np.int64, count=self.n)
+        v = np.repeat(np.arange(self.n), cnt)
+        s = np.fromiter((j for x in lists for j in x), dtype=np.int64, count=int(cnt.sum()))
+        ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + self.delta + self._margin
+        ok &= (self.S[s, 0] != v) & (self.S[s, 1] != v)
+        ok &= ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
+        key = v * self._ns + s
+        ok &= ~np.isin(key, self._excluded, assume_unique=False)
+        self._v, self._s = v[ok], s[ok]
+        self._ref = Y.copy()
+        return self._v, self._s
+
+    def residuals(self, Y: np.ndarray, n_unknowns: int, row0: int = 0
+                  ) -> tuple[np.ndarray, sp.coo_matrix]:
+        """Active residuals (k,) at ``Y`` (n, 2) and their (k, n_unknowns) Jacobian over ``Y.ravel()``."""
+        v, s = self._candidates(Y)
+        a, b = self.S[s, 0], self.S[s, 1]
+        d, t, u = point_segment_distance(Y[v], Y[a], Y[b])
+        on = d < self.delta
+        v, a, b, d, t, u = v[on], a[on], b[on], d[on], t[on], u[on]
+        k = len(v)
+        r = self.sw * (1.0 - d / self.delta)
+        g = -(self.sw / self.delta)
+        # ∂d/∂p = u, ∂d/∂a = −(1 − t) u, ∂d/∂b = −t u (the closest point's own motion is orthogonal to u)
+        vals = g * np.concatenate([u, -(1 - t)[:, None] * u, -t[:, None] * u], axis=1)
+        cols = np.stack([2 * v, 2 * v + 1, 2 * a, 2 * a + 1, 2 * b, 2 * b + 1], axis=1)
+        rows = np.repeat(np.arange(k), 6)
+        J = sp.coo_matrix((vals.ravel(), (rows, cols.ravel())), shape=(k, n_unknowns))
+        return r, J
+
+    def energy(self, Y: np.ndarray) -> float:
+        r, _ = self.residuals(Y, 2 * self.n)
+        return float(r @ r)
