@@ -336,5 +336,5 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
     return out
 
 
-__all__ = ["CrossingGuard", "Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments", "overlap_area",
-           "signed_areas", "stitch_crossings"]
+__all__ = ["CrossingGuard", "Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments",
+           "overlap_area", "signed_areas", "stitch_crossings"]

@@ -93,10 +93,8 @@ class InjectivityBarrier:
         rad = 0.5 * np.linalg.norm(B - A, axis=1)
         self._margin = max(self.delta, 1e-300)
         reach = float(rad.max()) + self.delta + self._margin
-        lists = cKDTree(C).query_ball_point(Y, reach)
-        cnt = np.fromiter((len(x) for x in lists), dtype=np.int64, count=self.n)
-        v = np.repeat(np.arange(self.n), cnt)
-        s = np.fromiter((j for x in lists for j in x), dtype=np.int64, count=int(cnt.sum()))
+        sd = cKDTree(Y).sparse_distance_matrix(cKDTree(C), reach, output_type="ndarray")
+        v, s = sd["i"].astype(np.int64), sd["j"].astype(np.int64)
         ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + self.delta + self._margin
         ok &= (self.S[s, 0] != v) & (self.S[s, 1] != v)
         ok &= ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
@@ -127,3 +125,46 @@ class InjectivityBarrier:
     def energy(self, Y: np.ndarray) -> float:
         r, _ = self.residuals(Y, 2 * self.n)
         return float(r @ r)
+
+
+class CollapseBarrier:
+    """Keeps triangles of a layout from collapsing: ``r = √w · (1 − A / (τ A₀))`` when a triangle's signed
+    area ``A`` (oriented like its start area ``A₀``) falls below ``τ A₀``, 0 otherwise.
+
+    Rigid underlay triangles keep their shape in a valid design, so the term is idle there; it matters when
+    the closed points slide: three closed points may then drift onto one line, and a degenerate cell costs
+    E_shape nothing while the flip guard blocks every step that would pass through it.
+
+    Parameters
+    ----------
+    Y0 : (n, 2) float64 start layout ; T : (t, 3) int64 triangles ; tau : float ; weight : float — w
+    """
+
+    def __init__(self, Y0: np.ndarray, T: np.ndarray, tau: float = 0.25, weight: float = 1.0) -> None:
+        self.T = np.asarray(T, dtype=np.int64).reshape(-1, 3)
+        A0 = signed_area(np.asarray(Y0, dtype=np.float64), self.T)
+        self.sign = np.where(A0 < 0, -1.0, 1.0)
+        self.floor = tau * np.abs(A0)
+        self.sw = float(np.sqrt(weight))
+
+    def residuals(self, Y: np.ndarray, n_unknowns: int) -> tuple[np.ndarray, sp.coo_matrix]:
+        """Active residuals (k,) at ``Y`` (n, 2) and their (k, n_unknowns) Jacobian over ``Y.ravel()``."""
+        A = self.sign * signed_area(Y, self.T)
+        on = np.flatnonzero(A < self.floor)
+        T = self.T[on]
+        p0, p1, p2 = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
+        r = self.sw * (1.0 - A[on] / self.floor[on])
+        # ∂A/∂p_k = ½ J (p_{k+1} − p_{k+2})ᵀ rotated: (y_{k+1} − y_{k+2}, x_{k+2} − x_{k+1}) / 2
+        grads = [0.5 * np.stack([q1[:, 1] - q2[:, 1], q2[:, 0] - q1[:, 0]], axis=1)
+                 for q1, q2 in ((p1, p2), (p2, p0), (p0, p1))]
+        g = (-(self.sw * self.sign[on] / self.floor[on]))[:, None] * np.concatenate(grads, axis=1)
+        cols = np.stack([2 * T[:, 0], 2 * T[:, 0] + 1, 2 * T[:, 1], 2 * T[:, 1] + 1, 2 * T[:, 2],
+                         2 * T[:, 2] + 1], axis=1)
+        J = sp.coo_matrix((g.ravel(), (np.repeat(np.arange(len(on)), 6), cols.ravel())), shape=(len(on), n_unknowns))
+        return r, J
+
+
+def signed_area(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(t,) signed areas of triangles T (t, 3) in a 2D layout Y (n, 2), positive counter-clockwise."""
+    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))

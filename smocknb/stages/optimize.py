@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ParameterError
-from ..geometry.barrier import InjectivityBarrier
+from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import NormalEquations, ReusedFactorSolver
 from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
@@ -42,7 +42,8 @@ PARAMS = (
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
-    Param("max_outer", 100, "Maximum outer iterations (schedule 'custom').", "int", 1, 10000),
+    Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
+          "many again as long as E_shape still falls by 10 % over 10 rounds).", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
     Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
           "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
@@ -275,6 +276,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
                                  np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
                                  pt.underlay_triangles, params.barrier_reach * en.h)
+    collapse = CollapseBarrier(Y, pt.underlay_triangles)
     wb = params.w_barrier
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
@@ -291,8 +293,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                                                                   sp.coo_matrix]:
         # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
         rb, Jb = barrier.residuals(Yk, en.n_unknowns)
-        rb = np.sqrt(wb) * rb
-        Jb = Jb * np.sqrt(wb)
+        rc, Jc = collapse.residuals(Yk, en.n_unknowns)
+        rb = np.concatenate([np.sqrt(wb) * rb, rc])
+        Jb = sp.vstack([Jb * np.sqrt(wb), Jc], format="coo")
         if st is None:
             return (*en.residuals(Yk, ws, wp), rb, Jb)
         # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
@@ -300,7 +303,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         return (*en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target), rb, Jb)
 
     Z_target = Z0
-    for k in range(max_outer):
+    k = -1
+    while True:
+        k += 1
+        if k >= max_outer and not _still_falling(history, state is not None, k, max_outer):
+            return
         if state is not None:
             Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
         if state is None and can_slide and _stalled(history, wp, ws, params.tolerance):
@@ -308,6 +315,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             wa = params.w_anchor
         free = fixed_free if state is None else slide_free
         normal = normals[state is not None]
+        # a line search that failed leaves λ huge; start every round from a moderate damping again
+        lam = min(lam, 1e-2)
         with serial_blas():
             r, J, rb, Jb = evaluate(Y, state)
             cost = float(r @ r) + float(rb @ rb)
@@ -352,7 +361,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             return
         wp *= decay
         wa *= decay
-        wb *= decay
+        wb = max(wb * decay, params.w_barrier * 1e-2)
+
+
+def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
+    """Rounds beyond ``max_outer`` (at most as many again) while the closed points slide and E_shape still
+    falls by 10 % or more over ``window`` rounds: sliding starts only once E_shape stalls, so late in the
+    schedule, and its last rounds must not be cut off while they still make progress."""
+    return sliding and k < 2 * max_outer and len(history) > window and history[-1] < 0.9 * history[-1 - window]
 
 
 def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:
