@@ -97,3 +97,75 @@ def test_optimize_reproduces_a_flat_target(slide):
     o = pipe.optimize
     assert o.converged and o.validity.valid and o.iterations <= 3
     assert np.abs(np.asarray(o.Y_closed)[:, 2]).max() < 1e-9  # closed points stay on the plane
+
+
+def _fd_jacobian(f, x, h=1e-7):
+    return np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))], axis=1)
+
+
+def barrier_problem():
+    from smocknb.geometry.barrier import InjectivityBarrier
+
+    # two segments and a free vertex near both, one segment being a stitching line of two points
+    Y = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.3], [0.2, 1.0], [0.9, 0.25], [2.0, 2.0]])
+    S = np.array([[0, 1], [3, 4]])
+    owner = np.array([-1, 0])
+    vline = np.array([-1, -1, -1, 0, 0, -1])
+    bar = InjectivityBarrier(Y + [[0, 0], [0, 0], [0, 5.0], [0, 0], [0, 0], [0, 0]], S, owner, vline,
+                             np.zeros((0, 3), dtype=np.int64), delta=0.5, weight=2.0)
+    return bar, Y
+
+
+def test_injectivity_barrier_jacobian_matches_finite_differences():
+    bar, Y = barrier_problem()
+    r, J = bar.residuals(Y, 2 * len(Y))
+    assert len(r) >= 2 and np.all(r > 0)  # vertex 2 is near both segments, vertex 4 near segment 0
+
+    def f(x):
+        rr, _ = bar.residuals(x.reshape(-1, 2), 2 * len(Y))
+        assert len(rr) == len(r)  # the active set does not change within the differences
+        return rr
+
+    assert np.allclose(J.toarray(), _fd_jacobian(f, Y.ravel()), atol=1e-6)
+
+
+def test_barriers_are_invariant_under_rigid_motions():
+    from smocknb.geometry.barrier import CollapseBarrier
+
+    bar, Y = barrier_problem()
+    c, s = np.cos(1.1), np.sin(1.1)
+    R = np.array([[c, -s], [s, c]])
+    r0 = bar.residuals(Y, 12)[0]
+    r1 = bar.residuals(Y @ R.T + [4.0, -2.0], 12)[0]
+    assert np.allclose(np.sort(r0), np.sort(r1), atol=1e-12)
+    T = np.array([[0, 1, 2], [1, 4, 2]])
+    col = CollapseBarrier(Y + [[0, 0], [0, 0], [0, 0.4], [0, 0], [0, 0], [0, 0]], T, tau=0.5)
+    q0, q1 = col.residuals(Y, 12)[0], col.residuals(Y @ R.T + [4.0, -2.0], 12)[0]
+    assert len(q0) >= 1 and np.allclose(q0, q1, atol=1e-12)
+
+
+def test_collapse_barrier_jacobian_and_activity():
+    from smocknb.geometry.barrier import CollapseBarrier
+
+    rng = np.random.default_rng(3)
+    Y0 = rng.normal(size=(8, 2))
+    T = np.array([[0, 1, 2], [2, 3, 4], [4, 5, 6], [5, 7, 6]])
+    col = CollapseBarrier(Y0, T, tau=0.5)
+    assert len(col.residuals(Y0, 16)[0]) == 0  # idle at the start layout
+    Y = Y0.copy()
+    Y[2] = 0.5 * (Y[0] + Y[1]) + 0.05 * (Y[2] - 0.5 * (Y[0] + Y[1]))  # squeeze triangle 0 to 5 % of its area
+    r, J = col.residuals(Y, 16)
+    assert len(r) == 1 and r[0] == pytest.approx(1 - 0.05 / 0.5)
+    Jfd = _fd_jacobian(lambda x: col.residuals(x.reshape(-1, 2), 16)[0], Y.ravel())
+    assert np.allclose(J.toarray(), Jfd, atol=1e-6)
+
+
+def test_crossing_guard_counts_new_crossings():
+    from smocknb.validity import CrossingGuard, stitch_crossings
+
+    Y = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.5], [0.5, 1.5]])
+    g = CrossingGuard(Y, [np.array([2, 3])], np.array([[0, 1]]))
+    assert g.base == 0 and not g.grows(Y + 0.01)
+    Y2 = Y.copy()
+    Y2[2] = [0.5, -0.5]  # the stitching line now crosses the underlay edge
+    assert g.grows(Y2) and g.count(Y2) == 1 == sum(stitch_crossings(Y2, [np.array([2, 3])], np.array([[0, 1]])))

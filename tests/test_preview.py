@@ -161,3 +161,26 @@ def test_preview_html_draws_in_a_real_browser(tmp_path):
     background = np.array([0.96, 0.96, 0.95])
     drawn = np.abs(img - background).sum(axis=2) > 0.1
     assert drawn.mean() > 0.05, drawn.mean()
+
+
+def test_arap_energy_decreases_monotonically_on_an_uneven_mesh():
+    """Per-face rotations make every local step exact, so the energy cannot rise even where cotangent
+    weights are negative (obtuse, stretched triangles of an uneven triangulation)."""
+    from scipy.spatial import Delaunay
+
+    from smocknb.geometry.arap import cotangent_weights
+
+    rng = np.random.default_rng(1)
+    P = rng.uniform(-1, 1, size=(400, 2)) * [3.0, 1.0]
+    tri = Delaunay(P)
+    T = tri.simplices
+    assert (cotangent_weights(np.pad(P, ((0, 0), (0, 1))), T) < 0).sum() > 100
+    hull = np.unique(tri.convex_hull)
+    X0 = np.pad(P, ((0, 0), (0, 1)))
+    X0[:, 2] = 0.3 * np.sin(2 * X0[:, 0]) * np.cos(3 * X0[:, 1])
+    X0[hull, :2] *= 0.8
+    first = rng.choice(np.setdiff1d(np.arange(len(P)), hull), 10, replace=False)
+    X0[first, 2] += 0.5
+    _X, rep = ARAP(P, T, fixed=hull, first_fixed=first).solve(X0, iterations=30, tol=0)
+    e = np.array(rep.energies)
+    assert len(e) == 30 and np.all(np.diff(e) <= 1e-12 * e[:-1])

@@ -49,7 +49,7 @@ def assert_honest(pipe, rep, data, chk):
 
 
 @pytest.mark.parametrize("surface, pattern", [("wavy_lily", "twisted_square"), ("turtle_shell", "box"),
-                                              ("shell", "leaf")])
+                                              ("shell", "leaf"), ("monkey_saddle", "diamond")])
 def test_converges_on_realistic_meshes(tmp_path, surface, pattern):
     pipe, rep, data, chk = design(tmp_path, surface, pattern)
     assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)

@@ -498,6 +498,14 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
         how = "was stopped" if stopped else "did not converge"
         why = (f"E_shape = {last.E_shape:.3g} after {len(hist)} outer iterations (tolerance {params.tolerance:g})"
                if not reached else "")
+        n_edges, motions = len(op.rigid_edges), 2 * len(op.X_open) - 3
+        if not reached and n_edges > motions:
+            # measured on the realistic surfaces (bench/realistic.py): such Tangrams reach the tolerance on
+            # strongly curved saddles only by collapsing underlay cells, which the optimizer does not allow
+            why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
+                    "motions of the fabric), and strongly curved regions may be matched only by collapsing "
+                    "underlay cells, which is not allowed: try a pattern that is not over-braced (arrow, braid, "
+                    "heart and leaf converge on all of smocknb's realistic test surfaces) or a gentler surface")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
