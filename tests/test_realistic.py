@@ -18,12 +18,10 @@ from smocknb.validity import check_pattern
 
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
-# measured with bench/realistic.py at 300 lines: still above the tolerance (BOX, BRICK: strong mixed
-# curvature; DOUBLE_HEART on the wavy rim and the steep vault) or tangled (DIAMOND: disconnected underlay faces
-# slide over each other); reported as not converged
-KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("monkey_saddle", "diamond"), ("mixed", "box"),
-         ("mixed", "brick"), ("wavy_lily", "box"), ("wavy_lily", "brick"), ("wavy_lily", "double_heart"),
-         ("shell", "double_heart")}
+# measured with bench/realistic.py at 300 lines: BOX and BRICK, whose Tangrams are over-braced, stay above the
+# tolerance on the strongly curved saddles (fitting them would collapse underlay cells, which the collapse barrier
+# forbids); reported as not converged. Every run ends untangled (injectivity barrier and crossing rejection).
+KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("mixed", "brick")}
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500):
