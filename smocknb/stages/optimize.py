@@ -20,10 +20,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ParameterError
+from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import NormalEquations, ReusedFactorSolver
 from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
-from ..validity import Validity, fabric_validity
+from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
@@ -42,7 +43,8 @@ PARAMS = (
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
-    Param("max_outer", 100, "Maximum outer iterations (schedule 'custom').", "int", 1, 10000),
+    Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
+          "many again as long as E_shape still falls by 10 % over 10 rounds).", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
     Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
           "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
@@ -51,6 +53,12 @@ PARAMS = (
           "choice", choices=("auto", "always", "never")),
     Param("w_anchor", 0.1, "Weight keeping sliding closed points near the pulled-back remesh (relative to the "
           "mean edge length); decays like the pleat weight.", "float", 0.0, 1e6),
+    Param("w_barrier", 1.0, "Initial weight of the injectivity barrier that keeps fabric vertices away from the "
+          "stitching lines and underlay edges they are not on (not in the paper; decays like the pleat weight). "
+          "Steps that make lines cross are rejected whatever the weight; the barrier steers the layout around "
+          "such steps. 0: rejection only.", "float", 0.0, 1e6),
+    Param("barrier_reach", 0.1, "Distance, in mean target edge lengths, below which the barrier acts.", "float",
+          1e-4, 1.0),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -266,6 +274,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     state = _SlideState(mesh, Z0) if can_slide and params.slide == "always" else None
     history: list[float] = []
     guard = TangleGuard(Y, pt.underlay_triangles)
+    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
+    crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges)
+    lsegs, lids = line_segments(lines)
+    barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
+                                 np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
+                                 pt.underlay_triangles, params.barrier_reach * en.h)
+    collapse = CollapseBarrier(Y, pt.underlay_triangles)
+    wb = params.w_barrier
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
     k0, elapsed0 = 0, 0.0
@@ -275,6 +291,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         Y = np.array(resume.Y_open, dtype=np.float64)
         k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
         wp, wa = last.w_pleat * decay, wa * decay ** k0
+        wb = max(wb * decay ** k0, params.w_barrier * 1e-2)
     t0 = time.perf_counter() - elapsed0
     lam = 1e-6
     fixed_free = gauge_free_columns(Y)
@@ -283,23 +300,31 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if can_slide:
         normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
-    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
-
     seam_term = seam_energy_for(cut, en.n_unknowns, op)  # E_seam (Eq. 4a, 4b); None without seams
 
-    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
-        r, J = _evaluate(Yk, st)
-        return (r, J) if seam_term is None else seam_term.stack(Yk, r, J)
-
-    def _evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix]:
+    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix, np.ndarray,
+                                                                  sp.coo_matrix]:
+        # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
+        rb, Jb = barrier.residuals(Yk, en.n_unknowns)
+        rc, Jc = collapse.residuals(Yk, en.n_unknowns)
+        rb = np.concatenate([np.sqrt(wb) * rb, rc])
+        Jb = sp.vstack([Jb * np.sqrt(wb), Jc], format="coo")
         if st is None:
-            return en.residuals(Yk, ws, wp)
-        # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
-        # this round (weight PROX): one quadratic, so one residual block
-        return en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
+            r, J = en.residuals(Yk, ws, wp)
+        else:
+            # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
+            # this round (weight PROX): one quadratic, so one residual block
+            r, J = en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
+        if seam_term is not None:
+            r, J = seam_term.stack(Yk, r, J)
+        return r, J, rb, Jb
 
     Z_target = Z0
-    for k in range(k0, max_outer):
+    k = k0 - 1
+    while True:
+        k += 1
+        if k >= max_outer and not _still_falling(history, state is not None, k, max_outer):
+            return
         if state is not None:
             Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
         if state is None and can_slide and _stalled(history, wp, ws, params.tolerance):
@@ -307,11 +332,17 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             wa = params.w_anchor
         free = fixed_free if state is None else slide_free
         normal = normals[state is not None]
+        # a line search that failed leaves λ huge; start every round from a moderate damping again
+        lam = min(lam, 1e-2)
         with serial_blas():
-            r, J = evaluate(Y, state)
-            cost = float(r @ r)
+            r, J, rb, Jb = evaluate(Y, state)
+            cost = float(r @ r) + float(rb @ rb)
             for _ in range(params.max_inner):
                 H, g = normal.assemble(J, r)
+                if len(rb):
+                    Jbf = sp.csc_matrix(Jb)[:, free]
+                    H = (H + (Jbf.T @ Jbf)).tocsc()
+                    g = g + Jbf.T @ rb
                 D = H.diagonal()
                 step_ok = False
                 for _ in range(20):
@@ -320,15 +351,15 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     dz[free] = -solver.solve(A, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
-                    if guard.tangles(Y_new):
+                    if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
                         lam *= 5
                         continue
-                    r_new, J_new = evaluate(Y_new, st_new)
-                    c_new = float(r_new @ r_new)
+                    r_new, J_new, rb_new, Jb_new = evaluate(Y_new, st_new)
+                    c_new = float(r_new @ r_new) + float(rb_new @ rb_new)
                     if c_new < cost:
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
-                        Y, state, r, J, cost = Y_new, st_new, r_new, J_new, c_new
+                        Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -347,6 +378,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             return
         wp *= decay
         wa *= decay
+        wb = max(wb * decay, params.w_barrier * 1e-2)
+
+
+def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
+    """Rounds beyond ``max_outer`` (at most as many again) while the closed points slide and E_shape still
+    falls by 10 % or more over ``window`` rounds: sliding starts only once E_shape stalls, so late in the
+    schedule, and its last rounds must not be cut off while they still make progress."""
+    return sliding and k < 2 * max_outer and len(history) > window and history[-1] < 0.9 * history[-1 - window]
 
 
 def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:
@@ -479,6 +518,14 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
         how = "was stopped" if stopped else "did not converge"
         why = (f"E_shape = {last.E_shape:.3g} after {len(hist)} outer iterations (tolerance {params.tolerance:g})"
                if not reached else "")
+        n_edges, motions = len(op.rigid_edges), 2 * len(op.X_open) - 3
+        if not reached and n_edges > motions:
+            # measured on the realistic surfaces (bench/realistic.py): such Tangrams reach the tolerance on
+            # strongly curved saddles only by collapsing underlay cells, which the optimizer does not allow
+            why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
+                    "motions of the fabric), and strongly curved regions may be matched only by collapsing "
+                    "underlay cells, which is not allowed: try a pattern that is not over-braced (arrow, braid, "
+                    "heart and leaf converge on all of smocknb's realistic test surfaces) or a gentler surface")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
