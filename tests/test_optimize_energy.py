@@ -169,3 +169,55 @@ def test_crossing_guard_counts_new_crossings():
     Y2 = Y.copy()
     Y2[2] = [0.5, -0.5]  # the stitching line now crosses the underlay edge
     assert g.grows(Y2) and g.count(Y2) == 1 == sum(stitch_crossings(Y2, [np.array([2, 3])], np.array([[0, 1]])))
+
+
+def _rows(en, block):
+    """Row slice of one residual block of TangramEnergy: E_shape (Eq. 2), E_pleat, the sliding anchor."""
+    return {"shape": slice(0, en.ne), "pleat": slice(en.ne, en.ne + en.na), "anchor": slice(en.ne + en.na, en.m)}[block]
+
+
+@pytest.mark.parametrize("block", ["shape", "pleat", "anchor"])
+def test_each_energy_block_matches_finite_differences(block):
+    en, Y, Z, B, Za = problem(3)
+    x = np.concatenate([Y.ravel(), np.zeros(2 * len(Z))])
+    rows = _rows(en, block)
+
+    def f(x):
+        Yx = x[: 2 * en.n].reshape(-1, 2)
+        Zx = Z + np.einsum("lkq,lq->lk", B, x[2 * en.n:].reshape(-1, 2))
+        return en.residuals(Yx, 1.3, 2.1, Zx, B, 0.4, Za)[0][rows]
+
+    J = en.residuals(Y, 1.3, 2.1, Z, B, 0.4, Za)[1].tocsr()[rows].toarray()
+    assert np.abs(J).max() > 0  # the block is present and depends on the unknowns
+    h = 1e-6
+    Jfd = np.stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))], axis=1)
+    np.testing.assert_allclose(J, Jfd, atol=1e-6)
+
+
+@pytest.mark.parametrize("block", ["shape", "pleat"])
+def test_each_energy_block_is_invariant_under_rigid_motions(block):
+    en, Y, Z, B, Za = problem(4)
+    rows = _rows(en, block)
+    c, s = np.cos(-1.1), np.sin(-1.1)
+    R2 = np.array([[c, -s], [s, c]])
+    Q = np.linalg.qr(np.random.default_rng(9).normal(size=(3, 3)))[0]
+    r0 = en.residuals(Y, 1.0, 1.0, Z, B, 0.0, Za)[0][rows]
+    r1 = en.residuals(Y @ R2.T + [-2.0, 0.5], 1.0, 1.0, Z @ Q.T + [0.3, 0.1, -4.0], np.einsum("ij,ljq->liq", Q, B),
+                      0.0, Za @ Q.T)[0][rows]
+    assert np.abs(r0).max() > 1e-6
+    np.testing.assert_allclose(r0, r1, atol=1e-12)
+
+
+def test_seam_energy_is_invariant_under_rigid_motions_of_the_fabric():
+    from smocknb.stages.seam_energy import SeamEnergy
+
+    rng = np.random.default_rng(1)
+    n = 12
+    Y = rng.normal(size=(n, 2))
+    pairs = np.array([[[0, 1], [6, 7]], [[1, 2], [7, 8]], [[2, 3], [8, 9]], [[4, 5], [10, 11]]])
+    se = SeamEnergy(pairs, [np.array([0, 1, 2]), np.array([3])], 2 * n, weight=0.3)
+    c, s = np.cos(0.4), np.sin(0.4)
+    R = np.array([[c, -s], [s, c]])
+    r0, r1 = se.residuals(Y)[0], se.residuals(Y @ R.T + [5.0, -3.0])[0]
+    assert np.abs(r0).max() > 1e-6
+    np.testing.assert_allclose(r0, r1, atol=1e-12)
