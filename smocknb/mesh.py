@@ -174,6 +174,9 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
             else F.astype(np.int64)
     except TypeError:
         raise MeshError(f"{name}: face indices do not fit in 64-bit integers; the file is corrupt.") from None
+    if len(V) == 0 or len(F) == 0:
+        raise MeshError(f"{name}: the mesh has no {'vertices' if len(V) == 0 else 'faces'}; give a file with "
+                        "a triangle mesh in it.")
     if not np.all(np.isfinite(V)):
         raise MeshError(f"{name}: {int((~np.isfinite(V)).any(axis=1).sum())} vertices have NaN or infinite "
                         "coordinates; fix or remove them.")

@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from smocknb import limits
@@ -22,7 +22,10 @@ from smocknb.pipeline import Pipeline
 from smocknb.stages.closing import close_tangram
 
 SCALE = 10 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 1
-COMMON = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]}
+# the default run is derandomized (the same inputs on every machine, so CI cannot fail by chance); the thorough
+# profile draws new inputs every run to find new failures
+COMMON = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+          "derandomize": SCALE == 1}
 
 HUGE_INTS = st.one_of(st.integers(-(10**30), 10**30), st.sampled_from([2**63, 2**64, -(2**63) - 1, 10**400]))
 NUMBERS = st.one_of(
@@ -231,6 +234,7 @@ def test_fuzz_unit_pattern_json_loader(grid, lines, extra):
     st.lists(st.one_of(HUGE_INTS.map(str), st.integers(-3, 6).map(str), TOKENS), min_size=1, max_size=5)
     .map(lambda t: "f " + " ".join(t)),
     st.lists(TOKENS, max_size=4).map(" ".join)), max_size=10))
+@example(kind=".off", records=["f 0 0"])  # an OFF header of zero vertices and faces (once a numpy ValueError)
 def test_fuzz_mesh_loaders(tmp_path, kind, records):
     body = "\n".join(records) + "\n"
     if kind == ".off":  # OFF: header counts then bare records

@@ -491,3 +491,17 @@ def test_names_cannot_inject_records(tmp_path, capsys):
     main(["pattern", str(p)])
     out = capsys.readouterr()
     assert "\x1b" not in out.out + out.err and "v 9 9 9\n" not in out.out + out.err
+
+
+@pytest.mark.parametrize("V, F", [(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)),
+                                  (np.eye(3), np.zeros((0, 3), dtype=np.int64))])
+def test_empty_meshes_are_refused_in_one_line(V, F):
+    with pytest.raises(MeshError, match=r"has no (vertices|faces)"):
+        clean_mesh(V, F, name="empty")
+
+
+def test_an_off_file_of_zero_vertices_is_refused(tmp_path):
+    f = tmp_path / "empty.off"
+    f.write_text("OFF\n0 0 0\n", encoding="utf-8")
+    with pytest.raises(MeshError):
+        load_mesh(f)
