@@ -498,7 +498,7 @@ def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, c
                             f"the first from ({a0[0]:g}, {a0[1]:g}); the thread spans the gap")
         # a sample on an edge or corner between different faces (a segment running along the faces' border)
         # marks none of them
-        hits, found = hits[found], np.flatnonzero(found)
+        hits = hits[found]
         hc = np.where(hits >= 0, comp[np.maximum(hits, 0)], -1)
         first = hc[np.arange(len(hc)), np.argmax(hits >= 0, axis=1)]
         one_face = np.all((hc < 0) | (hc == first[:, None]), axis=1)
