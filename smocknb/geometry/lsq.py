@@ -23,73 +23,6 @@ class LMResult:
     message: str
 
 
-def levenberg_marquardt(
-    fun: Callable[[np.ndarray], tuple[np.ndarray, sp.csr_matrix]],
-    z0: np.ndarray,
-    max_iterations: int = 200,
-    ftol: float = 1e-30,
-    gtol: float = 1e-15,
-    xtol: float = 1e-15,
-    stall_window: int = 25,
-    stall_rtol: float = 1e-6,
-) -> LMResult:
-    """Minimise ``0.5 |r(z)|²`` with Marquardt-scaled damping and a sparse direct solve per step.
-
-    ``fun(z)`` returns the residual vector and its sparse Jacobian. Rank deficiency from gauge freedoms
-    (rigid motions) is handled by the damping term. The solve stops early when the cost has fallen by
-    less than ``stall_rtol`` (relative) over ``stall_window`` iterations: a positive local minimum.
-    """
-    z = np.array(z0, dtype=np.float64)
-    r, J = fun(z)
-    cost = 0.5 * float(r @ r)
-    lam = 1e-4
-    message = "maximum iterations reached"
-    converged = False
-    it = 0
-    history: list[float] = []
-    for it in range(1, max_iterations + 1):  # noqa: B007
-        history.append(cost)
-        if len(history) > stall_window and history[-stall_window - 1] - cost <= stall_rtol * history[-stall_window - 1]:
-            message = "stalled: no progress over the last iterations"
-            break
-        g = J.T @ r
-        if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
-            converged, message = True, "gradient or cost below tolerance"
-            break
-        H = (J.T @ J).tocsc()
-        D = H.diagonal()
-        D = np.maximum(D, 1e-12 * max(float(D.max(initial=0.0)), 1.0))
-        accepted = False
-        for _ in range(30):
-            A = (H + sp.diags(lam * D)).tocsc()
-            try:
-                dz = -spd_factor(A).solve(g)
-            except RuntimeError:
-                lam *= 10.0
-                continue
-            r_new, J_new = fun(z + dz)
-            cost_new = 0.5 * float(r_new @ r_new)
-            if np.isfinite(cost_new) and cost_new < cost:
-                step = float(np.linalg.norm(dz))
-                z = z + dz
-                r, J = r_new, J_new
-                rel = (cost - cost_new) / max(cost, 1e-300)
-                cost = cost_new
-                lam = max(lam / 3.0, 1e-15)
-                accepted = True
-                if step <= xtol * (1.0 + float(np.linalg.norm(z))) or (rel < 1e-15 and cost < 1e-20):
-                    converged, message = True, "step below tolerance"
-                break
-            lam *= 4.0
-        if not accepted:
-            converged = cost <= 1e-20
-            message = "no further decrease"
-            break
-        if converged:
-            break
-    return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)
-
-
 def edge_vectors(x: np.ndarray, T: np.ndarray, i: np.ndarray, j: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(e, 2) lifted edge vectors ``x_j + s @ T − x_i``."""
     return x[j] + s @ T - x[i]
@@ -298,13 +231,16 @@ def levenberg_marquardt_reused(
     stall_window: int = 25,
     stall_rtol: float = 1e-6,
 ) -> LMResult:
-    """The steps of :func:`levenberg_marquardt` with the structure of the normal equations reused.
+    """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt (Marquardt-scaled damping, a sparse direct solve per
+    step), the structure of the normal equations reused.
 
-    For Jacobians that keep one sparsity pattern (``fun`` returns the residuals and a COO Jacobian):
+    Rank deficiency from gauge freedoms (rigid motions) is handled by the damping term; the solve stops early
+    when the cost has fallen by less than ``stall_rtol`` (relative) over ``stall_window`` iterations. For
+    Jacobians that keep one sparsity pattern (``fun`` returns the residuals and a COO Jacobian):
     ``JᵀJ`` is assembled by :class:`NormalEquations` into a fixed structure and damped in place (no sparse
     product, sum or format conversion per step). The solve also ends, as at a positive local minimum, when
-    the model predicts a decrease below ``1e-13`` of the cost for a step the damping allows (where the
-    direct version refused up to 30 steps first). Conjugate gradients preconditioned by the last factor
+    the model predicts a decrease below ``1e-13`` of the cost for a step the damping allows (instead of
+    refusing up to 30 damped steps first). Conjugate gradients preconditioned by the last factor
     were tried and not kept: the closing needs steps exact to rounding, and CG took as long as a new
     factorization.
     """
