@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .errors import PatternError
-from .local_rule import Patch, close_patch
+from .local_rule import Patch, close_patch, sector_frames
 from .stages.closing import ClosingResult
 
 
@@ -161,28 +161,9 @@ def face_sector_of(res: ClosingResult, N: int) -> FaceSector:
     # N-fold symmetry: sector j is sector 0 turned by 2πj/N about the centre
     v0 = [v for v in range(n_all) if sector[v] == 0]
     nv = len(v0)
-    where: dict[int, tuple[int, int]] = {}
     tol = 1e-7 * max(1.0, float(np.abs(P).max()))
-    for v in range(n_all):
-        j = sector[v]
-        ang = -2 * np.pi * j / N
-        R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
-        d = np.linalg.norm(P[v0] - ((P[v] - centre) @ R.T + centre), axis=1)
-        u = int(np.argmin(d))
-        if d[u] > tol:
-            raise PatternError(f"the open pattern is not {N}-fold symmetric about its underlay face")
-        where[v] = (j, u)
-
-    def rel(x: int, y: int) -> tuple[int, int] | None:
-        (jx, ux), (jy, uy) = where[x], where[y]
-        dd = (jy - jx) % N
-        if dd == 0:
-            return ux, uy
-        if dd == 1:
-            return ux, nv + uy
-        if dd == N - 1:
-            return uy, nv + ux
-        return None
+    where, rel = sector_frames(P, sector, centre, N, v0,
+                               f"the open pattern is not {N}-fold symmetric about its underlay face")
 
     # rigid: underlay faces' corners pairwise and every underlay edge among patch vertices
     E: dict[tuple[int, int], float] = {}

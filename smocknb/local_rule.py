@@ -16,6 +16,7 @@ closed point can be measured.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,29 +143,8 @@ def sector_of(res: ClosingResult, N: int, line: int = 0) -> Sector:
     v0 = [v for v in range(n_all) if sector[v] == 0]
     nv = len(v0)
     local_of = {v: i for i, v in enumerate(v0)}
-    where: dict[int, tuple[int, int]] = {}
-    for v in range(n_all):
-        j = sector[v]
-        ang = -2 * np.pi * j / N
-        R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
-        back = (P[v] - centre) @ R.T + centre
-        d = np.linalg.norm(P[v0] - back, axis=1)
-        u = int(np.argmin(d))
-        if d[u] > 1e-7 * max(1.0, float(np.abs(P).max())):
-            raise PatternError("the regular closed vertex is not N-fold symmetric in the open pattern")
-        where[v] = (j, u)
-
-    def rel(x: int, y: int) -> tuple[int, int] | None:
-        """(a, b) in the frame of x's sector (b ≥ nv: vertex b − nv of the next sector)."""
-        (jx, ux), (jy, uy) = where[x], where[y]
-        dd = (jy - jx) % N
-        if dd == 0:
-            return ux, uy
-        if dd == 1:
-            return ux, nv + uy
-        if dd == N - 1:
-            return uy, nv + ux
-        return None
+    where, rel = sector_frames(P, sector, centre, N, v0,
+                        "the regular closed vertex is not N-fold symmetric in the open pattern")
 
     edges: set[tuple[int, int]] = set()
     merge_self: set[tuple[int, int]] = set()
@@ -388,3 +368,39 @@ def close_patch(patch: Patch, seed: int = 0, height: float = 0.3, rest: np.ndarr
     fan = bool(np.all(near.sum(axis=1) == 2)) and len(S) == 2 * n_centre_faces
     return ClosedPatch(patch=patch, Y=Y, rigid_residual=rig, stitch_residual=st, cone_angle=cone, fan_closed=fan)
 
+
+def sector_frames(P: np.ndarray, sector: list[int] | np.ndarray, centre: np.ndarray, N: int, v0: list[int],
+                  message: str) -> tuple[dict[int, tuple[int, int]], Callable[[int, int], tuple[int, int] | None]]:
+    """Each patch vertex in the frame of its sector: sector j is sector 0 turned by 2πj/N about ``centre``.
+
+    ``P`` (n, 2) open positions, ``sector`` (n,) sector of each vertex, ``v0`` the vertices of sector 0 in
+    order. Returns ``where`` (vertex → (its sector, its local id)) and ``rel``: ``rel(x, y)`` is the pair
+    (a, b) of local ids in the frame of x's sector (b ≥ len(v0): vertex b − len(v0) of the next sector), or
+    None for vertices more than one sector apart. A patch that is not N-fold symmetric raises
+    :class:`PatternError` with ``message``.
+    """
+    nv = len(v0)
+    tol = 1e-7 * max(1.0, float(np.abs(P).max()))
+    where: dict[int, tuple[int, int]] = {}
+    for v in range(len(P)):  # the vertices of one patch: a few dozen
+        j = int(sector[v])
+        ang = -2 * np.pi * j / N
+        R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+        d = np.linalg.norm(P[v0] - ((P[v] - centre) @ R.T + centre), axis=1)
+        u = int(np.argmin(d))
+        if d[u] > tol:
+            raise PatternError(message)
+        where[v] = (j, u)
+
+    def rel(x: int, y: int) -> tuple[int, int] | None:
+        (jx, ux), (jy, uy) = where[x], where[y]
+        dd = (jy - jx) % N
+        if dd == 0:
+            return ux, uy
+        if dd == 1:
+            return ux, nv + uy
+        if dd == N - 1:
+            return uy, nv + ux
+        return None
+
+    return where, rel
