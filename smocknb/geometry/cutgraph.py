@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
+from .meshops import boundary_edges, central_face
 from .nrosy import NField
 
 
@@ -130,13 +131,9 @@ def cut_graph(nf: NField, root: int | None = None) -> CutGraph:
     n, m = len(nf.V), len(F)
     ef, eg, ev = nf.edge_f, nf.edge_g, nf.edge_v
     if root is None:
-        c = nf.V[F].mean(axis=1)
-        root = int(np.argmin(np.linalg.norm(c - c.mean(axis=0), axis=1)))
+        root = central_face(nf.V, F)
     tree, order, parent_edge = dual_tree(ef, eg, m, root)
-    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    bedges = H[cnt[inv.ravel()] == 1]
+    bedges = boundary_edges(F)
     on_bnd = np.zeros(n, dtype=bool)
     on_bnd[bedges.ravel()] = True
     sing = nf.index != 0
@@ -217,3 +214,21 @@ def cut_mesh_corners(F: np.ndarray, ef: np.ndarray, eg: np.ndarray, ev: np.ndarr
     corner_vertex = inv.reshape(m, 3).astype(np.int64)
     cut_to_vertex = F.ravel()[first].astype(np.int64)
     return corner_vertex, cut_to_vertex
+
+
+def chain_pairs(F: np.ndarray, ef: np.ndarray, eg: np.ndarray, corner_vertex: np.ndarray,
+                chains: list[SeamChain]) -> np.ndarray:
+    """(P, 3) int64 unique (left copy, right copy, chain) of the cut-mesh copies at every vertex of every
+    seam chain (loop over chains)."""
+    rows = []
+    for c, ch in enumerate(chains):
+        e = ch.edges
+        lf = np.where(ch.forward, ef[e], eg[e])
+        rf = np.where(ch.forward, eg[e], ef[e])
+        for end in (ch.vertices[:-1], ch.vertices[1:]):
+            li = np.argmax(F[lf] == end[:, None], axis=1)
+            ri = np.argmax(F[rf] == end[:, None], axis=1)
+            rows.append(np.stack([corner_vertex[lf, li], corner_vertex[rf, ri], np.full(len(e), c)], axis=1))
+    if not rows:
+        return np.zeros((0, 3), dtype=np.int64)
+    return np.unique(np.concatenate(rows), axis=0).astype(np.int64)

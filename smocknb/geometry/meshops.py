@@ -62,3 +62,23 @@ def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     paired = cnt == 2
     h1, h2 = order[starts[paired]], order[starts[paired] + 1]
     return h1 // 3, h2 // 3, H[h1], h1 % 3
+
+
+def boundary_halfedges(F: np.ndarray) -> np.ndarray:
+    """(b,) int64 — indices ``3 f + i`` of the half-edges (corner ``i`` to ``i + 1`` of face ``f``) that no
+    other face shares, i.e. the boundary half-edges of a manifold mesh."""
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, inv, cnt = np.unique(np.sort(H, axis=1), axis=0, return_inverse=True, return_counts=True)
+    return np.flatnonzero(cnt[inv.ravel()] == 1)
+
+
+def boundary_edges(F: np.ndarray) -> np.ndarray:
+    """(b, 2) int64 — boundary edges of a manifold triangle mesh, oriented as in their face."""
+    F = np.asarray(F, dtype=np.int64)
+    return F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)[boundary_halfedges(F)]
+
+
+def central_face(V: np.ndarray, F: np.ndarray) -> int:
+    """The face whose centroid is nearest the mean of all centroids (a deterministic root for dual trees)."""
+    c = np.asarray(V)[np.asarray(F)].mean(axis=1)
+    return int(np.argmin(np.linalg.norm(c - c.mean(axis=0), axis=1)))

@@ -25,7 +25,7 @@ import scipy.sparse as sp
 
 from .field import FaceFrames, face_frames
 from .lsq import spd_factor
-from .meshops import interior_edges
+from .meshops import boundary_edges, boundary_halfedges, interior_edges
 
 SUPPORTED_N = (1, 2, 3, 4, 6)
 
@@ -92,11 +92,8 @@ def gaussian_curvature(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.nda
     """Angle defect ``2π − Σθ`` per vertex (0 on the boundary) and the boundary-vertex mask."""
     n = len(V)
     ang = np.bincount(F.ravel(), weights=corner_angles(V, F).ravel(), minlength=n)
-    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     bnd = np.zeros(n, dtype=bool)
-    bnd[H[cnt[inv.ravel()] == 1].ravel()] = True
+    bnd[boundary_edges(F).ravel()] = True
     return np.where(bnd, 0.0, 2 * np.pi - ang), bnd
 
 
@@ -159,9 +156,7 @@ def nfield(
     tw: list[np.ndarray] = []
     if align_boundary:
         H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-        key = np.sort(H, axis=1)
-        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        hb = np.flatnonzero(cnt[inv.ravel()] == 1)
+        hb = boundary_halfedges(F)
         if len(hb):
             f = hb // 3
             d = V[H[hb, 1]] - V[H[hb, 0]]

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .cutgraph import cut_mesh_corners, dual_tree, prune, seam_chains
+from .cutgraph import chain_pairs, cut_mesh_corners, dual_tree, prune, seam_chains
 from .field import FaceFrames, face_frames
 from .lsq import spd_factor
-from .meshops import interior_edges
+from .meshops import boundary_edges, central_face, interior_edges
 from .seamless import _eliminate, signed_area
 
 
@@ -56,29 +56,15 @@ def periodic_cut(V: np.ndarray, F: np.ndarray) -> PeriodicCut:
     F = np.asarray(F, dtype=np.int64)
     n, m = len(V), len(F)
     ef, eg, ev, _ = interior_edges(F)
-    c = np.asarray(V)[F].mean(axis=1)
-    root = int(np.argmin(np.linalg.norm(c - c.mean(axis=0), axis=1)))
-    tree, _order, _pe = dual_tree(ef, eg, m, root)
-    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    bedges = H[cnt[inv.ravel()] == 1]
+    tree, _order, _pe = dual_tree(ef, eg, m, central_face(V, F))
+    bedges = boundary_edges(F)
     on_bnd = np.zeros(n, dtype=bool)
     on_bnd[bedges.ravel()] = True
     seam = prune(n, ev, ~tree, bedges, np.zeros(n, dtype=bool))
     chains = seam_chains(n, ev, seam, np.zeros(len(ev), dtype=np.int64), on_bnd, 1)
     corner_vertex, cut_to_vertex = cut_mesh_corners(F, ef, eg, ev, seam)
     nc, C = len(cut_to_vertex), len(chains)
-    rows = []
-    for ci, ch in enumerate(chains):  # loop over seam chains (a handful)
-        e = ch.edges
-        lf = np.where(ch.forward, ef[e], eg[e])
-        rf = np.where(ch.forward, eg[e], ef[e])
-        for end in (ch.vertices[:-1], ch.vertices[1:]):
-            li = np.argmax(F[lf] == end[:, None], axis=1)
-            ri = np.argmax(F[rf] == end[:, None], axis=1)
-            rows.append(np.stack([corner_vertex[lf, li], corner_vertex[rf, ri], np.full(len(e), ci)], axis=1))
-    pairs = np.unique(np.concatenate(rows), axis=0).astype(np.int64) if rows else np.zeros((0, 3), np.int64)
+    pairs = chain_pairs(F, ef, eg, corner_vertex, chains)
     root_copy = np.full(n, nc, dtype=np.int64)
     np.minimum.at(root_copy, cut_to_vertex, np.arange(nc))
     root_of = root_copy[cut_to_vertex]

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .cutgraph import CutGraph
+from .cutgraph import CutGraph, chain_pairs
 from .field import face_frames
 from .lsq import spd_factor
 from .nrosy import NField
@@ -100,19 +100,7 @@ def signed_area(uv: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def _seam_pairs(nf: NField, cg: CutGraph) -> np.ndarray:
     """(P, 3) unique (left copy, right copy, chain) over every vertex of every chain."""
-    F, cv = nf.F, cg.corner_vertex
-    rows = []
-    for c, ch in enumerate(cg.chains):  # loop over seam chains
-        e = ch.edges
-        lf = np.where(ch.forward, nf.edge_f[e], nf.edge_g[e])
-        rf = np.where(ch.forward, nf.edge_g[e], nf.edge_f[e])
-        for end in (ch.vertices[:-1], ch.vertices[1:]):
-            li = np.argmax(F[lf] == end[:, None], axis=1)
-            ri = np.argmax(F[rf] == end[:, None], axis=1)
-            rows.append(np.stack([cv[lf, li], cv[rf, ri], np.full(len(e), c)], axis=1))
-    if not rows:
-        return np.zeros((0, 3), dtype=np.int64)
-    return np.unique(np.concatenate(rows), axis=0).astype(np.int64)
+    return chain_pairs(nf.F, nf.edge_f, nf.edge_g, cg.corner_vertex, cg.chains)
 
 
 def _eliminate(nc: int, root_of: np.ndarray, pairs: np.ndarray, k: np.ndarray, N: int, C: int):
