@@ -231,3 +231,37 @@ def test_closed_genus0_translational_refused_with_reason():
     Vg, Fg = genus2(3, smooth=4)
     with pytest.raises(MeshError, match=r"genus 2.*needs singularities"):
         Pipeline(mesh=clean_mesh(Vg, Fg, name="pretzel"), pattern="arrow").run(until="field")
+
+
+@pytest.mark.parametrize("name,N", [("sphere", 4), ("torus", 6), ("genus2", 3)])
+def test_lattice_unit_from_lines(name, N):
+    from smocknb.geometry.seamless import lattice_points_estimate, lattice_unit, seamless_map_for_lines
+
+    V, F = mesh(name)
+    nf = nfield(V, F, N)
+    cg = cut_graph(nf)
+    lines = 150
+    sm = seamless_map_for_lines(nf, cg, lines)
+    assert abs(lattice_points_estimate(sm) / lines - 1.0) < 0.1
+    assert sm.seam_residual < 1e-9
+    # four times the lines: half the unit
+    h4 = lattice_unit(V, F, N, 4 * lines)
+    assert h4 == pytest.approx(0.5 * lattice_unit(V, F, N, lines))
+    _, _, lm = _yc_map(nf, cg, sm)
+    assert abs(len(lm.V) / lines - 1.0) < 0.15  # one stitching line per closed point
+
+
+@pytest.mark.parametrize("lines", [0, -3, float("nan"), 10**9])
+def test_lattice_unit_refuses_bad_lines(lines):
+    from smocknb.errors import ParameterError
+    from smocknb.geometry.seamless import lattice_unit
+
+    V, F = mesh("sphere")
+    with pytest.raises(ParameterError, match="lines"):
+        lattice_unit(V, F, 4, lines)
+
+
+def _yc_map(nf, cg, sm):
+    from smocknb.geometry.latticemesh import lattice_mesh
+
+    return nf, sm, lattice_mesh(nf, cg, sm)

@@ -23,9 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import MeshError, ParameterError
+from ..limits import check_lines
 from .cutgraph import CutGraph, chain_pairs
 from .field import face_frames
 from .lsq import spd_factor
+from .meshops import triangle_areas
 from .nrosy import NField
 
 TRI = np.array([[1.0, 0.5], [0.0, np.sqrt(3.0) / 2.0]])
@@ -356,6 +359,57 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
                        flipped_continuous=fl_cont, seam_residual=seam_res, closure_residual=clos,
                        integer_residual=int_res, trials=trials,
                        info={"closure_constraints": ncl, "candidates": len(cand), "chains": C})
+
+
+def lattice_unit(V: np.ndarray, F: np.ndarray, N: int, lines: float) -> float:
+    """3D length of one lattice unit for about ``lines`` lattice points on the surface ``(V, F)``.
+
+    A rotational pattern on ``Y^c`` has one closed-Tangram edge per lattice unit and one stitching line per
+    closed point (lattice point), so ``lines`` points of area ``h² |det B|`` each cover the surface:
+    ``h = sqrt(area / (lines |det B|))``.
+
+    Parameters
+    ----------
+    V : (n, 3) ; F : (m, 3) — the surface
+    N : int — symmetry (square lattice for 1, 2, 4; triangular for 3, 6)
+    lines : float — how many stitching lines (lattice points) are wanted, ≥ 1
+    """
+    if not np.isfinite(lines) or lines < 1:
+        raise ParameterError(f"lines must be a number of stitching lines of at least 1, got {lines!r}; "
+                             "ask for e.g. --lines 300.")
+    check_lines(lines)
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    area = float(triangle_areas(V, F).sum())
+    if not area > 0:
+        raise MeshError("the surface has zero area, so no lattice unit fits on it; check the mesh's scale.")
+    return float(np.sqrt(area / (lines * abs(np.linalg.det(lattice_basis(N))))))
+
+
+def lattice_points_estimate(sm: SeamlessMap) -> float:
+    """How many lattice points the map's parameter domain holds (its area over a lattice cell's)."""
+    return float(np.abs(sm.face_orientation()).sum() / 2.0 / abs(np.linalg.det(sm.B)))
+
+
+def seamless_map_for_lines(nf: NField, cg: CutGraph, lines: float, tol: float = 0.05,
+                           max_trials: int = 12, corrections: int = 3) -> SeamlessMap:
+    """:func:`seamless_map` at the lattice unit that gives about ``lines`` lattice points (stitching lines of
+    a rotational pattern, one closed-Tangram edge per unit).
+
+    The unit starts from the surface area (:func:`lattice_unit`); the integration stretches the field where
+    it must close across seams and around cones, so the points are counted in the parameter domain and,
+    when they are more than ``tol`` off, the unit is corrected (the continuous map scales exactly as
+    ``1/h``, so one correction suffices up to the rounding; at most ``corrections``).
+    """
+    h = lattice_unit(nf.V, nf.F, nf.N, lines)
+    sm = seamless_map(nf, cg, h, max_trials=max_trials)
+    for _ in range(corrections):
+        got = lattice_points_estimate(sm)
+        if not got > 0 or abs(got / lines - 1.0) <= tol:
+            break
+        h *= float(np.sqrt(got / lines))
+        sm = seamless_map(nf, cg, h, max_trials=max_trials)
+    return sm
 
 
 def run_closure_only(S: np.ndarray, v0: np.ndarray, ncl: int) -> np.ndarray:
