@@ -181,9 +181,10 @@ def test_sphere_lattice_mesh_valences(N, valence):
     assert rep["flipped_faces"] == 0 and rep["irregular_interior"] == 0
     assert len(rep["singular_vertices"]) == len(nf.singularities)  # every singularity is a lattice point
     assert {s["valence"] for s in rep["singular_vertices"]} == {valence}
-    # closed surface: a boundary in Y^c is a cell that was not assembled (a few, next to some cones)
-    assert rep["boundary_vertices"] <= 0.01 * len(lm.V)
-    regular = (lm.singular == 0) & ~lm.boundary_vertices()
+    # closed surface: every cell is assembled, Y^c is a closed sphere
+    assert rep["boundary_vertices"] == 0
+    assert len(lm.V) - len(lm.edges()) + len(lm.F) == 2
+    regular = lm.singular == 0
     assert (lm.valence()[regular] == (4 if N == 4 else 6)).all()
 
 
@@ -211,9 +212,30 @@ def test_quad_lattice_mesh_valences_with_negative_cones(name):
     assert s.sum() == len(nf.singularities)
     pos, neg = lm.singular > 0, lm.singular < 0
     assert (val[pos] == 3).all()  # index +1/4 -> valence 3
-    # index -1/4 -> valence 5; a cell next to a negative cone is occasionally not assembled (see README)
-    assert (val[neg] == 5).mean() >= 0.9
-    assert rep["boundary_vertices"] <= 0.03 * len(lm.V)
+    assert (val[neg] == 5).all()  # index -1/4 -> valence 5
+    assert rep["boundary_vertices"] == 0
+
+
+@pytest.mark.parametrize("name,N", [(s, n) for s in ("sphere", "sphere_rough", "torus", "torus_rough", "genus2")
+                                    for n in (3, 4, 6) if not (s.startswith("torus") and n == 3)])
+def test_closed_lattice_mesh_is_complete(name, N):
+    """Every cell next to every cone and around every node of the cut is assembled: Y^c is closed and has
+    the surface's Euler characteristic, and every cone sits on a vertex of the valence its index gives."""
+    V, F = mesh(name)
+    nf, sm, lm = _yc(V, F, N, 0.6 * mean_edge(V, F))
+    assert sm.flipped == 0
+    assert lm.report(V, F)["flipped_faces"] == 0 and lm.dropped_faces == 0
+    assert not lm.boundary_vertices().any()
+    assert len(lm.V) - len(lm.edges()) + len(lm.F) == SURFACES[name][1]
+    regular = 4 if N == 4 else 6
+    val = lm.valence()
+    assert (val[lm.singular == 0] == regular).all()
+    # index k/N removes k sectors of the N around a vertex of the lattice (N = 4: 4 − k; N = 6: 6 − k;
+    # N = 3: sectors of angle 2π/6 counted twice, 6 − 2k)
+    s = lm.singular != 0
+    assert s.sum() == len(nf.singularities)  # every cone is a vertex of Y^c
+    step = 2 if N == 3 else 1
+    assert (val[s] == regular - step * lm.singular[s]).all()
 
 
 def test_closed_genus0_translational_refused_with_reason():

@@ -3,10 +3,12 @@
 Every lattice point inside a face of the cut surface is found by enumerating the integer points in the
 face's parameter triangle; its identity is its *barycentric* position — on a mesh vertex, on a mesh edge
 (the fraction along the edge) or inside a face — which every chart agrees on, so points on edges and seams
-are found from both sides but kept once. Lattice cells are assembled in the cut surface's chart, extended
-across every seam by a collar of neighbouring faces mapped through the seam's transition; a corner is
-taken from the nearest (in 3D) instance of its integer coordinates. Only complete faces are kept (the
-crop at open boundaries), and faces that come out inverted or degenerate are dropped and counted.
+are found from both sides but kept once. A lattice cell is found by its centre (a point of the surface
+inside it) and its corners by walking from the centre's face towards each corner's integer coordinates
+across faces; crossing a seam carries the walk into the next chart through the seam's transition, so a
+cell is assembled on its own sheet next to a cone and across any number of seams around a node of the
+cut. Only complete faces are kept (the crop at open boundaries), and faces that come out inverted or
+degenerate are dropped and counted.
 
 N = 4 gives quads (valence 4, 3 or 5 at index ±1/4); N = 3 and 6 give triangles (valence 6; 4 or 8 at
 ±1/3, 5 or 7 at ±1/6 — the dual of the N = 6 mesh is the hexagonal mesh).
@@ -17,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from .cutgraph import CutGraph
 from .nrosy import NField
@@ -108,34 +109,77 @@ def _face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
-def _ghost_faces(nf: NField, cg: CutGraph, sm: SeamlessMap, rings: int) -> tuple[np.ndarray, np.ndarray]:
-    """Collars across the seams: (faces (g,), corner coordinates (g, 3, 2)) in the neighbouring chart."""
-    m = len(nf.F)
-    keep = ~cg.seam
-    A = sp.coo_matrix((np.ones(2 * keep.sum()), (np.concatenate([nf.edge_f[keep], nf.edge_g[keep]]),
-                                                 np.concatenate([nf.edge_g[keep], nf.edge_f[keep]]))),
-                      shape=(m, m)).tocsr()
-    pq = sm.pq[sm.corner_vertex]  # (m, 3, 2)
-    gf, gc = [], []
+def _crossings(nf: NField, cg: CutGraph, sm: SeamlessMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cut surface's charts glued back: for the edge opposite every corner of every face, the face
+    across it (−1 on the boundary) and the affine map ``x -> A x + b`` taking this face's lattice coordinates
+    to the other's (the identity off the cut, the seam's transition or its inverse on it).
+
+    Returns nbr (m, 3) int64, A (m, 3, 2, 2) float64, b (m, 3, 2) float64.
+    """
+    F = nf.F
+    m = len(F)
+    ef, eg, ev = nf.edge_f, nf.edge_g, nf.edge_v
+    k = len(ef)
+    cf = np.argmax(F[ef] == ev[:, 0:1], axis=1)  # half-edge ev0 -> ev1 starts at corner cf of ef
+    cgi = np.argmax(F[eg] == ev[:, 1:2], axis=1)  # and ev1 -> ev0 at corner cgi of eg
+    nbr = np.full((m, 3), -1, dtype=np.int64)
+    A = np.broadcast_to(np.eye(2), (m, 3, 2, 2)).copy()
+    b = np.zeros((m, 3, 2))
+    nbr[ef, (cf + 2) % 3] = eg
+    nbr[eg, (cgi + 2) % 3] = ef
+    # per seam edge: the map from edge_f's chart to edge_g's and back
+    Af = np.broadcast_to(np.eye(2), (k, 2, 2)).copy()
+    bf = np.zeros((k, 2))
     for c, ch in enumerate(cg.chains):  # loop over seam chains
-        R, t = sm.R[c].astype(float), sm.t[c]
+        R = sm.R[c].astype(np.float64)
+        t = sm.t[c]
+        e = ch.edges
+        # left -> right is R x + t; edge_f is the left face where the chain runs forward
         Ri = np.linalg.inv(R)
-        lf = np.where(ch.forward, nf.edge_f[ch.edges], nf.edge_g[ch.edges])
-        rf = np.where(ch.forward, nf.edge_g[ch.edges], nf.edge_f[ch.edges])
-        for seed, fwd in ((rf, False), (lf, True)):
-            mask = np.zeros(m, dtype=bool)
-            mask[seed] = True
-            for _ in range(rings):
-                mask |= (A @ mask.astype(float)) > 0
-            f = np.flatnonzero(mask)
-            P = pq[f]
-            # right-side faces seen from the left chart: R⁻¹(x − t); left-side faces from the right: R x + t
-            Q = np.einsum("ij,nkj->nki", Ri, P - t) if not fwd else np.einsum("ij,nkj->nki", R, P) + t
-            gf.append(f)
-            gc.append(Q)
-    if not gf:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3, 2))
-    return np.concatenate(gf), np.concatenate(gc)
+        Af[e] = np.where(ch.forward[:, None, None], R, Ri)
+        bf[e] = np.where(ch.forward[:, None], t, -(Ri @ t))
+    Ag = np.linalg.inv(Af)
+    bg = -np.einsum("kij,kj->ki", Ag, bf)
+    A[ef, (cf + 2) % 3], b[ef, (cf + 2) % 3] = Af, bf
+    A[eg, (cgi + 2) % 3], b[eg, (cgi + 2) % 3] = Ag, bg
+    return nbr, A, b
+
+
+def _bary2(C: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(k, 3) barycentric coordinates of points ``p`` (k, 2) in triangles ``C`` (k, 3, 2)."""
+    a, b, c = C[:, 0], C[:, 1], C[:, 2]
+    v0, v1, r = b - a, c - a, p - a
+    den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    den = np.where(np.abs(den) > 1e-14, den, 1e-14)
+    u = (r[:, 0] * v1[:, 1] - r[:, 1] * v1[:, 0]) / den
+    w = (v0[:, 0] * r[:, 1] - v0[:, 1] * r[:, 0]) / den
+    return np.stack([1 - u - w, u, w], axis=1)
+
+
+def _walk(coords: np.ndarray, nbr: np.ndarray, A: np.ndarray, b: np.ndarray, start: np.ndarray, p: np.ndarray,
+          steps: int, eps: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Face holding the point ``p`` (k, 2), walking from face ``start`` (k,) towards it, always across the
+    edge whose barycentric coordinate is most negative; crossing a seam carries the point into the next
+    chart. Returns (face, −1 where the walk leaves the surface or does not arrive in ``steps``; the point in
+    that face's chart)."""
+    face = start.copy()
+    p = p.copy()
+    todo = np.ones(len(face), dtype=bool)
+    for _ in range(steps):
+        i = np.flatnonzero(todo)
+        if len(i) == 0:
+            break
+        bc = _bary2(coords[face[i]], p[i])
+        arrived = bc.min(axis=1) >= -eps
+        todo[i[arrived]] = False
+        go = i[~arrived]
+        j = np.argmin(bc[~arrived], axis=1)
+        f = face[go]
+        p[go] = np.einsum("kij,kj->ki", A[f, j], p[go]) + b[f, j]
+        face[go] = nbr[f, j]
+        todo[go[nbr[f, j] < 0]] = False
+    face[todo] = -1
+    return face, p
 
 
 def _lattice_points(faces: np.ndarray, C: np.ndarray, eps: float = 1e-9):
@@ -200,68 +244,60 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     F0, V0 = nf.F, nf.V
     m = len(F0)
     pq = sm.pq[sm.corner_vertex]
-    elen = float(np.linalg.norm(V0[F0[:, 0]] - V0[F0[:, 1]], axis=1).mean())
-    rings = int(np.ceil(2.0 * sm.h / max(elen, 1e-300))) + 1
-    gf, gcoords = _ghost_faces(nf, cg, sm, rings)
-    faces = np.concatenate([np.arange(m), gf])
-    coords = np.concatenate([pq, gcoords])
+    nbr, Acr, bcr = _crossings(nf, cg, sm)
+    faces, coords = np.arange(m), pq
     face, q, bary, src = _lattice_points(faces, coords)
-    # affine map parameter -> 3D of every source triangle (the chart a point was found in)
-    X3 = V0[F0[faces]]
-    D2 = np.stack([coords[:, 1] - coords[:, 0], coords[:, 2] - coords[:, 0]], axis=2)  # (t, 2, 2) columns
-    D3 = np.stack([X3[:, 1] - X3[:, 0], X3[:, 2] - X3[:, 0]], axis=2)  # (t, 3, 2)
-    det = D2[:, 0, 0] * D2[:, 1, 1] - D2[:, 0, 1] * D2[:, 1, 0]
-    det = np.where(np.abs(det) > 1e-14, det, 1e-14)
-    D2i = np.stack([np.stack([D2[:, 1, 1], -D2[:, 0, 1]], 1),
-                    np.stack([-D2[:, 1, 0], D2[:, 0, 0]], 1)], 1) / det[:, None, None]
-    Maff = np.einsum("tij,tjk->tik", D3, D2i)  # (t, 3, 2)
     key = _canonical_keys(F0, face, bary)
     ukey, first, canon = np.unique(key, axis=0, return_index=True, return_inverse=True)
     canon = canon.ravel()
-    pos_all = np.einsum("pk,pkd->pd", bary, V0[F0[face]])
-    Vout = pos_all[first]
+    Vout = np.einsum("pk,pkd->pd", bary[first], V0[F0[face[first]]])
     face_out, bary_out = face[first], bary[first]
-    # instances: every (integer coords, canonical point) pair, with its 3D position
-    _, ifirst = np.unique(np.c_[q, canon], axis=0, return_index=True)
-    iq, ic, isrc = q[ifirst], canon[ifirst], src[ifirst]
-    ipos = Vout[ic]
-    # hash integer coordinates
-    base = int(np.abs(iq).max(initial=0)) + 4
-    code = (iq[:, 0] + base) * (2 * base + 1) + (iq[:, 1] + base)
-    o = np.argsort(code, kind="stable")
-    code_s = code[o]
+    # (face, integer coordinates in its chart) -> surface point
+    base = int(np.abs(q).max(initial=0)) + 4
+    span = 2 * base + 1
 
-    def lookup(qq: np.ndarray, anchor_pos: np.ndarray) -> np.ndarray:
-        """Nearest (3D) instance with integer coords ``qq`` (r, 2); −1 where none is near enough."""
-        cq = (qq[:, 0] + base) * (2 * base + 1) + (qq[:, 1] + base)
-        inr = (np.abs(qq) < base - 1).all(axis=1)
-        lo = np.searchsorted(code_s, cq, side="left")
-        hi = np.searchsorted(code_s, cq, side="right")
-        lo[~inr] = hi[~inr] = 0
-        best = np.full(len(qq), -1, dtype=np.int64)
-        bestd = np.full(len(qq), np.inf)
-        for j in range(int((hi - lo).max(initial=0))):  # multiplicity of a coordinate (a few sheets)
-            has = lo + j < hi
-            cand = o[np.minimum(lo + j, len(o) - 1)]
-            d = np.linalg.norm(ipos[cand] - anchor_pos, axis=1)
-            better = has & (d < bestd)
-            best[better] = cand[better]
-            bestd[better] = d[better]
-        best[bestd > 0.75 * sm.h] = -1
-        return best
+    def code(row: np.ndarray, qq: np.ndarray) -> np.ndarray:
+        return (row * span + (qq[:, 0] + base)) * span + (qq[:, 1] + base)
 
+    pcode = code(src, q)
+    o = np.argsort(pcode, kind="stable")
+    pcode_s = pcode[o]
+
+    def point_at(row: np.ndarray, qq: np.ndarray) -> np.ndarray:
+        """Surface point with integer coordinates ``qq`` found in face ``row``; −1 where none."""
+        ok = (row >= 0) & (np.abs(qq) < base - 1).all(axis=1)
+        if len(o) == 0:
+            return np.full(len(row), -1, dtype=np.int64)
+        cc = code(np.maximum(row, 0), np.where(ok[:, None], qq, 0))
+        i = np.minimum(np.searchsorted(pcode_s, cc), len(o) - 1)
+        return np.where(ok & (pcode_s[i] == cc), canon[o[i]], -1)
+
+    # A cell is identified by its centre, a point of the surface inside it, kept once by its barycentric
+    # identity. Its corners are reached by walking from the centre's face towards them across faces, each
+    # seam crossed carrying the walk into the next chart through its transition, so near a cone, where the
+    # plane is covered on two sheets, every cell gets the corners of its own sheet, and cells around the
+    # cut's nodes, where several seams meet, are found like any other.
     if N in (3, 6):
-        cells = [np.array([[0, 0], [1, 0], [0, 1]]), np.array([[0, 0], [1, -1], [1, 0]])]
+        cell_defs = [(np.array([[0, 0], [1, 0], [0, 1]]), np.array([1.0, 1.0]) / 3.0),
+                     (np.array([[0, 0], [1, -1], [1, 0]]), np.array([2.0, -1.0]) / 3.0)]
     else:
-        cells = [np.array([[0, 0], [1, 0], [1, 1], [0, 1]])]
-    # every cell is looked for from each of its corners as anchor: near a cone only some charts hold it all
-    cells = [c - c[j] for c in cells for j in range(len(c))]
+        cell_defs = [(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]), np.array([0.5, 0.5]))]
+    elen = float(np.linalg.norm(V0[F0[:, 0]] - V0[F0[:, 1]], axis=1).mean())
+    steps = 4 * int(np.ceil(sm.h / max(elen, 1e-300))) + 12
     out = []
-    for cell in cells:
-        # every corner is taken where the anchor's chart expects it (the right sheet near a cone point)
-        corners = [lookup(iq + d, ipos + np.einsum("tij,j->ti", Maff[isrc], d.astype(float))) for d in cell]
+    for cell, ctr in cell_defs:
+        cfc, cq, cbary, csrc = _lattice_points(faces, coords - ctr)
+        if len(cfc) == 0:
+            continue
+        corners = []
+        for d in cell:
+            fw, pw = _walk(coords, nbr, Acr, bcr, csrc, (cq + d).astype(np.float64), steps)
+            corners.append(point_at(fw, np.rint(pw).astype(np.int64)))
         ok = np.all([c >= 0 for c in corners], axis=0)
-        out.append(np.stack([ic[c[ok]] for c in corners], axis=1))
+        ckey = _canonical_keys(F0, cfc[ok], cbary[ok])
+        _, cfirst = np.unique(ckey, axis=0, return_index=True)
+        rows = np.flatnonzero(ok)[cfirst]
+        out.append(np.stack([c[rows] for c in corners], axis=1))
     Fy = np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
     # one copy of every cell (found from several charts), orientation from the first
     srt = np.sort(Fy, axis=1)
