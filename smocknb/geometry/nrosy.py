@@ -116,11 +116,6 @@ def _smoothness(fr: FaceFrames, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray,
                          shape=(k, len(A))).tocsr()
 
 
-def _real(A: sp.spmatrix) -> sp.csr_matrix:
-    A = sp.csr_matrix(A)
-    return sp.bmat([[A.real, -A.imag], [A.imag, A.real]]).tocsr()
-
-
 def nfield(
     V: np.ndarray,
     F: np.ndarray,
@@ -177,9 +172,8 @@ def nfield(
         w = weight * w * (float(S.diagonal().real.mean()) / max(float(w.mean()), 1e-300))
         Wd = np.bincount(f, weights=w, minlength=m)
         rhs = np.bincount(f, weights=w * z.real, minlength=m) + 1j * np.bincount(f, weights=w * z.imag, minlength=m)
-        M = S + sp.diags(Wd + 1e-9 * float(S.diagonal().real.mean()))
-        a = spd_factor(_real(M)).solve(np.concatenate([rhs.real, rhs.imag]))
-        a = a[:m] + 1j * a[m:]
+        M = (S + sp.diags(Wd + 1e-9 * float(S.diagonal().real.mean()))).tocsc()
+        a = spd_factor(M).solve(np.ascontiguousarray(rhs))
     else:
         a = _lowest_eigvec(S, fr.area)
         a = a * np.exp(1j * N * rotation)
@@ -193,23 +187,22 @@ def nfield(
 
 def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray, iterations: int = 40, tol: float = 1e-10) -> np.ndarray:
     """Smoothest unit-norm coefficient field: inverse iteration on ``(S + εM) x = M x`` with one sparse
-    factorization (complex Hermitian S, area mass matrix M), from a deterministic start."""
+    factorization of the complex Hermitian system (half the size, about half the time of its real
+    embedding), area mass matrix M, from a deterministic start."""
     m = len(area)
-    A = _real(S)
-    Md = np.concatenate([area, area])
-    shift = 1e-8 * float(A.diagonal().mean())
-    lu = spd_factor(A + sp.diags(shift * Md))
-    x = np.concatenate([np.ones(m), np.zeros(m)])
-    x /= np.sqrt(x @ (Md * x))
+    shift = 1e-8 * float(S.diagonal().real.mean())
+    lu = spd_factor((S + sp.diags(shift * area)).tocsc())
+    x = np.ones(m, dtype=np.complex128)
+    x /= np.sqrt(float(np.real(np.vdot(x, area * x))))
     ray = np.inf
     for _ in range(iterations):
-        x = lu.solve(Md * x)
-        x /= np.sqrt(x @ (Md * x))
-        r = float(x @ (A @ x))
+        x = lu.solve(area * x)
+        x /= np.sqrt(float(np.real(np.vdot(x, area * x))))
+        r = float(np.real(np.vdot(x, S @ x)))
         if abs(ray - r) <= tol * max(abs(r), 1e-300):
             break
         ray = r
-    return x[:m] + 1j * x[m:]
+    return x
 
 
 def principal_matching(X: np.ndarray, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray, N: int) -> np.ndarray:
