@@ -301,35 +301,55 @@ def find_seams(pt: PatternTangram, n_grid: int) -> Seams:
         (a, b), (c, d) = Bd[i], Bd[j]
         pairs.append([[a, b], [d, c]])  # a to d (same point), b to c
     P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2, 2)
-    return Seams(P, np.zeros(len(P)), _chains(P))
+    P, chains = _chains(P)
+    return Seams(P, np.zeros(len(P)), chains)
 
 
-def _chains(P: np.ndarray) -> list[np.ndarray]:
-    """Order seam pairs into chains: consecutive pairs share the end of side 0 and the end of side 1."""
+def _swap(p: np.ndarray) -> np.ndarray:
+    """The same seam pair written from its other side: ``[[a, b], [d, c]]`` -> ``[[c, d], [b, a]]``."""
+    return np.array([[p[1, 1], p[1, 0]], [p[0, 1], p[0, 0]]], dtype=p.dtype)
+
+
+def _chains(P: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Order seam pairs into chains: consecutive pairs share the end of side 0 and the end of side 1.
+
+    A pair may be found from either side of its seam (which edge is side 0 follows the order in which the
+    boundary edges were met), so each pair is tried in both forms and written in the form that continues
+    its chain: one seam is one chain even where the piece's boundary turns a corner. Returns the pairs in
+    those forms and the chains."""
     if len(P) == 0:
-        return []
-    start = {(int(p[0, 0]), int(p[1, 0])): k for k, p in enumerate(P)}
-    end = {(int(p[0, 1]), int(p[1, 1])): k for k, p in enumerate(P)}
-    nxt = {k: start.get((int(p[0, 1]), int(p[1, 1]))) for k, p in enumerate(P)}
-    prv = {k: end.get((int(p[0, 0]), int(p[1, 0]))) for k, p in enumerate(P)}
+        return P, []
+    forms = np.stack([P, np.stack([_swap(p) for p in P]) if len(P) else P])  # (2, s, 2, 2)
+    start: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for f in range(2):
+        for k in range(len(P)):  # seam pairs (a few hundred at most)
+            start.setdefault((int(forms[f, k, 0, 0]), int(forms[f, k, 1, 0])), []).append((k, f))
     seen = np.zeros(len(P), dtype=bool)
+
+    def walk(k: int, f: int) -> list[tuple[int, int]]:
+        out = []
+        cur: tuple[int, int] | None = (k, f)
+        while cur is not None:
+            seen[cur[0]] = True
+            out.append(cur)
+            q = forms[cur[1], cur[0]]
+            nxt = [c for c in start.get((int(q[0, 1]), int(q[1, 1])), []) if not seen[c[0]]]
+            cur = nxt[0] if nxt else None
+        return out
+
+    Q = P.copy()
     chains = []
-    for k0 in range(len(P)):  # seam pairs (a few hundred at most)
+    for k0 in range(len(P)):
         if seen[k0]:
             continue
-        k: int | None = k0
-        for _ in range(len(P)):  # back to the start of the chain (bounded: chains may be cycles)
-            q = prv[k] if k is not None else None
-            if q is None or q == k0 or seen[q]:
-                break
-            k = q
-        ch = []
-        while k is not None and not seen[k]:
-            seen[k] = True
-            ch.append(k)
-            k = nxt[k]
-        chains.append(np.asarray(ch, dtype=np.int64))
-    return chains
+        fwd = walk(k0, 0)
+        seen[k0] = False  # the backward walk starts from the same pair, written from the other side
+        back = walk(k0, 1)[1:]
+        order = [(k, 1 - f) for k, f in reversed(back)] + fwd
+        for k, f in order:
+            Q[k] = forms[f, k]
+        chains.append(np.asarray([k for k, _ in order], dtype=np.int64))
+    return Q, chains
 
 
 def with_seams(pt: PatternTangram, seams: Seams) -> PatternTangram:

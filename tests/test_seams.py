@@ -91,6 +91,7 @@ def test_skirt_design_is_sewable(tmp_path):
     assert res["overlap_fraction"] == 0 and res["stitch_crossings"] == 0 and res["stitch_edge_crossings"] == 0
     assert res["surface_distance"] < 0.05 and res["coverage"] > 0.6
     _seams_consistent(data)
+    assert len(data["fabric"]["seam_chains"]) == 2  # the skirt's one seam, waist to hem, is one chain
 
 
 def _seams_consistent(data):
@@ -110,6 +111,9 @@ def _seams_consistent(data):
     for c in chains:
         twin = chains[c["twin"]]
         assert twin["twin"] == chains.index(c) and twin["edges"] == c["edges"] and c["rotation_deg"] == 0
+        e = c["edges"]
+        # consecutive pairs continue each other on both sides (one side of a chain is one fabric path)
+        assert (S[e[:-1], :, 1] == S[e[1:], :, 0]).all()
     assert len(data["closed"]["faces"]) == len(fab["underlay_faces"])
 
 
