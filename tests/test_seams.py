@@ -165,3 +165,22 @@ def test_opened_torus_design_is_sewable():
     assert res["E_shape"] < 1e-4 and res["seams_ok"] and res["seam_pairs"] > 20
     assert res["overlap_fraction"] == 0 and res["stitch_crossings"] == 0 and res["stitch_edge_crossings"] == 0
     _seams_consistent(data)
+
+
+def test_points_along_a_seam_are_sewn_to_their_twins():
+    """Midpoints (and pleat-grid points) inside seam edges are matched at the same place along the twin."""
+    from smocknb.geometry.arap import subdivide
+    from smocknb.stages.preview import seam_edge_matches
+
+    rest = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    T = np.array([[0, 1, 3], [0, 3, 2]])
+    pairs = np.array([[[2, 0], [3, 1]]])  # left edge (0,1)->(0,0) sewn to the right edge (1,1)->(1,0)
+    T2, R2, _ = subdivide(T, rest, levels=2)
+    M = seam_edge_matches(pairs, T2, R2)
+    assert len(M) == 3
+    np.testing.assert_allclose(R2[M[:, 0], 0], 0.0)
+    np.testing.assert_allclose(R2[M[:, 1], 0], 1.0)
+    np.testing.assert_allclose(R2[M[:, 0], 1], R2[M[:, 1], 1])
+    # points off the seams (the bottom and top edges) are not touched; no pairs, nothing to match
+    assert not np.isin(M, np.flatnonzero((R2[:, 1] == 0) | (R2[:, 1] == 1))).any()
+    assert len(seam_edge_matches(np.zeros((0, 2, 2), np.int64), T2, R2)) == 0

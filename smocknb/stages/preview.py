@@ -89,6 +89,62 @@ def seam_merge(cut: Any) -> np.ndarray | None:
     return None if data is None or len(data) == 0 else data.merge_pairs()
 
 
+def seam_edge_matches(pairs: np.ndarray, T: np.ndarray, rest: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """(q, 2) int64 — vertices of the fabric mesh ``(rest, T)`` lying inside a seam pair's edges (pleat-grid
+    vertices, subdivision midpoints) matched with their twins on the pair's other edge.
+
+    ``pairs`` (s, 2, 2): fabric edge ``(a, b)`` sewn to ``(d, c)`` (a to d, b to c), ids of ``rest``. A
+    boundary vertex of ``T`` within ``tol`` (relative to the edge) of an edge's interior belongs to it; the
+    vertices on the two edges of a pair are matched in order along the edge when both edges hold as many
+    (otherwise that pair's inner vertices are left unmatched).
+    """
+    P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2, 2)
+    if len(P) == 0 or len(T) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    H = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    n = len(rest)
+    _, inv, cnt = np.unique(H[:, 0] * n + H[:, 1], return_inverse=True, return_counts=True)
+    bv = np.unique(H[cnt[inv] == 1].ravel())
+    bv = bv[~np.isin(bv, P.ravel())]
+    if len(bv) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    X = rest[bv]
+    hits = []
+    for side in (0, 1):  # the two edges of every pair
+        A, B = rest[P[:, side, 0]], rest[P[:, side, 1]]
+        d = B - A
+        L2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        r = X[:, None, :] - A[None]  # (v, s, dim)
+        t = np.einsum("vsk,sk->vs", r, d) / L2
+        off = np.linalg.norm(r - t[..., None] * d[None], axis=2) / np.sqrt(L2)
+        on = (off < tol) & (t > tol) & (t < 1 - tol)
+        v, k = np.nonzero(on)
+        _, first = np.unique(v, return_index=True)  # a vertex on one edge only
+        v, k = v[first], k[first]
+        hits.append((k, t[v, k], bv[v]))
+    (k0, t0, v0), (k1, t1, v1) = hits
+    out = []
+    c0 = np.bincount(k0, minlength=len(P))
+    c1 = np.bincount(k1, minlength=len(P))
+    good = (c0 == c1) & (c0 > 0)
+    m0, m1 = good[k0], good[k1]
+    o0 = np.lexsort((t0[m0], k0[m0]))
+    o1 = np.lexsort((t1[m1], k1[m1]))
+    if m0.any():
+        out.append(np.stack([v0[m0][o0], v1[m1][o1]], axis=1))
+    return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
+
+
+def seam_merge_fabric(cut: Any, T: np.ndarray, rest: np.ndarray) -> np.ndarray | None:
+    """:func:`seam_merge` plus every other vertex of the (subdivided) fabric on a seam, so pleat points and
+    midpoints along a seam are sewn to their twins too (no crease or gap along the seam in the preview)."""
+    base = seam_merge(cut)
+    if base is None:
+        return None
+    extra = seam_edge_matches(cut.seam_data.pairs, T, rest)
+    return np.concatenate([base, extra]) if len(extra) else base
+
+
 def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     t0 = time.perf_counter()
     closing, cut, opt, op, fld = inputs["closing"], inputs["cut"], inputs["optimize"], inputs["open"], inputs["field"]
@@ -113,7 +169,8 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X = X.copy()
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
-    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge(cut), first_fixed=centres)
+    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
+                first_fixed=centres)
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
     V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)
