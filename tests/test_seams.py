@@ -184,3 +184,30 @@ def test_points_along_a_seam_are_sewn_to_their_twins():
     # points off the seams (the bottom and top edges) are not touched; no pairs, nothing to match
     assert not np.isin(M, np.flatnonzero((R2[:, 1] == 0) | (R2[:, 1] == 1))).any()
     assert len(seam_edge_matches(np.zeros((0, 2, 2), np.int64), T2, R2)) == 0
+
+
+def test_distortion_figure_shows_the_seams_of_a_cut_surface():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from smocknb import Pipeline
+    from smocknb.notebook.views2d import distortion_figure, seam_edges_uv
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = Pipeline(mesh=_skirt(), pattern="braid", field__lines=80)
+        p.run(until="field")
+    E = seam_edges_uv(p.field)
+    assert len(E) > 0
+    # both sides of the one seam: twice as many segments as mesh edges on the cut
+    n_cut_edges = sum(len(v) - 1 for v in p.field.seam_vertices)
+    assert len(E) == 2 * n_cut_edges
+    fig = distortion_figure(p.field)
+    assert len(fig.axes) == 4  # two histograms, the parameter domain and its colour bar
+    from smocknb.mesh import builtin_mesh
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Pipeline(mesh=builtin_mesh("hemisphere", 10), pattern="braid", field__lines=40)
+        d.run(until="field")
+    assert len(distortion_figure(d.field).axes) == 2  # a disk has no seams to show
