@@ -39,9 +39,9 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=["braid", "leaf", "twisted_square", "arrow"])
     ap.add_argument("--surfaces", nargs="+", default=None, help="substrings of the surface names")
     a = ap.parse_args()
-    print("| surface | faces | pattern | lines | seam pairs | E_shape (checker) | seam length error | "
-          "overlap | crossings | converged | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| surface | faces | pattern | cell stretch | lines | seam pairs | seam chains | E_shape (checker) | "
+          "seam length error | overlap | crossings | converged | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, build in SURFACES.items():
         if a.surfaces and not any(s in name for s in a.surfaces):
             continue
@@ -55,16 +55,18 @@ def main() -> None:
                 try:
                     p.run(until="optimize")
                 except Exception as e:
-                    print(f"| {name} | {len(F)} | {pat} | – | – | – | – | – | – | refused: {e} | – |")
+                    print(f"| {name} | {len(F)} | {pat} | – | – | – | – | – | – | – | – | refused: {e} | – |")
                     continue
             dt = time.perf_counter() - t0
             d = pattern_dict(p, 1.0)
             r = check_pattern(d)
             cross = r["stitch_crossings"] + r["stitch_edge_crossings"]
             ok = d["converged"]
-            print(f"| {name} | {len(F)} | {pat} | {p.cut.n_lines} | {r.get('seam_pairs', 0)} | {r['E_shape']:.2e} | "
+            chains = len(d["fabric"].get("seam_chains", [])) // 2
+            print(f"| {name} | {len(F)} | {pat} | ×{p.field.cell_stretch():.2f} | {p.cut.n_lines} | "
+                  f"{r.get('seam_pairs', 0)} | {chains} | {r['E_shape']:.2e} | "
                   f"{r.get('seam_length_error', 0):.2%} | {r['overlap_fraction']:.2%} | {cross} | "
-                  f"{'yes' if ok else 'no'} | {dt:.1f} |")
+                  f"{'yes' if ok else 'no'} | {dt:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -199,6 +199,8 @@ def test_distortion_figure_shows_the_seams_of_a_cut_surface():
         p.run(until="field")
     E = seam_edges_uv(p.field)
     assert len(E) > 0
+    # the waist (radius 0.55) holds as many cells as the hem (0.9): they must differ in size by about 0.9/0.55
+    assert 1.3 < p.field.cell_stretch() < 2.0
     # both sides of the one seam: twice as many segments as mesh edges on the cut
     n_cut_edges = sum(len(v) - 1 for v in p.field.seam_vertices)
     assert len(E) == 2 * n_cut_edges
@@ -211,3 +213,15 @@ def test_distortion_figure_shows_the_seams_of_a_cut_surface():
         d = Pipeline(mesh=builtin_mesh("hemisphere", 10), pattern="braid", field__lines=40)
         d.run(until="field")
     assert len(distortion_figure(d.field).axes) == 2  # a disk has no seams to show
+
+
+def test_cell_stretch_is_the_spread_of_the_cell_scale():
+    from smocknb.stages.periodic_field import cell_stretch
+
+    sigma = np.ones((100, 2))
+    area = np.ones(100)
+    assert cell_stretch(sigma, area) == pytest.approx(1.0)
+    sigma[50:] *= 2.0  # half the surface with cells twice the size
+    assert cell_stretch(sigma, area) == pytest.approx(2.0)
+    area[50:] = 1e-6  # ... on a negligible area: below the 2 % quantile
+    assert cell_stretch(sigma, area) == pytest.approx(1.0)

@@ -25,6 +25,7 @@ from ..geometry.field import (
     smoothness_operator,
 )
 from ..geometry.locate import TriangleLocator
+from ..geometry.meshops import triangle_areas
 from ..mesh import Mesh
 from .base import Param, Params, ResultDisplay
 
@@ -101,7 +102,15 @@ class FieldResult(ResultDisplay):
                 ("area distortion (mean)", f"{d.area_mean:.3g}"), ("angle distortion (mean)", f"{d.angle_mean:.3g}"),
                 ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history))),
                 ("seams", f"{len(self.seam_vertices)} chains, translations {self.chain_translations()}")
-                if self.uv_faces is not None else ("seams", "none (disk)")]
+                if self.uv_faces is not None else ("seams", "none (disk)"),
+                ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}")]
+
+    def cell_stretch(self) -> float:
+        """Ratio of the largest to the smallest cell size the tiling needs (2–98 % of the area; see
+        :func:`~smocknb.stages.periodic_field.cell_stretch`)."""
+        from .periodic_field import cell_stretch
+
+        return cell_stretch(self.distortion.sigma, triangle_areas(self.mesh.V, self.mesh.F))
 
     def chain_translations(self) -> str:
         g = self.seam_translations

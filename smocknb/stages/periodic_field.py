@@ -118,6 +118,22 @@ def periodic_distortion(pt: PeriodicTiling) -> Any:
     return distortion(pt.frames, pt.map.uv[:, 0], pt.map.uv[:, 1])
 
 
+def cell_stretch(sigma: np.ndarray, area: np.ndarray, q: float = 0.02) -> float:
+    """How much the tiling's cells must differ in size over the surface: the ratio of the (1 − q) to the q
+    area-weighted quantile of the per-face scale ``sqrt(σ1 σ2)`` of the map (1 for an isometry up to scale).
+
+    On a surface cut open by seams it is bounded below by topology: homologous loops (the inner and outer
+    equator of a torus) hold the same number of cells, so an opened torus asks for about (R + r)/(R − r).
+    """
+    s = np.sqrt(np.abs(sigma[:, 0] * sigma[:, 1]))
+    o = np.argsort(s)
+    c = np.cumsum(np.asarray(area, dtype=np.float64)[o])
+    c /= max(float(c[-1]), 1e-300)
+    lo = s[o][min(int(np.searchsorted(c, q)), len(s) - 1)]
+    hi = s[o][min(int(np.searchsorted(c, 1 - q)), len(s) - 1)]
+    return float(hi / max(lo, 1e-300))
+
+
 def _signed(uv: np.ndarray, F: np.ndarray) -> np.ndarray:
     a, b, c = uv[F[:, 0]], uv[F[:, 1]], uv[F[:, 2]]
     return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
