@@ -682,30 +682,62 @@ def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, 
 
 
 def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
-                periodic: bool) -> np.ndarray:
-    """(m, k) — the grid triangles containing each point among its k nearest (-1 elsewhere), nearest first.
+                periodic: bool, k: int = 12) -> np.ndarray:
+    """(m, k) — the grid triangles containing each point (-1 elsewhere), nearest centroid first.
 
-    A point inside a triangle is found once; a point on an edge or a corner is found in every triangle
-    around it (that the search reaches). Points are reduced into the cell first.
+    A point inside a triangle is found once; a point on an edge or a corner is found in every triangle around
+    it (up to ``k``). Points are reduced into the cell first. Triangles are binned by their bounding boxes
+    into square buckets of about one triangle's size, so each point is tested against the few triangles of its
+    bucket (no spatial-tree import: the pattern command does not pay for ``scipy.spatial``).
     """
-    from scipy.spatial import cKDTree
-
     P = positions[T] + TS.astype(np.float64) @ periods  # (t, 3, 2)
-    q = np.asarray(points, dtype=np.float64)
+    q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if periodic:
         q, _ = Lattice(periods).reduce(q, eps=0.0)
-    tree = cKDTree(P.mean(axis=1))
-    k = min(12, len(T))
-    _, cand = tree.query(q, k=k)
-    cand = np.asarray(cand).reshape(len(q), k)
     out = np.full((len(q), k), -1, dtype=np.int64)
-    for c in range(k):
-        t = cand[:, c]
-        a, b, d = P[t, 0], P[t, 1], P[t, 2]
-        v0, v1, v2 = b - a, d - a, q - a
-        den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    if len(q) == 0 or len(T) == 0:
+        return out
+    lo, hi = P.min(axis=1), P.max(axis=1)
+    ext = float(np.max(hi.max(axis=0) - lo.min(axis=0)))
+    pad = 1e-9 * max(ext, 1e-300)
+    h = max(float(np.median((hi - lo).max(axis=1))), ext * 1e-6, 1e-300)
+    origin = lo.min(axis=0) - pad
+    while True:  # buckets of a triangle's size; coarser if a few long triangles would cover too many
+        i0 = np.floor((lo - pad - origin) / h).astype(np.int64)
+        i1 = np.floor((hi + pad - origin) / h).astype(np.int64)
+        nb = i1 - i0 + 1
+        count = nb[:, 0] * nb[:, 1]
+        if int(count.sum()) <= 16 * len(T) + 64:
+            break
+        h *= 2.0
+    ny = int(i1[:, 1].max()) + 1
+    tri = np.repeat(np.arange(len(T)), count)
+    local = np.arange(len(tri)) - np.repeat(np.cumsum(count) - count, count)
+    bx = i0[tri, 0] + local // nb[tri, 1]
+    by = i0[tri, 1] + local % nb[tri, 1]
+    bkey = bx * ny + by
+    order = np.argsort(bkey, kind="stable")
+    bkey, tri = bkey[order], tri[order]
+    qi = np.floor((q - origin) / h).astype(np.int64)
+    ok = (qi[:, 0] >= 0) & (qi[:, 1] >= 0) & (qi[:, 1] < ny) & np.isfinite(q).all(axis=1)
+    qkey = np.where(ok, qi[:, 0] * ny + qi[:, 1], -1)
+    first = np.searchsorted(bkey, qkey, side="left")
+    n_c = np.where(ok, np.searchsorted(bkey, qkey, side="right") - first, 0)
+    pt = np.repeat(np.arange(len(q)), n_c)
+    t = tri[np.repeat(first, n_c) + np.arange(len(pt)) - np.repeat(np.cumsum(n_c) - n_c, n_c)]
+    a, b, d = P[t, 0], P[t, 1], P[t, 2]
+    v0, v1, v2 = b - a, d - a, q[pt] - a
+    den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
         u = (v2[:, 0] * v1[:, 1] - v2[:, 1] * v1[:, 0]) / den
         w = (v0[:, 0] * v2[:, 1] - v0[:, 1] * v2[:, 0]) / den
-        inside = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9)
-        out[inside, c] = t[inside]
+    inside = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9)
+    pt, t = pt[inside], t[inside]
+    dist = np.linalg.norm(P[t].mean(axis=1) - q[pt], axis=1)
+    o = np.lexsort((dist, pt))
+    pt, t = pt[o], t[o]
+    starts = np.searchsorted(pt, pt, side="left")
+    rank = np.arange(len(pt)) - starts
+    keep = rank < k
+    out[pt[keep], rank[keep]] = t[keep]
     return out

@@ -155,3 +155,17 @@ def test_bad_closing_params():
     with pytest.raises(ParameterError, match="must lie in"):
         closed_res = close_tangram(load_pattern("arrow"), {"steps": 2})
         closed_res.configuration(-0.1)
+
+
+def test_dense_and_sparse_normal_equations_close_alike(monkeypatch):
+    """The closing's Levenberg–Marquardt solves small systems dense and large ones sparse: both paths give the
+    same closed configuration (the switch is a cost choice, never a change of result)."""
+    import smocknb.geometry.lsq as lsq
+
+    p = load_pattern("arrow")  # rigid once closed (no flexes): one closed configuration up to rigid motion
+    dense = close_tangram(p)
+    monkeypatch.setattr(lsq, "DENSE_MAX", 0)
+    sparse = close_tangram(p)
+    assert dense.well_constrained and sparse.well_constrained and dense.flexes == 0
+    assert dense.area_ratio == pytest.approx(sparse.area_ratio, abs=1e-9)
+    assert np.abs(dense.X_closed - sparse.X_closed).max() < 1e-7

@@ -299,3 +299,133 @@ def levenberg_marquardt_reused(
         if converged:
             break
     return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)
+
+
+# Normal equations of at most this many unknowns are solved dense (Cholesky): below it a sparse factorization
+# costs more in setup than the dense one in arithmetic (measured on the closing, bench/pattern_table.py).
+DENSE_MAX = 300
+
+
+class _FixedNormal:
+    """``JᵀJ`` and ``Jᵀr`` for one fixed COO structure ``(rows, cols)`` of ``J``, dense or in fixed CSC."""
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray, n: int) -> None:
+        ne = NormalEquations(np.arange(n), n)
+        ne._analyse(np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64), int(rows.max(initial=-1)) + 1)
+        self.n, self.ne, self.rows = n, ne, np.asarray(rows, dtype=np.int64)
+        self.dense = n <= DENSE_MAX
+        if self.dense:  # flat positions of every pair in the (n, n) matrix, both triangles
+            c = np.asarray(cols, dtype=np.int64)
+            self.flat = c[ne.ib] * n + c[ne.ia]
+
+    def assemble(self, vals: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(H, g): ``H`` the (n, n) dense array or the CSC data vector (nnz,), ``g`` (n,) = ``Jᵀr``."""
+        ne = self.ne
+        g = np.bincount(ne.gcol, weights=vals[ne.gsel] * r[self.rows[ne.gsel]], minlength=self.n)
+        w = vals[ne.ia] * vals[ne.ib]
+        if self.dense:
+            return np.bincount(self.flat, weights=w, minlength=self.n * self.n).reshape(self.n, self.n), g
+        return np.bincount(ne.pos, weights=w, minlength=ne.nnz), g
+
+    def diagonal(self, H: np.ndarray) -> np.ndarray:
+        return np.diagonal(H).copy() if self.dense else H[self.ne.diagpos]
+
+    def matvec(self, H: np.ndarray, x: np.ndarray) -> np.ndarray:
+        if self.dense:
+            return H @ x
+        return sp.csc_matrix((H, self.ne.indices, self.ne.indptr), shape=(self.n, self.n)) @ x
+
+    def solve_damped(self, H: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Solve ``(H + diag(shift)) x = b``; raises ``np.linalg.LinAlgError`` when it is not positive definite."""
+        if self.dense:
+            import scipy.linalg as sla
+
+            A = H.copy()
+            A[np.diag_indices(self.n)] += shift
+            return sla.cho_solve(sla.cho_factor(A, lower=True, check_finite=False), b, check_finite=False)
+        data = H.copy()
+        data[self.ne.diagpos] += shift
+        A = sp.csc_matrix((data, self.ne.indices, self.ne.indptr), shape=(self.n, self.n))
+        try:
+            return spd_factor(A).solve(np.ascontiguousarray(b))
+        except RuntimeError as exc:
+            raise np.linalg.LinAlgError(str(exc)) from exc
+
+
+def levenberg_marquardt_fixed(
+    fun: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    z0: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    max_iterations: int = 200,
+    ftol: float = 1e-30,
+    gtol: float = 1e-15,
+    xtol: float = 1e-15,
+    stall_window: int = 25,
+    stall_rtol: float = 1e-6,
+) -> LMResult:
+    """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
+
+    ``fun(z)`` returns the residuals (m,) and the values (k,) of the Jacobian entries at ``(rows, cols)``
+    (k,) — no sparse matrix object is built per step, which dominated the cost of small systems. The normal
+    equations are assembled into a fixed structure (dense up to ``DENSE_MAX`` unknowns, solved by Cholesky;
+    sparse LU above). The damping ``λ`` (Marquardt-scaled by ``diag(JᵀJ)``) is divided by 3 after an accepted
+    step and multiplied by 4 after a refused one. (Nielsen's gain-ratio rule refused fewer steps but led the
+    continuation of TWISTED_SQUARE into another local minimum at η = 0.8; the fixed factors keep the
+    trajectories of :func:`levenberg_marquardt_reused`.) Stops as that function does: cost or gradient
+    below tolerance, a step below ``xtol``, less than ``stall_rtol`` relative decrease over ``stall_window``
+    iterations, or no decrease the model predicts.
+    """
+    z = np.array(z0, dtype=np.float64)
+    normal = _FixedNormal(rows, cols, len(z))
+    r, v = fun(z)
+    cost = 0.5 * float(r @ r)
+    lam = 1e-4
+    message = "maximum iterations reached"
+    converged = False
+    it = 0
+    history: list[float] = []
+    for it in range(1, max_iterations + 1):  # noqa: B007
+        history.append(cost)
+        if len(history) > stall_window and history[-stall_window - 1] - cost <= stall_rtol * history[-stall_window - 1]:
+            message = "stalled: no progress over the last iterations"
+            break
+        H, g = normal.assemble(v, r)
+        if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
+            converged, message = True, "gradient or cost below tolerance"
+            break
+        D = normal.diagonal(H)
+        D = np.maximum(D, 1e-12 * max(float(D.max(initial=0.0)), 1.0))
+        accepted = False
+        flat = False
+        for _ in range(30):
+            try:
+                dz = -normal.solve_damped(H, lam * D, g)
+            except np.linalg.LinAlgError:
+                lam = min(lam * 10.0, 1e30)
+                continue
+            predicted = -float(g @ dz) - 0.5 * float(dz @ normal.matvec(H, dz))
+            r_new, v_new = fun(z + dz)
+            cost_new = 0.5 * float(r_new @ r_new)
+            if np.isfinite(cost_new) and cost_new < cost:
+                step = float(np.linalg.norm(dz))
+                z = z + dz
+                r, v = r_new, v_new
+                rel = (cost - cost_new) / max(cost, 1e-300)
+                cost = cost_new
+                lam = max(lam / 3.0, 1e-15)
+                accepted = True
+                if step <= xtol * (1.0 + float(np.linalg.norm(z))) or (rel < 1e-15 and cost < 1e-20):
+                    converged, message = True, "step below tolerance"
+                break
+            if predicted <= 1e-13 * cost:
+                flat = True
+                break
+            lam = min(lam * 4.0, 1e30)
+        if not accepted:
+            converged = cost <= 1e-20
+            message = "no further decrease" + (" (the model predicts none)" if flat else "")
+            break
+        if converged:
+            break
+    return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)

@@ -27,7 +27,7 @@ from ..errors import ParameterError
 from ..geometry.lsq import (
     edge_vectors,
     length_jacobian,
-    levenberg_marquardt_reused,
+    levenberg_marquardt_fixed,
     procrustes_2d,
     vector_jacobian,
 )
@@ -99,6 +99,7 @@ class _System:
         self.wr = np.sqrt(alpha_rigid)
         self.ws = np.sqrt(alpha_stitch)
         self.n_z = 2 * self.n + (4 if self.periodic else 0)
+        self._structures: dict[bool, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
 
     def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
         z = np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
@@ -147,6 +148,46 @@ class _System:
         st = float(np.max(np.abs(np.linalg.norm(ds, axis=1) - eta * self.sl), initial=0.0))
         return st * self.unit, rig * self.unit
 
+    def _structure(self, eta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(rows, cols) of the Jacobian of :meth:`residuals` at ``η`` (fixed for all ``z``) and, at ``η = 0``,
+        the stitching block's constant values (the residual is the segment vector itself)."""
+        key = eta > 0
+        if key not in self._structures:
+            d0 = np.ones((len(self.ri), 2))
+            a, b, _ = length_jacobian(d0, self.ri, self.rj, self.rs, self.n, self.periodic)
+            nr = len(self.ri)
+            if key:
+                a2, b2, _ = length_jacobian(np.ones((len(self.si), 2)), self.si, self.sj, self.ss, self.n,
+                                            self.periodic, row0=nr)
+                const = None
+            else:
+                a2, b2, c2 = vector_jacobian(self.si, self.sj, self.ss, self.n, self.periodic, row0=nr)
+                const = self.ws * c2
+            self._structures[key] = (np.concatenate([a, a2]), np.concatenate([b, b2]), const)
+        return self._structures[key]
+
+    def _unit_values(self, d: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lengths (e,) and the Jacobian values of :func:`length_jacobian` (same order) of lifted edges ``d``."""
+        L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+        u = d / np.maximum(L, 1e-300)[:, None]
+        parts = [u[:, 0], u[:, 1], -u[:, 0], -u[:, 1]]
+        if self.periodic:
+            parts += [s[:, k] * u[:, c] for k in range(2) for c in range(2)]
+        return L, np.concatenate(parts)
+
+    def _values(self, z: np.ndarray, eta: float, const: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals of Eq. (1) and the Jacobian values at :meth:`_structure` (the residuals of ``residuals``)."""
+        X, T = self._xt(z)
+        dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
+        ds = edge_vectors(X, T, self.si, self.sj, self.ss)
+        Lr, vr = self._unit_values(dr, self.rs)
+        if eta > 0:
+            Ls, vs = self._unit_values(ds, self.ss)
+            r = np.concatenate([self.wr * (Lr - self.rl), self.ws * (Ls - eta * self.sl)])
+            return r, np.concatenate([self.wr * vr, self.ws * vs])
+        assert const is not None
+        return np.concatenate([self.wr * (Lr - self.rl), self.ws * ds.ravel()]), np.concatenate([self.wr * vr, const])
+
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
               stall: tuple[int, float] = (25, 1e-6)) -> tuple[np.ndarray, int]:
         """LM solve with three sparse gauge rows: vertex ``a`` stays put, ``b`` keeps its direction from ``a``.
@@ -166,22 +207,21 @@ class _System:
         q = X0[b] - X0[a]
         q = q / max(float(np.linalg.norm(q)), 1e-300)
         pa = X0[a].copy()
-        rows = np.array([0, 1, 2, 2, 2, 2])
-        cols = np.array([2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1])
-        vals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
+        rows0, cols0, const = self._structure(eta)
         nr = len(self.ri) + (len(self.si) if eta > 0 else 2 * len(self.si))
+        rows = np.concatenate([rows0, nr + np.array([0, 1, 2, 2, 2, 2])])
+        cols = np.concatenate([cols0, [2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]])
+        gvals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
 
-        def fun(z: np.ndarray):
-            r, J = self.residuals(z, eta, coo=True)
+        def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            r, v = self._values(z, eta, const)
             X, _ = self._xt(z)
             d = X[b] - X[a]
             g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
-            Jg = sp.coo_matrix((np.concatenate([J.data, vals]), (np.concatenate([J.row, rows + nr]),
-                                np.concatenate([J.col, cols]))), shape=(nr + 3, self.n_z))
-            return np.concatenate([r, g]), Jg
+            return np.concatenate([r, g]), np.concatenate([v, gvals])
 
-        res = levenberg_marquardt_reused(fun, z0, max_iterations=max_iterations, stall_window=stall[0],
-                                         stall_rtol=stall[1])
+        res = levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
+                                        stall_window=stall[0], stall_rtol=stall[1])
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
