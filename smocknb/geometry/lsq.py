@@ -363,6 +363,8 @@ def levenberg_marquardt_fixed(
     xtol: float = 1e-15,
     stall_window: int = 25,
     stall_rtol: float = 1e-6,
+    positive_floor: float = np.inf,
+    positive_rtol: float = 1e-3,
 ) -> LMResult:
     """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
 
@@ -374,7 +376,10 @@ def levenberg_marquardt_fixed(
     continuation of TWISTED_SQUARE into another local minimum at η = 0.8; the fixed factors keep the
     trajectories of :func:`levenberg_marquardt_reused`.) Stops as that function does: cost or gradient
     below tolerance, a step below ``xtol``, less than ``stall_rtol`` relative decrease over ``stall_window``
-    iterations, or no decrease the model predicts.
+    iterations, or no decrease the model predicts. ``positive_floor``: a cost above which the solve also ends
+    when it has fallen by less than ``positive_rtol`` (relative) over ``stall_window`` iterations — a positive
+    minimum approached slowly, which the caller knows is far from zero (a cheaper verdict than creeping on
+    to ``max_iterations``).
     """
     z = np.array(z0, dtype=np.float64)
     normal = _FixedNormal(rows, cols, len(z))
@@ -387,9 +392,11 @@ def levenberg_marquardt_fixed(
     history: list[float] = []
     for it in range(1, max_iterations + 1):  # noqa: B007
         history.append(cost)
-        if len(history) > stall_window and history[-stall_window - 1] - cost <= stall_rtol * history[-stall_window - 1]:
-            message = "stalled: no progress over the last iterations"
-            break
+        if len(history) > stall_window:
+            old = history[-stall_window - 1]
+            if old - cost <= stall_rtol * old or (cost > positive_floor and old - cost <= positive_rtol * old):
+                message = "stalled: no progress over the last iterations"
+                break
         H, g = normal.assemble(v, r)
         if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
             converged, message = True, "gradient or cost below tolerance"

@@ -189,7 +189,7 @@ class _System:
         return np.concatenate([self.wr * (Lr - self.rl), self.ws * ds.ravel()]), np.concatenate([self.wr * vr, const])
 
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
-              stall: tuple[int, float] = (25, 1e-6)) -> tuple[np.ndarray, int]:
+              stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None) -> tuple[np.ndarray, int]:
         """LM solve with three sparse gauge rows: vertex ``a`` stays put, ``b`` keeps its direction from ``a``.
 
         ``a`` is the underlay vertex nearest the centroid of ``z0``, ``b`` the one farthest from ``a``. The rows
@@ -198,7 +198,9 @@ class _System:
         they keep the normal equations non-singular, which otherwise slows Levenberg–Marquardt to a crawl.
         Rows that involve only two vertices keep ``JᵀJ`` as sparse as the Tangram (rows over all vertices made
         it dense, and each factorization cost a dense one). ``stall``: (window, relative decrease) below which
-        the solve ends at a positive minimum.
+        the solve ends at a positive minimum. ``tolerance`` (per unit length, as the verdict's): a cost so large
+        that some residual exceeds it a thousandfold (``0.5 · m · (1e3 · tolerance)²`` for ``m`` residuals) ends
+        the solve once it falls by less than 0.1 % over the stall window (a positive minimum approached slowly).
         """
         X0, _ = self._xt(z0)
         X0 = X0.copy()
@@ -220,8 +222,9 @@ class _System:
             g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
             return np.concatenate([r, g]), np.concatenate([v, gvals])
 
+        floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
         res = levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
-                                        stall_window=stall[0], stall_rtol=stall[1])
+                                        stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor)
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
@@ -433,7 +436,8 @@ def close_tangram(
         # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
         # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
         z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
-                              stall=PATH_STALL if eta > 0 else FINAL_STALL)
+                              stall=PATH_STALL if eta > 0 else FINAL_STALL,
+                              tolerance=params.tolerance if eta == 0 else None)
         z = system.align(z)
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)
@@ -454,7 +458,7 @@ def close_tangram(
         starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
         for start in (path[k] for k in starts):
             zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
-                                   stall=RESTART_STALL)
+                                   stall=RESTART_STALL, tolerance=params.tolerance)
             zz = system.align(zz)
             st, rig = system.measure(zz, 0.0)
             same = abs(max(st, rig) - worst(full)) <= 1e-3 * worst(full)
