@@ -76,7 +76,6 @@ def _cmd_pattern(args: argparse.Namespace) -> int:
     from .outdir import atomic_write
     from .pattern import FinitePattern, UnitPattern, load_pattern
     from .stages.closing import close_tangram
-    from .svg import closing_svg
 
     svg_out = _out_file(args.svg, [args.pattern], "--svg") if args.svg is not None else None
     save_out = _out_file(args.save, [args.pattern], "--save") if args.save is not None else None
@@ -106,6 +105,8 @@ def _cmd_pattern(args: argparse.Namespace) -> int:
         s["closed_periods"] = np.round(unit_closed.periods_closed, 12).tolist()
         s["tiles"] = args.tiles
     if svg_out is not None:
+        from .svg import closing_svg  # only when asked for: its import is a tenth of the command's time
+
         atomic_write(svg_out, closing_svg(res, which="both"))
     if save_out is not None:
         suffix = save_out.suffix.lower()

@@ -27,6 +27,14 @@ SCALE = 10 if os.environ.get("HYPOTHESIS_PROFILE") == "thorough" else 1
 COMMON = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
           "derandomize": SCALE == 1}
 
+_COUNT: dict[str, int] = {}
+
+
+def _ran(name: str) -> None:
+    """Count one input of a fuzz test (hypothesis may run fewer than ``max_examples``)."""
+    _COUNT[name] = _COUNT.get(name, 0) + 1
+
+
 HUGE_INTS = st.one_of(st.integers(-(10**30), 10**30), st.sampled_from([2**63, 2**64, -(2**63) - 1, 10**400]))
 NUMBERS = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -61,6 +69,7 @@ def _allowed(fn, *args):
 @given(gx=HUGE_INTS, gy=st.integers(1, 6), idx=st.lists(HUGE_INTS, min_size=1, max_size=6),
        sp=st.lists(st.tuples(st.integers(-2, 3), TOKENS, TOKENS), max_size=6))
 def test_fuzz_usp_huge_numbers_then_closing(gx, gy, idx, sp):
+    _ran("test_fuzz_usp_huge_numbers_then_closing")
     text = f"gridX {gx}\ngridY {gy}\nsl {' '.join(map(str, idx))}\n"
     text += "".join(f"sp {li} {x} {y} 0\n" for li, x, y in sp)
     pat = _allowed(read_usp, text)
@@ -73,6 +82,7 @@ def test_fuzz_usp_huge_numbers_then_closing(gx, gy, idx, sp):
        min_size=1, max_size=4), widths=st.one_of(st.none(), st.lists(NUMBERS, min_size=1, max_size=5)),
        sym=st.one_of(HUGE_INTS, st.just(2)))
 def test_fuzz_unit_pattern_json_then_closing(grid, pts, widths, sym):
+    _ran("test_fuzz_unit_pattern_json_then_closing")
     import json
 
     d = {"name": "f", "grid": list(grid), "lines": [[list(p) for p in pts]], "symmetry": sym}
@@ -98,6 +108,7 @@ def _full_obj(vs, fs, ls):
 @given(m=st.integers(1, 2), n=st.integers(1, 2), scale=st.sampled_from([1e-9, 1.0, 1e9, 1e300]),
        mutate=st.lists(st.tuples(st.integers(0, 200), TOKENS), max_size=3), drop_faces=st.booleans())
 def test_fuzz_full_pattern_obj_then_closing(m, n, scale, mutate, drop_faces):
+    _ran("test_fuzz_full_pattern_obj_then_closing")
     from smocknb.interop import full_obj_text
 
     text = full_obj_text(load_pattern("arrow").tile(m, n))
@@ -127,6 +138,7 @@ def _mesh_text(V, F):
        outlier=st.one_of(st.none(), st.tuples(st.integers(0, 48), st.sampled_from([1e2, 1e4, 1e8, 1e300]))),
        bad_index=st.one_of(st.none(), HUGE_INTS))
 def test_fuzz_mesh_scales_outliers_indices_then_pipeline(tmp_path, factor, shift, outlier, bad_index):
+    _ran("test_fuzz_mesh_scales_outliers_indices_then_pipeline")
     base = builtin_mesh("bump", 6)
     V = base.V * factor + shift * factor
     if outlier is not None:
@@ -155,6 +167,7 @@ def test_fuzz_mesh_scales_outliers_indices_then_pipeline(tmp_path, factor, shift
        value=st.one_of(NUMBERS, st.text(max_size=5), st.none(), st.booleans(),
                        st.sampled_from([np.int64(300), np.float32(0.5), np.uint64(2**63), [1], {"a": 1}])))
 def test_fuzz_parameters_are_validated_atomically(key, value):
+    _ran("test_fuzz_parameters_are_validated_atomically")
     pipe = Pipeline(mesh="builtin:saddle", field__lines=100)
     before = pipe.get_params()
     try:
@@ -194,6 +207,7 @@ USP_RECORD = st.one_of(
 @settings(max_examples=600 * SCALE, **COMMON)
 @given(records=st.lists(USP_RECORD, max_size=10), base=st.booleans())
 def test_fuzz_usp_loader(records, base):
+    _ran("test_fuzz_usp_loader")
     head = "gridX 2\ngridY 2\nsl 0 1\nsp 0 0 0 0\nsp 0 1 1 0\n" if base else ""
     _allowed(read_usp, head + "\n".join(records) + "\n")
 
@@ -209,6 +223,7 @@ OBJ_RECORD = st.one_of(
 @settings(max_examples=600 * SCALE, **COMMON)
 @given(records=st.lists(OBJ_RECORD, max_size=12), base=st.booleans())
 def test_fuzz_full_obj_loader(records, base):
+    _ran("test_fuzz_full_obj_loader")
     head = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 5 6 3\nl 2 3\n" if base else ""
     _allowed(read_full_obj, head + "\n".join(records) + "\n")
 
@@ -223,6 +238,7 @@ JSON_VALUE = st.recursive(st.one_of(st.none(), st.booleans(), FINITE, st.text(ma
 @given(grid=JSON_VALUE, lines=JSON_VALUE, extra=st.dictionaries(
     st.sampled_from(["column_widths", "row_widths", "symmetry", "name", "periods", "lattice"]), JSON_VALUE))
 def test_fuzz_unit_pattern_json_loader(grid, lines, extra):
+    _ran("test_fuzz_unit_pattern_json_loader")
     import json
 
     _allowed(UnitPattern.from_json, json.dumps({"name": "f", "grid": grid, "lines": lines, **extra}))
@@ -236,6 +252,7 @@ def test_fuzz_unit_pattern_json_loader(grid, lines, extra):
     st.lists(TOKENS, max_size=4).map(" ".join)), max_size=10))
 @example(kind=".off", records=["f 0 0"])  # an OFF header of zero vertices and faces (once a numpy ValueError)
 def test_fuzz_mesh_loaders(tmp_path, kind, records):
+    _ran("test_fuzz_mesh_loaders")
     body = "\n".join(records) + "\n"
     if kind == ".off":  # OFF: header counts then bare records
         body = "OFF\n" + "\n".join(r.split(" ", 1)[1] if " " in r else r for r in records) + "\n"
@@ -250,6 +267,7 @@ def test_fuzz_mesh_loaders(tmp_path, kind, records):
        lines=st.lists(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=2, max_size=3, unique=True),
                       min_size=1, max_size=2))
 def test_fuzz_tiny_unit_patterns_through_closing_and_pipeline(X, Y, lines):
+    _ran("test_fuzz_tiny_unit_patterns_through_closing_and_pipeline")
     import json
 
     text = json.dumps({"name": "tiny", "grid": [X, Y], "lines": [[list(p) for p in ln] for ln in lines]})
@@ -268,6 +286,7 @@ _VERDICTS: dict[str, bool] = {}
 def test_fuzz_scaled_full_patterns_keep_their_verdict(name, factor, outlier):
     """A full pattern in other units (and with an outlying vertex far off) is closed with the same verdict,
     or refused with one of the project's errors; never a traceback."""
+    _ran("test_fuzz_scaled_full_patterns_keep_their_verdict")
     from smocknb.interop import full_obj_text
 
     p = load_pattern(name).tile(2, 1)
@@ -289,3 +308,18 @@ def test_fuzz_scaled_full_patterns_keep_their_verdict(name, factor, outlier):
         res = _allowed(close_tangram, pat)
     if res is not None and outlier is None:
         assert res.well_constrained == ref
+
+
+FUZZ_TESTS = [name for name in dict(globals()) if name.startswith("test_fuzz_")]
+
+
+def test_zz_fuzz_ran_thousands_of_inputs(capsys):
+    """The default run feeds thousands of inputs (counted as they run, not taken from ``max_examples``) through
+    the loaders and on into closing and the pipeline; printed in the test output."""
+    if set(_COUNT) != set(FUZZ_TESTS):
+        pytest.skip("counts the inputs only when every fuzz test of this module ran")
+    total = sum(_COUNT.values())
+    with capsys.disabled():
+        print(f"\nfuzz: {total} inputs in {len(_COUNT)} tests (" +
+              ", ".join(f"{k[10:]} {v}" for k, v in _COUNT.items()) + ")")
+    assert total >= 1900 * SCALE
