@@ -1,4 +1,7 @@
-"""Print the closing verdict of every built-in pattern (README table): python bench/pattern_table.py"""
+"""Print the closing verdict of every built-in pattern (README table): python bench/pattern_table.py
+
+The time is the CPU time of ``close_tangram`` (the wall time on a shared machine depends on its load).
+"""
 
 import time
 
@@ -6,14 +9,15 @@ import numpy as np
 
 import smocknb
 
+smocknb.close_tangram(smocknb.load_pattern("arrow"))  # the first closing pays the lazy imports: not timed
 print("| pattern | grid | lattice | lines | well-constrained | flexes | closed/open area | max closed pleat area | "
-      "stitch residual | rigid residual | rotation order (measured) | time (s) |")
+      "stitch residual | rigid residual | rotation order (measured) | closing CPU (s) |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name in smocknb.builtin_names():
     p = smocknb.load_pattern(name)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     r = smocknb.close_tangram(p)
-    dt = time.perf_counter() - t0  # closing only; the symmetry measurement below is not timed
+    dt = time.process_time() - t0  # closing only; the symmetry measurement below is not timed
     a = np.abs(r.face_areas())
     pa = f"{a.max():.3g}" if len(a) else "—"
     sym = r.measured_symmetry
