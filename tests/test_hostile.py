@@ -150,11 +150,11 @@ def test_cli_ctrl_c_during_imports(capsys, monkeypatch):
 
     class Interrupting(importlib.abc.MetaPathFinder):
         def find_spec(self, name, path=None, target=None):
-            if name == "smocknb.svg":
+            if name == "smocknb.stages.closing":  # the pattern command's solver (numpy, scipy)
                 raise KeyboardInterrupt
             return None
 
-    monkeypatch.delitem(sys.modules, "smocknb.svg", raising=False)
+    monkeypatch.delitem(sys.modules, "smocknb.stages.closing", raising=False)
     monkeypatch.setattr(sys, "meta_path", [Interrupting(), *sys.meta_path])
     assert "interrupted" in one_line_error(capsys, main(["pattern", "arrow"]), 130)
 
