@@ -2,6 +2,11 @@
 
     python bench/realistic.py                      # all surfaces x patterns, 300 lines
     python bench/realistic.py --lines 300 1000 --surfaces bumpy_cap shell --patterns box brick
+    python bench/realistic.py --surfaces monkey_saddle mixed --patterns box brick --max-outer 200
+
+``largest rise`` is the largest factor by which E_shape went up from one outer iteration to the next in the
+second half of the run: with sliding closed points, the re-projection onto a rough mesh after each round
+shows up there.
 
 Each run writes its files like ``smocknb design`` does, then the independent checker
 (:func:`smocknb.validity.check_pattern`) reads back ``pattern.json`` alone (plus the mesh) and recomputes
@@ -34,9 +39,11 @@ def closing_translational() -> list[str]:
     return out
 
 
-def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto") -> dict:
+def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto",
+        max_outer: int | None = None) -> dict:
     mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed)
-    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide)
+    sched = {} if max_outer is None else {"optimize__schedule": "custom", "optimize__max_outer": max_outer}
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide, **sched)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -51,7 +58,11 @@ def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slid
             data = json.load(f)
     chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
     opt = pipe.optimize
-    return {"surface": surface, "pattern": pattern, "lines": pipe.cut.n_lines, "E_shape": chk["E_shape"],
+    E = np.array([h.E_shape for h in opt.history])
+    tail = E[len(E) // 2:]
+    rise = float(np.max(tail[1:] / tail[:-1], initial=1.0)) if len(tail) > 1 else 1.0
+    return {"largest_rise": rise, "surface": surface, "pattern": pattern, "lines": pipe.cut.n_lines,
+            "E_shape": chk["E_shape"],
             "E_pleat": opt.E_pleat, "max_pleat_error_deg": report.get("max_pleat_error_deg", float("nan")),
             "converged": opt.converged, "overlap": chk["overlap_fraction"],
             "crossings": chk["stitch_crossings"] + chk["stitch_edge_crossings"], "flipped": chk["flipped"],
@@ -68,25 +79,28 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--slide", default="auto", choices=("auto", "always", "never"),
                     help="optimize__slide (never: the paper's method, closed points fixed)")
+    ap.add_argument("--max-outer", type=int, default=None,
+                    help="schedule 'custom' (x0.8 per round) with this many outer iterations, not the paper's 100")
     ap.add_argument("--json", default=None, help="also write all rows to this file")
     a = ap.parse_args()
     patterns = a.patterns or closing_translational()
     rows = []
     print("| surface | pattern | lines | E_shape | E_pleat | max pleat-angle error (°) | converged | overlap | "
-          "crossings | flips | surface dist. | coverage | iterations | optimize (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "crossings | flips | surface dist. | coverage | iterations | largest rise | optimize (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in a.lines:
         for s in a.surfaces:
             for p in patterns:
-                r = run(s, p, n, a.vertices, a.seed, a.slide)
+                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer)
                 rows.append(r)
                 if "error" in r:
-                    print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} |||||||||||", flush=True)
+                    print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} ||||||||||||", flush=True)
                     continue
                 print(f"| {s} | {p} | {r['lines']} | {r['E_shape']:.1e} | {r['E_pleat']:.1e} | "
                       f"{r['max_pleat_error_deg']:.2g} | {'yes' if r['converged'] else '**no**'} | "
                       f"{r['overlap']:.1%} | {r['crossings']} | {r['flipped']} | {r['surface_distance']:.1e} | "
-                      f"{r['coverage']:.2f} | {r['iterations']} | {r['optimize_s']:.2f} |", flush=True)
+                      f"{r['coverage']:.2f} | {r['iterations']} | {r['largest_rise']:.3g} | {r['optimize_s']:.2f} |",
+                      flush=True)
     ok = [r for r in rows if "error" not in r]
     conv = sum(r["converged"] for r in ok)
     print(f"\n{conv} of {len(ok)} runs converged; median optimize {np.median([r['optimize_s'] for r in ok]):.2f} s")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from smocknb.geometry.project import SurfaceProjector, closest_on_triangles
-from smocknb.stages.optimize import TangleGuard, TangramEnergy
+from smocknb.stages.optimize import TangleGuard, TangramEnergy, _still_falling
 
 
 def problem(seed=0):
@@ -221,3 +221,16 @@ def test_seam_energy_is_invariant_under_rigid_motions_of_the_fabric():
     r0, r1 = se.residuals(Y)[0], se.residuals(Y @ R.T + [5.0, -3.0])[0]
     assert np.abs(r0).max() > 1e-6
     np.testing.assert_allclose(r0, r1, atol=1e-12)
+
+
+def test_extra_rounds_survive_a_one_round_jump():
+    """A sliding run whose E_shape still falls goes on past the schedule even when its last round jumped up
+    (re-projection onto a rough mesh); a flat or rising one, or one not sliding, stops; at most 2× max_outer."""
+    falling = list(np.geomspace(1e-2, 1e-4, 30))
+    jumped = falling[:-1] + [1e-2]
+    flat = [1e-3] * 30
+    assert _still_falling(jumped, True, 100, 100)
+    assert _still_falling(falling, True, 100, 100)
+    assert not _still_falling(flat, True, 100, 100)
+    assert not _still_falling(jumped, False, 100, 100)
+    assert not _still_falling(jumped, True, 200, 100)

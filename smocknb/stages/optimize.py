@@ -385,7 +385,11 @@ def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, 
     """Rounds beyond ``max_outer`` (at most as many again) while the closed points slide and E_shape still
     falls by 10 % or more over ``window`` rounds: sliding starts only once E_shape stalls, so late in the
     schedule, and its last rounds must not be cut off while they still make progress."""
-    return sliding and k < 2 * max_outer and len(history) > window and history[-1] < 0.9 * history[-1 - window]
+    # the best of the last ``window`` rounds against the best before them, not the last round against one
+    # ``window`` rounds back: re-projecting the sliding points onto a rough mesh makes single rounds jump up
+    # (measured on the noisy monkey saddle: by up to 100×, bench/realistic.py column "largest rise") and back
+    return (sliding and k < 2 * max_outer and len(history) > window
+            and min(history[-window:]) < 0.9 * min(history[:-window]))
 
 
 def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:
