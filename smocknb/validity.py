@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .geometry.barrier import point_segment_distance
 from .geometry.meshops import signed_areas_2d
 
 MAX_POLY = 9  # a triangle clipped by three half-planes has at most 6 corners; slack for ties
@@ -130,6 +131,17 @@ def _crossing(Y: np.ndarray, S1: np.ndarray, S2: np.ndarray, i: np.ndarray, j: n
     return ~shared & (o1 * o2 < 0) & (o3 * o4 < 0)
 
 
+def segment_distance(Y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) distances between 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y`` (n, 2)); 0
+    where they cross."""
+    P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
+    d = np.minimum.reduce([point_segment_distance(P[0], P[2], P[3])[0], point_segment_distance(P[1], P[2], P[3])[0],
+                           point_segment_distance(P[2], P[0], P[1])[0], point_segment_distance(P[3], P[0], P[1])[0]])
+    o1, o2 = _orient(P[0], P[1], P[2]), _orient(P[0], P[1], P[3])
+    o3, o4 = _orient(P[2], P[3], P[0]), _orient(P[2], P[3], P[1])
+    return np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d)
+
+
 def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
     segs, ids = [], []
@@ -195,11 +207,16 @@ class CrossingGuard:
         C, r = _bounding_discs(Y, self.S)
         lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
         self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
-        i, j = _near_pairs(C, r + self.margin)
+        i, j = _near_pairs(C, r + 0.5 * self.margin)
         keep = self.sid[i] != self.sid[j]
-        a, b = self.S[i[keep]], self.S[j[keep]]
+        i, j = i[keep], j[keep]
+        a, b = self.S[i], self.S[j]
         shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
-        self._i, self._j = i[keep][~shared], j[keep][~shared]
+        i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
+        # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
+        # the segments' distance, not their bounding discs, keeps the pairs that are tested on every step few
+        near = segment_distance(Y, a, b) <= self.margin
+        self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
 
     def count(self, Y: np.ndarray) -> int:

@@ -6,10 +6,12 @@ import pytest
 from smocknb.errors import ParameterError
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import (
+    CrossingGuard,
     check_pattern,
     fabric_validity,
     flipped_faces,
     overlap_area,
+    segment_distance,
     stitch_crossings,
 )
 
@@ -106,3 +108,33 @@ def test_realistic_surface_rejects_bad_input():
         realistic_surface("lily")
     with pytest.raises(ParameterError, match="at least 30"):
         realistic_surface("shell", n_vertices=5)
+
+
+def test_segment_distance_matches_dense_sampling():
+    rng = np.random.default_rng(3)
+    Y = rng.normal(size=(40, 2))
+    a, b = rng.integers(0, 40, size=(200, 2)), rng.integers(0, 40, size=(200, 2))
+    d = segment_distance(Y, a, b)
+    t = np.linspace(0, 1, 201)
+    P = Y[a[:, :1]] + t[None, :, None] * (Y[a[:, 1:]] - Y[a[:, :1]])
+    Q = Y[b[:, :1]] + t[None, :, None] * (Y[b[:, 1:]] - Y[b[:, :1]])
+    dense = np.linalg.norm(P[:, :, None] - Q[:, None, :], axis=3).min(axis=(1, 2))
+    assert np.all(d <= dense + 1e-12) and np.all(dense - d < 0.02)
+
+
+def test_crossing_guard_counts_every_crossing_of_a_moving_layout():
+    """Reused candidate pairs stay complete: the guard's count equals a fresh count from scratch while the
+    layout is jittered step by step (the pairs are rebuilt as vertices move)."""
+    Y, T = grid(8)
+    rng = np.random.default_rng(0)
+    lines = [np.arange(k * 9, k * 9 + 9) for k in range(9)]
+    E = np.unique(np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1), axis=0)
+    guard = CrossingGuard(Y, lines, E)
+    counts = []
+    for _ in range(30):
+        Y = Y + rng.normal(scale=0.08, size=Y.shape)
+        ll, le = stitch_crossings(Y, lines, E)
+        ee = stitch_crossings(Y, [e for e in E], np.zeros((0, 2), dtype=np.int64))[0]
+        counts.append(guard.count(Y))
+        assert counts[-1] == ll + le + ee
+    assert max(counts) > 0

@@ -91,15 +91,21 @@ class InjectivityBarrier:
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         C = 0.5 * (A + B)
         rad = 0.5 * np.linalg.norm(B - A, axis=1)
-        self._margin = max(self.delta, 1e-300)
+        # a wider margin than the reach: rebuilt less often; the pairs kept are filtered by their distance, so
+        # the pairs evaluated on every step stay few
+        self._margin = max(2 * self.delta, 1e-300)
         reach = float(rad.max()) + self.delta + self._margin
         sd = cKDTree(Y).sparse_distance_matrix(cKDTree(C), reach, output_type="ndarray")
         v, s = sd["i"].astype(np.int64), sd["j"].astype(np.int64)
         ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + self.delta + self._margin
         ok &= (self.S[s, 0] != v) & (self.S[s, 1] != v)
         ok &= ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
-        key = v * self._ns + s
-        ok &= ~np.isin(key, self._excluded, assume_unique=False)
+        v, s = v[ok], s[ok]
+        # each vertex moves ≤ margin / 2 before the next rebuild, so a pair farther than reach + margin now
+        # cannot come within reach
+        ok = point_segment_distance(Y[v], A[s], B[s])[0] <= self.delta + self._margin
+        v, s = v[ok], s[ok]
+        ok = ~np.isin(v * self._ns + s, self._excluded, assume_unique=False)
         self._v, self._s = v[ok], s[ok]
         self._ref = Y.copy()
         return self._v, self._s
