@@ -144,15 +144,13 @@ def segment_distance(Y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
-    segs, ids = [], []
-    for k, ln in enumerate(lines):
-        ln = np.asarray(ln, dtype=np.int64)
-        if len(ln) > 1:
-            segs.append(np.stack([ln[:-1], ln[1:]], axis=1))
-            ids.append(np.full(len(ln) - 1, k))
-    if not segs:
+    if len(lines) == 0:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(segs), np.concatenate(ids)
+    counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
+    flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines])
+    owner = np.repeat(np.arange(len(lines)), counts)
+    same = owner[1:] == owner[:-1]  # consecutive points of one line
+    return np.stack([flat[:-1][same], flat[1:][same]], axis=1), owner[:-1][same]
 
 
 def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray) -> tuple[int, int]:

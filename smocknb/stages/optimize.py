@@ -261,7 +261,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     n = len(Y)
     pt = cut.tangram
     lines = stitch_lines(cut)  # with the parts of lines across a seam
-    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines]) if pt.n_lines else None
+    lsegs, lids = line_segments(lines)
+    segs = lsegs if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
@@ -276,7 +277,6 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     guard = TangleGuard(Y, pt.underlay_triangles)
     placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
     crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges)
-    lsegs, lids = line_segments(lines)
     barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
                                  np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
                                  pt.underlay_triangles, params.barrier_reach * en.h)
