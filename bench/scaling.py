@@ -1,6 +1,7 @@
 """Scaling of the design pipeline with the number of stitching lines (README table).
 
     python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 300,1000,3000,20000]
+    python bench/scaling.py --profile 3000     # cProfile (CPU time) of the optimize stage at one line count
 
 Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
 lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
@@ -19,7 +20,7 @@ import time
 import warnings
 
 
-def one(mesh_name: str, pattern: str, lines: int, resolution: int) -> dict:
+def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool = False) -> dict:
     import smocknb
     from smocknb.geometry import lsq
     from smocknb.mesh import builtin_mesh, load_mesh
@@ -39,8 +40,17 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int) -> dict:
         warnings.simplefilter("ignore")
         p.run(until="open")
         c0 = time.process_time()
+        if profile:
+            import cProfile
+            import pstats
+
+            prof = cProfile.Profile(time.process_time)
+            prof.enable()
         p.run(until="optimize")
         cpu = time.process_time() - c0
+        if profile:
+            prof.disable()
+            pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(30)
     s = solvers[-1]
     return {"lines": p.cut.n_lines, "unknowns": 2 * len(p.open.X_open), "its": p.optimize.iterations,
             "E_shape": p.optimize.E_shape, "converged": p.optimize.converged, "fact": s.factorizations,
@@ -55,7 +65,11 @@ def main() -> None:
     ap.add_argument("--lines", default="300,1000,3000,20000")
     ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--profile", type=int, default=None, help="profile the optimize stage at this many lines")
     args = ap.parse_args()
+    if args.profile:
+        print(json.dumps(one(args.mesh, args.pattern, args.profile, args.resolution, profile=True)))
+        return
     if args.one:
         print(json.dumps(one(args.mesh, args.pattern, args.one, args.resolution)))
         return

@@ -24,9 +24,9 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("mixed", "brick")}
 
 
-def design(tmp_path, surface, pattern, lines=300, n_vertices=1500):
+def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
     mesh = realistic_surface(surface, n_vertices=n_vertices)
-    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, **params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         pipe.run(until="optimize")
@@ -62,3 +62,13 @@ def test_every_pattern_on_every_realistic_mesh(tmp_path, surface, pattern):
     assert_honest(pipe, rep, data, chk)
     if (surface, pattern) not in KNOWN:
         assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+
+
+@pytest.mark.slow
+def test_a_longer_schedule_is_the_remedy_for_box_on_the_monkey_saddle(tmp_path):
+    """BOX misses the tolerance on the noisy monkey saddle in the paper's 100 rounds (KNOWN); the remedy that its
+    warning names, 200 rounds, reaches it (bench/realistic.py --max-outer 200: 9.8e-5 in 129 rounds)."""
+    pipe, rep, data, chk = design(tmp_path, "monkey_saddle", "box", optimize__schedule="custom",
+                                  optimize__max_outer=200)
+    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
