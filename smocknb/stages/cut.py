@@ -72,9 +72,15 @@ def closed_area(pt: PatternTangram, X: np.ndarray) -> float:
     T = pt.closed_triangles
     a, b, c = X[T[:, 0]], X[T[:, 1]], X[T[:, 2]]
     area = 0.5 * float(np.sum((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])))
-    for s, e in zip(pt.area_ptr[:-1], pt.area_ptr[1:], strict=True):
-        P = X[pt.vertex_line[pt.area_idx[s:e]]]
-        area += 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+    ptr = np.asarray(pt.area_ptr, dtype=np.int64)
+    if len(ptr) > 1 and ptr[-1] > ptr[0]:
+        # shoelace over every loop at once: each corner's successor is the next one of its loop, the last wraps
+        pos = np.arange(ptr[0], ptr[-1])
+        nxt = pos + 1
+        ends = ptr[1:][np.diff(ptr) > 0] - 1
+        nxt[ends - ptr[0]] = ptr[:-1][np.diff(ptr) > 0]
+        P, Q = X[pt.vertex_line[pt.area_idx[pos]]], X[pt.vertex_line[pt.area_idx[nxt]]]
+        area += 0.5 * float(np.sum(P[:, 0] * Q[:, 1] - Q[:, 0] * P[:, 1]))
     return area
 
 
