@@ -261,7 +261,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     n = len(Y)
     pt = cut.tangram
     lines = stitch_lines(cut)  # with the parts of lines across a seam
-    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines]) if pt.n_lines else None
+    lsegs, lids = line_segments(lines)
+    segs = lsegs if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
     if segs is not None:
         # only segments at a vertex that no rigid edge reaches: elsewhere the term would compete with E_shape
@@ -276,7 +277,6 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     guard = TangleGuard(Y, pt.underlay_triangles)
     placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
     crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges)
-    lsegs, lids = line_segments(lines)
     barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
                                  np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
                                  pt.underlay_triangles, params.barrier_reach * en.h)
@@ -385,7 +385,11 @@ def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, 
     """Rounds beyond ``max_outer`` (at most as many again) while the closed points slide and E_shape still
     falls by 10 % or more over ``window`` rounds: sliding starts only once E_shape stalls, so late in the
     schedule, and its last rounds must not be cut off while they still make progress."""
-    return sliding and k < 2 * max_outer and len(history) > window and history[-1] < 0.9 * history[-1 - window]
+    # the best of the last ``window`` rounds against the best before them, not the last round against one
+    # ``window`` rounds back: re-projecting the sliding points onto a rough mesh makes single rounds jump up
+    # (measured on the noisy monkey saddle: by up to 100×, bench/realistic.py column "largest rise") and back
+    return (sliding and k < 2 * max_outer and len(history) > window
+            and min(history[-window:]) < 0.9 * min(history[:-window]))
 
 
 def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int = 5) -> bool:
@@ -525,7 +529,8 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
             why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
                     "motions of the fabric), and strongly curved regions may be matched only by collapsing "
                     "underlay cells, which is not allowed: try a pattern that is not over-braced (arrow, braid, "
-                    "heart and leaf converge on all of smocknb's realistic test surfaces) or a gentler surface")
+                    "heart and leaf converge on all of smocknb's realistic test surfaces), a gentler or smoother "
+                    "surface, or a longer schedule (optimize__schedule='custom', optimize__max_outer=200)")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
