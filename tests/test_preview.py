@@ -184,3 +184,33 @@ def test_arap_energy_decreases_monotonically_on_an_uneven_mesh():
     _X, rep = ARAP(P, T, fixed=hull, first_fixed=first).solve(X0, iterations=30, tol=0)
     e = np.array(rep.energies)
     assert len(e) == 30 and np.all(np.diff(e) <= 1e-12 * e[:-1])
+
+
+@pytest.mark.parametrize("method", ["cholmod", "superlu"])
+def test_laplacian_factor_solves_the_fabric_system(method):
+    """Both factorizations of the global step solve the cotangent system of a refined sheet exactly."""
+    from smocknb.geometry.arap import laplacian_factor
+
+    P, T = _sheet(6)
+    T, P = subdivide(T, P, levels=1)[:2]
+    a = ARAP(P, T, fixed=[0, 7])
+    free = np.setdiff1d(np.arange(a.m), a.fixed)
+    A = a.L[free][:, free]
+    B = np.random.default_rng(0).normal(size=(len(free), 3))
+    X = laplacian_factor(A, method).solve(B)
+    np.testing.assert_allclose(A @ X, B, atol=1e-10)
+    np.testing.assert_allclose(laplacian_factor(A, method).solve(B[:, 0]), X[:, 0], atol=1e-10)
+
+
+@pytest.mark.parametrize("flat", [True, False])
+def test_energy_after_local_step_equals_edge_sum(flat):
+    """The energy from the local step's covariance equals Σ w |e1 − R e0|² summed edge by edge."""
+    P, T = _sheet(5)
+    P3 = np.column_stack([P, np.zeros(len(P)) if flat else 0.3 * np.sin(3 * P[:, 0])])
+    a = ARAP(P3, T, fixed=[0])
+    X = P3 + 0.1 * np.random.default_rng(1).normal(size=P3.shape)
+    R = a.rotations(X)
+    d = (X[T] - X[np.roll(T, -1, axis=1)]) - np.einsum("tkb,tab->tka", a.E0, R)
+    direct = float(np.sum(a.W * np.sum(d * d, axis=2)))
+    assert a.energy(X, R) == pytest.approx(direct, rel=1e-9)
+    assert a.energy(X.copy(), R) == pytest.approx(direct, rel=1e-12)  # another array: summed edge by edge

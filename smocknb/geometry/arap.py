@@ -75,6 +75,43 @@ def _svd_rotations(S: np.ndarray) -> np.ndarray:
     return R
 
 
+class _CholmodFactor:
+    """Sparse Cholesky of an SPD matrix by CHOLMOD (``cholespy``): ``solve(B)`` for (n,) or (n, c) ``B``.
+
+    On the fabric Laplacians of the preview (110K unknowns) it factorizes in half the time of SuperLU and
+    solves five times faster (``python bench/preview.py --compare``)."""
+
+    def __init__(self, A: sp.spmatrix) -> None:
+        from cholespy import CholeskySolverD, MatrixType
+
+        C = sp.csr_matrix(A)
+        C.sum_duplicates()
+        C.sort_indices()
+        self.n = C.shape[0]
+        self._s = CholeskySolverD(self.n, C.indptr.astype(np.int32), C.indices.astype(np.int32),
+                                  np.ascontiguousarray(C.data, dtype=np.float64), MatrixType.CSR)
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        B = np.ascontiguousarray(B, dtype=np.float64)
+        X = np.empty_like(B)
+        self._s.solve(B, X)
+        return X
+
+
+def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
+    """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
+
+    ``method``: 'cholmod' (CHOLMOD supernodal Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
+    symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise)."""
+    if method in ("auto", "cholmod") and A.shape[0] > 0:
+        try:
+            return _CholmodFactor(A)
+        except ImportError:
+            if method == "cholmod":
+                raise
+    return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
+
+
 class _PreconditionedSolve:
     """Solve ``A X = B`` (columns) for a principal submatrix ``A`` of a factorized SPD matrix by conjugate
     gradients, the factor (with zeros at the extra fixed unknowns) as preconditioner."""
@@ -110,7 +147,7 @@ class _PreconditionedSolve:
                 rz_new = np.sum(R * Z, axis=0)
                 P = Z + (rz_new / np.maximum(rz, 1e-300)) * P
                 rz = rz_new
-            self._fallback = spd_factor(self.A.tocsc(), ordering="COLAMD")
+            self._fallback = laplacian_factor(self.A)
         return self._fallback.solve(np.ascontiguousarray(B))
 
 
@@ -129,6 +166,8 @@ class ARAP:
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
     """
+
+    factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
                  first_fixed: np.ndarray | None = None) -> None:
@@ -159,6 +198,11 @@ class ARAP:
         hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
         self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
+        # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
+        # batched small matrix product each with them
+        self._WE0 = np.ascontiguousarray((self.W[:, :, None] * self.E0)[:, :, : 2 if self.flat else 3])
+        self._rest_sq = float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+        self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
         self._Tnext = np.roll(Tm, -1, axis=1)
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
@@ -179,7 +223,7 @@ class ARAP:
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0))
             else:
-                solver = spd_factor(Lff, ordering="COLAMD")
+                solver = laplacian_factor(Lff, self.factor_method)
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
@@ -192,29 +236,32 @@ class ARAP:
         """
         E1 = self._deformed_edges(X)
         if self.flat:
-            WE = E1 * self.W[:, :, None]
-            M = np.stack([np.einsum("tk,tk->t", WE[:, :, a], self.E0[:, :, b]) for a in range(3) for b in range(2)],
-                         axis=1).reshape(-1, 3, 2)  # Σ_k w_k e1_k e0_kᵀ
-            A = np.einsum("tab,tac->tbc", M, M)  # MᵀM, 2 × 2
+            M = np.matmul(E1.transpose(0, 2, 1), self._WE0)  # (t, 3, 2): Σ_k w_k e1_k e0_kᵀ
+            A = np.matmul(M.transpose(0, 2, 1), M)  # MᵀM, 2 × 2
             s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
             tr = A[:, 0, 0] + A[:, 1, 1]
             d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
-            # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form
-            B = (A + s[:, None, None] * np.eye(2)) / d[:, None, None]
-            det = B[:, 0, 0] * B[:, 1, 1] - B[:, 0, 1] * B[:, 1, 0]
-            Binv = np.stack([np.stack([B[:, 1, 1], -B[:, 0, 1]], -1), np.stack([-B[:, 1, 0], B[:, 0, 0]], -1)], 1)
-            Binv /= np.maximum(det, 1e-300)[:, None, None]
+            # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) / (det(A + s I) / d)
+            b00, b11, b01 = A[:, 0, 0] + s, A[:, 1, 1] + s, A[:, 0, 1]
+            det = (b00 * b11 - b01 * b01) / np.maximum(d, 1e-300)
             bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
-            Binv[bad] = 0.0
-            Q = np.matmul(M, Binv)
-            r3 = np.cross(Q[:, :, 0], Q[:, :, 1])
-            R = np.concatenate([Q, r3[:, :, None]], axis=2)
+            f = np.where(bad, 0.0, 1.0 / np.maximum(det, 1e-300))
+            Binv = np.empty((len(M), 2, 2))
+            Binv[:, 0, 0] = b11 * f
+            Binv[:, 1, 1] = b00 * f
+            Binv[:, 0, 1] = Binv[:, 1, 0] = -b01 * f
+            R = np.empty((len(M), 3, 3))
+            R[:, :, :2] = np.matmul(M, Binv)
+            R[:, :, 2] = np.cross(R[:, :, 0], R[:, :, 1])
             if bad.any():
                 S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
                 R[bad] = _svd_rotations(S)
+            self._cov = (X, M, R)
             return R
-        S = np.einsum("tka,tkb->tab", self.E0 * self.W[:, :, None], E1)
-        return _svd_rotations(S)
+        S = np.matmul(self._WE0.transpose(0, 2, 1), E1)  # Σ_k w_k e0_k e1_kᵀ
+        R = _svd_rotations(S)
+        self._cov = (X, S.transpose(0, 2, 1), R)
+        return R
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
         """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""
@@ -229,19 +276,29 @@ class ARAP:
         return np.einsum("tkb,tab->tka", self.E0, R)
 
     def energy(self, X: np.ndarray, R: np.ndarray) -> float:
-        """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``."""
+        """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
+
+        Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
+        C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
+        that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
         E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
+        if self._cov is not None and self._cov[0] is X and self._cov[2] is R:
+            C = self._cov[1]
+            sq = float(np.einsum("tk,tk->", self.W, np.einsum("tka,tka->tk", E1, E1))) + self._rest_sq
+            e = sq - 2.0 * float(np.einsum("tab,tab->", R[:, :, : C.shape[2]], C))
+            if e > 1e-8 * sq:
+                return e
         d = E1 - self._rotated_rest(R)
         return float(np.sum(self.W * np.sum(d * d, axis=2)))
 
     def energy_scale(self) -> float:
         """``Σ_f Σ_(i,j) w_ij |p_i − p_j|²`` of the rest mesh: dividing the ARAP energy by it gives a number
         that does not depend on the units (the energy of a uniform 2× stretch is 1)."""
-        return float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+        return self._rest_sq
 
     def rhs(self, R: np.ndarray) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
-        r = self.W[:, :, None] * self._rotated_rest(R)  # (t, 3, 3): per half-edge
+        r = np.matmul(self._WE0, R[:, :, : self._WE0.shape[2]].transpose(0, 2, 1))  # (t, 3, 3): w R e0
         return self.D @ r.reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
