@@ -29,7 +29,8 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
     for _ in range(levels):
         n = len(F[0]) if F else int(T.max()) + 1
         E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        uk, inv = np.unique(E, axis=0, return_inverse=True)
+        key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
+        uk = np.stack([key // n, key % n], axis=1)
         inv = inv.reshape(-1, 3) + n
         F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
@@ -44,12 +45,16 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
 def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
     W = np.zeros((len(T), 3))
+    planar = P.shape[1] == 2 or not np.any(P[:, 2:])
     for k in range(3):
         i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
         u, v = P[i] - P[o], P[j] - P[o]
-        cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
-                                     np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
-        W[:, k] = 0.5 * np.sum(u * v, axis=1) / np.maximum(cr, 1e-300)
+        if planar:  # |u × v| of plane vectors: one 2 × 2 determinant
+            cr = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+        else:
+            cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
+                                         np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
+        W[:, k] = 0.5 * np.einsum("ij,ij->i", u, v) / np.maximum(cr, 1e-300)
     return W
 
 
@@ -191,10 +196,10 @@ class ARAP:
         self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
-        # b = D r: half-edge k of triangle t adds r to its first vertex and subtracts it from its second
+        # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
         t = len(self.T)
         hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
-        hcols = np.concatenate([np.arange(t) * 3 + k for k in range(3)] * 2)
+        hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k of f
         hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
         self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
@@ -203,7 +208,14 @@ class ARAP:
         self._WE0 = np.ascontiguousarray((self.W[:, :, None] * self.E0)[:, :, : 2 if self.flat else 3])
         self._rest_sq = float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
+        # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
+        # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
+        self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         self._Tnext = np.roll(Tm, -1, axis=1)
+        self._TmT = np.ascontiguousarray(Tm.T)
+        self._TnT = np.ascontiguousarray(self._Tnext.T)
+        self._Wt = np.ascontiguousarray(self.W.T)
+        self._soa: tuple[Any, ...] | None = None  # (X, R, e1 (3, 3, t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -234,33 +246,46 @@ class ARAP:
         the polar factor ``M (MᵀM)^(-1/2)`` of the 3 × 2 block (closed form for 2 × 2), the third their cross
         product, so the result is always a proper rotation. Otherwise: batched SVD with reflection fix.
         """
-        E1 = self._deformed_edges(X)
         if self.flat:
-            M = np.matmul(E1.transpose(0, 2, 1), self._WE0)  # (t, 3, 2): Σ_k w_k e1_k e0_kᵀ
-            A = np.matmul(M.transpose(0, 2, 1), M)  # MᵀM, 2 × 2
-            s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
-            tr = A[:, 0, 0] + A[:, 1, 1]
-            d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
-            # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) / (det(A + s I) / d)
-            b00, b11, b01 = A[:, 0, 0] + s, A[:, 1, 1] + s, A[:, 0, 1]
-            det = (b00 * b11 - b01 * b01) / np.maximum(d, 1e-300)
-            bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
-            f = np.where(bad, 0.0, 1.0 / np.maximum(det, 1e-300))
-            Binv = np.empty((len(M), 2, 2))
-            Binv[:, 0, 0] = b11 * f
-            Binv[:, 1, 1] = b00 * f
-            Binv[:, 0, 1] = Binv[:, 1, 0] = -b01 * f
-            R = np.empty((len(M), 3, 3))
-            R[:, :, :2] = np.matmul(M, Binv)
-            R[:, :, 2] = np.cross(R[:, :, 0], R[:, :, 1])
-            if bad.any():
-                S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
-                R[bad] = _svd_rotations(S)
-            self._cov = (X, M, R)
-            return R
+            return self._flat_rotations(X)
+        E1 = self._deformed_edges(X)
         S = np.matmul(self._WE0.transpose(0, 2, 1), E1)  # Σ_k w_k e0_k e1_kᵀ
         R = _svd_rotations(S)
         self._cov = (X, S.transpose(0, 2, 1), R)
+        return R
+
+    def _flat_rotations(self, X: np.ndarray) -> np.ndarray:
+        """Local step of a flat rest mesh, coordinate-major: (t, 3, 3) rotations."""
+        w0 = self._w0
+        assert w0 is not None
+        Xs = np.ascontiguousarray(X.T)
+        e = Xs[:, self._TmT] - Xs[:, self._TnT]  # (3 coords, 3 half-edges, t) deformed edges
+        M = e[:, 0, None] * w0[None, 0] + e[:, 1, None] * w0[None, 1] + e[:, 2, None] * w0[None, 2]  # (3, 2, t)
+        a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
+        a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
+        a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
+        s = np.sqrt(np.maximum(a00 * a11 - a01 * a01, 0.0))
+        tr = a00 + a11
+        d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
+        # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
+        b00, b11 = a00 + s, a11 + s
+        bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
+        f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
+        i00, i11, i01 = b11 * f, b00 * f, -a01 * f
+        Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
+        Q1 = M[:, 0] * i01 + M[:, 1] * i11
+        R = np.empty((len(self.T), 3, 3))
+        R[:, :, 0] = Q0.T
+        R[:, :, 1] = Q1.T
+        R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
+        R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
+        R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
+        if bad.any():
+            Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
+            R[bad] = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
+            Q0[:, bad] = R[bad, :, 0].T
+            Q1[:, bad] = R[bad, :, 1].T
+        self._soa = (X, R, e, M, Q0, Q1)
         return R
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
@@ -281,6 +306,12 @@ class ARAP:
         Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
         that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
+        if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
+            _, _, e, M, Q0, Q1 = self._soa
+            sq = float(np.einsum("kt,kt->", self._Wt, np.einsum("akt,akt->kt", e, e))) + self._rest_sq
+            en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
+            if en > 1e-8 * sq:
+                return en
         E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
         if self._cov is not None and self._cov[0] is X and self._cov[2] is R:
             C = self._cov[1]
@@ -298,8 +329,16 @@ class ARAP:
 
     def rhs(self, R: np.ndarray) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
-        r = np.matmul(self._WE0, R[:, :, : self._WE0.shape[2]].transpose(0, 2, 1))  # (t, 3, 3): w R e0
-        return self.D @ r.reshape(-1, 3)
+        if self._w0 is not None:
+            if self._soa is not None and self._soa[1] is R:
+                Q0, Q1 = self._soa[4], self._soa[5]
+            else:
+                Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
+            w0 = self._w0
+            rs = Q0[:, None] * w0[None, :, 0] + Q1[:, None] * w0[None, :, 1]  # (3 coords, 3 half-edges, t)
+            return self.D @ rs.reshape(3, -1).T
+        r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
+        return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
               callback: Any = None) -> tuple[np.ndarray, ARAPReport]:
