@@ -1,6 +1,10 @@
 """Preview (ARAP) time at several fabric resolutions: setup, per iteration, total (README table).
 
-    python bench/preview.py [--sizes 25000,50000,100000,200000]
+    python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare]
+
+``--compare`` runs every size with both factorizations of the global step (SuperLU and CHOLMOD through
+``cholespy``) in one process, so their rows can be compared under the same machine load. "ARAP energy" is
+the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
 """
 
 from __future__ import annotations
@@ -18,10 +22,12 @@ from smocknb.whole import fabric_grid
 ap = argparse.ArgumentParser()
 ap.add_argument("--sizes", default="25000,50000,100000,200000")
 ap.add_argument("--iterations", type=int, default=10)
+ap.add_argument("--compare", action="store_true", help="run SuperLU and CHOLMOD side by side")
 args = ap.parse_args()
-print("| vertices | triangles | setup (s) | factorization (s) | per iteration (s) | iterations | total (s) | "
-      "total CPU (s) |")
-print("|---|---|---|---|---|---|---|---|")
+methods = ("superlu", "cholmod") if args.compare else ("auto",)
+print("| vertices | triangles | factorization | setup (s) | factorization (s) | per iteration (s) | iterations | "
+      "total (s) | total CPU (s) | ARAP energy |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
     # choose the number of stitching lines so that two subdivisions give about `target` vertices
     lines = max(50, int(target / 16 / 3.2))
@@ -29,19 +35,24 @@ for target in (int(s) for s in args.sizes.split(",")):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p.run(until="optimize")
-    t0, c0 = time.perf_counter(), time.process_time()
-    fg = fabric_grid(p.closing.tangram, p.cut.tangram)
-    rest0 = fg.positions(p.optimize.Y_open)
-    Yc = np.asarray(p.cut.Y_closed)
-    X0 = fg.positions(Yc[p.cut.tangram.vertex_line])
-    T, rest, X = subdivide(fg.triangles, rest0, X0, levels=2)[:3]
-    t1 = time.perf_counter()
-    # the stage holds one pleat-side hint per pleat face in the first iteration: do the same here
-    hints = np.arange(fg.n_underlay, fg.n, 9)
-    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints)
-    arap._system(False)
-    t2 = time.perf_counter()
-    V, rep = arap.solve(X, iterations=args.iterations, tol=0)
-    t3, c3 = time.perf_counter(), time.process_time()
-    print(f"| {len(rest)} | {len(T)} | {t1 - t0:.2f} | {t2 - t1:.2f} | {(t3 - t2) / rep.iterations:.3f} | "
-          f"{rep.iterations} | {t3 - t0:.2f} | {c3 - c0:.2f} |", flush=True)
+    for method in methods:
+        t0, c0 = time.perf_counter(), time.process_time()
+        fg = fabric_grid(p.closing.tangram, p.cut.tangram)
+        rest0 = fg.positions(p.optimize.Y_open)
+        Yc = np.asarray(p.cut.Y_closed)
+        X0 = fg.positions(Yc[p.cut.tangram.vertex_line])
+        T, rest, X = subdivide(fg.triangles, rest0, X0, levels=2)[:3]
+        # the stage holds one pleat-side hint per pleat face in the first iteration: do the same here
+        hints = np.arange(fg.n_underlay, fg.n, 9)
+        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints)
+        arap.factor_method = method
+        t1 = time.perf_counter()
+        arap._system(False)
+        t2 = time.perf_counter()
+        V, rep = arap.solve(X, iterations=args.iterations, tol=0)
+        t3, c3 = time.perf_counter(), time.process_time()
+        name = "CHOLMOD" if method == "cholmod" or (method == "auto" and type(arap._system(False)[2]).__name__
+                                                     == "_CholmodFactor") else "SuperLU"
+        print(f"| {len(rest)} | {len(T)} | {name} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
+              f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c3 - c0:.2f} | "
+              f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
