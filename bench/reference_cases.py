@@ -4,13 +4,16 @@
 
 Meshes are read from ``../shared/meshes/reference/`` next to the repository (skipped when absent). Each
 run is a fresh Pipeline (closing included, nothing cached), preview included; "total" is the sum of the
-stages. The C++ figures and the goals (5x faster) are those of DESIGN.md §4, measured on the same kind of
+stages. Every stage column shows wall seconds and, in parentheses, CPU seconds of this process (on a
+shared machine the wall time also counts the other processes' turns); "total CPU" is the whole run's.
+The C++ figures and the goals (5x faster) are those of DESIGN.md §4, measured on the same kind of
 2-core machine; absolute seconds move by about ±30 % with the load of the machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 import warnings
@@ -34,9 +37,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
-    print("| case | lines | " + " | ".join(STAGES) + " | optimize | total | C++ optimize | C++ total | "
+    print("| case | lines | " + " | ".join(STAGES) + " | optimize | total | total CPU | C++ optimize | C++ total | "
           "goal optimize | goal total | E_shape |")
-    print("|---|---|" + "---|" * len(STAGES) + "---|---|---|---|---|---|---|")
+    print("|---|---|" + "---|" * len(STAGES) + "---|---|---|---|---|---|---|---|")
     for mesh_name, pattern, lines, cpp_opt, cpp_tot, goal_opt, goal_tot in CASES:
         path = REF / f"{mesh_name}.obj"
         if not path.is_file():
@@ -44,25 +47,34 @@ def main() -> None:
             continue
         mesh = load_mesh(str(path))
         per_stage: dict[str, list[float]] = {s: [] for s in STAGES}
-        totals = []
+        totals, cpus = [], []
+        cpu_stage: dict[str, list[float]] = {s: [] for s in STAGES}
         for _ in range(args.runs):
             p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
-            t0 = time.perf_counter()
+            c_run = time.process_time()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                p.run(until="preview")
-            _ = time.perf_counter() - t0
+                for s in STAGES:  # one stage at a time (each reuses the ones before): CPU seconds per stage
+                    c0 = time.process_time()
+                    p.run(until=s)
+                    cpu_stage[s].append(time.process_time() - c0)
+            cpus.append(time.process_time() - c_run)
             for s in STAGES:
                 per_stage[s].append(p.timings[s])
             totals.append(sum(p.timings[s] for s in STAGES))
         med = {s: statistics.median(v) for s, v in per_stage.items()}
         tot = statistics.median(totals)
         g_opt = f"≤ {goal_opt}" if goal_opt is not None else "–"
-        print(f"| {mesh_name}, {pattern} | {p.cut.n_lines} | " + " | ".join(f"{med[s]:.3f}" for s in STAGES)
+        cmed = {s: statistics.median(v) for s, v in cpu_stage.items()}
+        print(f"| {mesh_name}, {pattern} | {p.cut.n_lines} | "
+              + " | ".join(f"{med[s]:.3f} ({cmed[s]:.3f})" for s in STAGES)
               + f" | {med['optimize']:.3f} ({cpp_opt / max(med['optimize'], 1e-9):.1f}× C++) | {tot:.2f} "
-              f"({cpp_tot / tot:.1f}× C++) | {cpp_opt} | {cpp_tot} | {g_opt} | ≤ {goal_tot} | "
-              f"{p.optimize.E_shape:.1e} |", flush=True)
+              f"({cpp_tot / tot:.1f}× C++) | {statistics.median(cpus):.2f} | {cpp_opt} | {cpp_tot} | {g_opt} | "
+              f"≤ {goal_tot} | {p.optimize.E_shape:.1e} |", flush=True)
 
 
 if __name__ == "__main__":
+    t_start = time.perf_counter()
     main()
+    print(f"\nprocess: {time.perf_counter() - t_start:.1f} s wall after imports; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
