@@ -214,3 +214,18 @@ def test_energy_after_local_step_equals_edge_sum(flat):
     direct = float(np.sum(a.W * np.sum(d * d, axis=2)))
     assert a.energy(X, R) == pytest.approx(direct, rel=1e-9)
     assert a.energy(X.copy(), R) == pytest.approx(direct, rel=1e-12)  # another array: summed edge by edge
+
+
+def test_laplacian_factor_of_a_singular_matrix_raises_as_superlu_does():
+    """A free part with no fixed vertex (a singular Laplacian) is not solved silently by either path."""
+    import scipy.sparse as sp
+
+    from smocknb.geometry.arap import laplacian_factor
+
+    n = 6
+    L = sp.diags([-np.ones(n - 1), 2 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1]).tolil()
+    L[0, 0] = L[n - 1, n - 1] = 1.0  # path-graph Laplacian: constant vectors in its kernel
+    with pytest.raises(RuntimeError, match="singular"):
+        laplacian_factor(L.tocsr(), "auto")
+    with pytest.raises(ValueError):
+        laplacian_factor(L.tocsr(), "cholmod")

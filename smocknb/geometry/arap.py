@@ -107,11 +107,13 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
     ``method``: 'cholmod' (CHOLMOD supernodal Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
-    symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise)."""
+    symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise, and
+    SuperLU — with its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the
+    matrix not positive definite)."""
     if method in ("auto", "cholmod") and A.shape[0] > 0:
         try:
             return _CholmodFactor(A)
-        except ImportError:
+        except (ImportError, ValueError):
             if method == "cholmod":
                 raise
     return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
