@@ -2,9 +2,12 @@
 
     python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare]
 
-``--compare`` runs every size with both factorizations of the global step (SuperLU and CHOLMOD through
-``cholespy``) in one process, so their rows can be compared under the same machine load. "ARAP energy" is
-the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
+The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
+prints its quality measures: distance to the target and pleat height (relative to the bounding-box
+diagonal) and the unit-free ARAP energy. ``--compare`` runs every size with both factorizations of the
+global step (SuperLU and CHOLMOD through ``cholespy``) in one process, so their rows can be compared under
+the same machine load. "ARAP energy" is the final energy divided by the rest mesh's Σ w|p_i − p_j|²
+(unit-free; equal rows mean equal results).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 
 import smocknb
 from smocknb.geometry.arap import ARAP, subdivide
+from smocknb.stages.preview import preview_smocking
 from smocknb.whole import fabric_grid
 
 ap = argparse.ArgumentParser()
@@ -56,3 +60,26 @@ for target in (int(s) for s in args.sizes.split(",")):
         print(f"| {len(rest)} | {len(T)} | {name} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
               f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c3 - c0:.2f} | "
               f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
+
+# the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
+print("\n| vertices | factorization | stage (s) | stage CPU (s) | iterations | distance mean | distance max | "
+      "pleat height mean | ARAP energy |")
+print("|---|---|---|---|---|---|---|---|---|")
+for target in (int(s) for s in args.sizes.split(",")):
+    lines = max(50, int(target / 16 / 3.2))
+    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p.run(until="optimize")
+    p.set_params(preview__iterations=args.iterations, preview__tolerance=0.0)
+    inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
+    for method in methods:
+        ARAP.factor_method = method
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = preview_smocking(inputs, p.params("preview"))
+        t1, c1 = time.perf_counter(), time.process_time()
+        m = res.metrics
+        print(f"| {m['vertices']} | {method} | {t1 - t0:.2f} | {c1 - c0:.2f} | {m['iterations']} | "
+              f"{m['distance_mean']:.4e} | {m['distance_max']:.4e} | {m['pleat_height_mean']:.4e} | "
+              f"{m['arap_energy']:.4e} |", flush=True)
+ARAP.factor_method = "auto"
