@@ -29,7 +29,8 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
     for _ in range(levels):
         n = len(F[0]) if F else int(T.max()) + 1
         E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        uk, inv = np.unique(E, axis=0, return_inverse=True)
+        key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
+        uk = np.stack([key // n, key % n], axis=1)
         inv = inv.reshape(-1, 3) + n
         F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
@@ -44,12 +45,16 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
 def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
     W = np.zeros((len(T), 3))
+    planar = P.shape[1] == 2 or not np.any(P[:, 2:])
     for k in range(3):
         i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
         u, v = P[i] - P[o], P[j] - P[o]
-        cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
-                                     np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
-        W[:, k] = 0.5 * np.sum(u * v, axis=1) / np.maximum(cr, 1e-300)
+        if planar:  # |u × v| of plane vectors: one 2 × 2 determinant
+            cr = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+        else:
+            cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
+                                         np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
+        W[:, k] = 0.5 * np.einsum("ij,ij->i", u, v) / np.maximum(cr, 1e-300)
     return W
 
 
@@ -73,6 +78,45 @@ def _svd_rotations(S: np.ndarray) -> np.ndarray:
         Vt2[:, 2, :] *= -1
         R[bad] = np.transpose(Vt2, (0, 2, 1)) @ np.transpose(U[bad], (0, 2, 1))
     return R
+
+
+class _CholmodFactor:
+    """Sparse Cholesky of an SPD matrix by CHOLMOD (``cholespy``): ``solve(B)`` for (n,) or (n, c) ``B``.
+
+    On the fabric Laplacians of the preview (110K unknowns) it factorizes in half the time of SuperLU and
+    solves five times faster (``python bench/preview.py --compare``)."""
+
+    def __init__(self, A: sp.spmatrix) -> None:
+        from cholespy import CholeskySolverD, MatrixType
+
+        C = sp.csr_matrix(A)
+        C.sum_duplicates()
+        C.sort_indices()
+        self.n = C.shape[0]
+        self._s = CholeskySolverD(self.n, C.indptr.astype(np.int32), C.indices.astype(np.int32),
+                                  np.ascontiguousarray(C.data, dtype=np.float64), MatrixType.CSR)
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        B = np.ascontiguousarray(B, dtype=np.float64)
+        X = np.empty_like(B)
+        self._s.solve(B, X)
+        return X
+
+
+def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
+    """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
+
+    ``method``: 'cholmod' (CHOLMOD supernodal Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
+    symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise, and
+    SuperLU — with its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the
+    matrix not positive definite)."""
+    if method in ("auto", "cholmod") and A.shape[0] > 0:
+        try:
+            return _CholmodFactor(A)
+        except (ImportError, ValueError):
+            if method == "cholmod":
+                raise
+    return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
 
 
 class _PreconditionedSolve:
@@ -110,7 +154,7 @@ class _PreconditionedSolve:
                 rz_new = np.sum(R * Z, axis=0)
                 P = Z + (rz_new / np.maximum(rz, 1e-300)) * P
                 rz = rz_new
-            self._fallback = spd_factor(self.A.tocsc(), ordering="COLAMD")
+            self._fallback = laplacian_factor(self.A)
         return self._fallback.solve(np.ascontiguousarray(B))
 
 
@@ -129,6 +173,8 @@ class ARAP:
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
     """
+
+    factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
                  first_fixed: np.ndarray | None = None) -> None:
@@ -152,14 +198,26 @@ class ARAP:
         self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
-        # b = D r: half-edge k of triangle t adds r to its first vertex and subtracts it from its second
+        # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
         t = len(self.T)
         hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
-        hcols = np.concatenate([np.arange(t) * 3 + k for k in range(3)] * 2)
+        hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k of f
         hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
         self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
+        # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
+        # batched small matrix product each with them
+        self._WE0 = np.ascontiguousarray((self.W[:, :, None] * self.E0)[:, :, : 2 if self.flat else 3])
+        self._rest_sq = float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+        self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
+        # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
+        # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
+        self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         self._Tnext = np.roll(Tm, -1, axis=1)
+        self._TmT = np.ascontiguousarray(Tm.T)
+        self._TnT = np.ascontiguousarray(self._Tnext.T)
+        self._Wt = np.ascontiguousarray(self.W.T)
+        self._soa: tuple[Any, ...] | None = None  # (X, R, e1 (3, 3, t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -179,7 +237,7 @@ class ARAP:
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0))
             else:
-                solver = spd_factor(Lff, ordering="COLAMD")
+                solver = laplacian_factor(Lff, self.factor_method)
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
@@ -190,31 +248,47 @@ class ARAP:
         the polar factor ``M (MᵀM)^(-1/2)`` of the 3 × 2 block (closed form for 2 × 2), the third their cross
         product, so the result is always a proper rotation. Otherwise: batched SVD with reflection fix.
         """
-        E1 = self._deformed_edges(X)
         if self.flat:
-            WE = E1 * self.W[:, :, None]
-            M = np.stack([np.einsum("tk,tk->t", WE[:, :, a], self.E0[:, :, b]) for a in range(3) for b in range(2)],
-                         axis=1).reshape(-1, 3, 2)  # Σ_k w_k e1_k e0_kᵀ
-            A = np.einsum("tab,tac->tbc", M, M)  # MᵀM, 2 × 2
-            s = np.sqrt(np.maximum(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] ** 2, 0.0))
-            tr = A[:, 0, 0] + A[:, 1, 1]
-            d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
-            # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form
-            B = (A + s[:, None, None] * np.eye(2)) / d[:, None, None]
-            det = B[:, 0, 0] * B[:, 1, 1] - B[:, 0, 1] * B[:, 1, 0]
-            Binv = np.stack([np.stack([B[:, 1, 1], -B[:, 0, 1]], -1), np.stack([-B[:, 1, 0], B[:, 0, 0]], -1)], 1)
-            Binv /= np.maximum(det, 1e-300)[:, None, None]
-            bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
-            Binv[bad] = 0.0
-            Q = np.matmul(M, Binv)
-            r3 = np.cross(Q[:, :, 0], Q[:, :, 1])
-            R = np.concatenate([Q, r3[:, :, None]], axis=2)
-            if bad.any():
-                S = np.concatenate([np.transpose(M[bad], (0, 2, 1)), np.zeros((int(bad.sum()), 1, 3))], axis=1)
-                R[bad] = _svd_rotations(S)
-            return R
-        S = np.einsum("tka,tkb->tab", self.E0 * self.W[:, :, None], E1)
-        return _svd_rotations(S)
+            return self._flat_rotations(X)
+        E1 = self._deformed_edges(X)
+        S = np.matmul(self._WE0.transpose(0, 2, 1), E1)  # Σ_k w_k e0_k e1_kᵀ
+        R = _svd_rotations(S)
+        self._cov = (X, S.transpose(0, 2, 1), R)
+        return R
+
+    def _flat_rotations(self, X: np.ndarray) -> np.ndarray:
+        """Local step of a flat rest mesh, coordinate-major: (t, 3, 3) rotations."""
+        w0 = self._w0
+        assert w0 is not None
+        Xs = np.ascontiguousarray(X.T)
+        e = Xs[:, self._TmT] - Xs[:, self._TnT]  # (3 coords, 3 half-edges, t) deformed edges
+        M = e[:, 0, None] * w0[None, 0] + e[:, 1, None] * w0[None, 1] + e[:, 2, None] * w0[None, 2]  # (3, 2, t)
+        a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
+        a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
+        a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
+        s = np.sqrt(np.maximum(a00 * a11 - a01 * a01, 0.0))
+        tr = a00 + a11
+        d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
+        # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
+        b00, b11 = a00 + s, a11 + s
+        bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
+        f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
+        i00, i11, i01 = b11 * f, b00 * f, -a01 * f
+        Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
+        Q1 = M[:, 0] * i01 + M[:, 1] * i11
+        R = np.empty((len(self.T), 3, 3))
+        R[:, :, 0] = Q0.T
+        R[:, :, 1] = Q1.T
+        R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
+        R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
+        R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
+        if bad.any():
+            Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
+            R[bad] = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
+            Q0[:, bad] = R[bad, :, 0].T
+            Q1[:, bad] = R[bad, :, 1].T
+        self._soa = (X, R, e, M, Q0, Q1)
+        return R
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
         """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""
@@ -229,20 +303,44 @@ class ARAP:
         return np.einsum("tkb,tab->tka", self.E0, R)
 
     def energy(self, X: np.ndarray, R: np.ndarray) -> float:
-        """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``."""
+        """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
+
+        Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
+        C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
+        that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
+        if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
+            _, _, e, M, Q0, Q1 = self._soa
+            sq = float(np.einsum("kt,kt->", self._Wt, np.einsum("akt,akt->kt", e, e))) + self._rest_sq
+            en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
+            if en > 1e-8 * sq:
+                return en
         E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
+        if self._cov is not None and self._cov[0] is X and self._cov[2] is R:
+            C = self._cov[1]
+            sq = float(np.einsum("tk,tk->", self.W, np.einsum("tka,tka->tk", E1, E1))) + self._rest_sq
+            e = sq - 2.0 * float(np.einsum("tab,tab->", R[:, :, : C.shape[2]], C))
+            if e > 1e-8 * sq:
+                return e
         d = E1 - self._rotated_rest(R)
         return float(np.sum(self.W * np.sum(d * d, axis=2)))
 
     def energy_scale(self) -> float:
         """``Σ_f Σ_(i,j) w_ij |p_i − p_j|²`` of the rest mesh: dividing the ARAP energy by it gives a number
         that does not depend on the units (the energy of a uniform 2× stretch is 1)."""
-        return float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+        return self._rest_sq
 
     def rhs(self, R: np.ndarray) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
-        r = self.W[:, :, None] * self._rotated_rest(R)  # (t, 3, 3): per half-edge
-        return self.D @ r.reshape(-1, 3)
+        if self._w0 is not None:
+            if self._soa is not None and self._soa[1] is R:
+                Q0, Q1 = self._soa[4], self._soa[5]
+            else:
+                Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
+            w0 = self._w0
+            rs = Q0[:, None] * w0[None, :, 0] + Q1[:, None] * w0[None, :, 1]  # (3 coords, 3 half-edges, t)
+            return self.D @ rs.reshape(3, -1).T
+        r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
+        return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
               callback: Any = None) -> tuple[np.ndarray, ARAPReport]:
