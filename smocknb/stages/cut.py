@@ -137,6 +137,10 @@ def clean_boundary(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
 def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     field = inputs["field"]
     closing = inputs["closing"]
+    if getattr(field, "seamless", False):  # a RESCH pattern on Y^c
+        from .seamless_cut import seamless_cut
+
+        return seamless_cut(field, closing)
     tg = closing.tangram
     wraps = [f for f in tg.pleat_faces if f.wraps]
     if wraps:

@@ -42,6 +42,8 @@ PARAMS = (
     Param("direction", 0.0, "World direction for align='direction': angle in the xy-plane, degrees from +x.",
           "float", -180.0, 180.0),
     Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
+    Param("singularity", 0, "Rotational patterns: ask for one singularity of index k/N near the middle of the "
+          "surface (k = this value; 0: only those the topology forces).", "int", -2, 2),
 )
 
 
@@ -173,6 +175,8 @@ def check_topology(mesh: Mesh, pattern: Any = None) -> None:
     at least one boundary loop are tiled (across seams when not a disk).
 
     Cheap (topology only), so the Pipeline calls it before the closing stage."""
+    if pattern is not None and getattr(pattern, "symmetry", 2) != 2:
+        return  # rotational patterns take singularities (the seamless pipeline)
     t = mesh.topology()
     if t["boundary_loops"] == 0 and t["genus"] != 1:
         raise MeshError(_non_disk_message(mesh))
@@ -182,10 +186,18 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
     mesh: Mesh = inputs["mesh"]
     closing = inputs["closing"]
+    if closing.symmetry != 2:  # rotational (RESCH) patterns: the seamless pipeline
+        from .seamless_field import compute_seamless_field
+
+        return compute_seamless_field(inputs, params)  # type: ignore[return-value]
+    if params.singularity != 0:
+        raise ParameterError("field__singularity applies to rotational patterns (RESCH-3, RESCH-4); a "
+                             "translational pattern has no singularities (leave it at 0).")
     if params.symmetry != 2:
         raise ParameterError(
-            f"field__symmetry={params.symmetry} is for rotational (RESCH) patterns, which arrive in a later "
-            "release; translational patterns use field__symmetry=2."
+            f"field__symmetry={params.symmetry} is for rotational (RESCH) patterns, and pattern "
+            f"'{closing.pattern.name}' is translational: leave field__symmetry at 2, or design with resch_3 or "
+            "resch_4 (their symmetry is taken from the pattern)."
         )
     if closing.symmetry != 2:
         raise ParameterError(f"pattern '{closing.pattern.name}' is rotational (symmetry {closing.symmetry}): "

@@ -51,6 +51,10 @@ class OpenResult(ResultDisplay):
 def open_tangram(inputs: dict[str, Any], params: Params) -> OpenResult:
     closing = inputs["closing"]
     cut = inputs["cut"]
+    if getattr(cut, "seamless", False):  # a RESCH pattern on Y^c
+        from .seamless_cut import seamless_open
+
+        return seamless_open(inputs, params)
     pt = cut.tangram
     tg = closing.tangram
     cfg = closing.open if params.eta >= 1.0 else closing.configuration(params.eta)

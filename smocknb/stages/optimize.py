@@ -294,13 +294,16 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         wb = max(wb * decay ** k0, params.w_barrier * 1e-2)
     t0 = time.perf_counter() - elapsed0
     lam = 1e-6
-    fixed_free = gauge_free_columns(Y)
+    # a seamless design fixes the rigid motion of every fabric piece
+    fixed_free = cut.gauge_free_columns(Y) if hasattr(cut, "gauge_free_columns") else gauge_free_columns(Y)
     slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
     normals = {False: NormalEquations(fixed_free, en.n_unknowns)}
     if can_slide:
         normals[True] = NormalEquations(slide_free, en.n_unknowns)
     solver = ReusedFactorSolver()
-    seam_term = seam_energy_for(cut, en.n_unknowns, op)  # E_seam (Eq. 4a, 4b); None without seams
+    # E_seam (Eq. 4a, 4b; 4c too with rotations: the seamless cut's own term); None without seams
+    seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
+        seam_energy_for(cut, en.n_unknowns, op)
 
     def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix, np.ndarray,
                                                                   sp.coo_matrix]:

@@ -3,7 +3,7 @@ capability brings them."""
 
 from __future__ import annotations
 
-from . import closing, cut, field, optimize, preview
+from . import closing, cut, field, optimize, preview, seamless_optimize
 from . import open as open_
 from .base import StageSpec
 
@@ -46,7 +46,7 @@ STAGES: tuple[StageSpec, ...] = (
         paper="Sec. 5.3, Eqs. (2)–(5)",
         params=optimize.PARAMS,
         needs=("open", "cut"),
-        run=optimize.optimize_tangram,
+        run=seamless_optimize.optimize_design,  # the shared optimizer; seam report on seamless designs
     ),
     StageSpec(
         name="preview",

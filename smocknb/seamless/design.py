@@ -1,0 +1,250 @@
+"""A seamless design from a surface and a RESCH pattern: ``Y^c``, ``X^c``, ``X^o`` and their fabric Tangram.
+
+The steps the seamless stages run (Sec. 5.2.3–5.3):
+
+- :func:`lattice_spacing` — the lattice unit ``h`` that gives about ``lines`` closed points (one per
+  ``Y^c`` vertex; a lattice cell of area ``h² |det B|`` holds one vertex);
+- :func:`build_yc` — the N-field (N from the pattern's symmetry), its cut graph, the integer-grid map and
+  the semi-regular mesh ``Y^c``, with one optional singularity asked for;
+- :func:`fabric_tangram` — the open Tangram ``X^o`` as a :class:`~smocknb.whole.PatternTangram` over all
+  fabric vertices (underlay faces triangulated, whole and half pleat faces, stitching lines split per side
+  of the cut), its seams as :class:`~smocknb.seams.Seams` and the fabric piece of every vertex.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import MeshError
+from ..geometry.cutgraph import cut_graph
+from ..geometry.latticemesh import LatticeMesh, lattice_mesh
+from ..geometry.meshops import turning_angles
+from ..geometry.nrosy import nfield
+from ..geometry.seamless import lattice_basis, seamless_map
+from ..seams import Seams
+from ..whole import PatternTangram
+from .opened import OpenTangram
+
+
+def surface_area(V: np.ndarray, F: np.ndarray) -> float:
+    """Total area of a triangle mesh."""
+    T = np.asarray(V, dtype=np.float64)[np.asarray(F)]
+    return 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum())
+
+
+def lattice_spacing(V: np.ndarray, F: np.ndarray, N: int, lines: int) -> float:
+    """The lattice unit ``h`` (mesh units) for about ``lines`` closed points on the surface ``(V, F)``.
+
+    One ``Y^c`` vertex per lattice cell, a cell of area ``h² |det B|`` (B: the lattice basis of N), so
+    ``h = sqrt(area / (lines |det B|))``; one lattice unit is one closed-Tangram edge."""
+    det = abs(float(np.linalg.det(lattice_basis(N))))
+    return float(np.sqrt(surface_area(V, F) / (max(int(lines), 1) * det)))
+
+
+def singularity_constraint(V: np.ndarray, F: np.ndarray, index: float) -> tuple[np.ndarray, np.ndarray]:
+    """Directions on every face turning ``index`` times around the surface point nearest the centroid.
+
+    The point's normal (area-weighted over the faces near it) defines the plane in which the angle around
+    it is measured; a soft constraint of :func:`~smocknb.geometry.nrosy.nfield` with these directions asks
+    for one singularity of that index there (``index = k/N``)."""
+    V = np.asarray(V, dtype=np.float64)
+    c = V[F].mean(axis=1)
+    p = V[int(np.argmin(np.linalg.norm(V - V.mean(axis=0), axis=1)))]
+    n_f = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    near = np.argsort(np.linalg.norm(c - p, axis=1))[: max(6, len(F) // 50)]
+    n = n_f[near].sum(axis=0)
+    n = n / max(float(np.linalg.norm(n)), 1e-300)
+    e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    d = c - p
+    phi = index * np.arctan2(d @ e2, d @ e1)
+    return np.arange(len(F)), np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2
+
+
+@dataclass(frozen=True, eq=False)
+class YcBuild:
+    """``Y^c`` and what it was made from: the field's singularities and the lattice unit."""
+
+    yc: LatticeMesh
+    h: float
+    singularities: np.ndarray  # (k, 2) int64: mesh vertex, index numerator over N
+    N: int
+
+
+def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0) -> YcBuild:
+    """The semi-regular mesh ``Y^c`` of the surface ``(V, F)`` for an N-fold pattern.
+
+    ``singularity`` k ≠ 0 asks for one singularity of index k/N at the point nearest the centroid (meant
+    for surfaces with a boundary, where none is forced). Raises :class:`MeshError` when the field, its cut or
+    the integer-grid map cannot serve the surface."""
+    h = lattice_spacing(V, F, N, lines)
+    cons = singularity_constraint(V, F, singularity / N) if singularity else None
+    try:
+        nf = nfield(V, F, N, constraints=cons, weight=10.0)
+        cg = cut_graph(nf)
+        sm = seamless_map(nf, cg, h)
+        lm = lattice_mesh(nf, cg, sm)
+    except ValueError as e:
+        raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
+    if sm.flipped > 0:
+        raise MeshError(f"the integer-grid map of the {N}-field folds over ({sm.flipped} flipped faces after "
+                        "rounding) and the rounding cannot be repaired; raise field__lines (a finer lattice) or "
+                        "smooth the surface.")
+    if len(lm.F) == 0:
+        raise MeshError("no lattice cell fits on the surface; raise field__lines.")
+    sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N)
+
+
+@dataclass(frozen=True, eq=False)
+class FabricTangram:
+    """The open Tangram ``X^o`` as the optimizer and the files see it.
+
+    Attributes
+    ----------
+    tangram : PatternTangram — over all fabric vertices of ``X^o`` (``X_open`` in pattern units)
+    closed_point : (L,) int64 — the ``Y^c`` vertex of every stitching line
+    seams : Seams — twin fabric edges, chains, rotations (radians), the other sides' parts of split lines
+    piece : (n,) int64 — fabric piece of every vertex
+    quads : bool — ``Y^c`` had quads (each split along one diagonal into two underlay triangles)
+    """
+
+    tangram: PatternTangram
+    closed_point: np.ndarray
+    seams: Seams
+    piece: np.ndarray
+    quads: bool
+
+
+def _components(n: int, edges: np.ndarray) -> np.ndarray:
+    if len(edges) == 0:
+        return np.arange(n)
+    G = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return connected_components(G, directed=False)[1]
+
+
+def _face_links(faces: list[np.ndarray]) -> np.ndarray:
+    """(e, 2) — consecutive corners of every face (fabric vertices sharing a face are linked)."""
+    if not faces:
+        return np.zeros((0, 2), dtype=np.int64)
+    a = np.concatenate(faces)
+    b = np.concatenate([np.roll(f, -1) for f in faces])
+    return np.stack([a, b], axis=1).astype(np.int64)
+
+
+def fabric_tangram(xo: OpenTangram, N: int) -> FabricTangram:
+    """``X^o`` as a PatternTangram: lines, rigid edges, underlay triangles, pleat faces, seams, pieces."""
+    X = np.asarray(xo.X, dtype=np.float64)
+    n = len(X)
+    U = np.asarray(xo.underlay, dtype=np.int64)
+    k = U.shape[1]
+    if k == 4:
+        tri = np.concatenate([U[:, [0, 1, 2]], U[:, [0, 2, 3]]])
+    else:
+        tri = U[:, :3]
+    sides = np.concatenate([U[:, [i, (i + 1) % k]] for i in range(k)])
+    under_e = np.unique(np.sort(sides, axis=1), axis=0)
+    rigid = np.unique(np.sort(np.concatenate([sides, tri[:, [0, 2]]]), axis=1), axis=0)
+    polys = [np.asarray(p, dtype=np.int64) for p in xo.pleats] + [np.asarray(h.polygon, dtype=np.int64)
+                                                                   for h in xo.halves]
+    piece = _components(n, _face_links([*U, *polys]))
+    # stitching lines: slot vertices of one closed point, split into the parts that share a face (one per side
+    # of the cut); the largest part is the line, the others its parts on the far side of a seam
+    slot = np.flatnonzero(xo.kind == 0)
+    cp = xo.line[slot]
+    # two slot vertices of one closed point are one stitch group when a face holds both
+    part = _components(n, _pairs_in_faces([*U, *polys], xo.line, xo.kind))
+    groups: dict[int, list[np.ndarray]] = {}
+    o = np.lexsort((part[slot], cp))
+    s_sorted = slot[o]
+    key = np.stack([cp[o], part[s_sorted]], axis=1)
+    brk = np.r_[0, np.flatnonzero(np.any(key[1:] != key[:-1], axis=1)) + 1, len(key)]
+    for a, b in zip(brk[:-1], brk[1:], strict=True):  # one group per closed point and side
+        groups.setdefault(int(key[a, 0]), []).append(s_sorted[a:b])
+    closed_point = np.array(sorted(groups), dtype=np.int64)
+    line_of_cp = {int(c): i for i, c in enumerate(closed_point)}
+    vertex_line = np.full(n, -1, dtype=np.int64)
+    lines, parts, part_line = [], [], []
+    for c in closed_point:
+        gs = sorted(groups[int(c)], key=len, reverse=True)
+        li = line_of_cp[int(c)]
+        for j, g in enumerate(gs):
+            g = _ordered(X, g)
+            vertex_line[g] = li
+            if j == 0:
+                lines.append(g)
+            else:
+                parts.append(g)
+                part_line.append(li)
+    line_ptr = np.concatenate([[0], np.cumsum([len(g) for g in lines])]).astype(np.int64)
+    line_idx = np.concatenate(lines).astype(np.int64)
+    trip = [np.stack([np.roll(p, 1), p, np.roll(p, -1)], axis=1) for p in polys]
+    pleat_angles = np.concatenate(trip).astype(np.int64) if trip else np.zeros((0, 3), dtype=np.int64)
+    rest = turning_angles(X, pleat_angles) if len(pleat_angles) else np.zeros(0)
+    pleat_ptr = np.concatenate([[0], np.cumsum([len(p) for p in polys])]).astype(np.int64)
+    pleat_idx = np.concatenate(polys).astype(np.int64) if polys else np.zeros(0, dtype=np.int64)
+    pairs = xo.seam_edges()
+    rot = np.concatenate([np.full(len(s.C), 2 * np.pi * s.rotation / N) for s in xo.seams]) if xo.seams else \
+        np.zeros(0)
+    cnt = np.cumsum([0] + [len(s.C) for s in xo.seams])
+    chains = [np.arange(a, b, dtype=np.int64) for a, b in zip(cnt[:-1], cnt[1:], strict=True) if b > a]
+    seams = Seams(pairs=pairs, rotation=rot, chains=chains, parts=parts,
+                  part_line=np.asarray(part_line, dtype=np.int64))
+    L = len(closed_point)
+    pt = PatternTangram(
+        X_open=X, vertex_line=vertex_line,
+        line_copy=np.stack([np.zeros(L, np.int64), closed_point, np.zeros(L, np.int64)], axis=1),
+        line_ptr=line_ptr, line_idx=line_idx, underlay_edges=under_e, rigid_edges=rigid, underlay_triangles=tri,
+        pleat_ptr=pleat_ptr, pleat_idx=pleat_idx, pleat_angles=pleat_angles, pleat_rest=rest,
+        vertex_unit=np.zeros(n, dtype=np.int64), area_ptr=pleat_ptr, area_idx=pleat_idx,
+        vertex_cell=np.zeros((n, 2), dtype=np.int64), seams=pairs, seam_rotation=rot,
+        vertex_rot=np.zeros(n, dtype=np.int64))
+    return FabricTangram(tangram=pt, closed_point=closed_point, seams=seams, piece=piece, quads=k == 4)
+
+
+def _pairs_in_faces(faces: list[np.ndarray], line: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    """(e, 2) — slot vertices of one closed point that lie on one face (every such pair, chained per face)."""
+    if not faces:
+        return np.zeros((0, 2), dtype=np.int64)
+    sizes = np.array([len(f) for f in faces])
+    flat = np.concatenate(faces).astype(np.int64)
+    fid = np.repeat(np.arange(len(faces)), sizes)
+    ok = kind[flat] == 0
+    flat, fid = flat[ok], fid[ok]
+    o = np.lexsort((line[flat], fid))
+    flat, fid = flat[o], fid[o]
+    same = (fid[1:] == fid[:-1]) & (line[flat[1:]] == line[flat[:-1]])
+    out = np.stack([flat[:-1][same], flat[1:][same]], axis=1)
+    return out.astype(np.int64).reshape(-1, 2)
+
+
+def _ordered(X: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The points of one stitch group in angular order about their mean (the order they are stitched in)."""
+    if len(g) <= 2:
+        return np.asarray(g, dtype=np.int64)
+    d = X[g] - X[g].mean(axis=0)
+    return np.asarray(g, dtype=np.int64)[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
+
+
+def gauge_free_columns_per_piece(Y: np.ndarray, piece: np.ndarray) -> np.ndarray:
+    """Unknowns left free once the rigid motion of every fabric piece is fixed.
+
+    In each piece vertex ``a`` (its first) is pinned and the coordinate of its farthest vertex ``b`` that a
+    rotation about ``a`` moves most is fixed: three columns per piece, so ``JᵀJ`` stays sparse and regular."""
+    n = len(Y)
+    mask = np.ones(2 * n, dtype=bool)
+    for p in np.unique(piece):  # a handful of pieces
+        idx = np.flatnonzero(piece == p)
+        a = int(idx[0])
+        if len(idx) == 1:
+            mask[[2 * a, 2 * a + 1]] = False
+            continue
+        b = int(idx[np.argmax(np.linalg.norm(Y[idx] - Y[a], axis=1))])
+        d = Y[b] - Y[a]
+        mask[[2 * a, 2 * a + 1, 2 * b + (1 if abs(d[0]) >= abs(d[1]) else 0)]] = False
+    return np.flatnonzero(mask)

@@ -1,0 +1,79 @@
+"""The ``field`` stage for rotational (RESCH) patterns: N-field, cut graph, integer-grid map and ``Y^c``
+(Sec. 5.2.3).
+
+N is the pattern's symmetry. The lattice unit comes from ``field__lines`` (one closed point per ``Y^c``
+vertex, :func:`smocknb.seamless.design.lattice_spacing`); ``field__singularity`` k ≠ 0 asks for one
+singularity of index k/N near the middle of the surface (a disk needs none; closed surfaces get theirs
+from their topology).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..geometry.latticemesh import LatticeMesh
+from ..mesh import Mesh
+from ..seamless.design import build_yc
+from .base import Params, ResultDisplay
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SeamlessFieldResult(ResultDisplay):
+    """``Y^c`` on the surface for an N-fold pattern.
+
+    Attributes
+    ----------
+    mesh : Mesh ; symmetry : int — N
+    yc : LatticeMesh — vertices on the surface (closed points), faces (triangles for N = 3, quads for N = 4)
+    singularities : (k, 2) int64 — mesh vertex, index numerator over N of the field's singularities
+    scale : float — the lattice unit (one closed-Tangram edge) in mesh units
+    report : dict — the lattice mesh's report (valences, edge spread, angle deviation, distance)
+    """
+
+    mesh: Mesh
+    symmetry: int
+    yc: LatticeMesh
+    singularities: np.ndarray
+    scale: float
+    params: Params
+    report: dict[str, Any]
+
+    seamless = True
+    uv_faces = None
+
+    @property
+    def n_lines(self) -> int:
+        return len(self.yc.V)
+
+    def rows(self) -> list[tuple[str, str]]:
+        s = self.singularities
+        idx = ", ".join(f"{int(i):+d}/{self.symmetry}" for i in s[:8, 1]) + (" …" if len(s) > 8 else "")
+        return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
+                ("Y^c vertices / faces", f"{len(self.yc.V)} / {len(self.yc.F)}"),
+                ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
+                ("dropped lattice cells", str(self.yc.dropped_faces))]
+
+
+def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFieldResult:
+    """``Y^c`` for the rotational pattern of ``inputs["closing"]`` on ``inputs["mesh"]``."""
+    mesh: Mesh = inputs["mesh"]
+    closing = inputs["closing"]
+    N = int(closing.symmetry)
+    if N not in (3, 4):
+        raise ParameterError(f"pattern '{closing.pattern.name}' has symmetry {N}; the seamless pipeline designs "
+                             "with the vertex-centred RESCH-3 and RESCH-4 patterns (N = 3, 4).")
+    if params.symmetry not in (2, N):
+        raise ParameterError(f"field__symmetry={params.symmetry} does not match pattern '{closing.pattern.name}' "
+                             f"(symmetry {N}); leave field__symmetry at its default.")
+    for name, default in (("rotation", 0.0), ("shift_u", 0.0), ("shift_v", 0.0), ("align", "none")):
+        if params[name] != default:
+            raise ParameterError(f"field__{name} applies to translational patterns; the seamless pipeline of "
+                                 f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
+    b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity))
+    rep = b.yc.report(mesh.V, mesh.F)
+    return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=b.yc, singularities=b.singularities, scale=b.h,
+                               params=params, report=rep)

@@ -1,0 +1,91 @@
+"""The ``optimize`` stage of a seamless design: the shared optimizer (``stages/optimize.py``, E_shape +
+E_pleat + E_seam with Eqs. 4a–4c through the seamless cut's hooks) and what it says about the seams.
+
+A seamless result reports ``E_seam`` (Eq. 4, unweighted) and the largest relative length mismatch of twin
+seam edges; it is converged only when the shared optimizer says so *and* every twin pair of seam edges
+agrees within :data:`SEAM_TOLERANCE` (the two sides must sew together).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from .base import Params
+from .optimize import OptimizeResult, optimize_tangram
+
+SEAM_TOLERANCE = 0.01  # twin seam edges agree within 1 %
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SeamlessOptimizeResult(OptimizeResult):
+    """:class:`OptimizeResult` with the seams' energy and length mismatch.
+
+    Attributes (beyond OptimizeResult)
+    ----------
+    E_seam : float — Eq. (4) at ``Y_open`` (without its weight w_c)
+    seam_mismatch : float — largest ``|l − l′| / max(l, l′)`` over the seams (``l``, ``l′``: the lengths of
+        the two sides of a seam chain)
+    edge_mismatch : float — the same over single twin seam edges (pleat-interior edges at the cut included)
+    n_pieces : int — fabric pieces
+    """
+
+    E_seam: float = float("nan")
+    seam_mismatch: float = float("nan")
+    edge_mismatch: float = float("nan")
+    n_pieces: int = 1
+
+    def rows(self) -> list[tuple[str, str]]:
+        return super().rows() + [("E_seam", f"{self.E_seam:.3g}"),
+                                 ("largest seam-length mismatch", f"{self.seam_mismatch:.2%}"),
+                                 ("largest seam-edge mismatch", f"{self.edge_mismatch:.2%}"),
+                                 ("fabric pieces", str(self.n_pieces))]
+
+
+def edge_mismatch(Y: np.ndarray, pairs: np.ndarray) -> float:
+    """Largest relative length difference of twin seam edges ``pairs`` (s, 2, 2) at fabric positions ``Y``."""
+    if len(pairs) == 0:
+        return 0.0
+    P = np.asarray(pairs)
+    a = np.linalg.norm(Y[P[:, 0, 1]] - Y[P[:, 0, 0]], axis=1)
+    b = np.linalg.norm(Y[P[:, 1, 1]] - Y[P[:, 1, 0]], axis=1)
+    return float(np.max(np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-300)))
+
+
+def seam_mismatch(Y: np.ndarray, pairs: np.ndarray, chains: list[np.ndarray]) -> float:
+    """Largest relative length difference of the two sides of a seam (chain ``C`` and its twin ``C′``, the
+    lengths summed over the chain's edge pairs, indices into ``pairs`` (s, 2, 2))."""
+    if len(pairs) == 0 or not chains:
+        return 0.0
+    P = np.asarray(pairs)
+    a = np.linalg.norm(Y[P[:, 0, 1]] - Y[P[:, 0, 0]], axis=1)
+    b = np.linalg.norm(Y[P[:, 1, 1]] - Y[P[:, 1, 0]], axis=1)
+    la = np.array([a[c].sum() for c in chains])  # a handful of chains
+    lb = np.array([b[c].sum() for c in chains])
+    return float(np.max(np.abs(la - lb) / np.maximum(np.maximum(la, lb), 1e-300)))
+
+
+def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
+    """The seamless view of a shared-optimizer result on the seamless cut ``cut``."""
+    Y = np.asarray(res.Y_open)
+    n = len(Y)
+    term = cut.seam_energy(2 * n)
+    mism = seam_mismatch(Y, cut.seams, cut.seam_data.chains)
+    converged = bool(res.converged and mism <= SEAM_TOLERANCE)
+    if res.converged and not converged:
+        warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} (tolerance "
+                      f"{SEAM_TOLERANCE:.0%}), so the seams would not sew together.", RuntimeWarning, stacklevel=3)
+    base = {f.name: getattr(res, f.name) for f in fields(OptimizeResult)}
+    base["converged"] = converged
+    return SeamlessOptimizeResult(**base, E_seam=term.energy(Y), seam_mismatch=mism,
+                                  edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces)
+
+
+def optimize_design(inputs: dict[str, Any], params: Params) -> OptimizeResult:
+    """The optimize stage: the shared optimizer, with the seam report on a seamless design."""
+    res = optimize_tangram(inputs, params)
+    cut = inputs["cut"]
+    return seamless_result(res, cut) if getattr(cut, "seamless", False) else res

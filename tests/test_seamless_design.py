@@ -1,0 +1,125 @@
+"""The seamless design pipeline end to end: RESCH patterns on closed and curved surfaces (issue: seamless
+smocking). Small procedural meshes keep the suite fast."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from closed_surfaces import sphere
+
+from smocknb.errors import MeshError, ParameterError
+from smocknb.mesh import Mesh, builtin_mesh
+from smocknb.pipeline import Pipeline
+from smocknb.seamless.design import gauge_free_columns_per_piece, lattice_spacing
+from smocknb.stages.seamless_optimize import SEAM_TOLERANCE, seam_mismatch
+
+_runs: dict = {}
+
+
+def surface(name: str) -> tuple[Mesh, dict]:
+    if name == "sphere":
+        V, F = sphere(8, seed=3)
+        return Mesh(V, F, name="bumpy sphere"), {}
+    if name == "pringle":
+        return builtin_mesh("saddle", 16), {"field__singularity": -1}
+    return builtin_mesh("hemisphere", 16), {}
+
+
+def design(name: str, pattern: str, lines: int = 100, until: str = "optimize") -> Pipeline:
+    key = (name, pattern, lines, until)
+    if key not in _runs:
+        mesh, kw = surface(name)
+        p = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, **kw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run(until)
+        _runs[key] = p
+    return _runs[key]
+
+
+@pytest.mark.parametrize("name", ["hemisphere", "pringle", "sphere"])
+def test_resch_3_design_converges_with_its_seams(name):
+    p = design(name, "resch_3")
+    opt, cut = p.optimize, p.cut
+    assert opt.E_shape < 1e-4
+    assert opt.converged, opt
+    assert opt.seam_mismatch < SEAM_TOLERANCE
+    assert np.isfinite(opt.E_seam) and opt.E_seam < 0.1
+    assert seam_mismatch(np.asarray(opt.Y_open), cut.seams, cut.seam_data.chains) == pytest.approx(opt.seam_mismatch)
+    assert opt.edge_mismatch >= opt.seam_mismatch - 1e-12
+    # every cone is a singularity of the field's lattice mesh; the pieces follow the negative cones
+    assert len(cut.design.cut.cones) >= 1
+    negative = any(c.m > c.N for c in cut.design.cut.cones)
+    assert (cut.n_pieces > 1) == negative
+    assert opt.n_pieces == cut.n_pieces
+    if name == "sphere":
+        assert sum(c.N - c.m for c in cut.design.cut.cones) == 2 * 3  # indices sum to χ = 2
+    if name == "pringle":
+        assert negative
+
+
+def test_lines_set_the_lattice_unit():
+    p = design("hemisphere", "resch_3")
+    n = len(p.field.yc.V)
+    assert 0.6 * 100 < n < 1.6 * 100
+    mesh = p.field.mesh
+    assert p.field.scale == pytest.approx(lattice_spacing(mesh.V, mesh.F, 3, 100))
+    # a rigid edge's target is one lattice unit on average
+    assert np.mean(p.open.targets) == pytest.approx(p.field.scale, rel=0.15)
+
+
+def test_gauge_is_fixed_per_piece():
+    Y = np.random.default_rng(0).random((10, 2))
+    piece = np.array([0] * 4 + [1] * 5 + [2])
+    free = gauge_free_columns_per_piece(Y, piece)
+    assert len(free) == 20 - 3 - 3 - 2
+    for p in range(2):
+        idx = np.flatnonzero(piece == p)
+        cols = np.concatenate([2 * idx, 2 * idx + 1])
+        assert len(np.setdiff1d(cols, free)) == 3
+
+
+def test_rotational_seam_energy_jacobian_matches_finite_differences():
+    p = design("pringle", "resch_3", until="open")
+    cut = p.cut
+    n = len(p.open.X_open)
+    term = cut.seam_energy(2 * n + 6)
+    Y = np.asarray(p.open.X_open) + 0.01 * np.random.default_rng(1).standard_normal((n, 2))
+    r, J = term.residuals(Y)
+    assert J.shape == (len(r), 2 * n + 6)
+    d = np.random.default_rng(2).standard_normal((n, 2))
+    eps = 1e-6
+    fd = (term.residuals(Y + eps * d)[0] - term.residuals(Y - eps * d)[0]) / (2 * eps)
+    assert np.allclose(J[:, : 2 * n] @ d.ravel(), fd, atol=1e-5)
+    assert len(term.terms.cones) > 0  # Eq. 4c is in
+
+
+def test_resch_4_design_runs_and_reports_honestly():
+    p = design("sphere", "resch_4")
+    opt = p.optimize
+    assert np.isfinite(opt.E_shape)
+    if opt.converged:
+        assert opt.E_shape < 1e-4 and opt.seam_mismatch < SEAM_TOLERANCE
+    else:
+        v = opt.validity
+        assert opt.E_shape >= opt.params.tolerance or not v.valid or opt.seam_mismatch >= SEAM_TOLERANCE
+
+
+def test_bad_seamless_input_gets_one_clear_line():
+    mesh, _ = surface("hemisphere")
+    with pytest.raises(ParameterError, match="field__rotation"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__rotation=10.0).run("field")
+    with pytest.raises(ParameterError, match="open__eta"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__lines=60, open__eta=0.5).run("open")
+    with pytest.raises(ParameterError, match="field__singularity"):
+        Pipeline(mesh=mesh, pattern="arrow", field__singularity=1).run("field")
+    with pytest.raises(ParameterError, match="symmetry 6"):
+        Pipeline(mesh=mesh, pattern="resch_6").run("field")
+    with pytest.raises(ParameterError, match="does not match"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__symmetry=4).run("field")
+    # a translational pattern on a closed surface still gets its one line
+    s, _ = surface("sphere")
+    with pytest.raises(MeshError, match="rotational patterns"):
+        Pipeline(mesh=s, pattern="arrow").run("field")
