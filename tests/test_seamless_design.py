@@ -123,3 +123,10 @@ def test_bad_seamless_input_gets_one_clear_line():
     s, _ = surface("sphere")
     with pytest.raises(MeshError, match="rotational patterns"):
         Pipeline(mesh=s, pattern="arrow").run("field")
+
+
+def test_twin_seam_edges_agree_within_the_tolerance_when_converged():
+    for name in ("hemisphere", "pringle", "sphere"):
+        opt = design(name, "resch_3").optimize
+        if opt.converged:
+            assert opt.edge_mismatch <= SEAM_TOLERANCE, name

@@ -21,6 +21,14 @@ from ..seamless.design import build_yc
 from .base import Params, ResultDisplay
 
 
+@dataclass(frozen=True)
+class _Quality:
+    report: dict[str, Any]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"lattice_mesh": dict(self.report)}
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class SeamlessFieldResult(ResultDisplay):
     """``Y^c`` on the surface for an N-fold pattern.
@@ -44,6 +52,11 @@ class SeamlessFieldResult(ResultDisplay):
 
     seamless = True
     uv_faces = None
+
+    @property
+    def distortion(self) -> _Quality:
+        """The lattice mesh's report, in the place of a translational field's distortion (``as_dict``)."""
+        return _Quality(self.report)
 
     @property
     def n_lines(self) -> int:
