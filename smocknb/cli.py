@@ -170,6 +170,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
+    if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
+        params["field__singularity"] = args.singularity
     pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
     pipe.check(until="optimize" if args.no_preview else "preview")
     pipe.run(until="optimize")
@@ -257,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="longest side of the smocked result in mm (default 200)")
     p.add_argument("--rotation", type=float, default=0.0, help="rotation of the tiling in degrees")
     p.add_argument("--eta", type=float, default=1.0, help="start half-closed (Fig. 16): 0 < eta < 1")
+    p.add_argument("--singularity", type=int, default=0, choices=(-2, -1, 0, 1, 2),
+                   help="RESCH patterns: one singularity of index K/N near the middle of the surface")
     p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
     p.add_argument("--paper", default="a4", choices=("a4", "letter"), help="paper of the tiled pattern.pdf")

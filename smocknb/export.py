@@ -88,7 +88,30 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
     }
     if getattr(cut, "seam_data", None) is not None:
         _add_seams(data, pipe)
+    if getattr(cut, "seamless", False):
+        _add_seamless(data, pipe, scale, offset)
     return data
+
+
+def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndarray) -> None:
+    """A seamless (RESCH) design: the fabric piece of every vertex (``fabric.pieces``), the rotation of every
+    seam pair (``fabric.seam_rotation_deg``) and the singularities (``singularities``: the stitching line at
+    the cone, its closed position in mm, its index p/q and cone angle θ = 2π m/N in degrees)."""
+    cut = pipe.cut
+    fab = cut.fabric
+    data["fabric"]["pieces"] = fab.piece.tolist()
+    data["fabric"]["seam_rotation_deg"] = np.round(np.rad2deg(cut.seam_rotation), 6).tolist()
+    line_of_cp = {int(c): i for i, c in enumerate(fab.closed_point)}
+    Z = np.asarray(closed_points(pipe))
+    sing = []
+    for c in cut.design.cut.cones:
+        li = line_of_cp.get(int(c.vertex))
+        if li is None:
+            continue
+        p, q = c.index
+        sing.append({"stitching_line": li, "position": np.round(Z[li] * scale + offset, 6).tolist(),
+                     "index": f"{p}/{q}", "cone_angle_deg": round(float(np.rad2deg(c.theta)), 6)})
+    data["singularities"] = sing
 
 
 def _add_seams(data: dict[str, Any], pipe: Any) -> None:
@@ -241,6 +264,8 @@ def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dic
     (out / "pattern.dxf").write_text(pattern_dxf(data), encoding="ascii")
     (out / "closed.obj").write_text(closed_obj_text(data), encoding="utf-8")
     report = design_report(pipe, scale, data)
+    if getattr(pipe.cut, "seamless", False):
+        report.update(seamless_report(pipe))
     report["smocked_size_mm"] = size_mm
     if warning:
         report["not_converged"] = warning
@@ -308,6 +333,15 @@ def max_pleat_error_deg(pipe: Any) -> float:
 
     d = _angles(np.asarray(pipe.optimize.Y_open), op.pleat_angles) - op.pleat_rest
     return float(np.degrees(np.abs(np.mod(d + np.pi, 2 * np.pi) - np.pi).max()))
+
+
+def seamless_report(pipe: Any) -> dict[str, Any]:
+    """What a seamless design adds to ``report.json``: E_seam, seam mismatches, pieces, cones."""
+    opt, cut = pipe.optimize, pipe.cut
+    return {"E_seam": getattr(opt, "E_seam", None), "seam_length_mismatch": getattr(opt, "seam_mismatch", None),
+            "seam_edge_mismatch": getattr(opt, "edge_mismatch", None), "fabric_pieces": cut.n_pieces,
+            "seam_chains": len(cut.seam_data.chains), "seam_pairs": len(cut.seams),
+            "singularities": [f"{c.index[0]}/{c.index[1]}" for c in cut.design.cut.cones]}
 
 
 def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, Any]:
@@ -383,6 +417,24 @@ def pattern_pdf(data: dict[str, Any], title: str = "") -> bytes:
     return pdf_bytes(objs)
 
 
+def piece_outlines(data: dict[str, Any], V: np.ndarray) -> np.ndarray:
+    """(e, 2, 2) — rim segments of the fabric pieces (sides of one underlay or pleat face only) of a seamless
+    design (``fabric.pieces`` present); empty otherwise."""
+    fab = data["fabric"]
+    if "pieces" not in fab:
+        return np.zeros((0, 2, 2))
+    faces = [np.asarray(f, dtype=np.int64) for f in fab["underlay_faces"]] + \
+        [np.asarray(f, dtype=np.int64) for f in fab["pleat_faces"]]
+    if not faces:
+        return np.zeros((0, 2, 2))
+    a = np.concatenate(faces)
+    b = np.concatenate([np.roll(f, -1) for f in faces])
+    E = np.sort(np.stack([a, b], axis=1), axis=1)
+    u, c = np.unique(E, axis=0, return_counts=True)
+    rim = u[c == 1]
+    return np.stack([V[rim[:, 0]], V[rim[:, 1]]], axis=1)
+
+
 def pattern_dxf(data: dict[str, Any]) -> str:
     """DXF (R12, millimetres) with layers STITCH_POINTS (a point per stitch), STITCH_LINES, NUMBERS, CUT (the
     fabric outline rectangle with the margin) and SEAMS (edges to sew together, labelled on both sides)."""
@@ -409,6 +461,9 @@ def pattern_dxf(data: dict[str, Any]) -> str:
                     "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0",
                     "0", "TEXT", "8", "SEAMS", "10", f"{(x1 + x2) / 2:.4f}", "20", f"{(y1 + y2) / 2:.4f}", "30", "0",
                     "40", "2.0", "1", f"S{k + 1}{tag}"]
+    for (x1, y1), (x2, y2) in piece_outlines(data, V):  # seamless designs: cut every piece along its rim
+        out += ["0", "LINE", "8", "CUT", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
+                "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0"]
     w, h = W, float(V[:, 1].max() + 15.0)
     for (x1, y1), (x2, y2) in [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]:
         out += ["0", "LINE", "8", "CUT", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",

@@ -144,6 +144,32 @@ def pdf_bytes(objs: list[bytes]) -> bytes:
     return bytes(out)
 
 
+def seam_list_html(data: dict[str, Any]) -> str:
+    """Rows listing, for a seamless design, every seam (its pair labels, the pieces it joins, its rotation) in
+    sewing order: seams first, in chain order; empty for other designs."""
+    import html
+
+    fab = data["fabric"]
+    if "pieces" not in fab:
+        return ""
+    pieces = fab["pieces"]
+    seams = fab.get("seams", [])
+    out = []
+    step = 0
+    for ch in fab.get("seam_chains", []):
+        if ch["side"] != 0 or not ch["edges"]:
+            continue
+        step += 1
+        first, last = ch["edges"][0] + 1, ch["edges"][-1] + 1
+        (i, _j), (k, _l) = seams[ch["edges"][0]]
+        where = f"piece {pieces[i] + 1}" + ("" if pieces[i] == pieces[k] else f" to piece {pieces[k] + 1}")
+        out.append(f"<tr><th>step {step}: seam</th><td>{html.escape(f'S{first}a–S{last}a to S{first}b–S{last}b')}"
+                   f" ({html.escape(where)}, turned {ch['rotation_deg']:.0f}°)</td></tr>")
+    if out:
+        out.append(f"<tr><th>step {step + 1}</th><td>smock the stitching lines</td></tr>")
+    return "".join(out)
+
+
 def sewing_sheet_html(data: dict[str, Any], report: dict[str, Any]) -> str:
     """A one-page sewing sheet: counts, sizes, fabric needed and the legend."""
     import html
@@ -167,7 +193,13 @@ def sewing_sheet_html(data: dict[str, Any], report: dict[str, Any]) -> str:
     if report.get("overlap_area") is not None:
         rows.append(("overlapping underlay area", f"{report['overlap_area']:.2%}"))
         rows.append(("stitching-line crossings", str(report.get("stitch_crossings"))))
+    if "pieces" in data["fabric"]:  # a seamless design: pieces, singularities, seams
+        rows += [("fabric pieces", str(len(set(data["fabric"]["pieces"])))),
+                 ("singularities", ", ".join(s["index"] for s in data.get("singularities", [])) or "none")]
+        if report.get("seam_length_mismatch") is not None:
+            rows.append(("largest seam-length mismatch", f"{report['seam_length_mismatch']:.2%}"))
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
+    body += seam_list_html(data)
     banner = "" if data.get("converged", True) else (
         '<p style="color:#c00000;font-weight:bold;border:2px solid #c00000;padding:.5em">NOT CONVERGED: '
         f"{html.escape(str(report.get('not_converged', 'the optimization did not reach its tolerance')))}. "

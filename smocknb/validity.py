@@ -358,5 +358,54 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
     return out
 
 
-__all__ = ["CrossingGuard", "Validity", "check_pattern", "fabric_validity", "flipped_faces", "line_segments",
+def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarray | None = None,
+                           mm_per_unit: float | None = None, tolerance: float = 1e-4) -> dict[str, Any]:
+    """Check a seamless (RESCH) ``pattern.json`` on its own: :func:`check_pattern` plus the seams and pieces.
+
+    Beyond :func:`check_pattern`: ``seam_chain_error`` (largest relative length difference of the two sides of
+    a seam chain, ``fabric.seam_chains``), ``faces_across_pieces`` (underlay faces whose corners lie in
+    different ``fabric.pieces``: must be 0), ``pieces``, ``singularities`` and, with the mesh,
+    ``coverage_underlay`` (closed underlay area over the surface: a RESCH pleat closes to a point, so its
+    underlay faces are all that covers the surface). ``ok``: E_shape below ``tolerance``, seams (every twin
+    edge and every chain) within 1 %, no overlapping underlay faces inside a piece, no face across pieces,
+    and, with the mesh, closed points on the surface (within 1 % of the median closed edge)."""
+    out = check_pattern(data, V, F, mm_per_unit)
+    fab = data["fabric"]
+    if "pieces" not in fab:
+        raise ValueError("not a seamless pattern: fabric.pieces is missing")
+    Y = np.asarray(fab["vertices"], dtype=np.float64).reshape(-1, 2)
+    S = np.asarray(fab.get("seams", []), dtype=np.int64).reshape(-1, 2, 2)
+    worst = 0.0
+    if len(S):
+        a = np.linalg.norm(Y[S[:, 0, 1]] - Y[S[:, 0, 0]], axis=1)
+        b = np.linalg.norm(Y[S[:, 1, 1]] - Y[S[:, 1, 0]], axis=1)
+        for ch in fab.get("seam_chains", []):  # a handful of chains
+            e = np.asarray(ch["edges"], dtype=np.int64)
+            if len(e):
+                la, lb = float(a[e].sum()), float(b[e].sum())
+                worst = max(worst, abs(la - lb) / max(la, lb, 1e-300))
+    pieces = np.asarray(fab["pieces"], dtype=np.int64)
+    T = np.asarray(fab["underlay_faces"], dtype=np.int64).reshape(-1, 3)
+    across = int(np.sum((pieces[T] != pieces[T[:, :1]]).any(axis=1))) if len(T) else 0
+    out.update({"seam_chain_error": worst, "faces_across_pieces": across, "pieces": int(len(np.unique(pieces))),
+                "singularities": len(data.get("singularities", []))})
+    seams_ok = bool(out.get("seams_ok", True)) and worst <= 0.01
+    out["seams_ok"] = seams_ok
+    ok = out["E_shape"] < tolerance and seams_ok and across == 0 and out.get("piece_overlap_fraction", 0.0) < 1e-9
+    if V is not None and F is not None:
+        Cl = np.asarray(data["closed"]["vertices"], dtype=np.float64).reshape(-1, 3)
+        line_of = np.full(len(Y), -1, dtype=np.int64)
+        for k, ln in enumerate(fab["stitching_lines"]):
+            line_of[np.asarray(ln, dtype=np.int64)] = k
+        P = Cl[line_of[T]]
+        area = 0.5 * float(np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1).sum())
+        tri = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
+        surf = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+        out["coverage_underlay"] = area / (surf * out["mm_per_unit"] ** 2)
+        ok = ok and out["surface_distance"] < 0.01
+    out["ok"] = bool(ok)
+    return out
+
+
+__all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flipped_faces", "line_segments",
            "overlap_area", "signed_areas", "stitch_crossings"]
