@@ -387,7 +387,7 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     pieces = np.asarray(fab["pieces"], dtype=np.int64)
     T = np.asarray(fab["underlay_faces"], dtype=np.int64).reshape(-1, 3)
     across = int(np.sum((pieces[T] != pieces[T[:, :1]]).any(axis=1))) if len(T) else 0
-    out.update({"seam_chain_error": worst, "faces_across_pieces": across, "pieces": int(len(np.unique(pieces))),
+    out.update({"seam_chain_error": worst, "faces_across_pieces": across, "pieces": len(np.unique(pieces)),
                 "singularities": len(data.get("singularities", []))})
     seams_ok = bool(out.get("seams_ok", True)) and worst <= 0.01
     out["seams_ok"] = seams_ok
@@ -407,5 +407,6 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     return out
 
 
-__all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flipped_faces", "line_segments",
+__all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flipped_faces",
+           "line_segments",
            "overlap_area", "signed_areas", "stitch_crossings"]

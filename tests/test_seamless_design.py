@@ -130,3 +130,68 @@ def test_twin_seam_edges_agree_within_the_tolerance_when_converged():
         opt = design(name, "resch_3").optimize
         if opt.converged:
             assert opt.edge_mismatch <= SEAM_TOLERANCE, name
+
+
+def _written(tmp_path, name="pringle"):
+    import json
+
+    from smocknb.export import write_design
+
+    p = design(name, "resch_3")
+    out = tmp_path / name
+    write_design(p, out, size_mm=200.0)
+    return p, json.loads((out / "pattern.json").read_text()), out
+
+
+def test_pattern_files_carry_pieces_seams_and_singularities(tmp_path):
+    p, data, out = _written(tmp_path)
+    fab = data["fabric"]
+    n = len(fab["vertices"])
+    assert len(fab["pieces"]) == n and len(set(fab["pieces"])) == p.cut.n_pieces == 2
+    assert len(fab["seam_rotation_deg"]) == len(fab["seams"]) > 0
+    assert {round(r) % 120 for r in fab["seam_rotation_deg"]} == {0}  # multiples of 2π/3
+    sides = [c for c in fab["seam_chains"] if c["side"] == 0]
+    assert sum(len(c["edges"]) for c in sides) == len(fab["seams"])
+    (s,) = data["singularities"]
+    assert s["index"] == "-1/3" and s["cone_angle_deg"] == pytest.approx(480.0)
+    assert 0 <= s["stitching_line"] < len(fab["stitching_lines"])
+    dxf = (out / "pattern.dxf").read_text()
+    assert dxf.count("\nCUT\n") > 4 + 20  # piece outlines, not only the sheet's rectangle
+    assert "S1a" in dxf and "S1b" in dxf
+    sheet = (out / "sewing_sheet.html").read_text()
+    assert "fabric pieces" in sheet and "step 1: seam" in sheet and "smock the stitching lines" in sheet
+    svg = (out / "pattern.svg").read_text()
+    assert "S1a" in svg and "S1b" in svg
+    rep = __import__("json").loads((out / "report.json").read_text())
+    assert rep["fabric_pieces"] == 2 and rep["E_seam"] >= 0 and rep["singularities"] == ["-1/3"]
+
+
+def test_independent_check_from_pattern_json_alone(tmp_path):
+    from smocknb.validity import check_seamless_pattern
+
+    p, data, _ = _written(tmp_path)
+    mesh = p.target()
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], r
+    assert r["E_shape"] == pytest.approx(p.optimize.E_shape, rel=1e-3)
+    assert r["surface_distance"] < 1e-6 and r["faces_across_pieces"] == 0 and r["seam_chain_error"] < 0.01
+    assert 0.5 < r["coverage_underlay"] <= 1.01
+    # bad inputs: unequal seams, a face across pieces, a shape that is off, a pattern without pieces
+    import copy
+
+    bad = copy.deepcopy(data)
+    (i, j), _ = bad["fabric"]["seams"][0]
+    V = bad["fabric"]["vertices"]
+    V[j] = [V[j][0] + 5.0, V[j][1] + 5.0]
+    assert not check_seamless_pattern(bad)["ok"]
+    bad = copy.deepcopy(data)
+    f = bad["fabric"]["underlay_faces"][0][0]
+    bad["fabric"]["pieces"][f] = 1 - bad["fabric"]["pieces"][f]
+    r = check_seamless_pattern(bad)
+    assert r["faces_across_pieces"] > 0 and not r["ok"]
+    bad = copy.deepcopy(data)
+    bad["fabric"]["vertices"] = (np.asarray(bad["fabric"]["vertices"]) * 1.05).tolist()
+    assert check_seamless_pattern(bad)["E_shape"] > 1e-3
+    del bad["fabric"]["pieces"]
+    with pytest.raises(ValueError, match="pieces"):
+        check_seamless_pattern(bad)
