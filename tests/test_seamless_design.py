@@ -180,7 +180,7 @@ def test_independent_check_from_pattern_json_alone(tmp_path):
     import copy
 
     bad = copy.deepcopy(data)
-    (i, j), _ = bad["fabric"]["seams"][0]
+    (_i, j), _ = bad["fabric"]["seams"][0]
     V = bad["fabric"]["vertices"]
     V[j] = [V[j][0] + 5.0, V[j][1] + 5.0]
     assert not check_seamless_pattern(bad)["ok"]
