@@ -195,3 +195,27 @@ def test_independent_check_from_pattern_json_alone(tmp_path):
     del bad["fabric"]["pieces"]
     with pytest.raises(ValueError, match="pieces"):
         check_seamless_pattern(bad)
+
+
+@pytest.mark.parametrize("name", ["pringle", "sphere"])
+def test_seamless_preview_is_one_surface_without_nan(name):
+    from smocknb.seamless.preview import fabric_mesh, subdivide_seams
+
+    p = design(name, "resch_3")
+    p.run("preview")
+    pv = p.preview
+    m = pv.metrics
+    assert np.all(np.isfinite(pv.V))
+    assert m["seam_pairs"] > 0 and m["seam_gap_max"] < 1e-9 and m["closed_point_distance_max"] < 1e-9
+    assert m["distance_mean"] < 0.05
+    # the seams survive subdivision: twin edges' midpoints are twins and sit at the same rest distance
+    cut = p.cut
+    fm = fabric_mesh(cut, np.asarray(p.optimize.Y_open), np.asarray(p.optimize.Y_closed))
+    T, (rest,), _, P = subdivide_seams(fm.T, fm.pairs, [fm.rest], fm.label, 2)
+    assert len(P) == 4 * len(fm.pairs)
+    la = np.linalg.norm(rest[P[:, 0, 1]] - rest[P[:, 0, 0]], axis=1)
+    lb = np.linalg.norm(rest[P[:, 1, 1]] - rest[P[:, 1, 0]], axis=1)
+    assert np.allclose(la, lb, rtol=0.05, atol=1e-9)
+    # every subdivided seam vertex is an endpoint of a subdivided edge
+    E = {tuple(e) for e in np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1).tolist()}
+    assert all(tuple(sorted(e)) in E for e in P[:, 0].tolist())

@@ -90,6 +90,10 @@ def seam_merge(cut: Any) -> np.ndarray | None:
 
 
 def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
+    if getattr(inputs["cut"], "seamless", False):  # a RESCH design across seams with rotations
+        from .seamless_preview import preview_seamless
+
+        return preview_seamless(inputs, params)
     t0 = time.perf_counter()
     closing, cut, opt, op, fld = inputs["closing"], inputs["cut"], inputs["optimize"], inputs["open"], inputs["field"]
     pt = cut.tangram

@@ -1,0 +1,204 @@
+"""Seamless ARAP preview of a seamless design (Sec. 6): the smocked fabric across seams with rotations.
+
+The fabric mesh is ``X^o``: underlay triangles, every whole pleat face fanned from a new vertex at its
+centre, every half pleat fanned from its centre on the seam; triangles of (numerically) zero rest area are
+left out. Midpoint subdivision carries the seams along: the midpoints of two twin seam edges are twins, and
+so are the halves of the edges. Twin vertices are merged, so ARAP (``geometry.arap``, per-triangle
+rotations, hence indifferent to the seam's rotation between the two sides' rest frames) sees one surface.
+Underlay vertices are held at their closed points; each pleat centre is lifted along the surface normal by
+the hint height in the first iteration only (the side the pleats pop out to), then released.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import MeshError
+from ..geometry.arap import ARAP, subdivide
+from ..geometry.meshops import vertex_normals
+
+
+@dataclass(frozen=True, eq=False)
+class FabricMesh:
+    """The triangulated fabric of a seamless design.
+
+    Attributes
+    ----------
+    T : (t, 3) int64 ; rest : (n, 2) float64 — flat fabric positions ; X0 : (n, 3) float64 — start positions
+    fixed : (k,) int64 — held vertices (the underlay) ; hints : (h,) int64 — pleat centres (first iteration)
+    pairs : (s, 2, 2) int64 — twin seam edges ; label : (t,) int64 — pleat of every triangle (−1: underlay)
+    """
+
+    T: np.ndarray
+    rest: np.ndarray
+    X0: np.ndarray
+    normal: np.ndarray
+    fixed: np.ndarray
+    hints: np.ndarray
+    pairs: np.ndarray
+    label: np.ndarray
+
+
+def fabric_mesh(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray) -> FabricMesh:
+    """The fabric mesh of the seamless cut ``cut`` at fabric positions ``Y_open`` (n, 2) and closed points
+    ``Y_closed`` (L, 3) (one per stitching line)."""
+    pt = cut.tangram
+    xo = cut.design.open
+    Y = np.asarray(Y_open, dtype=np.float64)
+    n = len(Y)
+    vl = pt.vertex_line
+    Tc = pt.vertex_line[pt.underlay_triangles]
+    Nl = vertex_normals(Y_closed, Tc)
+    X0 = np.zeros((n, 3))
+    N0 = np.zeros((n, 3))
+    on = vl >= 0
+    X0[on] = Y_closed[vl[on]]
+    N0[on] = Nl[vl[on]]
+    line_of_cp = {int(c): i for i, c in enumerate(cut.fabric.closed_point)}
+    tris = [np.asarray(pt.underlay_triangles, dtype=np.int64)]
+    labels = [np.full(len(tris[0]), -1, dtype=np.int64)]
+    rest = [Y]
+    X = [X0]
+    Nn = [N0]
+    hints = []
+    nxt = n
+    for k, poly in enumerate(xo.pleats):  # a few hundred pleats: the fan of each
+        poly = np.asarray(poly, dtype=np.int64)
+        c = nxt
+        nxt += 1
+        rest.append(Y[poly].mean(axis=0)[None])
+        X.append(X0[poly].mean(axis=0)[None])
+        Nn.append(N0[poly].mean(axis=0)[None])
+        tris.append(np.stack([np.full(len(poly), c), poly, np.roll(poly, -1)], axis=1))
+        labels.append(np.full(len(poly), k, dtype=np.int64))
+        hints.append(c)
+    base = len(xo.pleats)
+    for k, h in enumerate(xo.halves):
+        poly = np.asarray(h.polygon, dtype=np.int64)
+        c, ring = int(poly[-1]), poly[:-1]
+        li = line_of_cp.get(int(h.line))
+        if li is not None:
+            X0[c] = Y_closed[li]
+            N0[c] = Nl[li]
+        tris.append(np.stack([np.full(len(ring) - 1, c), ring[:-1], ring[1:]], axis=1))
+        labels.append(np.full(len(ring) - 1, base + k, dtype=np.int64))
+        hints.append(c)
+    mids = np.flatnonzero(xo.kind == 2)  # side midpoints: between the corners they sit between
+    T = np.concatenate(tris)
+    P = np.concatenate(rest)
+    X0a = np.concatenate(X)
+    N0a = np.concatenate(Nn)
+    if len(mids):
+        nb = _neighbours_on(T, mids)
+        for v, ns in zip(mids, nb, strict=True):  # a few dozen midpoints on the seams
+            ok = ns[on[ns]] if len(ns) else ns
+            if len(ok):
+                X0a[v] = X0a[ok].mean(axis=0)
+                N0a[v] = N0a[ok].mean(axis=0)
+    lab = np.concatenate(labels)
+    a = P[T[:, 1]] - P[T[:, 0]]
+    b = P[T[:, 2]] - P[T[:, 0]]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    keep = area > 1e-10 * max(float(np.median(area)), 1e-300)
+    return FabricMesh(T=T[keep], rest=P, X0=X0a, normal=N0a, fixed=np.flatnonzero(on),
+                      hints=np.asarray(hints, dtype=np.int64), pairs=np.asarray(cut.seams, dtype=np.int64),
+                      label=lab[keep])
+
+
+def _neighbours_on(T: np.ndarray, vs: np.ndarray) -> list[np.ndarray]:
+    E = np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]])
+    E = np.concatenate([E, E[:, ::-1]])
+    o = np.argsort(E[:, 0], kind="stable")
+    E = E[o]
+    lo = np.searchsorted(E[:, 0], vs)
+    hi = np.searchsorted(E[:, 0], vs, side="right")
+    return [np.unique(E[a:b, 1]) for a, b in zip(lo, hi, strict=True)]
+
+
+def _midpoint(uk: np.ndarray, n: int, e: np.ndarray) -> np.ndarray:
+    """Ids of the midpoints of edges ``e`` (k, 2) after one subdivision of a mesh of ``n`` vertices whose
+    sorted unique edges are ``uk``."""
+    s = np.sort(e, axis=1)
+    return n + np.searchsorted(uk[:, 0] * (n + 1) + uk[:, 1], s[:, 0] * (n + 1) + s[:, 1])
+
+
+def subdivide_seams(T: np.ndarray, pairs: np.ndarray, fields: list[np.ndarray], label: np.ndarray,
+                    levels: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
+    """Midpoint subdivision that carries twin seam edges ``pairs`` (s, 2, 2) along: the two halves of twin
+    edges are twins, their midpoints are one point. Returns (T, fields, label, pairs)."""
+    P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2, 2)
+    for _ in range(levels):
+        n = len(fields[0])
+        E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        uk = np.unique(E, axis=0)  # the same edge order as geometry.arap.subdivide
+        out = subdivide(T, *fields, labels=label, levels=1)
+        T, fields, label = out[0], list(out[1:-1]), out[-1]
+        if len(P) == 0:
+            continue
+        m0, m1 = _midpoint(uk, n, P[:, 0]), _midpoint(uk, n, P[:, 1])
+        P = np.concatenate([np.stack([np.stack([P[:, 0, 0], m0], 1), np.stack([P[:, 1, 0], m1], 1)], 1),
+                            np.stack([np.stack([m0, P[:, 0, 1]], 1), np.stack([m1, P[:, 1, 1]], 1)], 1)])
+    return T, fields, label, P
+
+
+@dataclass(frozen=True, eq=False)
+class SeamlessPreview:
+    """The preview mesh and its measures (``metrics``: distances to the target and to the closed points,
+    the largest gap across a seam, ARAP energy, sizes, seconds)."""
+
+    V: np.ndarray
+    F: np.ndarray
+    rest: np.ndarray
+    energies: tuple[float, ...]
+    metrics: dict[str, Any]
+
+
+def seamless_preview(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray, mesh: Any, spacing: float,
+                     levels: int = 1, iterations: int = 12, tol: float = 1e-4, height: float = 1.0,
+                     side: float = 1.0, progress: Any = None) -> SeamlessPreview:
+    """Seamless ARAP from the optimized fabric ``Y_open`` to the closed points ``Y_closed`` (Sec. 6)."""
+    t0 = time.perf_counter()
+    fm = fabric_mesh(cut, Y_open, Y_closed)
+    n0 = len(fm.rest)
+    hint = np.zeros(n0, dtype=bool)
+    hint[fm.hints] = True
+    fixed = np.zeros(n0, dtype=bool)
+    fixed[fm.fixed] = True
+    T, (rest, X, N, hint_f, fixed_f), _label, P = subdivide_seams(
+        fm.T, fm.pairs, [fm.rest, fm.X0, fm.normal, hint.astype(float), fixed.astype(float)], fm.label, levels)
+    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    h = height * spacing
+    hints = np.flatnonzero(hint_f == 1.0)
+    X = X.copy()
+    X[hints] += side * h * N[hints]
+    merge = np.concatenate([P[:, :, 0], P[:, :, 1]]) if len(P) else None
+    arap = ARAP(rest, T, fixed=np.flatnonzero(fixed_f == 1.0), merge=merge, first_fixed=hints)
+    cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
+    V, rep = arap.solve(X, iterations=iterations, tol=tol, callback=cb)
+    if not np.all(np.isfinite(V)):
+        raise MeshError("the seamless preview produced non-finite positions (a degenerate fabric triangle); "
+                        "raise field__lines or preview__subdivisions.")
+    used = np.unique(T)
+    diag = float(mesh.bbox_diagonal)
+    d = cKDTree(V[used]).query(mesh.V[cKDTree(Y_closed).query(mesh.V)[0] <= spacing])[0]
+    d = d if len(d) else np.zeros(1)
+    fx = np.flatnonzero(fixed_f == 1.0)
+    X_fixed = X[fx]
+    gap = float(np.max(np.linalg.norm(V[P[:, 0].ravel()] - V[P[:, 1].ravel()], axis=1))) if len(P) else 0.0
+    metrics = {
+        "vertices": len(used), "faces": len(T), "subdivisions": levels,
+        "distance_mean": float(d.mean() / diag), "distance_max": float(d.max() / diag),
+        "closed_point_distance_max": float(np.max(np.linalg.norm(V[fx] - X_fixed, axis=1)) / diag)
+        if len(fx) else 0.0,
+        "seam_gap_max": gap / diag, "seam_pairs": len(P),
+        "arap_energy": float(rep.energies[-1]) / max(arap.energy_scale(), 1e-300), "iterations": rep.iterations,
+        "seconds": round(time.perf_counter() - t0, 4),
+    }
+    for a in (V, T, rest):
+        a.flags.writeable = False
+    return SeamlessPreview(V=V, F=T, rest=rest, energies=tuple(rep.energies), metrics=metrics)
