@@ -1,0 +1,75 @@
+"""Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
+
+    python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4]
+
+Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
+Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
+the built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sphere examples. Every stage is
+timed by the Pipeline (``pipe.timings``); the table shows medians over ``--runs`` fresh runs. On a shared
+machine compare rows of one run, not across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+import warnings
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from closed_surfaces import sphere  # noqa: E402
+
+from smocknb.mesh import Mesh, builtin_mesh  # noqa: E402
+from smocknb.pipeline import Pipeline  # noqa: E402
+
+STAGES = ("closing", "field", "cut", "open", "optimize", "preview")
+
+
+def surfaces():
+    V, F = sphere(18, seed=1)
+    yield "bumpy sphere", Mesh(V, F, name="bumpy sphere"), 411, {}
+    yield "Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1}
+    yield "hemisphere", builtin_mesh("hemisphere", 24), 200, {}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
+    args = ap.parse_args()
+    print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
+          + " | total (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
+            "preview: distance mean / max (of diag) |")
+    print("|---" * (13 + len(STAGES)) + "|")
+    for name, mesh, lines, kw in surfaces():
+        for pat in args.patterns:
+            T: dict[str, list[float]] = defaultdict(list)
+            p = None
+            for _ in range(args.runs):
+                p = Pipeline(mesh=mesh, pattern=pat, field__lines=lines, **kw)
+                t0 = time.perf_counter()
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    p.run("preview")
+                T["total"].append(time.perf_counter() - t0)
+                for s in STAGES:
+                    T[s].append(p.timings[s])
+            assert p is not None
+            med = {k: statistics.median(v) for k, v in T.items()}
+            opt, cut, pv = p.optimize, p.cut, p.preview.metrics
+            v = opt.validity
+            cr = v.stitch_crossings + v.stitch_edge_crossings if v is not None else -1
+            print(f"| {name} | {pat} | {cut.n_lines} | {len(p.field.yc.V)}/{len(p.field.yc.F)} | "
+                  f"{len(cut.design.cut.cones)} | {cut.n_pieces} | " + " | ".join(f"{med[s]:.2f}" for s in STAGES)
+                  + f" | {med['total']:.2f} | {opt.E_shape:.2e} | {opt.E_seam:.2e} | "
+                    f"{opt.seam_mismatch:.2%} / {opt.edge_mismatch:.2%} | {opt.converged} | {cr} | "
+                    f"{pv['distance_mean']:.3f} / {pv['distance_max']:.3f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
