@@ -112,6 +112,16 @@ def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndar
         sing.append({"stitching_line": li, "position": np.round(Z[li] * scale + offset, 6).tolist(),
                      "index": f"{p}/{q}", "cone_angle_deg": round(float(np.rad2deg(c.theta)), 6)})
     data["singularities"] = sing
+    fld = pipe.field
+    regions = []
+    bnd = fld.yc.boundary_vertices()[fab.closed_point]
+    for c, r in zip(fld.open_centres, fld.open_radii, strict=True):  # field__open_fraction: parts left open
+        near = np.linalg.norm(np.asarray(cut.Y_closed) - c, axis=1) <= r + 2.0 * fld.scale
+        regions.append({"centre": np.round(c * scale + offset, 6).tolist(), "radius": round(float(r * scale), 6),
+                        "area_fraction": float(fld.params.open_fraction) / len(fld.open_radii),
+                        "rim_stitching_lines": np.flatnonzero(near & bnd).tolist()})
+    if regions:
+        data["open_regions"] = regions
 
 
 def _add_seams(data: dict[str, Any], pipe: Any) -> None:

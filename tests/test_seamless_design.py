@@ -219,3 +219,32 @@ def test_seamless_preview_is_one_surface_without_nan(name):
     # every subdivided seam vertex is an endpoint of a subdivided edge
     E = {tuple(e) for e in np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1).tolist()}
     assert all(tuple(sorted(e)) in E for e in P[:, 0].tolist())
+
+
+def test_parts_left_open_are_unsmocked_and_in_the_pattern(tmp_path):
+    from smocknb.export import mm_per_unit, pattern_dict
+
+    mesh, _ = surface("sphere")
+    p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=100, field__open_fraction=0.1, field__open_at="both")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("optimize")
+    whole = design("sphere", "resch_3", until="field").field
+    assert len(p.field.open_radii) == 2 and np.all(p.field.open_radii > 0)
+    # about 10 % of Y^c's area is gone, around the top and the bottom
+    lost = 1 - len(p.field.yc.F) / len(whole.yc.F)
+    assert 0.05 < lost < 0.2
+    c = p.field.yc.V[p.field.yc.F].mean(axis=1)
+    for centre, r in zip(p.field.open_centres, p.field.open_radii, strict=True):
+        assert np.linalg.norm(c - centre, axis=1).min() >= r - 1e-12  # nothing smocked inside the opening
+    assert p.field.open_centres[0, 2] == mesh.V[:, 2].max() and p.field.open_centres[1, 2] == mesh.V[:, 2].min()
+    assert p.optimize.E_shape < 1e-4
+    data = pattern_dict(p, mm_per_unit(mesh.V, 200.0))
+    regions = data["open_regions"]
+    assert len(regions) == 2 and all(r["radius"] > 0 and r["rim_stitching_lines"] for r in regions)
+    with pytest.raises(ParameterError, match="field__open_fraction"):
+        Pipeline(mesh=surface("hemisphere")[0], pattern="arrow", field__open_fraction=0.1).run("field")
+    with pytest.raises(MeshError, match="open_fraction"):
+        from smocknb.seamless.design import leave_open
+
+        leave_open(whole.yc, whole.yc.V[:1], 1.0)

@@ -44,6 +44,10 @@ PARAMS = (
     Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
     Param("singularity", 0, "Rotational patterns: ask for one singularity of index k/N near the middle of the "
           "surface (k = this value; 0: only those the topology forces).", "int", -2, 2),
+    Param("open_fraction", 0.0, "Rotational patterns: leave this fraction of the surface area unsmocked around "
+          "field__open_at (Fig. 19: an opening to turn the smocked result inside out).", "float", 0.0, 0.5),
+    Param("open_at", "top", "Where field__open_fraction leaves the surface open: around its highest point "
+          "(largest z), its lowest, or both.", "choice", choices=("top", "bottom", "both")),
 )
 
 
@@ -190,6 +194,9 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         from .seamless_field import compute_seamless_field
 
         return compute_seamless_field(inputs, params)  # type: ignore[return-value]
+    if params.open_fraction != 0.0:
+        raise ParameterError("field__open_fraction applies to rotational patterns (RESCH-3, RESCH-4); leave a "
+                             "translational design open by cutting a hole in the mesh.")
     if params.singularity != 0:
         raise ParameterError("field__singularity applies to rotational patterns (RESCH-3, RESCH-4); a "
                              "translational pattern has no singularities (leave it at 0).")

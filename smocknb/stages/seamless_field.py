@@ -9,7 +9,7 @@ from their topology).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.latticemesh import LatticeMesh
 from ..mesh import Mesh
-from ..seamless.design import build_yc
+from ..seamless.design import build_yc, leave_open, open_points
 from .base import Params, ResultDisplay
 
 
@@ -40,6 +40,8 @@ class SeamlessFieldResult(ResultDisplay):
     singularities : (k, 2) int64 — mesh vertex, index numerator over N of the field's singularities
     scale : float — the lattice unit (one closed-Tangram edge) in mesh units
     report : dict — the lattice mesh's report (valences, edge spread, angle deviation, distance)
+    open_centres : (k, 3) float64 ; open_radii : (k,) float64 — the parts left unsmocked (field__open_fraction):
+        their centres on the surface and radii (mesh units)
     """
 
     mesh: Mesh
@@ -49,6 +51,8 @@ class SeamlessFieldResult(ResultDisplay):
     scale: float
     params: Params
     report: dict[str, Any]
+    open_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    open_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     seamless = True
     uv_faces = None
@@ -68,7 +72,9 @@ class SeamlessFieldResult(ResultDisplay):
         return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
                 ("Y^c vertices / faces", f"{len(self.yc.V)} / {len(self.yc.F)}"),
                 ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
-                ("dropped lattice cells", str(self.yc.dropped_faces))]
+                ("dropped lattice cells", str(self.yc.dropped_faces)),
+                ("left open", f"{len(self.open_radii)} part(s), {self.params.open_fraction:.0%} of the area"
+                 if len(self.open_radii) else "nothing")]
 
 
 def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFieldResult:
@@ -87,6 +93,12 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
             raise ParameterError(f"field__{name} applies to translational patterns; the seamless pipeline of "
                                  f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
     b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity))
-    rep = b.yc.report(mesh.V, mesh.F)
-    return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=b.yc, singularities=b.singularities, scale=b.h,
-                               params=params, report=rep)
+    yc = b.yc
+    centres = np.zeros((0, 3))
+    radii = np.zeros(0)
+    if params.open_fraction > 0:  # Fig. 19: a part left unsmocked
+        centres = open_points(mesh.V, params.open_at)
+        yc, radii = leave_open(yc, centres, params.open_fraction)
+    rep = yc.report(mesh.V, mesh.F)
+    return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
+                               params=params, report=rep, open_centres=centres, open_radii=radii)
