@@ -206,11 +206,6 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
             f"'{closing.pattern.name}' is translational: leave field__symmetry at 2, or design with resch_3 or "
             "resch_4 (their symmetry is taken from the pattern)."
         )
-    if closing.symmetry != 2:
-        raise ParameterError(f"pattern '{closing.pattern.name}' is rotational (symmetry {closing.symmetry}): "
-                             "designing with it needs the seamless pipeline (a Tangram on the semi-regular mesh, "
-                             "seams and singularities), which this release does not have yet; smock this surface "
-                             "with a translational pattern (smocknb patterns lists them with N = 2).")
     if not closing.well_constrained:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
