@@ -338,6 +338,73 @@ try:
 except MeshError as e:
     print(e)"""),
     ],
+    "09_seamless_smocking": [
+        md("""# 09 · Seamless smocking: RESCH patterns on a sphere and on a Pringle with a singularity
+
+**What this teaches.** How a rotational (RESCH) pattern smocks a surface that a translational pattern cannot
+cover: the field stage builds an N-field (N from the pattern's symmetry), its cut graph, an integer-grid map and
+the semi-regular mesh `Y^c`; the cut stage lays the closed Tangram `X^c` on `Y^c` and opens it into `X^o`, with
+half pleat faces along the seams and a gap at every singularity; optimize runs the shared solver with
+`E_seam` (Eqs. 4a–4c); the preview merges the seams so ARAP sees one surface.
+
+The meshes are small so the notebook runs in well under a minute; raise `field__lines` for a real design."""),
+        code("""import warnings
+
+import numpy as np
+import trimesh
+from IPython.display import HTML, SVG, display
+
+import smocknb
+from smocknb.export import mm_per_unit, pattern_dict, pattern_svg
+from smocknb.mesh import Mesh, builtin_mesh
+from smocknb.validity import check_seamless_pattern
+from smocknb.viewer import mesh_html
+
+ball = trimesh.creation.icosphere(subdivisions=3)
+sphere = Mesh(np.asarray(ball.vertices), np.asarray(ball.faces), name="sphere")
+pringle = builtin_mesh("saddle", 16)"""),
+        md("""## 1. A sphere with RESCH-4
+
+On a sphere the field needs singularities whose indices add up to χ = 2: with N = 4, eight cones of index
+1/4. The cut passes through all of them; the fabric is one piece."""),
+        code("""pipe = smocknb.Pipeline(mesh=sphere, pattern="resch_4", field__lines=100, preview__subdivisions=1)
+pipe.run(until="cut")
+print(pipe.field)
+print(pipe.cut)"""),
+        code("""with warnings.catch_warnings():
+    warnings.simplefilter("ignore", RuntimeWarning)
+    pipe.run(until="optimize")
+pipe.optimize"""),
+        md("""RESCH-4 opened to 90° puts every stitching line along the sides of its pleat square, through the
+neighbouring lines' points: the crossing test counts those touches, so the design may report
+`converged = False` even where `E_shape` meets its tolerance — read the rows above, they say which."""),
+        md("""## 2. A Pringle with one singularity, RESCH-3
+
+A disk needs no singularity, but one can be asked for: `field__singularity=-1` puts a cone of index −1/3 near
+the middle. A negative cone opens into more than 2π of fabric, which would overlap itself: the cut adds a
+lattice ray from the cone, and the fabric comes in two pieces whose seams are sewn first."""),
+        code("""pr = smocknb.Pipeline(mesh=pringle, pattern="resch_3", field__lines=100, field__singularity=-1,
+                      preview__subdivisions=1)
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", RuntimeWarning)
+    pr.run(until="preview")
+print(pr.cut)
+pr.optimize"""),
+        code("""pr.preview.metrics"""),
+        code("""display(HTML(mesh_html(np.asarray(pr.preview.V), np.asarray(pr.preview.F), title="Pringle, RESCH-3")))"""),
+        md("""## 3. The pattern file and an independent check
+
+`pattern.json` carries the fabric pieces, the seams with their rotations and the singularities;
+`check_seamless_pattern` reads nothing but that file (and the target mesh) and recomputes `E_shape`, the
+distance of the closed points to the surface, the seam lengths and the overlaps inside each piece."""),
+        code("""scale = mm_per_unit(pr.target().V, 200.0)
+data = pattern_dict(pr, scale)
+print(data["singularities"], "pieces:", len(set(data["fabric"]["pieces"])))
+check = check_seamless_pattern(data, pr.target().V, pr.target().F)
+{k: check[k] for k in ("E_shape", "surface_distance", "seam_length_error", "seam_chain_error",
+                       "piece_overlap_fraction", "faces_across_pieces", "ok")}"""),
+        code("""display(SVG(pattern_svg(data, "RESCH-3 on a Pringle with one singularity")))"""),
+    ],
 }
 
 for name, cells in NOTEBOOKS.items():
