@@ -210,6 +210,10 @@ class Pipeline:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
                     result = opt_stage.result_from_snapshots(inputs, params, snaps, stopped=not finished)
+                    if getattr(inputs["cut"], "seamless", False):  # E_seam and the seam mismatch too
+                        from .stages.seamless_optimize import seamless_result
+
+                        result = seamless_result(result, inputs["cut"])
                 self._cache["optimize"] = (fp, result)
                 self.timings["optimize"] = time.perf_counter() - t0
 

@@ -248,3 +248,13 @@ def test_parts_left_open_are_unsmocked_and_in_the_pattern(tmp_path):
         from smocknb.seamless.design import leave_open
 
         leave_open(whole.yc, whole.yc.V[:1], 1.0)
+
+
+def test_iterate_optimize_gives_the_seamless_result_too():
+    mesh, kw = surface("pringle")
+    p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=60, optimize__max_outer=3, optimize__schedule="custom",
+                 **kw)
+    snaps = list(p.iterate_optimize())
+    assert 1 <= len(snaps) <= 3
+    res = p.optimize
+    assert np.isfinite(res.E_seam) and res.n_pieces == p.cut.n_pieces
