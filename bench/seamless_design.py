@@ -1,6 +1,6 @@
 """Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
 
-    python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4]
+    python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
 
 Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
 Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
@@ -30,23 +30,27 @@ from smocknb.pipeline import Pipeline  # noqa: E402
 STAGES = ("closing", "field", "cut", "open", "optimize", "preview")
 
 
-def surfaces():
-    V, F = sphere(18, seed=1)
-    yield "bumpy sphere", Mesh(V, F, name="bumpy sphere"), 411, {}
-    yield "Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1}
-    yield "hemisphere", builtin_mesh("hemisphere", 24), 200, {}
+def surfaces(which: list[str]):
+    if "sphere" in which:
+        V, F = sphere(18, seed=1)
+        yield "bumpy sphere", Mesh(V, F, name="bumpy sphere"), 411, {}
+    if "pringle" in which:
+        yield "Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1}
+    if "hemisphere" in which:
+        yield "hemisphere", builtin_mesh("hemisphere", 24), 200, {}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
+    ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
     args = ap.parse_args()
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
           + " | total (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
             "preview: distance mean / max (of diag) |")
     print("|---" * (13 + len(STAGES)) + "|")
-    for name, mesh, lines, kw in surfaces():
+    for name, mesh, lines, kw in surfaces(args.surfaces):
         for pat in args.patterns:
             T: dict[str, list[float]] = defaultdict(list)
             p = None
