@@ -169,13 +169,14 @@ def test_cli_pattern_json_reports_order_and_lattice(capsys):
     assert rows["resch_3"]["lattice"] == "triangular" and rows["resch_4"]["symmetry"] == 4
 
 
-def test_design_with_a_rotational_pattern_ends_with_one_line(capsys, tmp_path):
+def test_design_with_a_rotational_pattern_runs_the_seamless_pipeline(capsys, tmp_path):
+    import json
+
     code = main(["design", "--pattern", "resch_3", "--out", str(tmp_path / "out"), "--no-preview", "--lines", "40"])
     err = capsys.readouterr().err.strip()
-    assert code == 2
-    assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert "resch_3" in err and "translational" in err and "seamless" in err
-    assert not (tmp_path / "out" / "pattern.json").exists()
+    assert code in (0, 3) and "Traceback" not in err  # 3: written, but not converged (said on one line)
+    data = json.loads((tmp_path / "out" / "pattern.json").read_text())
+    assert "pieces" in data["fabric"] and "singularities" in data
 
 
 @pytest.mark.parametrize("name, N", [("resch_3", 3), ("resch_4", 4)])
