@@ -1,0 +1,260 @@
+"""The seamless design pipeline end to end: RESCH patterns on closed and curved surfaces (issue: seamless
+smocking). Small procedural meshes keep the suite fast."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from closed_surfaces import sphere
+
+from smocknb.errors import MeshError, ParameterError
+from smocknb.mesh import Mesh, builtin_mesh
+from smocknb.pipeline import Pipeline
+from smocknb.seamless.design import gauge_free_columns_per_piece, lattice_spacing
+from smocknb.stages.seamless_optimize import SEAM_TOLERANCE, seam_mismatch
+
+_runs: dict = {}
+
+
+def surface(name: str) -> tuple[Mesh, dict]:
+    if name == "sphere":
+        V, F = sphere(8, seed=3)
+        return Mesh(V, F, name="bumpy sphere"), {}
+    if name == "pringle":
+        return builtin_mesh("saddle", 16), {"field__singularity": -1}
+    return builtin_mesh("hemisphere", 16), {}
+
+
+def design(name: str, pattern: str, lines: int = 100, until: str = "optimize") -> Pipeline:
+    key = (name, pattern, lines, until)
+    if key not in _runs:
+        mesh, kw = surface(name)
+        p = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, **kw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run(until)
+        _runs[key] = p
+    return _runs[key]
+
+
+@pytest.mark.parametrize("name", ["hemisphere", "pringle", "sphere"])
+def test_resch_3_design_converges_with_its_seams(name):
+    p = design(name, "resch_3")
+    opt, cut = p.optimize, p.cut
+    assert opt.E_shape < 1e-4
+    assert opt.converged, opt
+    assert opt.seam_mismatch < SEAM_TOLERANCE
+    assert np.isfinite(opt.E_seam) and opt.E_seam < 0.1
+    assert seam_mismatch(np.asarray(opt.Y_open), cut.seams, cut.seam_data.chains) == pytest.approx(opt.seam_mismatch)
+    assert opt.edge_mismatch >= opt.seam_mismatch - 1e-12
+    # every cone is a singularity of the field's lattice mesh; the pieces follow the negative cones
+    assert len(cut.design.cut.cones) >= 1
+    negative = any(c.m > c.N for c in cut.design.cut.cones)
+    assert (cut.n_pieces > 1) == negative
+    assert opt.n_pieces == cut.n_pieces
+    if name == "sphere":
+        assert sum(c.N - c.m for c in cut.design.cut.cones) == 2 * 3  # indices sum to χ = 2
+    if name == "pringle":
+        assert negative
+
+
+def test_lines_set_the_lattice_unit():
+    p = design("hemisphere", "resch_3")
+    n = len(p.field.yc.V)
+    assert 0.6 * 100 < n < 1.6 * 100
+    mesh = p.field.mesh
+    assert p.field.scale == pytest.approx(lattice_spacing(mesh.V, mesh.F, 3, 100))
+    # a rigid edge's target is one lattice unit on average
+    assert np.mean(p.open.targets) == pytest.approx(p.field.scale, rel=0.15)
+
+
+def test_gauge_is_fixed_per_piece():
+    Y = np.random.default_rng(0).random((10, 2))
+    piece = np.array([0] * 4 + [1] * 5 + [2])
+    free = gauge_free_columns_per_piece(Y, piece)
+    assert len(free) == 20 - 3 - 3 - 2
+    for p in range(2):
+        idx = np.flatnonzero(piece == p)
+        cols = np.concatenate([2 * idx, 2 * idx + 1])
+        assert len(np.setdiff1d(cols, free)) == 3
+
+
+def test_rotational_seam_energy_jacobian_matches_finite_differences():
+    p = design("pringle", "resch_3", until="open")
+    cut = p.cut
+    n = len(p.open.X_open)
+    term = cut.seam_energy(2 * n + 6)
+    Y = np.asarray(p.open.X_open) + 0.01 * np.random.default_rng(1).standard_normal((n, 2))
+    r, J = term.residuals(Y)
+    assert J.shape == (len(r), 2 * n + 6)
+    d = np.random.default_rng(2).standard_normal((n, 2))
+    eps = 1e-6
+    fd = (term.residuals(Y + eps * d)[0] - term.residuals(Y - eps * d)[0]) / (2 * eps)
+    assert np.allclose(J[:, : 2 * n] @ d.ravel(), fd, atol=1e-5)
+    assert len(term.terms.cones) > 0  # Eq. 4c is in
+
+
+def test_resch_4_design_runs_and_reports_honestly():
+    p = design("sphere", "resch_4")
+    opt = p.optimize
+    assert np.isfinite(opt.E_shape)
+    if opt.converged:
+        assert opt.E_shape < 1e-4 and opt.seam_mismatch < SEAM_TOLERANCE
+    else:
+        v = opt.validity
+        assert opt.E_shape >= opt.params.tolerance or not v.valid or opt.seam_mismatch >= SEAM_TOLERANCE
+
+
+def test_bad_seamless_input_gets_one_clear_line():
+    mesh, _ = surface("hemisphere")
+    with pytest.raises(ParameterError, match="field__rotation"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__rotation=10.0).run("field")
+    with pytest.raises(ParameterError, match="open__eta"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__lines=60, open__eta=0.5).run("open")
+    with pytest.raises(ParameterError, match="field__singularity"):
+        Pipeline(mesh=mesh, pattern="arrow", field__singularity=1).run("field")
+    with pytest.raises(ParameterError, match="symmetry 6"):
+        Pipeline(mesh=mesh, pattern="resch_6").run("field")
+    with pytest.raises(ParameterError, match="does not match"):
+        Pipeline(mesh=mesh, pattern="resch_3", field__symmetry=4).run("field")
+    # a translational pattern on a closed surface still gets its one line
+    s, _ = surface("sphere")
+    with pytest.raises(MeshError, match="rotational patterns"):
+        Pipeline(mesh=s, pattern="arrow").run("field")
+
+
+def test_twin_seam_edges_agree_within_the_tolerance_when_converged():
+    for name in ("hemisphere", "pringle", "sphere"):
+        opt = design(name, "resch_3").optimize
+        if opt.converged:
+            assert opt.edge_mismatch <= SEAM_TOLERANCE, name
+
+
+def _written(tmp_path, name="pringle"):
+    import json
+
+    from smocknb.export import write_design
+
+    p = design(name, "resch_3")
+    out = tmp_path / name
+    write_design(p, out, size_mm=200.0)
+    return p, json.loads((out / "pattern.json").read_text()), out
+
+
+def test_pattern_files_carry_pieces_seams_and_singularities(tmp_path):
+    p, data, out = _written(tmp_path)
+    fab = data["fabric"]
+    n = len(fab["vertices"])
+    assert len(fab["pieces"]) == n and len(set(fab["pieces"])) == p.cut.n_pieces == 2
+    assert len(fab["seam_rotation_deg"]) == len(fab["seams"]) > 0
+    assert {round(r) % 120 for r in fab["seam_rotation_deg"]} == {0}  # multiples of 2π/3
+    sides = [c for c in fab["seam_chains"] if c["side"] == 0]
+    assert sum(len(c["edges"]) for c in sides) == len(fab["seams"])
+    (s,) = data["singularities"]
+    assert s["index"] == "-1/3" and s["cone_angle_deg"] == pytest.approx(480.0)
+    assert 0 <= s["stitching_line"] < len(fab["stitching_lines"])
+    dxf = (out / "pattern.dxf").read_text()
+    assert dxf.count("\nCUT\n") > 4 + 20  # piece outlines, not only the sheet's rectangle
+    assert "S1a" in dxf and "S1b" in dxf
+    sheet = (out / "sewing_sheet.html").read_text()
+    assert "fabric pieces" in sheet and "step 1: seam" in sheet and "smock the stitching lines" in sheet
+    svg = (out / "pattern.svg").read_text()
+    assert "S1a" in svg and "S1b" in svg
+    rep = __import__("json").loads((out / "report.json").read_text())
+    assert rep["fabric_pieces"] == 2 and rep["E_seam"] >= 0 and rep["singularities"] == ["-1/3"]
+
+
+def test_independent_check_from_pattern_json_alone(tmp_path):
+    from smocknb.validity import check_seamless_pattern
+
+    p, data, _ = _written(tmp_path)
+    mesh = p.target()
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], r
+    assert r["E_shape"] == pytest.approx(p.optimize.E_shape, rel=1e-3)
+    assert r["surface_distance"] < 1e-6 and r["faces_across_pieces"] == 0 and r["seam_chain_error"] < 0.01
+    assert 0.5 < r["coverage_underlay"] <= 1.01
+    # bad inputs: unequal seams, a face across pieces, a shape that is off, a pattern without pieces
+    import copy
+
+    bad = copy.deepcopy(data)
+    (_i, j), _ = bad["fabric"]["seams"][0]
+    V = bad["fabric"]["vertices"]
+    V[j] = [V[j][0] + 5.0, V[j][1] + 5.0]
+    assert not check_seamless_pattern(bad)["ok"]
+    bad = copy.deepcopy(data)
+    f = bad["fabric"]["underlay_faces"][0][0]
+    bad["fabric"]["pieces"][f] = 1 - bad["fabric"]["pieces"][f]
+    r = check_seamless_pattern(bad)
+    assert r["faces_across_pieces"] > 0 and not r["ok"]
+    bad = copy.deepcopy(data)
+    bad["fabric"]["vertices"] = (np.asarray(bad["fabric"]["vertices"]) * 1.05).tolist()
+    assert check_seamless_pattern(bad)["E_shape"] > 1e-3
+    del bad["fabric"]["pieces"]
+    with pytest.raises(ValueError, match="pieces"):
+        check_seamless_pattern(bad)
+
+
+@pytest.mark.parametrize("name", ["pringle", "sphere"])
+def test_seamless_preview_is_one_surface_without_nan(name):
+    from smocknb.seamless.preview import fabric_mesh, subdivide_seams
+
+    p = design(name, "resch_3")
+    p.run("preview")
+    pv = p.preview
+    m = pv.metrics
+    assert np.all(np.isfinite(pv.V))
+    assert m["seam_pairs"] > 0 and m["seam_gap_max"] < 1e-9 and m["closed_point_distance_max"] < 1e-9
+    assert m["distance_mean"] < 0.05
+    # the seams survive subdivision: twin edges' midpoints are twins and sit at the same rest distance
+    cut = p.cut
+    fm = fabric_mesh(cut, np.asarray(p.optimize.Y_open), np.asarray(p.optimize.Y_closed))
+    T, (rest,), _, P = subdivide_seams(fm.T, fm.pairs, [fm.rest], fm.label, 2)
+    assert len(P) == 4 * len(fm.pairs)
+    la = np.linalg.norm(rest[P[:, 0, 1]] - rest[P[:, 0, 0]], axis=1)
+    lb = np.linalg.norm(rest[P[:, 1, 1]] - rest[P[:, 1, 0]], axis=1)
+    assert np.allclose(la, lb, rtol=0.05, atol=1e-9)
+    # every subdivided seam vertex is an endpoint of a subdivided edge
+    E = {tuple(e) for e in np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1).tolist()}
+    assert all(tuple(sorted(e)) in E for e in P[:, 0].tolist())
+
+
+def test_parts_left_open_are_unsmocked_and_in_the_pattern(tmp_path):
+    from smocknb.export import mm_per_unit, pattern_dict
+
+    mesh, _ = surface("sphere")
+    p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=100, field__open_fraction=0.1, field__open_at="both")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("optimize")
+    whole = design("sphere", "resch_3", until="field").field
+    assert len(p.field.open_radii) == 2 and np.all(p.field.open_radii > 0)
+    # about 10 % of Y^c's area is gone, around the top and the bottom
+    lost = 1 - len(p.field.yc.F) / len(whole.yc.F)
+    assert 0.05 < lost < 0.2
+    c = p.field.yc.V[p.field.yc.F].mean(axis=1)
+    for centre, r in zip(p.field.open_centres, p.field.open_radii, strict=True):
+        assert np.linalg.norm(c - centre, axis=1).min() >= r - 1e-12  # nothing smocked inside the opening
+    assert p.field.open_centres[0, 2] == mesh.V[:, 2].max() and p.field.open_centres[1, 2] == mesh.V[:, 2].min()
+    assert p.optimize.E_shape < 1e-4
+    data = pattern_dict(p, mm_per_unit(mesh.V, 200.0))
+    regions = data["open_regions"]
+    assert len(regions) == 2 and all(r["radius"] > 0 and r["rim_stitching_lines"] for r in regions)
+    with pytest.raises(ParameterError, match="field__open_fraction"):
+        Pipeline(mesh=surface("hemisphere")[0], pattern="arrow", field__open_fraction=0.1).run("field")
+    with pytest.raises(MeshError, match="open_fraction"):
+        from smocknb.seamless.design import leave_open
+
+        leave_open(whole.yc, whole.yc.V[:1], 1.0)
+
+
+def test_iterate_optimize_gives_the_seamless_result_too():
+    mesh, kw = surface("pringle")
+    p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=60, optimize__max_outer=3, optimize__schedule="custom",
+                 **kw)
+    snaps = list(p.iterate_optimize())
+    assert 1 <= len(snaps) <= 3
+    res = p.optimize
+    assert np.isfinite(res.E_seam) and res.n_pieces == p.cut.n_pieces
