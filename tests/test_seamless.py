@@ -287,3 +287,40 @@ def _yc_map(nf, cg, sm):
     from smocknb.geometry.latticemesh import lattice_mesh
 
     return nf, sm, lattice_mesh(nf, cg, sm)
+
+
+@pytest.mark.parametrize("name", ["sphere", "torus", "torus_rough"])
+@pytest.mark.parametrize("N", [2, 4, 6])
+def test_nrosy_curl_rounds_reduce_curl(name, N):
+    from smocknb.geometry.nrosy import curl
+
+    V, F = mesh(name)
+    c = [curl(nfield(V, F, N, iterations=it)) for it in (0, 1, 4)]
+    assert c[1] < c[0] and c[2] <= c[1] + 1e-12, c
+    nf = nfield(V, F, N, iterations=4)
+    assert nf.index_sum == SURFACES[name][1]
+    assert np.allclose(np.abs(nf.X), 1.0) and np.allclose(nf.coeff, nf.X**N)
+
+
+def test_nrosy_curl_rounds_keep_alignment():
+    from smocknb.geometry.nrosy import curl
+
+    V, F = annulus(6, 36, seed=1)
+    a, b = nfield(V, F, 4, align_boundary=True), nfield(V, F, 4, align_boundary=True, iterations=3)
+    assert curl(b) < curl(a)
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    from smocknb.geometry.meshops import boundary_halfedges
+
+    hb = boundary_halfedges(F)
+    f = hb // 3
+    d = V[H[hb, 1]] - V[H[hb, 0]]
+    z = np.einsum("ij,ij->i", d, b.frames.e1[f]) + 1j * np.einsum("ij,ij->i", d, b.frames.e2[f])
+    # some root lies within 10° of the boundary tangent on every boundary face
+    assert np.abs(np.angle((b.X[f] / z * abs(z)) ** 4)).max() / 4 < np.radians(10)
+
+
+@pytest.mark.parametrize("kw", [{"iterations": -1}, {"curl_weight": -1.0}, {"closeness": 0.0}])
+def test_nrosy_curl_rounds_refuse_bad_weights(kw):
+    V, F = mesh("sphere")
+    with pytest.raises(ValueError, match="iterations"):
+        nfield(V, F, 4, **kw)

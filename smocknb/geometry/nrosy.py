@@ -7,8 +7,14 @@ field. Smoothness between faces ``f, g`` sharing an edge of unit direction ``e``
 after bringing both to the edge's frame, ``|a_f ē_f^N − a_g ē_g^N|²`` — a Hermitian quadratic form, so the
 smoothest unit field is an eigenvector (closed surfaces) or a linear solve when alignment to the boundary
 or to user directions is asked for; the result is normalised per face (the unit-norm term). The curl of
-the field is not optimised here: the integer-grid integration (:mod:`.seamless`) takes the least-squares
-curl-free part.
+the field is optimised by ``iterations`` rounds of Alg. 1 (default 0: the smoothest unit field alone):
+each round is a linear least-squares solve of the principal roots with the matching held fixed — the
+curl-free term (the jumps of the integrated 1-forms ``Re(y_n ē)`` across interior edges, Eq. 9),
+smoothness of the matched roots, closeness to the previous field and the alignment terms — then the
+unit-norm projection of the roots per face and a new principal matching. The roots stay one
+rotationally symmetric set per face (the integrator uses one root and its rotations), so the curl term
+acts on that subspace; the integer-grid integration (:mod:`.seamless`) takes the least-squares
+curl-free part of the result.
 
 From the coefficients: the roots (a principal root per face), the principal matching across every
 interior edge (the integer rotation ``k_e`` that best matches the two faces' roots after parallel
@@ -124,6 +130,9 @@ def nfield(
     constraints: tuple[np.ndarray, np.ndarray] | None = None,
     weight: float = 100.0,
     rotation: float = 0.0,
+    iterations: int = 0,
+    curl_weight: float = 1.0,
+    closeness: float = 1.0,
 ) -> NField:
     """Smoothest unit N-field, optionally aligned, with its matching and singularities.
 
@@ -135,9 +144,16 @@ def nfield(
     constraints : ((c,) int64 faces, (c, 3) world directions) or None — user directions (projected)
     weight : float — weight of the alignment terms relative to smoothness (soft constraints)
     rotation : float — global rotation (radians) of an unconstrained field
+    iterations : int — rounds of curl reduction and unit-norm projection (Alg. 1); 0 keeps the smoothest
+        unit field
+    curl_weight, closeness : float — weights of the curl-free and closeness terms relative to smoothness in
+        those rounds
     """
     if N not in SUPPORTED_N:
         raise ValueError(f"N={N} is not supported (use one of {SUPPORTED_N})")
+    if iterations < 0 or curl_weight < 0 or closeness <= 0:
+        raise ValueError(f"iterations={iterations}, curl_weight={curl_weight} must be >= 0 and "
+                         f"closeness={closeness} > 0")
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     fr = face_frames(V, F)
@@ -180,9 +196,95 @@ def nfield(
     a = a / np.maximum(np.abs(a), 1e-300)
     X = np.exp(1j * np.angle(a) / N)
     match = principal_matching(X, ef, eg, rho, N)
+    if iterations:
+        targets = None
+        if tf:
+            targets = (f, np.exp(1j * np.angle(z) / N), w)
+        X, match = _curl_rounds(V, fr, ef, eg, ev, rho, N, X, match, targets, iterations, curl_weight, closeness)
+        a = X**N
     index = vertex_indices(V, F, X, ef, eg, ev, rho, match, N)
     return NField(N=N, V=V, F=F, frames=fr, coeff=a, X=X, edge_f=ef, edge_g=eg, edge_v=ev, matching=match,
                   index=index)
+
+
+def edge_vectors(V: np.ndarray, fr: FaceFrames, ef: np.ndarray, eg: np.ndarray,
+                 ev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) complex interior edge vectors (with length) in the frames of ``ef`` and of ``eg``."""
+    E = V[ev[:, 1]] - V[ev[:, 0]]
+    zf = np.einsum("ij,ij->i", E, fr.e1[ef]) + 1j * np.einsum("ij,ij->i", E, fr.e2[ef])
+    zg = np.einsum("ij,ij->i", E, fr.e1[eg]) + 1j * np.einsum("ij,ij->i", E, fr.e2[eg])
+    return zf, zg
+
+
+def curl(nf: NField) -> float:
+    """Relative curl of the field: RMS jump of the integrated 1-forms across interior edges after matching.
+
+    For every interior edge ``e = f ∩ g`` and root ``n``, the jump ``Re(y_n(f) ē_f) − Re(y_{n+k}(g) ē_g)``
+    (Eq. 9) of the unit roots; returned as ``sqrt(Σ jump² / (N Σ |e|²))`` (0 for a curl-free field).
+    """
+    zf, zg = edge_vectors(nf.V, nf.frames, nf.edge_f, nf.edge_g, nf.edge_v)
+    if not len(zf):
+        return 0.0
+    om = np.exp(2j * np.pi * np.arange(nf.N) / nf.N)
+    J = nf.X[nf.edge_f] * np.conj(zf) - nf.X[nf.edge_g] * om[nf.matching] * np.conj(zg)
+    jump = np.real(J[:, None] * om[None, :])
+    return float(np.sqrt((jump**2).sum() / (nf.N * float((np.abs(zf) ** 2).sum()))))
+
+
+def _curl_rounds(V, fr, ef, eg, ev, rho, N, X, match, targets, iterations, curl_weight, closeness):
+    """Alg. 1 rounds on the principal roots: a real-linear least-squares solve (curl-free + smoothness +
+    closeness + alignment, matching fixed), unit-norm projection, principal matching. The normal matrix
+    depends only on the matching: its factorization is reused while the matching does not change."""
+    m = len(fr.area)
+    k = len(ef)
+    zf, zg = edge_vectors(V, fr, ef, eg, ev)
+    om = np.exp(2j * np.pi * np.arange(N) / N)
+    ws = np.sqrt((fr.area[ef] + fr.area[eg]) / 3.0)
+    wc = np.sqrt(curl_weight) * ws / np.maximum(np.abs(zf), 1e-300)
+    diag = closeness * np.concatenate([fr.area, fr.area])
+    if targets is not None:
+        wa = np.bincount(targets[0], weights=targets[2], minlength=m)
+        diag = diag + np.concatenate([wa, wa])
+    rows_e = np.arange(k)
+    lu = None
+    last: np.ndarray | None = None
+    for _ in range(iterations):
+        if lu is None or last is None or not np.array_equal(last, match):
+            # smoothness of the matched roots: X_f ρ ω^{-k} − X_g, as two real rows per edge
+            c = ws * rho / om[match]
+            re_rows = np.concatenate([rows_e, rows_e, rows_e, rows_e])
+            Ds = sp.coo_matrix((np.concatenate([c.real, -c.imag, -ws, 0 * ws]),
+                                (re_rows, np.concatenate([ef, m + ef, eg, m + eg]))), shape=(k, 2 * m))
+            Di = sp.coo_matrix((np.concatenate([c.imag, c.real, 0 * ws, -ws]),
+                                (re_rows, np.concatenate([ef, m + ef, eg, m + eg]))), shape=(k, 2 * m))
+            # curl-free: Re(X_f ω^j ē_f) − Re(X_g ω^{j+k} ē_g) for every root j
+            j = np.arange(N)
+            cf = (om[None, :] * np.conj(zf)[:, None]) * wc[:, None]
+            cg = (om[None, :] * om[match][:, None] * np.conj(zg)[:, None]) * wc[:, None]
+            rr = (rows_e[:, None] * N + j[None, :]).ravel()
+            Dc = sp.coo_matrix((np.concatenate([cf.real.ravel(), -cf.imag.ravel(), -cg.real.ravel(),
+                                                cg.imag.ravel()]),
+                                (np.concatenate([rr, rr, rr, rr]),
+                                 np.concatenate([np.repeat(ef, N), m + np.repeat(ef, N), np.repeat(eg, N),
+                                                 m + np.repeat(eg, N)]))), shape=(k * N, 2 * m))
+            Ds, Di, Dc = Ds.tocsr(), Di.tocsr(), Dc.tocsr()
+            Q = Ds.T @ Ds + Di.T @ Di + Dc.T @ Dc + sp.diags(diag)
+            lu = spd_factor(Q.tocsc())
+            last = match.copy()
+        rhs = closeness * np.concatenate([fr.area * X.real, fr.area * X.imag])
+        if targets is not None:
+            tfc, tz, tw = targets
+            # the root of the face's set nearest to the target direction is pulled onto it
+            jn = np.rint(np.angle(tz / X[tfc]) * N / (2 * np.pi)).astype(np.int64)
+            t = tz / om[np.mod(jn, N)]
+            rhs = rhs + np.concatenate([np.bincount(tfc, weights=tw * t.real, minlength=m),
+                                        np.bincount(tfc, weights=tw * t.imag, minlength=m)])
+        x = lu.solve(rhs)
+        Y = x[:m] + 1j * x[m:]
+        X = Y / np.maximum(np.abs(Y), 1e-300)
+        X = np.where(np.abs(Y) > 1e-300, X, 1.0)
+        match = principal_matching(X, ef, eg, rho, N)
+    return X, match
 
 
 def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray, iterations: int = 40, tol: float = 1e-10) -> np.ndarray:
