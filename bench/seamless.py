@@ -1,6 +1,12 @@
 """Per-stage timing of the seamless half: N-field, cut graph, integer-grid map, Y^c.
 
-    python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6]
+    python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
+
+``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
+the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
+across edges) and the integration's distortion — the area-weighted mean of the singular-value ratio
+σmax/σmin of the map's Jacobian (1 = conformal) and of the symmetric Dirichlet energy
+(σ1² + σ2² + σ1⁻² + σ2⁻²)/4 (1 = isometric, lattice unit taken as its 3D length).
 
 Meshes: procedural ~10K-face sphere, torus and genus-2 surface (tests/closed_surfaces.py) and, when
 ``../shared/meshes`` exists, its closed meshes. The lattice unit is chosen for about ``--points`` lattice
@@ -23,8 +29,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 from closed_surfaces import genus2, sphere, torus  # noqa: E402
 
 from smocknb.geometry.cutgraph import cut_graph  # noqa: E402
+from smocknb.geometry.field import face_frames  # noqa: E402
 from smocknb.geometry.latticemesh import lattice_mesh  # noqa: E402
-from smocknb.geometry.nrosy import nfield  # noqa: E402
+from smocknb.geometry.nrosy import curl, nfield  # noqa: E402
 from smocknb.geometry.seamless import seamless_map  # noqa: E402
 
 
@@ -47,11 +54,27 @@ def meshes():
                 yield name, (m.V, m.F)
 
 
-def run(V, F, N, points):
+def distortion(V, sm) -> tuple[float, float]:
+    """Area-weighted mean singular-value ratio and symmetric Dirichlet energy of the map (lattice units × h)."""
+    Fc = sm.corner_vertex
+    fr = face_frames(V[sm.cut_to_vertex], Fc)
+    m = len(Fc)
+    uv = sm.uv * sm.h
+    gu, gv = fr.G @ uv[:, 0], fr.G @ uv[:, 1]
+    J = np.stack([np.stack([gu[:m], gu[m:]], 1), np.stack([gv[:m], gv[m:]], 1)], 1)  # (m, 2, 2)
+    s = np.linalg.svd(J, compute_uv=False)
+    s = np.maximum(s, 1e-12)
+    w = fr.area / fr.area.sum()
+    ratio = float((w * s[:, 0] / s[:, 1]).sum())
+    dirichlet = float((w * ((s**2).sum(1) + (s**-2.0).sum(1)) / 4).sum())
+    return ratio, dirichlet
+
+
+def run(V, F, N, points, iterations=0):
     area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1).sum()
     h = float(np.sqrt(area / points))
     t0 = time.perf_counter()
-    nf = nfield(V, F, N)
+    nf = nfield(V, F, N, iterations=iterations)
     t1 = time.perf_counter()
     cg = cut_graph(nf)
     t2 = time.perf_counter()
@@ -68,20 +91,25 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--points", type=int, default=2000)
     ap.add_argument("--N", type=int, nargs="+", default=[4, 6])
+    ap.add_argument("--iterations", type=int, nargs="+", default=[0])
     a = ap.parse_args()
-    print("| mesh | faces | N | singularities | field s | cut s | integrate s | Y^c s | total s | "
-          "param. flips | Y^c faces | Y^c flips | Y^c holes (boundary vertices) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| mesh | faces | N | rounds | singularities | field s | cut s | integrate s | Y^c s | total s | "
+          "param. flips | Y^c faces | Y^c flips | Y^c holes (boundary vertices) | curl | σ ratio | "
+          "sym. Dirichlet |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, (V, F) in meshes():
         for N in a.N:
-            times = []
-            for _ in range(a.runs):
-                t, nf, sm, rep = run(V, F, N, a.points)
-                times.append(t)
-            med = [statistics.median(x) for x in zip(*times, strict=True)]
-            print(f"| {name} | {len(F)} | {N} | {len(nf.singularities)} | " + " | ".join(f"{x:.2f}" for x in med)
-                  + f" | {sm.flipped} | {rep['faces']} | {rep['flipped_faces']} | {rep['boundary_vertices']} |",
-                  flush=True)
+            for it in a.iterations:
+                times = []
+                for _ in range(a.runs):
+                    t, nf, sm, rep = run(V, F, N, a.points, it)
+                    times.append(t)
+                med = [statistics.median(x) for x in zip(*times, strict=True)]
+                ratio, dirichlet = distortion(V, sm)
+                print(f"| {name} | {len(F)} | {N} | {it} | {len(nf.singularities)} | "
+                      + " | ".join(f"{x:.2f}" for x in med)
+                      + f" | {sm.flipped} | {rep['faces']} | {rep['flipped_faces']} | {rep['boundary_vertices']} | "
+                      f"{curl(nf):.4f} | {ratio:.3f} | {dirichlet:.3f} |", flush=True)
 
 
 if __name__ == "__main__":
