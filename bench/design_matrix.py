@@ -27,7 +27,9 @@ shared = Path(args.meshes)
 for name in ("hemisphere_cap", "hyperboloid_disk", "saddle_pringle", "spherical_cap_large"):
     if (shared / f"{name}.obj").is_file():
         surfaces.append(str(shared / f"{name}.obj"))
-patterns = args.patterns.split(",") if args.patterns else smocknb.builtin_names()
+# the rotational (RESCH) patterns are measured on closed and curved surfaces by bench/seamless_design.py
+patterns = args.patterns.split(",") if args.patterns else [
+    n for n in smocknb.builtin_names() if smocknb.load_pattern(n).family == "translational"]
 
 print("| surface | pattern | lines | E_shape | converged | coverage | closing | field | cut | open | optimize "
       "| total |")
