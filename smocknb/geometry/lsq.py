@@ -221,86 +221,6 @@ class ReusedFactorSolver:
         return lu_new.solve(np.ascontiguousarray(b))
 
 
-def levenberg_marquardt_reused(
-    fun: Callable[[np.ndarray], tuple[np.ndarray, sp.coo_matrix]],
-    z0: np.ndarray,
-    max_iterations: int = 200,
-    ftol: float = 1e-30,
-    gtol: float = 1e-15,
-    xtol: float = 1e-15,
-    stall_window: int = 25,
-    stall_rtol: float = 1e-6,
-) -> LMResult:
-    """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt (Marquardt-scaled damping, a sparse direct solve per
-    step), the structure of the normal equations reused.
-
-    Rank deficiency from gauge freedoms (rigid motions) is handled by the damping term; the solve stops early
-    when the cost has fallen by less than ``stall_rtol`` (relative) over ``stall_window`` iterations. For
-    Jacobians that keep one sparsity pattern (``fun`` returns the residuals and a COO Jacobian):
-    ``JᵀJ`` is assembled by :class:`NormalEquations` into a fixed structure and damped in place (no sparse
-    product, sum or format conversion per step). The solve also ends, as at a positive local minimum, when
-    the model predicts a decrease below ``1e-13`` of the cost for a step the damping allows (instead of
-    refusing up to 30 damped steps first). Conjugate gradients preconditioned by the last factor
-    were tried and not kept: the closing needs steps exact to rounding, and CG took as long as a new
-    factorization.
-    """
-    z = np.array(z0, dtype=np.float64)
-    r, J = fun(z)
-    normal = NormalEquations(np.arange(J.shape[1]), J.shape[1])
-    cost = 0.5 * float(r @ r)
-    lam = 1e-4
-    message = "maximum iterations reached"
-    converged = False
-    it = 0
-    history: list[float] = []
-    for it in range(1, max_iterations + 1):  # noqa: B007
-        history.append(cost)
-        if len(history) > stall_window and history[-stall_window - 1] - cost <= stall_rtol * history[-stall_window - 1]:
-            message = "stalled: no progress over the last iterations"
-            break
-        H, g = normal.assemble(J, r)
-        if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
-            converged, message = True, "gradient or cost below tolerance"
-            break
-        D = H.diagonal()
-        D = np.maximum(D, 1e-12 * max(float(D.max(initial=0.0)), 1.0))
-        accepted = False
-        flat = False
-        for _ in range(30):
-            A = H.copy()
-            A.data[normal.diagpos] += lam * D
-            try:
-                dz = -spd_factor(A).solve(g)
-            except RuntimeError:
-                lam *= 10.0
-                continue
-            predicted = -float(g @ dz) - 0.5 * float(dz @ (H @ dz))
-            r_new, J_new = fun(z + dz)
-            cost_new = 0.5 * float(r_new @ r_new)
-            if np.isfinite(cost_new) and cost_new < cost:
-                step = float(np.linalg.norm(dz))
-                z = z + dz
-                r, J = r_new, J_new
-                rel = (cost - cost_new) / max(cost, 1e-300)
-                cost = cost_new
-                lam = max(lam / 3.0, 1e-15)
-                accepted = True
-                if step <= xtol * (1.0 + float(np.linalg.norm(z))) or (rel < 1e-15 and cost < 1e-20):
-                    converged, message = True, "step below tolerance"
-                break
-            if predicted <= 1e-13 * cost:
-                flat = True
-                break
-            lam *= 4.0
-        if not accepted:
-            converged = cost <= 1e-20
-            message = "no further decrease" + (" (the model predicts none)" if flat else "")
-            break
-        if converged:
-            break
-    return LMResult(z=z, cost=cost, iterations=it, converged=converged, message=message)
-
-
 # Normal equations of at most this many unknowns are solved dense (Cholesky): below it a sparse factorization
 # costs more in setup than the dense one in arithmetic (measured on the closing, bench/pattern_table.py).
 DENSE_MAX = 300
@@ -374,7 +294,7 @@ def levenberg_marquardt_fixed(
     sparse LU above). The damping ``λ`` (Marquardt-scaled by ``diag(JᵀJ)``) is divided by 3 after an accepted
     step and multiplied by 4 after a refused one. (Nielsen's gain-ratio rule refused fewer steps but led the
     continuation of TWISTED_SQUARE into another local minimum at η = 0.8; the fixed factors keep the
-    trajectories of :func:`levenberg_marquardt_reused`.) Stops as that function does: cost or gradient
+    trajectories of the earlier sparse-matrix loop.) Stops when the cost or gradient is
     below tolerance, a step below ``xtol``, less than ``stall_rtol`` relative decrease over ``stall_window``
     iterations, or no decrease the model predicts. ``positive_floor``: a cost above which the solve also ends
     when it has fallen by less than ``positive_rtol`` (relative) over ``stall_window`` iterations — a positive
