@@ -154,6 +154,8 @@ def _check_design_args(args: argparse.Namespace) -> None:
     if args.subdivisions < 0:
         raise ParameterError(f"--subdivisions must be 0 or more; got {args.subdivisions}.")
     limits.check_subdivisions(args.subdivisions)
+    if args.max_outer is not None and not 1 <= args.max_outer <= 10_000:
+        raise ParameterError(f"--max-outer must be between 1 and 10000 outer iterations; got {args.max_outer}.")
     if args.max_faces is not None and args.max_faces < 8:
         raise ParameterError(f"--max-faces must be at least 8; got {args.max_faces}.")
 
@@ -171,6 +173,11 @@ def _cmd_design(args: argparse.Namespace) -> int:
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
+    if args.max_outer is not None:  # the chosen schedule's decay, with another cap on the outer iterations
+        from .stages.optimize import SCHEDULES
+
+        params.update(optimize__schedule="custom", optimize__decay=SCHEDULES[args.schedule][0],
+                      optimize__max_outer=args.max_outer)
     if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
         params["field__singularity"] = args.singularity
     pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
@@ -263,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--singularity", type=int, default=0, choices=(-2, -1, 0, 1, 2),
                    help="RESCH patterns: one singularity of index K/N near the middle of the surface")
     p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
+    p.add_argument("--max-outer", type=int, default=None,
+                   help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "
+                        "helps over-braced patterns (box, brick) on strongly curved surfaces")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
     p.add_argument("--paper", default="a4", choices=("a4", "letter"), help="paper of the tiled pattern.pdf")
     p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")

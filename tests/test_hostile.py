@@ -186,6 +186,21 @@ def test_cli_tiled_mutated_star(tmp_path, capsys, k):
 # ---------------------------------------------------------------------- limits, each checked before work
 
 
+def test_cli_max_outer(capsys, tmp_path, monkeypatch):
+    line = one_line_error(capsys, main(["design", "--max-outer", "0", "--out", str(tmp_path / "o")]))
+    assert "--max-outer" in line and not (tmp_path / "o").exists()
+    seen: dict = {}
+    import smocknb.pipeline as pipeline_module
+
+    def fake_check(self, until):  # record the parameters the option sets, then stop before any work
+        seen.update(dict(self.params("optimize").items()))
+        raise ParameterError("stopped by the test")
+
+    monkeypatch.setattr(pipeline_module.Pipeline, "check", fake_check)
+    assert main(["design", "--max-outer", "200", "--schedule", "authors", "--out", str(tmp_path / "o")]) == 2
+    assert seen["schedule"] == "custom" and seen["max_outer"] == 200 and seen["decay"] == 0.6
+
+
 @pytest.mark.parametrize("argv, name", [
     (["design", "--lines", "100000"], "MAX_LINES"),
     (["design", "--subdivisions", "7"], "MAX_SUBDIVISIONS"),

@@ -533,7 +533,8 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                     "motions of the fabric), and strongly curved regions may be matched only by collapsing "
                     "underlay cells, which is not allowed: try a pattern that is not over-braced (arrow, braid, "
                     "heart and leaf converge on all of smocknb's realistic test surfaces), a gentler or smoother "
-                    "surface, or a longer schedule (optimize__schedule='custom', optimize__max_outer=200)")
+                    "surface, or a longer schedule (`--max-outer 200`; in Python optimize__schedule='custom', "
+                    "optimize__max_outer=200)")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
