@@ -77,11 +77,17 @@ class SceneView:
         return mesh
 
     def add_lines(self, name: str, A: np.ndarray, B: np.ndarray, color: str = "#222222",
-                  visible: bool = True) -> p3.LineSegments:
+                  visible: bool = True, colors: np.ndarray | None = None) -> p3.LineSegments:
+        """Segments ``A[i]``–``B[i]``; ``colors`` (2 len(A), 3) in [0, 1] colours their ends instead."""
         P = np.empty((2 * len(A), 3), dtype=np.float32)
         P[0::2], P[1::2] = A, B
-        geom = p3.BufferGeometry(attributes={"position": p3.BufferAttribute(P, normalized=False)})
-        obj = p3.LineSegments(geom, p3.LineBasicMaterial(color=color))
+        attrs = {"position": p3.BufferAttribute(P, normalized=False)}
+        mat = p3.LineBasicMaterial(color=color)
+        if colors is not None:
+            attrs["color"] = p3.BufferAttribute(np.asarray(colors, dtype=np.float32), normalized=False)
+            mat = p3.LineBasicMaterial(vertexColors="VertexColors", linewidth=2)
+        geom = p3.BufferGeometry(attributes=attrs)
+        obj = p3.LineSegments(geom, mat)
         self._add(name, obj, P, visible)
         return obj
 
@@ -114,14 +120,26 @@ class SceneView:
 
 def pipeline_scene(pipe: Any, width: int = 640, height: int = 420) -> SceneView:
     """One view of what a pipeline has computed: the target with its direction field, the closed Tangram
-    (underlay blue, pleat pink), the stitching points on the surface and the preview, each a layer."""
+    (underlay blue, pleat pink), the stitching points on the surface and the preview, each a layer.
+
+    A seamless (RESCH) pipeline shows ``Y^c`` instead of the field, its singularities coloured by index
+    (``singularities p/q``; after the cut at their closed points) and the ``seams`` on the surface, one
+    colour per seam chain (the fabric view's colours)."""
     view = SceneView(width, height)
     mesh = pipe.target()
     field, cut, prev = pipe.field, pipe.cut, pipe.preview
     st = pipe.status()
     show_target = st.get("cut") != "ready"
     view.add_mesh("target", mesh.V, mesh.F, color="#c9c9c9", visible=show_target, opacity=0.9)
-    if field is not None and st["field"] == "ready":
+    seamless = getattr(field, "seamless", False)
+    if seamless and st["field"] == "ready":  # RESCH: the field's singularities and Y^c on the surface
+        from .seamless_views import add_field_singularities
+
+        E = field.yc.edges()
+        view.add_lines("Y^c", field.yc.V[E[:, 0]], field.yc.V[E[:, 1]], color="#2ca02c", visible=show_target)
+        if show_target:
+            add_field_singularities(view, field)
+    elif field is not None and st["field"] == "ready":
         from ..geometry.field import face_frames
 
         fr = face_frames(mesh.V, mesh.F)
@@ -156,6 +174,10 @@ def pipeline_scene(pipe: Any, width: int = 640, height: int = 420) -> SceneView:
         view.add_lines("underlay edges", Y[E[:, 0]], Y[E[:, 1]], color="#2f5f9e", visible=False)
         view.add_points("stitching points", Y, size=0.6 * float(np.mean(pipe.open.targets))
                         if pipe.open is not None else 0.02, visible=False)
+        if seamless:  # the cones at their closed points and the seams (cut curves), one colour per chain
+            from .seamless_views import add_seamless_layers
+
+            add_seamless_layers(view, pipe)
     if prev is not None and st["preview"] == "ready":
         view.add_mesh("preview", prev.V, prev.F, color="#4a7ab0")
     return view
