@@ -257,6 +257,11 @@ class PipelinePanel:
             self.scene = pipeline_scene(self.pipe)
             tabs.append(self.scene.widget)
             titles.append("3D")
+        if st["cut"] == "ready" and getattr(self.pipe.cut, "seamless", False):
+            from .seamless_views import seamless_fabric_svg
+
+            tabs.append(svg_view(seamless_fabric_svg(self.pipe)))  # pieces and both sides of every seam
+            titles.append("fabric pieces")
         if st["optimize"] == "ready":
             from ..export import pattern_dict, pattern_svg
 
