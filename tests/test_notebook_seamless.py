@@ -29,7 +29,7 @@ def panel():
     seen = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        for stage in ("closing", "field", "cut", "open", "optimize"):
+        for stage in ("closing", "field", "cut", "open", "optimize", "preview"):
             assert not pan.run_buttons[stage].disabled, stage
             pan.run(stage)
             assert pipe.status()[stage] == "ready", (stage, pan.message.value)
@@ -53,6 +53,7 @@ def test_panel_runs_the_seamless_pipeline_stage_by_stage(panel):
     assert {"closed Tangram", "seams"} <= layers and "fabric pieces" in titles
     assert panel.pipe.optimize.E_shape < 1e-4
     assert "pattern" in panel.seen["optimize"][1]
+    assert {"preview", "seams"} <= panel.seen["preview"][0]
 
 
 def _scene_after_field(pipe):
