@@ -392,7 +392,21 @@ print(pr.cut)
 pr.optimize"""),
         code("""pr.preview.metrics"""),
         code("""display(HTML(mesh_html(np.asarray(pr.preview.V), np.asarray(pr.preview.F), title="Pringle, RESCH-3")))"""),
-        md("""## 3. The pattern file and an independent check
+        md("""## 3. The scene: singularities, seams and fabric pieces
+
+`pipeline_scene` shows, for a seamless design, the singularities at their closed points (one layer per
+index, reds positive, blues negative), the seams on the surface (one colour per seam chain) next to the
+closed Tangram and the preview; the check boxes show or hide each layer. The fabric view colours every
+piece and draws both sides of every seam in its chain's colour, labelled `S k a` / `S k b` — the sides to
+sew together. `PipelinePanel(pr)` shows the same views in its tabs."""),
+        code("""from smocknb.notebook import pipeline_scene
+from smocknb.notebook.seamless_views import seamless_fabric_svg
+
+view = pipeline_scene(pr)
+print(sorted(view.layers))
+view"""),
+        code("""display(SVG(seamless_fabric_svg(pr)))"""),
+        md("""## 4. The pattern file and an independent check
 
 `pattern.json` carries the fabric pieces, the seams with their rotations and the singularities;
 `check_seamless_pattern` reads nothing but that file (and the target mesh) and recomputes `E_shape`, the
