@@ -116,10 +116,25 @@ def test_fabric_view_colours_pieces_and_labels_both_sides_of_every_seam(panel):
     assert sorted(sides) == sorted((str(k), s) for k in range(1, n + 1) for s in "ab")
     for k in range(1, n + 1):
         assert f">S{k} a<" in svg and f">S{k} b<" in svg
+    # both sides of a seam share one stroke colour, different seams differ, none is a piece's fill
+    strokes = {}
+    pattern = r'<g class="smocknb-seam" data-seam="(\d+)" data-side="[ab]">(.*?)</g>'
+    for k, body in re.findall(pattern, svg):
+        strokes.setdefault(k, set()).update(re.findall(r'stroke="(#[0-9a-f]{6})"', body))
+    assert all(len(v) == 1 for v in strokes.values())
+    seam_colours = set.union(*strokes.values())
+    assert len(seam_colours) == n
     # each piece's faces are drawn in its own colour, different between pieces
     groups = re.findall(r'<g class="smocknb-piece" data-piece="\d+">(.*?)</g>', svg)
     fills = [set(re.findall(r'fill="(#[0-9a-f]{6})"', g)) for g in groups]
     assert all(len(f) == 1 for f in fills) and len(set.union(*fills)) == cut.n_pieces
+    assert not seam_colours & set.union(*fills)
+    # the 3D scene draws every seam chain in the colour of its labels in the fabric view
+    d = seamless_layers(pipe)
+    rgb = np.asarray(pipeline_scene(pipe).layers["seams"].geometry.attributes["color"].array)[0::2]
+    for k, (col,) in strokes.items():
+        want = np.array([int(col[i:i + 2], 16) / 255 for i in (1, 3, 5)])
+        assert np.allclose(rgb[d.seam_chain == int(k) - 1], want, atol=1e-6)
     n_faces = sum(g.count("<polygon") for g in groups)
     assert n_faces == len(cut.tangram.underlay_triangles) + len(cut.tangram.pleat_faces)
 

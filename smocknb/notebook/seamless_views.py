@@ -17,9 +17,10 @@ import numpy as np
 
 from ..svg import _Canvas
 
-#: colours of the fabric pieces and of the seam chains (cycled)
-PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
-           "#bcbd22", "#7f7f7f")
+#: colours of the fabric pieces (light fills) and of the seam chains (strong strokes), cycled; the two sets
+#: differ so a seam stands out on its piece
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#17becf", "#bcbd22", "#7f7f7f")
+SEAM_PALETTE = ("#d62728", "#6a3d9a", "#8c564b", "#e377c2", "#111111", "#b15928")
 _POSITIVE = ("#d62728", "#ff7f0e", "#8c1a1a")  # index 1/N, 2/N, more
 _NEGATIVE = ("#1f77b4", "#17becf", "#0b3d66")
 
@@ -122,7 +123,7 @@ def add_seamless_layers(view: Any, pipe: Any, data: SeamlessLayers | None = None
         view.add_points(f"singularities {pq[0]:+d}/{pq[1]}", d.cone_position[sel], color=index_colour(*pq),
                         size=size)
     if len(d.seam_a):
-        rgb = np.array([_hex_rgb(PALETTE[k % len(PALETTE)]) if k >= 0 else _hex_rgb("#444444")
+        rgb = np.array([_hex_rgb(SEAM_PALETTE[k % len(SEAM_PALETTE)]) if k >= 0 else _hex_rgb("#444444")
                         for k in d.seam_chain])
         view.add_lines("seams", d.seam_a, d.seam_b, colors=np.repeat(rgb, 2, axis=0))
     return d
@@ -156,7 +157,7 @@ def seamless_fabric_svg(pipe: Any, width: float = 520.0, data: SeamlessLayers | 
     pairs = np.asarray(pipe.cut.seams, dtype=np.int64).reshape(-1, 2, 2)
     for k in range(int(d.seam_chain.max(initial=-1)) + 1):
         sel = d.seam_chain == k
-        col = PALETTE[k % len(PALETTE)]
+        col = SEAM_PALETTE[k % len(SEAM_PALETTE)]
         for side, tag in ((0, "a"), (1, "b")):
             E = pairs[sel, side]
             c.items.append(f'<g class="smocknb-seam" data-seam="{k + 1}" data-side="{tag}">')
