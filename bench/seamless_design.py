@@ -4,7 +4,11 @@
 
 Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
 Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
-the built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sphere examples. Every stage is
+the built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sphere examples — and, with
+``--surfaces torus blob shell``, an irregular torus with a wavy tube (250 lines), a lumpy bunny-like genus-0
+blob with a triangulation about three times denser on one side (250 lines) and a dome with a second boundary
+loop cut into its flank and a wavy rim (200 lines), all from ``tests/closed_surfaces.py``. A run that
+fails prints its one-line error in the row instead of the figures. Every stage is
 timed by the Pipeline (``pipe.timings``); the table shows medians over ``--runs`` fresh runs. On a shared
 machine compare rows of one run, not across runs.
 """
@@ -22,8 +26,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from closed_surfaces import sphere  # noqa: E402
+from closed_surfaces import blob, holed_shell, sphere, torus  # noqa: E402
 
+from smocknb.errors import SmockError  # noqa: E402
 from smocknb.mesh import Mesh, builtin_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 
@@ -38,6 +43,15 @@ def surfaces(which: list[str]):
         yield "Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1}
     if "hemisphere" in which:
         yield "hemisphere", builtin_mesh("hemisphere", 24), 200, {}
+    if "torus" in which:
+        V, F = torus(48, 20, seed=2)
+        yield "torus", Mesh(V, F, name="torus"), 250, {}
+    if "blob" in which:
+        V, F = blob(16, seed=4)
+        yield "lumpy blob (bunny-like)", Mesh(V, F, name="lumpy blob"), 250, {}
+    if "shell" in which:
+        V, F = holed_shell(24, seed=5)
+        yield "shell with a hole", Mesh(V, F, name="shell with a hole"), 200, {}
 
 
 def main() -> None:
@@ -54,15 +68,21 @@ def main() -> None:
         for pat in args.patterns:
             T: dict[str, list[float]] = defaultdict(list)
             p = None
-            for _ in range(args.runs):
-                p = Pipeline(mesh=mesh, pattern=pat, field__lines=lines, **kw)
-                t0 = time.perf_counter()
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    p.run("preview")
-                T["total"].append(time.perf_counter() - t0)
-                for s in STAGES:
-                    T[s].append(p.timings[s])
+            try:
+                for _ in range(args.runs):
+                    p = Pipeline(mesh=mesh, pattern=pat, field__lines=lines, **kw)
+                    t0 = time.perf_counter()
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", RuntimeWarning)
+                        p.run("preview")
+                    T["total"].append(time.perf_counter() - t0)
+                    for s in STAGES:
+                        T[s].append(p.timings[s])
+            except SmockError as err:
+                done = "" if p is None else ", ".join(f"{s} {p.timings[s]:.2f} s" for s in STAGES if s in p.timings)
+                print(f"| {name} | {pat} | {lines} (asked) | failed: {type(err).__name__}: {err} ({done}) |",
+                      flush=True)
+                continue
             assert p is not None
             med = {k: statistics.median(v) for k, v in T.items()}
             opt, cut, pv = p.optimize, p.cut, p.preview.metrics

@@ -148,3 +148,48 @@ def open_torus(nu: int = 48, nv: int = 24, R: float = 1.0, r: float = 0.4, openi
     new = np.full(len(V), -1, dtype=np.int64)
     new[used] = np.arange(len(used))
     return V[used], new[F]
+
+
+def blob(n: int = 16, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A bunny-like lumpy genus-0 blob: the bumpy sphere's grid squeezed so its triangles are about three
+    times denser on one side than on the other, pushed out into a body, a head and two ear-like lobes."""
+    V, F = sphere(n, seed=seed, jitter=0.3)
+    d = V / np.linalg.norm(V, axis=1, keepdims=True)
+    # uneven triangulation: slide points along the sphere towards +x before shaping
+    w = d + 0.6 * np.array([1.0, 0.0, 0.0]) * (1 - d[:, [0]] ** 2)
+    d = w / np.linalg.norm(w, axis=1, keepdims=True)
+
+    def lobe(c: np.ndarray, width: float, height: float) -> np.ndarray:
+        c = c / np.linalg.norm(c)
+        return height * np.exp(-(1 - d @ c) / width)
+
+    r = (1.0 + 0.35 * d[:, 0] ** 2
+         + lobe(np.array([0.6, 0.0, 0.8]), 0.08, 0.45)    # head
+         + lobe(np.array([0.2, 0.35, 1.0]), 0.02, 0.35)   # ear
+         + lobe(np.array([0.2, -0.35, 1.0]), 0.02, 0.35)  # ear
+         + lobe(np.array([-1.0, 0.0, -0.3]), 0.05, 0.15))  # tail
+    return d * r[:, None] * np.array([1.0, 0.8, 0.9]), F
+
+
+def holed_shell(n: int = 24, hole: float = 0.3, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A shell with a hole: an irregular dome (jittered, random diagonals, wavy rim) with a round hole of
+    geodesic radius ``hole`` cut into its flank, so two boundary loops."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(-1, 1, n + 1)
+    A, B = np.meshgrid(t, t, indexing="ij")
+    P = np.stack([A.ravel(), B.ravel()], 1)
+    P = P + 0.3 / n * (rng.random(P.shape) - 0.5)
+    F = _grid_faces(n + 1, n + 1, False, False, rng)
+    keep = np.linalg.norm(P[F].mean(axis=1), axis=1) < 1.0 + 0.06 * np.sin(5 * np.arctan2(
+        P[F].mean(axis=1)[:, 1], P[F].mean(axis=1)[:, 0]))
+    F = F[keep]
+    r = np.linalg.norm(P, axis=1)
+    theta = r * (np.pi * 0.45)
+    phi = np.arctan2(P[:, 1], P[:, 0])
+    V = np.stack([np.sin(theta) * np.cos(phi), 1.2 * np.sin(theta) * np.sin(phi), 0.8 * np.cos(theta)], 1)
+    c = np.array([np.sin(0.6), 0.0, 0.8 * np.cos(0.6)])
+    F = F[np.linalg.norm(V[F].mean(axis=1) - c, axis=1) > hole]
+    used = np.unique(F)
+    new = np.full(len(V), -1, dtype=np.int64)
+    new[used] = np.arange(len(used))
+    return V[used], new[F]
