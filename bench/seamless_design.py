@@ -1,6 +1,7 @@
 """Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
 
     python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
+                                   [--lines N]
 
 Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
 Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
@@ -59,12 +60,14 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
     ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
+    ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
     args = ap.parse_args()
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
           + " | total (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
             "preview: distance mean / max (of diag) |")
     print("|---" * (13 + len(STAGES)) + "|")
     for name, mesh, lines, kw in surfaces(args.surfaces):
+        lines = args.lines or lines
         for pat in args.patterns:
             T: dict[str, list[float]] = defaultdict(list)
             p = None

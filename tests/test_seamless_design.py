@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from closed_surfaces import sphere
+from closed_surfaces import blob, holed_shell, sphere, torus
 
 from smocknb.errors import MeshError, ParameterError
 from smocknb.mesh import Mesh, builtin_mesh
@@ -24,6 +24,12 @@ def surface(name: str) -> tuple[Mesh, dict]:
         return Mesh(V, F, name="bumpy sphere"), {}
     if name == "pringle":
         return builtin_mesh("saddle", 16), {"field__singularity": -1}
+    if name == "blob":
+        V, F = blob(10, seed=4)
+        return Mesh(V, F, name="lumpy blob"), {}
+    if name == "shell":
+        V, F = holed_shell(16, seed=5)
+        return Mesh(V, F, name="shell with a hole"), {}
     return builtin_mesh("hemisphere", 16), {}
 
 
@@ -58,6 +64,26 @@ def test_resch_3_design_converges_with_its_seams(name):
         assert sum(c.N - c.m for c in cut.design.cut.cones) == 2 * 3  # indices sum to χ = 2
     if name == "pringle":
         assert negative
+
+
+@pytest.mark.parametrize("name", ["blob", "shell"])
+def test_resch_3_design_converges_on_a_blob_and_a_shell_with_a_hole(name):
+    p = design(name, "resch_3")
+    opt, cut = p.optimize, p.cut
+    assert opt.E_shape < 1e-4
+    assert opt.converged, opt
+    assert opt.seam_mismatch < SEAM_TOLERANCE
+    if name == "blob":  # closed genus 0: the cones' indices sum to χ = 2
+        assert sum(c.N - c.m for c in cut.design.cut.cones) == 2 * 3
+    else:  # two boundary loops, both in Y^c's rim
+        assert len(p.field.mesh.V) > len(p.field.yc.V) > 0
+
+
+def test_a_folding_map_on_a_torus_gets_one_line_with_a_remedy():
+    V, F = torus(48, 20, seed=2)  # its smoothest 3-field has 12 singularities: at 150 lines the rounding folds
+    with pytest.raises(MeshError, match=r"folds over.*12 singularities.*raise --lines") as err:
+        Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_3", field__lines=150).run("field")
+    assert "\n" not in str(err.value)
 
 
 def test_lines_set_the_lattice_unit():

@@ -92,9 +92,11 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
     if sm.flipped > 0:
-        raise MeshError(f"the integer-grid map of the {N}-field folds over ({sm.flipped} flipped faces after "
-                        "rounding) and the rounding cannot be repaired; raise field__lines (a finer lattice) or "
-                        "smooth the surface.")
+        n_sing = len(np.asarray(nf.singularities).reshape(-1, 2))
+        raise MeshError(f"the integer-grid map of the {N}-field folds over after rounding ({sm.flipped} flipped "
+                        f"face(s); the field has {n_sing} singularities on this surface) and the rounding cannot "
+                        f"be repaired at {lines} lines: raise --lines (field__lines, e.g. {2 * lines}) for a finer "
+                        "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
