@@ -75,8 +75,10 @@ def test_resch_3_design_converges_on_a_blob_and_a_shell_with_a_hole(name):
     assert opt.seam_mismatch < SEAM_TOLERANCE
     if name == "blob":  # closed genus 0: the cones' indices sum to χ = 2
         assert sum(c.N - c.m for c in cut.design.cut.cones) == 2 * 3
-    else:  # two boundary loops, both in Y^c's rim
-        assert len(p.field.mesh.V) > len(p.field.yc.V) > 0
+    else:  # an annulus: two boundary loops, and Y^c keeps its Euler characteristic 0
+        assert len(p.field.mesh.boundary_loops) == 2
+        yc = p.field.yc
+        assert Mesh(yc.V, yc.F, name="Y^c").euler_characteristic == 0
 
 
 def test_a_folding_map_on_a_torus_gets_one_line_with_a_remedy():
