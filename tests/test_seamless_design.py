@@ -67,8 +67,13 @@ def test_resch_3_design_converges_with_its_seams(name):
 
 
 @pytest.mark.parametrize("name", ["blob", "shell"])
-def test_resch_3_design_converges_on_a_blob_and_a_shell_with_a_hole(name):
-    p = design(name, "resch_3")
+def test_resch_3_design_converges_on_a_blob_and_a_shell_with_a_hole(name, tmp_path):
+    from smocknb.validity import check_seamless_pattern
+
+    p, data, _ = _written(tmp_path, name)
+    mesh = p.target()
+    r = check_seamless_pattern(data, mesh.V, mesh.F)  # from pattern.json alone
+    assert r["ok"], r
     opt, cut = p.optimize, p.cut
     assert opt.E_shape < 1e-4
     assert opt.converged, opt
