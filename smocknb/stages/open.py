@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..whole import _angles
+from ..geometry.meshops import turning_angles
 from .base import Param, Params, ResultDisplay
 
 PARAMS = (
@@ -59,14 +59,21 @@ def open_tangram(inputs: dict[str, Any], params: Params) -> OpenResult:
     tg = closing.tangram
     cfg = closing.open if params.eta >= 1.0 else closing.configuration(params.eta)
     X = pt.place(cfg.X[tg.uid[pt.vertex_unit]], cfg.periods)  # each vertex by its element g = (k, s)
+    return scaled_open(pt, X, cut.Y_closed, float(params.eta))
+
+
+def scaled_open(pt: Any, X: np.ndarray, Y_closed: np.ndarray, eta: float) -> OpenResult:
+    """The open layout ``X`` (n, 2) of the whole-pattern Tangram ``pt`` centred and scaled so that its rigid
+    edges match their targets ``|y_i − y_j|`` (closed points ``Y_closed`` (l, 3)) on average, with the targets
+    and the pleat angles' rest values (translational and seamless patterns alike)."""
     E = pt.rigid_edges
     L = pt.vertex_line[E]
-    targets = np.linalg.norm(cut.Y_closed[L[:, 1]] - cut.Y_closed[L[:, 0]], axis=1)
+    targets = np.linalg.norm(Y_closed[L[:, 1]] - Y_closed[L[:, 0]], axis=1)
     lengths = np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1)
     s = float(targets.sum() / lengths.sum())
     X_open = (X - X.mean(axis=0)) * s
-    rest = _angles(X_open, pt.pleat_angles) if len(pt.pleat_angles) else np.zeros(0)
+    rest = turning_angles(X_open, pt.pleat_angles) if len(pt.pleat_angles) else np.zeros(0)
     for a in (X_open, targets, rest):
         a.flags.writeable = False
     return OpenResult(X_open=X_open, rigid_edges=E, targets=targets, pleat_angles=pt.pleat_angles,
-                      pleat_rest=rest, scale=s, eta=float(params.eta))
+                      pleat_rest=rest, scale=s, eta=eta)

@@ -21,7 +21,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import ParameterError
-from ..geometry.meshops import turning_angles
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
 from ..seamless.energy import SeamTerms, seam_residuals, seam_terms
@@ -29,7 +28,7 @@ from ..seamless.pieces import pieces as face_pieces
 from ..seamless.pieces import split_negative_cones, spread_pieces
 from .base import Params
 from .cut import CutResult
-from .open import OpenResult
+from .open import OpenResult, scaled_open
 from .seam_energy import W_SEAM
 
 
@@ -141,16 +140,4 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
         raise ParameterError("open__eta < 1 (a half-closed start) is for translational patterns; the seamless "
                              "pipeline starts from the open RESCH pattern (leave open__eta at 1).")
     cut: SeamlessCutResult = inputs["cut"]
-    pt = cut.tangram
-    E = pt.rigid_edges
-    L = pt.vertex_line[E]
-    targets = np.linalg.norm(cut.Y_closed[L[:, 1]] - cut.Y_closed[L[:, 0]], axis=1)
-    X = np.asarray(pt.X_open, dtype=np.float64)
-    lengths = np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1)
-    s = float(targets.sum() / lengths.sum())
-    X_open = (X - X.mean(axis=0)) * s
-    rest = turning_angles(X_open, pt.pleat_angles) if len(pt.pleat_angles) else np.zeros(0)
-    for a in (X_open, targets, rest):
-        a.flags.writeable = False
-    return OpenResult(X_open=X_open, rigid_edges=E, targets=targets, pleat_angles=pt.pleat_angles,
-                      pleat_rest=rest, scale=s, eta=1.0)
+    return scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
