@@ -29,16 +29,21 @@ ap.add_argument("--iterations", type=int, default=10)
 ap.add_argument("--compare", action="store_true", help="run SuperLU and CHOLMOD side by side")
 args = ap.parse_args()
 methods = ("superlu", "cholmod") if args.compare else ("auto",)
+
+
+def optimized(target: int) -> smocknb.Pipeline:
+    """ARROW on the built-in saddle, optimized, with about ``target`` preview vertices at two subdivisions."""
+    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=max(50, int(target / 16 / 3.2)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p.run(until="optimize")
+    return p
+
 print("| vertices | triangles | factorization | setup (s) | factorization (s) | per iteration (s) | iterations | "
       "total (s) | total CPU (s) | ARAP energy |")
 print("|---|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
-    # choose the number of stitching lines so that two subdivisions give about `target` vertices
-    lines = max(50, int(target / 16 / 3.2))
-    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=lines)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        p.run(until="optimize")
+    p = optimized(target)
     for method in methods:
         t0, c0 = time.perf_counter(), time.process_time()
         fg = fabric_grid(p.closing.tangram, p.cut.tangram)
@@ -66,11 +71,7 @@ print("\n| vertices | factorization | stage (s) | stage CPU (s) | iterations | d
       "pleat height mean | ARAP energy |")
 print("|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
-    lines = max(50, int(target / 16 / 3.2))
-    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=lines)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        p.run(until="optimize")
+    p = optimized(target)
     p.set_params(preview__iterations=args.iterations, preview__tolerance=0.0)
     inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
     for method in methods:
