@@ -96,7 +96,8 @@ def pattern_dict(pipe: Any, scale: float) -> dict[str, Any]:
 def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndarray) -> None:
     """A seamless (RESCH) design: the fabric piece of every vertex (``fabric.pieces``), the rotation of every
     seam pair (``fabric.seam_rotation_deg``) and the singularities (``singularities``: the stitching line at
-    the cone, its closed position in mm, its index p/q and cone angle θ = 2π m/N in degrees)."""
+    the cone, its closed position in mm, its index p/q and cone angle θ = 2π m/N in degrees; and, in the form of
+    DESIGN.md §3, ``closed.singularities`` with ``line`` and ``index`` [p, q])."""
     cut = pipe.cut
     fab = cut.fabric
     data["fabric"]["pieces"] = fab.piece.tolist()
@@ -112,6 +113,9 @@ def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndar
         sing.append({"stitching_line": li, "position": np.round(Z[li] * scale + offset, 6).tolist(),
                      "index": f"{p}/{q}", "cone_angle_deg": round(float(np.rad2deg(c.theta)), 6)})
     data["singularities"] = sing
+    # the contract's form (DESIGN.md §3): per cone its stitching line and its index as [p, q]
+    data["closed"]["singularities"] = [{"line": s["stitching_line"], "index": [int(v) for v in s["index"].split("/")]}
+                                       for s in sing]
     fld = pipe.field
     regions = []
     bnd = fld.yc.boundary_vertices()[fab.closed_point]
@@ -122,6 +126,7 @@ def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndar
                         "rim_stitching_lines": np.flatnonzero(near & bnd).tolist()})
     if regions:
         data["open_regions"] = regions
+        data["unsmocked"] = []  # open regions drop their cells from Y^c: no stitching line is left unsewn
 
 
 def _add_seams(data: dict[str, Any], pipe: Any) -> None:

@@ -188,6 +188,7 @@ def test_pattern_files_carry_pieces_seams_and_singularities(tmp_path):
     (s,) = data["singularities"]
     assert s["index"] == "-1/3" and s["cone_angle_deg"] == pytest.approx(480.0)
     assert 0 <= s["stitching_line"] < len(fab["stitching_lines"])
+    assert data["closed"]["singularities"] == [{"line": s["stitching_line"], "index": [-1, 3]}]  # DESIGN.md §3
     dxf = (out / "pattern.dxf").read_text()
     assert dxf.count("\nCUT\n") > 4 + 20  # piece outlines, not only the sheet's rectangle
     assert "S1a" in dxf and "S1b" in dxf
@@ -275,6 +276,7 @@ def test_parts_left_open_are_unsmocked_and_in_the_pattern(tmp_path):
     data = pattern_dict(p, mm_per_unit(mesh.V, 200.0))
     regions = data["open_regions"]
     assert len(regions) == 2 and all(r["radius"] > 0 and r["rim_stitching_lines"] for r in regions)
+    assert data["unsmocked"] == []  # the openings drop cells; every remaining line is sewn
     with pytest.raises(ParameterError, match="field__open_fraction"):
         Pipeline(mesh=surface("hemisphere")[0], pattern="arrow", field__open_fraction=0.1).run("field")
     with pytest.raises(MeshError, match="open_fraction"):
