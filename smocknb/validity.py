@@ -153,14 +153,98 @@ def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray
     return np.stack([flat[:-1][same], flat[1:][same]], axis=1), owner[:-1][same]
 
 
-def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray) -> tuple[int, int]:
+def _pleat_arcs(pleats: list[Any], vertex_line: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arcs of pleat-face boundaries between two consecutive corners of one stitching line whose corners in
+    between all belong to *other* lines (RESCH-4 at 90°: a square's side through its neighbours' points).
+
+    Returns ``keys`` (a,) int64 (``min·n + max`` of the arc's two end vertices, ``n = len(vertex_line)``),
+    ``ptr`` (a + 1,) and ``verts`` — the vertex path of arc k is ``verts[ptr[k]:ptr[k + 1]]``, ends included."""
+    empty = np.zeros(0, dtype=np.int64)
+    if not pleats:
+        return empty, np.zeros(1, dtype=np.int64), empty
+    n = len(vertex_line)
+    sizes = np.fromiter((len(f) for f in pleats), dtype=np.int64, count=len(pleats))
+    flat = np.concatenate([np.asarray(f, dtype=np.int64).ravel() for f in pleats])
+    fid = np.repeat(np.arange(len(pleats)), sizes)
+    start = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    pos = np.arange(len(flat)) - start
+    lid = vertex_line[flat]
+    # corners of one line on one face in boundary order; the next of the last is the first (cyclic)
+    on = np.flatnonzero(lid >= 0)
+    o = on[np.lexsort((pos[on], lid[on], fid[on]))]
+    grp = np.r_[True, (fid[o][1:] != fid[o][:-1]) | (lid[o][1:] != lid[o][:-1])]
+    gstart = np.maximum.accumulate(np.where(grp, np.arange(len(o)), 0))
+    last = np.r_[grp[1:], True]
+    nxt = np.where(last, o[gstart], np.r_[o[1:], 0])
+    steps = (pos[nxt] - pos[o]) % sizes[fid[o]]
+    steps = np.where(nxt == o, 0, steps)
+    # an arc counts only when every corner in between lies on a stitching line (not a pleat centre, not a
+    # midpoint added by a cut)
+    between = steps - 1
+    cand = np.flatnonzero(between >= 1)
+    if len(cand) == 0:
+        return empty, np.zeros(1, dtype=np.int64), empty
+    rep = np.repeat(cand, between[cand] + 2)
+    k = np.arange(len(rep)) - np.repeat(np.cumsum(between[cand] + 2) - (between[cand] + 2), between[cand] + 2)
+    i0 = o[rep]
+    path = flat[start[i0] + (pos[i0] + k) % sizes[fid[i0]]]
+    inner = (k > 0) & (k < np.repeat(between[cand] + 1, between[cand] + 2))
+    bad = np.zeros(len(cand), dtype=bool)
+    np.logical_or.at(bad, np.searchsorted(np.cumsum(between[cand] + 2), np.flatnonzero(inner), side="right"),
+                     vertex_line[path[inner]] < 0)
+    keep = ~bad
+    a, b = flat[o[cand[keep]]], flat[nxt[cand[keep]]]
+    keys = np.minimum(a, b) * n + np.maximum(a, b)
+    verts = path[np.repeat(keep, between[cand] + 2)]
+    return keys, np.concatenate([[0], np.cumsum(between[cand][keep] + 2)]).astype(np.int64), verts
+
+
+def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(s, 2) stitching-line segments and (s,) their line ids, with a segment between two consecutive points
+    of a line routed along the pleat face they share when the boundary between them passes only through
+    points of neighbouring lines.
+
+    Meant for rotational (RESCH) patterns, whose every stitching line joins alternate corners of its own pleat
+    face: the thread between two of them runs along that face's boundary, through the corners of the
+    neighbouring lines in between. At RESCH-4's 90° opening the straight segment lies *on* the square's side
+    and passes through those neighbours' points, so every numerical wobble of such a touch would count as a
+    crossing; routed, the neighbouring lines meet the thread only at the points they share with it, which is
+    no crossing one cannot sew, while a line that really cuts through another line's pleat side still
+    crosses it. Segments without such an arc (every segment when ``pleats`` is None) stay straight; the
+    translational checks pass None. ``n``: number of fabric vertices."""
+    S, sid = line_segments(lines)
+    if not pleats or len(S) == 0:
+        return S, sid
+    vl = np.full(n, -1, dtype=np.int64)
+    vl[S.ravel()] = np.repeat(sid, 2)
+    for k, ln in enumerate(lines):  # single-point lines have no segment but still own their vertex
+        if len(ln) == 1:
+            vl[np.asarray(ln, dtype=np.int64)] = k
+    keys, ptr, verts = _pleat_arcs(pleats, vl)
+    if len(keys) == 0:
+        return S, sid
+    uk, first = np.unique(keys, return_index=True)
+    sk = np.minimum(S[:, 0], S[:, 1]) * n + np.maximum(S[:, 0], S[:, 1])
+    at = np.clip(np.searchsorted(uk, sk), 0, max(len(uk) - 1, 0))
+    hit = uk[at] == sk
+    arc = first[at[hit]]
+    lens = ptr[arc + 1] - ptr[arc] - 1  # edges on each arc
+    idx = np.repeat(ptr[arc], lens) + np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
+    routed = np.stack([verts[idx], verts[idx + 1]], axis=1)
+    return (np.concatenate([S[~hit], routed]), np.concatenate([sid[~hit], np.repeat(sid[hit], lens)]))
+
+
+def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
+                     pleats: list[Any] | None = None) -> tuple[int, int]:
     """Crossings of stitching-line segments with each other (different lines) and with underlay edges.
+
+    With ``pleats`` (the pleat faces, vertex loops) segments are routed as :func:`routed_line_segments` says.
 
     Returns
     -------
     (line–line crossings, line–underlay-edge crossings)
     """
-    S, sid = line_segments(lines)
+    S, sid = routed_line_segments(lines, pleats, len(Y))
     if len(S) == 0:
         return 0, 0
     C, r = _bounding_discs(Y, S)
@@ -188,10 +272,11 @@ class CrossingGuard:
     Parameters
     ----------
     Y0 : (n, 2) float64 start layout ; lines : stitching lines (vertex ids) ; edges : (e, 2) int64 underlay edges
+    pleats : pleat faces (vertex loops) or None — line segments routed as :func:`routed_line_segments` says
     """
 
-    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray) -> None:
-        S, sid = line_segments(lines)
+    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
+        S, sid = routed_line_segments(lines, pleats, len(Y0))
         E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self.S = np.concatenate([S, E])
         # edges get ids of their own, so that no edge pair is skipped as "the same line"
@@ -260,11 +345,11 @@ class Validity:
 
 
 def fabric_validity(Y: np.ndarray, triangles: np.ndarray, lines: list[Any], edges: np.ndarray,
-                    reference: np.ndarray | None = None) -> Validity:
-    """All validity checks of a fabric layout ``Y`` (n, 2)."""
+                    reference: np.ndarray | None = None, pleats: list[Any] | None = None) -> Validity:
+    """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`)."""
     ov = overlap_area(Y, triangles)
     total = float(np.abs(signed_areas(Y, triangles)).sum()) if len(triangles) else 1.0
-    ll, le = stitch_crossings(Y, lines, edges)
+    ll, le = stitch_crossings(Y, lines, edges, pleats)
     return Validity(overlap_area=ov, overlap_fraction=ov / max(total, 1e-300), stitch_crossings=ll,
                     stitch_edge_crossings=le, flipped=flipped_faces(Y, triangles, reference))
 
@@ -330,7 +415,8 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
 
     Returns a dict with ``E_shape`` (recomputed, Eq. 2), ``max_edge_error`` (largest relative edge-length
     error), ``overlap_area`` / ``overlap_fraction`` (of the fabric's underlay area), ``stitch_crossings``,
-    ``stitch_edge_crossings``, ``flipped`` (minority orientation) and, with a mesh,
+    ``stitch_edge_crossings`` (a seamless pattern's — one with ``fabric.pieces`` — line segments routed
+    along their pleat faces, :func:`routed_line_segments`), ``flipped`` (minority orientation) and, with a mesh,
     ``seam_length_error`` / ``seams_ok`` / ``piece_overlap_fraction`` for a pattern with seams, and,
     ``surface_distance`` (largest distance of a closed point to the surface over the median closed edge
     length) and ``coverage`` (closed underlay + pleat area over the surface area).
@@ -347,7 +433,10 @@ def check_pattern(data: dict[str, Any], V: np.ndarray | None = None, F: np.ndarr
     e = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)
     t = np.linalg.norm(Cl[line_of[E[:, 1]]] - Cl[line_of[E[:, 0]]], axis=1)
     rel = e / np.maximum(t, 1e-300) - 1
-    val = fabric_validity(Y, T, lines, E)
+    # a seamless (rotational) pattern's lines join corners of their pleat faces: their segments are routed along
+    # those faces (routed_line_segments); a translational pattern's segments stay straight
+    pleats = [np.asarray(f, dtype=np.int64) for f in fab.get("pleat_faces", [])] if "pieces" in fab else None
+    val = fabric_validity(Y, T, lines, E, pleats=pleats)
     out: dict[str, Any] = {
         "E_shape": float(rel @ rel), "max_edge_error": float(np.abs(rel).max()) if len(rel) else 0.0,
         "stitching_lines": len(lines), "unreferenced_vertices": int(np.sum(line_of < 0)),
@@ -423,5 +512,4 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
 
 
 __all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flipped_faces",
-           "line_segments",
-           "overlap_area", "signed_areas", "stitch_crossings"]
+           "line_segments", "overlap_area", "routed_line_segments", "signed_areas", "stitch_crossings"]

@@ -276,7 +276,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     history: list[float] = []
     guard = TangleGuard(Y, pt.underlay_triangles)
     placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
-    crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges)
+    crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges, _routing_pleats(cut))
     barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
                                  np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
                                  pt.underlay_triangles, params.barrier_reach * en.h)
@@ -517,7 +517,8 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     op = inputs["open"]
     pt = inputs["cut"].tangram
     T = pt.underlay_triangles
-    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open)
+    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open,
+                          pleats=_routing_pleats(inputs["cut"]))
     flipped = val.flipped
     reached = last.E_shape < params.tolerance
     converged = reached and val.valid
@@ -545,3 +546,9 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
                           params=params, stopped=stopped, validity=val,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+def _routing_pleats(cut: Any) -> list[np.ndarray] | None:
+    """The pleat faces along which a rotational (seamless) design's line segments are routed for the crossing
+    tests (:func:`smocknb.validity.routed_line_segments`); None (straight segments) for translational ones."""
+    return list(cut.tangram.pleat_faces) if getattr(cut, "seamless", False) else None
