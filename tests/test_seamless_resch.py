@@ -106,7 +106,7 @@ def test_resch_4_converges_honestly_and_passes_the_check(name, tmp_path):
     from smocknb.validity import check_seamless_pattern
 
     mesh, kw = _surface(name)
-    p = Pipeline(mesh=mesh, pattern="resch_4", field__lines=100 if name == "shell" else 80, **kw)
+    p = Pipeline(mesh=mesh, pattern="resch_4", field__lines=80, **kw)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         p.run("optimize")
@@ -120,3 +120,31 @@ def test_resch_4_converges_honestly_and_passes_the_check(name, tmp_path):
     r = check_seamless_pattern(data, p.target().V, p.target().F)
     assert r["ok"], r
     assert r["stitch_crossings"] == 0 and r["stitch_edge_crossings"] == 0
+
+
+def test_loose_rim_cells_are_left_out_so_the_holed_shell_is_one_piece():
+    # the shell with a hole is an annulus: no cone, no seam to split it. Closed points on the rim keep no
+    # pleat, so a cell whose every corner is on the rim would be held by no pleat and come out as a piece alone
+    V, F = holed_shell(24, seed=5)
+    p = Pipeline(mesh=Mesh(V, F, name="shell with a hole"), pattern="resch_4", field__lines=200)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("cut")
+    cut, yc = p.cut, p.field.yc
+    assert cut.n_pieces == 1
+    assert cut.loose_cells >= 1
+    kept = {tuple(sorted(f)) for f in cut.design.cut.F.tolist()}
+    gone = np.array([f for f in yc.F.tolist() if tuple(sorted(f)) not in kept])
+    assert len(gone) == cut.loose_cells
+    assert yc.boundary_vertices()[gone].all()  # every left-out cell lies on the rim entirely
+    assert ("loose rim cells left out", str(cut.loose_cells)) in cut.rows()
+
+
+def test_a_cell_hanging_on_by_one_corner_is_left_out_not_a_traceback():
+    # at 80 lines the small shell's Y^c has one cell that touches the rest at a single corner only
+    V, F = holed_shell(16, seed=5)
+    p = Pipeline(mesh=Mesh(V, F, name="shell with a hole"), pattern="resch_4", field__lines=80)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("cut")
+    assert p.cut.loose_cells >= 1 and p.cut.n_pieces == 1
