@@ -10,7 +10,10 @@ across edges) and the integration's distortion — the area-weighted mean of the
 
 Meshes: procedural ~10K-face sphere, torus and genus-2 surface (tests/closed_surfaces.py) and, when
 ``../shared/meshes`` exists, its closed meshes. The lattice unit is chosen for about ``--points`` lattice
-points. Medians over ``--runs`` runs; on a shared machine compare rows of one run, not across runs.
+points. Stage times are CPU seconds of this process (``time.process_time``: on a shared machine the wall
+clock counts the other jobs' time too), the last time column the wall clock of the whole; medians over
+``--runs`` runs; compare rows of one run, not across runs. Run with ``OPENBLAS_NUM_THREADS=1`` (then the
+CPU time is the single-core time).
 """
 
 from __future__ import annotations
@@ -73,17 +76,19 @@ def distortion(V, sm) -> tuple[float, float]:
 def run(V, F, N, points, iterations=0):
     area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1).sum()
     h = float(np.sqrt(area / points))
-    t0 = time.perf_counter()
+    w0 = time.perf_counter()
+    t0 = time.process_time()
     nf = nfield(V, F, N, iterations=iterations)
-    t1 = time.perf_counter()
+    t1 = time.process_time()
     cg = cut_graph(nf)
-    t2 = time.perf_counter()
+    t2 = time.process_time()
     sm = seamless_map(nf, cg, h)
-    t3 = time.perf_counter()
+    t3 = time.process_time()
     lm = lattice_mesh(nf, cg, sm)
-    t4 = time.perf_counter()
+    t4 = time.process_time()
+    w1 = time.perf_counter()
     rep = lm.report(V, F)
-    return [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0], nf, sm, rep
+    return [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, w1 - w0], nf, sm, rep
 
 
 def main() -> None:
@@ -93,10 +98,11 @@ def main() -> None:
     ap.add_argument("--N", type=int, nargs="+", default=[4, 6])
     ap.add_argument("--iterations", type=int, nargs="+", default=[0])
     a = ap.parse_args()
-    print("| mesh | faces | N | rounds | singularities | field s | cut s | integrate s | Y^c s | total s | "
+    print("| mesh | faces | N | rounds | singularities | field CPU s | cut CPU s | integrate CPU s | Y^c CPU s | "
+          "total CPU s | wall s | "
           "param. flips | Y^c faces | Y^c flips | Y^c holes (boundary vertices) | curl | σ ratio | "
           "sym. Dirichlet |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, (V, F) in meshes():
         for N in a.N:
             for it in a.iterations:

@@ -44,6 +44,15 @@ def turning_angles(P: np.ndarray, triples: np.ndarray) -> np.ndarray:
     return np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)), 2 * np.pi)
 
 
+def _edge_keys(H: np.ndarray) -> np.ndarray:
+    """(h,) int64 — one integer per undirected edge of the (h, 2) vertex pairs ``H``, ordered as the sorted
+    pairs are lexicographically (a 1D ``np.unique`` is several times faster than one over rows)."""
+    H = np.asarray(H, dtype=np.int64)
+    lo, hi = np.minimum(H[:, 0], H[:, 1]), np.maximum(H[:, 0], H[:, 1])
+    n = int(hi.max(initial=0)) + 1
+    return lo * n + hi
+
+
 def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Interior edges of a manifold mesh.
 
@@ -54,8 +63,7 @@ def interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         ``corner`` to ``corner + 1``)
     """
     H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(_edge_keys(H), return_inverse=True, return_counts=True)
     inv = inv.ravel()
     order = np.argsort(inv, kind="stable")
     starts = np.searchsorted(inv[order], np.arange(len(cnt)))
@@ -68,7 +76,7 @@ def boundary_halfedges(F: np.ndarray) -> np.ndarray:
     """(b,) int64 — indices ``3 f + i`` of the half-edges (corner ``i`` to ``i + 1`` of face ``f``) that no
     other face shares, i.e. the boundary half-edges of a manifold mesh."""
     H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    _, inv, cnt = np.unique(np.sort(H, axis=1), axis=0, return_inverse=True, return_counts=True)
+    _, inv, cnt = np.unique(_edge_keys(H), return_inverse=True, return_counts=True)
     return np.flatnonzero(cnt[inv.ravel()] == 1)
 
 

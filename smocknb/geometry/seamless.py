@@ -25,9 +25,9 @@ import scipy.sparse as sp
 
 from ..errors import MeshError, ParameterError
 from ..limits import check_lines
+from .arap import laplacian_factor
 from .cutgraph import CutGraph, chain_pairs
 from .field import face_frames
-from .lsq import spd_factor
 from .meshops import triangle_areas
 from .nrosy import NField
 
@@ -204,11 +204,11 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
     ridge = np.zeros(nv)
     ridge[2 * n:] = 1e-6 * scale
     ridge[: 2 * n][diag[: 2 * n] == 0] = scale
-    Qf = (Q + sp.diags(ridge))[free][:, free].tocsc()
-    lu = spd_factor(Qf)
+    Qf = (Q + sp.diags(ridge))[free][:, free].tocsr()
+    lu = laplacian_factor(Qf)
     y0 = lu.solve(b[free])
     # constraint rows: closure (non-tree pairs), then the rounding candidates
-    crow = []
+    Ccl = sp.csr_matrix((0, nv))
     if len(pairs):
         nt = np.flatnonzero(~is_tree)
         a, bb, ch = pairs[nt, 0], pairs[nt, 1], pairs[nt, 2]
@@ -219,24 +219,34 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
         Aroot = Rk[r[bb]] - np.einsum("nij,njk->nik", Rkc, Rk[r[a]])  # (nt, 2, 2) on p_root of the vertex
         At = T[bb] - np.einsum("nij,njk->nik", Rkc, T[a]) - Ec
         vv = cg.cut_to_vertex[a]
-        for i in range(2):
-            dense = np.zeros((len(nt), nv))
-            dense[np.arange(len(nt)), 2 * vv] = Aroot[:, i, 0]
-            dense[np.arange(len(nt)), 2 * vv + 1] += Aroot[:, i, 1]
-            dense[:, 2 * n:] = At[:, i, :]
-            crow.append(dense)
-    Ccl = np.concatenate(crow) if crow else np.zeros((0, nv))
-    Ccl = Ccl[np.abs(Ccl).max(axis=1, initial=0) > 1e-9] if len(Ccl) else Ccl
+        # rows 2i + c (pair i, coordinate c): c-th row of Aroot on (p, q) of vertex vv, of At on t
+        row = np.arange(2 * len(nt)).reshape(len(nt), 2)
+        r_root = np.broadcast_to(row[:, :, None], (len(nt), 2, 2))
+        c_root = np.broadcast_to((2 * vv)[:, None, None] + np.arange(2)[None, None, :], (len(nt), 2, 2))
+        r_t = np.broadcast_to(row[:, :, None], (len(nt), 2, 2 * C))
+        c_t = np.broadcast_to(2 * n + np.arange(2 * C)[None, None, :], (len(nt), 2, 2 * C))
+        Ccl = sp.coo_matrix((np.concatenate([Aroot.ravel().astype(float), At.ravel()]),
+                             (np.concatenate([r_root.ravel(), r_t.ravel()]),
+                              np.concatenate([c_root.ravel(), c_t.ravel()]))), shape=(2 * len(nt), nv)).tocsr()
+        Ccl.eliminate_zeros()
+        Ccl = Ccl[np.asarray(abs(Ccl).max(axis=1).todense()).ravel() > 1e-9]
     sv = sing_v[sing_v != gauge]
     cand = np.concatenate([np.stack([2 * sv, 2 * sv + 1], 1).ravel(), 2 * n + np.arange(2 * C)]).astype(np.int64)
-    Ccand = np.zeros((len(cand), nv))
-    Ccand[np.arange(len(cand)), cand] = 1.0
-    Call = np.concatenate([Ccl, Ccand])[:, free]
-    Wm = lu.solve(np.ascontiguousarray(Call.T)) if len(Call) else np.zeros((int(free.sum()), 0))
-    Wm = Wm.reshape(int(free.sum()), -1)
-    S = Call @ Wm
-    v0 = Call @ y0
-    ncl = len(Ccl)
+    Ccand = sp.csr_matrix((np.ones(len(cand)), (np.arange(len(cand)), cand)), shape=(len(cand), nv))
+    Call = sp.vstack([Ccl, Ccand]).tocsc()[:, np.flatnonzero(free)]
+    # every functional (closure row, rounding candidate) reads only the singularities' coordinates and the
+    # translations: the solves need one right-hand side per such unknown, and S = C Q⁻¹ Cᵀ is formed from
+    # the small block of Q⁻¹ they give
+    nfree = int(free.sum())
+    cols = np.flatnonzero(Call.getnnz(axis=0) > 0)
+    Cs = Call[:, cols].toarray()
+    E = np.zeros((nfree, len(cols)))
+    E[cols, np.arange(len(cols))] = 1.0
+    Ws = lu.solve(E).reshape(nfree, len(cols)) if len(cols) else np.zeros((nfree, 0))
+    S = Cs @ Ws[cols] @ Cs.T
+    S = 0.5 * (S + S.T)
+    v0 = Cs @ y0[cols]
+    ncl = Ccl.shape[0]
     n_sing_c = 2 * len(sv)
 
     def conditioner(K: np.ndarray, Gm: np.ndarray, vals: np.ndarray, alpha: np.ndarray, fixed: np.ndarray):
@@ -289,28 +299,27 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
 
     def assemble(alpha: np.ndarray) -> np.ndarray:
         x = np.zeros(nv)
-        x[free] = y0 + Wm @ alpha
+        x[free] = y0 + Ws @ (Cs.T @ alpha)
         return x
 
     def flips(x: np.ndarray) -> np.ndarray:
         pq = (P @ x).reshape(nc, 2)
         return signed_area(pq @ B.T, F) <= 0
 
-    # polish: with the rounded integers fixed exactly, one more solve for the remaining vertices (the
-    # fixed set is the same for every rounding, so its factorization is shared by all trials)
-    fixed_cols = np.zeros(nv, dtype=bool)
-    fixed_cols[~free] = True
-    fixed_cols[cand] = True
-    rest = ~fixed_cols
-    Qd = (Q + sp.diags(np.where(diag == 0, scale, 0.0))).tocsr()
-    lu_rest = spd_factor(Qd[rest][:, rest].tocsc())
-    Q_rf = Qd[rest][:, fixed_cols]
+    # polish: with the rounded integers fixed exactly, the minimizer over the rest is y0 plus the columns of
+    # Q⁻¹ of the fixed unknowns (their multipliers from one small dense solve) — no second factorization
+    cand_f = np.searchsorted(np.flatnonzero(free), cand)  # candidates in free numbering (all are free)
+    ci = np.searchsorted(cols, cand_f)
+    Wcc = Ws[cols[ci]][:, ci] if len(ci) else np.zeros((0, 0))
 
     def polish(alpha: np.ndarray) -> np.ndarray:
         x = assemble(alpha)
-        x[cand] = np.rint(x[cand])
+        if len(ci):
+            target = np.rint(x[cand])
+            lam = np.linalg.solve(Wcc, target - y0[cols[ci]])
+            x[free] = y0 + Ws[:, ci] @ lam
+            x[cand] = target
         x[~free] = 0.0
-        x[rest] = lu_rest.solve(b[rest] - Q_rf @ x[fixed_cols])
         return x
 
     # continuous solution with closure constraints only
