@@ -1,6 +1,12 @@
 """Per-stage timing of the seamless half: N-field, cut graph, integer-grid map, Y^c.
 
     python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
+    python bench/seamless.py --folds
+
+``--folds`` measures the recovery from rounding that folds the map (:mod:`smocknb.geometry.foldrepair`):
+small irregular tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at
+150–250 lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds
+after the rounding alone, and how many of them moving singularities repairs.
 
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
@@ -91,13 +97,44 @@ def run(V, F, N, points, iterations=0):
     return [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, w1 - w0], nf, sm, rep
 
 
+def folds() -> None:
+    from smocknb.geometry.foldrepair import repaired_map
+    from smocknb.geometry.seamless import lattice_unit
+
+    print("| torus (nu × nv, seed) | faces | lines | singularities | flipped after rounding | moves | "
+          "maps computed | flipped after recovery | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    cases = folded = repaired = 0
+    for seed in (0, 1, 2, 3):
+        for nu, nv in ((48, 20), (40, 16)):
+            V, F = torus(nu, nv, seed=seed)
+            nf = nfield(V, F, 3)
+            cg = cut_graph(nf)
+            for lines in range(150, 260, 20):
+                cases += 1
+                t = time.process_time()
+                r = repaired_map(nf, cg, lattice_unit(V, F, 3, lines))
+                t = time.process_time() - t
+                if r.flipped_before == 0:
+                    continue
+                folded += 1
+                repaired += r.sm.flipped == 0
+                print(f"| {nu} × {nv}, {seed} | {len(F)} | {lines} | {len(nf.singularities)} | {r.flipped_before} | "
+                      f"{len(r.moves)} | {r.evaluations} | {r.sm.flipped} | {t:.2f} |", flush=True)
+    print(f"\n{folded} of {cases} maps fold after rounding; moving singularities repairs {repaired} of them.")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--points", type=int, default=2000)
     ap.add_argument("--N", type=int, nargs="+", default=[4, 6])
     ap.add_argument("--iterations", type=int, nargs="+", default=[0])
+    ap.add_argument("--folds", action="store_true", help="measure the recovery from folding roundings")
     a = ap.parse_args()
+    if a.folds:
+        folds()
+        return
     print("| mesh | faces | N | rounds | singularities | field CPU s | cut CPU s | integrate CPU s | Y^c CPU s | "
           "total CPU s | wall s | "
           "param. flips | Y^c faces | Y^c flips | Y^c holes (boundary vertices) | curl | σ ratio | "

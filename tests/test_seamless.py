@@ -7,8 +7,9 @@ import pytest
 from closed_surfaces import annulus, euler, genus2, sphere, torus
 
 from smocknb.geometry.cutgraph import cut_graph
+from smocknb.geometry.foldrepair import move_singularity, offending_singularities, repaired_map
 from smocknb.geometry.nrosy import nfield
-from smocknb.geometry.seamless import lattice_rotations, seamless_map
+from smocknb.geometry.seamless import lattice_rotations, lattice_unit, seamless_map
 from smocknb.mesh import builtin_mesh
 
 SURFACES = {
@@ -217,12 +218,16 @@ def test_quad_lattice_mesh_valences_with_negative_cones(name):
 
 
 @pytest.mark.parametrize("name,N", [(s, n) for s in ("sphere", "sphere_rough", "torus", "torus_rough", "genus2")
-                                    for n in (3, 4, 6) if not (s.startswith("torus") and n == 3)])
+                                    for n in (3, 4, 6)])
 def test_closed_lattice_mesh_is_complete(name, N):
     """Every cell next to every cone and around every node of the cut is assembled: Y^c is closed and has
-    the surface's Euler characteristic, and every cone sits on a vertex of the valence its index gives."""
+    the surface's Euler characteristic, and every cone sits on a vertex of the valence its index gives.
+    (The tori with N = 3 fold once after rounding; the recovery moves one singularity.)"""
     V, F = mesh(name)
-    nf, sm, lm = _yc(V, F, N, 0.6 * mean_edge(V, F))
+    nf0 = nfield(V, F, N)
+    r = repaired_map(nf0, cut_graph(nf0), 0.6 * mean_edge(V, F))
+    nf, sm, lm = _yc_map(r.nf, r.cg, r.sm)
+    assert int(nf.index.sum()) == N * SURFACES[name][1]
     assert sm.flipped == 0
     assert lm.report(V, F)["flipped_faces"] == 0 and lm.dropped_faces == 0
     assert not lm.boundary_vertices().any()
@@ -324,3 +329,85 @@ def test_nrosy_curl_rounds_refuse_bad_weights(kw):
     V, F = mesh("sphere")
     with pytest.raises(ValueError, match="iterations"):
         nfield(V, F, 4, **kw)
+
+
+def test_moving_a_singularity_changes_one_matching_and_keeps_the_map_exact():
+    V, F = mesh("torus")
+    nf = nfield(V, F, 3)
+    v = int(nf.singularities[0, 0])
+    s = int(nf.index[v])
+    ev = nf.edge_v
+    nb = np.unique(np.concatenate([ev[ev[:, 0] == v, 1], ev[ev[:, 1] == v, 0]]))
+    w = int(next(x for x in nb if nf.index[x] == 0))
+    moved = move_singularity(nf, v, w)
+    assert moved is not None
+    assert moved.index[v] == 0 and moved.index[w] == s
+    assert int(moved.index.sum()) == int(nf.index.sum())  # still N·χ
+    assert (moved.matching != nf.matching).sum() == 1  # one period jump changed, the roots kept
+    assert np.array_equal(moved.X, nf.X)
+    cg = cut_graph(moved)
+    assert np.isin(w, np.concatenate([ch.vertices for ch in cg.chains]))  # the cut passes through w
+    sm = seamless_map(moved, cg, h=0.8 * mean_edge(V, F))
+    _check_map(moved, cg, sm, 3)
+
+
+def test_moving_a_singularity_refuses_what_it_cannot_do():
+    V, F = mesh("torus")
+    nf = nfield(V, F, 3)
+    sing = nf.singularities[:, 0]
+    regular = int(np.flatnonzero(nf.index == 0)[0])
+    assert move_singularity(nf, regular, int(sing[0])) is None  # v regular
+    far = int(np.argmax(np.linalg.norm(V - V[sing[0]], axis=1)))
+    assert move_singularity(nf, int(sing[0]), far) is None  # not a neighbour
+    if len(sing) > 1:
+        assert move_singularity(nf, int(sing[0]), int(sing[1])) is None  # w singular or not adjacent
+
+
+@pytest.mark.parametrize("nu,nv,seed,lines", [(40, 16, 1, 170), (48, 20, 0, 170)])
+def test_folding_rounding_is_repaired_by_moving_a_singularity(nu, nv, seed, lines):
+    """Small tori whose 3-field rounds to a folded map at a coarse lattice: moving the singularity next to
+    the fold gives a fold-free exact map and a closed Y^c."""
+    from smocknb.geometry.latticemesh import lattice_mesh
+
+    V, F = torus(nu, nv, seed=seed)
+    nf = nfield(V, F, 3)
+    cg = cut_graph(nf)
+    h = lattice_unit(V, F, 3, lines)
+    first = seamless_map(nf, cg, h)
+    assert first.flipped > 0  # the rounding folds here
+    assert len(offending_singularities(nf, first)) > 0
+    r = repaired_map(nf, cg, h)
+    assert r.flipped_before == first.flipped
+    assert r.sm.flipped == 0 and len(r.moves) >= 1
+    _check_map(r.nf, r.cg, r.sm, 3)
+    assert int(r.nf.index.sum()) == 0
+    v, w = r.moves[-1]
+    assert r.nf.index[v] == 0 and r.nf.index[w] != 0
+    lm = lattice_mesh(r.nf, r.cg, r.sm)
+    assert lm.report(V, F)["flipped_faces"] == 0
+    assert len(lm.V) - len(lm.edges()) + len(lm.F) == 0
+
+
+def test_a_fold_the_recovery_cannot_repair_stays_counted():
+    V, F = mesh("genus2")
+    nf = nfield(V, F, 6)
+    cg = cut_graph(nf)
+    r = repaired_map(nf, cg, h=4 * mean_edge(V, F), max_trials=3, max_evaluations=4)  # far too coarse
+    assert r.evaluations <= 4
+    assert r.sm.flipped > 0
+    assert r.sm.flipped == int((r.sm.face_orientation() <= 0).sum())
+    assert r.sm.flipped <= r.flipped_before
+
+
+def test_design_field_takes_the_repaired_map():
+    """The seamless design's Y^c is built through the recovery: a torus whose 3-field folds after rounding at
+    170 lines gets its closed Y^c, with the moved singularity among its cones."""
+    from smocknb.seamless.design import build_yc
+
+    V, F = torus(40, 16, seed=1)
+    b = build_yc(V, F, 3, 170)
+    yc = b.yc
+    assert yc.report(V, F)["flipped_faces"] == 0
+    assert len(yc.V) - len(yc.edges()) + len(yc.F) == 0
+    assert int(b.singularities[:, 1].sum()) == 0
+    assert (yc.singular != 0).sum() == len(b.singularities)

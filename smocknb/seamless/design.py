@@ -21,10 +21,11 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import MeshError
 from ..geometry.cutgraph import cut_graph
+from ..geometry.foldrepair import repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.meshops import turning_angles
 from ..geometry.nrosy import nfield
-from ..geometry.seamless import lattice_basis, seamless_map
+from ..geometry.seamless import lattice_basis
 from ..seams import Seams
 from ..whole import PatternTangram
 from .opened import OpenTangram
@@ -86,8 +87,8 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     cons = singularity_constraint(V, F, singularity / N) if singularity else None
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0)
-        cg = cut_graph(nf)
-        sm = seamless_map(nf, cg, h)
+        rep = repaired_map(nf, cut_graph(nf), h)  # rounding that folds: singularities moved, or counted
+        nf, cg, sm = rep.nf, rep.cg, rep.sm
         lm = lattice_mesh(nf, cg, sm)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
