@@ -337,19 +337,68 @@ def _chains(P: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
             cur = nxt[0] if nxt else None
         return out
 
-    Q = P.copy()
-    chains = []
+    orders = []
     for k0 in range(len(P)):
         if seen[k0]:
             continue
         fwd = walk(k0, 0)
         seen[k0] = False  # the backward walk starts from the same pair, written from the other side
         back = walk(k0, 1)[1:]
-        order = [(k, 1 - f) for k, f in reversed(back)] + fwd
+        orders.append([(k, 1 - f) for k, f in reversed(back)] + fwd)
+    orders = _splice_loops(orders, forms)
+    Q = P.copy()
+    chains = []
+    for order in orders:
         for k, f in order:
             Q[k] = forms[f, k]
         chains.append(np.asarray([k for k, _ in order], dtype=np.int64))
     return Q, chains
+
+
+def _splice_loops(orders: list[list[tuple[int, int]]], forms: np.ndarray) -> list[list[tuple[int, int]]]:
+    """Insert every closed chain into the chain that passes its node (Hierholzer's splice).
+
+    Where the piece's boundary passes a seam vertex twice — a pleat face or a small hole touching the seam
+    there — the walk of :func:`_chains` can go straight on and leave the loop round it as a chain of its
+    own. A loop starts and ends at one node (the same vertex on both sides), so it fits into any chain at a
+    joint with that node: the chain goes round the loop and on, one seam curve in one chain. ``orders``
+    hold (pair, form) per chain; a loop is tried in both directions (reversed: the other form, reversed)."""
+
+    def start(o: list[tuple[int, int]]) -> tuple[int, int]:
+        q = forms[o[0][1], o[0][0]]
+        return int(q[0, 0]), int(q[1, 0])
+
+    def end(o: list[tuple[int, int]]) -> tuple[int, int]:
+        q = forms[o[-1][1], o[-1][0]]
+        return int(q[0, 1]), int(q[1, 1])
+
+    def rev(o: list[tuple[int, int]]) -> list[tuple[int, int]]:
+        return [(k, 1 - f) for k, f in reversed(o)]
+
+    out = [o for o in orders if o]
+    changed = True
+    while changed:  # a handful of chains
+        changed = False
+        for b, loop in enumerate(out):
+            if start(loop) != end(loop):
+                continue
+            for cand in (loop, rev(loop)):
+                x = start(cand)
+                for a, host in enumerate(out):
+                    if a == b:
+                        continue
+                    joints = [start(host)] + [end(host[:i + 1]) for i in range(len(host))]
+                    if x in joints:
+                        i = joints.index(x)
+                        out[a] = host[:i] + cand + host[i:]
+                        del out[b]
+                        changed = True
+                        break
+                if changed:
+                    break
+            if changed:
+                break
+    return out
 
 
 def with_seams(pt: PatternTangram, seams: Seams) -> PatternTangram:

@@ -225,3 +225,42 @@ def test_cell_stretch_is_the_spread_of_the_cell_scale():
     assert cell_stretch(sigma, area) == pytest.approx(2.0)
     area[50:] = 1e-6  # ... on a negligible area: below the 2 % quantile
     assert cell_stretch(sigma, area) == pytest.approx(1.0)
+
+
+def test_a_loop_round_a_pinch_is_spliced_into_its_seam_chain():
+    """Side 0 runs 0 → 1 → 2 → 3 and, at vertex 2, round a small loop 2 → 10 → 11 → 2 (a pleat face touching
+    the seam at a vertex); side 1 is its twin (vertex + 100). The walk goes straight on at 2; the loop is
+    spliced in, so the seam is one chain whose consecutive pairs continue each other on both sides."""
+    from smocknb.seams import _chains
+
+    path = [(0, 1), (1, 2), (2, 3), (2, 10), (10, 11), (11, 2)]
+    P = np.array([[[a, b], [a + 100, b + 100]] for a, b in path], dtype=np.int64)
+    Q, chains = _chains(P)
+    assert len(chains) == 1 and sorted(chains[0].tolist()) == list(range(len(path)))
+    e = chains[0]
+    assert (Q[e[:-1], :, 1] == Q[e[1:], :, 0]).all()
+    ends = {int(Q[e[0], 0, 0]), int(Q[e[-1], 0, 1])}
+    assert ends == {0, 3}
+
+
+@pytest.mark.parametrize("surface,pattern,most", [("skirt", "leaf", 2), ("open_torus", "leaf", 3)])
+def test_no_seam_chain_is_a_loop_another_chain_passes(surface, pattern, most):
+    """A closed chain whose node another chain passes would be a part of that seam cut off: after the
+    splice no such chain is left (the skirt's leaf pattern had a loop of 3 pairs as a chain of its own)."""
+    V, F = annulus(10, 60) if surface == "skirt" else open_torus(nu=56, nv=20, r=0.3, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = Pipeline(mesh=clean_mesh(V, F, name=surface), pattern=pattern, field__lines=300)
+        p.run(until="cut")
+    sd = p.cut.seam_data
+    S = sd.pairs
+    assert sorted(int(k) for c in sd.chains for k in c) == list(range(len(S)))
+    nodes = []
+    for c in sd.chains:
+        assert (S[c[:-1], :, 1] == S[c[1:], :, 0]).all()  # one fabric path on both sides
+        nodes.append({(int(S[c[0], 0, 0]), int(S[c[0], 1, 0]))} | {(int(a), int(b)) for a, b in S[c, :, 1]})
+    for i, c in enumerate(sd.chains):
+        start, end = (int(S[c[0], 0, 0]), int(S[c[0], 1, 0])), (int(S[c[-1], 0, 1]), int(S[c[-1], 1, 1]))
+        if start == end:
+            assert not any(start in nodes[j] for j in range(len(nodes)) if j != i)
+    assert len(sd.chains) <= most
