@@ -180,6 +180,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
                       optimize__max_outer=args.max_outer)
     if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
         params["field__singularity"] = args.singularity
+    if args.open:  # rotational patterns only: parts left unsmocked around given points
+        params["field__open_around"] = ";".join(args.open)
     pipe = Pipeline(mesh=mesh, pattern=args.pattern, **params)
     pipe.check(until="optimize" if args.no_preview else "preview")
     pipe.run(until="optimize")
@@ -269,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, default=1.0, help="start half-closed (Fig. 16): 0 < eta < 1")
     p.add_argument("--singularity", type=int, default=0, choices=(-2, -1, 0, 1, 2),
                    help="RESCH patterns: one singularity of index K/N near the middle of the surface")
+    p.add_argument("--open", action="append", default=[], metavar="X,Y,Z:fraction=F|X,Y,Z:radius=R",
+                   help="RESCH patterns: leave a part unsmocked around a point (mesh units; 'top' or 'bottom' "
+                        "for the highest / lowest point); repeatable; write --open=-1,0,0:radius=0.2 when X < 0")
     p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
     p.add_argument("--max-outer", type=int, default=None,
                    help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "

@@ -115,13 +115,83 @@ def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndar
     fld = pipe.field
     regions = []
     bnd = fld.yc.boundary_vertices()[fab.closed_point]
-    for c, r in zip(fld.open_centres, fld.open_radii, strict=True):  # field__open_fraction: parts left open
+    fractions = getattr(fld, "open_fractions", np.zeros(0))
+    rims = open_rim_edges(data, np.asarray(fld.open_centres) * scale + offset, np.asarray(fld.open_radii) * scale,
+                          2.0 * fld.scale * scale)
+    for k, (c, r) in enumerate(zip(fld.open_centres, fld.open_radii, strict=True)):  # parts left open
         near = np.linalg.norm(np.asarray(cut.Y_closed) - c, axis=1) <= r + 2.0 * fld.scale
+        share = float(fractions[k]) if len(fractions) == len(fld.open_radii) else float("nan")
         regions.append({"centre": np.round(c * scale + offset, 6).tolist(), "radius": round(float(r * scale), 6),
-                        "area_fraction": float(fld.params.open_fraction) / len(fld.open_radii),
-                        "rim_stitching_lines": np.flatnonzero(near & bnd).tolist()})
+                        "area_fraction": round(share, 6),
+                        "rim_stitching_lines": np.flatnonzero(near & bnd).tolist(), "rim_edges": rims[k]})
     if regions:
         data["open_regions"] = regions
+
+
+def open_rim_edges(data: dict[str, Any], centres: np.ndarray, radii: np.ndarray, reach: float
+                   ) -> list[list[list[int]]]:
+    """The fabric edges on the rim of every part left open (centres (k, 3), radii (k,), millimetres).
+
+    A rim edge is a side of one underlay or pleat face only and not a seam (on a closed surface the fabric's
+    other free sides are seams); it goes to the opening whose rim ``|p − c_k| − r_k`` is nearest to its face's
+    closed position ``p`` (the mean of the face's stitching lines' closed points), when that is within
+    ``reach``. Returns, per opening, [p, q] pairs of fabric vertices."""
+    fab = data["fabric"]
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    out: list[list[list[int]]] = [[] for _ in range(len(centres))]
+    faces = [np.asarray(f, dtype=np.int64) for f in (*fab["underlay_faces"], *fab["pleat_faces"])]
+    if not faces or not len(centres):
+        return out
+    line_of = np.full(len(fab["vertices"]), -1, dtype=np.int64)
+    for i, line in enumerate(fab["stitching_lines"]):
+        line_of[np.asarray(line, dtype=np.int64)] = i
+    C = np.asarray(data["closed"]["vertices"], dtype=np.float64).reshape(-1, 3)
+    size = np.array([len(f) for f in faces])
+    flat = np.concatenate(faces)
+    fid = np.repeat(np.arange(len(faces)), size)
+    nxt = np.concatenate([np.roll(f, -1) for f in faces])
+    E = np.sort(np.stack([flat, nxt], axis=1), axis=1)
+    _, inv, cnt = np.unique(E, axis=0, return_inverse=True, return_counts=True)
+    once = cnt[inv.ravel()] == 1
+    seams = np.asarray(fab.get("seams", []), dtype=np.int64).reshape(-1, 2)
+    if len(seams):
+        S = {tuple(e) for e in np.sort(seams, axis=1).tolist()}
+        once &= ~np.array([tuple(e) in S for e in E.tolist()])
+    ln = line_of[flat]
+    has = ln >= 0
+    w = np.bincount(fid[has], minlength=len(faces)).astype(np.float64)
+    pos: np.ndarray = np.stack([np.bincount(fid[has], weights=C[ln[has], a], minlength=len(faces))
+                                for a in range(3)], axis=1).astype(np.float64)
+    ok = w > 0
+    pos[ok] = pos[ok] / w[ok, None]
+    gap = np.linalg.norm(pos[:, None, :] - centres[None], axis=2) - radii[None]  # (faces, k)
+    owner = np.argmin(gap, axis=1)
+    inside = ok & (gap[np.arange(len(faces)), owner] <= reach)
+    keep = np.flatnonzero(once & inside[fid])
+    for e in keep:
+        out[int(owner[fid[e]])].append([int(flat[e]), int(nxt[e])])
+    return out
+
+
+def open_rim_labels(V: np.ndarray, rim: list[list[int]]) -> list[np.ndarray]:
+    """(2,) label positions for a part left open: one per connected run of its rim edges (the middle of the
+    run's edge nearest the run's mean)."""
+    if not rim:
+        return []
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    R = np.asarray(rim, dtype=np.int64)
+    n = len(V)
+    g = sp.coo_matrix((np.ones(len(R)), (R[:, 0], R[:, 1])), shape=(n, n))
+    _, comp = connected_components(g, directed=False)
+    mid = 0.5 * (V[R[:, 0]] + V[R[:, 1]])
+    out = []
+    for c in np.unique(comp[R[:, 0]]):
+        m = mid[comp[R[:, 0]] == c]
+        out.append(m[int(np.argmin(np.linalg.norm(m - m.mean(axis=0), axis=1)))])
+    return out
 
 
 def _add_seams(data: dict[str, Any], pipe: Any) -> None:
@@ -202,6 +272,14 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
                        'stroke-width="0.5"/>')
             out.append(f'<text x="{(x1 + x2) / 2:.3f}" y="{(y1 + y2) / 2:.3f}" font-family="sans-serif" '
                        f'font-size="{fs:.2f}" fill="#c00000">S{k + 1}{tag}</text>')
+    for k, reg in enumerate(data.get("open_regions", [])):  # parts left open: the rim, dashed, and a label
+        rim = reg.get("rim_edges", [])
+        d = " ".join(f"M{P(V[a])[0]:.3f},{P(V[a])[1]:.3f} L{P(V[b])[0]:.3f},{P(V[b])[1]:.3f}" for a, b in rim)
+        if d:
+            out.append(f'<path d="{d}" stroke="#1a7f37" stroke-width="0.8" stroke-dasharray="2,1" fill="none"/>')
+        for x, y in (P(m) for m in open_rim_labels(V, rim)):
+            out.append(f'<text x="{x:.3f}" y="{y:.3f}" font-family="sans-serif" font-size="{1.2 * fs:.2f}" '
+                       f'fill="#1a7f37" font-weight="bold">O{k + 1} leave open</text>')
     y0 = H - margin - sq + 5
     out.append(f'<rect x="{margin}" y="{y0:.3f}" width="{sq}" height="{sq}" fill="none" stroke="#000" '
                'stroke-width="0.3"/>')

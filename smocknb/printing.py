@@ -61,6 +61,17 @@ def _pattern_ops(data: dict[str, Any], grid: bool, allowance: float) -> list[str
             ops.append(f"[1 1] 0 d 0.2 w {A2[0]:.3f} {A2[1]:.3f} m {B2[0]:.3f} {B2[1]:.3f} l S [] 0 d")
             M = (A + B) / 2 + 0.5 * allowance * nrm
             ops.append(f"0.8 0 0 rg BT /F1 2.5 Tf {M[0]:.3f} {M[1]:.3f} Td (S{k + 1}{tag}) Tj ET 0.07 0.07 0.07 rg")
+    from .export import open_rim_labels
+
+    for k, reg in enumerate(data.get("open_regions", [])):  # parts left open: the rim, dashed, and a label
+        rim = reg.get("rim_edges", [])
+        if rim:
+            ops.append("0.10 0.50 0.22 RG 0.6 w [2 1] 0 d "
+                       + " ".join(f"{V[a, 0]:.3f} {V[a, 1]:.3f} m {V[b, 0]:.3f} {V[b, 1]:.3f} l" for a, b in rim)
+                       + " S [] 0 d 0.07 0.07 0.07 RG")
+        for x, y in open_rim_labels(V, rim):
+            ops.append(f"0.10 0.50 0.22 rg BT /F1 3 Tf {x:.3f} {y:.3f} Td (O{k + 1} leave open) Tj ET "
+                       "0.07 0.07 0.07 rg")
     return ops
 
 
@@ -198,6 +209,9 @@ def sewing_sheet_html(data: dict[str, Any], report: dict[str, Any]) -> str:
                  ("singularities", ", ".join(s["index"] for s in data.get("singularities", [])) or "none")]
         if report.get("seam_length_mismatch") is not None:
             rows.append(("largest seam-length mismatch", f"{report['seam_length_mismatch']:.2%}"))
+        for k, reg in enumerate(data.get("open_regions", [])):
+            rows.append((f"O{k + 1}: leave open", f"about {reg['area_fraction']:.0%} of the surface, "
+                         f"{2 * reg['radius']:.0f} mm across: do not smock inside the green dashed rim"))
     body = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
     body += seam_list_html(data)
     banner = "" if data.get("converged", True) else (

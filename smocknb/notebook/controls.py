@@ -19,6 +19,8 @@ def param_widget(p: Param, value: Any, stage: str) -> W.Widget:
         w: W.Widget = W.Dropdown(options=list(p.choices), value=value, **common)
     elif p.kind == "bool":
         w = W.Checkbox(value=value, **common)
+    elif p.kind == "text":
+        w = W.Text(value=str(value), continuous_update=False, **common)
     elif p.kind == "int":
         lo = int(p.low) if p.low is not None else 0
         hi = int(p.high) if p.high is not None else 10**6

@@ -110,35 +110,33 @@ def open_points(V: np.ndarray, where: str) -> np.ndarray:
     return {"top": top[None], "bottom": bottom[None], "both": np.stack([top, bottom])}[where]
 
 
-def leave_open(yc: LatticeMesh, centres: np.ndarray, fraction: float) -> tuple[LatticeMesh, np.ndarray]:
-    """``Y^c`` without the cells nearest to ``centres`` (k, 3) that make up ``fraction`` of its area.
+def open_near(yc: LatticeMesh, centres: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``Y^c`` cells nearest to ``centres`` (k, 3) that make up ``fraction`` of its area (``field__open_fraction``).
 
     Cells go in order of the distance of their centroid to the nearest centre until their area reaches the
-    fraction; vertices no cell uses go too. Returns the smaller ``Y^c`` and the (k,) radii of the openings
-    (the largest distance of a removed cell to its centre). Raises :class:`MeshError` when nothing is left."""
-    F = np.asarray(yc.F)
-    T = np.concatenate([F[:, [0, 1, 2]], F[:, [0, 2, 3]]]) if F.shape[1] == 4 else F
-    P = yc.V[T]
-    tri_area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
-    area = tri_area.reshape(-1, len(F)).sum(axis=0) if F.shape[1] == 4 else tri_area
-    c = yc.V[F].mean(axis=1)
+    fraction. Returns the (f,) bool mask of those cells, the (k,) radii of the openings (the largest distance
+    of a removed cell to its centre) and the (k,) share of the area each opening removes."""
+    from .openings import _cell_areas
+
+    area, c = _cell_areas(yc)
     d_all = np.linalg.norm(c[:, None, :] - centres[None, :, :], axis=2)
     d, near = d_all.min(axis=1), d_all.argmin(axis=1)
     o = np.argsort(d, kind="stable")
     drop_n = int(np.searchsorted(np.cumsum(area[o]), fraction * area.sum())) + 1 if fraction > 0 else 0
-    drop = np.zeros(len(F), dtype=bool)
+    drop = np.zeros(len(area), dtype=bool)
     drop[o[:drop_n]] = True
-    if drop.all():
-        raise MeshError("field__open_fraction leaves no lattice cell on the surface; lower it.")
     radii = np.array([float(d[drop & (near == k)].max(initial=0.0)) for k in range(len(centres))])
-    Fk = F[~drop]
-    used = np.unique(Fk)
-    new = np.full(len(yc.V), -1, dtype=np.int64)
-    new[used] = np.arange(len(used))
-    from dataclasses import replace
+    shares = np.array([float(area[drop & (near == k)].sum()) for k in range(len(centres))]) / float(area.sum())
+    return drop, radii, shares
 
-    return replace(yc, V=yc.V[used], F=new[Fk], face=yc.face[used], bary=yc.bary[used],
-                   singular=yc.singular[used]), radii
+
+def leave_open(yc: LatticeMesh, centres: np.ndarray, fraction: float) -> tuple[LatticeMesh, np.ndarray]:
+    """``Y^c`` without the cells of :func:`open_near` (and the vertices no cell uses), and the (k,) radii of
+    the openings. Raises :class:`MeshError` when nothing is left."""
+    from .openings import remove_cells
+
+    drop, radii, _ = open_near(yc, centres, fraction)
+    return remove_cells(yc, drop), radii
 
 
 @dataclass(frozen=True, eq=False)

@@ -41,7 +41,8 @@ def _short(value: Any) -> str:
 
 @dataclass(frozen=True)
 class Param:
-    """One stage parameter. ``kind`` is 'float', 'int', 'bool' or 'choice'."""
+    """One stage parameter. ``kind`` is 'float', 'int', 'bool', 'choice' or 'text' (a string that ``parse``,
+    when given, validates and turns into its canonical form)."""
 
     name: str
     default: Any
@@ -50,8 +51,15 @@ class Param:
     low: float | None = None
     high: float | None = None
     choices: tuple[Any, ...] | None = None
+    parse: Callable[[Any, str], Any] | None = None
 
     def validate(self, value: Any, key: str) -> Any:
+        if self.kind == "text":
+            if self.parse is not None:
+                return self.parse(value, key)
+            if not isinstance(value, str):
+                raise ParameterError(f"'{key}' must be text; got {_short(value)}.")
+            return value
         if self.kind == "choice":
             assert self.choices is not None
             if not isinstance(value, (str, int, float)) or value not in self.choices:

@@ -27,6 +27,7 @@ from ..geometry.field import (
 from ..geometry.locate import TriangleLocator
 from ..geometry.meshops import triangle_areas
 from ..mesh import Mesh
+from ..seamless.openings import normalize_openings
 from .base import Param, Params, ResultDisplay
 
 PARAMS = (
@@ -49,6 +50,10 @@ PARAMS = (
           "field__open_at (Fig. 19: an opening to turn the smocked result inside out).", "float", 0.0, 0.5),
     Param("open_at", "top", "Where field__open_fraction leaves the surface open: around its highest point "
           "(largest z), its lowest, or both.", "choice", choices=("top", "bottom", "both")),
+    Param("open_around", "", "Rotational patterns: parts left unsmocked around given points, each "
+          "'X,Y,Z:fraction=F' (F of the area nearest the point) or 'X,Y,Z:radius=R' (mesh units; X,Y,Z may be "
+          "'top' or 'bottom'), joined by ';'; a list of {'at': (x, y, z), 'fraction'|'radius': value} works too.",
+          "text", parse=normalize_openings),
 )
 
 
@@ -203,9 +208,9 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         from .seamless_field import compute_seamless_field
 
         return compute_seamless_field(inputs, params)  # type: ignore[return-value]
-    if params.open_fraction != 0.0:
-        raise ParameterError("field__open_fraction applies to rotational patterns (RESCH-3, RESCH-4); leave a "
-                             "translational design open by cutting a hole in the mesh.")
+    if params.open_fraction != 0.0 or params.open_around:
+        raise ParameterError("field__open_fraction and field__open_around apply to rotational patterns (RESCH-3, "
+                             "RESCH-4); leave a translational design open by cutting a hole in the mesh.")
     if params.singularity != 0:
         raise ParameterError("field__singularity applies to rotational patterns (RESCH-3, RESCH-4); a "
                              "translational pattern has no singularities (leave it at 0).")

@@ -140,4 +140,43 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
         raise ParameterError("open__eta < 1 (a half-closed start) is for translational patterns; the seamless "
                              "pipeline starts from the open RESCH pattern (leave open__eta at 1).")
     cut: SeamlessCutResult = inputs["cut"]
-    return scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
+    op = scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
+    X = open_slits(op.X_open, cut.tangram, SLIT * float(np.median(op.targets)))
+    if X is op.X_open:
+        return op
+    from dataclasses import replace
+
+    X.flags.writeable = False
+    return replace(op, X_open=X)  # targets and rest angles stay those of the pattern
+
+
+SLIT = 0.05  # the sides of a slit are moved this many target edge lengths apart
+
+
+def open_slits(X: np.ndarray, pt: Any, gap: float) -> np.ndarray:
+    """``X`` (n, 2) with the fabric vertices that lie on top of another one (the two sides of a seam laid out
+    in one chart without a turn between them: a lattice ray that does not split the disk, or a cut between
+    the rim and the cut tree with no holonomy) each moved by ``gap`` towards the middle of its own faces.
+
+    Coincident copies make every step of the optimizer cross their stitching lines and underlay edges (the
+    crossing guard then rejects all steps and E_shape never leaves its start value); opened by a little
+    they are an ordinary seam, sewn by E_seam. Returns ``X`` itself when no vertex coincides."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(X).query_pairs(1e-9 * max(gap, 1e-300), output_type="ndarray")
+    if len(pairs) == 0:
+        return X
+    faces = [np.asarray(f, dtype=np.int64) for f in (*pt.underlay_triangles, *pt.pleat_faces)]
+    flat = np.concatenate(faces)
+    fid = np.repeat(np.arange(len(faces)), [len(f) for f in faces])
+    cnt = np.bincount(fid).astype(np.float64)
+    cen = np.stack([np.bincount(fid, weights=X[flat, c]) for c in range(2)], axis=1) / cnt[:, None]
+    deg = np.bincount(flat, minlength=len(X)).astype(np.float64)
+    mid = np.stack([np.bincount(flat, weights=cen[fid, c], minlength=len(X)) for c in range(2)], axis=1)
+    moved = np.unique(pairs)
+    d = mid[moved] / np.maximum(deg[moved], 1.0)[:, None] - X[moved]
+    norm = np.linalg.norm(d, axis=1)
+    ok = (deg[moved] > 0) & (norm > 0)
+    out = np.array(X, dtype=np.float64)
+    out[moved[ok]] += gap * d[ok] / norm[ok, None]
+    return out

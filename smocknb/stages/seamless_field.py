@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.latticemesh import LatticeMesh
 from ..mesh import Mesh
-from ..seamless.design import build_yc, leave_open, open_points
+from ..seamless.design import build_yc, open_near, open_points
+from ..seamless.openings import locate_openings, open_cells, parse_openings, remove_cells
 from .base import Params, ResultDisplay
 
 
@@ -40,8 +41,10 @@ class SeamlessFieldResult(ResultDisplay):
     singularities : (k, 2) int64 — mesh vertex, index numerator over N of the field's singularities
     scale : float — the lattice unit (one closed-Tangram edge) in mesh units
     report : dict — the lattice mesh's report (valences, edge spread, angle deviation, distance)
-    open_centres : (k, 3) float64 ; open_radii : (k,) float64 — the parts left unsmocked (field__open_fraction):
-        their centres on the surface and radii (mesh units)
+    open_centres : (k, 3) float64 ; open_radii : (k,) float64 ; open_fractions : (k,) float64 — the parts left
+        unsmocked (``field__open_fraction`` around ``field__open_at``, then ``field__open_around``): their
+        centres on the surface, radii (mesh units: the farthest centroid of a cell left out) and share of the
+        lattice's area
     """
 
     mesh: Mesh
@@ -53,6 +56,7 @@ class SeamlessFieldResult(ResultDisplay):
     report: dict[str, Any]
     open_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     open_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    open_fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     seamless = True
     uv_faces = None
@@ -73,7 +77,7 @@ class SeamlessFieldResult(ResultDisplay):
                 ("Y^c vertices / faces", f"{len(self.yc.V)} / {len(self.yc.F)}"),
                 ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
                 ("dropped lattice cells", str(self.yc.dropped_faces)),
-                ("left open", f"{len(self.open_radii)} part(s), {self.params.open_fraction:.0%} of the area"
+                ("left open", f"{len(self.open_radii)} part(s), {float(self.open_fractions.sum()):.0%} of the area"
                  if len(self.open_radii) else "nothing")]
 
 
@@ -92,13 +96,23 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         if params[name] != default:
             raise ParameterError(f"field__{name} applies to translational patterns; the seamless pipeline of "
                                  f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
+    openings = parse_openings(params.open_around)
+    given = locate_openings(openings, mesh.V, mesh.F)  # before the field: a bad point fails fast
     b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity))
     yc = b.yc
-    centres = np.zeros((0, 3))
-    radii = np.zeros(0)
+    centres, radii, shares = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+    drop = np.zeros(len(yc.F), dtype=bool)
     if params.open_fraction > 0:  # Fig. 19: a part left unsmocked
         centres = open_points(mesh.V, params.open_at)
-        yc, radii = leave_open(yc, centres, params.open_fraction)
+        drop, radii, shares = open_near(yc, centres, params.open_fraction)
+    if openings:  # around given points, each with its fraction or radius
+        d2, r2, s2 = open_cells(yc, openings, given)
+        drop |= d2
+        centres, radii, shares = np.concatenate([centres, given]), np.concatenate([radii, r2]), np.concatenate(
+            [shares, s2])
+    if drop.any():
+        yc = remove_cells(yc, drop)
     rep = yc.report(mesh.V, mesh.F)
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
-                               params=params, report=rep, open_centres=centres, open_radii=radii)
+                               params=params, report=rep, open_centres=centres, open_radii=radii,
+                               open_fractions=shares)
