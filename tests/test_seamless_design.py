@@ -291,3 +291,19 @@ def test_iterate_optimize_gives_the_seamless_result_too():
     assert 1 <= len(snaps) <= 3
     res = p.optimize
     assert np.isfinite(res.E_seam) and res.n_pieces == p.cut.n_pieces
+
+
+def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
+    import scipy.sparse as sp
+
+    p = design("pringle", "resch_3", until="open")
+    n_unknowns = 2 * len(p.open.X_open)
+    term = p.cut.seam_energy(n_unknowns)
+    Y = np.asarray(p.open.X_open) + 0.01 * np.random.default_rng(1).normal(size=p.open.X_open.shape)
+    J0 = sp.random(7, n_unknowns, density=0.05, random_state=2, format="coo")
+    r0 = np.arange(7.0)
+    r, J = term.stack(Y, r0, J0)
+    rs, Js = term.residuals(Y)
+    assert np.array_equal(r, np.concatenate([r0, rs]))
+    assert abs(J.tocsr() - sp.vstack([J0, Js]).tocsr()).max() < 1e-15
+    assert term.energy(Y) == pytest.approx(float(rs @ rs) / term.w)

@@ -88,6 +88,58 @@ def _angle(Y: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray
     return a, gi, -(gi + gk), gk
 
 
+def seam_structure(terms: SeamTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices (into the flattened fabric positions) of the entries of the Jacobian of
+    :func:`seam_values`, in the order of its values. They do not change as the fabric moves, so the
+    optimizer builds them once."""
+    rows, cols = [], []
+    row0 = 0
+
+    def put(idx: np.ndarray) -> None:
+        rows.append(np.repeat(row0 + np.arange(len(idx)), 2))
+        cols.append((2 * idx[:, None] + np.arange(2)).ravel())
+
+    for block, order in ((terms.lengths, (0, 1, 2, 3)), (terms.angles, (0, 1, 2, 3, 4, 5)), (terms.cones, (1, 0, 2))):
+        if len(block):
+            for c in order:
+                put(block[:, c])
+            row0 += len(block)
+    if not rows:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
+
+
+def seam_values(Y: np.ndarray, terms: SeamTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals ``r`` (terms.n_residuals,) and the Jacobian's entries, in the order of
+    :func:`seam_structure` (vectorised over the terms; no sparse matrix is built)."""
+    Y = np.asarray(Y, dtype=np.float64).reshape(-1, 2)
+    vals: list[np.ndarray] = []
+    res: list[np.ndarray] = []
+    Lt = terms.lengths
+    if len(Lt):
+        d1 = Y[Lt[:, 0]] - Y[Lt[:, 1]]
+        d2 = Y[Lt[:, 2]] - Y[Lt[:, 3]]
+        e1 = np.maximum(np.sqrt(np.einsum("ij,ij->i", d1, d1)), 1e-300)
+        e2 = np.maximum(np.sqrt(np.einsum("ij,ij->i", d2, d2)), 1e-300)
+        res.append(e1 / e2 - e2 / e1)
+        g1 = ((1.0 / e2 + e2 / e1**2) / e1)[:, None] * d1
+        g2 = ((-e1 / e2**2 - 1.0 / e1) / e2)[:, None] * d2
+        vals += [g1.ravel(), (-g1).ravel(), g2.ravel(), (-g2).ravel()]
+    At = terms.angles
+    if len(At):
+        a1, gi, gj, gk = _angle(Y, At[:, 0], At[:, 1], At[:, 2])
+        a2, hi, hj, hk = _angle(Y, At[:, 3], At[:, 4], At[:, 5])
+        res.append(_S * _wrap(a1 - a2))
+        vals += [(_S * g).ravel() for g in (gi, gj, gk)] + [(-_S * g).ravel() for g in (hi, hj, hk)]
+    Ct = terms.cones
+    if len(Ct):
+        a, gi, gj, gk = _angle(Y, Ct[:, 1], Ct[:, 0], Ct[:, 2])
+        res.append(_S * _wrap(a - terms.theta))
+        vals += [(_S * g).ravel() for g in (gi, gj, gk)]
+    r = np.concatenate(res) if res else np.zeros(0)
+    return r, (np.concatenate(vals) if vals else np.zeros(0))
+
+
 def seam_residuals(Y: np.ndarray, terms: SeamTerms) -> tuple[np.ndarray, sp.csr_matrix]:
     """Residuals ``r`` (E_seam = Σ r²) and their Jacobian wrt the flattened fabric positions.
 
@@ -100,60 +152,14 @@ def seam_residuals(Y: np.ndarray, terms: SeamTerms) -> tuple[np.ndarray, sp.csr_
     -------
     r : (terms.n_residuals,) float64 ; J : (terms.n_residuals, 2n) csr_matrix
     """
-    Y = np.asarray(Y, dtype=np.float64).reshape(-1, 2)
-    n = len(Y)
-    rows, cols, vals, res = [], [], [], []
-    row0 = 0
-
-    def put(r: np.ndarray, idx: np.ndarray, g: np.ndarray) -> None:
-        """Gradient g (m, 2) of residuals (rows row0 + arange(m)) wrt vertices idx (m,)."""
-        m = len(idx)
-        rr = np.repeat(row0 + np.arange(m), 2)
-        rows.append(rr)
-        cols.append((2 * idx[:, None] + np.arange(2)).ravel())
-        vals.append(g.ravel())
-
-    Lt = terms.lengths
-    if len(Lt):
-        d1 = Y[Lt[:, 0]] - Y[Lt[:, 1]]
-        d2 = Y[Lt[:, 2]] - Y[Lt[:, 3]]
-        e1 = np.maximum(np.linalg.norm(d1, axis=1), 1e-300)
-        e2 = np.maximum(np.linalg.norm(d2, axis=1), 1e-300)
-        res.append(e1 / e2 - e2 / e1)
-        de1 = 1.0 / e2 + e2 / e1**2
-        de2 = -e1 / e2**2 - 1.0 / e1
-        g1 = (de1 / e1)[:, None] * d1
-        g2 = (de2 / e2)[:, None] * d2
-        put(res[-1], Lt[:, 0], g1)
-        put(res[-1], Lt[:, 1], -g1)
-        put(res[-1], Lt[:, 2], g2)
-        put(res[-1], Lt[:, 3], -g2)
-        row0 += len(Lt)
-    At = terms.angles
-    if len(At):
-        a1, gi, gj, gk = _angle(Y, At[:, 0], At[:, 1], At[:, 2])
-        a2, hi, hj, hk = _angle(Y, At[:, 3], At[:, 4], At[:, 5])
-        res.append(_S * _wrap(a1 - a2))
-        for idx, g in ((At[:, 0], gi), (At[:, 1], gj), (At[:, 2], gk)):
-            put(res[-1], idx, _S * g)
-        for idx, g in ((At[:, 3], hi), (At[:, 4], hj), (At[:, 5], hk)):
-            put(res[-1], idx, -_S * g)
-        row0 += len(At)
-    Ct = terms.cones
-    if len(Ct):
-        a, gi, gj, gk = _angle(Y, Ct[:, 1], Ct[:, 0], Ct[:, 2])
-        res.append(_S * _wrap(a - terms.theta))
-        for idx, g in ((Ct[:, 1], gi), (Ct[:, 0], gj), (Ct[:, 2], gk)):
-            put(res[-1], idx, _S * g)
-        row0 += len(Ct)
-    r = np.concatenate(res) if res else np.zeros(0)
-    if not rows:
-        return r, sp.csr_matrix((0, 2 * n))
-    J = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(row0, 2 * n))
+    n = len(np.asarray(Y).reshape(-1, 2))
+    r, vals = seam_values(Y, terms)
+    rows, cols = seam_structure(terms)
+    J = sp.coo_matrix((vals, (rows, cols)), shape=(terms.n_residuals, 2 * n))
     return r, J.tocsr()
 
 
 def seam_energy(Y: np.ndarray, terms: SeamTerms) -> float:
     """``E_seam`` (Eq. 4)."""
-    r, _ = seam_residuals(Y, terms)
+    r, _ = seam_values(Y, terms)
     return float(r @ r)

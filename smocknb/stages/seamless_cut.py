@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
-from ..seamless.energy import SeamTerms, seam_residuals, seam_terms
+from ..seamless.energy import SeamTerms, seam_structure, seam_terms, seam_values
 from ..seamless.pieces import pieces as face_pieces
 from ..seamless.pieces import split_negative_cones, spread_pieces
 from .base import Params
@@ -33,27 +33,40 @@ from .seam_energy import W_SEAM
 
 
 class RotationalSeamEnergy:
-    """E_seam (Eqs. 4a–4c, weight ``w_c``) over the optimizer's unknowns, rows appended to the others."""
+    """E_seam (Eqs. 4a–4c, weight ``w_c``) over the optimizer's unknowns, rows appended to the others.
+
+    The Jacobian's sparsity is built once (:func:`~smocknb.seamless.energy.seam_structure`); every
+    evaluation computes only the residuals and the entries and appends them to the other blocks' COO
+    arrays (no sparse stacking or format conversion in the optimizer's loop)."""
 
     def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM) -> None:
         self.terms = terms
         self.n_unknowns = n_unknowns
         self.w = float(weight)
+        self.rows, self.cols = seam_structure(terms)
+        self.m = terms.n_residuals
 
     def residuals(self, Y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        r, J = seam_residuals(Y, self.terms)
+        r, v = seam_values(Y, self.terms)
         sw = np.sqrt(self.w)
-        J = sp.csr_matrix((J.data * sw, J.indices, J.indptr), shape=(J.shape[0], self.n_unknowns))
-        return sw * r, J
+        J = sp.coo_matrix((sw * v, (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
+        return sw * r, J.tocsr()
 
     def energy(self, Y: np.ndarray) -> float:
         """``E_seam`` without its weight."""
-        r, _ = seam_residuals(Y, self.terms)
+        r, _ = seam_values(Y, self.terms)
         return float(r @ r)
 
-    def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.spmatrix]:
-        rs, Js = self.residuals(Y)
-        return np.concatenate([r, rs]), sp.vstack([sp.csr_matrix(J), Js]).tocoo()
+    def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.coo_matrix]:
+        """``[r; r_seam]`` and ``[J; J_seam]`` (COO, the same entry order at every call)."""
+        C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
+        rs, v = seam_values(Y, self.terms)
+        sw = np.sqrt(self.w)
+        data = np.concatenate([C.data, sw * v])
+        row = np.concatenate([C.row, self.rows + C.shape[0]])
+        col = np.concatenate([C.col, self.cols])
+        return np.concatenate([r, sw * rs]), sp.coo_matrix((data, (row, col)),
+                                                           shape=(C.shape[0] + self.m, self.n_unknowns))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
