@@ -307,3 +307,11 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
     assert np.array_equal(r, np.concatenate([r0, rs]))
     assert abs(J.tocsr() - sp.vstack([J0, Js]).tocsr()).max() < 1e-15
     assert term.energy(Y) == pytest.approx(float(rs @ rs) / term.w)
+
+
+def test_an_opened_pattern_that_lies_on_itself_is_refused_before_optimizing():
+    V, F = torus(48, 20, seed=2)  # the wavy torus at 700 lines: a piece of its opened pattern wraps onto itself
+    p = Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_3", field__lines=700)
+    with pytest.raises(MeshError, match=r"lies on itself \(.*covered twice.*try another --lines") as e:
+        p.run("open")
+    assert "\n" not in str(e.value)

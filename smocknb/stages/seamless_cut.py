@@ -154,6 +154,7 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
                              "pipeline starts from the open RESCH pattern (leave open__eta at 1).")
     cut: SeamlessCutResult = inputs["cut"]
     op = scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
+    check_lies_flat(op.X_open, cut)
     X = open_slits(op.X_open, cut.tangram, SLIT * float(np.median(op.targets)))
     if X is op.X_open:
         return op
@@ -161,6 +162,32 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
 
     X.flags.writeable = False
     return replace(op, X_open=X)  # targets and rest angles stay those of the pattern
+
+
+OVERLAP = 1e-6  # share of the underlay area that X^o may cover twice (rounding) before it is refused
+
+
+def check_lies_flat(X: np.ndarray, cut: Any) -> None:
+    """Refuse, with one line, an opened pattern ``X`` (n, 2) whose underlay faces lie on each other.
+
+    The cut through the cones (and the rays from the negative ones) should leave pieces that lie flat; where
+    the layout wraps onto itself instead (measured: the wavy torus at 700 lines, a whole underlay face laid
+    on another), the optimizer cannot pull the faces apart without crossing stitching lines, ran its whole
+    schedule and ended tangled. Ending here says so at once."""
+    from ..errors import MeshError
+    from ..validity import overlap_area, signed_areas
+
+    T = cut.tangram.underlay_triangles
+    if len(T) < 2:
+        return
+    total = float(np.abs(signed_areas(X, T)).sum())
+    ov = overlap_area(X, T)
+    if ov > OVERLAP * total:
+        L = cut.n_lines
+        raise MeshError(f"the opened pattern lies on itself ({ov / total:.2%} of its underlay area covered twice, "
+                        f"{cut.n_pieces} fabric piece(s), {len(cut.design.cut.cones)} cones) at {L} stitching "
+                        f"lines, so it cannot be sewn flat: try another --lines (field__lines, e.g. {int(L * 0.6)} "
+                        f"or {int(L * 1.3)}), smooth the surface, or use a pattern of another symmetry.")
 
 
 SLIT = 0.05  # the sides of a slit are moved this many target edge lengths apart
