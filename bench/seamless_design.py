@@ -10,7 +10,9 @@ the built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sp
 blob with a triangulation about three times denser on one side (250 lines) and a dome with a second boundary
 loop cut into its flank and a wavy rim (200 lines), all from ``tests/closed_surfaces.py``. A run that
 fails prints its one-line error in the row instead of the figures. Every stage is
-timed by the Pipeline (``pipe.timings``); the table shows medians over ``--runs`` fresh runs. On a shared
+timed by the Pipeline (``pipe.timings``, wall clock); "total CPU" is the process's CPU time over the whole
+design (``time.process_time``), which a busy machine inflates far less. The table shows medians over
+``--runs`` fresh runs. On a shared
 machine compare rows of one run, not across runs.
 """
 
@@ -63,9 +65,9 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
     args = ap.parse_args()
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
-          + " | total (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
+          + " | total (s) | total CPU (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
             "preview: distance mean / max (of diag) |")
-    print("|---" * (13 + len(STAGES)) + "|")
+    print("|---" * (14 + len(STAGES)) + "|")
     for name, mesh, lines, kw in surfaces(args.surfaces):
         lines = args.lines or lines
         for pat in args.patterns:
@@ -74,11 +76,12 @@ def main() -> None:
             try:
                 for _ in range(args.runs):
                     p = Pipeline(mesh=mesh, pattern=pat, field__lines=lines, **kw)
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", RuntimeWarning)
                         p.run("preview")
                     T["total"].append(time.perf_counter() - t0)
+                    T["cpu"].append(time.process_time() - c0)
                     for s in STAGES:
                         T[s].append(p.timings[s])
             except SmockError as err:
@@ -93,7 +96,7 @@ def main() -> None:
             cr = v.stitch_crossings + v.stitch_edge_crossings if v is not None else -1
             print(f"| {name} | {pat} | {cut.n_lines} | {len(p.field.yc.V)}/{len(p.field.yc.F)} | "
                   f"{len(cut.design.cut.cones)} | {cut.n_pieces} | " + " | ".join(f"{med[s]:.2f}" for s in STAGES)
-                  + f" | {med['total']:.2f} | {opt.E_shape:.2e} | {opt.E_seam:.2e} | "
+                  + f" | {med['total']:.2f} | {med['cpu']:.2f} | {opt.E_shape:.2e} | {opt.E_seam:.2e} | "
                     f"{opt.seam_mismatch:.2%} / {opt.edge_mismatch:.2%} | {opt.converged} | {cr} | "
                     f"{pv['distance_mean']:.3f} / {pv['distance_max']:.3f} |", flush=True)
 
