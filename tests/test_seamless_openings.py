@@ -73,9 +73,11 @@ def test_a_point_off_the_surface_and_a_radius_holding_no_cell_are_refused():
 def _open_design() -> Pipeline:
     if "p" not in _runs:
         mesh = _sphere()
-        x = mesh.V[np.argmax(mesh.V[:, 0])]  # a point on the +x flank, a radius; the lowest point, a fraction
+        # a point on the -x flank with a radius, the highest point with a fraction: the cut reaches these rims
+        # with no turn, so X^o has coincident seam sides, which the open stage moves apart
+        x = mesh.V[np.argmin(mesh.V[:, 0])]
         p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=100,
-                     field__open_around=[{"at": tuple(x), "radius": 0.35}, {"at": "bottom", "fraction": 0.05}])
+                     field__open_around=[{"at": tuple(x), "radius": 0.4}, {"at": "top", "fraction": 0.05}])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             p.run("optimize")
@@ -91,16 +93,16 @@ def test_cells_around_the_given_points_are_left_open_and_the_design_converges():
     assert len(fld.open_centres) == 2
     c_all = whole.field.yc.V[whole.field.yc.F].mean(axis=1)
     c_kept = fld.yc.V[fld.yc.F].mean(axis=1)
-    x = p.target().V[np.argmax(p.target().V[:, 0])]
-    # the radius opening: every cell of the whole lattice within 0.35 of the point is gone, none kept within it
+    x = p.target().V[np.argmin(p.target().V[:, 0])]
+    # the radius opening: every cell of the whole lattice within 0.4 of the point is gone, none kept within it
     assert np.linalg.norm(fld.open_centres[0] - x) < 1e-9
-    assert np.linalg.norm(c_kept - x, axis=1).min() > 0.35
-    assert fld.open_radii[0] <= 0.35 + 1e-12
-    inside = np.linalg.norm(c_all - x, axis=1) <= 0.35
+    assert np.linalg.norm(c_kept - x, axis=1).min() > 0.4
+    assert fld.open_radii[0] <= 0.4 + 1e-12
+    inside = np.linalg.norm(c_all - x, axis=1) <= 0.4
     assert inside.sum() >= 3
-    # the fraction opening: about 5 % of the area around the lowest point
+    # the fraction opening: about 5 % of the area around the highest point
     assert fld.open_fractions[1] == pytest.approx(0.05, abs=0.02)
-    assert fld.open_centres[1, 2] == p.target().V[:, 2].min()
+    assert fld.open_centres[1, 2] == p.target().V[:, 2].max()
     assert np.linalg.norm(c_kept - fld.open_centres[1], axis=1).min() >= fld.open_radii[1] - 1e-12
     lost = 1 - len(fld.yc.F) / len(whole.field.yc.F)
     assert lost == pytest.approx(fld.open_fractions.sum(), abs=0.03)
@@ -176,3 +178,5 @@ def test_coincident_sides_of_a_seam_are_opened_apart_in_the_start_layout():
     X0 = np.asarray(p.cut.tangram.X_open)
     assert len(cKDTree(X0).query_pairs(1e-9))  # the layout of X^o has them ...
     assert not len(cKDTree(np.asarray(p.open.X_open)).query_pairs(1e-3 * np.median(p.open.targets)))  # ... open has not
+    T = p.cut.tangram.underlay_triangles
+    assert np.all(np.sign(signed_areas(np.asarray(p.open.X_open), T)) == np.sign(signed_areas(X0, T)))

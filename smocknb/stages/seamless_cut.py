@@ -155,7 +155,13 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
     cut: SeamlessCutResult = inputs["cut"]
     op = scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
     check_lies_flat(op.X_open, cut)
-    X = open_slits(op.X_open, cut.tangram, SLIT * float(np.median(op.targets)))
+    X = op.X_open
+    for gap in SLIT:  # the widest opening of the slits that turns no underlay triangle over
+        X = open_slits(op.X_open, cut.tangram, gap * float(np.median(op.targets)))
+        if X is op.X_open or _same_turn(op.X_open, X, cut.tangram.underlay_triangles):
+            break
+    else:
+        X = op.X_open
     if X is op.X_open:
         return op
     from dataclasses import replace
@@ -190,7 +196,16 @@ def check_lies_flat(X: np.ndarray, cut: Any) -> None:
                         f"or {int(L * 1.3)}), smooth the surface, or use a pattern of another symmetry.")
 
 
-SLIT = 0.05  # the sides of a slit are moved this many target edge lengths apart
+# the sides of a slit are moved this many target edge lengths apart (the first that flips no triangle):
+# on a sphere opened at the top and at -x, 0.05 let the optimizer stall at E_shape 3.5 against the crossing
+# guard, 0.25 and 0.5 both reached the tolerance
+SLIT = (0.25, 0.1, 0.05)
+
+
+def _same_turn(X0: np.ndarray, X: np.ndarray, T: np.ndarray) -> bool:
+    from ..validity import signed_areas
+
+    return bool(np.all(np.sign(signed_areas(X, T)) == np.sign(signed_areas(X0, T)))) if len(T) else True
 
 
 def open_slits(X: np.ndarray, pt: Any, gap: float) -> np.ndarray:
