@@ -24,7 +24,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
-from ..seamless.energy import SeamTerms, seam_residuals, seam_terms
+from ..seamless.energy import SeamTerms, seam_structure, seam_terms, seam_values
 from ..seamless.pieces import pieces as face_pieces
 from ..seamless.pieces import split_negative_cones, spread_pieces
 from .base import Params
@@ -34,27 +34,40 @@ from .seam_energy import W_SEAM
 
 
 class RotationalSeamEnergy:
-    """E_seam (Eqs. 4a–4c, weight ``w_c``) over the optimizer's unknowns, rows appended to the others."""
+    """E_seam (Eqs. 4a–4c, weight ``w_c``) over the optimizer's unknowns, rows appended to the others.
+
+    The Jacobian's sparsity is built once (:func:`~smocknb.seamless.energy.seam_structure`); every
+    evaluation computes only the residuals and the entries and appends them to the other blocks' COO
+    arrays (no sparse stacking or format conversion in the optimizer's loop)."""
 
     def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM) -> None:
         self.terms = terms
         self.n_unknowns = n_unknowns
         self.w = float(weight)
+        self.rows, self.cols = seam_structure(terms)
+        self.m = terms.n_residuals
 
     def residuals(self, Y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        r, J = seam_residuals(Y, self.terms)
+        r, v = seam_values(Y, self.terms)
         sw = np.sqrt(self.w)
-        J = sp.csr_matrix((J.data * sw, J.indices, J.indptr), shape=(J.shape[0], self.n_unknowns))
-        return sw * r, J
+        J = sp.coo_matrix((sw * v, (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
+        return sw * r, J.tocsr()
 
     def energy(self, Y: np.ndarray) -> float:
         """``E_seam`` without its weight."""
-        r, _ = seam_residuals(Y, self.terms)
+        r, _ = seam_values(Y, self.terms)
         return float(r @ r)
 
-    def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.spmatrix]:
-        rs, Js = self.residuals(Y)
-        return np.concatenate([r, rs]), sp.vstack([sp.csr_matrix(J), Js]).tocoo()
+    def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.coo_matrix]:
+        """``[r; r_seam]`` and ``[J; J_seam]`` (COO, the same entry order at every call)."""
+        C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
+        rs, v = seam_values(Y, self.terms)
+        sw = np.sqrt(self.w)
+        data = np.concatenate([C.data, sw * v])
+        row = np.concatenate([C.row, self.rows + C.shape[0]])
+        col = np.concatenate([C.col, self.cols])
+        return np.concatenate([r, sw * rs]), sp.coo_matrix((data, (row, col)),
+                                                           shape=(C.shape[0] + self.m, self.n_unknowns))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -193,4 +206,85 @@ def seamless_open(inputs: dict[str, Any], params: Params) -> OpenResult:
         raise ParameterError("open__eta < 1 (a half-closed start) is for translational patterns; the seamless "
                              "pipeline starts from the open RESCH pattern (leave open__eta at 1).")
     cut: SeamlessCutResult = inputs["cut"]
-    return scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
+    op = scaled_open(cut.tangram, np.asarray(cut.tangram.X_open, dtype=np.float64), cut.Y_closed, 1.0)
+    check_lies_flat(op.X_open, cut)
+    X = op.X_open
+    for gap in SLIT:  # the widest opening of the slits that turns no underlay triangle over
+        X = open_slits(op.X_open, cut.tangram, gap * float(np.median(op.targets)))
+        if X is op.X_open or _same_turn(op.X_open, X, cut.tangram.underlay_triangles):
+            break
+    else:
+        X = op.X_open
+    if X is op.X_open:
+        return op
+    from dataclasses import replace
+
+    X.flags.writeable = False
+    return replace(op, X_open=X)  # targets and rest angles stay those of the pattern
+
+
+OVERLAP = 1e-6  # share of the underlay area that X^o may cover twice (rounding) before it is refused
+
+
+def check_lies_flat(X: np.ndarray, cut: Any) -> None:
+    """Refuse, with one line, an opened pattern ``X`` (n, 2) whose underlay faces lie on each other.
+
+    The cut through the cones (and the rays from the negative ones) should leave pieces that lie flat; where
+    the layout wraps onto itself instead (measured: the wavy torus at 700 lines, a whole underlay face laid
+    on another), the optimizer cannot pull the faces apart without crossing stitching lines, ran its whole
+    schedule and ended tangled. Ending here says so at once."""
+    from ..errors import MeshError
+    from ..validity import overlap_area, signed_areas
+
+    T = cut.tangram.underlay_triangles
+    if len(T) < 2:
+        return
+    total = float(np.abs(signed_areas(X, T)).sum())
+    ov = overlap_area(X, T)
+    if ov > OVERLAP * total:
+        L = cut.n_lines
+        raise MeshError(f"the opened pattern lies on itself ({ov / total:.2%} of its underlay area covered twice, "
+                        f"{cut.n_pieces} fabric piece(s), {len(cut.design.cut.cones)} cones) at {L} stitching "
+                        f"lines, so it cannot be sewn flat: try another --lines (field__lines, e.g. {int(L * 0.6)} "
+                        f"or {int(L * 1.3)}), smooth the surface, or use a pattern of another symmetry.")
+
+
+# the sides of a slit are moved this many target edge lengths apart (the first that flips no triangle):
+# on a sphere opened at the top and at -x, 0.05 let the optimizer stall at E_shape 3.5 against the crossing
+# guard, 0.25 and 0.5 both reached the tolerance
+SLIT = (0.25, 0.1, 0.05)
+
+
+def _same_turn(X0: np.ndarray, X: np.ndarray, T: np.ndarray) -> bool:
+    from ..validity import signed_areas
+
+    return bool(np.all(np.sign(signed_areas(X, T)) == np.sign(signed_areas(X0, T)))) if len(T) else True
+
+
+def open_slits(X: np.ndarray, pt: Any, gap: float) -> np.ndarray:
+    """``X`` (n, 2) with the fabric vertices that lie on top of another one (the two sides of a seam laid out
+    in one chart without a turn between them: a lattice ray that does not split the disk, or a cut between
+    the rim and the cut tree with no holonomy) each moved by ``gap`` towards the middle of its own faces.
+
+    Coincident copies make every step of the optimizer cross their stitching lines and underlay edges (the
+    crossing guard then rejects all steps and E_shape never leaves its start value); opened by a little
+    they are an ordinary seam, sewn by E_seam. Returns ``X`` itself when no vertex coincides."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(X).query_pairs(1e-9 * max(gap, 1e-300), output_type="ndarray")
+    if len(pairs) == 0:
+        return X
+    faces = [np.asarray(f, dtype=np.int64) for f in (*pt.underlay_triangles, *pt.pleat_faces)]
+    flat = np.concatenate(faces)
+    fid = np.repeat(np.arange(len(faces)), [len(f) for f in faces])
+    cnt = np.bincount(fid).astype(np.float64)
+    cen = np.stack([np.bincount(fid, weights=X[flat, c]) for c in range(2)], axis=1) / cnt[:, None]
+    deg = np.bincount(flat, minlength=len(X)).astype(np.float64)
+    mid = np.stack([np.bincount(flat, weights=cen[fid, c], minlength=len(X)) for c in range(2)], axis=1)
+    moved = np.unique(pairs)
+    d = mid[moved] / np.maximum(deg[moved], 1.0)[:, None] - X[moved]
+    norm = np.linalg.norm(d, axis=1)
+    ok = (deg[moved] > 0) & (norm > 0)
+    out = np.array(X, dtype=np.float64)
+    out[moved[ok]] += gap * d[ok] / norm[ok, None]
+    return out
