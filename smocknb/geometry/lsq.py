@@ -226,6 +226,69 @@ class ReusedFactorSolver:
 DENSE_MAX = 300
 
 
+# A sparse symmetric system whose reverse Cuthill–McKee bandwidth ``w`` keeps ``n · w²`` below this many
+# multiply-adds is solved by banded Cholesky (LAPACK ``pbtrf``) instead of sparse LU: a ring-shaped full
+# pattern of 576 unknowns has ``w = 47`` and factors in a quarter of SuperLU's time (its ordering and set-up
+# per call dominate at this size; bench/closing_factor.py prints both).
+BAND_MAX_WORK = 30_000_000
+
+
+class BandedCholesky:
+    """Banded Cholesky of a symmetric matrix of one fixed sparsity structure, in reverse Cuthill–McKee order.
+
+    The ordering, the bandwidth and the place of every stored entry in LAPACK's lower band storage are
+    computed once; each :meth:`solve` scatters the values, factors and solves.
+
+    Parameters
+    ----------
+    perm : (n,) int64 — new index ``i`` holds old unknown ``perm[i]``
+    sel : (k,) int64 — entries of the CSC data vector on or below the diagonal in the new order
+    flat : (k,) int64 — their flat positions in the (w + 1, n) band array
+    width : int — bandwidth ``w``
+    """
+
+    def __init__(self, perm: np.ndarray, sel: np.ndarray, flat: np.ndarray, width: int) -> None:
+        self.perm, self.sel, self.flat, self.width = perm, sel, flat, width
+        self.n = len(perm)
+
+    @classmethod
+    def of(cls, indices: np.ndarray, indptr: np.ndarray, n: int,
+           max_work: float | None = None) -> BandedCholesky | None:
+        """The banded solver for a symmetric CSC structure, or None when ``n · w²`` exceeds ``max_work``
+        (default ``BAND_MAX_WORK``) and sparse LU is the cheaper factorization."""
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        limit = BAND_MAX_WORK if max_work is None else max_work
+        if n == 0:
+            return None
+        pattern = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+        perm = np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        row = inv[np.asarray(indices, dtype=np.int64)]
+        col = inv[np.repeat(np.arange(n), np.diff(indptr))]
+        width = int(np.max(np.abs(row - col), initial=0))
+        if n * float(width) ** 2 > limit:
+            return None
+        sel = np.flatnonzero(row >= col)
+        return cls(perm, sel, (row[sel] - col[sel]) * n + col[sel], width)
+
+    def solve(self, data: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Solve ``(A + diag(shift)) x = b`` for ``A`` given by its CSC data vector (k,); raises
+        ``np.linalg.LinAlgError`` when the matrix is not positive definite."""
+        import scipy.linalg as sla
+
+        ab = np.zeros((self.width + 1) * self.n)
+        ab[self.flat] = data[self.sel]
+        ab = ab.reshape(self.width + 1, self.n)
+        ab[0] += shift[self.perm]
+        c = sla.cholesky_banded(ab, lower=True, check_finite=False)
+        x = sla.cho_solve_banded((c, True), b[self.perm], check_finite=False)
+        out = np.empty_like(x)
+        out[self.perm] = x
+        return out
+
+
 class _FixedNormal:
     """``JᵀJ`` and ``Jᵀr`` for one fixed COO structure ``(rows, cols)`` of ``J``, dense or in fixed CSC."""
 
@@ -237,6 +300,7 @@ class _FixedNormal:
         if self.dense:  # flat positions of every pair in the (n, n) matrix, both triangles
             c = np.asarray(cols, dtype=np.int64)
             self.flat = c[ne.ib] * n + c[ne.ia]
+        self.band = None if self.dense else BandedCholesky.of(ne.indices, ne.indptr, n)
 
     def assemble(self, vals: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(H, g): ``H`` the (n, n) dense array or the CSC data vector (nnz,), ``g`` (n,) = ``Jᵀr``."""
@@ -263,6 +327,8 @@ class _FixedNormal:
             A = H.copy()
             A[np.diag_indices(self.n)] += shift
             return sla.cho_solve(sla.cho_factor(A, lower=True, check_finite=False), b, check_finite=False)
+        if self.band is not None:
+            return self.band.solve(H, shift, b)
         data = H.copy()
         data[self.ne.diagpos] += shift
         A = sp.csc_matrix((data, self.ne.indices, self.ne.indptr), shape=(self.n, self.n))
@@ -285,6 +351,7 @@ def levenberg_marquardt_fixed(
     stall_rtol: float = 1e-6,
     positive_floor: float = np.inf,
     positive_rtol: float = 1e-3,
+    positive_window: int | None = None,
 ) -> LMResult:
     """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
 
@@ -297,12 +364,13 @@ def levenberg_marquardt_fixed(
     trajectories of the earlier sparse-matrix loop.) Stops when the cost or gradient is
     below tolerance, a step below ``xtol``, less than ``stall_rtol`` relative decrease over ``stall_window``
     iterations, or no decrease the model predicts. ``positive_floor``: a cost above which the solve also ends
-    when it has fallen by less than ``positive_rtol`` (relative) over ``stall_window`` iterations — a positive
-    minimum approached slowly, which the caller knows is far from zero (a cheaper verdict than creeping on
-    to ``max_iterations``).
+    when it has fallen by less than ``positive_rtol`` (relative) over ``positive_window`` iterations (default
+    ``stall_window``) — a positive minimum approached slowly, which the caller knows is far from zero (a
+    cheaper verdict than creeping on to ``max_iterations``).
     """
     z = np.array(z0, dtype=np.float64)
     normal = _FixedNormal(rows, cols, len(z))
+    pwin = stall_window if positive_window is None else positive_window
     r, v = fun(z)
     cost = 0.5 * float(r @ r)
     lam = 1e-4
@@ -314,8 +382,13 @@ def levenberg_marquardt_fixed(
         history.append(cost)
         if len(history) > stall_window:
             old = history[-stall_window - 1]
-            if old - cost <= stall_rtol * old or (cost > positive_floor and old - cost <= positive_rtol * old):
+            if old - cost <= stall_rtol * old:
                 message = "stalled: no progress over the last iterations"
+                break
+        if cost > positive_floor and len(history) > pwin:
+            old = history[-pwin - 1]
+            if old - cost <= positive_rtol * old:
+                message = "stalled: a positive minimum approached slowly"
                 break
         H, g = normal.assemble(v, r)
         if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:

@@ -56,7 +56,13 @@ PARAMS = (
 PATH_STALL = (4, 1e-2)
 FINAL_STALL = (25, 1e-6)
 RESTART_STALL = (10, 1e-4)
+# (window, relative decrease) below which the final step and the restarts end when their cost is a thousandfold
+# above the tolerance (a positive minimum approached slowly; ending intermediate steps the same way, at 5 %
+# over four iterations, saved a third of the radial braid's closing but led HEART into another of its flexed
+# configurations)
+FINAL_POSITIVE = (8, 1e-3)
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
+SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
 
 @dataclass(frozen=True)
@@ -139,6 +145,11 @@ class _System:
         )
         return r, (J if coo else J.tocsr())
 
+    def cost(self, z: np.ndarray, eta: float = 0.0) -> float:
+        """The Eq. (1) cost ``0.5 |r|²`` at ``z`` (in units of ``unit``)."""
+        r, _ = self.residuals(z, eta, jac=False)
+        return 0.5 * float(r @ r)
+
     def measure(self, z: np.ndarray, eta: float) -> tuple[float, float]:
         """(stitching, rigid) residual: max over edges of the length error, in the pattern's units."""
         X, T = self._xt(z)
@@ -189,7 +200,8 @@ class _System:
         return np.concatenate([self.wr * (Lr - self.rl), self.ws * ds.ravel()]), np.concatenate([self.wr * vr, const])
 
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
-              stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None) -> tuple[np.ndarray, int]:
+              stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None,
+              positive: tuple[int, float] | None = None) -> tuple[np.ndarray, int]:
         """LM solve with three sparse gauge rows: vertex ``a`` stays put, ``b`` keeps its direction from ``a``.
 
         ``a`` is the underlay vertex nearest the centroid of ``z0``, ``b`` the one farthest from ``a``. The rows
@@ -200,7 +212,8 @@ class _System:
         it dense, and each factorization cost a dense one). ``stall``: (window, relative decrease) below which
         the solve ends at a positive minimum. ``tolerance`` (per unit length, as the verdict's): a cost so large
         that some residual exceeds it a thousandfold (``0.5 · m · (1e3 · tolerance)²`` for ``m`` residuals) ends
-        the solve once it falls by less than 0.1 % over the stall window (a positive minimum approached slowly).
+        the solve once it falls by less than ``positive[1]`` (default 0.1 %) over ``positive[0]`` iterations
+        (default the stall window): a positive minimum approached slowly.
         """
         X0, _ = self._xt(z0)
         X0 = X0.copy()
@@ -223,8 +236,10 @@ class _System:
             return np.concatenate([r, g]), np.concatenate([v, gvals])
 
         floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
+        pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
         res = levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
-                                        stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor)
+                                        stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor,
+                                        positive_rtol=prtol, positive_window=pwin)
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
@@ -437,7 +452,7 @@ def close_tangram(
         # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
         z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
                               stall=PATH_STALL if eta > 0 else FINAL_STALL,
-                              tolerance=params.tolerance if eta == 0 else None)
+                              tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE)
         z = system.align(z)
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)
@@ -453,16 +468,20 @@ def close_tangram(
     if worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
         # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
-        # ends in the minimum already found (to 0.1 %)
+        # ends in the minimum already found: its Eq. (1) cost within SAME_MINIMUM (the largest residual of a
+        # minimum approached slowly still moves in its last digits, the cost much less)
         feasible = [c for c in path[1:-1] if worst(c) < tol]
         starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
+        full_cost = system.cost(system.pack(full.X, full.periods))
         for start in (path[k] for k in starts):
             zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
-                                   stall=RESTART_STALL, tolerance=params.tolerance)
+                                   stall=RESTART_STALL, tolerance=params.tolerance, positive=FINAL_POSITIVE)
             zz = system.align(zz)
             st, rig = system.measure(zz, 0.0)
-            same = abs(max(st, rig) - worst(full)) <= 1e-3 * worst(full)
+            cost = system.cost(zz)
+            same = abs(cost - full_cost) <= SAME_MINIMUM * full_cost
             if max(st, rig) < worst(full):
+                full_cost = cost
                 X, T = system.unpack(zz)
                 full = Configuration(0.0, X.copy(), T.copy(), st, rig, its)
                 path[-1] = full
