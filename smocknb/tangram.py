@@ -192,12 +192,23 @@ class Tangram:
 # ---------------------------------------------------------------------- construction
 
 
-def build_tangram(pattern: UnitPattern | FinitePattern) -> Tangram:
-    """Tangram graph of a unit pattern (one periodic cell) or of a finite pattern."""
+UNDERLAY_RULES = ("nearest", "all")
+
+
+def build_tangram(pattern: UnitPattern | FinitePattern, underlay_rule: str = "nearest") -> Tangram:
+    """Tangram graph of a unit pattern (one periodic cell) or of a finite pattern.
+
+    ``underlay_rule`` says which candidate edges (grid edges and cell diagonals) joining two different
+    stitching lines are underlay edges (Def. 4.1): ``"nearest"`` (the default) keeps, for each pair of lines,
+    only those at the pair's minimum distance; ``"all"`` keeps every one, as Def. 4.1 reads literally. The
+    two are compared over the pattern library by ``bench/underlay_rules.py`` (README).
+    """
+    if underlay_rule not in UNDERLAY_RULES:
+        raise PatternError(f"underlay_rule must be one of {', '.join(UNDERLAY_RULES)}; got {underlay_rule!r}.")
     if isinstance(pattern, UnitPattern):
-        return _build(pattern, *_periodic_grid(pattern))
+        return _build(pattern, *_periodic_grid(pattern), rule=underlay_rule)
     if isinstance(pattern, FinitePattern):
-        return _build(pattern, *_finite_grid(pattern))
+        return _build(pattern, *_finite_grid(pattern), rule=underlay_rule)
     raise PatternError(f"expected a UnitPattern or FinitePattern; got {type(pattern).__name__}.")
 
 
@@ -315,10 +326,11 @@ class _HalfEdges:
     stitch: np.ndarray  # joins two points of one line copy
 
 
-def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_shifts, lines, cand) -> Tangram:
+def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_shifts, lines, cand, *,
+           rule: str = "nearest") -> Tangram:
     """Build the Tangram graph step by step, in the order of Sec. 4.1–4.3 of the paper."""
     grid = _index_lines(periodic, positions, periods, lines, cand, quad_shifts, tri_shifts)
-    C = _underlay_candidates(grid, *cand)  # Def. 4.1
+    C = _underlay_candidates(grid, *cand, rule=rule)  # Def. 4.1
     T, TS, crossing_d1, crossing_tris = _triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
     H = _half_edges(grid, C, T, TS, crossing_d1)
     n_comp, comp = _graph_faces(H, len(T))
@@ -373,9 +385,10 @@ def _index_lines(periodic: bool, positions: np.ndarray, periods: np.ndarray, lin
     return _Grid(periodic, positions, periods, line_of, line_shift, EdgeKeyer(n, bound))
 
 
-def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray) -> _Candidates:
+def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray, *,
+                         rule: str = "nearest") -> _Candidates:
     """Step 1 (Def. 4.1): underlay edges are the candidate edges (grid edges and cell diagonals) that join two
-    different stitching-line copies at their minimum distance."""
+    different stitching-line copies at their minimum distance (``rule="all"``: every one that joins two)."""
     ckey, _ = grid.keys(ci, cj, cs)
     ckey, first = np.unique(ckey, return_index=True)
     ci, cj, cs = ci[first], cj[first], cs[first]
@@ -385,7 +398,9 @@ def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.nda
     pair_keys = EdgeKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
     pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
-    if between.any():
+    if rule == "all":
+        is_under[between] = True
+    elif between.any():
         pk = pkey[between]
         uk, inv = np.unique(pk, return_inverse=True)
         dmin = np.full(len(uk), np.inf)

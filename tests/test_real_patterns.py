@@ -161,3 +161,54 @@ def test_stitch_across_a_notch_of_the_outline(tmp_path, capsys):
     path = tmp_path / "notch.obj"
     path.write_text(full_obj_text(q))
     assert main(["pattern", str(path), "--json"]) == 0
+
+
+def _line_in_a_ring(w):
+    """A 5×4 grid with a horizontal line ℓ in its middle cell ringed by eight short stitches, middle column
+    ``w`` wide: under smocknb's rule ℓ lies in one pleat face surrounded by four underlay faces (the structure
+    the paper draws for Fig. 28)."""
+    xs = np.array([0.0, 1.0, 2.0, 2.0 + w, 3.0 + w, 4.0 + w])
+    V = np.array([(x, y) for y in range(5) for x in xs], dtype=float)
+    faces = [(6 * j + i, 6 * j + i + 1, 6 * j + i + 7, 6 * j + i + 6) for j in range(4) for i in range(5)]
+
+    def v(i, j):
+        return 6 * j + i
+
+    lines = ((v(1, 1), v(1, 0)), (v(4, 0), v(4, 1)), (v(4, 2), v(5, 2)), (v(2, 2), v(3, 2)), (v(0, 2), v(1, 2)),
+             (v(1, 3), v(1, 4)), (v(4, 3), v(4, 4)), (v(2, 3), v(3, 4)), (v(2, 0), v(3, 1)))
+    return FinitePattern(name="ring", vertices=V, faces=faces, lines=tuple(np.array(ln) for ln in lines))
+
+
+def test_fig28_file_is_ill_constrained_under_both_underlay_rules_with_the_reason(tmp_path, capsys):
+    """The widened pattern (the tool's file of the paper's Fig. 28 is the widened pinwheel): ill-constrained
+    whichever underlay-edge rule builds its Tangram, and the command line's reason names the crossing."""
+    for rule in ("nearest", "all"):
+        res = close_tangram(build_tangram(_pinwheel(2.1541), underlay_rule=rule))
+        assert not res.well_constrained and "no closed configuration" in res.reason
+        assert close_tangram(build_tangram(_pinwheel(1.0), underlay_rule=rule)).well_constrained
+    f = tmp_path / "fsp_bad.obj"
+    f.write_text(full_obj_text(_pinwheel(2.1541)))
+    assert main(["pattern", str(f), "--json"]) == 0
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert d["well_constrained"] is False
+    assert "no closed configuration" in d["reason"] and "crossing inside a pleat face" in d["reason"]
+
+
+def test_underlay_rules_on_the_ring_and_twisted_square():
+    """Why smocknb keeps only the edges at each line pair's minimum distance: the literal rule (every edge
+    joining two lines) makes the ring's ℓ unclosable even at unit width (the tool's own 'good' example) and
+    TWISTED_SQUARE ill-constrained, while the nearest rule gives the ring the four underlay faces around ℓ."""
+    ring = build_tangram(_line_in_a_ring(1.0))
+    assert (len(ring.underlay_faces), len(ring.pleat_faces)) == (4, 1)
+    assert close_tangram(ring).well_constrained
+    assert not close_tangram(build_tangram(_line_in_a_ring(1.0), underlay_rule="all")).well_constrained
+    ts = load_pattern("twisted_square")
+    assert close_tangram(build_tangram(ts)).well_constrained
+    assert not close_tangram(build_tangram(ts, underlay_rule="all")).well_constrained
+
+
+def test_unknown_underlay_rule_is_refused():
+    with pytest.raises(PatternError, match="underlay_rule must be one of nearest, all"):
+        build_tangram(load_pattern("arrow"), underlay_rule="shortest")

@@ -278,9 +278,9 @@ class BandedCholesky:
         ``np.linalg.LinAlgError`` when the matrix is not positive definite."""
         import scipy.linalg as sla
 
-        ab = np.zeros((self.width + 1) * self.n)
-        ab[self.flat] = data[self.sel]
-        ab = ab.reshape(self.width + 1, self.n)
+        flat = np.zeros((self.width + 1) * self.n)
+        flat[self.flat] = data[self.sel]
+        ab = flat.reshape(self.width + 1, self.n)
         ab[0] += shift[self.perm]
         c = sla.cholesky_banded(ab, lower=True, check_finite=False)
         x = sla.cho_solve_banded((c, True), b[self.perm], check_finite=False)

@@ -495,6 +495,9 @@ def close_tangram(
             f"no closed configuration: closing leaves stitching residual {full.stitch_residual:.3g} and "
             f"rigid residual {full.rigid_residual:.3g} (tolerance {tol:g}); underlay faces would distort"
         )
+        crossing = [w for w in tg.warnings if "not planar" in w]
+        if crossing:  # the under-constrained widened pattern of Fig. 28 is of this kind
+            reason += f" ({crossing[0].split(':')[0]})"
     flexes = _flexes(tg, full.X, full.periods) if ok else -1
     closed_cfg = full
     if params.eta > 0:
