@@ -301,6 +301,8 @@ class _FixedNormal:
             c = np.asarray(cols, dtype=np.int64)
             self.flat = c[ne.ib] * n + c[ne.ia]
         self.band = None if self.dense else BandedCholesky.of(ne.indices, ne.indptr, n)
+        if not self.dense:  # column of every stored entry: H @ x as one bincount (no sparse matrix per call)
+            self.entry_col = np.repeat(np.arange(n), np.diff(ne.indptr))
 
     def assemble(self, vals: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(H, g): ``H`` the (n, n) dense array or the CSC data vector (nnz,), ``g`` (n,) = ``Jᵀr``."""
@@ -317,7 +319,7 @@ class _FixedNormal:
     def matvec(self, H: np.ndarray, x: np.ndarray) -> np.ndarray:
         if self.dense:
             return H @ x
-        return sp.csc_matrix((H, self.ne.indices, self.ne.indptr), shape=(self.n, self.n)) @ x
+        return np.bincount(self.ne.indices, weights=H * x[self.entry_col], minlength=self.n)
 
     def solve_damped(self, H: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Solve ``(H + diag(shift)) x = b``; raises ``np.linalg.LinAlgError`` when it is not positive definite."""
