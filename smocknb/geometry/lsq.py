@@ -227,9 +227,9 @@ DENSE_MAX = 300
 
 
 # A sparse symmetric system whose reverse Cuthill–McKee bandwidth ``w`` keeps ``n · w²`` below this many
-# multiply-adds is solved by banded Cholesky (LAPACK ``pbtrf``) instead of sparse LU: a ring-shaped full
-# pattern of 576 unknowns has ``w = 47`` and factors in a quarter of SuperLU's time (its ordering and set-up
-# per call dominate at this size; bench/closing_factor.py prints both).
+# multiply-adds is solved by banded Cholesky (LAPACK ``pbtrf``) instead of sparse LU: on radial and
+# letter-shaped full patterns SuperLU's ordering and set-up per call cost more than the band's arithmetic
+# (bench/closing_factor.py closes radial grids both ways).
 BAND_MAX_WORK = 30_000_000
 
 

@@ -1,0 +1,71 @@
+"""Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
+
+Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
+forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
+(reverse Cuthill–McKee order) and once with SuperLU (``BAND_MAX_WORK = 0``), alternately, three times each;
+the script prints the median CPU seconds of ``close_tangram``, the number of factorizations and the
+bandwidth. Both must give the same verdict.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import smocknb.geometry.lsq as lsq
+from smocknb import close_tangram, load_pattern
+from smocknb.pattern import FinitePattern
+
+
+def radial(m: int, n: int, growth: float = 1.09) -> FinitePattern:
+    p = load_pattern("braid").tile(m, n)
+    V = np.asarray(p.vertices, dtype=float)
+    th = (V[:, 0] - V[:, 0].min()) / np.ptp(V[:, 0]) * np.deg2rad(300.0)
+    r = 4.0 * growth ** (V[:, 1] - V[:, 1].min())
+    return FinitePattern(name=f"radial {m}x{n}", vertices=np.stack([r * np.cos(th), r * np.sin(th)], axis=1),
+                         faces=p.faces, lines=p.lines)
+
+
+def main() -> None:
+    default = lsq.BAND_MAX_WORK
+    counts = {"n": 0}
+    solve = lsq._FixedNormal.solve_damped
+
+    def counted(self, H, shift, b):  # type: ignore[no-untyped-def]
+        counts["n"] += 1
+        return solve(self, H, shift, b)
+
+    lsq._FixedNormal.solve_damped = counted  # type: ignore[method-assign]
+    print("| pattern | unknowns | bandwidth | factorizations | banded CPU (s) | sparse LU CPU (s) | verdict |")
+    print("|---|---|---|---|---|---|---|")
+    for m, n in ((16, 4), (24, 6), (36, 8)):
+        p = radial(m, n)
+        times: dict[int, list[float]] = {default: [], 0: []}
+        verdicts = set()
+        nf = 0
+        for _ in range(3):
+            for work in (default, 0):
+                lsq.BAND_MAX_WORK = work
+                counts["n"] = 0
+                t0 = time.process_time()
+                res = close_tangram(p)
+                times[work].append(time.process_time() - t0)
+                verdicts.add(res.well_constrained)
+                nf = counts["n"]
+        lsq.BAND_MAX_WORK = default
+        tg = res.tangram
+        nz = 2 * len(tg.underlay)
+        from smocknb.stages.closing import _System
+
+        sysm = _System(tg)
+        rows, cols, _ = sysm._structure(0.0)
+        fn = lsq._FixedNormal(rows, cols, nz)
+        width = "dense" if fn.dense else ("—" if fn.band is None else str(fn.band.width))
+        v = "well" if verdicts == {True} else ("ill" if verdicts == {False} else "**differs**")
+        print(f"| {p.name} | {nz} | {width} | {nf} | {np.median(times[default]):.2f} | {np.median(times[0]):.2f} "
+              f"| {v} |")
+
+
+if __name__ == "__main__":
+    main()
