@@ -58,7 +58,7 @@ FINAL_STALL = (25, 1e-6)
 RESTART_STALL = (10, 1e-4)
 # (window, relative decrease) below which the final step and the restarts end when their cost is a thousandfold
 # above the tolerance (a positive minimum approached slowly; ending intermediate steps the same way, at 5 %
-# over four iterations, saved a third of the radial braid's closing but led HEART into another of its flexed
+# over four iterations, made the radial braid's closing faster but led HEART into another of its flexed
 # configurations)
 FINAL_POSITIVE = (8, 1e-3)
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
