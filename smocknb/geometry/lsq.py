@@ -360,8 +360,9 @@ def levenberg_marquardt_fixed(
     ``fun(z)`` returns the residuals (m,) and the values (k,) of the Jacobian entries at ``(rows, cols)``
     (k,) — no sparse matrix object is built per step, which dominated the cost of small systems. The normal
     equations are assembled into a fixed structure (dense up to ``DENSE_MAX`` unknowns, solved by Cholesky;
-    above, banded Cholesky when :class:`BandedCholesky` finds a narrow band, else sparse LU). The damping ``λ`` (Marquardt-scaled by ``diag(JᵀJ)``) is divided by 3 after an accepted
-    step and multiplied by 4 after a refused one. (Nielsen's gain-ratio rule refused fewer steps but led the
+    above, banded Cholesky when :class:`BandedCholesky` finds a narrow band, else sparse LU). The damping
+    ``λ`` (Marquardt-scaled by ``diag(JᵀJ)``) is divided by 3 after an accepted step and multiplied by 4 after
+    a refused one. (Nielsen's gain-ratio rule refused fewer steps but led the
     continuation of TWISTED_SQUARE into another local minimum at η = 0.8; the fixed factors keep the
     trajectories of the earlier sparse-matrix loop.) Stops when the cost or gradient is
     below tolerance, a step below ``xtol``, less than ``stall_rtol`` relative decrease over ``stall_window``
