@@ -2,6 +2,7 @@
 
     python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 300,1000,3000,20000]
     python bench/scaling.py --profile 3000     # cProfile (CPU time) of the optimize stage at one line count
+    python bench/scaling.py --factor 3000      # SuperLU against CHOLMOD on the first system of that optimize
 
 Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
 lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
@@ -58,6 +59,54 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
+def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, reps: int = 3) -> None:
+    """CPU seconds of one factorization and one solve of the optimize loop's first damped system, SuperLU
+    (symmetric mode, MMD) against CHOLMOD (``cholespy``), medians of ``reps`` in this process."""
+    import statistics
+
+    import numpy as np
+    import scipy.sparse as sp
+
+    import smocknb
+    from smocknb.geometry import lsq
+    from smocknb.mesh import builtin_mesh, load_mesh
+    from smocknb.stages import optimize as opt
+
+    mesh = (builtin_mesh(mesh_name.split(":", 1)[1], resolution=resolution) if mesh_name.startswith("builtin:")
+            else load_mesh(mesh_name))
+    saved: list = []
+    solve = lsq.ReusedFactorSolver.solve
+
+    def keep_first(self, A, b):  # the first system of the loop
+        if not saved:
+            saved.append((sp.csc_matrix(A).copy(), np.array(b)))
+        return solve(self, A, b)
+
+    lsq.ReusedFactorSolver.solve = keep_first  # type: ignore[method-assign]
+    opt.SCHEDULES["paper"] = (0.8, 1)  # one outer iteration is enough to see the system
+    p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p.run(until="optimize")
+    A, b = saved[0]
+    print(f"{p.cut.n_lines} lines: {A.shape[0]} unknowns, {A.nnz} nonzeros")
+    print("| factorization | factor CPU (s) | solve CPU (s) | relative residual |")
+    print("|---|---|---|---|")
+    for method in ("superlu", "cholmod"):
+        tf, ts = [], []
+        for _ in range(reps):
+            s = lsq.ReusedFactorSolver(method=method)
+            c0 = time.process_time()
+            F = s._factor(A)
+            c1 = time.process_time()
+            for _ in range(5):
+                x = F.solve(b)
+            tf.append(c1 - c0)
+            ts.append((time.process_time() - c1) / 5)
+        res = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
+        print(f"| {method} | {statistics.median(tf):.3f} | {statistics.median(ts):.4f} | {res:.1e} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mesh", default="builtin:saddle")
@@ -66,7 +115,11 @@ def main() -> None:
     ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--profile", type=int, default=None, help="profile the optimize stage at this many lines")
+    ap.add_argument("--factor", type=int, default=None, help="compare the factorizations at this many lines")
     args = ap.parse_args()
+    if args.factor:
+        factor_compare(args.mesh, args.pattern, args.factor, args.resolution)
+        return
     if args.profile:
         print(json.dumps(one(args.mesh, args.pattern, args.profile, args.resolution, profile=True)))
         return

@@ -73,3 +73,18 @@ def test_floating_placer_matches_procrustes_line_by_line():
             ref[ln[f]] = X0[ln[f]] @ Rr.T + t
     assert np.abs(out - ref).max() < 1e-12
     assert not out.flags.writeable
+
+
+def test_reused_factor_solver_gives_the_same_steps_with_either_factorization():
+    rng = np.random.default_rng(4)
+    A0 = sp.random(150, 150, density=0.03, random_state=5)
+    A0 = (A0 @ A0.T + sp.eye(150)).tocsc()
+    b = rng.normal(size=150)
+    xs = {m: ReusedFactorSolver(rtol=1e-12, max_cg=50, method=m).solve(A0, b) for m in ("superlu", "cholmod", "auto")}
+    for x in xs.values():
+        assert np.linalg.norm(A0 @ x - b) <= 1e-9 * np.linalg.norm(b)
+    # an indefinite matrix: 'auto' falls back to SuperLU (pivoting) instead of failing
+    C = sp.csc_matrix(np.diag([1.0, -2.0, 3.0]))
+    s = ReusedFactorSolver(method="auto")
+    np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
+    assert s.factorizations == 1

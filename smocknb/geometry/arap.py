@@ -93,6 +93,7 @@ class _CholmodFactor:
         C.sum_duplicates()
         C.sort_indices()
         self.n = C.shape[0]
+        self.shape = C.shape
         self._s = CholeskySolverD(self.n, C.indptr.astype(np.int32), C.indices.astype(np.int32),
                                   np.ascontiguousarray(C.data, dtype=np.float64), MatrixType.CSR)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -196,15 +197,32 @@ class ReusedFactorSolver:
     relative residual ``rtol`` (an inexact Gauss–Newton step: the step is accepted or rejected by the
     caller's cost test anyway); a new factorization is made only when CG needs more than ``max_cg``
     iterations. ``factorizations``, ``solves`` and ``cg_iterations`` count the work.
+
+    ``method``: 'auto' (CHOLMOD through ``cholespy`` when it imports and finds the matrix positive
+    definite, SuperLU otherwise), 'cholmod' or 'superlu'. On the Gauss–Newton systems of 18K unknowns
+    CHOLMOD's factorization costs about as much as SuperLU's and its triangular solves half as much (CHOLMOD
+    stores one factor, SuperLU both L and U: ``python bench/scaling.py --factor 3000``).
     """
 
-    def __init__(self, max_cg: int = 6, rtol: float = 1e-2) -> None:
+    def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto") -> None:
         self.max_cg = max_cg
         self.rtol = rtol
-        self.lu: spla.SuperLU | None = None
+        self.method = method
+        self.lu: Any = None
         self.factorizations = 0
         self.solves = 0
         self.cg_iterations = 0
+
+    def _factor(self, A: sp.csc_matrix) -> Any:
+        if self.method in ("auto", "cholmod"):
+            from .arap import _CholmodFactor  # arap imports this module
+
+            try:
+                return _CholmodFactor(A)
+            except (ImportError, ValueError):
+                if self.method == "cholmod":
+                    raise
+        return spd_factor(A)
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
@@ -215,7 +233,7 @@ class ReusedFactorSolver:
             self.cg_iterations += its
             if ok:
                 return x
-        lu_new = spd_factor(A)
+        lu_new = self._factor(A)
         self.lu = lu_new
         self.factorizations += 1
         return lu_new.solve(np.ascontiguousarray(b))
