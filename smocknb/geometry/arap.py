@@ -214,11 +214,13 @@ class ARAP:
         # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
         # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
         self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
+        # Σ_k (x_k − x_(k+1)) w0_k = Σ_k x_k (w0_k − w0_(k−1)): the covariance from the corners' positions,
+        # three gathers per coordinate instead of six
+        self._wc = (np.ascontiguousarray(self._w0 - np.roll(self._w0, 1, axis=0)) if self._w0 is not None
+                    else None)
         self._Tnext = np.roll(Tm, -1, axis=1)
         self._TmT = np.ascontiguousarray(Tm.T)
-        self._TnT = np.ascontiguousarray(self._Tnext.T)
-        self._Wt = np.ascontiguousarray(self.W.T)
-        self._soa: tuple[Any, ...] | None = None  # (X, R, e1 (3, 3, t), M (3, 2, t), Q0, Q1) of the last step
+        self._soa: tuple[Any, ...] | None = None  # (X, R, unused, M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -259,11 +261,11 @@ class ARAP:
 
     def _flat_rotations(self, X: np.ndarray) -> np.ndarray:
         """Local step of a flat rest mesh, coordinate-major: (t, 3, 3) rotations."""
-        w0 = self._w0
-        assert w0 is not None
+        wc = self._wc
+        assert wc is not None
         Xs = np.ascontiguousarray(X.T)
-        e = Xs[:, self._TmT] - Xs[:, self._TnT]  # (3 coords, 3 half-edges, t) deformed edges
-        M = e[:, 0, None] * w0[None, 0] + e[:, 1, None] * w0[None, 1] + e[:, 2, None] * w0[None, 2]  # (3, 2, t)
+        G = Xs[:, self._TmT]  # (3 coords, 3 corners, t) corner positions
+        M = G[:, 0, None] * wc[None, 0] + G[:, 1, None] * wc[None, 1] + G[:, 2, None] * wc[None, 2]  # (3, 2, t)
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
@@ -288,7 +290,7 @@ class ARAP:
             R[bad] = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
             Q0[:, bad] = R[bad, :, 0].T
             Q1[:, bad] = R[bad, :, 1].T
-        self._soa = (X, R, e, M, Q0, Q1)
+        self._soa = (X, R, None, M, Q0, Q1)
         return R
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
@@ -310,8 +312,9 @@ class ARAP:
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
         that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
         if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
-            _, _, e, M, Q0, Q1 = self._soa
-            sq = float(np.einsum("kt,kt->", self._Wt, np.einsum("akt,akt->kt", e, e))) + self._rest_sq
+            _, _, _, M, Q0, Q1 = self._soa
+            # Σ w|x_i − x_j|² over the half-edges is the cotangent Laplacian's quadratic form
+            sq = float(np.einsum("ia,ia->", X, self.L @ X)) + self._rest_sq
             en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
             if en > 1e-8 * sq:
                 return en
