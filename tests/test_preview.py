@@ -229,3 +229,20 @@ def test_laplacian_factor_of_a_singular_matrix_raises_as_superlu_does():
         laplacian_factor(L.tocsr(), "auto")
     with pytest.raises(ValueError):
         laplacian_factor(L.tocsr(), "cholmod")
+
+
+def test_flat_local_step_matches_the_svd_of_the_edge_covariance():
+    """The closed-form local step of a flat rest mesh gives the rotations of the batched SVD of
+    Σ_k w_k e0_k e1_kᵀ built edge by edge (covariance from corner positions, polar factor in closed form)."""
+    from smocknb.geometry.arap import _svd_rotations
+
+    P, T = _sheet(6)
+    P3 = np.column_stack([P, np.zeros(len(P))])
+    a = ARAP(P3, T, fixed=[0])
+    rng = np.random.default_rng(3)
+    X = np.column_stack([P, 0.4 * np.sin(2 * P[:, 0]) * np.cos(P[:, 1])]) + 0.05 * rng.normal(size=P3.shape)
+    R = a.rotations(X)
+    E1 = X[T] - X[np.roll(T, -1, axis=1)]
+    S = np.einsum("tk,tka,tkb->tab", a.W, a.E0, E1)  # (t, 3, 3) Σ w e0 e1ᵀ
+    np.testing.assert_allclose(R, _svd_rotations(S), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
