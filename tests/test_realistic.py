@@ -72,3 +72,38 @@ def test_a_longer_schedule_is_the_remedy_for_box_on_the_monkey_saddle(tmp_path):
                                   optimize__max_outer=200)
     assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
     assert_honest(pipe, rep, data, chk)
+
+
+def test_sliding_points_return_to_the_mesh_the_better_way():
+    """At the end of a round the sliding closed points go back onto the mesh as closest points or walked along
+    it, whichever gives the lower energy; either way they are on the surface."""
+    import numpy as np
+
+    from smocknb.geometry.project import closest_on_triangles
+    from smocknb.stages.optimize import _SlideState
+
+    mesh = realistic_surface("monkey_saddle", n_vertices=600)
+    rng = np.random.default_rng(5)
+    f = rng.integers(0, len(mesh.F), 200)
+    Z0 = np.einsum("pi,pik->pk", rng.dirichlet([2, 2, 2], 200), mesh.V[mesh.F[f]])
+    st = _SlideState(mesh, Z0)
+    np.testing.assert_allclose(st.Z, Z0, atol=1e-12)
+    h = float(np.median(np.linalg.norm(mesh.V[mesh.F[:, 1]] - mesh.V[mesh.F[:, 0]], axis=1)))
+    moved = st.moved(rng.normal(0, h, (200, 2)))
+    pairs = rng.integers(0, 200, (400, 2))
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    chords = np.linalg.norm(moved.Z[pairs[:, 1]] - moved.Z[pairs[:, 0]], axis=1)
+
+    def energy(Z):
+        return float(np.sum((np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1) / chords - 1) ** 2))
+
+    closest = moved.projected()
+    best = moved.projected(energy)
+    assert energy(best.Z) <= energy(closest.Z)
+    T = mesh.V[mesh.F]
+    for s in (closest, best):
+        # exact distance to the mesh: the closest point over every face
+        P = closest_on_triangles(np.repeat(s.Z, len(T), axis=0), *(np.tile(T[:, k], (len(s.Z), 1)) for k in range(3)))
+        d = np.linalg.norm(P - np.repeat(s.Z, len(T), axis=0), axis=1).reshape(len(s.Z), len(T)).min(axis=1)
+        assert d.max() < 1e-9
+        assert s.B.shape == (200, 3, 2) and np.allclose(np.einsum("pkq,pk->pq", s.B, mesh.face_normals[s.faces]), 0)

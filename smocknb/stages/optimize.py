@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,16 +22,18 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import NormalEquations, ReusedFactorSolver
-from ..geometry.project import SurfaceProjector
 from ..geometry.threads import serial_blas
+from ..geometry.walk import SurfaceWalker
 from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 
-# weight of the proximal term of sliding closed points (per round, relative to h²): 1e-2 and more slow the
-# sliding so much that BOX stalls on a monkey saddle; without it, tangent steps overshoot the surface
-PROX = 1e-3
+# weight of the proximal term of sliding closed points (per round, relative to h²). It trades the speed of the
+# sliding against the error of putting the points back on the mesh at the end of a round (measured with BOX on
+# the noisy monkey saddle, 300 lines: 1e-3 stalls at E_shape 1.4e-4 with the tangent-plane model itself barely
+# improving; 1e-4 converges, 9.3e-5; 1e-5 too, but then the return to the mesh raises E_shape ~10x per round)
+PROX = 1e-4
 SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
 
 PARAMS = (
@@ -369,7 +371,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 if not step_ok or rel < 1e-10:
                     break
             if state is not None:
-                state = state.projected()
+                state = state.projected(lambda Zs, Yk=Y: en.energies(Yk, Zs)[0])
             Z = state.Z if state is not None else None
             E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
@@ -404,24 +406,45 @@ def _stalled(history: list[float], wp: float, ws: float, tol: float, window: int
 
 
 class _SlideState:
-    """Closed points on the surface with their tangent bases (immutable use: :meth:`moved` copies)."""
+    """Closed points on the surface with their faces, barycentric coordinates and tangent bases (immutable
+    use: :meth:`moved` copies).
 
-    def __init__(self, mesh: Any, Z: np.ndarray, proj: SurfaceProjector | None = None) -> None:
-        self.proj = proj if proj is not None else SurfaceProjector(mesh.V, mesh.F)
-        self.Z, faces = self.proj.project(Z)
-        self.B = self.proj.tangent_basis(faces)
+    Within a round the points move in the tangent planes of the faces they started on (the model the
+    Jacobian describes, smooth in the steps); :meth:`projected` puts them back on the mesh at the end of the
+    round in one of two ways and keeps the one with the lower E_shape: the closest point on the mesh, or the
+    same tangent motion *walked along* the mesh from the round's start (:class:`SurfaceWalker`: straight in a
+    face, unfolded across its edges). On a rough mesh the closest point of a step that left a tilted face can
+    jump (chords change by up to 5 % in one round, measured with BOX on the noisy monkey saddle), the walk
+    cannot; on smooth stretches the closest point loses less of the step."""
+
+    def __init__(self, mesh: Any, Z: np.ndarray, walker: SurfaceWalker | None = None) -> None:
+        self.walker = walker if walker is not None else SurfaceWalker(mesh.V, mesh.F)
+        self._settle(*self.walker.locate(Z))
+
+    def _settle(self, faces: np.ndarray, bary: np.ndarray) -> None:
+        self.faces, self.bary = faces, bary
+        self.Z = self.start = self.walker.position(faces, bary)
+        self.B = self.walker.tangent_basis(faces)
 
     def moved(self, dt: np.ndarray) -> _SlideState:
         """The state after tangent steps ``dt`` (L, 2), in the tangent planes (smooth in ``dt``)."""
         new = object.__new__(_SlideState)
-        new.proj = self.proj
+        new.__dict__.update(self.__dict__)
         new.Z = self.Z + np.einsum("lkq,lq->lk", self.B, dt)
-        new.B = self.B
         return new
 
-    def projected(self) -> _SlideState:
-        """The same points projected onto the surface, with the tangent planes there."""
-        return _SlideState(None, self.Z, self.proj)
+    def projected(self, shape_energy: Callable[[np.ndarray], float] | None = None) -> _SlideState:
+        """The points put back on the mesh (closest points, or walked when ``shape_energy(Z)`` is lower
+        there), with the tangent planes there."""
+        new = object.__new__(_SlideState)
+        new.walker = self.walker
+        cand = [self.walker.locate(self.Z)]
+        if shape_energy is not None:
+            cand.append(self.walker.walk(self.faces, self.bary, self.Z - self.start))
+            e = [shape_energy(self.walker.position(*c)) for c in cand]
+            cand = [cand[int(np.argmin(e))]]
+        new._settle(*cand[0])
+        return new
 
 
 class TangleGuard:
