@@ -371,7 +371,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 if not step_ok or rel < 1e-10:
                     break
             if state is not None:
-                state = state.projected(lambda Zs, Yk=Y: en.energies(Yk, Zs)[0])
+                def shape_energy(Zs: np.ndarray, Yk: np.ndarray = Y) -> float:
+                    return en.energies(Yk, Zs)[0]
+                state = state.projected(shape_energy)
             Z = state.Z if state is not None else None
             E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
