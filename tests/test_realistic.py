@@ -18,10 +18,10 @@ from smocknb.validity import check_pattern
 
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
-# measured with bench/realistic.py at 300 lines: BOX and BRICK, whose Tangrams are over-braced, stay above the
-# tolerance on the strongly curved saddles (fitting them would collapse underlay cells, which the collapse barrier
-# forbids); reported as not converged. Every run ends untangled (injectivity barrier and crossing rejection).
-KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("mixed", "brick")}
+# measured with bench/realistic.py at 300 lines: BRICK, whose Tangram is over-braced, stays above the tolerance
+# on the two saddles (E_shape 5.2e-4 on monkey_saddle, 5.9e-4 on mixed) and is reported as not converged; every
+# other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
+KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
@@ -62,16 +62,6 @@ def test_every_pattern_on_every_realistic_mesh(tmp_path, surface, pattern):
     assert_honest(pipe, rep, data, chk)
     if (surface, pattern) not in KNOWN:
         assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
-
-
-@pytest.mark.slow
-def test_a_longer_schedule_is_the_remedy_for_box_on_the_monkey_saddle(tmp_path):
-    """BOX misses the tolerance on the noisy monkey saddle in the paper's 100 rounds (KNOWN); the remedy that its
-    warning names, 200 rounds, reaches it (bench/realistic.py --max-outer 200: 9.8e-5 in 129 rounds)."""
-    pipe, rep, data, chk = design(tmp_path, "monkey_saddle", "box", optimize__schedule="custom",
-                                  optimize__max_outer=200)
-    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
-    assert_honest(pipe, rep, data, chk)
 
 
 def test_sliding_points_return_to_the_mesh_the_better_way():

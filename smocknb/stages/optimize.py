@@ -554,12 +554,12 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
         if not reached and n_edges > motions:
             # measured on the realistic surfaces (bench/realistic.py): such Tangrams reach the tolerance on
             # strongly curved saddles only by collapsing underlay cells, which the optimizer does not allow
+            # a longer schedule is not named: BRICK on the saddles stays above the tolerance with 200 rounds
             why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                    "motions of the fabric), and strongly curved regions may be matched only by collapsing "
-                    "underlay cells, which is not allowed: try a pattern that is not over-braced (arrow, braid, "
-                    "heart and leaf converge on all of smocknb's realistic test surfaces), a gentler or smoother "
-                    "surface, or a longer schedule (`--max-outer 200`; in Python optimize__schedule='custom', "
-                    "optimize__max_outer=200)")
+                    "motions of the fabric), and on a rough or strongly curved mesh its closed points, sliding "
+                    "on the faceted surface, may not settle: try a pattern that is not over-braced (arrow, braid, "
+                    "heart, leaf and twisted_square converge on all of smocknb's realistic test surfaces at 300 "
+                    "lines) or a smoother surface")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
