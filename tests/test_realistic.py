@@ -18,10 +18,10 @@ from smocknb.validity import check_pattern
 
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
-# measured with bench/realistic.py at 300 lines: BOX and BRICK, whose Tangrams are over-braced, stay above the
-# tolerance on the strongly curved saddles (fitting them would collapse underlay cells, which the collapse barrier
-# forbids); reported as not converged. Every run ends untangled (injectivity barrier and crossing rejection).
-KNOWN = {("monkey_saddle", "box"), ("monkey_saddle", "brick"), ("mixed", "brick")}
+# measured with bench/realistic.py at 300 lines: BRICK, whose Tangram is over-braced, stays above the tolerance
+# on the two saddles (E_shape 5.2e-4 on monkey_saddle, 5.9e-4 on mixed) and is reported as not converged; every
+# other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
+KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
@@ -64,11 +64,36 @@ def test_every_pattern_on_every_realistic_mesh(tmp_path, surface, pattern):
         assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
 
 
-@pytest.mark.slow
-def test_a_longer_schedule_is_the_remedy_for_box_on_the_monkey_saddle(tmp_path):
-    """BOX misses the tolerance on the noisy monkey saddle in the paper's 100 rounds (KNOWN); the remedy that its
-    warning names, 200 rounds, reaches it (bench/realistic.py --max-outer 200: 9.8e-5 in 129 rounds)."""
-    pipe, rep, data, chk = design(tmp_path, "monkey_saddle", "box", optimize__schedule="custom",
-                                  optimize__max_outer=200)
-    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
-    assert_honest(pipe, rep, data, chk)
+def test_sliding_points_return_to_the_mesh_the_better_way():
+    """At the end of a round the sliding closed points go back onto the mesh as closest points or walked along
+    it, whichever gives the lower energy; either way they are on the surface."""
+    import numpy as np
+
+    from smocknb.geometry.project import closest_on_triangles
+    from smocknb.stages.optimize import _SlideState
+
+    mesh = realistic_surface("monkey_saddle", n_vertices=600)
+    rng = np.random.default_rng(5)
+    f = rng.integers(0, len(mesh.F), 200)
+    Z0 = np.einsum("pi,pik->pk", rng.dirichlet([2, 2, 2], 200), mesh.V[mesh.F[f]])
+    st = _SlideState(mesh, Z0)
+    np.testing.assert_allclose(st.Z, Z0, atol=1e-12)
+    h = float(np.median(np.linalg.norm(mesh.V[mesh.F[:, 1]] - mesh.V[mesh.F[:, 0]], axis=1)))
+    moved = st.moved(rng.normal(0, h, (200, 2)))
+    pairs = rng.integers(0, 200, (400, 2))
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    chords = np.linalg.norm(moved.Z[pairs[:, 1]] - moved.Z[pairs[:, 0]], axis=1)
+
+    def energy(Z):
+        return float(np.sum((np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1) / chords - 1) ** 2))
+
+    closest = moved.projected()
+    best = moved.projected(energy)
+    assert energy(best.Z) <= energy(closest.Z)
+    T = mesh.V[mesh.F]
+    for s in (closest, best):
+        # exact distance to the mesh: the closest point over every face
+        P = closest_on_triangles(np.repeat(s.Z, len(T), axis=0), *(np.tile(T[:, k], (len(s.Z), 1)) for k in range(3)))
+        d = np.linalg.norm(P - np.repeat(s.Z, len(T), axis=0), axis=1).reshape(len(s.Z), len(T)).min(axis=1)
+        assert d.max() < 1e-9
+        assert s.B.shape == (200, 3, 2) and np.allclose(np.einsum("pkq,pk->pq", s.B, mesh.face_normals[s.faces]), 0)
