@@ -122,14 +122,20 @@ def test_resch_4_converges_honestly_and_passes_the_check(name, tmp_path):
     assert r["stitch_crossings"] == 0 and r["stitch_edge_crossings"] == 0
 
 
-def test_loose_rim_cells_are_left_out_so_the_holed_shell_is_one_piece():
-    # the shell with a hole is an annulus: no cone, no seam to split it. Closed points on the rim keep no
-    # pleat, so a cell whose every corner is on the rim would be held by no pleat and come out as a piece alone
-    V, F = holed_shell(24, seed=5)
-    p = Pipeline(mesh=Mesh(V, F, name="shell with a hole"), pattern="resch_4", field__lines=200)
+def _shell_cut(n: int, lines: int) -> Pipeline:
+    """RESCH-4 on ``holed_shell(n)`` run up to the cut."""
+    V, F = holed_shell(n, seed=5)
+    p = Pipeline(mesh=Mesh(V, F, name="shell with a hole"), pattern="resch_4", field__lines=lines)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         p.run("cut")
+    return p
+
+
+def test_loose_rim_cells_are_left_out_so_the_holed_shell_is_one_piece():
+    # the shell with a hole is an annulus: no cone, no seam to split it. Closed points on the rim keep no
+    # pleat, so a cell whose every corner is on the rim would be held by no pleat and come out as a piece alone
+    p = _shell_cut(24, 200)
     cut, yc = p.cut, p.field.yc
     assert cut.n_pieces == 1
     assert cut.loose_cells >= 1
@@ -142,9 +148,5 @@ def test_loose_rim_cells_are_left_out_so_the_holed_shell_is_one_piece():
 
 def test_a_cell_hanging_on_by_one_corner_is_left_out_not_a_traceback():
     # at 80 lines the small shell's Y^c has one cell that touches the rest at a single corner only
-    V, F = holed_shell(16, seed=5)
-    p = Pipeline(mesh=Mesh(V, F, name="shell with a hole"), pattern="resch_4", field__lines=80)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        p.run("cut")
+    p = _shell_cut(16, 80)
     assert p.cut.loose_cells >= 1 and p.cut.n_pieces == 1
