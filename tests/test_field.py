@@ -143,3 +143,92 @@ def test_alignment_to_a_world_direction():
         W = face_frames(m.V, m.F).to_world(p.field.U)
         ang = np.rad2deg(np.arctan2(W[:, 1], W[:, 0]))
         np.testing.assert_allclose(ang, deg, atol=1e-6)
+
+
+def _irregular_cap(n_in: int = 260, n_rim: int = 48, seed: int = 5):
+    """A disk with an uneven Delaunay triangulation (denser on one side), mixed curvature and noise."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    r = np.sqrt(rng.uniform(0, 0.9, n_in)) * (1 + 0.1 * rng.uniform(-1, 1, n_in))
+    t = rng.uniform(0, 2 * np.pi, n_in)
+    t = t + 0.6 * np.sin(t)  # denser where cos t < 0
+    P = np.concatenate([np.stack([r * np.cos(t), r * np.sin(t)], 1),
+                        np.stack([np.cos(a := np.linspace(0, 2 * np.pi, n_rim, endpoint=False)), np.sin(a)], 1)])
+    F = Delaunay(P).simplices
+    z = 0.5 * (1 - (P ** 2).sum(1)) + 0.25 * P[:, 0] * P[:, 1] + 0.01 * rng.standard_normal(len(P))
+    return clean_mesh(np.column_stack([P, z]), F, name="irregular cap")
+
+
+def test_shifted_factors_solve_the_weighted_sum():
+    """Factors of a S + b M for several weights solve the system the direct way would, including a face with
+    no interior edge (an empty column of S)."""
+    import scipy.sparse as sp
+
+    from smocknb.geometry.field import ShiftedFactors
+
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tolil()
+    S[3, :] = 0  # a face with no interior edge: no slot of S in its row and column
+    S[:, 3] = 0
+    S = S.tocsc()
+    S.eliminate_zeros()
+    sf = ShiftedFactors(S, fr.area)
+    rng = np.random.default_rng(1)
+    B = rng.standard_normal((len(fr.area), 2)) + 1j * rng.standard_normal((len(fr.area), 2))
+    for a, b in [(10.0, 0.1), (0.3, 0.1), (1e-3, 2.0)]:
+        A = (a * S + b * sp.diags(fr.area)).tocsc()
+        X = sf.factor(a, b).solve(B)
+        np.testing.assert_allclose(X, sp.linalg.spsolve(A, B), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(A @ X, B, atol=1e-10)
+
+
+def test_field_with_one_ordering_equals_fresh_factorizations(monkeypatch):
+    """Alg. 2 with its smoothing system ordered once gives the field of a fresh factorization per iteration
+    (the reference path) to round-off, on an unevenly triangulated curved disk."""
+    import scipy.sparse as sp
+
+    import smocknb.geometry.field as gf
+    from smocknb.geometry.lsq import spd_factor
+
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    U0 = smoothest_field(fr, smoothness_operator(fr))
+    u, v, hist = coupled_curl_free_fields(fr, U0)
+
+    class Fresh:  # the reference: a full factorization (ordering included) of λ_s S + λ_c M every iteration
+        def __init__(self, S, area):
+            self.S, self.M = S, sp.diags(area.astype(np.complex128))
+
+        def factor(self, a, b):
+            return spd_factor(a * self.S + b * self.M)
+
+    monkeypatch.setattr(gf, "ShiftedFactors", Fresh)
+    u_ref, v_ref, hist_ref = coupled_curl_free_fields(fr, U0)
+    assert len(hist) == len(hist_ref) > 3
+    scale = np.ptp(u_ref)
+    np.testing.assert_allclose(u, u_ref, atol=1e-12 * scale)
+    np.testing.assert_allclose(v, v_ref, atol=1e-12 * scale)
+    assert distortion(fr, u, v).flipped == 0
+
+
+def test_smoothest_field_is_the_lowest_generalised_eigenvector():
+    """The shift-invert solve through the complex factor finds the lowest eigenvector of (E_smooth, M)
+    (checked against a dense generalised eigen-solve; the eigenspace is that of z and i z)."""
+    import scipy.linalg as sla
+
+    from smocknb.geometry.field import _complex_to_real
+
+    m = _irregular_cap(n_in=120, n_rim=32)
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    U = smoothest_field(fr, D)
+    A = _complex_to_real(D.conj().T @ D).toarray()
+    Md = np.concatenate([fr.area, fr.area])
+    w, X = sla.eigh(A, np.diag(Md))
+    assert w[1] - w[0] < 1e-9 * w[2] and w[2] > 1e-6 * abs(w[-1])  # a 2D lowest eigenspace, then a gap
+    z0 = X[: len(U), 0] + 1j * X[len(U):, 0]  # the eigenspace is {α z0 : α complex}
+    rel = U * np.conj(z0 / np.abs(z0))  # so U is z0's direction field up to one global phase
+    np.testing.assert_allclose(rel, rel[0], atol=1e-6)

@@ -121,9 +121,18 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix) -> np.ndarray:
     A = _complex_to_real(D.conj().T @ D)
     M = sp.diags(np.concatenate([fr.area, fr.area]))
     shift = 1e-8 * float(A.diagonal().mean())
+    # shift-invert solves with (A + shift M) − σ M = A + 2 shift M, as the complex Hermitian matrix of half the
+    # size (A is its real form) factorized without pivoting, instead of a pivoting LU of the real form
+    lu = ShiftedFactors(D.conj().T @ D, fr.area).factor(1.0, 2.0 * shift)
+
+    def opinv(x: np.ndarray) -> np.ndarray:
+        z = lu.solve(x[:m] + 1j * x[m:])
+        return np.concatenate([z.real, z.imag])
+
     try:
         v0 = np.ones(2 * m)  # deterministic start (ARPACK would pick a random one)
-        _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=v0)
+        OPinv = spla.LinearOperator((2 * m, 2 * m), matvec=opinv, dtype=np.float64)
+        _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=v0, OPinv=OPinv)
         x = vecs[:, 0]
     except Exception:  # pragma: no cover - eigsh failure falls back to inverse iteration
         lu = spla.splu((A + shift * M).tocsc())
@@ -160,6 +169,74 @@ class Poisson:
         out = np.zeros((self.n, Xs.shape[1]))
         out[self.keep] = self.lu.solve(np.ascontiguousarray(rhs[self.keep]))
         return out[:, 0] if single else out
+
+
+class ShiftedFactors:
+    """Factors of ``a S + b M`` (``S`` Hermitian positive semi-definite, ``M`` diagonal positive) for any
+    weights ``a, b > 0``, all of one sparsity pattern.
+
+    The fill-reducing ordering (minimum degree on ``S + Sᴴ``, what :func:`.lsq.spd_factor` picks) depends on
+    the pattern alone, so it is computed once: both terms are permuted once, and every factorization is a
+    numeric one in natural order of the weighted sum's data (no ordering, no sparse addition, no pivoting).
+    The factors equal those of :func:`.lsq.spd_factor` on ``a S + b M`` to round-off (same ordering, same
+    fill). Alg. 2 needs one per iteration (its ``λ_s`` decays), on the faces' dual graph.
+
+    Parameters
+    ----------
+    S : (m, m) sparse complex Hermitian
+    M : (m,) float64 — the positive diagonal
+    """
+
+    def __init__(self, S: sp.spmatrix, M: np.ndarray) -> None:
+        m = S.shape[0]
+        M = np.asarray(M, dtype=np.float64)
+        # the pattern of S with every diagonal slot present (the M term lives there)
+        P = sp.csc_matrix(S, dtype=np.complex128) + sp.identity(m, dtype=np.complex128, format="csc")
+        P.sort_indices()
+        order = spd_factor(P).perm_c  # column i of P goes to position perm_c[i]
+        self.old = np.argsort(order)  # (m,) new position -> old index
+        Sp = sp.csc_matrix(S, dtype=np.complex128)[self.old][:, self.old]
+        ones = sp.csc_matrix((np.ones(Sp.nnz), Sp.indices, Sp.indptr), shape=(m, m))
+        pattern = (ones + sp.identity(m, format="csc")).tocsc()  # structural: no value can cancel a slot
+        pattern.sort_indices()
+        self.indices, self.indptr = pattern.indices, pattern.indptr
+        cols = np.repeat(np.arange(m), np.diff(self.indptr))
+        # S's values in the common pattern (slots absent from S hold 0)
+        key = cols * m + self.indices
+        Sc = Sp.tocoo()
+        pos = np.searchsorted(key, Sc.col.astype(np.int64) * m + Sc.row)
+        self.s_data = np.zeros(len(key), dtype=np.complex128)
+        np.add.at(self.s_data, pos, Sc.data)
+        self.diag = np.flatnonzero(self.indices == cols)  # (m,) diagonal slots, in column order
+        self.m_diag = M[self.old]
+        self.m = m
+
+    def matrix(self, a: float, b: float) -> sp.csc_matrix:
+        """``a S + b M`` in the permuted order (the matrix that is factorized)."""
+        data = a * self.s_data
+        data[self.diag] += b * self.m_diag
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.m, self.m))
+
+    def factor(self, a: float, b: float) -> _PermutedSolve:
+        """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
+        A = self.matrix(a, b)
+        try:
+            lu = spla.splu(A, permc_spec="NATURAL", options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
+        except RuntimeError:  # pragma: no cover - a S + b M is positive definite; pivot if rounding says not
+            lu = spla.splu(A, permc_spec="NATURAL", options={"SymmetricMode": True})
+        return _PermutedSolve(lu, self.old)
+
+
+class _PermutedSolve:
+    """Solve with the factor of a symmetrically permuted matrix ``A[old][:, old]``."""
+
+    def __init__(self, lu: Any, old: np.ndarray) -> None:
+        self.lu, self.old = lu, old
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        out = np.empty(B.shape, dtype=np.result_type(B, np.complex128))
+        out[self.old] = self.lu.solve(np.ascontiguousarray(B[self.old], dtype=np.complex128))
+        return out
 
 
 @dataclass(frozen=True)
@@ -229,16 +306,16 @@ def coupled_curl_free_fields(
     Each iteration minimises ``λ_s E_smooth + λ_c E_closeness`` for both fields (one complex Hermitian
     factorization serves U and V), makes the pair orthonormal face by face (the orthogonality term, taken
     as a projection), and projects onto curl-free fields by integration (the Poisson system is factorized
-    once for all iterations). ``λ_s`` decays by ``decay`` per iteration; it stops when the projected field
-    changes by less than ``tol`` (area-weighted RMS).
+    once for all iterations). The smoothing system's ordering is computed once (:class:`ShiftedFactors`);
+    each iteration only refactors its values numerically. ``λ_s`` decays by ``decay`` per iteration; it
+    stops when the projected field changes by less than ``tol`` (area-weighted RMS).
 
     ``poisson`` replaces the exact projection on a disk by another integration (the periodic one of
     :mod:`.periodic` on cylinders and tori); ``grad_frames`` are then the frames of its (cut) mesh, whose
     faces are those of ``fr``. The returned ``u, v`` live on that mesh's vertices.
     """
     D = smoothness_operator(fr)
-    S = (D.conj().T @ D).tocsc()
-    M = sp.diags(fr.area.astype(np.complex128))
+    factors = ShiftedFactors((D.conj().T @ D).tocsc(), fr.area)
     poisson = Poisson(fr) if poisson is None else poisson
     gf = fr if grad_frames is None else grad_frames
     w = fr.area / fr.area.sum()
@@ -247,7 +324,7 @@ def coupled_curl_free_fields(
     hist: list[FieldIteration] = []
     for k in range(iterations):
         Uk, Vk = orthogonalize(U, V)
-        lu = spd_factor(lambda_s * S + lambda_c * M)
+        lu = factors.factor(lambda_s, lambda_c)
         X = lu.solve(np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1))))
         Un, Vn = orthogonalize(X[:, 0], X[:, 1])
         uv = poisson(np.stack([Un, Vn], axis=1))
