@@ -220,10 +220,13 @@ class ShiftedFactors:
     def factor(self, a: float, b: float) -> _PermutedSolve:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
         A = self.matrix(a, b)
+        # panels of 4 columns instead of SuperLU's 10: these factors are thin (about a dozen entries per
+        # column), and the smaller panel factors them 20-30 % faster (3.6K-16K faces), to round-off the same
         try:
-            lu = spla.splu(A, permc_spec="NATURAL", options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
+            lu = spla.splu(A, permc_spec="NATURAL", panel_size=4,
+                           options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
         except RuntimeError:  # pragma: no cover - a S + b M is positive definite; pivot if rounding says not
-            lu = spla.splu(A, permc_spec="NATURAL", options={"SymmetricMode": True})
+            lu = spla.splu(A, permc_spec="NATURAL", panel_size=4, options={"SymmetricMode": True})
         return _PermutedSolve(lu, self.old)
 
 
