@@ -44,7 +44,7 @@ def main() -> None:
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
-    print("| mesh | faces | iterations | fresh CPU s | ordered once CPU s | speed-up | max |Δuv| / extent |")
+    print("| mesh | faces | iterations | fresh CPU s | ordered once CPU s | speed-up | max Δuv / extent |")
     print("|---|---|---|---|---|---|---|")
     own = gf.ShiftedFactors
     for mesh in meshes:

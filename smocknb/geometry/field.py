@@ -220,8 +220,8 @@ class ShiftedFactors:
     def factor(self, a: float, b: float) -> _PermutedSolve:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
         A = self.matrix(a, b)
-        # panels of 4 columns instead of SuperLU's 10: these factors are thin (about a dozen entries per
-        # column), and the smaller panel factors them 20-30 % faster (3.6K-16K faces), to round-off the same
+        # panels of 4 columns instead of SuperLU's 10: these factors are thin, and the smaller panel was
+        # measured faster on 3.6K-16K faces (bench/field_factor.py times the whole loop), to round-off the same
         try:
             lu = spla.splu(A, permc_spec="NATURAL", panel_size=4,
                            options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
