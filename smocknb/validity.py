@@ -259,13 +259,71 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
     return ll, le
 
 
+def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (p, q), p < q, of positions of a sorted key array (e,) that hold the same key."""
+    e = len(key)
+    if e < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    start = np.r_[True, key[1:] != key[:-1]]
+    end = np.r_[np.flatnonzero(start)[1:], e]  # one past each group's last entry
+    gend = np.repeat(end, np.diff(np.r_[np.flatnonzero(start), e]))
+    partners = gend - np.arange(e) - 1  # later entries of the same group
+    p = np.repeat(np.arange(e), partners)
+    q = p + 1 + np.arange(len(p)) - np.repeat(np.cumsum(partners) - partners, partners)
+    return p, q
+
+
+def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i, j), i < j, of axis-aligned boxes ``[lo_i, hi_i]`` (k, 2) that overlap, each pair once.
+
+    A uniform grid (cell about the median box side) is hashed with numpy: every box is entered in the cells
+    it covers, entries are sorted by cell, pairs are formed within each cell and a pair is kept only in the
+    cell holding the lower-left corner of the two boxes' intersection (so no pair is found twice)."""
+    k = len(lo)
+    empty = np.zeros(0, dtype=np.int64)
+    if k < 2:
+        return empty, empty
+    side = np.maximum(hi - lo, 0.0)
+    origin = lo.min(axis=0)
+    span = float((hi.max(axis=0) - origin).max())
+    # a cell near the median box side; never more than about 4·k cells over the layout's extent
+    h = max(float(np.median(side.max(axis=1))), span / (2.0 * np.sqrt(k)), 1e-300)
+    while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
+        c0 = np.floor((lo - origin) / h).astype(np.int64)
+        c1 = np.floor((hi - origin) / h).astype(np.int64)
+        nx = c1[:, 0] - c0[:, 0] + 1
+        ny = c1[:, 1] - c0[:, 1] + 1
+        cells = nx * ny
+        if int(cells.sum()) <= 8 * k or h >= span:
+            break
+        h *= 2.0
+    box = np.repeat(np.arange(k), cells)
+    local = np.arange(len(box)) - np.repeat(np.cumsum(cells) - cells, cells)
+    cx = c0[box, 0] + local % nx[box]
+    cy = c0[box, 1] + local // nx[box]
+    width = int(c1[:, 0].max()) + 1
+    key = cy * width + cx
+    o = np.argsort(key, kind="stable")
+    key, box, cx, cy = key[o], box[o], cx[o], cy[o]
+    p, q = _group_pairs(key)
+    a, b = box[p], box[q]
+    overlap = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b, p = a[overlap], b[overlap], p[overlap]
+    own = (np.maximum(c0[a, 0], c0[b, 0]) == cx[p]) & (np.maximum(c0[a, 1], c0[b, 1]) == cy[p])
+    a, b = a[own], b[own]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
 class CrossingGuard:
     """Counts proper crossings among the stitching-line segments and the underlay edges of a moving layout,
     cheaply enough to run on every trial step of an optimization (vectorised, candidate pairs reused).
 
-    Candidate pairs are the segments whose bounding discs, widened by a margin ``m`` (half the median
-    segment length), meet at a reference layout; they stay complete while no vertex has moved more than
-    ``m / 2`` from it (disc centres and radii move at most that much each), after which they are rebuilt.
+    Candidate pairs are the segments closer than a margin ``m`` (half the median segment length) at a
+    reference layout; they stay complete while no vertex has moved more than ``m / 2`` from it (the distance
+    of two segments then changes by at most ``m``), after which they are rebuilt. A rebuild hashes the
+    segments' bounding boxes, widened by ``m / 2``, into a uniform grid (numpy only) and measures the
+    distance of the pairs whose boxes overlap: every pair closer than ``m`` has overlapping widened boxes,
+    so the candidates are exactly the pairs closer than ``m``, and the count equals an all-pairs count.
     Underlay edges crossing each other are counted too: that is how disconnected underlay faces (DIAMOND)
     begin to slide over each other.
 
@@ -287,17 +345,19 @@ class CrossingGuard:
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
-        C, r = _bounding_discs(Y, self.S)
-        lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
+        A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
+        lengths = np.linalg.norm(B - A, axis=1)
         self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
-        i, j = _near_pairs(C, r + 0.5 * self.margin)
+        # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
+        pad = 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
+        i, j = _grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad)
         keep = self.sid[i] != self.sid[j]
         i, j = i[keep], j[keep]
         a, b = self.S[i], self.S[j]
         shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
         i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
-        # the segments' distance, not their bounding discs, keeps the pairs that are tested on every step few
+        # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
         near = segment_distance(Y, a, b) <= self.margin
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)

@@ -7,9 +7,12 @@ from smocknb.errors import ParameterError
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import (
     CrossingGuard,
+    _crossing,
+    _grid_box_pairs,
     check_pattern,
     fabric_validity,
     flipped_faces,
+    line_segments,
     overlap_area,
     segment_distance,
     stitch_crossings,
@@ -138,3 +141,57 @@ def test_crossing_guard_counts_every_crossing_of_a_moving_layout():
         counts.append(guard.count(Y))
         assert counts[-1] == ll + le + ee
     assert max(counts) > 0
+
+
+def _all_pairs_crossings(Y, S, sid):
+    """Brute force: proper crossings over every pair of segments of different lines."""
+    i, j = np.triu_indices(len(S), k=1)
+    diff = sid[i] != sid[j]
+    return int(_crossing(Y, S, S, i[diff], j[diff]).sum())
+
+
+def test_grid_box_pairs_finds_every_overlapping_pair_once():
+    rng = np.random.default_rng(5)
+    lo = rng.uniform(0, 10, size=(300, 2))
+    side = rng.exponential(0.4, size=(300, 2))
+    side[:5] *= 40  # a few long boxes (coarsen the grid)
+    side[5:15] = 0.0  # points
+    lo[20:25] = lo[30]  # identical boxes
+    hi = lo + side
+    i, j = _grid_box_pairs(lo, hi)
+    got = set(zip(i.tolist(), j.tolist(), strict=True))
+    assert len(got) == len(i) and np.all(i < j)
+    a, b = np.triu_indices(300, k=1)
+    ov = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    assert got == set(zip(a[ov].tolist(), b[ov].tolist(), strict=True))
+    assert len(_grid_box_pairs(lo[:1], hi[:1])[0]) == 0
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_crossing_guard_agrees_with_all_pairs_on_random_moves(seed):
+    """Small and large random moves (many beyond the guard's margin), a few long segments and underlay edges:
+    the guard's count equals the brute-force all-pairs count on every layout, and so does its answer."""
+    rng = np.random.default_rng(seed)
+    Y, T = grid(7)
+    Y = np.concatenate([Y, [[-1.0, -1.0], [8.0, -1.5]]])  # a long line below the grid
+    n = len(Y)
+    lines = [np.arange(k * 8, k * 8 + 8) for k in range(0, 8, 2)] + [np.arange(8, 16, 2), np.array([n - 2, n - 1])]
+    E = np.unique(np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1), axis=0)[::3]
+    S0, sid0 = line_segments(lines)
+    S = np.concatenate([S0, E])
+    sid = np.concatenate([sid0, -1 - np.arange(len(E))])
+    guard = CrossingGuard(Y, lines, E)
+    base = _all_pairs_crossings(Y, S, sid)
+    assert guard.base == base
+    seen = set()
+    for step in range(40):
+        scale = [0.01, 0.05, 0.3, 1.5][step % 4]
+        moved = rng.random(n) < 0.3
+        Yt = Y + moved[:, None] * rng.normal(scale=scale, size=Y.shape)
+        want = _all_pairs_crossings(Yt, S, sid)
+        assert guard.count(Yt) == want
+        assert guard.grows(Yt) == (want > base)
+        seen.add(want > base)
+        if want <= base:  # accept the steps a line search would, so that the layout drifts from the start
+            Y = Yt
+    assert seen == {True, False}
