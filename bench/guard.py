@@ -1,0 +1,197 @@
+"""The crossing guard of the optimizer's line search, timed alone on the layouts an optimize really tries.
+
+    python bench/guard.py [--cases saddle sphere] [--lines-saddle 3000] [--lines-sphere 411] [--runs 5]
+                          [--cache DIR] [--profile]
+
+For each case the design pipeline runs up to the optimize stage once with a recording guard: every layout the
+line search hands to :class:`smocknb.validity.CrossingGuard` (the start layout included) is kept. Then the
+guard alone replays that sequence — construction plus one ``grows`` per recorded layout, as the optimizer
+calls it — for the guard as it was before (:class:`ReferenceGuard` below, a verbatim copy of the earlier
+implementation) and the current one, alternating, ``--runs`` times; printed are CPU seconds
+(``time.process_time``, less sensitive to other work on a shared machine than wall clock), medians and
+all runs, the number of candidate rebuilds, and whether both guards gave the same answer (count and
+accept/reject) on every layout of the sequence.
+
+Cases: (a) translational, ``builtin:saddle`` (resolution 40) with the arrow pattern; (b) seamless,
+``resch_3`` on the bumpy sphere of ``tests/closed_surfaces.py`` (routed RESCH lines). ``--cache DIR`` keeps
+the recorded sequences (pickles) so that a second invocation skips the optimize runs. ``--profile`` prints
+a cProfile (CPU time) of one replay of each guard.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pickle
+import pstats
+import statistics
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from smocknb import validity  # noqa: E402
+from smocknb.validity import (  # noqa: E402
+    _bounding_discs,
+    _crossing,
+    _near_pairs,
+    routed_line_segments,
+    segment_distance,
+)
+
+
+class ReferenceGuard:
+    """The crossing guard before its candidate rebuild was made cheaper (kept to compare answers and time)."""
+
+    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
+        S, sid = routed_line_segments(lines, pleats, len(Y0))
+        E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.S = np.concatenate([S, E])
+        self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
+        self._ref: np.ndarray | None = None
+        self._i = self._j = np.zeros(0, dtype=np.int64)
+        self.margin = 0.0
+        self.rebuilds = 0
+        self.base = self.count(Y0)
+
+    def _rebuild(self, Y: np.ndarray) -> None:
+        self.rebuilds += 1
+        C, r = _bounding_discs(Y, self.S)
+        lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
+        self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
+        i, j = _near_pairs(C, r + 0.5 * self.margin)
+        keep = self.sid[i] != self.sid[j]
+        i, j = i[keep], j[keep]
+        a, b = self.S[i], self.S[j]
+        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
+        i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
+        near = segment_distance(Y, a, b) <= self.margin
+        self._i, self._j = i[near], j[near]
+        self._ref = np.array(Y, dtype=np.float64)
+
+    def count(self, Y: np.ndarray) -> int:
+        if len(self.S) < 2:
+            return 0
+        if self._ref is None or float(np.linalg.norm(Y - self._ref, axis=1).max()) > 0.5 * self.margin:
+            self._rebuild(Y)
+        return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
+
+    def grows(self, Y: np.ndarray) -> bool:
+        return self.count(Y) > self.base
+
+
+def record(case: str, lines: int) -> dict[str, Any]:
+    """Run the pipeline of ``case`` through optimize and return the guard's arguments and every layout it saw."""
+    from smocknb.mesh import Mesh, builtin_mesh
+    from smocknb.pipeline import Pipeline
+    from smocknb.stages import optimize as opt_stage
+
+    if case == "saddle":
+        p = Pipeline(mesh=builtin_mesh("saddle", 40), pattern="arrow", field__lines=lines)
+    elif case == "sphere":
+        from closed_surfaces import sphere
+
+        V, F = sphere(18, seed=1)
+        p = Pipeline(mesh=Mesh(V, F, name="bumpy sphere"), pattern="resch_3", field__lines=lines)
+    else:
+        raise SystemExit(f"unknown case {case!r}: use saddle or sphere")
+    rec: dict[str, Any] = {"layouts": []}
+    base = opt_stage.CrossingGuard
+
+    class Recording(base):  # type: ignore[misc, valid-type]
+        def __init__(self, Y0, lines_, edges, pleats=None):
+            rec.update(Y0=np.array(Y0), lines=[np.asarray(ln).copy() for ln in lines_],
+                       edges=np.array(edges), pleats=None if pleats is None else [np.asarray(f).copy() for f in pleats])
+            super().__init__(Y0, lines_, edges, pleats)
+
+        def grows(self, Y):
+            rec["layouts"].append(np.array(Y))
+            return super().grows(Y)
+
+    opt_stage.CrossingGuard = Recording  # type: ignore[misc]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p.run(until="optimize")
+    finally:
+        opt_stage.CrossingGuard = base  # type: ignore[misc]
+    rec["n_lines"] = p.cut.n_lines
+    rec["converged"] = p.optimize.converged
+    return rec
+
+
+def replay(cls: type, rec: dict[str, Any]) -> tuple[float, list[int], list[bool], int]:
+    """CPU seconds of construction plus one ``grows`` per layout; the counts, the answers and the rebuilds."""
+    c0 = time.process_time()
+    g = cls(rec["Y0"], rec["lines"], rec["edges"], rec["pleats"])
+    answers = [g.grows(Y) for Y in rec["layouts"]]
+    cpu = time.process_time() - c0
+    counts = [g.count(Y) for Y in rec["layouts"]]  # outside the timing: the count is what the answer compares
+    return cpu, counts, answers, int(getattr(g, "rebuilds", -1))
+
+
+class CountingGuard(validity.CrossingGuard):
+    """The current guard, counting its rebuilds (for the printout only)."""
+
+    rebuilds = 0
+
+    def _rebuild(self, Y: np.ndarray) -> None:
+        self.rebuilds += 1
+        super()._rebuild(Y)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", nargs="+", default=["saddle", "sphere"])
+    ap.add_argument("--lines-saddle", type=int, default=3000)
+    ap.add_argument("--lines-sphere", type=int, default=411)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--cache", type=Path, default=None)
+    ap.add_argument("--profile", action="store_true")
+    args = ap.parse_args()
+    print("| case | lines | segments+edges | guard calls | rebuilds before / after | CPU s before (median; runs) "
+          "| CPU s after (median; runs) | speed-up | identical answers |")
+    print("|---" * 9 + "|")
+    for case in args.cases:
+        lines = args.lines_saddle if case == "saddle" else args.lines_sphere
+        path = args.cache / f"guard_{case}_{lines}.pkl" if args.cache else None
+        if path is not None and path.exists():
+            rec = pickle.loads(path.read_bytes())
+        else:
+            rec = record(case, lines)
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(pickle.dumps(rec))
+        before: list[float] = []
+        after: list[float] = []
+        same = True
+        rb = ra = -1
+        for _ in range(args.runs):
+            t_old, c_old, a_old, rb = replay(ReferenceGuard, rec)
+            t_new, c_new, a_new, ra = replay(CountingGuard, rec)
+            before.append(t_old)
+            after.append(t_new)
+            same &= c_old == c_new and a_old == a_new
+        if args.profile:
+            for cls in (ReferenceGuard, CountingGuard):
+                prof = cProfile.Profile(time.process_time)
+                prof.enable()
+                replay(cls, rec)
+                prof.disable()
+                print(f"\n--- {case}: {cls.__name__}", file=sys.stderr)
+                pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(18)
+        n_seg = len(validity.CrossingGuard(rec["Y0"], rec["lines"], rec["edges"], rec["pleats"]).S)
+        mb, ma = statistics.median(before), statistics.median(after)
+        print(f"| {case} | {rec['n_lines']} | {n_seg} | {len(rec['layouts'])} | {rb} / {ra} | {mb:.3f}; "
+              + ", ".join(f"{t:.3f}" for t in before) + f" | {ma:.3f}; " + ", ".join(f"{t:.3f}" for t in after)
+              + f" | {mb / ma:.2f}x | {same} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
