@@ -132,8 +132,9 @@ def replay(cls: type, rec: dict[str, Any]) -> tuple[float, list[int], list[bool]
     g = cls(rec["Y0"], rec["lines"], rec["edges"], rec["pleats"])
     answers = [g.grows(Y) for Y in rec["layouts"]]
     cpu = time.process_time() - c0
+    rebuilds = int(getattr(g, "rebuilds", -1))
     counts = [g.count(Y) for Y in rec["layouts"]]  # outside the timing: the count is what the answer compares
-    return cpu, counts, answers, int(getattr(g, "rebuilds", -1))
+    return cpu, counts, answers, rebuilds
 
 
 class CountingGuard(validity.CrossingGuard):

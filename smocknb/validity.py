@@ -142,6 +142,30 @@ def segment_distance(Y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d)
 
 
+def _point_segment_sq(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(k,) squared distances of points P to segments AB (all (k, 2))."""
+    abx, aby = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
+    apx, apy = P[:, 0] - A[:, 0], P[:, 1] - A[:, 1]
+    t = np.clip((apx * abx + apy * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+    wx, wy = apx - t * abx, apy - t * aby
+    return wx * wx + wy * wy
+
+
+def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
+    """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
+    (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
+    P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
+    d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
+                    np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+    near = d2 <= (m * (1 + 1e-9)) ** 2
+    far = np.flatnonzero(~near)  # only those can still be within m by crossing
+    Q = [X[far] for X in P]
+    o1, o2 = _orient(Q[0], Q[1], Q[2]), _orient(Q[0], Q[1], Q[3])
+    o3, o4 = _orient(Q[2], Q[3], Q[0]), _orient(Q[2], Q[3], Q[1])
+    near[far] = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return near
+
+
 def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
     if len(lines) == 0:
@@ -259,6 +283,9 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
     return ll, le
 
 
+CELL = 0.5  # grid cell of the candidate search, a fraction of the median box side
+
+
 def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All pairs (p, q), p < q, of positions of a sorted key array (e,) that hold the same key."""
     e = len(key)
@@ -287,7 +314,7 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     origin = lo.min(axis=0)
     span = float((hi.max(axis=0) - origin).max())
     # a cell near the median box side; never more than about 4·k cells over the layout's extent
-    h = max(float(np.median(side.max(axis=1))), span / (2.0 * np.sqrt(k)), 1e-300)
+    h = max(CELL * float(np.median(side.max(axis=1))), span / (2.0 * np.sqrt(k)), 1e-300)
     while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
         c0 = np.floor((lo - origin) / h).astype(np.int64)
         c1 = np.floor((hi - origin) / h).astype(np.int64)
@@ -307,10 +334,13 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     key, box, cx, cy = key[o], box[o], cx[o], cy[o]
     p, q = _group_pairs(key)
     a, b = box[p], box[q]
-    overlap = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-    a, b, p = a[overlap], b[overlap], p[overlap]
-    own = (np.maximum(c0[a, 0], c0[b, 0]) == cx[p]) & (np.maximum(c0[a, 1], c0[b, 1]) == cy[p])
+    # the cell test first (integers, and it drops most repeated pairs), then the exact overlap, per axis
+    g0, g1 = c0[:, 0], c0[:, 1]
+    own = (np.maximum(g0[a], g0[b]) == cx[p]) & (np.maximum(g1[a], g1[b]) == cy[p])
     a, b = a[own], b[own]
+    lx, ly, hx, hy = lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]
+    overlap = (lx[a] <= hx[b]) & (lx[b] <= hx[a]) & (ly[a] <= hy[b]) & (ly[b] <= hy[a])
+    a, b = a[overlap], b[overlap]
     return np.minimum(a, b), np.maximum(a, b)
 
 
@@ -333,6 +363,8 @@ class CrossingGuard:
     pleats : pleat faces (vertex loops) or None — line segments routed as :func:`routed_line_segments` says
     """
 
+    MARGIN = 0.5  # the margin as a fraction of the median segment length
+
     def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
         S, sid = routed_line_segments(lines, pleats, len(Y0))
         E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
@@ -347,7 +379,7 @@ class CrossingGuard:
     def _rebuild(self, Y: np.ndarray) -> None:
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         lengths = np.linalg.norm(B - A, axis=1)
-        self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
+        self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
         i, j = _grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad)
@@ -358,7 +390,7 @@ class CrossingGuard:
         i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
-        near = segment_distance(Y, a, b) <= self.margin
+        near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
 
