@@ -1,7 +1,7 @@
 """The crossing guard of the optimizer's line search, timed alone on the layouts an optimize really tries.
 
     python bench/guard.py [--cases saddle sphere] [--lines-saddle 3000] [--lines-sphere 411] [--runs 5]
-                          [--cache DIR] [--profile]
+                          [--cache DIR] [--profile] [--margins 1.0 1.5 2.5]
 
 For each case the design pipeline runs up to the optimize stage once with a recording guard: every layout the
 line search hands to :class:`smocknb.validity.CrossingGuard` (the start layout included) is kept. Then the
@@ -15,7 +15,10 @@ accept/reject) on every layout of the sequence.
 Cases: (a) translational, ``builtin:saddle`` (resolution 40) with the arrow pattern; (b) seamless,
 ``resch_3`` on the bumpy sphere of ``tests/closed_surfaces.py`` (routed RESCH lines). ``--cache DIR`` keeps
 the recorded sequences (pickles) so that a second invocation skips the optimize runs. ``--profile`` prints
-a cProfile (CPU time) of one replay of each guard.
+a cProfile (CPU time) of one replay of each guard. ``--margins`` also replays the current guard once with
+each given margin (a fraction of the median segment length; the guard's own is
+``CrossingGuard.MARGIN`` = 0.5): rebuilds, CPU seconds against the default margin in the same run, and
+whether the answers stay the same.
 """
 
 from __future__ import annotations
@@ -155,6 +158,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--cache", type=Path, default=None)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--margins", nargs="*", type=float, default=[])
     args = ap.parse_args()
     print("| case | lines | segments+edges | guard calls | rebuilds before / after | CPU s before (median; runs) "
           "| CPU s after (median; runs) | speed-up | identical answers |")
@@ -192,6 +196,16 @@ def main() -> None:
         print(f"| {case} | {rec['n_lines']} | {n_seg} | {len(rec['layouts'])} | {rb} / {ra} | {mb:.3f}; "
               + ", ".join(f"{t:.3f}" for t in before) + f" | {ma:.3f}; " + ", ".join(f"{t:.3f}" for t in after)
               + f" | {mb / ma:.2f}x | {same} |", flush=True)
+        for f in args.margins:
+            default = validity.CrossingGuard.MARGIN
+            t0, c0, a0, _ = replay(CountingGuard, rec)
+            CountingGuard.MARGIN = f
+            try:
+                t1, c1, a1, r1 = replay(CountingGuard, rec)
+            finally:
+                CountingGuard.MARGIN = default
+            print(f"|   margin {f:g} × median length | | | | {r1} | {t0:.3f} (margin {default:g}) | {t1:.3f} "
+                  f"| {t1 / t0:.2f}x slower | {c0 == c1 and a0 == a1} |", flush=True)
 
 
 if __name__ == "__main__":
