@@ -142,6 +142,30 @@ def segment_distance(Y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d)
 
 
+def _point_segment_sq(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(k,) squared distances of points P to segments AB (all (k, 2))."""
+    abx, aby = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
+    apx, apy = P[:, 0] - A[:, 0], P[:, 1] - A[:, 1]
+    t = np.clip((apx * abx + apy * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+    wx, wy = apx - t * abx, apy - t * aby
+    return wx * wx + wy * wy
+
+
+def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
+    """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
+    (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
+    P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
+    d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
+                    np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+    near = d2 <= (m * (1 + 1e-9)) ** 2
+    far = np.flatnonzero(~near)  # only those can still be within m by crossing
+    Q = [X[far] for X in P]
+    o1, o2 = _orient(Q[0], Q[1], Q[2]), _orient(Q[0], Q[1], Q[3])
+    o3, o4 = _orient(Q[2], Q[3], Q[0]), _orient(Q[2], Q[3], Q[1])
+    near[far] = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return near
+
+
 def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
     if len(lines) == 0:
@@ -259,13 +283,77 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
     return ll, le
 
 
+CELL = 0.5  # grid cell of the candidate search, a fraction of the median box side
+
+
+def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (p, q), p < q, of positions of a sorted key array (e,) that hold the same key."""
+    e = len(key)
+    if e < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    start = np.r_[True, key[1:] != key[:-1]]
+    end = np.r_[np.flatnonzero(start)[1:], e]  # one past each group's last entry
+    gend = np.repeat(end, np.diff(np.r_[np.flatnonzero(start), e]))
+    partners = gend - np.arange(e) - 1  # later entries of the same group
+    p = np.repeat(np.arange(e), partners)
+    q = p + 1 + np.arange(len(p)) - np.repeat(np.cumsum(partners) - partners, partners)
+    return p, q
+
+
+def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i, j), i < j, of axis-aligned boxes ``[lo_i, hi_i]`` (k, 2) that overlap, each pair once.
+
+    A uniform grid (cell about the median box side) is hashed with numpy: every box is entered in the cells
+    it covers, entries are sorted by cell, pairs are formed within each cell and a pair is kept only in the
+    cell holding the lower-left corner of the two boxes' intersection (so no pair is found twice)."""
+    k = len(lo)
+    empty = np.zeros(0, dtype=np.int64)
+    if k < 2:
+        return empty, empty
+    side = np.maximum(hi - lo, 0.0)
+    origin = lo.min(axis=0)
+    span = float((hi.max(axis=0) - origin).max())
+    # a cell near the median box side; never more than about 4·k cells over the layout's extent
+    h = max(CELL * float(np.median(side.max(axis=1))), span / (2.0 * np.sqrt(k)), 1e-300)
+    while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
+        c0 = np.floor((lo - origin) / h).astype(np.int64)
+        c1 = np.floor((hi - origin) / h).astype(np.int64)
+        nx = c1[:, 0] - c0[:, 0] + 1
+        ny = c1[:, 1] - c0[:, 1] + 1
+        cells = nx * ny
+        if int(cells.sum()) <= 8 * k or h >= span:
+            break
+        h *= 2.0
+    box = np.repeat(np.arange(k), cells)
+    local = np.arange(len(box)) - np.repeat(np.cumsum(cells) - cells, cells)
+    cx = c0[box, 0] + local % nx[box]
+    cy = c0[box, 1] + local // nx[box]
+    width = int(c1[:, 0].max()) + 1
+    key = cy * width + cx
+    o = np.argsort(key, kind="stable")
+    key, box, cx, cy = key[o], box[o], cx[o], cy[o]
+    p, q = _group_pairs(key)
+    a, b = box[p], box[q]
+    # the cell test first (integers, and it drops most repeated pairs), then the exact overlap, per axis
+    g0, g1 = c0[:, 0], c0[:, 1]
+    own = (np.maximum(g0[a], g0[b]) == cx[p]) & (np.maximum(g1[a], g1[b]) == cy[p])
+    a, b = a[own], b[own]
+    lx, ly, hx, hy = lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]
+    overlap = (lx[a] <= hx[b]) & (lx[b] <= hx[a]) & (ly[a] <= hy[b]) & (ly[b] <= hy[a])
+    a, b = a[overlap], b[overlap]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
 class CrossingGuard:
     """Counts proper crossings among the stitching-line segments and the underlay edges of a moving layout,
     cheaply enough to run on every trial step of an optimization (vectorised, candidate pairs reused).
 
-    Candidate pairs are the segments whose bounding discs, widened by a margin ``m`` (half the median
-    segment length), meet at a reference layout; they stay complete while no vertex has moved more than
-    ``m / 2`` from it (disc centres and radii move at most that much each), after which they are rebuilt.
+    Candidate pairs are the segments closer than a margin ``m`` (half the median segment length) at a
+    reference layout; they stay complete while no vertex has moved more than ``m / 2`` from it (the distance
+    of two segments then changes by at most ``m``), after which they are rebuilt. A rebuild hashes the
+    segments' bounding boxes, widened by ``m / 2``, into a uniform grid (numpy only) and measures the
+    distance of the pairs whose boxes overlap: every pair closer than ``m`` has overlapping widened boxes,
+    so the candidates are exactly the pairs closer than ``m``, and the count equals an all-pairs count.
     Underlay edges crossing each other are counted too: that is how disconnected underlay faces (DIAMOND)
     begin to slide over each other.
 
@@ -274,6 +362,8 @@ class CrossingGuard:
     Y0 : (n, 2) float64 start layout ; lines : stitching lines (vertex ids) ; edges : (e, 2) int64 underlay edges
     pleats : pleat faces (vertex loops) or None — line segments routed as :func:`routed_line_segments` says
     """
+
+    MARGIN = 0.5  # the margin as a fraction of the median segment length
 
     def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
         S, sid = routed_line_segments(lines, pleats, len(Y0))
@@ -287,18 +377,20 @@ class CrossingGuard:
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
-        C, r = _bounding_discs(Y, self.S)
-        lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
-        self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
-        i, j = _near_pairs(C, r + 0.5 * self.margin)
+        A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
+        lengths = np.linalg.norm(B - A, axis=1)
+        self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
+        # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
+        pad = 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
+        i, j = _grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad)
         keep = self.sid[i] != self.sid[j]
         i, j = i[keep], j[keep]
         a, b = self.S[i], self.S[j]
         shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
         i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
-        # the segments' distance, not their bounding discs, keeps the pairs that are tested on every step few
-        near = segment_distance(Y, a, b) <= self.margin
+        # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
+        near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
 
