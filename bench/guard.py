@@ -42,51 +42,26 @@ sys.path.insert(0, str(ROOT / "tests"))
 from smocknb import validity  # noqa: E402
 from smocknb.validity import (  # noqa: E402
     _bounding_discs,
-    _crossing,
     _near_pairs,
-    routed_line_segments,
     segment_distance,
 )
 
 
-class ReferenceGuard:
-    """The crossing guard before its candidate rebuild was made cheaper (kept to compare answers and time)."""
+class ReferenceGuard(validity.CrossingGuard):
+    """The crossing guard before its candidate rebuild was made cheaper (kept to compare answers and time):
+    candidates from a KD-tree of the segments' bounding discs queried at the largest radius."""
 
-    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
-        S, sid = routed_line_segments(lines, pleats, len(Y0))
-        E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-        self.S = np.concatenate([S, E])
-        self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
-        self._ref: np.ndarray | None = None
-        self._i = self._j = np.zeros(0, dtype=np.int64)
-        self.margin = 0.0
-        self.rebuilds = 0
-        self.base = self.count(Y0)
+    rebuilds = 0
 
     def _rebuild(self, Y: np.ndarray) -> None:
         self.rebuilds += 1
         C, r = _bounding_discs(Y, self.S)
         lengths = np.linalg.norm(Y[self.S[:, 1]] - Y[self.S[:, 0]], axis=1)
         self.margin = 0.5 * float(np.median(lengths)) if len(lengths) else 0.0
-        i, j = _near_pairs(C, r + 0.5 * self.margin)
-        keep = self.sid[i] != self.sid[j]
-        i, j = i[keep], j[keep]
-        a, b = self.S[i], self.S[j]
-        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
-        i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
+        i, j, a, b = self._other_line_pairs(*_near_pairs(C, r + 0.5 * self.margin))
         near = segment_distance(Y, a, b) <= self.margin
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
-
-    def count(self, Y: np.ndarray) -> int:
-        if len(self.S) < 2:
-            return 0
-        if self._ref is None or float(np.linalg.norm(Y - self._ref, axis=1).max()) > 0.5 * self.margin:
-            self._rebuild(Y)
-        return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
-
-    def grows(self, Y: np.ndarray) -> bool:
-        return self.count(Y) > self.base
 
 
 def record(case: str, lines: int) -> dict[str, Any]:

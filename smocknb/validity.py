@@ -382,17 +382,21 @@ class CrossingGuard:
         self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
-        i, j = _grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad)
-        keep = self.sid[i] != self.sid[j]
-        i, j = i[keep], j[keep]
-        a, b = self.S[i], self.S[j]
-        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
-        i, j, a, b = i[~shared], j[~shared], a[~shared], b[~shared]
+        i, j, a, b = self._other_line_pairs(*_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
         near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
+
+    def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
+        returns them with their segments (m, 2) each."""
+        keep = self.sid[i] != self.sid[j]
+        i, j = i[keep], j[keep]
+        a, b = self.S[i], self.S[j]
+        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
+        return i[~shared], j[~shared], a[~shared], b[~shared]
 
     def count(self, Y: np.ndarray) -> int:
         """Proper crossings in layout ``Y`` (n, 2)."""
