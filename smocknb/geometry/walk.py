@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .meshops import _edge_keys
 from .project import SurfaceProjector
 
 
@@ -35,7 +36,7 @@ def face_neighbours(F: np.ndarray) -> np.ndarray:
     # half-edge k of face f joins F[f, (k+1)%3] -> F[f, (k+2)%3], opposite local vertex k
     a = F[:, [1, 2, 0]].ravel()
     b = F[:, [2, 0, 1]].ravel()
-    key = np.minimum(a, b).astype(np.int64) * (int(F.max(initial=0)) + 1) + np.maximum(a, b)
+    key = _edge_keys(np.stack([a, b], axis=1))
     order = np.argsort(key, kind="stable")
     ks = key[order]
     same = np.flatnonzero(ks[1:] == ks[:-1])
