@@ -311,9 +311,56 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
     assert term.energy(Y) == pytest.approx(float(rs @ rs) / term.w)
 
 
-def test_an_opened_pattern_that_lies_on_itself_is_refused_before_optimizing():
-    V, F = torus(48, 20, seed=2)  # the wavy torus at 700 lines: a piece of its opened pattern wraps onto itself
-    p = Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_3", field__lines=700)
-    with pytest.raises(MeshError, match=r"lies on itself \(.*covered twice.*try another --lines") as e:
+def _small_torus() -> Mesh:
+    V, F = torus(24, 10, seed=2)  # at 100 lines its 7 cones leave one piece whose opening lies on itself
+    return Mesh(V, F, name="small torus")
+
+
+def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_sew(tmp_path):
+    import json
+
+    from smocknb.export import write_design
+    from smocknb.seamless import closed_tangram, cut_yc, open_tangram, pattern_reference
+    from smocknb.seamless.overlap import overlapping_faces
+    from smocknb.seamless.pieces import pieces, split_negative_cones, split_overlaps
+    from smocknb.validity import check_seamless_pattern
+
+    p = Pipeline(mesh=_small_torus(), pattern="resch_3", field__lines=100)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("optimize")
+    # without the split one piece holds two overlapping underlay faces
+    ref = pattern_reference(p.closing.pattern)
+    cut0 = split_negative_cones(cut_yc(np.asarray(p.field.yc.F, dtype=np.int64), ref))
+    xo0 = open_tangram(cut0, ref, closed_tangram(cut0, ref))
+    pairs = overlapping_faces(xo0.X, xo0.underlay)
+    fp0 = pieces(cut0)
+    assert np.any(fp0[pairs[:, 0]] == fp0[pairs[:, 1]])
+    # the split separates every overlapping pair and only adds cuts (in the disk's chart)
+    cut1 = split_overlaps(cut0, pairs)
+    fp1 = pieces(cut1)
+    assert not np.any(fp1[pairs[:, 0]] == fp1[pairs[:, 1]])
+    assert np.all(cut1.seam >= cut0.seam) and cut1.seam.sum() > cut0.seam.sum()
+    assert np.all(cut1.rotation[cut1.seam & ~cut0.seam] == 0)
+    assert p.cut.n_pieces == int(fp1.max()) + 1 > int(fp0.max()) + 1
+    # the design sews: converged, and the file alone passes the independent check
+    opt = p.optimize
+    assert opt.E_shape < 1e-4 and opt.converged, opt
+    assert opt.validity.overlap_area == 0.0
+    write_design(p, tmp_path / "t", size_mm=200.0)
+    data = json.loads((tmp_path / "t" / "pattern.json").read_text())
+    mesh = p.target()
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], r
+    assert r["pieces"] == p.cut.n_pieces and r["piece_overlap_fraction"] == 0.0
+
+
+def test_an_opening_that_the_split_cannot_flatten_is_refused_before_optimizing(monkeypatch):
+    import smocknb.stages.seamless_cut as sc
+
+    monkeypatch.setattr(sc, "split_overlaps", lambda cut, pairs: cut)  # a split that separates nothing
+    p = Pipeline(mesh=_small_torus(), pattern="resch_3", field__lines=100)
+    with pytest.raises(MeshError, match=r"still lies on itself after splitting.*covered twice.*try another --lines") \
+            as e:
         p.run("open")
     assert "\n" not in str(e.value)

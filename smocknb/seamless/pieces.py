@@ -7,6 +7,13 @@ meets the rim or another cut. Each part of the fan then spans ``θ/2 < 2π`` and
 The new seams join faces laid out in one chart (rotation 0, translation 0), so :func:`.opened.open_tangram`
 opens the result unchanged; :func:`pieces` numbers the fabric pieces and :func:`spread_pieces` lays them
 side by side.
+
+Where an opening still lies on itself after that (the wavy torus at 700 lines: one whole underlay face laid
+on another far away in the disk), :func:`split_overlaps` cuts the piece that holds both faces once more: the
+faces of the piece are shared out between the two overlapping ones (the nearer in the layout along the
+piece's uncut edges) and the edges between the two shares are cut. Each share is connected, so the piece
+falls into exactly two, with the overlapping faces in different ones; this repeats until no piece holds an
+overlapping pair. Like the rays these cuts join faces laid out in one chart and become ordinary seams.
 """
 
 from __future__ import annotations
@@ -15,11 +22,12 @@ from dataclasses import replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..geometry.cutgraph import seam_chains
 from .cut import CutYc
 from .opened import OpenTangram
+from .reference import lattice_basis
 
 
 def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
@@ -60,6 +68,13 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
             h = int(out[(back + regular // 2) % regular])
     if np.array_equal(seam, cut.seam):
         return cut
+    return _with_seam(cut, seam)
+
+
+def _with_seam(cut: CutYc, seam: np.ndarray) -> CutYc:
+    """``cut`` with the cut edges ``seam`` (e,) bool (the added ones in the disk's chart) and its chains."""
+    he = cut.he
+    n = int(cut.F.max()) + 1
     sing = np.zeros(n, dtype=bool)
     sing[[cc.vertex for cc in cut.cones]] = True
     bnd = np.zeros(n, dtype=bool)
@@ -68,13 +83,61 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     return replace(cut, seam=seam, chains=chains)
 
 
+MAX_SPLIT_ROUNDS = 16  # rounds of split_overlaps (each splits every piece that holds an overlapping pair)
+
+
+def split_overlaps(cut: CutYc, pairs: np.ndarray, max_rounds: int = MAX_SPLIT_ROUNDS) -> CutYc:
+    """``cut`` with more cuts until no fabric piece holds both faces of an overlapping pair.
+
+    Parameters
+    ----------
+    cut : CutYc — the cut ``Y^c`` (its layout ``q`` is the one the pairs were measured in)
+    pairs : (p, 2) int64 — faces of ``Y^c`` (= underlay faces of ``X^o``) whose open layouts overlap
+    max_rounds : int — at most this many rounds; a pair still in one piece after them stays (the open
+        stage then refuses the layout with its measured overlap)
+
+    In every round each piece that holds an overlapping pair is split in two along the edges between the
+    faces nearer (Dijkstra over the piece's uncut edges, weighted by the distance of the face centroids in
+    the layout) to one face of its first such pair and those nearer to the other. Cuts run along edges of
+    ``Y^c`` only; underlay faces are never split.
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(pairs) == 0:
+        return cut
+    q = len(cut.F)
+    cen = cut.q.mean(axis=1) @ lattice_basis(cut.N).astype(np.float64)  # (q, 2) centroids in the layout
+    f, g = cut.edge_f, cut.edge_g
+    w = np.maximum(np.linalg.norm(cen[f] - cen[g], axis=1), 1e-9)
+    seam = cut.seam.copy()
+    for _ in range(max_rounds):
+        lab = _face_pieces(q, f, g, seam)
+        bad = pairs[lab[pairs[:, 0]] == lab[pairs[:, 1]]]
+        if len(bad) == 0:
+            break
+        _, first = np.unique(lab[bad[:, 0]], return_index=True)  # one pair per piece
+        src = bad[first].ravel()
+        keep = ~seam
+        G = coo_matrix((w[keep], (f[keep], g[keep])), shape=(q, q)).tocsr()
+        _, _, near = dijkstra(G, directed=False, indices=src, min_only=True, return_predecessors=True)
+        split = keep & (near[f] >= 0) & (near[g] >= 0) & (near[f] != near[g])
+        if not split.any():
+            break
+        seam |= split
+    if np.array_equal(seam, cut.seam):
+        return cut
+    return _with_seam(cut, seam)
+
+
+def _face_pieces(q: int, f: np.ndarray, g: np.ndarray, seam: np.ndarray) -> np.ndarray:
+    keep = ~seam
+    _, lab = connected_components(coo_matrix((np.ones(int(keep.sum())), (f[keep], g[keep])), shape=(q, q)),
+                                  directed=False)
+    return lab.astype(np.int64)
+
+
 def pieces(cut: CutYc) -> np.ndarray:
     """(q,) int64 — fabric piece of every face (faces joined across uncut interior edges)."""
-    keep = ~cut.seam
-    f, g = cut.edge_f[keep], cut.edge_g[keep]
-    q = len(cut.F)
-    _, lab = connected_components(coo_matrix((np.ones(len(f)), (f, g)), shape=(q, q)), directed=False)
-    return lab.astype(np.int64)
+    return _face_pieces(len(cut.F), cut.edge_f, cut.edge_g, cut.seam)
 
 
 def vertex_pieces(xo: OpenTangram, face_piece: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The ``cut`` and ``open`` stages for rotational (RESCH) patterns (Sec. 5.2.4, 5.3.3).
 
 cut: ``Y^c`` cut into a disk through every singularity (plus a lattice ray from every cone of negative
-index, so that the open pattern does not overlap itself: several fabric pieces then), the closed Tangram
+index, and further cuts through any piece whose opening still lies on itself, so that the open pattern does
+not overlap itself: several fabric pieces then), the closed Tangram
 ``X^c`` on it and the open Tangram ``X^o`` with half pleat faces along the seams. The fabric Tangram is
 ``X^o``'s combinatorics; the seams carry their rotations, chains and (Eq. 4c) cones.
 
@@ -25,8 +26,9 @@ from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
 from ..seamless.energy import SeamTerms, seam_structure, seam_terms, seam_values
+from ..seamless.overlap import overlapping_faces
 from ..seamless.pieces import pieces as face_pieces
-from ..seamless.pieces import split_negative_cones, spread_pieces
+from ..seamless.pieces import split_negative_cones, split_overlaps, spread_pieces
 from .base import Params
 from .cut import CutResult
 from .open import OpenResult, scaled_open
@@ -154,6 +156,12 @@ def _build(F: np.ndarray, ref: Any) -> tuple[Any, Any, Any, np.ndarray, FabricTa
     xc = closed_tangram(cut, ref)
     xo = open_tangram(cut, ref, xc)
     fp = face_pieces(cut)
+    pairs = overlapping_faces(xo.X, xo.underlay)  # underlay faces of X^o are the faces of the cut Y^c
+    if np.any(fp[pairs[:, 0]] == fp[pairs[:, 1]]):  # the opening lies on itself: cut its pieces further
+        cut = split_overlaps(cut, pairs)
+        xc = closed_tangram(cut, ref)
+        xo = open_tangram(cut, ref, xc)
+        fp = face_pieces(cut)
     if int(fp.max(initial=0)) > 0:  # pieces side by side, a lattice cell apart
         xo = _with_positions(xo, spread_pieces(xo, fp, gap=2.0))
     return cut, xc, xo, fp, fabric_tangram(xo, ref.N)
@@ -229,10 +237,11 @@ OVERLAP = 1e-6  # share of the underlay area that X^o may cover twice (rounding)
 def check_lies_flat(X: np.ndarray, cut: Any) -> None:
     """Refuse, with one line, an opened pattern ``X`` (n, 2) whose underlay faces lie on each other.
 
-    The cut through the cones (and the rays from the negative ones) should leave pieces that lie flat; where
-    the layout wraps onto itself instead (measured: the wavy torus at 700 lines, a whole underlay face laid
-    on another), the optimizer cannot pull the faces apart without crossing stitching lines, ran its whole
-    schedule and ended tangled. Ending here says so at once."""
+    The cut stage splits every piece whose opening lies on itself (:func:`~smocknb.seamless.pieces.
+    split_overlaps`) until no piece holds two overlapping underlay faces; a layout that still covers part of
+    its area twice after that (the splitting ran out of rounds, or the overlap is between faces the split
+    cannot separate) cannot be pulled apart by the optimizer without crossing stitching lines. Ending here
+    says so at once, with the measured overlap."""
     from ..errors import MeshError
     from ..validity import overlap_area, signed_areas
 
@@ -243,10 +252,11 @@ def check_lies_flat(X: np.ndarray, cut: Any) -> None:
     ov = overlap_area(X, T)
     if ov > OVERLAP * total:
         L = cut.n_lines
-        raise MeshError(f"the opened pattern lies on itself ({ov / total:.2%} of its underlay area covered twice, "
-                        f"{cut.n_pieces} fabric piece(s), {len(cut.design.cut.cones)} cones) at {L} stitching "
-                        f"lines, so it cannot be sewn flat: try another --lines (field__lines, e.g. {int(L * 0.6)} "
-                        f"or {int(L * 1.3)}), smooth the surface, or use a pattern of another symmetry.")
+        raise MeshError(f"the opened pattern still lies on itself after splitting it into {cut.n_pieces} fabric "
+                        f"piece(s) ({ov / total:.2%} of its underlay area covered twice, "
+                        f"{len(cut.design.cut.cones)} cones) at {L} stitching lines, so it cannot be sewn flat: "
+                        f"try another --lines (field__lines, e.g. {int(L * 0.6)} or {int(L * 1.3)}), smooth the "
+                        f"surface, or use a pattern of another symmetry.")
 
 
 # the sides of a slit are moved this many target edge lengths apart (the first that flips no triangle):
