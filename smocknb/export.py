@@ -414,6 +414,8 @@ def not_converged_banner(pipe: Any) -> str:
                    f"{v.stitch_crossings + v.stitch_edge_crossings} crossings, {v.flipped} flips")
     if opt.stopped:
         why.append("stopped early")
+    if getattr(opt, "stall", ""):  # a seamless design: where E_shape stalls and what to try
+        why.append(opt.stall)
     return "NOT CONVERGED: " + "; ".join(why) + " - this pattern will not take the target shape"
 
 

@@ -316,6 +316,16 @@ def _small_torus() -> Mesh:
     return Mesh(V, F, name="small torus")
 
 
+def _small_torus_design() -> Pipeline:
+    if "small torus" not in _runs:
+        p = Pipeline(mesh=_small_torus(), pattern="resch_3", field__lines=100)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run("optimize")
+        _runs["small torus"] = p
+    return _runs["small torus"]
+
+
 def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_sew(tmp_path):
     import json
 
@@ -325,10 +335,7 @@ def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_sew(tmp_path):
     from smocknb.seamless.pieces import pieces, split_negative_cones, split_overlaps
     from smocknb.validity import check_seamless_pattern
 
-    p = Pipeline(mesh=_small_torus(), pattern="resch_3", field__lines=100)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        p.run("optimize")
+    p = _small_torus_design()
     # without the split one piece holds two overlapping underlay faces
     ref = pattern_reference(p.closing.pattern)
     cut0 = split_negative_cones(cut_yc(np.asarray(p.field.yc.F, dtype=np.int64), ref))
@@ -364,3 +371,33 @@ def test_an_opening_that_the_split_cannot_flatten_is_refused_before_optimizing(m
             as e:
         p.run("open")
     assert "\n" not in str(e.value)
+
+
+def test_a_stall_next_to_one_cone_is_named_with_a_remedy():
+    from dataclasses import replace
+
+    from smocknb.stages.seamless_optimize import HOTSPOT_SHARE, cone_shares, shape_hotspot
+
+    p = _small_torus_design()
+    opt, cut = p.optimize, p.cut
+    assert shape_hotspot(opt, cut) == ""  # converged: nothing to say
+    assert opt.stall == "" and opt.converged
+    # the fabric pulled out of shape at the corners of one rigid edge next to the first cone
+    cone = cut.design.cut.cones[0]
+    j = int(np.flatnonzero(cut.fabric.closed_point == cone.vertex)[0])
+    pt = cut.tangram
+    L = pt.vertex_line[pt.rigid_edges]
+    e = int(np.flatnonzero((L == j).any(axis=1))[0])
+    Y = np.array(opt.Y_open)
+    a, b = pt.rigid_edges[e]
+    Y[b] += 0.3 * (Y[b] - Y[a])
+    bad = replace(opt, Y_open=Y, E_shape=1.0)
+    line = shape_hotspot(bad, cut)
+    p_, q_ = cone.index
+    assert f"next to the cone of index {p_:+d}/{q_} at stitching line {j}" in line, line
+    assert "try another --lines" in line and "\n" not in line
+    # spread evenly, no cone holds the share: nothing is named
+    rel = np.full(len(L), 0.01)
+    share, count = cone_shares(rel, L, np.asarray(opt.Y_closed), np.array([j]))
+    assert share[0] < HOTSPOT_SHARE and count[0] >= 3
+    assert shape_hotspot(replace(opt, Y_open=np.array(opt.Y_open) * 1.02, E_shape=1.0), cut) == ""

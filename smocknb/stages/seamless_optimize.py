@@ -32,18 +32,22 @@ class SeamlessOptimizeResult(OptimizeResult):
         the two sides of a seam chain)
     edge_mismatch : float — the same over single twin seam edges (pleat-interior edges at the cut included)
     n_pieces : int — fabric pieces
+    stall : str — when E_shape stayed above its tolerance and most of it lies next to one cone: where, and
+        what to try ('' otherwise; :func:`shape_hotspot`)
     """
 
     E_seam: float = float("nan")
     seam_mismatch: float = float("nan")
     edge_mismatch: float = float("nan")
     n_pieces: int = 1
+    stall: str = ""
 
     def rows(self) -> list[tuple[str, str]]:
         return super().rows() + [("E_seam", f"{self.E_seam:.3g}"),
                                  ("largest seam-length mismatch", f"{self.seam_mismatch:.2%}"),
                                  ("largest seam-edge mismatch", f"{self.edge_mismatch:.2%}"),
-                                 ("fabric pieces", str(self.n_pieces))]
+                                 ("fabric pieces", str(self.n_pieces))] + (
+            [("where E_shape stalls", self.stall)] if self.stall else [])
 
 
 def edge_mismatch(Y: np.ndarray, pairs: np.ndarray) -> float:
@@ -69,6 +73,68 @@ def seam_mismatch(Y: np.ndarray, pairs: np.ndarray, chains: list[np.ndarray]) ->
     return float(np.max(np.abs(la - lb) / np.maximum(np.maximum(la, lb), 1e-300)))
 
 
+HOTSPOT_SHARE = 0.5  # a cone whose neighbourhood holds at least this share of E_shape is named
+HOTSPOT_RADIUS = 1.5  # the neighbourhood: closed points within this many median target edge lengths
+
+
+def cone_shares(rel: np.ndarray, edge_lines: np.ndarray, Y_closed: np.ndarray, cone_lines: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Share of E_shape on the rigid edges next to every cone, and the number of those edges.
+
+    Parameters
+    ----------
+    rel : (r,) float64 — relative length errors of the rigid edges (Eq. 2's residuals)
+    edge_lines : (r, 2) int64 — the stitching lines of every rigid edge's two ends
+    Y_closed : (L, 3) float64 — closed points
+    cone_lines : (c,) int64 — the stitching line of every cone
+
+    Returns
+    -------
+    share : (c,) float64 ; count : (c,) int64 — an edge is next to a cone when both of its closed points lie
+    within :data:`HOTSPOT_RADIUS` median target lengths of the cone's closed point
+    """
+    E = rel ** 2
+    total = float(E.sum())
+    t = np.linalg.norm(Y_closed[edge_lines[:, 1]] - Y_closed[edge_lines[:, 0]], axis=1)
+    r = HOTSPOT_RADIUS * float(np.median(t)) if len(t) else 0.0
+    d = np.linalg.norm(Y_closed[None, :, :] - Y_closed[cone_lines][:, None, :], axis=2)  # (c, L), a few cones
+    near = (d[:, edge_lines[:, 0]] <= r) & (d[:, edge_lines[:, 1]] <= r)  # (c, r)
+    share = (near @ E) / total if total > 0 else np.zeros(len(cone_lines))
+    return share, near.sum(axis=1)
+
+
+def shape_hotspot(res: OptimizeResult, cut: Any) -> str:
+    """Where E_shape stalls, when most of it lies next to one cone ('' otherwise or when it converged).
+
+    Measured on the wavy torus (RESCH-3, 250 lines) and the lumpy blob (RESCH-4, 250 and 372 lines): the
+    designs that end above the tolerance hold over 90 % of E_shape on the three rigid edges of one underlay
+    face next to one cone, each 2–4 % off its target, while the rest of the fabric is within 0.6 %."""
+    if res.reached_tolerance or not cut.design.cut.cones:
+        return ""
+    pt = cut.tangram
+    Y = np.asarray(res.Y_open)
+    Yc = np.asarray(res.Y_closed if res.Y_closed is not None else cut.Y_closed)
+    E = np.asarray(pt.rigid_edges)
+    L = pt.vertex_line[E]
+    t = np.linalg.norm(Yc[L[:, 1]] - Yc[L[:, 0]], axis=1)
+    rel = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1) / np.maximum(t, 1e-300) - 1
+    line_of = {int(v): i for i, v in enumerate(cut.fabric.closed_point)}
+    cones = [c for c in cut.design.cut.cones if int(c.vertex) in line_of]
+    if not cones:
+        return ""
+    lines = np.array([line_of[int(c.vertex)] for c in cones], dtype=np.int64)
+    share, count = cone_shares(rel, L, Yc, lines)
+    j = int(np.argmax(share))
+    if share[j] < HOTSPOT_SHARE:
+        return ""
+    p, q = cones[j].index
+    n = cut.n_lines
+    return (f"{share[j]:.0%} of E_shape lies on the {int(count[j])} rigid edges next to the cone of index {p:+d}/{q} "
+            f"at stitching line {int(lines[j])} (the largest edge error there {np.abs(rel).max():.1%}): the "
+            f"lattice cells around that cone cannot close at this resolution; try another --lines (field__lines, "
+            f"e.g. {int(round(n * 1.6, -1))}), which places the cones differently")
+
+
 def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
     """The seamless view of a shared-optimizer result on the seamless cut ``cut``."""
     Y = np.asarray(res.Y_open)
@@ -79,10 +145,13 @@ def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
     if res.converged and not converged:
         warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} (tolerance "
                       f"{SEAM_TOLERANCE:.0%}), so the seams would not sew together.", RuntimeWarning, stacklevel=3)
+    stall = shape_hotspot(res, cut)
+    if stall:
+        warnings.warn(f"optimize did not converge: {stall}.", RuntimeWarning, stacklevel=3)
     base = {f.name: getattr(res, f.name) for f in fields(OptimizeResult)}
     base["converged"] = converged
     return SeamlessOptimizeResult(**base, E_seam=term.energy(Y), seam_mismatch=mism,
-                                  edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces)
+                                  edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces, stall=stall)
 
 
 def optimize_design(inputs: dict[str, Any], params: Params) -> OptimizeResult:
