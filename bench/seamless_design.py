@@ -11,7 +11,9 @@ blob with a triangulation about three times denser on one side (250 lines) and a
 loop cut into its flank and a wavy rim (200 lines), all from ``tests/closed_surfaces.py``. A run that
 fails prints its one-line error in the row instead of the figures. Every stage is
 timed by the Pipeline (``pipe.timings``, wall clock); "total CPU" is the process's CPU time over the whole
-design (``time.process_time``), which a busy machine inflates far less. The table shows medians over
+design (``time.process_time``), which a busy machine inflates far less. "pattern.json check" is
+``smocknb.validity.check_seamless_pattern`` on the design's ``pattern.json`` content (200 mm, read back from
+its JSON text) and the surface alone: ``ok`` or the checks that fail. The table shows medians over
 ``--runs`` fresh runs. On a shared
 machine compare rows of one run, not across runs.
 """
@@ -19,6 +21,7 @@ machine compare rows of one run, not across runs.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
 import time
@@ -32,8 +35,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 from closed_surfaces import blob, holed_shell, sphere, torus  # noqa: E402
 
 from smocknb.errors import SmockError  # noqa: E402
+from smocknb.export import json_safe, mm_per_unit, pattern_dict  # noqa: E402
 from smocknb.mesh import Mesh, builtin_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
+from smocknb.validity import check_seamless_pattern  # noqa: E402
 
 STAGES = ("closing", "field", "cut", "open", "optimize", "preview")
 
@@ -57,6 +62,19 @@ def surfaces(which: list[str]):
         yield "shell with a hole", Mesh(V, F, name="shell with a hole"), 200, {}
 
 
+CHECKS = ("E_shape", "seams_ok", "surface_distance", "piece_overlap_fraction", "faces_across_pieces")
+
+
+def checked(p: Pipeline) -> str:
+    """The independent check of the design's pattern.json (read back from its JSON text) on its surface."""
+    mesh = p.target()
+    data = json.loads(json.dumps(json_safe(pattern_dict(p, mm_per_unit(mesh.V, 200.0)))))
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    if r["ok"]:
+        return "ok"
+    return "fails: " + ", ".join(f"{k} {r[k]}" for k in CHECKS if k in r)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
@@ -66,8 +84,8 @@ def main() -> None:
     args = ap.parse_args()
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
           + " | total (s) | total CPU (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
-            "preview: distance mean / max (of diag) |")
-    print("|---" * (14 + len(STAGES)) + "|")
+            "pattern.json check | preview: distance mean / max (of diag) |")
+    print("|---" * (15 + len(STAGES)) + "|")
     for name, mesh, lines, kw in surfaces(args.surfaces):
         lines = args.lines or lines
         for pat in args.patterns:
@@ -97,8 +115,10 @@ def main() -> None:
             print(f"| {name} | {pat} | {cut.n_lines} | {len(p.field.yc.V)}/{len(p.field.yc.F)} | "
                   f"{len(cut.design.cut.cones)} | {cut.n_pieces} | " + " | ".join(f"{med[s]:.2f}" for s in STAGES)
                   + f" | {med['total']:.2f} | {med['cpu']:.2f} | {opt.E_shape:.2e} | {opt.E_seam:.2e} | "
-                    f"{opt.seam_mismatch:.2%} / {opt.edge_mismatch:.2%} | {opt.converged} | {cr} | "
+                    f"{opt.seam_mismatch:.2%} / {opt.edge_mismatch:.2%} | {opt.converged} | {cr} | {checked(p)} | "
                     f"{pv['distance_mean']:.3f} / {pv['distance_max']:.3f} |", flush=True)
+            if opt.stall:
+                print(f"    where E_shape stalls: {opt.stall}", flush=True)
 
 
 if __name__ == "__main__":
