@@ -106,9 +106,10 @@ def cone_shares(rel: np.ndarray, edge_lines: np.ndarray, Y_closed: np.ndarray, c
 def shape_hotspot(res: OptimizeResult, cut: Any) -> str:
     """Where E_shape stalls, when most of it lies next to one cone ('' otherwise or when it converged).
 
-    Measured on the wavy torus (RESCH-3, 250 lines) and the lumpy blob (RESCH-4, 250 and 372 lines): the
-    designs that end above the tolerance hold over 90 % of E_shape on the three rigid edges of one underlay
-    face next to one cone, each 2–4 % off its target, while the rest of the fabric is within 0.6 %."""
+    Measured on the wavy torus (RESCH-3, 250 lines asked) and the lumpy blob (RESCH-4, 250 lines): the
+    designs that end above the tolerance hold most of E_shape on the three rigid edges of one underlay face
+    at one cone, 2–4 % off their targets, whose cell on ``Y^c`` is squeezed (on the torus its edges are
+    0.38–0.78 of the median lattice edge); other line counts place the cones elsewhere and converge."""
     if res.reached_tolerance or not cut.design.cut.cones:
         return ""
     pt = cut.tangram
@@ -129,10 +130,13 @@ def shape_hotspot(res: OptimizeResult, cut: Any) -> str:
         return ""
     p, q = cones[j].index
     n = cut.n_lines
+    near = (np.linalg.norm(Yc[L] - Yc[lines[j]], axis=2) <= HOTSPOT_RADIUS * float(np.median(t))).all(axis=1)
+    squeeze = float(t[near].min() / np.median(t)) if near.any() else 1.0
     return (f"{share[j]:.0%} of E_shape lies on the {int(count[j])} rigid edges next to the cone of index {p:+d}/{q} "
-            f"at stitching line {int(lines[j])} (the largest edge error there {np.abs(rel).max():.1%}): the "
-            f"lattice cells around that cone cannot close at this resolution; try another --lines (field__lines, "
-            f"e.g. {int(round(n * 1.6, -1))}), which places the cones differently")
+            f"at stitching line {int(lines[j])}, where the lattice cells are squeezed (the shortest edge there is "
+            f"{squeeze:.0%} of the median; the largest edge error {np.abs(rel[near]).max():.1%}) and cannot close "
+            f"at this resolution; try another --lines (field__lines, e.g. {int(round(n * 1.4, -1))}), which places "
+            f"the cones differently")
 
 
 def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
