@@ -25,12 +25,12 @@ from ..symmetry import rotation
 
 
 def lattice_basis(N: int) -> np.ndarray:
-    """(2, 2) — rows spanning the lattice of ``Y^c`` cells: the unit square (N = 4) or triangular (N = 3)."""
+    """(2, 2) — rows spanning the lattice of ``Y^c`` cells: the unit square (N = 4) or triangular (N = 3, 6)."""
     if N == 4:
         return np.eye(2)
-    if N == 3:
+    if N in (3, 6):
         return np.array([[1.0, 0.0], [0.5, np.sqrt(3.0) / 2.0]])
-    raise PatternError(f"the Tangram on Y^c is built for vertex-centred patterns (N = 3 or 4); got N = {N}.")
+    raise PatternError(f"the Tangram on Y^c is built for RESCH patterns (N = 3, 4 or 6); got N = {N}.")
 
 
 def cell_shape(N: int) -> np.ndarray:
@@ -91,7 +91,7 @@ def pattern_reference(pattern: UnitPattern) -> PatternReference:
 
     N = int(pattern.symmetry)
     if pattern.family != "rotational" or N not in (3, 4):
-        extra = (" RESCH-6 is centred on faces; its rule on Y^c is not built yet." if N == 6 else "")
+        extra = (" RESCH-6 is centred on faces: read it with smocknb.seamless.dual.face_reference." if N == 6 else "")
         raise PatternError(f"pattern {pattern.name!r} (symmetry {N}) has no vertex-centred rule on Y^c; use a "
                            f"RESCH-3 or RESCH-4 pattern.{extra}")
     res = close_tangram(pattern)

@@ -1,0 +1,176 @@
+"""RESCH-6 on ``Y^c``: the face-centred cell rule read from the closed unit cell, and ``X^c`` as the dual of
+``Y^c`` — on a regular lattice patch, on cones of valence 5 and 7 built by gluing lattice wedges, and on a
+closed icosahedron (twelve pentagons)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smocknb.errors import PatternError
+from smocknb.resch import resch_3, resch_6
+from smocknb.seamless.dual import OWN, dual_tangram, face_reference, slot_refs
+from smocknb.seamless.reference import lattice_basis
+
+
+@pytest.fixture(scope="module")
+def fref():
+    return face_reference(resch_6())
+
+
+def lattice_patch(R: int) -> tuple[np.ndarray, np.ndarray]:
+    """A hexagon-shaped patch of the triangular lattice: lattice points (L, 2) and CCW triangles (t, 3)."""
+    pts = [(i, j) for i in range(-R, R + 1) for j in range(-R, R + 1) if abs(i + j) <= R]
+    ix = {p: n for n, p in enumerate(pts)}
+    F = []
+    for (i, j) in pts:
+        up = [(i, j), (i + 1, j), (i, j + 1)]
+        dn = [(i + 1, j), (i + 1, j + 1), (i, j + 1)]
+        for t in (up, dn):
+            if all(p in ix for p in t):
+                F.append([ix[p] for p in t])
+    return np.array(pts, dtype=np.int64), np.array(F, dtype=np.int64)
+
+
+def wedge_cone(m: int, R: int) -> np.ndarray:
+    """A disk of ``m`` 60° lattice wedges of radius ``R`` glued around one vertex (valence ``m`` there)."""
+    ids: dict[tuple[int, int, int], int] = {}
+
+    def vid(s: int, i: int, j: int) -> int:
+        if i == 0 and j == 0:
+            key = (0, 0, 0)
+        elif i == 0:
+            key = ((s + 1) % m, j, 0)  # wedge s's e2 ray is wedge s+1's e1 ray
+        else:
+            key = (s, i, j)
+        return ids.setdefault(key, len(ids))
+
+    F = []
+    for s in range(m):
+        for i in range(R):
+            for j in range(R - i):
+                F.append([vid(s, i, j), vid(s, i + 1, j), vid(s, i, j + 1)])
+                if i + j + 2 <= R:
+                    F.append([vid(s, i + 1, j), vid(s, i + 1, j + 1), vid(s, i, j + 1)])
+    return np.array(F, dtype=np.int64)
+
+
+def icosahedron() -> np.ndarray:
+    F = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2),
+         (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11),
+         (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    return np.array(F, dtype=np.int64)
+
+
+def edges_of(faces) -> np.ndarray:
+    a = np.concatenate([np.asarray(f) for f in faces])
+    b = np.concatenate([np.roll(np.asarray(f), -1) for f in faces])
+    return np.stack([a, b], axis=1)
+
+
+def test_the_cell_rule_is_read_from_the_closed_unit_cell(fref):
+    assert fref.N == 6 and fref.hex_refs.shape == (6, 3)
+    # the six corners close on the six triangles around the lattice point, counter-clockwise
+    B = lattice_basis(6)
+    d1 = fref.hex_tri[:, 0] @ B
+    ang = np.degrees(np.arctan2(d1[:, 1], d1[:, 0]))
+    assert np.allclose(np.diff(np.unwrap(np.radians(ang))), np.radians(60.0))
+    assert np.array_equal(fref.hex_tri[1:, 0], fref.hex_tri[:-1, 1])
+    # closed, the hexagon is regular: its corners at one distance from their centre, 60° apart
+    C = fref.lift(fref.hex_refs, closed=True)
+    r = np.linalg.norm(C - C.mean(axis=0), axis=1)
+    assert np.allclose(r, r[0]) and r[0] > 0
+    # the ring alternates the line's own corners with its neighbours'
+    assert np.array_equal(fref.ring_kind == OWN, np.arange(6) % 2 == 0)
+
+
+def test_other_patterns_are_refused_with_one_line():
+    with pytest.raises(PatternError, match="face-centred 6-fold"):
+        face_reference(resch_3())
+
+
+def test_closing_the_regular_dual_puts_closed_points_on_the_triangle_centres(fref):
+    pts, F = lattice_patch(4)
+    xc = dual_tangram(F, fref)
+    refs = slot_refs(fref, pts[F]).reshape(-1, 3)
+    Xc = fref.lift(refs, closed=True)
+    # every triangle's three corners close into one point ...
+    L = Xc.reshape(-1, 3, 2)
+    assert np.abs(L - L.mean(axis=1, keepdims=True)).max() < 1e-9
+    # ... at the centroid of its three hexagons' centres (the closed point of Y^c's triangle)
+    centre0 = fref.lift(fref.hex_refs, closed=True).mean(axis=0)
+    hexc = centre0 + pts.astype(np.float64) @ fref.periods_closed
+    assert np.abs(L.mean(axis=1) - hexc[F].mean(axis=1)).max() < 1e-9
+    # each inner vertex's underlay face is the pattern's hexagon at that lattice point, in order
+    for f, v, rim in zip(xc.underlay, xc.underlay_vertex, xc.underlay_rim, strict=True):
+        if rim:
+            continue
+        want = fref.hex_refs.copy()
+        want[:, 1:] += pts[v]
+        got = refs[f]
+        s = int(np.flatnonzero((want == got[0]).all(axis=1))[0])
+        assert np.array_equal(np.roll(want, -s, axis=0), got)
+    # each pleat ring's open references are one of the pattern's pleat faces, translated, in order
+    tg = __import__("smocknb.stages.closing", fromlist=["close_tangram"]).close_tangram(resch_6()).tangram
+    faces = [np.c_[np.asarray(p.outer[0]), np.asarray(p.outer[1])] for p in tg.pleat_faces if p.closed]
+    n_ok = 0
+    for ring in xc.pleats:
+        got = refs[ring]
+        for pf in faces:
+            for s in range(6):
+                for d in (1, -1):
+                    w = np.roll(pf[::d], -s, axis=0)
+                    off = got[0, 1:] - w[0, 1:]
+                    if np.array_equal(w[:, 0], got[:, 0]) and np.array_equal(w[:, 1:] + off, got[:, 1:]):
+                        n_ok += 1
+    assert n_ok == len(xc.pleats) > 0
+    # open positions: the ring runs counter-clockwise, the hexagons are not overlapped by it
+    Xo = fref.lift(refs)
+    for ring in xc.pleats:
+        P = Xo[ring]
+        assert np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]) > 0
+
+
+@pytest.mark.parametrize("m", [5, 6, 7])
+def test_dual_of_a_cone_has_one_line_per_triangle_and_one_face_per_vertex(fref, m):
+    F = wedge_cone(m, 4)
+    xc = dual_tangram(F, fref)
+    n_tri = len(F)
+    assert xc.stitching_lines().shape == (n_tri, 3) and xc.n_vertices == 3 * n_tri
+    inner = ~xc.underlay_rim
+    val = np.array([len(f) for f in xc.underlay])
+    assert val[xc.underlay_vertex == 0][0] == m  # the centre's face: pentagon, hexagon or heptagon
+    assert np.all(val[inner & (xc.underlay_vertex != 0)] == 6)
+    if m == 6:
+        assert xc.singular_faces == []
+    else:
+        (c,) = xc.singular_faces
+        assert c.vertex == 0 and c.m == m and c.index == ((6 - m), 6)
+    # every slot is a corner of exactly one underlay face (rim vertices keep the corners they have)
+    U = np.concatenate(xc.underlay)
+    assert len(np.unique(U)) == len(U)
+    # pleats: one per triangle with three interior edges; three own corners, each ring corner on its face
+    assert len(xc.pleats) + len(xc.open_lines) == n_tri
+    own = xc.line[xc.pleats] == xc.pleat_line[:, None]
+    assert np.array_equal(own, np.tile(np.arange(6) % 2 == 0, (len(xc.pleats), 1)))
+    # the faces form a surface: no directed side twice
+    E = edges_of(xc.faces())
+    assert len(np.unique(E, axis=0)) == len(E)
+    # sides between pleats and underlay faces: every ring side from an other corner to the next own corner is a
+    # side of that corner's underlay face, run the other way
+    Uside = {tuple(e) for e in edges_of(xc.underlay)}
+    ring_sides = edges_of(list(xc.pleats)).reshape(len(xc.pleats), 6, 2)
+    assert all((int(b), int(a)) in Uside for a, b in ring_sides[:, 1::2].reshape(-1, 2))
+
+
+def test_closed_icosahedron_gives_twelve_pentagons_and_keeps_its_topology(fref):
+    F = icosahedron()
+    xc = dual_tangram(F, fref)
+    assert len(xc.underlay) == 12 and all(len(f) == 5 for f in xc.underlay)
+    assert len(xc.singular_faces) == 12 and all(c.index == (1, 6) for c in xc.singular_faces)
+    assert len(xc.pleats) == 20 and len(xc.open_lines) == 0
+    assert xc.euler_characteristic() == 2
+    # a closed X^c: every side is shared by exactly two faces, in opposite directions
+    E = edges_of(xc.faces())
+    S = {tuple(e) for e in E}
+    assert len(S) == len(E) and all((b, a) in S for a, b in S)
