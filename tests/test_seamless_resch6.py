@@ -174,3 +174,67 @@ def test_closed_icosahedron_gives_twelve_pentagons_and_keeps_its_topology(fref):
     E = edges_of(xc.faces())
     S = {tuple(e) for e in E}
     assert len(S) == len(E) and all((b, a) in S for a, b in S)
+
+
+def _opened(F, fref, split=True):
+    from smocknb.seamless.cut import cut_yc
+    from smocknb.seamless.pieces import split_negative_cones
+    from smocknb.seamless.resch6 import open_dual
+
+    cut = cut_yc(F, fref)
+    if split and any(c.m > c.N for c in cut.cones):
+        cut = split_negative_cones(cut)
+    xc = dual_tangram(F, fref)
+    return cut, xc, open_dual(cut, fref, xc)
+
+
+def _canon(faces) -> list[tuple[int, ...]]:
+    return sorted(tuple(int(x) for x in np.roll(f, -int(np.argmin(f)))) for f in faces)
+
+
+@pytest.mark.parametrize("case", ["icosahedron", "pentagon", "heptagon"])
+def test_the_cut_turns_by_sixty_degrees_and_sewing_the_twins_rebuilds_x_c(fref, case):
+    F = {"icosahedron": icosahedron(), "pentagon": wedge_cone(5, 4), "heptagon": wedge_cone(7, 4)}[case]
+    cut, xc, xo = _opened(F, fref)
+    assert cut.euler_characteristic() == 1
+    assert all(0 <= ch.k < 6 for ch in cut.chains) and any(ch.k % 2 for ch in cut.chains)  # 60°, not only 120°
+    # the fabric is one disk, every face whole; merging the copies of every slot gives X^c face by face
+    assert xo.euler_characteristic() == 1
+    assert _canon(xo.slot[f] for f in xo.faces()) == _canon(xc.faces())
+    # twin seam edges join copies of the same two slots, and are as long as each other in the open layout
+    # where no corner of a singular face (made regular, so its neighbours' sides change) is on them
+    S = xo.seam_pairs
+    assert len(S) > 0
+    assert np.array_equal(xo.slot[S[:, 0]], xo.slot[S[:, 1]])
+    sing = np.zeros(len(xo.X), dtype=bool)
+    for f, v in zip(xo.underlay, xo.underlay_vertex, strict=True):
+        if v in {c.vertex for c in xc.singular_faces}:
+            sing[f] = True
+    away = ~sing[S.reshape(len(S), -1)].any(axis=1)
+    L = np.linalg.norm(xo.X[S[:, :, 1]] - xo.X[S[:, :, 0]], axis=2)
+    assert np.allclose(L[away, 0], L[away, 1]) and (away.any() or case == "icosahedron")
+    # every fabric vertex that is not on a seam is the only copy of its slot
+    on_seam = np.zeros(len(xo.X), dtype=bool)
+    on_seam[S.ravel()] = True
+    cnt = np.bincount(xo.slot, minlength=int(xo.slot.max()) + 1)
+    assert np.all(cnt[xo.slot[~on_seam]] == 1)
+
+
+@pytest.mark.parametrize("m", [5, 7])
+def test_the_gap_at_a_cone_cut_once_is_its_index_times_two_pi(fref, m):
+    cut, _xc, xo = _opened(wedge_cone(m, 4), fref, split=False)
+    k = int(np.flatnonzero(xo.underlay_vertex == 0)[0])
+    f, o = xo.underlay[k], xo.centre[k]
+    angs = []
+    for u in f:
+        for w in np.flatnonzero((xo.slot == xo.slot[u]) & (np.arange(len(xo.X)) != u)):
+            a, b = xo.X_lattice[u] - o, xo.X_lattice[w] - o
+            angs.append(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+    (c,) = cut.cones
+    p, q = c.index
+    assert len(angs) == 1 and np.isclose(-angs[0], 2 * np.pi * p / q)
+    # the singular face is a regular m-gon of the hexagon's side in the fabric
+    P = xo.X[f]
+    side = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
+    H = fref.lift(fref.hex_refs)
+    assert np.allclose(side, np.linalg.norm(H[1] - H[0]))
