@@ -15,7 +15,7 @@ seam energy with the cone term and the gauge of every piece.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -122,6 +122,9 @@ def seamless_cut(field_res: Any, closing: Any) -> SeamlessCutResult:
     incomplete), so a cell whose every corner is such a rim point, or that hangs on the rest by one corner only,
     touches the rest of the fabric at no pleat and would come out as a loose square or triangle of its own.
     ``loose_cells`` counts them; the coverage is measured without them."""
+    if int(closing.symmetry) == 6:  # face-centred (RESCH-6): the dual X^c
+        from .seamless_dual import seamless_cut_dual
+        return cast(SeamlessCutResult, seamless_cut_dual(field_res, closing))
     ref = pattern_reference(closing.pattern)
     yc = field_res.yc
     F = _largest_edge_component(np.asarray(yc.F, dtype=np.int64))

@@ -86,9 +86,9 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     mesh: Mesh = inputs["mesh"]
     closing = inputs["closing"]
     N = int(closing.symmetry)
-    if N not in (3, 4):
+    if N not in (3, 4, 6):
         raise ParameterError(f"pattern '{closing.pattern.name}' has symmetry {N}; the seamless pipeline designs "
-                             "with the vertex-centred RESCH-3 and RESCH-4 patterns (N = 3, 4).")
+                             "with the RESCH-3, RESCH-4 and RESCH-6 patterns (N = 3, 4, 6).")
     if params.symmetry not in (2, N):
         raise ParameterError(f"field__symmetry={params.symmetry} does not match pattern '{closing.pattern.name}' "
                              f"(symmetry {N}); leave field__symmetry at its default.")
@@ -98,7 +98,8 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
                                  f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
     openings = parse_openings(params.open_around)
     given = locate_openings(openings, mesh.V, mesh.F)  # before the field: a bad point fails fast
-    b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity))
+    # RESCH-6 sews one closed point per Y^c triangle (two per vertex): half as many vertices for its lines
+    b = build_yc(mesh.V, mesh.F, N, max(params.lines // 2, 1) if N == 6 else params.lines, int(params.singularity))
     yc = b.yc
     centres, radii, shares = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
     drop = np.zeros(len(yc.F), dtype=bool)

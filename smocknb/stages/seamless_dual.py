@@ -1,0 +1,99 @@
+"""The ``cut`` stage for RESCH-6: ``Y^c`` cut with 60° seams, the dual ``X^c``, ``X^o`` and its fabric Tangram.
+
+:func:`seamless_cut_dual` is what :func:`~smocknb.stages.seamless_cut.seamless_cut` runs for a face-centred
+pattern. ``X^o`` (:mod:`smocknb.seamless.resch6`) is handed on in the form of the vertex-centred open Tangram
+(:class:`~smocknb.seamless.opened.OpenTangram`), so that the fabric Tangram, the seam energy, the open and the
+optimize stages are the ones RESCH-3/4 use: its underlay polygons (hexagons; pentagons and heptagons at the
+cones; the corners a rim vertex has) triangulated from their first corner, every pleat face whole (no half
+pleats: the cut runs along pleat sides), the twin seam edges grouped into one seam per connected run with the
+rotation between its two sides (a multiple of 60°). The closed point of a ``Y^c`` triangle is its centroid
+moved to the closest point of the surface.
+"""
+
+from __future__ import annotations
+
+from typing import Any, cast
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import MeshError
+from ..geometry.project import SurfaceProjector
+from ..seamless import SeamlessTangram
+from ..seamless.cut import cut_yc
+from ..seamless.design import fabric_tangram, surface_area
+from ..seamless.dual import dual_tangram, face_reference
+from ..seamless.energy import seam_terms
+from ..seamless.opened import OpenTangram, SeamPair
+from ..seamless.resch6 import OpenDual, open_dual
+
+
+def as_open_tangram(od: OpenDual, N: int = 6) -> OpenTangram:
+    """``X^o`` of RESCH-6 in the vertex-centred form: underlay triangles, whole pleats, seams per run."""
+    tri = np.concatenate([np.stack([np.full(len(f) - 2, f[0]), f[1:-1], f[2:]], axis=1) for f in od.underlay]) \
+        if od.underlay else np.zeros((0, 3), dtype=np.int64)
+    n = len(od.X)
+    return OpenTangram(X=od.X, line=od.line, to_closed=od.slot, kind=np.zeros(n, dtype=np.int8), sewn=od.slot,
+                       underlay=tri.astype(np.int64), pleats=tuple(od.pleats), pleat_line=od.pleat_line,
+                       halves=[], seams=_seam_runs(od, N))
+
+
+def _seam_runs(od: OpenDual, N: int) -> list[SeamPair]:
+    """Twin seam edges grouped into runs (connected on the first side) with their rotation."""
+    S = od.seam_pairs
+    if len(S) == 0:
+        return []
+    X = od.X_lattice
+    a = X[S[:, 0, 1]] - X[S[:, 0, 0]]
+    b = X[S[:, 1, 1]] - X[S[:, 1, 0]]
+    ang = np.arctan2(b[:, 0] * a[:, 1] - b[:, 1] * a[:, 0], np.einsum("ij,ij->i", a, b))
+    rot = np.mod(np.rint(ang / (2 * np.pi / N)).astype(np.int64), N)
+    n = len(X)
+    e = S[:, 0]
+    G = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, lab = connected_components(G, directed=False)
+    key = lab[e[:, 0]] * N + rot
+    out = []
+    for k in np.unique(key):
+        sel = np.flatnonzero(key == k)
+        out.append(SeamPair(C=S[sel, 0].copy(), C_twin=S[sel, 1].copy(), rotation=int(rot[sel[0]]),
+                            yc_vertices=np.zeros(0, dtype=np.int64)))
+    return out
+
+
+def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
+    """The cut stage's result for a face-centred pattern (RESCH-6) on the N = 6 ``Y^c`` of ``field_res``."""
+    from .seamless_cut import SeamlessCutResult, _largest_edge_component
+
+    fref = face_reference(closing.pattern)
+    yc = field_res.yc
+    F = _largest_edge_component(np.asarray(yc.F, dtype=np.int64))
+    cut = cut_yc(F, fref)
+    neg = [c for c in cut.cones if c.m > c.N]
+    if neg:
+        raise MeshError(f"RESCH-6 on this surface needs {len(neg)} heptagonal singular face(s) (index −1/6); the "
+                        "fabric around a heptagon has no layout without overlap in one piece, which is not built: "
+                        "use RESCH-3 or RESCH-4 here (--pattern resch_3).")
+    xc = dual_tangram(F, fref)
+    od = open_dual(cut, fref, xc)
+    xo = as_open_tangram(od)
+    fab = fabric_tangram(xo, fref.N)
+    pt = fab.tangram
+    V = np.asarray(yc.V, dtype=np.float64)
+    centroid = V[F].mean(axis=1)[fab.closed_point]
+    proj = SurfaceProjector(field_res.mesh.V, field_res.mesh.F)
+    Y_closed, _ = proj.project(centroid)
+    Y_closed = np.asarray(Y_closed, dtype=np.float64)
+    X_closed = np.stack([np.bincount(pt.vertex_line[pt.line_idx], pt.X_open[pt.line_idx, c], pt.n_lines)
+                         for c in range(2)], axis=1) / np.bincount(pt.vertex_line[pt.line_idx],
+                                                                  minlength=pt.n_lines)[:, None]
+    cover = surface_area(V, F) / surface_area(field_res.mesh.V, field_res.mesh.F)
+    for arr in (X_closed, Y_closed):
+        arr.flags.writeable = False
+    design = SeamlessTangram(reference=cast(Any, fref), cut=cut, closed=cast(Any, xc), open=xo)
+    return SeamlessCutResult(
+        tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
+        coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
+        design=design, fabric=fab, terms=seam_terms(xo), face_piece=np.zeros(len(F), dtype=np.int64),
+        loose_cells=len(yc.F) - len(F))
