@@ -105,20 +105,26 @@ def _add_seamless(data: dict[str, Any], pipe: Any, scale: float, offset: np.ndar
     line_of_cp = {int(c): i for i, c in enumerate(fab.closed_point)}
     Z = np.asarray(closed_points(pipe))
     sing = []
-    for c in cut.design.cut.cones:
+    fld = pipe.field
+    cones = cut.design.cut.cones
+    if getattr(cut.design.reference, "N", 0) == 6:  # RESCH-6: singular faces, closed points on Y^c triangles
+        from .stages.seamless_dual import add_singular_faces
+
+        bnd, cones = add_singular_faces(data, cut, Z, scale, offset), []
+    else:
+        bnd = fld.yc.boundary_vertices()[fab.closed_point]
+    for c in cones:
         li = line_of_cp.get(int(c.vertex))
         if li is None:
             continue
         p, q = c.index
         sing.append({"stitching_line": li, "position": np.round(Z[li] * scale + offset, 6).tolist(),
                      "index": f"{p}/{q}", "cone_angle_deg": round(float(np.rad2deg(c.theta)), 6)})
-    data["singularities"] = sing
+    data.setdefault("singularities", sing)
     # the contract's form (DESIGN.md §3): per cone its stitching line and its index as [p, q]
     data["closed"]["singularities"] = [{"line": s["stitching_line"], "index": [int(v) for v in s["index"].split("/")]}
                                        for s in sing]
-    fld = pipe.field
     regions = []
-    bnd = fld.yc.boundary_vertices()[fab.closed_point]
     fractions = getattr(fld, "open_fractions", np.zeros(0))
     rims = open_rim_edges(data, np.asarray(fld.open_centres) * scale + offset, np.asarray(fld.open_radii) * scale,
                           2.0 * fld.scale * scale)

@@ -238,3 +238,70 @@ def test_the_gap_at_a_cone_cut_once_is_its_index_times_two_pi(fref, m):
     side = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
     H = fref.lift(fref.hex_refs)
     assert np.allclose(side, np.linalg.norm(H[1] - H[0]))
+
+
+_designs: dict = {}
+
+
+def _design6(name: str, tmp_path_factory):
+    import json
+    import warnings
+
+    from closed_surfaces import sphere
+
+    from smocknb.export import write_design
+    from smocknb.mesh import Mesh, builtin_mesh
+    from smocknb.pipeline import Pipeline
+
+    if name not in _designs:
+        if name == "sphere":
+            V, F = sphere(8, seed=3)
+            mesh, kw = Mesh(V, F, name="bumpy sphere"), {}
+        elif name == "pringle":
+            mesh, kw = builtin_mesh("saddle", 16), {"field__singularity": 1}
+        else:
+            mesh, kw = builtin_mesh("hemisphere", 16), {}
+        p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=100, **kw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run("optimize")
+        out = tmp_path_factory.mktemp(name)
+        write_design(p, out, size_mm=200.0)
+        _designs[name] = p, json.loads((out / "pattern.json").read_text())
+    return _designs[name]
+
+
+@pytest.mark.parametrize("name", ["sphere", "pringle"])
+def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(name, tmp_path_factory):
+    from smocknb.validity import check_seamless_pattern
+
+    p, data = _design6(name, tmp_path_factory)
+    opt = p.optimize
+    assert opt.converged and opt.E_shape < 1e-4 and opt.seam_mismatch < 0.01, opt
+    assert opt.validity.stitch_crossings == 0 and opt.validity.overlap_area == 0 and opt.validity.flipped == 0
+    mesh = p.target()
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], r
+    assert r["E_shape"] == pytest.approx(opt.E_shape, rel=1e-3)
+    # the singularities are faces: pentagons of index +1/6, each of five stitching lines
+    faces = data["closed"]["singular_faces"]
+    assert data["closed"]["singularities"] == []
+    assert len(faces) == (12 if name == "sphere" else 1)
+    assert all(f["index"] == [1, 6] and len(f["lines"]) == 5 for f in faces)
+    # one line per Y^c triangle, three points each (its parts, listed too, where a seam splits it)
+    assert p.cut.tangram.n_lines == len(p.cut.design.cut.F)
+    assert max(len(x) for x in data["fabric"]["stitching_lines"]) == 3
+
+
+def test_a_heptagonal_singular_face_is_refused_with_one_line():
+    import warnings
+
+    from smocknb.errors import MeshError
+    from smocknb.mesh import builtin_mesh
+    from smocknb.pipeline import Pipeline
+
+    p = Pipeline(mesh=builtin_mesh("saddle", 16), pattern="resch_6", field__lines=100, field__singularity=-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        with pytest.raises(MeshError, match="heptagonal singular face"):
+            p.run("cut")

@@ -69,7 +69,7 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     fref = face_reference(closing.pattern)
     yc = field_res.yc
     F = _largest_edge_component(np.asarray(yc.F, dtype=np.int64))
-    cut = cut_yc(F, fref)
+    cut = cut_yc(F, cast(Any, fref))  # duck-typed: N, k, name, regular_valence, faces_per_sector
     neg = [c for c in cut.cones if c.m > c.N]
     if neg:
         raise MeshError(f"RESCH-6 on this surface needs {len(neg)} heptagonal singular face(s) (index −1/6); the "
@@ -97,3 +97,38 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
         design=design, fabric=fab, terms=seam_terms(xo), face_piece=np.zeros(len(F), dtype=np.int64),
         loose_cells=len(yc.F) - len(F))
+
+
+def add_singular_faces(data: dict[str, Any], cut: Any, Z: np.ndarray, scale: float, offset: np.ndarray
+                       ) -> np.ndarray:
+    """Write the singular faces of a RESCH-6 design into ``pattern.json``'s dict; the rim flag of every line.
+
+    ``closed.singular_faces`` (DESIGN.md §3): per singular face the stitching lines of its corners
+    (counter-clockwise) and its index ``[p, q]``; ``singularities`` adds the face's closed centre in mm and its
+    cone angle ``θ = 2π m/6``. ``closed.singularities`` (closed points) stays empty.
+
+    Returns
+    -------
+    (L,) bool — the stitching lines whose ``Y^c`` triangle touches the rim of ``Y^c``
+    """
+    fab = cut.fabric
+    xc = cut.design.closed
+    line_of_tri = np.full(len(xc.F), -1, dtype=np.int64)
+    line_of_tri[fab.closed_point] = np.arange(len(fab.closed_point))
+    faces, sing = [], []
+    for c in xc.singular_faces:
+        k = np.flatnonzero(xc.underlay_vertex == c.vertex)
+        if len(k) == 0:
+            continue
+        lines = line_of_tri[xc.underlay[int(k[0])] // 3]
+        lines = lines[lines >= 0]
+        p, q = c.index
+        faces.append({"lines": lines.tolist(), "index": [int(p), int(q)]})
+        centre = np.asarray(Z)[lines].mean(axis=0) * scale + offset
+        sing.append({"stitching_lines": lines.tolist(), "position": np.round(centre, 6).tolist(), "index": f"{p}/{q}",
+                     "cone_angle_deg": round(float(np.rad2deg(c.theta)), 6)})
+    data["closed"]["singular_faces"] = faces
+    data["singularities"] = sing
+    rim_v = np.zeros(int(xc.F.max()) + 1, dtype=bool)
+    rim_v[xc.he.origin[xc.he.twin < 0]] = True
+    return np.asarray(rim_v[xc.F[fab.closed_point]].any(axis=1))
