@@ -271,7 +271,7 @@ def _design6(name: str, tmp_path_factory):
     return _designs[name]
 
 
-@pytest.mark.parametrize("name", ["sphere", "pringle"])
+@pytest.mark.parametrize("name", ["sphere", "pringle", "hemisphere"])
 def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(name, tmp_path_factory):
     from smocknb.validity import check_seamless_pattern
 
@@ -286,8 +286,13 @@ def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(n
     # the singularities are faces: pentagons of index +1/6, each of five stitching lines
     faces = data["closed"]["singular_faces"]
     assert data["closed"]["singularities"] == []
-    assert len(faces) == (12 if name == "sphere" else 1)
+    assert len(faces) == len(p.cut.design.closed.singular_faces) > 0
     assert all(f["index"] == [1, 6] and len(f["lines"]) == 5 for f in faces)
+    if name == "sphere":  # closed genus 0: the indices sum to χ = 2
+        assert len(faces) == 12
+    if name == "pringle":  # the one singularity asked for
+        assert len(faces) == 1
+    assert p.cut.n_pieces == 1
     # one line per Y^c triangle, three points each (its parts, listed too, where a seam splits it)
     assert p.cut.tangram.n_lines == len(p.cut.design.cut.F)
     assert max(len(x) for x in data["fabric"]["stitching_lines"]) == 3

@@ -120,11 +120,21 @@ def _underlay_refs(cut: CutYc, fref: FaceReference, xc: DualTangram) -> tuple[li
             if g != ring[i] // 3:
                 raise PatternError("the fan of a Y^c vertex does not run face to face; rebuild Y^c.")
             q[i] = unfold(q[i - 1][None], np.array([inc % 3]), np.array([jb]))[0]
+        a = np.flatnonzero(ring == best[v])
+        if not fans.cycle[j] and len(a) and a[0] > 0:  # a rim fan walks from the rim: move it onto the anchor
+            q = _move_onto(q, q[int(a[0])], cut.q[int(ring[a[0]]) // 3])
         refs = slot_refs(fref, q)[np.arange(size), ring % 3]
         slots_out.append(ring.astype(np.int64))
         refs_out.append(refs)
         centres.append(q[0, i0])
     return slots_out, refs_out, np.array(centres, dtype=np.float64).reshape(-1, 2)
+
+
+def _move_onto(q: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Placements ``q`` (s, 3, 2) moved by the lattice element taking triangle ``P`` (3, 2) onto ``Q``."""
+    M = np.rint(np.linalg.solve((P[1:] - P[0]).astype(np.float64), (Q[1:] - Q[0]).astype(np.float64)))
+    M = M.astype(np.int64)
+    return q @ M + (Q[0] - P[0] @ M)
 
 
 def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram) -> OpenDual:
