@@ -178,14 +178,14 @@ def test_closed_icosahedron_gives_twelve_pentagons_and_keeps_its_topology(fref):
 
 def _opened(F, fref, split=True):
     from smocknb.seamless.cut import cut_yc
-    from smocknb.seamless.pieces import split_negative_cones
+    from smocknb.seamless.pieces import pieces, split_negative_cones
     from smocknb.seamless.resch6 import open_dual
 
     cut = cut_yc(F, fref)
     if split and any(c.m > c.N for c in cut.cones):
         cut = split_negative_cones(cut)
     xc = dual_tangram(F, fref)
-    return cut, xc, open_dual(cut, fref, xc)
+    return cut, xc, open_dual(cut, fref, xc, pieces(cut))
 
 
 def _canon(faces) -> list[tuple[int, ...]]:
@@ -196,10 +196,11 @@ def _canon(faces) -> list[tuple[int, ...]]:
 def test_the_cut_turns_by_sixty_degrees_and_sewing_the_twins_rebuilds_x_c(fref, case):
     F = {"icosahedron": icosahedron(), "pentagon": wedge_cone(5, 4), "heptagon": wedge_cone(7, 4)}[case]
     cut, xc, xo = _opened(F, fref)
-    assert cut.euler_characteristic() == 1
+    n_pieces = 2 if case == "heptagon" else 1  # a heptagon gets a lattice ray more: two pieces
+    assert cut.euler_characteristic() == n_pieces
     assert all(0 <= ch.k < 6 for ch in cut.chains) and any(ch.k % 2 for ch in cut.chains)  # 60°, not only 120°
-    # the fabric is one disk, every face whole; merging the copies of every slot gives X^c face by face
-    assert xo.euler_characteristic() == 1
+    # the fabric is one disk per piece, every face whole; merging the copies of every slot gives X^c face by face
+    assert xo.euler_characteristic() == n_pieces
     assert _canon(xo.slot[f] for f in xo.faces()) == _canon(xc.faces())
     # twin seam edges join copies of the same two slots, and are as long as each other in the open layout
     # where no corner of a singular face (made regular, so its neighbours' sides change) is on them
@@ -259,6 +260,8 @@ def _design6(name: str, tmp_path_factory):
             mesh, kw = Mesh(V, F, name="bumpy sphere"), {}
         elif name == "pringle":
             mesh, kw = builtin_mesh("saddle", 16), {"field__singularity": 1}
+        elif name == "pringle-":
+            mesh, kw = builtin_mesh("saddle", 16), {"field__singularity": -1}
         else:
             mesh, kw = builtin_mesh("hemisphere", 16), {}
         p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=100, **kw)
@@ -271,7 +274,7 @@ def _design6(name: str, tmp_path_factory):
     return _designs[name]
 
 
-@pytest.mark.parametrize("name", ["sphere", "pringle", "hemisphere"])
+@pytest.mark.parametrize("name", ["sphere", "pringle", "hemisphere", "pringle-"])
 def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(name, tmp_path_factory):
     from smocknb.validity import check_seamless_pattern
 
@@ -287,6 +290,10 @@ def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(n
     faces = data["closed"]["singular_faces"]
     assert data["closed"]["singularities"] == []
     assert len(faces) == len(p.cut.design.closed.singular_faces) > 0
+    if name == "pringle-":  # one heptagon (index −1/6): a lattice ray more splits the fabric into two pieces
+        assert [(f["index"], len(f["lines"])) for f in faces] == [([-1, 6], 7)]
+        assert p.cut.n_pieces == 2 and r["pieces"] == 2 and r["faces_across_pieces"] == 0
+        return
     assert all(f["index"] == [1, 6] and len(f["lines"]) == 5 for f in faces)
     if name == "sphere":  # closed genus 0: the indices sum to χ = 2
         assert len(faces) == 12
@@ -296,17 +303,3 @@ def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(n
     # one line per Y^c triangle, three points each (its parts, listed too, where a seam splits it)
     assert p.cut.tangram.n_lines == len(p.cut.design.cut.F)
     assert max(len(x) for x in data["fabric"]["stitching_lines"]) == 3
-
-
-def test_a_heptagonal_singular_face_is_refused_with_one_line():
-    import warnings
-
-    from smocknb.errors import MeshError
-    from smocknb.mesh import builtin_mesh
-    from smocknb.pipeline import Pipeline
-
-    p = Pipeline(mesh=builtin_mesh("saddle", 16), pattern="resch_6", field__lines=100, field__singularity=-1)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        with pytest.raises(MeshError, match="heptagonal singular face"):
-            p.run("cut")

@@ -35,7 +35,7 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     edge_of_he[cut.edge_h] = np.arange(len(cut.edge_h))
     edge_of_he[he.twin[cut.edge_h]] = np.arange(len(cut.edge_h))
     seam = cut.seam.copy()
-    regular = cut.N * (2 if k == 3 else 1)  # valence of a regular lattice vertex
+    regular = cut.N * (2 if k == 3 and cut.N == 3 else 1)  # valence of a regular lattice vertex (6 for N = 6)
     fan_he = {int(fans.vertex[j]): fans.he[fans.ptr[j]:fans.ptr[j + 1]] for j in np.flatnonzero(fans.cycle)}
     steps = max_steps if max_steps is not None else len(cut.F)
     for c in cut.cones:

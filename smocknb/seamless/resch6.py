@@ -137,8 +137,11 @@ def _move_onto(q: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return q @ M + (Q[0] - P[0] @ M)
 
 
-def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram) -> OpenDual:
-    """Lay the dual ``X^c`` open along the cut of ``Y^c`` (see the module docstring)."""
+def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram, face_piece: np.ndarray | None = None) -> OpenDual:
+    """Lay the dual ``X^c`` open along the cut of ``Y^c`` (see the module docstring).
+
+    ``face_piece`` (q,) — the fabric piece of every ``Y^c`` triangle where the cut splits ``Y^c`` into several:
+    a face belongs to the piece of its triangle (an underlay face: of its anchor) and is joined to no other."""
     tris = xc.pleat_line
     p_refs = _pleat_refs(cut, fref, tris)
     u_slots, u_refs, centre_q = _underlay_refs(cut, fref, xc)
@@ -146,8 +149,12 @@ def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram) -> OpenDual:
     slots = np.concatenate([np.concatenate(u_slots) if u_slots else np.zeros(0, np.int64), xc.pleats.ravel()])
     refs = np.concatenate([np.concatenate(u_refs) if u_refs else np.zeros((0, 3), np.int64),
                            p_refs.reshape(-1, 3)])
-    key = np.c_[slots, refs]
+    fp = np.zeros(len(cut.F), dtype=np.int64) if face_piece is None else np.asarray(face_piece, dtype=np.int64)
+    piece = np.concatenate([np.repeat([fp[int(s[0]) // 3] for s in u_slots], sizes).astype(np.int64),
+                            np.repeat(fp[tris], 6)])
+    key = np.c_[slots, piece, refs]
     uk, inv = np.unique(key, axis=0, return_inverse=True)
+    uk = np.delete(uk, 1, axis=1)
     inv = inv.ravel().astype(np.int64)
     n_u = int(sum(sizes))
     underlay = tuple(np.split(inv[:n_u], np.cumsum(sizes)[:-1])) if sizes else ()

@@ -6,19 +6,20 @@ pattern. ``X^o`` (:mod:`smocknb.seamless.resch6`) is handed on in the form of th
 optimize stages are the ones RESCH-3/4 use: its underlay polygons (hexagons; pentagons and heptagons at the
 cones; the corners a rim vertex has) triangulated from their first corner, every pleat face whole (no half
 pleats: the cut runs along pleat sides), the twin seam edges grouped into one seam per connected run with the
-rotation between its two sides (a multiple of 60°). The closed point of a ``Y^c`` triangle is its centroid
-moved to the closest point of the surface.
+rotation between its two sides (a multiple of 60°). A cone of negative index (a heptagon) gets a lattice ray
+more, as for RESCH-3/4, and the fabric pieces it splits off are laid side by side. The closed point of a
+``Y^c`` triangle is its centroid moved to the closest point of the surface.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, cast
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import MeshError
 from ..geometry.project import SurfaceProjector
 from ..seamless import SeamlessTangram
 from ..seamless.cut import cut_yc
@@ -26,6 +27,8 @@ from ..seamless.design import fabric_tangram, surface_area
 from ..seamless.dual import dual_tangram, face_reference
 from ..seamless.energy import seam_terms
 from ..seamless.opened import OpenTangram, SeamPair
+from ..seamless.pieces import pieces as face_pieces
+from ..seamless.pieces import split_negative_cones
 from ..seamless.resch6 import OpenDual, open_dual
 
 
@@ -70,15 +73,22 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     yc = field_res.yc
     F = _largest_edge_component(np.asarray(yc.F, dtype=np.int64))
     cut = cut_yc(F, cast(Any, fref))  # duck-typed: N, k, name, regular_valence, faces_per_sector
-    neg = [c for c in cut.cones if c.m > c.N]
-    if neg:
-        raise MeshError(f"RESCH-6 on this surface needs {len(neg)} heptagonal singular face(s) (index −1/6); the "
-                        "fabric around a heptagon has no layout without overlap in one piece, which is not built: "
-                        "use RESCH-3 or RESCH-4 here (--pattern resch_3).")
+    if any(c.m > c.N for c in cut.cones):  # a heptagon: a lattice ray more, so that no piece lies on itself
+        cut = split_negative_cones(cut)
     xc = dual_tangram(F, fref)
-    od = open_dual(cut, fref, xc)
+    fp = face_pieces(cut)
+    od = open_dual(cut, fref, xc, fp)
     xo = as_open_tangram(od)
     fab = fabric_tangram(xo, fref.N)
+    if fab.piece.max(initial=0) > 0:  # pieces side by side
+        X = np.array(xo.X)
+        x0 = 0.0
+        for k in range(int(fab.piece.max()) + 1):
+            sel = fab.piece == k
+            X[sel, 0] += x0 - X[sel, 0].min()
+            x0 = X[sel, 0].max() + 2.0
+        xo = replace(xo, X=X)
+        fab = fabric_tangram(xo, fref.N)
     pt = fab.tangram
     V = np.asarray(yc.V, dtype=np.float64)
     centroid = V[F].mean(axis=1)[fab.closed_point]
@@ -95,7 +105,7 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     return SeamlessCutResult(
         tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
-        design=design, fabric=fab, terms=seam_terms(xo), face_piece=np.zeros(len(F), dtype=np.int64),
+        design=design, fabric=fab, terms=seam_terms(xo), face_piece=fp,
         loose_cells=len(yc.F) - len(F))
 
 
