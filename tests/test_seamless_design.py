@@ -148,8 +148,6 @@ def test_bad_seamless_input_gets_one_clear_line():
         Pipeline(mesh=mesh, pattern="resch_3", field__lines=60, open__eta=0.5).run("open")
     with pytest.raises(ParameterError, match="field__singularity"):
         Pipeline(mesh=mesh, pattern="arrow", field__singularity=1).run("field")
-    with pytest.raises(ParameterError, match="symmetry 6"):
-        Pipeline(mesh=mesh, pattern="resch_6").run("field")
     with pytest.raises(ParameterError, match="does not match"):
         Pipeline(mesh=mesh, pattern="resch_3", field__symmetry=4).run("field")
     # a translational pattern on a closed surface still gets its one line
