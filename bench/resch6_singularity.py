@@ -1,7 +1,9 @@
 """RESCH-6 on the Pringle with one singular face of either sign: a pentagon (``--singularity 1``, index +1/6)
 or a heptagon (``--singularity -1``, index −1/6), through the whole seamless pipeline.
 
-    python bench/resch6_singularity.py [--lines 135] [--resolution 24]
+    python bench/resch6_singularity.py [--lines 135] [--resolution 24] [--singularities 1 -1 2 -2]
+
+(``--singularity ±2``: index ±1/3, a square or an octagon.)
 
 Prints, per sign, the stitching lines, the singular faces, the fabric pieces, E_shape, E_seam, the seam
 mismatch (chains / single edges), convergence, crossings and the stage times of one run (wall clock; on a
@@ -31,12 +33,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--lines", type=int, default=135)
     ap.add_argument("--resolution", type=int, default=24)
+    ap.add_argument("--singularities", type=int, nargs="+", default=[1, -1, 2, -2])
     args = ap.parse_args()
     print("| singularity | lines | singular faces | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
           + " | total (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | check from "
             "pattern.json |")
     print("|---" * (11 + len(STAGES)) + "|")
-    for k in (1, -1):
+    for k in args.singularities:
         mesh = builtin_mesh("saddle", args.resolution)
         p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=args.lines, field__singularity=k)
         t0 = time.perf_counter()
