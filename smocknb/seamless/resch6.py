@@ -101,40 +101,44 @@ def _underlay_refs(cut: CutYc, fref: FaceReference, xc: DualTangram) -> tuple[li
     v_sorted = df.vertex[order]
     first = order[np.r_[True, v_sorted[1:] != v_sorted[:-1]]]
     best[df.vertex[first]] = df.he[df.ptr[first]]
-    slots_out, refs_out, centres = [], [], []
-    for j in range(len(fans)):
-        size = int(fans.size[j])
-        if size < 3:
-            continue
-        v = int(fans.vertex[j])
-        ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
-        if fans.cycle[j]:
-            s = int(np.flatnonzero(ring == best[v])[0])
-            ring = np.roll(ring, -s)
-        q = np.zeros((size, 3, 2), dtype=np.int64)
-        f0, i0 = divmod(int(ring[0]), 3)
-        q[0] = cut.q[f0]
-        for i in range(1, size):
-            inc = int(he.prev(np.array([ring[i - 1]]))[0])  # z → v in the previous face
-            g, jb = divmod(int(he.twin[inc]), 3)
-            if g != ring[i] // 3:
-                raise PatternError("the fan of a Y^c vertex does not run face to face; rebuild Y^c.")
-            q[i] = unfold(q[i - 1][None], np.array([inc % 3]), np.array([jb]))[0]
-        a = np.flatnonzero(ring == best[v])
-        if not fans.cycle[j] and len(a) and a[0] > 0:  # a rim fan walks from the rim: move it onto the anchor
-            q = _move_onto(q, q[int(a[0])], cut.q[int(ring[a[0]]) // 3])
-        refs = slot_refs(fref, q)[np.arange(size), ring % 3]
-        slots_out.append(ring.astype(np.int64))
-        refs_out.append(refs)
-        centres.append(q[0, i0])
-    return slots_out, refs_out, np.array(centres, dtype=np.float64).reshape(-1, 2)
-
-
-def _move_onto(q: np.ndarray, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """Placements ``q`` (s, 3, 2) moved by the lattice element taking triangle ``P`` (3, 2) onto ``Q``."""
-    M = np.rint(np.linalg.solve((P[1:] - P[0]).astype(np.float64), (Q[1:] - Q[0]).astype(np.float64)))
-    M = M.astype(np.int64)
-    return q @ M + (Q[0] - P[0] @ M)
+    J = np.flatnonzero(fans.size >= 3)
+    size = fans.size[J]
+    L = int(size.max(initial=0))
+    col = np.arange(L)[None, :]
+    alive = col < size[:, None]
+    # walk every fan from its anchor (a closed fan rolled to it; a rim fan from the rim, moved onto it below)
+    start = np.zeros(len(J), dtype=np.int64)
+    cyc = fans.cycle[J]
+    fan_of = fans.fan_of_he()
+    hit = fans.he == best[fans.vertex[fan_of]]
+    anchor_at = np.full(len(fans), -1, dtype=np.int64)  # position of the anchor in every fan
+    anchor_at[fan_of[hit]] = (np.arange(len(fans.he)) - fans.ptr[fan_of])[hit]
+    a = anchor_at[J]
+    start[cyc] = np.maximum(a[cyc], 0)
+    H = fans.he[fans.ptr[J][:, None] + (start[:, None] + col) % size[:, None]]
+    H = np.where(alive, H, -1)
+    q = np.zeros((len(J), L, 3, 2), dtype=np.int64)
+    q[:, 0] = cut.q[H[:, 0] // 3]
+    for i in range(1, L):
+        r = np.flatnonzero(alive[:, i])
+        inc = he.prev(H[r, i - 1])  # z → v in the previous face
+        g, jb = np.divmod(he.twin[inc], 3)
+        if np.any(g != H[r, i] // 3):
+            raise PatternError("the fan of a Y^c vertex does not run face to face; rebuild Y^c.")
+        q[r, i] = unfold(q[r, i - 1], inc % 3, jb)
+    mv = np.flatnonzero(~cyc & (a > 0))  # a rim fan walks from the rim: move it onto its anchor
+    if len(mv):
+        P = q[mv, a[mv]]
+        Q = cut.q[H[mv, a[mv]] // 3]
+        D = (P[:, 1:] - P[:, :1]).astype(np.float64)
+        M = np.rint(np.linalg.solve(D, (Q[:, 1:] - Q[:, :1]).astype(np.float64))).astype(np.int64)
+        t = Q[:, 0] - np.einsum("si,sij->sj", P[:, 0], M)
+        q[mv] = np.einsum("slci,sij->slcj", q[mv], M) + t[:, None, None, :]
+    refs = np.zeros((len(J), L, 3), dtype=np.int64)
+    refs[alive] = slot_refs(fref, q[alive])[np.arange(int(alive.sum())), H[alive] % 3]
+    centres = q[np.arange(len(J)), 0, H[:, 0] % 3].astype(np.float64)
+    cuts = np.cumsum(size)[:-1]
+    return (np.split(H[alive], cuts), np.split(refs[alive], cuts), centres.reshape(-1, 2))
 
 
 def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram, face_piece: np.ndarray | None = None) -> OpenDual:
