@@ -246,3 +246,42 @@ def test_flat_local_step_matches_the_svd_of_the_edge_covariance():
     S = np.einsum("tk,tka,tkb->tab", a.W, a.E0, E1)  # (t, 3, 3) Σ w e0 e1ᵀ
     np.testing.assert_allclose(R, _svd_rotations(S), atol=1e-9)
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("flat", [True, False])
+def test_rhs_equals_the_half_edge_sum(flat):
+    """The global step's right-hand side (one sparse product with the covariance matrix on flat rest
+    meshes) equals b_i = Σ w_ij R_f (p_i − p_j) summed half-edge by half-edge."""
+    P, T = _sheet(5)
+    P3 = np.column_stack([P, np.zeros(len(P)) if flat else 0.3 * np.sin(3 * P[:, 0])])
+    a = ARAP(P3, T, fixed=[0])
+    X = P3 + 0.1 * np.random.default_rng(2).normal(size=P3.shape)
+    R = a.rotations(X)
+    r = a.W[:, :, None] * np.einsum("tkb,tab->tka", a.E0, R)  # (t, 3, 3) w R e0 per half-edge
+    b = np.zeros((len(P3), 3))
+    np.add.at(b, T.ravel(), r.reshape(-1, 3))
+    np.add.at(b, np.roll(T, -1, axis=1).ravel(), -r.reshape(-1, 3))
+    np.testing.assert_allclose(a.rhs(R), b, atol=1e-12)
+    np.testing.assert_allclose(a.rhs(R.copy()), b, atol=1e-12)  # rotations not from the last local step
+
+
+def test_iteration_without_assembled_rotations_matches_the_public_steps():
+    """The loop's local step (first two rotation columns only) gives the energies and positions of the
+    public ``rotations`` / ``rhs`` / ``energy`` steps iterated by hand."""
+    P, T = _sheet(6)
+    P3 = np.column_stack([P, np.zeros(len(P))])
+    fixed = np.array([0, 5, 30, 35])
+    X0 = np.column_stack([P, 0.3 * np.sin(2 * P[:, 0])])
+    a = ARAP(P3, T, fixed=fixed)
+    V, rep = a.solve(X0, iterations=4, tol=0)
+    b = ARAP(P3, T, fixed=fixed)
+    free, fx, lu, Lfk = b._system(False)
+    X = X0.copy()
+    R = b.rotations(X)
+    energies = []
+    for _ in range(4):
+        X[free] = lu.solve(np.ascontiguousarray(b.rhs(R)[free] - Lfk @ X[fx]))
+        R = b.rotations(X)
+        energies.append(b.energy(X, R))
+    np.testing.assert_allclose(V, X, atol=1e-12)
+    np.testing.assert_allclose(rep.energies, energies, rtol=1e-10)

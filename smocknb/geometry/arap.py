@@ -80,6 +80,17 @@ def _svd_rotations(S: np.ndarray) -> np.ndarray:
     return R
 
 
+def _assemble_rotations(Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+    """(t, 3, 3) rotations from their first two columns (3, t) each; the third is their cross product."""
+    R = np.empty((Q0.shape[1], 3, 3))
+    R[:, :, 0] = Q0.T
+    R[:, :, 1] = Q1.T
+    R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
+    R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
+    R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
+    return R
+
+
 class _CholmodFactor:
     """Sparse Cholesky of an SPD matrix by CHOLMOD (``cholespy``): ``solve(B)`` for (n,) or (n, c) ``B``.
 
@@ -199,12 +210,7 @@ class ARAP:
         self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
-        # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
         t = len(self.T)
-        hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
-        hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k of f
-        hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
-        self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
@@ -218,8 +224,20 @@ class ARAP:
         # three gathers per coordinate instead of six
         self._wc = (np.ascontiguousarray(self._w0 - np.roll(self._w0, 1, axis=0)) if self._w0 is not None
                     else None)
+        if self._wc is not None:
+            # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
+            # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
+            # b_i = Σ w_ij R_f (p_i − p_j) = Σ_k R_f wc_k at the corner i = T[f, k] is b = Cᵀ [Q0; Q1]
+            self._C = sp.csr_matrix((self._wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
+                                     np.arange(0, 6 * t + 1, 3)), shape=(2 * t, m))
+            self._Ct = self._C.T.tocsr()
+        else:
+            # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
+            hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
+            hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k
+            hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
+            self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self._Tnext = np.roll(Tm, -1, axis=1)
-        self._TmT = np.ascontiguousarray(Tm.T)
         self._soa: tuple[Any, ...] | None = None  # (X, R, unused, M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
@@ -261,11 +279,19 @@ class ARAP:
 
     def _flat_rotations(self, X: np.ndarray) -> np.ndarray:
         """Local step of a flat rest mesh, coordinate-major: (t, 3, 3) rotations."""
-        wc = self._wc
-        assert wc is not None
+        self._flat_local(X)
+        assert self._soa is not None
+        R = _assemble_rotations(self._soa[4], self._soa[5])
+        self._soa = (X, R, *self._soa[2:])
+        return R
+
+    def _flat_local(self, X: np.ndarray) -> object:
+        """Local step of a flat rest mesh without assembling the (t, 3, 3) rotations: the first two columns
+        ``Q0, Q1`` (3, t) of every rotation (the third is their cross product), kept with the covariance for
+        :meth:`energy` and :meth:`rhs`. Returns a token that stands for the rotations in those two calls."""
+        t = len(self.T)
         Xs = np.ascontiguousarray(X.T)
-        G = Xs[:, self._TmT]  # (3 coords, 3 corners, t) corner positions
-        M = G[:, 0, None] * wc[None, 0] + G[:, 1, None] * wc[None, 1] + G[:, 2, None] * wc[None, 2]  # (3, 2, t)
+        M = np.stack([self._C @ Xs[0], self._C @ Xs[1], self._C @ Xs[2]]).reshape(3, 2, t)  # Σ_k x_k wc_k
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
@@ -279,19 +305,14 @@ class ARAP:
         i00, i11, i01 = b11 * f, b00 * f, -a01 * f
         Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
         Q1 = M[:, 0] * i01 + M[:, 1] * i11
-        R = np.empty((len(self.T), 3, 3))
-        R[:, :, 0] = Q0.T
-        R[:, :, 1] = Q1.T
-        R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
-        R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
-        R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
         if bad.any():
             Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
-            R[bad] = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
-            Q0[:, bad] = R[bad, :, 0].T
-            Q1[:, bad] = R[bad, :, 1].T
-        self._soa = (X, R, None, M, Q0, Q1)
-        return R
+            Rb = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
+            Q0[:, bad] = Rb[:, :, 0].T
+            Q1[:, bad] = Rb[:, :, 1].T
+        token = object()
+        self._soa = (X, token, None, M, Q0, Q1)
+        return token
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
         """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""
@@ -305,12 +326,13 @@ class ARAP:
             return self.E0[:, :, 0:1] * R[:, None, :, 0] + self.E0[:, :, 1:2] * R[:, None, :, 1]
         return np.einsum("tkb,tab->tka", self.E0, R)
 
-    def energy(self, X: np.ndarray, R: np.ndarray) -> float:
+    def energy(self, X: np.ndarray, R: Any) -> float:
         """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
 
         Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
-        that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
+        that difference cancels to below 1e-8 of its terms it is summed edge by edge. ``R``: (t, 3, 3)
+        rotations, or the token that the loop's local step returned for them."""
         if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
             _, _, _, M, Q0, Q1 = self._soa
             # Σ w|x_i − x_j|² over the half-edges is the cotangent Laplacian's quadratic form
@@ -318,6 +340,8 @@ class ARAP:
             en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
             if en > 1e-8 * sq:
                 return en
+            if not isinstance(R, np.ndarray):  # a token of :meth:`_flat_local`: the rotations it stands for
+                R = _assemble_rotations(Q0, Q1)
         E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
         if self._cov is not None and self._cov[0] is X and self._cov[2] is R:
             C = self._cov[1]
@@ -333,16 +357,15 @@ class ARAP:
         that does not depend on the units (the energy of a uniform 2× stretch is 1)."""
         return self._rest_sq
 
-    def rhs(self, R: np.ndarray) -> np.ndarray:
-        """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
+    def rhs(self, R: Any) -> np.ndarray:
+        """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product), (m, 3); ``R`` as
+        in :meth:`energy`."""
         if self._w0 is not None:
             if self._soa is not None and self._soa[1] is R:
                 Q0, Q1 = self._soa[4], self._soa[5]
             else:
                 Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
-            w0 = self._w0
-            rs = Q0[:, None] * w0[None, :, 0] + Q1[:, None] * w0[None, :, 1]  # (3 coords, 3 half-edges, t)
-            return self.D @ rs.reshape(3, -1).T
+            return self._Ct @ np.concatenate([Q0, Q1], axis=1).T
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
@@ -362,7 +385,8 @@ class ARAP:
         target = X.copy()
         energies: list[float] = []
         it = 0
-        R = self.rotations(X)
+        local = self._flat_local if self.flat else self.rotations  # the loop needs no (t, 3, 3) rotations
+        R: Any = local(X)
         for it in range(1, iterations + 1):
             # the first global step also holds the first-iteration vertices; they are released after it
             free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
@@ -370,7 +394,7 @@ class ARAP:
             X[fx] = target[fx]
             rhs = b[free] - Lfk @ X[fx]
             X[free] = lu.solve(np.ascontiguousarray(rhs))
-            R = self.rotations(X)  # local step of the next iteration, also measures this one's energy
+            R = local(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
             if callback is not None:
                 callback(it, energies[-1])
