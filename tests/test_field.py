@@ -232,3 +232,19 @@ def test_smoothest_field_is_the_lowest_generalised_eigenvector():
     z0 = X[: len(U), 0] + 1j * X[len(U):, 0]  # the eigenspace is {α z0 : α complex}
     rel = U * np.conj(z0 / np.abs(z0))  # so U is z0's direction field up to one global phase
     np.testing.assert_allclose(rel, rel[0], atol=1e-6)
+
+
+def test_orthogonalize_equals_the_angle_formula():
+    """The pair from the principal square root of V Ū equals the bisector formula with angles (U's and V's
+    phases, φ/2 − 45°) to round-off, also where V = −U (φ = ±π), V ⊥ U, and a vector is zero."""
+    rng = np.random.default_rng(4)
+    U = rng.normal(size=2000) + 1j * rng.normal(size=2000)
+    V = rng.normal(size=2000) + 1j * rng.normal(size=2000)
+    V[:5], V[5:10], V[10], U[11], U[12], V[12] = -U[:5], 1j * U[5:10], 0, 0, 0, 0
+    Un, Vn = orthogonalize(U, V)
+    u, v = U / np.maximum(np.abs(U), 1e-300), V / np.maximum(np.abs(V), 1e-300)
+    ref = np.exp(1j * (np.angle(u) + np.angle(v * np.conj(u)) / 2 - np.pi / 4))
+    close = np.abs(Un - ref) < 1e-12
+    # V = −U exactly: φ = +π or −π by the sign of a zero, both bisectors are right; elsewhere the same
+    assert close[5:].all() and (close[:5] | (np.abs(Un[:5] + ref[:5]) < 1e-12)).all()
+    np.testing.assert_allclose(Vn, 1j * Un)

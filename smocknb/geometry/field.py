@@ -281,15 +281,19 @@ class FieldIteration:
     unit_residual: float  # area-weighted ||∇u| − 1| after projection
 
 
+_ROT_M45 = complex(np.exp(-0.25j * np.pi))
+
+
 def orthogonalize(U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Closest orthonormal, positively oriented pair per face: keep the bisector, open the angle to 90°."""
     U = U / np.maximum(np.abs(U), 1e-300)
     V = V / np.maximum(np.abs(V), 1e-300)
-    W = V * np.conj(U)  # V relative to U
-    phi = np.angle(W)  # angle from U to V, in (-π, π]
-    mid = np.angle(U) + phi / 2  # bisector of U and V
-    # bisector of a positively oriented orthonormal pair sits at +45° from U
-    Un = np.exp(1j * (mid - np.pi / 4))
+    W = V * np.conj(U)  # V relative to U: its angle φ ∈ (−π, π] is the angle from U to V
+    W[W == 0] = 1.0  # a zero vector: angles of 0, as np.angle(0) says
+    U[U == 0] = 1.0
+    # the bisector U e^{iφ/2} (the principal square root halves φ) turned back by 45°: the bisector of a
+    # positively oriented orthonormal pair sits at +45° from its first vector. No trigonometry.
+    Un = U * np.sqrt(W) * _ROT_M45
     return Un, 1j * Un
 
 
