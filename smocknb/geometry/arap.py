@@ -46,6 +46,8 @@ def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
     W = np.zeros((len(T), 3))
     planar = P.shape[1] == 2 or not np.any(P[:, 2:])
+    if planar:
+        P = np.ascontiguousarray(P[:, :2])  # the zero z does not take part: gathers of two coordinates
     for k in range(3):
         i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
         u, v = P[i] - P[o], P[j] - P[o]
@@ -201,13 +203,12 @@ class ARAP:
         self.m = m
         self.W = cotangent_weights(self.P, self.T)
         Tm = self.rep[self.T]
-        rows, cols, vals = [], [], []
-        for k in range(3):
-            i, j, w = Tm[:, k], Tm[:, (k + 1) % 3], self.W[:, k]
-            rows += [i, j, i, j]
-            cols += [j, i, i, j]
-            vals += [-w, -w, w, w]
-        self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
+        i, j = Tm.ravel(), np.roll(Tm, -1, axis=1).ravel()
+        w = self.W.ravel()
+        diag = np.bincount(i, w, minlength=m) + np.bincount(j, w, minlength=m)
+        self.L = sp.coo_matrix((np.concatenate([-w, -w, diag]),
+                                (np.concatenate([i, j, np.arange(m)]), np.concatenate([j, i, np.arange(m)]))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
         t = len(self.T)
@@ -230,7 +231,6 @@ class ARAP:
             # b_i = Σ w_ij R_f (p_i − p_j) = Σ_k R_f wc_k at the corner i = T[f, k] is b = Cᵀ [Q0; Q1]
             self._C = sp.csr_matrix((self._wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
                                      np.arange(0, 6 * t + 1, 3)), shape=(2 * t, m))
-            self._Ct = self._C.T.tocsr()
         else:
             # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
             hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
@@ -365,7 +365,7 @@ class ARAP:
                 Q0, Q1 = self._soa[4], self._soa[5]
             else:
                 Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
-            return self._Ct @ np.concatenate([Q0, Q1], axis=1).T
+            return self._C.T @ np.concatenate([Q0, Q1], axis=1).T  # Cᵀ as CSC: no conversion
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
