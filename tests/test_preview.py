@@ -285,3 +285,38 @@ def test_iteration_without_assembled_rotations_matches_the_public_steps():
         energies.append(b.energy(X, R))
     np.testing.assert_allclose(V, X, atol=1e-12)
     np.testing.assert_allclose(rep.energies, energies, rtol=1e-10)
+
+
+def test_collapsed_triangles_turn_about_the_target_normal_whatever_the_round_off():
+    """Triangles that the deformation collapses to a segment or a point get proper rotations that are still
+    best rotations (tr(R S) maximal), put the fabric's normal along the given normal (with the sign of the other
+    triangles), and do not change when the input moves by round-off — where the SVD's completion did."""
+    P, T = _sheet(4)
+    P3 = np.column_stack([P, np.zeros(len(P))])
+    t = len(T)
+    normals = np.tile([0.0, 0.6, 0.8], (t, 1))
+    a = ARAP(P3, T, fixed=[0], normals=normals)
+    # a tilted copy of the sheet (its plane normal to (0, 0.6, 0.8)), then a strip collapsed onto a segment
+    # and a triangle collapsed to a point
+    e1, e2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.8, -0.6])
+    X = P[:, :1] * e1 + P[:, 1:] * e2
+    seg = T[0]
+    X[seg[2]] = 0.5 * (X[seg[0]] + X[seg[1]])  # triangle 0: a segment (rank 1)
+    pt = T[t - 1]
+    X[pt] = X[pt[0]]  # the last triangle: a point (rank 0)
+    R = a.rotations(X)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("tab,tac->tbc", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
+    for f in (0, t - 1):  # collapsed: R e_z along the normal, as the good triangles have it (here +n)
+        np.testing.assert_allclose(R[f][:, 2], normals[f], atol=1e-9)
+    # still a best rotation: tr(R S) reaches the nuclear norm of the covariance S = Σ w e0 e1ᵀ
+    E1 = X[T] - X[np.roll(T, -1, axis=1)]
+    S = np.einsum("tk,tka,tkb->tab", a.W, a.E0, E1)
+    best = np.linalg.svd(S, compute_uv=False).sum(axis=1)
+    np.testing.assert_allclose(np.einsum("tab,tba->t", R, S), best, rtol=1e-9, atol=1e-12)
+    rng = np.random.default_rng(0)
+    R2 = ARAP(P3, T, fixed=[0], normals=normals).rotations(X * (1 + 1e-15 * rng.normal(size=X.shape)))
+    np.testing.assert_allclose(R2, R, atol=1e-6)
+    # the sign comes from the other triangles: with the normals reversed, the collapsed ones follow the rest
+    R3 = ARAP(P3, T, fixed=[0], normals=-normals).rotations(X)
+    np.testing.assert_allclose(R3[[0, t - 1]], R[[0, t - 1]], atol=1e-9)

@@ -186,12 +186,16 @@ class ARAP:
     P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
+    normals : (t, 3) or None — a unit normal per triangle of the target (flat rest meshes only). A triangle
+        that the deformation collapses to a segment or a point (covariance of rank ≤ 1: its best rotation is
+        not unique) then turns the fabric's plane to the plane normal to it, as the other triangles are
+        turned (the sign is theirs), instead of taking whatever completion round-off gives the SVD.
     """
 
     factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
-                 first_fixed: np.ndarray | None = None) -> None:
+                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None) -> None:
         P = np.asarray(P, dtype=np.float64)
         self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
         self.T = np.asarray(T, dtype=np.int64)
@@ -243,6 +247,9 @@ class ARAP:
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
+        self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
+        # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
+        self._cov_scale = np.abs(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2), axis=1))
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -300,12 +307,19 @@ class ARAP:
         d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
         # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
         b00, b11 = a00 + s, a11 + s
-        bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
+        # rank-deficient: polar factor not unique. With normals the tests sit above the round-off floor (a
+        # collapsed triangle has s ~ 1e-8 tr from round-off alone), without them where they always were
+        if self.normals is not None:  # collapsed to a segment (σ2 ≪ σ1) or to a point (|M| ≪ its rest size)
+            bad = (s <= 1e-6 * np.maximum(tr, 1e-300)) | (tr <= (1e-6 * self._cov_scale) ** 2)
+        else:
+            bad = s <= 1e-10 * np.maximum(tr, 1e-300)
         f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
         i00, i11, i01 = b11 * f, b00 * f, -a01 * f
         Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
         Q1 = M[:, 0] * i01 + M[:, 1] * i11
-        if bad.any():
+        if bad.any() and self.normals is not None:
+            self._collapsed_rotations(M, Q0, Q1, bad, a00, a11, a01)
+        elif bad.any():
             Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
             Rb = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
             Q0[:, bad] = Rb[:, :, 0].T
@@ -313,6 +327,50 @@ class ARAP:
         token = object()
         self._soa = (X, token, None, M, Q0, Q1)
         return token
+
+    def _collapsed_rotations(self, M: np.ndarray, Q0: np.ndarray, Q1: np.ndarray, bad: np.ndarray,
+                             a00: np.ndarray, a11: np.ndarray, a01: np.ndarray) -> None:
+        """Rotations (first two columns, written into ``Q0, Q1`` at ``bad``) of triangles whose covariance
+        ``M`` (3 × 2) has rank ≤ 1: ``M = σ a bᵀ`` fixes ``R b = a``; the free turn about ``a`` is chosen so
+        that the triangle's normal ``R e_z`` lies along the target normal (projected off ``a``), with the
+        sign the well-defined triangles take. A triangle collapsed to a point (``σ = 0``) lies in the plane
+        normal to its target normal, its first axis along the target plane's projection of +x."""
+        assert self.normals is not None
+        good = ~bad
+        n = self.normals[:, bad]  # (3, q)
+        if good.any():  # the orientation of the fabric on the target: R e_z = Q0 × Q1 against the normals
+            nz = np.cross(Q0[:, good].T, Q1[:, good].T)
+            if float(np.einsum("ti,it->", nz, self.normals[:, good])) < 0:
+                n = -n
+        theta = 0.5 * np.arctan2(2 * a01[bad], a00[bad] - a11[bad])  # dominant right singular vector b of M
+        bx, by = np.cos(theta), np.sin(theta)
+        Mb = M[:, 0, bad] * bx + M[:, 1, bad] * by  # (3, q) = σ a
+        sig = np.linalg.norm(Mb, axis=0)
+        point = sig <= 1e-6 * self._cov_scale[bad]
+        a = Mb / np.maximum(sig, 1e-300)
+        if point.any():  # no direction at all: the projection of +x (or +y) onto the target plane
+            ex = np.zeros((3, int(point.sum())))
+            ex[0] = 1.0
+            npnt = n[:, point]
+            px = ex - npnt * npnt[0]
+            weak = np.linalg.norm(px, axis=0) < 0.5
+            px[:, weak] = -npnt[:, weak] * npnt[1, weak]
+            px[1, weak] += 1.0
+            a[:, point] = px / np.linalg.norm(px, axis=0)
+            bx[point], by[point] = 1.0, 0.0
+        c = np.cross(n.T, a.T).T  # ⊥ a, with a × c along n projected off a
+        cn = np.linalg.norm(c, axis=0)
+        along = cn < 1e-9  # the normal along a: any axis ⊥ a
+        if along.any():
+            aa = a[:, along]
+            e = np.zeros_like(aa)
+            e[np.argmin(np.abs(aa), axis=0), np.arange(aa.shape[1])] = 1.0
+            c[:, along] = np.cross(aa.T, e.T).T
+            cn[along] = np.linalg.norm(c[:, along], axis=0)
+        c /= cn
+        # R = a bᵀ + c b⊥ᵀ with b⊥ = (−by, bx): R b = a, R b⊥ = c, R e_z = a × c
+        Q0[:, bad] = a * bx - c * by
+        Q1[:, bad] = a * by + c * bx
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
         """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""

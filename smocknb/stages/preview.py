@@ -173,8 +173,11 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X = X.copy()
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
+    # a triangle that the closed layout collapses turns like its neighbours, about the target's normal
+    nf = N[T].sum(axis=1)
+    nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres)
+                first_fixed=centres, normals=nf)
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
     V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)
