@@ -320,3 +320,24 @@ def test_collapsed_triangles_turn_about_the_target_normal_whatever_the_round_off
     # the sign comes from the other triangles: with the normals reversed, the collapsed ones follow the rest
     R3 = ARAP(P3, T, fixed=[0], normals=-normals).rotations(X)
     np.testing.assert_allclose(R3[[0, t - 1]], R[[0, t - 1]], atol=1e-9)
+
+
+def test_preview_stage_does_not_move_with_round_off(saddle, monkeypatch):
+    """The stage's reported distance, pleat height and ARAP energy stay the same (relative 1e-6) when its
+    input moves by 1e-14 relative: collapsed triangles no longer take a round-off completion (which moved
+    these figures by up to 5 % before; what a user calls the same is far wider than this tolerance)."""
+    import smocknb.stages.preview as pv
+
+    inputs = {k: getattr(saddle, k) for k in ("closing", "cut", "optimize", "open", "field")}
+    params = saddle.params("preview")
+    base = pv.preview_smocking(inputs, params).metrics
+    orig = pv.ARAP.solve
+    rng = np.random.default_rng(5)
+
+    def nudged(self, X0, *args, **kw):
+        return orig(self, X0 * (1 + 1e-14 * rng.normal(size=X0.shape)), *args, **kw)
+
+    monkeypatch.setattr(pv.ARAP, "solve", nudged)
+    moved = pv.preview_smocking(inputs, params).metrics
+    for key in ("distance_mean", "distance_max", "pleat_height_mean", "pleat_height_max", "arap_energy"):
+        assert moved[key] == pytest.approx(base[key], rel=1e-6), key
