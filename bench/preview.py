@@ -20,6 +20,7 @@ import numpy as np
 
 import smocknb
 from smocknb.geometry.arap import ARAP, subdivide
+from smocknb.geometry.meshops import vertex_normals
 from smocknb.stages.preview import preview_smocking
 from smocknb.whole import fabric_grid
 
@@ -50,10 +51,15 @@ for target in (int(s) for s in args.sizes.split(",")):
         rest0 = fg.positions(p.optimize.Y_open)
         Yc = np.asarray(p.cut.Y_closed)
         X0 = fg.positions(Yc[p.cut.tangram.vertex_line])
-        T, rest, X = subdivide(fg.triangles, rest0, X0, levels=2)[:3]
-        # the stage holds one pleat-side hint per pleat face in the first iteration: do the same here
+        pt = p.cut.tangram
+        N0 = fg.positions(vertex_normals(Yc, pt.closed_triangles)[pt.vertex_line])
+        T, rest, X, N = subdivide(fg.triangles, rest0, X0, N0, levels=2)[:4]
+        nf = N[T].sum(axis=1)
+        nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
+        # the stage holds one pleat-side hint per pleat face in the first iteration and turns collapsed
+        # triangles about the target's normals: do the same here
         hints = np.arange(fg.n_underlay, fg.n, 9)
-        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints)
+        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf)
         arap.factor_method = method
         t1 = time.perf_counter()
         arap._system(False)
