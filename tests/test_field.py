@@ -248,3 +248,18 @@ def test_orthogonalize_equals_the_angle_formula():
     # V = −U exactly: φ = +π or −π by the sign of a zero, both bisectors are right; elsewhere the same
     assert close[5:].all() and (close[:5] | (np.abs(Un[:5] + ref[:5]) < 1e-12)).all()
     np.testing.assert_allclose(Vn, 1j * Un)
+
+
+def test_history_records_the_change_that_stops_alg2(saddle):
+    """Every round records the RMS change of the projected pair; Alg. 2 stops at the first round whose
+    change is below ``tol`` and not before."""
+    fr = face_frames(saddle.V, saddle.F)
+    U0 = smoothest_field(fr, smoothness_operator(fr))
+    _, _, full = coupled_curl_free_fields(fr, U0, iterations=30, tol=0.0)
+    changes = np.array([h.change for h in full])
+    assert len(full) == 30 and np.all(np.isfinite(changes)) and np.all(changes > 0)
+    tol = float(np.median(changes))
+    _, _, hist = coupled_curl_free_fields(fr, U0, iterations=30, tol=tol)
+    first = int(np.flatnonzero(changes < tol)[0])
+    assert len(hist) == first + 1
+    np.testing.assert_allclose([h.change for h in hist], changes[: first + 1], rtol=1e-9)

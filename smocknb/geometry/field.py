@@ -279,6 +279,7 @@ class FieldIteration:
     lambda_s: float
     curl_residual: float  # area-weighted |Y − proj(Y)| before projection
     unit_residual: float  # area-weighted ||∇u| − 1| after projection
+    change: float = float("nan")  # area-weighted RMS change of the projected pair (the stopping test's measure)
 
 
 _ROT_M45 = complex(np.exp(-0.25j * np.pi))
@@ -339,7 +340,7 @@ def coupled_curl_free_fields(
         curl = float(np.sqrt(w @ (np.abs(Un - Up) ** 2 + np.abs(Vn - Vp) ** 2)))
         unit = float(w @ (np.abs(np.abs(Up) - 1) + np.abs(np.abs(Vp) - 1)) / 2)
         change = float(np.sqrt(w @ (np.abs(Up - U) ** 2 + np.abs(Vp - V) ** 2)))
-        hist.append(FieldIteration(k, lambda_s, curl, unit))
+        hist.append(FieldIteration(k, lambda_s, curl, unit, change))
         U, V = Up, Vp
         lambda_s *= decay
         if change < tol:
