@@ -246,3 +246,98 @@ def test_flat_local_step_matches_the_svd_of_the_edge_covariance():
     S = np.einsum("tk,tka,tkb->tab", a.W, a.E0, E1)  # (t, 3, 3) Σ w e0 e1ᵀ
     np.testing.assert_allclose(R, _svd_rotations(S), atol=1e-9)
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("flat", [True, False])
+def test_rhs_equals_the_half_edge_sum(flat):
+    """The global step's right-hand side (one sparse product with the covariance matrix on flat rest
+    meshes) equals b_i = Σ w_ij R_f (p_i − p_j) summed half-edge by half-edge."""
+    P, T = _sheet(5)
+    P3 = np.column_stack([P, np.zeros(len(P)) if flat else 0.3 * np.sin(3 * P[:, 0])])
+    a = ARAP(P3, T, fixed=[0])
+    X = P3 + 0.1 * np.random.default_rng(2).normal(size=P3.shape)
+    R = a.rotations(X)
+    r = a.W[:, :, None] * np.einsum("tkb,tab->tka", a.E0, R)  # (t, 3, 3) w R e0 per half-edge
+    b = np.zeros((len(P3), 3))
+    np.add.at(b, T.ravel(), r.reshape(-1, 3))
+    np.add.at(b, np.roll(T, -1, axis=1).ravel(), -r.reshape(-1, 3))
+    np.testing.assert_allclose(a.rhs(R), b, atol=1e-12)
+    np.testing.assert_allclose(a.rhs(R.copy()), b, atol=1e-12)  # rotations not from the last local step
+
+
+def test_iteration_without_assembled_rotations_matches_the_public_steps():
+    """The loop's local step (first two rotation columns only) gives the energies and positions of the
+    public ``rotations`` / ``rhs`` / ``energy`` steps iterated by hand."""
+    P, T = _sheet(6)
+    P3 = np.column_stack([P, np.zeros(len(P))])
+    fixed = np.array([0, 5, 30, 35])
+    X0 = np.column_stack([P, 0.3 * np.sin(2 * P[:, 0])])
+    a = ARAP(P3, T, fixed=fixed)
+    V, rep = a.solve(X0, iterations=4, tol=0)
+    b = ARAP(P3, T, fixed=fixed)
+    free, fx, lu, Lfk = b._system(False)
+    X = X0.copy()
+    R = b.rotations(X)
+    energies = []
+    for _ in range(4):
+        X[free] = lu.solve(np.ascontiguousarray(b.rhs(R)[free] - Lfk @ X[fx]))
+        R = b.rotations(X)
+        energies.append(b.energy(X, R))
+    np.testing.assert_allclose(V, X, atol=1e-12)
+    np.testing.assert_allclose(rep.energies, energies, rtol=1e-10)
+
+
+def test_collapsed_triangles_turn_about_the_target_normal_whatever_the_round_off():
+    """Triangles that the deformation collapses to a segment or a point get proper rotations that are still
+    best rotations (tr(R S) maximal), put the fabric's normal along the given normal (with the sign of the other
+    triangles), and do not change when the input moves by round-off — where the SVD's completion did."""
+    P, T = _sheet(4)
+    P3 = np.column_stack([P, np.zeros(len(P))])
+    t = len(T)
+    normals = np.tile([0.0, 0.6, 0.8], (t, 1))
+    a = ARAP(P3, T, fixed=[0], normals=normals)
+    # a tilted copy of the sheet (its plane normal to (0, 0.6, 0.8)), then a strip collapsed onto a segment
+    # and a triangle collapsed to a point
+    e1, e2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.8, -0.6])
+    X = P[:, :1] * e1 + P[:, 1:] * e2
+    seg = T[0]
+    X[seg[2]] = 0.5 * (X[seg[0]] + X[seg[1]])  # triangle 0: a segment (rank 1)
+    pt = T[t - 1]
+    X[pt] = X[pt[0]]  # the last triangle: a point (rank 0)
+    R = a.rotations(X)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("tab,tac->tbc", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
+    for f in (0, t - 1):  # collapsed: R e_z along the normal, as the good triangles have it (here +n)
+        np.testing.assert_allclose(R[f][:, 2], normals[f], atol=1e-9)
+    # still a best rotation: tr(R S) reaches the nuclear norm of the covariance S = Σ w e0 e1ᵀ
+    E1 = X[T] - X[np.roll(T, -1, axis=1)]
+    S = np.einsum("tk,tka,tkb->tab", a.W, a.E0, E1)
+    best = np.linalg.svd(S, compute_uv=False).sum(axis=1)
+    np.testing.assert_allclose(np.einsum("tab,tba->t", R, S), best, rtol=1e-9, atol=1e-12)
+    rng = np.random.default_rng(0)
+    R2 = ARAP(P3, T, fixed=[0], normals=normals).rotations(X * (1 + 1e-15 * rng.normal(size=X.shape)))
+    np.testing.assert_allclose(R2, R, atol=1e-6)
+    # the sign comes from the other triangles: with the normals reversed, the collapsed ones follow the rest
+    R3 = ARAP(P3, T, fixed=[0], normals=-normals).rotations(X)
+    np.testing.assert_allclose(R3[[0, t - 1]], R[[0, t - 1]], atol=1e-9)
+
+
+def test_preview_stage_does_not_move_with_round_off(saddle, monkeypatch):
+    """The stage's reported distance, pleat height and ARAP energy stay the same (relative 1e-6) when its
+    input moves by 1e-14 relative: collapsed triangles no longer take a round-off completion (which moved
+    these figures by up to 5 % before; what a user calls the same is far wider than this tolerance)."""
+    import smocknb.stages.preview as pv
+
+    inputs = {k: getattr(saddle, k) for k in ("closing", "cut", "optimize", "open", "field")}
+    params = saddle.params("preview")
+    base = pv.preview_smocking(inputs, params).metrics
+    orig = pv.ARAP.solve
+    rng = np.random.default_rng(5)
+
+    def nudged(self, X0, *args, **kw):
+        return orig(self, X0 * (1 + 1e-14 * rng.normal(size=X0.shape)), *args, **kw)
+
+    monkeypatch.setattr(pv.ARAP, "solve", nudged)
+    moved = pv.preview_smocking(inputs, params).metrics
+    for key in ("distance_mean", "distance_max", "pleat_height_mean", "pleat_height_max", "arap_energy"):
+        assert moved[key] == pytest.approx(base[key], rel=1e-6), key

@@ -46,6 +46,8 @@ def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
     W = np.zeros((len(T), 3))
     planar = P.shape[1] == 2 or not np.any(P[:, 2:])
+    if planar:
+        P = np.ascontiguousarray(P[:, :2])  # the zero z does not take part: gathers of two coordinates
     for k in range(3):
         i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
         u, v = P[i] - P[o], P[j] - P[o]
@@ -77,6 +79,17 @@ def _svd_rotations(S: np.ndarray) -> np.ndarray:
         Vt2 = Vt[bad].copy()
         Vt2[:, 2, :] *= -1
         R[bad] = np.transpose(Vt2, (0, 2, 1)) @ np.transpose(U[bad], (0, 2, 1))
+    return R
+
+
+def _assemble_rotations(Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+    """(t, 3, 3) rotations from their first two columns (3, t) each; the third is their cross product."""
+    R = np.empty((Q0.shape[1], 3, 3))
+    R[:, :, 0] = Q0.T
+    R[:, :, 1] = Q1.T
+    R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
+    R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
+    R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
     return R
 
 
@@ -173,12 +186,16 @@ class ARAP:
     P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
+    normals : (t, 3) or None — a unit normal per triangle of the target (flat rest meshes only). A triangle
+        that the deformation collapses to a segment or a point (covariance of rank ≤ 1: its best rotation is
+        not unique) then turns the fabric's plane to the plane normal to it, as the other triangles are
+        turned (the sign is theirs), instead of taking whatever completion round-off gives the SVD.
     """
 
     factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
-                 first_fixed: np.ndarray | None = None) -> None:
+                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None) -> None:
         P = np.asarray(P, dtype=np.float64)
         self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
         self.T = np.asarray(T, dtype=np.int64)
@@ -190,21 +207,15 @@ class ARAP:
         self.m = m
         self.W = cotangent_weights(self.P, self.T)
         Tm = self.rep[self.T]
-        rows, cols, vals = [], [], []
-        for k in range(3):
-            i, j, w = Tm[:, k], Tm[:, (k + 1) % 3], self.W[:, k]
-            rows += [i, j, i, j]
-            cols += [j, i, i, j]
-            vals += [-w, -w, w, w]
-        self.L = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
+        i, j = Tm.ravel(), np.roll(Tm, -1, axis=1).ravel()
+        w = self.W.ravel()
+        diag = np.bincount(i, w, minlength=m) + np.bincount(j, w, minlength=m)
+        self.L = sp.coo_matrix((np.concatenate([-w, -w, diag]),
+                                (np.concatenate([i, j, np.arange(m)]), np.concatenate([j, i, np.arange(m)]))),
                                shape=(m, m)).tocsr()
         self.Tm = Tm
-        # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
         t = len(self.T)
-        hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
-        hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k of f
-        hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
-        self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
@@ -218,13 +229,27 @@ class ARAP:
         # three gathers per coordinate instead of six
         self._wc = (np.ascontiguousarray(self._w0 - np.roll(self._w0, 1, axis=0)) if self._w0 is not None
                     else None)
+        if self._wc is not None:
+            # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
+            # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
+            # b_i = Σ w_ij R_f (p_i − p_j) = Σ_k R_f wc_k at the corner i = T[f, k] is b = Cᵀ [Q0; Q1]
+            self._C = sp.csr_matrix((self._wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
+                                     np.arange(0, 6 * t + 1, 3)), shape=(2 * t, m))
+        else:
+            # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
+            hrows = np.concatenate([Tm[:, k] for k in range(3)] + [Tm[:, (k + 1) % 3] for k in range(3)])
+            hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k
+            hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
+            self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self._Tnext = np.roll(Tm, -1, axis=1)
-        self._TmT = np.ascontiguousarray(Tm.T)
         self._soa: tuple[Any, ...] | None = None  # (X, R, unused, M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
+        self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
+        # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
+        self._cov_scale = np.abs(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2), axis=1))
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -261,11 +286,19 @@ class ARAP:
 
     def _flat_rotations(self, X: np.ndarray) -> np.ndarray:
         """Local step of a flat rest mesh, coordinate-major: (t, 3, 3) rotations."""
-        wc = self._wc
-        assert wc is not None
+        self._flat_local(X)
+        assert self._soa is not None
+        R = _assemble_rotations(self._soa[4], self._soa[5])
+        self._soa = (X, R, *self._soa[2:])
+        return R
+
+    def _flat_local(self, X: np.ndarray) -> object:
+        """Local step of a flat rest mesh without assembling the (t, 3, 3) rotations: the first two columns
+        ``Q0, Q1`` (3, t) of every rotation (the third is their cross product), kept with the covariance for
+        :meth:`energy` and :meth:`rhs`. Returns a token that stands for the rotations in those two calls."""
+        t = len(self.T)
         Xs = np.ascontiguousarray(X.T)
-        G = Xs[:, self._TmT]  # (3 coords, 3 corners, t) corner positions
-        M = G[:, 0, None] * wc[None, 0] + G[:, 1, None] * wc[None, 1] + G[:, 2, None] * wc[None, 2]  # (3, 2, t)
+        M = np.stack([self._C @ Xs[0], self._C @ Xs[1], self._C @ Xs[2]]).reshape(3, 2, t)  # Σ_k x_k wc_k
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
@@ -274,24 +307,70 @@ class ARAP:
         d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
         # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
         b00, b11 = a00 + s, a11 + s
-        bad = s <= 1e-10 * np.maximum(tr, 1e-300)  # rank-deficient: polar factor not unique
+        # rank-deficient: polar factor not unique. With normals the tests sit above the round-off floor (a
+        # collapsed triangle has s ~ 1e-8 tr from round-off alone), without them where they always were
+        if self.normals is not None:  # collapsed to a segment (σ2 ≪ σ1) or to a point (|M| ≪ its rest size)
+            bad = (s <= 1e-6 * np.maximum(tr, 1e-300)) | (tr <= (1e-6 * self._cov_scale) ** 2)
+        else:
+            bad = s <= 1e-10 * np.maximum(tr, 1e-300)
         f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
         i00, i11, i01 = b11 * f, b00 * f, -a01 * f
         Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
         Q1 = M[:, 0] * i01 + M[:, 1] * i11
-        R = np.empty((len(self.T), 3, 3))
-        R[:, :, 0] = Q0.T
-        R[:, :, 1] = Q1.T
-        R[:, 0, 2] = Q0[1] * Q1[2] - Q0[2] * Q1[1]
-        R[:, 1, 2] = Q0[2] * Q1[0] - Q0[0] * Q1[2]
-        R[:, 2, 2] = Q0[0] * Q1[1] - Q0[1] * Q1[0]
-        if bad.any():
+        if bad.any() and self.normals is not None:
+            self._collapsed_rotations(M, Q0, Q1, bad, a00, a11, a01)
+        elif bad.any():
             Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
-            R[bad] = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
-            Q0[:, bad] = R[bad, :, 0].T
-            Q1[:, bad] = R[bad, :, 1].T
-        self._soa = (X, R, None, M, Q0, Q1)
-        return R
+            Rb = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
+            Q0[:, bad] = Rb[:, :, 0].T
+            Q1[:, bad] = Rb[:, :, 1].T
+        token = object()
+        self._soa = (X, token, None, M, Q0, Q1)
+        return token
+
+    def _collapsed_rotations(self, M: np.ndarray, Q0: np.ndarray, Q1: np.ndarray, bad: np.ndarray,
+                             a00: np.ndarray, a11: np.ndarray, a01: np.ndarray) -> None:
+        """Rotations (first two columns, written into ``Q0, Q1`` at ``bad``) of triangles whose covariance
+        ``M`` (3 × 2) has rank ≤ 1: ``M = σ a bᵀ`` fixes ``R b = a``; the free turn about ``a`` is chosen so
+        that the triangle's normal ``R e_z`` lies along the target normal (projected off ``a``), with the
+        sign the well-defined triangles take. A triangle collapsed to a point (``σ = 0``) lies in the plane
+        normal to its target normal, its first axis along the target plane's projection of +x."""
+        assert self.normals is not None
+        good = ~bad
+        n = self.normals[:, bad]  # (3, q)
+        if good.any():  # the orientation of the fabric on the target: R e_z = Q0 × Q1 against the normals
+            nz = np.cross(Q0[:, good].T, Q1[:, good].T)
+            if float(np.einsum("ti,it->", nz, self.normals[:, good])) < 0:
+                n = -n
+        theta = 0.5 * np.arctan2(2 * a01[bad], a00[bad] - a11[bad])  # dominant right singular vector b of M
+        bx, by = np.cos(theta), np.sin(theta)
+        Mb = M[:, 0, bad] * bx + M[:, 1, bad] * by  # (3, q) = σ a
+        sig = np.linalg.norm(Mb, axis=0)
+        point = sig <= 1e-6 * self._cov_scale[bad]
+        a = Mb / np.maximum(sig, 1e-300)
+        if point.any():  # no direction at all: the projection of +x (or +y) onto the target plane
+            ex = np.zeros((3, int(point.sum())))
+            ex[0] = 1.0
+            npnt = n[:, point]
+            px = ex - npnt * npnt[0]
+            weak = np.linalg.norm(px, axis=0) < 0.5
+            px[:, weak] = -npnt[:, weak] * npnt[1, weak]
+            px[1, weak] += 1.0
+            a[:, point] = px / np.linalg.norm(px, axis=0)
+            bx[point], by[point] = 1.0, 0.0
+        c = np.cross(n.T, a.T).T  # ⊥ a, with a × c along n projected off a
+        cn = np.linalg.norm(c, axis=0)
+        along = cn < 1e-9  # the normal along a: any axis ⊥ a
+        if along.any():
+            aa = a[:, along]
+            e = np.zeros_like(aa)
+            e[np.argmin(np.abs(aa), axis=0), np.arange(aa.shape[1])] = 1.0
+            c[:, along] = np.cross(aa.T, e.T).T
+            cn[along] = np.linalg.norm(c[:, along], axis=0)
+        c /= cn
+        # R = a bᵀ + c b⊥ᵀ with b⊥ = (−by, bx): R b = a, R b⊥ = c, R e_z = a × c
+        Q0[:, bad] = a * bx - c * by
+        Q1[:, bad] = a * by + c * bx
 
     def _deformed_edges(self, X: np.ndarray) -> np.ndarray:
         """(t, 3, 3) deformed half-edge vectors (kept for the energy of the same ``X``)."""
@@ -305,12 +384,13 @@ class ARAP:
             return self.E0[:, :, 0:1] * R[:, None, :, 0] + self.E0[:, :, 1:2] * R[:, None, :, 1]
         return np.einsum("tkb,tab->tka", self.E0, R)
 
-    def energy(self, X: np.ndarray, R: np.ndarray) -> float:
+    def energy(self, X: np.ndarray, R: Any) -> float:
         """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
 
         Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
-        that difference cancels to below 1e-8 of its terms it is summed edge by edge."""
+        that difference cancels to below 1e-8 of its terms it is summed edge by edge. ``R``: (t, 3, 3)
+        rotations, or the token that the loop's local step returned for them."""
         if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
             _, _, _, M, Q0, Q1 = self._soa
             # Σ w|x_i − x_j|² over the half-edges is the cotangent Laplacian's quadratic form
@@ -318,6 +398,8 @@ class ARAP:
             en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
             if en > 1e-8 * sq:
                 return en
+            if not isinstance(R, np.ndarray):  # a token of :meth:`_flat_local`: the rotations it stands for
+                R = _assemble_rotations(Q0, Q1)
         E1 = self._E1 if getattr(self, "_E1_of", None) is X else X[self.Tm] - X[self._Tnext]
         if self._cov is not None and self._cov[0] is X and self._cov[2] is R:
             C = self._cov[1]
@@ -333,16 +415,15 @@ class ARAP:
         that does not depend on the units (the energy of a uniform 2× stretch is 1)."""
         return self._rest_sq
 
-    def rhs(self, R: np.ndarray) -> np.ndarray:
-        """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product)."""
+    def rhs(self, R: Any) -> np.ndarray:
+        """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product), (m, 3); ``R`` as
+        in :meth:`energy`."""
         if self._w0 is not None:
             if self._soa is not None and self._soa[1] is R:
                 Q0, Q1 = self._soa[4], self._soa[5]
             else:
                 Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
-            w0 = self._w0
-            rs = Q0[:, None] * w0[None, :, 0] + Q1[:, None] * w0[None, :, 1]  # (3 coords, 3 half-edges, t)
-            return self.D @ rs.reshape(3, -1).T
+            return self._C.T @ np.concatenate([Q0, Q1], axis=1).T  # Cᵀ as CSC: no conversion
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
@@ -362,7 +443,8 @@ class ARAP:
         target = X.copy()
         energies: list[float] = []
         it = 0
-        R = self.rotations(X)
+        local = self._flat_local if self.flat else self.rotations  # the loop needs no (t, 3, 3) rotations
+        R: Any = local(X)
         for it in range(1, iterations + 1):
             # the first global step also holds the first-iteration vertices; they are released after it
             free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
@@ -370,7 +452,7 @@ class ARAP:
             X[fx] = target[fx]
             rhs = b[free] - Lfk @ X[fx]
             X[free] = lu.solve(np.ascontiguousarray(rhs))
-            R = self.rotations(X)  # local step of the next iteration, also measures this one's energy
+            R = local(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
             if callback is not None:
                 callback(it, energies[-1])
