@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 
 @dataclass(frozen=True)
@@ -83,6 +82,8 @@ def spd_factor(A: sp.spmatrix, ordering: str = "MMD_AT_PLUS_A"):
     MMD on A + Aᵀ gives the least fill on Gauss–Newton systems; COLAMD orders some fabric Laplacians in
     0.05 s where MMD took 2.3 s (15K unknowns).
     """
+    import scipy.sparse.linalg as spla  # only here: the closing's banded and dense solves do not need it
+
     A = sp.csc_matrix(A)
     try:
         return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
@@ -274,37 +275,79 @@ class BandedCholesky:
            max_work: float | None = None) -> BandedCholesky | None:
         """The banded solver for a symmetric CSC structure, or None when ``n · w²`` exceeds ``max_work``
         (default ``BAND_MAX_WORK``) and sparse LU is the cheaper factorization."""
-        from scipy.sparse.csgraph import reverse_cuthill_mckee
-
         limit = BAND_MAX_WORK if max_work is None else max_work
         if n == 0:
             return None
-        pattern = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
-        perm = np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
-        inv = np.empty(n, dtype=np.int64)
-        inv[perm] = np.arange(n)
-        row = inv[np.asarray(indices, dtype=np.int64)]
-        col = inv[np.repeat(np.arange(n), np.diff(indptr))]
-        width = int(np.max(np.abs(row - col), initial=0))
+        indices = np.asarray(indices, dtype=np.int64)
+        col = np.repeat(np.arange(n), np.diff(indptr))
+        perm, width = _band_order(indices, np.asarray(indptr), col, n)
         if n * float(width) ** 2 > limit:
             return None
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        row, col = inv[indices], inv[col]
         sel = np.flatnonzero(row >= col)
-        return cls(perm, sel, (row[sel] - col[sel]) * n + col[sel], width)
+        # LAPACK's lower band storage in Fortran order: entry (i, j), i >= j, at ab[i - j, j]
+        return cls(perm, sel, col[sel] * (width + 1) + (row[sel] - col[sel]), width)
 
     def solve(self, data: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Solve ``(A + diag(shift)) x = b`` for ``A`` given by its CSC data vector (k,); raises
         ``np.linalg.LinAlgError`` when the matrix is not positive definite."""
-        import scipy.linalg as sla
+        from scipy.linalg.lapack import dpbtrf, dpbtrs
 
         flat = np.zeros((self.width + 1) * self.n)
         flat[self.flat] = data[self.sel]
-        ab = flat.reshape(self.width + 1, self.n)
+        ab = flat.reshape(self.n, self.width + 1).T  # (w + 1, n), Fortran-ordered: LAPACK takes it as is
         ab[0] += shift[self.perm]
-        c = sla.cholesky_banded(ab, lower=True, check_finite=False)
-        x = sla.cho_solve_banded((c, True), b[self.perm], check_finite=False)
+        c, info = dpbtrf(ab, lower=1, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded matrix not positive definite (pbtrf info {info})")
+        x, info = dpbtrs(c, b[self.perm], lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
         out = np.empty_like(x)
         out[self.perm] = x
         return out
+
+
+def _bandwidth(perm: np.ndarray, indices: np.ndarray, col: np.ndarray, n: int) -> int:
+    inv = np.empty(n, dtype=np.int64)
+    inv[perm] = np.arange(n)
+    return int(np.max(np.abs(inv[indices] - inv[col]), initial=0))
+
+
+def _band_order(indices: np.ndarray, indptr: np.ndarray, col: np.ndarray, n: int) -> tuple[np.ndarray, int]:
+    """An order of narrow bandwidth for a symmetric structure: ``(perm (n,) int64, width)``.
+
+    Reverse Cuthill–McKee (scipy's, started at a vertex of least degree), or a breadth-first order from a
+    pseudo-peripheral vertex (George–Liu: repeated searches from a vertex of least degree in the last level,
+    while the eccentricity grows), whichever is narrower. On the radial braid of the forward-design tool the
+    second halves the bandwidth of the closing's normal equations (25 against 47), so each factorization
+    costs about a third.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order, reverse_cuthill_mckee, shortest_path
+
+    pattern = csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+    perm = np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
+    best = (_bandwidth(perm, indices, col, n), perm)
+    degree = np.diff(indptr)
+    start, ecc = int(np.argmin(degree)), -1
+    for _ in range(6):
+        order = breadth_first_order(pattern, start, directed=False, return_predecessors=False)
+        if len(order) < n:  # several components: keep reverse Cuthill–McKee, which orders them all
+            break
+        depth = shortest_path(pattern, unweighted=True, indices=start)
+        order = np.asarray(order, dtype=np.int64)
+        w = _bandwidth(order, indices, col, n)
+        if w < best[0]:
+            best = (w, order)
+        if int(depth.max()) <= ecc:
+            break
+        ecc = int(depth.max())
+        last = np.flatnonzero(depth == depth.max())
+        start = int(last[np.argmin(degree[last])])
+    return best[1], best[0]
 
 
 class _FixedNormal:
