@@ -3,12 +3,14 @@
 The files are not part of smocknb (their licence forbids copying them): this script reads every version of
 every ``.usp`` and ``.obj`` file in the history of a local git mirror of that tool's repository
 (``llorz/SmockingDesign``), writes each to a temporary folder and runs the command line on it with a time
-limit (in this process, one file after the other; the times are CPU seconds of the load and closing). A
-file *gives a verdict* when the command ends with status 0 (well- or ill-constrained, with the
+limit (in this process, one file after the other; the times are CPU and wall seconds of the load and
+closing). With ``--command`` each file is also run as its own ``python -m smocknb pattern FILE --json``
+process and that whole command's CPU and wall seconds (interpreter start and imports included) are printed
+beside. A file *gives a verdict* when the command ends with status 0 (well- or ill-constrained, with the
 reason); it *is refused* when it ends with status 2 and one line naming the problem; anything else (an
 internal error, a traceback, the time limit) is a failure.
 
-    python bench/forward_design_files.py [MIRROR_GIT_DIR] [--timeout 10]
+    python bench/forward_design_files.py [MIRROR_GIT_DIR] [--timeout 10] [--command]
 
 Without an argument the mirror is looked for in ``$SMOCKNB_SD_MIRROR`` and ``../.mirror``; without one
 the script says so and exits 0.
@@ -21,6 +23,7 @@ import contextlib
 import io
 import json
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -84,11 +87,25 @@ def run_one(f: Path, timeout: float) -> tuple[str, str, float, float]:
     return "failed", (lines or ["(no output)"])[-1], dt, wall
 
 
+def run_command(f: Path, timeout: float) -> tuple[float, float]:
+    """(CPU seconds, wall seconds) of the whole command ``python -m smocknb pattern F --json`` in a child."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        subprocess.run([sys.executable, "-m", "smocknb", "pattern", str(f), "--json"], capture_output=True,
+                       timeout=timeout)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, wall
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mirror", nargs="?", help="git directory of a mirror of llorz/SmockingDesign")
     ap.add_argument("--timeout", type=float, default=120.0,
                     help="wall-clock seconds per file (default 120; the time quoted is CPU time)")
+    ap.add_argument("--command", action="store_true",
+                    help="also time each file as a whole command in its own process (imports included)")
     args = ap.parse_args()
     git_dir = next((Path(p) for p in [args.mirror or "", *CANDIDATES] if p and Path(p).is_dir()), None)
     if git_dir is None:
@@ -97,6 +114,7 @@ def main() -> int:
     files = blobs(git_dir)
     counts = {"verdict": 0, "refused": 0, "failed": 0}
     slowest = (0.0, "")
+    slowest_cmd = (0.0, 0.0, "")
     with tempfile.TemporaryDirectory() as tmp:
         for blob, path in files:
             data = subprocess.run(["git", "--git-dir", str(git_dir), "cat-file", "-p", blob], capture_output=True,
@@ -107,10 +125,17 @@ def main() -> int:
             kind, what, dt, wall = run_one(f, args.timeout)
             counts[kind] += 1
             slowest = max(slowest, (dt, path))
-            print(f"{kind:<8} {dt:6.2f} s cpu {wall:6.2f} s wall  {path} ({blob[:8]}): {what[:150]}")
+            cmd = ""
+            if args.command:
+                ccpu, cwall = run_command(f, args.timeout)
+                slowest_cmd = max(slowest_cmd, (ccpu, cwall, path))
+                cmd = f" | command {ccpu:6.2f} s cpu {cwall:6.2f} s wall"
+            print(f"{kind:<8} {dt:6.2f} s cpu {wall:6.2f} s wall{cmd}  {path} ({blob[:8]}): {what[:150]}")
     n = len(files)
     print(f"\n{n} distinct file versions: {counts['verdict']} give a verdict, {counts['refused']} are refused with "
           f"a reason, {counts['failed']} fail; slowest {slowest[0]:.2f} s CPU ({slowest[1]})")
+    if args.command:
+        print(f"slowest whole command: {slowest_cmd[0]:.2f} s CPU, {slowest_cmd[1]:.2f} s wall ({slowest_cmd[2]})")
     return 0
 
 
