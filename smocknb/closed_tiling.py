@@ -96,15 +96,89 @@ def closed_tiling(res: ClosingResult) -> ClosedTiling:
                         spokes=sp_all, spoke_weights=w_all.astype(np.int64))
 
 
-def _match(A: np.ndarray, B: np.ndarray, T: np.ndarray, tol: float) -> bool:
-    """Whether every point of A equals a point of B modulo the lattice of T (and |A| = |B| as sets)."""
-    if len(A) == 0 or len(B) == 0:
-        return len(A) == len(B)
-    Ti = np.linalg.inv(T)
-    D = (A[:, None, :] - B[None, :, :]) @ Ti  # fractional differences
-    D = D - np.rint(D)
-    dist = np.linalg.norm(D @ T, axis=2)
-    return bool(np.all(dist.min(axis=1) < tol))
+def _wrapped_sq(A: np.ndarray, B: np.ndarray, T: np.ndarray, Ti: np.ndarray) -> np.ndarray:
+    """Squared distances (k,) between rows of A and B (k, 2) modulo the lattice of T (nearest fractional shift)."""
+    D = (A - B) @ Ti
+    E = (D - np.rint(D)) @ T
+    return E[:, 0] ** 2 + E[:, 1] ** 2
+
+
+class _LatticeHash:
+    """The points B (n, 2) of one feature, hashed by their cell in a grid over fractional coordinates.
+
+    The cells are at least as wide as a fractional difference within the tolerance can be, so a point within
+    ``tol`` of some point of B (modulo the lattice) lies in its own cell or one of the eight around it.
+    :meth:`hashed` compares a point with the first point of B in each of those cells; :meth:`exact` with all
+    of B (for the rare point the hash misses because a cell holds several points of B).
+    """
+
+    def __init__(self, B: np.ndarray, T: np.ndarray, tol: float) -> None:
+        self.B, self.T, self.Ti, self.tol2 = B, T, np.linalg.inv(T), tol * tol
+        h = tol / max(float(np.linalg.svd(T, compute_uv=False)[-1]), 1e-300)
+        self.M = int(min(max(np.floor(1.0 / max(h, 1e-300)), 1.0), 2.0**30))
+        kb = self._keys(B, 0, 0)
+        self.order = np.argsort(kb, kind="stable")
+        self.sorted = kb[self.order]
+
+    def _keys(self, A: np.ndarray, dx: int, dy: int) -> np.ndarray:
+        M = self.M
+        q = np.floor(((A @ self.Ti) % 1.0) * M).astype(np.int64)
+        return ((q[:, 0] + dx) % M) * M + (q[:, 1] + dy) % M
+
+    def hashed(self, A: np.ndarray) -> np.ndarray:
+        """(k,) bool: points of A (k, 2) matched through the first point of B in their cell or a neighbour."""
+        ok = np.zeros(len(A), dtype=bool)
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                key = self._keys(A, dx, dy)
+                i = np.minimum(np.searchsorted(self.sorted, key), len(self.sorted) - 1)
+                hit = np.flatnonzero(self.sorted[i] == key)
+                near = _wrapped_sq(A[hit], self.B[self.order[i[hit]]], self.T, self.Ti) < self.tol2
+                ok[hit[near]] = True
+        return ok
+
+    def exact(self, A: np.ndarray) -> np.ndarray:
+        """(k,) bool: points of A (k, 2) within the tolerance of some point of B (every pair compared)."""
+        D = (A[:, None, :] - self.B[None, :, :]) @ self.Ti
+        E = (D - np.rint(D)) @ self.T
+        return np.min(E[..., 0] ** 2 + E[..., 1] ** 2, axis=1) < self.tol2
+
+
+def _symmetric_centres(ct: ClosedTiling, C: np.ndarray, N: int, features: list[tuple[str, np.ndarray]],
+                       tol: float = 1e-6, chunk: int = 200_000) -> np.ndarray:
+    """(c,) bool: for each centre of C (c, 2), whether the rotation by 2π/N about it maps every feature onto
+    itself modulo the closed lattice (the lattice itself is not checked here).
+
+    All centres at once: each feature's points are rotated about every centre still in the running and
+    looked up in the feature's :class:`_LatticeHash` (in chunks of about ``chunk`` points). A centre whose
+    first unmatched point is not within the tolerance of any point is refused; a point only the hash missed
+    is marked matched and the centre's next unmatched point is looked at.
+    """
+    R = rotation(2 * np.pi / N)
+    scale = tol * max(1.0, float(np.abs(ct.periods).max()))
+    C = np.asarray(C, dtype=np.float64).reshape(-1, 2)
+    sym = np.ones(len(C), dtype=bool)
+    for _, X in features:
+        if len(X) == 0:
+            continue
+        H = _LatticeHash(X, ct.periods, scale)
+        step = max(1, chunk // len(X))
+        for lo in range(0, len(C), step):
+            idx = lo + np.flatnonzero(sym[lo:lo + step])
+            if len(idx) == 0:
+                continue
+            Y = (X[None, :, :] - C[idx, None, :]) @ R.T + C[idx, None, :]  # (c, n, 2)
+            ok = H.hashed(Y.reshape(-1, 2)).reshape(len(idx), len(X))
+            rows = np.flatnonzero(~ok.all(axis=1))
+            while len(rows):
+                first = np.argmin(ok[rows], axis=1)  # each centre's first unmatched point
+                hit = H.exact(Y[rows, first])
+                sym[idx[rows[~hit]]] = False
+                ok[rows[hit], first[hit]] = True
+                rows = rows[hit][~ok[rows[hit]].all(axis=1)]
+        if not sym.any():
+            break
+    return sym
 
 
 def _seg_points(seg: np.ndarray) -> np.ndarray:
@@ -134,14 +208,7 @@ def is_symmetric(ct: ClosedTiling, centre: np.ndarray, N: int, pleats: bool = Tr
     """Whether the rotation by 2π/N about ``centre`` maps the closed Tangram onto itself."""
     if rotation_in_lattice(ct.periods, N, tol=1e-6) is None:
         return False
-    R = rotation(2 * np.pi / N)
-    c = np.asarray(centre, dtype=np.float64)
-    scale = tol * max(1.0, float(np.abs(ct.periods).max()))
-    for _, X in _features(ct, pleats):
-        Y = (X - c) @ R.T + c
-        if not _match(Y, X, ct.periods, scale):
-            return False
-    return True
+    return bool(_symmetric_centres(ct, np.asarray(centre, dtype=np.float64)[None], N, _features(ct, pleats), tol)[0])
 
 
 @dataclass(frozen=True)
@@ -171,16 +238,21 @@ def measure_symmetry(res_or_tiling: ClosingResult | ClosedTiling, pleats: bool =
              "edge": 0.5 * (ct.edges[:, 0] + ct.edges[:, 1]) if len(ct.edges) else np.zeros((0, 2))}
     best: dict[str, int] = {}
     at: dict[tuple[str, int], list[np.ndarray]] = {}
+    feats = _features(ct, pleats)
+    orders = [N for N in sorted(ORDERS, reverse=True) if N > 1 and rotation_in_lattice(ct.periods, N, tol=1e-6)
+              is not None]
     for kind, C in cands.items():
         best[kind] = 1
-        for c in C:
-            for N in sorted(ORDERS, reverse=True):
-                if N == 1:
-                    break
-                if is_symmetric(ct, c, N, pleats):
-                    best[kind] = max(best[kind], N)
-                    at.setdefault((kind, N), []).append(c)
-                    break
+        C = np.asarray(C, dtype=np.float64).reshape(-1, 2)
+        found = np.zeros(len(C), dtype=np.int64)  # the largest order at each centre (0: none)
+        for N in orders:  # every centre keeps the largest order that maps the cell onto itself
+            rest = np.flatnonzero(found == 0)
+            if len(rest):
+                found[rest[_symmetric_centres(ct, C[rest], N, feats)]] = N
+        for N in orders:
+            if np.any(found == N):
+                best[kind] = max(best[kind], N)
+                at[(kind, N)] = list(C[found == N])
     order = max(best.values(), default=1)
     centres = {k: np.array(at.get((k, order), []), dtype=np.float64).reshape(-1, 2) for k in cands}
     return SymmetryReport(order=order, centres=centres, orders_at=best, with_pleats=pleats)
