@@ -99,6 +99,28 @@ def run_command(f: Path, timeout: float) -> tuple[float, float]:
     return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, wall
 
 
+IMPORTS = """
+import time
+t0 = time.process_time()
+import numpy
+t1 = time.process_time()
+import scipy.linalg, scipy.sparse, scipy.sparse.csgraph
+t2 = time.process_time()
+import smocknb.cli, smocknb.interop, smocknb.stages.closing
+t3 = time.process_time()
+print(t1 - t0, t2 - t1, t3 - t2)
+"""
+
+
+def import_times(runs: int = 5) -> tuple[float, float, float]:
+    """Median CPU seconds of importing numpy, then scipy's modules the pattern command uses, then smocknb's,
+    each in a fresh interpreter."""
+    rows = [tuple(map(float, subprocess.run([sys.executable, "-c", IMPORTS], capture_output=True, text=True,
+                                            check=True).stdout.split())) for _ in range(runs)]
+    med = [sorted(col)[len(col) // 2] for col in zip(*rows, strict=True)]
+    return med[0], med[1], med[2]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mirror", nargs="?", help="git directory of a mirror of llorz/SmockingDesign")
@@ -135,6 +157,9 @@ def main() -> int:
     print(f"\n{n} distinct file versions: {counts['verdict']} give a verdict, {counts['refused']} are refused with "
           f"a reason, {counts['failed']} fail; slowest {slowest[0]:.2f} s CPU ({slowest[1]})")
     if args.command:
+        np_s, sc_s, sm_s = import_times()
+        print(f"imports in a fresh interpreter (median CPU of 5): numpy {np_s:.2f} s, then scipy.linalg/sparse/"
+              f"csgraph {sc_s:.2f} s, then smocknb's modules {sm_s:.2f} s")
         print(f"slowest whole command: {slowest_cmd[0]:.2f} s CPU, {slowest_cmd[1]:.2f} s wall ({slowest_cmd[2]})")
     return 0
 
