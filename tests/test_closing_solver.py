@@ -75,3 +75,32 @@ def test_ill_constrained_radial_grid_gets_its_verdict_with_the_residuals():
     res = close_tangram(radial(12, 3))
     assert not res.well_constrained and "no closed configuration" in res.reason
     assert max(res.stitch_residual, res.rigid_residual) > 1e-4
+
+
+def test_band_order_is_never_wider_than_reverse_cuthill_mckee():
+    """The banded solver's order: reverse Cuthill–McKee or a breadth-first order from a pseudo-peripheral
+    vertex, whichever is narrower — on a shuffled long grid (the shape of a radial or letter-shaped pattern)
+    about the grid's short side."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    from smocknb.geometry.lsq import _band_order, _bandwidth
+
+    rng = np.random.default_rng(7)
+    m, k = 6, 70
+    idx = np.arange(m * k).reshape(k, m)
+    pairs = np.concatenate([np.stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()], 1),
+                            np.stack([idx[:-1].ravel(), idx[1:].ravel()], 1),
+                            np.stack([idx[:-1, :-1].ravel(), idx[1:, 1:].ravel()], 1)])
+    perm0 = rng.permutation(m * k)
+    a, b = perm0[pairs[:, 0]], perm0[pairs[:, 1]]
+    n = m * k
+    A = sp.csc_matrix((np.ones(2 * len(a) + n), (np.r_[a, b, np.arange(n)], np.r_[b, a, np.arange(n)])),
+                      shape=(n, n))
+    A.sort_indices()
+    col = np.repeat(np.arange(n), np.diff(A.indptr))
+    perm, width = _band_order(A.indices, A.indptr, col, n)
+    assert sorted(perm.tolist()) == list(range(n))
+    assert width == _bandwidth(perm, A.indices, col, n)
+    rcm = np.asarray(reverse_cuthill_mckee(A.tocsr(), symmetric_mode=True))
+    assert width <= _bandwidth(rcm, A.indices, col, n)
+    assert width <= 2 * m
