@@ -2,9 +2,10 @@
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
-(reverse Cuthill–McKee order) and once with SuperLU (``BAND_MAX_WORK = 0``), alternately, three times each;
-the script prints the median CPU seconds of ``close_tangram``, the number of factorizations and the
-bandwidth. Both must give the same verdict.
+(reverse Cuthill–McKee or a breadth-first order from a pseudo-peripheral vertex, whichever is narrower) and
+once with SuperLU (``BAND_MAX_WORK = 0``), alternately, three times each; the script prints the median CPU
+seconds of ``close_tangram``, the number of factorizations and the bandwidth. Both must give the same
+verdict.
 """
 
 from __future__ import annotations

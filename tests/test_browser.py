@@ -1,5 +1,7 @@
 """JupyterLab in headless Chromium: the quickstart notebook runs, the pythreejs canvas draws the mesh, a
-slider moved in the browser changes the view, and the panel's Run button works.
+slider moved in the browser changes the view, and the panel's Run button works; the seamless (RESCH) scene
+draws ``Y^c``, its singularities and the seams, its layer check boxes change the picture, and the panel's
+fabric pieces tab shows both sides of every seam.
 
 Needs Debian's ``chromium`` and the ``playwright`` Python package (no browser download:
 ``executable_path`` is the system chromium). Run by ``.ci/run`` as ``pytest -m browser``; screenshots go to
@@ -8,6 +10,7 @@ Needs Debian's ``chromium`` and the ``playwright`` Python package (no browser do
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import socket
@@ -42,6 +45,62 @@ def _drawn_fraction(png: Path, background: tuple[float, float, float] | None = N
     return float((np.abs(img - bg).sum(axis=2) > 0.08).mean())
 
 
+def _changed_fraction(a: Path, b: Path) -> float:
+    """Fraction of pixels that differ between two screenshots of one element."""
+    import matplotlib.image
+
+    A, B = (matplotlib.image.imread(str(p))[..., :3] for p in (a, b))
+    if A.shape != B.shape:
+        return 1.0
+    return float((np.abs(A - B).sum(axis=2) > 0.08).mean())
+
+
+# A notebook of this test's own: the Pringle with one singularity of index -1/3 (two fabric pieces), its
+# scene after the field stage (Y^c and the singularity) and after the cut (the seams on the surface), and the
+# panel with its fabric pieces tab. Each scene gets a class so that the test finds its canvas and check boxes.
+SEAMLESS_CELLS = [
+    """import warnings
+
+import smocknb
+from smocknb.mesh import builtin_mesh
+from smocknb.notebook import PipelinePanel, pipeline_scene
+
+pr = smocknb.Pipeline(mesh=builtin_mesh("saddle", 16), pattern="resch_3", field__lines=100,
+                      field__singularity=-1)
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", RuntimeWarning)
+    pr.run(until="field")
+field_view = pipeline_scene(pr)
+print(sorted(field_view.layers))
+w = field_view.widget
+w.add_class("test-scene-field")
+w""",
+    """with warnings.catch_warnings():
+    warnings.simplefilter("ignore", RuntimeWarning)
+    pr.run(until="cut")
+cut_view = pipeline_scene(pr)
+print(sorted(cut_view.layers))
+w = cut_view.widget
+w.add_class("test-scene-cut")
+w""",
+    """PipelinePanel(pr)""",
+]
+
+
+def _seamless_notebook(path: Path) -> None:
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(src) for src in SEAMLESS_CELLS]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, str(path))
+
+
+KERNEL_IDLE = """() => { const w = window.jupyterapp.shell.currentWidget;
+    const k = w && w.sessionContext && w.sessionContext.session && w.sessionContext.session.kernel;
+    return !!k && k.status === 'idle'; }"""
+
+
 def _run_notebook(pw, chromium: str, port: int, token: str, name: str):
     """Open a notebook in a fresh JupyterLab workspace and run all its cells; returns (browser, page)."""
     url = f"http://127.0.0.1:{port}/lab/workspaces/{uuid.uuid4().hex[:8]}/tree/{name}?reset&token={token}"
@@ -51,6 +110,8 @@ def _run_notebook(pw, chromium: str, port: int, token: str, name: str):
     page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget", timeout=120_000)
     page.wait_for_selector(".jp-Notebook", timeout=120_000)
     time.sleep(3)  # the kernel starts
+    with contextlib.suppress(Exception):  # run all only once the kernel is idle (a busy machine starts it late)
+        page.wait_for_function(KERNEL_IDLE, timeout=120_000)
     page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
     return browser, page
 
@@ -64,6 +125,7 @@ def lab(tmp_path_factory):
     work = tmp_path_factory.mktemp("lab")
     shutil.copy(ROOT / "notebooks" / "00_quickstart.ipynb", work)
     shutil.copy(ROOT / "notebooks" / "07_pattern_designer.ipynb", work)
+    _seamless_notebook(work / "seamless_scene.ipynb")
     port, token = _free_port(), uuid.uuid4().hex
     jupyter = Path(sys.executable).parent / "jupyter"
     proc = subprocess.Popen(
@@ -155,3 +217,71 @@ def test_pattern_designer_in_jupyterlab(lab):
                                arg=before, timeout=60_000)
         page.locator(".smocknb-designer").first.screenshot(path=str(ART / "designer.png"))
         browser.close()
+
+
+def _toggle_changes_canvas(page, scene: str, layer: str, name: str) -> float:
+    """Screenshot the canvas of ``scene``, untick ``layer``'s check box, screenshot again (both saved under
+    ``name``); returns the fraction of pixels that changed. The box is ticked again afterwards."""
+    canvas = page.locator(f".{scene} canvas").first
+    canvas.scroll_into_view_if_needed()
+    time.sleep(2)
+    before, after = ART / f"{name}.png", ART / f"{name}-without.png"
+    canvas.screenshot(path=str(before))
+    box = page.locator(f".{scene} .widget-checkbox").filter(has_text=layer).locator("input").first
+    assert box.is_checked(), f"layer {layer!r} is not shown at first"
+    box.click()
+    time.sleep(2)
+    canvas.screenshot(path=str(after))
+    box.click()
+    return _changed_fraction(before, after)
+
+
+@pytest.mark.browser
+def test_seamless_scene_in_jupyterlab(lab):
+    from playwright.sync_api import sync_playwright
+
+    chromium, port, token = lab
+    ART.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as pw:
+        browser, page = _run_notebook(pw, chromium, port, token, "seamless_scene.ipynb")
+        try:
+            _check_seamless_scene(page)
+        except Exception:
+            page.screenshot(path=str(ART / "seamless-failed.png"), full_page=True)
+            raise
+        finally:
+            browser.close()
+
+
+def _check_seamless_scene(page) -> None:
+    """The seamless scene after the field stage and after the cut, and the panel's fabric pieces tab."""
+    # after the field stage: Y^c on the target and the singularity, coloured by its index
+    page.wait_for_selector(".test-scene-field canvas", timeout=300_000)
+    time.sleep(4)
+    canvas = page.locator(".test-scene-field canvas").first
+    canvas.scroll_into_view_if_needed()
+    canvas.screenshot(path=str(ART / "seamless-field.png"))
+    assert _drawn_fraction(ART / "seamless-field.png") > 0.02, "the seamless scene's canvas is blank"
+    labels = page.locator(".test-scene-field .widget-checkbox").all_inner_texts()
+    assert "Y^c" in labels and any(t.startswith("singularities -1/3") for t in labels), labels
+    assert _toggle_changes_canvas(page, "test-scene-field", "Y^c", "seamless-field-yc") > 0.005
+    sing = next(t for t in labels if t.startswith("singularities"))
+    assert _toggle_changes_canvas(page, "test-scene-field", sing, "seamless-field-singularity") > 0.0
+    # after the cut: the closed Tangram on the surface and the seams, one colour per chain
+    page.wait_for_selector(".test-scene-cut canvas", timeout=300_000)
+    time.sleep(4)
+    labels = page.locator(".test-scene-cut .widget-checkbox").all_inner_texts()
+    assert {"seams", "closed Tangram"} <= set(labels), labels
+    assert _toggle_changes_canvas(page, "test-scene-cut", "closed Tangram", "seamless-cut-tangram") > 0.005
+    assert _toggle_changes_canvas(page, "test-scene-cut", "seams", "seamless-cut-seams") > 0.0
+    # the panel's fabric pieces tab: both sides of every seam, labelled
+    page.wait_for_selector(".smocknb-panel", timeout=300_000)
+    panel = page.locator(".smocknb-panel").first
+    panel.scroll_into_view_if_needed()
+    panel.locator(".lm-TabBar-tab", has_text="fabric pieces").first.click()
+    page.wait_for_selector(".smocknb-panel g.smocknb-seam", state="visible", timeout=60_000)
+    sides = panel.locator("g.smocknb-seam")
+    tags = {sides.nth(i).get_attribute("data-side") for i in range(sides.count())}
+    assert tags == {"a", "b"}, tags
+    assert panel.locator("g.smocknb-piece").count() >= 2
+    panel.screenshot(path=str(ART / "seamless-fabric-pieces.png"))

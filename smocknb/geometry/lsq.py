@@ -245,7 +245,7 @@ class ReusedFactorSolver:
 DENSE_MAX = 300
 
 
-# A sparse symmetric system whose reverse Cuthill–McKee bandwidth ``w`` keeps ``n · w²`` below this many
+# A sparse symmetric system whose bandwidth ``w`` (in the order of ``_band_order``) keeps ``n · w²`` below this many
 # multiply-adds is solved by banded Cholesky (LAPACK ``pbtrf``) instead of sparse LU: on radial and
 # letter-shaped full patterns SuperLU's ordering and set-up per call cost more than the band's arithmetic
 # (bench/closing_factor.py closes radial grids both ways).
@@ -253,7 +253,7 @@ BAND_MAX_WORK = 30_000_000
 
 
 class BandedCholesky:
-    """Banded Cholesky of a symmetric matrix of one fixed sparsity structure, in reverse Cuthill–McKee order.
+    """Banded Cholesky of a symmetric matrix of one fixed sparsity structure, in a narrow-band order.
 
     The ordering, the bandwidth and the place of every stored entry in LAPACK's lower band storage are
     computed once; each :meth:`solve` scatters the values, factors and solves.
