@@ -11,6 +11,7 @@ reason); it *is refused* when it ends with status 2 and one line naming the prob
 internal error, a traceback, the time limit) is a failure.
 
     python bench/forward_design_files.py [MIRROR_GIT_DIR] [--timeout 10] [--command]
+    python bench/forward_design_files.py --imports
 
 Without an argument the mirror is looked for in ``$SMOCKNB_SD_MIRROR`` and ``../.mirror``; without one
 the script says so and exits 0.
@@ -121,6 +122,12 @@ def import_times(runs: int = 5) -> tuple[float, float, float]:
     return med[0], med[1], med[2]
 
 
+def _print_imports() -> None:
+    np_s, sc_s, sm_s = import_times()
+    print(f"imports in a fresh interpreter (median CPU of 5): numpy {np_s:.2f} s, then scipy.linalg/sparse/"
+          f"csgraph {sc_s:.2f} s, then smocknb's modules {sm_s:.2f} s")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mirror", nargs="?", help="git directory of a mirror of llorz/SmockingDesign")
@@ -128,7 +135,12 @@ def main() -> int:
                     help="wall-clock seconds per file (default 120; the time quoted is CPU time)")
     ap.add_argument("--command", action="store_true",
                     help="also time each file as a whole command in its own process (imports included)")
+    ap.add_argument("--imports", action="store_true",
+                    help="only print the CPU time of the pattern command's imports (no mirror needed)")
     args = ap.parse_args()
+    if args.imports:
+        _print_imports()
+        return 0
     git_dir = next((Path(p) for p in [args.mirror or "", *CANDIDATES] if p and Path(p).is_dir()), None)
     if git_dir is None:
         print("no mirror of llorz/SmockingDesign found; pass its git directory")
@@ -157,9 +169,7 @@ def main() -> int:
     print(f"\n{n} distinct file versions: {counts['verdict']} give a verdict, {counts['refused']} are refused with "
           f"a reason, {counts['failed']} fail; slowest {slowest[0]:.2f} s CPU ({slowest[1]})")
     if args.command:
-        np_s, sc_s, sm_s = import_times()
-        print(f"imports in a fresh interpreter (median CPU of 5): numpy {np_s:.2f} s, then scipy.linalg/sparse/"
-              f"csgraph {sc_s:.2f} s, then smocknb's modules {sm_s:.2f} s")
+        _print_imports()
         print(f"slowest whole command: {slowest_cmd[0]:.2f} s CPU, {slowest_cmd[1]:.2f} s wall ({slowest_cmd[2]})")
     return 0
 
