@@ -45,16 +45,6 @@ def _drawn_fraction(png: Path, background: tuple[float, float, float] | None = N
     return float((np.abs(img - bg).sum(axis=2) > 0.08).mean())
 
 
-def _changed_fraction(a: Path, b: Path) -> float:
-    """Fraction of pixels that differ between two screenshots of one element."""
-    import matplotlib.image
-
-    A, B = (matplotlib.image.imread(str(p))[..., :3] for p in (a, b))
-    if A.shape != B.shape:
-        return 1.0
-    return float((np.abs(A - B).sum(axis=2) > 0.08).mean())
-
-
 # A notebook of this test's own: the Pringle with one singularity of index -1/3 (two fabric pieces), its
 # scene after the field stage (Y^c and the singularity) and after the cut (the seams on the surface), and the
 # panel with its fabric pieces tab. Each scene gets a class so that the test finds its canvas and check boxes.
@@ -133,11 +123,15 @@ def lab(tmp_path_factory):
          f"--IdentityProvider.token={token}", "--LabApp.expose_app_in_browser=True",
          f"--ServerApp.root_dir={work}", "--ServerApp.open_browser=False"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "JUPYTER_PLATFORM_DIRS": "1"})
-    for _ in range(120):
+    deadline = time.monotonic() + 240  # JupyterLab starts slowly on a busy machine
+    while True:
         try:
             socket.create_connection(("127.0.0.1", port), timeout=1).close()
             break
         except OSError:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                proc.terminate()
+                pytest.fail("JupyterLab did not start listening within 240 s")
             time.sleep(0.5)
     yield chromium, port, token
     proc.terminate()
@@ -219,9 +213,11 @@ def test_pattern_designer_in_jupyterlab(lab):
         browser.close()
 
 
-def _toggle_changes_canvas(page, scene: str, layer: str, name: str) -> float:
+def _toggle(page, scene: str, layer: str, name: str, keep_off: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Screenshot the canvas of ``scene``, untick ``layer``'s check box, screenshot again (both saved under
-    ``name``); returns the fraction of pixels that changed. The box is ticked again afterwards."""
+    ``name``); the box is ticked again unless ``keep_off``. Returns both pictures (h, w, 3) in [0, 1]."""
+    import matplotlib.image
+
     canvas = page.locator(f".{scene} canvas").first
     canvas.scroll_into_view_if_needed()
     time.sleep(2)
@@ -232,8 +228,21 @@ def _toggle_changes_canvas(page, scene: str, layer: str, name: str) -> float:
     box.click()
     time.sleep(2)
     canvas.screenshot(path=str(after))
-    box.click()
-    return _changed_fraction(before, after)
+    if not keep_off:
+        box.click()
+        time.sleep(1)
+    A, B = (matplotlib.image.imread(str(p))[..., :3] for p in (before, after))
+    assert A.shape == B.shape
+    return A, B
+
+
+def _changed(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(h, w) bool: pixels that differ between two pictures of one canvas."""
+    return np.abs(A - B).sum(axis=2) > 0.08
+
+
+def _rgb(colour: str) -> np.ndarray:
+    return np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)]) / 255.0
 
 
 @pytest.mark.browser
@@ -255,6 +264,8 @@ def test_seamless_scene_in_jupyterlab(lab):
 
 def _check_seamless_scene(page) -> None:
     """The seamless scene after the field stage and after the cut, and the panel's fabric pieces tab."""
+    from smocknb.notebook.seamless_views import SEAM_PALETTE, index_colour
+
     # after the field stage: Y^c on the target and the singularity, coloured by its index
     page.wait_for_selector(".test-scene-field canvas", timeout=300_000)
     time.sleep(4)
@@ -264,16 +275,28 @@ def _check_seamless_scene(page) -> None:
     assert _drawn_fraction(ART / "seamless-field.png") > 0.02, "the seamless scene's canvas is blank"
     labels = page.locator(".test-scene-field .widget-checkbox").all_inner_texts()
     assert "Y^c" in labels and any(t.startswith("singularities -1/3") for t in labels), labels
-    assert _toggle_changes_canvas(page, "test-scene-field", "Y^c", "seamless-field-yc") > 0.005
+    A, B = _toggle(page, "test-scene-field", "Y^c", "seamless-field-yc")
+    assert _changed(A, B).mean() > 0.005, "hiding Y^c does not change the picture"
     sing = next(t for t in labels if t.startswith("singularities"))
-    assert _toggle_changes_canvas(page, "test-scene-field", sing, "seamless-field-singularity") > 0.0
+    A, B = _toggle(page, "test-scene-field", sing, "seamless-field-singularity")
+    gone = _changed(A, B)
+    assert gone.sum() >= 10, "hiding the singularity does not change the picture"
+    # the pixels that went away have the colour of index -1/3 (the points are drawn unlit)
+    assert np.abs(np.median(A[gone], axis=0) - _rgb(index_colour(-1, 3))).sum() < 0.15
     # after the cut: the closed Tangram on the surface and the seams, one colour per chain
     page.wait_for_selector(".test-scene-cut canvas", timeout=300_000)
     time.sleep(4)
     labels = page.locator(".test-scene-cut .widget-checkbox").all_inner_texts()
     assert {"seams", "closed Tangram"} <= set(labels), labels
-    assert _toggle_changes_canvas(page, "test-scene-cut", "closed Tangram", "seamless-cut-tangram") > 0.005
-    assert _toggle_changes_canvas(page, "test-scene-cut", "seams", "seamless-cut-seams") > 0.0
+    A, B = _toggle(page, "test-scene-cut", "closed Tangram", "seamless-cut-tangram", keep_off=True)
+    assert _changed(A, B).mean() > 0.005, "hiding the closed Tangram does not change the picture"
+    A, B = _toggle(page, "test-scene-cut", "seams", "seamless-cut-seams")  # the Tangram hidden: seams in view
+    gone = _changed(A, B)
+    assert gone.sum() >= 20, "hiding the seams does not change the picture"
+    # the seam pixels carry the chain colours (the first two chains: the Pringle's cut has two)
+    for colour in SEAM_PALETTE[:2]:
+        near = np.abs(A[gone] - _rgb(colour)).sum(axis=1) < 0.3
+        assert near.sum() >= 3, f"no pixel of the seam colour {colour}"
     # the panel's fabric pieces tab: both sides of every seam, labelled
     page.wait_for_selector(".smocknb-panel", timeout=300_000)
     panel = page.locator(".smocknb-panel").first
