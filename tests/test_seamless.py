@@ -381,8 +381,8 @@ def test_folding_rounding_is_repaired_by_moving_a_singularity(nu, nv, seed, line
     assert r.sm.flipped == 0 and len(r.moves) >= 1
     _check_map(r.nf, r.cg, r.sm, 3)
     assert int(r.nf.index.sum()) == 0
-    v, w = r.moves[-1]
-    assert r.nf.index[v] == 0 and r.nf.index[w] != 0
+    v, w, k = r.moves[-1]
+    assert r.nf.index[v] == 0 and r.nf.index[w] == k != 0
     lm = lattice_mesh(r.nf, r.cg, r.sm)
     assert lm.report(V, F)["flipped_faces"] == 0
     assert len(lm.V) - len(lm.edges()) + len(lm.F) == 0
@@ -411,3 +411,30 @@ def test_design_field_takes_the_repaired_map():
     assert len(yc.V) - len(yc.edges()) + len(yc.F) == 0
     assert int(b.singularities[:, 1].sum()) == 0
     assert (yc.singular != 0).sum() == len(b.singularities)
+    assert b.moved is not None and len(b.moved) >= 1  # the recovery's moves are reported: from, to, index
+    v, w, k = b.moved[-1]
+    assert k != 0 and [w, k] in b.singularities.tolist() and v not in b.singularities[:, 0]
+
+
+def test_field_stage_reports_moved_singularities():
+    """The field stage of a RESCH-3 design on a torus whose rounding folds reports the moved cone: count,
+    index and position (its row), and the unmoved case says none."""
+    from smocknb import Pipeline
+    from smocknb.mesh import clean_mesh
+
+    V, F = torus(40, 16, seed=1)
+    p = Pipeline(mesh=clean_mesh(V, F, name="torus"), pattern="resch_3", field__lines=170)
+    p.run(until="field")
+    fld = p.field
+    assert len(fld.moved) >= 1
+    v, w, k = (int(x) for x in fld.moved[-1])
+    assert [w, k] in fld.singularities.tolist()
+    row = dict(fld.rows())["singularities moved (fold recovery)"]
+    assert row.startswith(f"{len(fld.moved)}: ") and f"vertex {v} → {w}" in row and f"{k:+d}/3" in row
+    pos = fld.singularity_positions[fld.singularities[:, 0].tolist().index(w)]
+    assert f"at ({', '.join(f'{x:.3g}' for x in pos)})" in row
+    V2, F2 = torus(40, 16, seed=1)
+    q = Pipeline(mesh=clean_mesh(V2, F2, name="torus"), pattern="resch_3", field__lines=300)
+    q.run(until="field")
+    if len(q.field.moved) == 0:
+        assert dict(q.field.rows())["singularities moved (fold recovery)"] == "none"

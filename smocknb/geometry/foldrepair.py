@@ -29,7 +29,8 @@ class Repair:
     ----------
     nf : NField — the field with its singularities where the map was computed (moved ones included)
     cg : CutGraph ; sm : SeamlessMap — the cut and the map of ``nf``
-    moves : list of (v, w) — singularities moved from mesh vertex v to its neighbour w, in order
+    moves : list of (v, w, s) — singularities of index s/N moved from mesh vertex v to its neighbour w, in
+        order
     flipped_before : int — flipped triangles of the first map (before any move)
     evaluations : int — maps computed by the recovery (besides the first)
     """
@@ -37,7 +38,7 @@ class Repair:
     nf: NField
     cg: CutGraph
     sm: SeamlessMap
-    moves: list[tuple[int, int]]
+    moves: list[tuple[int, int, int]]
     flipped_before: int
     evaluations: int
 
@@ -101,12 +102,12 @@ def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_m
     """
     sm = seamless_map(nf, cg, h, max_trials=max_trials)
     first = sm.flipped
-    moves: list[tuple[int, int]] = []
+    moves: list[tuple[int, int, int]] = []
     evals = 0
     cur = (nf, cg, sm)
     while cur[2].flipped > 0 and len(moves) < max_moves and evals < max_evaluations:
         best = cur
-        best_move: tuple[int, int] | None = None
+        best_move: tuple[int, int, int] | None = None
         for v in offending_singularities(cur[0], cur[2], candidates):
             for w in _neighbours(cur[0], int(v)):
                 if evals >= max_evaluations:
@@ -121,7 +122,7 @@ def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_m
                 except ValueError:
                     continue
                 if sm2.flipped < best[2].flipped:
-                    best, best_move = (nf2, cg2, sm2), (int(v), int(w))
+                    best, best_move = (nf2, cg2, sm2), (int(v), int(w), int(cur[0].index[v]))
                     if sm2.flipped == 0:
                         break
             if best[2].flipped == 0:

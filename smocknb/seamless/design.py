@@ -75,6 +75,7 @@ class YcBuild:
     h: float
     singularities: np.ndarray  # (k, 2) int64: mesh vertex, index numerator over N
     N: int
+    moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
 
 
 def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0) -> YcBuild:
@@ -101,7 +102,8 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
-    return YcBuild(yc=lm, h=h, singularities=sing, N=N)
+    moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved)
 
 
 def open_points(V: np.ndarray, where: str) -> np.ndarray:

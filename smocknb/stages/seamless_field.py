@@ -45,6 +45,8 @@ class SeamlessFieldResult(ResultDisplay):
         unsmocked (``field__open_fraction`` around ``field__open_at``, then ``field__open_around``): their
         centres on the surface, radii (mesh units: the farthest centroid of a cell left out) and share of the
         lattice's area
+    moved : (j, 3) int64 — singularities the fold recovery moved (from mesh vertex, to mesh vertex, index
+        numerator over N), in order; empty when the rounded map did not fold
     """
 
     mesh: Mesh
@@ -57,6 +59,7 @@ class SeamlessFieldResult(ResultDisplay):
     open_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     open_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     open_fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    moved: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
 
     seamless = True
     uv_faces = None
@@ -70,12 +73,27 @@ class SeamlessFieldResult(ResultDisplay):
     def n_lines(self) -> int:
         return len(self.yc.V)
 
+    @property
+    def singularity_positions(self) -> np.ndarray:
+        """(k, 3) float64 — the singularities' points on the surface (their mesh vertices)."""
+        return self.mesh.V[self.singularities[:, 0]]
+
+    def moved_rows(self) -> str:
+        """The fold recovery's moves as text: index, from vertex → to vertex and the new position."""
+        if not len(self.moved):
+            return "none"
+        N, V = self.symmetry, self.mesh.V
+        return f"{len(self.moved)}: " + "; ".join(
+            f"{int(k):+d}/{N} vertex {int(v)} → {int(w)} at ({', '.join(f'{x:.3g}' for x in V[int(w)])})"
+            for v, w, k in self.moved)
+
     def rows(self) -> list[tuple[str, str]]:
         s = self.singularities
         idx = ", ".join(f"{int(i):+d}/{self.symmetry}" for i in s[:8, 1]) + (" …" if len(s) > 8 else "")
         return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
                 ("Y^c vertices / faces", f"{len(self.yc.V)} / {len(self.yc.F)}"),
                 ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
+                ("singularities moved (fold recovery)", self.moved_rows()),
                 ("dropped lattice cells", str(self.yc.dropped_faces)),
                 ("left open", f"{len(self.open_radii)} part(s), {float(self.open_fractions.sum()):.0%} of the area"
                  if len(self.open_radii) else "nothing")]
@@ -115,4 +133,5 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     rep = yc.report(mesh.V, mesh.F)
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
-                               open_fractions=shares)
+                               open_fractions=shares,
+                               moved=b.moved if b.moved is not None else np.zeros((0, 3), dtype=np.int64))
