@@ -2,6 +2,7 @@
 
     python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
     python bench/seamless.py --folds
+    python bench/seamless.py --design [--iterations 0 5]
 
 ``--folds`` measures the recovery from rounding that folds the map (:mod:`smocknb.geometry.foldrepair`):
 small irregular tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at
@@ -13,6 +14,12 @@ the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump o
 across edges) and the integration's distortion — the area-weighted mean of the singular-value ratio
 σmax/σmin of the map's Jacobian (1 = conformal) and of the symmetric Dirichlet energy
 (σ1² + σ2² + σ1⁻² + σ2⁻²)/4 (1 = isometric, lattice unit taken as its 3D length).
+
+``--design`` runs RESCH-3 designs up to ``optimize`` with ``field__rounds`` set to every number of
+``--iterations`` (a bumpy sphere at 411 lines and the built-in Pringle with one −1/3 singularity at 135
+lines, the surfaces of ``bench/seamless_design.py``): the field's curl, ``Y^c``'s edge-length spread and
+angle deviation, its flipped faces, the singularities the fold recovery moved, E_shape and the optimizer's
+outer iterations.
 
 Meshes: procedural ~10K-face sphere, torus and genus-2 surface (tests/closed_surfaces.py) and, when
 ``../shared/meshes`` exists, its closed meshes. The lattice unit is chosen for about ``--points`` lattice
@@ -124,6 +131,37 @@ def folds() -> None:
     print(f"\n{folded} of {cases} maps fold after rounding; moving singularities repairs {repaired} of them.")
 
 
+def design(rounds: list[int]) -> None:
+    import warnings
+
+    from smocknb import Pipeline
+    from smocknb.mesh import Mesh, builtin_mesh
+
+    V, F = sphere(18, seed=1)
+    cases = [("bumpy sphere", Mesh(V, F, name="bumpy sphere"), 411, {}),
+             ("Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1})]
+    print("| surface | rounds | curl | Y^c V/F | edge-length spread | angle deviation (°) | Y^c flips | "
+          "moved singularities | E_shape | optimize iterations | converged | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, mesh, lines, kw in cases:
+        for k in rounds:
+            t = time.process_time()
+            p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=lines, field__rounds=k, **kw)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                try:
+                    p.run(until="optimize")
+                except Exception as e:  # a refusal is a row too
+                    print(f"| {name} | {k} | failed: {type(e).__name__}: {e} |", flush=True)
+                    continue
+            f, o = p.field, p.optimize
+            nf = nfield(mesh.V, mesh.F, 3, iterations=k)
+            r = f.report
+            print(f"| {name} | {k} | {curl(nf):.4f} | {len(f.yc.V)}/{len(f.yc.F)} | {r['edge_length_spread']:.4f} | "
+                  f"{r['angle_deviation_deg']:.2f} | {r['flipped_faces']} | {len(f.moved)} | {o.E_shape:.2e} | "
+                  f"{len(o.history)} | {o.converged} | {time.process_time() - t:.1f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
@@ -131,7 +169,11 @@ def main() -> None:
     ap.add_argument("--N", type=int, nargs="+", default=[4, 6])
     ap.add_argument("--iterations", type=int, nargs="+", default=[0])
     ap.add_argument("--folds", action="store_true", help="measure the recovery from folding roundings")
+    ap.add_argument("--design", action="store_true", help="RESCH-3 designs with field__rounds = --iterations")
     a = ap.parse_args()
+    if a.design:
+        design(a.iterations)
+        return
     if a.folds:
         folds()
         return

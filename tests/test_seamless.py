@@ -438,3 +438,56 @@ def test_field_stage_reports_moved_singularities():
     q.run(until="field")
     if len(q.field.moved) == 0:
         assert dict(q.field.rows())["singularities moved (fold recovery)"] == "none"
+
+
+def test_direction_constraint_aligns_the_n_field():
+    """One world direction as user directions: on a Pringle one of the N roots follows its projection."""
+    from smocknb.geometry.nrosy import direction_constraint
+
+    m = builtin_mesh("saddle", 12)
+    d = np.array([np.cos(0.5), np.sin(0.5), 0.0])
+    faces, dirs = direction_constraint(m.V, m.F, d)
+    assert len(faces) == len(m.F) and np.allclose(np.linalg.norm(dirs, axis=1) > 0.3, True)
+    for N in (3, 4):
+        free, aligned = nfield(m.V, m.F, N), nfield(m.V, m.F, N, constraints=(faces, dirs), weight=10.0)
+
+        def misalignment(nf):
+            fr = nf.frames
+            z = np.einsum("ij,ij->i", dirs, fr.e1[faces]) + 1j * np.einsum("ij,ij->i", dirs, fr.e2[faces])
+            return float(np.abs(np.angle((nf.X[faces] / z) ** nf.N)).mean()) / nf.N
+
+        assert misalignment(aligned) < np.radians(3) < misalignment(free)
+    vertical = direction_constraint(m.V, m.F, [0.0, 0.0, 1.0])  # normal to the (nearly flat) middle
+    assert len(vertical[0]) < len(m.F)
+
+
+def test_seamless_field_stage_parameters_reach_the_field():
+    """field__rounds, field__align='boundary' and 'direction' change the RESCH-3 field stage's Y^c; bad
+    values and contradictory combinations are refused in one line."""
+    from smocknb import Pipeline
+    from smocknb.errors import ParameterError
+
+    m = builtin_mesh("saddle", 16)
+
+    def yc(**kw):
+        p = Pipeline(mesh=m, pattern="resch_3", field__lines=80, **kw)
+        p.run(until="field")
+        return p.field
+
+    base = yc()
+    assert len(base.singularities) == 0
+    boundary = yc(field__align="boundary")  # a disk's boundary turns once: aligned, it forces cones
+    assert len(boundary.singularities) > 0 and boundary.report["flipped_faces"] == 0
+    assert int(boundary.singularities[:, 1].sum()) != 0
+    direction = yc(field__align="direction", field__direction=30.0)
+    rounds = yc(field__rounds=5)
+    for other in (direction, rounds):
+        assert other.report["flipped_faces"] == 0
+        assert len(other.yc.V) != len(base.yc.V) or not np.allclose(other.yc.V, base.yc.V)
+    for bad in ({"field__rounds": -1}, {"field__rounds": 21}, {"field__rounds": "five"}):
+        with pytest.raises(ParameterError, match="field__rounds"):
+            Pipeline(mesh=m, pattern="resch_3", **bad).run("field")
+    with pytest.raises(ParameterError, match="field__rounds"):
+        Pipeline(mesh=m, pattern="arrow", field__rounds=3).run("field")
+    with pytest.raises(ParameterError, match="field__align='direction' and field__singularity"):
+        Pipeline(mesh=m, pattern="resch_3", field__align="direction", field__singularity=-1).run("field")

@@ -88,7 +88,7 @@ def offending_singularities(nf: NField, sm: SeamlessMap, count: int = 2) -> np.n
 
 
 def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_moves: int = 3,
-                 candidates: int = 2, max_evaluations: int = 40) -> Repair:
+                 candidates: int = 4, max_evaluations: int = 80) -> Repair:
     """:func:`~smocknb.geometry.seamless.seamless_map` of ``(nf, cg)`` at lattice unit ``h`` and, when
     its rounding folds the map, the recovery by moving singularities (see the module's docstring).
 

@@ -207,6 +207,32 @@ def nfield(
                   index=index)
 
 
+def direction_constraint(V: np.ndarray, F: np.ndarray, direction: np.ndarray,
+                         min_share: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """User directions for :func:`nfield` from one world direction (``constraints=``).
+
+    Every face where the direction's projection onto the face keeps at least ``min_share`` of its length
+    gets that projection; faces (nearly) normal to it get none (the field is free there).
+
+    Parameters
+    ----------
+    V : (n, 3) ; F : (m, 3) ; direction : (3,) — world direction (any length > 0)
+
+    Returns
+    -------
+    faces : (c,) int64 ; directions : (c, 3) float64
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    t = d[None, :] - (n @ d)[:, None] * n
+    keep = np.flatnonzero(np.linalg.norm(t, axis=1) >= min_share)
+    return keep, t[keep]
+
+
 def edge_vectors(V: np.ndarray, fr: FaceFrames, ef: np.ndarray, eg: np.ndarray,
                  ev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(k,) complex interior edge vectors (with length) in the frames of ``ef`` and of ``eg``."""

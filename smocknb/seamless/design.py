@@ -24,7 +24,7 @@ from ..geometry.cutgraph import cut_graph
 from ..geometry.foldrepair import repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.meshops import turning_angles
-from ..geometry.nrosy import nfield
+from ..geometry.nrosy import direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
 from ..seams import Seams
 from ..whole import PatternTangram
@@ -78,16 +78,21 @@ class YcBuild:
     moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
 
 
-def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0) -> YcBuild:
+def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0, rounds: int = 0,
+             align_boundary: bool = False, direction: np.ndarray | None = None) -> YcBuild:
     """The semi-regular mesh ``Y^c`` of the surface ``(V, F)`` for an N-fold pattern.
 
     ``singularity`` k ≠ 0 asks for one singularity of index k/N at the point nearest the centroid (meant
-    for surfaces with a boundary, where none is forced). Raises :class:`MeshError` when the field, its cut or
-    the integer-grid map cannot serve the surface."""
+    for surfaces with a boundary, where none is forced). ``rounds`` of Alg. 1 optimise the field's curl;
+    ``align_boundary`` makes one direction follow the boundary, ``direction`` (3,) one follow that world
+    direction (:func:`~smocknb.geometry.nrosy.direction_constraint`). Raises :class:`MeshError` when the
+    field, its cut or the integer-grid map cannot serve the surface."""
     h = lattice_spacing(V, F, N, lines)
     cons = singularity_constraint(V, F, singularity / N) if singularity else None
+    if direction is not None:
+        cons = direction_constraint(V, F, direction)
     try:
-        nf = nfield(V, F, N, constraints=cons, weight=10.0)
+        nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
         rep = repaired_map(nf, cut_graph(nf), h)  # rounding that folds: singularities moved, or counted
         nf, cg, sm = rep.nf, rep.cg, rep.sm
         lm = lattice_mesh(nf, cg, sm)

@@ -38,14 +38,18 @@ PARAMS = (
           "(the first lattice direction along the longest side of the mesh's bounding box).", "float", -180.0, 180.0),
     Param("shift_u", 0.0, "Shift of the tiling along its first period, in periods.", "float", -1.0, 1.0),
     Param("shift_v", 0.0, "Shift of the tiling along its second period, in periods.", "float", -1.0, 1.0),
-    Param("align", "none", "Align the field: 'boundary' (best global rotation to the boundary tangents), "
-          "'direction' (to the world direction at field__direction degrees in the xy-plane) or 'none'.",
+    Param("align", "none", "Align the field: 'boundary' (best global rotation to the boundary tangents; "
+          "rotational patterns: one of the N directions follows the boundary), 'direction' (to the world direction "
+          "at field__direction degrees in the xy-plane; rotational patterns: on every face it is not normal to) "
+          "or 'none'.",
           "choice", choices=("none", "boundary", "direction")),
     Param("direction", 0.0, "World direction for align='direction': angle in the xy-plane, degrees from +x.",
           "float", -180.0, 180.0),
     Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
     Param("singularity", 0, "Rotational patterns: ask for one singularity of index k/N near the middle of the "
           "surface (k = this value; 0: only those the topology forces).", "int", -2, 2),
+    Param("rounds", 0, "Rotational patterns: rounds of Alg. 1 (curl-free and unit-norm terms) that optimise the "
+          "smoothest N-field before its integration (0: the smoothest field alone).", "int", 0, 20),
     Param("open_fraction", 0.0, "Rotational patterns: leave this fraction of the surface area unsmocked around "
           "field__open_at (Fig. 19: an opening to turn the smocked result inside out).", "float", 0.0, 0.5),
     Param("open_at", "top", "Where field__open_fraction leaves the surface open: around its highest point "
@@ -214,6 +218,9 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     if params.singularity != 0:
         raise ParameterError("field__singularity applies to rotational patterns (RESCH-3, RESCH-4); a "
                              "translational pattern has no singularities (leave it at 0).")
+    if params.rounds != 0:
+        raise ParameterError("field__rounds applies to rotational patterns (RESCH-3, RESCH-4); a translational "
+                             "field is optimised by field__iterations of Alg. 2 (leave field__rounds at 0).")
     if params.symmetry != 2:
         raise ParameterError(
             f"field__symmetry={params.symmetry} is for rotational (RESCH) patterns, and pattern "

@@ -110,13 +110,21 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     if params.symmetry not in (2, N):
         raise ParameterError(f"field__symmetry={params.symmetry} does not match pattern '{closing.pattern.name}' "
                              f"(symmetry {N}); leave field__symmetry at its default.")
-    for name, default in (("rotation", 0.0), ("shift_u", 0.0), ("shift_v", 0.0), ("align", "none")):
+    for name, default in (("rotation", 0.0), ("shift_u", 0.0), ("shift_v", 0.0)):
         if params[name] != default:
             raise ParameterError(f"field__{name} applies to translational patterns; the seamless pipeline of "
                                  f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
+    if params.align == "direction" and params.singularity != 0:
+        raise ParameterError("field__align='direction' and field__singularity both set the field's directions; "
+                             "use one of them (leave field__singularity at 0 or field__align at 'none').")
+    direction = None
+    if params.align == "direction":
+        a = np.radians(float(params.direction))
+        direction = np.array([np.cos(a), np.sin(a), 0.0])
     openings = parse_openings(params.open_around)
     given = locate_openings(openings, mesh.V, mesh.F)  # before the field: a bad point fails fast
-    b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity))
+    b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity), rounds=int(params.rounds),
+                 align_boundary=params.align == "boundary", direction=direction)
     yc = b.yc
     centres, radii, shares = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
     drop = np.zeros(len(yc.F), dtype=bool)
