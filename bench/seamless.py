@@ -4,7 +4,7 @@
     python bench/seamless.py --folds
     python bench/seamless.py --design [--iterations 0 5]
 
-``--folds`` measures the recovery from rounding that folds the map (:mod:`smocknb.geometry.foldrepair`):
+``--folds [--iterations 0 5]`` measures the recovery from rounding that folds the map (:mod:`smocknb.geometry.foldrepair`):
 small irregular tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at
 150–250 lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds
 after the rounding alone, and how many of them moving singularities repairs.
@@ -104,7 +104,7 @@ def run(V, F, N, points, iterations=0):
     return [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, w1 - w0], nf, sm, rep
 
 
-def folds() -> None:
+def folds(rounds: int = 0) -> None:
     from smocknb.geometry.foldrepair import repaired_map
     from smocknb.geometry.seamless import lattice_unit
 
@@ -115,7 +115,7 @@ def folds() -> None:
     for seed in (0, 1, 2, 3):
         for nu, nv in ((48, 20), (40, 16)):
             V, F = torus(nu, nv, seed=seed)
-            nf = nfield(V, F, 3)
+            nf = nfield(V, F, 3, iterations=rounds)
             cg = cut_graph(nf)
             for lines in range(150, 260, 20):
                 cases += 1
@@ -128,7 +128,8 @@ def folds() -> None:
                 repaired += r.sm.flipped == 0
                 print(f"| {nu} × {nv}, {seed} | {len(F)} | {lines} | {len(nf.singularities)} | {r.flipped_before} | "
                       f"{len(r.moves)} | {r.evaluations} | {r.sm.flipped} | {t:.2f} |", flush=True)
-    print(f"\n{folded} of {cases} maps fold after rounding; moving singularities repairs {repaired} of them.")
+    print(f"\n{rounds} rounds of Alg. 1: {folded} of {cases} maps fold after rounding; moving singularities "
+          f"repairs {repaired} of them.")
 
 
 def design(rounds: list[int]) -> None:
@@ -175,7 +176,8 @@ def main() -> None:
         design(a.iterations)
         return
     if a.folds:
-        folds()
+        for k in a.iterations:
+            folds(k)
         return
     print("| mesh | faces | N | rounds | singularities | field CPU s | cut CPU s | integrate CPU s | Y^c CPU s | "
           "total CPU s | wall s | "
