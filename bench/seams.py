@@ -33,6 +33,19 @@ SURFACES = {
 }
 
 
+def seam_translations(p: Pipeline) -> int:
+    """Distinct fabric translations (up to sign) between the two copies of the seams' points: the seam
+    curves the chains belong to (one per seam of the cut, and one per combination where seams meet)."""
+    import numpy as np
+
+    S, X = p.cut.seam_data.pairs, p.cut.tangram.X_open
+    if len(S) == 0:
+        return 0
+    off = np.round(X[S[:, 1, 0]] - X[S[:, 0, 0]], 2)
+    off = np.where((off[:, :1] < 0) | ((off[:, :1] == 0) & (off[:, 1:] < 0)), -off, off)
+    return len(np.unique(off, axis=0))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--lines", type=int, default=300)
@@ -40,8 +53,8 @@ def main() -> None:
     ap.add_argument("--surfaces", nargs="+", default=None, help="substrings of the surface names")
     a = ap.parse_args()
     print("| surface | faces | pattern | cell stretch | lines | seam pairs | seam chains | E_shape (checker) | "
-          "seam length error | overlap | crossings | converged | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "seam translations | seam length error | overlap | crossings | converged | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, build in SURFACES.items():
         if a.surfaces and not any(s in name for s in a.surfaces):
             continue
@@ -63,8 +76,9 @@ def main() -> None:
             cross = r["stitch_crossings"] + r["stitch_edge_crossings"]
             ok = d["converged"]
             chains = len(d["fabric"].get("seam_chains", [])) // 2
+            moves = seam_translations(p)
             print(f"| {name} | {len(F)} | {pat} | ×{p.field.cell_stretch():.2f} | {p.cut.n_lines} | "
-                  f"{r.get('seam_pairs', 0)} | {chains} | {r['E_shape']:.2e} | "
+                  f"{r.get('seam_pairs', 0)} | {chains} | {moves} | {r['E_shape']:.2e} | "
                   f"{r.get('seam_length_error', 0):.2%} | {r['overlap_fraction']:.2%} | {cross} | "
                   f"{'yes' if ok else 'no'} | {dt:.1f} |", flush=True)
 
