@@ -6,8 +6,9 @@
 
 ``--folds [--iterations 0 5]`` measures the recovery from rounding that folds the map
 (:mod:`smocknb.geometry.foldrepair`; ``--iterations``: Alg. 1 rounds of the field): small irregular
-tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at 150–250 lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds
-after the rounding alone, and how many of them moving singularities repairs.
+tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at 150–250
+lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds after
+the rounding alone, and how many of them moving singularities repairs.
 
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
