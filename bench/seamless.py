@@ -2,17 +2,25 @@
 
     python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
     python bench/seamless.py --folds
+    python bench/seamless.py --design [--iterations 0 5]
 
-``--folds`` measures the recovery from rounding that folds the map (:mod:`smocknb.geometry.foldrepair`):
-small irregular tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at
-150–250 lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds
-after the rounding alone, and how many of them moving singularities repairs.
+``--folds [--iterations 0 5]`` measures the recovery from rounding that folds the map
+(:mod:`smocknb.geometry.foldrepair`; ``--iterations``: Alg. 1 rounds of the field): small irregular
+tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at 150–250
+lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds after
+the rounding alone, and how many of them moving singularities repairs.
 
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
 across edges) and the integration's distortion — the area-weighted mean of the singular-value ratio
 σmax/σmin of the map's Jacobian (1 = conformal) and of the symmetric Dirichlet energy
 (σ1² + σ2² + σ1⁻² + σ2⁻²)/4 (1 = isometric, lattice unit taken as its 3D length).
+
+``--design`` runs RESCH-3 designs up to ``optimize`` with ``field__rounds`` set to every number of
+``--iterations`` (a bumpy sphere at 411 lines and the built-in Pringle with one −1/3 singularity at 135
+lines, the surfaces of ``bench/seamless_design.py``): the field's curl, ``Y^c``'s edge-length spread and
+angle deviation, its flipped faces, the singularities the fold recovery moved, E_shape and the optimizer's
+outer iterations.
 
 Meshes: procedural ~10K-face sphere, torus and genus-2 surface (tests/closed_surfaces.py) and, when
 ``../shared/meshes`` exists, its closed meshes. The lattice unit is chosen for about ``--points`` lattice
@@ -97,7 +105,7 @@ def run(V, F, N, points, iterations=0):
     return [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, w1 - w0], nf, sm, rep
 
 
-def folds() -> None:
+def folds(rounds: int = 0) -> None:
     from smocknb.geometry.foldrepair import repaired_map
     from smocknb.geometry.seamless import lattice_unit
 
@@ -108,7 +116,7 @@ def folds() -> None:
     for seed in (0, 1, 2, 3):
         for nu, nv in ((48, 20), (40, 16)):
             V, F = torus(nu, nv, seed=seed)
-            nf = nfield(V, F, 3)
+            nf = nfield(V, F, 3, iterations=rounds)
             cg = cut_graph(nf)
             for lines in range(150, 260, 20):
                 cases += 1
@@ -121,7 +129,39 @@ def folds() -> None:
                 repaired += r.sm.flipped == 0
                 print(f"| {nu} × {nv}, {seed} | {len(F)} | {lines} | {len(nf.singularities)} | {r.flipped_before} | "
                       f"{len(r.moves)} | {r.evaluations} | {r.sm.flipped} | {t:.2f} |", flush=True)
-    print(f"\n{folded} of {cases} maps fold after rounding; moving singularities repairs {repaired} of them.")
+    print(f"\n{rounds} rounds of Alg. 1: {folded} of {cases} maps fold after rounding; moving singularities "
+          f"repairs {repaired} of them.")
+
+
+def design(rounds: list[int]) -> None:
+    import warnings
+
+    from smocknb import Pipeline
+    from smocknb.mesh import Mesh, builtin_mesh
+
+    V, F = sphere(18, seed=1)
+    cases = [("bumpy sphere", Mesh(V, F, name="bumpy sphere"), 411, {}),
+             ("Pringle, one singularity", builtin_mesh("saddle", 24), 135, {"field__singularity": -1})]
+    print("| surface | rounds | curl | Y^c V/F | edge-length spread | angle deviation (°) | Y^c flips | "
+          "moved singularities | E_shape | optimize iterations | converged | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, mesh, lines, kw in cases:
+        for k in rounds:
+            t = time.process_time()
+            p = Pipeline(mesh=mesh, pattern="resch_3", field__lines=lines, field__rounds=k, **kw)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                try:
+                    p.run(until="optimize")
+                except Exception as e:  # a refusal is a row too
+                    print(f"| {name} | {k} | failed: {type(e).__name__}: {e} |", flush=True)
+                    continue
+            f, o = p.field, p.optimize
+            nf = nfield(mesh.V, mesh.F, 3, iterations=k)
+            r = f.report
+            print(f"| {name} | {k} | {curl(nf):.4f} | {len(f.yc.V)}/{len(f.yc.F)} | {r['edge_length_spread']:.4f} | "
+                  f"{r['angle_deviation_deg']:.2f} | {r['flipped_faces']} | {len(f.moved)} | {o.E_shape:.2e} | "
+                  f"{len(o.history)} | {o.converged} | {time.process_time() - t:.1f} |", flush=True)
 
 
 def main() -> None:
@@ -131,9 +171,14 @@ def main() -> None:
     ap.add_argument("--N", type=int, nargs="+", default=[4, 6])
     ap.add_argument("--iterations", type=int, nargs="+", default=[0])
     ap.add_argument("--folds", action="store_true", help="measure the recovery from folding roundings")
+    ap.add_argument("--design", action="store_true", help="RESCH-3 designs with field__rounds = --iterations")
     a = ap.parse_args()
+    if a.design:
+        design(a.iterations)
+        return
     if a.folds:
-        folds()
+        for k in a.iterations:
+            folds(k)
         return
     print("| mesh | faces | N | rounds | singularities | field CPU s | cut CPU s | integrate CPU s | Y^c CPU s | "
           "total CPU s | wall s | "
