@@ -3,6 +3,7 @@
     python bench/realistic.py                      # all surfaces x patterns, 300 lines
     python bench/realistic.py --lines 300 1000 --surfaces bumpy_cap shell --patterns box brick
     python bench/realistic.py --surfaces monkey_saddle mixed --patterns box brick --max-outer 200
+    python bench/realistic.py --surfaces monkey_saddle mixed --patterns brick --noise 0   # no facet noise
 
 ``largest rise`` is the largest factor by which E_shape went up from one outer iteration to the next in the
 second half of the run: with sliding closed points, the re-projection onto a rough mesh after each round
@@ -40,8 +41,8 @@ def closing_translational() -> list[str]:
 
 
 def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto",
-        max_outer: int | None = None) -> dict:
-    mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed)
+        max_outer: int | None = None, noise: float = 0.15) -> dict:
+    mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=noise)
     sched = {} if max_outer is None else {"optimize__schedule": "custom", "optimize__max_outer": max_outer}
     pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide, **sched)
     t0 = time.perf_counter()
@@ -79,6 +80,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--slide", default="auto", choices=("auto", "always", "never"),
                     help="optimize__slide (never: the paper's method, closed points fixed)")
+    ap.add_argument("--noise", type=float, default=0.15,
+                    help="per-vertex noise of the surfaces (fraction of the local edge length; 0: smooth facets)")
     ap.add_argument("--max-outer", type=int, default=None,
                     help="schedule 'custom' (x0.8 per round) with this many outer iterations, not the paper's 100")
     ap.add_argument("--json", default=None, help="also write all rows to this file")
@@ -91,7 +94,7 @@ def main() -> None:
     for n in a.lines:
         for s in a.surfaces:
             for p in patterns:
-                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer)
+                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer, a.noise)
                 rows.append(r)
                 if "error" in r:
                     print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} ||||||||||||", flush=True)

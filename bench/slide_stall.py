@@ -2,6 +2,7 @@
 
     python bench/slide_stall.py monkey_saddle box
     python bench/slide_stall.py mixed brick --lines 300 --prox 1e-3
+    python bench/slide_stall.py monkey_saddle brick --walk-steps --noise 0
 
 Runs one design on a realistic surface with the optimizer instrumented (nothing in the library changes) and
 prints, for the rounds with sliding closed points: E_shape with the points still in their faces' tangent
@@ -24,6 +25,7 @@ from scipy.spatial import cKDTree
 
 import smocknb.geometry.barrier as barrier
 import smocknb.stages.optimize as opt_mod
+from smocknb.geometry.walk import SurfaceWalker
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import realistic_surface
 
@@ -70,6 +72,56 @@ def instrument() -> dict[str, Any]:
     return log
 
 
+def walk_every_step() -> None:
+    """The variant ``--walk-steps``: :meth:`_SlideState.moved` walks each trial step along the mesh
+    (:class:`SurfaceWalker`) and re-bases the tangent planes there; :meth:`_SlideState.projected` keeps the
+    points where they are. E_shape is then monotone on the mesh itself, but piecewise smooth only (the tangent
+    plane jumps at every face edge a point crosses)."""
+
+    def moved(self: Any, dt: np.ndarray) -> Any:
+        new = object.__new__(opt_mod._SlideState)
+        new.__dict__.update(self.__dict__)
+        new._settle(*self.walker.walk(self.faces, self.bary, np.einsum("lkq,lq->lk", self.B, dt)))
+        return new
+
+    def projected(self: Any, shape_energy: Any = None) -> Any:
+        return self
+
+    opt_mod._SlideState.moved = moved  # type: ignore[method-assign]
+    opt_mod._SlideState.projected = projected  # type: ignore[method-assign]
+
+
+def first_order_reach(pipe: Pipeline, mesh: Any) -> None:
+    """Which part of the final E_shape a Gauss–Newton step could remove at all: the SVD of the shape rows'
+    Jacobian over the fabric positions alone (the paper's unknowns) and over fabric plus sliding closed points,
+    and the share of the residual in the left singular directions whose singular value is small."""
+    opt, op, pt = pipe.optimize, pipe.open, pipe.cut.tangram
+    Y, Z = opt.Y_open, opt.Y_closed
+    n, L = len(Y), len(Z)
+    en = opt_mod.TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y,
+                               closed_edges=pt.vertex_line[op.rigid_edges], n_closed=L)
+    faces = SurfaceWalker(mesh.V, mesh.F).locate(Z)[0]
+    B = SurfaceWalker(mesh.V, mesh.F).tangent_basis(faces)
+    r, J = en.residuals(Y, 1.0, 0.0, Z, B, 0.0, Z)
+    m = en.n_shape
+    r, J = r[:m], J.tocsr()[:m].toarray() * en.h  # columns in units of h: singular values comparable
+    pairs = len(np.unique(np.sort(pt.vertex_line[op.rigid_edges], axis=1), axis=0))
+    print(f"first-order reach of the final residual (E_shape {r @ r:.2e}): {m} rigid edges join {pairs} distinct "
+          f"pairs of closed points ({m - pairs} edges must equal another's length whatever the points do); "
+          f"{2 * n - 3} fabric motions, {2 * L} closed-point motions")
+    print("| unknowns | columns | singular values < 1e-3 (< 1e-2) of the largest | share of E_shape there "
+          "(< 1e-3, < 1e-2) | smallest |")
+    print("|---|---|---|---|---|")
+    for name, cols in (("fabric only", slice(0, 2 * n)), ("fabric + sliding closed points", slice(0, 2 * n + 2 * L))):
+        U, sv, _ = np.linalg.svd(J[:, cols], full_matrices=True)
+        full = np.zeros(m)
+        full[: len(sv)] = sv
+        c = (U.T @ r) ** 2
+        lo3, lo2 = full < 1e-3 * sv[0], full < 1e-2 * sv[0]
+        print(f"| {name} | {J[:, cols].shape[1]} | {int(lo3.sum())} ({int(lo2.sum())}) | "
+              f"{c[lo3].sum() / c.sum():.0%}, {c[lo2].sum() / c.sum():.0%} | {full.min() / sv[0]:.1e} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("surface")
@@ -77,11 +129,17 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=300)
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--prox", type=float, default=None)
+    ap.add_argument("--noise", type=float, default=0.15, help="realistic_surface noise (0: no facet noise)")
+    ap.add_argument("--walk-steps", action="store_true",
+                    help="variant: every trial step of the sliding points walked along the mesh at once (the line "
+                         "search judges points on the surface; nothing is put back at the end of a round)")
     a = ap.parse_args()
     if a.prox is not None:
         opt_mod.PROX = a.prox
+    if a.walk_steps:
+        walk_every_step()  # before instrument(), which wraps the return to the mesh
     log = instrument()
-    mesh = realistic_surface(a.surface, n_vertices=a.vertices)
+    mesh = realistic_surface(a.surface, n_vertices=a.vertices, noise=a.noise)
     pipe = Pipeline(mesh=mesh, pattern=a.pattern, field__lines=a.lines)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -135,6 +193,7 @@ def main() -> None:
           f"median |integrated K| within h {np.median(K_cell[top]):.3f} (all {np.median(K_cell):.3f}); "
           f"E_shape within 1 h of the rim {np.sum(r[d_rim < 1] ** 2) / (r @ r):.0%} "
           f"({np.mean(d_rim < 1):.0%} of the edges)")
+    first_order_reach(pipe, mesh)
 
 
 if __name__ == "__main__":
