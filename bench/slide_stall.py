@@ -112,14 +112,25 @@ def first_order_reach(pipe: Pipeline, mesh: Any) -> None:
     print("| unknowns | columns | singular values < 1e-3 (< 1e-2) of the largest | share of E_shape there "
           "(< 1e-3, < 1e-2) | smallest |")
     print("|---|---|---|---|---|")
+    steps: list[str] = []
     for name, cols in (("fabric only", slice(0, 2 * n)), ("fabric + sliding closed points", slice(0, 2 * n + 2 * L))):
-        U, sv, _ = np.linalg.svd(J[:, cols], full_matrices=True)
+        U, sv, Vt = np.linalg.svd(J[:, cols], full_matrices=True)
         full = np.zeros(m)
         full[: len(sv)] = sv
-        c = (U.T @ r) ** 2
+        ur = U.T @ r
+        c = ur ** 2
         lo3, lo2 = full < 1e-3 * sv[0], full < 1e-2 * sv[0]
+        # the least-norm first-order step that removes the residual where a step can (singular values above
+        # 1e-9 of the largest), in units of h: the largest motion of one fabric vertex / closed point
+        k = int(np.sum(sv > 1e-9 * sv[0]))
+        dx = Vt[:k].T @ (ur[:k] / sv[:k])
+        fab = np.linalg.norm(dx[: 2 * n].reshape(-1, 2), axis=1).max()
+        pts = np.linalg.norm(dx[2 * n:].reshape(-1, 2), axis=1).max() if dx.size > 2 * n else 0.0
+        steps.append(f"{name}: fabric {fab:.2g} h, closed points {pts:.2g} h")
         print(f"| {name} | {J[:, cols].shape[1]} | {int(lo3.sum())} ({int(lo2.sum())}) | "
               f"{c[lo3].sum() / c.sum():.0%}, {c[lo2].sum() / c.sum():.0%} | {full.min() / sv[0]:.1e} |")
+    print("the least-norm Gauss–Newton step that would remove the rest to first order moves a point by up to: "
+          + "; ".join(steps))
 
 
 def main() -> None:

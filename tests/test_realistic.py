@@ -22,6 +22,8 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 # on the two saddles (E_shape 5.2e-4 on monkey_saddle, 5.9e-4 on mixed) and is reported as not converged; every
 # other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
+# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap only and BRICK
+# on none: their residual lies in the self-stresses of the over-braced fabric (bench/slide_stall.py), README
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
@@ -62,6 +64,30 @@ def test_every_pattern_on_every_realistic_mesh(tmp_path, surface, pattern):
     assert_honest(pipe, rep, data, chk)
     if (surface, pattern) not in KNOWN:
         assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+
+
+@pytest.mark.slow
+def test_box_converges_at_1000_lines_on_bumpy_cap(tmp_path):
+    pipe, rep, data, chk = design(tmp_path, "bumpy_cap", "box", lines=1000)
+    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.parametrize("pattern, shared", [("brick", True), ("box", True), ("twisted_square", False)])
+def test_over_braced_tangrams_have_edges_between_the_same_closed_points(pattern, shared):
+    """Why sliding cannot rescue BOX and BRICK everywhere: several of their rigid edges join the same two
+    stitching lines, so those fabric edges must keep equal lengths wherever the closed points slide (README
+    "Realistic surfaces"); TWISTED_SQUARE, which converges everywhere, has none."""
+    import numpy as np
+
+    mesh = realistic_surface("monkey_saddle", n_vertices=600)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=100)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pipe.run(until="open")
+    pairs = np.sort(pipe.cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1)
+    repeated = len(pairs) - len(np.unique(pairs, axis=0))
+    assert (repeated > 0.1 * len(pairs)) is shared, (pattern, repeated, len(pairs))
 
 
 def test_sliding_points_return_to_the_mesh_the_better_way():

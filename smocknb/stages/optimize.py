@@ -553,14 +553,16 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                if not reached else "")
         n_edges, motions = len(op.rigid_edges), 2 * len(op.X_open) - 3
         if not reached and n_edges > motions:
-            # measured on the realistic surfaces (bench/realistic.py): such Tangrams reach the tolerance on
-            # strongly curved saddles only by collapsing underlay cells, which the optimizer does not allow
-            # a longer schedule is not named: BRICK on the saddles stays above the tolerance with 200 rounds
+            # measured on the realistic surfaces (bench/realistic.py, bench/slide_stall.py): the rest of E_shape
+            # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
+            # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
+            # monkey_saddle: 1.8e-4 after 300 rounds), fewer or more lines (150: 2.2e-3, 600: 2.4e-3) nor a
+            # noise-free mesh (5.6e-4) brings BRICK on the saddles below the tolerance, so none is suggested
             why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                    "motions of the fabric), and on a rough or strongly curved mesh its closed points, sliding "
-                    "on the faceted surface, may not settle: try a pattern that is not over-braced (arrow, braid, "
-                    "heart, leaf and twisted_square converge on all of smocknb's realistic test surfaces at 300 "
-                    "lines) or a smoother surface")
+                    "motions of the fabric), and the rest of the error lies in length mismatches that neither the "
+                    "fabric nor the closed points sliding on this surface can remove: try a pattern that is not "
+                    "over-braced (arrow, braid, heart, leaf and twisted_square converge on all of smocknb's "
+                    "realistic test surfaces at 300 lines)")
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
