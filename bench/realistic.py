@@ -41,10 +41,10 @@ def closing_translational() -> list[str]:
 
 
 def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto",
-        max_outer: int | None = None, noise: float = 0.15) -> dict:
+        max_outer: int | None = None, noise: float = 0.15, extra: dict | None = None) -> dict:
     mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=noise)
     sched = {} if max_outer is None else {"optimize__schedule": "custom", "optimize__max_outer": max_outer}
-    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide, **sched)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide, **sched, **(extra or {}))
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -71,6 +71,15 @@ def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slid
             "iterations": opt.iterations, "optimize_s": pipe.timings["optimize"], "total_s": dt}
 
 
+def _value(text: str) -> int | float | str:
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--lines", type=int, nargs="+", default=[300])
@@ -84,9 +93,12 @@ def main() -> None:
                     help="per-vertex noise of the surfaces (fraction of the local edge length; 0: smooth facets)")
     ap.add_argument("--max-outer", type=int, default=None,
                     help="schedule 'custom' (x0.8 per round) with this many outer iterations, not the paper's 100")
+    ap.add_argument("--set", nargs="+", default=[], metavar="STAGE__PARAM=VALUE",
+                    help="further pipeline parameters, e.g. optimize__max_inner=4 optimize__w_barrier=0")
     ap.add_argument("--json", default=None, help="also write all rows to this file")
     a = ap.parse_args()
     patterns = a.patterns or closing_translational()
+    extra: dict = {k: _value(v) for k, v in (kv.split("=", 1) for kv in a.set)}
     rows = []
     print("| surface | pattern | lines | E_shape | E_pleat | max pleat-angle error (°) | converged | overlap | "
           "crossings | flips | surface dist. | coverage | iterations | largest rise | optimize (s) |")
@@ -94,7 +106,7 @@ def main() -> None:
     for n in a.lines:
         for s in a.surfaces:
             for p in patterns:
-                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer, a.noise)
+                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer, a.noise, extra)
                 rows.append(r)
                 if "error" in r:
                     print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} ||||||||||||", flush=True)
