@@ -556,11 +556,11 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
             # measured on the realistic surfaces (bench/realistic.py, bench/slide_stall.py): the rest of E_shape
             # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
             # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
-            # monkey_saddle: 1.8e-4 after 300 rounds), fewer or more lines (150: 2.2e-3, 600: 2.4e-3) nor a
-            # noise-free mesh (5.6e-4) brings BRICK on the saddles below the tolerance, so none is suggested
+            # monkey_saddle: best 1.8e-4 in 300 rounds), fewer or more lines (150: best 2.2e-3; 600: 2.4e-3) nor
+            # a noise-free mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance: none is suggested
             why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                    "motions of the fabric), and the rest of the error lies in length mismatches that neither the "
-                    "fabric nor the closed points sliding on this surface can remove: try a pattern that is not "
+                    "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
+                    "points sliding on this surface could remove only by large moves: try a pattern that is not "
                     "over-braced (arrow, braid, heart, leaf and twisted_square converge on all of smocknb's "
                     "realistic test surfaces at 300 lines)")
         if not val.valid:
