@@ -22,7 +22,7 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 # on the two saddles (E_shape 5.1e-4 on monkey_saddle, 5.9e-4 on mixed) and is reported as not converged; every
 # other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
-# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap only and BRICK
+# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap and shell, BRICK
 # on none: their residual lies in the self-stresses of the over-braced fabric (bench/slide_stall.py), README
 
 
