@@ -312,6 +312,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
         rb, Jb = barrier.residuals(Yk, en.n_unknowns)
         rc, Jc = collapse.residuals(Yk, en.n_unknowns)
+        n_inj[0] = len(rb)
         rb = np.concatenate([np.sqrt(wb) * rb, rc])
         Jb = sp.vstack([Jb * np.sqrt(wb), Jc], format="coo")
         if st is None:
@@ -324,6 +325,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             r, J = seam_term.stack(Yk, r, J)
         return r, J, rb, Jb
 
+    n_inj = [0]  # injectivity-barrier rows (the first ones of ``rb``) of the last evaluation
+    # the last evaluation at the current layout, with the pleat and barrier weights it was made with: the next
+    # round starts from it rescaled (only those weights change between rounds) instead of evaluating again
+    last: tuple[Any, ...] | None = None
     Z_target = Z0
     k = k0 - 1
     while True:
@@ -340,7 +345,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # a line search that failed leaves λ huge; start every round from a moderate damping again
         lam = min(lam, 1e-2)
         with serial_blas():
-            r, J, rb, Jb = evaluate(Y, state)
+            if state is None and last is not None and last[0] is Y:
+                r, J, rb, Jb = _reweighted(last, en.ne, en.na, wp, wb)
+            else:
+                r, J, rb, Jb = evaluate(Y, state)
+            last = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
             cost = float(r @ r) + float(rb @ rb)
             for _ in range(params.max_inner):
                 H, g = normal.assemble(J, r)
@@ -365,6 +374,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
+                        last = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -386,6 +396,27 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         wp *= decay
         wa *= decay
         wb = max(wb * decay, params.w_barrier * 1e-2)
+
+
+def _reweighted(last: tuple[Any, ...], ne: int, na: int, wp: float, wb: float
+                ) -> tuple[np.ndarray, sp.coo_matrix, np.ndarray, sp.coo_matrix]:
+    """The evaluation ``last`` = (Y, r, J, rb, Jb, wp₀, wb₀, k) at the same layout with the pleat weight ``wp``
+    and the barrier weight ``wb`` instead of wp₀, wb₀: the pleat rows (``ne`` … ``ne + na`` of ``r``) and the
+    first ``k`` (injectivity) rows of ``rb`` scale by the square roots of the ratios; nothing else depends on
+    them (the sliding terms do, so the caller evaluates afresh while points slide)."""
+    _, r, J, rb, Jb, wp0, wb0, k = last
+    fp = np.sqrt(wp / wp0) if wp0 > 0 else 1.0
+    fb = np.sqrt(wb / wb0) if wb0 > 0 else 1.0
+    r = r.copy()
+    r[ne: ne + na] *= fp
+    C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
+    data = np.where((C.row >= ne) & (C.row < ne + na), C.data * fp, C.data)
+    J = sp.coo_matrix((data, (C.row, C.col)), shape=C.shape)
+    rb = rb.copy()
+    rb[:k] *= fb
+    Cb = Jb if isinstance(Jb, sp.coo_matrix) else sp.coo_matrix(Jb)
+    Jb = sp.coo_matrix((np.where(Cb.row < k, Cb.data * fb, Cb.data), (Cb.row, Cb.col)), shape=Cb.shape)
+    return r, J, rb, Jb
 
 
 def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
