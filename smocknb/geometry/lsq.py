@@ -139,6 +139,12 @@ class NormalEquations:
         self.indices = (uniq % nf).astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
         self.diagpos = inv[len(self.ia):]
+        # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
+        # mirror (the same products in the same row order, so the values are those of the full sum)
+        upper = ca[ok] <= cb[ok]
+        self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
+        srow, scol = uniq % nf, uniq // nf
+        self.src = np.where(srow <= scol, np.arange(self.nnz), np.searchsorted(uniq, srow * nf + scol))
         gc = self.colmap[col]
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
@@ -152,7 +158,7 @@ class NormalEquations:
                 or not np.array_equal(row, self._row) or not np.array_equal(col, self._col)):
             self._analyse(row.astype(np.int64), col.astype(np.int64), C.shape[0])
         nf = len(self.free)
-        data = np.bincount(self.pos, weights=v[self.ia] * v[self.ib], minlength=self.nnz)
+        data = np.bincount(self.pos_u, weights=v[self.ia_u] * v[self.ib_u], minlength=self.nnz)[self.src]
         H = sp.csc_matrix((data, self.indices, self.indptr), shape=(nf, nf))
         g = np.bincount(self.gcol, weights=v[self.gsel] * r[row[self.gsel]], minlength=nf)
         return H, g
