@@ -190,11 +190,15 @@ class TangramEnergy:
         dp = self._angle_residual(Y)
         return float(rs @ rs), float(dp @ dp / (2 * np.pi))
 
-    def _angle_residual(self, Y: np.ndarray) -> np.ndarray:
+    def _angle_residual(self, Y: np.ndarray, a: np.ndarray | None = None, b: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """(na,) pleat-angle errors, wrapped to (−π, π] (``a``, ``b``: the corners' two edge vectors, when the
+        caller has them)."""
         if self.na == 0:
             return np.zeros(0)
-        a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
-        b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
+        if a is None or b is None:
+            a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
+            b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
         phi = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1))
         return np.mod(phi - self.rest + np.pi, 2 * np.pi) - np.pi
 
@@ -221,7 +225,7 @@ class TangramEnergy:
             swp = np.sqrt(wp / (2 * np.pi))
             a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
             b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
-            r_p = swp * self._angle_residual(Y)
+            r_p = swp * self._angle_residual(Y, a, b)
             ga = np.stack([a[:, 1], -a[:, 0]], axis=1) / np.sum(a * a, axis=1)[:, None]
             gb = np.stack([-b[:, 1], b[:, 0]], axis=1) / np.sum(b * b, axis=1)[:, None]
             vals.append((swp * np.concatenate([ga, gb, -(ga + gb)], axis=1)).ravel())
@@ -385,7 +389,13 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     return en.energies(Yk, Zs)[0]
                 state = state.projected(shape_energy)
             Z = state.Z if state is not None else None
-            E_shape, E_pleat = en.energies(Y, Z)
+            if state is None and last is not None and last[0] is Y and ws > 0 and wp > 0:
+                # the residuals at Y hold both energies (the sliding points' projection moves Z: not then)
+                rs = r[: en.n_shape] / np.sqrt(ws)
+                rp = r[en.ne: en.ne + en.na]
+                E_shape, E_pleat = float(rs @ rs), float(rp @ rp) / wp
+            else:
+                E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
             Yc = placer(Y)
         Zc = (Z if Z is not None else Z0).copy()
