@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from smocknb.geometry.project import SurfaceProjector, closest_on_triangles
-from smocknb.stages.optimize import TangleGuard, TangramEnergy, _still_falling
+from smocknb.stages.optimize import TangleGuard, TangramEnergy, _reweighted, _still_falling
 
 
 def problem(seed=0):
@@ -234,3 +234,31 @@ def test_extra_rounds_survive_a_one_round_jump():
     assert not _still_falling(flat, True, 100, 100)
     assert not _still_falling(jumped, False, 100, 100)
     assert not _still_falling(jumped, True, 200, 100)
+
+
+def test_a_round_starts_from_the_last_evaluation_reweighted():
+    """The next round's residuals and Jacobian, rescaled from the last evaluation at the same layout, equal
+    a fresh evaluation with the new pleat and barrier weights."""
+    import scipy.sparse as sp
+
+    en, Y, _Z, _B, _Za = problem(3)
+    en0 = TangramEnergy(en.n, np.stack([en.i, en.j], 1), en.t, en.c, en.rest, Y)
+    rng = np.random.default_rng(4)
+    rb_raw, rc = rng.normal(size=5), rng.normal(size=2)
+    Jb_raw = sp.random(5, 2 * en.n, density=0.3, random_state=1, format="coo")
+    Jc = sp.random(2, 2 * en.n, density=0.3, random_state=2, format="coo")
+
+    def fresh(wp, wb):
+        r, J = en0.residuals(Y, 1.0, wp)
+        rb = np.concatenate([np.sqrt(wb) * rb_raw, rc])
+        return r, J, rb, sp.vstack([Jb_raw * np.sqrt(wb), Jc], format="coo")
+
+    r, J, rb, Jb = fresh(3.0, 0.8)
+    got = _reweighted((Y, r, J, rb, Jb, 3.0, 0.8, len(rb_raw)), en0.ne, en0.na, 3.0 * 0.8, 0.8 * 0.8)
+    want = fresh(3.0 * 0.8, 0.8 * 0.8)
+    assert np.allclose(got[0], want[0], rtol=1e-14, atol=0)
+    assert abs(got[1] - want[1]).max() < 1e-14
+    assert np.allclose(got[2], want[2], rtol=1e-14, atol=0)
+    assert abs(got[3] - want[3]).max() < 1e-14
+    # the pleat rows did change: the test sees the rescaling
+    assert abs(got[1] - J).max() > 1e-3

@@ -332,7 +332,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     n_inj = [0]  # injectivity-barrier rows (the first ones of ``rb``) of the last evaluation
     # the last evaluation at the current layout, with the pleat and barrier weights it was made with: the next
     # round starts from it rescaled (only those weights change between rounds) instead of evaluating again
-    last: tuple[Any, ...] | None = None
+    evaluated: tuple[Any, ...] | None = None
     Z_target = Z0
     k = k0 - 1
     while True:
@@ -349,11 +349,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # a line search that failed leaves λ huge; start every round from a moderate damping again
         lam = min(lam, 1e-2)
         with serial_blas():
-            if state is None and last is not None and last[0] is Y:
-                r, J, rb, Jb = _reweighted(last, en.ne, en.na, wp, wb)
+            if state is None and evaluated is not None and evaluated[0] is Y:
+                r, J, rb, Jb = _reweighted(evaluated, en.ne, en.na, wp, wb)
             else:
                 r, J, rb, Jb = evaluate(Y, state)
-            last = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
+            evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
             cost = float(r @ r) + float(rb @ rb)
             for _ in range(params.max_inner):
                 H, g = normal.assemble(J, r)
@@ -378,7 +378,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
-                        last = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
+                        evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -389,7 +389,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     return en.energies(Yk, Zs)[0]
                 state = state.projected(shape_energy)
             Z = state.Z if state is not None else None
-            if state is None and last is not None and last[0] is Y and ws > 0 and wp > 0:
+            if state is None and evaluated is not None and evaluated[0] is Y and ws > 0 and wp > 0:
                 # the residuals at Y hold both energies (the sliding points' projection moves Z: not then)
                 rs = r[: en.n_shape] / np.sqrt(ws)
                 rp = r[en.ne: en.ne + en.na]
