@@ -190,11 +190,15 @@ class TangramEnergy:
         dp = self._angle_residual(Y)
         return float(rs @ rs), float(dp @ dp / (2 * np.pi))
 
-    def _angle_residual(self, Y: np.ndarray) -> np.ndarray:
+    def _angle_residual(self, Y: np.ndarray, a: np.ndarray | None = None, b: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """(na,) pleat-angle errors, wrapped to (−π, π] (``a``, ``b``: the corners' two edge vectors, when the
+        caller has them)."""
         if self.na == 0:
             return np.zeros(0)
-        a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
-        b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
+        if a is None or b is None:
+            a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
+            b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
         phi = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1))
         return np.mod(phi - self.rest + np.pi, 2 * np.pi) - np.pi
 
@@ -221,7 +225,7 @@ class TangramEnergy:
             swp = np.sqrt(wp / (2 * np.pi))
             a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
             b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
-            r_p = swp * self._angle_residual(Y)
+            r_p = swp * self._angle_residual(Y, a, b)
             ga = np.stack([a[:, 1], -a[:, 0]], axis=1) / np.sum(a * a, axis=1)[:, None]
             gb = np.stack([-b[:, 1], b[:, 0]], axis=1) / np.sum(b * b, axis=1)[:, None]
             vals.append((swp * np.concatenate([ga, gb, -(ga + gb)], axis=1)).ravel())
@@ -312,6 +316,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
         rb, Jb = barrier.residuals(Yk, en.n_unknowns)
         rc, Jc = collapse.residuals(Yk, en.n_unknowns)
+        n_inj[0] = len(rb)
         rb = np.concatenate([np.sqrt(wb) * rb, rc])
         Jb = sp.vstack([Jb * np.sqrt(wb), Jc], format="coo")
         if st is None:
@@ -324,6 +329,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             r, J = seam_term.stack(Yk, r, J)
         return r, J, rb, Jb
 
+    n_inj = [0]  # injectivity-barrier rows (the first ones of ``rb``) of the last evaluation
+    # the last evaluation at the current layout, with the pleat and barrier weights it was made with: the next
+    # round starts from it rescaled (only those weights change between rounds) instead of evaluating again
+    evaluated: tuple[Any, ...] | None = None
     Z_target = Z0
     k = k0 - 1
     while True:
@@ -340,7 +349,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # a line search that failed leaves λ huge; start every round from a moderate damping again
         lam = min(lam, 1e-2)
         with serial_blas():
-            r, J, rb, Jb = evaluate(Y, state)
+            if state is None and evaluated is not None and evaluated[0] is Y:
+                r, J, rb, Jb = _reweighted(evaluated, en.ne, en.na, wp, wb)
+            else:
+                r, J, rb, Jb = evaluate(Y, state)
+            evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
             cost = float(r @ r) + float(rb @ rb)
             for _ in range(params.max_inner):
                 H, g = normal.assemble(J, r)
@@ -365,6 +378,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
+                        evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -375,7 +389,13 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     return en.energies(Yk, Zs)[0]
                 state = state.projected(shape_energy)
             Z = state.Z if state is not None else None
-            E_shape, E_pleat = en.energies(Y, Z)
+            if state is None and evaluated is not None and evaluated[0] is Y and ws > 0 and wp > 0:
+                # the residuals at Y hold both energies (the sliding points' projection moves Z: not then)
+                rs = r[: en.n_shape] / np.sqrt(ws)
+                rp = r[en.ne: en.ne + en.na]
+                E_shape, E_pleat = float(rs @ rs), float(rp @ rp) / wp
+            else:
+                E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
             Yc = placer(Y)
         Zc = (Z if Z is not None else Z0).copy()
@@ -386,6 +406,27 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         wp *= decay
         wa *= decay
         wb = max(wb * decay, params.w_barrier * 1e-2)
+
+
+def _reweighted(last: tuple[Any, ...], ne: int, na: int, wp: float, wb: float
+                ) -> tuple[np.ndarray, sp.coo_matrix, np.ndarray, sp.coo_matrix]:
+    """The evaluation ``last`` = (Y, r, J, rb, Jb, wp₀, wb₀, k) at the same layout with the pleat weight ``wp``
+    and the barrier weight ``wb`` instead of wp₀, wb₀: the pleat rows (``ne`` … ``ne + na`` of ``r``) and the
+    first ``k`` (injectivity) rows of ``rb`` scale by the square roots of the ratios; nothing else depends on
+    them (the sliding terms do, so the caller evaluates afresh while points slide)."""
+    _, r, J, rb, Jb, wp0, wb0, k = last
+    fp = np.sqrt(wp / wp0) if wp0 > 0 else 1.0
+    fb = np.sqrt(wb / wb0) if wb0 > 0 else 1.0
+    r = r.copy()
+    r[ne: ne + na] *= fp
+    C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
+    data = np.where((C.row >= ne) & (C.row < ne + na), C.data * fp, C.data)
+    J = sp.coo_matrix((data, (C.row, C.col)), shape=C.shape)
+    rb = rb.copy()
+    rb[:k] *= fb
+    Cb = Jb if isinstance(Jb, sp.coo_matrix) else sp.coo_matrix(Jb)
+    Jb = sp.coo_matrix((np.where(Cb.row < k, Cb.data * fb, Cb.data), (Cb.row, Cb.col)), shape=Cb.shape)
+    return r, J, rb, Jb
 
 
 def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
