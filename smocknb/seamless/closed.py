@@ -80,6 +80,13 @@ def polygon_sides(faces: list[np.ndarray]) -> np.ndarray:
     return np.stack([a, b], axis=1).astype(np.int64)
 
 
+def polygon_euler_characteristic(faces: list[np.ndarray]) -> int:
+    """V − E + F of a set of polygons, counting only the vertices they use."""
+    S = polygon_sides(faces)
+    E = np.unique(np.sort(S, axis=1), axis=0)
+    return len(np.unique(S[:, 0])) - len(E) + len(faces)
+
+
 def closed_fan_charts(cut: CutYc, ref: PatternReference) -> tuple[FanChart, np.ndarray]:
     """Fan charts of every fan of ``Y^c`` from its first face's disk placement, one face past the end."""
     fans = cut.fans

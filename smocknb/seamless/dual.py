@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import PatternError
 from ..pattern import UnitPattern
+from .closed import polygon_euler_characteristic
 from .cut import Cone
 from .fans import Fans, HalfEdges, half_edges, vertex_fans
 from .reference import lattice_basis
@@ -249,12 +250,7 @@ class DualTangram:
         return [*self.underlay, *self.pleats]
 
     def euler_characteristic(self) -> int:
-        fs = self.faces()
-        a = np.concatenate(fs)
-        b = np.concatenate([np.roll(f, -1) for f in fs])
-        E = np.unique(np.sort(np.stack([a, b], axis=1), axis=1), axis=0)
-        used = np.unique(a)
-        return len(used) - len(E) + len(fs)
+        return polygon_euler_characteristic(self.faces())
 
 
 def pleat_rings(fref: FaceReference, he: HalfEdges, tris: np.ndarray) -> np.ndarray:

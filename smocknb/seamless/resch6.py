@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PatternError
+from .closed import polygon_euler_characteristic
 from .cut import CutYc
 from .dual import DualTangram, FaceReference, pleat_rings, slot_refs
 from .fans import unfold
@@ -61,11 +62,7 @@ class OpenDual:
         return [*self.underlay, *self.pleats]
 
     def euler_characteristic(self) -> int:
-        fs = self.faces()
-        a = np.concatenate(fs)
-        b = np.concatenate([np.roll(f, -1) for f in fs])
-        E = np.unique(np.sort(np.stack([a, b], axis=1), axis=1), axis=0)
-        return len(np.unique(a)) - len(E) + len(fs)
+        return polygon_euler_characteristic(self.faces())
 
 
 def _pleat_refs(cut: CutYc, fref: FaceReference, tris: np.ndarray) -> np.ndarray:
