@@ -85,9 +85,11 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     ``singularity`` k ≠ 0 asks for one singularity of index k/N at the point nearest the centroid (meant
     for surfaces with a boundary, where none is forced). ``rounds`` of Alg. 1 optimise the field's curl;
     ``align_boundary`` makes one direction follow the boundary, ``direction`` (3,) one follow that world
-    direction (:func:`~smocknb.geometry.nrosy.direction_constraint`). Raises :class:`MeshError` when the
+    direction (:func:`~smocknb.geometry.nrosy.direction_constraint`). ``lines`` is the number of stitching
+    lines asked for: one per ``Y^c`` vertex for N = 3, 4, one per ``Y^c`` triangle for N = 6 (RESCH-6, two
+    per vertex, so its lattice is built for ``lines / 2`` vertices). Raises :class:`MeshError` when the
     field, its cut or the integer-grid map cannot serve the surface."""
-    h = lattice_spacing(V, F, N, lines)
+    h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
     cons = singularity_constraint(V, F, singularity / N) if singularity else None
     if direction is not None:
         cons = direction_constraint(V, F, direction)

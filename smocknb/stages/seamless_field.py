@@ -123,9 +123,7 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         direction = np.array([np.cos(a), np.sin(a), 0.0])
     openings = parse_openings(params.open_around)
     given = locate_openings(openings, mesh.V, mesh.F)  # before the field: a bad point fails fast
-    # RESCH-6 sews one closed point per Y^c triangle (two per vertex): half as many vertices for its lines
-    lines = max(params.lines // 2, 1) if N == 6 else params.lines
-    b = build_yc(mesh.V, mesh.F, N, lines, int(params.singularity), rounds=int(params.rounds),
+    b = build_yc(mesh.V, mesh.F, N, params.lines, int(params.singularity), rounds=int(params.rounds),
                  align_boundary=params.align == "boundary", direction=direction)
     yc = b.yc
     centres, radii, shares = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
