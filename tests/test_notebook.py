@@ -122,6 +122,17 @@ def test_doctor_reports_versions():
     assert isinstance(info["problems"], list)
 
 
+def test_doctor_names_a_missing_cholesky(monkeypatch):
+    import importlib
+
+    doctor_module = importlib.import_module("smocknb.notebook.doctor")
+    real = doctor_module._version
+    monkeypatch.setattr(doctor_module, "_version", lambda name: "not installed" if name == "cholespy" else real(name))
+    info = doctor(as_dict=True)
+    assert info["cholespy"] == "not installed"
+    assert any("cholespy is missing" in p and "SuperLU" in p for p in info["problems"])
+
+
 def test_pattern_designer_builds_saves_and_loads(tmp_path):
     from smocknb import load_pattern
     from smocknb.notebook import PatternDesigner

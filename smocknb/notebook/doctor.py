@@ -1,4 +1,5 @@
-"""Report the versions of the widget stack and whether the pythreejs front end is installed."""
+"""Report the versions of the widget stack, whether the pythreejs front end is installed and which sparse
+Cholesky the optimizer and the preview will use."""
 
 from __future__ import annotations
 
@@ -38,7 +39,8 @@ def _labextensions() -> dict[str, bool]:
 
 def doctor(as_dict: bool = False) -> dict | None:
     """Print the widget-stack versions (pythreejs 2.4.2, ipywidgets 8.x and JupyterLab 4.x are what smocknb
-    is tested with) and whether the pythreejs front end is installed in this environment's JupyterLab."""
+    is tested with), whether the pythreejs front end is installed in this environment's JupyterLab, and
+    whether ``cholespy`` (CHOLMOD, the optimizer's and the preview's factorization) is there."""
     info: dict[str, Any] = {
         "python": sys.version.split()[0],
         "smocknb": _version("smocknb"),
@@ -48,6 +50,7 @@ def doctor(as_dict: bool = False) -> dict | None:
         "jupyterlab_widgets": _version("jupyterlab_widgets"),
         "ipykernel": _version("ipykernel"),
         "matplotlib": _version("matplotlib"),
+        "cholespy": _version("cholespy"),
         "labextensions": _labextensions(),
     }
     problems = []
@@ -59,6 +62,9 @@ def doctor(as_dict: bool = False) -> dict | None:
                                                          info["labextensions"].items()):
         problems.append("the jupyter-threejs front end is not enabled in JupyterLab: reinstall pythreejs in the "
                         "environment that runs JupyterLab, then restart it")
+    if info["cholespy"] == "not installed":
+        problems.append("cholespy is missing: optimize and the preview fall back to SuperLU, which is slower on large "
+                        "patterns (pip install 'cholespy>=2.1')")
     info["problems"] = problems
     if as_dict:
         return info
