@@ -157,8 +157,12 @@ def vertex_pieces(xo: OpenTangram, face_piece: np.ndarray) -> np.ndarray:
 
 def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> np.ndarray:
     """(n, 2) — ``X^o`` with its pieces translated apart along x (each piece rigid; seams keep their lengths)."""
-    lab = vertex_pieces(xo, face_piece)
-    X = xo.X.copy()
+    return spread_labelled(xo.X, vertex_pieces(xo, face_piece), gap)
+
+
+def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0) -> np.ndarray:
+    """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x, ``gap`` apart."""
+    X = np.array(X, dtype=np.float64)
     x0 = 0.0
     for p in range(int(lab.max(initial=-1)) + 1):
         sel = lab == p

@@ -28,7 +28,7 @@ from ..seamless.dual import dual_tangram, face_reference
 from ..seamless.energy import seam_terms
 from ..seamless.opened import OpenTangram, SeamPair
 from ..seamless.pieces import pieces as face_pieces
-from ..seamless.pieces import split_negative_cones
+from ..seamless.pieces import split_negative_cones, spread_labelled
 from ..seamless.resch6 import OpenDual, open_dual
 
 
@@ -81,13 +81,7 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     xo = as_open_tangram(od)
     fab = fabric_tangram(xo, fref.N)
     if fab.piece.max(initial=0) > 0:  # pieces side by side
-        X = np.array(xo.X)
-        x0 = 0.0
-        for k in range(int(fab.piece.max()) + 1):
-            sel = fab.piece == k
-            X[sel, 0] += x0 - X[sel, 0].min()
-            x0 = X[sel, 0].max() + 2.0
-        xo = replace(xo, X=X)
+        xo = replace(xo, X=spread_labelled(xo.X, fab.piece, gap=2.0))
         fab = fabric_tangram(xo, fref.N)
     pt = fab.tangram
     V = np.asarray(yc.V, dtype=np.float64)
