@@ -191,7 +191,7 @@ def nfield(
         M = (S + sp.diags(Wd + 1e-9 * float(S.diagonal().real.mean()))).tocsc()
         a = spd_factor(M).solve(np.ascontiguousarray(rhs))
     else:
-        a = _lowest_eigvec(S, fr.area)
+        a = _generic_smoothest(V, F, S, fr.area, ef, eg, ev, rho, N)
         a = a * np.exp(1j * N * rotation)
     a = a / np.maximum(np.abs(a), 1e-300)
     X = np.exp(1j * np.angle(a) / N)
@@ -313,24 +313,60 @@ def _curl_rounds(V, fr, ef, eg, ev, rho, N, X, match, targets, iterations, curl_
     return X, match
 
 
-def _lowest_eigvec(S: sp.csc_matrix, area: np.ndarray, iterations: int = 40, tol: float = 1e-10) -> np.ndarray:
-    """Smoothest unit-norm coefficient field: inverse iteration on ``(S + εM) x = M x`` with one sparse
-    factorization of the complex Hermitian system (half the size, about half the time of its real
-    embedding), area mass matrix M, from a deterministic start."""
-    m = len(area)
-    shift = 1e-8 * float(S.diagonal().real.mean())
-    lu = spd_factor((S + sp.diags(shift * area)).tocsc())
-    x = np.ones(m, dtype=np.complex128)
-    x /= np.sqrt(float(np.real(np.vdot(x, area * x))))
-    ray = np.inf
+def _inverse_iteration(lu, S: sp.csc_matrix, area: np.ndarray, x: np.ndarray, iterations: int,
+                       tol: float = 1e-10) -> np.ndarray:
+    """Inverse iteration on ``(S + εM) x = M x`` (``lu`` factors ``S + εM``) for the columns of ``x`` (m, k)
+    at once, each normalised on its own (no orthogonalisation), until every Rayleigh quotient settles."""
+    x = x / np.sqrt(np.real(np.einsum("ij,i,ij->j", x.conj(), area, x)))
+    ray = np.full(x.shape[1], np.inf)
     for _ in range(iterations):
-        x = lu.solve(area * x)
-        x /= np.sqrt(float(np.real(np.vdot(x, area * x))))
-        r = float(np.real(np.vdot(x, S @ x)))
-        if abs(ray - r) <= tol * max(abs(r), 1e-300):
+        x = lu.solve(np.ascontiguousarray(area[:, None] * x))
+        x /= np.sqrt(np.real(np.einsum("ij,i,ij->j", x.conj(), area, x)))
+        r = np.real(np.einsum("ij,ij->j", x.conj(), S @ x))
+        if np.all(np.abs(ray - r) <= tol * np.maximum(np.abs(r), 1e-300)):
             break
         ray = r
     return x
+
+
+def _generic_smoothest(V: np.ndarray, F: np.ndarray, S: sp.csc_matrix, area: np.ndarray, ef: np.ndarray,
+                       eg: np.ndarray, ev: np.ndarray, rho: np.ndarray, N: int, starts: int = 8,
+                       iterations: int = 40, cluster_iterations: int = 15) -> np.ndarray:
+    """(m,) complex: the smoothest unit-norm coefficient field, with the simplest singularities.
+
+    Inverse iteration with one sparse factorization of the complex Hermitian system, area mass matrix M,
+    from the constant start. The smallest eigenvector is the smoothest field when it is unique. Where the
+    lowest eigenvalue is (nearly) repeated — an icosphere or a UV sphere: the lowest eigenspace of a round
+    sphere has 2N + 1 dimensions — that start ends on a symmetric member of the eigenspace whose zeros are not
+    simple (12 cones of ±1/4 instead of 8 of +1/4 on an icosphere, two cones of index 1 at the poles of a UV
+    sphere), and the integer-grid map, the lattice and the optimization suffer. So when the field's cones are
+    not all simple and of one sign (Σ index² > |Σ index|, in units of 1/N), ``starts − 1`` seeded random starts
+    run at once with the same factorization (``cluster_iterations`` suffice to reach an eigenspace that is
+    well separated from the next) and the field with the smallest Σ index² is kept; the constant start wins
+    every tie, so a surface whose smoothest field is unique keeps it. The global phase is fixed by
+    ⟨1, a⟩_M > 0, as the constant start fixes it.
+    """
+    m = len(area)
+    shift = 1e-8 * float(S.diagonal().real.mean())
+    lu = spd_factor((S + sp.diags(shift * area)).tocsc())
+
+    def score(a: np.ndarray) -> tuple[float, float]:
+        X = np.exp(1j * np.angle(a) / N)
+        idx = vertex_indices(V, F, X, ef, eg, ev, rho, principal_matching(X, ef, eg, rho, N), N).astype(float)
+        return float(np.sum(idx**2)), abs(float(idx.sum()))
+
+    a = _inverse_iteration(lu, S, area, np.ones((m, 1), dtype=np.complex128), iterations)[:, 0]
+    best, simplest = score(a)
+    if starts > 1 and best > simplest:
+        rng = np.random.default_rng(0)
+        x = rng.standard_normal((m, starts - 1)) + 1j * rng.standard_normal((m, starts - 1))
+        cand = _inverse_iteration(lu, S, area, x, cluster_iterations)
+        for j in range(cand.shape[1]):
+            sc = score(cand[:, j])[0]
+            if sc < best:
+                a, best = cand[:, j], sc
+    proj = np.vdot(a, area)  # ⟨a, 1⟩_M = conj(⟨1, a⟩_M)
+    return a * (proj / max(abs(proj), 1e-300))
 
 
 def principal_matching(X: np.ndarray, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray, N: int) -> np.ndarray:
