@@ -422,6 +422,13 @@ def not_converged_banner(pipe: Any) -> str:
         why.append("stopped early")
     if getattr(opt, "stall", ""):  # a seamless design: where E_shape stalls and what to try
         why.append(opt.stall)
+    from .stages.seamless_optimize import SEAM_TOLERANCE
+
+    mism = getattr(opt, "seam_mismatch", None)  # a seamless design whose seam sides differ in length
+    if mism is not None and mism > SEAM_TOLERANCE:
+        why.append(f"the sides of a seam differ in length by {mism:.2%} (tolerance {SEAM_TOLERANCE:.0%})")
+    if not why:
+        why.append("the optimizer did not reach its stopping test")
     return "NOT CONVERGED: " + "; ".join(why) + " - this pattern will not take the target shape"
 
 
