@@ -313,6 +313,9 @@ def _curl_rounds(V, fr, ef, eg, ev, rho, N, X, match, targets, iterations, curl_
     return X, match
 
 
+CLUSTER_GAP = 0.02  # fields this much rougher than the constant start's count as equally smooth
+
+
 def _inverse_iteration(lu, S: sp.csc_matrix, area: np.ndarray, x: np.ndarray, iterations: int,
                        tol: float = 1e-10) -> np.ndarray:
     """Inverse iteration on ``(S + εM) x = M x`` (``lu`` factors ``S + εM``) for the columns of ``x`` (m, k)
@@ -339,12 +342,14 @@ def _generic_smoothest(V: np.ndarray, F: np.ndarray, S: sp.csc_matrix, area: np.
     lowest eigenvalue is (nearly) repeated — an icosphere or a UV sphere: the lowest eigenspace of a round
     sphere has 2N + 1 dimensions — that start ends on a symmetric member of the eigenspace whose zeros are not
     simple (12 cones of ±1/4 instead of 8 of +1/4 on an icosphere, two cones of index 1 at the poles of a UV
-    sphere), and the integer-grid map, the lattice and the optimization suffer. So when the field's cones are
-    not all simple and of one sign (Σ index² > |Σ index|, in units of 1/N), ``starts − 1`` seeded random starts
-    run at once with the same factorization (``cluster_iterations`` suffice to reach an eigenspace that is
-    well separated from the next) and the field with the smallest Σ index² is kept; the constant start wins
-    every tie, so a surface whose smoothest field is unique keeps it. The global phase is fixed by
-    ⟨1, a⟩_M > 0, as the constant start fixes it.
+    sphere), and the integer-grid map, the lattice and the optimization suffer. So on a closed genus-0 surface
+    whose field's cones are not all simple and of one sign (Σ index² > |Σ index|, in units of 1/N),
+    ``starts − 1`` seeded random starts run at once with the same factorization (``cluster_iterations``
+    suffice to reach an eigenspace that is well separated from the next), and among those at most
+    ``CLUSTER_GAP`` rougher (Rayleigh quotient) than the constant start's the field with the smallest Σ index²
+    is kept; the constant start wins every tie, so a surface whose smoothest field is unique keeps it. Tori and
+    higher genus keep the constant start (their cones are not this failure: ± pairs are needed there). The
+    global phase is fixed by ⟨1, a⟩_M > 0, as the constant start fixes it.
     """
     m = len(area)
     shift = 1e-8 * float(S.diagonal().real.mean())
@@ -355,13 +360,18 @@ def _generic_smoothest(V: np.ndarray, F: np.ndarray, S: sp.csc_matrix, area: np.
         idx = vertex_indices(V, F, X, ef, eg, ev, rho, principal_matching(X, ef, eg, rho, N), N).astype(float)
         return float(np.sum(idx**2)), abs(float(idx.sum()))
 
+    def rayleigh(x: np.ndarray) -> np.ndarray:
+        return np.real(np.einsum("ij,ij->j", x.conj(), S @ x)) / np.real(np.einsum("ij,i,ij->j", x.conj(), area, x))
+
     a = _inverse_iteration(lu, S, area, np.ones((m, 1), dtype=np.complex128), iterations)[:, 0]
     best, simplest = score(a)
-    if starts > 1 and best > simplest:
+    closed_genus0 = len(boundary_edges(F)) == 0 and len(V) - len(ef) + len(F) == 2
+    if starts > 1 and closed_genus0 and best > simplest:
         rng = np.random.default_rng(0)
         x = rng.standard_normal((m, starts - 1)) + 1j * rng.standard_normal((m, starts - 1))
         cand = _inverse_iteration(lu, S, area, x, cluster_iterations)
-        for j in range(cand.shape[1]):
+        limit = (1.0 + CLUSTER_GAP) * float(rayleigh(a[:, None])[0])
+        for j in np.flatnonzero(rayleigh(cand) <= limit):
             sc = score(cand[:, j])[0]
             if sc < best:
                 a, best = cand[:, j], sc
