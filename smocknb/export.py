@@ -427,6 +427,9 @@ def not_converged_banner(pipe: Any) -> str:
     mism = getattr(opt, "seam_mismatch", None)  # a seamless design whose seam sides differ in length
     if mism is not None and mism > SEAM_TOLERANCE:
         why.append(f"the sides of a seam differ in length by {mism:.2%} (tolerance {SEAM_TOLERANCE:.0%})")
+    edge = getattr(opt, "edge_mismatch", None)
+    if edge is not None and edge > SEAM_TOLERANCE:
+        why.append(f"two twin seam edges differ in length by {edge:.2%} (tolerance {SEAM_TOLERANCE:.0%})")
     if not why:
         why.append("the optimizer did not reach its stopping test")
     return "NOT CONVERGED: " + "; ".join(why) + " - this pattern will not take the target shape"

@@ -145,10 +145,13 @@ def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
     n = len(Y)
     term = cut.seam_energy(2 * n)
     mism = seam_mismatch(Y, cut.seams, cut.seam_data.chains)
-    converged = bool(res.converged and mism <= SEAM_TOLERANCE)
+    edge = edge_mismatch(Y, cut.seams)
+    # the independent check (validity.check_seamless_pattern) asks both within the tolerance
+    converged = bool(res.converged and mism <= SEAM_TOLERANCE and edge <= SEAM_TOLERANCE)
     if res.converged and not converged:
-        warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} (tolerance "
-                      f"{SEAM_TOLERANCE:.0%}), so the seams would not sew together.", RuntimeWarning, stacklevel=3)
+        warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} and two "
+                      f"twin seam edges by up to {edge:.1%} (tolerance {SEAM_TOLERANCE:.0%}), so the seams would not "
+                      "sew together.", RuntimeWarning, stacklevel=3)
     stall = shape_hotspot(res, cut)
     if stall:
         warnings.warn(f"optimize did not converge: {stall}.", RuntimeWarning, stacklevel=3)
