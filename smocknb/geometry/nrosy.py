@@ -318,8 +318,20 @@ CLUSTER_GAP = 0.02  # fields this much rougher than the constant start's count a
 
 def _inverse_iteration(lu, S: sp.csc_matrix, area: np.ndarray, x: np.ndarray, iterations: int,
                        tol: float = 1e-10) -> np.ndarray:
-    """Inverse iteration on ``(S + εM) x = M x`` (``lu`` factors ``S + εM``) for the columns of ``x`` (m, k)
-    at once, each normalised on its own (no orthogonalisation), until every Rayleigh quotient settles."""
+    """Inverse iteration on ``(S + εM) x = M x`` (``lu`` factors ``S + εM``) from ``x`` (m,), or from the
+    columns of ``x`` (m, k) at once, each normalised on its own (no orthogonalisation), until every Rayleigh
+    quotient settles."""
+    if x.ndim == 1:  # one start
+        x = x / np.sqrt(float(np.real(np.vdot(x, area * x))))
+        ray1 = np.inf
+        for _ in range(iterations):
+            x = lu.solve(area * x)
+            x /= np.sqrt(float(np.real(np.vdot(x, area * x))))
+            r1 = float(np.real(np.vdot(x, S @ x)))
+            if abs(ray1 - r1) <= tol * max(abs(r1), 1e-300):
+                break
+            ray1 = r1
+        return x
     x = x / np.sqrt(np.real(np.einsum("ij,i,ij->j", x.conj(), area, x)))
     ray = np.full(x.shape[1], np.inf)
     for _ in range(iterations):
@@ -363,7 +375,7 @@ def _generic_smoothest(V: np.ndarray, F: np.ndarray, S: sp.csc_matrix, area: np.
     def rayleigh(x: np.ndarray) -> np.ndarray:
         return np.real(np.einsum("ij,ij->j", x.conj(), S @ x)) / np.real(np.einsum("ij,i,ij->j", x.conj(), area, x))
 
-    a = _inverse_iteration(lu, S, area, np.ones((m, 1), dtype=np.complex128), iterations)[:, 0]
+    a = _inverse_iteration(lu, S, area, np.ones(m, dtype=np.complex128), iterations)
     best, simplest = score(a)
     closed_genus0 = len(boundary_edges(F)) == 0 and len(V) - len(ef) + len(F) == 2
     if starts > 1 and closed_genus0 and best > simplest:
@@ -371,12 +383,15 @@ def _generic_smoothest(V: np.ndarray, F: np.ndarray, S: sp.csc_matrix, area: np.
         x = rng.standard_normal((m, starts - 1)) + 1j * rng.standard_normal((m, starts - 1))
         cand = _inverse_iteration(lu, S, area, x, cluster_iterations)
         limit = (1.0 + CLUSTER_GAP) * float(rayleigh(a[:, None])[0])
+        won = False
         for j in np.flatnonzero(rayleigh(cand) <= limit):
             sc = score(cand[:, j])[0]
             if sc < best:
-                a, best = cand[:, j], sc
-    proj = np.vdot(a, area)  # ⟨a, 1⟩_M = conj(⟨1, a⟩_M)
-    return a * (proj / max(abs(proj), 1e-300))
+                a, best, won = cand[:, j], sc, True
+        if won:  # the constant start's own phase is left as it was
+            proj = np.vdot(a, area)  # ⟨a, 1⟩_M = conj(⟨1, a⟩_M)
+            a = a * (proj / max(abs(proj), 1e-300))
+    return a
 
 
 def principal_matching(X: np.ndarray, ef: np.ndarray, eg: np.ndarray, rho: np.ndarray, N: int) -> np.ndarray:
