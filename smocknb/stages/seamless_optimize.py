@@ -18,7 +18,7 @@ from .base import Params
 from .optimize import OptimizeResult, optimize_tangram
 
 SEAM_TOLERANCE = 0.01  # twin seam edges agree within 1 %
-POLISH_ROUNDS = 10  # extra outer rounds (at most) once E_shape is met while a seam edge is still off
+POLISH_ROUNDS = 30  # extra outer rounds (at most) once E_shape is met while a seam edge is still off
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -170,7 +170,9 @@ def optimize_design(inputs: dict[str, Any], params: Params) -> OptimizeResult:
     # E_shape stops the shared loop; points inside pleats at the cut, held by E_seam alone, may still be off:
     # a few more rounds (warm-started, one Gauss–Newton step each) bring the twin edges together
     for _ in range(POLISH_ROUNDS):
-        if not res.reached_tolerance or edge_mismatch(np.asarray(res.Y_open), cut.seams) <= SEAM_TOLERANCE:
+        Y = np.asarray(res.Y_open)
+        if not res.reached_tolerance or (edge_mismatch(Y, cut.seams) <= SEAM_TOLERANCE
+                                         and seam_mismatch(Y, cut.seams, cut.seam_data.chains) <= SEAM_TOLERANCE):
             break
         res = optimize_tangram({**inputs, "resume": res}, params)
     return seamless_result(res, cut)
