@@ -341,3 +341,42 @@ def test_preview_stage_does_not_move_with_round_off(saddle, monkeypatch):
     moved = pv.preview_smocking(inputs, params).metrics
     for key in ("distance_mean", "distance_max", "pleat_height_mean", "pleat_height_max", "arap_energy"):
         assert moved[key] == pytest.approx(base[key], rel=1e-6), key
+
+
+def test_cotangent_weights_match_the_angles_at_every_corner():
+    """The half cotangents (shared twice-area per triangle) against arctan of each corner's angle, 2D and 3D."""
+    from smocknb.geometry.arap import cotangent_weights
+
+    rng = np.random.default_rng(3)
+    P, T = _sheet(6)
+    P = P + 0.04 * rng.standard_normal(P.shape)
+    P3 = np.column_stack([P, 0.3 * np.sin(3 * P[:, 0]) * P[:, 1]])
+    for Q in (P, P3):
+        W = cotangent_weights(Q, T)
+        for k in range(3):
+            u = Q[T[:, k]] - Q[T[:, (k + 2) % 3]]
+            v = Q[T[:, (k + 1) % 3]] - Q[T[:, (k + 2) % 3]]
+            cos = np.einsum("ij,ij->i", u, v) / np.linalg.norm(u, axis=1) / np.linalg.norm(v, axis=1)
+            np.testing.assert_allclose(W[:, k], 0.5 / np.tan(np.arccos(np.clip(cos, -1, 1))), rtol=1e-9, atol=1e-12)
+
+
+def test_pleat_centres_are_inner_vertices_of_one_group_nearest_its_centroid():
+    """Against the definition: a vertex all of whose faces carry one label ≥ 0 (not underlay), per group the
+    one nearest the group's face-centroid mean."""
+    from smocknb.stages.preview import _pleat_centres
+
+    rng = np.random.default_rng(5)
+    P, T = _sheet(8)
+    lab0 = rng.integers(-1, 6, len(T))
+    T, P, lab = subdivide(T, P, labels=lab0, levels=2)
+    n_under = 20
+    got = _pleat_centres(T, lab, P, n_under)
+    want = []
+    for g in range(int(lab.max()) + 1):
+        inner = [v for v in range(n_under, len(P))
+                 if np.any(T == v) and set(lab[np.any(T == v, axis=1)]) == {g}]
+        if inner:
+            cen = P[T[lab == g]].mean(axis=1).mean(axis=0)
+            want.append(inner[int(np.argmin(np.linalg.norm(P[inner] - cen, axis=1)))])
+    assert len(want) > 3
+    np.testing.assert_array_equal(np.sort(got), np.sort(want))

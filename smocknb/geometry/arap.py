@@ -44,20 +44,30 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
 
 def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3) — half cotangent of the angle opposite each half-edge (k → k+1) of every triangle."""
-    W = np.zeros((len(T), 3))
-    planar = P.shape[1] == 2 or not np.any(P[:, 2:])
-    if planar:
-        P = np.ascontiguousarray(P[:, :2])  # the zero z does not take part: gathers of two coordinates
-    for k in range(3):
-        i, j, o = T[:, k], T[:, (k + 1) % 3], T[:, (k + 2) % 3]
-        u, v = P[i] - P[o], P[j] - P[o]
-        if planar:  # |u × v| of plane vectors: one 2 × 2 determinant
-            cr = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
-        else:
-            cr = np.linalg.norm(np.cross(np.pad(u, ((0, 0), (0, 3 - u.shape[1]))),
-                                         np.pad(v, ((0, 0), (0, 3 - v.shape[1])))), axis=1)
-        W[:, k] = 0.5 * np.einsum("ij,ij->i", u, v) / np.maximum(cr, 1e-300)
-    return W
+    P = np.asarray(P, dtype=np.float64)
+    if P.shape[1] == 3 and not np.any(P[:, 2]):
+        P = P[:, :2]  # the zero z does not take part: gathers of two coordinates
+    return _cotangents(_half_edges(P, np.asarray(T, dtype=np.int64)))
+
+
+def _half_edges(P: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(t, 3, d) half-edge vectors ``p_k − p_(k+1)`` of every triangle (one gather of the corners)."""
+    C = P[T]
+    return C - np.roll(C, -1, axis=1)
+
+
+def _cotangents(E: np.ndarray) -> np.ndarray:
+    """(t, 3) half cotangents from the half-edge vectors ``E`` (t, 3, 2|3) of :func:`_half_edges`.
+
+    The angle opposite half-edge k sits at corner k + 2, between ``p_k − p_(k+2) = −E_(k+2)`` and
+    ``p_(k+1) − p_(k+2) = E_(k+1)``; the norm of their cross product is twice the triangle's area, the same
+    at its three corners, so it is computed once."""
+    if E.shape[2] == 2:
+        cr = np.abs(E[:, 0, 0] * E[:, 1, 1] - E[:, 0, 1] * E[:, 1, 0])
+    else:
+        cr = np.linalg.norm(np.cross(E[:, 0], E[:, 1]), axis=1)
+    dots = np.einsum("tkd,tkd->tk", np.roll(E, -1, axis=1), np.roll(E, -2, axis=1))  # E_(k+1) · E_(k+2)
+    return -0.5 * dots / np.maximum(cr, 1e-300)[:, None]
 
 
 def merge_map(n: int, pairs: np.ndarray | None) -> np.ndarray:
@@ -201,12 +211,17 @@ class ARAP:
         self.T = np.asarray(T, dtype=np.int64)
         self.flat = bool(np.all(self.P[:, 2] == 0))
         n = len(self.P)
-        self.rep = merge_map(n, merge)
-        _, self.rep = np.unique(self.rep, return_inverse=True)
-        m = int(self.rep.max()) + 1
+        if merge is None or len(merge) == 0:
+            self.rep = np.arange(n)
+            Tm = self.T
+        else:
+            _, self.rep = np.unique(merge_map(n, merge), return_inverse=True)
+            Tm = self.rep[self.T]
+        m = int(self.rep.max()) + 1 if n else 0
         self.m = m
-        self.W = cotangent_weights(self.P, self.T)
-        Tm = self.rep[self.T]
+        # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
+        self.E0 = _half_edges(self.P, self.T)
+        self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
         i, j = Tm.ravel(), np.roll(Tm, -1, axis=1).ravel()
         w = self.W.ravel()
@@ -216,11 +231,10 @@ class ARAP:
                                shape=(m, m)).tocsr()
         self.Tm = Tm
         t = len(self.T)
-        self.E0 = self.P[self.T] - self.P[np.roll(self.T, -1, axis=1)]  # (t, 3, 3) rest half-edge vectors
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
         self._WE0 = np.ascontiguousarray((self.W[:, :, None] * self.E0)[:, :, : 2 if self.flat else 3])
-        self._rest_sq = float(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2)))
+        self._rest_sq = 0.0  # Σ_f Σ_k w_k |e0_k|², set below with the per-triangle sizes
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
         # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
         # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
@@ -249,17 +263,23 @@ class ARAP:
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        self._cov_scale = np.abs(np.sum(self.W * np.sum(self.E0 * self.E0, axis=2), axis=1))
+        wsq = np.sum(self.W * np.einsum("tkd,tkd->tk", self.E0, self.E0), axis=1)
+        self._rest_sq = float(np.sum(wsq))
+        self._cov_scale = np.abs(wsq)
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
         first-iteration vertices is not factorized: it is solved by conjugate gradients preconditioned with
         the factor of the main system (a few iterations; a factorization only if CG fails)."""
         if with_first not in self._systems:
-            fx = np.union1d(self.fixed, self.first_fixed) if with_first else self.fixed
-            free = np.setdiff1d(np.arange(self.m), fx)
-            Lff = self.L[free][:, free].tocsr()
-            Lfk = self.L[free][:, fx]
+            held = np.zeros(self.m, dtype=bool)
+            held[self.fixed] = True
+            if with_first:
+                held[self.first_fixed] = True
+            fx, free = np.flatnonzero(held), np.flatnonzero(~held)
+            Lf = self.L[free]
+            Lff = Lf[:, free].tocsr()
+            Lfk = Lf[:, fx]
             if with_first:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one

@@ -60,22 +60,26 @@ class PreviewResult(ResultDisplay):
 def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underlay: int) -> np.ndarray:
     """One interior vertex per labelled face group, nearest to the group's centroid."""
     n = len(rest)
-    lo = np.full(n, np.iinfo(np.int64).max)
-    hi = np.full(n, -2)
-    lab3 = np.repeat(label, 3)
-    np.minimum.at(lo, T.ravel(), lab3)
-    np.maximum.at(hi, T.ravel(), lab3)
-    inner = (lo == hi) & (hi >= 0)
+    # a vertex is inside one group when the labels of its faces have no spread: count · Σ l² = (Σ l)², in
+    # integers (three counting passes instead of unbuffered minimum/maximum scatters)
+    corner = T.ravel()
+    lab3 = np.repeat(np.asarray(label, dtype=np.int64), 3)
+    cnt = np.bincount(corner, minlength=n)
+    s1 = np.bincount(corner, lab3, minlength=n).round().astype(np.int64)
+    s2 = np.bincount(corner, lab3 * lab3, minlength=n).round().astype(np.int64)
+    neg = np.bincount(corner, lab3 < 0, minlength=n)
+    inner = (cnt > 0) & (cnt * s2 == s1 * s1) & (neg == 0)
     inner[:n_underlay] = False
     v = np.flatnonzero(inner)
     if len(v) == 0:
         return v
-    g = hi[v]
-    cen = np.zeros((int(label.max()) + 1, rest.shape[1]))
-    cnt = np.bincount(label[label >= 0], minlength=len(cen)).astype(float)
-    tc = rest[T].mean(axis=1)
-    np.add.at(cen, label[label >= 0], tc[label >= 0])
-    cen /= np.maximum(cnt, 1)[:, None]
+    g = s1[v] // cnt[v]
+    k = int(label.max()) + 1
+    lab = label >= 0
+    tc = rest[T[lab]].mean(axis=1)
+    nf = np.maximum(np.bincount(label[lab], minlength=k), 1).astype(np.float64)
+    cen: np.ndarray = np.stack([np.bincount(label[lab], tc[:, a], minlength=k) for a in range(rest.shape[1])], axis=1)
+    cen = cen / nf[:, None]
     d = np.linalg.norm(rest[v] - cen[g], axis=1)
     order = np.lexsort((d, g))
     first = np.concatenate([[True], g[order][1:] != g[order][:-1]])
