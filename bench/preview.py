@@ -6,8 +6,9 @@ The second table runs the ``preview`` stage itself (subdivisions, hints, metrics
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box
 diagonal) and the unit-free ARAP energy. ``--compare`` runs every size with both factorizations of the
 global step (SuperLU and CHOLMOD through ``cholespy``) in one process, so their rows can be compared under
-the same machine load. "ARAP energy" is the final energy divided by the rest mesh's Σ w|p_i − p_j|²
-(unit-free; equal rows mean equal results).
+the same machine load. The CPU columns (this process's CPU seconds) are the ones to read on a loaded
+machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy" is the final
+energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ def optimized(target: int) -> smocknb.Pipeline:
     return p
 
 print("| vertices | triangles | factorization | setup (s) | factorization (s) | per iteration (s) | iterations | "
-      "total (s) | total CPU (s) | ARAP energy |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+      "total (s) | setup CPU (s) | factorization CPU (s) | iterations CPU (s) | total CPU (s) | ARAP energy |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
     p = optimized(target)
     for method in methods:
@@ -61,15 +62,16 @@ for target in (int(s) for s in args.sizes.split(",")):
         hints = np.arange(fg.n_underlay, fg.n, 9)
         arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf)
         arap.factor_method = method
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         arap._system(False)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         V, rep = arap.solve(X, iterations=args.iterations, tol=0)
         t3, c3 = time.perf_counter(), time.process_time()
         name = "CHOLMOD" if method == "cholmod" or (method == "auto" and type(arap._system(False)[2]).__name__
                                                      == "_CholmodFactor") else "SuperLU"
         print(f"| {len(rest)} | {len(T)} | {name} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
-              f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c3 - c0:.2f} | "
+              f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c1 - c0:.2f} | {c2 - c1:.2f} | "
+              f"{c3 - c2:.2f} | {c3 - c0:.2f} | "
               f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
