@@ -3,6 +3,7 @@
     python bench/slide_stall.py monkey_saddle box
     python bench/slide_stall.py mixed brick --lines 300 --prox 1e-3
     python bench/slide_stall.py monkey_saddle brick --walk-steps --noise 0
+    python bench/slide_stall.py monkey_saddle brick --chart-steps
 
 Runs one design on a realistic surface with the optimizer instrumented (nothing in the library changes) and
 prints, for the rounds with sliding closed points: E_shape with the points still in their faces' tangent
@@ -25,6 +26,8 @@ from scipy.spatial import cKDTree
 
 import smocknb.geometry.barrier as barrier
 import smocknb.stages.optimize as opt_mod
+from smocknb.geometry.chart import DiskChart
+from smocknb.geometry.project import SurfaceProjector
 from smocknb.geometry.walk import SurfaceWalker
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import realistic_surface
@@ -91,6 +94,45 @@ def walk_every_step() -> None:
     opt_mod._SlideState.projected = projected  # type: ignore[method-assign]
 
 
+def chart_every_step() -> None:
+    """The variant ``--chart-steps``: the sliding closed points are chart positions ``u`` of a one-to-one
+    planar chart of the disk (:class:`smocknb.geometry.chart.DiskChart`, a Tutte map): ``Z = f(u)`` is on the
+    mesh at every trial step and ``B = ∂f/∂u`` (constant per chart triangle) stands in for the tangent basis,
+    so a step may cross any number of faces and nothing is put back at the end of a round."""
+    charts: dict[int, tuple[DiskChart, SurfaceWalker]] = {}
+
+    def init(self: Any, mesh: Any, Z: np.ndarray, walker: Any = None) -> None:
+        key = id(mesh)
+        if key not in charts:
+            ch = DiskChart.build(mesh.V, mesh.F)
+            if ch is None:
+                raise SystemExit("--chart-steps needs a disk mesh")
+            charts[key] = (ch, SurfaceWalker(mesh.V, mesh.F))
+        self.chart, self.walker = charts[key]
+        Zp, faces = SurfaceProjector(mesh.V, mesh.F).project(Z)
+        b = np.clip(self.walker.barycentric(faces, Zp), 0.0, None)
+        place(self, self.chart.chart_point(faces, b / b.sum(axis=1, keepdims=True)))
+
+    def place(self: Any, u: np.ndarray) -> None:
+        tri, bary = self.chart.locate(u)
+        self.u = self.chart.chart_point(tri, bary)
+        self.Z = self.chart.position(tri, bary)
+        self.B = self.chart.grad[tri]
+
+    def moved(self: Any, dt: np.ndarray) -> Any:
+        new: Any = object.__new__(opt_mod._SlideState)
+        new.chart, new.walker = self.chart, self.walker
+        place(new, self.u + dt)
+        return new
+
+    def projected(self: Any, shape_energy: Any = None) -> Any:
+        return self
+
+    opt_mod._SlideState.__init__ = init  # type: ignore[method-assign]
+    opt_mod._SlideState.moved = moved  # type: ignore[method-assign]
+    opt_mod._SlideState.projected = projected  # type: ignore[method-assign]
+
+
 def first_order_reach(pipe: Pipeline, mesh: Any) -> None:
     """Which part of the final E_shape a Gauss–Newton step could remove at all: the SVD of the shape rows'
     Jacobian over the fabric positions alone (the paper's unknowns) and over fabric plus sliding closed points,
@@ -133,6 +175,144 @@ def first_order_reach(pipe: Pipeline, mesh: Any) -> None:
           + "; ".join(steps))
 
 
+def _fabric_terms(Y: np.ndarray, E: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, Any, Any]:
+    """Relative edge errors ``r`` (e,), their Jacobian over the fabric (e, 2n) and ``Σ r_e ∇²r_e`` (2n, 2n),
+    with ``∇²r_e = (I − u uᵀ) / (t_e |d_e|)`` per edge, for fixed targets ``t`` (e,)."""
+    import scipy.sparse as sp
+
+    n = len(Y)
+    d = Y[E[:, 1]] - Y[E[:, 0]]
+    ln = np.linalg.norm(d, axis=1)
+    r = ln / t - 1
+    u = d / ln[:, None]
+    g = u / t[:, None]  # ∂r/∂y_j (and −g for y_i)
+    cols = np.stack([2 * E[:, 0], 2 * E[:, 0] + 1, 2 * E[:, 1], 2 * E[:, 1] + 1], axis=1)
+    J = sp.csr_matrix((np.concatenate([-g, g], axis=1).ravel(), (np.repeat(np.arange(len(E)), 4), cols.ravel())),
+                      shape=(len(E), 2 * n))
+    P = (np.eye(2)[None] - u[:, :, None] * u[:, None, :]) * (r / (t * ln))[:, None, None]
+    rows, cs, vs = [], [], []
+    for ka, sa in ((0, 1.0), (1, -1.0)):
+        for kb, sb in ((0, 1.0), (1, -1.0)):
+            for p in range(2):
+                for q in range(2):
+                    rows.append(2 * E[:, ka] + p)
+                    cs.append(2 * E[:, kb] + q)
+                    vs.append(sa * sb * P[:, p, q])
+    S = sp.csr_matrix((np.concatenate(vs), (np.concatenate(rows), np.concatenate(cs))), shape=(2 * n, 2 * n))
+    return r, J, S
+
+
+def _curvature(Y: np.ndarray, E: np.ndarray, t: np.ndarray) -> str:
+    r, J, S = _fabric_terms(Y, E, t)
+    GN = (J.T @ J).toarray()
+    lo = np.linalg.eigvalsh(GN + S.toarray())  # dense: thousands of unknowns, hundreds of eigenvalues near 0
+    lo_gn = np.linalg.eigvalsh(GN)
+    top = float(lo_gn[-1])
+    return (f"E_shape {r @ r:.2e}: {int(np.sum(lo < -1e-9 * top))} negative eigenvalues of the full Hessian, "
+            f"smallest / largest {lo[0] / top:.1e} (Gauss–Newton part: {int(np.sum(lo_gn < 1e-9 * top))} "
+            f"below 1e-9 of the largest)")
+
+
+def _polish(Y: np.ndarray, E: np.ndarray, t: np.ndarray, T: np.ndarray, iterations: int = 30) -> np.ndarray:
+    """Levenberg–Marquardt on the fabric alone for fixed targets, rejecting steps that flip an underlay face."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    def signs(Y: np.ndarray) -> np.ndarray:
+        P = Y[T]
+        a, b = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+        return np.sign(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+    s0, lam = signs(Y), 1e-6
+    for _ in range(iterations):
+        r, J, _ = _fabric_terms(Y, E, t)
+        H = (J.T @ J).tocsc()
+        g = J.T @ r
+        D = H.diagonal() + 1e-12 * H.diagonal().max()
+        for _ in range(20):
+            Yn = Y + spla.spsolve((H + sp.diags(lam * D)).tocsc(), -g).reshape(-1, 2)
+            rn = _fabric_terms(Yn, E, t)[0]
+            if np.all(signs(Yn) == s0) and rn @ rn < r @ r:
+                Y, lam = Yn, max(lam / 3, 1e-12)
+                break
+            lam *= 5
+        else:
+            break
+    return Y
+
+
+def second_order(pipe: Pipeline) -> None:
+    """Is the end a saddle of E_shape that Gauss–Newton cannot see, or a minimum? (1) The share of E_shape that
+    is the spread of the relative errors among rigid edges joining the same two closed points (no closed-point
+    position changes it: only the fabric can). (2) The smallest eigenvalues of the *full* Hessian of E_shape over
+    the fabric, closed points fixed where the run left them, ``2 (JᵀJ + Σ r_e ∇²r_e)`` — a negative one is a
+    descent direction of second order (Gauss–Newton drops that term) — at the run's end and again after the
+    fabric alone is polished by Levenberg–Marquardt for those targets (flip-free steps only)."""
+    opt, op, pt = pipe.optimize, pipe.open, pipe.cut.tangram
+    Y, Z = opt.Y_open, opt.Y_closed
+    E = op.rigid_edges
+    ce = np.sort(pt.vertex_line[E], axis=1)
+    t = np.linalg.norm(Z[ce[:, 1]] - Z[ce[:, 0]], axis=1)
+    r = _fabric_terms(Y, E, t)[0]
+    _, grp = np.unique(ce, axis=0, return_inverse=True)
+    grp = grp.ravel()
+    mean = np.bincount(grp, r) / np.bincount(grp)
+    within = float(np.sum((r - mean[grp]) ** 2))
+    print(f"spread among edges that share their closed points: {within / (r @ r):.0%} of E_shape ({r @ r:.2e})")
+    print(f"fabric at the end, closed points fixed: {_curvature(Y, E, t)}")
+    Yp = _polish(Y, E, t, pt.underlay_triangles)
+    print(f"after polishing the fabric alone: {_curvature(Yp, E, t)}")
+
+
+def joint_polish(pipe: Pipeline, mesh: Any, rounds: int = 8, inner: int = 5) -> None:
+    """From the run's end, Levenberg–Marquardt on fabric *and* sliding closed points together (the library's
+    residuals and tangent-plane model, proximal weight PROX, flip-free steps, no barrier), ``inner`` steps per
+    round and the closest-point return to the mesh after each round, until it stands still: how low the sliding
+    model can go from there by local descent."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    opt, op, pt = pipe.optimize, pipe.open, pipe.cut.tangram
+    Y, Z = np.array(opt.Y_open), np.array(opt.Y_closed)
+    n, L = len(Y), len(Z)
+    en = opt_mod.TangramEnergy(n, op.rigid_edges, op.targets, op.pleat_angles, op.pleat_rest, Y,
+                               closed_edges=pt.vertex_line[op.rigid_edges], n_closed=L)
+    proj = SurfaceProjector(mesh.V, mesh.F)
+    T = pt.underlay_triangles
+
+    def signs(Y: np.ndarray) -> np.ndarray:
+        P = Y[T]
+        a, b = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+        return np.sign(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+
+    s0, lam, free = signs(Y), 1e-6, opt_mod.gauge_free_columns(Y)
+    free = np.concatenate([free, 2 * n + np.arange(2 * L)])
+    out = []
+    for _ in range(rounds):
+        Z, faces = proj.project(Z)
+        B, Zs = proj.tangent_basis(faces), Z.copy()
+        for _ in range(inner):
+            r, J = en.residuals(Y, 1.0, 0.0, Z, B, opt_mod.PROX, Zs)
+            Jf = sp.csc_matrix(J)[:, free]
+            H = (Jf.T @ Jf).tocsc()
+            g = Jf.T @ r
+            D = H.diagonal() + 1e-12 * H.diagonal().max()
+            for _ in range(20):
+                dz = np.zeros(en.n_unknowns)
+                dz[free] = spla.spsolve((H + sp.diags(lam * D)).tocsc(), -g)
+                Yn = Y + dz[: 2 * n].reshape(-1, 2)
+                Zn = Z + np.einsum("lkq,lq->lk", B, dz[2 * n:].reshape(-1, 2))
+                rn = en.residuals(Yn, 1.0, 0.0, Zn, B, opt_mod.PROX, Zs)[0]
+                if np.all(signs(Yn) == s0) and rn @ rn < r @ r:
+                    Y, Z, lam = Yn, Zn, max(lam / 3, 1e-12)
+                    break
+                lam *= 5
+            lam = min(lam, 1e-2)
+        out.append(f"{en.energies(Y, proj.project(Z)[0])[0]:.2e}")
+    print(f"joint descent of fabric and sliding closed points from the end ({rounds} rounds of {inner} steps), "
+          f"E_shape back on the mesh per round: {', '.join(out)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("surface")
@@ -144,7 +324,14 @@ def main() -> None:
     ap.add_argument("--walk-steps", action="store_true",
                     help="variant: every trial step of the sliding points walked along the mesh at once (the line "
                          "search judges points on the surface; nothing is put back at the end of a round)")
+    ap.add_argument("--chart-steps", action="store_true",
+                    help="variant: the sliding points are positions in a planar chart of the disk, on the mesh at "
+                         "every trial step (a step may cross many faces; nothing is put back)")
+    ap.add_argument("--joint", action="store_true",
+                    help="at the end, also run the joint descent of fabric and sliding closed points to a standstill")
     a = ap.parse_args()
+    if a.chart_steps:
+        chart_every_step()
     if a.prox is not None:
         opt_mod.PROX = a.prox
     if a.walk_steps:
@@ -205,6 +392,9 @@ def main() -> None:
           f"E_shape within 1 h of the rim {np.sum(r[d_rim < 1] ** 2) / (r @ r):.0%} "
           f"({np.mean(d_rim < 1):.0%} of the edges)")
     first_order_reach(pipe, mesh)
+    second_order(pipe)
+    if a.joint:
+        joint_polish(pipe, mesh)
 
 
 if __name__ == "__main__":

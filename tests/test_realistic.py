@@ -19,7 +19,7 @@ from smocknb.validity import check_pattern
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
 # measured with bench/realistic.py at 300 lines: BRICK, whose Tangram is over-braced, stays above the tolerance
-# on the two saddles (E_shape 5.1e-4 on monkey_saddle, 5.9e-4 on mixed) and is reported as not converged; every
+# on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed) and is reported as not converged; every
 # other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 # at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap and shell, BRICK
