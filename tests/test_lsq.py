@@ -88,3 +88,46 @@ def test_reused_factor_solver_gives_the_same_steps_with_either_factorization():
     s = ReusedFactorSolver(method="auto")
     np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
     assert s.factorizations == 1
+
+
+def test_damped_normal_equals_the_sparse_product_of_both_blocks():
+    """The operator form (fixed block by its symbolic product, variable block from triplets, duplicates
+    included) gives the same products, gradient, diagonal and matrix as scipy's JᵀJ over the free columns."""
+    from smocknb.geometry.lsq import DampedNormal
+
+    rng = np.random.default_rng(5)
+    rows, cols, vals = _random_jacobian(rng)
+    free = np.setdiff1d(np.arange(40), [3, 11, 12])
+    dn = DampedNormal(free, 40, rows, cols, 60)
+    for nb in (0, 7):
+        vals = rng.normal(size=len(vals))
+        r = rng.normal(size=60)
+        bi = np.repeat(np.arange(nb), 4)
+        bj = rng.integers(0, 40, size=len(bi))
+        bj[:2] = bj[2] if nb else bj[:2]  # a duplicate (row, column) pair
+        bv, rb = rng.normal(size=len(bi)), rng.normal(size=nb)
+        g, D = dn.load(vals, r, bi, bj, bv, rb)
+        J = sp.vstack([sp.coo_matrix((vals, (rows, cols)), shape=(60, 40)),
+                       sp.coo_matrix((bv, (bi, bj)), shape=(nb, 40))]).tocsc()[:, free]
+        H = (J.T @ J).toarray()
+        rr = np.concatenate([r, rb])
+        assert np.allclose(g, J.T @ rr)
+        assert np.allclose(D, np.diag(H))
+        p = rng.normal(size=len(free))
+        assert np.allclose(dn.matvec(p), H @ p)
+        shift = rng.random(len(free))
+        assert np.allclose(dn.matrix(shift).toarray(), H + np.diag(shift))
+
+
+def test_reused_factor_solver_takes_an_operator():
+    rng = np.random.default_rng(6)
+    A0 = sp.random(120, 120, density=0.03, random_state=4)
+    A0 = (A0 @ A0.T + sp.eye(120)).tocsc()
+    s = ReusedFactorSolver(rtol=1e-10, max_cg=50)
+    built = []
+    for k in range(4):
+        A = (A0 + sp.eye(120) * (0.1 * k)).tocsc()
+        b = rng.normal(size=120)
+        x = s.solve_operator(lambda p, M=A: M @ p, lambda M=A: built.append(1) or M, b)
+        assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
+    assert s.factorizations == len(built) == 1 and s.solves == 4

@@ -237,28 +237,34 @@ def test_extra_rounds_survive_a_one_round_jump():
 
 
 def test_a_round_starts_from_the_last_evaluation_reweighted():
-    """The next round's residuals and Jacobian, rescaled from the last evaluation at the same layout, equal
-    a fresh evaluation with the new pleat and barrier weights."""
-    import scipy.sparse as sp
+    """The next round's residuals and Jacobian entries, rescaled from the last evaluation at the same layout,
+    equal a fresh evaluation with the new pleat and barrier weights."""
+    from smocknb.stages.optimize import _Evaluation
 
     en, Y, _Z, _B, _Za = problem(3)
     en0 = TangramEnergy(en.n, np.stack([en.i, en.j], 1), en.t, en.c, en.rest, Y)
     rng = np.random.default_rng(4)
     rb_raw, rc = rng.normal(size=5), rng.normal(size=2)
-    Jb_raw = sp.random(5, 2 * en.n, density=0.3, random_state=1, format="coo")
-    Jc = sp.random(2, 2 * en.n, density=0.3, random_state=2, format="coo")
+    bv_raw, cv = rng.normal(size=30), rng.normal(size=12)
+    bi = np.concatenate([np.repeat(np.arange(5), 6), 5 + np.repeat(np.arange(2), 6)])
+    bj = rng.integers(0, 2 * en.n, size=len(bi))
 
     def fresh(wp, wb):
-        r, J = en0.residuals(Y, 1.0, wp)
+        r, v = en0.values(Y, 1.0, wp)
         rb = np.concatenate([np.sqrt(wb) * rb_raw, rc])
-        return r, J, rb, sp.vstack([Jb_raw * np.sqrt(wb), Jc], format="coo")
+        return _Evaluation(Y, r, v, rb, bi, bj, np.concatenate([np.sqrt(wb) * bv_raw, cv]), wp, wb, 5, 30)
 
-    r, J, rb, Jb = fresh(3.0, 0.8)
-    got = _reweighted((Y, r, J, rb, Jb, 3.0, 0.8, len(rb_raw)), en0.ne, en0.na, 3.0 * 0.8, 0.8 * 0.8)
+    last = fresh(3.0, 0.8)
+    entries = slice(4 * en0.ne, 4 * en0.ne + 6 * en0.na)
+    got = _reweighted(last, en0.ne, en0.na, entries, 3.0 * 0.8, 0.8 * 0.8)
     want = fresh(3.0 * 0.8, 0.8 * 0.8)
-    assert np.allclose(got[0], want[0], rtol=1e-14, atol=0)
-    assert abs(got[1] - want[1]).max() < 1e-14
-    assert np.allclose(got[2], want[2], rtol=1e-14, atol=0)
-    assert abs(got[3] - want[3]).max() < 1e-14
-    # the pleat rows did change: the test sees the rescaling
-    assert abs(got[1] - J).max() > 1e-3
+    for name in ("r", "v", "rb", "bv"):
+        assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-14, atol=0), name
+    assert got.wp == want.wp and got.wb == want.wb
+    # the pleat entries did change: the test sees the rescaling
+    assert np.abs(got.v - last.v).max() > 1e-3
+    # values() is residuals() without the sparse matrix
+    r, J = en0.residuals(Y, 1.0, 2.0)
+    r2, v2 = en0.values(Y, 1.0, 2.0)
+    assert np.array_equal(r, r2) and np.array_equal(J.data, v2)
+    assert np.array_equal(J.row, en0.rows) and np.array_equal(J.col, en0.cols)

@@ -113,6 +113,12 @@ class InjectivityBarrier:
     def residuals(self, Y: np.ndarray, n_unknowns: int, row0: int = 0
                   ) -> tuple[np.ndarray, sp.coo_matrix]:
         """Active residuals (k,) at ``Y`` (n, 2) and their (k, n_unknowns) Jacobian over ``Y.ravel()``."""
+        r, rows, cols, vals = self.triplets(Y)
+        return r, sp.coo_matrix((vals, (rows, cols)), shape=(len(r), n_unknowns))
+
+    def triplets(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Active residuals (k,) and their Jacobian as COO triplets ``rows, cols, vals`` (6k,) each, no
+        duplicate (row, column) pairs: what :meth:`residuals` returns without building a sparse matrix."""
         v, s = self._candidates(Y)
         a, b = self.S[s, 0], self.S[s, 1]
         d, t, u = point_segment_distance(Y[v], Y[a], Y[b])
@@ -124,9 +130,7 @@ class InjectivityBarrier:
         # ∂d/∂p = u, ∂d/∂a = −(1 − t) u, ∂d/∂b = −t u (the closest point's own motion is orthogonal to u)
         vals = g * np.concatenate([u, -(1 - t)[:, None] * u, -t[:, None] * u], axis=1)
         cols = np.stack([2 * v, 2 * v + 1, 2 * a, 2 * a + 1, 2 * b, 2 * b + 1], axis=1)
-        rows = np.repeat(np.arange(k), 6)
-        J = sp.coo_matrix((vals.ravel(), (rows, cols.ravel())), shape=(k, n_unknowns))
-        return r, J
+        return r, np.repeat(np.arange(k), 6), cols.ravel(), vals.ravel()
 
     def energy(self, Y: np.ndarray) -> float:
         r, _ = self.residuals(Y, 2 * self.n)
@@ -155,6 +159,12 @@ class CollapseBarrier:
 
     def residuals(self, Y: np.ndarray, n_unknowns: int) -> tuple[np.ndarray, sp.coo_matrix]:
         """Active residuals (k,) at ``Y`` (n, 2) and their (k, n_unknowns) Jacobian over ``Y.ravel()``."""
+        r, rows, cols, vals = self.triplets(Y)
+        return r, sp.coo_matrix((vals, (rows, cols)), shape=(len(r), n_unknowns))
+
+    def triplets(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Active residuals (k,) and their Jacobian as COO triplets ``rows, cols, vals`` (6k,) each (no
+        duplicate (row, column) pairs), without building a sparse matrix."""
         A = self.sign * signed_area(Y, self.T)
         on = np.flatnonzero(A < self.floor)
         T = self.T[on]
@@ -166,8 +176,7 @@ class CollapseBarrier:
         g = (-(self.sw * self.sign[on] / self.floor[on]))[:, None] * np.concatenate(grads, axis=1)
         cols = np.stack([2 * T[:, 0], 2 * T[:, 0] + 1, 2 * T[:, 1], 2 * T[:, 1] + 1, 2 * T[:, 2],
                          2 * T[:, 2] + 1], axis=1)
-        J = sp.coo_matrix((g.ravel(), (np.repeat(np.arange(len(on)), 6), cols.ravel())), shape=(len(on), n_unknowns))
-        return r, J
+        return r, np.repeat(np.arange(len(on)), 6), cols.ravel(), g.ravel()
 
 
 def signed_area(Y: np.ndarray, T: np.ndarray) -> np.ndarray:

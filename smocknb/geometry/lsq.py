@@ -165,9 +165,79 @@ class NormalEquations:
         return H, g
 
 
-def _pcg(A: sp.spmatrix, b: np.ndarray, precond: Callable[[np.ndarray], np.ndarray], rtol: float,
-         maxiter: int) -> tuple[np.ndarray, int, bool]:
-    """Preconditioned conjugate gradients from zero; returns (x, iterations, converged).
+class DampedNormal:
+    """The damped normal equations ``(JᵀJ + diag(shift)) x = b`` of a Jacobian in two blocks, as an operator.
+
+    The first block keeps one sparsity pattern ``(rows, cols)`` for the whole optimization (shape, pleat and
+    anchor terms): its ``JᵀJ`` is the data vector of a fixed CSC structure, assembled by the symbolic product of
+    :class:`NormalEquations` (analysed once). The second block (barrier, collapse and seam rows) changes its
+    rows from step to step and is usually small: it enters products and the diagonal from its COO triplets,
+    and is multiplied out only when a factorization is made. No sparse matrix is constructed per round.
+
+    Parameters
+    ----------
+    free : (f,) int64 — the columns that are unknowns
+    n_cols : int — columns of ``J``
+    rows, cols : (k,) int64 — positions of the fixed block's entries (rows ``0 … m − 1``)
+    m : int — rows of the fixed block
+    """
+
+    def __init__(self, free: np.ndarray, n_cols: int, rows: np.ndarray, cols: np.ndarray, m: int) -> None:
+        self.ne = NormalEquations(free, n_cols)
+        self.rows = np.asarray(rows, dtype=np.int64)
+        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m)
+        self.nf = len(self.ne.free)
+        self.H = sp.csc_matrix((np.zeros(self.ne.nnz), self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
+        self._empty = np.zeros(0, dtype=np.int64)
+        self.br = self.bc = self._empty
+        self.bv = np.zeros(0)
+        self.mb = 0
+
+    def load(self, v: np.ndarray, r: np.ndarray, brows: np.ndarray, bcols: np.ndarray, bvals: np.ndarray,
+             rb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Take the fixed block's entries ``v`` (k,) with residuals ``r`` (m,) and the variable block's
+        triplets with residuals ``rb``; returns ``g = Jᵀr`` (f,) and ``diag(JᵀJ)`` (f,) over the free columns."""
+        ne, nf = self.ne, self.nf
+        data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.nnz)[ne.src]
+        self.H.data = data
+        g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.rows[ne.gsel]], minlength=nf)
+        D = data[ne.diagpos]
+        cm = ne.colmap[bcols]
+        sel = cm >= 0
+        self.br, self.bc, self.bv, self.mb = brows[sel], cm[sel], bvals[sel], len(rb)
+        if len(self.bv):
+            g = g + np.bincount(self.bc, weights=self.bv * rb[self.br], minlength=nf)
+            # diag(JᵀJ): per column the sum over rows of (the row's entries in that column)², duplicates summed
+            key = self.br * nf + self.bc
+            uniq, inv = np.unique(key, return_inverse=True)
+            sums = np.bincount(inv.ravel(), weights=self.bv)
+            D = D + np.bincount(uniq % nf, weights=sums * sums, minlength=nf)
+        return g, D
+
+    def matvec(self, p: np.ndarray) -> np.ndarray:
+        """``JᵀJ p`` over the free columns (f,)."""
+        out = self.H @ p
+        if len(self.bv):
+            q = np.bincount(self.br, weights=self.bv * p[self.bc], minlength=self.mb)
+            out += np.bincount(self.bc, weights=self.bv * q[self.br], minlength=self.nf)
+        return out
+
+    def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
+        """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
+        data = self.H.data.copy()
+        data[self.ne.diagpos] += shift
+        A = sp.csc_matrix((data, self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
+        if len(self.bv):
+            Jb = sp.csc_matrix((self.bv, (self.br, self.bc)), shape=(self.mb, self.nf))
+            A = (A + (Jb.T @ Jb)).tocsc()
+            A.sum_duplicates()
+        return A
+
+
+def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
+         precond: Callable[[np.ndarray], np.ndarray], rtol: float, maxiter: int) -> tuple[np.ndarray, int, bool]:
+    """Preconditioned conjugate gradients from zero; returns (x, iterations, converged). ``A``: a matrix or
+    the function ``p ↦ A p``.
 
     Written out (rather than ``scipy.sparse.linalg.cg``) to keep the per-iteration overhead to the two
     products that matter; dot products are plain sums so that no threaded BLAS call is made per vector.
@@ -181,7 +251,7 @@ def _pcg(A: sp.spmatrix, b: np.ndarray, precond: Callable[[np.ndarray], np.ndarr
     p = z.copy()
     rz = float(np.sum(r * z))
     for it in range(1, maxiter + 1):
-        Ap = A @ p
+        Ap = A(p) if callable(A) else A @ p
         pAp = float(np.sum(p * Ap))
         if not pAp > 0.0:
             return x, it, False
@@ -233,14 +303,20 @@ class ReusedFactorSolver:
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
+        return self.solve_operator(lambda p: A @ p, lambda: A, b)
+
+    def solve_operator(self, matvec: Callable[[np.ndarray], np.ndarray], matrix: Callable[[], sp.csc_matrix],
+                       b: np.ndarray) -> np.ndarray:
+        """Solve ``A x = b`` given ``matvec(p) = A p``; ``matrix()`` builds ``A`` (CSC) only when a new
+        factorization is needed."""
         self.solves += 1
-        if self.lu is not None and self.lu.shape == A.shape:
+        if self.lu is not None and self.lu.shape[0] == len(b):
             lu = self.lu
-            x, its, ok = _pcg(A, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
+            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
             self.cg_iterations += its
             if ok:
                 return x
-        lu_new = self._factor(A)
+        lu_new = self._factor(matrix())
         self.lu = lu_new
         self.factorizations += 1
         return lu_new.solve(np.ascontiguousarray(b))

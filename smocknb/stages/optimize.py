@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
-from ..geometry.lsq import NormalEquations, ReusedFactorSolver
+from ..geometry.lsq import DampedNormal, ReusedFactorSolver
 from ..geometry.threads import serial_blas
 from ..geometry.walk import SurfaceWalker
 from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
@@ -204,9 +204,17 @@ class TangramEnergy:
 
     def residuals(self, Y: np.ndarray, ws: float, wp: float, Z: np.ndarray | None = None,
                   B: np.ndarray | None = None, wa: float = 0.0, Z_anchor: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, sp.csr_matrix]:
+                  ) -> tuple[np.ndarray, sp.coo_matrix]:
         """Residuals and Jacobian at ``Y`` (and, when sliding, at closed points ``Z`` with tangent bases
         ``B`` (L, 3, 2), anchor weight ``wa`` towards ``Z_anchor``); the Jacobian is over the unknowns."""
+        r, v = self.values(Y, ws, wp, Z, B, wa, Z_anchor)
+        return r, sp.coo_matrix((v, (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
+
+    def values(self, Y: np.ndarray, ws: float, wp: float, Z: np.ndarray | None = None,
+               B: np.ndarray | None = None, wa: float = 0.0, Z_anchor: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (m,) and the Jacobian's entries (k,) at the fixed positions ``(self.rows, self.cols)``:
+        what :meth:`residuals` returns without building a sparse matrix (the optimize loop needs only these)."""
         d = Y[self.j] - Y[self.i]
         L = np.linalg.norm(d, axis=1)
         u = d / np.maximum(L, 1e-300)[:, None]
@@ -247,9 +255,7 @@ class TangramEnergy:
                 vals.append(np.zeros(4 * self.n_shape))
                 parts.append(np.zeros(3 * self.L))
                 vals.append(np.zeros(6 * self.L))
-        r = np.concatenate(parts)
-        J = sp.coo_matrix((np.concatenate(vals), (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
-        return r, J
+        return np.concatenate(parts), np.concatenate(vals)
 
 
 def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[OptimizeSnapshot]:
@@ -303,36 +309,41 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # a seamless design fixes the rigid motion of every fabric piece
     fixed_free = cut.gauge_free_columns(Y) if hasattr(cut, "gauge_free_columns") else gauge_free_columns(Y)
     slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
-    normals = {False: NormalEquations(fixed_free, en.n_unknowns)}
+    # the damped normal equations over the free unknowns: the fixed-pattern block analysed once per free set
+    normals = {False: DampedNormal(fixed_free, en.n_unknowns, en.rows, en.cols, en.m)}
     if can_slide:
-        normals[True] = NormalEquations(slide_free, en.n_unknowns)
+        normals[True] = DampedNormal(slide_free, en.n_unknowns, en.rows, en.cols, en.m)
     solver = ReusedFactorSolver()
     # E_seam (Eq. 4a, 4b; 4c too with rotations: the seamless cut's own term); None without seams
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
         seam_energy_for(cut, en.n_unknowns, op)
 
-    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> tuple[np.ndarray, sp.spmatrix, np.ndarray,
-                                                                  sp.coo_matrix]:
-        # the barrier's rows change from step to step: kept apart from the fixed-pattern blocks
-        rb, Jb = barrier.residuals(Yk, en.n_unknowns)
-        rc, Jc = collapse.residuals(Yk, en.n_unknowns)
-        n_inj[0] = len(rb)
-        rb = np.concatenate([np.sqrt(wb) * rb, rc])
-        Jb = sp.vstack([Jb * np.sqrt(wb), Jc], format="coo")
+    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> _Evaluation:
+        # the barrier's rows change from step to step: kept apart from the fixed-pattern block, as triplets
+        rb, bi, bj, bv = barrier.triplets(Yk)
+        rc, ci, cj, cv = collapse.triplets(Yk)
+        sw = np.sqrt(wb)
+        parts_r, parts_i, parts_j, parts_v = [sw * rb, rc], [bi, ci + len(rb)], [bj, cj], [sw * bv, cv]
         if st is None:
-            r, J = en.residuals(Yk, ws, wp)
+            r, v = en.values(Yk, ws, wp)
         else:
             # anchor to the pull-back (weight wa, decaying) plus a proximal term to the points at the start of
             # this round (weight PROX): one quadratic, so one residual block
-            r, J = en.residuals(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
+            r, v = en.values(Yk, ws, wp, st.Z, st.B, wa + PROX, Z_target)
         if seam_term is not None:
-            r, J = seam_term.stack(Yk, r, J)
-        return r, J, rb, Jb
+            rs, Js = seam_term.residuals(Yk)
+            Cs = Js if isinstance(Js, sp.coo_matrix) else sp.coo_matrix(Js)
+            parts_r.append(rs)
+            parts_i.append(Cs.row.astype(np.int64) + len(rb) + len(rc))
+            parts_j.append(Cs.col.astype(np.int64))
+            parts_v.append(Cs.data)
+        return _Evaluation(Yk, r, v, np.concatenate(parts_r), np.concatenate(parts_i), np.concatenate(parts_j),
+                           np.concatenate(parts_v), wp, wb, len(rb), len(bv))
 
-    n_inj = [0]  # injectivity-barrier rows (the first ones of ``rb``) of the last evaluation
     # the last evaluation at the current layout, with the pleat and barrier weights it was made with: the next
     # round starts from it rescaled (only those weights change between rounds) instead of evaluating again
-    evaluated: tuple[Any, ...] | None = None
+    evaluated: _Evaluation | None = None
+    pleat_entries = slice(4 * en.ne, 4 * en.ne + 6 * en.na)  # the pleat rows' entries in ``en.values``
     Z_target = Z0
     k = k0 - 1
     while True:
@@ -349,47 +360,44 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         # a line search that failed leaves λ huge; start every round from a moderate damping again
         lam = min(lam, 1e-2)
         with serial_blas():
-            if state is None and evaluated is not None and evaluated[0] is Y:
-                r, J, rb, Jb = _reweighted(evaluated, en.ne, en.na, wp, wb)
+            if state is None and evaluated is not None and evaluated.Y is Y:
+                ev = _reweighted(evaluated, en.ne, en.na, pleat_entries, wp, wb)
             else:
-                r, J, rb, Jb = evaluate(Y, state)
-            evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
-            cost = float(r @ r) + float(rb @ rb)
+                ev = evaluate(Y, state)
+            evaluated = ev
+            cost = ev.cost
             for _ in range(params.max_inner):
-                H, g = normal.assemble(J, r)
-                if len(rb):
-                    Jbf = sp.csc_matrix(Jb)[:, free]
-                    H = (H + (Jbf.T @ Jbf)).tocsc()
-                    g = g + Jbf.T @ rb
-                D = H.diagonal()
+                g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb)
                 step_ok = False
                 for _ in range(20):
-                    A = H + sp.diags(lam * (D + 1e-12 * float(D.max(initial=1e-300))))
+                    shift = lam * (D + 1e-12 * float(D.max(initial=1e-300)))
                     dz = np.zeros(en.n_unknowns)
-                    dz[free] = -solver.solve(A, g)
+                    dz[free] = -solver.solve_operator(lambda p, c=shift, N=normal: N.matvec(p) + c * p,
+                                                      lambda c=shift, N=normal: N.matrix(c), g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
                     if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
                         lam *= 5
                         continue
-                    r_new, J_new, rb_new, Jb_new = evaluate(Y_new, st_new)
-                    c_new = float(r_new @ r_new) + float(rb_new @ rb_new)
+                    ev_new = evaluate(Y_new, st_new)
+                    c_new = ev_new.cost
                     if c_new < cost:
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
-                        Y, state, r, J, rb, Jb, cost = Y_new, st_new, r_new, J_new, rb_new, Jb_new, c_new
-                        evaluated = (Y, r, J, rb, Jb, wp, wb, n_inj[0])
+                        Y, state, ev, cost = Y_new, st_new, ev_new, c_new
+                        evaluated = ev
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
                 if not step_ok or rel < 1e-10:
                     break
+            r = ev.r
             if state is not None:
                 def shape_energy(Zs: np.ndarray, Yk: np.ndarray = Y) -> float:
                     return en.energies(Yk, Zs)[0]
                 state = state.projected(shape_energy)
             Z = state.Z if state is not None else None
-            if state is None and evaluated is not None and evaluated[0] is Y and ws > 0 and wp > 0:
+            if state is None and evaluated is not None and evaluated.Y is Y and ws > 0 and wp > 0:
                 # the residuals at Y hold both energies (the sliding points' projection moves Z: not then)
                 rs = r[: en.n_shape] / np.sqrt(ws)
                 rp = r[en.ne: en.ne + en.na]
@@ -408,25 +416,46 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         wb = max(wb * decay, params.w_barrier * 1e-2)
 
 
-def _reweighted(last: tuple[Any, ...], ne: int, na: int, wp: float, wb: float
-                ) -> tuple[np.ndarray, sp.coo_matrix, np.ndarray, sp.coo_matrix]:
-    """The evaluation ``last`` = (Y, r, J, rb, Jb, wp₀, wb₀, k) at the same layout with the pleat weight ``wp``
-    and the barrier weight ``wb`` instead of wp₀, wb₀: the pleat rows (``ne`` … ``ne + na`` of ``r``) and the
-    first ``k`` (injectivity) rows of ``rb`` scale by the square roots of the ratios; nothing else depends on
-    them (the sliding terms do, so the caller evaluates afresh while points slide)."""
-    _, r, J, rb, Jb, wp0, wb0, k = last
-    fp = np.sqrt(wp / wp0) if wp0 > 0 else 1.0
-    fb = np.sqrt(wb / wb0) if wb0 > 0 else 1.0
-    r = r.copy()
+@dataclass(frozen=True, eq=False)
+class _Evaluation:
+    """The residuals at a layout ``Y``: the fixed-pattern block (``r`` (m,), Jacobian entries ``v`` at
+    ``TangramEnergy.rows/cols``) and the variable block (``rb`` and COO triplets ``bi, bj, bv``: first the
+    injectivity barrier's ``k`` rows and ``kv`` entries, scaled by √wb, then collapse and seam rows), made with
+    the pleat weight ``wp`` and the barrier weight ``wb``."""
+
+    Y: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    rb: np.ndarray
+    bi: np.ndarray
+    bj: np.ndarray
+    bv: np.ndarray
+    wp: float
+    wb: float
+    k: int
+    kv: int
+
+    @property
+    def cost(self) -> float:
+        return float(self.r @ self.r) + float(self.rb @ self.rb)
+
+
+def _reweighted(last: _Evaluation, ne: int, na: int, pleat_entries: slice, wp: float, wb: float) -> _Evaluation:
+    """The evaluation ``last`` at the same layout with the pleat weight ``wp`` and the barrier weight ``wb``
+    instead of its own: the pleat rows (``ne`` … ``ne + na`` of ``r``, entries ``pleat_entries`` of ``v``) and
+    the injectivity rows of the variable block scale by the square roots of the ratios; nothing else depends
+    on them (the sliding terms do, so the caller evaluates afresh while points slide)."""
+    fp = np.sqrt(wp / last.wp) if last.wp > 0 else 1.0
+    fb = np.sqrt(wb / last.wb) if last.wb > 0 else 1.0
+    r = last.r.copy()
     r[ne: ne + na] *= fp
-    C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
-    data = np.where((C.row >= ne) & (C.row < ne + na), C.data * fp, C.data)
-    J = sp.coo_matrix((data, (C.row, C.col)), shape=C.shape)
-    rb = rb.copy()
-    rb[:k] *= fb
-    Cb = Jb if isinstance(Jb, sp.coo_matrix) else sp.coo_matrix(Jb)
-    Jb = sp.coo_matrix((np.where(Cb.row < k, Cb.data * fb, Cb.data), (Cb.row, Cb.col)), shape=Cb.shape)
-    return r, J, rb, Jb
+    v = last.v.copy()
+    v[pleat_entries] *= fp
+    rb = last.rb.copy()
+    rb[: last.k] *= fb
+    bv = last.bv.copy()
+    bv[: last.kv] *= fb
+    return _Evaluation(last.Y, r, v, rb, last.bi, last.bj, bv, wp, wb, last.k, last.kv)
 
 
 def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
