@@ -222,6 +222,10 @@ class DampedNormal:
             out += np.bincount(self.bc, weights=self.bv * q[self.br], minlength=self.nf)
         return out
 
+    def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
+        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b)
+
     def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
         """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
         data = self.H.data.copy()

@@ -372,8 +372,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 for _ in range(20):
                     shift = lam * (D + 1e-12 * float(D.max(initial=1e-300)))
                     dz = np.zeros(en.n_unknowns)
-                    dz[free] = -solver.solve_operator(lambda p, c=shift, N=normal: N.matvec(p) + c * p,
-                                                      lambda c=shift, N=normal: N.matrix(c), g)
+                    dz[free] = -normal.solve(solver, shift, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
                     if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
