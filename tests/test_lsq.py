@@ -107,6 +107,11 @@ def test_damped_normal_equals_the_sparse_product_of_both_blocks():
         bj[:2] = bj[2] if nb else bj[:2]  # a duplicate (row, column) pair
         bv, rb = rng.normal(size=len(bi)), rng.normal(size=nb)
         g, D = dn.load(vals, r, bi, bj, bv, rb)
+        if nb == 0:
+            assert np.allclose(dn.load(vals, r, bi, bj, bv, rb, distinct=True)[1], D)
+        else:  # told wrongly that the pairs are distinct, the duplicate's entries are squared apart
+            assert not np.allclose(dn.load(vals, r, bi, bj, bv, rb, distinct=True)[1], D)
+            g, D = dn.load(vals, r, bi, bj, bv, rb)
         J = sp.vstack([sp.coo_matrix((vals, (rows, cols)), shape=(60, 40)),
                        sp.coo_matrix((bv, (bi, bj)), shape=(nb, 40))]).tocsc()[:, free]
         H = (J.T @ J).toarray()

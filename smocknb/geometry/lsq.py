@@ -194,9 +194,10 @@ class DampedNormal:
         self.mb = 0
 
     def load(self, v: np.ndarray, r: np.ndarray, brows: np.ndarray, bcols: np.ndarray, bvals: np.ndarray,
-             rb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             rb: np.ndarray, distinct: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Take the fixed block's entries ``v`` (k,) with residuals ``r`` (m,) and the variable block's
-        triplets with residuals ``rb``; returns ``g = Jᵀr`` (f,) and ``diag(JᵀJ)`` (f,) over the free columns."""
+        triplets with residuals ``rb``; returns ``g = Jᵀr`` (f,) and ``diag(JᵀJ)`` (f,) over the free columns.
+        ``distinct``: the caller knows that no (row, column) pair of the variable block comes twice."""
         ne, nf = self.ne, self.nf
         data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.nnz)[ne.src]
         self.H.data = data
@@ -208,10 +209,13 @@ class DampedNormal:
         if len(self.bv):
             g = g + np.bincount(self.bc, weights=self.bv * rb[self.br], minlength=nf)
             # diag(JᵀJ): per column the sum over rows of (the row's entries in that column)², duplicates summed
-            key = self.br * nf + self.bc
-            uniq, inv = np.unique(key, return_inverse=True)
-            sums = np.bincount(inv.ravel(), weights=self.bv)
-            D = D + np.bincount(uniq % nf, weights=sums * sums, minlength=nf)
+            if distinct:
+                D = D + np.bincount(self.bc, weights=self.bv * self.bv, minlength=nf)
+            else:
+                key = self.br * nf + self.bc
+                uniq, inv = np.unique(key, return_inverse=True)
+                sums = np.bincount(inv.ravel(), weights=self.bv)
+                D = D + np.bincount(uniq % nf, weights=sums * sums, minlength=nf)
         return g, D
 
     def matvec(self, p: np.ndarray) -> np.ndarray:

@@ -310,9 +310,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     fixed_free = cut.gauge_free_columns(Y) if hasattr(cut, "gauge_free_columns") else gauge_free_columns(Y)
     slide_free = np.concatenate([fixed_free, 2 * n + np.arange(2 * len(Z0))]) if can_slide else fixed_free
     # the damped normal equations over the free unknowns: the fixed-pattern block analysed once per free set
-    normals = {False: DampedNormal(fixed_free, en.n_unknowns, en.rows, en.cols, en.m)}
-    if can_slide:
-        normals[True] = DampedNormal(slide_free, en.n_unknowns, en.rows, en.cols, en.m)
+    # (the sliding one only once points slide: most runs never need it, and its analysis costs as much)
+    normals: dict[bool, DampedNormal] = {}
     solver = ReusedFactorSolver()
     # E_seam (Eq. 4a, 4b; 4c too with rotations: the seamless cut's own term); None without seams
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
@@ -338,7 +337,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             parts_j.append(Cs.col.astype(np.int64))
             parts_v.append(Cs.data)
         return _Evaluation(Yk, r, v, np.concatenate(parts_r), np.concatenate(parts_i), np.concatenate(parts_j),
-                           np.concatenate(parts_v), wp, wb, len(rb), len(bv))
+                           np.concatenate(parts_v), wp, wb, len(rb), len(bv), seam_term is None)
 
     # the last evaluation at the current layout, with the pleat and barrier weights it was made with: the next
     # round starts from it rescaled (only those weights change between rounds) instead of evaluating again
@@ -356,6 +355,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             state = _SlideState(mesh, Z0)
             wa = params.w_anchor
         free = fixed_free if state is None else slide_free
+        if (state is not None) not in normals:
+            normals[state is not None] = DampedNormal(free, en.n_unknowns, en.rows, en.cols, en.m)
         normal = normals[state is not None]
         # a line search that failed leaves λ huge; start every round from a moderate damping again
         lam = min(lam, 1e-2)
@@ -367,7 +368,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             evaluated = ev
             cost = ev.cost
             for _ in range(params.max_inner):
-                g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb)
+                g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb, ev.distinct)
                 step_ok = False
                 for _ in range(20):
                     shift = lam * (D + 1e-12 * float(D.max(initial=1e-300)))
@@ -433,6 +434,7 @@ class _Evaluation:
     wb: float
     k: int
     kv: int
+    distinct: bool = False  # no (row, column) pair twice in the variable block (barrier and collapse rows only)
 
     @property
     def cost(self) -> float:
@@ -454,7 +456,7 @@ def _reweighted(last: _Evaluation, ne: int, na: int, pleat_entries: slice, wp: f
     rb[: last.k] *= fb
     bv = last.bv.copy()
     bv[: last.kv] *= fb
-    return _Evaluation(last.Y, r, v, rb, last.bi, last.bj, bv, wp, wb, last.k, last.kv)
+    return _Evaluation(last.Y, r, v, rb, last.bi, last.bj, bv, wp, wb, last.k, last.kv, last.distinct)
 
 
 def _still_falling(history: list[float], sliding: bool, k: int, max_outer: int, window: int = 10) -> bool:
