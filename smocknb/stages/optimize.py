@@ -215,9 +215,10 @@ class TangramEnergy:
                ) -> tuple[np.ndarray, np.ndarray]:
         """Residuals (m,) and the Jacobian's entries (k,) at the fixed positions ``(self.rows, self.cols)``:
         what :meth:`residuals` returns without building a sparse matrix (the optimize loop needs only these)."""
-        d = Y[self.j] - Y[self.i]
-        L = np.linalg.norm(d, axis=1)
-        u = d / np.maximum(L, 1e-300)[:, None]
+        ne, na = self.ne, self.na
+        out = np.empty(len(self.rows))
+        dx, dy = Y[self.j, 0] - Y[self.i, 0], Y[self.j, 1] - Y[self.i, 1]
+        L = np.sqrt(dx * dx + dy * dy)
         sws = np.sqrt(ws) * self.wrow
         t = self.t.copy()
         slide = self.sliding and Z is not None
@@ -226,36 +227,41 @@ class TangramEnergy:
             w = Z[self.lb] - Z[self.la]
             t[: self.n_shape] = np.linalg.norm(w, axis=1)
         r_s = sws * (L / t - 1)
-        js = (sws / t)[:, None] * u
-        vals = [np.concatenate([-js, js], axis=1).ravel()]
+        f = sws / (t * np.maximum(L, 1e-300))  # ∂(sws L / t)/∂d = f d
+        S = out[: 4 * ne].reshape(ne, 4)
+        S[:, 2], S[:, 3] = f * dx, f * dy
+        S[:, 0], S[:, 1] = -S[:, 2], -S[:, 3]
         r_p = np.zeros(0)
-        if self.na:
+        if na:
             swp = np.sqrt(wp / (2 * np.pi))
-            a = Y[self.c[:, 0]] - Y[self.c[:, 1]]
-            b = Y[self.c[:, 2]] - Y[self.c[:, 1]]
-            r_p = swp * self._angle_residual(Y, a, b)
-            ga = np.stack([a[:, 1], -a[:, 0]], axis=1) / np.sum(a * a, axis=1)[:, None]
-            gb = np.stack([-b[:, 1], b[:, 0]], axis=1) / np.sum(b * b, axis=1)[:, None]
-            vals.append((swp * np.concatenate([ga, gb, -(ga + gb)], axis=1)).ravel())
+            c0, c1, c2 = self.c[:, 0], self.c[:, 1], self.c[:, 2]
+            ax, ay = Y[c0, 0] - Y[c1, 0], Y[c0, 1] - Y[c1, 1]
+            bx, by = Y[c2, 0] - Y[c1, 0], Y[c2, 1] - Y[c1, 1]
+            phi = np.arctan2(ax * by - ay * bx, ax * bx + ay * by)
+            r_p = swp * (np.mod(phi - self.rest + np.pi, 2 * np.pi) - np.pi)
+            fa, fb = swp / (ax * ax + ay * ay), swp / (bx * bx + by * by)
+            P = out[4 * ne: 4 * ne + 6 * na].reshape(na, 6)
+            P[:, 0], P[:, 1] = fa * ay, -fa * ax
+            P[:, 2], P[:, 3] = -fb * by, fb * bx
+            P[:, 4], P[:, 5] = -(P[:, 0] + P[:, 2]), -(P[:, 1] + P[:, 3])
         parts = [r_s, r_p]
         if self.sliding:
+            o, m = 4 * ne + 6 * na, self.n_shape
             if slide:
                 assert B is not None and Z_anchor is not None and Z is not None
-                m = self.n_shape
                 tm = t[:m]
                 # d(L/T)/dz_b = −L/T³ (z_b − z_a); through z = z_c + B t
                 g = (-(sws[:m] * L[:m] / tm ** 3))[:, None] * w
-                gb_ = np.einsum("ek,ekq->eq", g, B[self.lb])
-                ga_ = -np.einsum("ek,ekq->eq", g, B[self.la])
-                vals.append(np.concatenate([ga_, gb_], axis=1).ravel())
+                G = out[o: o + 4 * m].reshape(m, 4)
+                G[:, 2:] = np.einsum("ek,ekq->eq", g, B[self.lb])
+                G[:, :2] = -np.einsum("ek,ekq->eq", g, B[self.la])
                 swa = np.sqrt(wa) / self.h
                 parts.append((swa * (Z - Z_anchor)).ravel())
-                vals.append((swa * B).ravel())
+                out[o + 4 * m:] = (swa * B).ravel()
             else:
-                vals.append(np.zeros(4 * self.n_shape))
+                out[o:] = 0.0
                 parts.append(np.zeros(3 * self.L))
-                vals.append(np.zeros(6 * self.L))
-        return np.concatenate(parts), np.concatenate(vals)
+        return np.concatenate(parts), out
 
 
 def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[OptimizeSnapshot]:
