@@ -136,3 +136,23 @@ def test_reused_factor_solver_takes_an_operator():
         x = s.solve_operator(lambda p, M=A: M @ p, lambda M=A: built.append(1) or M, b)
         assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
     assert s.factorizations == len(built) == 1 and s.solves == 4
+
+
+def test_upper_analysis_equals_the_full_one_with_repeated_columns():
+    """The analysis of the upper pairs only gives the same JᵀJ as the full one, also for a row that holds a
+    column twice (summed in the product)."""
+    rng = np.random.default_rng(8)
+    rows, cols, vals = _random_jacobian(rng)
+    rows, cols = np.append(rows, [60, 60, 60]), np.append(cols, [5, 9, 5])  # column 5 twice in row 60
+    vals = rng.normal(size=len(rows))
+    free = np.setdiff1d(np.arange(40), [1, 2])
+    full, upper = NormalEquations(free, 40), NormalEquations(free, 40)
+    full._analyse(rows, cols, 61)
+    upper._analyse(rows, cols, 61, full=False)
+    J = sp.coo_matrix((vals, (rows, cols)), shape=(61, 40)).tocsc()[:, free]
+    want = (J.T @ J).toarray()
+    for ne in (full, upper):
+        data = np.bincount(ne.pos_u, weights=vals[ne.ia_u] * vals[ne.ib_u], minlength=ne.n_upper)[ne.src]
+        H = sp.csc_matrix((data, ne.indices, ne.indptr), shape=(len(free), len(free))).toarray()
+        assert np.allclose(H, want)
+        assert np.allclose(data[ne.diagpos], np.diag(want))

@@ -117,7 +117,10 @@ class NormalEquations:
         self._row: np.ndarray | None = None
         self._col: np.ndarray | None = None
 
-    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int) -> None:
+    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int, full: bool = True) -> None:
+        """The fixed structure of ``JᵀJ`` for entries at ``(row, col)``. ``full``: also the index arrays of
+        every pair (``ia``, ``ib``, ``pos``, both triangles; the dense and banded solvers use them); without it
+        only the pairs on or above the diagonal are formed, which halves the analysis."""
         nf = len(self.free)
         order = np.argsort(row, kind="stable")
         counts = np.bincount(row, minlength=m)
@@ -126,26 +129,52 @@ class NormalEquations:
         for k in np.unique(counts[counts > 0]):
             rs = np.flatnonzero(counts == k)
             E = order[starts[rs][:, None] + np.arange(k)]  # (rows, k) entry ids of the rows of length k
-            ia.append(np.repeat(E, k, axis=1).ravel())
-            ib.append(np.tile(E, (1, k)).ravel())
+            if full:
+                ia.append(np.repeat(E, k, axis=1).ravel())
+                ib.append(np.tile(E, (1, k)).ravel())
+            else:  # the pairs p ≤ q of positions in the row
+                p, q = np.triu_indices(int(k))
+                ia.append(E[:, p].ravel())
+                ib.append(E[:, q].ravel())
         a = np.concatenate(ia) if ia else np.zeros(0, dtype=np.int64)
         b = np.concatenate(ib) if ib else np.zeros(0, dtype=np.int64)
         ca, cb = self.colmap[col[a]], self.colmap[col[b]]
         ok = (ca >= 0) & (cb >= 0)
-        self.ia, self.ib = a[ok], b[ok]
-        key = np.concatenate([cb[ok] * nf + ca[ok], np.arange(nf, dtype=np.int64) * (nf + 1)])
-        uniq, inv = np.unique(key, return_inverse=True)
-        self.pos = inv[: len(self.ia)]
+        a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
+        diag = np.arange(nf, dtype=np.int64) * (nf + 1)
+        if full:
+            self.ia, self.ib = a, b
+            key = np.concatenate([cb * nf + ca, diag])
+            uniq, inv = np.unique(key, return_inverse=True)
+            self.pos = inv[: len(self.ia)]
+            self.diagpos = inv[len(self.ia):]
+            # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
+            # mirror (the same products in the same row order, so the values are those of the full sum)
+            upper = ca <= cb
+            self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
+            srow, scol = uniq % nf, uniq // nf
+            self.src = np.where(srow <= scol, np.arange(len(uniq)), np.searchsorted(uniq, srow * nf + scol))
+            self.n_upper = len(uniq)
+        else:
+            # each pair oriented to the upper triangle (row ≤ column): the product is the same
+            # a column twice in one row (p < q, the same column) meets itself twice in the full product
+            twice = (ca == cb) & (a != b)
+            a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
+            lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+            self.ia_u, self.ib_u = a, b
+            uniq_u, inv_u = np.unique(np.concatenate([hi * nf + lo, diag]), return_inverse=True)
+            self.pos_u = inv_u[: len(a)]
+            urow, ucol = uniq_u % nf, uniq_u // nf
+            off = urow != ucol
+            uniq = np.unique(np.concatenate([uniq_u, urow[off] * nf + ucol[off]]))
+            srow, scol = uniq % nf, uniq // nf
+            # every slot of the full structure reads the sum of its upper twin
+            self.src = np.searchsorted(uniq_u, np.maximum(srow, scol) * nf + np.minimum(srow, scol))
+            self.diagpos = np.searchsorted(uniq, diag)
+            self.n_upper = len(uniq_u)
         self.nnz = len(uniq)
         self.indices = (uniq % nf).astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
-        self.diagpos = inv[len(self.ia):]
-        # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
-        # mirror (the same products in the same row order, so the values are those of the full sum)
-        upper = ca[ok] <= cb[ok]
-        self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
-        srow, scol = uniq % nf, uniq // nf
-        self.src = np.where(srow <= scol, np.arange(self.nnz), np.searchsorted(uniq, srow * nf + scol))
         gc = self.colmap[col]
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
@@ -159,7 +188,7 @@ class NormalEquations:
                 or not np.array_equal(row, self._row) or not np.array_equal(col, self._col)):
             self._analyse(row.astype(np.int64), col.astype(np.int64), C.shape[0])
         nf = len(self.free)
-        data = np.bincount(self.pos_u, weights=v[self.ia_u] * v[self.ib_u], minlength=self.nnz)[self.src]
+        data = np.bincount(self.pos_u, weights=v[self.ia_u] * v[self.ib_u], minlength=self.n_upper)[self.src]
         H = sp.csc_matrix((data, self.indices, self.indptr), shape=(nf, nf))
         g = np.bincount(self.gcol, weights=v[self.gsel] * r[row[self.gsel]], minlength=nf)
         return H, g
@@ -185,7 +214,7 @@ class DampedNormal:
     def __init__(self, free: np.ndarray, n_cols: int, rows: np.ndarray, cols: np.ndarray, m: int) -> None:
         self.ne = NormalEquations(free, n_cols)
         self.rows = np.asarray(rows, dtype=np.int64)
-        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m)
+        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False)
         self.nf = len(self.ne.free)
         self.H = sp.csc_matrix((np.zeros(self.ne.nnz), self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
         self._empty = np.zeros(0, dtype=np.int64)
@@ -199,7 +228,7 @@ class DampedNormal:
         triplets with residuals ``rb``; returns ``g = Jᵀr`` (f,) and ``diag(JᵀJ)`` (f,) over the free columns.
         ``distinct``: the caller knows that no (row, column) pair of the variable block comes twice."""
         ne, nf = self.ne, self.nf
-        data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.nnz)[ne.src]
+        data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.n_upper)[ne.src]
         self.H.data = data
         g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.rows[ne.gsel]], minlength=nf)
         D = data[ne.diagpos]
