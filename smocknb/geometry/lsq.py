@@ -194,6 +194,12 @@ class NormalEquations:
         return H, g
 
 
+try:
+    from scipy.sparse._sparsetools import csc_matvec as _csc_matvec
+except ImportError:  # a scipy that moved its kernels: the public product
+    _csc_matvec = None
+
+
 class DampedNormal:
     """The damped normal equations ``(JᵀJ + diag(shift)) x = b`` of a Jacobian in two blocks, as an operator.
 
@@ -249,7 +255,11 @@ class DampedNormal:
 
     def matvec(self, p: np.ndarray) -> np.ndarray:
         """``JᵀJ p`` over the free columns (f,)."""
-        out = self.H @ p
+        out = np.zeros(self.nf)
+        if _csc_matvec is not None:  # scipy's kernel without the operator's checks (a third of a small product)
+            _csc_matvec(self.nf, self.nf, self.ne.indptr, self.ne.indices, self.H.data, p, out)
+        else:
+            out = self.H @ p
         if len(self.bv):
             q = np.bincount(self.br, weights=self.bv * p[self.bc], minlength=self.mb)
             out += np.bincount(self.bc, weights=self.bv * q[self.br], minlength=self.nf)
@@ -277,28 +287,29 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
     the function ``p ↦ A p``.
 
     Written out (rather than ``scipy.sparse.linalg.cg``) to keep the per-iteration overhead to the two
-    products that matter; dot products are plain sums so that no threaded BLAS call is made per vector.
+    products that matter. Dot products go to BLAS: the optimize loop runs with one BLAS thread
+    (``geometry.threads.serial_blas``), where they cost a fraction of a ``np.sum`` of the product.
     """
     x = np.zeros_like(b)
     r = b.copy()
-    bn = float(np.sqrt(np.sum(b * b)))
+    bn = float(np.sqrt(np.dot(b, b)))
     if bn == 0.0:
         return x, 0, True
     z = precond(r)
     p = z.copy()
-    rz = float(np.sum(r * z))
+    rz = float(np.dot(r, z))
     for it in range(1, maxiter + 1):
         Ap = A(p) if callable(A) else A @ p
-        pAp = float(np.sum(p * Ap))
+        pAp = float(np.dot(p, Ap))
         if not pAp > 0.0:
             return x, it, False
         alpha = rz / pAp
         x += alpha * p
         r -= alpha * Ap
-        if float(np.sqrt(np.sum(r * r))) <= rtol * bn:
+        if float(np.sqrt(np.dot(r, r))) <= rtol * bn:
             return x, it, True
         z = precond(r)
-        rz_new = float(np.sum(r * z))
+        rz_new = float(np.dot(r, z))
         p = z + (rz_new / rz) * p
         rz = rz_new
     return x, maxiter, False
