@@ -75,14 +75,14 @@ def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, re
     mesh = (builtin_mesh(mesh_name.split(":", 1)[1], resolution=resolution) if mesh_name.startswith("builtin:")
             else load_mesh(mesh_name))
     saved: list = []
-    solve = lsq.ReusedFactorSolver.solve
+    factor = lsq.ReusedFactorSolver._factor
 
-    def keep_first(self, A, b):  # the first system of the loop
+    def keep_first(self, A):  # the first system of the loop (its first solve factorizes it)
         if not saved:
-            saved.append((sp.csc_matrix(A).copy(), np.array(b)))
-        return solve(self, A, b)
+            saved.append((sp.csc_matrix(A).copy(), np.random.default_rng(0).normal(size=A.shape[0])))
+        return factor(self, A)
 
-    lsq.ReusedFactorSolver.solve = keep_first  # type: ignore[method-assign]
+    lsq.ReusedFactorSolver._factor = keep_first  # type: ignore[method-assign]
     opt.SCHEDULES["paper"] = (0.8, 1)  # one outer iteration is enough to see the system
     p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
     with warnings.catch_warnings():
