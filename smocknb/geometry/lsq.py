@@ -117,7 +117,10 @@ class NormalEquations:
         self._row: np.ndarray | None = None
         self._col: np.ndarray | None = None
 
-    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int) -> None:
+    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int, full: bool = True) -> None:
+        """The fixed structure of ``JᵀJ`` for entries at ``(row, col)``. ``full``: also the index arrays of
+        every pair (``ia``, ``ib``, ``pos``, both triangles; the dense and banded solvers use them); without it
+        only the pairs on or above the diagonal are formed, which halves the analysis."""
         nf = len(self.free)
         order = np.argsort(row, kind="stable")
         counts = np.bincount(row, minlength=m)
@@ -126,26 +129,52 @@ class NormalEquations:
         for k in np.unique(counts[counts > 0]):
             rs = np.flatnonzero(counts == k)
             E = order[starts[rs][:, None] + np.arange(k)]  # (rows, k) entry ids of the rows of length k
-            ia.append(np.repeat(E, k, axis=1).ravel())
-            ib.append(np.tile(E, (1, k)).ravel())
+            if full:
+                ia.append(np.repeat(E, k, axis=1).ravel())
+                ib.append(np.tile(E, (1, k)).ravel())
+            else:  # the pairs p ≤ q of positions in the row
+                p, q = np.triu_indices(int(k))
+                ia.append(E[:, p].ravel())
+                ib.append(E[:, q].ravel())
         a = np.concatenate(ia) if ia else np.zeros(0, dtype=np.int64)
         b = np.concatenate(ib) if ib else np.zeros(0, dtype=np.int64)
         ca, cb = self.colmap[col[a]], self.colmap[col[b]]
         ok = (ca >= 0) & (cb >= 0)
-        self.ia, self.ib = a[ok], b[ok]
-        key = np.concatenate([cb[ok] * nf + ca[ok], np.arange(nf, dtype=np.int64) * (nf + 1)])
-        uniq, inv = np.unique(key, return_inverse=True)
-        self.pos = inv[: len(self.ia)]
+        a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
+        diag = np.arange(nf, dtype=np.int64) * (nf + 1)
+        if full:
+            self.ia, self.ib = a, b
+            key = np.concatenate([cb * nf + ca, diag])
+            uniq, inv = np.unique(key, return_inverse=True)
+            self.pos = inv[: len(self.ia)]
+            self.diagpos = inv[len(self.ia):]
+            # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
+            # mirror (the same products in the same row order, so the values are those of the full sum)
+            upper = ca <= cb
+            self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
+            srow, scol = uniq % nf, uniq // nf
+            self.src = np.where(srow <= scol, np.arange(len(uniq)), np.searchsorted(uniq, srow * nf + scol))
+            self.n_upper = len(uniq)
+        else:
+            # each pair oriented to the upper triangle (row ≤ column): the product is the same
+            # a column twice in one row (p < q, the same column) meets itself twice in the full product
+            twice = (ca == cb) & (a != b)
+            a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
+            lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+            self.ia_u, self.ib_u = a, b
+            uniq_u, inv_u = np.unique(np.concatenate([hi * nf + lo, diag]), return_inverse=True)
+            self.pos_u = inv_u[: len(a)]
+            urow, ucol = uniq_u % nf, uniq_u // nf
+            off = urow != ucol
+            uniq = np.unique(np.concatenate([uniq_u, urow[off] * nf + ucol[off]]))
+            srow, scol = uniq % nf, uniq // nf
+            # every slot of the full structure reads the sum of its upper twin
+            self.src = np.searchsorted(uniq_u, np.maximum(srow, scol) * nf + np.minimum(srow, scol))
+            self.diagpos = np.searchsorted(uniq, diag)
+            self.n_upper = len(uniq_u)
         self.nnz = len(uniq)
         self.indices = (uniq % nf).astype(np.int32)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
-        self.diagpos = inv[len(self.ia):]
-        # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
-        # mirror (the same products in the same row order, so the values are those of the full sum)
-        upper = ca[ok] <= cb[ok]
-        self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
-        srow, scol = uniq % nf, uniq // nf
-        self.src = np.where(srow <= scol, np.arange(self.nnz), np.searchsorted(uniq, srow * nf + scol))
         gc = self.colmap[col]
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
@@ -159,39 +188,128 @@ class NormalEquations:
                 or not np.array_equal(row, self._row) or not np.array_equal(col, self._col)):
             self._analyse(row.astype(np.int64), col.astype(np.int64), C.shape[0])
         nf = len(self.free)
-        data = np.bincount(self.pos_u, weights=v[self.ia_u] * v[self.ib_u], minlength=self.nnz)[self.src]
+        data = np.bincount(self.pos_u, weights=v[self.ia_u] * v[self.ib_u], minlength=self.n_upper)[self.src]
         H = sp.csc_matrix((data, self.indices, self.indptr), shape=(nf, nf))
         g = np.bincount(self.gcol, weights=v[self.gsel] * r[row[self.gsel]], minlength=nf)
         return H, g
 
 
-def _pcg(A: sp.spmatrix, b: np.ndarray, precond: Callable[[np.ndarray], np.ndarray], rtol: float,
-         maxiter: int) -> tuple[np.ndarray, int, bool]:
-    """Preconditioned conjugate gradients from zero; returns (x, iterations, converged).
+try:
+    from scipy.sparse._sparsetools import csc_matvec as _csc_matvec
+except ImportError:  # a scipy that moved its kernels: the public product
+    _csc_matvec = None
+
+
+class DampedNormal:
+    """The damped normal equations ``(JᵀJ + diag(shift)) x = b`` of a Jacobian in two blocks, as an operator.
+
+    The first block keeps one sparsity pattern ``(rows, cols)`` for the whole optimization (shape, pleat and
+    anchor terms): its ``JᵀJ`` is the data vector of a fixed CSC structure, assembled by the symbolic product of
+    :class:`NormalEquations` (analysed once). The second block (barrier, collapse and seam rows) changes its
+    rows from step to step and is usually small: it enters products and the diagonal from its COO triplets,
+    and is multiplied out only when a factorization is made. No sparse matrix is constructed per round.
+
+    Parameters
+    ----------
+    free : (f,) int64 — the columns that are unknowns
+    n_cols : int — columns of ``J``
+    rows, cols : (k,) int64 — positions of the fixed block's entries (rows ``0 … m − 1``)
+    m : int — rows of the fixed block
+    """
+
+    def __init__(self, free: np.ndarray, n_cols: int, rows: np.ndarray, cols: np.ndarray, m: int) -> None:
+        self.ne = NormalEquations(free, n_cols)
+        self.rows = np.asarray(rows, dtype=np.int64)
+        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False)
+        self.nf = len(self.ne.free)
+        self.H = sp.csc_matrix((np.zeros(self.ne.nnz), self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
+        self._empty = np.zeros(0, dtype=np.int64)
+        self.br = self.bc = self._empty
+        self.bv = np.zeros(0)
+        self.mb = 0
+
+    def load(self, v: np.ndarray, r: np.ndarray, brows: np.ndarray, bcols: np.ndarray, bvals: np.ndarray,
+             rb: np.ndarray, distinct: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Take the fixed block's entries ``v`` (k,) with residuals ``r`` (m,) and the variable block's
+        triplets with residuals ``rb``; returns ``g = Jᵀr`` (f,) and ``diag(JᵀJ)`` (f,) over the free columns.
+        ``distinct``: the caller knows that no (row, column) pair of the variable block comes twice."""
+        ne, nf = self.ne, self.nf
+        data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.n_upper)[ne.src]
+        self.H.data = data
+        g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.rows[ne.gsel]], minlength=nf)
+        D = data[ne.diagpos]
+        cm = ne.colmap[bcols]
+        sel = cm >= 0
+        self.br, self.bc, self.bv, self.mb = brows[sel], cm[sel], bvals[sel], len(rb)
+        if len(self.bv):
+            g = g + np.bincount(self.bc, weights=self.bv * rb[self.br], minlength=nf)
+            # diag(JᵀJ): per column the sum over rows of (the row's entries in that column)², duplicates summed
+            if distinct:
+                D = D + np.bincount(self.bc, weights=self.bv * self.bv, minlength=nf)
+            else:
+                key = self.br * nf + self.bc
+                uniq, inv = np.unique(key, return_inverse=True)
+                sums = np.bincount(inv.ravel(), weights=self.bv)
+                D = D + np.bincount(uniq % nf, weights=sums * sums, minlength=nf)
+        return g, D
+
+    def matvec(self, p: np.ndarray) -> np.ndarray:
+        """``JᵀJ p`` over the free columns (f,)."""
+        out = np.zeros(self.nf)
+        if _csc_matvec is not None:  # scipy's kernel without the operator's checks (a third of a small product)
+            _csc_matvec(self.nf, self.nf, self.ne.indptr, self.ne.indices, self.H.data, p, out)
+        else:
+            out = self.H @ p
+        if len(self.bv):
+            q = np.bincount(self.br, weights=self.bv * p[self.bc], minlength=self.mb)
+            out += np.bincount(self.bc, weights=self.bv * q[self.br], minlength=self.nf)
+        return out
+
+    def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
+        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b)
+
+    def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
+        """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
+        data = self.H.data.copy()
+        data[self.ne.diagpos] += shift
+        A = sp.csc_matrix((data, self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
+        if len(self.bv):
+            Jb = sp.csc_matrix((self.bv, (self.br, self.bc)), shape=(self.mb, self.nf))
+            A = (A + (Jb.T @ Jb)).tocsc()
+            A.sum_duplicates()
+        return A
+
+
+def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
+         precond: Callable[[np.ndarray], np.ndarray], rtol: float, maxiter: int) -> tuple[np.ndarray, int, bool]:
+    """Preconditioned conjugate gradients from zero; returns (x, iterations, converged). ``A``: a matrix or
+    the function ``p ↦ A p``.
 
     Written out (rather than ``scipy.sparse.linalg.cg``) to keep the per-iteration overhead to the two
-    products that matter; dot products are plain sums so that no threaded BLAS call is made per vector.
+    products that matter. Dot products go to BLAS: the optimize loop runs with one BLAS thread
+    (``geometry.threads.serial_blas``), where they cost a fraction of a ``np.sum`` of the product.
     """
     x = np.zeros_like(b)
     r = b.copy()
-    bn = float(np.sqrt(np.sum(b * b)))
+    bn = float(np.sqrt(np.dot(b, b)))
     if bn == 0.0:
         return x, 0, True
     z = precond(r)
     p = z.copy()
-    rz = float(np.sum(r * z))
+    rz = float(np.dot(r, z))
     for it in range(1, maxiter + 1):
-        Ap = A @ p
-        pAp = float(np.sum(p * Ap))
+        Ap = A(p) if callable(A) else A @ p
+        pAp = float(np.dot(p, Ap))
         if not pAp > 0.0:
             return x, it, False
         alpha = rz / pAp
         x += alpha * p
         r -= alpha * Ap
-        if float(np.sqrt(np.sum(r * r))) <= rtol * bn:
+        if float(np.sqrt(np.dot(r, r))) <= rtol * bn:
             return x, it, True
         z = precond(r)
-        rz_new = float(np.sum(r * z))
+        rz_new = float(np.dot(r, z))
         p = z + (rz_new / rz) * p
         rz = rz_new
     return x, maxiter, False
@@ -233,14 +351,20 @@ class ReusedFactorSolver:
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
+        return self.solve_operator(lambda p: A @ p, lambda: A, b)
+
+    def solve_operator(self, matvec: Callable[[np.ndarray], np.ndarray], matrix: Callable[[], sp.csc_matrix],
+                       b: np.ndarray) -> np.ndarray:
+        """Solve ``A x = b`` given ``matvec(p) = A p``; ``matrix()`` builds ``A`` (CSC) only when a new
+        factorization is needed."""
         self.solves += 1
-        if self.lu is not None and self.lu.shape == A.shape:
+        if self.lu is not None and self.lu.shape[0] == len(b):
             lu = self.lu
-            x, its, ok = _pcg(A, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
+            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
             self.cg_iterations += its
             if ok:
                 return x
-        lu_new = self._factor(A)
+        lu_new = self._factor(matrix())
         self.lu = lu_new
         self.factorizations += 1
         return lu_new.solve(np.ascontiguousarray(b))
