@@ -222,6 +222,16 @@ def test_independent_check_from_pattern_json_alone(tmp_path):
     bad["fabric"]["pieces"][f] = 1 - bad["fabric"]["pieces"][f]
     r = check_seamless_pattern(bad)
     assert r["faces_across_pieces"] > 0 and not r["ok"]
+    bad = copy.deepcopy(data)  # one stitched corner pulled across its neighbours: lines cross, not sewable
+    on_seam = set(np.asarray(bad["fabric"]["seams"]).ravel().tolist())
+    v = next(int(x) for x in bad["fabric"]["stitching_lines"][len(bad["fabric"]["stitching_lines"]) // 2]
+             if int(x) not in on_seam)
+    Y = np.asarray(bad["fabric"]["vertices"])
+    step = 3.0 * float(np.median(np.linalg.norm(Y[bad["fabric"]["underlay_edges"]][:, 1]
+                                                - Y[bad["fabric"]["underlay_edges"]][:, 0], axis=1)))
+    bad["fabric"]["vertices"][v] = [Y[v, 0] + step, Y[v, 1] + 0.3 * step]
+    r = check_seamless_pattern(bad, tolerance=1e9)
+    assert r["stitch_crossings"] + r["stitch_edge_crossings"] > 0 and not r["ok"]
     bad = copy.deepcopy(data)
     bad["fabric"]["vertices"] = (np.asarray(bad["fabric"]["vertices"]) * 1.05).tolist()
     assert check_seamless_pattern(bad)["E_shape"] > 1e-3
@@ -400,3 +410,50 @@ def test_a_stall_next_to_one_cone_is_named_with_a_remedy():
     share, count = cone_shares(rel, L, np.asarray(opt.Y_closed), np.array([j]))
     assert share[0] < HOTSPOT_SHARE and count[0] >= 3
     assert shape_hotspot(replace(opt, Y_open=np.array(opt.Y_open) * 1.02, E_shape=1.0), cut) == ""
+
+
+def _squeezed_lattice(pull: float):
+    """A flat triangle lattice (unit spacing) on a finer flat mesh, its middle vertex a cone, one neighbour of it
+    pulled ``pull`` of the way towards it."""
+    from smocknb.geometry.latticemesh import LatticeMesh
+    from smocknb.geometry.project import SurfaceProjector
+
+    n = 7
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    P = np.stack([i + 0.5 * j, j * np.sqrt(3) / 2, 0 * i], axis=-1).reshape(-1, 3).astype(float)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel()
+    Fy = np.concatenate([np.stack([a, b, c], 1), np.stack([b, d, c], 1)])
+    g = np.linspace(-1.0, 10.0, 45)  # the surface: a finer flat grid under the lattice
+    gx, gy = np.meshgrid(g, g, indexing="ij")
+    V = np.stack([gx, gy, 0 * gx], axis=-1).reshape(-1, 3)
+    k = np.arange(45 * 45).reshape(45, 45)
+    a, b, c, d = k[:-1, :-1].ravel(), k[1:, :-1].ravel(), k[:-1, 1:].ravel(), k[1:, 1:].ravel()
+    F = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)])
+    cone, nb = int(idx[3, 3]), int(idx[4, 3])
+    P[nb] += pull * (P[cone] - P[nb])
+    _, face = SurfaceProjector(V, F).project(P)
+    sing = np.zeros(len(P), dtype=np.int64)
+    sing[cone] = 1
+    lm = LatticeMesh(V=P, F=Fy, face=face, bary=np.full((len(P), 3), 1 / 3), singular=sing, N=3, h=1.0,
+                     dropped_faces=0)
+    return lm, V, F
+
+
+def test_squeezed_cells_next_to_a_cone_are_relaxed_along_the_surface():
+    from smocknb.geometry.latticerelax import relax_near_cones, squeeze_near_cones
+
+    lm, V, F = _squeezed_lattice(0.6)  # one cell side at 40 % of the median
+    assert squeeze_near_cones(lm) < 0.45
+    out, moved = relax_near_cones(lm, V, F)
+    assert moved > 0 and squeeze_near_cones(out) > 0.6
+    assert np.array_equal(out.F, lm.F) and np.array_equal(out.singular, lm.singular)  # connectivity, cone kept
+    assert np.allclose(out.V[:, 2], 0.0)  # still on the surface
+    bnd = lm.boundary_vertices()
+    assert np.array_equal(out.V[bnd], lm.V[bnd])  # the rim stays
+    assert (out.orientation(V, F) > 0).all()  # no cell turned over
+    m = np.linalg.norm(out.V - lm.V, axis=1) > 0
+    rec = np.einsum("pk,pkd->pd", out.bary[m], V[F[out.face[m]]])  # the moved points' barycentric coordinates
+    assert np.allclose(rec, out.V[m], atol=1e-9)
+    same, none = relax_near_cones(*_squeezed_lattice(0.1))  # nothing squeezed: returned as it is
+    assert none == 0 and squeeze_near_cones(same) > 0.85

@@ -23,6 +23,7 @@ from ..errors import MeshError
 from ..geometry.cutgraph import cut_graph
 from ..geometry.foldrepair import repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
+from ..geometry.latticerelax import relax_near_cones
 from ..geometry.meshops import turning_angles
 from ..geometry.nrosy import direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
@@ -76,6 +77,7 @@ class YcBuild:
     singularities: np.ndarray  # (k, 2) int64: mesh vertex, index numerator over N
     N: int
     moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
+    relaxed: int = 0  # Y^c vertices moved along the surface next to squeezed cones (N = 3, 4)
 
 
 def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0, rounds: int = 0,
@@ -108,9 +110,12 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
                         "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
+    relaxed = 0
+    if N in (3, 4):  # cells squeezed next to a cone by the rounding: relaxed along the surface
+        lm, relaxed = relax_near_cones(lm, V, F)
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
-    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed)
 
 
 def open_points(V: np.ndarray, where: str) -> np.ndarray:

@@ -95,6 +95,7 @@ class SeamlessFieldResult(ResultDisplay):
                 ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
                 ("singularities moved (fold recovery)", self.moved_rows()),
                 ("dropped lattice cells", str(self.yc.dropped_faces)),
+                ("vertices relaxed next to squeezed cones", str(self.report.get("relaxed_vertices", 0))),
                 ("left open", f"{len(self.open_radii)} part(s), {float(self.open_fractions.sum()):.0%} of the area"
                  if len(self.open_radii) else "nothing")]
 
@@ -139,6 +140,7 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     if drop.any():
         yc = remove_cells(yc, drop)
     rep = yc.report(mesh.V, mesh.F)
+    rep["relaxed_vertices"] = int(b.relaxed)  # moved along the surface next to squeezed cones
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
                                open_fractions=shares,
