@@ -1,7 +1,10 @@
 """Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
 
     python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
-                                   [--lines N]
+                                   [--lines N] [--matrix]
+
+``--matrix`` runs the whole matrix of the issue: RESCH-3, RESCH-4 and RESCH-6 on all six surfaces, each at its
+own lines, one run per cell unless ``--runs`` says otherwise.
 
 Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
 Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
@@ -13,9 +16,11 @@ fails prints its one-line error in the row instead of the figures. Every stage i
 timed by the Pipeline (``pipe.timings``, wall clock); "total CPU" is the process's CPU time over the whole
 design (``time.process_time``), which a busy machine inflates far less. "pattern.json check" is
 ``smocknb.validity.check_seamless_pattern`` on the design's ``pattern.json`` content (200 mm, read back from
-its JSON text) and the surface alone: ``ok`` or the checks that fail. The table shows medians over
-``--runs`` fresh runs. On a shared
-machine compare rows of one run, not across runs.
+its JSON text) and the surface alone: ``ok`` or the checks that fail. The preview columns are its metrics
+over the bounding-box diagonal: target to preview, the preview's underlay to the surface, and the stitched
+points to their closed points and twin seam points apart (held exactly by the solve: round-off only). A
+line under a row gives the ``Y^c`` vertices relaxed next to squeezed cones, when any. The table shows
+medians over ``--runs`` fresh runs. On a shared machine compare rows of one run, not across runs.
 """
 
 from __future__ import annotations
@@ -62,7 +67,8 @@ def surfaces(which: list[str]):
         yield "shell with a hole", Mesh(V, F, name="shell with a hole"), 200, {}
 
 
-CHECKS = ("E_shape", "seams_ok", "surface_distance", "piece_overlap_fraction", "faces_across_pieces")
+CHECKS = ("E_shape", "seams_ok", "surface_distance", "piece_overlap_fraction", "faces_across_pieces",
+          "stitch_crossings", "stitch_edge_crossings")
 
 
 def checked(p: Pipeline) -> str:
@@ -81,11 +87,18 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
     ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
+    ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all six surfaces")
     args = ap.parse_args()
+    if args.matrix:
+        args.patterns = ["resch_3", "resch_4", "resch_6"]
+        args.surfaces = ["sphere", "torus", "blob", "pringle", "hemisphere", "shell"]
+        if "--runs" not in sys.argv:
+            args.runs = 1
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
           + " | total (s) | total CPU (s) | E_shape | E_seam | seam mismatch (chain / edge) | converged | crossings | "
-            "pattern.json check | preview: distance mean / max (of diag) |")
-    print("|---" * (15 + len(STAGES)) + "|")
+            "pattern.json check | preview: distance mean / max (of diag) | preview underlay to surface: mean / max "
+            "(of diag) | preview: closed points max / seam gap max (of diag) |")
+    print("|---" * (17 + len(STAGES)) + "|")
     for name, mesh, lines, kw in surfaces(args.surfaces):
         lines = args.lines or lines
         for pat in args.patterns:
@@ -116,7 +129,12 @@ def main() -> None:
                   f"{len(cut.design.cut.cones)} | {cut.n_pieces} | " + " | ".join(f"{med[s]:.2f}" for s in STAGES)
                   + f" | {med['total']:.2f} | {med['cpu']:.2f} | {opt.E_shape:.2e} | {opt.E_seam:.2e} | "
                     f"{opt.seam_mismatch:.2%} / {opt.edge_mismatch:.2%} | {opt.converged} | {cr} | {checked(p)} | "
-                    f"{pv['distance_mean']:.3f} / {pv['distance_max']:.3f} |", flush=True)
+                    f"{pv['distance_mean']:.3f} / {pv['distance_max']:.3f} | "
+                  f"{pv['underlay_distance_mean']:.4f} / {pv['underlay_distance_max']:.3f} | "
+                  f"{pv['closed_point_distance_max']:.1e} / {pv['seam_gap_max']:.1e} |", flush=True)
+            relaxed = p.field.report.get("relaxed_vertices", 0)
+            if relaxed:
+                print(f"    Y^c vertices relaxed next to squeezed cones: {relaxed}", flush=True)
             if opt.stall:
                 print(f"    where E_shape stalls: {opt.stall}", flush=True)
 

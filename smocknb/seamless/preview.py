@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 from ..errors import MeshError
 from ..geometry.arap import ARAP, subdivide
 from ..geometry.meshops import vertex_normals
+from ..geometry.project import SurfaceProjector
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,8 +149,13 @@ def subdivide_seams(T: np.ndarray, pairs: np.ndarray, fields: list[np.ndarray], 
 
 @dataclass(frozen=True, eq=False)
 class SeamlessPreview:
-    """The preview mesh and its measures (``metrics``: distances to the target and to the closed points,
-    the largest gap across a seam, ARAP energy, sizes, seconds)."""
+    """The preview mesh and its measures (``metrics``, lengths over the target's bounding-box diagonal).
+
+    ``distance_mean`` / ``distance_max``: from the target's points near a closed point to the nearest preview
+    vertex; ``underlay_distance_mean`` / ``_max``: from the preview's underlay vertices (subdivided: the fabric
+    between the stitches) to the closest point of the target; ``closed_point_distance_max``: stitched vertices
+    to their closed points and ``seam_gap_max``: twin seam points apart — both held exactly by the solve
+    (fixed vertices, merged twins), so anything above round-off is a fault; ARAP energy, sizes, seconds."""
 
     V: np.ndarray
     F: np.ndarray
@@ -169,7 +175,7 @@ def seamless_preview(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray, mesh: A
     hint[fm.hints] = True
     fixed = np.zeros(n0, dtype=bool)
     fixed[fm.fixed] = True
-    T, (rest, X, N, hint_f, fixed_f), _label, P = subdivide_seams(
+    T, (rest, X, N, hint_f, fixed_f), label, P = subdivide_seams(
         fm.T, fm.pairs, [fm.rest, fm.X0, fm.normal, hint.astype(float), fixed.astype(float)], fm.label, levels)
     N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     h = height * spacing
@@ -189,12 +195,16 @@ def seamless_preview(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray, mesh: A
     d = d if len(d) else np.zeros(1)
     fx = np.flatnonzero(fixed_f == 1.0)
     X_fixed = X[fx]
+    under = np.unique(T[label == -1])  # the underlay of the preview: it should lie on the surface
+    du = (np.linalg.norm(SurfaceProjector(mesh.V, mesh.F).project(V[under])[0] - V[under], axis=1)
+          if len(under) else np.zeros(1))
     gap = float(np.max(np.linalg.norm(V[P[:, 0].ravel()] - V[P[:, 1].ravel()], axis=1))) if len(P) else 0.0
     metrics = {
         "vertices": len(used), "faces": len(T), "subdivisions": levels,
         "distance_mean": float(d.mean() / diag), "distance_max": float(d.max() / diag),
         "closed_point_distance_max": float(np.max(np.linalg.norm(V[fx] - X_fixed, axis=1)) / diag)
         if len(fx) else 0.0,
+        "underlay_distance_mean": float(du.mean() / diag), "underlay_distance_max": float(du.max() / diag),
         "seam_gap_max": gap / diag, "seam_pairs": len(P),
         "arap_energy": float(rep.energies[-1]) / max(arap.energy_scale(), 1e-300), "iterations": rep.iterations,
         "seconds": round(time.perf_counter() - t0, 4),
