@@ -568,7 +568,7 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     ``coverage_underlay`` (closed underlay area over the surface: a RESCH pleat closes to a point, so its
     underlay faces are all that covers the surface). ``ok``: E_shape below ``tolerance``, seams (every twin
     edge and every chain) within 1 %, no overlapping underlay faces inside a piece, no face across pieces,
-    and, with the mesh, closed points on the surface (within 1 % of the median closed edge)."""
+    no stitching line crossing another or an underlay edge (routed), and, with the mesh, closed points on the surface (within 1 % of the median closed edge)."""
     out = check_pattern(data, V, F, mm_per_unit)
     fab = data["fabric"]
     if "pieces" not in fab:
@@ -592,6 +592,7 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     seams_ok = bool(out.get("seams_ok", True)) and worst <= 0.01
     out["seams_ok"] = seams_ok
     ok = out["E_shape"] < tolerance and seams_ok and across == 0 and out.get("piece_overlap_fraction", 0.0) < 1e-9
+    ok = ok and out["stitch_crossings"] == 0 and out["stitch_edge_crossings"] == 0  # a crossing cannot be sewn
     if V is not None and F is not None:
         Cl = np.asarray(data["closed"]["vertices"], dtype=np.float64).reshape(-1, 3)
         line_of = np.full(len(Y), -1, dtype=np.int64)
