@@ -568,7 +568,8 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     ``coverage_underlay`` (closed underlay area over the surface: a RESCH pleat closes to a point, so its
     underlay faces are all that covers the surface). ``ok``: E_shape below ``tolerance``, seams (every twin
     edge and every chain) within 1 %, no overlapping underlay faces inside a piece, no face across pieces,
-    no stitching line crossing another or an underlay edge (routed), and, with the mesh, closed points on the surface (within 1 % of the median closed edge)."""
+    no stitching line crossing another or an underlay edge (routed), and, with the mesh, closed points on
+    the surface (within 1 % of the median closed edge)."""
     out = check_pattern(data, V, F, mm_per_unit)
     fab = data["fabric"]
     if "pieces" not in fab:
