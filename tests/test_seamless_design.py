@@ -457,3 +457,52 @@ def test_squeezed_cells_next_to_a_cone_are_relaxed_along_the_surface():
     assert np.allclose(rec, out.V[m], atol=1e-9)
     same, none = relax_near_cones(*_squeezed_lattice(0.1))  # nothing squeezed: returned as it is
     assert none == 0 and squeeze_near_cones(same) > 0.85
+
+
+def _matrix_surface(name: str) -> tuple[Mesh, int, dict]:
+    """The surfaces of ``bench/seamless_design.py --matrix`` at their own lines."""
+    if name == "sphere":
+        V, F = sphere(18, seed=1)
+        return Mesh(V, F, name="bumpy sphere"), 411, {}
+    if name == "pringle":
+        return builtin_mesh("saddle", 24), 135, {"field__singularity": -1}
+    if name == "hemisphere":
+        return builtin_mesh("hemisphere", 24), 200, {}
+    if name == "torus":
+        V, F = torus(48, 20, seed=2)
+        return Mesh(V, F, name="torus"), 250, {}
+    if name == "blob":
+        V, F = blob(16, seed=4)
+        return Mesh(V, F, name="lumpy blob"), 250, {}
+    V, F = holed_shell(24, seed=5)
+    return Mesh(V, F, name="shell with a hole"), 200, {}
+
+
+# the cells of the matrix that converge (README "The whole matrix"); torus RESCH-3 (2 crossings at a negative
+# cone), blob RESCH-4 (squeezed quads) and torus RESCH-6 (the map folds) do not
+MATRIX_CONVERGED = [(s, p) for s in ("sphere", "pringle", "hemisphere", "torus", "blob", "shell")
+                    for p in ("resch_3", "resch_4", "resch_6")
+                    if (s, p) not in {("torus", "resch_3"), ("blob", "resch_4"), ("torus", "resch_6")}]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "pattern"), MATRIX_CONVERGED)
+def test_the_matrix_cells_converge_with_their_preview_and_pass_the_check(name, pattern):
+    import json
+
+    from smocknb.export import json_safe, mm_per_unit, pattern_dict
+    from smocknb.validity import check_seamless_pattern
+
+    mesh, lines, kw = _matrix_surface(name)
+    p = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("preview")
+    assert p.optimize.converged and p.optimize.E_shape < 1e-4
+    data = json.loads(json.dumps(json_safe(pattern_dict(p, mm_per_unit(mesh.V, 200.0)))))
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], {k: r[k] for k in ("E_shape", "seams_ok", "stitch_crossings", "stitch_edge_crossings")}
+    m = p.preview.metrics
+    assert np.all(np.isfinite(p.preview.V))
+    assert m["distance_mean"] < 0.02 and m["underlay_distance_mean"] < 0.01
+    assert m["closed_point_distance_max"] < 1e-9 and m["seam_gap_max"] < 1e-9
