@@ -506,3 +506,15 @@ def test_the_matrix_cells_converge_with_their_preview_and_pass_the_check(name, p
     assert np.all(np.isfinite(p.preview.V))
     assert m["distance_mean"] < 0.02 and m["underlay_distance_mean"] < 0.01
     assert m["closed_point_distance_max"] < 1e-9 and m["seam_gap_max"] < 1e-9
+
+
+def test_a_stitch_group_on_one_line_is_ordered_along_it():
+    from smocknb.seamless.design import _ordered
+
+    # three copies of one closed point on a line, the middle one at their mean (a line split at a cone):
+    # the thread runs end, middle, end — not from one end to the other through the middle point
+    X = np.array([[2.618 - 1e-9, 2.315], [2.618, 1.893], [2.618, 2.737], [0.0, 0.0]])  # round-off off the line
+    g = _ordered(X, np.array([0, 1, 2]))
+    assert g[1] == 0 and set(g[[0, 2]]) == {1, 2}
+    ring = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # around a pleat: angular order
+    assert list(_ordered(ring, np.array([2, 0, 3, 1]))) == [3, 0, 1, 2]

@@ -277,11 +277,22 @@ def _pairs_in_faces(faces: list[np.ndarray], line: np.ndarray, kind: np.ndarray)
 
 
 def _ordered(X: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """The points of one stitch group in angular order about their mean (the order they are stitched in)."""
+    """The points of one stitch group in the order they are stitched in: angular about their mean, or, for
+    three distinct points on one line (a group split next to a cone), along it: the middle point sits at the
+    mean, where the angle means nothing, and a segment from one end to the other would run through it — a
+    false crossing with every underlay edge leaving it, which made the crossing guard refuse every step of
+    the lumpy blob at 283 lines. Larger groups on a line (measured: one at a negative cone of the wavy torus)
+    keep the angular order: along the line that torus stalled at E_shape 15."""
+    g = np.asarray(g, dtype=np.int64)
     if len(g) <= 2:
-        return np.asarray(g, dtype=np.int64)
+        return g
     d = X[g] - X[g].mean(axis=0)
-    return np.asarray(g, dtype=np.int64)[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
+    s = np.linalg.svd(d, compute_uv=False)
+    gap = float(np.min(np.linalg.norm(d[:, None] - d[None], axis=2)[np.triu_indices(len(g), 1)]))
+    if len(g) == 3 and s[1] <= 1e-6 * max(float(s[0]), 1e-300) and gap > 1e-6 * float(s[0]):
+        _, _, vt = np.linalg.svd(d, full_matrices=False)
+        return g[np.argsort(d @ vt[0], kind="stable")]
+    return g[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
 
 
 def gauge_free_columns_per_piece(Y: np.ndarray, piece: np.ndarray) -> np.ndarray:
