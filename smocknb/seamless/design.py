@@ -23,6 +23,7 @@ from ..errors import MeshError
 from ..geometry.cutgraph import cut_graph
 from ..geometry.foldrepair import repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
+from ..geometry.latticerelax import relax_near_cones
 from ..geometry.meshops import turning_angles
 from ..geometry.nrosy import direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
@@ -76,6 +77,7 @@ class YcBuild:
     singularities: np.ndarray  # (k, 2) int64: mesh vertex, index numerator over N
     N: int
     moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
+    relaxed: int = 0  # Y^c vertices moved along the surface next to squeezed cones (N = 3, 4)
 
 
 def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0, rounds: int = 0,
@@ -108,9 +110,12 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
                         "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
+    relaxed = 0
+    if N in (3, 4):  # cells squeezed next to a cone by the rounding: relaxed along the surface
+        lm, relaxed = relax_near_cones(lm, V, F)
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
-    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed)
 
 
 def open_points(V: np.ndarray, where: str) -> np.ndarray:
@@ -272,11 +277,22 @@ def _pairs_in_faces(faces: list[np.ndarray], line: np.ndarray, kind: np.ndarray)
 
 
 def _ordered(X: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """The points of one stitch group in angular order about their mean (the order they are stitched in)."""
+    """The points of one stitch group in the order they are stitched in: angular about their mean, or, for
+    three distinct points on one line (a group split next to a cone), along it: the middle point sits at the
+    mean, where the angle means nothing, and a segment from one end to the other would run through it — a
+    false crossing with every underlay edge leaving it, which made the crossing guard refuse every step of
+    the lumpy blob at 283 lines. Larger groups on a line (measured: one at a negative cone of the wavy torus)
+    keep the angular order: along the line that torus stalled at E_shape 15."""
+    g = np.asarray(g, dtype=np.int64)
     if len(g) <= 2:
-        return np.asarray(g, dtype=np.int64)
+        return g
     d = X[g] - X[g].mean(axis=0)
-    return np.asarray(g, dtype=np.int64)[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
+    s = np.linalg.svd(d, compute_uv=False)
+    gap = float(np.min(np.linalg.norm(d[:, None] - d[None], axis=2)[np.triu_indices(len(g), 1)]))
+    if len(g) == 3 and s[1] <= 1e-6 * max(float(s[0]), 1e-300) and gap > 1e-6 * float(s[0]):
+        _, _, vt = np.linalg.svd(d, full_matrices=False)
+        return g[np.argsort(d @ vt[0], kind="stable")]
+    return g[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
 
 
 def gauge_free_columns_per_piece(Y: np.ndarray, piece: np.ndarray) -> np.ndarray:
