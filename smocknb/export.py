@@ -382,8 +382,7 @@ def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dic
 def write_preview(prev: Any, out: Path, scale: float, title: str, offset: Any = None) -> None:
     """preview.obj, preview.glb and a self-contained preview.html, in millimetres, in the mesh's frame
     (``offset``, (3,) mm, shifts a normalised mesh's points back)."""
-    import trimesh
-
+    from .glb import glb_bytes
     from .mesh import save_obj
     from .viewer import mesh_html
 
@@ -392,7 +391,7 @@ def write_preview(prev: Any, out: Path, scale: float, title: str, offset: Any = 
         V = V + np.asarray(offset, dtype=np.float64)
     title = clean_text(title, 200)
     save_obj(out / "preview.obj", V, F, header=title + " (millimetres)")
-    trimesh.Trimesh(V, F, process=False).export(out / "preview.glb")
+    (out / "preview.glb").write_bytes(glb_bytes(V, F, name="preview"))
     (out / "preview.html").write_text(mesh_html(V, F, title), encoding="utf-8")
 
 
