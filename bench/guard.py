@@ -119,10 +119,15 @@ class CountingGuard(validity.CrossingGuard):
     """The current guard, counting its rebuilds (for the printout only)."""
 
     rebuilds = 0
+    refreshes = 0
 
     def _rebuild(self, Y: np.ndarray) -> None:
         self.rebuilds += 1
         super()._rebuild(Y)
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        self.refreshes += 1
+        super()._refresh(Y, moved)
 
 
 def main() -> None:

@@ -357,6 +357,13 @@ class CrossingGuard:
     Underlay edges crossing each other are counted too: that is how disconnected underlay faces (DIAMOND)
     begin to slide over each other.
 
+    The reference is kept per vertex. When only a few vertices have moved more than ``m / 2`` (an optimizer's
+    step often moves one or two seam or cone points far and the rest a little), only those vertices'
+    reference positions are renewed and only the pairs of the segments at them are searched again (their
+    boxes against all segments' boxes at the reference): every candidate pair is still a pair closer than
+    ``m`` at the (per vertex) reference, and every vertex is within ``m / 2`` of it, so the count stays exact.
+    More than ``REFRESH`` of the segments at moved vertices: the whole search runs again.
+
     Parameters
     ----------
     Y0 : (n, 2) float64 start layout ; lines : stitching lines (vertex ids) ; edges : (e, 2) int64 underlay edges
@@ -364,6 +371,7 @@ class CrossingGuard:
     """
 
     MARGIN = 0.5  # the margin as a fraction of the median segment length
+    REFRESH = 0.05  # largest fraction of segments whose pairs are searched again alone (more: a full rebuild)
 
     def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
         S, sid = routed_line_segments(lines, pleats, len(Y0))
@@ -381,13 +389,41 @@ class CrossingGuard:
         lengths = np.linalg.norm(B - A, axis=1)
         self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
-        pad = 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
+        pad = self._pad(Y)
         i, j, a, b = self._other_line_pairs(*_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
         near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
+
+    def _pad(self, Y: np.ndarray) -> float:
+        """Half the margin and a rounding slack: boxes widened by it overlap for every pair closer than m."""
+        return 0.5 * self.margin * (1 + 1e-9) + 1e-12 * float(np.abs(Y).max(initial=0.0)) + 1e-300
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        """Renew the reference of the ``moved`` vertices (n,) bool and the candidate pairs of their segments."""
+        S = self.S
+        touched = moved[S[:, 0]] | moved[S[:, 1]]
+        ai = np.flatnonzero(touched)
+        if len(ai) > self.REFRESH * len(S) or len(ai) * len(S) > 4_000_000:  # keeps the (k, s) test small
+            self._rebuild(Y)
+            return
+        assert self._ref is not None
+        R = self._ref
+        R[moved] = Y[moved]
+        keep = ~(touched[self._i] | touched[self._j])
+        A, B = R[S[:, 0]], R[S[:, 1]]
+        pad = self._pad(R)
+        lo, hi = np.minimum(A, B) - pad, np.maximum(A, B) + pad
+        p, j = np.nonzero((lo[ai, None, 0] <= hi[None, :, 0]) & (lo[None, :, 0] <= hi[ai, None, 0])
+                          & (lo[ai, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[ai, None, 1]))
+        i = ai[p]
+        once = ~touched[j] | (i < j)  # a pair of two touched segments is found from both: keep it once
+        i, j, a, b = self._other_line_pairs(i[once], j[once])
+        near = _segments_within(R, a, b, self.margin)
+        self._i = np.concatenate([self._i[keep], i[near]])
+        self._j = np.concatenate([self._j[keep], j[near]])
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
@@ -402,8 +438,12 @@ class CrossingGuard:
         """Proper crossings in layout ``Y`` (n, 2)."""
         if len(self.S) < 2:
             return 0
-        if self._ref is None or float(np.linalg.norm(Y - self._ref, axis=1).max()) > 0.5 * self.margin:
+        if self._ref is None:
             self._rebuild(Y)
+        else:
+            moved = np.linalg.norm(Y - self._ref, axis=1) > 0.5 * self.margin
+            if moved.any():
+                self._refresh(Y, moved)
         return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
 
     def grows(self, Y: np.ndarray) -> bool:

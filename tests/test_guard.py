@@ -1,0 +1,63 @@
+"""The crossing guard's per-vertex refresh: after moves of a few vertices its count equals an all-pairs count."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from smocknb.validity import CrossingGuard, _crossing
+
+
+def _all_pairs(g: CrossingGuard, Y: np.ndarray) -> int:
+    """Proper crossings of segments of different lines (or edges), every pair tested."""
+    i, j = np.triu_indices(len(g.S), 1)
+    keep = g.sid[i] != g.sid[j]
+    return int(_crossing(Y, g.S, g.S, i[keep], j[keep]).sum())
+
+
+def _grid(n: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """A jittered n × n grid: horizontal stitching lines and vertical underlay edges."""
+    rng = np.random.default_rng(5)
+    x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    Y = np.stack([x.ravel(), y.ravel()], axis=1) + rng.uniform(-0.1, 0.1, (n * n, 2))
+    idx = np.arange(n * n).reshape(n, n)
+    lines = [idx[r] for r in range(0, n, 2)]
+    edges = np.stack([idx[:-1, 1::2].ravel(), idx[1:, 1::2].ravel()], axis=1)
+    return Y, lines, edges
+
+
+class _Counting(CrossingGuard):
+    rebuilds = refreshes = 0
+
+    def _rebuild(self, Y: np.ndarray) -> None:
+        self.rebuilds += 1
+        super()._rebuild(Y)
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        self.refreshes += 1
+        super()._refresh(Y, moved)
+
+
+def test_refreshed_guard_counts_every_crossing_after_far_moves_of_a_few_vertices():
+    Y, lines, edges = _grid(24)
+    g = _Counting(Y, lines, edges)
+    assert g.base == _all_pairs(g, Y) == 0
+    rng = np.random.default_rng(8)
+    seen = 0
+    for step in range(40):
+        Y = Y + rng.normal(scale=0.02, size=Y.shape)  # everyone a little
+        far = rng.choice(len(Y), size=2, replace=False)
+        Y[far] += rng.normal(scale=2.0, size=(2, 2))  # two vertices far, across other segments
+        c = g.count(Y)
+        assert c == _all_pairs(g, Y), step
+        seen += c > 0
+    assert seen > 10  # the sequence does cross: the test compares non-trivial counts
+    assert g.refreshes > 10 and g.rebuilds < 10  # most updates were the partial refresh
+
+
+def test_guard_rebuilds_when_many_vertices_move():
+    Y, lines, edges = _grid(12)
+    g = _Counting(Y, lines, edges)
+    rng = np.random.default_rng(2)
+    Y2 = Y + rng.normal(scale=0.6, size=Y.shape)
+    assert g.count(Y2) == _all_pairs(g, Y2)
+    assert g.rebuilds == 2  # the start and the full search again
