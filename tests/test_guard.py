@@ -61,3 +61,28 @@ def test_guard_rebuilds_when_many_vertices_move():
     Y2 = Y + rng.normal(scale=0.6, size=Y.shape)
     assert g.count(Y2) == _all_pairs(g, Y2)
     assert g.rebuilds == 2  # the start and the full search again
+
+
+def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
+    from smocknb.geometry.barrier import InjectivityBarrier
+
+    Y, lines, edges = _grid(20)
+    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines] + [edges])
+    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(edges), -1)])
+    vline = np.full(len(Y), -1)
+    for k, ln in enumerate(lines):
+        vline[ln] = k
+    b = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    full = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    rng = np.random.default_rng(4)
+    active = 0
+    for step in range(30):
+        Y = Y + rng.normal(scale=0.01, size=Y.shape)
+        far = rng.choice(len(Y), size=3, replace=False)
+        Y[far] += rng.normal(scale=0.8, size=(3, 2))
+        r, J = b.residuals(Y, 2 * len(Y))
+        full._ref = None  # a full search every time
+        r2, J2 = full.residuals(Y, 2 * len(Y))
+        assert np.array_equal(r, r2) and (J != J2).nnz == 0, step
+        active += len(r)
+    assert active > 20  # vertices did come within the barrier's reach

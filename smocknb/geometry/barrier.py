@@ -12,6 +12,8 @@ are already closer than ``δ`` in the start layout, a vertex and a segment of th
 
 Candidate pairs come from one KD-tree query with a margin and are reused while no vertex has moved by more
 than half of it (the same reasoning as :class:`smocknb.validity.CrossingGuard`); all of it is vectorised.
+The reference is kept per vertex: when a few vertices have moved farther, only their reference and the
+pairs they take part in (as the vertex, or as an end of the segment) are renewed.
 """
 
 from __future__ import annotations
@@ -45,6 +47,8 @@ class InjectivityBarrier:
     delta : float — the barrier's reach (layout units)
     weight : float — w
     """
+
+    REFRESH = 0.05  # largest fraction of moved vertices whose pairs are renewed alone (more: a full search)
 
     def __init__(self, Y0: np.ndarray, S: np.ndarray, owner: np.ndarray, vertex_line: np.ndarray,
                  triangles: np.ndarray, delta: float, weight: float = 1.0) -> None:
@@ -84,10 +88,16 @@ class InjectivityBarrier:
         self._ref = None  # rebuild candidates without the newly excluded pairs
 
     def _candidates(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self._ref is not None and float(np.linalg.norm(Y - self._ref, axis=1).max()) <= 0.5 * self._margin:
-            return self._v, self._s
         if self._ns == 0 or self.n == 0:
             return self._v, self._s
+        if self._ref is not None:
+            moved = np.linalg.norm(Y - self._ref, axis=1) > 0.5 * self._margin
+            k = int(moved.sum())
+            if k == 0:
+                return self._v, self._s
+            if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
+                self._refresh(Y, moved)
+                return self._v, self._s
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         C = 0.5 * (A + B)
         rad = 0.5 * np.linalg.norm(B - A, axis=1)
@@ -98,17 +108,47 @@ class InjectivityBarrier:
         sd = cKDTree(Y).sparse_distance_matrix(cKDTree(C), reach, output_type="ndarray")
         v, s = sd["i"].astype(np.int64), sd["j"].astype(np.int64)
         ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + self.delta + self._margin
-        ok &= (self.S[s, 0] != v) & (self.S[s, 1] != v)
-        ok &= ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
-        v, s = v[ok], s[ok]
         # each vertex moves ≤ margin / 2 before the next rebuild, so a pair farther than reach + margin now
         # cannot come within reach
-        ok = point_segment_distance(Y[v], A[s], B[s])[0] <= self.delta + self._margin
-        v, s = v[ok], s[ok]
-        ok = ~np.isin(v * self._ns + s, self._excluded, assume_unique=False)
-        self._v, self._s = v[ok], s[ok]
+        self._set(*self._keep(Y, v[ok], s[ok]))
         self._ref = Y.copy()
         return self._v, self._s
+
+    def _set(self, v: np.ndarray, s: np.ndarray) -> None:
+        """Keep the pairs in (vertex, segment) order: the residuals' order then does not depend on when the
+        candidates were searched."""
+        o = np.argsort(v * self._ns + s)
+        self._v, self._s = v[o], s[o]
+
+    def _keep(self, R: np.ndarray, v: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Of the pairs (v, s), those of a vertex off the segment and its line, within reach + margin at
+        ``R`` and not excluded."""
+        ok = (self.S[s, 0] != v) & (self.S[s, 1] != v) & ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
+        v, s = v[ok], s[ok]
+        ok = point_segment_distance(R[v], R[self.S[s, 0]], R[self.S[s, 1]])[0] <= self.delta + self._margin
+        v, s = v[ok], s[ok]
+        ok = ~np.isin(v * self._ns + s, self._excluded)
+        return v[ok], s[ok]
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        """Renew the reference of the ``moved`` vertices (n,) bool and every pair they take part in."""
+        assert self._ref is not None
+        R = self._ref
+        R[moved] = Y[moved]
+        touched = moved[self.S[:, 0]] | moved[self.S[:, 1]]
+        keep = ~(moved[self._v] | touched[self._s])
+        A, B = R[self.S[:, 0]], R[self.S[:, 1]]
+        pad = self.delta + self._margin
+        lo, hi = np.minimum(A, B) - pad, np.maximum(A, B) + pad
+        mv, ts = np.flatnonzero(moved), np.flatnonzero(touched)
+        P = R[mv]  # moved vertices against every segment's box
+        p, s1 = np.nonzero((lo[None, :, 0] <= P[:, None, 0]) & (P[:, None, 0] <= hi[None, :, 0])
+                           & (lo[None, :, 1] <= P[:, None, 1]) & (P[:, None, 1] <= hi[None, :, 1]))
+        s2, v2 = np.nonzero((lo[ts, None, 0] <= R[None, :, 0]) & (R[None, :, 0] <= hi[ts, None, 0])
+                            & (lo[ts, None, 1] <= R[None, :, 1]) & (R[None, :, 1] <= hi[ts, None, 1]))
+        other = ~moved[v2]  # a moved vertex's pairs were all found above
+        v, s = self._keep(R, np.concatenate([mv[p], v2[other]]), np.concatenate([s1, ts[s2[other]]]))
+        self._set(np.concatenate([self._v[keep], v]), np.concatenate([self._s[keep], s]))
 
     def residuals(self, Y: np.ndarray, n_unknowns: int, row0: int = 0
                   ) -> tuple[np.ndarray, sp.coo_matrix]:
