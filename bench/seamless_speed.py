@@ -18,6 +18,12 @@ Each run has two parts, both in fresh processes of ``--python`` (default this in
    (CPU time of the process when the design begins, ``time.process_time``), then wall and CPU seconds of
    every stage (``Pipeline.run`` up to that stage), and of writing the files (``export.write_design``).
 
+Bytecode: an installed package has its modules compiled to bytecode once; a process started with
+``PYTHONDONTWRITEBYTECODE=1`` (as on some shared machines) compiles all of smocknb again on every command,
+about 0.3–0.5 CPU s. The bench therefore runs every child without that variable and with
+``PYTHONPYCACHEPREFIX`` in a temporary folder filled by compiling the package first (nothing is written into the
+checkout); ``--no-bytecode-cache`` times the processes in the environment as it is.
+
 Printed: one table row per case and part with the medians over ``--runs``, the C++ figure, the 10× goal and
 the margin (goal over the median whole-command wall time; above 1 the goal holds). On a shared machine wall
 clock is inflated by other work far more than CPU time: read both columns, compare rows of one run.
@@ -105,6 +111,8 @@ def main() -> None:
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--meshes", default=str(ROOT.parent / "shared" / "meshes" / "reference"))
     ap.add_argument("--python", default=sys.executable, help="interpreter whose smocknb is timed")
+    ap.add_argument("--no-bytecode-cache", action="store_true",
+                    help="time the processes in the environment as it is (see the module's docstring)")
     ap.add_argument("--child", nargs=3, metavar=("MESH", "LINES", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -112,8 +120,17 @@ def main() -> None:
         return
     if args.runs < 1:
         ap.error("--runs must be at least 1")
-    env = dict(os.environ, OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"))
-    print(f"interpreter {args.python}, {args.runs} run(s), load average {os.getloadavg()[0]:.1f} at the start")
+    ap_env = dict(os.environ, OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"))
+    cache = tempfile.TemporaryDirectory()
+    if not args.no_bytecode_cache:
+        ap_env.pop("PYTHONDONTWRITEBYTECODE", None)
+        ap_env["PYTHONPYCACHEPREFIX"] = cache.name
+        subprocess.run([args.python, "-c", "import compileall, os, smocknb; "
+                        "compileall.compile_dir(os.path.dirname(smocknb.__file__), quiet=1)"],
+                       env=ap_env, check=True, cwd=tempfile.gettempdir())
+    env = ap_env
+    print(f"interpreter {args.python}, {args.runs} run(s), load average {os.getloadavg()[0]:.1f} at the start, "
+          f"bytecode {'as the environment has it' if args.no_bytecode_cache else 'cached'}")
     head = ("| case | part | lines | E_shape | pattern.json check | start-up + imports | "
             + " | ".join(STAGES) + " | files | total wall (s) | total CPU (s) | C++ (s) | goal (s) | margin |")
     print(head)
