@@ -46,8 +46,29 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
+def _numpy_default(obj: Any) -> Any:
+    """numpy arrays and scalars as JSON values (a ``json.dumps`` default); anything else is refused."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON serializable")
+
+
 def _dumps(obj: Any, **kw: Any) -> str:
-    return json.dumps(json_safe(obj), allow_nan=False, **kw)
+    """JSON text of ``obj`` (string keys) as ``json.dumps(json_safe(obj), allow_nan=False)`` gives it.
+
+    Encoded directly first (numpy values through a default hook), which is several times faster than
+    copying a large pattern through :func:`json_safe`; only content with a non-finite float (or another
+    value the encoder refuses) takes the copy."""
+    try:
+        return json.dumps(obj, allow_nan=False, default=_numpy_default, **kw)
+    except (ValueError, TypeError):
+        return json.dumps(json_safe(obj), allow_nan=False, **kw)
 
 
 def world_offset(mesh: Any, scale: float) -> np.ndarray:

@@ -375,10 +375,42 @@ def _decode(data: bytes, name: str) -> str:
             raise MeshError(f"'{name}' is not a text file.") from None
 
 
+def _read_plain_obj(text: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(V, F) of an OBJ whose records are all ``v x y z`` and ``f a b c`` (positive indices within range;
+    other records ignored), parsed by numpy; None for anything else, which :func:`_read_obj` reads line by
+    line with its messages."""
+    vs: list[str] = []
+    fs: list[str] = []
+    for raw in text.splitlines():
+        if raw.startswith("v "):
+            vs.append(raw[2:])
+        elif raw.startswith("f "):
+            fs.append(raw[2:])
+        elif raw.split("#", 1)[0].split()[:1] in (["v"], ["f"]):  # a record this fast path does not read
+            return None
+    if not vs or not fs:
+        return None
+    vt, ft = " ".join(vs), " ".join(fs)
+    if "#" in vt or "#" in ft or "/" in ft:
+        return None
+    try:
+        V = np.array(vt.split(), dtype=np.float64)
+        F = np.array(ft.split(), dtype=np.int64)
+    except (ValueError, OverflowError):
+        return None
+    if len(V) != 3 * len(vs) or len(F) != 3 * len(fs) or F.min() < 1 or F.max() > len(vs):
+        return None
+    return V.reshape(-1, 3), (F - 1).reshape(-1, 3)
+
+
 def _read_obj(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
+    text = _decode(data, name)
+    plain = _read_plain_obj(text)
+    if plain is not None:
+        return plain
     V: list[list[float]] = []
     F: list[list[int]] = []
-    for k, raw in enumerate(_decode(data, name).splitlines(), start=1):
+    for k, raw in enumerate(text.splitlines(), start=1):
         toks = raw.split("#", 1)[0].split()
         if not toks:
             continue
@@ -443,8 +475,9 @@ def _read_off(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray]:
 def save_obj(path: str | Path, V: np.ndarray, F: np.ndarray, header: str = "") -> Path:
     path = Path(path)
     lines = [f"# {clean_text(header, 200)}"] if header else []
-    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in V]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F]
+    # Python numbers (tolist) format several times faster than numpy scalars, to the same text
+    lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in np.asarray(V, dtype=np.float64).tolist()]
+    lines += [f"f {a} {b} {c}" for a, b, c in (np.asarray(F, dtype=np.int64) + 1).tolist()]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 
