@@ -86,3 +86,23 @@ def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
         assert np.array_equal(r, r2) and (J != J2).nnz == 0, step
         active += len(r)
     assert active > 20  # vertices did come within the barrier's reach
+
+
+def test_barrier_full_search_finds_every_pair_within_reach_with_long_segments():
+    from smocknb.geometry.barrier import InjectivityBarrier, point_segment_distance
+
+    rng = np.random.default_rng(7)
+    Y = rng.uniform(0, 10, (300, 2))
+    S = np.stack([np.arange(0, 300, 2), np.arange(1, 300, 2)], axis=1)  # lengths up to ~14: a few long ones
+    b = InjectivityBarrier(Y, S, np.full(len(S), -1), np.full(300, -1),
+                           np.zeros((0, 3), dtype=np.int64), delta=0.2)
+    b._excluded = np.zeros(0, dtype=np.int64)
+    b._ref = None
+    v, s = b._candidates(Y)
+    vv, ss = np.meshgrid(np.arange(300), np.arange(len(S)), indexing="ij")
+    vv, ss = vv.ravel(), ss.ravel()
+    d = point_segment_distance(Y[vv], Y[S[ss, 0]], Y[S[ss, 1]])[0]
+    want = (d <= 0.2 + b._margin) & (S[ss, 0] != vv) & (S[ss, 1] != vv)
+    n = len(S)
+    assert set((v * n + s).tolist()) == set((vv[want] * n + ss[want]).tolist())
+    assert len(v) > 50  # long segments near many vertices: a real test of the grouped search

@@ -104,10 +104,19 @@ class InjectivityBarrier:
         # a wider margin than the reach: rebuilt less often; the pairs kept are filtered by their distance, so
         # the pairs evaluated on every step stay few
         self._margin = max(2 * self.delta, 1e-300)
-        reach = float(rad.max()) + self.delta + self._margin
-        sd = cKDTree(Y).sparse_distance_matrix(cKDTree(C), reach, output_type="ndarray")
-        v, s = sd["i"].astype(np.int64), sd["j"].astype(np.int64)
-        ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + self.delta + self._margin
+        pad = self.delta + self._margin
+        tree = cKDTree(Y)
+        # the query radius is the longest half-segment of a group plus the reach: the few long segments (lines
+        # across a seam, stretched start layouts) are queried apart, so that the short ones' radius stays small
+        cut = 2.0 * float(np.median(rad))
+        vs, ss = [], []
+        for grp in (np.flatnonzero(rad <= cut), np.flatnonzero(rad > cut)):
+            if len(grp):
+                sd = tree.sparse_distance_matrix(cKDTree(C[grp]), float(rad[grp].max()) + pad, output_type="ndarray")
+                vs.append(sd["i"].astype(np.int64))
+                ss.append(grp[sd["j"]])
+        v, s = np.concatenate(vs), np.concatenate(ss)
+        ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + pad
         # each vertex moves ≤ margin / 2 before the next rebuild, so a pair farther than reach + margin now
         # cannot come within reach
         self._set(*self._keep(Y, v[ok], s[ok]))
