@@ -273,8 +273,12 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
     sq = 50.0
     H = float(V[:, 1].max()) + 2 * margin + head + sq + 10
 
+    top = V[:, 1].max()
+
     def P(p: np.ndarray) -> tuple[float, float]:  # y up in the pattern, down in SVG
-        return margin + float(p[0]), head + margin + float(V[:, 1].max() - p[1])
+        return margin + float(p[0]), head + margin + float(top - p[1])
+
+    Q = np.stack([margin + V[:, 0], head + margin + (top - V[:, 1])], axis=1).tolist()  # P of every vertex
 
     spacing = float(np.median(np.linalg.norm(V[np.asarray(data["fabric"]["underlay_edges"])[:, 1]]
                                              - V[np.asarray(data["fabric"]["underlay_edges"])[:, 0]], axis=1)))
@@ -286,10 +290,10 @@ def pattern_svg(data: dict[str, Any], title: str = "") -> str:
            + (' fill="#c00000" font-weight="bold"' if data.get("converged") is False else "")
            + f'>{html.escape(title)}</text>']
     E = np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64)
-    d = " ".join(f"M{P(V[a])[0]:.3f},{P(V[a])[1]:.3f} L{P(V[b])[0]:.3f},{P(V[b])[1]:.3f}" for a, b in E)
+    d = " ".join(f"M{Q[a][0]:.3f},{Q[a][1]:.3f} L{Q[b][0]:.3f},{Q[b][1]:.3f}" for a, b in E.tolist())
     out.append(f'<path d="{d}" stroke="#9bbbe0" stroke-width="0.15" fill="none"/>')
     for k, line in enumerate(lines):
-        pts = [P(V[i]) for i in line]
+        pts = [Q[i] for i in line]
         out.append('<polyline points="' + " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
                    + f'" stroke="#111" stroke-width="{0.4 * r:.3f}" fill="none" stroke-linecap="round"/>')
         out.append("".join(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="{r:.3f}" fill="#111"/>' for x, y in pts))
@@ -567,10 +571,11 @@ def pattern_dxf(data: dict[str, Any]) -> str:
     out += ["0", "ENDTAB", "0", "ENDSEC", "0", "SECTION", "2", "ENTITIES"]
     for k, line in enumerate(data["fabric"]["stitching_lines"]):
         P = V[line]
-        for (x1, y1), (x2, y2) in zip(P[:-1], P[1:], strict=True):
+        Pl = P.tolist()  # Python floats format faster than numpy scalars, to the same text
+        for (x1, y1), (x2, y2) in zip(Pl[:-1], Pl[1:], strict=True):
             out += ["0", "LINE", "8", "STITCH_LINES", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
                     "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0"]
-        for x, y in P:
+        for x, y in Pl:
             out += ["0", "POINT", "8", "STITCH_POINTS", "10", f"{x:.4f}", "20", f"{y:.4f}", "30", "0"]
         c = P.mean(axis=0)
         out += ["0", "TEXT", "8", "NUMBERS", "10", f"{c[0] + 1:.4f}", "20", f"{c[1] + 1:.4f}", "30", "0",
@@ -582,7 +587,7 @@ def pattern_dxf(data: dict[str, Any]) -> str:
                     "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0",
                     "0", "TEXT", "8", "SEAMS", "10", f"{(x1 + x2) / 2:.4f}", "20", f"{(y1 + y2) / 2:.4f}", "30", "0",
                     "40", "2.0", "1", f"S{k + 1}{tag}"]
-    for (x1, y1), (x2, y2) in piece_outlines(data, V):  # seamless designs: cut every piece along its rim
+    for (x1, y1), (x2, y2) in piece_outlines(data, V).tolist():  # seamless designs: cut every piece along its rim
         out += ["0", "LINE", "8", "CUT", "10", f"{x1:.4f}", "20", f"{y1:.4f}", "30", "0",
                 "11", f"{x2:.4f}", "21", f"{y2:.4f}", "31", "0"]
     w, h = W, float(V[:, 1].max() + 15.0)

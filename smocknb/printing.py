@@ -32,14 +32,16 @@ def _pattern_ops(data: dict[str, Any], grid: bool, allowance: float) -> list[str
     ops = ["1 J 1 j"]
     if grid and len(E):
         ops.append("0.75 0.82 0.92 RG 0.12 w")
-        ops += [f"{V[a, 0]:.3f} {V[a, 1]:.3f} m {V[b, 0]:.3f} {V[b, 1]:.3f} l S" for a, b in E]
+        Vl = V.tolist()  # Python floats format faster than numpy scalars, to the same text
+        ops += [f"{Vl[a][0]:.3f} {Vl[a][1]:.3f} m {Vl[b][0]:.3f} {Vl[b][1]:.3f} l S" for a, b in E.tolist()]
     ops.append("0.07 0.07 0.07 RG 0.07 0.07 0.07 rg")
     ops.append(f"{0.35 * r:.3f} w")
     fs = max(1.6, min(3.5, 0.3 * spacing))
     for k, line in enumerate(lines):
         P = V[line]
-        ops.append(f"{P[0, 0]:.3f} {P[0, 1]:.3f} m " + " ".join(f"{x:.3f} {y:.3f} l" for x, y in P[1:]) + " S")
-        for x, y in P:  # a disc per stitch point (four Bézier arcs)
+        Pl = P.tolist()
+        ops.append(f"{P[0, 0]:.3f} {P[0, 1]:.3f} m " + " ".join(f"{x:.3f} {y:.3f} l" for x, y in Pl[1:]) + " S")
+        for x, y in Pl:  # a disc per stitch point (four Bézier arcs)
             c = 0.5523 * r
             ops.append(f"{x + r:.3f} {y:.3f} m {x + r:.3f} {y + c:.3f} {x + c:.3f} {y + r:.3f} {x:.3f} {y + r:.3f} c "
                        f"{x - c:.3f} {y + r:.3f} {x - r:.3f} {y + c:.3f} {x - r:.3f} {y:.3f} c "
@@ -48,7 +50,7 @@ def _pattern_ops(data: dict[str, Any], grid: bool, allowance: float) -> list[str
         cx, cy = P.mean(axis=0)
         ops.append(f"0.69 0 0.16 rg BT /F1 {fs:.2f} Tf {cx + r:.3f} {cy + r:.3f} Td ({k + 1}) Tj ET 0.07 0.07 0.07 rg")
         # stitching order: a small index beside every point
-        for m, (x, y) in enumerate(P, start=1):
+        for m, (x, y) in enumerate(Pl, start=1):
             ops.append(f"BT /F1 {0.55 * fs:.2f} Tf {x - 2.2 * r:.3f} {y - 2.4 * r:.3f} Td ({m}) Tj ET")
     seams = data["fabric"].get("seams", [])
     for k, ((i, j), (a, b)) in enumerate(seams):
