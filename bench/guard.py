@@ -18,7 +18,8 @@ the recorded sequences (pickles) so that a second invocation skips the optimize 
 a cProfile (CPU time) of one replay of each guard. ``--margins`` also replays the current guard once with
 each given margin (a fraction of the median segment length; the guard's own is
 ``CrossingGuard.MARGIN`` = 0.5): rebuilds, CPU seconds against the default margin in the same run, and
-whether the answers stay the same.
+whether the answers stay the same. A last row replays the current grid search with a full rebuild on every
+move past the margin (the guard before its partial refresh), ``--runs`` times after the others.
 """
 
 from __future__ import annotations
@@ -63,6 +64,9 @@ class ReferenceGuard(validity.CrossingGuard):
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
 
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:  # before: every move rebuilt all pairs
+        self._rebuild(Y)
+
 
 def record(case: str, lines: int) -> dict[str, Any]:
     """Run the pipeline of ``case`` through optimize and return the guard's arguments and every layout it saw."""
@@ -104,13 +108,18 @@ def record(case: str, lines: int) -> dict[str, Any]:
     return rec
 
 
+partial = [0]  # the last replay's partial refreshes (a refresh that falls back to a rebuild not counted)
+
+
 def replay(cls: type, rec: dict[str, Any]) -> tuple[float, list[int], list[bool], int]:
-    """CPU seconds of construction plus one ``grows`` per layout; the counts, the answers and the rebuilds."""
+    """CPU seconds of construction plus one ``grows`` per layout; the counts, the answers and the full
+    rebuilds (``partial[0]``: the current guard's partial refreshes in the last replay)."""
     c0 = time.process_time()
     g = cls(rec["Y0"], rec["lines"], rec["edges"], rec["pleats"])
     answers = [g.grows(Y) for Y in rec["layouts"]]
     cpu = time.process_time() - c0
     rebuilds = int(getattr(g, "rebuilds", -1))
+    partial[0] = int(getattr(g, "refreshes", 0)) - max(rebuilds - 1, 0)
     counts = [g.count(Y) for Y in rec["layouts"]]  # outside the timing: the count is what the answer compares
     return cpu, counts, answers, rebuilds
 
@@ -130,6 +139,14 @@ class CountingGuard(validity.CrossingGuard):
         super()._refresh(Y, moved)
 
 
+class FullRebuildGuard(CountingGuard):
+    """The current guard's grid search, but every move past the margin rebuilds all pairs (no partial refresh):
+    the guard as it was just before the refresh."""
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        self._rebuild(Y)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", nargs="+", default=["saddle", "sphere"])
@@ -141,7 +158,7 @@ def main() -> None:
     ap.add_argument("--margins", nargs="*", type=float, default=[])
     args = ap.parse_args()
     print("| case | lines | segments+edges | guard calls | rebuilds before / after | CPU s before (median; runs) "
-          "| CPU s after (median; runs) | speed-up | identical answers |")
+          "| CPU s after (median; runs) | speed-up | identical answers |")  # after: full rebuilds (+ partial refreshes)
     print("|---" * 9 + "|")
     for case in args.cases:
         lines = args.lines_saddle if case == "saddle" else args.lines_sphere
@@ -173,9 +190,15 @@ def main() -> None:
                 pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(18)
         n_seg = len(validity.CrossingGuard(rec["Y0"], rec["lines"], rec["edges"], rec["pleats"]).S)
         mb, ma = statistics.median(before), statistics.median(after)
-        print(f"| {case} | {rec['n_lines']} | {n_seg} | {len(rec['layouts'])} | {rb} / {ra} | {mb:.3f}; "
+        print(f"| {case} | {rec['n_lines']} | {n_seg} | {len(rec['layouts'])} | {rb} / {ra} (+ {partial[0]} partial) | "
+              f"{mb:.3f}; "
               + ", ".join(f"{t:.3f}" for t in before) + f" | {ma:.3f}; " + ", ".join(f"{t:.3f}" for t in after)
               + f" | {mb / ma:.2f}x | {same} |", flush=True)
+        full = [replay(FullRebuildGuard, rec) for _ in range(args.runs)]
+        mf = statistics.median(r[0] for r in full)
+        print(f"|   grid search, every move a full rebuild | | | | {full[0][3]} | | {mf:.3f}; "
+              + ", ".join(f"{r[0]:.3f}" for r in full) + f" | {mf / ma:.2f}x slower than after | "
+              f"{all(r[1] == full[0][1] for r in full) and full[0][1] == replay(CountingGuard, rec)[1]} |", flush=True)
         for f in args.margins:
             default = validity.CrossingGuard.MARGIN
             t0, c0, a0, _ = replay(CountingGuard, rec)

@@ -25,7 +25,8 @@ about 0.3–0.5 CPU s. The bench therefore runs every child without that variabl
 checkout); ``--no-bytecode-cache`` times the processes in the environment as it is.
 
 Printed: one table row per case and part with the medians over ``--runs``, the C++ figure, the 10× goal and
-the margin (goal over the median whole-command wall time; above 1 the goal holds). On a shared machine wall
+the margin: the goal over the median whole-command wall time (above 1 the goal holds), and over its CPU time
+(what the wall time of this one-threaded command comes to on an idle machine). On a shared machine wall
 clock is inflated by other work far more than CPU time: read both columns, compare rows of one run.
 """
 
@@ -132,7 +133,8 @@ def main() -> None:
     print(f"interpreter {args.python}, {args.runs} run(s), load average {os.getloadavg()[0]:.1f} at the start, "
           f"bytecode {'as the environment has it' if args.no_bytecode_cache else 'cached'}")
     head = ("| case | part | lines | E_shape | pattern.json check | start-up + imports | "
-            + " | ".join(STAGES) + " | files | total wall (s) | total CPU (s) | C++ (s) | goal (s) | margin |")
+            + " | ".join(STAGES) + " | files | total wall (s) | total CPU (s) | C++ (s) | goal (s) | "
+              "margin (wall / CPU) |")
     print(head)
     print("|---" * (head.count("|") - 1) + "|")
     for name in args.cases:
@@ -167,7 +169,7 @@ def main() -> None:
         w, c = med(x[0] for x in whole), med(x[1] for x in whole)
         print(f"| {name} | whole command | {res['lines']} | {res['E_shape']:.2e} | {res['check']} | | "
               + " | ".join("" for _ in STAGES) + f" | | {w:.2f} | {c:.2f} | {cpp:.1f} | {goal:.1f} | "
-              f"{goal / w:.2f}× |")
+              f"{goal / w:.2f}× / {goal / c:.2f}× |")
         sw = {s: med(p[s][0] for p in parts) for s in (*STAGES, "files")}
         sc = {s: med(p[s][1] for p in parts) for s in (*STAGES, "files")}
         imp = med(p["startup_cpu"] + p["imports_cpu"] for p in parts)
