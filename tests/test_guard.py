@@ -1,0 +1,108 @@
+"""The crossing guard's per-vertex refresh: after moves of a few vertices its count equals an all-pairs count."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from smocknb.validity import CrossingGuard, _crossing
+
+
+def _all_pairs(g: CrossingGuard, Y: np.ndarray) -> int:
+    """Proper crossings of segments of different lines (or edges), every pair tested."""
+    i, j = np.triu_indices(len(g.S), 1)
+    keep = g.sid[i] != g.sid[j]
+    return int(_crossing(Y, g.S, g.S, i[keep], j[keep]).sum())
+
+
+def _grid(n: int) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """A jittered n × n grid: horizontal stitching lines and vertical underlay edges."""
+    rng = np.random.default_rng(5)
+    x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    Y = np.stack([x.ravel(), y.ravel()], axis=1) + rng.uniform(-0.1, 0.1, (n * n, 2))
+    idx = np.arange(n * n).reshape(n, n)
+    lines = [idx[r] for r in range(0, n, 2)]
+    edges = np.stack([idx[:-1, 1::2].ravel(), idx[1:, 1::2].ravel()], axis=1)
+    return Y, lines, edges
+
+
+class _Counting(CrossingGuard):
+    rebuilds = refreshes = 0
+
+    def _rebuild(self, Y: np.ndarray) -> None:
+        self.rebuilds += 1
+        super()._rebuild(Y)
+
+    def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:
+        self.refreshes += 1
+        super()._refresh(Y, moved)
+
+
+def test_refreshed_guard_counts_every_crossing_after_far_moves_of_a_few_vertices():
+    Y, lines, edges = _grid(24)
+    g = _Counting(Y, lines, edges)
+    assert g.base == _all_pairs(g, Y) == 0
+    rng = np.random.default_rng(8)
+    seen = 0
+    for step in range(40):
+        Y = Y + rng.normal(scale=0.02, size=Y.shape)  # everyone a little
+        far = rng.choice(len(Y), size=2, replace=False)
+        Y[far] += rng.normal(scale=2.0, size=(2, 2))  # two vertices far, across other segments
+        c = g.count(Y)
+        assert c == _all_pairs(g, Y), step
+        seen += c > 0
+    assert seen > 10  # the sequence does cross: the test compares non-trivial counts
+    assert g.refreshes > 10 and g.rebuilds < 10  # most updates were the partial refresh
+
+
+def test_guard_rebuilds_when_many_vertices_move():
+    Y, lines, edges = _grid(12)
+    g = _Counting(Y, lines, edges)
+    rng = np.random.default_rng(2)
+    Y2 = Y + rng.normal(scale=0.6, size=Y.shape)
+    assert g.count(Y2) == _all_pairs(g, Y2)
+    assert g.rebuilds == 2  # the start and the full search again
+
+
+def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
+    from smocknb.geometry.barrier import InjectivityBarrier
+
+    Y, lines, edges = _grid(20)
+    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines] + [edges])
+    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(edges), -1)])
+    vline = np.full(len(Y), -1)
+    for k, ln in enumerate(lines):
+        vline[ln] = k
+    b = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    full = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    rng = np.random.default_rng(4)
+    active = 0
+    for step in range(30):
+        Y = Y + rng.normal(scale=0.01, size=Y.shape)
+        far = rng.choice(len(Y), size=3, replace=False)
+        Y[far] += rng.normal(scale=0.8, size=(3, 2))
+        r, J = b.residuals(Y, 2 * len(Y))
+        full._ref = None  # a full search every time
+        r2, J2 = full.residuals(Y, 2 * len(Y))
+        assert np.array_equal(r, r2) and (J != J2).nnz == 0, step
+        active += len(r)
+    assert active > 20  # vertices did come within the barrier's reach
+
+
+def test_barrier_full_search_finds_every_pair_within_reach_with_long_segments():
+    from smocknb.geometry.barrier import InjectivityBarrier, point_segment_distance
+
+    rng = np.random.default_rng(7)
+    Y = rng.uniform(0, 10, (300, 2))
+    S = np.stack([np.arange(0, 300, 2), np.arange(1, 300, 2)], axis=1)  # lengths up to ~14: a few long ones
+    b = InjectivityBarrier(Y, S, np.full(len(S), -1), np.full(300, -1),
+                           np.zeros((0, 3), dtype=np.int64), delta=0.2)
+    b._excluded = np.zeros(0, dtype=np.int64)
+    b._ref = None
+    v, s = b._candidates(Y)
+    vv, ss = np.meshgrid(np.arange(300), np.arange(len(S)), indexing="ij")
+    vv, ss = vv.ravel(), ss.ravel()
+    d = point_segment_distance(Y[vv], Y[S[ss, 0]], Y[S[ss, 1]])[0]
+    want = (d <= 0.2 + b._margin) & (S[ss, 0] != vv) & (S[ss, 1] != vv)
+    n = len(S)
+    assert set((v * n + s).tolist()) == set((vv[want] * n + ss[want]).tolist())
+    assert len(v) > 50  # long segments near many vertices: a real test of the grouped search
