@@ -240,11 +240,10 @@ OVERLAP = 1e-6  # share of the underlay area that X^o may cover twice (rounding)
 def check_lies_flat(X: np.ndarray, cut: Any) -> None:
     """Refuse, with one line, an opened pattern ``X`` (n, 2) whose underlay faces lie on each other.
 
-    For RESCH-3/4 the cut stage splits every piece whose opening lies on itself
-    (:func:`~smocknb.seamless.pieces.split_overlaps`) until no piece holds two overlapping underlay faces;
-    RESCH-6 openings are not split further (their underlay faces sit on Y^c vertices, not on the faces the
-    split separates). A layout that still covers part of its area twice cannot be pulled apart by the
-    optimizer without crossing stitching lines. Ending here
+    The cut stage splits every piece whose opening lies on itself (:func:`~smocknb.seamless.pieces.
+    split_overlaps`) until no piece holds two overlapping underlay faces; a layout that still covers part of
+    its area twice after that (the splitting ran out of rounds, or the overlap is between faces the split
+    cannot separate) cannot be pulled apart by the optimizer without crossing stitching lines. Ending here
     says so at once, with the measured overlap."""
     from ..errors import MeshError
     from ..validity import overlap_area, signed_areas
@@ -256,10 +255,8 @@ def check_lies_flat(X: np.ndarray, cut: Any) -> None:
     ov = overlap_area(X, T)
     if ov > OVERLAP * total:
         L = cut.n_lines
-        how = (f"lies on itself in its {cut.n_pieces} fabric piece(s) (a RESCH-6 opening is not split further)"
-               if int(cut.design.reference.N) == 6 else
-               f"still lies on itself after splitting it into {cut.n_pieces} fabric piece(s)")
-        raise MeshError(f"the opened pattern {how} ({ov / total:.2%} of its underlay area covered twice, "
+        raise MeshError(f"the opened pattern still lies on itself after splitting it into {cut.n_pieces} fabric "
+                        f"piece(s) ({ov / total:.2%} of its underlay area covered twice, "
                         f"{len(cut.design.cut.cones)} cones) at {L} stitching lines, so it cannot be sewn flat: "
                         f"try another --lines (field__lines, e.g. {int(L * 0.6)} or {int(L * 1.3)}), smooth the "
                         f"surface, or use a pattern of another symmetry.")

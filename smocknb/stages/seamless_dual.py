@@ -7,8 +7,13 @@ optimize stages are the ones RESCH-3/4 use: its underlay polygons (hexagons; pen
 cones; the corners a rim vertex has) triangulated from their first corner, every pleat face whole (no half
 pleats: the cut runs along pleat sides), the twin seam edges grouped into one seam per connected run with the
 rotation between its two sides (a multiple of 60°). A cone of negative index (a heptagon) gets a lattice ray
-more, as for RESCH-3/4, and the fabric pieces it splits off are laid side by side. The closed point of a
-``Y^c`` triangle is its centroid moved to the closest point of the surface.
+more, as for RESCH-3/4, and the fabric pieces it splits off are laid side by side. Where the opening still lies
+on itself (two underlay faces of one piece overlapping in the plane), the piece is cut once more between the
+two faces' anchor triangles (:func:`~smocknb.seamless.pieces.split_overlaps` on the ``Y^c`` triangles that
+place the two faces), and reopened until no piece holds an overlapping pair: the new cut runs along ``Y^c``
+edges, i.e. along pleat sides, so it splits no face, and an underlay face on it goes whole to the side of its
+anchor with its other corners as twin copies, as on the first cut. The closed point of a ``Y^c`` triangle is
+its centroid moved to the closest point of the surface.
 """
 
 from __future__ import annotations
@@ -22,13 +27,14 @@ from scipy.sparse.csgraph import connected_components
 
 from ..geometry.project import SurfaceProjector
 from ..seamless import SeamlessTangram
-from ..seamless.cut import cut_yc
+from ..seamless.cut import CutYc, cut_yc
 from ..seamless.design import fabric_tangram, surface_area
-from ..seamless.dual import dual_tangram, face_reference
+from ..seamless.dual import DualTangram, FaceReference, dual_tangram, face_reference
 from ..seamless.energy import seam_terms
 from ..seamless.opened import OpenTangram, SeamPair
+from ..seamless.overlap import overlapping_faces
 from ..seamless.pieces import pieces as face_pieces
-from ..seamless.pieces import split_negative_cones, spread_labelled
+from ..seamless.pieces import split_negative_cones, split_overlaps, spread_labelled
 from ..seamless.resch6 import OpenDual, open_dual
 
 
@@ -65,6 +71,58 @@ def _seam_runs(od: OpenDual, N: int) -> list[SeamPair]:
     return out
 
 
+MAX_DUAL_SPLITS = 8  # reopenings after split_overlaps (an underlay face may change sides with its anchor)
+
+
+def overlapping_anchors(od: OpenDual, face_piece: np.ndarray) -> np.ndarray:
+    """(p, 2) int64 — anchor triangles of ``Y^c`` of the pairs of underlay faces of one piece that overlap.
+
+    Parameters
+    ----------
+    od : OpenDual — ``X^o`` of RESCH-6 before its pieces are laid apart
+    face_piece : (q,) int64 — fabric piece of every ``Y^c`` triangle
+
+    An underlay face is placed in the chart of its anchor (its first corner's triangle) and goes whole to
+    that triangle's piece, so separating the two anchors separates the two faces. Pairs of faces whose
+    anchors coincide (two neighbours of one triangle) cannot be separated by a cut and are left out.
+    """
+    if not od.underlay:
+        return np.zeros((0, 2), dtype=np.int64)
+    sizes = np.array([len(f) for f in od.underlay], dtype=np.int64)
+    tri = as_open_tangram(od).underlay  # (Σ(m − 2), 3) fan triangles, face by face
+    tri_face = np.repeat(np.arange(len(sizes)), sizes - 2)
+    pairs = tri_face[overlapping_faces(od.X, tri)]
+    anchor = od.line[np.array([int(f[0]) for f in od.underlay], dtype=np.int64)]
+    A = anchor[pairs]
+    fp = np.asarray(face_piece, dtype=np.int64)
+    keep = (pairs[:, 0] != pairs[:, 1]) & (A[:, 0] != A[:, 1]) & (fp[A[:, 0]] == fp[A[:, 1]])
+    return np.unique(np.sort(A[keep], axis=1), axis=0).reshape(-1, 2)
+
+
+def open_in_pieces(cut: CutYc, fref: FaceReference, xc: DualTangram, rounds: int = MAX_DUAL_SPLITS
+                   ) -> tuple[CutYc, np.ndarray, OpenDual]:
+    """The cut, its face pieces (q,) and ``X^o``, split until no piece lies on itself (or ``rounds`` ran out).
+
+    Each round opens the cut, finds the overlapping underlay faces inside a piece (:func:`overlapping_anchors`)
+    and cuts between their anchor triangles (:func:`~smocknb.seamless.pieces.split_overlaps`). The new cut
+    edges join triangles laid out in one chart: rotation-0 seams, written and sewn like every other. An
+    overlap that remains after the last round is measured and refused by the open stage.
+    """
+    fp = face_pieces(cut)
+    od = open_dual(cut, fref, xc, fp)
+    for _ in range(rounds):
+        pairs = overlapping_anchors(od, fp)
+        if len(pairs) == 0:
+            break
+        nxt = split_overlaps(cut, pairs)
+        if nxt is cut:
+            break
+        cut = nxt
+        fp = face_pieces(cut)
+        od = open_dual(cut, fref, xc, fp)
+    return cut, fp, od
+
+
 def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     """The cut stage's result for a face-centred pattern (RESCH-6) on the N = 6 ``Y^c`` of ``field_res``."""
     from .seamless_cut import SeamlessCutResult, _largest_edge_component
@@ -76,8 +134,7 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     if any(c.m > c.N for c in cut.cones):  # a heptagon: a lattice ray more, so that no piece lies on itself
         cut = split_negative_cones(cut)
     xc = dual_tangram(F, fref)
-    fp = face_pieces(cut)
-    od = open_dual(cut, fref, xc, fp)
+    cut, fp, od = open_in_pieces(cut, fref, xc)
     xo = as_open_tangram(od)
     fab = fabric_tangram(xo, fref.N)
     if fab.piece.max(initial=0) > 0:  # pieces side by side
