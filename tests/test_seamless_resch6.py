@@ -303,3 +303,30 @@ def test_resch_6_design_converges_and_passes_the_check_from_pattern_json_alone(n
     # one line per Y^c triangle, three points each (its parts, listed too, where a seam splits it)
     assert p.cut.tangram.n_lines == len(p.cut.design.cut.F)
     assert max(len(x) for x in data["fabric"]["stitching_lines"]) == 3
+
+
+@pytest.mark.parametrize("m", [8, 9])
+def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_do_not(fref, m):
+    """A cone of valence 8 or 9 cut only once turns its fan by 480° or 540°: the opening lies on itself. The
+    split cuts between the overlapping faces' anchor triangles until no piece does, splitting no face."""
+    from smocknb.seamless.pieces import pieces
+    from smocknb.stages.seamless_dual import open_in_pieces, overlapping_anchors
+
+    F = wedge_cone(m, 4)
+    cut, xc, xo = _opened(F, fref, split=False)
+    assert len(overlapping_anchors(xo, pieces(cut))) > 0 and cut.euler_characteristic() == 1
+    cut2, fp, xo2 = open_in_pieces(cut, fref, xc)
+    n = int(fp.max()) + 1
+    assert n >= 2 and np.array_equal(fp, pieces(cut2)) and cut2.euler_characteristic() == n
+    assert len(overlapping_anchors(xo2, fp)) == 0
+    assert xo2.euler_characteristic() == n
+    # every face whole, sewing the twins (old and new seams) gives X^c face by face
+    assert _canon(xo2.slot[f] for f in xo2.faces()) == _canon(xc.faces())
+    S = xo2.seam_pairs
+    assert len(S) > len(xo.seam_pairs) and np.array_equal(xo2.slot[S[:, 0]], xo2.slot[S[:, 1]])
+    # a fabric vertex belongs to one piece: no face joins two
+    lab = np.full(len(xo2.X), -1)
+    for f, t in zip(xo2.underlay, xo2.anchor, strict=True):
+        lab[f] = fp[t]
+    for f, t in zip(xo2.pleats, xo2.pleat_line, strict=True):
+        assert np.all((lab[f] == fp[t]) | (lab[f] == -1))

@@ -5,12 +5,12 @@ The cut of ``Y^c`` (:func:`smocknb.seamless.cut.cut_yc`, seams turning by multip
 is the pleat side from corner ``(t, a)`` to corner ``(t', b)`` that separates the pleat of ``t`` from the
 pleat of ``t'``, so cutting along it splits no pleat: every pleat face goes whole with its triangle. At a
 ``Y^c`` vertex on the cut the underlay face (rigid: never split) goes whole to the side of its largest disk
-fan, and the cut runs along its sides towards the other side's pleats. Every face is placed in its own
-lattice chart anchored to the disk layout (a pleat: its triangle with the three neighbours unfolded across
-its edges; an underlay face: the fan of its vertex unfolded from the anchor), and a fabric vertex is an
-``X^c`` vertex (slot) at one open position: the face corners of a slot that the cut separates get different
-positions, hence different fabric vertices — the twins that sewing the seams joins again. Every ``X^c`` side
-whose two faces hold different copies is a twin pair of seam edges.
+fan (at a rim: the one with the most pleats), and the cut runs along its sides towards the other side's
+pleats. Every face is placed in its own lattice chart anchored to the disk layout (a pleat: its triangle
+with the three neighbours unfolded across its edges; an underlay face: the fan of its vertex unfolded from
+the anchor), and a fabric vertex is an ``X^c`` vertex (slot) at one open position: the face corners of a
+slot that the cut separates get different positions, hence different fabric vertices — the twins that
+sewing the seams joins again. Every ``X^c`` side whose two faces hold different copies is a twin pair of seam edges.
 
 At a cone the disk fan of the singular face spans ``2π m/6`` of lattice: the gap between the twin copies
 around the face's centre is ``2π·index`` (Fig. 13). The lattice places the corners of a pentagon on five
@@ -45,6 +45,7 @@ class OpenDual:
     pleats : (p, 6) int64 — pleat faces over fabric vertices ; pleat_line : (p,) int64
     seam_pairs : (s, 2, 2) int64 — twin fabric edges ``[[i, j], [k, l]]``: i is sewn to k, j to l
     centre : (u, 2) float64 — lattice centre of every underlay face in its chart (the ``Y^c`` vertex)
+    anchor : (u,) int64 — the ``Y^c`` triangle whose chart (and fabric piece) every underlay face is placed in
     """
 
     X: np.ndarray
@@ -57,6 +58,7 @@ class OpenDual:
     pleat_line: np.ndarray
     seam_pairs: np.ndarray
     centre: np.ndarray
+    anchor: np.ndarray
 
     def faces(self) -> list[np.ndarray]:
         return [*self.underlay, *self.pleats]
@@ -87,14 +89,19 @@ def _pleat_refs(cut: CutYc, fref: FaceReference, tris: np.ndarray) -> np.ndarray
 
 
 def _underlay_refs(cut: CutYc, fref: FaceReference, xc: DualTangram) -> tuple[list[np.ndarray], list[np.ndarray],
-                                                                             np.ndarray]:
-    """Every underlay face's slots, from its anchor, with their references and the face's lattice centre."""
+                                                                             np.ndarray, np.ndarray]:
+    """Every underlay face's slots (a closed fan from its anchor, a rim fan from the rim) with their references,
+    the face's lattice centre and its anchor triangle."""
     he = cut.he
     fans = xc.fans
     df = cut.disk_fans()
-    # anchor: the start of the vertex's largest disk fan (a rim vertex: the start of its fan)
+    # anchor: the start of the vertex's disk fan with the most pleats (triangles with three interior edges),
+    # then the largest (a rim vertex: the start of its fan); the face's corners lie on the pleats of its fan's
+    # triangles only, so a face anchored in a part of its fan without pleats would be a piece of its own
     best = np.full(int(cut.F.max()) + 1, -1, dtype=np.int64)
-    order = np.lexsort((-df.size, df.vertex))
+    inner = (he.twin.reshape(-1, 3) >= 0).all(axis=1)
+    n_pleats = np.bincount(df.fan_of_he(), weights=inner[df.he // 3], minlength=len(df))
+    order = np.lexsort((-df.size, -n_pleats, df.vertex))
     v_sorted = df.vertex[order]
     first = order[np.r_[True, v_sorted[1:] != v_sorted[:-1]]]
     best[df.vertex[first]] = df.he[df.ptr[first]]
@@ -135,23 +142,25 @@ def _underlay_refs(cut: CutYc, fref: FaceReference, xc: DualTangram) -> tuple[li
     refs[alive] = slot_refs(fref, q[alive])[np.arange(int(alive.sum())), H[alive] % 3]
     centres = q[np.arange(len(J)), 0, H[:, 0] % 3].astype(np.float64)
     cuts = np.cumsum(size)[:-1]
-    return (np.split(H[alive], cuts), np.split(refs[alive], cuts), centres.reshape(-1, 2))
+    anchor = best[fans.vertex[J]] // 3
+    return (np.split(H[alive], cuts), np.split(refs[alive], cuts), centres.reshape(-1, 2), anchor)
 
 
 def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram, face_piece: np.ndarray | None = None) -> OpenDual:
     """Lay the dual ``X^c`` open along the cut of ``Y^c`` (see the module docstring).
 
     ``face_piece`` (q,) — the fabric piece of every ``Y^c`` triangle where the cut splits ``Y^c`` into several:
-    a face belongs to the piece of its triangle (an underlay face: of its anchor) and is joined to no other."""
+    a face belongs to the piece of its triangle (an underlay face: of its anchor, the triangle whose chart it is
+    placed in) and is joined to no other."""
     tris = xc.pleat_line
     p_refs = _pleat_refs(cut, fref, tris)
-    u_slots, u_refs, centre_q = _underlay_refs(cut, fref, xc)
+    u_slots, u_refs, centre_q, anchor = _underlay_refs(cut, fref, xc)
     sizes = [len(s) for s in u_slots]
     slots = np.concatenate([np.concatenate(u_slots) if u_slots else np.zeros(0, np.int64), xc.pleats.ravel()])
     refs = np.concatenate([np.concatenate(u_refs) if u_refs else np.zeros((0, 3), np.int64),
                            p_refs.reshape(-1, 3)])
     fp = np.zeros(len(cut.F), dtype=np.int64) if face_piece is None else np.asarray(face_piece, dtype=np.int64)
-    piece = np.concatenate([np.repeat([fp[int(s[0]) // 3] for s in u_slots], sizes).astype(np.int64),
+    piece = np.concatenate([np.repeat(fp[anchor], sizes).astype(np.int64),
                             np.repeat(fp[tris], 6)])
     key = np.c_[slots, piece, refs]
     uk, inv = np.unique(key, axis=0, return_inverse=True)
@@ -168,7 +177,7 @@ def open_dual(cut: CutYc, fref: FaceReference, xc: DualTangram, face_piece: np.n
     X = _regular_singular_faces(XL, underlay, verts, xc, centre, fref)
     return OpenDual(X=X, X_lattice=XL, slot=slot, line=slot // 3, underlay=underlay, underlay_vertex=verts,
                     pleats=pleats, pleat_line=tris.astype(np.int64), seam_pairs=_seam_pairs(underlay, pleats, slot),
-                    centre=centre)
+                    centre=centre, anchor=anchor.astype(np.int64))
 
 
 def _hex_centre(fref: FaceReference) -> np.ndarray:

@@ -82,8 +82,8 @@ def overlapping_anchors(od: OpenDual, face_piece: np.ndarray) -> np.ndarray:
     od : OpenDual — ``X^o`` of RESCH-6 before its pieces are laid apart
     face_piece : (q,) int64 — fabric piece of every ``Y^c`` triangle
 
-    An underlay face is placed in the chart of its anchor (its first corner's triangle) and goes whole to
-    that triangle's piece, so separating the two anchors separates the two faces. Pairs of faces whose
+    An underlay face is placed in the chart of its anchor triangle (``od.anchor``) and goes whole to that
+    triangle's piece, so separating the two anchors separates the two faces. Pairs of faces whose
     anchors coincide (two neighbours of one triangle) cannot be separated by a cut and are left out.
     """
     if not od.underlay:
@@ -92,8 +92,7 @@ def overlapping_anchors(od: OpenDual, face_piece: np.ndarray) -> np.ndarray:
     tri = as_open_tangram(od).underlay  # (Σ(m − 2), 3) fan triangles, face by face
     tri_face = np.repeat(np.arange(len(sizes)), sizes - 2)
     pairs = tri_face[overlapping_faces(od.X, tri)]
-    anchor = od.line[np.array([int(f[0]) for f in od.underlay], dtype=np.int64)]
-    A = anchor[pairs]
+    A = od.anchor[pairs]
     fp = np.asarray(face_piece, dtype=np.int64)
     keep = (pairs[:, 0] != pairs[:, 1]) & (A[:, 0] != A[:, 1]) & (fp[A[:, 0]] == fp[A[:, 1]])
     return np.unique(np.sort(A[keep], axis=1), axis=0).reshape(-1, 2)
