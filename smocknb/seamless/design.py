@@ -21,10 +21,10 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import MeshError
 from ..geometry.cutgraph import cut_graph
-from ..geometry.foldrepair import repaired_map
+from ..geometry.foldrepair import Repair, repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.meshops import turning_angles
-from ..geometry.nrosy import direction_constraint, nfield
+from ..geometry.nrosy import NField, direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
 from ..seams import Seams
 from ..whole import PatternTangram
@@ -96,21 +96,51 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
         rep = repaired_map(nf, cut_graph(nf), h)  # rounding that folds: singularities moved, or counted
-        nf, cg, sm = rep.nf, rep.cg, rep.sm
-        lm = lattice_mesh(nf, cg, sm)
+        lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
+        if N == 6:  # one line per triangle: the lattice unit corrected towards the lines asked
+            rep, lm, h = _towards_lines(nf, rep, lm, h, lines)
+        nf, sm = rep.nf, rep.sm
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
     if sm.flipped > 0:
         n_sing = len(np.asarray(nf.singularities).reshape(-1, 2))
+        more = max(2 * lines, n_sing * VERTICES_PER_CONE * (2 if N == 6 else 1))
         raise MeshError(f"the integer-grid map of the {N}-field folds over after rounding ({sm.flipped} flipped "
                         f"face(s); the field has {n_sing} singularities on this surface) and the rounding cannot "
-                        f"be repaired at {lines} lines: raise --lines (field__lines, e.g. {2 * lines}) for a finer "
+                        f"be repaired at {lines} lines: raise --lines (field__lines, e.g. {more}) for a finer "
                         "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
     return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved)
+
+
+# the lattice vertices per singularity the refusal of a folded map suggests at least: the wavy torus's 6-field
+# (20 cones) folded at 125 and 250 Y^c vertices and opened at 497 (bench/seamless_design.py --surfaces torus)
+VERTICES_PER_CONE = 25
+LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
+
+
+def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, rounds: int = 2
+                   ) -> tuple[Repair, LatticeMesh, float]:
+    """The map, ``Y^c`` and lattice unit of ``nf`` whose triangle count is nearest ``lines``: the first, or one
+    rebuilt at ``h·sqrt(t / lines)`` (``t`` triangles at ``h``; the surface's distortion, its cones and a rim
+    take lattice cells the area estimate counted), at most ``rounds`` times while the count is off by more than
+    ``LINES_TOL``. A rebuilt map that folds is not kept."""
+    best = (rep, lm, h)
+    for _ in range(rounds):
+        t = len(lm.F)
+        if rep.sm.flipped > 0 or t == 0 or abs(t - lines) <= LINES_TOL * lines:
+            break
+        h = h * float(np.sqrt(t / lines))
+        rep = repaired_map(nf, cut_graph(nf), h)
+        if rep.sm.flipped > 0:
+            break
+        lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
+        if abs(len(lm.F) - lines) < abs(len(best[1].F) - lines):
+            best = (rep, lm, h)
+    return best
 
 
 def open_points(V: np.ndarray, where: str) -> np.ndarray:
