@@ -330,3 +330,48 @@ def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_do_not(fref, m
         lab[f] = fp[t]
     for f, t in zip(xo2.pleats, xo2.pleat_line, strict=True):
         assert np.all((lab[f] == fp[t]) | (lab[f] == -1))
+
+
+def test_close_singularities_of_a_six_field_merge_keeping_the_index_sum():
+    """The wavy torus's 6-field puts cones of one sign within a lattice unit of each other; merging a pair
+    moves one along a mesh path onto the other: one cone of the summed index (or none), the roots kept."""
+    from closed_surfaces import torus
+
+    from smocknb.geometry.foldrepair import merge_close_singularities, move_singularity
+    from smocknb.geometry.nrosy import nfield
+
+    V, F = torus(36, 14, seed=1)
+    nf = nfield(V, F, 6)
+    sing = np.flatnonzero(nf.index)
+    assert len(sing) >= 2
+    d = np.linalg.norm(V[sing][:, None] - V[sing][None], axis=2) + 1e9 * np.eye(len(sing))
+    s = nf.index[sing]
+    ok = 2 * np.abs(s[:, None] + s[None, :]) + 1 <= 6
+    reach = 1.001 * float(d[ok].min())
+    merged = merge_close_singularities(nf, reach)
+    assert merged is not None
+    assert int(merged.index.sum()) == int(nf.index.sum()) == 0  # still 6·χ on a torus
+    assert len(np.flatnonzero(merged.index)) < len(sing)
+    assert np.abs(merged.index).max() <= 2 and np.array_equal(merged.X, nf.X)
+    assert merge_close_singularities(nf, 0.5 * float(d.min())) is None  # nothing that close: nothing done
+    # onto a neighbour of the same index: one cone of twice the index (an octagon or a square for RESCH-6)
+    ev = nf.edge_v
+    v = int(sing[0])
+    w = int(next(x for x in np.unique(np.concatenate([ev[ev[:, 0] == v, 1], ev[ev[:, 1] == v, 0]]))
+                 if nf.index[x] == 0))
+    nf2 = move_singularity(nf, v, w)
+    assert nf2 is not None
+    # and back again: the field as it was
+    back = move_singularity(nf2, w, v)
+    assert back is not None and back.index[v] == nf.index[v] and back.index[w] == 0
+
+
+def test_resch_6_gets_the_lines_asked_within_a_few_percent():
+    """Y^c is corrected towards one triangle per line asked (the area estimate misses the cones' cells)."""
+    from closed_surfaces import sphere
+
+    from smocknb.seamless.design import build_yc
+
+    V, F = sphere(8, seed=3)
+    b = build_yc(V, F, 6, 150)
+    assert abs(len(b.yc.F) - 150) <= 0.05 * 150, len(b.yc.F)
