@@ -47,14 +47,12 @@ def move_singularity(nf: NField, v: int, w: int) -> NField | None:
     """The field with the singularity at mesh vertex ``v`` moved to its neighbour ``w``.
 
     The matching across the edge ``vw`` changes by the singularity's index numerator ``s`` (the sign from
-    the edge's orientation); indices are recomputed from the new matching. A singularity moved onto another
-    one merges with it (index ``s + s_w``; a pair of opposite indices cancels). Returns None when ``vw`` is no
-    interior edge, ``v`` is regular, or an index is too large for one jump (``2|s| + 1 > N``, also for the
-    merged ``s + s_w``: the residual rotation would wrap)."""
+    the edge's orientation); indices are recomputed from the new matching. Returns None when ``vw`` is no
+    interior edge, ``v`` is regular, ``w`` is singular, or the index is too large for one jump
+    (``2|s| + 1 > N``: the residual rotation would wrap)."""
     s = int(nf.index[v])
     N = nf.N
-    t = int(nf.index[w]) + s  # the index numerator at w afterwards
-    if s == 0 or 2 * abs(s) + 1 > N or 2 * abs(t) + 1 > N:
+    if s == 0 or nf.index[w] != 0 or 2 * abs(s) + 1 > N:
         return None
     ev = nf.edge_v
     hit = np.flatnonzero(((ev[:, 0] == v) & (ev[:, 1] == w)) | ((ev[:, 0] == w) & (ev[:, 1] == v)))
@@ -67,7 +65,7 @@ def move_singularity(nf: NField, v: int, w: int) -> NField | None:
     rho = _connection(nf.frames, nf.edge_f, nf.edge_g, ev, nf.V)
     index = vertex_indices(nf.V, nf.F, nf.X, nf.edge_f, nf.edge_g, ev, rho, match, N)
     want = nf.index.copy()
-    want[v], want[w] = 0, t  # onto another singularity: the two merge (or cancel)
+    want[v], want[w] = 0, s
     if not np.array_equal(index, want):
         return None
     return replace(nf, matching=match, index=index)
@@ -89,58 +87,6 @@ def offending_singularities(nf: NField, sm: SeamlessMap, count: int = 2) -> np.n
     return sing[np.argsort(d, kind="stable")[:count]]
 
 
-def merge_close_singularities(nf: NField, reach: float) -> NField | None:
-    """The field with pairs of singularities closer than ``reach`` (in space) merged into one (or cancelled).
-
-    Cones much closer than one lattice unit cannot all sit on lattice points where the continuous map puts
-    them: rounding folds the triangles between them (the wavy torus's 6-field puts three and four cones of
-    index −1/6 within 0.6 lattice units). Nearest pairs first, each cone in one pair per call, only pairs whose
-    merged index one lattice vertex can carry (:func:`move_singularity`); one cone is moved along the
-    shortest mesh path onto the other, step by step. A pair whose path meets a third singularity is kept.
-    Returns None when no pair was merged."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    sing = np.flatnonzero(nf.index)
-    if len(sing) < 2:
-        return None
-    P = nf.V[sing]
-    d = np.linalg.norm(P[:, None] - P[None], axis=2)
-    idx = nf.index[sing]
-    ok = 2 * np.abs(idx[:, None] + idx[None, :]) + 1 <= nf.N
-    i, j = np.nonzero(np.triu(ok & (d < reach), 1))
-    if len(i) == 0:
-        return None
-    ev = nf.edge_v
-    L = np.linalg.norm(nf.V[ev[:, 1]] - nf.V[ev[:, 0]], axis=1)
-    n = len(nf.V)
-    G = coo_matrix((L, (ev[:, 0], ev[:, 1])), shape=(n, n)).tocsr()
-    used: set[int] = set()
-    cur, done = nf, 0
-    for k in np.argsort(d[i, j], kind="stable"):
-        a, b = int(sing[i[k]]), int(sing[j[k]])
-        if a in used or b in used:
-            continue
-        _, pred = dijkstra(G, directed=False, indices=a, return_predecessors=True)
-        path = [b]
-        while path[-1] != a and pred[path[-1]] >= 0:
-            path.append(int(pred[path[-1]]))
-        if path[-1] != a:
-            continue
-        path = path[::-1]
-        nxt: NField | None = cur
-        for x, y in zip(path[:-1], path[1:], strict=True):
-            if nxt is None or (y != b and nxt.index[y] != 0):
-                nxt = None
-                break
-            nxt = move_singularity(nxt, x, y)
-        if nxt is None:
-            continue
-        cur, done = nxt, done + 1
-        used.update((a, b))
-    return cur if done else None
-
-
 def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_moves: int = 3,
                  candidates: int = 4, max_evaluations: int = 80) -> Repair:
     """:func:`~smocknb.geometry.seamless.seamless_map` of ``(nf, cg)`` at lattice unit ``h`` and, when
@@ -159,17 +105,6 @@ def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_m
     moves: list[tuple[int, int, int]] = []
     evals = 0
     cur = (nf, cg, sm)
-    if sm.flipped > 0:  # cones closer than a lattice unit to another: merge those pairs first
-        nf2 = merge_close_singularities(nf, h)
-        if nf2 is not None:
-            evals += 1
-            try:
-                cg2 = cut_graph(nf2)
-                sm2 = seamless_map(nf2, cg2, h, max_trials=max_trials)
-                if sm2.flipped < sm.flipped:
-                    cur = (nf2, cg2, sm2)
-            except ValueError:
-                pass
     while cur[2].flipped > 0 and len(moves) < max_moves and evals < max_evaluations:
         best = cur
         best_move: tuple[int, int, int] | None = None
