@@ -330,3 +330,15 @@ def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_do_not(fref, m
         lab[f] = fp[t]
     for f, t in zip(xo2.pleats, xo2.pleat_line, strict=True):
         assert np.all((lab[f] == fp[t]) | (lab[f] == -1))
+
+
+def test_resch_6_gets_the_lines_asked_within_a_few_percent():
+    """Y^c is corrected towards one triangle per line asked (the area estimate misses the cones' cells:
+    134 triangles for 150 asked on this sphere without the correction)."""
+    from closed_surfaces import sphere
+
+    from smocknb.seamless.design import build_yc
+
+    V, F = sphere(8, seed=3)
+    b = build_yc(V, F, 6, 150)
+    assert abs(len(b.yc.F) - 150) <= 0.05 * 150, len(b.yc.F)
