@@ -99,7 +99,7 @@ def _underlay_refs(cut: CutYc, fref: FaceReference, xc: DualTangram) -> tuple[li
     # then the largest (a rim vertex: the start of its fan); the face's corners lie on the pleats of its fan's
     # triangles only, so a face anchored in a part of its fan without pleats would be a piece of its own
     best = np.full(int(cut.F.max()) + 1, -1, dtype=np.int64)
-    inner = (he.twin.reshape(-1, 3) >= 0).all(axis=1)
+    inner = np.asarray((he.twin.reshape(-1, 3) >= 0).all(axis=1), dtype=np.float64)
     n_pleats = np.bincount(df.fan_of_he(), weights=inner[df.he // 3], minlength=len(df))
     order = np.lexsort((-df.size, -n_pleats, df.vertex))
     v_sorted = df.vertex[order]
