@@ -56,8 +56,10 @@ def main() -> None:
     ap.add_argument("--lines", nargs="+", type=int, default=[200])
     ap.add_argument("--surfaces", nargs="+", default=None, help="names (prefixes) of the spheres to run")
     args = ap.parse_args()
-    print("| sphere | pattern | lines asked | lines | cones | E_shape | seam mismatch | converged | check | CPU (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| sphere | pattern | lines asked | lines | field cones | cones on the cut | E_shape | seam mismatch | "
+          "converged | "
+          "check | CPU (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, mesh in spheres():
         if args.surfaces and not any(name.startswith(s) for s in args.surfaces):
             continue
@@ -70,19 +72,20 @@ def main() -> None:
                         warnings.simplefilter("ignore")
                         p.run(until="optimize")
                 except Exception as exc:  # a refusal is a result of this table
-                    print(f"| {name} | {pattern} | {lines} | – | – | – | – | refused: {str(exc)[:90]} | – | "
+                    print(f"| {name} | {pattern} | {lines} | – | – | – | – | – | refused: {str(exc)[:90]} | – | "
                           f"{time.process_time() - c0:.1f} |", flush=True)
                     continue
                 o = p.optimize
-                cones = [c.index for c in p.cut.design.cut.cones]
-                kinds = {}
-                for q in cones:
-                    kinds[f"{q[0]:+d}/{q[1]}"] = kinds.get(f"{q[0]:+d}/{q[1]}", 0) + 1
+                kinds: dict[str, int] = {}
+                for num in p.field.singularities[:, 1]:
+                    key = f"{int(num):+d}/{p.field.symmetry}"
+                    kinds[key] = kinds.get(key, 0) + 1
+                n_cut = len(p.cut.design.cut.cones)
                 target = p.target()
                 check = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
                 print(f"| {name} | {pattern} | {lines} | {p.cut.n_lines} | "
                       + ", ".join(f"{v}× {k}" for k, v in sorted(kinds.items()))
-                      + f" | {o.E_shape:.2e} | {o.seam_mismatch:.2%} | {o.converged} | "
+                      + f" | {n_cut} | {o.E_shape:.2e} | {o.seam_mismatch:.2%} | {o.converged} | "
                       f"{'ok' if check['ok'] else 'FAILED'} | {time.process_time() - c0:.1f} |", flush=True)
 
 
