@@ -45,3 +45,13 @@ def test_unique_smoothest_field_is_kept(monkeypatch: pytest.MonkeyPatch) -> None
     alone = nfield(V, F, 4)
     assert np.allclose(several.coeff, alone.coeff)
     assert sorted(np.unique(several.index[several.index != 0]).tolist()) == [1]
+
+
+def test_lattice_with_holes_on_a_closed_surface_is_refused() -> None:
+    # a UV sphere's poles (fans of thin triangles) leave Y^c open next to the cones there: a pattern with gaps
+    from smocknb.errors import MeshError
+    from smocknb.seamless.design import build_yc
+
+    ball = trimesh.creation.uv_sphere(count=[40, 40])
+    with pytest.raises(MeshError, match="does not close on this closed surface"):
+        build_yc(np.asarray(ball.vertices), np.asarray(ball.faces), 4, 200)

@@ -321,7 +321,9 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
 
 
 def _small_torus() -> Mesh:
-    V, F = torus(24, 10, seed=2)  # at 100 lines its 7 cones leave one piece whose opening lies on itself
+    # at 100 lines its cones leave one piece whose opening lies on itself (seed 2 left a hole in Y^c there,
+    # which the field stage now refuses on a closed surface)
+    V, F = torus(24, 10, seed=5)
     return Mesh(V, F, name="small torus")
 
 

@@ -24,7 +24,7 @@ from ..geometry.cutgraph import cut_graph
 from ..geometry.foldrepair import Repair, repaired_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.latticerelax import relax_near_cones
-from ..geometry.meshops import turning_angles
+from ..geometry.meshops import boundary_edges, turning_angles
 from ..geometry.nrosy import NField, direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
 from ..seams import Seams
@@ -113,6 +113,8 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
                         "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
+    if len(boundary_edges(F)) == 0:
+        _refuse_holes(lm, lines)
     relaxed = 0
     if N in (3, 4):  # cells squeezed next to a cone by the rounding: relaxed along the surface
         lm, relaxed = relax_near_cones(lm, V, F)
@@ -125,6 +127,22 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
 # (20 cones) folded at 125 and 250 Y^c vertices and opened at 497 (bench/seamless_design.py --surfaces torus)
 VERTICES_PER_CONE = 25
 LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
+
+
+def _refuse_holes(lm: LatticeMesh, lines: int) -> None:
+    """Refuse a lattice with holes on a closed surface: its pattern would leave gaps in the sewn surface.
+
+    Seen on a UV sphere (every line count: the cells next to a cone at a pole, where a fan of thin triangles
+    meets, are not assembled, so the cone has valence 2) and once on an icosphere (N = 3 at 200 lines, where
+    150 and 300 lines close); ``bench/sphere_triangulations.py`` shows the refusals."""
+    rim = lm.boundary_vertices()
+    if not rim.any():
+        return
+    cones = int(np.count_nonzero(rim & (np.asarray(lm.singular) != 0)))
+    raise MeshError(f"the lattice Y^c does not close on this closed surface: {int(rim.sum())} of its vertices border a "
+                    f"hole ({cones} of them singular), so the pattern would leave gaps; try another --lines "
+                    f"(field__lines, e.g. {int(round(1.5 * lines, -1))}) or a more even triangulation (a fan of thin "
+                    "triangles around one vertex, as at a UV sphere's poles, leaves such holes).")
 
 
 def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, rounds: int = 2
