@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from closed_surfaces import torus
 
 from smocknb.geometry.nrosy import nfield
 
@@ -47,11 +48,23 @@ def test_unique_smoothest_field_is_kept(monkeypatch: pytest.MonkeyPatch) -> None
     assert sorted(np.unique(several.index[several.index != 0]).tolist()) == [1]
 
 
-def test_lattice_with_holes_on_a_closed_surface_is_refused() -> None:
-    # a UV sphere's poles (fans of thin triangles) leave Y^c open next to the cones there: a pattern with gaps
-    from smocknb.errors import MeshError
+def test_lattice_closes_round_a_fan_of_thin_triangles() -> None:
+    # the walk to a cell's corners round a UV sphere's pole crosses its 40 fan triangles: with a budget of
+    # lattice units over mean edges alone the cells next to the cone there were left out (a hole in Y^c)
     from smocknb.seamless.design import build_yc
 
     ball = trimesh.creation.uv_sphere(count=[40, 40])
-    with pytest.raises(MeshError, match="does not close on this closed surface"):
-        build_yc(np.asarray(ball.vertices), np.asarray(ball.faces), 4, 200)
+    yc = build_yc(np.asarray(ball.vertices), np.asarray(ball.faces), 4, 200).yc
+    assert not yc.boundary_vertices().any()
+    assert len(yc.V) - len(yc.edges()) + len(yc.F) == 2
+
+
+def test_lattice_with_holes_on_a_closed_surface_is_refused() -> None:
+    # this torus at 100 lines leaves one cell next to a cone out of Y^c: a pattern with a gap
+    from smocknb.errors import MeshError
+    from smocknb.seamless.design import build_yc
+
+    V, F = torus(24, 10, seed=2)
+    with pytest.raises(MeshError, match="does not close on this closed surface") as e:
+        build_yc(V, F, 3, 100)
+    assert "\n" not in str(e.value)

@@ -283,7 +283,10 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     else:
         cell_defs = [(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]), np.array([0.5, 0.5]))]
     elen = float(np.linalg.norm(V0[F0[:, 0]] - V0[F0[:, 1]], axis=1).mean())
-    steps = 4 * int(np.ceil(sm.h / max(elen, 1e-300))) + 12
+    # a walk to a corner may go round a vertex, crossing every face of its fan (a UV sphere's pole: 40 thin
+    # triangles): a budget of lattice units over mean edges alone left such cells out, and Y^c with a hole
+    fan = int(np.bincount(F0.ravel(), minlength=len(V0)).max(initial=0))
+    steps = 4 * int(np.ceil(sm.h / max(elen, 1e-300))) + 12 + 2 * fan
     out = []
     for cell, ctr in cell_defs:
         cfc, cq, cbary, csrc = _lattice_points(faces, coords - ctr)
