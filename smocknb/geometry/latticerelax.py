@@ -60,18 +60,6 @@ def squeeze_near_cones(lm: LatticeMesh, rings: int = 2) -> float:
     return float((L[m] / w[m]).min() / np.median(L[w == 1.0])) if m.any() else 1.0
 
 
-def _barycentric(P: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """(p, 3) barycentric coordinates of points P (p, 3) in triangles T (p, 3, 3)."""
-    a, b = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
-    c = P - T[:, 0]
-    aa, ab, bb = np.einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", a, b), np.einsum("ij,ij->i", b, b)
-    ca, cb = np.einsum("ij,ij->i", c, a), np.einsum("ij,ij->i", c, b)
-    det = np.maximum(aa * bb - ab * ab, 1e-300)
-    v = (bb * ca - ab * cb) / det
-    w = (aa * cb - ab * ca) / det
-    return np.stack([1.0 - v - w, v, w], axis=1)
-
-
 def relax_near_cones(lm: LatticeMesh, V: np.ndarray, F: np.ndarray, squeeze: float = SQUEEZE,
                      rings: int = RINGS, iterations: int = ITERATIONS) -> tuple[LatticeMesh, int]:
     """``Y^c`` with the vertices near its squeezed cones moved along the surface ``(V, F)``.
@@ -132,7 +120,7 @@ def relax_near_cones(lm: LatticeMesh, V: np.ndarray, F: np.ndarray, squeeze: flo
             move[lm.F[bad].ravel()] = False  # a cell would turn over: its corners stay from here on
             idx = np.flatnonzero(move)
     bary = np.array(lm.bary, dtype=np.float64)
-    bary[idx] = _barycentric(P[idx], V0[F0[face[idx]]])
+    bary[idx] = proj.barycentric(face[idx], P[idx])
     moved = int((np.linalg.norm(P - lm.V, axis=1) > 1e-12 * med).sum())
     out = replace(lm, V=P, face=face, bary=bary)
     if moved == 0 or squeeze_near_cones(out) <= squeeze_near_cones(lm):  # kept only where it helps

@@ -68,6 +68,17 @@ class SurfaceProjector:
         r = np.arange(len(P))
         return X[r, j], cand[r, j]
 
+    def barycentric(self, faces: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """(p, 3) — barycentric coordinates of ``X`` (p, 3) projected onto the planes of ``faces`` (p,)."""
+        T = self.V[self.F[faces]]
+        ab, ac = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
+        n = np.cross(ab, ac)
+        nn = np.maximum(np.sum(n * n, axis=1), 1e-300)
+        q = X - T[:, 0]
+        w1 = np.sum(np.cross(q, ac) * n, axis=1) / nn
+        w2 = np.sum(np.cross(ab, q) * n, axis=1) / nn
+        return np.stack([1 - w1 - w2, w1, w2], axis=1)
+
     def tangent_basis(self, faces: np.ndarray) -> np.ndarray:
         """(p, 3, 2) — orthonormal tangent vectors of the given faces (columns)."""
         n = self.normals[faces]

@@ -72,14 +72,7 @@ class SurfaceWalker:
 
     def barycentric(self, faces: np.ndarray, X: np.ndarray) -> np.ndarray:
         """(p, 3) — barycentric coordinates of ``X`` (p, 3) projected onto the planes of ``faces``."""
-        T = self.V[self.F[faces]]
-        ab, ac = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
-        n = np.cross(ab, ac)
-        nn = np.maximum(np.sum(n * n, axis=1), 1e-300)
-        q = X - T[:, 0]
-        w1 = np.sum(np.cross(q, ac) * n, axis=1) / nn
-        w2 = np.sum(np.cross(ab, q) * n, axis=1) / nn
-        return np.stack([1 - w1 - w2, w1, w2], axis=1)
+        return self.proj.barycentric(faces, X)
 
     def locate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest points of ``X`` (p, 3) on the mesh as (faces (p,), barycentric coordinates (p, 3))."""
