@@ -515,11 +515,19 @@ class _FixedNormal:
     def solve_damped(self, H: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Solve ``(H + diag(shift)) x = b``; raises ``np.linalg.LinAlgError`` when it is not positive definite."""
         if self.dense:
-            import scipy.linalg as sla
+            # LAPACK's potrf/potrs directly: what ``cho_factor``/``cho_solve`` call (bit for bit the same), without
+            # their wrappers' checks, which cost more than the factorization of the closing's small systems
+            from scipy.linalg.lapack import dpotrf, dpotrs
 
             A = H.copy()
             A[np.diag_indices(self.n)] += shift
-            return sla.cho_solve(sla.cho_factor(A, lower=True, check_finite=False), b, check_finite=False)
+            c, info = dpotrf(A, lower=1, clean=0, overwrite_a=1)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"the damped normal equations are not positive definite ({info})")
+            x, info = dpotrs(c, b, lower=1)
+            if info != 0:  # pragma: no cover - only for an illegal argument
+                raise np.linalg.LinAlgError(f"potrs failed ({info})")
+            return x
         if self.band is not None:
             return self.band.solve(H, shift, b)
         data = H.copy()
