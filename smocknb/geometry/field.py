@@ -115,15 +115,20 @@ def smoothness_operator(fr: FaceFrames) -> sp.csr_matrix:
     return sp.coo_matrix((vals, (rows, cols)), shape=(k, len(fr.area))).tocsr()
 
 
-def smoothest_field(fr: FaceFrames, D: sp.csr_matrix) -> np.ndarray:
-    """Unit-norm (area-weighted) minimiser of E_smooth: the lowest generalised eigenvector."""
+def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | None = None) -> np.ndarray:
+    """Unit-norm (area-weighted) minimiser of E_smooth: the lowest generalised eigenvector.
+
+    ``factors``: the :class:`ShiftedFactors` of ``(Dᴴ D, fr.area)`` when the caller has them (Alg. 2 uses
+    the same ones; the ordering is then computed once for both), else they are made here.
+    """
     m = len(fr.area)
-    A = _complex_to_real(D.conj().T @ D)
+    S = D.conj().T @ D
+    A = _complex_to_real(S)
     M = sp.diags(np.concatenate([fr.area, fr.area]))
     shift = 1e-8 * float(A.diagonal().mean())
     # shift-invert solves with (A + shift M) − σ M = A + 2 shift M, as the complex Hermitian matrix of half the
     # size (A is its real form) factorized without pivoting, instead of a pivoting LU of the real form
-    lu = ShiftedFactors(D.conj().T @ D, fr.area).factor(1.0, 2.0 * shift)
+    lu = (ShiftedFactors(S, fr.area) if factors is None else factors).factor(1.0, 2.0 * shift)
 
     def opinv(x: np.ndarray) -> np.ndarray:
         z = lu.solve(x[:m] + 1j * x[m:])
@@ -230,6 +235,14 @@ class ShiftedFactors:
         return _PermutedSolve(lu, self.old)
 
 
+def shifted_factors(fr: FaceFrames, D: sp.csr_matrix | None = None) -> ShiftedFactors:
+    """The :class:`ShiftedFactors` of ``Dᴴ D`` (the smoothness energy, ``D`` from :func:`smoothness_operator`
+    unless given) and the face areas: :func:`smoothest_field` and every iteration of
+    :func:`coupled_curl_free_fields` factor weighted sums of these two, so one ordering serves all."""
+    D = smoothness_operator(fr) if D is None else D
+    return ShiftedFactors((D.conj().T @ D).tocsc(), fr.area)
+
+
 class _PermutedSolve:
     """Solve with the factor of a symmetrically permuted matrix ``A[old][:, old]``."""
 
@@ -308,6 +321,7 @@ def coupled_curl_free_fields(
     tol: float = 1e-4,
     poisson: Any = None,
     grad_frames: FaceFrames | None = None,
+    factors: ShiftedFactors | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[FieldIteration]]:
     """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
 
@@ -320,10 +334,11 @@ def coupled_curl_free_fields(
 
     ``poisson`` replaces the exact projection on a disk by another integration (the periodic one of
     :mod:`.periodic` on cylinders and tori); ``grad_frames`` are then the frames of its (cut) mesh, whose
-    faces are those of ``fr``. The returned ``u, v`` live on that mesh's vertices.
+    faces are those of ``fr``. The returned ``u, v`` live on that mesh's vertices. ``factors``: the
+    :class:`ShiftedFactors` of ``E_smooth`` and the face areas, if already made (see :func:`shifted_factors`).
     """
-    D = smoothness_operator(fr)
-    factors = ShiftedFactors((D.conj().T @ D).tocsc(), fr.area)
+    if factors is None:
+        factors = shifted_factors(fr)
     poisson = Poisson(fr) if poisson is None else poisson
     gf = fr if grad_frames is None else grad_frames
     w = fr.area / fr.area.sum()

@@ -21,6 +21,7 @@ from ..geometry.field import (
     coupled_curl_free_fields,
     distortion,
     face_frames,
+    shifted_factors,
     smoothest_field,
     smoothness_operator,
 )
@@ -232,7 +233,9 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
                              "a pattern that closes (smocknb patterns).")
     check_topology(mesh)
     fr = face_frames(mesh.V, mesh.F)
-    U0 = smoothest_field(fr, smoothness_operator(fr))
+    D = smoothness_operator(fr)
+    factors = shifted_factors(fr, D) if mesh.is_disk else None  # one ordering for the eigen-solve and Alg. 2
+    U0 = smoothest_field(fr, D, factors)
     U0 = U0 * np.exp(1j * canonical_phase(mesh, fr, U0))  # no dependence on the eigen-solver's phase
     applied = 0.0
     if params.align == "boundary":
@@ -243,7 +246,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     U0 = U0 * np.exp(1j * applied)
     if not mesh.is_disk:
         return _compute_periodic(mesh, fr, U0, closing, params, applied)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations)
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations, factors=factors)
     uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
     if dist.flipped > 0.05 * len(mesh.F):
