@@ -1,11 +1,17 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5]
+    python bench/field_factor.py [--runs 5] [--alternatives]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
 and the largest difference of the two parameterizations (relative to its extent). "fresh" is the previous
 code path: ``spd_factor`` (minimum-degree ordering and factorization) of ``λ_s S + λ_c M`` every iteration.
+
+``--alternatives`` measures, on the same meshes, what else could replace the factorization of every
+iteration: one numeric factorization under other fill-reducing orderings (its CPU seconds and the nonzeros
+of ``L``), one solve for U and V, and conjugate gradients on ``λ S + λ_c M`` preconditioned by the factor of
+the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations to a relative residual of
+1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds.
 """
 
 from __future__ import annotations
@@ -19,6 +25,8 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 import smocknb.geometry.field as gf
 from smocknb.geometry.lsq import spd_factor
@@ -37,13 +45,89 @@ class Fresh:
         return spd_factor(a * self.S + b * self.M)
 
 
+def _cpu(f: Any, runs: int) -> tuple[float, Any]:
+    """Median CPU seconds of ``runs`` calls of ``f`` and its last result."""
+    ts, out = [], None
+    for _ in range(runs):
+        c = time.process_time()
+        out = f()
+        ts.append(time.process_time() - c)
+    return statistics.median(ts), out
+
+
+def _pcg(A: sp.csr_matrix, pre: Any, B: np.ndarray, rtol: float) -> tuple[np.ndarray, int]:
+    """Block CG for Hermitian positive definite ``A`` (columns of ``B`` at once), preconditioner ``pre``."""
+    X = np.zeros_like(B)
+    R = B.copy()
+    Z = pre.solve(R)
+    P = Z.copy()
+    rz = np.sum(np.conj(R) * Z, axis=0).real
+    bn = np.linalg.norm(B, axis=0)
+    k = 0
+    for k in range(1, 200):
+        AP = A @ P
+        alpha = rz / np.sum(np.conj(P) * AP, axis=0).real
+        X += alpha * P
+        R -= alpha * AP
+        if np.all(np.linalg.norm(R, axis=0) <= rtol * bn):
+            break
+        Z = pre.solve(R)
+        rz_new = np.sum(np.conj(R) * Z, axis=0).real
+        P = Z + (rz_new / rz) * P
+        rz = rz_new
+    return X, k
+
+
+def alternatives(meshes: list[Mesh], runs: int) -> None:
+    print("| mesh | faces | ordering | nnz(L) | factorization CPU ms |")
+    print("|---|---|---|---|---|")
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        sf = gf.shifted_factors(fr)
+        A = sf.matrix(1.0, 0.1)  # in the minimum-degree order already
+        orders = {"minimum degree (used)": np.arange(A.shape[0]),
+                  "COLAMD": np.argsort(spd_factor(A, "COLAMD").perm_c),
+                  "reverse Cuthill-McKee": np.asarray(reverse_cuthill_mckee(A.tocsr(), symmetric_mode=True))}
+        for name, old in orders.items():
+            Ap = A[old][:, old].tocsc()
+            Ap.sort_indices()
+            t, lu = _cpu(lambda Ap=Ap: spla.splu(Ap, permc_spec="NATURAL", panel_size=4,
+                                                 options={"SymmetricMode": True, "DiagPivotThresh": 0.0}), runs)
+            print(f"| {mesh.name} | {len(mesh.F)} | {name} | {lu.L.nnz} | {1e3 * t:.1f} |", flush=True)
+    print("\n| mesh | faces | factor of | CG iterations (rtol 1e-14) | CG CPU ms | one factorization CPU ms | "
+          "one solve (U, V) CPU ms | max |Δ| / max |X| |")
+    print("|---|---|---|---|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        sf = gf.shifted_factors(fr)
+        m = len(fr.area)
+        B = (rng.standard_normal((m, 2)) + 1j * rng.standard_normal((m, 2))) * fr.area[:, None]
+        lam = 1.0
+        t_fac, lu = _cpu(lambda: sf.factor(lam, 0.1), runs)
+        t_sol, _ = _cpu(lambda: lu.solve(B), runs)
+        for k in (1, 2, 4):
+            pre = sf.factor(lam / 0.8**k, 0.1)  # CG runs in the factor's (permuted) order: pre.lu, B[sf.old]
+            A = sf.matrix(lam, 0.1).tocsr()
+            t_cg, (X, its) = _cpu(lambda pre=pre, A=A: _pcg(A, pre.lu, B[sf.old], 1e-14), runs)
+            exact = lu.solve(B)[sf.old]
+            err = float(np.abs(X - exact).max() / np.abs(exact).max())
+            print(f"| {mesh.name} | {m} | λ / 0.8^{k} | {its} | {1e3 * t_cg:.1f} | {1e3 * t_fac:.1f} | "
+                  f"{1e3 * t_sol:.2f} | {err:.1e} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
     args = ap.parse_args()
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
+    if args.alternatives:
+        alternatives(meshes, args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     print("| mesh | faces | iterations | fresh CPU s | ordered once CPU s | speed-up | max Δuv / extent |")
     print("|---|---|---|---|---|---|---|")
     own = gf.ShiftedFactors
