@@ -11,7 +11,9 @@ code path: ``spd_factor`` (minimum-degree ordering and factorization) of ``λ_s 
 iteration: one numeric factorization under other fill-reducing orderings (its CPU seconds and the nonzeros
 of ``L``), one solve for U and V, and conjugate gradients on ``λ S + λ_c M`` preconditioned by the factor of
 the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations to a relative residual of
-1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds.
+1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds; and the smoothest
+field's eigen-solve (inverse iteration with the shifted factor, the Lanczos solve when it converges too
+slowly) against the Lanczos solve alone.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 import smocknb.geometry.field as gf
 from smocknb.geometry.lsq import spd_factor
 from smocknb.mesh import Mesh, builtin_mesh, load_mesh
+from smocknb.surfaces import realistic_surface
 
 REF = Path(__file__).resolve().parent.parent / ".." / "shared" / "meshes" / "reference"
 
@@ -64,7 +67,7 @@ def _pcg(A: sp.csr_matrix, pre: Any, B: np.ndarray, rtol: float) -> tuple[np.nda
     rz = np.sum(np.conj(R) * Z, axis=0).real
     bn = np.linalg.norm(B, axis=0)
     k = 0
-    for k in range(1, 200):
+    for k in range(1, 200):  # noqa: B007
         AP = A @ P
         alpha = rz / np.sum(np.conj(P) * AP, axis=0).real
         X += alpha * P
@@ -104,16 +107,37 @@ def alternatives(meshes: list[Mesh], runs: int) -> None:
         m = len(fr.area)
         B = (rng.standard_normal((m, 2)) + 1j * rng.standard_normal((m, 2))) * fr.area[:, None]
         lam = 1.0
-        t_fac, lu = _cpu(lambda: sf.factor(lam, 0.1), runs)
-        t_sol, _ = _cpu(lambda: lu.solve(B), runs)
+        t_fac, lu = _cpu(lambda: sf.factor(lam, 0.1), runs)  # noqa: B023
+        t_sol, _ = _cpu(lambda: lu.solve(B), runs)  # noqa: B023
         for k in (1, 2, 4):
             pre = sf.factor(lam / 0.8**k, 0.1)  # CG runs in the factor's (permuted) order: pre.lu, B[sf.old]
             A = sf.matrix(lam, 0.1).tocsr()
-            t_cg, (X, its) = _cpu(lambda pre=pre, A=A: _pcg(A, pre.lu, B[sf.old], 1e-14), runs)
+            t_cg, (X, its) = _cpu(lambda pre=pre, A=A: _pcg(A, pre.lu, B[sf.old], 1e-14), runs)  # noqa: B023
             exact = lu.solve(B)[sf.old]
             err = float(np.abs(X - exact).max() / np.abs(exact).max())
             print(f"| {mesh.name} | {m} | λ / 0.8^{k} | {its} | {1e3 * t_cg:.1f} | {1e3 * t_fac:.1f} | "
                   f"{1e3 * t_sol:.2f} | {err:.1e} |", flush=True)
+
+
+def eigen_solves(meshes: list[Mesh], runs: int) -> None:
+    """`smoothest_field` as it runs (inverse iteration first) against the shift-invert Lanczos solve alone."""
+    print("\n| mesh | faces | inverse iteration converged | smoothest_field CPU ms | Lanczos alone CPU ms | "
+          "max |Δ U| (phase removed) |")
+    print("|---|---|---|---|---|---|")
+    own = gf._inverse_iteration
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        D = gf.smoothness_operator(fr)
+        sf = gf.shifted_factors(fr, D)
+        t_new, U = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
+        gf._inverse_iteration = lambda lu, area: None  # type: ignore[assignment]
+        t_old, U0 = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
+        gf._inverse_iteration = own  # type: ignore[assignment]
+        shift = 1e-8 * float(gf._complex_to_real(D.conj().T @ D).diagonal().mean())
+        ok = own(sf.factor(1.0, 2.0 * shift), fr.area) is not None
+        ph = np.vdot(U, U0)
+        print(f"| {mesh.name} | {len(mesh.F)} | {'yes' if ok else 'no (Lanczos ran)'} | {1e3 * t_new:.1f} | "
+              f"{1e3 * t_old:.1f} | {np.abs(U * ph / abs(ph) - U0).max():.1e} |", flush=True)
 
 
 def main() -> None:
@@ -126,6 +150,7 @@ def main() -> None:
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
     if args.alternatives:
         alternatives(meshes, args.runs)
+        eigen_solves(meshes + [realistic_surface("bumpy_cap"), realistic_surface("shell")], args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         return
     print("| mesh | faces | iterations | fresh CPU s | ordered once CPU s | speed-up | max Δuv / extent |")

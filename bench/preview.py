@@ -1,6 +1,6 @@
 """Preview (ARAP) time at several fabric resolutions: setup, per iteration, total (README table).
 
-    python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare]
+    python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare] [--phases]
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box
@@ -9,6 +9,9 @@ global step (SuperLU and CHOLMOD through ``cholespy``) in one process, so their 
 the same machine load. The CPU columns (this process's CPU seconds) are the ones to read on a loaded
 machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy" is the final
 energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
+``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions
+(local step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's
+conjugate gradients (the system that also holds the pleat hints).
 """
 
 from __future__ import annotations
@@ -29,7 +32,35 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--sizes", default="25000,50000,100000,200000")
 ap.add_argument("--iterations", type=int, default=10)
 ap.add_argument("--compare", action="store_true", help="run SuperLU and CHOLMOD side by side")
+ap.add_argument("--phases", action="store_true", help="CPU time of one iteration's parts")
 args = ap.parse_args()
+phases: list[str] = []
+
+
+def _ms(f, runs: int = 5) -> float:
+    ts = []
+    for _ in range(runs):
+        c = time.process_time()
+        f()
+        ts.append(time.process_time() - c)
+    return 1e3 * float(np.median(ts))
+
+
+def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
+    """One table row: CPU ms of the parts of an ARAP iteration at positions ``V`` (merged ids as ``V``)."""
+    X = np.zeros((arap.m, 3))
+    X[arap.rep] = V
+    free, fx, lu, Lfk = arap._system(False)
+    local = _ms(lambda: arap._flat_local(X))
+    tok = arap._flat_local(X)  # the token of the last local step stands for its rotations
+    b = arap.rhs(tok)
+    rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
+    free1, fx1, lu1, Lfk1 = arap._system(True)
+    rhs1 = np.ascontiguousarray(b[free1] - Lfk1 @ X[fx1])
+    parts = [local, _ms(lambda: arap.rhs(tok)), _ms(lambda: lu.solve(rhs)), _ms(lambda: arap.energy(X, tok)),
+             _ms(lambda: lu1.solve(rhs1), 3)]
+    return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + " |"
+
 methods = ("superlu", "cholmod") if args.compare else ("auto",)
 
 
@@ -73,6 +104,14 @@ for target in (int(s) for s in args.sizes.split(",")):
               f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c1 - c0:.2f} | {c2 - c1:.2f} | "
               f"{c3 - c2:.2f} | {c3 - c0:.2f} | "
               f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
+        if args.phases and arap.flat:
+            phases.append(iteration_phases(arap, V))
+
+if phases:
+    print("\n| vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
+          "first iteration's CG CPU ms |")
+    print("|---|---|---|---|---|---|")
+    print("\n".join(phases), flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
 print("\n| vertices | factorization | stage (s) | stage CPU (s) | iterations | distance mean | distance max | "

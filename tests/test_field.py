@@ -263,3 +263,22 @@ def test_history_records_the_change_that_stops_alg2(saddle):
     first = int(np.flatnonzero(changes < tol)[0])
     assert len(hist) == first + 1
     np.testing.assert_allclose([h.change for h in hist], changes[: first + 1], rtol=1e-9)
+
+
+def test_smoothest_field_by_inverse_iteration_equals_the_lanczos_solve(monkeypatch):
+    """The inverse iteration that `smoothest_field` tries first gives the shift-invert Lanczos solve's field
+    (up to the global phase, which the field stage fixes) to round-off; when it cannot converge within its
+    step budget it returns None and the Lanczos solve runs."""
+    import smocknb.geometry.field as gf
+
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    U = smoothest_field(fr, D)
+    sf = gf.shifted_factors(fr, D)
+    shift = 1e-8 * float(gf._complex_to_real(D.conj().T @ D).diagonal().mean())
+    assert gf._inverse_iteration(sf.factor(1.0, 2.0 * shift), fr.area, max_iterations=1) is None
+    monkeypatch.setattr(gf, "_inverse_iteration", lambda lu, area: None)  # the Lanczos path alone
+    U_ref = smoothest_field(fr, D)
+    ph = np.vdot(U, U_ref)
+    np.testing.assert_allclose(U * ph / abs(ph), U_ref, atol=1e-11)

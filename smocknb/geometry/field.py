@@ -129,6 +129,9 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
     # shift-invert solves with (A + shift M) − σ M = A + 2 shift M, as the complex Hermitian matrix of half the
     # size (A is its real form) factorized without pivoting, instead of a pivoting LU of the real form
     lu = (ShiftedFactors(S, fr.area) if factors is None else factors).factor(1.0, 2.0 * shift)
+    z = _inverse_iteration(lu, fr.area)
+    if z is not None:
+        return z / np.maximum(np.abs(z), 1e-300)
 
     def opinv(x: np.ndarray) -> np.ndarray:
         z = lu.solve(x[:m] + 1j * x[m:])
@@ -147,6 +150,33 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
             x /= np.sqrt(x @ (M @ x))
     z = x[:m] + 1j * x[m:]
     return z / np.maximum(np.abs(z), 1e-300)
+
+
+def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol: float = 1e-13) -> np.ndarray | None:
+    """The lowest generalised eigenvector of ``(S, M)`` by inverse iteration with the factor ``lu`` of
+    ``S + 2 shift M`` (the operator of the shift-invert Lanczos solve, in complex form): ``x ← lu⁻¹ M x``,
+    M-normalised, until its direction (up to a global phase, which the caller fixes) changes by less than
+    ``tol`` (M-norm). Each step divides the error by ``λ₂ / λ₁``; a gap too small to get there within
+    ``max_iterations`` steps (then ``None``: the caller runs the Lanczos solve) would also leave the error
+    above round-off, so a returned vector is the eigenvector to about ``tol``. The rate is measured from the
+    changes of successive steps, and a solve that would not get there in time is given up after 5 steps."""
+    x = np.ones(len(area), dtype=np.complex128)  # deterministic start, as the Lanczos solve's
+    x /= np.sqrt(area.sum())
+    prev = np.inf
+    for k in range(1, max_iterations + 1):
+        y = lu.solve(area * x)
+        y /= np.sqrt(float(area @ (y.real**2 + y.imag**2)))
+        p = np.vdot(y, area * x)  # the phase that best maps y onto x
+        d = y * (p / max(abs(p), 1e-300)) - x
+        x = y
+        change = float(np.sqrt(area @ (d.real**2 + d.imag**2)))
+        if change < tol:
+            return x
+        rate = change / prev
+        if k >= 5 and (rate >= 1.0 or change * rate ** (max_iterations - k) > tol):
+            return None  # too slow: the Lanczos solve is cheaper
+        prev = change
+    return None
 
 
 class Poisson:
