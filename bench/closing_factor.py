@@ -1,4 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
+[--wrappers]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -6,10 +7,17 @@ forward-design tool's radial braid) are closed twice in this process, once with 
 once with SuperLU (``BAND_MAX_WORK = 0``), alternately, three times each; the script prints the median CPU
 seconds of ``close_tangram``, the number of factorizations and the bandwidth. Both must give the same
 verdict.
+
+``--wrappers`` instead closes the unit cells of the side-by-side cases (LEAF, ARROW, BOX, TWISTED_SQUARE),
+whose normal equations are small and dense, with the damped solve as it is (LAPACK's ``potrf``/``potrs``
+called directly) and through SciPy's ``cho_factor``/``cho_solve`` (the previous code), alternately, and
+prints median CPU seconds, the Levenberg–Marquardt iterations and whether the closed cells are bit for bit
+equal.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -28,7 +36,46 @@ def radial(m: int, n: int, growth: float = 1.09) -> FinitePattern:
                          faces=p.faces, lines=p.lines)
 
 
+def _wrapped_solve(self, H, shift, b):  # type: ignore[no-untyped-def]
+    """The previous dense damped solve: SciPy's Cholesky wrappers (other cases as the current code)."""
+    if not self.dense:
+        return own_solve(self, H, shift, b)
+    import scipy.linalg as sla
+
+    A = H.copy()
+    A[np.diag_indices(self.n)] += shift
+    return sla.cho_solve(sla.cho_factor(A, lower=True, check_finite=False), b, check_finite=False)
+
+
+own_solve = lsq._FixedNormal.solve_damped
+
+
+def wrappers(runs: int = 5) -> None:
+    print("| pattern | LM iterations | LAPACK CPU (s) | SciPy wrappers CPU (s) | ratio | same closed cell |")
+    print("|---|---|---|---|---|---|")
+    for name in ("leaf", "arrow", "box", "twisted_square"):
+        pat = load_pattern(name)
+        t: dict[str, list[float]] = {"own": [], "wrapped": []}
+        out: dict[str, np.ndarray] = {}
+        its = 0
+        for _ in range(runs):
+            for kind, fn in (("own", own_solve), ("wrapped", _wrapped_solve)):
+                lsq._FixedNormal.solve_damped = fn  # type: ignore[method-assign]
+                t0 = time.process_time()
+                res = close_tangram(pat)
+                t[kind].append(time.process_time() - t0)
+                out[kind] = res.X_closed
+                its = sum(c.iterations for c in res.path)
+        lsq._FixedNormal.solve_damped = own_solve  # type: ignore[method-assign]
+        a, b = float(np.median(t["own"])), float(np.median(t["wrapped"]))
+        same = "yes" if np.array_equal(out["own"], out["wrapped"]) else "no"
+        print(f"| {name} | {its} | {a:.3f} | {b:.3f} | {b / a:.2f}× | {same} |", flush=True)
+
+
 def main() -> None:
+    if "--wrappers" in sys.argv:
+        wrappers()
+        return
     default = lsq.BAND_MAX_WORK
     counts = {"n": 0}
     solve = lsq._FixedNormal.solve_damped

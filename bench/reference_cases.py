@@ -1,13 +1,14 @@
 """The side-by-side cases of DESIGN.md §4: per-stage seconds (medians of 3) beside the authors' C++ code.
 
-    python bench/reference_cases.py [--runs 3]
+    python bench/reference_cases.py [--runs 3] [--until STAGE]
 
 Meshes are read from ``../shared/meshes/reference/`` next to the repository (skipped when absent). Each
 run is a fresh Pipeline (closing included, nothing cached), preview included; "total" is the sum of the
 stages. Every stage column shows wall seconds and, in parentheses, CPU seconds of this process (on a
 shared machine the wall time also counts the other processes' turns); "total CPU" is the whole run's.
 The C++ figures and the goals (5x faster) are those of DESIGN.md §4, measured on the same kind of
-2-core machine; absolute seconds move by about ±30 % with the load of the machine.
+2-core machine; absolute seconds move by about ±30 % with the load of the machine. ``--until STAGE`` runs
+the stages up to that one only (for side-by-side runs of two versions of one stage: ``bench/side_by_side.py``).
 """
 
 from __future__ import annotations
@@ -36,38 +37,49 @@ STAGES = ("closing", "field", "cut", "open", "optimize", "preview")
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--until", choices=STAGES, default=STAGES[-1], help="last stage to run")
     args = ap.parse_args()
-    print("| case | lines | " + " | ".join(STAGES) + " | optimize | total | total CPU | C++ optimize | C++ total | "
-          "goal optimize | goal total | E_shape |")
-    print("|---|---|" + "---|" * len(STAGES) + "---|---|---|---|---|---|---|---|")
+    stages = STAGES[: STAGES.index(args.until) + 1]
+    full = stages == STAGES
+    if full:
+        print("| case | lines | " + " | ".join(stages) + " | optimize | total | total CPU | C++ optimize | C++ total | "
+              "goal optimize | goal total | E_shape |")
+        print("|---|---|" + "---|" * len(stages) + "---|---|---|---|---|---|---|---|")
+    else:
+        print("| case | " + " | ".join(stages) + " | total | total CPU |")
+        print("|---|" + "---|" * len(stages) + "---|---|")
     for mesh_name, pattern, lines, cpp_opt, cpp_tot, goal_opt, goal_tot in CASES:
         path = REF / f"{mesh_name}.obj"
         if not path.is_file():
             print(f"| {mesh_name}, {pattern} | skipped: {path} not found |")
             continue
         mesh = load_mesh(str(path))
-        per_stage: dict[str, list[float]] = {s: [] for s in STAGES}
+        per_stage: dict[str, list[float]] = {s: [] for s in stages}
         totals, cpus = [], []
-        cpu_stage: dict[str, list[float]] = {s: [] for s in STAGES}
+        cpu_stage: dict[str, list[float]] = {s: [] for s in stages}
         for _ in range(args.runs):
             p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
             c_run = time.process_time()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                for s in STAGES:  # one stage at a time (each reuses the ones before): CPU seconds per stage
+                for s in stages:  # one stage at a time (each reuses the ones before): CPU seconds per stage
                     c0 = time.process_time()
                     p.run(until=s)
                     cpu_stage[s].append(time.process_time() - c0)
             cpus.append(time.process_time() - c_run)
-            for s in STAGES:
+            for s in stages:
                 per_stage[s].append(p.timings[s])
-            totals.append(sum(p.timings[s] for s in STAGES))
+            totals.append(sum(p.timings[s] for s in stages))
         med = {s: statistics.median(v) for s, v in per_stage.items()}
         tot = statistics.median(totals)
         g_opt = f"≤ {goal_opt}" if goal_opt is not None else "–"
         cmed = {s: statistics.median(v) for s, v in cpu_stage.items()}
+        if not full:
+            print(f"| {mesh_name}, {pattern} | " + " | ".join(f"{med[s]:.3f} ({cmed[s]:.3f})" for s in stages)
+                  + f" | {tot:.2f} | {statistics.median(cpus):.2f} |", flush=True)
+            continue
         print(f"| {mesh_name}, {pattern} | {p.cut.n_lines} | "
-              + " | ".join(f"{med[s]:.3f} ({cmed[s]:.3f})" for s in STAGES)
+              + " | ".join(f"{med[s]:.3f} ({cmed[s]:.3f})" for s in stages)
               + f" | {med['optimize']:.3f} ({cpp_opt / max(med['optimize'], 1e-9):.1f}× C++) | {tot:.2f} "
               f"({cpp_tot / tot:.1f}× C++) | {statistics.median(cpus):.2f} | {cpp_opt} | {cpp_tot} | {g_opt} | "
               f"≤ {goal_tot} | {p.optimize.E_shape:.1e} |", flush=True)
