@@ -26,6 +26,9 @@ import numpy as np
 
 import smocknb
 from smocknb.export import write_design
+from smocknb.geometry.arap import subdivide as subdivide_mesh
+from smocknb.geometry.subdivision import loop_subdivide
+from smocknb.mesh import clean_mesh
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import check_pattern
@@ -41,8 +44,15 @@ def closing_translational() -> list[str]:
 
 
 def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto",
-        max_outer: int | None = None, noise: float = 0.15, extra: dict | None = None) -> dict:
+        max_outer: int | None = None, noise: float = 0.15, extra: dict | None = None, subdivide: int = 0,
+        loop: int = 0) -> dict:
     mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=noise)
+    if subdivide:
+        T, V, _ = subdivide_mesh(mesh.F, mesh.V, levels=subdivide)  # the same surface, finer triangles
+        mesh = clean_mesh(V, T, name=mesh.name)
+    if loop:
+        V, T = loop_subdivide(mesh.V, mesh.F, levels=loop)  # finer and smoother: the facet noise averaged out
+        mesh = clean_mesh(V, T, name=mesh.name)
     sched = {} if max_outer is None else {"optimize__schedule": "custom", "optimize__max_outer": max_outer}
     pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, optimize__slide=slide, **sched, **(extra or {}))
     t0 = time.perf_counter()
@@ -87,8 +97,12 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=None)
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--subdivide", type=int, default=0,
+                    help="midpoint-subdivide each surface this many times (4x the triangles each, the same surface)")
     ap.add_argument("--slide", default="auto", choices=("auto", "always", "never"),
                     help="optimize__slide (never: the paper's method, closed points fixed)")
+    ap.add_argument("--loop", type=int, default=0,
+                    help="Loop-subdivide each surface this many times (4x the triangles each, smoothed)")
     ap.add_argument("--noise", type=float, default=0.15,
                     help="per-vertex noise of the surfaces (fraction of the local edge length; 0: smooth facets)")
     ap.add_argument("--max-outer", type=int, default=None,
@@ -106,7 +120,7 @@ def main() -> None:
     for n in a.lines:
         for s in a.surfaces:
             for p in patterns:
-                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer, a.noise, extra)
+                r = run(s, p, n, a.vertices, a.seed, a.slide, a.max_outer, a.noise, extra, a.subdivide, a.loop)
                 rows.append(r)
                 if "error" in r:
                     print(f"| {s} | {p} | {n} | refused: {r['error'].split(',')[0]} ||||||||||||", flush=True)

@@ -446,6 +446,8 @@ def not_converged_banner(pipe: Any) -> str:
         why.append("stopped early")
     if getattr(opt, "stall", ""):  # a seamless design: where E_shape stalls and what to try
         why.append(opt.stall)
+    if getattr(opt, "advice", ""):  # a translational one: why it missed the tolerance (coarse mesh, bracing)
+        why.append(opt.advice)
     from .stages.seamless_optimize import SEAM_TOLERANCE
 
     mism = getattr(opt, "seam_mismatch", None)  # a seamless design whose seam sides differ in length

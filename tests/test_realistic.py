@@ -123,3 +123,49 @@ def test_sliding_points_return_to_the_mesh_the_better_way():
         d = np.linalg.norm(P - np.repeat(s.Z, len(T), axis=0), axis=1).reshape(len(s.Z), len(T)).min(axis=1)
         assert d.max() < 1e-9
         assert s.B.shape == (200, 3, 2) and np.allclose(np.einsum("pkq,pk->pq", s.B, mesh.face_normals[s.faces]), 0)
+
+
+def test_closed_edge_span_counts_mesh_edges_along_a_closed_edge():
+    """The span (closed-edge length in local mesh edge lengths) doubles when the mesh has four times the
+    vertices; the advice appears below the measured threshold only, with fewer lines in proportion."""
+    import numpy as np
+
+    from smocknb.geometry.locate import TriangleLocator
+    from smocknb.geometry.resolution import COARSE_SPAN, closed_edge_span, coarse_mesh_advice
+
+    rng = np.random.default_rng(3)
+    spans = []
+    for nv in (600, 2400):
+        mesh = realistic_surface("mixed", n_vertices=nv)
+        P = rng.uniform(-0.5, 0.5, (300, 2))
+        ends = np.concatenate([P, P + 0.15 * np.array([[0.6, 0.8]])])
+        tri, bary = TriangleLocator(mesh.V[:, :2], mesh.F).locate(ends)  # a height field: straight down
+        Z = np.einsum("pi,pik->pk", bary, mesh.V[mesh.F[tri]])
+        pairs = np.column_stack([np.arange(300), 300 + np.arange(300)])
+        spans.append(closed_edge_span(mesh.V, mesh.F, Z, pairs))
+    assert 1.7 < spans[1] / spans[0] < 2.3, spans
+    assert coarse_mesh_advice(COARSE_SPAN, 1000) == "" and coarse_mesh_advice(3.0, 1000) == ""
+    text = coarse_mesh_advice(0.75, 1000)
+    assert "coarser than the pattern" in text and "at most about 250 lines" in text and "4.0x the vertices" in text
+
+
+def test_loop_subdivision_keeps_planes_and_disks():
+    import numpy as np
+
+    from smocknb.geometry.subdivision import loop_subdivide
+    from smocknb.mesh import clean_mesh
+
+    mesh = realistic_surface("shell", n_vertices=300)
+    P = np.column_stack([mesh.V[:, :2], 0.3 * mesh.V[:, 0] - 0.2 * mesh.V[:, 1]])
+    V, F = loop_subdivide(P, mesh.F, levels=2)
+    assert len(F) == 16 * len(mesh.F)
+    np.testing.assert_allclose(V[:, 2], 0.3 * V[:, 0] - 0.2 * V[:, 1], atol=1e-12)
+    V, F = loop_subdivide(mesh.V, mesh.F)
+    sub = clean_mesh(V, F)
+    assert sub.is_disk and len(sub.V) == len(V)
+    # smoothing: the z noise of the facets shrinks (second differences along edges)
+    def roughness(Vx, Fx):
+        n = np.cross(Vx[Fx[:, 1]] - Vx[Fx[:, 0]], Vx[Fx[:, 2]] - Vx[Fx[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return float(np.std(n[:, 2]))
+    assert roughness(V, F) < roughness(mesh.V, mesh.F)

@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import DampedNormal, ReusedFactorSolver
+from ..geometry.resolution import closed_edge_span, coarse_mesh_advice
 from ..geometry.threads import serial_blas
 from ..geometry.walk import SurfaceWalker
 from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
@@ -104,6 +105,7 @@ class OptimizeResult(ResultDisplay):
     stopped: bool = False
     Y_closed: np.ndarray | None = None
     validity: Validity | None = None
+    advice: str = ""  # why a run that missed the tolerance did and what to do, when measured ('' otherwise)
 
     @property
     def reached_tolerance(self) -> bool:
@@ -629,27 +631,44 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
         why = (f"E_shape = {last.E_shape:.3g} after {len(hist)} outer iterations (tolerance {params.tolerance:g})"
                if not reached else "")
         n_edges, motions = len(op.rigid_edges), 2 * len(op.X_open) - 3
-        if not reached and n_edges > motions:
+        advice = _coarse_mesh_advice(inputs["cut"], op, last.Y_closed) if not reached else ""
+        if not advice and not reached and n_edges > motions and not getattr(inputs["cut"], "seamless", False):
             # measured on the realistic surfaces (bench/realistic.py, bench/slide_stall.py): the rest of E_shape
             # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
             # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
-            # monkey_saddle: best 1.8e-4 in 300 rounds), fewer or more lines (150: best 2.2e-3; 600: 2.4e-3) nor
-            # a noise-free mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance: none is suggested
-            why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                    "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
-                    "points sliding on this surface could remove only by large moves: try a pattern that is not "
-                    "over-braced (arrow, braid, heart, leaf and twisted_square converge on all of smocknb's "
-                    "realistic test surfaces at 300 lines)")
+            # monkey_saddle: best 1.8e-4 in 300 rounds), more lines, sliding from the start nor a noise-free
+            # mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance; BOX and TWISTED_SQUARE do
+            advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
+                      "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
+                      "points sliding on this surface could remove only by large moves: try twisted_square (no two "
+                      "rigid edges join the same stitching lines) or box, which converge on all six of smocknb's "
+                      "realistic test surfaces at 300 lines")
+        if advice:
+            why += "; " + advice
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
                 f"{val.stitch_crossings + val.stitch_edge_crossings} stitching-line crossings, {val.flipped} flipped "
                 "faces)")
         warnings.warn(f"optimize {how}: {why}.", RuntimeWarning, stacklevel=3)
+    else:
+        advice = ""
     return OptimizeResult(Y_open=last.Y, history=tuple(hist), E_shape=last.E_shape, E_pleat=last.E_pleat,
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
-                          params=params, stopped=stopped, validity=val,
+                          params=params, stopped=stopped, validity=val, advice=advice,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
+    """The remedy line when the target mesh is coarser than the pattern (:mod:`smocknb.geometry.resolution`),
+    '' otherwise or without a mesh (a seamless design reports its own stall)."""
+    mesh = getattr(cut, "mesh", None)
+    if mesh is None or getattr(cut, "seamless", False) or not len(op.rigid_edges):
+        return ""
+    Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
+    pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return coarse_mesh_advice(closed_edge_span(mesh.V, mesh.F, Zc, pairs), int(cut.n_lines))
 
 
 def _routing_pleats(cut: Any) -> list[np.ndarray] | None:

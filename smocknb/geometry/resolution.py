@@ -1,0 +1,72 @@
+"""Is the mesh finer than the pattern? The length of a closed edge (two stitching lines a rigid edge joins)
+against the size of the mesh's faces there.
+
+A mesh's facets carry its roughness (scan noise, a coarse export): where a closed edge spans about one mesh
+edge, the chords between closed points take that roughness at the scale of a cell, and the targets of an
+over-braced Tangram (BOX, BRICK) stop being lengths a planar fabric can have. Measured with
+``python bench/realistic.py --lines 1000 --vertices V --patterns box`` on smocknb's realistic surfaces
+(facet noise 0.15 of the local edge length): at 1,000 lines and a median span of 0.94 mesh edges (1,500
+vertices) BOX converges on two of six, at 1.3 (3,000 vertices) on neither saddle, at 1.9 (6,000 vertices) on
+five of six; at 300 lines on 1,500 vertices (1.65) on all six. Near the tolerance single runs vary (a
+600-vertex saddle at 400 lines, span 0.9, converges), so the span explains a failure, it does not predict
+one; README "Realistic surfaces".
+
+>>> import numpy as np
+>>> V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]]); F = np.array([[0, 1, 2], [1, 3, 2]])
+>>> Z = np.array([[0.1, 0.1, 0], [0.9, 0.9, 0]]); round(closed_edge_span(V, F, Z, np.array([[0, 1]])), 3)
+0.994
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .project import SurfaceProjector
+
+# below this median span (closed-edge length / local mesh edge length) the mesh is coarser than the pattern
+COARSE_SPAN = 1.5
+
+
+def closed_edge_span(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndarray,
+                     projector: SurfaceProjector | None = None) -> float:
+    """Median over ``pairs`` of the closed edge's length in mesh edge lengths at its ends.
+
+    Parameters
+    ----------
+    V : (n, 3) float64 ; F : (m, 3) int64 — the target mesh
+    Z : (L, 3) float64 — closed points (on or near the mesh)
+    pairs : (k, 2) int64 — closed edges (indices into ``Z``)
+    projector : an existing :class:`SurfaceProjector` of the mesh (built when None)
+
+    Returns
+    -------
+    float — ``median(|Z_a − Z_b| / ((e(a) + e(b)) / 2))`` with ``e`` the mean edge length of the face a closed
+    point lies on; ``inf`` without pairs
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(pairs) == 0:
+        return float("inf")
+    proj = projector if projector is not None else SurfaceProjector(V, F)
+    _, faces = proj.project(np.asarray(Z, dtype=np.float64))
+    T = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
+    face_edge = (np.linalg.norm(T[:, 1] - T[:, 0], axis=1) + np.linalg.norm(T[:, 2] - T[:, 1], axis=1)
+                 + np.linalg.norm(T[:, 0] - T[:, 2], axis=1)) / 3
+    local = 0.5 * (face_edge[faces[pairs[:, 0]]] + face_edge[faces[pairs[:, 1]]])
+    chord = np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)
+    return float(np.median(chord / np.maximum(local, 1e-300)))
+
+
+def coarse_mesh_advice(span: float, lines: int) -> str:
+    """One line for a design whose mesh is coarser than its pattern ('' when ``span`` ≥ :data:`COARSE_SPAN`):
+    the span, and the remedies (fewer lines, a finer mesh; the span grows like 1/√lines and like √vertices)."""
+    if not span < COARSE_SPAN:
+        return ""
+    fewer = max(1, int(lines * (span / COARSE_SPAN) ** 2))
+    finer = (COARSE_SPAN / span) ** 2
+    return (f"the mesh is coarser than the pattern: a closed edge spans {span:.2g} mesh edges (median; below "
+            f"{COARSE_SPAN:g} the facets' roughness is at the scale of a cell, and most measured box and brick "
+            f"designs miss the tolerance): use at most about {fewer} lines, or a mesh with {finer:.1f}x the "
+            "vertices that resolves the surface (subdividing this mesh does not help: it keeps the facets)")
+
+
+__all__ = ["COARSE_SPAN", "closed_edge_span", "coarse_mesh_advice"]
