@@ -22,8 +22,10 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 # on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed) and is reported as not converged; every
 # other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
-# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap and shell, BRICK
-# on none: their residual lies in the self-stresses of the over-braced fabric (bench/slide_stall.py), README
+# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) on the 1,500-vertex surfaces a closed edge
+# spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
+# coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
+# turtle_shell and wavy_lily; README "Realistic surfaces"
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
@@ -71,6 +73,38 @@ def test_box_converges_at_1000_lines_on_bumpy_cap(tmp_path):
     pipe, rep, data, chk = design(tmp_path, "bumpy_cap", "box", lines=1000)
     assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
     assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("surface, pattern", [("monkey_saddle", "box"), ("mixed", "box"), ("turtle_shell", "box"),
+                                              ("turtle_shell", "brick"), ("wavy_lily", "brick")])
+def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface, pattern):
+    pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
+    assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+def test_a_mesh_coarser_than_the_pattern_is_named_with_its_remedy(tmp_path):
+    """BOX at 1,000 lines on a 1,500-vertex surface misses the tolerance and says why (a closed edge spans about
+    one mesh edge) on the report's one line; the remedy it names, fewer lines, converges (300 lines: above)."""
+    pipe, rep, data, chk = design(tmp_path, "wavy_lily", "box", lines=1000)
+    assert not pipe.optimize.converged
+    assert_honest(pipe, rep, data, chk)
+    assert "coarser than the pattern" in rep["not_converged"] and "lines" in pipe.optimize.advice
+    lines = int(pipe.optimize.advice.split("at most about ")[1].split()[0])
+    assert 250 < lines < 700, pipe.optimize.advice
+    pipe2, rep2, data2, chk2 = design(tmp_path / "fewer", "wavy_lily", "box", lines=lines)
+    assert pipe2.optimize.converged, (lines, pipe2.optimize.E_shape, chk2)
+
+
+@pytest.mark.slow
+def test_brick_on_the_saddle_names_a_pattern_that_converges_there(tmp_path):
+    pipe, rep, data, chk = design(tmp_path, "monkey_saddle", "brick")
+    assert not pipe.optimize.converged and "over-braced" in rep["not_converged"]
+    assert "twisted_square" in pipe.optimize.advice
+    pipe2, *_ = design(tmp_path / "ts", "monkey_saddle", "twisted_square")
+    assert pipe2.optimize.converged
 
 
 @pytest.mark.parametrize("pattern, shared", [("brick", True), ("box", True), ("twisted_square", False)])
