@@ -94,13 +94,13 @@ def test_a_mesh_coarser_than_the_pattern_is_named_with_its_remedy(tmp_path):
     assert "coarser than the pattern" in rep["not_converged"] and "lines" in pipe.optimize.advice
     lines = int(pipe.optimize.advice.split("at most about ")[1].split()[0])
     assert 250 < lines < 700, pipe.optimize.advice
-    pipe2, rep2, data2, chk2 = design(tmp_path / "fewer", "wavy_lily", "box", lines=lines)
+    pipe2, _rep2, _data2, chk2 = design(tmp_path / "fewer", "wavy_lily", "box", lines=lines)
     assert pipe2.optimize.converged, (lines, pipe2.optimize.E_shape, chk2)
 
 
 @pytest.mark.slow
 def test_brick_on_the_saddle_names_a_pattern_that_converges_there(tmp_path):
-    pipe, rep, data, chk = design(tmp_path, "monkey_saddle", "brick")
+    pipe, rep, _data, _chk = design(tmp_path, "monkey_saddle", "brick")
     assert not pipe.optimize.converged and "over-braced" in rep["not_converged"]
     assert "twisted_square" in pipe.optimize.advice
     pipe2, *_ = design(tmp_path / "ts", "monkey_saddle", "twisted_square")
