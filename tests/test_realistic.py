@@ -203,3 +203,36 @@ def test_loop_subdivision_keeps_planes_and_disks():
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         return float(np.std(n[:, 2]))
     assert roughness(V, F) < roughness(mesh.V, mesh.F)
+
+
+def test_taubin_smoothing_removes_facet_noise_and_keeps_the_rim():
+    import numpy as np
+
+    from smocknb.geometry.smoothing import taubin_smooth
+    from smocknb.geometry.walk import face_neighbours
+
+    noisy, clean = realistic_surface("bumpy_cap", n_vertices=800), realistic_surface("bumpy_cap", 800, noise=0.0)
+    nb = face_neighbours(noisy.F)
+
+    def dihedral(V):  # mean angle between the normals of adjacent faces (degrees)
+        n = np.cross(V[noisy.F[:, 1]] - V[noisy.F[:, 0]], V[noisy.F[:, 2]] - V[noisy.F[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        f, g = np.repeat(np.arange(len(noisy.F)), 3), nb.ravel()
+        c = np.sum(n[f[g >= 0]] * n[g[g >= 0]], axis=1)
+        return float(np.degrees(np.arccos(np.clip(c, -1, 1))).mean())
+
+    S = taubin_smooth(noisy.V, noisy.F, 10)
+    assert dihedral(S) < 0.25 * dihedral(noisy.V) and dihedral(S) < 2 * dihedral(clean.V)  # measured 4.2, 22.9, 2.5
+    assert np.abs(S - noisy.V).max() < 0.1  # a fraction of the 2-unit surface: no shrinking
+    rim = np.unique(noisy.boundary_edges.ravel())
+    np.testing.assert_array_equal(S[rim], noisy.V[rim])
+
+
+def test_smooth_start_ends_with_closed_points_on_the_given_mesh(tmp_path):
+    """optimize__smooth_start: the first rounds on a smoothed copy, the last ones on the mesh itself, so the
+    closed points the pattern carries lie on the given mesh (checked from pattern.json)."""
+    pipe, rep, data, chk = design(tmp_path, "bumpy_cap", "box", lines=100, n_vertices=600,
+                                  optimize__smooth_start=5)
+    its = [h.iteration for h in pipe.optimize.history]
+    assert its == sorted(its) and len(set(its)) == len(its)
+    assert_honest(pipe, rep, data, chk)

@@ -29,6 +29,7 @@ from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
+from .smooth_start import iterate_smooth_start
 
 # weight of the proximal term of sliding closed points (per round, relative to h²). It trades the speed of the
 # sliding against the error of putting the points back on the mesh at the end of a round (measured with BOX on
@@ -62,6 +63,9 @@ PARAMS = (
           "such steps. 0: rejection only.", "float", 0.0, 1e6),
     Param("barrier_reach", 0.1, "Distance, in mean target edge lengths, below which the barrier acts.", "float",
           1e-4, 1.0),
+    Param("smooth_start", 0, "Continuation for rough meshes (not in the paper): this many Taubin smoothing "
+          "passes make a smooth copy of the mesh (the same triangulation) to optimise on first; then the closed "
+          "points go back to the mesh itself and slide on it until the end. 0: off.", "int", 0, 200),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -273,6 +277,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
     op = inputs["open"]
     cut = inputs["cut"]
+    if params.smooth_start and inputs.get("resume") is None and getattr(cut, "mesh", None) is not None \
+            and not len(cut.seams) and params.slide != "never":
+        yield from iterate_smooth_start(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
+        return
     if len(cut.seams) and getattr(cut, "seam_data", None) is None:
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
                              "cannot handle; translational patterns on disks, cylinders and tori can.")
