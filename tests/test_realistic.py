@@ -85,6 +85,16 @@ def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface,
 
 
 @pytest.mark.slow
+def test_smooth_start_converges_where_the_direct_run_does_not(tmp_path):
+    """BOX at 1,000 lines on the 6,000-vertex wavy lily: 9.1e-4 directly (bench/realistic.py), converged when
+    the first rounds run on a Taubin-smoothed copy (optimize__smooth_start), closed points on the given mesh."""
+    pipe, rep, data, chk = design(tmp_path, "wavy_lily", "box", lines=1000, n_vertices=6000,
+                                  optimize__smooth_start=10)
+    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
 def test_a_mesh_coarser_than_the_pattern_is_named_with_its_remedy(tmp_path):
     """BOX at 1,000 lines on a 1,500-vertex surface misses the tolerance and says why (a closed edge spans about
     one mesh edge) on the report's one line; the remedy it names, fewer lines, converges (300 lines: above)."""
