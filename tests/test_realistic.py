@@ -25,7 +25,8 @@ KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 # at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) on the 1,500-vertex surfaces a closed edge
 # spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
 # coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
-# turtle_shell and wavy_lily; README "Realistic surfaces"
+# turtle_shell and wavy_lily; with optimize__smooth_start=10 also BOX on wavy_lily and BRICK on shell and bumpy_cap
+# (not BRICK on the saddles); README "Realistic surfaces"
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):

@@ -7,8 +7,8 @@ Why: the facet noise of a rough mesh puts errors on every closed edge at once (m
 ``python bench/realistic_noise.py``: the noise-free optimum's fabric against the noisy chords has E_shape 0.84
 … 7.6 for BOX on the realistic shell), which the direct run must remove while the pleats are still settling;
 from the smooth optimum the sliding removes it (at 1,000 lines on 6,000 vertices BOX on ``wavy_lily``: 9.1e-4
-directly, BRICK on ``shell``: 8.5e-4; both converge this way). It can lose too (BOX on ``mixed`` at 300 lines converges directly, not this way),
-so it is off by default; README "Realistic surfaces".
+directly, BRICK on ``shell``: 8.5e-4; both converge this way). It can lose too (BOX on ``mixed`` at 300 lines
+converges directly, not this way), so it is off by default; README "Realistic surfaces".
 """
 
 from __future__ import annotations
