@@ -22,8 +22,11 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 # on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed) and is reported as not converged; every
 # other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
-# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) BOX converges on bumpy_cap and shell, BRICK
-# on none: their residual lies in the self-stresses of the over-braced fabric (bench/slide_stall.py), README
+# at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) on the 1,500-vertex surfaces a closed edge
+# spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
+# coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
+# turtle_shell and wavy_lily; with optimize__smooth_start=10 also BOX on wavy_lily and BRICK on shell and bumpy_cap
+# (not BRICK on the saddles); README "Realistic surfaces"
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
@@ -71,6 +74,48 @@ def test_box_converges_at_1000_lines_on_bumpy_cap(tmp_path):
     pipe, rep, data, chk = design(tmp_path, "bumpy_cap", "box", lines=1000)
     assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
     assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("surface, pattern", [("monkey_saddle", "box"), ("mixed", "box"), ("turtle_shell", "box"),
+                                              ("turtle_shell", "brick"), ("wavy_lily", "brick")])
+def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface, pattern):
+    pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
+    assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+def test_smooth_start_converges_where_the_direct_run_does_not(tmp_path):
+    """BOX at 1,000 lines on the 6,000-vertex wavy lily: 9.1e-4 directly (bench/realistic.py), converged when
+    the first rounds run on a Taubin-smoothed copy (optimize__smooth_start), closed points on the given mesh."""
+    pipe, rep, data, chk = design(tmp_path, "wavy_lily", "box", lines=1000, n_vertices=6000,
+                                  optimize__smooth_start=10)
+    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
+def test_a_mesh_coarser_than_the_pattern_is_named_with_its_remedy(tmp_path):
+    """BOX at 1,000 lines on a 1,500-vertex surface misses the tolerance and says why (a closed edge spans about
+    one mesh edge) on the report's one line; the remedy it names, fewer lines, converges (300 lines: above)."""
+    pipe, rep, data, chk = design(tmp_path, "wavy_lily", "box", lines=1000)
+    assert not pipe.optimize.converged
+    assert_honest(pipe, rep, data, chk)
+    assert "coarser than the pattern" in rep["not_converged"] and "lines" in pipe.optimize.advice
+    lines = int(pipe.optimize.advice.split("at most about ")[1].split()[0])
+    assert 250 < lines < 700, pipe.optimize.advice
+    pipe2, _rep2, _data2, chk2 = design(tmp_path / "fewer", "wavy_lily", "box", lines=lines)
+    assert pipe2.optimize.converged, (lines, pipe2.optimize.E_shape, chk2)
+
+
+@pytest.mark.slow
+def test_brick_on_the_saddle_names_a_pattern_that_converges_there(tmp_path):
+    pipe, rep, _data, _chk = design(tmp_path, "monkey_saddle", "brick")
+    assert not pipe.optimize.converged and "over-braced" in rep["not_converged"]
+    assert "twisted_square" in pipe.optimize.advice
+    pipe2, *_ = design(tmp_path / "ts", "monkey_saddle", "twisted_square")
+    assert pipe2.optimize.converged
 
 
 @pytest.mark.parametrize("pattern, shared", [("brick", True), ("box", True), ("twisted_square", False)])
@@ -123,3 +168,82 @@ def test_sliding_points_return_to_the_mesh_the_better_way():
         d = np.linalg.norm(P - np.repeat(s.Z, len(T), axis=0), axis=1).reshape(len(s.Z), len(T)).min(axis=1)
         assert d.max() < 1e-9
         assert s.B.shape == (200, 3, 2) and np.allclose(np.einsum("pkq,pk->pq", s.B, mesh.face_normals[s.faces]), 0)
+
+
+def test_closed_edge_span_counts_mesh_edges_along_a_closed_edge():
+    """The span (closed-edge length in local mesh edge lengths) doubles when the mesh has four times the
+    vertices; the advice appears below the measured threshold only, with fewer lines in proportion."""
+    import numpy as np
+
+    from smocknb.geometry.locate import TriangleLocator
+    from smocknb.geometry.resolution import COARSE_SPAN, closed_edge_span, coarse_mesh_advice
+
+    rng = np.random.default_rng(3)
+    spans = []
+    for nv in (600, 2400):
+        mesh = realistic_surface("mixed", n_vertices=nv)
+        P = rng.uniform(-0.5, 0.5, (300, 2))
+        ends = np.concatenate([P, P + 0.15 * np.array([[0.6, 0.8]])])
+        tri, bary = TriangleLocator(mesh.V[:, :2], mesh.F).locate(ends)  # a height field: straight down
+        Z = np.einsum("pi,pik->pk", bary, mesh.V[mesh.F[tri]])
+        pairs = np.column_stack([np.arange(300), 300 + np.arange(300)])
+        spans.append(closed_edge_span(mesh.V, mesh.F, Z, pairs))
+    assert 1.7 < spans[1] / spans[0] < 2.3, spans
+    assert coarse_mesh_advice(COARSE_SPAN, 1000) == "" and coarse_mesh_advice(3.0, 1000) == ""
+    text = coarse_mesh_advice(0.75, 1000)
+    assert "coarser than the pattern" in text and "at most about 250 lines" in text and "4.0x the vertices" in text
+
+
+def test_loop_subdivision_keeps_planes_and_disks():
+    import numpy as np
+
+    from smocknb.geometry.subdivision import loop_subdivide
+    from smocknb.mesh import clean_mesh
+
+    mesh = realistic_surface("shell", n_vertices=300)
+    P = np.column_stack([mesh.V[:, :2], 0.3 * mesh.V[:, 0] - 0.2 * mesh.V[:, 1]])
+    V, F = loop_subdivide(P, mesh.F, levels=2)
+    assert len(F) == 16 * len(mesh.F)
+    np.testing.assert_allclose(V[:, 2], 0.3 * V[:, 0] - 0.2 * V[:, 1], atol=1e-12)
+    V, F = loop_subdivide(mesh.V, mesh.F)
+    sub = clean_mesh(V, F)
+    assert sub.is_disk and len(sub.V) == len(V)
+    # smoothing: the z noise of the facets shrinks (second differences along edges)
+    def roughness(Vx, Fx):
+        n = np.cross(Vx[Fx[:, 1]] - Vx[Fx[:, 0]], Vx[Fx[:, 2]] - Vx[Fx[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return float(np.std(n[:, 2]))
+    assert roughness(V, F) < roughness(mesh.V, mesh.F)
+
+
+def test_taubin_smoothing_removes_facet_noise_and_keeps_the_rim():
+    import numpy as np
+
+    from smocknb.geometry.smoothing import taubin_smooth
+    from smocknb.geometry.walk import face_neighbours
+
+    noisy, clean = realistic_surface("bumpy_cap", n_vertices=800), realistic_surface("bumpy_cap", 800, noise=0.0)
+    nb = face_neighbours(noisy.F)
+
+    def dihedral(V):  # mean angle between the normals of adjacent faces (degrees)
+        n = np.cross(V[noisy.F[:, 1]] - V[noisy.F[:, 0]], V[noisy.F[:, 2]] - V[noisy.F[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        f, g = np.repeat(np.arange(len(noisy.F)), 3), nb.ravel()
+        c = np.sum(n[f[g >= 0]] * n[g[g >= 0]], axis=1)
+        return float(np.degrees(np.arccos(np.clip(c, -1, 1))).mean())
+
+    S = taubin_smooth(noisy.V, noisy.F, 10)
+    assert dihedral(S) < 0.25 * dihedral(noisy.V) and dihedral(S) < 2 * dihedral(clean.V)  # measured 4.2, 22.9, 2.5
+    assert np.abs(S - noisy.V).max() < 0.1  # a fraction of the 2-unit surface: no shrinking
+    rim = np.unique(noisy.boundary_edges.ravel())
+    np.testing.assert_array_equal(S[rim], noisy.V[rim])
+
+
+def test_smooth_start_ends_with_closed_points_on_the_given_mesh(tmp_path):
+    """optimize__smooth_start: the first rounds on a smoothed copy, the last ones on the mesh itself, so the
+    closed points the pattern carries lie on the given mesh (checked from pattern.json)."""
+    pipe, rep, data, chk = design(tmp_path, "bumpy_cap", "box", lines=100, n_vertices=600,
+                                  optimize__smooth_start=5)
+    its = [h.iteration for h in pipe.optimize.history]
+    assert its == sorted(its) and len(set(its)) == len(its)
+    assert_honest(pipe, rep, data, chk)

@@ -22,12 +22,14 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import DampedNormal, ReusedFactorSolver
+from ..geometry.resolution import closed_edge_span, coarse_mesh_advice
 from ..geometry.threads import serial_blas
 from ..geometry.walk import SurfaceWalker
 from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
+from .smooth_start import iterate_smooth_start
 
 # weight of the proximal term of sliding closed points (per round, relative to h²). It trades the speed of the
 # sliding against the error of putting the points back on the mesh at the end of a round (measured with BOX on
@@ -61,6 +63,9 @@ PARAMS = (
           "such steps. 0: rejection only.", "float", 0.0, 1e6),
     Param("barrier_reach", 0.1, "Distance, in mean target edge lengths, below which the barrier acts.", "float",
           1e-4, 1.0),
+    Param("smooth_start", 0, "Continuation for rough meshes (not in the paper): this many Taubin smoothing "
+          "passes make a smooth copy of the mesh (the same triangulation) to optimise on first; then the closed "
+          "points go back to the mesh itself and slide on it until the end. 0: off.", "int", 0, 200),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -104,6 +109,7 @@ class OptimizeResult(ResultDisplay):
     stopped: bool = False
     Y_closed: np.ndarray | None = None
     validity: Validity | None = None
+    advice: str = ""  # why a run that missed the tolerance did and what to do, when measured ('' otherwise)
 
     @property
     def reached_tolerance(self) -> bool:
@@ -271,6 +277,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
     op = inputs["open"]
     cut = inputs["cut"]
+    if params.smooth_start and inputs.get("resume") is None and getattr(cut, "mesh", None) is not None \
+            and not len(cut.seams) and params.slide != "never":
+        yield from iterate_smooth_start(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
+        return
     if len(cut.seams) and getattr(cut, "seam_data", None) is None:
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
                              "cannot handle; translational patterns on disks, cylinders and tori can.")
@@ -629,27 +639,44 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
         why = (f"E_shape = {last.E_shape:.3g} after {len(hist)} outer iterations (tolerance {params.tolerance:g})"
                if not reached else "")
         n_edges, motions = len(op.rigid_edges), 2 * len(op.X_open) - 3
-        if not reached and n_edges > motions:
+        advice = _coarse_mesh_advice(inputs["cut"], op, last.Y_closed) if not reached else ""
+        if not advice and not reached and n_edges > motions and not getattr(inputs["cut"], "seamless", False):
             # measured on the realistic surfaces (bench/realistic.py, bench/slide_stall.py): the rest of E_shape
             # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
             # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
-            # monkey_saddle: best 1.8e-4 in 300 rounds), fewer or more lines (150: best 2.2e-3; 600: 2.4e-3) nor
-            # a noise-free mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance: none is suggested
-            why += (f"; this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                    "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
-                    "points sliding on this surface could remove only by large moves: try a pattern that is not "
-                    "over-braced (arrow, braid, heart, leaf and twisted_square converge on all of smocknb's "
-                    "realistic test surfaces at 300 lines)")
+            # monkey_saddle: best 1.8e-4 in 300 rounds), more lines, sliding from the start nor a noise-free
+            # mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance; BOX and TWISTED_SQUARE do
+            advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
+                      "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
+                      "points sliding on this surface could remove only by large moves: try twisted_square (no two "
+                      "rigid edges join the same stitching lines) or box, which converge on all six of smocknb's "
+                      "realistic test surfaces at 300 lines")
+        if advice:
+            why += "; " + advice
         if not val.valid:
             why += ("; " if why else "") + (
                 f"the fabric is tangled ({val.overlap_fraction:.1%} of the underlay area covered twice, "
                 f"{val.stitch_crossings + val.stitch_edge_crossings} stitching-line crossings, {val.flipped} flipped "
                 "faces)")
         warnings.warn(f"optimize {how}: {why}.", RuntimeWarning, stacklevel=3)
+    else:
+        advice = ""
     return OptimizeResult(Y_open=last.Y, history=tuple(hist), E_shape=last.E_shape, E_pleat=last.E_pleat,
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
-                          params=params, stopped=stopped, validity=val,
+                          params=params, stopped=stopped, validity=val, advice=advice,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
+    """The remedy line when the target mesh is coarser than the pattern (:mod:`smocknb.geometry.resolution`),
+    '' otherwise or without a mesh (a seamless design reports its own stall)."""
+    mesh = getattr(cut, "mesh", None)
+    if mesh is None or getattr(cut, "seamless", False) or not len(op.rigid_edges):
+        return ""
+    Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
+    pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return coarse_mesh_advice(closed_edge_span(mesh.V, mesh.F, Zc, pairs), int(cut.n_lines))
 
 
 def _routing_pleats(cut: Any) -> list[np.ndarray] | None:
