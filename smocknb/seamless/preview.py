@@ -5,8 +5,13 @@ centre, every half pleat fanned from its centre on the seam; triangles of (numer
 left out. Midpoint subdivision carries the seams along: the midpoints of two twin seam edges are twins, and
 so are the halves of the edges. Twin vertices are merged, so ARAP (``geometry.arap``, per-triangle
 rotations, hence indifferent to the seam's rotation between the two sides' rest frames) sees one surface.
-Underlay vertices are held at their closed points; each pleat centre is lifted along the surface normal by
-the hint height in the first iteration only (the side the pleats pop out to), then released.
+Underlay vertices are held at their closed points; each pleat centre, whole or half, starts at its own
+stitching line's closed point, is lifted along the surface normal there by the hint height in the first
+iteration only (the side the pleats pop out to), then released. (Started at the mean of the ring's corners,
+halfway towards the neighbouring lines, RESCH-4's whole pleats on a sphere fell through to the back after
+the release while the halves along the seams stayed in front: a band along every seam.) A half pleat's
+centre that a seam sews to another is placed from its two seam ends (:func:`_half_centres`), not where the
+optimizer left it.
 """
 
 from __future__ import annotations
@@ -73,12 +78,14 @@ def fabric_mesh(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray) -> FabricMes
         c = nxt
         nxt += 1
         rest.append(Y[poly].mean(axis=0)[None])
-        X.append(X0[poly].mean(axis=0)[None])
-        Nn.append(N0[poly].mean(axis=0)[None])
+        li = line_of_cp.get(int(xo.pleat_line[k]))  # the pleat pops out around its own stitching point
+        X.append((X0[poly].mean(axis=0) if li is None else Y_closed[li])[None])
+        Nn.append((N0[poly].mean(axis=0) if li is None else Nl[li])[None])
         tris.append(np.stack([np.full(len(poly), c), poly, np.roll(poly, -1)], axis=1))
         labels.append(np.full(len(poly), k, dtype=np.int64))
         hints.append(c)
     base = len(xo.pleats)
+    rest[0] = Y = _half_centres(xo, Y)
     for k, h in enumerate(xo.halves):
         poly = np.asarray(h.polygon, dtype=np.int64)
         c, ring = int(poly[-1]), poly[:-1]
@@ -109,6 +116,83 @@ def fabric_mesh(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray) -> FabricMes
     return FabricMesh(T=T[keep], rest=P, X0=X0a, normal=N0a, fixed=np.flatnonzero(on),
                       hints=np.asarray(hints, dtype=np.int64), pairs=np.asarray(cut.seams, dtype=np.int64),
                       label=lab[keep])
+
+
+def _half_centres(xo: Any, Y: np.ndarray) -> np.ndarray:
+    """Fabric positions ``Y`` (n, 2) with the centre of every half pleat face sewn to one other half placed on
+    the apex of the isosceles triangle over the half's two seam ends with the angle the half spans in the
+    regular layout (π for a pleat cut in two: the midpoint of its ends).
+
+    The optimizer holds such a centre by E_seam alone (equal lengths and angles of twin seam edges), which
+    both sides also meet when the centre slides onto one of its seam ends: the twin seam edges then have
+    length 0 and the fan of the half pleat degenerates into slivers. ARAP sees no rest shape there (zero
+    areas, unbounded cotangent weights) and the preview crumpled in a band along every seam. The apex is
+    an equivariant function of the two seam ends, so twin halves (whose ends are twins) get twin centres,
+    and the angles around the sewn centre add up to the pleat's full turn: the rest shape is consistent
+    across the seam. A centre that only one half holds (a cone cut once) keeps its optimized place, which
+    Eq. 4c holds at the cone's angle, and so does one that three or more halves share (a pleat where cuts
+    meet): there the halves' chords differ, the isosceles apexes would not be twins (measured: twin seam
+    edges 10–30 % apart in rest length on the bumpy sphere of the tests), and the optimizer's centres are
+    held by the twin edges on both of their sides."""
+    if not xo.halves:
+        return Y
+    cen = np.array([h.centre for h in xo.halves], dtype=np.int64)
+    sewn = np.asarray(xo.sewn)[cen]
+    shared = np.bincount(sewn, minlength=int(np.max(xo.sewn)) + 1)[sewn] == 2
+    if not shared.any():
+        return Y
+    hs = [h for h, s in zip(xo.halves, shared, strict=True) if s]
+    xs = Y[[int(h.polygon[0]) for h in hs]]
+    xe = Y[[int(h.polygon[-2]) for h in hs]]
+    alpha = np.clip([xo.centre_angle(h) for h in hs], 0.2 * np.pi, 1.8 * np.pi)
+    u = xs - xe
+    left = np.stack([-u[:, 1], u[:, 0]], axis=1)  # the half's inside, seen from x_e towards x_s
+    d = 0.5 / np.tan(0.5 * alpha)  # apex off the chord's midpoint, in chord lengths
+    out = Y.copy()
+    out[cen[shared]] = 0.5 * (xs + xe) - d[:, None] * left
+    return out
+
+
+def _distortion(rest: np.ndarray, V: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(t,) — ``max |log σ|`` of the map of every triangle from its flat rest shape ``rest`` (n, 2) to ``V``
+    (n, 3): 0 for a rigid motion, NaN for a triangle of zero rest area."""
+    e1, e2 = rest[T[:, 1]] - rest[T[:, 0]], rest[T[:, 2]] - rest[T[:, 0]]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    ok = np.abs(det) > 1e-12 * max(float(np.median(np.abs(det))), 1e-300)
+    inv = np.stack([np.stack([e2[:, 1], -e2[:, 0]], 1), np.stack([-e1[:, 1], e1[:, 0]], 1)], 1)  # adj (t, 2, 2)
+    inv /= np.where(ok, det, 1.0)[:, None, None]
+    G = np.stack([V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]], axis=2)  # (t, 3, 2)
+    s = np.linalg.svd(G @ inv, compute_uv=False)
+    out = np.max(np.abs(np.log(np.maximum(s, 1e-12))), axis=1)
+    out[~ok] = np.nan
+    return out
+
+
+def seam_band(V: np.ndarray, T: np.ndarray, rest: np.ndarray, seam_vertices: np.ndarray, centres: np.ndarray,
+              split: np.ndarray, normals: np.ndarray, surface: SurfaceProjector, spacing: float,
+              side: float) -> dict[str, float]:
+    """Roughness of the preview ``(V (n, 3), T (t, 3))`` along the seams against away from them.
+
+    ``distortion_seam`` / ``distortion_away``: the 90th percentile of :func:`_distortion` (from ``rest``
+    (n, 2)) over the triangles within half a lattice ``spacing`` of a seam vertex (``seam_vertices``, ids)
+    and over those farther than two spacings; ``pleat_height_seam`` / ``_away``: the median distance to the
+    surface, over the spacing, of the centres (``centres`` (c,) ids) of the pleats cut by a seam (``split``
+    (c,) bool) and of the whole ones; ``pleats_on_side``: the share of all pleat centres on the side asked
+    (``side`` ±1 along the centres' hint ``normals`` (c, 3))."""
+    out: dict[str, float] = {}
+    far = (cKDTree(V[seam_vertices]).query(V[T].mean(axis=1))[0] / spacing if len(seam_vertices)
+           else np.full(len(T), np.inf))
+    dist = _distortion(rest, V, T)
+    for key, sel in (("distortion_seam", far < 0.5), ("distortion_away", far > 2.0)):
+        d = dist[sel & np.isfinite(dist)]
+        out[key] = float(np.percentile(d, 90)) if len(d) else float("nan")
+    if len(centres):
+        h = V[centres] - surface.project(V[centres])[0]
+        hh = np.linalg.norm(h, axis=1) / spacing
+        out["pleat_height_seam"] = float(np.median(hh[split])) if split.any() else float("nan")
+        out["pleat_height_away"] = float(np.median(hh[~split])) if (~split).any() else float("nan")
+        out["pleats_on_side"] = float(np.mean(side * np.einsum("ij,ij->i", h, normals) > 0))
+    return out
 
 
 def _neighbours_on(T: np.ndarray, vs: np.ndarray) -> list[np.ndarray]:
@@ -196,9 +280,15 @@ def seamless_preview(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray, mesh: A
     fx = np.flatnonzero(fixed_f == 1.0)
     X_fixed = X[fx]
     under = np.unique(T[label == -1])  # the underlay of the preview: it should lie on the surface
-    du = (np.linalg.norm(SurfaceProjector(mesh.V, mesh.F).project(V[under])[0] - V[under], axis=1)
+    projector = SurfaceProjector(mesh.V, mesh.F)
+    du = (np.linalg.norm(projector.project(V[under])[0] - V[under], axis=1)
           if len(under) else np.zeros(1))
     gap = float(np.max(np.linalg.norm(V[P[:, 0].ravel()] - V[P[:, 1].ravel()], axis=1))) if len(P) else 0.0
+    split = np.zeros(n0, dtype=bool)
+    split[[h.centre for h in cut.design.open.halves]] = True
+    ctr = np.asarray(fm.hints, dtype=np.int64)
+    band = seam_band(V, T, rest, np.unique(P.ravel()) if len(P) else np.zeros(0, np.int64), ctr, split[ctr],
+                     N[ctr], projector, spacing, side)
     metrics = {
         "vertices": len(used), "faces": len(T), "subdivisions": levels,
         "distance_mean": float(d.mean() / diag), "distance_max": float(d.max() / diag),
@@ -207,7 +297,7 @@ def seamless_preview(cut: Any, Y_open: np.ndarray, Y_closed: np.ndarray, mesh: A
         "underlay_distance_mean": float(du.mean() / diag), "underlay_distance_max": float(du.max() / diag),
         "seam_gap_max": gap / diag, "seam_pairs": len(P),
         "arap_energy": float(rep.energies[-1]) / max(arap.energy_scale(), 1e-300), "iterations": rep.iterations,
-        "seconds": round(time.perf_counter() - t0, 4),
+        **band, "seconds": round(time.perf_counter() - t0, 4),
     }
     for a in (V, T, rest):
         a.flags.writeable = False
