@@ -520,3 +520,35 @@ def test_a_stitch_group_on_one_line_is_ordered_along_it():
     assert g[1] == 0 and set(g[[0, 2]]) == {1, 2}
     ring = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # around a pleat: angular order
     assert list(_ordered(ring, np.array([2, 0, 3, 1]))) == [3, 0, 1, 2]
+
+
+def test_a_stitch_group_split_over_two_halves_is_ordered_along_the_pleat_rings():
+    """The jittered icosphere with RESCH-3: one line's four points lie on two halves of its pleat (73, 92 and
+    102, 556) joined by a cone's half; the rings join them 92–73–556–102, the angle about their mean did not
+    (its 556–92 segment crossed two underlay edges at 73)."""
+    from types import SimpleNamespace
+
+    from smocknb.seamless.design import _along_rings, _ring_neighbours
+
+    n = 700
+    kind = np.zeros(n, dtype=np.int8)
+    line = np.arange(n)
+    for v in (73, 92, 102, 556):
+        line[v] = 0
+    line[[99, 74]] = 5  # another line's points, twice on the cone's ring
+    centres = [600, 601, 602]
+    kind[centres] = 1
+    polys = [np.array([73, 72, 92, 91, 600]), np.array([557, 102, 104, 556, 601]),
+             np.array([556, 99, 101, 74, 73, 602])]
+    xo = SimpleNamespace(pleats=[], kind=kind, line=line)
+    nb = _ring_neighbours(xo, polys)
+    order = _along_rings(np.array([102, 556, 92, 73]), nb)
+    assert order is not None and order.tolist() in ([92, 73, 556, 102], [102, 556, 73, 92])
+    # a group the rings do not join into one path or cycle is left to the angular order
+    assert _along_rings(np.array([102, 556, 92, 73, 300]), nb) is None
+    # a whole pleat's ring closes: its own corners form a cycle
+    ring = np.array([10, 11, 12, 13, 14, 15])
+    line[[10, 12, 14]] = 7
+    xo2 = SimpleNamespace(pleats=[ring], kind=kind, line=line)
+    cyc = _along_rings(np.array([14, 10, 12]), _ring_neighbours(xo2, [ring]))
+    assert cyc is not None and sorted(cyc.tolist()) == [10, 12, 14]

@@ -87,3 +87,4 @@ def test_distortion_is_zero_for_a_rigid_motion_and_grows_with_stretch():
     V2 = np.c_[rest * [2.0, 1.0], np.zeros(4)]
     assert np.allclose(_distortion(rest, V2, T), np.log(2.0))
     assert np.isnan(_distortion(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), V[:3], T[:1]))[0]
+

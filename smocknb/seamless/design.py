@@ -271,11 +271,13 @@ def fabric_tangram(xo: OpenTangram, N: int) -> FabricTangram:
     line_of_cp = {int(c): i for i, c in enumerate(closed_point)}
     vertex_line = np.full(n, -1, dtype=np.int64)
     lines, parts, part_line = [], [], []
+    ring_next = _ring_neighbours(xo, polys)
     for c in closed_point:
         gs = sorted(groups[int(c)], key=len, reverse=True)
         li = line_of_cp[int(c)]
         for j, g in enumerate(gs):
-            g = _ordered(X, g)
+            by_ring = _along_rings(g, ring_next)
+            g = _ordered(X, g) if by_ring is None else by_ring
             vertex_line[g] = li
             if j == 0:
                 lines.append(g)
@@ -322,6 +324,57 @@ def _pairs_in_faces(faces: list[np.ndarray], line: np.ndarray, kind: np.ndarray)
     same = (fid[1:] == fid[:-1]) & (line[flat[1:]] == line[flat[:-1]])
     out = np.stack([flat[:-1][same], flat[1:][same]], axis=1)
     return out.astype(np.int64).reshape(-1, 2)
+
+
+def _ring_neighbours(xo: OpenTangram, polys: list[np.ndarray]) -> dict[int, set[int]]:
+    """Slot vertices of one closed point that follow each other along a pleat face's ring with only other
+    lines' slot vertices between them (no pleat centre, no cut's midpoint): the stitching thread runs between
+    them along the pleat's side (what :func:`smocknb.validity.routed_line_segments` routes). Whole pleat
+    rings close, a half pleat's ring runs from one seam end to the other."""
+    nb: dict[int, set[int]] = {}
+    n_whole = len(xo.pleats)
+    for f, poly in enumerate(polys):  # a few hundred small faces
+        ring = poly if f < n_whole else poly[:-1]
+        slot = xo.kind[ring] == 0
+        m = len(ring)
+        for a in np.flatnonzero(slot):
+            for step in range(1, m if f < n_whole else m - a):
+                b = (a + step) % m
+                if not slot[b]:
+                    break
+                if xo.line[ring[b]] == xo.line[ring[a]]:
+                    u, w = int(ring[a]), int(ring[b])
+                    if u != w:
+                        nb.setdefault(u, set()).add(w)
+                        nb.setdefault(w, set()).add(u)
+                    break
+    return nb
+
+
+def _along_rings(g: np.ndarray, nb: dict[int, set[int]]) -> np.ndarray | None:
+    """The points of one stitch group (more than two) in the order the pleat rings join them (a path or a
+    cycle through all of them, :func:`_ring_neighbours`), or None when the rings do not join them so.
+
+    The angular order about the group's mean can join two points that the rings do not: a group split over
+    the two halves of its pleat next to a cone (the jittered icosphere with RESCH-3) then ran one straight
+    segment across the underlay edges at a third point of the same line, two crossings no step could undo."""
+    g = np.asarray(g, dtype=np.int64)
+    if len(g) <= 2:
+        return None
+    gs = {int(v) for v in g}
+    adj = {v: sorted(nb.get(v, set()) & gs) for v in gs}
+    if any(len(a) == 0 or len(a) > 2 for a in adj.values()):
+        return None
+    ends = [v for v, a in adj.items() if len(a) == 1]
+    if len(ends) not in (0, 2):
+        return None
+    order = [min(ends) if ends else min(gs)]
+    while len(order) < len(gs):
+        nxt = [w for w in adj[order[-1]] if w not in order]
+        if not nxt:
+            return None
+        order.append(nxt[0])
+    return np.array(order, dtype=np.int64)
 
 
 def _ordered(X: np.ndarray, g: np.ndarray) -> np.ndarray:
