@@ -382,6 +382,8 @@ class CrossingGuard:
         self._ref: np.ndarray | None = None
         self._i = self._j = np.zeros(0, dtype=np.int64)
         self.margin = 0.0
+        self._safe: tuple[np.ndarray, float] | None = None
+        self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
@@ -446,9 +448,48 @@ class CrossingGuard:
                 self._refresh(Y, moved)
         return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
 
+    def clearance(self, Y: np.ndarray) -> float:
+        """How far apart, at least, any two segments of ``Y`` (n, 2) are that could begin to cross: the smallest
+        distance between two segments of different lines (or edges), sharing no end point, that do not
+        properly cross. A layout whose every vertex lies less than half of it from ``Y`` has no crossing that
+        ``Y`` has not (each point of a segment moves less than that half, so such a pair stays apart).
+
+        The candidate pairs are measured; every other pair was farther than the margin ``m`` at the per-vertex
+        reference and every vertex has moved at most ``drift`` ≤ ``m / 2`` from it, so it is at least
+        ``m − 2 · drift`` apart."""
+        if len(self.S) < 2:
+            return float("inf")
+        self.count(Y)  # the candidate pairs, renewed for Y
+        assert self._ref is not None
+        drift = float(np.sqrt(np.max(np.sum((Y - self._ref) ** 2, axis=1), initial=0.0)))
+        bound = self.margin - 2.0 * drift
+        a, b = self.S[self._i], self.S[self._j]
+        if len(a):
+            P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
+            d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
+                            np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+            apart = ~_crossing(Y, self.S, self.S, self._i, self._j)
+            if apart.any():
+                bound = min(bound, float(np.sqrt(d2[apart].min())))
+        # a rounding slack on the safe side
+        return max(bound * (1 - 1e-9) - 1e-12 * float(np.abs(Y).max(initial=0.0)), 0.0)
+
     def grows(self, Y: np.ndarray) -> bool:
-        """True when ``Y`` has more crossings than the start layout."""
-        return self.count(Y) > self.base
+        """True when ``Y`` has more crossings than the start layout.
+
+        The last layout found to have no more crossings than the start is kept with its :meth:`clearance`
+        ``c``; a layout whose every vertex lies less than ``c / 2`` from it cannot have more either and is
+        answered without counting (late in an optimization most steps are that small)."""
+        if self._safe is not None:
+            Ys, c = self._safe
+            if Ys.shape == Y.shape and 2.0 * float(np.sqrt(np.max(np.sum((Y - Ys) ** 2, axis=1), initial=0.0))) < c:
+                self.skipped += 1
+                return False
+        if self.count(Y) > self.base:
+            return True
+        c = self.clearance(Y)
+        self._safe = (np.array(Y, dtype=np.float64), c) if c > 0 else None
+        return False
 
 
 def flipped_faces(Y: np.ndarray, T: np.ndarray, reference: np.ndarray | None = None) -> int:

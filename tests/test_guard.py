@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from smocknb.validity import CrossingGuard, _crossing
 
@@ -106,3 +107,59 @@ def test_barrier_full_search_finds_every_pair_within_reach_with_long_segments():
     n = len(S)
     assert set((v * n + s).tolist()) == set((vv[want] * n + ss[want]).tolist())
     assert len(v) > 50  # long segments near many vertices: a real test of the grouped search
+
+
+def _min_gap(g: CrossingGuard, Y: np.ndarray) -> float:
+    """The smallest distance between two segments of different lines (or edges), no shared end, that do not
+    properly cross, every pair measured."""
+    from smocknb.validity import segment_distance
+
+    i, j = np.triu_indices(len(g.S), 1)
+    a, b = g.S[i], g.S[j]
+    keep = (g.sid[i] != g.sid[j]) & ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0])
+                                      | (a[:, 1] == b[:, 1]))
+    i, j = i[keep], j[keep]
+    apart = ~_crossing(Y, g.S, g.S, i, j)
+    return float(segment_distance(Y, g.S[i[apart]], g.S[j[apart]]).min())
+
+
+def test_clearance_is_a_lower_bound_of_every_gap_and_tight_when_the_closest_pair_is_a_candidate():
+    Y, lines, edges = _grid(16)
+    g = CrossingGuard(Y, lines, edges)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        Y = Y + rng.normal(scale=0.03, size=Y.shape)
+        c, gap = g.clearance(Y), _min_gap(g, Y)
+        assert 0 < c <= gap + 1e-12
+    # a line point pushed next to an underlay edge: that pair is a candidate, and the clearance is its gap
+    a, b = edges[40]
+    p = lines[3][5]
+    Y[p] = 0.5 * (Y[a] + Y[b]) + [0.05, 0.0]
+    g = CrossingGuard(Y, lines, edges)
+    assert g.clearance(Y) == pytest.approx(_min_gap(g, Y), rel=1e-6) and g.clearance(Y) < 0.06
+
+
+def test_grows_answered_by_the_clearance_is_what_counting_says():
+    """Steps smaller than half the clearance are answered without counting; every answer equals a count."""
+    Y, lines, edges = _grid(16)
+    g = CrossingGuard(Y, lines, edges)
+    ref = CrossingGuard(Y, lines, edges)
+    rng = np.random.default_rng(11)
+    answers = []
+    for step in range(60):
+        scale = 0.3 if step % 10 == 9 else 0.002  # mostly small steps, now and then one that crosses
+        T = Y + rng.normal(scale=scale, size=Y.shape)
+        grew = g.grows(T)
+        assert grew == (ref.count(T) > ref.base) == (_all_pairs(g, T) > g.base), step
+        answers.append(grew)
+        if not grew:
+            Y = T
+    assert g.skipped > 15 and any(answers)  # both kinds of answers, many of them from the bound
+
+
+def test_a_layout_with_touching_segments_has_no_clearance():
+    Y = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # the second segment starts on the first
+    g = CrossingGuard(Y, [np.array([0, 1]), np.array([2, 3])], np.zeros((0, 2), dtype=np.int64))
+    assert g.clearance(Y) == 0.0
+    assert not g.grows(Y) and g._safe is None
+    assert g.grows(Y + [[0, 0], [0, 0], [0, -1e-9], [0, 0]])  # the slightest move makes it cross
