@@ -83,7 +83,7 @@ def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, re
         return factor(self, A)
 
     lsq.ReusedFactorSolver._factor = keep_first  # type: ignore[method-assign]
-    opt.SCHEDULES["paper"] = (0.8, 1)  # one outer iteration is enough to see the system
+    opt.SCHEDULES["fast"] = (0.8, 1, 0.5)  # one outer iteration is enough to see the system
     p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

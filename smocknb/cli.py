@@ -176,7 +176,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     if args.max_outer is not None:  # the chosen schedule's decay, with another cap on the outer iterations
         from .stages.optimize import SCHEDULES
 
-        params.update(optimize__schedule="custom", optimize__decay=SCHEDULES[args.schedule][0],
+        decay, _, late = SCHEDULES[args.schedule]
+        params.update(optimize__schedule="custom", optimize__decay=decay, optimize__late_decay=late,
                       optimize__max_outer=args.max_outer)
     if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
         params["field__singularity"] = args.singularity
@@ -274,7 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--open", action="append", default=[], metavar="X,Y,Z:fraction=F|X,Y,Z:radius=R",
                    help="RESCH patterns: leave a part unsmocked around a point (mesh units; 'top' or 'bottom' "
                         "for the highest / lowest point); repeatable; write --open=-1,0,0:radius=0.2 when X < 0")
-    p.add_argument("--schedule", default="paper", choices=("paper", "authors"), help="pleat-weight schedule")
+    p.add_argument("--schedule", default="fast", choices=("fast", "paper", "authors"),
+                   help="pleat-weight schedule: fast (the default: x0.8 per round, x0.5 once the pleat weight is "
+                        "down to the shape weight), paper (x0.8) or authors (x0.6)")
     p.add_argument("--max-outer", type=int, default=None,
                    help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "
                         "helps over-braced patterns (box, brick) on strongly curved surfaces")

@@ -164,7 +164,7 @@ def test_design_refuses_closed_surface(capsys, tmp_path):
 def test_design_nonconvergence_exit_code(capsys, tmp_path, monkeypatch):
     from smocknb.stages import optimize
 
-    monkeypatch.setitem(optimize.SCHEDULES, "paper", (0.8, 2))
+    monkeypatch.setitem(optimize.SCHEDULES, "fast", (0.8, 2, 0.5))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         code = main(["design", "--lines", "40", "--out", str(tmp_path)])

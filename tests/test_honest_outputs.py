@@ -17,14 +17,14 @@ def stalled(tmp_path_factory):
     out = tmp_path_factory.mktemp("stalled")
     from smocknb.stages import optimize
 
-    old = optimize.SCHEDULES["paper"]
-    optimize.SCHEDULES["paper"] = (0.8, 2)
+    old = optimize.SCHEDULES["fast"]
+    optimize.SCHEDULES["fast"] = (0.8, 2, 0.5)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             code = main(["design", "--lines", "40", "--out", str(out), "--no-preview"])
     finally:
-        optimize.SCHEDULES["paper"] = old
+        optimize.SCHEDULES["fast"] = old
     return code, out
 
 

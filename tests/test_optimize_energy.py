@@ -268,3 +268,36 @@ def test_a_round_starts_from_the_last_evaluation_reweighted():
     r2, v2 = en0.values(Y, 1.0, 2.0)
     assert np.array_equal(r, r2) and np.array_equal(J.data, v2)
     assert np.array_equal(J.row, en0.rows) and np.array_equal(J.col, en0.cols)
+
+
+def test_fast_schedule_decays_like_the_paper_until_the_pleat_weight_reaches_the_shape_weight():
+    from smocknb.stages.optimize import SCHEDULES, round_decay
+
+    decay, _, late = SCHEDULES["fast"]
+    w, seen = 100.0, []
+    while w > 1e-3:
+        d = round_decay(w, 1.0, decay, late)
+        seen.append((w, d))
+        w *= d
+    assert all(d == 0.8 for w, d in seen if w > 1.0) and all(d == 0.5 for w, d in seen if w <= 1.0)
+    assert len(seen) < 0.6 * np.ceil(np.log(1e5) / np.log(1.25))  # far fewer rounds than ×0.8 throughout
+    assert SCHEDULES["paper"][0] == SCHEDULES["paper"][2] == 0.8  # the paper's schedule is the paper's
+
+
+def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
+    """Stopped late (pleat weight below the shape weight), the resumed run's rounds carry the same pleat
+    weights as one that was never stopped."""
+    from smocknb.pipeline import Pipeline
+
+    full = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
+    full.run(until="optimize")
+    weights = [h.w_pleat for h in full.optimize.history]
+    k = next(i for i, w in enumerate(weights) if w < 1.0) + 2
+    assert k < len(weights)
+    part = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
+    it = part.iterate_optimize()
+    for _ in range(k):
+        next(it)
+    it.close()
+    part.run(until="optimize")
+    np.testing.assert_allclose([h.w_pleat for h in part.optimize.history][: len(weights)], weights, rtol=1e-12)

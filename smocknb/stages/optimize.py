@@ -5,7 +5,9 @@ Residuals are stacked and solved by Gauss–Newton with Levenberg–Marquardt da
 Jacobian: ``E_shape`` (Eq. 2) over rigid edges, ``E_pleat`` (Eq. 3) over pleat-face corners with the
 pattern's angles as rest values, the difference wrapped to (−π, π] so angles never jump by 2π, and
 ``E_seam`` (Eq. 4a, 4b; :mod:`.seam_energy`) for designs tiled across seams (none on disks). The pleat weight decays per
-outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4.
+outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4; the
+default schedule ``fast`` decays like the paper's while the pleat weight exceeds the shape weight and by ×0.5
+once it does not (the layout's folds are settled by then: ``python bench/schedules.py``).
 """
 
 from __future__ import annotations
@@ -34,17 +36,21 @@ from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
 # the noisy monkey saddle, 300 lines: 1e-3 stalls at E_shape 1.4e-4 with the tangent-plane model itself barely
 # improving; 1e-4 converges, 9.3e-5; 1e-5 too, but then the return to the mesh raises E_shape ~10x per round)
 PROX = 1e-4
-SCHEDULES = {"paper": (0.8, 100), "authors": (0.6, 70)}
+# (decay per round while w_p > w_s, at most this many rounds, decay per round once w_p <= w_s)
+SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6, 70, 0.6)}
 
 PARAMS = (
-    Param("schedule", "paper", "Pleat-weight schedule: 'paper' (×0.8, ≤100 rounds), 'authors' (×0.6, ≤70) or "
-          "'custom' (decay, max_outer below).", "choice", choices=("paper", "authors", "custom")),
+    Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.8 while the pleat weight exceeds w_shape, then "
+          "×0.5; ≤100 rounds), 'paper' (×0.8, ≤100), 'authors' (×0.6, ≤70) or 'custom' (decay, late_decay, "
+          "max_outer below).", "choice", choices=("fast", "paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
     Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
     Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
+    Param("late_decay", 0.0, "Pleat-weight factor per outer iteration once the pleat weight is no larger than "
+          "w_shape (schedule 'custom'; 0: decay).", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
           "many again as long as E_shape still falls by 10 % over 10 rounds).", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
@@ -274,7 +280,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if len(cut.seams) and getattr(cut, "seam_data", None) is None:
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
                              "cannot handle; translational patterns on disks, cylinders and tori can.")
-    decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
+    decay, max_outer, late = SCHEDULES.get(params.schedule,
+                                           (params.decay, params.max_outer, params.late_decay or params.decay))
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -308,8 +315,12 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         last = resume.history[-1]
         Y = np.array(resume.Y_open, dtype=np.float64)
         k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
-        wp, wa = last.w_pleat * decay, wa * decay ** k0
-        wb = max(wb * decay ** k0, params.w_barrier * 1e-2)
+        f, w = 1.0, params.w_pleat  # the anchor and barrier weights decay as the pleat weight did
+        for _ in range(k0):
+            d = round_decay(w, params.w_shape, decay, late)
+            f, w = f * d, w * d
+        wp, wa = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late), wa * f
+        wb = max(wb * f, params.w_barrier * 1e-2)
     t0 = time.perf_counter() - elapsed0
     lam = 1e-6
     # a seamless design fixes the rigid motion of every fabric piece
@@ -417,9 +428,21 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
-        wp *= decay
-        wa *= decay
-        wb = max(wb * decay, params.w_barrier * 1e-2)
+        d = round_decay(wp, ws, decay, late)
+        wp *= d
+        wa *= d
+        wb = max(wb * d, params.w_barrier * 1e-2)
+
+
+def round_decay(wp: float, ws: float, decay: float, late: float) -> float:
+    """The pleat weight's factor after a round made with pleat weight ``wp``: ``decay`` while the pleat term
+    outweighs the shape term (``wp > ws``: the rounds in which the layout's folds are chosen), ``late`` after.
+
+    Measured on every closing translational pattern over the six realistic surfaces at 300 lines
+    (``python bench/schedules.py``): a fast decay early lands over-braced patterns in other folds (BOX on the
+    reference hemisphere: E_pleat 16 instead of 0.24), a fast decay late reaches the same tolerance in fewer
+    rounds."""
+    return decay if wp > ws else late
 
 
 @dataclass(frozen=True, eq=False)
