@@ -156,3 +156,22 @@ def test_upper_analysis_equals_the_full_one_with_repeated_columns():
         H = sp.csc_matrix((data, ne.indices, ne.indptr), shape=(len(free), len(free))).toarray()
         assert np.allclose(H, want)
         assert np.allclose(data[ne.diagpos], np.diag(want))
+
+
+def test_reused_factor_solver_keeps_its_factor_longer_on_larger_systems():
+    """The CG cap grows with the number of unknowns (n / per_iteration, at least max_cg): the same drifting
+    sequence refactorizes at every step with the small cap and never with the large one."""
+    rng = np.random.default_rng(4)
+    n = 300
+    A0 = sp.random(n, n, density=0.02, random_state=5)
+    A0 = (A0 @ A0.T + sp.eye(n)).tocsc()
+    counts = {}
+    for per in (10**6, 3):  # cap max_cg = 1, then n // 3 = 100
+        s = ReusedFactorSolver(rtol=1e-10, max_cg=1, per_iteration=per)
+        for k in range(4):
+            A = A0 + sp.diags(rng.uniform(0, 2.0, n))
+            b = rng.normal(size=n)
+            x = s.solve(A, b)
+            assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
+        counts[per] = s.factorizations
+    assert counts[10**6] == 4 and counts[3] == 1

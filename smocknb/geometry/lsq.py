@@ -323,16 +323,25 @@ class ReusedFactorSolver:
     caller's cost test anyway); a new factorization is made only when CG needs more than ``max_cg``
     iterations. ``factorizations``, ``solves`` and ``cg_iterations`` count the work.
 
+    On large systems a factorization costs far more preconditioned CG iterations than ``max_cg`` (the first
+    Gauss–Newton system of the optimize loop: 17.6K unknowns 0.26 s against 0.006 s per triangular solve,
+    119K unknowns 10.9 s against 0.044 s; ``python bench/scaling.py --factor N``), so CG may go on for up to
+    ``n / per_iteration`` iterations on ``n`` unknowns before a new factorization is made: about a quarter of a
+    factorization's cost at both sizes. A count, not a clock, so that the steps (and the results) do not
+    depend on the machine's load.
+
     ``method``: 'auto' (CHOLMOD through ``cholespy`` when it imports and finds the matrix positive
     definite, SuperLU otherwise), 'cholmod' or 'superlu'. On the Gauss–Newton systems of 18K unknowns
     CHOLMOD's factorization costs about as much as SuperLU's and its triangular solves half as much (CHOLMOD
     stores one factor, SuperLU both L and U: ``python bench/scaling.py --factor 3000``).
     """
 
-    def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto") -> None:
+    def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500
+                 ) -> None:
         self.max_cg = max_cg
         self.rtol = rtol
         self.method = method
+        self.per_iteration = per_iteration
         self.lu: Any = None
         self.factorizations = 0
         self.solves = 0
@@ -360,7 +369,8 @@ class ReusedFactorSolver:
         self.solves += 1
         if self.lu is not None and self.lu.shape[0] == len(b):
             lu = self.lu
-            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, self.max_cg)
+            cap = max(self.max_cg, min(200, len(b) // max(self.per_iteration, 1)))
+            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, cap)
             self.cg_iterations += its
             if ok:
                 return x
