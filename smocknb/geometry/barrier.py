@@ -49,6 +49,7 @@ class InjectivityBarrier:
     """
 
     REFRESH = 0.05  # largest fraction of moved vertices whose pairs are renewed alone (more: a full search)
+    MARGIN = 4.0  # the candidates' margin beyond the reach, in reaches (2: 10 % slower at 241 and 3,000 lines)
 
     def __init__(self, Y0: np.ndarray, S: np.ndarray, owner: np.ndarray, vertex_line: np.ndarray,
                  triangles: np.ndarray, delta: float, weight: float = 1.0) -> None:
@@ -103,7 +104,7 @@ class InjectivityBarrier:
         rad = 0.5 * np.linalg.norm(B - A, axis=1)
         # a wider margin than the reach: rebuilt less often; the pairs kept are filtered by their distance, so
         # the pairs evaluated on every step stay few
-        self._margin = max(2 * self.delta, 1e-300)
+        self._margin = max(self.MARGIN * self.delta, 1e-300)
         pad = self.delta + self._margin
         tree = cKDTree(Y)
         # the query radius is the longest half-segment of a group plus the reach: the few long segments (lines
