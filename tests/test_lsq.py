@@ -168,7 +168,7 @@ def test_reused_factor_solver_keeps_its_factor_longer_on_larger_systems():
     counts = {}
     for per in (10**6, 3):  # cap max_cg = 1, then n // 3 = 100
         s = ReusedFactorSolver(rtol=1e-10, max_cg=1, per_iteration=per)
-        for k in range(4):
+        for _ in range(4):
             A = A0 + sp.diags(rng.uniform(0, 2.0, n))
             b = rng.normal(size=n)
             x = s.solve(A, b)
