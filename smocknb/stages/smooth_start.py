@@ -68,10 +68,12 @@ def iterate_smooth_start(inputs: dict[str, Any], params: Params, specs: tuple,
         resume = result_from_snapshots({**inputs, "open": op_s, "cut": cut_s}, first, snaps)
     from .optimize import SCHEDULES
 
-    decay, max_outer = SCHEDULES.get(params.schedule, (params.decay, params.max_outer))
+    decay, max_outer, late = SCHEDULES.get(params.schedule, (params.decay, params.max_outer,
+                                                             params.late_decay or params.decay))
     k = snaps[-1].iteration + 1
     final = Params("optimize", specs, {**params, "smooth_start": 0, "slide": "always", "schedule": "custom",
-                                       "decay": decay, "max_outer": max(max_outer, k + MIN_FINAL_ROUNDS)})
+                                       "decay": decay, "late_decay": late,
+                                       "max_outer": max(max_outer, k + MIN_FINAL_ROUNDS)})
     yield from iterate({**inputs, "open": op_r, "cut": cut_r, "resume": resume}, final)
 
 
