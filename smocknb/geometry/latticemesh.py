@@ -94,19 +94,39 @@ class LatticeMesh:
                 "distance_to_surface_mean": float(dist.mean()), "distance_to_surface_max": float(dist.max())}
 
     def orientation(self, mesh_V: np.ndarray, mesh_F: np.ndarray) -> np.ndarray:
-        """(q,) cosine between every face's normal and the surface normal under it."""
+        """(q,) cosine between every face's normal and the surface's smooth normal over it: the mesh's
+        area-weighted vertex normals interpolated at the face's corners and summed.
+
+        The normal of the single mesh face under one corner is no reference for a cell of a coarse mesh:
+        where a cell spans a crease (a bunny's ear, its cones), a well-formed cell made an obtuse angle with
+        the face under its first corner and was dropped as inverted, leaving a hole in ``Y^c`` next to the
+        cone; a cell assembled on a wrong sheet still points against the smooth normal."""
         P = self.V[self.F]
         k = self.F.shape[1]
         nrm = np.zeros((len(self.F), 3))
         for i in range(k):
             nrm += np.cross(P[:, i], P[:, (i + 1) % k])
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
-        return np.einsum("ij,ij->i", nrm, _face_normals(mesh_V, mesh_F)[self.face[self.F[:, 0]]])
+        mesh_F = np.asarray(mesh_F)
+        vn = _vertex_normals(np.asarray(mesh_V, dtype=np.float64), mesh_F)
+        pn = np.einsum("pk,pkd->pd", self.bary, vn[mesh_F[self.face]])  # smooth normal at every lattice point
+        ref = pn[self.F].sum(axis=1)
+        ref /= np.maximum(np.linalg.norm(ref, axis=1, keepdims=True), 1e-300)
+        return np.einsum("ij,ij->i", nrm, ref)
 
 
 def _face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+
+def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(n, 3) area-weighted unit vertex normals."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    vn = np.zeros_like(V)
+    for i in range(3):
+        np.add.at(vn, F[:, i], n)
+    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-300)
 
 
 def _crossings(nf: NField, cg: CutGraph, sm: SeamlessMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -238,8 +258,54 @@ def _canonical_keys(F: np.ndarray, face: np.ndarray, bary: np.ndarray, eps: floa
     return key
 
 
+# why a candidate cell is not in Y^c (:class:`LatticeCells`); KEPT and DUPLICATE are no loss
+KEPT, WALK, LOOKUP, DUPLICATE, DEGENERATE, ORIENTATION, LENGTH, MANIFOLD = range(8)
+REASONS = ("kept", "walk failure", "corner not a lattice point", "duplicate", "degenerate", "orientation",
+           "length", "non-manifold")
+
+
+@dataclass(frozen=True, eq=False)
+class LatticeCells:
+    """Every candidate cell of ``Y^c`` and what became of it, before unused points are removed.
+
+    Attributes
+    ----------
+    V : (p, 3) float64 ; face : (p,) int64 ; bary : (p, 3) float64 — the lattice points on the surface
+    singular : (p,) int64 — index numerator of the mesh vertex a point sits on (0 elsewhere)
+    corners : (k, 3 or 4) int64 — every candidate's corners, −1 where its walk or the lookup failed
+    reason : (k,) int64 — ``KEPT`` or why the candidate was left out (index into ``REASONS``)
+    centre : (k, 3) float64 — the point of the surface inside the cell its walks started from
+    """
+
+    V: np.ndarray
+    face: np.ndarray
+    bary: np.ndarray
+    singular: np.ndarray
+    corners: np.ndarray
+    reason: np.ndarray
+    centre: np.ndarray
+    N: int
+    h: float
+
+    def mesh(self) -> LatticeMesh:
+        """``Y^c``: the kept cells on the points they use."""
+        Fy = self.corners[self.reason == KEPT]
+        used = np.zeros(len(self.V), dtype=bool)
+        used[Fy.ravel()] = True
+        remap = np.cumsum(used) - 1
+        lost = self.reason >= ORIENTATION
+        return LatticeMesh(V=self.V[used], F=remap[Fy], face=self.face[used], bary=self.bary[used],
+                           singular=self.singular[used], N=self.N, h=self.h, dropped_faces=int(lost.sum()))
+
+
 def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     """Pull the lattice back: one global mesh ``Y^c`` connected across every seam."""
+    return lattice_cells(nf, cg, sm).mesh()
+
+
+def lattice_cells(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeCells:
+    """The candidate cells of ``Y^c`` (see :func:`lattice_mesh`) with the reason each one left out was
+    dropped."""
     N = sm.N
     F0, V0 = nf.F, nf.V
     m = len(F0)
@@ -287,53 +353,65 @@ def lattice_mesh(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeMesh:
     # triangles): a budget of lattice units over mean edges alone left such cells out, and Y^c with a hole
     fan = int(np.bincount(F0.ravel(), minlength=len(V0)).max(initial=0))
     steps = 4 * int(np.ceil(sm.h / max(elen, 1e-300))) + 12 + 2 * fan
-    out = []
+    cells, reasons, centres = [], [], []
+    k = len(cell_defs[0][0])
     for cell, ctr in cell_defs:
         cfc, cq, cbary, csrc = _lattice_points(faces, coords - ctr)
         if len(cfc) == 0:
             continue
-        corners = []
+        corners, why = [], np.full(len(cfc), KEPT, dtype=np.int64)
         for d in cell:
             fw, pw = _walk(coords, nbr, Acr, bcr, csrc, (cq + d).astype(np.float64), steps)
-            corners.append(point_at(fw, np.rint(pw).astype(np.int64)))
-        ok = np.all([c >= 0 for c in corners], axis=0)
-        ckey = _canonical_keys(F0, cfc[ok], cbary[ok])
-        _, cfirst = np.unique(ckey, axis=0, return_index=True)
-        rows = np.flatnonzero(ok)[cfirst]
-        out.append(np.stack([c[rows] for c in corners], axis=1))
-    Fy = np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
-    # one copy of every cell (found from several charts), orientation from the first
+            c = point_at(fw, np.rint(pw).astype(np.int64))
+            bad = (why == KEPT) & (c < 0)
+            why[bad] = np.where(fw < 0, WALK, LOOKUP)[bad]
+            corners.append(c)
+        # one candidate per centre (found from several charts where it lies on an edge), a complete one first
+        ckey = _canonical_keys(F0, cfc, cbary)
+        oc = np.lexsort((why != KEPT,) + tuple(ckey.T[::-1]))
+        ks = ckey[oc]
+        cfirst = np.sort(oc[np.r_[True, (ks[1:] != ks[:-1]).any(axis=1)]])
+        cells.append(np.stack(corners, axis=1)[cfirst])
+        reasons.append(why[cfirst])
+        centres.append(np.einsum("pk,pkd->pd", cbary[cfirst], V0[F0[cfc[cfirst]]]))
+    Fy = np.concatenate(cells) if cells else np.zeros((0, k), dtype=np.int64)
+    why = np.concatenate(reasons) if reasons else np.zeros(0, dtype=np.int64)
+    ctr_p = np.concatenate(centres) if centres else np.zeros((0, 3))
+    live = why == KEPT
+    # one copy of every cell, orientation from the first
     srt = np.sort(Fy, axis=1)
-    _, ufirst = np.unique(srt, axis=0, return_index=True)
-    Fy = Fy[np.sort(ufirst)]
-    srt = np.sort(Fy, axis=1)
-    Fy = Fy[(np.diff(srt, axis=1) > 0).all(axis=1)]  # a cell whose corners coincide is degenerate
-    # drop inverted / degenerate cells (counted)
-    lm = LatticeMesh(V=Vout, F=Fy, face=face_out, bary=bary_out, singular=np.zeros(len(Vout), np.int64), N=N,
-                     h=sm.h, dropped_faces=0)
-    cosn = lm.orientation(V0, F0) if len(Fy) else np.zeros(0)
-    P = Vout[Fy]
-    k = Fy.shape[1]
-    Lmax = np.max([np.linalg.norm(P[:, i] - P[:, (i + 1) % k], axis=1) for i in range(k)], axis=0) if len(Fy) else 0
-    good = (cosn > 0.0) & (Lmax < 3.0 * sm.h)
-    n_bad = int((~good).sum())
-    Fy = _manifold(Fy[good], Vout, np.pi / 2 if Fy.shape[1] == 4 else np.pi / 3)
-    n_bad += int(good.sum()) - len(Fy)
-    used = np.zeros(len(Vout), dtype=bool)
-    used[Fy.ravel()] = True
-    remap = np.cumsum(used) - 1
+    li = np.flatnonzero(live)
+    _, ufirst = np.unique(srt[li], axis=0, return_index=True)
+    dup = np.ones(len(li), dtype=bool)
+    dup[ufirst] = False
+    why[li[dup]] = DUPLICATE
+    why[live & (why == KEPT) & ~(np.diff(srt, axis=1) > 0).all(axis=1)] = DEGENERATE
+    li = np.flatnonzero(why == KEPT)
+    # drop inverted / degenerate cells and cells stretched over a wrong sheet (counted)
+    if len(li):
+        probe = LatticeMesh(V=Vout, F=Fy[li], face=face_out, bary=bary_out, singular=np.zeros(len(Vout), np.int64),
+                            N=N, h=sm.h, dropped_faces=0)
+        cosn = probe.orientation(V0, F0)
+        P = Vout[Fy[li]]
+        Lmax = np.max([np.linalg.norm(P[:, i] - P[:, (i + 1) % k], axis=1) for i in range(k)], axis=0)
+        why[li[~(cosn > 0.0)]] = ORIENTATION
+        why[li[(cosn > 0.0) & ~(Lmax < 3.0 * sm.h)]] = LENGTH
+    li = np.flatnonzero(why == KEPT)
+    keep = _manifold(Fy[li], Vout, np.pi / 2 if k == 4 else np.pi / 3)
+    why[li[~keep]] = MANIFOLD
     sing = np.zeros(len(Vout), dtype=np.int64)
     on_v = ukey[:, 0] == 0
     sing[on_v] = nf.index[ukey[on_v, 1]]
-    return LatticeMesh(V=Vout[used], F=remap[Fy], face=face_out[used], bary=bary_out[used], singular=sing[used],
-                       N=N, h=sm.h, dropped_faces=n_bad)
+    return LatticeCells(V=Vout, face=face_out, bary=bary_out, singular=sing, corners=Fy, reason=why,
+                        centre=ctr_p, N=N, h=sm.h)
 
 
 def _manifold(Fy: np.ndarray, V: np.ndarray, target: float) -> np.ndarray:
-    """Drop the worst-shaped cells on edges used more than twice (cells assembled from a wrong sheet)."""
+    """(q,) bool — the cells kept when the worst-shaped cells on edges used more than twice (cells assembled
+    from a wrong sheet) are dropped."""
     k = Fy.shape[1]
     if len(Fy) == 0:
-        return Fy
+        return np.ones(0, dtype=bool)
     P = V[Fy]
     dev = np.zeros(len(Fy))
     for i in range(k):
@@ -356,4 +434,4 @@ def _manifold(Fy: np.ndarray, V: np.ndarray, target: float) -> np.ndarray:
         e, o = e[order], o[order]
         first = np.r_[True, e[1:] != e[:-1]]
         keep[o[first]] = False
-    return Fy[keep]
+    return keep
