@@ -59,12 +59,12 @@ def test_lattice_closes_round_a_fan_of_thin_triangles() -> None:
     assert len(yc.V) - len(yc.edges()) + len(yc.F) == 2
 
 
-def test_lattice_with_holes_on_a_closed_surface_is_refused() -> None:
-    # this torus at 100 lines leaves one cell next to a cone out of Y^c: a pattern with a gap
-    from smocknb.errors import MeshError
+def test_lattice_closes_next_to_a_cone_on_a_small_torus() -> None:
+    # this torus at 100 lines left one cell next to a cone out of Y^c (dropped as turned over against the face
+    # under its first corner); refusals of holes are tested in tests/test_lattice_holes.py
     from smocknb.seamless.design import build_yc
 
     V, F = torus(24, 10, seed=2)
-    with pytest.raises(MeshError, match="does not close on this closed surface") as e:
-        build_yc(V, F, 3, 100)
-    assert "\n" not in str(e.value)
+    yc = build_yc(V, F, 3, 100).yc
+    assert not yc.boundary_vertices().any()
+    assert len(yc.V) - len(yc.edges()) + len(yc.F) == 0

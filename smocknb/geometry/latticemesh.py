@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cutgraph import CutGraph
+from .meshops import vertex_normals
 from .nrosy import NField
 from .seamless import SeamlessMap
 
@@ -108,7 +109,7 @@ class LatticeMesh:
             nrm += np.cross(P[:, i], P[:, (i + 1) % k])
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
         mesh_F = np.asarray(mesh_F)
-        vn = _vertex_normals(np.asarray(mesh_V, dtype=np.float64), mesh_F)
+        vn = vertex_normals(np.asarray(mesh_V, dtype=np.float64), mesh_F)
         pn = np.einsum("pk,pkd->pd", self.bary, vn[mesh_F[self.face]])  # smooth normal at every lattice point
         ref = pn[self.F].sum(axis=1)
         ref /= np.maximum(np.linalg.norm(ref, axis=1, keepdims=True), 1e-300)
@@ -118,15 +119,6 @@ class LatticeMesh:
 def _face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-
-
-def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(n, 3) area-weighted unit vertex normals."""
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    vn = np.zeros_like(V)
-    for i in range(3):
-        np.add.at(vn, F[:, i], n)
-    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-300)
 
 
 def _crossings(nf: NField, cg: CutGraph, sm: SeamlessMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -275,6 +267,7 @@ class LatticeCells:
     corners : (k, 3 or 4) int64 — every candidate's corners, −1 where its walk or the lookup failed
     reason : (k,) int64 — ``KEPT`` or why the candidate was left out (index into ``REASONS``)
     centre : (k, 3) float64 — the point of the surface inside the cell its walks started from
+    refilled : int — cells dropped as turned over and taken back because they close a hole exactly
     """
 
     V: np.ndarray
@@ -286,6 +279,7 @@ class LatticeCells:
     centre: np.ndarray
     N: int
     h: float
+    refilled: int = 0
 
     def mesh(self) -> LatticeMesh:
         """``Y^c``: the kept cells on the points they use."""
@@ -399,11 +393,13 @@ def lattice_cells(nf: NField, cg: CutGraph, sm: SeamlessMap) -> LatticeCells:
     li = np.flatnonzero(why == KEPT)
     keep = _manifold(Fy[li], Vout, np.pi / 2 if k == 4 else np.pi / 3)
     why[li[~keep]] = MANIFOLD
+    back = _closing(Fy, why, len(Vout))
+    why[back] = KEPT
     sing = np.zeros(len(Vout), dtype=np.int64)
     on_v = ukey[:, 0] == 0
     sing[on_v] = nf.index[ukey[on_v, 1]]
     return LatticeCells(V=Vout, face=face_out, bary=bary_out, singular=sing, corners=Fy, reason=why,
-                        centre=ctr_p, N=N, h=sm.h)
+                        centre=ctr_p, N=N, h=sm.h, refilled=len(back))
 
 
 def _manifold(Fy: np.ndarray, V: np.ndarray, target: float) -> np.ndarray:
@@ -435,3 +431,47 @@ def _manifold(Fy: np.ndarray, V: np.ndarray, target: float) -> np.ndarray:
         first = np.r_[True, e[1:] != e[:-1]]
         keep[o[first]] = False
     return keep
+
+
+def _closing(Fy: np.ndarray, why: np.ndarray, n: int, rounds: int = 4) -> np.ndarray:
+    """Indices of the cells dropped as turned over that close holes of the kept cells exactly.
+
+    Next to a cone the rounding can squeeze a cell so that the cone lies just beyond the opposite side on the
+    surface: the cell is the right one (its corners are reached on its own sheet, and every side of it is a
+    rim side of its neighbours, met the other way round), only its chord triangle points against the surface,
+    and dropping it leaves a hole with the cone on its rim (an icosphere with RESCH-3 at 200 lines). Such a
+    cell is taken back when every one of its sides is the reverse of a rim side of the kept cells or of
+    another cell taken back, so the cells stay an oriented manifold; the relaxation next to cones
+    (:mod:`~smocknb.geometry.latticerelax`) then moves its corners apart along the surface.
+    """
+    k = Fy.shape[1]
+    kept = Fy[why == KEPT]
+    cand = np.flatnonzero(why == ORIENTATION)
+    if len(cand) == 0 or len(kept) == 0:
+        return np.zeros(0, dtype=np.int64)
+
+    def half(C: np.ndarray) -> np.ndarray:  # (c, k) directed sides a -> b as a n + b
+        return np.stack([C[:, i] * n + C[:, (i + 1) % k] for i in range(k)], axis=1)
+
+    def twin(C: np.ndarray) -> np.ndarray:
+        return np.stack([C[:, (i + 1) % k] * n + C[:, i] for i in range(k)], axis=1)
+
+    hk = half(kept).ravel()
+    rim = np.setdiff1d(hk, twin(kept).ravel())  # kept sides whose reverse no kept cell has
+    live = np.ones(len(cand), dtype=bool)
+    hc, tc = half(Fy[cand]), twin(Fy[cand])
+    for _ in range(rounds * 4):  # prune until every side of the live candidates is matched
+        other = hc[live].ravel()
+        ok = (np.isin(tc, rim) | np.isin(tc, other)) & ~np.isin(hc, hk)
+        new = live & ok.all(axis=1)
+        if (new == live).all():
+            break
+        live = new
+    if not live.any():
+        return np.zeros(0, dtype=np.int64)
+    # oriented manifold: no directed side twice among the kept and the taken back
+    allh = np.concatenate([hk, hc[live].ravel()])
+    _, cnt = np.unique(allh, return_counts=True)
+    if (cnt > 1).any():
+        return np.zeros(0, dtype=np.int64)
+    return cand[live]

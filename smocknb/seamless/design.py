@@ -22,6 +22,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import MeshError
 from ..geometry.cutgraph import cut_graph
 from ..geometry.foldrepair import Repair, repaired_map
+from ..geometry.latticeholes import holes
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.latticerelax import relax_near_cones
 from ..geometry.meshops import boundary_edges, turning_angles
@@ -113,8 +114,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
                         "lattice, smooth the surface, or use a pattern of another symmetry.")
     if len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
-    if len(boundary_edges(F)) == 0:
-        _refuse_holes(lm, lines)
+    _refuse_holes(lm, lines, V, F)
     relaxed = 0
     if N in (3, 4):  # cells squeezed next to a cone by the rounding: relaxed along the surface
         lm, relaxed = relax_near_cones(lm, V, F)
@@ -129,18 +129,20 @@ VERTICES_PER_CONE = 25
 LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
 
 
-def _refuse_holes(lm: LatticeMesh, lines: int) -> None:
-    """Refuse a lattice with holes on a closed surface: its pattern would leave gaps in the sewn surface.
+def _refuse_holes(lm: LatticeMesh, lines: int, V: np.ndarray, F: np.ndarray) -> None:
+    """Refuse a lattice with holes (:func:`~smocknb.geometry.latticeholes.holes`: any rim on a closed surface,
+    a rim loop away from the boundary on one with a boundary): its pattern would leave gaps in the sewn surface.
 
-    Seen on a UV sphere (every line count: the cells next to a cone at a pole, where a fan of thin triangles
-    meets, are not assembled, so the cone has valence 2) and once on an icosphere (N = 3 at 200 lines, where
-    150 and 300 lines close); ``bench/sphere_triangulations.py`` shows the refusals."""
-    rim = lm.boundary_vertices()
-    if not rim.any():
+    Seen on a UV sphere (the cells next to a cone at a pole, where a fan of thin triangles meets, are not
+    assembled, so the cone has valence 2); ``bench/lattice_holes.py`` prints the holes and their causes."""
+    hs = holes(lm, V, F)
+    if not hs:
         return
-    cones = int(np.count_nonzero(rim & (np.asarray(lm.singular) != 0)))
-    raise MeshError(f"the lattice Y^c does not close on this closed surface: {int(rim.sum())} of its vertices border a "
-                    f"hole ({cones} of them singular), so the pattern would leave gaps; try another --lines "
+    nv = sum(len(h.vertices) for h in hs)
+    cones = sum(h.cones for h in hs)
+    where = "closed surface" if len(boundary_edges(F)) == 0 else "surface away from its boundary"
+    raise MeshError(f"the lattice Y^c does not close on this {where}: {len(hs)} hole(s), {nv} of its vertices "
+                    f"border them ({cones} of them singular), so the pattern would leave gaps; try another --lines "
                     f"(field__lines, e.g. {int(round(1.5 * lines, -1))}) or a more even triangulation (a fan of thin "
                     "triangles around one vertex, as at a UV sphere's poles, leaves such holes).")
 
