@@ -1,6 +1,6 @@
 """Holes in the lattice mesh ``Y^c`` and why the cells that would fill them were left out.
 
-    python bench/lattice_holes.py [--quick] [--surfaces bunny ico3 ...] [--designs]
+    python bench/lattice_holes.py [--quick] [--surfaces bunny ico3 ...] [--lines N ...] [--designs]
 
 For every surface × symmetry N (3, 4, 6: the RESCH-3/4/6 lattices) × line count, ``Y^c`` is built as
 ``smocknb design`` builds it (``build_yc``'s steps: the N-field, its cut, the repaired integer-grid map, the
@@ -8,8 +8,9 @@ lattice cells) and the table prints its vertices and cells, the map's folds afte
 (``smocknb.geometry.latticeholes.holes``: every rim loop on a closed surface, rim loops farther than 1.5
 lattice units from the boundary on a surface with one), the vertices on them and the cones among them, and for
 the holes' rim edges which filter dropped the candidate cells holding them (walk failure, corner not a lattice
-point, degenerate, orientation, length, non-manifold; "none": no candidate holds the edge). The last column
-counts every candidate left out, holes or not.
+point, degenerate, orientation, length, non-manifold; "none": no candidate holds the edge), every candidate
+left out (holes or not), the cells dropped as turned over and taken back because they close a hole exactly,
+and the cells still turned over after the relaxation next to cones (N = 3, 4; as ``build_yc`` runs it).
 
 Surfaces: the Stanford bunny ``bunny_1k.obj`` (tests/data, 1,047 vertices, 26 cones for N = 3), an icosphere
 (``trimesh.creation.icosphere(3)``), the torus, sphere and blob of ``tests/closed_surfaces.py`` (the small torus
@@ -43,6 +44,7 @@ from smocknb.geometry.cutgraph import cut_graph  # noqa: E402
 from smocknb.geometry.foldrepair import repaired_map  # noqa: E402
 from smocknb.geometry.latticeholes import hole_causes  # noqa: E402
 from smocknb.geometry.latticemesh import DUPLICATE, KEPT, REASONS, lattice_cells, lattice_mesh  # noqa: E402
+from smocknb.geometry.latticerelax import relax_near_cones  # noqa: E402
 from smocknb.geometry.nrosy import nfield  # noqa: E402
 from smocknb.mesh import Mesh, builtin_mesh, load_mesh  # noqa: E402
 from smocknb.seamless.design import _towards_lines, lattice_spacing, singularity_constraint  # noqa: E402
@@ -90,13 +92,13 @@ def cells(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int):
     return rep, lattice_cells(rep.nf, rep.cg, rep.sm)
 
 
-def table(which: list[str], quick: bool) -> None:
+def table(which: list[str], quick: bool, lines_asked: list[int] | None = None) -> None:
     print("| surface | N | lines | Y^c V/F | cones | map folds | holes | vertices on holes (cones) | causes at the "
-          "holes' rim edges | candidates left out | taken back | CPU (s) |")
-    print("|---" * 12 + "|")
+          "holes' rim edges | candidates left out | taken back | turned over after relaxing | CPU (s) |")
+    print("|---" * 13 + "|")
     for name, V, F, sing, counts in surfaces(which, quick):
         for N in (3, 4, 6):
-            for lines in counts:
+            for lines in lines_asked or counts:
                 t0 = time.process_time()
                 try:
                     with warnings.catch_warnings():
@@ -106,6 +108,9 @@ def table(which: list[str], quick: bool) -> None:
                     print(f"| {name} | {N} | {lines} | failed: {err} |", flush=True)
                     continue
                 lm = lc.mesh()
+                if N in (3, 4):  # as build_yc does
+                    lm, _ = relax_near_cones(lm, V, F)
+                turned = int((lm.orientation(V, F) <= 0).sum()) if len(lm.F) else 0
                 hs = hole_causes(lc, V, F)
                 causes: Counter[str] = Counter()
                 for hole in hs:
@@ -116,7 +121,7 @@ def table(which: list[str], quick: bool) -> None:
                 print(f"| {name} | {N} | {lines} | {len(lm.V)}/{len(lm.F)} | {int(np.count_nonzero(lm.singular))} | "
                       f"{rep.sm.flipped} | {len(hs)} | {nv} ({nc}) | "
                       f"{', '.join(f'{k} {v}' for k, v in causes.items()) or '–'} | "
-                      f"{', '.join(f'{k} {v}' for k, v in lost.items()) or '–'} | {lc.refilled} | "
+                      f"{', '.join(f'{k} {v}' for k, v in lost.items()) or '–'} | {lc.refilled} | {turned} | "
                       f"{time.process_time() - t0:.1f} |", flush=True)
 
 
@@ -161,11 +166,12 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--surfaces", nargs="+", default=["bunny", "ico3", "torus", "sphere", "blob", "disks"])
     ap.add_argument("--quick", action="store_true", help="the bunny at 650 and 1,000 lines only")
+    ap.add_argument("--lines", type=int, nargs="+", help="these line counts on every surface")
     ap.add_argument("--designs", action="store_true", help="also run and check the designs")
     ap.add_argument("--only-designs", action="store_true", help="the designs only")
     args = ap.parse_args()
     if not args.only_designs:
-        table(args.surfaces, args.quick)
+        table(args.surfaces, args.quick, args.lines)
     if args.designs or args.only_designs:
         designs()
 
