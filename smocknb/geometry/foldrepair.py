@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .cones import ConeEdit, simplify_cones
 from .cutgraph import CutGraph, cut_graph
 from .nrosy import NField, _connection, vertex_indices
 from .seamless import SeamlessMap, seamless_map
@@ -101,6 +102,12 @@ def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_m
     max_evaluations : int — maps computed at most by the recovery
     """
     sm = seamless_map(nf, cg, h, max_trials=max_trials)
+    return _moved(nf, cg, sm, h, max_trials, max_moves, candidates, max_evaluations)
+
+
+def _moved(nf: NField, cg: CutGraph, sm: SeamlessMap, h: float, max_trials: int, max_moves: int,
+           candidates: int, max_evaluations: int) -> Repair:
+    """The singularity moves of :func:`repaired_map` from the map ``sm`` of ``(nf, cg)``."""
     first = sm.flipped
     moves: list[tuple[int, int, int]] = []
     evals = 0
@@ -132,3 +139,67 @@ def repaired_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12, max_m
         moves.append(best_move)
         cur = best
     return Repair(nf=cur[0], cg=cur[1], sm=cur[2], moves=moves, flipped_before=first, evaluations=evals)
+
+
+# (cancel, spread) in lattice units tried by :func:`fold_free_map`, in order (bench/seamless.py --folds)
+CONE_SCALES = ((1.0, 1.0), (1.5, 1.2), (1.0, 0.0), (2.0, 1.5))
+
+
+@dataclass(frozen=True, eq=False)
+class FoldFree:
+    """:func:`fold_free_map`'s result: the repair and the cone edit it started from.
+
+    Attributes
+    ----------
+    repair : Repair — the map (``repair.nf`` is the field it was computed from)
+    edit : ConeEdit or None — the cones cancelled and spread before (None: the first map did not fold)
+    scales : tuple or None — the (cancel, spread) of :data:`CONE_SCALES` kept
+    flipped_first : int — flipped triangles of the map of the field as given
+    maps : int — maps computed in all
+    """
+
+    repair: Repair
+    edit: ConeEdit | None
+    scales: tuple[float, float] | None
+    flipped_first: int
+    maps: int
+
+
+def fold_free_map(nf: NField, h: float, max_trials: int = 12, max_moves: int = 3, candidates: int = 4,
+                  max_evaluations: int = 80) -> FoldFree:
+    """The integer-grid map of ``nf`` at lattice unit ``h``, with the recovery when its rounding folds.
+
+    A map that does not fold is returned as it is. Otherwise the field's cones are first brought to the
+    lattice's scale (:func:`~smocknb.geometry.cones.simplify_cones` with every ``(cancel, spread)`` of
+    :data:`CONE_SCALES`, the first fold-free map wins, else the one with the fewest flipped triangles), then
+    singularities are moved next to what still folds (:func:`repaired_map`). The field as given competes
+    too, so the recovery never ends with more folds than the moves alone would leave."""
+    cg = cut_graph(nf)
+    sm = seamless_map(nf, cg, h, max_trials=max_trials)
+    maps = 1
+    if sm.flipped == 0:
+        return FoldFree(Repair(nf=nf, cg=cg, sm=sm, moves=[], flipped_before=0, evaluations=0), None, None, 0,
+                        maps)
+    best: tuple[NField, CutGraph, SeamlessMap, ConeEdit | None, tuple[float, float] | None] = (
+        nf, cg, sm, None, None)
+    for scales in CONE_SCALES:
+        nf2, edit = simplify_cones(nf, h, cancel=scales[0], spread=scales[1])
+        if nf2 is nf:
+            continue
+        try:
+            cg2 = cut_graph(nf2)
+            sm2 = seamless_map(nf2, cg2, h, max_trials=max_trials)
+        except ValueError:
+            continue
+        maps += 1
+        if sm2.flipped < best[2].flipped:
+            best = (nf2, cg2, sm2, edit, scales)
+            if sm2.flipped == 0:
+                break
+    rep = _moved(best[0], best[1], best[2], h, max_trials, max_moves, candidates, max_evaluations)
+    if rep.sm.flipped > 0 and best[3] is not None:  # the moves alone, from the field as given
+        alt = _moved(nf, cg, sm, h, max_trials, max_moves, candidates, max_evaluations)
+        maps += alt.evaluations
+        if alt.sm.flipped < rep.sm.flipped:
+            rep, best = alt, (nf, cg, sm, None, None)
+    return FoldFree(rep, best[3], best[4], sm.flipped, maps + rep.evaluations)

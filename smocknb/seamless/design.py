@@ -20,8 +20,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import MeshError
-from ..geometry.cutgraph import cut_graph
-from ..geometry.foldrepair import Repair, repaired_map
+from ..geometry.cones import ConeEdit
+from ..geometry.foldrepair import Repair, fold_free_map
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.latticerelax import relax_near_cones
 from ..geometry.meshops import boundary_edges, turning_angles
@@ -78,6 +78,7 @@ class YcBuild:
     N: int
     moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
     relaxed: int = 0  # Y^c vertices moved along the surface next to squeezed cones (N = 3, 4)
+    cones: ConeEdit | None = None  # cones cancelled / spread at the lattice's scale (fold recovery)
 
 
 def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0, rounds: int = 0,
@@ -97,10 +98,11 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         cons = direction_constraint(V, F, direction)
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
-        rep = repaired_map(nf, cut_graph(nf), h)  # rounding that folds: singularities moved, or counted
+        ff = fold_free_map(nf, h)  # rounding that folds: cones at the lattice's scale, moved, or counted
+        rep, cones = ff.repair, ff.edit
         lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
         if N == 6:  # one line per triangle: the lattice unit corrected towards the lines asked
-            rep, lm, h = _towards_lines(nf, rep, lm, h, lines)
+            rep, lm, h, cones = _towards_lines(nf, rep, lm, h, lines, cones)
         nf, sm = rep.nf, rep.sm
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
@@ -120,7 +122,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         lm, relaxed = relax_near_cones(lm, V, F)
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
-    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones)
 
 
 # the lattice vertices per singularity the refusal of a folded map suggests at least: the wavy torus's 6-field
@@ -145,24 +147,25 @@ def _refuse_holes(lm: LatticeMesh, lines: int) -> None:
                     "triangles around one vertex, as at a UV sphere's poles, leaves such holes).")
 
 
-def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, rounds: int = 2
-                   ) -> tuple[Repair, LatticeMesh, float]:
+def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, cones: ConeEdit | None,
+                   rounds: int = 2) -> tuple[Repair, LatticeMesh, float, ConeEdit | None]:
     """The map, ``Y^c`` and lattice unit of ``nf`` whose triangle count is nearest ``lines``: the first, or one
     rebuilt at ``h·sqrt(t / lines)`` (``t`` triangles at ``h``; the surface's distortion, its cones and a rim
     take lattice cells the area estimate counted), at most ``rounds`` times while the count is off by more than
     ``LINES_TOL``. A rebuilt map that folds is not kept."""
-    best = (rep, lm, h)
+    best = (rep, lm, h, cones)
     for _ in range(rounds):
         t = len(lm.F)
         if rep.sm.flipped > 0 or t == 0 or abs(t - lines) <= LINES_TOL * lines:
             break
         h = h * float(np.sqrt(t / lines))
-        rep = repaired_map(nf, cut_graph(nf), h)
+        ff = fold_free_map(nf, h)
+        rep = ff.repair
         if rep.sm.flipped > 0:
             break
         lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
         if abs(len(lm.F) - lines) < abs(len(best[1].F) - lines):
-            best = (rep, lm, h)
+            best = (rep, lm, h, ff.edit)
     return best
 
 

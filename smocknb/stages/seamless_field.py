@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..geometry.cones import ConeEdit
 from ..geometry.latticemesh import LatticeMesh
 from ..mesh import Mesh
 from ..seamless.design import build_yc, open_near, open_points
@@ -47,6 +48,8 @@ class SeamlessFieldResult(ResultDisplay):
         lattice's area
     moved : (j, 3) int64 — singularities the fold recovery moved (from mesh vertex, to mesh vertex, index
         numerator over N), in order; empty when the rounded map did not fold
+    cones : ConeEdit or None — the field's cones cancelled and spread at the lattice's scale by the fold
+        recovery (None when the rounded map did not fold)
     """
 
     mesh: Mesh
@@ -60,6 +63,7 @@ class SeamlessFieldResult(ResultDisplay):
     open_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     open_fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
     moved: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
+    cones: ConeEdit | None = None
 
     seamless = True
     uv_faces = None
@@ -87,12 +91,21 @@ class SeamlessFieldResult(ResultDisplay):
             f"{int(k):+d}/{N} vertex {int(v)} → {int(w)} at ({', '.join(f'{x:.3g}' for x in V[int(w)])})"
             for v, w, k in self.moved)
 
+    def cone_rows(self) -> str:
+        """The fold recovery's cone edit as text: cones before → after, pairs cancelled, moves apart."""
+        c = self.cones
+        if c is None or (c.cancelled == 0 and c.spread == 0):
+            return "none"
+        return (f"{c.before} → {c.after} cones: {c.cancelled} ± pair(s) cancelled, {c.spread} move(s) apart "
+                f"(closest pair of one sign {c.closest_before:.2f} → {c.closest_after:.2f} lattice units)")
+
     def rows(self) -> list[tuple[str, str]]:
         s = self.singularities
         idx = ", ".join(f"{int(i):+d}/{self.symmetry}" for i in s[:8, 1]) + (" …" if len(s) > 8 else "")
         return [("mesh", repr(self.mesh)), ("symmetry", str(self.symmetry)),
                 ("Y^c vertices / faces", f"{len(self.yc.V)} / {len(self.yc.F)}"),
                 ("lattice unit", f"{self.scale:.3g}"), ("singularities", f"{len(s)} ({idx or 'none'})"),
+                ("cones at the lattice's scale (fold recovery)", self.cone_rows()),
                 ("singularities moved (fold recovery)", self.moved_rows()),
                 ("dropped lattice cells", str(self.yc.dropped_faces)),
                 ("vertices relaxed next to squeezed cones", str(self.report.get("relaxed_vertices", 0))),
@@ -144,4 +157,5 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
                                open_fractions=shares,
-                               moved=b.moved if b.moved is not None else np.zeros((0, 3), dtype=np.int64))
+                               moved=b.moved if b.moved is not None else np.zeros((0, 3), dtype=np.int64),
+                               cones=b.cones)
