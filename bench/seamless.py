@@ -2,6 +2,7 @@
 
     python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
     python bench/seamless.py --folds
+    python bench/seamless.py --folds --surfaces bunny noisy blob heart [--N 3 4 6] [--lines 200 300 400]
     python bench/seamless.py --design [--iterations 0 5]
 
 ``--folds [--iterations 0 5]`` measures the recovery from rounding that folds the map
@@ -9,6 +10,17 @@
 tori (tests/closed_surfaces.py, 4 seeds × 2 resolutions) with their smoothest 3-field at 150–250
 lattice points (the lattice unit of ``--lines`` of a RESCH-3 design), one row per case that folds after
 the rounding alone, and how many of them moving singularities repairs.
+
+``--folds --surfaces ...`` measures the same recovery on closed surfaces with many cones: the Stanford bunny
+``bunny_1k.obj`` of ``../shared/meshes`` (when it exists), a noisy icosphere-like sphere (radial noise of 2 %
+of the radius on the jittered cube sphere), the lumpy ``blob`` of tests/closed_surfaces.py and a heart (the
+implicit heart surface sampled along rays), each with its smoothest N-field at the lattice unit of
+``--lines`` of a RESCH-N design (``build_yc``'s unit). One row per case: the cones (count, + and −, the
+closest pair of one sign in lattice units), the map as given (flipped triangles, the nearest cone to them
+and the most negative Jacobian determinant over the mean one), what
+:func:`smocknb.geometry.foldrepair.fold_free_map` did (± pairs cancelled, cones spread, the scales kept,
+singularities moved, maps computed, flipped triangles left, CPU s) and the ``Y^c`` the design's field stage
+then builds (``build_yc``: closed, or its refusal).
 
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
@@ -133,6 +145,99 @@ def folds(rounds: int = 0) -> None:
           f"repairs {repaired} of them.")
 
 
+def noisy_sphere(n: int = 14, noise: float = 0.02, seed: int = 2):
+    """The jittered cube sphere with radial noise: a scan-like closed surface with many cones."""
+    V, F = sphere(n, seed=seed)
+    rng = np.random.default_rng(seed)
+    d = V / np.linalg.norm(V, axis=1, keepdims=True)
+    return d * (1.0 + noise * rng.standard_normal(len(V)))[:, None], F
+
+
+def heart(n: int = 16, seed: int = 0):
+    """The implicit heart ``(x² + 9/4 y² + z² − 1)³ = x² z³ + 9/80 y² z³`` sampled along the rays of the
+    jittered cube sphere (bisection per vertex)."""
+    V, F = sphere(n, seed=seed, jitter=0.3)
+    d = V / np.linalg.norm(V, axis=1, keepdims=True)
+
+    def f(r):
+        x, y, z = (r[:, None] * d).T
+        return (x * x + 2.25 * y * y + z * z - 1) ** 3 - x * x * z**3 - 9 / 80 * y * y * z**3
+
+    lo, hi = np.zeros(len(d)), np.full(len(d), 2.0)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        inside = f(mid) < 0
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    return d * (0.5 * (lo + hi))[:, None], F
+
+
+def closed_surfaces(which: list[str]):
+    for name in which:
+        if name == "bunny":
+            p = ROOT.parent / "shared" / "meshes" / "bunny_1k.obj"
+            if not p.exists():
+                print("# skipped bunny: ../shared/meshes/bunny_1k.obj not found")
+                continue
+            from smocknb.mesh import load_mesh
+
+            m = load_mesh(str(p))
+            yield "bunny_1k", m.V, m.F
+        elif name == "noisy":
+            yield "noisy sphere", *noisy_sphere()
+        elif name == "blob":
+            from closed_surfaces import blob
+
+            yield "blob", *blob(16, seed=4)
+        elif name == "heart":
+            yield "heart", *heart()
+
+
+def folds_real(which: list[str], Ns: list[int], lines_list: list[int]) -> None:
+    from smocknb.errors import MeshError
+    from smocknb.geometry.foldrepair import fold_free_map
+    from smocknb.geometry.meshops import triangle_areas
+    from smocknb.seamless.design import build_yc, lattice_spacing
+
+    print("| surface | V/F | N | lines | cones (+/−) | closest same-sign pair (h) | flipped as given | "
+          "nearest cone to a fold (h) | min det J / mean | cancelled | spread moves | scales | moved | maps | "
+          "flipped after | CPU s | Y^c (build_yc) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, V, F in closed_surfaces(which):
+        for N in Ns:
+            nf = nfield(V, F, N)
+            s = nf.singularities
+            for lines in lines_list:
+                h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
+                t = time.process_time()
+                ff = fold_free_map(nf, h)
+                t = time.process_time() - t
+                sm0 = seamless_map(nf, cut_graph(nf), h)
+                det = sm0.face_orientation() / np.maximum(triangle_areas(V[sm0.cut_to_vertex],
+                                                                         sm0.corner_vertex), 1e-300)
+                bad = det <= 0
+                if bad.any():
+                    c = V[sm0.cut_to_vertex[sm0.corner_vertex[bad]]].mean(axis=1)
+                    near = np.linalg.norm(V[s[:, 0]][:, None] - c[None], axis=2).min() / h
+                    where = f"{near:.2f}"
+                else:
+                    where = "–"
+                e, r = ff.edit, ff.repair
+                P = V[s[:, 0]]
+                D = np.linalg.norm(P[:, None] - P[None], axis=2)
+                D[np.sign(s[:, 1])[:, None] != np.sign(s[:, 1])[None, :]] = np.inf
+                np.fill_diagonal(D, np.inf)
+                try:
+                    b = build_yc(V, F, N, lines)
+                    yc = f"closed, {len(b.yc.V)} V / {len(b.yc.F)} F"
+                except MeshError as exc:
+                    yc = "refused: " + str(exc).split(";")[0].split(":")[0][:70]
+                print(f"| {name} | {len(V)}/{len(F)} | {N} | {lines} | {len(s)} ({(s[:, 1] > 0).sum()}/"
+                      f"{(s[:, 1] < 0).sum()}) | {D.min() / h:.2f} | {ff.flipped_first} | {where} | "
+                      f"{det.min() / np.abs(det).mean():.2f} | {e.cancelled if e else 0} | {e.spread if e else 0} | "
+                      f"{ff.scales or '–'} | {len(r.moves)} | {ff.maps} | {r.sm.flipped} | {t:.1f} | {yc} |",
+                      flush=True)
+
+
 def design(rounds: list[int]) -> None:
     import warnings
 
@@ -172,9 +277,15 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, nargs="+", default=[0])
     ap.add_argument("--folds", action="store_true", help="measure the recovery from folding roundings")
     ap.add_argument("--design", action="store_true", help="RESCH-3 designs with field__rounds = --iterations")
+    ap.add_argument("--surfaces", nargs="+", choices=["bunny", "noisy", "blob", "heart"],
+                    help="with --folds: the recovery on these closed surfaces (N from --N, --lines)")
+    ap.add_argument("--lines", type=int, nargs="+", default=[200, 300, 400])
     a = ap.parse_args()
     if a.design:
         design(a.iterations)
+        return
+    if a.folds and a.surfaces:
+        folds_real(a.surfaces, a.N, a.lines)
         return
     if a.folds:
         for k in a.iterations:

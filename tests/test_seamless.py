@@ -401,24 +401,34 @@ def test_a_fold_the_recovery_cannot_repair_stays_counted():
 
 def test_design_field_takes_the_repaired_map():
     """The seamless design's Y^c is built through the recovery: a torus whose 3-field folds after rounding at
-    170 lines gets its closed Y^c, with the moved singularity among its cones."""
-    from smocknb.seamless.design import build_yc
+    170 lines (two cones of one sign 0.77 lattice units apart) gets its closed Y^c, and what the recovery did is
+    reported (cones spread or cancelled, singularities moved) with the total index kept."""
+    from smocknb.geometry.cutgraph import cut_graph
+    from smocknb.geometry.seamless import seamless_map
+    from smocknb.seamless.design import build_yc, lattice_spacing
 
     V, F = torus(40, 16, seed=1)
+    nf = nfield(V, F, 3)
+    assert seamless_map(nf, cut_graph(nf), lattice_spacing(V, F, 3, 170)).flipped > 0  # folds as given
     b = build_yc(V, F, 3, 170)
     yc = b.yc
     assert yc.report(V, F)["flipped_faces"] == 0
     assert len(yc.V) - len(yc.edges()) + len(yc.F) == 0
     assert int(b.singularities[:, 1].sum()) == 0
     assert (yc.singular != 0).sum() == len(b.singularities)
-    assert b.moved is not None and len(b.moved) >= 1  # the recovery's moves are reported: from, to, index
-    v, w, k = b.moved[-1]
-    assert k != 0 and [w, k] in b.singularities.tolist() and v not in b.singularities[:, 0]
+    assert b.cones is not None and b.cones.cancelled + b.cones.spread >= 1
+    assert b.cones.closest_after > b.cones.closest_before
+    assert b.moved is not None
+    for v, w, k in b.moved:  # moves, if any, end on a cone
+        assert k != 0 and v != w
 
 
-def test_field_stage_reports_moved_singularities():
-    """The field stage of a RESCH-3 design on a torus whose rounding folds reports the moved cone: count,
-    index and position (its row), and the unmoved case says none."""
+def test_field_stage_reports_the_fold_recovery():
+    """The field stage of a RESCH-3 design on a torus whose rounding folds reports the cones the recovery
+    spread or cancelled (its row), moved singularities with index and position, and the unfolded case says
+    none."""
+    from dataclasses import replace
+
     from smocknb import Pipeline
     from smocknb.mesh import clean_mesh
 
@@ -426,16 +436,22 @@ def test_field_stage_reports_moved_singularities():
     p = Pipeline(mesh=clean_mesh(V, F, name="torus"), pattern="resch_3", field__lines=170)
     p.run(until="field")
     fld = p.field
-    assert len(fld.moved) >= 1
-    v, w, k = (int(x) for x in fld.moved[-1])
-    assert [w, k] in fld.singularities.tolist()
-    row = dict(fld.rows())["singularities moved (fold recovery)"]
-    assert row.startswith(f"{len(fld.moved)}: ") and f"vertex {v} → {w}" in row and f"{k:+d}/3" in row
-    pos = fld.singularity_positions[fld.singularities[:, 0].tolist().index(w)]
-    assert f"at ({', '.join(f'{x:.3g}' for x in pos)})" in row
+    c = fld.cones
+    assert c is not None
+    row = dict(fld.rows())["cones at the lattice's scale (fold recovery)"]
+    assert row.startswith(f"{c.before} → {c.after} cones: {c.cancelled} ± pair(s) cancelled, {c.spread} move(s)")
+    assert f"{c.closest_before:.2f} → {c.closest_after:.2f} lattice units" in row
+    s = fld.singularities
+    w, k = int(s[0, 0]), int(s[0, 1])
+    moved = replace(fld, moved=np.array([[w + 1, w, k]]))  # the row of a moved singularity
+    mrow = dict(moved.rows())["singularities moved (fold recovery)"]
+    assert mrow.startswith("1: ") and f"vertex {w + 1} → {w}" in mrow and f"{k:+d}/3" in mrow
+    assert f"at ({', '.join(f'{x:.3g}' for x in fld.singularity_positions[0])})" in mrow
     V2, F2 = torus(40, 16, seed=1)
     q = Pipeline(mesh=clean_mesh(V2, F2, name="torus"), pattern="resch_3", field__lines=300)
     q.run(until="field")
+    if q.field.cones is None:
+        assert dict(q.field.rows())["cones at the lattice's scale (fold recovery)"] == "none"
     if len(q.field.moved) == 0:
         assert dict(q.field.rows())["singularities moved (fold recovery)"] == "none"
 

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
+from ..errors import ParameterError
 from .lsq import spd_factor
 from .nrosy import NField, _connection, vertex_indices
 
@@ -144,11 +145,23 @@ def simplify_cones(nf: NField, h: float, cancel: float = 1.0, spread: float = 1.
     spread : float — cones of one sign closer than ``spread · h`` (in space) are moved apart
     max_moves : int or None — single-edge moves spent on spreading (default: 4 per cone)
 
+    Raises
+    ------
+    ParameterError — ``h`` not a positive length, ``cancel`` or ``spread`` negative or not finite,
+        ``max_moves`` negative
+
     Returns
     -------
     (NField, ConeEdit) — the field (``nf`` itself when nothing was changed or the re-solved field does not
     keep the indices) and what was done
     """
+    if not (np.isfinite(h) and h > 0):
+        raise ParameterError(f"the lattice unit must be a positive length, got {h!r}; take it from lattice_unit().")
+    if not (np.isfinite(cancel) and np.isfinite(spread) and cancel >= 0 and spread >= 0):
+        raise ParameterError(f"cancel={cancel!r} and spread={spread!r} are distances in lattice units and must be "
+                             "finite and >= 0 (0 switches that step off); e.g. cancel=1.0, spread=1.0.")
+    if max_moves is not None and max_moves < 0:
+        raise ParameterError(f"max_moves={max_moves!r} must be >= 0 or None (4 moves per cone).")
     before = int(np.count_nonzero(nf.index))
     closest0 = _closest_same_sign(nf) / h
     lookup = _edge_lookup(nf)

@@ -172,8 +172,8 @@ def fold_free_map(nf: NField, h: float, max_trials: int = 12, max_moves: int = 3
     A map that does not fold is returned as it is. Otherwise the field's cones are first brought to the
     lattice's scale (:func:`~smocknb.geometry.cones.simplify_cones` with every ``(cancel, spread)`` of
     :data:`CONE_SCALES`, the first fold-free map wins, else the one with the fewest flipped triangles), then
-    singularities are moved next to what still folds (:func:`repaired_map`). The field as given competes
-    too, so the recovery never ends with more folds than the moves alone would leave."""
+    singularities are moved next to what still folds (:func:`repaired_map`); the field as given competes
+    with the edited ones, so an edit that folds more is not kept."""
     cg = cut_graph(nf)
     sm = seamless_map(nf, cg, h, max_trials=max_trials)
     maps = 1
@@ -197,9 +197,4 @@ def fold_free_map(nf: NField, h: float, max_trials: int = 12, max_moves: int = 3
             if sm2.flipped == 0:
                 break
     rep = _moved(best[0], best[1], best[2], h, max_trials, max_moves, candidates, max_evaluations)
-    if rep.sm.flipped > 0 and best[3] is not None:  # the moves alone, from the field as given
-        alt = _moved(nf, cg, sm, h, max_trials, max_moves, candidates, max_evaluations)
-        maps += alt.evaluations
-        if alt.sm.flipped < rep.sm.flipped:
-            rep, best = alt, (nf, cg, sm, None, None)
     return FoldFree(rep, best[3], best[4], sm.flipped, maps + rep.evaluations)
