@@ -22,6 +22,10 @@ and the most negative Jacobian determinant over the mean one), what
 singularities moved, maps computed, flipped triangles left, CPU s) and the ``Y^c`` the design's field stage
 then builds (``build_yc``: closed, or its refusal).
 
+With ``--converge`` the same surfaces run whole RESCH-N designs up to ``optimize``: lines, cones, the
+recovery's edit, E_shape, seam mismatch, convergence and the independent check of ``pattern.json``
+(``validity.check_seamless_pattern``), or the refusal.
+
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
 across edges) and the integration's distortion — the area-weighted mean of the singular-value ratio
@@ -238,6 +242,43 @@ def folds_real(which: list[str], Ns: list[int], lines_list: list[int]) -> None:
                       flush=True)
 
 
+def converge_real(which: list[str], Ns: list[int], lines_list: list[int]) -> None:
+    """RESCH-N designs to ``optimize`` on the surfaces of :func:`closed_surfaces`, with the independent check
+    of their ``pattern.json`` (``validity.check_seamless_pattern``)."""
+    import warnings
+
+    from smocknb import Pipeline
+    from smocknb.export import mm_per_unit, pattern_dict
+    from smocknb.mesh import Mesh
+    from smocknb.validity import check_seamless_pattern
+
+    print("| surface | pattern | lines asked | lines | cones | cones edited (cancelled pairs / spread moves) | "
+          "moved | E_shape | seam mismatch | converged | check | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, V, F in closed_surfaces(which):
+        mesh = Mesh(V, F, name=name)
+        for N in Ns:
+            for lines in lines_list:
+                t = time.process_time()
+                p = Pipeline(mesh=mesh, pattern=f"resch_{N}", field__lines=lines)
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        p.run(until="optimize")
+                except Exception as exc:  # a refusal is a row too
+                    print(f"| {name} | resch_{N} | {lines} | refused: {str(exc)[:110]} | | | | | | | | "
+                          f"{time.process_time() - t:.1f} |", flush=True)
+                    continue
+                f, o = p.field, p.optimize
+                c = f.cones
+                target = p.target()
+                chk = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
+                print(f"| {name} | resch_{N} | {lines} | {p.cut.n_lines} | {len(f.singularities)} | "
+                      f"{f'{c.cancelled} / {c.spread}' if c else '–'} | {len(f.moved)} | {o.E_shape:.2e} | "
+                      f"{o.seam_mismatch:.2%} | {o.converged} | {'ok' if chk['ok'] else 'FAILED'} | "
+                      f"{time.process_time() - t:.1f} |", flush=True)
+
+
 def design(rounds: list[int]) -> None:
     import warnings
 
@@ -280,12 +321,14 @@ def main() -> None:
     ap.add_argument("--surfaces", nargs="+", choices=["bunny", "noisy", "blob", "heart"],
                     help="with --folds: the recovery on these closed surfaces (N from --N, --lines)")
     ap.add_argument("--lines", type=int, nargs="+", default=[200, 300, 400])
+    ap.add_argument("--converge", action="store_true",
+                    help="with --folds --surfaces: whole RESCH-N designs to optimize and the independent check")
     a = ap.parse_args()
     if a.design:
         design(a.iterations)
         return
     if a.folds and a.surfaces:
-        folds_real(a.surfaces, a.N, a.lines)
+        (converge_real if a.converge else folds_real)(a.surfaces, a.N, a.lines)
         return
     if a.folds:
         for k in a.iterations:

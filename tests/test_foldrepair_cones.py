@@ -42,7 +42,7 @@ def consistent(nf) -> bool:
 
 
 def test_transfer_moves_an_index_along_a_path_and_refuses_a_non_edge():
-    V, F, nf = noisy(3)
+    V, _, nf = noisy(3)
     lookup = _edge_lookup(nf)
     v = int(np.flatnonzero(nf.index)[0])
     nbr = [int(b) if a == v else int(a) for a, b in nf.edge_v if v in (a, b)]
@@ -73,7 +73,7 @@ def test_simplify_cancels_pairs_and_spreads_cones_keeping_the_total_index(N):
 
 
 def test_resmooth_solves_for_the_matching_it_is_given():
-    V, F, nf = noisy(3)
+    nf = noisy(3)[2]
     lookup = _edge_lookup(nf)
     v = int(np.flatnonzero(nf.index)[0])
     w = next(int(b) if a == v else int(a) for a, b in nf.edge_v if v in (a, b) and nf.index[b if a == v else a] == 0)
@@ -95,9 +95,9 @@ def test_simplify_with_nothing_close_changes_nothing():
 @pytest.mark.parametrize("kw", [dict(h=0.0), dict(h=float("nan")), dict(cancel=-1.0), dict(spread=float("inf")),
                                 dict(max_moves=-2)])
 def test_simplify_refuses_bad_parameters(kw):
-    V, F, nf = noisy(3)
+    nf = noisy(3)[2]
     args = dict(h=0.2, cancel=1.0, spread=1.0, max_moves=None) | kw
-    with pytest.raises(ParameterError, match="lattice unit|lattice units|max_moves"):
+    with pytest.raises(ParameterError, match=r"lattice unit|lattice units|max_moves"):
         simplify_cones(nf, **args)
 
 
