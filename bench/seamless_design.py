@@ -3,15 +3,16 @@
     python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
                                    [--lines N] [--matrix]
 
-``--matrix`` runs the whole matrix of the issue: RESCH-3, RESCH-4 and RESCH-6 on all six surfaces, each at its
+``--matrix`` runs the whole matrix of the issue: RESCH-3, RESCH-4 and RESCH-6 on all seven surfaces, each at its
 own lines, one run per cell unless ``--runs`` says otherwise.
 
-Surfaces (procedural): a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in
-Pringle (``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and
-the built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sphere examples — and, with
-``--surfaces torus blob shell``, an irregular torus with a wavy tube (250 lines), a lumpy bunny-like genus-0
-blob with a triangulation about three times denser on one side (250 lines) and a dome with a second boundary
-loop cut into its flank and a wavy rim (200 lines), all from ``tests/closed_surfaces.py``. A run that
+Surfaces: a bumpy sphere (tests/closed_surfaces.py, 1,944 vertices) at 411 lines, the built-in Pringle
+(``saddle``) with one singularity of index −1/N asked for (``field__singularity=-1``) at 135 lines, and the
+built-in hemisphere at 200 lines — the sizes of the paper's Pringle and sphere examples — and, with
+``--surfaces torus blob bunny shell``, an irregular torus with a wavy tube (250 lines), a lumpy bunny-like
+genus-0 blob with a triangulation about three times denser on one side (250 lines), the decimated Stanford
+bunny of ``tests/data/bunny_1k.obj`` (300 lines) and a dome with a second boundary loop cut into its flank and
+a wavy rim (200 lines); the procedural ones from ``tests/closed_surfaces.py``. A run that
 fails prints its one-line error in the row instead of the figures. Every stage is
 timed by the Pipeline (``pipe.timings``, wall clock); "total CPU" is the process's CPU time over the whole
 design (``time.process_time``), which a busy machine inflates far less. "pattern.json check" is
@@ -41,7 +42,7 @@ from closed_surfaces import blob, holed_shell, sphere, torus  # noqa: E402
 
 from smocknb.errors import SmockError  # noqa: E402
 from smocknb.export import json_safe, mm_per_unit, pattern_dict  # noqa: E402
-from smocknb.mesh import Mesh, builtin_mesh  # noqa: E402
+from smocknb.mesh import Mesh, builtin_mesh, load_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 from smocknb.validity import check_seamless_pattern  # noqa: E402
 
@@ -62,6 +63,8 @@ def surfaces(which: list[str]):
     if "blob" in which:
         V, F = blob(16, seed=4)
         yield "lumpy blob (bunny-like)", Mesh(V, F, name="lumpy blob"), 250, {}
+    if "bunny" in which:  # the decimated Stanford bunny shipped with the tests (tests/data/NOTICE.md)
+        yield "Stanford bunny (1,047 vertices)", load_mesh(str(ROOT / "tests" / "data" / "bunny_1k.obj")), 300, {}
     if "shell" in which:
         V, F = holed_shell(24, seed=5)
         yield "shell with a hole", Mesh(V, F, name="shell with a hole"), 200, {}
@@ -87,11 +90,11 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
     ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
-    ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all six surfaces")
+    ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all seven surfaces")
     args = ap.parse_args()
     if args.matrix:
         args.patterns = ["resch_3", "resch_4", "resch_6"]
-        args.surfaces = ["sphere", "torus", "blob", "pringle", "hemisphere", "shell"]
+        args.surfaces = ["sphere", "torus", "blob", "bunny", "pringle", "hemisphere", "shell"]
         if "--runs" not in sys.argv:
             args.runs = 1
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
