@@ -94,7 +94,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.matrix:
         args.patterns = ["resch_3", "resch_4", "resch_6"]
-        args.surfaces = ["sphere", "torus", "blob", "bunny", "pringle", "hemisphere", "shell"]
+        if "--surfaces" not in sys.argv:
+            args.surfaces = ["sphere", "torus", "blob", "bunny", "pringle", "hemisphere", "shell"]
         if "--runs" not in sys.argv:
             args.runs = 1
     print("| surface | pattern | lines | Y^c V/F | cones | pieces | " + " | ".join(f"{s} (s)" for s in STAGES)
