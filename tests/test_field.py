@@ -282,3 +282,33 @@ def test_smoothest_field_by_inverse_iteration_equals_the_lanczos_solve(monkeypat
     U_ref = smoothest_field(fr, D)
     ph = np.vdot(U, U_ref)
     np.testing.assert_allclose(U * ph / abs(ph), U_ref, atol=1e-11)
+
+
+def test_fast_schedule_ends_where_the_paper_schedule_ends_and_gives_its_field():
+    """The default disk schedule takes λ_s to the paper's 30th-round value in 6 rounds; on an unevenly
+    triangulated curved disk its parameterization is that of the paper's schedule to a small fraction of one
+    cell, just as isometric and no less smooth, with no flipped face."""
+    from smocknb.stages.field import FAST_ROUNDS, disk_schedule
+
+    rounds, decay = disk_schedule("fast", 30)
+    assert rounds == FAST_ROUNDS < 30
+    assert np.isclose(10.0 * decay ** (rounds - 1), 10.0 * 0.8**29, rtol=1e-12)
+    assert disk_schedule("paper", 17) == (17, 0.8)
+    m = _irregular_cap()
+    res = {s: Pipeline(mesh=m, pattern="arrow", field__lines=150, field__schedule=s).run(until="field").field
+           for s in ("paper", "fast")}
+    paper, fast = res["paper"], res["fast"]
+    assert len(fast.history) == FAST_ROUNDS and len(paper.history) > FAST_ROUNDS
+    assert np.abs(fast.uv - paper.uv).max() < 0.15 * paper.scale
+    assert fast.distortion.flipped == 0
+    assert fast.distortion.area_mean < 1.05 * paper.distortion.area_mean
+    assert fast.distortion.angle_mean < 1.05 * paper.distortion.angle_mean
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+
+    def e_smooth(uv):
+        return sum(np.linalg.norm(D @ fr.gradient(uv[:, k])) ** 2 for k in range(2))
+
+    assert e_smooth(fast.uv) < 1.05 * e_smooth(paper.uv)
+    with pytest.raises(ParameterError, match="schedule"):
+        Pipeline(mesh=m, pattern="arrow", field__schedule="quick").run(until="field")

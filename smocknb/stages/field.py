@@ -46,7 +46,11 @@ PARAMS = (
           "choice", choices=("none", "boundary", "direction")),
     Param("direction", 0.0, "World direction for align='direction': angle in the xy-plane, degrees from +x.",
           "float", -180.0, 180.0),
-    Param("iterations", 30, "Iterations of Alg. 2.", "int", 1, 500),
+    Param("iterations", 30, "Rounds of Alg. 2 with field__schedule 'paper' (λ_s ×0.8 per round; it stops earlier "
+          "once the field changes by less than 1e-4).", "int", 1, 500),
+    Param("schedule", "fast", "Disk surfaces: 'fast' (the default: 6 rounds of Alg. 2, λ_s falling from 10 to the "
+          "paper's 30th-round value 10·0.8^29 over them) or 'paper' (λ_s ×0.8 per round, field__iterations rounds). "
+          "Surfaces that are not disks always take 'paper'.", "choice", choices=("fast", "paper")),
     Param("singularity", 0, "Rotational patterns: ask for one singularity of index k/N near the middle of the "
           "surface (k = this value; 0: only those the topology forces).", "int", -2, 2),
     Param("rounds", 0, "Rotational patterns: rounds of Alg. 1 (curl-free and unit-norm terms) that optimise the "
@@ -178,6 +182,22 @@ def canonical_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
     return _vector_phase(fr, U, canonical_axis(mesh.V))
 
 
+FAST_ROUNDS = 6  # rounds of the 'fast' disk schedule (python bench/field_schedule.py)
+PAPER_DECAY = 0.8  # λ_s per round in Alg. 2
+PAPER_LAST = 29  # the fast schedule ends at λ_s of the paper schedule's 30th round, 10·0.8^29
+
+
+def disk_schedule(schedule: str, iterations: int) -> tuple[int, float]:
+    """(rounds, λ_s factor per round) of Alg. 2 on a disk.
+
+    'paper': ``iterations`` rounds at ×0.8. 'fast': :data:`FAST_ROUNDS` rounds whose factor takes λ_s to
+    ``10·0.8^29`` in the last one — the same continuation from a smooth to a near-isometric field in fewer,
+    larger steps. Each round costs one factorization of the smoothing system (most of the stage's time)."""
+    if schedule == "paper":
+        return iterations, PAPER_DECAY
+    return FAST_ROUNDS, PAPER_DECAY ** (PAPER_LAST / (FAST_ROUNDS - 1))
+
+
 def _non_disk_message(mesh: Mesh) -> str:
     """One line: why a translational pattern cannot smock this surface (yet), and what can."""
     t = mesh.topology()
@@ -246,7 +266,8 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     U0 = U0 * np.exp(1j * applied)
     if not mesh.is_disk:
         return _compute_periodic(mesh, fr, U0, closing, params, applied)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations, factors=factors)
+    rounds, decay = disk_schedule(params.schedule, params.iterations)
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors)
     uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
     if dist.flipped > 0.05 * len(mesh.F):
