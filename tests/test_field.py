@@ -199,7 +199,7 @@ def test_field_with_one_ordering_equals_fresh_factorizations(monkeypatch):
     u, v, hist = coupled_curl_free_fields(fr, U0)
 
     class Fresh:  # the reference: a full factorization (ordering included) of λ_s S + λ_c M every iteration
-        def __init__(self, S, area):
+        def __init__(self, S, area, first=None):
             self.S, self.M = S, sp.diags(area.astype(np.complex128))
 
         def factor(self, a, b):

@@ -158,16 +158,23 @@ class _PreconditionedSolve:
         full[self.pos] = R
         return self.lu.solve(full)[self.pos]
 
-    def solve(self, B: np.ndarray) -> np.ndarray:
+    def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
+        """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
         B = np.asarray(B, dtype=np.float64).reshape(len(self.pos), -1)
+        self.iterations = 0
         if self._fallback is None:
-            X = np.zeros_like(B)
-            R = B.copy()
+            if X0 is None:
+                X = np.zeros_like(B)
+                R = B.copy()
+            else:
+                X = np.array(X0, dtype=np.float64).reshape(B.shape)
+                R = B - self.A @ X
             Z = self._precond(R)
             P = Z.copy()
             rz = np.sum(R * Z, axis=0)
             bn = np.sqrt(np.sum(B * B, axis=0))
-            for _ in range(self.maxiter):
+            for k in range(self.maxiter):
+                self.iterations = k + 1
                 AP = self.A @ P
                 alpha = rz / np.maximum(np.sum(P * AP, axis=0), 1e-300)
                 X += alpha * P

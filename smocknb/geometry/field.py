@@ -123,15 +123,16 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
     """
     m = len(fr.area)
     S = D.conj().T @ D
-    A = _complex_to_real(S)
-    M = sp.diags(np.concatenate([fr.area, fr.area]))
-    shift = 1e-8 * float(A.diagonal().mean())
-    # shift-invert solves with (A + shift M) − σ M = A + 2 shift M, as the complex Hermitian matrix of half the
-    # size (A is its real form) factorized without pivoting, instead of a pivoting LU of the real form
-    lu = (ShiftedFactors(S, fr.area) if factors is None else factors).factor(1.0, 2.0 * shift)
+    shift = eigen_shift(S)
+    # shift-invert solves with (A + shift M) − σ M = A + 2 shift M (A the real form of S), as the complex
+    # Hermitian matrix of half the size factorized without pivoting, instead of a pivoting LU of the real form
+    lu = (ShiftedFactors(S, fr.area, first=(1.0, 2.0 * shift)) if factors is None
+          else factors).factor(1.0, 2.0 * shift)
     z = _inverse_iteration(lu, fr.area)
     if z is not None:
         return z / np.maximum(np.abs(z), 1e-300)
+    A = _complex_to_real(S)
+    M = sp.diags(np.concatenate([fr.area, fr.area]))
 
     def opinv(x: np.ndarray) -> np.ndarray:
         z = lu.solve(x[:m] + 1j * x[m:])
@@ -150,6 +151,12 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
             x /= np.sqrt(x @ (M @ x))
     z = x[:m] + 1j * x[m:]
     return z / np.maximum(np.abs(z), 1e-300)
+
+
+def eigen_shift(S: sp.spmatrix) -> float:
+    """The shift of :func:`smoothest_field`'s eigen-solve for ``S = Dᴴ D``: 1e-8 of its mean diagonal (which
+    is also the mean diagonal of its real form)."""
+    return 1e-8 * float(np.mean(S.diagonal().real))
 
 
 def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol: float = 1e-13) -> np.ndarray | None:
@@ -220,15 +227,27 @@ class ShiftedFactors:
     ----------
     S : (m, m) sparse complex Hermitian
     M : (m,) float64 — the positive diagonal
+    first : (a, b) or None — the weights of the first factor the caller will ask for: the ordering is then
+        taken from that factorization (which :meth:`factor` hands out for those weights), instead of from
+        one of the pattern alone made for it.
     """
 
-    def __init__(self, S: sp.spmatrix, M: np.ndarray) -> None:
+    def __init__(self, S: sp.spmatrix, M: np.ndarray, first: tuple[float, float] | None = None) -> None:
         m = S.shape[0]
         M = np.asarray(M, dtype=np.float64)
-        # the pattern of S with every diagonal slot present (the M term lives there)
-        P = sp.csc_matrix(S, dtype=np.complex128) + sp.identity(m, dtype=np.complex128, format="csc")
-        P.sort_indices()
-        order = spd_factor(P).perm_c  # column i of P goes to position perm_c[i]
+        self._first: tuple[tuple[float, float], Any] | None = None
+        if first is None:
+            # the pattern of S with every diagonal slot present (the M term lives there)
+            P = sp.csc_matrix(S, dtype=np.complex128) + sp.identity(m, dtype=np.complex128, format="csc")
+            P.sort_indices()
+            order = spd_factor(P).perm_c  # column i of P goes to position perm_c[i]
+        else:  # the same pattern (M fills every diagonal slot), the ordering of the same minimum degree
+            P = (first[0] * sp.csc_matrix(S, dtype=np.complex128) + sp.diags(first[1] * M.astype(np.complex128))
+                 ).tocsc()
+            P.sort_indices()
+            lu0 = spd_factor(P)
+            order = lu0.perm_c
+            self._first = ((float(first[0]), float(first[1])), lu0)
         self.old = np.argsort(order)  # (m,) new position -> old index
         Sp = sp.csc_matrix(S, dtype=np.complex128)[self.old][:, self.old]
         ones = sp.csc_matrix((np.ones(Sp.nnz), Sp.indices, Sp.indptr), shape=(m, m))
@@ -254,6 +273,8 @@ class ShiftedFactors:
 
     def factor(self, a: float, b: float) -> _PermutedSolve:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
+        if self._first is not None and self._first[0] == (float(a), float(b)):
+            return _Solve(self._first[1])
         A = self.matrix(a, b)
         # panels of 4 columns instead of SuperLU's 10: these factors are thin, and the smaller panel was
         # measured faster on 3.6K-16K faces (bench/field_factor.py times the whole loop), to round-off the same
@@ -268,9 +289,21 @@ class ShiftedFactors:
 def shifted_factors(fr: FaceFrames, D: sp.csr_matrix | None = None) -> ShiftedFactors:
     """The :class:`ShiftedFactors` of ``Dᴴ D`` (the smoothness energy, ``D`` from :func:`smoothness_operator`
     unless given) and the face areas: :func:`smoothest_field` and every iteration of
-    :func:`coupled_curl_free_fields` factor weighted sums of these two, so one ordering serves all."""
+    :func:`coupled_curl_free_fields` factor weighted sums of these two, so one ordering serves all (taken from
+    the eigen-solve's factorization, the first one made)."""
     D = smoothness_operator(fr) if D is None else D
-    return ShiftedFactors((D.conj().T @ D).tocsc(), fr.area)
+    S = (D.conj().T @ D).tocsc()
+    return ShiftedFactors(S, fr.area, first=(1.0, 2.0 * eigen_shift(S)))
+
+
+class _Solve:
+    """``solve(B)`` with a SuperLU factor of the matrix in its own order, complex results."""
+
+    def __init__(self, lu: Any) -> None:
+        self.lu = lu
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        return self.lu.solve(np.ascontiguousarray(B, dtype=np.complex128))
 
 
 class _PermutedSolve:
