@@ -477,8 +477,9 @@ class ARAP:
             free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
             b = self.rhs(R)
             X[fx] = target[fx]
-            rhs = b[free] - Lfk @ X[fx]
-            X[free] = lu.solve(np.ascontiguousarray(rhs))
+            rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
+            # the first system's conjugate gradients start from the current positions (fewer iterations)
+            X[free] = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
             R = local(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
             if callback is not None:

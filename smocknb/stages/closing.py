@@ -180,11 +180,15 @@ class _System:
     def _unit_values(self, d: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lengths (e,) and the Jacobian values of :func:`length_jacobian` (same order) of lifted edges ``d``."""
         L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        u = d / np.maximum(L, 1e-300)[:, None]
-        parts = [u[:, 0], u[:, 1], -u[:, 0], -u[:, 1]]
+        uT = d.T / np.maximum(L, 1e-300)
+        e = len(L)
+        # one (4 | 8, e) block in the order of length_jacobian: u, −u, then s_k u_c for k, c in 0, 1
+        out = np.empty((8 if self.periodic else 4, e))
+        out[0:2] = uT
+        np.negative(uT, out=out[2:4])
         if self.periodic:
-            parts += [s[:, k] * u[:, c] for k in range(2) for c in range(2)]
-        return L, np.concatenate(parts)
+            np.multiply(s.T[:, None, :], uT[None, :, :], out=out[4:8].reshape(2, 2, e))
+        return L, out.reshape(-1)
 
     def _values(self, z: np.ndarray, eta: float, const: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Residuals of Eq. (1) and the Jacobian values at :meth:`_structure` (the residuals of ``residuals``)."""
