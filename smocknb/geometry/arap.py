@@ -163,12 +163,8 @@ class _PreconditionedSolve:
         B = np.asarray(B, dtype=np.float64).reshape(len(self.pos), -1)
         self.iterations = 0
         if self._fallback is None:
-            if X0 is None:
-                X = np.zeros_like(B)
-                R = B.copy()
-            else:
-                X = np.array(X0, dtype=np.float64).reshape(B.shape)
-                R = B - self.A @ X
+            X = np.zeros(B.shape) if X0 is None else np.array(X0, dtype=np.float64).reshape(B.shape)
+            R = B.copy() if X0 is None else B - self.A @ X
             Z = self._precond(R)
             P = Z.copy()
             rz = np.sum(R * Z, axis=0)

@@ -271,7 +271,7 @@ class ShiftedFactors:
         data[self.diag] += b * self.m_diag
         return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.m, self.m))
 
-    def factor(self, a: float, b: float) -> _PermutedSolve:
+    def factor(self, a: float, b: float) -> _PermutedSolve | _Solve:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
         if self._first is not None and self._first[0] == (float(a), float(b)):
             return _Solve(self._first[1])
