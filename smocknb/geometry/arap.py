@@ -158,16 +158,19 @@ class _PreconditionedSolve:
         full[self.pos] = R
         return self.lu.solve(full)[self.pos]
 
-    def solve(self, B: np.ndarray) -> np.ndarray:
+    def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
+        """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
         B = np.asarray(B, dtype=np.float64).reshape(len(self.pos), -1)
+        self.iterations = 0
         if self._fallback is None:
-            X = np.zeros_like(B)
-            R = B.copy()
+            X = np.zeros(B.shape) if X0 is None else np.array(X0, dtype=np.float64).reshape(B.shape)
+            R = B.copy() if X0 is None else B - self.A @ X
             Z = self._precond(R)
             P = Z.copy()
             rz = np.sum(R * Z, axis=0)
             bn = np.sqrt(np.sum(B * B, axis=0))
-            for _ in range(self.maxiter):
+            for k in range(self.maxiter):
+                self.iterations = k + 1
                 AP = self.A @ P
                 alpha = rz / np.maximum(np.sum(P * AP, axis=0), 1e-300)
                 X += alpha * P
@@ -470,8 +473,9 @@ class ARAP:
             free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
             b = self.rhs(R)
             X[fx] = target[fx]
-            rhs = b[free] - Lfk @ X[fx]
-            X[free] = lu.solve(np.ascontiguousarray(rhs))
+            rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
+            # the first system's conjugate gradients start from the current positions (fewer iterations)
+            X[free] = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
             R = local(X)  # local step of the next iteration, also measures this one's energy
             energies.append(self.energy(X, R))
             if callback is not None:
