@@ -247,3 +247,80 @@ def test_smooth_start_ends_with_closed_points_on_the_given_mesh(tmp_path):
     its = [h.iteration for h in pipe.optimize.history]
     assert its == sorted(its) and len(set(its)) == len(its)
     assert_honest(pipe, rep, data, chk)
+
+
+def test_chord_roughness_tells_rough_facets_from_a_smooth_surface():
+    """The fallback's criterion: how much ten Taubin passes change the closed edges' chords (RMS, relative) —
+    a fraction of a percent on a smooth built-in surface, about 10 % on the noisy realistic ones."""
+    from smocknb.mesh import load_mesh
+    from smocknb.stages.smooth_start import ROUGH_CHORDS, chord_roughness
+
+    def roughness(mesh, lines):
+        pipe = Pipeline(mesh=mesh, pattern="box", field__lines=lines)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            pipe.run(until="open")
+        edges = pipe.cut.tangram.vertex_line[pipe.open.rigid_edges]
+        return chord_roughness(pipe.cut.mesh, pipe.cut.Y_closed, edges)
+
+    smooth = roughness(load_mesh("builtin:hemisphere"), 300)
+    rough = roughness(realistic_surface("bumpy_cap", n_vertices=600), 100)
+    assert smooth < 0.5 * ROUGH_CHORDS < 2 * ROUGH_CHORDS < rough, (smooth, rough)
+
+
+def _fallback_run(snaps_a, snaps_b, good_a, good_b, monkeypatch):
+    """iterate_with_fallback with stand-in runs: ``snaps_a`` (direct) and ``snaps_b`` (smooth start) are lists
+    of E_shape values; ``good_*`` whether that run counts as converged."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from smocknb.stages import smooth_start
+    from smocknb.stages.base import Params
+    from smocknb.stages.optimize import PARAMS, OptimizeSnapshot
+
+    def iterate(inputs, params):
+        run = snaps_b if params.smooth_start else snaps_a
+        for k, e in enumerate(run):
+            yield OptimizeSnapshot(k, e, 0.0, 0.0, np.full((3, 2), e), float(k), None)
+
+    def result(inputs, params, snaps):
+        good = good_b if snaps[0].iteration > 0 else good_a
+        return SimpleNamespace(converged=good, validity=SimpleNamespace(valid=True), E_shape=snaps[-1].E_shape)
+
+    monkeypatch.setattr(smooth_start, "chord_roughness", lambda *a, **k: 1.0)
+    cut = SimpleNamespace(mesh=None, Y_closed=np.zeros((2, 3)), tangram=SimpleNamespace(vertex_line=np.arange(3)))
+    op = SimpleNamespace(rigid_edges=np.array([[0, 1]]))
+    out = list(smooth_start.iterate_with_fallback({"cut": cut, "open": op}, Params("optimize", PARAMS), PARAMS,
+                                                  iterate, result))
+    its = [s.iteration for s in out]
+    assert its == sorted(its) and len(set(its)) == len(its)  # one history, numbered on
+    return out
+
+
+def test_fallback_keeps_the_better_of_the_two_runs(monkeypatch):
+    out = _fallback_run([3e-3, 5e-4], [1e-3, 4e-5], False, True, monkeypatch)
+    assert len(out) == 4 and out[-1].E_shape == 4e-5  # the smooth start converged: its result stands
+    out = _fallback_run([3e-3, 5e-4], [1e-3, 8e-4], False, False, monkeypatch)
+    assert len(out) == 5 and out[-1].E_shape == 5e-4 and out[-1].Y[0, 0] == 5e-4  # the direct run was better
+    out = _fallback_run([3e-3, 5e-5], [1e-3, 8e-6], True, True, monkeypatch)
+    assert len(out) == 2  # a converged run is final
+
+
+def test_fallback_runs_the_smooth_start_on_a_rough_mesh_only(tmp_path):
+    """A run that ends above the tolerance (here a tolerance no run reaches) on a rough mesh goes on with the
+    smooth start and keeps the better fabric, closed points on the given mesh; on a smooth surface it does not."""
+    short = {"optimize__tolerance": 1e-9, "optimize__schedule": "custom", "optimize__max_outer": 10}
+    off, *_ = design(tmp_path / "off", "bumpy_cap", "box", lines=60, n_vertices=400, optimize__fallback="off",
+                     **short)
+    pipe, rep, data, chk = design(tmp_path / "auto", "bumpy_cap", "box", lines=60, n_vertices=400, **short)
+    assert len(off.optimize.history) == 10 and len(pipe.optimize.history) > 10
+    assert pipe.optimize.E_shape <= off.optimize.E_shape
+    assert_honest(pipe, rep, data, chk)
+    from smocknb.mesh import load_mesh
+
+    smooth = Pipeline(mesh=load_mesh("builtin:hemisphere"), pattern="box", field__lines=60, **short)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        smooth.run(until="optimize")
+    assert len(smooth.optimize.history) == 10 and not smooth.optimize.converged

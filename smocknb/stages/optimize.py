@@ -31,7 +31,7 @@ from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
-from .smooth_start import iterate_smooth_start
+from .smooth_start import iterate_smooth_start, iterate_with_fallback
 
 # weight of the proximal term of sliding closed points (per round, relative to h²). It trades the speed of the
 # sliding against the error of putting the points back on the mesh at the end of a round (measured with BOX on
@@ -72,6 +72,9 @@ PARAMS = (
     Param("smooth_start", 0, "Continuation for rough meshes (not in the paper): this many Taubin smoothing "
           "passes make a smooth copy of the mesh (the same triangulation) to optimise on first; then the closed "
           "points go back to the mesh itself and slide on it until the end. 0: off.", "int", 0, 200),
+    Param("fallback", "auto", "When a run ends not converged on a mesh whose facets are rough at the pattern's "
+          "scale (not in the paper): 'auto' runs it again with the smooth start (10 passes) and keeps the better "
+          "of the two (closed points on the given mesh either way); 'off'.", "choice", choices=("auto", "off")),
     Param("max_inner", 1, "Gauss–Newton steps per outer iteration (1 reaches the same energies as 8 at a "
           "quarter of the time: python bench/optimize_inner.py).", "int", 1, 200),
 )
@@ -283,6 +286,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
     op = inputs["open"]
     cut = inputs["cut"]
+    if params.fallback == "auto" and not params.smooth_start and inputs.get("resume") is None \
+            and getattr(cut, "mesh", None) is not None and not len(cut.seams) and params.slide != "never" \
+            and not getattr(cut, "seamless", False):
+        yield from iterate_with_fallback(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
+        return
     if params.smooth_start and inputs.get("resume") is None and getattr(cut, "mesh", None) is not None \
             and not len(cut.seams) and params.slide != "never":
         yield from iterate_smooth_start(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)

@@ -27,6 +27,12 @@ from .base import Params
 
 # rounds on the given mesh at least, whatever the smooth phase used of the schedule
 MIN_FINAL_ROUNDS = 40
+# the automatic fallback (``optimize__fallback='auto'``): Taubin passes of its smooth copy, and the RMS relative
+# change of the closed edges' chords between the mesh and that copy above which the facets count as rough at the
+# pattern's scale (measured with bench/realistic_fallback.py: 0.23-0.27 % on builtin:hemisphere at 300 and 1,000
+# lines, 9.8-11.6 % on the realistic surfaces at 300 lines on 1,500 vertices and 1,000 on 6,000)
+FALLBACK_PASSES = 10
+ROUGH_CHORDS = 0.01
 
 
 def _carried(src: SurfaceWalker, dst: Mesh, Z: np.ndarray) -> np.ndarray:
@@ -77,4 +83,75 @@ def iterate_smooth_start(inputs: dict[str, Any], params: Params, specs: tuple,
     yield from iterate({**inputs, "open": op_r, "cut": cut_r, "resume": resume}, final)
 
 
-__all__ = ["iterate_smooth_start"]
+def chord_roughness(mesh: Mesh, Z: np.ndarray, closed_edges: np.ndarray, passes: int = FALLBACK_PASSES) -> float:
+    """RMS relative change of the chords ``|z_b − z_a|`` when the closed points ``Z`` (L, 3) on ``mesh`` are
+    carried (same faces and barycentric coordinates) to its copy smoothed by ``passes`` Taubin rounds:
+    how much the facets alone, at the pattern's scale, put into Eq. (2)'s targets.
+
+    Parameters
+    ----------
+    closed_edges : (e, 2) int64 — the closed points at the ends of each rigid edge
+    """
+    Z = np.asarray(Z, dtype=np.float64)
+    if not len(closed_edges):
+        return 0.0
+    smooth = Mesh(V=taubin_smooth(mesh.V, mesh.F, passes), F=mesh.F, name=mesh.name)
+    walker = SurfaceWalker(mesh.V, mesh.F)
+    faces, bary = walker.locate(Z)
+    on = np.einsum("pi,pik->pk", bary, mesh.V[mesh.F[faces]])
+    Zs = np.einsum("pi,pik->pk", bary, smooth.V[smooth.F[faces]])
+    a, b = closed_edges[:, 0], closed_edges[:, 1]
+    c0 = np.linalg.norm(on[b] - on[a], axis=1)
+    c1 = np.linalg.norm(Zs[b] - Zs[a], axis=1)
+    ok = (c0 > 0) & (c1 > 0)
+    r = c0[ok] / c1[ok] - 1
+    return float(np.sqrt(np.mean(r * r))) if len(r) else 0.0
+
+
+def _renumbered(snap: Any, k0: int, t0: float) -> Any:
+    return replace(snap, iteration=snap.iteration + k0, elapsed_s=snap.elapsed_s + t0)
+
+
+def iterate_with_fallback(inputs: dict[str, Any], params: Params, specs: tuple,
+                          iterate: Any, result_from_snapshots: Any) -> Iterator[Any]:
+    """The direct run's snapshots; when it ends not converged on a mesh whose facets are rough at the pattern's
+    scale (:func:`chord_roughness` above ``ROUGH_CHORDS``), then those of a second run with the smooth start
+    (``FALLBACK_PASSES``), numbered on from the first; if the second run ends worse (not converged where the
+    first is valid, or a higher E_shape), the first run's last snapshot is yielded again, so the result is the
+    better of the two. The closed points end on the given mesh either way."""
+    direct = Params("optimize", specs, {**params, "fallback": "off"})
+    snaps: list[Any] = []
+    for snap in iterate(inputs, direct):
+        snaps.append(snap)
+        yield snap
+    if not snaps:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        first = result_from_snapshots(inputs, direct, snaps)
+    if first.converged:
+        return
+    cut, op = inputs["cut"], inputs["open"]
+    Z = snaps[-1].Y_closed if snaps[-1].Y_closed is not None else cut.Y_closed
+    if chord_roughness(cut.mesh, Z, cut.tangram.vertex_line[op.rigid_edges]) <= ROUGH_CHORDS:
+        return
+    k0, t0 = snaps[-1].iteration + 1, snaps[-1].elapsed_s
+    second = Params("optimize", specs, {**params, "fallback": "off", "smooth_start": FALLBACK_PASSES})
+    more: list[Any] = []
+    for snap in iterate(inputs, second):
+        more.append(_renumbered(snap, k0, t0))
+        yield more[-1]
+    if not more:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        other = result_from_snapshots(inputs, direct, more)
+
+    def rank(r: Any) -> tuple[bool, bool, float]:
+        return (not r.converged, r.validity is None or not r.validity.valid, float(r.E_shape))
+
+    if rank(first) <= rank(other):
+        yield replace(snaps[-1], iteration=more[-1].iteration + 1, elapsed_s=more[-1].elapsed_s)
+
+
+__all__ = ["FALLBACK_PASSES", "ROUGH_CHORDS", "chord_roughness", "iterate_smooth_start", "iterate_with_fallback"]
