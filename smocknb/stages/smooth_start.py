@@ -8,7 +8,9 @@ Why: the facet noise of a rough mesh puts errors on every closed edge at once (m
 … 7.6 for BOX on the realistic shell), which the direct run must remove while the pleats are still settling;
 from the smooth optimum the sliding removes it (at 1,000 lines on 6,000 vertices BOX on ``wavy_lily``: 9.1e-4
 directly, BRICK on ``shell``: 8.5e-4; both converge this way). It can lose too (BOX on ``mixed`` at 300 lines
-converges directly, not this way), so it is off by default; README "Realistic surfaces".
+converges directly, not this way), so it is not the first run: ``optimize__fallback='auto'`` (the default) runs
+it only after a direct run that ends not converged on a mesh whose facets are rough at the pattern's scale, and
+keeps the better of the two (:func:`iterate_with_fallback`); README "Realistic surfaces".
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from .base import Params
 MIN_FINAL_ROUNDS = 40
 # the automatic fallback (``optimize__fallback='auto'``): Taubin passes of its smooth copy, and the RMS relative
 # change of the closed edges' chords between the mesh and that copy above which the facets count as rough at the
-# pattern's scale (measured with bench/realistic_fallback.py: 0.23-0.27 % on builtin:hemisphere at 300 and 1,000
+# pattern's scale (measured with bench/realistic_roughness.py: 0.23-0.27 % on builtin:hemisphere at 300 and 1,000
 # lines, 9.8-11.6 % on the realistic surfaces at 300 lines on 1,500 vertices and 1,000 on 6,000)
 FALLBACK_PASSES = 10
 ROUGH_CHORDS = 0.01
