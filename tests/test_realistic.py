@@ -86,9 +86,23 @@ def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface,
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("surface, pattern", [("bumpy_cap", "arrow"), ("monkey_saddle", "braid"),
+                                              ("turtle_shell", "diamond"), ("wavy_lily", "double_heart"),
+                                              ("mixed", "heart"), ("shell", "leaf"), ("bumpy_cap", "leaf_reverse"),
+                                              ("monkey_saddle", "twisted_square")])
+def test_the_other_patterns_converge_at_1000_lines(tmp_path, surface, pattern):
+    """At 1,000 lines on the 6,000-vertex surfaces every closing translational pattern but BOX and BRICK converges
+    on all six directly (bench/realistic.py --lines 1000 --vertices 6000: 48 of 48); one case per pattern here."""
+    pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
+    assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
+    assert_honest(pipe, rep, data, chk)
+
+
+@pytest.mark.slow
 def test_smooth_start_converges_where_the_direct_run_does_not(tmp_path):
-    """BOX at 1,000 lines on the 6,000-vertex wavy lily: 9.1e-4 directly (bench/realistic.py), converged when
-    the first rounds run on a Taubin-smoothed copy (optimize__smooth_start), closed points on the given mesh."""
+    """BOX at 1,000 lines on the 6,000-vertex wavy lily: 9.1e-4 directly in an earlier run of bench/realistic.py
+    (9.1e-5, converged, in the latest: near the tolerance single runs vary), converged when the first rounds run
+    on a Taubin-smoothed copy (optimize__smooth_start), closed points on the given mesh."""
     pipe, rep, data, chk = design(tmp_path, "wavy_lily", "box", lines=1000, n_vertices=6000,
                                   optimize__smooth_start=10)
     assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
@@ -263,7 +277,7 @@ def test_chord_roughness_tells_rough_facets_from_a_smooth_surface():
         edges = pipe.cut.tangram.vertex_line[pipe.open.rigid_edges]
         return chord_roughness(pipe.cut.mesh, pipe.cut.Y_closed, edges)
 
-    smooth = roughness(load_mesh("builtin:hemisphere"), 300)
+    smooth = roughness(load_mesh("builtin:hemisphere"), 150)
     rough = roughness(realistic_surface("bumpy_cap", n_vertices=600), 100)
     assert smooth < 0.5 * ROUGH_CHORDS < 2 * ROUGH_CHORDS < rough, (smooth, rough)
 
