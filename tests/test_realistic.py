@@ -19,14 +19,17 @@ from smocknb.validity import check_pattern
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
 # measured with bench/realistic.py at 300 lines: BRICK, whose Tangram is over-braced, stays above the tolerance
-# on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed) and is reported as not converged; every
-# other shaping pattern converges on all six. Every run ends untangled (injectivity barrier, crossing rejection).
+# on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed; 4.2e-4 and 2.6e-4 after the automatic
+# smooth-start fallback) and is reported as not converged; every other shaping pattern converges on all six.
+# Every run ends untangled (injectivity barrier, crossing rejection).
 KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 # at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) on the 1,500-vertex surfaces a closed edge
 # spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
 # coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
 # turtle_shell and wavy_lily; with optimize__smooth_start=10 also BOX on wavy_lily and BRICK on shell and bumpy_cap
-# (not BRICK on the saddles); README "Realistic surfaces"
+# (not BRICK on the saddles). In the latest whole matrix (defaults, fallback on) every closing translational
+# pattern converges at 1,000 lines on the 6,000-vertex surfaces but BRICK on the two saddles; README "Realistic
+# surfaces"
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
