@@ -284,6 +284,20 @@ def test_fast_schedule_decays_like_the_paper_until_the_pleat_weight_reaches_the_
     assert SCHEDULES["paper"][0] == SCHEDULES["paper"][2] == 0.8  # the paper's schedule is the paper's
 
 
+def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
+    """One lookup for the optimize loop, the smooth-start continuation and the notebook's progress bar."""
+    from smocknb.stages.base import Params
+    from smocknb.stages.optimize import PARAMS, SCHEDULES, schedule_of
+
+    for name, sched in SCHEDULES.items():
+        assert schedule_of(Params("optimize", PARAMS, {"schedule": name, "decay": 0.3, "max_outer": 7})) == sched
+    custom = Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "max_outer": 12, "late_decay": 0.4})
+    assert schedule_of(custom) == (0.7, 12, 0.4)
+    # late_decay 0 means: the same as decay
+    same = Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "max_outer": 12})
+    assert schedule_of(same) == (0.7, 12, 0.7)
+
+
 def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
     """Stopped late (pleat weight below the shape weight), the resumed run's rounds carry the same pleat
     weights as one that was never stopped."""

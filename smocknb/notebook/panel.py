@@ -197,9 +197,9 @@ class PipelinePanel:
         self.running = "optimize"
         self.refresh()
         decay_max = self.pipe.params("optimize")
-        from ..stages.optimize import SCHEDULES
+        from ..stages.optimize import schedule_of
 
-        self.progress.max = SCHEDULES.get(decay_max.schedule, (0, decay_max.max_outer))[1]
+        self.progress.max = schedule_of(decay_max)[1]
         gen = self.pipe.iterate_optimize()
         try:
             for snap in gen:

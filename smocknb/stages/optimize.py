@@ -41,6 +41,14 @@ PROX = 1e-4
 # (decay per round while w_p > w_s, at most this many rounds, decay per round once w_p <= w_s)
 SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6, 70, 0.6)}
 
+
+def schedule_of(params: Params) -> tuple[float, int, float]:
+    """``(decay, max_outer, late_decay)`` of the optimize parameters: the named schedule's, or for 'custom'
+    the parameters ``decay``, ``max_outer`` and ``late_decay`` (0: ``decay``)."""
+    if params.schedule in SCHEDULES:
+        return SCHEDULES[params.schedule]
+    return float(params.decay), int(params.max_outer), float(params.late_decay or params.decay)
+
 PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.8 while the pleat weight exceeds w_shape, then "
           "×0.5; ≤100 rounds), 'paper' (×0.8, ≤100), 'authors' (×0.6, ≤70) or 'custom' (decay, late_decay, "
@@ -290,8 +298,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     if len(cut.seams) and getattr(cut, "seam_data", None) is None:
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
                              "cannot handle; translational patterns on disks, cylinders and tori can.")
-    decay, max_outer, late = SCHEDULES.get(params.schedule,
-                                           (params.decay, params.max_outer, params.late_decay or params.decay))
+    decay, max_outer, late = schedule_of(params)
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram

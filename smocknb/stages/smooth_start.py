@@ -66,10 +66,9 @@ def iterate_smooth_start(inputs: dict[str, Any], params: Params, specs: tuple,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the smooth phase's own verdict does not count
         resume = result_from_snapshots({**inputs, "open": op_s, "cut": cut_s}, first, snaps)
-    from .optimize import SCHEDULES
+    from .optimize import schedule_of  # this module is imported by it
 
-    decay, max_outer, late = SCHEDULES.get(params.schedule, (params.decay, params.max_outer,
-                                                             params.late_decay or params.decay))
+    decay, max_outer, late = schedule_of(params)
     k = snaps[-1].iteration + 1
     final = Params("optimize", specs, {**params, "smooth_start": 0, "slide": "always", "schedule": "custom",
                                        "decay": decay, "late_decay": late,
