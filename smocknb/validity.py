@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry.barrier import point_segment_distance
+from .geometry.barrier import point_segment_distance, rigidly_onto
 from .geometry.meshops import signed_areas_2d
 
 MAX_POLY = 9  # a triangle clipped by three half-planes has at most 6 corners; slack for ties
@@ -362,7 +362,9 @@ class CrossingGuard:
     reference positions are renewed and only the pairs of the segments at them are searched again (their
     boxes against all segments' boxes at the reference): every candidate pair is still a pair closer than
     ``m`` at the (per vertex) reference, and every vertex is within ``m / 2`` of it, so the count stays exact.
-    More than ``REFRESH`` of the segments at moved vertices: the whole search runs again.
+    More than ``REFRESH`` of the segments at moved vertices: the whole search runs again. Moves are measured
+    after the rigid motion that best aligns the layout with the reference (crossings and distances do not
+    change under it): a fabric that turns a little as a whole has not moved.
 
     Parameters
     ----------
@@ -436,16 +438,24 @@ class CrossingGuard:
         shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
         return i[~shared], j[~shared], a[~shared], b[~shared]
 
+    def _renewed(self, Y: np.ndarray) -> np.ndarray:
+        """Renew the candidate pairs for ``Y`` (n, 2); returns ``Y`` in the reference's frame
+        (:func:`~smocknb.geometry.barrier.rigidly_onto`). Crossings are tested on ``Y`` itself: the moved copy has
+        the same ones, but round-off could make a touching pair of an exactly degenerate layout cross."""
+        if self._ref is None:
+            self._rebuild(Y)
+            return Y
+        Y = rigidly_onto(Y, self._ref, 0.5 * self.margin)
+        moved = np.linalg.norm(Y - self._ref, axis=1) > 0.5 * self.margin
+        if moved.any():
+            self._refresh(Y, moved)
+        return Y
+
     def count(self, Y: np.ndarray) -> int:
         """Proper crossings in layout ``Y`` (n, 2)."""
         if len(self.S) < 2:
             return 0
-        if self._ref is None:
-            self._rebuild(Y)
-        else:
-            moved = np.linalg.norm(Y - self._ref, axis=1) > 0.5 * self.margin
-            if moved.any():
-                self._refresh(Y, moved)
+        self._renewed(Y)
         return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
 
     def clearance(self, Y: np.ndarray) -> float:
@@ -459,9 +469,9 @@ class CrossingGuard:
         ``m − 2 · drift`` apart."""
         if len(self.S) < 2:
             return float("inf")
-        self.count(Y)  # the candidate pairs, renewed for Y
+        Ya = self._renewed(Y)  # the candidate pairs, renewed for Y, and Y moved rigidly onto their reference
         assert self._ref is not None
-        drift = float(np.sqrt(np.max(np.sum((Y - self._ref) ** 2, axis=1), initial=0.0)))
+        drift = float(np.sqrt(np.max(np.sum((Ya - self._ref) ** 2, axis=1), initial=0.0)))
         bound = self.margin - 2.0 * drift
         a, b = self.S[self._i], self.S[self._j]
         if len(a):
@@ -482,7 +492,8 @@ class CrossingGuard:
         answered without counting (late in an optimization most steps are that small)."""
         if self._safe is not None:
             Ys, c = self._safe
-            if Ys.shape == Y.shape and 2.0 * float(np.sqrt(np.max(np.sum((Y - Ys) ** 2, axis=1), initial=0.0))) < c:
+            Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
+            if Ya is not None and 2.0 * float(np.sqrt(np.max(np.sum((Ya - Ys) ** 2, axis=1), initial=0.0))) < c:
                 self.skipped += 1
                 return False
         if self.count(Y) > self.base:

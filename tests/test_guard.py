@@ -163,3 +163,39 @@ def test_a_layout_with_touching_segments_has_no_clearance():
     assert g.clearance(Y) == 0.0
     assert not g.grows(Y) and g._safe is None
     assert g.grows(Y + [[0, 0], [0, 0], [0, -1e-9], [0, 0]])  # the slightest move makes it cross
+
+
+def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
+    """A rigid motion moves every far vertex beyond the margin but changes no distance: the guard and the
+    barrier measure moves after aligning the layout with their reference, so neither searches again, and
+    their answers are those of a full search."""
+    from smocknb.geometry.barrier import InjectivityBarrier, rigidly_onto
+
+    Y, lines, edges = _grid(20)
+    th = 0.3
+    Rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    moved = (Y - Y[0]) @ Rot.T + Y[0] + [5.0, -2.0]
+    assert np.allclose(rigidly_onto(moved, Y, 0.1), Y, atol=1e-9)
+    two = Y[:2] + 1.0
+    assert rigidly_onto(two, Y[:2], 0.1) is two  # too few points: left as they are
+    g = _Counting(Y, lines, edges)
+    rng = np.random.default_rng(3)
+    Yt = moved + rng.normal(scale=0.01, size=Y.shape)
+    Yt[7] = 0.5 * (Yt[lines[2][3]] + Yt[lines[4][3]])  # one vertex onto the middle of a crossing position
+    assert g.count(Yt) == _all_pairs(g, Yt)
+    assert g.rebuilds == 1 and g.refreshes <= 1  # the start only; at most the one far vertex searched again
+    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines] + [edges])
+    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(edges), -1)])
+    vline = np.full(len(Y), -1)
+    for k, ln in enumerate(lines):
+        vline[ln] = k
+    b = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    full = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    b.residuals(Y, 2 * len(Y))
+    ref = b._ref
+    Yb = moved + rng.normal(scale=0.01, size=Y.shape)
+    r, _ = b.residuals(Yb, 2 * len(Y))
+    assert b._ref is ref  # no full search: the turned layout is near its reference once aligned
+    full._ref = None
+    r2, _ = full.residuals(Yb, 2 * len(Y))
+    assert np.allclose(np.sort(r), np.sort(r2)) and len(r) == len(r2)
