@@ -111,7 +111,8 @@ class InjectivityBarrier:
         d = point_segment_distance(Y0[v], Y0[self.S[s, 0]], Y0[self.S[s, 1]])[0]
         near = d < self.delta
         self._excluded = np.union1d(self._excluded, v[near] * ns + s[near])
-        self._ref = None  # rebuild candidates without the newly excluded pairs
+        # the candidates at Y0 without the newly excluded pairs: what a second search at Y0 would find
+        self._v, self._s = v[~near], s[~near]
 
     def _candidates(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self._ns == 0 or self.n == 0:
