@@ -284,40 +284,6 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
 
 
 CELL = 0.5  # grid cell of the candidate search, a fraction of the median box side
-DENSE_PAIRS = 4_000_000  # box pairs tested all against all in a refresh at most; more: a KD-tree on the centres
-
-
-def _boxes_meeting(lo: np.ndarray, hi: np.ndarray, ai: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs ``(p, j)``: box ``ai[p]`` overlaps box ``j`` (boxes ``[lo, hi]`` (s, 2); every ``j``, itself
-    included). All against all while ``len(ai) · s`` is at most ``DENSE_PAIRS``; otherwise a KD-tree on the
-    box centres answers, in the maximum norm, the query of each box ``ai[p]`` with radius its own half side plus
-    the largest half side of the others (the few boxes longer than twice the median are tested against all),
-    and the overlap is tested exactly on what it returns."""
-    k, s = len(ai), len(lo)
-
-    def dense(rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p, j = np.nonzero((lo[rows, None, 0] <= hi[None, cols, 0]) & (lo[None, cols, 0] <= hi[rows, None, 0])
-                          & (lo[rows, None, 1] <= hi[None, cols, 1]) & (lo[None, cols, 1] <= hi[rows, None, 1]))
-        return p, cols[j]
-
-    every = np.arange(s)
-    if k * s <= DENSE_PAIRS:
-        return dense(ai, every)
-    C, half = 0.5 * (lo + hi), 0.5 * np.max(hi - lo, axis=1)
-    short = half <= 2.0 * float(np.median(half))
-    sid, lid = every[short], every[~short]
-    radius = (half[ai] + float(half[sid].max(initial=0.0))) * (1 + 1e-9) + 1e-300
-    hits = cKDTree(C[sid]).query_ball_point(C[ai], radius, p=np.inf)
-    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=k)
-    p = np.repeat(np.arange(k), counts)
-    j = sid[np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])] if len(p) else p
-    q, b = ai[p], j
-    ok = (lo[q, 0] <= hi[b, 0]) & (lo[b, 0] <= hi[q, 0]) & (lo[q, 1] <= hi[b, 1]) & (lo[b, 1] <= hi[q, 1])
-    p, j = p[ok], j[ok]
-    if len(lid):
-        pl, jl = dense(ai, lid)
-        p, j = np.concatenate([p, pl]), np.concatenate([j, jl])
-    return p, j
 
 
 def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -396,8 +362,7 @@ class CrossingGuard:
     reference positions are renewed and only the pairs of the segments at them are searched again (their
     boxes against all segments' boxes at the reference): every candidate pair is still a pair closer than
     ``m`` at the (per vertex) reference, and every vertex is within ``m / 2`` of it, so the count stays exact.
-    More than ``REFRESH`` of the segments at moved vertices: the whole search runs again (fewer, but too many
-    for an all-against-all box test: a KD-tree on the box centres finds their neighbours). Moves are measured
+    More than ``REFRESH`` of the segments at moved vertices: the whole search runs again. Moves are measured
     after the rigid motion that best aligns the layout with the reference (crossings and distances do not
     change under it): a fabric that turns a little as a whole has not moved.
 
@@ -445,7 +410,7 @@ class CrossingGuard:
         S = self.S
         touched = moved[S[:, 0]] | moved[S[:, 1]]
         ai = np.flatnonzero(touched)
-        if len(ai) > self.REFRESH * len(S):
+        if len(ai) > self.REFRESH * len(S) or len(ai) * len(S) > 4_000_000:  # keeps the (k, s) test small
             self._rebuild(Y)
             return
         assert self._ref is not None
@@ -455,7 +420,8 @@ class CrossingGuard:
         A, B = R[S[:, 0]], R[S[:, 1]]
         pad = self._pad(R)
         lo, hi = np.minimum(A, B) - pad, np.maximum(A, B) + pad
-        p, j = _boxes_meeting(lo, hi, ai)
+        p, j = np.nonzero((lo[ai, None, 0] <= hi[None, :, 0]) & (lo[None, :, 0] <= hi[ai, None, 0])
+                          & (lo[ai, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[ai, None, 1]))
         i = ai[p]
         once = ~touched[j] | (i < j)  # a pair of two touched segments is found from both: keep it once
         i, j, a, b = self._other_line_pairs(i[once], j[once])

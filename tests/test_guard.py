@@ -199,29 +199,3 @@ def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
     full._ref = None
     r2, _ = full.residuals(Yb, 2 * len(Y))
     assert np.allclose(np.sort(r), np.sort(r2)) and len(r) == len(r2)
-
-
-def test_refresh_by_kd_tree_finds_the_box_pairs_of_the_all_against_all_test(monkeypatch):
-    """Boxes of a refresh too many for the all-against-all test are paired through a KD-tree on their centres
-    (long boxes against all): the same pairs, and the guard's counts stay those of an all-pairs count."""
-    from smocknb import validity
-
-    rng = np.random.default_rng(12)
-    lo = rng.uniform(0, 20, (400, 2))
-    side = rng.uniform(0.1, 1.0, (400, 2))
-    side[:5] *= 15.0  # a few long boxes
-    hi = lo + side
-    ai = rng.choice(400, size=60, replace=False)
-    p0, j0 = validity._boxes_meeting(lo, hi, ai)
-    monkeypatch.setattr(validity, "DENSE_PAIRS", 0)
-    p1, j1 = validity._boxes_meeting(lo, hi, ai)
-    pairs0 = set(zip(p0.tolist(), j0.tolist(), strict=True))
-    assert pairs0 == set(zip(p1.tolist(), j1.tolist(), strict=True)) and len(p0) > 60
-    Y, lines, edges = _grid(24)
-    g = _Counting(Y, lines, edges)
-    for step in range(25):
-        Y = Y + rng.normal(scale=0.02, size=Y.shape)
-        far = rng.choice(len(Y), size=2, replace=False)
-        Y[far] += rng.normal(scale=2.0, size=(2, 2))
-        assert g.count(Y) == _all_pairs(g, Y), step
-    assert g.refreshes > 10
