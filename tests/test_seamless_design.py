@@ -553,3 +553,49 @@ def test_a_stitch_group_split_over_two_halves_is_ordered_along_the_pleat_rings()
     xo2 = SimpleNamespace(pleats=[ring], kind=kind, line=line)
     cyc = _along_rings(np.array([14, 10, 12]), _ring_neighbours(xo2, [ring]))
     assert cyc is not None and sorted(cyc.tolist()) == [10, 12, 14]
+
+
+def test_fabric_pieces_laid_apart_keep_room_to_grow():
+    """The optimizer deforms every piece (only its rigid motion is fixed): pieces laid side by side must keep
+    room between them, or one piece grows into the next and the crossing guard refuses every step (RESCH-6 on
+    the Stanford bunny at 600 lines stalled at E_shape 3.3 so, lines of two pieces crossing)."""
+    from smocknb.seamless.pieces import spread_labelled
+
+    rng = np.random.default_rng(0)
+    sizes = (40.0, 6.0, 25.0)  # lattice units: one large piece, a small one, a middling one
+    X = np.concatenate([rng.uniform(0, s, (200, 2)) for s in sizes])
+    lab = np.repeat(np.arange(3), 200)
+    Y = spread_labelled(X, lab, gap=2.0)
+    for p in range(3):  # every piece moved rigidly (a translation)
+        d = Y[lab == p] - X[lab == p]
+        assert np.allclose(d, d[0])
+    grow = 1.4  # every piece grown by a fifth of its extent on either side (about its centre)
+    G = np.concatenate([(Y[lab == p] - Y[lab == p].mean(axis=0)) * grow + Y[lab == p].mean(axis=0)
+                        for p in range(3)])
+    boxes = [(G[lab == p, 0].min(), G[lab == p, 0].max()) for p in range(3)]
+    assert all(boxes[p][1] < boxes[p + 1][0] for p in range(2))  # still apart along x
+    small = spread_labelled(rng.uniform(0, 0.5, (20, 2)), np.repeat(np.arange(2), 10), gap=2.0)
+    assert small[10:, 0].min() - small[:10, 0].max() >= 2.0 - 1e-12  # tiny pieces keep the given gap
+
+
+@pytest.mark.slow
+def test_resch_6_on_the_bunny_at_600_lines_converges_with_its_pieces_apart():
+    """The bunny's RESCH-6 at 600 asked lines (568 lines, 36 cones, 8 pieces) stalled at E_shape 3.3 while its
+    pieces lay 2 lattice cells apart; with room between them it converges and passes the check."""
+    import json
+    from pathlib import Path
+
+    from smocknb.export import json_safe, mm_per_unit, pattern_dict
+    from smocknb.mesh import load_mesh
+    from smocknb.validity import check_seamless_pattern
+
+    mesh = load_mesh(str(Path(__file__).parent / "data" / "bunny_1k.obj"))
+    p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=600)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p.run("optimize")
+    assert p.cut.n_pieces > 1
+    assert p.optimize.converged and p.optimize.E_shape < 1e-4
+    data = json.loads(json.dumps(json_safe(pattern_dict(p, mm_per_unit(mesh.V, 200.0)))))
+    r = check_seamless_pattern(data, mesh.V, mesh.F)
+    assert r["ok"], {k: r[k] for k in ("E_shape", "seams_ok", "stitch_crossings", "stitch_edge_crossings")}

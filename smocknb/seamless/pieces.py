@@ -160,12 +160,34 @@ def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> 
     return spread_labelled(xo.X, vertex_pieces(xo, face_piece), gap)
 
 
+# free room each piece keeps on either side, as a share of its own extent (the larger side of its bounding box)
+ROOM = 0.25
+
+
 def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0) -> np.ndarray:
-    """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x, ``gap`` apart."""
+    """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x.
+
+    Two neighbouring pieces are at least ``gap`` apart and keep at least :data:`ROOM` of each one's extent
+    free between them. The optimizer deforms every piece (only its rigid motion is fixed), so a piece laid
+    ``gap`` from the next grows into it: on the Stanford bunny with RESCH-6 at 600 lines (8 pieces, 2 lattice
+    cells apart) the crossing guard then refused 1,549 of 1,605 trial steps — every one a stitching line of
+    one piece crossing a line of the next — and E_shape stalled at 3.3. Pieces are cut apart, so the room
+    between them costs fabric on the sheet only."""
     X = np.array(X, dtype=np.float64)
+    n_p = int(lab.max(initial=-1)) + 1
+    if n_p == 0:
+        return X
+    lo = np.full((n_p, 2), np.inf)
+    hi = np.full((n_p, 2), -np.inf)
+    np.minimum.at(lo, lab, X)
+    np.maximum.at(hi, lab, X)
+    ext = np.where(np.isfinite(lo).all(axis=1), (hi - lo).max(axis=1), 0.0)
     x0 = 0.0
-    for p in range(int(lab.max(initial=-1)) + 1):
+    for p in range(n_p):  # a handful of pieces
         sel = lab == p
-        X[sel, 0] += x0 - X[sel, 0].min()
-        x0 = float(X[sel, 0].max()) + gap
+        if not sel.any():
+            continue
+        X[sel, 0] += x0 - lo[p, 0]
+        nxt = ext[p + 1] if p + 1 < n_p else 0.0
+        x0 += (hi[p, 0] - lo[p, 0]) + max(gap, ROOM * (ext[p] + nxt))
     return X

@@ -1,0 +1,147 @@
+"""Where the E_shape of a RESCH-6 design lies, and whether its opened pattern is consistent before optimizing.
+
+    python bench/resch6_bunny.py [--mesh tests/data/bunny_1k.obj] [--lines 600 988 1000] [--no-optimize]
+
+For every line count: the opened pattern before optimizing (the twin seam edges' length ratio and the turn
+between them against the seam's stored rotation, per twin pair; twin fabric vertices that belong to different
+closed points; E_seam of the start), then, after optimizing, E_shape per fabric piece, the share on the rigid
+edges next to each cone, the worst seams (length mismatch of their sides) and the rigid edges farthest off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+from smocknb.mesh import load_mesh  # noqa: E402
+from smocknb.pipeline import Pipeline  # noqa: E402
+from smocknb.seamless.energy import seam_values  # noqa: E402
+
+
+def opened(p: Pipeline) -> None:
+    cut = p.cut
+    X = np.asarray(p.open.X_open)
+    pt = cut.tangram
+    S = np.asarray(cut.seams)
+    a = X[S[:, 0, 1]] - X[S[:, 0, 0]]
+    b = X[S[:, 1, 1]] - X[S[:, 1, 0]]
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ratio = np.abs(la - lb) / np.maximum(np.maximum(la, lb), 1e-300)
+    ang = np.arctan2(b[:, 0] * a[:, 1] - b[:, 1] * a[:, 0], np.einsum("ij,ij->i", a, b))
+    N = 6
+    rot = np.asarray(cut.seam_rotation, dtype=np.float64)
+    off = np.mod(ang - rot + np.pi, 2 * np.pi) - np.pi
+    line = pt.vertex_line
+    bad_twin = int(np.sum(line[S[:, 0]] != line[S[:, 1]]))
+    r, _ = seam_values(X, cut.terms)
+    print(f"  opened: {len(X)} fabric vertices, {cut.n_pieces} pieces, {len(S)} twin seam edge pairs, "
+          f"{len(cut.design.cut.cones)} cones ({', '.join(f'{c.index[0]:+d}/{c.index[1]}' for c in cut.design.cut.cones)})")
+    print(f"    twin length mismatch max {ratio.max():.2%}; turn off the stored rotation max "
+          f"{np.rad2deg(np.abs(off).max()):.1f} deg; twins of different closed points {bad_twin}; "
+          f"stored rotations (units of 60 deg) {np.unique(np.rint(rot / (2 * np.pi / N))).astype(int).tolist()}")
+    print(f"    E_seam at the start {float(r @ r):.3e} ({len(cut.terms.lengths)} length, {len(cut.terms.angles)} angle, "
+          f"{len(cut.terms.cones)} cone terms)")
+    E = np.asarray(pt.rigid_edges)
+    L = line[E]
+    Yc = np.asarray(cut.Y_closed)
+    t = np.linalg.norm(Yc[L[:, 1]] - Yc[L[:, 0]], axis=1)
+    x = np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1)
+    rel = x / np.maximum(t, 1e-300) - 1
+    print(f"    rigid edges at the start: |rel| median {np.median(np.abs(rel)):.3f}, max {np.abs(rel).max():.3f}")
+
+
+def optimized(p: Pipeline) -> None:
+    cut, opt = p.cut, p.optimize
+    Y = np.asarray(opt.Y_open)
+    pt = cut.tangram
+    E = np.asarray(pt.rigid_edges)
+    L = pt.vertex_line[E]
+    Yc = np.asarray(opt.Y_closed if opt.Y_closed is not None else cut.Y_closed)
+    t = np.linalg.norm(Yc[L[:, 1]] - Yc[L[:, 0]], axis=1)
+    x = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)
+    rel = x / np.maximum(t, 1e-300) - 1
+    e2 = rel ** 2
+    piece = np.asarray(cut.fabric.piece)[E[:, 0]]
+    n_p = cut.n_pieces
+    share = np.bincount(piece, weights=e2, minlength=n_p) / max(e2.sum(), 1e-300)
+    size = np.bincount(piece, minlength=n_p)
+    print(f"  optimized: E_shape {opt.E_shape:.3e}, E_seam {opt.E_seam:.3e}, seams {opt.seam_mismatch:.1%} / "
+          f"{opt.edge_mismatch:.1%}, converged {opt.converged}, rounds {getattr(opt, 'rounds', '?')}")
+    order = np.argsort(-share)[:5]
+    print("    E_shape share per piece (piece: share, rigid edges): "
+          + ", ".join(f"{k}: {share[k]:.0%}, {size[k]}" for k in order))
+    S = np.asarray(cut.seams)
+    la = np.linalg.norm(Y[S[:, 0, 1]] - Y[S[:, 0, 0]], axis=1)
+    lb = np.linalg.norm(Y[S[:, 1, 1]] - Y[S[:, 1, 0]], axis=1)
+    mis = np.abs(la - lb) / np.maximum(np.maximum(la, lb), 1e-300)
+    worst = np.argsort(-mis)[:5]
+    fp = np.asarray(cut.fabric.piece)
+    rot = np.rint(np.asarray(cut.seam_rotation) / (np.pi / 3)).astype(int)
+    print("    worst twin edges (mismatch, pieces a|b, rotation): " + ", ".join(
+        f"{mis[k]:.1%} {fp[S[k, 0, 0]]}|{fp[S[k, 1, 0]]} r{rot[k]}" for k in worst))
+    top = np.argsort(-e2)[:5]
+    print("    worst rigid edges (rel error, piece, lines): " + ", ".join(
+        f"{rel[k]:+.2f} p{piece[k]} {L[k].tolist()}" for k in top))
+    v = opt.validity
+    if v is not None:
+        print(f"    validity: crossings {v.stitch_crossings} + {v.stitch_edge_crossings}")
+
+
+COUNTS = {"tangles": 0, "crosses": 0, "trials": 0}
+
+
+def count_refusals() -> None:
+    """Count the optimizer's trial steps the tangle guard and the crossing guard refuse."""
+    from smocknb.stages import optimize as mod
+
+    tangles, grows = mod.TangleGuard.tangles, mod.CrossingGuard.grows
+
+    def t(self, Y):  # type: ignore[no-untyped-def]
+        COUNTS["trials"] += 1
+        out = tangles(self, Y)
+        COUNTS["tangles"] += bool(out)
+        return out
+
+    def g(self, P):  # type: ignore[no-untyped-def]
+        out = grows(self, P)
+        COUNTS["crosses"] += bool(out)
+        return out
+
+    mod.TangleGuard.tangles, mod.CrossingGuard.grows = t, g  # type: ignore[method-assign]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--mesh", default=str(ROOT / "tests" / "data" / "bunny_1k.obj"))
+    ap.add_argument("--pattern", default="resch_6")
+    ap.add_argument("--lines", type=int, nargs="+", default=[600, 988, 1000])
+    ap.add_argument("--no-optimize", action="store_true")
+    args = ap.parse_args()
+    mesh = load_mesh(args.mesh)
+    count_refusals()
+    for n in args.lines:
+        t0 = time.process_time()
+        p = Pipeline(mesh=mesh, pattern=args.pattern, field__lines=n)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run("open")
+            print(f"{args.pattern} at {n} asked lines: {p.cut.n_lines} lines")
+            opened(p)
+            if not args.no_optimize:
+                COUNTS.update(tangles=0, crosses=0, trials=0)
+                p.run("optimize")
+                optimized(p)
+                print(f"    trial steps {COUNTS['trials']}: refused for tangling {COUNTS['tangles']}, "
+                      f"for crossings {COUNTS['crosses']}")
+        print(f"  CPU {time.process_time() - t0:.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
