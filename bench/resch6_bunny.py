@@ -4,17 +4,19 @@
 
 For every line count: the opened pattern before optimizing (the twin seam edges' length ratio and the turn
 between them against the seam's stored rotation, per twin pair; twin fabric vertices that belong to different
-closed points; E_seam of the start), then, after optimizing, E_shape per fabric piece, the share on the rigid
-edges next to each cone, the worst seams (length mismatch of their sides) and the rigid edges farthest off.
+closed points; E_seam of the start), then, after optimizing, the trial steps the optimizer's guards refused and
+the segment pairs those steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam
+edges and the rigid edges farthest off. One run per line count (the field stage dominates its time).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 import warnings
+from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,13 +43,14 @@ def opened(p: Pipeline) -> None:
     line = pt.vertex_line
     bad_twin = int(np.sum(line[S[:, 0]] != line[S[:, 1]]))
     r, _ = seam_values(X, cut.terms)
+    cones = ", ".join(f"{c.index[0]:+d}/{c.index[1]}" for c in cut.design.cut.cones)
     print(f"  opened: {len(X)} fabric vertices, {cut.n_pieces} pieces, {len(S)} twin seam edge pairs, "
-          f"{len(cut.design.cut.cones)} cones ({', '.join(f'{c.index[0]:+d}/{c.index[1]}' for c in cut.design.cut.cones)})")
+          f"{len(cut.design.cut.cones)} cones ({cones})")
     print(f"    twin length mismatch max {ratio.max():.2%}; turn off the stored rotation max "
           f"{np.rad2deg(np.abs(off).max()):.1f} deg; twins of different closed points {bad_twin}; "
           f"stored rotations (units of 60 deg) {np.unique(np.rint(rot / (2 * np.pi / N))).astype(int).tolist()}")
-    print(f"    E_seam at the start {float(r @ r):.3e} ({len(cut.terms.lengths)} length, {len(cut.terms.angles)} angle, "
-          f"{len(cut.terms.cones)} cone terms)")
+    print(f"    E_seam at the start {float(r @ r):.3e} ({len(cut.terms.lengths)} length, "
+          f"{len(cut.terms.angles)} angle, {len(cut.terms.cones)} cone terms)")
     E = np.asarray(pt.rigid_edges)
     L = line[E]
     Yc = np.asarray(cut.Y_closed)
@@ -94,11 +97,15 @@ def optimized(p: Pipeline) -> None:
         print(f"    validity: crossings {v.stitch_crossings} + {v.stitch_edge_crossings}")
 
 
-COUNTS = {"tangles": 0, "crosses": 0, "trials": 0}
+COUNTS: dict[str, int] = {"tangles": 0, "crosses": 0, "trials": 0}
+CROSSED: Counter[tuple[int, int]] = Counter()  # segment pairs (CrossingGuard.S) that refused steps made cross
+GUARD: dict[str, Any] = {}
 
 
 def count_refusals() -> None:
-    """Count the optimizer's trial steps the tangle guard and the crossing guard refuse."""
+    """Count the optimizer's trial steps the tangle guard and the crossing guard refuse, and the segment pairs
+    that the refused steps make cross (new against the last accepted layout)."""
+    from smocknb import validity
     from smocknb.stages import optimize as mod
 
     tangles, grows = mod.TangleGuard.tangles, mod.CrossingGuard.grows
@@ -109,12 +116,41 @@ def count_refusals() -> None:
         COUNTS["tangles"] += bool(out)
         return out
 
-    def g(self, P):  # type: ignore[no-untyped-def]
-        out = grows(self, P)
-        COUNTS["crosses"] += bool(out)
+    def g(self, Y):  # type: ignore[no-untyped-def]
+        out = grows(self, Y)
+        if out:
+            COUNTS["crosses"] += 1
+            c = validity._crossing(Y, self.S, self.S, self._i, self._j)
+            Y0 = GUARD.get("Y0")
+            if Y0 is not None and Y0.shape == Y.shape:
+                c &= ~validity._crossing(Y0, self.S, self.S, self._i, self._j)
+            CROSSED.update(zip(self._i[c].tolist(), self._j[c].tolist(), strict=True))
+            GUARD["guard"] = self
+        else:
+            GUARD["Y0"] = np.array(Y)
         return out
 
     mod.TangleGuard.tangles, mod.CrossingGuard.grows = t, g  # type: ignore[method-assign]
+
+
+def refused(p: Pipeline) -> None:
+    print(f"    trial steps {COUNTS['trials']}: refused for tangling {COUNTS['tangles']}, "
+          f"for crossings {COUNTS['crosses']}")
+    gd = GUARD.get("guard")
+    if gd is None:
+        return
+    pt = p.cut.tangram
+    piece = np.asarray(p.cut.fabric.piece)
+    seam_v = np.zeros(len(pt.X_open), dtype=bool)
+    seam_v[np.asarray(p.cut.seams).ravel()] = True
+
+    def desc(k: int) -> str:
+        e = gd.S[k]
+        what = f"line {gd.sid[k]}" if gd.sid[k] >= 0 else "underlay edge"
+        return f"{what} (piece {piece[e].tolist()}, on a seam {seam_v[e].tolist()})"
+
+    for (a, b), k in CROSSED.most_common(4):
+        print(f"    {k} refused steps cross {desc(a)} with {desc(b)}")
 
 
 def main() -> None:
@@ -136,10 +172,11 @@ def main() -> None:
             opened(p)
             if not args.no_optimize:
                 COUNTS.update(tangles=0, crosses=0, trials=0)
+                CROSSED.clear()
+                GUARD.clear()
                 p.run("optimize")
                 optimized(p)
-                print(f"    trial steps {COUNTS['trials']}: refused for tangling {COUNTS['tangles']}, "
-                      f"for crossings {COUNTS['crosses']}")
+                refused(p)
         print(f"  CPU {time.process_time() - t0:.1f} s", flush=True)
 
 
