@@ -599,3 +599,30 @@ def test_resch_6_on_the_bunny_at_600_lines_converges_with_its_pieces_apart():
     data = json.loads(json.dumps(json_safe(pattern_dict(p, mm_per_unit(mesh.V, 200.0)))))
     r = check_seamless_pattern(data, mesh.V, mesh.F)
     assert r["ok"], {k: r[k] for k in ("E_shape", "seams_ok", "stitch_crossings", "stitch_edge_crossings")}
+
+
+def test_the_optimized_pieces_are_packed_back_together_by_translations_only():
+    """The cut lays pieces far apart (room to grow); the optimized fabric moves them back together along x,
+    two median rigid edges apart, each piece translated rigidly."""
+    from smocknb.stages.seamless_optimize import packed
+
+    p = _small_torus_design()
+    cut, opt = p.cut, p.optimize
+    assert cut.n_pieces > 1
+    piece = np.asarray(cut.fabric.piece)
+    Y = np.asarray(opt.Y_open)
+    wide = np.asarray(optimize_unpacked(p))
+    for k in range(cut.n_pieces):
+        d = Y[piece == k] - wide[piece == k]
+        assert np.allclose(d, d[0], atol=1e-12)
+    E = np.asarray(cut.tangram.rigid_edges)
+    gap = 2.0 * np.median(np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1))
+    lo = [Y[piece == k, 0].min() for k in range(cut.n_pieces)]
+    hi = [Y[piece == k, 0].max() for k in range(cut.n_pieces)]
+    assert all(np.isclose(lo[k + 1] - hi[k], gap) for k in range(cut.n_pieces - 1))
+    assert np.array_equal(packed(Y, cut), Y)  # packing a packed fabric changes nothing
+
+
+def optimize_unpacked(p: Pipeline) -> np.ndarray:
+    """The last optimizer iterate of ``p`` (the pieces where the optimizer left them)."""
+    return p.optimize.history[-1].Y

@@ -161,14 +161,15 @@ def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> 
 
 
 # free room each piece keeps on either side, as a share of its own extent (the larger side of its bounding box)
-ROOM = 0.25
+ROOM = 1.0
 
 
-def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0) -> np.ndarray:
+def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0, room: float = ROOM) -> np.ndarray:
     """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x.
 
-    Two neighbouring pieces are at least ``gap`` apart and keep at least :data:`ROOM` of each one's extent
-    free between them. The optimizer deforms every piece (only its rigid motion is fixed), so a piece laid
+    Two neighbouring pieces are at least ``gap`` apart and keep at least ``room`` (default :data:`ROOM`) of
+    each one's extent free between them; ``room=0`` packs them ``gap`` apart (the optimized fabric, for the
+    files). The optimizer deforms every piece (only its rigid motion is fixed), so a piece laid
     ``gap`` from the next grows into it: on the Stanford bunny with RESCH-6 at 600 lines (8 pieces, 2 lattice
     cells apart) the crossing guard then refused 1,549 of 1,605 trial steps — every one a stitching line of
     one piece crossing a line of the next — and E_shape stalled at 3.3. Pieces are cut apart, so the room
@@ -189,5 +190,5 @@ def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0) -> np.ndar
             continue
         X[sel, 0] += x0 - lo[p, 0]
         nxt = ext[p + 1] if p + 1 < n_p else 0.0
-        x0 += (hi[p, 0] - lo[p, 0]) + max(gap, ROOM * (ext[p] + nxt))
+        x0 += (hi[p, 0] - lo[p, 0]) + max(gap, room * (ext[p] + nxt))
     return X

@@ -139,9 +139,26 @@ def shape_hotspot(res: OptimizeResult, cut: Any) -> str:
             f"the cones differently")
 
 
+def packed(Y: np.ndarray, cut: Any) -> np.ndarray:
+    """(n, 2) — the optimized fabric ``Y`` (n, 2) with its pieces moved back together along x, two median
+    rigid edge lengths apart (the cut stage lays them far apart so that the optimizer's pieces do not grow into
+    each other: :func:`~smocknb.seamless.pieces.spread_labelled`). Each piece only translates, so every energy,
+    seam and validity figure stays what it was; ``Y`` itself when there is one piece."""
+    if cut.n_pieces < 2:
+        return Y
+    from ..seamless.pieces import spread_labelled
+
+    E = np.asarray(cut.tangram.rigid_edges)
+    gap = 2.0 * float(np.median(np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1))) if len(E) else 1.0
+    out = spread_labelled(Y, np.asarray(cut.fabric.piece), gap=gap, room=0.0)
+    out.flags.writeable = False
+    return out
+
+
 def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
-    """The seamless view of a shared-optimizer result on the seamless cut ``cut``."""
-    Y = np.asarray(res.Y_open)
+    """The seamless view of a shared-optimizer result on the seamless cut ``cut`` (its pieces packed)."""
+    # a stopped run is warm-started from its Y_open: its pieces keep their room
+    Y = np.asarray(res.Y_open) if res.stopped else packed(np.asarray(res.Y_open), cut)
     n = len(Y)
     term = cut.seam_energy(2 * n)
     mism = seam_mismatch(Y, cut.seams, cut.seam_data.chains)
@@ -157,6 +174,7 @@ def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
         warnings.warn(f"optimize did not converge: {stall}.", RuntimeWarning, stacklevel=3)
     base = {f.name: getattr(res, f.name) for f in fields(OptimizeResult)}
     base["converged"] = converged
+    base["Y_open"] = Y
     return SeamlessOptimizeResult(**base, E_seam=term.energy(Y), seam_mismatch=mism,
                                   edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces, stall=stall)
 
