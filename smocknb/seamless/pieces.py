@@ -160,7 +160,9 @@ def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> 
     return spread_labelled(xo.X, vertex_pieces(xo, face_piece), gap)
 
 
-# free room each piece keeps on either side, as a share of its own extent (the larger side of its bounding box)
+# free room between two pieces, as a share of the sum of their extents (the larger side of each bounding box):
+# on the bunny's 600-line RESCH-6 a quarter still let two pieces meet (E_shape stalled at 9.5e-4: a piece 3.3
+# lattice units wide grew to 6.3 along x as it unfolded); one whole extent converged with no refused step
 ROOM = 1.0
 
 
@@ -172,8 +174,8 @@ def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0, room: floa
     files). The optimizer deforms every piece (only its rigid motion is fixed), so a piece laid
     ``gap`` from the next grows into it: on the Stanford bunny with RESCH-6 at 600 lines (8 pieces, 2 lattice
     cells apart) the crossing guard then refused 1,549 of 1,605 trial steps — every one a stitching line of
-    one piece crossing a line of the next — and E_shape stalled at 3.3. Pieces are cut apart, so the room
-    between them costs fabric on the sheet only."""
+    one piece crossing a line of the next — and E_shape stalled at 3.3. The optimized fabric is packed back
+    together for the files (:func:`smocknb.stages.seamless_optimize.packed`)."""
     X = np.array(X, dtype=np.float64)
     n_p = int(lab.max(initial=-1)) + 1
     if n_p == 0:
