@@ -160,12 +160,37 @@ def spread_pieces(xo: OpenTangram, face_piece: np.ndarray, gap: float = 1.0) -> 
     return spread_labelled(xo.X, vertex_pieces(xo, face_piece), gap)
 
 
-def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0) -> np.ndarray:
-    """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x, ``gap`` apart."""
+# free room between two pieces, as a share of the sum of their extents (the larger side of each bounding box):
+# on the bunny's 600-line RESCH-6 a quarter still let two pieces meet (E_shape stalled at 9.5e-4: a piece 3.3
+# lattice units wide grew to 6.3 along x as it unfolded); one whole extent converged with no refused step
+ROOM = 1.0
+
+
+def spread_labelled(X: np.ndarray, lab: np.ndarray, gap: float = 1.0, room: float = ROOM) -> np.ndarray:
+    """(n, 2) — positions ``X`` (n, 2) with the pieces ``lab`` (n,) int64 translated apart along x.
+
+    Two neighbouring pieces are at least ``gap`` apart and keep at least ``room`` (default :data:`ROOM`) of
+    each one's extent free between them; ``room=0`` packs them ``gap`` apart (the optimized fabric, for the
+    files). The optimizer deforms every piece (only its rigid motion is fixed), so a piece laid
+    ``gap`` from the next grows into it: on the Stanford bunny with RESCH-6 at 600 lines (8 pieces, 2 lattice
+    cells apart) the crossing guard then refused 1,549 of 1,605 trial steps — every one a stitching line of
+    one piece crossing a line of the next — and E_shape stalled at 3.3. The optimized fabric is packed back
+    together for the files (:func:`smocknb.stages.seamless_optimize.packed`)."""
     X = np.array(X, dtype=np.float64)
+    n_p = int(lab.max(initial=-1)) + 1
+    if n_p == 0:
+        return X
+    lo = np.full((n_p, 2), np.inf)
+    hi = np.full((n_p, 2), -np.inf)
+    np.minimum.at(lo, lab, X)
+    np.maximum.at(hi, lab, X)
+    ext = np.where(np.isfinite(lo).all(axis=1), (hi - lo).max(axis=1), 0.0)
     x0 = 0.0
-    for p in range(int(lab.max(initial=-1)) + 1):
+    for p in range(n_p):  # a handful of pieces
         sel = lab == p
-        X[sel, 0] += x0 - X[sel, 0].min()
-        x0 = float(X[sel, 0].max()) + gap
+        if not sel.any():
+            continue
+        X[sel, 0] += x0 - lo[p, 0]
+        nxt = ext[p + 1] if p + 1 < n_p else 0.0
+        x0 += (hi[p, 0] - lo[p, 0]) + max(gap, room * (ext[p] + nxt))
     return X
