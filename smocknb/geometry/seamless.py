@@ -30,6 +30,7 @@ from .cutgraph import CutGraph, chain_pairs
 from .field import face_frames
 from .meshops import triangle_areas
 from .nrosy import NField
+from .rounding import Conditioner
 
 TRI = np.array([[1.0, 0.5], [0.0, np.sqrt(3.0) / 2.0]])
 
@@ -249,53 +250,27 @@ def seamless_map(nf: NField, cg: CutGraph, h: float, max_trials: int = 12) -> Se
     ncl = Ccl.shape[0]
     n_sing_c = 2 * len(sv)
 
-    def conditioner(K: np.ndarray, Gm: np.ndarray, vals: np.ndarray, alpha: np.ndarray, fixed: np.ndarray):
-        """Rank-one conditioning updates with ufuncs (small multithreaded BLAS calls are slow on a busy
-        machine). ``fix(j, d)`` imposes functional j = d; a functional already determined is left alone."""
-        state = {"K": K, "G": Gm, "vals": vals, "alpha": alpha}
-
-        def fix(j: int, d: float) -> None:
-            K, Gm = state["K"], state["G"]
-            piv = K[j, j]
-            if piv <= 1e-9 * max(S[j, j], 1e-300):
-                return
-            kj = K[:, j].copy()
-            gj = Gm[:, j].copy()
-            step = (d - state["vals"][j]) / piv
-            state["vals"] = state["vals"] + kj * step
-            state["alpha"] = state["alpha"] + gj * step
-            K -= np.multiply.outer(kj, kj / piv)
-            Gm -= np.multiply.outer(gj, kj / piv)
-            fixed[j] = True
-
-        return state, fix
-
-    J = len(v0)
-    base_fixed = np.zeros(J, dtype=bool)
-    base_state, base_fix = conditioner(S.copy(), np.eye(J), v0.copy(), np.zeros(J), base_fixed)
+    base = Conditioner(S, v0)
     for j in range(ncl):  # closure constraints: the same for every rounding
-        base_fix(j, 0.0)
+        base.fix(j, 0.0)
 
     def run(override: dict[int, float]) -> tuple[np.ndarray, np.ndarray, float]:
         """Greedy rounding, nearest first (singularities, then seam translations); returns
         (alpha, functional values, max closure residual)."""
-        fixed = base_fixed.copy()
-        state, fix = conditioner(base_state["K"].copy(), base_state["G"].copy(), base_state["vals"].copy(),
-                                 base_state["alpha"].copy(), fixed)
+        st = base.copy()
         for j, d in override.items():
-            fix(j, d)
-        for lo, hi in ((ncl, ncl + n_sing_c), (ncl + n_sing_c, J)):
+            st.fix(j, d)
+        for lo, hi in ((ncl, ncl + n_sing_c), (ncl + n_sing_c, len(v0))):
+            idx0 = np.arange(lo, hi)
             while True:
-                idx = np.arange(lo, hi)
-                dK = np.diag(state["K"])[idx]
-                idx = idx[~fixed[idx] & (dK > 1e-9 * np.maximum(np.diag(S)[idx], 1e-300))]
+                idx = st.free(idx0)
                 if len(idx) == 0:
                     break
-                vals = state["vals"]
-                dist = np.abs(vals[idx] - np.rint(vals[idx]))
+                dist = np.abs(st.vals[idx] - np.rint(st.vals[idx]))
                 j = int(idx[np.argmin(dist)])
-                fix(j, _admissible(state["K"], vals, fixed, j, S, cand_lo=ncl))
-        return state["alpha"], state["vals"], float(np.abs(state["vals"][:ncl]).max(initial=0.0))
+                kj = st.column(j)
+                st.fix(j, st.admissible(j, kj, cand_lo=ncl), kj)
+        return st.alpha, st.vals, float(np.abs(st.vals[:ncl]).max(initial=0.0))
 
     def assemble(alpha: np.ndarray) -> np.ndarray:
         x = np.zeros(nv)
@@ -433,24 +408,3 @@ def run_closure_only(S: np.ndarray, v0: np.ndarray, ncl: int) -> np.ndarray:
     mu = U[:, keep] @ ((U[:, keep].T @ (-v0[:ncl])) / lam[keep])
     alpha[:ncl] = mu
     return alpha
-
-
-def _admissible(K: np.ndarray, vals: np.ndarray, fixed: np.ndarray, j: int, S: np.ndarray, cand_lo: int) -> float:
-    """Integer for functional j, nearest first, such that every candidate it then determines is an integer
-    too (a singularity fixed by a rotation seam can otherwise land on a half-integer); the nearest if none."""
-    piv = K[j, j]
-    v = vals[j]
-    base = float(np.rint(v))
-    cands = sorted({base, float(np.floor(v)), float(np.ceil(v)), base - 1.0, base + 1.0}, key=lambda d: abs(d - v))
-    dS = np.maximum(np.diag(S), 1e-300)
-    after = np.diag(K) - K[:, j] ** 2 / piv
-    det = ~fixed & (after <= 1e-9 * dS) & (np.diag(K) > 1e-9 * dS)
-    det[:cand_lo] = False
-    det[j] = False
-    if not det.any():
-        return base
-    for d in cands:
-        nv = vals[det] + K[det, j] * ((d - v) / piv)
-        if np.all(np.abs(nv - np.rint(nv)) < 1e-6):
-            return d
-    return base
