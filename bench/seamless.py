@@ -3,6 +3,7 @@
     python bench/seamless.py [--runs 3] [--points 2000] [--N 4 6] [--iterations 0 5]
     python bench/seamless.py --folds
     python bench/seamless.py --folds --surfaces bunny noisy blob heart [--N 3 4 6] [--lines 200 300 400]
+    python bench/seamless.py --folds --converge --suggested --surfaces bunny noisy blob --N 3 4 6 --lines 200 300
     python bench/seamless.py --design [--iterations 0 5]
 
 ``--folds [--iterations 0 5]`` measures the recovery from rounding that folds the map
@@ -24,7 +25,9 @@ then builds (``build_yc``: closed, or its refusal).
 
 With ``--converge`` the same surfaces run whole RESCH-N designs up to ``optimize``: lines, cones, the
 recovery's edit, E_shape, seam mismatch, convergence and the independent check of ``pattern.json``
-(``validity.check_seamless_pattern``), or the refusal.
+(``validity.check_seamless_pattern``), or the refusal. With ``--suggested`` too, a refusal that names a line
+count (a folded map or a lattice with holes: the count measured to work, :mod:`smocknb.seamless.foldlines`)
+is followed by the whole design at that count.
 
 ``--iterations`` lists the numbers of Alg. 1 curl/unit-norm rounds of the N-field to compare (one row each):
 the columns "curl" (:func:`smocknb.geometry.nrosy.curl`, the relative RMS jump of the integrated 1-forms
@@ -242,9 +245,11 @@ def folds_real(which: list[str], Ns: list[int], lines_list: list[int]) -> None:
                       flush=True)
 
 
-def converge_real(which: list[str], Ns: list[int], lines_list: list[int]) -> None:
+def converge_real(which: list[str], Ns: list[int], lines_list: list[int], suggested: bool = False) -> None:
     """RESCH-N designs to ``optimize`` on the surfaces of :func:`closed_surfaces`, with the independent check
-    of their ``pattern.json`` (``validity.check_seamless_pattern``)."""
+    of their ``pattern.json`` (``validity.check_seamless_pattern``); with ``suggested``, a refusal that names a
+    line count is followed by the whole design at that count."""
+    import re
     import warnings
 
     from smocknb import Pipeline
@@ -255,28 +260,37 @@ def converge_real(which: list[str], Ns: list[int], lines_list: list[int]) -> Non
     print("| surface | pattern | lines asked | lines | cones | cones edited (cancelled pairs / spread moves) | "
           "moved | E_shape | seam mismatch | converged | check | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+    def row(name: str, mesh: Mesh, N: int, lines: int, asked: str) -> int | None:
+        """One design's row; the line count its refusal names (None: no refusal, or it names none)."""
+        t = time.process_time()
+        p = Pipeline(mesh=mesh, pattern=f"resch_{N}", field__lines=lines)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p.run(until="optimize")
+        except Exception as exc:  # a refusal is a row too
+            print(f"| {name} | resch_{N} | {asked} | refused: {str(exc)[:300]} | | | | | | | | "
+                  f"{time.process_time() - t:.1f} |", flush=True)
+            m = re.search(r"raise --lines to (\d+)", str(exc))
+            return int(m.group(1)) if m else None
+        f, o = p.field, p.optimize
+        c = f.cones
+        target = p.target()
+        chk = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
+        print(f"| {name} | resch_{N} | {asked} | {p.cut.n_lines} | {len(f.singularities)} | "
+              f"{f'{c.cancelled} / {c.spread}' if c else '–'} | {len(f.moved)} | {o.E_shape:.2e} | "
+              f"{o.seam_mismatch:.2%} | {o.converged} | {'ok' if chk['ok'] else 'FAILED'} | "
+              f"{time.process_time() - t:.1f} |", flush=True)
+        return None
+
     for name, V, F in closed_surfaces(which):
         mesh = Mesh(V, F, name=name)
         for N in Ns:
             for lines in lines_list:
-                t = time.process_time()
-                p = Pipeline(mesh=mesh, pattern=f"resch_{N}", field__lines=lines)
-                try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        p.run(until="optimize")
-                except Exception as exc:  # a refusal is a row too
-                    print(f"| {name} | resch_{N} | {lines} | refused: {str(exc)[:110]} | | | | | | | | "
-                          f"{time.process_time() - t:.1f} |", flush=True)
-                    continue
-                f, o = p.field, p.optimize
-                c = f.cones
-                target = p.target()
-                chk = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
-                print(f"| {name} | resch_{N} | {lines} | {p.cut.n_lines} | {len(f.singularities)} | "
-                      f"{f'{c.cancelled} / {c.spread}' if c else '–'} | {len(f.moved)} | {o.E_shape:.2e} | "
-                      f"{o.seam_mismatch:.2%} | {o.converged} | {'ok' if chk['ok'] else 'FAILED'} | "
-                      f"{time.process_time() - t:.1f} |", flush=True)
+                named = row(name, mesh, N, lines, str(lines))
+                if named is not None and suggested:  # the count the refusal names, designed in full
+                    row(name, mesh, N, named, f"{named} (named by the refusal at {lines})")
 
 
 def design(rounds: list[int]) -> None:
@@ -323,12 +337,17 @@ def main() -> None:
     ap.add_argument("--lines", type=int, nargs="+", default=[200, 300, 400])
     ap.add_argument("--converge", action="store_true",
                     help="with --folds --surfaces: whole RESCH-N designs to optimize and the independent check")
+    ap.add_argument("--suggested", action="store_true",
+                    help="with --converge: a refusal that names a line count is followed by the design at it")
     a = ap.parse_args()
     if a.design:
         design(a.iterations)
         return
     if a.folds and a.surfaces:
-        (converge_real if a.converge else folds_real)(a.surfaces, a.N, a.lines)
+        if a.converge:
+            converge_real(a.surfaces, a.N, a.lines, a.suggested)
+        else:
+            folds_real(a.surfaces, a.N, a.lines)
         return
     if a.folds:
         for k in a.iterations:

@@ -22,7 +22,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import MeshError
 from ..geometry.cones import ConeEdit
 from ..geometry.foldrepair import Repair, fold_free_map
-from ..geometry.latticeholes import holes
+from ..geometry.latticeholes import Hole, holes
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
 from ..geometry.latticerelax import relax_near_cones
 from ..geometry.meshops import boundary_edges, turning_angles
@@ -30,6 +30,7 @@ from ..geometry.nrosy import NField, direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
 from ..seams import Seams
 from ..whole import PatternTangram
+from .foldlines import working_lines
 from .opened import OpenTangram
 
 
@@ -93,30 +94,25 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     lines asked for: one per ``Y^c`` vertex for N = 3, 4, one per ``Y^c`` triangle for N = 6 (RESCH-6, two
     per vertex, so its lattice is built for ``lines / 2`` vertices). Raises :class:`MeshError` when the
     field, its cut or the integer-grid map cannot serve the surface."""
-    h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
     cons = singularity_constraint(V, F, singularity / N) if singularity else None
     if direction is not None:
         cons = direction_constraint(V, F, direction)
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
-        ff = fold_free_map(nf, h)  # rounding that folds: cones at the lattice's scale, moved, or counted
-        rep, cones = ff.repair, ff.edit
-        lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
-        if N == 6:  # one line per triangle: the lattice unit corrected towards the lines asked
-            rep, lm, h, cones = _towards_lines(nf, rep, lm, h, lines, cones)
-        nf, sm = rep.nf, rep.sm
+        rep, lm, h, cones = _map_lattice(nf, V, F, N, lines)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
-    if sm.flipped > 0:
-        n_sing = len(np.asarray(nf.singularities).reshape(-1, 2))
-        more = max(2 * lines, n_sing * VERTICES_PER_CONE * (2 if N == 6 else 1))
-        raise MeshError(f"the integer-grid map of the {N}-field folds over after rounding ({sm.flipped} flipped "
+    if rep.sm.flipped > 0:
+        n_sing = len(np.asarray(rep.nf.singularities).reshape(-1, 2))
+        raise MeshError(f"the integer-grid map of the {N}-field folds over after rounding ({rep.sm.flipped} flipped "
                         f"face(s); the field has {n_sing} singularities on this surface) and the rounding cannot "
-                        f"be repaired at {lines} lines: raise --lines (field__lines, e.g. {more}) for a finer "
-                        "lattice, smooth the surface, or use a pattern of another symmetry.")
-    if len(lm.F) == 0:
+                        f"be repaired at {lines} lines: {_remedy(nf, V, F, N, lines)}")
+    if lm is None or len(lm.F) == 0:
         raise MeshError("no lattice cell fits on the surface; raise field__lines.")
-    _refuse_holes(lm, lines, V, F)
+    hs = holes(lm, V, F)
+    if hs:
+        _refuse_holes(hs, V, F, _remedy(nf, V, F, N, lines))
+    nf = rep.nf
     relaxed = 0
     if N in (3, 4):  # cells squeezed next to a cone by the rounding: relaxed along the surface
         lm, relaxed = relax_near_cones(lm, V, F)
@@ -125,32 +121,63 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones)
 
 
-# the lattice vertices per singularity the refusal of a folded map suggests at least: the wavy torus's 6-field
-# (20 cones) folded at 125 and 250 Y^c vertices and opened at 497 (bench/seamless_design.py --surfaces torus)
-VERTICES_PER_CONE = 25
 LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
 
 
-def _refuse_holes(lm: LatticeMesh, lines: int, V: np.ndarray, F: np.ndarray) -> None:
+def _map_lattice(nf: NField, V: np.ndarray, F: np.ndarray, N: int, lines: int, max_moves: int = 3
+                 ) -> tuple[Repair, LatticeMesh | None, float, ConeEdit | None]:
+    """The repaired integer-grid map of ``nf`` for ``lines`` stitching lines and its ``Y^c`` (None when the map
+    still folds), with the lattice unit and the cone edit; ``max_moves`` singularity moves at most (0: the
+    cheap recovery only, cones brought to the lattice's scale)."""
+    h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
+    ff = fold_free_map(nf, h, max_moves=max_moves)  # rounding that folds: cones at the lattice's scale, moved
+    rep, cones = ff.repair, ff.edit
+    if rep.sm.flipped > 0:
+        return rep, None, h, cones
+    lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
+    if N == 6:  # one line per triangle: the lattice unit corrected towards the lines asked
+        rep, lm, h, cones = _towards_lines(nf, rep, lm, h, lines, cones, max_moves=max_moves)
+    return rep, lm, h, cones
+
+
+def _works(nf: NField, V: np.ndarray, F: np.ndarray, N: int, lines: int) -> bool:
+    """True when ``Y^c`` of ``nf`` at ``lines`` neither folds nor leaves a hole, by the cheap recovery alone
+    (what passes it passes :func:`build_yc`, whose recovery starts the same way)."""
+    try:
+        rep, lm, _, _ = _map_lattice(nf, V, F, N, lines, max_moves=0)
+    except ValueError:
+        return False
+    return rep.sm.flipped == 0 and lm is not None and len(lm.F) > 0 and not holes(lm, V, F)
+
+
+def _remedy(nf: NField, V: np.ndarray, F: np.ndarray, N: int, lines: int) -> str:
+    """The end of a refusal: a line count measured to work (:func:`~smocknb.seamless.foldlines.working_lines`),
+    or, when none of the counts tried does, that it needs another surface or pattern."""
+    found, tried = working_lines(lines, lambda c: _works(nf, V, F, N, c))
+    if found is not None:
+        return (f"raise --lines to {found} (field__lines={found}): at {found} lines the map does not fold and the "
+                "lattice has no holes; or smooth the surface, or use a pattern of another symmetry.")
+    return (f"no --lines up to {tried[-1] if tried else lines} gives a map that does not fold and a lattice without "
+            f"holes either (tried {', '.join(map(str, tried))}): smooth the surface, make its triangulation more "
+            "even, or use a pattern of another symmetry.")
+
+
+def _refuse_holes(hs: list[Hole], V: np.ndarray, F: np.ndarray, remedy: str) -> None:
     """Refuse a lattice with holes (:func:`~smocknb.geometry.latticeholes.holes`: any rim on a closed surface,
     a rim loop away from the boundary on one with a boundary): its pattern would leave gaps in the sewn surface.
 
     Seen on a UV sphere (the cells next to a cone at a pole, where a fan of thin triangles meets, are not
     assembled, so the cone has valence 2); ``bench/lattice_holes.py`` prints the holes and their causes."""
-    hs = holes(lm, V, F)
-    if not hs:
-        return
     nv = sum(len(h.vertices) for h in hs)
     cones = sum(h.cones for h in hs)
     where = "closed surface" if len(boundary_edges(F)) == 0 else "surface away from its boundary"
     raise MeshError(f"the lattice Y^c does not close on this {where}: {len(hs)} hole(s), {nv} of its vertices "
-                    f"border them ({cones} of them singular), so the pattern would leave gaps; try another --lines "
-                    f"(field__lines, e.g. {int(round(1.5 * lines, -1))}) or a more even triangulation (a fan of thin "
-                    "triangles around one vertex, as at a UV sphere's poles, leaves such holes).")
+                    f"border them ({cones} of them singular), so the pattern would leave gaps (a fan of thin "
+                    f"triangles around one vertex, as at a UV sphere's poles, leaves such holes); {remedy}")
 
 
 def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, cones: ConeEdit | None,
-                   rounds: int = 2) -> tuple[Repair, LatticeMesh, float, ConeEdit | None]:
+                   rounds: int = 2, max_moves: int = 3) -> tuple[Repair, LatticeMesh, float, ConeEdit | None]:
     """The map, ``Y^c`` and lattice unit of ``nf`` whose triangle count is nearest ``lines``: the first, or one
     rebuilt at ``h·sqrt(t / lines)`` (``t`` triangles at ``h``; the surface's distortion, its cones and a rim
     take lattice cells the area estimate counted), at most ``rounds`` times while the count is off by more than
@@ -161,7 +188,7 @@ def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: in
         if rep.sm.flipped > 0 or t == 0 or abs(t - lines) <= LINES_TOL * lines:
             break
         h = h * float(np.sqrt(t / lines))
-        ff = fold_free_map(nf, h)
+        ff = fold_free_map(nf, h, max_moves=max_moves)
         rep = ff.repair
         if rep.sm.flipped > 0:
             break
