@@ -8,8 +8,8 @@ import pytest
 from closed_surfaces import torus
 
 from smocknb.errors import MeshError
-from smocknb.pipeline import Pipeline
 from smocknb.mesh import Mesh
+from smocknb.pipeline import Pipeline
 from smocknb.seamless import design
 from smocknb.seamless.design import build_yc
 from smocknb.seamless.foldlines import MAX_LINES, candidates, working_lines
