@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 from smocknb.mesh import load_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 from smocknb.seamless.energy import seam_values  # noqa: E402
+from smocknb.validity import segment_distance  # noqa: E402
 
 
 def opened(p: Pipeline) -> None:
@@ -149,8 +150,12 @@ def refused(p: Pipeline) -> None:
         what = f"line {gd.sid[k]}" if gd.sid[k] >= 0 else "underlay edge"
         return f"{what} (piece {piece[e].tolist()}, on a seam {seam_v[e].tolist()})"
 
+    X0 = np.asarray(p.open.X_open)
+    med = float(np.median(p.open.targets))
     for (a, b), k in CROSSED.most_common(4):
-        print(f"    {k} refused steps cross {desc(a)} with {desc(b)}")
+        start = float(segment_distance(X0, gd.S[a][None], gd.S[b][None])[0]) / med
+        print(f"    {k} refused steps cross {desc(a)} with {desc(b)}; {start:.2f} median targets apart in the "
+              f"opened pattern")
 
 
 def main() -> None:
