@@ -64,17 +64,23 @@ def test_guard_rebuilds_when_many_vertices_move():
     assert g.rebuilds == 2  # the start and the full search again
 
 
-def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
+def _two_barriers(Y: np.ndarray, lines: list, edges: np.ndarray) -> tuple:
+    """Two injectivity barriers (delta 0.3) over the same grid's stitching lines and underlay edges."""
     from smocknb.geometry.barrier import InjectivityBarrier
 
-    Y, lines, edges = _grid(20)
     segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines] + [edges])
     owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(edges), -1)])
     vline = np.full(len(Y), -1)
     for k, ln in enumerate(lines):
         vline[ln] = k
-    b = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
-    full = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    return tuple(InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+                 for _ in range(2))
+
+
+def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
+
+    Y, lines, edges = _grid(20)
+    b, full = _two_barriers(Y, lines, edges)
     rng = np.random.default_rng(4)
     active = 0
     for step in range(30):
@@ -169,7 +175,7 @@ def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
     """A rigid motion moves every far vertex beyond the margin but changes no distance: the guard and the
     barrier measure moves after aligning the layout with their reference, so neither searches again, and
     their answers are those of a full search."""
-    from smocknb.geometry.barrier import InjectivityBarrier, rigidly_onto
+    from smocknb.geometry.barrier import rigidly_onto
 
     Y, lines, edges = _grid(20)
     th = 0.3
@@ -184,13 +190,7 @@ def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
     Yt[7] = 0.5 * (Yt[lines[2][3]] + Yt[lines[4][3]])  # one vertex onto the middle of a crossing position
     assert g.count(Yt) == _all_pairs(g, Yt)
     assert g.rebuilds == 1 and g.refreshes <= 1  # the start only; at most the one far vertex searched again
-    segs = np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines] + [edges])
-    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(edges), -1)])
-    vline = np.full(len(Y), -1)
-    for k, ln in enumerate(lines):
-        vline[ln] = k
-    b = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
-    full = InjectivityBarrier(Y, segs, owner, vline, np.zeros((0, 3), dtype=np.int64), delta=0.3)
+    b, full = _two_barriers(Y, lines, edges)
     b.residuals(Y, 2 * len(Y))
     ref = b._ref
     Yb = moved + rng.normal(scale=0.01, size=Y.shape)
