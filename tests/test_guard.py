@@ -78,7 +78,6 @@ def _two_barriers(Y: np.ndarray, lines: list, edges: np.ndarray) -> tuple:
 
 
 def test_barrier_refresh_finds_the_pairs_a_full_search_finds():
-
     Y, lines, edges = _grid(20)
     b, full = _two_barriers(Y, lines, edges)
     rng = np.random.default_rng(4)
