@@ -294,14 +294,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
     op = inputs["open"]
     cut = inputs["cut"]
-    if params.fallback == "auto" and not params.smooth_start and inputs.get("resume") is None \
-            and getattr(cut, "mesh", None) is not None and not len(cut.seams) and params.slide != "never" \
-            and not getattr(cut, "seamless", False):
-        yield from iterate_with_fallback(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
-        return
-    if params.smooth_start and inputs.get("resume") is None and getattr(cut, "mesh", None) is not None \
-            and not len(cut.seams) and params.slide != "never":
+    # a fresh run of a sliding design on a disk mesh may be continued from a smoothed copy of the mesh
+    fresh_on_mesh = inputs.get("resume") is None and getattr(cut, "mesh", None) is not None \
+        and not len(cut.seams) and params.slide != "never"
+    if fresh_on_mesh and params.smooth_start:
         yield from iterate_smooth_start(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
+        return
+    if fresh_on_mesh and params.fallback == "auto" and not getattr(cut, "seamless", False):
+        yield from iterate_with_fallback(inputs, params, PARAMS, iterate_optimize, result_from_snapshots)
         return
     if len(cut.seams) and getattr(cut, "seam_data", None) is None:
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "

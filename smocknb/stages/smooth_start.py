@@ -32,7 +32,7 @@ MIN_FINAL_ROUNDS = 40
 # the automatic fallback (``optimize__fallback='auto'``): Taubin passes of its smooth copy, and the RMS relative
 # change of the closed edges' chords between the mesh and that copy above which the facets count as rough at the
 # pattern's scale (measured with bench/realistic_roughness.py: 0.23-0.27 % on builtin:hemisphere at 300 and 1,000
-# lines, 9.8-11.6 % on the realistic surfaces at 300 lines on 1,500 vertices and 1,000 on 6,000)
+# lines, 10.5-12.4 % on the realistic surfaces at 300 lines on 1,500 vertices, 9.0-10.7 % at 1,000 on 6,000)
 FALLBACK_PASSES = 10
 ROUGH_CHORDS = 0.01
 
@@ -96,11 +96,11 @@ def chord_roughness(mesh: Mesh, Z: np.ndarray, closed_edges: np.ndarray, passes:
     Z = np.asarray(Z, dtype=np.float64)
     if not len(closed_edges):
         return 0.0
-    smooth = Mesh(V=taubin_smooth(mesh.V, mesh.F, passes), F=mesh.F, name=mesh.name)
+    Vs = taubin_smooth(mesh.V, mesh.F, passes)
     walker = SurfaceWalker(mesh.V, mesh.F)
     faces, bary = walker.locate(Z)
     on = np.einsum("pi,pik->pk", bary, mesh.V[mesh.F[faces]])
-    Zs = np.einsum("pi,pik->pk", bary, smooth.V[smooth.F[faces]])
+    Zs = np.einsum("pi,pik->pk", bary, Vs[mesh.F[faces]])
     a, b = closed_edges[:, 0], closed_edges[:, 1]
     c0 = np.linalg.norm(on[b] - on[a], axis=1)
     c1 = np.linalg.norm(Zs[b] - Zs[a], axis=1)
