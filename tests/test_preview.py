@@ -380,3 +380,27 @@ def test_pleat_centres_are_inner_vertices_of_one_group_nearest_its_centroid():
             want.append(inner[int(np.argmin(np.linalg.norm(P[inner] - cen, axis=1)))])
     assert len(want) > 3
     np.testing.assert_array_equal(np.sort(got), np.sort(want))
+
+
+def test_warm_started_conjugate_gradients_reach_the_same_solution_in_fewer_iterations():
+    """The first ARAP system's CG may start from the current positions: the same solution as from zero, and
+    from a start near it fewer iterations."""
+    import scipy.sparse as sp
+
+    from smocknb.geometry.arap import _PreconditionedSolve, laplacian_factor
+
+    n = 60
+    main_d = np.full(n, 2.2)
+    L = sp.diags([main_d, -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1], format="csr")
+    pos = np.arange(5, n)  # a principal submatrix: the first five unknowns held fixed
+    A = L[pos][:, pos].tocsr()
+    lu = laplacian_factor(sp.diags(np.full(n, 2.2)) + 0.5 * (L - sp.diags(main_d)))  # an inexact preconditioner
+    B = np.random.default_rng(0).normal(size=(len(pos), 2))
+    cg = _PreconditionedSolve(A, lu, pos, n)
+    cold = cg.solve(B)
+    cold_its = cg.iterations
+    exact = sp.linalg.spsolve(A.tocsc(), B)
+    np.testing.assert_allclose(cold, exact, rtol=1e-8, atol=1e-10)
+    warm = cg.solve(B, exact + 1e-6 * np.random.default_rng(1).normal(size=B.shape))
+    np.testing.assert_allclose(warm, exact, rtol=1e-8, atol=1e-10)
+    assert cg.iterations < cold_its

@@ -152,6 +152,7 @@ class _PreconditionedSolve:
         self.A, self.lu, self.pos, self.n_full = A, lu, pos, n_full
         self.rtol, self.maxiter = rtol, maxiter
         self._fallback: Any = None
+        self.iterations = 0  # conjugate-gradient iterations of the last solve
 
     def _precond(self, R: np.ndarray) -> np.ndarray:
         full = np.zeros((self.n_full, R.shape[1]))
