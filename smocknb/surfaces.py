@@ -117,7 +117,8 @@ def irregular_disk(n_vertices: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return P, F[keep]
 
 
-def realistic_surface(name: str, n_vertices: int = 1500, seed: int = 0, noise: float = 0.15) -> Mesh:
+def realistic_surface(name: str, n_vertices: int = 1500, seed: int = 0, noise: float = 0.15,
+                      height_scale: float = 1.0) -> Mesh:
     """A realistic procedural disk mesh.
 
     Parameters
@@ -126,6 +127,8 @@ def realistic_surface(name: str, n_vertices: int = 1500, seed: int = 0, noise: f
     n_vertices : about how many vertices
     seed : seed of the triangulation and the noise
     noise : per-vertex noise along z, as a fraction of the local mean edge length
+    height_scale : factor on the height function (the same outline and triangulation; the Gaussian curvature
+        scales about like its square, so 0.5 is the same shape with about a quarter of the curvature)
 
     Returns
     -------
@@ -133,13 +136,15 @@ def realistic_surface(name: str, n_vertices: int = 1500, seed: int = 0, noise: f
     """
     if name not in _HEIGHTS:
         raise ParameterError(f"unknown realistic surface '{name}'; choose one of {', '.join(SURFACES)}.")
+    if not np.isfinite(height_scale) or height_scale < 0:
+        raise ParameterError(f"height_scale must be a finite number >= 0; got {height_scale}.")
     if n_vertices < 30:
         raise ParameterError(f"n_vertices must be at least 30; got {n_vertices}.")
     P, F = irregular_disk(n_vertices, seed)
     t = np.arctan2(P[:, 1], P[:, 0])
     if name in _RIMS:
         P = P * _RIMS[name](t)[:, None]
-    z = _HEIGHTS[name](P[:, 0], P[:, 1])
+    z = height_scale * _HEIGHTS[name](P[:, 0], P[:, 1])
     V = np.column_stack([P, z])
     if noise > 0:
         E = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)

@@ -341,3 +341,19 @@ def test_fallback_runs_the_smooth_start_on_a_rough_mesh_only(tmp_path):
         warnings.simplefilter("ignore", RuntimeWarning)
         smooth.run(until="optimize")
     assert len(smooth.optimize.history) == 10 and not smooth.optimize.converged
+
+
+def test_height_scale_scales_the_height_and_keeps_the_triangulation():
+    """bench/brick_curvature.py runs one surface at several heights: the same outline and triangulation, the
+    height function scaled (and a bad factor refused with its name)."""
+    import numpy as np
+
+    from smocknb.errors import ParameterError
+
+    full = realistic_surface("monkey_saddle", n_vertices=300, noise=0.0)
+    half = realistic_surface("monkey_saddle", n_vertices=300, noise=0.0, height_scale=0.5)
+    assert np.array_equal(full.F, half.F) and np.allclose(full.V[:, :2], half.V[:, :2])
+    assert np.allclose(half.V[:, 2], 0.5 * full.V[:, 2]) and np.ptp(full.V[:, 2]) > 0.3
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(ParameterError, match="height_scale must be"):
+            realistic_surface("monkey_saddle", n_vertices=300, height_scale=bad)

@@ -1,0 +1,107 @@
+"""How much curvature at the cell's scale a pattern's Tangram can realise: one realistic surface with its height
+scaled (the same outline, triangulation and facet noise; the Gaussian curvature K scales about like the square
+of the factor), every pattern run with the defaults, and the curvature measured against the cell's size.
+
+    python bench/brick_curvature.py --surface monkey_saddle --scales 0.25 0.5 0.75 1 --patterns brick box
+    python bench/brick_curvature.py --surface mixed --scales 0.5 0.75 --lines 300
+
+``|K| h²`` is the angle defect of a cell: K per vertex of the noise-free copy (the angle defect over a third of
+the incident area), h the median length of a closed edge (two stitching lines that a rigid edge joins) of the
+design; the columns give its area-weighted median, 90th percentile and the largest value over the surface.
+Each design is checked from ``pattern.json`` alone (:func:`smocknb.validity.check_pattern`), as in
+``bench/realistic.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+import warnings
+
+import numpy as np
+
+import smocknb
+from smocknb.export import write_design
+from smocknb.geometry.nrosy import gaussian_curvature
+from smocknb.pipeline import Pipeline
+from smocknb.surfaces import SURFACES, realistic_surface
+from smocknb.validity import check_pattern
+
+
+def weighted_quantiles(x: np.ndarray, w: np.ndarray, qs: tuple[float, ...]) -> list[float]:
+    """Quantiles ``qs`` (in [0, 1]) of ``x`` (n,) weighted by ``w`` (n,)."""
+    o = np.argsort(x)
+    c = np.cumsum(w[o]) / np.sum(w)
+    return [float(x[o][min(np.searchsorted(c, q), len(x) - 1)]) for q in qs]
+
+
+def cell_curvature(surface: str, scale: float, n_vertices: int, seed: int, h: float) -> list[float]:
+    """Area-weighted median, 90th percentile and maximum of ``|K| h²`` on the noise-free copy of the surface."""
+    m = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=0.0, height_scale=scale)
+    K, bnd = gaussian_curvature(m.V, m.F)
+    a, b, c = (m.V[m.F[:, i]] for i in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    va = np.bincount(m.F.ravel(), np.repeat(area / 3, 3), minlength=len(m.V))
+    inner = ~bnd & (va > 0)
+    k = np.abs(K[inner]) / va[inner] * h * h
+    return weighted_quantiles(k, va[inner], (0.5, 0.9)) + [float(k.max())]
+
+
+def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, seed: int) -> dict:
+    mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed, height_scale=scale)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pipe.run(until="optimize")
+    dt = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as out:
+        report = write_design(pipe, out, 300.0)
+        with open(f"{out}/pattern.json") as f:
+            data = json.load(f)
+    chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
+    cut, opt = pipe.cut, pipe.optimize
+    pairs = np.unique(np.sort(cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    Z = opt.Y_closed
+    h = float(np.median(np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)))
+    return {"surface": surface, "pattern": pattern, "scale": scale, "lines": cut.n_lines, "h": h,
+            "K_h2": cell_curvature(surface, scale, n_vertices, seed, h), "E_shape": chk["E_shape"],
+            "converged": opt.converged, "iterations": opt.iterations, "total_s": dt}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--surface", default="monkey_saddle", choices=SURFACES)
+    ap.add_argument("--scales", type=float, nargs="+", default=[0.25, 0.5, 0.75, 1.0])
+    ap.add_argument("--patterns", nargs="+", default=["brick"])
+    ap.add_argument("--lines", type=int, default=300)
+    ap.add_argument("--vertices", type=int, default=1500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None, help="also write all rows to this file")
+    a = ap.parse_args()
+    rows = []
+    print("| surface | height × | pattern | lines | cell h | abs(K) h² median / 90 % / max | E_shape | converged | "
+          "rounds | seconds |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for s in a.scales:
+        for p in a.patterns:
+            try:
+                r = run(a.surface, p, s, a.lines, a.vertices, a.seed)
+            except smocknb.SmockError as e:
+                print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} |||||||", flush=True)
+                continue
+            rows.append(r)
+            k = r["K_h2"]
+            print(f"| {a.surface} | {s:g} | {p} | {r['lines']} | {r['h']:.3f} | {k[0]:.2e} / {k[1]:.2e} / "
+                  f"{k[2]:.2e} | {r['E_shape']:.1e} | {'yes' if r['converged'] else '**no**'} | "
+                  f"{r['iterations']} | {r['total_s']:.0f} |", flush=True)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
