@@ -4,6 +4,7 @@ of the factor), every pattern run with the defaults, and the curvature measured 
 
     python bench/brick_curvature.py --surface monkey_saddle --scales 0.25 0.5 0.75 1 --patterns brick box
     python bench/brick_curvature.py --surface mixed --scales 0.5 0.75 --lines 300
+    python bench/brick_curvature.py --curvature-only      # every surface at full height, no optimisation
 
 ``|K| h²`` is the angle defect of a cell: K per vertex of the noise-free copy (the angle defect over a third of
 the incident area), h the median length of a closed edge (two stitching lines that a rigid edge joins) of the
@@ -38,7 +39,8 @@ def weighted_quantiles(x: np.ndarray, w: np.ndarray, qs: tuple[float, ...]) -> l
 
 
 def cell_curvature(surface: str, scale: float, n_vertices: int, seed: int, h: float) -> list[float]:
-    """Area-weighted median, 90th percentile and maximum of ``|K| h²`` on the noise-free copy of the surface."""
+    """Area-weighted median, 90th percentile and maximum of ``|K| h²`` on the noise-free copy of the surface,
+    and the fraction of its area where K < 0."""
     m = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=0.0, height_scale=scale)
     K, bnd = gaussian_curvature(m.V, m.F)
     a, b, c = (m.V[m.F[:, i]] for i in range(3))
@@ -46,7 +48,28 @@ def cell_curvature(surface: str, scale: float, n_vertices: int, seed: int, h: fl
     va = np.bincount(m.F.ravel(), np.repeat(area / 3, 3), minlength=len(m.V))
     inner = ~bnd & (va > 0)
     k = np.abs(K[inner]) / va[inner] * h * h
-    return weighted_quantiles(k, va[inner], (0.5, 0.9)) + [float(k.max())]
+    neg = float(np.sum(va[inner][K[inner] < 0]) / np.sum(va[inner]))
+    return weighted_quantiles(k, va[inner], (0.5, 0.9)) + [float(k.max()), neg]
+
+
+def cell_size(pipe: Pipeline, Z: np.ndarray) -> float:
+    """Median length of a closed edge (two stitching lines joined by a rigid edge) with closed points ``Z``."""
+    pairs = np.unique(np.sort(pipe.cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return float(np.median(np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)))
+
+
+def curvature_only(surface: str, pattern: str, lines: int, n_vertices: int, seed: int) -> None:
+    """The curvature columns for the design's layout before optimisation (pulled-back closed points)."""
+    mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pipe.run(until="open")
+    h = cell_size(pipe, pipe.cut.Y_closed)
+    k = cell_curvature(surface, 1.0, n_vertices, seed, h)
+    print(f"| {surface} | 1 | {pattern} | {pipe.cut.n_lines} | {h:.3f} | {k[0]:.2e} / {k[1]:.2e} / {k[2]:.2e} | "
+          f"{k[3]:.0%} | – | – | – | – |", flush=True)
 
 
 def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, seed: int) -> dict:
@@ -63,10 +86,7 @@ def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, s
             data = json.load(f)
     chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
     cut, opt = pipe.cut, pipe.optimize
-    pairs = np.unique(np.sort(cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1), axis=0)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    Z = opt.Y_closed
-    h = float(np.median(np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)))
+    h = cell_size(pipe, opt.Y_closed)
     return {"surface": surface, "pattern": pattern, "scale": scale, "lines": cut.n_lines, "h": h,
             "K_h2": cell_curvature(surface, scale, n_vertices, seed, h), "E_shape": chk["E_shape"],
             "converged": opt.converged, "iterations": opt.iterations, "total_s": dt}
@@ -81,22 +101,29 @@ def main() -> None:
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None, help="also write all rows to this file")
+    ap.add_argument("--curvature-only", action="store_true",
+                    help="the curvature columns of every surface at full height, without optimising")
     a = ap.parse_args()
     rows = []
-    print("| surface | height × | pattern | lines | cell h | abs(K) h² median / 90 % / max | E_shape | converged | "
-          "rounds | seconds |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| surface | height × | pattern | lines | cell h | abs(K) h² median / 90 % / max | area with K < 0 | "
+          "E_shape | converged | rounds | seconds |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    if a.curvature_only:
+        for s in SURFACES:
+            for p in a.patterns:
+                curvature_only(s, p, a.lines, a.vertices, a.seed)
+        return
     for s in a.scales:
         for p in a.patterns:
             try:
                 r = run(a.surface, p, s, a.lines, a.vertices, a.seed)
             except smocknb.SmockError as e:
-                print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} |||||||", flush=True)
+                print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} ||||||||", flush=True)
                 continue
             rows.append(r)
             k = r["K_h2"]
             print(f"| {a.surface} | {s:g} | {p} | {r['lines']} | {r['h']:.3f} | {k[0]:.2e} / {k[1]:.2e} / "
-                  f"{k[2]:.2e} | {r['E_shape']:.1e} | {'yes' if r['converged'] else '**no**'} | "
+                  f"{k[2]:.2e} | {k[3]:.0%} | {r['E_shape']:.1e} | {'yes' if r['converged'] else '**no**'} | "
                   f"{r['iterations']} | {r['total_s']:.0f} |", flush=True)
     if a.json:
         with open(a.json, "w") as f:
