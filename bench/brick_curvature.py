@@ -6,9 +6,12 @@ of the factor), every pattern run with the defaults, and the curvature measured 
     python bench/brick_curvature.py --surface mixed --scales 0.5 0.75 --lines 300
     python bench/brick_curvature.py --curvature-only      # every surface at full height, no optimisation
 
-``|K| h²`` is the angle defect of a cell: K per vertex of the noise-free copy (the angle defect over a third of
+``K h²`` is the angle defect of a cell: K per vertex of the noise-free copy (the angle defect over a third of
 the incident area), h the median length of a closed edge (two stitching lines that a rigid edge joins) of the
-design; the columns give its area-weighted median, 90th percentile and the largest value over the surface.
+design; the columns give the area-weighted median and 90th percentile of ``|K| h²`` and the 90th percentiles of
+its negative part ``max(−K, 0) h²`` (saddle-shaped) and its positive part; the last curvature column is what
+the run itself measures on the noisy mesh (:func:`smocknb.geometry.resolution.cell_curvature` at the closed
+points, 90th percentile of the negative part), as the not-converged message quotes it.
 Each design is checked from ``pattern.json`` alone (:func:`smocknb.validity.check_pattern`), as in
 ``bench/realistic.py``.
 """
@@ -26,6 +29,7 @@ import numpy as np
 import smocknb
 from smocknb.export import write_design
 from smocknb.geometry.nrosy import gaussian_curvature
+from smocknb.geometry.resolution import cell_curvature as cell_curvature_at
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import check_pattern
@@ -39,17 +43,23 @@ def weighted_quantiles(x: np.ndarray, w: np.ndarray, qs: tuple[float, ...]) -> l
 
 
 def cell_curvature(surface: str, scale: float, n_vertices: int, seed: int, h: float) -> list[float]:
-    """Area-weighted median, 90th percentile and maximum of ``|K| h²`` on the noise-free copy of the surface,
-    and the fraction of its area where K < 0."""
+    """Area-weighted median and 90th percentile of ``|K| h²`` on the noise-free copy of the surface, and the
+    90th percentiles of its negative and positive parts."""
     m = realistic_surface(surface, n_vertices=n_vertices, seed=seed, noise=0.0, height_scale=scale)
     K, bnd = gaussian_curvature(m.V, m.F)
     a, b, c = (m.V[m.F[:, i]] for i in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     va = np.bincount(m.F.ravel(), np.repeat(area / 3, 3), minlength=len(m.V))
     inner = ~bnd & (va > 0)
-    k = np.abs(K[inner]) / va[inner] * h * h
-    neg = float(np.sum(va[inner][K[inner] < 0]) / np.sum(va[inner]))
-    return weighted_quantiles(k, va[inner], (0.5, 0.9)) + [float(k.max()), neg]
+    k, w = K[inner] / va[inner] * h * h, va[inner]
+    return (weighted_quantiles(np.abs(k), w, (0.5, 0.9)) + weighted_quantiles(np.maximum(-k, 0), w, (0.9,))
+            + weighted_quantiles(np.maximum(k, 0), w, (0.9,)))
+
+
+def measured_negative(mesh: object, Z: np.ndarray, h: float) -> float:
+    """90th percentile over the closed points ``Z`` of ``max(−K, 0) h²`` estimated on the (noisy) mesh itself."""
+    kh2 = cell_curvature_at(mesh.V, mesh.F, Z, h)  # type: ignore[attr-defined]
+    return float(np.percentile(np.maximum(-kh2, 0), 90))
 
 
 def cell_size(pipe: Pipeline, Z: np.ndarray) -> float:
@@ -68,8 +78,8 @@ def curvature_only(surface: str, pattern: str, lines: int, n_vertices: int, seed
         pipe.run(until="open")
     h = cell_size(pipe, pipe.cut.Y_closed)
     k = cell_curvature(surface, 1.0, n_vertices, seed, h)
-    print(f"| {surface} | 1 | {pattern} | {pipe.cut.n_lines} | {h:.3f} | {k[0]:.2e} / {k[1]:.2e} / {k[2]:.2e} | "
-          f"{k[3]:.0%} | – | – | – | – |", flush=True)
+    print(f"| {surface} | 1 | {pattern} | {pipe.cut.n_lines} | {h:.3f} | {k[0]:.4f} / {k[1]:.4f} | {k[2]:.4f} | "
+          f"{k[3]:.4f} | {measured_negative(mesh, pipe.cut.Y_closed, h):.4f} | – | – | – | – |", flush=True)
 
 
 def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, seed: int) -> dict:
@@ -88,7 +98,8 @@ def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, s
     cut, opt = pipe.cut, pipe.optimize
     h = cell_size(pipe, opt.Y_closed)
     return {"surface": surface, "pattern": pattern, "scale": scale, "lines": cut.n_lines, "h": h,
-            "K_h2": cell_curvature(surface, scale, n_vertices, seed, h), "E_shape": chk["E_shape"],
+            "K_h2": cell_curvature(surface, scale, n_vertices, seed, h),
+            "measured_negative": measured_negative(mesh, opt.Y_closed, h), "E_shape": chk["E_shape"],
             "converged": opt.converged, "iterations": opt.iterations, "total_s": dt}
 
 
@@ -105,9 +116,9 @@ def main() -> None:
                     help="the curvature columns of every surface at full height, without optimising")
     a = ap.parse_args()
     rows = []
-    print("| surface | height × | pattern | lines | cell h | abs(K) h² median / 90 % / max | area with K < 0 | "
-          "E_shape | converged | rounds | seconds |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| surface | height × | pattern | lines | cell h | abs(K) h² median / 90 % | max(−K, 0) h² 90 % | "
+          "max(K, 0) h² 90 % | run's estimate, negative 90 % | E_shape | converged | rounds | seconds |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     if a.curvature_only:
         for s in SURFACES:
             for p in a.patterns:
@@ -118,12 +129,13 @@ def main() -> None:
             try:
                 r = run(a.surface, p, s, a.lines, a.vertices, a.seed)
             except smocknb.SmockError as e:
-                print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} ||||||||", flush=True)
+                print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} ||||||||||", flush=True)
                 continue
             rows.append(r)
             k = r["K_h2"]
-            print(f"| {a.surface} | {s:g} | {p} | {r['lines']} | {r['h']:.3f} | {k[0]:.2e} / {k[1]:.2e} / "
-                  f"{k[2]:.2e} | {k[3]:.0%} | {r['E_shape']:.1e} | {'yes' if r['converged'] else '**no**'} | "
+            print(f"| {a.surface} | {s:g} | {p} | {r['lines']} | {r['h']:.3f} | {k[0]:.4f} / {k[1]:.4f} | "
+                  f"{k[2]:.4f} | {k[3]:.4f} | {r['measured_negative']:.4f} | {r['E_shape']:.1e} | "
+                  f"{'yes' if r['converged'] else '**no**'} | "
                   f"{r['iterations']} | {r['total_s']:.0f} |", flush=True)
     if a.json:
         with open(a.json, "w") as f:

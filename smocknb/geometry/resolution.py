@@ -20,6 +20,7 @@ one; README "Realistic surfaces".
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .project import SurfaceProjector
 
@@ -56,6 +57,50 @@ def closed_edge_span(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndar
     return float(np.median(chord / np.maximum(local, 1e-300)))
 
 
+def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None = None) -> np.ndarray:
+    """The surface's Gaussian curvature at the scale of a cell: ``K h²`` at every closed point.
+
+    ``K`` of the least-squares quadric ``w = a u² + b uv + c v² + d u + e v + f`` through the mesh vertices
+    nearest the point (the ``k`` nearest, weighted by ``exp(−(r / h)²)``, so the fit spans about a cell and
+    averages the facets' noise out: on smocknb's realistic surfaces with facet noise 0.15 the median and 90th
+    percentile stay within 15 % of the noise-free surface's, ``tests/test_realistic.py``), in the frame of the
+    neighbourhood's principal axes; per-vertex angle defects of a noisy mesh are dominated by the noise instead.
+    ``K h²`` is about the angle defect of one cell (negative on a saddle).
+
+    Parameters
+    ----------
+    V : (n, 3) float64 ; F : (m, 3) int64 — the target mesh (``F`` names the vertices that are used)
+    Z : (L, 3) float64 — closed points
+    h : the cell's size (a closed edge's median length)
+    k : neighbours per fit (at least 6); None: about the vertices within 2 h (from the mean density)
+
+    Returns
+    -------
+    (L,) float64 — ``K h²``
+    """
+    used = np.unique(np.asarray(F, dtype=np.int64))
+    P = np.asarray(V, dtype=np.float64)[used]
+    Z = np.asarray(Z, dtype=np.float64).reshape(-1, 3)
+    if k is None:
+        T = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
+        area = 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum())
+        k = int(len(P) / max(area, 1e-300) * np.pi * (2 * h) ** 2)
+    k = int(min(max(k, 12), 400, len(P)))
+    d, idx = cKDTree(P).query(Z, k=k)
+    X = P[idx] - Z[:, None, :]  # (L, k, 3)
+    w = np.exp(-(d.reshape(len(Z), k) / h) ** 2)
+    C = np.einsum("lk,lki,lkj->lij", w, X, X)
+    _, vec = np.linalg.eigh(C)  # ascending: the normal is the axis of least spread
+    L = np.einsum("lki,lij->lkj", X, vec)
+    wn, u, v = L[..., 0], L[..., 2], L[..., 1]
+    A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=2)  # (L, k, 6)
+    N = np.einsum("lk,lki,lkj->lij", w, A, A) + 1e-12 * h ** 4 * np.eye(6)
+    coef = np.linalg.solve(N, np.einsum("lk,lki,lk->li", w, A, wn)[..., None])[..., 0]
+    a, b, c, du, dv = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
+    K = (4 * a * c - b * b) / (1 + du * du + dv * dv) ** 2
+    return K * h * h
+
+
 def coarse_mesh_advice(span: float, lines: int) -> str:
     """One line for a design whose mesh is coarser than its pattern ('' when ``span`` ≥ :data:`COARSE_SPAN`):
     the span, and the remedies (fewer lines, a finer mesh; the span grows like 1/√lines and like √vertices)."""
@@ -69,4 +114,4 @@ def coarse_mesh_advice(span: float, lines: int) -> str:
             "vertices that resolves the surface (subdividing this mesh does not help: it keeps the facets)")
 
 
-__all__ = ["COARSE_SPAN", "closed_edge_span", "coarse_mesh_advice"]
+__all__ = ["COARSE_SPAN", "cell_curvature", "closed_edge_span", "coarse_mesh_advice"]
