@@ -357,3 +357,29 @@ def test_height_scale_scales_the_height_and_keeps_the_triangulation():
     for bad in (-1.0, float("nan")):
         with pytest.raises(ParameterError, match="height_scale must be"):
             realistic_surface("monkey_saddle", n_vertices=300, height_scale=bad)
+
+
+@pytest.mark.parametrize("a, noise", [(0.45, 0.0), (0.45, 0.15), (-0.45, 0.15)])
+def test_cell_curvature_matches_the_analytic_gaussian_curvature(a, noise):
+    """K h² from the weighted quadric fit on an uneven, noisy triangulation of z = a (x² + s y²): a saddle
+    (s = −1) and a dome (s = 1, here a < 0 flips it over, K > 0 either way)."""
+    import numpy as np
+
+    from smocknb.geometry.resolution import cell_curvature, saddle_at_cell_scale
+    from smocknb.surfaces import irregular_disk
+
+    P, F = irregular_disk(1500, 0)
+    s = -1.0 if a > 0 else 1.0
+    V = np.column_stack([P, a * (P[:, 0] ** 2 + s * P[:, 1] ** 2)])
+    E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    el = float(np.mean(np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)))
+    V[:, 2] += noise * el * np.random.default_rng(1).standard_normal(len(V))
+    x, y = np.meshgrid(np.linspace(-0.5, 0.5, 9), np.linspace(-0.5, 0.5, 9))
+    Z = np.column_stack([x.ravel(), y.ravel(), a * (x.ravel() ** 2 + s * y.ravel() ** 2)])
+    h = 0.13
+    want = s * 4 * a * a / (1 + 4 * a * a * (Z[:, 0] ** 2 + Z[:, 1] ** 2)) ** 2 * h * h
+    ratio = cell_curvature(V, F, Z, h) / want  # one fit is noisy, the percentiles that the message quotes are not
+    assert abs(np.median(ratio) - 1) < 0.1 and np.percentile(np.abs(ratio - 1), 80) < (0.15 if noise == 0 else 0.6)
+    pairs = np.array([[i, i + 1] for i in range(len(Z) - 1) if (i + 1) % 9])
+    neg = saddle_at_cell_scale(V, F, Z, pairs)
+    assert (neg > 0.5 * np.percentile(-want, 90)) if s < 0 else (neg == 0.0)

@@ -101,6 +101,31 @@ def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int
     return K * h * h
 
 
+# BRICK at 300 lines on smocknb's realistic surfaces with their heights scaled (python bench/brick_curvature.py):
+# converged wherever the 90th percentile of the negative part of K h² was at most SADDLE_OK, never from
+# SADDLE_FAIL; positive curvature up to DOME_OK did not stop it
+SADDLE_OK, SADDLE_FAIL, DOME_OK = 0.017, 0.029, 0.045
+
+
+def saddle_at_cell_scale(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndarray) -> float:
+    """90th percentile over the closed points of ``max(−K, 0) h²`` (:func:`cell_curvature`; 0 on a dome), with
+    ``h`` the median length of the closed edges ``pairs`` (k, 2) between the closed points ``Z`` (L, 3)."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    Z = np.asarray(Z, dtype=np.float64)
+    if len(pairs) == 0 or len(Z) == 0:
+        return 0.0
+    h = float(np.median(np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)))
+    return float(np.percentile(np.maximum(-cell_curvature(V, F, Z, h), 0.0), 90))
+
+
+def saddle_advice(neg: float) -> str:
+    """The clause of an over-braced design's message about the saddle curvature ``neg`` at the cell's scale
+    (:func:`saddle_at_cell_scale`)."""
+    return (f"the surface's saddle curvature at the cell's scale reaches |K|h² = {neg:.2g} (90th percentile over "
+            f"the closed points; BRICK at 300 lines was measured to converge on saddles up to {SADDLE_OK:g} and "
+            f"not from {SADDLE_FAIL:g}, while domes up to {DOME_OK:g} did not stop it)")
+
+
 def coarse_mesh_advice(span: float, lines: int) -> str:
     """One line for a design whose mesh is coarser than its pattern ('' when ``span`` ≥ :data:`COARSE_SPAN`):
     the span, and the remedies (fewer lines, a finer mesh; the span grows like 1/√lines and like √vertices)."""
@@ -114,4 +139,5 @@ def coarse_mesh_advice(span: float, lines: int) -> str:
             "vertices that resolves the surface (subdividing this mesh does not help: it keeps the facets)")
 
 
-__all__ = ["COARSE_SPAN", "cell_curvature", "closed_edge_span", "coarse_mesh_advice"]
+__all__ = ["COARSE_SPAN", "DOME_OK", "SADDLE_FAIL", "SADDLE_OK", "cell_curvature", "closed_edge_span",
+           "coarse_mesh_advice", "saddle_advice", "saddle_at_cell_scale"]

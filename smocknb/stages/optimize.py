@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
 from ..geometry.lsq import DampedNormal, ReusedFactorSolver
-from ..geometry.resolution import closed_edge_span, coarse_mesh_advice
+from ..geometry.resolution import closed_edge_span, coarse_mesh_advice, saddle_advice, saddle_at_cell_scale
 from ..geometry.threads import serial_blas
 from ..geometry.walk import SurfaceWalker
 from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
@@ -683,12 +683,10 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
             # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
             # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
             # monkey_saddle: best 1.8e-4 in 300 rounds), more lines, sliding from the start nor a noise-free
-            # mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance; BOX and TWISTED_SQUARE do
-            advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free "
-                      "motions of the fabric), and the rest of the error lies in length mismatches that the closed "
-                      "points sliding on this surface could remove only by large moves: try twisted_square (no two "
-                      "rigid edges join the same stitching lines) or box, which converge on all six of smocknb's "
-                      "realistic test surfaces at 300 lines")
+            # mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance; BOX and TWISTED_SQUARE do. What
+            # BRICK cannot realise is saddle curvature at the cell's scale (bench/brick_curvature.py: the same
+            # surfaces at scaled heights), so the line names it
+            advice = _over_braced_advice(inputs["cut"], op, last.Y_closed, n_edges, motions)
         if advice:
             why += "; " + advice
         if not val.valid:
@@ -703,6 +701,21 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
                           params=params, stopped=stopped, validity=val, advice=advice,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, motions: int) -> str:
+    """The remedy line of an over-braced Tangram that misses the tolerance, with the surface's saddle curvature
+    at the cell's scale where the mesh is known (``python bench/brick_curvature.py``)."""
+    advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free motions of "
+              "the fabric), and the rest of the error lies in length mismatches that the closed points sliding on "
+              "this surface could remove only by large moves")
+    mesh = getattr(cut, "mesh", None)
+    if mesh is not None and len(op.rigid_edges):
+        Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
+        pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
+        advice += "; " + saddle_advice(saddle_at_cell_scale(mesh.V, mesh.F, Zc, pairs[pairs[:, 0] != pairs[:, 1]]))
+    return advice + (": try twisted_square (no two rigid edges join the same stitching lines) or box, which "
+                     "converge on all six of smocknb's realistic test surfaces, saddles included, at 300 lines")
 
 
 def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
