@@ -7,12 +7,14 @@ same matrix with timings).
 """
 
 import json
+import re
 import warnings
 
 import pytest
 
 from smocknb import Pipeline
 from smocknb.export import write_design
+from smocknb.geometry.resolution import SADDLE_FAIL, SADDLE_OK, saddle_at_cell_scale
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import check_pattern
 
@@ -32,8 +34,8 @@ KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
 # surfaces"
 
 
-def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, **params):
-    mesh = realistic_surface(surface, n_vertices=n_vertices)
+def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, height_scale=1.0, **params):
+    mesh = realistic_surface(surface, n_vertices=n_vertices, height_scale=height_scale)
     pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, **params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -131,8 +133,28 @@ def test_brick_on_the_saddle_names_a_pattern_that_converges_there(tmp_path):
     pipe, rep, _data, _chk = design(tmp_path, "monkey_saddle", "brick")
     assert not pipe.optimize.converged and "over-braced" in rep["not_converged"]
     assert "twisted_square" in pipe.optimize.advice
+    # the saddle curvature at the cell's scale, times the lines, beyond what BRICK was measured to realise
+    product = float(re.search(r"(\S+) times the \d+ lines", pipe.optimize.advice).group(1))
+    assert product >= SADDLE_FAIL, pipe.optimize.advice
     pipe2, *_ = design(tmp_path / "ts", "monkey_saddle", "twisted_square")
     assert pipe2.optimize.converged
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("surface, height", [("monkey_saddle", 0.25), ("bumpy_cap", 2.0)])
+def test_brick_converges_on_a_flatter_saddle_and_on_a_steeper_dome(tmp_path, surface, height):
+    """What stops BRICK is saddle curvature at the cell's scale, not curvature as such (bench/brick_curvature.py):
+    the same saddle at a quarter of its height converges, and so does the bumpy cap at twice its height, whose
+    largely positive curvature at the cell's scale exceeds the full saddle's."""
+    import numpy as np
+
+    pipe, rep, data, chk = design(tmp_path, surface, "brick", height_scale=height)
+    assert_honest(pipe, rep, data, chk)
+    assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
+    pairs = np.unique(np.sort(pipe.cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1), axis=0)
+    mesh = pipe.cut.mesh
+    neg = saddle_at_cell_scale(mesh.V, mesh.F, pipe.optimize.Y_closed, pairs[pairs[:, 0] != pairs[:, 1]])
+    assert neg * pipe.cut.n_lines <= SADDLE_OK
 
 
 @pytest.mark.parametrize("pattern, shared", [("brick", True), ("box", True), ("twisted_square", False)])

@@ -101,10 +101,12 @@ def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int
     return K * h * h
 
 
-# BRICK at 300 lines on smocknb's realistic surfaces with their heights scaled (python bench/brick_curvature.py):
-# converged wherever the 90th percentile of the negative part of K h² was at most SADDLE_OK, never from
-# SADDLE_FAIL; positive curvature up to DOME_OK did not stop it
-SADDLE_OK, SADDLE_FAIL, DOME_OK = 0.017, 0.029, 0.045
+# BRICK on smocknb's realistic surfaces with their heights scaled, at 300 and 1,000 lines (python
+# bench/brick_curvature.py; the run's own estimate at its closed points): it converged wherever the 90th
+# percentile of the negative part of K h², times the number of lines, was at most SADDLE_OK and failed wherever it
+# was at least SADDLE_FAIL (between the two, either; h² falls like 1/lines, so the product is about a property of
+# the surface and more lines do not lower it); positive curvature up to DOME_OK did not stop it
+SADDLE_OK, SADDLE_FAIL, DOME_OK = 5.1, 9.0, 13.0
 
 
 def saddle_at_cell_scale(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndarray) -> float:
@@ -118,12 +120,13 @@ def saddle_at_cell_scale(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.
     return float(np.percentile(np.maximum(-cell_curvature(V, F, Z, h), 0.0), 90))
 
 
-def saddle_advice(neg: float) -> str:
+def saddle_advice(neg: float, lines: int) -> str:
     """The clause of an over-braced design's message about the saddle curvature ``neg`` at the cell's scale
-    (:func:`saddle_at_cell_scale`)."""
-    return (f"the surface's saddle curvature at the cell's scale reaches |K|h² = {neg:.2g} (90th percentile over "
-            f"the closed points; BRICK at 300 lines was measured to converge on saddles up to {SADDLE_OK:g} and "
-            f"not from {SADDLE_FAIL:g}, while domes up to {DOME_OK:g} did not stop it)")
+    (:func:`saddle_at_cell_scale`) of a design with ``lines`` stitching lines."""
+    return (f"the surface's saddle curvature at the cell's scale is |K|h² = {neg:.2g} (90th percentile over the "
+            f"closed points), {neg * lines:.2g} times the {lines} lines; BRICK converged wherever this product was "
+            f"at most {SADDLE_OK:g} and failed wherever it was at least {SADDLE_FAIL:g} (measured at 300 and 1,000 "
+            f"lines: more lines do not lower it), while domes up to {DOME_OK:g} did not stop it")
 
 
 def coarse_mesh_advice(span: float, lines: int) -> str:

@@ -713,7 +713,8 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
     if mesh is not None and len(op.rigid_edges):
         Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
         pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
-        advice += "; " + saddle_advice(saddle_at_cell_scale(mesh.V, mesh.F, Zc, pairs[pairs[:, 0] != pairs[:, 1]]))
+        neg = saddle_at_cell_scale(mesh.V, mesh.F, Zc, pairs[pairs[:, 0] != pairs[:, 1]])
+        advice += "; " + saddle_advice(neg, int(cut.n_lines))
     return advice + (": try twisted_square (no two rigid edges join the same stitching lines) or box, which "
                      "converge on all six of smocknb's realistic test surfaces, saddles included, at 300 lines")
 
