@@ -117,6 +117,8 @@ def saddle_at_cell_scale(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.
     if len(pairs) == 0 or len(Z) == 0:
         return 0.0
     h = float(np.median(np.linalg.norm(Z[pairs[:, 1]] - Z[pairs[:, 0]], axis=1)))
+    if not h > 0:
+        return 0.0
     return float(np.percentile(np.maximum(-cell_curvature(V, F, Z, h), 0.0), 90))
 
 
