@@ -62,8 +62,9 @@ def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int
 
     ``K`` of the least-squares quadric ``w = a u² + b uv + c v² + d u + e v + f`` through the mesh vertices
     nearest the point (the ``k`` nearest, weighted by ``exp(−(r / h)²)``, so the fit spans about a cell and
-    averages the facets' noise out: on smocknb's realistic surfaces with facet noise 0.15 the median and 90th
-    percentile stay within 15 % of the noise-free surface's, ``tests/test_realistic.py``), in the frame of the
+    averages the facets' noise out: the median within 10 % of the analytic K of a noisy saddle and dome,
+    ``tests/test_realistic.py``; the 90th percentile of the negative part within 20 % of the noise-free copy's on
+    the two saddles of :mod:`smocknb.surfaces`, ``bench/brick_curvature.py --curvature-only``), in the frame of the
     neighbourhood's principal axes; per-vertex angle defects of a noisy mesh are dominated by the noise instead.
     ``K h²`` is about the angle defect of one cell (negative on a saddle).
 
