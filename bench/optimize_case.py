@@ -2,20 +2,83 @@
 ``bench/side_by_side.py``: the process's CPU time is then mostly the optimize loop's).
 
     python bench/optimize_case.py [--mesh PATH|builtin:NAME] [--pattern arrow] [--lines 241] [--repeat 5]
+                                  [--parts]
 
 Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat, its outer iterations,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
+
+``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
+of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity and
+collapse barriers, the crossing guard, the flip test, the floating-point placer, the normal equations'
+analysis and data, the damped matrix for a factorization, the factorizations, the CG solves with the
+last factor, the final validity check, and the rest (the loop itself: Python, the schedule, snapshots).
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 import warnings
+from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import smocknb
+from smocknb.geometry import barrier, lsq
 from smocknb.mesh import builtin_mesh, load_mesh
+from smocknb.stages import optimize
+
+# (label, owner, attribute): the functions whose CPU time --parts reports
+PARTS: list[tuple[str, Any, str]] = [
+    ("residuals", optimize.TangramEnergy, "values"),
+    ("barrier", barrier.InjectivityBarrier, "triplets"),
+    ("barrier setup", barrier.InjectivityBarrier, "__init__"),
+    ("collapse", barrier.CollapseBarrier, "triplets"),
+    ("guard", optimize.CrossingGuard, "grows"),
+    ("guard setup", optimize.CrossingGuard, "__init__"),
+    ("flip test", optimize.TangleGuard, "tangles"),
+    ("placer", optimize.FloatingPlacer, "__call__"),
+    ("normal analysis", lsq.DampedNormal, "__init__"),
+    ("normal data", lsq.DampedNormal, "load"),
+    ("damped matrix", lsq.DampedNormal, "matrix"),
+    ("factorizations", lsq.ReusedFactorSolver, "_factor"),
+    ("CG", lsq, "_pcg"),
+    ("final check", optimize, "fabric_validity"),
+]
+
+
+class PartTimer:
+    """CPU seconds and calls per part, exclusive of nested timed parts (a stack of running timers)."""
+
+    def __init__(self) -> None:
+        self.cpu: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+        self._stack: list[list[float]] = []  # per running part: [its start, CPU of nested parts]
+
+    def wrap(self, label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*a: Any, **k: Any) -> Any:
+            frame = [time.process_time(), 0.0]
+            self._stack.append(frame)
+            try:
+                return fn(*a, **k)
+            finally:
+                self._stack.pop()
+                spent = time.process_time() - frame[0]
+                self.cpu[label] += spent - frame[1]
+                self.calls[label] += 1
+                if self._stack:
+                    self._stack[-1][1] += spent
+        return timed
+
+    def install(self) -> None:
+        for label, owner, attr in PARTS:
+            setattr(owner, attr, self.wrap(label, getattr(owner, attr)))
+
+    def reset(self) -> None:
+        self.cpu.clear()
+        self.calls.clear()
 
 
 def main() -> None:
@@ -26,6 +89,7 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=241)
     ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--parts", action="store_true", help="time the loop's parts (see the module's docstring)")
     args = ap.parse_args()
     if args.mesh.startswith("builtin:"):
         mesh = builtin_mesh(args.mesh.split(":", 1)[1], resolution=args.resolution)
@@ -35,16 +99,35 @@ def main() -> None:
     else:
         mesh = load_mesh(args.mesh)
     p = smocknb.Pipeline(mesh=mesh, pattern=args.pattern, field__lines=args.lines)
+    timer = PartTimer()
+    per_run: list[tuple[float, dict[str, float], dict[str, int]]] = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p.run(until="open")
+        if args.parts:
+            timer.install()
         for _ in range(args.repeat):
+            timer.reset()
             c0 = time.process_time()
             p._cache.pop("optimize", None)  # only this stage again (force=True would redo them all)
             p.run(until="optimize")
+            spent = time.process_time() - c0
             res = p.result("optimize")
-            print(f"optimize CPU {time.process_time() - c0:.3f} s, {res.iterations} rounds, "
+            per_run.append((spent, dict(timer.cpu), dict(timer.calls)))
+            print(f"optimize CPU {spent:.3f} s, {res.iterations} rounds, "
                   f"E_shape {res.E_shape:.4g}, converged {res.converged}", flush=True)
+    if args.parts:
+        labels = [lab for lab, _, _ in PARTS]
+        med = {lab: statistics.median(r[1].get(lab, 0.0) for r in per_run) for lab in labels}
+        calls = {lab: per_run[-1][2].get(lab, 0) for lab in labels}
+        total = statistics.median(r[0] for r in per_run)
+        rest = statistics.median(r[0] - sum(r[1].values()) for r in per_run)
+        print("| part | calls per run | CPU ms per run (median) | share |")
+        print("|---|---|---|---|")
+        for lab in sorted(labels, key=lambda s: -med[s]):
+            print(f"| {lab} | {calls[lab]} | {1e3 * med[lab]:.1f} | {med[lab] / total:.0%} |")
+        print(f"| rest (loop, schedule, snapshots) | – | {1e3 * rest:.1f} | {rest / total:.0%} |")
+        print(f"| optimize | {res.iterations} rounds | {1e3 * total:.1f} | 100% |")
 
 
 if __name__ == "__main__":

@@ -315,3 +315,31 @@ def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
     it.close()
     part.run(until="optimize")
     np.testing.assert_allclose([h.w_pleat for h in part.optimize.history][: len(weights)], weights, rtol=1e-12)
+
+
+def test_a_run_checks_its_last_layout_once(monkeypatch):
+    """The fallback's verdict on the direct run and the stage's result check the same layout: one check, the same
+    Validity; another layout (or another design) is checked afresh."""
+    import smocknb.stages.optimize as opt
+    from smocknb.pipeline import Pipeline
+
+    calls = []
+    real = opt.fabric_validity
+
+    def counting(*a, **k):
+        calls.append(a[0])
+        return real(*a, **k)
+
+    monkeypatch.setattr(opt, "fabric_validity", counting)
+    pipe = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
+    pipe.run(until="optimize")
+    o = pipe.optimize
+    assert o.params.fallback == "auto" and len(calls) == 1 and calls[0] is o.Y_open
+    assert o.validity == real(o.Y_open, pipe.cut.tangram.underlay_triangles, opt.stitch_lines(pipe.cut),
+                              pipe.cut.tangram.rigid_edges, reference=pipe.open.X_open)
+    assert opt._checked(o.Y_open, pipe.cut, pipe.open) is o.validity and len(calls) == 1
+    moved = np.array(o.Y_open)  # a writable copy: checked every time, since it may change in place
+    assert opt._checked(moved, pipe.cut, pipe.open) == o.validity and len(calls) == 2
+    moved[:, 0] *= -1.0  # mirrored: every underlay triangle flips
+    assert opt._checked(moved, pipe.cut, pipe.open).flipped > 0 and len(calls) == 3
+    assert opt._checked(o.Y_open, pipe.cut, pipe.open) is o.validity and len(calls) == 3  # still remembered

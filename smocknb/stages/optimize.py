@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -665,10 +666,7 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     hist = [OptimizeSnapshot(s.iteration, s.E_shape, s.E_pleat, s.w_pleat, np.zeros((0, 2)), s.elapsed_s, None)
             for s in snaps[:-1]] + [last]
     op = inputs["open"]
-    pt = inputs["cut"].tangram
-    T = pt.underlay_triangles
-    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open,
-                          pleats=_routing_pleats(inputs["cut"]))
+    val = _checked(last.Y, inputs["cut"], op)
     flipped = val.flipped
     reached = last.E_shape < params.tolerance
     converged = reached and val.valid
@@ -703,6 +701,31 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
                           params=params, stopped=stopped, validity=val, advice=advice,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+# the last final check: (weak references to its layout, cut and open results; its Validity)
+_LAST_CHECK: list[tuple[tuple[Any, Any, Any], Validity]] = []
+
+
+def _checked(Y: np.ndarray, cut: Any, op: Any) -> Validity:
+    """The validity of the fabric layout ``Y`` (n, 2) of ``cut`` and ``op`` (:func:`fabric_validity`), computed
+    once per layout: a run with the fallback on checks its direct run's last layout to decide whether to run
+    again, and the stage's result checks the same layout (the same array) afterwards. Only a read-only array
+    (a snapshot's) is remembered: one that can change in place is checked every time."""
+    if _LAST_CHECK and not Y.flags.writeable:
+        (ry, rc, ro), val = _LAST_CHECK[0]
+        if ry() is Y and rc() is cut and ro() is op:
+            return val
+    pt = cut.tangram
+    val = fabric_validity(Y, pt.underlay_triangles, stitch_lines(cut), pt.rigid_edges, reference=op.X_open,
+                          pleats=_routing_pleats(cut))
+    if Y.flags.writeable:
+        return val
+    try:
+        _LAST_CHECK[:] = [((weakref.ref(Y), weakref.ref(cut), weakref.ref(op)), val)]
+    except TypeError:  # an object without weak references: not kept
+        _LAST_CHECK.clear()
+    return val
 
 
 def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
