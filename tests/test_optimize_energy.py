@@ -270,18 +270,24 @@ def test_a_round_starts_from_the_last_evaluation_reweighted():
     assert np.array_equal(J.row, en0.rows) and np.array_equal(J.col, en0.cols)
 
 
-def test_fast_schedule_decays_like_the_paper_until_the_pleat_weight_reaches_the_shape_weight():
-    from smocknb.stages.optimize import SCHEDULES, round_decay
+def test_fast_schedule_decays_fast_only_far_above_and_below_the_shape_weight():
+    """×0.5 while the pleat weight exceeds 10 w_s, the paper's ×0.8 down to w_s (where the folds are chosen),
+    ×0.5 after; the other named schedules decay by their one factor down to w_s."""
+    from smocknb.stages.optimize import EARLY_ABOVE, EARLY_DECAY, SCHEDULES, round_decay
 
     decay, _, late = SCHEDULES["fast"]
+    early = EARLY_DECAY["fast"]
     w, seen = 100.0, []
     while w > 1e-3:
-        d = round_decay(w, 1.0, decay, late)
+        d = round_decay(w, 1.0, decay, late, early)
         seen.append((w, d))
         w *= d
-    assert all(d == 0.8 for w, d in seen if w > 1.0) and all(d == 0.5 for w, d in seen if w <= 1.0)
-    assert len(seen) < 0.6 * np.ceil(np.log(1e5) / np.log(1.25))  # far fewer rounds than ×0.8 throughout
+    assert all(d == 0.5 for w, d in seen if w > EARLY_ABOVE)
+    assert all(d == 0.8 for w, d in seen if 1.0 < w <= EARLY_ABOVE) and all(d == 0.5 for w, d in seen if w <= 1.0)
+    assert len(seen) < 0.45 * np.ceil(np.log(1e5) / np.log(1.25))  # far fewer rounds than ×0.8 throughout
+    assert round_decay(50.0, 1.0, decay, late) == decay  # without an early decay: the schedule's decay
     assert SCHEDULES["paper"][0] == SCHEDULES["paper"][2] == 0.8  # the paper's schedule is the paper's
+    assert "paper" not in EARLY_DECAY and "authors" not in EARLY_DECAY
 
 
 def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
@@ -296,6 +302,14 @@ def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
     # late_decay 0 means: the same as decay
     same = Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "max_outer": 12})
     assert schedule_of(same) == (0.7, 12, 0.7)
+    # the early decay: the named schedule's, or the custom parameter (0: decay)
+    from smocknb.stages.optimize import EARLY_DECAY, early_decay_of
+
+    for name, sched in SCHEDULES.items():
+        assert early_decay_of(Params("optimize", PARAMS, {"schedule": name, "early_decay": 0.1})) == \
+            EARLY_DECAY.get(name, sched[0])
+    assert early_decay_of(same) == 0.7
+    assert early_decay_of(Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "early_decay": 0.4})) == 0.4
 
 
 def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():

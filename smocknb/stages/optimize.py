@@ -6,8 +6,9 @@ Jacobian: ``E_shape`` (Eq. 2) over rigid edges, ``E_pleat`` (Eq. 3) over pleat-f
 pattern's angles as rest values, the difference wrapped to (−π, π] so angles never jump by 2π, and
 ``E_seam`` (Eq. 4a, 4b; :mod:`.seam_energy`) for designs tiled across seams (none on disks). The pleat weight decays per
 outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4; the
-default schedule ``fast`` decays like the paper's while the pleat weight exceeds the shape weight and by ×0.5
-once it does not (the layout's folds are settled by then: ``python bench/schedules.py``).
+default schedule ``fast`` decays by ×0.5 while the pleat weight exceeds ten times the shape weight (translational
+designs on disks), like the paper's while it exceeds the shape weight (where the layout's folds are chosen) and
+by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ from .smooth_start import iterate_smooth_start, iterate_with_fallback
 PROX = 1e-4
 # (decay per round while w_p > w_s, at most this many rounds, decay per round once w_p <= w_s)
 SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6, 70, 0.6)}
+# a schedule's decay per round while w_p > EARLY_ABOVE · w_s (the others: their first decay throughout)
+EARLY_ABOVE = 10.0
+EARLY_DECAY = {"fast": 0.5}
 
 
 def schedule_of(params: Params) -> tuple[float, int, float]:
@@ -50,16 +54,28 @@ def schedule_of(params: Params) -> tuple[float, int, float]:
         return SCHEDULES[params.schedule]
     return float(params.decay), int(params.max_outer), float(params.late_decay or params.decay)
 
+
+def early_decay_of(params: Params) -> float:
+    """The pleat weight's factor per round while it exceeds ``EARLY_ABOVE`` times the shape weight: the named
+    schedule's (``EARLY_DECAY``, else its ``decay``), or for 'custom' the parameter ``early_decay`` (0:
+    ``decay``)."""
+    if params.schedule in SCHEDULES:
+        return EARLY_DECAY.get(params.schedule, SCHEDULES[params.schedule][0])
+    return float(params.early_decay or params.decay)
+
 PARAMS = (
-    Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.8 while the pleat weight exceeds w_shape, then "
-          "×0.5; ≤100 rounds), 'paper' (×0.8, ≤100), 'authors' (×0.6, ≤70) or 'custom' (decay, late_decay, "
-          "max_outer below).", "choice", choices=("fast", "paper", "authors", "custom")),
+    Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
+          "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5; ≤100 rounds), 'paper' (×0.8, ≤100), "
+          "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
+          choices=("fast", "paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
     Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
     Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
     Param("decay", 0.8, "Pleat-weight factor per outer iteration (schedule 'custom').", "float", 0.0, 1.0),
+    Param("early_decay", 0.0, "Pleat-weight factor per outer iteration while the pleat weight exceeds 10 × "
+          "w_shape (schedule 'custom'; 0: decay).", "float", 0.0, 1.0),
     Param("late_decay", 0.0, "Pleat-weight factor per outer iteration once the pleat weight is no larger than "
           "w_shape (schedule 'custom'; 0: decay).", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
@@ -308,6 +324,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         raise ParameterError(f"this design has {len(cut.seams)} seams without seam chains, which optimize "
                              "cannot handle; translational patterns on disks, cylinders and tori can.")
     decay, max_outer, late = schedule_of(params)
+    # the early decay was measured on translational designs on disks (bench/schedules.py); seamless designs and
+    # designs with seams keep the schedule's decay there
+    early = decay if getattr(cut, "seamless", False) or len(cut.seams) else early_decay_of(params)
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -341,11 +360,15 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         last = resume.history[-1]
         Y = np.array(resume.Y_open, dtype=np.float64)
         k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
-        f, w = 1.0, params.w_pleat  # the anchor and barrier weights decay as the pleat weight did
-        for _ in range(k0):
-            d = round_decay(w, params.w_shape, decay, late)
-            f, w = f * d, w * d
-        wp, wa = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late), wa * f
+        wp = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late, early)
+        if params.w_pleat > 0:  # the anchor and barrier weights decay as the pleat weight did (whatever schedule)
+            f = wp / params.w_pleat
+        else:
+            f, w = 1.0, params.w_pleat
+            for _ in range(k0):
+                d = round_decay(w, params.w_shape, decay, late, early)
+                f, w = f * d, w * d
+        wa = wa * f
         wb = max(wb * f, params.w_barrier * 1e-2)
     t0 = time.perf_counter() - elapsed0
     lam = 1e-6
@@ -454,20 +477,24 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
-        d = round_decay(wp, ws, decay, late)
+        d = round_decay(wp, ws, decay, late, early)
         wp *= d
         wa *= d
         wb = max(wb * d, params.w_barrier * 1e-2)
 
 
-def round_decay(wp: float, ws: float, decay: float, late: float) -> float:
-    """The pleat weight's factor after a round made with pleat weight ``wp``: ``decay`` while the pleat term
-    outweighs the shape term (``wp > ws``: the rounds in which the layout's folds are chosen), ``late`` after.
+def round_decay(wp: float, ws: float, decay: float, late: float, early: float | None = None) -> float:
+    """The pleat weight's factor after a round made with pleat weight ``wp``: ``early`` (default ``decay``)
+    while the pleat term outweighs the shape term many times over (``wp > EARLY_ABOVE · ws``: the layout
+    keeps the pattern's angles whatever the weight), ``decay`` while it still outweighs it (``wp > ws``: the
+    rounds in which the layout's folds are chosen), ``late`` after.
 
     Measured on every closing translational pattern over the six realistic surfaces at 300 lines
-    (``python bench/schedules.py``): a fast decay early lands over-braced patterns in other folds (BOX on the
-    reference hemisphere: E_pleat 16 instead of 0.24), a fast decay late reaches the same tolerance in fewer
-    rounds."""
+    (``python bench/schedules.py``): a fast decay between ``ws`` and ``10 ws`` lands over-braced patterns in
+    other folds (BOX on the reference hemisphere: E_pleat 17 instead of 0.28), one above ``10 ws`` does not,
+    and a fast decay late reaches the same tolerance in fewer rounds."""
+    if early is not None and wp > EARLY_ABOVE * ws:
+        return early
     return decay if wp > ws else late
 
 
