@@ -11,7 +11,8 @@ E_shape and convergence. A mesh path that does not exist is skipped with a messa
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity and
 collapse barriers, the crossing guard, the flip test, the floating-point placer, the normal equations'
 analysis and data, the damped matrix for a factorization, the factorizations, the CG solves with the
-last factor, the final validity check, and the rest (the loop itself: Python, the schedule, snapshots).
+last factor, the final validity check, the sliding closed points (located on the mesh, put back on it after
+each round), and the rest (the loop itself: Python, the schedule, snapshots).
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ PARTS: list[tuple[str, Any, str]] = [
     ("factorizations", lsq.ReusedFactorSolver, "_factor"),
     ("CG", lsq, "_pcg"),
     ("final check", optimize, "fabric_validity"),
+    ("sliding: start", optimize._SlideState, "__init__"),
+    ("sliding: back on the mesh", optimize._SlideState, "projected"),
 ]
 
 
