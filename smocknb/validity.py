@@ -96,6 +96,20 @@ def _clip_area(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return 0.5 * np.abs(term.sum(axis=1)) * (cnt >= 3)
 
 
+def _separated(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(k,) mask: triangles A_k and B_k (k, 3, 2) have disjoint interiors — the projections of the two on the
+    normal of one of their six edges do not overlap (they may touch)."""
+    out = np.zeros(len(A), dtype=bool)
+    for P in (A, B):
+        for e in range(3):
+            d = P[:, (e + 1) % 3] - P[:, e]
+            nx, ny = -d[:, 1], d[:, 0]
+            pa = A[:, :, 0] * nx[:, None] + A[:, :, 1] * ny[:, None]
+            pb = B[:, :, 0] * nx[:, None] + B[:, :, 1] * ny[:, None]
+            out |= (pa.max(axis=1) <= pb.min(axis=1)) | (pb.max(axis=1) <= pa.min(axis=1))
+    return out
+
+
 def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
     """Fabric area covered by two (or more) underlay triangles: the sum over pairs of their intersection.
 
@@ -110,6 +124,12 @@ def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
     if len(i) == 0:
         return 0.0
     A, B = Y[T[i]], Y[T[j]]
+    # only pairs that no edge direction separates can share area (the separating-axis test, exact for two
+    # triangles): in a valid fabric that drops nearly all pairs of neighbours before the clipping
+    cut = ~_separated(A, B)
+    A, B, j = A[cut], B[cut], j[cut]
+    if len(j) == 0:
+        return 0.0
     sa = signed_areas(Y, T[j])
     B = np.where((sa < 0)[:, None, None], B[:, ::-1], B)
     area = _clip_area(A, B)

@@ -23,6 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from .lsq import sorted_unique
+
 
 def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                                np.ndarray]:
@@ -106,11 +108,11 @@ class InjectivityBarrier:
         self._margin = 0.0
         self._ref: np.ndarray | None = None
         self._v = self._s = np.zeros(0, dtype=np.int64)
-        self._excluded = np.unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
+        self._excluded = sorted_unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
         v, s = self._candidates(np.asarray(Y0, dtype=np.float64))
         d = point_segment_distance(Y0[v], Y0[self.S[s, 0]], Y0[self.S[s, 1]])[0]
         near = d < self.delta
-        self._excluded = np.union1d(self._excluded, v[near] * ns + s[near])
+        self._excluded = sorted_unique(np.concatenate([self._excluded, v[near] * ns + s[near]]))
         # the candidates at Y0 without the newly excluded pairs: what a second search at Y0 would find
         self._v, self._s = v[~near], s[~near]
 
@@ -164,7 +166,9 @@ class InjectivityBarrier:
         v, s = v[ok], s[ok]
         ok = point_segment_distance(R[v], R[self.S[s, 0]], R[self.S[s, 1]])[0] <= self.delta + self._margin
         v, s = v[ok], s[ok]
-        ok = ~np.isin(v * self._ns + s, self._excluded)
+        key = v * self._ns + s
+        ex = self._excluded  # sorted: a binary search instead of ``np.isin``'s hashing
+        ok = ex[np.minimum(np.searchsorted(ex, key), len(ex) - 1)] != key if len(ex) else np.ones(len(key), dtype=bool)
         return v[ok], s[ok]
 
     def _refresh(self, Y: np.ndarray, moved: np.ndarray) -> None:

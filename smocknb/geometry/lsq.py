@@ -96,6 +96,25 @@ def spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
     return spd_factor(A).solve(np.ascontiguousarray(b))
 
 
+def sorted_unique(key: np.ndarray, return_inverse: bool = False) -> Any:
+    """``np.unique`` of an integer array (k,) by one sort: the sorted distinct values (u,) and, with
+    ``return_inverse``, the index (k,) of every entry among them.
+
+    NumPy's own ``unique`` hashes integer arrays first; on the pair keys of the normal equations (10⁵–10⁷
+    int64) that costs several times a sort (``python bench/scaling.py --profile 20000``: 3.8 of the analysis'
+    4.1 CPU s)."""
+    key = np.asarray(key)
+    if not return_inverse:
+        sk = np.sort(key)
+        return sk[np.r_[True, sk[1:] != sk[:-1]]] if len(sk) else sk
+    order = np.argsort(key)
+    sk = key[order]
+    first = np.r_[True, sk[1:] != sk[:-1]] if len(sk) else np.zeros(0, dtype=bool)
+    inv = np.empty(len(key), dtype=np.int64)
+    inv[order] = np.cumsum(first) - 1
+    return sk[first], inv
+
+
 class NormalEquations:
     """``JᵀJ`` and ``Jᵀr`` over a subset of columns for Jacobians that keep one sparsity pattern.
 
@@ -145,7 +164,7 @@ class NormalEquations:
         if full:
             self.ia, self.ib = a, b
             key = np.concatenate([cb * nf + ca, diag])
-            uniq, inv = np.unique(key, return_inverse=True)
+            uniq, inv = sorted_unique(key, return_inverse=True)
             self.pos = inv[: len(self.ia)]
             self.diagpos = inv[len(self.ia):]
             # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
@@ -162,11 +181,11 @@ class NormalEquations:
             a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
             lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
             self.ia_u, self.ib_u = a, b
-            uniq_u, inv_u = np.unique(np.concatenate([hi * nf + lo, diag]), return_inverse=True)
+            uniq_u, inv_u = sorted_unique(np.concatenate([hi * nf + lo, diag]), return_inverse=True)
             self.pos_u = inv_u[: len(a)]
             urow, ucol = uniq_u % nf, uniq_u // nf
             off = urow != ucol
-            uniq = np.unique(np.concatenate([uniq_u, urow[off] * nf + ucol[off]]))
+            uniq = sorted_unique(np.concatenate([uniq_u, urow[off] * nf + ucol[off]]))
             srow, scol = uniq % nf, uniq // nf
             # every slot of the full structure reads the sum of its upper twin
             self.src = np.searchsorted(uniq_u, np.maximum(srow, scol) * nf + np.minimum(srow, scol))
@@ -248,7 +267,7 @@ class DampedNormal:
                 D = D + np.bincount(self.bc, weights=self.bv * self.bv, minlength=nf)
             else:
                 key = self.br * nf + self.bc
-                uniq, inv = np.unique(key, return_inverse=True)
+                uniq, inv = sorted_unique(key, return_inverse=True)
                 sums = np.bincount(inv.ravel(), weights=self.bv)
                 D = D + np.bincount(uniq % nf, weights=sums * sums, minlength=nf)
         return g, D
