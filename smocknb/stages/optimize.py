@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
+import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -665,10 +666,7 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
     hist = [OptimizeSnapshot(s.iteration, s.E_shape, s.E_pleat, s.w_pleat, np.zeros((0, 2)), s.elapsed_s, None)
             for s in snaps[:-1]] + [last]
     op = inputs["open"]
-    pt = inputs["cut"].tangram
-    T = pt.underlay_triangles
-    val = fabric_validity(last.Y, T, stitch_lines(inputs["cut"]), pt.rigid_edges, reference=op.X_open,
-                          pleats=_routing_pleats(inputs["cut"]))
+    val = _final_validity(inputs, last.Y)
     flipped = val.flipped
     reached = last.E_shape < params.tolerance
     converged = reached and val.valid
@@ -703,6 +701,26 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           converged=bool(converged), flipped=flipped, elapsed_s=last.elapsed_s,
                           params=params, stopped=stopped, validity=val, advice=advice,
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
+
+
+_LAST_VALIDITY: list[tuple[Any, Any, Any, Validity]] = []  # (Y, cut, open) weakly, and their validity
+
+
+def _final_validity(inputs: dict[str, Any], Y: np.ndarray) -> Validity:
+    """:func:`~smocknb.validity.fabric_validity` of the final layout ``Y`` (n, 2); the fallback's verdict on a
+    run and the result of that run check the same read-only layout, which is then checked only once."""
+    cut, op = inputs["cut"], inputs["open"]
+    for y, c, o, val in _LAST_VALIDITY:
+        if y() is Y and c() is cut and o() is op and not Y.flags.writeable:
+            return val
+    pt = cut.tangram
+    val = fabric_validity(Y, pt.underlay_triangles, stitch_lines(cut), pt.rigid_edges, reference=op.X_open,
+                          pleats=_routing_pleats(cut))
+    try:
+        _LAST_VALIDITY[:] = [(weakref.ref(Y), weakref.ref(cut), weakref.ref(op), val)]
+    except TypeError:  # an object without weak references: no reuse
+        _LAST_VALIDITY.clear()
+    return val
 
 
 def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
