@@ -175,3 +175,15 @@ def test_reused_factor_solver_keeps_its_factor_longer_on_larger_systems():
             assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
         counts[per] = s.factorizations
     assert counts[10**6] == 4 and counts[3] == 1
+
+
+def test_sorted_unique_equals_numpy_unique():
+    from smocknb.geometry.lsq import sorted_unique
+
+    rng = np.random.default_rng(3)
+    for key in (rng.integers(0, 50, size=400), rng.integers(-10**12, 10**12, size=300), np.array([7, 7, 7]),
+                np.array([5]), np.zeros(0, dtype=np.int64), np.arange(20)[::-1]):
+        u, inv = np.unique(key, return_inverse=True)
+        u2, inv2 = sorted_unique(key, return_inverse=True)
+        assert np.array_equal(u, u2) and np.array_equal(inv.ravel(), inv2)
+        assert np.array_equal(sorted_unique(key), u)

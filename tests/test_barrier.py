@@ -1,0 +1,76 @@
+"""The injectivity barrier's active pairs against a brute-force search over every (vertex, segment) pair."""
+
+import numpy as np
+import pytest
+
+from smocknb.geometry.barrier import InjectivityBarrier, point_segment_distance
+
+
+def _layout(rng, n=7):
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    Y = np.stack([x.ravel(), y.ravel()], axis=1)
+    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = vid[:-1, :-1].ravel(), vid[1:, :-1].ravel(), vid[1:, 1:].ravel(), vid[:-1, 1:].ravel()
+    T = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    E = np.unique(np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1), axis=0)
+    lines = [vid[k, ::2] for k in range(0, n + 1, 3)]  # across two cells: no line segment is an underlay edge
+    L = np.concatenate([np.stack([ln[:-1], ln[1:]], 1) for ln in lines])
+    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(E), -1)])
+    vline = np.full(len(Y), -1)
+    for k, ln in enumerate(lines):
+        vline[ln] = k
+    return Y + rng.normal(scale=0.02, size=Y.shape), np.concatenate([L, E]), owner, vline, T
+
+
+def _brute(Y0, Y, S, owner, vline, T, delta):
+    """Every (vertex, segment) pair the barrier should hold at Y: off the segment and its line, not a corner
+    and the opposite edge of one triangle, not already within reach at Y0, and within reach at Y."""
+    n, ns = len(Y), len(S)
+    v, s = (x.ravel() for x in np.meshgrid(np.arange(n), np.arange(ns), indexing="ij"))
+    ok = (S[s, 0] != v) & (S[s, 1] != v) & ~((owner[s] >= 0) & (owner[s] == vline[v]))
+    tri = set()
+    edge_id = {tuple(sorted(e)): k for k, e in enumerate(S.tolist())}
+    for t in T.tolist():
+        for k in range(3):
+            e = tuple(sorted((t[(k + 1) % 3], t[(k + 2) % 3])))
+            if e in edge_id:
+                tri.add((t[k], edge_id[e]))
+    ok &= np.array([(a, b) not in tri for a, b in zip(v.tolist(), s.tolist(), strict=True)])
+    d0 = point_segment_distance(Y0[v], Y0[S[s, 0]], Y0[S[s, 1]])[0]
+    d = point_segment_distance(Y[v], Y[S[s, 0]], Y[S[s, 1]])[0]
+    keep = ok & (d0 >= delta) & (d < delta)
+    return {(a, b): 1.0 - dd / delta for a, b, dd in zip(v[keep].tolist(), s[keep].tolist(), d[keep].tolist(),
+                                                          strict=True)}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed):
+    """Random moves small and large (beyond the candidates' margin, some vertices alone, most together,
+    the whole layout turned): the active residuals are those of the all-pairs search, value for value."""
+    rng = np.random.default_rng(seed)
+    Y0, S, owner, vline, T = _layout(rng)
+    delta = 0.15
+    bar = InjectivityBarrier(Y0, S, owner, vline, T, delta)
+    Y = Y0.copy()
+    for step in range(24):
+        kind = step % 4
+        if kind == 0:  # a few vertices far
+            moved = rng.random(len(Y)) < 0.03
+            Y = Y + moved[:, None] * rng.normal(scale=0.4, size=Y.shape)
+        elif kind == 1:  # all a little
+            Y = Y + rng.normal(scale=0.03, size=Y.shape)
+        elif kind == 2:  # a turn of the whole layout
+            th = 0.3
+            Y = Y @ np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        else:  # many far
+            Y = Y + rng.normal(scale=0.15, size=Y.shape)
+        r = bar.triplets(Y)[0]
+        want = _brute(Y0, Y, S, owner, vline, T, delta)
+        vv, ss = bar._v, bar._s
+        a, b = S[ss, 0], S[ss, 1]
+        d = point_segment_distance(Y[vv], Y[a], Y[b])[0]
+        on = d < delta
+        got = dict(zip(zip(vv[on].tolist(), ss[on].tolist(), strict=True), (r / bar.sw).tolist(), strict=True))
+        assert got.keys() == want.keys()
+        assert np.allclose([got[k] for k in want], [want[k] for k in want], rtol=0, atol=1e-12)
+    assert len(want) > 0
