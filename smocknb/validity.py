@@ -346,18 +346,19 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
         h *= 2.0
     box = np.repeat(np.arange(k), cells)
     local = np.arange(len(box)) - np.repeat(np.cumsum(cells) - cells, cells)
-    cx = c0[box, 0] + local % nx[box]
-    cy = c0[box, 1] + local // nx[box]
+    nxb = nx[box]
+    col, row = local % nxb, local // nxb
     width = int(c1[:, 0].max()) + 1
-    key = cy * width + cx
+    key = (c0[box, 1] + row) * width + c0[box, 0] + col
+    # an entry in its box's first column / first row of cells: the cell holding the lower-left corner of two
+    # boxes' intersection is the one in which, per axis, one of the two starts (both cover it)
+    fx, fy = col == 0, row == 0
     o = np.argsort(key, kind="stable")
-    key, box, cx, cy = key[o], box[o], cx[o], cy[o]
+    key, box, fx, fy = key[o], box[o], fx[o], fy[o]
     p, q = _group_pairs(key)
-    a, b = box[p], box[q]
-    # the cell test first (integers, and it drops most repeated pairs), then the exact overlap, per axis
-    g0, g1 = c0[:, 0], c0[:, 1]
-    own = (np.maximum(g0[a], g0[b]) == cx[p]) & (np.maximum(g1[a], g1[b]) == cy[p])
-    a, b = a[own], b[own]
+    # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis
+    own = (fx[p] | fx[q]) & (fy[p] | fy[q])
+    a, b = box[p[own]], box[q[own]]
     lx, ly, hx, hy = lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]
     overlap = (lx[a] <= hx[b]) & (lx[b] <= hx[a]) & (ly[a] <= hy[b]) & (ly[b] <= hy[a])
     a, b = a[overlap], b[overlap]
