@@ -52,3 +52,24 @@ def test_residuals_are_invariant_under_rigid_motions(name):
     np.testing.assert_allclose(r2[:nr], r0[:nr], atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(r2[nr:].reshape(-1, 2), axis=1),
                                np.linalg.norm(r0[nr:].reshape(-1, 2), axis=1), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", [*CASES, "leaf", "box"])
+@pytest.mark.parametrize("eta", [0.0, 0.4])
+@pytest.mark.parametrize("finite", [False, True])
+def test_fast_values_equal_the_residuals_and_jacobian(name, eta, finite):
+    """The solver's one-pass residuals and Jacobian values (rigid and stitching edges together, in the fixed
+    structure's order) are those of ``residuals`` and its sparse Jacobian, with weights other than 1, on a
+    periodic cell and on a finite tiling of it."""
+    pattern = load_pattern(name)
+    tg = build_tangram(pattern.tile(2, 2) if finite else pattern)
+    system = _System(tg, alpha_rigid=2.0, alpha_stitch=0.5)
+    rng = np.random.default_rng(3)
+    z = system.pack(tg.X_open + 0.05 * rng.normal(size=tg.X_open.shape), tg.periods)
+    rows, cols, const = system._structure(eta)
+    r, vals = system._values(z, eta, const)
+    r_ref, J = system.residuals(z, eta)
+    np.testing.assert_array_equal(r, r_ref)
+    J_fast = np.zeros(J.shape)
+    np.add.at(J_fast, (rows, cols), vals)
+    np.testing.assert_allclose(J_fast, J.toarray(), rtol=0, atol=1e-15)

@@ -6,6 +6,7 @@ unknowns when ``periodic``. The unknown vector is ``z = [x.ravel(), T.ravel()]``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -530,7 +531,8 @@ class _FixedNormal:
             from scipy.linalg.lapack import dpotrf, dpotrs
 
             A = H.copy()
-            A[np.diag_indices(self.n)] += shift
+            diag = A.reshape(-1)[:: self.n + 1]  # a view of A's diagonal (A is a fresh contiguous copy)
+            diag += shift
             c, info = dpotrf(A, lower=1, clean=0, overwrite_a=1)
             if info != 0:
                 raise np.linalg.LinAlgError(f"the damped normal equations are not positive definite ({info})")
@@ -563,6 +565,7 @@ def levenberg_marquardt_fixed(
     positive_floor: float = np.inf,
     positive_rtol: float = 1e-3,
     positive_window: int | None = None,
+    normal: _FixedNormal | None = None,
 ) -> LMResult:
     """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
 
@@ -578,10 +581,12 @@ def levenberg_marquardt_fixed(
     iterations, or no decrease the model predicts. ``positive_floor``: a cost above which the solve also ends
     when it has fallen by less than ``positive_rtol`` (relative) over ``positive_window`` iterations (default
     ``stall_window``) — a positive minimum approached slowly, which the caller knows is far from zero (a
-    cheaper verdict than creeping on to ``max_iterations``).
+    cheaper verdict than creeping on to ``max_iterations``). ``normal``: the :class:`_FixedNormal` of
+    ``(rows, cols)`` when the caller keeps one for repeated solves on the same structure.
     """
     z = np.array(z0, dtype=np.float64)
-    normal = _FixedNormal(rows, cols, len(z))
+    if normal is None:
+        normal = _FixedNormal(rows, cols, len(z))
     pwin = stall_window if positive_window is None else positive_window
     r, v = fun(z)
     cost = 0.5 * float(r @ r)
@@ -620,14 +625,14 @@ def levenberg_marquardt_fixed(
             r_new, v_new = fun(z + dz)
             cost_new = 0.5 * float(r_new @ r_new)
             if np.isfinite(cost_new) and cost_new < cost:
-                step = float(np.linalg.norm(dz))
+                step = math.sqrt(float(dz @ dz))  # np.linalg.norm's own formula, without its checks
                 z = z + dz
                 r, v = r_new, v_new
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 cost = cost_new
                 lam = max(lam / 3.0, 1e-15)
                 accepted = True
-                if step <= xtol * (1.0 + float(np.linalg.norm(z))) or (rel < 1e-15 and cost < 1e-20):
+                if step <= xtol * (1.0 + math.sqrt(float(z @ z))) or (rel < 1e-15 and cost < 1e-20):
                     converged, message = True, "step below tolerance"
                 break
             if predicted <= 1e-13 * cost:

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from ..geometry.lsq import (
+    _FixedNormal,
     edge_vectors,
     length_jacobian,
     levenberg_marquardt_fixed,
@@ -106,6 +107,13 @@ class _System:
         self.ws = np.sqrt(alpha_stitch)
         self.n_z = 2 * self.n + (4 if self.periodic else 0)
         self._structures: dict[bool, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
+        # all lifted edges in one pass (rigid, then stitching) for :meth:`_values`; ``_take[key]`` puts the
+        # (4 | 8, e) block of their Jacobian values into the order of :meth:`_structure`
+        self.ei = np.concatenate([self.ri, self.si])
+        self.ej = np.concatenate([self.rj, self.sj])
+        self.es = np.concatenate([self.rs, self.ss])
+        self._take: dict[bool, tuple[np.ndarray, np.ndarray]] = {}
+        self._normals: dict[tuple[bool, int, int], _FixedNormal] = {}
 
     def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
         z = np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
@@ -190,18 +198,36 @@ class _System:
             np.multiply(s.T[:, None, :], uT[None, :, :], out=out[4:8].reshape(2, 2, e))
         return L, out.reshape(-1)
 
+    def _taken(self, key: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(positions, weights): the Jacobian values of :meth:`_structure` are ``block.ravel()[positions] ·
+        weights`` for the (4 | 8, e) block of all lifted edges (rigid, then stitching); at ``η = 0`` only the
+        rigid edges' entries (the stitching block is constant)."""
+        if key not in self._take:
+            k = 8 if self.periodic else 4
+            nr, e = len(self.ri), len(self.ei)
+            grid = np.arange(k * e).reshape(k, e)
+            pos = [grid[:, :nr].ravel()] + ([grid[:, nr:].ravel()] if key else [])
+            w = [np.full(k * nr, self.wr)] + ([np.full(k * (e - nr), self.ws)] if key else [])
+            self._take[key] = (np.concatenate(pos), np.concatenate(w))
+        return self._take[key]
+
     def _values(self, z: np.ndarray, eta: float, const: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals of Eq. (1) and the Jacobian values at :meth:`_structure` (the residuals of ``residuals``)."""
+        """Residuals of Eq. (1) and the Jacobian values at :meth:`_structure` (the residuals of ``residuals``).
+
+        Rigid and stitching edges in one vectorised pass (the closing's systems are small, so the number of
+        array operations is its cost); every value is computed by the same operations as
+        :meth:`_unit_values` on each block, so the result is bit for bit that of two passes."""
         X, T = self._xt(z)
-        dr = edge_vectors(X, T, self.ri, self.rj, self.rs)
-        ds = edge_vectors(X, T, self.si, self.sj, self.ss)
-        Lr, vr = self._unit_values(dr, self.rs)
+        nr = len(self.ri)
+        d = edge_vectors(X, T, self.ei, self.ej, self.es)
+        L, v = self._unit_values(d, self.es)
+        pos, w = self._taken(eta > 0)
+        vals = v[pos] * w
         if eta > 0:
-            Ls, vs = self._unit_values(ds, self.ss)
-            r = np.concatenate([self.wr * (Lr - self.rl), self.ws * (Ls - eta * self.sl)])
-            return r, np.concatenate([self.wr * vr, self.ws * vs])
+            r = np.concatenate([self.wr * (L[:nr] - self.rl), self.ws * (L[nr:] - eta * self.sl)])
+            return r, vals
         assert const is not None
-        return np.concatenate([self.wr * (Lr - self.rl), self.ws * ds.ravel()]), np.concatenate([self.wr * vr, const])
+        return np.concatenate([self.wr * (L[:nr] - self.rl), self.ws * d[nr:].ravel()]), np.concatenate([vals, const])
 
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
               stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None,
@@ -232,18 +258,23 @@ class _System:
         cols = np.concatenate([cols0, [2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]])
         gvals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
 
+        a0, a1, b0, b1 = 2 * a, 2 * a + 1, 2 * b, 2 * b + 1
+        p0, p1, q0, q1 = float(pa[0]), float(pa[1]), float(q[0]), float(q[1])
+
         def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             r, v = self._values(z, eta, const)
-            X, _ = self._xt(z)
-            d = X[b] - X[a]
-            g = np.array([X[a, 0] - pa[0], X[a, 1] - pa[1], q[0] * d[1] - q[1] * d[0]])
+            za0, za1 = float(z[a0]), float(z[a1])
+            g = [za0 - p0, za1 - p1, q0 * (float(z[b1]) - za1) - q1 * (float(z[b0]) - za0)]
             return np.concatenate([r, g]), np.concatenate([v, gvals])
 
         floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
         pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
+        key = (eta > 0, a, b)  # the structure of the rows: continuation steps share it, analysed once
+        if key not in self._normals:
+            self._normals[key] = _FixedNormal(rows, cols, len(z0))
         res = levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
                                         stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor,
-                                        positive_rtol=prtol, positive_window=pwin)
+                                        positive_rtol=prtol, positive_window=pwin, normal=self._normals[key])
         return res.z, res.iterations
 
     def align(self, z: np.ndarray) -> np.ndarray:
