@@ -1,6 +1,6 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives]
+    python bench/field_factor.py [--runs 5] [--alternatives | --cg]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -14,6 +14,10 @@ the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations 
 1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds; and the smoothest
 field's eigen-solve (inverse iteration with the shifted factor, the Lanczos solve when it converges too
 slowly) against the Lanczos solve alone.
+
+``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
+by conjugate gradients from the last round's solution — against a factorization in every round,
+interleaved, with the counts and the largest difference of the parameterizations.
 """
 
 from __future__ import annotations
@@ -140,14 +144,51 @@ def eigen_solves(meshes: list[Mesh], runs: int) -> None:
               f"{1e3 * t_old:.1f} | {np.abs(U * ph / abs(ph) - U0).max():.1e} |", flush=True)
 
 
+def cg_rounds(meshes: list[Mesh], runs: int) -> None:
+    """The disk stage's Alg. 2 (the 'fast' schedule) with its late rounds by conjugate gradients
+    (``cg_ratio=CG_RATIO``) against a factorization in every round, interleaved in this process."""
+    from smocknb.stages.field import disk_schedule
+
+    rounds, decay = disk_schedule("fast", 30)
+    print(f"\n| mesh | faces | factorizations / CG rounds / CG iterations | every round factorized CPU ms | "
+          f"CG for λ_s/λ_c ≤ {gf.CG_RATIO:g} CPU ms | ratio | max Δuv / extent |")
+    print("|---|---|---|---|---|---|---|")
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        D = gf.smoothness_operator(fr)
+        sf = gf.shifted_factors(fr, D)
+        U0 = gf.smoothest_field(fr, D, sf)
+        P = gf.Poisson(fr)
+        t: dict[float, list[float]] = {0.0: [], gf.CG_RATIO: []}
+        out: dict[float, Any] = {}
+        for _ in range(runs):
+            for ratio in t:
+                st: dict[str, int] = {}
+                c = time.process_time()
+                u, v, _ = gf.coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=sf, poisson=P,
+                                                     cg_ratio=ratio, stats=st)
+                t[ratio].append(time.process_time() - c)
+                out[ratio] = (np.stack([u, v], axis=1), st)
+        (uv0, _), (uv1, st) = out[0.0], out[gf.CG_RATIO]
+        a, b = statistics.median(t[0.0]), statistics.median(t[gf.CG_RATIO])
+        print(f"| {mesh.name} | {len(mesh.F)} | {st['factorizations']} / {st['cg_rounds']} / {st['cg_iterations']} | "
+              f"{1e3 * a:.1f} | {1e3 * b:.1f} | {b / a:.2f} | {np.abs(uv1 - uv0).max() / np.ptp(uv0):.1e} |",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
+    ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
     args = ap.parse_args()
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
+    if args.cg:
+        cg_rounds(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell", "monkey_saddle")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     if args.alternatives:
         alternatives(meshes, args.runs)
         eigen_solves(meshes + [realistic_surface("bumpy_cap"), realistic_surface("shell")], args.runs)

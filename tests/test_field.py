@@ -312,3 +312,75 @@ def test_fast_schedule_ends_where_the_paper_schedule_ends_and_gives_its_field():
     assert e_smooth(fast.uv) < 1.05 * e_smooth(paper.uv)
     with pytest.raises(ParameterError, match="schedule"):
         Pipeline(mesh=m, pattern="arrow", field__schedule="quick").run(until="field")
+
+
+def test_diagonal_cg_solves_the_weighted_sum_or_gives_up():
+    """Conjugate gradients on a S + b M reach the direct solution (a face with no interior edge included), from
+    zero and from a start; a budget too small to get there returns None (the caller factorizes)."""
+    import scipy.sparse as sp
+
+    from smocknb.geometry.field import DiagonalCG
+
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tolil()
+    S[3, :] = 0
+    S[:, 3] = 0
+    S = S.tocsr()
+    S.eliminate_zeros()
+    cg = DiagonalCG(S, fr.area)
+    rng = np.random.default_rng(2)
+    B = (rng.standard_normal((len(fr.area), 2)) + 1j * rng.standard_normal((len(fr.area), 2))) * fr.area[:, None]
+    for a, b in [(0.1, 0.1), (0.02, 0.1)]:
+        A = (a * S + b * sp.diags(fr.area)).tocsc()
+        ref = sp.linalg.spsolve(A, B)
+        X, its = cg.solve(a, b, B)
+        assert X is not None and its > 0
+        np.testing.assert_allclose(X, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+        X2, its2 = cg.solve(a, b, B, X0=ref * (1 + 1e-6))
+        assert X2 is not None and its2 < its
+        np.testing.assert_allclose(X2, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+    assert cg.solve(0.1, 0.1, B, max_iterations=1) == (None, 1)
+
+
+def test_alg2_with_cg_rounds_gives_the_factorized_field():
+    """Alg. 2 solving its well-conditioned late rounds by conjugate gradients gives the field of a
+    factorization in every round to far below anything downstream, on an unevenly triangulated curved disk;
+    the counts say which rounds took which."""
+    from smocknb.geometry.field import CG_RATIO
+
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    U0 = smoothest_field(fr, smoothness_operator(fr))
+    st: dict[str, int] = {}
+    u, v, hist = coupled_curl_free_fields(fr, U0, cg_ratio=CG_RATIO, stats=st)
+    st0: dict[str, int] = {}
+    u0, v0, hist0 = coupled_curl_free_fields(fr, U0, stats=st0)
+    n_cg = sum(h.lambda_s <= CG_RATIO * 0.1 for h in hist[1:])
+    assert len(hist) == len(hist0) and n_cg >= 3
+    assert st == {"factorizations": len(hist) - n_cg, "cg_rounds": n_cg, "cg_iterations": st["cg_iterations"]}
+    assert st["cg_iterations"] > 0 and st0 == {"factorizations": len(hist), "cg_rounds": 0, "cg_iterations": 0}
+    scale = np.ptp(u0)
+    np.testing.assert_allclose(u, u0, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(v, v0, rtol=0, atol=1e-9 * scale)
+
+
+def test_closed_form_singular_values_equal_lapacks():
+    """σ1 ≥ σ2 ≥ 0 and the determinant of 2 × 2 matrices in closed form are LAPACK's, also for reflections,
+    rank-one, zero, conformal and anti-conformal matrices."""
+    from smocknb.geometry.field import singular_values_2x2
+
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(500, 2, 2))
+    J[0] = [[1.0, 2.0], [2.0, 4.0]]  # rank one
+    J[1] = 0.0
+    J[2] = [[3.0, -1.0], [1.0, 3.0]]  # conformal: σ1 = σ2
+    J[3] = [[3.0, 1.0], [1.0, -3.0]]  # anti-conformal (a reflection)
+    J[4] = [[1e-9, 0.0], [0.0, 1e9]]
+    s1, s2, det = singular_values_2x2(J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1])
+    ref = np.linalg.svd(J, compute_uv=False)
+    np.testing.assert_allclose(s1, ref[:, 0], rtol=1e-13, atol=0)
+    np.testing.assert_allclose(s2, ref[:, 1], rtol=1e-9, atol=1e-15 * ref[:, 0].max())
+    np.testing.assert_allclose(det, np.linalg.det(J), rtol=1e-12, atol=1e-14)
+    assert np.all(s1 >= s2) and np.all(s2 >= 0)

@@ -186,6 +186,15 @@ def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol:
     return None
 
 
+def _smoothness_matrix(fr: FaceFrames, factors: Any) -> sp.csr_matrix:
+    """``S = Dᴴ D`` (CSR) of the smoothness energy: the one ``factors`` keep, else made from ``fr``."""
+    S = getattr(factors, "S", None)
+    if S is None:
+        D = smoothness_operator(fr)
+        S = (D.conj().T @ D).tocsr()
+    return sp.csr_matrix(S)
+
+
 class Poisson:
     """Least-squares integration ``min Σ A_f |∇u − X_f|²`` with one vertex pinned; factorized once."""
 
@@ -264,6 +273,7 @@ class ShiftedFactors:
         self.diag = np.flatnonzero(self.indices == cols)  # (m,) diagonal slots, in column order
         self.m_diag = M[self.old]
         self.m = m
+        self.S = sp.csr_matrix(S, dtype=np.complex128)  # in the caller's order (Alg. 2's CG rounds use it)
 
     def matrix(self, a: float, b: float) -> sp.csc_matrix:
         """``a S + b M`` in the permuted order (the matrix that is factorized)."""
@@ -335,11 +345,22 @@ class Distortion:
                 "angle_max": self.angle_max, "stretch_mean": self.stretch_mean, "flipped_faces": self.flipped}
 
 
+def singular_values_2x2(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                             np.ndarray]:
+    """(σ1, σ2, det) of every 2 × 2 matrix ``[[a, b], [c, d]]`` (each (m,)) in closed form, σ1 ≥ σ2 ≥ 0.
+
+    With ``p = |(a + d, c − b)|`` and ``q = |(a − d, b + c)|`` (the matrix's conformal and anti-conformal
+    parts), ``σ1 = (p + q) / 2`` and ``σ2 = |p − q| / 2``: no cancellation under a square root, so as accurate
+    as LAPACK's batched SVD and a few array passes instead of one small SVD per face."""
+    p = np.hypot(a + d, c - b)
+    q = np.hypot(a - d, b + c)
+    return 0.5 * (p + q), 0.5 * np.abs(p - q), a * d - b * c
+
+
 def distortion(fr: FaceFrames, u: np.ndarray, v: np.ndarray) -> Distortion:
     gu, gv = fr.gradient(u), fr.gradient(v)
-    J = np.stack([np.stack([gu.real, gu.imag], -1), np.stack([gv.real, gv.imag], -1)], axis=1)  # (m, 2, 2)
-    s = np.linalg.svd(J, compute_uv=False)
-    det = np.linalg.det(J)
+    s1, s_2, det = singular_values_2x2(gu.real, gu.imag, gv.real, gv.imag)  # rows ∇u, ∇v of the Jacobian
+    s = np.stack([s1, s_2], axis=1)
     s2 = np.where(det < 0, -s[:, 1], s[:, 1])
     w = fr.area / fr.area.sum()
     area_d = np.abs(s[:, 0] * s2 - 1)
@@ -374,6 +395,83 @@ def orthogonalize(U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return Un, 1j * Un
 
 
+# Rounds of Alg. 2 whose λ_s / λ_c is at most this are solved by conjugate gradients (preconditioned with the
+# diagonal, started from the last round's solution) instead of a factorization: there the closeness term keeps
+# the system well conditioned, and 10–40 CG iterations per field cost less than one numeric factorization
+# (python bench/field_factor.py --cg). Unit-free: E_smooth and the face areas scale alike.
+CG_RATIO = 1.0
+CG_RTOL = 1e-12  # relative residual of every column: the field to about 1e-11, far below anything downstream
+CG_MAX = 200  # iterations before CG gives up on a round and it is factorized (a count, not a clock)
+
+
+class DiagonalCG:
+    """Conjugate gradients for ``(a S + b diag(area)) X = B``, preconditioned with the matrix's diagonal.
+
+    Each column of ``B`` runs its own recurrence on contiguous vectors (SciPy's sparse product with a few
+    columns, and reductions over the first axis of an (m, 2) array, cost several times one vector's each).
+
+    Parameters
+    ----------
+    S : (m, m) sparse complex Hermitian positive semi-definite
+    area : (m,) float64 — the positive diagonal ``M``
+    """
+
+    def __init__(self, S: sp.spmatrix, area: np.ndarray) -> None:
+        S = sp.csr_matrix(S, dtype=np.complex128)
+        S.sum_duplicates()
+        S.sort_indices()
+        self.S = S
+        self.s_diag = S.diagonal().real
+        self.area = np.asarray(area, dtype=np.float64)
+
+    def solve(self, a: float, b: float, B: np.ndarray, X0: np.ndarray | None = None, rtol: float = CG_RTOL,
+              max_iterations: int = CG_MAX) -> tuple[np.ndarray | None, int]:
+        """Solve for ``B`` (m, c) complex128 from ``X0`` (m, c) or zero.
+
+        Returns ``(X, iterations)``: X (m, c) complex128 with every column's residual at most ``rtol`` times
+        its right-hand side's norm, or None when a column needs more than ``max_iterations`` (the caller
+        factorizes instead); ``iterations`` summed over the columns."""
+        A = sp.csr_matrix((a * self.S.data, self.S.indices, self.S.indptr), shape=self.S.shape)
+        shift = b * self.area
+        inv = 1.0 / (a * self.s_diag + shift)
+        Bt = np.ascontiguousarray(np.asarray(B, dtype=np.complex128).T)  # (c, m)
+        Xt = np.zeros_like(Bt) if X0 is None else np.array(np.asarray(X0).T, dtype=np.complex128, order="C")
+        total = 0
+        for j in range(len(Bt)):
+            its = _cg_column(A, shift, inv, Bt[j], Xt[j], rtol, max_iterations)
+            if its is None:
+                return None, total + max_iterations
+            total += its
+        return np.ascontiguousarray(Xt.T), total
+
+
+def _cg_column(A: sp.csr_matrix, shift: np.ndarray, inv: np.ndarray, b: np.ndarray, x: np.ndarray, rtol: float,
+               max_iterations: int) -> int | None:
+    """Diagonally preconditioned CG on ``(A + diag(shift)) x = b``, in place from ``x``: the iterations taken,
+    or None when the residual is still above ``rtol |b|`` after ``max_iterations``."""
+    goal = rtol**2 * np.vdot(b, b).real
+    r = b - (A @ x + shift * x)
+    z = inv * r
+    p = z.copy()
+    rz = np.vdot(r, z).real
+    for k in range(max_iterations + 1):
+        if np.vdot(r, r).real <= goal:
+            return k
+        if k == max_iterations:
+            break
+        ap = A @ p
+        ap += shift * p
+        alpha = rz / max(np.vdot(p, ap).real, 1e-300)
+        x += alpha * p
+        r -= alpha * ap
+        np.multiply(inv, r, out=z)
+        rz_new = np.vdot(r, z).real
+        p *= rz_new / max(rz, 1e-300)
+        p += z
+        rz = rz_new
+    return None
+
+
 def coupled_curl_free_fields(
     fr: FaceFrames,
     U0: np.ndarray,
@@ -385,6 +483,8 @@ def coupled_curl_free_fields(
     poisson: Any = None,
     grad_frames: FaceFrames | None = None,
     factors: ShiftedFactors | None = None,
+    cg_ratio: float = 0.0,
+    stats: dict[str, int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[FieldIteration]]:
     """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
 
@@ -392,8 +492,12 @@ def coupled_curl_free_fields(
     factorization serves U and V), makes the pair orthonormal face by face (the orthogonality term, taken
     as a projection), and projects onto curl-free fields by integration (the Poisson system is factorized
     once for all iterations). The smoothing system's ordering is computed once (:class:`ShiftedFactors`);
-    each iteration only refactors its values numerically. ``λ_s`` decays by ``decay`` per iteration; it
-    stops when the projected field changes by less than ``tol`` (area-weighted RMS).
+    each iteration only refactors its values numerically. A round whose ``λ_s / λ_c`` is at most ``cg_ratio``
+    (0, the default: none; the disk field stage passes :data:`CG_RATIO`) is solved by conjugate gradients
+    from the last round's smoothed pair instead (:class:`DiagonalCG`; factorized when CG does not get there
+    within its iteration budget). ``λ_s`` decays by ``decay`` per iteration; it stops when the projected
+    field changes by less than ``tol`` (area-weighted RMS). ``stats``, when given, receives the counts
+    ``factorizations``, ``cg_rounds`` and ``cg_iterations``.
 
     ``poisson`` replaces the exact projection on a disk by another integration (the periodic one of
     :mod:`.periodic` on cylinders and tori); ``grad_frames`` are then the frames of its (cut) mesh, whose
@@ -408,10 +512,23 @@ def coupled_curl_free_fields(
     uv = poisson(np.stack([U0, 1j * U0], axis=1))
     U, V = gf.gradient(uv[:, 0]), gf.gradient(uv[:, 1])
     hist: list[FieldIteration] = []
+    count = {"factorizations": 0, "cg_rounds": 0, "cg_iterations": 0}
+    cg: DiagonalCG | None = None
+    X: np.ndarray | None = None
     for k in range(iterations):
         Uk, Vk = orthogonalize(U, V)
-        lu = factors.factor(lambda_s, lambda_c)
-        X = lu.solve(np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1))))
+        rhs = np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1)))
+        Xn = None
+        if X is not None and lambda_s <= cg_ratio * lambda_c:
+            if cg is None:
+                cg = DiagonalCG(_smoothness_matrix(fr, factors), fr.area)
+            Xn, its = cg.solve(lambda_s, lambda_c, rhs, X)
+            count["cg_iterations"] += its
+            count["cg_rounds"] += Xn is not None
+        if Xn is None:
+            Xn = factors.factor(lambda_s, lambda_c).solve(rhs)
+            count["factorizations"] += 1
+        X = Xn
         Un, Vn = orthogonalize(X[:, 0], X[:, 1])
         uv = poisson(np.stack([Un, Vn], axis=1))
         Up, Vp = gf.gradient(uv[:, 0]), gf.gradient(uv[:, 1])
@@ -423,4 +540,6 @@ def coupled_curl_free_fields(
         lambda_s *= decay
         if change < tol:
             break
+    if stats is not None:
+        stats.update(count)
     return uv[:, 0], uv[:, 1], hist

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import MeshError, ParameterError
 from ..geometry.field import (
+    CG_RATIO,
     Distortion,
     FieldIteration,
     coupled_curl_free_fields,
@@ -267,7 +268,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     if not mesh.is_disk:
         return _compute_periodic(mesh, fr, U0, closing, params, applied)
     rounds, decay = disk_schedule(params.schedule, params.iterations)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors)
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO)
     uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
     if dist.flipped > 0.05 * len(mesh.F):
