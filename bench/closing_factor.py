@@ -1,5 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers]
+[--wrappers | --cells]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -13,12 +13,17 @@ whose normal equations are small and dense, with the damped solve as it is (LAPA
 called directly) and through SciPy's ``cho_factor``/``cho_solve`` (the previous code), alternately, and
 prints median CPU seconds, the Levenberg–Marquardt iterations and whether the closed cells are bit for bit
 equal.
+
+``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
+seconds, iterations and a digest of the whole continuation path; run from two versions of the package
+(``PYTHONPATH=<checkout>``) in turn to compare them.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -72,9 +77,35 @@ def wrappers(runs: int = 5) -> None:
         print(f"| {name} | {its} | {a:.3f} | {b:.3f} | {b / a:.2f}× | {same} |", flush=True)
 
 
+def cells(runs: int = 7) -> None:
+    """The side-by-side cases' unit cells closed ``runs`` times each in this process: median CPU seconds, the
+    Levenberg–Marquardt iterations and a digest of every configuration of the path (equal digests: the same
+    closing bit for bit). Run it with two versions of the package (``PYTHONPATH``) to compare them."""
+    import hashlib
+
+    import smocknb
+
+    print(f"smocknb from {Path(smocknb.__file__).parent}")
+    print("| pattern | LM iterations | median CPU (s) | path digest |")
+    print("|---|---|---|---|")
+    for name in ("leaf", "arrow", "box", "twisted_square"):
+        pat = load_pattern(name)
+        ts = []
+        for _ in range(runs):
+            t0 = time.process_time()
+            res = close_tangram(pat)
+            ts.append(time.process_time() - t0)
+        digest = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
+                                       for c in res.path)).hexdigest()[:12]
+        print(f"| {name} | {sum(c.iterations for c in res.path)} | {np.median(ts):.4f} | {digest} |", flush=True)
+
+
 def main() -> None:
     if "--wrappers" in sys.argv:
         wrappers()
+        return
+    if "--cells" in sys.argv:
+        cells()
         return
     default = lsq.BAND_MAX_WORK
     counts = {"n": 0}
