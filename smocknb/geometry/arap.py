@@ -287,7 +287,10 @@ class ARAP:
             if with_first:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
-                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0))
+                # its solution only starts the next local step (the hints are released after it), so a
+                # relative residual of 1e-6 is enough: 7 instead of 11 iterations at 112K unknowns, the
+                # preview the same to six digits (README "Measured", preview)
+                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
             else:
                 solver = laplacian_factor(Lff, self.factor_method)
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
@@ -447,7 +450,11 @@ class ARAP:
                 Q0, Q1 = self._soa[4], self._soa[5]
             else:
                 Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
-            return self._C.T @ np.concatenate([Q0, Q1], axis=1).T  # Cᵀ as CSC: no conversion
+            Q = np.concatenate([Q0, Q1], axis=1)  # (3, 2t): one contiguous row per coordinate
+            # Cᵀ as CSC (no conversion), one vector per coordinate: less than half the time of one product
+            # with the (2t, 3) transposed block (18 against 41 ms at 234K triangles)
+            CT = self._C.T
+            return np.stack([CT @ Q[0], CT @ Q[1], CT @ Q[2]], axis=1)
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
