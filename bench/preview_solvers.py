@@ -1,7 +1,7 @@
 """The preview's global step: one CHOLMOD factorization against conjugate gradients with a two-grid
 preconditioner built from the subdivision levels (README "Measured", preview).
 
-    python bench/preview_solvers.py [--target 100000]
+    python bench/preview_solvers.py [--target 100000] [--blas PATH]
 
 The fabric grid of ARROW on ``builtin:saddle`` is subdivided twice, as the preview stage does, and the
 cotangent system of its free vertices (the underlay vertices held) is solved for three right-hand sides:
@@ -9,12 +9,22 @@ directly (factorization once, then a solve), and by CG preconditioned with one d
 coarse-grid correction (the Galerkin operator ``Pᵀ A P`` of the linear prolongation of midpoint subdivision,
 factorized by CHOLMOD) and a second sweep, with the coarse grid one or two levels down. Printed: CPU seconds
 of the set-up, CG iterations and CPU seconds of one solve from zero to a relative residual of 1e-6 and 1e-10.
-The ARAP loop needs one such solve per iteration.
+The ARAP loop needs one such solve per iteration. Two more rows: SciPy's SuperLU in symmetric mode (the
+fallback of :func:`smocknb.geometry.arap.laplacian_factor`), and, when ``pyamg`` is installed (it is not a
+dependency), CG preconditioned by one smoothed-aggregation V-cycle per iteration (``pyamg``'s own solver,
+one column at a time).
+
+``--blas PATH`` loads a BLAS/LAPACK shared library (for example a system OpenBLAS) into the global symbol
+scope before CHOLMOD is first used, so that the ``cholespy`` wheel's calls of ``dgemm_``, ``dpotrf_``, …
+bind to it instead of the reference BLAS the wheel bundles (check with ``LD_DEBUG=bindings``): the direct
+row then shows what an optimized BLAS changes in the factorization.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import sys
 import time
 import warnings
 
@@ -72,10 +82,38 @@ def pcg(A: sp.csr_matrix, B: np.ndarray, prec, rtol: float, maxiter: int = 300) 
     return X, it
 
 
+def amg_rows(A: sp.csr_matrix, B: np.ndarray) -> None:
+    """Rows of smoothed-aggregation AMG + CG (``pyamg``), when it is installed."""
+    try:
+        import pyamg
+    except ImportError:
+        print("| AMG-preconditioned CG | (pyamg not installed) | – | – | – | – |")
+        return
+    c0 = time.process_time()
+    ml = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric", max_coarse=500)
+    c1 = time.process_time()
+    coarse = ml.levels[1].A.shape[0] if len(ml.levels) > 1 else 0
+    for rtol in (1e-4, 1e-6, 1e-10):
+        c2 = time.process_time()
+        its = []
+        for k in range(B.shape[1]):
+            res: list[float] = []
+            ml.solve(B[:, k], x0=np.zeros(len(B)), tol=rtol, accel="cg", residuals=res, maxiter=300)
+            its.append(len(res) - 1)
+        c3 = time.process_time()
+        print(f"| AMG-preconditioned CG (smoothed aggregation, {len(ml.levels)} levels) | {coarse} | "
+              f"{c1 - c0:.3f} | {rtol:.0e} | {max(its)} | {c3 - c2:.3f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--target", type=int, default=100000)
+    ap.add_argument("--blas", default=None, help="BLAS/LAPACK library to bind CHOLMOD's calls to")
     args = ap.parse_args()
+    if args.blas:
+        if "cholespy" in sys.modules:
+            raise SystemExit("--blas: cholespy is already loaded; its BLAS can no longer be replaced")
+        ctypes.CDLL(args.blas, mode=ctypes.RTLD_GLOBAL)
     p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=max(50, int(args.target / 16 / 3.2)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -97,7 +135,15 @@ def main() -> None:
     c1 = time.process_time()
     lu.solve(np.ascontiguousarray(B))
     c2 = time.process_time()
-    print(f"| direct ({type(lu).__name__}) | – | {c1 - c0:.3f} | – | – | {c2 - c1:.3f} |")
+    blas = " with --blas" if args.blas else ""
+    print(f"| direct ({type(lu).__name__}{blas}) | – | {c1 - c0:.3f} | – | – | {c2 - c1:.3f} |")
+    c0 = time.process_time()
+    slu = laplacian_factor(A, "superlu")
+    c1 = time.process_time()
+    slu.solve(np.ascontiguousarray(B))
+    c2 = time.process_time()
+    print(f"| direct (SuperLU, symmetric mode, COLAMD) | – | {c1 - c0:.3f} | – | – | {c2 - c1:.3f} |", flush=True)
+    amg_rows(A, B)
     for name, Pl in (("two-grid, one level down", prolong[1]), ("two-grid, two levels down", prolong[1] @ prolong[0])):
         c0 = time.process_time()
         cfree = np.flatnonzero(~held[: Pl.shape[1]])  # the held vertices are coarse vertices (ids kept)

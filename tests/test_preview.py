@@ -404,3 +404,34 @@ def test_warm_started_conjugate_gradients_reach_the_same_solution_in_fewer_itera
     warm = cg.solve(B, exact + 1e-6 * np.random.default_rng(1).normal(size=B.shape))
     np.testing.assert_allclose(warm, exact, rtol=1e-8, atol=1e-10)
     assert cg.iterations < cold_its
+
+
+def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
+    """The hinted first system is solved by CG to a relative residual of 1e-6 only (its solution starts the
+    next local step): after the iterations the result is that of the same ARAP with that system solved to
+    1e-10, and the loose solve stops in fewer CG iterations."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(3)
+    P = rng.uniform(-1, 1, size=(600, 2))
+    tri = Delaunay(P)
+    T = tri.simplices
+    hull = np.unique(tri.convex_hull)
+    X0 = np.pad(P, ((0, 0), (0, 1)))
+    X0[:, 2] = 0.2 * np.sin(3 * X0[:, 0]) * np.cos(2 * X0[:, 1])
+    X0[hull, :2] *= 0.85
+    first = rng.choice(np.setdiff1d(np.arange(len(P)), hull), 25, replace=False)
+    X0[first, 2] += 0.3
+    runs = []
+    for rtol in (None, 1e-10):
+        a = ARAP(P, T, fixed=hull, first_fixed=first)
+        cg = a._system(True)[2]
+        assert cg.rtol == 1e-6  # the tolerance the preview uses
+        if rtol is not None:
+            cg.rtol = rtol
+        X, rep = a.solve(X0, iterations=15, tol=0)
+        runs.append((X, rep.energies, cg.iterations))
+    (Xl, el, itl), (Xt, et, itt) = runs
+    assert itl < itt
+    np.testing.assert_allclose(Xl, Xt, atol=1e-5 * np.ptp(P))
+    np.testing.assert_allclose(el[-1], et[-1], rtol=1e-6)
