@@ -130,7 +130,7 @@ class _CholmodFactor:
 def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
-    ``method``: 'cholmod' (CHOLMOD supernodal Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
+    ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
     symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise, and
     SuperLU — with its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the
     matrix not positive definite)."""
