@@ -11,7 +11,8 @@ machine; "iterations CPU" includes the first iteration's conjugate gradients. "A
 energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
 ``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions
 (local step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's
-conjugate gradients (the system that also holds the pleat hints).
+conjugate gradients (the system that also holds the pleat hints), with their iterations from zero at the
+loop's tolerance and at 1e-10.
 """
 
 from __future__ import annotations
@@ -59,7 +60,12 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     rhs1 = np.ascontiguousarray(b[free1] - Lfk1 @ X[fx1])
     parts = [local, _ms(lambda: arap.rhs(tok)), _ms(lambda: lu.solve(rhs)), _ms(lambda: arap.energy(X, tok)),
              _ms(lambda: lu1.solve(rhs1), 3)]
-    return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + " |"
+    its = [lu1.iterations]
+    rtol, lu1.rtol = lu1.rtol, 1e-10  # the same system solved tightly, for comparison
+    lu1.solve(rhs1)
+    its.append(lu1.iterations)
+    lu1.rtol = rtol
+    return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} |"
 
 methods = ("superlu", "cholmod") if args.compare else ("auto",)
 
@@ -109,8 +115,8 @@ for target in (int(s) for s in args.sizes.split(",")):
 
 if phases:
     print("\n| vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
-          "first iteration's CG CPU ms |")
-    print("|---|---|---|---|---|---|")
+          "first iteration's CG CPU ms | its CG iterations from zero (tolerance) | the same at 1e-10 |")
+    print("|---|---|---|---|---|---|---|---|")
     print("\n".join(phases), flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization

@@ -288,8 +288,8 @@ class ARAP:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
                 # its solution only starts the next local step (the hints are released after it), so a
-                # relative residual of 1e-6 is enough: 7 instead of 11 iterations at 112K unknowns, the
-                # preview the same to six digits (README "Measured", preview)
+                # relative residual of 1e-6 is enough: from zero 5 instead of 7 iterations at 112K unknowns,
+                # the preview the same to the digits `bench/preview.py` prints (README "Measured", preview)
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
             else:
                 solver = laplacian_factor(Lff, self.factor_method)
