@@ -451,8 +451,8 @@ class ARAP:
             else:
                 Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
             Q = np.concatenate([Q0, Q1], axis=1)  # (3, 2t): one contiguous row per coordinate
-            # Cᵀ as CSC (no conversion), one vector per coordinate: less than half the time of one product
-            # with the (2t, 3) transposed block (18 against 41 ms at 234K triangles)
+            # Cᵀ as CSC (no conversion), one contiguous vector per coordinate rather than one product with
+            # the transposed (2t, 3) block
             CT = self._C.T
             return np.stack([CT @ Q[0], CT @ Q[1], CT @ Q[2]], axis=1)
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
