@@ -113,3 +113,18 @@ def test_results_are_frozen():
         r.flexes = 3
     with pytest.raises(ValueError):
         r.tangram.positions[0, 0] = 9.0
+
+
+def test_pipeline_survives_pickle_and_deepcopy():
+    """A notebook's pipeline can be saved and reloaded (pickle) or branched (deepcopy) with its results."""
+    import copy
+    import pickle
+
+    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, closing__eta=0.25)
+    p.run(until="cut")
+    for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
+        assert q.get_params() == p.get_params()
+        assert q.status() == p.status()
+        assert q.cut.n_lines == p.cut.n_lines
+        q.set_params(closing__eta=0.5)  # the copy's parameters are its own
+        assert q.status()["closing"] == "stale" and p.status()["closing"] == "ready"

@@ -108,10 +108,19 @@ class Params(Mapping[str, Any]):
         object.__setattr__(self, "_values", out)
 
     def __getattr__(self, name: str) -> Any:
+        if name in Params.__slots__:  # not set yet (an object being unpickled or copied)
+            raise AttributeError(name)
         try:
             return self._values[name]
         except KeyError:
             raise AttributeError(name) from None
+
+    def __getstate__(self) -> tuple[str, dict[str, Any]]:
+        return self._stage, self._values
+
+    def __setstate__(self, state: tuple[str, dict[str, Any]]) -> None:
+        object.__setattr__(self, "_stage", state[0])
+        object.__setattr__(self, "_values", dict(state[1]))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("stage parameters are frozen; use Pipeline.set_params")
