@@ -1,9 +1,12 @@
 """Several fabric pieces where the opening overlaps itself around a negative cone (Fig. 14).
 
 Around a cone of negative index the material turns by ``θ = 2π m/N > 2π`` and the laid-out disk lies on
-itself. :func:`split_negative_cones` cuts ``Y^c`` once more at every such cone: a straight lattice ray that
-leaves the cone half-way round its fan and runs on (the opposite edge at every regular point) until it
-meets the rim or another cut. Each part of the fan then spans ``θ/2 < 2π`` and the disk falls into pieces.
+itself. :func:`split_negative_cones` cuts ``Y^c`` once more at every such cone whose fan still has a part
+spanning ``2π`` or more between its cut edges (cut once: the whole fan; cut twice, e.g. 1 and 6 of a heptagon's
+7 triangles: a part of exactly ``2π``, whose two cut sides lie on one ray when laid flat and touch along it): a
+straight lattice ray that leaves the cone half-way round that part and runs on (the opposite edge at every
+regular point) until it meets the rim or another cut. Each part of the fan then spans less than ``2π`` and the
+disk falls into pieces.
 The new seams join faces laid out in one chart (rotation 0, translation 0), so :func:`.opened.open_tangram`
 opens the result unchanged; :func:`pieces` numbers the fabric pieces and :func:`spread_pieces` lays them
 side by side.
@@ -31,7 +34,8 @@ from .reference import lattice_basis
 
 
 def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
-    """``cut`` with one more cut (a lattice ray) from every cone of negative index that the cut enters once."""
+    """``cut`` with one more cut (a lattice ray) from every cone of negative index whose fan has a part of
+    ``2π`` or more between the cut edges there (the fan's regular number of faces or more)."""
     he, fans = cut.he, cut.fans
     k = he.k
     n = int(cut.F.max()) + 1
@@ -50,10 +54,10 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
         if c.m <= c.N:
             continue
         ring = fan_he[c.vertex]
-        cut_at = np.flatnonzero(seam[edge_of_he[ring]])  # outgoing half-edges of the fan that are cut
-        if len(cut_at) != 1:
-            continue  # cut several times already: each part spans less
-        h = int(ring[(cut_at[0] + len(ring) // 2) % len(ring)])
+        start, size = _widest_part(np.flatnonzero(seam[edge_of_he[ring]]), len(ring))
+        if size < regular:
+            continue  # every part of the fan spans less than 2π: no piece lies on itself here
+        h = int(ring[(start + size // 2) % len(ring)])
         for _ in range(steps):
             e = edge_of_he[h]
             if e < 0 or seam[e]:
@@ -69,6 +73,16 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     if np.array_equal(seam, cut.seam):
         return cut
     return _with_seam(cut, seam)
+
+
+def _widest_part(cut_at: np.ndarray, m: int) -> tuple[int, int]:
+    """The widest part of a fan of ``m`` faces cut at the outgoing half-edges ``cut_at`` (sorted positions in
+    the fan): its first position and its number of faces (``(0, m)`` when the fan is not cut)."""
+    if len(cut_at) == 0:
+        return 0, m
+    sizes = np.diff(np.r_[cut_at, cut_at[0] + m])
+    j = int(np.argmax(sizes))
+    return int(cut_at[j]), int(sizes[j])
 
 
 def _with_seam(cut: CutYc, seam: np.ndarray) -> CutYc:
