@@ -342,3 +342,41 @@ def test_resch_6_gets_the_lines_asked_within_a_few_percent():
     V, F = sphere(8, seed=3)
     b = build_yc(V, F, 6, 150)
     assert abs(len(b.yc.F) - 150) <= 0.05 * 150, len(b.yc.F)
+
+
+def test_a_heptagon_cut_twice_with_a_part_of_two_pi_is_cut_again(fref):
+    """A heptagon's fan cut at 1 and 6 of its 7 triangles keeps a part of exactly 2π: laid flat, its two cut
+    sides lie on one ray and the optimizer can only cross them. The split cuts that part too, and the
+    opened pieces hold no overlapping faces."""
+    from smocknb.seamless.cut import cut_yc
+    from smocknb.seamless.pieces import _widest_part, _with_seam, lattice_ray, pieces, split_negative_cones
+    from smocknb.seamless.resch6 import open_dual
+    from smocknb.stages.seamless_dual import overlapping_anchors
+
+    F = wedge_cone(7, 4)
+    cut0 = cut_yc(F, fref)
+    (cone,) = [c for c in cut0.cones if c.m == 7]
+    fans = cut0.fans
+    j = int(np.flatnonzero(fans.cycle & (fans.vertex == cone.vertex))[0])
+    ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
+    edge_of = {int(h): e for e, h in enumerate(cut0.edge_h)} | {int(cut0.he.twin[h]): e
+                                                               for e, h in enumerate(cut0.edge_h)}
+
+    def widest(cut):
+        return _widest_part(np.flatnonzero([cut.seam[edge_of[int(h)]] for h in ring]), len(ring))[1]
+
+    (at,) = np.flatnonzero([cut0.seam[edge_of[int(h)]] for h in ring])
+    seam = cut0.seam.copy()
+    on_cut = np.zeros(int(F.max()) + 1, dtype=bool)
+    on_cut[cut0.edges[cut0.seam].ravel()] = True
+    on_cut[cut0.he.origin[cut0.he.twin < 0]] = True
+    lattice_ray(cut0, int(ring[(at + 1) % len(ring)]), seam, on_cut, len(F))  # the neighbouring edge too
+    twice = _with_seam(cut0, seam)
+    assert widest(twice) == 6  # parts of 1 and 6 triangles
+    split = split_negative_cones(twice)
+    assert (split.seam | ~twice.seam).all() and split.seam.sum() > twice.seam.sum()  # only cuts added
+    assert widest(split) < 6
+    xc = dual_tangram(F, fref)
+    fp = pieces(split)
+    assert len(np.unique(fp)) == 3
+    assert len(overlapping_anchors(open_dual(split, fref, xc, fp), fp)) == 0

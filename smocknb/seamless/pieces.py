@@ -37,42 +37,65 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     """``cut`` with one more cut (a lattice ray) from every cone of negative index whose fan has a part of
     ``2π`` or more between the cut edges there (the fan's regular number of faces or more)."""
     he, fans = cut.he, cut.fans
-    k = he.k
     n = int(cut.F.max()) + 1
-    nh = len(he.twin)
     on_cut = np.zeros(n, dtype=bool)
     on_cut[cut.edges[cut.seam].ravel()] = True
     on_cut[he.origin[he.twin < 0]] = True
-    edge_of_he = np.full(nh, -1, dtype=np.int64)
-    edge_of_he[cut.edge_h] = np.arange(len(cut.edge_h))
-    edge_of_he[he.twin[cut.edge_h]] = np.arange(len(cut.edge_h))
+    edge_of_he = _edge_of_he(cut)
     seam = cut.seam.copy()
-    regular = cut.N * (2 if k == 3 and cut.N == 3 else 1)  # valence of a regular lattice vertex (6 for N = 6)
-    fan_he = {int(fans.vertex[j]): fans.he[fans.ptr[j]:fans.ptr[j + 1]] for j in np.flatnonzero(fans.cycle)}
+    regular = _regular_valence(cut)
     steps = max_steps if max_steps is not None else len(cut.F)
     for c in cut.cones:
         if c.m <= c.N:
             continue
-        ring = fan_he[c.vertex]
+        j = int(np.flatnonzero(fans.cycle & (fans.vertex == c.vertex))[0])
+        ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
         start, size = _widest_part(np.flatnonzero(seam[edge_of_he[ring]]), len(ring))
         if size < regular:
             continue  # every part of the fan spans less than 2π: no piece lies on itself here
-        h = int(ring[(start + size // 2) % len(ring)])
-        for _ in range(steps):
-            e = edge_of_he[h]
-            if e < 0 or seam[e]:
-                break
-            seam[e] = True
-            v = int(he.target[h])
-            if on_cut[v] or v not in fan_he or len(fan_he[v]) != regular:
-                break
-            on_cut[v] = True
-            out = fan_he[v]
-            back = int(np.flatnonzero(out == he.twin[h])[0])  # the edge we came in by, as an outgoing one
-            h = int(out[(back + regular // 2) % regular])
+        lattice_ray(cut, int(ring[(start + size // 2) % len(ring)]), seam, on_cut, steps)
     if np.array_equal(seam, cut.seam):
         return cut
     return _with_seam(cut, seam)
+
+
+def lattice_ray(cut: CutYc, h: int, seam: np.ndarray, on_cut: np.ndarray, max_steps: int) -> None:
+    """Cut ``Y^c`` along the straight lattice ray that starts with half-edge ``h``: mark its edges in ``seam``
+    (e,) bool and its vertices in ``on_cut`` (n,) bool, in place. At every regular vertex the ray goes on by the
+    opposite edge; it ends at the rim, at a vertex already on the cut, at a singular vertex or after
+    ``max_steps`` edges."""
+    he, fans = cut.he, cut.fans
+    regular = _regular_valence(cut)
+    edge_of_he = _edge_of_he(cut)
+    closed_fan = np.full(len(on_cut), -1, dtype=np.int64)  # the fan of every interior vertex
+    cyc = np.flatnonzero(fans.cycle)
+    closed_fan[fans.vertex[cyc]] = cyc
+    for _ in range(max_steps):
+        e = edge_of_he[h]
+        if e < 0 or seam[e]:
+            break
+        seam[e] = True
+        v = int(he.target[h])
+        j = int(closed_fan[v])
+        if on_cut[v] or j < 0 or fans.size[j] != regular:
+            break
+        on_cut[v] = True
+        out = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
+        back = int(np.flatnonzero(out == he.twin[h])[0])  # the edge we came in by, as an outgoing one
+        h = int(out[(back + regular // 2) % regular])
+
+
+def _regular_valence(cut: CutYc) -> int:
+    """Faces around a regular lattice vertex of ``cut``'s ``Y^c`` (6 for N = 6 and for N = 3 on triangles)."""
+    return cut.N * (2 if cut.he.k == 3 and cut.N == 3 else 1)
+
+
+def _edge_of_he(cut: CutYc) -> np.ndarray:
+    """(h,) int64 — the interior edge of every half-edge of ``Y^c`` (−1 on the rim)."""
+    e = np.full(len(cut.he.twin), -1, dtype=np.int64)
+    e[cut.edge_h] = np.arange(len(cut.edge_h))
+    e[cut.he.twin[cut.edge_h]] = np.arange(len(cut.edge_h))
+    return e
 
 
 def _widest_part(cut_at: np.ndarray, m: int) -> tuple[int, int]:
