@@ -4,7 +4,8 @@
 
 For every line count: the opened pattern before optimizing (the twin seam edges' length ratio and the turn
 between them against the seam's stored rotation, per twin pair; twin fabric vertices that belong to different
-closed points; E_seam of the start), then, after optimizing, the trial steps the optimizer's guards refused and
+closed points; E_seam of the start; negative cones whose fan keeps a part of 2π between its cut edges, which
+``seamless.pieces.split_negative_cones`` cuts again), then, after optimizing, the trial steps the optimizer's guards refused and
 the segment pairs those steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam
 edges and the rigid edges farthest off. One run per line count (the field stage dominates its time).
 """
@@ -59,6 +60,23 @@ def opened(p: Pipeline) -> None:
     x = np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1)
     rel = x / np.maximum(t, 1e-300) - 1
     print(f"    rigid edges at the start: |rel| median {np.median(np.abs(rel)):.3f}, max {np.abs(rel).max():.3f}")
+    print(f"    negative cones whose fan keeps a part of 2π or more between its cut edges: {wide_fans(cut.design.cut)}")
+
+
+def wide_fans(c: Any) -> int:
+    """Negative cones of the cut ``Y^c`` ``c`` whose fan has a part of the regular valence or more between two
+    cut edges (laid flat, that part's two cut sides lie on one ray)."""
+    from smocknb.seamless.pieces import _edge_of_he, _regular_valence, _widest_part
+
+    e = _edge_of_he(c)
+    fans, count = c.fans, 0
+    for cone in c.cones:
+        if cone.m <= cone.N:
+            continue
+        j = int(np.flatnonzero(fans.cycle & (fans.vertex == cone.vertex))[0])
+        ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
+        count += _widest_part(np.flatnonzero(c.seam[e[ring]]), len(ring))[1] >= _regular_valence(c)
+    return count
 
 
 def optimized(p: Pipeline) -> None:
