@@ -579,9 +579,12 @@ def test_fabric_pieces_laid_apart_keep_room_to_grow():
 
 
 @pytest.mark.slow
-def test_resch_6_on_the_bunny_at_600_lines_converges_with_its_pieces_apart():
-    """The bunny's RESCH-6 at 600 asked lines (568 lines, 36 cones, 8 pieces) stalled at E_shape 3.3 while its
-    pieces lay 2 lattice cells apart; with room between them it converges and passes the check."""
+@pytest.mark.parametrize("lines", [600, 988])
+def test_resch_6_on_the_bunny_converges_with_its_pieces_apart(lines):
+    """The bunny's RESCH-6 at 600 asked lines (568 lines, 36 cones) stalled at E_shape 3.3 while its pieces lay
+    2 lattice cells apart; with room between them it converges and passes the check. At 988 (1,010 lines, 60
+    cones) three heptagons' fans were cut into parts of 1 and 6 triangles, the part of six spanning exactly 2π
+    (its two cut sides on one ray): E_shape 8.1 until those parts were cut too."""
     import json
     from pathlib import Path
 
@@ -590,7 +593,7 @@ def test_resch_6_on_the_bunny_at_600_lines_converges_with_its_pieces_apart():
     from smocknb.validity import check_seamless_pattern
 
     mesh = load_mesh(str(Path(__file__).parent / "data" / "bunny_1k.obj"))
-    p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=600)
+    p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=lines)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         p.run("optimize")
