@@ -53,7 +53,22 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
         start, size = _widest_part(np.flatnonzero(seam[edge_of_he[ring]]), len(ring))
         if size < regular:
             continue  # every part of the fan spans less than 2π: no piece lies on itself here
-        lattice_ray(cut, int(ring[(start + size // 2) % len(ring)]), seam, on_cut, steps)
+        if size == len(ring):  # cut once: the ray half-way round
+            lattice_ray(cut, int(ring[(start + size // 2) % len(ring)]), seam, on_cut, steps)
+            continue
+        # cut more than once: of the rays that leave every part below 2π, the longest (ties: the nearest the
+        # middle), so that the cut does not end at once in a neighbouring cut and shave off a sliver of a piece
+        best: tuple[int, int, np.ndarray, np.ndarray] | None = None
+        for s in range(1, size):
+            if max(s, size - s) >= regular:
+                continue
+            trial_seam, trial_on = seam.copy(), on_cut.copy()
+            lattice_ray(cut, int(ring[(start + s) % len(ring)]), trial_seam, trial_on, steps)
+            key = (int(trial_seam.sum() - seam.sum()), -abs(2 * s - size))
+            if best is None or key > best[:2]:
+                best = (key[0], key[1], trial_seam, trial_on)
+        if best is not None:
+            seam, on_cut = best[2], best[3]
     if np.array_equal(seam, cut.seam):
         return cut
     return _with_seam(cut, seam)
