@@ -1,13 +1,15 @@
 """Where the E_shape of a RESCH-6 design lies, and whether its opened pattern is consistent before optimizing.
 
     python bench/resch6_bunny.py [--mesh tests/data/bunny_1k.obj] [--lines 600 988 1000] [--no-optimize]
+                                 [--once-cut-split]
 
 For every line count: the opened pattern before optimizing (the twin seam edges' length ratio and the turn
 between them against the seam's stored rotation, per twin pair; twin fabric vertices that belong to different
 closed points; E_seam of the start; negative cones whose fan keeps a part of 2π between its cut edges, which
-``seamless.pieces.split_negative_cones`` cuts again), then, after optimizing, the trial steps the optimizer's guards refused and
-the segment pairs those steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam
-edges and the rigid edges farthest off. One run per line count (the field stage dominates its time).
+``seamless.pieces.split_negative_cones`` cuts again — ``--once-cut-split`` shows the fans the older rule
+left), then, after optimizing, the trial steps the optimizer's guards refused and the segment pairs those
+steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam edges and the rigid edges
+farthest off. One run per line count (the field stage dominates its time).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 from smocknb.mesh import load_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 from smocknb.seamless.energy import seam_values  # noqa: E402
+from smocknb.seamless.pieces import _widest_part as WIDEST  # noqa: E402  (before --once-cut-split patches it)
 from smocknb.validity import segment_distance  # noqa: E402
 
 
@@ -63,10 +66,22 @@ def opened(p: Pipeline) -> None:
     print(f"    negative cones whose fan keeps a part of 2π or more between its cut edges: {wide_fans(cut.design.cut)}")
 
 
+def once_cut_split() -> None:
+    """Make ``split_negative_cones`` leave every fan that the cut enters more than once as it is."""
+    from smocknb.seamless import pieces
+
+    widest = pieces._widest_part
+
+    def only_once(cut_at: np.ndarray, m: int) -> tuple[int, int]:
+        return widest(cut_at, m) if len(cut_at) <= 1 else (0, 0)
+
+    pieces._widest_part = only_once  # type: ignore[assignment]
+
+
 def wide_fans(c: Any) -> int:
     """Negative cones of the cut ``Y^c`` ``c`` whose fan has a part of the regular valence or more between two
     cut edges (laid flat, that part's two cut sides lie on one ray)."""
-    from smocknb.seamless.pieces import _edge_of_he, _regular_valence, _widest_part
+    from smocknb.seamless.pieces import _edge_of_he, _regular_valence
 
     e = _edge_of_he(c)
     fans, count = c.fans, 0
@@ -75,7 +90,7 @@ def wide_fans(c: Any) -> int:
             continue
         j = int(np.flatnonzero(fans.cycle & (fans.vertex == cone.vertex))[0])
         ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
-        count += _widest_part(np.flatnonzero(c.seam[e[ring]]), len(ring))[1] >= _regular_valence(c)
+        count += WIDEST(np.flatnonzero(c.seam[e[ring]]), len(ring))[1] >= _regular_valence(c)
     return count
 
 
@@ -182,9 +197,14 @@ def main() -> None:
     ap.add_argument("--pattern", default="resch_6")
     ap.add_argument("--lines", type=int, nargs="+", default=[600, 988, 1000])
     ap.add_argument("--no-optimize", action="store_true")
+    ap.add_argument("--once-cut-split", action="store_true",
+                    help="split only the negative cones' fans that the cut enters once (the rule before fans "
+                         "with a part of 2π were cut again), to see the fans it left")
     args = ap.parse_args()
     mesh = load_mesh(args.mesh)
     count_refusals()
+    if args.once_cut_split:
+        once_cut_split()
     for n in args.lines:
         t0 = time.process_time()
         p = Pipeline(mesh=mesh, pattern=args.pattern, field__lines=n)
