@@ -20,19 +20,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import tempfile
 import time
 import warnings
 
 import numpy as np
+from realistic import checked_files
 
 import smocknb
-from smocknb.export import write_design
 from smocknb.geometry.nrosy import gaussian_curvature
 from smocknb.geometry.resolution import cell_curvature as cell_curvature_at
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import SURFACES, realistic_surface
-from smocknb.validity import check_pattern
 
 
 def weighted_quantiles(x: np.ndarray, w: np.ndarray, qs: tuple[float, ...]) -> list[float]:
@@ -90,11 +88,7 @@ def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, s
         warnings.simplefilter("ignore", RuntimeWarning)
         pipe.run(until="optimize")
     dt = time.perf_counter() - t0
-    with tempfile.TemporaryDirectory() as out:
-        report = write_design(pipe, out, 300.0)
-        with open(f"{out}/pattern.json") as f:
-            data = json.load(f)
-    chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
+    _, chk = checked_files(pipe, mesh)
     cut, opt = pipe.cut, pipe.optimize
     h = cell_size(pipe, opt.Y_closed)
     return {"surface": surface, "pattern": pattern, "scale": scale, "lines": cut.n_lines, "h": h,

@@ -28,7 +28,7 @@ import smocknb
 from smocknb.export import write_design
 from smocknb.geometry.arap import subdivide as subdivide_mesh
 from smocknb.geometry.subdivision import loop_subdivide
-from smocknb.mesh import clean_mesh
+from smocknb.mesh import Mesh, clean_mesh
 from smocknb.pipeline import Pipeline
 from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import check_pattern
@@ -41,6 +41,16 @@ def closing_translational() -> list[str]:
         if p.symmetry == 2 and smocknb.close_tangram(p).well_constrained:
             out.append(name)
     return out
+
+
+def checked_files(pipe: Pipeline, mesh: Mesh) -> tuple[dict, dict]:
+    """The report that ``write_design`` writes for the optimized ``pipe`` (300 mm wide) and the independent
+    check (``validity.check_pattern``) of its ``pattern.json``, read back from the file, against ``mesh``."""
+    with tempfile.TemporaryDirectory() as out:
+        report = write_design(pipe, out, 300.0)
+        with open(f"{out}/pattern.json") as f:
+            data = json.load(f)
+    return report, check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
 
 
 def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slide: str = "auto",
@@ -63,11 +73,7 @@ def run(surface: str, pattern: str, lines: int, n_vertices: int, seed: int, slid
         except smocknb.SmockError as e:
             return {"surface": surface, "pattern": pattern, "error": str(e)}
     dt = time.perf_counter() - t0
-    with tempfile.TemporaryDirectory() as out:
-        report = write_design(pipe, out, 300.0)
-        with open(f"{out}/pattern.json") as f:
-            data = json.load(f)
-    chk = check_pattern(data, mesh.V, mesh.F, mm_per_unit=report["mm_per_unit"])
+    report, chk = checked_files(pipe, mesh)
     opt = pipe.optimize
     E = np.array([h.E_shape for h in opt.history])
     tail = E[len(E) // 2:]

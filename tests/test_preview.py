@@ -163,24 +163,33 @@ def test_preview_html_draws_in_a_real_browser(tmp_path):
     assert drawn.mean() > 0.05, drawn.mean()
 
 
+def _uneven_sheet(seed: int, n: int, stretch: tuple[float, float], wave: tuple[float, int, int], shrink: float,
+                  n_first: int, lift: float) -> tuple[np.ndarray, ...]:
+    """A Delaunay sheet of ``n`` random points (stretched), its hull held, and a start: the sheet waved in z
+    (amplitude, x and y frequencies), the hull shrunk, ``n_first`` interior points lifted (the first-iteration
+    hints). Returns P (n, 2), T (t, 3), hull, first, X0 (n, 3)."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(-1, 1, size=(n, 2)) * np.asarray(stretch)
+    tri = Delaunay(P)
+    hull = np.unique(tri.convex_hull)
+    X0 = np.pad(P, ((0, 0), (0, 1)))
+    X0[:, 2] = wave[0] * np.sin(wave[1] * X0[:, 0]) * np.cos(wave[2] * X0[:, 1])
+    X0[hull, :2] *= shrink
+    first = rng.choice(np.setdiff1d(np.arange(n), hull), n_first, replace=False)
+    X0[first, 2] += lift
+    return P, tri.simplices, hull, first, X0
+
+
 def test_arap_energy_decreases_monotonically_on_an_uneven_mesh():
     """Per-face rotations make every local step exact, so the energy cannot rise even where cotangent
     weights are negative (obtuse, stretched triangles of an uneven triangulation)."""
-    from scipy.spatial import Delaunay
 
     from smocknb.geometry.arap import cotangent_weights
 
-    rng = np.random.default_rng(1)
-    P = rng.uniform(-1, 1, size=(400, 2)) * [3.0, 1.0]
-    tri = Delaunay(P)
-    T = tri.simplices
+    P, T, hull, first, X0 = _uneven_sheet(1, 400, (3.0, 1.0), (0.3, 2, 3), 0.8, 10, 0.5)
     assert (cotangent_weights(np.pad(P, ((0, 0), (0, 1))), T) < 0).sum() > 100
-    hull = np.unique(tri.convex_hull)
-    X0 = np.pad(P, ((0, 0), (0, 1)))
-    X0[:, 2] = 0.3 * np.sin(2 * X0[:, 0]) * np.cos(3 * X0[:, 1])
-    X0[hull, :2] *= 0.8
-    first = rng.choice(np.setdiff1d(np.arange(len(P)), hull), 10, replace=False)
-    X0[first, 2] += 0.5
     _X, rep = ARAP(P, T, fixed=hull, first_fixed=first).solve(X0, iterations=30, tol=0)
     e = np.array(rep.energies)
     assert len(e) == 30 and np.all(np.diff(e) <= 1e-12 * e[:-1])
@@ -410,18 +419,7 @@ def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
     """The hinted first system is solved by CG to a relative residual of 1e-6 only (its solution starts the
     next local step): after the iterations the result is that of the same ARAP with that system solved to
     1e-10, and the loose solve stops in fewer CG iterations."""
-    from scipy.spatial import Delaunay
-
-    rng = np.random.default_rng(3)
-    P = rng.uniform(-1, 1, size=(600, 2))
-    tri = Delaunay(P)
-    T = tri.simplices
-    hull = np.unique(tri.convex_hull)
-    X0 = np.pad(P, ((0, 0), (0, 1)))
-    X0[:, 2] = 0.2 * np.sin(3 * X0[:, 0]) * np.cos(2 * X0[:, 1])
-    X0[hull, :2] *= 0.85
-    first = rng.choice(np.setdiff1d(np.arange(len(P)), hull), 25, replace=False)
-    X0[first, 2] += 0.3
+    P, T, hull, first, X0 = _uneven_sheet(3, 600, (1.0, 1.0), (0.2, 3, 2), 0.85, 25, 0.3)
     runs = []
     for rtol in (None, 1e-10):
         a = ARAP(P, T, fixed=hull, first_fixed=first)

@@ -348,9 +348,12 @@ def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_sew(tmp_path):
     from smocknb.validity import check_seamless_pattern
 
     p = _small_torus_design()
-    # without the split one piece holds two overlapping underlay faces
+    # without the splits one piece holds two overlapping underlay faces (the negative cones' split alone
+    # separates them on this torus since it also cuts fans with a part of 2π; split_overlaps is the general net)
     ref = pattern_reference(p.closing.pattern)
-    cut0 = split_negative_cones(cut_yc(np.asarray(p.field.yc.F, dtype=np.int64), ref))
+    cut0 = cut_yc(np.asarray(p.field.yc.F, dtype=np.int64), ref)
+    assert any(c.m > c.N for c in cut0.cones)
+    assert split_negative_cones(cut0).seam.sum() > cut0.seam.sum()
     xo0 = open_tangram(cut0, ref, closed_tangram(cut0, ref))
     pairs = overlapping_faces(xo0.X, xo0.underlay)
     fp0 = pieces(cut0)
@@ -361,7 +364,7 @@ def test_an_opening_that_lies_on_itself_is_split_into_pieces_that_sew(tmp_path):
     assert not np.any(fp1[pairs[:, 0]] == fp1[pairs[:, 1]])
     assert np.all(cut1.seam >= cut0.seam) and cut1.seam.sum() > cut0.seam.sum()
     assert np.all(cut1.rotation[cut1.seam & ~cut0.seam] == 0)
-    assert p.cut.n_pieces == int(fp1.max()) + 1 > int(fp0.max()) + 1
+    assert int(fp1.max()) > int(fp0.max()) and p.cut.n_pieces > 1
     # the design sews: converged, and the file alone passes the independent check
     opt = p.optimize
     assert opt.E_shape < 1e-4 and opt.converged, opt
