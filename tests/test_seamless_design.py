@@ -381,6 +381,7 @@ def test_an_opening_that_the_split_cannot_flatten_is_refused_before_optimizing(m
     import smocknb.stages.seamless_cut as sc
 
     monkeypatch.setattr(sc, "split_overlaps", lambda cut, pairs: cut)  # a split that separates nothing
+    monkeypatch.setattr(sc, "split_negative_cones", lambda cut: cut)  # (which alone separates this torus's)
     p = Pipeline(mesh=_small_torus(), pattern="resch_3", field__lines=100)
     with pytest.raises(MeshError, match=r"still lies on itself after splitting.*covered twice.*try another --lines") \
             as e:
