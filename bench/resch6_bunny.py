@@ -28,7 +28,6 @@ ROOT = Path(__file__).resolve().parents[1]
 from smocknb.mesh import load_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 from smocknb.seamless.energy import seam_values  # noqa: E402
-from smocknb.seamless.pieces import _widest_part as WIDEST  # noqa: E402  (before --once-cut-split patches it)
 from smocknb.validity import segment_distance  # noqa: E402
 
 
@@ -70,28 +69,14 @@ def once_cut_split() -> None:
     """Make ``split_negative_cones`` leave every fan that the cut enters more than once as it is."""
     from smocknb.seamless import pieces
 
-    widest = pieces._widest_part
-
-    def only_once(cut_at: np.ndarray, m: int) -> tuple[int, int]:
-        return widest(cut_at, m) if len(cut_at) <= 1 else (0, 0)
-
-    pieces._widest_part = only_once  # type: ignore[assignment]
+    pieces.RECUT_WIDE_FANS = False
 
 
 def wide_fans(c: Any) -> int:
-    """Negative cones of the cut ``Y^c`` ``c`` whose fan has a part of the regular valence or more between two
-    cut edges (laid flat, that part's two cut sides lie on one ray)."""
-    from smocknb.seamless.pieces import _edge_of_he, _regular_valence
+    """Negative cones of the cut ``Y^c`` ``c`` whose fan keeps a part of 2π or more between two cut edges."""
+    from smocknb.seamless.pieces import wide_negative_fans
 
-    e = _edge_of_he(c)
-    fans, count = c.fans, 0
-    for cone in c.cones:
-        if cone.m <= cone.N:
-            continue
-        j = int(np.flatnonzero(fans.cycle & (fans.vertex == cone.vertex))[0])
-        ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
-        count += WIDEST(np.flatnonzero(c.seam[e[ring]]), len(ring))[1] >= _regular_valence(c)
-    return count
+    return wide_negative_fans(c)
 
 
 def optimized(p: Pipeline) -> None:

@@ -349,33 +349,33 @@ def test_a_heptagon_cut_twice_with_a_part_of_two_pi_is_cut_again(fref):
     sides lie on one ray and the optimizer can only cross them. The split cuts that part too, and the
     opened pieces hold no overlapping faces."""
     from smocknb.seamless.cut import cut_yc
-    from smocknb.seamless.pieces import _widest_part, _with_seam, lattice_ray, pieces, split_negative_cones
+    from smocknb.seamless.pieces import (
+        _edge_of_he,
+        _with_seam,
+        cone_fan,
+        lattice_ray,
+        pieces,
+        split_negative_cones,
+        wide_negative_fans,
+    )
     from smocknb.seamless.resch6 import open_dual
     from smocknb.stages.seamless_dual import overlapping_anchors
 
     F = wedge_cone(7, 4)
     cut0 = cut_yc(F, fref)
     (cone,) = [c for c in cut0.cones if c.m == 7]
-    fans = cut0.fans
-    j = int(np.flatnonzero(fans.cycle & (fans.vertex == cone.vertex))[0])
-    ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
-    edge_of = {int(h): e for e, h in enumerate(cut0.edge_h)} | {int(cut0.he.twin[h]): e
-                                                               for e, h in enumerate(cut0.edge_h)}
-
-    def widest(cut):
-        return _widest_part(np.flatnonzero([cut.seam[edge_of[int(h)]] for h in ring]), len(ring))[1]
-
-    (at,) = np.flatnonzero([cut0.seam[edge_of[int(h)]] for h in ring])
+    ring = cone_fan(cut0, cone.vertex)
+    (at,) = np.flatnonzero(cut0.seam[_edge_of_he(cut0)[ring]])  # cut once, to the rim
     seam = cut0.seam.copy()
     on_cut = np.zeros(int(F.max()) + 1, dtype=bool)
     on_cut[cut0.edges[cut0.seam].ravel()] = True
     on_cut[cut0.he.origin[cut0.he.twin < 0]] = True
     lattice_ray(cut0, int(ring[(at + 1) % len(ring)]), seam, on_cut, len(F))  # the neighbouring edge too
     twice = _with_seam(cut0, seam)
-    assert widest(twice) == 6  # parts of 1 and 6 triangles
+    assert wide_negative_fans(twice) == 1  # parts of 1 and 6 triangles
     split = split_negative_cones(twice)
     assert (split.seam | ~twice.seam).all() and split.seam.sum() > twice.seam.sum()  # only cuts added
-    assert widest(split) < 6
+    assert wide_negative_fans(split) == 0
     xc = dual_tangram(F, fref)
     fp = pieces(split)
     assert len(np.unique(fp)) == 3

@@ -32,11 +32,15 @@ from .cut import CutYc
 from .opened import OpenTangram
 from .reference import lattice_basis
 
+# whether a fan that the cut already enters more than once is cut again where one part still spans 2π (False:
+# the earlier rule, kept for bench/resch6_bunny.py --once-cut-split, which shows the fans that rule left)
+RECUT_WIDE_FANS = True
+
 
 def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     """``cut`` with one more cut (a lattice ray) from every cone of negative index whose fan has a part of
     ``2π`` or more between the cut edges there (the fan's regular number of faces or more)."""
-    he, fans = cut.he, cut.fans
+    he = cut.he
     n = int(cut.F.max()) + 1
     on_cut = np.zeros(n, dtype=bool)
     on_cut[cut.edges[cut.seam].ravel()] = True
@@ -48,10 +52,10 @@ def split_negative_cones(cut: CutYc, max_steps: int | None = None) -> CutYc:
     for c in cut.cones:
         if c.m <= c.N:
             continue
-        j = int(np.flatnonzero(fans.cycle & (fans.vertex == c.vertex))[0])
-        ring = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
-        start, size = _widest_part(np.flatnonzero(seam[edge_of_he[ring]]), len(ring))
-        if size < regular:
+        ring = cone_fan(cut, c.vertex)
+        cut_at = np.flatnonzero(seam[edge_of_he[ring]])
+        start, size = _widest_part(cut_at, len(ring))
+        if size < regular or (len(cut_at) > 1 and not RECUT_WIDE_FANS):
             continue  # every part of the fan spans less than 2π: no piece lies on itself here
         if size == len(ring):  # cut once: the ray half-way round
             lattice_ray(cut, int(ring[(start + size // 2) % len(ring)]), seam, on_cut, steps)
@@ -98,6 +102,21 @@ def lattice_ray(cut: CutYc, h: int, seam: np.ndarray, on_cut: np.ndarray, max_st
         out = fans.he[fans.ptr[j]:fans.ptr[j + 1]]
         back = int(np.flatnonzero(out == he.twin[h])[0])  # the edge we came in by, as an outgoing one
         h = int(out[(back + regular // 2) % regular])
+
+
+def cone_fan(cut: CutYc, vertex: int) -> np.ndarray:
+    """The outgoing half-edges (counter-clockwise) of the closed fan around the interior vertex ``vertex``."""
+    fans = cut.fans
+    j = int(np.flatnonzero(fans.cycle & (fans.vertex == vertex))[0])
+    return fans.he[fans.ptr[j]:fans.ptr[j + 1]]
+
+
+def wide_negative_fans(cut: CutYc) -> int:
+    """Cones of negative index whose fan keeps a part of 2π or more between two cut edges (laid flat, that
+    part's two cut sides lie on one ray): what :func:`split_negative_cones` leaves none of."""
+    e = _edge_of_he(cut)
+    rings = [cone_fan(cut, c.vertex) for c in cut.cones if c.m > c.N]
+    return sum(_widest_part(np.flatnonzero(cut.seam[e[r]]), len(r))[1] >= _regular_valence(cut) for r in rings)
 
 
 def _regular_valence(cut: CutYc) -> int:
