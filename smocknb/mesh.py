@@ -75,15 +75,17 @@ class Mesh:
     def edges(self) -> np.ndarray:
         """(e, 2) int64 — unique undirected edges, sorted."""
         E = np.sort(self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        return np.unique(E, axis=0)
+        n = len(self.V)
+        u = np.unique(_pair_key(E, n))
+        return np.stack([u // n, u % n], axis=1)
 
     @cached_property
     def boundary_edges(self) -> np.ndarray:
         """(b, 2) int64 — directed boundary edges (as they appear in their face)."""
         H = self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-        key = np.sort(H, axis=1)
-        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        return H[cnt[inv.ravel()] == 1]
+        key = _pair_key(np.sort(H, axis=1), len(self.V))
+        _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        return H[cnt[inv] == 1]
 
     @cached_property
     def boundary_loops(self) -> list[np.ndarray]:
@@ -207,7 +209,10 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
     F = F[~bad]
     # duplicate faces (same vertex set)
     key = np.sort(F, axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))  # stable: a face before its later duplicates
+    sk = key[order]
+    new = np.r_[True, (sk[1:] != sk[:-1]).any(axis=1)] if len(sk) else np.zeros(0, dtype=bool)
+    first = order[new]  # the first face of every vertex set
     report["duplicate_faces_removed"] = len(F) - len(first)
     F = F[np.sort(first)]
     if len(F) < MIN_FACES:
@@ -248,6 +253,13 @@ def _check_outliers(V: np.ndarray, F: np.ndarray, name: str) -> None:
                         f"{MAX_EXTENT_PER_EDGE:g}); remove the stray vertex or its faces.")
 
 
+def _pair_key(E: np.ndarray, n: int) -> np.ndarray:
+    """(k,) int64 — one integer per row of ``E`` (k, 2) over ``[0, n)``, ordered as the rows are
+    lexicographically: a 1D ``np.unique`` of it replaces the row-wise one (``axis=0``, which sorts rows as
+    structured records and took most of a mesh's loading and topology check)."""
+    return E[:, 0].astype(np.int64) * n + E[:, 1]
+
+
 def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
     m = len(F)
     rows = np.repeat(np.arange(m), 3)
@@ -258,15 +270,13 @@ def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
 
 def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    key = np.sort(H, axis=1)
-    uk, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
+    uk, inv, cnt = np.unique(_pair_key(np.sort(H, axis=1), n), return_inverse=True, return_counts=True)
     if (cnt > 2).any():
-        e = uk[np.argmax(cnt)]
+        e = divmod(int(uk[np.argmax(cnt)]), n)
         raise MeshError(f"{name}: non-manifold edge ({e[0]}, {e[1]}) is shared by {cnt.max()} faces; repair the "
                         "mesh (e.g. remove the extra faces) before smocking it.")
     # orientation: an interior edge must appear once in each direction
-    _, dcnt = np.unique(H, axis=0, return_counts=True)
+    _, dcnt = np.unique(_pair_key(H, n), return_counts=True)
     if (dcnt > 1).any():
         raise MeshError(f"{name}: faces are not consistently oriented ({int((dcnt > 1).sum())} edges traversed "
                         "twice in the same direction); fix the winding, e.g. trimesh.repair.fix_winding.")
@@ -289,8 +299,8 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * len(F), 3 * len(F)))
     _, lab = connected_components(G, directed=False)
     verts = F.ravel()
-    pairs = np.unique(np.stack([verts, lab], axis=1), axis=0)
-    fans = np.bincount(pairs[:, 0], minlength=n)
+    n_lab = int(lab.max(initial=0)) + 1
+    fans = np.bincount(np.unique(verts.astype(np.int64) * n_lab + lab) // n_lab, minlength=n)
     if (fans > 1).any():
         v = int(np.argmax(fans))
         raise MeshError(f"{name}: non-manifold vertex {v} joins {fans.max()} separate fans of faces; split it or "
