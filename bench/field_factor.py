@@ -1,6 +1,6 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives | --cg]
+    python bench/field_factor.py [--runs 5] [--alternatives | --cg | --panels]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -18,6 +18,10 @@ slowly) against the Lanczos solve alone.
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
 interleaved, with the counts and the largest difference of the parameterizations.
+
+``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
+the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
+interleaved, with the largest differences of the parameterization and of Y_closed.
 """
 
 from __future__ import annotations
@@ -176,15 +180,53 @@ def cg_rounds(meshes: list[Mesh], runs: int) -> None:
               flush=True)
 
 
+def panels(meshes: list[Mesh], runs: int) -> None:
+    """``compute_field`` (disk, translational) with ``gf.SUPERLU_PANELS`` against SuperLU's defaults."""
+    import smocknb
+    from smocknb.stages.field import compute_field
+
+    print(f"\n| mesh | faces | SuperLU defaults CPU ms | {gf.SUPERLU_PANELS} CPU ms | ratio | max Δuv / extent | "
+          "max ΔY_closed / extent |")
+    print("|---|---|---|---|---|---|---|")
+    own = dict(gf.SUPERLU_PANELS)
+    for mesh in meshes:
+        pipe = smocknb.Pipeline(mesh=mesh, pattern="arrow", field__lines=241).run(until="closing")
+        inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
+        prm = pipe.params("field")
+        t: dict[str, list[float]] = {"default": [], "panels": []}
+        out: dict[str, Any] = {}
+        for _ in range(runs):
+            for key, opts in (("default", {}), ("panels", own)):
+                gf.SUPERLU_PANELS = opts
+                c = time.process_time()
+                out[key] = compute_field(inputs, prm)
+                t[key].append(time.process_time() - c)
+        gf.SUPERLU_PANELS = own
+        r0, r1 = out["default"], out["panels"]
+        ext = float(np.ptp(mesh.V, axis=0).max())
+        dy = np.abs(np.where(r0.keep[..., None], r1.line_xyz - r0.line_xyz, 0.0)).max() / ext
+        same = bool(np.array_equal(r0.keep, r1.keep))
+        a, b = statistics.median(t["default"]), statistics.median(t["panels"])
+        print(f"| {mesh.name} | {len(mesh.F)} | {1e3 * a:.1f} | {1e3 * b:.1f} | {b / a:.2f} | "
+              f"{np.abs(r1.uv - r0.uv).max() / np.ptp(r0.uv):.1e} | {dy:.1e}{'' if same else ' (other lines kept)'} |",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
     ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
+    ap.add_argument("--panels", action="store_true", help="the field stage with SUPERLU_PANELS against SuperLU's "
+                    "default panel and supernode sizes")
     args = ap.parse_args()
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
+    if args.panels:
+        panels(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     if args.cg:
         cg_rounds(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell", "monkey_saddle")], args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

@@ -15,7 +15,6 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .lsq import spd_factor
 from .meshops import interior_edges
 
 
@@ -207,7 +206,7 @@ class Poisson:
         n = L.shape[0]
         keep = np.arange(1, n)
         self.keep = keep
-        self.lu = spd_factor(L[keep][:, keep])
+        self.lu = field_factor(L[keep][:, keep])
         self.n = n
         self.m = m
 
@@ -220,6 +219,24 @@ class Poisson:
         out = np.zeros((self.n, Xs.shape[1]))
         out[self.keep] = self.lu.solve(np.ascontiguousarray(rhs[self.keep]))
         return out[:, 0] if single else out
+
+
+# SuperLU's panel width and relaxed-supernode size for the field's factors (Alg. 2's smoothing systems on the
+# dual graph of the faces, the Poisson system on the vertices): these factors are thin (a dozen nonzeros per
+# column of L): panels of 2 columns and no relaxed supernodes factor them faster than SuperLU's own sizes
+# (python bench/field_factor.py --panels times the whole field stage both ways), to round-off the same
+SUPERLU_PANELS: dict[str, int] = {"panel_size": 2, "relax": 1}
+
+
+def field_factor(A: sp.spmatrix, ordering: str = "MMD_AT_PLUS_A") -> Any:
+    """:func:`.lsq.spd_factor` (symmetric ordering, no pivoting; pivoting if that fails) with the field's
+    :data:`SUPERLU_PANELS`."""
+    A = sp.csc_matrix(A)
+    try:
+        return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True, "DiagPivotThresh": 0.0},
+                         **SUPERLU_PANELS)
+    except RuntimeError:
+        return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True}, **SUPERLU_PANELS)
 
 
 class ShiftedFactors:
@@ -249,12 +266,12 @@ class ShiftedFactors:
             # the pattern of S with every diagonal slot present (the M term lives there)
             P = sp.csc_matrix(S, dtype=np.complex128) + sp.identity(m, dtype=np.complex128, format="csc")
             P.sort_indices()
-            order = spd_factor(P).perm_c  # column i of P goes to position perm_c[i]
+            order = field_factor(P).perm_c  # column i of P goes to position perm_c[i]
         else:  # the same pattern (M fills every diagonal slot), the ordering of the same minimum degree
             P = (first[0] * sp.csc_matrix(S, dtype=np.complex128) + sp.diags(first[1] * M.astype(np.complex128))
                  ).tocsc()
             P.sort_indices()
-            lu0 = spd_factor(P)
+            lu0 = field_factor(P)
             order = lu0.perm_c
             self._first = ((float(first[0]), float(first[1])), lu0)
         self.old = np.argsort(order)  # (m,) new position -> old index
@@ -285,15 +302,7 @@ class ShiftedFactors:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
         if self._first is not None and self._first[0] == (float(a), float(b)):
             return _Solve(self._first[1])
-        A = self.matrix(a, b)
-        # panels of 4 columns instead of SuperLU's 10: these factors are thin, and the smaller panel was
-        # measured faster on 3.6K-16K faces (bench/field_factor.py times the whole loop), to round-off the same
-        try:
-            lu = spla.splu(A, permc_spec="NATURAL", panel_size=4,
-                           options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
-        except RuntimeError:  # pragma: no cover - a S + b M is positive definite; pivot if rounding says not
-            lu = spla.splu(A, permc_spec="NATURAL", panel_size=4, options={"SymmetricMode": True})
-        return _PermutedSolve(lu, self.old)
+        return _PermutedSolve(field_factor(self.matrix(a, b), "NATURAL"), self.old)
 
 
 def shifted_factors(fr: FaceFrames, D: sp.csr_matrix | None = None) -> ShiftedFactors:
