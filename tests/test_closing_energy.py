@@ -67,9 +67,18 @@ def test_fast_values_equal_the_residuals_and_jacobian(name, eta, finite):
     rng = np.random.default_rng(3)
     z = system.pack(tg.X_open + 0.05 * rng.normal(size=tg.X_open.shape), tg.periods)
     rows, cols, const = system._structure(eta)
-    r, vals = system._values(z, eta, const)
+    gvals = np.array([1.0, 1.0, -0.6, 0.8, 0.6, -0.8])
+    fun = system._evaluator(eta, const, (0, 1, 0.25, -0.5, 0.8, 0.6), gvals)
+    r_all, v_all = fun(z)
+    r, vals = r_all[:-3], v_all[: -len(gvals)]
     r_ref, J = system.residuals(z, eta)
     np.testing.assert_array_equal(r, r_ref)
     J_fast = np.zeros(J.shape)
     np.add.at(J_fast, (rows, cols), vals)
     np.testing.assert_allclose(J_fast, J.toarray(), rtol=0, atol=1e-15)
+    # the gauge rows: vertex 0 held at p, vertex 1 on the ray from it along q
+    np.testing.assert_array_equal(v_all[-len(gvals):], gvals)
+    x0, x1 = z[0:2], z[2:4]
+    np.testing.assert_allclose(r_all[-3:], [x0[0] - 0.25, x0[1] + 0.5,
+                                            0.8 * (x1[1] - x0[1]) - 0.6 * (x1[0] - x0[0])], rtol=0, atol=1e-15)
+    assert fun(z)[0] is not fun(z)[0]  # fresh arrays per call: the solver keeps the accepted ones

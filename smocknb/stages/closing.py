@@ -16,6 +16,7 @@ never imposed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -107,7 +108,7 @@ class _System:
         self.ws = np.sqrt(alpha_stitch)
         self.n_z = 2 * self.n + (4 if self.periodic else 0)
         self._structures: dict[bool, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
-        # all lifted edges in one pass (rigid, then stitching) for :meth:`_values`; ``_take[key]`` puts the
+        # all lifted edges in one pass (rigid, then stitching) for :meth:`_evaluator`; ``_take[key]`` puts the
         # (4 | 8, e) block of their Jacobian values into the order of :meth:`_structure`
         self.ei = np.concatenate([self.ri, self.si])
         self.ej = np.concatenate([self.rj, self.sj])
@@ -185,19 +186,6 @@ class _System:
             self._structures[key] = (np.concatenate([a, a2]), np.concatenate([b, b2]), const)
         return self._structures[key]
 
-    def _unit_values(self, d: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lengths (e,) and the Jacobian values of :func:`length_jacobian` (same order) of lifted edges ``d``."""
-        L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        uT = d.T / np.maximum(L, 1e-300)
-        e = len(L)
-        # one (4 | 8, e) block in the order of length_jacobian: u, −u, then s_k u_c for k, c in 0, 1
-        out = np.empty((8 if self.periodic else 4, e))
-        out[0:2] = uT
-        np.negative(uT, out=out[2:4])
-        if self.periodic:
-            np.multiply(s.T[:, None, :], uT[None, :, :], out=out[4:8].reshape(2, 2, e))
-        return L, out.reshape(-1)
-
     def _taken(self, key: bool) -> tuple[np.ndarray, np.ndarray]:
         """(positions, weights): the Jacobian values of :meth:`_structure` are ``block.ravel()[positions] ·
         weights`` for the (4 | 8, e) block of all lifted edges (rigid, then stitching); at ``η = 0`` only the
@@ -211,23 +199,70 @@ class _System:
             self._take[key] = (np.concatenate(pos), np.concatenate(w))
         return self._take[key]
 
-    def _values(self, z: np.ndarray, eta: float, const: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals of Eq. (1) and the Jacobian values at :meth:`_structure` (the residuals of ``residuals``).
+    def _evaluator(self, eta: float, const: np.ndarray | None, gauge: tuple[int, int, float, float, float, float],
+                   gvals: np.ndarray) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """``fun(z)`` for :func:`levenberg_marquardt_fixed`: the residuals of Eq. (1) and the Jacobian values at
+        :meth:`_structure`, then the three gauge rows of :meth:`solve` (``gauge``: vertices ``a``, ``b``, the
+        position ``p`` of ``a``, the direction ``q`` from ``a`` to ``b``; ``gvals`` their Jacobian values).
 
-        Rigid and stitching edges in one vectorised pass (the closing's systems are small, so the number of
-        array operations is its cost); every value is computed by the same operations as
-        :meth:`_unit_values` on each block, so the result is bit for bit that of two passes."""
-        X, T = self._xt(z)
-        nr = len(self.ri)
-        d = edge_vectors(X, T, self.ei, self.ej, self.es)
-        L, v = self._unit_values(d, self.es)
+        Rigid and stitching edges in one vectorised pass, written into the returned arrays in place: the
+        closing's systems are small (tens of unknowns), so the number of array operations is its cost. Every
+        value is computed by the same floating-point operations as :meth:`residuals` (subtraction of the target
+        length, then the weight; the Jacobian as :func:`length_jacobian`'s), so the solves are bit for bit those
+        of separate rigid and stitching passes."""
+        nr, e, n2 = len(self.ri), len(self.ei), 2 * self.n
+        ei, ej, es = self.ei, self.ej, self.es
+        periodic = self.periodic
+        T_fixed = None if periodic else self.tg.periods / self.unit
+        k = 8 if periodic else 4
+        sT = es.T[:, None, :]
         pos, w = self._taken(eta > 0)
-        vals = v[pos] * w
+        weighted = not (self.wr == 1.0 and self.ws == 1.0)
         if eta > 0:
-            r = np.concatenate([self.wr * (L[:nr] - self.rl), self.ws * (L[nr:] - eta * self.sl)])
-            return r, vals
-        assert const is not None
-        return np.concatenate([self.wr * (L[:nr] - self.rl), self.ws * d[nr:].ravel()]), np.concatenate([vals, const])
+            target = np.concatenate([self.rl, eta * self.sl])
+            n_r = e
+            w_r = np.concatenate([np.full(nr, self.wr), np.full(e - nr, self.ws)])
+        else:
+            assert const is not None
+            target = self.rl
+            n_r = nr + 2 * (e - nr)
+            w_r = np.concatenate([np.full(nr, self.wr), np.full(n_r - nr, self.ws)])
+        n_pos = len(pos)
+        n_v = n_pos + (0 if const is None else len(const)) + len(gvals)
+        a, b, p0, p1, q0, q1 = gauge
+        a0, a1, b0, b1 = 2 * a, 2 * a + 1, 2 * b, 2 * b + 1
+
+        def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            X = z[:n2].reshape(-1, 2)
+            T = z[n2:].reshape(2, 2) if periodic else T_fixed
+            d = X[ej] + es @ T - X[ei]
+            L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+            uT = d.T / np.maximum(L, 1e-300)
+            blk = np.empty((k, e))  # the values of length_jacobian: u, −u, then s_k u_c for k, c in 0, 1
+            blk[0:2] = uT
+            np.negative(uT, out=blk[2:4])
+            if periodic:
+                np.multiply(sT, uT[None, :, :], out=blk[4:8].reshape(2, 2, e))
+            r = np.empty(n_r + 3)
+            if eta > 0:
+                np.subtract(L, target, out=r[:e])
+            else:
+                np.subtract(L[:nr], target, out=r[:nr])
+                r[nr:n_r] = d[nr:].ravel()
+            if weighted:
+                r[:n_r] *= w_r
+            za0, za1 = float(z[a0]), float(z[a1])
+            r[n_r:] = (za0 - p0, za1 - p1, q0 * (float(z[b1]) - za1) - q1 * (float(z[b0]) - za0))
+            v = np.empty(n_v)
+            np.take(blk.reshape(-1), pos, out=v[:n_pos])
+            if weighted:
+                v[:n_pos] *= w
+            if const is not None:
+                v[n_pos:n_v - len(gvals)] = const
+            v[n_v - len(gvals):] = gvals
+            return r, v
+
+        return fun
 
     def solve(self, z0: np.ndarray, eta: float, max_iterations: int,
               stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None,
@@ -258,14 +293,7 @@ class _System:
         cols = np.concatenate([cols0, [2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]])
         gvals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
 
-        a0, a1, b0, b1 = 2 * a, 2 * a + 1, 2 * b, 2 * b + 1
-        p0, p1, q0, q1 = float(pa[0]), float(pa[1]), float(q[0]), float(q[1])
-
-        def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            r, v = self._values(z, eta, const)
-            za0, za1 = float(z[a0]), float(z[a1])
-            g = [za0 - p0, za1 - p1, q0 * (float(z[b1]) - za1) - q1 * (float(z[b0]) - za0)]
-            return np.concatenate([r, g]), np.concatenate([v, gvals])
+        fun = self._evaluator(eta, const, (a, b, float(pa[0]), float(pa[1]), float(q[0]), float(q[1])), gvals)
 
         floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
         pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
