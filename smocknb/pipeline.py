@@ -147,22 +147,33 @@ class Pipeline:
     # ------------------------------------------------------------------ cache and status
     def fingerprint(self, stage: str) -> str:
         """Content fingerprint of a stage's inputs: its parameters, the pattern/mesh, upstream fingerprints."""
+        return self._fingerprint(stage, {})
+
+    def _fingerprint(self, stage: str, memo: dict[str, str]) -> str:
+        """:meth:`fingerprint`, each upstream stage's computed once and kept in ``memo``: :meth:`run` and
+        :meth:`status` share one over all their stages (each stage's own recursion made 25 fingerprints for the
+        preview's 6)."""
+        hit = memo.get(stage)
+        if hit is not None:
+            return hit
         spec = self._spec(stage)
-        up = [self.fingerprint(n) for n in spec.needs]
+        up = [self._fingerprint(n, memo) for n in spec.needs]
         src: dict[str, str | None] = {"pattern": self.pattern.fingerprint} if stage == "closing" else {}
         if stage == "field":
             src = {"mesh": self.target().fingerprint if self.mesh is not None else None}
-        return _fp([stage, dict(self.params(stage)), src, up])
+        memo[stage] = fp = _fp([stage, dict(self.params(stage)), src, up])
+        return fp
 
     def status(self) -> dict[str, str]:
         """Per stage: 'ready' (cached result is current), 'stopped' (current inputs, but the run was ended early
         by the caller: ``run`` and ``iterate_optimize`` go on from its last iterate), 'stale' (inputs changed)
         or 'missing'."""
         out = {}
+        memo: dict[str, str] = {}
         for s in self.stages:
             if s.name not in self._cache:
                 out[s.name] = "missing"
-            elif self._cache[s.name][0] != self.fingerprint(s.name):
+            elif self._cache[s.name][0] != self._fingerprint(s.name, memo):
                 out[s.name] = "stale"
             else:
                 out[s.name] = "stopped" if _stopped(self._cache[s.name][1]) else "ready"
@@ -223,9 +234,12 @@ class Pipeline:
         ``progress(stage, step, value)``, if given, is called by long stages (optimize per outer iteration
         with E_shape, preview per ARAP iteration with the energy)."""
         order = self.check(until)
+        # one fingerprint per stage for the whole run: a result is filed under the inputs it was made from, even
+        # when a progress callback changes an upstream parameter mid-run (its downstream results are then stale)
+        memo: dict[str, str] = {}
         for name in order:
             spec = self._spec(name)
-            fp = self.fingerprint(name)
+            fp = self._fingerprint(name, memo)
             hit = self._cache.get(name)
             if hit is not None and hit[0] == fp and not force and not _stopped(hit[1]):
                 continue

@@ -128,3 +128,43 @@ def test_pipeline_survives_pickle_and_deepcopy():
         assert q.cut.n_lines == p.cut.n_lines
         q.set_params(closing__eta=0.5)  # the copy's parameters are its own
         assert q.status()["closing"] == "stale" and p.status()["closing"] == "ready"
+
+
+def test_one_run_fingerprints_each_stage_once(monkeypatch):
+    """A run computes every stage's fingerprint once (the preview's used to recompute its upstream ones 25
+    times) and caches each result under the fingerprint ``fingerprint()`` gives."""
+    import smocknb.pipeline as pipeline_module
+
+    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, preview__subdivisions=0)
+    calls = []
+    own = pipeline_module._fp
+    monkeypatch.setattr(pipeline_module, "_fp", lambda obj: calls.append(obj[0]) or own(obj))
+    p.run(until="preview")
+    assert sorted(calls) == sorted(STAGE_NAMES)
+    monkeypatch.setattr(pipeline_module, "_fp", own)
+    assert all(p._cache[s][0] == p.fingerprint(s) for s in STAGE_NAMES)
+    assert set(p.status().values()) == {"ready"}
+
+
+def test_parameters_changed_during_a_run_leave_no_result_filed_as_current_for_other_inputs():
+    """A progress callback that changes parameters mid-run: a later stage's parameter is used by that stage
+    (cached as current); an earlier stage's makes it and every result built on its old value stale."""
+    p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, preview__subdivisions=0)
+
+    def progress(stage, step, value):
+        if stage == "optimize" and p.params("preview").iterations != 3:
+            p.set_params(preview__iterations=3)
+
+    p.run(until="preview", progress=progress)
+    assert p._cache["preview"][0] == p.fingerprint("preview")
+    assert set(p.status().values()) == {"ready"}
+
+    q = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, preview__subdivisions=0)
+
+    def upstream(stage, step, value):
+        if stage == "optimize" and q.params("field").rotation != 10.0:
+            q.set_params(field__rotation=10.0)
+
+    q.run(until="preview", progress=upstream)
+    assert q.status() == {"closing": "ready", "field": "stale", "cut": "stale", "open": "stale",
+                          "optimize": "stale", "preview": "stale"}
