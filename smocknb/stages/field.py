@@ -29,7 +29,6 @@ from ..geometry.field import (
 from ..geometry.locate import TriangleLocator
 from ..geometry.meshops import triangle_areas
 from ..mesh import Mesh
-from ..seamless.openings import normalize_openings
 from .base import Param, Params, ResultDisplay
 
 PARAMS = (
@@ -63,8 +62,16 @@ PARAMS = (
     Param("open_around", "", "Rotational patterns: parts left unsmocked around given points, each "
           "'X,Y,Z:fraction=F' (F of the area nearest the point) or 'X,Y,Z:radius=R' (mesh units; X,Y,Z may be "
           "'top' or 'bottom'), joined by ';'; a list of {'at': (x, y, z), 'fraction'|'radius': value} works too.",
-          "text", parse=normalize_openings),
+          "text", parse=lambda value, key: _normalize_openings(value, key)),
 )
+
+
+def _normalize_openings(value: Any, key: str) -> str:
+    """:func:`smocknb.seamless.openings.normalize_openings`, imported when a value is given: the seamless
+    modules it brings (lattice meshes, charts, cuts) are not loaded for a translational design."""
+    from ..seamless.openings import normalize_openings
+
+    return normalize_openings(value, key)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
