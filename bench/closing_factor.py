@@ -15,8 +15,8 @@ prints median CPU seconds, the Levenberg–Marquardt iterations and whether the 
 equal.
 
 ``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
-seconds, iterations and a digest of the whole continuation path; run from two versions of the package
-(``PYTHONPATH=<checkout>``) in turn to compare them.
+seconds, iterations (in all and per continuation step) and a digest of the whole continuation path; run
+from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them.
 """
 
 from __future__ import annotations
@@ -86,8 +86,8 @@ def cells(runs: int = 7) -> None:
     import smocknb
 
     print(f"smocknb from {Path(smocknb.__file__).parent}")
-    print("| pattern | LM iterations | median CPU (s) | path digest |")
-    print("|---|---|---|---|")
+    print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | median CPU (s) | path digest |")
+    print("|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square"):
         pat = load_pattern(name)
         ts = []
@@ -97,7 +97,9 @@ def cells(runs: int = 7) -> None:
             ts.append(time.process_time() - t0)
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
                                        for c in res.path)).hexdigest()[:12]
-        print(f"| {name} | {sum(c.iterations for c in res.path)} | {np.median(ts):.4f} | {digest} |", flush=True)
+        steps = " ".join(str(c.iterations) for c in res.path[1:])
+        print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {np.median(ts):.4f} | {digest} |",
+              flush=True)
 
 
 def main() -> None:
