@@ -151,8 +151,8 @@ class Pipeline:
 
     def _fingerprint(self, stage: str, memo: dict[str, str]) -> str:
         """:meth:`fingerprint`, each upstream stage's computed once and kept in ``memo``: :meth:`run` and
-        :meth:`status` share one over all their stages (each stage's own recursion made 25 fingerprints for the
-        preview's 6)."""
+        :meth:`status` share one over all their stages (each stage's own recursion recomputed every upstream
+        fingerprint)."""
         hit = memo.get(stage)
         if hit is not None:
             return hit
