@@ -131,8 +131,8 @@ def test_pipeline_survives_pickle_and_deepcopy():
 
 
 def test_one_run_fingerprints_each_stage_once(monkeypatch):
-    """A run computes every stage's fingerprint once (the preview's used to recompute its upstream ones 25
-    times) and caches each result under the fingerprint ``fingerprint()`` gives."""
+    """A run computes every stage's fingerprint once (each stage's used to recompute all its upstream ones)
+    and caches each result under the fingerprint ``fingerprint()`` gives."""
     import smocknb.pipeline as pipeline_module
 
     p = Pipeline(mesh="builtin:flat", pattern="braid", field__lines=40, preview__subdivisions=0)
