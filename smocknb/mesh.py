@@ -77,7 +77,7 @@ class Mesh:
         E = np.sort(self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         n = len(self.V)
         u = np.unique(_pair_key(E, n))
-        return np.stack([u // n, u % n], axis=1)
+        return np.stack([u // n, u % n], axis=1).astype(E.dtype, copy=False)
 
     @cached_property
     def boundary_edges(self) -> np.ndarray:
