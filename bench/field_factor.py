@@ -102,7 +102,7 @@ def alternatives(meshes: list[Mesh], runs: int) -> None:
         for name, old in orders.items():
             Ap = A[old][:, old].tocsc()
             Ap.sort_indices()
-            t, lu = _cpu(lambda Ap=Ap: spla.splu(Ap, permc_spec="NATURAL", panel_size=4,
+            t, lu = _cpu(lambda Ap=Ap: spla.splu(Ap, permc_spec="NATURAL", **gf.SUPERLU_PANELS,
                                                  options={"SymmetricMode": True, "DiagPivotThresh": 0.0}), runs)
             print(f"| {mesh.name} | {len(mesh.F)} | {name} | {lu.L.nnz} | {1e3 * t:.1f} |", flush=True)
     print("\n| mesh | faces | factor of | CG iterations (rtol 1e-14) | CG CPU ms | one factorization CPU ms | "
