@@ -1,0 +1,198 @@
+"""Geometric nested dissection (smocknb.geometry.ordering) and the factorizations that use it."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.spatial import Delaunay
+
+from smocknb.geometry.ordering import (
+    PermutedFactor,
+    expand_blocks,
+    factor_fill,
+    matrix_order,
+    nested_dissection,
+)
+
+
+def _laplacian(n: int, E: np.ndarray, shift: float = 1e-3) -> sp.csc_matrix:
+    W = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
+    W = (W + W.T).tocsr()
+    W.data[:] = 1.0
+    return sp.csc_matrix(sp.diags(np.asarray(W.sum(axis=1)).ravel() + shift) - W)
+
+
+def _delaunay_edges(P: np.ndarray) -> np.ndarray:
+    T = Delaunay(P).simplices
+    E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    return np.unique(E, axis=0)
+
+
+def _uneven_points(n: int, seed: int = 0) -> np.ndarray:
+    """Random points much denser in one corner than elsewhere, in a stretched rectangle."""
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(size=(n, 2)) ** 3  # crowded towards the origin
+    return u * np.array([3.0, 1.0])
+
+
+def _is_permutation(p: np.ndarray, n: int) -> bool:
+    return p.dtype == np.int64 and p.shape == (n,) and np.array_equal(np.sort(p), np.arange(n))
+
+
+@pytest.mark.parametrize("leaf", [4, 16, 64])
+def test_order_is_a_permutation_of_a_mesh(leaf):
+    P = _uneven_points(3000, seed=1)
+    E = _delaunay_edges(P)
+    assert _is_permutation(nested_dissection(P, E, leaf=leaf), len(P))
+    # a pattern instead of an edge list: the same order (both triangles, a diagonal and duplicates in it)
+    A = _laplacian(len(P), E)
+    np.testing.assert_array_equal(nested_dissection(P, A, leaf=leaf), nested_dissection(P, E, leaf=leaf))
+
+
+def test_fill_below_colamd_on_an_uneven_mesh():
+    """The reason for the module: the factor in nested-dissection order has fewer entries than SuperLU's
+    COLAMD order gives, on an uneven planar triangulation and on its 3D lift."""
+    P = _uneven_points(20000, seed=2)
+    E = _delaunay_edges(P)
+    A = _laplacian(len(P), E)
+    colamd = factor_fill(A)
+    nd = factor_fill(A, nested_dissection(P, E))
+    assert nd < 0.9 * colamd, (nd, colamd)
+    P3 = np.column_stack([P, np.sin(3 * P[:, 0]) * 0.3])
+    nd3 = factor_fill(A, nested_dissection(P3, E))
+    assert nd3 < 0.9 * colamd, (nd3, colamd)
+
+
+def test_separators_come_after_the_halves_they_separate():
+    """On a path (points on a line) the root separator is one point, numbered last, splitting the path in
+    two halves that come first, each in one block."""
+    n = 41
+    P = np.column_stack([np.arange(n, dtype=float), np.zeros(n)])
+    E = np.column_stack([np.arange(n - 1), np.arange(1, n)])
+    p = nested_dissection(P, E, leaf=8)
+    last = p[-1]
+    left, right = set(range(last)), set(range(last + 1, n))
+    assert 15 <= last <= 25
+    first_half = set(p[: len(left)].tolist())
+    assert first_half in (left, right)
+    # the Laplacian of the path factors without fill beyond the separators' few columns
+    A = _laplacian(n, E)
+    assert factor_fill(A, p) < 3 * n
+
+
+def test_disconnected_pieces_and_duplicate_positions():
+    rng = np.random.default_rng(3)
+    P1 = rng.uniform(size=(500, 2))
+    P2 = rng.uniform(size=(500, 2)) + [5.0, 0.0]
+    E = np.concatenate([_delaunay_edges(P1), _delaunay_edges(P2) + 500])
+    P = np.concatenate([P1, P2])
+    p = nested_dissection(P, E, leaf=16)
+    assert _is_permutation(p, 1000)
+    # the first split falls between the pieces: the first piece's points come first, no separator needed
+    assert set(p[:500].tolist()) == set(range(500)) or set(p[:500].tolist()) == set(range(500, 1000))
+    # every point at one position (and the same edges): still a permutation, the splits by rank
+    same = np.zeros((1000, 2))
+    assert _is_permutation(nested_dissection(same, E, leaf=16), 1000)
+    # points with no edges at all
+    assert _is_permutation(nested_dissection(P, np.zeros((0, 2), dtype=np.int64), leaf=16), 1000)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 5])
+def test_tiny_inputs(n):
+    P = np.arange(2 * n, dtype=float).reshape(n, 2)
+    E = np.column_stack([np.arange(max(n - 1, 0)), np.arange(1, n)]).astype(np.int64)
+    assert _is_permutation(nested_dissection(P, E, leaf=1), n)
+    assert _is_permutation(nested_dissection(P, E), n)
+
+
+def test_bad_inputs_are_rejected():
+    P = np.zeros((4, 2))
+    with pytest.raises(ValueError, match="edges must have shape"):
+        nested_dissection(P, np.array([[0.5, 1.0]]), leaf=1)
+    with pytest.raises(ValueError, match="index the 4 points"):
+        nested_dissection(P, np.array([[0, 4]]), leaf=1)
+    with pytest.raises(ValueError, match="must have shape"):
+        nested_dissection(P, sp.eye(5), leaf=1)
+    with pytest.raises(ValueError, match="group must have shape"):
+        matrix_order(sp.eye(4), P, np.zeros(3, dtype=np.int64))
+
+
+def test_blocks_of_unknowns_stay_together():
+    perm = np.array([2, 0, 1])
+    np.testing.assert_array_equal(expand_blocks(perm, 2), [4, 5, 0, 1, 2, 3])
+    # matrix_order: two unknowns per point (columns 2i, 2i + 1), a few columns held out, two without a point
+    P = _uneven_points(800, seed=4)
+    E = _delaunay_edges(P)
+    n = len(P)
+    L = _laplacian(n, E)
+    A = sp.csc_matrix(sp.kron(L, np.array([[2.0, 0.5], [0.5, 1.0]])))
+    extra = sp.random(2 * n + 2, 2, density=0.01, random_state=0)
+    A = sp.bmat([[A, None], [None, sp.eye(2)]]) + 0.01 * (extra @ extra.T)
+    columns = np.setdiff1d(np.arange(2 * n + 2), [0, 1, 7])
+    A = sp.csc_matrix(A[columns][:, columns])
+    perm = matrix_order(A, P, columns // 2, leaf=16)
+    assert _is_permutation(perm, len(columns))
+    pts = (columns // 2)[perm]
+    assert np.all(pts[-2:] == n)  # the unknowns of no point are last
+    first = np.r_[True, pts[1:] != pts[:-1]]
+    assert first.sum() == len(np.unique(pts))  # each point's unknowns are consecutive
+    # and the factor in that order solves the system
+    b = np.random.default_rng(5).normal(size=A.shape[0])
+    F = PermutedFactor(A, perm)
+    np.testing.assert_allclose(A @ F.solve(b), b, atol=1e-9 * np.abs(b).max())
+    B = np.column_stack([b, 2 * b])
+    np.testing.assert_allclose(F.solve(B)[:, 1], 2 * F.solve(b), rtol=1e-10, atol=1e-12)
+    assert F.L_nnz < factor_fill(A)  # below COLAMD's fill here too
+
+
+def test_reused_factor_solver_and_laplacian_factor_in_nested_dissection_order():
+    from smocknb.geometry.arap import laplacian_factor
+    from smocknb.geometry.lsq import ReusedFactorSolver
+
+    P = _uneven_points(1500, seed=6)
+    E = _delaunay_edges(P)
+    L = _laplacian(len(P), E)
+    b = np.random.default_rng(7).normal(size=len(P))
+    x = laplacian_factor(L, "nd", points=P).solve(b)
+    np.testing.assert_allclose(L @ x, b, atol=1e-9)
+    A = sp.csc_matrix(sp.kron(L, np.eye(2)))
+    bb = np.repeat(b, 2)
+    s = ReusedFactorSolver(rtol=1e-12, max_cg=50, method="nd", points=P)
+    y = s.solve(A, bb)
+    np.testing.assert_allclose(A @ y, bb, atol=1e-9)
+    assert type(s.lu).__name__ == "PermutedFactor" and s.factorizations == 1
+    # a second factorization of the same pattern reuses the order
+    order = s._order
+    s.lu = None
+    s.solve(A * 2.0, bb)
+    assert s._order is order and s.factorizations == 2
+    with pytest.raises(ValueError, match="Unknown factorization method 'metis'"):
+        ReusedFactorSolver(method="metis")
+    with pytest.raises(ValueError, match="Unknown factorization method"):
+        laplacian_factor(L, "metis")
+    # a singular matrix in that order: SuperLU's pivoting fallback, as the other methods
+    C = sp.csc_matrix(np.diag([1.0, -2.0, 3.0]))
+    s = ReusedFactorSolver(method="nd", points=np.zeros((3, 2)), block=1)
+    np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
+
+
+def test_auto_orders_by_nested_dissection_without_cholmod(monkeypatch):
+    """Without ``cholespy`` the 'auto' factorizations take the nested-dissection order when the points are
+    known (SuperLU's own order otherwise); 'nd' without points is refused."""
+    from smocknb.geometry import arap, lsq
+
+    P = _uneven_points(600, seed=8)
+    L = _laplacian(len(P), _delaunay_edges(P))
+    b = np.ones(len(P))
+    monkeypatch.setattr(lsq, "cholmod_available", lambda: False)
+    monkeypatch.setattr(arap, "cholmod_available", lambda: False)
+    F = arap.laplacian_factor(L, "auto", points=P)
+    assert isinstance(F, PermutedFactor)
+    np.testing.assert_allclose(L @ F.solve(b), b, atol=1e-9)
+    assert not isinstance(arap.laplacian_factor(L, "auto"), PermutedFactor)
+    s = lsq.ReusedFactorSolver(method="auto", points=P, block=1)
+    s.solve(L, b)
+    assert isinstance(s.lu, PermutedFactor)
+    with pytest.raises(ValueError, match="pass points"):
+        arap.laplacian_factor(L, "nd")
+    with pytest.raises(ValueError, match="pass points"):
+        lsq.ReusedFactorSolver(method="nd")
