@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .lsq import spd_factor
+from .lsq import cholmod_available, spd_factor
 from .threads import serial_blas
 
 
@@ -127,13 +127,31 @@ class _CholmodFactor:
         return X
 
 
-def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
+def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None) -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
-    ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``), 'superlu' (SciPy's SuperLU in
-    symmetric mode, COLAMD ordering) or 'auto' (CHOLMOD when ``cholespy`` imports, SuperLU otherwise, and
-    SuperLU — with its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the
-    matrix not positive definite)."""
+    ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``, in METIS' nested-dissection order),
+    'superlu' (SciPy's SuperLU in symmetric mode, COLAMD ordering), 'nd' (SuperLU in the geometric
+    nested-dissection order of ``points`` (n, 2|3), the unknowns' positions: :mod:`.ordering`) or 'auto'
+    (CHOLMOD when ``cholespy`` imports; otherwise 'nd' with ``points``, SuperLU without; and SuperLU — with
+    its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the matrix not positive
+    definite). On the preview's 117K-unknown system 'nd' factorizes about as fast as CHOLMOD and twice as
+    fast as SuperLU's COLAMD order, but its solves cost 3–4× CHOLMOD's, so CHOLMOD stays first
+    (``python bench/preview.py --sizes 100000 --compare --phases``)."""
+    if method not in LAPLACIAN_METHODS:
+        raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(LAPLACIAN_METHODS)}.")
+    if method == "nd" and points is None:
+        raise ValueError("method 'nd' orders by the unknowns' positions: pass points (n, 2|3).")
+    if method == "auto" and points is not None and not cholmod_available():
+        method = "nd"
+    if method == "nd" and points is not None and A.shape[0] > 0:  # (points checked above)
+        from .ordering import PermutedFactor, matrix_order
+
+        C = sp.csc_matrix(A)
+        try:
+            return PermutedFactor(C, matrix_order(C, points))
+        except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback (or its error)
+            pass
     if method in ("auto", "cholmod") and A.shape[0] > 0:
         try:
             return _CholmodFactor(A)
@@ -141,6 +159,9 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto") -> Any:
             if method == "cholmod":
                 raise
     return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
+
+
+LAPLACIAN_METHODS = ("auto", "cholmod", "superlu", "nd")
 
 
 class _PreconditionedSolve:
@@ -292,9 +313,19 @@ class ARAP:
                 # the preview the same to the digits `bench/preview.py` prints (README "Measured", preview)
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
             else:
-                solver = laplacian_factor(Lff, self.factor_method)
+                solver = laplacian_factor(Lff, self.factor_method, self._points()[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
+
+    def _points(self) -> np.ndarray:
+        """(m, 2|3) rest position of every unknown (the mean of the vertices a seam merges into it)."""
+        P = self.P[:, :2] if self.flat else self.P
+        if self.m == len(P):
+            out = np.empty_like(P)
+            out[self.rep] = P
+            return out
+        cnt = np.bincount(self.rep, minlength=self.m)[:, None]
+        return np.stack([np.bincount(self.rep, P[:, k], minlength=self.m) for k in range(P.shape[1])], 1) / cnt
 
     def rotations(self, X: np.ndarray) -> np.ndarray:
         """Local step: (t, 3, 3) best rotations of every triangle from rest to ``X`` (merged ids).

@@ -6,6 +6,7 @@ unknowns when ``periodic``. The unknown vector is ``z = [x.ravel(), T.ravel()]``
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -287,7 +288,8 @@ class DampedNormal:
 
     def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
-        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b)
+        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b,
+                                     self.ne.free)
 
     def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
         """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
@@ -335,6 +337,19 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
     return x, maxiter, False
 
 
+@functools.cache
+def cholmod_available() -> bool:
+    """Whether ``cholespy`` (CHOLMOD) imports (asked once, when a factorization first needs to know).
+
+    Without it 'auto' factorizations use the nested-dissection order of the unknowns' points when they are
+    known: SuperLU's own orders (MMD, COLAMD) give it more fill and a slower factorization."""
+    try:
+        import cholespy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 class ReusedFactorSolver:
     """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
 
@@ -351,30 +366,78 @@ class ReusedFactorSolver:
     depend on the machine's load.
 
     ``method``: 'auto' (CHOLMOD through ``cholespy`` when it imports and finds the matrix positive
-    definite, SuperLU otherwise), 'cholmod' or 'superlu'. On the Gauss–Newton systems of 18K unknowns
-    CHOLMOD's factorization costs about as much as SuperLU's and its triangular solves half as much (CHOLMOD
-    stores one factor, SuperLU both L and U: ``python bench/scaling.py --factor 3000``).
+    definite; without ``cholespy`` 'nd' when ``points`` are given, SuperLU otherwise), 'cholmod', 'superlu'
+    (SuperLU's MMD order) or 'nd' (SuperLU in the geometric nested-dissection order of the unknowns'
+    points, :mod:`.ordering`; computed once per sparsity pattern). ``points`` (p, 2|3): the positions of the
+    points whose unknowns are the columns ``block·i … block·i + block − 1`` of ``z`` (the fabric points,
+    x and y); columns beyond them are ordered last. CHOLMOD (``cholespy`` orders by METIS nested dissection
+    and factors simplicially) solves 1.2–4× faster than SuperLU in any order, which outweighs the cheaper
+    factorization in nested-dissection order in the optimize loop, where the solves of the conjugate
+    gradients dominate (``python bench/scaling.py --factor N`` prints both).
     """
 
-    def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500
-                 ) -> None:
+    def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500,
+                 points: np.ndarray | None = None, block: int = 2) -> None:
+        if method not in self.METHODS:
+            raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(self.METHODS)}.")
+        if method == "nd" and points is None:
+            raise ValueError("method 'nd' orders by the unknowns' positions: pass points (p, 2|3).")
         self.max_cg = max_cg
         self.rtol = rtol
         self.method = method
         self.per_iteration = per_iteration
+        self.points = None if points is None else np.array(points, dtype=np.float64)
+        self.block = block
         self.lu: Any = None
         self.factorizations = 0
         self.solves = 0
         self.cg_iterations = 0
+        self.order_s = 0.0  # CPU seconds spent on orderings
+        self._order: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def _factor(self, A: sp.csc_matrix) -> Any:
-        if self.method in ("auto", "cholmod"):
+    METHODS = ("auto", "cholmod", "superlu", "nd")
+
+    def _nd_order(self, A: sp.csc_matrix, columns: np.ndarray | None) -> np.ndarray:
+        """The nested-dissection order of ``A``'s unknowns (kept while the pattern and columns stay)."""
+        import time
+
+        from .ordering import matrix_order
+
+        cols = np.arange(A.shape[0]) if columns is None else np.asarray(columns, dtype=np.int64)
+        o = self._order
+        if (o is not None and len(o[0]) == len(A.indptr) and np.array_equal(o[0], A.indptr)
+                and np.array_equal(o[1], A.indices) and np.array_equal(o[2], cols)):
+            return o[3]
+        assert self.points is not None
+        c0 = time.process_time()
+        perm = matrix_order(A, self.points, cols // self.block, leaf=32)
+        self.order_s += time.process_time() - c0
+        self._order = (A.indptr.copy(), A.indices.copy(), cols.copy(), perm)
+        return perm
+
+    def _factor(self, A: sp.csc_matrix, columns: np.ndarray | None = None) -> Any:
+        """A factorization of ``A`` by ``method``; ``columns`` (f,): the unknowns' columns of ``z`` (their
+        points are ``points[columns // block]``), for the nested-dissection order."""
+        method = self.method
+        if method == "auto" and self.points is not None and not cholmod_available():
+            method = "nd"
+        if method == "nd" and self.points is not None and A.shape[0] > 0:
+            from .ordering import PermutedFactor
+
+            A = sp.csc_matrix(A)
+            A.sum_duplicates()
+            A.sort_indices()
+            try:
+                return PermutedFactor(A, self._nd_order(A, columns))
+            except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback
+                pass
+        if method in ("auto", "cholmod"):
             from .arap import _CholmodFactor  # arap imports this module
 
             try:
                 return _CholmodFactor(A)
             except (ImportError, ValueError):
-                if self.method == "cholmod":
+                if method == "cholmod":
                     raise
         return spd_factor(A)
 
@@ -383,9 +446,9 @@ class ReusedFactorSolver:
         return self.solve_operator(lambda p: A @ p, lambda: A, b)
 
     def solve_operator(self, matvec: Callable[[np.ndarray], np.ndarray], matrix: Callable[[], sp.csc_matrix],
-                       b: np.ndarray) -> np.ndarray:
+                       b: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
         """Solve ``A x = b`` given ``matvec(p) = A p``; ``matrix()`` builds ``A`` (CSC) only when a new
-        factorization is needed."""
+        factorization is needed; ``columns``: as in :meth:`_factor`."""
         self.solves += 1
         if self.lu is not None and self.lu.shape[0] == len(b):
             lu = self.lu
@@ -394,7 +457,7 @@ class ReusedFactorSolver:
             self.cg_iterations += its
             if ok:
                 return x
-        lu_new = self._factor(matrix())
+        lu_new = self._factor(matrix(), columns)
         self.lu = lu_new
         self.factorizations += 1
         return lu_new.solve(np.ascontiguousarray(b))

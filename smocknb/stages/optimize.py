@@ -378,7 +378,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the damped normal equations over the free unknowns: the fixed-pattern block analysed once per free set
     # (the sliding one only once points slide: most runs never need it, and its analysis costs as much)
     normals: dict[bool, DampedNormal] = {}
-    solver = ReusedFactorSolver()
+    solver = ReusedFactorSolver(points=Y)  # the fabric points order the factorization (method "nd")
     # E_seam (Eq. 4a, 4b; 4c too with rotations: the seamless cut's own term); None without seams
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
         seam_energy_for(cut, en.n_unknowns, op)
