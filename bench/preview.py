@@ -4,8 +4,9 @@
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box
-diagonal) and the unit-free ARAP energy. ``--compare`` runs every size with both factorizations of the
-global step (SuperLU and CHOLMOD through ``cholespy``) in one process, so their rows can be compared under
+diagonal) and the unit-free ARAP energy. ``--compare`` runs every size with the three factorizations of the
+global step (SuperLU, CHOLMOD through ``cholespy``, SuperLU in the geometric nested-dissection order of
+:mod:`smocknb.geometry.ordering`) in one process, so their rows can be compared under
 the same machine load. The CPU columns (this process's CPU seconds) are the ones to read on a loaded
 machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy" is the final
 energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
@@ -32,7 +33,8 @@ from smocknb.whole import fabric_grid
 ap = argparse.ArgumentParser()
 ap.add_argument("--sizes", default="25000,50000,100000,200000")
 ap.add_argument("--iterations", type=int, default=10)
-ap.add_argument("--compare", action="store_true", help="run SuperLU and CHOLMOD side by side")
+ap.add_argument("--compare", action="store_true",
+                help="run SuperLU, CHOLMOD and SuperLU in nested-dissection order side by side")
 ap.add_argument("--phases", action="store_true", help="CPU time of one iteration's parts")
 args = ap.parse_args()
 phases: list[str] = []
@@ -67,7 +69,7 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     lu1.rtol = rtol
     return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} |"
 
-methods = ("superlu", "cholmod") if args.compare else ("auto",)
+methods = ("superlu", "cholmod", "nd") if args.compare else ("auto",)
 
 
 def optimized(target: int) -> smocknb.Pipeline:
@@ -104,19 +106,19 @@ for target in (int(s) for s in args.sizes.split(",")):
         t2, c2 = time.perf_counter(), time.process_time()
         V, rep = arap.solve(X, iterations=args.iterations, tol=0)
         t3, c3 = time.perf_counter(), time.process_time()
-        name = "CHOLMOD" if method == "cholmod" or (method == "auto" and type(arap._system(False)[2]).__name__
-                                                     == "_CholmodFactor") else "SuperLU"
+        name = {"_CholmodFactor": "CHOLMOD", "PermutedFactor": "nested dissection"}.get(
+            type(arap._system(False)[2]).__name__, "SuperLU")
         print(f"| {len(rest)} | {len(T)} | {name} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
               f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c1 - c0:.2f} | {c2 - c1:.2f} | "
               f"{c3 - c2:.2f} | {c3 - c0:.2f} | "
               f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
         if args.phases and arap.flat:
-            phases.append(iteration_phases(arap, V))
+            phases.append(iteration_phases(arap, V).replace("|", f"| {name} |", 1))
 
 if phases:
-    print("\n| vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
+    print("\n| factorization | vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
           "first iteration's CG CPU ms | its CG iterations from zero (tolerance) | the same at 1e-10 |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     print("\n".join(phases), flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization

@@ -2,7 +2,7 @@
 
     python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 300,1000,3000,20000]
     python bench/scaling.py --profile 3000     # cProfile (CPU time) of the optimize stage at one line count
-    python bench/scaling.py --factor 3000      # SuperLU against CHOLMOD on the first system of that optimize
+    python bench/scaling.py --factor 3000      # SuperLU, CHOLMOD and nested dissection on that optimize's first system
 
 Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
 lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
@@ -21,7 +21,8 @@ import time
 import warnings
 
 
-def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool = False) -> dict:
+def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool = False, method: str = "auto"
+        ) -> dict:
     import smocknb
     from smocknb.geometry import lsq
     from smocknb.mesh import builtin_mesh, load_mesh
@@ -33,6 +34,7 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool
 
     def counting_init(self, *a, **k):  # count the optimize loop's linear-algebra work
         init(self, *a, **k)
+        self.method = method
         solvers.append(self)
 
     lsq.ReusedFactorSolver.__init__ = counting_init  # type: ignore[method-assign]
@@ -60,8 +62,10 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool
 
 
 def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, reps: int = 3) -> None:
-    """CPU seconds of one factorization and one solve of the optimize loop's first damped system, SuperLU
-    (symmetric mode, MMD) against CHOLMOD (``cholespy``), medians of ``reps`` in this process."""
+    """CPU seconds of the ordering, one factorization and one solve of the optimize loop's first damped
+    system, the entries of the lower factor, for SuperLU (symmetric mode, MMD), CHOLMOD (``cholespy``, its
+    METIS nested dissection) and SuperLU in the geometric nested-dissection order of the fabric points
+    (``nd``), medians of ``reps`` in this process."""
     import statistics
 
     import numpy as np
@@ -77,10 +81,11 @@ def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, re
     saved: list = []
     factor = lsq.ReusedFactorSolver._factor
 
-    def keep_first(self, A):  # the first system of the loop (its first solve factorizes it)
+    def keep_first(self, A, columns=None):  # the first system of the loop (its first solve factorizes it)
         if not saved:
-            saved.append((sp.csc_matrix(A).copy(), np.random.default_rng(0).normal(size=A.shape[0])))
-        return factor(self, A)
+            saved.append((sp.csc_matrix(A).copy(), np.random.default_rng(0).normal(size=A.shape[0]), columns,
+                          self.points))
+        return factor(self, A, columns)
 
     lsq.ReusedFactorSolver._factor = keep_first  # type: ignore[method-assign]
     opt.SCHEDULES["fast"] = (0.8, 1, 0.5)  # one outer iteration is enough to see the system
@@ -88,23 +93,27 @@ def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, re
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p.run(until="optimize")
-    A, b = saved[0]
+    lsq.ReusedFactorSolver._factor = factor  # type: ignore[method-assign]
+    A, b, columns, points = saved[0]
     print(f"{p.cut.n_lines} lines: {A.shape[0]} unknowns, {A.nnz} nonzeros")
-    print("| factorization | factor CPU (s) | solve CPU (s) | relative residual |")
-    print("|---|---|---|---|")
-    for method in ("superlu", "cholmod"):
-        tf, ts = [], []
+    print("| factorization | ordering CPU (s) | factor CPU (s) | L nonzeros | solve CPU (s) | relative residual |")
+    print("|---|---|---|---|---|---|")
+    for method in ("superlu", "cholmod", "nd"):
+        to, tf, ts = [], [], []
         for _ in range(reps):
-            s = lsq.ReusedFactorSolver(method=method)
+            s = lsq.ReusedFactorSolver(method=method, points=points)
             c0 = time.process_time()
-            F = s._factor(A)
+            F = s._factor(A, columns)
             c1 = time.process_time()
             for _ in range(5):
                 x = F.solve(b)
-            tf.append(c1 - c0)
+            to.append(s.order_s)
+            tf.append(c1 - c0 - s.order_s)
             ts.append((time.process_time() - c1) / 5)
         res = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
-        print(f"| {method} | {statistics.median(tf):.3f} | {statistics.median(ts):.4f} | {res:.1e} |", flush=True)
+        lnz = F.L_nnz if hasattr(F, "L_nnz") else (F.L.nnz if hasattr(F, "L") else "–")
+        print(f"| {method} | {statistics.median(to):.3f} | {statistics.median(tf):.3f} | {lnz} | "
+              f"{statistics.median(ts):.4f} | {res:.1e} |", flush=True)
 
 
 def main() -> None:
@@ -116,6 +125,7 @@ def main() -> None:
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--profile", type=int, default=None, help="profile the optimize stage at this many lines")
     ap.add_argument("--factor", type=int, default=None, help="compare the factorizations at this many lines")
+    ap.add_argument("--method", default="auto", help="the optimize loop's factorization (auto, cholmod, superlu, nd)")
     args = ap.parse_args()
     if args.factor:
         factor_compare(args.mesh, args.pattern, args.factor, args.resolution)
@@ -124,15 +134,15 @@ def main() -> None:
         print(json.dumps(one(args.mesh, args.pattern, args.profile, args.resolution, profile=True)))
         return
     if args.one:
-        print(json.dumps(one(args.mesh, args.pattern, args.one, args.resolution)))
+        print(json.dumps(one(args.mesh, args.pattern, args.one, args.resolution, method=args.method)))
         return
-    print(f"mesh {args.mesh} (resolution {args.resolution}); pattern {args.pattern}")
+    print(f"mesh {args.mesh} (resolution {args.resolution}); pattern {args.pattern}; factorization {args.method}")
     print("| lines | unknowns | outer its | E_shape | converged | factorizations / solves / CG its | closing | field "
           "| cut | open | optimize (s) | optimize CPU (s) | peak memory (MB) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in (int(x) for x in args.lines.split(",")):
         out = subprocess.run([sys.executable, __file__, "--mesh", args.mesh, "--pattern", args.pattern,
-                              "--resolution", str(args.resolution), "--one", str(n)],
+                              "--resolution", str(args.resolution), "--one", str(n), "--method", args.method],
                              capture_output=True, text=True, check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
         t = r["t"]
