@@ -196,3 +196,30 @@ def test_auto_orders_by_nested_dissection_without_cholmod(monkeypatch):
         arap.laplacian_factor(L, "nd")
     with pytest.raises(ValueError, match="pass points"):
         lsq.ReusedFactorSolver(method="nd")
+
+
+def test_large_systems_take_the_nested_dissection_order_and_its_own_cg_cap(monkeypatch):
+    """'auto' orders systems of at least ND_MIN_UNKNOWNS unknowns by nested dissection when the points are
+    known (CHOLMOD below, or without points), and a factor in that order is kept for at most
+    n / nd_per_iteration conjugate-gradient iterations (its solves cost more than CHOLMOD's)."""
+    from smocknb.geometry import lsq
+
+    P = _uneven_points(300, seed=9)
+    L = _laplacian(len(P), _delaunay_edges(P), shift=1.0)
+    monkeypatch.setattr(lsq, "ND_MIN_UNKNOWNS", 200)
+    assert isinstance(lsq.ReusedFactorSolver(points=P, block=1)._factor(L), PermutedFactor)
+    assert not isinstance(lsq.ReusedFactorSolver()._factor(L), PermutedFactor)
+    small = sp.csc_matrix(L[:150][:, :150])
+    assert not isinstance(lsq.ReusedFactorSolver(points=P, block=1)._factor(small), PermutedFactor)
+    rng = np.random.default_rng(10)
+    counts = {}
+    for per in (10**6, 3):  # cap max_cg = 1, then n // 3 = 100
+        s = lsq.ReusedFactorSolver(rtol=1e-10, max_cg=1, points=P, block=1, per_iteration=3, nd_per_iteration=per)
+        for _ in range(4):
+            A = L + sp.diags(rng.uniform(0, 2.0, len(P)))
+            b = rng.normal(size=len(P))
+            x = s.solve(A, b)
+            assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(b)
+        assert isinstance(s.lu, PermutedFactor)
+        counts[per] = s.factorizations
+    assert counts[10**6] == 4 and counts[3] == 1

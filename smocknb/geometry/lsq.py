@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+
+from .ordering import PermutedFactor, matrix_order
 
 
 @dataclass(frozen=True)
@@ -350,6 +353,13 @@ def cholmod_available() -> bool:
     return True
 
 
+# 'auto' factorizes the systems of at least this many unknowns in the nested-dissection order of their
+# points (when it has them), smaller ones by CHOLMOD: the optimize loop of 3,000 lines (17.6K unknowns) costs
+# about the same either way, of 10,000 lines (59K unknowns) less in that order (``bench/scaling.py --lines
+# 3000,10000 --method nd|cholmod``)
+ND_MIN_UNKNOWNS = 50_000
+
+
 class ReusedFactorSolver:
     """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
 
@@ -365,19 +375,22 @@ class ReusedFactorSolver:
     factorization's cost at both sizes. A count, not a clock, so that the steps (and the results) do not
     depend on the machine's load.
 
-    ``method``: 'auto' (CHOLMOD through ``cholespy`` when it imports and finds the matrix positive
-    definite; without ``cholespy`` 'nd' when ``points`` are given, SuperLU otherwise), 'cholmod', 'superlu'
-    (SuperLU's MMD order) or 'nd' (SuperLU in the geometric nested-dissection order of the unknowns'
-    points, :mod:`.ordering`; computed once per sparsity pattern). ``points`` (p, 2|3): the positions of the
-    points whose unknowns are the columns ``block·i … block·i + block − 1`` of ``z`` (the fabric points,
-    x and y); columns beyond them are ordered last. CHOLMOD (``cholespy`` orders by METIS nested dissection
-    and factors simplicially) solves 1.2–4× faster than SuperLU in any order, which outweighs the cheaper
-    factorization in nested-dissection order in the optimize loop, where the solves of the conjugate
-    gradients dominate (``python bench/scaling.py --factor N`` prints both).
+    ``method``: 'auto' ('nd' for systems of at least ``ND_MIN_UNKNOWNS`` unknowns when ``points`` are
+    given, and for all of them when ``cholespy`` does not import; otherwise CHOLMOD through ``cholespy`` when
+    it imports and finds the matrix positive definite, SuperLU if not), 'cholmod', 'superlu' (SuperLU's MMD
+    order) or 'nd' (SuperLU in the geometric nested-dissection order of the unknowns' points,
+    :mod:`.ordering`; computed once per sparsity pattern). ``points`` (p, 2|3): the positions of the points
+    whose unknowns are the columns ``block·i … block·i + block − 1`` of ``z`` (the fabric points, x and y);
+    columns beyond them are ordered last. ``cholespy`` orders by METIS nested dissection and factors
+    simplicially: its solves are 1.2–4× faster than SuperLU's, its factorizations slower. A factor in
+    nested-dissection order is therefore kept for fewer CG iterations (``n / nd_per_iteration``): on the
+    119K-unknown normal equations of 20,000 lines the loop then makes 4 factorizations and 132 CG
+    iterations instead of 2 and 389 (``python bench/scaling.py --factor 20000`` prints the costs of one
+    factorization and one solve of each method, ``--lines 20000 --method nd|cholmod`` the loop's totals).
     """
 
     def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500,
-                 points: np.ndarray | None = None, block: int = 2) -> None:
+                 points: np.ndarray | None = None, block: int = 2, nd_per_iteration: int = 12000) -> None:
         if method not in self.METHODS:
             raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(self.METHODS)}.")
         if method == "nd" and points is None:
@@ -386,6 +399,7 @@ class ReusedFactorSolver:
         self.rtol = rtol
         self.method = method
         self.per_iteration = per_iteration
+        self.nd_per_iteration = nd_per_iteration
         self.points = None if points is None else np.array(points, dtype=np.float64)
         self.block = block
         self.lu: Any = None
@@ -399,10 +413,6 @@ class ReusedFactorSolver:
 
     def _nd_order(self, A: sp.csc_matrix, columns: np.ndarray | None) -> np.ndarray:
         """The nested-dissection order of ``A``'s unknowns (kept while the pattern and columns stay)."""
-        import time
-
-        from .ordering import matrix_order
-
         cols = np.arange(A.shape[0]) if columns is None else np.asarray(columns, dtype=np.int64)
         o = self._order
         if (o is not None and len(o[0]) == len(A.indptr) and np.array_equal(o[0], A.indptr)
@@ -410,7 +420,7 @@ class ReusedFactorSolver:
             return o[3]
         assert self.points is not None
         c0 = time.process_time()
-        perm = matrix_order(A, self.points, cols // self.block, leaf=32)
+        perm = matrix_order(A, self.points, cols // self.block)
         self.order_s += time.process_time() - c0
         self._order = (A.indptr.copy(), A.indices.copy(), cols.copy(), perm)
         return perm
@@ -419,11 +429,10 @@ class ReusedFactorSolver:
         """A factorization of ``A`` by ``method``; ``columns`` (f,): the unknowns' columns of ``z`` (their
         points are ``points[columns // block]``), for the nested-dissection order."""
         method = self.method
-        if method == "auto" and self.points is not None and not cholmod_available():
+        if method == "auto" and self.points is not None and (A.shape[0] >= ND_MIN_UNKNOWNS
+                                                             or not cholmod_available()):
             method = "nd"
         if method == "nd" and self.points is not None and A.shape[0] > 0:
-            from .ordering import PermutedFactor
-
             A = sp.csc_matrix(A)
             A.sum_duplicates()
             A.sort_indices()
@@ -452,7 +461,8 @@ class ReusedFactorSolver:
         self.solves += 1
         if self.lu is not None and self.lu.shape[0] == len(b):
             lu = self.lu
-            cap = max(self.max_cg, min(200, len(b) // max(self.per_iteration, 1)))
+            per = self.nd_per_iteration if isinstance(lu, PermutedFactor) else self.per_iteration
+            cap = max(self.max_cg, min(200, len(b) // max(per, 1)))
             x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, cap)
             self.cg_iterations += its
             if ok:
