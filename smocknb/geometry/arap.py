@@ -135,8 +135,8 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
     nested-dissection order of ``points`` (n, 2|3), the unknowns' positions: :mod:`.ordering`) or 'auto'
     (CHOLMOD when ``cholespy`` imports; otherwise 'nd' with ``points``, SuperLU without; and SuperLU — with
     its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the matrix not positive
-    definite). On the preview's 117K-unknown system 'nd' factorizes about as fast as CHOLMOD and twice as
-    fast as SuperLU's COLAMD order, but its solves cost 3–4× CHOLMOD's, so CHOLMOD stays first
+    definite). On the preview's 117K-vertex system 'nd' factorizes a little slower than CHOLMOD and twice
+    as fast as SuperLU's COLAMD order, but its solves cost about three times CHOLMOD's, so CHOLMOD stays first
     (``python bench/preview.py --sizes 100000 --compare --phases``)."""
     if method not in LAPLACIAN_METHODS:
         raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(LAPLACIAN_METHODS)}.")

@@ -354,9 +354,10 @@ def cholmod_available() -> bool:
 
 
 # 'auto' factorizes the systems of at least this many unknowns in the nested-dissection order of their
-# points (when it has them), smaller ones by CHOLMOD: the optimize loop of 3,000 lines (17.6K unknowns) costs
-# about the same either way, of 10,000 lines (59K unknowns) less in that order (``bench/scaling.py --lines
-# 3000,10000 --method nd|cholmod``)
+# points (when it has them), smaller ones by CHOLMOD: in that order the optimize loop of 3,000 lines (17.6K
+# unknowns) costs a little more (3.35 against 3.11 CPU s), of 10,000 lines (59K) less (14.8 against 17.0), of
+# 20,000 (119K) less (37.7 against 44.7), run side by side beside other jobs (``bench/scaling.py --lines
+# 3000,10000,20000 --method nd|auto|cholmod``)
 ND_MIN_UNKNOWNS = 50_000
 
 
@@ -382,7 +383,7 @@ class ReusedFactorSolver:
     :mod:`.ordering`; computed once per sparsity pattern). ``points`` (p, 2|3): the positions of the points
     whose unknowns are the columns ``block·i … block·i + block − 1`` of ``z`` (the fabric points, x and y);
     columns beyond them are ordered last. ``cholespy`` orders by METIS nested dissection and factors
-    simplicially: its solves are 1.2–4× faster than SuperLU's, its factorizations slower. A factor in
+    simplicially: its solves are 1.4–7× faster than SuperLU's, its factorizations slower. A factor in
     nested-dissection order is therefore kept for fewer CG iterations (``n / nd_per_iteration``): on the
     119K-unknown normal equations of 20,000 lines the loop then makes 4 factorizations and 132 CG
     iterations instead of 2 and 389 (``python bench/scaling.py --factor 20000`` prints the costs of one

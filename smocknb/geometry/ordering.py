@@ -1,14 +1,17 @@
 """Fill-reducing orderings for the sparse factorizations of mesh systems: geometric nested dissection.
 
 The unknowns of the preview's Laplacian and of the optimizer's Gauss–Newton systems sit at points of a
-plane (or of space). Splitting them recursively at the median of the longest axis, with the vertices of one
-half that touch the other half as the separator numbered after both halves, gives the classic nested
-dissection order (George 1973): on planar meshes its Cholesky factor has O(n log n) entries, fewer than
-minimum-degree or COLAMD orders give at 10⁵ unknowns.
+plane (or of space). Splitting them recursively at a coordinate median, with the vertices of one half that
+touch the other half as the separator numbered after both halves, gives the classic nested dissection order
+(George 1973): on planar meshes its Cholesky factor has O(n log n) entries, fewer than minimum-degree or
+COLAMD orders give (the 119K-unknown normal equations of 20,000 lines: 11.9M entries against MMD's 14.8M,
+``python bench/scaling.py --factor 20000``; ``tests/test_ordering.py`` against COLAMD).
 
-Every level of the recursion is one pass over all of its segments at once: one sort by (segment, coordinate)
-splits them all at their medians, and the separators come from the edge list by comparing the two
-endpoints' halves. The depth is about log₂(n / leaf), so the ordering costs a few sorts of n keys.
+Every level of the recursion is one pass over all of its segments at once. The points are sorted once per
+axis; each level splits every segment at its median along each axis by rank, keeps the axis whose cut
+(edges whose two endpoints fall in different halves) needs the smallest separator, and splits the per-axis
+orders stably with a cumulative count, so no level sorts. The depth is about log₂(n / leaf), so the
+ordering costs d sorts of n keys and a few passes over the points and edges per level.
 """
 
 from __future__ import annotations
