@@ -43,12 +43,13 @@ def test_a_refusal_without_a_working_count_says_so_and_what_was_tried(monkeypatc
 
 
 def test_the_count_a_folding_torus_is_told_gives_a_map_that_does_not_fold():
-    V, F = torus(48, 20, seed=3)  # its 6-field has 20 singularities; at 100 lines the rounding folds, unrepaired
+    V, F = torus(48, 20, seed=3)  # its 6-field has 20 singularities; at 60 lines the rounding folds, unrepaired
+    # (at 100 it folded or not by the round-off of the machine's BLAS kernels: too near the edge for a test)
     with pytest.raises(MeshError, match=r"folds over.*raise --lines to \d+") as err:
-        Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_6", field__lines=100).run("field")
+        Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_6", field__lines=60).run("field")
     msg = str(err.value)
     assert "\n" not in msg
     named = int(re.search(r"raise --lines to (\d+)", msg).group(1))  # type: ignore[union-attr]
-    assert 100 < named <= 800
+    assert 60 < named <= 800
     b = build_yc(V, F, 6, named)  # the design's own Y^c at that count: no fold, no hole (else it would raise)
     assert b.N == 6 and len(b.yc.F) > 0.5 * named

@@ -87,11 +87,12 @@ def test_resch_3_design_converges_on_a_blob_and_a_shell_with_a_hole(name, tmp_pa
 
 
 def test_a_folding_map_on_a_torus_gets_one_line_with_a_remedy():
-    V, F = torus(48, 20, seed=3)  # its 6-field has 20 singularities: at 100 lines (50 lattice points) the
-    # rounding folds and neither spreading the cones nor moving one repairs it (its 3-field at 150 lines, which
-    # moving cones did not repair, is repaired by spreading them)
+    V, F = torus(48, 20, seed=3)  # its 6-field has 20 singularities: at 60 lines (30 lattice points) the
+    # rounding folds and neither spreading the cones nor moving one repairs it (at 100 lines it folded or not
+    # by the round-off of the machine's BLAS kernels; its 3-field at 150 lines, which moving cones did not
+    # repair, is repaired by spreading them)
     with pytest.raises(MeshError, match=r"folds over.*20 singularities.*raise --lines") as err:
-        Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_6", field__lines=100).run("field")
+        Pipeline(mesh=Mesh(V, F, name="torus"), pattern="resch_6", field__lines=60).run("field")
     assert "\n" not in str(err.value)
 
 
