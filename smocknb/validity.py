@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry.barrier import point_segment_distance, rigidly_onto
+from .geometry.barrier import drift_bound, point_segment_distance, rigidly_onto, row_norms
 from .geometry.meshops import signed_areas_2d
 
 MAX_POLY = 9  # a triangle clipped by three half-planes has at most 6 corners; slack for ties
@@ -331,10 +331,11 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     if k < 2:
         return empty, empty
     side = np.maximum(hi - lo, 0.0)
-    origin = lo.min(axis=0)
-    span = float((hi.max(axis=0) - origin).max())
+    # per coordinate: numpy's reductions over the short axis of a (k, 2) array are many times slower
+    origin = np.array([lo[:, 0].min(), lo[:, 1].min()])
+    span = max(float(hi[:, 0].max() - origin[0]), float(hi[:, 1].max() - origin[1]))
     # a cell near the median box side; never more than about 4·k cells over the layout's extent
-    h = max(CELL * float(np.median(side.max(axis=1))), span / (2.0 * np.sqrt(k)), 1e-300)
+    h = max(CELL * float(np.median(np.maximum(side[:, 0], side[:, 1]))), span / (2.0 * np.sqrt(k)), 1e-300)
     while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
         c0 = np.floor((lo - origin) / h).astype(np.int64)
         c1 = np.floor((hi - origin) / h).astype(np.int64)
@@ -405,13 +406,15 @@ class CrossingGuard:
         self._ref: np.ndarray | None = None
         self._i = self._j = np.zeros(0, dtype=np.int64)
         self.margin = 0.0
-        self._safe: tuple[np.ndarray, float] | None = None
+        self._lmax = 0.0  # the longest segment at the reference
+        self._bound = -np.inf  # the block test's bound for the layout last renewed (:meth:`_block_bound`)
+        self._safe: tuple[np.ndarray, float, float] | None = None  # a layout, its clearance and longest segment
         self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
-        lengths = np.linalg.norm(B - A, axis=1)
+        lengths = row_norms(B - A)
         self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = self._pad(Y)
@@ -421,6 +424,7 @@ class CrossingGuard:
         near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
+        self._lmax = float(lengths.max(initial=0.0))
 
     def _pad(self, Y: np.ndarray) -> float:
         """Half the margin and a rounding slack: boxes widened by it overlap for every pair closer than m."""
@@ -449,6 +453,7 @@ class CrossingGuard:
         near = _segments_within(R, a, b, self.margin)
         self._i = np.concatenate([self._i[keep], i[near]])
         self._j = np.concatenate([self._j[keep], j[near]])
+        self._lmax = max(self._lmax, float(row_norms(B[ai] - A[ai]).max(initial=0.0)))
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
@@ -463,14 +468,29 @@ class CrossingGuard:
         """Renew the candidate pairs for ``Y`` (n, 2); returns ``Y`` in the reference's frame
         (:func:`~smocknb.geometry.barrier.rigidly_onto`). Crossings are tested on ``Y`` itself: the moved copy has
         the same ones, but round-off could make a touching pair of an exactly degenerate layout cross."""
+        self._bound = -np.inf
         if self._ref is None:
             self._rebuild(Y)
             return Y
-        Y = rigidly_onto(Y, self._ref, 0.5 * self.margin)
-        moved = np.linalg.norm(Y - self._ref, axis=1) > 0.5 * self.margin
-        if moved.any():
-            self._refresh(Y, moved)
-        return Y
+        R = self._ref
+        Ya = rigidly_onto(Y, R, 0.5 * self.margin)
+        moved = row_norms(Ya - R) > 0.5 * self.margin
+        if not moved.any():
+            return Ya
+        bound = self._block_bound(R, Ya, self._lmax, self.margin)
+        if bound > 0.0:  # the candidates are complete as they are (no pair that is not one has come close)
+            self._bound = bound
+            return Ya
+        self._refresh(Ya, moved)
+        return Ya
+
+    def _block_bound(self, R: np.ndarray, Y: np.ndarray, lmax: float, gap: float) -> float:
+        """A lower bound of the distance in ``Y`` (n, 2) of any two segments that could begin to cross and were
+        at least ``gap`` apart at ``R`` (n, 2), whose longest segment is ``lmax`` (negative: no bound): two
+        segments span at most their distance and both lengths along an axis (:func:`drift_bound`). Late in
+        an optimization the layout deforms slowly and smoothly: the bound stays positive while the far parts
+        of a large fabric drift apart by more than the margin (which the per-vertex test counts as moves)."""
+        return drift_bound(R, Y - R, 2.0 * lmax, gap, self.margin)
 
     def count(self, Y: np.ndarray) -> int:
         """Proper crossings in layout ``Y`` (n, 2)."""
@@ -492,8 +512,8 @@ class CrossingGuard:
             return float("inf")
         Ya = self._renewed(Y)  # the candidate pairs, renewed for Y, and Y moved rigidly onto their reference
         assert self._ref is not None
-        drift = float(np.sqrt(np.max(np.sum((Ya - self._ref) ** 2, axis=1), initial=0.0)))
-        bound = self.margin - 2.0 * drift
+        drift = float(row_norms(Ya - self._ref).max(initial=0.0))
+        bound = max(self.margin - 2.0 * drift, self._bound)  # or the block test's (:meth:`_block_bound`)
         a, b = self.S[self._i], self.S[self._j]
         if len(a):
             P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
@@ -512,15 +532,18 @@ class CrossingGuard:
         ``c``; a layout whose every vertex lies less than ``c / 2`` from it cannot have more either and is
         answered without counting (late in an optimization most steps are that small)."""
         if self._safe is not None:
-            Ys, c = self._safe
+            Ys, c, lmax = self._safe
             Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
-            if Ya is not None and 2.0 * float(np.sqrt(np.max(np.sum((Ya - Ys) ** 2, axis=1), initial=0.0))) < c:
+            if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
+                                   or self._block_bound(Ys, Ya, lmax, c) > 0.0):
                 self.skipped += 1
                 return False
         if self.count(Y) > self.base:
             return True
         c = self.clearance(Y)
-        self._safe = (np.array(Y, dtype=np.float64), c) if c > 0 else None
+        Ys = np.array(Y, dtype=np.float64)
+        lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
+        self._safe = (Ys, c, lmax) if c > 0 else None
         return False
 
 

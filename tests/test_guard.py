@@ -198,3 +198,59 @@ def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
     full._ref = None
     r2, _ = full.residuals(Yb, 2 * len(Y))
     assert np.allclose(np.sort(r), np.sort(r2)) and len(r) == len(r2)
+
+
+def test_drift_bound_is_a_lower_bound_of_the_distances_after_the_move():
+    """Every pair of segments at least ``gap`` apart before a move is at least ``drift_bound`` apart after it,
+    for smooth stretches (bound positive although far vertices move by more than the gap) and for a jump of
+    one vertex across its neighbours (bound negative)."""
+    from smocknb.geometry.barrier import drift_bound, row_norms
+    from smocknb.validity import segment_distance
+
+    Y, lines, edges = _grid(40)
+    g = CrossingGuard(Y, lines, edges)
+    i, j = np.triu_indices(len(g.S), 1)
+    a, b = g.S[i], g.S[j]
+    free = ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1]))
+    a, b = a[free], b[free]
+    gap = 0.5
+    far = segment_distance(Y, a, b) >= gap
+    a, b = a[far], b[far]
+    lmax = float(row_norms(Y[g.S[:, 1]] - Y[g.S[:, 0]]).max())
+    rng = np.random.default_rng(9)
+    for stretch in (0.02, 0.03):
+        Yt = (Y - Y.mean(axis=0)) * (1 + stretch) + Y.mean(axis=0) + rng.normal(scale=0.002, size=Y.shape)
+        bound = drift_bound(Y, Yt - Y, 2 * lmax, gap, gap)
+        assert float(row_norms(Yt - Y).max()) > gap  # the per-vertex test would search again
+        assert 0 < bound <= segment_distance(Yt, a, b).min()
+    Yj = Y.copy()
+    Yj[100] += [3.0, 0.0]
+    assert drift_bound(Y, Yj - Y, 2 * lmax, gap, gap) < 0
+
+
+def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():
+    """A fabric shrunk as a whole by 3 % moves its far vertices beyond the margins but its nearby ones little:
+    neither the guard nor the barrier searches again, and their answers are those of a full search (one
+    vertex, just beyond the barrier's reach of an underlay edge, comes within it)."""
+    from smocknb.geometry.barrier import point_segment_distance
+
+    Y, lines, edges = _grid(40)
+    a, b = 285, 325  # an underlay edge; vertex 286 (on no segment) is put just beyond the reach 0.3 of it
+    t = (Y[b] - Y[a]) / np.linalg.norm(Y[b] - Y[a])
+    Y[286] = 0.5 * (Y[a] + Y[b]) + 0.305 * np.array([t[1], -t[0]])
+    assert point_segment_distance(Y[286:287], Y[a:a + 1], Y[b:b + 1])[0][0] == pytest.approx(0.305)
+    g = _Counting(Y, lines, edges)
+    bar, full = _two_barriers(Y, lines, edges)
+    assert len(bar.residuals(Y, 2 * len(Y))[0]) == 0
+    ref = bar._ref
+    rng = np.random.default_rng(6)
+    Yt = (Y - Y.mean(axis=0)) * 0.97 + Y.mean(axis=0) + rng.normal(scale=0.0005, size=Y.shape)
+    assert g.count(Yt) == _all_pairs(g, Yt)
+    assert g.rebuilds == 1 and g.refreshes == 0
+    r, _ = bar.residuals(Yt, 2 * len(Y))
+    assert bar._ref is ref  # no search again
+    full._ref = None
+    r2, _ = full.residuals(Yt, 2 * len(Y))
+    assert np.array_equal(np.sort(r), np.sort(r2)) and len(r) == 1
+    Yt[7] = 0.5 * (Yt[lines[2][3]] + Yt[lines[4][3]])  # one vertex jumps across lines: searched again
+    assert g.count(Yt) == _all_pairs(g, Yt) > 0

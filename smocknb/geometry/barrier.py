@@ -30,11 +30,20 @@ def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple
                                                                                np.ndarray]:
     """Distances (k,) of points P to segments AB (all (k, 2)), the parameter t (k,) of the closest point
     ``A + t (B − A)`` and the unit vector (k, 2) from it to P."""
-    ab = B - A
-    t = np.clip(np.sum((P - A) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
-    w = P - (A + t[:, None] * ab)
-    d = np.linalg.norm(w, axis=1)
-    return d, t, w / np.maximum(d, 1e-300)[:, None]
+    # per coordinate: numpy's reductions over the short axis of a (k, 2) array are many times slower
+    abx, aby = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
+    apx, apy = P[:, 0] - A[:, 0], P[:, 1] - A[:, 1]
+    t = np.clip((apx * abx + apy * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+    wx, wy = P[:, 0] - (A[:, 0] + t * abx), P[:, 1] - (A[:, 1] + t * aby)
+    d = np.sqrt(wx * wx + wy * wy)
+    dd = np.maximum(d, 1e-300)
+    return d, t, np.stack([wx / dd, wy / dd], axis=1)
+
+
+def row_norms(D: np.ndarray) -> np.ndarray:
+    """(k,) lengths of the rows of ``D`` (k, 2) (per coordinate: faster than ``np.linalg.norm(D, axis=1)``)."""
+    x, y = D[:, 0], D[:, 1]
+    return np.sqrt(x * x + y * y)
 
 
 def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
@@ -49,16 +58,81 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     measured this way far fewer steps count as far moves that renew the candidates."""
     if len(Y) < 3:
         return Y
-    cy, cr = Y.mean(axis=0), R.mean(axis=0)
-    A, B = Y - cy, R - cr
+    yx, yy, rx, ry = Y[:, 0], Y[:, 1], R[:, 0], R[:, 1]  # per coordinate (see :func:`row_norms`)
+    ax, ay, bx, by = yx - yx.mean(), yy - yy.mean(), rx - rx.mean(), ry - ry.mean()
     # the 2D rotation minimising |A Qᵀ − B|: angle of (Σ a × b, Σ a · b)
-    th = np.arctan2(float(np.sum(A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0])), float(np.sum(A * B)))
+    th = np.arctan2(float(np.sum(ax * by) - np.sum(ay * bx)), float(np.sum(ax * bx) + np.sum(ay * by)))
     c, s = np.cos(th), np.sin(th)
-    M = np.stack([c * A[:, 0] - s * A[:, 1], s * A[:, 0] + c * A[:, 1]], axis=1) + cr
+    M = np.stack([c * ax - s * ay + rx.mean(), s * ax + c * ay + ry.mean()], axis=1)
     w2 = within * within
-    if np.count_nonzero(np.sum((M - R) ** 2, axis=1) > w2) <= np.count_nonzero(np.sum((Y - R) ** 2, axis=1) > w2):
+    dm, dy = row_norms(M - R), row_norms(Y - R)
+    if np.count_nonzero(dm * dm > w2) <= np.count_nonzero(dy * dy > w2):
         return M
     return Y
+
+
+def block_spread(R: np.ndarray, U: np.ndarray, side: float) -> tuple[float, float, float]:
+    """How much the displacements ``U`` (n, 2) of points at ``R`` (n, 2) differ within every block of 2 × 2
+    cells of a grid of square cells of ``side`` over ``R``, and over all points: ``(largest block spread,
+    spread, the side used)`` (wider than ``side`` where that would make more than about 4 n cells). The spread
+    of a set of displacements is half the diagonal of their bounding box: each of them lies that close to the
+    box's centre, one common translation.
+
+    Two points at ``R`` whose per-axis distances are below ``side`` lie in one block, so their distance changes
+    by at most twice the largest block spread; farther points by at most twice the spread. An optimizer's
+    layout deforms smoothly as its weights change: its far parts drift apart by more than a guard's margin
+    (and no rigid motion brings them back) while nearby vertices keep their distances, so the block spread
+    stays small where the distance of every vertex from its reference does not."""
+    if len(R) == 0:
+        return 0.0, 0.0, float(side)
+    cols = [(R[:, c], U[:, c]) for c in range(2)]  # per coordinate (see :func:`row_norms`)
+    lo = [float(r.min()) for r, _ in cols]
+    span = max(float(r.max()) - l for (r, _), l in zip(cols, lo, strict=True))
+    side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
+    cx, cy = (np.minimum(np.floor((r - l) / side), 1e9).astype(np.int64) for (r, _), l in zip(cols, lo, strict=True))
+    nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
+    cid = cy * nx + cx
+    box = []
+    for _, u in cols:
+        mn, mx = np.full(nx * ny, np.inf), np.full(nx * ny, -np.inf)
+        np.minimum.at(mn, cid, u)
+        np.maximum.at(mx, cid, u)
+        mn, mx = mn.reshape(ny, nx), mx.reshape(ny, nx)
+        bmn = np.minimum(np.minimum(mn[:-1, :-1], mn[1:, :-1]), np.minimum(mn[:-1, 1:], mn[1:, 1:]))
+        bmx = np.maximum(np.maximum(mx[:-1, :-1], mx[1:, :-1]), np.maximum(mx[:-1, 1:], mx[1:, 1:]))
+        box.append(np.where(bmx >= bmn, bmx - bmn, 0.0))  # an empty block: no spread
+    blocks = 0.5 * float(np.sqrt(np.max(box[0] * box[0] + box[1] * box[1])))
+    wx, wy = (float(u.max() - u.min()) for _, u in cols)
+    return blocks, 0.5 * float(np.sqrt(wx * wx + wy * wy)), side
+
+
+def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float) -> float:
+    """A lower bound, after the displacements ``U`` (n, 2) of the points ``R`` (n, 2), of the distance of any
+    two point sets (segments, a vertex and a segment) that were at least ``gap`` apart at ``R`` and span at
+    most their distance plus ``extra`` along each axis there (negative: no bound).
+
+    Blocks of :func:`block_spread` over cells of sides ``s_k = extra + unit · 4^k`` (k = 0, 1, …, up to the
+    layout's extent): a pair that shares no block of side ``s_(k−1)`` was at least ``s_(k−1) − extra`` apart,
+    and a pair in one block of side ``s_k`` comes closer by at most twice that level's largest block spread.
+    The bound is the least over the levels (the last: all points, one block). A layout that deforms smoothly
+    has small block spreads on the small levels and large distances on the large ones, so it keeps its bound
+    while its far parts drift apart by more than ``gap``."""
+    if len(R) == 0:
+        return float(gap)
+    span = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
+    bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
+    k = 0
+    while True:
+        side = extra + unit * 4.0 ** k
+        sb, sw, side = block_spread(R, U, side)
+        last = side >= span
+        bound = min(bound, near - 2.0 * (sw if last else sb))
+        if last or bound <= 0.0:
+            break
+        near = max(float(gap), side - extra)
+        k += 1
+    # a rounding slack on the safe side
+    return bound * (1 - 1e-9) - 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
 
 
 class InjectivityBarrier:
@@ -107,6 +181,7 @@ class InjectivityBarrier:
         self._ns = ns
         self._margin = 0.0
         self._ref: np.ndarray | None = None
+        self._lmax = 0.0  # the longest segment at the reference
         self._v = self._s = np.zeros(0, dtype=np.int64)
         self._excluded = sorted_unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
         v, s = self._candidates(np.asarray(Y0, dtype=np.float64))
@@ -121,16 +196,19 @@ class InjectivityBarrier:
             return self._v, self._s
         if self._ref is not None:
             Ya = rigidly_onto(Y, self._ref, 0.5 * self._margin)  # the pairs' distances are those of Y
-            moved = np.linalg.norm(Ya - self._ref, axis=1) > 0.5 * self._margin
+            moved = row_norms(Ya - self._ref) > 0.5 * self._margin
             k = int(moved.sum())
             if k == 0:
+                return self._v, self._s
+            # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
+            if drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin) > self.delta:
                 return self._v, self._s
             if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
                 self._refresh(Ya, moved)
                 return self._v, self._s
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         C = 0.5 * (A + B)
-        rad = 0.5 * np.linalg.norm(B - A, axis=1)
+        rad = 0.5 * row_norms(B - A)
         # a wider margin than the reach: rebuilt less often; the pairs kept are filtered by their distance, so
         # the pairs evaluated on every step stay few
         self._margin = max(self.MARGIN * self.delta, 1e-300)
@@ -146,11 +224,12 @@ class InjectivityBarrier:
                 vs.append(sd["i"].astype(np.int64))
                 ss.append(grp[sd["j"]])
         v, s = np.concatenate(vs), np.concatenate(ss)
-        ok = np.linalg.norm(Y[v] - C[s], axis=1) <= rad[s] + pad
+        ok = row_norms(Y[v] - C[s]) <= rad[s] + pad
         # each vertex moves ≤ margin / 2 before the next rebuild, so a pair farther than reach + margin now
         # cannot come within reach
         self._set(*self._keep(Y, v[ok], s[ok]))
         self._ref = Y.copy()
+        self._lmax = 2.0 * float(rad.max(initial=0.0))
         return self._v, self._s
 
     def _set(self, v: np.ndarray, s: np.ndarray) -> None:
@@ -189,6 +268,7 @@ class InjectivityBarrier:
                             & (lo[ts, None, 1] <= R[None, :, 1]) & (R[None, :, 1] <= hi[ts, None, 1]))
         other = ~moved[v2]  # a moved vertex's pairs were all found above
         v, s = self._keep(R, np.concatenate([mv[p], v2[other]]), np.concatenate([s1, ts[s2[other]]]))
+        self._lmax = max(self._lmax, float(row_norms(B[ts] - A[ts]).max(initial=0.0)))
         self._set(np.concatenate([self._v[keep], v]), np.concatenate([self._s[keep], s]))
 
     def residuals(self, Y: np.ndarray, n_unknowns: int, row0: int = 0
