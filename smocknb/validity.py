@@ -303,7 +303,10 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
     return ll, le
 
 
-CELL = 0.5  # grid cell of the candidate search, a fraction of the median box side
+# grid cell of the candidate search, a fraction of the median box side: boxes of side b in cells of side h enter
+# (b / h + 1)² cells each and a cell holds ~(b + h)² boxes per unit density, so the pairs formed grow like
+# (b + h)⁴ / h², least at h = b
+CELL = 1.0
 
 
 def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

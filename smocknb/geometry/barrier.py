@@ -215,10 +215,12 @@ class InjectivityBarrier:
         pad = self.delta + self._margin
         tree = cKDTree(Y)
         # the query radius is the longest half-segment of a group plus the reach: the few long segments (lines
-        # across a seam, stretched start layouts) are queried apart, so that the short ones' radius stays small
-        cut = 2.0 * float(np.median(rad))
+        # across a seam, stretched start layouts) are queried apart, so that the short ones' radius stays small,
+        # and so are the diagonals of a lattice's cells (√2 times its sides) from the sides
+        med = float(np.median(rad))
         vs, ss = [], []
-        for grp in (np.flatnonzero(rad <= cut), np.flatnonzero(rad > cut)):
+        group = np.searchsorted(np.array([1.05, 1.5, 2.0]) * med, rad)
+        for grp in (np.flatnonzero(group == g) for g in range(4)):
             if len(grp):
                 sd = tree.sparse_distance_matrix(cKDTree(C[grp]), float(rad[grp].max()) + pad, output_type="ndarray")
                 vs.append(sd["i"].astype(np.int64))
