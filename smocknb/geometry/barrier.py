@@ -85,25 +85,30 @@ def block_spread(R: np.ndarray, U: np.ndarray, side: float) -> tuple[float, floa
     stays small where the distance of every vertex from its reference does not."""
     if len(R) == 0:
         return 0.0, 0.0, float(side)
-    cols = [(R[:, c], U[:, c]) for c in range(2)]  # per coordinate (see :func:`row_norms`)
-    lo = [float(r.min()) for r, _ in cols]
-    span = max(float(r.max()) - l for (r, _), l in zip(cols, lo, strict=True))
+    # per coordinate (see :func:`row_norms`); both coordinates in one array of 2 × cells
+    lo = [float(R[:, c].min()) for c in range(2)]
+    span = max(float(R[:, c].max()) - lo[c] for c in range(2))
     side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
-    cx, cy = (np.minimum(np.floor((r - l) / side), 1e9).astype(np.int64) for (r, _), l in zip(cols, lo, strict=True))
+    cx, cy = (np.minimum(np.floor((R[:, c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
     nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
     cid = cy * nx + cx
-    box = []
-    for _, u in cols:
-        mn, mx = np.full(nx * ny, np.inf), np.full(nx * ny, -np.inf)
-        np.minimum.at(mn, cid, u)
-        np.maximum.at(mx, cid, u)
-        mn, mx = mn.reshape(ny, nx), mx.reshape(ny, nx)
-        bmn = np.minimum(np.minimum(mn[:-1, :-1], mn[1:, :-1]), np.minimum(mn[:-1, 1:], mn[1:, 1:]))
-        bmx = np.maximum(np.maximum(mx[:-1, :-1], mx[1:, :-1]), np.maximum(mx[:-1, 1:], mx[1:, 1:]))
-        box.append(np.where(bmx >= bmn, bmx - bmn, 0.0))  # an empty block: no spread
-    blocks = 0.5 * float(np.sqrt(np.max(box[0] * box[0] + box[1] * box[1])))
-    wx, wy = (float(u.max() - u.min()) for _, u in cols)
-    return blocks, 0.5 * float(np.sqrt(wx * wx + wy * wy)), side
+    cid = np.concatenate([cid, cid + nx * ny])
+    u = np.concatenate([U[:, 0], U[:, 1]])
+    mn, mx = np.full(2 * nx * ny, np.inf), np.full(2 * nx * ny, -np.inf)
+    np.minimum.at(mn, cid, u)
+    np.maximum.at(mx, cid, u)
+    mn, mx = mn.reshape(2, ny, nx), mx.reshape(2, ny, nx)
+    bmn = np.minimum(np.minimum(mn[:, :-1, :-1], mn[:, 1:, :-1]), np.minimum(mn[:, :-1, 1:], mn[:, 1:, 1:]))
+    bmx = np.maximum(np.maximum(mx[:, :-1, :-1], mx[:, 1:, :-1]), np.maximum(mx[:, :-1, 1:], mx[:, 1:, 1:]))
+    w = np.where(bmx >= bmn, bmx - bmn, 0.0)  # an empty block: no spread
+    blocks = 0.5 * float(np.sqrt(np.max(w[0] * w[0] + w[1] * w[1])))
+    return blocks, _spread(U), side
+
+
+def _spread(U: np.ndarray) -> float:
+    """Half the diagonal of the bounding box of the displacements ``U`` (n, 2)."""
+    wx, wy = float(U[:, 0].max() - U[:, 0].min()), float(U[:, 1].max() - U[:, 1].min())
+    return 0.5 * float(np.sqrt(wx * wx + wy * wy))
 
 
 def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float) -> float:
@@ -119,20 +124,27 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     while its far parts drift apart by more than ``gap``."""
     if len(R) == 0:
         return float(gap)
+    sw = _spread(U)
+    # a rounding slack on the safe side
+    slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
+    if gap - 2.0 * sw > 0.0:  # all points as one block: enough
+        return (gap - 2.0 * sw) * (1 - 1e-9) - slack
     span = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
     bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
     k = 0
     while True:
         side = extra + unit * 4.0 ** k
-        sb, sw, side = block_spread(R, U, side)
-        last = side >= span
-        bound = min(bound, near - 2.0 * (sw if last else sb))
-        if last or bound <= 0.0:
+        sb, _, side = block_spread(R, U, side)
+        bound = min(bound, near - 2.0 * sb)
+        if bound <= 0.0:
             break
         near = max(float(gap), side - extra)
+        # every later level's bound is at least near − 2 sw (no block spreads more than all points)
+        if side >= span or near - 2.0 * sw >= bound:
+            bound = min(bound, near - 2.0 * sw)
+            break
         k += 1
-    # a rounding slack on the safe side
-    return bound * (1 - 1e-9) - 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
+    return bound * (1 - 1e-9) - slack
 
 
 class InjectivityBarrier:
