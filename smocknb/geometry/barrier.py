@@ -58,16 +58,18 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     measured this way far fewer steps count as far moves that renew the candidates."""
     if len(Y) < 3:
         return Y
+    n = len(Y)
     yx, yy, rx, ry = Y[:, 0], Y[:, 1], R[:, 0], R[:, 1]  # per coordinate (see :func:`row_norms`)
-    ax, ay, bx, by = yx - yx.mean(), yy - yy.mean(), rx - rx.mean(), ry - ry.mean()
+    cx, cy = float(rx.sum()) / n, float(ry.sum()) / n
+    ax, ay, bx, by = yx - float(yx.sum()) / n, yy - float(yy.sum()) / n, rx - cx, ry - cy
     # the 2D rotation minimising |A Qᵀ − B|: angle of (Σ a × b, Σ a · b)
     th = np.arctan2(float(np.sum(ax * by) - np.sum(ay * bx)), float(np.sum(ax * bx) + np.sum(ay * by)))
     c, s = np.cos(th), np.sin(th)
-    M = np.stack([c * ax - s * ay + rx.mean(), s * ax + c * ay + ry.mean()], axis=1)
+    mx, my = c * ax - s * ay + cx, s * ax + c * ay + cy
     w2 = within * within
-    dm, dy = row_norms(M - R), row_norms(Y - R)
-    if np.count_nonzero(dm * dm > w2) <= np.count_nonzero(dy * dy > w2):
-        return M
+    dx, dy, ex, ey = mx - rx, my - ry, yx - rx, yy - ry
+    if np.count_nonzero(dx * dx + dy * dy > w2) <= np.count_nonzero(ex * ex + ey * ey > w2):
+        return np.stack([mx, my], axis=1)
     return Y
 
 
