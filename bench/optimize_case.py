@@ -8,8 +8,9 @@ Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
-of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity and
-collapse barriers, the crossing guard, the flip test, the floating-point placer, the normal equations'
+of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
+full candidate searches apart, setup's included) and the collapse barrier, the crossing guard (its full
+searches and partial refreshes apart, setup's included), the flip test, the floating-point placer, the normal equations'
 analysis and data, the damped matrix for a factorization, the factorizations, the CG solves with the
 last factor, the final validity check, the sliding closed points (located on the mesh, put back on it after
 each round), and the rest (the loop itself: Python, the schedule, snapshots).
@@ -35,9 +36,12 @@ from smocknb.stages import optimize
 PARTS: list[tuple[str, Any, str]] = [
     ("residuals", optimize.TangramEnergy, "values"),
     ("barrier", barrier.InjectivityBarrier, "triplets"),
+    ("barrier: full searches", barrier.InjectivityBarrier, "_search"),
     ("barrier setup", barrier.InjectivityBarrier, "__init__"),
     ("collapse", barrier.CollapseBarrier, "triplets"),
     ("guard", optimize.CrossingGuard, "grows"),
+    ("guard: full searches", optimize.CrossingGuard, "_rebuild"),
+    ("guard: refreshes", optimize.CrossingGuard, "_refresh"),
     ("guard setup", optimize.CrossingGuard, "__init__"),
     ("flip test", optimize.TangleGuard, "tangles"),
     ("placer", optimize.FloatingPlacer, "__call__"),

@@ -220,6 +220,11 @@ class InjectivityBarrier:
             if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
                 self._refresh(Ya, moved)
                 return self._v, self._s
+        self._search(Y)
+        return self._v, self._s
+
+    def _search(self, Y: np.ndarray) -> None:
+        """The full search: every pair within reach and margin at ``Y`` (n, 2), which becomes the reference."""
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         C = 0.5 * (A + B)
         rad = 0.5 * row_norms(B - A)
@@ -246,7 +251,6 @@ class InjectivityBarrier:
         self._set(*self._keep(Y, v[ok], s[ok]))
         self._ref = Y.copy()
         self._lmax = 2.0 * float(rad.max(initial=0.0))
-        return self._v, self._s
 
     def _set(self, v: np.ndarray, s: np.ndarray) -> None:
         """Keep the pairs in (vertex, segment) order: the residuals' order then does not depend on when the
