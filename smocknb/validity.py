@@ -389,7 +389,12 @@ class CrossingGuard:
     ``m`` at the (per vertex) reference, and every vertex is within ``m / 2`` of it, so the count stays exact.
     More than ``REFRESH`` of the segments at moved vertices: the whole search runs again. Moves are measured
     after the rigid motion that best aligns the layout with the reference (crossings and distances do not
-    change under it): a fabric that turns a little as a whole has not moved.
+    change under it): a fabric that turns a little as a whole has not moved. Before any of that, a layout
+    that has only deformed smoothly keeps its candidates: :func:`~smocknb.geometry.barrier.drift_bound`
+    bounds how much closer any pair that is not a candidate can have come from how much the displacements
+    differ within nested blocks of grid cells, and while that bound stays positive no such pair can cross
+    (the far parts of a large fabric drift apart by more than the margin as the weights change, while nearby
+    vertices move together).
 
     Parameters
     ----------

@@ -14,7 +14,9 @@ Candidate pairs come from one KD-tree query with a margin and are reused while n
 than half of it (the same reasoning as :class:`smocknb.validity.CrossingGuard`), moves measured after the
 rigid motion that best aligns the layout with the reference (:func:`rigidly_onto`); all of it is vectorised.
 The reference is kept per vertex: when a few vertices have moved farther, only their reference and the
-pairs they take part in (as the vertex, or as an end of the segment) are renewed.
+pairs they take part in (as the vertex, or as an end of the segment) are renewed. A layout that has only
+deformed smoothly since the reference keeps its candidates whatever its vertices' moves
+(:func:`drift_bound`: nearby vertices move together, so no pair that is not a candidate has come within reach).
 """
 
 from __future__ import annotations
@@ -96,10 +98,10 @@ def block_spread(R: np.ndarray, U: np.ndarray, side: float) -> tuple[float, floa
     cid = cy * nx + cx
     cid = np.concatenate([cid, cid + nx * ny])
     u = np.concatenate([U[:, 0], U[:, 1]])
-    mn, mx = np.full(2 * nx * ny, np.inf), np.full(2 * nx * ny, -np.inf)
-    np.minimum.at(mn, cid, u)
-    np.maximum.at(mx, cid, u)
-    mn, mx = mn.reshape(2, ny, nx), mx.reshape(2, ny, nx)
+    lo_flat, hi_flat = np.full(2 * nx * ny, np.inf), np.full(2 * nx * ny, -np.inf)
+    np.minimum.at(lo_flat, cid, u)
+    np.maximum.at(hi_flat, cid, u)
+    mn, mx = lo_flat.reshape(2, ny, nx), hi_flat.reshape(2, ny, nx)
     bmn = np.minimum(np.minimum(mn[:, :-1, :-1], mn[:, 1:, :-1]), np.minimum(mn[:, :-1, 1:], mn[:, 1:, 1:]))
     bmx = np.maximum(np.maximum(mx[:, :-1, :-1], mx[:, 1:, :-1]), np.maximum(mx[:, :-1, 1:], mx[:, 1:, 1:]))
     w = np.where(bmx >= bmn, bmx - bmn, 0.0)  # an empty block: no spread
