@@ -81,7 +81,8 @@ class PartTimer:
 
     def install(self) -> None:
         for label, owner, attr in PARTS:
-            setattr(owner, attr, self.wrap(label, getattr(owner, attr)))
+            if hasattr(owner, attr):  # a part the code under test does not have (an older checkout): 0 calls
+                setattr(owner, attr, self.wrap(label, getattr(owner, attr)))
 
     def reset(self) -> None:
         self.cpu.clear()
