@@ -226,6 +226,8 @@ def test_drift_bound_is_a_lower_bound_of_the_distances_after_the_move():
     Yj = Y.copy()
     Yj[100] += [3.0, 0.0]
     assert drift_bound(Y, Yj - Y, 2 * lmax, gap, gap) < 0
+    Yj[100] = np.nan
+    assert drift_bound(Y, Yj - Y, 2 * lmax, gap, gap) < 0
 
 
 def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():

@@ -129,6 +129,8 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     if len(R) == 0:
         return float(gap)
     sw = _spread(U)
+    if not np.isfinite(sw):  # a step that left the layout undefined somewhere: no bound
+        return -np.inf
     # a rounding slack on the safe side
     slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
     if gap - 2.0 * sw > 0.0:  # all points as one block: enough
