@@ -318,7 +318,8 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
     rs, Js = term.residuals(Y)
     assert np.array_equal(r, np.concatenate([r0, rs]))
     assert abs(J.tocsr() - sp.vstack([J0, Js]).tocsr()).max() < 1e-15
-    assert term.energy(Y) == pytest.approx(float(rs @ rs) / term.w)
+    m = term.terms.n_residuals  # E_seam is Eq. 4 alone: the seats' rows (when any) follow its rows
+    assert term.energy(Y) == pytest.approx(float(rs[:m] @ rs[:m]) / term.w)
 
 
 def _small_torus() -> Mesh:
@@ -633,3 +634,88 @@ def test_the_optimized_pieces_are_packed_back_together_by_translations_only():
 def optimize_unpacked(p: Pipeline) -> np.ndarray:
     """The last optimizer iterate of ``p`` (the pieces where the optimizer left them)."""
     return p.optimize.history[-1].Y
+
+
+def _jittered_icosphere(sub: int = 3, jitter: float = 0.01, seed: int = 1) -> Mesh:
+    """An icosphere with its vertices moved by ``jitter`` and pushed back onto the sphere (as
+    ``bench/sphere_triangulations.py --jitter``)."""
+    import trimesh
+
+    b = trimesh.creation.icosphere(subdivisions=sub)
+    V = np.asarray(b.vertices) + jitter * np.random.default_rng(seed).standard_normal(b.vertices.shape)
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    return Mesh(V, np.asarray(b.faces), name="jittered icosphere")
+
+
+def _jittered_design(pattern: str, until: str = "optimize") -> Pipeline:
+    key = ("jittered icosphere", pattern, until)
+    if key not in _runs:
+        p = Pipeline(mesh=_jittered_icosphere(), pattern=pattern, field__lines=200)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run(until)
+        _runs[key] = p
+    return _runs[key]
+
+
+def test_seats_hold_the_seam_points_no_rigid_edge_reaches_where_the_opened_pattern_has_them():
+    from smocknb.seamless.energy import seat_structure, seat_values
+
+    p = _jittered_design("resch_4", until="open")
+    cut = p.cut
+    X = np.asarray(cut.tangram.X_open)
+    n = len(X)
+    seat = cut.seat
+    rigid = np.bincount(np.asarray(cut.tangram.rigid_edges).ravel(), minlength=n) > 0
+    P = np.asarray(cut.seams).reshape(-1, 4)
+    loose = P[~rigid[P].any(axis=1)]
+    assert len(loose) > 0  # RESCH-4's seams run through its pleats only
+    # exactly the ends of the twin pairs with no rigid end are seated, on two rigid corners of their pleats
+    assert set(seat.index[:, 0].tolist()) == set(loose.ravel().tolist())
+    assert rigid[seat.index[:, 1:]].all() and not rigid[seat.index[:, 0]].any()
+    r, vals = seat_values(X, seat)
+    assert np.abs(r).max() < 1e-9
+    # a similarity motion of the fabric keeps every seat; moving one seated point alone does not
+    c, s_ = np.cos(0.7), np.sin(0.7)
+    Ys = 2.5 * X @ np.array([[c, s_], [-s_, c]]) + np.array([3.0, -1.0])
+    assert np.abs(seat_values(Ys, seat)[0]).max() < 1e-8
+    Y1 = X.copy()
+    Y1[seat.index[0, 0]] += 0.1 * seat.scale
+    assert np.abs(seat_values(Y1, seat)[0][:2]).max() == pytest.approx(0.1)
+    # the residuals are linear in Y: the Jacobian gives every difference exactly
+    import scipy.sparse as sp
+
+    rows, cols = seat_structure(seat)
+    J = sp.coo_matrix((vals, (rows, cols)), shape=(len(r), 2 * n)).tocsr()
+    d = np.random.default_rng(3).standard_normal((n, 2))
+    assert np.allclose(seat_values(X + d, seat)[0] - r, J @ d.ravel(), atol=1e-10)
+    # the optimizer's term carries them after Eq. 4's rows, with the weight w_c
+    term = cut.seam_energy(2 * n, p.open)
+    assert term.m == term.terms.n_residuals + 2 * len(seat.index)
+
+
+def test_seams_with_a_rigid_end_get_no_seats():
+    # RESCH-3's seams alternate pleat centres and split corners; RESCH-6's have one side on underlay corners
+    for pattern in ("resch_3", "resch_6"):
+        cut = _jittered_design(pattern, until="cut").cut
+        assert len(cut.seams) > 0 and len(cut.seat.index) == 0, pattern
+
+
+def test_a_seam_made_of_pleat_points_only_sews_on_a_jittered_icosphere():
+    from smocknb.export import mm_per_unit, pattern_dict
+    from smocknb.validity import check_seamless_pattern
+
+    p = _jittered_design("resch_4")
+    opt, cut = p.optimize, p.cut
+    Y = np.asarray(opt.Y_open)
+    P = np.asarray(cut.seams)
+    E = np.asarray(cut.tangram.rigid_edges)
+    med = float(np.median(np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)))
+    shortest = min(float(np.linalg.norm(Y[P[:, k, 1]] - Y[P[:, k, 0]], axis=1).min()) for k in (0, 1))
+    # without seats its pleat points folded together (shortest seam edge 0.0003 of the median rigid edge) and
+    # one twin pair stayed 12 % apart, reported not converged
+    assert shortest > 0.1 * med
+    assert opt.E_shape < 1e-4 and opt.edge_mismatch <= SEAM_TOLERANCE and opt.converged, opt
+    target = p.target()
+    check = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
+    assert check["ok"], check

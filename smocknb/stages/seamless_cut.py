@@ -15,7 +15,7 @@ seam energy with the cone term and the gauge of every piece.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, cast
 
 import numpy as np
@@ -25,7 +25,16 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
-from ..seamless.energy import SeamTerms, seam_structure, seam_terms, seam_values
+from ..seamless.energy import (
+    SeamTerms,
+    SeatTerms,
+    seam_structure,
+    seam_terms,
+    seam_values,
+    seat_structure,
+    seat_terms,
+    seat_values,
+)
 from ..seamless.overlap import overlapping_faces
 from ..seamless.pieces import pieces as face_pieces
 from ..seamless.pieces import split_negative_cones, split_overlaps, spread_pieces
@@ -42,15 +51,30 @@ class RotationalSeamEnergy:
     evaluation computes only the residuals and the entries and appends them to the other blocks' COO
     arrays (no sparse stacking or format conversion in the optimizer's loop)."""
 
-    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM) -> None:
+    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM, seat: SeatTerms | None = None,
+                 seat_weight: float = 0.0) -> None:
         self.terms = terms
         self.n_unknowns = n_unknowns
         self.w = float(weight)
-        self.rows, self.cols = seam_structure(terms)
-        self.m = terms.n_residuals
+        rows, cols = seam_structure(terms)
+        self.seat = seat if seat is not None and seat_weight > 0 and len(seat.index) else None
+        # the seats' rows follow E_seam's, scaled so that the common factor √w_c gives them √seat_weight
+        self.seat_factor = float(np.sqrt(seat_weight / self.w)) if self.seat is not None and self.w > 0 else 0.0
+        if self.seat is not None:
+            sr, sc = seat_structure(self.seat)
+            rows, cols = np.concatenate([rows, sr + terms.n_residuals]), np.concatenate([cols, sc])
+        self.rows, self.cols = rows, cols
+        self.m = terms.n_residuals + (self.seat.n_residuals if self.seat is not None else 0)
+
+    def _values(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, v = seam_values(Y, self.terms)
+        if self.seat is None:
+            return r, v
+        rs, vs = seat_values(Y, self.seat)
+        return np.concatenate([r, self.seat_factor * rs]), np.concatenate([v, self.seat_factor * vs])
 
     def residuals(self, Y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        r, v = seam_values(Y, self.terms)
+        r, v = self._values(Y)
         sw = np.sqrt(self.w)
         J = sp.coo_matrix((sw * v, (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
         return sw * r, J.tocsr()
@@ -63,7 +87,7 @@ class RotationalSeamEnergy:
     def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.coo_matrix]:
         """``[r; r_seam]`` and ``[J; J_seam]`` (COO, the same entry order at every call)."""
         C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
-        rs, v = seam_values(Y, self.terms)
+        rs, v = self._values(Y)
         sw = np.sqrt(self.w)
         data = np.concatenate([C.data, sw * v])
         row = np.concatenate([C.row, self.rows + C.shape[0]])
@@ -90,6 +114,7 @@ class SeamlessCutResult(CutResult):
     terms: Any = None
     face_piece: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     loose_cells: int = 0
+    seat: Any = None
 
     seamless = True
 
@@ -99,7 +124,11 @@ class SeamlessCutResult(CutResult):
 
     def seam_energy(self, n_unknowns: int, op: Any = None) -> RotationalSeamEnergy:
         """The optimizer's seam hook: E_seam with Eqs. 4a–4c."""
-        return RotationalSeamEnergy(self.terms, n_unknowns)
+        seat = self.seat
+        if seat is not None and op is not None and len(op.rigid_edges):  # residuals over the opened layout's scale
+            X, E = np.asarray(op.X_open), np.asarray(op.rigid_edges)
+            seat = replace(seat, scale=float(np.median(np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1))))
+        return RotationalSeamEnergy(self.terms, n_unknowns, seat=seat, seat_weight=W_SEAT)
 
     def gauge_free_columns(self, Y: np.ndarray) -> np.ndarray:
         """The optimizer's gauge hook: the rigid motion of every fabric piece fixed."""
@@ -113,6 +142,10 @@ class SeamlessCutResult(CutResult):
                                  ("half pleat faces", str(len(d.open.halves))),
                                  ("loose rim cells left out", str(self.loose_cells))]
 
+
+# weight of the seats of the seam points that no rigid edge holds (seamless.energy.SeatTerms), as w_c: at 0.01
+# the jittered icosphere's RESCH-4 (bench/sphere_triangulations.py) still let two seam edges collapse, at 0.1 none
+W_SEAT = W_SEAM
 
 MAX_LOOSE_ROUNDS = 4  # rebuilds after leaving out loose rim cells (each round can only free a few more)
 
@@ -148,7 +181,13 @@ def seamless_cut(field_res: Any, closing: Any) -> SeamlessCutResult:
         tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
         design=SeamlessTangram(reference=ref, cut=cut, closed=xc, open=xo), fabric=fab, terms=seam_terms(xo),
-        face_piece=fp, loose_cells=len(yc.F) - len(F))
+        face_piece=fp, loose_cells=len(yc.F) - len(F), seat=seats(fab))
+
+
+def seats(fab: FabricTangram) -> SeatTerms:
+    """The seats of the floating seam vertices of a fabric Tangram (:func:`~smocknb.seamless.energy.seat_terms`)."""
+    pt = fab.tangram
+    return seat_terms(pt.X_open, pt.rigid_edges, pt.pleat_ptr, pt.pleat_idx, fab.seams.pairs)
 
 
 def _build(F: np.ndarray, ref: Any) -> tuple[Any, Any, Any, np.ndarray, FabricTangram]:
