@@ -1,7 +1,7 @@
 """Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
 
     python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
-                                   [--lines N] [--matrix] [--seat-weight W]
+                                   [--lines N] [--matrix] [--hold-weight W]
 
 ``--matrix`` runs the whole matrix of the issue: RESCH-3, RESCH-4 and RESCH-6 on all seven surfaces, each at its
 own lines, one run per cell unless ``--runs`` says otherwise.
@@ -22,8 +22,9 @@ over the bounding-box diagonal: target to preview, the preview's underlay to the
 points to their closed points and twin seam points apart (held exactly by the solve: round-off only). A
 line under a row gives the ``Y^c`` vertices relaxed next to squeezed cones, when any. The table shows
 medians over ``--runs`` fresh runs. On a shared machine compare rows of one run, not across runs. A line
-under a row gives the seam points seated in their pleats (``smocknb.seamless.energy.SeatTerms``), when any;
-``--seat-weight W`` sets their weight (``smocknb.stages.seamless_cut.W_SEAT``; 0: no seats, the rule before).
+under a row gives the twin seam edge pairs whose lengths are held (no rigid edge reaches their ends:
+``smocknb.seamless.energy.HoldTerms``), when any; ``--hold-weight W`` sets their weight
+(``smocknb.stages.seamless_cut.W_HOLD``; 0: none held, the rule before).
 """
 
 from __future__ import annotations
@@ -94,10 +95,10 @@ def main() -> None:
     ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
     ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all seven surfaces")
-    ap.add_argument("--seat-weight", type=float, default=None, help="weight of the floating seam points' seats")
+    ap.add_argument("--hold-weight", type=float, default=None, help="weight of the loose seam pairs' held lengths")
     args = ap.parse_args()
-    if args.seat_weight is not None:
-        seamless_cut.W_SEAT = args.seat_weight
+    if args.hold_weight is not None:
+        seamless_cut.W_HOLD = args.hold_weight
     if args.matrix:
         args.patterns = ["resch_3", "resch_4", "resch_6"]
         if "--surfaces" not in sys.argv:
@@ -147,9 +148,9 @@ def main() -> None:
                 print(f"    Y^c vertices relaxed next to squeezed cones: {relaxed}", flush=True)
             if opt.stall:
                 print(f"    where E_shape stalls: {opt.stall}", flush=True)
-            seated = len(cut.seat.index) if getattr(cut, "seat", None) is not None and seamless_cut.W_SEAT > 0 else 0
-            if seated:
-                print(f"    seam points seated in their pleats: {seated}", flush=True)
+            held = len(cut.hold.pairs) if getattr(cut, "hold", None) is not None and seamless_cut.W_HOLD > 0 else 0
+            if held:
+                print(f"    twin seam edge pairs on no rigid edge, their lengths held: {held}", flush=True)
 
 
 if __name__ == "__main__":

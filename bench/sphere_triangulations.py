@@ -3,7 +3,7 @@ whether the design converges and passes the check from pattern.json alone.
 
     python bench/sphere_triangulations.py [--patterns resch_3 resch_4 resch_6] [--lines 200 411]
         [--surfaces NAME ...] [--jitter 0.005 0.01 0.02 --seeds 1 2 --subdivisions 3 4] [--seam-state]
-        [--seat-weight W]
+        [--hold-weight W]
 
 Spheres (unit radius): trimesh icospheres (3 and 4 subdivisions, the latter the DESIGN.md §4 reference
 sphere's size, and one turned by a random rotation), a UV sphere (40 × 40), an icosphere with its vertices
@@ -17,8 +17,8 @@ by J (a fraction of the radius) along a normal random vector of seed S and pushe
 differ by more than 1 %: per twin edge pair its fabric edges, the kind of every end (``u``: a point of an
 underlay edge; ``c``: a pleat's centre and ``m``: a pleat side's midpoint, both held by no rigid edge), both
 lengths over the median rigid edge and their mismatch; then the trial steps of the optimizer and how many the
-crossing guard and the flip guard refused. ``--seat-weight W`` sets the weight of the seats of the floating
-seam points (``smocknb.stages.seamless_cut.W_SEAT``; 0: none, the rule before them).
+crossing guard and the flip guard refused. ``--hold-weight W`` sets the weight of the held lengths of the twin
+seam edge pairs that no rigid edge reaches (``smocknb.stages.seamless_cut.W_HOLD``; 0: none, the rule before).
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ def seam_state(p: smocknb.Pipeline, guards: GuardCount) -> None:
     la = np.linalg.norm(Y[P[:, 0, 1]] - Y[P[:, 0, 0]], axis=1) / med
     lb = np.linalg.norm(Y[P[:, 1, 1]] - Y[P[:, 1, 0]], axis=1) / med
     short = float(np.minimum(la, lb).min(initial=np.inf))
-    seated = len(cut.seat.index) if cut.seat is not None and seamless_cut.W_SEAT > 0 else 0
-    print(f"    seam vertices {len(sv)}, held by no rigid edge {int((~rigid[sv]).sum())}, seated {seated}; shortest "
+    held = len(cut.hold.pairs) if cut.hold is not None and seamless_cut.W_HOLD > 0 else 0
+    print(f"    seam vertices {len(sv)}, on no rigid edge {int((~rigid[sv]).sum())}, pairs held {held}; shortest "
           f"seam edge {short:.4f} × the median rigid edge, {int((np.minimum(la, lb) < 0.05).sum())} of {len(P)} pairs "
           f"below 0.05 ×; trial steps {guards.steps}, refused by the crossing guard {guards.crossings}, by the "
           f"flip guard {guards.flips}")
@@ -151,10 +151,10 @@ def main() -> None:
     ap.add_argument("--seeds", nargs="+", type=int, default=[1])
     ap.add_argument("--subdivisions", nargs="+", type=int, default=[3])
     ap.add_argument("--seam-state", action="store_true", help="print the seams left open and the guards' refusals")
-    ap.add_argument("--seat-weight", type=float, default=None, help="weight of the floating seam points' seats")
+    ap.add_argument("--hold-weight", type=float, default=None, help="weight of the loose seam pairs' held lengths")
     args = ap.parse_args()
-    if args.seat_weight is not None:
-        seamless_cut.W_SEAT = args.seat_weight
+    if args.hold_weight is not None:
+        seamless_cut.W_HOLD = args.hold_weight
     extra = [jittered(k, j, s) for k in args.subdivisions for j in args.jitter for s in args.seeds]
     print("| sphere | pattern | lines asked | lines | field cones | cones on the cut | E_shape | seam mismatch | "
           "converged | "

@@ -658,47 +658,56 @@ def _jittered_design(pattern: str, until: str = "optimize") -> Pipeline:
     return _runs[key]
 
 
-def test_seats_hold_the_seam_points_no_rigid_edge_reaches_where_the_opened_pattern_has_them():
-    from smocknb.seamless.energy import seat_structure, seat_values
+def test_twin_pairs_on_no_rigid_edge_keep_their_common_length_and_nothing_else():
+    from smocknb.seamless.energy import SeamTerms, hold_structure, hold_values, seam_energy
 
     p = _jittered_design("resch_4", until="open")
     cut = p.cut
     X = np.asarray(cut.tangram.X_open)
     n = len(X)
-    seat = cut.seat
+    hold = cut.hold
     rigid = np.bincount(np.asarray(cut.tangram.rigid_edges).ravel(), minlength=n) > 0
     P = np.asarray(cut.seams).reshape(-1, 4)
     loose = P[~rigid[P].any(axis=1)]
     assert len(loose) > 0  # RESCH-4's seams run through its pleats only
-    # exactly the ends of the twin pairs with no rigid end are seated, on two rigid corners of their pleats
-    assert set(seat.index[:, 0].tolist()) == set(loose.ravel().tolist())
-    assert rigid[seat.index[:, 1:]].all() and not rigid[seat.index[:, 0]].any()
-    r, vals = seat_values(X, seat)
-    assert np.abs(r).max() < 1e-9
-    # a similarity motion of the fabric keeps every seat; moving one seated point alone does not
+    assert {tuple(q) for q in hold.pairs.tolist()} == {tuple(q) for q in loose.tolist()}
+    r, _ = hold_values(X, hold)
+    assert np.abs(r).max() < 1e-12
+    # rigid motions keep the lengths; a scaled fabric does not
     c, s_ = np.cos(0.7), np.sin(0.7)
-    Ys = 2.5 * X @ np.array([[c, s_], [-s_, c]]) + np.array([3.0, -1.0])
-    assert np.abs(seat_values(Ys, seat)[0]).max() < 1e-8
+    Yr = X @ np.array([[c, s_], [-s_, c]]) + np.array([3.0, -1.0])
+    assert np.abs(hold_values(Yr, hold)[0]).max() < 1e-9
+    assert np.allclose(hold_values(2.5 * X, hold)[0], 1.5)
+    # the term moves along what Eq. 4 leaves free: a twin pair grown on both sides alike keeps E_seam at zero
+    i, j, k, l_ = (int(v) for v in hold.pairs[0])
     Y1 = X.copy()
-    Y1[seat.index[0, 0]] += 0.1 * seat.scale
-    assert np.abs(seat_values(Y1, seat)[0][:2]).max() == pytest.approx(0.1)
-    # the residuals are linear in Y: the Jacobian gives every difference exactly
+    Y1[j] = X[i] + 1.3 * (X[j] - X[i])
+    Y1[l_] = X[k] + 1.3 * (X[l_] - X[k])
+    pair_terms = SeamTerms(lengths=np.array([[i, j, k, l_]]), angles=cut.terms.angles[:0], cones=cut.terms.cones[:0],
+                           theta=cut.terms.theta[:0])
+    assert seam_energy(Y1, pair_terms) < 1e-20
+    assert hold_values(Y1, hold)[0][0] == pytest.approx(0.3)
+    # the Jacobian matches finite differences
     import scipy.sparse as sp
 
-    rows, cols = seat_structure(seat)
-    J = sp.coo_matrix((vals, (rows, cols)), shape=(len(r), 2 * n)).tocsr()
-    d = np.random.default_rng(3).standard_normal((n, 2))
-    assert np.allclose(seat_values(X + d, seat)[0] - r, J @ d.ravel(), atol=1e-10)
-    # the optimizer's term carries them after Eq. 4's rows, with the weight w_c
+    rows, cols = hold_structure(hold)
+    Y = X + 0.01 * np.random.default_rng(3).standard_normal((n, 2))
+    J = sp.coo_matrix((hold_values(Y, hold)[1], (rows, cols)), shape=(len(r), 2 * n)).tocsr()
+    d = np.random.default_rng(4).standard_normal((n, 2))
+    eps = 1e-6
+    fd = (hold_values(Y + eps * d, hold)[0] - hold_values(Y - eps * d, hold)[0]) / (2 * eps)
+    assert np.allclose(J @ d.ravel(), fd, atol=1e-6)
+    # the optimizer's term carries them after Eq. 4's rows; E_seam itself stays Eq. 4
     term = cut.seam_energy(2 * n, p.open)
-    assert term.m == term.terms.n_residuals + 2 * len(seat.index)
+    assert term.m == term.terms.n_residuals + len(hold.pairs)
+    assert len(cut.seam_energy(2 * n).rows) < len(term.rows)  # without the open result: Eq. 4 alone
 
 
-def test_seams_with_a_rigid_end_get_no_seats():
+def test_seams_with_a_rigid_end_hold_no_lengths():
     # RESCH-3's seams alternate pleat centres and split corners; RESCH-6's have one side on underlay corners
     for pattern in ("resch_3", "resch_6"):
         cut = _jittered_design(pattern, until="cut").cut
-        assert len(cut.seams) > 0 and len(cut.seat.index) == 0, pattern
+        assert len(cut.seams) > 0 and len(cut.hold.pairs) == 0, pattern
 
 
 def test_a_seam_made_of_pleat_points_only_sews_on_a_jittered_icosphere():
@@ -712,8 +721,8 @@ def test_a_seam_made_of_pleat_points_only_sews_on_a_jittered_icosphere():
     E = np.asarray(cut.tangram.rigid_edges)
     med = float(np.median(np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)))
     shortest = min(float(np.linalg.norm(Y[P[:, k, 1]] - Y[P[:, k, 0]], axis=1).min()) for k in (0, 1))
-    # without seats its pleat points folded together (shortest seam edge 0.0003 of the median rigid edge) and
-    # one twin pair stayed 12 % apart, reported not converged
+    # without the held lengths its pleat points folded together (the shortest seam edge 0.0003 of the median
+    # rigid edge) and its seams stayed apart: reported not converged
     assert shortest > 0.1 * med
     assert opt.E_shape < 1e-4 and opt.edge_mismatch <= SEAM_TOLERANCE and opt.converged, opt
     target = p.target()

@@ -166,107 +166,62 @@ def seam_energy(Y: np.ndarray, terms: SeamTerms) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class SeatTerms:
-    """Seats of the seam points that nothing else holds: the ends of every twin edge pair none of whose four
-    ends is on a rigid edge (a half pleat's centre to a pleat side's midpoint, on both sides; RESCH-4 seams are
-    made of such pairs only). Eq. 4 is scale-free (length ratios, angles), so such a chain and its twin can
-    shrink, grow or fold together at no cost once the pleat weight has decayed; on the jittered icosphere's
-    RESCH-4 (``bench/sphere_triangulations.py --seam-state``) 32 of its 102 pairs shrank below 5 % of the median
-    rigid edge, where the angles of Eq. 4b turn with every step, and the seams stayed 12 % apart. A seat holds
-    the point ``v`` where ``X^o`` has it in the similarity frame of two rigid corners ``a``, ``b`` of its pleat
-    faces: ``y_v = y_a + α (y_b − y_a) + β J (y_b − y_a)`` (``J``: the quarter turn), as a soft term.
+class HoldTerms:
+    """The common length of every twin seam edge pair none of whose four ends is on a rigid edge (a half pleat's
+    centre to a pleat side's midpoint on both sides; RESCH-4 seams are made of such pairs only), held at its
+    length in ``X^o``: ``r = (e + e′) / (2 l₀) − 1``.
+
+    Eq. 4a asks ``e = e′`` and 4b equal angles on both sides; neither says how long a pair is, and nothing else
+    does once the pleat weight has decayed. On the jittered icosphere's RESCH-4 (``bench/sphere_triangulations.py
+    --seam-state``) 32 of its 102 pairs then shrank below 5 % of the median rigid edge, where the angles of
+    Eq. 4b turn with every step, and one pair stayed 12 % apart. The term moves only along that free direction
+    (it leaves ``e / e′`` and the angles alone), so a layout with ``E_seam = 0`` can keep its zero.
 
     Attributes
     ----------
-    index : (p, 3) int64 — ``(v, a, b)``
-    coords : (p, 2) float64 — ``(α, β)``
-    scale : float — the length the residuals are divided by (a median rigid edge)
+    pairs : (p, 4) int64 — ``(i, j, k, l)``: edge ``i-j`` sewn to ``k-l``
+    rest : (p,) float64 — ``l₀``
     """
 
-    index: np.ndarray
-    coords: np.ndarray
-    scale: float
+    pairs: np.ndarray
+    rest: np.ndarray
 
     @property
     def n_residuals(self) -> int:
-        return 2 * len(self.index)
+        return len(self.pairs)
 
 
-def seat_terms(X: np.ndarray, rigid_edges: np.ndarray, pleat_ptr: np.ndarray, pleat_idx: np.ndarray,
-               seam_pairs: np.ndarray) -> SeatTerms:
-    """The seats (:class:`SeatTerms`) of the ends of the twin seam edge pairs ``seam_pairs`` (s, 2, 2) that no
-    rigid edge reaches, in the layout ``X`` (n, 2) with pleat faces ``pleat_idx[pleat_ptr[f]:pleat_ptr[f + 1]]``.
-
-    ``a`` is the rigid corner of the vertex's pleat faces nearest to it, ``b`` the one of them farthest from
-    ``a``; a vertex whose pleats hold fewer than two rigid corners gets no seat."""
+def hold_terms(X: np.ndarray, rigid_edges: np.ndarray, seam_pairs: np.ndarray) -> HoldTerms:
+    """The held lengths (:class:`HoldTerms`) of the twin pairs ``seam_pairs`` (s, 2, 2) whose four ends no rigid
+    edge ``rigid_edges`` (e, 2) reaches, at their lengths in the layout ``X`` (n, 2)."""
     X = np.asarray(X, dtype=np.float64)
-    n = len(X)
     E = np.asarray(rigid_edges, dtype=np.int64).reshape(-1, 2)
-    rigid = np.bincount(E.ravel(), minlength=n) > 0
-    # twin pairs with no end on a rigid edge: Eq. 4 is scale-free there and nothing else holds their lengths
+    rigid = np.bincount(E.ravel(), minlength=len(X)) > 0
     S = np.asarray(seam_pairs, dtype=np.int64).reshape(-1, 4)
-    free = np.zeros(n, dtype=bool)
-    free[S[~rigid[S].any(axis=1)].ravel()] = True
-    scale = float(np.median(np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1))) if len(E) else 1.0
-    if not free.any() or len(pleat_idx) == 0:
-        return SeatTerms(np.zeros((0, 3), np.int64), np.zeros((0, 2)), scale)
-    face = np.repeat(np.arange(len(pleat_ptr) - 1), np.diff(pleat_ptr))
-    idx = np.asarray(pleat_idx, dtype=np.int64)
-    # (vertex, corner) pairs sharing a pleat face: floating seam vertices against rigid corners
-    fv, fc = face[free[idx]], idx[free[idx]]
-    rv, rc = face[rigid[idx]], idx[rigid[idx]]
-    o = np.argsort(rv, kind="stable")
-    rv, rc = rv[o], rc[o]
-    lo, hi = np.searchsorted(rv, fv, "left"), np.searchsorted(rv, fv, "right")
-    cnt = hi - lo
-    v = np.repeat(fc, cnt)
-    c = rc[np.repeat(lo, cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
-    pairs = np.unique(np.stack([v, c], axis=1), axis=0)
-    if len(pairs) == 0:
-        return SeatTerms(np.zeros((0, 3), np.int64), np.zeros((0, 2)), scale)
-    out_i, out_c = [], []
-    brk = np.r_[0, np.flatnonzero(pairs[1:, 0] != pairs[:-1, 0]) + 1, len(pairs)]
-    for s, t in zip(brk[:-1], brk[1:], strict=True):  # one short list of corners per floating vertex
-        vv, cs = int(pairs[s, 0]), pairs[s:t, 1]
-        if len(cs) < 2:
-            continue
-        a = int(cs[np.argmin(np.linalg.norm(X[cs] - X[vv], axis=1))])
-        b = int(cs[np.argmax(np.linalg.norm(X[cs] - X[a], axis=1))])
-        d = X[b] - X[a]
-        dd = float(d @ d)
-        if dd <= 1e-24 * max(scale, 1e-300) ** 2:
-            continue
-        w = X[vv] - X[a]
-        out_i.append((vv, a, b))
-        out_c.append((float(w @ d) / dd, float(d[0] * w[1] - d[1] * w[0]) / dd))
-    return SeatTerms(np.array(out_i, dtype=np.int64).reshape(-1, 3), np.array(out_c, dtype=np.float64).reshape(-1, 2),
-                     scale)
+    S = S[~rigid[S].any(axis=1)]
+    rest = 0.5 * (np.linalg.norm(X[S[:, 1]] - X[S[:, 0]], axis=1) + np.linalg.norm(X[S[:, 3]] - X[S[:, 2]], axis=1))
+    ok = rest > 1e-12 * max(float(rest.max(initial=0.0)), 1e-300)
+    return HoldTerms(S[ok], rest[ok])
 
 
-def seat_structure(seat: SeatTerms) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the (constant) Jacobian of :func:`seat_values`: two rows per seat, each over
-    the two coordinates of ``v``, ``a`` and ``b``."""
-    p = len(seat.index)
-    rows = np.repeat(np.arange(2 * p), 6)
-    vab = np.repeat(seat.index, 2, axis=0)  # (2p, 3)
-    cols = (2 * vab[:, :, None] + np.arange(2)).reshape(-1)
+def hold_structure(hold: HoldTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the Jacobian of :func:`hold_values`: one row per pair over its four ends."""
+    rows = np.repeat(np.arange(len(hold.pairs)), 8)
+    cols = (2 * hold.pairs[:, :, None] + np.arange(2)).reshape(-1)
     return rows.astype(np.int64), cols.astype(np.int64)
 
 
-def seat_values(Y: np.ndarray, seat: SeatTerms) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals ``(y_v − y_a − α d − β J d) / scale`` with ``d = y_b − y_a`` (2p,) and the Jacobian's entries
-    in the order of :func:`seat_structure` (linear in ``Y``: the entries do not depend on it)."""
+def hold_values(Y: np.ndarray, hold: HoldTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals ``(e + e′) / (2 l₀) − 1`` and the Jacobian's entries in the order of :func:`hold_structure`."""
     Y = np.asarray(Y, dtype=np.float64).reshape(-1, 2)
-    if len(seat.index) == 0:
+    if len(hold.pairs) == 0:
         return np.zeros(0), np.zeros(0)
-    v, a, b = seat.index.T
-    al, be = seat.coords[:, 0], seat.coords[:, 1]
-    d = Y[b] - Y[a]
-    Jd = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    r = (Y[v] - Y[a] - al[:, None] * d - be[:, None] * Jd) / seat.scale
-    one, zero = np.ones_like(al), np.zeros_like(al)
-    # d r_x / d (v_x, v_y, a_x, a_y, b_x, b_y) and d r_y / d (...): r = v − (1 − α) a − α b + β J a − β J b
-    gx = np.stack([one, zero, -(1 - al), -be, -al, be], axis=1)
-    gy = np.stack([zero, one, be, -(1 - al), -be, -al], axis=1)
-    vals = np.stack([gx, gy], axis=1).reshape(-1) / seat.scale
-    return r.reshape(-1), vals
+    i, j, k, l_ = hold.pairs.T
+    d1, d2 = Y[j] - Y[i], Y[l_] - Y[k]
+    e1 = np.maximum(np.linalg.norm(d1, axis=1), 1e-300)
+    e2 = np.maximum(np.linalg.norm(d2, axis=1), 1e-300)
+    s = 0.5 / hold.rest
+    r = s * (e1 + e2) - 1.0
+    u1, u2 = (s / e1)[:, None] * d1, (s / e2)[:, None] * d2
+    vals = np.concatenate([-u1, u1, -u2, u2], axis=1).reshape(-1)
+    return r, vals

@@ -26,14 +26,14 @@ from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
 from ..seamless.energy import (
+    HoldTerms,
     SeamTerms,
-    SeatTerms,
+    hold_structure,
+    hold_terms,
+    hold_values,
     seam_structure,
     seam_terms,
     seam_values,
-    seat_structure,
-    seat_terms,
-    seat_values,
 )
 from ..seamless.overlap import overlapping_faces
 from ..seamless.pieces import pieces as face_pieces
@@ -51,27 +51,27 @@ class RotationalSeamEnergy:
     evaluation computes only the residuals and the entries and appends them to the other blocks' COO
     arrays (no sparse stacking or format conversion in the optimizer's loop)."""
 
-    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM, seat: SeatTerms | None = None,
-                 seat_weight: float = 0.0) -> None:
+    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM, hold: HoldTerms | None = None,
+                 hold_weight: float = 0.0) -> None:
         self.terms = terms
         self.n_unknowns = n_unknowns
         self.w = float(weight)
         rows, cols = seam_structure(terms)
-        self.seat = seat if seat is not None and seat_weight > 0 and len(seat.index) else None
-        # the seats' rows follow E_seam's, scaled so that the common factor √w_c gives them √seat_weight
-        self.seat_factor = float(np.sqrt(seat_weight / self.w)) if self.seat is not None and self.w > 0 else 0.0
-        if self.seat is not None:
-            sr, sc = seat_structure(self.seat)
-            rows, cols = np.concatenate([rows, sr + terms.n_residuals]), np.concatenate([cols, sc])
+        self.hold = hold if hold is not None and hold_weight > 0 and hold.n_residuals else None
+        # the held lengths' rows follow E_seam's, scaled so that the common factor √w_c gives them √hold_weight
+        self.hold_factor = float(np.sqrt(hold_weight / self.w)) if self.hold is not None and self.w > 0 else 0.0
+        if self.hold is not None:
+            hr, hc = hold_structure(self.hold)
+            rows, cols = np.concatenate([rows, hr + terms.n_residuals]), np.concatenate([cols, hc])
         self.rows, self.cols = rows, cols
-        self.m = terms.n_residuals + (self.seat.n_residuals if self.seat is not None else 0)
+        self.m = terms.n_residuals + (self.hold.n_residuals if self.hold is not None else 0)
 
     def _values(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, v = seam_values(Y, self.terms)
-        if self.seat is None:
+        if self.hold is None:
             return r, v
-        rs, vs = seat_values(Y, self.seat)
-        return np.concatenate([r, self.seat_factor * rs]), np.concatenate([v, self.seat_factor * vs])
+        rh, vh = hold_values(Y, self.hold)
+        return np.concatenate([r, self.hold_factor * rh]), np.concatenate([v, self.hold_factor * vh])
 
     def residuals(self, Y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
         r, v = self._values(Y)
@@ -114,7 +114,7 @@ class SeamlessCutResult(CutResult):
     terms: Any = None
     face_piece: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     loose_cells: int = 0
-    seat: Any = None
+    hold: Any = None
 
     seamless = True
 
@@ -123,12 +123,17 @@ class SeamlessCutResult(CutResult):
         return int(self.fabric.piece.max(initial=-1)) + 1
 
     def seam_energy(self, n_unknowns: int, op: Any = None) -> RotationalSeamEnergy:
-        """The optimizer's seam hook: E_seam with Eqs. 4a–4c."""
-        seat = self.seat
-        if seat is not None and op is not None and len(op.rigid_edges):  # residuals over the opened layout's scale
-            X, E = np.asarray(op.X_open), np.asarray(op.rigid_edges)
-            seat = replace(seat, scale=float(np.median(np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1))))
-        return RotationalSeamEnergy(self.terms, n_unknowns, seat=seat, seat_weight=W_SEAT)
+        """The optimizer's seam hook: E_seam with Eqs. 4a–4c and, given the open result ``op``, the held lengths
+        of the twin seam edge pairs that no rigid edge reaches (:class:`~smocknb.seamless.energy.HoldTerms`)."""
+        hold = self.hold
+        if hold is not None and op is not None and len(op.rigid_edges):  # lengths in the opened layout's units
+            E = np.asarray(op.rigid_edges)
+            X0, X = np.asarray(self.tangram.X_open), np.asarray(op.X_open)
+            f = float(np.median(np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1))
+                      / np.median(np.linalg.norm(X0[E[:, 1]] - X0[E[:, 0]], axis=1)))
+            hold = replace(hold, rest=hold.rest * f)
+        return RotationalSeamEnergy(self.terms, n_unknowns, hold=hold if op is not None else None,
+                                    hold_weight=W_HOLD)
 
     def gauge_free_columns(self, Y: np.ndarray) -> np.ndarray:
         """The optimizer's gauge hook: the rigid motion of every fabric piece fixed."""
@@ -143,9 +148,9 @@ class SeamlessCutResult(CutResult):
                                  ("loose rim cells left out", str(self.loose_cells))]
 
 
-# weight of the seats of the seam points that no rigid edge holds (seamless.energy.SeatTerms), as w_c: at 0.01
-# the jittered icosphere's RESCH-4 (bench/sphere_triangulations.py) still let two seam edges collapse, at 0.1 none
-W_SEAT = W_SEAM
+# weight of the held lengths of the twin seam edge pairs that no rigid edge reaches (seamless.energy.HoldTerms),
+# as w_c; measured with bench/sphere_triangulations.py --seam-state and bench/seamless_design.py --hold-weight
+W_HOLD = W_SEAM
 
 MAX_LOOSE_ROUNDS = 4  # rebuilds after leaving out loose rim cells (each round can only free a few more)
 
@@ -181,13 +186,14 @@ def seamless_cut(field_res: Any, closing: Any) -> SeamlessCutResult:
         tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
         design=SeamlessTangram(reference=ref, cut=cut, closed=xc, open=xo), fabric=fab, terms=seam_terms(xo),
-        face_piece=fp, loose_cells=len(yc.F) - len(F), seat=seats(fab))
+        face_piece=fp, loose_cells=len(yc.F) - len(F), hold=held_pairs(fab))
 
 
-def seats(fab: FabricTangram) -> SeatTerms:
-    """The seats of the floating seam vertices of a fabric Tangram (:func:`~smocknb.seamless.energy.seat_terms`)."""
+def held_pairs(fab: FabricTangram) -> HoldTerms:
+    """The twin seam edge pairs of a fabric Tangram whose lengths are held (:func:`~smocknb.seamless.energy.
+    hold_terms`), at their lengths in ``X^o`` (pattern units)."""
     pt = fab.tangram
-    return seat_terms(pt.X_open, pt.rigid_edges, pt.pleat_ptr, pt.pleat_idx, fab.seams.pairs)
+    return hold_terms(pt.X_open, pt.rigid_edges, fab.seams.pairs)
 
 
 def _build(F: np.ndarray, ref: Any) -> tuple[Any, Any, Any, np.ndarray, FabricTangram]:

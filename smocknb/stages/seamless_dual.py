@@ -124,7 +124,7 @@ def open_in_pieces(cut: CutYc, fref: FaceReference, xc: DualTangram, rounds: int
 
 def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     """The cut stage's result for a face-centred pattern (RESCH-6) on the N = 6 ``Y^c`` of ``field_res``."""
-    from .seamless_cut import SeamlessCutResult, _largest_edge_component, seats
+    from .seamless_cut import SeamlessCutResult, _largest_edge_component, held_pairs
 
     fref = face_reference(closing.pattern)
     yc = field_res.yc
@@ -156,7 +156,7 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
         tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
         design=design, fabric=fab, terms=seam_terms(xo), face_piece=fp,
-        loose_cells=len(yc.F) - len(F), seat=seats(fab))
+        loose_cells=len(yc.F) - len(F), hold=held_pairs(fab))
 
 
 def add_singular_faces(data: dict[str, Any], cut: Any, Z: np.ndarray, scale: float, offset: np.ndarray
