@@ -35,8 +35,9 @@ import trimesh
 import smocknb
 from smocknb.export import mm_per_unit, pattern_dict
 from smocknb.mesh import Mesh
+from smocknb.seamless.energy import seam_energy
 from smocknb.stages import optimize as optimize_stage
-from smocknb.stages import seamless_cut
+from smocknb.stages import seamless_cut, seamless_optimize
 from smocknb.validity import check_seamless_pattern
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -54,12 +55,16 @@ def jittered(sub: int, jitter: float, seed: int) -> tuple[str, Mesh]:
 
 
 class GuardCount:
-    """Counts the optimizer's trial steps and those its flip guard and crossing guard refuse (wraps their tests)."""
+    """Counts the optimizer's trial steps and those its flip guard and crossing guard refuse (wraps their tests),
+    and the steps and crossing refusals of the first run (to E_shape's tolerance) apart from the polish rounds
+    after it (``stages.seamless_optimize``)."""
 
     def __init__(self) -> None:
         self.steps = self.flips = self.crossings = 0
+        self.first: tuple[int, int] | None = None
         self._t = optimize_stage.TangleGuard.tangles
         self._g = optimize_stage.CrossingGuard.grows
+        self._o = seamless_optimize.optimize_tangram
 
     def __enter__(self) -> GuardCount:
         count = self
@@ -75,13 +80,21 @@ class GuardCount:
             count.crossings += bool(hit)
             return hit
 
+        def run(inputs, params):  # type: ignore[no-untyped-def]
+            res = count._o(inputs, params)
+            if count.first is None:
+                count.first = (count.steps, count.crossings)
+            return res
+
         optimize_stage.TangleGuard.tangles = tangles  # type: ignore[method-assign]
         optimize_stage.CrossingGuard.grows = grows  # type: ignore[method-assign]
+        seamless_optimize.optimize_tangram = run
         return self
 
     def __exit__(self, *exc: object) -> None:
         optimize_stage.TangleGuard.tangles = self._t  # type: ignore[method-assign]
         optimize_stage.CrossingGuard.grows = self._g  # type: ignore[method-assign]
+        seamless_optimize.optimize_tangram = self._o
 
 
 def seam_state(p: smocknb.Pipeline, guards: GuardCount) -> None:
@@ -103,6 +116,19 @@ def seam_state(p: smocknb.Pipeline, guards: GuardCount) -> None:
           f"seam edge {short:.4f} × the median rigid edge, {int((np.minimum(la, lb) < 0.05).sum())} of {len(P)} pairs "
           f"below 0.05 ×; trial steps {guards.steps}, refused by the crossing guard {guards.crossings}, by the "
           f"flip guard {guards.flips}")
+    f_steps, f_cross = guards.first or (guards.steps, guards.crossings)
+    print(f"    first run: {f_steps} trial steps, {f_cross} refused for crossings; polish rounds: "
+          f"{guards.steps - f_steps} trial steps, {guards.crossings - f_cross} refused for crossings")
+    # E_seam with the seam points on no rigid edge put back where the opened layout has them (rigid motion of
+    # each side's points aside, the optimized underlay kept): zero when the twin correspondence is right and
+    # every point of a chain is on no rigid edge (Eq. 4 then does not reach the underlay)
+    X0 = np.asarray(p.open.X_open)
+    Yb = Y.copy()
+    loose = np.zeros(n, dtype=bool)
+    loose[sv] = ~rigid[sv]
+    Yb[loose] = X0[loose]
+    print(f"    twin edges up to {p.optimize.edge_mismatch:.2%} apart; E_seam {seam_energy(Y, cut.terms):.3e}; with"
+          f" the seam points on no rigid edge back at their opened places {seam_energy(Yb, cut.terms):.3e}")
 
     def tag(v: int) -> str:
         return "u" if rigid[v] else "cm"[min(max(int(kind[v]) - 1, 0), 1)] if v < len(kind) else "?"
