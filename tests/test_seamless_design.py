@@ -700,6 +700,13 @@ def test_twin_pairs_on_no_rigid_edge_keep_their_common_length_and_nothing_else()
     # the optimizer's term carries them after Eq. 4's rows; E_seam itself stays Eq. 4
     term = cut.seam_energy(2 * n, p.open)
     assert term.m == term.terms.n_residuals + len(hold.pairs)
+    Yo = np.asarray(p.open.X_open) + 0.01 * np.random.default_rng(5).standard_normal((n, 2))
+    rt, Jt = term.residuals(Yo)
+    ft = (term.residuals(Yo + eps * d)[0] - term.residuals(Yo - eps * d)[0]) / (2 * eps)
+    assert np.allclose(Jt @ d.ravel(), ft, atol=1e-6)
+    # held at the opened layout's lengths, in its units (it is the pattern scaled by about 0.19 here)
+    assert np.abs(term.residuals(np.asarray(p.open.X_open))[0][term.terms.n_residuals:]).max() < 1e-9
+    assert term.energy(Yo) == pytest.approx(float(rt[: term.terms.n_residuals] @ rt[: term.terms.n_residuals]) / term.w)
     assert len(cut.seam_energy(2 * n).rows) < len(term.rows)  # without the open result: Eq. 4 alone
 
 
