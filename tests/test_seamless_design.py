@@ -319,7 +319,8 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
     rs, Js = term.residuals(Y)
     assert np.array_equal(r, np.concatenate([r0, rs]))
     assert abs(J.tocsr() - sp.vstack([J0, Js]).tocsr()).max() < 1e-15
-    assert term.energy(Y) == pytest.approx(float(rs @ rs) / term.w)
+    m = term.terms.n_residuals  # E_seam is Eq. 4 alone: the seats' rows (when any) follow its rows
+    assert term.energy(Y) == pytest.approx(float(rs[:m] @ rs[:m]) / term.w)
 
 
 def _small_torus() -> Mesh:
@@ -634,3 +635,104 @@ def test_the_optimized_pieces_are_packed_back_together_by_translations_only():
 def optimize_unpacked(p: Pipeline) -> np.ndarray:
     """The last optimizer iterate of ``p`` (the pieces where the optimizer left them)."""
     return p.optimize.history[-1].Y
+
+
+def _jittered_icosphere(sub: int = 3, jitter: float = 0.01, seed: int = 1) -> Mesh:
+    """An icosphere with its vertices moved by ``jitter`` and pushed back onto the sphere (as
+    ``bench/sphere_triangulations.py --jitter``)."""
+    import trimesh
+
+    b = trimesh.creation.icosphere(subdivisions=sub)
+    V = np.asarray(b.vertices) + jitter * np.random.default_rng(seed).standard_normal(b.vertices.shape)
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    return Mesh(V, np.asarray(b.faces), name="jittered icosphere")
+
+
+def _jittered_design(pattern: str, until: str = "optimize") -> Pipeline:
+    key = ("jittered icosphere", pattern, until)
+    if key not in _runs:
+        p = Pipeline(mesh=_jittered_icosphere(), pattern=pattern, field__lines=200)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run(until)
+        _runs[key] = p
+    return _runs[key]
+
+
+def test_twin_pairs_on_no_rigid_edge_keep_their_common_length_and_nothing_else():
+    from smocknb.seamless.energy import SeamTerms, hold_structure, hold_values, seam_energy
+
+    p = _jittered_design("resch_4", until="open")
+    cut = p.cut
+    X = np.asarray(cut.tangram.X_open)
+    n = len(X)
+    hold = cut.hold
+    rigid = np.bincount(np.asarray(cut.tangram.rigid_edges).ravel(), minlength=n) > 0
+    P = np.asarray(cut.seams).reshape(-1, 4)
+    loose = P[~rigid[P].any(axis=1)]
+    assert len(loose) > 0  # RESCH-4's seams run through its pleats only
+    assert {tuple(q) for q in hold.pairs.tolist()} == {tuple(q) for q in loose.tolist()}
+    r, _ = hold_values(X, hold)
+    assert np.abs(r).max() < 1e-12
+    # rigid motions keep the lengths; a scaled fabric does not
+    c, s_ = np.cos(0.7), np.sin(0.7)
+    Yr = X @ np.array([[c, s_], [-s_, c]]) + np.array([3.0, -1.0])
+    assert np.abs(hold_values(Yr, hold)[0]).max() < 1e-9
+    assert np.allclose(hold_values(2.5 * X, hold)[0], 1.5)
+    # the term moves along what Eq. 4 leaves free: a twin pair grown on both sides alike keeps E_seam at zero
+    i, j, k, l_ = (int(v) for v in hold.pairs[0])
+    Y1 = X.copy()
+    Y1[j] = X[i] + 1.3 * (X[j] - X[i])
+    Y1[l_] = X[k] + 1.3 * (X[l_] - X[k])
+    pair_terms = SeamTerms(lengths=np.array([[i, j, k, l_]]), angles=cut.terms.angles[:0], cones=cut.terms.cones[:0],
+                           theta=cut.terms.theta[:0])
+    assert seam_energy(Y1, pair_terms) < 1e-20
+    assert hold_values(Y1, hold)[0][0] == pytest.approx(0.3)
+    # the Jacobian matches finite differences
+    import scipy.sparse as sp
+
+    rows, cols = hold_structure(hold)
+    Y = X + 0.01 * np.random.default_rng(3).standard_normal((n, 2))
+    J = sp.coo_matrix((hold_values(Y, hold)[1], (rows, cols)), shape=(len(r), 2 * n)).tocsr()
+    d = np.random.default_rng(4).standard_normal((n, 2))
+    eps = 1e-6
+    fd = (hold_values(Y + eps * d, hold)[0] - hold_values(Y - eps * d, hold)[0]) / (2 * eps)
+    assert np.allclose(J @ d.ravel(), fd, atol=1e-6)
+    # the optimizer's term carries them after Eq. 4's rows; E_seam itself stays Eq. 4
+    term = cut.seam_energy(2 * n, p.open)
+    assert term.m == term.terms.n_residuals + len(hold.pairs)
+    Yo = np.asarray(p.open.X_open) + 0.01 * np.random.default_rng(5).standard_normal((n, 2))
+    rt, Jt = term.residuals(Yo)
+    ft = (term.residuals(Yo + eps * d)[0] - term.residuals(Yo - eps * d)[0]) / (2 * eps)
+    assert np.allclose(Jt @ d.ravel(), ft, atol=1e-6)
+    # held at the opened layout's lengths, in its units (it is the pattern scaled by about 0.19 here)
+    assert np.abs(term.residuals(np.asarray(p.open.X_open))[0][term.terms.n_residuals:]).max() < 1e-9
+    assert term.energy(Yo) == pytest.approx(float(rt[: term.terms.n_residuals] @ rt[: term.terms.n_residuals]) / term.w)
+    assert len(cut.seam_energy(2 * n).rows) < len(term.rows)  # without the open result: Eq. 4 alone
+
+
+def test_seams_with_a_rigid_end_hold_no_lengths():
+    # RESCH-3's seams alternate pleat centres and split corners; RESCH-6's have one side on underlay corners
+    for pattern in ("resch_3", "resch_6"):
+        cut = _jittered_design(pattern, until="cut").cut
+        assert len(cut.seams) > 0 and len(cut.hold.pairs) == 0, pattern
+
+
+def test_a_seam_made_of_pleat_points_only_sews_on_a_jittered_icosphere():
+    from smocknb.export import mm_per_unit, pattern_dict
+    from smocknb.validity import check_seamless_pattern
+
+    p = _jittered_design("resch_4")
+    opt, cut = p.optimize, p.cut
+    Y = np.asarray(opt.Y_open)
+    P = np.asarray(cut.seams)
+    E = np.asarray(cut.tangram.rigid_edges)
+    med = float(np.median(np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1)))
+    shortest = min(float(np.linalg.norm(Y[P[:, k, 1]] - Y[P[:, k, 0]], axis=1).min()) for k in (0, 1))
+    # without the held lengths its pleat points folded together (the shortest seam edge 0.0003 of the median
+    # rigid edge) and its seams stayed apart: reported not converged
+    assert shortest > 0.1 * med
+    assert opt.E_shape < 1e-4 and opt.edge_mismatch <= SEAM_TOLERANCE and opt.converged, opt
+    target = p.target()
+    check = check_seamless_pattern(pattern_dict(p, mm_per_unit(target.V, 200.0)), target.V, target.F)
+    assert check["ok"], check

@@ -163,3 +163,65 @@ def seam_energy(Y: np.ndarray, terms: SeamTerms) -> float:
     """``E_seam`` (Eq. 4)."""
     r, _ = seam_values(Y, terms)
     return float(r @ r)
+
+
+@dataclass(frozen=True, eq=False)
+class HoldTerms:
+    """The common length of every twin seam edge pair none of whose four ends is on a rigid edge (a half pleat's
+    centre to a pleat side's midpoint on both sides; RESCH-4 seams are made of such pairs only), held at its
+    length in ``X^o``: ``r = (e + e′) / (2 l₀) − 1``.
+
+    Eq. 4a asks ``e = e′`` and 4b equal angles on both sides; neither says how long a pair is, and nothing else
+    does once the pleat weight has decayed. On the jittered icosphere's RESCH-4 (``bench/sphere_triangulations.py
+    --seam-state``) 32 of its 102 pairs then shrank below 5 % of the median rigid edge, where the angles of
+    Eq. 4b turn with every step, and one pair stayed 12 % apart. The term moves only along that free direction
+    (it leaves ``e / e′`` and the angles alone), so a layout with ``E_seam = 0`` can keep its zero.
+
+    Attributes
+    ----------
+    pairs : (p, 4) int64 — ``(i, j, k, l)``: edge ``i-j`` sewn to ``k-l``
+    rest : (p,) float64 — ``l₀``
+    """
+
+    pairs: np.ndarray
+    rest: np.ndarray
+
+    @property
+    def n_residuals(self) -> int:
+        return len(self.pairs)
+
+
+def hold_terms(X: np.ndarray, rigid_edges: np.ndarray, seam_pairs: np.ndarray) -> HoldTerms:
+    """The held lengths (:class:`HoldTerms`) of the twin pairs ``seam_pairs`` (s, 2, 2) whose four ends no rigid
+    edge ``rigid_edges`` (e, 2) reaches, at their lengths in the layout ``X`` (n, 2)."""
+    X = np.asarray(X, dtype=np.float64)
+    E = np.asarray(rigid_edges, dtype=np.int64).reshape(-1, 2)
+    rigid = np.bincount(E.ravel(), minlength=len(X)) > 0
+    S = np.asarray(seam_pairs, dtype=np.int64).reshape(-1, 4)
+    S = S[~rigid[S].any(axis=1)]
+    rest = 0.5 * (np.linalg.norm(X[S[:, 1]] - X[S[:, 0]], axis=1) + np.linalg.norm(X[S[:, 3]] - X[S[:, 2]], axis=1))
+    ok = rest > 1e-12 * max(float(rest.max(initial=0.0)), 1e-300)
+    return HoldTerms(S[ok], rest[ok])
+
+
+def hold_structure(hold: HoldTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the Jacobian of :func:`hold_values`: one row per pair over its four ends."""
+    rows = np.repeat(np.arange(len(hold.pairs)), 8)
+    cols = (2 * hold.pairs[:, :, None] + np.arange(2)).reshape(-1)
+    return rows.astype(np.int64), cols.astype(np.int64)
+
+
+def hold_values(Y: np.ndarray, hold: HoldTerms) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals ``(e + e′) / (2 l₀) − 1`` and the Jacobian's entries in the order of :func:`hold_structure`."""
+    Y = np.asarray(Y, dtype=np.float64).reshape(-1, 2)
+    if len(hold.pairs) == 0:
+        return np.zeros(0), np.zeros(0)
+    i, j, k, l_ = hold.pairs.T
+    d1, d2 = Y[j] - Y[i], Y[l_] - Y[k]
+    e1 = np.maximum(np.linalg.norm(d1, axis=1), 1e-300)
+    e2 = np.maximum(np.linalg.norm(d2, axis=1), 1e-300)
+    s = 0.5 / hold.rest
+    r = s * (e1 + e2) - 1.0
+    u1, u2 = (s / e1)[:, None] * d1, (s / e2)[:, None] * d2
+    vals = np.concatenate([-u1, u1, -u2, u2], axis=1).reshape(-1)
+    return r, vals

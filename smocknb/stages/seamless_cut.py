@@ -15,7 +15,7 @@ seam energy with the cone term and the gauge of every piece.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, cast
 
 import numpy as np
@@ -25,7 +25,16 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import ParameterError
 from ..seamless import SeamlessTangram, closed_tangram, cut_yc, open_tangram, pattern_reference
 from ..seamless.design import FabricTangram, fabric_tangram, gauge_free_columns_per_piece, surface_area
-from ..seamless.energy import SeamTerms, seam_structure, seam_terms, seam_values
+from ..seamless.energy import (
+    HoldTerms,
+    SeamTerms,
+    hold_structure,
+    hold_terms,
+    hold_values,
+    seam_structure,
+    seam_terms,
+    seam_values,
+)
 from ..seamless.overlap import overlapping_faces
 from ..seamless.pieces import pieces as face_pieces
 from ..seamless.pieces import split_negative_cones, split_overlaps, spread_pieces
@@ -42,15 +51,30 @@ class RotationalSeamEnergy:
     evaluation computes only the residuals and the entries and appends them to the other blocks' COO
     arrays (no sparse stacking or format conversion in the optimizer's loop)."""
 
-    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM) -> None:
+    def __init__(self, terms: SeamTerms, n_unknowns: int, weight: float = W_SEAM, hold: HoldTerms | None = None,
+                 hold_weight: float = 0.0) -> None:
         self.terms = terms
         self.n_unknowns = n_unknowns
         self.w = float(weight)
-        self.rows, self.cols = seam_structure(terms)
-        self.m = terms.n_residuals
+        rows, cols = seam_structure(terms)
+        self.hold = hold if hold is not None and hold_weight > 0 and hold.n_residuals else None
+        # the held lengths' rows follow E_seam's, scaled so that the common factor √w_c gives them √hold_weight
+        self.hold_factor = float(np.sqrt(hold_weight / self.w)) if self.hold is not None and self.w > 0 else 0.0
+        if self.hold is not None:
+            hr, hc = hold_structure(self.hold)
+            rows, cols = np.concatenate([rows, hr + terms.n_residuals]), np.concatenate([cols, hc])
+        self.rows, self.cols = rows, cols
+        self.m = terms.n_residuals + (self.hold.n_residuals if self.hold is not None else 0)
+
+    def _values(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, v = seam_values(Y, self.terms)
+        if self.hold is None:
+            return r, v
+        rh, vh = hold_values(Y, self.hold)
+        return np.concatenate([r, self.hold_factor * rh]), np.concatenate([v, self.hold_factor * vh])
 
     def residuals(self, Y: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix]:
-        r, v = seam_values(Y, self.terms)
+        r, v = self._values(Y)
         sw = np.sqrt(self.w)
         J = sp.coo_matrix((sw * v, (self.rows, self.cols)), shape=(self.m, self.n_unknowns))
         return sw * r, J.tocsr()
@@ -63,7 +87,7 @@ class RotationalSeamEnergy:
     def stack(self, Y: np.ndarray, r: np.ndarray, J: Any) -> tuple[np.ndarray, sp.coo_matrix]:
         """``[r; r_seam]`` and ``[J; J_seam]`` (COO, the same entry order at every call)."""
         C = J if isinstance(J, sp.coo_matrix) else sp.coo_matrix(J)
-        rs, v = seam_values(Y, self.terms)
+        rs, v = self._values(Y)
         sw = np.sqrt(self.w)
         data = np.concatenate([C.data, sw * v])
         row = np.concatenate([C.row, self.rows + C.shape[0]])
@@ -90,6 +114,7 @@ class SeamlessCutResult(CutResult):
     terms: Any = None
     face_piece: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     loose_cells: int = 0
+    hold: Any = None
 
     seamless = True
 
@@ -98,8 +123,17 @@ class SeamlessCutResult(CutResult):
         return int(self.fabric.piece.max(initial=-1)) + 1
 
     def seam_energy(self, n_unknowns: int, op: Any = None) -> RotationalSeamEnergy:
-        """The optimizer's seam hook: E_seam with Eqs. 4a–4c."""
-        return RotationalSeamEnergy(self.terms, n_unknowns)
+        """The optimizer's seam hook: E_seam with Eqs. 4a–4c and, given the open result ``op``, the held lengths
+        of the twin seam edge pairs that no rigid edge reaches (:class:`~smocknb.seamless.energy.HoldTerms`)."""
+        hold = self.hold
+        if hold is not None and op is not None and len(op.rigid_edges):  # lengths in the opened layout's units
+            E = np.asarray(op.rigid_edges)
+            X0, X = np.asarray(self.tangram.X_open), np.asarray(op.X_open)
+            f = float(np.median(np.linalg.norm(X[E[:, 1]] - X[E[:, 0]], axis=1))
+                      / np.median(np.linalg.norm(X0[E[:, 1]] - X0[E[:, 0]], axis=1)))
+            hold = replace(hold, rest=hold.rest * f)
+        return RotationalSeamEnergy(self.terms, n_unknowns, hold=hold if op is not None else None,
+                                    hold_weight=W_HOLD)
 
     def gauge_free_columns(self, Y: np.ndarray) -> np.ndarray:
         """The optimizer's gauge hook: the rigid motion of every fabric piece fixed."""
@@ -113,6 +147,10 @@ class SeamlessCutResult(CutResult):
                                  ("half pleat faces", str(len(d.open.halves))),
                                  ("loose rim cells left out", str(self.loose_cells))]
 
+
+# weight of the held lengths of the twin seam edge pairs that no rigid edge reaches (seamless.energy.HoldTerms),
+# as w_c; measured with bench/sphere_triangulations.py --seam-state and bench/seamless_design.py --hold-weight
+W_HOLD = W_SEAM
 
 MAX_LOOSE_ROUNDS = 4  # rebuilds after leaving out loose rim cells (each round can only free a few more)
 
@@ -148,7 +186,14 @@ def seamless_cut(field_res: Any, closing: Any) -> SeamlessCutResult:
         tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=fab.seams.pairs, seam_rotation=fab.seams.rotation,
         coverage=float(cover), dropped_lines=0, mesh=field_res.mesh, dropped_points=0, seam_data=fab.seams,
         design=SeamlessTangram(reference=ref, cut=cut, closed=xc, open=xo), fabric=fab, terms=seam_terms(xo),
-        face_piece=fp, loose_cells=len(yc.F) - len(F))
+        face_piece=fp, loose_cells=len(yc.F) - len(F), hold=held_pairs(fab))
+
+
+def held_pairs(fab: FabricTangram) -> HoldTerms:
+    """The twin seam edge pairs of a fabric Tangram whose lengths are held (:func:`~smocknb.seamless.energy.
+    hold_terms`), at their lengths in ``X^o`` (pattern units)."""
+    pt = fab.tangram
+    return hold_terms(pt.X_open, pt.rigid_edges, fab.seams.pairs)
 
 
 def _build(F: np.ndarray, ref: Any) -> tuple[Any, Any, Any, np.ndarray, FabricTangram]:
