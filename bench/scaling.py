@@ -2,7 +2,8 @@
 
     python bench/scaling.py [--mesh builtin:saddle] [--pattern arrow] [--lines 300,1000,3000,20000]
     python bench/scaling.py --profile 3000     # cProfile (CPU time) of the optimize stage at one line count
-    python bench/scaling.py --factor 3000      # SuperLU, CHOLMOD and nested dissection on that optimize's first system
+    python bench/scaling.py --factor 3000      # SuperLU, CHOLMOD, nested dissection (double, single): its first system
+    python bench/scaling.py --lines 20000 --nd-double   # the loop with double-precision nested-dissection factors
 
 Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
 lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
@@ -98,10 +99,10 @@ def factor_compare(mesh_name: str, pattern: str, lines: int, resolution: int, re
     print(f"{p.cut.n_lines} lines: {A.shape[0]} unknowns, {A.nnz} nonzeros")
     print("| factorization | ordering CPU (s) | factor CPU (s) | L nonzeros | solve CPU (s) | relative residual |")
     print("|---|---|---|---|---|---|")
-    for method in ("superlu", "cholmod", "nd"):
+    for method in ("superlu", "cholmod", "nd", "nd, single"):
         to, tf, ts = [], [], []
         for _ in range(reps):
-            s = lsq.ReusedFactorSolver(method=method, points=points)
+            s = lsq.ReusedFactorSolver(method=method.split(",")[0], points=points, single=method.endswith("single"))
             c0 = time.process_time()
             F = s._factor(A, columns)
             c1 = time.process_time()
@@ -126,7 +127,13 @@ def main() -> None:
     ap.add_argument("--profile", type=int, default=None, help="profile the optimize stage at this many lines")
     ap.add_argument("--factor", type=int, default=None, help="compare the factorizations at this many lines")
     ap.add_argument("--method", default="auto", help="the optimize loop's factorization (auto, cholmod, superlu, nd)")
+    ap.add_argument("--nd-double", action="store_true",
+                    help="nested-dissection factors in double precision (default: single, lsq.ND_SINGLE)")
     args = ap.parse_args()
+    if args.nd_double:
+        from smocknb.geometry import lsq
+
+        lsq.ND_SINGLE = False
     if args.factor:
         factor_compare(args.mesh, args.pattern, args.factor, args.resolution)
         return
@@ -142,7 +149,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in (int(x) for x in args.lines.split(",")):
         out = subprocess.run([sys.executable, __file__, "--mesh", args.mesh, "--pattern", args.pattern,
-                              "--resolution", str(args.resolution), "--one", str(n), "--method", args.method],
+                              "--resolution", str(args.resolution), "--one", str(n), "--method", args.method]
+                             + (["--nd-double"] if args.nd_double else []),
                              capture_output=True, text=True, check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
         t = r["t"]

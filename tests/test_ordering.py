@@ -156,7 +156,7 @@ def test_reused_factor_solver_and_laplacian_factor_in_nested_dissection_order():
     np.testing.assert_allclose(L @ x, b, atol=1e-9)
     A = sp.csc_matrix(sp.kron(L, np.eye(2)))
     bb = np.repeat(b, 2)
-    s = ReusedFactorSolver(rtol=1e-12, max_cg=50, method="nd", points=P)
+    s = ReusedFactorSolver(rtol=1e-12, max_cg=50, method="nd", points=P, single=False)
     y = s.solve(A, bb)
     np.testing.assert_allclose(A @ y, bb, atol=1e-9)
     assert type(s.lu).__name__ == "PermutedFactor" and s.factorizations == 1
@@ -223,3 +223,32 @@ def test_large_systems_take_the_nested_dissection_order_and_its_own_cg_cap(monke
         assert isinstance(s.lu, PermutedFactor)
         counts[per] = s.factorizations
     assert counts[10**6] == 4 and counts[3] == 1
+
+
+def test_a_single_precision_factor_preconditions_to_the_first_tolerance_and_falls_back_to_double(monkeypatch):
+    from smocknb.geometry import lsq
+
+    P = _uneven_points(1500, seed=8)
+    L = _laplacian(len(P), _delaunay_edges(P))
+    A = sp.csc_matrix(sp.kron(L, np.eye(2)))
+    b = np.random.default_rng(9).normal(size=A.shape[0])
+    perm = matrix_order(A, P, np.arange(A.shape[0]) // 2)
+    F = PermutedFactor(A, perm, single=True)
+    assert F.approximate and F.lu.L.dtype == np.float32
+    err = np.linalg.norm(A @ F.solve(b) - b) / np.linalg.norm(b)
+    assert 1e-12 < err < 1e-3  # a preconditioner, not a solver
+    # the solver meets FIRST_RTOL on the system it factorized, then rtol on the next ones
+    s = lsq.ReusedFactorSolver(method="nd", points=P, single=True)
+    x = s.solve(A, b)
+    assert s.lu.approximate and s.factorizations == 1 and s.cg_iterations >= 1
+    assert np.linalg.norm(A @ x - b) <= lsq.FIRST_RTOL * np.linalg.norm(b)
+    # CG that cannot reach the tolerance with it: the factor is remade in double precision and solves exactly
+    monkeypatch.setattr(lsq, "FIRST_RTOL", 0.0)
+    s = lsq.ReusedFactorSolver(method="nd", points=P, single=True)
+    x = s.solve(A, b)
+    assert not s.lu.approximate and s.factorizations == 2
+    np.testing.assert_allclose(A @ x, b, atol=1e-9 * np.abs(b).max())
+    # entries float32 cannot hold: double precision from the start
+    G = PermutedFactor(A * 1e35, perm, single=True)
+    assert not G.approximate
+    np.testing.assert_allclose((A * 1e35) @ G.solve(b), b, atol=1e-9 * np.abs(b).max())

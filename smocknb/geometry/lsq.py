@@ -360,6 +360,19 @@ def cholmod_available() -> bool:
 # 3000,10000,20000 --method nd|auto|cholmod``)
 ND_MIN_UNKNOWNS = 50_000
 
+# Factors in nested-dissection order are made in single precision (``ReusedFactorSolver(single=)``): they
+# only precondition CG. On the 119K-unknown normal equations of 20,000 lines a factorization took 1.25 CPU s
+# against 2.20 and a solve 0.073 against 0.084 (``python bench/scaling.py --factor 20000``), the whole loop 23.6
+# against 25.4 CPU s and 910 against 1,100 MB (medians of four alternating runs of ``python bench/scaling.py
+# --lines 20000`` and ``--lines 20000 --nd-double``, machine otherwise idle).
+ND_SINGLE = True
+
+# The system a new single-precision factor was made for is solved by CG preconditioned with it to this
+# relative residual (a double-precision factor solves it exactly; the later systems go to ``rtol``).
+FIRST_RTOL = 1e-8
+FIRST_MAX_CG = 10  # the iterations it may take: about four at 20,000 lines (``bench/scaling.py --lines 20000``
+# with and without ``--nd-double``: 147 CG iterations against 132 over the same 4 factorizations)
+
 
 class ReusedFactorSolver:
     """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
@@ -388,10 +401,13 @@ class ReusedFactorSolver:
     119K-unknown normal equations of 20,000 lines the loop then makes 4 factorizations and 132 CG
     iterations instead of 2 and 389 (``python bench/scaling.py --factor 20000`` prints the costs of one
     factorization and one solve of each method, ``--lines 20000 --method nd|cholmod`` the loop's totals).
+    ``single`` (default ``ND_SINGLE``): make the nested-dissection factors in single precision; the system
+    a new one is made for is then solved by CG to ``FIRST_RTOL`` instead of exactly.
     """
 
     def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500,
-                 points: np.ndarray | None = None, block: int = 2, nd_per_iteration: int = 12000) -> None:
+                 points: np.ndarray | None = None, block: int = 2, nd_per_iteration: int = 12000,
+                 single: bool | None = None) -> None:
         if method not in self.METHODS:
             raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(self.METHODS)}.")
         if method == "nd" and points is None:
@@ -401,6 +417,7 @@ class ReusedFactorSolver:
         self.method = method
         self.per_iteration = per_iteration
         self.nd_per_iteration = nd_per_iteration
+        self.single = ND_SINGLE if single is None else bool(single)
         self.points = None if points is None else np.array(points, dtype=np.float64)
         self.block = block
         self.lu: Any = None
@@ -438,7 +455,7 @@ class ReusedFactorSolver:
             A.sum_duplicates()
             A.sort_indices()
             try:
-                return PermutedFactor(A, self._nd_order(A, columns))
+                return PermutedFactor(A, self._nd_order(A, columns), single=self.single)
             except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback
                 pass
         if method in ("auto", "cholmod"):
@@ -468,9 +485,22 @@ class ReusedFactorSolver:
             self.cg_iterations += its
             if ok:
                 return x
-        lu_new = self._factor(matrix(), columns)
-        self.lu = lu_new
+        A = matrix()
+        lu_new = self._factor(A, columns)
         self.factorizations += 1
+        if getattr(lu_new, "approximate", False):
+            # a single-precision factor (relative error ~1e-4 on these systems): the system it was made for is
+            # solved by CG preconditioned with it, to FIRST_RTOL (a few iterations), in place of the
+            # exact solve of a double-precision factor; should CG not get there, the factor is remade in double
+            x, its, ok = _pcg(matvec, b, lambda v: lu_new.solve(np.ascontiguousarray(v)), FIRST_RTOL,
+                              FIRST_MAX_CG)
+            self.cg_iterations += its
+            if ok:
+                self.lu = lu_new
+                return x
+            lu_new = PermutedFactor(A, lu_new.perm)
+            self.factorizations += 1
+        self.lu = lu_new
         return lu_new.solve(np.ascontiguousarray(b))
 
 

@@ -213,6 +213,10 @@ def matrix_order(A: sp.spmatrix, points: np.ndarray, group: np.ndarray | None = 
     return np.lexsort((np.arange(m), key)).astype(np.int64)
 
 
+# Entries of at most this magnitude may be factorized in single precision (float32 overflows near 3.4e38).
+SINGLE_MAX_ENTRY = 1e30
+
+
 class PermutedFactor:
     """Sparse Cholesky-like factor of an SPD matrix in a given order: SuperLU in symmetric mode without
     pivoting on ``A[perm][:, perm]`` in that order (no reordering of its own). ``solve(B)`` for (m,) or
@@ -221,15 +225,31 @@ class PermutedFactor:
     Parameters
     ----------
     A : (m, m) sparse SPD; perm : (m,) int64 — the order, e.g. from :func:`matrix_order`
+    single : bool — factorize in single precision (``approximate`` is then True): half the memory traffic of
+        the factorization and of every solve, for a factor used only as a preconditioner. A matrix whose
+        single-precision factorization meets a zero pivot, or whose entries are too large, is factorized in
+        double precision instead (``approximate`` False).
     """
 
-    def __init__(self, A: sp.spmatrix, perm: np.ndarray) -> None:
+    def __init__(self, A: sp.spmatrix, perm: np.ndarray, single: bool = False) -> None:
         from .lsq import spd_factor
 
         self.perm = np.asarray(perm, dtype=np.int64)
         self.shape = A.shape
         Ac = sp.csc_matrix(A)
-        self.lu = spd_factor(sp.csc_matrix(Ac[self.perm][:, self.perm]), ordering="NATURAL")
+        Ap = sp.csc_matrix(Ac[self.perm][:, self.perm])
+        self.approximate = False
+        if single and Ap.nnz and float(np.abs(Ap.data).max()) <= SINGLE_MAX_ENTRY:
+            import scipy.sparse.linalg as spla
+
+            try:
+                self.lu = spla.splu(Ap.astype(np.float32), permc_spec="NATURAL",
+                                    options={"SymmetricMode": True, "DiagPivotThresh": 0.0})
+                self.approximate = True
+                return
+            except RuntimeError:  # a zero pivot in single precision: the double-precision factor below
+                pass
+        self.lu = spd_factor(Ap, ordering="NATURAL")
 
     @property
     def L_nnz(self) -> int:
@@ -238,7 +258,8 @@ class PermutedFactor:
     def solve(self, B: np.ndarray) -> np.ndarray:
         B = np.asarray(B, dtype=np.float64)
         X = np.empty_like(B)
-        X[self.perm] = self.lu.solve(np.ascontiguousarray(B[self.perm]))
+        Bp = B[self.perm]
+        X[self.perm] = self.lu.solve(np.ascontiguousarray(Bp, dtype=np.float32 if self.approximate else None))
         return X
 
 
