@@ -13,7 +13,9 @@ energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mea
 ``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions
 (local step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's
 conjugate gradients (the system that also holds the pleat hints), with their iterations from zero at the
-loop's tolerance and at 1e-10.
+loop's tolerance and at 1e-10. ``--stage-defaults`` runs the second table with the stage's own iterations
+and tolerance (at most 12, stopping when the energy changes by less than 1e-4: what a design run does)
+instead of ``--iterations`` with no tolerance.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ ap.add_argument("--iterations", type=int, default=10)
 ap.add_argument("--compare", action="store_true",
                 help="run SuperLU, CHOLMOD and SuperLU in nested-dissection order side by side")
 ap.add_argument("--phases", action="store_true", help="CPU time of one iteration's parts")
+ap.add_argument("--stage-defaults", action="store_true",
+                help="the stage table with the stage's own iterations and tolerance (what a design run does)")
 args = ap.parse_args()
 phases: list[str] = []
 
@@ -127,7 +131,8 @@ print("\n| vertices | factorization | stage (s) | stage CPU (s) | iterations | d
 print("|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
     p = optimized(target)
-    p.set_params(preview__iterations=args.iterations, preview__tolerance=0.0)
+    if not args.stage_defaults:
+        p.set_params(preview__iterations=args.iterations, preview__tolerance=0.0)
     inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
     for method in methods:
         ARAP.factor_method = method
