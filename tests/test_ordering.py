@@ -169,10 +169,12 @@ def test_reused_factor_solver_and_laplacian_factor_in_nested_dissection_order():
         ReusedFactorSolver(method="metis")
     with pytest.raises(ValueError, match="Unknown factorization method"):
         laplacian_factor(L, "metis")
-    # a singular matrix in that order: SuperLU's pivoting fallback, as the other methods
+    # an indefinite matrix is still solved, by either precision's factor
     C = sp.csc_matrix(np.diag([1.0, -2.0, 3.0]))
-    s = ReusedFactorSolver(method="nd", points=np.zeros((3, 2)), block=1)
-    np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
+    for single in (False, True):
+        s = ReusedFactorSolver(method="nd", points=np.zeros((3, 2)), block=1, single=single)
+        np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
+        assert s.lu.approximate == single
 
 
 def test_auto_orders_by_nested_dissection_without_cholmod(monkeypatch):
@@ -248,7 +250,45 @@ def test_a_single_precision_factor_preconditions_to_the_first_tolerance_and_fall
     x = s.solve(A, b)
     assert not s.lu.approximate and s.factorizations == 2
     np.testing.assert_allclose(A @ x, b, atol=1e-9 * np.abs(b).max())
+    # right-hand sides far below float32's range are scaled, not flushed to zero
+    exact = PermutedFactor(A, perm).solve(b)
+    for k in (0, -50):  # 1e-50 is below float32's smallest subnormal
+        err = np.linalg.norm(F.solve(b * 10.0**k) * 10.0**-k - exact) / np.linalg.norm(exact)
+        assert err < 1e-2
+    assert not F.solve(np.zeros_like(b)).any()
     # entries float32 cannot hold: double precision from the start
     G = PermutedFactor(A * 1e35, perm, single=True)
     assert not G.approximate
     np.testing.assert_allclose((A * 1e35) @ G.solve(b), b, atol=1e-9 * np.abs(b).max())
+
+
+def test_the_optimizer_orders_sliding_unknowns_at_their_lines_not_last(monkeypatch):
+    """With closed points sliding on the surface, their unknowns (after the fabric's) get the centroid of
+    their line's fabric vertices as position, so the nested dissection places them among the fabric's."""
+    import warnings
+
+    import smocknb
+    from smocknb.geometry import lsq
+
+    made: list = []
+    init = lsq.ReusedFactorSolver.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        made.append(self)
+
+    monkeypatch.setattr(lsq.ReusedFactorSolver, "__init__", keep)
+    monkeypatch.setattr(lsq, "ND_MIN_UNKNOWNS", 0)
+    p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=100, optimize__slide="always")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p.run(until="optimize")
+    assert p.optimize.converged
+    s = made[-1]
+    n, m = len(p.open.X_open), len(p.cut.Y_closed)
+    assert s.points.shape == (n + m, 2)
+    assert s._order is not None
+    cols, perm = s._order[2], s._order[3]  # the free unknowns' columns of z, their order
+    sliding = cols[perm] >= 2 * n
+    assert sliding.sum() == 2 * m
+    assert np.flatnonzero(sliding).min() < len(perm) // 2  # some sliding unknowns early in the order

@@ -378,7 +378,18 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the damped normal equations over the free unknowns: the fixed-pattern block analysed once per free set
     # (the sliding one only once points slide: most runs never need it, and its analysis costs as much)
     normals: dict[bool, DampedNormal] = {}
-    solver = ReusedFactorSolver(points=Y)  # the fabric points order the factorization (method "nd")
+    # the fabric points order the factorization (method "nd"); a closed point's sliding unknowns (columns
+    # 2n + 2k, 2n + 2k + 1) sit at the centroid of its line's fabric vertices, so that they take part in the
+    # dissection instead of being numbered last, where they would fill the factor
+    order_points = Y
+    if can_slide:
+        vl = np.asarray(pt.vertex_line)[:n]
+        on = (vl >= 0) & (vl < len(Z0))
+        cnt = np.bincount(vl[on], minlength=len(Z0)).astype(np.float64)
+        cen = np.stack([np.bincount(vl[on], Y[on, k], minlength=len(Z0)) for k in range(2)], axis=1)
+        cen = np.where(cnt[:, None] > 0, cen / np.maximum(cnt, 1.0)[:, None], Y.mean(axis=0))
+        order_points = np.concatenate([Y, cen])
+    solver = ReusedFactorSolver(points=order_points)
     # E_seam (Eq. 4a, 4b; 4c too with rotations: the seamless cut's own term); None without seams
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
         seam_energy_for(cut, en.n_unknowns, op)
