@@ -364,7 +364,7 @@ ND_MIN_UNKNOWNS = 50_000
 # only precondition CG. On the 119K-unknown normal equations of 20,000 lines a factorization took 1.25 CPU s
 # against 2.20 and a solve 0.073 against 0.084 (``python bench/scaling.py --factor 20000``), the whole loop 23.6
 # against 25.4 CPU s and 910 against 1,100 MB (medians of four alternating runs of ``python bench/scaling.py
-# --lines 20000`` and ``--lines 20000 --nd-double``, machine otherwise idle).
+# --lines 20000`` and ``--lines 20000 --nd-double``, one core to itself, the other busy with one job).
 ND_SINGLE = True
 
 # The system a new single-precision factor was made for is solved by CG preconditioned with it to this
@@ -399,10 +399,11 @@ class ReusedFactorSolver:
     simplicially: its solves are 1.4–7× faster than SuperLU's, its factorizations slower. A factor in
     nested-dissection order is therefore kept for fewer CG iterations (``n / nd_per_iteration``): on the
     119K-unknown normal equations of 20,000 lines the loop then makes 4 factorizations and 132 CG
-    iterations instead of 2 and 389 (``python bench/scaling.py --factor 20000`` prints the costs of one
+    iterations instead of 2 and 389 with double-precision factors, 147 CG iterations with the default
+    single-precision ones (``python bench/scaling.py --factor 20000`` prints the costs of one
     factorization and one solve of each method, ``--lines 20000 --method nd|cholmod`` the loop's totals).
     ``single`` (default ``ND_SINGLE``): make the nested-dissection factors in single precision; the system
-    a new one is made for is then solved by CG to ``FIRST_RTOL`` instead of exactly.
+    a new one is made for is then solved by CG to ``min(FIRST_RTOL, rtol)`` instead of exactly.
     """
 
     def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500,
@@ -492,8 +493,8 @@ class ReusedFactorSolver:
             # a single-precision factor (relative error ~1e-4 on these systems): the system it was made for is
             # solved by CG preconditioned with it, to FIRST_RTOL (a few iterations), in place of the
             # exact solve of a double-precision factor; should CG not get there, the factor is remade in double
-            x, its, ok = _pcg(matvec, b, lambda v: lu_new.solve(np.ascontiguousarray(v)), FIRST_RTOL,
-                              FIRST_MAX_CG)
+            x, its, ok = _pcg(matvec, b, lambda v: lu_new.solve(np.ascontiguousarray(v)),
+                              min(FIRST_RTOL, self.rtol), FIRST_MAX_CG)
             self.cg_iterations += its
             if ok:
                 self.lu = lu_new

@@ -259,7 +259,15 @@ class PermutedFactor:
         B = np.asarray(B, dtype=np.float64)
         X = np.empty_like(B)
         Bp = B[self.perm]
-        X[self.perm] = self.lu.solve(np.ascontiguousarray(Bp, dtype=np.float32 if self.approximate else None))
+        if not self.approximate:
+            X[self.perm] = self.lu.solve(np.ascontiguousarray(Bp))
+            return X
+        # scaled to unit size first, so that small residuals late in CG neither underflow nor lose digits
+        scale = float(np.abs(Bp).max()) if Bp.size else 0.0
+        if not scale > 0.0 or not np.isfinite(scale):
+            X[...] = 0.0 if scale == 0.0 else np.nan
+            return X
+        X[self.perm] = self.lu.solve(np.ascontiguousarray(Bp / scale, dtype=np.float32)).astype(np.float64) * scale
         return X
 
 
