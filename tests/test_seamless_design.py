@@ -319,7 +319,7 @@ def test_seam_rows_appended_in_place_equal_the_stacked_jacobian():
     rs, Js = term.residuals(Y)
     assert np.array_equal(r, np.concatenate([r0, rs]))
     assert abs(J.tocsr() - sp.vstack([J0, Js]).tocsr()).max() < 1e-15
-    m = term.terms.n_residuals  # E_seam is Eq. 4 alone: the seats' rows (when any) follow its rows
+    m = term.terms.n_residuals  # E_seam is Eq. 4 alone: the held lengths' rows (when any) follow its rows
     assert term.energy(Y) == pytest.approx(float(rs[:m] @ rs[:m]) / term.w)
 
 
