@@ -1,15 +1,18 @@
 """Where the E_shape of a RESCH-6 design lies, and whether its opened pattern is consistent before optimizing.
 
     python bench/resch6_bunny.py [--mesh tests/data/bunny_1k.obj] [--lines 600 988 1000] [--no-optimize]
-                                 [--once-cut-split]
+                                 [--once-cut-split] [--fans] [--first-corner-fans]
 
 For every line count: the opened pattern before optimizing (the twin seam edges' length ratio and the turn
 between them against the seam's stored rotation, per twin pair; twin fabric vertices that belong to different
 closed points; E_seam of the start; negative cones whose fan keeps a part of 2π between its cut edges, which
 ``seamless.pieces.split_negative_cones`` cuts again — ``--once-cut-split`` shows the fans the older rule
-left), then, after optimizing, the trial steps the optimizer's guards refused and the segment pairs those
-steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam edges and the rigid edges
-farthest off. One run per line count (the field stage dominates its time).
+left; with ``--fans`` the underlay polygons whose fan triangulation from their first corner has a reflex
+corner when laid flat with its closed points' chords, and the corner the cut stage triangulates them from
+instead, ``smocknb.stages.seamless_dual.fan_starts``; ``--first-corner-fans`` triangulates every polygon from
+its first corner, the rule before), then, after optimizing, the trial steps the optimizer's guards refused and
+the segment pairs those steps made cross (with their pieces), E_shape per fabric piece, the worst twin seam edges
+and the rigid edges farthest off. One run per line count (the field stage dominates its time).
 """
 
 from __future__ import annotations
@@ -63,6 +66,55 @@ def opened(p: Pipeline) -> None:
     rel = x / np.maximum(t, 1e-300) - 1
     print(f"    rigid edges at the start: |rel| median {np.median(np.abs(rel)):.3f}, max {np.abs(rel).max():.3f}")
     print(f"    negative cones whose fan keeps a part of 2π or more between its cut edges: {wide_fans(cut.design.cut)}")
+
+
+def fans(p: Pipeline) -> None:
+    """The underlay polygons whose fan from the first corner has a reflex corner laid flat (see the docstring)."""
+    from smocknb.geometry.project import SurfaceProjector
+    from smocknb.seamless.dual import face_reference
+    from smocknb.seamless.resch6 import open_dual
+    from smocknb.stages.seamless_dual import _fan_max_angle, fan_starts
+
+    cut = p.cut
+    d = cut.design
+    od = open_dual(d.cut, face_reference(p.closing.pattern), d.closed, cut.face_piece)
+    F = np.asarray(d.cut.F)
+    closed, _ = SurfaceProjector(p.field.mesh.V, p.field.mesh.F).project(np.asarray(p.field.yc.V)[F].mean(axis=1))
+    closed = np.asarray(closed, dtype=np.float64)
+    start = fan_starts(od, closed)
+    cones = {c.vertex: c.index for c in d.cut.cones}
+    E = np.asarray(cut.tangram.rigid_edges)
+    Yc = np.asarray(cut.Y_closed)
+    L = cut.tangram.vertex_line[E]
+    med = float(np.median(np.linalg.norm(Yc[L[:, 1]] - Yc[L[:, 0]], axis=1)))
+    reflex = 0
+    for i, f in enumerate(od.underlay):
+        if len(f) < 4:
+            continue
+        P = closed[od.slot[f] // 3][None]
+        first = float(_fan_max_angle(P)[0])
+        if first < np.pi:
+            continue
+        reflex += 1
+        m = len(f)
+        flat = float(_fan_max_angle(np.roll(P, -int(start[i]), axis=1))[0])
+        c = P[0] - P[0].mean(axis=0)
+        out = float(np.abs(c @ np.linalg.svd(c)[2][-1]).max()) / med
+        v = int(od.underlay_vertex[i])
+        idx = cones.get(v)
+        cone = f", cone {idx[0]:+d}/{idx[1]}" if idx else ""
+        print(f"    polygon at Y^c vertex {v} ({m} corners{cone}): from its first "
+              f"corner the largest flat angle {np.rad2deg(first):.0f} deg; from corner {int(start[i])} "
+              f"{np.rad2deg(flat):.0f} deg; its closed points up to {out:.2f} median target edges off their "
+              f"plane")
+    print(f"    underlay polygons whose first corner's fan has a reflex corner: {reflex}")
+
+
+def first_corner_fans() -> None:
+    """Triangulate every underlay polygon from its first corner (the rule before ``fan_starts``)."""
+    from smocknb.stages import seamless_dual
+
+    seamless_dual.FAN_STARTS = False
 
 
 def once_cut_split() -> None:
@@ -185,8 +237,14 @@ def main() -> None:
     ap.add_argument("--once-cut-split", action="store_true",
                     help="split only the negative cones' fans that the cut enters once (the rule before fans "
                          "with a part of 2π were cut again), to see the fans it left")
+    ap.add_argument("--fans", action="store_true",
+                    help="print the underlay polygons whose fan from the first corner has a reflex corner")
+    ap.add_argument("--first-corner-fans", action="store_true",
+                    help="triangulate every underlay polygon from its first corner (the rule before)")
     args = ap.parse_args()
     mesh = load_mesh(args.mesh)
+    if args.first_corner_fans:
+        first_corner_fans()
     count_refusals()
     if args.once_cut_split:
         once_cut_split()
@@ -198,6 +256,8 @@ def main() -> None:
             p.run("open")
             print(f"{args.pattern} at {n} asked lines: {p.cut.n_lines} lines")
             opened(p)
+            if args.fans and p.field.symmetry == 6:
+                fans(p)
             if not args.no_optimize:
                 COUNTS.update(tangles=0, crosses=0, trials=0)
                 CROSSED.clear()

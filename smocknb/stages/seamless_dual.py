@@ -38,14 +38,65 @@ from ..seamless.pieces import split_negative_cones, split_overlaps, spread_label
 from ..seamless.resch6 import OpenDual, open_dual
 
 
-def as_open_tangram(od: OpenDual, N: int = 6) -> OpenTangram:
-    """``X^o`` of RESCH-6 in the vertex-centred form: underlay triangles, whole pleats, seams per run."""
-    tri = np.concatenate([np.stack([np.full(len(f) - 2, f[0]), f[1:-1], f[2:]], axis=1) for f in od.underlay]) \
-        if od.underlay else np.zeros((0, 3), dtype=np.int64)
+def as_open_tangram(od: OpenDual, N: int = 6, start: np.ndarray | None = None) -> OpenTangram:
+    """``X^o`` of RESCH-6 in the vertex-centred form: underlay triangles, whole pleats, seams per run.
+
+    Every underlay polygon is triangulated as a fan from its corner ``start`` (u,) int64 (default: its first
+    corner; :func:`fan_starts` picks one from the closed points)."""
+    faces = od.underlay if start is None else tuple(np.roll(f, -int(s)) for f, s in zip(od.underlay, start,
+                                                                                          strict=True))
+    tri = np.concatenate([np.stack([np.full(len(f) - 2, f[0]), f[1:-1], f[2:]], axis=1) for f in faces]) \
+        if faces else np.zeros((0, 3), dtype=np.int64)
     n = len(od.X)
     return OpenTangram(X=od.X, line=od.line, to_closed=od.slot, kind=np.zeros(n, dtype=np.int8), sewn=od.slot,
                        underlay=tri.astype(np.int64), pleats=tuple(od.pleats), pleat_line=od.pleat_line,
                        halves=[], seams=_seam_runs(od, N))
+
+
+def fan_starts(od: OpenDual, closed: np.ndarray) -> np.ndarray:
+    """(u,) int64 — the corner every underlay polygon of ``od`` is triangulated from (a fan).
+
+    The rigid edges of a polygon are its fan's sides, with the chords between its corners' closed points
+    ``closed`` (q, 3) (one per ``Y^c`` triangle) as targets; laid flat, the fan keeps every triangle's angles,
+    so its apex takes the sum of the triangles' angles there and each other corner those of its one or two
+    triangles. On a saddle the corners' angles in space add up to less than the flat polygon's
+    ``(m − 2)π`` and the fan's apex takes much of the rest: on the Stanford bunny's RESCH-6 at 988 asked lines
+    (976 lines) a heptagon of a −1/6 cone next to a +1/6 cone (its closed points 0.79 median edges out of
+    their plane) laid from its first corner had 202° there (122° in space), and the optimizer, turning that
+    corner reflex, pushed the heptagon's side across the pleat side leaving it (every later trial step
+    refused, E_shape 7.3). The first corner is kept unless its fan has a reflex corner (π or more); then the
+    corner whose fan has the smallest largest angle (``bench/resch6_bunny.py --fans`` prints the polygons
+    whose first corner's fan has a reflex corner)."""
+    start = np.zeros(len(od.underlay), dtype=np.int64)
+    sizes = np.array([len(f) for f in od.underlay], dtype=np.int64)
+    C = np.asarray(closed, dtype=np.float64)
+    for m in np.unique(sizes[sizes >= 4]):  # a few polygon sizes
+        idx = np.flatnonzero(sizes == m)
+        P = C[od.slot[np.stack([od.underlay[i] for i in idx])] // 3]  # (g, m, 3)
+        worst = np.stack([_fan_max_angle(np.roll(P, -a, axis=1)) for a in range(m)], axis=1)  # (g, m)
+        bad = ~(worst[:, 0] < np.pi)
+        start[idx[bad]] = np.argmin(np.where(np.isfinite(worst[bad]), worst[bad], np.inf), axis=1)
+    return start
+
+
+def _fan_max_angle(P: np.ndarray) -> np.ndarray:
+    """(g,) — the largest corner angle of the polygons ``P`` (g, m, 3) laid flat as fans from their first corner
+    (NaN where a fan triangle is degenerate)."""
+    g, m, _ = P.shape
+
+    def angle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:  # at a, in triangle (a, b, c)
+        u, w = b - a, c - a
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.einsum("gi,gi->g", u, w) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        return np.arccos(np.clip(cos, -1.0, 1.0))
+
+    corner = np.zeros((g, m))
+    for j in range(1, m - 1):  # fan triangle (0, j, j + 1)
+        a, b, c = P[:, 0], P[:, j], P[:, j + 1]
+        corner[:, 0] += angle(a, b, c)
+        corner[:, j] += angle(b, c, a)
+        corner[:, j + 1] += angle(c, a, b)
+    return corner.max(axis=1)
 
 
 def _seam_runs(od: OpenDual, N: int) -> list[SeamPair]:
@@ -70,6 +121,10 @@ def _seam_runs(od: OpenDual, N: int) -> list[SeamPair]:
                             yc_vertices=np.zeros(0, dtype=np.int64)))
     return out
 
+
+# whether the underlay polygons are triangulated from the corner :func:`fan_starts` picks (False: from their
+# first corner, the rule before; bench/resch6_bunny.py --first-corner-fans)
+FAN_STARTS = True
 
 MAX_DUAL_SPLITS = 8  # reopenings after split_overlaps (an underlay face may change sides with its anchor)
 
@@ -134,17 +189,17 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
         cut = split_negative_cones(cut)
     xc = dual_tangram(F, fref)
     cut, fp, od = open_in_pieces(cut, fref, xc)
-    xo = as_open_tangram(od)
+    V = np.asarray(yc.V, dtype=np.float64)
+    proj = SurfaceProjector(field_res.mesh.V, field_res.mesh.F)
+    closed, _ = proj.project(V[F].mean(axis=1))  # the closed point of every Y^c triangle
+    closed = np.asarray(closed, dtype=np.float64)
+    xo = as_open_tangram(od, start=fan_starts(od, closed) if FAN_STARTS else None)
     fab = fabric_tangram(xo, fref.N)
     if fab.piece.max(initial=0) > 0:  # pieces side by side
         xo = replace(xo, X=spread_labelled(xo.X, fab.piece, gap=2.0))
         fab = fabric_tangram(xo, fref.N)
     pt = fab.tangram
-    V = np.asarray(yc.V, dtype=np.float64)
-    centroid = V[F].mean(axis=1)[fab.closed_point]
-    proj = SurfaceProjector(field_res.mesh.V, field_res.mesh.F)
-    Y_closed, _ = proj.project(centroid)
-    Y_closed = np.asarray(Y_closed, dtype=np.float64)
+    Y_closed = closed[fab.closed_point]
     X_closed = np.stack([np.bincount(pt.vertex_line[pt.line_idx], pt.X_open[pt.line_idx, c], pt.n_lines)
                          for c in range(2)], axis=1) / np.bincount(pt.vertex_line[pt.line_idx],
                                                                   minlength=pt.n_lines)[:, None]
