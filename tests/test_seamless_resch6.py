@@ -380,3 +380,38 @@ def test_a_heptagon_cut_twice_with_a_part_of_two_pi_is_cut_again(fref):
     fp = pieces(split)
     assert len(np.unique(fp)) == 3
     assert len(overlapping_anchors(open_dual(split, fref, xc, fp), fp)) == 0
+
+
+def _saddle_polygon(m: int, h: float) -> np.ndarray:
+    """(m, 3) — corners of a regular m-gon of unit radius lifted onto the saddle z = −h sin 2θ."""
+    th = 2 * np.pi * np.arange(m) / m
+    return np.c_[np.cos(th), np.sin(th), h * np.cos(2 * th + np.pi / 2)]
+
+
+def test_a_saddle_polygon_is_triangulated_from_a_corner_whose_fan_has_no_reflex_corner():
+    """Laid flat, a fan keeps its triangles' angles: from the first corner of this saddle heptagon the apex
+    takes 201°, so the cut stage triangulates it from another corner (all below 180°); a flat heptagon and
+    a saddle hexagon whose first corner's fan is convex keep their first corner."""
+    from types import SimpleNamespace
+    from typing import Any, cast
+
+    from smocknb.stages.seamless_dual import _fan_max_angle, as_open_tangram, fan_starts
+
+    saddle = _saddle_polygon(7, 0.7)
+    flat = _saddle_polygon(7, 0.0)
+    hexagon = _saddle_polygon(6, 0.3)
+    closed = np.concatenate([saddle, flat, hexagon])  # one closed point per Y^c triangle
+    faces = (np.arange(7), 7 + np.arange(7), 14 + np.arange(6))  # fabric vertices; vertex i is slot 3i
+    od = cast(Any, SimpleNamespace(underlay=faces, slot=3 * np.arange(20)))
+    assert np.rad2deg(_fan_max_angle(saddle[None])[0]) > 190
+    start = fan_starts(od, closed)
+    assert start[0] != 0 and start[1:].tolist() == [0, 0]
+    assert _fan_max_angle(np.roll(saddle, -start[0], axis=0)[None])[0] < np.pi
+    od = cast(Any, SimpleNamespace(underlay=faces, slot=3 * np.arange(20), X=np.zeros((20, 2)),
+                                   line=np.arange(20), pleats=np.zeros((0, 6), dtype=np.int64),
+                                   pleat_line=np.zeros(0, dtype=np.int64),
+                                   seam_pairs=np.zeros((0, 2, 2), dtype=np.int64), X_lattice=np.zeros((20, 2))))
+    tri = as_open_tangram(od, start=start).underlay
+    assert len(tri) == 5 + 5 + 4
+    assert (tri[:5, 0] == start[0]).all() and (tri[5:10, 0] == 7).all() and (tri[10:, 0] == 14).all()
+    assert (as_open_tangram(od).underlay[:5, 0] == 0).all()  # without starts: the first corner, as before
