@@ -28,6 +28,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
+from smocknb.errors import SmockError  # noqa: E402
 from smocknb.mesh import load_mesh  # noqa: E402
 from smocknb.pipeline import Pipeline  # noqa: E402
 from smocknb.seamless.energy import seam_values  # noqa: E402
@@ -253,7 +254,11 @@ def main() -> None:
         p = Pipeline(mesh=mesh, pattern=args.pattern, field__lines=n)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            p.run("open")
+            try:
+                p.run("open")
+            except SmockError as e:  # e.g. the field refusing a line count whose map folds
+                print(f"{args.pattern} at {n} asked lines: {type(e).__name__}: {e}", flush=True)
+                continue
             print(f"{args.pattern} at {n} asked lines: {p.cut.n_lines} lines")
             opened(p)
             if args.fans and p.field.symmetry == 6:
