@@ -1,7 +1,7 @@
 """Per-stage times and results of the seamless design pipeline (RESCH patterns on curved and closed surfaces).
 
     python bench/seamless_design.py [--runs 3] [--patterns resch_3 resch_4] [--surfaces sphere pringle hemisphere]
-                                   [--lines N] [--matrix] [--hold-weight W]
+                                   [--lines N] [--matrix] [--hold-weight W] [--first-corner-fans]
 
 ``--matrix`` runs the whole matrix of the issue: RESCH-3, RESCH-4 and RESCH-6 on all seven surfaces, each at its
 own lines, one run per cell unless ``--runs`` says otherwise.
@@ -24,7 +24,9 @@ line under a row gives the ``Y^c`` vertices relaxed next to squeezed cones, when
 medians over ``--runs`` fresh runs. On a shared machine compare rows of one run, not across runs. A line
 under a row gives the twin seam edge pairs whose lengths are held (no rigid edge reaches their ends:
 ``smocknb.seamless.energy.HoldTerms``), when any; ``--hold-weight W`` sets their weight
-(``smocknb.stages.seamless_cut.W_HOLD``; 0: none held, the rule before).
+(``smocknb.stages.seamless_cut.W_HOLD``; 0: none held, the rule before). ``--first-corner-fans`` triangulates
+RESCH-6's underlay polygons from their first corners (the rule before
+``smocknb.stages.seamless_dual.fan_starts``).
 """
 
 from __future__ import annotations
@@ -96,7 +98,14 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
     ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all seven surfaces")
     ap.add_argument("--hold-weight", type=float, default=None, help="weight of the loose seam pairs' held lengths")
+    ap.add_argument("--first-corner-fans", action="store_true",
+                    help="RESCH-6: triangulate every underlay polygon from its first corner (the rule before "
+                         "smocknb.stages.seamless_dual.fan_starts)")
     args = ap.parse_args()
+    if args.first_corner_fans:
+        from smocknb.stages import seamless_dual
+
+        seamless_dual.FAN_STARTS = False
     if args.hold_weight is not None:
         seamless_cut.W_HOLD = args.hold_weight
     if args.matrix:
