@@ -99,13 +99,16 @@ def fans(p: Pipeline) -> None:
         reflex += 1
         m = len(f)
         flat = float(_fan_max_angle(np.roll(P, -int(start[i]), axis=1))[0])
+        u, w = P[0, -1] - P[0, 0], P[0, 1] - P[0, 0]
+        space = float(np.arccos(np.clip(u @ w / (np.linalg.norm(u) * np.linalg.norm(w)), -1.0, 1.0)))
         c = P[0] - P[0].mean(axis=0)
         out = float(np.abs(c @ np.linalg.svd(c)[2][-1]).max()) / med
         v = int(od.underlay_vertex[i])
         idx = cones.get(v)
         cone = f", cone {idx[0]:+d}/{idx[1]}" if idx else ""
         print(f"    polygon at Y^c vertex {v} ({m} corners{cone}): from its first "
-              f"corner the largest flat angle {np.rad2deg(first):.0f} deg; from corner {int(start[i])} "
+              f"corner the largest flat angle {np.rad2deg(first):.0f} deg (the first corner's angle in space "
+              f"{np.rad2deg(space):.0f} deg); from corner {int(start[i])} "
               f"{np.rad2deg(flat):.0f} deg; its closed points up to {out:.2f} median target edges off their "
               f"plane")
     print(f"    underlay polygons whose first corner's fan has a reflex corner: {reflex}")

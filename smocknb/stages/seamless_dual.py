@@ -61,8 +61,8 @@ def fan_starts(od: OpenDual, closed: np.ndarray) -> np.ndarray:
     so its apex takes the sum of the triangles' angles there and each other corner those of its one or two
     triangles. On a saddle the corners' angles in space add up to less than the flat polygon's
     ``(m − 2)π`` and the fan's apex takes much of the rest: on the Stanford bunny's RESCH-6 at 988 asked lines
-    (976 lines) a heptagon of a −1/6 cone next to a +1/6 cone (its closed points 0.79 median edges out of
-    their plane) laid from its first corner had 202° there (122° in space), and the optimizer, turning that
+    (976 lines) a heptagon of a −1/6 cone next to a +1/6 cone (its closed points up to 0.47 median target edges
+    off their plane) laid from its first corner had 202° there (122° in space), and the optimizer, turning that
     corner reflex, pushed the heptagon's side across the pleat side leaving it (every later trial step
     refused, E_shape 7.3). The first corner is kept unless its fan has a reflex corner (π or more); then the
     corner whose fan has the smallest largest angle (``bench/resch6_bunny.py --fans`` prints the polygons
