@@ -590,10 +590,11 @@ def test_resch_6_on_the_bunny_converges_with_its_pieces_apart(lines):
     """The bunny's RESCH-6 at 600 asked lines (568 lines, 36 cones) stalled at E_shape 3.3 while its pieces lay
     2 lattice cells apart; with room between them it converges and passes the check. (Where the BLAS kernels'
     round-off makes the field's map fold at 600, the field refuses that count naming 750: hence 750 here.)
-    At 988 (1,010 lines, 60 cones) three heptagons' fans were cut into parts of 1 and 6 triangles, the part of six spanning exactly 2π
-    (its two cut sides on one ray): E_shape 8.1 until those parts were cut too. Where the field's round-off gives
-    976 lines at 988 asked, a saddle heptagon triangulated from its first corner turned that corner reflex and
-    its side crossed a pleat side (E_shape 7.3) until such polygons were triangulated from another corner."""
+    At 988 (1,010 lines, 60 cones) three heptagons' fans were cut into parts of 1 and 6 triangles, the part of
+    six spanning exactly 2π (its two cut sides on one ray): E_shape 8.1 until those parts were cut too. Where
+    the field's round-off gives 976 lines at 988 asked, a saddle heptagon triangulated from its first corner
+    turned that corner reflex and its side crossed a pleat side (E_shape 7.3) until such polygons were
+    triangulated from another corner."""
     import json
     from pathlib import Path
 
