@@ -245,14 +245,27 @@ def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():
     bar, full = _two_barriers(Y, lines, edges)
     assert len(bar.residuals(Y, 2 * len(Y))[0]) == 0
     ref = bar._ref
+    calls = {"search": 0, "refresh": 0}
+    search, refresh = bar._search, bar._refresh
+
+    def counted_search(Yk):
+        calls["search"] += 1
+        search(Yk)
+
+    def counted_refresh(Yk, moved):
+        calls["refresh"] += 1
+        refresh(Yk, moved)
+
+    bar._search, bar._refresh = counted_search, counted_refresh  # type: ignore[method-assign]
     rng = np.random.default_rng(6)
     Yt = (Y - Y.mean(axis=0)) * 0.97 + Y.mean(axis=0) + rng.normal(scale=0.0005, size=Y.shape)
     assert g.count(Yt) == _all_pairs(g, Yt)
     assert g.rebuilds == 1 and g.refreshes == 0
     r, _ = bar.residuals(Yt, 2 * len(Y))
-    assert bar._ref is ref  # no search again
+    assert bar._ref is ref and calls == {"search": 0, "refresh": 0}  # neither searched nor refreshed again
     full._ref = None
     r2, _ = full.residuals(Yt, 2 * len(Y))
     assert np.array_equal(np.sort(r), np.sort(r2)) and len(r) == 1
     Yt[7] = 0.5 * (Yt[lines[2][3]] + Yt[lines[4][3]])  # one vertex jumps across lines: searched again
     assert g.count(Yt) == _all_pairs(g, Yt) > 0
+    assert g.rebuilds + g.refreshes > 1
