@@ -16,11 +16,14 @@ equal.
 
 ``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
 seconds, iterations (in all and per continuation step) and a digest of the whole continuation path; run
-from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them.
+from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is
+solved afresh (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
+pattern costs with the in-process cache of closed cells.
 """
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -30,6 +33,14 @@ import numpy as np
 import smocknb.geometry.lsq as lsq
 from smocknb import close_tangram, load_pattern
 from smocknb.pattern import FinitePattern
+
+
+def _fresh(pattern):  # type: ignore[no-untyped-def]
+    """``close_tangram`` solved afresh: without the in-process cache of closed cells (which a version of the
+    package before it does not have), so every timed call solves Eq. (1)."""
+    if "cache" in inspect.signature(close_tangram).parameters:
+        return close_tangram(pattern, cache=False)
+    return close_tangram(pattern)
 
 
 def radial(m: int, n: int, growth: float = 1.09) -> FinitePattern:
@@ -67,7 +78,7 @@ def wrappers(runs: int = 5) -> None:
             for kind, fn in (("own", own_solve), ("wrapped", _wrapped_solve)):
                 lsq._FixedNormal.solve_damped = fn  # type: ignore[method-assign]
                 t0 = time.process_time()
-                res = close_tangram(pat)
+                res = _fresh(pat)
                 t[kind].append(time.process_time() - t0)
                 out[kind] = res.X_closed
                 its = sum(c.iterations for c in res.path)
@@ -86,20 +97,33 @@ def cells(runs: int = 7) -> None:
     import smocknb
 
     print(f"smocknb from {Path(smocknb.__file__).parent}")
-    print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | median CPU (s) | path digest |")
-    print("|---|---|---|---|---|")
+    cached = "cache" in inspect.signature(close_tangram).parameters
+    print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | median CPU (s) | path digest | "
+          "cached call CPU (ms), its path digest |")
+    print("|---|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square"):
         pat = load_pattern(name)
         ts = []
         for _ in range(runs):
             t0 = time.process_time()
-            res = close_tangram(pat)
+            res = _fresh(pat)
             ts.append(time.process_time() - t0)
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
                                        for c in res.path)).hexdigest()[:12]
         steps = " ".join(str(c.iterations) for c in res.path[1:])
-        print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {np.median(ts):.4f} | {digest} |",
-              flush=True)
+        again = "–"
+        if cached:  # the first call fills the cache, the timed ones hit it
+            close_tangram(load_pattern(name))
+            tc = []
+            for _ in range(runs):
+                t0 = time.process_time()
+                hit = close_tangram(load_pattern(name))
+                tc.append(time.process_time() - t0)
+            hd = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
+                                       for c in hit.path)).hexdigest()[:12]
+            again = f"{1e3 * np.median(tc):.3f}, {hd}"
+        print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {np.median(ts):.4f} | {digest} | "
+              f"{again} |", flush=True)
 
 
 def main() -> None:
@@ -130,7 +154,7 @@ def main() -> None:
                 lsq.BAND_MAX_WORK = work
                 counts["n"] = 0
                 t0 = time.process_time()
-                res = close_tangram(p)
+                res = _fresh(p)
                 times[work].append(time.process_time() - t0)
                 verdicts.add(res.well_constrained)
                 nf = counts["n"]

@@ -16,6 +16,9 @@ never imposed.
 
 from __future__ import annotations
 
+import hashlib
+import json
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -491,8 +494,40 @@ class ClosingResult(ResultDisplay):
         return closing_svg(self, which=which, **kw)
 
 
+# Closed cells kept in this process (least recently used dropped first): the closing depends on the pattern
+# and the closing's parameters alone, never on the surface, so a design of the same pattern on another mesh,
+# with other field parameters or from a fresh Pipeline takes the closed cell already computed
+CACHE_SIZE = 32
+_CACHE: OrderedDict[str, ClosingResult] = OrderedDict()
+
+
+def clear_cache() -> None:
+    """Forget every closed cell :func:`close_tangram` keeps (the next call of each pattern solves Eq. 1 again)."""
+    _CACHE.clear()
+
+
+def _cache_key(pattern: Any, params: Params) -> str | None:
+    """Content key of a closing: the unit pattern's whole JSON (name and description included, so a cached
+    result carries a pattern equal to the one asked for), the parameters and the solver's stopping constants;
+    None (not cached) for a finite pattern or a built Tangram."""
+    if not isinstance(pattern, UnitPattern):
+        return None
+    tunables = [PATH_STALL, FINAL_STALL, RESTART_STALL, FINAL_POSITIVE, MAX_RESTARTS, SAME_MINIMUM]
+    text = json.dumps([pattern.to_json(), dict(params), tunables], sort_keys=True, default=repr)
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+def _read_only(result: ClosingResult) -> ClosingResult:
+    """``result`` with the arrays of its configurations made read-only (it is shared through the cache)."""
+    for c in (result.open, result.closed, result.fully_closed, *result.path):
+        c.X.flags.writeable = False
+        c.periods.flags.writeable = False
+    return result
+
+
 def close_tangram(
-    pattern: UnitPattern | FinitePattern | Tangram, params: Params | dict[str, Any] | None = None
+    pattern: UnitPattern | FinitePattern | Tangram, params: Params | dict[str, Any] | None = None,
+    cache: bool = True,
 ) -> ClosingResult:
     """Close the Tangram of a pattern (Eq. 1) and decide whether it is well-constrained (Remark B.1).
 
@@ -500,9 +535,27 @@ def close_tangram(
     ----------
     pattern : UnitPattern (one periodic cell, periods as unknowns), FinitePattern, or a built Tangram.
     params : closing parameters (see ``PARAMS``).
+    cache : bool — for a UnitPattern, return the result of an earlier call with the same pattern content and
+        parameters when this process still keeps it (:data:`CACHE_SIZE` results, least recently used
+        dropped first; :func:`clear_cache`), and keep this one. Cached or not, the result is the same: the
+        closing is deterministic. Its configurations' arrays are read-only.
     """
     if not isinstance(params, Params):
         params = Params("closing", PARAMS, params)
+    key = _cache_key(pattern, params) if cache else None
+    if key is not None and key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    result = _read_only(_close(pattern, params))
+    if key is not None:
+        _CACHE[key] = result
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return result
+
+
+def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params) -> ClosingResult:
+    """:func:`close_tangram` without its cache."""
     tg = pattern if isinstance(pattern, Tangram) else build_tangram(pattern)
     src = tg.source
     system = _System(tg, params.alpha_rigid, params.alpha_stitch)
