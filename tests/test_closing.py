@@ -163,9 +163,9 @@ def test_dense_and_sparse_normal_equations_close_alike(monkeypatch):
     import smocknb.geometry.lsq as lsq
 
     p = load_pattern("arrow")  # rigid once closed (no flexes): one closed configuration up to rigid motion
-    dense = close_tangram(p)
+    dense = close_tangram(p, cache=False)
     monkeypatch.setattr(lsq, "DENSE_MAX", 0)
-    sparse = close_tangram(p)
+    sparse = close_tangram(p, cache=False)  # solved again, not the cached cell
     assert dense.well_constrained and sparse.well_constrained and dense.flexes == 0
     assert dense.area_ratio == pytest.approx(sparse.area_ratio, abs=1e-9)
     assert np.abs(dense.X_closed - sparse.X_closed).max() < 1e-7
