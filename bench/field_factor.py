@@ -1,6 +1,6 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives | --cg | --panels]
+    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cg | --panels]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -12,8 +12,9 @@ iteration: one numeric factorization under other fill-reducing orderings (its CP
 of ``L``), one solve for U and V, and conjugate gradients on ``λ S + λ_c M`` preconditioned by the factor of
 the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations to a relative residual of
 1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds; and the smoothest
-field's eigen-solve (inverse iteration with the shifted factor, the Lanczos solve when it converges too
-slowly) against the Lanczos solve alone.
+field's eigen-solve (its own shift-invert Lanczos solve with the shifted factor, ARPACK's when that does not
+converge within its step budget) against ARPACK's alone, with the solves each takes; ``--eigen`` prints only
+that table.
 
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
@@ -127,25 +128,37 @@ def alternatives(meshes: list[Mesh], runs: int) -> None:
                   f"{1e3 * t_sol:.2f} | {err:.1e} |", flush=True)
 
 
+class _Counted:
+    """A factor that counts its solves."""
+
+    def __init__(self, lu: Any) -> None:
+        self.lu, self.solves = lu, 0
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        self.solves += 1
+        return self.lu.solve(b)
+
+
 def eigen_solves(meshes: list[Mesh], runs: int) -> None:
-    """`smoothest_field` as it runs (inverse iteration first) against the shift-invert Lanczos solve alone."""
-    print("\n| mesh | faces | inverse iteration converged | smoothest_field CPU ms | Lanczos alone CPU ms | "
+    """`smoothest_field` as it runs (its own Lanczos solve first) against ARPACK's shift-invert solve alone."""
+    print("\n| mesh | faces | own Lanczos converged | its solves | smoothest_field CPU ms | ARPACK alone CPU ms | "
           "max |Δ U| (phase removed) |")
-    print("|---|---|---|---|---|---|")
-    own = gf._inverse_iteration
+    print("|---|---|---|---|---|---|---|")
+    own = gf._shift_invert_lanczos
     for mesh in meshes:
         fr = gf.face_frames(mesh.V, mesh.F)
         D = gf.smoothness_operator(fr)
         sf = gf.shifted_factors(fr, D)
         t_new, U = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
-        gf._inverse_iteration = lambda lu, area: None  # type: ignore[assignment]
+        gf._shift_invert_lanczos = lambda lu, area: None  # type: ignore[assignment]
         t_old, U0 = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
-        gf._inverse_iteration = own  # type: ignore[assignment]
+        gf._shift_invert_lanczos = own  # type: ignore[assignment]
         shift = 1e-8 * float(gf._complex_to_real(D.conj().T @ D).diagonal().mean())
-        ok = own(sf.factor(1.0, 2.0 * shift), fr.area) is not None
+        counted = _Counted(sf.factor(1.0, 2.0 * shift))
+        ok = own(counted, fr.area) is not None
         ph = np.vdot(U, U0)
-        print(f"| {mesh.name} | {len(mesh.F)} | {'yes' if ok else 'no (Lanczos ran)'} | {1e3 * t_new:.1f} | "
-              f"{1e3 * t_old:.1f} | {np.abs(U * ph / abs(ph) - U0).max():.1e} |", flush=True)
+        print(f"| {mesh.name} | {len(mesh.F)} | {'yes' if ok else 'no (ARPACK ran)'} | {counted.solves} | "
+              f"{1e3 * t_new:.1f} | {1e3 * t_old:.1f} | {np.abs(U * ph / abs(ph) - U0).max():.1e} |", flush=True)
 
 
 def cg_rounds(meshes: list[Mesh], runs: int) -> None:
@@ -216,6 +229,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
+    ap.add_argument("--eigen", action="store_true", help="the smoothest field's eigen-solve only")
     ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
     ap.add_argument("--panels", action="store_true", help="the field stage with SUPERLU_PANELS against SuperLU's "
                     "default panel and supernode sizes")
@@ -229,6 +243,10 @@ def main() -> None:
         return
     if args.cg:
         cg_rounds(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell", "monkey_saddle")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
+    if args.eigen:
+        eigen_solves(meshes + [realistic_surface("bumpy_cap"), realistic_surface("shell")], args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         return
     if args.alternatives:

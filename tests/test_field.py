@@ -265,10 +265,10 @@ def test_history_records_the_change_that_stops_alg2(saddle):
     np.testing.assert_allclose([h.change for h in hist], changes[: first + 1], rtol=1e-9)
 
 
-def test_smoothest_field_by_inverse_iteration_equals_the_lanczos_solve(monkeypatch):
-    """The inverse iteration that `smoothest_field` tries first gives the shift-invert Lanczos solve's field
-    (up to the global phase, which the field stage fixes) to round-off; when it cannot converge within its
-    step budget it returns None and the Lanczos solve runs."""
+def test_smoothest_field_by_own_lanczos_equals_arpack(monkeypatch):
+    """The shift-invert Lanczos solve that `smoothest_field` tries first gives ARPACK's field (up to the global
+    phase, which the field stage fixes) to round-off, and a smaller generalised eigenvalue than any other
+    vector tried; when it cannot converge within its step budget it returns None and ARPACK runs."""
     import smocknb.geometry.field as gf
 
     m = _irregular_cap()
@@ -277,8 +277,18 @@ def test_smoothest_field_by_inverse_iteration_equals_the_lanczos_solve(monkeypat
     U = smoothest_field(fr, D)
     sf = gf.shifted_factors(fr, D)
     shift = 1e-8 * float(gf._complex_to_real(D.conj().T @ D).diagonal().mean())
-    assert gf._inverse_iteration(sf.factor(1.0, 2.0 * shift), fr.area, max_iterations=1) is None
-    monkeypatch.setattr(gf, "_inverse_iteration", lambda lu, area: None)  # the Lanczos path alone
+    lu = sf.factor(1.0, 2.0 * shift)
+    assert gf._shift_invert_lanczos(lu, fr.area, max_iterations=2) is None
+    z = gf._shift_invert_lanczos(lu, fr.area)
+    S = (D.conj().T @ D).tocsr()
+
+    def rayleigh(x):
+        return float(np.vdot(x, S @ x).real / (fr.area @ np.abs(x) ** 2))
+
+    rng = np.random.default_rng(0)
+    others = [z + 1e-3 * (rng.normal(size=len(z)) + 1j * rng.normal(size=len(z))) for _ in range(3)]
+    assert all(rayleigh(z) < rayleigh(o) for o in others)
+    monkeypatch.setattr(gf, "_shift_invert_lanczos", lambda lu, area: None)  # the ARPACK path alone
     U_ref = smoothest_field(fr, D)
     ph = np.vdot(U, U_ref)
     np.testing.assert_allclose(U * ph / abs(ph), U_ref, atol=1e-11)

@@ -127,7 +127,7 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
     # Hermitian matrix of half the size factorized without pivoting, instead of a pivoting LU of the real form
     lu = (ShiftedFactors(S, fr.area, first=(1.0, 2.0 * shift)) if factors is None
           else factors).factor(1.0, 2.0 * shift)
-    z = _inverse_iteration(lu, fr.area)
+    z = _shift_invert_lanczos(lu, fr.area)
     if z is not None:
         return z / np.maximum(np.abs(z), 1e-300)
     A = _complex_to_real(S)
@@ -142,7 +142,7 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
         OPinv = spla.LinearOperator((2 * m, 2 * m), matvec=opinv, dtype=np.float64)
         _vals, vecs = spla.eigsh(A + shift * M, k=1, M=M, sigma=-shift, which="LM", v0=v0, OPinv=OPinv)
         x = vecs[:, 0]
-    except Exception:  # pragma: no cover - eigsh failure falls back to inverse iteration
+    except Exception:  # pragma: no cover - an eigsh failure falls back to inverse iteration
         lu = spla.splu((A + shift * M).tocsc())
         x = np.ones(2 * m)
         for _ in range(50):
@@ -158,30 +158,41 @@ def eigen_shift(S: sp.spmatrix) -> float:
     return 1e-8 * float(np.mean(S.diagonal().real))
 
 
-def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol: float = 1e-13) -> np.ndarray | None:
-    """The lowest generalised eigenvector of ``(S, M)`` by inverse iteration with the factor ``lu`` of
-    ``S + 2 shift M`` (the operator of the shift-invert Lanczos solve, in complex form): ``x ← lu⁻¹ M x``,
-    M-normalised, until its direction (up to a global phase, which the caller fixes) changes by less than
-    ``tol`` (M-norm). Each step divides the error by ``λ₂ / λ₁``; a gap too small to get there within
-    ``max_iterations`` steps (then ``None``: the caller runs the Lanczos solve) would also leave the error
-    above round-off, so a returned vector is the eigenvector to about ``tol``. The rate is measured from the
-    changes of successive steps, and a solve that would not get there in time is given up after 5 steps."""
-    x = np.ones(len(area), dtype=np.complex128)  # deterministic start, as the Lanczos solve's
-    x /= np.sqrt(area.sum())
-    prev = np.inf
+def _shift_invert_lanczos(lu: Any, area: np.ndarray, max_iterations: int = 40,
+                          tol: float = 1e-13) -> np.ndarray | None:
+    """The lowest generalised eigenvector of ``(S, M)`` (``M = diag(area)``) by Lanczos on ``lu⁻¹ M``, ``lu``
+    the factor of ``S + 2 shift M`` (the operator of ARPACK's shift-invert solve, in complex form).
+
+    The Krylov space of ``x₀, lu⁻¹ M x₀, …`` (``x₀`` constant, ARPACK's deterministic start) is the one
+    inverse iteration walks through; Rayleigh–Ritz on it (an M-orthonormal basis, orthogonalised twice
+    against all earlier vectors, and the largest eigenpair of ``Qᴴ M lu⁻¹ M Q``: the operator's own, well
+    separated, so no loss to the conditioning of ``S``) converges like a Chebyshev polynomial of the gap
+    instead of a power of it: about half the solves of inverse iteration on the reference meshes
+    (``python bench/field_factor.py --alternatives``). It stops when the Ritz vector's error bound, its
+    residual ``β |s_k|`` over the gap to the next Ritz value, is below ``tol`` (M-norm; the global phase is
+    the caller's to fix), or the space becomes invariant; ``None`` when ``max_iterations`` solves do not get
+    there (the caller then runs ARPACK)."""
+    m = len(area)
+    Q = np.empty((max_iterations + 1, m), dtype=np.complex128)  # rows: the M-orthonormal basis (row k written
+    T = np.zeros((max_iterations + 1, max_iterations + 1), dtype=np.complex128)  # before it is read)
+    Q[0] = 1.0 / np.sqrt(area.sum())
     for k in range(1, max_iterations + 1):
-        y = lu.solve(area * x)
-        y /= np.sqrt(float(area @ (y.real**2 + y.imag**2)))
-        p = np.vdot(y, area * x)  # the phase that best maps y onto x
-        d = y * (p / max(abs(p), 1e-300)) - x
-        x = y
-        change = float(np.sqrt(area @ (d.real**2 + d.imag**2)))
-        if change < tol:
-            return x
-        rate = change / prev
-        if k >= 5 and (rate >= 1.0 or change * rate ** (max_iterations - k) > tol):
-            return None  # too slow: the Lanczos solve is cheaper
-        prev = change
+        y = lu.solve(area * Q[k - 1])
+        Qk = Q[:k]
+        h = np.conj(Qk @ np.conj(area * y))  # Qᴴ M y, without a conjugated copy of Q
+        y -= h @ Qk
+        h2 = np.conj(Qk @ np.conj(area * y))  # the second pass: orthogonal to round-off
+        y -= h2 @ Qk
+        T[:k, k - 1] = h + h2
+        beta = float(np.sqrt(area @ (y.real**2 + y.imag**2)))
+        T[k, k - 1] = beta
+        Tk = T[:k, :k]
+        theta, W = np.linalg.eigh(0.5 * (Tk + Tk.conj().T))
+        gap = float(theta[-1] - theta[-2]) if k > 1 else 0.0
+        if beta <= 1e-14 * abs(float(theta[-1])) or (gap > 0 and beta * abs(W[-1, -1]) < tol * gap):
+            x = W[:, -1] @ Qk  # the Ritz vector: converged, or the Krylov space is invariant
+            return x / np.sqrt(float(area @ (x.real**2 + x.imag**2)))
+        Q[k] = y / beta
     return None
 
 
