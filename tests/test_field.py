@@ -13,7 +13,7 @@ from smocknb.geometry.field import (
     smoothness_operator,
 )
 from smocknb.geometry.locate import TriangleLocator
-from smocknb.mesh import builtin_mesh, clean_mesh
+from smocknb.mesh import Mesh, builtin_mesh, clean_mesh
 
 
 @pytest.fixture(scope="module")
@@ -394,3 +394,38 @@ def test_closed_form_singular_values_equal_lapacks():
     np.testing.assert_allclose(s2, ref[:, 1], rtol=1e-9, atol=1e-15 * ref[:, 0].max())
     np.testing.assert_allclose(det, np.linalg.det(J), rtol=1e-12, atol=1e-14)
     assert np.all(s1 >= s2) and np.all(s2 >= 0)
+
+
+def test_boundary_alignment_turns_the_field_to_the_rim():
+    """field__align='boundary' on a disk: the applied rotation makes the field's 4-fold directions follow the
+    boundary tangents better than the canonical orientation does, and a square's rim exactly."""
+
+    for mesh in (builtin_mesh("saddle", 16), builtin_mesh("hemisphere", 12)):
+        f = _field(mesh, field__lines=120, field__align="boundary")
+        base = _field(mesh, field__lines=120)
+        fr = face_frames(mesh.V, mesh.F)
+        H = mesh.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        B = {tuple(e) for e in mesh.boundary_edges.tolist()}
+        h = np.array([i for i, e in enumerate(H.tolist()) if tuple(e) in B])
+        E = mesh.V[H[h, 1]] - mesh.V[H[h, 0]]
+        t = np.einsum("ij,ij->i", E, fr.e1[h // 3]) + 1j * np.einsum("ij,ij->i", E, fr.e2[h // 3])
+
+        def fit(U, t=t, h=h):
+            return float(np.mean(np.cos(4 * np.angle(t / U[h // 3]))))  # 1: every tangent along ±U or ±V
+
+        assert f.rotation != 0.0
+        assert fit(f.U) > fit(base.U)
+    k = 13  # a square grid turned by 0.3 rad in the xy-plane, its bounding box's longest side along x
+    x, y = np.meshgrid(np.linspace(0.0, 1.0, k), np.linspace(0.0, 1.0, k))
+    P = np.column_stack([x.ravel(), y.ravel()]) @ np.array([[np.cos(0.3), np.sin(0.3)], [-np.sin(0.3), np.cos(0.3)]])
+    q = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)[None, :]).ravel()
+    F = np.concatenate([np.stack([q, q + 1, q + k + 1], 1), np.stack([q, q + k + 1, q + k], 1)])
+    flat = Mesh(np.column_stack([P, np.zeros(len(P))]), F)
+    f = _field(flat, field__lines=40, field__align="boundary")
+    assert abs(f.rotation) > 0.05
+    W = face_frames(flat.V, flat.F).to_world(f.U)  # in the plane of the square
+    assert float(np.cos(4 * (np.arctan2(W[:, 1], W[:, 0]) - 0.3)).min()) > 1 - 1e-6  # along its sides everywhere
+
+
+def _field(mesh, **kw):
+    return Pipeline(mesh=mesh, pattern="arrow", **kw).run(until="field").field

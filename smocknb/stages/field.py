@@ -147,16 +147,19 @@ class FieldResult(ResultDisplay):
 
 
 def _boundary_phase(mesh: Mesh, fr: Any, U: np.ndarray) -> float:
-    """Global rotation that best aligns U (4-fold: U, V, −U, −V) with the boundary tangents."""
-    B = mesh.boundary_edges
-    if len(B) == 0:
+    """Global rotation that best aligns U (4-fold: U, V, −U, −V) with the boundary tangents, each boundary edge
+    in the frame of its face and weighted by its length."""
+    H = mesh.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)  # half-edges, face by face
+    key = np.minimum(H[:, 0], H[:, 1]) * len(mesh.V) + np.maximum(H[:, 0], H[:, 1])
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    h = np.flatnonzero(cnt[inv] == 1)  # boundary half-edges
+    if len(h) == 0:
         return 0.0
-    H = mesh.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    face_of = {(int(a), int(b)): i // 3 for i, (a, b) in enumerate(H)}
-    f = np.array([face_of[(int(a), int(b))] for a, b in B])
-    t = fr.to_complex(mesh.V[B[:, 1]] - mesh.V[B[:, 0]])
-    t = t / np.abs(t)
-    z = np.sum(np.abs(mesh.V[B[:, 1]] - mesh.V[B[:, 0]]).sum(axis=1) * (t / U[f]) ** 4)
+    f = h // 3
+    E = mesh.V[H[h, 1]] - mesh.V[H[h, 0]]
+    t = np.einsum("ij,ij->i", E, fr.e1[f]) + 1j * np.einsum("ij,ij->i", E, fr.e2[f])
+    length = np.abs(t)
+    z = np.sum(length * (t / np.maximum(length, 1e-300) / U[f]) ** 4)
     return float(np.angle(z) / 4)
 
 
