@@ -196,6 +196,7 @@ def cg_rounds(meshes: list[Mesh], runs: int) -> None:
 def panels(meshes: list[Mesh], runs: int) -> None:
     """``compute_field`` (disk, translational) with ``gf.SUPERLU_PANELS`` against SuperLU's defaults."""
     import smocknb
+    import smocknb.stages.field as field_stage
     from smocknb.stages.field import compute_field
 
     print(f"\n| mesh | faces | SuperLU defaults CPU ms | {gf.SUPERLU_PANELS} CPU ms | ratio | max Δuv / extent | "
@@ -211,6 +212,7 @@ def panels(meshes: list[Mesh], runs: int) -> None:
         for _ in range(runs):
             for key, opts in (("default", {}), ("panels", own)):
                 gf.SUPERLU_PANELS = opts
+                getattr(field_stage, "clear_cache", lambda: None)()  # computed afresh, not the kept field
                 c = time.process_time()
                 out[key] = compute_field(inputs, prm)
                 t[key].append(time.process_time() - c)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import smocknb
+import smocknb.stages.field as field_stage
 from smocknb.geometry.field import face_frames, smoothness_operator
 from smocknb.mesh import Mesh, load_mesh
 from smocknb.surfaces import SURFACES, realistic_surface
@@ -44,6 +45,7 @@ def _run(mesh: Mesh, pattern: str, lines: int, schedule: str, runs: int) -> tupl
     for _ in range(runs):
         p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, field__schedule=schedule)
         p.run(until="closing")
+        getattr(field_stage, "clear_cache", lambda: None)()  # the field computed afresh in every run
         c = time.process_time()
         p.run(until="field")
         cpu.append(time.process_time() - c)

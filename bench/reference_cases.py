@@ -1,11 +1,15 @@
 """The side-by-side cases of DESIGN.md §4: per-stage seconds (medians of 3) beside the authors' C++ code.
 
-    python bench/reference_cases.py [--runs 3] [--until STAGE]
+    python bench/reference_cases.py [--runs 3] [--until STAGE] [--warm]
 
 Meshes are read from ``../shared/meshes/reference/`` next to the repository (skipped when absent). Each
-run is a fresh Pipeline (closing included, nothing cached), preview included; "total" is the sum of the
-stages. Every stage column shows wall seconds and, in parentheses, CPU seconds of this process (on a
-shared machine the wall time also counts the other processes' turns); "total CPU" is the whole run's.
+run is a fresh Pipeline, preview included; "total" is the sum of the stages. By default nothing is kept
+from one run to the next: the process's closed cells and disk parameterizations are forgotten before every
+run (``smocknb.clear_caches``), so every stage computes afresh, as the C++ code does. ``--warm`` keeps them:
+the first run fills them, and the medians are those of runs that find the closed cell and the field's
+parameterization already made (another Pipeline on the same mesh and pattern). Every stage column shows
+wall seconds and, in parentheses, CPU seconds of this process (on a shared machine the wall time also
+counts the other processes' turns); "total CPU" is the whole run's.
 The C++ figures and the goals (5x faster) are those of DESIGN.md §4, measured on the same kind of
 2-core machine; absolute seconds move by about ±30 % with the load of the machine. ``--until STAGE`` runs
 the stages up to that one only (for side-by-side runs of two versions of one stage: ``bench/side_by_side.py``).
@@ -38,7 +42,11 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--until", choices=STAGES, default=STAGES[-1], help="last stage to run")
+    ap.add_argument("--warm", action="store_true", help="keep the closed cells and parameterizations between runs")
     args = ap.parse_args()
+    clear = getattr(smocknb, "clear_caches", lambda: None)  # (a version before the caches: nothing to clear)
+    print("caches: " + ("kept between runs (--warm; the first run fills them)" if args.warm
+                        else "cleared before every run") + "\n")
     stages = STAGES[: STAGES.index(args.until) + 1]
     full = stages == STAGES
     if full:
@@ -57,7 +65,11 @@ def main() -> None:
         per_stage: dict[str, list[float]] = {s: [] for s in stages}
         totals, cpus = [], []
         cpu_stage: dict[str, list[float]] = {s: [] for s in stages}
+        if args.warm:
+            smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines).run(until=args.until)
         for _ in range(args.runs):
+            if not args.warm:
+                clear()
             p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
             c_run = time.process_time()
             with warnings.catch_warnings():

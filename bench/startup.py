@@ -95,6 +95,7 @@ def pipeline_overhead(path: Path, pattern: str, lines: int, runs: int) -> None:
 
     over, cached, calls = [], [], []
     for _ in range(runs):
+        getattr(smocknb, "clear_caches", lambda: None)()  # every stage computed afresh
         mesh = load_mesh(str(path))  # a fresh mesh: its cached topology is part of the first run
         p = Timed(mesh=mesh, pattern=pattern, field__lines=lines)
         inside.clear()

@@ -17,7 +17,7 @@ from .errors import ParameterError, PatternError, SmockError
 if TYPE_CHECKING:  # pragma: no cover
     from .interop import read_full_obj, read_usp, write_full_obj, write_usp
     from .pattern import FinitePattern, UnitPattern, builtin_names, list_patterns, load_pattern
-    from .pipeline import Pipeline
+    from .pipeline import Pipeline, clear_caches
     from .stages.closing import ClosingResult, close_tangram
     from .tangram import Tangram, build_tangram
 
@@ -26,7 +26,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "read_full_obj": "interop", "read_usp": "interop", "write_full_obj": "interop", "write_usp": "interop",
     "FinitePattern": "pattern", "UnitPattern": "pattern", "builtin_names": "pattern",
-    "list_patterns": "pattern", "load_pattern": "pattern", "Pipeline": "pipeline",
+    "list_patterns": "pattern", "load_pattern": "pattern", "Pipeline": "pipeline", "clear_caches": "pipeline",
     "ClosingResult": "stages.closing", "close_tangram": "stages.closing", "Tangram": "tangram",
     "build_tangram": "tangram",
 }
@@ -51,6 +51,7 @@ __all__ = [
     "UnitPattern",
     "build_tangram",
     "builtin_names",
+    "clear_caches",
     "close_tangram",
     "list_patterns",
     "load_pattern",

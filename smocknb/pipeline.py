@@ -324,10 +324,20 @@ def _check_limits(values: dict[str, dict[str, Any]]) -> None:
         limits.check_subdivisions(sub)
 
 
+def clear_caches() -> None:
+    """Forget what this process keeps for every Pipeline beyond its own results: the closed cells
+    (:func:`smocknb.stages.closing.clear_cache`) and the disks' parameterizations
+    (:func:`smocknb.stages.field.clear_cache`). The next design computes them afresh (with the same results)."""
+    from .stages import closing, field
+
+    closing.clear_cache()
+    field.clear_cache()
+
+
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     return repr(v)
 
 
-__all__ = ["Pipeline"]
+__all__ = ["Pipeline", "clear_caches"]

@@ -9,6 +9,9 @@ is located in the parameterization (KD-tree, no scan over faces) and mapped to 3
 
 from __future__ import annotations
 
+import hashlib
+import json
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -263,9 +266,26 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
     check_topology(mesh)
+    if not mesh.is_disk:
+        fr, _factors, U0, applied = _start_field(mesh, params, disk=False)
+        return _compute_periodic(mesh, fr, U0, closing, params, applied)
+    par = disk_parameterization(mesh, params)
+    if par.distortion.flipped > 0.05 * len(mesh.F):
+        raise MeshError(f"the parameterization of '{mesh.name}' folds over ({par.distortion.flipped} flipped faces); "
+                        "the surface is too curved for a singularity-free translational pattern.")
+    keep, lo, line_uv, line_xyz, scale = _pullback(mesh, par.uv, closing, params)
+    return FieldResult(mesh=mesh, U=par.U, V=par.V, uv=par.uv, distortion=par.distortion, history=par.history,
+                       symmetry=2, singularities=np.zeros((0, 2), dtype=np.int64), scale=scale,
+                       rotation=par.rotation, keep=keep, lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz,
+                       params=params)
+
+
+def _start_field(mesh: Mesh, params: Params, disk: bool) -> tuple[Any, Any, np.ndarray, float]:
+    """(frames, shifted factors or None, the smoothest field turned to the canonical orientation and then by
+    the alignment and ``field__rotation``, that rotation in radians)."""
     fr = face_frames(mesh.V, mesh.F)
     D = smoothness_operator(fr)
-    factors = shifted_factors(fr, D) if mesh.is_disk else None  # one ordering for the eigen-solve and Alg. 2
+    factors = shifted_factors(fr, D) if disk else None  # one ordering for the eigen-solve and Alg. 2
     U0 = smoothest_field(fr, D, factors)
     U0 = U0 * np.exp(1j * canonical_phase(mesh, fr, U0))  # no dependence on the eigen-solver's phase
     applied = 0.0
@@ -274,21 +294,72 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     elif params.align == "direction":
         applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
     applied += np.deg2rad(params.rotation)
-    U0 = U0 * np.exp(1j * applied)
-    if not mesh.is_disk:
-        return _compute_periodic(mesh, fr, U0, closing, params, applied)
+    return fr, factors, U0 * np.exp(1j * applied), float(applied)
+
+
+@dataclass(frozen=True, eq=False)
+class DiskParameterization:
+    """Alg. 2's result on a disk, before the tiling: what :func:`disk_parameterization` keeps.
+
+    Attributes
+    ----------
+    uv : (n, 2) float64, read-only — the parameterization
+    U, V : (m,) complex128, read-only — its gradients in the face frames
+    distortion : Distortion
+    history : tuple of FieldIteration
+    rotation : float — the rotation applied to the field (radians, from the canonical orientation)
+    """
+
+    uv: np.ndarray
+    U: np.ndarray
+    V: np.ndarray
+    distortion: Distortion
+    history: tuple[FieldIteration, ...]
+    rotation: float
+
+
+# Parameterizations of disks kept in this process (least recently used dropped first): Alg. 2's field depends
+# on the surface and on the field parameters that orient and schedule it, not on the pattern, the number of
+# lines or the tiling's shift, so another pattern or line count on the same mesh only tiles it again
+CACHE_SIZE = 8
+_CACHE: OrderedDict[str, DiskParameterization] = OrderedDict()
+_FIELD_KEYS = ("symmetry", "rotation", "align", "direction", "iterations", "schedule")
+
+
+def clear_cache() -> None:
+    """Forget every parameterization :func:`disk_parameterization` keeps."""
+    _CACHE.clear()
+
+
+def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> DiskParameterization:
+    """The smoothest field (App. C), turned as ``params`` ask, integrated by Alg. 2 into ``uv`` on a disk.
+
+    ``cache``: return the result of an earlier call on a mesh of the same vertices and faces with the same
+    orienting and scheduling parameters (``field__symmetry, rotation, align, direction, iterations,
+    schedule``) when this process still keeps it (:data:`CACHE_SIZE` results; :func:`clear_cache`), and keep
+    this one. Cached or not, the result is the same; its arrays are read-only."""
+    key = None
+    if cache:
+        text = json.dumps([mesh.fingerprint, {k: params[k] for k in _FIELD_KEYS},
+                           [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO]], sort_keys=True, default=repr)
+        key = hashlib.sha1(text.encode()).hexdigest()
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            return hit
+    fr, factors, U0, applied = _start_field(mesh, params, disk=True)
     rounds, decay = disk_schedule(params.schedule, params.iterations)
     u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO)
-    uv = np.stack([u, v], axis=1)
     dist = distortion(fr, u, v)
-    if dist.flipped > 0.05 * len(mesh.F):
-        raise MeshError(f"the parameterization of '{mesh.name}' folds over ({dist.flipped} flipped faces); the "
-                        "surface is too curved for a singularity-free translational pattern.")
-    U, V = fr.gradient(u), fr.gradient(v)
-    keep, lo, line_uv, line_xyz, scale = _pullback(mesh, uv, closing, params)
-    return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(hist), symmetry=2,
-                       singularities=np.zeros((0, 2), dtype=np.int64), scale=scale, rotation=float(applied), keep=keep,
-                       lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz, params=params)
+    arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
+    for a in arrays:
+        a.flags.writeable = False
+    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied)
+    if key is not None:
+        _CACHE[key] = par
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return par
 
 
 def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params: Params,
