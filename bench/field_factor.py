@@ -13,8 +13,8 @@ of ``L``), one solve for U and V, and conjugate gradients on ``λ S + λ_c M`` p
 the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations to a relative residual of
 1e-14 (what the field's tests ask: the same field to round-off) and their CPU seconds; and the smoothest
 field's eigen-solve (its own shift-invert Lanczos solve with the shifted factor, ARPACK's when that does not
-converge within its step budget) against ARPACK's alone, with the solves each takes; ``--eigen`` prints only
-that table.
+converge within its step budget) against the previous code's inverse iteration and ARPACK's solve alone,
+interleaved, with the solves each takes; ``--eigen`` prints only that table.
 
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
@@ -139,26 +139,68 @@ class _Counted:
         return self.lu.solve(b)
 
 
+def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol: float = 1e-13) -> Any:
+    """The previous first try of ``smoothest_field`` (for comparison): inverse iteration with the shifted
+    factor, ``x ← lu⁻¹ M x`` M-normalised until its direction changes by less than ``tol``; None when the
+    measured rate could not get there within ``max_iterations`` steps (given up after 5; ARPACK then ran)."""
+    x = np.ones(len(area), dtype=np.complex128)
+    x /= np.sqrt(area.sum())
+    prev = np.inf
+    for k in range(1, max_iterations + 1):
+        y = lu.solve(area * x)
+        y /= np.sqrt(float(area @ (y.real**2 + y.imag**2)))
+        p = np.vdot(y, area * x)
+        d = y * (p / max(abs(p), 1e-300)) - x
+        x = y
+        change = float(np.sqrt(area @ (d.real**2 + d.imag**2)))
+        if change < tol:
+            return x
+        rate = change / prev
+        if k >= 5 and (rate >= 1.0 or change * rate ** (max_iterations - k) > tol):
+            return None
+        prev = change
+    return None
+
+
 def eigen_solves(meshes: list[Mesh], runs: int) -> None:
-    """`smoothest_field` as it runs (its own Lanczos solve first) against ARPACK's shift-invert solve alone."""
-    print("\n| mesh | faces | own Lanczos converged | its solves | smoothest_field CPU ms | ARPACK alone CPU ms | "
-          "max |Δ U| (phase removed) |")
-    print("|---|---|---|---|---|---|---|")
+    """`smoothest_field` as it runs (its own Lanczos solve first), with the previous inverse iteration in its
+    place, and with ARPACK's shift-invert solve alone, interleaved: CPU ms, the solves and the differences."""
+    print("\n| mesh | faces | own Lanczos: converged, solves | inverse iteration (previous): converged, solves | "
+          "smoothest_field CPU ms | with inverse iteration CPU ms | ARPACK alone CPU ms | max |Δ U| to ARPACK "
+          "(phase removed): Lanczos, inverse iteration |")
+    print("|---|---|---|---|---|---|---|---|")
     own = gf._shift_invert_lanczos
+    variants = {"own": own, "inverse": _inverse_iteration, "arpack": lambda lu, area: None}
     for mesh in meshes:
         fr = gf.face_frames(mesh.V, mesh.F)
         D = gf.smoothness_operator(fr)
         sf = gf.shifted_factors(fr, D)
-        t_new, U = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
-        gf._shift_invert_lanczos = lambda lu, area: None  # type: ignore[assignment]
-        t_old, U0 = _cpu(lambda: gf.smoothest_field(fr, D, sf), runs)  # noqa: B023
-        gf._shift_invert_lanczos = own  # type: ignore[assignment]
+        t: dict[str, list[float]] = {k: [] for k in variants}
+        out: dict[str, np.ndarray] = {}
+        try:
+            for _ in range(runs):
+                for key, f in variants.items():
+                    gf._shift_invert_lanczos = f  # type: ignore[assignment]
+                    c = time.process_time()
+                    out[key] = gf.smoothest_field(fr, D, sf)
+                    t[key].append(time.process_time() - c)
+        finally:
+            gf._shift_invert_lanczos = own  # type: ignore[assignment]
         shift = 1e-8 * float(gf._complex_to_real(D.conj().T @ D).diagonal().mean())
-        counted = _Counted(sf.factor(1.0, 2.0 * shift))
-        ok = own(counted, fr.area) is not None
-        ph = np.vdot(U, U0)
-        print(f"| {mesh.name} | {len(mesh.F)} | {'yes' if ok else 'no (ARPACK ran)'} | {counted.solves} | "
-              f"{1e3 * t_new:.1f} | {1e3 * t_old:.1f} | {np.abs(U * ph / abs(ph) - U0).max():.1e} |", flush=True)
+        cells = []
+        for f in (own, _inverse_iteration):
+            counted = _Counted(sf.factor(1.0, 2.0 * shift))
+            ok = f(counted, fr.area) is not None
+            cells.append(f"{'yes' if ok else 'no (ARPACK ran)'}, {counted.solves}")
+        ref = out["arpack"]
+
+        def diff(U: np.ndarray, ref: np.ndarray = ref) -> float:
+            ph = np.vdot(U, ref)
+            return float(np.abs(U * ph / abs(ph) - ref).max())
+
+        med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+        print(f"| {mesh.name} | {len(mesh.F)} | {cells[0]} | {cells[1]} | {med['own']:.1f} | {med['inverse']:.1f} | "
+              f"{med['arpack']:.1f} | {diff(out['own']):.1e}, {diff(out['inverse']):.1e} |", flush=True)
 
 
 def cg_rounds(meshes: list[Mesh], runs: int) -> None:

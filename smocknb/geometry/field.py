@@ -159,7 +159,7 @@ def eigen_shift(S: sp.spmatrix) -> float:
 
 
 def _shift_invert_lanczos(lu: Any, area: np.ndarray, max_iterations: int = 40,
-                          tol: float = 1e-13) -> np.ndarray | None:
+                          tol: float = 1e-14) -> np.ndarray | None:
     """The lowest generalised eigenvector of ``(S, M)`` (``M = diag(area)``) by Lanczos on ``lu⁻¹ M``, ``lu``
     the factor of ``S + 2 shift M`` (the operator of ARPACK's shift-invert solve, in complex form).
 
