@@ -1,6 +1,6 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cg | --panels]
+    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -15,6 +15,10 @@ the previous iteration's ``λ / 0.8`` (or of ``λ / 0.8^k``): the CG iterations 
 field's eigen-solve (its own shift-invert Lanczos solve with the shifted factor, ARPACK's when that does not
 converge within its step budget) against the previous code's inverse iteration and ARPACK's solve alone,
 interleaved, with the solves each takes; ``--eigen`` prints only that table.
+
+``--cholmod`` times the field's two kinds of factorization, a round of Alg. 2 (complex Hermitian, on the
+faces) and the Poisson system (real, on the vertices), by SuperLU as the stage makes them and by CHOLMOD
+(``cholespy``, which factors real matrices only: the smoothing system as its real form of twice the size).
 
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
@@ -137,6 +141,60 @@ class _Counted:
     def solve(self, b: np.ndarray) -> np.ndarray:
         self.solves += 1
         return self.lu.solve(b)
+
+
+def cholmod(meshes: list[Mesh], runs: int) -> None:
+    """The field's factorizations by SuperLU (as the stage makes them) against CHOLMOD (``cholespy``, METIS
+    order, real only: the complex Hermitian smoothing system as its real form of twice the size), interleaved:
+    CPU ms per factorization and per solve of the two right-hand sides of a round, and the solutions' largest
+    relative difference."""
+    from cholespy import CholeskySolverD, MatrixType
+
+    print("\n| mesh | faces | system | unknowns (SuperLU / CHOLMOD) | SuperLU factor ms | CHOLMOD factor ms | "
+          "SuperLU solve ms | CHOLMOD solve ms | max rel. Δx |")
+    print("|---|---|---|---|---|---|---|---|---|")
+
+    def chol(A: sp.spmatrix) -> Any:
+        C = sp.csr_matrix(A)
+        C.sort_indices()
+        return CholeskySolverD(C.shape[0], C.indptr.astype(np.int32), C.indices.astype(np.int32),
+                               np.ascontiguousarray(C.data, dtype=np.float64), MatrixType.CSR)
+
+    rng = np.random.default_rng(0)
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        sf = gf.shifted_factors(fr)
+        m = len(fr.area)
+        A = sf.matrix(10.0, 0.1)  # the first round of Alg. 2 (permuted order, which SuperLU factors as is)
+        R = gf._complex_to_real(A)
+        P = gf.Poisson(fr)
+        L = sp.csc_matrix((P.GtW @ fr.G)[1:][:, 1:])
+        for name, lu_of, ch_of, n_lu, to_real, from_real in (
+            ("Alg. 2 round (λ_s = 10)", lambda A=A: gf.field_factor(A, "NATURAL"), lambda R=R: chol(R), m,
+             lambda B: np.concatenate([B.real, B.imag]), lambda X, m=m: X[:m] + 1j * X[m:]),
+            ("Poisson", lambda L=L: gf.field_factor(L), lambda L=L: chol(L), L.shape[0], lambda B: B, lambda X: X),
+        ):
+            B = rng.normal(size=(n_lu, 2)) + (1j * rng.normal(size=(n_lu, 2)) if name != "Poisson" else 0.0)
+            Br = np.ascontiguousarray(to_real(B))
+            t: dict[str, list[float]] = {"lu": [], "ch": [], "lus": [], "chs": []}
+            for _ in range(runs):
+                c = time.process_time()
+                lu = lu_of()
+                t["lu"].append(time.process_time() - c)
+                c = time.process_time()
+                ch = ch_of()
+                t["ch"].append(time.process_time() - c)
+                c = time.process_time()
+                X = lu.solve(np.ascontiguousarray(B))
+                t["lus"].append(time.process_time() - c)
+                Xr = np.empty_like(Br)
+                c = time.process_time()
+                ch.solve(Br, Xr)
+                t["chs"].append(time.process_time() - c)
+            dx = float(np.abs(from_real(Xr) - X).max() / np.abs(X).max())
+            med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+            print(f"| {mesh.name} | {m} | {name} | {n_lu} / {Br.shape[0]} | {med['lu']:.2f} | {med['ch']:.2f} | "
+                  f"{med['lus']:.2f} | {med['chs']:.2f} | {dx:.1e} |", flush=True)
 
 
 def _inverse_iteration(lu: Any, area: np.ndarray, max_iterations: int = 40, tol: float = 1e-13) -> Any:
@@ -274,6 +332,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
     ap.add_argument("--eigen", action="store_true", help="the smoothest field's eigen-solve only")
+    ap.add_argument("--cholmod", action="store_true", help="the field's factorizations by SuperLU and CHOLMOD")
     ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
     ap.add_argument("--panels", action="store_true", help="the field stage with SUPERLU_PANELS against SuperLU's "
                     "default panel and supernode sizes")
@@ -287,6 +346,10 @@ def main() -> None:
         return
     if args.cg:
         cg_rounds(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell", "monkey_saddle")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
+    if args.cholmod:
+        cholmod(meshes, args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         return
     if args.eigen:
