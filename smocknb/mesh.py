@@ -76,7 +76,7 @@ class Mesh:
         """(e, 2) int64 — unique undirected edges, sorted."""
         E = np.sort(self.F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
         n = len(self.V)
-        u = np.unique(_pair_key(E, n))
+        u = _sorted_unique(_pair_key(E, n))
         return np.stack([u // n, u % n], axis=1).astype(E.dtype, copy=False)
 
     @cached_property
@@ -228,7 +228,7 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
                             "(command line: --largest-component) or split the file.")
         F = F[labels == int(np.argmax(sizes))]
         report["faces_in_dropped_components"] = int(len(labels) - sizes.max())
-    used = np.unique(F)
+    used = _sorted_unique(F)
     report["unreferenced_vertices_removed"] = len(V) - len(used)
     remap = np.full(len(V), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
@@ -258,6 +258,16 @@ def _pair_key(E: np.ndarray, n: int) -> np.ndarray:
     lexicographically: a 1D ``np.unique`` of it replaces the row-wise one (``axis=0``, which sorts rows as
     structured records and took most of a mesh's loading and topology check)."""
     return E[:, 0].astype(np.int64) * n + E[:, 1]
+
+
+def _sorted_unique(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` (the sorted distinct values of ``a``, flattened) by one sort and a comparison of
+    neighbours: NumPy 2's ``np.unique`` without ``return_*`` takes a hash table first, which cost four to five
+    times as much on a mesh's edge keys (``python bench/startup.py``: mesh loading and the topology check)."""
+    v = np.sort(np.asarray(a).ravel())
+    keep = np.ones(len(v), dtype=bool)
+    np.not_equal(v[1:], v[:-1], out=keep[1:])
+    return v[keep]
 
 
 def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
@@ -300,7 +310,7 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     _, lab = connected_components(G, directed=False)
     verts = F.ravel()
     n_lab = int(lab.max(initial=0)) + 1
-    fans = np.bincount(np.unique(verts.astype(np.int64) * n_lab + lab) // n_lab, minlength=n)
+    fans = np.bincount(_sorted_unique(verts.astype(np.int64) * n_lab + lab) // n_lab, minlength=n)
     if (fans > 1).any():
         v = int(np.argmax(fans))
         raise MeshError(f"{name}: non-manifold vertex {v} joins {fans.max()} separate fans of faces; split it or "

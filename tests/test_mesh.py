@@ -191,3 +191,14 @@ def test_fuzz_mesh_loaders(tmp_path, fmt, cut, junk):
         assert "\n" not in str(exc)
     else:
         assert len(m.F) >= 8 and np.isfinite(m.V).all()
+
+
+def test_sorted_unique_is_numpys_unique():
+    """The mesh checks' unique (a sort and a comparison of neighbours) gives np.unique's values and dtype."""
+    from smocknb.mesh import _sorted_unique
+
+    rng = np.random.default_rng(1)
+    for a in (np.zeros(0, dtype=np.int64), np.array([3]), rng.integers(0, 50, size=(40, 3)),
+              rng.integers(-5, 5, 1000), np.array([2**62, -(2**62), 2**62])):
+        got, want = _sorted_unique(a), np.unique(a)
+        assert np.array_equal(got, want) and got.dtype == want.dtype
