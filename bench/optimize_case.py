@@ -7,6 +7,10 @@
 Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat, its outer iterations,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
 
+``--factor`` prints, for the last system the loop factorized, its size, its bandwidth in the banded
+factors' order and the CPU milliseconds (medians of 20) of one factorization and one solve by CHOLMOD
+(``cholespy``) and by banded Cholesky (:class:`smocknb.geometry.lsq.BandFactor`).
+
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
 full candidate searches apart, setup's included) and the collapse barrier, the crossing guard (its full
@@ -89,6 +93,49 @@ class PartTimer:
         self.calls.clear()
 
 
+def factor_table(p: smocknb.Pipeline) -> None:
+    """One more optimize run of ``p``, keeping the matrices it factorizes; then the costs of the last one."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    from smocknb.geometry.arap import _CholmodFactor
+
+    mats: list[Any] = []
+    own = lsq.ReusedFactorSolver._factor
+
+    def keep(self: Any, A: Any, columns: Any = None) -> Any:
+        mats.append(sp.csc_matrix(A, copy=True))
+        return own(self, A, columns)
+
+    lsq.ReusedFactorSolver._factor = keep  # type: ignore[method-assign]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p.run(until="optimize")
+    finally:
+        lsq.ReusedFactorSolver._factor = own  # type: ignore[method-assign]
+    A = mats[-1]
+    A.sum_duplicates()
+    A.sort_indices()
+    b = np.random.default_rng(0).normal(size=A.shape[0])
+
+    def ms(fn: Callable[[], Any]) -> float:
+        t = []
+        for _ in range(20):
+            c0 = time.process_time()
+            fn()
+            t.append(time.process_time() - c0)
+        return 1e3 * statistics.median(t)
+
+    band = lsq.ReusedFactorSolver(method="band")
+    fb = band._factor(A)
+    fc = _CholmodFactor(A)
+    print(f"factorizations per run {len(mats)}; last system {A.shape[0]} unknowns, {A.nnz} entries, "
+          f"bandwidth {getattr(fb, 'width', '-')}")
+    print(f"CHOLMOD: factorization {ms(lambda: _CholmodFactor(A)):.2f} ms, solve {ms(lambda: fc.solve(b)):.3f} ms")
+    print(f"banded: factorization {ms(lambda: band._factor(A)):.2f} ms, solve {ms(lambda: fb.solve(b)):.3f} ms")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mesh", default=str(Path(__file__).resolve().parent.parent / ".." / "shared" / "meshes" /
@@ -98,6 +145,7 @@ def main() -> None:
     ap.add_argument("--resolution", type=int, default=64, help="resolution of a built-in mesh")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--parts", action="store_true", help="time the loop's parts (see the module's docstring)")
+    ap.add_argument("--factor", action="store_true", help="time one factorization and solve by each method")
     args = ap.parse_args()
     if args.mesh.startswith("builtin:"):
         mesh = builtin_mesh(args.mesh.split(":", 1)[1], resolution=args.resolution)
@@ -124,6 +172,9 @@ def main() -> None:
             per_run.append((spent, dict(timer.cpu), dict(timer.calls)))
             print(f"optimize CPU {spent:.3f} s, {res.iterations} rounds, "
                   f"E_shape {res.E_shape:.4g}, converged {res.converged}", flush=True)
+    if args.factor:
+        p._cache.pop("optimize", None)
+        factor_table(p)
     if args.parts:
         labels = [lab for lab, _, _ in PARTS]
         med = {lab: statistics.median(r[1].get(lab, 0.0) for r in per_run) for lab in labels}

@@ -90,6 +90,48 @@ def test_reused_factor_solver_gives_the_same_steps_with_either_factorization():
     assert s.factorizations == 1
 
 
+def _grid_laplacian(k, shift):
+    """The (k², k²) graph Laplacian of a k × k grid plus ``shift`` on the diagonal, numbered row by row."""
+    i = np.arange(k * k).reshape(k, k)
+    e = np.concatenate([np.stack([i[:, :-1].ravel(), i[:, 1:].ravel()], 1),
+                        np.stack([i[:-1].ravel(), i[1:].ravel()], 1)])
+    W = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(k * k, k * k))
+    W = W + W.T
+    return (sp.diags(np.asarray(W.sum(axis=1)).ravel() + shift) - W).tocsc()
+
+
+def test_banded_factors_solve_exactly_keep_their_order_and_give_way_when_wide_or_indefinite(monkeypatch):
+    """'band' and, for small narrow systems, 'auto' factorize by banded Cholesky in a reverse Cuthill–McKee
+    order (bandwidth about the grid's side, not its size), kept for the next matrix of the same size; a
+    randomly numbered grid solves the same; a system too wide for ``SMALL_BAND_WORK`` and an indefinite one
+    go to the other factorizations."""
+    from smocknb.geometry import lsq
+
+    rng = np.random.default_rng(7)
+    L = _grid_laplacian(12, 0.5)
+    p = rng.permutation(144)
+    Lp = sp.csc_matrix(L[p][:, p])
+    b = rng.normal(size=144)
+    for method in ("band", "auto"):
+        s = ReusedFactorSolver(rtol=1e-12, max_cg=50, method=method)
+        F = s._factor(Lp)
+        assert isinstance(F, lsq.BandFactor) and F.width <= 2 * 12
+        np.testing.assert_allclose(Lp @ F.solve(b), b, atol=1e-10)
+        B = np.stack([b, 2 * b], axis=1)
+        np.testing.assert_allclose(F.solve(B), np.stack([F.solve(b), 2 * F.solve(b)], axis=1), atol=1e-12)
+        perm = s._band_perm
+        G = s._factor(sp.csc_matrix(Lp + sp.diags(rng.uniform(0, 1, 144))))
+        assert isinstance(G, lsq.BandFactor) and s._band_perm is perm  # the order is kept
+    monkeypatch.setattr(lsq, "SMALL_BAND_WORK", 10.0)
+    s = ReusedFactorSolver(method="auto")
+    assert not isinstance(s._factor(Lp), lsq.BandFactor)
+    assert s._band_off == 144  # not tried again for systems of this size
+    C = sp.csc_matrix(np.diag([1.0, -2.0, 3.0]))
+    s = ReusedFactorSolver(method="band")
+    assert lsq.BandFactor.of(C, np.arange(3)) is None
+    np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
+
+
 def test_damped_normal_equals_the_sparse_product_of_both_blocks():
     """The operator form (fixed block by its symbolic product, variable block from triplets, duplicates
     included) gives the same products, gradient, diagonal and matrix as scipy's JᵀJ over the free columns."""

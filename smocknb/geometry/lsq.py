@@ -373,6 +373,13 @@ FIRST_RTOL = 1e-8
 FIRST_MAX_CG = 10  # the iterations it may take: about four at 20,000 lines (``bench/scaling.py --lines 20000``
 # with and without ``--nd-double``: 147 CG iterations against 132 over the same 4 factorizations)
 
+# 'auto' factorizes systems of at most this many unknowns by banded Cholesky (:class:`BandFactor`) when their
+# bandwidth ``w`` keeps ``n · w²`` below ``SMALL_BAND_WORK`` multiply-adds. CHOLMOD (``cholespy``) analyses the
+# matrix anew for every factorization, and at this size that costs more than the band's arithmetic; its
+# solves are a little faster (``python bench/optimize_case.py --factor`` prints both on a design case)
+SMALL_BAND_MAX = 6000
+SMALL_BAND_WORK = 1e8
+
 
 class ReusedFactorSolver:
     """Solve a sequence of SPD systems whose matrices change slowly (Gauss–Newton steps).
@@ -390,10 +397,13 @@ class ReusedFactorSolver:
     depend on the machine's load.
 
     ``method``: 'auto' ('nd' for systems of at least ``ND_MIN_UNKNOWNS`` unknowns when ``points`` are
-    given, and for all of them when ``cholespy`` does not import; otherwise CHOLMOD through ``cholespy`` when
-    it imports and finds the matrix positive definite, SuperLU if not), 'cholmod', 'superlu' (SuperLU's MMD
-    order) or 'nd' (SuperLU in the geometric nested-dissection order of the unknowns' points,
-    :mod:`.ordering`; computed once per sparsity pattern). ``points`` (p, 2|3): the positions of the points
+    given, and for all of them when ``cholespy`` does not import; banded Cholesky for systems of at most
+    ``SMALL_BAND_MAX`` unknowns whose band is narrow, ``n · w² ≤ SMALL_BAND_WORK``; otherwise CHOLMOD through
+    ``cholespy`` when it imports and finds the matrix positive definite, SuperLU if not), 'cholmod',
+    'superlu' (SuperLU's MMD order), 'band' (:class:`BandFactor` in a reverse Cuthill–McKee order kept
+    while it stays narrow, whatever the width; 'auto' if the matrix is not positive definite) or 'nd'
+    (SuperLU in the geometric nested-dissection order of the unknowns' points, :mod:`.ordering`; computed
+    once per sparsity pattern). ``points`` (p, 2|3): the positions of the points
     whose unknowns are the columns ``block·i … block·i + block − 1`` of ``z`` (the fabric points, x and y);
     columns beyond them are ordered last. ``cholespy`` orders by METIS nested dissection and factors
     simplicially: its solves are 1.4–7× faster than SuperLU's, its factorizations slower. A factor in
@@ -427,8 +437,10 @@ class ReusedFactorSolver:
         self.cg_iterations = 0
         self.order_s = 0.0  # CPU seconds spent on orderings
         self._order: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._band_perm: np.ndarray | None = None  # the banded factors' order (kept while it stays narrow)
+        self._band_off = -1  # the size of systems found too wide for a band (not tried again)
 
-    METHODS = ("auto", "cholmod", "superlu", "nd")
+    METHODS = ("auto", "cholmod", "superlu", "nd", "band")
 
     def _nd_order(self, A: sp.csc_matrix, columns: np.ndarray | None) -> np.ndarray:
         """The nested-dissection order of ``A``'s unknowns (kept while the pattern and columns stay)."""
@@ -459,6 +471,13 @@ class ReusedFactorSolver:
                 return PermutedFactor(A, self._nd_order(A, columns), single=self.single)
             except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback
                 pass
+        if method == "band" or (method == "auto" and 0 < A.shape[0] <= SMALL_BAND_MAX
+                                and A.shape[0] != self._band_off):
+            band = self._band_factor(A, limit=np.inf if method == "band" else SMALL_BAND_WORK)
+            if band is not None:
+                return band
+            if method == "band":
+                method = "auto"
         if method in ("auto", "cholmod"):
             from .arap import _CholmodFactor  # arap imports this module
 
@@ -468,6 +487,28 @@ class ReusedFactorSolver:
                 if method == "cholmod":
                     raise
         return spd_factor(A)
+
+    def _band_factor(self, A: sp.csc_matrix, limit: float) -> BandFactor | None:
+        """A banded Cholesky factor of ``A`` in the kept order (a new reverse Cuthill–McKee order when the
+        kept one is missing or gives ``n · w²`` above ``limit``); None when no order is narrow enough or ``A``
+        is not positive definite."""
+        A = sp.csc_matrix(A)
+        A.sum_duplicates()
+        A.sort_indices()
+        n = A.shape[0]
+        col = np.repeat(np.arange(n), np.diff(A.indptr))
+        kept = [self._band_perm] if self._band_perm is not None and len(self._band_perm) == n else []
+        for perm in kept + [None]:
+            if perm is None:
+                c0 = time.process_time()
+                perm = _band_order(np.asarray(A.indices, dtype=np.int64), np.asarray(A.indptr), col, n)[0]
+                self.order_s += time.process_time() - c0
+            factor = BandFactor.of(A, perm, col, limit)
+            if factor is not None:
+                self._band_perm = perm
+                return factor
+        self._band_off = n
+        return None
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
@@ -569,6 +610,61 @@ class BandedCholesky:
             raise np.linalg.LinAlgError(f"banded matrix not positive definite (pbtrf info {info})")
         x, info = dpbtrs(c, b[self.perm], lower=1)
         if info != 0:
+            raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
+        out = np.empty_like(x)
+        out[self.perm] = x
+        return out
+
+
+class BandFactor:
+    """The banded Cholesky factor (LAPACK ``pbtrf``) of one symmetric positive definite matrix in a given
+    order: ``solve(b)`` for (n,) or (n, c) ``b``, like the other factors of :class:`ReusedFactorSolver`.
+
+    Parameters
+    ----------
+    c : (w + 1, n) float64 — the factor in LAPACK's lower band storage, in the order ``perm``
+    perm : (n,) int64 — new index ``i`` holds old unknown ``perm[i]``
+    """
+
+    def __init__(self, c: np.ndarray, perm: np.ndarray) -> None:
+        self.c, self.perm = c, perm
+        self.n = len(perm)
+        self.shape = (self.n, self.n)
+        self.width = c.shape[0] - 1
+
+    @classmethod
+    def of(cls, A: sp.csc_matrix, perm: np.ndarray, col: np.ndarray | None = None,
+           limit: float = np.inf) -> BandFactor | None:
+        """The factor of the canonical CSC matrix ``A`` (n, n) in the order ``perm`` (``col``: the column of
+        every stored entry, when the caller has it); None when ``n · w²`` exceeds ``limit`` or ``A`` is not
+        positive definite."""
+        from scipy.linalg.lapack import dpbtrf
+
+        n = A.shape[0]
+        if col is None:
+            col = np.repeat(np.arange(n), np.diff(A.indptr))
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        r, c = inv[A.indices], inv[col]
+        sel = r >= c
+        r, c = r[sel], c[sel]
+        width = int((r - c).max(initial=0))
+        if n * float(width) ** 2 > limit:
+            return None
+        flat = np.zeros((width + 1) * n)
+        # LAPACK's lower band storage in Fortran order: entry (i, j), i >= j, at ab[i - j, j]
+        flat[c * (width + 1) + (r - c)] = A.data[sel]
+        ab = flat.reshape(n, width + 1).T
+        fac, info = dpbtrf(ab, lower=1, overwrite_ab=1)
+        if info != 0:
+            return None
+        return cls(fac, np.asarray(perm, dtype=np.int64))
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        from scipy.linalg.lapack import dpbtrs
+
+        x, info = dpbtrs(self.c, np.asarray(b, dtype=np.float64)[self.perm], lower=1)
+        if info != 0:  # pragma: no cover - only for an illegal argument
             raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
         out = np.empty_like(x)
         out[self.perm] = x
