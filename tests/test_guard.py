@@ -230,6 +230,31 @@ def test_drift_bound_is_a_lower_bound_of_the_distances_after_the_move():
     assert drift_bound(Y, Yj - Y, 2 * lmax, gap, gap) < 0
 
 
+def test_drift_bound_measures_the_levels_when_the_one_block_bound_falls_short_of_what_is_needed():
+    """A small smooth stretch: all points as one block give a positive bound below ``need`` (the barrier's
+    reach), the nested blocks one above it; with ``need`` the levels are measured and their bound returned,
+    and it is still a lower bound of the distances after the move."""
+    from smocknb.geometry.barrier import _spread, drift_bound, row_norms
+    from smocknb.validity import segment_distance
+
+    Y, lines, edges = _grid(40)
+    g = CrossingGuard(Y, lines, edges)
+    i, j = np.triu_indices(len(g.S), 1)
+    a, b = g.S[i], g.S[j]
+    free = ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1]))
+    a, b = a[free], b[free]
+    gap, need = 0.5, 0.4
+    far = segment_distance(Y, a, b) >= gap
+    a, b = a[far], b[far]
+    lmax = float(row_norms(Y[g.S[:, 1]] - Y[g.S[:, 0]]).max())
+    Yt = (Y - Y.mean(axis=0)) * 1.004 + Y.mean(axis=0)
+    one_block = gap - 2 * _spread(Yt - Y)
+    assert 0 < one_block < need
+    assert drift_bound(Y, Yt - Y, 2 * lmax, gap, gap) == pytest.approx(one_block)  # need 0: the shortcut
+    bound = drift_bound(Y, Yt - Y, 2 * lmax, gap, gap, need=need)
+    assert need < bound <= segment_distance(Yt, a, b).min()
+
+
 def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():
     """A fabric shrunk as a whole by 3 % moves its far vertices beyond the margins but its nearby ones little:
     neither the guard nor the barrier searches again, and their answers are those of a full search (one

@@ -115,10 +115,12 @@ def _spread(U: np.ndarray) -> float:
     return 0.5 * float(np.sqrt(wx * wx + wy * wy))
 
 
-def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float) -> float:
+def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float, need: float = 0.0) -> float:
     """A lower bound, after the displacements ``U`` (n, 2) of the points ``R`` (n, 2), of the distance of any
     two point sets (segments, a vertex and a segment) that were at least ``gap`` apart at ``R`` and span at
-    most their distance plus ``extra`` along each axis there (negative: no bound).
+    most their distance plus ``extra`` along each axis there (negative: no bound). ``need``: the bound the
+    caller asks for; once the bound is no larger, the levels left are not measured (it can only fall) and
+    the bound so far is returned.
 
     Blocks of :func:`block_spread` over cells of sides ``s_k = extra + unit · 4^k`` (k = 0, 1, …, up to the
     layout's extent): a pair that shares no block of side ``s_(k−1)`` was at least ``s_(k−1) − extra`` apart,
@@ -133,7 +135,7 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
         return -np.inf
     # a rounding slack on the safe side
     slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
-    if gap - 2.0 * sw > 0.0:  # all points as one block: enough
+    if gap - 2.0 * sw > need:  # all points as one block: enough
         return (gap - 2.0 * sw) * (1 - 1e-9) - slack
     span = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
     bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
@@ -142,7 +144,7 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
         side = extra + unit * 4.0 ** k
         sb, _, side = block_spread(R, U, side)
         bound = min(bound, near - 2.0 * sb)
-        if bound <= 0.0:
+        if bound <= need:
             break
         near = max(float(gap), side - extra)
         # every later level's bound is at least near − 2 sw (no block spreads more than all points)
@@ -219,7 +221,8 @@ class InjectivityBarrier:
             if k == 0:
                 return self._v, self._s
             # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
-            if drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin) > self.delta:
+            if drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
+                           need=self.delta) > self.delta:
                 return self._v, self._s
             if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
                 self._refresh(Ya, moved)
