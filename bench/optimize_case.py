@@ -2,14 +2,15 @@
 ``bench/side_by_side.py``: the process's CPU time is then mostly the optimize loop's).
 
     python bench/optimize_case.py [--mesh PATH|builtin:NAME] [--pattern arrow] [--lines 241] [--repeat 5]
-                                  [--parts]
+                                  [--parts] [--factor]
 
 Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat, its outer iterations,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
 
 ``--factor`` prints, for the last system the loop factorized, its size, its bandwidth in the banded
-factors' order and the CPU milliseconds (medians of 20) of one factorization and one solve by CHOLMOD
-(``cholespy``) and by banded Cholesky (:class:`smocknb.geometry.lsq.BandFactor`).
+factors' order (and in the narrower order the closing's banded solves search for) and the CPU milliseconds
+(medians of 20) of one factorization and one solve by CHOLMOD (``cholespy``) and by banded Cholesky
+(:class:`smocknb.geometry.lsq.BandFactor`).
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
@@ -130,8 +131,12 @@ def factor_table(p: smocknb.Pipeline) -> None:
     band = lsq.ReusedFactorSolver(method="band")
     fb = band._factor(A)
     fc = _CholmodFactor(A)
-    print(f"factorizations per run {len(mats)}; last system {A.shape[0]} unknowns, {A.nnz} entries, "
-          f"bandwidth {getattr(fb, 'width', '-')}")
+    n = A.shape[0]
+    col = np.repeat(np.arange(n), np.diff(A.indptr))
+    searched = lsq._band_order(np.asarray(A.indices, dtype=np.int64), np.asarray(A.indptr), col, n)[1]
+    print(f"factorizations per run {len(mats)}; last system {n} unknowns, {A.nnz} entries, "
+          f"bandwidth {getattr(fb, 'width', '-')} (reverse Cuthill-McKee; {searched} in the narrowest order "
+          "lsq._band_order finds)")
     print(f"CHOLMOD: factorization {ms(lambda: _CholmodFactor(A)):.2f} ms, solve {ms(lambda: fc.solve(b)):.3f} ms")
     print(f"banded: factorization {ms(lambda: band._factor(A)):.2f} ms, solve {ms(lambda: fb.solve(b)):.3f} ms")
 

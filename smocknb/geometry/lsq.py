@@ -436,6 +436,7 @@ class ReusedFactorSolver:
         self.solves = 0
         self.cg_iterations = 0
         self.order_s = 0.0  # CPU seconds spent on orderings
+        self.orderings = 0  # orderings computed (nested dissection, banded)
         self._order: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._band_perm: np.ndarray | None = None  # the banded factors' order (kept while it stays narrow)
         self._band_off = -1  # the size of systems found too wide for a band (not tried again)
@@ -453,6 +454,7 @@ class ReusedFactorSolver:
         c0 = time.process_time()
         perm = matrix_order(A, self.points, cols // self.block)
         self.order_s += time.process_time() - c0
+        self.orderings += 1
         self._order = (A.indptr.copy(), A.indices.copy(), cols.copy(), perm)
         return perm
 
@@ -491,7 +493,9 @@ class ReusedFactorSolver:
     def _band_factor(self, A: sp.csc_matrix, limit: float) -> BandFactor | None:
         """A banded Cholesky factor of ``A`` in the kept order (a new reverse Cuthill–McKee order when the
         kept one is missing or gives ``n · w²`` above ``limit``); None when no order is narrow enough or ``A``
-        is not positive definite."""
+        is not positive definite. Reverse Cuthill–McKee alone, not :func:`_band_order`'s search for a
+        narrower one: on the optimize loop's systems that search costs several times the order and narrows
+        the band by 0–11 % (``python bench/optimize_case.py --factor`` prints both widths)."""
         A = sp.csc_matrix(A)
         A.sum_duplicates()
         A.sort_indices()
@@ -501,8 +505,9 @@ class ReusedFactorSolver:
         for perm in kept + [None]:
             if perm is None:
                 c0 = time.process_time()
-                perm = _band_order(np.asarray(A.indices, dtype=np.int64), np.asarray(A.indptr), col, n)[0]
+                perm = _rcm_order(A)
                 self.order_s += time.process_time() - c0
+                self.orderings += 1
             factor = BandFactor.of(A, perm, col, limit)
             if factor is not None:
                 self._band_perm = perm
@@ -669,6 +674,15 @@ class BandFactor:
         out = np.empty_like(x)
         out[self.perm] = x
         return out
+
+
+def _rcm_order(A: sp.csc_matrix) -> np.ndarray:
+    """(n,) int64 — scipy's reverse Cuthill–McKee order of the symmetric structure of ``A``."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    n = A.shape[0]
+    pattern = sp.csr_matrix((np.ones(len(A.indices)), A.indices, A.indptr), shape=(n, n))
+    return np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
 
 
 def _bandwidth(perm: np.ndarray, indices: np.ndarray, col: np.ndarray, n: int) -> int:
