@@ -7,7 +7,8 @@
 
 Each line count runs in a fresh process (so that its peak memory is its own). Printed per run: stitching
 lines, unknowns of the optimization (2 per fabric vertex), outer iterations, E_shape, the optimize loop's
-factorizations / solves / CG iterations, seconds per stage (wall clock) and the optimize stage's CPU seconds
+factorizations / solves / CG iterations, its orderings (nested dissection or banded: how many, CPU seconds),
+seconds per stage (wall clock) and the optimize stage's CPU seconds
 (less sensitive to other work on the machine), and the process's peak resident memory.
 """
 
@@ -59,6 +60,8 @@ def one(mesh_name: str, pattern: str, lines: int, resolution: int, profile: bool
     return {"lines": p.cut.n_lines, "unknowns": 2 * len(p.open.X_open), "its": p.optimize.iterations,
             "E_shape": p.optimize.E_shape, "converged": p.optimize.converged, "fact": s.factorizations,
             "solves": getattr(s, "solves", -1), "cg": s.cg_iterations, "t": p.timings, "cpu": cpu,
+            "orderings": sum(getattr(x, "orderings", 0) for x in solvers),
+            "order_s": sum(getattr(x, "order_s", 0.0) for x in solvers),
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -144,9 +147,9 @@ def main() -> None:
         print(json.dumps(one(args.mesh, args.pattern, args.one, args.resolution, method=args.method)))
         return
     print(f"mesh {args.mesh} (resolution {args.resolution}); pattern {args.pattern}; factorization {args.method}")
-    print("| lines | unknowns | outer its | E_shape | converged | factorizations / solves / CG its | closing | field "
-          "| cut | open | optimize (s) | optimize CPU (s) | peak memory (MB) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| lines | unknowns | outer its | E_shape | converged | factorizations / solves / CG its | orderings, CPU s "
+          "| closing | field | cut | open | optimize (s) | optimize CPU (s) | peak memory (MB) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in (int(x) for x in args.lines.split(",")):
         out = subprocess.run([sys.executable, __file__, "--mesh", args.mesh, "--pattern", args.pattern,
                               "--resolution", str(args.resolution), "--one", str(n), "--method", args.method]
@@ -155,7 +158,8 @@ def main() -> None:
         r = json.loads(out.stdout.strip().splitlines()[-1])
         t = r["t"]
         print(f"| {r['lines']} | {r['unknowns']} | {r['its']} | {r['E_shape']:.1e} | {r['converged']} | "
-              f"{r['fact']} / {r['solves']} / {r['cg']} | {t['closing']:.2f} | {t['field']:.2f} | {t['cut']:.2f} | "
+              f"{r['fact']} / {r['solves']} / {r['cg']} | {r['orderings']}, {r['order_s']:.3f} | "
+              f"{t['closing']:.2f} | {t['field']:.2f} | {t['cut']:.2f} | "
               f"{t['open']:.3f} | {t['optimize']:.2f} | {r['cpu']:.2f} | {r['rss_mb']:.0f} |", flush=True)
 
 
