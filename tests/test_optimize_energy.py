@@ -290,6 +290,33 @@ def test_fast_schedule_decays_fast_only_far_above_and_below_the_shape_weight():
     assert "paper" not in EARLY_DECAY and "authors" not in EARLY_DECAY
 
 
+def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shape():
+    """Below the shape weight the 'fast' schedule decays by QUICK_DECAY after a round in which E_shape fell by
+    at least half (closed points not sliding), by its late decay after the others; 'paper' never quickly."""
+    from smocknb.pipeline import Pipeline
+    from smocknb.stages.optimize import QUICK_DECAY, QUICK_FALL, SCHEDULES, round_decay
+
+    decay, _, late = SCHEDULES["fast"]
+    assert round_decay(0.5, 1.0, decay, late, 0.5, QUICK_DECAY["fast"]) == QUICK_DECAY["fast"]
+    assert round_decay(2.0, 1.0, decay, late, 0.5, QUICK_DECAY["fast"]) == decay  # folds still being chosen
+    assert "paper" not in QUICK_DECAY and "authors" not in QUICK_DECAY
+    for schedule in ("fast", "paper"):
+        pipe = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40, optimize__schedule=schedule,
+                        optimize__slide="never")
+        pipe.run(until="optimize")
+        h = pipe.optimize.history
+        assert pipe.optimize.converged
+        factors = {}
+        for k in range(1, len(h) - 1):
+            if h[k].w_pleat <= 1.0:
+                quick = h[k].E_shape <= QUICK_FALL * h[k - 1].E_shape
+                factors[quick] = factors.get(quick, set()) | {round(h[k + 1].w_pleat / h[k].w_pleat, 12)}
+        if schedule == "fast":
+            assert factors[True] == {QUICK_DECAY["fast"]} and factors.get(False, {late}) == {late}
+        else:
+            assert set().union(*factors.values()) == {0.8}
+
+
 def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
     """One lookup for the optimize loop, the smooth-start continuation and the notebook's progress bar."""
     from smocknb.stages.base import Params

@@ -8,7 +8,8 @@ pattern's angles as rest values, the difference wrapped to (−π, π] so angles
 outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70) until E_shape < 1e-4; the
 default schedule ``fast`` decays by ×0.5 while the pleat weight exceeds ten times the shape weight (translational
 designs on disks), like the paper's while it exceeds the shape weight (where the layout's folds are chosen) and
-by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``).
+by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``), by ×0.25 there after a
+round that halved E_shape while the closed points do not slide (``QUICK_DECAY``).
 """
 
 from __future__ import annotations
@@ -45,6 +46,16 @@ SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6,
 # a schedule's decay per round while w_p > EARLY_ABOVE · w_s (the others: their first decay throughout)
 EARLY_ABOVE = 10.0
 EARLY_DECAY = {"fast": 0.5}
+# a schedule's decay per round once w_p <= w_s while the closed points do not slide and E_shape fell by at least
+# QUICK_FALL in the last round (the continuation tracks the pleat weight easily there; the others: ``late``).
+# Measured with ``python bench/schedules.py --builtins --schedules fast custom:0.8:100:0.5:0.5`` (the second: 'fast'
+# without it), every closing translational pattern on the eleven surfaces at 300 lines: 3,321 against 3,456
+# rounds, 108 of 110 converged with each, E_pleat within 5 % in all but 8 runs (up to +21 % on builtin:wavy,
+# where it is 0.001–0.03; elsewhere at most +14 %: BOX on monkey_saddle, 27.6 against 24.3); ×0.25 after every
+# late round instead raised E_pleat of the over-braced, sliding designs up to 4× (README "Optimize on the
+# side-by-side cases")
+QUICK_DECAY = {"fast": 0.25}
+QUICK_FALL = 0.5
 
 
 def schedule_of(params: Params) -> tuple[float, int, float]:
@@ -53,6 +64,12 @@ def schedule_of(params: Params) -> tuple[float, int, float]:
     if params.schedule in SCHEDULES:
         return SCHEDULES[params.schedule]
     return float(params.decay), int(params.max_outer), float(params.late_decay or params.decay)
+
+
+def quick_decay_of(params: Params) -> float | None:
+    """The pleat weight's factor per round late in a run that falls quickly (``QUICK_DECAY``; None: the late
+    decay throughout, as for 'paper', 'authors' and 'custom')."""
+    return QUICK_DECAY.get(params.schedule)
 
 
 def early_decay_of(params: Params) -> float:
@@ -65,7 +82,8 @@ def early_decay_of(params: Params) -> float:
 
 PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
-          "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5; ≤100 rounds), 'paper' (×0.8, ≤100), "
+          "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
+          "E_shape with the closed points not sliding; ≤100 rounds), 'paper' (×0.8, ≤100), "
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
@@ -327,6 +345,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the early decay was measured on translational designs on disks (bench/schedules.py); seamless designs and
     # designs with seams keep the schedule's decay there
     early = decay if getattr(cut, "seamless", False) or len(cut.seams) else early_decay_of(params)
+    quick = None if getattr(cut, "seamless", False) or len(cut.seams) else quick_decay_of(params)
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -360,10 +379,14 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         last = resume.history[-1]
         Y = np.array(resume.Y_open, dtype=np.float64)
         k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
-        wp = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late, early)
+        # the quick late decay as the run would have made it (points that slid end at another Y_closed)
+        slid = last.Y_closed is not None and not np.array_equal(last.Y_closed, cut.Y_closed)
+        falls = [s.E_shape for s in resume.history[-2:]]
+        wp = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late, early,
+                                        quick if not slid and _falls_quickly(falls) else None)
         if params.w_pleat > 0:  # the anchor and barrier weights decay as the pleat weight did (whatever schedule)
             f = wp / params.w_pleat
-        else:
+        else:  # no pleat weight: never late enough for the quick decay
             f, w = 1.0, params.w_pleat
             for _ in range(k0):
                 d = round_decay(w, params.w_shape, decay, late, early)
@@ -488,17 +511,28 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
-        d = round_decay(wp, ws, decay, late, early)
+        d = round_decay(wp, ws, decay, late, early, quick if state is None and _falls_quickly(history) else None)
         wp *= d
         wa *= d
         wb = max(wb * d, params.w_barrier * 1e-2)
 
 
-def round_decay(wp: float, ws: float, decay: float, late: float, early: float | None = None) -> float:
+def _falls_quickly(history: list[float]) -> bool:
+    """E_shape fell by at least ``QUICK_FALL`` in the last round."""
+    return len(history) >= 2 and history[-1] <= QUICK_FALL * history[-2]
+
+
+def round_decay(wp: float, ws: float, decay: float, late: float, early: float | None = None,
+                quick: float | None = None) -> float:
     """The pleat weight's factor after a round made with pleat weight ``wp``: ``early`` (default ``decay``)
     while the pleat term outweighs the shape term many times over (``wp > EARLY_ABOVE · ws``: the layout
     keeps the pattern's angles whatever the weight), ``decay`` while it still outweighs it (``wp > ws``: the
-    rounds in which the layout's folds are chosen), ``late`` after.
+    rounds in which the layout's folds are chosen), ``late`` after, or ``quick`` after when the caller passes
+    one (the run falls quickly: :data:`QUICK_DECAY`).
+
+    The quick decay, measured with ``python bench/schedules.py --builtins --schedules fast
+    custom:0.8:100:0.5:0.5`` (the second: the 'fast' schedule without it): see the README section
+    "Optimize on the side-by-side cases".
 
     Measured on every closing translational pattern over the six realistic surfaces at 300 lines
     (``python bench/schedules.py``): a fast decay between ``ws`` and ``10 ws`` lands over-braced patterns in
@@ -506,7 +540,9 @@ def round_decay(wp: float, ws: float, decay: float, late: float, early: float | 
     and a fast decay late reaches the same tolerance in fewer rounds."""
     if early is not None and wp > EARLY_ABOVE * ws:
         return early
-    return decay if wp > ws else late
+    if wp > ws:
+        return decay
+    return late if quick is None else quick
 
 
 @dataclass(frozen=True, eq=False)
