@@ -292,7 +292,8 @@ def test_fast_schedule_decays_fast_only_far_above_and_below_the_shape_weight():
 
 def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shape():
     """Below the shape weight the 'fast' schedule decays by QUICK_DECAY after a round in which E_shape fell by
-    at least half (closed points not sliding), by its late decay after the others; 'paper' never quickly."""
+    at least half (closed points not sliding), by its late decay after the others; 'paper' never quickly, nor
+    an over-braced Tangram (BOX: more rigid edges than free motions)."""
     from smocknb.pipeline import Pipeline
     from smocknb.stages.optimize import QUICK_DECAY, QUICK_FALL, SCHEDULES, round_decay
 
@@ -300,8 +301,8 @@ def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shap
     assert round_decay(0.5, 1.0, decay, late, 0.5, QUICK_DECAY["fast"]) == QUICK_DECAY["fast"]
     assert round_decay(2.0, 1.0, decay, late, 0.5, QUICK_DECAY["fast"]) == decay  # folds still being chosen
     assert "paper" not in QUICK_DECAY and "authors" not in QUICK_DECAY
-    for schedule in ("fast", "paper"):
-        pipe = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40, optimize__schedule=schedule,
+    for schedule, pattern, lines in (("fast", "arrow", 40), ("paper", "arrow", 40), ("fast", "box", 150)):
+        pipe = Pipeline(mesh="builtin:saddle", pattern=pattern, field__lines=lines, optimize__schedule=schedule,
                         optimize__slide="never")
         pipe.run(until="optimize")
         h = pipe.optimize.history
@@ -311,7 +312,10 @@ def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shap
             if h[k].w_pleat <= 1.0:
                 quick = h[k].E_shape <= QUICK_FALL * h[k - 1].E_shape
                 factors[quick] = factors.get(quick, set()) | {round(h[k + 1].w_pleat / h[k].w_pleat, 12)}
-        if schedule == "fast":
+        if pattern == "box":
+            assert len(pipe.open.rigid_edges) > 2 * len(pipe.open.X_open) - 3 and True in factors
+            assert set().union(*factors.values()) == {late}
+        elif schedule == "fast":
             assert factors[True] == {QUICK_DECAY["fast"]} and factors.get(False, {late}) == {late}
         else:
             assert set().union(*factors.values()) == {0.8}

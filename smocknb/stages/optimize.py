@@ -345,7 +345,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the early decay was measured on translational designs on disks (bench/schedules.py); seamless designs and
     # designs with seams keep the schedule's decay there
     early = decay if getattr(cut, "seamless", False) or len(cut.seams) else early_decay_of(params)
-    quick = None if getattr(cut, "seamless", False) or len(cut.seams) else quick_decay_of(params)
+    # nor on over-braced Tangrams (more rigid edges than free motions: BOX, BRICK), whose late rounds settle the
+    # self-stresses the closed points slide out of (quicker there, the two BRICK runs that miss the tolerance in
+    # bench/realistic.py end higher: 3.9e-4 against 2.5e-4 on mixed)
+    braced = len(op.rigid_edges) > 2 * len(op.X_open) - 3
+    quick = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else quick_decay_of(params)
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
