@@ -2,7 +2,7 @@
 ``bench/side_by_side.py``: the process's CPU time is then mostly the optimize loop's).
 
     python bench/optimize_case.py [--mesh PATH|builtin:NAME] [--pattern arrow] [--lines 241] [--repeat 5]
-                                  [--parts] [--factor]
+                                  [--parts] [--factor] [--without band quick]
 
 Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat, its outer iterations,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
@@ -11,6 +11,10 @@ E_shape and convergence. A mesh path that does not exist is skipped with a messa
 factors' order (and in the narrower order the closing's banded solves search for) and the CPU milliseconds
 (medians of 20) of one factorization and one solve by CHOLMOD (``cholespy``) and by banded Cholesky
 (:class:`smocknb.geometry.lsq.BandFactor`).
+
+``--without band quick`` then runs ``--repeat`` pairs of optimize runs, the default and one without the
+named parts (``band``: small systems factorized by CHOLMOD instead of banded Cholesky; ``quick``: the 'fast'
+schedule's late decay ×0.5 throughout), alternating, and prints the medians and the paired ratio.
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
@@ -94,6 +98,53 @@ class PartTimer:
         self.calls.clear()
 
 
+def _no_band() -> Callable[[], None]:
+    kept = lsq.SMALL_BAND_MAX
+    lsq.SMALL_BAND_MAX = 0
+    return lambda: setattr(lsq, "SMALL_BAND_MAX", kept)
+
+
+def _no_quick() -> Callable[[], None]:
+    kept = dict(optimize.QUICK_DECAY)
+    optimize.QUICK_DECAY.clear()
+    return lambda: optimize.QUICK_DECAY.update(kept)
+
+
+# parts of the loop that ``--without`` can switch off: each returns the function that switches it on again
+ABLATIONS: dict[str, Callable[[], Callable[[], None]]] = {
+    "band": _no_band,  # small systems factorized by CHOLMOD instead of banded Cholesky (lsq.SMALL_BAND_MAX)
+    "quick": _no_quick,  # the 'fast' schedule's late decay x0.5 throughout (optimize.QUICK_DECAY)
+}
+
+
+def ablation_table(p: smocknb.Pipeline, parts: list[str], repeat: int) -> None:
+    """``repeat`` pairs of optimize runs of ``p``, the default and one without ``parts``, alternating (so that a
+    change of the machine's load hits both alike); prints both medians and the median of the paired ratios."""
+    cpu: dict[str, list[float]] = {"default": [], "without": []}
+    out: dict[str, str] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(repeat):
+            for variant in ("default", "without"):
+                undo = [ABLATIONS[x]() for x in parts] if variant == "without" else []
+                try:
+                    p._cache.pop("optimize", None)
+                    c0 = time.process_time()
+                    p.run(until="optimize")
+                    cpu[variant].append(time.process_time() - c0)
+                finally:
+                    for u in undo:
+                        u()
+                r = p.result("optimize")
+                out[variant] = f"{r.iterations} rounds, E_shape {r.E_shape:.3g}, converged {r.converged}"
+    ratios = [a / b for a, b in zip(cpu["default"], cpu["without"], strict=True)]
+    for variant, label in (("default", "default"), ("without", "without " + ", ".join(parts))):
+        c = cpu[variant]
+        print(f"{label}: optimize CPU median {statistics.median(c):.3f} s ({min(c):.3f}-{max(c):.3f}), {out[variant]}")
+    print(f"paired ratio default / without: median {statistics.median(ratios):.2f} "
+          f"({min(ratios):.2f}-{max(ratios):.2f})")
+
+
 def factor_table(p: smocknb.Pipeline) -> None:
     """One more optimize run of ``p``, keeping the matrices it factorizes; then the costs of the last one."""
     import numpy as np
@@ -151,6 +202,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--parts", action="store_true", help="time the loop's parts (see the module's docstring)")
     ap.add_argument("--factor", action="store_true", help="time one factorization and solve by each method")
+    ap.add_argument("--without", nargs="+", choices=sorted(ABLATIONS), default=[],
+                    help="also run the loop without these parts, alternating with the default (see the docstring)")
     args = ap.parse_args()
     if args.mesh.startswith("builtin:"):
         mesh = builtin_mesh(args.mesh.split(":", 1)[1], resolution=args.resolution)
@@ -177,6 +230,8 @@ def main() -> None:
             per_run.append((spent, dict(timer.cpu), dict(timer.calls)))
             print(f"optimize CPU {spent:.3f} s, {res.iterations} rounds, "
                   f"E_shape {res.E_shape:.4g}, converged {res.converged}", flush=True)
+    if args.without:
+        ablation_table(p, args.without, args.repeat)
     if args.factor:
         p._cache.pop("optimize", None)
         factor_table(p)

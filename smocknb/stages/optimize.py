@@ -49,11 +49,11 @@ EARLY_DECAY = {"fast": 0.5}
 # a schedule's decay per round once w_p <= w_s while the closed points do not slide and E_shape fell by at least
 # QUICK_FALL in the last round (the continuation tracks the pleat weight easily there; the others: ``late``).
 # Measured with ``python bench/schedules.py --builtins --schedules fast custom:0.8:100:0.5:0.5`` (the second: 'fast'
-# without it), every closing translational pattern on the eleven surfaces at 300 lines: 3,321 against 3,456
-# rounds, 108 of 110 converged with each, E_pleat within 5 % in all but 8 runs (up to +21 % on builtin:wavy,
-# where it is 0.001–0.03; elsewhere at most +14 %: BOX on monkey_saddle, 27.6 against 24.3); ×0.25 after every
-# late round instead raised E_pleat of the over-braced, sliding designs up to 4× (README "Optimize on the
-# side-by-side cases")
+# without it), every closing translational pattern on the eleven surfaces at 300 lines: 3,308 against 3,459
+# rounds, 108 of 110 converged with each, BOX and BRICK unchanged (no quick decay on over-braced Tangrams),
+# E_pleat within 5 % in all but 5 runs (DIAMOND on builtin:hemisphere 21.1 against 19.3; +15–21 % on
+# builtin:wavy, where it is 0.001–0.035); ×0.25 after every late round instead raised E_pleat of the
+# over-braced, sliding designs up to 4× (README "Optimize on the side-by-side cases")
 QUICK_DECAY = {"fast": 0.25}
 QUICK_FALL = 0.5
 
