@@ -174,11 +174,12 @@ def _cmd_design(args: argparse.Namespace) -> int:
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
     if args.max_outer is not None:  # the chosen schedule's decay, with another cap on the outer iterations
-        from .stages.optimize import EARLY_DECAY, SCHEDULES
+        from .stages.optimize import EARLY_DECAY, QUICK_DECAY, SCHEDULES
 
         decay, _, late = SCHEDULES[args.schedule]
         params.update(optimize__schedule="custom", optimize__decay=decay, optimize__late_decay=late,
-                      optimize__early_decay=EARLY_DECAY.get(args.schedule, decay), optimize__max_outer=args.max_outer)
+                      optimize__early_decay=EARLY_DECAY.get(args.schedule, decay),
+                      optimize__quick_decay=QUICK_DECAY.get(args.schedule, 0.0), optimize__max_outer=args.max_outer)
     if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
         params["field__singularity"] = args.singularity
     if args.open:  # rotational patterns only: parts left unsmocked around given points

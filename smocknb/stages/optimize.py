@@ -67,9 +67,12 @@ def schedule_of(params: Params) -> tuple[float, int, float]:
 
 
 def quick_decay_of(params: Params) -> float | None:
-    """The pleat weight's factor per round late in a run that falls quickly (``QUICK_DECAY``; None: the late
-    decay throughout, as for 'paper', 'authors' and 'custom')."""
-    return QUICK_DECAY.get(params.schedule)
+    """The pleat weight's factor per round late in a run that falls quickly: the named schedule's
+    (``QUICK_DECAY``; None for 'paper' and 'authors': the late decay throughout), or for 'custom' the parameter
+    ``quick_decay`` (0: none)."""
+    if params.schedule in SCHEDULES:
+        return QUICK_DECAY.get(params.schedule)
+    return float(params.quick_decay) or None
 
 
 def early_decay_of(params: Params) -> float:
@@ -96,6 +99,9 @@ PARAMS = (
           "w_shape (schedule 'custom'; 0: decay).", "float", 0.0, 1.0),
     Param("late_decay", 0.0, "Pleat-weight factor per outer iteration once the pleat weight is no larger than "
           "w_shape (schedule 'custom'; 0: decay).", "float", 0.0, 1.0),
+    Param("quick_decay", 0.0, "Pleat-weight factor per outer iteration once the pleat weight is no larger than "
+          "w_shape, after a round that halved E_shape with the closed points not sliding (schedule 'custom'; "
+          "0: late_decay).", "float", 0.0, 1.0),
     Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
           "many again as long as E_shape still falls by 10 % over 10 rounds).", "int", 1, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
