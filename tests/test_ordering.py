@@ -292,3 +292,31 @@ def test_the_optimizer_orders_sliding_unknowns_at_their_lines_not_last(monkeypat
     sliding = cols[perm] >= 2 * n
     assert sliding.sum() == 2 * m
     assert np.flatnonzero(sliding).min() < len(perm) // 2  # some sliding unknowns early in the order
+
+
+def test_cholmod_factor_in_a_given_order_solves_and_refuses_an_indefinite_matrix():
+    """CHOLMOD called directly in a METIS order (of the unknowns, or of groups of them) solves an SPD
+    system exactly, for one and for several right-hand sides; the group order is a permutation that keeps
+    a group's unknowns together; a matrix that is not positive definite raises ValueError."""
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, group_order, metis_order
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P = _uneven_points(1200, seed=3)
+    L = _laplacian(len(P), _delaunay_edges(P))
+    B = np.random.default_rng(4).normal(size=(len(P), 3))
+    groups = np.random.default_rng(5).integers(0, 300, size=len(P))
+    perm = group_order(L, groups)
+    assert _is_permutation(perm, len(P))
+    assert len(np.unique(groups)) < len(P)  # groups of several unknowns
+    starts = np.flatnonzero(np.concatenate([[True], groups[perm][1:] != groups[perm][:-1]]))
+    assert len(starts) == len(np.unique(groups))  # every group's unknowns are consecutive
+    for p in (metis_order(L), perm):
+        assert _is_permutation(p, len(P))
+        F = CholmodFactor(L, p)
+        X = F.solve(B)
+        np.testing.assert_allclose(L @ X, B, atol=1e-9 * np.abs(B).max())
+        np.testing.assert_allclose(F.solve(B[:, 1]), X[:, 1], rtol=1e-12, atol=1e-14)
+        assert F.L_nnz >= L.nnz // 2
+    with pytest.raises(ValueError, match="positive definite"):
+        CholmodFactor(sp.csc_matrix(np.diag([1.0, -2.0, 3.0])), np.arange(3))

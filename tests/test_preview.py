@@ -433,3 +433,61 @@ def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
     assert itl < itt
     np.testing.assert_allclose(Xl, Xt, atol=1e-5 * np.ptp(P))
     np.testing.assert_allclose(el[-1], et[-1], rtol=1e-6)
+
+
+def test_subdivision_cells_hold_their_vertices():
+    """``subdivide(..., cells=True)``: a vertex of the coarse mesh is its own cell, a vertex inside a coarse
+    edge lies on that edge, one inside a coarse triangle strictly inside it; the mesh and the fields are
+    those of the subdivision without cells."""
+    rng = np.random.default_rng(2)
+    from scipy.spatial import Delaunay
+
+    P = rng.uniform(size=(40, 2))
+    T = Delaunay(P).simplices
+    plain = subdivide(T, P, levels=3)
+    T3, P3, _lab, cell = subdivide(T, P, levels=3, cells=True)
+    np.testing.assert_array_equal(T3, plain[0])
+    np.testing.assert_array_equal(P3, plain[1])
+    n0 = len(P)
+    E = np.unique(np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)  # the first level's edge order
+    assert cell.shape == (len(P3),) and cell.max() < n0 + len(E) + len(T)
+    np.testing.assert_array_equal(cell[:n0], np.arange(n0))
+    on_edge = (cell >= n0) & (cell < n0 + len(E))
+    a, b = P[E[cell[on_edge] - n0, 0]], P[E[cell[on_edge] - n0, 1]]
+    x = P3[on_edge]
+    s = np.einsum("ij,ij->i", x - a, b - a) / np.einsum("ij,ij->i", b - a, b - a)
+    np.testing.assert_allclose(a + s[:, None] * (b - a), x, atol=1e-12)
+    assert np.all((s > 1e-9) & (s < 1 - 1e-9))
+    inside = cell >= n0 + len(E)
+    f = cell[inside] - n0 - len(E)
+    C = P[T[f]]  # (q, 3, 2) corners of the coarse triangle
+    M = np.stack([C[:, 1] - C[:, 0], C[:, 2] - C[:, 0]], axis=2)
+    uv = np.linalg.solve(M, (P3[inside] - C[:, 0])[:, :, None])[:, :, 0]
+    bary = np.column_stack([1 - uv.sum(axis=1), uv])
+    assert inside.sum() > 0 and np.all(bary > 1e-9)
+
+
+def test_grouped_factorization_gives_the_preview_of_cholmods_own_order(saddle):
+    """Ordering the global step's factorization by the subdivision's coarse cells changes its order, not
+    its solution: the preview equals that of the factor in CHOLMOD's own order (through cholespy)."""
+    from smocknb.geometry.arap import laplacian_factor
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P, T = _sheet(9)
+    T, P, _lab, cells = subdivide(T, P, levels=2, cells=True)
+    fixed = np.flatnonzero((P[:, 0] == P[:, 0].min()) | (P[:, 0] == P[:, 0].max()))
+    X0 = np.column_stack([P[:, 0] * 0.8, P[:, 1], 0.1 * np.sin(4 * P[:, 0])])
+    grouped, plain = ARAP(P, T, fixed=fixed, groups=cells), ARAP(P, T, fixed=fixed)
+    free, _fx, lu, _Lfk = grouped._system(False)
+    assert isinstance(lu, CholmodFactor)
+    assert not isinstance(plain._system(False)[2], CholmodFactor)
+    Xg, rg = grouped.solve(X0, iterations=6, tol=0)
+    Xp, rp = plain.solve(X0, iterations=6, tol=0)
+    np.testing.assert_allclose(Xg, Xp, atol=1e-10)
+    np.testing.assert_allclose(rg.energies, rp.energies, rtol=1e-9)
+    Lff = grouped.L[free][:, free]
+    assert isinstance(laplacian_factor(Lff, "cholmod", groups=cells[free]), CholmodFactor)
+    assert type(laplacian_factor(Lff, "superlu", groups=cells[free])).__name__ != "CholmodFactor"
+    assert saddle.preview.metrics["vertices"] > 0

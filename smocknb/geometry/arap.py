@@ -20,26 +20,51 @@ from .lsq import cholmod_available, spd_factor
 from .threads import serial_blas
 
 
-def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1):
+def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1,
+              cells: bool = False):
     """Midpoint subdivision, ``levels`` times. Returns (T, fields..., labels): per-vertex arrays get the
-    midpoints of their edges, per-face ``labels`` are inherited by the four children."""
+    midpoints of their edges, per-face ``labels`` are inherited by the four children.
+
+    ``cells=True`` appends (n,) int64: the coarse cell every vertex lies in — its own id for the n0 vertices
+    of ``T``, ``n0 + e`` for coarse edge ``e`` (in the order of the first level's midpoints), ``n0 + e0 + f``
+    inside coarse triangle ``f``. These groups order the factorization of the refined mesh's Laplacian
+    (:func:`smocknb.geometry.ordering.group_order`)."""
     T = np.asarray(T, dtype=np.int64)
     F = [np.asarray(f, dtype=np.float64) for f in fields]
     lab = None if labels is None else np.asarray(labels)
-    for _ in range(levels):
+    n0 = len(F[0]) if F else (int(T.max()) + 1 if T.size else 0)
+    t0 = len(T)
+    cell = np.arange(n0, dtype=np.int64) if cells else None
+    e0 = 0
+    for level in range(levels):
         n = len(F[0]) if F else int(T.max()) + 1
         E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
+        if cell is not None:
+            key, first, inv = np.unique(E[:, 0] * n + E[:, 1], return_index=True, return_inverse=True)
+        else:
+            key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
         uk = np.stack([key // n, key % n], axis=1)
+        if cell is not None:
+            if level == 0:
+                e0 = len(key)
+                cell = np.concatenate([cell, n0 + np.arange(e0)])
+            else:
+                # the midpoint of (a, b) lies in the cell of both ends, in the edge of a coarse vertex and a
+                # point of that edge, and otherwise inside the coarse triangle of any face holding the edge
+                # (child k·t + f of face f: the coarse triangle of face i is i mod t0)
+                ca, cb = cell[uk[:, 0]], cell[uk[:, 1]]
+                mid = np.where(ca == cb, ca, np.where(np.minimum(ca, cb) < n0, np.maximum(ca, cb),
+                                                      n0 + e0 + (first // 3) % t0))
+                cell = np.concatenate([cell, mid])
         inv = inv.reshape(-1, 3) + n
         F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
-        ab, bc, ca = inv[:, 0], inv[:, 1], inv[:, 2]
-        T = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1), np.stack([ca, bc, c], 1),
-                            np.stack([ab, bc, ca], 1)])
+        ab, bc, ca_ = inv[:, 0], inv[:, 1], inv[:, 2]
+        T = np.concatenate([np.stack([a, ab, ca_], 1), np.stack([ab, b, bc], 1), np.stack([ca_, bc, c], 1),
+                            np.stack([ab, bc, ca_], 1)])
         if lab is not None:
             lab = np.tile(lab, 4)
-    return (T, *F, lab)
+    return (T, *F, lab) if cell is None else (T, *F, lab, cell)
 
 
 def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -127,7 +152,8 @@ class _CholmodFactor:
         return X
 
 
-def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None) -> Any:
+def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None,
+                     groups: np.ndarray | None = None) -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
     ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``, in METIS' nested-dissection order),
@@ -137,7 +163,13 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
     its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the matrix not positive
     definite). On the preview's 117K-vertex system 'nd' factorizes a little slower than CHOLMOD and twice
     as fast as SuperLU's COLAMD order, but its solves cost about three times CHOLMOD's, so CHOLMOD stays first
-    (``python bench/preview.py --sizes 100000 --compare --phases``)."""
+    (``python bench/preview.py --sizes 100000 --compare --phases``).
+
+    ``groups`` (n,) int64 — for 'auto' and 'cholmod': CHOLMOD is called directly in the order that METIS
+    gives the graph of these groups of unknowns (:func:`.ordering.group_order`; the coarse cells of a
+    subdivided mesh, :func:`subdivide`) instead of ordering all the unknowns itself, which is most of
+    ``cholespy``'s factorization time on the preview's systems (``python bench/preview.py --compare``);
+    through ``cholespy`` as without groups when CHOLMOD cannot be called directly."""
     if method not in LAPLACIAN_METHODS:
         raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(LAPLACIAN_METHODS)}.")
     if method == "nd" and points is None:
@@ -152,6 +184,18 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
             return PermutedFactor(C, matrix_order(C, points))
         except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback (or its error)
             pass
+    if method in ("auto", "cholmod") and A.shape[0] > 0 and groups is not None:
+        from .ordering import CholmodFactor, cholmod_direct_available, group_order
+
+        if cholmod_direct_available():
+            try:
+                return CholmodFactor(A, group_order(A, groups))
+            except ValueError:  # not positive definite: as cholespy's factor would report it
+                if method == "cholmod":
+                    raise
+                return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
+            except RuntimeError:
+                pass
     if method in ("auto", "cholmod") and A.shape[0] > 0:
         try:
             return _CholmodFactor(A)
@@ -221,6 +265,9 @@ class ARAP:
     P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
+    groups : (n,) int64 or None — groups of vertices that the factorization of the global step numbers
+        together (the coarse cells of a subdivided mesh: :func:`subdivide` with ``cells=True``); see
+        :func:`laplacian_factor`. Only the order of the factorization depends on them, not the result.
     normals : (t, 3) or None — a unit normal per triangle of the target (flat rest meshes only). A triangle
         that the deformation collapses to a segment or a point (covariance of rank ≤ 1: its best rotation is
         not unique) then turns the fabric's plane to the plane normal to it, as the other triangles are
@@ -230,7 +277,8 @@ class ARAP:
     factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
-                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None) -> None:
+                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None,
+                 groups: np.ndarray | None = None) -> None:
         P = np.asarray(P, dtype=np.float64)
         self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
         self.T = np.asarray(T, dtype=np.int64)
@@ -244,6 +292,15 @@ class ARAP:
             Tm = self.rep[self.T]
         m = int(self.rep.max()) + 1 if n else 0
         self.m = m
+        self.groups: np.ndarray | None = None
+        if groups is not None:  # a merged unknown takes the smallest group of its vertices
+            g = np.asarray(groups, dtype=np.int64)
+            if len(self.rep) and self.m < n:
+                self.groups = np.full(m, int(g.max()) + 1, dtype=np.int64)
+                np.minimum.at(self.groups, self.rep, g)
+            else:
+                self.groups = np.empty(m, dtype=np.int64)
+                self.groups[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         self.E0 = _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
@@ -313,7 +370,8 @@ class ARAP:
                 # the preview the same to the digits `bench/preview.py` prints (README "Measured", preview)
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
             else:
-                solver = laplacian_factor(Lff, self.factor_method, self._points()[free])
+                solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
+                                          groups=None if self.groups is None else self.groups[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 

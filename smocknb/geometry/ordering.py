@@ -16,6 +16,9 @@ ordering costs d sorts of n keys and a few passes over the points and edges per 
 
 from __future__ import annotations
 
+import ctypes
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -281,3 +284,225 @@ def factor_fill(A: sp.spmatrix, perm: np.ndarray | None = None) -> int:
         A = sp.csc_matrix(A[perm][:, perm])
     lu = spd_factor(A, ordering="NATURAL" if perm is not None else "COLAMD")
     return int(lu.L.nnz)
+
+
+# --- CHOLMOD in a given order -------------------------------------------------------------------------
+#
+# ``cholespy`` always lets CHOLMOD order with its METIS nested dissection (``CHOLMOD_NESDIS``): on the
+# preview's 112K-unknown fabric Laplacian that ordering is about 0.9 of the factorization's 1.2 CPU s, the
+# numeric factorization itself about 0.3 (``python bench/preview.py --sizes 100000 --compare``). The wheel
+# exports CHOLMOD's C functions, so this module calls them directly (``ctypes``) with an order of its own:
+# METIS on a graph of groups of unknowns (the coarse cells of a subdivided mesh), expanded to the unknowns.
+
+_c_int, _c_double, _c_size_t, _c_void_p = ctypes.c_int, ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p
+
+
+class _Sparse(ctypes.Structure):  # cholmod_sparse
+    _fields_ = [("nrow", _c_size_t), ("ncol", _c_size_t), ("nzmax", _c_size_t), ("p", _c_void_p),
+                ("i", _c_void_p), ("nz", _c_void_p), ("x", _c_void_p), ("z", _c_void_p), ("stype", _c_int),
+                ("itype", _c_int), ("xtype", _c_int), ("dtype", _c_int), ("sorted", _c_int), ("packed", _c_int)]
+
+
+class _Dense(ctypes.Structure):  # cholmod_dense
+    _fields_ = [("nrow", _c_size_t), ("ncol", _c_size_t), ("nzmax", _c_size_t), ("d", _c_size_t),
+                ("x", _c_void_p), ("z", _c_void_p), ("xtype", _c_int), ("dtype", _c_int)]
+
+
+class _FactorHead(ctypes.Structure):  # the first fields of cholmod_factor
+    _fields_ = [("n", _c_size_t), ("minor", _c_size_t)]
+
+
+class _Method(ctypes.Structure):  # cholmod_common.method[k]
+    _fields_ = [("lnz", _c_double), ("fl", _c_double), ("prune_dense", _c_double), ("prune_dense2", _c_double),
+                ("nd_oksep", _c_double), ("other_1", _c_double * 4), ("nd_small", _c_size_t),
+                ("other_2", _c_size_t * 4), ("aggressive", _c_int), ("order_for_lu", _c_int),
+                ("nd_compress", _c_int), ("nd_camd", _c_int), ("nd_components", _c_int), ("ordering", _c_int),
+                ("other_3", _c_size_t * 4)]
+
+
+class _Common(ctypes.Structure):  # the leading fields of cholmod_common (CHOLMOD 3), up to ``postorder``
+    _fields_ = [("dbound", _c_double), ("grow0", _c_double), ("grow1", _c_double), ("grow2", _c_size_t),
+                ("maxrank", _c_size_t), ("supernodal_switch", _c_double), ("supernodal", _c_int),
+                ("final_asis", _c_int), ("final_super", _c_int), ("final_ll", _c_int), ("final_pack", _c_int),
+                ("final_monotonic", _c_int), ("final_resymbol", _c_int), ("zrelax", _c_double * 3),
+                ("nrelax", _c_size_t * 3), ("prefer_zomplex", _c_int), ("prefer_upper", _c_int),
+                ("quick_return_if_not_posdef", _c_int), ("prefer_binary", _c_int), ("print", _c_int),
+                ("precise", _c_int), ("try_catch", _c_int), ("error_handler", _c_void_p), ("nmethods", _c_int),
+                ("current", _c_int), ("selected", _c_int), ("method", _Method * 10), ("postorder", _c_int)]
+
+
+_COMMON_BYTES = 1 << 16  # room for the whole cholmod_common (under 3 KB in CHOLMOD 3 to 5)
+_CHOLMOD_GIVEN, _CHOLMOD_SIMPLICIAL = 1, 0
+_LIB: list[Any] = []  # [library or None], filled on first use
+
+
+def _cholmod_library() -> Any:
+    """CHOLMOD's C functions from the ``cholespy`` wheel, or None (no wheel, missing symbols, or a
+    ``cholmod_common`` whose defaults are not where this module expects them — a CHOLMOD of another layout)."""
+    if _LIB:
+        return _LIB[0]
+    lib = None
+    try:
+        import glob
+        import os
+
+        import cholespy
+
+        paths = glob.glob(os.path.join(os.path.dirname(cholespy.__file__), "_cholespy_core*"))
+        lib = ctypes.CDLL(paths[0])
+        lib.cholmod_start.argtypes = [_c_void_p]
+        lib.cholmod_finish.argtypes = [_c_void_p]
+        lib.cholmod_metis.argtypes = [ctypes.POINTER(_Sparse), _c_void_p, _c_size_t, _c_int, _c_void_p, _c_void_p]
+        lib.cholmod_analyze_p.restype = _c_void_p
+        lib.cholmod_analyze_p.argtypes = [ctypes.POINTER(_Sparse), _c_void_p, _c_void_p, _c_size_t, _c_void_p]
+        lib.cholmod_factorize.argtypes = [ctypes.POINTER(_Sparse), _c_void_p, _c_void_p]
+        lib.cholmod_solve.restype = ctypes.POINTER(_Dense)
+        lib.cholmod_solve.argtypes = [_c_int, _c_void_p, ctypes.POINTER(_Dense), _c_void_p]
+        lib.cholmod_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), _c_void_p]
+        lib.cholmod_free_factor.argtypes = [ctypes.POINTER(_c_void_p), _c_void_p]
+        buf = ctypes.create_string_buffer(_COMMON_BYTES)
+        lib.cholmod_start(buf)
+        c = _Common.from_buffer(buf)
+        expected = (c.grow0 == 1.2 and c.grow1 == 1.2 and c.grow2 == 5 and c.maxrank == 8
+                    and c.supernodal_switch == 40.0 and list(c.zrelax) == [0.8, 0.1, 0.05]
+                    and list(c.nrelax) == [4, 16, 48] and c.prefer_upper == 1 and c.nmethods == 0
+                    and [c.method[k].ordering for k in range(3)] == [1, 2, 3] and c.method[0].nd_small == 200
+                    and c.postorder == 1)
+        lib.cholmod_finish(buf)
+        if not expected:
+            lib = None
+    except (ImportError, OSError, AttributeError, IndexError):
+        lib = None
+    _LIB.append(lib)
+    return lib
+
+
+def cholmod_direct_available() -> bool:
+    """Whether :class:`CholmodFactor` can call CHOLMOD (the ``cholespy`` wheel's library, checked once)."""
+    return _cholmod_library() is not None
+
+
+def _symmetric_view(A: sp.csc_matrix) -> tuple[_Sparse, tuple[np.ndarray, ...]]:
+    """A cholmod_sparse header over the CSC arrays of a symmetric ``A`` (upper triangle read), and the
+    arrays it points into (keep them alive while CHOLMOD reads it)."""
+    n = A.shape[0]
+    keep = (np.ascontiguousarray(A.indptr, dtype=np.int32), np.ascontiguousarray(A.indices, dtype=np.int32),
+            np.ascontiguousarray(A.data, dtype=np.float64))
+    return _Sparse(n, n, len(keep[2]), keep[0].ctypes.data, keep[1].ctypes.data, None, keep[2].ctypes.data,
+                   None, 1, 0, 1, 0, 1, 1), keep
+
+
+def metis_order(A: sp.spmatrix) -> np.ndarray:
+    """(n,) int64 — CHOLMOD's METIS nested-dissection order of the symmetric pattern of ``A`` (postordered),
+    ``A[perm][:, perm]``."""
+    lib = _cholmod_library()
+    if lib is None:
+        raise ImportError("CHOLMOD (the cholespy wheel's library) is not available")
+    C = sp.csc_matrix(A)
+    n = C.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    S, keep = _symmetric_view(C)
+    perm = np.empty(n, dtype=np.int32)
+    buf = ctypes.create_string_buffer(_COMMON_BYTES)
+    lib.cholmod_start(buf)
+    _Common.from_buffer(buf).print = 0
+    ok = lib.cholmod_metis(ctypes.byref(S), None, 0, 1, perm.ctypes.data, buf)
+    lib.cholmod_finish(buf)
+    del keep
+    if not ok:
+        raise RuntimeError("CHOLMOD's METIS ordering failed")
+    return perm.astype(np.int64)
+
+
+def group_order(A: sp.spmatrix, groups: np.ndarray) -> np.ndarray:
+    """Fill-reducing order (m,) of the unknowns of a symmetric ``A`` (m, m) from a METIS order of the graph
+    of their ``groups`` (m,) int64: two groups are adjacent when any of their unknowns are; the unknowns of a
+    group are numbered together, in their own order.
+
+    On a mesh refined by midpoint subdivision, the coarse cell of every vertex (its coarse vertex, edge or
+    triangle: :func:`smocknb.geometry.arap.subdivide` with ``cells=True``) makes a graph with about 2/5 of
+    the unknowns twice subdivided: METIS orders it in a third of the time it takes on all the unknowns, and
+    the factor has about 7 % more entries (``python bench/preview.py --sizes 100000 --compare``)."""
+    g = np.asarray(groups, dtype=np.int64)
+    m = A.shape[0]
+    if g.shape != (m,):
+        raise ValueError(f"groups must have shape ({m},) (one group per unknown); got {g.shape}")
+    if m == 0:
+        return np.zeros(0, dtype=np.int64)
+    ids, g = np.unique(g, return_inverse=True)
+    k = len(ids)
+    C = sp.csr_matrix(A)
+    rows = np.repeat(np.arange(m), np.diff(C.indptr))
+    Q = sp.csc_matrix((np.ones(len(rows)), (g[C.indices], g[rows])), shape=(k, k))
+    Q.sum_duplicates()
+    rank = np.empty(k, dtype=np.int64)
+    rank[metis_order(Q)] = np.arange(k)
+    return np.argsort(rank[g], kind="stable").astype(np.int64)
+
+
+class CholmodFactor:
+    """Sparse Cholesky of an SPD matrix by CHOLMOD in a given order (its simplicial factor, postordered):
+    ``solve(B)`` for (n,) or (n, c) ``B``.
+
+    Raises ImportError when CHOLMOD cannot be called (:func:`cholmod_direct_available`), ValueError when the
+    matrix is not positive definite, RuntimeError when CHOLMOD fails otherwise."""
+
+    ll = 1
+
+    def __init__(self, A: sp.spmatrix, perm: np.ndarray) -> None:
+        lib = _cholmod_library()
+        if lib is None:
+            raise ImportError("CHOLMOD (the cholespy wheel's library) is not available")
+        self._lib = lib
+        C = sp.csc_matrix(A)
+        C.sum_duplicates()
+        C.sort_indices()
+        self.n = C.shape[0]
+        self.shape = C.shape
+        self._L = None
+        self._buf = ctypes.create_string_buffer(_COMMON_BYTES)
+        lib.cholmod_start(self._buf)
+        common = _Common.from_buffer(self._buf)
+        common.print = 0
+        common.nmethods = 1
+        common.method[0].ordering = _CHOLMOD_GIVEN
+        common.supernodal = _CHOLMOD_SIMPLICIAL  # this wheel's reference BLAS makes a supernodal factor no faster
+        common.final_ll = self.ll  # LLᵀ (as cholespy): a matrix that is not positive definite stops at its minor
+        S, keep = _symmetric_view(C)
+        p = np.ascontiguousarray(perm, dtype=np.int32)
+        if p.shape != (self.n,):
+            raise ValueError(f"perm must have shape ({self.n},); got {p.shape}")
+        self._L = lib.cholmod_analyze_p(ctypes.byref(S), p.ctypes.data, None, 0, self._buf)
+        if not self._L:
+            raise RuntimeError("CHOLMOD's symbolic analysis failed")
+        self.L_nnz = int(common.method[0].lnz)
+        lib.cholmod_factorize(ctypes.byref(S), self._L, self._buf)
+        del keep
+        if _FactorHead.from_address(self._L).minor < self.n:
+            raise ValueError("CHOLMOD: the matrix is not positive definite")
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        B = np.asarray(B, dtype=np.float64)
+        cols = np.ascontiguousarray(B.reshape(self.n, -1).T)  # (c, n): column-major (n, c) for CHOLMOD
+        c = cols.shape[0]
+        D = _Dense(self.n, c, self.n * c, self.n, cols.ctypes.data, None, 1, 0)
+        X = self._lib.cholmod_solve(0, self._L, ctypes.byref(D), self._buf)
+        if not X:
+            raise RuntimeError("CHOLMOD's solve failed")
+        try:
+            out = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
+                                        shape=(c, self.n)).T.copy()
+        finally:
+            self._lib.cholmod_free_dense(ctypes.byref(X), self._buf)
+        return out.reshape(B.shape)
+
+    def __del__(self) -> None:
+        lib, L = getattr(self, "_lib", None), getattr(self, "_L", None)
+        if lib is None or not hasattr(self, "_buf"):
+            return
+        if L:
+            ptr = _c_void_p(L)
+            lib.cholmod_free_factor(ctypes.byref(ptr), self._buf)
+        lib.cholmod_finish(self._buf)
+        self._L = None

@@ -169,7 +169,8 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
         while est < params.target_vertices and levels < 8:
             levels += 1
             est = est * 4 - int(0.5 * est)  # a grid gains about 3 vertices per vertex per level
-    T, rest, X, N, label = subdivide(fg.triangles, rest0, X0, N0, labels=fg.tri_pleat, levels=levels)
+    T, rest, X, N, label, cells = subdivide(fg.triangles, rest0, X0, N0, labels=fg.tri_pleat, levels=levels,
+                                            cells=True)
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     h = params.height * float(np.mean(op.targets))
     sign = 1.0 if params.side == "front" else -1.0
@@ -181,7 +182,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     nf = N[T].sum(axis=1)
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres, normals=nf)
+                first_fixed=centres, normals=nf, groups=cells)
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
     V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)
