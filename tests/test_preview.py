@@ -491,3 +491,33 @@ def test_grouped_factorization_gives_the_preview_of_cholmods_own_order(saddle):
     assert isinstance(laplacian_factor(Lff, "cholmod", groups=cells[free]), CholmodFactor)
     assert type(laplacian_factor(Lff, "superlu", groups=cells[free])).__name__ != "CholmodFactor"
     assert saddle.preview.metrics["vertices"] > 0
+
+
+def test_anderson_acceleration_keeps_the_energy_falling_and_needs_far_fewer_iterations():
+    """Accelerated iterations: the energy falls at every iteration after the first (a mixed point without
+    descent is replaced by the plain step), ends lower than plain steps after as many iterations, and 120 of
+    them end below the energy of 1,000 plain steps (plain local/global steps still creep down there)."""
+    P, T, hull, first, X0 = _uneven_sheet(3, 500, (3.0, 1.0), (0.3, 2, 3), 0.8, 10, 0.5)
+    a = ARAP(P, T, fixed=hull, first_fixed=first)
+    _Xp, plain = a.solve(X0, iterations=15, tol=0)
+    _Xa, acc = a.solve(X0, iterations=15, tol=0, accelerate=5)
+    e = np.array(acc.energies)
+    assert len(e) == 15 and np.all(np.diff(e) < 0)
+    assert e[0] == pytest.approx(plain.energies[0], rel=1e-12)  # the first (hinted) iteration is not mixed
+    assert e[-1] < 0.9 * plain.energies[-1]
+    _X, ref = a.solve(X0, iterations=1000, tol=0)
+    _X, long = a.solve(X0, iterations=120, tol=0, accelerate=5)
+    assert long.energies[-1] < ref.energies[-1]
+
+
+def test_preview_stage_acceleration_lowers_the_energy_of_the_same_iterations(saddle):
+    """``preview__acceleration`` (default 5) against plain steps (0): the same iterations, a lower energy,
+    the stitched points where they were."""
+    accelerated = saddle.preview
+    assert saddle.params("preview").acceleration == 5
+    plain = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1,
+                     preview__acceleration=0).run(until="preview").preview
+    assert accelerated.metrics["iterations"] == plain.metrics["iterations"]
+    assert accelerated.metrics["arap_energy"] < plain.metrics["arap_energy"]
+    pt = saddle.cut.tangram
+    np.testing.assert_allclose(accelerated.V[: len(pt.X_open)], plain.V[: len(pt.X_open)], atol=1e-12)

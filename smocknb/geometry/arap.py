@@ -548,33 +548,66 @@ class ARAP:
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
-              callback: Any = None) -> tuple[np.ndarray, ARAPReport]:
+              callback: Any = None, accelerate: int = 0) -> tuple[np.ndarray, ARAPReport]:
         """Iterate local/global steps from ``X0`` (n, 3); fixed (and first-iteration) vertices keep their
-        ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration."""
+        ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration.
+
+        ``accelerate`` > 0: Anderson acceleration of the local/global map from the second iteration on (the
+        first-iteration vertices released), mixing the last ``accelerate`` steps; a mixed point is kept only
+        if its energy is below the previous iterate's, otherwise the plain step is taken and the history
+        cleared, so the energy still falls at every iteration (Peng et al. 2018, "Anderson acceleration for
+        geometry optimization and physics simulation")."""
         X0 = np.asarray(X0, dtype=np.float64)
         X = np.zeros((self.m, 3))
         np.add.at(X, self.rep, X0)
         X /= np.bincount(self.rep, minlength=self.m)[:, None]
         with serial_blas():
-            return self._iterate(X, iterations, tol, callback)
+            return self._iterate(X, iterations, tol, callback, int(accelerate))
 
     def _iterate(self, X: np.ndarray, iterations: int, tol: float,
-                 callback: Any) -> tuple[np.ndarray, ARAPReport]:
+                 callback: Any, window: int = 0) -> tuple[np.ndarray, ARAPReport]:
         target = X.copy()
         energies: list[float] = []
         it = 0
         local = self._flat_local if self.flat else self.rotations  # the loop needs no (t, 3, 3) rotations
         R: Any = local(X)
+        dF: list[np.ndarray] = []  # Anderson: differences of the residuals G(x) − x and of the steps G(x)
+        dG: list[np.ndarray] = []
+        last: tuple[np.ndarray, np.ndarray] | None = None  # (residual, step) of the previous iteration
         for it in range(1, iterations + 1):
             # the first global step also holds the first-iteration vertices; they are released after it
-            free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
+            first = it == 1 and len(self.first_fixed) > 0
+            free, fx, lu, Lfk = self._system(first)
             b = self.rhs(R)
             X[fx] = target[fx]
             rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
             # the first system's conjugate gradients start from the current positions (fewer iterations)
-            X[free] = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
-            R = local(X)  # local step of the next iteration, also measures this one's energy
-            energies.append(self.energy(X, R))
+            G = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
+            mixed = False
+            if window > 0 and not first and energies:
+                g = G.ravel()
+                f = g - X[free].ravel()
+                if last is not None:
+                    dF.append(f - last[0])
+                    dG.append(g - last[1])
+                    del dF[:-window], dG[:-window]
+                last = (f, g)
+                if dF:
+                    Fm = np.stack(dF, axis=1)
+                    gamma = np.linalg.lstsq(Fm.T @ Fm, Fm.T @ f, rcond=1e-12)[0]
+                    X[free] = (g - np.stack(dG, axis=1) @ gamma).reshape(-1, 3)
+                    Rm = local(X)
+                    Em = self.energy(X, Rm)
+                    if Em < energies[-1]:
+                        R, mixed = Rm, True
+                        energies.append(Em)
+                    else:  # no descent: the plain step, and a fresh history
+                        dF.clear()
+                        dG.clear()
+            if not mixed:
+                X[free] = G
+                R = local(X)  # local step of the next iteration, also measures this one's energy
+                energies.append(self.energy(X, R))
             if callback is not None:
                 callback(it, energies[-1])
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
