@@ -3,19 +3,24 @@
     python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare] [--phases]
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
-prints its quality measures: distance to the target and pleat height (relative to the bounding-box
-diagonal) and the unit-free ARAP energy. ``--compare`` runs every size with the three factorizations of the
-global step (SuperLU, CHOLMOD through ``cholespy``, SuperLU in the geometric nested-dissection order of
-:mod:`smocknb.geometry.ordering`) in one process, so their rows can be compared under
-the same machine load. The CPU columns (this process's CPU seconds) are the ones to read on a loaded
-machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy" is the final
-energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
-``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions
-(local step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's
-conjugate gradients (the system that also holds the pleat hints), with their iterations from zero at the
-loop's tolerance and at 1e-10. ``--stage-defaults`` runs the second table with the stage's own iterations
-and tolerance (at most 12, stopping when the energy changes by less than 1e-4: what a design run does)
-instead of ``--iterations`` with no tolerance.
+prints its quality measures: distance to the target and pleat height (relative to the bounding-box diagonal)
+and the unit-free ARAP energy, once with the stage's Anderson acceleration (``acceleration`` 5, the default)
+and once with plain local/global steps (0). ``--compare`` runs every size with the four factorizations of the
+global step (SuperLU; CHOLMOD through ``cholespy``, in its own METIS nested-dissection order — "cholespy";
+CHOLMOD called directly in the METIS order of the subdivision's coarse cells — "cholmod", what 'auto' takes;
+SuperLU in the geometric nested-dissection order of :mod:`smocknb.geometry.ordering`) in one process, so their
+rows can be compared under the same machine load. The CPU columns (this process's CPU seconds) are the ones to
+read on a loaded machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy"
+is the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
+``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions (local
+step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's conjugate
+gradients (the system that also holds the pleat hints), with their iterations from zero at the loop's
+tolerance and at 1e-10; and a table of the factorization's parts (medians of 3): METIS ordering all the
+unknowns, METIS ordering the coarse cells (the quotient graph included), CHOLMOD's symbolic and numeric
+factorization in that order, and the whole ``cholespy`` factorization (which orders by itself).
+``--stage-defaults`` runs the second table with the stage's own iterations and tolerance (at most 12, stopping
+when the energy changes by less than 1e-4: what a design run does) instead of ``--iterations`` with no
+tolerance.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import warnings
 import numpy as np
 
 import smocknb
-from smocknb.geometry.arap import ARAP, subdivide
+from smocknb.geometry.arap import ARAP, _CholmodFactor, subdivide
 from smocknb.geometry.meshops import vertex_normals
 from smocknb.stages.preview import preview_smocking
 from smocknb.whole import fabric_grid
@@ -73,7 +78,28 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     lu1.rtol = rtol
     return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} |"
 
-methods = ("superlu", "cholmod", "nd") if args.compare else ("auto",)
+methods = ("superlu", "cholespy", "cholmod", "nd") if args.compare else ("auto",)
+factor_parts: list[str] = []
+
+
+def factorization_parts(arap: ARAP, cells: np.ndarray) -> str:
+    """One table row: CPU seconds of the factorization's parts for the global step of ``arap``."""
+    from smocknb.geometry.ordering import CholmodFactor, group_order, metis_order
+
+    free = arap._system(False)[0]
+    A = arap.L[free][:, free].tocsr()
+    g = cells[free]
+    perm = group_order(A, g)
+
+    def med(f) -> float:
+        return _ms(f, 3) / 1e3
+
+    F = CholmodFactor(A, perm)
+    F_all = CholmodFactor(A, metis_order(A))
+    return (f"| {arap.m} | {len(free)} | {med(lambda: metis_order(A)):.3f} | {F_all.L_nnz:,} | "
+            f"{med(lambda: group_order(A, g)):.3f} | {F.L_nnz:,} | {med(lambda: CholmodFactor(A, perm)):.3f} | "
+            f"{med(lambda: _CholmodFactor(A)):.3f} |")
+
 
 
 def optimized(target: int) -> smocknb.Pipeline:
@@ -97,20 +123,22 @@ for target in (int(s) for s in args.sizes.split(",")):
         X0 = fg.positions(Yc[p.cut.tangram.vertex_line])
         pt = p.cut.tangram
         N0 = fg.positions(vertex_normals(Yc, pt.closed_triangles)[pt.vertex_line])
-        T, rest, X, N = subdivide(fg.triangles, rest0, X0, N0, levels=2)[:4]
+        T, rest, X, N, _lab, cells = subdivide(fg.triangles, rest0, X0, N0, levels=2, cells=True)
         nf = N[T].sum(axis=1)
         nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
         # the stage holds one pleat-side hint per pleat face in the first iteration and turns collapsed
         # triangles about the target's normals: do the same here
         hints = np.arange(fg.n_underlay, fg.n, 9)
-        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf)
-        arap.factor_method = method
+        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf,
+                    groups=None if method == "cholespy" else cells)
+        arap.factor_method = "cholmod" if method == "cholespy" else method
         t1, c1 = time.perf_counter(), time.process_time()
         arap._system(False)
         t2, c2 = time.perf_counter(), time.process_time()
-        V, rep = arap.solve(X, iterations=args.iterations, tol=0)
+        V, rep = arap.solve(X, iterations=args.iterations, tol=0, accelerate=5)  # accelerated as the stage
         t3, c3 = time.perf_counter(), time.process_time()
-        name = {"_CholmodFactor": "CHOLMOD", "PermutedFactor": "nested dissection"}.get(
+        name = {"_CholmodFactor": "CHOLMOD (cholespy)", "CholmodFactor": "CHOLMOD (coarse cells)",
+                "PermutedFactor": "nested dissection"}.get(
             type(arap._system(False)[2]).__name__, "SuperLU")
         print(f"| {len(rest)} | {len(T)} | {name} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
               f"{(t3 - t2) / rep.iterations:.3f} | {rep.iterations} | {t3 - t0:.2f} | {c1 - c0:.2f} | {c2 - c1:.2f} | "
@@ -118,29 +146,43 @@ for target in (int(s) for s in args.sizes.split(",")):
               f"{rep.energies[-1] / arap.energy_scale():.4e} |", flush=True)
         if args.phases and arap.flat:
             phases.append(iteration_phases(arap, V).replace("|", f"| {name} |", 1))
+            if method in ("auto", "cholmod"):
+                factor_parts.append(factorization_parts(arap, cells))
 
 if phases:
     print("\n| factorization | vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
           "first iteration's CG CPU ms | its CG iterations from zero (tolerance) | the same at 1e-10 |")
     print("|---|---|---|---|---|---|---|---|---|")
     print("\n".join(phases), flush=True)
+if factor_parts:
+    print("\n| vertices | unknowns | METIS order of all unknowns CPU s | its L entries | METIS order of the coarse "
+          "cells CPU s | its L entries | CHOLMOD symbolic + numeric in that order CPU s | cholespy (its own order) "
+          "CPU s |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(factor_parts), flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
-print("\n| vertices | factorization | stage (s) | stage CPU (s) | iterations | distance mean | distance max | "
-      "pleat height mean | ARAP energy |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("\n| vertices | factorization | acceleration | stage (s) | stage CPU (s) | iterations | distance mean | "
+      "distance max | pleat height mean | ARAP energy |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for target in (int(s) for s in args.sizes.split(",")):
     p = optimized(target)
     if not args.stage_defaults:
         p.set_params(preview__iterations=args.iterations, preview__tolerance=0.0)
     inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
+    default_acc = p.params("preview").acceleration
     for method in methods:
-        ARAP.factor_method = method
-        t0, c0 = time.perf_counter(), time.process_time()
-        res = preview_smocking(inputs, p.params("preview"))
-        t1, c1 = time.perf_counter(), time.process_time()
-        m = res.metrics
-        print(f"| {m['vertices']} | {method} | {t1 - t0:.2f} | {c1 - c0:.2f} | {m['iterations']} | "
-              f"{m['distance_mean']:.4e} | {m['distance_max']:.4e} | {m['pleat_height_mean']:.4e} | "
-              f"{m['arap_energy']:.4e} |", flush=True)
+        if method == "cholespy":  # the stage always passes the coarse cells: drop them to order by cholespy
+            continue
+        for acc in (default_acc, 0):
+            ARAP.factor_method = method
+            p.set_params(preview__acceleration=acc)
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = preview_smocking(inputs, p.params("preview"))
+            t1, c1 = time.perf_counter(), time.process_time()
+            m = res.metrics
+            print(f"| {m['vertices']} | {method} | {acc} | {t1 - t0:.2f} | {c1 - c0:.2f} | {m['iterations']} | "
+                  f"{m['distance_mean']:.4e} | {m['distance_max']:.4e} | {m['pleat_height_mean']:.4e} | "
+                  f"{m['arap_energy']:.4e} |", flush=True)
+        p.set_params(preview__acceleration=default_acc)
 ARAP.factor_method = "auto"

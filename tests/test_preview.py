@@ -416,7 +416,7 @@ def test_warm_started_conjugate_gradients_reach_the_same_solution_in_fewer_itera
 
 
 def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
-    """The hinted first system is solved by CG to a relative residual of 1e-6 only (its solution starts the
+    """The hinted first system is solved by CG to a relative residual of 1e-5 only (its solution starts the
     next local step): after the iterations the result is that of the same ARAP with that system solved to
     1e-10, and the loose solve stops in fewer CG iterations."""
     P, T, hull, first, X0 = _uneven_sheet(3, 600, (1.0, 1.0), (0.2, 3, 2), 0.85, 25, 0.3)
@@ -424,7 +424,7 @@ def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
     for rtol in (None, 1e-10):
         a = ARAP(P, T, fixed=hull, first_fixed=first)
         cg = a._system(True)[2]
-        assert cg.rtol == 1e-6  # the tolerance the preview uses
+        assert cg.rtol == 1e-5  # the tolerance the preview uses
         if rtol is not None:
             cg.rtol = rtol
         X, rep = a.solve(X0, iterations=15, tol=0)

@@ -366,9 +366,9 @@ class ARAP:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
                 # its solution only starts the next local step (the hints are released after it), so a
-                # relative residual of 1e-6 is enough: from zero 5 instead of 7 iterations at 112K unknowns,
-                # the preview the same to the digits `bench/preview.py` prints (README "Measured", preview)
-                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
+                # relative residual of 1e-5 is enough: from zero 4 instead of 7 iterations at 112K unknowns,
+                # the preview the same to four digits (`bench/preview.py --phases` prints the iterations)
+                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-5)
             else:
                 solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
                                           groups=None if self.groups is None else self.groups[free])
@@ -571,8 +571,10 @@ class ARAP:
         it = 0
         local = self._flat_local if self.flat else self.rotations  # the loop needs no (t, 3, 3) rotations
         R: Any = local(X)
-        dF: list[np.ndarray] = []  # Anderson: differences of the residuals G(x) − x and of the steps G(x)
-        dG: list[np.ndarray] = []
+        # Anderson: the last ``window`` differences of the residuals G(x) − x and of the steps G(x), as rows
+        dF = np.empty((max(window, 0), 0))
+        dG = np.empty_like(dF)
+        k = slot = 0  # rows in use, the row the next pair goes to
         last: tuple[np.ndarray, np.ndarray] | None = None  # (residual, step) of the previous iteration
         for it in range(1, iterations + 1):
             # the first global step also holds the first-iteration vertices; they are released after it
@@ -587,23 +589,23 @@ class ARAP:
             if window > 0 and not first and energies:
                 g = G.ravel()
                 f = g - X[free].ravel()
-                if last is not None:
-                    dF.append(f - last[0])
-                    dG.append(g - last[1])
-                    del dF[:-window], dG[:-window]
+                if dF.shape[1] != len(f):
+                    dF, dG, k, slot = np.empty((window, len(f))), np.empty((window, len(f))), 0, 0
+                if last is not None:  # row ``slot`` takes the newest pair (their order does not matter)
+                    np.subtract(f, last[0], out=dF[slot])
+                    np.subtract(g, last[1], out=dG[slot])
+                    slot, k = (slot + 1) % window, min(k + 1, window)
                 last = (f, g)
-                if dF:
-                    Fm = np.stack(dF, axis=1)
-                    gamma = np.linalg.lstsq(Fm.T @ Fm, Fm.T @ f, rcond=1e-12)[0]
-                    X[free] = (g - np.stack(dG, axis=1) @ gamma).reshape(-1, 3)
+                if k:
+                    gamma = np.linalg.lstsq(dF[:k] @ dF[:k].T, dF[:k] @ f, rcond=1e-12)[0]
+                    X[free] = (g - gamma @ dG[:k]).reshape(-1, 3)
                     Rm = local(X)
                     Em = self.energy(X, Rm)
                     if Em < energies[-1]:
                         R, mixed = Rm, True
                         energies.append(Em)
                     else:  # no descent: the plain step, and a fresh history
-                        dF.clear()
-                        dG.clear()
+                        k = slot = 0
             if not mixed:
                 X[free] = G
                 R = local(X)  # local step of the next iteration, also measures this one's energy
