@@ -4,10 +4,10 @@
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box diagonal)
-and the unit-free ARAP energy, once with the stage's Anderson acceleration (``acceleration`` 5, the default)
-and once with plain local/global steps (0). ``--compare`` runs every size with the four factorizations of the
+and the unit-free ARAP energy, once with the stage's default plain local/global steps (``acceleration`` 0)
+and once Anderson-accelerated (5). ``--compare`` runs every size with the four factorizations of the
 global step (SuperLU; CHOLMOD through ``cholespy``, in its own METIS nested-dissection order — "cholespy";
-CHOLMOD called directly in the METIS order of the subdivision's coarse cells — "cholmod", what 'auto' takes;
+CHOLMOD called directly in the order METIS gives the coarse fabric grid — "cholmod", what 'auto' takes;
 SuperLU in the geometric nested-dissection order of :mod:`smocknb.geometry.ordering`) in one process, so their
 rows can be compared under the same machine load. The CPU columns (this process's CPU seconds) are the ones to
 read on a loaded machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy"
@@ -16,8 +16,10 @@ is the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; e
 step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's conjugate
 gradients (the system that also holds the pleat hints), with their iterations from zero at the loop's
 tolerance and at 1e-10; and a table of the factorization's parts (medians of 3): METIS ordering all the
-unknowns, METIS ordering the coarse cells (the quotient graph included), CHOLMOD's symbolic and numeric
-factorization in that order, and the whole ``cholespy`` factorization (which orders by itself).
+unknowns, METIS ordering the graph of the coarse cells (quotient graph included), the order from METIS on the
+coarse fabric grid (``subdivision_order_key``, what the stage uses), each with its factor's entries, CHOLMOD's
+symbolic and numeric factorization in the last order, and the whole ``cholespy`` factorization (which orders by
+itself).
 ``--stage-defaults`` runs the second table with the stage's own iterations and tolerance (at most 12, stopping
 when the energy changes by less than 1e-4: what a design run does) instead of ``--iterations`` with no
 tolerance.
@@ -34,6 +36,7 @@ import numpy as np
 import smocknb
 from smocknb.geometry.arap import ARAP, _CholmodFactor, subdivide
 from smocknb.geometry.meshops import vertex_normals
+from smocknb.geometry.ordering import subdivision_order_key
 from smocknb.stages.preview import preview_smocking
 from smocknb.whole import fabric_grid
 
@@ -82,23 +85,27 @@ methods = ("superlu", "cholespy", "cholmod", "nd") if args.compare else ("auto",
 factor_parts: list[str] = []
 
 
-def factorization_parts(arap: ARAP, cells: np.ndarray) -> str:
+def factorization_parts(arap: ARAP, T0: np.ndarray, n0: int, cells: np.ndarray) -> str:
     """One table row: CPU seconds of the factorization's parts for the global step of ``arap``."""
-    from smocknb.geometry.ordering import CholmodFactor, group_order, metis_order
+    from smocknb.geometry.ordering import CholmodFactor, group_order, metis_order, subdivision_order_key
 
     free = arap._system(False)[0]
     A = arap.L[free][:, free].tocsr()
     g = cells[free]
-    perm = group_order(A, g)
 
     def med(f) -> float:
         return _ms(f, 3) / 1e3
 
+    def key_order() -> np.ndarray:
+        return np.argsort(subdivision_order_key(T0, n0, cells)[free], kind="stable")
+
+    perm = key_order()
     F = CholmodFactor(A, perm)
     F_all = CholmodFactor(A, metis_order(A))
+    F_q = CholmodFactor(A, group_order(A, g))
     return (f"| {arap.m} | {len(free)} | {med(lambda: metis_order(A)):.3f} | {F_all.L_nnz:,} | "
-            f"{med(lambda: group_order(A, g)):.3f} | {F.L_nnz:,} | {med(lambda: CholmodFactor(A, perm)):.3f} | "
-            f"{med(lambda: _CholmodFactor(A)):.3f} |")
+            f"{med(lambda: group_order(A, g)):.3f} | {F_q.L_nnz:,} | {med(key_order):.3f} | {F.L_nnz:,} | "
+            f"{med(lambda: CholmodFactor(A, perm)):.3f} | {med(lambda: _CholmodFactor(A)):.3f} |")
 
 
 
@@ -130,12 +137,12 @@ for target in (int(s) for s in args.sizes.split(",")):
         # triangles about the target's normals: do the same here
         hints = np.arange(fg.n_underlay, fg.n, 9)
         arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf,
-                    groups=None if method == "cholespy" else cells)
+                    order_key=None if method == "cholespy" else subdivision_order_key(fg.triangles, len(rest0), cells))
         arap.factor_method = "cholmod" if method == "cholespy" else method
         t1, c1 = time.perf_counter(), time.process_time()
         arap._system(False)
         t2, c2 = time.perf_counter(), time.process_time()
-        V, rep = arap.solve(X, iterations=args.iterations, tol=0, accelerate=5)  # accelerated as the stage
+        V, rep = arap.solve(X, iterations=args.iterations, tol=0)
         t3, c3 = time.perf_counter(), time.process_time()
         name = {"_CholmodFactor": "CHOLMOD (cholespy)", "CholmodFactor": "CHOLMOD (coarse cells)",
                 "PermutedFactor": "nested dissection"}.get(
@@ -147,7 +154,7 @@ for target in (int(s) for s in args.sizes.split(",")):
         if args.phases and arap.flat:
             phases.append(iteration_phases(arap, V).replace("|", f"| {name} |", 1))
             if method in ("auto", "cholmod"):
-                factor_parts.append(factorization_parts(arap, cells))
+                factor_parts.append(factorization_parts(arap, fg.triangles, len(rest0), cells))
 
 if phases:
     print("\n| factorization | vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
@@ -156,9 +163,9 @@ if phases:
     print("\n".join(phases), flush=True)
 if factor_parts:
     print("\n| vertices | unknowns | METIS order of all unknowns CPU s | its L entries | METIS order of the coarse "
-          "cells CPU s | its L entries | CHOLMOD symbolic + numeric in that order CPU s | cholespy (its own order) "
-          "CPU s |")
-    print("|---|---|---|---|---|---|---|---|")
+          "cells CPU s | its L entries | order from the coarse grid (subdivision_order_key) CPU s | its L entries | "
+          "CHOLMOD symbolic + numeric in that order CPU s | cholespy (its own order) CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(factor_parts), flush=True)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
@@ -174,7 +181,7 @@ for target in (int(s) for s in args.sizes.split(",")):
     for method in methods:
         if method == "cholespy":  # the stage always passes the coarse cells: drop them to order by cholespy
             continue
-        for acc in (default_acc, 0):
+        for acc in (default_acc, 5):
             ARAP.factor_method = method
             p.set_params(preview__acceleration=acc)
             t0, c0 = time.perf_counter(), time.process_time()

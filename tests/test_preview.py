@@ -467,30 +467,57 @@ def test_subdivision_cells_hold_their_vertices():
     assert inside.sum() > 0 and np.all(bary > 1e-9)
 
 
-def test_grouped_factorization_gives_the_preview_of_cholmods_own_order(saddle):
-    """Ordering the global step's factorization by the subdivision's coarse cells changes its order, not
-    its solution: the preview equals that of the factor in CHOLMOD's own order (through cholespy)."""
+def test_factorization_in_the_coarse_grid_order_gives_the_preview_of_cholmods_own_order(saddle):
+    """Ordering the global step's factorization from the coarse grid (the subdivision's cells) changes its
+    order, not its solution: the preview equals that of the factor in CHOLMOD's own order (cholespy)."""
     from smocknb.geometry.arap import laplacian_factor
-    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, subdivision_order_key
 
     if not cholmod_direct_available():
         pytest.skip("CHOLMOD cannot be called directly here")
-    P, T = _sheet(9)
-    T, P, _lab, cells = subdivide(T, P, levels=2, cells=True)
+    P0, T0 = _sheet(9)
+    T, P, _lab, cells = subdivide(T0, P0, levels=2, cells=True)
+    key = subdivision_order_key(T0, len(P0), cells)
     fixed = np.flatnonzero((P[:, 0] == P[:, 0].min()) | (P[:, 0] == P[:, 0].max()))
     X0 = np.column_stack([P[:, 0] * 0.8, P[:, 1], 0.1 * np.sin(4 * P[:, 0])])
-    grouped, plain = ARAP(P, T, fixed=fixed, groups=cells), ARAP(P, T, fixed=fixed)
-    free, _fx, lu, _Lfk = grouped._system(False)
+    keyed, plain = ARAP(P, T, fixed=fixed, order_key=key), ARAP(P, T, fixed=fixed)
+    free, _fx, lu, _Lfk = keyed._system(False)
     assert isinstance(lu, CholmodFactor)
     assert not isinstance(plain._system(False)[2], CholmodFactor)
-    Xg, rg = grouped.solve(X0, iterations=6, tol=0)
+    Xg, rg = keyed.solve(X0, iterations=6, tol=0)
     Xp, rp = plain.solve(X0, iterations=6, tol=0)
     np.testing.assert_allclose(Xg, Xp, atol=1e-10)
     np.testing.assert_allclose(rg.energies, rp.energies, rtol=1e-9)
-    Lff = grouped.L[free][:, free]
-    assert isinstance(laplacian_factor(Lff, "cholmod", groups=cells[free]), CholmodFactor)
-    assert type(laplacian_factor(Lff, "superlu", groups=cells[free])).__name__ != "CholmodFactor"
+    Lff = keyed.L[free][:, free]
+    assert isinstance(laplacian_factor(Lff, "cholmod", order_key=key[free]), CholmodFactor)
+    assert type(laplacian_factor(Lff, "superlu", order_key=key[free])).__name__ != "CholmodFactor"
     assert saddle.preview.metrics["vertices"] > 0
+
+
+def test_coarse_grid_order_keeps_the_fill_of_metis_on_all_unknowns():
+    """The order from METIS on the coarse mesh (every cell at its lowest-ranked corner) is a fill-reducing
+    order of the refined mesh: its factor has at most a quarter more entries than METIS ordering all the
+    unknowns, and far fewer than the refinement's own vertex order; the key rejects cells of another mesh."""
+    from scipy.spatial import Delaunay
+
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, metis_order, subdivision_order_key
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P0 = np.random.default_rng(7).uniform(size=(400, 2)) * [2.0, 1.0]
+    T0 = Delaunay(P0).simplices
+    T, P, _lab, cells = subdivide(T0, P0, levels=2, cells=True)
+    a = ARAP(P, T, fixed=np.arange(0, len(P0), 7))
+    free = a._system(False)[0]
+    A = a.L[free][:, free].tocsr()
+    key = subdivision_order_key(T0, len(P0), cells)
+    perm = np.argsort(key[free], kind="stable")
+    assert np.array_equal(np.sort(perm), np.arange(len(free)))
+    nnz_key = CholmodFactor(A, perm).L_nnz
+    assert nnz_key <= 1.25 * CholmodFactor(A, metis_order(A)).L_nnz
+    assert nnz_key < 0.5 * CholmodFactor(A, np.arange(len(free))).L_nnz
+    with pytest.raises(ValueError, match="do not belong"):
+        subdivision_order_key(T0[:10], len(P0), cells)
 
 
 def test_anderson_acceleration_keeps_the_energy_falling_and_needs_far_fewer_iterations():
@@ -511,12 +538,12 @@ def test_anderson_acceleration_keeps_the_energy_falling_and_needs_far_fewer_iter
 
 
 def test_preview_stage_acceleration_lowers_the_energy_of_the_same_iterations(saddle):
-    """``preview__acceleration`` (default 5) against plain steps (0): the same iterations, a lower energy,
+    """``preview__acceleration`` 5 against the default plain steps (0): the same iterations, a lower energy,
     the stitched points where they were."""
-    accelerated = saddle.preview
-    assert saddle.params("preview").acceleration == 5
-    plain = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1,
-                     preview__acceleration=0).run(until="preview").preview
+    plain = saddle.preview
+    assert saddle.params("preview").acceleration == 0
+    accelerated = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1,
+                           preview__acceleration=5).run(until="preview").preview
     assert accelerated.metrics["iterations"] == plain.metrics["iterations"]
     assert accelerated.metrics["arap_energy"] < plain.metrics["arap_energy"]
     pt = saddle.cut.tangram

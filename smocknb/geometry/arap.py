@@ -27,8 +27,8 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
 
     ``cells=True`` appends (n,) int64: the coarse cell every vertex lies in — its own id for the n0 vertices
     of ``T``, ``n0 + e`` for coarse edge ``e`` (in the order of the first level's midpoints), ``n0 + e0 + f``
-    inside coarse triangle ``f``. These groups order the factorization of the refined mesh's Laplacian
-    (:func:`smocknb.geometry.ordering.group_order`)."""
+    inside coarse triangle ``f``. They order the factorization of the refined mesh's Laplacian
+    (:func:`smocknb.geometry.ordering.subdivision_order_key`)."""
     T = np.asarray(T, dtype=np.int64)
     F = [np.asarray(f, dtype=np.float64) for f in fields]
     lab = None if labels is None else np.asarray(labels)
@@ -153,7 +153,7 @@ class _CholmodFactor:
 
 
 def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None,
-                     groups: np.ndarray | None = None) -> Any:
+                     order_key: np.ndarray | None = None) -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
     ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``, in METIS' nested-dissection order),
@@ -165,11 +165,11 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
     as fast as SuperLU's COLAMD order, but its solves cost about three times CHOLMOD's, so CHOLMOD stays first
     (``python bench/preview.py --sizes 100000 --compare --phases``).
 
-    ``groups`` (n,) int64 — for 'auto' and 'cholmod': CHOLMOD is called directly in the order that METIS
-    gives the graph of these groups of unknowns (:func:`.ordering.group_order`; the coarse cells of a
-    subdivided mesh, :func:`subdivide`) instead of ordering all the unknowns itself, which is most of
-    ``cholespy``'s factorization time on the preview's systems (``python bench/preview.py --compare``);
-    through ``cholespy`` as without groups when CHOLMOD cannot be called directly."""
+    ``order_key`` (n,) int64 — for 'auto' and 'cholmod': CHOLMOD is called directly and factorizes the
+    unknowns in the order of increasing key (ties in their own order; for a subdivided mesh
+    :func:`.ordering.subdivision_order_key`) instead of ordering them itself, which is most of
+    ``cholespy``'s factorization time on the preview's systems (``python bench/preview.py --phases``);
+    through ``cholespy`` as without a key when CHOLMOD cannot be called directly."""
     if method not in LAPLACIAN_METHODS:
         raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(LAPLACIAN_METHODS)}.")
     if method == "nd" and points is None:
@@ -184,12 +184,12 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
             return PermutedFactor(C, matrix_order(C, points))
         except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback (or its error)
             pass
-    if method in ("auto", "cholmod") and A.shape[0] > 0 and groups is not None:
-        from .ordering import CholmodFactor, cholmod_direct_available, group_order
+    if method in ("auto", "cholmod") and A.shape[0] > 0 and order_key is not None:
+        from .ordering import CholmodFactor, cholmod_direct_available
 
         if cholmod_direct_available():
             try:
-                return CholmodFactor(A, group_order(A, groups))
+                return CholmodFactor(A, np.argsort(np.asarray(order_key), kind="stable"))
             except ValueError:  # not positive definite: as cholespy's factor would report it
                 if method == "cholmod":
                     raise
@@ -265,9 +265,9 @@ class ARAP:
     P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
-    groups : (n,) int64 or None — groups of vertices that the factorization of the global step numbers
-        together (the coarse cells of a subdivided mesh: :func:`subdivide` with ``cells=True``); see
-        :func:`laplacian_factor`. Only the order of the factorization depends on them, not the result.
+    order_key : (n,) int64 or None — the factorization of the global step numbers the vertices by increasing
+        key (a subdivided mesh: :func:`.ordering.subdivision_order_key`); see :func:`laplacian_factor`. Only
+        the order of the factorization depends on it, not the result.
     normals : (t, 3) or None — a unit normal per triangle of the target (flat rest meshes only). A triangle
         that the deformation collapses to a segment or a point (covariance of rank ≤ 1: its best rotation is
         not unique) then turns the fabric's plane to the plane normal to it, as the other triangles are
@@ -278,7 +278,7 @@ class ARAP:
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
                  first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None,
-                 groups: np.ndarray | None = None) -> None:
+                 order_key: np.ndarray | None = None) -> None:
         P = np.asarray(P, dtype=np.float64)
         self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
         self.T = np.asarray(T, dtype=np.int64)
@@ -292,15 +292,15 @@ class ARAP:
             Tm = self.rep[self.T]
         m = int(self.rep.max()) + 1 if n else 0
         self.m = m
-        self.groups: np.ndarray | None = None
-        if groups is not None:  # a merged unknown takes the smallest group of its vertices
-            g = np.asarray(groups, dtype=np.int64)
+        self.order_key: np.ndarray | None = None
+        if order_key is not None:  # a merged unknown takes the smallest key of its vertices
+            g = np.asarray(order_key, dtype=np.int64)
             if len(self.rep) and self.m < n:
-                self.groups = np.full(m, int(g.max()) + 1, dtype=np.int64)
-                np.minimum.at(self.groups, self.rep, g)
+                self.order_key = np.full(m, int(g.max()) + 1, dtype=np.int64)
+                np.minimum.at(self.order_key, self.rep, g)
             else:
-                self.groups = np.empty(m, dtype=np.int64)
-                self.groups[self.rep] = g
+                self.order_key = np.empty(m, dtype=np.int64)
+                self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         self.E0 = _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
@@ -371,7 +371,7 @@ class ARAP:
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-5)
             else:
                 solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
-                                          groups=None if self.groups is None else self.groups[free])
+                                          order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 

@@ -288,11 +288,11 @@ def factor_fill(A: sp.spmatrix, perm: np.ndarray | None = None) -> int:
 
 # --- CHOLMOD in a given order -------------------------------------------------------------------------
 #
-# ``cholespy`` always lets CHOLMOD order with its METIS nested dissection (``CHOLMOD_NESDIS``): on the
-# preview's 112K-unknown fabric Laplacian that ordering is about 0.9 of the factorization's 1.2 CPU s, the
-# numeric factorization itself about 0.3 (``python bench/preview.py --sizes 100000 --compare``). The wheel
-# exports CHOLMOD's C functions, so this module calls them directly (``ctypes``) with an order of its own:
-# METIS on a graph of groups of unknowns (the coarse cells of a subdivided mesh), expanded to the unknowns.
+# ``cholespy`` always lets CHOLMOD order by itself (METIS nested dissection): on the preview's 112K-unknown
+# fabric Laplacian that takes most of its 1.2 CPU s, the symbolic and numeric factorization in a given
+# order about 0.3 (``python bench/preview.py --sizes 100000 --phases``: METIS alone on all the unknowns
+# 0.8). The wheel exports CHOLMOD's C functions, so this module calls them directly (``ctypes``) with an
+# order of its own: for a subdivided mesh, METIS on the coarse mesh (:func:`subdivision_order_key`).
 
 _c_int, _c_double, _c_size_t, _c_void_p = ctypes.c_int, ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p
 
@@ -422,8 +422,9 @@ def group_order(A: sp.spmatrix, groups: np.ndarray) -> np.ndarray:
 
     On a mesh refined by midpoint subdivision, the coarse cell of every vertex (its coarse vertex, edge or
     triangle: :func:`smocknb.geometry.arap.subdivide` with ``cells=True``) makes a graph with about 2/5 of
-    the unknowns twice subdivided: METIS orders it in a third of the time it takes on all the unknowns, and
-    the factor has about 7 % more entries (``python bench/preview.py --sizes 100000 --compare``)."""
+    the unknowns twice subdivided: METIS orders it in about a third of the time it takes on all the
+    unknowns, the factor having about 7 % more entries (``python bench/preview.py --sizes 100000 --phases``);
+    :func:`subdivision_order_key` is faster still."""
     g = np.asarray(groups, dtype=np.int64)
     m = A.shape[0]
     if g.shape != (m,):
@@ -439,6 +440,35 @@ def group_order(A: sp.spmatrix, groups: np.ndarray) -> np.ndarray:
     rank = np.empty(k, dtype=np.int64)
     rank[metis_order(Q)] = np.arange(k)
     return np.argsort(rank[g], kind="stable").astype(np.int64)
+
+
+def subdivision_order_key(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray:
+    """(n,) int64 — a sort key that orders the vertices of a mesh refined from the coarse triangles ``T0``
+    (t0, 3) over ``n0`` vertices for a Cholesky factorization, from their coarse ``cells``
+    (:func:`smocknb.geometry.arap.subdivide` with ``cells=True``).
+
+    METIS orders the coarse mesh's vertex graph (nested dissection), and every cell is numbered with its
+    lowest-ranked corner: a coarse separator separates the refined mesh too, because no coarse triangle
+    has corners on both of its sides, so only the cells whose corners all lie in the separator (its
+    vertices, the edges and triangles between them) take part in the refined separator. The fine graph is
+    never ordered: at 112K unknowns the order costs a tenth of METIS on all of them for about 10 % more
+    factor entries (``python bench/preview.py --sizes 100000 --phases``)."""
+    T0 = np.asarray(T0, dtype=np.int64)
+    c = np.asarray(cells, dtype=np.int64)
+    E = np.sort(T0[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    key = np.unique(E[:, 0] * n0 + E[:, 1])  # the edges in the order of the first level's midpoints
+    E = np.stack([key // n0, key % n0], axis=1)
+    if len(c) and c.max() >= n0 + len(E) + len(T0):
+        raise ValueError("cells do not belong to this coarse mesh (ids beyond its vertices, edges and triangles)")
+    W = sp.csc_matrix((np.ones(2 * len(E) + n0), (np.concatenate([E[:, 0], E[:, 1], np.arange(n0)]),
+                                                  np.concatenate([E[:, 1], E[:, 0], np.arange(n0)]))),
+                      shape=(n0, n0))
+    rank = np.empty(n0, dtype=np.int64)
+    rank[metis_order(W)] = np.arange(n0)
+    # within a corner's block: its triangles, then its edges, then the vertex itself
+    cell_key = np.concatenate([3 * rank + 2, 3 * np.minimum(rank[E[:, 0]], rank[E[:, 1]]) + 1,
+                               3 * rank[T0].min(axis=1)]) if len(T0) else 3 * rank + 2
+    return cell_key[c]
 
 
 class CholmodFactor:

@@ -4,10 +4,10 @@ The fabric grid (underlay and pleat faces) is refined by midpoint subdivision; e
 held at the closed position of its stitching line. To decide on which side each pleat pops out, one point
 per pleat face — its mean value coordinates taken on the open layout, applied to the closed underlay
 positions and lifted along the surface normal by ``h`` (the average target edge length) — is held in the
-first iteration only and then released. The cotangent system is factorized once (CHOLMOD, in a METIS order
-of the subdivision's coarse cells); the iterations after the first are Anderson-accelerated
-(``acceleration``), which at the same number of iterations ends at an ARAP energy about a quarter lower
-than plain local/global steps (``python bench/preview.py --sizes 100000 --stage-defaults``).
+first iteration only and then released. The cotangent system is factorized once (CHOLMOD, in an order
+from METIS on the coarse fabric grid). With ``acceleration`` > 0 the iterations after the first are
+Anderson-accelerated: at the same number of iterations the ARAP energy ends about a quarter lower, at a
+higher cost per iteration (``python bench/preview.py --sizes 100000 --stage-defaults``).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ PARAMS = (
           0, 5_000_000),
     Param("iterations", 12, "Maximum ARAP iterations.", "int", 1, 1000),
     Param("tolerance", 1e-4, "Stop when the ARAP energy changes by less than this (relative).", "float", 0.0, 1.0),
-    Param("acceleration", 5, "Anderson acceleration of the ARAP iterations: the number of past steps mixed "
+    Param("acceleration", 0, "Anderson acceleration of the ARAP iterations: the number of past steps mixed "
           "(0: plain local/global steps). Translational designs.", "int", 0, 50),
     Param("side", "front", "Side the pleats pop out to (front: along the surface normal).", "choice",
           choices=("front", "back")),
@@ -89,6 +89,14 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     order = np.lexsort((d, g))
     first = np.concatenate([[True], g[order][1:] != g[order][:-1]])
     return v[order][first]
+
+
+def _factor_order(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray | None:
+    """The order of the global step's factorization (:func:`subdivision_order_key`), or None (CHOLMOD's own
+    order through cholespy) when CHOLMOD cannot be called directly."""
+    from ..geometry.ordering import cholmod_direct_available, subdivision_order_key
+
+    return subdivision_order_key(T0, n0, cells) if cholmod_direct_available() and len(T0) else None
 
 
 def seam_merge(cut: Any) -> np.ndarray | None:
@@ -187,7 +195,7 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     nf = N[T].sum(axis=1)
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres, normals=nf, groups=cells)
+                first_fixed=centres, normals=nf, order_key=_factor_order(fg.triangles, len(rest0), cells))
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
     V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb,
