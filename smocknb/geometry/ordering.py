@@ -422,7 +422,7 @@ def group_order(A: sp.spmatrix, groups: np.ndarray) -> np.ndarray:
 
     On a mesh refined by midpoint subdivision, the coarse cell of every vertex (its coarse vertex, edge or
     triangle: :func:`smocknb.geometry.arap.subdivide` with ``cells=True``) makes a graph with about 2/5 of
-    the unknowns twice subdivided: METIS orders it in about a third of the time it takes on all the
+    the unknowns twice subdivided: METIS orders it in about two fifths of the time it takes on all the
     unknowns, the factor having about 7 % more entries (``python bench/preview.py --sizes 100000 --phases``);
     :func:`subdivision_order_key` is faster still."""
     g = np.asarray(groups, dtype=np.int64)
