@@ -6,8 +6,8 @@ per pleat face — its mean value coordinates taken on the open layout, applied 
 positions and lifted along the surface normal by ``h`` (the average target edge length) — is held in the
 first iteration only and then released. The cotangent system is factorized once (CHOLMOD, in an order
 from METIS on the coarse fabric grid). With ``acceleration`` > 0 the iterations after the first are
-Anderson-accelerated: at the same number of iterations the ARAP energy ends about a quarter lower, at a
-higher cost per iteration (``python bench/preview.py --sizes 100000 --stage-defaults``).
+Anderson-accelerated: at the same number of iterations the ARAP energy ends about 30 % lower, a different
+preview (``python bench/preview.py --sizes 100000 --stage-defaults`` prints both).
 """
 
 from __future__ import annotations
