@@ -416,7 +416,7 @@ def test_warm_started_conjugate_gradients_reach_the_same_solution_in_fewer_itera
 
 
 def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
-    """The hinted first system is solved by CG to a relative residual of 1e-6 only (its solution starts the
+    """The hinted first system is solved by CG to a relative residual of 1e-5 only (its solution starts the
     next local step): after the iterations the result is that of the same ARAP with that system solved to
     1e-10, and the loose solve stops in fewer CG iterations."""
     P, T, hull, first, X0 = _uneven_sheet(3, 600, (1.0, 1.0), (0.2, 3, 2), 0.85, 25, 0.3)
@@ -424,7 +424,7 @@ def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
     for rtol in (None, 1e-10):
         a = ARAP(P, T, fixed=hull, first_fixed=first)
         cg = a._system(True)[2]
-        assert cg.rtol == 1e-6  # the tolerance the preview uses
+        assert cg.rtol == 1e-5  # the tolerance the preview uses
         if rtol is not None:
             cg.rtol = rtol
         X, rep = a.solve(X0, iterations=15, tol=0)
@@ -433,3 +433,118 @@ def test_first_system_solved_loosely_gives_the_preview_of_the_tight_solve():
     assert itl < itt
     np.testing.assert_allclose(Xl, Xt, atol=1e-5 * np.ptp(P))
     np.testing.assert_allclose(el[-1], et[-1], rtol=1e-6)
+
+
+def test_subdivision_cells_hold_their_vertices():
+    """``subdivide(..., cells=True)``: a vertex of the coarse mesh is its own cell, a vertex inside a coarse
+    edge lies on that edge, one inside a coarse triangle strictly inside it; the mesh and the fields are
+    those of the subdivision without cells."""
+    rng = np.random.default_rng(2)
+    from scipy.spatial import Delaunay
+
+    P = rng.uniform(size=(40, 2))
+    T = Delaunay(P).simplices
+    plain = subdivide(T, P, levels=3)
+    T3, P3, _lab, cell = subdivide(T, P, levels=3, cells=True)
+    np.testing.assert_array_equal(T3, plain[0])
+    np.testing.assert_array_equal(P3, plain[1])
+    n0 = len(P)
+    E = np.unique(np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)  # the first level's edge order
+    assert cell.shape == (len(P3),) and cell.max() < n0 + len(E) + len(T)
+    np.testing.assert_array_equal(cell[:n0], np.arange(n0))
+    on_edge = (cell >= n0) & (cell < n0 + len(E))
+    a, b = P[E[cell[on_edge] - n0, 0]], P[E[cell[on_edge] - n0, 1]]
+    x = P3[on_edge]
+    s = np.einsum("ij,ij->i", x - a, b - a) / np.einsum("ij,ij->i", b - a, b - a)
+    np.testing.assert_allclose(a + s[:, None] * (b - a), x, atol=1e-12)
+    assert np.all((s > 1e-9) & (s < 1 - 1e-9))
+    inside = cell >= n0 + len(E)
+    f = cell[inside] - n0 - len(E)
+    C = P[T[f]]  # (q, 3, 2) corners of the coarse triangle
+    M = np.stack([C[:, 1] - C[:, 0], C[:, 2] - C[:, 0]], axis=2)
+    uv = np.linalg.solve(M, (P3[inside] - C[:, 0])[:, :, None])[:, :, 0]
+    bary = np.column_stack([1 - uv.sum(axis=1), uv])
+    assert inside.sum() > 0 and np.all(bary > 1e-9)
+
+
+def test_factorization_in_the_coarse_grid_order_gives_the_preview_of_cholmods_own_order(saddle):
+    """Ordering the global step's factorization from the coarse grid (the subdivision's cells) changes its
+    order, not its solution: the preview equals that of the factor in CHOLMOD's own order (cholespy)."""
+    from smocknb.geometry.arap import laplacian_factor
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, subdivision_order_key
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P0, T0 = _sheet(9)
+    T, P, _lab, cells = subdivide(T0, P0, levels=2, cells=True)
+    key = subdivision_order_key(T0, len(P0), cells)
+    fixed = np.flatnonzero((P[:, 0] == P[:, 0].min()) | (P[:, 0] == P[:, 0].max()))
+    X0 = np.column_stack([P[:, 0] * 0.8, P[:, 1], 0.1 * np.sin(4 * P[:, 0])])
+    keyed, plain = ARAP(P, T, fixed=fixed, order_key=key), ARAP(P, T, fixed=fixed)
+    free, _fx, lu, _Lfk = keyed._system(False)
+    assert isinstance(lu, CholmodFactor)
+    assert not isinstance(plain._system(False)[2], CholmodFactor)
+    Xg, rg = keyed.solve(X0, iterations=6, tol=0)
+    Xp, rp = plain.solve(X0, iterations=6, tol=0)
+    np.testing.assert_allclose(Xg, Xp, atol=1e-10)
+    np.testing.assert_allclose(rg.energies, rp.energies, rtol=1e-9)
+    Lff = keyed.L[free][:, free]
+    assert isinstance(laplacian_factor(Lff, "cholmod", order_key=key[free]), CholmodFactor)
+    assert type(laplacian_factor(Lff, "superlu", order_key=key[free])).__name__ != "CholmodFactor"
+    assert saddle.preview.metrics["vertices"] > 0
+
+
+def test_coarse_grid_order_keeps_the_fill_of_metis_on_all_unknowns():
+    """The order from METIS on the coarse mesh (every cell at its lowest-ranked corner) is a fill-reducing
+    order of the refined mesh: its factor has at most a quarter more entries than METIS ordering all the
+    unknowns, and far fewer than the refinement's own vertex order; the key rejects cells of another mesh."""
+    from scipy.spatial import Delaunay
+
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, metis_order, subdivision_order_key
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P0 = np.random.default_rng(7).uniform(size=(400, 2)) * [2.0, 1.0]
+    T0 = Delaunay(P0).simplices
+    T, P, _lab, cells = subdivide(T0, P0, levels=2, cells=True)
+    a = ARAP(P, T, fixed=np.arange(0, len(P0), 7))
+    free = a._system(False)[0]
+    A = a.L[free][:, free].tocsr()
+    key = subdivision_order_key(T0, len(P0), cells)
+    perm = np.argsort(key[free], kind="stable")
+    assert np.array_equal(np.sort(perm), np.arange(len(free)))
+    nnz_key = CholmodFactor(A, perm).L_nnz
+    assert nnz_key <= 1.25 * CholmodFactor(A, metis_order(A)).L_nnz
+    assert nnz_key < 0.5 * CholmodFactor(A, np.arange(len(free))).L_nnz
+    with pytest.raises(ValueError, match="do not belong"):
+        subdivision_order_key(T0[:10], len(P0), cells)
+
+
+def test_anderson_acceleration_keeps_the_energy_falling_and_needs_far_fewer_iterations():
+    """Accelerated iterations: the energy falls at every iteration after the first (a mixed point without
+    descent is replaced by the plain step), ends lower than plain steps after as many iterations, and 120 of
+    them end below the energy of 1,000 plain steps (plain local/global steps still creep down there)."""
+    P, T, hull, first, X0 = _uneven_sheet(3, 500, (3.0, 1.0), (0.3, 2, 3), 0.8, 10, 0.5)
+    a = ARAP(P, T, fixed=hull, first_fixed=first)
+    _Xp, plain = a.solve(X0, iterations=15, tol=0)
+    _Xa, acc = a.solve(X0, iterations=15, tol=0, accelerate=5)
+    e = np.array(acc.energies)
+    assert len(e) == 15 and np.all(np.diff(e) < 0)
+    assert e[0] == pytest.approx(plain.energies[0], rel=1e-12)  # the first (hinted) iteration is not mixed
+    assert e[-1] < 0.9 * plain.energies[-1]
+    _X, ref = a.solve(X0, iterations=1000, tol=0)
+    _X, long = a.solve(X0, iterations=120, tol=0, accelerate=5)
+    assert long.energies[-1] < ref.energies[-1]
+
+
+def test_preview_stage_acceleration_lowers_the_energy_of_the_same_iterations(saddle):
+    """``preview__acceleration`` 5 against the default plain steps (0): the same iterations, a lower energy,
+    the stitched points where they were."""
+    plain = saddle.preview
+    assert saddle.params("preview").acceleration == 0
+    accelerated = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=120, preview__subdivisions=1,
+                           preview__acceleration=5).run(until="preview").preview
+    assert accelerated.metrics["iterations"] == plain.metrics["iterations"]
+    assert accelerated.metrics["arap_energy"] < plain.metrics["arap_energy"]
+    pt = saddle.cut.tangram
+    np.testing.assert_allclose(accelerated.V[: len(pt.X_open)], plain.V[: len(pt.X_open)], atol=1e-12)

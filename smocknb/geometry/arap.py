@@ -20,26 +20,51 @@ from .lsq import cholmod_available, spd_factor
 from .threads import serial_blas
 
 
-def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1):
+def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = None, levels: int = 1,
+              cells: bool = False):
     """Midpoint subdivision, ``levels`` times. Returns (T, fields..., labels): per-vertex arrays get the
-    midpoints of their edges, per-face ``labels`` are inherited by the four children."""
+    midpoints of their edges, per-face ``labels`` are inherited by the four children.
+
+    ``cells=True`` appends (n,) int64: the coarse cell every vertex lies in — its own id for the n0 vertices
+    of ``T``, ``n0 + e`` for coarse edge ``e`` (in the order of the first level's midpoints), ``n0 + e0 + f``
+    inside coarse triangle ``f``. They order the factorization of the refined mesh's Laplacian
+    (:func:`smocknb.geometry.ordering.subdivision_order_key`)."""
     T = np.asarray(T, dtype=np.int64)
     F = [np.asarray(f, dtype=np.float64) for f in fields]
     lab = None if labels is None else np.asarray(labels)
-    for _ in range(levels):
+    n0 = len(F[0]) if F else (int(T.max()) + 1 if T.size else 0)
+    t0 = len(T)
+    cell = np.arange(n0, dtype=np.int64) if cells else None
+    e0 = 0
+    for level in range(levels):
         n = len(F[0]) if F else int(T.max()) + 1
         E = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
+        if cell is not None:
+            key, first, inv = np.unique(E[:, 0] * n + E[:, 1], return_index=True, return_inverse=True)
+        else:
+            key, inv = np.unique(E[:, 0] * n + E[:, 1], return_inverse=True)  # one integer per edge: fast unique
         uk = np.stack([key // n, key % n], axis=1)
+        if cell is not None:
+            if level == 0:
+                e0 = len(key)
+                cell = np.concatenate([cell, n0 + np.arange(e0)])
+            else:
+                # the midpoint of (a, b) lies in the cell of both ends, in the edge of a coarse vertex and a
+                # point of that edge, and otherwise inside the coarse triangle of any face holding the edge
+                # (child k·t + f of face f: the coarse triangle of face i is i mod t0)
+                ca, cb = cell[uk[:, 0]], cell[uk[:, 1]]
+                mid = np.where(ca == cb, ca, np.where(np.minimum(ca, cb) < n0, np.maximum(ca, cb),
+                                                      n0 + e0 + (first // 3) % t0))
+                cell = np.concatenate([cell, mid])
         inv = inv.reshape(-1, 3) + n
         F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
-        ab, bc, ca = inv[:, 0], inv[:, 1], inv[:, 2]
-        T = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1), np.stack([ca, bc, c], 1),
-                            np.stack([ab, bc, ca], 1)])
+        ab, bc, ca_ = inv[:, 0], inv[:, 1], inv[:, 2]
+        T = np.concatenate([np.stack([a, ab, ca_], 1), np.stack([ab, b, bc], 1), np.stack([ca_, bc, c], 1),
+                            np.stack([ab, bc, ca_], 1)])
         if lab is not None:
             lab = np.tile(lab, 4)
-    return (T, *F, lab)
+    return (T, *F, lab) if cell is None else (T, *F, lab, cell)
 
 
 def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -127,7 +152,8 @@ class _CholmodFactor:
         return X
 
 
-def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None) -> Any:
+def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | None = None,
+                     order_key: np.ndarray | None = None) -> Any:
     """Factor of an SPD (cotangent Laplacian) matrix with ``solve(B)``.
 
     ``method``: 'cholmod' (CHOLMOD's Cholesky through ``cholespy``, in METIS' nested-dissection order),
@@ -137,7 +163,13 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
     its pivoting fallback and its error for a singular matrix — when CHOLMOD finds the matrix not positive
     definite). On the preview's 117K-vertex system 'nd' factorizes a little slower than CHOLMOD and twice
     as fast as SuperLU's COLAMD order, but its solves cost about three times CHOLMOD's, so CHOLMOD stays first
-    (``python bench/preview.py --sizes 100000 --compare --phases``)."""
+    (``python bench/preview.py --sizes 100000 --compare --phases``).
+
+    ``order_key`` (n,) int64 — for 'auto' and 'cholmod': CHOLMOD is called directly and factorizes the
+    unknowns in the order of increasing key (ties in their own order; for a subdivided mesh
+    :func:`.ordering.subdivision_order_key`) instead of ordering them itself, which is most of
+    ``cholespy``'s factorization time on the preview's systems (``python bench/preview.py --phases``);
+    through ``cholespy`` as without a key when CHOLMOD cannot be called directly."""
     if method not in LAPLACIAN_METHODS:
         raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(LAPLACIAN_METHODS)}.")
     if method == "nd" and points is None:
@@ -152,6 +184,18 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
             return PermutedFactor(C, matrix_order(C, points))
         except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback (or its error)
             pass
+    if method in ("auto", "cholmod") and A.shape[0] > 0 and order_key is not None:
+        from .ordering import CholmodFactor, cholmod_direct_available
+
+        if cholmod_direct_available():
+            try:
+                return CholmodFactor(A, np.argsort(np.asarray(order_key), kind="stable"))
+            except ValueError:  # not positive definite: as cholespy's factor would report it
+                if method == "cholmod":
+                    raise
+                return spd_factor(sp.csc_matrix(A), ordering="COLAMD")
+            except RuntimeError:
+                pass
     if method in ("auto", "cholmod") and A.shape[0] > 0:
         try:
             return _CholmodFactor(A)
@@ -221,6 +265,9 @@ class ARAP:
     P : (n, 2|3) rest positions; T : (t, 3) triangles; fixed : (k,) vertex ids held in place;
     merge : (m, 2) vertex pairs that are one point (seams); first_fixed : (q,) extra vertices held only in
         the first iteration (the pleat direction hints of Sec. 6).
+    order_key : (n,) int64 or None — the factorization of the global step numbers the vertices by increasing
+        key (a subdivided mesh: :func:`.ordering.subdivision_order_key`); see :func:`laplacian_factor`. Only
+        the order of the factorization depends on it, not the result.
     normals : (t, 3) or None — a unit normal per triangle of the target (flat rest meshes only). A triangle
         that the deformation collapses to a segment or a point (covariance of rank ≤ 1: its best rotation is
         not unique) then turns the fabric's plane to the plane normal to it, as the other triangles are
@@ -230,7 +277,8 @@ class ARAP:
     factor_method = "auto"  # see :func:`laplacian_factor`
 
     def __init__(self, P: np.ndarray, T: np.ndarray, fixed: np.ndarray, merge: np.ndarray | None = None,
-                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None) -> None:
+                 first_fixed: np.ndarray | None = None, normals: np.ndarray | None = None,
+                 order_key: np.ndarray | None = None) -> None:
         P = np.asarray(P, dtype=np.float64)
         self.P = np.pad(P, ((0, 0), (0, 3 - P.shape[1]))) if P.shape[1] < 3 else P
         self.T = np.asarray(T, dtype=np.int64)
@@ -244,6 +292,15 @@ class ARAP:
             Tm = self.rep[self.T]
         m = int(self.rep.max()) + 1 if n else 0
         self.m = m
+        self.order_key: np.ndarray | None = None
+        if order_key is not None:  # a merged unknown takes the smallest key of its vertices
+            g = np.asarray(order_key, dtype=np.int64)
+            if len(self.rep) and self.m < n:
+                self.order_key = np.full(m, int(g.max()) + 1, dtype=np.int64)
+                np.minimum.at(self.order_key, self.rep, g)
+            else:
+                self.order_key = np.empty(m, dtype=np.int64)
+                self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         self.E0 = _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
@@ -309,11 +366,12 @@ class ARAP:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
                 # its solution only starts the next local step (the hints are released after it), so a
-                # relative residual of 1e-6 is enough: from zero 5 instead of 7 iterations at 112K unknowns,
-                # the preview the same to the digits `bench/preview.py` prints (README "Measured", preview)
-                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-6)
+                # relative residual of 1e-5 is enough: from zero 4 instead of 7 iterations at 112K unknowns,
+                # the preview the same to four digits (`bench/preview.py --phases` prints the iterations)
+                solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-5)
             else:
-                solver = laplacian_factor(Lff, self.factor_method, self._points()[free])
+                solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
+                                          order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
@@ -490,33 +548,68 @@ class ARAP:
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
 
     def solve(self, X0: np.ndarray, iterations: int = 10, tol: float = 1e-6,
-              callback: Any = None) -> tuple[np.ndarray, ARAPReport]:
+              callback: Any = None, accelerate: int = 0) -> tuple[np.ndarray, ARAPReport]:
         """Iterate local/global steps from ``X0`` (n, 3); fixed (and first-iteration) vertices keep their
-        ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration."""
+        ``X0`` positions. Returns the deformed (n, 3) positions and the energy per iteration.
+
+        ``accelerate`` > 0: Anderson acceleration of the local/global map from the second iteration on (the
+        first-iteration vertices released), mixing the last ``accelerate`` steps; a mixed point is kept only
+        if its energy is below the previous iterate's, otherwise the plain step is taken and the history
+        cleared, so the energy still falls at every iteration (Peng et al. 2018, "Anderson acceleration for
+        geometry optimization and physics simulation")."""
         X0 = np.asarray(X0, dtype=np.float64)
         X = np.zeros((self.m, 3))
         np.add.at(X, self.rep, X0)
         X /= np.bincount(self.rep, minlength=self.m)[:, None]
         with serial_blas():
-            return self._iterate(X, iterations, tol, callback)
+            return self._iterate(X, iterations, tol, callback, int(accelerate))
 
     def _iterate(self, X: np.ndarray, iterations: int, tol: float,
-                 callback: Any) -> tuple[np.ndarray, ARAPReport]:
+                 callback: Any, window: int = 0) -> tuple[np.ndarray, ARAPReport]:
         target = X.copy()
         energies: list[float] = []
         it = 0
         local = self._flat_local if self.flat else self.rotations  # the loop needs no (t, 3, 3) rotations
         R: Any = local(X)
+        # Anderson: the last ``window`` differences of the residuals G(x) − x and of the steps G(x), as rows
+        dF = np.empty((max(window, 0), 0))
+        dG = np.empty_like(dF)
+        k = slot = 0  # rows in use, the row the next pair goes to
+        last: tuple[np.ndarray, np.ndarray] | None = None  # (residual, step) of the previous iteration
         for it in range(1, iterations + 1):
             # the first global step also holds the first-iteration vertices; they are released after it
-            free, fx, lu, Lfk = self._system(it == 1 and len(self.first_fixed) > 0)
+            first = it == 1 and len(self.first_fixed) > 0
+            free, fx, lu, Lfk = self._system(first)
             b = self.rhs(R)
             X[fx] = target[fx]
             rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
             # the first system's conjugate gradients start from the current positions (fewer iterations)
-            X[free] = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
-            R = local(X)  # local step of the next iteration, also measures this one's energy
-            energies.append(self.energy(X, R))
+            G = lu.solve(rhs, X[free]) if isinstance(lu, _PreconditionedSolve) else lu.solve(rhs)
+            mixed = False
+            if window > 0 and not first and energies:
+                g = G.ravel()
+                f = g - X[free].ravel()
+                if dF.shape[1] != len(f):
+                    dF, dG, k, slot = np.empty((window, len(f))), np.empty((window, len(f))), 0, 0
+                if last is not None:  # row ``slot`` takes the newest pair (their order does not matter)
+                    np.subtract(f, last[0], out=dF[slot])
+                    np.subtract(g, last[1], out=dG[slot])
+                    slot, k = (slot + 1) % window, min(k + 1, window)
+                last = (f, g)
+                if k:
+                    gamma = np.linalg.lstsq(dF[:k] @ dF[:k].T, dF[:k] @ f, rcond=1e-12)[0]
+                    X[free] = (g - gamma @ dG[:k]).reshape(-1, 3)
+                    Rm = local(X)
+                    Em = self.energy(X, Rm)
+                    if Em < energies[-1]:
+                        R, mixed = Rm, True
+                        energies.append(Em)
+                    else:  # no descent: the plain step, and a fresh history
+                        k = slot = 0
+            if not mixed:
+                X[free] = G
+                R = local(X)  # local step of the next iteration, also measures this one's energy
+                energies.append(self.energy(X, R))
             if callback is not None:
                 callback(it, energies[-1])
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):

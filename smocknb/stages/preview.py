@@ -4,7 +4,10 @@ The fabric grid (underlay and pleat faces) is refined by midpoint subdivision; e
 held at the closed position of its stitching line. To decide on which side each pleat pops out, one point
 per pleat face — its mean value coordinates taken on the open layout, applied to the closed underlay
 positions and lifted along the surface normal by ``h`` (the average target edge length) — is held in the
-first iteration only and then released. The cotangent system is factorized once per constraint set.
+first iteration only and then released. The cotangent system is factorized once (CHOLMOD, in an order
+from METIS on the coarse fabric grid). With ``acceleration`` > 0 the iterations after the first are
+Anderson-accelerated: at the same number of iterations the ARAP energy ends about 30 % lower, a different
+preview (``python bench/preview.py --sizes 100000 --stage-defaults`` prints both).
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ PARAMS = (
           0, 5_000_000),
     Param("iterations", 12, "Maximum ARAP iterations.", "int", 1, 1000),
     Param("tolerance", 1e-4, "Stop when the ARAP energy changes by less than this (relative).", "float", 0.0, 1.0),
+    Param("acceleration", 0, "Anderson acceleration of the ARAP iterations: the number of past steps mixed "
+          "(0: plain local/global steps). Translational designs.", "int", 0, 50),
     Param("side", "front", "Side the pleats pop out to (front: along the surface normal).", "choice",
           choices=("front", "back")),
     Param("height", 1.0, "Pleat hint height, in average target edge lengths (Sec. 6: h).", "float", 0.0, 10.0),
@@ -84,6 +89,14 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     order = np.lexsort((d, g))
     first = np.concatenate([[True], g[order][1:] != g[order][:-1]])
     return v[order][first]
+
+
+def _factor_order(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray | None:
+    """The order of the global step's factorization (:func:`subdivision_order_key`), or None (CHOLMOD's own
+    order through cholespy) when CHOLMOD cannot be called directly."""
+    from ..geometry.ordering import cholmod_direct_available, subdivision_order_key
+
+    return subdivision_order_key(T0, n0, cells) if cholmod_direct_available() and len(T0) else None
 
 
 def seam_merge(cut: Any) -> np.ndarray | None:
@@ -169,7 +182,8 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
         while est < params.target_vertices and levels < 8:
             levels += 1
             est = est * 4 - int(0.5 * est)  # a grid gains about 3 vertices per vertex per level
-    T, rest, X, N, label = subdivide(fg.triangles, rest0, X0, N0, labels=fg.tri_pleat, levels=levels)
+    T, rest, X, N, label, cells = subdivide(fg.triangles, rest0, X0, N0, labels=fg.tri_pleat, levels=levels,
+                                            cells=True)
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     h = params.height * float(np.mean(op.targets))
     sign = 1.0 if params.side == "front" else -1.0
@@ -181,10 +195,11 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     nf = N[T].sum(axis=1)
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres, normals=nf)
+                first_fixed=centres, normals=nf, order_key=_factor_order(fg.triangles, len(rest0), cells))
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
-    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb)
+    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb,
+                        accelerate=params.acceleration)
     t_end = time.perf_counter()
     # metrics
     mesh = fld.mesh
