@@ -509,7 +509,8 @@ def coupled_curl_free_fields(
     """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
 
     Each iteration minimises ``λ_s E_smooth + λ_c E_closeness`` for both fields (one complex Hermitian
-    factorization serves U and V), makes the pair orthonormal face by face (the orthogonality term, taken
+    system: the orthonormal pair's targets are ``U_k`` and ``i U_k``, so V's minimiser is ``i`` times U's and
+    one right-hand side is solved), makes the pair orthonormal face by face (the orthogonality term, taken
     as a projection), and projects onto curl-free fields by integration (the Poisson system is factorized
     once for all iterations). The smoothing system's ordering is computed once (:class:`ShiftedFactors`);
     each iteration only refactors its values numerically. A round whose ``λ_s / λ_c`` is at most ``cg_ratio``
@@ -536,8 +537,9 @@ def coupled_curl_free_fields(
     cg: DiagonalCG | None = None
     X: np.ndarray | None = None
     for k in range(iterations):
-        Uk, Vk = orthogonalize(U, V)
-        rhs = np.ascontiguousarray(lambda_c * (fr.area[:, None] * np.stack([Uk, Vk], axis=1)))
+        Uk, _ = orthogonalize(U, V)
+        # the pair is (Uk, i Uk) and the system is complex-linear, so V's solution is i times U's: one column
+        rhs = np.ascontiguousarray((lambda_c * fr.area * Uk)[:, None])
         Xn = None
         if X is not None and lambda_s <= cg_ratio * lambda_c:
             if cg is None:
@@ -549,7 +551,7 @@ def coupled_curl_free_fields(
             Xn = factors.factor(lambda_s, lambda_c).solve(rhs)
             count["factorizations"] += 1
         X = Xn
-        Un, Vn = orthogonalize(X[:, 0], X[:, 1])
+        Un, Vn = orthogonalize(X[:, 0], 1j * X[:, 0])
         uv = poisson(np.stack([Un, Vn], axis=1))
         Up, Vp = gf.gradient(uv[:, 0]), gf.gradient(uv[:, 1])
         curl = float(np.sqrt(w @ (np.abs(Un - Up) ** 2 + np.abs(Vn - Vp) ** 2)))
