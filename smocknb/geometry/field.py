@@ -58,42 +58,58 @@ class FaceFrames:
         return g[:m] + 1j * g[m:]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays (np.cross's axis handling costs more than the arithmetic)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _row_norm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("ij,ij->i", a, a))
+
+
 def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     m, n = len(F), len(V)
     p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    cr = np.cross(p1 - p0, p2 - p0)
-    dbl = np.linalg.norm(cr, axis=1)
+    d01 = p1 - p0
+    cr = _cross(d01, p2 - p0)
+    dbl = _row_norm(cr)
     nrm = cr / dbl[:, None]
-    e1 = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1)[:, None]
-    e2 = np.cross(nrm, e1)
+    e1 = d01 / _row_norm(d01)[:, None]
+    e2 = _cross(nrm, e1)
     area = 0.5 * dbl
-    # gradient: ∇u = Σ_i u_i (n × e_i) / (2A), e_i the edge opposite vertex i (counter-clockwise)
-    rows, cols, vals = [], [], []
-    for i in range(3):
-        a, b = (i + 1) % 3, (i + 2) % 3
-        ei = V[F[:, b]] - V[F[:, a]]
-        gi = np.cross(nrm, ei) / dbl[:, None]
-        gx = np.einsum("ij,ij->i", gi, e1)
-        gy = np.einsum("ij,ij->i", gi, e2)
-        rows += [np.arange(m), m + np.arange(m)]
-        cols += [F[:, i], F[:, i]]
-        vals += [gx, gy]
-    G = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * m, n)).tocsr()
+    # gradient: ∇u = Σ_i u_i (n × e_i) / (2A), e_i the edge opposite vertex i (counter-clockwise); in the
+    # frame, (n × e)·e1 = −e·e2 and (n × e)·e2 = e·e1 (e1, e2, n right-handed)
+    gx = np.empty((m, 3))
+    gy = np.empty((m, 3))
+    for i, (a, b) in enumerate(((p1, p2), (p2, p0), (p0, p1))):
+        ei = b - a
+        gx[:, i] = -np.einsum("ij,ij->i", ei, e2) / dbl
+        gy[:, i] = np.einsum("ij,ij->i", ei, e1) / dbl
+    # CSR directly: three entries per row (x rows of all faces, then y rows), columns sorted within a row
+    order = np.argsort(F, axis=1, kind="stable")
+    cols = np.take_along_axis(F, order, axis=1)
+    data = np.concatenate([np.take_along_axis(gx, order, axis=1), np.take_along_axis(gy, order, axis=1)]).ravel()
+    G = sp.csr_matrix((data, np.concatenate([cols, cols]).ravel(), np.arange(0, 6 * m + 1, 3)), shape=(2 * m, n))
     # interior edges and their directions in both frames
     f, g, ev, _ = interior_edges(F)
-    E = V[ev[:, 1]] - V[ev[:, 0]]
-    E = E / np.linalg.norm(E, axis=1)[:, None]
+    a, b = V[ev[:, 0]], V[ev[:, 1]]
+    E = b - a
+    length = _row_norm(E)
+    E = E / length[:, None]
     ef = np.einsum("ij,ij->i", E, e1[f]) + 1j * np.einsum("ij,ij->i", E, e2[f])
     eg = np.einsum("ij,ij->i", E, e1[g]) + 1j * np.einsum("ij,ij->i", E, e2[g])
     # App. C.1.7 (after Verhoeven et al. 2022): A_e = |e| / |e_dual| · (A_f + A_g) / 2, with |e_dual| the
     # lengths from the two face centroids to the edge's midpoint
-    a, b = V[ev[:, 0]], V[ev[:, 1]]
     mid = 0.5 * (a + b)
     cen = (p0 + p1 + p2) / 3.0
-    dual = np.linalg.norm(cen[f] - mid, axis=1) + np.linalg.norm(cen[g] - mid, axis=1)
-    w_edge = np.linalg.norm(b - a, axis=1) / np.maximum(dual, 1e-300) * (area[f] + area[g]) / 2.0
+    dual = _row_norm(cen[f] - mid) + _row_norm(cen[g] - mid)
+    w_edge = length / np.maximum(dual, 1e-300) * (area[f] + area[g]) / 2.0
     return FaceFrames(e1, e2, nrm, area, G, f, g, ef, eg, w_edge)
 
 
@@ -286,19 +302,21 @@ class ShiftedFactors:
             order = lu0.perm_c
             self._first = ((float(first[0]), float(first[1])), lu0)
         self.old = np.argsort(order)  # (m,) new position -> old index
-        Sp = sp.csc_matrix(S, dtype=np.complex128)[self.old][:, self.old]
-        ones = sp.csc_matrix((np.ones(Sp.nnz), Sp.indices, Sp.indptr), shape=(m, m))
-        pattern = (ones + sp.identity(m, format="csc")).tocsc()  # structural: no value can cancel a slot
-        pattern.sort_indices()
-        self.indices, self.indptr = pattern.indices, pattern.indptr
-        cols = np.repeat(np.arange(m), np.diff(self.indptr))
-        # S's values in the common pattern (slots absent from S hold 0)
-        key = cols * m + self.indices
-        Sc = Sp.tocoo()
-        pos = np.searchsorted(key, Sc.col.astype(np.int64) * m + Sc.row)
-        self.s_data = np.zeros(len(key), dtype=np.complex128)
-        np.add.at(self.s_data, pos, Sc.data)
-        self.diag = np.flatnonzero(self.indices == cols)  # (m,) diagonal slots, in column order
+        # S's entries and every diagonal slot (the M term lives there; slots absent from S hold 0), moved to
+        # their permuted places and sorted column-major in one pass: the permuted pattern, structurally (no
+        # value can cancel a slot)
+        Sc = sp.csc_matrix(S, dtype=np.complex128)
+        Sc.sum_duplicates()  # (a no-op on the canonical CSC of a product)
+        diag = np.arange(m, dtype=np.int64)
+        rows = order[np.concatenate([Sc.indices.astype(np.int64), diag])]
+        cols = order[np.concatenate([np.repeat(diag, np.diff(Sc.indptr)), diag])]
+        vals = np.concatenate([Sc.data, np.zeros(m, dtype=np.complex128)])
+        key, slot = np.unique(cols * m + rows, return_inverse=True)
+        self.s_data = (np.bincount(slot, vals.real, len(key)) + 1j * np.bincount(slot, vals.imag, len(key)))
+        self.indices = (key % m).astype(np.int32)
+        col = key // m
+        self.indptr = np.searchsorted(col, np.arange(m + 1)).astype(np.int32)
+        self.diag = np.flatnonzero(self.indices == col)  # (m,) diagonal slots, in column order
         self.m_diag = M[self.old]
         self.m = m
         self.S = sp.csr_matrix(S, dtype=np.complex128)  # in the caller's order (Alg. 2's CG rounds use it)
