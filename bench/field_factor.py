@@ -1,6 +1,7 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels]
+    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels | --profile
+                                 | --precondition]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -23,6 +24,16 @@ faces) and the Poisson system (real, on the vertices), by SuperLU as the stage m
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
 interleaved, with the counts and the largest difference of the parameterizations.
+
+``--profile`` profiles the disk field stage afresh (``compute_field``, the kept parameterizations forgotten
+before every run) with cProfile and prints, per phase, its calls and CPU milliseconds per run (cumulative,
+profiler overhead included, so a little above the stage's own seconds).
+
+``--precondition`` replays the 'fast' schedule's rounds of Alg. 2 and prints, per round, the iterations of
+conjugate gradients (from the last round's solution, to ``CG_RTOL``) preconditioned by the eigen-solve's
+factor and by the previous round's factor, each iteration one solve, with the CPU ms of the latter against a
+numeric factorization and one solve; and the Lanczos solves of the smoothest field with the eigen-solve's
+shifted factor against the first round's factor (one factorization fewer).
 
 ``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
 the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
@@ -327,6 +338,140 @@ def panels(meshes: list[Mesh], runs: int) -> None:
               flush=True)
 
 
+def profile_stage(meshes: list[Mesh], runs: int) -> None:
+    """cProfile of ``compute_field`` afresh: calls and cumulative CPU ms per run of each phase."""
+    import cProfile
+    import pstats
+
+    import smocknb
+    import smocknb.stages.field as field_stage
+
+    phases: list[tuple[str, Any]] = [
+        ("the whole stage (compute_field)", field_stage.compute_field),
+        ("frames (face_frames)", gf.face_frames),
+        ("shifted factors (the eigen-solve's factorization included)", gf.ShiftedFactors.__init__),
+        ("smoothest field (Lanczos and its solves)", gf.smoothest_field),
+        ("Alg. 2 (coupled_curl_free_fields)", gf.coupled_curl_free_fields),
+        ("Poisson factorization (Poisson.__init__)", gf.Poisson.__init__),
+        ("Poisson solves (Poisson.__call__)", gf.Poisson.__call__),
+        ("CG rounds (_cg_column)", gf._cg_column),
+        ("orthogonalize", gf.orthogonalize),
+        ("tiling and pullback (_pullback)", field_stage._pullback),
+        ("SuperLU numeric factorizations (gstrf)", "gstrf"),
+        ("SuperLU solves", "'solve' of 'SuperLU'"),
+    ]
+    for mesh in meshes:
+        pipe = smocknb.Pipeline(mesh=mesh, pattern="arrow", field__lines=241).run(until="closing")
+        inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
+        prm = pipe.params("field")
+        pr = cProfile.Profile()
+        for _ in range(runs):
+            field_stage.clear_cache()
+            pr.enable()
+            field_stage.compute_field(inputs, prm)
+            pr.disable()
+        stats = pstats.Stats(pr).stats  # type: ignore[attr-defined]
+        print(f"\n{mesh.name}, {len(mesh.F)} faces, afresh, per run (medians not taken: sums over {runs} runs / "
+              f"{runs})\n\n| phase | calls | CPU ms |\n|---|---|---|")
+        for label, what in phases:
+            calls, ct = 0, 0.0
+            for (fname, line, name), (_cc, nc, _tt, cum, _callers) in stats.items():
+                if isinstance(what, str):
+                    hit = what in name
+                else:
+                    code = what.__code__
+                    hit = fname == code.co_filename and line == code.co_firstlineno and name == code.co_name
+                if hit:
+                    calls += nc
+                    ct += cum
+            print(f"| {label} | {calls / runs:g} | {1e3 * ct / runs:.1f} |", flush=True)
+
+
+def _pcg_warm(A: sp.csr_matrix, pre: Any, b: np.ndarray, x0: np.ndarray, rtol: float, max_iterations: int = 400
+         ) -> tuple[np.ndarray, int]:
+    """CG on Hermitian positive definite ``A x = b`` from ``x0``, preconditioned by ``pre.solve``."""
+    x = x0.copy()
+    r = b - A @ x
+    z = pre.solve(r[:, None])[:, 0]
+    p = z.copy()
+    rz = np.vdot(r, z).real
+    goal = rtol**2 * np.vdot(b, b).real
+    for k in range(max_iterations):
+        if np.vdot(r, r).real <= goal:
+            return x, k
+        ap = A @ p
+        alpha = rz / np.vdot(p, ap).real
+        x += alpha * p
+        r -= alpha * ap
+        z = pre.solve(r[:, None])[:, 0]
+        rz_new = np.vdot(r, z).real
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return x, max_iterations
+
+
+class _Counting:
+    """A factor's ``solve``, counted."""
+
+    def __init__(self, lu: Any) -> None:
+        self.lu, self.solves = lu, 0
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        self.solves += 1
+        return self.lu.solve(B)
+
+
+def precondition(meshes: list[Mesh], runs: int) -> None:
+    """Alg. 2's rounds by CG preconditioned with an earlier factor, against a numeric factorization."""
+    from smocknb.stages.field import disk_schedule
+
+    rounds, decay = disk_schedule("fast", 30)
+    lam_c = 0.1
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        D = gf.smoothness_operator(fr)
+        fac = gf.shifted_factors(fr, D)
+        S = fac.S
+        M = sp.diags(fr.area.astype(np.complex128))
+        eig = fac.factor(1.0, 2.0 * gf.eigen_shift(S))
+        lz = {"shifted (eigen-solve's)": _Counting(eig), "first round's": _Counting(fac.factor(10.0, lam_c))}
+        for c in lz.values():
+            gf._shift_invert_lanczos(c, fr.area)
+        print(f"\n{mesh.name}, {len(mesh.F)} faces: Lanczos solves of the smoothest field with the "
+              + ", ".join(f"{k} factor {c.solves}" for k, c in lz.items()))
+        print("\n| round | λ_s | CG its, eigen-solve's factor | CG its, previous round's factor | "
+              "factorization + solve CPU ms | CG from the previous factor CPU ms |\n|---|---|---|---|---|---|")
+        U0 = gf.smoothest_field(fr, D, fac)
+        P = gf.Poisson(fr)
+        uv = P(np.stack([U0, 1j * U0], axis=1))
+        U, V = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+        lam, prev, X = 10.0, None, None
+        for k in range(rounds):
+            Uk, _ = gf.orthogonalize(U, V)
+            b = lam_c * fr.area * Uk
+            A = (lam * S + lam_c * M).tocsr()
+            x0 = np.zeros_like(b) if X is None else X
+            _, k_eig = _pcg_warm(A, eig, b, x0, gf.CG_RTOL)
+            t_f, t_cg, its = [], [], "–"
+            for _ in range(runs):
+                c = time.process_time()
+                lu = fac.factor(lam, lam_c)
+                xe = lu.solve(b[:, None])[:, 0]
+                t_f.append(time.process_time() - c)
+                if prev is not None:
+                    c = time.process_time()
+                    _, n_prev = _pcg_warm(A, prev, b, x0, gf.CG_RTOL)
+                    t_cg.append(time.process_time() - c)
+                    its = str(n_prev)
+            cg_ms = f"{1e3 * statistics.median(t_cg):.1f}" if t_cg else "–"
+            print(f"| {k} | {lam:.4g} | {k_eig} | {its} | {1e3 * statistics.median(t_f):.1f} | {cg_ms} |", flush=True)
+            prev, X = lu, xe
+            Un, Vn = gf.orthogonalize(xe, 1j * xe)
+            uv = P(np.stack([Un, Vn], axis=1))
+            U, V = fr.gradient(uv[:, 0]), fr.gradient(uv[:, 1])
+            lam *= decay
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
@@ -336,10 +481,20 @@ def main() -> None:
     ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
     ap.add_argument("--panels", action="store_true", help="the field stage with SUPERLU_PANELS against SuperLU's "
                     "default panel and supernode sizes")
+    ap.add_argument("--profile", action="store_true", help="cProfile of the field stage afresh, per phase")
+    ap.add_argument("--precondition", action="store_true", help="Alg. 2's rounds by CG with an earlier round's factor")
     args = ap.parse_args()
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
+    if args.profile:
+        profile_stage(meshes[:2], args.runs)
+        print(f"\nload average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
+    if args.precondition:
+        precondition(meshes[:2] + [realistic_surface("bumpy_cap")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     if args.panels:
         panels(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell")], args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
