@@ -356,12 +356,14 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     key = (c0[box, 1] + row) * width + c0[box, 0] + col
     # an entry in its box's first column / first row of cells: the cell holding the lower-left corner of two
     # boxes' intersection is the one in which, per axis, one of the two starts (both cover it)
-    fx, fy = col == 0, row == 0
+    # both flags in one byte (bit 0: first column, bit 1: first row): half the gathers over the cells' pairs
+    flag = (col == 0).view(np.uint8) | ((row == 0).view(np.uint8) << 1)
     o = np.argsort(key, kind="stable")
-    key, box, fx, fy = key[o], box[o], fx[o], fy[o]
+    key, box, flag = key[o], box[o], flag[o]
     p, q = _group_pairs(key)
-    # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis
-    own = (fx[p] | fx[q]) & (fy[p] | fy[q])
+    # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis:
+    # per axis one of the two starts in the cell, (fx[p] | fx[q]) & (fy[p] | fy[q]) as both bits of the OR
+    own = (flag[p] | flag[q]) == 3
     a, b = box[p[own]], box[q[own]]
     lx, ly, hx, hy = lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]
     overlap = (lx[a] <= hx[b]) & (lx[b] <= hx[a]) & (ly[a] <= hy[b]) & (ly[b] <= hy[a])
@@ -507,6 +509,17 @@ class CrossingGuard:
         self._renewed(Y)
         return int(_crossing(Y, self.S, self.S, self._i, self._j).sum())
 
+    def _count_clearance(self, Y: np.ndarray) -> tuple[int, float]:
+        """:meth:`count` and :meth:`clearance` of ``Y`` (n, 2) from one renewal of the candidates (the second
+        renewal for the same layout that the two calls would make repeats the rigid fit and the block test);
+        the clearance is ``nan`` when the count exceeds the start layout's (not measured)."""
+        if len(self.S) < 2:
+            return 0, float("inf")
+        Ya = self._renewed(Y)
+        crossing = _crossing(Y, self.S, self.S, self._i, self._j)
+        n = int(crossing.sum())
+        return n, (float("nan") if n > self.base else self._clearance(Y, Ya, crossing))
+
     def clearance(self, Y: np.ndarray) -> float:
         """How far apart, at least, any two segments of ``Y`` (n, 2) are that could begin to cross: the smallest
         distance between two segments of different lines (or edges), sharing no end point, that do not
@@ -519,6 +532,11 @@ class CrossingGuard:
         if len(self.S) < 2:
             return float("inf")
         Ya = self._renewed(Y)  # the candidate pairs, renewed for Y, and Y moved rigidly onto their reference
+        return self._clearance(Y, Ya, _crossing(Y, self.S, self.S, self._i, self._j))
+
+    def _clearance(self, Y: np.ndarray, Ya: np.ndarray, crossing: np.ndarray) -> float:
+        """:meth:`clearance` after the candidates were renewed for ``Y``: ``Ya`` is ``Y`` in their reference's
+        frame (what :meth:`_renewed` returned) and ``crossing`` which candidate pairs cross in ``Y``."""
         assert self._ref is not None
         drift = float(row_norms(Ya - self._ref).max(initial=0.0))
         bound = max(self.margin - 2.0 * drift, self._bound)  # or the block test's (:meth:`_block_bound`)
@@ -527,7 +545,7 @@ class CrossingGuard:
             P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
             d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
                             np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
-            apart = ~_crossing(Y, self.S, self.S, self._i, self._j)
+            apart = ~crossing
             if apart.any():
                 bound = min(bound, float(np.sqrt(d2[apart].min())))
         # a rounding slack on the safe side
@@ -546,9 +564,9 @@ class CrossingGuard:
                                    or self._block_bound(Ys, Ya, lmax, c) > 0.0):
                 self.skipped += 1
                 return False
-        if self.count(Y) > self.base:
+        n, c = self._count_clearance(Y)
+        if n > self.base:
             return True
-        c = self.clearance(Y)
         Ys = np.array(Y, dtype=np.float64)
         lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
         self._safe = (Ys, c, lmax) if c > 0 else None
