@@ -14,7 +14,8 @@ factors' order (and in the narrower order the closing's banded solves search for
 
 ``--without band quick`` then runs ``--repeat`` pairs of optimize runs, the default and one without the
 named parts (``band``: small systems factorized by CHOLMOD instead of banded Cholesky; ``quick``: the 'fast'
-schedule's late decay ×0.5 throughout), alternating, and prints the medians and the paired ratio.
+schedule's late decay ×0.5 throughout; ``once``: the crossing guard's count and clearance of a layout from two
+renewals of its candidates instead of one), alternating, and prints the medians and the paired ratio.
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
@@ -40,6 +41,7 @@ import smocknb
 from smocknb.geometry import barrier, lsq
 from smocknb.mesh import builtin_mesh, load_mesh
 from smocknb.stages import optimize
+from smocknb.validity import CrossingGuard
 
 # (label, owner, attribute): the functions whose CPU time --parts reports
 PARTS: list[tuple[str, Any, str]] = [
@@ -110,10 +112,22 @@ def _no_quick() -> Callable[[], None]:
     return lambda: optimize.QUICK_DECAY.update(kept)
 
 
+def _no_once() -> Callable[[], None]:
+    kept = CrossingGuard._count_clearance
+
+    def twice(self: CrossingGuard, Y: Any) -> tuple[int, float]:
+        n = self.count(Y)
+        return n, (float("nan") if n > self.base else self.clearance(Y))
+
+    CrossingGuard._count_clearance = twice  # type: ignore[method-assign]
+    return lambda: setattr(CrossingGuard, "_count_clearance", kept)
+
+
 # parts of the loop that ``--without`` can switch off: each returns the function that switches it on again
 ABLATIONS: dict[str, Callable[[], Callable[[], None]]] = {
     "band": _no_band,  # small systems factorized by CHOLMOD instead of banded Cholesky (lsq.SMALL_BAND_MAX)
     "quick": _no_quick,  # the 'fast' schedule's late decay x0.5 throughout (optimize.QUICK_DECAY)
+    "once": _no_once,  # the crossing guard renews its candidates for count and clearance apart (twice a layout)
 }
 
 
