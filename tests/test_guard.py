@@ -162,6 +162,29 @@ def test_grows_answered_by_the_clearance_is_what_counting_says():
     assert g.skipped > 15 and any(answers)  # both kinds of answers, many of them from the bound
 
 
+def test_count_and_clearance_from_one_renewal_are_an_all_pairs_count_and_a_lower_bound_of_every_gap():
+    """Through rebuilds, refreshes and block-bound steps: the count is exact, the clearance (when measured) a
+    lower bound of the gaps, as separate :meth:`count` and :meth:`clearance` calls would give."""
+    Y, lines, edges = _grid(16)
+    g = _Counting(Y, lines, edges)
+    rng = np.random.default_rng(8)
+    measured = 0
+    for step in range(40):
+        T = Y + rng.normal(scale=0.2 if step % 8 == 7 else 0.03, size=Y.shape)
+        if step % 5 == 4:  # a few vertices moved far: a refresh
+            far = rng.choice(len(T), 3, replace=False)
+            T[far] += rng.normal(scale=0.6, size=(3, 2))
+        n, c = g._count_clearance(T)
+        assert n == _all_pairs(g, T), step
+        if n > g.base:
+            assert np.isnan(c)
+        else:
+            measured += 1
+            assert 0 <= c <= _min_gap(g, T) + 1e-12, step
+            Y = T
+    assert measured > 10 and g.rebuilds > 1 and g.refreshes > 0
+
+
 def test_a_layout_with_touching_segments_has_no_clearance():
     Y = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # the second segment starts on the first
     g = CrossingGuard(Y, [np.array([0, 1]), np.array([2, 3])], np.zeros((0, 2), dtype=np.int64))
