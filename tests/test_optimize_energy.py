@@ -362,6 +362,30 @@ def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
     np.testing.assert_allclose([h.w_pleat for h in part.optimize.history][: len(weights)], weights, rtol=1e-12)
 
 
+def test_a_run_resumed_after_a_quick_round_decays_as_the_uninterrupted_one():
+    """Stopped right after a late round that halved E_shape (where the fast schedule decays ×0.25), and right
+    after the round that follows it, the resumed run's pleat weights are those of the run never stopped: the
+    resumed rounds see the stopped run's E_shape history."""
+    from smocknb.pipeline import Pipeline
+    from smocknb.stages.optimize import QUICK_FALL
+
+    full = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
+    full.run(until="optimize")
+    hist = full.optimize.history
+    weights = [h.w_pleat for h in hist]
+    quick = [i for i in range(1, len(hist) - 2)
+             if hist[i].w_pleat <= 1.0 and hist[i].E_shape <= QUICK_FALL * hist[i - 1].E_shape]
+    assert quick, "the run has no quick late round to stop at"
+    for stop in (quick[0] + 1, quick[0] + 2):  # snapshots taken before stopping: the quick round is the last
+        part = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)  # or the one before it
+        it = part.iterate_optimize()
+        for _ in range(stop):
+            next(it)
+        it.close()
+        part.run(until="optimize")
+        np.testing.assert_allclose([h.w_pleat for h in part.optimize.history][: len(weights)], weights, rtol=1e-12)
+
+
 def test_a_run_checks_its_last_layout_once(monkeypatch):
     """The fallback's verdict on the direct run and the stage's result check the same layout: one check, the same
     Validity; another layout (or another design) is checked afresh."""

@@ -373,6 +373,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                        closed_edges=pt.vertex_line[op.rigid_edges] if can_slide else None, n_closed=len(Z0))
     state = _SlideState(mesh, Z0) if can_slide and params.slide == "always" else None
     history: list[float] = []
+    seed: list[float] = []  # a resumed run's last E_shape before this run's own (the quick decay's test)
     guard = TangleGuard(Y, pt.underlay_triangles)
     placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
     crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges, _routing_pleats(cut))
@@ -389,11 +390,16 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         last = resume.history[-1]
         Y = np.array(resume.Y_open, dtype=np.float64)
         k0, elapsed0 = last.iteration + 1, float(resume.elapsed_s)
-        # the quick late decay as the run would have made it (points that slid end at another Y_closed)
-        slid = last.Y_closed is not None and not np.array_equal(last.Y_closed, cut.Y_closed)
-        falls = [s.E_shape for s in resume.history[-2:]]
+        # the quick late decay as the run would have made it (points that slid end at another Y_closed; with
+        # slide 'always' they slide from the first round), after this round and the next: the stopped run's
+        # last E_shape is the one the first resumed round is compared with (the stall and still-falling tests
+        # count the resumed rounds only, as the smooth start's second phase on another mesh needs)
+        seed = [s.E_shape for s in resume.history[-2:]]
+        slid = params.slide == "always" or (last.Y_closed is not None
+                                             and not np.array_equal(last.Y_closed, cut.Y_closed))
         wp = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late, early,
-                                        quick if not slid and _falls_quickly(falls) else None)
+                                        quick if not slid and _falls_quickly(seed) else None)
+        seed = seed[-1:]
         if params.w_pleat > 0:  # the anchor and barrier weights decay as the pleat weight did (whatever schedule)
             f = wp / params.w_pleat
         else:  # no pleat weight: never late enough for the quick decay
@@ -521,7 +527,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
-        d = round_decay(wp, ws, decay, late, early, quick if state is None and _falls_quickly(history) else None)
+        d = round_decay(wp, ws, decay, late, early,
+                        quick if state is None and _falls_quickly(seed + history[-2:]) else None)
         wp *= d
         wa *= d
         wb = max(wb * d, params.w_barrier * 1e-2)
