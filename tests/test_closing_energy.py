@@ -69,7 +69,8 @@ def test_fast_values_equal_the_residuals_and_jacobian(name, eta, finite):
     rows, cols, const = system._structure(eta)
     gvals = np.array([1.0, 1.0, -0.6, 0.8, 0.6, -0.8])
     fun = system._evaluator(eta, const, (0, 1, 0.25, -0.5, 0.8, 0.6), gvals)
-    r_all, v_all = fun(z)
+    r_all, jac = fun(z)
+    v_all = jac()
     r, vals = r_all[:-3], v_all[: -len(gvals)]
     r_ref, J = system.residuals(z, eta)
     np.testing.assert_array_equal(r, r_ref)

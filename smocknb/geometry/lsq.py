@@ -786,7 +786,7 @@ class _FixedNormal:
 
 
 def levenberg_marquardt_fixed(
-    fun: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    fun: Callable[[np.ndarray], tuple[np.ndarray, Any]],
     z0: np.ndarray,
     rows: np.ndarray,
     cols: np.ndarray,
@@ -804,7 +804,9 @@ def levenberg_marquardt_fixed(
     """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
 
     ``fun(z)`` returns the residuals (m,) and the values (k,) of the Jacobian entries at ``(rows, cols)``
-    (k,) — no sparse matrix object is built per step, which dominated the cost of small systems. The normal
+    (k,) — no sparse matrix object is built per step, which dominated the cost of small systems — or, instead
+    of the values, a function of no arguments that returns them: it is called for the start and accepted steps
+    only, so a refused trial step costs its residuals alone. The normal
     equations are assembled into a fixed structure (dense up to ``DENSE_MAX`` unknowns, solved by Cholesky;
     above, banded Cholesky when :class:`BandedCholesky` finds a narrow band, else sparse LU). The damping
     ``λ`` (Marquardt-scaled by ``diag(JᵀJ)``) is divided by 3 after an accepted step and multiplied by 4 after
@@ -823,6 +825,8 @@ def levenberg_marquardt_fixed(
         normal = _FixedNormal(rows, cols, len(z))
     pwin = stall_window if positive_window is None else positive_window
     r, v = fun(z)
+    if callable(v):
+        v = v()
     cost = 0.5 * float(r @ r)
     lam = 1e-4
     message = "maximum iterations reached"
@@ -855,13 +859,12 @@ def levenberg_marquardt_fixed(
             except np.linalg.LinAlgError:
                 lam = min(lam * 10.0, 1e30)
                 continue
-            predicted = -float(g @ dz) - 0.5 * float(dz @ normal.matvec(H, dz))
             r_new, v_new = fun(z + dz)
             cost_new = 0.5 * float(r_new @ r_new)
             if np.isfinite(cost_new) and cost_new < cost:
                 step = math.sqrt(float(dz @ dz))  # np.linalg.norm's own formula, without its checks
                 z = z + dz
-                r, v = r_new, v_new
+                r, v = r_new, (v_new() if callable(v_new) else v_new)
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 cost = cost_new
                 lam = max(lam / 3.0, 1e-15)
@@ -869,6 +872,8 @@ def levenberg_marquardt_fixed(
                 if step <= xtol * (1.0 + math.sqrt(float(z @ z))) or (rel < 1e-15 and cost < 1e-20):
                     converged, message = True, "step below tolerance"
                 break
+            # the decrease the model predicts, needed for a refused step only
+            predicted = -float(g @ dz) - 0.5 * float(dz @ normal.matvec(H, dz))
             if predicted <= 1e-13 * cost:
                 flat = True
                 break

@@ -203,10 +203,12 @@ class _System:
         return self._take[key]
 
     def _evaluator(self, eta: float, const: np.ndarray | None, gauge: tuple[int, int, float, float, float, float],
-                   gvals: np.ndarray) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        """``fun(z)`` for :func:`levenberg_marquardt_fixed`: the residuals of Eq. (1) and the Jacobian values at
-        :meth:`_structure`, then the three gauge rows of :meth:`solve` (``gauge``: vertices ``a``, ``b``, the
-        position ``p`` of ``a``, the direction ``q`` from ``a`` to ``b``; ``gvals`` their Jacobian values).
+                   gvals: np.ndarray) -> Callable[[np.ndarray], tuple[np.ndarray, Callable[[], np.ndarray]]]:
+        """``fun(z)`` for :func:`levenberg_marquardt_fixed`: the residuals of Eq. (1), then the three gauge rows
+        of :meth:`solve` (``gauge``: vertices ``a``, ``b``, the position ``p`` of ``a``, the direction ``q`` from
+        ``a`` to ``b``; ``gvals`` their Jacobian values), and a function of no arguments that returns the
+        Jacobian values at :meth:`_structure` and the gauge rows'. The solver calls it for accepted steps only:
+        a refused trial step (LEAF refuses more than half of them) costs its residuals alone.
 
         Rigid and stitching edges in one vectorised pass, written into the returned arrays in place: the
         closing's systems are small (tens of unknowns), so the number of array operations is its cost. Every
@@ -235,17 +237,11 @@ class _System:
         a, b, p0, p1, q0, q1 = gauge
         a0, a1, b0, b1 = 2 * a, 2 * a + 1, 2 * b, 2 * b + 1
 
-        def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def fun(z: np.ndarray) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
             X = z[:n2].reshape(-1, 2)
             T = z[n2:].reshape(2, 2) if periodic else T_fixed
             d = X[ej] + es @ T - X[ei]
             L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-            uT = d.T / np.maximum(L, 1e-300)
-            blk = np.empty((k, e))  # the values of length_jacobian: u, −u, then s_k u_c for k, c in 0, 1
-            blk[0:2] = uT
-            np.negative(uT, out=blk[2:4])
-            if periodic:
-                np.multiply(sT, uT[None, :, :], out=blk[4:8].reshape(2, 2, e))
             r = np.empty(n_r + 3)
             if eta > 0:
                 np.subtract(L, target, out=r[:e])
@@ -256,14 +252,24 @@ class _System:
                 r[:n_r] *= w_r
             za0, za1 = float(z[a0]), float(z[a1])
             r[n_r:] = (za0 - p0, za1 - p1, q0 * (float(z[b1]) - za1) - q1 * (float(z[b0]) - za0))
-            v = np.empty(n_v)
-            np.take(blk.reshape(-1), pos, out=v[:n_pos])
-            if weighted:
-                v[:n_pos] *= w
-            if const is not None:
-                v[n_pos:n_v - len(gvals)] = const
-            v[n_v - len(gvals):] = gvals
-            return r, v
+
+            def jacobian() -> np.ndarray:
+                uT = d.T / np.maximum(L, 1e-300)
+                blk = np.empty((k, e))  # the values of length_jacobian: u, −u, then s_k u_c for k, c in 0, 1
+                blk[0:2] = uT
+                np.negative(uT, out=blk[2:4])
+                if periodic:
+                    np.multiply(sT, uT[None, :, :], out=blk[4:8].reshape(2, 2, e))
+                v = np.empty(n_v)
+                np.take(blk.reshape(-1), pos, out=v[:n_pos])
+                if weighted:
+                    v[:n_pos] *= w
+                if const is not None:
+                    v[n_pos:n_v - len(gvals)] = const
+                v[n_v - len(gvals):] = gvals
+                return v
+
+            return r, jacobian
 
         return fun
 
