@@ -725,6 +725,14 @@ def _band_order(indices: np.ndarray, indptr: np.ndarray, col: np.ndarray, n: int
     return best[1], best[0]
 
 
+@functools.cache
+def _potrf_potrs() -> tuple[Any, Any]:
+    """LAPACK's dense Cholesky factorization and solve, imported once (not at import of this module)."""
+    from scipy.linalg.lapack import dpotrf, dpotrs
+
+    return dpotrf, dpotrs
+
+
 class _FixedNormal:
     """``JᵀJ`` and ``Jᵀr`` for one fixed COO structure ``(rows, cols)`` of ``J``, dense or in fixed CSC."""
 
@@ -732,6 +740,7 @@ class _FixedNormal:
         ne = NormalEquations(np.arange(n), n)
         ne._analyse(np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64), int(rows.max(initial=-1)) + 1)
         self.n, self.ne, self.rows = n, ne, np.asarray(rows, dtype=np.int64)
+        self.grow = self.rows[ne.gsel]  # the row of every entry that enters ``Jᵀr``
         self.dense = n <= DENSE_MAX
         if self.dense:  # flat positions of every pair in the (n, n) matrix, both triangles
             c = np.asarray(cols, dtype=np.int64)
@@ -743,7 +752,7 @@ class _FixedNormal:
     def assemble(self, vals: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(H, g): ``H`` the (n, n) dense array or the CSC data vector (nnz,), ``g`` (n,) = ``Jᵀr``."""
         ne = self.ne
-        g = np.bincount(ne.gcol, weights=vals[ne.gsel] * r[self.rows[ne.gsel]], minlength=self.n)
+        g = np.bincount(ne.gcol, weights=vals[ne.gsel] * r[self.grow], minlength=self.n)
         w = vals[ne.ia] * vals[ne.ib]
         if self.dense:
             return np.bincount(self.flat, weights=w, minlength=self.n * self.n).reshape(self.n, self.n), g
@@ -762,8 +771,7 @@ class _FixedNormal:
         if self.dense:
             # LAPACK's potrf/potrs directly: what ``cho_factor``/``cho_solve`` call (bit for bit the same), without
             # their wrappers' checks, which cost more than the factorization of the closing's small systems
-            from scipy.linalg.lapack import dpotrf, dpotrs
-
+            dpotrf, dpotrs = _potrf_potrs()
             A = H.copy()
             diag = A.reshape(-1)[:: self.n + 1]  # a view of A's diagonal (A is a fresh contiguous copy)
             diag += shift
@@ -846,7 +854,7 @@ def levenberg_marquardt_fixed(
                 message = "stalled: a positive minimum approached slowly"
                 break
         H, g = normal.assemble(v, r)
-        if cost <= ftol or np.max(np.abs(g), initial=0.0) <= gtol:
+        if cost <= ftol or (float(np.abs(g).max()) if len(g) else 0.0) <= gtol:
             converged, message = True, "gradient or cost below tolerance"
             break
         D = normal.diagonal(H)
@@ -859,11 +867,12 @@ def levenberg_marquardt_fixed(
             except np.linalg.LinAlgError:
                 lam = min(lam * 10.0, 1e30)
                 continue
-            r_new, v_new = fun(z + dz)
+            z_new = z + dz
+            r_new, v_new = fun(z_new)
             cost_new = 0.5 * float(r_new @ r_new)
-            if np.isfinite(cost_new) and cost_new < cost:
+            if math.isfinite(cost_new) and cost_new < cost:
                 step = math.sqrt(float(dz @ dz))  # np.linalg.norm's own formula, without its checks
-                z = z + dz
+                z = z_new
                 r, v = r_new, (v_new() if callable(v_new) else v_new)
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 cost = cost_new
