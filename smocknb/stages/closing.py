@@ -261,7 +261,7 @@ class _System:
                 if periodic:
                     np.multiply(sT, uT[None, :, :], out=blk[4:8].reshape(2, 2, e))
                 v = np.empty(n_v)
-                np.take(blk.reshape(-1), pos, out=v[:n_pos])
+                blk.reshape(-1).take(pos, out=v[:n_pos])
                 if weighted:
                     v[:n_pos] *= w
                 if const is not None:
