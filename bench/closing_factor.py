@@ -15,7 +15,9 @@ prints median CPU seconds, the Levenberg–Marquardt iterations and whether the 
 equal.
 
 ``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
-seconds, iterations (in all and per continuation step) and a digest of the whole continuation path; run
+seconds, iterations (in all and per continuation step), what one closing evaluates (residual vectors,
+Jacobian value vectors, damped solves; counted in an extra closing outside the timed ones) and a digest of
+the whole continuation path; run
 from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is
 solved afresh (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
 pattern costs with the in-process cache of closed cells.
@@ -88,6 +90,46 @@ def wrappers(runs: int = 5) -> None:
         print(f"| {name} | {its} | {a:.3f} | {b:.3f} | {b / a:.2f}× | {same} |", flush=True)
 
 
+def _evaluations(pattern) -> str:  # type: ignore[no-untyped-def]
+    """What one closing of ``pattern`` (afresh) evaluates: residual vectors, Jacobian value vectors (a version
+    whose evaluator returns them with every residual vector counts them alike) and damped solves."""
+    from smocknb.stages import closing
+
+    counts = {"residuals": 0, "jacobians": 0, "solves": 0}
+    evaluator, solve = closing._System._evaluator, lsq._FixedNormal.solve_damped
+
+    def counted_evaluator(self, *args):  # type: ignore[no-untyped-def]
+        fun = evaluator(self, *args)
+
+        def counted_fun(z):  # type: ignore[no-untyped-def]
+            r, v = fun(z)
+            counts["residuals"] += 1
+            if not callable(v):
+                counts["jacobians"] += 1
+                return r, v
+
+            def counted_jacobian():  # type: ignore[no-untyped-def]
+                counts["jacobians"] += 1
+                return v()
+
+            return r, counted_jacobian
+
+        return counted_fun
+
+    def counted_solve(self, H, shift, b):  # type: ignore[no-untyped-def]
+        counts["solves"] += 1
+        return solve(self, H, shift, b)
+
+    closing._System._evaluator = counted_evaluator  # type: ignore[method-assign]
+    lsq._FixedNormal.solve_damped = counted_solve  # type: ignore[method-assign]
+    try:
+        _fresh(pattern)
+    finally:
+        closing._System._evaluator = evaluator  # type: ignore[method-assign]
+        lsq._FixedNormal.solve_damped = solve  # type: ignore[method-assign]
+    return f"{counts['residuals']} / {counts['jacobians']} / {counts['solves']}"
+
+
 def cells(runs: int = 7) -> None:
     """The side-by-side cases' unit cells closed ``runs`` times each in this process: median CPU seconds, the
     Levenberg–Marquardt iterations and a digest of every configuration of the path (equal digests: the same
@@ -98,11 +140,12 @@ def cells(runs: int = 7) -> None:
 
     print(f"smocknb from {Path(smocknb.__file__).parent}")
     cached = "cache" in inspect.signature(close_tangram).parameters
-    print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | median CPU (s) | path digest | "
-          "cached call CPU (ms), its path digest |")
-    print("|---|---|---|---|---|---|")
+    print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | residuals / Jacobians / damped solves "
+          "| median CPU (s) | path digest | cached call CPU (ms), its path digest |")
+    print("|---|---|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square"):
         pat = load_pattern(name)
+        evaluated = _evaluations(pat)
         ts = []
         for _ in range(runs):
             t0 = time.process_time()
@@ -122,7 +165,8 @@ def cells(runs: int = 7) -> None:
             hd = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
                                        for c in hit.path)).hexdigest()[:12]
             again = f"{1e3 * np.median(tc):.3f}, {hd}"
-        print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {np.median(ts):.4f} | {digest} | "
+        print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {evaluated} | {np.median(ts):.4f} | "
+              f"{digest} | "
               f"{again} |", flush=True)
 
 
