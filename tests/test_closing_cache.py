@@ -66,3 +66,16 @@ def test_fresh_pipelines_share_the_closed_cell():
     assert p2.closing is p1.closing
     p3 = Pipeline(pattern="twisted_square", closing__steps=4).run(until="closing")
     assert p3.closing is not p1.closing
+
+
+def test_a_cached_cell_and_its_tangram_are_read_only():
+    """A shared closed cell cannot be changed in place by one design under the next: its configurations, its
+    Tangram's arrays (faces included) and the lines' closed points refuse writes."""
+    closing.clear_cache()
+    res = close_tangram(load_pattern("box"))
+    tg = res.tangram
+    for a in (res.X_closed, tg.positions, tg.line_of, tg.rigid_edges[0], tg.lines[0][0], tg.faces[0].triangles,
+              tg.faces[0].loops[0][0], res.line_points_closed):
+        with pytest.raises(ValueError, match="read-only"):
+            a[...] = 0
+    assert np.array_equal(close_tangram(load_pattern("box"), cache=False).X_closed, res.X_closed)

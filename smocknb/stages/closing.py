@@ -399,6 +399,7 @@ class ClosingResult(ResultDisplay):
         out = np.zeros((tg.n_lines, 2))
         for k, (ids, sh) in enumerate(tg.lines):
             out[k] = self.lift(ids, sh, self.fully_closed).mean(axis=0)
+        out.flags.writeable = False  # a closed cell is shared through close_tangram's cache
         return out
 
     def lift(self, ids: np.ndarray, shifts: np.ndarray, config: Configuration | None = None) -> np.ndarray:
@@ -523,11 +524,30 @@ def _cache_key(pattern: Any, params: Params) -> str | None:
     return hashlib.sha1(text.encode()).hexdigest()
 
 
-def _read_only(result: ClosingResult) -> ClosingResult:
-    """``result`` with the arrays of its configurations made read-only (it is shared through the cache)."""
+def _freeze(value: Any) -> None:
+    """Make every array in ``value`` (an array, or tuples and lists of them, nested) read-only."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, (tuple, list)):
+        for v in value:
+            _freeze(v)
+
+
+def _read_only(result: ClosingResult, shared: bool) -> ClosingResult:
+    """``result`` with the arrays of its configurations made read-only, and when it is ``shared`` through the
+    cache those of its Tangram too (faces included; a Tangram built here from the pattern, never a caller's):
+    a caller writing into one would change every later design's cell."""
     for c in (result.open, result.closed, result.fully_closed, *result.path):
         c.X.flags.writeable = False
         c.periods.flags.writeable = False
+    if not shared:
+        return result
+    tg = result.tangram
+    for value in vars(tg).values():
+        _freeze(value)
+    for face in tg.faces:
+        for value in vars(face).values():
+            _freeze(value)
     return result
 
 
@@ -552,7 +572,7 @@ def close_tangram(
     if key is not None and key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    result = _read_only(_close(pattern, params))
+    result = _read_only(_close(pattern, params), shared=key is not None)
     if key is not None:
         _CACHE[key] = result
         while len(_CACHE) > CACHE_SIZE:
