@@ -9,7 +9,8 @@ outer iteration (paper: ×0.8, at most 100; the authors' code: ×0.6, at most 70
 default schedule ``fast`` decays by ×0.5 while the pleat weight exceeds ten times the shape weight (translational
 designs on disks), like the paper's while it exceeds the shape weight (where the layout's folds are chosen) and
 by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``), by ×0.25 there after a
-round that halved E_shape while the closed points do not slide (``QUICK_DECAY``).
+round that halved E_shape while the closed points do not slide (``QUICK_DECAY``; not for over-braced Tangrams
+such as BOX and BRICK, seamless designs or designs with seams).
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ def early_decay_of(params: Params) -> float:
 PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
           "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
-          "E_shape with the closed points not sliding; ≤100 rounds), 'paper' (×0.8, ≤100), "
+          "E_shape with the closed points not sliding, except on over-braced Tangrams and seamless designs; "
+          "≤100 rounds), 'paper' (×0.8, ≤100), "
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
