@@ -338,6 +338,7 @@ class ARAP:
             hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
             self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self._Tnext = np.roll(Tm, -1, axis=1)
+        self._Lk: tuple[np.ndarray, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
@@ -375,6 +376,12 @@ class ARAP:
                                           order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
+
+    def _fixed_rows(self, fx: np.ndarray) -> sp.csr_matrix:
+        """The rows ``fx`` of L (CSR, kept for the last ``fx``): the fixed unknowns' part of ``L X``."""
+        if self._Lk is None or self._Lk[0] is not fx:
+            self._Lk = (fx, self.L[fx].tocsr())
+        return self._Lk[1]
 
     def _points(self) -> np.ndarray:
         """(m, 2|3) rest position of every unknown (the mean of the vertices a seam merges into it)."""
@@ -507,17 +514,18 @@ class ARAP:
             return self.E0[:, :, 0:1] * R[:, None, :, 0] + self.E0[:, :, 1:2] * R[:, None, :, 1]
         return np.einsum("tkb,tab->tka", self.E0, R)
 
-    def energy(self, X: np.ndarray, R: Any) -> float:
+    def energy(self, X: np.ndarray, R: Any, quad: float | None = None) -> float:
         """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
 
         Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
         that difference cancels to below 1e-8 of its terms it is summed edge by edge. ``R``: (t, 3, 3)
-        rotations, or the token that the loop's local step returned for them."""
+        rotations, or the token that the loop's local step returned for them. ``quad``: ``Xᵀ L X`` if the
+        caller has it (the loop after a factorized global step), else it is computed (one product with L)."""
         if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
             _, _, _, M, Q0, Q1 = self._soa
             # Σ w|x_i − x_j|² over the half-edges is the cotangent Laplacian's quadratic form
-            sq = float(np.einsum("ia,ia->", X, self.L @ X)) + self._rest_sq
+            sq = (float(np.einsum("ia,ia->", X, self.L @ X)) if quad is None else quad) + self._rest_sq
             en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
             if en > 1e-8 * sq:
                 return en
@@ -616,8 +624,14 @@ class ARAP:
                         k = slot = 0
             if not mixed:
                 X[free] = G
+                quad = None
+                if not isinstance(lu, _PreconditionedSolve):
+                    # a factorized step solves L_ff X_f = b_f − L_fk X_k to round-off, so the free rows of
+                    # L X are b_f: Xᵀ L X = X_f · b_f + X_k · (L X)_k, no product with the whole of L
+                    Lk = self._fixed_rows(fx)
+                    quad = float(np.einsum("ia,ia->", G, b[free])) + float(np.einsum("ia,ia->", X[fx], Lk @ X))
                 R = local(X)  # local step of the next iteration, also measures this one's energy
-                energies.append(self.energy(X, R))
+                energies.append(self.energy(X, R, quad))
             if callback is not None:
                 callback(it, energies[-1])
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
