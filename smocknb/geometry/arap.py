@@ -218,11 +218,14 @@ class _PreconditionedSolve:
         self.rtol, self.maxiter = rtol, maxiter
         self._fallback: Any = None
         self.iterations = 0  # conjugate-gradient iterations of the last solve
+        self._full: np.ndarray | None = None  # the preconditioner's right-hand side, zero off ``pos``
 
     def _precond(self, R: np.ndarray) -> np.ndarray:
-        full = np.zeros((self.n_full, R.shape[1]))
-        full[self.pos] = R
-        return self.lu.solve(full)[self.pos]
+        # one zero-filled buffer for all applications: only the rows ``pos`` are ever written
+        if self._full is None or self._full.shape[1] != R.shape[1]:
+            self._full = np.zeros((self.n_full, R.shape[1]))
+        self._full[self.pos] = R
+        return self.lu.solve(self._full)[self.pos]
 
     def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
         """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
@@ -233,18 +236,19 @@ class _PreconditionedSolve:
             R = B.copy() if X0 is None else B - self.A @ X
             Z = self._precond(R)
             P = Z.copy()
-            rz = np.sum(R * Z, axis=0)
-            bn = np.sqrt(np.sum(B * B, axis=0))
+            # column dot products by einsum: one pass, no (k, c) temporary and no strided sum over axis 0
+            rz = np.einsum("ia,ia->a", R, Z)
+            bn = np.sqrt(np.einsum("ia,ia->a", B, B))
             for k in range(self.maxiter):
                 self.iterations = k + 1
                 AP = self.A @ P
-                alpha = rz / np.maximum(np.sum(P * AP, axis=0), 1e-300)
+                alpha = rz / np.maximum(np.einsum("ia,ia->a", P, AP), 1e-300)
                 X += alpha * P
                 R -= alpha * AP
-                if np.all(np.sqrt(np.sum(R * R, axis=0)) <= self.rtol * np.maximum(bn, 1e-300)):
+                if np.all(np.sqrt(np.einsum("ia,ia->a", R, R)) <= self.rtol * np.maximum(bn, 1e-300)):
                     return X
                 Z = self._precond(R)
-                rz_new = np.sum(R * Z, axis=0)
+                rz_new = np.einsum("ia,ia->a", R, Z)
                 P = Z + (rz_new / np.maximum(rz, 1e-300)) * P
                 rz = rz_new
             self._fallback = laplacian_factor(self.A)
