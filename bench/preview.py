@@ -13,8 +13,9 @@ rows can be compared under the same machine load. The CPU columns (this process'
 read on a loaded machine; "iterations CPU" includes the first iteration's conjugate gradients. "ARAP energy"
 is the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; equal rows mean equal results).
 ``--phases`` adds, per size, the CPU milliseconds of one ARAP iteration's parts at the final positions (local
-step, right-hand side, solve of the global step, energy; medians of 5) and of the first iteration's conjugate
-gradients (the system that also holds the pleat hints), with their iterations from zero at the loop's
+step, right-hand side, solve of the global step, energy with one product with L and as the loop takes it after
+a factorized step, ``Xᵀ L X`` from the solve's right-hand side; medians of 5) and of the first iteration's
+conjugate gradients (the system that also holds the pleat hints), with their iterations from zero at the loop's
 tolerance and at 1e-10; and a table of the factorization's parts (medians of 3): METIS ordering all the
 unknowns, METIS ordering the graph of the coarse cells (quotient graph included), the order from METIS on the
 coarse fabric grid (``subdivision_order_key``, what the stage uses), each with its factor's entries, CHOLMOD's
@@ -72,8 +73,14 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
     free1, fx1, lu1, Lfk1 = arap._system(True)
     rhs1 = np.ascontiguousarray(b[free1] - Lfk1 @ X[fx1])
+    G = lu.solve(rhs)
+
+    def loop_energy() -> float:  # as the loop after a factorized step: Xᵀ L X from the solve's right-hand side
+        quad = float(np.einsum("ia,ia->", G, b[free])) + float(np.einsum("ia,ia->", X[fx], arap._fixed_rows(fx) @ X))
+        return arap.energy(X, tok, quad)
+
     parts = [local, _ms(lambda: arap.rhs(tok)), _ms(lambda: lu.solve(rhs)), _ms(lambda: arap.energy(X, tok)),
-             _ms(lambda: lu1.solve(rhs1), 3)]
+             _ms(loop_energy), _ms(lambda: lu1.solve(rhs1), 3)]
     its = [lu1.iterations]
     rtol, lu1.rtol = lu1.rtol, 1e-10  # the same system solved tightly, for comparison
     lu1.solve(rhs1)
@@ -158,8 +165,9 @@ for target in (int(s) for s in args.sizes.split(",")):
 
 if phases:
     print("\n| factorization | vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
-          "first iteration's CG CPU ms | its CG iterations from zero (tolerance) | the same at 1e-10 |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "the loop's energy CPU ms | first iteration's CG CPU ms | its CG iterations from zero (tolerance) | "
+          "the same at 1e-10 |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(phases), flush=True)
 if factor_parts:
     print("\n| vertices | unknowns | METIS order of all unknowns CPU s | its L entries | METIS order of the coarse "
