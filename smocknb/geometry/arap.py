@@ -558,7 +558,7 @@ class ARAP:
                 Q = self._soa[2]  # (3, 2t): [Q0 Q1], one contiguous row per coordinate
             else:
                 Q = np.concatenate([R[:, :, 0].T, R[:, :, 1].T], axis=1)
-            # Cᵀ kept as CSR (built once): a row-wise gather per coordinate, ~20% less CPU than the CSC
+            # Cᵀ kept as CSR (built once): a row-wise gather per coordinate rather than the CSC
             # scatter of the transposed view; the same sums in the same order
             if self._CT is None:
                 self._CT = self._C.T.tocsr()
