@@ -548,3 +548,28 @@ def test_preview_stage_acceleration_lowers_the_energy_of_the_same_iterations(sad
     assert accelerated.metrics["arap_energy"] < plain.metrics["arap_energy"]
     pt = saddle.cut.tangram
     np.testing.assert_allclose(accelerated.V[: len(pt.X_open)], plain.V[: len(pt.X_open)], atol=1e-12)
+
+
+def test_loop_energy_from_the_solve_is_the_energy_of_its_positions():
+    """After a factorized global step the loop takes Xᵀ L X from the solve's right-hand side (fixed rows
+    added): its energies are those computed with the whole Laplacian at the same positions (an error that
+    makes the difference cancel is caught by the energy's edge-by-edge fallback, one that raises it here)."""
+    n = 24
+    xs, ys = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    P = np.c_[xs.ravel(), ys.ravel()]
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    T = np.r_[np.c_[a, b, d], np.c_[a, d, c]]
+    rng = np.random.default_rng(3)
+    X0 = np.c_[1.3 * P, 2.0 * np.sin(P[:, 0] / 4)] + 0.1 * rng.standard_normal((n * n, 3))
+    fixed = np.r_[idx[0], idx[-1]]
+    energies = []
+    for iterations in (2, 3, 5):
+        arap = ARAP(P, T, fixed=fixed, first_fixed=idx[n // 2])
+        X, rep = arap.solve(X0, iterations=iterations, tol=0.0)
+        assert rep.iterations == iterations
+        check = ARAP(P, T, fixed=fixed)
+        e = check.energy(X, check.rotations(X))
+        assert rep.energies[-1] == pytest.approx(e, rel=1e-9)
+        energies.append(e)
+    assert energies[0] > energies[1] > energies[2] > 0
