@@ -218,11 +218,14 @@ class _PreconditionedSolve:
         self.rtol, self.maxiter = rtol, maxiter
         self._fallback: Any = None
         self.iterations = 0  # conjugate-gradient iterations of the last solve
+        self._full: np.ndarray | None = None  # the preconditioner's right-hand side, zero off ``pos``
 
     def _precond(self, R: np.ndarray) -> np.ndarray:
-        full = np.zeros((self.n_full, R.shape[1]))
-        full[self.pos] = R
-        return self.lu.solve(full)[self.pos]
+        # one zero-filled buffer for all applications: only the rows ``pos`` are ever written
+        if self._full is None or self._full.shape[1] != R.shape[1]:
+            self._full = np.zeros((self.n_full, R.shape[1]))
+        self._full[self.pos] = R
+        return self.lu.solve(self._full)[self.pos]
 
     def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
         """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
@@ -233,18 +236,19 @@ class _PreconditionedSolve:
             R = B.copy() if X0 is None else B - self.A @ X
             Z = self._precond(R)
             P = Z.copy()
-            rz = np.sum(R * Z, axis=0)
-            bn = np.sqrt(np.sum(B * B, axis=0))
+            # column dot products by einsum: one pass, no (k, c) temporary and no strided sum over axis 0
+            rz = np.einsum("ia,ia->a", R, Z)
+            bn = np.sqrt(np.einsum("ia,ia->a", B, B))
             for k in range(self.maxiter):
                 self.iterations = k + 1
                 AP = self.A @ P
-                alpha = rz / np.maximum(np.sum(P * AP, axis=0), 1e-300)
+                alpha = rz / np.maximum(np.einsum("ia,ia->a", P, AP), 1e-300)
                 X += alpha * P
                 R -= alpha * AP
-                if np.all(np.sqrt(np.sum(R * R, axis=0)) <= self.rtol * np.maximum(bn, 1e-300)):
+                if np.all(np.sqrt(np.einsum("ia,ia->a", R, R)) <= self.rtol * np.maximum(bn, 1e-300)):
                     return X
                 Z = self._precond(R)
-                rz_new = np.sum(R * Z, axis=0)
+                rz_new = np.einsum("ia,ia->a", R, Z)
                 P = Z + (rz_new / np.maximum(rz, 1e-300)) * P
                 rz = rz_new
             self._fallback = laplacian_factor(self.A)
@@ -338,7 +342,9 @@ class ARAP:
             hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
             self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self._Tnext = np.roll(Tm, -1, axis=1)
-        self._soa: tuple[Any, ...] | None = None  # (X, R, unused, M (3, 2, t), Q0, Q1) of the last step
+        self._Lk: tuple[np.ndarray, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
+        self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
+        self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -374,6 +380,12 @@ class ARAP:
                                           order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
+
+    def _fixed_rows(self, fx: np.ndarray) -> sp.csr_matrix:
+        """The rows ``fx`` of L (CSR, kept for the last ``fx``): the fixed unknowns' part of ``L X``."""
+        if self._Lk is None or self._Lk[0] is not fx:
+            self._Lk = (fx, self.L[fx].tocsr())
+        return self._Lk[1]
 
     def _points(self) -> np.ndarray:
         """(m, 2|3) rest position of every unknown (the mean of the vertices a seam merges into it)."""
@@ -431,8 +443,14 @@ class ARAP:
             bad = s <= 1e-10 * np.maximum(tr, 1e-300)
         f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
         i00, i11, i01 = b11 * f, b00 * f, -a01 * f
-        Q0 = M[:, 0] * i00 + M[:, 1] * i01  # (3, t): first two columns of R = M (MᵀM)^(-1/2)
-        Q1 = M[:, 0] * i01 + M[:, 1] * i11
+        # (3, t) each: first two columns of R = M (MᵀM)^(-1/2), written side by side into one (3, 2t) block,
+        # the layout of the right-hand side's product (no concatenation there)
+        Q = np.empty((3, 2 * t))
+        Q0, Q1 = Q[:, :t], Q[:, t:]
+        np.multiply(M[:, 0], i00, out=Q0)
+        Q0 += M[:, 1] * i01
+        np.multiply(M[:, 0], i01, out=Q1)
+        Q1 += M[:, 1] * i11
         if bad.any() and self.normals is not None:
             self._collapsed_rotations(M, Q0, Q1, bad, a00, a11, a01)
         elif bad.any():
@@ -441,7 +459,7 @@ class ARAP:
             Q0[:, bad] = Rb[:, :, 0].T
             Q1[:, bad] = Rb[:, :, 1].T
         token = object()
-        self._soa = (X, token, None, M, Q0, Q1)
+        self._soa = (X, token, Q, M, Q0, Q1)
         return token
 
     def _collapsed_rotations(self, M: np.ndarray, Q0: np.ndarray, Q1: np.ndarray, bad: np.ndarray,
@@ -500,17 +518,18 @@ class ARAP:
             return self.E0[:, :, 0:1] * R[:, None, :, 0] + self.E0[:, :, 1:2] * R[:, None, :, 1]
         return np.einsum("tkb,tab->tka", self.E0, R)
 
-    def energy(self, X: np.ndarray, R: Any) -> float:
+    def energy(self, X: np.ndarray, R: Any, quad: float | None = None) -> float:
         """ARAP energy ``Σ_f Σ_(i,j) w_ij |(x_i − x_j) − R_f (p_i − p_j)|²``.
 
         Right after the local step of the same ``X`` it is ``Σ w|x_i − x_j|² + Σ w|p_i − p_j|² − 2 Σ_f ⟨R_f,
         C_f⟩`` with the covariance ``C_f`` of that step (the rotations keep lengths), no per-edge pass; when
         that difference cancels to below 1e-8 of its terms it is summed edge by edge. ``R``: (t, 3, 3)
-        rotations, or the token that the loop's local step returned for them."""
+        rotations, or the token that the loop's local step returned for them. ``quad``: ``Xᵀ L X`` if the
+        caller has it (the loop after a factorized global step), else it is computed (one product with L)."""
         if self._soa is not None and self._soa[0] is X and self._soa[1] is R:
             _, _, _, M, Q0, Q1 = self._soa
             # Σ w|x_i − x_j|² over the half-edges is the cotangent Laplacian's quadratic form
-            sq = float(np.einsum("ia,ia->", X, self.L @ X)) + self._rest_sq
+            sq = (float(np.einsum("ia,ia->", X, self.L @ X)) if quad is None else quad) + self._rest_sq
             en = sq - 2.0 * (float(np.einsum("at,at->", Q0, M[:, 0])) + float(np.einsum("at,at->", Q1, M[:, 1])))
             if en > 1e-8 * sq:
                 return en
@@ -535,14 +554,15 @@ class ARAP:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product), (m, 3); ``R`` as
         in :meth:`energy`."""
         if self._w0 is not None:
-            if self._soa is not None and self._soa[1] is R:
-                Q0, Q1 = self._soa[4], self._soa[5]
+            if self._soa is not None and self._soa[1] is R and self._soa[2] is not None:
+                Q = self._soa[2]  # (3, 2t): [Q0 Q1], one contiguous row per coordinate
             else:
-                Q0, Q1 = np.ascontiguousarray(R[:, :, 0].T), np.ascontiguousarray(R[:, :, 1].T)
-            Q = np.concatenate([Q0, Q1], axis=1)  # (3, 2t): one contiguous row per coordinate
-            # Cᵀ as CSC (no conversion), one contiguous vector per coordinate rather than one product with
-            # the transposed (2t, 3) block
-            CT = self._C.T
+                Q = np.concatenate([R[:, :, 0].T, R[:, :, 1].T], axis=1)
+            # Cᵀ kept as CSR (built once): a row-wise gather per coordinate rather than the CSC
+            # scatter of the transposed view; the same sums in the same order
+            if self._CT is None:
+                self._CT = self._C.T.tocsr()
+            CT = self._CT
             return np.stack([CT @ Q[0], CT @ Q[1], CT @ Q[2]], axis=1)
         r = np.matmul(self._WE0, R.transpose(0, 2, 1))  # (t, 3, 3): w R e0 per half-edge
         return self.D @ r.transpose(1, 0, 2).reshape(-1, 3)
@@ -608,8 +628,14 @@ class ARAP:
                         k = slot = 0
             if not mixed:
                 X[free] = G
+                quad = None
+                if not isinstance(lu, _PreconditionedSolve):
+                    # a factorized step solves L_ff X_f = b_f − L_fk X_k to round-off, so the free rows of
+                    # L X are b_f: Xᵀ L X = X_f · b_f + X_k · (L X)_k, no product with the whole of L
+                    Lk = self._fixed_rows(fx)
+                    quad = float(np.einsum("ia,ia->", G, b[free])) + float(np.einsum("ia,ia->", X[fx], Lk @ X))
                 R = local(X)  # local step of the next iteration, also measures this one's energy
-                energies.append(self.energy(X, R))
+                energies.append(self.energy(X, R, quad))
             if callback is not None:
                 callback(it, energies[-1])
             if it > 2 and abs(energies[-2] - energies[-1]) <= tol * max(energies[-2], 1e-300):
