@@ -320,3 +320,24 @@ def test_cholmod_factor_in_a_given_order_solves_and_refuses_an_indefinite_matrix
         assert F.L_nnz >= L.nnz // 2
     with pytest.raises(ValueError, match="positive definite"):
         CholmodFactor(sp.csc_matrix(np.diag([1.0, -2.0, 3.0])), np.arange(3))
+
+
+def test_laplacian_factor_refuses_an_order_key_of_another_length():
+    """A sort key that does not give every unknown a rank is a caller's error, not a reason to factorize in
+    another order; a matrix whose CSC arrays are not canonical still gets its METIS order."""
+    from smocknb.geometry.arap import laplacian_factor
+    from smocknb.geometry.ordering import cholmod_direct_available, metis_order
+
+    P = _uneven_points(300, seed=3)
+    L = _laplacian(len(P), _delaunay_edges(P))
+    with pytest.raises(ValueError, match="order_key must have one entry per unknown"):
+        laplacian_factor(L, "auto", order_key=np.arange(len(P) - 1))
+    b = np.random.default_rng(1).normal(size=len(P))
+    np.testing.assert_allclose(L @ laplacian_factor(L, "auto", order_key=P[:, 0]).solve(b), b, atol=1e-9)
+    if cholmod_direct_available():
+        C = sp.csc_matrix(L)
+        dup = np.repeat(np.arange(C.nnz), 2)  # every entry twice, at half its value
+        twice = sp.csc_matrix((C.data[dup] / 2, C.indices[dup], 2 * C.indptr), shape=C.shape)
+        assert not twice.has_canonical_format
+        perm = metis_order(twice)
+        assert np.array_equal(np.sort(perm), np.arange(len(P)))

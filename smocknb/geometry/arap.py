@@ -184,6 +184,9 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
             return PermutedFactor(C, matrix_order(C, points))
         except RuntimeError:  # singular: SuperLU's own order and its pivoting fallback (or its error)
             pass
+    if order_key is not None and np.shape(order_key) != (A.shape[0],):
+        raise ValueError(f"order_key must have one entry per unknown, shape ({A.shape[0]},); "
+                         f"got {np.shape(order_key)}")
     if method in ("auto", "cholmod") and A.shape[0] > 0 and order_key is not None:
         from .ordering import CholmodFactor, cholmod_direct_available
 

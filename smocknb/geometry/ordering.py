@@ -356,6 +356,7 @@ def _cholmod_library() -> Any:
         lib.cholmod_analyze_p.restype = _c_void_p
         lib.cholmod_analyze_p.argtypes = [ctypes.POINTER(_Sparse), _c_void_p, _c_void_p, _c_size_t, _c_void_p]
         lib.cholmod_factorize.argtypes = [ctypes.POINTER(_Sparse), _c_void_p, _c_void_p]
+        lib.cholmod_factorize.restype = _c_int
         lib.cholmod_solve.restype = ctypes.POINTER(_Dense)
         lib.cholmod_solve.argtypes = [_c_int, _c_void_p, ctypes.POINTER(_Dense), _c_void_p]
         lib.cholmod_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), _c_void_p]
@@ -386,6 +387,11 @@ def _symmetric_view(A: sp.csc_matrix) -> tuple[_Sparse, tuple[np.ndarray, ...]]:
     """A cholmod_sparse header over the CSC arrays of a symmetric ``A`` (upper triangle read), and the
     arrays it points into (keep them alive while CHOLMOD reads it)."""
     n = A.shape[0]
+    if not A.has_canonical_format:  # the header says sorted, without duplicates
+        A = A.copy()
+        A.sum_duplicates()
+    if A.nnz >= 2**31:
+        raise ValueError(f"a matrix of {A.nnz} entries is beyond CHOLMOD's 32-bit indices")
     keep = (np.ascontiguousarray(A.indptr, dtype=np.int32), np.ascontiguousarray(A.indices, dtype=np.int32),
             np.ascontiguousarray(A.data, dtype=np.float64))
     return _Sparse(n, n, len(keep[2]), keep[0].ctypes.data, keep[1].ctypes.data, None, keep[2].ctypes.data,
@@ -507,8 +513,10 @@ class CholmodFactor:
         if not self._L:
             raise RuntimeError("CHOLMOD's symbolic analysis failed")
         self.L_nnz = int(common.method[0].lnz)
-        lib.cholmod_factorize(ctypes.byref(S), self._L, self._buf)
+        ok = lib.cholmod_factorize(ctypes.byref(S), self._L, self._buf)
         del keep
+        if not ok:  # out of memory or another failure (a matrix not positive definite returns true)
+            raise RuntimeError("CHOLMOD's numeric factorization failed")
         if _FactorHead.from_address(self._L).minor < self.n:
             raise ValueError("CHOLMOD: the matrix is not positive definite")
 
