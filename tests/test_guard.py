@@ -223,6 +223,16 @@ def test_a_layout_turned_as_a_whole_keeps_the_guards_candidates_and_counts():
     assert np.allclose(np.sort(r), np.sort(r2)) and len(r) == len(r2)
 
 
+def _grid_and_disjoint_pairs():
+    """A 40-line grid layout, its crossing guard, and every pair of its segments that share no vertex."""
+    Y, lines, edges = _grid(40)
+    g = CrossingGuard(Y, lines, edges)
+    i, j = np.triu_indices(len(g.S), 1)
+    a, b = g.S[i], g.S[j]
+    free = ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1]))
+    return Y, g, a[free], b[free]
+
+
 def test_drift_bound_is_a_lower_bound_of_the_distances_after_the_move():
     """Every pair of segments at least ``gap`` apart before a move is at least ``drift_bound`` apart after it,
     for smooth stretches (bound positive although far vertices move by more than the gap) and for a jump of
@@ -230,12 +240,7 @@ def test_drift_bound_is_a_lower_bound_of_the_distances_after_the_move():
     from smocknb.geometry.barrier import drift_bound, row_norms
     from smocknb.validity import segment_distance
 
-    Y, lines, edges = _grid(40)
-    g = CrossingGuard(Y, lines, edges)
-    i, j = np.triu_indices(len(g.S), 1)
-    a, b = g.S[i], g.S[j]
-    free = ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1]))
-    a, b = a[free], b[free]
+    Y, g, a, b = _grid_and_disjoint_pairs()
     gap = 0.5
     far = segment_distance(Y, a, b) >= gap
     a, b = a[far], b[far]
@@ -260,12 +265,7 @@ def test_drift_bound_measures_the_levels_when_the_one_block_bound_falls_short_of
     from smocknb.geometry.barrier import _spread, drift_bound, row_norms
     from smocknb.validity import segment_distance
 
-    Y, lines, edges = _grid(40)
-    g = CrossingGuard(Y, lines, edges)
-    i, j = np.triu_indices(len(g.S), 1)
-    a, b = g.S[i], g.S[j]
-    free = ~((a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1]))
-    a, b = a[free], b[free]
+    Y, g, a, b = _grid_and_disjoint_pairs()
     gap, need = 0.5, 0.4
     far = segment_distance(Y, a, b) >= gap
     a, b = a[far], b[far]
