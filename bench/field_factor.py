@@ -410,17 +410,6 @@ def _pcg_warm(A: sp.csr_matrix, pre: Any, b: np.ndarray, x0: np.ndarray, rtol: f
     return x, max_iterations
 
 
-class _Counting:
-    """A factor's ``solve``, counted."""
-
-    def __init__(self, lu: Any) -> None:
-        self.lu, self.solves = lu, 0
-
-    def solve(self, B: np.ndarray) -> np.ndarray:
-        self.solves += 1
-        return self.lu.solve(B)
-
-
 def precondition(meshes: list[Mesh], runs: int) -> None:
     """Alg. 2's rounds by CG preconditioned with an earlier factor, against a numeric factorization."""
     from smocknb.stages.field import disk_schedule
@@ -434,7 +423,7 @@ def precondition(meshes: list[Mesh], runs: int) -> None:
         S = fac.S
         M = sp.diags(fr.area.astype(np.complex128))
         eig = fac.factor(1.0, 2.0 * gf.eigen_shift(S))
-        lz = {"shifted (eigen-solve's)": _Counting(eig), "first round's": _Counting(fac.factor(10.0, lam_c))}
+        lz = {"shifted (eigen-solve's)": _Counted(eig), "first round's": _Counted(fac.factor(10.0, lam_c))}
         for c in lz.values():
             gf._shift_invert_lanczos(c, fr.area)
         print(f"\n{mesh.name}, {len(mesh.F)} faces: Lanczos solves of the smoothest field with the "
