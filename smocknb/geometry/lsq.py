@@ -594,31 +594,43 @@ class BandedCholesky:
         perm, width = _band_order(indices, np.asarray(indptr), col, n)
         if n * float(width) ** 2 > limit:
             return None
+        return cls.in_order(indices, n, perm, col)
+
+    @classmethod
+    def in_order(cls, indices: np.ndarray, n: int, perm: np.ndarray, col: np.ndarray,
+                 max_work: float = np.inf) -> BandedCholesky | None:
+        """The banded solver for a symmetric CSC structure (row ``indices`` and column ``col`` of every
+        stored entry) in the given order ``perm``, or None when ``n · w²`` exceeds ``max_work``."""
         inv = np.empty(n, dtype=np.int64)
         inv[perm] = np.arange(n)
         row, col = inv[indices], inv[col]
         sel = np.flatnonzero(row >= col)
+        width = int((row[sel] - col[sel]).max(initial=0))
+        if n * float(width) ** 2 > max_work:
+            return None
         # LAPACK's lower band storage in Fortran order: entry (i, j), i >= j, at ab[i - j, j]
-        return cls(perm, sel, col[sel] * (width + 1) + (row[sel] - col[sel]), width)
+        return cls(np.asarray(perm, dtype=np.int64), sel, col[sel] * (width + 1) + (row[sel] - col[sel]), width)
 
-    def solve(self, data: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Solve ``(A + diag(shift)) x = b`` for ``A`` given by its CSC data vector (k,); raises
-        ``np.linalg.LinAlgError`` when the matrix is not positive definite."""
-        from scipy.linalg.lapack import dpbtrf, dpbtrs
+    def factor(self, data: np.ndarray, shift: np.ndarray | None = None) -> BandFactor | None:
+        """The factor of ``A + diag(shift)`` for ``A`` given by its CSC data vector (k,), or None when the
+        matrix is not positive definite."""
+        from scipy.linalg.lapack import dpbtrf
 
         flat = np.zeros((self.width + 1) * self.n)
         flat[self.flat] = data[self.sel]
         ab = flat.reshape(self.n, self.width + 1).T  # (w + 1, n), Fortran-ordered: LAPACK takes it as is
-        ab[0] += shift[self.perm]
+        if shift is not None:
+            ab[0] += shift[self.perm]
         c, info = dpbtrf(ab, lower=1, overwrite_ab=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"banded matrix not positive definite (pbtrf info {info})")
-        x, info = dpbtrs(c, b[self.perm], lower=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
-        out = np.empty_like(x)
-        out[self.perm] = x
-        return out
+        return None if info != 0 else BandFactor(c, self.perm)
+
+    def solve(self, data: np.ndarray, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Solve ``(A + diag(shift)) x = b`` for ``A`` given by its CSC data vector (k,); raises
+        ``np.linalg.LinAlgError`` when the matrix is not positive definite."""
+        factor = self.factor(data, shift)
+        if factor is None:
+            raise np.linalg.LinAlgError("banded matrix not positive definite (pbtrf)")
+        return factor.solve(b)
 
 
 class BandFactor:
@@ -642,28 +654,12 @@ class BandFactor:
            limit: float = np.inf) -> BandFactor | None:
         """The factor of the canonical CSC matrix ``A`` (n, n) in the order ``perm`` (``col``: the column of
         every stored entry, when the caller has it); None when ``n · w²`` exceeds ``limit`` or ``A`` is not
-        positive definite."""
-        from scipy.linalg.lapack import dpbtrf
-
+        positive definite (:meth:`BandedCholesky.in_order`, :meth:`BandedCholesky.factor`)."""
         n = A.shape[0]
         if col is None:
             col = np.repeat(np.arange(n), np.diff(A.indptr))
-        inv = np.empty(n, dtype=np.int64)
-        inv[perm] = np.arange(n)
-        r, c = inv[A.indices], inv[col]
-        sel = r >= c
-        r, c = r[sel], c[sel]
-        width = int((r - c).max(initial=0))
-        if n * float(width) ** 2 > limit:
-            return None
-        flat = np.zeros((width + 1) * n)
-        # LAPACK's lower band storage in Fortran order: entry (i, j), i >= j, at ab[i - j, j]
-        flat[c * (width + 1) + (r - c)] = A.data[sel]
-        ab = flat.reshape(n, width + 1).T
-        fac, info = dpbtrf(ab, lower=1, overwrite_ab=1)
-        if info != 0:
-            return None
-        return cls(fac, np.asarray(perm, dtype=np.int64))
+        band = BandedCholesky.in_order(A.indices, n, perm, col, limit)
+        return None if band is None else band.factor(A.data)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         from scipy.linalg.lapack import dpbtrs
