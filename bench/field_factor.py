@@ -1,7 +1,7 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
     python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels | --profile
-                                 | --precondition]
+                                 | --precondition | --banded]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -35,6 +35,15 @@ factor and by the previous round's factor, each iteration one solve, with the CP
 numeric factorization and one solve; and the Lanczos solves of the smoothest field with the eigen-solve's
 shifted factor against the first round's factor (one factorization fewer).
 
+``--banded`` tries LAPACK's banded Cholesky (``smocknb.geometry.lsq.BandedCholesky``: the band order of
+reverse Cuthill–McKee or a pseudo-peripheral breadth-first search, computed once per matrix pattern) on
+the field's factorizations: per system (the eigen-solve's shifted operator and a round of Alg. 2, complex
+Hermitian on the faces, factored by ``zpbtrf``; the Poisson system, real on the vertices, by ``dpbtrf``)
+the unknowns, the band width ``w`` and ``n·w²``, whether ``pbtrf`` found it positive definite, the CPU ms of
+the band order, of one numeric factorization and of one solve by SuperLU (as the stage makes them) and by
+the band, and the solutions' largest relative difference; then the whole disk stage (``compute_field``
+afresh) with SuperLU, with every factor banded and with the Poisson factor alone banded, interleaved.
+
 ``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
 the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
 interleaved, with the largest differences of the parameterization and of Y_closed.
@@ -65,8 +74,8 @@ REF = Path(__file__).resolve().parent.parent / ".." / "shared" / "meshes" / "ref
 class Fresh:
     """The previous path: a full factorization of ``a S + b M`` per call."""
 
-    def __init__(self, S: sp.spmatrix, area: np.ndarray) -> None:
-        self.S, self.M = S, sp.diags(area.astype(np.complex128))
+    def __init__(self, S: sp.spmatrix, area: np.ndarray, first: tuple[float, float] | None = None) -> None:
+        self.S, self.M = S, sp.diags(area.astype(np.complex128))  # ``first``: ShiftedFactors' hint, not needed
 
     def factor(self, a: float, b: float) -> Any:
         return spd_factor(a * self.S + b * self.M)
@@ -338,6 +347,171 @@ def panels(meshes: list[Mesh], runs: int) -> None:
               flush=True)
 
 
+class _ZBand:
+    """``solve(B)`` with a complex Hermitian band factor (LAPACK ``zpbtrf``) in the order ``perm``."""
+
+    def __init__(self, c: np.ndarray, perm: np.ndarray) -> None:
+        self.c, self.perm = c, perm
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        from scipy.linalg.lapack import zpbtrs
+
+        x, info = zpbtrs(self.c, np.asarray(B, dtype=np.complex128)[self.perm], lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"zpbtrs info {info}")
+        out = np.empty_like(x)
+        out[self.perm] = x
+        return out
+
+
+class BandedShifted(gf.ShiftedFactors):
+    """:class:`~smocknb.geometry.field.ShiftedFactors` with banded Cholesky factors: the band layout of
+    ``S`` plus every diagonal slot from :meth:`BandedCholesky.of` (no size limit), ``S`` scattered into the
+    (w + 1, m) lower band once; each :meth:`factor` scales it, adds ``b M`` to the diagonal row and calls
+    ``zpbtrf``."""
+
+    def __init__(self, S: sp.spmatrix, M: np.ndarray, first: tuple[float, float] | None = None) -> None:
+        from smocknb.geometry.lsq import BandedCholesky
+
+        m = S.shape[0]
+        C = sp.coo_matrix(S, dtype=np.complex128)
+        diag = np.arange(m)
+        P = sp.coo_matrix((np.concatenate([C.data, np.zeros(m)]), (np.concatenate([C.row, diag]),
+                           np.concatenate([C.col, diag]))), shape=(m, m)).tocsc()  # S and every diagonal slot
+        P.sum_duplicates()
+        P.sort_indices()
+        band = BandedCholesky.of(P.indices, P.indptr, m, max_work=np.inf)
+        assert band is not None
+        flat = np.zeros((band.width + 1) * m, dtype=np.complex128)
+        flat[band.flat] = P.data[band.sel]
+        self.band = flat.reshape(m, band.width + 1).T  # (w + 1, m), Fortran order
+        self.perm, self.width, self.m = band.perm, band.width, m
+        self.m_diag = np.asarray(M, dtype=np.float64)[band.perm]
+        self.S = sp.csr_matrix(S, dtype=np.complex128)
+
+    def factor(self, a: float, b: float) -> Any:  # type: ignore[override]
+        from scipy.linalg.lapack import zpbtrf
+
+        ab = a * self.band
+        ab[0] += b * self.m_diag
+        c, info = zpbtrf(ab, lower=1, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"not positive definite (zpbtrf info {info})")
+        return _ZBand(c, self.perm)
+
+
+class BandedPoisson(gf.Poisson):
+    """:class:`~smocknb.geometry.field.Poisson` with its factor from :class:`BandedCholesky` (``dpbtrf``)."""
+
+    def __init__(self, fr: gf.FaceFrames) -> None:
+        from smocknb.geometry.lsq import BandedCholesky
+
+        self.fr, self.m = fr, len(fr.area)
+        W = sp.diags(np.concatenate([fr.area, fr.area]))
+        self.GtW = (fr.G.T @ W).tocsr()
+        L = (self.GtW @ fr.G).tocsc()
+        self.n = L.shape[0]
+        self.keep = np.arange(1, self.n)
+        Lk = sp.csc_matrix(L[self.keep][:, self.keep])
+        Lk.sum_duplicates()
+        Lk.sort_indices()
+        band = BandedCholesky.of(Lk.indices, Lk.indptr, self.n - 1, max_work=np.inf)
+        assert band is not None
+        lu = band.factor(Lk.data)
+        if lu is None:
+            raise np.linalg.LinAlgError("Poisson system not positive definite (dpbtrf)")
+        self.lu = lu
+
+
+def banded(meshes: list[Mesh], runs: int) -> None:
+    """The field's factorizations by SuperLU against LAPACK's banded Cholesky, then the stage both ways."""
+    import smocknb
+    import smocknb.stages.field as field_stage
+    from smocknb.geometry.lsq import BandedCholesky
+
+    print("\n| mesh | system | unknowns | band w | n·w² (M) | definite (pbtrf) | band order ms | SuperLU factor ms | "
+          "band factor ms | SuperLU solve ms | band solve ms | max rel. Δx |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        sf = gf.shifted_factors(fr)
+        shift = gf.eigen_shift(sf.S)
+        P = gf.Poisson(fr)
+        L = sp.csc_matrix((P.GtW @ fr.G)[1:][:, 1:])
+        L.sort_indices()
+        systems: list[tuple[str, Any, Any]] = [
+            ("eigen-solve S + 2·shift·M", sf.matrix(1.0, 2.0 * shift), lambda A: gf.field_factor(A, "NATURAL")),
+            ("Alg. 2 round (λ_s = 10)", sf.matrix(10.0, 0.1), lambda A: gf.field_factor(A, "NATURAL")),
+            ("Poisson", L, gf.field_factor)]
+        for name, A, lu_of in systems:
+            A = sp.csc_matrix(A)
+            A.sort_indices()
+            n = A.shape[0]
+            t: dict[str, list[float]] = {"order": [], "lu": [], "band": [], "lus": [], "bands": []}
+            B = rng.normal(size=n) + (1j * rng.normal(size=n) if np.iscomplexobj(A.data) else 0.0)
+            ok = True
+            for _ in range(runs):
+                c = time.process_time()
+                bc = BandedCholesky.of(A.indices, A.indptr, n, max_work=np.inf)
+                t["order"].append(time.process_time() - c)
+                assert bc is not None
+                c = time.process_time()
+                lu = lu_of(A)
+                t["lu"].append(time.process_time() - c)
+                c = time.process_time()
+                if np.iscomplexobj(A.data):
+                    from scipy.linalg.lapack import zpbtrf
+
+                    flat = np.zeros((bc.width + 1) * n, dtype=np.complex128)
+                    flat[bc.flat] = A.data[bc.sel]
+                    cz, info = zpbtrf(flat.reshape(n, bc.width + 1).T, lower=1, overwrite_ab=1)
+                    fac: Any = _ZBand(cz, bc.perm) if info == 0 else None
+                else:
+                    fac = bc.factor(A.data)
+                t["band"].append(time.process_time() - c)
+                ok = ok and fac is not None
+                c = time.process_time()
+                X = lu.solve(B)
+                t["lus"].append(time.process_time() - c)
+                c = time.process_time()
+                Xb = fac.solve(B) if fac is not None else X
+                t["bands"].append(time.process_time() - c)
+            dx = float(np.abs(Xb - X).max() / np.abs(X).max())
+            med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+            print(f"| {mesh.name} | {name} | {n} | {bc.width} | {n * bc.width**2 / 1e6:.1f} | "
+                  f"{'yes' if ok else 'no'} | "
+                  f"{med['order']:.2f} | {med['lu']:.2f} | {med['band']:.2f} | {med['lus']:.2f} | {med['bands']:.2f} | "
+                  f"{dx:.1e} |", flush=True)
+    print("\n| mesh | faces | SuperLU (as is) CPU ms | all banded CPU ms | Poisson banded CPU ms | "
+          "max Δuv / extent (all, Poisson) |")
+    print("|---|---|---|---|---|---|")
+    own_sf, own_p = gf.ShiftedFactors, gf.Poisson
+    variants = {"lu": (own_sf, own_p), "all": (BandedShifted, BandedPoisson), "poisson": (own_sf, BandedPoisson)}
+    for mesh in meshes:
+        pipe = smocknb.Pipeline(mesh=mesh, pattern="arrow", field__lines=241).run(until="closing")
+        inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
+        prm = pipe.params("field")
+        times: dict[str, list[float]] = {k: [] for k in variants}
+        out: dict[str, Any] = {}
+        try:
+            for _ in range(runs):
+                for key, (sf_cls, p_cls) in variants.items():
+                    gf.ShiftedFactors, gf.Poisson = sf_cls, p_cls  # type: ignore[misc]
+                    field_stage.clear_cache()
+                    c = time.process_time()
+                    out[key] = field_stage.compute_field(inputs, prm)
+                    times[key].append(time.process_time() - c)
+        finally:
+            gf.ShiftedFactors, gf.Poisson = own_sf, own_p  # type: ignore[misc]
+        field_stage.clear_cache()
+        uv0 = out["lu"].uv
+        d = [float(np.abs(out[k].uv - uv0).max() / np.ptp(uv0)) for k in ("all", "poisson")]
+        med = {k: 1e3 * statistics.median(v) for k, v in times.items()}
+        print(f"| {mesh.name} | {len(mesh.F)} | {med['lu']:.1f} | {med['all']:.1f} | {med['poisson']:.1f} | "
+              f"{d[0]:.1e}, {d[1]:.1e} |", flush=True)
+
+
 def profile_stage(meshes: list[Mesh], runs: int) -> None:
     """cProfile of ``compute_field`` afresh: calls and cumulative CPU ms per run of each phase."""
     import cProfile
@@ -472,10 +646,15 @@ def main() -> None:
                     "default panel and supernode sizes")
     ap.add_argument("--profile", action="store_true", help="cProfile of the field stage afresh, per phase")
     ap.add_argument("--precondition", action="store_true", help="Alg. 2's rounds by CG with an earlier round's factor")
+    ap.add_argument("--banded", action="store_true", help="LAPACK's banded Cholesky for the field's factors")
     args = ap.parse_args()
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
+    if args.banded:
+        banded(meshes + [realistic_surface("bumpy_cap")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     if args.profile:
         profile_stage(meshes[:2], args.runs)
         print(f"\nload average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
