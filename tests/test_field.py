@@ -288,6 +288,8 @@ def test_smoothest_field_by_own_lanczos_equals_arpack(monkeypatch):
     rng = np.random.default_rng(0)
     others = [z + 1e-3 * (rng.normal(size=len(z)) + 1j * rng.normal(size=len(z))) for _ in range(3)]
     assert all(rayleigh(z) < rayleigh(o) for o in others)
+    monkeypatch.setattr(gf, "LANCZOS_ROWS", 2)  # the basis grown (doubled) from two rows: the same vector
+    assert np.array_equal(gf._shift_invert_lanczos(lu, fr.area), z)
     monkeypatch.setattr(gf, "_shift_invert_lanczos", lambda lu, area: None)  # the ARPACK path alone
     U_ref = smoothest_field(fr, D)
     ph = np.vdot(U, U_ref)

@@ -174,6 +174,9 @@ def eigen_shift(S: sp.spmatrix) -> float:
     return 1e-8 * float(np.mean(S.diagonal().real))
 
 
+LANCZOS_ROWS = 24  # basis vectors reserved by _shift_invert_lanczos before it grows the basis
+
+
 def _shift_invert_lanczos(lu: Any, area: np.ndarray, max_iterations: int = 40,
                           tol: float = 1e-14) -> np.ndarray | None:
     """The lowest generalised eigenvector of ``(S, M)`` (``M = diag(area)``) by Lanczos on ``lu⁻¹ M``, ``lu``
@@ -189,10 +192,17 @@ def _shift_invert_lanczos(lu: Any, area: np.ndarray, max_iterations: int = 40,
     the caller's to fix), or the space becomes invariant; ``None`` when ``max_iterations`` solves do not get
     there (the caller then runs ARPACK)."""
     m = len(area)
-    Q = np.empty((max_iterations + 1, m), dtype=np.complex128)  # rows: the M-orthonormal basis (row k written
-    T = np.zeros((max_iterations + 1, max_iterations + 1), dtype=np.complex128)  # before it is read)
+    # rows: the M-orthonormal basis, row k written before it is read; reserved for LANCZOS_ROWS vectors and
+    # doubled when a solve needs more (8–17 solves on the reference meshes and realistic disks:
+    # python bench/field_factor.py --eigen), not for max_iterations + 1 of them
+    Q = np.empty((min(LANCZOS_ROWS, max_iterations + 1), m), dtype=np.complex128)
+    T = np.zeros((max_iterations + 1, max_iterations + 1), dtype=np.complex128)
     Q[0] = 1.0 / np.sqrt(area.sum())
     for k in range(1, max_iterations + 1):
+        if k == len(Q):
+            grown = np.empty((min(2 * k, max_iterations + 1), m), dtype=np.complex128)
+            grown[:k] = Q
+            Q = grown
         y = lu.solve(area * Q[k - 1])
         Qk = Q[:k]
         h = np.conj(Qk @ np.conj(area * y))  # Qᴴ M y, without a conjugated copy of Q
