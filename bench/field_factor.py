@@ -27,7 +27,8 @@ interleaved, with the counts and the largest difference of the parameterizations
 
 ``--profile`` profiles the disk field stage afresh (``compute_field``, the kept parameterizations forgotten
 before every run) with cProfile and prints, per phase, its calls and CPU milliseconds per run (cumulative,
-profiler overhead included, so a little above the stage's own seconds).
+profiler overhead included, so a little above the stage's own seconds), and the bytes the cache keeps for
+the mesh's parameterization.
 
 ``--precondition`` replays the 'fast' schedule's rounds of Alg. 2 and prints, per round, the iterations of
 conjugate gradients (from the last round's solution, to ``CG_RTOL``) preconditioned by the eigen-solve's
@@ -559,6 +560,10 @@ def profile_stage(meshes: list[Mesh], runs: int) -> None:
                     calls += nc
                     ct += cum
             print(f"| {label} | {calls / runs:g} | {1e3 * ct / runs:.1f} |", flush=True)
+        kept = field_stage.disk_parameterization(inputs["mesh"], prm)  # computed once more, kept
+        print(f"\nthe kept parameterization: {kept.nbytes} bytes, {kept.nbytes / len(mesh.F):.1f} per face "
+              f"({len(mesh.V)} vertices); the cache keeps at most {field_stage.CACHE_SIZE} of together "
+              f"{field_stage.CACHE_BYTES / 2**20:g} MiB", flush=True)
 
 
 def _pcg_warm(A: sp.csr_matrix, pre: Any, b: np.ndarray, x0: np.ndarray, rtol: float, max_iterations: int = 400

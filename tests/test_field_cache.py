@@ -71,3 +71,19 @@ def test_bound(monkeypatch):
     for r in (0.0, 10.0, 20.0):
         _run(mesh, field__lines=120, field__rotation=r)
     assert len(field_stage._CACHE) == 2
+
+
+def test_bound_in_bytes(monkeypatch):
+    field_stage.clear_cache()
+    mesh = builtin_mesh("saddle", 16)
+    first = field_stage.disk_parameterization(mesh, Pipeline(mesh=mesh, pattern="arrow").params("field"))
+    assert first.nbytes == first.uv.nbytes + 2 * first.U.nbytes + first.distortion.sigma.nbytes
+    monkeypatch.setattr(field_stage, "CACHE_BYTES", int(2.5 * first.nbytes))  # room for two
+    for r in (10.0, 20.0, 30.0):
+        _run(mesh, field__lines=120, field__rotation=r)
+    assert len(field_stage._CACHE) == 2
+    monkeypatch.setattr(field_stage, "CACHE_BYTES", 1)  # none fits: the latest is still kept
+    last = _run(mesh, field__lines=120, field__rotation=40.0)
+    assert list(field_stage._CACHE.values()) == [field_stage.disk_parameterization(
+        mesh, Pipeline(mesh=mesh, pattern="arrow", field__rotation=40.0).params("field"))]
+    assert _run(mesh, field__lines=120, field__rotation=40.0).uv is last.uv

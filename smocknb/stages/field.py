@@ -317,11 +317,19 @@ class DiskParameterization:
     history: tuple[FieldIteration, ...]
     rotation: float
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of its arrays (``uv``, ``U``, ``V``, the distortion's ``sigma``): what the cache keeps."""
+        return int(self.uv.nbytes + self.U.nbytes + self.V.nbytes + self.distortion.sigma.nbytes)
+
 
 # Parameterizations of disks kept in this process (least recently used dropped first): Alg. 2's field depends
 # on the surface and on the field parameters that orient and schedule it, not on the pattern, the number of
-# lines or the tiling's shift, so another pattern or line count on the same mesh only tiles it again
+# lines or the tiling's shift, so another pattern or line count on the same mesh only tiles it again. Bounded
+# by count and by the bytes of the kept arrays (48 per face and 16 per vertex, about 56 per face on a disk:
+# python bench/field_factor.py --profile): 8 parameterizations up to ~75,000 faces, 2 at the face limit
 CACHE_SIZE = 8
+CACHE_BYTES = 32 * 2**20
 _CACHE: OrderedDict[str, DiskParameterization] = OrderedDict()
 _FIELD_KEYS = ("symmetry", "rotation", "align", "direction", "iterations", "schedule")
 
@@ -336,8 +344,9 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> Dis
 
     ``cache``: return the result of an earlier call on a mesh of the same vertices and faces with the same
     orienting and scheduling parameters (``field__symmetry, rotation, align, direction, iterations,
-    schedule``) when this process still keeps it (:data:`CACHE_SIZE` results; :func:`clear_cache`), and keep
-    this one. Cached or not, the result is the same; its arrays are read-only."""
+    schedule``) when this process still keeps it (at most :data:`CACHE_SIZE` results of together at most
+    :data:`CACHE_BYTES`, besides the latest; :func:`clear_cache`), and keep this one. Cached or not, the
+    result is the same; its arrays are read-only."""
     key = None
     if cache:
         text = json.dumps([mesh.fingerprint, {k: params[k] for k in _FIELD_KEYS},
@@ -357,7 +366,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> Dis
     par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied)
     if key is not None:
         _CACHE[key] = par
-        while len(_CACHE) > CACHE_SIZE:
+        while len(_CACHE) > 1 and (len(_CACHE) > CACHE_SIZE
+                                   or sum(p.nbytes for p in _CACHE.values()) > CACHE_BYTES):
             _CACHE.popitem(last=False)
     return par
 
