@@ -429,6 +429,13 @@ def _tile(uv, center, Y, T, scale, params, loc):
     shift = params.shift_u * M[0] + params.shift_v * M[1]
     pts = (center + shift + scale * Y[None, None, :, :] + a[:, None, None, None] * M[0]
            + b[None, :, None, None] * M[1])  # (A, B, L, 2)
-    tri, bary = loc.locate(pts.reshape(-1, 2))
+    flat = pts.reshape(-1, 2)
+    # only points in the parameterization's bounding box (a hair wider than the locator's tolerance) can
+    # lie in a triangle: the rest (most of the tiled rectangle and its margins) are not looked up
+    pad = 1e-6 * float(np.ptp(uv, axis=0).max())
+    near = np.flatnonzero(np.all((flat >= uv.min(axis=0) - pad) & (flat <= uv.max(axis=0) + pad), axis=1))
+    tri = np.full(len(flat), -1, dtype=np.int64)
+    bary = np.zeros((len(flat), 3))
+    tri[near], bary[near] = loc.locate(flat[near])
     shape = pts.shape[:3]
     return (tri >= 0).reshape(shape), lo, pts, tri.reshape(shape), bary.reshape(*shape, 3)
