@@ -1,7 +1,7 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
     python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels | --profile
-                                 | --precondition | --banded]
+                                 | --precondition | --banded | --dump FILE | --compare FILE]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -44,6 +44,13 @@ the unknowns, the band width ``w`` and ``n·w²``, whether ``pbtrf`` found it po
 the band order, of one numeric factorization and of one solve by SuperLU (as the stage makes them) and by
 the band, and the solutions' largest relative difference; then the whole disk stage (``compute_field``
 afresh) with SuperLU, with every factor banded and with the Poisson factor alone banded, interleaved.
+
+``--dump FILE`` writes the field stage's results (parameterization, kept lines and their 3D points) on the
+side-by-side cases of DESIGN.md §4 and on the realistic surfaces (ARROW, 300 lines) to an ``.npz``; run with
+another checkout's code first (``PYTHONPATH=OTHER python bench/field_factor.py --dump FILE``), then
+``--compare FILE`` computes the same with this code and prints, per case, the largest change of ``uv``
+relative to its extent, whether the same lines are kept, and the largest change of their 3D points relative
+to the mesh's extent.
 
 ``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
 the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
@@ -513,6 +520,45 @@ def banded(meshes: list[Mesh], runs: int) -> None:
               f"{d[0]:.1e}, {d[1]:.1e} |", flush=True)
 
 
+def _field_cases() -> list[tuple[str, Mesh, str, int]]:
+    """(name, mesh, pattern, lines): the side-by-side cases, then every realistic surface with ARROW at 300."""
+    from smocknb.surfaces import SURFACES
+
+    cases = [(f"{n}, {p}", load_mesh(str(REF / f"{n}.obj")), p, k) for n, p, k in
+             (("hemisphere", "arrow", 241), ("hemisphere", "box", 246), ("pringle", "leaf", 121),
+              ("hemisphere", "twisted_square", 281)) if (REF / f"{n}.obj").is_file()]
+    return cases + [(f"realistic:{s}, arrow", realistic_surface(s), "arrow", 300) for s in SURFACES]
+
+
+def _field_results() -> dict[str, np.ndarray]:
+    import smocknb
+
+    out: dict[str, np.ndarray] = {}
+    for i, (_name, mesh, pattern, lines) in enumerate(_field_cases()):
+        getattr(smocknb, "clear_caches", lambda: None)()
+        f = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines).run(until="field").field
+        out[f"uv{i}"], out[f"keep{i}"], out[f"xyz{i}"] = f.uv, f.keep, f.line_xyz
+    return out
+
+
+def compare_fields(path: str) -> None:
+    """This code's field results against those another checkout's code wrote with ``--dump``."""
+    ref = np.load(path)
+    now = _field_results()
+    print("\n| case | faces | max Δuv / extent | same lines | max Δxyz (kept lines) / mesh extent |")
+    print("|---|---|---|---|---|")
+    worst = 0.0
+    for i, (name, mesh, _pattern, _lines) in enumerate(_field_cases()):
+        uv0, uv1 = ref[f"uv{i}"], now[f"uv{i}"]
+        duv = float(np.abs(uv1 - uv0).max() / np.ptp(uv0))
+        same = bool(np.array_equal(ref[f"keep{i}"], now[f"keep{i}"]))
+        keep = ref[f"keep{i}"] & now[f"keep{i}"]
+        dx = float(np.abs(now[f"xyz{i}"][keep] - ref[f"xyz{i}"][keep]).max() / np.ptp(mesh.V, axis=0).max())
+        worst = max(worst, duv)
+        print(f"| {name} | {len(mesh.F)} | {duv:.1e} | {'yes' if same else 'no'} | {dx:.1e} |", flush=True)
+    print(f"\nlargest Δuv / extent {worst:.1e}")
+
+
 def profile_stage(meshes: list[Mesh], runs: int) -> None:
     """cProfile of ``compute_field`` afresh: calls and cumulative CPU ms per run of each phase."""
     import cProfile
@@ -652,7 +698,16 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="cProfile of the field stage afresh, per phase")
     ap.add_argument("--precondition", action="store_true", help="Alg. 2's rounds by CG with an earlier round's factor")
     ap.add_argument("--banded", action="store_true", help="LAPACK's banded Cholesky for the field's factors")
+    ap.add_argument("--dump", metavar="FILE", help="write the field results of the cases to FILE (.npz)")
+    ap.add_argument("--compare", metavar="FILE", help="compare this code's field results with FILE's")
     args = ap.parse_args()
+    if args.dump:
+        np.savez(args.dump, **_field_results())  # type: ignore[arg-type]
+        print(f"wrote {args.dump}")
+        return
+    if args.compare:
+        compare_fields(args.compare)
+        return
     meshes: list[Mesh] = [load_mesh(str(REF / f"{n}.obj")) for n in ("hemisphere", "pringle")
                           if (REF / f"{n}.obj").is_file()]
     meshes += [builtin_mesh("hemisphere", 40), builtin_mesh("hemisphere", 90)]
