@@ -434,21 +434,12 @@ def orthogonalize(U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """Closest orthonormal, positively oriented pair per face: keep the bisector, open the angle to 90°."""
     U = U / np.maximum(np.abs(U), 1e-300)
     V = V / np.maximum(np.abs(V), 1e-300)
-    zero = (U == 0) | (V == 0)
+    W = V * np.conj(U)  # V relative to U: its angle φ ∈ (−π, π] is the angle from U to V
+    W[W == 0] = 1.0  # a zero vector: angles of 0, as np.angle(0) says
     U[U == 0] = 1.0
-    # the bisector U e^{iφ/2} (φ ∈ (−π, π] the angle from U to V) turned back by 45°: the bisector of a
-    # positively oriented orthonormal pair sits at +45° from its first vector. For unit U and V it is the
-    # direction of U + V (U's phase plus half the angle between them): no trigonometry and no complex square
-    # root (a tenth of the cost); a zero vector counts as an angle of 0 (as np.angle(0) says), and where V is
-    # nearly −U, so that U + V has lost its digits, the principal square root of V Ū halves φ instead.
-    B = U + V
-    B[zero] = U[zero]
-    size = np.abs(B)
-    Un = B / np.maximum(size, 1e-300)
-    opposite = np.flatnonzero(size < 1e-3)
-    if len(opposite):
-        Un[opposite] = U[opposite] * np.sqrt(V[opposite] * np.conj(U[opposite]))
-    Un *= _ROT_M45
+    # the bisector U e^{iφ/2} (the principal square root halves φ) turned back by 45°: the bisector of a
+    # positively oriented orthonormal pair sits at +45° from its first vector. No trigonometry.
+    Un = U * np.sqrt(W) * _ROT_M45
     return Un, 1j * Un
 
 
