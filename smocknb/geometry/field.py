@@ -313,19 +313,21 @@ class ShiftedFactors:
             self._first = ((float(first[0]), float(first[1])), lu0)
         self.old = np.argsort(order)  # (m,) new position -> old index
         # S's entries and every diagonal slot (the M term lives there; slots absent from S hold 0), moved to
-        # their permuted places and sorted column-major in one pass: the permuted pattern, structurally (no
-        # value can cancel a slot)
+        # their permuted places: the permuted pattern, structurally (explicit zeros are kept, no value can
+        # cancel a slot), canonical after SciPy's linear-time conversion and per-column sort (a diagonal
+        # entry of S plus its slot's 0 is that entry exactly)
         Sc = sp.csc_matrix(S, dtype=np.complex128)
         Sc.sum_duplicates()  # (a no-op on the canonical CSC of a product)
         diag = np.arange(m, dtype=np.int64)
         rows = order[np.concatenate([Sc.indices.astype(np.int64), diag])]
         cols = order[np.concatenate([np.repeat(diag, np.diff(Sc.indptr)), diag])]
         vals = np.concatenate([Sc.data, np.zeros(m, dtype=np.complex128)])
-        key, slot = np.unique(cols * m + rows, return_inverse=True)
-        self.s_data = (np.bincount(slot, vals.real, len(key)) + 1j * np.bincount(slot, vals.imag, len(key)))
-        self.indices = (key % m).astype(np.int32)
-        col = key // m
-        self.indptr = np.searchsorted(col, np.arange(m + 1)).astype(np.int32)
+        P = sp.csc_matrix((vals, (rows, cols)), shape=(m, m))
+        P.sum_duplicates()
+        self.s_data = P.data
+        self.indices = P.indices.astype(np.int32)
+        self.indptr = P.indptr.astype(np.int32)
+        col = np.repeat(diag, np.diff(self.indptr))
         self.diag = np.flatnonzero(self.indices == col)  # (m,) diagonal slots, in column order
         self.m_diag = M[self.old]
         self.m = m
