@@ -241,9 +241,8 @@ class Poisson:
         self.GtW = (fr.G.T @ W).tocsr()
         L = (self.GtW @ fr.G).tocsc()
         n = L.shape[0]
-        keep = np.arange(1, n)
-        self.keep = keep
-        self.lu = field_factor(L[keep][:, keep])
+        self.keep = np.arange(1, n)
+        self.lu = field_factor(L[1:, 1:])  # (a slice: the matrix of indexing with keep, several times cheaper)
         self.n = n
         self.m = m
 
@@ -254,7 +253,7 @@ class Poisson:
         Xs = X[:, None] if single else X
         rhs = self.GtW @ np.concatenate([Xs.real, Xs.imag], axis=0)
         out = np.zeros((self.n, Xs.shape[1]))
-        out[self.keep] = self.lu.solve(np.ascontiguousarray(rhs[self.keep]))
+        out[1:] = self.lu.solve(np.ascontiguousarray(rhs[1:]))  # vertex 0 pinned
         return out[:, 0] if single else out
 
 
