@@ -137,7 +137,7 @@ def smoothest_field(fr: FaceFrames, D: sp.csr_matrix, factors: ShiftedFactors | 
     the same ones; the ordering is then computed once for both), else they are made here.
     """
     m = len(fr.area)
-    S = D.conj().T @ D
+    S = D.conj().T @ D if factors is None else factors.S  # (the product the factors were made of)
     shift = eigen_shift(S)
     # shift-invert solves with (A + shift M) − σ M = A + 2 shift M (A the real form of S), as the complex
     # Hermitian matrix of half the size factorized without pivoting, instead of a pivoting LU of the real form
