@@ -1,7 +1,7 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
     python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels | --profile
-                                 | --precondition | --banded | --dump FILE | --compare FILE]
+                                 | --precondition | --banded | --dump FILE | --compare FILE | --against DIR]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -51,6 +51,11 @@ another checkout's code first (``PYTHONPATH=OTHER python bench/field_factor.py -
 ``--compare FILE`` computes the same with this code and prints, per case, the largest change of ``uv``
 relative to its extent, whether the same lines are kept, and the largest change of their 3D points relative
 to the mesh's extent.
+
+``--against DIR`` loads another checkout's package (``DIR/smocknb``, e.g. main unpacked by ``git archive``)
+beside this one in the same process and times the disk field stage afresh (``compute_field``, both caches
+cleared before every call) of the two, interleaved, on the side-by-side cases: a change of the machine's load
+hits both alike. Printed per case: the median CPU seconds of each, their ratio and the largest Δuv / extent.
 
 ``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
 the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
@@ -559,6 +564,41 @@ def compare_fields(path: str) -> None:
     print(f"\nlargest Δuv / extent {worst:.1e}")
 
 
+def against(path: str, runs: int) -> None:
+    """This code's field stage and that of the package in ``path/smocknb``, interleaved in one process."""
+    import importlib
+    import importlib.util
+    import sys
+
+    import smocknb
+    import smocknb.stages.field as field_stage
+
+    init = Path(path) / "smocknb" / "__init__.py"
+    spec = importlib.util.spec_from_file_location("smocknb_other", init, submodule_search_locations=[str(init.parent)])
+    assert spec is not None and spec.loader is not None
+    pkg = importlib.util.module_from_spec(spec)
+    sys.modules["smocknb_other"] = pkg
+    spec.loader.exec_module(pkg)
+    other = importlib.import_module("smocknb_other.stages.field")
+    print(f"\n| case | faces | {path} CPU s | this code CPU s | ratio | max Δuv / extent |\n|---|---|---|---|---|---|")
+    for name, mesh, pattern, lines in _field_cases()[:4]:
+        pipe = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines).run(until="closing")
+        inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
+        prm = pipe.params("field")
+        t: dict[str, list[float]] = {"other": [], "this": []}
+        out: dict[str, Any] = {}
+        for _ in range(runs):
+            for key, mod in (("other", other), ("this", field_stage)):
+                getattr(mod, "clear_cache", lambda: None)()
+                c = time.process_time()
+                out[key] = mod.compute_field(inputs, prm)
+                t[key].append(time.process_time() - c)
+        a, b = statistics.median(t["other"]), statistics.median(t["this"])
+        duv = float(np.abs(out["this"].uv - out["other"].uv).max() / np.ptp(out["other"].uv))
+        print(f"| {name} | {len(mesh.F)} | {a:.4f} | {b:.4f} | {b / a:.3f} | {duv:.1e} |", flush=True)
+    field_stage.clear_cache()
+
+
 def profile_stage(meshes: list[Mesh], runs: int) -> None:
     """cProfile of ``compute_field`` afresh: calls and cumulative CPU ms per run of each phase."""
     import cProfile
@@ -700,7 +740,12 @@ def main() -> None:
     ap.add_argument("--banded", action="store_true", help="LAPACK's banded Cholesky for the field's factors")
     ap.add_argument("--dump", metavar="FILE", help="write the field results of the cases to FILE (.npz)")
     ap.add_argument("--compare", metavar="FILE", help="compare this code's field results with FILE's")
+    ap.add_argument("--against", metavar="DIR", help="time the field stage against the package in DIR/smocknb")
     args = ap.parse_args()
+    if args.against:
+        against(args.against, args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
     if args.dump:
         np.savez(args.dump, **_field_results())  # type: ignore[arg-type]
         print(f"wrote {args.dump}")
