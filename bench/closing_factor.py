@@ -1,5 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers | --cells]
+[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz]]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -21,6 +21,15 @@ the whole continuation path; run
 from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is
 solved afresh (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
 pattern costs with the in-process cache of closed cells.
+
+``--steps`` prints, for those four cells, every Levenberg–Marquardt solve of one closing: its η (or the
+restart it is), iterations, refused trial steps, the cost at its start and end, and why it ended.
+
+``--closed OUT.npz`` closes every built-in pattern and the radial braids of the default mode afresh and
+saves the closed points, periods, verdicts, flexes and iterations; with ``--against BASE.npz`` (the same
+file written by another version of the package, ``PYTHONPATH=<checkout>``) it prints, pattern by pattern,
+the iterations of both and the largest difference of the closed points and periods relative to the cell's
+size (its extent or period length, whichever is larger).
 """
 
 from __future__ import annotations
@@ -170,7 +179,94 @@ def cells(runs: int = 7) -> None:
               f"{again} |", flush=True)
 
 
+def _digest(res) -> str:  # type: ignore[no-untyped-def]
+    import hashlib
+
+    return hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
+                                 for c in res.path)).hexdigest()[:12]
+
+
+def steps() -> None:
+    """Every Levenberg–Marquardt solve of one closing of each side-by-side cell: η (continuation) or
+    "restart", iterations, refused trial steps (residual evaluations beyond one per iteration), the Eq. (1)
+    cost at its start and its end, and the solver's message."""
+    from smocknb.stages import closing
+
+    solver = closing.levenberg_marquardt_fixed
+    log: list[tuple[int, int, float, float, str]] = []
+
+    def logged(fun, z0, *args, **kw):  # type: ignore[no-untyped-def]
+        n = {"r": 0}
+
+        def counted(z):  # type: ignore[no-untyped-def]
+            n["r"] += 1
+            return fun(z)
+
+        r0, _ = fun(z0)
+        res = solver(counted, z0, *args, **kw)
+        log.append((res.iterations, n["r"] - 1 - res.iterations, 0.5 * float(r0 @ r0), res.cost, res.message))
+        return res
+
+    closing.levenberg_marquardt_fixed = logged
+    try:
+        print("| pattern | solve | iterations | refused | cost at start | cost at end | ended |")
+        print("|---|---|---|---|---|---|---|")
+        for name in ("leaf", "arrow", "box", "twisted_square"):
+            log.clear()
+            res = _fresh(load_pattern(name))
+            labels = [f"η = {c.eta:.1f}" for c in res.path[1:]] + ["restart"] * len(log)
+            for label, (its, refused, c0, c1, msg) in zip(labels, log):
+                print(f"| {name} | {label} | {its} | {refused} | {c0:.3g} | {c1:.3g} | {msg} |")
+    finally:
+        closing.levenberg_marquardt_fixed = solver
+
+
+def closed(out: str, against: str | None) -> None:
+    """Close every built-in pattern and the radial braids afresh; save, and compare with another version's."""
+    from smocknb.pattern import builtin_names
+
+    cases = [(n, load_pattern(n)) for n in builtin_names()] + [(f"radial {m}x{n}", radial(m, n))
+                                                               for m, n in ((16, 4), (24, 6))]
+    data: dict[str, np.ndarray] = {}
+    for name, pat in cases:
+        res = _fresh(pat)
+        data[f"{name}/X"] = np.asarray(res.X_closed)
+        data[f"{name}/T"] = np.asarray(res.fully_closed.periods)
+        data[f"{name}/info"] = np.array([float(res.well_constrained), float(res.flexes),
+                                         float(sum(c.iterations for c in res.path))])
+        data[f"{name}/digest"] = np.array(_digest(res))
+    np.savez(out, **data)
+    print(f"wrote {out} ({len(cases)} patterns)")
+    if against is None:
+        return
+    base = np.load(against)
+    print("| pattern | LM iterations (base → this) | well-constrained | flexes | max closed-point difference / "
+          "cell size | same path digest |")
+    print("|---|---|---|---|---|---|")
+    worst = 0.0
+    for name, _ in cases:
+        X, T, info = data[f"{name}/X"], data[f"{name}/T"], data[f"{name}/info"]
+        Xb, Tb, ib = base[f"{name}/X"], base[f"{name}/T"], base[f"{name}/info"]
+        size = max(float(np.ptp(Xb, axis=0).max()), float(np.linalg.norm(Tb, axis=1).max()))
+        diff = max(float(np.abs(X - Xb).max()), float(np.abs(T - Tb).max())) / size
+        worst = max(worst, diff)
+        same = "yes" if str(data[f"{name}/digest"]) == str(base[f"{name}/digest"]) else "no"
+        wc = "yes" if info[0] else "no"
+        wc = wc if info[0] == ib[0] else f"**{'yes' if ib[0] else 'no'} → {wc}**"
+        fl = f"{int(info[1])}" if info[1] == ib[1] else f"**{int(ib[1])} → {int(info[1])}**"
+        print(f"| {name} | {int(ib[2])} → {int(info[2])} | {wc} | {fl} | {diff:.1e} | {same} |")
+    print(f"largest relative difference: {worst:.1e}")
+
+
 def main() -> None:
+    if "--closed" in sys.argv:
+        i = sys.argv.index("--closed")
+        base = sys.argv[sys.argv.index("--against") + 1] if "--against" in sys.argv else None
+        closed(sys.argv[i + 1], base)
+        return
+    if "--steps" in sys.argv:
+        steps()
+        return
     if "--wrappers" in sys.argv:
         wrappers()
         return
