@@ -215,7 +215,7 @@ def steps() -> None:
             log.clear()
             res = _fresh(load_pattern(name))
             labels = [f"η = {c.eta:.1f}" for c in res.path[1:]] + ["restart"] * len(log)
-            for label, (its, refused, c0, c1, msg) in zip(labels, log):
+            for label, (its, refused, c0, c1, msg) in zip(labels, log, strict=False):
                 print(f"| {name} | {label} | {its} | {refused} | {c0:.3g} | {c1:.3g} | {msg} |")
     finally:
         closing.levenberg_marquardt_fixed = solver

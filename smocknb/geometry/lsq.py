@@ -804,6 +804,7 @@ def levenberg_marquardt_fixed(
     positive_rtol: float = 1e-3,
     positive_window: int | None = None,
     normal: _FixedNormal | None = None,
+    damping: float = 1e-4,
 ) -> LMResult:
     """Minimise ``0.5 |r(z)|²`` by Levenberg–Marquardt for a Jacobian of one fixed sparsity structure.
 
@@ -822,7 +823,8 @@ def levenberg_marquardt_fixed(
     when it has fallen by less than ``positive_rtol`` (relative) over ``positive_window`` iterations (default
     ``stall_window``) — a positive minimum approached slowly, which the caller knows is far from zero (a
     cheaper verdict than creeping on to ``max_iterations``). ``normal``: the :class:`_FixedNormal` of
-    ``(rows, cols)`` when the caller keeps one for repeated solves on the same structure.
+    ``(rows, cols)`` when the caller keeps one for repeated solves on the same structure. ``damping``: the
+    initial ``λ`` (a start known to be near a solution converges in fewer steps from a smaller one).
     """
     z = np.array(z0, dtype=np.float64)
     if normal is None:
@@ -832,7 +834,7 @@ def levenberg_marquardt_fixed(
     if callable(v):
         v = v()
     cost = 0.5 * float(r @ r)
-    lam = 1e-4
+    lam = damping
     message = "maximum iterations reached"
     converged = False
     it = 0

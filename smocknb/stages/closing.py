@@ -5,7 +5,11 @@ Eq. (1) is solved as the sum of squares it is: underlay (and triangulation) edge
 unknowns, so the closed cell tiles the plane. At ``η = 0`` the stitching residual is the segment vector
 itself, which is smooth where the segment vanishes and has the same energy ``|d|²``. The closed
 configuration is reached by continuation in ``η`` from the open one (Fig. 6), each step a sparse
-Levenberg–Marquardt solve with analytic Jacobian.
+Levenberg–Marquardt solve with analytic Jacobian. Where the closed configuration is isolated (no flex of the
+closed framework at generic positions, checked again on the result) the steps are predicted (secant or
+tangent) and corrected with little damping, in fewer iterations to the same closed cell; a Tangram that flexes
+closes into one point of a continuum, which one depends on every iterate of the path, so its continuation is
+always the plain one.
 
 Lifted references are elements ``g = (0, s)`` of the cell's translation group (``smocknb.symmetry``): the
 closing acts on the periodic cell with its period vectors as unknowns, so every lifted edge vector is
@@ -29,6 +33,8 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from ..geometry.lsq import (
+    DENSE_MAX,
+    LMResult,
     _FixedNormal,
     edge_vectors,
     length_jacobian,
@@ -66,6 +72,13 @@ RESTART_STALL = (10, 1e-4)
 # over four iterations, made the radial braid's closing faster but led HEART into another of its flexed
 # configurations)
 FINAL_POSITIVE = (8, 1e-3)
+# continuation by prediction and correction (Allgower–Georg) where the closed configuration does not depend on
+# the path (_path_free): each step starts from the secant through the last two converged steps, or the first
+# from the tangent at the open configuration when that is an isolated solution (the smallest eigenvalue of the
+# gauged JᵀJ above ISOLATED_RCOND times its largest), and Levenberg–Marquardt starts at the damping
+# FAST_DAMPING (near a solution, a Gauss–Newton step in all but name) instead of 1e-4
+ISOLATED_RCOND = 1e-10
+FAST_DAMPING = 1e-8
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
 SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
@@ -117,7 +130,9 @@ class _System:
         self.ej = np.concatenate([self.rj, self.sj])
         self.es = np.concatenate([self.rs, self.ss])
         self._take: dict[bool, tuple[np.ndarray, np.ndarray]] = {}
-        self._normals: dict[tuple[bool, int, int], _FixedNormal] = {}
+        self._normals: dict[tuple[bool, int, int], tuple[_FixedNormal, np.ndarray, np.ndarray]] = {}
+        # the gauge vertices (a, b) of every solve when set, else chosen from each solve's start (:meth:`solve`)
+        self.gauge: tuple[int, int] | None = None
 
     def pack(self, X: np.ndarray, T: np.ndarray) -> np.ndarray:
         z = np.concatenate([X.ravel(), T.ravel()]) if self.periodic else X.ravel().copy()
@@ -289,30 +304,73 @@ class _System:
         the solve once it falls by less than ``positive[1]`` (default 0.1 %) over ``positive[0]`` iterations
         (default the stall window): a positive minimum approached slowly.
         """
+        res = self.solve_lm(z0, eta, max_iterations, stall, tolerance, positive)
+        return res.z, res.iterations
+
+    def solve_lm(self, z0: np.ndarray, eta: float, max_iterations: int,
+                 stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None,
+                 positive: tuple[int, float] | None = None, damping: float = 1e-4) -> LMResult:
+        """:meth:`solve` with the solver's whole result (its cost, whether it converged and why it ended)."""
+        fun, nr, (normal, rows, cols) = self._gauged(z0, eta)
+        floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
+        pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
+        return levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
+                                         stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor,
+                                         positive_rtol=prtol, positive_window=pwin, normal=normal,
+                                         damping=damping)
+
+    def _gauged(self, z0: np.ndarray, eta: float) -> tuple[
+            Callable[[np.ndarray], tuple[np.ndarray, Callable[[], np.ndarray]]], int,
+            tuple[_FixedNormal, np.ndarray, np.ndarray]]:
+        """(fun, rows of Eq. 1, (normal equations, rows, cols)) of the system at ``η`` with :meth:`solve`'s gauge
+        rows chosen from ``z0``; ``rows``, ``cols``: the structure of the Jacobian values ``fun`` returns."""
         X0, _ = self._xt(z0)
         X0 = X0.copy()
-        a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
-        b = int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1)))
+        if self.gauge is None:
+            a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
+            b = int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1)))
+        else:
+            a, b = self.gauge
         q = X0[b] - X0[a]
         q = q / max(float(np.linalg.norm(q)), 1e-300)
         pa = X0[a].copy()
         rows0, cols0, const = self._structure(eta)
         nr = len(self.ri) + (len(self.si) if eta > 0 else 2 * len(self.si))
-        rows = np.concatenate([rows0, nr + np.array([0, 1, 2, 2, 2, 2])])
-        cols = np.concatenate([cols0, [2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]])
         gvals = np.array([1.0, 1.0, -q[1], q[0], q[1], -q[0]])
-
         fun = self._evaluator(eta, const, (a, b, float(pa[0]), float(pa[1]), float(q[0]), float(q[1])), gvals)
-
-        floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
-        pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
         key = (eta > 0, a, b)  # the structure of the rows: continuation steps share it, analysed once
         if key not in self._normals:
-            self._normals[key] = _FixedNormal(rows, cols, len(z0))
-        res = levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
-                                        stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor,
-                                        positive_rtol=prtol, positive_window=pwin, normal=self._normals[key])
-        return res.z, res.iterations
+            rows = np.concatenate([rows0, nr + np.array([0, 1, 2, 2, 2, 2])])
+            cols = np.concatenate([cols0, [2 * a, 2 * a + 1, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]])
+            self._normals[key] = (_FixedNormal(rows, cols, self.n_z), rows, cols)
+        return fun, nr, self._normals[key]
+
+    @staticmethod
+    def _isolated(H: np.ndarray) -> bool:
+        """Whether the gauged ``JᵀJ`` (dense) is far from singular: its smallest eigenvalue above
+        :data:`ISOLATED_RCOND` times its largest, so the configuration is an isolated solution of its η's
+        equations (no flex beyond the rigid motions the gauge rows remove) and a unique function of η near it."""
+        w = np.linalg.eigvalsh(H)
+        return bool(w[0] > ISOLATED_RCOND * w[-1])
+
+    def tangent(self, z: np.ndarray, eta: float) -> np.ndarray | None:
+        """``dz/dη`` of the solutions of Eq. (1) at an isolated solution ``z`` at ``η > 0`` (the gauged least-squares
+        derivative ``(JᵀJ)⁻¹ Jᵀ ∂r/∂η``, the stitching rows' ``∂r/∂η = −α_s^½ l``), or None when the system is not
+        dense or ``z`` is not isolated (:meth:`_isolated`)."""
+        fun, _, (normal, _, _) = self._gauged(z, eta)
+        if not normal.dense:
+            return None
+        r, jac = fun(z)
+        e = np.zeros(len(r))
+        nr = len(self.ri)
+        e[nr:nr + len(self.si)] = self.ws * self.sl
+        H, g = normal.assemble(jac(), e)
+        if not self._isolated(H):
+            return None
+        try:
+            return normal.solve_damped(H, np.zeros(self.n_z), g)
+        except np.linalg.LinAlgError:
+            return None
 
     def align(self, z: np.ndarray) -> np.ndarray:
         """Remove the rigid motion: best fit (rotation + translation) to the open configuration."""
@@ -323,12 +381,33 @@ class _System:
         return self.pack(X2, T2)
 
 
+def _generic_flexes(tg: Tangram) -> int:
+    """Infinitesimal flexes of the closed Tangram's framework (as :func:`_flexes`) at generic positions: line
+    points and periods drawn at random (a fixed seed). Special positions can only lower the Jacobian's rank, so
+    every closed configuration has at least as many flexes (−1 when too large to count)."""
+    (RE, RS) = tg.rigid_edges
+    li, lj = tg.line_of[RE[:, 0]], tg.line_of[RE[:, 1]]
+    rel = (RS - tg.line_shift[RE[:, 1]] + tg.line_shift[RE[:, 0]]).astype(np.float64)
+    rng = np.random.default_rng(0)
+    P, T = rng.standard_normal((tg.n_lines, 2)), rng.standard_normal((2, 2))
+    return _framework_flexes(tg, P[lj] + rel @ T - P[li])
+
+
 def _flexes(tg: Tangram, X: np.ndarray, T: np.ndarray, max_columns: int = 4000) -> int:
     """Infinitesimal flexes of the closed Tangram beyond rigid motions (−1 when too large to count).
 
     Stitching lines are collapsed to one point each; the Jacobian of the rigid-edge lengths over line
     points (and periods) has ``nullity − 3`` extra flexes (2 translations, 1 rotation).
     """
+    (RE, RS) = tg.rigid_edges
+    uid = tg.uid
+    return _framework_flexes(tg, edge_vectors(X, T, uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64)),
+                             max_columns)
+
+
+def _framework_flexes(tg: Tangram, d: np.ndarray, max_columns: int = 4000) -> int:
+    """Flexes beyond rigid motions of the framework of rigid edges between line points with edge vectors
+    ``d`` (e, 2): the nullity of its length Jacobian over line points (and periods) minus 3."""
     n_lines = tg.n_lines
     periodic = tg.periodic
     n_cols = 2 * n_lines + (4 if periodic else 0)
@@ -337,8 +416,6 @@ def _flexes(tg: Tangram, X: np.ndarray, T: np.ndarray, max_columns: int = 4000) 
     (RE, RS) = tg.rigid_edges
     li, lj = tg.line_of[RE[:, 0]], tg.line_of[RE[:, 1]]
     rel = (RS - tg.line_shift[RE[:, 1]] + tg.line_shift[RE[:, 0]]).astype(np.float64)
-    uid = tg.uid
-    d = edge_vectors(X, T, uid[RE[:, 0]], uid[RE[:, 1]], RS.astype(np.float64))
     a, b, c = length_jacobian(d, li, lj, rel, n_lines, periodic)
     J = sp.coo_matrix((c, (a, b)), shape=(len(d), n_cols)).toarray()
     if len(J) == 0:
@@ -519,7 +596,8 @@ def _cache_key(pattern: Any, params: Params) -> str | None:
     None (not cached) for a finite pattern or a built Tangram."""
     if not isinstance(pattern, UnitPattern):
         return None
-    tunables = [PATH_STALL, FINAL_STALL, RESTART_STALL, FINAL_POSITIVE, MAX_RESTARTS, SAME_MINIMUM]
+    tunables = [PATH_STALL, FINAL_STALL, RESTART_STALL, FINAL_POSITIVE, MAX_RESTARTS, SAME_MINIMUM, ISOLATED_RCOND,
+                FAST_DAMPING]
     text = json.dumps([pattern.to_json(), dict(params), tunables], sort_keys=True, default=repr)
     return hashlib.sha1(text.encode()).hexdigest()
 
@@ -580,22 +658,64 @@ def close_tangram(
     return result
 
 
-def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params) -> ClosingResult:
-    """:func:`close_tangram` without its cache."""
+def _path_free(tg: Tangram, system: _System, params: Params) -> bool:
+    """Whether the fully closed configuration can be sought by a faster continuation than the plain one: the
+    closed framework has no flex at generic positions (:func:`_generic_flexes`; a Tangram that flexes closes
+    into a point of a continuum, which one depends on every step of the path, so it follows the plain one),
+    the normal equations are dense (the small systems where the cost is the number of iterations), and the
+    result is the fully closed configuration (``η = 0``; intermediate configurations of lines that bend are
+    not isolated either). :func:`_close` still solves again without when the continuation does not close the
+    Tangram itself, or ends where it flexes (special positions)."""
+    if params.eta != 0.0 or system.n_z > DENSE_MAX:
+        return False
+    return _generic_flexes(tg) == 0
+
+
+def _predict(system: _System, solved: list[tuple[float, np.ndarray]], eta: float, z: np.ndarray) -> np.ndarray:
+    """The start of the continuation step to ``η`` from the last solution ``z``: the secant through the last two
+    converged steps ``solved`` (η, z), or from the open configuration alone its tangent (:meth:`_System.tangent`),
+    when that starts with a lower Eq. (1) cost at ``η`` than ``z`` itself."""
+    if len(solved) >= 2:
+        (e1, z1), (e2, z2) = solved[-2:]
+        zp = z2 + (eta - e2) / (e2 - e1) * (z2 - z1)
+    elif len(solved) == 1:
+        t = system.tangent(solved[0][1], solved[0][0])
+        if t is None:
+            return z
+        zp = solved[0][1] + (eta - solved[0][0]) * t
+    else:
+        return z
+    return zp if system.cost(zp, eta) < system.cost(z, eta) else z
+
+
+def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast: bool = True) -> ClosingResult:
+    """:func:`close_tangram` without its cache. ``fast``: continue by prediction (:func:`_predict`) and lightly
+    damped corrections where the result does not depend on the path (:func:`_path_free`); a closing so found
+    that does not end in an isolated closed configuration of the continuation itself is solved again without."""
     tg = pattern if isinstance(pattern, Tangram) else build_tangram(pattern)
     src = tg.source
     system = _System(tg, params.alpha_rigid, params.alpha_stitch)
+    fast = fast and _path_free(tg, system, params)
+    if fast:  # one gauge for the whole path: its normal equations analysed once per form of the residuals
+        X0 = tg.X_open
+        a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
+        system.gauge = (a, int(np.argmax(np.linalg.norm(X0 - X0[a], axis=1))))
     z = system.pack(tg.X_open, tg.periods)
     open_cfg = Configuration(1.0, tg.X_open.copy(), tg.periods.copy(), 0.0, 0.0, 0)
     path = [open_cfg]
     etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
+    solved = [(1.0, z)]  # (η, z) of the steps that converged, the open configuration first
     for eta in etas:
+        z0 = _predict(system, solved, float(eta), z) if fast else z
         # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
         # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
-        z, its = system.solve(z, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
+        res = system.solve_lm(z0, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
                               stall=PATH_STALL if eta > 0 else FINAL_STALL,
-                              tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE)
+                              tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE,
+                              damping=FAST_DAMPING if fast else 1e-4)
+        z, its = res.z, res.iterations
         z = system.align(z)
+        solved = solved + [(float(eta), z)] if res.converged else []
         st, rig = system.measure(z, float(eta))
         X, T = system.unpack(z)
         path.append(Configuration(float(eta), X.copy(), T.copy(), st, rig, its))
@@ -607,6 +727,8 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params) -> Cl
         return max(c.stitch_residual, c.rigid_residual)
 
     full = path[-1]
+    if fast and worst(full) >= tol:  # the restarts' starts are points of the path: the plain one's
+        return _close(tg, params, fast=False)
     if worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
         # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
@@ -641,6 +763,8 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params) -> Cl
         if crossing:  # the under-constrained widened pattern of Fig. 28 is of this kind
             reason += f" ({crossing[0].split(':')[0]})"
     flexes = _flexes(tg, full.X, full.periods) if ok else -1
+    if fast and flexes != 0:  # a closed configuration that flexes: which one is found depends on the path
+        return _close(tg, params, fast=False)
     closed_cfg = full
     if params.eta > 0:
         near = min(path, key=lambda c: abs(c.eta - params.eta))
