@@ -140,6 +140,17 @@ def clean_boundary(tg: Any, pt: PatternTangram) -> tuple[PatternTangram, int]:
     return pt, removed
 
 
+def _line_components(pt: PatternTangram) -> tuple[int, np.ndarray]:
+    """(count, label per line) of the connected components of the lines joined by rigid edges."""
+    E = pt.line_rigid_edges
+    n = pt.n_lines
+    order = np.argsort(E[:, 0], kind="stable")  # CSR directly: no COO matrix converted on the way
+    indptr = np.searchsorted(E[order, 0], np.arange(n + 1))
+    G = sp.csr_matrix((np.ones(len(E)), E[order, 1], indptr), shape=(n, n))
+    n_comp, lab = connected_components(G, directed=False)
+    return int(n_comp), lab
+
+
 def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     field = inputs["field"]
     closing = inputs["closing"]
@@ -160,9 +171,7 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     pt = replicate(tg, keep, field.lattice_lo)
     if pt.n_lines == 0:
         raise MeshError("no stitching line fits on the surface; raise field__lines.")
-    E = pt.line_rigid_edges
-    G = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(pt.n_lines, pt.n_lines))
-    n_comp, lab = connected_components(G, directed=False)
+    n_comp, lab = _line_components(pt)
     dropped = 0
     if n_comp > 1:
         big = int(np.argmax(np.bincount(lab)))
@@ -171,9 +180,8 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
         keep[drop[:, 1] - field.lattice_lo[0], drop[:, 2] - field.lattice_lo[1], drop[:, 0]] = False
         pt = replicate(tg, keep, field.lattice_lo)
     pt, removed = clean_boundary(tg, pt)
-    E = pt.line_rigid_edges
-    G = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(pt.n_lines, pt.n_lines))
-    n_comp, lab = connected_components(G, directed=False)
+    if removed or n_comp > 1:  # else the Tangram is the one found connected above
+        n_comp, lab = _line_components(pt)
     if n_comp > 1:  # cleaning cut a pendant line off
         big = int(np.argmax(np.bincount(lab)))
         dropped += int(np.sum(lab != big))
