@@ -26,10 +26,11 @@ pattern costs with the in-process cache of closed cells.
 restart it is), iterations, refused trial steps, the cost at its start and end, and why it ended.
 
 ``--closed OUT.npz`` closes every built-in pattern and the radial braids of the default mode afresh and
-saves the closed points, periods, verdicts, flexes and iterations; with ``--against BASE.npz`` (the same
-file written by another version of the package, ``PYTHONPATH=<checkout>``) it prints, pattern by pattern,
-the iterations of both and the largest difference of the closed points and periods relative to the cell's
-size (its extent or period length, whichever is larger).
+saves the closed points, periods, verdicts, flexes, iterations and median CPU seconds of three closings;
+with ``--against BASE.npz`` (the same file written by another version of the package,
+``PYTHONPATH=<checkout>``) it prints, pattern by pattern, the iterations and CPU of both and the largest
+difference of the closed points and periods relative to the cell's size (its extent or period length,
+whichever is larger).
 """
 
 from __future__ import annotations
@@ -188,23 +189,32 @@ def _digest(res) -> str:  # type: ignore[no-untyped-def]
 
 def steps() -> None:
     """Every Levenberg–Marquardt solve of one closing of each side-by-side cell: η (continuation) or
-    "restart", iterations, refused trial steps (residual evaluations beyond one per iteration), the Eq. (1)
-    cost at its start and its end, and the solver's message."""
+    "restart" (from another start, after a continuation that did not close), iterations, refused trial steps
+    (residual vectors whose Jacobian the solver never took), the Eq. (1) cost at its start and its end, and the
+    solver's message."""
     from smocknb.stages import closing
 
     solver = closing.levenberg_marquardt_fixed
     log: list[tuple[int, int, float, float, str]] = []
 
     def logged(fun, z0, *args, **kw):  # type: ignore[no-untyped-def]
-        n = {"r": 0}
+        n = {"r": 0, "j": 0}
 
         def counted(z):  # type: ignore[no-untyped-def]
             n["r"] += 1
-            return fun(z)
+            r, v = fun(z)
+
+            def jacobian():  # type: ignore[no-untyped-def]
+                n["j"] += 1
+                return v()
+
+            return r, (jacobian if callable(v) else v)
 
         r0, _ = fun(z0)
         res = solver(counted, z0, *args, **kw)
-        log.append((res.iterations, n["r"] - 1 - res.iterations, 0.5 * float(r0 @ r0), res.cost, res.message))
+        # the solver takes the Jacobian of the start and of every accepted step: the other residual vectors
+        # were refused trial steps
+        log.append((res.iterations, n["r"] - n["j"], 0.5 * float(r0 @ r0), res.cost, res.message))
         return res
 
     closing.levenberg_marquardt_fixed = logged
@@ -229,7 +239,12 @@ def closed(out: str, against: str | None) -> None:
                                                                for m, n in ((16, 4), (24, 6))]
     data: dict[str, np.ndarray] = {}
     for name, pat in cases:
-        res = _fresh(pat)
+        ts = []
+        for _ in range(3):
+            t0 = time.process_time()
+            res = _fresh(pat)
+            ts.append(time.process_time() - t0)
+        data[f"{name}/cpu"] = np.array(np.median(ts))
         data[f"{name}/X"] = np.asarray(res.X_closed)
         data[f"{name}/T"] = np.asarray(res.fully_closed.periods)
         data[f"{name}/info"] = np.array([float(res.well_constrained), float(res.flexes),
@@ -240,9 +255,9 @@ def closed(out: str, against: str | None) -> None:
     if against is None:
         return
     base = np.load(against)
-    print("| pattern | LM iterations (base → this) | well-constrained | flexes | max closed-point difference / "
-          "cell size | same path digest |")
-    print("|---|---|---|---|---|---|")
+    print("| pattern | LM iterations (base → this) | CPU ms, median of 3 (base → this) | well-constrained | flexes | "
+          "max closed-point difference / cell size | same path digest |")
+    print("|---|---|---|---|---|---|---|")
     worst = 0.0
     for name, _ in cases:
         X, T, info = data[f"{name}/X"], data[f"{name}/T"], data[f"{name}/info"]
@@ -254,7 +269,8 @@ def closed(out: str, against: str | None) -> None:
         wc = "yes" if info[0] else "no"
         wc = wc if info[0] == ib[0] else f"**{'yes' if ib[0] else 'no'} → {wc}**"
         fl = f"{int(info[1])}" if info[1] == ib[1] else f"**{int(ib[1])} → {int(info[1])}**"
-        print(f"| {name} | {int(ib[2])} → {int(info[2])} | {wc} | {fl} | {diff:.1e} | {same} |")
+        cpu = f"{1e3 * float(base[f'{name}/cpu']):.1f} → {1e3 * float(data[f'{name}/cpu']):.1f}"
+        print(f"| {name} | {int(ib[2])} → {int(info[2])} | {cpu} | {wc} | {fl} | {diff:.1e} | {same} |")
     print(f"largest relative difference: {worst:.1e}")
 
 

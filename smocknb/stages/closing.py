@@ -688,13 +688,17 @@ def _predict(system: _System, solved: list[tuple[float, np.ndarray]], eta: float
     return zp if system.cost(zp, eta) < system.cost(z, eta) else z
 
 
-def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast: bool = True) -> ClosingResult:
+def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast: bool = True,
+           system: _System | None = None) -> ClosingResult:
     """:func:`close_tangram` without its cache. ``fast``: continue by prediction (:func:`_predict`) and lightly
     damped corrections where the result does not depend on the path (:func:`_path_free`); a closing so found
-    that does not end in an isolated closed configuration of the continuation itself is solved again without."""
+    that does not end in an isolated closed configuration of the continuation itself is solved again without
+    (``system``: the first attempt's, whose analysed normal equations serve again)."""
     tg = pattern if isinstance(pattern, Tangram) else build_tangram(pattern)
     src = tg.source
-    system = _System(tg, params.alpha_rigid, params.alpha_stitch)
+    if system is None:
+        system = _System(tg, params.alpha_rigid, params.alpha_stitch)
+    system.gauge = None
     fast = fast and _path_free(tg, system, params)
     if fast:  # one gauge for the whole path: its normal equations analysed once per form of the residuals
         X0 = tg.X_open
@@ -728,7 +732,7 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
 
     full = path[-1]
     if fast and worst(full) >= tol:  # the restarts' starts are points of the path: the plain one's
-        return _close(tg, params, fast=False)
+        return _close(tg, params, fast=False, system=system)
     if worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
         # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
@@ -764,7 +768,7 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
             reason += f" ({crossing[0].split(':')[0]})"
     flexes = _flexes(tg, full.X, full.periods) if ok else -1
     if fast and flexes != 0:  # a closed configuration that flexes: which one is found depends on the path
-        return _close(tg, params, fast=False)
+        return _close(tg, params, fast=False, system=system)
     closed_cfg = full
     if params.eta > 0:
         near = min(path, key=lambda c: abs(c.eta - params.eta))
