@@ -15,11 +15,12 @@ prints median CPU seconds, the Levenberg–Marquardt iterations and whether the 
 equal.
 
 ``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
-seconds, iterations (in all and per continuation step), what one closing evaluates (residual vectors,
-Jacobian value vectors, damped solves; counted in an extra closing outside the timed ones) and a digest of
-the whole continuation path; run
-from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is
-solved afresh (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
+seconds (and, alternately in the same process, those of the plain continuation of a version that has the
+predicted one: ``_close(..., fast=False)``), iterations (in all and per continuation step), what one closing
+evaluates (residual vectors, Jacobian value vectors, damped solves; counted in an extra closing outside the
+timed ones) and a digest of the whole continuation path; run from two versions of the package
+(``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is solved afresh
+(``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
 pattern costs with the in-process cache of closed cells.
 
 ``--steps`` prints, for those four cells, every Levenberg–Marquardt solve of one closing: its η (or the
@@ -150,17 +151,28 @@ def cells(runs: int = 7) -> None:
 
     print(f"smocknb from {Path(smocknb.__file__).parent}")
     cached = "cache" in inspect.signature(close_tangram).parameters
+    from smocknb.stages import closing
+
+    plain = "fast" in inspect.signature(closing._close).parameters
     print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | residuals / Jacobians / damped solves "
-          "| median CPU (s) | path digest | cached call CPU (ms), its path digest |")
-    print("|---|---|---|---|---|---|---|")
+          "| median CPU (s) | plain continuation, same process: LM iterations, median CPU (s) | path digest "
+          "| cached call CPU (ms), its path digest |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square"):
         pat = load_pattern(name)
         evaluated = _evaluations(pat)
-        ts = []
-        for _ in range(runs):
+        ts, tp = [], []
+        plain_its = "–"
+        for _ in range(runs):  # alternately with the plain continuation (a version that has both)
             t0 = time.process_time()
             res = _fresh(pat)
             ts.append(time.process_time() - t0)
+            if plain:
+                t0 = time.process_time()
+                ref = closing._close(pat, res.params, fast=False)  # type: ignore[call-arg]
+                tp.append(time.process_time() - t0)
+                plain_its = str(sum(c.iterations for c in ref.path))
+        versus = f"{plain_its}, {np.median(tp):.4f}" if tp else "–"
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
                                        for c in res.path)).hexdigest()[:12]
         steps = " ".join(str(c.iterations) for c in res.path[1:])
@@ -176,7 +188,7 @@ def cells(runs: int = 7) -> None:
                                        for c in hit.path)).hexdigest()[:12]
             again = f"{1e3 * np.median(tc):.3f}, {hd}"
         print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {evaluated} | {np.median(ts):.4f} | "
-              f"{digest} | "
+              f"{versus} | {digest} | "
               f"{again} |", flush=True)
 
 

@@ -39,13 +39,19 @@ def test_a_closed_cell_that_flexes_follows_the_plain_path_bit_for_bit(name):
         assert np.array_equal(a.X, b.X) and np.array_equal(a.periods, b.periods) and a.iterations == b.iterations
 
 
-def test_generic_flexes_bound_the_flexes_of_the_closed_cell():
-    for name in ("arrow", "leaf", "zigzag", "double_heart"):
+def test_open_centroid_flexes_foresee_the_flexes_of_the_closed_cell():
+    # special positions included: DOUBLE_HEART and ROTATED_BOX flex closed, not at generic positions
+    for name in ("arrow", "box", "leaf", "zigzag", "double_heart", "rotated_box"):
         res = closing.close_tangram(load_pattern(name), cache=False)
-        generic = closing._generic_flexes(res.tangram)
-        assert 0 <= generic <= res.flexes
-    assert closing._generic_flexes(build_tangram(load_pattern("leaf"))) == 2
-    assert closing._generic_flexes(build_tangram(load_pattern("arrow"))) == 0
+        assert closing._open_flexes(res.tangram) == res.flexes, name
+
+
+def test_a_step_that_does_not_converge_hands_the_closing_to_the_plain_path():
+    fast = closing._close(load_pattern("flower"), _params())  # ill-constrained: no closed configuration
+    plain = closing._close(load_pattern("flower"), _params(), fast=False)
+    assert not fast.well_constrained and fast.reason == plain.reason
+    for a, b in zip(fast.path, plain.path, strict=True):
+        assert np.array_equal(a.X, b.X) and a.iterations == b.iterations
 
 
 def test_the_path_is_not_shortcut_at_an_intermediate_eta_or_for_a_large_system():

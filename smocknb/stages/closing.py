@@ -6,7 +6,7 @@ unknowns, so the closed cell tiles the plane. At ``η = 0`` the stitching residu
 itself, which is smooth where the segment vanishes and has the same energy ``|d|²``. The closed
 configuration is reached by continuation in ``η`` from the open one (Fig. 6), each step a sparse
 Levenberg–Marquardt solve with analytic Jacobian. Where the closed configuration is isolated (no flex of the
-closed framework at generic positions, checked again on the result) the steps are predicted (secant or
+closed framework with its lines at their open centroids, checked again on the result) the steps are predicted (secant or
 tangent) and corrected with little damping, in fewer iterations to the same closed cell; a Tangram that flexes
 closes into one point of a continuum, which one depends on every iterate of the path, so its continuation is
 always the plain one.
@@ -381,16 +381,18 @@ class _System:
         return self.pack(X2, T2)
 
 
-def _generic_flexes(tg: Tangram) -> int:
-    """Infinitesimal flexes of the closed Tangram's framework (as :func:`_flexes`) at generic positions: line
-    points and periods drawn at random (a fixed seed). Special positions can only lower the Jacobian's rank, so
-    every closed configuration has at least as many flexes (−1 when too large to count)."""
+def _open_flexes(tg: Tangram) -> int:
+    """Infinitesimal flexes of the closed Tangram's framework (as :func:`_flexes`) with every stitching line
+    collapsed to the centroid of its points in the open configuration (and the open periods): positions with the
+    pattern's own symmetries, where a framework that flexes only at special positions (DOUBLE_HEART, ROTATED_BOX)
+    flexes too, and at least as many flexes as at generic positions (−1 when too large to count)."""
     (RE, RS) = tg.rigid_edges
+    P = np.zeros((tg.n_lines, 2))
+    for k, (ids, sh) in enumerate(tg.lines):
+        P[k] = (tg.positions[ids] + np.asarray(sh, dtype=np.float64) @ tg.periods).mean(axis=0)
     li, lj = tg.line_of[RE[:, 0]], tg.line_of[RE[:, 1]]
     rel = (RS - tg.line_shift[RE[:, 1]] + tg.line_shift[RE[:, 0]]).astype(np.float64)
-    rng = np.random.default_rng(0)
-    P, T = rng.standard_normal((tg.n_lines, 2)), rng.standard_normal((2, 2))
-    return _framework_flexes(tg, P[lj] + rel @ T - P[li])
+    return _framework_flexes(tg, P[lj] + rel @ tg.periods - P[li])
 
 
 def _flexes(tg: Tangram, X: np.ndarray, T: np.ndarray, max_columns: int = 4000) -> int:
@@ -660,15 +662,16 @@ def close_tangram(
 
 def _path_free(tg: Tangram, system: _System, params: Params) -> bool:
     """Whether the fully closed configuration can be sought by a faster continuation than the plain one: the
-    closed framework has no flex at generic positions (:func:`_generic_flexes`; a Tangram that flexes closes
-    into a point of a continuum, which one depends on every step of the path, so it follows the plain one),
+    closed framework has no flex with its lines at their open centroids (:func:`_open_flexes`; a Tangram that
+    flexes closes into a point of a continuum, which one depends on every step of the path, so it follows the
+    plain one),
     the normal equations are dense (the small systems where the cost is the number of iterations), and the
     result is the fully closed configuration (``η = 0``; intermediate configurations of lines that bend are
-    not isolated either). :func:`_close` still solves again without when the continuation does not close the
-    Tangram itself, or ends where it flexes (special positions)."""
+    not isolated either). :func:`_close` still solves again without when a step of the continuation does not
+    converge, or the closed configuration flexes after all."""
     if params.eta != 0.0 or system.n_z > DENSE_MAX:
         return False
-    return _generic_flexes(tg) == 0
+    return _open_flexes(tg) == 0
 
 
 def _predict(system: _System, solved: list[tuple[float, np.ndarray]], eta: float, z: np.ndarray) -> np.ndarray:
@@ -718,6 +721,8 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
                               tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE,
                               damping=FAST_DAMPING if fast else 1e-4)
         z, its = res.z, res.iterations
+        if fast and not res.converged:  # an infeasible step: the plain path (and its restarts) decide
+            return _close(tg, params, fast=False, system=system)
         z = system.align(z)
         solved = solved + [(float(eta), z)] if res.converged else []
         st, rig = system.measure(z, float(eta))
@@ -732,7 +737,7 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
 
     full = path[-1]
     if fast and worst(full) >= tol:  # the restarts' starts are points of the path: the plain one's
-        return _close(tg, params, fast=False, system=system)
+        return _close(tg, params, fast=False, system=system)  # (a final step that converged elsewhere)
     if worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
         # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
