@@ -79,6 +79,10 @@ FINAL_POSITIVE = (8, 1e-3)
 # FAST_DAMPING (near a solution, a Gauss–Newton step in all but name) instead of 1e-4
 ISOLATED_RCOND = 1e-10
 FAST_DAMPING = 1e-8
+# an intermediate step of that continuation ends once its cost is below (PATH_FTOL · tolerance)² (residuals a
+# tenth of the verdict's tolerance: a frame of the path and the start of the next step; the final step converges
+# fully, to the same closed configuration)
+PATH_FTOL = 0.1
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
 SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
@@ -309,15 +313,16 @@ class _System:
 
     def solve_lm(self, z0: np.ndarray, eta: float, max_iterations: int,
                  stall: tuple[int, float] = (25, 1e-6), tolerance: float | None = None,
-                 positive: tuple[int, float] | None = None, damping: float = 1e-4) -> LMResult:
-        """:meth:`solve` with the solver's whole result (its cost, whether it converged and why it ended)."""
+                 positive: tuple[int, float] | None = None, damping: float = 1e-4, ftol: float = 1e-30) -> LMResult:
+        """:meth:`solve` with the solver's whole result (its cost, whether it converged and why it ended);
+        ``damping``: the initial λ, ``ftol``: the cost at which it has converged."""
         fun, nr, (normal, rows, cols) = self._gauged(z0, eta)
         floor = np.inf if tolerance is None else 0.5 * (nr + 3) * (1e3 * tolerance) ** 2
         pwin, prtol = positive if positive is not None else (stall[0], 1e-3)
         return levenberg_marquardt_fixed(fun, z0, rows, cols, max_iterations=max_iterations,
                                          stall_window=stall[0], stall_rtol=stall[1], positive_floor=floor,
                                          positive_rtol=prtol, positive_window=pwin, normal=normal,
-                                         damping=damping)
+                                         damping=damping, ftol=ftol)
 
     def _gauged(self, z0: np.ndarray, eta: float) -> tuple[
             Callable[[np.ndarray], tuple[np.ndarray, Callable[[], np.ndarray]]], int,
@@ -599,7 +604,7 @@ def _cache_key(pattern: Any, params: Params) -> str | None:
     if not isinstance(pattern, UnitPattern):
         return None
     tunables = [PATH_STALL, FINAL_STALL, RESTART_STALL, FINAL_POSITIVE, MAX_RESTARTS, SAME_MINIMUM, ISOLATED_RCOND,
-                FAST_DAMPING]
+                FAST_DAMPING, PATH_FTOL]
     text = json.dumps([pattern.to_json(), dict(params), tunables], sort_keys=True, default=repr)
     return hashlib.sha1(text.encode()).hexdigest()
 
@@ -719,7 +724,8 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
         res = system.solve_lm(z0, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
                               stall=PATH_STALL if eta > 0 else FINAL_STALL,
                               tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE,
-                              damping=FAST_DAMPING if fast else 1e-4)
+                              damping=FAST_DAMPING if fast else 1e-4,
+                              ftol=(PATH_FTOL * params.tolerance) ** 2 if fast and eta > 0 else 1e-30)
         z, its = res.z, res.iterations
         if fast and not res.converged:  # an infeasible step: the plain path (and its restarts) decide
             return _close(tg, params, fast=False, system=system)
