@@ -1,5 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers | --cells]
+[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz]]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -15,12 +15,23 @@ prints median CPU seconds, the Levenberg–Marquardt iterations and whether the 
 equal.
 
 ``--cells`` closes those four unit cells seven times each with the code as installed and prints median CPU
-seconds, iterations (in all and per continuation step), what one closing evaluates (residual vectors,
-Jacobian value vectors, damped solves; counted in an extra closing outside the timed ones) and a digest of
-the whole continuation path; run
-from two versions of the package (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is
-solved afresh (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
+seconds (and, alternately in the same process, those of the plain continuation of a version that has the
+predicted one: ``_close(..., fast=False)``), iterations (in all and per continuation step), what one closing
+evaluates (residual vectors, Jacobian value vectors, damped solves; counted in an extra closing outside the
+timed ones) and a digest of the whole continuation path; run from two versions of the package
+(``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is solved afresh
+(``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
 pattern costs with the in-process cache of closed cells.
+
+``--steps`` prints, for those four cells, every Levenberg–Marquardt solve of one closing: its η (or the
+restart it is), iterations, refused trial steps, the cost at its start and end, and why it ended.
+
+``--closed OUT.npz`` closes every built-in pattern and the radial braids of the default mode afresh and
+saves the closed points, periods, verdicts, flexes, iterations and median CPU seconds of three closings;
+with ``--against BASE.npz`` (the same file written by another version of the package,
+``PYTHONPATH=<checkout>``) it prints, pattern by pattern, the iterations and CPU of both and the largest
+difference of the closed points and periods relative to the cell's size (its extent or period length,
+whichever is larger).
 """
 
 from __future__ import annotations
@@ -140,17 +151,28 @@ def cells(runs: int = 7) -> None:
 
     print(f"smocknb from {Path(smocknb.__file__).parent}")
     cached = "cache" in inspect.signature(close_tangram).parameters
+    from smocknb.stages import closing
+
+    plain = "fast" in inspect.signature(closing._close).parameters
     print("| pattern | LM iterations | per continuation step (η = 0.9 … 0) | residuals / Jacobians / damped solves "
-          "| median CPU (s) | path digest | cached call CPU (ms), its path digest |")
-    print("|---|---|---|---|---|---|---|")
+          "| median CPU (s) | plain continuation, same process: LM iterations, median CPU (s) | path digest "
+          "| cached call CPU (ms), its path digest |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square"):
         pat = load_pattern(name)
         evaluated = _evaluations(pat)
-        ts = []
-        for _ in range(runs):
+        ts, tp = [], []
+        plain_its = "–"
+        for _ in range(runs):  # alternately with the plain continuation (a version that has both)
             t0 = time.process_time()
             res = _fresh(pat)
             ts.append(time.process_time() - t0)
+            if plain:
+                t0 = time.process_time()
+                ref = closing._close(pat, res.params, fast=False)  # type: ignore[call-arg]
+                tp.append(time.process_time() - t0)
+                plain_its = str(sum(c.iterations for c in ref.path))
+        versus = f"{plain_its}, {np.median(tp):.4f}" if tp else "–"
         digest = hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
                                        for c in res.path)).hexdigest()[:12]
         steps = " ".join(str(c.iterations) for c in res.path[1:])
@@ -166,11 +188,113 @@ def cells(runs: int = 7) -> None:
                                        for c in hit.path)).hexdigest()[:12]
             again = f"{1e3 * np.median(tc):.3f}, {hd}"
         print(f"| {name} | {sum(c.iterations for c in res.path)} | {steps} | {evaluated} | {np.median(ts):.4f} | "
-              f"{digest} | "
+              f"{versus} | {digest} | "
               f"{again} |", flush=True)
 
 
+def _digest(res) -> str:  # type: ignore[no-untyped-def]
+    import hashlib
+
+    return hashlib.sha1(b"".join(np.ascontiguousarray(c.X).tobytes() + np.ascontiguousarray(c.periods).tobytes()
+                                 for c in res.path)).hexdigest()[:12]
+
+
+def steps() -> None:
+    """Every Levenberg–Marquardt solve of one closing of each side-by-side cell: η (continuation) or
+    "restart" (from another start, after a continuation that did not close), iterations, refused trial steps
+    (residual vectors whose Jacobian the solver never took), the Eq. (1) cost at its start and its end, and the
+    solver's message."""
+    from smocknb.stages import closing
+
+    solver = closing.levenberg_marquardt_fixed
+    log: list[tuple[int, int, float, float, str]] = []
+
+    def logged(fun, z0, *args, **kw):  # type: ignore[no-untyped-def]
+        n = {"r": 0, "j": 0}
+
+        def counted(z):  # type: ignore[no-untyped-def]
+            n["r"] += 1
+            r, v = fun(z)
+
+            def jacobian():  # type: ignore[no-untyped-def]
+                n["j"] += 1
+                return v()
+
+            return r, (jacobian if callable(v) else v)
+
+        r0, _ = fun(z0)
+        res = solver(counted, z0, *args, **kw)
+        # the solver takes the Jacobian of the start and of every accepted step: the other residual vectors
+        # were refused trial steps
+        log.append((res.iterations, n["r"] - n["j"], 0.5 * float(r0 @ r0), res.cost, res.message))
+        return res
+
+    closing.levenberg_marquardt_fixed = logged
+    try:
+        print("| pattern | solve | iterations | refused | cost at start | cost at end | ended |")
+        print("|---|---|---|---|---|---|---|")
+        for name in ("leaf", "arrow", "box", "twisted_square"):
+            log.clear()
+            res = _fresh(load_pattern(name))
+            labels = [f"η = {c.eta:.1f}" for c in res.path[1:]] + ["restart"] * len(log)
+            for label, (its, refused, c0, c1, msg) in zip(labels, log, strict=False):
+                print(f"| {name} | {label} | {its} | {refused} | {c0:.3g} | {c1:.3g} | {msg} |")
+    finally:
+        closing.levenberg_marquardt_fixed = solver
+
+
+def closed(out: str, against: str | None) -> None:
+    """Close every built-in pattern and the radial braids afresh; save, and compare with another version's."""
+    from smocknb.pattern import builtin_names
+
+    cases = [(n, load_pattern(n)) for n in builtin_names()] + [(f"radial {m}x{n}", radial(m, n))
+                                                               for m, n in ((16, 4), (24, 6))]
+    data: dict[str, np.ndarray] = {}
+    for name, pat in cases:
+        ts = []
+        for _ in range(3):
+            t0 = time.process_time()
+            res = _fresh(pat)
+            ts.append(time.process_time() - t0)
+        data[f"{name}/cpu"] = np.array(np.median(ts))
+        data[f"{name}/X"] = np.asarray(res.X_closed)
+        data[f"{name}/T"] = np.asarray(res.fully_closed.periods)
+        data[f"{name}/info"] = np.array([float(res.well_constrained), float(res.flexes),
+                                         float(sum(c.iterations for c in res.path))])
+        data[f"{name}/digest"] = np.array(_digest(res))
+    np.savez(out, **data)
+    print(f"wrote {out} ({len(cases)} patterns)")
+    if against is None:
+        return
+    base = np.load(against)
+    print("| pattern | LM iterations (base → this) | CPU ms, median of 3 (base → this) | well-constrained | flexes | "
+          "max closed-point difference / cell size | same path digest |")
+    print("|---|---|---|---|---|---|---|")
+    worst = 0.0
+    for name, _ in cases:
+        X, T, info = data[f"{name}/X"], data[f"{name}/T"], data[f"{name}/info"]
+        Xb, Tb, ib = base[f"{name}/X"], base[f"{name}/T"], base[f"{name}/info"]
+        size = max(float(np.ptp(Xb, axis=0).max()), float(np.linalg.norm(Tb, axis=1).max()))
+        diff = max(float(np.abs(X - Xb).max()), float(np.abs(T - Tb).max())) / size
+        worst = max(worst, diff)
+        same = "yes" if str(data[f"{name}/digest"]) == str(base[f"{name}/digest"]) else "no"
+        wc = "yes" if info[0] else "no"
+        wc = wc if info[0] == ib[0] else f"**{'yes' if ib[0] else 'no'} → {wc}**"
+        fl = f"{int(info[1])}" if info[1] == ib[1] else f"**{int(ib[1])} → {int(info[1])}**"
+        cpu = f"{1e3 * float(base[f'{name}/cpu']):.1f} → {1e3 * float(data[f'{name}/cpu']):.1f}"
+        print(f"| {name} | {int(ib[2])} → {int(info[2])} | {cpu} | {wc} | {fl} | {diff:.1e} | {same} |")
+    print(f"largest relative difference: {worst:.1e}")
+
+
 def main() -> None:
+    if "--closed" in sys.argv:
+        i = sys.argv.index("--closed")
+        base = sys.argv[sys.argv.index("--against") + 1] if "--against" in sys.argv else None
+        closed(sys.argv[i + 1], base)
+        return
+    if "--steps" in sys.argv:
+        steps()
+        return
     if "--wrappers" in sys.argv:
         wrappers()
         return
