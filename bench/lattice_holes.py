@@ -40,14 +40,12 @@ sys.path.insert(0, str(ROOT / "bench"))
 from closed_surfaces import annulus, blob, holed_shell, sphere, torus  # noqa: E402
 
 from smocknb.errors import SmockError  # noqa: E402
-from smocknb.geometry.cutgraph import cut_graph  # noqa: E402
-from smocknb.geometry.foldrepair import repaired_map  # noqa: E402
 from smocknb.geometry.latticeholes import hole_causes  # noqa: E402
-from smocknb.geometry.latticemesh import DUPLICATE, KEPT, REASONS, lattice_cells, lattice_mesh  # noqa: E402
+from smocknb.geometry.latticemesh import DUPLICATE, KEPT, REASONS, lattice_cells  # noqa: E402
 from smocknb.geometry.latticerelax import relax_near_cones  # noqa: E402
 from smocknb.geometry.nrosy import nfield  # noqa: E402
 from smocknb.mesh import Mesh, builtin_mesh, load_mesh  # noqa: E402
-from smocknb.seamless.design import _towards_lines, lattice_spacing, singularity_constraint  # noqa: E402
+from smocknb.seamless.design import _map_lattice, singularity_constraint  # noqa: E402
 
 BUNNY = ROOT / "tests" / "data" / "bunny_1k.obj"
 PATTERNS = {3: "resch_3", 4: "resch_4", 6: "resch_6"}
@@ -82,13 +80,11 @@ def surfaces(which: list[str], quick: bool):
 
 
 def cells(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int):
-    """The map and the candidate cells as ``build_yc`` makes them (RESCH-6: its correction of the unit)."""
-    h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
+    """The map and the candidate cells as ``build_yc`` makes them (its fold-free rounding with cones moved, and
+    for RESCH-6 its correction of the unit: ``smocknb.seamless.design._map_lattice``)."""
     cons = singularity_constraint(V, F, singularity / N) if singularity else None
     nf = nfield(V, F, N, constraints=cons, weight=10.0)
-    rep = repaired_map(nf, cut_graph(nf), h)
-    if N == 6:
-        rep, _, h = _towards_lines(nf, rep, lattice_mesh(rep.nf, rep.cg, rep.sm), h, lines)
+    rep, _, _, _ = _map_lattice(nf, V, F, N, lines)
     return rep, lattice_cells(rep.nf, rep.cg, rep.sm)
 
 
