@@ -6,7 +6,7 @@ different lines, as Def. 4.1 of the paper reads literally. For each pattern the 
 number of underlay and pleat faces, the cells whose two underlay diagonals cross inside a pleat face (the
 Tangram is not planar there) and the closing verdict.
 
-    python bench/underlay_rules.py [MIRROR_GIT_DIR]
+    python bench/underlay_rules.py [MIRROR_GIT_DIR] [--no-mirror] [--patterns arrow box ...]
 
 Patterns: the built-in unit cells (``patterns/``), the widened pattern of the paper's Fig. 28 in the two
 layouts it may be read as (built here), and, when a local git mirror of ``llorz/SmockingDesign`` is found
@@ -15,6 +15,7 @@ layouts it may be read as (built here), and, when a local git mirror of ``llorz/
 
 from __future__ import annotations
 
+import argparse
 import re
 import subprocess
 import sys
@@ -89,11 +90,17 @@ def cell(p: object, rule: str) -> tuple[str, bool | None]:
     return f"{s['underlay_faces']}/{s['pleat_faces']}{extra}, {verdict}", bool(res.well_constrained)
 
 
-def main() -> int:
-    patterns: list[tuple[str, object]] = [(n, smocknb.load_pattern(n)) for n in smocknb.builtin_names()]
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("mirror", nargs="?", default="", help="git directory of a mirror of llorz/SmockingDesign "
+                    f"(default: the first of {', '.join(CANDIDATES)} found)")
+    ap.add_argument("--no-mirror", action="store_true", help="the built-in and Fig. 28 patterns only")
+    ap.add_argument("--patterns", nargs="+", default=None, help="these built-in patterns (default: all)")
+    a = ap.parse_args(argv)
+    patterns: list[tuple[str, object]] = [(n, smocknb.load_pattern(n)) for n in a.patterns or smocknb.builtin_names()]
     patterns += [(p.name, p) for p in (pinwheel(1.0), pinwheel(2.1541), line_in_a_ring(1.0), line_in_a_ring(2.0))]
-    arg = sys.argv[1] if len(sys.argv) > 1 else ""
-    git_dir = next((Path(p) for p in [arg, *CANDIDATES] if p and Path(p).is_dir()), None)
+    git_dir = None if a.no_mirror else next((Path(p) for p in [a.mirror, *CANDIDATES] if p and Path(p).is_dir()),
+                                            None)
     with tempfile.TemporaryDirectory() as tmp:
         if git_dir is not None:
             for f in mirror_files(git_dir, Path(tmp)):
