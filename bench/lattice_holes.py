@@ -1,6 +1,6 @@
 """Holes in the lattice mesh ``Y^c`` and why the cells that would fill them were left out.
 
-    python bench/lattice_holes.py [--quick] [--surfaces bunny ico3 ...] [--lines N ...] [--designs]
+    python bench/lattice_holes.py [--quick] [--surfaces bunny ico3 ...] [--lines N ...] [--designs | --only-designs]
 
 For every surface × symmetry N (3, 4, 6: the RESCH-3/4/6 lattices) × line count, ``Y^c`` is built as
 ``smocknb design`` builds it (``build_yc``'s steps: the N-field, its cut, the repaired integer-grid map, the
@@ -19,7 +19,7 @@ of tests/test_seamless_design.py among them) and disks: the built-in hemisphere,
 optimizer — the bunny's RESCH-3/4/6 at 300, 650 and 1,000 lines, the icosphere's RESCH-3 at 200 and the small
 torus's (seed 2) at 100, which were refused for holes — and checks each ``pattern.json`` with
 ``smocknb.validity.check_seamless_pattern`` (as ``bench/seamless_design.py`` does); ``--only-designs`` skips
-the table.
+the table; the designs too are limited to ``--surfaces`` (bunny, ico3, torus) and run at ``--lines`` when given.
 """
 
 from __future__ import annotations
@@ -121,28 +121,34 @@ def table(which: list[str], quick: bool, lines_asked: list[int] | None = None) -
                       f"{time.process_time() - t0:.1f} |", flush=True)
 
 
-def design_cases():
-    """(name, mesh, pattern, lines): the bunny's nine designs, then the designs refused for holes before."""
-    import trimesh
-
-    if BUNNY.exists():
+def design_cases(which: list[str], lines_asked: list[int] | None = None):
+    """(name, mesh, pattern, lines) of the designs run with ``--designs``: of the surfaces in ``which`` (bunny,
+    ico3, torus), each at its own line counts or at ``lines_asked``."""
+    if "bunny" in which and BUNNY.exists():
         bunny = load_mesh(str(BUNNY))
         for pat in ("resch_3", "resch_4", "resch_6"):
-            for lines in (300, 650, 1000):
+            for lines in lines_asked or (300, 650, 1000):
                 yield "bunny_1k", bunny, pat, lines
-    ico = trimesh.creation.icosphere(3)
-    yield "icosphere-3", Mesh(np.asarray(ico.vertices), np.asarray(ico.faces), name="icosphere"), "resch_3", 200
-    yield "small torus (24×10, seed 2)", Mesh(*torus(24, 10, seed=2), name="torus"), "resch_3", 100
+    if "ico3" in which:
+        import trimesh
+
+        ico = trimesh.creation.icosphere(3)
+        mesh = Mesh(np.asarray(ico.vertices), np.asarray(ico.faces), name="icosphere")
+        for lines in lines_asked or (200,):
+            yield "icosphere-3", mesh, "resch_3", lines
+    if "torus" in which:
+        for lines in lines_asked or (100,):
+            yield "small torus (24×10, seed 2)", Mesh(*torus(24, 10, seed=2), name="torus"), "resch_3", lines
 
 
-def designs() -> None:
+def designs(which: list[str], lines_asked: list[int] | None = None) -> None:
     from seamless_design import checked
 
     from smocknb.pipeline import Pipeline
 
     print("\n| design | pattern | lines | Y^c V/F | E_shape | converged | pattern.json check | CPU (s) |")
     print("|---" * 8 + "|")
-    for name, mesh, pat, lines in design_cases():
+    for name, mesh, pat, lines in design_cases(which, lines_asked):
         t0 = time.process_time()
         try:
             p = Pipeline(mesh=mesh, pattern=pat, field__lines=lines)
@@ -162,14 +168,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--surfaces", nargs="+", default=["bunny", "ico3", "torus", "sphere", "blob", "disks"])
     ap.add_argument("--quick", action="store_true", help="the bunny at 650 and 1,000 lines only")
-    ap.add_argument("--lines", type=int, nargs="+", help="these line counts on every surface")
+    ap.add_argument("--lines", type=int, nargs="+", help="these line counts on every surface (and design)")
     ap.add_argument("--designs", action="store_true", help="also run and check the designs")
     ap.add_argument("--only-designs", action="store_true", help="the designs only")
     args = ap.parse_args()
     if not args.only_designs:
         table(args.surfaces, args.quick, args.lines)
     if args.designs or args.only_designs:
-        designs()
+        designs(args.surfaces, args.lines)
 
 
 if __name__ == "__main__":
