@@ -1,5 +1,8 @@
 """Gauss–Newton/Levenberg–Marquardt (ours, sparse direct steps) against SciPy's least_squares (TRF with
-LSMR, the sparse option) on one fixed-weight stage of Eq. (5): python bench/solver_compare.py"""
+LSMR, the sparse option) on one fixed-weight stage of Eq. (5): python bench/solver_compare.py [--lines 100 400]
+
+Times are CPU seconds of this process (``time.process_time``; the wall time on a shared machine depends on its
+load)."""
 
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--lines", type=int, nargs="+", default=[100, 400, 1600],
                     help="stitching lines on the built-in saddle (default 100 400 1600)")
     a = ap.parse_args(argv)
-    print("| lines | unknowns | solver | final cost | time (s) | steps |")
+    print("| lines | unknowns | solver | final cost | CPU (s) | steps |")
     print("|---|---|---|---|---|---|")
     for lines in a.lines:
         p = smocknb.Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=lines)
@@ -43,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
 
         z0 = Y0.ravel()[free]
         # ours: LM with sparse direct steps
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         z, lam, steps = z0.copy(), 1e-6, 0
         r, J = fun(z)
         cost = float(r @ r)
@@ -62,12 +65,12 @@ def main(argv: list[str] | None = None) -> None:
                     break
             else:
                 lam *= 5
-        t_ours = time.perf_counter() - t0
+        t_ours = time.process_time() - t0
         # SciPy TRF with LSMR on the sparse Jacobian
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         res = least_squares(lambda z: fun(z)[0], z0, jac=lambda z, free=free: fun(z)[1][:, free], method="trf",
                             tr_solver="lsmr", ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=2000)
-        t_scipy = time.perf_counter() - t0
+        t_scipy = time.process_time() - t0
         print(f"| {lines} | {len(z0)} | ours (LM, sparse direct) | {cost:.3e} | {t_ours:.2f} | {steps} |")
         print(f"| {lines} | {len(z0)} | scipy least_squares trf/lsmr | {2 * res.cost:.3e} | {t_scipy:.2f} | "
               f"{res.nfev} |", flush=True)
