@@ -339,43 +339,131 @@ def _rows(out: str) -> list[str]:
     return rows
 
 
-# (bench, arguments, data rows expected at least): each a few CPU seconds on a procedural or tests/data mesh
-QUICK = [
+# (bench, arguments, what it must print: at least that many table rows, or a line matching that pattern).
+# QUICK: a few CPU seconds each on a procedural or tests/data mesh (the whole list well under a minute).
+QUICK: list[tuple[str, list[str], int | str]] = [
     ("brick_curvature", ["--surface", "monkey_saddle", "--scales", "0.5", "--patterns", "arrow", "--lines", "100",
                          "--vertices", "600"], 1),
+    ("closing_factor", ["--cells"], 4),
+    ("default_design", ["--runs", "1", "--lines", "100"], r"smocknb design .*: median [\d.]+ s .*CPU median"),
     ("design_matrix", ["--lines", "100", "--patterns", "arrow", "--meshes", "/nonexistent"], 5),
+    # the default mode on the built-in hemispheres (and the reference meshes when present)
+    ("field_factor", ["--runs", "1"], 2),
+    ("field_schedule", ["--runs", "1", "--lines", "100", "--no-reference", "--surfaces", "bumpy_cap", "--patterns",
+                        "arrow"], 1),
+    ("guard", ["--runs", "1", "--cases", "saddle", "--lines-saddle", "300"], 1),
+    ("lattice_holes", ["--only-designs", "--surfaces", "torus"], 1),
+    ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1"],
+     r"optimize CPU [\d.]+ s, \d+ rounds, E_shape [\d.e+-]+, converged True"),
+    ("optimize_factor", ["--lines", "200", "--reps", "1"], 1),
+    ("optimize_rounds", ["--case", "saddle", "--lines", "200", "--reps", "1"], 1),
+    ("pattern_table", ["--patterns", "arrow", "heart"], 2),
+    ("preview", ["--sizes", "2000", "--iterations", "2"], 1),
     ("realistic", ["--lines", "100", "--surfaces", "bumpy_cap", "--patterns", "arrow", "--vertices", "600"], 1),
     ("realistic_noise", ["--cases", "shell:box:100:600"], 1),
     ("realistic_roughness", ["--lines", "100", "--vertices", "600", "--surfaces", "bumpy_cap", "--patterns", "box"],
      1),
-    ("lattice_holes", ["--only-designs", "--surfaces", "torus"], 1),
-    ("pattern_table", ["--patterns", "arrow", "heart"], 2),
+    ("seamless", ["--folds", "--surfaces", "noisy", "--N", "4", "--lines", "200"], 1),
+    ("seamless_preview_seams", ["--cases", "pringle", "--subdivisions", "1"], 1),
+    ("seams", ["--lines", "100", "--patterns", "arrow", "--surfaces", "r/R = 0.2"], 1),
+    ("side_by_side", ["--runs", "1", "--a", f"{sys.executable} -c pass", "--b", f"{sys.executable} -c pass"],
+     r"CPU ratio A/B: median"),
+    ("slide_stall", ["bumpy_cap", "arrow", "--lines", "100", "--vertices", "600"],
+     r"bumpy_cap / arrow, \d+ lines, .*E_shape [\d.e+-]+, \d+ rounds"),
     ("underlay_rules", ["--no-mirror", "--patterns", "arrow"], 5),
 ]
-SLOW = [
-    ("local_rule", [], 6),
-    ("solver_compare", ["--lines", "100"], 2),
-    ("lattice_holes", ["--surfaces", "torus", "--lines", "100"], 9),
-    ("realistic_noise", ["--cases", "shell:box:100:600", "--continue-on-noisy", "--smooth-passes", "2"], 1),
+# SLOW: tens of seconds, or a mode beside the quick one of the same bench
+SLOW: list[tuple[str, list[str], int | str]] = [
     ("brick_curvature", ["--curvature-only", "--lines", "100", "--vertices", "600"], 6),
+    ("closing_factor", ["--wrappers"], 1),
+    ("field_factor", ["--runs", "1", "--eigen"], 4),
+    ("field_factor", ["--runs", "1", "--cholmod"], 4),
+    ("field_factor", ["--runs", "1", "--cg"], 4),
+    ("field_factor", ["--runs", "1", "--panels"], 4),
+    ("field_factor", ["--runs", "1", "--profile"], 4),
+    ("field_factor", ["--runs", "1", "--precondition"], 4),
+    ("field_factor", ["--runs", "1", "--alternatives"], 8),
+    ("forward_design_files", ["--imports"], r"CPU"),
+    ("guard", ["--runs", "1", "--cases", "sphere"], 1),
+    ("guard", ["--runs", "1", "--cases", "saddle", "--lines-saddle", "300", "--margins", "1.0", "--profile"], 1),
+    ("lattice_holes", ["--surfaces", "torus", "--lines", "100"], 9),
+    ("local_rule", [], 6),
+    ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1", "--parts"], 5),
+    ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1", "--factor"], r"banded: "),
+    ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1", "--without", "band", "once",
+                       "quick"], r"paired ratio default / without"),
+    ("optimize_inner", [], 12),
+    ("optimize_rounds", ["--case", "sphere", "--max-cg", "6", "--reps", "1", "--history"], 1),
+    ("preview", ["--sizes", "2000", "--iterations", "2", "--phases", "--compare"], 3),
+    ("preview", ["--sizes", "2000", "--stage-defaults"], 1),
+    ("preview_solvers", ["--target", "2000"], 2),
+    ("realistic_noise", ["--cases", "shell:box:100:600", "--continue-on-noisy", "--smooth-passes", "2"], 1),
+    ("resch6_bunny", ["--lines", "750", "--no-optimize", "--fans"], r"resch_6 at 750 asked lines: \d+ lines\n"
+                                                                    r"  opened: \d+ fabric vertices"),
+    ("resch6_faces", [], 2),
+    ("resch6_singularity", ["--lines", "100", "--resolution", "16", "--singularities", "1"], 1),
+    ("scaling", ["--lines", "200"], 1),
+    ("scaling", ["--profile", "200"], r'"converged": true'),  # the profile itself goes to stderr
+    ("scaling", ["--factor", "200"], 1),
+    ("schedules", ["--lines", "100", "--patterns", "arrow", "--surfaces", "bumpy_cap"], 1),
+    ("seamless", ["--runs", "1", "--points", "500", "--N", "4"], 3),
+    ("seamless", ["--design", "--iterations", "0", "--runs", "1", "--points", "500"], 2),
+    ("seamless", ["--folds", "--surfaces", "noisy", "--N", "4", "--lines", "200", "--converge", "--suggested"], 1),
+    ("seamless_design", ["--runs", "1", "--patterns", "resch_3", "--surfaces", "pringle"], 1),
+    ("seamless_tangram", ["--runs", "1", "--points", "500"], 2),
+    ("slide_stall", ["monkey_saddle", "brick", "--lines", "100", "--vertices", "600", "--walk-steps"], 1),
+    ("slide_stall", ["monkey_saddle", "brick", "--lines", "100", "--vertices", "600", "--chart-steps"], 1),
+    ("slide_stall", ["bumpy_cap", "arrow", "--lines", "100", "--vertices", "600", "--joint"],
+     r"bumpy_cap / arrow, \d+ lines"),
+    ("solver_compare", ["--lines", "100"], 2),
+    ("sphere_triangulations", ["--patterns", "resch_4", "--lines", "150", "--surfaces", "icosphere 3, turned"], 1),
+    ("sphere_triangulations", ["--patterns", "resch_4", "--lines", "150", "--surfaces", "icosphere 3, turned",
+                               "--seam-state"], 1),
+]
+# the modes that read the reference meshes of ../shared/meshes/reference (skipped when the folder is absent)
+REFERENCE_MODES: list[tuple[str, list[str], int | str]] = [
+    ("reference_cases", ["--runs", "1", "--until", "field"], 4),
+    ("reference_cases", ["--runs", "1", "--until", "open", "--warm"], 4),
+    ("seamless_speed", ["--runs", "1", "--cases", "pringle"], 2),
+    ("startup", ["--runs", "1"], 1),
 ]
 
 
-def _check(name: str, args: list[str], rows: int) -> None:
+def _check(name: str, args: list[str], expect: int | str) -> None:
     out = _run(name, *args)
-    got = _rows(out)
-    assert len(got) >= rows, f"python bench/{name}.py {' '.join(args)} printed {len(got)} table rows:\n{out[-2000:]}"
+    command = f"python bench/{name}.py {shlex.join(args)}"
+    if isinstance(expect, int):
+        got = _rows(out)
+        assert len(got) >= expect, f"{command} printed {len(got)} table rows, not {expect}:\n{out[-2000:]}"
+    else:
+        assert re.search(expect, out), f"{command} printed no line matching {expect!r}:\n{out[-2000:]}"
 
 
-@pytest.mark.parametrize("name, args, rows", QUICK, ids=[f"{n}:{' '.join(a)}" for n, a, _ in QUICK])
-def test_bench_quick_mode_prints_its_table(name, args, rows):
-    _check(name, args, rows)
+def _ids(cases: list[tuple[str, list[str], int | str]]) -> list[str]:
+    return [f"{n}:{' '.join(a)}" for n, a, _ in cases]
+
+
+def test_every_bench_has_a_run_here():
+    """Each bench is run by at least one of the smoke tests below (a new bench gets one too)."""
+    assert not set(BENCHES) - {n for n, _, _ in QUICK + SLOW + REFERENCE_MODES}
+
+
+@pytest.mark.parametrize("name, args, expect", QUICK, ids=_ids(QUICK))
+def test_bench_quick_mode_prints_its_table(name, args, expect):
+    _check(name, args, expect)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, args, rows", SLOW, ids=[f"{n}:{' '.join(a)}" for n, a, _ in SLOW])
-def test_bench_slower_mode_prints_its_table(name, args, rows):
-    _check(name, args, rows)
+@pytest.mark.parametrize("name, args, expect", SLOW, ids=_ids(SLOW))
+def test_bench_slower_mode_prints_its_table(name, args, expect):
+    _check(name, args, expect)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not REFERENCE.is_dir(), reason="needs the reference meshes of ../shared/meshes/reference")
+@pytest.mark.parametrize("name, args, expect", REFERENCE_MODES, ids=_ids(REFERENCE_MODES))
+def test_bench_reference_mode_prints_its_table(name, args, expect):
+    _check(name, args, expect)
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--child"]:
