@@ -174,11 +174,30 @@ def parse_error(parser: argparse.ArgumentParser, args: list[str]) -> str:
     err = io.StringIO()
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            parser.parse_args(args)
+            ns = parser.parse_args(args)
     except SystemExit as e:
         lines = err.getvalue().strip().splitlines()
         return (lines[-1] if lines else f"exit {e.code}") if e.code else ""
-    return ""
+    return _unknown_names(parser, ns)
+
+
+def _unknown_names(parser: argparse.ArgumentParser, ns: argparse.Namespace) -> str:
+    """The values of ``--pattern(s)`` that name no built-in pattern, and of ``--surfaces`` that name no
+    realistic surface when the bench's default is every one of them (argparse takes any string for both)."""
+    import smocknb
+    from smocknb.surfaces import SURFACES
+
+    def values(key: str) -> list[str]:
+        v = getattr(ns, key, None)
+        v = [] if v is None else [v] if isinstance(v, str) else list(v)
+        return [x for s in v for x in str(s).split(",") if x]
+
+    act = parser._option_string_actions.get("--surfaces")
+    realistic = act is not None and isinstance(act.default, list) and set(SURFACES) <= set(act.default)
+    bad = [x for x in values("patterns") + values("pattern") if x not in smocknb.builtin_names()
+           and x != PLACEHOLDERS["P"] and not Path(x).suffix]
+    bad += [x for x in values("surfaces") if realistic and x not in SURFACES and not x.startswith("builtin:")]
+    return f"unknown names {bad}" if bad else ""
 
 
 def _child() -> None:
@@ -280,7 +299,8 @@ def test_bench_help(name, parsed):
 
 def test_readme_bench_commands_parse(parsed):
     """Every bench command the README and docs/ quote names a bench that exists and parses with that bench's
-    parser; a command whose values the README elides (``…``) has its flags checked."""
+    parser (placeholders and elided values stand for a value of their option's kind), and the patterns and
+    realistic surfaces it names exist."""
     rows = parsed["commands"]
     assert len(rows) > 50  # the README quotes well over a hundred distinct bench commands
     bad = [f"{r['where']}: python bench/{r['bench']}.py {' '.join(r['args'])} — {r['error']}"
@@ -314,6 +334,8 @@ def test_readme_command_parser_sees_wrapped_and_nested_commands():
     assert _concrete(["SURFACE", "--lines"], ap) == ["monkey_saddle", "--lines", "1"]
     assert "--lines: invalid int value" in parse_error(ap, ["x", "--lines", "many"])
     assert "unrecognized arguments: --lnes" in parse_error(ap, ["x", "--lnes", "3"])
+    assert parse_error(ap, ["x", "--patterns", "box", "brick"]) == ""
+    assert parse_error(ap, ["x", "--patterns", "box", "brik"]) == "unknown names ['brik']"
 
 
 # ------------------------------------------------------------------------------------------- quick modes
