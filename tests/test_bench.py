@@ -349,16 +349,21 @@ def _run(name: str, *args: str, timeout: float = 300) -> str:
 
 
 def _rows(out: str) -> list[str]:
-    """The data rows of the Markdown tables a bench printed (after a header's ``|---`` line)."""
-    rows, in_table = [], False
-    for ln in out.splitlines():
-        if ln.startswith("|---"):
-            in_table = True
-        elif in_table and ln.startswith("| "):
+    """The data rows of the Markdown tables a bench printed: the ``| …`` lines after a ``|---`` line, except
+    the header lines of later tables (comment lines between the rows do not end a table)."""
+    lines = out.splitlines()
+    rows, seen = [], False
+    for ln, nxt in zip(lines, [*lines[1:], ""], strict=True):
+        seen = seen or ln.startswith("|---")
+        if seen and ln.startswith("| ") and not nxt.startswith("|---"):
             rows.append(ln)
-        else:
-            in_table = False
     return rows
+
+
+def test_rows_of_printed_tables():
+    out = "intro\n| a | b |\n|---|---|\n| 1 | 2 |\n# note\n| 3 | 4 |\n\n| c |\n|---|\n| 5 |\n"
+    assert _rows(out) == ["| 1 | 2 |", "| 3 | 4 |", "| 5 |"]
+    assert _rows("| a |\n|---|\n") == []
 
 
 # (bench, arguments, what it must print: at least that many table rows, or a line matching that pattern).
