@@ -166,7 +166,8 @@ def designs(which: list[str], lines_asked: list[int] | None = None) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--surfaces", nargs="+", default=["bunny", "ico3", "torus", "sphere", "blob", "disks"])
+    names = ["bunny", "ico3", "torus", "sphere", "blob", "disks"]
+    ap.add_argument("--surfaces", nargs="+", default=names, choices=names)
     ap.add_argument("--quick", action="store_true", help="the bunny at 650 and 1,000 lines only")
     ap.add_argument("--lines", type=int, nargs="+", help="these line counts on every surface (and design)")
     ap.add_argument("--designs", action="store_true", help="also run and check the designs")

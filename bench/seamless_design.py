@@ -94,7 +94,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--patterns", nargs="+", default=["resch_3", "resch_4"])
-    ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"])
+    ap.add_argument("--surfaces", nargs="+", default=["sphere", "pringle", "hemisphere"],
+                    choices=["sphere", "pringle", "hemisphere", "torus", "blob", "bunny", "shell"])
     ap.add_argument("--lines", type=int, default=0, help="stitching lines for every surface (0: each its own)")
     ap.add_argument("--matrix", action="store_true", help="RESCH-3/4/6 on all seven surfaces")
     ap.add_argument("--hold-weight", type=float, default=None, help="weight of the loose seam pairs' held lengths")

@@ -46,7 +46,8 @@ def cases(which: list[str]):
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cases", nargs="+", default=["sphere", "pringle", "torus"])
+    names = ["sphere", "pringle", "torus"]
+    ap.add_argument("--cases", nargs="+", default=names, choices=names)
     ap.add_argument("--subdivisions", type=int, default=2)
     args = ap.parse_args()
     print("| surface | pattern | lines | converged | preview (s) | distortion p90: seam band / away | "

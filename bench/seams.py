@@ -52,6 +52,9 @@ def main() -> None:
     ap.add_argument("--patterns", nargs="+", default=["braid", "leaf", "twisted_square", "arrow"])
     ap.add_argument("--surfaces", nargs="+", default=None, help="substrings of the surface names")
     a = ap.parse_args()
+    unknown = [s for s in a.surfaces or [] if not any(s in name for name in SURFACES)]
+    if unknown:
+        ap.error(f"--surfaces {' '.join(unknown)}: in none of the surface names ({'; '.join(SURFACES)})")
     print("| surface | faces | pattern | cell stretch | lines | seam pairs | seam chains | E_shape (checker) | "
           "seam translations | seam length error | overlap | crossings | converged | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")

@@ -182,11 +182,15 @@ def main() -> None:
     if args.hold_weight is not None:
         seamless_cut.W_HOLD = args.hold_weight
     extra = [jittered(k, j, s) for k in args.subdivisions for j in args.jitter for s in args.seeds]
+    meshes = spheres() + extra
+    unknown = [s for s in args.surfaces or [] if not any(name.startswith(s) for name, _ in meshes)]
+    if unknown:
+        ap.error(f"--surfaces {' '.join(unknown)}: no sphere's name starts so ({'; '.join(n for n, _ in meshes)})")
     print("| sphere | pattern | lines asked | lines | field cones | cones on the cut | E_shape | seam mismatch | "
           "converged | "
           "check | CPU (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, mesh in spheres() + extra:
+    for name, mesh in meshes:
         if args.surfaces and not any(name.startswith(s) for s in args.surfaces):
             continue
         for pattern in args.patterns:
