@@ -4,10 +4,11 @@ a bench that drifted from the library (a renamed function, a changed signature) 
 - every bench: each name it imports exists (``import x`` / ``from x import y``, also inside functions);
 - every bench that parses its arguments: ``--help`` exits 0 and prints its usage;
 - every ``python bench/….py …`` command quoted in README.md and docs/ names a bench that exists and parses
-  with that bench's own parser (its flags exist, its values have the right type and choices);
-- the benches whose quickest mode runs in a few seconds on a procedural or ``tests/data`` mesh: that mode,
-  which must exit 0 and print its table (the slower modes are marked ``slow``; the modes that need the
-  reference meshes of ``../shared/meshes`` are skipped when that folder is absent).
+  with that bench's own parser (its flags exist, its values have the right type and choices, the patterns
+  and realistic surfaces it names exist);
+- every bench is run in at least one mode, which must exit 0 and print its table: the quickest modes, a few
+  CPU seconds each on a procedural or ``tests/data`` mesh, by default; the slower modes marked ``slow``; the
+  modes that read the reference meshes of ``../shared/meshes/reference`` skipped when that folder is absent.
 
 The parsing checks run in one child process (this file run as a script), each bench's code executed up to
 its ``parse_args``; the runs of the quick modes each in their own process, as a user runs them.
