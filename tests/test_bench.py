@@ -265,14 +265,10 @@ def _imports(tree: ast.AST) -> list[tuple[str, str | None, int]]:
     return out
 
 
-@pytest.mark.parametrize("name", BENCHES)
-def test_bench_imports_resolve(name, monkeypatch):
-    """Every module and name a bench imports exists (the benches' own helpers and tests/closed_surfaces.py
-    included, as the benches put bench/ and tests/ on the path)."""
-    monkeypatch.syspath_prepend(str(ROOT / "tests"))
-    monkeypatch.syspath_prepend(str(BENCH))
+def missing_imports(source: str) -> list[str]:
+    """The imports of a Python source that do not resolve: a module that is not found, a name it lacks."""
     missing = []
-    for module, attr, line in _imports(ast.parse(_source(name))):
+    for module, attr, line in _imports(ast.parse(source)):
         try:
             mod = importlib.import_module(module)
         except ImportError as e:
@@ -283,7 +279,26 @@ def test_bench_imports_resolve(name, monkeypatch):
                 importlib.import_module(f"{module}.{attr}")
             except ImportError:
                 missing.append(f"line {line}: {module} has no {attr}")
+    return missing
+
+
+@pytest.mark.parametrize("name", BENCHES)
+def test_bench_imports_resolve(name, monkeypatch):
+    """Every module and name a bench imports exists (the benches' own helpers and tests/closed_surfaces.py
+    included, as the benches put bench/ and tests/ on the path)."""
+    monkeypatch.syspath_prepend(str(ROOT / "tests"))
+    monkeypatch.syspath_prepend(str(BENCH))
+    missing = missing_imports(_source(name))
     assert not missing, f"bench/{name}.py: " + "; ".join(missing)
+
+
+def test_missing_imports_are_found():
+    src = ("import numpy\nfrom smocknb.mesh import builtin_mesh, no_such_function\n\n\ndef f():\n"
+           "    from smocknb.geometry import field, no_such_module\n    import no_such_package\n"
+           "try:\n    import no_such_optional\nexcept ImportError:\n    pass\n")
+    assert missing_imports(src) == [
+        "line 2: smocknb.mesh has no no_such_function", "line 6: smocknb.geometry has no no_such_module",
+        "line 7: import no_such_package: No module named 'no_such_package'"]
 
 
 @pytest.mark.parametrize("name", BENCHES)
