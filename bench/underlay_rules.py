@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
                 except SmockError as exc:
                     patterns.append((f.name, exc))
         else:
-            print("(no mirror of llorz/SmockingDesign found: its files are left out)")
+            why = "--no-mirror" if a.no_mirror else "no mirror of llorz/SmockingDesign found"
+            print(f"({why}: its files are left out)")
         print("| pattern | nearest: underlay/pleat faces, verdict | all: underlay/pleat faces, verdict |")
         print("|---|---|---|")
         changed = {"well→ill": 0, "ill→well": 0, "same": 0}
