@@ -132,6 +132,52 @@ def test_banded_factors_solve_exactly_keep_their_order_and_give_way_when_wide_or
     np.testing.assert_allclose(s.solve(C, np.ones(3)), [1.0, -0.5, 1 / 3])
 
 
+def test_a_kept_band_order_is_chosen_again_once_its_band_has_grown_wide():
+    """A matrix of the kept order's size whose band in that order is wider than ``BAND_REGROW`` times the
+    order's width gets a new reverse Cuthill–McKee order, with 'band' (no work limit) as with 'auto'; one
+    whose band stays within it keeps the order."""
+    from smocknb.geometry import lsq
+
+    L = _grid_laplacian(12, 0.5)
+    n = L.shape[0]
+    # the same grid with every vertex numbered row by row, and vertex 0 coupled to vertex 143 (far apart
+    # in the grid's order): its band in the grid's order is the whole matrix
+    far = sp.csc_matrix(([-0.1, -0.1], ([0, n - 1], [n - 1, 0])), shape=(n, n))
+    for method in ("band", "auto"):
+        s = ReusedFactorSolver(method=method)
+        F = s._factor(L)
+        assert isinstance(F, lsq.BandFactor) and F.width <= 2 * 12
+        perm, width = s._band_perm, s._band_width
+        assert width == F.width
+        G = s._factor(sp.csc_matrix(L + sp.diags(np.full(n, 0.1))))  # same pattern: the order is kept
+        assert isinstance(G, lsq.BandFactor) and s._band_perm is perm
+        inv = np.empty(n, dtype=np.int64)
+        inv[perm] = np.arange(n)
+        grown = abs(int(inv[0]) - int(inv[n - 1]))
+        assert grown > lsq.BAND_REGROW * width  # the coupling widens the kept order's band
+        H = s._factor(sp.csc_matrix(L + far))
+        assert isinstance(H, lsq.BandFactor) and s._band_perm is not perm and H.width < grown
+        b = np.random.default_rng(3).normal(size=n)
+        np.testing.assert_allclose((L + far) @ H.solve(b), b, atol=1e-10)
+
+
+def test_an_indefinite_matrix_does_not_turn_the_band_off():
+    """'auto' gives up banded factors for a size only when the band is too wide: an indefinite matrix goes
+    to the other factorizations once, and the next positive definite one of that size is banded again."""
+    from smocknb.geometry import lsq
+
+    L = _grid_laplacian(6, 0.5)
+    n = L.shape[0]
+    s = ReusedFactorSolver(method="auto")
+    assert isinstance(s._factor(L), lsq.BandFactor)
+    bad = sp.csc_matrix(L - sp.diags(np.full(n, 50.0)))
+    assert s._band_factor(bad, lsq.SMALL_BAND_WORK) is None  # not positive definite
+    assert s._band_off == -1
+    assert not isinstance(s._factor(bad), lsq.BandFactor)
+    assert s._band_off == -1
+    assert isinstance(s._factor(L), lsq.BandFactor)
+
+
 def test_damped_normal_equals_the_sparse_product_of_both_blocks():
     """The operator form (fixed block by its symbolic product, variable block from triplets, duplicates
     included) gives the same products, gradient, diagonal and matrix as scipy's JᵀJ over the free columns."""

@@ -379,6 +379,10 @@ FIRST_MAX_CG = 10  # the iterations it may take: about four at 20,000 lines (``b
 # solves are a little faster (``python bench/optimize_case.py --factor`` prints both on a design case)
 SMALL_BAND_MAX = 6000
 SMALL_BAND_WORK = 1e8
+# the kept band order is chosen again (reverse Cuthill–McKee of the new matrix, the narrower of the two kept)
+# once its band has grown wider than this many times its width when it was chosen: the barrier's rows couple
+# vertices that the start layout's order placed far apart, and a factorization costs n · w²
+BAND_REGROW = 1.5
 
 
 class ReusedFactorSolver:
@@ -439,6 +443,7 @@ class ReusedFactorSolver:
         self.orderings = 0  # orderings computed (nested dissection, banded)
         self._order: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._band_perm: np.ndarray | None = None  # the banded factors' order (kept while it stays narrow)
+        self._band_width = 0  # the band's width in that order when it was chosen
         self._band_off = -1  # the size of systems found too wide for a band (not tried again)
 
     METHODS = ("auto", "cholmod", "superlu", "nd", "band")
@@ -491,9 +496,11 @@ class ReusedFactorSolver:
         return spd_factor(A)
 
     def _band_factor(self, A: sp.csc_matrix, limit: float) -> BandFactor | None:
-        """A banded Cholesky factor of ``A`` in the kept order (a new reverse Cuthill–McKee order when the
-        kept one is missing or gives ``n · w²`` above ``limit``); None when no order is narrow enough or ``A``
-        is not positive definite. Reverse Cuthill–McKee alone, not :func:`_band_order`'s search for a
+        """A banded Cholesky factor of ``A`` in the kept order, or in a new reverse Cuthill–McKee order when the
+        kept one is missing, gives ``n · w²`` above ``limit`` or a band more than ``BAND_REGROW`` times as wide
+        as when it was chosen (the narrower of the two orders is kept then); None when no order is narrow
+        enough (systems of this size are then not tried again) or ``A`` is not positive definite (they are:
+        the next matrix may be). Reverse Cuthill–McKee alone, not :func:`_band_order`'s search for a
         narrower one: on the optimize loop's systems that search costs several times the order and narrows
         the band by 0–11 % (``python bench/optimize_case.py --factor`` prints both widths)."""
         A = sp.csc_matrix(A)
@@ -501,19 +508,24 @@ class ReusedFactorSolver:
         A.sort_indices()
         n = A.shape[0]
         col = np.repeat(np.arange(n), np.diff(A.indptr))
-        kept = [self._band_perm] if self._band_perm is not None and len(self._band_perm) == n else []
-        for perm in kept + [None]:
-            if perm is None:
-                c0 = time.process_time()
-                perm = _rcm_order(A)
-                self.order_s += time.process_time() - c0
-                self.orderings += 1
-            factor = BandFactor.of(A, perm, col, limit)
-            if factor is not None:
-                self._band_perm = perm
-                return factor
-        self._band_off = n
-        return None
+        bands: list[BandedCholesky] = []
+        if self._band_perm is not None and len(self._band_perm) == n:
+            kept = BandedCholesky.in_order(A.indices, n, self._band_perm, col, limit)
+            if kept is not None and kept.width <= BAND_REGROW * max(self._band_width, 1):
+                return kept.factor(A.data)
+            bands += [kept] if kept is not None else []
+        c0 = time.process_time()
+        perm = _rcm_order(A)
+        self.order_s += time.process_time() - c0
+        self.orderings += 1
+        fresh = BandedCholesky.in_order(A.indices, n, perm, col, limit)
+        bands += [fresh] if fresh is not None else []
+        if not bands:
+            self._band_off = n
+            return None
+        band = min(bands, key=lambda b: b.width)  # the kept order on a tie: its width is the new reference
+        self._band_perm, self._band_width = band.perm, band.width
+        return band.factor(A.data)
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         A = sp.csc_matrix(A)
