@@ -60,18 +60,22 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     measured this way far fewer steps count as far moves that renew the candidates."""
     if len(Y) < 3:
         return Y
-    n = len(Y)
-    yx, yy, rx, ry = Y[:, 0], Y[:, 1], R[:, 0], R[:, 1]  # per coordinate (see :func:`row_norms`)
-    cx, cy = float(rx.sum()) / n, float(ry.sum()) / n
-    ax, ay, bx, by = yx - float(yx.sum()) / n, yy - float(yy.sum()) / n, rx - cx, ry - cy
+    Y = np.asarray(Y, dtype=np.float64)
+    R = np.asarray(R, dtype=np.float64)
+    # a dozen whole-array operations, the sums by BLAS: on the ~1,000 vertices of a small design the calls'
+    # fixed cost, not their arithmetic, is what a fit costs (per coordinate it took three times as many)
+    w = np.full(len(Y), 1.0 / len(Y))
+    cr = w @ R
+    A, B = Y - w @ Y, R - cr
+    M = A.T @ B  # Σ a_i b_j over the vertices (2, 2)
     # the 2D rotation minimising |A Qᵀ − B|: angle of (Σ a × b, Σ a · b)
-    th = np.arctan2(float(np.sum(ax * by) - np.sum(ay * bx)), float(np.sum(ax * bx) + np.sum(ay * by)))
-    c, s = np.cos(th), np.sin(th)
-    mx, my = c * ax - s * ay + cx, s * ax + c * ay + cy
+    th = np.arctan2(float(M[0, 1] - M[1, 0]), float(M[0, 0] + M[1, 1]))
+    c, s = float(np.cos(th)), float(np.sin(th))
+    moved = A @ np.array([[c, s], [-s, c]]) + cr
     w2 = within * within
-    dx, dy, ex, ey = mx - rx, my - ry, yx - rx, yy - ry
-    if np.count_nonzero(dx * dx + dy * dy > w2) <= np.count_nonzero(ex * ex + ey * ey > w2):
-        return np.stack([mx, my], axis=1)
+    D, E = moved - R, Y - R
+    if np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2) <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2):
+        return moved
     return Y
 
 
