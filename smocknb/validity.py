@@ -414,6 +414,8 @@ class CrossingGuard:
         # edges get ids of their own, so that no edge pair is skipped as "the same line"
         self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
         self._ref: np.ndarray | None = None
+        self._grids: dict[Any, Any] = {}  # the block test's cells over the reference (emptied when it changes)
+        self._safe_grids: dict[Any, Any] = {}  # and over the layout of ``_safe``
         self._i = self._j = np.zeros(0, dtype=np.int64)
         self.margin = 0.0
         self._lmax = 0.0  # the longest segment at the reference
@@ -434,6 +436,7 @@ class CrossingGuard:
         near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
+        self._grids = {}
         self._lmax = float(lengths.max(initial=0.0))
 
     def _pad(self, Y: np.ndarray) -> float:
@@ -451,6 +454,7 @@ class CrossingGuard:
         assert self._ref is not None
         R = self._ref
         R[moved] = Y[moved]
+        self._grids = {}
         keep = ~(touched[self._i] | touched[self._j])
         A, B = R[S[:, 0]], R[S[:, 1]]
         pad = self._pad(R)
@@ -487,20 +491,21 @@ class CrossingGuard:
         moved = row_norms(Ya - R) > 0.5 * self.margin
         if not moved.any():
             return Ya
-        bound = self._block_bound(R, Ya, self._lmax, self.margin)
+        bound = self._block_bound(R, Ya, self._lmax, self.margin, self._grids)
         if bound > 0.0:  # the candidates are complete as they are (no pair that is not one has come close)
             self._bound = bound
             return Ya
         self._refresh(Ya, moved)
         return Ya
 
-    def _block_bound(self, R: np.ndarray, Y: np.ndarray, lmax: float, gap: float) -> float:
+    def _block_bound(self, R: np.ndarray, Y: np.ndarray, lmax: float, gap: float,
+                     grids: dict[Any, Any] | None = None) -> float:
         """A lower bound of the distance in ``Y`` (n, 2) of any two segments that could begin to cross and were
         at least ``gap`` apart at ``R`` (n, 2), whose longest segment is ``lmax`` (negative: no bound): two
         segments span at most their distance and both lengths along an axis (:func:`drift_bound`). Late in
         an optimization the layout deforms slowly and smoothly: the bound stays positive while the far parts
         of a large fabric drift apart by more than the margin (which the per-vertex test counts as moves)."""
-        return drift_bound(R, Y - R, 2.0 * lmax, gap, self.margin)
+        return drift_bound(R, Y - R, 2.0 * lmax, gap, self.margin, grids=grids)
 
     def count(self, Y: np.ndarray) -> int:
         """Proper crossings in layout ``Y`` (n, 2)."""
@@ -561,7 +566,7 @@ class CrossingGuard:
             Ys, c, lmax = self._safe
             Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
-                                   or self._block_bound(Ys, Ya, lmax, c) > 0.0):
+                                   or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
                 self.skipped += 1
                 return False
         n, c = self._count_clearance(Y)
@@ -570,6 +575,7 @@ class CrossingGuard:
         Ys = np.array(Y, dtype=np.float64)
         lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
         self._safe = (Ys, c, lmax) if c > 0 else None
+        self._safe_grids = {}
         return False
 
 

@@ -278,6 +278,28 @@ def test_drift_bound_measures_the_levels_when_the_one_block_bound_falls_short_of
     assert need < bound <= segment_distance(Yt, a, b).min()
 
 
+def test_drift_bound_with_kept_grids_equals_the_bound_measured_afresh():
+    """The cells that ``grids`` keeps for one reference give every later move the bound that measuring them
+    anew gives, and a reference changed in place with its grids emptied is measured anew."""
+    from smocknb.geometry.barrier import drift_bound, row_norms
+
+    Y, g, _, _ = _grid_and_disjoint_pairs()
+    gap, need = 0.5, 0.4
+    lmax = float(row_norms(Y[g.S[:, 1]] - Y[g.S[:, 0]]).max())
+    grids: dict = {}
+    for f in (1.004, 1.002, 0.997):
+        Yt = (Y - Y.mean(axis=0)) * f + Y.mean(axis=0)
+        assert drift_bound(Y, Yt - Y, 2 * lmax, gap, gap, need=need, grids=grids) == \
+            drift_bound(Y, Yt - Y, 2 * lmax, gap, gap, need=need)
+    assert "span" in grids and len(grids) > 2  # the extent and the cells of more than one level
+    R = Y.copy()
+    R[:, 0] *= 3.0  # the reference stretched in place: its cells are others
+    Yt = (R - R.mean(axis=0)) * 1.004 + R.mean(axis=0)
+    grids.clear()
+    assert drift_bound(R, Yt - R, 6 * lmax, gap, gap, need=need, grids=grids) == \
+        drift_bound(R, Yt - R, 6 * lmax, gap, gap, need=need)
+
+
 def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():
     """A fabric shrunk as a whole by 3 % moves its far vertices beyond the margins but its nearby ones little:
     neither the guard nor the barrier searches again, and their answers are those of a full search (one

@@ -21,6 +21,8 @@ deformed smoothly since the reference keeps its candidates whatever its vertices
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
@@ -79,7 +81,21 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     return Y
 
 
-def block_spread(R: np.ndarray, U: np.ndarray, side: float) -> tuple[float, float, float]:
+def _block_grid(R: np.ndarray, side: float) -> tuple[float, np.ndarray, int, int, int]:
+    """The cells of :func:`block_spread` over ``R`` (n, 2) for ``side``: ``(the side used, the cell of every
+    coordinate (2n,) — x then y, the y ones offset by the cells' count —, cells, columns, rows)``. They depend
+    on the reference alone: :func:`drift_bound` keeps them while it does not change (``grids``)."""
+    lo = [float(R[:, c].min()) for c in range(2)]
+    span = max(float(R[:, c].max()) - lo[c] for c in range(2))
+    side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
+    cx, cy = (np.minimum(np.floor((R[:, c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
+    nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
+    cid = cy * nx + cx
+    return side, np.concatenate([cid, cid + nx * ny]), nx * ny, nx, ny
+
+
+def block_spread(R: np.ndarray, U: np.ndarray, side: float,
+                 grid: tuple[float, np.ndarray, int, int, int] | None = None) -> tuple[float, float, float]:
     """How much the displacements ``U`` (n, 2) of points at ``R`` (n, 2) differ within every block of 2 × 2
     cells of a grid of square cells of ``side`` over ``R``, and over all points: ``(largest block spread,
     spread, the side used)`` (wider than ``side`` where that would make more than about 4 n cells). The spread
@@ -93,16 +109,11 @@ def block_spread(R: np.ndarray, U: np.ndarray, side: float) -> tuple[float, floa
     stays small where the distance of every vertex from its reference does not."""
     if len(R) == 0:
         return 0.0, 0.0, float(side)
-    # per coordinate (see :func:`row_norms`); both coordinates in one array of 2 × cells
-    lo = [float(R[:, c].min()) for c in range(2)]
-    span = max(float(R[:, c].max()) - lo[c] for c in range(2))
-    side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
-    cx, cy = (np.minimum(np.floor((R[:, c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
-    nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
-    cid = cy * nx + cx
-    cid = np.concatenate([cid, cid + nx * ny])
-    u = np.concatenate([U[:, 0], U[:, 1]])
-    lo_flat, hi_flat = np.full(2 * nx * ny, np.inf), np.full(2 * nx * ny, -np.inf)
+    # per coordinate (see :func:`row_norms`); both coordinates in one array of 2 × cells (``grid``: the cells of
+    # :func:`_block_grid` for ``R`` and ``side``, when the caller kept them)
+    side, cid, cells, nx, ny = grid if grid is not None else _block_grid(R, side)
+    u = U.T.ravel()  # x then y, like ``cid``
+    lo_flat, hi_flat = np.full(2 * cells, np.inf), np.full(2 * cells, -np.inf)
     np.minimum.at(lo_flat, cid, u)
     np.maximum.at(hi_flat, cid, u)
     mn, mx = lo_flat.reshape(2, ny, nx), hi_flat.reshape(2, ny, nx)
@@ -119,7 +130,8 @@ def _spread(U: np.ndarray) -> float:
     return 0.5 * float(np.sqrt(wx * wx + wy * wy))
 
 
-def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float, need: float = 0.0) -> float:
+def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: float, need: float = 0.0,
+                grids: dict[Any, Any] | None = None) -> float:
     """A lower bound, after the displacements ``U`` (n, 2) of the points ``R`` (n, 2), of the distance of any
     two point sets (segments, a vertex and a segment) that were at least ``gap`` apart at ``R`` and span at
     most their distance plus ``extra`` along each axis there (negative: no bound). ``need``: the bound the
@@ -131,7 +143,10 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     and a pair in one block of side ``s_k`` comes closer by at most twice that level's largest block spread.
     The bound is the least over the levels (the last: all points, one block). A layout that deforms smoothly
     has small block spreads on the small levels and large distances on the large ones, so it keeps its bound
-    while its far parts drift apart by more than ``gap``."""
+    while its far parts drift apart by more than ``gap``.
+
+    ``grids``: a dict the caller keeps for one reference ``R`` (and empties when ``R`` changes, also in place):
+    the levels' cells and ``R``'s extent, which depend on ``R`` alone, are kept there for the next call."""
     if len(R) == 0:
         return float(gap)
     sw = _spread(U)
@@ -141,12 +156,17 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
     if gap - 2.0 * sw > need:  # all points as one block: enough
         return (gap - 2.0 * sw) * (1 - 1e-9) - slack
-    span = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
+    grids = {} if grids is None else grids
+    if "span" not in grids:
+        grids["span"] = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
+    span = grids["span"]
     bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
     k = 0
     while True:
         side = extra + unit * 4.0 ** k
-        sb, _, side = block_spread(R, U, side)
+        if side not in grids:
+            grids[side] = _block_grid(R, side)
+        sb, _, side = block_spread(R, U, side, grids[side])
         bound = min(bound, near - 2.0 * sb)
         if bound <= need:
             break
@@ -205,6 +225,7 @@ class InjectivityBarrier:
         self._ns = ns
         self._margin = 0.0
         self._ref: np.ndarray | None = None
+        self._grids: dict[Any, Any] = {}  # :func:`drift_bound`'s cells over the reference (emptied when it changes)
         self._lmax = 0.0  # the longest segment at the reference
         self._v = self._s = np.zeros(0, dtype=np.int64)
         self._excluded = sorted_unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
@@ -226,7 +247,7 @@ class InjectivityBarrier:
                 return self._v, self._s
             # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
             if drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
-                           need=self.delta) > self.delta:
+                           need=self.delta, grids=self._grids) > self.delta:
                 return self._v, self._s
             if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
                 self._refresh(Ya, moved)
@@ -261,6 +282,7 @@ class InjectivityBarrier:
         # cannot come within reach
         self._set(*self._keep(Y, v[ok], s[ok]))
         self._ref = Y.copy()
+        self._grids = {}
         self._lmax = 2.0 * float(rad.max(initial=0.0))
 
     def _set(self, v: np.ndarray, s: np.ndarray) -> None:
@@ -286,6 +308,7 @@ class InjectivityBarrier:
         assert self._ref is not None
         R = self._ref
         R[moved] = Y[moved]
+        self._grids = {}
         touched = moved[self.S[:, 0]] | moved[self.S[:, 1]]
         keep = ~(moved[self._v] | touched[self._s])
         A, B = R[self.S[:, 0]], R[self.S[:, 1]]
