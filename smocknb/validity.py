@@ -609,13 +609,19 @@ class Validity:
 
 
 def fabric_validity(Y: np.ndarray, triangles: np.ndarray, lines: list[Any], edges: np.ndarray,
-                    reference: np.ndarray | None = None, pleats: list[Any] | None = None) -> Validity:
-    """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`)."""
+                    reference: np.ndarray | None = None, pleats: list[Any] | None = None,
+                    untangled: bool = False) -> Validity:
+    """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`).
+
+    ``untangled``: the caller has shown that ``Y`` has no stitching-line crossing and no face flipped against
+    ``reference`` (the optimizer's guards accepted it, starting from a layout without crossings: a
+    :class:`CrossingGuard` over these lines and edges, which counts every crossing that
+    :func:`stitch_crossings` does, and the flip test); only the overlap is measured then."""
     ov = overlap_area(Y, triangles)
     total = float(np.abs(signed_areas(Y, triangles)).sum()) if len(triangles) else 1.0
-    ll, le = stitch_crossings(Y, lines, edges, pleats)
+    ll, le = (0, 0) if untangled else stitch_crossings(Y, lines, edges, pleats)
     return Validity(overlap_area=ov, overlap_fraction=ov / max(total, 1e-300), stitch_crossings=ll,
-                    stitch_edge_crossings=le, flipped=flipped_faces(Y, triangles, reference))
+                    stitch_edge_crossings=le, flipped=0 if untangled else flipped_faces(Y, triangles, reference))
 
 
 # ---------------------------------------------------------------------- the independent checker

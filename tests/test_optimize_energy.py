@@ -413,3 +413,34 @@ def test_a_run_checks_its_last_layout_once(monkeypatch):
     moved[:, 0] *= -1.0  # mirrored: every underlay triangle flips
     assert opt._checked(moved, pipe.cut, pipe.open).flipped > 0 and len(calls) == 3
     assert opt._checked(o.Y_open, pipe.cut, pipe.open) is o.validity and len(calls) == 3  # still remembered
+
+
+def test_the_final_check_takes_crossings_and_flips_from_the_guards_only_for_a_layout_they_accepted(monkeypatch):
+    """The last layout of a run whose guards accepted its steps is checked for overlap alone, and its Validity
+    is the full check's; a copy of it, a layout the guards never saw (mirrored: every face flips) and the
+    same layout under another design's results are counted in full."""
+    import smocknb.stages.optimize as opt
+    from smocknb.pipeline import Pipeline
+
+    seen = []
+    real = opt.fabric_validity
+
+    def recording(*a, **k):
+        seen.append(k.get("untangled", False))
+        return real(*a, **k)
+
+    monkeypatch.setattr(opt, "fabric_validity", recording)
+    pipe = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40, optimize__fallback="off")
+    pipe.run(until="optimize")
+    o = pipe.optimize
+    assert seen == [True] and o.converged
+    full = real(o.Y_open, pipe.cut.tangram.underlay_triangles, opt.stitch_lines(pipe.cut),
+                pipe.cut.tangram.rigid_edges, reference=pipe.open.X_open)
+    assert o.validity == full
+    mirrored = np.array(o.Y_open)
+    mirrored[:, 0] *= -1.0
+    mirrored.flags.writeable = False
+    assert opt._checked(mirrored, pipe.cut, pipe.open).flipped > 0 and seen[-1] is False
+    assert not opt._is_guarded(np.array(o.Y_open), pipe.cut, pipe.open)
+    assert not opt._is_guarded(o.Y_open, object(), pipe.open)
+    assert opt._is_guarded(o.Y_open, pipe.cut, pipe.open)

@@ -462,6 +462,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     evaluated: _Evaluation | None = None
     pleat_entries = slice(4 * en.ne, 4 * en.ne + 6 * en.na)  # the pleat rows' entries in ``en.values``
     Z_target = Z0
+    # whether the current layout is one the guards accepted (a step of this run) after a start without crossings:
+    # the final check then measures its overlap alone (``_GUARDED``)
+    guarded = False
     k = k0 - 1
     while True:
         k += 1
@@ -504,6 +507,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, ev, cost = Y_new, st_new, ev_new, c_new
                         evaluated = ev
+                        guarded = crossings.base == 0
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -526,6 +530,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             Yc = placer(Y)
         Zc = (Z if Z is not None else Z0).copy()
         Zc.flags.writeable = False
+        if guarded:
+            _guarded(Yc, cut, op)
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
@@ -812,6 +818,24 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
 
 # the last final check: (weak references to its layout, cut and open results; its Validity)
 _LAST_CHECK: list[tuple[tuple[Any, Any, Any], Validity]] = []
+# weak references to the last runs' last layouts (snapshots' read-only arrays) that the line search's guards
+# accepted after a start layout without crossings, with the cut and open results of their run: no crossing
+# and no flipped face there, which the final check then does not count again (``fabric_validity(untangled=)``)
+_GUARDED: list[tuple[Any, Any, Any]] = []
+_GUARDED_KEPT = 4  # a run with the fallback checks two runs' layouts; a smooth start's first phase is a third
+
+
+def _guarded(Y: np.ndarray, cut: Any, op: Any) -> None:
+    """Remember the read-only layout ``Y`` of ``cut`` and ``op`` as accepted by the guards (see ``_GUARDED``)."""
+    _GUARDED[:] = [g for g in _GUARDED if g[0]() is not None][-(_GUARDED_KEPT - 1):]
+    try:
+        _GUARDED.append((weakref.ref(Y), weakref.ref(cut), weakref.ref(op)))
+    except TypeError:  # an object without weak references: not kept
+        pass
+
+
+def _is_guarded(Y: np.ndarray, cut: Any, op: Any) -> bool:
+    return not Y.flags.writeable and any(ry() is Y and rc() is cut and ro() is op for ry, rc, ro in _GUARDED)
 
 
 def _checked(Y: np.ndarray, cut: Any, op: Any) -> Validity:
@@ -825,7 +849,7 @@ def _checked(Y: np.ndarray, cut: Any, op: Any) -> Validity:
             return val
     pt = cut.tangram
     val = fabric_validity(Y, pt.underlay_triangles, stitch_lines(cut), pt.rigid_edges, reference=op.X_open,
-                          pleats=_routing_pleats(cut))
+                          pleats=_routing_pleats(cut), untangled=_is_guarded(Y, cut, op))
     if Y.flags.writeable:
         return val
     try:
