@@ -421,7 +421,13 @@ class CrossingGuard:
         self._lmax = 0.0  # the longest segment at the reference
         self._bound = -np.inf  # the block test's bound for the layout last renewed (:meth:`_block_bound`)
         self._safe: tuple[np.ndarray, float, float] | None = None  # a layout, its clearance and longest segment
+        self._counted_lines = 0  # line crossings of the layout last counted
         self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
+        # at most this many crossings of a stitching-line segment (with another line's or an edge) in the layout
+        # :meth:`grows` last let pass (−1: none yet): the safe layout's, which no layout answered by the bound
+        # exceeds (its crossing pairs can only uncross)
+        self.line_crossings = -1
+        self._safe_lines = -1
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
@@ -523,6 +529,8 @@ class CrossingGuard:
         Ya = self._renewed(Y)
         crossing = _crossing(Y, self.S, self.S, self._i, self._j)
         n = int(crossing.sum())
+        # of them, the crossings of a line segment (edges have negative ids)
+        self._counted_lines = int(np.count_nonzero(crossing & ((self.sid[self._i] >= 0) | (self.sid[self._j] >= 0))))
         return n, (float("nan") if n > self.base else self._clearance(Y, Ya, crossing))
 
     def clearance(self, Y: np.ndarray) -> float:
@@ -568,13 +576,16 @@ class CrossingGuard:
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
                                    or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
                 self.skipped += 1
+                self.line_crossings = self._safe_lines
                 return False
         n, c = self._count_clearance(Y)
         if n > self.base:
             return True
+        self.line_crossings = self._counted_lines
         Ys = np.array(Y, dtype=np.float64)
         lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
         self._safe = (Ys, c, lmax) if c > 0 else None
+        self._safe_lines = self._counted_lines
         self._safe_grids = {}
         return False
 
@@ -614,9 +625,9 @@ def fabric_validity(Y: np.ndarray, triangles: np.ndarray, lines: list[Any], edge
     """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`).
 
     ``untangled``: the caller has shown that ``Y`` has no stitching-line crossing and no face flipped against
-    ``reference`` (the optimizer's guards accepted it, starting from a layout without crossings: a
-    :class:`CrossingGuard` over these lines and edges, which counts every crossing that
-    :func:`stitch_crossings` does, and the flip test); only the overlap is measured then."""
+    ``reference`` (the optimizer's guards accepted it: a :class:`CrossingGuard` over these lines and edges
+    whose ``line_crossings`` was 0, which bounds every crossing :func:`stitch_crossings` counts, and the flip
+    test); only the overlap is measured then."""
     ov = overlap_area(Y, triangles)
     total = float(np.abs(signed_areas(Y, triangles)).sum()) if len(triangles) else 1.0
     ll, le = (0, 0) if untangled else stitch_crossings(Y, lines, edges, pleats)

@@ -339,3 +339,26 @@ def test_guard_and_barrier_keep_their_candidates_through_a_smooth_shrink():
     Yt[7] = 0.5 * (Yt[lines[2][3]] + Yt[lines[4][3]])  # one vertex jumps across lines: searched again
     assert g.count(Yt) == _all_pairs(g, Yt) > 0
     assert g.rebuilds + g.refreshes > 1
+
+
+def test_the_guard_bounds_the_line_crossings_of_the_layouts_it_lets_pass():
+    """``line_crossings`` counts the crossings of stitching-line segments in the layout ``grows`` last let
+    pass, not those of two underlay edges: a start whose two edges cross has one crossing and none of a line;
+    a layout with those edges apart and a line across an edge has as many crossings (it passes) and one of a
+    line; a small move of a layout without any is answered by the bound and has none either."""
+    Y, lines, edges = _grid(10)
+    idx = np.arange(100).reshape(10, 10)
+    diag = np.array([[idx[1, 2], idx[2, 3]], [idx[1, 3], idx[2, 2]]])  # the two diagonals of one cell
+    g = CrossingGuard(Y, lines, np.concatenate([edges, diag]))
+    assert g.base == 1 and g.line_crossings == -1
+    assert not g.grows(Y) and g.line_crossings == 0
+    B = Y.copy()
+    B[[idx[1, 2], idx[1, 3]]] = Y[[idx[1, 3], idx[1, 2]]]  # the diagonals apart
+    B[idx[4, 6]] = [4.5, 3.5]  # line 4's segment to (4, 7) across the edge from (3, 5) to (4, 5)
+    assert not g.grows(B) and g.line_crossings == 1
+    C = B.copy()
+    C[idx[4, 6]] = Y[idx[4, 6]]  # no crossing at all
+    assert not g.grows(C) and g.line_crossings == 0
+    skipped = g.skipped
+    assert not g.grows(C + 1e-4) and g.skipped == skipped + 1 and g.line_crossings == 0
+    assert not g.grows(B) and g.line_crossings == 1

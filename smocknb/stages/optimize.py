@@ -462,7 +462,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     evaluated: _Evaluation | None = None
     pleat_entries = slice(4 * en.ne, 4 * en.ne + 6 * en.na)  # the pleat rows' entries in ``en.values``
     Z_target = Z0
-    # whether the current layout is one the guards accepted (a step of this run) after a start without crossings:
+    # whether the current layout is one the guards accepted (a step of this run) with no stitching-line crossing:
     # the final check then measures its overlap alone (``_GUARDED``)
     guarded = False
     k = k0 - 1
@@ -507,7 +507,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, ev, cost = Y_new, st_new, ev_new, c_new
                         evaluated = ev
-                        guarded = crossings.base == 0
+                        guarded = crossings.line_crossings == 0
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -819,8 +819,9 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
 # the last final check: (weak references to its layout, cut and open results; its Validity)
 _LAST_CHECK: list[tuple[tuple[Any, Any, Any], Validity]] = []
 # weak references to the last runs' last layouts (snapshots' read-only arrays) that the line search's guards
-# accepted after a start layout without crossings, with the cut and open results of their run: no crossing
-# and no flipped face there, which the final check then does not count again (``fabric_validity(untangled=)``)
+# accepted with no stitching-line crossing (``CrossingGuard.line_crossings``), with the cut and open results of
+# their run: no crossing and no flipped face there, which the final check then does not count again
+# (``fabric_validity(untangled=)``)
 _GUARDED: list[tuple[Any, Any, Any]] = []
 _GUARDED_KEPT = 4  # a run with the fallback checks two runs' layouts; a smooth start's first phase is a third
 
