@@ -66,7 +66,8 @@ def _clip_area(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         n = np.stack([p0[:, 1] - p1[:, 1], p1[:, 0] - p0[:, 0]], axis=1)  # inward normal (left of p0→p1)
         out = np.zeros((k, 2 * MAX_POLY, 2))
         emit = np.zeros((k, 2 * MAX_POLY), dtype=bool)
-        for i in range(MAX_POLY):
+        # corners beyond the most any polygon has emit nothing: 3, 4 and 5 passes instead of MAX_POLY each
+        for i in range(int(cnt.max(initial=0))):
             valid = i < cnt
             cur = poly[:, i]
             nxt = poly[rows, np.where(cnt > 0, (i + 1) % np.maximum(cnt, 1), 0)]

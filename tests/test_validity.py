@@ -195,3 +195,17 @@ def test_crossing_guard_agrees_with_all_pairs_on_random_moves(seed):
         if want <= base:  # accept the steps a line search would, so that the layout drifts from the start
             Y = Yt
     assert seen == {True, False}
+
+
+def test_clip_area_of_a_hexagram_is_two_thirds_of_a_triangle():
+    """A triangle and its half turn about the centroid meet in a hexagon (the clipped polygon's most corners)
+    of two thirds of the triangle's area; a triangle clipped by itself keeps its area, one beside it none."""
+    from smocknb.validity import _clip_area
+
+    A = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3) / 2]])
+    c = A.mean(axis=0)
+    B = 2 * c - A  # the half turn: counter-clockwise as well
+    far = A + [5.0, 0.0]
+    area = 0.5 * np.sqrt(3) / 2
+    got = _clip_area(np.stack([A, A, A]), np.stack([B, A, far]))
+    np.testing.assert_allclose(got, [2 / 3 * area, area, 0.0], atol=1e-12)
