@@ -74,3 +74,19 @@ def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed):
         assert got.keys() == want.keys()
         assert np.allclose([got[k] for k in want], [want[k] for k in want], rtol=0, atol=1e-12)
     assert len(want) > 0
+
+
+def test_collapse_barrier_takes_the_areas_the_caller_measured():
+    """Given the triangles' signed areas at the layout, the collapse barrier's triplets are those it measures
+    itself: none while no triangle has shrunk below its floor, the active ones' once one has."""
+    from smocknb.geometry.barrier import CollapseBarrier, signed_area
+
+    Y0 = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    T = np.array([[0, 1, 2], [1, 3, 2]])
+    cb = CollapseBarrier(Y0, T, tau=0.25)
+    for Y, active in ((Y0 * 1.1, 0), (np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.1, 0.1]]), 1)):
+        own = cb.triplets(Y)
+        given = cb.triplets(Y, signed_area(Y, T))
+        assert [len(x) for x in own] == [active, 6 * active, 6 * active, 6 * active]
+        for a, b in zip(own, given, strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -371,17 +371,23 @@ class CollapseBarrier:
         self.sign = np.where(A0 < 0, -1.0, 1.0)
         self.floor = tau * np.abs(A0)
         self.sw = float(np.sqrt(weight))
+        e = np.zeros(0, dtype=np.int64)
+        self._none = (np.zeros(0), e, e, np.zeros(0))  # no active triangle (the usual case): no triplets
 
     def residuals(self, Y: np.ndarray, n_unknowns: int) -> tuple[np.ndarray, sp.coo_matrix]:
         """Active residuals (k,) at ``Y`` (n, 2) and their (k, n_unknowns) Jacobian over ``Y.ravel()``."""
         r, rows, cols, vals = self.triplets(Y)
         return r, sp.coo_matrix((vals, (rows, cols)), shape=(len(r), n_unknowns))
 
-    def triplets(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def triplets(self, Y: np.ndarray, areas: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Active residuals (k,) and their Jacobian as COO triplets ``rows, cols, vals`` (6k,) each (no
-        duplicate (row, column) pairs), without building a sparse matrix."""
-        A = self.sign * signed_area(Y, self.T)
+        duplicate (row, column) pairs), without building a sparse matrix. ``areas``: the triangles' signed
+        areas at ``Y`` (:func:`signed_area`), when the caller has them."""
+        A = self.sign * (signed_area(Y, self.T) if areas is None else areas)
         on = np.flatnonzero(A < self.floor)
+        if len(on) == 0:
+            return self._none
         T = self.T[on]
         p0, p1, p2 = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
         r = self.sw * (1.0 - A[on] / self.floor[on])

@@ -435,10 +435,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
         seam_energy_for(cut, en.n_unknowns, op)
 
-    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> _Evaluation:
+    def evaluate(Yk: np.ndarray, st: _SlideState | None, areas: np.ndarray | None = None) -> _Evaluation:
         # the barrier's rows change from step to step: kept apart from the fixed-pattern block, as triplets
+        # (``areas``: the underlay triangles' signed areas at ``Yk``, which the flip test has measured)
         rb, bi, bj, bv = barrier.triplets(Yk)
-        rc, ci, cj, cv = collapse.triplets(Yk)
+        rc, ci, cj, cv = collapse.triplets(Yk, areas)
         sw = np.sqrt(wb)
         parts_r, parts_i, parts_j, parts_v = [sw * rb, rc], [bi, ci + len(rb)], [bj, cj], [sw * bv, cv]
         if st is None:
@@ -497,10 +498,12 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     dz[free] = -normal.solve(solver, shift, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
-                    if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
+                    # the flip test and the collapse barrier measure the same triangles' areas: once
+                    areas = _signed_areas(Y_new, pt.underlay_triangles) if len(pt.underlay_triangles) else None
+                    if guard.tangles(Y_new, areas) or crossings.grows(placer(Y_new)):
                         lam *= 5
                         continue
-                    ev_new = evaluate(Y_new, st_new)
+                    ev_new = evaluate(Y_new, st_new, areas)
                     c_new = ev_new.cost
                     if c_new < cost:
                         step_ok = True
@@ -681,10 +684,11 @@ class TangleGuard:
         self.T = T
         self.sign = np.sign(_signed_areas(Y0, T)) if len(T) else np.zeros(0)
 
-    def tangles(self, Y: np.ndarray) -> bool:
+    def tangles(self, Y: np.ndarray, areas: np.ndarray | None = None) -> bool:
+        """Whether ``Y`` flips a triangle (``areas``: their signed areas at ``Y``, when the caller has them)."""
         if len(self.T) == 0:
             return False
-        return bool(np.any(_signed_areas(Y, self.T) * self.sign <= 0))
+        return bool(np.any((_signed_areas(Y, self.T) if areas is None else areas) * self.sign <= 0))
 
 
 class FloatingPlacer:
