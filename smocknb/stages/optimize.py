@@ -701,13 +701,20 @@ class FloatingPlacer:
 
     def __init__(self, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> None:
         self.X0 = np.asarray(X0, dtype=np.float64)
-        sel = [ln for ln in lines if floating[ln].any() and not floating[ln].all()]
-        idx = np.concatenate(sel) if sel else np.zeros(0, dtype=np.int64)
-        grp = np.repeat(np.arange(len(sel)), [len(ln) for ln in sel])
+        # the lines with both kinds of points, their points in order (one pass over all lines' points)
+        counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
+        flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines]) if len(lines) else \
+            np.zeros(0, dtype=np.int64)
+        owner = np.repeat(np.arange(len(lines)), counts)
+        nf = np.bincount(owner, weights=floating[flat], minlength=len(lines))
+        mixed = (nf > 0) & (nf < counts)
+        at = mixed[owner]
+        idx = flat[at]
+        grp = (np.cumsum(mixed) - 1)[owner[at]]
         f = floating[idx]
         self.fv, self.fg = idx[f], grp[f]
         self.xv, self.xg = idx[~f], grp[~f]
-        self.ng = len(sel)
+        self.ng = int(mixed.sum())
         cnt = np.bincount(self.xg, minlength=self.ng).astype(np.float64)
         self.inv_cnt = 1.0 / np.maximum(cnt, 1.0)
 
