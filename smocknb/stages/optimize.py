@@ -466,6 +466,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # whether the current layout is one the guards accepted (a step of this run) with no stitching-line crossing:
     # the final check then measures its overlap alone (``_GUARDED``)
     guarded = False
+    placed: tuple[np.ndarray, np.ndarray] | None = None
     k = k0 - 1
     while True:
         k += 1
@@ -491,16 +492,21 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             cost = ev.cost
             for _ in range(params.max_inner):
                 g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb, ev.distinct)
+                D = D + 1e-12 * float(D.max(initial=1e-300))
                 step_ok = False
                 for _ in range(20):
-                    shift = lam * (D + 1e-12 * float(D.max(initial=1e-300)))
+                    shift = lam * D
                     dz = np.zeros(en.n_unknowns)
                     dz[free] = -normal.solve(solver, shift, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
                     # the flip test and the collapse barrier measure the same triangles' areas: once
                     areas = _signed_areas(Y_new, pt.underlay_triangles) if len(pt.underlay_triangles) else None
-                    if guard.tangles(Y_new, areas) or crossings.grows(placer(Y_new)):
+                    if guard.tangles(Y_new, areas):
+                        lam *= 5
+                        continue
+                    Yp_new = placer(Y_new)
+                    if crossings.grows(Yp_new):
                         lam *= 5
                         continue
                     ev_new = evaluate(Y_new, st_new, areas)
@@ -509,6 +515,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, ev, cost = Y_new, st_new, ev_new, c_new
+                        placed = (Y, Yp_new)  # the accepted layout with its floating points placed
                         evaluated = ev
                         guarded = crossings.line_crossings == 0
                         lam = max(lam / 3, 1e-12)
@@ -530,7 +537,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             else:
                 E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
-            Yc = placer(Y)
+            Yc = placed[1] if placed is not None and placed[0] is Y else placer(Y)
         Zc = (Z if Z is not None else Z0).copy()
         Zc.flags.writeable = False
         if guarded:
