@@ -95,7 +95,8 @@ def _block_grid(R: np.ndarray, side: float) -> tuple[float, np.ndarray, int, int
 
 
 def block_spread(R: np.ndarray, U: np.ndarray, side: float,
-                 grid: tuple[float, np.ndarray, int, int, int] | None = None) -> tuple[float, float, float]:
+                 grid: tuple[float, np.ndarray, int, int, int] | None = None,
+                 spread: bool = True) -> tuple[float, float, float]:
     """How much the displacements ``U`` (n, 2) of points at ``R`` (n, 2) differ within every block of 2 × 2
     cells of a grid of square cells of ``side`` over ``R``, and over all points: ``(largest block spread,
     spread, the side used)`` (wider than ``side`` where that would make more than about 4 n cells). The spread
@@ -106,7 +107,8 @@ def block_spread(R: np.ndarray, U: np.ndarray, side: float,
     by at most twice the largest block spread; farther points by at most twice the spread. An optimizer's
     layout deforms smoothly as its weights change: its far parts drift apart by more than a guard's margin
     (and no rigid motion brings them back) while nearby vertices keep their distances, so the block spread
-    stays small where the distance of every vertex from its reference does not."""
+    stays small where the distance of every vertex from its reference does not. ``spread=False``: the spread
+    over all points is not measured (nan in its place), for a caller that has it."""
     if len(R) == 0:
         return 0.0, 0.0, float(side)
     # per coordinate (see :func:`row_norms`); both coordinates in one array of 2 × cells (``grid``: the cells of
@@ -121,7 +123,7 @@ def block_spread(R: np.ndarray, U: np.ndarray, side: float,
     bmx = np.maximum(np.maximum(mx[:, :-1, :-1], mx[:, 1:, :-1]), np.maximum(mx[:, :-1, 1:], mx[:, 1:, 1:]))
     w = np.where(bmx >= bmn, bmx - bmn, 0.0)  # an empty block: no spread
     blocks = 0.5 * float(np.sqrt(np.max(w[0] * w[0] + w[1] * w[1])))
-    return blocks, _spread(U), side
+    return blocks, _spread(U) if spread else np.nan, side
 
 
 def _spread(U: np.ndarray) -> float:
@@ -166,7 +168,7 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
         side = extra + unit * 4.0 ** k
         if side not in grids:
             grids[side] = _block_grid(R, side)
-        sb, _, side = block_spread(R, U, side, grids[side])
+        sb, _, side = block_spread(R, U, side, grids[side], spread=False)  # the spread of all: ``sw``
         bound = min(bound, near - 2.0 * sb)
         if bound <= need:
             break
