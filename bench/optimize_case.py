@@ -2,7 +2,7 @@
 ``bench/side_by_side.py``: the process's CPU time is then mostly the optimize loop's).
 
     python bench/optimize_case.py [--mesh PATH|builtin:NAME] [--pattern arrow] [--lines 241] [--repeat 5]
-                                  [--parts] [--factor] [--without band quick]
+                                  [--parts] [--factor] [--without band quick] [--against ../other-checkout]
 
 Prints the optimize stage's CPU seconds (``time.process_time``) of every repeat, its outer iterations,
 E_shape and convergence. A mesh path that does not exist is skipped with a message (exit 0).
@@ -16,6 +16,13 @@ factors' order (and in the narrower order the closing's banded solves search for
 named parts (``band``: small systems factorized by CHOLMOD instead of banded Cholesky; ``quick``: the 'fast'
 schedule's late decay ×0.5 throughout; ``once``: the crossing guard's count and clearance of a layout from two
 renewals of its candidates instead of one), alternating, and prints the medians and the paired ratio.
+
+``--against PATH`` then runs ``--repeat`` pairs of optimize runs in this process, this checkout's and the one
+of another checkout at ``PATH`` (its ``smocknb`` package copied to a temporary directory and imported under
+another name, each with its own Pipeline of the same case), alternating, and prints both medians, the median
+of the paired ratios (this / other) and both runs' rounds and E_shape. One process and alternating pairs:
+a machine's changing load hits both alike (separate processes of the same code vary by ±25 % on a shared
+machine, more than most changes to the loop save).
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
@@ -159,6 +166,52 @@ def ablation_table(p: smocknb.Pipeline, parts: list[str], repeat: int) -> None:
           f"({min(ratios):.2f}-{max(ratios):.2f})")
 
 
+def _other_package(root: Path, into: Path) -> Any:
+    """The ``smocknb`` package of the checkout at ``root``, copied into ``into`` and imported as
+    ``smocknb_other`` (its modules import each other relatively; its built-in patterns are found beside it)."""
+    import importlib
+    import shutil
+    import sys
+
+    shutil.copytree(root / "smocknb", into / "smocknb_other", ignore=shutil.ignore_patterns("__pycache__"))
+    if (root / "patterns").is_dir():
+        (into / "patterns").symlink_to((root / "patterns").resolve(), target_is_directory=True)
+    sys.path.insert(0, str(into))
+    return importlib.import_module("smocknb_other")
+
+
+def against_table(p: smocknb.Pipeline, mesh_arg: str, args: argparse.Namespace) -> None:
+    """``args.repeat`` pairs of optimize runs of ``p`` and of the same case with the package of the checkout
+    ``args.against``, alternating in this process; prints both medians and the median paired ratio."""
+    import importlib
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        other = _other_package(Path(args.against), Path(tmp))
+        omesh = importlib.import_module("smocknb_other.mesh")
+        mesh = (omesh.builtin_mesh(mesh_arg.split(":", 1)[1], resolution=args.resolution)
+                if mesh_arg.startswith("builtin:") else omesh.load_mesh(mesh_arg))
+        q = other.Pipeline(mesh=mesh, pattern=args.pattern, field__lines=args.lines)
+        cpu: dict[str, list[float]] = {"this": [], "other": []}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            q.run(until="open")
+            for _ in range(args.repeat):
+                for name, pipe in (("this", p), ("other", q)):
+                    pipe._cache.pop("optimize", None)
+                    c0 = time.process_time()
+                    pipe.run(until="optimize")
+                    cpu[name].append(time.process_time() - c0)
+        ratios = [a / b for a, b in zip(cpu["this"], cpu["other"], strict=True)]
+        for name, pipe in (("this checkout", p), (f"{args.against}", q)):
+            c = cpu["this" if pipe is p else "other"]
+            r = pipe.result("optimize")
+            print(f"{name}: optimize CPU median {statistics.median(c):.3f} s ({min(c):.3f}-{max(c):.3f}), "
+                  f"{r.iterations} rounds, E_shape {r.E_shape:.4g}, converged {r.converged}")
+        print(f"paired ratio this / other: median {statistics.median(ratios):.2f} "
+              f"({min(ratios):.2f}-{max(ratios):.2f})")
+
+
 def factor_table(p: smocknb.Pipeline) -> None:
     """One more optimize run of ``p``, keeping the matrices it factorizes; then the costs of the last one."""
     import numpy as np
@@ -218,6 +271,7 @@ def main() -> None:
     ap.add_argument("--factor", action="store_true", help="time one factorization and solve by each method")
     ap.add_argument("--without", nargs="+", choices=sorted(ABLATIONS), default=[],
                     help="also run the loop without these parts, alternating with the default (see the docstring)")
+    ap.add_argument("--against", default=None, help="a checkout of smocknb to run alternating with this one")
     args = ap.parse_args()
     if args.mesh.startswith("builtin:"):
         mesh = builtin_mesh(args.mesh.split(":", 1)[1], resolution=args.resolution)
@@ -246,6 +300,8 @@ def main() -> None:
                   f"E_shape {res.E_shape:.4g}, converged {res.converged}", flush=True)
     if args.without:
         ablation_table(p, args.without, args.repeat)
+    if args.against:
+        against_table(p, args.mesh, args)
     if args.factor:
         p._cache.pop("optimize", None)
         factor_table(p)
