@@ -15,7 +15,9 @@ factors' order (and in the narrower order the closing's banded solves search for
 ``--without band quick`` then runs ``--repeat`` pairs of optimize runs, the default and one without the
 named parts (``band``: small systems factorized by CHOLMOD instead of banded Cholesky; ``quick``: the 'fast'
 schedule's late decay ×0.5 throughout; ``once``: the crossing guard's count and clearance of a layout from two
-renewals of its candidates instead of one), alternating, and prints the medians and the paired ratio.
+renewals of its candidates instead of one; ``cg``: every solve factorizes its system anew and solves it
+directly instead of CG preconditioned with the last factor), alternating, and prints the medians and the
+paired ratio.
 
 ``--against PATH`` then runs ``--repeat`` pairs of optimize runs in this process, this checkout's and the one
 of another checkout at ``PATH`` (its ``smocknb`` package copied to a temporary directory and imported under
@@ -130,11 +132,27 @@ def _no_once() -> Callable[[], None]:
     return lambda: setattr(CrossingGuard, "_count_clearance", kept)
 
 
+def _no_cg() -> Callable[[], None]:
+    kept = lsq.ReusedFactorSolver.solve_operator
+
+    def direct(self: Any, matvec: Any, matrix: Any, b: Any, columns: Any = None) -> Any:
+        import numpy as np
+
+        self.solves += 1
+        self.lu = self._factor(matrix(), columns)
+        self.factorizations += 1
+        return self.lu.solve(np.ascontiguousarray(b))
+
+    lsq.ReusedFactorSolver.solve_operator = direct  # type: ignore[method-assign]
+    return lambda: setattr(lsq.ReusedFactorSolver, "solve_operator", kept)
+
+
 # parts of the loop that ``--without`` can switch off: each returns the function that switches it on again
 ABLATIONS: dict[str, Callable[[], Callable[[], None]]] = {
     "band": _no_band,  # small systems factorized by CHOLMOD instead of banded Cholesky (lsq.SMALL_BAND_MAX)
     "quick": _no_quick,  # the 'fast' schedule's late decay x0.5 throughout (optimize.QUICK_DECAY)
     "once": _no_once,  # the crossing guard renews its candidates for count and clearance apart (twice a layout)
+    "cg": _no_cg,  # every solve factorizes its system and solves it directly (no CG from the last factor)
 }
 
 
