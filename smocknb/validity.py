@@ -66,7 +66,8 @@ def _clip_area(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         n = np.stack([p0[:, 1] - p1[:, 1], p1[:, 0] - p0[:, 0]], axis=1)  # inward normal (left of p0→p1)
         out = np.zeros((k, 2 * MAX_POLY, 2))
         emit = np.zeros((k, 2 * MAX_POLY), dtype=bool)
-        for i in range(MAX_POLY):
+        # corners beyond the most any polygon has emit nothing: 3, 4 and 5 passes instead of MAX_POLY each
+        for i in range(int(cnt.max(initial=0))):
             valid = i < cnt
             cur = poly[:, i]
             nxt = poly[rows, np.where(cnt > 0, (i + 1) % np.maximum(cnt, 1), 0)]
@@ -414,12 +415,20 @@ class CrossingGuard:
         # edges get ids of their own, so that no edge pair is skipped as "the same line"
         self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
         self._ref: np.ndarray | None = None
+        self._grids: dict[Any, Any] = {}  # the block test's cells over the reference (emptied when it changes)
+        self._safe_grids: dict[Any, Any] = {}  # and over the layout of ``_safe``
         self._i = self._j = np.zeros(0, dtype=np.int64)
         self.margin = 0.0
         self._lmax = 0.0  # the longest segment at the reference
         self._bound = -np.inf  # the block test's bound for the layout last renewed (:meth:`_block_bound`)
         self._safe: tuple[np.ndarray, float, float] | None = None  # a layout, its clearance and longest segment
+        self._counted_lines = 0  # line crossings of the layout last counted
         self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
+        # at most this many crossings of a stitching-line segment (with another line's or an edge) in the layout
+        # :meth:`grows` last let pass (−1: none yet): the safe layout's, which no layout answered by the bound
+        # exceeds (its crossing pairs can only uncross)
+        self.line_crossings = -1
+        self._safe_lines = -1
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
@@ -434,6 +443,7 @@ class CrossingGuard:
         near = _segments_within(Y, a, b, self.margin)
         self._i, self._j = i[near], j[near]
         self._ref = np.array(Y, dtype=np.float64)
+        self._grids = {}
         self._lmax = float(lengths.max(initial=0.0))
 
     def _pad(self, Y: np.ndarray) -> float:
@@ -451,6 +461,7 @@ class CrossingGuard:
         assert self._ref is not None
         R = self._ref
         R[moved] = Y[moved]
+        self._grids = {}
         keep = ~(touched[self._i] | touched[self._j])
         A, B = R[S[:, 0]], R[S[:, 1]]
         pad = self._pad(R)
@@ -487,20 +498,21 @@ class CrossingGuard:
         moved = row_norms(Ya - R) > 0.5 * self.margin
         if not moved.any():
             return Ya
-        bound = self._block_bound(R, Ya, self._lmax, self.margin)
+        bound = self._block_bound(R, Ya, self._lmax, self.margin, self._grids)
         if bound > 0.0:  # the candidates are complete as they are (no pair that is not one has come close)
             self._bound = bound
             return Ya
         self._refresh(Ya, moved)
         return Ya
 
-    def _block_bound(self, R: np.ndarray, Y: np.ndarray, lmax: float, gap: float) -> float:
+    def _block_bound(self, R: np.ndarray, Y: np.ndarray, lmax: float, gap: float,
+                     grids: dict[Any, Any] | None = None) -> float:
         """A lower bound of the distance in ``Y`` (n, 2) of any two segments that could begin to cross and were
         at least ``gap`` apart at ``R`` (n, 2), whose longest segment is ``lmax`` (negative: no bound): two
         segments span at most their distance and both lengths along an axis (:func:`drift_bound`). Late in
         an optimization the layout deforms slowly and smoothly: the bound stays positive while the far parts
         of a large fabric drift apart by more than the margin (which the per-vertex test counts as moves)."""
-        return drift_bound(R, Y - R, 2.0 * lmax, gap, self.margin)
+        return drift_bound(R, Y - R, 2.0 * lmax, gap, self.margin, grids=grids)
 
     def count(self, Y: np.ndarray) -> int:
         """Proper crossings in layout ``Y`` (n, 2)."""
@@ -518,6 +530,8 @@ class CrossingGuard:
         Ya = self._renewed(Y)
         crossing = _crossing(Y, self.S, self.S, self._i, self._j)
         n = int(crossing.sum())
+        # of them, the crossings of a line segment (edges have negative ids)
+        self._counted_lines = int(np.count_nonzero(crossing & ((self.sid[self._i] >= 0) | (self.sid[self._j] >= 0))))
         return n, (float("nan") if n > self.base else self._clearance(Y, Ya, crossing))
 
     def clearance(self, Y: np.ndarray) -> float:
@@ -561,15 +575,19 @@ class CrossingGuard:
             Ys, c, lmax = self._safe
             Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
-                                   or self._block_bound(Ys, Ya, lmax, c) > 0.0):
+                                   or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
                 self.skipped += 1
+                self.line_crossings = self._safe_lines
                 return False
         n, c = self._count_clearance(Y)
         if n > self.base:
             return True
+        self.line_crossings = self._counted_lines
         Ys = np.array(Y, dtype=np.float64)
         lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
         self._safe = (Ys, c, lmax) if c > 0 else None
+        self._safe_lines = self._counted_lines
+        self._safe_grids = {}
         return False
 
 
@@ -603,13 +621,19 @@ class Validity:
 
 
 def fabric_validity(Y: np.ndarray, triangles: np.ndarray, lines: list[Any], edges: np.ndarray,
-                    reference: np.ndarray | None = None, pleats: list[Any] | None = None) -> Validity:
-    """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`)."""
+                    reference: np.ndarray | None = None, pleats: list[Any] | None = None,
+                    untangled: bool = False) -> Validity:
+    """All validity checks of a fabric layout ``Y`` (n, 2) (``pleats``: see :func:`stitch_crossings`).
+
+    ``untangled``: the caller has shown that ``Y`` has no stitching-line crossing and no face flipped against
+    ``reference`` (the optimizer's guards accepted it: a :class:`CrossingGuard` over these lines and edges
+    whose ``line_crossings`` was 0, which bounds every crossing :func:`stitch_crossings` counts, and the flip
+    test); only the overlap is measured then."""
     ov = overlap_area(Y, triangles)
     total = float(np.abs(signed_areas(Y, triangles)).sum()) if len(triangles) else 1.0
-    ll, le = stitch_crossings(Y, lines, edges, pleats)
+    ll, le = (0, 0) if untangled else stitch_crossings(Y, lines, edges, pleats)
     return Validity(overlap_area=ov, overlap_fraction=ov / max(total, 1e-300), stitch_crossings=ll,
-                    stitch_edge_crossings=le, flipped=flipped_faces(Y, triangles, reference))
+                    stitch_edge_crossings=le, flipped=0 if untangled else flipped_faces(Y, triangles, reference))
 
 
 # ---------------------------------------------------------------------- the independent checker

@@ -435,10 +435,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     seam_term = cut.seam_energy(en.n_unknowns, op) if hasattr(cut, "seam_energy") else \
         seam_energy_for(cut, en.n_unknowns, op)
 
-    def evaluate(Yk: np.ndarray, st: _SlideState | None) -> _Evaluation:
+    def evaluate(Yk: np.ndarray, st: _SlideState | None, areas: np.ndarray | None = None) -> _Evaluation:
         # the barrier's rows change from step to step: kept apart from the fixed-pattern block, as triplets
+        # (``areas``: the underlay triangles' signed areas at ``Yk``, which the flip test has measured)
         rb, bi, bj, bv = barrier.triplets(Yk)
-        rc, ci, cj, cv = collapse.triplets(Yk)
+        rc, ci, cj, cv = collapse.triplets(Yk, areas)
         sw = np.sqrt(wb)
         parts_r, parts_i, parts_j, parts_v = [sw * rb, rc], [bi, ci + len(rb)], [bj, cj], [sw * bv, cv]
         if st is None:
@@ -462,6 +463,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     evaluated: _Evaluation | None = None
     pleat_entries = slice(4 * en.ne, 4 * en.ne + 6 * en.na)  # the pleat rows' entries in ``en.values``
     Z_target = Z0
+    # whether the current layout is one the guards accepted (a step of this run) with no stitching-line crossing:
+    # the final check then measures its overlap alone (``_GUARDED``)
+    guarded = False
+    placed: tuple[np.ndarray, np.ndarray] | None = None
     k = k0 - 1
     while True:
         k += 1
@@ -487,23 +492,32 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             cost = ev.cost
             for _ in range(params.max_inner):
                 g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb, ev.distinct)
+                D = D + 1e-12 * float(D.max(initial=1e-300))
                 step_ok = False
                 for _ in range(20):
-                    shift = lam * (D + 1e-12 * float(D.max(initial=1e-300)))
+                    shift = lam * D
                     dz = np.zeros(en.n_unknowns)
                     dz[free] = -normal.solve(solver, shift, g)
                     Y_new = Y + dz[: 2 * n].reshape(-1, 2)
                     st_new = state.moved(dz[2 * n:].reshape(-1, 2)) if state is not None else None
-                    if guard.tangles(Y_new) or crossings.grows(placer(Y_new)):
+                    # the flip test and the collapse barrier measure the same triangles' areas: once
+                    areas = _signed_areas(Y_new, pt.underlay_triangles) if len(pt.underlay_triangles) else None
+                    if guard.tangles(Y_new, areas):
                         lam *= 5
                         continue
-                    ev_new = evaluate(Y_new, st_new)
+                    Yp_new = placer(Y_new)
+                    if crossings.grows(Yp_new):
+                        lam *= 5
+                        continue
+                    ev_new = evaluate(Y_new, st_new, areas)
                     c_new = ev_new.cost
                     if c_new < cost:
                         step_ok = True
                         rel = (cost - c_new) / max(cost, 1e-300)
                         Y, state, ev, cost = Y_new, st_new, ev_new, c_new
+                        placed = (Y, Yp_new)  # the accepted layout with its floating points placed
                         evaluated = ev
+                        guarded = crossings.line_crossings == 0
                         lam = max(lam / 3, 1e-12)
                         break
                     lam *= 5
@@ -523,9 +537,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
             else:
                 E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
-            Yc = placer(Y)
+            Yc = placed[1] if placed is not None and placed[0] is Y else placer(Y)
         Zc = (Z if Z is not None else Z0).copy()
         Zc.flags.writeable = False
+        if guarded:
+            _guarded(Yc, cut, op)
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
@@ -675,10 +691,11 @@ class TangleGuard:
         self.T = T
         self.sign = np.sign(_signed_areas(Y0, T)) if len(T) else np.zeros(0)
 
-    def tangles(self, Y: np.ndarray) -> bool:
+    def tangles(self, Y: np.ndarray, areas: np.ndarray | None = None) -> bool:
+        """Whether ``Y`` flips a triangle (``areas``: their signed areas at ``Y``, when the caller has them)."""
         if len(self.T) == 0:
             return False
-        return bool(np.any(_signed_areas(Y, self.T) * self.sign <= 0))
+        return bool(np.any((_signed_areas(Y, self.T) if areas is None else areas) * self.sign <= 0))
 
 
 class FloatingPlacer:
@@ -691,13 +708,20 @@ class FloatingPlacer:
 
     def __init__(self, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> None:
         self.X0 = np.asarray(X0, dtype=np.float64)
-        sel = [ln for ln in lines if floating[ln].any() and not floating[ln].all()]
-        idx = np.concatenate(sel) if sel else np.zeros(0, dtype=np.int64)
-        grp = np.repeat(np.arange(len(sel)), [len(ln) for ln in sel])
+        # the lines with both kinds of points, their points in order (one pass over all lines' points)
+        counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
+        flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines]) if len(lines) else \
+            np.zeros(0, dtype=np.int64)
+        owner = np.repeat(np.arange(len(lines)), counts)
+        nf = np.bincount(owner, weights=floating[flat], minlength=len(lines))
+        mixed = (nf > 0) & (nf < counts)
+        at = mixed[owner]
+        idx = flat[at]
+        grp = (np.cumsum(mixed) - 1)[owner[at]]
         f = floating[idx]
         self.fv, self.fg = idx[f], grp[f]
         self.xv, self.xg = idx[~f], grp[~f]
-        self.ng = len(sel)
+        self.ng = int(mixed.sum())
         cnt = np.bincount(self.xg, minlength=self.ng).astype(np.float64)
         self.inv_cnt = 1.0 / np.maximum(cnt, 1.0)
 
@@ -812,6 +836,25 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
 
 # the last final check: (weak references to its layout, cut and open results; its Validity)
 _LAST_CHECK: list[tuple[tuple[Any, Any, Any], Validity]] = []
+# weak references to the last runs' last layouts (snapshots' read-only arrays) that the line search's guards
+# accepted with no stitching-line crossing (``CrossingGuard.line_crossings``), with the cut and open results of
+# their run: no crossing and no flipped face there, which the final check then does not count again
+# (``fabric_validity(untangled=)``)
+_GUARDED: list[tuple[Any, Any, Any]] = []
+_GUARDED_KEPT = 4  # a run with the fallback checks two runs' layouts; a smooth start's first phase is a third
+
+
+def _guarded(Y: np.ndarray, cut: Any, op: Any) -> None:
+    """Remember the read-only layout ``Y`` of ``cut`` and ``op`` as accepted by the guards (see ``_GUARDED``)."""
+    _GUARDED[:] = [g for g in _GUARDED if g[0]() is not None][-(_GUARDED_KEPT - 1):]
+    try:
+        _GUARDED.append((weakref.ref(Y), weakref.ref(cut), weakref.ref(op)))
+    except TypeError:  # an object without weak references: not kept
+        pass
+
+
+def _is_guarded(Y: np.ndarray, cut: Any, op: Any) -> bool:
+    return not Y.flags.writeable and any(ry() is Y and rc() is cut and ro() is op for ry, rc, ro in _GUARDED)
 
 
 def _checked(Y: np.ndarray, cut: Any, op: Any) -> Validity:
@@ -825,7 +868,7 @@ def _checked(Y: np.ndarray, cut: Any, op: Any) -> Validity:
             return val
     pt = cut.tangram
     val = fabric_validity(Y, pt.underlay_triangles, stitch_lines(cut), pt.rigid_edges, reference=op.X_open,
-                          pleats=_routing_pleats(cut))
+                          pleats=_routing_pleats(cut), untangled=_is_guarded(Y, cut, op))
     if Y.flags.writeable:
         return val
     try:
