@@ -218,6 +218,8 @@ class _PreconditionedSolve:
     def __init__(self, A: sp.csr_matrix, lu: Any, pos: np.ndarray, n_full: int, rtol: float = 1e-10,
                  maxiter: int = 60) -> None:
         self.A, self.lu, self.pos, self.n_full = A, lu, pos, n_full
+        k = len(pos)  # the leading unknowns of the factorized system: a slice, no gather and scatter
+        self._at: Any = slice(0, k) if k and pos[-1] == k - 1 else pos
         self.rtol, self.maxiter = rtol, maxiter
         self._fallback: Any = None
         self.iterations = 0  # conjugate-gradient iterations of the last solve
@@ -227,8 +229,8 @@ class _PreconditionedSolve:
         # one zero-filled buffer for all applications: only the rows ``pos`` are ever written
         if self._full is None or self._full.shape[1] != R.shape[1]:
             self._full = np.zeros((self.n_full, R.shape[1]))
-        self._full[self.pos] = R
-        return self.lu.solve(self._full)[self.pos]
+        self._full[self._at] = R
+        return self.lu.solve(self._full)[self._at]
 
     def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
         """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
@@ -345,7 +347,7 @@ class ARAP:
             hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
             self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
         self._Tnext = np.roll(Tm, -1, axis=1)
-        self._Lk: tuple[np.ndarray, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
+        self._Lk: tuple[Any, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
@@ -384,9 +386,19 @@ class ARAP:
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
-    def _fixed_rows(self, fx: np.ndarray) -> sp.csr_matrix:
-        """The rows ``fx`` of L (CSR, kept for the last ``fx``): the fixed unknowns' part of ``L X``."""
-        if self._Lk is None or self._Lk[0] is not fx:
+    def _split(self, free: np.ndarray, fx: np.ndarray) -> tuple[Any, Any]:
+        """``free, fx`` of :meth:`_system` as slices when the free unknowns are the leading ones and the
+        held ones the rest (the preview numbers its fabric so): views instead of gathers and scatters."""
+        nf = len(free)
+        if nf and free[-1] == nf - 1 and len(fx) == self.m - nf:  # free is increasing and unique
+            return slice(0, nf), slice(nf, self.m)
+        return free, fx
+
+    def _fixed_rows(self, fx: Any) -> sp.csr_matrix:
+        """The rows ``fx`` (indices or a slice) of L (CSR, kept for the last ``fx``): the fixed unknowns'
+        part of ``L X``."""
+        kept = None if self._Lk is None else self._Lk[0]
+        if not (kept is fx or (isinstance(fx, slice) and isinstance(kept, slice) and kept == fx)):
             self._Lk = (fx, self.L[fx].tocsr())
         return self._Lk[1]
 
@@ -603,6 +615,7 @@ class ARAP:
             # the first global step also holds the first-iteration vertices; they are released after it
             first = it == 1 and len(self.first_fixed) > 0
             free, fx, lu, Lfk = self._system(first)
+            free, fx = self._split(free, fx)
             b = self.rhs(R)
             X[fx] = target[fx]
             rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])

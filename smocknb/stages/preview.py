@@ -99,6 +99,26 @@ def _factor_order(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray | No
     return subdivision_order_key(T0, n0, cells) if cholmod_direct_available() and len(T0) else None
 
 
+def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
+                key: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The numbering of the fabric for the ARAP loop: (n,) vertices and (t,) triangles, new → old.
+
+    The free vertices come first, then the pleat hints (held in the first iteration only), then the underlay
+    (always held), so that the free unknowns of both global steps are leading ranges (slices, no gathers).
+    Within each group the vertices follow ``key`` (the factorization's nested-dissection key, whose blocks
+    are patches of the fabric), and the triangles their lowest new corner: the sparse products of the loop
+    then read and write neighbouring memory (the right-hand side's product with Cᵀ at 100K vertices costs
+    about half as much as in the subdivision's own numbering, ``python bench/preview.py --phases``)."""
+    group = np.zeros(n, dtype=np.int64)
+    group[centres] = 1
+    group[:n_underlay] = 2
+    order = np.lexsort((key, group)) if key is not None else np.argsort(group, kind="stable")
+    at = np.empty(n, dtype=np.int64)
+    at[order] = np.arange(n)
+    tri = np.argsort(at[T].min(axis=1), kind="stable") if len(T) else np.zeros(0, dtype=np.int64)
+    return order, tri
+
+
 def seam_merge(cut: Any) -> np.ndarray | None:
     """(q, 2) fabric vertex pairs that the seams sew into one point (None without seams): seamless ARAP
     (Sec. 6) joins their neighbourhoods across the seam. Underlay vertices keep their ids in the fabric grid."""
@@ -194,12 +214,20 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     # a triangle that the closed layout collapses turns like its neighbours, about the target's normal
     nf = N[T].sum(axis=1)
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
-    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres, normals=nf, order_key=_factor_order(fg.triangles, len(rest0), cells))
+    key = _factor_order(fg.triangles, len(rest0), cells)
+    merge = seam_merge_fabric(cut, T, rest)
+    # ARAP works on the fabric renumbered for its loop (:func:`_loop_order`); only the order of its sums
+    # depends on it, the preview comes back in the fabric's own numbering
+    order, tri = _loop_order(T, len(rest), fg.n_underlay, centres, key)
+    at = np.empty(len(rest), dtype=np.int64)
+    at[order] = np.arange(len(rest))
+    arap = ARAP(rest[order], at[T[tri]], fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
+                first_fixed=at[centres], normals=nf[tri], order_key=None if key is None else key[order])
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
-    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb,
+    V, rep = arap.solve(X[order], iterations=params.iterations, tol=params.tolerance, callback=cb,
                         accelerate=params.acceleration)
+    V = V[at]
     t_end = time.perf_counter()
     # metrics
     mesh = fld.mesh
