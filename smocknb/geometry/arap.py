@@ -359,6 +359,7 @@ class ARAP:
         wsq = np.sum(self.W * np.einsum("tkd,tkd->tk", self.E0, self.E0), axis=1)
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
+        self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -445,30 +446,44 @@ class ARAP:
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
-        s = np.sqrt(np.maximum(a00 * a11 - a01 * a01, 0.0))
+        # s = √det A, d = √(tr A + 2 s) (elementwise passes in place: no temporary per operation)
+        s = a00 * a11
+        s -= a01 * a01
+        np.maximum(s, 0.0, out=s)
+        np.sqrt(s, out=s)
         tr = a00 + a11
-        d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
-        # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
-        b00, b11 = a00 + s, a11 + s
+        d = 2.0 * s
+        d += tr
+        np.maximum(d, 1e-300, out=d)
+        np.sqrt(d, out=d)
         # rank-deficient: polar factor not unique. With normals the tests sit above the round-off floor (a
         # collapsed triangle has s ~ 1e-8 tr from round-off alone), without them where they always were
+        np.maximum(tr, 1e-300, out=tr)
         if self.normals is not None:  # collapsed to a segment (σ2 ≪ σ1) or to a point (|M| ≪ its rest size)
-            bad = (s <= 1e-6 * np.maximum(tr, 1e-300)) | (tr <= (1e-6 * self._cov_scale) ** 2)
+            bad = (s <= 1e-6 * tr) | (tr <= self._cov_floor)
         else:
-            bad = s <= 1e-10 * np.maximum(tr, 1e-300)
-        f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
-        i00, i11, i01 = b11 * f, b00 * f, -a01 * f
+            bad = s <= 1e-10 * tr
+        collapsed = (a00[bad], a11[bad], a01[bad]) if bad.any() else None
+        # (MᵀM)^(1/2) = (A + s I) / d, det(A + s I) = s d²: its inverse is adj(A + s I) / (s d)
+        f = s * d
+        np.divide(1.0, f, out=f, where=~bad)
+        f[bad] = 0.0
+        a11 += s
+        a11 *= f  # i00
+        a00 += s
+        a00 *= f  # i11
+        a01 *= f  # −i01
         # (3, t) each: first two columns of R = M (MᵀM)^(-1/2), written side by side into one (3, 2t) block,
         # the layout of the right-hand side's product (no concatenation there)
         Q = np.empty((3, 2 * t))
         Q0, Q1 = Q[:, :t], Q[:, t:]
-        np.multiply(M[:, 0], i00, out=Q0)
-        Q0 += M[:, 1] * i01
-        np.multiply(M[:, 0], i01, out=Q1)
-        Q1 += M[:, 1] * i11
-        if bad.any() and self.normals is not None:
-            self._collapsed_rotations(M, Q0, Q1, bad, a00, a11, a01)
-        elif bad.any():
+        np.multiply(M[:, 0], a11, out=Q0)
+        Q0 -= M[:, 1] * a01
+        np.multiply(M[:, 1], a00, out=Q1)
+        Q1 -= M[:, 0] * a01
+        if collapsed is not None and self.normals is not None:
+            self._collapsed_rotations(M, Q0, Q1, bad, *collapsed)
+        elif collapsed is not None:
             Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
             Rb = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
             Q0[:, bad] = Rb[:, :, 0].T
@@ -483,7 +498,8 @@ class ARAP:
         ``M`` (3 × 2) has rank ≤ 1: ``M = σ a bᵀ`` fixes ``R b = a``; the free turn about ``a`` is chosen so
         that the triangle's normal ``R e_z`` lies along the target normal (projected off ``a``), with the
         sign the well-defined triangles take. A triangle collapsed to a point (``σ = 0``) lies in the plane
-        normal to its target normal, its first axis along the target plane's projection of +x."""
+        normal to its target normal, its first axis along the target plane's projection of +x. ``a00, a11,
+        a01`` (q,): the entries of ``MᵀM`` of the triangles at ``bad``."""
         assert self.normals is not None
         good = ~bad
         n = self.normals[:, bad]  # (3, q)
@@ -491,7 +507,7 @@ class ARAP:
             nz = np.cross(Q0[:, good].T, Q1[:, good].T)
             if float(np.einsum("ti,it->", nz, self.normals[:, good])) < 0:
                 n = -n
-        theta = 0.5 * np.arctan2(2 * a01[bad], a00[bad] - a11[bad])  # dominant right singular vector b of M
+        theta = 0.5 * np.arctan2(2 * a01, a00 - a11)  # dominant right singular vector b of M
         bx, by = np.cos(theta), np.sin(theta)
         Mb = M[:, 0, bad] * bx + M[:, 1, bad] * by  # (3, q) = σ a
         sig = np.linalg.norm(Mb, axis=0)
