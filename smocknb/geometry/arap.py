@@ -78,7 +78,10 @@ def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
 def _half_edges(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3, d) half-edge vectors ``p_k − p_(k+1)`` of every triangle (one gather of the corners)."""
     C = P[T]
-    return C - np.roll(C, -1, axis=1)
+    E = np.empty_like(C)
+    np.subtract(C[:, :2], C[:, 1:], out=E[:, :2])
+    np.subtract(C[:, 2], C[:, 0], out=E[:, 2])
+    return E
 
 
 def _cotangents(E: np.ndarray) -> np.ndarray:
@@ -91,8 +94,12 @@ def _cotangents(E: np.ndarray) -> np.ndarray:
         cr = np.abs(E[:, 0, 0] * E[:, 1, 1] - E[:, 0, 1] * E[:, 1, 0])
     else:
         cr = np.linalg.norm(np.cross(E[:, 0], E[:, 1]), axis=1)
-    dots = np.einsum("tkd,tkd->tk", np.roll(E, -1, axis=1), np.roll(E, -2, axis=1))  # E_(k+1) · E_(k+2)
-    return -0.5 * dots / np.maximum(cr, 1e-300)[:, None]
+    dots = np.empty(E.shape[:2])
+    for k in range(3):  # E_(k+1) · E_(k+2)
+        np.einsum("td,td->t", E[:, (k + 1) % 3], E[:, (k + 2) % 3], out=dots[:, k])
+    dots *= -0.5
+    dots /= np.maximum(cr, 1e-300)[:, None]
+    return dots
 
 
 def merge_map(n: int, pairs: np.ndarray | None) -> np.ndarray:
@@ -314,7 +321,10 @@ class ARAP:
         self.E0 = _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
-        i, j = Tm.ravel(), np.roll(Tm, -1, axis=1).ravel()
+        self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
+        self._Tnext[:, :2] = Tm[:, 1:]
+        self._Tnext[:, 2] = Tm[:, 0]
+        i, j = Tm.ravel(), self._Tnext.ravel()
         w = self.W.ravel()
         diag = np.bincount(i, w, minlength=m) + np.bincount(j, w, minlength=m)
         self.L = sp.coo_matrix((np.concatenate([-w, -w, diag]),
@@ -332,8 +342,10 @@ class ARAP:
         self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         # Σ_k (x_k − x_(k+1)) w0_k = Σ_k x_k (w0_k − w0_(k−1)): the covariance from the corners' positions,
         # three gathers per coordinate instead of six
-        self._wc = (np.ascontiguousarray(self._w0 - np.roll(self._w0, 1, axis=0)) if self._w0 is not None
-                    else None)
+        self._wc = None if self._w0 is None else self._w0.copy()
+        if self._wc is not None and self._w0 is not None:
+            self._wc[1:] -= self._w0[:-1]
+            self._wc[0] -= self._w0[2]
         if self._wc is not None:
             # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
             # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
@@ -346,7 +358,6 @@ class ARAP:
             hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k
             hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
             self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
-        self._Tnext = np.roll(Tm, -1, axis=1)
         self._Lk: tuple[Any, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
@@ -356,7 +367,8 @@ class ARAP:
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        wsq = np.sum(self.W * np.einsum("tkd,tkd->tk", self.E0, self.E0), axis=1)
+        E0 = self.E0[:, :, :2] if self.flat else self.E0  # (a flat mesh's z is zero)
+        wsq = np.einsum("tk,tk->t", self.W, np.einsum("tkd,tkd->tk", E0, E0))
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
         self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
@@ -371,9 +383,12 @@ class ARAP:
             if with_first:
                 held[self.first_fixed] = True
             fx, free = np.flatnonzero(held), np.flatnonzero(~held)
-            Lf = self.L[free]
-            Lff = Lf[:, free].tocsr()
-            Lfk = Lf[:, fx]
+            fs, ks = self._split(free, fx)
+            if isinstance(fs, slice):  # the leading unknowns: slices of L, no sorting of fancy indices
+                Lff, Lfk = self.L[fs, fs], self.L[fs, ks]
+            else:
+                Lf = self.L[free]
+                Lff, Lfk = Lf[:, free].tocsr(), Lf[:, fx]
             if with_first:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
@@ -382,7 +397,9 @@ class ARAP:
                 # the preview the same to four digits (`bench/preview.py --phases` prints the iterations)
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-5)
             else:
-                solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
+                # L is symmetric: the CSR arrays of L_ff are its CSC arrays (the factorizations take CSC)
+                Lsym = sp.csc_matrix((Lff.data, Lff.indices, Lff.indptr), shape=Lff.shape)
+                solver = laplacian_factor(Lsym, self.factor_method, self._points()[free],
                                           order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
