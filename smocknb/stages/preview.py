@@ -81,7 +81,10 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     g = s1[v] // cnt[v]
     k = int(label.max()) + 1
     lab = label >= 0
-    tc = rest[T[lab]].mean(axis=1)
+    TL = T[lab]
+    tc = rest[TL[:, 0]] + rest[TL[:, 1]]  # the centroids (the sums of the mean over the corners, no reduction)
+    tc += rest[TL[:, 2]]
+    tc /= 3
     nf = np.maximum(np.bincount(label[lab], minlength=k), 1).astype(np.float64)
     cen: np.ndarray = np.stack([np.bincount(label[lab], tc[:, a], minlength=k) for a in range(rest.shape[1])], axis=1)
     cen = cen / nf[:, None]
@@ -100,8 +103,9 @@ def _factor_order(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray | No
 
 
 def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
-                key: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """The numbering of the fabric for the ARAP loop: (n,) vertices and (t,) triangles, new → old.
+                key: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numbering of the fabric for the ARAP loop: ``order`` (n,) and ``tri`` (t,), new → old, of the
+    vertices and the triangles; ``at`` (n,), old → new, of the vertices; the renumbered triangles (t, 3).
 
     The free vertices come first, then the pleat hints (held in the first iteration only), then the underlay
     (always held), so that the free unknowns of both global steps are leading ranges (slices, no gathers).
@@ -112,11 +116,14 @@ def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
     group = np.zeros(n, dtype=np.int64)
     group[centres] = 1
     group[:n_underlay] = 2
-    order = np.lexsort((key, group)) if key is not None else np.argsort(group, kind="stable")
+    if key is not None:  # by group, then by key: one stable sort of a combined key
+        group = group * (int(key.max()) + 1) + key if n else group
+    order = np.argsort(group, kind="stable")
     at = np.empty(n, dtype=np.int64)
     at[order] = np.arange(n)
-    tri = np.argsort(at[T].min(axis=1), kind="stable") if len(T) else np.zeros(0, dtype=np.int64)
-    return order, tri
+    Ta = at[T]
+    tri = np.argsort(np.minimum(np.minimum(Ta[:, 0], Ta[:, 1]), Ta[:, 2]), kind="stable")
+    return order, tri, at, Ta[tri]
 
 
 def seam_merge(cut: Any) -> np.ndarray | None:
@@ -212,16 +219,15 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
     # a triangle that the closed layout collapses turns like its neighbours, about the target's normal
-    nf = N[T].sum(axis=1)
+    nf = N[T[:, 0]] + N[T[:, 1]]  # the sums over the corners, without a reduction over the small axis
+    nf += N[T[:, 2]]
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     key = _factor_order(fg.triangles, len(rest0), cells)
     merge = seam_merge_fabric(cut, T, rest)
     # ARAP works on the fabric renumbered for its loop (:func:`_loop_order`); only the order of its sums
     # depends on it, the preview comes back in the fabric's own numbering
-    order, tri = _loop_order(T, len(rest), fg.n_underlay, centres, key)
-    at = np.empty(len(rest), dtype=np.int64)
-    at[order] = np.arange(len(rest))
-    arap = ARAP(rest[order], at[T[tri]], fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
+    order, tri, at, Tl = _loop_order(T, len(rest), fg.n_underlay, centres, key)
+    arap = ARAP(rest[order], Tl, fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
                 first_fixed=at[centres], normals=nf[tri], order_key=None if key is None else key[order])
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
