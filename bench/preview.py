@@ -16,11 +16,13 @@ is the final energy divided by the rest mesh's Σ w|p_i − p_j|² (unit-free; e
 step, right-hand side, solve of the global step, energy with one product with L and as the loop takes it after
 a factorized step, ``Xᵀ L X`` from the solve's right-hand side; medians of 5) and of the first iteration's
 conjugate gradients (the system that also holds the pleat hints), with their iterations from zero at the loop's
-tolerance and at 1e-10; and a table of the factorization's parts (medians of 3): METIS ordering all the
-unknowns, METIS ordering the graph of the coarse cells (quotient graph included), the order from METIS on the
-coarse fabric grid (``subdivision_order_key``, what the stage uses), each with its factor's entries, CHOLMOD's
-symbolic and numeric factorization in the last order, and the whole ``cholespy`` factorization (which orders by
-itself).
+tolerance and at 1e-10; a whole iteration of the loop itself (six iterations less two, over four; medians of 3)
+and what it spends besides the local step, the right-hand side, the solve and the loop's energy; and a table
+of the factorization's parts (medians of 3): METIS ordering all the unknowns, METIS ordering the graph of the
+coarse cells (quotient graph included), the order from METIS on the coarse fabric grid
+(``subdivision_order_key``, what the stage uses), each with its factor's entries, CHOLMOD's symbolic and
+numeric factorization in the last order, and the whole ``cholespy`` factorization (which orders by itself).
+The first table and the phases number the fabric as the stage numbers it for its loop (free vertices first).
 ``--stage-defaults`` runs the second table with the stage's own iterations and tolerance (at most 12, stopping
 when the energy changes by less than 1e-4: what a design run does) instead of ``--iterations`` with no
 tolerance.
@@ -31,6 +33,7 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,7 +41,7 @@ import smocknb
 from smocknb.geometry.arap import ARAP, _CholmodFactor, subdivide
 from smocknb.geometry.meshops import vertex_normals
 from smocknb.geometry.ordering import subdivision_order_key
-from smocknb.stages.preview import preview_smocking
+from smocknb.stages.preview import _loop_order, preview_smocking
 from smocknb.whole import fabric_grid
 
 ap = argparse.ArgumentParser()
@@ -53,6 +56,15 @@ args = ap.parse_args()
 phases: list[str] = []
 
 
+def table(columns: list[str], rows: Sequence[str] = (), first: bool = False) -> None:
+    """Print a Markdown table: its header and the ``rows`` made so far (a table whose rows are printed as
+    they are measured passes none); a blank line before it unless it is the ``first``."""
+    print(("" if first else "\n") + "| " + " | ".join(columns) + " |")
+    print("|" + "---|" * len(columns))
+    if rows:
+        print("\n".join(rows), flush=True)
+
+
 def _ms(f, runs: int = 5) -> float:
     ts = []
     for _ in range(runs):
@@ -63,15 +75,18 @@ def _ms(f, runs: int = 5) -> float:
 
 
 def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
-    """One table row: CPU ms of the parts of an ARAP iteration at positions ``V`` (merged ids as ``V``)."""
+    """One table row: CPU ms of the parts of an ARAP iteration at positions ``V`` (merged ids as ``V``), of a
+    whole iteration of the loop, and of what the loop does besides those parts."""
     X = np.zeros((arap.m, 3))
     X[arap.rep] = V
     free, fx, lu, Lfk = arap._system(False)
+    free, fx = arap._split(free, fx)  # as the loop indexes them (slices when the free unknowns lead)
     local = _ms(lambda: arap._flat_local(X))
     tok = arap._flat_local(X)  # the token of the last local step stands for its rotations
     b = arap.rhs(tok)
     rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])
     free1, fx1, lu1, Lfk1 = arap._system(True)
+    free1, fx1 = arap._split(free1, fx1)
     rhs1 = np.ascontiguousarray(b[free1] - Lfk1 @ X[fx1])
     G = lu.solve(rhs)
 
@@ -86,7 +101,13 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     lu1.solve(rhs1)
     its.append(lu1.iterations)
     lu1.rtol = rtol
-    return f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} |"
+    # a whole iteration of the loop itself: six iterations less two (the first, with its conjugate
+    # gradients, in both), over four
+    whole = (_ms(lambda: arap._iterate(X.copy(), 6, 0.0, None), 3)
+             - _ms(lambda: arap._iterate(X.copy(), 2, 0.0, None), 3)) / 4
+    other = whole - (parts[0] + parts[1] + parts[2] + parts[4])
+    return (f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} | "
+            f"{whole:.1f} | {other:.1f} |")
 
 methods = ("superlu", "cholespy", "cholmod", "nd") if args.compare else ("auto",)
 factor_parts: list[str] = []
@@ -124,9 +145,9 @@ def optimized(target: int) -> smocknb.Pipeline:
         p.run(until="optimize")
     return p
 
-print("| vertices | triangles | factorization | setup (s) | factorization (s) | per iteration (s) | iterations | "
-      "total (s) | setup CPU (s) | factorization CPU (s) | iterations CPU (s) | total CPU (s) | ARAP energy |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+table(["vertices", "triangles", "factorization", "setup (s)", "factorization (s)", "per iteration (s)", "iterations",
+       "total (s)", "setup CPU (s)", "factorization CPU (s)", "iterations CPU (s)", "total CPU (s)", "ARAP energy"],
+      first=True)
 for target in (int(s) for s in args.sizes.split(",")):
     p = optimized(target)
     for method in methods:
@@ -143,13 +164,17 @@ for target in (int(s) for s in args.sizes.split(",")):
         # the stage holds one pleat-side hint per pleat face in the first iteration and turns collapsed
         # triangles about the target's normals: do the same here
         hints = np.arange(fg.n_underlay, fg.n, 9)
-        arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), first_fixed=hints, normals=nf,
-                    order_key=None if method == "cholespy" else subdivision_order_key(fg.triangles, len(rest0), cells))
+        key = None if method == "cholespy" else subdivision_order_key(fg.triangles, len(rest0), cells)
+        # numbered for the loop as the stage numbers its fabric (free vertices first; positions, phases and
+        # factorization parts below in that numbering)
+        order, tri, at, Tl = _loop_order(T, len(rest), fg.n_underlay, hints, key)
+        arap = ARAP(rest[order], Tl, fixed=at[: fg.n_underlay], first_fixed=at[hints], normals=nf[tri],
+                    order_key=None if key is None else key[order])
         arap.factor_method = "cholmod" if method == "cholespy" else method
         t1, c1 = time.perf_counter(), time.process_time()
         arap._system(False)
         t2, c2 = time.perf_counter(), time.process_time()
-        V, rep = arap.solve(X, iterations=args.iterations, tol=0)
+        V, rep = arap.solve(X[order], iterations=args.iterations, tol=0)
         t3, c3 = time.perf_counter(), time.process_time()
         name = {"_CholmodFactor": "CHOLMOD (cholespy)", "CholmodFactor": "CHOLMOD (coarse cells)",
                 "PermutedFactor": "nested dissection"}.get(
@@ -161,25 +186,22 @@ for target in (int(s) for s in args.sizes.split(",")):
         if args.phases and arap.flat:
             phases.append(iteration_phases(arap, V).replace("|", f"| {name} |", 1))
             if method in ("auto", "cholmod"):
-                factor_parts.append(factorization_parts(arap, fg.triangles, len(rest0), cells))
+                factor_parts.append(factorization_parts(arap, fg.triangles, len(rest0), cells[order]))
 
 if phases:
-    print("\n| factorization | vertices | local step CPU ms | right-hand side CPU ms | solve CPU ms | energy CPU ms | "
-          "the loop's energy CPU ms | first iteration's CG CPU ms | its CG iterations from zero (tolerance) | "
-          "the same at 1e-10 |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    print("\n".join(phases), flush=True)
+    table(["factorization", "vertices", "local step CPU ms", "right-hand side CPU ms", "solve CPU ms",
+           "energy CPU ms", "the loop's energy CPU ms", "first iteration's CG CPU ms",
+           "its CG iterations from zero (tolerance)", "the same at 1e-10", "the loop's iteration CPU ms",
+           "the loop besides local step, right-hand side, solve and its energy CPU ms"], phases)
 if factor_parts:
-    print("\n| vertices | unknowns | METIS order of all unknowns CPU s | its L entries | METIS order of the coarse "
-          "cells CPU s | its L entries | order from the coarse grid (subdivision_order_key) CPU s | its L entries | "
-          "CHOLMOD symbolic + numeric in that order CPU s | cholespy (its own order) CPU s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    print("\n".join(factor_parts), flush=True)
+    table(["vertices", "unknowns", "METIS order of all unknowns CPU s", "its L entries",
+           "METIS order of the coarse cells CPU s", "its L entries",
+           "order from the coarse grid (subdivision_order_key) CPU s", "its L entries",
+           "CHOLMOD symbolic + numeric in that order CPU s", "cholespy (its own order) CPU s"], factor_parts)
 
 # the preview stage itself at the same sizes: the result's quality measures beside its time, per factorization
-print("\n| vertices | factorization | acceleration | stage (s) | stage CPU (s) | iterations | distance mean | "
-      "distance max | pleat height mean | ARAP energy |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+table(["vertices", "factorization", "acceleration", "stage (s)", "stage CPU (s)", "iterations", "distance mean",
+       "distance max", "pleat height mean", "ARAP energy"])
 for target in (int(s) for s in args.sizes.split(",")):
     p = optimized(target)
     if not args.stage_defaults:
