@@ -573,3 +573,38 @@ def test_loop_energy_from_the_solve_is_the_energy_of_its_positions():
         assert rep.energies[-1] == pytest.approx(e, rel=1e-9)
         energies.append(e)
     assert energies[0] > energies[1] > energies[2] > 0
+
+
+def test_the_loops_numbering_makes_slices_and_keeps_the_solution():
+    """The stage numbers its fabric for the ARAP loop (free vertices first, then the first-iteration hints,
+    then the held underlay; triangles by their lowest corner): the free unknowns of both global steps are
+    then leading ranges (slices), and ARAP on the renumbered fabric gives the positions and energies of ARAP
+    on the fabric's own numbering (whose free unknowns are not leading: index arrays)."""
+    from smocknb.geometry.ordering import cholmod_direct_available, subdivision_order_key
+    from smocknb.stages.preview import _loop_order
+
+    P0, T0 = _sheet(7)
+    T, P, _lab, cells = subdivide(T0, P0, levels=1, cells=True)
+    n, n_under = len(P), 12  # the first vertices are the underlay, as in the fabric grid
+    centres = np.arange(n_under + 3, n, 17)
+    key = subdivision_order_key(T0, len(P0), cells) if cholmod_direct_available() else None
+    order, tri, at, Tl = _loop_order(T, n, n_under, centres, key)
+    group = np.zeros(n, dtype=np.int64)
+    group[centres] = 1
+    group[:n_under] = 2
+    assert np.all(np.diff(group[order]) >= 0)
+    np.testing.assert_array_equal(at[order], np.arange(n))
+    np.testing.assert_array_equal(order[Tl], T[tri])
+    np.testing.assert_array_equal(np.sort(tri), np.arange(len(T)))
+    X0 = np.column_stack([P * [0.8, 1.0], 0.2 * np.sin(3 * P[:, 0]) * np.cos(2 * P[:, 1])])
+    X0[centres, 2] += 0.1
+    own = ARAP(P, T, fixed=np.arange(n_under), first_fixed=centres, order_key=key)
+    loop = ARAP(P[order], Tl, fixed=at[:n_under], first_fixed=at[centres],
+                order_key=None if key is None else key[order])
+    for first in (False, True):
+        assert all(isinstance(s, slice) for s in loop._split(*loop._system(first)[:2]))
+        assert not any(isinstance(s, slice) for s in own._split(*own._system(first)[:2]))
+    Vo, ro = own.solve(X0, iterations=6, tol=0)
+    Vl, rl = loop.solve(X0[order], iterations=6, tol=0)
+    np.testing.assert_allclose(Vl[at], Vo, atol=1e-10)
+    np.testing.assert_allclose(rl.energies, ro.energies, rtol=1e-9)
