@@ -521,8 +521,8 @@ class ARAP:
         good = ~bad
         n = self.normals[:, bad]  # (3, q)
         if good.any():  # the orientation of the fabric on the target: R e_z = Q0 × Q1 against the normals
-            nz = np.cross(Q0[:, good].T, Q1[:, good].T)
-            if float(np.einsum("ti,it->", nz, self.normals[:, good])) < 0:
+            # (over all triangles, without gathering the good ones: Q0 and Q1 are still zero at ``bad``)
+            if float(np.einsum("it,it->", np.cross(Q0, Q1, axis=0), self.normals)) < 0:
                 n = -n
         theta = 0.5 * np.arctan2(2 * a01, a00 - a11)  # dominant right singular vector b of M
         bx, by = np.cos(theta), np.sin(theta)
@@ -540,14 +540,14 @@ class ARAP:
             px[1, weak] += 1.0
             a[:, point] = px / np.linalg.norm(px, axis=0)
             bx[point], by[point] = 1.0, 0.0
-        c = np.cross(n.T, a.T).T  # ⊥ a, with a × c along n projected off a
+        c = np.cross(n, a, axis=0)  # ⊥ a, with a × c along n projected off a
         cn = np.linalg.norm(c, axis=0)
         along = cn < 1e-9  # the normal along a: any axis ⊥ a
         if along.any():
             aa = a[:, along]
             e = np.zeros_like(aa)
             e[np.argmin(np.abs(aa), axis=0), np.arange(aa.shape[1])] = 1.0
-            c[:, along] = np.cross(aa.T, e.T).T
+            c[:, along] = np.cross(aa, e, axis=0)
             cn[along] = np.linalg.norm(c[:, along], axis=0)
         c /= cn
         # R = a bᵀ + c b⊥ᵀ with b⊥ = (−by, bx): R b = a, R b⊥ = c, R e_z = a × c
