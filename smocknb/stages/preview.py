@@ -240,7 +240,10 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     diag = mesh.bbox_diagonal
     spacing = float(np.mean(op.targets))
     near = cKDTree(Yc).query(mesh.V)[0] <= spacing  # target vertices inside the smocked region
-    d = cKDTree(V).query(mesh.V[near])[0] if near.any() else np.zeros(1)
+    # the nearest preview vertex of every target vertex: a tree over the preview's many vertices, built by
+    # sliding midpoints without shrinking its boxes (a cheaper build; the same exact nearest points)
+    d = (cKDTree(V, balanced_tree=False, compact_nodes=False).query(mesh.V[near])[0] if near.any()
+         else np.zeros(1))
     heights = np.einsum("ij,ij->i", V[centres] - (X[centres] - sign * h * N[centres]), N[centres]) * sign \
         if len(centres) else np.zeros(1)
     metrics = {
