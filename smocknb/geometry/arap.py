@@ -416,7 +416,7 @@ class ARAP:
         """The rows ``fx`` (indices or a slice) of L (CSR, kept for the last ``fx``): the fixed unknowns'
         part of ``L X``."""
         kept = None if self._Lk is None else self._Lk[0]
-        if not (kept is fx or (isinstance(fx, slice) and isinstance(kept, slice) and kept == fx)):
+        if self._Lk is None or not (kept is fx or (isinstance(fx, slice) and isinstance(kept, slice) and kept == fx)):
             self._Lk = (fx, self.L[fx].tocsr())
         return self._Lk[1]
 
