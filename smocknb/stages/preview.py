@@ -111,8 +111,7 @@ def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
     (always held), so that the free unknowns of both global steps are leading ranges (slices, no gathers).
     Within each group the vertices follow ``key`` (the factorization's nested-dissection key, whose blocks
     are patches of the fabric), and the triangles their lowest new corner: the sparse products of the loop
-    then read and write neighbouring memory (the right-hand side's product with Cᵀ at 100K vertices costs
-    about half as much as in the subdivision's own numbering, ``python bench/preview.py --phases``)."""
+    then read and write neighbouring memory (README, "Preview, the loop's numbering")."""
     group = np.zeros(n, dtype=np.int64)
     group[centres] = 1
     group[:n_underlay] = 2
