@@ -78,7 +78,10 @@ def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
 def _half_edges(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(t, 3, d) half-edge vectors ``p_k − p_(k+1)`` of every triangle (one gather of the corners)."""
     C = P[T]
-    return C - np.roll(C, -1, axis=1)
+    E = np.empty_like(C)
+    np.subtract(C[:, :2], C[:, 1:], out=E[:, :2])
+    np.subtract(C[:, 2], C[:, 0], out=E[:, 2])
+    return E
 
 
 def _cotangents(E: np.ndarray) -> np.ndarray:
@@ -91,8 +94,12 @@ def _cotangents(E: np.ndarray) -> np.ndarray:
         cr = np.abs(E[:, 0, 0] * E[:, 1, 1] - E[:, 0, 1] * E[:, 1, 0])
     else:
         cr = np.linalg.norm(np.cross(E[:, 0], E[:, 1]), axis=1)
-    dots = np.einsum("tkd,tkd->tk", np.roll(E, -1, axis=1), np.roll(E, -2, axis=1))  # E_(k+1) · E_(k+2)
-    return -0.5 * dots / np.maximum(cr, 1e-300)[:, None]
+    dots = np.empty(E.shape[:2])
+    for k in range(3):  # E_(k+1) · E_(k+2)
+        np.einsum("td,td->t", E[:, (k + 1) % 3], E[:, (k + 2) % 3], out=dots[:, k])
+    dots *= -0.5
+    dots /= np.maximum(cr, 1e-300)[:, None]
+    return dots
 
 
 def merge_map(n: int, pairs: np.ndarray | None) -> np.ndarray:
@@ -218,6 +225,8 @@ class _PreconditionedSolve:
     def __init__(self, A: sp.csr_matrix, lu: Any, pos: np.ndarray, n_full: int, rtol: float = 1e-10,
                  maxiter: int = 60) -> None:
         self.A, self.lu, self.pos, self.n_full = A, lu, pos, n_full
+        k = len(pos)  # the leading unknowns of the factorized system: a slice, no gather and scatter
+        self._at: Any = slice(0, k) if k and pos[-1] == k - 1 else pos
         self.rtol, self.maxiter = rtol, maxiter
         self._fallback: Any = None
         self.iterations = 0  # conjugate-gradient iterations of the last solve
@@ -227,8 +236,8 @@ class _PreconditionedSolve:
         # one zero-filled buffer for all applications: only the rows ``pos`` are ever written
         if self._full is None or self._full.shape[1] != R.shape[1]:
             self._full = np.zeros((self.n_full, R.shape[1]))
-        self._full[self.pos] = R
-        return self.lu.solve(self._full)[self.pos]
+        self._full[self._at] = R
+        return self.lu.solve(self._full)[self._at]
 
     def solve(self, B: np.ndarray, X0: np.ndarray | None = None) -> np.ndarray:
         """``X`` (k, c) with ``A X = B``; ``X0``: the start of the conjugate gradients (zero if None)."""
@@ -312,7 +321,10 @@ class ARAP:
         self.E0 = _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
-        i, j = Tm.ravel(), np.roll(Tm, -1, axis=1).ravel()
+        self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
+        self._Tnext[:, :2] = Tm[:, 1:]
+        self._Tnext[:, 2] = Tm[:, 0]
+        i, j = Tm.ravel(), self._Tnext.ravel()
         w = self.W.ravel()
         diag = np.bincount(i, w, minlength=m) + np.bincount(j, w, minlength=m)
         self.L = sp.coo_matrix((np.concatenate([-w, -w, diag]),
@@ -330,8 +342,10 @@ class ARAP:
         self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         # Σ_k (x_k − x_(k+1)) w0_k = Σ_k x_k (w0_k − w0_(k−1)): the covariance from the corners' positions,
         # three gathers per coordinate instead of six
-        self._wc = (np.ascontiguousarray(self._w0 - np.roll(self._w0, 1, axis=0)) if self._w0 is not None
-                    else None)
+        self._wc = None if self._w0 is None else self._w0.copy()
+        if self._wc is not None and self._w0 is not None:
+            self._wc[1:] -= self._w0[:-1]
+            self._wc[0] -= self._w0[2]
         if self._wc is not None:
             # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
             # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
@@ -344,8 +358,7 @@ class ARAP:
             hcols = np.concatenate([k * t + np.arange(t) for k in range(3)] * 2)  # column k·t + f: half-edge k
             hvals = np.concatenate([np.ones(3 * t), -np.ones(3 * t)])
             self.D = sp.coo_matrix((hvals, (hrows, hcols)), shape=(m, 3 * t)).tocsr()
-        self._Tnext = np.roll(Tm, -1, axis=1)
-        self._Lk: tuple[np.ndarray, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
+        self._Lk: tuple[Any, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
@@ -354,9 +367,11 @@ class ARAP:
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        wsq = np.sum(self.W * np.einsum("tkd,tkd->tk", self.E0, self.E0), axis=1)
+        E0 = self.E0[:, :, :2] if self.flat else self.E0  # (a flat mesh's z is zero)
+        wsq = np.einsum("tk,tk->t", self.W, np.einsum("tkd,tkd->tk", E0, E0))
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
+        self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -368,9 +383,12 @@ class ARAP:
             if with_first:
                 held[self.first_fixed] = True
             fx, free = np.flatnonzero(held), np.flatnonzero(~held)
-            Lf = self.L[free]
-            Lff = Lf[:, free].tocsr()
-            Lfk = Lf[:, fx]
+            fs, ks = self._split(free, fx)
+            if isinstance(fs, slice):  # the leading unknowns: slices of L, no sorting of fancy indices
+                Lff, Lfk = self.L[fs, fs], self.L[fs, ks]
+            else:
+                Lf = self.L[free]
+                Lff, Lfk = Lf[:, free].tocsr(), Lf[:, fx]
             if with_first:
                 free0, _, lu0, _ = self._system(False)
                 pos = np.searchsorted(free0, free)  # free of the first system inside the main one
@@ -379,14 +397,26 @@ class ARAP:
                 # the preview the same to four digits (`bench/preview.py --phases` prints the iterations)
                 solver: Any = _PreconditionedSolve(Lff, lu0, pos, len(free0), rtol=1e-5)
             else:
-                solver = laplacian_factor(Lff, self.factor_method, self._points()[free],
+                # L is symmetric: the CSR arrays of L_ff are its CSC arrays (the factorizations take CSC)
+                Lsym = sp.csc_matrix((Lff.data, Lff.indices, Lff.indptr), shape=Lff.shape)
+                solver = laplacian_factor(Lsym, self.factor_method, self._points()[free],
                                           order_key=None if self.order_key is None else self.order_key[free])
             self._systems[with_first] = (free, fx, solver, Lfk.tocsr())
         return self._systems[with_first]
 
-    def _fixed_rows(self, fx: np.ndarray) -> sp.csr_matrix:
-        """The rows ``fx`` of L (CSR, kept for the last ``fx``): the fixed unknowns' part of ``L X``."""
-        if self._Lk is None or self._Lk[0] is not fx:
+    def _split(self, free: np.ndarray, fx: np.ndarray) -> tuple[Any, Any]:
+        """``free, fx`` of :meth:`_system` as slices when the free unknowns are the leading ones and the
+        held ones the rest (the preview numbers its fabric so): views instead of gathers and scatters."""
+        nf = len(free)
+        if nf and free[-1] == nf - 1 and len(fx) == self.m - nf:  # free is increasing and unique
+            return slice(0, nf), slice(nf, self.m)
+        return free, fx
+
+    def _fixed_rows(self, fx: Any) -> sp.csr_matrix:
+        """The rows ``fx`` (indices or a slice) of L (CSR, kept for the last ``fx``): the fixed unknowns'
+        part of ``L X``."""
+        kept = None if self._Lk is None else self._Lk[0]
+        if self._Lk is None or not (kept is fx or (isinstance(fx, slice) and isinstance(kept, slice) and kept == fx)):
             self._Lk = (fx, self.L[fx].tocsr())
         return self._Lk[1]
 
@@ -433,30 +463,44 @@ class ARAP:
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
-        s = np.sqrt(np.maximum(a00 * a11 - a01 * a01, 0.0))
+        # s = √det A, d = √(tr A + 2 s) (elementwise passes in place: no temporary per operation)
+        s = a00 * a11
+        s -= a01 * a01
+        np.maximum(s, 0.0, out=s)
+        np.sqrt(s, out=s)
         tr = a00 + a11
-        d = np.sqrt(np.maximum(tr + 2 * s, 1e-300))
-        # (MᵀM)^(1/2) = (A + s I) / d ; its inverse in closed form: adj(A + s I) · d / det(A + s I)
-        b00, b11 = a00 + s, a11 + s
+        d = 2.0 * s
+        d += tr
+        np.maximum(d, 1e-300, out=d)
+        np.sqrt(d, out=d)
         # rank-deficient: polar factor not unique. With normals the tests sit above the round-off floor (a
         # collapsed triangle has s ~ 1e-8 tr from round-off alone), without them where they always were
+        np.maximum(tr, 1e-300, out=tr)
         if self.normals is not None:  # collapsed to a segment (σ2 ≪ σ1) or to a point (|M| ≪ its rest size)
-            bad = (s <= 1e-6 * np.maximum(tr, 1e-300)) | (tr <= (1e-6 * self._cov_scale) ** 2)
+            bad = (s <= 1e-6 * tr) | (tr <= self._cov_floor)
         else:
-            bad = s <= 1e-10 * np.maximum(tr, 1e-300)
-        f = np.where(bad, 0.0, d / np.maximum(b00 * b11 - a01 * a01, 1e-300))
-        i00, i11, i01 = b11 * f, b00 * f, -a01 * f
+            bad = s <= 1e-10 * tr
+        collapsed = (a00[bad], a11[bad], a01[bad]) if bad.any() else None
+        # (MᵀM)^(1/2) = (A + s I) / d, det(A + s I) = s d²: its inverse is adj(A + s I) / (s d)
+        f = s * d
+        np.divide(1.0, f, out=f, where=~bad)
+        f[bad] = 0.0
+        a11 += s
+        a11 *= f  # i00
+        a00 += s
+        a00 *= f  # i11
+        a01 *= f  # −i01
         # (3, t) each: first two columns of R = M (MᵀM)^(-1/2), written side by side into one (3, 2t) block,
         # the layout of the right-hand side's product (no concatenation there)
         Q = np.empty((3, 2 * t))
         Q0, Q1 = Q[:, :t], Q[:, t:]
-        np.multiply(M[:, 0], i00, out=Q0)
-        Q0 += M[:, 1] * i01
-        np.multiply(M[:, 0], i01, out=Q1)
-        Q1 += M[:, 1] * i11
-        if bad.any() and self.normals is not None:
-            self._collapsed_rotations(M, Q0, Q1, bad, a00, a11, a01)
-        elif bad.any():
+        np.multiply(M[:, 0], a11, out=Q0)
+        Q0 -= M[:, 1] * a01
+        np.multiply(M[:, 1], a00, out=Q1)
+        Q1 -= M[:, 0] * a01
+        if collapsed is not None and self.normals is not None:
+            self._collapsed_rotations(M, Q0, Q1, bad, *collapsed)
+        elif collapsed is not None:
             Mb = M[:, :, bad].transpose(2, 1, 0)  # (q, 2, 3) = Mᵀ
             Rb = _svd_rotations(np.concatenate([Mb, np.zeros((len(Mb), 1, 3))], axis=1))
             Q0[:, bad] = Rb[:, :, 0].T
@@ -471,15 +515,16 @@ class ARAP:
         ``M`` (3 × 2) has rank ≤ 1: ``M = σ a bᵀ`` fixes ``R b = a``; the free turn about ``a`` is chosen so
         that the triangle's normal ``R e_z`` lies along the target normal (projected off ``a``), with the
         sign the well-defined triangles take. A triangle collapsed to a point (``σ = 0``) lies in the plane
-        normal to its target normal, its first axis along the target plane's projection of +x."""
+        normal to its target normal, its first axis along the target plane's projection of +x. ``a00, a11,
+        a01`` (q,): the entries of ``MᵀM`` of the triangles at ``bad``."""
         assert self.normals is not None
         good = ~bad
         n = self.normals[:, bad]  # (3, q)
         if good.any():  # the orientation of the fabric on the target: R e_z = Q0 × Q1 against the normals
-            nz = np.cross(Q0[:, good].T, Q1[:, good].T)
-            if float(np.einsum("ti,it->", nz, self.normals[:, good])) < 0:
+            # (over all triangles, without gathering the good ones: Q0 and Q1 are still zero at ``bad``)
+            if float(np.einsum("it,it->", np.cross(Q0, Q1, axis=0), self.normals)) < 0:
                 n = -n
-        theta = 0.5 * np.arctan2(2 * a01[bad], a00[bad] - a11[bad])  # dominant right singular vector b of M
+        theta = 0.5 * np.arctan2(2 * a01, a00 - a11)  # dominant right singular vector b of M
         bx, by = np.cos(theta), np.sin(theta)
         Mb = M[:, 0, bad] * bx + M[:, 1, bad] * by  # (3, q) = σ a
         sig = np.linalg.norm(Mb, axis=0)
@@ -495,14 +540,14 @@ class ARAP:
             px[1, weak] += 1.0
             a[:, point] = px / np.linalg.norm(px, axis=0)
             bx[point], by[point] = 1.0, 0.0
-        c = np.cross(n.T, a.T).T  # ⊥ a, with a × c along n projected off a
+        c = np.cross(n, a, axis=0)  # ⊥ a, with a × c along n projected off a
         cn = np.linalg.norm(c, axis=0)
         along = cn < 1e-9  # the normal along a: any axis ⊥ a
         if along.any():
             aa = a[:, along]
             e = np.zeros_like(aa)
             e[np.argmin(np.abs(aa), axis=0), np.arange(aa.shape[1])] = 1.0
-            c[:, along] = np.cross(aa.T, e.T).T
+            c[:, along] = np.cross(aa, e, axis=0)
             cn[along] = np.linalg.norm(c[:, along], axis=0)
         c /= cn
         # R = a bᵀ + c b⊥ᵀ with b⊥ = (−by, bx): R b = a, R b⊥ = c, R e_z = a × c
@@ -603,6 +648,7 @@ class ARAP:
             # the first global step also holds the first-iteration vertices; they are released after it
             first = it == 1 and len(self.first_fixed) > 0
             free, fx, lu, Lfk = self._system(first)
+            free, fx = self._split(free, fx)
             b = self.rhs(R)
             X[fx] = target[fx]
             rhs = np.ascontiguousarray(b[free] - Lfk @ X[fx])

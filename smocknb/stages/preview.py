@@ -81,7 +81,10 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     g = s1[v] // cnt[v]
     k = int(label.max()) + 1
     lab = label >= 0
-    tc = rest[T[lab]].mean(axis=1)
+    TL = T[lab]
+    tc = rest[TL[:, 0]] + rest[TL[:, 1]]  # the centroids (the sums of the mean over the corners, no reduction)
+    tc += rest[TL[:, 2]]
+    tc /= 3
     nf = np.maximum(np.bincount(label[lab], minlength=k), 1).astype(np.float64)
     cen: np.ndarray = np.stack([np.bincount(label[lab], tc[:, a], minlength=k) for a in range(rest.shape[1])], axis=1)
     cen = cen / nf[:, None]
@@ -97,6 +100,29 @@ def _factor_order(T0: np.ndarray, n0: int, cells: np.ndarray) -> np.ndarray | No
     from ..geometry.ordering import cholmod_direct_available, subdivision_order_key
 
     return subdivision_order_key(T0, n0, cells) if cholmod_direct_available() and len(T0) else None
+
+
+def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
+                key: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The numbering of the fabric for the ARAP loop: ``order`` (n,) and ``tri`` (t,), new → old, of the
+    vertices and the triangles; ``at`` (n,), old → new, of the vertices; the renumbered triangles (t, 3).
+
+    The free vertices come first, then the pleat hints (held in the first iteration only), then the underlay
+    (always held), so that the free unknowns of both global steps are leading ranges (slices, no gathers).
+    Within each group the vertices follow ``key`` (the factorization's nested-dissection key, whose blocks
+    are patches of the fabric), and the triangles their lowest new corner: the sparse products of the loop
+    then read and write neighbouring memory (README, "Preview, the loop's numbering")."""
+    group = np.zeros(n, dtype=np.int64)
+    group[centres] = 1
+    group[:n_underlay] = 2
+    if key is not None:  # by group, then by key: one stable sort of a combined key
+        group = group * (int(key.max()) + 1) + key if n else group
+    order = np.argsort(group, kind="stable")
+    at = np.empty(n, dtype=np.int64)
+    at[order] = np.arange(n)
+    Ta = at[T]
+    tri = np.argsort(np.minimum(np.minimum(Ta[:, 0], Ta[:, 1]), Ta[:, 2]), kind="stable")
+    return order, tri, at, Ta[tri]
 
 
 def seam_merge(cut: Any) -> np.ndarray | None:
@@ -192,21 +218,31 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
     # a triangle that the closed layout collapses turns like its neighbours, about the target's normal
-    nf = N[T].sum(axis=1)
+    nf = N[T[:, 0]] + N[T[:, 1]]  # the sums over the corners, without a reduction over the small axis
+    nf += N[T[:, 2]]
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
-    arap = ARAP(rest, T, fixed=np.arange(fg.n_underlay), merge=seam_merge_fabric(cut, T, rest),
-                first_fixed=centres, normals=nf, order_key=_factor_order(fg.triangles, len(rest0), cells))
+    key = _factor_order(fg.triangles, len(rest0), cells)
+    merge = seam_merge_fabric(cut, T, rest)
+    # ARAP works on the fabric renumbered for its loop (:func:`_loop_order`); only the order of its sums
+    # depends on it, the preview comes back in the fabric's own numbering
+    order, tri, at, Tl = _loop_order(T, len(rest), fg.n_underlay, centres, key)
+    arap = ARAP(rest[order], Tl, fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
+                first_fixed=at[centres], normals=nf[tri], order_key=None if key is None else key[order])
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
-    V, rep = arap.solve(X, iterations=params.iterations, tol=params.tolerance, callback=cb,
+    V, rep = arap.solve(X[order], iterations=params.iterations, tol=params.tolerance, callback=cb,
                         accelerate=params.acceleration)
+    V = V[at]
     t_end = time.perf_counter()
     # metrics
     mesh = fld.mesh
     diag = mesh.bbox_diagonal
     spacing = float(np.mean(op.targets))
     near = cKDTree(Yc).query(mesh.V)[0] <= spacing  # target vertices inside the smocked region
-    d = cKDTree(V).query(mesh.V[near])[0] if near.any() else np.zeros(1)
+    # the nearest preview vertex of every target vertex: a tree over the preview's many vertices, built by
+    # sliding midpoints without shrinking its boxes (a cheaper build; the same exact nearest points)
+    d = (cKDTree(V, balanced_tree=False, compact_nodes=False).query(mesh.V[near])[0] if near.any()
+         else np.zeros(1))
     heights = np.einsum("ij,ij->i", V[centres] - (X[centres] - sign * h * N[centres]), N[centres]) * sign \
         if len(centres) else np.zeros(1)
     metrics = {
