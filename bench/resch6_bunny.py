@@ -185,9 +185,9 @@ def count_refusals() -> None:
 
     tangles, grows = mod.TangleGuard.tangles, mod.CrossingGuard.grows
 
-    def t(self, Y):  # type: ignore[no-untyped-def]
+    def t(self, Y, areas=None):  # type: ignore[no-untyped-def]
         COUNTS["trials"] += 1
-        out = tangles(self, Y)
+        out = tangles(self, Y, areas)
         COUNTS["tangles"] += bool(out)
         return out
 

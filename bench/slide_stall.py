@@ -46,9 +46,9 @@ def instrument() -> dict[str, Any]:
                                   bool(np.abs(closest - new.Z).max() > 1e-12)))
         return new
 
-    def tg(self: Any, Y: np.ndarray) -> bool:
+    def tg(self: Any, Y: np.ndarray, areas: np.ndarray | None = None) -> bool:
         log["trials"] += 1
-        r = tangles(self, Y)
+        r = tangles(self, Y, areas)
         log["tangle"] += int(r)
         return r
 

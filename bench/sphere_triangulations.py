@@ -69,9 +69,9 @@ class GuardCount:
     def __enter__(self) -> GuardCount:
         count = self
 
-        def tangles(guard, Y):  # type: ignore[no-untyped-def]
+        def tangles(guard, Y, areas=None):  # type: ignore[no-untyped-def]
             count.steps += 1
-            hit = count._t(guard, Y)
+            hit = count._t(guard, Y, areas)
             count.flips += bool(hit)
             return hit
 
