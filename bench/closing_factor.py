@@ -36,8 +36,8 @@ whichever is larger).
 
 from __future__ import annotations
 
+import argparse
 import inspect
-import sys
 import time
 from pathlib import Path
 
@@ -287,18 +287,26 @@ def closed(out: str, against: str | None) -> None:
 
 
 def main() -> None:
-    if "--closed" in sys.argv:
-        i = sys.argv.index("--closed")
-        base = sys.argv[sys.argv.index("--against") + 1] if "--against" in sys.argv else None
-        closed(sys.argv[i + 1], base)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--wrappers", action="store_true", help="the damped solve against SciPy's cho_factor")
+    mode.add_argument("--cells", action="store_true", help="the side-by-side cases' unit cells: CPU, digests")
+    mode.add_argument("--steps", action="store_true", help="every Levenberg-Marquardt solve of those closings")
+    mode.add_argument("--closed", metavar="OUT.npz", help="close every built-in pattern, save the closed cells")
+    ap.add_argument("--against", metavar="BASE.npz", help="with --closed: compare with another version's file")
+    args = ap.parse_args()
+    if args.against and not args.closed:
+        ap.error("--against needs --closed OUT.npz")
+    if args.closed:
+        closed(args.closed, args.against)
         return
-    if "--steps" in sys.argv:
+    if args.steps:
         steps()
         return
-    if "--wrappers" in sys.argv:
+    if args.wrappers:
         wrappers()
         return
-    if "--cells" in sys.argv:
+    if args.cells:
         cells()
         return
     default = lsq.BAND_MAX_WORK

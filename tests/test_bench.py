@@ -38,7 +38,7 @@ SHARED = ROOT.parent / "shared" / "meshes"
 REFERENCE = SHARED / "reference"
 BENCHES = sorted(p.stem for p in BENCH.glob("*.py"))
 # benches that read sys.argv themselves (no parser): `--help` would run them, so only their imports are checked
-NO_PARSER = {"closing_factor": "reads --cells / --wrappers from sys.argv", "optimize_inner": "takes no arguments"}
+NO_PARSER = {"optimize_inner": "takes no arguments"}
 # placeholders the README writes in place of a value, and a value of the right kind for each
 PLACEHOLDERS = {"N": "300", "M": "builtin:saddle", "P": "arrow", "PATH": "/tmp", "SURFACE": "monkey_saddle",
                 "PATTERN": "brick"}
