@@ -1,5 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz]]
+[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -32,6 +32,13 @@ with ``--against BASE.npz`` (the same file written by another version of the pac
 ``PYTHONPATH=<checkout>``) it prints, pattern by pattern, the iterations and CPU of both and the largest
 difference of the closed points and periods relative to the cell's size (its extent or period length,
 whichever is larger).
+
+``--tangrams DIR`` builds the Tangram of every built-in pattern, of every file in ``patterns/``, of four tiled
+patterns and of two radial braids with the code as installed and with the package of another checkout
+``DIR`` (imported under another name, e.g. ``git archive main | tar -x -C DIR``), compares every array of
+the two (faces with their loops, lifts and triangles, edges, triangles, lines, the pleat vertices' mean value
+coordinates, warnings) element for element, and times ``build_tangram`` of the side-by-side cases' unit cells
+and of a tiled pattern alternately in this process (median CPU of seven pairs).
 """
 
 from __future__ import annotations
@@ -286,6 +293,98 @@ def closed(out: str, against: str | None) -> None:
     print(f"largest relative difference: {worst:.1e}")
 
 
+def _import_checkout(root: str, name: str = "smocknb_base"):  # type: ignore[no-untyped-def]
+    """The package ``smocknb`` of another checkout, imported as ``name`` (its imports are relative)."""
+    import importlib.util
+    import sys
+
+    init = Path(root) / "smocknb" / "__init__.py"
+    spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[str(init.parent)])
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _tangram_arrays(tg) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """Every array of a Tangram the closing, the cut and the seamless code read, by name."""
+    out: dict[str, object] = {}
+    for f in ("positions", "periods", "line_of", "line_shift", "tri_face", "underlay", "uid", "_tri_offsets"):
+        out[f] = getattr(tg, f)
+    for f in ("underlay_edges", "rigid_edges", "stitch_edges", "triangles", "underlay_triangles"):
+        out[f + "/ids"], out[f + "/shifts"] = getattr(tg, f)
+    for k, (i, s) in enumerate(tg.lines):
+        out[f"line{k}/ids"], out[f"line{k}/shifts"] = i, s
+    out["n_faces"] = len(tg.faces)
+    for k, face in enumerate(tg.faces):
+        out[f"face{k}/meta"] = (face.kind, face.closed, face.wraps, face.lift_shift, len(face.loops))
+        out[f"face{k}/triangles"] = face.triangles
+        for m, (i, s) in enumerate(face.loops):
+            out[f"face{k}/loop{m}/ids"], out[f"face{k}/loop{m}/shifts"] = i, s
+    for v, (fi, w, sv) in sorted(tg.pleat_vertex_mvc.items()):
+        out[f"mvc{v}"] = (fi, w.tobytes(), sv.tobytes())
+    for fi, (c, w) in sorted(tg.pleat_face_centers.items()):
+        out[f"centre{fi}"] = (c.tobytes(), w.tobytes())
+    out["warnings"] = tg.warnings
+    out["summary"] = tuple(tg.summary().items())
+    return out
+
+
+def _same(a, b) -> bool:  # type: ignore[no-untyped-def]
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and a.dtype == b.dtype and bool(np.array_equal(a, b))
+    return bool(a == b)
+
+
+def tangrams(base_dir: str, runs: int = 7) -> None:
+    """Tangrams of this version and of the checkout ``base_dir``: equal array for array, and build CPU."""
+    import smocknb
+    from smocknb.pattern import builtin_names
+    from smocknb.tangram import build_tangram
+
+    import importlib
+
+    base = _import_checkout(base_dir)
+    base_build = importlib.import_module(f"{base.__name__}.tangram").build_tangram
+    base_finite = importlib.import_module(f"{base.__name__}.pattern").FinitePattern
+    print(f"smocknb from {Path(smocknb.__file__).parent}, against {Path(base.__file__).parent}")
+    files = sorted((Path(__file__).resolve().parent.parent / "patterns").glob("*.json"))
+    cases = ([(n, load_pattern(n), base.load_pattern(n)) for n in builtin_names()]
+             + [(f.name, load_pattern(str(f)), base.load_pattern(str(f))) for f in files]
+             + [(f"{n} tiled {m}x{m}", load_pattern(n).tile(m, m), base.load_pattern(n).tile(m, m))
+                for n, m in (("arrow", 4), ("leaf", 3), ("braid", 5), ("resch_6", 2))])
+    for m, n in ((16, 4), (24, 6)):
+        p = radial(m, n)
+        cases.append((p.name, p, base_finite(name=p.name, vertices=p.vertices, faces=p.faces, lines=p.lines)))
+    bad = 0
+    for name, p, pb in cases:
+        a, b = _tangram_arrays(build_tangram(p)), _tangram_arrays(base_build(pb))
+        diff = sorted(set(a) ^ set(b)) + [k for k in a if k in b and not _same(a[k], b[k])]
+        bad += bool(diff)
+        if diff:
+            print(f"{name}: **differs** in {len(diff)} item(s), the first {diff[:5]}")
+    print(f"{len(cases)} Tangrams compared, {len(cases) - bad} equal element for element")
+    print("| pattern | build_tangram CPU ms, base | this | ratio (median of the paired ratios) |")
+    print("|---|---|---|---|")
+    for name in ("leaf", "arrow", "box", "twisted_square", "arrow tiled 4x4", "braid tiled 5x5"):
+        p, pb = next((c[1], c[2]) for c in cases if c[0] == name)
+        reps = 20 if "tiled" not in name else 3
+        tb, tt = [], []
+        for _ in range(runs):  # alternately, so that the machine's drifting speed hits both alike
+            t0 = time.process_time()
+            for _ in range(reps):
+                base_build(pb)
+            tb.append((time.process_time() - t0) / reps)
+            t0 = time.process_time()
+            for _ in range(reps):
+                build_tangram(p)
+            tt.append((time.process_time() - t0) / reps)
+        ratio = float(np.median(np.array(tt) / np.array(tb)))
+        print(f"| {name} | {1e3 * np.median(tb):.2f} | {1e3 * np.median(tt):.2f} | {ratio:.2f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     mode = ap.add_mutually_exclusive_group()
@@ -293,12 +392,16 @@ def main() -> None:
     mode.add_argument("--cells", action="store_true", help="the side-by-side cases' unit cells: CPU, digests")
     mode.add_argument("--steps", action="store_true", help="every Levenberg-Marquardt solve of those closings")
     mode.add_argument("--closed", metavar="OUT.npz", help="close every built-in pattern, save the closed cells")
+    mode.add_argument("--tangrams", metavar="DIR", help="Tangrams equal to another checkout's, build CPU")
     ap.add_argument("--against", metavar="BASE.npz", help="with --closed: compare with another version's file")
     args = ap.parse_args()
     if args.against and not args.closed:
         ap.error("--against needs --closed OUT.npz")
     if args.closed:
         closed(args.closed, args.against)
+        return
+    if args.tangrams:
+        tangrams(args.tangrams)
         return
     if args.steps:
         steps()
