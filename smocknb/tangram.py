@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import PatternError
 from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area, polygon_areas
@@ -570,21 +570,27 @@ def _faces(grid: _Grid, loops_of, comp: np.ndarray, wraps: np.ndarray, has_stitc
     positions, periods = grid.positions, grid.periods
     faces: list[TangramFace] = []
     comp_to_face = np.full(len(loops_of), -1, dtype=np.int64)
+    order_t = np.argsort(comp, kind="stable")
+    tris_of = np.split(order_t, np.cumsum(np.bincount(comp, minlength=len(loops_of)))[:-1])
+    kk_of = np.zeros((len(loops_of), 2), dtype=np.int64)
+    lifted = [c for c, loops in enumerate(loops_of) if loops and grid.periodic and not wraps[c]]
+    if lifted:  # the cell of every face's open centroid, all at once
+        means = np.array([(positions[loops_of[c][0][0]] + loops_of[c][0][1] @ periods).mean(axis=0)
+                          for c in lifted])
+        kk_of[lifted] = np.floor(np.linalg.solve(periods.T, means.T).T + 1e-9).astype(np.int64)
     for c, loops in enumerate(loops_of):
         if not loops:
             continue  # a component with no boundary: the whole torus
-        kk = np.zeros(2, dtype=np.int64)
+        kk = kk_of[c]
         if grid.periodic and not wraps[c]:
-            P = positions[loops[0][0]] + loops[0][1] @ periods
-            kk = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
             loops = [(i, sh - kk) for i, sh in loops]
-        areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
-        order_l = np.argsort(areas)[::-1]
-        loops = [loops[k] for k in order_l]
+        if len(loops) > 1:  # the outer loop first: the largest area
+            areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
+            loops = [loops[k] for k in np.argsort(areas)[::-1]]
         kind = "pleat" if has_stitch[c] else "underlay"
         comp_to_face[c] = len(faces)
         faces.append(TangramFace(kind=kind, loops=tuple(loops), closed=not (on_border[c] or wraps[c]),
-                                 triangles=np.flatnonzero(comp == c), wraps=bool(wraps[c]),
+                                 triangles=tris_of[c], wraps=bool(wraps[c]),
                                  lift_shift=(int(kk[0]), int(kk[1]))))
     if (comp_to_face < 0).any():
         raise PatternError("the stitching lines do not cut the fabric into faces (no underlay edges); "
@@ -632,35 +638,68 @@ def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, tw
                       h_sep: np.ndarray, TS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lattice offset of every triangle so that the triangles of one graph face fit together (Sec. 4.2).
 
-    Walks each face across its non-separating edges; a face reached with two different offsets wraps around
-    the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
+    Each face is walked across its non-separating edges from its first triangle (offset zero); a face reached
+    with two different offsets wraps around the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
+    The offsets are propagated along a breadth-first tree of all faces at once (pointer doubling); a face
+    that does not fit together wraps, and is walked again alone in the order of :func:`_walk_lifts`, whose
+    offsets it keeps.
     """
     offsets = np.zeros((nt, 2), dtype=np.int64)
     wraps = np.zeros(n_comp, dtype=bool)
-    if periodic:
-        seen = np.zeros(nt, dtype=bool)
-        for t0 in range(nt):
-            if seen[t0]:
-                continue
-            seen[t0] = True
-            stack = [t0]
-            while stack:
-                t = stack.pop()
-                for k in range(3):
-                    h = 3 * t + k
-                    g = twin[h]
-                    if g < 0 or h_sep[h]:
-                        continue
-                    t2, m = divmod(int(g), 3)
-                    # shared vertex h_from[h] == corner (m+1)%3 of t2
-                    off = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
-                    if not seen[t2]:
-                        seen[t2] = True
-                        offsets[t2] = off
-                        stack.append(t2)
-                    elif np.any(offsets[t2] != off):
-                        wraps[comp[t2]] = True
+    if not periodic or nt == 0:
+        return offsets, wraps
+    h = np.flatnonzero((twin >= 0) & ~h_sep)
+    ta, k = np.divmod(h, 3)
+    tb, m = np.divmod(twin[h], 3)
+    delta = TS[ta, k] - TS[tb, (m + 1) % 3]  # offsets[tb] = offsets[ta] + delta
+    root = np.full(n_comp, nt, dtype=np.int64)
+    np.minimum.at(root, comp, np.arange(nt))
+    # a virtual vertex nt joined to every face's first triangle: one breadth-first tree of all faces
+    rows = np.concatenate([ta, np.full(n_comp, nt, dtype=np.int64)])
+    cols = np.concatenate([tb, root])
+    G = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nt + 1, nt + 1))
+    _order, pred = breadth_first_order(G, nt, directed=True, return_predecessors=True)
+    parent = pred[:nt].astype(np.int64)
+    d = np.zeros((nt, 2), dtype=np.int64)
+    child = parent != nt
+    ekey = ta * (nt + 1) + tb
+    eo = np.argsort(ekey, kind="stable")
+    pos = eo[np.searchsorted(ekey[eo], parent[child] * (nt + 1) + np.flatnonzero(child))]
+    d[child] = delta[pos]
+    parent[~child] = np.flatnonzero(~child)
+    while True:  # pointer doubling: d becomes the offset relative to the face's first triangle
+        grand = parent[parent]
+        if np.array_equal(grand, parent):
+            break
+        d += d[parent]
+        parent = grand
+    offsets = d
+    bad = np.any(offsets[tb] != offsets[ta] + delta, axis=1)
+    if bad.any():
+        wraps[np.unique(comp[ta[bad]])] = True
+        for c in np.flatnonzero(wraps):
+            _walk_lifts(int(root[c]), offsets, twin, h_sep, TS)
     return offsets, wraps
+
+
+def _walk_lifts(t0: int, offsets: np.ndarray, twin: np.ndarray, h_sep: np.ndarray, TS: np.ndarray) -> None:
+    """The offsets of one face that wraps the period, walked from its first triangle ``t0`` across its
+    non-separating edges (depth first, a triangle's offset set when it is first reached)."""
+    offsets[t0] = 0
+    seen = {t0}
+    stack = [t0]
+    while stack:
+        t = stack.pop()
+        for k in range(3):
+            h = 3 * t + k
+            g = twin[h]
+            if g < 0 or h_sep[h]:
+                continue
+            t2, m = divmod(int(g), 3)
+            if t2 not in seen:
+                seen.add(t2)
+                offsets[t2] = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
+                stack.append(t2)
 
 
 def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, has_pleat_v: np.ndarray,
