@@ -340,11 +340,11 @@ def _same(a, b) -> bool:  # type: ignore[no-untyped-def]
 
 def tangrams(base_dir: str, runs: int = 7) -> None:
     """Tangrams of this version and of the checkout ``base_dir``: equal array for array, and build CPU."""
+    import importlib
+
     import smocknb
     from smocknb.pattern import builtin_names
     from smocknb.tangram import build_tangram
-
-    import importlib
 
     base = _import_checkout(base_dir)
     base_build = importlib.import_module(f"{base.__name__}.tangram").build_tangram

@@ -181,13 +181,14 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     # lines in stitching order (CSR, filled one unit line at a time)
     unit_len = np.array([len(ids) for ids, _ in tg.lines], dtype=np.int64)
     line_ptr = np.concatenate([[0], np.cumsum(unit_len[lk])]).astype(np.int64)
-    line_idx = np.zeros(int(line_ptr[-1]), dtype=np.int64)
-    for k, (ids, sh) in enumerate(tg.lines):
-        rows = np.flatnonzero(lk == k)
-        base = line_copy[rows, 1:]  # lattice of each kept copy
-        _, at = group.compose_grid(None, base, None, sh)
-        g = lookup(np.broadcast_to(ids[None], (len(base), len(ids))), at)
-        line_idx[(line_ptr[rows][:, None] + np.arange(len(ids))).ravel()] = g.ravel()
+    # every point of every kept copy at once: copy r holds the points unit_ptr[lk[r]] + 0 .. unit_len[lk[r]] − 1
+    unit_ids = np.concatenate([ids for ids, _ in tg.lines]).astype(np.int64)
+    unit_sh = np.concatenate([sh for _, sh in tg.lines]).astype(np.int64).reshape(-1, 2)
+    unit_ptr = np.concatenate([[0], np.cumsum(unit_len)[:-1]]).astype(np.int64)
+    row = np.repeat(np.arange(len(lk)), unit_len[lk])
+    point = unit_ptr[lk[row]] + np.arange(len(row)) - line_ptr[row]
+    _, at = group.compose_grid(None, line_copy[row, 1:], None, unit_sh[point][:, None, :])
+    line_idx = lookup(unit_ids[point], at[:, 0])
     # pleat faces (outer loops) and their angle triples
     p_loops, p_triples, p_rest, p_area_loops = [], [], [], []
     for f in tg.pleat_faces:
