@@ -1,5 +1,5 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR]
+[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR | --cuts DIR]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -39,6 +39,11 @@ patterns and of two radial braids with the code as installed and with the packag
 the two (faces with their loops, lifts and triangles, edges, triangles, lines, the pleat vertices' mean value
 coordinates, warnings) element for element, and times ``build_tangram`` of the side-by-side cases' unit cells
 and of a tiled pattern alternately in this process (median CPU of seven pairs).
+
+``--cuts DIR`` runs the four side-by-side cases of ``bench/reference_cases.py`` up to the cut stage with this
+version and with the checkout ``DIR`` (in this process, alternately, three times each), prints whether every
+array of the cut (the whole pattern's Tangram: lines, points, edges, faces; the closed points) is equal and
+the median CPU seconds of ``whole.replicate`` of both.
 """
 
 from __future__ import annotations
@@ -385,6 +390,59 @@ def tangrams(base_dir: str, runs: int = 7) -> None:
         print(f"| {name} | {1e3 * np.median(tb):.2f} | {1e3 * np.median(tt):.2f} | {ratio:.2f} |", flush=True)
 
 
+def cuts(base_dir: str, runs: int = 3) -> None:
+    """The side-by-side cases cut by this version and by the checkout ``base_dir``: equal arrays, replicate CPU."""
+    import dataclasses
+    import importlib
+    import sys
+    import warnings
+
+    import smocknb
+    import smocknb.whole as whole
+    from smocknb.mesh import load_mesh
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from reference_cases import CASES, REF
+
+    base = _import_checkout(base_dir)
+    base_whole = importlib.import_module(f"{base.__name__}.whole")
+    base_mesh = importlib.import_module(f"{base.__name__}.mesh")
+    print(f"smocknb from {Path(smocknb.__file__).parent}, against {Path(base.__file__).parent}")
+    print("| case | cut arrays equal | replicate CPU ms, base | this |")
+    print("|---|---|---|---|")
+    for mesh_name, pattern, lines, *_ in CASES:
+        path = REF / f"{mesh_name}.obj"
+        if not path.is_file():
+            print(f"| {mesh_name}, {pattern} | skipped: {path} not found | | |")
+            continue
+        cut = {}
+        for name, mod, load in (("this", smocknb, load_mesh), ("base", base, base_mesh.load_mesh)):
+            p = mod.Pipeline(mesh=load(str(path)), pattern=pattern, field__lines=lines)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p.run(until="cut")
+            cut[name] = p
+        a, b = cut["this"].cut, cut["base"].cut
+        arrays_a = {f.name: getattr(a.tangram, f.name) for f in dataclasses.fields(a.tangram)}
+        arrays_b = {f.name: getattr(b.tangram, f.name) for f in dataclasses.fields(b.tangram)}
+        for f in ("X_closed", "Y_closed", "seams", "seam_rotation", "coverage", "dropped_lines", "dropped_points"):
+            arrays_a[f], arrays_b[f] = getattr(a, f), getattr(b, f)
+        diff = [k for k, v in arrays_a.items() if isinstance(v, np.ndarray | int | float) and not _same(v, arrays_b[k])]
+        tg_a, tg_b = cut["this"].closing.tangram, cut["base"].closing.tangram
+        keep, lo = cut["this"].field.keep, cut["this"].field.lattice_lo
+        tt, tb = [], []
+        for _ in range(runs):  # alternately
+            t0 = time.process_time()
+            base_whole.replicate(tg_b, keep, lo)
+            tb.append(time.process_time() - t0)
+            t0 = time.process_time()
+            whole.replicate(tg_a, keep, lo)
+            tt.append(time.process_time() - t0)
+        same = "yes" if not diff else f"**no**: {diff}"
+        print(f"| {mesh_name}, {pattern} | {same} | {1e3 * np.median(tb):.2f} | {1e3 * np.median(tt):.2f} |",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     mode = ap.add_mutually_exclusive_group()
@@ -393,12 +451,16 @@ def main() -> None:
     mode.add_argument("--steps", action="store_true", help="every Levenberg-Marquardt solve of those closings")
     mode.add_argument("--closed", metavar="OUT.npz", help="close every built-in pattern, save the closed cells")
     mode.add_argument("--tangrams", metavar="DIR", help="Tangrams equal to another checkout's, build CPU")
+    mode.add_argument("--cuts", metavar="DIR", help="the side-by-side cases' cuts equal to another checkout's")
     ap.add_argument("--against", metavar="BASE.npz", help="with --closed: compare with another version's file")
     args = ap.parse_args()
     if args.against and not args.closed:
         ap.error("--against needs --closed OUT.npz")
     if args.closed:
         closed(args.closed, args.against)
+        return
+    if args.cuts:
+        cuts(args.cuts)
         return
     if args.tangrams:
         tangrams(args.tangrams)
