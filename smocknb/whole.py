@@ -107,11 +107,13 @@ def _lookup(gid: np.ndarray, lo: np.ndarray, ids: np.ndarray, cellabs: np.ndarra
 
     ``gid`` (CA, CB, n_grid) holds the global id of every (cell − lo, unit vertex)."""
     rel = cellabs - lo
-    CA, CB = gid.shape[:2]
-    ok = (rel[..., 0] >= 0) & (rel[..., 0] < CA) & (rel[..., 1] >= 0) & (rel[..., 1] < CB)
-    out = np.full(ids.shape, -1, dtype=np.int64)
-    out[ok] = gid[rel[..., 0][ok], rel[..., 1][ok], ids[ok]]
-    return out
+    CA, CB, n = gid.shape
+    r0, r1 = rel[..., 0], rel[..., 1]
+    ok = (r0 >= 0) & (r0 < CA) & (r1 >= 0) & (r1 < CB)
+    if gid.size == 0:
+        return np.full(ids.shape, -1, dtype=np.int64)
+    flat = np.where(ok, (r0 * CB + r1) * n + ids, 0)  # one gather from the flat table
+    return np.where(ok, gid.reshape(-1)[flat], -1).astype(np.int64, copy=False)
 
 
 def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> PatternTangram:
@@ -189,32 +191,42 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
     point = unit_ptr[lk[row]] + np.arange(len(row)) - line_ptr[row]
     _, at = group.compose_grid(None, line_copy[row, 1:], None, unit_sh[point][:, None, :])
     line_idx = lookup(unit_ids[point], at[:, 0])
-    # pleat faces (outer loops) and their angle triples
+    # pleat faces (outer loops) and their angle triples: every loop's points carried to every cell at once
+    loops = [(f, loop_k, ids, sh) for f in tg.pleat_faces if not f.wraps for loop_k, (ids, sh) in enumerate(f.loops)]
     p_loops, p_triples, p_rest, p_area_loops = [], [], [], []
-    for f in tg.pleat_faces:
-        if f.wraps:
-            continue
-        for loop_k, (ids, sh) in enumerate(f.loops):
+    if loops:
+        all_ids = np.concatenate([ids for *_, ids, _ in loops]).astype(np.int64)
+        all_sh = np.concatenate([sh for *_, sh in loops]).astype(np.int64).reshape(-1, 2)
+        g_all = lookup(np.broadcast_to(all_ids[None], (C, len(all_ids))), carry(all_sh))
+        start = 0
+        for f, loop_k, ids, sh in loops:
             P = tg.positions[ids] + sh @ tg.periods
             k = len(ids)
             trip = np.stack([np.roll(np.arange(k), 1), np.arange(k), np.roll(np.arange(k), -1)], axis=1)
             rest = _angles(P, trip)
-            g = lookup(np.broadcast_to(ids[None], (C, k)), carry(sh))
+            g = g_all[:, start : start + k]
+            start += k
             if f.closed:
-                full = (g >= 0).all(axis=1)
+                full = g[(g >= 0).all(axis=1)]
                 if loop_k == 0:
-                    p_loops += list(g[full])
-                p_area_loops += list(g[full])
+                    p_loops.append(full)
+                p_area_loops.append(full)
             gt = g[:, trip]  # (C, k, 3)
             ok = (gt >= 0).all(axis=2)
             p_triples.append(gt[ok])
             p_rest.append(np.broadcast_to(rest, ok.shape)[ok])
-    pleat_ptr = np.concatenate([[0], np.cumsum([len(x) for x in p_loops])]).astype(np.int64)
-    pleat_idx = np.concatenate(p_loops).astype(np.int64) if p_loops else np.zeros(0, dtype=np.int64)
+
+    def csr(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Loops given as (copies, k) blocks, in order: (pointers, indices)."""
+        lens = np.concatenate([np.full(len(r), r.shape[1], dtype=np.int64) for r in rows]) if rows else []
+        ptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+        idx = np.concatenate([r.ravel() for r in rows]).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
+        return ptr, idx
+
+    pleat_ptr, pleat_idx = csr(p_loops)
     pleat_angles = np.concatenate(p_triples).astype(np.int64) if p_triples else np.zeros((0, 3), dtype=np.int64)
     pleat_rest = np.concatenate(p_rest) if p_rest else np.zeros(0)
-    area_ptr = np.concatenate([[0], np.cumsum([len(x) for x in p_area_loops])]).astype(np.int64)
-    area_idx = np.concatenate(p_area_loops).astype(np.int64) if p_area_loops else np.zeros(0, dtype=np.int64)
+    area_ptr, area_idx = csr(p_area_loops)
     return PatternTangram(
         X_open=X_open, vertex_line=vertex_line, line_copy=line_copy, line_ptr=line_ptr, line_idx=line_idx,
         underlay_edges=underlay_edges, rigid_edges=rigid_edges, underlay_triangles=underlay_triangles,
