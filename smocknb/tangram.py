@@ -273,6 +273,32 @@ def _finite_grid(p: FinitePattern):
             tris, np.zeros((*tris.shape, 2), dtype=np.int64), lines, (E[:, 0], E[:, 1], zeros))
 
 
+class _TranslationKeyer(EdgeKeyer):
+    """The keys of :class:`EdgeKeyer` for edges without rotations, in a few array operations.
+
+    ``(i, j, s) ~ (j, i, −s)``: the canonical end is the one with the smaller ``(a, b)`` and, for a loop
+    ``(i, i, s)``, the lexicographically larger translation (as :func:`smocknb.symmetry.canonical_edges`).
+    """
+
+    def __call__(self, i: np.ndarray, j: np.ndarray, s: np.ndarray, k: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        if k is not None or self.N != 1:
+            return super().__call__(i, j, s, k)
+        i = np.asarray(i, dtype=np.int64).ravel()
+        j = np.asarray(j, dtype=np.int64).ravel()
+        s = np.asarray(s, dtype=np.int64).reshape(-1, 2)
+        s0, s1 = s[:, 0], s[:, 1]
+        flip = (j < i) | ((j == i) & ((s0 < 0) | ((s0 == 0) & (s1 < 0))))
+        a, b = np.where(flip, j, i), np.where(flip, i, j)
+        t0, t1 = np.where(flip, -s0, s0), np.where(flip, -s1, s1)
+        if len(a):
+            big = int(max(np.abs(t0).max(), np.abs(t1).max()))
+            if big > self.bound:
+                raise PatternError(f"an edge spans {big} periods, more than the {self.bound} this Tangram was "
+                                   "keyed for.")
+        return ((a * self.n + b) * self.base + t0 + self.bound) * self.base + t1 + self.bound, flip
+
+
 @dataclass(frozen=True, eq=False)
 class _Grid:
     """The triangulated fabric grid every construction step reads (base copies, lifted references)."""
@@ -382,7 +408,7 @@ def _index_lines(periodic: bool, positions: np.ndarray, periods: np.ndarray, lin
     for k, (ids, sh) in enumerate(lines):
         line_of[ids] = k
         line_shift[ids] = sh
-    return _Grid(periodic, positions, periods, line_of, line_shift, EdgeKeyer(n, bound))
+    return _Grid(periodic, positions, periods, line_of, line_shift, _TranslationKeyer(n, bound))
 
 
 def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray, *,
@@ -395,7 +421,7 @@ def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.nda
     clen = grid.lengths(ci, cj, cs)
     same, li, lj, rel = grid.same_line(ci, cj, cs)
     between = (li >= 0) & (lj >= 0) & ~same
-    pair_keys = EdgeKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
+    pair_keys = _TranslationKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
     pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
     if rule == "all":

@@ -140,3 +140,56 @@ def test_border_faces_with_pleat_vertices_stay_rigid_over_lines_only():
     assert (tg.line_of[tg.rigid_edges[0]] >= 0).all()
     r = close_tangram(tg)
     assert r.well_constrained and max(r.stitch_residual, r.rigid_residual) < 1e-9
+
+
+def test_translation_keyer_gives_the_edge_keyer_keys():
+    """The Tangram's own keys of translational edges are EdgeKeyer's, flips included, loops and bounds too."""
+    from smocknb.symmetry import EdgeKeyer
+    from smocknb.tangram import _TranslationKeyer
+
+    rng = np.random.default_rng(0)
+    for n, bound in ((5, 1), (60, 3), (900, 7)):
+        i = rng.integers(0, n, 5000)
+        j = rng.integers(0, n, 5000)
+        j[:800] = i[:800]  # loops (i, i, s): the larger translation is canonical
+        s = rng.integers(-bound, bound + 1, (5000, 2))
+        s[:100] = 0
+        k_ref, f_ref = EdgeKeyer(n, bound)(i, j, s)
+        k, f = _TranslationKeyer(n, bound)(i, j, s)
+        assert k.dtype == np.int64
+        np.testing.assert_array_equal(k, k_ref)
+        np.testing.assert_array_equal(f, f_ref)
+    with pytest.raises(PatternError, match="spans 3 periods"):
+        _TranslationKeyer(4, 2)(np.array([0]), np.array([1]), np.array([[3, 0]]))
+
+
+def test_face_offsets_are_those_of_a_walk_of_every_face():
+    """The offsets propagated along one breadth-first tree equal, face by face, those of a walk across the
+    face's non-separating edges from its first triangle; the faces that wrap are found by both."""
+    import smocknb.tangram as tgm
+
+    found_wrap = False
+    for name in builtin_names() + ["arrow 3x2"]:
+        p = load_pattern(name) if " " not in name else load_pattern(name.split()[0]).tile(3, 2)
+        args = tgm._periodic_grid(p) if p.__class__.__name__ == "UnitPattern" else tgm._finite_grid(p)
+        periodic, positions, periods, quads, quad_shifts, tris, tri_shifts, lines, cand = args
+        grid = tgm._index_lines(periodic, positions, periods, lines, cand, quad_shifts, tri_shifts)
+        C = tgm._underlay_candidates(grid, *cand)
+        T, TS, crossing_d1, _ = tgm._triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
+        H = tgm._half_edges(grid, C, T, TS, crossing_d1)
+        n_comp, comp = tgm._graph_faces(H, len(T))
+        offsets, wraps = tgm._consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+        walked = np.zeros_like(offsets)
+        walk_wraps = np.zeros(n_comp, dtype=bool)
+        if periodic:
+            for c in range(n_comp):
+                tgm._walk_lifts(int(np.flatnonzero(comp == c)[0]), walked, H.twin, H.separates, TS)
+            h = np.flatnonzero((H.twin >= 0) & ~H.separates)
+            t, k = np.divmod(h, 3)
+            t2, m = np.divmod(H.twin[h], 3)
+            misfit = np.any(walked[t2] != walked[t] + TS[t, k] - TS[t2, (m + 1) % 3], axis=1)
+            walk_wraps[comp[t[misfit]]] = True
+        np.testing.assert_array_equal(offsets, walked, err_msg=name)
+        np.testing.assert_array_equal(wraps, walk_wraps, err_msg=name)
+        found_wrap |= bool(wraps.any())
+    assert found_wrap  # the library has a pattern whose face wraps the period
