@@ -359,8 +359,8 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     C = _underlay_candidates(grid, *cand, rule=rule)  # Def. 4.1
     T, TS, crossing_d1, crossing_tris = _triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
     H = _half_edges(grid, C, T, TS, crossing_d1)
-    n_comp, comp = _graph_faces(H, len(T))
-    offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+    n_comp, comp, parent = _graph_faces(H, len(T), periodic)
+    offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS, parent)
     warnings: list[str] = []
     has_stitch, has_pleat_v, on_border = _classify_faces(grid, H, T, TS, comp, n_comp, lines, warnings)  # Def. 4.2
     loops_of = _boundary_loops(H, TS, offsets, comp, n_comp)
@@ -498,13 +498,32 @@ def _half_edges(grid: _Grid, C: _Candidates, T: np.ndarray, TS: np.ndarray, cros
     return _HalfEdges(h_from, h_to, h_shift, h_key, twin, h_sep, same_h)
 
 
-def _graph_faces(H: _HalfEdges, nt: int) -> tuple[int, np.ndarray]:
-    """Step 4: graph faces are the triangles connected across interior edges that are not underlay edges."""
+def _graph_faces(H: _HalfEdges, nt: int, periodic: bool = False) -> tuple[int, np.ndarray, np.ndarray | None]:
+    """Step 4: graph faces are the triangles connected across interior edges that are not underlay edges.
+
+    Returns the number of faces, the face of every triangle (numbered in the order of their first triangles)
+    and, for a periodic cell, every triangle's parent in a breadth-first tree of its face from the face's
+    first triangle (the first triangle is its own parent); None for a finite pattern."""
     joins = (H.twin >= 0) & ~H.separates
     hs = np.flatnonzero(joins)
-    A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, H.twin[hs] // 3)), shape=(nt, nt))
-    n_comp, comp = connected_components(A, directed=False)
-    return int(n_comp), comp
+    if not periodic:
+        A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, H.twin[hs] // 3)), shape=(nt, nt))
+        n_comp, comp = connected_components(A, directed=False)
+        return int(n_comp), comp, None
+    # joins come in twin pairs, so the graph is symmetric; half-edges are numbered by triangle: CSR directly
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(hs // 3, minlength=nt))])
+    G = sp.csr_matrix((np.ones(len(hs)), H.twin[hs] // 3, indptr), shape=(nt, nt))
+    comp = np.full(nt, -1, dtype=np.int32)
+    parent = np.arange(nt, dtype=np.int64)
+    n_comp, r = 0, 0
+    while r < nt:  # one breadth-first search per face, from its first triangle
+        order, pred = breadth_first_order(G, r, directed=True, return_predecessors=True)
+        comp[order] = n_comp
+        parent[order[1:]] = pred[order[1:]]
+        n_comp += 1
+        while r < nt and comp[r] >= 0:
+            r += 1
+    return n_comp, comp, parent
 
 
 def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, comp: np.ndarray, n_comp: int,
@@ -661,14 +680,15 @@ def _edge_sets(grid: _Grid, C: _Candidates, U: np.ndarray, US: np.ndarray, lines
 
 
 def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, twin: np.ndarray,
-                      h_sep: np.ndarray, TS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                      h_sep: np.ndarray, TS: np.ndarray, parent: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Lattice offset of every triangle so that the triangles of one graph face fit together (Sec. 4.2).
 
     Each face is walked across its non-separating edges from its first triangle (offset zero); a face reached
     with two different offsets wraps around the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
-    The offsets are propagated along a breadth-first tree of all faces at once (pointer doubling); a face
-    that does not fit together wraps, and is walked again alone in the order of :func:`_walk_lifts`, whose
-    offsets it keeps.
+    The offsets are propagated along a breadth-first tree of every face (``parent``, from
+    :func:`_graph_faces`; built here when None) all at once by pointer doubling; a face that does not fit
+    together wraps, and is walked again alone in the order of :func:`_walk_lifts`, whose offsets it keeps.
     """
     offsets = np.zeros((nt, 2), dtype=np.int64)
     wraps = np.zeros(n_comp, dtype=bool)
@@ -680,19 +700,20 @@ def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, tw
     delta = TS[ta, k] - TS[tb, (m + 1) % 3]  # offsets[tb] = offsets[ta] + delta
     root = np.full(n_comp, nt, dtype=np.int64)
     np.minimum.at(root, comp, np.arange(nt))
-    # a virtual vertex nt joined to every face's first triangle: one breadth-first tree of all faces
-    rows = np.concatenate([ta, np.full(n_comp, nt, dtype=np.int64)])
-    cols = np.concatenate([tb, root])
-    G = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nt + 1, nt + 1))
-    _order, pred = breadth_first_order(G, nt, directed=True, return_predecessors=True)
-    parent = pred[:nt].astype(np.int64)
+    if parent is None:
+        # a virtual vertex nt joined to every face's first triangle: one breadth-first tree of all faces
+        rows = np.concatenate([ta, np.full(n_comp, nt, dtype=np.int64)])
+        cols = np.concatenate([tb, root])
+        G = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nt + 1, nt + 1))
+        _order, pred = breadth_first_order(G, nt, directed=True, return_predecessors=True)
+        parent = np.where(pred[:nt] == nt, np.arange(nt), pred[:nt]).astype(np.int64)
+    parent = np.asarray(parent, dtype=np.int64).copy()
     d = np.zeros((nt, 2), dtype=np.int64)
-    child = parent != nt
+    child = np.flatnonzero(parent != np.arange(nt))
     ekey = ta * (nt + 1) + tb
     eo = np.argsort(ekey, kind="stable")
-    pos = eo[np.searchsorted(ekey[eo], parent[child] * (nt + 1) + np.flatnonzero(child))]
+    pos = eo[np.searchsorted(ekey[eo], parent[child] * (nt + 1) + child)]
     d[child] = delta[pos]
-    parent[~child] = np.flatnonzero(~child)
     while True:  # pointer doubling: d becomes the offset relative to the face's first triangle
         grand = parent[parent]
         if np.array_equal(grand, parent):

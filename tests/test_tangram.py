@@ -177,8 +177,15 @@ def test_face_offsets_are_those_of_a_walk_of_every_face():
         C = tgm._underlay_candidates(grid, *cand)
         T, TS, crossing_d1, _ = tgm._triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
         H = tgm._half_edges(grid, C, T, TS, crossing_d1)
-        n_comp, comp = tgm._graph_faces(H, len(T))
-        offsets, wraps = tgm._consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+        n_comp, comp, parent = tgm._graph_faces(H, len(T), periodic)
+        if periodic:  # the faces found by one search per face are the connected components
+            n_ref, comp_ref, _ = tgm._graph_faces(H, len(T), False)
+            assert n_comp == n_ref
+            np.testing.assert_array_equal(comp, comp_ref)
+        offsets, wraps = tgm._consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS, parent)
+        off_own, wraps_own = tgm._consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+        np.testing.assert_array_equal(off_own, offsets)
+        np.testing.assert_array_equal(wraps_own, wraps)
         walked = np.zeros_like(offsets)
         walk_wraps = np.zeros(n_comp, dtype=bool)
         if periodic:
