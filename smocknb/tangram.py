@@ -782,6 +782,9 @@ def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, 
     return U, US
 
 
+BRUTE_LOCATE_PAIRS = 1 << 14  # up to this many (point, triangle) pairs are tested without buckets
+
+
 def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
                 periodic: bool, k: int = 12) -> np.ndarray:
     """(m, k) — the grid triangles containing each point (-1 elsewhere), nearest centroid first.
@@ -798,6 +801,10 @@ def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, 
     out = np.full((len(q), k), -1, dtype=np.int64)
     if len(q) == 0 or len(T) == 0:
         return out
+    if len(q) * len(T) <= BRUTE_LOCATE_PAIRS:  # a small cell: every point against every triangle
+        pt = np.repeat(np.arange(len(q)), len(T))
+        t = np.tile(np.arange(len(T)), len(q))
+        return _inside_ranked(P, q, pt, t, out, k)
     lo, hi = P.min(axis=1), P.max(axis=1)
     ext = float(np.max(hi.max(axis=0) - lo.min(axis=0)))
     pad = 1e-9 * max(ext, 1e-300)
@@ -826,6 +833,14 @@ def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, 
     n_c = np.where(ok, np.searchsorted(bkey, qkey, side="right") - first, 0)
     pt = np.repeat(np.arange(len(q)), n_c)
     t = tri[np.repeat(first, n_c) + np.arange(len(pt)) - np.repeat(np.cumsum(n_c) - n_c, n_c)]
+    return _inside_ranked(P, q, pt, t, out, k)
+
+
+def _inside_ranked(P: np.ndarray, q: np.ndarray, pt: np.ndarray, t: np.ndarray, out: np.ndarray, k: int
+                   ) -> np.ndarray:
+    """Fill ``out`` (m, k) with the candidate triangles ``t`` that contain their points ``pt`` (within a
+    relative 1e-9 in barycentric coordinates), nearest centroid first (candidates of one point in ascending
+    triangle order break ties)."""
     a, b, d = P[t, 0], P[t, 1], P[t, 2]
     v0, v1, v2 = b - a, d - a, q[pt] - a
     den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]

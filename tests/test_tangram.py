@@ -200,3 +200,22 @@ def test_face_offsets_are_those_of_a_walk_of_every_face():
         np.testing.assert_array_equal(wraps, walk_wraps, err_msg=name)
         found_wrap |= bool(wraps.any())
     assert found_wrap  # the library has a pattern whose face wraps the period
+
+
+@pytest.mark.parametrize("name", ["arrow", "leaf", "box", "braid"])
+def test_small_cells_locate_points_as_the_buckets_do(name, monkeypatch):
+    """Testing every (point, triangle) pair finds the triangles the buckets find, in the same order: inside
+    points, points on edges and corners (several triangles each) and points outside the fabric."""
+    import smocknb.tangram as tgm
+
+    tg = build_tangram(load_pattern(name))
+    T, TS = tg.triangles
+    rng = np.random.default_rng(3)
+    corners = tg.positions[T[:, 0]] + TS[:, 0] @ tg.periods
+    mids = 0.5 * (corners + tg.positions[T[:, 1]] + TS[:, 1] @ tg.periods)
+    pts = np.concatenate([rng.uniform(-2.0, 6.0, (60, 2)), corners, mids, [[np.nan, 0.0]]])
+    brute = tgm._locate_all(pts, tg.positions, tg.periods, T, TS, tg.periodic)
+    monkeypatch.setattr(tgm, "BRUTE_LOCATE_PAIRS", 0)
+    buckets = tgm._locate_all(pts, tg.positions, tg.periods, T, TS, tg.periodic)
+    np.testing.assert_array_equal(brute, buckets)
+    assert (brute >= 0).sum(axis=1).max() >= 3  # corners are found in several triangles
