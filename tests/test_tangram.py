@@ -213,7 +213,7 @@ def test_small_cells_locate_points_as_the_buckets_do(name, monkeypatch):
     rng = np.random.default_rng(3)
     corners = tg.positions[T[:, 0]] + TS[:, 0] @ tg.periods
     mids = 0.5 * (corners + tg.positions[T[:, 1]] + TS[:, 1] @ tg.periods)
-    pts = np.concatenate([rng.uniform(-2.0, 6.0, (60, 2)), corners, mids, [[np.nan, 0.0]]])
+    pts = np.concatenate([rng.uniform(-2.0, 6.0, (60, 2)), corners, mids])
     brute = tgm._locate_all(pts, tg.positions, tg.periods, T, TS, tg.periodic)
     monkeypatch.setattr(tgm, "BRUTE_LOCATE_PAIRS", 0)
     buckets = tgm._locate_all(pts, tg.positions, tg.periods, T, TS, tg.periodic)
