@@ -228,11 +228,12 @@ def _periodic_grid(p: UnitPattern):
     q_ids, q_sh = zip(*(vid(cx, cy) for cx, cy in corners), strict=True)
     quads = np.stack(q_ids, axis=1)
     quad_shifts = np.stack(q_sh, axis=1)
-    lines = []
-    for line in p.lines:
-        arr = np.asarray(line)
-        ids, sh = vid(arr[:, 0], arr[:, 1])
-        lines.append((ids.astype(np.int64), sh.astype(np.int64)))
+    lens = [len(line) for line in p.lines]
+    pts = np.concatenate([np.asarray(line).reshape(-1, 2) for line in p.lines]) if lens else np.zeros((0, 2), int)
+    l_ids, l_sh = vid(pts[:, 0], pts[:, 1])  # every line point at once, then split by line
+    cut = np.cumsum(lens)[:-1]
+    lines = (list(zip(np.split(l_ids.astype(np.int64), cut), np.split(l_sh.astype(np.int64), cut), strict=True))
+             if lens else [])
     if p.lattice == "triangular":
         # each rhombic cell is two unit triangles (bl, br, tl) and (br, tr, tl); candidates are their sides
         split = [[0, 1, 3], [1, 2, 3]]
