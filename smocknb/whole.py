@@ -218,7 +218,8 @@ def replicate(tg: Tangram, keep_line: np.ndarray, lattice_lo: np.ndarray) -> Pat
 
     def csr(rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Loops given as (copies, k) blocks, in order: (pointers, indices)."""
-        lens = np.concatenate([np.full(len(r), r.shape[1], dtype=np.int64) for r in rows]) if rows else []
+        lens = (np.concatenate([np.full(len(r), r.shape[1], dtype=np.int64) for r in rows]) if rows
+                else np.zeros(0, dtype=np.int64))
         ptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
         idx = np.concatenate([r.ravel() for r in rows]).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
         return ptr, idx
