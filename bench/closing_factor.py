@@ -38,7 +38,8 @@ patterns and of two radial braids with the code as installed and with the packag
 ``DIR`` (imported under another name, e.g. ``git archive main | tar -x -C DIR``), compares every array of
 the two (faces with their loops, lifts and triangles, edges, triangles, lines, the pleat vertices' mean value
 coordinates, warnings) element for element, and times ``build_tangram`` of the side-by-side cases' unit cells
-and of a tiled pattern alternately in this process (median CPU of seven pairs).
+and of two tiled patterns, and the cells' closing afresh (with their path digests), alternately in this process
+(median CPU of seven pairs and the median of the paired ratios).
 
 ``--cuts DIR`` runs the four side-by-side cases of ``bench/reference_cases.py`` up to the cut stage with this
 version and with the checkout ``DIR`` (in this process, alternately, three times each), prints whether every
@@ -371,12 +372,15 @@ def tangrams(base_dir: str, runs: int = 7) -> None:
         if diff:
             print(f"{name}: **differs** in {len(diff)} item(s), the first {diff[:5]}")
     print(f"{len(cases)} Tangrams compared, {len(cases) - bad} equal element for element")
-    print("| pattern | build_tangram CPU ms, base | this | ratio (median of the paired ratios) |")
-    print("|---|---|---|---|")
+    base_close = importlib.import_module(f"{base.__name__}.stages.closing").close_tangram
+    print("| pattern | build_tangram CPU ms, base | this | ratio (median of the paired ratios) "
+          "| closing afresh CPU ms, base | this | ratio | same path digest |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in ("leaf", "arrow", "box", "twisted_square", "arrow tiled 4x4", "braid tiled 5x5"):
         p, pb = next((c[1], c[2]) for c in cases if c[0] == name)
         reps = 20 if "tiled" not in name else 3
-        tb, tt = [], []
+        tb, tt, cb, ct = [], [], [], []
+        digests = set()
         for _ in range(runs):  # alternately, so that the machine's drifting speed hits both alike
             t0 = time.process_time()
             for _ in range(reps):
@@ -386,8 +390,23 @@ def tangrams(base_dir: str, runs: int = 7) -> None:
             for _ in range(reps):
                 build_tangram(p)
             tt.append((time.process_time() - t0) / reps)
+            if "tiled" in name:
+                continue
+            t0 = time.process_time()
+            res_b = base_close(pb, cache=False)
+            cb.append(time.process_time() - t0)
+            t0 = time.process_time()
+            res = close_tangram(p, cache=False)
+            ct.append(time.process_time() - t0)
+            digests |= {("base", _digest(res_b)), ("this", _digest(res))}
         ratio = float(np.median(np.array(tt) / np.array(tb)))
-        print(f"| {name} | {1e3 * np.median(tb):.2f} | {1e3 * np.median(tt):.2f} | {ratio:.2f} |", flush=True)
+        closing = "– | – | – | –"
+        if ct:
+            same = "yes" if len({d for _, d in digests}) == 1 else "**no**"
+            closing = (f"{1e3 * np.median(cb):.1f} | {1e3 * np.median(ct):.1f} | "
+                       f"{float(np.median(np.array(ct) / np.array(cb))):.2f} | {same}")
+        print(f"| {name} | {1e3 * np.median(tb):.2f} | {1e3 * np.median(tt):.2f} | {ratio:.2f} | {closing} |",
+              flush=True)
 
 
 def cuts(base_dir: str, runs: int = 3) -> None:
