@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import PatternError
 from .geometry.mvc import ear_clip, mean_value_coordinates, polygon_area, polygon_areas
@@ -228,11 +228,12 @@ def _periodic_grid(p: UnitPattern):
     q_ids, q_sh = zip(*(vid(cx, cy) for cx, cy in corners), strict=True)
     quads = np.stack(q_ids, axis=1)
     quad_shifts = np.stack(q_sh, axis=1)
-    lines = []
-    for line in p.lines:
-        arr = np.asarray(line)
-        ids, sh = vid(arr[:, 0], arr[:, 1])
-        lines.append((ids.astype(np.int64), sh.astype(np.int64)))
+    lens = [len(line) for line in p.lines]
+    pts = np.concatenate([np.asarray(line).reshape(-1, 2) for line in p.lines]) if lens else np.zeros((0, 2), int)
+    l_ids, l_sh = vid(pts[:, 0], pts[:, 1])  # every line point at once, then split by line
+    cut = np.cumsum(lens)[:-1]
+    lines = (list(zip(np.split(l_ids.astype(np.int64), cut), np.split(l_sh.astype(np.int64), cut), strict=True))
+             if lens else [])
     if p.lattice == "triangular":
         # each rhombic cell is two unit triangles (bl, br, tl) and (br, tr, tl); candidates are their sides
         split = [[0, 1, 3], [1, 2, 3]]
@@ -271,6 +272,32 @@ def _finite_grid(p: FinitePattern):
     quads, tris = ccw(quads), ccw(tris)
     return (False, p.vertices, np.zeros((2, 2)), quads, np.zeros((*quads.shape, 2), dtype=np.int64),
             tris, np.zeros((*tris.shape, 2), dtype=np.int64), lines, (E[:, 0], E[:, 1], zeros))
+
+
+class _TranslationKeyer(EdgeKeyer):
+    """The keys of :class:`EdgeKeyer` for edges without rotations, in a few array operations.
+
+    ``(i, j, s) ~ (j, i, −s)``: the canonical end is the one with the smaller ``(a, b)`` and, for a loop
+    ``(i, i, s)``, the lexicographically larger translation (as :func:`smocknb.symmetry.canonical_edges`).
+    """
+
+    def __call__(self, i: np.ndarray, j: np.ndarray, s: np.ndarray, k: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        if k is not None or self.N != 1:
+            return super().__call__(i, j, s, k)
+        i = np.asarray(i, dtype=np.int64).ravel()
+        j = np.asarray(j, dtype=np.int64).ravel()
+        s = np.asarray(s, dtype=np.int64).reshape(-1, 2)
+        s0, s1 = s[:, 0], s[:, 1]
+        flip = (j < i) | ((j == i) & ((s0 < 0) | ((s0 == 0) & (s1 < 0))))
+        a, b = np.where(flip, j, i), np.where(flip, i, j)
+        t0, t1 = np.where(flip, -s0, s0), np.where(flip, -s1, s1)
+        if len(a):
+            big = int(max(np.abs(t0).max(), np.abs(t1).max()))
+            if big > self.bound:
+                raise PatternError(f"an edge spans {big} periods, more than the {self.bound} this Tangram was "
+                                   "keyed for.")
+        return ((a * self.n + b) * self.base + t0 + self.bound) * self.base + t1 + self.bound, flip
 
 
 @dataclass(frozen=True, eq=False)
@@ -333,8 +360,8 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
     C = _underlay_candidates(grid, *cand, rule=rule)  # Def. 4.1
     T, TS, crossing_d1, crossing_tris = _triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
     H = _half_edges(grid, C, T, TS, crossing_d1)
-    n_comp, comp = _graph_faces(H, len(T))
-    offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS)
+    n_comp, comp, parent = _graph_faces(H, len(T), periodic)
+    offsets, wraps = _consistent_lifts(periodic, len(T), n_comp, comp, H.twin, H.separates, TS, parent)
     warnings: list[str] = []
     has_stitch, has_pleat_v, on_border = _classify_faces(grid, H, T, TS, comp, n_comp, lines, warnings)  # Def. 4.2
     loops_of = _boundary_loops(H, TS, offsets, comp, n_comp)
@@ -382,7 +409,7 @@ def _index_lines(periodic: bool, positions: np.ndarray, periods: np.ndarray, lin
     for k, (ids, sh) in enumerate(lines):
         line_of[ids] = k
         line_shift[ids] = sh
-    return _Grid(periodic, positions, periods, line_of, line_shift, EdgeKeyer(n, bound))
+    return _Grid(periodic, positions, periods, line_of, line_shift, _TranslationKeyer(n, bound))
 
 
 def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray, *,
@@ -395,7 +422,7 @@ def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.nda
     clen = grid.lengths(ci, cj, cs)
     same, li, lj, rel = grid.same_line(ci, cj, cs)
     between = (li >= 0) & (lj >= 0) & ~same
-    pair_keys = EdgeKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
+    pair_keys = _TranslationKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
     pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
     if rule == "all":
@@ -472,13 +499,32 @@ def _half_edges(grid: _Grid, C: _Candidates, T: np.ndarray, TS: np.ndarray, cros
     return _HalfEdges(h_from, h_to, h_shift, h_key, twin, h_sep, same_h)
 
 
-def _graph_faces(H: _HalfEdges, nt: int) -> tuple[int, np.ndarray]:
-    """Step 4: graph faces are the triangles connected across interior edges that are not underlay edges."""
+def _graph_faces(H: _HalfEdges, nt: int, periodic: bool = False) -> tuple[int, np.ndarray, np.ndarray | None]:
+    """Step 4: graph faces are the triangles connected across interior edges that are not underlay edges.
+
+    Returns the number of faces, the face of every triangle (numbered in the order of their first triangles)
+    and, for a periodic cell, every triangle's parent in a breadth-first tree of its face from the face's
+    first triangle (the first triangle is its own parent); None for a finite pattern."""
     joins = (H.twin >= 0) & ~H.separates
     hs = np.flatnonzero(joins)
-    A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, H.twin[hs] // 3)), shape=(nt, nt))
-    n_comp, comp = connected_components(A, directed=False)
-    return int(n_comp), comp
+    if not periodic:
+        A = sp.coo_matrix((np.ones(len(hs)), (hs // 3, H.twin[hs] // 3)), shape=(nt, nt))
+        n_comp, comp = connected_components(A, directed=False)
+        return int(n_comp), comp, None
+    # joins come in twin pairs, so the graph is symmetric; half-edges are numbered by triangle: CSR directly
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(hs // 3, minlength=nt))])
+    G = sp.csr_matrix((np.ones(len(hs)), H.twin[hs] // 3, indptr), shape=(nt, nt))
+    comp = np.full(nt, -1, dtype=np.int32)
+    parent = np.arange(nt, dtype=np.int64)
+    n_comp, r = 0, 0
+    while r < nt:  # one breadth-first search per face, from its first triangle
+        order, pred = breadth_first_order(G, r, directed=True, return_predecessors=True)
+        comp[order] = n_comp
+        parent[order[1:]] = pred[order[1:]]
+        n_comp += 1
+        while r < nt and comp[r] >= 0:
+            r += 1
+    return n_comp, comp, parent
 
 
 def _classify_faces(grid: _Grid, H: _HalfEdges, T: np.ndarray, TS: np.ndarray, comp: np.ndarray, n_comp: int,
@@ -570,21 +616,27 @@ def _faces(grid: _Grid, loops_of, comp: np.ndarray, wraps: np.ndarray, has_stitc
     positions, periods = grid.positions, grid.periods
     faces: list[TangramFace] = []
     comp_to_face = np.full(len(loops_of), -1, dtype=np.int64)
+    order_t = np.argsort(comp, kind="stable")
+    tris_of = np.split(order_t, np.cumsum(np.bincount(comp, minlength=len(loops_of)))[:-1])
+    kk_of = np.zeros((len(loops_of), 2), dtype=np.int64)
+    lifted = [c for c, loops in enumerate(loops_of) if loops and grid.periodic and not wraps[c]]
+    if lifted:  # the cell of every face's open centroid, all at once
+        means = np.array([(positions[loops_of[c][0][0]] + loops_of[c][0][1] @ periods).mean(axis=0)
+                          for c in lifted])
+        kk_of[lifted] = np.floor(np.linalg.solve(periods.T, means.T).T + 1e-9).astype(np.int64)
     for c, loops in enumerate(loops_of):
         if not loops:
             continue  # a component with no boundary: the whole torus
-        kk = np.zeros(2, dtype=np.int64)
+        kk = kk_of[c]
         if grid.periodic and not wraps[c]:
-            P = positions[loops[0][0]] + loops[0][1] @ periods
-            kk = np.floor(np.linalg.solve(periods.T, P.mean(axis=0)) + 1e-9).astype(np.int64)
             loops = [(i, sh - kk) for i, sh in loops]
-        areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
-        order_l = np.argsort(areas)[::-1]
-        loops = [loops[k] for k in order_l]
+        if len(loops) > 1:  # the outer loop first: the largest area
+            areas = [polygon_area(positions[i] + s @ periods) for i, s in loops]
+            loops = [loops[k] for k in np.argsort(areas)[::-1]]
         kind = "pleat" if has_stitch[c] else "underlay"
         comp_to_face[c] = len(faces)
         faces.append(TangramFace(kind=kind, loops=tuple(loops), closed=not (on_border[c] or wraps[c]),
-                                 triangles=np.flatnonzero(comp == c), wraps=bool(wraps[c]),
+                                 triangles=tris_of[c], wraps=bool(wraps[c]),
                                  lift_shift=(int(kk[0]), int(kk[1]))))
     if (comp_to_face < 0).any():
         raise PatternError("the stitching lines do not cut the fabric into faces (no underlay edges); "
@@ -629,38 +681,73 @@ def _edge_sets(grid: _Grid, C: _Candidates, U: np.ndarray, US: np.ndarray, lines
 
 
 def _consistent_lifts(periodic: bool, nt: int, n_comp: int, comp: np.ndarray, twin: np.ndarray,
-                      h_sep: np.ndarray, TS: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                      h_sep: np.ndarray, TS: np.ndarray, parent: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Lattice offset of every triangle so that the triangles of one graph face fit together (Sec. 4.2).
 
-    Walks each face across its non-separating edges; a face reached with two different offsets wraps around
-    the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
+    Each face is walked across its non-separating edges from its first triangle (offset zero); a face reached
+    with two different offsets wraps around the period. Returns ``offsets`` (t, 2) and ``wraps`` (components,).
+    The offsets are propagated along a breadth-first tree of every face (``parent``, from
+    :func:`_graph_faces`; built here when None) all at once by pointer doubling; a face that does not fit
+    together wraps, and is walked again alone in the order of :func:`_walk_lifts`, whose offsets it keeps.
     """
     offsets = np.zeros((nt, 2), dtype=np.int64)
     wraps = np.zeros(n_comp, dtype=bool)
-    if periodic:
-        seen = np.zeros(nt, dtype=bool)
-        for t0 in range(nt):
-            if seen[t0]:
-                continue
-            seen[t0] = True
-            stack = [t0]
-            while stack:
-                t = stack.pop()
-                for k in range(3):
-                    h = 3 * t + k
-                    g = twin[h]
-                    if g < 0 or h_sep[h]:
-                        continue
-                    t2, m = divmod(int(g), 3)
-                    # shared vertex h_from[h] == corner (m+1)%3 of t2
-                    off = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
-                    if not seen[t2]:
-                        seen[t2] = True
-                        offsets[t2] = off
-                        stack.append(t2)
-                    elif np.any(offsets[t2] != off):
-                        wraps[comp[t2]] = True
+    if not periodic or nt == 0:
+        return offsets, wraps
+    h = np.flatnonzero((twin >= 0) & ~h_sep)
+    ta, k = np.divmod(h, 3)
+    tb, m = np.divmod(twin[h], 3)
+    delta = TS[ta, k] - TS[tb, (m + 1) % 3]  # offsets[tb] = offsets[ta] + delta
+    root = np.full(n_comp, nt, dtype=np.int64)
+    np.minimum.at(root, comp, np.arange(nt))
+    if parent is None:
+        # a virtual vertex nt joined to every face's first triangle: one breadth-first tree of all faces
+        rows = np.concatenate([ta, np.full(n_comp, nt, dtype=np.int64)])
+        cols = np.concatenate([tb, root])
+        G = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nt + 1, nt + 1))
+        _order, pred = breadth_first_order(G, nt, directed=True, return_predecessors=True)
+        parent = np.where(pred[:nt] == nt, np.arange(nt), pred[:nt]).astype(np.int64)
+    parent = np.asarray(parent, dtype=np.int64).copy()
+    d = np.zeros((nt, 2), dtype=np.int64)
+    child = np.flatnonzero(parent != np.arange(nt))
+    ekey = ta * (nt + 1) + tb
+    eo = np.argsort(ekey, kind="stable")
+    pos = eo[np.searchsorted(ekey[eo], parent[child] * (nt + 1) + child)]
+    d[child] = delta[pos]
+    while True:  # pointer doubling: d becomes the offset relative to the face's first triangle
+        grand = parent[parent]
+        if np.array_equal(grand, parent):
+            break
+        d += d[parent]
+        parent = grand
+    offsets = d
+    bad = np.any(offsets[tb] != offsets[ta] + delta, axis=1)
+    if bad.any():
+        wraps[np.unique(comp[ta[bad]])] = True
+        for c in np.flatnonzero(wraps):
+            _walk_lifts(int(root[c]), offsets, twin, h_sep, TS)
     return offsets, wraps
+
+
+def _walk_lifts(t0: int, offsets: np.ndarray, twin: np.ndarray, h_sep: np.ndarray, TS: np.ndarray) -> None:
+    """The offsets of one face that wraps the period, walked from its first triangle ``t0`` across its
+    non-separating edges (depth first, a triangle's offset set when it is first reached)."""
+    offsets[t0] = 0
+    seen = {t0}
+    stack = [t0]
+    while stack:
+        t = stack.pop()
+        for k in range(3):
+            h = 3 * t + k
+            g = twin[h]
+            if g < 0 or h_sep[h]:
+                continue
+            t2, m = divmod(int(g), 3)
+            if t2 not in seen:
+                seen.add(t2)
+                offsets[t2] = offsets[t] + TS[t, k] - TS[t2, (m + 1) % 3]
+                stack.append(t2)
 
 
 def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, has_pleat_v: np.ndarray,
@@ -696,6 +783,9 @@ def _underlay_triangulation(faces: list[TangramFace], comp_to_face: np.ndarray, 
     return U, US
 
 
+BRUTE_LOCATE_PAIRS = 1 << 14  # up to this many (point, triangle) pairs are tested without buckets
+
+
 def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, T: np.ndarray, TS: np.ndarray,
                 periodic: bool, k: int = 12) -> np.ndarray:
     """(m, k) — the grid triangles containing each point (-1 elsewhere), nearest centroid first.
@@ -712,6 +802,10 @@ def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, 
     out = np.full((len(q), k), -1, dtype=np.int64)
     if len(q) == 0 or len(T) == 0:
         return out
+    if len(q) * len(T) <= BRUTE_LOCATE_PAIRS:  # a small cell: every point against every triangle
+        pt = np.repeat(np.arange(len(q)), len(T))
+        t = np.tile(np.arange(len(T)), len(q))
+        return _inside_ranked(P, q, pt, t, out, k)
     lo, hi = P.min(axis=1), P.max(axis=1)
     ext = float(np.max(hi.max(axis=0) - lo.min(axis=0)))
     pad = 1e-9 * max(ext, 1e-300)
@@ -740,6 +834,14 @@ def _locate_all(points: np.ndarray, positions: np.ndarray, periods: np.ndarray, 
     n_c = np.where(ok, np.searchsorted(bkey, qkey, side="right") - first, 0)
     pt = np.repeat(np.arange(len(q)), n_c)
     t = tri[np.repeat(first, n_c) + np.arange(len(pt)) - np.repeat(np.cumsum(n_c) - n_c, n_c)]
+    return _inside_ranked(P, q, pt, t, out, k)
+
+
+def _inside_ranked(P: np.ndarray, q: np.ndarray, pt: np.ndarray, t: np.ndarray, out: np.ndarray, k: int
+                   ) -> np.ndarray:
+    """Fill ``out`` (m, k) with the candidate triangles ``t`` that contain their points ``pt`` (within a
+    relative 1e-9 in barycentric coordinates), nearest centroid first (candidates of one point in ascending
+    triangle order break ties)."""
     a, b, d = P[t, 0], P[t, 1], P[t, 2]
     v0, v1, v2 = b - a, d - a, q[pt] - a
     den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
