@@ -90,3 +90,39 @@ def test_collapse_barrier_takes_the_areas_the_caller_measured():
         assert [len(x) for x in own] == [active, 6 * active, 6 * active, 6 * active]
         for a, b in zip(own, given, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_barrier_answers_small_steps_from_its_clearance_and_measures_a_step_beyond_it():
+    """A layout with no pair within reach is kept with its clearance: steps that move every vertex less than
+    half of the clearance beyond the reach are answered empty without renewing the candidates (and a brute-force
+    search agrees); a step that brings one vertex within reach of a segment, beyond that bound, is measured."""
+    rng = np.random.default_rng(3)
+    Y0, S, owner, vline, T = _layout(rng)
+    delta = 0.15
+    bar = InjectivityBarrier(Y0, S, owner, vline, T, delta)
+    assert len(bar.triplets(Y0)[0]) == 0
+    assert bar._clear is not None
+    Yc, half = bar._clear
+    assert 0 < half < np.inf
+    for _ in range(5):  # every vertex moved by less than ``half`` from the kept layout
+        u = rng.normal(size=Y0.shape)
+        Y = Yc + 0.9 * half * u / np.linalg.norm(u, axis=1).max()
+        searched = bar._ref.copy()
+        assert len(bar.triplets(Y)[0]) == 0
+        assert bar._clear[0] is Yc and np.array_equal(bar._ref, searched)  # answered by the bound alone
+        assert _brute(Y0, Y, S, owner, vline, T, delta) == {}
+    # one vertex pushed onto the middle of a line segment it is not on: farther than ``half``, within reach
+    s = 0
+    a, b = S[s]
+    d0 = point_segment_distance(Y0, Y0[[a] * len(Y0)], Y0[[b] * len(Y0)])[0]
+    v = int(np.flatnonzero((d0 > 1.0) & (vline != owner[s]))[0])
+    Y = Yc.copy()
+    mid = 0.5 * (Yc[a] + Yc[b])
+    Y[v] = mid + 0.5 * delta * (Yc[v] - mid) / np.linalg.norm(Yc[v] - mid)
+    assert np.linalg.norm(Y[v] - Yc[v]) > half
+    want = _brute(Y0, Y, S, owner, vline, T, delta)
+    assert (v, s) in want
+    r = bar.triplets(Y)[0]
+    assert len(want) > 0 and len(r) == len(want)
+    assert np.allclose(np.sort(r / bar.sw), np.sort(list(want.values())), rtol=0, atol=1e-12)
+    assert bar._clear is None

@@ -231,6 +231,13 @@ class InjectivityBarrier:
         self._lmax = 0.0  # the longest segment at the reference
         self._v = self._s = np.zeros(0, dtype=np.int64)
         self._excluded = sorted_unique(np.concatenate(excl)) if excl else np.zeros(0, dtype=np.int64)
+        # a lower bound of the distance of every pair that is not a candidate, at the layout the candidates were
+        # last renewed for (:meth:`_candidates`), and the last layout with no pair within reach with half its
+        # clearance beyond the reach (:meth:`triplets`)
+        self._far = np.inf
+        self._clear: tuple[np.ndarray, float] | None = None
+        e0 = np.zeros(0, dtype=np.int64)
+        self._none = (np.zeros(0), e0, e0, np.zeros(0))
         v, s = self._candidates(np.asarray(Y0, dtype=np.float64))
         d = point_segment_distance(Y0[v], Y0[self.S[s, 0]], Y0[self.S[s, 1]])[0]
         near = d < self.delta
@@ -239,22 +246,32 @@ class InjectivityBarrier:
         self._v, self._s = v[~near], s[~near]
 
     def _candidates(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The candidate pairs for ``Y`` (n, 2), renewed as needed; sets ``_far``, a lower bound of the distance
+        at ``Y`` of every pair that is not one (their distance at the per-vertex reference exceeds reach +
+        margin, and each vertex has moved at most ``drift`` from it: at least reach + margin − 2 · drift)."""
         if self._ns == 0 or self.n == 0:
+            self._far = np.inf
             return self._v, self._s
         if self._ref is not None:
             Ya = rigidly_onto(Y, self._ref, 0.5 * self._margin)  # the pairs' distances are those of Y
-            moved = row_norms(Ya - self._ref) > 0.5 * self._margin
+            drift = row_norms(Ya - self._ref)
+            moved = drift > 0.5 * self._margin
             k = int(moved.sum())
             if k == 0:
+                self._far = self.delta + self._margin - 2.0 * float(drift.max(initial=0.0))
                 return self._v, self._s
             # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
-            if drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
-                           need=self.delta, grids=self._grids) > self.delta:
+            bound = drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
+                                need=self.delta, grids=self._grids)
+            if bound > self.delta:
+                self._far = bound
                 return self._v, self._s
             if k <= self.REFRESH * self.n and k * (self._ns + 6 * self.n) <= 4_000_000:
                 self._refresh(Ya, moved)
+                self._far = self.delta + self._margin - 2.0 * float(row_norms(Ya - self._ref).max(initial=0.0))
                 return self._v, self._s
         self._search(Y)
+        self._far = self.delta + self._margin
         return self._v, self._s
 
     def _search(self, Y: np.ndarray) -> None:
@@ -335,10 +352,29 @@ class InjectivityBarrier:
 
     def triplets(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Active residuals (k,) and their Jacobian as COO triplets ``rows, cols, vals`` (6k,) each, no
-        duplicate (row, column) pairs: what :meth:`residuals` returns without building a sparse matrix."""
+        duplicate (row, column) pairs: what :meth:`residuals` returns without building a sparse matrix.
+
+        A layout with no pair within reach is kept with its clearance ``c`` (a lower bound of every pair's
+        distance: the candidates' measured, the others' ``_far``); while every vertex of ``Y`` lies less than
+        ``(c − δ) / 2`` from it, ``Y`` has none either (a vertex and every point of a segment move less than
+        that, so a pair's distance falls by less than ``c − δ``) and is answered without renewing the
+        candidates or measuring them (late in an optimization most steps are that small). The answer is the
+        same either way: the active pairs are every pair within reach (the candidates are complete)."""
+        if self._clear is not None:
+            Yc, half = self._clear
+            if Yc.shape == Y.shape and float(row_norms(Y - Yc).max(initial=0.0)) < half:
+                return self._none
         v, s = self._candidates(Y)
         a, b = self.S[s, 0], self.S[s, 1]
         d, t, u = point_segment_distance(Y[v], Y[a], Y[b])
+        clear = min(self._far, float(d.min(initial=np.inf)))
+        if clear > self.delta:
+            # a rounding slack on the safe side
+            half = 0.5 * (clear - self.delta) * (1 - 1e-9) - 1e-12 * float(np.abs(Y).max(initial=0.0)) \
+                if np.isfinite(clear) else np.inf
+            self._clear = (np.array(Y, dtype=np.float64), half) if half > 0 else None
+            return self._none
+        self._clear = None
         on = d < self.delta
         v, a, b, d, t, u = v[on], a[on], b[on], d[on], t[on], u[on]
         k = len(v)
