@@ -573,6 +573,11 @@ class CrossingGuard:
         answered without counting (late in an optimization most steps are that small)."""
         if self._safe is not None:
             Ys, c, lmax = self._safe
+            # first the moves as they are (no rigid fit: most small steps pass already), then aligned
+            if Ys.shape == Y.shape and 2.0 * float(row_norms(Y - Ys).max(initial=0.0)) < c:
+                self.skipped += 1
+                self.line_crossings = self._safe_lines
+                return False
             Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
                                    or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
