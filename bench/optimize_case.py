@@ -16,7 +16,9 @@ factors' order (and in the narrower order the closing's banded solves search for
 named parts (``band``: small systems factorized by CHOLMOD instead of banded Cholesky; ``quick``: the 'fast'
 schedule's late decay ×0.5 throughout; ``once``: the crossing guard's count and clearance of a layout from two
 renewals of its candidates instead of one; ``cg``: every solve factorizes its system anew and solves it
-directly instead of CG preconditioned with the last factor), alternating, and prints the medians and the
+directly instead of CG preconditioned with the last factor; ``renew``: ``InjectivityBarrier.RENEW_CLEAR``
+switched, off by default: the barrier also searches its candidates afresh when an aged reference alone keeps
+its clearance bound from answering steps of the size just made), alternating, and prints the medians and the
 paired ratio.
 
 ``--against PATH`` then runs ``--repeat`` pairs of optimize runs in this process, this checkout's and the one
@@ -147,12 +149,19 @@ def _no_cg() -> Callable[[], None]:
     return lambda: setattr(lsq.ReusedFactorSolver, "solve_operator", kept)
 
 
+def _no_renew() -> Callable[[], None]:
+    kept = barrier.InjectivityBarrier.RENEW_CLEAR
+    barrier.InjectivityBarrier.RENEW_CLEAR = not kept
+    return lambda: setattr(barrier.InjectivityBarrier, "RENEW_CLEAR", kept)
+
+
 # parts of the loop that ``--without`` can switch off: each returns the function that switches it on again
 ABLATIONS: dict[str, Callable[[], Callable[[], None]]] = {
     "band": _no_band,  # small systems factorized by CHOLMOD instead of banded Cholesky (lsq.SMALL_BAND_MAX)
     "quick": _no_quick,  # the 'fast' schedule's late decay x0.5 throughout (optimize.QUICK_DECAY)
     "once": _no_once,  # the crossing guard renews its candidates for count and clearance apart (twice a layout)
     "cg": _no_cg,  # every solve factorizes its system and solves it directly (no CG from the last factor)
+    "renew": _no_renew,  # the barrier's fresh searches for its clearance bound switched (RENEW_CLEAR; off by default)
 }
 
 

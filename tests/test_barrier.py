@@ -44,9 +44,12 @@ def _brute(Y0, Y, S, owner, vline, T, delta):
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed):
+@pytest.mark.parametrize("renew", [False, True])
+def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed, renew, monkeypatch):
     """Random moves small and large (beyond the candidates' margin, some vertices alone, most together,
-    the whole layout turned): the active residuals are those of the all-pairs search, value for value."""
+    the whole layout turned): the active residuals are those of the all-pairs search, value for value (with
+    and without the fresh searches for the clearance bound, ``RENEW_CLEAR``)."""
+    monkeypatch.setattr(InjectivityBarrier, "RENEW_CLEAR", renew)
     rng = np.random.default_rng(seed)
     Y0, S, owner, vline, T = _layout(rng)
     delta = 0.15
@@ -66,6 +69,9 @@ def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed):
             Y = Y + rng.normal(scale=0.15, size=Y.shape)
         r = bar.triplets(Y)[0]
         want = _brute(Y0, Y, S, owner, vline, T, delta)
+        if len(r) == 0:  # perhaps answered by the clearance bound, the candidates not renewed for Y
+            assert want == {}
+            continue
         vv, ss = bar._v, bar._s
         a, b = S[ss, 0], S[ss, 1]
         d = point_segment_distance(Y[vv], Y[a], Y[b])[0]

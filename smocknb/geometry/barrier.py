@@ -197,6 +197,11 @@ class InjectivityBarrier:
 
     REFRESH = 0.05  # largest fraction of moved vertices whose pairs are renewed alone (more: a full search)
     MARGIN = 4.0  # the candidates' margin beyond the reach, in reaches (2: 10 % slower at 241 and 3,000 lines)
+    # also search afresh when only the reference's age keeps the clearance bound from answering steps of
+    # RENEW_STEPS times the size just made (python bench/optimize_case.py --without renew: TWISTED_SQUARE 0.91,
+    # LEAF 0.96, but ARROW 1.02-1.06 and ARROW at 3,000 lines 1.06 of the default's CPU: off)
+    RENEW_CLEAR = False
+    RENEW_STEPS = 1.0
 
     def __init__(self, Y0: np.ndarray, S: np.ndarray, owner: np.ndarray, vertex_line: np.ndarray,
                  triangles: np.ndarray, delta: float, weight: float = 1.0) -> None:
@@ -360,14 +365,29 @@ class InjectivityBarrier:
         that, so a pair's distance falls by less than ``c − δ``) and is answered without renewing the
         candidates or measuring them (late in an optimization most steps are that small). The answer is the
         same either way: the active pairs are every pair within reach (the candidates are complete)."""
+        step = np.inf  # how far ``Y`` lies from the layout kept with its clearance
         if self._clear is not None:
             Yc, half = self._clear
-            if Yc.shape == Y.shape and float(row_norms(Y - Yc).max(initial=0.0)) < half:
-                return self._none
+            if Yc.shape == Y.shape:
+                step = float(row_norms(Y - Yc).max(initial=0.0))
+                if step < half:
+                    return self._none
         v, s = self._candidates(Y)
         a, b = self.S[s, 0], self.S[s, 1]
         d, t, u = point_segment_distance(Y[v], Y[a], Y[b])
-        clear = min(self._far, float(d.min(initial=np.inf)))
+        dmin = float(d.min(initial=np.inf))
+        if self.RENEW_CLEAR and dmin > self.delta and self._far < dmin \
+                and 2.0 * self.RENEW_STEPS * step < min(dmin, self.delta + self._margin) - self.delta:
+            # the candidates' own distances leave room, the others' bound (an aged reference) does not, and a
+            # clearance at a fresh reference would have answered this step: a full search makes ``Y`` the
+            # reference, so that the next steps of this size are answered by the clearance
+            self._search(Y)
+            self._far = self.delta + self._margin
+            v, s = self._v, self._s
+            a, b = self.S[s, 0], self.S[s, 1]
+            d, t, u = point_segment_distance(Y[v], Y[a], Y[b])
+            dmin = float(d.min(initial=np.inf))
+        clear = min(self._far, dmin)
         if clear > self.delta:
             # a rounding slack on the safe side
             half = 0.5 * (clear - self.delta) * (1 - 1e-9) - 1e-12 * float(np.abs(Y).max(initial=0.0)) \
