@@ -198,8 +198,9 @@ class InjectivityBarrier:
     REFRESH = 0.05  # largest fraction of moved vertices whose pairs are renewed alone (more: a full search)
     MARGIN = 4.0  # the candidates' margin beyond the reach, in reaches (2: 10 % slower at 241 and 3,000 lines)
     # also search afresh when only the reference's age keeps the clearance bound from answering steps of
-    # RENEW_STEPS times the size just made (python bench/optimize_case.py --without renew: TWISTED_SQUARE 0.91,
-    # LEAF 0.96, but ARROW 1.02-1.06 and ARROW at 3,000 lines 1.06 of the default's CPU: off)
+    # RENEW_STEPS times the size just made (on against off, python bench/optimize_case.py --without renew on the
+    # reference cases, paired CPU ratios beside other jobs: TWISTED_SQUARE 0.91,
+    # LEAF 0.96, but ARROW 1.02-1.06 and ARROW at 3,000 lines on builtin:saddle 1.06: off)
     RENEW_CLEAR = False
     RENEW_STEPS = 1.0
 
