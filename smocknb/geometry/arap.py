@@ -75,12 +75,19 @@ def cotangent_weights(P: np.ndarray, T: np.ndarray) -> np.ndarray:
     return _cotangents(_half_edges(P, np.asarray(T, dtype=np.int64)))
 
 
-def _half_edges(P: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """(t, 3, d) half-edge vectors ``p_k − p_(k+1)`` of every triangle (one gather of the corners)."""
-    C = P[T]
-    E = np.empty_like(C)
-    np.subtract(C[:, :2], C[:, 1:], out=E[:, :2])
-    np.subtract(C[:, 2], C[:, 0], out=E[:, 2])
+def _half_edges(P: np.ndarray, T: np.ndarray, width: int | None = None) -> np.ndarray:
+    """(t, 3, d) half-edge vectors ``p_k − p_(k+1)`` of every triangle; with ``width`` > d, (t, 3, width) with
+    zeros beyond the d coordinates of ``P`` (a flat mesh's z).
+
+    One coordinate at a time: a gather of scalars from a contiguous column and one subtraction over all the
+    half-edges, instead of a gather of the corners' rows and subtractions whose innermost axis holds the d
+    coordinates (numpy's loops then run d elements at a time: several times slower at 25K triangles)."""
+    t, d = len(T), P.shape[1]
+    Tn = T[:, [1, 2, 0]]  # the second vertex of every half-edge
+    E = np.empty((t, 3, d)) if width is None or width <= d else np.zeros((t, 3, width))
+    for k in range(d):
+        c = np.ascontiguousarray(P[:, k])
+        np.subtract(c[T], c[Tn], out=E[:, :, k])
     return E
 
 
@@ -318,7 +325,8 @@ class ARAP:
                 self.order_key = np.empty(m, dtype=np.int64)
                 self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
-        self.E0 = _half_edges(self.P, self.T)
+        # (a flat mesh: the z differences are zero, only x and y are subtracted)
+        self.E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
         self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
         self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
@@ -334,7 +342,7 @@ class ARAP:
         t = len(self.T)
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
-        self._WE0 = np.ascontiguousarray((self.W[:, :, None] * self.E0)[:, :, : 2 if self.flat else 3])
+        self._WE0 = self.W[:, :, None] * self.E0[:, :, : 2 if self.flat else 3]
         self._rest_sq = 0.0  # Σ_f Σ_k w_k |e0_k|², set below with the per-triangle sizes
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
         # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
