@@ -1,6 +1,7 @@
 """Preview (ARAP) time at several fabric resolutions: setup, per iteration, total (README table).
 
     python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare] [--phases]
+    python bench/preview.py --cases [--runs 5] [--against DIR --pairs 5]
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box diagonal)
@@ -26,14 +27,25 @@ The first table and the phases number the fabric as the stage numbers it for its
 ``--stage-defaults`` runs the second table with the stage's own iterations and tolerance (at most 12, stopping
 when the energy changes by less than 1e-4: what a design run does) instead of ``--iterations`` with no
 tolerance.
+``--cases`` runs only the preview stage of the side-by-side cases of ``bench/reference_cases.py`` (the stages
+before it once, the stage ``--runs`` times: its median CPU seconds and its quality measures); with ``--against
+DIR`` this checkout's package and another's (e.g. an older commit unpacked by ``git archive``) in ``--pairs``
+alternating child processes (the machine's speed drifts within minutes), with the medians of both, the median
+of the per-pair ratios this / other, and whether the quality measures are the same to the last bit.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
 import time
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -52,7 +64,87 @@ ap.add_argument("--compare", action="store_true",
 ap.add_argument("--phases", action="store_true", help="CPU time of one iteration's parts")
 ap.add_argument("--stage-defaults", action="store_true",
                 help="the stage table with the stage's own iterations and tolerance (what a design run does)")
+ap.add_argument("--cases", action="store_true",
+                help="only the preview stage on the side-by-side cases (bench/reference_cases.py), CPU medians")
+ap.add_argument("--runs", type=int, default=5, help="with --cases: runs of the stage per case")
+ap.add_argument("--against", metavar="DIR",
+                help="with --cases: another checkout's package, timed in alternating child processes")
+ap.add_argument("--pairs", type=int, default=5, help="with --against: child processes of each version")
+ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)  # a child of --against
 args = ap.parse_args()
+if args.against and not args.cases:
+    ap.error("--against compares the side-by-side cases: give --cases too")
+
+
+def case_medians(runs: int) -> dict[str, dict[str, float]]:
+    """Per side-by-side case: the preview stage's median CPU seconds over ``runs`` (the stages before it run
+    once), and its last result's quality measures."""
+    from reference_cases import CASES, REF
+
+    from smocknb.mesh import load_mesh
+
+    out = {}
+    for mesh_name, pattern, lines, *_ in CASES:
+        path = REF / f"{mesh_name}.obj"
+        if not path.is_file():
+            continue
+        p = smocknb.Pipeline(mesh=load_mesh(str(path)), pattern=pattern, field__lines=lines)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p.run(until="optimize")
+            inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
+            cpu = []
+            for _ in range(runs):
+                c0 = time.process_time()
+                res = preview_smocking(inputs, p.params("preview"))
+                cpu.append(time.process_time() - c0)
+        m = res.metrics
+        out[f"{mesh_name}, {pattern}"] = {"cpu": statistics.median(cpu), "vertices": m["vertices"],
+                                          **{k: m[k] for k in ("distance_mean", "distance_max", "pleat_height_mean",
+                                                               "pleat_height_max", "arap_energy", "iterations")}}
+    return out
+
+
+def cases_table() -> None:
+    """The side-by-side cases' preview: this checkout alone, or against another in alternating processes."""
+    if args.json:
+        print(json.dumps(case_medians(args.runs)))
+        return
+    if not args.against:
+        res = {"this": [case_medians(args.runs)], "other": []}
+    else:
+        here = Path(__file__).resolve().parent.parent
+        other = Path(args.against).resolve()
+        if not (other / "smocknb" / "__init__.py").is_file():
+            ap.error(f"--against {other}: no smocknb package there (give a checkout's root folder)")
+        res = {"this": [], "other": []}
+        for _ in range(args.pairs):
+            for key, root in (("this", here), ("other", other)):
+                env = dict(os.environ, PYTHONPATH=str(root), OPENBLAS_NUM_THREADS="1")
+                r = subprocess.run([sys.executable, __file__, "--cases", "--json", "--runs", str(args.runs)],
+                                   env=env, cwd=root, capture_output=True, text=True, check=False)
+                if r.returncode != 0:
+                    sys.exit(f"the {key} checkout's run failed: {r.stderr.strip().splitlines()[-1:]}")
+                res[key].append(json.loads(next(x for x in r.stdout.splitlines() if x.startswith("{"))))
+        print(f"this checkout against {other}: {args.pairs} pairs of processes in turn, {args.runs} runs of the "
+              "stage each; CPU seconds, medians\n")
+    cols = ["case", "vertices", "iterations", "preview CPU (s)"]
+    if res["other"]:
+        cols += ["other's", "ratio"]
+    table(cols + ["distance mean", "distance max", "pleat height mean", "pleat height max", "ARAP energy"]
+          + (["the same as other's"] if res["other"] else []), first=True)
+    for case, last in res["this"][-1].items():
+        a = [r[case]["cpu"] for r in res["this"]]
+        row = f"| {case} | {last['vertices']} | {last['iterations']} | {statistics.median(a):.4f} | "
+        quality = ("distance_mean", "distance_max", "pleat_height_mean", "pleat_height_max", "arap_energy")
+        if res["other"]:
+            b = [r[case]["cpu"] for r in res["other"]]
+            ratio = statistics.median(x / y for x, y in zip(a, b, strict=True))
+            row += f"{statistics.median(b):.4f} | {ratio:.2f} | "
+        row += " | ".join(f"{last[k]:.4e}" for k in quality)
+        if res["other"]:
+            row += " | " + ("yes" if all(last[k] == res["other"][-1][case][k] for k in quality) else "no")
+        print(row + " |", flush=True)
 phases: list[str] = []
 
 
@@ -109,6 +201,9 @@ def iteration_phases(arap: ARAP, V: np.ndarray) -> str:
     return (f"| {len(V)} | " + " | ".join(f"{t:.1f}" for t in parts) + f" | {its[0]} ({rtol:.0e}) | {its[1]} | "
             f"{whole:.1f} | {other:.1f} |")
 
+if args.cases:  # only the side-by-side cases
+    cases_table()
+    raise SystemExit(0)
 methods = ("superlu", "cholespy", "cholmod", "nd") if args.compare else ("auto",)
 factor_parts: list[str] = []
 
