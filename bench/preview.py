@@ -28,10 +28,11 @@ The first table and the phases number the fabric as the stage numbers it for its
 when the energy changes by less than 1e-4: what a design run does) instead of ``--iterations`` with no
 tolerance.
 ``--cases`` runs only the preview stage of the side-by-side cases of ``bench/reference_cases.py`` (the stages
-before it once, the stage ``--runs`` times: its median CPU seconds and its quality measures); with ``--against
-DIR`` this checkout's package and another's (e.g. an older commit unpacked by ``git archive``) in ``--pairs``
-alternating child processes (the machine's speed drifts within minutes), with the medians of both, the median
-of the per-pair ratios this / other, and whether the quality measures are the same to the last bit.
+before it once, the stage ``--runs`` times: its median CPU seconds, the median of the minor page faults of a
+run — memory the process touches for the first time — and its quality measures); with ``--against DIR`` this
+checkout's package and another's (e.g. an older commit unpacked by ``git archive``) in ``--pairs`` alternating
+child processes (the machine's speed drifts within minutes), with the medians of both, the median of the
+per-pair ratios this / other, and whether the quality measures are the same to the last bit.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -93,13 +95,16 @@ def case_medians(runs: int) -> dict[str, dict[str, float]]:
             warnings.simplefilter("ignore")
             p.run(until="optimize")
             inputs = {k: getattr(p, k) for k in ("closing", "cut", "optimize", "open", "field")}
-            cpu = []
+            cpu, faults = [], []
             for _ in range(runs):
+                f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
                 c0 = time.process_time()
                 res = preview_smocking(inputs, p.params("preview"))
                 cpu.append(time.process_time() - c0)
+                faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         m = res.metrics
         out[f"{mesh_name}, {pattern}"] = {"cpu": statistics.median(cpu), "vertices": m["vertices"],
+                                          "faults": statistics.median(faults),
                                           **{k: m[k] for k in ("distance_mean", "distance_max", "pleat_height_mean",
                                                                "pleat_height_max", "arap_energy", "iterations")}}
     return out
@@ -131,6 +136,7 @@ def cases_table() -> None:
     cols = ["case", "vertices", "iterations", "preview CPU (s)"]
     if res["other"]:
         cols += ["other's", "ratio"]
+    cols += ["page faults"]
     table(cols + ["distance mean", "distance max", "pleat height mean", "pleat height max", "ARAP energy"]
           + (["the same as other's"] if res["other"] else []), first=True)
     for case, last in res["this"][-1].items():
@@ -141,6 +147,7 @@ def cases_table() -> None:
             b = [r[case]["cpu"] for r in res["other"]]
             ratio = statistics.median(x / y for x, y in zip(a, b, strict=True))
             row += f"{statistics.median(b):.4f} | {ratio:.2f} | "
+        row += f"{statistics.median(r[case]['faults'] for r in res['this']):.0f} | "
         row += " | ".join(f"{last[k]:.4e}" for k in quality)
         if res["other"]:
             row += " | " + ("yes" if all(last[k] == res["other"][-1][case][k] for k in quality) else "no")
