@@ -1,7 +1,7 @@
 """Preview (ARAP) time at several fabric resolutions: setup, per iteration, total (README table).
 
     python bench/preview.py [--sizes 25000,50000,100000,200000] [--compare] [--phases]
-    python bench/preview.py --cases [--runs 5] [--against DIR --pairs 5]
+    python bench/preview.py --cases [--runs 5] [--against DIR | --keep-freed] [--pairs 5]
 
 The second table runs the ``preview`` stage itself (subdivisions, hints, metrics) on the same fabrics and
 prints its quality measures: distance to the target and pleat height (relative to the bounding-box diagonal)
@@ -32,7 +32,9 @@ before it once, the stage ``--runs`` times: its median CPU seconds, the median o
 run — memory the process touches for the first time — and its quality measures); with ``--against DIR`` this
 checkout's package and another's (e.g. an older commit unpacked by ``git archive``) in ``--pairs`` alternating
 child processes (the machine's speed drifts within minutes), with the medians of both, the median of the
-per-pair ratios this / other, and whether the quality measures are the same to the last bit.
+per-pair ratios this / other, and whether the quality measures are the same to the last bit. ``--keep-freed``
+compares, the same way, this checkout in child processes whose allocator (glibc) takes large arrays from the
+heap and never hands freed memory back to the system with this checkout as it is: what the page faults cost.
 """
 
 from __future__ import annotations
@@ -72,10 +74,22 @@ ap.add_argument("--runs", type=int, default=5, help="with --cases: runs of the s
 ap.add_argument("--against", metavar="DIR",
                 help="with --cases: another checkout's package, timed in alternating child processes")
 ap.add_argument("--pairs", type=int, default=5, help="with --against: child processes of each version")
+ap.add_argument("--keep-freed", action="store_true",
+                help="with --cases: this checkout with glibc's allocator told to keep freed memory (no page "
+                "faults on reuse) against it as it is, in alternating child processes")
 ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)  # a child of --against
+ap.add_argument("--no-trim", action="store_true", help=argparse.SUPPRESS)  # a child of --keep-freed
 args = ap.parse_args()
-if args.against and not args.cases:
-    ap.error("--against compares the side-by-side cases: give --cases too")
+if (args.against or args.keep_freed) and not args.cases:
+    ap.error("--against and --keep-freed compare the side-by-side cases: give --cases too")
+if args.against and args.keep_freed:
+    ap.error("--against and --keep-freed are two different comparisons: give one")
+if args.no_trim:  # large arrays from the heap, and freed memory never handed back to the system (Linux, glibc)
+    import ctypes
+
+    _libc = ctypes.CDLL("libc.so.6")
+    _libc.mallopt(-3, 1 << 30)  # M_MMAP_THRESHOLD
+    _libc.mallopt(-1, 1 << 31 - 1)  # M_TRIM_THRESHOLD
 
 
 def case_medians(runs: int) -> dict[str, dict[str, float]]:
@@ -115,28 +129,31 @@ def cases_table() -> None:
     if args.json:
         print(json.dumps(case_medians(args.runs)))
         return
-    if not args.against:
+    if not args.against and not args.keep_freed:
         res = {"this": [case_medians(args.runs)], "other": []}
     else:
         here = Path(__file__).resolve().parent.parent
-        other = Path(args.against).resolve()
+        other = Path(args.against).resolve() if args.against else here
         if not (other / "smocknb" / "__init__.py").is_file():
             ap.error(f"--against {other}: no smocknb package there (give a checkout's root folder)")
         res = {"this": [], "other": []}
+        # --keep-freed: "this" is the child told to keep freed memory, "other" the same code as it is
+        flag = ["--no-trim"] if args.keep_freed else []
         for _ in range(args.pairs):
-            for key, root in (("this", here), ("other", other)):
+            for key, root, extra in (("this", here, flag), ("other", other, [])):
                 env = dict(os.environ, PYTHONPATH=str(root), OPENBLAS_NUM_THREADS="1")
-                r = subprocess.run([sys.executable, __file__, "--cases", "--json", "--runs", str(args.runs)],
+                r = subprocess.run([sys.executable, __file__, "--cases", "--json", "--runs", str(args.runs), *extra],
                                    env=env, cwd=root, capture_output=True, text=True, check=False)
                 if r.returncode != 0:
                     sys.exit(f"the {key} checkout's run failed: {r.stderr.strip().splitlines()[-1:]}")
                 res[key].append(json.loads(next(x for x in r.stdout.splitlines() if x.startswith("{"))))
-        print(f"this checkout against {other}: {args.pairs} pairs of processes in turn, {args.runs} runs of the "
-              "stage each; CPU seconds, medians\n")
+        print((f"this checkout against {other}" if args.against else "this checkout keeping freed memory "
+               "against it as it is (other's)") + f": {args.pairs} pairs of processes in turn, {args.runs} runs "
+              "of the stage each; CPU seconds, medians\n")
     cols = ["case", "vertices", "iterations", "preview CPU (s)"]
     if res["other"]:
         cols += ["other's", "ratio"]
-    cols += ["page faults"]
+    cols += ["page faults"] + (["other's"] if res["other"] else [])
     table(cols + ["distance mean", "distance max", "pleat height mean", "pleat height max", "ARAP energy"]
           + (["the same as other's"] if res["other"] else []), first=True)
     for case, last in res["this"][-1].items():
@@ -147,7 +164,8 @@ def cases_table() -> None:
             b = [r[case]["cpu"] for r in res["other"]]
             ratio = statistics.median(x / y for x, y in zip(a, b, strict=True))
             row += f"{statistics.median(b):.4f} | {ratio:.2f} | "
-        row += f"{statistics.median(r[case]['faults'] for r in res['this']):.0f} | "
+        for side in ("this", "other") if res["other"] else ("this",):
+            row += f"{statistics.median(r[case]['faults'] for r in res[side]):.0f} | "
         row += " | ".join(f"{last[k]:.4e}" for k in quality)
         if res["other"]:
             row += " | " + ("yes" if all(last[k] == res["other"][-1][case][k] for k in quality) else "no")
