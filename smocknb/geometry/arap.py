@@ -530,7 +530,12 @@ class ARAP:
         n = self.normals[:, bad]  # (3, q)
         if good.any():  # the orientation of the fabric on the target: R e_z = Q0 × Q1 against the normals
             # (over all triangles, without gathering the good ones: Q0 and Q1 are still zero at ``bad``)
-            if float(np.einsum("it,it->", np.cross(Q0, Q1, axis=0), self.normals)) < 0:
+            # (the components of Q0 × Q1 written out: np.cross along the first axis moves it last and back)
+            z = self.normals
+            o = float(np.einsum("t,t->", Q0[1] * Q1[2] - Q0[2] * Q1[1], z[0]))
+            o += float(np.einsum("t,t->", Q0[2] * Q1[0] - Q0[0] * Q1[2], z[1]))
+            o += float(np.einsum("t,t->", Q0[0] * Q1[1] - Q0[1] * Q1[0], z[2]))
+            if o < 0:
                 n = -n
         theta = 0.5 * np.arctan2(2 * a01, a00 - a11)  # dominant right singular vector b of M
         bx, by = np.cos(theta), np.sin(theta)
