@@ -608,3 +608,47 @@ def test_the_loops_numbering_makes_slices_and_keeps_the_solution():
     Vl, rl = loop.solve(X0[order], iterations=6, tol=0)
     np.testing.assert_allclose(Vl[at], Vo, atol=1e-10)
     np.testing.assert_allclose(rl.energies, ro.energies, rtol=1e-9)
+
+
+def test_the_loops_numbering_keeps_seams_normals_and_collapsed_triangles():
+    """The loop's numbering with what the stage also renumbers: seam pairs merged (``at[merge]``), a target
+    normal per triangle (``normals[tri]``) and triangles collapsed to a point or a segment at the start (whose
+    rotations the normals decide): the same positions and energies as ARAP on the fabric's own numbering, to
+    round-off. No first-iteration hints here: their system is solved by conjugate gradients (to 1e-10), whose
+    iterates depend on the numbering at that tolerance (the test above covers the hints)."""
+    from smocknb.stages.preview import _loop_order
+
+    k = 8
+    P0, T0 = _sheet(k)
+    T, P, _lab, _cells = subdivide(T0, P0, levels=1, cells=True)
+    n, n_under = len(P), 10
+    centres = np.array([], dtype=np.int64)
+    order, tri, at, Tl = _loop_order(T, n, n_under, centres, None)
+    # seams: the left and right edges of the sheet sewn together (a tube), pairs of vertices at the same height
+    left = np.flatnonzero(np.isclose(P[:, 0], 0.0))
+    right = np.flatnonzero(np.isclose(P[:, 0], 1.0))
+    left, right = left[np.argsort(P[left, 1])], right[np.argsort(P[right, 1])]
+    merge = np.stack([left, right], 1)
+    # the target: the sheet rolled into a tube, with a small wave, and two triangles collapsed
+    ang = 2 * np.pi * P[:, 0]
+    X0 = np.column_stack([np.cos(ang) / (2 * np.pi), np.sin(ang) / (2 * np.pi), P[:, 1] * 1.1])
+    X0[:, 2] += 0.02 * np.sin(5 * P[:, 1])
+    a, b = T[len(T) // 3], T[2 * len(T) // 3]
+    X0[a] = X0[a].mean(axis=0)  # collapsed to a point
+    X0[b[1]] = 0.5 * (X0[b[0]] + X0[b[2]])  # collapsed to a segment
+    E = X0[T]
+    nrm = np.cross(E[:, 1] - E[:, 0], E[:, 2] - E[:, 0])
+    ln = np.linalg.norm(nrm, axis=1)
+    radial = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])[T].mean(axis=1)
+    nrm[ln < 1e-12] = radial[ln < 1e-12]  # the collapsed triangles: the tube's outward normal
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    fixed = np.arange(n_under)
+    own = ARAP(P, T, fixed=fixed, merge=merge, first_fixed=centres, normals=nrm)
+    loop = ARAP(P[order], Tl, fixed=at[fixed], merge=at[merge], first_fixed=at[centres], normals=nrm[tri])
+    assert own.m == loop.m == n - len(merge)
+    Vo, ro = own.solve(X0, iterations=6, tol=0)
+    Vl, rl = loop.solve(X0[order], iterations=6, tol=0)
+    np.testing.assert_allclose(Vl[at], Vo, atol=1e-13)
+    np.testing.assert_allclose(rl.energies, ro.energies, rtol=1e-10)
+    # and the seams stay sewn: both vertices of every pair at one place
+    np.testing.assert_allclose(Vl[at[merge[:, 0]]], Vl[at[merge[:, 1]]], atol=1e-14)
