@@ -8,6 +8,7 @@ curl-free projection (Eq. 12) is a Poisson solve, factorized once and reused in 
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 from typing import Any
 
@@ -242,7 +243,8 @@ class Poisson:
         L = (self.GtW @ fr.G).tocsc()
         n = L.shape[0]
         self.keep = np.arange(1, n)
-        self.lu = field_factor(L[1:, 1:])  # (a slice: the matrix of indexing with keep, several times cheaper)
+        K = L[1:, 1:]  # (a slice: the matrix of indexing with keep, several times cheaper)
+        self.lu = _cholesky_once(K) or field_factor(K)
         self.n = n
         self.m = m
 
@@ -275,29 +277,232 @@ def field_factor(A: sp.spmatrix, ordering: str = "MMD_AT_PLUS_A") -> Any:
         return spla.splu(A, permc_spec=ordering, options={"SymmetricMode": True}, **SUPERLU_PANELS)
 
 
+# CHOLMOD's ordering codes (cholmod_common.method[k].ordering) and value types
+_CHOLMOD_AMD = 2
+_CHOLMOD_REAL, _CHOLMOD_COMPLEX = 1, 2
+
+
+def _cholmod() -> Any:
+    """CHOLMOD's library (:func:`.ordering._cholmod_library`) with the two functions this module adds
+    (``cholmod_analyze``, ``cholmod_copy_factor``) declared, or None when it cannot be called."""
+    from .ordering import _cholmod_library
+
+    lib = _cholmod_library()
+    if lib is None:
+        return None
+    try:
+        lib.cholmod_analyze.restype = ctypes.c_void_p
+        lib.cholmod_analyze.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        lib.cholmod_copy_factor.restype = ctypes.c_void_p
+        lib.cholmod_copy_factor.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    except AttributeError:  # pragma: no cover - a CHOLMOD without them
+        return None
+    return lib
+
+
+class PatternCholesky:
+    """CHOLMOD's simplicial Cholesky (``LLᴴ``) of Hermitian (or real symmetric) positive definite matrices of
+    one sparsity pattern: the fill-reducing order (CHOLMOD's AMD) and the symbolic analysis are made once,
+    every :meth:`factor` is a numeric factorization of new values alone.
+
+    On the field's systems (the smoothing system of Alg. 2 on the faces' dual graph, complex Hermitian; the
+    Poisson system on the vertices, real) a numeric factorization costs about a third of SuperLU's of the
+    same matrix in its already computed order, and a solve about two thirds (``python bench/field_factor.py
+    --cholesky``): SuperLU factors ``LU`` with a general code, CHOLMOD ``LLᴴ``, half the entries and no
+    pivot search.
+
+    Parameters
+    ----------
+    U : (n, n) sparse — the upper triangle (diagonal included) of the pattern: CSC, canonical (sorted rows,
+        no duplicates); its values are not read
+    complex_values : bool — complex Hermitian values (else real symmetric)
+
+    Raises ImportError when CHOLMOD cannot be called, RuntimeError when its analysis fails.
+    """
+
+    def __init__(self, U: sp.csc_matrix, complex_values: bool) -> None:
+        from .ordering import _COMMON_BYTES, _Common
+
+        lib = _cholmod()
+        if lib is None:
+            raise ImportError("CHOLMOD (the cholespy wheel's library) is not available")
+        self._lib = lib
+        self.n = U.shape[0]
+        self.nnz = U.nnz
+        self.dtype = np.complex128 if complex_values else np.float64
+        self.xtype = _CHOLMOD_COMPLEX if complex_values else _CHOLMOD_REAL
+        self.indptr = np.ascontiguousarray(U.indptr, dtype=np.int32)
+        self.indices = np.ascontiguousarray(U.indices, dtype=np.int32)
+        self._symbolic = None
+        self._buf = ctypes.create_string_buffer(_COMMON_BYTES)
+        lib.cholmod_start(self._buf)
+        common = _Common.from_buffer(self._buf)
+        common.print = 0
+        common.nmethods = 1
+        common.method[0].ordering = _CHOLMOD_AMD
+        common.supernodal = 0  # simplicial: the field's factors are thin (about a dozen entries per column)
+        common.final_ll = 1  # LLᴴ: a matrix that is not positive definite stops at its minor
+        values = np.zeros(self.nnz, dtype=self.dtype)
+        A, keep = self._header(values)
+        self._symbolic = lib.cholmod_analyze(ctypes.byref(A), self._buf)
+        del keep
+        if not self._symbolic:
+            raise RuntimeError("CHOLMOD's symbolic analysis failed")
+
+    def _header(self, values: np.ndarray) -> tuple[Any, np.ndarray]:
+        from .ordering import _Sparse
+
+        x = np.ascontiguousarray(values, dtype=self.dtype)
+        if x.shape != (self.nnz,):
+            raise ValueError(f"values must have shape ({self.nnz},); got {x.shape}")
+        return _Sparse(self.n, self.n, self.nnz, self.indptr.ctypes.data, self.indices.ctypes.data, None,
+                       x.ctypes.data, None, 1, 0, self.xtype, 0, 1, 1), x
+
+    def factor(self, values: np.ndarray) -> _CholeskySolve | None:
+        """The factor of the matrix with these values (``(nnz,)``, in the pattern's order), or None when it
+        is not positive definite (or CHOLMOD fails: the caller factorizes another way)."""
+        from .ordering import _FactorHead
+
+        lib = self._lib
+        L = lib.cholmod_copy_factor(self._symbolic, self._buf)
+        if not L:
+            return None
+        out = _CholeskySolve(self, L)  # frees L when dropped
+        A, keep = self._header(values)
+        ok = lib.cholmod_factorize(ctypes.byref(A), L, self._buf)
+        del keep
+        if not ok or _FactorHead.from_address(L).minor < self.n:
+            return None
+        return out
+
+    def __del__(self) -> None:
+        lib = getattr(self, "_lib", None)
+        if lib is None or not hasattr(self, "_buf"):
+            return
+        if self._symbolic:
+            ptr = ctypes.c_void_p(self._symbolic)
+            lib.cholmod_free_factor(ctypes.byref(ptr), self._buf)
+            self._symbolic = None
+        lib.cholmod_finish(self._buf)
+
+
+class _CholeskySolve:
+    """``solve(B)`` for (n,) or (n, c) ``B`` with one numeric factor of a :class:`PatternCholesky` (which it
+    keeps alive: the factor lives in its CHOLMOD workspace)."""
+
+    def __init__(self, owner: PatternCholesky, L: int) -> None:
+        self.owner, self.L = owner, L
+
+    def solve(self, B: np.ndarray) -> np.ndarray:
+        from .ordering import _Dense
+
+        o = self.owner
+        B = np.asarray(B)
+        dtype = np.result_type(B.dtype, o.dtype)
+        if dtype != o.dtype and o.dtype == np.float64:  # complex right-hand sides of a real factor
+            return self.solve(B.real) + 1j * self.solve(B.imag)
+        cols = np.ascontiguousarray(B.reshape(o.n, -1).T, dtype=o.dtype)  # (c, n): column-major (n, c)
+        c = cols.shape[0]
+        D = _Dense(o.n, c, o.n * c, o.n, cols.ctypes.data, None, o.xtype, 0)
+        X = o._lib.cholmod_solve(0, self.L, ctypes.byref(D), o._buf)
+        if not X:
+            raise RuntimeError("CHOLMOD's solve failed")
+        try:
+            flat = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
+                                         shape=(c * o.n * (2 if o.xtype == _CHOLMOD_COMPLEX else 1),))
+            out = (flat.view(np.complex128) if o.xtype == _CHOLMOD_COMPLEX else flat).reshape(c, o.n).T.copy()
+        finally:
+            o._lib.cholmod_free_dense(ctypes.byref(X), o._buf)
+        return out.reshape(B.shape)
+
+    def __del__(self) -> None:
+        o = getattr(self, "owner", None)
+        if o is not None and self.L and o._buf is not None:
+            ptr = ctypes.c_void_p(self.L)
+            o._lib.cholmod_free_factor(ctypes.byref(ptr), o._buf)
+            self.L = 0
+
+
+def upper_pattern(A: sp.spmatrix) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+    """(U, take, diag): the upper triangle of ``A``'s pattern with every diagonal slot present (CSC,
+    canonical, values unused), the position in ``U.data`` of each stored entry of ``csc(A)`` in its upper
+    triangle (``-1`` below the diagonal) and the (n,) positions of the diagonal slots in ``U.data``.
+
+    ``U``'s values for ``A`` are then ``vals[take >= 0]`` summed into ``take[take >= 0]`` (an entry per slot
+    in a canonical ``A``: an assignment)."""
+    C = sp.csc_matrix(A)
+    C.sum_duplicates()
+    n = C.shape[0]
+    cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(C.indptr))
+    rows = C.indices.astype(np.int64)
+    up = rows <= cols
+    diag = np.arange(n, dtype=np.int64)
+    key = np.concatenate([cols[up] * n + rows[up], diag * n + diag])
+    uniq, inv = np.unique(key, return_inverse=True)  # column-major order: CSC, rows sorted in each column
+    ucol, urow = uniq // n, uniq % n
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ucol, minlength=n), out=indptr[1:])
+    U = sp.csc_matrix((np.zeros(len(uniq)), urow, indptr), shape=(n, n))
+    take = np.full(len(rows), -1, dtype=np.int64)
+    take[up] = inv[: int(up.sum())]
+    return U, take, inv[int(up.sum()):]
+
+
+# Factor the field's systems by CHOLMOD (:class:`PatternCholesky`) when its library can be called; False:
+# SuperLU alone (the previous path, to round-off the same factors: python bench/field_factor.py --cholesky)
+FIELD_CHOLESKY = True
+
+
 class ShiftedFactors:
     """Factors of ``a S + b M`` (``S`` Hermitian positive semi-definite, ``M`` diagonal positive) for any
     weights ``a, b > 0``, all of one sparsity pattern.
 
-    The fill-reducing ordering (minimum degree on ``S + Sᴴ``, what :func:`.lsq.spd_factor` picks) depends on
-    the pattern alone, so it is computed once: both terms are permuted once, and every factorization is a
-    numeric one in natural order of the weighted sum's data (no ordering, no sparse addition, no pivoting).
-    The factors equal those of :func:`.lsq.spd_factor` on ``a S + b M`` to round-off (same ordering, same
-    fill). Alg. 2 needs one per iteration (its ``λ_s`` decays), on the faces' dual graph.
+    With :data:`FIELD_CHOLESKY` (and CHOLMOD callable) the pattern's upper triangle is analysed once by
+    :class:`PatternCholesky` and every factorization is CHOLMOD's numeric ``LLᴴ`` of the weighted sum's values.
+    Otherwise (or for weights whose matrix CHOLMOD does not find positive definite) SuperLU factors it: the
+    fill-reducing ordering (minimum degree on ``S + Sᴴ``, what :func:`.lsq.spd_factor` picks) depends on the
+    pattern alone, so it is computed once: both terms are permuted once, and every factorization is a numeric
+    one in natural order of the weighted sum's data (no ordering, no sparse addition, no pivoting). Either
+    factor equals that of :func:`.lsq.spd_factor` on ``a S + b M`` to round-off. Alg. 2 needs one per
+    iteration (its ``λ_s`` decays), on the faces' dual graph.
 
     Parameters
     ----------
     S : (m, m) sparse complex Hermitian
     M : (m,) float64 — the positive diagonal
-    first : (a, b) or None — the weights of the first factor the caller will ask for: the ordering is then
-        taken from that factorization (which :meth:`factor` hands out for those weights), instead of from
-        one of the pattern alone made for it.
+    first : (a, b) or None — SuperLU only: the weights of the first factor the caller will ask for: the
+        ordering is then taken from that factorization (which :meth:`factor` hands out for those weights),
+        instead of from one of the pattern alone made for it.
     """
 
     def __init__(self, S: sp.spmatrix, M: np.ndarray, first: tuple[float, float] | None = None) -> None:
-        m = S.shape[0]
-        M = np.asarray(M, dtype=np.float64)
+        self.m = S.shape[0]
+        self.M = np.asarray(M, dtype=np.float64)
+        self.S = sp.csr_matrix(S, dtype=np.complex128)  # in the caller's order (Alg. 2's CG rounds use it)
+        self._S_in = S
+        self._first_weights = first
         self._first: tuple[tuple[float, float], Any] | None = None
+        self._superlu_ready = False
+        self.cholesky: PatternCholesky | None = None
+        if FIELD_CHOLESKY:
+            try:
+                U, take, self._c_diag = upper_pattern(S)
+                self.cholesky = PatternCholesky(U, complex_values=True)
+            except (ImportError, RuntimeError):
+                self.cholesky = None
+            else:
+                Sc = sp.csc_matrix(S, dtype=np.complex128)
+                Sc.sum_duplicates()
+                self._c_s = np.zeros(U.nnz, dtype=np.complex128)
+                self._c_s[take[take >= 0]] = Sc.data[take >= 0]
+        if self.cholesky is None:
+            self._superlu()
+
+    def _superlu(self) -> None:
+        """The SuperLU path's ordering and permuted pattern (made on first use)."""
+        if self._superlu_ready:
+            return
+        S, M, first, m = self._S_in, self.M, self._first_weights, self.m
         if first is None:
             # the pattern of S with every diagonal slot present (the M term lives there)
             P = sp.csc_matrix(S, dtype=np.complex128) + sp.identity(m, dtype=np.complex128, format="csc")
@@ -329,20 +534,44 @@ class ShiftedFactors:
         col = np.repeat(diag, np.diff(self.indptr))
         self.diag = np.flatnonzero(self.indices == col)  # (m,) diagonal slots, in column order
         self.m_diag = M[self.old]
-        self.m = m
-        self.S = sp.csr_matrix(S, dtype=np.complex128)  # in the caller's order (Alg. 2's CG rounds use it)
+        self._superlu_ready = True
 
     def matrix(self, a: float, b: float) -> sp.csc_matrix:
-        """``a S + b M`` in the permuted order (the matrix that is factorized)."""
+        """``a S + b M`` in SuperLU's permuted order (the matrix that path factorizes)."""
+        self._superlu()
         data = a * self.s_data
         data[self.diag] += b * self.m_diag
         return sp.csc_matrix((data, self.indices, self.indptr), shape=(self.m, self.m))
 
-    def factor(self, a: float, b: float) -> _PermutedSolve | _Solve:
+    def factor(self, a: float, b: float) -> _CholeskySolve | _PermutedSolve | _Solve:
         """Factor of ``a S + b M`` with ``solve(B)`` for (m,) or (m, c) right-hand sides."""
+        if self.cholesky is not None:
+            data = a * self._c_s
+            data[self._c_diag] += b * self.M
+            f = self.cholesky.factor(data)
+            if f is not None:
+                return f
+        self._superlu()
         if self._first is not None and self._first[0] == (float(a), float(b)):
             return _Solve(self._first[1])
         return _PermutedSolve(field_factor(self.matrix(a, b), "NATURAL"), self.old)
+
+
+def _cholesky_once(A: sp.spmatrix) -> _CholeskySolve | None:
+    """CHOLMOD's factor of a real symmetric positive definite ``A`` (:class:`PatternCholesky`), or None
+    (:data:`FIELD_CHOLESKY` off, CHOLMOD not callable, or ``A`` not positive definite)."""
+    if not FIELD_CHOLESKY:
+        return None
+    try:
+        U, take, _diag = upper_pattern(A)
+        pc = PatternCholesky(U, complex_values=False)
+    except (ImportError, RuntimeError):
+        return None
+    C = sp.csc_matrix(A, dtype=np.float64)
+    C.sum_duplicates()
+    vals = np.zeros(U.nnz)
+    vals[take[take >= 0]] = C.data[take >= 0]
+    return pc.factor(vals)
 
 
 def shifted_factors(fr: FaceFrames, D: sp.csr_matrix | None = None) -> ShiftedFactors:
