@@ -238,8 +238,11 @@ class Poisson:
     def __init__(self, fr: FaceFrames) -> None:
         m = len(fr.area)
         self.fr = fr
-        W = sp.diags(np.concatenate([fr.area, fr.area]))
-        self.GtW = (fr.G.T @ W).tocsr()
+        # Gᵀ W (W the areas, twice): G's rows scaled, transposed (the same products as the sparse product's)
+        G = sp.csr_matrix(fr.G)
+        Gw = sp.csr_matrix((G.data * np.repeat(np.concatenate([fr.area, fr.area]), np.diff(G.indptr)), G.indices,
+                            G.indptr), shape=G.shape)
+        self.GtW = Gw.T.tocsr()
         L = (self.GtW @ fr.G).tocsc()
         n = L.shape[0]
         self.keep = np.arange(1, n)
@@ -436,6 +439,14 @@ def upper_pattern(A: sp.spmatrix) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray
     cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(C.indptr))
     rows = C.indices.astype(np.int64)
     up = rows <= cols
+    on = rows[up] == cols[up]
+    if int(on.sum()) == n:  # every diagonal slot stored (the field's systems): the upper entries in CSC order
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(cols[up], minlength=n), out=indptr[1:])
+        U = sp.csc_matrix((np.zeros(int(up.sum())), rows[up], indptr), shape=(n, n))
+        take = np.full(len(rows), -1, dtype=np.int64)
+        take[up] = np.arange(int(up.sum()))
+        return U, take, np.flatnonzero(on)
     diag = np.arange(n, dtype=np.int64)
     key = np.concatenate([cols[up] * n + rows[up], diag * n + diag])
     uniq, inv = np.unique(key, return_inverse=True)  # column-major order: CSC, rows sorted in each column
