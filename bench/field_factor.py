@@ -1,7 +1,8 @@
 """Alg. 2 (the disk field) with its smoothing system ordered once vs a fresh factorization per iteration.
 
-    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cg | --panels | --profile
-                                 | --precondition | --banded | --dump FILE | --compare FILE | --against DIR]
+    python bench/field_factor.py [--runs 5] [--alternatives | --eigen | --cholmod | --cholesky | --cg | --panels
+                                 | --profile | --precondition | --banded | --dump FILE | --compare FILE
+                                 | --against DIR]
 
 Times ``coupled_curl_free_fields`` both ways, interleaved, on the reference meshes of DESIGN.md §4 (read from
 ``../shared/meshes/reference/`` when present) and on procedural hemispheres, and prints median CPU seconds
@@ -20,6 +21,14 @@ interleaved, with the solves each takes; ``--eigen`` prints only that table.
 ``--cholmod`` times the field's two kinds of factorization, a round of Alg. 2 (complex Hermitian, on the
 faces) and the Poisson system (real, on the vertices), by SuperLU as the stage makes them and by CHOLMOD
 (``cholespy``, which factors real matrices only: the smoothing system as its real form of twice the size).
+
+``--cholesky`` times the field's factors as the stage makes them, by CHOLMOD's simplicial Cholesky
+(``PatternCholesky``: its analysis, made once per pattern, one numeric factorization and one solve of two
+right-hand sides) against SuperLU as the stage made them before (``FIELD_CHOLESKY = False``: a numeric ``LU``
+in the computed order of the smoothing system; ordering and ``LU`` of the Poisson system), interleaved, with
+the solutions' largest relative difference; then the disk field stage afresh (``compute_field``) on the
+side-by-side cases both ways, alternating, with the median of the paired ratios and the largest Δuv / extent.
+``--alternatives`` measures SuperLU's factors (it sets ``FIELD_CHOLESKY = False``).
 
 ``--cg`` times the disk stage's Alg. 2 ('fast' schedule) as it runs — rounds with ``λ_s / λ_c ≤ CG_RATIO``
 by conjugate gradients from the last round's solution — against a factorization in every round,
@@ -128,6 +137,7 @@ def _pcg(A: sp.csr_matrix, pre: Any, B: np.ndarray, rtol: float) -> tuple[np.nda
 
 
 def alternatives(meshes: list[Mesh], runs: int) -> None:
+    gf.FIELD_CHOLESKY = False  # SuperLU's factors (the orderings and preconditioners below are SuperLU's)
     print("| mesh | faces | ordering | nnz(L) | factorization CPU ms |")
     print("|---|---|---|---|---|")
     for mesh in meshes:
@@ -675,6 +685,96 @@ def _pcg_warm(A: sp.csr_matrix, pre: Any, b: np.ndarray, x0: np.ndarray, rtol: f
     return x, max_iterations
 
 
+def _cholesky_row(mesh: Mesh, name: str, U: sp.csc_matrix, values: np.ndarray, lu_of: Any, old: np.ndarray | None,
+                  runs: int, rng: np.random.Generator) -> None:
+    """One row of ``--cholesky``'s table: CHOLMOD's analysis, numeric factorization and solve (two right-hand
+    sides) against SuperLU's factorization (``lu_of()``, in the order ``old`` when given) and solve."""
+    n = U.shape[0]
+    cplx = np.iscomplexobj(values)
+    B = rng.normal(size=(n, 2)) + (1j * rng.normal(size=(n, 2)) if cplx else 0.0)
+    Bp = np.ascontiguousarray(B if old is None else B[old])
+    t: dict[str, list[float]] = {"an": [], "lu": [], "ch": [], "lus": [], "chs": []}
+    X = Xc = B
+    for _ in range(runs):
+        c = time.process_time()
+        pc = gf.PatternCholesky(U, cplx)
+        t["an"].append(time.process_time() - c)
+        c = time.process_time()
+        lu = lu_of()
+        t["lu"].append(time.process_time() - c)
+        c = time.process_time()
+        ch = pc.factor(values)
+        t["ch"].append(time.process_time() - c)
+        assert ch is not None
+        c = time.process_time()
+        X = lu.solve(Bp)
+        t["lus"].append(time.process_time() - c)
+        c = time.process_time()
+        Xc = ch.solve(B)
+        t["chs"].append(time.process_time() - c)
+    if old is not None:
+        Xp = np.empty_like(X)
+        Xp[old] = X
+        X = Xp
+    dx = float(np.abs(Xc - X).max() / np.abs(X).max())
+    med = {k: 1e3 * statistics.median(v) for k, v in t.items()}
+    print(f"| {mesh.name} | {len(mesh.F)} | {name} | {med['an']:.2f} | {med['lu']:.2f} | {med['ch']:.2f} | "
+          f"{med['lus']:.2f} | {med['chs']:.2f} | {dx:.1e} |", flush=True)
+
+
+def cholesky(meshes: list[Mesh], runs: int) -> None:
+    """The field's factorizations by CHOLMOD's Cholesky (``PatternCholesky``, what the stage uses) against
+    SuperLU as the stage made them before (``FIELD_CHOLESKY = False``), interleaved; then the whole disk
+    field stage both ways."""
+    import smocknb
+    import smocknb.stages.field as field_stage
+
+    print("\n| mesh | faces | system | CHOLMOD analysis ms (once) | SuperLU factor ms | CHOLMOD factor ms | "
+          "SuperLU solve ms | CHOLMOD solve ms | max rel. Δx |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for mesh in meshes:
+        fr = gf.face_frames(mesh.V, mesh.F)
+        D = gf.smoothness_operator(fr)
+        S = (D.conj().T @ D).tocsc()
+        sf = gf.ShiftedFactors(S, fr.area)
+        a, b = 10.0, 0.1  # the first round of Alg. 2
+        Ap = sf.matrix(a, b)  # SuperLU's (permuted) matrix, its ordering made on first use
+        U, take, diag = gf.upper_pattern(S)
+        values = np.zeros(U.nnz, dtype=np.complex128)
+        values[take[take >= 0]] = a * sp.csc_matrix(S).data[take >= 0]
+        values[diag] += b * fr.area
+        _cholesky_row(mesh, "Alg. 2 round (λ_s = 10)", U, values, lambda Ap=Ap: gf.field_factor(Ap, "NATURAL"),
+                      sf.old, runs, rng)
+        K = sp.csc_matrix((gf.Poisson(fr).GtW @ fr.G)[1:][:, 1:])
+        Uk, take_k, _ = gf.upper_pattern(K)
+        k_up = np.zeros(Uk.nnz)
+        k_up[take_k[take_k >= 0]] = K.data[take_k >= 0]
+        _cholesky_row(mesh, "Poisson", Uk, k_up, lambda K=K: gf.field_factor(K), None, runs, rng)
+    print("\n| case | faces | SuperLU stage CPU s | CHOLMOD stage CPU s | median paired ratio | max Δuv / extent |"
+          "\n|---|---|---|---|---|---|")
+    own = gf.FIELD_CHOLESKY
+    for name, mesh, pattern, lines in _field_cases()[:4]:
+        pipe = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines).run(until="closing")
+        inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
+        prm = pipe.params("field")
+        tt: dict[bool, list[float]] = {False: [], True: []}
+        out: dict[bool, Any] = {}
+        for _ in range(runs):
+            for flag in (False, True):
+                gf.FIELD_CHOLESKY = flag
+                field_stage.clear_cache()
+                c = time.process_time()
+                out[flag] = field_stage.compute_field(inputs, prm)
+                tt[flag].append(time.process_time() - c)
+        gf.FIELD_CHOLESKY = own
+        ratio = statistics.median(x / y for x, y in zip(tt[True], tt[False], strict=True))
+        duv = float(np.abs(out[True].uv - out[False].uv).max() / np.ptp(out[False].uv))
+        print(f"| {name} | {len(mesh.F)} | {statistics.median(tt[False]):.4f} | {statistics.median(tt[True]):.4f} | "
+              f"{ratio:.3f} | {duv:.1e} |", flush=True)
+    field_stage.clear_cache()
+
+
 def precondition(meshes: list[Mesh], runs: int) -> None:
     """Alg. 2's rounds by CG preconditioned with an earlier factor, against a numeric factorization."""
     from smocknb.stages.field import disk_schedule
@@ -732,6 +832,8 @@ def main() -> None:
     ap.add_argument("--alternatives", action="store_true", help="other orderings and CG instead of factoring")
     ap.add_argument("--eigen", action="store_true", help="the smoothest field's eigen-solve only")
     ap.add_argument("--cholmod", action="store_true", help="the field's factorizations by SuperLU and CHOLMOD")
+    ap.add_argument("--cholesky", action="store_true", help="the field's factors by CHOLMOD's Cholesky (the stage's) "
+                    "and by SuperLU, and the stage both ways")
     ap.add_argument("--cg", action="store_true", help="the late rounds by CG against factorizing every round")
     ap.add_argument("--panels", action="store_true", help="the field stage with SUPERLU_PANELS against SuperLU's "
                     "default panel and supernode sizes")
@@ -774,6 +876,10 @@ def main() -> None:
         return
     if args.cg:
         cg_rounds(meshes + [realistic_surface(n) for n in ("bumpy_cap", "shell", "monkey_saddle")], args.runs)
+        print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        return
+    if args.cholesky:
+        cholesky(meshes, args.runs)
         print(f"\nmedians of {args.runs}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         return
     if args.cholmod:

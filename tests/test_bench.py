@@ -421,6 +421,7 @@ SLOW: list[tuple[str, list[str], int | str]] = [
     ("closing_factor", ["--wrappers"], 1),
     ("field_factor", ["--runs", "1", "--eigen"], 4),
     ("field_factor", ["--runs", "1", "--cholmod"], 4),
+    ("field_factor", ["--runs", "1", "--cholesky"], 8),
     ("field_factor", ["--runs", "1", "--cg"], 4),
     ("field_factor", ["--runs", "1", "--panels"], 4),
     ("field_factor", ["--runs", "1", "--profile"], 4),

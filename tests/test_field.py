@@ -431,3 +431,84 @@ def test_boundary_alignment_turns_the_field_to_the_rim():
 
 def _field(mesh, **kw):
     return Pipeline(mesh=mesh, pattern="arrow", **kw).run(until="field").field
+
+
+def _cholmod_or_skip():
+    from smocknb.geometry.ordering import cholmod_direct_available
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD (the cholespy wheel's library) cannot be called here")
+
+
+def test_cholesky_factors_of_the_weighted_sum_and_of_poisson_solve_their_systems():
+    """The field's CHOLMOD factors (one analysis, a numeric factorization per weight) solve a S + b M (complex
+    Hermitian) and the pinned Poisson system (real) to 1e-10 relative, for one and several right-hand sides
+    and for weights far apart (the eigen-solve's near-singular shift, the first and last rounds')."""
+    import scipy.sparse as sp
+
+    import smocknb.geometry.field as gf
+
+    _cholmod_or_skip()
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tocsc()
+    sf = gf.ShiftedFactors(S, fr.area)
+    assert sf.cholesky is not None
+    rng = np.random.default_rng(3)
+    B = rng.standard_normal((len(fr.area), 3)) + 1j * rng.standard_normal((len(fr.area), 3))
+    for a, b in [(1.0, 2.0 * gf.eigen_shift(S)), (10.0, 0.1), (0.0155, 0.1)]:
+        A = (a * S + b * sp.diags(fr.area)).tocsc()
+        f = sf.factor(a, b)
+        assert isinstance(f, gf._CholeskySolve)
+        for rhs in (B, B[:, 0]):
+            X = f.solve(rhs)
+            ref = sp.linalg.spsolve(A, rhs)
+            assert X.shape == rhs.shape
+            assert np.abs(X - ref).max() <= 1e-10 * np.abs(ref).max()
+    P = Poisson(fr)
+    assert isinstance(P.lu, gf._CholeskySolve)
+    W = sp.diags(np.concatenate([fr.area, fr.area]))
+    K = (fr.G.T @ W @ fr.G).tocsc()[1:, 1:]
+    r = rng.standard_normal((K.shape[0], 2))
+    ref = sp.linalg.spsolve(K, r)
+    assert np.abs(P.lu.solve(r) - ref).max() <= 1e-10 * np.abs(ref).max()
+    zr = r[:, 0] + 1j * r[:, 1]  # a complex right-hand side of the real factor: both parts
+    np.testing.assert_allclose(P.lu.solve(zr), ref[:, 0] + 1j * ref[:, 1], rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+def test_a_matrix_cholesky_rejects_is_factorized_by_superlu(monkeypatch):
+    """Weights whose sum is not positive definite: CHOLMOD stops at its minor and the SuperLU path solves the
+    system (its ordering made then); with FIELD_CHOLESKY off every factor is SuperLU's and Alg. 2's field is
+    the CHOLMOD one to round-off."""
+    import scipy.sparse as sp
+
+    import smocknb.geometry.field as gf
+
+    _cholmod_or_skip()
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tocsc()
+    sf = gf.ShiftedFactors(S, fr.area)
+    U, take, diag = gf.upper_pattern(S)
+    data = np.zeros(U.nnz, dtype=np.complex128)
+    data[diag] = -1.0
+    assert sf.cholesky.factor(data) is None  # negative definite: rejected at its first column
+    a, b = 1.0, -0.5 * float(np.median(S.diagonal().real / fr.area))  # indefinite
+    f = sf.factor(a, b)
+    assert not isinstance(f, gf._CholeskySolve)
+    rng = np.random.default_rng(5)
+    B = rng.standard_normal(len(fr.area)) + 1j * rng.standard_normal(len(fr.area))
+    A = (a * S + b * sp.diags(fr.area)).tocsc()
+    np.testing.assert_allclose(A @ f.solve(B), B, rtol=0, atol=1e-8 * np.abs(B).max())
+    U0 = smoothest_field(fr, D)
+    u, v, _ = coupled_curl_free_fields(fr, U0)
+    monkeypatch.setattr(gf, "FIELD_CHOLESKY", False)
+    sf_lu = gf.ShiftedFactors(S, fr.area)
+    assert sf_lu.cholesky is None and not isinstance(Poisson(fr).lu, gf._CholeskySolve)
+    assert not isinstance(sf_lu.factor(10.0, 0.1), gf._CholeskySolve)
+    u_lu, v_lu, _ = coupled_curl_free_fields(fr, smoothest_field(fr, D))
+    scale = np.ptp(u_lu)
+    np.testing.assert_allclose(u, u_lu, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(v, v_lu, rtol=0, atol=1e-12 * scale)
