@@ -491,7 +491,7 @@ def test_a_matrix_cholesky_rejects_is_factorized_by_superlu(monkeypatch):
     D = smoothness_operator(fr)
     S = (D.conj().T @ D).tocsc()
     sf = gf.ShiftedFactors(S, fr.area)
-    U, take, diag = gf.upper_pattern(S)
+    U, _take, diag = gf.upper_pattern(S)
     data = np.zeros(U.nnz, dtype=np.complex128)
     data[diag] = -1.0
     assert sf.cholesky.factor(data) is None  # negative definite: rejected at its first column

@@ -16,8 +16,6 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .meshops import interior_edges
-
 
 @dataclass(frozen=True)
 class FaceFrames:
@@ -72,6 +70,21 @@ def _row_norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
+def _interior_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ef, eg, ev) of :func:`.meshops.interior_edges` (the same edges in the same order) with one stable
+    sort of the half-edges' keys: the half-edges of an edge are then adjacent, in the order of their faces."""
+    H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    lo, hi = np.minimum(H[:, 0], H[:, 1]), np.maximum(H[:, 0], H[:, 1])
+    key = lo * (int(hi.max(initial=0)) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+    cnt = np.diff(np.append(start, len(ks)))
+    s = start[cnt == 2]
+    h1, h2 = order[s], order[s + 1]
+    return h1 // 3, h2 // 3, H[h1]
+
+
 def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
@@ -98,7 +111,7 @@ def face_frames(V: np.ndarray, F: np.ndarray) -> FaceFrames:
     data = np.concatenate([np.take_along_axis(gx, order, axis=1), np.take_along_axis(gy, order, axis=1)]).ravel()
     G = sp.csr_matrix((data, np.concatenate([cols, cols]).ravel(), np.arange(0, 6 * m + 1, 3)), shape=(2 * m, n))
     # interior edges and their directions in both frames
-    f, g, ev, _ = interior_edges(F)
+    f, g, ev = _interior_edges(F)
     a, b = V[ev[:, 0]], V[ev[:, 1]]
     E = b - a
     length = _row_norm(E)
@@ -309,10 +322,10 @@ class PatternCholesky:
     every :meth:`factor` is a numeric factorization of new values alone.
 
     On the field's systems (the smoothing system of Alg. 2 on the faces' dual graph, complex Hermitian; the
-    Poisson system on the vertices, real) a numeric factorization costs about a third of SuperLU's of the
-    same matrix in its already computed order, and a solve about two thirds (``python bench/field_factor.py
-    --cholesky``): SuperLU factors ``LU`` with a general code, CHOLMOD ``LLᴴ``, half the entries and no
-    pivot search.
+    Poisson system on the vertices, real) a numeric factorization costs 40–50 % of SuperLU's numeric ``LU``
+    of the same matrix in its already computed order, a solve about as much as SuperLU's, and the analysis
+    about half of one SuperLU factorization (``python bench/field_factor.py --cholesky``): ``LLᴴ`` has half
+    the entries of ``LU`` and no pivot search.
 
     Parameters
     ----------

@@ -21,9 +21,12 @@ class TriangleLocator:
         self.v0 = T[:, 1] - T[:, 0]
         self.v1 = T[:, 2] - T[:, 0]
         self.den = self.v0[:, 0] * self.v1[:, 1] - self.v0[:, 1] * self.v1[:, 0]
-        self.tree = cKDTree(T.mean(axis=1))
-        ext = np.max(np.linalg.norm(T - T.mean(axis=1, keepdims=True), axis=2), axis=1)
-        self.reach = float(ext.max()) if len(ext) else 0.0
+        cen = (T[:, 0] + T[:, 1] + T[:, 2]) / 3.0  # (T.mean(axis=1) to the bit, without its reduction)
+        self.tree = cKDTree(cen)
+        # the largest centroid-to-corner distance: the square root of the largest square (sqrt is monotone)
+        d = T - cen[:, None, :]
+        sq = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]
+        self.reach = float(np.sqrt(sq.max())) if len(sq) else 0.0
 
     def locate(self, q: np.ndarray, eps: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
         """(p, 2) points -> (tri (p,) int64 with -1 outside, bary (p, 3) float64)."""

@@ -393,7 +393,7 @@ def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):
     uv_area = 0.5 * np.abs((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
                            - (P[:, 2, 0] - P[:, 0, 0]) * (P[:, 1, 1] - P[:, 0, 1]))
     A_uv = float(uv_area.sum())
-    center = (uv_area @ P.mean(axis=1)) / A_uv
+    center = (uv_area @ ((P[:, 0] + P[:, 1] + P[:, 2]) / 3.0)) / A_uv  # (P.mean(axis=1) to the bit)
     T = closing.periods_closed
     Y = closing.line_points_closed
     Y = Y - Y.mean(axis=0)
