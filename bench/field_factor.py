@@ -64,7 +64,8 @@ to the mesh's extent.
 ``--against DIR`` loads another checkout's package (``DIR/smocknb``, e.g. main unpacked by ``git archive``)
 beside this one in the same process and times the disk field stage afresh (``compute_field``, both caches
 cleared before every call) of the two, interleaved, on the side-by-side cases: a change of the machine's load
-hits both alike. Printed per case: the median CPU seconds of each, their ratio and the largest Δuv / extent.
+hits both alike. Printed per case: the median CPU seconds of each, their ratio, the median of the ratios of
+the pairs (this / other, each pair one call of each in turn) and the largest Δuv / extent.
 
 ``--panels`` times the whole disk field stage (``compute_field``: frames, eigen-solve, Alg. 2, Y_closed) with
 the field's SuperLU factors under ``SUPERLU_PANELS`` against SuperLU's own panel and supernode sizes,
@@ -590,7 +591,8 @@ def against(path: str, runs: int) -> None:
     sys.modules["smocknb_other"] = pkg
     spec.loader.exec_module(pkg)
     other = importlib.import_module("smocknb_other.stages.field")
-    print(f"\n| case | faces | {path} CPU s | this code CPU s | ratio | max Δuv / extent |\n|---|---|---|---|---|---|")
+    print(f"\n| case | faces | {path} CPU s | this code CPU s | ratio of medians | median paired ratio | "
+          "max Δuv / extent |\n|---|---|---|---|---|---|---|")
     for name, mesh, pattern, lines in _field_cases()[:4]:
         pipe = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines).run(until="closing")
         inputs = {"mesh": pipe.target(), "closing": pipe.closing, "pattern": pipe.pattern}
@@ -604,8 +606,9 @@ def against(path: str, runs: int) -> None:
                 out[key] = mod.compute_field(inputs, prm)
                 t[key].append(time.process_time() - c)
         a, b = statistics.median(t["other"]), statistics.median(t["this"])
+        paired = statistics.median(y / x for x, y in zip(t["other"], t["this"], strict=True))
         duv = float(np.abs(out["this"].uv - out["other"].uv).max() / np.ptp(out["other"].uv))
-        print(f"| {name} | {len(mesh.F)} | {a:.4f} | {b:.4f} | {b / a:.3f} | {duv:.1e} |", flush=True)
+        print(f"| {name} | {len(mesh.F)} | {a:.4f} | {b:.4f} | {b / a:.3f} | {paired:.3f} | {duv:.1e} |", flush=True)
     field_stage.clear_cache()
 
 
