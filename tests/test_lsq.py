@@ -275,3 +275,41 @@ def test_sorted_unique_equals_numpy_unique():
         u2, inv2 = sorted_unique(key, return_inverse=True)
         assert np.array_equal(u, u2) and np.array_equal(inv.ravel(), inv2)
         assert np.array_equal(sorted_unique(key), u)
+
+
+def test_lex_order_is_numpys_stable_lexsort():
+    from smocknb.geometry.lsq import lex_order
+
+    rng = np.random.default_rng(11)
+    for n, k in ((1, 5), (3, 200), (50, 1000), (1000, 300), (7, 0)):
+        major, minor = rng.integers(0, n, size=k), rng.integers(0, n, size=k)
+        got = lex_order(major, minor, n)
+        assert got.dtype == np.int64
+        assert np.array_equal(got, np.lexsort((minor, major)))  # stable: ties keep their order
+
+
+def test_upper_analysis_has_the_full_analysis_structure():
+    """The counting-sort analysis of the upper pairs finds the CSC structure, the diagonal's slots and, for every
+    slot, its upper twin that the sort-based full analysis finds (columns held fixed, a column twice in a row)."""
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        m, n = int(rng.integers(1, 40)), int(rng.integers(2, 30))
+        rows = np.repeat(np.arange(m), rng.integers(0, 7, m))
+        cols = rng.integers(0, n, len(rows))
+        free = np.sort(rng.choice(n, int(rng.integers(1, n + 1)), replace=False))
+        full, upper = NormalEquations(free, n), NormalEquations(free, n)
+        full._analyse(rows, cols, m)
+        upper._analyse(rows, cols, m, full=False)
+        assert np.array_equal(full.indices, upper.indices) and np.array_equal(full.indptr, upper.indptr)
+        assert np.array_equal(full.diagpos, upper.diagpos)
+        # the slot of every upper pair, read back through the structure: its (row, column) with row ≤ column
+        col = np.repeat(np.arange(len(free)), np.diff(upper.indptr))
+        slot_of_upper = np.flatnonzero(upper.indices <= col)
+        assert np.array_equal(upper.src[slot_of_upper], np.arange(upper.n_upper))
+        ca, cb = upper.colmap[cols[upper.ia_u]], upper.colmap[cols[upper.ib_u]]
+        s = slot_of_upper[upper.pos_u]
+        assert np.array_equal(upper.indices[s], np.minimum(ca, cb)) and np.array_equal(col[s], np.maximum(ca, cb))
+        # a lower slot reads its mirror
+        lower = np.flatnonzero(upper.indices > col)
+        twin = slot_of_upper[upper.src[lower]]
+        assert np.array_equal(upper.indices[twin], col[lower]) and np.array_equal(col[twin], upper.indices[lower])

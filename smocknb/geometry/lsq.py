@@ -120,6 +120,32 @@ def sorted_unique(key: np.ndarray, return_inverse: bool = False) -> Any:
     return sk[first], inv
 
 
+try:
+    from scipy.sparse._sparsetools import coo_tocsr as _coo_tocsr
+except ImportError:  # a scipy that moved its kernels: numpy's sort
+    _coo_tocsr = None
+
+
+def lex_order(major: np.ndarray, minor: np.ndarray, n: int) -> np.ndarray:
+    """(k,) int64 — the stable order of the pairs ``(major, minor)`` (k,) each, integers in ``[0, n)``,
+    by ``major`` and then ``minor``: two counting sorts (scipy's COO-to-CSR kernel, which moves a payload with
+    its rows, stably), O(k + n) instead of a comparison sort of the keys ``major · n + minor``.
+
+    The analysis of the optimize loop's normal equations that uses it is timed by ``python
+    bench/optimize_case.py --parts`` ("normal analysis")."""
+    major = np.asarray(major, dtype=np.int64)
+    minor = np.asarray(minor, dtype=np.int64)
+    k = len(major)
+    if _coo_tocsr is None or k == 0:
+        return np.lexsort((minor, major)).astype(np.int64)
+    zeros = np.zeros(k, dtype=np.int64)
+    ptr, cols, out = np.empty(n + 1, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    _coo_tocsr(n, 1, k, minor, zeros, np.arange(k, dtype=np.int64), ptr, cols, out)  # by minor
+    by_minor = out.copy()
+    _coo_tocsr(n, 1, k, major[by_minor], zeros, by_minor, ptr, cols, out)  # then by major, stably
+    return out
+
+
 class NormalEquations:
     """``JᵀJ`` and ``Jᵀr`` over a subset of columns for Jacobians that keep one sparsity pattern.
 
@@ -149,24 +175,28 @@ class NormalEquations:
         order = np.argsort(row, kind="stable")
         counts = np.bincount(row, minlength=m)
         starts = np.concatenate([[0], np.cumsum(counts)])
-        ia, ib = [], []
+        cmap = self.colmap[col]  # the free column of every entry (−1: held fixed)
+        ia: list[np.ndarray] = []
+        ib: list[np.ndarray] = []
+        ja: list[np.ndarray] = []
+        jb: list[np.ndarray] = []
         for k in np.unique(counts[counts > 0]):
             rs = np.flatnonzero(counts == k)
             E = order[starts[rs][:, None] + np.arange(k)]  # (rows, k) entry ids of the rows of length k
+            CE = cmap[E]  # and their free columns: gathered per entry, not per pair
             if full:
-                ia.append(np.repeat(E, k, axis=1).ravel())
-                ib.append(np.tile(E, (1, k)).ravel())
+                p, q = np.repeat(np.arange(k), k), np.tile(np.arange(k), k)
             else:  # the pairs p ≤ q of positions in the row
                 p, q = np.triu_indices(int(k))
-                ia.append(E[:, p].ravel())
-                ib.append(E[:, q].ravel())
-        a = np.concatenate(ia) if ia else np.zeros(0, dtype=np.int64)
-        b = np.concatenate(ib) if ib else np.zeros(0, dtype=np.int64)
-        ca, cb = self.colmap[col[a]], self.colmap[col[b]]
+            for out, X, at in ((ia, E, p), (ib, E, q), (ja, CE, p), (jb, CE, q)):
+                out.append(np.take(X, at, axis=1).ravel())
+        e0 = np.zeros(0, dtype=np.int64)
+        a, b, ca, cb = (np.concatenate(x) if x else e0 for x in (ia, ib, ja, jb))
         ok = (ca >= 0) & (cb >= 0)
-        a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
-        diag = np.arange(nf, dtype=np.int64) * (nf + 1)
+        if not ok.all():
+            a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
         if full:
+            diag = np.arange(nf, dtype=np.int64) * (nf + 1)
             self.ia, self.ib = a, b
             key = np.concatenate([cb * nf + ca, diag])
             uniq, inv = sorted_unique(key, return_inverse=True)
@@ -179,26 +209,43 @@ class NormalEquations:
             srow, scol = uniq % nf, uniq // nf
             self.src = np.where(srow <= scol, np.arange(len(uniq)), np.searchsorted(uniq, srow * nf + scol))
             self.n_upper = len(uniq)
+            self.nnz = len(uniq)
+            self.indices = (uniq % nf).astype(np.int32)
+            self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
         else:
             # each pair oriented to the upper triangle (row ≤ column): the product is the same
             # a column twice in one row (p < q, the same column) meets itself twice in the full product
             twice = (ca == cb) & (a != b)
-            a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
+            if twice.any():
+                a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
             lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
             self.ia_u, self.ib_u = a, b
-            uniq_u, inv_u = sorted_unique(np.concatenate([hi * nf + lo, diag]), return_inverse=True)
+            # the distinct slots (column hi, row lo) in CSC order, by two counting sorts instead of a sort of
+            # the pairs' keys (:func:`lex_order`; the same slots and the same inverse as ``sorted_unique``)
+            every = np.arange(nf, dtype=np.int64)
+            H, L = np.concatenate([hi, every]), np.concatenate([lo, every])
+            perm = lex_order(H, L, nf)
+            sh, sl = H[perm], L[perm]
+            first = np.ones(len(perm), dtype=bool)
+            first[1:] = (sh[1:] != sh[:-1]) | (sl[1:] != sl[:-1])
+            inv_u = np.empty(len(perm), dtype=np.int64)
+            inv_u[perm] = np.cumsum(first) - 1
             self.pos_u = inv_u[: len(a)]
-            urow, ucol = uniq_u % nf, uniq_u // nf
+            ucol, urow = sh[first], sl[first]
             off = urow != ucol
-            uniq = sorted_unique(np.concatenate([uniq_u, urow[off] * nf + ucol[off]]))
-            srow, scol = uniq % nf, uniq // nf
-            # every slot of the full structure reads the sum of its upper twin
-            self.src = np.searchsorted(uniq_u, np.maximum(srow, scol) * nf + np.minimum(srow, scol))
-            self.diagpos = np.searchsorted(uniq, diag)
-            self.n_upper = len(uniq_u)
-        self.nnz = len(uniq)
-        self.indices = (uniq % nf).astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
+            # the full structure: the upper slots and the mirrors of the off-diagonal ones, in CSC order; every
+            # slot reads the sum of its upper twin
+            C, R = np.concatenate([ucol, urow[off]]), np.concatenate([urow, ucol[off]])
+            perm2 = lex_order(C, R, nf)
+            scol, srow = C[perm2], R[perm2]
+            self.src = np.concatenate([np.arange(len(ucol), dtype=np.int64), np.flatnonzero(off)])[perm2]
+            at = np.empty(len(perm2), dtype=np.int64)
+            at[perm2] = np.arange(len(perm2))
+            self.diagpos = at[np.flatnonzero(~off)]  # one diagonal slot per column, in column order
+            self.n_upper = len(ucol)
+            self.nnz = len(C)
+            self.indices = srow.astype(np.int32)
+            self.indptr = np.concatenate([[0], np.cumsum(np.bincount(scol, minlength=nf))]).astype(np.int32)
         gc = self.colmap[col]
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
@@ -246,6 +293,7 @@ class DampedNormal:
         self.rows = np.asarray(rows, dtype=np.int64)
         self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False)
         self.nf = len(self.ne.free)
+        self.grow = self.rows[self.ne.gsel]  # the row of every entry that enters ``Jᵀr``
         self.H = sp.csc_matrix((np.zeros(self.ne.nnz), self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
         self._empty = np.zeros(0, dtype=np.int64)
         self.br = self.bc = self._empty
@@ -260,7 +308,7 @@ class DampedNormal:
         ne, nf = self.ne, self.nf
         data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.n_upper)[ne.src]
         self.H.data = data
-        g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.rows[ne.gsel]], minlength=nf)
+        g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.grow], minlength=nf)
         D = data[ne.diagpos]
         cm = ne.colmap[bcols]
         sel = cm >= 0
