@@ -326,8 +326,9 @@ class ARAP:
                 self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         # (a flat mesh: the z differences are zero, only x and y are subtracted)
-        self.E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
-        self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
+        E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
+        self._E0: np.ndarray | None = E0  # a flat mesh's is dropped after the set-up (:attr:`E0`)
+        self.W = _cotangents(E0[:, :, :2] if self.flat else E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
         self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
         self._Tnext[:, :2] = Tm[:, 1:]
@@ -342,23 +343,25 @@ class ARAP:
         t = len(self.T)
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
-        self._WE0 = self.W[:, :, None] * self.E0[:, :, : 2 if self.flat else 3]
+        WE0 = self.W[:, :, None] * E0[:, :, : 2 if self.flat else 3]
+        self._WE0: Any = None if self.flat else WE0  # (a flat mesh's loop uses its coordinate-major copy)
         self._rest_sq = 0.0  # Σ_f Σ_k w_k |e0_k|², set below with the per-triangle sizes
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
         # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
         # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
-        self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
+        w0 = np.ascontiguousarray(WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         # Σ_k (x_k − x_(k+1)) w0_k = Σ_k x_k (w0_k − w0_(k−1)): the covariance from the corners' positions,
         # three gathers per coordinate instead of six
-        self._wc = None if self._w0 is None else self._w0.copy()
-        if self._wc is not None and self._w0 is not None:
-            self._wc[1:] -= self._w0[:-1]
-            self._wc[0] -= self._w0[2]
-        if self._wc is not None:
+        wc = None if w0 is None else w0.copy()
+        if wc is not None and w0 is not None:
+            wc[1:] -= w0[:-1]
+            wc[0] -= w0[2]
+        del w0, WE0  # only the sparse matrix below keeps them (a flat mesh): less memory for the loop
+        if wc is not None:
             # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
             # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
             # b_i = Σ w_ij R_f (p_i − p_j) = Σ_k R_f wc_k at the corner i = T[f, k] is b = Cᵀ [Q0; Q1]
-            self._C = sp.csr_matrix((self._wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
+            self._C = sp.csr_matrix((wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
                                      np.arange(0, 6 * t + 1, 3)), shape=(2 * t, m))
         else:
             # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
@@ -375,11 +378,22 @@ class ARAP:
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        E0 = self.E0[:, :, :2] if self.flat else self.E0  # (a flat mesh's z is zero)
+        E0 = E0[:, :, :2] if self.flat else E0  # (a flat mesh's z is zero)
         wsq = np.einsum("tk,tk->t", self.W, np.einsum("tkd,tkd->tk", E0, E0))
+        if self.flat:
+            self._E0 = None
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
         self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
+
+    @property
+    def E0(self) -> np.ndarray:
+        """(t, 3, 3) rest half-edge vectors ``p_k − p_(k+1)`` of every triangle (a flat mesh: z = 0). The loop
+        of a flat rest mesh does not read them: they are not kept (1.8 MB at 25K triangles, memory the rest
+        of the preview then reuses instead of taking fresh pages), and made again when asked for."""
+        if self._E0 is not None:
+            return self._E0
+        return _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -614,7 +628,7 @@ class ARAP:
     def rhs(self, R: Any) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product), (m, 3); ``R`` as
         in :meth:`energy`."""
-        if self._w0 is not None:
+        if self.flat:
             if self._soa is not None and self._soa[1] is R and self._soa[2] is not None:
                 Q = self._soa[2]  # (3, 2t): [Q0 Q1], one contiguous row per coordinate
             else:
