@@ -57,7 +57,8 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
                                                       n0 + e0 + (first // 3) % t0))
                 cell = np.concatenate([cell, mid])
         inv = inv.reshape(-1, 3) + n
-        F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
+        # (np.take along the first axis: a gather of whole rows, several times faster than f[idx] on (n, d))
+        F = [np.concatenate([f, 0.5 * (np.take(f, uk[:, 0], axis=0) + np.take(f, uk[:, 1], axis=0))]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
         ab, bc, ca_ = inv[:, 0], inv[:, 1], inv[:, 2]
         T = np.concatenate([np.stack([a, ab, ca_], 1), np.stack([ab, b, bc], 1), np.stack([ca_, bc, c], 1),

@@ -82,8 +82,9 @@ def _pleat_centres(T: np.ndarray, label: np.ndarray, rest: np.ndarray, n_underla
     k = int(label.max()) + 1
     lab = label >= 0
     TL = T[lab]
-    tc = rest[TL[:, 0]] + rest[TL[:, 1]]  # the centroids (the sums of the mean over the corners, no reduction)
-    tc += rest[TL[:, 2]]
+    # the centroids (the sums of the mean over the corners, no reduction; np.take: a gather of whole rows)
+    tc = np.take(rest, TL[:, 0], axis=0) + np.take(rest, TL[:, 1], axis=0)
+    tc += np.take(rest, TL[:, 2], axis=0)
     tc /= 3
     nf = np.maximum(np.bincount(label[lab], minlength=k), 1).astype(np.float64)
     cen: np.ndarray = np.stack([np.bincount(label[lab], tc[:, a], minlength=k) for a in range(rest.shape[1])], axis=1)
@@ -218,21 +219,24 @@ def preview_smocking(inputs: dict[str, Any], params: Params) -> PreviewResult:
     X[centres] += sign * h * N[centres]
     t_setup = time.perf_counter()
     # a triangle that the closed layout collapses turns like its neighbours, about the target's normal
-    nf = N[T[:, 0]] + N[T[:, 1]]  # the sums over the corners, without a reduction over the small axis
-    nf += N[T[:, 2]]
+    # the sums over the corners, without a reduction over the small axis (np.take along the first axis:
+    # whole rows, several times faster than N[idx] on a (n, 3) array)
+    nf = np.take(N, T[:, 0], axis=0) + np.take(N, T[:, 1], axis=0)
+    nf += np.take(N, T[:, 2], axis=0)
     nf /= np.maximum(np.linalg.norm(nf, axis=1, keepdims=True), 1e-300)
     key = _factor_order(fg.triangles, len(rest0), cells)
     merge = seam_merge_fabric(cut, T, rest)
     # ARAP works on the fabric renumbered for its loop (:func:`_loop_order`); only the order of its sums
     # depends on it, the preview comes back in the fabric's own numbering
     order, tri, at, Tl = _loop_order(T, len(rest), fg.n_underlay, centres, key)
-    arap = ARAP(rest[order], Tl, fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
-                first_fixed=at[centres], normals=nf[tri], order_key=None if key is None else key[order])
+    arap = ARAP(np.take(rest, order, axis=0), Tl, fixed=at[: fg.n_underlay], merge=None if merge is None else at[merge],
+                first_fixed=at[centres], normals=np.take(nf, tri, axis=0),
+                order_key=None if key is None else key[order])
     progress = inputs.get("progress")
     cb = (lambda it, e: progress("preview", it, e)) if progress is not None else None
-    V, rep = arap.solve(X[order], iterations=params.iterations, tol=params.tolerance, callback=cb,
+    V, rep = arap.solve(np.take(X, order, axis=0), iterations=params.iterations, tol=params.tolerance, callback=cb,
                         accelerate=params.acceleration)
-    V = V[at]
+    V = np.take(V, at, axis=0)
     t_end = time.perf_counter()
     # metrics
     mesh = fld.mesh
