@@ -308,7 +308,8 @@ class ARAP:
         self.T = np.asarray(T, dtype=np.int64)
         self.flat = bool(np.all(self.P[:, 2] == 0))
         n = len(self.P)
-        if merge is None or len(merge) == 0:
+        self._no_merge = merge is None or len(merge) == 0  # rep is the identity
+        if self._no_merge:
             self.rep = np.arange(n)
             Tm = self.T
         else:
@@ -327,9 +328,10 @@ class ARAP:
                 self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         # (a flat mesh: the z differences are zero, only x and y are subtracted)
-        E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
-        self._E0: np.ndarray | None = E0  # a flat mesh's is dropped after the set-up (:attr:`E0`)
-        self.W = _cotangents(E0[:, :, :2] if self.flat else E0)
+        # (a flat mesh: (t, 3, 2), not kept — :attr:`E0`)
+        E0 = _half_edges(self.P[:, :2] if self.flat else self.P, self.T)
+        self._E0: np.ndarray | None = None if self.flat else E0
+        self.W = _cotangents(E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
         self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
         self._Tnext[:, :2] = Tm[:, 1:]
@@ -344,7 +346,7 @@ class ARAP:
         t = len(self.T)
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
-        WE0 = self.W[:, :, None] * E0[:, :, : 2 if self.flat else 3]
+        WE0 = self.W[:, :, None] * E0
         self._WE0: Any = None if self.flat else WE0  # (a flat mesh's loop uses its coordinate-major copy)
         self._rest_sq = 0.0  # Σ_f Σ_k w_k |e0_k|², set below with the per-triangle sizes
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
@@ -379,10 +381,7 @@ class ARAP:
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        E0 = E0[:, :, :2] if self.flat else E0  # (a flat mesh's z is zero)
         wsq = np.einsum("tk,tk->t", self.W, np.einsum("tkd,tkd->tk", E0, E0))
-        if self.flat:
-            self._E0 = None
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
         self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
@@ -654,9 +653,12 @@ class ARAP:
         cleared, so the energy still falls at every iteration (Peng et al. 2018, "Anderson acceleration for
         geometry optimization and physics simulation")."""
         X0 = np.asarray(X0, dtype=np.float64)
-        X = np.zeros((self.m, 3))
-        np.add.at(X, self.rep, X0)
-        X /= np.bincount(self.rep, minlength=self.m)[:, None]
+        if self._no_merge and X0.shape == (self.m, 3):  # no seams: every vertex is its own unknown
+            X = X0 + 0.0  # (a copy, −0 turned into +0 as the sum over merged vertices below would)
+        else:
+            X = np.zeros((self.m, 3))
+            np.add.at(X, self.rep, X0)
+            X /= np.bincount(self.rep, minlength=self.m)[:, None]
         with serial_blas():
             return self._iterate(X, iterations, tol, callback, int(accelerate))
 
