@@ -341,3 +341,20 @@ def test_laplacian_factor_refuses_an_order_key_of_another_length():
         assert not twice.has_canonical_format
         perm = metis_order(twice)
         assert np.array_equal(np.sort(perm), np.arange(len(P)))
+
+
+@pytest.mark.parametrize("high", [0, 7, 65535, 65536, 300_000, 2**32 - 1])
+def test_stable_argsort_is_numpys_stable_argsort(high):
+    """The radix sort of 16-bit digits gives numpy's stable argsort of the keys (ties in their own order),
+    for keys below 2¹⁶, below 2³² (two digits), and falls back beyond (negative or wider keys)."""
+    from smocknb.geometry.ordering import stable_argsort
+
+    rng = np.random.default_rng(high)
+    for n in (0, 1, 50, 20_000):
+        keys = rng.integers(0, high + 1, n)
+        for k in (keys, keys.astype(np.int32) if high < 2**31 else keys.astype(np.uint32)):
+            got = stable_argsort(k)
+            assert got.dtype == np.int64
+            np.testing.assert_array_equal(got, np.argsort(k, kind="stable"))
+    wide = np.array([2**40, 3, -1, 2**40, 3])
+    np.testing.assert_array_equal(stable_argsort(wide), np.argsort(wide, kind="stable"))

@@ -203,11 +203,11 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
         raise ValueError(f"order_key must have one entry per unknown, shape ({A.shape[0]},); "
                          f"got {np.shape(order_key)}")
     if method in ("auto", "cholmod") and A.shape[0] > 0 and order_key is not None:
-        from .ordering import CholmodFactor, cholmod_direct_available
+        from .ordering import CholmodFactor, cholmod_direct_available, stable_argsort
 
         if cholmod_direct_available():
             try:
-                return CholmodFactor(A, np.argsort(np.asarray(order_key), kind="stable"))
+                return CholmodFactor(A, stable_argsort(order_key))
             except ValueError:  # not positive definite: as cholespy's factor would report it
                 if method == "cholmod":
                     raise

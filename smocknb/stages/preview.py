@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 from ..geometry.arap import ARAP, subdivide
 from ..geometry.meshops import vertex_normals
+from ..geometry.ordering import stable_argsort
 from ..whole import fabric_grid
 from .base import Param, Params, ResultDisplay
 
@@ -118,11 +119,11 @@ def _loop_order(T: np.ndarray, n: int, n_underlay: int, centres: np.ndarray,
     group[:n_underlay] = 2
     if key is not None:  # by group, then by key: one stable sort of a combined key
         group = group * (int(key.max()) + 1) + key if n else group
-    order = np.argsort(group, kind="stable")
+    order = stable_argsort(group)
     at = np.empty(n, dtype=np.int64)
     at[order] = np.arange(n)
     Ta = at[T]
-    tri = np.argsort(np.minimum(np.minimum(Ta[:, 0], Ta[:, 1]), Ta[:, 2]), kind="stable")
+    tri = stable_argsort(np.minimum(np.minimum(Ta[:, 0], Ta[:, 1]), Ta[:, 2]))
     return order, tri, at, Ta[tri]
 
 
