@@ -390,10 +390,10 @@ class ARAP:
     def E0(self) -> np.ndarray:
         """(t, 3, 3) rest half-edge vectors ``p_k − p_(k+1)`` of every triangle (a flat mesh: z = 0). The loop
         of a flat rest mesh does not read them: they are not kept (1.8 MB at 25K triangles, memory the rest
-        of the preview then reuses instead of taking fresh pages), and made again when asked for."""
-        if self._E0 is not None:
-            return self._E0
-        return _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
+        of the preview then reuses instead of taking fresh pages), and made when first asked for."""
+        if self._E0 is None:  # (kept once asked for: the edge-by-edge energy reads them at every call)
+            self._E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
+        return self._E0
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
