@@ -2,6 +2,7 @@ import json
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from smocknb import Pipeline
 from smocknb.cli import main
@@ -652,3 +653,20 @@ def test_the_loops_numbering_keeps_seams_normals_and_collapsed_triangles():
     np.testing.assert_allclose(rl.energies, ro.energies, rtol=1e-10)
     # and the seams stay sewn: both vertices of every pair at one place
     np.testing.assert_allclose(Vl[at[merge[:, 0]]], Vl[at[merge[:, 1]]], atol=1e-14)
+
+
+@pytest.mark.parametrize("kernel", [True, False])
+def test_covariance_product_is_the_sparse_product(kernel, monkeypatch):
+    """The local step's covariances written into one array (SciPy's CSR kernel adding into it, or the public
+    product where the kernel is missing) are the rows of ``C @ x``, bit for bit, whatever the array held."""
+    from smocknb.geometry import arap as arap_module
+
+    if not kernel:
+        monkeypatch.setattr(arap_module, "_csr_matvec", None)
+    rng = np.random.default_rng(5)
+    C = sp.random(40, 25, density=0.2, random_state=6, format="csr")
+    Xs = rng.normal(size=(3, 25))
+    out = np.full((3, 40), np.nan)
+    arap_module._covariance_product(C, Xs, out)
+    for a in range(3):
+        np.testing.assert_array_equal(out[a], C @ Xs[a])

@@ -143,6 +143,26 @@ def _assemble_rotations(Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
     return R
 
 
+try:
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # a scipy that moved its kernels: the public product
+    _csr_matvec = None
+
+
+def _covariance_product(C: sp.csr_matrix, Xs: np.ndarray, out: np.ndarray) -> None:
+    """``out[a] = C @ Xs[a]`` for the rows ``a`` of ``Xs`` (3, m), written into ``out`` (3, r) without an
+    output array per row and their stacking (SciPy's CSR kernel, which adds into its output: the same sums in
+    the same order as ``C @ x``)."""
+    if _csr_matvec is None:
+        for a in range(len(Xs)):
+            out[a] = C @ Xs[a]
+        return
+    out.fill(0.0)
+    r, m = C.shape
+    for a in range(len(Xs)):
+        _csr_matvec(r, m, C.indptr, C.indices, C.data, Xs[a], out[a])
+
+
 class _CholmodFactor:
     """Sparse Cholesky of an SPD matrix by CHOLMOD (``cholespy``): ``solve(B)`` for (n,) or (n, c) ``B``.
 
@@ -375,6 +395,7 @@ class ARAP:
         self._Lk: tuple[Any, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
+        self._M: np.ndarray | None = None  # the local step's covariances (3, 2t), see :meth:`_flat_local`
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
@@ -481,7 +502,12 @@ class ARAP:
         :meth:`energy` and :meth:`rhs`. Returns a token that stands for the rotations in those two calls."""
         t = len(self.T)
         Xs = np.ascontiguousarray(X.T)
-        M = np.stack([self._C @ Xs[0], self._C @ Xs[1], self._C @ Xs[2]]).reshape(3, 2, t)  # Σ_k x_k wc_k
+        # Σ_k x_k wc_k, written into one (3, 2t) array kept for the loop (no stack of three products; the
+        # last step's M is only read with its own token, which the next step replaces)
+        if self._M is None:
+            self._M = np.empty((3, 2 * t))
+        _covariance_product(self._C, Xs, self._M)
+        M = self._M.reshape(3, 2, t)
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
