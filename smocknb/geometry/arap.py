@@ -57,7 +57,8 @@ def subdivide(T: np.ndarray, *fields: np.ndarray, labels: np.ndarray | None = No
                                                       n0 + e0 + (first // 3) % t0))
                 cell = np.concatenate([cell, mid])
         inv = inv.reshape(-1, 3) + n
-        F = [np.concatenate([f, 0.5 * (f[uk[:, 0]] + f[uk[:, 1]])]) for f in F]
+        # (np.take along the first axis: a gather of whole rows, several times faster than f[idx] on (n, d))
+        F = [np.concatenate([f, 0.5 * (np.take(f, uk[:, 0], axis=0) + np.take(f, uk[:, 1], axis=0))]) for f in F]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
         ab, bc, ca_ = inv[:, 0], inv[:, 1], inv[:, 2]
         T = np.concatenate([np.stack([a, ab, ca_], 1), np.stack([ab, b, bc], 1), np.stack([ca_, bc, c], 1),
@@ -142,6 +143,26 @@ def _assemble_rotations(Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
     return R
 
 
+try:
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # a scipy that moved its kernels: the public product
+    _csr_matvec = None
+
+
+def _covariance_product(C: sp.csr_matrix, Xs: np.ndarray, out: np.ndarray) -> None:
+    """``out[a] = C @ Xs[a]`` for the rows ``a`` of ``Xs`` (3, m), written into ``out`` (3, r) without an
+    output array per row and their stacking (SciPy's CSR kernel, which adds into its output: the same sums in
+    the same order as ``C @ x``)."""
+    if _csr_matvec is None:
+        for a in range(len(Xs)):
+            out[a] = C @ Xs[a]
+        return
+    out.fill(0.0)
+    r, m = C.shape
+    for a in range(len(Xs)):
+        _csr_matvec(r, m, C.indptr, C.indices, C.data, Xs[a], out[a])
+
+
 class _CholmodFactor:
     """Sparse Cholesky of an SPD matrix by CHOLMOD (``cholespy``): ``solve(B)`` for (n,) or (n, c) ``B``.
 
@@ -202,11 +223,11 @@ def laplacian_factor(A: sp.spmatrix, method: str = "auto", points: np.ndarray | 
         raise ValueError(f"order_key must have one entry per unknown, shape ({A.shape[0]},); "
                          f"got {np.shape(order_key)}")
     if method in ("auto", "cholmod") and A.shape[0] > 0 and order_key is not None:
-        from .ordering import CholmodFactor, cholmod_direct_available
+        from .ordering import CholmodFactor, cholmod_direct_available, stable_argsort
 
         if cholmod_direct_available():
             try:
-                return CholmodFactor(A, np.argsort(np.asarray(order_key), kind="stable"))
+                return CholmodFactor(A, stable_argsort(order_key))
             except ValueError:  # not positive definite: as cholespy's factor would report it
                 if method == "cholmod":
                     raise
@@ -307,7 +328,8 @@ class ARAP:
         self.T = np.asarray(T, dtype=np.int64)
         self.flat = bool(np.all(self.P[:, 2] == 0))
         n = len(self.P)
-        if merge is None or len(merge) == 0:
+        self._no_merge = merge is None or len(merge) == 0  # rep is the identity
+        if self._no_merge:
             self.rep = np.arange(n)
             Tm = self.T
         else:
@@ -326,8 +348,10 @@ class ARAP:
                 self.order_key[self.rep] = g
         # rest half-edge vectors (t, 3, 3), and the cotangent weights from them
         # (a flat mesh: the z differences are zero, only x and y are subtracted)
-        self.E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
-        self.W = _cotangents(self.E0[:, :, :2] if self.flat else self.E0)
+        # (a flat mesh: (t, 3, 2), not kept — :attr:`E0`)
+        E0 = _half_edges(self.P[:, :2] if self.flat else self.P, self.T)
+        self._E0: np.ndarray | None = None if self.flat else E0
+        self.W = _cotangents(E0)
         # off-diagonal −w per half-edge (both orders), the diagonal as m entries of the summed weights
         self._Tnext = np.empty_like(Tm)  # the second vertex of every half-edge
         self._Tnext[:, :2] = Tm[:, 1:]
@@ -342,23 +366,25 @@ class ARAP:
         t = len(self.T)
         # weighted rest edges w e0 (t, 3, 2|3): the covariance, the energy and the right-hand side are one
         # batched small matrix product each with them
-        self._WE0 = self.W[:, :, None] * self.E0[:, :, : 2 if self.flat else 3]
+        WE0 = self.W[:, :, None] * E0
+        self._WE0: Any = None if self.flat else WE0  # (a flat mesh's loop uses its coordinate-major copy)
         self._rest_sq = 0.0  # Σ_f Σ_k w_k |e0_k|², set below with the per-triangle sizes
         self._cov: tuple[Any, np.ndarray, np.ndarray] | None = None  # (X, covariance, R) of the last local step
         # flat rest mesh: the local step works on coordinate-major (…, t) arrays, one contiguous row per
         # coordinate and half-edge, so every operation is a plain elementwise pass over the triangles
-        self._w0 = np.ascontiguousarray(self._WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
+        w0 = np.ascontiguousarray(WE0.transpose(1, 2, 0)) if self.flat else None  # (3 k, 2, t)
         # Σ_k (x_k − x_(k+1)) w0_k = Σ_k x_k (w0_k − w0_(k−1)): the covariance from the corners' positions,
         # three gathers per coordinate instead of six
-        self._wc = None if self._w0 is None else self._w0.copy()
-        if self._wc is not None and self._w0 is not None:
-            self._wc[1:] -= self._w0[:-1]
-            self._wc[0] -= self._w0[2]
-        if self._wc is not None:
+        wc = None if w0 is None else w0.copy()
+        if wc is not None and w0 is not None:
+            wc[1:] -= w0[:-1]
+            wc[0] -= w0[2]
+        del w0, WE0  # only the sparse matrix below keeps them (a flat mesh): less memory for the loop
+        if wc is not None:
             # the covariance as one sparse product: row j·t + f of C holds wc_(k, j, f) at the corners
             # T[f, k], so M = C X (the 2 × 3 block of every triangle), and the right-hand side
             # b_i = Σ w_ij R_f (p_i − p_j) = Σ_k R_f wc_k at the corner i = T[f, k] is b = Cᵀ [Q0; Q1]
-            self._C = sp.csr_matrix((self._wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
+            self._C = sp.csr_matrix((wc.transpose(1, 2, 0).reshape(-1), np.tile(Tm, (2, 1)).reshape(-1),
                                      np.arange(0, 6 * t + 1, 3)), shape=(2 * t, m))
         else:
             # b = D r: half-edge k of triangle f adds r to its first vertex and subtracts it from its second
@@ -369,17 +395,26 @@ class ARAP:
         self._Lk: tuple[Any, sp.csr_matrix] | None = None  # (fx, rows fx of L), see :meth:`_fixed_rows`
         self._CT: sp.csr_matrix | None = None  # Cᵀ as CSR, for the right-hand side (built at its first use)
         self._soa: tuple[Any, ...] | None = None  # (X, R, [Q0 Q1] (3, 2t), M (3, 2, t), Q0, Q1) of the last step
+        self._M: np.ndarray | None = None  # the local step's covariances (3, 2t), see :meth:`_flat_local`
         self.fixed = np.unique(self.rep[np.asarray(fixed, dtype=np.int64)])
         self.first_fixed = (np.setdiff1d(np.unique(self.rep[np.asarray(first_fixed, dtype=np.int64)]), self.fixed)
                             if first_fixed is not None and len(first_fixed) else np.zeros(0, dtype=np.int64))
         self._systems: dict[bool, tuple[np.ndarray, np.ndarray, object, sp.csr_matrix]] = {}
         self.normals = None if normals is None else np.ascontiguousarray(np.asarray(normals, dtype=np.float64).T)
         # per triangle Σ_k w_k |e0_k|²: the size of its covariance when it keeps its shape (|M| of a rigid motion)
-        E0 = self.E0[:, :, :2] if self.flat else self.E0  # (a flat mesh's z is zero)
         wsq = np.einsum("tk,tk->t", self.W, np.einsum("tkd,tkd->tk", E0, E0))
         self._rest_sq = float(np.sum(wsq))
         self._cov_scale = np.abs(wsq)
         self._cov_floor = (1e-6 * self._cov_scale) ** 2  # below it a covariance has collapsed to a point
+
+    @property
+    def E0(self) -> np.ndarray:
+        """(t, 3, 3) rest half-edge vectors ``p_k − p_(k+1)`` of every triangle (a flat mesh: z = 0). The loop
+        of a flat rest mesh does not read them: they are not kept (1.8 MB at 25K triangles, memory the rest
+        of the preview then reuses instead of taking fresh pages), and made when first asked for."""
+        if self._E0 is None:  # (kept once asked for: the edge-by-edge energy reads them at every call)
+            self._E0 = _half_edges(self.P[:, :2], self.T, width=3) if self.flat else _half_edges(self.P, self.T)
+        return self._E0
 
     def _system(self, with_first: bool):
         """(free, fixed, solver, L_free,fixed) of the global step. The system that also holds the
@@ -467,7 +502,12 @@ class ARAP:
         :meth:`energy` and :meth:`rhs`. Returns a token that stands for the rotations in those two calls."""
         t = len(self.T)
         Xs = np.ascontiguousarray(X.T)
-        M = np.stack([self._C @ Xs[0], self._C @ Xs[1], self._C @ Xs[2]]).reshape(3, 2, t)  # Σ_k x_k wc_k
+        # Σ_k x_k wc_k, written into one (3, 2t) array kept for the loop (no stack of three products; the
+        # last step's M is only read with its own token, which the next step replaces)
+        if self._M is None:
+            self._M = np.empty((3, 2 * t))
+        _covariance_product(self._C, Xs, self._M)
+        M = self._M.reshape(3, 2, t)
         a00 = np.einsum("at,at->t", M[:, 0], M[:, 0])
         a11 = np.einsum("at,at->t", M[:, 1], M[:, 1])
         a01 = np.einsum("at,at->t", M[:, 0], M[:, 1])
@@ -614,7 +654,7 @@ class ARAP:
     def rhs(self, R: Any) -> np.ndarray:
         """Global-step right-hand side ``b_i = Σ w_ij R_f (p_i − p_j)`` (one sparse product), (m, 3); ``R`` as
         in :meth:`energy`."""
-        if self._w0 is not None:
+        if self.flat:
             if self._soa is not None and self._soa[1] is R and self._soa[2] is not None:
                 Q = self._soa[2]  # (3, 2t): [Q0 Q1], one contiguous row per coordinate
             else:
@@ -639,9 +679,12 @@ class ARAP:
         cleared, so the energy still falls at every iteration (Peng et al. 2018, "Anderson acceleration for
         geometry optimization and physics simulation")."""
         X0 = np.asarray(X0, dtype=np.float64)
-        X = np.zeros((self.m, 3))
-        np.add.at(X, self.rep, X0)
-        X /= np.bincount(self.rep, minlength=self.m)[:, None]
+        if self._no_merge and X0.shape == (self.m, 3):  # no seams: every vertex is its own unknown
+            X = X0 + 0.0  # (a copy, −0 turned into +0 as the sum over merged vertices below would)
+        else:
+            X = np.zeros((self.m, 3))
+            np.add.at(X, self.rep, X0)
+            X /= np.bincount(self.rep, minlength=self.m)[:, None]
         with serial_blas():
             return self._iterate(X, iterations, tol, callback, int(accelerate))
 
