@@ -6,9 +6,13 @@
 For every surface of :mod:`smocknb.surfaces` (1,500 vertices) and pattern the pipeline runs once to ``open``;
 then the optimize stage runs once per schedule in the same process. Printed per schedule: outer iterations,
 E_shape, E_pleat, converged (C) or not (N) and the optimize stage's CPU seconds (``time.process_time``; on a
-shared machine read them as relative). The last lines sum the rounds and count the converged runs.
-A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY]`` runs the 'custom' schedule with those parameters
-(``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay). A surface ``builtin:NAME`` is a built-in one.
+shared machine read them as relative); the column "braced" marks over-braced Tangrams (B: more rigid edges than
+free motions, the test ``iterate_optimize`` makes). The last lines sum the rounds and count the converged runs,
+for all runs and for the braced and non-braced ones apart, and give per pattern the median and the worst ratio
+of each schedule's E_pleat to the first schedule's (runs where both converged).
+A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]`` runs the 'custom' schedule with those
+parameters (``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay; ``custom:0.8:100:0.5:0.5:0.25``
+is 'fast' on over-braced Tangrams). A surface ``builtin:NAME`` is a built-in one.
 ``--builtins`` adds the built-in surfaces (``builtin:saddle``, ``hemisphere``, ``hyperboloid``, ``bump``,
 ``wavy``) to the realistic ones.
 """
@@ -16,6 +20,7 @@ A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY]`` runs the 'custom'
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 import warnings
 
@@ -30,12 +35,19 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 
 
 def schedule_params(spec: str) -> dict[str, object]:
-    """The optimize parameters of a schedule name, or of ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY]``."""
+    """The optimize parameters of a schedule name, or of
+    ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]``."""
     if not spec.startswith("custom:"):
         return {"optimize__schedule": spec}
-    decay, max_outer, late, *early = spec.split(":")[1:]
+    decay, max_outer, late, *rest = spec.split(":")[1:]
     return {"optimize__schedule": "custom", "optimize__decay": float(decay), "optimize__max_outer": int(max_outer),
-            "optimize__late_decay": float(late), "optimize__early_decay": float(early[0]) if early else 0.0}
+            "optimize__late_decay": float(late), "optimize__early_decay": float(rest[0]) if rest else 0.0,
+            "optimize__quick_decay": float(rest[1]) if len(rest) > 1 else 0.0}
+
+
+def over_braced(op: object) -> bool:
+    """More rigid edges than free motions of the fabric: the test of ``iterate_optimize``."""
+    return len(op.rigid_edges) > 2 * len(op.X_open) - 3  # type: ignore[attr-defined]
 
 
 def main() -> None:
@@ -47,13 +59,15 @@ def main() -> None:
     ap.add_argument("--builtins", action="store_true", help="the built-in surfaces too")
     args = ap.parse_args()
     surfaces = list(args.surfaces) + ([f"builtin:{b}" for b in BUILTINS] if args.builtins else [])
-    print("| surface | pattern | " + " | ".join(f"{s}: rounds, E_shape, E_pleat, conv, CPU s" for s in args.schedules)
-          + " |")
-    print("|---|---|" + "---|" * len(args.schedules))
-    rounds = {s: 0 for s in args.schedules}
-    conv = {s: 0 for s in args.schedules}
-    cpu = {s: 0.0 for s in args.schedules}
-    runs = 0
+    print("| surface | pattern | braced | "
+          + " | ".join(f"{s}: rounds, E_shape, E_pleat, conv, CPU s" for s in args.schedules) + " |")
+    print("|---|---|---|" + "---|" * len(args.schedules))
+    groups = ("all", "braced", "non-braced")
+    rounds = {(g, s): 0 for g in groups for s in args.schedules}
+    conv = {(g, s): 0 for g in groups for s in args.schedules}
+    cpu = {(g, s): 0.0 for g in groups for s in args.schedules}
+    runs = dict.fromkeys(groups, 0)
+    ratios: dict[tuple[str, str], list[float]] = {}
     for surf in surfaces:
         mesh = builtin_mesh(surf[8:]) if surf.startswith("builtin:") else realistic_surface(surf, n_vertices=1500)
         for pat in args.patterns:
@@ -62,21 +76,37 @@ def main() -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 p.run(until="open")
+                braced = over_braced(p.open)
+                group = ("all", "braced" if braced else "non-braced")
+                first = None
                 for sch in args.schedules:
                     p.set_params(**schedule_params(sch))
                     c0 = time.process_time()
                     p.run(until="optimize")
                     t = time.process_time() - c0
                     r = p.optimize
-                    rounds[sch] += r.iterations
-                    conv[sch] += int(r.converged)
-                    cpu[sch] += t
+                    for g in group:
+                        rounds[g, sch] += r.iterations
+                        conv[g, sch] += int(r.converged)
+                        cpu[g, sch] += t
+                    if first is None:
+                        first = r
+                    elif first.converged and r.converged and first.E_pleat > 0:
+                        ratios.setdefault((pat, sch), []).append(r.E_pleat / first.E_pleat)
                     cells.append(f"{r.iterations}, {r.E_shape:.2e}, {r.E_pleat:.3g}, {'C' if r.converged else 'N'}, "
                                  f"{t:.2f}")
-            runs += 1
-            print(f"| {surf} | {pat} | " + " | ".join(cells) + " |", flush=True)
-    for s in args.schedules:
-        print(f"{s}: {conv[s]} of {runs} converged, {rounds[s]} rounds, {cpu[s]:.1f} CPU s in all")
+            for g in group:
+                runs[g] += 1
+            print(f"| {surf} | {pat} | {'B' if braced else '-'} | " + " | ".join(cells) + " |", flush=True)
+    for g in groups:
+        for s in args.schedules:
+            print(f"{g}: {s}: {conv[g, s]} of {runs[g]} converged, {rounds[g, s]} rounds, {cpu[g, s]:.1f} CPU s in all")
+    for s in args.schedules[1:]:
+        for pat in args.patterns:
+            q = ratios.get((pat, s))
+            if q:
+                print(f"E_pleat {s} / {args.schedules[0]}, {pat}: median {statistics.median(q):.3f}, "
+                      f"worst {max(q):.3f} ({len(q)} runs both converged)")
 
 
 if __name__ == "__main__":
