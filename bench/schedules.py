@@ -7,12 +7,14 @@ For every surface of :mod:`smocknb.surfaces` (1,500 vertices) and pattern the pi
 then the optimize stage runs once per schedule in the same process. Printed per schedule: outer iterations,
 E_shape, E_pleat, converged (C) or not (N) and the optimize stage's CPU seconds (``time.process_time``; on a
 shared machine read them as relative); the column "braced" marks over-braced Tangrams (B: more rigid edges than
-free motions, the test ``iterate_optimize`` makes). The last lines sum the rounds and count the converged runs,
-for all runs and for the braced and non-braced ones apart, and give per pattern the median and the worst ratio
-of each schedule's E_pleat to the first schedule's (runs where both converged).
+free motions, the test ``iterate_optimize`` makes) and stressed ones (S: more self-stresses per rigid edge than
+``optimize.STRESSED_ABOVE``, which keep the schedule's decays as B does; the others take
+``optimize.FREE_DECAY``). The last lines sum the rounds and count the converged runs, for all runs and for
+each mark apart, and give per pattern the median and the worst ratio of each schedule's E_pleat to the first
+schedule's (runs where both converged).
 A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]`` runs the 'custom' schedule with those
 parameters (``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay; ``custom:0.8:100:0.5:0.5:0.25``
-is 'fast' on over-braced Tangrams). A surface ``builtin:NAME`` is a built-in one.
+is 'fast' without ``FREE_DECAY``: the same on B and S). A surface ``builtin:NAME`` is a built-in one.
 ``--builtins`` adds the built-in surfaces (``builtin:saddle``, ``hemisphere``, ``hyperboloid``, ``bump``,
 ``wavy``) to the realistic ones.
 """
@@ -26,6 +28,7 @@ import warnings
 
 import smocknb
 from smocknb.mesh import builtin_mesh
+from smocknb.stages.optimize import STRESSED_ABOVE, stress_density
 from smocknb.surfaces import SURFACES, realistic_surface
 
 BUILTINS = ["saddle", "hemisphere", "hyperboloid", "bump", "wavy"]
@@ -62,7 +65,7 @@ def main() -> None:
     print("| surface | pattern | braced | "
           + " | ".join(f"{s}: rounds, E_shape, E_pleat, conv, CPU s" for s in args.schedules) + " |")
     print("|---|---|---|" + "---|" * len(args.schedules))
-    groups = ("all", "braced", "non-braced")
+    groups = ("all", "B", "S", "-")
     rounds = {(g, s): 0 for g in groups for s in args.schedules}
     conv = {(g, s): 0 for g in groups for s in args.schedules}
     cpu = {(g, s): 0.0 for g in groups for s in args.schedules}
@@ -77,7 +80,9 @@ def main() -> None:
                 warnings.simplefilter("ignore")
                 p.run(until="open")
                 braced = over_braced(p.open)
-                group = ("all", "braced" if braced else "non-braced")
+                mark = "B" if braced else "S" if stress_density(p.open.X_open, p.open.rigid_edges) > STRESSED_ABOVE \
+                    else "-"
+                group = ("all", mark)
                 first = None
                 for sch in args.schedules:
                     p.set_params(**schedule_params(sch))
@@ -97,10 +102,12 @@ def main() -> None:
                                  f"{t:.2f}")
             for g in group:
                 runs[g] += 1
-            print(f"| {surf} | {pat} | {'B' if braced else '-'} | " + " | ".join(cells) + " |", flush=True)
+            print(f"| {surf} | {pat} | {mark} | " + " | ".join(cells) + " |", flush=True)
     for g in groups:
         for s in args.schedules:
-            print(f"{g}: {s}: {conv[g, s]} of {runs[g]} converged, {rounds[g, s]} rounds, {cpu[g, s]:.1f} CPU s in all")
+            name = g if g == "all" else f"braced {g}"
+            print(f"{name}: {s}: {conv[g, s]} of {runs[g]} converged, {rounds[g, s]} rounds, "
+                  f"{cpu[g, s]:.1f} CPU s in all")
     for s in args.schedules[1:]:
         for pat in args.patterns:
             q = ratios.get((pat, s))

@@ -57,6 +57,21 @@ EARLY_DECAY = {"fast": 0.5}
 # over-braced, sliding designs up to 4× (README "Optimize on the side-by-side cases")
 QUICK_DECAY = {"fast": 0.25}
 QUICK_FALL = 0.5
+# a schedule's (early decay, decay while w_p > w_s) on translational designs on disks whose Tangram is neither
+# over-braced nor stressed (``stress_density`` at most STRESSED_ABOVE: ARROW, BRAID, DIAMOND, HEART, LEAF,
+# LEAF_REVERSE, TWISTED_SQUARE). Measured with ``python bench/schedules.py --builtins --schedules
+# custom:0.8:100:0.5:0.5:0.25 fast`` (the first: 'fast' without it), every closing translational pattern on the
+# eleven surfaces at 300 lines: the 77 runs of those seven patterns take 1,391 rounds instead of 2,071 (arrow
+# 21 → 13 on builtin:hemisphere, twisted_square 18 → 10), all converged with each, E_pleat per pattern within
+# 0.2 % at the median and 3.3 % at worst; a middle decay of ×0.5 or ×0.6 on DOUBLE_HEART, not over-braced by the
+# count but stressed (0.11 self-stresses per rigid edge), lands it in other folds as on BOX (E_pleat median
+# ×10.7, worst ×286), so stressed and over-braced Tangrams keep the schedule's decays
+FREE_DECAY = {"fast": (0.25, 0.5)}
+# self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
+# nearest the fabric's centroid (generic: jittered layouts give the same counts). Measured at 121, 300 and 1,000
+# lines: BOX 0.14, BRICK 0.14–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0
+STRESSED_ABOVE = 0.08
+STRESS_PATCH = 60
 
 
 def schedule_of(params: Params) -> tuple[float, int, float]:
@@ -83,6 +98,36 @@ def early_decay_of(params: Params) -> float:
     if params.schedule in SCHEDULES:
         return EARLY_DECAY.get(params.schedule, SCHEDULES[params.schedule][0])
     return float(params.early_decay or params.decay)
+
+
+def free_decay_of(params: Params) -> tuple[float, float] | None:
+    """The named schedule's ``(early decay, decay while w_p > w_s)`` for Tangrams that are neither over-braced
+    nor stressed (``FREE_DECAY``; None for 'paper', 'authors' and 'custom': their decays throughout)."""
+    return FREE_DECAY.get(params.schedule)
+
+
+def stress_density(X: np.ndarray, edges: np.ndarray, m: int = STRESS_PATCH) -> float:
+    """Self-stresses per rigid edge of the framework ``edges`` on the ``m`` vertices of the 2-D layout ``X``
+    nearest its centroid (the edges with both ends among them): the edges minus the rank of their rigidity
+    matrix, over the edges (0 without edges). A translational pattern repeats its cell, so a central patch
+    stands for the whole Tangram at a cost independent of its size."""
+    X = np.asarray(X, dtype=np.float64)
+    edges = np.asarray(edges).reshape(-1, 2)
+    m = min(m, len(X))
+    near = np.argsort(((X - X.mean(axis=0)) ** 2).sum(axis=1), kind="stable")[:m]
+    idx = np.full(len(X), -1)
+    idx[near] = np.arange(m)
+    local = idx[edges]
+    local = local[(local >= 0).all(axis=1)]
+    if not len(local):
+        return 0.0
+    d = X[near[local[:, 0]]] - X[near[local[:, 1]]]
+    d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    rows = np.arange(len(local))
+    R = np.zeros((len(local), 2 * m))
+    R[rows, 2 * local[:, 0]], R[rows, 2 * local[:, 0] + 1] = d[:, 0], d[:, 1]
+    R[rows, 2 * local[:, 1]], R[rows, 2 * local[:, 1] + 1] = -d[:, 0], -d[:, 1]
+    return float(len(local) - np.linalg.matrix_rank(R)) / len(local)
 
 PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
@@ -358,6 +403,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # bench/realistic.py end higher: 3.9e-4 against 2.5e-4 on mixed)
     braced = len(op.rigid_edges) > 2 * len(op.X_open) - 3
     quick = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else quick_decay_of(params)
+    # and a faster start on the Tangrams that are neither over-braced nor stressed (FREE_DECAY): their folds
+    # come out the same
+    free = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else free_decay_of(params)
+    if free is not None and stress_density(op.X_open, op.rigid_edges) <= STRESSED_ABOVE:
+        early, decay = free
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
