@@ -10,7 +10,10 @@ default schedule ``fast`` decays by ×0.5 while the pleat weight exceeds ten tim
 designs on disks), like the paper's while it exceeds the shape weight (where the layout's folds are chosen) and
 by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``), by ×0.25 there after a
 round that halved E_shape while the closed points do not slide (``QUICK_DECAY``; not for over-braced Tangrams
-such as BOX and BRICK, seamless designs or designs with seams).
+such as BOX and BRICK, seamless designs or designs with seams). On translational designs on disks whose Tangram
+is neither over-braced nor stressed (``stress_density``; ARROW, LEAF, TWISTED_SQUARE …) it decays by ×0.25 above
+ten times and by ×0.5 above the shape weight (``FREE_DECAY``: the same folds in fewer rounds, ``python
+bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast``).
 """
 
 from __future__ import annotations
@@ -59,13 +62,15 @@ QUICK_DECAY = {"fast": 0.25}
 QUICK_FALL = 0.5
 # a schedule's (early decay, decay while w_p > w_s) on translational designs on disks whose Tangram is neither
 # over-braced nor stressed (``stress_density`` at most STRESSED_ABOVE: ARROW, BRAID, DIAMOND, HEART, LEAF,
-# LEAF_REVERSE, TWISTED_SQUARE). Measured with ``python bench/schedules.py --builtins --schedules
-# custom:0.8:100:0.5:0.5:0.25 fast`` (the first: 'fast' without it), every closing translational pattern on the
-# eleven surfaces at 300 lines: the 77 runs of those seven patterns take 1,391 rounds instead of 2,071 (arrow
-# 21 → 13 on builtin:hemisphere, twisted_square 18 → 10), all converged with each, E_pleat per pattern within
-# 0.2 % at the median and 3.3 % at worst; a middle decay of ×0.5 or ×0.6 on DOUBLE_HEART, not over-braced by the
-# count but stressed (0.11 self-stresses per rigid edge), lands it in other folds as on BOX (E_pleat median
-# ×10.7, worst ×286), so stressed and over-braced Tangrams keep the schedule's decays
+# LEAF_REVERSE, TWISTED_SQUARE): from w_p = 100 the weights 25, 6.25, 3.1, 1.6, then the late decay. Measured
+# with ``python bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast`` (the first: 'fast'
+# without it), every closing translational pattern on the eleven surfaces at 300 lines: the 77 runs of those
+# seven patterns take 1,092 rounds instead of 1,722 (ARROW 21 → 13 on builtin:hemisphere, TWISTED_SQUARE
+# 18 → 10), all 77 converged with each, E_pleat per pattern within 0.2 % at the median and 3.3 % at worst (LEAF
+# and LEAF_REVERSE on builtin:wavy, 0.0045); the other 33 runs are unchanged bit for bit. A middle decay of ×0.5
+# (×0.6) on DOUBLE_HEART, not over-braced by the count but stressed, lands it in other folds as on BOX (E_pleat
+# ×10.7 (×3.2) at the median, ×286 (×139) at worst), so stressed and over-braced Tangrams keep the schedule's
+# decays; an early ×0.35 (weights off the ×0.5 grid) raised E_pleat of LEAF and LEAF_REVERSE up to 21 %
 FREE_DECAY = {"fast": (0.25, 0.5)}
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
 # nearest the fabric's centroid (generic: jittered layouts give the same counts). Measured at 121, 300 and 1,000
@@ -133,6 +138,9 @@ PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
           "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
           "E_shape with the closed points not sliding, except on over-braced Tangrams and seamless designs; "
+          "on disks without seams, Tangrams neither over-braced nor stressed (ARROW, LEAF, TWISTED_SQUARE …) "
+          "take ×0.25 and ×0.5 instead of the first two, the same folds in fewer rounds: python "
+          "bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast; "
           "≤100 rounds), 'paper' (×0.8, ≤100), "
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
@@ -405,9 +413,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     quick = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else quick_decay_of(params)
     # and a faster start on the Tangrams that are neither over-braced nor stressed (FREE_DECAY): their folds
     # come out the same
-    free = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else free_decay_of(params)
-    if free is not None and stress_density(op.X_open, op.rigid_edges) <= STRESSED_ABOVE:
-        early, decay = free
+    faster = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else free_decay_of(params)
+    if faster is not None and stress_density(op.X_open, op.rigid_edges) <= STRESSED_ABOVE:
+        early, decay = faster
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -622,7 +630,13 @@ def round_decay(wp: float, ws: float, decay: float, late: float, early: float | 
     Measured on every closing translational pattern over the six realistic surfaces at 300 lines
     (``python bench/schedules.py``): a fast decay between ``ws`` and ``10 ws`` lands over-braced patterns in
     other folds (BOX on the reference hemisphere: E_pleat 17 instead of 0.28), one above ``10 ws`` does not,
-    and a fast decay late reaches the same tolerance in fewer rounds."""
+    and a fast decay late reaches the same tolerance in fewer rounds.
+
+    The caller passes the faster ``early`` and ``decay`` of :data:`FREE_DECAY` for Tangrams that are neither
+    over-braced nor stressed (:func:`stress_density`): measured with ``python bench/schedules.py --builtins
+    --schedules custom:0.8:100:0.5:0.5:0.25 fast`` over the eleven surfaces at 300 lines, 1,092 rounds instead
+    of 1,722 on those patterns, every run converged, E_pleat within 3.3 % per run; a fast middle decay is not
+    safe on DOUBLE_HEART, which is stressed though not over-braced by the count (E_pleat up to ×286)."""
     if early is not None and wp > EARLY_ABOVE * ws:
         return early
     if wp > ws:

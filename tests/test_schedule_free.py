@@ -1,0 +1,94 @@
+"""The 'fast' schedule's faster start (``FREE_DECAY``) on Tangrams that are neither over-braced nor stressed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smocknb.pipeline import Pipeline
+from smocknb.stages.optimize import (
+    EARLY_ABOVE,
+    EARLY_DECAY,
+    FREE_DECAY,
+    SCHEDULES,
+    STRESSED_ABOVE,
+    free_decay_of,
+    stress_density,
+)
+
+
+def test_stress_density_counts_the_self_stresses_per_edge():
+    """A braced square (both diagonals) has one self-stress in six edges, a triangle and a triangulated square
+    none; a patch smaller than the layout counts only the edges inside it."""
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    braced = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    assert stress_density(square, braced) == pytest.approx(1 / 6)
+    assert stress_density(square, braced[:5]) == 0.0
+    assert stress_density(square[:3], np.array([[0, 1], [1, 2], [2, 0]])) == 0.0
+    assert stress_density(square, np.zeros((0, 2), dtype=int)) == 0.0
+    # a row of braced squares far from the centroid of a large layout is outside a small central patch
+    far = np.vstack([square, square + [100.0, 0.0], [[50.0, 0.0], [51.0, 0.0], [50.5, 1.0]]])
+    edges = np.vstack([braced, braced + 4, [[8, 9], [9, 10], [10, 8]]])
+    assert stress_density(far, edges, m=3) == 0.0
+    assert stress_density(far, edges) == pytest.approx(2 / 15)
+    # generic: the count does not depend on where the layout sits or on its scale
+    assert stress_density(3.0 * square + [5.0, -2.0], braced) == pytest.approx(1 / 6)
+
+
+@pytest.fixture(scope="module")
+def opened() -> dict[str, Pipeline]:
+    out = {}
+    for pattern in ("arrow", "box", "double_heart", "twisted_square"):
+        p = Pipeline(mesh="builtin:saddle", pattern=pattern, field__lines=60, optimize__slide="never")
+        p.run(until="open")
+        out[pattern] = p
+    return out
+
+
+def test_the_stressed_and_over_braced_tangrams_are_told_apart(opened):
+    """BOX and DOUBLE_HEART carry self-stresses in every cell (DOUBLE_HEART is not over-braced by the count),
+    ARROW none, TWISTED_SQUARE a few: only the first two keep the schedule's decays."""
+    dens = {k: stress_density(p.open.X_open, p.open.rigid_edges) for k, p in opened.items()}
+    assert dens["box"] > STRESSED_ABOVE and dens["double_heart"] > STRESSED_ABOVE
+    assert dens["arrow"] == 0.0 and 0.0 < dens["twisted_square"] <= STRESSED_ABOVE
+    op = opened["double_heart"].open
+    assert len(op.rigid_edges) <= 2 * len(op.X_open) - 3  # not over-braced by the count
+
+
+def _factors(p: Pipeline, schedule: str) -> list[tuple[float, float]]:
+    p.set_params(optimize__schedule=schedule)
+    p.run(until="optimize")
+    h = p.optimize.history
+    assert p.optimize.converged
+    return [(h[k].w_pleat, round(h[k + 1].w_pleat / h[k].w_pleat, 12)) for k in range(len(h) - 1)]
+
+
+def test_fast_starts_faster_only_on_free_tangrams(opened):
+    """'fast' decays ×FREE_DECAY early and in the middle on ARROW and TWISTED_SQUARE, ×EARLY_DECAY then ×0.8
+    on BOX and DOUBLE_HEART; 'paper' keeps ×0.8 throughout on a free Tangram."""
+    early, middle = FREE_DECAY["fast"]
+    decay = SCHEDULES["fast"][0]
+    for pattern, (e, d) in (("arrow", (early, middle)), ("twisted_square", (early, middle)),
+                            ("box", (EARLY_DECAY["fast"], decay)), ("double_heart", (EARLY_DECAY["fast"], decay))):
+        seen = _factors(opened[pattern], "fast")
+        assert {f for w, f in seen if w > EARLY_ABOVE} == {e}, pattern
+        assert {f for w, f in seen if 1.0 < w <= EARLY_ABOVE} == {d}, pattern
+    assert {f for w, f in _factors(opened["arrow"], "paper") if w > 1.0} == {0.8}
+    assert free_decay_of(opened["arrow"].params("optimize")) is None  # 'paper' now
+    assert "paper" not in FREE_DECAY and "authors" not in FREE_DECAY
+
+
+def test_the_faster_start_takes_fewer_rounds_to_the_same_folds(opened):
+    """ARROW under 'fast' against the same schedule without the faster start (custom, as bench/schedules.py
+    compares them): fewer rounds, both converged, E_pleat within 5 %."""
+    p = opened["arrow"]
+    p.set_params(optimize__schedule="fast")
+    p.run(until="optimize")
+    fast = p.optimize
+    p.set_params(optimize__schedule="custom", optimize__decay=0.8, optimize__max_outer=100,
+                 optimize__late_decay=0.5, optimize__early_decay=0.5, optimize__quick_decay=0.25)
+    p.run(until="optimize")
+    before = p.optimize
+    assert fast.converged and before.converged
+    assert fast.iterations < before.iterations
+    assert fast.E_pleat == pytest.approx(before.E_pleat, rel=0.05)
