@@ -9,9 +9,9 @@ E_shape, E_pleat, converged (C) or not (N) and the optimize stage's CPU seconds 
 shared machine read them as relative); the column "braced" marks over-braced Tangrams (B: more rigid edges than
 free motions, the test ``iterate_optimize`` makes) and stressed ones (S: more self-stresses per rigid edge than
 ``optimize.STRESSED_ABOVE``, which keep the schedule's decays as B does; the others take
-``optimize.FREE_DECAY``). The last lines sum the rounds and count the converged runs, for all runs and for
-each mark apart, and give per pattern the median and the worst ratio of each schedule's E_pleat to the first
-schedule's (runs where both converged).
+``optimize.FREE_DECAY``), with the self-stresses per rigid edge (``optimize.stress_density``). The last lines
+sum the rounds and count the converged runs, for all runs and for each mark apart, and give per pattern the
+median and the worst ratio of each schedule's E_pleat to the first schedule's (runs where both converged).
 A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]`` runs the 'custom' schedule with those
 parameters (``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay; ``custom:0.8:100:0.5:0.5:0.25``
 is 'fast' without ``FREE_DECAY``: the same on B and S). A surface ``builtin:NAME`` is a built-in one.
@@ -80,8 +80,8 @@ def main() -> None:
                 warnings.simplefilter("ignore")
                 p.run(until="open")
                 braced = over_braced(p.open)
-                mark = "B" if braced else "S" if stress_density(p.open.X_open, p.open.rigid_edges) > STRESSED_ABOVE \
-                    else "-"
+                density = stress_density(p.open.X_open, p.open.rigid_edges)
+                mark = "B" if braced else "S" if density > STRESSED_ABOVE else "-"
                 group = ("all", mark)
                 first = None
                 for sch in args.schedules:
@@ -102,7 +102,7 @@ def main() -> None:
                                  f"{t:.2f}")
             for g in group:
                 runs[g] += 1
-            print(f"| {surf} | {pat} | {mark} | " + " | ".join(cells) + " |", flush=True)
+            print(f"| {surf} | {pat} | {mark} {density:.3f} | " + " | ".join(cells) + " |", flush=True)
     for g in groups:
         for s in args.schedules:
             name = g if g == "all" else f"braced {g}"

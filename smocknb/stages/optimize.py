@@ -73,8 +73,8 @@ QUICK_FALL = 0.5
 # decays; an early ×0.35 (weights off the ×0.5 grid) raised E_pleat of LEAF and LEAF_REVERSE up to 21 %
 FREE_DECAY = {"fast": (0.25, 0.5)}
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
-# nearest the fabric's centroid (generic: jittered layouts give the same counts). Measured at 121, 300 and 1,000
-# lines: BOX 0.14, BRICK 0.14–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0
+# nearest the fabric's centroid (printed per run by ``python bench/schedules.py``, column "braced"; at 300 lines:
+# BOX 0.14, BRICK 0.13–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0)
 STRESSED_ABOVE = 0.08
 STRESS_PATCH = 60
 
