@@ -92,3 +92,28 @@ def test_the_faster_start_takes_fewer_rounds_to_the_same_folds(opened):
     assert fast.converged and before.converged
     assert fast.iterations < before.iterations
     assert fast.E_pleat == pytest.approx(before.E_pleat, rel=0.05)
+
+
+def test_designs_with_seams_keep_todays_decays(monkeypatch):
+    """A design tiled across a seam (BRAID on a skirt) decays ×0.8 down to w_s as before: the faster start is
+    measured on disks only, and its stress test is not even made."""
+    import warnings
+
+    from closed_surfaces import annulus
+
+    import smocknb.stages.optimize as opt
+    from smocknb.mesh import clean_mesh
+
+    def refused(*a, **k):
+        raise AssertionError("stress_density called on a design with seams")
+
+    monkeypatch.setattr(opt, "stress_density", refused)
+    V, F = annulus(nr=9, nt=56, r0=0.55, r1=0.9, seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = Pipeline(mesh=clean_mesh(V, F, name="skirt"), pattern="braid", field__lines=80)
+        p.run(until="optimize")
+    assert len(p.cut.seams)
+    h = p.optimize.history
+    assert len(h) >= 3
+    assert {round(h[k + 1].w_pleat / h[k].w_pleat, 12) for k in range(len(h) - 1) if h[k].w_pleat > 1.0} == {0.8}
