@@ -24,7 +24,7 @@ import hashlib
 import json
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
@@ -84,6 +84,12 @@ FAST_DAMPING = 1e-8
 # fully, to the same closed configuration)
 PATH_FTOL = 0.1
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
+# a unit cell that flexes (dense normal equations, η = 0 asked for) whose first continuation step stalls (one η for
+# all lines is infeasible for it: LEAF, HEART, ZIGZAG) is restarted from the open configuration at once, the first
+# of the restarts its continuation would end in; when that closes it, the intermediate steps are solved only when
+# the path is asked for (:class:`_Continuation`). Over every built-in pattern such a continuation never closed
+# the cell itself (its last step stalls too), so the closed cell is the one the whole continuation finds
+EARLY_RESTART = True
 SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
 
@@ -443,10 +449,18 @@ class ClosingResult(ResultDisplay):
     open: Configuration
     closed: Configuration  # at params.eta (η = 0: fully closed)
     fully_closed: Configuration  # at η = 0
-    path: tuple[Configuration, ...]  # continuation steps from η = 1 down to 0
+    # continuation steps from η = 1 down to 0 (:attr:`path`), or what solves them when first asked for
+    path_source: tuple[Configuration, ...] | _Continuation = field(repr=False)
     well_constrained: bool
     flexes: int
     reason: str
+
+    @cached_property
+    def path(self) -> tuple[Configuration, ...]:
+        """The continuation steps from η = 1 down to 0, the last the fully closed configuration (the one the
+        restarts found when the continuation itself did not close the Tangram)."""
+        src = self.path_source
+        return src if isinstance(src, tuple) else src()
 
     @property
     def X_open(self) -> np.ndarray:
@@ -604,7 +618,7 @@ def _cache_key(pattern: Any, params: Params) -> str | None:
     if not isinstance(pattern, UnitPattern):
         return None
     tunables = [PATH_STALL, FINAL_STALL, RESTART_STALL, FINAL_POSITIVE, MAX_RESTARTS, SAME_MINIMUM, ISOLATED_RCOND,
-                FAST_DAMPING, PATH_FTOL]
+                FAST_DAMPING, PATH_FTOL, EARLY_RESTART]
     text = json.dumps([pattern.to_json(), dict(params), tunables], sort_keys=True, default=repr)
     return hashlib.sha1(text.encode()).hexdigest()
 
@@ -622,7 +636,8 @@ def _read_only(result: ClosingResult, shared: bool) -> ClosingResult:
     """``result`` with the arrays of its configurations made read-only, and when it is ``shared`` through the
     cache those of its Tangram too (faces included; a Tangram built here from the pattern, never a caller's):
     a caller writing into one would change every later design's cell."""
-    for c in (result.open, result.closed, result.fully_closed, *result.path):
+    known = result.path_source if isinstance(result.path_source, tuple) else ()  # (a _Continuation's steps: its own)
+    for c in (result.open, result.closed, result.fully_closed, *known):
         c.X.flags.writeable = False
         c.periods.flags.writeable = False
     if not shared:
@@ -696,18 +711,87 @@ def _predict(system: _System, solved: list[tuple[float, np.ndarray]], eta: float
     return zp if system.cost(zp, eta) < system.cost(z, eta) else z
 
 
+def _worst(c: Configuration) -> float:
+    """The larger of a configuration's stitching and rigid residuals."""
+    return max(c.stitch_residual, c.rigid_residual)
+
+
+def _step(system: _System, params: Params, z0: np.ndarray, eta: float,
+          fast: bool) -> tuple[LMResult, np.ndarray, Configuration]:
+    """One continuation step to ``η`` from ``z0``: the solver's result, its aligned ``z`` and configuration."""
+    # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
+    # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
+    res = system.solve_lm(z0, eta, params.max_iterations if eta == 0 else params.path_iterations,
+                          stall=PATH_STALL if eta > 0 else FINAL_STALL,
+                          tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE,
+                          damping=FAST_DAMPING if fast else 1e-4,
+                          ftol=(PATH_FTOL * params.tolerance) ** 2 if fast and eta > 0 else 1e-30)
+    z = system.align(res.z)
+    st, rig = system.measure(z, eta)
+    X, T = system.unpack(z)
+    return res, z, Configuration(eta, X.copy(), T.copy(), st, rig, res.iterations)
+
+
+def _restart(system: _System, start: Configuration, params: Params) -> tuple[Configuration, float]:
+    """The fully closed configuration sought from ``start`` (a restart of :func:`_close`) and its Eq. (1) cost."""
+    zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
+                           stall=RESTART_STALL, tolerance=params.tolerance, positive=FINAL_POSITIVE)
+    zz = system.align(zz)
+    st, rig = system.measure(zz, 0.0)
+    X, T = system.unpack(zz)
+    return Configuration(0.0, X.copy(), T.copy(), st, rig, its), system.cost(zz)
+
+
+def _restarts_early(tg: Tangram, system: _System, params: Params) -> bool:
+    """Whether a plain continuation whose first step stalls may restart from the open configuration at once
+    (:data:`EARLY_RESTART`): a unit cell (periodic, dense normal equations) closed fully (``η = 0``); :func:`_close`
+    asks it of a Tangram that flexes (not :func:`_path_free`) only, whose continuation is the plain one from the
+    start (a path-free cell whose predicted continuation stalls, DIAMOND, closes in the last step of its plain one)."""
+    return EARLY_RESTART and tg.periodic and params.eta == 0.0 and system.n_z <= DENSE_MAX
+
+
+class _Continuation:
+    """The path of a closing that :data:`EARLY_RESTART` closed from the open configuration: the plain
+    continuation's intermediate steps after the first (``etas``, from its aligned solution ``z``), solved when
+    first asked for with a system of their own, bit for bit those of the whole continuation; ``full``: the
+    fully closed configuration, the path's last. Plain data, so a closing pickles and copies with it."""
+
+    def __init__(self, tg: Tangram, params: Params, z: np.ndarray, etas: np.ndarray, first: Configuration,
+                 full: Configuration) -> None:
+        self.tg, self.params, self.z, self.etas, self.first, self.full = tg, params, z, etas, first, full
+
+    def __call__(self) -> tuple[Configuration, ...]:
+        tg, params = self.tg, self.params
+        system = _System(tg, params.alpha_rigid, params.alpha_stitch)
+        z = self.z
+        steps = [Configuration(1.0, tg.X_open.copy(), tg.periods.copy(), 0.0, 0.0, 0), self.first]
+        for eta in self.etas:
+            _, z, cfg = _step(system, params, z, float(eta), fast=False)
+            steps.append(cfg)
+        steps.append(self.full)
+        for c in steps:
+            c.X.flags.writeable = False
+            c.periods.flags.writeable = False
+        return tuple(steps)
+
+
 def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast: bool = True,
            system: _System | None = None) -> ClosingResult:
     """:func:`close_tangram` without its cache. ``fast``: continue by prediction (:func:`_predict`) and lightly
     damped corrections where the result does not depend on the path (:func:`_path_free`); a closing so found
     that does not end in an isolated closed configuration of the continuation itself is solved again without
-    (``system``: the first attempt's, whose analysed normal equations serve again)."""
+    (``system``: the first attempt's, whose analysed normal equations serve again). A Tangram that flexes
+    may instead be restarted from the open configuration after the first step (:data:`EARLY_RESTART`); with
+    ``fast`` False neither: the plain continuation whole, then its restarts."""
     tg = pattern if isinstance(pattern, Tangram) else build_tangram(pattern)
     src = tg.source
     if system is None:
         system = _System(tg, params.alpha_rigid, params.alpha_stitch)
     system.gauge = None
+    # the continuation that follows the plain path for its own sake (a Tangram that flexes) may restart early
+    restart_early = fast and _restarts_early(tg, system, params)
     fast = fast and _path_free(tg, system, params)
+    restart_early = restart_early and not fast
     if fast:  # one gauge for the whole path: its normal equations analysed once per form of the residuals
         X0 = tg.X_open
         a = int(np.argmin(np.linalg.norm(X0 - X0.mean(axis=0), axis=1)))
@@ -717,54 +801,42 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
     path = [open_cfg]
     etas = np.linspace(1.0, 0.0, params.steps + 1)[1:]
     solved = [(1.0, z)]  # (η, z) of the steps that converged, the open configuration first
-    for eta in etas:
+    tol = params.tolerance * system.unit  # in the pattern's units (the tolerance is per unit length)
+    early: tuple[Configuration, float] | None = None  # the restart from the open configuration, solved first
+    lazy: _Continuation | None = None
+    for k, eta in enumerate(etas):
         z0 = _predict(system, solved, float(eta), z) if fast else z
-        # an intermediate η where one η for all lines is infeasible stalls: its step ends once the cost falls
-        # by less than 1 % over four iterations (a feasible step falls by orders of magnitude each iteration)
-        res = system.solve_lm(z0, float(eta), params.max_iterations if eta == 0 else params.path_iterations,
-                              stall=PATH_STALL if eta > 0 else FINAL_STALL,
-                              tolerance=params.tolerance if eta == 0 else None, positive=FINAL_POSITIVE,
-                              damping=FAST_DAMPING if fast else 1e-4,
-                              ftol=(PATH_FTOL * params.tolerance) ** 2 if fast and eta > 0 else 1e-30)
-        z, its = res.z, res.iterations
+        res, z, cfg = _step(system, params, z0, float(eta), fast)
         if fast and not res.converged:  # an infeasible step: the plain path (and its restarts) decide
             return _close(tg, params, fast=False, system=system)
-        z = system.align(z)
         solved = solved + [(float(eta), z)] if res.converged else []
-        st, rig = system.measure(z, float(eta))
-        X, T = system.unpack(z)
-        path.append(Configuration(float(eta), X.copy(), T.copy(), st, rig, its))
+        path.append(cfg)
+        if restart_early and k == 0 and eta > 0 and not res.converged:
+            early = _restart(system, open_cfg, params)
+            if _worst(early[0]) < tol:  # closed: the rest of the path only when asked for
+                lazy = _Continuation(tg, params, z, etas[1:-1], cfg, early[0])
+                break
     # Uniform shrinking (one η for all lines) is not always feasible with rigid faces, and continuation
     # can then end in a local minimum; the closed configuration is also sought from other starts.
-    tol = params.tolerance * system.unit  # in the pattern's units (the tolerance is per unit length)
-
-    def worst(c: Configuration) -> float:
-        return max(c.stitch_residual, c.rigid_residual)
-
-    full = path[-1]
-    if fast and worst(full) >= tol:  # the restarts' starts are points of the path: the plain one's
+    full = path[-1] if lazy is None else lazy.full
+    if fast and _worst(full) >= tol:  # the restarts' starts are points of the path: the plain one's
         return _close(tg, params, fast=False, system=system)  # (a final step that converged elsewhere)
-    if worst(full) >= tol:
+    if _worst(full) >= tol:
         # other starts: the open configuration, the middle of the path, then the intermediate steps that
         # reached their η (a stalled step is no new start); MAX_RESTARTS in all, ended early when a start
         # ends in the minimum already found: its Eq. (1) cost within SAME_MINIMUM (the largest residual of a
         # minimum approached slowly still moves in its last digits, the cost much less)
-        feasible = [c for c in path[1:-1] if worst(c) < tol]
+        feasible = [c for c in path[1:-1] if _worst(c) < tol]
         starts = list(dict.fromkeys([0, len(path) // 2, *(path.index(c) for c in feasible)]))[:MAX_RESTARTS]
         full_cost = system.cost(system.pack(full.X, full.periods))
-        for start in (path[k] for k in starts):
-            zz, its = system.solve(system.pack(start.X, start.periods), 0.0, max(params.max_iterations, 500),
-                                   stall=RESTART_STALL, tolerance=params.tolerance, positive=FINAL_POSITIVE)
-            zz = system.align(zz)
-            st, rig = system.measure(zz, 0.0)
-            cost = system.cost(zz)
+        for start in starts:
+            found, cost = early if start == 0 and early is not None else _restart(system, path[start], params)
             same = abs(cost - full_cost) <= SAME_MINIMUM * full_cost
-            if max(st, rig) < worst(full):
+            if _worst(found) < _worst(full):
                 full_cost = cost
-                X, T = system.unpack(zz)
-                full = Configuration(0.0, X.copy(), T.copy(), st, rig, its)
+                full = found
                 path[-1] = full
-            if worst(full) < tol or same:  # closed, or the same minimum again: other starts find it too
+            if _worst(full) < tol or same:  # closed, or the same minimum again: other starts find it too
                 break
     ok = full.stitch_residual < tol and full.rigid_residual < tol
     if ok:
@@ -798,7 +870,7 @@ def _close(pattern: UnitPattern | FinitePattern | Tangram, params: Params, fast:
         open=open_cfg,
         closed=closed_cfg,
         fully_closed=full,
-        path=tuple(path),
+        path_source=tuple(path) if lazy is None else lazy,
         well_constrained=bool(ok),
         flexes=int(flexes),
         reason=reason,
