@@ -18,7 +18,10 @@ equal.
 seconds (and, alternately in the same process, those of the plain continuation of a version that has the
 predicted one: ``_close(..., fast=False)``), iterations (in all and per continuation step), what one closing
 evaluates (residual vectors, Jacobian value vectors, damped solves; counted in an extra closing outside the
-timed ones) and a digest of the whole continuation path; run from two versions of the package
+timed ones) and a digest of the whole continuation path (iterations and digest are the path's: a cell restarted
+from the open configuration after its first step, ``EARLY_RESTART``, solves the rest of its path only when it
+is asked for, after the timed closings; what the closing itself solves is in the evaluations column; the
+plain continuation, ``fast=False``, is the whole one); run from two versions of the package
 (``PYTHONPATH=<checkout>``) in turn to compare them. Every timed closing is solved afresh
 (``close_tangram(..., cache=False)``); ``--cells`` also prints what a second call of the same
 pattern costs with the in-process cache of closed cells.
@@ -216,11 +219,27 @@ def steps() -> None:
     """Every Levenberg–Marquardt solve of one closing of each side-by-side cell: η (continuation) or
     "restart" (from another start, after a continuation that did not close), iterations, refused trial steps
     (residual vectors whose Jacobian the solver never took), the Eq. (1) cost at its start and its end, and the
-    solver's message."""
+    solver's message. Solves are listed in the order the closing makes them (a cell restarted early,
+    ``EARLY_RESTART``, restarts after its first step and solves the rest of its path only when asked for: not
+    here)."""
     from smocknb.stages import closing
 
     solver = closing.levenberg_marquardt_fixed
     log: list[tuple[int, int, float, float, str]] = []
+    labels: list[str] = []
+    solve_lm, solve = closing._System.solve_lm, closing._System.solve
+    restarting = [False]
+
+    def labelled_lm(self, z0, eta, *args, **kw):  # type: ignore[no-untyped-def]
+        labels.append("restart" if restarting[0] else f"η = {eta:.1f}")
+        return solve_lm(self, z0, eta, *args, **kw)
+
+    def labelled(self, *args, **kw):  # type: ignore[no-untyped-def]
+        restarting[0] = True  # the closing's restarts (and configuration()) call solve, its steps solve_lm
+        try:
+            return solve(self, *args, **kw)
+        finally:
+            restarting[0] = False
 
     def logged(fun, z0, *args, **kw):  # type: ignore[no-untyped-def]
         n = {"r": 0, "j": 0}
@@ -243,17 +262,21 @@ def steps() -> None:
         return res
 
     closing.levenberg_marquardt_fixed = logged
+    closing._System.solve_lm = labelled_lm  # type: ignore[method-assign]
+    closing._System.solve = labelled  # type: ignore[method-assign]
     try:
         print("| pattern | solve | iterations | refused | cost at start | cost at end | ended |")
         print("|---|---|---|---|---|---|---|")
         for name in ("leaf", "arrow", "box", "twisted_square"):
             log.clear()
-            res = _fresh(load_pattern(name))
-            labels = [f"η = {c.eta:.1f}" for c in res.path[1:]] + ["restart"] * len(log)
-            for label, (its, refused, c0, c1, msg) in zip(labels, log, strict=False):
+            labels.clear()
+            _fresh(load_pattern(name))
+            for label, (its, refused, c0, c1, msg) in zip(labels, log, strict=True):
                 print(f"| {name} | {label} | {its} | {refused} | {c0:.3g} | {c1:.3g} | {msg} |")
     finally:
         closing.levenberg_marquardt_fixed = solver
+        closing._System.solve_lm = solve_lm  # type: ignore[method-assign]
+        closing._System.solve = solve  # type: ignore[method-assign]
 
 
 def closed(out: str, against: str | None) -> None:
