@@ -1,5 +1,6 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
-[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR | --cuts DIR]
+[--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR | --cuts DIR
+| --random-cells N] [--early-restart]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -43,6 +44,10 @@ the two (faces with their loops, lifts and triangles, edges, triangles, lines, t
 coordinates, warnings) element for element, and times ``build_tangram`` of the side-by-side cases' unit cells
 and of two tiled patterns, and the cells' closing afresh (with their path digests), alternately in this process
 (median CPU of seven pairs and the median of the paired ratios).
+
+``--early-restart`` closes with ``EARLY_RESTART`` on (this version's closing only; off by default).
+``--random-cells N`` closes ``N`` random small unit cells with it and counts those restarted early whose whole
+continuation closes the cell by its own steps, at another closed cell (how far, relative to the cell's extent).
 
 ``--cuts DIR`` runs the four side-by-side cases of ``bench/reference_cases.py`` up to the cut stage with this
 version and with the checkout ``DIR`` (in this process, alternately, three times each), prints whether every
@@ -322,6 +327,53 @@ def closed(out: str, against: str | None) -> None:
     print(f"largest relative difference: {worst:.1e}")
 
 
+def random_cells(n: int, seed: int = 7) -> None:
+    """``n`` random unit cells (grids of 2–4 by 2–4 squares, one to three stitching lines of two or three grid
+    points; a fixed seed): of those that close with ``EARLY_RESTART`` on and are restarted early, how many the
+    whole continuation closes by its own last step, and how far its closed cell is from the early restart's
+    (relative to the cell's extent). Cells that are refused or raise are skipped."""
+    import json
+    import warnings
+
+    from smocknb.pattern import UnitPattern
+    from smocknb.stages import closing
+
+    warnings.simplefilter("ignore")
+    rng = np.random.default_rng(seed)
+    closing.EARLY_RESTART = True
+    tried = fired = itself = 0
+    moved: list[float] = []
+    for _ in range(n):
+        X, Y = int(rng.integers(2, 5)), int(rng.integers(2, 5))
+        lines = []
+        for _ in range(int(rng.integers(1, 4))):
+            pts = {(int(rng.integers(0, X + 1)), int(rng.integers(0, Y + 1))) for _ in range(int(rng.integers(2, 4)))}
+            if len(pts) >= 2:
+                lines.append([list(p) for p in pts])
+        if not lines:
+            continue
+        try:
+            pat = UnitPattern.from_json(json.dumps({"name": "random", "grid": [X, Y], "lines": lines}))
+            res = close_tangram(pat, cache=False)
+        except Exception:  # a refused or degenerate cell
+            continue
+        tried += 1
+        if not isinstance(res.path_source, closing._Continuation):
+            continue
+        fired += 1
+        whole = closing._close(pat, res.params, fast=False)
+        # a continuation that does not close the cell ends in the same restart from the open configuration, bit
+        # for bit: a different closed cell is one the continuation's own last step found
+        if not np.array_equal(whole.fully_closed.X, res.fully_closed.X):
+            size = float(np.ptp(res.tangram.X_open, axis=0).max())
+            itself += 1
+            moved.append(float(np.abs(whole.fully_closed.X - res.fully_closed.X).max()) / size)
+    big = sum(m > 1e-12 for m in moved)
+    print(f"{tried} random cells closed, {fired} restarted early; the whole continuation closes {itself} of those "
+          f"by its own steps, {big} of them more than 1e-12 of the open cell's extent away from the early restart's "
+          f"closed cell (largest {max(moved, default=0.0):.2g})")
+
+
 def _import_checkout(root: str, name: str = "smocknb_base"):  # type: ignore[no-untyped-def]
     """The package ``smocknb`` of another checkout, imported as ``name`` (its imports are relative)."""
     import importlib.util
@@ -494,8 +546,18 @@ def main() -> None:
     mode.add_argument("--closed", metavar="OUT.npz", help="close every built-in pattern, save the closed cells")
     mode.add_argument("--tangrams", metavar="DIR", help="Tangrams equal to another checkout's, build CPU")
     mode.add_argument("--cuts", metavar="DIR", help="the side-by-side cases' cuts equal to another checkout's")
+    mode.add_argument("--random-cells", type=int, metavar="N", help="random unit cells: the early restart's closed "
+                      "cells against the whole continuation's")
     ap.add_argument("--against", metavar="BASE.npz", help="with --closed: compare with another version's file")
+    ap.add_argument("--early-restart", action="store_true", help="this version's closing with EARLY_RESTART on")
     args = ap.parse_args()
+    if args.early_restart:
+        from smocknb.stages import closing
+
+        closing.EARLY_RESTART = True
+    if args.random_cells:
+        random_cells(args.random_cells)
+        return
     if args.against and not args.closed:
         ap.error("--against needs --closed OUT.npz")
     if args.closed:

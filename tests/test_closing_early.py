@@ -1,5 +1,6 @@
-"""The early restart of the closing (``EARLY_RESTART``): a unit cell that flexes and whose first continuation
-step stalls is restarted from the open configuration at once, to the closed cell of the whole continuation."""
+"""The early restart of the closing (``EARLY_RESTART``, off by default): a unit cell that flexes and whose first
+continuation step stalls is restarted from the open configuration at once, on the built-in patterns to the closed
+cell of the whole continuation."""
 
 import copy
 import pickle
@@ -10,6 +11,21 @@ import pytest
 from smocknb import close_tangram, load_pattern
 from smocknb.stages import closing
 from smocknb.stages.closing import _close, _Continuation
+
+DEFAULT = closing.EARLY_RESTART  # read at import, before any test sets it
+
+
+@pytest.fixture
+def early(monkeypatch):
+    monkeypatch.setattr(closing, "EARLY_RESTART", True)
+
+
+def test_off_by_default_the_whole_continuation():
+    """Off by default: LEAF's closing solves its whole path, as the plain continuation does."""
+    assert DEFAULT is False and closing.EARLY_RESTART is False
+    res = close_tangram(load_pattern("leaf"), cache=False)
+    assert isinstance(res.path_source, tuple) and len(res.path) == 11
+    _same(res, _close(load_pattern("leaf"), res.params, fast=False))
 
 
 def _same(a, b):
@@ -25,7 +41,7 @@ def _same(a, b):
 
 
 @pytest.mark.parametrize("name", ["leaf", "zigzag"])
-def test_early_restart_gives_the_closed_cell_of_the_whole_continuation(name):
+def test_early_restart_gives_the_closed_cell_of_the_whole_continuation(name, early):
     res = close_tangram(load_pattern(name), cache=False)
     assert isinstance(res.path_source, _Continuation)  # the rule fired: the path was not solved yet
     assert res.well_constrained and res.flexes == 2
@@ -36,7 +52,7 @@ def test_early_restart_gives_the_closed_cell_of_the_whole_continuation(name):
     assert all(not c.X.flags.writeable for c in res.path)
 
 
-def test_early_restart_that_does_not_close_continues_as_before():
+def test_early_restart_that_does_not_close_continues_as_before(early):
     """HEART: the restart from the open configuration does not close it; the continuation and the restart from
     its middle do, as without the rule (the open start's solve is not repeated)."""
     pat = load_pattern("heart")
@@ -46,7 +62,7 @@ def test_early_restart_that_does_not_close_continues_as_before():
 
 
 @pytest.mark.parametrize("name", ["leaf_reverse", "diamond", "twisted_square"])
-def test_rule_does_not_fire_where_the_continuation_closes(name, monkeypatch):
+def test_rule_does_not_fire_where_the_continuation_closes(name, monkeypatch, early):
     """A flexing cell whose steps converge (LEAF_REVERSE), a path-free one whose predicted steps stall and whose
     plain continuation closes in its last step (DIAMOND) and a rigid one: the whole path, as without the rule."""
     pat = load_pattern(name)
@@ -59,14 +75,14 @@ def test_rule_does_not_fire_where_the_continuation_closes(name, monkeypatch):
     _same(res, close_tangram(pat, cache=False))
 
 
-def test_unsolved_path_survives_pickle_and_deepcopy():
+def test_unsolved_path_survives_pickle_and_deepcopy(early):
     res = close_tangram(load_pattern("leaf"), cache=False)
     for other in (pickle.loads(pickle.dumps(res)), copy.deepcopy(res)):
         assert isinstance(other.path_source, _Continuation)
         _same(other, res)
 
 
-def test_half_closed_leaf_solves_the_whole_path():
+def test_half_closed_leaf_solves_the_whole_path(early):
     """η > 0 asked for: the closed configuration starts from the nearest step, so the rule does not apply."""
     res = close_tangram(load_pattern("leaf"), {"eta": 0.25}, cache=False)
     assert isinstance(res.path_source, tuple) and len(res.path) == 11

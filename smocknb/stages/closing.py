@@ -84,12 +84,15 @@ FAST_DAMPING = 1e-8
 # fully, to the same closed configuration)
 PATH_FTOL = 0.1
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
-# a unit cell that flexes (dense normal equations, η = 0 asked for) whose first continuation step stalls (one η for
-# all lines is infeasible for it: LEAF, HEART, ZIGZAG) is restarted from the open configuration at once, the first
-# of the restarts its continuation would end in; when that closes it, the intermediate steps are solved only when
-# the path is asked for (:class:`_Continuation`). Over every built-in pattern such a continuation never closed
-# the cell itself (its last step stalls too), so the closed cell is the one the whole continuation finds
-EARLY_RESTART = True
+# EARLY_RESTART (off by default): a unit cell that flexes (dense normal equations, η = 0 asked for) whose first
+# continuation step stalls (one η for all lines is infeasible for it: LEAF, HEART, ZIGZAG) is restarted from the
+# open configuration at once, the first of the restarts its continuation ends in when it does not close the cell;
+# when that closes it, the intermediate steps are solved only when the path is asked for (:class:`_Continuation`).
+# On every built-in pattern the closed cells are bit for bit the whole continuation's (its last step stalls too),
+# LEAF's closing five times faster; but on random small unit cells whose first step stalls the continuation's last
+# step mostly does close the cell, often at another point of its flex (`python bench/closing_factor.py
+# --random-cells`), so the rule is not the default
+EARLY_RESTART = False
 SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
 
