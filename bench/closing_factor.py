@@ -1,6 +1,6 @@
 """Banded Cholesky against sparse LU in the closing of large full patterns: python bench/closing_factor.py
 [--wrappers | --cells | --steps | --closed OUT.npz [--against BASE.npz] | --tangrams DIR | --cuts DIR
-| --random-cells N] [--early-restart]
+| --random-cells N] [--whole]
 
 Radial grids (BRAID tiled and bent into a sector of an annulus whose rings grow geometrically, like the
 forward-design tool's radial braid) are closed twice in this process, once with the banded factorization
@@ -45,7 +45,8 @@ coordinates, warnings) element for element, and times ``build_tangram`` of the s
 and of two tiled patterns, and the cells' closing afresh (with their path digests), alternately in this process
 (median CPU of seven pairs and the median of the paired ratios).
 
-``--early-restart`` closes with ``EARLY_RESTART`` on (this version's closing only; off by default).
+``--whole`` closes with ``EARLY_RESTART`` off (this version's closing only: the whole continuation first,
+the previous behaviour).
 ``--random-cells N`` closes ``N`` random small unit cells with it and counts those restarted early whose whole
 continuation closes the cell by its own steps, at another closed cell (how far, relative to the cell's extent).
 
@@ -549,12 +550,12 @@ def main() -> None:
     mode.add_argument("--random-cells", type=int, metavar="N", help="random unit cells: the early restart's closed "
                       "cells against the whole continuation's")
     ap.add_argument("--against", metavar="BASE.npz", help="with --closed: compare with another version's file")
-    ap.add_argument("--early-restart", action="store_true", help="this version's closing with EARLY_RESTART on")
+    ap.add_argument("--whole", action="store_true", help="this version's closing with EARLY_RESTART off")
     args = ap.parse_args()
-    if args.early_restart:
+    if args.whole:
         from smocknb.stages import closing
 
-        closing.EARLY_RESTART = True
+        closing.EARLY_RESTART = False
     if args.random_cells:
         random_cells(args.random_cells)
         return

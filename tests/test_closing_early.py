@@ -1,4 +1,4 @@
-"""The early restart of the closing (``EARLY_RESTART``, off by default): a unit cell that flexes and whose first
+"""The early restart of the closing (``EARLY_RESTART``, on by default): a unit cell that flexes and whose first
 continuation step stalls is restarted from the open configuration at once, on the built-in patterns to the closed
 cell of the whole continuation."""
 
@@ -20,12 +20,17 @@ def early(monkeypatch):
     monkeypatch.setattr(closing, "EARLY_RESTART", True)
 
 
-def test_off_by_default_the_whole_continuation():
-    """Off by default: LEAF's closing solves its whole path, as the plain continuation does."""
-    assert DEFAULT is False and closing.EARLY_RESTART is False
+def test_on_by_default_and_off_gives_the_whole_continuation(monkeypatch):
+    """On by default: LEAF's closing is restarted early (its path not solved yet); off, it solves its whole path,
+    as the plain continuation does, to the same closed cell."""
+    assert DEFAULT is True
     res = close_tangram(load_pattern("leaf"), cache=False)
-    assert isinstance(res.path_source, tuple) and len(res.path) == 11
-    _same(res, _close(load_pattern("leaf"), res.params, fast=False))
+    assert isinstance(res.path_source, _Continuation)
+    monkeypatch.setattr(closing, "EARLY_RESTART", False)
+    off = close_tangram(load_pattern("leaf"), cache=False)
+    assert isinstance(off.path_source, tuple) and len(off.path) == 11
+    _same(off, _close(load_pattern("leaf"), off.params, fast=False))
+    _same(res, off)
 
 
 def _same(a, b):

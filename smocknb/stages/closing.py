@@ -84,15 +84,17 @@ FAST_DAMPING = 1e-8
 # fully, to the same closed configuration)
 PATH_FTOL = 0.1
 MAX_RESTARTS = 4  # starts tried when continuation does not close the Tangram
-# EARLY_RESTART (off by default): a unit cell that flexes (dense normal equations, η = 0 asked for) whose first
-# continuation step stalls (one η for all lines is infeasible for it: LEAF, HEART, ZIGZAG) is restarted from the
-# open configuration at once, the first of the restarts its continuation ends in when it does not close the cell;
-# when that closes it, the intermediate steps are solved only when the path is asked for (:class:`_Continuation`).
-# On every built-in pattern the closed cells are bit for bit the whole continuation's (its last step stalls too),
-# LEAF's closing five times faster; but on random small unit cells whose first step stalls the continuation's last
-# step mostly does close the cell, often at another point of its flex (`python bench/closing_factor.py
-# --random-cells`), so the rule is not the default
-EARLY_RESTART = False
+# EARLY_RESTART: a unit cell that flexes (dense normal equations, η = 0 asked for) whose first continuation step
+# stalls (one η for all lines is infeasible for it: LEAF, HEART, ZIGZAG) is restarted from the open configuration
+# at once, the first of the restarts its continuation ends in when it does not close the cell; when that closes
+# it, the intermediate steps are solved only when the path is asked for (:class:`_Continuation`). On every
+# built-in pattern the closed cells are bit for bit the whole continuation's (its last step stalls too), LEAF's
+# closing five times faster. A flexing cell's closed configurations form a continuum, each a closing (every line
+# closed, the underlay kept): on random small unit cells whose first step stalls, the whole continuation's last
+# step mostly closes the cell itself, sometimes at another point of that continuum (`python
+# bench/closing_factor.py --random-cells 3000`: 13 of 900); with the rule the closed cell is the open
+# configuration's, whatever the path. False: the whole continuation first (the previous behaviour)
+EARLY_RESTART = True
 SAME_MINIMUM = 1e-2  # relative difference of cost below which a restart ended in the minimum already found
 
 
