@@ -512,3 +512,47 @@ def test_a_matrix_cholesky_rejects_is_factorized_by_superlu(monkeypatch):
     scale = np.ptp(u_lu)
     np.testing.assert_allclose(u, u_lu, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(v, v_lu, rtol=0, atol=1e-12 * scale)
+
+
+def test_cholesky_factors_refuse_a_wrong_right_hand_side_and_share_their_workspace_between_threads():
+    """A right-hand side of the wrong length is refused (as SuperLU does) instead of reshaped; threads that
+    factor and solve with one set of factors take turns in its CHOLMOD workspace (the same answers as one
+    thread); a copy of a factor is the factor itself (its workspace is freed once)."""
+    import copy
+    import threading
+
+    import scipy.sparse as sp
+
+    import smocknb.geometry.field as gf
+
+    _cholmod_or_skip()
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tocsc()
+    sf = gf.ShiftedFactors(S, fr.area)
+    f = sf.factor(10.0, 0.1)
+    assert isinstance(f, gf._CholeskySolve)
+    n = len(fr.area)
+    for bad in (np.ones(2 * n), np.ones((n + 1, 2)), np.ones((n, 2, 2))):
+        with pytest.raises(ValueError, match="right-hand side"):
+            f.solve(bad)
+    assert copy.deepcopy(f) is f and copy.copy(sf.cholesky) is sf.cholesky
+    rng = np.random.default_rng(9)
+    B = rng.standard_normal((n, 4)) + 1j * rng.standard_normal((n, 4))
+    factors = [sf.factor(1.0, 0.5), sf.factor(2.0, 0.1)]
+    want = [sp.linalg.spsolve((w[0] * S + w[1] * sp.diags(fr.area)).tocsc(), B) for w in ((1.0, 0.5), (2.0, 0.1))]
+    errors: list[float] = []
+
+    def work(i):
+        for _ in range(100):
+            x = factors[i].solve(B)
+            errors.append(float(np.abs(x - want[i]).max() / np.abs(want[i]).max()))
+            sf.factor(1.0 + i, 0.3)  # numeric factorizations in the shared workspace too
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(errors) == 200 and max(errors) <= 1e-10

@@ -9,6 +9,7 @@ curl-free projection (Eq. 12) is a Poisson solve, factorized once and reused in 
 from __future__ import annotations
 
 import ctypes
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -333,11 +334,17 @@ class PatternCholesky:
         no duplicates); its values are not read
     complex_values : bool — complex Hermitian values (else real symmetric)
 
-    Raises ImportError when CHOLMOD cannot be called, RuntimeError when its analysis fails.
+    Raises ImportError when CHOLMOD cannot be called, RuntimeError when its analysis fails. One CHOLMOD
+    workspace serves the pattern's factors, so their factorizations and solves are serialised by a lock (threads
+    that share one, e.g. a notebook's, take turns; CHOLMOD releases the GIL and would corrupt the workspace).
     """
 
     def __init__(self, U: sp.csc_matrix, complex_values: bool) -> None:
         from .ordering import _COMMON_BYTES, _Common
+
+        if U.nnz >= 2**31:
+            raise ValueError(f"a pattern of {U.nnz} entries is beyond CHOLMOD's 32-bit indices")
+        self._lock = threading.Lock()
 
         lib = _cholmod()
         if lib is None:
@@ -385,7 +392,8 @@ class PatternCholesky:
             return None
         out = _CholeskySolve(self, L)  # frees L when dropped
         A, keep = self._header(values)
-        ok = lib.cholmod_factorize(ctypes.byref(A), L, self._buf)
+        with self._lock:
+            ok = lib.cholmod_factorize(ctypes.byref(A), L, self._buf)
         del keep
         if not ok or _FactorHead.from_address(L).minor < self.n:
             return None
@@ -401,6 +409,12 @@ class PatternCholesky:
             self._symbolic = None
         lib.cholmod_finish(self._buf)
 
+    def __copy__(self) -> PatternCholesky:
+        return self  # the workspace is owned once (a copy would free it twice); the factors are read-only
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> PatternCholesky:
+        return self
+
 
 class _CholeskySolve:
     """``solve(B)`` for (n,) or (n, c) ``B`` with one numeric factor of a :class:`PatternCholesky` (which it
@@ -414,13 +428,16 @@ class _CholeskySolve:
 
         o = self.owner
         B = np.asarray(B)
+        if B.ndim not in (1, 2) or B.shape[0] != o.n:
+            raise ValueError(f"right-hand side of shape {B.shape} for a factor of order {o.n}")
         dtype = np.result_type(B.dtype, o.dtype)
         if dtype != o.dtype and o.dtype == np.float64:  # complex right-hand sides of a real factor
             return self.solve(B.real) + 1j * self.solve(B.imag)
         cols = np.ascontiguousarray(B.reshape(o.n, -1).T, dtype=o.dtype)  # (c, n): column-major (n, c)
         c = cols.shape[0]
         D = _Dense(o.n, c, o.n * c, o.n, cols.ctypes.data, None, o.xtype, 0)
-        X = o._lib.cholmod_solve(0, self.L, ctypes.byref(D), o._buf)
+        with o._lock:
+            X = o._lib.cholmod_solve(0, self.L, ctypes.byref(D), o._buf)
         if not X:
             raise RuntimeError("CHOLMOD's solve failed")
         try:
@@ -428,15 +445,23 @@ class _CholeskySolve:
                                          shape=(c * o.n * (2 if o.xtype == _CHOLMOD_COMPLEX else 1),))
             out = (flat.view(np.complex128) if o.xtype == _CHOLMOD_COMPLEX else flat).reshape(c, o.n).T.copy()
         finally:
-            o._lib.cholmod_free_dense(ctypes.byref(X), o._buf)
+            with o._lock:
+                o._lib.cholmod_free_dense(ctypes.byref(X), o._buf)
         return out.reshape(B.shape)
 
     def __del__(self) -> None:
         o = getattr(self, "owner", None)
         if o is not None and self.L and o._buf is not None:
             ptr = ctypes.c_void_p(self.L)
-            o._lib.cholmod_free_factor(ctypes.byref(ptr), o._buf)
+            with o._lock:
+                o._lib.cholmod_free_factor(ctypes.byref(ptr), o._buf)
             self.L = 0
+
+    def __copy__(self) -> _CholeskySolve:
+        return self  # one numeric factor, freed once; solves do not change it
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> _CholeskySolve:
+        return self
 
 
 def upper_pattern(A: sp.spmatrix) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
@@ -502,7 +527,7 @@ class ShiftedFactors:
     def __init__(self, S: sp.spmatrix, M: np.ndarray, first: tuple[float, float] | None = None) -> None:
         self.m = S.shape[0]
         self.M = np.asarray(M, dtype=np.float64)
-        self.S = sp.csr_matrix(S, dtype=np.complex128)  # in the caller's order (Alg. 2's CG rounds use it)
+        self.S = sp.csr_matrix(S, dtype=np.complex128, copy=True)  # the caller's order (CG rounds, SuperLU)
         self._S_in = S
         self._first_weights = first
         self._first: tuple[tuple[float, float], Any] | None = None
