@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeshError, ParameterError
+from ..geometry import field as _gfield
 from ..geometry.field import (
     CG_RATIO,
     Distortion,
@@ -350,7 +351,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> Dis
     key = None
     if cache:
         text = json.dumps([mesh.fingerprint, {k: params[k] for k in _FIELD_KEYS},
-                           [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO]], sort_keys=True, default=repr)
+                           [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY]], sort_keys=True,
+                          default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
         hit = _CACHE.get(key)
         if hit is not None:
