@@ -1,6 +1,7 @@
 """The sparse least-squares building blocks of the optimize loop: identities against plain scipy."""
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 
 from smocknb.geometry.lsq import NormalEquations, ReusedFactorSolver, procrustes_2d
@@ -286,6 +287,21 @@ def test_lex_order_is_numpys_stable_lexsort():
         got = lex_order(major, minor, n)
         assert got.dtype == np.int64
         assert np.array_equal(got, np.lexsort((minor, major)))  # stable: ties keep their order
+
+
+def test_lex_order_refuses_keys_out_of_range_and_falls_back_without_the_kernel(monkeypatch):
+    """A key outside [0, n) would make the unchecked kernel write out of bounds: refused. Without the kernel
+    (a SciPy that moved it) numpy's lexsort gives the same order."""
+    from smocknb.geometry import lsq
+
+    for major, minor in (([1, 0, 1], [0, 3, 1]), ([1, -1, 0], [0, 1, 1]), ([0, 1], [0])):
+        with pytest.raises(ValueError, match="lex_order"):
+            lsq.lex_order(np.array(major), np.array(minor), 2)
+    rng = np.random.default_rng(13)
+    major, minor = rng.integers(0, 9, 400), rng.integers(0, 9, 400)
+    want = lsq.lex_order(major, minor, 9)
+    monkeypatch.setattr(lsq, "_coo_tocsr", None)
+    assert np.array_equal(lsq.lex_order(major, minor, 9), want)
 
 
 def test_upper_analysis_has_the_full_analysis_structure():

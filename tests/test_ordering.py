@@ -358,3 +358,6 @@ def test_stable_argsort_is_numpys_stable_argsort(high):
             np.testing.assert_array_equal(got, np.argsort(k, kind="stable"))
     wide = np.array([2**40, 3, -1, 2**40, 3])
     np.testing.assert_array_equal(stable_argsort(wide), np.argsort(wide, kind="stable"))
+    small = rng.integers(0, 100, 300)
+    for dtype in (np.int8, np.uint8, np.int16, np.uint16):  # narrow keys: the 16-bit mask must not overflow
+        np.testing.assert_array_equal(stable_argsort(small.astype(dtype)), np.argsort(small, kind="stable"))

@@ -136,6 +136,8 @@ def lex_order(major: np.ndarray, minor: np.ndarray, n: int) -> np.ndarray:
     major = np.asarray(major, dtype=np.int64)
     minor = np.asarray(minor, dtype=np.int64)
     k = len(major)
+    if len(minor) != k or (k and (min(major.min(), minor.min()) < 0 or max(major.max(), minor.max()) >= n)):
+        raise ValueError(f"lex_order: {k} pairs must have both keys in [0, {n})")  # (the kernel does not check)
     if _coo_tocsr is None or k == 0:
         return np.lexsort((minor, major)).astype(np.int64)
     zeros = np.zeros(k, dtype=np.int64)

@@ -381,14 +381,15 @@ def _cholmod_library() -> Any:
 def stable_argsort(keys: np.ndarray) -> np.ndarray:
     """(n,) int64 — ``np.argsort(keys, kind="stable")`` of integer ``keys`` (n,), by radix sorts of 16-bit
     digits when the keys lie in [0, 2³²): numpy sorts 16-bit integers by a radix sort (one counting pass),
-    wider ones by timsort — about 4× slower at 25K keys. The same permutation (a stable sort by the low
-    digit, then a stable sort by the high digit, is a stable sort by the key)."""
+    wider ones by timsort, slower on unsorted keys (faster on presorted ones). The same permutation (a stable
+    sort by the low digit, then a stable sort by the high digit, is a stable sort by the key)."""
     k = np.asarray(keys)
     if k.ndim != 1 or not np.issubdtype(k.dtype, np.integer) or len(k) == 0:
         return np.argsort(k, kind="stable").astype(np.int64)
     lo, hi = int(k.min()), int(k.max())
     if lo < 0 or hi >= 1 << 32:
         return np.argsort(k, kind="stable").astype(np.int64)
+    k = k.astype(np.int64, copy=False)  # (8- and 16-bit keys: the masks below do not fit their type)
     order = np.argsort((k & 0xFFFF).astype(np.uint16), kind="stable")
     if hi >= 1 << 16:
         order = order[np.argsort((k[order] >> 16).astype(np.uint16), kind="stable")]
