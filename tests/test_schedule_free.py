@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -26,6 +28,9 @@ def test_stress_density_counts_the_self_stresses_per_edge():
     assert stress_density(square, braced[:5]) == 0.0
     assert stress_density(square[:3], np.array([[0, 1], [1, 2], [2, 0]])) == 0.0
     assert stress_density(square, np.zeros((0, 2), dtype=int)) == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an empty layout: no mean of an empty slice
+        assert stress_density(np.zeros((0, 2)), np.zeros((0, 2), dtype=int)) == 0.0
     # a row of braced squares far from the centroid of a large layout is outside a small central patch
     far = np.vstack([square, square + [100.0, 0.0], [[50.0, 0.0], [51.0, 0.0], [50.5, 1.0]]])
     edges = np.vstack([braced, braced + 4, [[8, 9], [9, 10], [10, 8]]])

@@ -74,7 +74,10 @@ QUICK_FALL = 0.5
 FREE_DECAY = {"fast": (0.25, 0.5)}
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
 # nearest the fabric's centroid (printed per run by ``python bench/schedules.py``, column "braced"; at 300 lines:
-# BOX 0.14, BRICK 0.13–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0)
+# BOX 0.14, BRICK 0.13–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0). The figure is a patch's, not
+# the Tangram's: the patch's boundary cuts cells, so TWISTED_SQUARE's moves with the patch's size and the layout
+# and may fall on either side of the threshold (on layouts smaller than the patch, all of it is taken); both
+# schedules were measured fine for it (E_pleat within 2 %). A user's pattern near the threshold may take either
 STRESSED_ABOVE = 0.08
 STRESS_PATCH = 60
 
@@ -115,9 +118,12 @@ def stress_density(X: np.ndarray, edges: np.ndarray, m: int = STRESS_PATCH) -> f
     """Self-stresses per rigid edge of the framework ``edges`` on the ``m`` vertices of the 2-D layout ``X``
     nearest its centroid (the edges with both ends among them): the edges minus the rank of their rigidity
     matrix, over the edges (0 without edges). A translational pattern repeats its cell, so a central patch
-    stands for the whole Tangram at a cost independent of its size."""
+    stands for the whole Tangram at a cost independent of its size, approximately (the patch cuts cells: see
+    :data:`STRESSED_ABOVE`)."""
     X = np.asarray(X, dtype=np.float64)
     edges = np.asarray(edges).reshape(-1, 2)
+    if not len(X):
+        return 0.0
     m = min(m, len(X))
     near = np.argsort(((X - X.mean(axis=0)) ** 2).sum(axis=1), kind="stable")[:m]
     idx = np.full(len(X), -1)
