@@ -364,12 +364,15 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     p, q = _group_pairs(key)
     # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis:
     # per axis one of the two starts in the cell, (fx[p] | fx[q]) & (fy[p] | fy[q]) as both bits of the OR
-    own = (flag[p] | flag[q]) == 3
-    a, b = box[p[own]], box[q[own]]
-    lx, ly, hx, hy = lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]
-    overlap = (lx[a] <= hx[b]) & (lx[b] <= hx[a]) & (ly[a] <= hy[b]) & (ly[b] <= hy[a])
-    a, b = a[overlap], b[overlap]
-    return np.minimum(a, b), np.maximum(a, b)
+    # ``take`` with positions, not boolean masks, and contiguous columns: gathers from the strided columns of
+    # a (k, 2) array cost about three times as much
+    own = np.flatnonzero((flag.take(p) | flag.take(q)) == 3)
+    a, b = box.take(p.take(own)), box.take(q.take(own))
+    lx, ly, hx, hy = (np.ascontiguousarray(c) for c in (lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+    overlap = np.flatnonzero((lx.take(a) <= hx.take(b)) & (lx.take(b) <= hx.take(a))
+                             & (ly.take(a) <= hy.take(b)) & (ly.take(b) <= hy.take(a)))
+    # a < b already: the stable sort keeps a cell's entries in box order, and p < q
+    return a.take(overlap), b.take(overlap)
 
 
 class CrossingGuard:
