@@ -24,7 +24,8 @@ paired ratio.
 ``--against PATH`` then runs ``--repeat`` pairs of optimize runs in this process, this checkout's and the one
 of another checkout at ``PATH`` (its ``smocknb`` package copied to a temporary directory and imported under
 another name, each with its own Pipeline of the same case), alternating, and prints both medians, the median
-of the paired ratios (this / other) and both runs' rounds and E_shape. One process and alternating pairs:
+of the paired ratios (this / other) and both runs' rounds, E_shape and E_pleat (all digits) and a hash of
+the final layout (equal for runs that are bit for bit the same). One process and alternating pairs:
 a machine's changing load hits both alike (separate processes of the same code vary by ±25 % on a shared
 machine, more than most changes to the loop save).
 
@@ -207,6 +208,15 @@ def _other_package(root: Path, into: Path) -> Any:
     return importlib.import_module("smocknb_other")
 
 
+def _layout_hash(Y: Any) -> str:
+    """The first 12 hex digits of the SHA-1 of a layout's float64 bytes: equal for bit-for-bit equal runs."""
+    import hashlib
+
+    import numpy as np
+
+    return hashlib.sha1(np.ascontiguousarray(Y, dtype=np.float64).tobytes()).hexdigest()[:12]
+
+
 def against_table(p: smocknb.Pipeline, mesh_arg: str, args: argparse.Namespace) -> None:
     """``args.repeat`` pairs of optimize runs of ``p`` and of the same case with the package of the checkout
     ``args.against``, alternating in this process; prints both medians and the median paired ratio."""
@@ -234,7 +244,8 @@ def against_table(p: smocknb.Pipeline, mesh_arg: str, args: argparse.Namespace) 
             c = cpu["this" if pipe is p else "other"]
             r = pipe.result("optimize")
             print(f"{name}: optimize CPU median {statistics.median(c):.3f} s ({min(c):.3f}-{max(c):.3f}), "
-                  f"{r.iterations} rounds, E_shape {r.E_shape:.4g}, converged {r.converged}")
+                  f"{r.iterations} rounds, E_shape {r.E_shape!r}, E_pleat {r.E_pleat!r}, "
+                  f"converged {r.converged}, layout {_layout_hash(r.Y_open)}")
         print(f"paired ratio this / other: median {statistics.median(ratios):.2f} "
               f"({min(ratios):.2f}-{max(ratios):.2f})")
 
