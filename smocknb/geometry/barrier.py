@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .lsq import sorted_unique
 
@@ -79,6 +78,52 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     if np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2) <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2):
         return moved
     return Y
+
+
+def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (v, s) of points ``P`` (n, 2) and axis-aligned boxes ``[lo_s, hi_s]`` (k, 2) with the point in
+    the (closed) box, as two (m,) int64 arrays in no particular order.
+
+    A uniform grid (cell about the median box side, coarsened while the boxes would fill more than about 8·k
+    cell entries) holds the points sorted by cell once; every box is entered in the cells it covers and takes
+    the points of each with two binary searches; an exact containment test keeps the pairs. Each point lies in
+    one cell, so no pair is found twice. Numpy only (cheaper than KD-tree queries at the boxes' radii)."""
+    k, n = len(lo), len(P)
+    empty = np.zeros(0, dtype=np.int64)
+    if k == 0 or n == 0:
+        return empty, empty
+    # per coordinate and contiguous: reductions over the short axis and gathers from strided columns are slow
+    px, py = np.ascontiguousarray(P[:, 0]), np.ascontiguousarray(P[:, 1])
+    lx, ly = np.ascontiguousarray(lo[:, 0]), np.ascontiguousarray(lo[:, 1])
+    hx, hy = np.ascontiguousarray(hi[:, 0]), np.ascontiguousarray(hi[:, 1])
+    ox, oy = min(float(px.min()), float(lx.min())), min(float(py.min()), float(ly.min()))
+    span = max(max(float(px.max()), float(hx.max())) - ox, max(float(py.max()), float(hy.max())) - oy)
+    side = np.maximum(hx - lx, hy - ly)
+    h = max(float(np.median(side)), span / (2.0 * np.sqrt(max(k, n))), 1e-300)
+    while True:
+        c0x, c1x = np.floor((lx - ox) / h).astype(np.int64), np.floor((hx - ox) / h).astype(np.int64)
+        c0y, c1y = np.floor((ly - oy) / h).astype(np.int64), np.floor((hy - oy) / h).astype(np.int64)
+        nx = c1x - c0x + 1
+        cells = nx * (c1y - c0y + 1)
+        if int(cells.sum()) <= 8 * k or h >= span:
+            break
+        h *= 2.0
+    qx, qy = np.floor((px - ox) / h).astype(np.int64), np.floor((py - oy) / h).astype(np.int64)
+    width = max(int(c1x.max()), int(qx.max())) + 1
+    pkey = qy * width + qx
+    po = np.argsort(pkey, kind="stable")
+    pkey = pkey.take(po)
+    box = np.repeat(np.arange(k), cells)
+    local = np.arange(len(box)) - np.repeat(np.cumsum(cells) - cells, cells)
+    nxb = nx.take(box)
+    key = (c0y.take(box) + local // nxb) * width + c0x.take(box) + local % nxb
+    first = np.searchsorted(pkey, key, side="left")
+    count = np.searchsorted(pkey, key, side="right") - first
+    s = np.repeat(box, count)
+    v = po.take(np.arange(len(s)) + np.repeat(first - (np.cumsum(count) - count), count))
+    vx, vy = px.take(v), py.take(v)
+    inside = np.flatnonzero((lx.take(s) <= vx) & (vx <= hx.take(s)) & (ly.take(s) <= vy) & (vy <= hy.take(s)))
+    return v.take(inside), s.take(inside)
 
 
 def _block_grid(R: np.ndarray, side: float) -> tuple[float, np.ndarray, int, int, int]:
@@ -283,32 +328,19 @@ class InjectivityBarrier:
     def _search(self, Y: np.ndarray) -> None:
         """The full search: every pair within reach and margin at ``Y`` (n, 2), which becomes the reference."""
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
-        C = 0.5 * (A + B)
-        rad = 0.5 * row_norms(B - A)
         # a wider margin than the reach: rebuilt less often; the pairs kept are filtered by their distance, so
         # the pairs evaluated on every step stay few
         self._margin = max(self.MARGIN * self.delta, 1e-300)
         pad = self.delta + self._margin
-        tree = cKDTree(Y)
-        # the query radius is the longest half-segment of a group plus the reach: the few long segments (lines
-        # across a seam, stretched start layouts) are queried apart, so that the short ones' radius stays small,
-        # and so are the diagonals of a lattice's cells (√2 times its sides) from the sides
-        med = float(np.median(rad))
-        vs, ss = [], []
-        group = np.searchsorted(np.array([1.05, 1.5, 2.0]) * med, rad)
-        for grp in (np.flatnonzero(group == g) for g in range(4)):
-            if len(grp):
-                sd = tree.sparse_distance_matrix(cKDTree(C[grp]), float(rad[grp].max()) + pad, output_type="ndarray")
-                vs.append(sd["i"].astype(np.int64))
-                ss.append(grp[sd["j"]])
-        v, s = np.concatenate(vs), np.concatenate(ss)
-        ok = row_norms(Y[v] - C[s]) <= rad[s] + pad
-        # each vertex moves ≤ margin / 2 before the next rebuild, so a pair farther than reach + margin now
-        # cannot come within reach
-        self._set(*self._keep(Y, v[ok], s[ok]))
+        # every pair within ``pad`` has its vertex in the segment's box widened by ``pad`` (a grid of the
+        # vertices against the boxes, :func:`point_box_pairs`; cheaper than KD-tree queries at the segments'
+        # half-lengths plus ``pad``, which long segments widen); each vertex moves ≤ margin / 2 before the next
+        # search, so a pair farther than reach + margin now cannot come within reach
+        v, s = point_box_pairs(Y, np.minimum(A, B) - pad, np.maximum(A, B) + pad)
+        self._set(*self._keep(Y, v, s))
         self._ref = Y.copy()
         self._grids = {}
-        self._lmax = 2.0 * float(rad.max(initial=0.0))
+        self._lmax = float(row_norms(B - A).max(initial=0.0))
 
     def _set(self, v: np.ndarray, s: np.ndarray) -> None:
         """Keep the pairs in (vertex, segment) order: the residuals' order then does not depend on when the
