@@ -172,17 +172,37 @@ def _point_segment_sq(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray
     return wx * wx + wy * wy
 
 
+def _point_segment_sq_xy(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray,
+                         by: np.ndarray) -> np.ndarray:
+    """:func:`_point_segment_sq` on contiguous coordinate columns (k,) each: the same arithmetic."""
+    abx, aby = bx - ax, by - ay
+    apx, apy = px - ax, py - ay
+    t = np.clip((apx * abx + apy * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+    wx, wy = apx - t * abx, apy - t * aby
+    return wx * wx + wy * wy
+
+
 def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
     """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
     (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
-    P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
-    d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
-                    np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+    # per coordinate, gathered with ``take`` into contiguous columns (the strided columns of (k, 2) arrays
+    # cost several times as much); the arithmetic is :func:`_point_segment_sq`'s and :func:`_orient`'s
+    yx, yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
+    ids = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])]
+    X, Z = [yx.take(k) for k in ids], [yy.take(k) for k in ids]
+    d2 = np.minimum(np.minimum(_point_segment_sq_xy(X[0], Z[0], X[2], Z[2], X[3], Z[3]),
+                               _point_segment_sq_xy(X[1], Z[1], X[2], Z[2], X[3], Z[3])),
+                    np.minimum(_point_segment_sq_xy(X[2], Z[2], X[0], Z[0], X[1], Z[1]),
+                               _point_segment_sq_xy(X[3], Z[3], X[0], Z[0], X[1], Z[1])))
     near = d2 <= (m * (1 + 1e-9)) ** 2
     far = np.flatnonzero(~near)  # only those can still be within m by crossing
-    Q = [X[far] for X in P]
-    o1, o2 = _orient(Q[0], Q[1], Q[2]), _orient(Q[0], Q[1], Q[3])
-    o3, o4 = _orient(Q[2], Q[3], Q[0]), _orient(Q[2], Q[3], Q[1])
+    qx, qy = [c.take(far) for c in X], [c.take(far) for c in Z]
+
+    def orient(i: int, j: int, k: int) -> np.ndarray:
+        return (qx[j] - qx[i]) * (qy[k] - qy[i]) - (qy[j] - qy[i]) * (qx[k] - qx[i])
+
+    o1, o2 = orient(0, 1, 2), orient(0, 1, 3)
+    o3, o4 = orient(2, 3, 0), orient(2, 3, 1)
     near[far] = (o1 * o2 < 0) & (o3 * o4 < 0)
     return near
 
@@ -417,6 +437,7 @@ class CrossingGuard:
         self.S = np.concatenate([S, E])
         # edges get ids of their own, so that no edge pair is skipped as "the same line"
         self.sid = np.concatenate([sid, -1 - np.arange(len(E))])
+        self._s0, self._s1 = np.ascontiguousarray(self.S[:, 0]), np.ascontiguousarray(self.S[:, 1])
         self._ref: np.ndarray | None = None
         self._grids: dict[Any, Any] = {}  # the block test's cells over the reference (emptied when it changes)
         self._safe_grids: dict[Any, Any] = {}  # and over the layout of ``_safe``
@@ -482,11 +503,15 @@ class CrossingGuard:
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
         returns them with their segments (m, 2) each."""
-        keep = self.sid[i] != self.sid[j]
-        i, j = i[keep], j[keep]
-        a, b = self.S[i], self.S[j]
-        shared = (a[:, 0] == b[:, 0]) | (a[:, 0] == b[:, 1]) | (a[:, 1] == b[:, 0]) | (a[:, 1] == b[:, 1])
-        return i[~shared], j[~shared], a[~shared], b[~shared]
+        sid = self.sid
+        keep = np.flatnonzero(sid.take(i) != sid.take(j))
+        i, j = i.take(keep), j.take(keep)
+        s0, s1 = self._s0, self._s1
+        a0, a1, b0, b1 = s0.take(i), s1.take(i), s0.take(j), s1.take(j)
+        apart = np.flatnonzero(~((a0 == b0) | (a0 == b1) | (a1 == b0) | (a1 == b1)))
+        a = np.stack([a0.take(apart), a1.take(apart)], axis=1)
+        b = np.stack([b0.take(apart), b1.take(apart)], axis=1)
+        return i.take(apart), j.take(apart), a, b
 
     def _renewed(self, Y: np.ndarray) -> np.ndarray:
         """Renew the candidate pairs for ``Y`` (n, 2); returns ``Y`` in the reference's frame
