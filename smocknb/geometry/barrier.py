@@ -85,9 +85,9 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
     the (closed) box, as two (m,) int64 arrays in no particular order.
 
     A uniform grid (cell about the median box side, coarsened while the boxes would fill more than about 8·k
-    cell entries) holds the points sorted by cell once; every box is entered in the cells it covers and takes
-    the points of each with two binary searches; an exact containment test keeps the pairs. Each point lies in
-    one cell, so no pair is found twice. Numpy only (cheaper than KD-tree queries at the boxes' radii)."""
+    cell entries) holds the points sorted by cell once, with every cell's first position; every box is entered
+    in the cells it covers and takes the points of each; an exact containment test keeps the pairs. Each point
+    lies in one cell, so no pair is found twice. Numpy only (cheaper than KD-tree queries at the boxes' radii)."""
     k, n = len(lo), len(P)
     empty = np.zeros(0, dtype=np.int64)
     if k == 0 or n == 0:
@@ -110,15 +110,17 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
         h *= 2.0
     qx, qy = np.floor((px - ox) / h).astype(np.int64), np.floor((py - oy) / h).astype(np.int64)
     width = max(int(c1x.max()), int(qx.max())) + 1
+    ncell = (max(int(c1y.max()), int(qy.max())) + 1) * width  # at most about 4·max(k, n) cells
     pkey = qy * width + qx
     po = np.argsort(pkey, kind="stable")
-    pkey = pkey.take(po)
+    start = np.zeros(ncell + 1, dtype=np.int64)  # the points of cell c: po[start[c]:start[c + 1]]
+    np.cumsum(np.bincount(pkey, minlength=ncell), out=start[1:])
     box = np.repeat(np.arange(k), cells)
     local = np.arange(len(box)) - np.repeat(np.cumsum(cells) - cells, cells)
     nxb = nx.take(box)
     key = (c0y.take(box) + local // nxb) * width + c0x.take(box) + local % nxb
-    first = np.searchsorted(pkey, key, side="left")
-    count = np.searchsorted(pkey, key, side="right") - first
+    first = start.take(key)
+    count = start.take(key + 1) - first
     s = np.repeat(box, count)
     v = po.take(np.arange(len(s)) + np.repeat(first - (np.cumsum(count) - count), count))
     vx, vy = px.take(v), py.take(v)
