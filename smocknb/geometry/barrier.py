@@ -254,6 +254,7 @@ class InjectivityBarrier:
     def __init__(self, Y0: np.ndarray, S: np.ndarray, owner: np.ndarray, vertex_line: np.ndarray,
                  triangles: np.ndarray, delta: float, weight: float = 1.0) -> None:
         self.S = np.asarray(S, dtype=np.int64).reshape(-1, 2)
+        self._S0, self._S1 = np.ascontiguousarray(self.S[:, 0]), np.ascontiguousarray(self.S[:, 1])
         self.owner = np.asarray(owner, dtype=np.int64)
         self.vline = np.asarray(vertex_line, dtype=np.int64)
         self.n = len(Y0)
@@ -353,10 +354,21 @@ class InjectivityBarrier:
     def _keep(self, R: np.ndarray, v: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Of the pairs (v, s), those of a vertex off the segment and its line, within reach + margin at
         ``R`` and not excluded."""
-        ok = (self.S[s, 0] != v) & (self.S[s, 1] != v) & ~((self.owner[s] >= 0) & (self.owner[s] == self.vline[v]))
-        v, s = v[ok], s[ok]
-        ok = point_segment_distance(R[v], R[self.S[s, 0]], R[self.S[s, 1]])[0] <= self.delta + self._margin
-        v, s = v[ok], s[ok]
+        # gathers with ``take`` from contiguous columns (strided (k, 2) columns cost several times as much);
+        # the distance's arithmetic is :func:`point_segment_distance`'s
+        S0, S1 = self._S0, self._S1
+        own = self.owner.take(s)
+        ok = np.flatnonzero((S0.take(s) != v) & (S1.take(s) != v) & ~((own >= 0) & (own == self.vline.take(v))))
+        v, s = v.take(ok), s.take(ok)
+        rx, ry = np.ascontiguousarray(R[:, 0]), np.ascontiguousarray(R[:, 1])
+        a, b = S0.take(s), S1.take(s)
+        ax, ay, px, py = rx.take(a), ry.take(a), rx.take(v), ry.take(v)
+        abx, aby = rx.take(b) - ax, ry.take(b) - ay
+        apx, apy = px - ax, py - ay
+        t = np.clip((apx * abx + apy * aby) / np.maximum(abx * abx + aby * aby, 1e-300), 0.0, 1.0)
+        wx, wy = px - (ax + t * abx), py - (ay + t * aby)
+        ok = np.flatnonzero(np.sqrt(wx * wx + wy * wy) <= self.delta + self._margin)
+        v, s = v.take(ok), s.take(ok)
         key = v * self._ns + s
         ex = self._excluded  # sorted: a binary search instead of ``np.isin``'s hashing
         ok = ex[np.minimum(np.searchsorted(ex, key), len(ex) - 1)] != key if len(ex) else np.ones(len(key), dtype=bool)
