@@ -10,9 +10,10 @@ optimizer's line search rejects any step that crosses anyway, so the barrier onl
 are already closer than ``δ`` in the start layout, a vertex and a segment of the same underlay triangle
 (the flip guard covers those) and a vertex on the segment's own stitching line are left out.
 
-Candidate pairs come from one KD-tree query with a margin and are reused while no vertex has moved by more
-than half of it (the same reasoning as :class:`smocknb.validity.CrossingGuard`), moves measured after the
-rigid motion that best aligns the layout with the reference (:func:`rigidly_onto`); all of it is vectorised.
+Candidate pairs come from one grid search with a margin (:func:`point_box_pairs`: every vertex in a segment's
+box widened by reach and margin) and are reused while no vertex has moved by more than half of it (the same
+reasoning as :class:`smocknb.validity.CrossingGuard`), moves measured after the rigid motion that best aligns
+the layout with the reference (:func:`rigidly_onto`); all of it is vectorised.
 The reference is kept per vertex: when a few vertices have moved farther, only their reference and the
 pairs they take part in (as the vertex, or as an end of the segment) are renewed. A layout that has only
 deformed smoothly since the reference keeps its candidates whatever its vertices' moves
