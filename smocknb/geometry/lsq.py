@@ -193,7 +193,13 @@ class NormalEquations:
             for out, X, at in ((ia, E, p), (ib, E, q), (ja, CE, p), (jb, CE, q)):
                 out.append(np.take(X, at, axis=1).ravel())
         e0 = np.zeros(0, dtype=np.int64)
-        a, b, ca, cb = (np.concatenate(x) if x else e0 for x in (ia, ib, ja, jb))
+
+        def joined(parts: list[np.ndarray]) -> np.ndarray:  # the parts freed at once (the peak memory at scale)
+            out = np.concatenate(parts) if parts else e0
+            parts.clear()
+            return out
+
+        a, b, ca, cb = joined(ia), joined(ib), joined(ja), joined(jb)
         ok = (ca >= 0) & (cb >= 0)
         if not ok.all():
             a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
