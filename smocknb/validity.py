@@ -344,16 +344,11 @@ def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, q
 
 
-def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (i, j), i < j, of axis-aligned boxes ``[lo_i, hi_i]`` (k, 2) that overlap, each pair once.
-
-    A uniform grid (cell about the median box side) is hashed with numpy: every box is entered in the cells
-    it covers, entries are sorted by cell, pairs are formed within each cell and a pair is kept only in the
-    cell holding the lower-left corner of the two boxes' intersection (so no pair is found twice)."""
+def _grid_entries(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The uniform grid of :func:`_grid_box_pairs` over boxes ``[lo_i, hi_i]`` (k, 2), k ≥ 2: its entries
+    sorted by cell (a cell's entries in box order) as ``key`` (cell), ``box`` and ``flag`` (bit 0: the entry is
+    in its box's first column of cells, bit 1: in its first row)."""
     k = len(lo)
-    empty = np.zeros(0, dtype=np.int64)
-    if k < 2:
-        return empty, empty
     side = np.maximum(hi - lo, 0.0)
     # per coordinate: numpy's reductions over the short axis of a (k, 2) array are many times slower
     origin = np.array([lo[:, 0].min(), lo[:, 1].min()])
@@ -380,19 +375,33 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     # both flags in one byte (bit 0: first column, bit 1: first row): half the gathers over the cells' pairs
     flag = (col == 0).view(np.uint8) | ((row == 0).view(np.uint8) << 1)
     o = np.argsort(key, kind="stable")
-    key, box, flag = key[o], box[o], flag[o]
+    return key[o], box[o], flag[o]
+
+
+def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i, j), i < j, of axis-aligned boxes ``[lo_i, hi_i]`` (k, 2) that overlap, each pair once.
+
+    A uniform grid (cell about the median box side) is hashed with numpy: every box is entered in the cells
+    it covers, entries are sorted by cell, pairs are formed within each cell and a pair is kept only in the
+    cell holding the lower-left corner of the two boxes' intersection (so no pair is found twice)."""
+    if len(lo) < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    key, box, flag = _grid_entries(lo, hi)
     p, q = _group_pairs(key)
     # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis:
     # per axis one of the two starts in the cell, (fx[p] | fx[q]) & (fy[p] | fy[q]) as both bits of the OR
     # ``take`` with positions, not boolean masks, and contiguous columns: gathers from the strided columns of
     # a (k, 2) array cost about three times as much
     own = np.flatnonzero((flag.take(p) | flag.take(q)) == 3)
-    a, b = box.take(p.take(own)), box.take(q.take(own))
-    lx, ly, hx, hy = (np.ascontiguousarray(c) for c in (lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
-    overlap = np.flatnonzero((lx.take(a) <= hx.take(b)) & (lx.take(b) <= hx.take(a))
-                             & (ly.take(a) <= hy.take(b)) & (ly.take(b) <= hy.take(a)))
+    p, q = p.take(own), q.take(own)
+    # the boxes' sides per entry (gathered once over the entries, fewer than the cells' pairs): the pairs'
+    # positions index them directly, and only the overlapping pairs' boxes are gathered
+    lx, ly, hx, hy = (np.ascontiguousarray(c).take(box) for c in (lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+    overlap = np.flatnonzero((lx.take(p) <= hx.take(q)) & (lx.take(q) <= hx.take(p))
+                             & (ly.take(p) <= hy.take(q)) & (ly.take(q) <= hy.take(p)))
     # a < b already: the stable sort keeps a cell's entries in box order, and p < q
-    return a.take(overlap), b.take(overlap)
+    return box.take(p.take(overlap)), box.take(q.take(overlap))
 
 
 class CrossingGuard:
