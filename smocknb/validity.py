@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from .geometry.barrier import drift_bound, point_segment_distance, rigidly_onto, row_norms
 from .geometry.meshops import signed_areas_2d
+from .geometry.ordering import stable_argsort
 
 MAX_POLY = 9  # a triangle clipped by three half-planes has at most 6 corners; slack for ties
 
@@ -330,17 +331,38 @@ def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
 CELL = 1.0
 
 
-def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs (p, q), p < q, of positions of a sorted key array (e,) that hold the same key."""
+def _owned_pairs(key: np.ndarray, flag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs (p, q), p < q, of positions of a sorted key array (e,) that hold the same key (cell) and of
+    which, per axis, one starts in the cell (``flag`` (e,) uint8, bit 0: first column, bit 1: first row: the
+    OR of the two flags is 3), ordered by p, then q — the pairs of all entries of a cell, in that order, less
+    those that another cell owns, without forming them.
+
+    An entry with both bits pairs with every later entry of its cell, one with bit 0 only with the later ones
+    with bit 1, one with bit 1 only with those with bit 0, one with neither with those with both: each entry's
+    partners are a run of consecutive elements of one of four sorted lists of positions (all entries, those
+    with bit 1, with bit 0, with both bits), from the first after it to the last in its cell."""
     e = len(key)
+    empty = np.zeros(0, dtype=np.int64)
     if e < 2:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    start = np.r_[True, key[1:] != key[:-1]]
-    end = np.r_[np.flatnonzero(start)[1:], e]  # one past each group's last entry
-    gend = np.repeat(end, np.diff(np.r_[np.flatnonzero(start), e]))
-    partners = gend - np.arange(e) - 1  # later entries of the same group
-    p = np.repeat(np.arange(e), partners)
-    q = p + 1 + np.arange(len(p)) - np.repeat(np.cumsum(partners) - partners, partners)
+        return empty, empty
+    pos = np.arange(e)
+    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    cell_end = np.repeat(np.r_[start[1:], e], np.diff(np.r_[start, e]))  # one past each entry's cell
+    has = [np.ones(e, dtype=bool), (flag & 2) != 0, (flag & 1) != 0, flag == 3]
+    # per list, how many of its elements lie before each position 0 … e, the four side by side
+    below = np.zeros((4, e + 1), dtype=np.int64)
+    for k in range(4):  # four lists
+        np.cumsum(has[k], dtype=np.int64, out=below[k, 1:])
+    which = np.array([3, 1, 2, 0], dtype=np.int64).take(flag)  # the list of each entry's partners
+    flat = below.ravel()
+    row = which * (e + 1)
+    first = flat.take(row + pos + 1)  # rank in its list of the first partner (the first element after p)
+    count = flat.take(row + cell_end) - first
+    lists = np.concatenate([np.flatnonzero(h) for h in has])
+    offset = np.r_[0, np.cumsum(below[:3, e])]  # where each list begins in ``lists``
+    p = np.repeat(pos, count)
+    run = np.cumsum(count) - count
+    q = lists.take(np.arange(len(p)) + np.repeat(offset.take(which) + first - run, count))
     return p, q
 
 
@@ -374,7 +396,7 @@ def _grid_entries(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
     # boxes' intersection is the one in which, per axis, one of the two starts (both cover it)
     # both flags in one byte (bit 0: first column, bit 1: first row): half the gathers over the cells' pairs
     flag = (col == 0).view(np.uint8) | ((row == 0).view(np.uint8) << 1)
-    o = np.argsort(key, kind="stable")
+    o = stable_argsort(key)
     return key[o], box[o], flag[o]
 
 
@@ -388,13 +410,10 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     key, box, flag = _grid_entries(lo, hi)
-    p, q = _group_pairs(key)
-    # the cell test first (one-byte flags, and it drops most repeated pairs), then the exact overlap, per axis:
-    # per axis one of the two starts in the cell, (fx[p] | fx[q]) & (fy[p] | fy[q]) as both bits of the OR
+    # only the pairs the cell owns (per axis one of the two starts in it), then the exact overlap, per axis;
     # ``take`` with positions, not boolean masks, and contiguous columns: gathers from the strided columns of
     # a (k, 2) array cost about three times as much
-    own = np.flatnonzero((flag.take(p) | flag.take(q)) == 3)
-    p, q = p.take(own), q.take(own)
+    p, q = _owned_pairs(key, flag)
     # the boxes' sides per entry (gathered once over the entries, fewer than the cells' pairs): the pairs'
     # positions index them directly, and only the overlapping pairs' boxes are gathered
     lx, ly, hx, hy = (np.ascontiguousarray(c).take(box) for c in (lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))

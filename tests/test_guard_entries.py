@@ -1,17 +1,33 @@
-"""The crossing guard's grid search with the boxes' sides gathered per cell entry: the same pairs, in the same
-order, as the search that gathered them per pair, and every overlapping pair (all pairs as the reference), on
-random and folded layouts of stitching lines and underlay edges."""
+"""The crossing guard's grid search, which forms only the pairs of boxes a cell owns and gathers the boxes' sides
+per cell entry: the same pairs, in the same order, as the search that formed every pair of a cell and gathered
+them per pair, and every overlapping pair (all pairs as the reference), on random and folded layouts of
+stitching lines and underlay edges."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from smocknb.validity import CELL, CrossingGuard, _grid_box_pairs, _group_pairs, _segments_within
+from smocknb.validity import CELL, CrossingGuard, _grid_box_pairs, _owned_pairs, _segments_within
+
+
+def _group_pairs(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (p, q), p < q, of positions of a sorted key array that hold the same key, by p, then q."""
+    e = len(key)
+    if e < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    start = np.r_[True, key[1:] != key[:-1]]
+    end = np.r_[np.flatnonzero(start)[1:], e]
+    gend = np.repeat(end, np.diff(np.r_[np.flatnonzero(start), e]))
+    partners = gend - np.arange(e) - 1
+    p = np.repeat(np.arange(e), partners)
+    q = p + 1 + np.arange(len(p)) - np.repeat(np.cumsum(partners) - partners, partners)
+    return p, q
 
 
 def _per_pair_search(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The grid search as it was: the boxes of every owned cell pair gathered, then their sides."""
+    """The grid search as it was: every pair of a cell formed, those the cell owns kept, their boxes gathered,
+    then their sides."""
     k = len(lo)
     side = np.maximum(hi - lo, 0.0)
     origin = lo.min(axis=0)
@@ -93,3 +109,20 @@ def test_rebuilt_candidates_are_the_pairs_of_different_lines_apart_and_within_th
     assert len(g._i) == int(near.sum()) > 0
     assert (set(zip(g._i.tolist(), g._j.tolist(), strict=True))
             == set(zip(a[near].tolist(), b[near].tolist(), strict=True)))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_owned_pairs_are_the_pairs_of_a_cell_whose_flags_or_to_three_in_order(seed):
+    rng = np.random.default_rng(seed)
+    e = [0, 1, 2, 40, 300, 2000][seed]
+    key = np.sort(rng.integers(0, max(e // [1, 1, 1, 3, 8, 30][seed], 1), size=e))
+    flag = rng.integers(0, 4, size=e).astype(np.uint8)
+    if seed == 4:
+        flag[:150] = 0  # cells without any entry that starts in them
+    p, q = _group_pairs(key)
+    own = (flag[p] | flag[q]) == 3
+    gp, gq = _owned_pairs(key, flag)
+    assert np.array_equal(gp, p[own]) and np.array_equal(gq, q[own])
+    for f in range(4):  # one flag everywhere: all pairs of a cell (3), or none
+        gp, gq = _owned_pairs(key, np.full(e, f, dtype=np.uint8))
+        assert len(gp) == (len(p) if f == 3 else 0) and (f != 3 or np.array_equal(gq, q))
