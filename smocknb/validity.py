@@ -394,7 +394,7 @@ def _grid_entries(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
     key = (c0[box, 1] + row) * width + c0[box, 0] + col
     # an entry in its box's first column / first row of cells: the cell holding the lower-left corner of two
     # boxes' intersection is the one in which, per axis, one of the two starts (both cover it)
-    # both flags in one byte (bit 0: first column, bit 1: first row): half the gathers over the cells' pairs
+    # both flags in one byte (bit 0: first column, bit 1: first row)
     flag = (col == 0).view(np.uint8) | ((row == 0).view(np.uint8) << 1)
     o = stable_argsort(key)
     return key[o], box[o], flag[o]
@@ -404,8 +404,9 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
     """Pairs (i, j), i < j, of axis-aligned boxes ``[lo_i, hi_i]`` (k, 2) that overlap, each pair once.
 
     A uniform grid (cell about the median box side) is hashed with numpy: every box is entered in the cells
-    it covers, entries are sorted by cell, pairs are formed within each cell and a pair is kept only in the
-    cell holding the lower-left corner of the two boxes' intersection (so no pair is found twice)."""
+    it covers, entries are sorted by cell (a 16-bit radix sort), and within each cell only the pairs it owns
+    are formed (:func:`_owned_pairs`): a pair belongs to the cell holding the lower-left corner of the two
+    boxes' intersection (so no pair is found twice). Ordered by owning cell, then i, then j."""
     if len(lo) < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
