@@ -2,24 +2,14 @@
 
 import numpy as np
 import pytest
+from lattice_fabric import lattice_fabric
 
 from smocknb.geometry.barrier import InjectivityBarrier, point_segment_distance
 
 
 def _layout(rng, n=7):
-    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
-    Y = np.stack([x.ravel(), y.ravel()], axis=1)
-    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a, b, c, d = vid[:-1, :-1].ravel(), vid[1:, :-1].ravel(), vid[1:, 1:].ravel(), vid[:-1, 1:].ravel()
-    T = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    E = np.unique(np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1), axis=0)
-    lines = [vid[k, ::2] for k in range(0, n + 1, 3)]  # across two cells: no line segment is an underlay edge
-    L = np.concatenate([np.stack([ln[:-1], ln[1:]], 1) for ln in lines])
-    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(E), -1)])
-    vline = np.full(len(Y), -1)
-    for k, ln in enumerate(lines):
-        vline[ln] = k
-    return Y + rng.normal(scale=0.02, size=Y.shape), np.concatenate([L, E]), owner, vline, T
+    Y, S, owner, vline, T = lattice_fabric(n)
+    return Y + rng.normal(scale=0.02, size=Y.shape), S, owner, vline, T
 
 
 def _brute(Y0, Y, S, owner, vline, T, delta):

@@ -3,6 +3,7 @@ vectorised brute force: the same pairs, on random and degenerate layouts."""
 
 import numpy as np
 import pytest
+from lattice_fabric import lattice_fabric
 
 from smocknb.geometry.barrier import InjectivityBarrier, point_box_pairs, point_segment_distance
 
@@ -55,22 +56,11 @@ def test_point_box_pairs_of_nothing():
 def _crumpled(rng, n=12):
     """A lattice's triangles and edges, stitching lines across two cells, then folded and crumpled: pairs at
     every distance, some segments long."""
-    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
-    Y = np.stack([x.ravel(), y.ravel()], axis=1)
-    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a, b, c, d = vid[:-1, :-1].ravel(), vid[1:, :-1].ravel(), vid[1:, 1:].ravel(), vid[:-1, 1:].ravel()
-    T = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    E = np.unique(np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1), axis=0)
-    lines = [vid[k, ::2] for k in range(0, n + 1, 3)]
-    L = np.concatenate([np.stack([ln[:-1], ln[1:]], 1) for ln in lines])
-    owner = np.concatenate([np.full(len(ln) - 1, k) for k, ln in enumerate(lines)] + [np.full(len(E), -1)])
-    vline = np.full(len(Y), -1)
-    for k, ln in enumerate(lines):
-        vline[ln] = k
+    Y, S, owner, vline, T = lattice_fabric(n)
     Y[:, 0] = np.abs(Y[:, 0] - 0.5 * n) * rng.uniform(0.6, 1.0)  # folded in half: the halves meet
     Y = Y + rng.normal(scale=0.25, size=Y.shape)
     Y[rng.integers(0, len(Y), 3)] += rng.normal(scale=4.0, size=(3, 2))  # a few far: long segments
-    return Y, np.concatenate([L, E]), owner, vline, T
+    return Y, S, owner, vline, T
 
 
 @pytest.mark.parametrize("seed", range(4))
