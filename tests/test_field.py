@@ -440,6 +440,19 @@ def _cholmod_or_skip():
         pytest.skip("CHOLMOD (the cholespy wheel's library) cannot be called here")
 
 
+def _cap_factors():
+    """The irregular cap's face frames, smoothness operator ``D``, energy ``S = Dᴴ D`` and their shifted factors
+    (skipped where CHOLMOD cannot be called)."""
+    import smocknb.geometry.field as gf
+
+    _cholmod_or_skip()
+    m = _irregular_cap()
+    fr = face_frames(m.V, m.F)
+    D = smoothness_operator(fr)
+    S = (D.conj().T @ D).tocsc()
+    return fr, D, S, gf.ShiftedFactors(S, fr.area)
+
+
 def test_cholesky_factors_of_the_weighted_sum_and_of_poisson_solve_their_systems():
     """The field's CHOLMOD factors (one analysis, a numeric factorization per weight) solve a S + b M (complex
     Hermitian) and the pinned Poisson system (real) to 1e-10 relative, for one and several right-hand sides
@@ -448,12 +461,7 @@ def test_cholesky_factors_of_the_weighted_sum_and_of_poisson_solve_their_systems
 
     import smocknb.geometry.field as gf
 
-    _cholmod_or_skip()
-    m = _irregular_cap()
-    fr = face_frames(m.V, m.F)
-    D = smoothness_operator(fr)
-    S = (D.conj().T @ D).tocsc()
-    sf = gf.ShiftedFactors(S, fr.area)
+    fr, _, S, sf = _cap_factors()
     assert sf.cholesky is not None
     rng = np.random.default_rng(3)
     B = rng.standard_normal((len(fr.area), 3)) + 1j * rng.standard_normal((len(fr.area), 3))
@@ -485,12 +493,7 @@ def test_a_matrix_cholesky_rejects_is_factorized_by_superlu(monkeypatch):
 
     import smocknb.geometry.field as gf
 
-    _cholmod_or_skip()
-    m = _irregular_cap()
-    fr = face_frames(m.V, m.F)
-    D = smoothness_operator(fr)
-    S = (D.conj().T @ D).tocsc()
-    sf = gf.ShiftedFactors(S, fr.area)
+    fr, D, S, sf = _cap_factors()
     U, _take, diag = gf.upper_pattern(S)
     data = np.zeros(U.nnz, dtype=np.complex128)
     data[diag] = -1.0
@@ -525,12 +528,7 @@ def test_cholesky_factors_refuse_a_wrong_right_hand_side_and_share_their_workspa
 
     import smocknb.geometry.field as gf
 
-    _cholmod_or_skip()
-    m = _irregular_cap()
-    fr = face_frames(m.V, m.F)
-    D = smoothness_operator(fr)
-    S = (D.conj().T @ D).tocsc()
-    sf = gf.ShiftedFactors(S, fr.area)
+    fr, _, S, sf = _cap_factors()
     f = sf.factor(10.0, 0.1)
     assert isinstance(f, gf._CholeskySolve)
     n = len(fr.area)
