@@ -340,7 +340,7 @@ class PatternCholesky:
     """
 
     def __init__(self, U: sp.csc_matrix, complex_values: bool) -> None:
-        from .ordering import _COMMON_BYTES, _Common
+        from .ordering import _simplicial_common
 
         if U.nnz >= 2**31:
             raise ValueError(f"a pattern of {U.nnz} entries is beyond CHOLMOD's 32-bit indices")
@@ -357,14 +357,8 @@ class PatternCholesky:
         self.indptr = np.ascontiguousarray(U.indptr, dtype=np.int32)
         self.indices = np.ascontiguousarray(U.indices, dtype=np.int32)
         self._symbolic = None
-        self._buf = ctypes.create_string_buffer(_COMMON_BYTES)
-        lib.cholmod_start(self._buf)
-        common = _Common.from_buffer(self._buf)
-        common.print = 0
-        common.nmethods = 1
-        common.method[0].ordering = _CHOLMOD_AMD
-        common.supernodal = 0  # simplicial: the field's factors are thin (about a dozen entries per column)
-        common.final_ll = 1  # LLᴴ: a matrix that is not positive definite stops at its minor
+        # simplicial (the field's factors are thin: about a dozen entries per column), LLᴴ
+        self._buf = _simplicial_common(lib, _CHOLMOD_AMD, 1)
         values = np.zeros(self.nnz, dtype=self.dtype)
         A, keep = self._header(values)
         self._symbolic = lib.cholmod_analyze(ctypes.byref(A), self._buf)

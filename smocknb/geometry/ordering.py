@@ -333,6 +333,21 @@ class _Common(ctypes.Structure):  # the leading fields of cholmod_common (CHOLMO
 
 _COMMON_BYTES = 1 << 16  # room for the whole cholmod_common (under 3 KB in CHOLMOD 3 to 5)
 _CHOLMOD_GIVEN, _CHOLMOD_SIMPLICIAL = 1, 0
+
+
+def _simplicial_common(lib: Any, ordering: int, ll: int) -> Any:
+    """A started ``cholmod_common`` (a buffer of :data:`_COMMON_BYTES`, to ``cholmod_finish`` when done) that
+    prints nothing, tries one ordering (``ordering``: a CHOLMOD code) and makes simplicial factors, ``LLᵀ``
+    (``ll`` 1: a matrix that is not positive definite stops at its minor) or ``LDLᵀ`` (0)."""
+    buf = ctypes.create_string_buffer(_COMMON_BYTES)
+    lib.cholmod_start(buf)
+    common = _Common.from_buffer(buf)
+    common.print = 0
+    common.nmethods = 1
+    common.method[0].ordering = ordering
+    common.supernodal = _CHOLMOD_SIMPLICIAL  # this wheel's reference BLAS makes a supernodal factor no faster
+    common.final_ll = ll
+    return buf
 _LIB: list[Any] = []  # [library or None], filled on first use
 
 
@@ -515,14 +530,7 @@ class CholmodFactor:
         self.n = C.shape[0]
         self.shape = C.shape
         self._L = None
-        self._buf = ctypes.create_string_buffer(_COMMON_BYTES)
-        lib.cholmod_start(self._buf)
-        common = _Common.from_buffer(self._buf)
-        common.print = 0
-        common.nmethods = 1
-        common.method[0].ordering = _CHOLMOD_GIVEN
-        common.supernodal = _CHOLMOD_SIMPLICIAL  # this wheel's reference BLAS makes a supernodal factor no faster
-        common.final_ll = self.ll  # LLᵀ (as cholespy): a matrix that is not positive definite stops at its minor
+        self._buf = _simplicial_common(lib, _CHOLMOD_GIVEN, self.ll)  # LLᵀ as cholespy
         S, keep = _symmetric_view(C)
         p = np.ascontiguousarray(perm, dtype=np.int32)
         if p.shape != (self.n,):
@@ -530,7 +538,7 @@ class CholmodFactor:
         self._L = lib.cholmod_analyze_p(ctypes.byref(S), p.ctypes.data, None, 0, self._buf)
         if not self._L:
             raise RuntimeError("CHOLMOD's symbolic analysis failed")
-        self.L_nnz = int(common.method[0].lnz)
+        self.L_nnz = int(_Common.from_buffer(self._buf).method[0].lnz)
         ok = lib.cholmod_factorize(ctypes.byref(S), self._L, self._buf)
         del keep
         if not ok:  # out of memory or another failure (a matrix not positive definite returns true)
