@@ -35,17 +35,20 @@ full candidate searches apart, setup's included) and the collapse barrier, the c
 searches and partial refreshes apart, setup's included), the flip test, the floating-point placer, the normal equations'
 analysis and data, the damped matrix for a factorization, the factorizations, the CG solves with the
 last factor, the final validity check, the sliding closed points (located on the mesh, put back on it after
-each round), and the rest (the loop itself: Python, the schedule, snapshots).
+each round), and the rest (the loop itself: Python, the schedule, snapshots); then the set-up (from the
+stage's entry to the first round's work) and the finish (from the last round's work to the result: its snapshot,
+the final check, the result), the timed parts they call included.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 import warnings
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +89,8 @@ class PartTimer:
         self.cpu: dict[str, float] = defaultdict(float)
         self.calls: dict[str, int] = defaultdict(int)
         self._stack: list[list[float]] = []  # per running part: [its start, CPU of nested parts]
+        # CPU clock at the first round's start and at the last round's end (its work's ``serial_blas`` block)
+        self.rounds: list[float] = []
 
     def wrap(self, label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def timed(*a: Any, **k: Any) -> Any:
@@ -106,10 +111,22 @@ class PartTimer:
         for label, owner, attr in PARTS:
             if hasattr(owner, attr):  # a part the code under test does not have (an older checkout): 0 calls
                 setattr(owner, attr, self.wrap(label, getattr(owner, attr)))
+        blas = optimize.serial_blas
+
+        @contextlib.contextmanager
+        def round_block() -> Iterator[Any]:
+            if not self.rounds:
+                self.rounds[:] = [time.process_time(), 0.0]
+            with blas() as b:
+                yield b
+            self.rounds[1] = time.process_time()
+
+        optimize.serial_blas = round_block  # type: ignore[assignment]
 
     def reset(self) -> None:
         self.cpu.clear()
         self.calls.clear()
+        self.rounds.clear()
 
 
 def _no_band() -> Callable[[], None]:
@@ -321,6 +338,7 @@ def main() -> None:
     p = smocknb.Pipeline(mesh=mesh, pattern=args.pattern, field__lines=args.lines)
     timer = PartTimer()
     per_run: list[tuple[float, dict[str, float], dict[str, int]]] = []
+    ends: list[tuple[float, float]] = []  # per run: CPU s from entry to the first round, the last round to the end
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p.run(until="open")
@@ -332,6 +350,8 @@ def main() -> None:
             p._cache.pop("optimize", None)  # only this stage again (force=True would redo them all)
             p.run(until="optimize")
             spent = time.process_time() - c0
+            if timer.rounds:
+                ends.append((timer.rounds[0] - c0, c0 + spent - timer.rounds[1]))
             res = p.result("optimize")
             per_run.append((spent, dict(timer.cpu), dict(timer.calls)))
             print(f"optimize CPU {spent:.3f} s, {res.iterations} rounds, "
@@ -355,6 +375,10 @@ def main() -> None:
             print(f"| {lab} | {calls[lab]} | {1e3 * med[lab]:.1f} | {med[lab] / total:.0%} |")
         print(f"| rest (loop, schedule, snapshots) | – | {1e3 * rest:.1f} | {rest / total:.0%} |")
         print(f"| optimize | {res.iterations} rounds | {1e3 * total:.1f} | 100% |")
+        if ends:
+            setup, finish = (statistics.median(e[i] for e in ends) for i in (0, 1))
+            print(f"set-up (stage entry to the first round) {1e3 * setup:.1f} ms, finish (the last round to the "
+                  f"result) {1e3 * finish:.1f} ms per run (medians, CPU, timed parts included)")
 
 
 if __name__ == "__main__":
