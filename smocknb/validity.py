@@ -208,15 +208,24 @@ def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> n
     return near
 
 
-def line_segments(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
-    """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids."""
+def flat_lines(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
+    """(l,) int64 number of points of every stitching line and all lines' points, in order, in one array."""
+    counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
+    flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines]) if len(lines) else \
+        np.zeros(0, dtype=np.int64)
+    return counts, flat
+
+
+def line_segments(lines: list[np.ndarray] | list[list[int]],
+                  flat: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(s, 2) segments between consecutive points of every stitching line and (s,) their line ids (``flat``:
+    :func:`flat_lines` of ``lines`` when the caller has it)."""
     if len(lines) == 0:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
-    flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines])
+    counts, pts = flat_lines(lines) if flat is None else flat
     owner = np.repeat(np.arange(len(lines)), counts)
     same = owner[1:] == owner[:-1]  # consecutive points of one line
-    return np.stack([flat[:-1][same], flat[1:][same]], axis=1), owner[:-1][same]
+    return np.stack([pts[:-1][same], pts[1:][same]], axis=1), owner[:-1][same]
 
 
 def _pleat_arcs(pleats: list[Any], vertex_line: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -265,7 +274,8 @@ def _pleat_arcs(pleats: list[Any], vertex_line: np.ndarray) -> tuple[np.ndarray,
     return keys, np.concatenate([[0], np.cumsum(between[cand][keep] + 2)]).astype(np.int64), verts
 
 
-def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int) -> tuple[np.ndarray, np.ndarray]:
+def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int,
+                         straight: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) stitching-line segments and (s,) their line ids, with a segment between two consecutive points
     of a line routed along the pleat face they share when the boundary between them passes only through
     points of neighbouring lines.
@@ -277,8 +287,9 @@ def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int) -> 
     crossing; routed, the neighbouring lines meet the thread only at the points they share with it, which is
     no crossing one cannot sew, while a line that really cuts through another line's pleat side still
     crosses it. Segments without such an arc (every segment when ``pleats`` is None) stay straight; the
-    translational checks pass None. ``n``: number of fabric vertices."""
-    S, sid = line_segments(lines)
+    translational checks pass None. ``n``: number of fabric vertices. ``straight``: :func:`line_segments` of
+    ``lines`` when the caller has them already."""
+    S, sid = line_segments(lines) if straight is None else straight
     if not pleats or len(S) == 0:
         return S, sid
     vl = np.full(n, -1, dtype=np.int64)
@@ -455,13 +466,15 @@ class CrossingGuard:
     ----------
     Y0 : (n, 2) float64 start layout ; lines : stitching lines (vertex ids) ; edges : (e, 2) int64 underlay edges
     pleats : pleat faces (vertex loops) or None — line segments routed as :func:`routed_line_segments` says
+    straight : :func:`line_segments` of ``lines`` when the caller has them (the optimizer's barrier uses them too)
     """
 
     MARGIN = 0.5  # the margin as a fraction of the median segment length
     REFRESH = 0.05  # largest fraction of segments whose pairs are searched again alone (more: a full rebuild)
 
-    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None) -> None:
-        S, sid = routed_line_segments(lines, pleats, len(Y0))
+    def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None,
+                 straight: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        S, sid = routed_line_segments(lines, pleats, len(Y0), straight)
         E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self.S = np.concatenate([S, E])
         # edges get ids of their own, so that no edge pair is skipped as "the same line"
@@ -857,5 +870,5 @@ def check_seamless_pattern(data: dict[str, Any], V: np.ndarray | None = None, F:
     return out
 
 
-__all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flipped_faces",
-           "line_segments", "overlap_area", "routed_line_segments", "signed_areas", "stitch_crossings"]
+__all__ = ["CrossingGuard", "Validity", "check_pattern", "check_seamless_pattern", "fabric_validity", "flat_lines",
+           "flipped_faces", "line_segments", "overlap_area", "routed_line_segments", "signed_areas", "stitch_crossings"]

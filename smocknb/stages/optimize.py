@@ -34,7 +34,7 @@ from ..geometry.lsq import DampedNormal, ReusedFactorSolver
 from ..geometry.resolution import closed_edge_span, coarse_mesh_advice, saddle_advice, saddle_at_cell_scale
 from ..geometry.threads import serial_blas
 from ..geometry.walk import SurfaceWalker
-from ..validity import CrossingGuard, Validity, fabric_validity, line_segments
+from ..validity import CrossingGuard, Validity, fabric_validity, flat_lines, line_segments
 from ..validity import signed_areas as _signed_areas
 from .base import Param, Params, ResultDisplay
 from .seam_energy import seam_energy_for, seam_vertices, stitch_lines
@@ -426,7 +426,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     n = len(Y)
     pt = cut.tangram
     lines = stitch_lines(cut)  # with the parts of lines across a seam
-    lsegs, lids = line_segments(lines)
+    flat = flat_lines(lines)  # one pass over the lines' points for the segments and the placer
+    lsegs, lids = line_segments(lines, flat)
     segs = lsegs if pt.n_lines else None
     floating = np.bincount(op.rigid_edges.ravel(), minlength=n) == 0
     if segs is not None:
@@ -441,8 +442,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     history: list[float] = []
     seed: list[float] = []  # a resumed run's last E_shape before this run's own (the quick decay's test)
     guard = TangleGuard(Y, pt.underlay_triangles)
-    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n))  # E_seam places seam points
-    crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges, _routing_pleats(cut))
+    # E_seam places seam points
+    placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n), flat)
+    crossings = CrossingGuard(placer(Y), lines, pt.rigid_edges, _routing_pleats(cut), (lsegs, lids))
     barrier = InjectivityBarrier(Y, np.concatenate([lsegs, op.rigid_edges]),
                                  np.concatenate([lids, np.full(len(op.rigid_edges), -1)]), pt.vertex_line,
                                  pt.underlay_triangles, params.barrier_reach * en.h)
@@ -776,17 +778,17 @@ class FloatingPlacer:
     to its floating points; a line with one other point is translated.
     """
 
-    def __init__(self, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray) -> None:
+    def __init__(self, X0: np.ndarray, lines: list[np.ndarray], floating: np.ndarray,
+                 flat: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.X0 = np.asarray(X0, dtype=np.float64)
-        # the lines with both kinds of points, their points in order (one pass over all lines' points)
-        counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
-        flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines]) if len(lines) else \
-            np.zeros(0, dtype=np.int64)
+        # the lines with both kinds of points, their points in order (one pass over all lines' points;
+        # ``flat``: :func:`~smocknb.validity.flat_lines` of ``lines`` when the caller has it)
+        counts, pts = flat_lines(lines) if flat is None else flat
         owner = np.repeat(np.arange(len(lines)), counts)
-        nf = np.bincount(owner, weights=floating[flat], minlength=len(lines))
+        nf = np.bincount(owner, weights=floating[pts], minlength=len(lines))
         mixed = (nf > 0) & (nf < counts)
         at = mixed[owner]
-        idx = flat[at]
+        idx = pts[at]
         grp = (np.cumsum(mixed) - 1)[owner[at]]
         f = floating[idx]
         self.fv, self.fg = idx[f], grp[f]
