@@ -129,6 +129,10 @@ def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
     # only pairs that no edge direction separates can share area (the separating-axis test, exact for two
     # triangles): in a valid fabric that drops nearly all pairs of neighbours before the clipping
     cut = ~_separated(A, B)
+    # neighbours across an edge whose third corners lie on either side of it share no area either (the line of
+    # the edge separates them), but the separating-axis test misses them whenever rounding projects the shared
+    # corners a hair apart
+    cut[cut] = ~_edge_neighbours_apart(Y, T[i[cut]], T[j[cut]])
     A, B, j = A[cut], B[cut], j[cut]
     if len(j) == 0:
         return 0.0
@@ -137,6 +141,24 @@ def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
     area = _clip_area(A, B)
     tol = 1e-9 * float(np.median(np.abs(signed_areas(Y, T))))
     return float(area[area > tol].sum())
+
+
+def _edge_neighbours_apart(Y: np.ndarray, Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
+    """(k,) mask: triangles Ta_k and Tb_k (k, 3) of ``Y`` share exactly two corners, and their third corners lie
+    strictly on either side of the line through them."""
+    eq = Ta[:, :, None] == Tb[:, None, :]
+    in_a, in_b = eq.any(axis=2), eq.any(axis=1)
+    two = in_a.sum(axis=1) == 2
+    if not two.any():
+        return two
+    rows = np.flatnonzero(two)
+    ia = np.argsort(~in_a[rows], axis=1, kind="stable")  # the two shared corners of Ta first, then its third
+    ta = Ta[rows[:, None], ia]
+    tb = Tb[rows, np.argmin(in_b[rows], axis=1)]  # Tb's corner not in Ta
+    u, v = Y[ta[:, 0]], Y[ta[:, 1]]
+    apart = np.zeros(len(Ta), dtype=bool)
+    apart[rows] = _orient(u, v, Y[ta[:, 2]]) * _orient(u, v, Y[tb]) < 0
+    return apart
 
 
 def _orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:

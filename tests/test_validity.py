@@ -8,6 +8,7 @@ from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import (
     CrossingGuard,
     _crossing,
+    _edge_neighbours_apart,
     _grid_box_pairs,
     check_pattern,
     fabric_validity,
@@ -32,6 +33,28 @@ def test_a_triangulated_grid_has_no_overlap():
     Y, T = grid()
     assert overlap_area(Y, T) < 1e-12
     assert flipped_faces(Y, T) == 0
+
+
+def test_edge_neighbours_on_either_side_are_apart_and_a_fold_over_the_edge_is_not():
+    Y = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.3, 0.3], [0.5, 0.5]])
+    Ta = np.array([[0, 1, 2], [0, 1, 2], [0, 1, 2], [0, 1, 2]])
+    # across the edge 1-2; folded back over it (4 on 0's side); a corner on the edge's line; one corner shared
+    Tb = np.array([[2, 3, 1], [1, 2, 4], [1, 5, 2], [1, 3, 4]])
+    assert _edge_neighbours_apart(Y, Ta, Tb).tolist() == [True, False, False, False]
+    assert overlap_area(Y, np.array([[0, 1, 2], [1, 2, 4]])) == pytest.approx(0.5 * 0.4, rel=1e-9)
+
+
+def test_a_rotated_grid_has_no_overlap_however_its_shared_corners_round():
+    # rotated by an angle whose sine and cosine round: neighbours' shared corners project a hair apart
+    Y, T = grid(12)
+    t = 0.3
+    Y = Y @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]) * 1.7 + [3.1, -2.3]
+    assert overlap_area(Y, T) == 0.0
+    # the pairs that share an edge and are apart: every pair of neighbours across an edge
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    _, per_edge = np.unique(e, axis=0, return_counts=True)
+    ia, ib = np.triu_indices(len(T), 1)
+    assert _edge_neighbours_apart(Y, T[ia], T[ib]).sum() == (per_edge == 2).sum()
 
 
 def test_overlap_of_two_shifted_squares_is_their_intersection():
