@@ -233,7 +233,8 @@ def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> n
 def flat_lines(lines: list[np.ndarray] | list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(l,) int64 number of points of every stitching line and all lines' points, in order, in one array."""
     counts = np.fromiter((len(ln) for ln in lines), dtype=np.int64, count=len(lines))
-    flat = np.concatenate([np.asarray(ln, dtype=np.int64).ravel() for ln in lines]) if len(lines) else \
+    # (axis None: every line raveled, as ``np.asarray(ln, dtype=np.int64).ravel()`` each, without the copies)
+    flat = np.concatenate(lines, axis=None, dtype=np.int64, casting="unsafe") if len(lines) else \
         np.zeros(0, dtype=np.int64)
     return counts, flat
 
