@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from smocknb.geometry.project import SurfaceProjector, closest_on_triangles
-from smocknb.stages.optimize import TangleGuard, TangramEnergy, _reweighted, _still_falling
+from smocknb.stages.optimize import FloatingPlacer, TangleGuard, TangramEnergy, _reweighted, _still_falling
+from smocknb.validity import flat_lines
 
 
 def problem(seed=0):
@@ -444,3 +445,14 @@ def test_the_final_check_takes_crossings_and_flips_from_the_guards_only_for_a_la
     assert not opt._is_guarded(np.array(o.Y_open), pipe.cut, pipe.open)
     assert not opt._is_guarded(o.Y_open, object(), pipe.open)
     assert opt._is_guarded(o.Y_open, pipe.cut, pipe.open)
+
+
+def test_a_floating_placer_given_the_flattened_lines_places_as_one_that_flattens_them():
+    rng = np.random.default_rng(4)
+    X0 = rng.random((24, 2))
+    lines = [np.arange(i, i + 4) for i in range(0, 24, 4)]
+    floating = rng.random(24) < 0.4
+    Y = X0 @ np.array([[0.8, -0.6], [0.6, 0.8]]) + 0.02 * rng.random((24, 2))
+    a = FloatingPlacer(X0, lines, floating)(Y)
+    b = FloatingPlacer(X0, lines, floating, flat_lines(lines))(Y)
+    assert np.array_equal(a, b) and not np.array_equal(a, Y)

@@ -12,6 +12,7 @@ from smocknb.validity import (
     _grid_box_pairs,
     check_pattern,
     fabric_validity,
+    flat_lines,
     flipped_faces,
     line_segments,
     overlap_area,
@@ -164,6 +165,21 @@ def test_crossing_guard_counts_every_crossing_of_a_moving_layout():
         counts.append(guard.count(Y))
         assert counts[-1] == ll + le + ee
     assert max(counts) > 0
+
+
+def test_a_guard_given_the_lines_segments_is_the_guard_that_cuts_them_itself():
+    Y, T = grid(6)
+    lines = [np.arange(k * 7, k * 7 + 7) for k in range(7)] + [np.array([3]), [4, 12, 20]]
+    E = T[:, [0, 1]]
+    flat = flat_lines(lines)
+    assert flat[0].tolist() == [7] * 7 + [1, 3] and flat[1].dtype == np.int64
+    straight = line_segments(lines, flat)
+    for a, b in zip(straight, line_segments(lines), strict=True):
+        assert np.array_equal(a, b) and a.dtype == b.dtype
+    g1, g2 = CrossingGuard(Y, lines, E), CrossingGuard(Y, lines, E, None, straight)
+    assert np.array_equal(g1.S, g2.S) and np.array_equal(g1.sid, g2.sid) and g1.base == g2.base
+    Yj = Y + np.random.default_rng(3).normal(scale=0.3, size=Y.shape)
+    assert g1.count(Yj) == g2.count(Yj) > 0
 
 
 def _all_pairs_crossings(Y, S, sid):
