@@ -8,9 +8,11 @@ from smocknb.surfaces import SURFACES, realistic_surface
 from smocknb.validity import (
     CrossingGuard,
     _crossing,
+    _edge_neighbours_apart,
     _grid_box_pairs,
     check_pattern,
     fabric_validity,
+    flat_lines,
     flipped_faces,
     line_segments,
     overlap_area,
@@ -32,6 +34,28 @@ def test_a_triangulated_grid_has_no_overlap():
     Y, T = grid()
     assert overlap_area(Y, T) < 1e-12
     assert flipped_faces(Y, T) == 0
+
+
+def test_edge_neighbours_on_either_side_are_apart_and_a_fold_over_the_edge_is_not():
+    Y = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.3, 0.3], [0.5, 0.5]])
+    Ta = np.array([[0, 1, 2], [0, 1, 2], [0, 1, 2], [0, 1, 2]])
+    # across the edge 1-2; folded back over it (4 on 0's side); a corner on the edge's line; one corner shared
+    Tb = np.array([[2, 3, 1], [1, 2, 4], [1, 5, 2], [1, 3, 4]])
+    assert _edge_neighbours_apart(Y, Ta, Tb).tolist() == [True, False, False, False]
+    assert overlap_area(Y, np.array([[0, 1, 2], [1, 2, 4]])) == pytest.approx(0.5 * 0.4, rel=1e-9)
+
+
+def test_a_rotated_grid_has_no_overlap_however_its_shared_corners_round():
+    # rotated by an angle whose sine and cosine round: neighbours' shared corners project a hair apart
+    Y, T = grid(12)
+    t = 0.3
+    Y = Y @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]) * 1.7 + [3.1, -2.3]
+    assert overlap_area(Y, T) == 0.0
+    # the pairs that share an edge and are apart: every pair of neighbours across an edge
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    _, per_edge = np.unique(e, axis=0, return_counts=True)
+    ia, ib = np.triu_indices(len(T), 1)
+    assert _edge_neighbours_apart(Y, T[ia], T[ib]).sum() == (per_edge == 2).sum()
 
 
 def test_overlap_of_two_shifted_squares_is_their_intersection():
@@ -141,6 +165,21 @@ def test_crossing_guard_counts_every_crossing_of_a_moving_layout():
         counts.append(guard.count(Y))
         assert counts[-1] == ll + le + ee
     assert max(counts) > 0
+
+
+def test_a_guard_given_the_lines_segments_is_the_guard_that_cuts_them_itself():
+    Y, T = grid(6)
+    lines = [np.arange(k * 7, k * 7 + 7) for k in range(7)] + [np.array([3]), [4, 12, 20]]
+    E = T[:, [0, 1]]
+    flat = flat_lines(lines)
+    assert flat[0].tolist() == [7] * 7 + [1, 3] and flat[1].dtype == np.int64
+    straight = line_segments(lines, flat)
+    for a, b in zip(straight, line_segments(lines), strict=True):
+        assert np.array_equal(a, b) and a.dtype == b.dtype
+    g1, g2 = CrossingGuard(Y, lines, E), CrossingGuard(Y, lines, E, None, straight)
+    assert np.array_equal(g1.S, g2.S) and np.array_equal(g1.sid, g2.sid) and g1.base == g2.base
+    Yj = Y + np.random.default_rng(3).normal(scale=0.3, size=Y.shape)
+    assert g1.count(Yj) == g2.count(Yj) > 0
 
 
 def _all_pairs_crossings(Y, S, sid):
