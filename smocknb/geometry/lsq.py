@@ -682,8 +682,7 @@ class BandedCholesky:
     def factor(self, data: np.ndarray, shift: np.ndarray | None = None) -> BandFactor | None:
         """The factor of ``A + diag(shift)`` for ``A`` given by its CSC data vector (k,), or None when the
         matrix is not positive definite."""
-        from scipy.linalg.lapack import dpbtrf
-
+        dpbtrf = _pbtrf_pbtrs()[0]
         flat = np.zeros((self.width + 1) * self.n)
         flat[self.flat] = data[self.sel]
         ab = flat.reshape(self.n, self.width + 1).T  # (w + 1, n), Fortran-ordered: LAPACK takes it as is
@@ -716,6 +715,7 @@ class BandFactor:
         self.n = len(perm)
         self.shape = (self.n, self.n)
         self.width = c.shape[0] - 1
+        self._inv: np.ndarray | None = None
 
     @classmethod
     def of(cls, A: sp.csc_matrix, perm: np.ndarray, col: np.ndarray | None = None,
@@ -730,14 +730,16 @@ class BandFactor:
         return None if band is None else band.factor(A.data)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        from scipy.linalg.lapack import dpbtrs
-
-        x, info = dpbtrs(self.c, np.asarray(b, dtype=np.float64)[self.perm], lower=1)
+        dpbtrs = _pbtrf_pbtrs()[1]
+        if self._inv is None:  # the inverse order, once: the result is gathered back instead of scattered
+            self._inv = np.empty(self.n, dtype=np.int64)
+            self._inv[self.perm] = np.arange(self.n)
+        # the permuted copy is LAPACK's to overwrite (no second copy in the wrapper)
+        x, info = dpbtrs(self.c, np.take(np.asarray(b, dtype=np.float64), self.perm, axis=0), lower=1,
+                         overwrite_b=1)
         if info != 0:  # pragma: no cover - only for an illegal argument
             raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
-        out = np.empty_like(x)
-        out[self.perm] = x
-        return out
+        return np.take(x, self._inv, axis=0)
 
 
 def _rcm_order(A: sp.csc_matrix) -> np.ndarray:
@@ -787,6 +789,14 @@ def _band_order(indices: np.ndarray, indptr: np.ndarray, col: np.ndarray, n: int
         last = np.flatnonzero(depth == depth.max())
         start = int(last[np.argmin(degree[last])])
     return best[1], best[0]
+
+
+@functools.cache
+def _pbtrf_pbtrs() -> tuple[Any, Any]:
+    """LAPACK's banded Cholesky factorization and solve, imported once (not at import of this module)."""
+    from scipy.linalg.lapack import dpbtrf, dpbtrs
+
+    return dpbtrf, dpbtrs
 
 
 @functools.cache
