@@ -501,6 +501,8 @@ class ReusedFactorSolver:
         self._band_perm: np.ndarray | None = None  # the banded factors' order (kept while it stays narrow)
         self._band_width = 0  # the band's width in that order when it was chosen
         self._band_off = -1  # the size of systems found too wide for a band (not tried again)
+        # the structure (indptr, indices) of the last banded factorization and its band map in the kept order
+        self._band_kept: tuple[np.ndarray, np.ndarray, BandedCholesky] | None = None
 
     METHODS = ("auto", "cholmod", "superlu", "nd", "band")
 
@@ -563,11 +565,17 @@ class ReusedFactorSolver:
         A.sum_duplicates()
         A.sort_indices()
         n = A.shape[0]
+        kb = self._band_kept
+        if (kb is not None and kb[2].perm is self._band_perm and len(kb[0]) == len(A.indptr)
+                and len(kb[1]) == len(A.indices) and np.array_equal(kb[0], A.indptr)
+                and np.array_equal(kb[1], A.indices) and n * float(kb[2].width) ** 2 <= limit):
+            return kb[2].factor(A.data)  # the structure of the last factorization: its band map again
         col = np.repeat(np.arange(n), np.diff(A.indptr))
         bands: list[BandedCholesky] = []
         if self._band_perm is not None and len(self._band_perm) == n:
             kept = BandedCholesky.in_order(A.indices, n, self._band_perm, col, limit)
             if kept is not None and kept.width <= BAND_REGROW * max(self._band_width, 1):
+                self._band_kept = (A.indptr.copy(), A.indices.copy(), kept)
                 return kept.factor(A.data)
             bands += [kept] if kept is not None else []
         c0 = time.process_time()
@@ -581,6 +589,7 @@ class ReusedFactorSolver:
             return None
         band = min(bands, key=lambda b: b.width)  # the kept order on a tie: its width is the new reference
         self._band_perm, self._band_width = band.perm, band.width
+        self._band_kept = (A.indptr.copy(), A.indices.copy(), band)
         return band.factor(A.data)
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
