@@ -386,12 +386,14 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
             return x, it, False
         alpha = rz / pAp
         x += alpha * p
-        r -= alpha * Ap
+        Ap *= alpha  # in place: the same products and sums as ``r -= alpha * Ap``, one temporary fewer
+        r -= Ap
         if float(np.sqrt(np.dot(r, r))) <= rtol * bn:
             return x, it, True
         z = precond(r)
         rz_new = float(np.dot(r, z))
-        p = z + (rz_new / rz) * p
+        p *= rz_new / rz  # ``p = z + β p`` in place (the same rounding: one product, one sum per entry)
+        p += z
         rz = rz_new
     return x, maxiter, False
 
