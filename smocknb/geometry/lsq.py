@@ -190,8 +190,16 @@ class NormalEquations:
                 p, q = np.repeat(np.arange(k), k), np.tile(np.arange(k), k)
             else:  # the pairs p ≤ q of positions in the row
                 p, q = np.triu_indices(int(k))
-            for out, X, at in ((ia, E, p), (ib, E, q), (ja, CE, p), (jb, CE, q)):
-                out.append(np.take(X, at, axis=1).ravel())
+            # only the pairs of two free columns, in the row-major order of (row, pair) that filtering every pair
+            # afterwards kept: each array gathered once at its kept pairs (half of the optimize loop's pairs
+            # meet a held column)
+            free_e = CE >= 0
+            kept = np.flatnonzero(free_e[:, p] & free_e[:, q])
+            r_k, s_k = np.divmod(kept, len(p))
+            fp, fq = r_k * k + p[s_k], r_k * k + q[s_k]  # flat positions in the (rows, k) arrays
+            del kept, r_k, s_k, free_e
+            for out, X, at in ((ia, E, fp), (ib, E, fq), (ja, CE, fp), (jb, CE, fq)):
+                out.append(X.ravel()[at])
         e0 = np.zeros(0, dtype=np.int64)
 
         def joined(parts: list[np.ndarray]) -> np.ndarray:  # the parts freed at once (the peak memory at scale)
@@ -200,9 +208,6 @@ class NormalEquations:
             return out
 
         a, b, ca, cb = joined(ia), joined(ib), joined(ja), joined(jb)
-        ok = (ca >= 0) & (cb >= 0)
-        if not ok.all():
-            a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
         if full:
             diag = np.arange(nf, dtype=np.int64) * (nf + 1)
             self.ia, self.ib = a, b
