@@ -329,3 +329,50 @@ def test_upper_analysis_has_the_full_analysis_structure():
         lower = np.flatnonzero(upper.indices > col)
         twin = slot_of_upper[upper.src[lower]]
         assert np.array_equal(upper.indices[twin], col[lower]) and np.array_equal(col[twin], upper.indices[lower])
+
+
+def test_a_kept_band_map_serves_a_matrix_of_the_same_structure_only():
+    """A matrix of the last banded factorization's structure reuses its band map (the factor equal bit for
+    bit to one from a fresh map); a matrix of another structure of the same size gets a map of its own."""
+    from smocknb.geometry import lsq
+
+    rng = np.random.default_rng(11)
+    L = _grid_laplacian(10, 0.5)
+    n = L.shape[0]
+    s = ReusedFactorSolver(method="band")
+    s._factor(L)
+    kept = s._band_kept
+    assert kept is not None
+    M = sp.csc_matrix(L + sp.diags(rng.uniform(0, 1, n)))
+    F = s._factor(M)
+    assert s._band_kept is kept  # the same structure: the same map
+    col = np.repeat(np.arange(n), np.diff(M.indptr))
+    fresh = lsq.BandedCholesky.in_order(M.indices, n, s._band_perm, col).factor(M.data)
+    assert fresh is not None and np.array_equal(F.c, fresh.c)
+    b = rng.normal(size=n)
+    assert np.array_equal(F.solve(b), fresh.solve(b))
+    near = sp.csc_matrix(([-0.1, -0.1], ([0, 11], [11, 0])), shape=(n, n))  # a new entry, inside the band
+    N = sp.csc_matrix(L + near)
+    G = s._factor(N)
+    assert s._band_kept is not kept and s._band_kept[2].perm is s._band_perm
+    np.testing.assert_allclose(N @ G.solve(b), b, atol=1e-10)
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_the_analysis_keeps_the_pairs_of_free_columns_in_the_order_of_all_pairs(full):
+    """The pairs the analysis keeps for a subset of free columns are those of the analysis over every column
+    whose two columns are free, in the same order (the order the normal equations' sums are made in)."""
+    rng = np.random.default_rng(5)
+    m, n_cols = 40, 25
+    rows = np.repeat(np.arange(m), rng.integers(1, 7, m))
+    cols = rng.integers(0, n_cols, len(rows))
+    free = np.sort(rng.choice(n_cols, 15, replace=False))
+    every = NormalEquations(np.arange(n_cols), n_cols)
+    every._analyse(rows, cols, m, full=full)
+    some = NormalEquations(free, n_cols)
+    some._analyse(rows, cols, m, full=full)
+    a, b = (every.ia, every.ib) if full else (every.ia_u, every.ib_u)
+    keep = (some.colmap[cols[a]] >= 0) & (some.colmap[cols[b]] >= 0)
+    assert keep.sum() < len(keep)  # some pairs meet a held column
+    got = (some.ia, some.ib) if full else (some.ia_u, some.ib_u)
+    assert np.array_equal(got[0], a[keep]) and np.array_equal(got[1], b[keep])
