@@ -352,8 +352,12 @@ class DampedNormal:
 
     def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
-        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b,
-                                     self.ne.free)
+        def damped(p: np.ndarray) -> np.ndarray:  # the product's own array takes the shift (one temporary fewer)
+            out = self.matvec(p)
+            out += shift * p
+            return out
+
+        return solver.solve_operator(damped, lambda: self.matrix(shift), b, self.ne.free)
 
     def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
         """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
