@@ -190,8 +190,16 @@ class NormalEquations:
                 p, q = np.repeat(np.arange(k), k), np.tile(np.arange(k), k)
             else:  # the pairs p ≤ q of positions in the row
                 p, q = np.triu_indices(int(k))
-            for out, X, at in ((ia, E, p), (ib, E, q), (ja, CE, p), (jb, CE, q)):
-                out.append(np.take(X, at, axis=1).ravel())
+            # only the pairs of two free columns, in the row-major order of (row, pair) that filtering every pair
+            # afterwards kept: each array gathered once at its kept pairs (half of the optimize loop's pairs
+            # meet a held column)
+            free_e = CE >= 0
+            kept = np.flatnonzero(free_e[:, p] & free_e[:, q])
+            r_k, s_k = np.divmod(kept, len(p))
+            fp, fq = r_k * k + p[s_k], r_k * k + q[s_k]  # flat positions in the (rows, k) arrays
+            del kept, r_k, s_k, free_e
+            for out, X, at in ((ia, E, fp), (ib, E, fq), (ja, CE, fp), (jb, CE, fq)):
+                out.append(X.ravel()[at])
         e0 = np.zeros(0, dtype=np.int64)
 
         def joined(parts: list[np.ndarray]) -> np.ndarray:  # the parts freed at once (the peak memory at scale)
@@ -200,9 +208,6 @@ class NormalEquations:
             return out
 
         a, b, ca, cb = joined(ia), joined(ib), joined(ja), joined(jb)
-        ok = (ca >= 0) & (cb >= 0)
-        if not ok.all():
-            a, b, ca, cb = a[ok], b[ok], ca[ok], cb[ok]
         if full:
             diag = np.arange(nf, dtype=np.int64) * (nf + 1)
             self.ia, self.ib = a, b
@@ -347,8 +352,12 @@ class DampedNormal:
 
     def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
-        return solver.solve_operator(lambda p: self.matvec(p) + shift * p, lambda: self.matrix(shift), b,
-                                     self.ne.free)
+        def damped(p: np.ndarray) -> np.ndarray:  # the product's own array takes the shift (one temporary fewer)
+            out = self.matvec(p)
+            out += shift * p
+            return out
+
+        return solver.solve_operator(damped, lambda: self.matrix(shift), b, self.ne.free)
 
     def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
         """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
@@ -386,12 +395,14 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
             return x, it, False
         alpha = rz / pAp
         x += alpha * p
-        r -= alpha * Ap
+        Ap *= alpha  # in place: the same products and sums as ``r -= alpha * Ap``, one temporary fewer
+        r -= Ap
         if float(np.sqrt(np.dot(r, r))) <= rtol * bn:
             return x, it, True
         z = precond(r)
         rz_new = float(np.dot(r, z))
-        p = z + (rz_new / rz) * p
+        p *= rz_new / rz  # ``p = z + β p`` in place (the same rounding: one product, one sum per entry)
+        p += z
         rz = rz_new
     return x, maxiter, False
 
@@ -501,6 +512,8 @@ class ReusedFactorSolver:
         self._band_perm: np.ndarray | None = None  # the banded factors' order (kept while it stays narrow)
         self._band_width = 0  # the band's width in that order when it was chosen
         self._band_off = -1  # the size of systems found too wide for a band (not tried again)
+        # the structure (indptr, indices) of the last banded factorization and its band map in the kept order
+        self._band_kept: tuple[np.ndarray, np.ndarray, BandedCholesky] | None = None
 
     METHODS = ("auto", "cholmod", "superlu", "nd", "band")
 
@@ -563,11 +576,17 @@ class ReusedFactorSolver:
         A.sum_duplicates()
         A.sort_indices()
         n = A.shape[0]
+        kb = self._band_kept
+        if (kb is not None and kb[2].perm is self._band_perm and len(kb[0]) == len(A.indptr)
+                and len(kb[1]) == len(A.indices) and np.array_equal(kb[0], A.indptr)
+                and np.array_equal(kb[1], A.indices) and n * float(kb[2].width) ** 2 <= limit):
+            return kb[2].factor(A.data)  # the structure of the last factorization: its band map again
         col = np.repeat(np.arange(n), np.diff(A.indptr))
         bands: list[BandedCholesky] = []
         if self._band_perm is not None and len(self._band_perm) == n:
             kept = BandedCholesky.in_order(A.indices, n, self._band_perm, col, limit)
             if kept is not None and kept.width <= BAND_REGROW * max(self._band_width, 1):
+                self._band_kept = (A.indptr.copy(), A.indices.copy(), kept)
                 return kept.factor(A.data)
             bands += [kept] if kept is not None else []
         c0 = time.process_time()
@@ -581,6 +600,7 @@ class ReusedFactorSolver:
             return None
         band = min(bands, key=lambda b: b.width)  # the kept order on a tie: its width is the new reference
         self._band_perm, self._band_width = band.perm, band.width
+        self._band_kept = (A.indptr.copy(), A.indices.copy(), band)
         return band.factor(A.data)
 
     def solve(self, A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
@@ -682,8 +702,7 @@ class BandedCholesky:
     def factor(self, data: np.ndarray, shift: np.ndarray | None = None) -> BandFactor | None:
         """The factor of ``A + diag(shift)`` for ``A`` given by its CSC data vector (k,), or None when the
         matrix is not positive definite."""
-        from scipy.linalg.lapack import dpbtrf
-
+        dpbtrf = _pbtrf_pbtrs()[0]
         flat = np.zeros((self.width + 1) * self.n)
         flat[self.flat] = data[self.sel]
         ab = flat.reshape(self.n, self.width + 1).T  # (w + 1, n), Fortran-ordered: LAPACK takes it as is
@@ -716,6 +735,7 @@ class BandFactor:
         self.n = len(perm)
         self.shape = (self.n, self.n)
         self.width = c.shape[0] - 1
+        self._inv: np.ndarray | None = None
 
     @classmethod
     def of(cls, A: sp.csc_matrix, perm: np.ndarray, col: np.ndarray | None = None,
@@ -730,14 +750,16 @@ class BandFactor:
         return None if band is None else band.factor(A.data)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        from scipy.linalg.lapack import dpbtrs
-
-        x, info = dpbtrs(self.c, np.asarray(b, dtype=np.float64)[self.perm], lower=1)
+        dpbtrs = _pbtrf_pbtrs()[1]
+        if self._inv is None:  # the inverse order, once: the result is gathered back instead of scattered
+            self._inv = np.empty(self.n, dtype=np.int64)
+            self._inv[self.perm] = np.arange(self.n)
+        # the permuted copy is LAPACK's to overwrite (no second copy in the wrapper)
+        x, info = dpbtrs(self.c, np.take(np.asarray(b, dtype=np.float64), self.perm, axis=0), lower=1,
+                         overwrite_b=1)
         if info != 0:  # pragma: no cover - only for an illegal argument
             raise np.linalg.LinAlgError(f"banded solve failed (pbtrs info {info})")
-        out = np.empty_like(x)
-        out[self.perm] = x
-        return out
+        return np.take(x, self._inv, axis=0)
 
 
 def _rcm_order(A: sp.csc_matrix) -> np.ndarray:
@@ -787,6 +809,14 @@ def _band_order(indices: np.ndarray, indptr: np.ndarray, col: np.ndarray, n: int
         last = np.flatnonzero(depth == depth.max())
         start = int(last[np.argmin(degree[last])])
     return best[1], best[0]
+
+
+@functools.cache
+def _pbtrf_pbtrs() -> tuple[Any, Any]:
+    """LAPACK's banded Cholesky factorization and solve, imported once (not at import of this module)."""
+    from scipy.linalg.lapack import dpbtrf, dpbtrs
+
+    return dpbtrf, dpbtrs
 
 
 @functools.cache
