@@ -87,10 +87,10 @@ def record(case: str, lines: int) -> dict[str, Any]:
     base = opt_stage.CrossingGuard
 
     class Recording(base):  # type: ignore[misc, valid-type]
-        def __init__(self, Y0, lines_, edges, pleats=None):
+        def __init__(self, Y0, lines_, edges, pleats=None, *rest, **kw):
             rec.update(Y0=np.array(Y0), lines=[np.asarray(ln).copy() for ln in lines_],
                        edges=np.array(edges), pleats=None if pleats is None else [np.asarray(f).copy() for f in pleats])
-            super().__init__(Y0, lines_, edges, pleats)
+            super().__init__(Y0, lines_, edges, pleats, *rest, **kw)
 
         def grows(self, Y):
             rec["layouts"].append(np.array(Y))
