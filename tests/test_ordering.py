@@ -322,6 +322,42 @@ def test_cholmod_factor_in_a_given_order_solves_and_refuses_an_indefinite_matrix
         CholmodFactor(sp.csc_matrix(np.diag([1.0, -2.0, 3.0])), np.arange(3))
 
 
+def test_cholmod_factor_refuses_a_wrong_right_hand_side_and_is_shared_by_threads():
+    """A right-hand side whose rows are not the matrix's (one that a reshape would silently accept, too) is
+    refused instead of solved; two threads solving with one factor take turns in its CHOLMOD workspace and get
+    the answers one thread gets; a copy of a factor is the factor itself (freed once)."""
+    import copy
+    import threading
+
+    from smocknb.geometry.ordering import CholmodFactor, cholmod_direct_available, metis_order
+
+    if not cholmod_direct_available():
+        pytest.skip("CHOLMOD cannot be called directly here")
+    P = _uneven_points(900, seed=6)
+    L = _laplacian(len(P), _delaunay_edges(P))
+    n = len(P)
+    F = CholmodFactor(L, metis_order(L))
+    for bad in (np.ones(2 * n), np.ones((n + 1, 2)), np.ones((n, 2, 2)), np.ones((2, n))):
+        with pytest.raises(ValueError, match="right-hand side"):
+            F.solve(bad)
+    assert copy.copy(F) is F and copy.deepcopy(F) is F
+    rng = np.random.default_rng(8)
+    Bs = [rng.normal(size=(n, 3)), rng.normal(size=n)]
+    want = [F.solve(B) for B in Bs]
+    errors: list[float] = []
+
+    def work(i):
+        for _ in range(200):
+            errors.append(float(np.abs(F.solve(Bs[i]) - want[i]).max()))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(errors) == 400 and max(errors) == 0.0
+
+
 def test_laplacian_factor_refuses_an_order_key_of_another_length():
     """A sort key that does not give every unknown a rank is a caller's error, not a reason to factorize in
     another order; a matrix whose CSC arrays are not canonical still gets its METIS order."""

@@ -17,6 +17,7 @@ ordering costs d sorts of n keys and a few passes over the points and edges per 
 from __future__ import annotations
 
 import ctypes
+import threading
 from typing import Any
 
 import numpy as np
@@ -515,7 +516,9 @@ class CholmodFactor:
     ``solve(B)`` for (n,) or (n, c) ``B``.
 
     Raises ImportError when CHOLMOD cannot be called (:func:`cholmod_direct_available`), ValueError when the
-    matrix is not positive definite, RuntimeError when CHOLMOD fails otherwise."""
+    matrix is not positive definite or a right-hand side has another number of rows, RuntimeError when CHOLMOD
+    fails otherwise. Threads may share a factor: its solves take turns in its CHOLMOD workspace. A copy of a
+    factor is the factor itself (its workspace and factor are freed once)."""
 
     ll = 1
 
@@ -530,6 +533,7 @@ class CholmodFactor:
         self.n = C.shape[0]
         self.shape = C.shape
         self._L = None
+        self._lock = threading.Lock()  # the workspace ``_buf`` is CHOLMOD's scratch space: one call at a time
         self._buf = _simplicial_common(lib, _CHOLMOD_GIVEN, self.ll)  # LLᵀ as cholespy
         S, keep = _symmetric_view(C)
         p = np.ascontiguousarray(perm, dtype=np.int32)
@@ -548,18 +552,27 @@ class CholmodFactor:
 
     def solve(self, B: np.ndarray) -> np.ndarray:
         B = np.asarray(B, dtype=np.float64)
+        if B.ndim not in (1, 2) or B.shape[0] != self.n:
+            raise ValueError(f"the right-hand side must have shape ({self.n},) or ({self.n}, c); got {B.shape}")
         cols = np.ascontiguousarray(B.reshape(self.n, -1).T)  # (c, n): column-major (n, c) for CHOLMOD
         c = cols.shape[0]
         D = _Dense(self.n, c, self.n * c, self.n, cols.ctypes.data, None, 1, 0)
-        X = self._lib.cholmod_solve(0, self._L, ctypes.byref(D), self._buf)
-        if not X:
-            raise RuntimeError("CHOLMOD's solve failed")
-        try:
-            out = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
-                                        shape=(c, self.n)).T.copy()
-        finally:
-            self._lib.cholmod_free_dense(ctypes.byref(X), self._buf)
+        with self._lock:
+            X = self._lib.cholmod_solve(0, self._L, ctypes.byref(D), self._buf)
+            if not X:
+                raise RuntimeError("CHOLMOD's solve failed")
+            try:
+                out = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
+                                            shape=(c, self.n)).T.copy()
+            finally:
+                self._lib.cholmod_free_dense(ctypes.byref(X), self._buf)
         return out.reshape(B.shape)
+
+    def __copy__(self) -> CholmodFactor:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> CholmodFactor:
+        return self
 
     def __del__(self) -> None:
         lib, L = getattr(self, "_lib", None), getattr(self, "_L", None)
