@@ -376,3 +376,42 @@ def test_the_analysis_keeps_the_pairs_of_free_columns_in_the_order_of_all_pairs(
     assert keep.sum() < len(keep)  # some pairs meet a held column
     got = (some.ia, some.ib) if full else (some.ia_u, some.ib_u)
     assert np.array_equal(got[0], a[keep]) and np.array_equal(got[1], b[keep])
+
+
+def _drifting_system(n=200, seed=9):
+    rng = np.random.default_rng(seed)
+    A0 = sp.random(n, n, density=0.03, random_state=seed)
+    A0 = (A0 @ A0.T + sp.eye(n)).tocsc()
+    return rng, A0
+
+
+def test_pcg_gives_up_a_hopeless_run_early_and_keeps_a_converging_one():
+    """With ``hopeless``, CG preconditioned by a poor factor stops after a few iterations (not converged); one
+    preconditioned by the system's own factor returns the same iterate as without the rule."""
+    from smocknb.geometry.lsq import _pcg, spd_factor
+
+    rng, A0 = _drifting_system()
+    b = rng.normal(size=A0.shape[0])
+    far = (A0 + sp.diags(rng.uniform(0, 50.0, A0.shape[0]))).tocsc()  # its factor preconditions A0 poorly
+    lu_far, lu_own = spd_factor(far), spd_factor((A0 + 1e-3 * sp.eye(A0.shape[0])).tocsc())
+    x0, its0, ok0 = _pcg(A0, b, lu_far.solve, 1e-2, 6)
+    x1, its1, ok1 = _pcg(A0, b, lu_far.solve, 1e-2, 6, hopeless=3.0)
+    assert not ok0 and its0 == 6
+    assert not ok1 and 2 <= its1 < 6
+    y0, jts0, good0 = _pcg(A0, b, lu_own.solve, 1e-2, 6)
+    y1, jts1, good1 = _pcg(A0, b, lu_own.solve, 1e-2, 6, hopeless=3.0)
+    assert good0 and good1 and jts0 == jts1 and np.array_equal(y0, y1)
+
+
+def test_reused_factor_solver_gives_up_hopeless_cg_with_the_same_solutions():
+    """A drifting sequence whose old factor fails: the solver with the rule gives up those CG runs sooner and
+    factorizes the same systems, so its solutions are bit for bit those of the solver without it."""
+    rng, A0 = _drifting_system()
+    n = A0.shape[0]
+    systems = [((A0 + sp.diags(rng.uniform(0, 30.0 * (k % 3), n))).tocsc(), rng.normal(size=n)) for k in range(9)]
+    solvers = {h: ReusedFactorSolver(rtol=1e-2, max_cg=6, method="superlu", hopeless=h) for h in (0.0, 3.0)}
+    xs = {h: [s.solve(A, b) for A, b in systems] for h, s in solvers.items()}
+    off, on = solvers[0.0], solvers[3.0]
+    assert off.given_up == 0 and on.given_up >= 1 and on.failed_cg == off.failed_cg >= 1
+    assert on.factorizations == off.factorizations and on.cg_iterations < off.cg_iterations
+    assert all(np.array_equal(a, b) for a, b in zip(xs[0.0], xs[3.0]))

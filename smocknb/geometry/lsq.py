@@ -372,9 +372,14 @@ class DampedNormal:
 
 
 def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
-         precond: Callable[[np.ndarray], np.ndarray], rtol: float, maxiter: int) -> tuple[np.ndarray, int, bool]:
+         precond: Callable[[np.ndarray], np.ndarray], rtol: float, maxiter: int,
+         hopeless: float = 0.0) -> tuple[np.ndarray, int, bool]:
     """Preconditioned conjugate gradients from zero; returns (x, iterations, converged). ``A``: a matrix or
     the function ``p ↦ A p``.
+
+    ``hopeless`` > 0: give up (not converged) after an iteration ``k ≥ 2`` whose relative residual ``ρ_k``
+    exceeds ``(hopeless · rtol)^(k / maxiter)``: at the mean rate of reduction of its first ``k`` iterations
+    the run would still be ``hopeless`` times above its tolerance after ``maxiter`` (:data:`HOPELESS`).
 
     Written out (rather than ``scipy.sparse.linalg.cg``) to keep the per-iteration overhead to the two
     products that matter. Dot products go to BLAS: the optimize loop runs with one BLAS thread
@@ -388,6 +393,10 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
     z = precond(r)
     p = z.copy()
     rz = float(np.dot(r, z))
+    # the residual above which each iteration gives up (none at the first, nor without ``hopeless``)
+    give_up = (bn * (hopeless * rtol) ** (np.arange(maxiter + 1) / maxiter) if hopeless > 0.0 and maxiter > 0
+               else np.full(maxiter + 1, np.inf)).tolist()
+    give_up[:2] = [np.inf] * min(2, len(give_up))
     for it in range(1, maxiter + 1):
         Ap = A(p) if callable(A) else A @ p
         pAp = float(np.dot(p, Ap))
@@ -397,8 +406,11 @@ def _pcg(A: sp.spmatrix | Callable[[np.ndarray], np.ndarray], b: np.ndarray,
         x += alpha * p
         Ap *= alpha  # in place: the same products and sums as ``r -= alpha * Ap``, one temporary fewer
         r -= Ap
-        if float(np.sqrt(np.dot(r, r))) <= rtol * bn:
+        rn = float(np.sqrt(np.dot(r, r)))
+        if rn <= rtol * bn:
             return x, it, True
+        if rn > give_up[it]:
+            return x, it, False
         z = precond(r)
         rz_new = float(np.dot(r, z))
         p *= rz_new / rz  # ``p = z + β p`` in place (the same rounding: one product, one sum per entry)
@@ -439,6 +451,14 @@ ND_SINGLE = True
 FIRST_RTOL = 1e-8
 FIRST_MAX_CG = 10  # the iterations it may take: about four at 20,000 lines (``bench/scaling.py --lines 20000``
 # with and without ``--nd-double``: 147 CG iterations against 132 over the same 4 factorizations)
+
+# A CG run preconditioned with the last factor gives up as soon as its mean rate of reduction would leave it
+# this many times above its tolerance after its cap (``_pcg(hopeless=)``): it would most likely fail, and the
+# system is then factorized at once instead of after the cap's iterations. CG preconditioned with a factor
+# of a nearby matrix converges faster as it goes on (the rate is a pessimistic guess); over 36 design cases
+# (the reference cases and 8 patterns on 4 built-in surfaces at 300 lines), 3 gives up 104 of the 168 runs
+# that failed, 352 of their 1,008 iterations sooner, and none that would have converged (2: 4 of them)
+HOPELESS = 3.0
 
 # 'auto' factorizes systems of at most this many unknowns by banded Cholesky (:class:`BandFactor`) when their
 # bandwidth ``w`` keeps ``n · w²`` below ``SMALL_BAND_WORK`` multiply-adds. CHOLMOD (``cholespy``) analyses the
@@ -485,11 +505,14 @@ class ReusedFactorSolver:
     factorization and one solve of each method, ``--lines 20000 --method nd|cholmod`` the loop's totals).
     ``single`` (default ``ND_SINGLE``): make the nested-dissection factors in single precision; the system
     a new one is made for is then solved by CG to ``min(FIRST_RTOL, rtol)`` instead of exactly.
+    ``hopeless`` (default ``HOPELESS``; 0: never): a CG run with the last factor whose mean rate of reduction
+    would leave it that many times above ``rtol`` at its cap is given up at once and the system factorized
+    (``failed_cg`` counts the runs that did not converge, ``given_up`` those of them given up early).
     """
 
     def __init__(self, max_cg: int = 6, rtol: float = 1e-2, method: str = "auto", per_iteration: int = 2500,
                  points: np.ndarray | None = None, block: int = 2, nd_per_iteration: int = 12000,
-                 single: bool | None = None) -> None:
+                 single: bool | None = None, hopeless: float | None = None) -> None:
         if method not in self.METHODS:
             raise ValueError(f"Unknown factorization method {method!r}; choose one of {', '.join(self.METHODS)}.")
         if method == "nd" and points is None:
@@ -506,6 +529,9 @@ class ReusedFactorSolver:
         self.factorizations = 0
         self.solves = 0
         self.cg_iterations = 0
+        self.failed_cg = 0  # CG runs with the last factor that did not converge (the system then factorized)
+        self.given_up = 0  # of them, those given up before their cap (``hopeless``)
+        self.hopeless = HOPELESS if hopeless is None else float(hopeless)
         self.order_s = 0.0  # CPU seconds spent on orderings
         self.orderings = 0  # orderings computed (nested dissection, banded)
         self._order: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -616,10 +642,13 @@ class ReusedFactorSolver:
             lu = self.lu
             per = self.nd_per_iteration if isinstance(lu, PermutedFactor) else self.per_iteration
             cap = max(self.max_cg, min(200, len(b) // max(per, 1)))
-            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, cap)
+            x, its, ok = _pcg(matvec, b, lambda v: lu.solve(np.ascontiguousarray(v)), self.rtol, cap,
+                              self.hopeless)
             self.cg_iterations += its
             if ok:
                 return x
+            self.failed_cg += 1
+            self.given_up += its < cap
         A = matrix()
         lu_new = self._factor(A, columns)
         self.factorizations += 1
