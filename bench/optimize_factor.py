@@ -33,7 +33,6 @@ from smocknb.geometry import lsq
 from smocknb.mesh import builtin_mesh, load_mesh
 from smocknb.stages.optimize import optimize_tangram
 
-
 CG_CASES = ([("/tmp/shared/meshes/reference/hemisphere.obj", "arrow", 241),
              ("/tmp/shared/meshes/reference/hemisphere.obj", "twisted_square", 281),
              ("/tmp/shared/meshes/reference/hemisphere.obj", "box", 246),

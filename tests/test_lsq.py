@@ -394,8 +394,8 @@ def test_pcg_gives_up_a_hopeless_run_early_and_keeps_a_converging_one():
     b = rng.normal(size=A0.shape[0])
     far = (A0 + sp.diags(rng.uniform(0, 50.0, A0.shape[0]))).tocsc()  # its factor preconditions A0 poorly
     lu_far, lu_own = spd_factor(far), spd_factor((A0 + 1e-3 * sp.eye(A0.shape[0])).tocsc())
-    x0, its0, ok0 = _pcg(A0, b, lu_far.solve, 1e-2, 6)
-    x1, its1, ok1 = _pcg(A0, b, lu_far.solve, 1e-2, 6, hopeless=3.0)
+    _, its0, ok0 = _pcg(A0, b, lu_far.solve, 1e-2, 6)
+    _, its1, ok1 = _pcg(A0, b, lu_far.solve, 1e-2, 6, hopeless=3.0)
     assert not ok0 and its0 == 6
     assert not ok1 and 2 <= its1 < 6
     y0, jts0, good0 = _pcg(A0, b, lu_own.solve, 1e-2, 6)
@@ -414,4 +414,4 @@ def test_reused_factor_solver_gives_up_hopeless_cg_with_the_same_solutions():
     off, on = solvers[0.0], solvers[3.0]
     assert off.given_up == 0 and on.given_up >= 1 and on.failed_cg == off.failed_cg >= 1
     assert on.factorizations == off.factorizations and on.cg_iterations < off.cg_iterations
-    assert all(np.array_equal(a, b) for a, b in zip(xs[0.0], xs[3.0]))
+    assert all(np.array_equal(a, b) for a, b in zip(xs[0.0], xs[3.0], strict=True))
