@@ -478,7 +478,8 @@ class ReusedFactorSolver:
     Each system is solved by conjugate gradients preconditioned with the last sparse factorization, to a
     relative residual ``rtol`` (an inexact Gauss–Newton step: the step is accepted or rejected by the
     caller's cost test anyway); a new factorization is made only when CG needs more than ``max_cg``
-    iterations. ``factorizations``, ``solves`` and ``cg_iterations`` count the work.
+    iterations, or as soon as its rate of reduction says it would (``hopeless``). ``factorizations``,
+    ``solves`` and ``cg_iterations`` count the work.
 
     On large systems a factorization costs far more preconditioned CG iterations than ``max_cg`` (the first
     Gauss–Newton system of the optimize loop: 17.6K unknowns 0.26 s against 0.006 s per triangular solve,
