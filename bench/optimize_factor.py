@@ -16,8 +16,9 @@ early (``ReusedFactorSolver(hopeless=0)``, the loop's steps then as before the r
 of every iteration of every CG run with the last factor. Printed per value of ``hopeless``: of the runs that
 failed (no convergence within their cap, the system then factorized), how many the rule gives up early and
 how many of their iterations it saves, and how many runs that converged it would have given up (0: the
-loop's steps are bit for bit those without the rule); then the same cases with the default
-``lsq.HOPELESS``: their rounds and E_shape against the runs without the rule, and the CG iterations of both.
+loop's steps are bit for bit those without the rule); per case, its CG iterations with the last factor, those
+of them in failed runs and those the default ``lsq.HOPELESS`` saves; then the same cases with the default:
+their rounds and E_shape against the runs without the rule, and the CG iterations of both.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ def cg_table(values: list[float]) -> None:
     pcg = lsq._pcg
     rtol = lsq.ReusedFactorSolver().rtol
     runs: list[tuple[list[float], int, bool]] = []  # per CG run with the last factor: residuals, cap, converged
+    case_of: list[str] = []  # and its case
 
     tol = rtol
 
@@ -62,6 +64,7 @@ def cg_table(values: list[float]) -> None:
 
             x, it, ok = pcg(A, b, pre, rtol, maxiter, hopeless)
             runs.append((hist[:it], maxiter, ok))
+            case_of.append(current[0])
             return x, it, ok
         return pcg(A, b, precond, rtol, maxiter, hopeless)
 
@@ -77,6 +80,7 @@ def cg_table(values: list[float]) -> None:
 
     lsq.ReusedFactorSolver.__init__ = with_hopeless  # type: ignore[method-assign]
     results: dict[str, tuple[int, float, int, int, float]] = {}
+    current = [""]
     for mesh_arg, pattern, lines in CG_CASES:
         if not mesh_arg.startswith("builtin:") and not Path(mesh_arg).is_file():
             print(f"skipped: {mesh_arg} not found")
@@ -84,6 +88,7 @@ def cg_table(values: list[float]) -> None:
         mesh = builtin_mesh(mesh_arg[8:]) if mesh_arg.startswith("builtin:") else load_mesh(mesh_arg)
         p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
         name = f"{Path(mesh_arg).stem if not mesh_arg.startswith('builtin:') else mesh_arg} {pattern} {lines}"
+        current[0] = name
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             p.run(until="open")
@@ -100,19 +105,27 @@ def cg_table(values: list[float]) -> None:
           f"{sum(len(r[0]) for r in failed)} of their iterations")
     print("| hopeless | failed runs given up early | their iterations saved | converged runs it would give up |")
     print("|---|---|---|---|")
+    def given_up(hist: list[float], cap: int, v: float) -> int:
+        """The iteration at which the rule with ``hopeless = v`` gives the run up (0: never)."""
+        limit = [(v * rtol) ** (k / cap) for k in range(cap + 1)]
+        return next((k for k in range(2, min(len(hist), cap)) if hist[k] > limit[k]), 0)
+
     for v in values:
-        caught = saved = false = 0
-        for hist, cap, ok in kept:
-            limit = [(v * rtol) ** (k / cap) for k in range(cap + 1)]
-            for k in range(2, min(len(hist), cap)):
-                if hist[k] > limit[k]:
-                    if ok:
-                        false += 1
-                    else:
-                        caught += 1
-                        saved += len(hist) - k
-                    break
+        stops = [(given_up(h, cap, v), h, ok) for h, cap, ok in kept]
+        caught = sum(1 for k, _, ok in stops if k and not ok)
+        saved = sum(len(h) - k for k, h, ok in stops if k and not ok)
+        false = sum(1 for k, _, ok in stops if k and ok)
         print(f"| {v:g} | {caught} of {len(failed)} | {saved} | {false} |")
+    print(f"per case, CG iterations with the last factor (of them in failed runs; saved by hopeless = "
+          f"{lsq.HOPELESS:g}):")
+    per_case: dict[str, list[int]] = {}
+    for (h, cap, ok), case in zip(kept, case_of, strict=True):
+        c = per_case.setdefault(case, [0, 0, 0])
+        k = given_up(h, cap, lsq.HOPELESS)
+        c[0] += len(h)
+        c[1] += 0 if ok else len(h)
+        c[2] += len(h) - k if k and not ok else 0
+    print("; ".join(f"{case} {c[0]} ({c[1]}; {c[2]})" for case, c in per_case.items()))
     same = sum(results[k][:2] == results[k.replace("|0.0", f"|{lsq.HOPELESS}")][:2]
                for k in results if k.endswith("|0.0"))
     cg = [sum(results[k][2] for k in results if k.endswith(f"|{h}")) for h in (0.0, lsq.HOPELESS)]
