@@ -457,7 +457,8 @@ FIRST_MAX_CG = 10  # the iterations it may take: about four at 20,000 lines (``b
 # system is then factorized at once instead of after the cap's iterations. CG preconditioned with a factor
 # of a nearby matrix converges faster as it goes on (the rate is a pessimistic guess); over 36 design cases
 # (the reference cases and 8 patterns on 4 built-in surfaces at 300 lines), 3 gives up 104 of the 168 runs
-# that failed, 352 of their 1,008 iterations sooner, and none that would have converged (2: 4 of them)
+# that failed, 352 of their 1,008 iterations sooner, and none that would have converged (2: 4 of them;
+# ``python bench/optimize_factor.py --cg``)
 HOPELESS = 3.0
 
 # 'auto' factorizes systems of at most this many unknowns by banded Cholesky (:class:`BandFactor`) when their
