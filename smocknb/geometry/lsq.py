@@ -148,6 +148,18 @@ def lex_order(major: np.ndarray, minor: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _counting_order(key: np.ndarray, n: int) -> np.ndarray:
+    """(k,) int64 — the stable order of the integers ``key`` (k,) in ``[0, n)`` (the caller guarantees the
+    range): one counting sort (scipy's COO-to-CSR kernel), numpy's stable sort without the kernel."""
+    k = len(key)
+    if _coo_tocsr is None or k == 0:
+        return np.argsort(key, kind="stable").astype(np.int64)
+    ptr, cols, out = np.empty(n + 1, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    _coo_tocsr(n, 1, k, np.asarray(key, dtype=np.int64), np.zeros(k, dtype=np.int64), np.arange(k, dtype=np.int64),
+               ptr, cols, out)
+    return out
+
+
 class NormalEquations:
     """``JᵀJ`` and ``Jᵀr`` over a subset of columns for Jacobians that keep one sparsity pattern.
 
@@ -169,10 +181,12 @@ class NormalEquations:
         self._row: np.ndarray | None = None
         self._col: np.ndarray | None = None
 
-    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int, full: bool = True) -> None:
+    def _analyse(self, row: np.ndarray, col: np.ndarray, m: int, full: bool = True, keep: bool = True) -> None:
         """The fixed structure of ``JᵀJ`` for entries at ``(row, col)``. ``full``: also the index arrays of
         every pair (``ia``, ``ib``, ``pos``, both triangles; the dense and banded solvers use them); without it
-        only the pairs on or above the diagonal are formed, which halves the analysis."""
+        only the pairs on or above the diagonal are formed, which halves the analysis. ``keep``: remember the
+        pattern, which :meth:`assemble` compares its Jacobians with (a caller that never assembles skips the
+        copies)."""
         nf = len(self.free)
         order = np.argsort(row, kind="stable")
         counts = np.bincount(row, minlength=m)
@@ -245,24 +259,36 @@ class NormalEquations:
             inv_u[perm] = np.cumsum(first) - 1
             self.pos_u = inv_u[: len(a)]
             ucol, urow = sh[first], sl[first]
-            off = urow != ucol
-            # the full structure: the upper slots and the mirrors of the off-diagonal ones, in CSC order; every
-            # slot reads the sum of its upper twin
-            C, R = np.concatenate([ucol, urow[off]]), np.concatenate([urow, ucol[off]])
-            perm2 = lex_order(C, R, nf)
-            scol, srow = C[perm2], R[perm2]
-            self.src = np.concatenate([np.arange(len(ucol), dtype=np.int64), np.flatnonzero(off)])[perm2]
-            at = np.empty(len(perm2), dtype=np.int64)
-            at[perm2] = np.arange(len(perm2))
-            self.diagpos = at[np.flatnonzero(~off)]  # one diagonal slot per column, in column order
+            off = np.flatnonzero(urow != ucol)
+            # the full structure in CSC order; every slot reads the sum of its upper twin. Column c holds its upper
+            # slots (rows ≤ c, in order, the diagonal last) and then the mirrors of the upper slots in row c (rows
+            # > c: their columns, in order), which one stable counting sort of the off-diagonal slots by row finds
+            n_up = np.bincount(ucol, minlength=nf)
+            by_row = off[_counting_order(urow[off], nf)]
+            n_lo = np.bincount(urow[off], minlength=nf)
+            ptr = np.zeros(nf + 1, dtype=np.int64)
+            np.cumsum(n_up + n_lo, out=ptr[1:])
+            up_start = np.cumsum(n_up) - n_up  # the first upper slot of every column
+            lo_start = np.cumsum(n_lo) - n_lo  # the first of every row's slots in ``by_row``
+            at_up = np.arange(len(ucol), dtype=np.int64) + (ptr[:-1] - up_start)[ucol]
+            lrow = urow[by_row]
+            at_lo = np.arange(len(by_row), dtype=np.int64) + (ptr[:-1] + n_up - lo_start)[lrow]
+            self.nnz = int(ptr[-1])
+            self.src = np.empty(self.nnz, dtype=np.int64)
+            self.src[at_up] = np.arange(len(ucol), dtype=np.int64)
+            self.src[at_lo] = by_row
+            indices = np.empty(self.nnz, dtype=np.int32)
+            indices[at_up] = urow
+            indices[at_lo] = ucol[by_row]
+            self.indices = indices
+            self.diagpos = ptr[:-1] + n_up - 1  # one diagonal slot per column (its last upper one), in column order
             self.n_upper = len(ucol)
-            self.nnz = len(C)
-            self.indices = srow.astype(np.int32)
-            self.indptr = np.concatenate([[0], np.cumsum(np.bincount(scol, minlength=nf))]).astype(np.int32)
+            self.indptr = ptr.astype(np.int32)
         gc = self.colmap[col]
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
-        self._row, self._col = row.copy(), col.copy()
+        if keep:
+            self._row, self._col = row.copy(), col.copy()
 
     def assemble(self, J: sp.spmatrix, r: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
         """(f, f) CSC ``JᵀJ`` and (f,) ``Jᵀr`` over the free columns."""
@@ -304,10 +330,10 @@ class DampedNormal:
     def __init__(self, free: np.ndarray, n_cols: int, rows: np.ndarray, cols: np.ndarray, m: int) -> None:
         self.ne = NormalEquations(free, n_cols)
         self.rows = np.asarray(rows, dtype=np.int64)
-        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False)
+        self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False, keep=False)
         self.nf = len(self.ne.free)
         self.grow = self.rows[self.ne.gsel]  # the row of every entry that enters ``Jᵀr``
-        self.H = sp.csc_matrix((np.zeros(self.ne.nnz), self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
+        self.data = np.zeros(self.ne.nnz)  # the fixed block's JᵀJ on the structure ``ne.indices``, ``ne.indptr``
         self._empty = np.zeros(0, dtype=np.int64)
         self.br = self.bc = self._empty
         self.bv = np.zeros(0)
@@ -320,7 +346,7 @@ class DampedNormal:
         ``distinct``: the caller knows that no (row, column) pair of the variable block comes twice."""
         ne, nf = self.ne, self.nf
         data = np.bincount(ne.pos_u, weights=v[ne.ia_u] * v[ne.ib_u], minlength=ne.n_upper)[ne.src]
-        self.H.data = data
+        self.data = data
         g = np.bincount(ne.gcol, weights=v[ne.gsel] * r[self.grow], minlength=nf)
         D = data[ne.diagpos]
         cm = ne.colmap[bcols]
@@ -342,13 +368,19 @@ class DampedNormal:
         """``JᵀJ p`` over the free columns (f,)."""
         out = np.zeros(self.nf)
         if _csc_matvec is not None:  # scipy's kernel without the operator's checks (a third of a small product)
-            _csc_matvec(self.nf, self.nf, self.ne.indptr, self.ne.indices, self.H.data, p, out)
+            _csc_matvec(self.nf, self.nf, self.ne.indptr, self.ne.indices, self.data, p, out)
         else:
             out = self.H @ p
         if len(self.bv):
             q = np.bincount(self.br, weights=self.bv * p[self.bc], minlength=self.mb)
             out += np.bincount(self.bc, weights=self.bv * q[self.br], minlength=self.nf)
         return out
+
+    @property
+    def H(self) -> sp.csc_matrix:
+        """The fixed block's ``JᵀJ`` (f, f) CSC of the last :meth:`load` (made when asked: the loop uses its data
+        vector alone)."""
+        return sp.csc_matrix((self.data, self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
 
     def solve(self, solver: ReusedFactorSolver, shift: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``(JᵀJ + diag(shift))⁻¹ b`` by ``solver`` (after :meth:`load`)."""
@@ -361,7 +393,7 @@ class DampedNormal:
 
     def matrix(self, shift: np.ndarray) -> sp.csc_matrix:
         """``JᵀJ + diag(shift)`` (f, f) CSC, canonical (for a factorization)."""
-        data = self.H.data.copy()
+        data = self.data.copy()
         data[self.ne.diagpos] += shift
         A = sp.csc_matrix((data, self.ne.indices, self.ne.indptr), shape=(self.nf, self.nf))
         if len(self.bv):
