@@ -270,10 +270,12 @@ class TangramEnergy:
             self.wrow = np.concatenate([np.ones(self.n_shape), np.full(len(line_edges), np.sqrt(w_line))])
         else:
             self.wrow = np.ones(len(edges))
-        self.i, self.j = edges[:, 0], edges[:, 1]
+        # contiguous index arrays: the residuals gather the layout's coordinates by them every evaluation
+        self.i, self.j = np.ascontiguousarray(edges[:, 0]), np.ascontiguousarray(edges[:, 1])
         self.t = np.array(targets, dtype=np.float64)
         self.h = float(np.mean(targets[: self.n_shape])) if self.n_shape else 1.0
         self.c = corners
+        self._c = tuple(np.ascontiguousarray(corners[:, k]) for k in range(3)) if len(corners) else ()
         self.rest = rest
         self.ne, self.na = len(edges), len(corners)
         self.sliding = closed_edges is not None and n_closed > 0
@@ -342,7 +344,10 @@ class TangramEnergy:
         what :meth:`residuals` returns without building a sparse matrix (the optimize loop needs only these)."""
         ne, na = self.ne, self.na
         out = np.empty(len(self.rows))
-        dx, dy = Y[self.j, 0] - Y[self.i, 0], Y[self.j, 1] - Y[self.i, 1]
+        # the coordinates gathered from contiguous columns (the same values: ``Y[idx, 0]`` on the (n, 2) array
+        # costs several times a gather from a column, which numpy does at its fast path)
+        Yx, Yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
+        dx, dy = Yx[self.j] - Yx[self.i], Yy[self.j] - Yy[self.i]
         L = np.sqrt(dx * dx + dy * dy)
         sws = np.sqrt(ws) * self.wrow
         t = self.t.copy()
@@ -359,9 +364,9 @@ class TangramEnergy:
         r_p = np.zeros(0)
         if na:
             swp = np.sqrt(wp / (2 * np.pi))
-            c0, c1, c2 = self.c[:, 0], self.c[:, 1], self.c[:, 2]
-            ax, ay = Y[c0, 0] - Y[c1, 0], Y[c0, 1] - Y[c1, 1]
-            bx, by = Y[c2, 0] - Y[c1, 0], Y[c2, 1] - Y[c1, 1]
+            c0, c1, c2 = self._c
+            ax, ay = Yx[c0] - Yx[c1], Yy[c0] - Yy[c1]
+            bx, by = Yx[c2] - Yx[c1], Yy[c2] - Yy[c1]
             phi = np.arctan2(ax * by - ay * bx, ax * bx + ay * by)
             r_p = swp * (np.mod(phi - self.rest + np.pi, 2 * np.pi) - np.pi)
             fa, fb = swp / (ax * ax + ay * ay), swp / (bx * bx + by * by)
