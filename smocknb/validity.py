@@ -39,7 +39,7 @@ def _near_pairs(P: np.ndarray, r: np.ndarray, Q: np.ndarray | None = None, s: np
         R = 2 * float(r.max())
         pairs = tp.query_pairs(R, output_type="ndarray")
         i, j = pairs[:, 0], pairs[:, 1]
-        ok = np.linalg.norm(P[i] - P[j], axis=1) <= r[i] + r[j]
+        ok = np.linalg.norm(P.take(i, axis=0) - P.take(j, axis=0), axis=1) <= r[i] + r[j]
         return i[ok].astype(np.int64), j[ok].astype(np.int64)
     assert s is not None
     R = float(r.max() + s.max())
@@ -50,8 +50,9 @@ def _near_pairs(P: np.ndarray, r: np.ndarray, Q: np.ndarray | None = None, s: np
 
 
 def _bounding_discs(Y: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    C = Y[S].mean(axis=1)
-    r = np.linalg.norm(Y[S] - C[:, None], axis=2).max(axis=1)
+    YS = Y.take(S, axis=0)  # (the rows gathered by ``take``: the same values as ``Y[S]``, several times faster)
+    C = YS.mean(axis=1)
+    r = np.linalg.norm(YS - C[:, None], axis=2).max(axis=1)
     return C, r * (1 + 1e-9) + 1e-300
 
 
@@ -125,7 +126,7 @@ def overlap_area(Y: np.ndarray, T: np.ndarray) -> float:
     i, j = _near_pairs(C, r)
     if len(i) == 0:
         return 0.0
-    A, B = Y[T[i]], Y[T[j]]
+    A, B = Y.take(T[i], axis=0), Y.take(T[j], axis=0)
     # only pairs that no edge direction separates can share area (the separating-axis test, exact for two
     # triangles): in a valid fabric that drops nearly all pairs of neighbours before the clipping
     cut = ~_separated(A, B)
@@ -155,9 +156,9 @@ def _edge_neighbours_apart(Y: np.ndarray, Ta: np.ndarray, Tb: np.ndarray) -> np.
     ia = np.argsort(~in_a[rows], axis=1, kind="stable")  # the two shared corners of Ta first, then its third
     ta = Ta[rows[:, None], ia]
     tb = Tb[rows, np.argmin(in_b[rows], axis=1)]  # Tb's corner not in Ta
-    u, v = Y[ta[:, 0]], Y[ta[:, 1]]
+    u, v = Y.take(ta[:, 0], axis=0), Y.take(ta[:, 1], axis=0)
     apart = np.zeros(len(Ta), dtype=bool)
-    apart[rows] = _orient(u, v, Y[ta[:, 2]]) * _orient(u, v, Y[tb]) < 0
+    apart[rows] = _orient(u, v, Y.take(ta[:, 2], axis=0)) * _orient(u, v, Y.take(tb, axis=0)) < 0
     return apart
 
 

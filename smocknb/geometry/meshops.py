@@ -33,7 +33,8 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def signed_areas_2d(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
     """(m,) signed areas of 2D triangles ``T`` (m, 3) over points ``Y`` (n, 2); positive counter-clockwise."""
-    a, b, c = Y[T[:, 0]], Y[T[:, 1]], Y[T[:, 2]]
+    # rows gathered by ``take``: the same values as ``Y[T[:, k]]``, several times faster on (n, 2) arrays
+    a, b, c = Y.take(T[:, 0], axis=0), Y.take(T[:, 1], axis=0), Y.take(T[:, 2], axis=0)
     return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
 
 

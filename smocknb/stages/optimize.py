@@ -806,15 +806,16 @@ class FloatingPlacer:
         """Read-only copy of ``Y`` (n, 2) with the floating points placed."""
         Y = np.array(Y, dtype=np.float64)
         if self.ng:
-            A0, B0 = self.X0[self.xv], Y[self.xv]
+            # rows gathered by ``take`` (the same values as ``Y[idx]``, several times faster on (n, 2) arrays)
+            A0, B0 = self.X0.take(self.xv, axis=0), Y.take(self.xv, axis=0)
             ca = np.stack([np.bincount(self.xg, A0[:, c], self.ng) for c in range(2)], 1) * self.inv_cnt[:, None]
             cb = np.stack([np.bincount(self.xg, B0[:, c], self.ng) for c in range(2)], 1) * self.inv_cnt[:, None]
-            a, b = A0 - ca[self.xg], B0 - cb[self.xg]
+            a, b = A0 - ca.take(self.xg, axis=0), B0 - cb.take(self.xg, axis=0)
             th = np.arctan2(np.bincount(self.xg, a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], self.ng),
                             np.bincount(self.xg, a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], self.ng))
             c, s = np.cos(th)[self.fg], np.sin(th)[self.fg]
-            p = self.X0[self.fv] - ca[self.fg]
-            Y[self.fv] = np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], 1) + cb[self.fg]
+            p = self.X0.take(self.fv, axis=0) - ca.take(self.fg, axis=0)
+            Y[self.fv] = np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], 1) + cb.take(self.fg, axis=0)
         Y.flags.writeable = False
         return Y
 
