@@ -293,8 +293,10 @@ class InjectivityBarrier:
         self._clear: tuple[np.ndarray, float] | None = None
         e0 = np.zeros(0, dtype=np.int64)
         self._none = (np.zeros(0), e0, e0, np.zeros(0))
-        v, s = self._candidates(np.asarray(Y0, dtype=np.float64))
-        d = point_segment_distance(Y0[v], Y0[self.S[s, 0]], Y0[self.S[s, 1]])[0]
+        Y0 = np.asarray(Y0, dtype=np.float64)
+        v, s = self._candidates(Y0)
+        # rows gathered by ``take``: the values of ``Y0[v]``, several times faster on an (n, 2) array
+        d = point_segment_distance(Y0.take(v, axis=0), Y0.take(self._S0[s], axis=0), Y0.take(self._S1[s], axis=0))[0]
         near = d < self.delta
         self._excluded = sorted_unique(np.concatenate([self._excluded, v[near] * ns + s[near]]))
         # the candidates at Y0 without the newly excluded pairs: what a second search at Y0 would find
