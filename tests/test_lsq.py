@@ -376,3 +376,36 @@ def test_the_analysis_keeps_the_pairs_of_free_columns_in_the_order_of_all_pairs(
     assert keep.sum() < len(keep)  # some pairs meet a held column
     got = (some.ia, some.ib) if full else (some.ia_u, some.ib_u)
     assert np.array_equal(got[0], a[keep]) and np.array_equal(got[1], b[keep])
+
+
+def test_counting_order_is_numpys_stable_argsort(monkeypatch):
+    """The one-pass counting sort that mirrors the upper slots of JᵀJ orders keys as a stable argsort does
+    (ties in their order), with the kernel and without it."""
+    from smocknb.geometry import lsq
+
+    rng = np.random.default_rng(21)
+    for n, k in ((1, 4), (5, 300), (200, 50), (9, 0)):
+        key = rng.integers(0, n, size=k)
+        want = np.argsort(key, kind="stable")
+        got = lsq._counting_order(key, n)
+        assert got.dtype == np.int64 and np.array_equal(got, want)
+        monkeypatch.setattr(lsq, "_coo_tocsr", None)
+        assert np.array_equal(lsq._counting_order(key, n), want)
+        monkeypatch.undo()
+
+
+def test_damped_normal_keeps_the_fixed_block_as_data_and_makes_its_matrix_when_asked():
+    """DampedNormal keeps no copy of the pattern (it never assembles) and its fixed block's JᵀJ as a data vector
+    on the analysed structure; ``H`` is that matrix, equal to scipy's product."""
+    from smocknb.geometry.lsq import DampedNormal
+
+    rng = np.random.default_rng(22)
+    rows, cols, vals = _random_jacobian(rng)
+    free = np.setdiff1d(np.arange(40), [0, 1, 7])
+    dn = DampedNormal(free, 40, rows, cols, 60)
+    assert dn.ne._row is None and dn.ne._col is None
+    dn.load(vals, rng.normal(size=60), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0),
+            np.zeros(0))
+    J = sp.coo_matrix((vals, (rows, cols)), shape=(60, 40)).tocsc()[:, free]
+    assert dn.data.shape == (dn.ne.nnz,)
+    np.testing.assert_allclose(dn.H.toarray(), (J.T @ J).toarray(), rtol=1e-13, atol=1e-13)
