@@ -333,7 +333,8 @@ class DampedNormal:
         self.ne._analyse(self.rows, np.asarray(cols, dtype=np.int64), m, full=False, keep=False)
         self.nf = len(self.ne.free)
         self.grow = self.rows[self.ne.gsel]  # the row of every entry that enters ``Jᵀr``
-        self.data = np.zeros(self.ne.nnz)  # the fixed block's JᵀJ on the structure ``ne.indices``, ``ne.indptr``
+        # the fixed block's JᵀJ on the structure ``ne.indices``, ``ne.indptr``
+        self.data: np.ndarray = np.zeros(self.ne.nnz)
         self._empty = np.zeros(0, dtype=np.int64)
         self.br = self.bc = self._empty
         self.bv = np.zeros(0)
