@@ -415,3 +415,21 @@ def test_a_saddle_polygon_is_triangulated_from_a_corner_whose_fan_has_no_reflex_
     assert len(tri) == 5 + 5 + 4
     assert (tri[:5, 0] == start[0]).all() and (tri[5:10, 0] == 7).all() and (tri[10:, 0] == 14).all()
     assert (as_open_tangram(od).underlay[:5, 0] == 0).all()  # without starts: the first corner, as before
+
+
+def test_the_coverage_is_the_area_of_the_closed_underlay_faces_not_of_y_c():
+    """RESCH-6 sews one closed point per Y^c triangle: its closed Tangram is the dual of Y^c and stops at the
+    outermost triangles' centres, so on an open surface it covers less than Y^c (its coverage used to be Y^c's)."""
+    from smocknb.mesh import builtin_mesh
+    from smocknb.pipeline import Pipeline
+    from smocknb.seamless.design import surface_area
+
+    mesh = builtin_mesh("hemisphere", 16)
+    p = Pipeline(mesh=mesh, pattern="resch_6", field__lines=100)
+    p.run("cut")
+    cut = p.cut
+    closed = surface_area(cut.Y_closed, cut.tangram.closed_triangles)
+    total = surface_area(mesh.V, mesh.F)
+    assert cut.coverage == pytest.approx(closed / total, rel=1e-12)
+    yc = surface_area(p.field.yc.V, p.field.yc.F)
+    assert closed < 0.98 * yc  # the rim band between Y^c's rim and the dual's is no longer counted

@@ -203,7 +203,10 @@ def seamless_cut_dual(field_res: Any, closing: Any) -> Any:
     X_closed = np.stack([np.bincount(pt.vertex_line[pt.line_idx], pt.X_open[pt.line_idx, c], pt.n_lines)
                          for c in range(2)], axis=1) / np.bincount(pt.vertex_line[pt.line_idx],
                                                                   minlength=pt.n_lines)[:, None]
-    cover = surface_area(V, F) / surface_area(field_res.mesh.V, field_res.mesh.F)
+    # the closed Tangram's area: its underlay faces (the dual of Y^c) on the closed points, not Y^c's own area,
+    # which reaches past the outermost closed points to the rim of an open surface
+    cover = surface_area(Y_closed, pt.closed_triangles) / \
+        surface_area(field_res.mesh.V, field_res.mesh.F)
     for arr in (X_closed, Y_closed):
         arr.flags.writeable = False
     design = SeamlessTangram(reference=cast(Any, fref), cut=cut, closed=cast(Any, xc), open=xo)
