@@ -99,6 +99,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         cons = direction_constraint(V, F, direction)
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
+        _refuse_crowded_cones(nf, N, lines)
         rep, lm, h, cones = _map_lattice(nf, V, F, N, lines)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
@@ -119,6 +120,21 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
     return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones)
+
+
+def _refuse_crowded_cones(nf: NField, N: int, lines: int) -> None:
+    """Refuse a field with more cones than the lattice has points (each cone sits on its own ``Y^c`` vertex): a
+    surface rough at the scale of its triangles gives its N-field a cone at a large share of its vertices, and
+    the integer-grid map's rounding, which fixes the cones' coordinates one at a time, then runs for minutes
+    (645 cones of a 2,562-vertex sphere with 4 % radial noise, RESCH-3 at 300 lines: no map after 4 CPU min)
+    for a lattice that cannot hold them."""
+    n_cones = int(np.count_nonzero(nf.index))
+    points = max(lines // 2, 1) if N == 6 else lines  # RESCH-6: one line per triangle, two per vertex
+    if n_cones > points:
+        raise MeshError(f"the {N}-direction field has {n_cones} singularities on this surface, more than the "
+                        f"about {points} lattice points of {lines} lines can hold (a surface that is rough at the "
+                        f"scale of its triangles gives such a field): smooth the surface or remesh it coarser, or "
+                        f"raise --lines (field__lines) well above {n_cones * (2 if N == 6 else 1)}.")
 
 
 LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
