@@ -4,6 +4,7 @@ Reads ``DIR/pattern.json`` (DESIGN.md §3 with the seamless keys), ``DIR/report.
 and the target mesh file, and recomputes everything itself with numpy; it never imports smocknb::
 
     python bench/seamless_check.py DIR MESH [--json]
+    python bench/seamless_check.py --self-test SCRATCH_DIR   # a synthetic design and spoilt copies of it
 
 Checks (each prints a row; ``FAIL`` rows make the exit status 1):
 
@@ -292,7 +293,7 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
                f"{len(sing)} singularities")
     rows.append(("schema", not bad, "; ".join(bad) or summary))
     if bad:
-        return rows
+        return [(n, None if r is None else bool(r), m) for n, r, m in rows]
     if "converged" not in data:
         rows.append(("converged key", False, "pattern.json has no top-level 'converged'"))
 
@@ -368,6 +369,23 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
         rows.append(("surface", None, "no mesh file or no mm_per_unit: surface checks skipped"))
         mt, opened, mesh_closed = None, bool(unsm.size), False
 
+    # the 3D files: closed.obj is closed.vertices; preview.obj in the mesh's frame at the same scale
+    msgs, fok = [], True
+    cobj = os.path.join(dirname, "closed.obj")
+    if os.path.exists(cobj):
+        Vo = np.array([ln.split()[1:4] for ln in open(cobj) if ln.startswith("v ")], float).reshape(-1, 3)
+        same = Vo.shape == C.shape and bool(np.allclose(Vo, C, atol=1e-5 * h))
+        fok &= same
+        msgs.append(f"closed.obj {'=' if same else '!='} closed.vertices ({len(Vo)} vertices)")
+    pobj = os.path.join(dirname, "preview.obj")
+    if os.path.exists(pobj) and V is not None and mpu:
+        Vp = np.array([ln.split()[1:4] for ln in open(pobj) if ln.startswith("v ")], float).reshape(-1, 3) / mpu
+        diag = float(np.linalg.norm(V.max(0) - V.min(0)))
+        off = float(np.abs(Vp.mean(0) - C.mean(0) / mpu).max() / diag)
+        fok &= off < 0.05
+        msgs.append(f"preview.obj centre {off:.1e} diag from the closed points' centre")
+    rows.append(("3D files", fok if msgs else None, "; ".join(msgs) or "no closed.obj / preview.obj"))
+
     # closed topology: closed points merged by position
     key = np.round(C / (1e-6 * max(h, 1e-300))).astype(np.int64)
     _, cid = np.unique(key, axis=0, return_inverse=True)
@@ -435,6 +453,7 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
                      + (f" (e.g. lines {seg[pr[cr][0], 2].tolist()})" if ncr else "")))
 
     # converged flag against the checks
+    rows = [(n, None if r is None else bool(r), m) for n, r, m in rows]  # numpy booleans to bool
     fails = [r[0] for r in rows if r[1] is False]
     conv = data.get("converged")
     rows.append(("converged", bool(conv) == (not fails) if conv is not None else None,
@@ -442,12 +461,100 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
     return rows
 
 
+# --------------------------------------------------------------------------------------------- self-test
+TAMPERINGS = {  # name: the check that must fail
+    "stretched piece": "E_shape", "seam end moved": "seams", "face flipped": "flipped",
+    "face laid twice": "overlap", "closed points lifted": "surface", "vertex on the other piece": "across pieces",
+    "coverage misreported": "coverage", "closed.obj moved": "3D files",
+}
+
+
+def synthetic(dirname: str, tamper: str | None = None, n: int = 5) -> str:
+    """Write a small seamless design that passes every check (a flat square cut into two pieces along its middle
+    column and sewn back by one seam chain), or one spoilt by ``tamper`` (a key of ``TAMPERINGS``); returns the
+    path of its mesh file."""
+    os.makedirs(dirname, exist_ok=True)
+    g = np.stack(np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij"), -1)  # g[i, j]: column i
+    gid = np.arange(n * n).reshape(n, n)
+    q = np.stack([gid[:-1, :-1], gid[1:, :-1], gid[1:, 1:], gid[:-1, 1:]], -1).reshape(-1, 4)
+    Fm = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    mid = n // 2
+    left = [int(gid[i, j]) for i in range(mid + 1) for j in range(n)]
+    right = [int(gid[i, j]) for i in range(mid, n) for j in range(n)]
+    fv = left + right  # fabric vertex -> grid point
+    piece = [0] * len(left) + [1] * len(right)
+    at = {(p_, k): v for v, (p_, k) in enumerate(zip(piece, fv, strict=True))}
+    col = g.reshape(-1, 2)[:, 0]
+    faces = []
+    for f in Fm:
+        p_ = 0 if col[f].max() <= col[gid[mid, 0]] else 1
+        faces.append([at[(p_, int(k))] for k in f])
+    Y = g.reshape(-1, 2)[fv] + np.array(piece)[:, None] * [1.5, 0.0]
+    E = sorted({tuple(sorted((f[a], f[b]))) for f in faces for a, b in ((0, 1), (1, 2), (2, 0))})
+    seams = [[[at[(0, int(gid[mid, j]))], at[(0, int(gid[mid, j + 1]))]],
+              [at[(1, int(gid[mid, j]))], at[(1, int(gid[mid, j + 1]))]]] for j in range(n - 1)]
+    C = np.concatenate([g.reshape(-1, 2)[fv], np.zeros((len(fv), 1))], 1)
+    cover = 1.0
+    if tamper == "stretched piece":
+        Y[np.array(piece) == 1, 0] *= 1.05
+    elif tamper == "seam end moved":
+        seams[0][1][1] = at[(1, int(gid[mid + 1, 1]))]
+    elif tamper == "face flipped":
+        faces[0] = [faces[0][1], faces[0][0], faces[0][2]]
+    elif tamper == "face laid twice":
+        faces.append(list(faces[0]))
+    elif tamper == "closed points lifted":
+        C[:, 2] += 0.1
+    elif tamper == "vertex on the other piece":
+        piece[0] = 1
+    elif tamper == "coverage misreported":
+        cover = 0.8
+    data = {"format": "smocknb-smocking-pattern", "version": 1, "units": "mm", "converged": True,
+            "pattern": "synthetic", "symmetry": 4,
+            "fabric": {"vertices": Y.tolist(), "stitching_lines": [[v] for v in range(len(fv))],
+                       "underlay_edges": [list(e) for e in E], "underlay_faces": faces, "pleat_faces": [],
+                       "seams": seams, "pieces": piece,
+                       "seam_chains": [{"edges": list(range(n - 1)), "twin": 1, "rotation_deg": 0.0},
+                                       {"edges": list(range(n - 1)), "twin": 0, "rotation_deg": 0.0}]},
+            "closed": {"vertices": C.tolist(), "faces": [], "singularities": []}}
+    with open(os.path.join(dirname, "pattern.json"), "w") as f:
+        json.dump(data, f)
+    with open(os.path.join(dirname, "report.json"), "w") as f:
+        json.dump({"mm_per_unit": 1.0, "coverage": cover, "E_shape": 0.0}, f)
+    with open(os.path.join(dirname, "closed.obj"), "w") as f:
+        shift = 0.5 if tamper == "closed.obj moved" else 0.0
+        f.writelines(f"v {x + shift} {y} {z}\n" for x, y, z in C)
+    mesh = os.path.join(dirname, "square.obj")
+    with open(mesh, "w") as f:
+        f.writelines(f"v {x} {y} 0\n" for x, y in g.reshape(-1, 2))
+        f.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in Fm)
+    return mesh
+
+
+def self_test(dirname: str) -> bool:
+    """The synthetic design passes; each tampering fails the check it targets. Prints a table."""
+    print("| design | check expected to fail | failing checks | caught |\n|---|---|---|---|")
+    good = True
+    for tamper, target in [(None, None), *TAMPERINGS.items()]:
+        d = os.path.join(dirname, (tamper or "clean").replace(" ", "_").replace(".", "_"))
+        rows = check(d, synthetic(d, tamper))
+        failing = [r[0] for r in rows if r[1] is False]
+        caught = not failing if target is None else target in failing
+        good &= caught
+        print(f"| {tamper or 'clean'} | {target or '(none)'} | {', '.join(failing) or '-'} | {caught} |")
+    return good
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dir")
+    ap.add_argument("dir", help="the design's output folder (with --self-test: a scratch folder to write into)")
     ap.add_argument("mesh", nargs="?")
+    ap.add_argument("--self-test", action="store_true",
+                    help="check a small synthetic design and spoilt copies of it (each must fail its check)")
     ap.add_argument("--json", action="store_true", help="one JSON line instead of the table")
     a = ap.parse_args(argv)
+    if a.self_test:
+        return 0 if self_test(a.dir) else 1
     rows = check(a.dir, a.mesh)
     ok = not any(r[1] is False for r in rows)
     if a.json:
