@@ -36,7 +36,7 @@ def test_a_field_with_more_cones_than_lattice_points_is_refused_at_once(N):
     cones = int(np.count_nonzero(nfield(V, F, N, weight=10.0).index))
     lines = cones // 2  # fewer lattice points than cones (N = 6: lines / 2 points)
     assert cones > 20
-    with pytest.raises(MeshError, match=rf"has {cones} singularities .* more than the about "
+    with pytest.raises(MeshError, match=rf"^the {N}-direction field has {cones} singularities .* more than the about "
                                         rf"{lines // 2 if N == 6 else lines} lattice points .* smooth the surface"):
         build_yc(V, F, N, lines)
 

@@ -99,7 +99,10 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         cons = direction_constraint(V, F, direction)
     try:
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
-        _refuse_crowded_cones(nf, N, lines)
+    except ValueError as e:
+        raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
+    _refuse_crowded_cones(nf, N, lines)  # a MeshError of its own (a ValueError too), not wrapped in the above
+    try:
         rep, lm, h, cones = _map_lattice(nf, V, F, N, lines)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
