@@ -408,6 +408,7 @@ QUICK: list[tuple[str, list[str], int | str]] = [
      1),
     ("seamless", ["--folds", "--surfaces", "noisy", "--N", "4", "--lines", "200"], 1),
     ("seamless_preview_seams", ["--cases", "pringle", "--subdivisions", "1"], 1),
+    ("seamless_check", ["--self-test", "/tmp/smocknb-seamless-check-self-test"], 9),
     ("seams", ["--lines", "100", "--patterns", "arrow", "--surfaces", "r/R = 0.2"], 1),
     ("side_by_side", ["--runs", "1", "--a", f"{sys.executable} -c pass", "--b", f"{sys.executable} -c pass"],
      r"CPU ratio A/B: median"),
