@@ -11,7 +11,7 @@ designs on disks), like the paper's while it exceeds the shape weight (where the
 by ×0.5 once it does not (the folds are settled by then: ``python bench/schedules.py``), by ×0.25 there after a
 round that halved E_shape while the closed points do not slide (``QUICK_DECAY``; not for over-braced Tangrams
 such as BOX and BRICK, seamless designs or designs with seams). On translational designs on disks whose Tangram
-is neither over-braced nor stressed (``stress_density``; ARROW, LEAF, TWISTED_SQUARE …) it decays by ×0.25 above
+is neither over-braced nor stressed (``stress_density``; ARROW, LEAF, TWISTED_SQUARE …) it decays by ×1/64 above
 ten times and by ×0.5 above the shape weight (``FREE_DECAY``: the same folds in fewer rounds, ``python
 bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast``).
 """
@@ -61,17 +61,20 @@ EARLY_DECAY = {"fast": 0.5}
 QUICK_DECAY = {"fast": 0.25}
 QUICK_FALL = 0.5
 # a schedule's (early decay, decay while w_p > w_s) on translational designs on disks whose Tangram is neither
-# over-braced nor stressed (``stress_density`` at most STRESSED_ABOVE: ARROW, BRAID, DIAMOND, HEART, LEAF,
-# LEAF_REVERSE, TWISTED_SQUARE): from w_p = 100 the weights 25, 6.25, 3.1, 1.6, then the late decay. Measured
-# with ``python bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast`` (the first: 'fast'
-# without it), every closing translational pattern on the eleven surfaces at 300 lines: the 77 runs of those
-# seven patterns take 1,092 rounds instead of 1,722 (ARROW 21 → 13 on builtin:hemisphere, TWISTED_SQUARE
-# 18 → 10), all 77 converged with each, E_pleat per pattern within 0.2 % at the median and 3.3 % at worst (LEAF
-# and LEAF_REVERSE on builtin:wavy, 0.0045); the other 33 runs are unchanged bit for bit. A middle decay of ×0.5
-# (×0.6) on DOUBLE_HEART, not over-braced by the count but stressed, lands it in other folds as on BOX (E_pleat
-# ×10.7 (×3.2) at the median, ×286 (×139) at worst), so stressed and over-braced Tangrams keep the schedule's
-# decays; an early ×0.35 (weights off the ×0.5 grid) raised E_pleat of LEAF and LEAF_REVERSE up to 21 %
-FREE_DECAY = {"fast": (0.25, 0.5)}
+# over-braced nor stressed (``stress_density`` at most STRESSED_ABOVE: ARROW, BRAID, DIAMOND, HEART, LEAF, LEAF_REVERSE,
+# TWISTED_SQUARE): from w_p = 100 the weights 1.5625, 0.78, then the late decay (the weights of the ×0.5 grid from
+# 1.5625 on, as before: off that grid E_pleat moves; without FREE_DECAY 'fast' takes ARROW 21 rounds on
+# builtin:hemisphere, TWISTED_SQUARE 18). A middle decay of ×0.5 (×0.6) on DOUBLE_HEART, not over-braced by the count
+# but stressed, lands it in other folds as on BOX (E_pleat ×10.7 (×3.2) at the median, ×286 (×139) at worst), so
+# stressed and over-braced Tangrams keep the schedule's decays. Measured with ``python bench/schedules.py --builtins
+# --patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules custom:0.5:100:0.5:0.25:0.25 fast``
+# (the first: the early ×0.25 before), the seven patterns on the eleven surfaces at 300 lines: 859 rounds instead of
+# 1,089, all 77 converged with each, E_pleat per run the same at the median, +0.3 % at worst (DIAMOND). Tried and not
+# kept (the same command): early ×1/128 (to 0.78, 658 rounds: E_pleat +27 % on HEART, +22 % on DIAMOND against ×1/64),
+# ×1/256 (to 0.39, 602: +30 to +32 % on BRAID, LEAF, LEAF_REVERSE); an early ×0.35 (off the grid) raised LEAF's up to
+# 21 %. ``bench/schedules.py --builtins --patterns box brick double_heart --schedules fast`` prints the same rows before
+# and after (31 of 33 converged, 1,568 rounds)
+FREE_DECAY = {"fast": (1.0 / 64.0, 0.5)}
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
 # nearest the fabric's centroid (printed per run by ``python bench/schedules.py``, column "braced"; at 300 lines:
 # BOX 0.14, BRICK 0.13–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0). The figure is a patch's, not
@@ -145,8 +148,8 @@ PARAMS = (
           "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
           "E_shape with the closed points not sliding, except on over-braced Tangrams and seamless designs; "
           "on disks without seams, Tangrams neither over-braced nor stressed (ARROW, LEAF, TWISTED_SQUARE …) "
-          "take ×0.25 and ×0.5 instead of the first two, the same folds in fewer rounds: python "
-          "bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast; "
+          "take ×1/64 and ×0.5 instead of the first two, the same folds in fewer rounds: python "
+          "bench/schedules.py --builtins --schedules custom:0.5:100:0.5:0.25:0.25 fast; "
           "≤100 rounds), 'paper' (×0.8, ≤100), "
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
