@@ -16,7 +16,10 @@ A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]`` run
 parameters (``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay; ``custom:0.8:100:0.5:0.5:0.25``
 is 'fast' without ``FREE_DECAY``: the same on B and S). A surface ``builtin:NAME`` is a built-in one.
 ``--builtins`` adds the built-in surfaces (``builtin:saddle``, ``hemisphere``, ``hyperboloid``, ``bump``,
-``wavy``) to the realistic ones.
+``wavy``) to the realistic ones. A schedule ``NAME-unaimed`` runs the named schedule without its aimed late decay
+(``optimize.AIMED_DECAY`` emptied for that run, the stage called directly: the Pipeline's cache does not see a
+module constant), so ``--schedules fast-unaimed fast`` compares 'fast' with and without it in one process;
+``NAME-aim:FRACTION:CUT`` runs it with ``optimize.AIMED_DECAY[NAME] = (FRACTION, CUT)``.
 """
 
 from __future__ import annotations
@@ -28,7 +31,9 @@ import warnings
 
 import smocknb
 from smocknb.mesh import builtin_mesh
+from smocknb.stages import optimize
 from smocknb.stages.optimize import STRESSED_ABOVE, stress_density
+from smocknb.stages.seamless_optimize import optimize_design
 from smocknb.surfaces import SURFACES, realistic_surface
 
 BUILTINS = ["saddle", "hemisphere", "hyperboloid", "bump", "wavy"]
@@ -40,12 +45,34 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 def schedule_params(spec: str) -> dict[str, object]:
     """The optimize parameters of a schedule name, or of
     ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]``."""
+    if spec.endswith("-unaimed") or "-aim:" in spec:
+        return {"optimize__schedule": spec.split("-aim:")[0].removesuffix("-unaimed")}
     if not spec.startswith("custom:"):
         return {"optimize__schedule": spec}
     decay, max_outer, late, *rest = spec.split(":")[1:]
     return {"optimize__schedule": "custom", "optimize__decay": float(decay), "optimize__max_outer": int(max_outer),
             "optimize__late_decay": float(late), "optimize__early_decay": float(rest[0]) if rest else 0.0,
             "optimize__quick_decay": float(rest[1]) if len(rest) > 1 else 0.0}
+
+
+def run_optimize(p: smocknb.Pipeline, spec: str) -> object:
+    """The optimize result of ``p`` under the schedule ``spec`` (its parameters set already): the Pipeline's, or
+    for ``NAME-unaimed`` (``NAME-aim:FRACTION:CUT``) the stage's own with ``optimize.AIMED_DECAY`` emptied (set)
+    for the run."""
+    if not spec.endswith("-unaimed") and "-aim:" not in spec:
+        p.run(until="optimize")
+        return p.optimize
+    saved = dict(optimize.AIMED_DECAY)
+    optimize.AIMED_DECAY.clear()
+    if "-aim:" in spec:
+        name, aim = spec.split("-aim:")
+        fraction, cut = aim.split(":")
+        optimize.AIMED_DECAY[name] = (float(fraction), float(cut))
+    try:
+        inputs = {k: getattr(p, k) for k in ("closing", "field", "cut", "open")}
+        return optimize_design(inputs, p.params("optimize"))
+    finally:
+        optimize.AIMED_DECAY.update(saved)
 
 
 def over_braced(op: object) -> bool:
@@ -87,9 +114,8 @@ def main() -> None:
                 for sch in args.schedules:
                     p.set_params(**schedule_params(sch))
                     c0 = time.process_time()
-                    p.run(until="optimize")
+                    r = run_optimize(p, sch)
                     t = time.process_time() - c0
-                    r = p.optimize
                     for g in group:
                         rounds[g, sch] += r.iterations
                         conv[g, sch] += int(r.converged)

@@ -291,11 +291,16 @@ def test_fast_schedule_decays_fast_only_far_above_and_below_the_shape_weight():
     assert "paper" not in EARLY_DECAY and "authors" not in EARLY_DECAY
 
 
-def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shape():
+def test_fast_schedule_decays_quickly_late_only_after_a_round_that_halved_e_shape(monkeypatch):
     """Below the shape weight the 'fast' schedule decays by QUICK_DECAY after a round in which E_shape fell by
     at least half (closed points not sliding), by its late decay after the others; 'paper' never quickly, nor
-    an over-braced Tangram (BOX: more rigid edges than free motions)."""
+    an over-braced Tangram (BOX: more rigid edges than free motions). (Without the aimed last decay, which
+    replaces the quick decay of a free Tangram's last round where it is predicted to end the run a round sooner:
+    tests/test_schedule_aimed.py.)"""
+    import smocknb.stages.optimize as opt
     from smocknb.pipeline import Pipeline
+
+    monkeypatch.setattr(opt, "AIMED_DECAY", {})
     from smocknb.stages.optimize import QUICK_DECAY, QUICK_FALL, SCHEDULES, round_decay
 
     decay, _, late = SCHEDULES["fast"]

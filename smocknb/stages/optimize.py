@@ -12,8 +12,11 @@ by ×0.5 once it does not (the folds are settled by then: ``python bench/schedul
 round that halved E_shape while the closed points do not slide (``QUICK_DECAY``; not for over-braced Tangrams
 such as BOX and BRICK, seamless designs or designs with seams). On translational designs on disks whose Tangram
 is neither over-braced nor stressed (``stress_density``; ARROW, LEAF, TWISTED_SQUARE …) it decays by ×1/64 above
-ten times and by ×0.5 above the shape weight (``FREE_DECAY``: the same folds in fewer rounds, ``python
-bench/schedules.py --builtins --schedules custom:0.8:100:0.5:0.5:0.25 fast``).
+ten times the shape weight (from 100 to 1.5625 in one round) and by ×0.5 above the shape weight (``FREE_DECAY``:
+the same folds in fewer rounds), and late it takes the factor that a power law fitted to the last two rounds
+predicts to end the run a round sooner, where ×0.25 is predicted to just miss the tolerance (``AIMED_DECAY``):
+``python bench/schedules.py --builtins --patterns arrow braid diamond heart leaf leaf_reverse twisted_square
+--schedules custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast``.
 """
 
 from __future__ import annotations
@@ -67,14 +70,28 @@ QUICK_FALL = 0.5
 # builtin:hemisphere, TWISTED_SQUARE 18). A middle decay of ×0.5 (×0.6) on DOUBLE_HEART, not over-braced by the count
 # but stressed, lands it in other folds as on BOX (E_pleat ×10.7 (×3.2) at the median, ×286 (×139) at worst), so
 # stressed and over-braced Tangrams keep the schedule's decays. Measured with ``python bench/schedules.py --builtins
-# --patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules custom:0.5:100:0.5:0.25:0.25 fast``
-# (the first: the early ×0.25 before), the seven patterns on the eleven surfaces at 300 lines: 859 rounds instead of
-# 1,089, all 77 converged with each, E_pleat per run the same at the median, +0.3 % at worst (DIAMOND). Tried and not
-# kept (the same command): early ×1/128 (to 0.78, 658 rounds: E_pleat +27 % on HEART, +22 % on DIAMOND against ×1/64),
-# ×1/256 (to 0.39, 602: +30 to +32 % on BRAID, LEAF, LEAF_REVERSE); an early ×0.35 (off the grid) raised LEAF's up to
-# 21 %. ``bench/schedules.py --builtins --patterns box brick double_heart --schedules fast`` prints the same rows before
-# and after (31 of 33 converged, 1,568 rounds)
+# --patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules custom:0.5:100:0.5:0.25:0.25
+# fast-unaimed fast`` (the first: the early ×0.25 before, without the aim as the second), the seven patterns on the
+# eleven surfaces at 300 lines: 859 rounds instead of 1,089, all 77 converged with each, E_pleat per run the same at the
+# median, +0.3 % at worst (DIAMOND). Tried and not kept (the same command): early ×1/128 (to 0.78, 658 rounds: E_pleat
+# +27 % on HEART, +22 % on DIAMOND against ×1/64), ×1/256 (to 0.39, 602: +30 to +32 % on BRAID, LEAF, LEAF_REVERSE); an
+# early ×0.35 (off the grid) raised LEAF's up to 21 %. ``bench/schedules.py --builtins --patterns box brick double_heart
+# --schedules fast`` prints the same rows before and after (31 of 33 converged, 1,568 rounds)
 FREE_DECAY = {"fast": (1.0 / 64.0, 0.5)}
+# a schedule's (aim, largest cut) late in a run on the Tangrams of FREE_DECAY (:func:`aimed_decay`): after a round
+# that fell quickly (QUICK_FALL) with the pleat weight no larger than the shape weight, where the power law
+# E_shape ~ w_p^alpha fitted to the last two rounds predicts that the quick decay just misses the tolerance and a
+# factor no smaller than ``largest cut`` reaches it, the next pleat weight is the one predicted to land E_shape at
+# ``aim`` times the tolerance (late, E_shape falls as about w_p^1.8: the last ×0.25 often lands just above the
+# tolerance, and a round more at 1/16 of it). Measured with the command above (``fast`` against
+# ``fast-unaimed``): 847 rounds instead of 859, all 77 converged, E_pleat the same at the median, +2.5 % at
+# worst (HEART); TWISTED_SQUARE on the reference hemisphere (281 lines) 6 rounds instead of 7, ARROW (241) 9
+# instead of 10 (``python bench/optimize_case.py``). ``fast-aim:0.3:0.0625`` (aiming lower): the same rounds,
+# E_pleat up to +5.2 %
+AIMED_DECAY = {"fast": (0.5, 1.0 / 16.0)}
+# the smallest fitted exponent the aim trusts: with 1.0, 819 rounds instead of 847, but TWISTED_SQUARE on the shell
+# +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART +4 % on three surfaces
+AIM_ALPHA = 1.5
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
 # nearest the fabric's centroid (printed per run by ``python bench/schedules.py``, column "braced"; at 300 lines:
 # BOX 0.14, BRICK 0.13–0.15, DOUBLE_HEART 0.11, TWISTED_SQUARE 0.056, the others 0). The figure is a patch's, not
@@ -117,6 +134,36 @@ def free_decay_of(params: Params) -> tuple[float, float] | None:
     return FREE_DECAY.get(params.schedule)
 
 
+def aimed_decay_of(params: Params) -> tuple[float, float] | None:
+    """The named schedule's ``(aim, largest cut)`` of the late pleat weight on the Tangrams of ``FREE_DECAY``
+    (``AIMED_DECAY``; None for 'paper', 'authors' and 'custom': their decays throughout)."""
+    return AIMED_DECAY.get(params.schedule)
+
+
+def aimed_decay(E: list[float], W: list[float], tol: float, d: float, aim: tuple[float, float]) -> float:
+    """The pleat weight's factor after the last round, aimed at the tolerance: ``E`` and ``W`` are the last
+    rounds' E_shape and pleat weights (oldest first), ``d`` the factor the schedule would take (the quick
+    decay's), ``aim`` ``(fraction, largest cut)`` (:data:`AIMED_DECAY`).
+
+    The exponent ``alpha`` of E_shape ~ w_p^alpha through the last two rounds predicts E_shape after the next
+    round for any factor. When ``d`` is predicted to miss the tolerance and a factor no smaller than ``largest
+    cut`` to reach it, the factor taken is the one predicted to land at ``fraction · tol`` (``largest cut`` if
+    that one is smaller): the run ends a round earlier instead of just missing. ``d`` otherwise, and when the
+    fit says nothing (fewer than two rounds, the weight or E_shape not falling, ``alpha`` below
+    :data:`AIM_ALPHA`) or the last round was itself aimed (a factor below ``d``) and missed the tolerance: the
+    prediction failed there, so the run goes on as the schedule would."""
+    fraction, cut = aim
+    if len(E) < 2 or len(W) < 2 or not 0.0 < W[-1] < W[-2] or not 0.0 < E[-1] < E[-2]:
+        return d
+    if len(W) >= 3 and W[-1] < (1.0 - 1e-9) * d * W[-2] and E[-1] >= tol:
+        return d
+    alpha = float(np.log(E[-1] / E[-2]) / np.log(W[-1] / W[-2]))
+    if not np.isfinite(alpha) or alpha < AIM_ALPHA or E[-1] * d ** alpha < tol:
+        return d
+    f = max(float((fraction * tol / E[-1]) ** (1.0 / alpha)), cut)
+    return f if f < d and E[-1] * f ** alpha < tol else d
+
+
 def stress_density(X: np.ndarray, edges: np.ndarray, m: int = STRESS_PATCH) -> float:
     """Self-stresses per rigid edge of the framework ``edges`` on the ``m`` vertices of the 2-D layout ``X``
     nearest its centroid (the edges with both ends among them): the edges minus the rank of their rigidity
@@ -148,8 +195,10 @@ PARAMS = (
           "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
           "E_shape with the closed points not sliding, except on over-braced Tangrams and seamless designs; "
           "on disks without seams, Tangrams neither over-braced nor stressed (ARROW, LEAF, TWISTED_SQUARE …) "
-          "take ×1/64 and ×0.5 instead of the first two, the same folds in fewer rounds: python "
-          "bench/schedules.py --builtins --schedules custom:0.5:100:0.5:0.25:0.25 fast; "
+          "take ×1/64 and ×0.5 instead of the first two, the same folds in fewer rounds, and aim the last decay "
+          "at the tolerance where ×0.25 is predicted to just miss it: python bench/schedules.py --builtins "
+          "--patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules "
+          "custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast; "
           "≤100 rounds), 'paper' (×0.8, ≤100), "
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
@@ -423,8 +472,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # and a faster start on the Tangrams that are neither over-braced nor stressed (FREE_DECAY): their folds
     # come out the same
     faster = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else free_decay_of(params)
+    aim = None
     if faster is not None and stress_density(op.X_open, op.rigid_edges) <= STRESSED_ABOVE:
         early, decay = faster
+        aim = aimed_decay_of(params)
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -444,6 +495,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     state = _SlideState(mesh, Z0) if can_slide and params.slide == "always" else None
     history: list[float] = []
     seed: list[float] = []  # a resumed run's last E_shape before this run's own (the quick decay's test)
+    # the rounds' E_shape and pleat weights for the aimed late decay (a resumed run's last three first)
+    aim_E: list[float] = []
+    aim_W: list[float] = []
     guard = TangleGuard(Y, pt.underlay_triangles)
     # E_seam places seam points
     placer = FloatingPlacer(op.X_open, lines, floating & ~seam_vertices(cut, n), flat)
@@ -468,8 +522,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         seed = [s.E_shape for s in resume.history[-2:]]
         slid = params.slide == "always" or (last.Y_closed is not None
                                              and not np.array_equal(last.Y_closed, cut.Y_closed))
-        wp = last.w_pleat * round_decay(last.w_pleat, params.w_shape, decay, late, early,
-                                        quick if not slid and _falls_quickly(seed) else None)
+        aim_E, aim_W = [s.E_shape for s in resume.history[-3:]], [s.w_pleat for s in resume.history[-3:]]
+        wp = last.w_pleat * _next_decay(last.w_pleat, params.w_shape, decay, late, early,
+                                        quick if not slid and _falls_quickly(seed) else None,
+                                        aim, aim_E, aim_W, params.tolerance)
         seed = seed[-1:]
         if params.w_pleat > 0:  # the anchor and barrier weights decay as the pleat weight did (whatever schedule)
             f = wp / params.w_pleat
@@ -614,11 +670,24 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         yield OptimizeSnapshot(k, E_shape, E_pleat, wp, Yc, time.perf_counter() - t0, Zc)
         if E_shape < params.tolerance:
             return
-        d = round_decay(wp, ws, decay, late, early,
-                        quick if state is None and _falls_quickly(seed + history[-2:]) else None)
+        aim_E.append(E_shape)
+        aim_W.append(wp)
+        d = _next_decay(wp, ws, decay, late, early,
+                        quick if state is None and _falls_quickly(seed + history[-2:]) else None,
+                        aim, aim_E[-3:], aim_W[-3:], params.tolerance)
         wp *= d
         wa *= d
         wb = max(wb * d, params.w_barrier * 1e-2)
+
+
+def _next_decay(wp: float, ws: float, decay: float, late: float, early: float | None, quick: float | None,
+                aim: tuple[float, float] | None, E: list[float], W: list[float], tol: float) -> float:
+    """The pleat weight's factor after a round: :func:`round_decay`'s, aimed at the tolerance
+    (:func:`aimed_decay`) when ``aim`` is given, the round is late (``wp <= ws``) and fell quickly (``quick``)."""
+    d = round_decay(wp, ws, decay, late, early, quick)
+    if aim is not None and quick is not None and wp <= ws:
+        d = aimed_decay(E, W, tol, d, aim)
+    return d
 
 
 def _falls_quickly(history: list[float]) -> bool:
@@ -644,10 +713,12 @@ def round_decay(wp: float, ws: float, decay: float, late: float, early: float | 
     and a fast decay late reaches the same tolerance in fewer rounds.
 
     The caller passes the faster ``early`` and ``decay`` of :data:`FREE_DECAY` for Tangrams that are neither
-    over-braced nor stressed (:func:`stress_density`): measured with ``python bench/schedules.py --builtins
-    --schedules custom:0.8:100:0.5:0.5:0.25 fast`` over the eleven surfaces at 300 lines, 1,092 rounds instead
-    of 1,722 on those patterns, every run converged, E_pleat within 3.3 % per run; a fast middle decay is not
-    safe on DOUBLE_HEART, which is stressed though not over-braced by the count (E_pleat up to ×286)."""
+    over-braced nor stressed (:func:`stress_density`), and may aim the late factor (:func:`aimed_decay`):
+    measured with ``python bench/schedules.py --builtins --patterns arrow braid diamond heart leaf leaf_reverse
+    twisted_square --schedules custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast`` over the eleven surfaces at 300
+    lines, 847 rounds instead of 1,089 on those patterns, every run converged, E_pleat within 2.5 % per run; a
+    fast middle decay is not safe on DOUBLE_HEART, which is stressed though not over-braced by the count
+    (E_pleat up to ×286)."""
     if early is not None and wp > EARLY_ABOVE * ws:
         return early
     if wp > ws:
