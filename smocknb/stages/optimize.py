@@ -85,9 +85,11 @@ FREE_DECAY = {"fast": (1.0 / 64.0, 0.5)}
 # ``aim`` times the tolerance (late, E_shape falls as about w_p^1.8: the last ×0.25 often lands just above the
 # tolerance, and a round more at 1/16 of it). Measured with the command above (``fast`` against
 # ``fast-unaimed``): 847 rounds instead of 859, all 77 converged, E_pleat the same at the median, +2.5 % at
-# worst (HEART); TWISTED_SQUARE on the reference hemisphere (281 lines) 6 rounds instead of 7, ARROW (241) 9
-# instead of 10 (``python bench/optimize_case.py``). ``fast-aim:0.3:0.0625`` (aiming lower): the same rounds,
-# E_pleat up to +5.2 %
+# worst against the schedule before (HEART; +3.2 % against ``fast-unaimed``, ``--schedules fast-unaimed fast``);
+# TWISTED_SQUARE on builtin:hemisphere 6 rounds instead of 7, ARROW 9 instead of 10 (the same on the
+# reference hemisphere at 281 and 241 lines: ``python bench/optimize_case.py``, 6 and 9 rounds there, 10 and 13 before
+# either change). Aiming at 0.3 of the tolerance instead of 0.5 (``fast-aim:0.3:0.0625``, measured with the early
+# ×0.25 and exponents from 1 on) took the same rounds with E_pleat up to +5.2 % instead of +4.1 %
 AIMED_DECAY = {"fast": (0.5, 1.0 / 16.0)}
 # the smallest fitted exponent the aim trusts: with 1.0, 819 rounds instead of 847, but TWISTED_SQUARE on the shell
 # +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART +4 % on three surfaces
