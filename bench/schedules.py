@@ -14,7 +14,8 @@ sum the rounds and count the converged runs, for all runs and for each mark apar
 median and the worst ratio of each schedule's E_pleat to the first schedule's (runs where both converged).
 A schedule ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]`` runs the 'custom' schedule with those
 parameters (``custom:0.8:100:0.5`` is the 'fast' schedule before its early decay; ``custom:0.8:100:0.5:0.5:0.25``
-is 'fast' without ``FREE_DECAY``: the same on B and S). A surface ``builtin:NAME`` is a built-in one.
+is 'fast' without ``FREE_DECAY``: the same on B and S; ``custom:0.5:100:0.5:0.25:0.25`` is 'fast' on the other
+Tangrams before its early ×1/64 and its aimed late decay). A surface ``builtin:NAME`` is a built-in one.
 ``--builtins`` adds the built-in surfaces (``builtin:saddle``, ``hemisphere``, ``hyperboloid``, ``bump``,
 ``wavy``) to the realistic ones. A schedule ``NAME-unaimed`` runs the named schedule without its aimed late decay
 (``optimize.AIMED_DECAY`` emptied for that run, the stage called directly: the Pipeline's cache does not see a
