@@ -173,13 +173,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
-    if args.max_outer is not None:  # the chosen schedule's decay, with another cap on the outer iterations
-        from .stages.optimize import EARLY_DECAY, QUICK_DECAY, SCHEDULES
-
-        decay, _, late = SCHEDULES[args.schedule]
-        params.update(optimize__schedule="custom", optimize__decay=decay, optimize__late_decay=late,
-                      optimize__early_decay=EARLY_DECAY.get(args.schedule, decay),
-                      optimize__quick_decay=QUICK_DECAY.get(args.schedule, 0.0), optimize__max_outer=args.max_outer)
+    if args.max_outer is not None:  # the chosen schedule, whole, with another cap on the outer iterations
+        params["optimize__max_outer"] = args.max_outer
     if args.singularity:  # rotational patterns only (the field stage refuses it for the others)
         params["field__singularity"] = args.singularity
     if args.open:  # rotational patterns only: parts left unsmocked around given points
@@ -277,8 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="RESCH patterns: leave a part unsmocked around a point (mesh units; 'top' or 'bottom' "
                         "for the highest / lowest point); repeatable; write --open=-1,0,0:radius=0.2 when X < 0")
     p.add_argument("--schedule", default="fast", choices=("fast", "paper", "authors"),
-                   help="pleat-weight schedule: fast (the default: x0.8 per round, x0.5 once the pleat weight is "
-                        "down to the shape weight), paper (x0.8) or authors (x0.6)")
+                   help="pleat-weight schedule: fast (the default; x0.5 per round while the pleat weight exceeds "
+                        "10 times the shape weight, x0.8 while it exceeds it, then x0.5; faster on patterns that are "
+                        "neither over-braced nor stressed), paper (x0.8) or authors (x0.6)")
     p.add_argument("--max-outer", type=int, default=None,
                    help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "
                         "helps over-braced patterns (box, brick) on strongly curved surfaces")

@@ -198,15 +198,16 @@ def test_cli_max_outer(capsys, tmp_path, monkeypatch):
 
     monkeypatch.setattr(pipeline_module.Pipeline, "check", fake_check)
     assert main(["design", "--max-outer", "200", "--schedule", "authors", "--out", str(tmp_path / "o")]) == 2
-    assert seen["schedule"] == "custom" and seen["max_outer"] == 200 and seen["decay"] == 0.6
-    assert seen["quick_decay"] == 0.0  # 'authors' has no quick late decay
-    seen.clear()  # 'fast' keeps its quick late decay under another cap
-    assert main(["design", "--max-outer", "50", "--out", str(tmp_path / "o")]) == 2
     from smocknb.stages.base import Params
-    from smocknb.stages.optimize import PARAMS, QUICK_DECAY, quick_decay_of
+    from smocknb.stages.optimize import PARAMS, QUICK_DECAY, SCHEDULES, free_decay_of, quick_decay_of, schedule_of
 
-    assert seen["max_outer"] == 50 and seen["quick_decay"] == QUICK_DECAY["fast"]
-    assert quick_decay_of(Params("optimize", PARAMS, seen)) == QUICK_DECAY["fast"]
+    assert seen["schedule"] == "authors" and seen["max_outer"] == 200
+    assert schedule_of(Params("optimize", PARAMS, seen)) == (SCHEDULES["authors"][0], 200, SCHEDULES["authors"][2])
+    seen.clear()  # 'fast' stays 'fast' under another cap: its quick late decay and its faster free schedule
+    assert main(["design", "--max-outer", "50", "--out", str(tmp_path / "o")]) == 2
+    params = Params("optimize", PARAMS, seen)
+    assert seen["schedule"] == "fast" and schedule_of(params)[1] == 50
+    assert quick_decay_of(params) == QUICK_DECAY["fast"] and free_decay_of(params) is not None
 
 
 @pytest.mark.parametrize("argv, name", [

@@ -333,7 +333,11 @@ def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
     from smocknb.stages.optimize import PARAMS, SCHEDULES, schedule_of
 
     for name, sched in SCHEDULES.items():
-        assert schedule_of(Params("optimize", PARAMS, {"schedule": name, "decay": 0.3, "max_outer": 7})) == sched
+        # a named schedule keeps its decays (not the custom ones) and takes a cap that is set, else its own
+        assert schedule_of(Params("optimize", PARAMS, {"schedule": name, "decay": 0.3})) == sched
+        got = schedule_of(Params("optimize", PARAMS, {"schedule": name, "decay": 0.3, "max_outer": 7}))
+        assert got == (sched[0], 7, sched[2])
+    assert schedule_of(Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7}))[1] == 100
     custom = Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "max_outer": 12, "late_decay": 0.4})
     assert schedule_of(custom) == (0.7, 12, 0.4)
     # late_decay 0 means: the same as decay

@@ -106,10 +106,12 @@ STRESS_PATCH = 60
 
 def schedule_of(params: Params) -> tuple[float, int, float]:
     """``(decay, max_outer, late_decay)`` of the optimize parameters: the named schedule's, or for 'custom'
-    the parameters ``decay``, ``max_outer`` and ``late_decay`` (0: ``decay``)."""
+    the parameters ``decay`` and ``late_decay`` (0: ``decay``); ``max_outer`` is the parameter's, or where it
+    is 0 the named schedule's own cap (100 for 'custom')."""
     if params.schedule in SCHEDULES:
-        return SCHEDULES[params.schedule]
-    return float(params.decay), int(params.max_outer), float(params.late_decay or params.decay)
+        decay, cap, late = SCHEDULES[params.schedule]
+        return decay, int(params.max_outer) or cap, late
+    return float(params.decay), int(params.max_outer) or 100, float(params.late_decay or params.decay)
 
 
 def quick_decay_of(params: Params) -> float | None:
@@ -217,8 +219,9 @@ PARAMS = (
     Param("quick_decay", 0.0, "Pleat-weight factor per outer iteration once the pleat weight is no larger than "
           "w_shape, after a round that halved E_shape with the closed points not sliding (schedule 'custom'; "
           "0: late_decay).", "float", 0.0, 1.0),
-    Param("max_outer", 100, "Maximum outer iterations (schedule 'custom'; while closed points slide, up to as "
-          "many again as long as E_shape still falls by 10 % over 10 rounds).", "int", 1, 10000),
+    Param("max_outer", 0, "Maximum outer iterations (0: the schedule's own, 100 or for 'authors' 70; while "
+          "closed points slide, up to as many again as long as E_shape still falls by 10 % over 10 rounds).",
+          "int", 0, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
     Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
           "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
