@@ -1,0 +1,497 @@
+"""Independent check of a written smocking pattern, from ``pattern.json`` (and the target mesh) alone.
+
+This script never imports smocknb: it reads the output folder of ``smocknb design`` (``pattern.json``,
+``report.json`` for ``mm_per_unit`` and the tool's own claims, ``closed.obj`` and ``preview.obj`` when present)
+and the target mesh with its own small OBJ / OFF / STL reader, and recomputes, with its own definitions
+taken from the paper (Sec. 5.3.1, Eq. 2) and DESIGN.md §3:
+
+- ``E_shape``: sum over the underlay edges (i, j) of ``(e_ij / |y_a - y_b| - 1)^2``, with ``e_ij`` the edge's
+  fabric length and ``y_a``, ``y_b`` the closed points of the stitching lines of i and j (mm both);
+  ``max_edge_error`` is the largest ``|e_ij / |y_a - y_b| - 1|``;
+- ``surface_mm`` / ``surface_rel``: the largest distance of a closed point (divided by ``mm_per_unit``, no
+  rotation, no translation) to the target surface, in mm and over the median closed edge length;
+- ``coverage``: the area the closed underlay faces and pleat polygons span in 3D over the target's area
+  (both in mm^2; ``coverage_underlay`` counts the underlay triangles only);
+- ``overlap_mm2`` / ``overlap_frac``: the fabric area covered by two underlay faces (exact triangle-triangle
+  clipping) and its fraction of the underlay area; ``overlap_pairs``;
+- ``line_crossings``: pairs of segments of two different stitching lines that cross;
+  ``line_edge_crossings``: a stitching-line segment crossing an underlay edge (endpoints shared: no crossing);
+- ``flipped``: underlay faces whose fabric orientation is the minority one; ``degenerate`` faces of no area;
+  ``closed_folds``: adjacent closed faces (orientation taken from the fabric) whose normals point apart;
+- consistency: indices in range, finite numbers, ``closed.faces`` equal to the underlay faces mapped to lines,
+  ``closed.obj`` equal to ``closed.vertices``, no vertex of ``closed.obj`` / ``preview.obj`` in no face,
+  recomputed ``E_shape`` equal to the reported one, ``converged`` in ``pattern.json`` equal to the report's.
+
+A run passes when E_shape < 1e-4 (the paper's tolerance), the closed points lie on the surface (within 1 % of
+the median closed edge), coverage >= 0.5, no overlap (fraction < 1e-6), no crossing, no flip, every
+consistency check holds, and the tool's ``converged`` agrees with the recomputed verdict.
+
+Run::
+
+    .venv/bin/python bench/independent_check.py OUT_DIR --mesh MESH.obj [--json]
+    .venv/bin/python bench/independent_check.py OUT_DIR OUT_DIR2 ... --mesh MESH.obj
+
+It prints one line per folder (``--json``: one JSON object per line) and exits 1 if any folder fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import struct
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+TOL_E_SHAPE = 1e-4
+TOL_SURFACE = 0.01  # closed point to surface, over the median closed edge
+MIN_COVERAGE = 0.5
+TOL_OVERLAP = 1e-6  # overlap area over the underlay area
+
+
+# ----------------------------------------------------------------------------------------------- mesh reading
+def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(V (n, 3) float64, F (m, 3) int64) of an OBJ, OFF or STL (ASCII or binary) file; polygons fanned."""
+    p = Path(path)
+    raw = p.read_bytes()
+    suffix = p.suffix.lower()
+    if suffix == ".stl":
+        return _read_stl(raw)
+    text = raw.decode("utf-8", errors="replace")
+    if suffix == ".off":
+        return _read_off(text)
+    return _read_obj(text)
+
+
+def _fan(polys: list[list[int]]) -> np.ndarray:
+    tris = [(f[0], f[k], f[k + 1]) for f in polys for k in range(1, len(f) - 1)]
+    return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def _read_obj(text: str) -> tuple[np.ndarray, np.ndarray]:
+    V: list[list[float]] = []
+    polys: list[list[int]] = []
+    for line in text.splitlines():
+        parts = line.split()
+        if not parts:
+            continue
+        if parts[0] == "v":
+            V.append([float(x) for x in parts[1:4]])
+        elif parts[0] == "f":
+            idx = [int(t.split("/")[0]) for t in parts[1:]]
+            polys.append([i - 1 if i > 0 else len(V) + i for i in idx])
+    return np.asarray(V, dtype=np.float64).reshape(-1, 3), _fan(polys)
+
+
+def _read_off(text: str) -> tuple[np.ndarray, np.ndarray]:
+    toks = [ln.split("#")[0].split() for ln in text.splitlines()]
+    toks = [t for t in toks if t]
+    head = toks[0]
+    if head[0].upper().endswith("OFF"):
+        head = head[1:] or toks[1]
+        body = toks[1:] if toks[0][1:] else toks[2:]
+    else:
+        body = toks[1:]
+    nv, nf = int(head[0]), int(head[1])
+    V = np.asarray([[float(x) for x in r[:3]] for r in body[:nv]], dtype=np.float64).reshape(-1, 3)
+    polys = [[int(x) for x in r[1:1 + int(r[0])]] for r in body[nv:nv + nf]]
+    return V, _fan(polys)
+
+
+def _read_stl(raw: bytes) -> tuple[np.ndarray, np.ndarray]:
+    if len(raw) >= 84:
+        (n,) = struct.unpack("<I", raw[80:84])
+        if 84 + 50 * n == len(raw):
+            rec = np.frombuffer(raw, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
+                                count=n, offset=84)
+            P = rec["v"].astype(np.float64).reshape(-1, 3)
+            return P, np.arange(len(P), dtype=np.int64).reshape(-1, 3)
+    pts = [[float(x) for x in ln.split()[1:4]] for ln in raw.decode("utf-8", errors="replace").splitlines()
+           if ln.strip().startswith("vertex")]
+    P = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+    return P, np.arange(len(P) - len(P) % 3, dtype=np.int64).reshape(-1, 3)
+
+
+# ------------------------------------------------------------------------------------------------- geometry
+def _tri_area3(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    return 0.5 * np.linalg.norm(np.cross(B - A, C - A), axis=1)
+
+
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def point_triangle_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """(k,) distance of points P (k, 3) to triangles ABC (k, 3 each): closest point by Voronoi regions
+    (Ericson, Real-Time Collision Detection, 5.1.5), degenerate triangles handled as their edges."""
+    ab, ac, ap = B - A, C - A, P - A
+    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
+    bp = P - B
+    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
+    cp = P - C
+    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    den = va + vb + vc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = vb / den
+        w = vc / den
+    Q = A + v[:, None] * ab + w[:, None] * ac  # interior
+    interior = (va >= 0) & (vb >= 0) & (vc >= 0) & (den > 0)
+    best = np.where(interior, np.linalg.norm(P - Q, axis=1), np.inf)
+    for S, T in ((A, B), (B, C), (C, A)):  # edges and corners
+        st = T - S
+        ll = np.einsum("ij,ij->i", st, st)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip(np.where(ll > 0, np.einsum("ij,ij->i", P - S, st) / ll, 0.0), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(P - (S + t[:, None] * st), axis=1))
+    return best
+
+
+def surface_distance(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(k,) distance of every point of P (k, 3) to the triangle mesh (V, F), exact: a triangle can be nearer
+    than the nearest vertex only if its bounding sphere reaches within that vertex's distance."""
+    if len(P) == 0:
+        return np.zeros(0)
+    used = np.unique(F)
+    dv, _ = cKDTree(V[used]).query(P)
+    tri = V[F]
+    cen = tri.mean(axis=1)
+    rad = np.linalg.norm(tri - cen[:, None, :], axis=2).max(axis=1)
+    tree = cKDTree(cen)
+    out = dv.copy()
+    order = np.argsort(rad)[::-1]  # handle the few huge triangles of an uneven mesh by brute force
+    big = order[: min(len(order), 64)]
+    small_r = float(rad[order[min(len(order) - 1, 64)]]) if len(order) > 64 else 0.0
+    if len(big):
+        pi, fj = np.meshgrid(np.arange(len(P)), big, indexing="ij")
+        pi, fj = pi.ravel(), fj.ravel()
+        d = point_triangle_distance(P[pi], tri[fj, 0], tri[fj, 1], tri[fj, 2])
+        np.minimum.at(out, pi, d)
+    if len(order) > 64:
+        cand = tree.query_ball_point(P, dv + small_r)
+        cnt = np.fromiter((len(c) for c in cand), dtype=np.int64, count=len(P))
+        pi = np.repeat(np.arange(len(P)), cnt)
+        fj = np.fromiter((j for c in cand for j in c), dtype=np.int64, count=int(cnt.sum()))
+        for s in range(0, len(pi), 400_000):
+            a, b = pi[s:s + 400_000], fj[s:s + 400_000]
+            d = point_triangle_distance(P[a], tri[b, 0], tri[b, 1], tri[b, 2])
+            np.minimum.at(out, a, d)
+    return out
+
+
+def _clip(poly: np.ndarray, cnt: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sutherland-Hodgman: clip convex polygons poly (k, M, 2) with cnt (k,) corners by the half-plane left of
+    the directed line a->b (k, 2 each). Returns the clipped polygons (k, M, 2) and their corner counts."""
+    k, M, _ = poly.shape
+    idx = np.arange(M)
+    nxt = np.where(idx[None, :] + 1 < cnt[:, None], idx[None, :] + 1, 0)
+    P = poly
+    Q = np.take_along_axis(poly, nxt[:, :, None].repeat(2, axis=2), axis=1)
+    d = b - a
+    sp = _cross2(d[:, None, :], P - a[:, None, :])
+    sq = _cross2(d[:, None, :], Q - a[:, None, :])
+    valid = idx[None, :] < cnt[:, None]
+    inP, inQ = sp >= 0, sq >= 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(sp != sq, sp / (sp - sq), 0.0)
+    X = P + t[:, :, None] * (Q - P)
+    cand = np.stack([P, X], axis=2).reshape(k, 2 * M, 2)
+    keep = np.stack([valid & inP, valid & (inP != inQ)], axis=2).reshape(k, 2 * M)
+    order = np.argsort(~keep, axis=1, kind="stable")
+    cand = np.take_along_axis(cand, order[:, :, None].repeat(2, axis=2), axis=1)[:, :M]
+    n = np.minimum(keep.sum(axis=1), M)
+    return cand, n
+
+
+def _poly_area(poly: np.ndarray, cnt: np.ndarray) -> np.ndarray:
+    M = poly.shape[1]
+    idx = np.arange(M)
+    nxt = np.where(idx[None, :] + 1 < cnt[:, None], idx[None, :] + 1, 0)
+    Q = np.take_along_axis(poly, nxt[:, :, None].repeat(2, axis=2), axis=1)
+    c = _cross2(poly, Q) * (idx[None, :] < cnt[:, None])
+    return 0.5 * np.abs(c.sum(axis=1))
+
+
+def triangle_overlaps(Y: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i, j), i < j, of the 2D triangles Y[T] whose interiors intersect, and their intersection areas."""
+    if len(T) < 2:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, np.zeros(0)
+    tri = Y[T]
+    s = _cross2(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    tri = np.where((s < 0)[:, None, None], tri[:, ::-1], tri)  # all counter-clockwise
+    cen = tri.mean(axis=1)
+    rad = np.linalg.norm(tri - cen[:, None, :], axis=2).max(axis=1)
+    pairs = cKDTree(cen).query_pairs(2 * float(rad.max()) * (1 + 1e-9), output_type="ndarray")
+    if len(pairs) == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, np.zeros(0)
+    i, j = pairs[:, 0], pairs[:, 1]
+    near = np.linalg.norm(cen[i] - cen[j], axis=1) <= (rad[i] + rad[j]) * (1 + 1e-9)
+    i, j = i[near], j[near]
+    M = 9
+    poly = np.zeros((len(i), M, 2))
+    poly[:, :3] = tri[i]
+    cnt = np.full(len(i), 3)
+    for e in range(3):
+        poly, cnt = _clip(poly, cnt, tri[j, e], tri[j, (e + 1) % 3])
+    area = np.where(cnt >= 3, _poly_area(poly, cnt), 0.0)
+    return i, j, area
+
+
+def segment_crossings(P: np.ndarray, S: np.ndarray, R: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a, b) of 2D segments P[S[a]] and P[R[b]] (R None: S against itself, a < b) that cross properly:
+    segments sharing an endpoint index never count, touching without crossing does not either."""
+    other = S if R is None else R
+    if len(S) == 0 or len(other) == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    mid_s = 0.5 * (P[S[:, 0]] + P[S[:, 1]])
+    mid_o = 0.5 * (P[other[:, 0]] + P[other[:, 1]])
+    hs = 0.5 * np.linalg.norm(P[S[:, 1]] - P[S[:, 0]], axis=1)
+    ho = 0.5 * np.linalg.norm(P[other[:, 1]] - P[other[:, 0]], axis=1)
+    reach = float(hs.max() + ho.max()) * (1 + 1e-9)
+    if R is None:
+        pr = cKDTree(mid_s).query_pairs(reach, output_type="ndarray")
+        a, b = (pr[:, 0], pr[:, 1]) if len(pr) else (np.zeros(0, np.int64), np.zeros(0, np.int64))
+    else:
+        lists = cKDTree(mid_o).query_ball_point(mid_s, reach)
+        cnt = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(S))
+        a = np.repeat(np.arange(len(S)), cnt)
+        b = np.fromiter((y for x in lists for y in x), dtype=np.int64, count=int(cnt.sum()))
+    share = ((S[a, 0] == other[b, 0]) | (S[a, 0] == other[b, 1]) | (S[a, 1] == other[b, 0])
+             | (S[a, 1] == other[b, 1]))
+    a, b = a[~share], b[~share]
+    p1, p2, q1, q2 = P[S[a, 0]], P[S[a, 1]], P[other[b, 0]], P[other[b, 1]]
+    o1 = _cross2(p2 - p1, q1 - p1)
+    o2 = _cross2(p2 - p1, q2 - p1)
+    o3 = _cross2(q2 - q1, p1 - q1)
+    o4 = _cross2(q2 - q1, p2 - q1)
+    scale = np.maximum(np.linalg.norm(p2 - p1, axis=1) * np.linalg.norm(q2 - q1, axis=1), 1e-300)
+    eps = 1e-12 * scale
+    cross = (((o1 > eps) & (o2 < -eps)) | ((o1 < -eps) & (o2 > eps))) & \
+            (((o3 > eps) & (o4 < -eps)) | ((o3 < -eps) & (o4 > eps)))
+    return a[cross], b[cross]
+
+
+def read_obj_counts(path: Path) -> tuple[np.ndarray, int]:
+    """(V, number of vertices in no face) of an OBJ file written by the tool."""
+    V, F = _read_obj(path.read_text())
+    return V, int(len(V) - len(np.unique(F))) if len(F) else len(V)
+
+
+# ----------------------------------------------------------------------------------------------------- check
+def check_folder(out: str | Path, mesh: str | Path | None) -> dict[str, Any]:
+    """All the checks of the module docstring for one output folder; ``ok`` and ``problems`` summarise."""
+    out = Path(out)
+    data = json.loads((out / "pattern.json").read_text())
+    rep_path = out / "report.json"
+    report = json.loads(rep_path.read_text()) if rep_path.exists() else {}
+    problems: list[str] = []
+    res: dict[str, Any] = {"dir": str(out), "pattern": data.get("pattern")}
+    if data.get("format") != "smocknb-smocking-pattern" or data.get("version") != 1 or data.get("units") != "mm":
+        problems.append("header")
+    fab, clo = data["fabric"], data["closed"]
+    Y = np.asarray(fab["vertices"], dtype=np.float64).reshape(-1, 2)
+    lines = [np.asarray(ln, dtype=np.int64) for ln in fab["stitching_lines"]]
+    E = np.asarray(fab["underlay_edges"], dtype=np.int64).reshape(-1, 2)
+    T = np.asarray(fab["underlay_faces"], dtype=np.int64).reshape(-1, 3)
+    C = np.asarray(clo["vertices"], dtype=np.float64).reshape(-1, 3)
+    CF = np.asarray(clo["faces"], dtype=np.int64).reshape(-1, 3)
+    nV = len(Y)
+    res.update(lines=len(lines), fabric_vertices=nV, underlay_edges=len(E), underlay_faces=len(T))
+    if not (np.isfinite(Y).all() and np.isfinite(C).all()):
+        problems.append("non-finite coordinates")
+        res.update(ok=False, problems=problems)
+        return res
+    flat = np.concatenate(lines) if lines else np.zeros(0, dtype=np.int64)
+    for name, arr in (("lines", flat), ("edges", E), ("faces", T)):
+        if arr.size and (arr.min() < 0 or arr.max() >= nV):
+            problems.append(f"{name} index out of range")
+    if CF.size and (CF.min() < 0 or CF.max() >= len(C)):
+        problems.append("closed.faces index out of range")
+    if len(C) != len(lines):
+        problems.append(f"closed.vertices {len(C)} != lines {len(lines)}")
+    if problems:
+        res.update(ok=False, problems=problems)
+        return res
+    line_of = np.full(nV, -1, dtype=np.int64)
+    line_of[flat] = np.repeat(np.arange(len(lines)), [len(ln) for ln in lines])
+    if len(np.unique(flat)) != len(flat):
+        problems.append("a fabric vertex in two stitching lines")
+    res["vertices_in_no_line"] = int(np.sum(line_of < 0))
+    on_edge = np.zeros(nV, dtype=bool)
+    on_edge[E.ravel()] = True
+    res["vertices_on_no_edge"] = int(np.sum(~on_edge))
+    if np.any(line_of[E] < 0) or np.any(line_of[T] < 0):
+        problems.append("underlay edge/face on a vertex of no line")
+        res.update(ok=False, problems=problems)
+        return res
+
+    # E_shape, Eq. (2)
+    e = np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1)
+    t = np.linalg.norm(C[line_of[E[:, 0]]] - C[line_of[E[:, 1]]], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = e / t - 1.0
+    if not np.isfinite(rel).all():
+        problems.append("underlay edge between lines with the same closed point")
+        rel = np.where(np.isfinite(rel), rel, 1.0)
+    res["E_shape"] = float(rel @ rel)
+    res["max_edge_error"] = float(np.abs(rel).max()) if len(rel) else 0.0
+    deg = np.bincount(line_of[E].ravel(), minlength=len(lines))
+    res["lines_on_one_edge"] = int(np.sum(deg == 1))
+    res["lines_on_no_edge"] = int(np.sum(deg == 0))
+
+    # closed faces = underlay faces mapped to lines (as sets of sorted triples)
+    mapped = np.sort(line_of[T], axis=1)
+    if len(mapped) != len(CF) or not np.array_equal(np.unique(mapped, axis=0), np.unique(np.sort(CF, axis=1), axis=0)):
+        problems.append("closed.faces differ from the underlay faces")
+
+    # fabric orientation, degenerate faces, overlaps
+    tri = Y[T]
+    s = _cross2(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) * 0.5
+    med = float(np.median(np.abs(s))) if len(s) else 0.0
+    degen = np.abs(s) <= 1e-9 * max(med, 1e-300)
+    major = 1.0 if np.sum(s > 0) >= np.sum(s < 0) else -1.0
+    res["flipped"] = int(np.sum((s * major < 0) & ~degen))
+    res["degenerate"] = int(np.sum(degen))
+    i, j, area = triangle_overlaps(Y, T)
+    under = float(np.abs(s).sum())
+    tiny = area <= 1e-9 * np.minimum(np.abs(s[i]), np.abs(s[j])) if len(area) else area > 0
+    res["overlap_pairs"] = int(np.sum(~tiny))
+    res["overlap_mm2"] = float(area[~tiny].sum()) if len(area) else 0.0
+    res["overlap_frac"] = res["overlap_mm2"] / max(under, 1e-300)
+
+    # crossings: stitching-line segments against each other and against underlay edges
+    seg = [np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines if len(ln) > 1]
+    segs = np.concatenate(seg) if seg else np.zeros((0, 2), dtype=np.int64)
+    sa, sb = segment_crossings(Y, segs)
+    diff = line_of[segs[sa, 0]] != line_of[segs[sb, 0]]
+    res["line_crossings"] = int(np.sum(diff))
+    res["self_crossings"] = int(np.sum(~diff))
+    ea, _ = segment_crossings(Y, segs, E)
+    res["line_edge_crossings"] = len(ea)
+
+    # closed folds: neighbouring closed faces, oriented as in the fabric, with opposite normals
+    ct = line_of[T]
+    ct = np.where((s * major < 0)[:, None], ct[:, ::-1], ct)
+    N = np.cross(C[ct[:, 1]] - C[ct[:, 0]], C[ct[:, 2]] - C[ct[:, 0]])
+    he = np.concatenate([ct[:, [0, 1]], ct[:, [1, 2]], ct[:, [2, 0]]])
+    fid = np.tile(np.arange(len(ct)), 3)
+    key = np.minimum(he[:, 0], he[:, 1]) * (len(C) + 1) + np.maximum(he[:, 0], he[:, 1])
+    o = np.argsort(key, kind="stable")
+    ks, fs = key[o], fid[o]
+    same = np.nonzero(ks[1:] == ks[:-1])[0]
+    fa, fb = fs[same], fs[same + 1]
+    res["closed_folds"] = int(np.sum(np.einsum("ij,ij->i", N[fa], N[fb]) < 0))
+    res["closed_area_mm2"] = float(_tri_area3(C[ct[:, 0]], C[ct[:, 1]], C[ct[:, 2]]).sum())
+
+    # pleat polygons in 3D (vector area of the polygon over the closed points of its corners' lines)
+    pleat_area = 0.0
+    for f in fab.get("pleat_faces", []):
+        q = C[line_of[np.asarray(f, dtype=np.int64)]]
+        pleat_area += 0.5 * float(np.linalg.norm(np.cross(q, np.roll(q, -1, axis=0)).sum(axis=0)))
+
+    # the tool's claims
+    s_mm = report.get("mm_per_unit")
+    res["reported_E_shape"] = report.get("E_shape")
+    rep_conv = report.get("converged")
+    if "converged" in data and rep_conv is not None and bool(data["converged"]) != bool(rep_conv):
+        problems.append("converged differs between pattern.json and report.json")
+    claimed = data.get("converged", rep_conv)
+    res["claimed_converged"] = claimed
+    rep_e = report.get("E_shape")
+    if rep_e is not None and abs(rep_e - res["E_shape"]) > 1e-6 * max(1.0, res["E_shape"]) + 1e-3 * res["E_shape"]:
+        problems.append(f"E_shape reported {rep_e:.3g} != recomputed {res['E_shape']:.3g}")
+    for key_r in ("overlap_area_mm2", "stitch_crossings", "flipped_underlay_triangles"):
+        if key_r in report:
+            res["reported_" + key_r] = report[key_r]
+
+    # the mesh: closed points on the surface, coverage
+    if mesh is not None and s_mm:
+        V, F = read_mesh(mesh)
+        F = F[np.isfinite(V[F]).all(axis=(1, 2))]
+        d = surface_distance(C / s_mm, V, F) * s_mm
+        medc = float(np.median(t)) if len(t) else 1.0
+        res["surface_mm"] = float(d.max()) if len(d) else 0.0
+        res["surface_rel"] = res["surface_mm"] / max(medc, 1e-300)
+        surf = float(_tri_area3(V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]).sum()) * s_mm * s_mm
+        res["coverage_underlay"] = res["closed_area_mm2"] / surf
+        res["coverage"] = (res["closed_area_mm2"] + pleat_area) / surf
+        res["reported_coverage"] = report.get("coverage")
+        if res["surface_rel"] > TOL_SURFACE:
+            problems.append(f"closed points off the surface by {res['surface_rel']:.2%} of an edge")
+        if res["coverage"] < MIN_COVERAGE:
+            problems.append(f"coverage {res['coverage']:.2f}")
+    elif mesh is not None:
+        problems.append("no mm_per_unit in report.json")
+
+    # written meshes
+    co = out / "closed.obj"
+    if co.exists():
+        Vc, loose = read_obj_counts(co)
+        res["closed_obj_loose"] = loose
+        if Vc.shape != C.shape or not np.allclose(Vc, C, rtol=1e-5, atol=1e-6 * max(1.0, float(np.abs(C).max()))):
+            problems.append("closed.obj differs from closed.vertices")
+        if loose:
+            problems.append(f"closed.obj: {loose} vertices in no face")
+    po = out / "preview.obj"
+    if po.exists():
+        _, loose = read_obj_counts(po)
+        res["preview_obj_loose"] = loose
+        if loose:
+            problems.append(f"preview.obj: {loose} vertices in no face")
+
+    verdict = res["E_shape"] < TOL_E_SHAPE and res["overlap_frac"] < TOL_OVERLAP and res["line_crossings"] == 0 \
+        and res["line_edge_crossings"] == 0 and res["flipped"] == 0 and res["degenerate"] == 0
+    res["verdict_converged"] = bool(verdict)
+    if res["E_shape"] >= TOL_E_SHAPE:
+        problems.append(f"E_shape {res['E_shape']:.2e}")
+    if res["overlap_frac"] >= TOL_OVERLAP:
+        problems.append(f"overlap {res['overlap_frac']:.2%} ({res['overlap_pairs']} pairs)")
+    if res["line_crossings"]:
+        problems.append(f"{res['line_crossings']} line crossings")
+    if res["line_edge_crossings"]:
+        problems.append(f"{res['line_edge_crossings']} line-edge crossings")
+    if res["flipped"] or res["degenerate"]:
+        problems.append(f"{res['flipped']} flipped / {res['degenerate']} degenerate faces")
+    if claimed is not None and bool(claimed) != verdict:
+        problems.append(f"tool says converged={claimed}, check says {verdict}")
+    res["problems"] = problems
+    res["ok"] = not problems
+    return res
+
+
+def summary_line(r: dict[str, Any]) -> str:
+    """One line per folder: verdict, the main figures and the problems found."""
+    if "E_shape" not in r:
+        return f"{'FAIL':4s} {r['dir']}: {'; '.join(r['problems'])}"
+    cov = r.get("coverage")
+    surf = r.get("surface_rel")
+    return (f"{'ok' if r['ok'] else 'FAIL':4s} {r['dir']}: {r.get('pattern')} lines {r['lines']} "
+            f"E_shape {r['E_shape']:.2e} (max edge {r['max_edge_error']:.1e}) "
+            f"surface {'-' if surf is None else f'{surf:.1e}'} coverage {'-' if cov is None else f'{cov:.2f}'} "
+            f"overlap {r['overlap_frac']:.1e} crossings {r['line_crossings']}/{r['line_edge_crossings']} "
+            f"flipped {r['flipped']} folds {r['closed_folds']}"
+            + (f" | {'; '.join(r['problems'])}" if r["problems"] else ""))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dirs", nargs="+", help="output folders of `smocknb design`")
+    ap.add_argument("--mesh", help="the target mesh the folders were designed for (OBJ / OFF / STL)")
+    ap.add_argument("--json", action="store_true", help="one JSON object per folder")
+    a = ap.parse_args(argv)
+    bad = 0
+    for d in a.dirs:
+        r = check_folder(d, a.mesh)
+        bad += not r["ok"]
+        print(json.dumps(r, default=float) if a.json else summary_line(r))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
