@@ -10,8 +10,11 @@ taken from the paper (Sec. 5.3.1, Eq. 2) and DESIGN.md §3:
   ``max_edge_error`` is the largest ``|e_ij / |y_a - y_b| - 1|``;
 - ``surface_mm`` / ``surface_rel``: the largest distance of a closed point (divided by ``mm_per_unit``, no
   rotation, no translation) to the target surface, in mm and over the median closed edge length;
-- ``coverage``: the area the closed underlay faces and pleat polygons span in 3D over the target's area
-  (both in mm^2; ``coverage_underlay`` counts the underlay triangles only);
+- ``coverage``: the fraction of the target surface (area-uniform random points) that the closed faces
+  (underlay triangles and fanned pleat polygons over the closed points) cover: a point is covered when its
+  closest point on them is not on their rim; every part of the surface counts once; ``area_ratio``
+  (``area_ratio_underlay``) is the area of the closed underlay faces and pleat polygons (the underlay faces
+  only) over the target's area;
 - ``overlap_mm2`` / ``overlap_frac``: the fabric area covered by two underlay faces (exact triangle-triangle
   clipping) and its fraction of the underlay area; ``overlap_pairs``;
 - ``line_crossings``: pairs of segments of two different stitching lines that cross;
@@ -124,62 +127,71 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def point_triangle_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """(k,) distance of points P (k, 3) to triangles ABC (k, 3 each): closest point by Voronoi regions
-    (Ericson, Real-Time Collision Detection, 5.1.5), degenerate triangles handled as their edges."""
-    ab, ac, ap = B - A, C - A, P - A
-    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
-    bp = P - B
-    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
-    cp = P - C
-    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
-    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    den = va + vb + vc
+def closest_on_triangles(P: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """(k, 3) closest points to P (k, 3) on the triangles ABC (k, 3 each): the interior projection when it
+    falls inside (barycentric test), else the nearest point of the three edges; degenerate triangles work."""
+    n = np.cross(B - A, C - A)
+    nn = np.einsum("ij,ij->i", n, n)
     with np.errstate(divide="ignore", invalid="ignore"):
-        v = vb / den
-        w = vc / den
-    Q = A + v[:, None] * ab + w[:, None] * ac  # interior
-    interior = (va >= 0) & (vb >= 0) & (vc >= 0) & (den > 0)
-    best = np.where(interior, np.linalg.norm(P - Q, axis=1), np.inf)
+        Q = P - (np.einsum("ij,ij->i", P - A, n) / nn)[:, None] * n
+        u = np.einsum("ij,ij->i", np.cross(C - B, Q - B), n) / nn
+        v = np.einsum("ij,ij->i", np.cross(A - C, Q - C), n) / nn
+    inside = (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1)
+    best = np.where(inside[:, None], Q, np.nan)
+    dist = np.where(inside, np.linalg.norm(P - Q, axis=1), np.inf)
     for S, T in ((A, B), (B, C), (C, A)):  # edges and corners
         st = T - S
         ll = np.einsum("ij,ij->i", st, st)
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.clip(np.where(ll > 0, np.einsum("ij,ij->i", P - S, st) / ll, 0.0), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(P - (S + t[:, None] * st), axis=1))
+        R = S + t[:, None] * st
+        dr = np.linalg.norm(P - R, axis=1)
+        take = dr < dist
+        best[take], dist[take] = R[take], dr[take]
     return best
 
 
-def surface_distance(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(k,) distance of every point of P (k, 3) to the triangle mesh (V, F), exact: a triangle can be nearer
-    than the nearest vertex only if its bounding sphere reaches within that vertex's distance."""
-    if len(P) == 0:
-        return np.zeros(0)
-    used = np.unique(F)
-    dv, _ = cKDTree(V[used]).query(P)
+def nearest_triangles(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance (k,), nearest triangle (k,) and closest point (k, 3) of every point of P (k, 3) on the
+    triangle mesh (V, F), exact: a triangle can be nearer than the nearest vertex only if its bounding sphere
+    reaches within that vertex's distance (the largest triangles of an uneven mesh are tried for every point)."""
+    k = len(P)
+    dist, tri_of, Q = np.full(k, np.inf), np.zeros(k, dtype=np.int64), np.zeros((k, 3))
+    if k == 0 or len(F) == 0:
+        return dist, tri_of, Q
+    dv, _ = cKDTree(V[np.unique(F)]).query(P)
     tri = V[F]
     cen = tri.mean(axis=1)
     rad = np.linalg.norm(tri - cen[:, None, :], axis=2).max(axis=1)
-    tree = cKDTree(cen)
-    out = dv.copy()
-    order = np.argsort(rad)[::-1]  # handle the few huge triangles of an uneven mesh by brute force
-    big = order[: min(len(order), 64)]
-    small_r = float(rad[order[min(len(order) - 1, 64)]]) if len(order) > 64 else 0.0
-    if len(big):
-        pi, fj = np.meshgrid(np.arange(len(P)), big, indexing="ij")
-        pi, fj = pi.ravel(), fj.ravel()
-        d = point_triangle_distance(P[pi], tri[fj, 0], tri[fj, 1], tri[fj, 2])
-        np.minimum.at(out, pi, d)
-    if len(order) > 64:
-        cand = tree.query_ball_point(P, dv + small_r)
-        cnt = np.fromiter((len(c) for c in cand), dtype=np.int64, count=len(P))
-        pi = np.repeat(np.arange(len(P)), cnt)
-        fj = np.fromiter((j for c in cand for j in c), dtype=np.int64, count=int(cnt.sum()))
-        for s in range(0, len(pi), 400_000):
-            a, b = pi[s:s + 400_000], fj[s:s + 400_000]
-            d = point_triangle_distance(P[a], tri[b, 0], tri[b, 1], tri[b, 2])
-            np.minimum.at(out, a, d)
-    return out
+    order = np.argsort(rad)[::-1]
+    nbig = min(len(order), 64)
+    big = order[:nbig]
+    pi, fj = np.meshgrid(np.arange(k), big, indexing="ij")
+    chunks = [(pi.ravel(), fj.ravel())]
+    if len(order) > nbig:
+        cand = cKDTree(cen).query_ball_point(P, dv * (1 + 1e-9) + float(rad[order[nbig]]))
+        cnt = np.fromiter((len(c) for c in cand), dtype=np.int64, count=k)
+        chunks.append((np.repeat(np.arange(k), cnt),
+                       np.fromiter((j for c in cand for j in c), dtype=np.int64, count=int(cnt.sum()))))
+    step = 300_000
+    for ai, bj in chunks:
+        for s0 in range(0, len(ai), step):
+            a, b = ai[s0:s0 + step], bj[s0:s0 + step]
+            R = closest_on_triangles(P[a], tri[b, 0], tri[b, 1], tri[b, 2])
+            d = np.linalg.norm(P[a] - R, axis=1)
+            o = np.lexsort((d, a))
+            a, b, d, R = a[o], b[o], d[o], R[o]
+            first = np.r_[True, a[1:] != a[:-1]]
+            a, b, d, R = a[first], b[first], d[first], R[first]
+            better = d < dist[a]
+            a, b, d, R = a[better], b[better], d[better], R[better]
+            dist[a], tri_of[a], Q[a] = d, b, R
+    return dist, tri_of, Q
+
+
+def surface_distance(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(k,) distance of every point of P (k, 3) to the triangle mesh (V, F)."""
+    return nearest_triangles(P, V, F)[0]
 
 
 def _clip(poly: np.ndarray, cnt: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,6 +225,66 @@ def _poly_area(poly: np.ndarray, cnt: np.ndarray) -> np.ndarray:
     Q = np.take_along_axis(poly, nxt[:, :, None].repeat(2, axis=2), axis=1)
     c = _cross2(poly, Q) * (idx[None, :] < cnt[:, None])
     return 0.5 * np.abs(c.sum(axis=1))
+
+
+def pinched_loops(seq: list[int]) -> list[list[int]]:
+    """Split a closed polygon over vertex ids, which may visit an id twice, into loops that visit each id once
+    (consecutive repeats dropped); loops of fewer than three ids are dropped."""
+    seq = [v for k, v in enumerate(seq) if v != seq[k - 1]] if len(seq) > 1 else list(seq)
+    loops: list[list[int]] = []
+    while True:
+        seen: dict[int, int] = {}
+        cut = None
+        for k, v in enumerate(seq):
+            if v in seen:
+                cut = (seen[v], k)
+                break
+            seen[v] = k
+        if cut is None:
+            break
+        i, j = cut
+        loops.append(seq[i:j])
+        seq = seq[:i] + seq[j:]
+    loops.append(seq)
+    return [lp for lp in loops if len(lp) >= 3]
+
+
+def sampled_coverage(V: np.ndarray, F: np.ndarray, C: np.ndarray, CF: np.ndarray, samples: int = 10000,
+                     seed: int = 0) -> float:
+    """Fraction of the surface (V, F) that the closed faces (C, CF) cover: area-uniform random points of the
+    surface, each covered when its closest point on the closed faces is not on their boundary (a point
+    beyond the closed mesh's rim or in a hole of it projects onto a boundary edge). Curvature between the
+    closed points does not matter, and a part of the surface under two closed faces counts once."""
+    A = _tri_area3(V[F[:, 0]], V[F[:, 1]], V[F[:, 2]])
+    if A.sum() <= 0 or len(CF) == 0:
+        return 0.0
+    rng = np.random.default_rng(seed)
+    f = rng.choice(len(F), size=samples, p=A / A.sum())
+    r1, r2 = rng.uniform(size=samples), rng.uniform(size=samples)
+    a = np.sqrt(r1)
+    P = (1 - a)[:, None] * V[F[f, 0]] + (a * (1 - r2))[:, None] * V[F[f, 1]] + (a * r2)[:, None] * V[F[f, 2]]
+    _, t, Q = nearest_triangles(P, C, CF)
+    he = np.sort(np.concatenate([CF[:, [0, 1]], CF[:, [1, 2]], CF[:, [2, 0]]]), axis=1)
+    key = he[:, 0] * (len(C) + 1) + he[:, 1]
+    uk, cnt = np.unique(key, return_counts=True)
+    covered = np.ones(samples, dtype=bool)
+    h = float(np.median(np.linalg.norm(C[he[:, 0]] - C[he[:, 1]], axis=1)))
+    for e in ((0, 1), (1, 2), (2, 0)):
+        i, j = np.sort(CF[t][:, list(e)], axis=1).T
+        k = i * (len(C) + 1) + j
+        on_rim = cnt[np.searchsorted(uk, k)] == 1
+        S, T = C[i], C[j]
+        st = T - S
+        ll = np.maximum(np.einsum("ij,ij->i", st, st), 1e-300)
+        u = np.clip(np.einsum("ij,ij->i", Q - S, st) / ll, 0.0, 1.0)
+        near = np.linalg.norm(Q - (S + u[:, None] * st), axis=1) <= 1e-9 * h
+        covered &= ~(on_rim & near)
+    rim_vertex = np.zeros(len(C), dtype=bool)
+    rim_vertex[he[np.isin(key, uk[cnt == 1])].ravel()] = True
+    for c in range(3):  # a closest point at a rim vertex, reached through a face that touches the rim there only
+        w = CF[t, c]
+        covered &= ~(rim_vertex[w] & (np.linalg.norm(Q - C[w], axis=1) <= 1e-9 * h))
+    return float(np.mean(covered))
 
 
 def triangle_overlaps(Y: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -278,9 +350,17 @@ def segment_crossings(P: np.ndarray, S: np.ndarray, R: np.ndarray | None = None)
 
 
 def read_obj_counts(path: Path) -> tuple[np.ndarray, int]:
-    """(V, number of vertices in no face) of an OBJ file written by the tool."""
-    V, F = _read_obj(path.read_text())
-    return V, int(len(V) - len(np.unique(F))) if len(F) else len(V)
+    """(V, number of vertices in no element) of an OBJ file written by the tool: faces ``f`` and polyline
+    elements ``l`` both reference their vertices."""
+    text = path.read_text()
+    V, F = _read_obj(text)
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    for line in text.splitlines():
+        if line.startswith("l "):
+            idx = np.asarray([int(t.split("/")[0]) for t in line.split()[1:]], dtype=np.int64)
+            used[np.where(idx > 0, idx - 1, len(V) + idx)] = True
+    return V, int(np.sum(~used))
 
 
 # ----------------------------------------------------------------------------------------------------- check
@@ -390,10 +470,23 @@ def check_folder(out: str | Path, mesh: str | Path | None) -> dict[str, Any]:
     res["closed_area_mm2"] = float(_tri_area3(C[ct[:, 0]], C[ct[:, 1]], C[ct[:, 2]]).sum())
 
     # pleat polygons in 3D (vector area of the polygon over the closed points of its corners' lines)
+    # a pleat closes to a polygon over the closed points of its corners' lines; where a line comes back the
+    # polygon is pinched into loops. A loop that closes to a point, a segment or a shape folded onto itself
+    # covers nothing (its vector area is far below its fan's area); the other loops (BRAID's open pleats) are
+    # fanned into triangles for the coverage
     pleat_area = 0.0
+    fans: list[list[int]] = []
+    h2 = float(np.median(t)) ** 2 if len(t) else 1.0
     for f in fab.get("pleat_faces", []):
-        q = C[line_of[np.asarray(f, dtype=np.int64)]]
-        pleat_area += 0.5 * float(np.linalg.norm(np.cross(q, np.roll(q, -1, axis=0)).sum(axis=0)))
+        for loop in pinched_loops([int(x) for x in line_of[np.asarray(f, dtype=np.int64)]]):
+            q = C[loop]
+            vec = 0.5 * float(np.linalg.norm(np.cross(q, np.roll(q, -1, axis=0)).sum(axis=0)))
+            fan = np.asarray([[loop[0], loop[k], loop[k + 1]] for k in range(1, len(loop) - 1)], dtype=np.int64)
+            fa = float(_tri_area3(C[fan[:, 0]], C[fan[:, 1]], C[fan[:, 2]]).sum())
+            if vec > 1e-6 * h2 and vec >= 0.9 * fa:
+                pleat_area += vec
+                fans += fan.tolist()
+    pleat_tris = np.asarray(fans, dtype=np.int64).reshape(-1, 3)
 
     # the tool's claims
     s_mm = report.get("mm_per_unit")
@@ -419,8 +512,9 @@ def check_folder(out: str | Path, mesh: str | Path | None) -> dict[str, Any]:
         res["surface_mm"] = float(d.max()) if len(d) else 0.0
         res["surface_rel"] = res["surface_mm"] / max(medc, 1e-300)
         surf = float(_tri_area3(V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]).sum()) * s_mm * s_mm
-        res["coverage_underlay"] = res["closed_area_mm2"] / surf
-        res["coverage"] = (res["closed_area_mm2"] + pleat_area) / surf
+        res["area_ratio_underlay"] = res["closed_area_mm2"] / surf
+        res["area_ratio"] = (res["closed_area_mm2"] + pleat_area) / surf
+        res["coverage"] = sampled_coverage(V * s_mm, F, C, np.concatenate([ct, pleat_tris]))
         res["reported_coverage"] = report.get("coverage")
         if res["surface_rel"] > TOL_SURFACE:
             problems.append(f"closed points off the surface by {res['surface_rel']:.2%} of an edge")
@@ -437,13 +531,13 @@ def check_folder(out: str | Path, mesh: str | Path | None) -> dict[str, Any]:
         if Vc.shape != C.shape or not np.allclose(Vc, C, rtol=1e-5, atol=1e-6 * max(1.0, float(np.abs(C).max()))):
             problems.append("closed.obj differs from closed.vertices")
         if loose:
-            problems.append(f"closed.obj: {loose} vertices in no face")
+            problems.append(f"closed.obj: {loose} vertices in no element")
     po = out / "preview.obj"
     if po.exists():
         _, loose = read_obj_counts(po)
         res["preview_obj_loose"] = loose
         if loose:
-            problems.append(f"preview.obj: {loose} vertices in no face")
+            problems.append(f"preview.obj: {loose} vertices in no element")
 
     verdict = res["E_shape"] < TOL_E_SHAPE and res["overlap_frac"] < TOL_OVERLAP and res["line_crossings"] == 0 \
         and res["line_edge_crossings"] == 0 and res["flipped"] == 0 and res["degenerate"] == 0
