@@ -253,6 +253,24 @@ def _check_outliers(V: np.ndarray, F: np.ndarray, name: str) -> None:
                         f"{MAX_EXTENT_PER_EDGE:g}); remove the stray vertex or its faces.")
 
 
+def _orientable(H: np.ndarray, inv: np.ndarray, cnt: np.ndarray, m: int) -> bool:
+    """Whether the faces of a manifold mesh (half-edges ``H`` (3m, 2), ``inv`` / ``cnt`` of their undirected
+    keys) can be wound consistently: face f is node f (kept) and f + m (turned over); two faces across an
+    edge traversed in opposite directions keep the same choice, in the same direction the opposite one. The
+    mesh is orientable unless some face is joined to its own turned-over copy."""
+    order = np.argsort(inv, kind="stable")
+    starts = np.searchsorted(inv[order], np.arange(len(cnt)))
+    paired = cnt == 2
+    h1, h2 = order[starts[paired]], order[starts[paired] + 1]
+    f1, f2 = h1 // 3, h2 // 3
+    flip = (H[h1, 0] == H[h2, 0]).astype(np.int64) * m  # same direction: one of the two must turn over
+    rows = np.concatenate([f1, f1 + m])
+    cols = np.concatenate([f2 + flip, f2 + m - flip])
+    G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
+    _, lab = connected_components(G, directed=False)
+    return bool(np.all(lab[:m] != lab[m:]))
+
+
 def _pair_key(E: np.ndarray, n: int) -> np.ndarray:
     """(k,) int64 — one integer per row of ``E`` (k, 2) over ``[0, n)``, ordered as the rows are
     lexicographically: a 1D ``np.unique`` of it replaces the row-wise one (``axis=0``, which sorts rows as
@@ -288,6 +306,10 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     # orientation: an interior edge must appear once in each direction
     _, dcnt = np.unique(_pair_key(H, n), return_counts=True)
     if (dcnt > 1).any():
+        if not _orientable(H, inv, cnt, len(F)):
+            raise MeshError(f"{name}: the surface is not orientable (one-sided, like a Moebius strip): no winding "
+                            "of its faces is consistent, and a smocking pattern needs a two-sided surface; cut the "
+                            "band open across its width or choose another surface.")
         raise MeshError(f"{name}: faces are not consistently oriented ({int((dcnt > 1).sum())} edges traversed "
                         "twice in the same direction); fix the winding, e.g. trimesh.repair.fix_winding.")
     # non-manifold vertices: corners around a vertex must form one fan
@@ -378,8 +400,9 @@ def _read(path: Path, suffix: str) -> tuple[np.ndarray, np.ndarray]:
         V = np.asarray(getattr(m, "vertices"), dtype=np.float64)  # noqa: B009
         F = np.asarray(getattr(m, "faces"))  # noqa: B009
     except Exception as exc:  # trimesh raises many kinds on corrupt input
-        raise MeshError(f"cannot read '{path.name}' as {suffix[1:].upper()}: {str(exc).splitlines()[0][:120]}") \
-            from None
+        first = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+        raise MeshError(f"cannot read '{path.name}' as {suffix[1:].upper()} ({first}); the file is corrupt or not "
+                        f"a {suffix[1:].upper()} mesh: export it again, e.g. as OBJ.") from None
     if F.size == 0:
         raise MeshError(f"'{path.name}' holds no triangles.")
     return V, F

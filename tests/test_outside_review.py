@@ -1,0 +1,52 @@
+"""Inputs a user brings that nobody tuned for: a one-sided surface, a corrupt PLY."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smocknb.errors import MeshError
+from smocknb.mesh import clean_mesh, load_mesh
+
+
+def _moebius(nu: int = 40, nv: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
+    V = np.column_stack([((1 + v * np.cos(u / 2)) * np.cos(u)).ravel(), ((1 + v * np.cos(u / 2)) * np.sin(u)).ravel(),
+                         (v * np.sin(u / 2)).ravel()])
+    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
+    F = []
+    for i in range(nu):
+        for j in range(nv):
+            a, b = ids[i, j], ids[i, j + 1]
+            c, d = (ids[i + 1, j], ids[i + 1, j + 1]) if i + 1 < nu else (ids[0, nv - j], ids[0, nv - j - 1])
+            F += [[a, c, d], [a, d, b]]
+    return V, np.asarray(F)
+
+
+def test_a_moebius_strip_is_refused_as_one_sided_not_as_badly_wound():
+    V, F = _moebius()
+    with pytest.raises(MeshError, match="not orientable") as e:
+        clean_mesh(V, F, name="band")
+    assert "fix_winding" not in str(e.value)
+
+
+def test_a_two_sided_band_with_turned_faces_is_still_a_winding_problem():
+    # the same band without the half twist: an annulus, every third face turned over
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 40, endpoint=False), np.linspace(-0.3, 0.3, 5), indexing="ij")
+    V = np.column_stack([((1 + v) * np.cos(u)).ravel(), ((1 + v) * np.sin(u)).ravel(), np.zeros(u.size)])
+    ids = np.arange(200).reshape(40, 5)
+    F = np.asarray([f for i in range(40) for j in range(4) for f in
+                    ([ids[i, j], ids[(i + 1) % 40, j], ids[(i + 1) % 40, j + 1]],
+                     [ids[i, j], ids[(i + 1) % 40, j + 1], ids[i, j + 1]])])
+    assert clean_mesh(V, F).F.shape == F.shape
+    F[::3] = F[::3, ::-1]
+    with pytest.raises(MeshError, match="not consistently oriented"):
+        clean_mesh(V, F, name="ring")
+
+
+def test_a_corrupt_ply_names_the_file_and_the_remedy(tmp_path):
+    p = tmp_path / "scan.ply"
+    p.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\n" + bytes(range(256)) * 4)
+    with pytest.raises(MeshError, match=r"scan\.ply.*export it again") as e:
+        load_mesh(p)
+    assert "\n" not in str(e.value)
