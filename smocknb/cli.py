@@ -27,6 +27,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"smocknb: error: {message} (see 'smocknb --help')\n")
 
 
+def _whole(text: str) -> int:
+    """A count on the command line: an integer, also written as ``1e3`` or ``20_000`` (a whole number)."""
+    t = text.strip()
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        x = float(t)
+    except ValueError:
+        x = math.nan
+    if math.isfinite(x) and x == int(x) and abs(x) < 1e18:
+        return int(x)
+    raise argparse.ArgumentTypeError(f"must be a whole number, e.g. 300; got '{clean_text(text, 40)}'")
+
+
 def _parse_tiles(text: str) -> tuple[int, int]:
     from . import limits
 
@@ -264,9 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default smocknb-out); replaced as a whole by the next run")
     p.add_argument("--force", action="store_true",
                    help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
-    p.add_argument("--max-faces", type=int, default=None,
+    p.add_argument("--max-faces", type=_whole, default=None,
                    help="largest target mesh accepted, in triangles (default 200000: simplify larger meshes)")
-    p.add_argument("--lines", type=int, default=300, help="about how many stitching lines (default 300)")
+    p.add_argument("--lines", type=_whole, default=300, help="about how many stitching lines (default 300)")
     p.add_argument("--size", type=float, default=200.0,
                    help="longest side of the smocked result in mm (default 200)")
     p.add_argument("--rotation", type=float, default=0.0, help="rotation of the tiling in degrees")
@@ -279,14 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--schedule", default="fast", choices=("fast", "paper", "authors"),
                    help="pleat-weight schedule: fast (the default: x0.8 per round, x0.5 once the pleat weight is "
                         "down to the shape weight), paper (x0.8) or authors (x0.6)")
-    p.add_argument("--max-outer", type=int, default=None,
+    p.add_argument("--max-outer", type=_whole, default=None,
                    help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "
                         "helps over-braced patterns (box, brick) on strongly curved surfaces")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
     p.add_argument("--paper", default="a4", choices=("a4", "letter"), help="paper of the tiled pattern.pdf")
     p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
-    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")
+    p.add_argument("--subdivisions", type=_whole, default=2, help="refinement of the preview mesh (default 2)")
     p.set_defaults(func=_cmd_design)
     p = sub.add_parser("preview-pattern", parents=[common],
                        help="forward preview: the smocked fabric of a flat pattern")
@@ -295,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="smocknb-preview", help="output folder (replaced as a whole by the next run)")
     p.add_argument("--force", action="store_true",
                    help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
-    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the fabric mesh (default 2)")
+    p.add_argument("--subdivisions", type=_whole, default=2, help="refinement of the fabric mesh (default 2)")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--cell-mm", type=float, default=10.0, help="size of one grid cell in mm (default 10)")
     p.set_defaults(func=_cmd_preview_pattern)

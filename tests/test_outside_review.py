@@ -1,10 +1,11 @@
-"""Inputs a user brings that nobody tuned for: a one-sided surface, a corrupt PLY."""
+"""Inputs a user brings that nobody tuned for: a one-sided surface, a corrupt PLY, counts written as 1e3."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from smocknb.cli import build_parser, main
 from smocknb.errors import MeshError
 from smocknb.mesh import clean_mesh, load_mesh
 
@@ -50,3 +51,18 @@ def test_a_corrupt_ply_names_the_file_and_the_remedy(tmp_path):
     with pytest.raises(MeshError, match=r"scan\.ply.*export it again") as e:
         load_mesh(p)
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("text, value", [("300", 300), ("1e3", 1000), ("1_000", 1000), (" 42", 42)])
+def test_counts_may_be_written_as_whole_floats(text, value):
+    args = build_parser().parse_args(["design", "--lines", text, "--max-faces", "2e5"])
+    assert args.lines == value and args.max_faces == 200_000
+
+
+@pytest.mark.parametrize("text", ["abc", "2.5", "nan", "inf", "1e400"])
+def test_a_count_that_is_no_whole_number_is_one_line(text, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["design", "--lines", text, "--out", "unused"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "whole number" in err and "Traceback" not in err
