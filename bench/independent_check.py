@@ -263,6 +263,7 @@ def sampled_coverage(V: np.ndarray, F: np.ndarray, C: np.ndarray, CF: np.ndarray
     r1, r2 = rng.uniform(size=samples), rng.uniform(size=samples)
     a = np.sqrt(r1)
     P = (1 - a)[:, None] * V[F[f, 0]] + (a * (1 - r2))[:, None] * V[F[f, 1]] + (a * r2)[:, None] * V[F[f, 2]]
+    CF = np.unique(np.sort(CF, axis=1), axis=0)  # a face given twice does not hide the rim
     _, t, Q = nearest_triangles(P, C, CF)
     he = np.sort(np.concatenate([CF[:, [0, 1]], CF[:, [1, 2]], CF[:, [2, 0]]]), axis=1)
     key = he[:, 0] * (len(C) + 1) + he[:, 1]
