@@ -9,8 +9,10 @@ and the real meshes of ``/tmp/shared/meshes`` when present. Patterns: every buil
 
 Every run is the command line (``python -m smocknb design MESH --pattern P --lines N --out DIR --no-preview``,
 one at a time, ``OPENBLAS_NUM_THREADS=1``) followed by ``bench/independent_check.py`` on its folder. A run
-is *ok* when it exits 0 and passes the check, *refused* when it exits != 0 with a one-line message and no
-traceback; anything else (a traceback, a multi-line error, exit 0 with a failing check, a timeout) is a FAIL.
+is *ok* when it exits 0 and passes the check; *unconverged* when it exits 3 with one error line, its files
+say converged=false and the check agrees; *refused* when it exits != 0 with a one-line message and no
+traceback; anything else (a traceback, a multi-line error, exit 0 with a failing check, a converged claim
+the check contradicts, a timeout) is a FAIL.
 
 ``--hostile`` runs the hostile inputs instead (unreadable / empty / garbage files, NaN coordinates,
 degenerate faces, non-manifold edges, a closed mesh, absurd ``--lines`` and ``--size``, unknown pattern
@@ -19,6 +21,8 @@ names, malformed pattern files): each must be refused with a one-line message an
 Run::
 
     .venv/bin/python bench/unseen_sweep.py --preset quick            # ~60 runs
+    .venv/bin/python bench/unseen_sweep.py --preset closing          # closing patterns, 300 / 1,000 lines
+    .venv/bin/python bench/unseen_sweep.py --preset ends             # 100 and 3,000 lines
     .venv/bin/python bench/unseen_sweep.py --preset full             # every pattern x surface, 100/300/1000
     .venv/bin/python bench/unseen_sweep.py --meshes uneven,strip --patterns box,leaf --lines 300,1000
     .venv/bin/python bench/unseen_sweep.py --hostile
@@ -33,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -204,6 +209,15 @@ def build_surfaces(where: Path, seed: int = 7) -> dict[str, Path]:
     for r in REAL_MESHES:
         if (REAL / f"{r}.obj").exists():
             out[r] = REAL / f"{r}.obj"
+    for name, lines in (("stacked_arrow", [[[0, 2], [1, 1], [2, 2]], [[2, 1], [3, 0], [4, 1]], [[0, 4], [1, 3], [2, 4]],
+                                           [[2, 3], [3, 2], [4, 3]]]),
+                        ("herringbone", [[[0, 2], [1, 1], [2, 2]], [[2, 1], [3, 0], [4, 1]], [[0, 3], [1, 4], [2, 3]],
+                                         [[2, 4], [3, 3], [4, 4]]])):
+        (where / f"{name}.json").write_text(json.dumps({
+            "format": "smocknb-unit-pattern", "version": 1, "name": name, "grid": [4, 4], "symmetry": 2,
+            "family": "translational", "provenance": "written by hand for bench/unseen_sweep.py",
+            "description": "arrows in two rows" + (", the second mirrored" if name == "herringbone" else ""),
+            "lines": lines}, indent=1))
     (where / "my_chevron.json").write_text(json.dumps({
         "format": "smocknb-unit-pattern", "version": 1, "name": "my_chevron", "grid": [4, 2], "symmetry": 2,
         "family": "translational", "provenance": "written by hand for bench/unseen_sweep.py",
@@ -228,37 +242,58 @@ def run_cli(args: list[str], timeout: float) -> tuple[int, str, float]:
 
 
 def classify_failure(rc: int, text: str) -> tuple[str, str]:
-    """(status, message) of a run that did not exit 0: 'refused' when the message is one line without a
-    traceback, else 'FAIL'."""
+    """(status, message) of a run that did not exit 0: 'refused' when it printed one error line
+    (``smocknb: error: ...``) and no traceback (the one-line summary of a run that wrote its files may come
+    with it), else 'FAIL'."""
     if rc == -999:
         return "FAIL", "timeout"
-    lines = [ln for ln in text.splitlines() if ln.strip()]
-    err = [ln for ln in lines if not ln.startswith(("warning", "Warning"))]
-    if "Traceback" in text or len(err) != 1:
+    lines = [ln.strip() for part in text.splitlines() for ln in part.split(" / ") if ln.strip()]
+    err = [ln for ln in lines if ln.startswith("smocknb:")]
+    other = [ln for ln in lines if not ln.startswith(("smocknb:", "warning", "Warning"))
+             and " stitching lines, E_shape " not in ln]
+    if "Traceback" in text or len(err) != 1 or other:
         return "FAIL", " / ".join(lines[-3:])[:300]
     return "refused", err[0][:300]
 
 
-def design_run(mesh: Path, pattern: str, lines: int, work: Path, timeout: float) -> dict[str, Any]:
-    out = work / "runs" / f"{mesh.stem}__{Path(pattern).stem}__{lines}"
-    rc, text, sec = run_cli(["design", str(mesh), "--pattern", pattern, "--lines", str(lines), "--out", str(out),
-                             "--no-preview", "--force"], timeout)
-    rec: dict[str, Any] = {"mesh": mesh.stem, "pattern": Path(pattern).stem, "lines": lines, "rc": rc,
-                           "seconds": round(sec, 2)}
+CHECK_KEYS = ("lines", "E_shape", "max_edge_error", "surface_rel", "coverage", "reported_coverage", "overlap_frac",
+              "line_crossings", "line_edge_crossings", "flipped", "closed_folds", "lines_on_one_edge",
+              "vertices_on_no_edge", "claimed_converged", "verdict_converged")
+
+
+def judge(rec: dict[str, Any], out: Path, mesh: Path, text: str) -> dict[str, Any]:
+    """Status of one design run: exit 0 must pass the check; exit 3 (optimize did not converge, files written
+    with converged=false) must say so in one line and the check must agree it did not converge
+    ('unconverged'); any other exit must be a one-line refusal."""
+    rc = rec["rc"]
+    if rc not in (0, 3):
+        rec["status"], rec["message"] = classify_failure(rc, text)
+        return rec
+    try:
+        chk = ic.check_folder(out, mesh)
+    except Exception as exc:  # the folder itself is broken: that is a finding, keep sweeping
+        chk = {"ok": False, "problems": [f"checker could not read the output: {exc!r}"]}
+    rec["check"] = {k: chk.get(k) for k in CHECK_KEYS}
     if rc == 0:
-        try:
-            chk = ic.check_folder(out, mesh)
-        except Exception as exc:  # the folder itself is broken: that is a finding, keep sweeping
-            chk = {"ok": False, "problems": [f"checker could not read the output: {exc!r}"]}
         rec["status"] = "ok" if chk["ok"] else "FAIL"
         rec["message"] = "; ".join(chk["problems"])
-        rec["check"] = {k: chk.get(k) for k in ("lines", "E_shape", "max_edge_error", "surface_rel", "coverage",
-                                                "reported_coverage", "overlap_frac", "line_crossings",
-                                                "line_edge_crossings", "flipped", "closed_folds",
-                                                "lines_on_one_edge", "vertices_on_no_edge", "claimed_converged")}
-    else:
-        rec["status"], rec["message"] = classify_failure(rc, text)
+        return rec
+    status, msg = classify_failure(rc, text)
+    honest = chk.get("claimed_converged") is False and chk.get("verdict_converged") is False
+    rec["status"] = "unconverged" if status == "refused" and honest else "FAIL"
+    rec["message"] = msg + ("" if honest else " | check: " + "; ".join(chk["problems"]))
     return rec
+
+
+def design_run(mesh: Path, pattern: str, lines: int, work: Path, timeout: float) -> dict[str, Any]:
+    out = work / "runs" / f"{mesh.stem}__{Path(pattern).stem}__{lines}"
+    if out.exists():
+        shutil.rmtree(out)  # a refused run must not leave an earlier run's files to be checked
+    rc, text, sec = run_cli(["design", str(mesh), "--pattern", pattern, "--lines", str(lines), "--out", str(out),
+                             "--no-preview"], timeout)
+    rec: dict[str, Any] = {"mesh": mesh.stem, "pattern": Path(pattern).stem, "lines": lines, "rc": rc,
+                           "seconds": round(sec, 2), "text": text[-2000:]}
+    return judge(rec, out, mesh, text)
 
 
 def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
@@ -318,6 +353,33 @@ def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     (where / "bad_index.usp").write_text("gridX 2\ngridY 2\nsl 0 1 99\n")
     (where / "empty.usp").write_text("")
     (where / "list.json").write_text("[1, 2, 3]")
+    # a Moebius strip (non-orientable, one boundary loop)
+    nu, nv = 40, 4
+    uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
+    M = np.column_stack([((1 + vv * np.cos(uu / 2)) * np.cos(uu)).ravel(), ((1 + vv * np.cos(uu / 2))
+                         * np.sin(uu)).ravel(), (vv * np.sin(uu / 2)).ravel()])
+    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
+    mf = []
+    for i in range(nu):
+        for j in range(nv):
+            a, b = ids[i, j], ids[i, j + 1]
+            c, d = (ids[i + 1, j], ids[i + 1, j + 1]) if i + 1 < nu else (ids[0, nv - j], ids[0, nv - j - 1])
+            mf += [[a, c, d], [a, d, b]]
+    write_obj(where / "moebius.obj", M, np.asarray(mf))
+    write_obj(where / "two_parts.obj", np.concatenate([V, V + [5.0, 0, 0]]), np.concatenate([F, F + len(V)]))
+    write_obj(where / "tiny.obj", V * 1e-12, F)
+    write_obj(where / "huge.obj", V * 1e12, F)
+    write_obj(where / "far_away.obj", V + 1e9, F)
+    Vo = V.copy()
+    Vo[40, 2] = 1e6  # one spike vertex
+    write_obj(where / "spike.obj", Vo, F)
+    quads = "".join(f"v {x} {y} {0.1 * x * y}\n" for x in range(6) for y in range(6))
+    quads += "".join(f"f {-36 + 6 * i + j} {-36 + 6 * (i + 1) + j} {-36 + 6 * (i + 1) + j + 1} {-36 + 6 * i + j + 1}\n"
+                     for i in range(5) for j in range(5))
+    (where / "quads_negative.obj").write_text(quads)
+    (where / "garbage.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\n"
+                                        + bytes(range(256)) * 4)
+    (where / "wrong_counts.off").write_text("OFF\n100 50 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
     g = str(good)
     cases: list[tuple[str, list[str]]] = [
         ("missing file", [str(where / "nope.obj")]),
@@ -327,9 +389,10 @@ def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     ]
     for f in ("empty.obj", "garbage.obj", "garbage.stl", "text.stl", "only_vertices.obj", "bad_index.obj",
               "words.obj", "nan.obj", "inf.obj", "zero_area.obj", "degenerate_faces.obj", "nonmanifold.obj",
-              "sphere.obj"):
+              "sphere.obj", "moebius.obj", "two_parts.obj", "tiny.obj", "huge.obj", "far_away.obj", "spike.obj",
+              "quads_negative.obj", "garbage.ply", "wrong_counts.off"):
         cases.append((f, [str(where / f)]))
-    for lines in ("0", "-5", "1e9", "abc", "nan", "2.5"):
+    for lines in ("0", "-5", "1e9", "1000000000", "100000", "abc", "nan", "2.5", "1e3"):
         cases.append((f"--lines {lines}", [g, "--lines", lines]))
     for size in ("0", "-10", "nan", "inf", "abc"):
         cases.append((f"--size {size}", [g, "--size", size]))
@@ -345,10 +408,12 @@ def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     return cases
 
 
-def hostile(work: Path, timeout: float) -> list[dict[str, Any]]:
+def hostile(work: Path, timeout: float, only: str = "") -> list[dict[str, Any]]:
     recs = []
     where = work / "hostile"
     for name, args in hostile_cases(where):
+        if only and only not in name:
+            continue
         out = work / "runs" / ("hostile_" + "".join(ch if ch.isalnum() else "_" for ch in name))
         if "--out" not in args:
             args = [*args, "--out", str(out), "--force"]
@@ -381,11 +446,9 @@ def recheck(work: Path) -> int:
     counts: dict[str, int] = {}
     with (work / "recheck.jsonl").open("w") as f:
         for (m, p, n), r in last.items():
-            if r["rc"] == 0 and m != "hostile":
+            if m != "hostile":
                 mesh = next(iter((work / "meshes").glob(f"{m}.*")), REAL / f"{m}.obj")
-                chk = ic.check_folder(work / "runs" / f"{m}__{p}__{n}", mesh)
-                r["status"], r["message"] = ("ok" if chk["ok"] else "FAIL"), "; ".join(chk["problems"])
-                r["check"] = chk
+                r = judge(r, work / "runs" / f"{m}__{p}__{n}", mesh, r.get("text", r["message"]))
             counts[r["status"]] = counts.get(r["status"], 0) + 1
             c = r.get("check", {})
             fig = (f"E {c['E_shape']:.1e} cov {c.get('coverage') or 0:.2f} ovl {c['overlap_frac']:.1e} "
@@ -396,17 +459,30 @@ def recheck(work: Path) -> int:
     return 1 if counts.get("FAIL", 0) else 0
 
 
+CLOSING = ("arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
+           "twisted_square")  # the built-in translational patterns that close and have no wrapping pleat
+HAND = ("my_chevron.json", "arrow_hand.usp", "stacked_arrow.json", "herringbone.json")
+SYNTHETIC = ("uneven", "noisy_cap", "wavy", "strip", "deep_cap", "holes")
+
 PRESETS: dict[str, list[tuple[tuple[str, ...], tuple[str, ...], tuple[int, ...]]]] = {
     # (meshes, patterns, lines)
     "quick": [
         (("uneven", "noisy_cap", "wavy", "holes", "strip", "deep_cap", "uneven_mm", "uneven_km", "dirty",
           "wavy_stl", *REAL_MESHES), ("arrow", "box"), (300,)),
         (("uneven", "hemisphere_cap"), tuple(p for p in TRANSLATIONAL if p not in ("arrow", "box"))
-         + ("my_chevron.json", "arrow_hand.usp"), (300,)),
+         + HAND, (300,)),
+    ],
+    "closing": [  # every closing pattern on the synthetic surfaces at 300 and 1,000 lines, a few at 100 / 3,000
+        (SYNTHETIC[1:], CLOSING + HAND[1:], (300,)),
+        (SYNTHETIC, CLOSING, (1000,)),
+    ],
+    "ends": [
+        (("uneven", "strip", "hyperboloid_disk"), CLOSING, (100,)),
+        (("uneven", "hyperboloid_disk"), ("arrow", "box", "twisted_square"), (3000,)),
     ],
     "full": [
         (("uneven", "noisy_cap", "wavy", "strip", "deep_cap", "dirty", *REAL_MESHES),
-         TRANSLATIONAL + ("my_chevron.json", "arrow_hand.usp"), (100, 300, 1000)),
+         TRANSLATIONAL + HAND, (100, 300, 1000)),
         (("holes", "uneven_mm", "uneven_km", "wavy_stl"), ("arrow", "box", "leaf"), (100, 300, 1000)),
         (("uneven", "hyperboloid_disk"), ("arrow", "box", "twisted_square"), (3000,)),
     ],
@@ -422,6 +498,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lines", default="300", help="comma-separated line counts")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
     ap.add_argument("--hostile", action="store_true", help="run the hostile inputs instead")
+    ap.add_argument("--only", default="", help="--hostile: only the cases whose name contains this")
     ap.add_argument("--recheck", action="store_true",
                     help="check the folders of earlier runs (runs.jsonl in --work) again, without running the tool")
     a = ap.parse_args(argv)
@@ -431,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.recheck:
         return recheck(work)
     if a.hostile:
-        recs = hostile(work, a.timeout)
+        recs = hostile(work, a.timeout, a.only)
     else:
         surf = build_surfaces(work / "meshes")
         plan = PRESETS[a.preset] if a.preset else [
