@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -342,8 +343,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:
         where = getattr(exc, "filename", None)
-        print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}",
-              file=sys.stderr)
+        if where:  # name the folder the user gave, not the hidden one it is first written to
+            where = re.sub(r"([/\\])\.([^/\\]+)\.partial-[^/\\]*$", r"\1\2", str(where))
+        print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}; "
+              "check the path and its permissions (or choose another --out).", file=sys.stderr)
         return 2
     except Exception as exc:  # last resort: one line, never a traceback unless asked for
         if debug:

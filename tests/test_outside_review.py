@@ -66,3 +66,20 @@ def test_a_count_that_is_no_whole_number_is_one_line(text, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "whole number" in err and "Traceback" not in err
+
+
+def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, capsys, monkeypatch):
+    (tmp_path / "notes.txt").write_text("keep me")
+    assert main(["design", "--out", str(tmp_path / "notes.txt" / "sub"), "--no-preview", "--lines", "20"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "choose another --out" in err
+    assert (tmp_path / "notes.txt").read_text() == "keep me"
+
+    import smocknb.cli as cli
+
+    def fail(args):
+        raise FileNotFoundError(2, "No such file or directory", str(tmp_path / ".out.partial-x1y2"))
+    monkeypatch.setattr(cli, "_cmd_design", fail)
+    assert main(["design", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(tmp_path / "out") in err and "partial" not in err
