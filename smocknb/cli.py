@@ -344,9 +344,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         where = getattr(exc, "filename", None)
         if where:  # name the folder the user gave, not the hidden one it is first written to
-            where = re.sub(r"([/\\])\.([^/\\]+)\.partial-[^/\\]*$", r"\1\2", str(where))
+            where = re.sub(r"([/\\])\.([^/\\]+?)(\.partial-[^/\\]*|\.[A-Za-z0-9_]{6,}\.tmp)$", r"\1\2",
+                           str(where))
         print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}; "
-              "check the path and its permissions (or choose another --out).", file=sys.stderr)
+              "check the path, that its folder exists and that you may write there.", file=sys.stderr)
         return 2
     except Exception as exc:  # last resort: one line, never a traceback unless asked for
         if debug:

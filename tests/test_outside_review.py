@@ -72,7 +72,7 @@ def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, c
     (tmp_path / "notes.txt").write_text("keep me")
     assert main(["design", "--out", str(tmp_path / "notes.txt" / "sub"), "--no-preview", "--lines", "20"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "choose another --out" in err
+    assert err.count("\n") == 0 and "check the path" in err
     assert (tmp_path / "notes.txt").read_text() == "keep me"
 
     import smocknb.cli as cli
@@ -83,3 +83,6 @@ def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, c
     assert main(["design", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert str(tmp_path / "out") in err and "partial" not in err
+    assert main(["pattern", "arrow", "--save", str(tmp_path / "notes.txt" / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("you may write there.") and ".tmp" not in err and str(tmp_path / "notes.txt") in err
