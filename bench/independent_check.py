@@ -351,14 +351,14 @@ def segment_crossings(P: np.ndarray, S: np.ndarray, R: np.ndarray | None = None)
 
 
 def read_obj_counts(path: Path) -> tuple[np.ndarray, int]:
-    """(V, number of vertices in no element) of an OBJ file written by the tool: faces ``f`` and polyline
-    elements ``l`` both reference their vertices."""
+    """(V, number of vertices in no element) of an OBJ file written by the tool: faces ``f``, polyline
+    elements ``l`` and point elements ``p`` reference their vertices."""
     text = path.read_text()
     V, F = _read_obj(text)
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
     for line in text.splitlines():
-        if line.startswith("l "):
+        if line.startswith(("l ", "p ")):
             idx = np.asarray([int(t.split("/")[0]) for t in line.split()[1:]], dtype=np.int64)
             used[np.where(idx > 0, idx - 1, len(V) + idx)] = True
     return V, int(np.sum(~used))

@@ -343,6 +343,9 @@ def closed_obj_text(data: dict[str, Any]) -> str:
         E = line_of[np.asarray(data["fabric"]["underlay_edges"], dtype=np.int64).reshape(-1, 2)]
         E = np.unique(np.sort(E[(E >= 0).all(axis=1) & ~in_face[E].all(axis=1)], axis=1), axis=0)
         lines += [f"l {a + 1} {b + 1}" for a, b in E]
+        # a line on no underlay edge either (a broken design) is a point element: still referenced
+        in_face[E.ravel()] = True
+        lines += [f"p {a + 1}" for a in np.flatnonzero(~in_face)]
     return "\n".join(lines) + "\n"
 
 

@@ -86,3 +86,15 @@ def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, c
     assert main(["pattern", "arrow", "--save", str(tmp_path / "notes.txt" / "p.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.endswith("you may write there.") and ".tmp" not in err and str(tmp_path / "notes.txt") in err
+
+
+def test_closed_obj_references_a_line_on_no_edge_as_a_point():
+    from smocknb.export import closed_obj_text
+
+    data = {"pattern": "p", "closed": {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [5, 5, 5]],
+                                       "faces": [[0, 1, 2]]},
+            "fabric": {"vertices": [[0, 0], [1, 0], [0, 1], [2, 2], [5, 5]],
+                       "stitching_lines": [[0], [1], [2], [3], [4]], "underlay_edges": [[0, 1], [1, 3]]}}
+    rec = [ln.split() for ln in closed_obj_text(data).splitlines() if ln and not ln.startswith("#")]
+    used = {int(t) for r in rec if r[0] in ("f", "l", "p") for t in r[1:]}
+    assert used == {1, 2, 3, 4, 5} and ["p", "5"] in rec and ["l", "2", "4"] in rec
