@@ -98,3 +98,20 @@ def test_closed_obj_references_a_line_on_no_edge_as_a_point():
     rec = [ln.split() for ln in closed_obj_text(data).splitlines() if ln and not ln.startswith("#")]
     used = {int(t) for r in rec if r[0] in ("f", "l", "p") for t in r[1:]}
     assert used == {1, 2, 3, 4, 5} and ["p", "5"] in rec and ["l", "2", "4"] in rec
+
+
+def test_a_design_that_leaves_most_of_a_thin_strip_bare_says_so(tmp_path, capsys):
+    u, v = np.meshgrid(np.linspace(0, 12, 61), np.linspace(-0.4, 0.4, 5), indexing="ij")
+    V = np.column_stack([4 * np.sin(u.ravel() / 4), v.ravel(), 4 * (1 - np.cos(u.ravel() / 4))])
+    i = np.arange(61 * 5).reshape(61, 5)
+    a, b, c, d = i[:-1, :-1].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel(), i[:-1, 1:].ravel()
+    F = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    mesh = tmp_path / "strip.obj"
+    mesh.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in V)
+                    + "".join(f"f {p + 1} {q + 1} {r + 1}\n" for p, q, r in F))
+    rc = main(["design", str(mesh), "--pattern", "twisted_square", "--lines", "150", "--out", str(tmp_path / "o"),
+               "--no-preview"])
+    report = __import__("json").loads((tmp_path / "o" / "report.json").read_text())
+    err = capsys.readouterr().err
+    assert report["converged"] and report["coverage"] < 0.5  # a 12 x 0.8 strip: twisted squares fit it badly
+    assert rc == 0 and "covers only" in err and "--lines 300" in err and err.count("\n") == 1
