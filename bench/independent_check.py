@@ -21,12 +21,13 @@ taken from the paper (Sec. 5.3.1, Eq. 2) and DESIGN.md §3:
   ``line_edge_crossings``: a stitching-line segment crossing an underlay edge (endpoints shared: no crossing);
 - ``flipped``: underlay faces whose fabric orientation is the minority one; ``degenerate`` faces of no area;
   ``closed_folds``: adjacent closed faces (orientation taken from the fabric) whose normals point apart;
+- ``seam_error``: the largest relative length difference of two fabric edges sewn together (Eq. 4a);
 - consistency: indices in range, finite numbers, ``closed.faces`` equal to the underlay faces mapped to lines,
   ``closed.obj`` equal to ``closed.vertices``, no vertex of ``closed.obj`` / ``preview.obj`` in no face,
   recomputed ``E_shape`` equal to the reported one, ``converged`` in ``pattern.json`` equal to the report's.
 
 A run passes when E_shape < 1e-4 (the paper's tolerance), the closed points lie on the surface (within 1 % of
-the median closed edge), coverage >= 0.5, no overlap (fraction < 1e-6), no crossing, no flip, every
+the median closed edge), coverage >= 0.5, seams within 1 %, no overlap (fraction < 1e-6), no crossing, no flip, every
 consistency check holds, and the tool's ``converged`` agrees with the recomputed verdict.
 
 Run::
@@ -53,6 +54,7 @@ TOL_E_SHAPE = 1e-4
 TOL_SURFACE = 0.01  # closed point to surface, over the median closed edge
 MIN_COVERAGE = 0.5
 TOL_OVERLAP = 1e-6  # overlap area over the underlay area
+TOL_SEAM = 0.01  # relative length difference of two fabric edges sewn together (Eq. 4a)
 
 
 # ----------------------------------------------------------------------------------------------- mesh reading
@@ -488,6 +490,16 @@ def check_folder(out: str | Path, mesh: str | Path | None) -> dict[str, Any]:
                 pleat_area += vec
                 fans += fan.tolist()
     pleat_tris = np.asarray(fans, dtype=np.int64).reshape(-1, 3)
+
+    # seams (Eq. 4a): a fabric edge i-j sewn to k-l must have its length
+    S = np.asarray(fab.get("seams", []), dtype=np.int64).reshape(-1, 2, 2)
+    res["seams"] = len(S)
+    if len(S):
+        la = np.linalg.norm(Y[S[:, 0, 0]] - Y[S[:, 0, 1]], axis=1)
+        lb = np.linalg.norm(Y[S[:, 1, 0]] - Y[S[:, 1, 1]], axis=1)
+        res["seam_error"] = float(np.max(np.abs(la - lb) / np.maximum(np.maximum(la, lb), 1e-300)))
+        if res["seam_error"] > TOL_SEAM:
+            problems.append(f"seam lengths differ by {res['seam_error']:.1%}")
 
     # the tool's claims
     s_mm = report.get("mm_per_unit")

@@ -149,3 +149,15 @@ def test_coverage_counts_each_part_of_the_surface_once():
     assert ic.sampled_coverage(V, F, V, np.concatenate([left, left]), samples=2000) == pytest.approx(0.5, abs=0.05)
     assert ic.pinched_loops([1, 2, 3, 1, 4, 5]) == [[1, 2, 3], [1, 4, 5]]
     assert ic.pinched_loops([1, 2, 1, 2]) == []
+
+
+def test_a_seam_of_unequal_edges_is_flagged(design, tmp_path):
+    out, mesh = design
+
+    def seam(d):  # sew an underlay edge to one twice as long
+        Y = np.asarray(d["fabric"]["vertices"])
+        E = np.asarray(d["fabric"]["underlay_edges"])
+        L = np.linalg.norm(Y[E[:, 0]] - Y[E[:, 1]], axis=1)
+        d["fabric"]["seams"] = [[E[int(np.argmin(L))].tolist(), E[int(np.argmax(L))].tolist()]]
+    r = ic.check_folder(_corrupt(out, tmp_path / "s", seam), mesh)
+    assert r["seams"] == 1 and r["seam_error"] > 0.01 and any("seam" in p for p in r["problems"])
