@@ -34,6 +34,7 @@ Run::
 
     .venv/bin/python bench/independent_check.py OUT_DIR --mesh MESH.obj [--json]
     .venv/bin/python bench/independent_check.py OUT_DIR OUT_DIR2 ... --mesh MESH.obj
+    .venv/bin/python bench/independent_check.py OUT_DIR --mesh MESH.obj --design arrow --lines 300   # run, check
 
 It prints one line per folder (``--json``: one JSON object per line) and exits 1 if any folder fails.
 """
@@ -591,7 +592,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("dirs", nargs="+", help="output folders of `smocknb design`")
     ap.add_argument("--mesh", help="the target mesh the folders were designed for (OBJ / OFF / STL)")
     ap.add_argument("--json", action="store_true", help="one JSON object per folder")
+    ap.add_argument("--design", metavar="PATTERN",
+                    help="first run `python -m smocknb design MESH --pattern PATTERN --lines N --out DIR "
+                         "--no-preview` (a child process) into the one folder given, then check it")
+    ap.add_argument("--lines", type=int, default=300, help="with --design: about how many stitching lines")
     a = ap.parse_args(argv)
+    if a.design:
+        import subprocess
+
+        if not a.mesh or len(a.dirs) != 1:
+            ap.error("--design needs --mesh and exactly one output folder")
+        p = subprocess.run([sys.executable, "-m", "smocknb", "design", a.mesh, "--pattern", a.design, "--lines",
+                            str(a.lines), "--out", a.dirs[0], "--no-preview", "--force"], capture_output=True,
+                           text=True)
+        print((p.stdout + p.stderr).strip())
+        if p.returncode not in (0, 3):  # 3: written with converged=false, still checked
+            return 1
     bad = 0
     for d in a.dirs:
         r = check_folder(d, a.mesh)
