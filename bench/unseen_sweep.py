@@ -440,15 +440,22 @@ def recheck(work: Path) -> int:
     """Check the output folders of the runs in ``work/runs.jsonl`` that exited 0 again (the last record of
     each mesh, pattern and line count), print them and the counts, rewrite ``recheck.jsonl``."""
     last: dict[tuple[str, str, int], dict[str, Any]] = {}
-    for ln in (work / "runs.jsonl").read_text().splitlines():
+    jl = work / "runs.jsonl"
+    for ln in (jl.read_text().splitlines() if jl.exists() else []):
         r = json.loads(ln)
         last[(r["mesh"], r["pattern"], r["lines"])] = r
+    for d in sorted((work / "runs").glob("*__*__*")):  # folders of a sweep that was stopped before its record
+        m, p, n = d.name.rsplit("__", 2)
+        if (m, p, int(n)) not in last and (d / "report.json").exists():
+            conv = json.loads((d / "report.json").read_text()).get("converged")
+            last[(m, p, int(n))] = {"mesh": m, "pattern": p, "lines": int(n), "rc": 0 if conv else 3, "seconds": 0.0,
+                                    "text": "smocknb: error: exit status inferred from the folder (not converged)"}
     counts: dict[str, int] = {}
     with (work / "recheck.jsonl").open("w") as f:
         for (m, p, n), r in last.items():
             if m != "hostile":
                 mesh = next(iter((work / "meshes").glob(f"{m}.*")), REAL / f"{m}.obj")
-                r = judge(r, work / "runs" / f"{m}__{p}__{n}", mesh, r.get("text", r["message"]))
+                r = judge(r, work / "runs" / f"{m}__{p}__{n}", mesh, r.get("text", r.get("message", "")))
             counts[r["status"]] = counts.get(r["status"], 0) + 1
             c = r.get("check", {})
             fig = (f"E {c['E_shape']:.1e} cov {c.get('coverage') or 0:.2f} ovl {c['overlap_frac']:.1e} "
@@ -523,14 +530,17 @@ def main(argv: list[str] | None = None) -> int:
                         spec = str(work / "meshes" / p) if p.endswith((".json", ".usp")) else p
                         rec = design_run(surf[m], spec, n, work, a.timeout)
                         recs.append(rec)
+                        with (work / "runs.jsonl").open("a") as f:  # as it goes: a stopped sweep keeps its runs
+                            f.write(json.dumps(rec, default=float) + "\n")
                         c = rec.get("check", {})
                         fig = (f"E {c['E_shape']:.1e} cov {c['coverage'] or 0:.2f} ovl {c['overlap_frac']:.1e} "
                                f"x {c['line_crossings']}/{c['line_edge_crossings']}" if c else "")
                         print(f"{rec['status']:8s} {m:18s} {rec['pattern']:15s} {n:5d} {rec['seconds']:6.1f}s "
                               f"{fig} {rec['message']}", flush=True)
-    with (work / "runs.jsonl").open("a") as f:
-        for r in recs:
-            f.write(json.dumps(r, default=float) + "\n")
+    if a.hostile:
+        with (work / "runs.jsonl").open("a") as f:
+            for r in recs:
+                f.write(json.dumps(r, default=float) + "\n")
     counts: dict[str, int] = {}
     for r in recs:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
