@@ -32,8 +32,8 @@ def test_checker_never_imports_smocknb():
     tree = ast.parse(CHECKER.read_text())
     names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     names |= {(n.module or "").split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert "smocknb" not in names and names <= {"__future__", "argparse", "json", "struct", "sys", "pathlib",
-                                                "typing", "numpy", "scipy"}
+    assert "smocknb" not in names and names <= {"__future__", "argparse", "json", "struct", "subprocess", "sys",
+                                                "pathlib", "typing", "numpy", "scipy"}
 
 
 @pytest.fixture(scope="module")
