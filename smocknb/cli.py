@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -21,10 +22,29 @@ from typing import Any, NoReturn
 from . import __version__
 from .errors import ParameterError, SmockError, clean_text
 
+#: below this coverage (closed faces over the surface) a converged design says it leaves most of the surface bare
+MIN_COVERAGE = 0.5
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         self.exit(2, f"smocknb: error: {message} (see 'smocknb --help')\n")
+
+
+def _whole(text: str) -> int:
+    """A count on the command line: an integer, also written as ``1e3`` or ``20_000`` (a whole number)."""
+    t = text.strip()
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        x = float(t)
+    except ValueError:
+        x = math.nan
+    if math.isfinite(x) and x == int(x) and abs(x) < 1e18:
+        return int(x)
+    raise argparse.ArgumentTypeError(f"must be a whole number, e.g. 300; got '{clean_text(text, 40)}'")
 
 
 def _parse_tiles(text: str) -> tuple[int, int]:
@@ -191,6 +211,10 @@ def _cmd_design(args: argparse.Namespace) -> int:
           f"lines, E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
           f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> "
           f"{clean_text(folder, 300)}/")
+    if report["converged"] and report["coverage"] < MIN_COVERAGE:
+        print(f"smocknb: warning: the pattern covers only {report['coverage']:.0%} of the surface (its cells are "
+              f"large beside the surface's narrow parts or rim); ask for more lines, e.g. --lines "
+              f"{2 * args.lines}.", file=sys.stderr)
     if not report["converged"]:
         print(f"smocknb: error: optimize did not converge ({report.get('not_converged', '')}); the files are "
               "written with converged=false. Try another --pattern or --rotation, or smooth a noisy mesh.",
@@ -259,9 +283,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default smocknb-out); replaced as a whole by the next run")
     p.add_argument("--force", action="store_true",
                    help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
-    p.add_argument("--max-faces", type=int, default=None,
+    p.add_argument("--max-faces", type=_whole, default=None,
                    help="largest target mesh accepted, in triangles (default 200000: simplify larger meshes)")
-    p.add_argument("--lines", type=int, default=300, help="about how many stitching lines (default 300)")
+    p.add_argument("--lines", type=_whole, default=300, help="about how many stitching lines (default 300)")
     p.add_argument("--size", type=float, default=200.0,
                    help="longest side of the smocked result in mm (default 200)")
     p.add_argument("--rotation", type=float, default=0.0, help="rotation of the tiling in degrees")
@@ -275,14 +299,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pleat-weight schedule: fast (the default; x0.5 per round while the pleat weight exceeds "
                         "10 times the shape weight, x0.8 while it exceeds it, then x0.5; faster on patterns that are "
                         "neither over-braced nor stressed), paper (x0.8) or authors (x0.6)")
-    p.add_argument("--max-outer", type=int, default=None,
+    p.add_argument("--max-outer", type=_whole, default=None,
                    help="cap on the optimizer's outer iterations (default: the schedule's, 100 or 70); more "
                         "helps over-braced patterns (box, brick) on strongly curved surfaces")
     p.add_argument("--largest-component", action="store_true", help="keep only the largest mesh component")
     p.add_argument("--paper", default="a4", choices=("a4", "letter"), help="paper of the tiled pattern.pdf")
     p.add_argument("--no-preview", action="store_true", help="skip the 3D preview")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
-    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the preview mesh (default 2)")
+    p.add_argument("--subdivisions", type=_whole, default=2, help="refinement of the preview mesh (default 2)")
     p.set_defaults(func=_cmd_design)
     p = sub.add_parser("preview-pattern", parents=[common],
                        help="forward preview: the smocked fabric of a flat pattern")
@@ -291,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="smocknb-preview", help="output folder (replaced as a whole by the next run)")
     p.add_argument("--force", action="store_true",
                    help="write into a non-empty folder that is not a smocknb output (its other files are kept)")
-    p.add_argument("--subdivisions", type=int, default=2, help="refinement of the fabric mesh (default 2)")
+    p.add_argument("--subdivisions", type=_whole, default=2, help="refinement of the fabric mesh (default 2)")
     p.add_argument("--side", default="front", choices=("front", "back"), help="side the pleats pop out to")
     p.add_argument("--cell-mm", type=float, default=10.0, help="size of one grid cell in mm (default 10)")
     p.set_defaults(func=_cmd_preview_pattern)
@@ -322,8 +346,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:
         where = getattr(exc, "filename", None)
-        print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}",
-              file=sys.stderr)
+        if where:  # name the folder the user gave, not the hidden one it is first written to
+            where = re.sub(r"([/\\])\.([^/\\]+?)(\.partial-[^/\\]*|\.[A-Za-z0-9_]{6,}\.tmp)$", r"\1\2",
+                           str(where))
+        print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}; "
+              "check the path, that its folder exists and that you may write there.", file=sys.stderr)
         return 2
     except Exception as exc:  # last resort: one line, never a traceback unless asked for
         if debug:

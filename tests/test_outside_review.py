@@ -1,0 +1,117 @@
+"""Inputs a user brings that nobody tuned for: a one-sided surface, a corrupt PLY, counts written as 1e3."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smocknb.cli import build_parser, main
+from smocknb.errors import MeshError
+from smocknb.mesh import clean_mesh, load_mesh
+
+
+def _moebius(nu: int = 40, nv: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
+    V = np.column_stack([((1 + v * np.cos(u / 2)) * np.cos(u)).ravel(), ((1 + v * np.cos(u / 2)) * np.sin(u)).ravel(),
+                         (v * np.sin(u / 2)).ravel()])
+    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
+    F = []
+    for i in range(nu):
+        for j in range(nv):
+            a, b = ids[i, j], ids[i, j + 1]
+            c, d = (ids[i + 1, j], ids[i + 1, j + 1]) if i + 1 < nu else (ids[0, nv - j], ids[0, nv - j - 1])
+            F += [[a, c, d], [a, d, b]]
+    return V, np.asarray(F)
+
+
+def test_a_moebius_strip_is_refused_as_one_sided_not_as_badly_wound():
+    V, F = _moebius()
+    with pytest.raises(MeshError, match="not orientable") as e:
+        clean_mesh(V, F, name="band")
+    assert "fix_winding" not in str(e.value)
+
+
+def test_a_two_sided_band_with_turned_faces_is_still_a_winding_problem():
+    # the same band without the half twist: an annulus, every third face turned over
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 40, endpoint=False), np.linspace(-0.3, 0.3, 5), indexing="ij")
+    V = np.column_stack([((1 + v) * np.cos(u)).ravel(), ((1 + v) * np.sin(u)).ravel(), np.zeros(u.size)])
+    ids = np.arange(200).reshape(40, 5)
+    F = np.asarray([f for i in range(40) for j in range(4) for f in
+                    ([ids[i, j], ids[(i + 1) % 40, j], ids[(i + 1) % 40, j + 1]],
+                     [ids[i, j], ids[(i + 1) % 40, j + 1], ids[i, j + 1]])])
+    assert clean_mesh(V, F).F.shape == F.shape
+    F[::3] = F[::3, ::-1]
+    with pytest.raises(MeshError, match="not consistently oriented"):
+        clean_mesh(V, F, name="ring")
+
+
+def test_a_corrupt_ply_names_the_file_and_the_remedy(tmp_path):
+    p = tmp_path / "scan.ply"
+    p.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\n" + bytes(range(256)) * 4)
+    with pytest.raises(MeshError, match=r"scan\.ply.*export it again") as e:
+        load_mesh(p)
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("text, value", [("300", 300), ("1e3", 1000), ("1_000", 1000), (" 42", 42)])
+def test_counts_may_be_written_as_whole_floats(text, value):
+    args = build_parser().parse_args(["design", "--lines", text, "--max-faces", "2e5"])
+    assert args.lines == value and args.max_faces == 200_000
+
+
+@pytest.mark.parametrize("text", ["abc", "2.5", "nan", "inf", "1e400"])
+def test_a_count_that_is_no_whole_number_is_one_line(text, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["design", "--lines", text, "--out", "unused"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "whole number" in err and "Traceback" not in err
+
+
+def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, capsys, monkeypatch):
+    (tmp_path / "notes.txt").write_text("keep me")
+    assert main(["design", "--out", str(tmp_path / "notes.txt" / "sub"), "--no-preview", "--lines", "20"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "check the path" in err
+    assert (tmp_path / "notes.txt").read_text() == "keep me"
+
+    import smocknb.cli as cli
+
+    def fail(args):
+        raise FileNotFoundError(2, "No such file or directory", str(tmp_path / ".out.partial-x1y2"))
+    monkeypatch.setattr(cli, "_cmd_design", fail)
+    assert main(["design", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(tmp_path / "out") in err and "partial" not in err
+    assert main(["pattern", "arrow", "--save", str(tmp_path / "notes.txt" / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("you may write there.") and ".tmp" not in err and str(tmp_path / "notes.txt") in err
+
+
+def test_closed_obj_references_a_line_on_no_edge_as_a_point():
+    from smocknb.export import closed_obj_text
+
+    data = {"pattern": "p", "closed": {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [5, 5, 5]],
+                                       "faces": [[0, 1, 2]]},
+            "fabric": {"vertices": [[0, 0], [1, 0], [0, 1], [2, 2], [5, 5]],
+                       "stitching_lines": [[0], [1], [2], [3], [4]], "underlay_edges": [[0, 1], [1, 3]]}}
+    rec = [ln.split() for ln in closed_obj_text(data).splitlines() if ln and not ln.startswith("#")]
+    used = {int(t) for r in rec if r[0] in ("f", "l", "p") for t in r[1:]}
+    assert used == {1, 2, 3, 4, 5} and ["p", "5"] in rec and ["l", "2", "4"] in rec
+
+
+def test_a_design_that_leaves_most_of_a_thin_strip_bare_says_so(tmp_path, capsys):
+    u, v = np.meshgrid(np.linspace(0, 12, 61), np.linspace(-0.4, 0.4, 5), indexing="ij")
+    V = np.column_stack([4 * np.sin(u.ravel() / 4), v.ravel(), 4 * (1 - np.cos(u.ravel() / 4))])
+    i = np.arange(61 * 5).reshape(61, 5)
+    a, b, c, d = i[:-1, :-1].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel(), i[:-1, 1:].ravel()
+    F = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    mesh = tmp_path / "strip.obj"
+    mesh.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in V)
+                    + "".join(f"f {p + 1} {q + 1} {r + 1}\n" for p, q, r in F))
+    rc = main(["design", str(mesh), "--pattern", "twisted_square", "--lines", "150", "--out", str(tmp_path / "o"),
+               "--no-preview"])
+    report = __import__("json").loads((tmp_path / "o" / "report.json").read_text())
+    err = capsys.readouterr().err
+    assert report["converged"] and report["coverage"] < 0.5  # a 12 x 0.8 strip: twisted squares fit it badly
+    assert rc == 0 and "covers only" in err and "--lines 300" in err and err.count("\n") == 1
