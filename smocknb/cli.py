@@ -11,6 +11,7 @@ line and status 130 and leaves no half-written folder.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import re
@@ -346,11 +347,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:
         where = getattr(exc, "filename", None)
-        if where:  # name the folder the user gave, not the hidden one it is first written to
-            where = re.sub(r"([/\\])\.([^/\\]+?)(\.partial-[^/\\]*|\.[A-Za-z0-9_]{6,}\.tmp)$", r"\1\2",
-                           str(where))
+        if where:  # name the folder the user gave, not the hidden one it is first written to (nor files in it)
+            where = re.sub(r"([/\\])\.([^/\\]+?)\.partial-[^/\\]*(?=[/\\]|$)", r"\1\2", str(where))
+            where = re.sub(r"([/\\])\.([^/\\]+?)\.[A-Za-z0-9_]{6,}\.tmp$", r"\1\2", where)
+        if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
+            remedy = "free some disk space or choose another --out"
+        elif exc.errno in (errno.EACCES, errno.EPERM, errno.ENOENT, errno.ENOTDIR, errno.EROFS, errno.EISDIR):
+            remedy = "check the path, that its folder exists and that you may write there"
+        else:
+            remedy = "check the path and the file system, then run again"
         print(f"smocknb: error: {clean_text(exc.strerror or exc)}{': ' + clean_text(where) if where else ''}; "
-              "check the path, that its folder exists and that you may write there.", file=sys.stderr)
+              f"{remedy}.", file=sys.stderr)
         return 2
     except Exception as exc:  # last resort: one line, never a traceback unless asked for
         if debug:

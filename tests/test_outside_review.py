@@ -87,6 +87,14 @@ def test_an_unwritable_out_is_one_line_with_the_folder_the_user_gave(tmp_path, c
     err = capsys.readouterr().err.strip()
     assert err.endswith("you may write there.") and ".tmp" not in err and str(tmp_path / "notes.txt") in err
 
+    def full(args):  # a file inside the hidden folder, on a full disk: the folder the user gave, another remedy
+        raise OSError(28, "No space left on device", str(tmp_path / ".out.partial-k2j3" / "pattern.pdf"))
+    monkeypatch.setattr(cli, "_cmd_design", full)
+    assert main(["design", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "partial" not in err and str(tmp_path / "out" / "pattern.pdf") in err
+    assert "free some disk space" in err
+
 
 def test_closed_obj_references_a_line_on_no_edge_as_a_point():
     from smocknb.export import closed_obj_text
