@@ -36,9 +36,21 @@ def test_a_field_with_more_cones_than_lattice_points_is_refused_at_once(N):
     cones = int(np.count_nonzero(nfield(V, F, N, weight=10.0).index))
     lines = cones // 2  # fewer lattice points than cones (N = 6: lines / 2 points)
     assert cones > 20
+    points = lines // 2 if N == 6 else lines
     with pytest.raises(MeshError, match=rf"^the {N}-direction field has {cones} singularities .* more than the about "
-                                        rf"{lines // 2 if N == 6 else lines} lattice points .* smooth the surface"):
+                                        rf"{points} lattice points .* raise --lines .* smooth it"):
         build_yc(V, F, N, lines)
+
+
+def test_a_smooth_sphere_with_too_few_lines_is_told_to_raise_them_not_to_smooth():
+    """The cones a sphere's 4-field needs (at least 8, indices 1/4 summing to χ = 2) are no roughness: with fewer
+    lattice points than that the line asks for more lines and says nothing of smoothing."""
+    V, F = _noisy_icosphere(3, 0.0)
+    cones = int(np.count_nonzero(nfield(V, F, 4, weight=10.0).index))
+    assert 8 <= cones <= 16
+    with pytest.raises(MeshError, match=r"raise --lines") as info:
+        build_yc(V, F, 4, cones - 2)
+    assert "smooth" not in str(info.value)
 
 
 def test_a_smooth_sphere_is_not_refused():

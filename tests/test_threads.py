@@ -17,6 +17,8 @@ def test_serial_blas_limits_every_blas_library_to_one_thread_and_restores_its_co
         pytest.skip("no BLAS library that threadpoolctl controls")
     with threadpool_limits(limits=2, user_api="blas"):
         before = _blas_threads()
+        if before == [1] * len(before):
+            pytest.skip("the BLAS libraries here run one thread at most: nothing to limit")
         with serial_blas():
             assert _blas_threads() == [1] * len(before)
         assert _blas_threads() == before

@@ -101,7 +101,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         nf = nfield(V, F, N, constraints=cons, weight=10.0, iterations=rounds, align_boundary=align_boundary)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
-    _refuse_crowded_cones(nf, N, lines)  # a MeshError of its own (a ValueError too), not wrapped in the above
+    _refuse_crowded_cones(nf, N, lines, V, F)  # a MeshError of its own (a ValueError too), not wrapped in the above
     try:
         rep, lm, h, cones = _map_lattice(nf, V, F, N, lines)
     except ValueError as e:
@@ -125,7 +125,8 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones)
 
 
-def _refuse_crowded_cones(nf: NField, N: int, lines: int) -> None:
+def _refuse_crowded_cones(nf: NField, N: int, lines: int, V: np.ndarray | None = None,
+                          F: np.ndarray | None = None) -> None:
     """Refuse a field with more cones than the lattice has points (each cone sits on its own ``Y^c`` vertex): a
     surface rough at the scale of its triangles gives its N-field a cone at a large share of its vertices, and
     the integer-grid map's rounding, which fixes the cones' coordinates one at a time, then runs for minutes
@@ -134,10 +135,22 @@ def _refuse_crowded_cones(nf: NField, N: int, lines: int) -> None:
     n_cones = int(np.count_nonzero(nf.index))
     points = max(lines // 2, 1) if N == 6 else lines  # RESCH-6: one line per triangle, two per vertex
     if n_cones > points:
+        # the cones the topology asks for: indices ±1/N summing to χ (a sphere's N-field has at least N·χ);
+        # far more than that is roughness at the scale of the triangles
+        need = N * abs(_euler(V, F)) if V is not None and F is not None else 0
+        rough = n_cones > 4 * max(need, N)
         raise MeshError(f"the {N}-direction field has {n_cones} singularities on this surface, more than the "
-                        f"about {points} lattice points of {lines} lines can hold (a surface that is rough at the "
-                        f"scale of its triangles gives such a field): smooth the surface or remesh it coarser, or "
-                        f"raise --lines (field__lines) well above {n_cones * (2 if N == 6 else 1)}.")
+                        f"about {points} lattice points of {lines} lines can hold: raise --lines (field__lines) "
+                        f"well above {n_cones * (2 if N == 6 else 1)}"
+                        + (" or, since the surface is rough at the scale of its triangles (which gives such a "
+                           "field), smooth it or remesh it coarser." if rough else "."))
+
+
+def _euler(V: np.ndarray, F: np.ndarray) -> int:
+    """χ = V − E + F of the triangle mesh (V (n, 3), F (f, 3))."""
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    return int(len(V) - len(np.unique(e, axis=0)) + len(F))
 
 
 LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
