@@ -111,8 +111,18 @@ def test_a_free_tangram_aims_its_last_decay_only(monkeypatch):
 
 @pytest.mark.parametrize("pattern, lines", [("box", 150), ("double_heart", 60)])
 def test_over_braced_and_stressed_tangrams_never_aim(monkeypatch, pattern, lines):
-    """BOX (over-braced) and DOUBLE_HEART (stressed) run the same rounds bit for bit with the aim and without."""
+    """BOX (over-braced) and DOUBLE_HEART (stressed) never ask for an aimed decay, and run the same rounds bit for
+    bit with the aim and without."""
+    calls: list[int] = []
+    real = opt.aimed_decay
+
+    def recorded(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(opt, "aimed_decay", recorded)
     W, E, Ep, _ = _run(pattern, lines)
+    assert not calls
     monkeypatch.setattr(opt, "AIMED_DECAY", {})
     W0, E0, Ep0, _ = _run(pattern, lines)
     np.testing.assert_array_equal(W, W0)
