@@ -66,33 +66,36 @@ QUICK_FALL = 0.5
 # a schedule's (early decay, decay while w_p > w_s) on translational designs on disks whose Tangram is neither
 # over-braced nor stressed (``stress_density`` at most STRESSED_ABOVE: ARROW, BRAID, DIAMOND, HEART, LEAF, LEAF_REVERSE,
 # TWISTED_SQUARE): from w_p = 100 the weights 1.5625, 0.78, then the late decay (the weights of the ×0.5 grid from
-# 1.5625 on, as before: off that grid E_pleat moves; without FREE_DECAY 'fast' takes ARROW 21 rounds on
-# builtin:hemisphere, TWISTED_SQUARE 18). A middle decay of ×0.5 (×0.6) on DOUBLE_HEART, not over-braced by the count
-# but stressed, lands it in other folds as on BOX (E_pleat ×10.7 (×3.2) at the median, ×286 (×139) at worst), so
-# stressed and over-braced Tangrams keep the schedule's decays. Measured with ``python bench/schedules.py --builtins
-# --patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules custom:0.5:100:0.5:0.25:0.25
-# fast-unaimed fast`` (the first: the early ×0.25 before, without the aim as the second), the seven patterns on the
-# eleven surfaces at 300 lines: 859 rounds instead of 1,089, all 77 converged with each, E_pleat per run the same at the
+# 1.5625 on, as before: off that grid E_pleat moves; the 'fast' schedule before FREE_DECAY existed, ``--schedules
+# custom:0.8:100:0.5:0.5:0.25`` in that command, takes ARROW 21 rounds on builtin:hemisphere, TWISTED_SQUARE 18). A
+# middle decay of ×0.5 (×0.6) on DOUBLE_HEART, not over-braced by the count but stressed, lands it in other folds as on
+# BOX (E_pleat ×10.7 (×3.2) at the median, ×286 (×139) at worst), so stressed and over-braced Tangrams keep the
+# schedule's decays. Measured with ``python bench/schedules.py --builtins --patterns arrow braid diamond heart leaf
+# leaf_reverse twisted_square --schedules custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast`` (the first: this schedule
+# before the early ×1/64 and the aim, with an early ×0.25; the second without the aim), the seven patterns on the eleven
+# surfaces at 300 lines: 859 rounds instead of 1,089, all 77 converged with each, E_pleat per run the same at the
 # median, +0.3 % at worst (DIAMOND). Tried and not kept (the same command): early ×1/128 (to 0.78, 658 rounds: E_pleat
 # +27 % on HEART, +22 % on DIAMOND against ×1/64), ×1/256 (to 0.39, 602: +30 to +32 % on BRAID, LEAF, LEAF_REVERSE); an
 # early ×0.35 (off the grid) raised LEAF's up to 21 %. ``bench/schedules.py --builtins --patterns box brick double_heart
 # --schedules fast`` prints the same rows before and after (31 of 33 converged, 1,568 rounds)
 FREE_DECAY = {"fast": (1.0 / 64.0, 0.5)}
-# a schedule's (aim, largest cut) late in a run on the Tangrams of FREE_DECAY (:func:`aimed_decay`): after a round
-# that fell quickly (QUICK_FALL) with the pleat weight no larger than the shape weight, where the power law
-# E_shape ~ w_p^alpha fitted to the last two rounds predicts that the quick decay just misses the tolerance and a
-# factor no smaller than ``largest cut`` reaches it, the next pleat weight is the one predicted to land E_shape at
-# ``aim`` times the tolerance (late, E_shape falls as about w_p^1.8: the last ×0.25 often lands just above the
-# tolerance, and a round more at 1/16 of it). Measured with the command above (``fast`` against
-# ``fast-unaimed``): 847 rounds instead of 859, all 77 converged, E_pleat the same at the median, +2.5 % at
-# worst against the schedule before (HEART; +3.2 % against ``fast-unaimed``, ``--schedules fast-unaimed fast``);
-# TWISTED_SQUARE on builtin:hemisphere 6 rounds instead of 7, ARROW 9 instead of 10 (the same on the
-# reference hemisphere at 281 and 241 lines: ``python bench/optimize_case.py``, 6 and 9 rounds there, 10 and 13 before
-# either change). Aiming at 0.3 of the tolerance instead of 0.5 (``fast-aim:0.3:0.0625``, measured with the early
-# ×0.25 and exponents from 1 on) took the same rounds with E_pleat up to +5.2 % instead of +4.1 %
+# a schedule's (aim, largest cut) late in a run on the Tangrams of FREE_DECAY (:func:`aimed_decay`): after a round that
+# fell quickly (QUICK_FALL) with the pleat weight no larger than the shape weight, where the power law E_shape ~
+# w_p^alpha fitted to the last two rounds predicts that the quick decay just misses the tolerance and a factor no
+# smaller than ``largest cut`` reaches it, the next pleat weight is the one predicted to land E_shape at ``aim`` times
+# the tolerance (late, E_shape falls as about w_p^1.5 or faster: ARROW on builtin:saddle at 300 lines in ``python
+# bench/optimize_rounds.py --case saddle --lines 300 --history``; the last ×0.25 often lands just above the tolerance,
+# and a round more far below it). Measured with the command above (``fast`` against ``fast-unaimed``): 847 rounds
+# instead of 859, all 77 converged, E_pleat the same at the median, +2.5 % at worst against the schedule before (HEART;
+# +3.2 % against ``fast-unaimed``, ``--schedules fast-unaimed fast``); TWISTED_SQUARE on builtin:hemisphere 6 rounds
+# instead of 7, ARROW 9 instead of 10 (the same on the reference hemisphere at 281 and 241 lines: ``python
+# bench/optimize_case.py``, 6 and 9 rounds there, 10 and 13 before either change). Aiming at 0.3 of the tolerance
+# instead of 0.5 (``fast-aim:0.3:0.0625``, measured before the early ×1/64 and AIM_ALPHA, with the early ×0.25 and
+# exponents from 1 on: not what that spec runs today) took the same rounds with E_pleat up to +5.2 % instead of +4.1 %
 AIMED_DECAY = {"fast": (0.5, 1.0 / 16.0)}
-# the smallest fitted exponent the aim trusts: with 1.0, 819 rounds instead of 847, but TWISTED_SQUARE on the shell
-# +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART +4 % on three surfaces
+# the smallest fitted exponent the aim trusts: with 1.0 (set here, the command above), 819 rounds instead of 847, but
+# TWISTED_SQUARE on the shell +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART
+# +4 % on three surfaces
 AIM_ALPHA = 1.5
 # self-stresses per rigid edge above which a Tangram counts as stressed, among the STRESS_PATCH fabric vertices
 # nearest the fabric's centroid (printed per run by ``python bench/schedules.py``, column "braced"; at 300 lines:
