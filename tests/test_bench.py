@@ -390,8 +390,9 @@ QUICK: list[tuple[str, list[str], int | str]] = [
     ("closing_factor", ["--cells"], 4),
     ("default_design", ["--runs", "1", "--lines", "100"], r"smocknb design .*: median [\d.]+ s .*CPU median"),
     ("design_matrix", ["--lines", "100", "--patterns", "arrow", "--meshes", "/nonexistent"], 5),
-    ("independent_check", ["/tmp/smocknb-check-smoke", "--mesh", str(SHARED / "hemisphere_cap.obj"), "--design",
-                           "arrow", "--lines", "100"], r"(?m)^ok +/tmp/smocknb-check-smoke: arrow lines \d+ E_shape"),
+    ("independent_check", ["/tmp/smocknb-check-smoke", "--mesh", str(ROOT / "tests" / "data" / "hemisphere_16.obj"),
+                           "--design", "arrow", "--lines", "100"],
+     r"(?m)^ok +/tmp/smocknb-check-smoke: arrow lines \d+ E_shape"),
     ("unseen_sweep", ["--hostile", "--only", "lines 0", "--work", "/tmp/smocknb-unseen-smoke"],
      r"refused +--lines 0 .*at least 4"),
     # the default mode on the built-in hemispheres (and the reference meshes when present)
