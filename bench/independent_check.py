@@ -610,6 +610,11 @@ def main(argv: list[str] | None = None) -> int:
             return 1
     bad = 0
     for d in a.dirs:
+        if not (Path(d) / "pattern.json").is_file():
+            print(f"independent_check: {d} has no pattern.json: give an output folder of `smocknb design`",
+                  file=sys.stderr)
+            bad += 1
+            continue
         r = check_folder(d, a.mesh)
         bad += not r["ok"]
         print(json.dumps(r, default=float) if a.json else summary_line(r))
