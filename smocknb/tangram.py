@@ -357,7 +357,7 @@ def _build(source, periodic, positions, periods, quads, quad_shifts, tris, tri_s
            rule: str = "nearest") -> Tangram:
     """Build the Tangram graph step by step, in the order of Sec. 4.1–4.3 of the paper."""
     grid = _index_lines(periodic, positions, periods, lines, cand, quad_shifts, tri_shifts)
-    C = _underlay_candidates(grid, *cand, rule=rule)  # Def. 4.1
+    C = _underlay_candidates(grid, *cand, rule=rule, quads=quads, quad_shifts=quad_shifts)  # Def. 4.1
     T, TS, crossing_d1, crossing_tris = _triangulate_cells(grid, C, quads, quad_shifts, tris, tri_shifts)
     H = _half_edges(grid, C, T, TS, crossing_d1)
     n_comp, comp, parent = _graph_faces(H, len(T), periodic)
@@ -413,15 +413,24 @@ def _index_lines(periodic: bool, positions: np.ndarray, periods: np.ndarray, lin
 
 
 def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.ndarray, *,
-                         rule: str = "nearest") -> _Candidates:
+                         rule: str = "nearest", quads: np.ndarray | None = None,
+                         quad_shifts: np.ndarray | None = None) -> _Candidates:
     """Step 1 (Def. 4.1): underlay edges are the candidate edges (grid edges and cell diagonals) that join two
-    different stitching-line copies at their minimum distance (``rule="all"``: every one that joins two)."""
+    different stitching-line copies at their minimum distance (``rule="all"``: every one that joins two).
+
+    A cell diagonal that crosses a stitching-line edge (the cell's other diagonal joins two points of one line
+    copy) is no candidate: the underlay edges must cut the flat fabric into faces with every stitching line
+    inside a pleat face (Def. 4.2), and such a diagonal would split the cell into two rigid underlay triangles
+    whose free corners the stitch must bring together, which only a flipped triangle can do.
+    """
     ckey, _ = grid.keys(ci, cj, cs)
     ckey, first = np.unique(ckey, return_index=True)
     ci, cj, cs = ci[first], cj[first], cs[first]
     clen = grid.lengths(ci, cj, cs)
     same, li, lj, rel = grid.same_line(ci, cj, cs)
     between = (li >= 0) & (lj >= 0) & ~same
+    if quads is not None and len(quads) and quad_shifts is not None:
+        between &= ~_crosses_stitch(grid, ckey, same, quads, quad_shifts)
     pair_keys = _TranslationKeyer(max(int(grid.line_of.max(initial=-1)) + 1, 1), grid.keys.bound)
     pkey, _ = pair_keys(np.where(between, li, 0), np.where(between, lj, 0), np.where(between[:, None], rel, 0))
     is_under = np.zeros(len(ci), dtype=bool)
@@ -435,6 +444,26 @@ def _underlay_candidates(grid: _Grid, ci: np.ndarray, cj: np.ndarray, cs: np.nda
         scale = max(float(np.max(clen)), 1.0)
         is_under[between] = clen[between] <= dmin[inv] + 1e-9 * scale
     return _Candidates(ckey, ci, cj, cs, is_under, same)
+
+
+def _crosses_stitch(grid: _Grid, ckey: np.ndarray, same: np.ndarray, quads: np.ndarray,
+                    quad_shifts: np.ndarray) -> np.ndarray:
+    """For the candidates (sorted keys ``ckey``): the cell diagonals whose cell's other diagonal is a candidate
+    joining two points of one line copy (``same``)."""
+    out = np.zeros(len(ckey), dtype=bool)
+    s = quad_shifts
+
+    def find(keys: np.ndarray) -> np.ndarray:
+        pos = np.minimum(np.searchsorted(ckey, keys), len(ckey) - 1)
+        return np.where(ckey[pos] == keys, pos, -1)
+
+    d1 = find(grid.keys(quads[:, 0], quads[:, 2], s[:, 2] - s[:, 0])[0])
+    d2 = find(grid.keys(quads[:, 1], quads[:, 3], s[:, 3] - s[:, 1])[0])
+    st1 = (d1 >= 0) & same[np.maximum(d1, 0)]
+    st2 = (d2 >= 0) & same[np.maximum(d2, 0)]
+    out[d2[st1 & (d2 >= 0)]] = True
+    out[d1[st2 & (d1 >= 0)]] = True
+    return out
 
 
 def _triangulate_cells(grid: _Grid, C: _Candidates, quads: np.ndarray, quad_shifts: np.ndarray, tris: np.ndarray,
