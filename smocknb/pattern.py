@@ -35,6 +35,12 @@ _SQRT3_2 = float(np.sqrt(3.0) / 2.0)
 Point = tuple[int, int]
 
 
+def _short(value: Any, limit: int = 40) -> str:
+    """``repr`` of a value, cut to ``limit`` characters for an error message."""
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
 def _as_int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise PatternError(f"{what} must be an integer; got {value!r}.")
@@ -131,7 +137,12 @@ class UnitPattern:
         if not (1 <= X <= MAX_GRID and 1 <= Y <= MAX_GRID):
             raise PatternError(f"grid must be between 1 and {MAX_GRID} cells per side; got {X}×{Y}.")
         object.__setattr__(self, "grid", (X, Y))
-        if not isinstance(self.lines, (list, tuple)) or len(self.lines) == 0:
+        if not isinstance(self.lines, (list, tuple)):
+            raise PatternError(
+                f"'lines' of '{self.name}' must be a list of stitching lines, each a list of [x, y] grid points "
+                f"(e.g. [[[0, 1], [1, 0]]]); got {type(self.lines).__name__} {_short(self.lines)}."
+            )
+        if len(self.lines) == 0:
             raise PatternError(f"pattern '{self.name}' has no stitching lines; give at least one line.")
         lines: list[tuple[Point, ...]] = []
         owner: dict[Point, int] = {}
@@ -476,6 +487,11 @@ class FinitePattern:
             if len(set(f.tolist())) != len(f):
                 raise PatternError(f"face {k} repeats a vertex; remove the degenerate face.")
         object.__setattr__(self, "faces", tuple(faces))
+        if isinstance(self.lines, (str, bytes, dict)) or not hasattr(self.lines, "__len__"):
+            raise PatternError(
+                f"lines of '{self.name}' must be a sequence of stitching lines, each a sequence of vertex indices; "
+                f"got {type(self.lines).__name__} {_short(self.lines)}."
+            )
         if len(self.lines) == 0:
             raise PatternError(f"pattern '{self.name}' has no stitching lines; give at least one line.")
         owner = np.full(n, -1, dtype=np.int64)
