@@ -76,6 +76,8 @@ def _bad(**changes):
         (_bad(grid=[0, 2]), "between 1 and"),
         (_bad(grid=[4.5, 2]), "must be an integer"),
         (_bad(lines=[]), "no stitching lines"),
+        (_bad(lines="abc"), r"'lines' of 'arrow' must be a list of stitching lines.*got str 'abc'"),
+        (_bad(lines={"a": 1}), "must be a list of stitching lines.*got dict"),
         (_bad(lines=[[]]), "is empty"),
         (_bad(lines=[[[0, 0]]]), "single point"),
         (_bad(lines=[[[0, 0], [5, 1]]]), r"lies outside the 4×2 grid"),
@@ -138,3 +140,21 @@ def test_patterns_are_frozen():
         p.name = "x"  # type: ignore[misc]
     with pytest.raises(ValueError):
         p.x_coords[0] = 3
+
+
+def test_lines_that_are_no_list_are_named_on_the_command_line(tmp_path, capsys):
+    """``"lines": "abc"`` is told what ``lines`` must be, in one line (not that the pattern has no lines)."""
+    from smocknb.cli import main
+
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps({"format": "smocknb-unit-pattern", "version": 1, "name": "bad", "grid": [2, 2],
+                             "lines": "abc"}), encoding="utf-8")
+    assert main(["pattern", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "must be a list of stitching lines" in err and "'abc'" in err and "no stitching lines" not in err
+
+
+def test_finite_pattern_lines_as_a_string_are_refused():
+    with pytest.raises(PatternError, match="must be a sequence of stitching lines.*got str"):
+        FinitePattern(name="bad", vertices=[[0, 0], [1, 0], [1, 1], [0, 1]], faces=[[0, 1, 2, 3]], lines="abc")

@@ -219,3 +219,76 @@ def test_small_cells_locate_points_as_the_buckets_do(name, monkeypatch):
     buckets = tgm._locate_all(pts, tg.positions, tg.periods, T, TS, tg.periodic)
     np.testing.assert_array_equal(brute, buckets)
     assert (brute >= 0).sum(axis=1).max() >= 3  # corners are found in several triangles
+
+
+# ARROW over a mirrored ARROW: the lower chevrons are nested one cell apart, so the cell between two of them has
+# a stitch of one line as a diagonal and, as the other diagonal, the nearest join of two other lines.
+HERRINGBONE = [[[0, 2], [1, 1], [2, 2]], [[2, 1], [3, 0], [4, 1]], [[0, 3], [1, 4], [2, 3]], [[2, 4], [3, 3], [4, 4]]]
+
+
+def _herringbone():
+    from smocknb.pattern import UnitPattern
+
+    return UnitPattern(name="herringbone", grid=(4, 4), lines=HERRINGBONE)
+
+
+def _stitches_across_underlay(tg) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+    """Pairs (stitching-line edge, underlay edge) of the flat Tangram that cross properly, as end points; in a
+    periodic cell the underlay edges of the eight neighbouring cells count too."""
+    P, T = tg.positions, tg.periods
+    (se, ss), (ue, us) = tg.stitch_edges, tg.underlay_edges
+    a1, a2 = P[se[:, 0]], P[se[:, 1]] + ss @ T
+    shifts = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)] if tg.periodic else [(0, 0)]
+
+    def side(u, v, w):
+        return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+    out = []
+    for sh in shifts:
+        o = np.asarray(sh, dtype=np.float64) @ T
+        b1, b2 = P[ue[:, 0]] + o, P[ue[:, 1]] + us @ T + o
+        A1, A2, B1, B2 = a1[:, None], a2[:, None], b1[None], b2[None]
+        hit = (side(A1, A2, B1) * side(A1, A2, B2) < -1e-9) & (side(B1, B2, A1) * side(B1, B2, A2) < -1e-9)
+        for a, b in zip(*np.nonzero(hit), strict=True):
+            out.append((tuple(np.r_[a1[a], a2[a]]), tuple(np.r_[b1[b], b2[b]])))
+    return out
+
+
+def test_no_underlay_edge_crosses_a_stitch_of_nested_chevrons():
+    """A cell diagonal crossing a stitching-line edge is no underlay edge: the cell is split along the stitch and
+    belongs to a pleat face (before, the diagonal (2, 3)-(3, 4) joined lines 2 and 3 across the stitch
+    (2, 4)-(3, 3) of line 3, 21 crossings in a 4×4 tiling)."""
+    p = _herringbone()
+    cell = build_tangram(p)
+    assert _stitches_across_underlay(cell) == []
+    tiled = build_tangram(p.tile(4, 4))
+    assert _stitches_across_underlay(tiled) == []
+    assert len(cell.underlay_faces) == 4 and len(cell.pleat_faces) == 4
+    for rule in ("nearest", "all"):
+        assert _stitches_across_underlay(build_tangram(p, underlay_rule=rule)) == []
+
+
+def test_nested_chevrons_close_without_a_flipped_underlay_triangle():
+    """Nested chevrons close (Remark B.1) with every underlay triangle turned, none flipped: the cells between
+    the chevrons fold as pleats."""
+    from smocknb import close_tangram
+
+    res = close_tangram(_herringbone())
+    assert res.well_constrained
+    tg = res.tangram
+    U, US = tg.underlay_triangles
+
+    def areas(X, T):
+        pts = X[tg.uid[U]] + US.astype(np.float64) @ T
+        d1, d2 = pts[:, 1] - pts[:, 0], pts[:, 2] - pts[:, 0]
+        return d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+
+    a_open = areas(res.X_open, res.periods_open)
+    a_closed = areas(res.X_closed, res.periods_closed)
+    assert np.all(a_open > 0)
+    assert np.all(a_closed > 0), f"{int(np.sum(a_closed <= 0))} underlay triangle(s) flipped"
+
+
+def test_every_library_tangram_is_free_of_stitches_across_underlay_edges():
+    for name in builtin_names():
+        assert _stitches_across_underlay(build_tangram(load_pattern(name))) == [], name
