@@ -77,7 +77,7 @@ def _bad(**changes):
         (_bad(grid=[4.5, 2]), "must be an integer"),
         (_bad(lines=[]), "no stitching lines"),
         (_bad(lines="abc"), r"'lines' of 'arrow' must be a list of stitching lines.*got str 'abc'"),
-        (_bad(lines={"a": 1}), "must be a list of stitching lines.*got dict"),
+        (_bad(lines={"a": 1}), r"must be a list of stitching lines.*got dict"),
         (_bad(lines=[[]]), "is empty"),
         (_bad(lines=[[[0, 0]]]), "single point"),
         (_bad(lines=[[[0, 0], [5, 1]]]), r"lies outside the 4×2 grid"),
@@ -156,5 +156,5 @@ def test_lines_that_are_no_list_are_named_on_the_command_line(tmp_path, capsys):
 
 
 def test_finite_pattern_lines_as_a_string_are_refused():
-    with pytest.raises(PatternError, match="must be a sequence of stitching lines.*got str"):
+    with pytest.raises(PatternError, match=r"must be a sequence of stitching lines.*got str"):
         FinitePattern(name="bad", vertices=[[0, 0], [1, 0], [1, 1], [0, 1]], faces=[[0, 1, 2, 3]], lines="abc")
