@@ -508,7 +508,9 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "distortion": fld.distortion.as_dict(),
         "timings_s": {k: round(v, 4) for k, v in pipe.timings.items()},
         "preview_vertices": None,
-        "params": {k: v for k, v in pipe.get_params().items()},
+        # the field's symmetry as the design used it: a rotational (RESCH) pattern's own N, whatever the parameter
+        "params": {k: (int(getattr(pipe.closing, "symmetry", v)) if k == "field__symmetry" else v)
+                   for k, v in pipe.get_params().items()},
     }
 
 

@@ -199,6 +199,7 @@ def test_pattern_files_carry_pieces_seams_and_singularities(tmp_path):
     assert "S1a" in svg and "S1b" in svg
     rep = __import__("json").loads((out / "report.json").read_text())
     assert rep["fabric_pieces"] == 2 and rep["E_seam"] >= 0 and rep["singularities"] == ["-1/3"]
+    assert rep["params"]["field__symmetry"] == 3  # the symmetry the design used, not the parameter's default 2
 
 
 def test_independent_check_from_pattern_json_alone(tmp_path):

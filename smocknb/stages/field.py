@@ -36,7 +36,8 @@ from ..mesh import Mesh
 from .base import Param, Params, ResultDisplay
 
 PARAMS = (
-    Param("symmetry", 2, "Symmetry N of the field: 2 for translational patterns (3, 4, 6: rotational, later).",
+    Param("symmetry", 2, "Symmetry N of the field: 2 for translational patterns; a rotational (RESCH) pattern takes "
+          "its own N (3, 4 or 6), which this may leave at 2 or must match.",
           "choice", choices=(2, 3, 4, 6)),
     Param("lines", 300, "About how many stitching lines the pattern should have.", "int", 4, 200000),
     Param("rotation", 0.0, "Rotation of the field and of the tiling, in degrees, from the canonical orientation "
