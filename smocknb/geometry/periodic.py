@@ -174,9 +174,14 @@ class PeriodicMap:
     flipped: int
 
 
-def round_translations(pp: PeriodicPoisson, X: np.ndarray, lattice: np.ndarray) -> PeriodicMap:
+def round_translations(pp: PeriodicPoisson, X: np.ndarray, lattice: np.ndarray,
+                       zero: tuple[int, ...] | list[int] = ()) -> PeriodicMap:
     """Integrate the target gradients ``X`` (m, 2) complex (of u and v) with every seam translation rounded
-    to the lattice spanned by the rows of ``lattice`` (greedy, nearest first, re-solving after each)."""
+    to the lattice spanned by the rows of ``lattice`` (greedy, nearest first, re-solving after each).
+
+    ``zero``: chains whose translation is fixed at 0 before the others are rounded (a chain round a hole whose
+    rounded translation would not wrap the surface, see
+    :func:`~smocknb.stages.periodic_field.periodic_tiling`)."""
     cut = pp.cut
     C = cut.n_chains
     Minv = np.linalg.inv(lattice)
@@ -186,7 +191,15 @@ def round_translations(pp: PeriodicPoisson, X: np.ndarray, lattice: np.ndarray) 
     piv: list[int] = []  # chains fixed so far, with independent translation rows
     pvals: list[np.ndarray] = []
     decided: set[int] = set()
-    cur = cont.copy()
+    for c in sorted({int(c) for c in zero}):
+        decided.add(c)
+        if piv and _in_span(cut.basis[piv], cut.basis[c]):
+            continue
+        piv.append(c)
+        pvals.append(np.zeros(2))
+    if piv:
+        x = pp.solve(X, np.asarray(piv), np.asarray(pvals))
+    cur = (pp.translations(x) @ Minv).reshape(C, 2) if C else cont.copy()
     while len(decided) < C:  # one chain per step (a handful)
         todo = [c for c in range(C) if c not in decided]
         dist = [float(np.abs(cur[c] - np.rint(cur[c])).max()) for c in todo]

@@ -49,6 +49,33 @@ def group_elements(k: np.ndarray) -> np.ndarray:
     return g[np.any(g != 0, axis=1)]
 
 
+# a seam translation wraps the surface when few tiled copies have their translate on the surface too (only those
+# at the seam, found from both sides); a translation that moves most copies onto other copies does not
+UNWRAPPED_SHARE = 0.5
+
+
+def unwrapped(keep: np.ndarray, k: np.ndarray) -> bool:
+    """Is the nonzero lattice translation ``k`` (2,) one that does not wrap the surface? True when more than
+    :data:`UNWRAPPED_SHARE` of the tiled copies inside (``keep`` (A, B, L) bool) have their translate by ``k``
+    inside as well.
+
+    On a cylinder or torus the cut surface's map is a fundamental domain of its translations: a copy and its
+    translate both fall inside only along a seam. Round a small hole of a disk the field's circulation is a
+    fraction of the hole's perimeter; rounded to a nonzero lattice vector it would identify copies a few cells
+    apart all over the surface (and the dedupe would drop them), so such a chain keeps the translation 0.
+    """
+    ka, kb = (int(k[0]), int(k[1]))
+    if ka == 0 and kb == 0:
+        return False
+    A, B, _ = keep.shape
+    n = int(keep.sum())
+    if n == 0 or abs(ka) >= A or abs(kb) >= B:
+        return False
+    sa, sb = slice(max(0, -ka), min(A, A - ka)), slice(max(0, -kb), min(B, B - kb))
+    ta, tb = slice(sa.start + ka, sa.stop + ka), slice(sb.start + kb, sb.stop + kb)
+    return int((keep[sa, sb] & keep[ta, tb]).sum()) > UNWRAPPED_SHARE * n
+
+
 def dedupe(keep: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Drop every kept copy ``p`` whose translate ``p + t`` is kept too, for ``t`` in ``g`` lexicographically
     positive (so one of each pair survives). ``keep`` (A, B, L) bool."""
@@ -85,14 +112,20 @@ def periodic_tiling(mesh: Any, fr: FaceFrames, U0: np.ndarray, closing: Any, par
     a_uv = float(np.abs(_signed(uv0, cut.corner_vertex)).sum()) / 2
     scale = float(np.sqrt(a_uv * len(Y) / (params.lines * det)))
     Vc = np.asarray(V)[cut.cut_to_vertex]
+    zero: list[int] = []  # chains round a hole whose translation does not wrap the surface (kept at 0)
     for _ in range(3):
-        pm = round_translations(pp, X, scale * T)
-        uv = pm.uv
-        ar = _signed(uv, pm.faces) / 2
-        A_uv = float(np.abs(ar).sum())
-        center = (np.abs(ar) @ uv[pm.faces].mean(axis=1)) / A_uv
-        loc = TriangleLocator(uv, pm.faces)
-        keep, lo, line_uv, tri, bary = tile(uv, center, Y, T, scale, params, loc)
+        while True:
+            pm = round_translations(pp, X, scale * T, zero)
+            uv = pm.uv
+            ar = _signed(uv, pm.faces) / 2
+            A_uv = float(np.abs(ar).sum())
+            center = (np.abs(ar) @ uv[pm.faces].mean(axis=1)) / A_uv
+            loc = TriangleLocator(uv, pm.faces)
+            keep, lo, line_uv, tri, bary = tile(uv, center, Y, T, scale, params, loc)
+            wraps = [c for c in range(cut.n_chains) if c not in zero and not unwrapped(keep, pm.translations[c])]
+            if len(wraps) == cut.n_chains - len(zero):
+                break
+            zero += [c for c in range(cut.n_chains) if c not in zero and c not in wraps]
         g = group_elements(pm.translations)
         keep = dedupe(keep, g)
         got = int(keep.sum())
