@@ -26,6 +26,10 @@ from .project import SurfaceProjector
 
 # below this median span (closed-edge length / local mesh edge length) the mesh is coarser than the pattern
 COARSE_SPAN = 1.5
+# a design with fewer lines than this is not one to suggest (a few cells of the larger unit patterns)
+MIN_LINES = 20
+# a design whose closed Tangram covers less of the surface than this did not spread its lines over it
+SPREAD_COVERAGE = 0.5
 
 
 def closed_edge_span(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndarray,
@@ -132,18 +136,26 @@ def saddle_advice(neg: float, lines: int) -> str:
             f"lines: more lines do not lower it), while domes up to {DOME_OK:g} did not stop it")
 
 
-def coarse_mesh_advice(span: float, lines: int) -> str:
+def coarse_mesh_advice(span: float, lines: int, coverage: float = 1.0) -> str:
     """One line for a design whose mesh is coarser than its pattern ('' when ``span`` ≥ :data:`COARSE_SPAN`):
-    the span, and the remedies (fewer lines, a finer mesh; the span grows like 1/√lines and like √vertices)."""
+    the span, and the remedies (fewer lines, a finer mesh; the span grows like 1/√lines and like √vertices).
+
+    The named count is ``lines · (span / COARSE_SPAN)²`` when the closed Tangram covers at least
+    :data:`SPREAD_COVERAGE` of the surface (``coverage``); a design that covers less has cells smaller than its
+    lines ask for on that surface, and its lines count as ``lines · SPREAD_COVERAGE / coverage``. A count below
+    the smallest design (:data:`MIN_LINES`) is not named: then only a finer mesh helps.
+    """
     if not span < COARSE_SPAN:
         return ""
-    fewer = max(1, int(lines * (span / COARSE_SPAN) ** 2))
+    cover = float(coverage) if np.isfinite(coverage) and coverage > 0 else 1.0
+    fewer = int(lines * max(1.0, SPREAD_COVERAGE / cover) * (span / COARSE_SPAN) ** 2)
     finer = (COARSE_SPAN / span) ** 2
+    what = f"use at most about {fewer} lines, or a mesh" if fewer >= MIN_LINES else "use a mesh"
     return (f"the mesh is coarser than the pattern: a closed edge spans {span:.2g} mesh edges (median; below "
             f"{COARSE_SPAN:g} the facets' roughness is at the scale of a cell, and most measured box and brick "
-            f"designs miss the tolerance): use at most about {fewer} lines, or a mesh with {finer:.1f}x the "
+            f"designs miss the tolerance): {what} with {finer:.1f}x the "
             "vertices that resolves the surface (subdividing this mesh does not help: it keeps the facets)")
 
 
-__all__ = ["COARSE_SPAN", "DOME_OK", "SADDLE_FAIL", "SADDLE_OK", "cell_curvature", "closed_edge_span",
-           "coarse_mesh_advice", "saddle_advice", "saddle_at_cell_scale"]
+__all__ = ["COARSE_SPAN", "DOME_OK", "MIN_LINES", "SADDLE_FAIL", "SADDLE_OK", "SPREAD_COVERAGE", "cell_curvature",
+           "closed_edge_span", "coarse_mesh_advice", "saddle_advice", "saddle_at_cell_scale"]

@@ -1044,7 +1044,8 @@ def _coarse_mesh_advice(cut: Any, op: Any, Z: np.ndarray | None) -> str:
     Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
     pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    return coarse_mesh_advice(closed_edge_span(mesh.V, mesh.F, Zc, pairs), int(cut.n_lines))
+    cover = float(getattr(cut, "coverage", 1.0) or 1.0)
+    return coarse_mesh_advice(closed_edge_span(mesh.V, mesh.F, Zc, pairs), int(cut.n_lines), cover)
 
 
 def _routing_pleats(cut: Any) -> list[np.ndarray] | None:
