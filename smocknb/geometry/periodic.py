@@ -8,7 +8,8 @@ seam chain ``c`` by a constant translation ``t_c`` (left -> right). The translat
 Poisson solve, linked by the closure constraints at the nodes of the cut graph; this is the curl-free
 projection of Alg. 2 on such surfaces. At the end every translation is rounded to a lattice vector of the
 pattern's periodic cell (greedy, nearest first, re-solving after each), so the tiling matches across the
-seams exactly.
+seams exactly. A chain may be fixed at translation 0 first (``zero``): the field stage does so for a chain round
+a hole whose rounded translation would not wrap the surface (a disk with holes).
 """
 
 from __future__ import annotations

@@ -5,7 +5,10 @@ The coupled fields of Alg. 2 are projected onto curl-free fields by the periodic
 instead of the exact disk projection. The tiling scale follows ``lines``; every seam translation is then
 rounded to a lattice vector of the pattern's closed periodic cell, so the tiled closed Tangram continues
 across each seam. Every tiled line copy is located in the cut mesh; copies found on both sides of a seam
-(one lattice translation apart) are kept once.
+(one lattice translation apart) are kept once. A translation that does not wrap the surface (most tiled copies
+have their translate on the surface too: the field's circulation round a small hole, once the cells are small
+enough for it to round to a nonzero lattice vector) is set to 0 instead, so a disk with holes stays one
+seamless piece at any number of lines (:func:`unwrapped`).
 """
 
 from __future__ import annotations
