@@ -9,7 +9,8 @@ and the target mesh file, and recomputes everything itself with numpy; it never 
 Checks (each prints a row; ``FAIL`` rows make the exit status 1):
 
 - ``schema``: format, version, units, index ranges, every fabric vertex in exactly one stitching line,
-  one closed point per stitching line, ``pieces`` per vertex, seam chains, singularities, ``unsmocked``.
+  one closed point per stitching line, ``closed.faces`` the underlay faces over stitching-line ids, ``pieces``
+  per vertex, seam chains, singularities, ``unsmocked``.
 - ``E_shape`` (Eq. 2): the sum over underlay edges (i, j) of (|y_i - y_j| / |c_a - c_b| - 1)², with c the
   closed points of the lines of i and j; below 1e-4 (the paper's figure for all its experiments).
 - ``seams`` (Eq. 4a): every seam pair i-j / k-l of equal fabric length within 1 %, every seam chain's two
@@ -28,6 +29,8 @@ Checks (each prints a row; ``FAIL`` rows make the exit status 1):
   underlay edge of another line; a segment between consecutive points of a line runs along the line's pleat
   face where the face's boundary joins them through other lines' points only (a RESCH thread follows its pleat),
   straight otherwise; a crossing closer than 2 % of a segment to its ends is a touch.
+- ``3D files``: ``closed.obj`` holds ``closed.vertices``, ``preview.obj`` sits in the mesh's frame at the same
+  scale, and neither has a vertex that no face, polyline or point element references.
 - ``converged``: the file's flag against the checks above.
 """
 from __future__ import annotations
@@ -212,6 +215,17 @@ def routed_segments(lines: list[np.ndarray], pleats: list[np.ndarray], line_of: 
 
 
 # --------------------------------------------------------------------------------------------- the check
+
+def unreferenced(path: str, n: int) -> int:
+    """Vertices of the OBJ file ``path`` (``n`` of them) that no face, polyline or point element references."""
+    used = np.zeros(n, dtype=bool)
+    for ln in open(path):
+        if ln.startswith(("f ", "l ", "p ")):
+            idx = np.array([int(t.split("/")[0]) for t in ln.split()[1:]], dtype=np.int64)
+            idx = np.where(idx > 0, idx - 1, n + idx)
+            used[idx[(idx >= 0) & (idx < n)]] = True
+    return int(np.count_nonzero(~used))
+
 def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
     rows: list[tuple[str, bool | None, str]] = []
     data = json.load(open(os.path.join(dirname, "pattern.json")))
@@ -265,6 +279,10 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
     Fc = np.asarray(closed.get("faces", []), np.int64).reshape(-1, 3)
     if Fc.size and (Fc.min() < 0 or Fc.max() >= len(C)):
         bad.append("closed.faces out of range")
+    elif T.size and (line_of[T] >= 0).all():  # closed.faces: the underlay faces over stitching-line ids
+        mapped = np.unique(np.sort(line_of[T], axis=1), axis=0)
+        if len(Fc) != len(T) or not np.array_equal(mapped, np.unique(np.sort(Fc, axis=1), axis=0)):
+            bad.append("closed.faces are not the underlay faces over stitching lines")
     if "pieces" not in fab:
         bad.append("fabric.pieces missing (not a seamless design)")
         pieces = np.zeros(nY, np.int64)
@@ -369,17 +387,22 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
         rows.append(("surface", None, "no mesh file or no mm_per_unit: surface checks skipped"))
         mt, opened, mesh_closed = None, bool(unsm.size), False
 
-    # the 3D files: closed.obj is closed.vertices; preview.obj in the mesh's frame at the same scale
+    # the 3D files: closed.obj is closed.vertices; preview.obj in the mesh's frame at the same scale; neither has
+    # a vertex that no element (face, polyline or point) references (DESIGN.md §3)
     msgs, fok = [], True
     cobj = os.path.join(dirname, "closed.obj")
     if os.path.exists(cobj):
         Vo = np.array([ln.split()[1:4] for ln in open(cobj) if ln.startswith("v ")], float).reshape(-1, 3)
         same = Vo.shape == C.shape and bool(np.allclose(Vo, C, atol=1e-5 * h))
-        fok &= same
-        msgs.append(f"closed.obj {'=' if same else '!='} closed.vertices ({len(Vo)} vertices)")
+        loose = unreferenced(cobj, len(Vo))
+        fok &= same and loose == 0
+        msgs.append(f"closed.obj {'=' if same else '!='} closed.vertices ({len(Vo)} vertices, {loose} in no element)")
     pobj = os.path.join(dirname, "preview.obj")
     if os.path.exists(pobj) and V is not None and mpu:
         Vp = np.array([ln.split()[1:4] for ln in open(pobj) if ln.startswith("v ")], float).reshape(-1, 3) / mpu
+        loose = unreferenced(pobj, len(Vp))
+        fok &= loose == 0
+        msgs.append(f"preview.obj: {loose} vertices in no element")
         diag = float(np.linalg.norm(V.max(0) - V.min(0)))
         off = float(np.abs(Vp.mean(0) - C.mean(0) / mpu).max() / diag)
         fok &= off < 0.05
@@ -465,7 +488,8 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
 TAMPERINGS = {  # name: the check that must fail
     "stretched piece": "E_shape", "seam end moved": "seams", "face flipped": "flipped",
     "face laid twice": "overlap", "closed points lifted": "surface", "vertex on the other piece": "across pieces",
-    "coverage misreported": "coverage", "closed.obj moved": "3D files",
+    "coverage misreported": "coverage", "closed.obj moved": "3D files", "loose vertex in closed.obj": "3D files",
+    "closed faces dropped": "schema",
 }
 
 
@@ -516,7 +540,8 @@ def synthetic(dirname: str, tamper: str | None = None, n: int = 5) -> str:
                        "seams": seams, "pieces": piece,
                        "seam_chains": [{"edges": list(range(n - 1)), "twin": 1, "rotation_deg": 0.0},
                                        {"edges": list(range(n - 1)), "twin": 0, "rotation_deg": 0.0}]},
-            "closed": {"vertices": C.tolist(), "faces": [], "singularities": []}}
+            "closed": {"vertices": C.tolist(), "faces": faces[1:] if tamper == "closed faces dropped" else faces,
+                       "singularities": []}}
     with open(os.path.join(dirname, "pattern.json"), "w") as f:
         json.dump(data, f)
     with open(os.path.join(dirname, "report.json"), "w") as f:
@@ -524,6 +549,8 @@ def synthetic(dirname: str, tamper: str | None = None, n: int = 5) -> str:
     with open(os.path.join(dirname, "closed.obj"), "w") as f:
         shift = 0.5 if tamper == "closed.obj moved" else 0.0
         f.writelines(f"v {x + shift} {y} {z}\n" for x, y, z in C)
+        last = len(C) - 1 if tamper == "loose vertex in closed.obj" else -1  # its faces left out of the file
+        f.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces if last not in (a, b, c))
     mesh = os.path.join(dirname, "square.obj")
     with open(mesh, "w") as f:
         f.writelines(f"v {x} {y} 0\n" for x, y in g.reshape(-1, 2))
