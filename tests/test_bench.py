@@ -28,6 +28,7 @@ import runpy
 import shlex
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -36,6 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 SHARED = ROOT.parent / "shared" / "meshes"
 REFERENCE = SHARED / "reference"
+# scratch folders of the smoke runs that write files: one per test process (concurrent runs do not share them)
+SCRATCH = Path(tempfile.gettempdir()) / f"smocknb-bench-smoke-{os.getpid()}"
 BENCHES = sorted(p.stem for p in BENCH.glob("*.py"))
 # benches that read sys.argv themselves (no parser): `--help` would run them, so only their imports are checked
 NO_PARSER = {"optimize_inner": "takes no arguments"}
@@ -390,10 +393,10 @@ QUICK: list[tuple[str, list[str], int | str]] = [
     ("closing_factor", ["--cells"], 4),
     ("default_design", ["--runs", "1", "--lines", "100"], r"smocknb design .*: median [\d.]+ s .*CPU median"),
     ("design_matrix", ["--lines", "100", "--patterns", "arrow", "--meshes", "/nonexistent"], 5),
-    ("independent_check", ["/tmp/smocknb-check-smoke", "--mesh", str(ROOT / "tests" / "data" / "hemisphere_16.obj"),
+    ("independent_check", [str(SCRATCH / "check"), "--mesh", str(ROOT / "tests" / "data" / "hemisphere_16.obj"),
                            "--design", "arrow", "--lines", "100"],
-     r"(?m)^ok +/tmp/smocknb-check-smoke: arrow lines \d+ E_shape"),
-    ("unseen_sweep", ["--hostile", "--only", "lines 0", "--work", "/tmp/smocknb-unseen-smoke"],
+     rf"(?m)^ok +{re.escape(str(SCRATCH / 'check'))}: arrow lines \d+ E_shape"),
+    ("unseen_sweep", ["--hostile", "--only", "lines 0", "--work", str(SCRATCH / "unseen")],
      r"refused +--lines 0 .*at least 4"),
     # the default mode on the built-in hemispheres (and the reference meshes when present)
     ("field_factor", ["--runs", "1"], 2),
@@ -413,7 +416,7 @@ QUICK: list[tuple[str, list[str], int | str]] = [
      1),
     ("seamless", ["--folds", "--surfaces", "noisy", "--N", "4", "--lines", "200"], 1),
     ("seamless_preview_seams", ["--cases", "pringle", "--subdivisions", "1"], 1),
-    ("seamless_check", ["--self-test", "/tmp/smocknb-seamless-check-self-test"], 9),
+    ("seamless_check", ["--self-test", str(SCRATCH / "seamless-check")], 9),
     ("seams", ["--lines", "100", "--patterns", "arrow", "--surfaces", "r/R = 0.2"], 1),
     ("side_by_side", ["--runs", "1", "--a", f"{sys.executable} -c pass", "--b", f"{sys.executable} -c pass"],
      r"CPU ratio A/B: median"),
