@@ -130,7 +130,8 @@ def _refuse_crowded_cones(nf: NField, N: int, lines: int, V: np.ndarray | None =
     """Refuse a field with more cones than the lattice has points (each cone sits on its own ``Y^c`` vertex): a
     surface rough at the scale of its triangles gives its N-field a cone at a large share of its vertices, and
     the integer-grid map's rounding, which fixes the cones' coordinates one at a time, then runs for minutes
-    (645 cones of a 2,562-vertex sphere with 4 % radial noise, RESCH-3 at 300 lines: no map after 4 CPU min)
+    (seen before this refusal: 645 cones of a 2,562-vertex sphere with 4 % radial noise, RESCH-3 at 300 lines,
+    no map after 4 CPU min; `tests/test_seamless_rough.py` builds such spheres)
     for a lattice that cannot hold them."""
     n_cones = int(np.count_nonzero(nf.index))
     points = max(lines // 2, 1) if N == 6 else lines  # RESCH-6: one line per triangle, two per vertex
