@@ -23,9 +23,6 @@ from typing import Any, NoReturn
 from . import __version__
 from .errors import ParameterError, SmockError, clean_text
 
-#: below this coverage (closed faces over the surface) a converged design says it leaves most of the surface bare
-MIN_COVERAGE = 0.5
-
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2
@@ -182,6 +179,7 @@ def _check_design_args(args: argparse.Namespace) -> None:
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
+    from . import limits
     from .export import write_design
     from .mesh import load_mesh
     from .outdir import OutputFolder
@@ -212,10 +210,10 @@ def _cmd_design(args: argparse.Namespace) -> int:
           f"lines, E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
           f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> "
           f"{clean_text(folder, 300)}/")
-    if report["converged"] and report["coverage"] < MIN_COVERAGE:
+    if report.get("low_coverage"):  # converged, but most of the surface stays bare (the files say so too)
         print(f"smocknb: warning: the pattern covers only {report['coverage']:.0%} of the surface (its cells are "
               f"large beside the surface's narrow parts or rim); ask for more lines, e.g. --lines "
-              f"{2 * args.lines}.", file=sys.stderr)
+              f"{min(2 * args.lines, limits.MAX_LINES)}.", file=sys.stderr)
     if not report["converged"]:
         print(f"smocknb: error: optimize did not converge ({report.get('not_converged', '')}); the files are "
               "written with converged=false. Try another --pattern or --rotation, or smooth a noisy mesh.",

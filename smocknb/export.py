@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import clean_text
+from .limits import MAX_LINES
 
 FORMAT = "smocknb-smocking-pattern"
 VERSION = 1
@@ -382,6 +383,9 @@ def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dic
     warning = not_converged_banner(pipe)
     if warning:
         title = warning + " · " + title
+    bare = low_coverage_banner(pipe)
+    if bare:
+        title = bare + " · " + title
     plain = title.replace("·", "-").replace("×", "x")
     pdf = tiled_pdf(data, paper=paper, title=plain)  # checks the page limit first
     (out / "pattern.json").write_text(_dumps(data, separators=(",", ":")), encoding="utf-8")
@@ -396,6 +400,8 @@ def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dic
     report["smocked_size_mm"] = size_mm
     if warning:
         report["not_converged"] = warning
+    if bare:
+        report["low_coverage"] = bare
     (out / "sewing_sheet.html").write_text(sewing_sheet_html(data, report), encoding="utf-8")
     if pipe.preview is not None and pipe.status()["preview"] == "ready":
         write_preview(pipe.preview, out, scale, f"smocknb preview · {name} on {clean_text(mesh.name)}",
@@ -431,6 +437,22 @@ def referenced_only(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarra
         return V, F
     new = np.cumsum(used) - 1
     return V[used], new[F]
+
+
+#: below this coverage (closed faces over the surface) a converged design says it leaves most of the surface bare
+MIN_COVERAGE = 0.5
+
+
+def low_coverage_banner(pipe: Any) -> str:
+    """One line saying that a converged design covers less than ``MIN_COVERAGE`` of the surface ('' otherwise,
+    and for a design that did not converge: its own banner says more)."""
+    cov = float(getattr(pipe.cut, "coverage", 1.0))
+    if not pipe.optimize.converged or cov >= MIN_COVERAGE:
+        return ""
+    lines = int(pipe.get_params().get("field__lines", 0) or 0)  # asked for (the design may have fewer)
+    more = f", e.g. --lines {min(2 * lines, MAX_LINES)}" if lines else ""
+    return (f"COVERS ONLY {cov:.0%} OF THE SURFACE: its cells are large beside the surface's narrow parts or rim; "
+            f"ask for more stitching lines{more}")
 
 
 def not_converged_banner(pipe: Any) -> str:

@@ -220,6 +220,9 @@ def sewing_sheet_html(data: dict[str, Any], report: dict[str, Any]) -> str:
         '<p style="color:#c00000;font-weight:bold;border:2px solid #c00000;padding:.5em">NOT CONVERGED: '
         f"{html.escape(str(report.get('not_converged', 'the optimization did not reach its tolerance')))}. "
         "This pattern will not take the target shape; do not sew it as a shaped piece.</p>")
+    if report.get("low_coverage"):  # converged, but most of the surface stays bare
+        banner += ('<p style="color:#c00000;font-weight:bold;border:2px solid #c00000;padding:.5em">'
+                   f"{html.escape(str(report['low_coverage']))}.</p>")
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Sewing sheet</title>
 <style>body{{font-family:sans-serif;max-width:46em;margin:2em auto}}th{{text-align:left;padding-right:2em}}</style></head>
 <body><h1>Sewing sheet: {html.escape(str(data.get('pattern', '')))}</h1>{banner}<table>{body}</table>

@@ -123,3 +123,8 @@ def test_a_design_that_leaves_most_of_a_thin_strip_bare_says_so(tmp_path, capsys
     err = capsys.readouterr().err
     assert report["converged"] and report["coverage"] < 0.5  # a 12 x 0.8 strip: twisted squares fit it badly
     assert rc == 0 and "covers only" in err and "--lines 300" in err and err.count("\n") == 1
+    # the files say so too: the report, the sewing sheet and the drawings' title
+    assert report["low_coverage"].startswith(f"COVERS ONLY {report['coverage']:.0%} OF THE SURFACE")
+    assert report["low_coverage"].endswith("--lines 300")
+    assert __import__("html").escape(report["low_coverage"]) in (tmp_path / "o" / "sewing_sheet.html").read_text()
+    assert "COVERS ONLY" in (tmp_path / "o" / "pattern.svg").read_text()
