@@ -296,6 +296,22 @@ def design_run(mesh: Path, pattern: str, lines: int, work: Path, timeout: float)
     return judge(rec, out, mesh, text)
 
 
+
+def moebius(nu: int = 40, nv: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """A Möbius strip (non-orientable, one boundary loop): ``nu`` quads around, ``nv`` across, two triangles each
+    (the last column of quads joins the first one turned over)."""
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
+    V = np.column_stack([((1 + v * np.cos(u / 2)) * np.cos(u)).ravel(), ((1 + v * np.cos(u / 2)) * np.sin(u)).ravel(),
+                         (v * np.sin(u / 2)).ravel()])
+    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a, b = ids[i, j], ids[i, j + 1]
+    last = i + 1 == nu  # the seam: the next column is the first one, upside down
+    c = np.where(last, ids[0, nv - j], ids[np.minimum(i + 1, nu - 1), j])
+    d = np.where(last, ids[0, nv - j - 1], ids[np.minimum(i + 1, nu - 1), j + 1])
+    F = np.stack([np.stack([a, c, d], -1), np.stack([a, d, b], -1)], axis=2).reshape(-1, 3)
+    return V, F
+
 def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     """(name, CLI arguments) of hostile inputs; each must be refused with one line and no traceback."""
     where.mkdir(parents=True, exist_ok=True)
@@ -353,19 +369,7 @@ def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     (where / "bad_index.usp").write_text("gridX 2\ngridY 2\nsl 0 1 99\n")
     (where / "empty.usp").write_text("")
     (where / "list.json").write_text("[1, 2, 3]")
-    # a Moebius strip (non-orientable, one boundary loop)
-    nu, nv = 40, 4
-    uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
-    M = np.column_stack([((1 + vv * np.cos(uu / 2)) * np.cos(uu)).ravel(), ((1 + vv * np.cos(uu / 2))
-                         * np.sin(uu)).ravel(), (vv * np.sin(uu / 2)).ravel()])
-    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
-    mf = []
-    for i in range(nu):
-        for j in range(nv):
-            a, b = ids[i, j], ids[i, j + 1]
-            c, d = (ids[i + 1, j], ids[i + 1, j + 1]) if i + 1 < nu else (ids[0, nv - j], ids[0, nv - j - 1])
-            mf += [[a, c, d], [a, d, b]]
-    write_obj(where / "moebius.obj", M, np.asarray(mf))
+    write_obj(where / "moebius.obj", *moebius())  # non-orientable, one boundary loop
     write_obj(where / "two_parts.obj", np.concatenate([V, V + [5.0, 0, 0]]), np.concatenate([F, F + len(V)]))
     write_obj(where / "tiny.obj", V * 1e-12, F)
     write_obj(where / "huge.obj", V * 1e12, F)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from resumed_run import resumed_weights
 
 from smocknb.geometry.project import SurfaceProjector, closest_on_triangles
 from smocknb.stages.optimize import FloatingPlacer, TangleGuard, TangramEnergy, _reweighted, _still_falling
@@ -353,19 +354,6 @@ def test_schedule_of_reads_a_named_schedule_or_the_custom_parameters():
     assert early_decay_of(Params("optimize", PARAMS, {"schedule": "custom", "decay": 0.7, "early_decay": 0.4})) == 0.4
 
 
-def _resumed_weights(stop: int) -> list[float]:
-    """The pleat weights of ARROW on the built-in saddle (40 lines) stopped after ``stop`` snapshots and run on."""
-    from smocknb.pipeline import Pipeline
-
-    part = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
-    it = part.iterate_optimize()
-    for _ in range(stop):
-        next(it)
-    it.close()
-    part.run(until="optimize")
-    return [h.w_pleat for h in part.optimize.history]
-
-
 def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
     """Stopped late (pleat weight below the shape weight), the resumed run's rounds carry the same pleat
     weights as one that was never stopped."""
@@ -376,7 +364,7 @@ def test_a_resumed_fast_run_goes_on_with_the_weights_it_stopped_at():
     weights = [h.w_pleat for h in full.optimize.history]
     k = next(i for i, w in enumerate(weights) if w < 1.0) + 2
     assert k < len(weights)
-    np.testing.assert_allclose(_resumed_weights(k)[: len(weights)], weights, rtol=1e-12)
+    np.testing.assert_allclose(resumed_weights(k)[: len(weights)], weights, rtol=1e-12)
 
 
 def test_a_run_resumed_after_a_quick_round_decays_as_the_uninterrupted_one():
@@ -394,7 +382,7 @@ def test_a_run_resumed_after_a_quick_round_decays_as_the_uninterrupted_one():
              if hist[i].w_pleat <= 1.0 and hist[i].E_shape <= QUICK_FALL * hist[i - 1].E_shape]
     assert quick, "the run has no quick late round to stop at"
     for stop in (quick[0] + 1, quick[0] + 2):  # snapshots taken before stopping: the quick round is the last
-        np.testing.assert_allclose(_resumed_weights(stop)[: len(weights)], weights, rtol=1e-12)  # or before it
+        np.testing.assert_allclose(resumed_weights(stop)[: len(weights)], weights, rtol=1e-12)  # or before it
 
 
 def test_a_run_checks_its_last_layout_once(monkeypatch):

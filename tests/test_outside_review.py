@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,18 +13,13 @@ from smocknb.errors import MeshError
 from smocknb.mesh import clean_mesh, load_mesh
 
 
-def _moebius(nu: int = 40, nv: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(-0.3, 0.3, nv + 1), indexing="ij")
-    V = np.column_stack([((1 + v * np.cos(u / 2)) * np.cos(u)).ravel(), ((1 + v * np.cos(u / 2)) * np.sin(u)).ravel(),
-                         (v * np.sin(u / 2)).ravel()])
-    ids = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
-    F = []
-    for i in range(nu):
-        for j in range(nv):
-            a, b = ids[i, j], ids[i, j + 1]
-            c, d = (ids[i + 1, j], ids[i + 1, j + 1]) if i + 1 < nu else (ids[0, nv - j], ids[0, nv - j - 1])
-            F += [[a, c, d], [a, d, b]]
-    return V, np.asarray(F)
+def _moebius() -> tuple[np.ndarray, np.ndarray]:
+    """The Möbius strip the unseen-surface sweep writes (``bench/unseen_sweep.py``'s ``moebius``)."""
+    spec = importlib.util.spec_from_file_location("unseen_sweep", Path(__file__).resolve().parents[1] / "bench"
+                                                  / "unseen_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.moebius()
 
 
 def test_a_moebius_strip_is_refused_as_one_sided_not_as_badly_wound():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from resumed_run import resumed_weights
 
 import smocknb.stages.optimize as opt
 from smocknb.pipeline import Pipeline
@@ -140,12 +141,6 @@ def test_a_run_resumed_before_its_aimed_decay_aims_as_the_uninterrupted_one(monk
     weights = [h.w_pleat for h in full.optimize.history]
     assert weights[-1] / weights[-2] < (1 - 1e-9) * QUICK_DECAY["fast"]  # the last decay was aimed
     for stop, rtol in ((len(weights) - 1, 1e-12), (len(weights) - 2, 1e-2)):
-        part = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=40)
-        it = part.iterate_optimize()
-        for _ in range(stop):
-            next(it)
-        it.close()
-        part.run(until="optimize")
-        seen = [h.w_pleat for h in part.optimize.history]
+        seen = resumed_weights(stop)
         np.testing.assert_allclose(seen[: len(weights) - 1], weights[:-1], rtol=1e-12)
         np.testing.assert_allclose(seen[len(weights) - 1], weights[-1], rtol=rtol)
