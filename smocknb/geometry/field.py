@@ -418,7 +418,7 @@ class _CholeskySolve:
         self.owner, self.L = owner, L
 
     def solve(self, B: np.ndarray) -> np.ndarray:
-        from .ordering import _Dense
+        from .ordering import _dense_solve
 
         o = self.owner
         B = np.asarray(B)
@@ -428,20 +428,7 @@ class _CholeskySolve:
         if dtype != o.dtype and o.dtype == np.float64:  # complex right-hand sides of a real factor
             return self.solve(B.real) + 1j * self.solve(B.imag)
         cols = np.ascontiguousarray(B.reshape(o.n, -1).T, dtype=o.dtype)  # (c, n): column-major (n, c)
-        c = cols.shape[0]
-        D = _Dense(o.n, c, o.n * c, o.n, cols.ctypes.data, None, o.xtype, 0)
-        with o._lock:
-            X = o._lib.cholmod_solve(0, self.L, ctypes.byref(D), o._buf)
-        if not X:
-            raise RuntimeError("CHOLMOD's solve failed")
-        try:
-            flat = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
-                                         shape=(c * o.n * (2 if o.xtype == _CHOLMOD_COMPLEX else 1),))
-            out = (flat.view(np.complex128) if o.xtype == _CHOLMOD_COMPLEX else flat).reshape(c, o.n).T.copy()
-        finally:
-            with o._lock:
-                o._lib.cholmod_free_dense(ctypes.byref(X), o._buf)
-        return out.reshape(B.shape)
+        return _dense_solve(o._lib, self.L, o._buf, o._lock, cols, o.xtype == _CHOLMOD_COMPLEX).reshape(B.shape)
 
     def __del__(self) -> None:
         o = getattr(self, "owner", None)

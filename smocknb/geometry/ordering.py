@@ -349,6 +349,25 @@ def _simplicial_common(lib: Any, ordering: int, ll: int) -> Any:
     common.supernodal = _CHOLMOD_SIMPLICIAL  # this wheel's reference BLAS makes a supernodal factor no faster
     common.final_ll = ll
     return buf
+
+
+def _dense_solve(lib: Any, L: Any, buf: Any, lock: Any, cols: np.ndarray, complex_: bool) -> np.ndarray:
+    """``L``'s solve (``A X = B``) of the right-hand sides ``cols`` (c, n), C-contiguous float64 or complex128,
+    i.e. ``B`` column-major, in the workspace ``buf`` under ``lock``; returns X as (n, c), its own array."""
+    c, n = cols.shape
+    D = _Dense(n, c, n * c, n, cols.ctypes.data, None, 2 if complex_ else 1, 0)
+    with lock:
+        X = lib.cholmod_solve(0, L, ctypes.byref(D), buf)
+        if not X:
+            raise RuntimeError("CHOLMOD's solve failed")
+        try:
+            flat = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
+                                         shape=(c * n * (2 if complex_ else 1),))
+            return (flat.view(np.complex128) if complex_ else flat).reshape(c, n).T.copy()
+        finally:
+            lib.cholmod_free_dense(ctypes.byref(X), buf)
+
+
 _LIB: list[Any] = []  # [library or None], filled on first use
 
 
@@ -555,18 +574,7 @@ class CholmodFactor:
         if B.ndim not in (1, 2) or B.shape[0] != self.n:
             raise ValueError(f"the right-hand side must have shape ({self.n},) or ({self.n}, c); got {B.shape}")
         cols = np.ascontiguousarray(B.reshape(self.n, -1).T)  # (c, n): column-major (n, c) for CHOLMOD
-        c = cols.shape[0]
-        D = _Dense(self.n, c, self.n * c, self.n, cols.ctypes.data, None, 1, 0)
-        with self._lock:
-            X = self._lib.cholmod_solve(0, self._L, ctypes.byref(D), self._buf)
-            if not X:
-                raise RuntimeError("CHOLMOD's solve failed")
-            try:
-                out = np.ctypeslib.as_array(ctypes.cast(X.contents.x, ctypes.POINTER(ctypes.c_double)),
-                                            shape=(c, self.n)).T.copy()
-            finally:
-                self._lib.cholmod_free_dense(ctypes.byref(X), self._buf)
-        return out.reshape(B.shape)
+        return _dense_solve(self._lib, self._L, self._buf, self._lock, cols, False).reshape(B.shape)
 
     def __copy__(self) -> CholmodFactor:
         return self
