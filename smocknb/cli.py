@@ -179,7 +179,6 @@ def _check_design_args(args: argparse.Namespace) -> None:
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
-    from . import limits
     from .export import write_design
     from .mesh import load_mesh
     from .outdir import OutputFolder
@@ -210,14 +209,14 @@ def _cmd_design(args: argparse.Namespace) -> int:
           f"lines, E_shape {report['E_shape']:.2e}, coverage {report['coverage']:.0%}, fabric "
           f"{report['fabric_size_mm'][0]:.0f} x {report['fabric_size_mm'][1]:.0f} mm{prev} -> "
           f"{clean_text(folder, 300)}/")
-    if report.get("low_coverage"):  # converged, but most of the surface stays bare (the files say so too)
-        print(f"smocknb: warning: the pattern covers only {report['coverage']:.0%} of the surface (its cells are "
-              f"large beside the surface's narrow parts or rim); ask for more lines, e.g. --lines "
-              f"{min(2 * args.lines, limits.MAX_LINES)}.", file=sys.stderr)
     if not report["converged"]:
         print(f"smocknb: error: optimize did not converge ({report.get('not_converged', '')}); the files are "
               "written with converged=false. Try another --pattern or --rotation, or smooth a noisy mesh.",
               file=sys.stderr)
+        return 3
+    if not report.get("usable", True):  # converged, but most of the surface stays bare (the files say so too)
+        print(f"smocknb: error: the pattern {pipe.verdict().text('run again with --lines ')}; the files are "
+              "written with usable=false.", file=sys.stderr)
         return 3
     return 0
 

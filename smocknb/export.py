@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from .errors import clean_text
-from .limits import MAX_LINES
 
 FORMAT = "smocknb-smocking-pattern"
 VERSION = 1
@@ -402,6 +401,13 @@ def _write_design_files(pipe: Any, out: Path, size_mm: float, paper: str) -> dic
         report["not_converged"] = warning
     if bare:
         report["low_coverage"] = bare
+    verdict = pipe.verdict()
+    report["usable"] = bool(verdict.usable)
+    if not verdict.usable:  # what a script tests: usable, why not, and the line count that covers the surface
+        report["unusable_reason"] = verdict.reason
+        if verdict.reason == "low coverage":
+            report["remedy_lines"] = verdict.lines
+            report["remedy_coverage"] = verdict.lines_coverage
     (out / "sewing_sheet.html").write_text(sewing_sheet_html(data, report), encoding="utf-8")
     if pipe.preview is not None and pipe.status()["preview"] == "ready":
         write_preview(pipe.preview, out, scale, f"smocknb preview · {name} on {clean_text(mesh.name)}",
@@ -439,20 +445,15 @@ def referenced_only(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return V[used], new[F]
 
 
-#: below this coverage (closed faces over the surface) a converged design says it leaves most of the surface bare
-MIN_COVERAGE = 0.5
-
-
 def low_coverage_banner(pipe: Any) -> str:
-    """One line saying that a converged design covers less than ``MIN_COVERAGE`` of the surface ('' otherwise,
-    and for a design that did not converge: its own banner says more)."""
-    cov = float(getattr(pipe.cut, "coverage", 1.0))
-    if not pipe.optimize.converged or cov >= MIN_COVERAGE:
+    """One line saying that a converged design covers less than ``MIN_COVERAGE`` of the surface and is not
+    usable as it is, with a line count that covers it (:meth:`Pipeline.verdict`); '' otherwise (a design
+    that did not converge has its own banner)."""
+    v = pipe.verdict()
+    if v is None or v.reason != "low coverage":
         return ""
-    lines = int(pipe.get_params().get("field__lines", 0) or 0)  # asked for (the design may have fewer)
-    more = f", e.g. --lines {min(2 * lines, MAX_LINES)}" if lines else ""
-    return (f"COVERS ONLY {cov:.0%} OF THE SURFACE: its cells are large beside the surface's narrow parts or rim; "
-            f"ask for more stitching lines{more}")
+    head, rest = v.text("run again with --lines ").split(":", 1)
+    return f"NOT USABLE: {head.upper()}:{rest}"
 
 
 def not_converged_banner(pipe: Any) -> str:

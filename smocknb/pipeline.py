@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 from . import limits
-from .errors import ParameterError, StageNotAvailableError, suggest
+from .errors import ParameterError, SmockError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -46,6 +48,7 @@ class Pipeline:
         self.pattern = load_pattern(pattern)
         self._values: dict[str, dict[str, Any]] = {s.name: {} for s in self.stages}
         self._cache: dict[str, tuple[str, Any]] = {}
+        self._verdict: tuple[str, Verdict] | None = None
         self.set_params(**params)
 
     # ------------------------------------------------------------------ parameters
@@ -284,6 +287,38 @@ class Pipeline:
             warnings.simplefilter("ignore", RuntimeWarning)
             return opt_stage.result_from_snapshots(inputs, self.params("optimize"), list(snaps), stopped=True)
 
+    def copy(self, **params: Any) -> Pipeline:
+        """A new Pipeline with the same surface (loaded once), pattern, parameters and cached results, then
+        ``set_params(**params)``: the stages those parameters change are stale in the copy, not in ``self``."""
+        new = Pipeline.__new__(Pipeline)
+        new.mesh, new._mesh_cache, new.pattern, new.timings = self.mesh, self._mesh_cache, self.pattern, {}
+        new._values = {s: dict(v) for s, v in self._values.items()}
+        new._cache = dict(self._cache)  # results are frozen: shared, never changed
+        new._verdict = None
+        return new.set_params(**params)
+
+    def verdict(self) -> Verdict | None:
+        """Whether the optimized design is a usable pattern (converged and covering at least
+        :data:`MIN_COVERAGE` of the surface), why not, and for a design that leaves the surface bare the line
+        count that covers it (:func:`lines_for_coverage`). None until ``optimize`` is ready."""
+        if self.status().get("optimize") not in ("ready", "stopped"):
+            return None
+        fp = self.fingerprint("optimize") + str(self.status()["optimize"])
+        hit = self._verdict
+        if hit is not None and hit[0] == fp:
+            return hit[1]
+        opt, cut = self.optimize, self.cut
+        cov = float(getattr(cut, "coverage", 1.0))
+        if not opt.converged:
+            v = Verdict(False, "not converged", cov)
+        elif cov >= MIN_COVERAGE:
+            v = Verdict(True, "", cov)
+        else:
+            found = lines_for_coverage(self)
+            v = Verdict(False, "low coverage", cov, *(found or (None, None)))
+        self._verdict = (fp, v)
+        return v
+
     # ------------------------------------------------------------------ display
     def rows(self) -> list[tuple[str, str, str]]:
         st = self.status()
@@ -291,6 +326,9 @@ class Pipeline:
         for s in self.stages:
             p = ", ".join(f"{k}={_fmt(v)}" for k, v in self.params(s.name).items())
             rows.append((s.name, st[s.name] if s.run else f"{st[s.name]} (arrives with {s.arrives_with})", p))
+        v = self.verdict()
+        if v is not None:
+            rows.append(("design", "usable" if v.usable else "NOT USABLE", v.text("set field__lines=")))
         return rows
 
     def __repr__(self) -> str:
@@ -308,6 +346,74 @@ class Pipeline:
         return (f"<table><caption style='text-align:left'>Pipeline: pattern <b>{html.escape(self.pattern.name)}"
                 f"</b>, mesh {html.escape(repr(self.mesh))}</caption><tr><th>stage</th><th>status</th>"
                 f"<th>parameters</th></tr>{rows}</table>")
+
+
+#: below this coverage (closed faces over the surface) a converged design leaves most of the surface bare: not usable
+MIN_COVERAGE = 0.5
+#: the coverage a suggested line count reaches on the cut stage (a margin over MIN_COVERAGE: the coverage that an
+#: independent check samples on the surface after optimizing differs from the cut's by a few percent)
+REMEDY_COVERAGE = 0.6
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a design is usable as a pattern for its surface.
+
+    usable : bool — converged and covering at least :data:`MIN_COVERAGE` of the surface
+    reason : str — '' (usable), 'not converged' or 'low coverage'
+    coverage : float — the cut's coverage (closed Tangram over the surface)
+    lines : int or None — for 'low coverage': a line count whose cut covers ``lines_coverage`` ≥
+        :data:`REMEDY_COVERAGE` of the surface (None when none up to ``MAX_LINES`` does)
+    lines_coverage : float or None
+    """
+
+    usable: bool
+    reason: str
+    coverage: float
+    lines: int | None = None
+    lines_coverage: float | None = None
+
+    def text(self, how: str = "run again with --lines ") -> str:
+        """One line for a user: '' when usable; the remedy is ``how`` followed by the line count (``run again
+        with --lines `` on the command line, ``set field__lines=`` for a Pipeline)."""
+        if self.usable:
+            return ""
+        if self.reason == "not converged":
+            return "the optimization did not converge"
+        head = (f"covers only {self.coverage:.0%} of the surface: its cells are large beside the surface's narrow "
+                "parts or rim")
+        if self.lines is None:
+            return (f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of it: "
+                    "try another pattern or rotation, or a wider surface")
+        return f"{head}; {how}{self.lines}, which covers {self.lines_coverage:.0%} of it"
+
+
+def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: int = 12) -> tuple[int, float] | None:
+    """(lines, coverage): the first line count tried whose ``cut`` covers at least ``target`` of the surface,
+    or None. Each try tiles the surface again (the field's parameterization and the closed cell are cached),
+    a tenth of a second or less.
+
+    The first count follows the rim: the bare part is a band along the rim as wide as a fraction of a cell,
+    so the bare fraction ``1 - c`` shrinks like the cell size, i.e. like ``lines^(-1/2)``, and ``lines ·
+    ((1 - c) / (1 - target))²`` would just cover ``target``. The cells land differently on the rim at every
+    count (the coverage is not monotone in the lines), so the count is checked and raised by 1.25x until it
+    covers ``target`` (at most ``tries`` counts, never above ``MAX_LINES``)."""
+    cov = float(pipe.cut.coverage)
+    asked = int(pipe.params("field").lines)
+    lines = math.ceil(asked * ((1.0 - min(cov, target)) / (1.0 - target)) ** 2)
+    lines = max(lines, asked + 1)
+    for _ in range(tries):
+        lines = min(lines, limits.MAX_LINES)
+        try:
+            got = float(pipe.copy(field__lines=lines).run(until="cut").cut.coverage)
+        except SmockError:  # no line fits at this count (a surface far narrower than a cell): more lines
+            got = 0.0
+        if got >= target:
+            return lines, got
+        if lines >= limits.MAX_LINES:
+            return None
+        lines = math.ceil(1.25 * lines)
+    return None
 
 
 def _stopped(result: Any) -> bool:
@@ -340,4 +446,4 @@ def _fmt(v: Any) -> str:
     return repr(v)
 
 
-__all__ = ["Pipeline", "clear_caches"]
+__all__ = ["MIN_COVERAGE", "REMEDY_COVERAGE", "Pipeline", "Verdict", "clear_caches", "lines_for_coverage"]

@@ -106,7 +106,7 @@ def test_closed_obj_references_a_line_on_no_edge_as_a_point():
     assert used == {1, 2, 3, 4, 5} and ["p", "5"] in rec and ["l", "2", "4"] in rec
 
 
-def test_a_design_that_leaves_most_of_a_thin_strip_bare_says_so(tmp_path, capsys):
+def _thin_strip(tmp_path):
     u, v = np.meshgrid(np.linspace(0, 12, 61), np.linspace(-0.4, 0.4, 5), indexing="ij")
     V = np.column_stack([4 * np.sin(u.ravel() / 4), v.ravel(), 4 * (1 - np.cos(u.ravel() / 4))])
     i = np.arange(61 * 5).reshape(61, 5)
@@ -115,14 +115,45 @@ def test_a_design_that_leaves_most_of_a_thin_strip_bare_says_so(tmp_path, capsys
     mesh = tmp_path / "strip.obj"
     mesh.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in V)
                     + "".join(f"f {p + 1} {q + 1} {r + 1}\n" for p, q, r in F))
+    return mesh
+
+
+def test_a_design_that_leaves_most_of_a_thin_strip_bare_is_not_usable_and_names_a_count_that_is(tmp_path, capsys):
+    mesh = _thin_strip(tmp_path)
     rc = main(["design", str(mesh), "--pattern", "twisted_square", "--lines", "150", "--out", str(tmp_path / "o"),
                "--no-preview"])
     report = __import__("json").loads((tmp_path / "o" / "report.json").read_text())
     err = capsys.readouterr().err
     assert report["converged"] and report["coverage"] < 0.5  # a 12 x 0.8 strip: twisted squares fit it badly
-    assert rc == 0 and "covers only" in err and "--lines 300" in err and err.count("\n") == 1
+    assert rc == 3 and "covers only" in err and err.count("\n") == 1 and err.startswith("smocknb: error:")
+    # a script tests usable (converged stays what optimize says); the remedy is a count checked on the cut
+    assert report["usable"] is False and report["unusable_reason"] == "low coverage"
+    lines, cover = report["remedy_lines"], report["remedy_coverage"]
+    assert lines > 300 and cover >= 0.6 and f"run again with --lines {lines}," in err
     # the files say so too: the report, the sewing sheet and the drawings' title
-    assert report["low_coverage"].startswith(f"COVERS ONLY {report['coverage']:.0%} OF THE SURFACE")
-    assert report["low_coverage"].endswith("--lines 300")
+    assert report["low_coverage"].startswith(f"NOT USABLE: COVERS ONLY {report['coverage']:.0%} OF THE SURFACE")
+    assert report["low_coverage"].endswith(f"--lines {lines}, which covers {cover:.0%} of it")
     assert __import__("html").escape(report["low_coverage"]) in (tmp_path / "o" / "sewing_sheet.html").read_text()
     assert "COVERS ONLY" in (tmp_path / "o" / "pattern.svg").read_text()
+    # following the remedy gives a usable design
+    assert main(["design", str(mesh), "--pattern", "twisted_square", "--lines", str(lines), "--out",
+                 str(tmp_path / "o2"), "--no-preview"]) == 0
+    again = __import__("json").loads((tmp_path / "o2" / "report.json").read_text())
+    assert again["usable"] is True and again["coverage"] == pytest.approx(cover, rel=1e-9)
+    assert "unusable_reason" not in again and "low_coverage" not in again
+
+
+def test_the_pipeline_shows_whether_a_design_is_usable(tmp_path):
+    from smocknb.pipeline import Pipeline
+
+    pipe = Pipeline(mesh=str(_thin_strip(tmp_path)), pattern="twisted_square", field__lines=150)
+    assert pipe.verdict() is None  # nothing optimized yet
+    pipe.run(until="optimize")
+    v = pipe.verdict()
+    assert pipe.optimize.converged and not v.usable and v.reason == "low coverage" and v.lines > 150
+    assert "NOT USABLE" in repr(pipe) and f"set field__lines={v.lines}" in repr(pipe)
+    assert "NOT USABLE" in pipe._repr_html_()
+    assert pipe.status()["field"] == "ready" and pipe.params("field").lines == 150  # the search used copies
+    ok = pipe.copy(field__lines=v.lines).run(until="optimize")
+    assert ok.verdict().usable and ok.cut.coverage == pytest.approx(v.lines_coverage, rel=1e-9)
+    assert "design    usable" in repr(ok)
