@@ -180,14 +180,19 @@ def _check_design_args(args: argparse.Namespace) -> None:
 
 def _cmd_design(args: argparse.Namespace) -> int:
     from .export import write_design
-    from .mesh import load_mesh
+    from .mesh import MeshRepairWarning, load_mesh
     from .outdir import OutputFolder
     from .pipeline import Pipeline
 
     _check_design_args(args)
     inputs = [a for a in (args.mesh, args.pattern) if not str(a).startswith("builtin:")]
     OutputFolder(args.out, inputs=inputs, force=args.force)  # refuse a bad --out before any work
-    mesh = load_mesh(args.mesh, largest_component=args.largest_component, max_faces=args.max_faces)
+    with warnings.catch_warnings(record=True) as notes:  # a repaired winding: one note line each
+        warnings.simplefilter("always", MeshRepairWarning)
+        mesh = load_mesh(args.mesh, largest_component=args.largest_component, max_faces=args.max_faces)
+    for note in notes:
+        if issubclass(note.category, MeshRepairWarning):
+            print(f"smocknb: note: {clean_text(note.message, 300)}.", file=sys.stderr)
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}

@@ -514,6 +514,7 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "pattern": pipe.pattern.name,
         "mesh": pipe.target().name,
         "topology": pipe.target().topology(),
+        "mesh_cleaning": dict(pipe.target().cleaning),  # welded vertices, removed faces, re-wound faces
         "E_shape": opt.E_shape,
         "E_pleat": opt.E_pleat,
         "converged": opt.converged,

@@ -6,6 +6,7 @@ Every problem a user can cause ends in a :class:`MeshError` with one line that n
 from __future__ import annotations
 
 import hashlib
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -160,8 +161,17 @@ class Mesh:
 # ---------------------------------------------------------------------- cleaning and validation
 
 
+class MeshRepairWarning(UserWarning):
+    """Loading changed the mesh in a way its author may want to know (faces wound against their neighbours
+    turned over); ``Mesh.cleaning`` counts it too."""
+
+
 def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = False) -> Mesh:
-    """Weld exact duplicate vertices, drop degenerate faces and unreferenced vertices, then validate."""
+    """Weld exact duplicate vertices, drop degenerate faces and unreferenced vertices, then validate.
+
+    Faces wound against their neighbours (an orientable mesh, e.g. an STL export with some faces flipped) are
+    turned over, each connected part to the winding most of its faces have, with a :class:`MeshRepairWarning`
+    and ``cleaning['reoriented_faces']``; a one-sided (non-orientable) surface is refused."""
     try:
         V = np.asarray(V, dtype=np.float64)
         F = np.asarray(F)
@@ -234,7 +244,12 @@ def clean_mesh(V: Any, F: Any, name: str = "mesh", largest_component: bool = Fal
     remap[used] = np.arange(len(used))
     V, F = V[used], remap[F]
     _check_outliers(V, F, name)
-    _check_manifold(F, len(V), name)
+    F, turned = _check_manifold(F, len(V), name)
+    if turned:
+        report["reoriented_faces"] = turned
+        warnings.warn(f"{name}: {turned} of {len(F)} faces were wound against their neighbours and were turned "
+                      "over (each connected part keeps the winding of most of its faces)", MeshRepairWarning,
+                      stacklevel=2)
     V.flags.writeable = False
     F.flags.writeable = False
     return Mesh(V=V, F=F, name=name, cleaning={k: v for k, v in report.items() if v})
@@ -253,22 +268,33 @@ def _check_outliers(V: np.ndarray, F: np.ndarray, name: str) -> None:
                         f"{MAX_EXTENT_PER_EDGE:g}); remove the stray vertex or its faces.")
 
 
-def _orientable(H: np.ndarray, inv: np.ndarray, cnt: np.ndarray, m: int) -> bool:
-    """Whether the faces of a manifold mesh (half-edges ``H`` (3m, 2), ``inv`` / ``cnt`` of their undirected
-    keys) can be wound consistently: face f is node f (kept) and f + m (turned over); two faces across an
-    edge traversed in opposite directions keep the same choice, in the same direction the opposite one. The
-    mesh is orientable unless some face is joined to its own turned-over copy."""
+def _winding_flips(H: np.ndarray, inv: np.ndarray, cnt: np.ndarray, m: int) -> np.ndarray | None:
+    """(m,) bool — the faces to turn over so that every interior edge is traversed once in each direction, or
+    None when the mesh is not orientable. ``H`` (3m, 2) are the half-edges of a manifold mesh, ``inv`` / ``cnt``
+    their undirected keys' inverse and counts. Double cover: node f is face f as wound, f + m turned over; two
+    faces across an edge traversed in opposite directions keep the same choice, in the same direction the
+    opposite one. The mesh is orientable unless some face is joined to its own turned-over copy; then each
+    component of the cover is one consistent winding of one connected part, and of a part's two windings the
+    one that keeps more of its faces as they are wins (a tie: the one that keeps the part's first face)."""
     order = np.argsort(inv, kind="stable")
     starts = np.searchsorted(inv[order], np.arange(len(cnt)))
     paired = cnt == 2
     h1, h2 = order[starts[paired]], order[starts[paired] + 1]
     f1, f2 = h1 // 3, h2 // 3
-    flip = (H[h1, 0] == H[h2, 0]).astype(np.int64) * m  # same direction: one of the two must turn over
+    flip = (H[h1, 0] == H[h2, 0]).astype(np.int64) * m
     rows = np.concatenate([f1, f1 + m])
     cols = np.concatenate([f2 + flip, f2 + m - flip])
     G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
-    _, lab = connected_components(G, directed=False)
-    return bool(np.all(lab[:m] != lab[m:]))
+    n_lab, lab = connected_components(G, directed=False)
+    keep, turn = lab[:m], lab[m:]
+    if np.any(keep == turn):
+        return None
+    kept = np.bincount(keep, minlength=n_lab)  # per winding: how many faces it keeps as they are
+    first = np.full(n_lab, m, dtype=np.int64)
+    np.minimum.at(first, keep, np.arange(m))  # per winding: the first face it keeps
+    # face f keeps its winding when its own winding beats the other one of its part
+    own = (kept[keep] > kept[turn]) | ((kept[keep] == kept[turn]) & (first[keep] < first[turn]))
+    return ~own
 
 
 def _pair_key(E: np.ndarray, n: int) -> np.ndarray:
@@ -296,7 +322,10 @@ def _face_components(F: np.ndarray, n: int) -> tuple[int, np.ndarray]:
     return int(n_comp), lab
 
 
-def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
+def _check_manifold(F: np.ndarray, n: int, name: str) -> tuple[np.ndarray, int]:
+    """Refuse non-manifold edges and vertices and one-sided surfaces; an orientable mesh with some faces wound
+    against their neighbours is wound consistently (:func:`_winding_flips`). Returns (F, number of faces
+    turned over)."""
     H = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     uk, inv, cnt = np.unique(_pair_key(np.sort(H, axis=1), n), return_inverse=True, return_counts=True)
     if (cnt > 2).any():
@@ -306,12 +335,16 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
     # orientation: an interior edge must appear once in each direction
     _, dcnt = np.unique(_pair_key(H, n), return_counts=True)
     if (dcnt > 1).any():
-        if not _orientable(H, inv, cnt, len(F)):
+        turn = _winding_flips(H, inv, cnt, len(F))
+        if turn is None:
             raise MeshError(f"{name}: the surface is not orientable (one-sided, like a Moebius strip): no winding "
                             "of its faces is consistent, and a smocking pattern needs a two-sided surface; cut the "
                             "band open across its width or choose another surface.")
-        raise MeshError(f"{name}: faces are not consistently oriented ({int((dcnt > 1).sum())} edges traversed "
-                        "twice in the same direction); fix the winding, e.g. trimesh.repair.fix_winding.")
+        F = F.copy()
+        F[turn] = F[turn, ::-1]
+        F, again = _check_manifold(F, n, name)
+        assert again == 0  # the winding found is consistent
+        return F, int(turn.sum())
     # non-manifold vertices: corners around a vertex must form one fan
     h = np.arange(len(H))
     order = np.argsort(inv, kind="stable")
@@ -337,6 +370,7 @@ def _check_manifold(F: np.ndarray, n: int, name: str) -> None:
         v = int(np.argmax(fans))
         raise MeshError(f"{name}: non-manifold vertex {v} joins {fans.max()} separate fans of faces; split it or "
                         "remove one fan before smocking.")
+    return F, 0
 
 
 # ---------------------------------------------------------------------- loading

@@ -75,7 +75,6 @@ def test_degenerate_faces_removed_and_reported():
     ("nm_edge", "non-manifold edge"),
     ("nm_vertex", "non-manifold vertex"),
     ("components", "2 separate components"),
-    ("orientation", "not consistently oriented"),
     ("shape", "shape"),
 ])
 def test_validation_errors(case, message):
@@ -98,9 +97,6 @@ def test_validation_errors(case, message):
     elif case == "components":
         V = np.concatenate([V, V + [5.0, 0, 0]])
         F = np.concatenate([F, F + 16])
-    elif case == "orientation":
-        F = F.copy()
-        F[0] = F[0, ::-1]
     elif case == "shape":
         F = F[:, :2]
     with pytest.raises(MeshError, match=message):

@@ -29,7 +29,7 @@ def test_a_moebius_strip_is_refused_as_one_sided_not_as_badly_wound():
     assert "fix_winding" not in str(e.value)
 
 
-def test_a_two_sided_band_with_turned_faces_is_still_a_winding_problem():
+def test_a_two_sided_band_with_turned_faces_is_wound_consistently():
     # the same band without the half twist: an annulus, every third face turned over
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 40, endpoint=False), np.linspace(-0.3, 0.3, 5), indexing="ij")
     V = np.column_stack([((1 + v) * np.cos(u)).ravel(), ((1 + v) * np.sin(u)).ravel(), np.zeros(u.size)])
@@ -38,9 +38,11 @@ def test_a_two_sided_band_with_turned_faces_is_still_a_winding_problem():
                     ([ids[i, j], ids[(i + 1) % 40, j], ids[(i + 1) % 40, j + 1]],
                      [ids[i, j], ids[(i + 1) % 40, j + 1], ids[i, j + 1]])])
     assert clean_mesh(V, F).F.shape == F.shape
-    F[::3] = F[::3, ::-1]
-    with pytest.raises(MeshError, match="not consistently oriented"):
-        clean_mesh(V, F, name="ring")
+    G = F.copy()
+    G[::3] = G[::3, ::-1]
+    with pytest.warns(UserWarning, match=f"ring: {len(F[::3])} of {len(F)} faces were wound against"):
+        m = clean_mesh(V, G, name="ring")
+    assert np.array_equal(m.F, clean_mesh(V, F).F)  # the two thirds wound as the clean band win
 
 
 def test_a_corrupt_ply_names_the_file_and_the_remedy(tmp_path):
