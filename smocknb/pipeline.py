@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import limits
-from .errors import ParameterError, SmockError, StageNotAvailableError, suggest
+from .errors import MeshError, ParameterError, SmockError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -49,6 +49,7 @@ class Pipeline:
         self._values: dict[str, dict[str, Any]] = {s.name: {} for s in self.stages}
         self._cache: dict[str, tuple[str, Any]] = {}
         self._verdict: tuple[str, Verdict] | None = None
+        self._probe = False  # a copy that lines_for_coverage tiles at another count: it names no remedy itself
         self.set_params(**params)
 
     # ------------------------------------------------------------------ parameters
@@ -269,6 +270,13 @@ class Pipeline:
                 inputs["snapshots"] = snaps
             try:
                 result = spec.run(inputs, self.params(name))
+                if name == "cut" and (result.n_lines == 0 or not float(result.coverage) > 0):
+                    self._cache.pop(name, None)
+                    raise MeshError("no complete cell of the pattern fits on the surface")
+            except MeshError as exc:
+                if name in ("field", "cut") and "fits on the surface" in str(exc) and not self._probe:
+                    raise self._nothing_fits() from None
+                raise
             except KeyboardInterrupt:
                 if snaps:  # Ctrl-C (or a progress callback that raises it): keep the run so far, as stopped
                     self._cache[name] = (fp, self._stopped_optimize(inputs, snaps))
@@ -277,6 +285,19 @@ class Pipeline:
             self.timings[name] = time.perf_counter() - t0
             self._cache[name] = (fp, result)
         return self
+
+    def _nothing_fits(self) -> MeshError:
+        """The error of a surface on which no complete cell fits at the lines asked for, with a count that
+        covers it (:func:`lines_for_coverage`)."""
+        asked = int(self.params("field").lines)
+        found = lines_for_coverage(self)
+        head = (f"no complete cell of pattern '{self.pattern.name}' fits on the surface at {asked} stitching lines "
+                "(its cells are wider than the surface's narrow parts)")
+        if found is None:
+            return MeshError(f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of "
+                             "it; try another pattern or rotation, or a wider surface.")
+        return MeshError(f"{head}; ask for {found[0]} lines (--lines {found[0]}, field__lines={found[0]}), which "
+                         f"cover {found[1]:.0%} of it.")
 
     def _stopped_optimize(self, inputs: dict[str, Any], snaps: list[Any]) -> Any:
         import warnings
@@ -295,6 +316,7 @@ class Pipeline:
         new._values = {s: dict(v) for s, v in self._values.items()}
         new._cache = dict(self._cache)  # results are frozen: shared, never changed
         new._verdict = None
+        new._probe = False
         return new.set_params(**params)
 
     def verdict(self) -> Verdict | None:
@@ -398,14 +420,17 @@ def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: i
     ((1 - c) / (1 - target))²`` would just cover ``target``. The cells land differently on the rim at every
     count (the coverage is not monotone in the lines), so the count is checked and raised by 1.25x until it
     covers ``target`` (at most ``tries`` counts, never above ``MAX_LINES``)."""
-    cov = float(pipe.cut.coverage)
+    cut = pipe.result("cut")
+    cov = float(cut.coverage) if cut is not None and pipe.status()["cut"] == "ready" else 0.0
     asked = int(pipe.params("field").lines)
     lines = math.ceil(asked * ((1.0 - min(cov, target)) / (1.0 - target)) ** 2)
     lines = max(lines, asked + 1)
     for _ in range(tries):
         lines = min(lines, limits.MAX_LINES)
+        probe = pipe.copy(field__lines=lines)
+        probe._probe = True
         try:
-            got = float(pipe.copy(field__lines=lines).run(until="cut").cut.coverage)
+            got = float(probe.run(until="cut").cut.coverage)
         except SmockError:  # no line fits at this count (a surface far narrower than a cell): more lines
             got = 0.0
         if got >= target:
