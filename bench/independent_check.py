@@ -60,16 +60,93 @@ TOL_SEAM = 0.01  # relative length difference of two fabric edges sewn together 
 
 # ----------------------------------------------------------------------------------------------- mesh reading
 def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(V (n, 3) float64, F (m, 3) int64) of an OBJ, OFF or STL (ASCII or binary) file; polygons fanned."""
+    """(V (n, 3) float64, F (m, 3) int64) of an OBJ, OFF, STL or PLY (ASCII or binary) file; polygons fanned."""
     p = Path(path)
     raw = p.read_bytes()
     suffix = p.suffix.lower()
     if suffix == ".stl":
         return _read_stl(raw)
+    if suffix == ".ply":
+        return _read_ply(raw)
     text = raw.decode("utf-8", errors="replace")
     if suffix == ".off":
         return _read_off(text)
     return _read_obj(text)
+
+
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def _read_ply(raw: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """A PLY file (ascii, binary_little_endian or binary_big_endian): its vertices' x, y, z and its faces'
+    index lists (fanned); other elements and properties are skipped."""
+    end = raw.index(b"end_header") + len(b"end_header")
+    end = raw.index(b"\n", end) + 1
+    head = raw[:end].decode("ascii", errors="replace").splitlines()
+    fmt = next(ln.split()[1] for ln in head if ln.startswith("format"))
+    elements: list[tuple[str, int, list[list[str]]]] = []
+    for ln in head:
+        t = ln.split()
+        if t and t[0] == "element":
+            elements.append((t[1], int(t[2]), []))
+        elif t and t[0] == "property":
+            elements[-1][2].append(t[1:])
+    body = raw[end:]
+    V = F = None
+    if fmt == "ascii":
+        words = body.decode("ascii", errors="replace").split()
+        k = 0
+        for name, count, props in elements:
+            rows = []
+            for _ in range(count):
+                row: list[float] = []
+                for pr in props:
+                    if pr[0] == "list":
+                        n = int(words[k])
+                        row.append(n)
+                        row += [float(w) for w in words[k + 1:k + 1 + n]]
+                        k += 1 + n
+                    else:
+                        row.append(float(words[k]))
+                        k += 1
+                rows.append(row)
+            if name == "vertex":
+                names = [pr[-1] for pr in props]
+                V = np.asarray([[r[names.index(c)] for c in "xyz"] for r in rows], dtype=np.float64)
+            elif name == "face":
+                F = _fan([[int(i) for i in r[1:1 + int(r[0])]] for r in rows])
+        assert V is not None and F is not None
+        return V, F
+    order = "<" if fmt == "binary_little_endian" else ">"
+    pos = 0
+    for name, count, props in elements:
+        if all(pr[0] != "list" for pr in props):
+            dt = np.dtype([(pr[1], order + _PLY_TYPES[pr[0]]) for pr in props])
+            rec = np.frombuffer(body, dtype=dt, count=count, offset=pos)
+            pos += dt.itemsize * count
+            if name == "vertex":
+                V = np.column_stack([rec[c].astype(np.float64) for c in "xyz"])
+            continue
+        polys = []  # a list property: read record by record
+        for _ in range(count):
+            poly: list[int] = []
+            for pr in props:
+                if pr[0] == "list":
+                    ct, it = np.dtype(order + _PLY_TYPES[pr[1]]), np.dtype(order + _PLY_TYPES[pr[2]])
+                    n = int(np.frombuffer(body, dtype=ct, count=1, offset=pos)[0])
+                    pos += ct.itemsize
+                    poly = np.frombuffer(body, dtype=it, count=n, offset=pos).astype(np.int64).tolist()
+                    pos += it.itemsize * n
+                else:
+                    pos += np.dtype(_PLY_TYPES[pr[0]]).itemsize
+            polys.append(poly)
+        if name == "face":
+            F = _fan(polys)
+    if V is None or F is None:
+        raise ValueError("the PLY file has no vertex or no face element")
+    return V, F
 
 
 def _fan(polys: list[list[int]]) -> np.ndarray:

@@ -123,7 +123,10 @@ class Pipeline:
         if self.mesh is None:
             raise ParameterError("no target surface; set mesh='builtin:saddle' or a mesh file path.")
         if self._mesh_cache is None or self._mesh_cache[0] is not self.mesh:
-            self._mesh_cache = (self.mesh, load_mesh(self.mesh).normalized())
+            # a Mesh in hand is taken as it is (the face limit guards reading a file: the command line's
+            # --max-faces has loaded it already); paths and built-ins are loaded under the limit
+            given = len(self.mesh.F) if isinstance(self.mesh, Mesh) else None
+            self._mesh_cache = (self.mesh, load_mesh(self.mesh, max_faces=given).normalized())
         return self._mesh_cache[1]
 
     def check(self, until: str = "closing") -> list[str]:
