@@ -10,7 +10,10 @@ and the real meshes of ``/tmp/shared/meshes`` when present. Patterns: every buil
 Every run is the command line (``python -m smocknb design MESH --pattern P --lines N --out DIR --no-preview``,
 one at a time, ``OPENBLAS_NUM_THREADS=1``) followed by ``bench/independent_check.py`` on its folder. A run
 is *ok* when it exits 0 and passes the check; *unconverged* when it exits 3 with one error line, its files
-say converged=false and the check agrees; *refused* when it exits != 0 with a one-line message and no
+say converged=false and the check agrees; *bare* when it converged but exits 3 with one error line because it
+covers under half the surface, its report says usable=false and the check measures the coverage under 0.55
+(``--follow-remedy`` then runs it again with the ``--lines`` it names, as it does a surface refused because
+no complete cell fits on it); *refused* when it exits != 0 with a one-line message and no
 traceback; anything else (a traceback, a multi-line error, exit 0 with a failing check, a converged claim
 the check contradicts, a timeout) is a FAIL.
 
@@ -24,8 +27,10 @@ Run::
     .venv/bin/python bench/unseen_sweep.py --preset closing          # closing patterns, 300 / 1,000 lines
     .venv/bin/python bench/unseen_sweep.py --preset ends             # 100 and 3,000 lines
     .venv/bin/python bench/unseen_sweep.py --preset full             # every pattern x surface, 100/300/1000
+    .venv/bin/python bench/unseen_sweep.py --preset narrow --follow-remedy   # strips, an ellipse, rims: 100 lines
     .venv/bin/python bench/unseen_sweep.py --meshes uneven,strip --patterns box,leaf --lines 300,1000
     .venv/bin/python bench/unseen_sweep.py --hostile
+    .venv/bin/python bench/unseen_sweep.py --review                    # the second outside review's inputs
     .venv/bin/python bench/unseen_sweep.py --recheck                   # check the last outputs again
 
 It prints one line per run and a table of counts, writes ``runs.jsonl`` in ``--work`` and exits 1 if any
@@ -37,6 +42,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -176,6 +182,47 @@ def deep_cap(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([np.sin(phi) * np.cos(th), np.sin(phi) * np.sin(th), np.cos(phi)]), F
 
 
+def long_strip(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A 100:1 strip (100 x 1), gently rising along its length: an extreme aspect ratio."""
+    nx, ny = 400, 4
+    u, v = np.meshgrid(np.linspace(0, 100, nx + 1), np.linspace(-0.5, 0.5, ny + 1), indexing="ij")
+    u = u + rng.uniform(-0.05, 0.05, u.shape) * (0 < u) * (u < 100)
+    V = np.column_stack([u.ravel(), v.ravel(), 0.002 * u.ravel() ** 1.5])
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return V, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def ellipse(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A long narrow ellipse (8:1) of random points, bent into a shallow arch: a narrow shape with a round rim."""
+    P = _disk_points(rng, 1500, 160, _round)
+    P, F = _triangulate(P, lambda c: np.linalg.norm(c, axis=1) < 1.0)
+    x, y = 4.0 * P[:, 0], 0.5 * P[:, 1]
+    return np.column_stack([x, y, 0.15 * (16 - x * x) / 4]), F
+
+
+def tube(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """An open cylinder (radius 1, height 2; two boundary loops), jittered along its axis."""
+    nu, nv = 48, 16
+    t, h = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(0, 2, nv + 1), indexing="ij")
+    h = h + rng.uniform(-0.02, 0.02, h.shape) * (0 < h) * (h < 2)
+    V = np.column_stack([np.cos(t).ravel(), np.sin(t).ravel(), h.ravel()])
+    idx = np.arange(nu * (nv + 1)).reshape(nu, nv + 1)
+    nxt = np.roll(idx, -1, axis=0)
+    a, b, c, d = idx[:, :-1].ravel(), nxt[:, :-1].ravel(), nxt[:, 1:].ravel(), idx[:, 1:].ravel()
+    return V, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def coarse(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A very coarse cap: 30 faces (a hexagon's rings), lifted to a dome."""
+    r = np.concatenate([[0.0], np.full(6, 0.5), np.full(12, 1.0)])
+    th = np.concatenate([[0.0], np.linspace(0, 2 * np.pi, 6, endpoint=False),
+                         np.linspace(0, 2 * np.pi, 12, endpoint=False) + 0.01])
+    P = np.column_stack([r * np.cos(th), r * np.sin(th)])
+    F = Delaunay(P).simplices
+    return np.column_stack([P, 0.3 * (1 - (P ** 2).sum(axis=1))]), F
+
+
 def dirty(V: np.ndarray, F: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Duplicate vertices (every face its own corners), 50 unreferenced vertices, every 3rd face flipped."""
     W = V[F].reshape(-1, 3)
@@ -191,7 +238,8 @@ def build_surfaces(where: Path, seed: int = 7) -> dict[str, Path]:
     out: dict[str, Path] = {}
     made: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for name, fn in (("uneven", uneven), ("noisy_cap", noisy_cap), ("wavy", wavy), ("holes", holes),
-                     ("strip", strip), ("deep_cap", deep_cap)):
+                     ("strip", strip), ("deep_cap", deep_cap), ("long_strip", long_strip), ("ellipse", ellipse),
+                     ("tube", tube), ("coarse", coarse)):
         V, F = fn(np.random.default_rng(seed))
         made[name] = (V, F)
         out[name] = where / f"{name}.obj"
@@ -251,7 +299,7 @@ def classify_failure(rc: int, text: str) -> tuple[str, str]:
     err = [ln for ln in lines if ln.startswith("smocknb:")]
     other = [ln for ln in lines if not ln.startswith(("smocknb:", "warning", "Warning"))
              and " stitching lines, E_shape " not in ln]
-    if "Traceback" in text or len(err) != 1 or other:
+    if "Traceback" in text or len(err) != 1 or other or err[0].startswith("smocknb: internal error"):
         return "FAIL", " / ".join(lines[-3:])[:300]
     return "refused", err[0][:300]
 
@@ -279,18 +327,33 @@ def judge(rec: dict[str, Any], out: Path, mesh: Path, text: str) -> dict[str, An
         rec["message"] = "; ".join(chk["problems"])
         return rec
     status, msg = classify_failure(rc, text)
+    report = _report(out)
+    if report.get("converged") and report.get("unusable_reason") == "low coverage":  # exit 3: most of it bare
+        rec["remedy_lines"] = report.get("remedy_lines")
+        honest = (chk.get("coverage") or 0.0) < ic.MIN_COVERAGE + 0.05 and report.get("usable") is False
+        rec["status"] = "bare" if status == "refused" and honest else "FAIL"
+        rec["message"] = msg + ("" if honest else f" | check: coverage {chk.get('coverage')}")
+        return rec
     honest = chk.get("claimed_converged") is False and chk.get("verdict_converged") is False
     rec["status"] = "unconverged" if status == "refused" and honest else "FAIL"
     rec["message"] = msg + ("" if honest else " | check: " + "; ".join(chk["problems"]))
     return rec
 
 
-def design_run(mesh: Path, pattern: str, lines: int, work: Path, timeout: float) -> dict[str, Any]:
+def _report(out: Path) -> dict[str, Any]:
+    try:
+        return dict(json.loads((out / "report.json").read_text()))
+    except (OSError, ValueError):
+        return {}
+
+
+def design_run(mesh: Path, pattern: str, lines: int, work: Path, timeout: float,
+               extra: tuple[str, ...] = ()) -> dict[str, Any]:
     out = work / "runs" / f"{mesh.stem}__{Path(pattern).stem}__{lines}"
     if out.exists():
         shutil.rmtree(out)  # a refused run must not leave an earlier run's files to be checked
     rc, text, sec = run_cli(["design", str(mesh), "--pattern", pattern, "--lines", str(lines), "--out", str(out),
-                             "--no-preview"], timeout)
+                             "--no-preview", *extra], timeout)
     rec: dict[str, Any] = {"mesh": mesh.stem, "pattern": Path(pattern).stem, "lines": lines, "rc": rc,
                            "seconds": round(sec, 2), "text": text[-2000:]}
     return judge(rec, out, mesh, text)
@@ -412,6 +475,191 @@ def hostile_cases(where: Path) -> list[tuple[str, list[str]]]:
     return cases
 
 
+def _grid(nx: int, ny: int, w: float = 2.0, h: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """A (nx x ny)-quad grid of w x h, two triangles a quad, lifted to a gentle saddle."""
+    x, y = np.meshgrid(np.linspace(-w / 2, w / 2, nx + 1), np.linspace(-h / 2, h / 2, ny + 1), indexing="ij")
+    V = np.column_stack([x.ravel(), y.ravel(), 0.15 * (x.ravel() ** 2 - y.ravel() ** 2)])
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return V, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def handle_disk() -> tuple[np.ndarray, np.ndarray]:
+    """A torus with a few faces cut away: genus 1 with one boundary loop (a disk with a handle)."""
+    nu, nv = 40, 16
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, nu, endpoint=False), np.linspace(0, 2 * np.pi, nv, endpoint=False),
+                       indexing="ij")
+    V = np.column_stack([((2 + 0.7 * np.cos(v)) * np.cos(u)).ravel(), ((2 + 0.7 * np.cos(v)) * np.sin(u)).ravel(),
+                         (0.7 * np.sin(v)).ravel()])
+    idx = np.arange(nu * nv).reshape(nu, nv)
+    a, b = idx, np.roll(idx, -1, axis=0)
+    c, d = np.roll(b, -1, axis=1), np.roll(a, -1, axis=1)
+    F = np.stack([np.stack([a, b, c], -1), np.stack([a, c, d], -1)], axis=2).reshape(-1, 3)
+    return V, F[6:]  # three quads gone: one hole
+
+
+def write_ply_big_endian(path: Path, V: np.ndarray, F: np.ndarray) -> None:
+    head = (f"ply\nformat binary_big_endian 1.0\nelement vertex {len(V)}\nproperty double x\nproperty double y\n"
+            f"property double z\nelement face {len(F)}\nproperty list uchar int vertex_indices\nend_header\n")
+    rec = np.zeros(len(F), dtype=np.dtype([("n", "u1"), ("i", ">i4", 3)]))
+    rec["n"], rec["i"] = 3, F
+    path.write_bytes(head.encode() + V.astype(">f8").tobytes() + rec.tobytes())
+
+
+def write_ascii_stl_soup(path: Path, V: np.ndarray, F: np.ndarray) -> None:
+    """An ASCII STL: every triangle with its own three corners (nothing welded), as CAD exports do."""
+    tri = V[F]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    body = "".join(f"facet normal {a[0]:e} {a[1]:e} {a[2]:e}\nouter loop\n"
+                   + "".join(f"vertex {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}\n" for p in t) + "endloop\nendfacet\n"
+                   for a, t in zip(n, tri, strict=True))
+    path.write_text(f"solid soup\n{body}endsolid soup\n")
+
+
+def review_cases(where: Path) -> list[tuple[str, list[str], str]]:
+    """(name, CLI arguments, expected: 'ok' or 'refused') of the second outside review's inputs: topology
+    (a disk with a handle, a tube), dirty files (STL triangle soup, slivers, isolated vertices, several
+    components), extreme shapes and sizes (100:1, 30 faces, 200k faces, 1e6 offset, metres), file dialects
+    (OBJ quads / n-gons / texture coordinates / negative indices, big-endian PLY), --rotation on a square,
+    and user pattern files (malformed, huge, a one-point line, a line repeating a point)."""
+    where.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(11)
+    V, F = _grid(16, 16)
+    write_obj(where / "square.obj", V, F)
+    write_obj(where / "handle.obj", *handle_disk())
+    write_ascii_stl_soup(where / "soup.stl", V, F)
+    Vs = V.copy()
+    inner = np.flatnonzero((np.abs(V[:, 0]) < 0.9) & (np.abs(V[:, 1]) < 0.9))[::7]
+    Vs[inner, 0] += 0.0625 * 0.999  # nearly onto the next grid line: slivers of 1/1000 of a cell
+    write_obj(where / "slivers.obj", Vs, F)
+    Fz = np.concatenate([F, [[0, 1, 2], [5, 5, 6]]])  # a collinear face and one repeating a corner
+    Vi = np.concatenate([V, rng.uniform(-3, 3, (25, 3))])  # 25 isolated vertices
+    write_obj(where / "zero_area_isolated.obj", Vi, Fz)
+    Vc, Fc = _grid(4, 4, 0.4, 0.4)
+    write_obj(where / "components.obj", np.concatenate([V, Vc + [3.0, 0, 0], Vc + [0, 3.0, 0]]),
+              np.concatenate([F, Fc + len(V), Fc + len(V) + len(Vc)]))
+    write_obj(where / "strip_100_1.obj", *_grid(400, 4, 100.0, 1.0))
+    write_obj(where / "coarse_30.obj", *coarse(rng))
+    write_obj(where / "fine_250k.obj", *_grid(354, 354))
+    write_obj(where / "offset_1e6.obj", V + 1e6, F)
+    write_obj(where / "square_mm.obj", V * 1000.0, F)
+    write_ply_big_endian(where / "square_be.ply", V, F)
+    n = 17
+    quads = "".join(f"v {x:.6f} {y:.6f} {0.15 * (x * x - y * y):.6f}\nvt {x:.3f} {y:.3f}\nvn 0 0 1\n"
+                    for x in np.linspace(-1, 1, n) for y in np.linspace(-1, 1, n))
+    quads += "".join(f"f {-(n * n) + n * i + j}/{1 + n * i + j} {-(n * n) + n * (i + 1) + j}/{1 + n * (i + 1) + j} "
+                     f"{-(n * n) + n * (i + 1) + j + 1}/{1 + n * (i + 1) + j + 1}/1 {-(n * n) + n * i + j + 1}//1\n"
+                     for i in range(n - 1) for j in range(n - 1))
+    (where / "quads_uv_negative.obj").write_text(quads)
+    t = np.linspace(0, 2 * np.pi, 13)[:-1]
+    ring = "".join(f"v {np.cos(a):.6f} {np.sin(a):.6f} 0.1\n" for a in t) + "v 0 0 0.3\n"
+    ring += "f " + " ".join(str(k + 1) for k in range(12)) + "\n"  # one 12-gon (fan-triangulated)
+    (where / "ngon.obj").write_text(ring)
+    pat = {"format": "smocknb-unit-pattern", "version": 1, "grid": [4, 2], "symmetry": 2, "family": "translational"}
+    (where / "one_point_line.json").write_text(json.dumps({**pat, "name": "one_point",
+                                                           "lines": [[[0, 1], [1, 0], [2, 1]], [[3, 1]]]}))
+    (where / "repeated_point.json").write_text(json.dumps({**pat, "name": "repeat",
+                                                           "lines": [[[0, 1], [1, 0], [1, 0], [2, 1]]]}))
+    (where / "huge.json").write_text(json.dumps({**pat, "name": "huge", "grid": [400, 400], "lines": [
+        [[x, y], [x + 1, y + 1]] for x in range(0, 400, 2) for y in range(0, 400, 2)]}))
+    (where / "huge.usp").write_text("gridX 100000\ngridY 100000\nsl 0 100002\n")
+    (where / "malformed.usp").write_text("gridX 4\ngridY 2\nsl 10 6 x\n")
+    (where / "truncated.json").write_text(json.dumps({**pat, "name": "t", "lines": [[[0, 1], [1, 0]]]})[:-9])
+    q = str(where / "square.obj")
+    return [
+        ("disk with a handle", [str(where / "handle.obj")], "ok"),  # a torus's seams, one hole
+        ("STL triangle soup", [str(where / "soup.stl")], "ok"),
+        ("sliver faces", [str(where / "slivers.obj")], "ok"),
+        ("zero-area faces and isolated vertices", [str(where / "zero_area_isolated.obj")], "ok"),
+        ("three components", [str(where / "components.obj")], "refused"),
+        ("three components --largest-component", [str(where / "components.obj"), "--largest-component"], "ok"),
+        ("100:1 strip at 300 lines", [str(where / "strip_100_1.obj"), "--lines", "300"], "refused"),
+        ("100:1 strip at 2000 lines", [str(where / "strip_100_1.obj"), "--lines", "2000"], "ok"),
+        ("30 faces", [str(where / "coarse_30.obj"), "--lines", "100"], "any"),
+        ("250k faces", [str(where / "fine_250k.obj")], "refused"),
+        ("250k faces --max-faces 300000", [str(where / "fine_250k.obj"), "--max-faces", "300000"], "ok"),
+        ("offset by 1e6", [str(where / "offset_1e6.obj")], "ok"),
+        ("millimetres --size 200", [str(where / "square_mm.obj"), "--size", "200"], "ok"),
+        ("big-endian PLY", [str(where / "square_be.ply")], "ok"),
+        ("OBJ quads, uv, normals, negative indices", [str(where / "quads_uv_negative.obj")], "ok"),
+        ("OBJ one 12-gon", [str(where / "ngon.obj")], "ok"),  # fanned: 10 triangles, an unused centre
+        ("--rotation 0", [q, "--rotation", "0"], "ok"),
+        ("--rotation 45", [q, "--rotation", "45"], "ok"),
+        ("--rotation 90", [q, "--rotation", "90"], "ok"),
+        ("pattern with a one-point line", [q, "--pattern", str(where / "one_point_line.json")], "any"),
+        ("pattern line repeating a point", [q, "--pattern", str(where / "repeated_point.json")], "refused"),
+        ("huge pattern .json", [q, "--pattern", str(where / "huge.json")], "refused"),
+        ("huge pattern .usp", [q, "--pattern", str(where / "huge.usp")], "refused"),
+        ("malformed .usp", [q, "--pattern", str(where / "malformed.usp")], "refused"),
+        ("truncated .json", [q, "--pattern", str(where / "truncated.json")], "refused"),
+    ]
+
+
+def review(work: Path, timeout: float, only: str = "") -> list[dict[str, Any]]:
+    """Run :func:`review_cases` through the command line and the independent check: an 'ok' case must exit 0
+    and pass the check, a 'refused' one must end in one error line (exit 2 or 3 with its files honest), an
+    'any' case either; anything else is a FAIL."""
+    recs = []
+    where = work / "review"
+    for name, args, expect in review_cases(where):
+        if only and only not in name:
+            continue
+        out = work / "runs" / ("review_" + "".join(ch if ch.isalnum() else "_" for ch in name))
+        if out.exists():
+            shutil.rmtree(out)
+        rc, text, sec = run_cli(["design", *args, "--out", str(out), "--no-preview"], timeout)
+        rec: dict[str, Any] = {"mesh": "review", "pattern": name, "lines": 0, "rc": rc, "seconds": round(sec, 2),
+                               "expected": expect, "text": text[-2000:]}
+        mesh = Path(args[0])
+        if rc in (0, 3):
+            judge(rec, out, mesh, text)
+        else:
+            rec["status"], rec["message"] = classify_failure(rc, text)
+        got = "ok" if rec["status"] == "ok" else ("refused" if rec["status"] in ("refused", "bare", "unconverged")
+                                                  else "FAIL")
+        if got == "FAIL" or (expect != "any" and got != expect):
+            rec["status"] = "FAIL"
+            rec["message"] = f"expected {expect}, got {got}: " + rec.get("message", "")
+        recs.append(rec)
+        c = rec.get("check", {})
+        fig = (f"E {c['E_shape']:.1e} cov {c.get('coverage') or 0:.2f} ovl {c['overlap_frac']:.1e} "
+               f"x {c['line_crossings']}/{c['line_edge_crossings']} " if c.get("E_shape") is not None else "")
+        print(f"{rec['status']:8s} {name:42s} rc={rc:<4d} {sec:6.1f}s {fig}{rec.get('message', '')[:260]}", flush=True)
+    turns = {r: work / "runs" / f"review___rotation_{r}" / "pattern.json" for r in (0, 45, 90)}
+    if all(f.exists() for f in turns.values()):  # the tiling must turn by what was asked
+        ph = {r: tiling_phase(json.loads(f.read_text())) for r, f in turns.items()}
+        for r, k in ((45, 4), (90, 2)):  # a square lattice's edges repeat every 90 degrees, a rectangle's every 180
+            period = 360 / k
+            got = float(np.degrees(ph[r][k] - ph[0][k])) % period
+            ok = min(abs(got - r % period), period - abs(got - r % period)) < 1.0
+            recs.append({"mesh": "review", "pattern": f"tiling turned by --rotation {r}", "lines": 0, "rc": 0,
+                         "status": "ok" if ok else "FAIL", "message": f"{got:.2f} deg (mod {period:g})"})
+            print(f"{recs[-1]['status']:8s} {recs[-1]['pattern']:42s} measured {got:.2f} deg (mod {period:g}) from "
+                  "the closed edges", flush=True)
+    base = work / "runs" / "review___rotation_0" / "pattern.json"
+    for name in ("millimetres --size 200", "offset by 1e6"):  # the same square: the same fabric, in mm
+        f = work / "runs" / ("review_" + "".join(ch if ch.isalnum() else "_" for ch in name)) / "pattern.json"
+        if base.exists() and f.exists():
+            A, B = (np.asarray(json.loads(g.read_text())["fabric"]["vertices"]) for g in (base, f))
+            dev = float(np.abs(A - B).max()) / float(np.ptp(A)) if A.shape == B.shape else float("inf")
+            recs.append({"mesh": "review", "pattern": f"{name}: the square's fabric", "lines": 0, "rc": 0,
+                         "status": "ok" if dev < 1e-6 else "FAIL", "message": f"largest difference {dev:.1e}"})
+            print(f"{recs[-1]['status']:8s} {recs[-1]['pattern']:42s} largest difference {dev:.1e} of the fabric's "
+                  "size", flush=True)
+    return recs
+
+
+def tiling_phase(data: dict[str, Any]) -> dict[int, float]:
+    """{k: phase / k} of the closed underlay edges' directions in the xy plane, weighted by length, for k = 2
+    and 4 (radians): how the tiling lies on a nearly flat surface, modulo 180 and 90 degrees."""
+    C = np.asarray(data["closed"]["vertices"], dtype=np.float64)
+    T = np.asarray(data["closed"]["faces"], dtype=np.int64)
+    E = np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]])
+    d = C[E[:, 1], :2] - C[E[:, 0], :2]
+    th, w = np.arctan2(d[:, 1], d[:, 0]), np.linalg.norm(d, axis=1)
+    return {k: float(np.angle((w * np.exp(1j * k * th)).sum())) / k for k in (2, 4)}
+
+
 def hostile(work: Path, timeout: float, only: str = "") -> list[dict[str, Any]]:
     recs = []
     where = work / "hostile"
@@ -491,6 +739,10 @@ PRESETS: dict[str, list[tuple[tuple[str, ...], tuple[str, ...], tuple[int, ...]]
         (("uneven", "strip", "hyperboloid_disk"), CLOSING, (100,)),
         (("uneven", "hyperboloid_disk"), ("arrow", "box", "twisted_square"), (3000,)),
     ],
+    "narrow": [  # narrow shapes and rims at few lines: run with --follow-remedy
+        (("strip", "long_strip", "ellipse", "holes", "wavy", "tube"), ("arrow", "box", "leaf", "twisted_square"),
+         (100,)),
+    ],
     "full": [
         (("uneven", "noisy_cap", "wavy", "strip", "deep_cap", "dirty", *REAL_MESHES),
          TRANSLATIONAL + HAND, (100, 300, 1000)),
@@ -509,7 +761,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lines", default="300", help="comma-separated line counts")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
     ap.add_argument("--hostile", action="store_true", help="run the hostile inputs instead")
-    ap.add_argument("--only", default="", help="--hostile: only the cases whose name contains this")
+    ap.add_argument("--follow-remedy", action="store_true",
+                    help="run a design that exits 3 for low coverage again with the --lines it names")
+    ap.add_argument("--review", action="store_true",
+                    help="run the second outside review's inputs instead (topology, dirty files, extreme shapes, "
+                         "file dialects, --rotation, user pattern files)")
+    ap.add_argument("--only", default="", help="--hostile / --review: only the cases whose name contains this")
     ap.add_argument("--recheck", action="store_true",
                     help="check the folders of earlier runs (runs.jsonl in --work) again, without running the tool")
     a = ap.parse_args(argv)
@@ -520,6 +777,8 @@ def main(argv: list[str] | None = None) -> int:
         return recheck(work)
     if a.hostile:
         recs = hostile(work, a.timeout, a.only)
+    elif a.review:
+        recs = review(work, a.timeout, a.only)
     else:
         surf = build_surfaces(work / "meshes")
         plan = PRESETS[a.preset] if a.preset else [
@@ -532,16 +791,23 @@ def main(argv: list[str] | None = None) -> int:
                         continue
                     for p in patterns:
                         spec = str(work / "meshes" / p) if p.endswith((".json", ".usp")) else p
-                        rec = design_run(surf[m], spec, n, work, a.timeout)
-                        recs.append(rec)
-                        with (work / "runs.jsonl").open("a") as f:  # as it goes: a stopped sweep keeps its runs
-                            f.write(json.dumps(rec, default=float) + "\n")
-                        c = rec.get("check", {})
-                        fig = (f"E {c['E_shape']:.1e} cov {c['coverage'] or 0:.2f} ovl {c['overlap_frac']:.1e} "
-                               f"x {c['line_crossings']}/{c['line_edge_crossings']}" if c else "")
-                        print(f"{rec['status']:8s} {m:18s} {rec['pattern']:15s} {n:5d} {rec['seconds']:6.1f}s "
-                              f"{fig} {rec['message']}", flush=True)
-    if a.hostile:
+                        todo = [n]
+                        while todo:  # a design that leaves the surface bare is run again with its remedy
+                            rec = design_run(surf[m], spec, todo.pop(), work, a.timeout)
+                            recs.append(rec)
+                            with (work / "runs.jsonl").open("a") as f:  # as it goes: a stopped sweep keeps its runs
+                                f.write(json.dumps(rec, default=float) + "\n")
+                            c = rec.get("check", {})
+                            fig = (f"E {c['E_shape']:.1e} cov {c['coverage'] or 0:.2f} ovl {c['overlap_frac']:.1e} "
+                                   f"x {c['line_crossings']}/{c['line_edge_crossings']}" if c else "")
+                            print(f"{rec['status']:8s} {m:18s} {rec['pattern']:15s} {rec['lines']:5d} "
+                                  f"{rec['seconds']:6.1f}s {fig} {rec['message']}", flush=True)
+                            named = re.search(r"--lines (\d+)", rec.get("message", ""))
+                            if rec["status"] == "refused" and named and "fits on the surface" in rec["message"]:
+                                rec["remedy_lines"] = int(named.group(1))  # nothing fits: the count that does
+                            if rec["status"] in ("bare", "refused") and a.follow_remedy and rec.get("remedy_lines"):
+                                todo.append(int(rec["remedy_lines"]))
+    if a.hostile or a.review:
         with (work / "runs.jsonl").open("a") as f:
             for r in recs:
                 f.write(json.dumps(r, default=float) + "\n")
