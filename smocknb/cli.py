@@ -219,9 +219,10 @@ def _cmd_design(args: argparse.Namespace) -> int:
               "written with converged=false. Try another --pattern or --rotation, or smooth a noisy mesh.",
               file=sys.stderr)
         return 3
-    if not report.get("usable", True):  # converged, but most of the surface stays bare (the files say so too)
-        print(f"smocknb: error: the pattern {pipe.verdict().text('run again with --lines ')}; the files are "
-              "written with usable=false.", file=sys.stderr)
+    verdict = pipe.verdict()
+    if verdict is not None and not verdict.usable:  # converged, but most of the surface stays bare (so say the files)
+        print(f"smocknb: error: the pattern {verdict.text('run again with --lines ')}; the files are written with "
+              "usable=false.", file=sys.stderr)
         return 3
     return 0
 

@@ -299,8 +299,8 @@ class Pipeline:
         if found is None:
             return MeshError(f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of "
                              "it; try another pattern or rotation, or a wider surface.")
-        return MeshError(f"{head}; ask for {found[0]} lines (--lines {found[0]}, field__lines={found[0]}), which "
-                         f"cover {found[1]:.0%} of it.")
+        cover = "not checked: the search ran out of time" if found[1] is None else f"which cover {found[1]:.0%} of it"
+        return MeshError(f"{head}; ask for {found[0]} lines (--lines {found[0]}, field__lines={found[0]}), {cover}.")
 
     def _stopped_optimize(self, inputs: dict[str, Any], snaps: list[Any]) -> Any:
         import warnings
@@ -389,7 +389,7 @@ class Verdict:
     coverage : float — the cut's coverage (closed Tangram over the surface)
     lines : int or None — for 'low coverage': a line count whose cut covers ``lines_coverage`` ≥
         :data:`REMEDY_COVERAGE` of the surface (None when none up to ``MAX_LINES`` does)
-    lines_coverage : float or None
+    lines_coverage : float or None — None with ``lines`` set: a count the search had no time to check
     """
 
     usable: bool
@@ -410,13 +410,17 @@ class Verdict:
         if self.lines is None:
             return (f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of it: "
                     "try another pattern or rotation, or a wider surface")
+        if self.lines_coverage is None:
+            return f"{head}; {how}{self.lines} or more (a count not checked: the search ran out of time)"
         return f"{head}; {how}{self.lines}, which covers {self.lines_coverage:.0%} of it"
 
 
-def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: int = 12) -> tuple[int, float] | None:
+def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: int = 12,
+                       budget_s: float = 30.0) -> tuple[int, float | None] | None:
     """(lines, coverage): the first line count tried whose ``cut`` covers at least ``target`` of the surface,
-    or None. Each try tiles the surface again (the field's parameterization and the closed cell are cached),
-    a tenth of a second or less.
+    or None when none up to ``MAX_LINES`` does. Each try tiles the surface again (a disk's parameterization
+    and the closed cell are cached: a tenth of a second or less); a search that runs past ``budget_s`` seconds
+    (a seamless field computed afresh at every count) ends with (the next count, None): not checked.
 
     The first count follows the rim: the bare part is a band along the rim as wide as a fraction of a cell,
     so the bare fraction ``1 - c`` shrinks like the cell size, i.e. like ``lines^(-1/2)``, and ``lines ·
@@ -428,8 +432,11 @@ def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: i
     asked = int(pipe.params("field").lines)
     lines = math.ceil(asked * ((1.0 - min(cov, target)) / (1.0 - target)) ** 2)
     lines = max(lines, asked + 1)
+    t0 = time.perf_counter()
     for _ in range(tries):
         lines = min(lines, limits.MAX_LINES)
+        if time.perf_counter() - t0 > budget_s:
+            return lines, None
         probe = pipe.copy(field__lines=lines)
         probe._probe = True
         try:

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from smocknb.cli import main
+from smocknb.mesh import clean_mesh
+from smocknb.pipeline import Pipeline
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 
@@ -52,3 +54,18 @@ def test_following_the_printed_remedy_gives_a_usable_design(tmp_path, capsys, sw
     assert report["usable"] is True and report["coverage"] >= 0.6
     chk = sweep.ic.check_folder(tmp_path / "b", mesh)
     assert chk["ok"], chk["problems"]
+
+
+def test_a_search_out_of_time_names_a_count_it_did_not_check(tmp_path, sweep):
+    from smocknb.pipeline import Verdict, lines_for_coverage
+
+    V, F = sweep.strip(np.random.default_rng(7))
+    pipe = Pipeline(mesh=clean_mesh(V, F), pattern="leaf", field__lines=100).run(until="cut")
+    lines, cover = lines_for_coverage(pipe, budget_s=0.0)
+    assert cover is None and lines > 100
+    found = lines_for_coverage(pipe)  # with time: the same first count, checked, or a larger one
+    assert found[0] >= lines and found[1] >= 0.6
+    text = Verdict(False, "low coverage", 0.12, lines, None).text()
+    assert text.endswith(f"run again with --lines {lines} or more (a count not checked: the search ran out of time)")
+    assert Verdict(False, "low coverage", 0.01).text().endswith("or a wider surface")
+    assert Verdict(True, "", 0.9).text() == ""
