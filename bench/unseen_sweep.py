@@ -740,8 +740,8 @@ PRESETS: dict[str, list[tuple[tuple[str, ...], tuple[str, ...], tuple[int, ...]]
         (("uneven", "hyperboloid_disk"), ("arrow", "box", "twisted_square"), (3000,)),
     ],
     "narrow": [  # narrow shapes and rims at few lines: run with --follow-remedy
-        (("strip", "long_strip", "ellipse", "holes", "wavy", "tube"), ("arrow", "box", "leaf", "twisted_square"),
-         (100,)),
+        (("strip", "long_strip", "ellipse", "holes", "wavy", "tube", "coarse"),
+         ("arrow", "box", "leaf", "twisted_square"), (100,)),
     ],
     "full": [
         (("uneven", "noisy_cap", "wavy", "strip", "deep_cap", "dirty", *REAL_MESHES),
