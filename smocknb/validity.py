@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry.barrier import drift_bound, point_segment_distance, rigidly_onto, row_norms
+from .geometry.barrier import drift_bound, median, point_segment_distance, rigidly_onto, row_norms
 from .geometry.meshops import signed_areas_2d
 from .geometry.ordering import stable_argsort
 
@@ -381,8 +381,13 @@ def _owned_pairs(key: np.ndarray, flag: np.ndarray) -> tuple[np.ndarray, np.ndar
     if e < 2:
         return empty, empty
     pos = np.arange(e)
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    cell_end = np.repeat(np.r_[start[1:], e], np.diff(np.r_[start, e]))  # one past each entry's cell
+    # (np.concatenate, not np.r_: its index machinery costs more than the arrays' work at these sizes)
+    head = np.empty(e, dtype=bool)
+    head[0] = True
+    np.not_equal(key[1:], key[:-1], out=head[1:])
+    start = np.flatnonzero(head)
+    bounds = np.concatenate((start, [e]))
+    cell_end = np.repeat(bounds[1:], np.diff(bounds))  # one past each entry's cell
     has = [np.ones(e, dtype=bool), (flag & 2) != 0, (flag & 1) != 0, flag == 3]
     # per list, how many of its elements lie before each position 0 … e, the four side by side
     below = np.zeros((4, e + 1), dtype=np.int64)
@@ -394,7 +399,7 @@ def _owned_pairs(key: np.ndarray, flag: np.ndarray) -> tuple[np.ndarray, np.ndar
     first = flat.take(row + pos + 1)  # rank in its list of the first partner (the first element after p)
     count = flat.take(row + cell_end) - first
     lists = np.concatenate([np.flatnonzero(h) for h in has])
-    offset = np.r_[0, np.cumsum(below[:3, e])]  # where each list begins in ``lists``
+    offset = np.concatenate(([0], np.cumsum(below[:3, e])))  # where each list begins in ``lists``
     p = np.repeat(pos, count)
     run = np.cumsum(count) - count
     q = lists.take(np.arange(len(p)) + np.repeat(offset.take(which) + first - run, count))
@@ -411,7 +416,7 @@ def _grid_entries(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
     origin = np.array([lo[:, 0].min(), lo[:, 1].min()])
     span = max(float(hi[:, 0].max() - origin[0]), float(hi[:, 1].max() - origin[1]))
     # a cell near the median box side; never more than about 4·k cells over the layout's extent
-    h = max(CELL * float(np.median(np.maximum(side[:, 0], side[:, 1]))), span / (2.0 * np.sqrt(k)), 1e-300)
+    h = max(CELL * median(np.maximum(side[:, 0], side[:, 1])), span / (2.0 * np.sqrt(k)), 1e-300)
     while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
         c0 = np.floor((lo - origin) / h).astype(np.int64)
         c1 = np.floor((hi - origin) / h).astype(np.int64)
@@ -524,7 +529,7 @@ class CrossingGuard:
     def _rebuild(self, Y: np.ndarray) -> None:
         A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
         lengths = row_norms(B - A)
-        self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
+        self.margin = self.MARGIN * median(lengths) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = self._pad(Y)
         i, j, a, b = self._other_line_pairs(*_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))

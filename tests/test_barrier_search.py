@@ -79,3 +79,15 @@ def test_full_search_finds_every_pair_within_reach_and_margin(seed):
     ok &= ~np.isin(v * ns + s, bar._excluded)
     assert len(bar._v) > 50  # the folded halves bring many pairs within reach and margin
     assert np.array_equal(bar._v, v[ok]) and np.array_equal(bar._s, s[ok])
+
+
+def test_median_is_numpys_median_on_ties_odd_and_even_lengths_and_nan():
+    from smocknb.geometry.barrier import median
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 4, 7, 10, 911, 912):
+        for x in (rng.random(n), rng.integers(0, 3, n).astype(float), np.full(n, 0.25), rng.normal(size=n) * 1e300):
+            assert median(x) == float(np.median(x)), (n, x[:5])
+    assert median(np.array([np.inf, 1.0, -np.inf, 3.0])) == 2.0
+    for x in (np.array([1.0, np.nan, 2.0]), np.array([np.nan, 1.0]), np.array([np.nan])):
+        assert np.isnan(median(x)) and np.isnan(np.median(x))

@@ -44,6 +44,21 @@ def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple
     return d, t, np.stack([wx / dd, wy / dd], axis=1)
 
 
+def median(x: np.ndarray) -> float:
+    """``float(np.median(x))`` of a 1-D float array ``x`` (the same value, NaN included: the middle one, or
+    the mean of the middle two), by one partition: several times faster on the short arrays of a candidate
+    search, where ``np.median``'s own checks cost more than its partition."""
+    n = len(x)
+    if n == 0:
+        return float(np.median(x))  # (nan, with numpy's warning)
+    h = n // 2
+    # the last position too: the largest entry, NaN if there is one (a NaN makes the median NaN)
+    p = np.partition(x, (h - 1, h, n - 1) if n % 2 == 0 else (h, n - 1))
+    if np.isnan(p[-1]):
+        return float("nan")
+    return float(p[h]) if n % 2 else float((p[h - 1] + p[h]) / 2)
+
+
 def row_norms(D: np.ndarray) -> np.ndarray:
     """(k,) lengths of the rows of ``D`` (k, 2) (per coordinate: faster than ``np.linalg.norm(D, axis=1)``)."""
     x, y = D[:, 0], D[:, 1]
@@ -100,7 +115,7 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
     ox, oy = min(float(px.min()), float(lx.min())), min(float(py.min()), float(ly.min()))
     span = max(max(float(px.max()), float(hx.max())) - ox, max(float(py.max()), float(hy.max())) - oy)
     side = np.maximum(hx - lx, hy - ly)
-    h = max(float(np.median(side)), span / (2.0 * np.sqrt(max(k, n))), 1e-300)
+    h = max(median(side), span / (2.0 * np.sqrt(max(k, n))), 1e-300)
     while True:
         c0x, c1x = np.floor((lx - ox) / h).astype(np.int64), np.floor((hx - ox) / h).astype(np.int64)
         c0y, c1y = np.floor((ly - oy) / h).astype(np.int64), np.floor((hy - oy) / h).astype(np.int64)
