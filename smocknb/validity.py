@@ -527,7 +527,7 @@ class CrossingGuard:
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
-        A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
+        A, B = Y.take(self._s0, axis=0), Y.take(self._s1, axis=0)
         lengths = row_norms(B - A)
         self.margin = self.MARGIN * median(lengths) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
@@ -653,11 +653,17 @@ class CrossingGuard:
         assert self._ref is not None
         drift = float(row_norms(Ya - self._ref).max(initial=0.0))
         bound = max(self.margin - 2.0 * drift, self._bound)  # or the block test's (:meth:`_block_bound`)
-        a, b = self.S[self._i], self.S[self._j]
-        if len(a):
-            P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
-            d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
-                            np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+        i, j = self._i, self._j
+        if len(i):
+            # :func:`_point_segment_sq`'s arithmetic on contiguous coordinate columns (gathers from the strided
+            # columns of (k, 2) arrays cost several times as much on the few candidates)
+            yx, yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
+            ids = (self._s0.take(i), self._s1.take(i), self._s0.take(j), self._s1.take(j))
+            X, Z = [yx.take(k) for k in ids], [yy.take(k) for k in ids]
+            d2 = np.minimum(np.minimum(_point_segment_sq_xy(X[0], Z[0], X[2], Z[2], X[3], Z[3]),
+                                       _point_segment_sq_xy(X[1], Z[1], X[2], Z[2], X[3], Z[3])),
+                            np.minimum(_point_segment_sq_xy(X[2], Z[2], X[0], Z[0], X[1], Z[1]),
+                                       _point_segment_sq_xy(X[3], Z[3], X[0], Z[0], X[1], Z[1])))
             apart = ~crossing
             if apart.any():
                 bound = min(bound, float(np.sqrt(d2[apart].min())))
@@ -688,7 +694,7 @@ class CrossingGuard:
             return True
         self.line_crossings = self._counted_lines
         Ys = np.array(Y, dtype=np.float64)
-        lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
+        lmax = float(row_norms(Ys.take(self._s1, axis=0) - Ys.take(self._s0, axis=0)).max(initial=0.0))
         self._safe = (Ys, c, lmax) if c > 0 else None
         self._safe_lines = self._counted_lines
         self._safe_grids = {}
