@@ -516,7 +516,8 @@ class CrossingGuard:
         self.margin = 0.0
         self._lmax = 0.0  # the longest segment at the reference
         self._bound = -np.inf  # the block test's bound for the layout last renewed (:meth:`_block_bound`)
-        self._safe: tuple[np.ndarray, float, float] | None = None  # a layout, its clearance and longest segment
+        # a layout, its clearance, its longest segment and its segments' lengths
+        self._safe: tuple[np.ndarray, float, float, np.ndarray] | None = None
         self._counted_lines = 0  # line crossings of the layout last counted
         self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
         # at most this many crossings of a stitching-line segment (with another line's or an edge) in the layout
@@ -570,6 +571,10 @@ class CrossingGuard:
         self._i = np.concatenate([self._i[keep], i[near]])
         self._j = np.concatenate([self._j[keep], j[near]])
         self._lmax = max(self._lmax, float(row_norms(B[ai] - A[ai]).max(initial=0.0)))
+
+    def _lengths(self, Y: np.ndarray) -> np.ndarray:
+        """(s,) lengths of the segments in layout ``Y`` (n, 2)."""
+        return row_norms(Y.take(self._s1, axis=0) - Y.take(self._s0, axis=0))
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
@@ -676,14 +681,20 @@ class CrossingGuard:
         The last layout found to have no more crossings than the start is kept with its :meth:`clearance`
         ``c``; a layout whose every vertex lies less than ``c / 2`` from it cannot have more either and is
         answered without counting (late in an optimization most steps are that small)."""
-        if self._safe is not None:
-            Ys, c, lmax = self._safe
+        if self._safe is not None and self._safe[0].shape == Y.shape:
+            Ys, c, lmax, Ls = self._safe
             # first the moves as they are (no rigid fit: most small steps pass already), then aligned
-            if Ys.shape == Y.shape and 2.0 * float(row_norms(Y - Ys).max(initial=0.0)) < c:
+            if 2.0 * float(row_norms(Y - Ys).max(initial=0.0)) < c:
                 self.skipped += 1
                 self.line_crossings = self._safe_lines
                 return False
-            Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
+            # unless a segment's length has changed by c or more: no rigid motion then brings every vertex
+            # within c / 2 of Ys (a segment's two ends would have to move apart by less than c), and the block
+            # test cannot pass either (its ends lie in one block, whose spread is at least half their relative
+            # displacement: its bound is at most c less that); a rounding slack on the side of trying
+            L = self._lengths(Y)
+            hopeless = float(np.abs(L - Ls).max(initial=0.0)) >= c * (1 + 1e-6) + 1e-12 * lmax
+            Ya = None if hopeless else rigidly_onto(Y, Ys, 0.5 * c)
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
                                    or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
                 self.skipped += 1
@@ -694,8 +705,8 @@ class CrossingGuard:
             return True
         self.line_crossings = self._counted_lines
         Ys = np.array(Y, dtype=np.float64)
-        lmax = float(row_norms(Ys.take(self._s1, axis=0) - Ys.take(self._s0, axis=0)).max(initial=0.0))
-        self._safe = (Ys, c, lmax) if c > 0 else None
+        Ls = self._lengths(Ys)
+        self._safe = (Ys, c, float(Ls.max(initial=0.0)), Ls) if c > 0 else None
         self._safe_lines = self._counted_lines
         self._safe_grids = {}
         return False

@@ -162,6 +162,35 @@ def test_grows_answered_by_the_clearance_is_what_counting_says():
     assert g.skipped > 15 and any(answers)  # both kinds of answers, many of them from the bound
 
 
+def test_grows_skips_the_aligned_tests_only_when_a_segment_length_changed_by_the_clearance(monkeypatch):
+    """A step that changes a segment's length by the safe layout's clearance or more cannot be answered by the
+    aligned tests (no rigid fit is tried); a turn of the whole layout changes no length and is answered by
+    them; either way the answer is the all-pairs count's."""
+    import smocknb.validity as validity
+
+    Y, lines, edges = _grid(12)
+    g = CrossingGuard(Y, lines, edges)
+    assert not g.grows(Y)
+    _, c, _, Ls = g._safe
+    fits = []
+    fit = validity.rigidly_onto
+    monkeypatch.setattr(validity, "rigidly_onto", lambda *a: fits.append(1) or fit(*a))
+    th = 0.2
+    turned = Y @ np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]]) + [3.0, -1.0]
+    assert not g.grows(turned) and g.skipped == 1 and len(fits) == 1  # aligned: answered by the bound
+    rng = np.random.default_rng(3)
+    for scale in (0.25, 0.4, 0.6):
+        T = Y + rng.normal(scale=scale * c, size=Y.shape)  # most steps move a vertex farther than c / 2
+        k = lines[2][4]
+        T[k] += [1.2 * c, 0.0]  # and one segment's length changes by more than c
+        assert np.abs(g._lengths(T) - Ls).max() > c
+        skipped, fitted = g.skipped, len(fits)
+        assert g.grows(T) == (_all_pairs(g, T) > g.base)
+        assert g.skipped == skipped and len(fits) - fitted <= 1  # counted; at most the renewal's own fit
+        g.grows(Y)  # back to the safe layout
+        _, c, _, Ls = g._safe
+
+
 def test_count_and_clearance_from_one_renewal_are_an_all_pairs_count_and_a_lower_bound_of_every_gap():
     """Through rebuilds, refreshes and block-bound steps: the count is exact, the clearance (when measured) a
     lower bound of the gaps, as separate :meth:`count` and :meth:`clearance` calls would give."""
