@@ -122,3 +122,33 @@ def test_barrier_answers_small_steps_from_its_clearance_and_measures_a_step_beyo
     assert len(want) > 0 and len(r) == len(want)
     assert np.allclose(np.sort(r / bar.sw), np.sort(list(want.values())), rtol=0, atol=1e-12)
     assert bar._clear is None
+
+
+def test_barrier_tries_no_block_bound_once_a_segment_length_changed_by_the_margin(monkeypatch):
+    """A step that stretches one segment by more than the candidates' margin (a few vertices far, so that the
+    per-vertex renewal is what remains) goes to the renewal without the block bound; one that only turns the
+    layout a little and deforms it smoothly still asks the bound; the residuals are the brute force's."""
+    import smocknb.geometry.barrier as barrier
+
+    rng = np.random.default_rng(5)
+    Y0, S, owner, vline, T = _layout(rng, n=9)
+    delta = 0.05
+    bar = InjectivityBarrier(Y0, S, owner, vline, T, delta)
+    asked = []
+    bound = barrier.drift_bound
+    monkeypatch.setattr(barrier, "drift_bound", lambda *a, **k: asked.append(1) or bound(*a, **k))
+    Y = Y0 * 1.03  # every vertex away from its reference by up to 3 % of the extent: beyond half the margin
+    assert np.abs(Y - Y0).max() > 0.5 * bar._margin
+    bar.triplets(Y)
+    assert len(asked) == 1
+    Y = Y0.copy()
+    a, b = S[0]
+    Y[b] = Y[a] + 1.2 * (Y0[b] - Y0[a]) * (1 + 2 * bar._margin / np.linalg.norm(Y0[b] - Y0[a]))
+    assert abs(np.linalg.norm(Y[b] - Y[a]) - np.linalg.norm(Y0[b] - Y0[a])) > bar._margin
+    r = bar.triplets(Y)[0]
+    assert len(asked) == 1  # not asked again
+    want = _brute(Y0, Y, S, owner, vline, T, delta)
+    vv, ss = bar._v, bar._s
+    d = point_segment_distance(Y[vv], Y[S[ss, 0]], Y[S[ss, 1]])[0]
+    assert set(zip(vv[d < delta].tolist(), ss[d < delta].tolist(), strict=True)) == want.keys()
+    assert len(r) == len(want)

@@ -332,9 +332,16 @@ class InjectivityBarrier:
             if k == 0:
                 self._far = self.delta + self._margin - 2.0 * float(drift.max(initial=0.0))
                 return self._v, self._s
-            # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
-            bound = drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
-                                need=self.delta, grids=self._grids)
+            # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound), which
+            # cannot be shown once a segment's length has changed by the margin or more: its two ends lie in one
+            # block, whose spread is at least half their relative displacement, so the bound is at most reach +
+            # margin less that change (a rounding slack on the side of trying)
+            R = self._ref
+            change = float(np.abs(row_norms(Y.take(self._S1, axis=0) - Y.take(self._S0, axis=0))
+                                  - row_norms(R.take(self._S1, axis=0) - R.take(self._S0, axis=0))).max(initial=0.0))
+            bound = -np.inf if change >= self._margin * (1 + 1e-6) + 1e-12 * self._lmax else \
+                drift_bound(R, Ya - R, self._lmax, self.delta + self._margin, self._margin, need=self.delta,
+                            grids=self._grids)
             if bound > self.delta:
                 self._far = bound
                 return self._v, self._s
