@@ -209,10 +209,17 @@ def _point_segment_sq_xy(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.
 def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
     """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
     (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
+    return _ends_within(Y, *(np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])), m=m)
+
+
+def _ends_within(Y: np.ndarray, a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, m: float
+                 ) -> np.ndarray:
+    """:func:`_segments_within` of the segments ``(a0_k, a1_k)`` and ``(b0_k, b1_k)`` given by their end ids
+    (k,) each (contiguous)."""
     # per coordinate, gathered with ``take`` into contiguous columns (the strided columns of (k, 2) arrays
     # cost several times as much); the arithmetic is :func:`_point_segment_sq`'s and :func:`_orient`'s
     yx, yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
-    ids = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])]
+    ids = (a0, a1, b0, b1)
     X, Z = [yx.take(k) for k in ids], [yy.take(k) for k in ids]
     d2 = np.minimum(np.minimum(_point_segment_sq_xy(X[0], Z[0], X[2], Z[2], X[3], Z[3]),
                                _point_segment_sq_xy(X[1], Z[1], X[2], Z[2], X[3], Z[3])),
@@ -533,11 +540,9 @@ class CrossingGuard:
         self.margin = self.MARGIN * median(lengths) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = self._pad(Y)
-        i, j, a, b = self._other_line_pairs(*_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
-        near = _segments_within(Y, a, b, self.margin)
-        self._i, self._j = i[near], j[near]
+        self._i, self._j = self._near_pairs(Y, *_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         self._ref = np.array(Y, dtype=np.float64)
         self._grids = {}
         self._lmax = float(lengths.max(initial=0.0))
@@ -566,15 +571,27 @@ class CrossingGuard:
                           & (lo[ai, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[ai, None, 1]))
         i = ai[p]
         once = ~touched[j] | (i < j)  # a pair of two touched segments is found from both: keep it once
-        i, j, a, b = self._other_line_pairs(i[once], j[once])
-        near = _segments_within(R, a, b, self.margin)
-        self._i = np.concatenate([self._i[keep], i[near]])
-        self._j = np.concatenate([self._j[keep], j[near]])
+        i, j = self._near_pairs(R, i[once], j[once])
+        self._i = np.concatenate([self._i[keep], i])
+        self._j = np.concatenate([self._j[keep], j])
         self._lmax = max(self._lmax, float(row_norms(B[ai] - A[ai]).max(initial=0.0)))
 
     def _lengths(self, Y: np.ndarray) -> np.ndarray:
         """(s,) lengths of the segments in layout ``Y`` (n, 2)."""
         return row_norms(Y.take(self._s1, axis=0) - Y.take(self._s0, axis=0))
+
+    def _near_pairs(self, Y: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Of the pairs (i, j), those :meth:`_other_line_pairs` keeps whose segments are at most the margin
+        apart in ``Y`` (:func:`_segments_within`), without stacking their segments."""
+        sid = self.sid
+        keep = np.flatnonzero(sid.take(i) != sid.take(j))
+        i, j = i.take(keep), j.take(keep)
+        s0, s1 = self._s0, self._s1
+        a0, a1, b0, b1 = s0.take(i), s1.take(i), s0.take(j), s1.take(j)
+        apart = np.flatnonzero(~((a0 == b0) | (a0 == b1) | (a1 == b0) | (a1 == b1)))
+        a0, a1, b0, b1, i, j = (c.take(apart) for c in (a0, a1, b0, b1, i, j))
+        near = np.flatnonzero(_ends_within(Y, a0, a1, b0, b1, self.margin))
+        return i.take(near), j.take(near)
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
