@@ -320,7 +320,7 @@ def test_drift_bound_with_kept_grids_equals_the_bound_measured_afresh():
         Yt = (Y - Y.mean(axis=0)) * f + Y.mean(axis=0)
         assert drift_bound(Y, Yt - Y, 2 * lmax, gap, gap, need=need, grids=grids) == \
             drift_bound(Y, Yt - Y, 2 * lmax, gap, gap, need=need)
-    assert "span" in grids and len(grids) > 2  # the extent and the cells of more than one level
+    assert "frame" in grids and len(grids) > 2  # the extent and the cells of more than one level
     R = Y.copy()
     R[:, 0] *= 3.0  # the reference stretched in place: its cells are others
     Yt = (R - R.mean(axis=0)) * 1.004 + R.mean(axis=0)

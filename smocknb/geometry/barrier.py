@@ -144,14 +144,25 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
     return v.take(inside), s.take(inside)
 
 
-def _block_grid(R: np.ndarray, side: float) -> tuple[float, np.ndarray, int, int, int]:
+def _frame(R: np.ndarray) -> tuple[list[np.ndarray], list[float], float, float]:
+    """``R`` (n, 2)'s coordinate columns (contiguous), its lower corner, its extent (the larger side) and its
+    largest absolute coordinate: what every level of :func:`drift_bound` takes from the reference."""
+    cols = [np.ascontiguousarray(R[:, c]) for c in range(2)]
+    lo = [float(c.min()) for c in cols]
+    hi = [float(c.max()) for c in cols]
+    span = max(hi[c] - lo[c] for c in range(2))
+    return cols, lo, span, float(np.abs(np.array(lo + hi)).max())  # (NaN if R has one, as np.abs(R).max())
+
+
+def _block_grid(R: np.ndarray, side: float, frame: tuple[Any, ...] | None = None
+                ) -> tuple[float, np.ndarray, int, int, int]:
     """The cells of :func:`block_spread` over ``R`` (n, 2) for ``side``: ``(the side used, the cell of every
     coordinate (2n,) — x then y, the y ones offset by the cells' count —, cells, columns, rows)``. They depend
-    on the reference alone: :func:`drift_bound` keeps them while it does not change (``grids``)."""
-    lo = [float(R[:, c].min()) for c in range(2)]
-    span = max(float(R[:, c].max()) - lo[c] for c in range(2))
+    on the reference alone: :func:`drift_bound` keeps them while it does not change (``grids``), and its
+    :func:`_frame` (``frame``)."""
+    cols, lo, span, _ = _frame(R) if frame is None else frame
     side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
-    cx, cy = (np.minimum(np.floor((R[:, c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
+    cx, cy = (np.minimum(np.floor((cols[c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
     nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
     cid = cy * nx + cx
     return side, np.concatenate([cid, cid + nx * ny]), nx * ny, nx, ny
@@ -217,20 +228,21 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     sw = _spread(U)
     if not np.isfinite(sw):  # a step that left the layout undefined somewhere: no bound
         return -np.inf
+    grids = {} if grids is None else grids
+    if "frame" not in grids:
+        grids["frame"] = _frame(R)
+    frame = grids["frame"]
+    span = frame[2]
     # a rounding slack on the safe side
-    slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
+    slack = 1e-12 * (frame[3] + float(np.abs(U).max()))
     if gap - 2.0 * sw > need:  # all points as one block: enough
         return (gap - 2.0 * sw) * (1 - 1e-9) - slack
-    grids = {} if grids is None else grids
-    if "span" not in grids:
-        grids["span"] = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
-    span = grids["span"]
     bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
     k = 0
     while True:
         side = extra + unit * 4.0 ** k
         if side not in grids:
-            grids[side] = _block_grid(R, side)
+            grids[side] = _block_grid(R, side, frame)
         sb, _, side = block_spread(R, U, side, grids[side], spread=False)  # the spread of all: ``sw``
         bound = min(bound, near - 2.0 * sb)
         if bound <= need:
