@@ -90,10 +90,12 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     c, s = float(np.cos(th)), float(np.sin(th))
     moved = A @ np.array([[c, s], [-s, c]]) + cr
     w2 = within * within
-    D, E = moved - R, Y - R
-    if np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2) <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2):
+    D = moved - R
+    far = np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2)
+    if far == 0:  # (no vertex of Y itself can be fewer)
         return moved
-    return Y
+    E = Y - R
+    return moved if far <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2) else Y
 
 
 def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
