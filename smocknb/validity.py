@@ -209,7 +209,8 @@ def _point_segment_sq_xy(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.
 def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
     """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
     (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
-    return _ends_within(Y, *(np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])), m=m)
+    a0, a1, b0, b1 = (np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+    return _ends_within(Y, a0, a1, b0, b1, m)
 
 
 def _ends_within(Y: np.ndarray, a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, m: float
