@@ -2,6 +2,7 @@
 
     python bench/guard.py [--cases saddle sphere] [--lines-saddle 3000] [--lines-sphere 411] [--runs 5]
                           [--cache DIR] [--profile] [--margins 1.0 1.5 2.5]
+    python bench/guard.py --against DIR [--reference twisted_square:281 arrow:241] [--runs 30]
 
 For each case the design pipeline runs up to the optimize stage once with a recording guard: every layout the
 line search hands to :class:`smocknb.validity.CrossingGuard` (the start layout included) is kept. Then the
@@ -11,6 +12,14 @@ implementation) and the current one, alternating, ``--runs`` times; printed are 
 (``time.process_time``, less sensitive to other work on a shared machine than wall clock), medians and
 all runs, the number of candidate rebuilds, and whether both guards gave the same answer (count and
 accept/reject) on every layout of the sequence.
+
+``--against DIR`` instead replays, for the hemisphere reference cases (``../shared/meshes/reference``;
+TWISTED_SQUARE at 281 lines and ARROW at 241, or ``--reference PATTERN:LINES ...``), both the crossing guard
+and the injectivity barrier of one optimize run — their construction and every ``grows`` / ``triplets`` call,
+as the optimizer made them — with this checkout's classes and with those of the checkout at DIR (its
+``smocknb`` package copied and imported under another name), alternating, ``--runs`` pairs; printed are both
+medians (CPU ms per run), the median and range of the paired ratios this / DIR, and whether both gave the same
+answers (every ``grows`` answer, every ``triplets`` array, bit for bit).
 
 Cases: (a) translational, ``builtin:saddle`` (resolution 40) with the arrow pattern; (b) seamless,
 ``resch_3`` on the bumpy sphere of ``tests/closed_surfaces.py`` (routed RESCH lines). ``--cache DIR`` keeps
@@ -147,8 +156,105 @@ class FullRebuildGuard(CountingGuard):
         self._rebuild(Y)
 
 
+def record_optimize(mesh_path: Path, pattern: str, lines: int) -> dict[str, Any]:
+    """One optimize run of a reference case; the arguments of its crossing guard and injectivity barrier and
+    every layout each was asked about."""
+    import smocknb
+    from smocknb.mesh import load_mesh
+    from smocknb.stages import optimize as opt_stage
+
+    p = smocknb.Pipeline(mesh=load_mesh(str(mesh_path)), pattern=pattern, field__lines=lines)
+    rec: dict[str, Any] = {"guard_layouts": [], "barrier_layouts": []}
+    guard, barrier = opt_stage.CrossingGuard, opt_stage.InjectivityBarrier
+
+    class Guard(guard):  # type: ignore[misc, valid-type]
+        def __init__(self, *a: Any) -> None:
+            rec["guard"] = pickle.loads(pickle.dumps(a))
+            super().__init__(*a)
+
+        def grows(self, Y: np.ndarray) -> bool:
+            rec["guard_layouts"].append(np.array(Y))
+            return bool(super().grows(Y))
+
+    class Barrier(barrier):  # type: ignore[misc, valid-type]
+        def __init__(self, *a: Any) -> None:
+            rec["barrier"] = pickle.loads(pickle.dumps(a))
+            super().__init__(*a)
+
+        def triplets(self, Y: np.ndarray) -> Any:
+            rec["barrier_layouts"].append(np.array(Y))
+            return super().triplets(Y)
+
+    opt_stage.CrossingGuard, opt_stage.InjectivityBarrier = Guard, Barrier  # type: ignore[misc]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p.run(until="optimize")
+    finally:
+        opt_stage.CrossingGuard, opt_stage.InjectivityBarrier = guard, barrier  # type: ignore[misc]
+    rec["n_lines"] = p.cut.n_lines
+    return rec
+
+
+def replay_both(pkg: Any, rec: dict[str, Any]) -> tuple[float, list[bool], list[Any]]:
+    """CPU seconds of the guard's and the barrier's construction and calls of ``rec`` with the classes of the
+    package ``pkg``; the guard's answers and the barrier's triplets."""
+    c0 = time.process_time()
+    g = pkg.validity.CrossingGuard(*rec["guard"])
+    answers = [bool(g.grows(Y)) for Y in rec["guard_layouts"]]
+    b = pkg.geometry.barrier.InjectivityBarrier(*rec["barrier"])
+    trips = [b.triplets(Y) for Y in rec["barrier_layouts"]]
+    return time.process_time() - c0, answers, trips
+
+
+def against(args: argparse.Namespace) -> None:
+    """``--against DIR``: the guard and the barrier of the reference cases, this checkout's and DIR's, replayed
+    alternately (see the module's docstring)."""
+    import importlib
+    import tempfile
+
+    from optimize_case import _other_package
+
+    import smocknb
+    import smocknb.geometry.barrier
+    import smocknb.validity
+
+    mesh = ROOT.parent / "shared" / "meshes" / "reference" / "hemisphere.obj"
+    if not mesh.is_file():
+        print(f"skipped: {mesh} not found")
+        return
+    print("| case | lines | guard calls | barrier calls | CPU ms per run, this (median) | DIR (median) "
+          "| paired ratio this / DIR (median; range) | identical answers |")
+    print("|---" * 8 + "|")
+    with tempfile.TemporaryDirectory() as tmp:
+        other = _other_package(Path(args.against), Path(tmp))
+        for mod in ("validity", "geometry.barrier"):
+            importlib.import_module(f"{other.__name__}.{mod}")
+        for case in args.reference:
+            pattern, lines = case.split(":")
+            rec = record_optimize(mesh, pattern, int(lines))
+            cpu: dict[str, list[float]] = {"this": [], "other": []}
+            out: dict[str, Any] = {}
+            for _ in range(args.runs):
+                for name, pkg in (("this", smocknb), ("other", other)):
+                    t, answers, trips = replay_both(pkg, rec)
+                    cpu[name].append(t)
+                    out[name] = (answers, trips)
+            same = out["this"][0] == out["other"][0] and all(
+                all(np.array_equal(x, y) for x, y in zip(u, v, strict=True))
+                for u, v in zip(out["this"][1], out["other"][1], strict=True))
+            ratios = [a / b for a, b in zip(cpu["this"], cpu["other"], strict=True)]
+            print(f"| {pattern} | {rec['n_lines']} | {len(rec['guard_layouts'])} | {len(rec['barrier_layouts'])} "
+                  f"| {1e3 * statistics.median(cpu['this']):.1f} | {1e3 * statistics.median(cpu['other']):.1f} "
+                  f"| {statistics.median(ratios):.2f}; {min(ratios):.2f}-{max(ratios):.2f} | {same} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--against", default=None,
+                    help="replay the reference cases' guard and barrier with this checkout and the one at this path")
+    ap.add_argument("--reference", nargs="+", default=["twisted_square:281", "arrow:241"],
+                    help="PATTERN:LINES reference cases on hemisphere.obj for --against")
     ap.add_argument("--cases", nargs="+", default=["saddle", "sphere"])
     ap.add_argument("--lines-saddle", type=int, default=3000)
     ap.add_argument("--lines-sphere", type=int, default=411)
@@ -157,6 +263,9 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--margins", nargs="*", type=float, default=[])
     args = ap.parse_args()
+    if args.against:
+        against(args)
+        return
     print("| case | lines | segments+edges | guard calls | rebuilds before / after | CPU s before (median; runs) "
           "| CPU s after (median; runs) | speed-up | identical answers |")  # after: full rebuilds (+ partial refreshes)
     print("|---" * 9 + "|")
