@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry.barrier import drift_bound, point_segment_distance, rigidly_onto, row_norms
+from .geometry.barrier import drift_bound, median, point_segment_distance, rigidly_onto, row_norms
 from .geometry.meshops import signed_areas_2d
 from .geometry.ordering import stable_argsort
 
@@ -209,10 +209,18 @@ def _point_segment_sq_xy(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.
 def _segments_within(Y: np.ndarray, a: np.ndarray, b: np.ndarray, m: float) -> np.ndarray:
     """(k,) mask: 2D segments ``a`` (k, 2) and ``b`` (k, 2) (vertex ids into ``Y``) are at most ``m`` apart
     (a rounding slack on the safe side: it may keep, never drop, a pair :func:`segment_distance` keeps)."""
+    a0, a1, b0, b1 = (np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+    return _ends_within(Y, a0, a1, b0, b1, m)
+
+
+def _ends_within(Y: np.ndarray, a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, m: float
+                 ) -> np.ndarray:
+    """:func:`_segments_within` of the segments ``(a0_k, a1_k)`` and ``(b0_k, b1_k)`` given by their end ids
+    (k,) each (contiguous)."""
     # per coordinate, gathered with ``take`` into contiguous columns (the strided columns of (k, 2) arrays
     # cost several times as much); the arithmetic is :func:`_point_segment_sq`'s and :func:`_orient`'s
     yx, yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
-    ids = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], b[:, 0], b[:, 1])]
+    ids = (a0, a1, b0, b1)
     X, Z = [yx.take(k) for k in ids], [yy.take(k) for k in ids]
     d2 = np.minimum(np.minimum(_point_segment_sq_xy(X[0], Z[0], X[2], Z[2], X[3], Z[3]),
                                _point_segment_sq_xy(X[1], Z[1], X[2], Z[2], X[3], Z[3])),
@@ -381,8 +389,13 @@ def _owned_pairs(key: np.ndarray, flag: np.ndarray) -> tuple[np.ndarray, np.ndar
     if e < 2:
         return empty, empty
     pos = np.arange(e)
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    cell_end = np.repeat(np.r_[start[1:], e], np.diff(np.r_[start, e]))  # one past each entry's cell
+    # (np.concatenate, not np.r_: its index machinery costs more than the arrays' work at these sizes)
+    head = np.empty(e, dtype=bool)
+    head[0] = True
+    np.not_equal(key[1:], key[:-1], out=head[1:])
+    start = np.flatnonzero(head)
+    bounds = np.concatenate((start, [e]))
+    cell_end = np.repeat(bounds[1:], np.diff(bounds))  # one past each entry's cell
     has = [np.ones(e, dtype=bool), (flag & 2) != 0, (flag & 1) != 0, flag == 3]
     # per list, how many of its elements lie before each position 0 … e, the four side by side
     below = np.zeros((4, e + 1), dtype=np.int64)
@@ -394,7 +407,7 @@ def _owned_pairs(key: np.ndarray, flag: np.ndarray) -> tuple[np.ndarray, np.ndar
     first = flat.take(row + pos + 1)  # rank in its list of the first partner (the first element after p)
     count = flat.take(row + cell_end) - first
     lists = np.concatenate([np.flatnonzero(h) for h in has])
-    offset = np.r_[0, np.cumsum(below[:3, e])]  # where each list begins in ``lists``
+    offset = np.concatenate(([0], np.cumsum(below[:3, e])))  # where each list begins in ``lists``
     p = np.repeat(pos, count)
     run = np.cumsum(count) - count
     q = lists.take(np.arange(len(p)) + np.repeat(offset.take(which) + first - run, count))
@@ -411,7 +424,7 @@ def _grid_entries(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
     origin = np.array([lo[:, 0].min(), lo[:, 1].min()])
     span = max(float(hi[:, 0].max() - origin[0]), float(hi[:, 1].max() - origin[1]))
     # a cell near the median box side; never more than about 4·k cells over the layout's extent
-    h = max(CELL * float(np.median(np.maximum(side[:, 0], side[:, 1]))), span / (2.0 * np.sqrt(k)), 1e-300)
+    h = max(CELL * median(np.maximum(side[:, 0], side[:, 1])), span / (2.0 * np.sqrt(k)), 1e-300)
     while True:  # a few long boxes may not fill more than about 8·k cell entries: coarsen the grid if they do
         c0 = np.floor((lo - origin) / h).astype(np.int64)
         c1 = np.floor((hi - origin) / h).astype(np.int64)
@@ -511,7 +524,8 @@ class CrossingGuard:
         self.margin = 0.0
         self._lmax = 0.0  # the longest segment at the reference
         self._bound = -np.inf  # the block test's bound for the layout last renewed (:meth:`_block_bound`)
-        self._safe: tuple[np.ndarray, float, float] | None = None  # a layout, its clearance and longest segment
+        # a layout, its clearance, its longest segment and its segments' lengths
+        self._safe: tuple[np.ndarray, float, float, np.ndarray] | None = None
         self._counted_lines = 0  # line crossings of the layout last counted
         self.skipped = 0  # calls of :meth:`grows` answered by the clearance bound alone
         # at most this many crossings of a stitching-line segment (with another line's or an edge) in the layout
@@ -522,16 +536,14 @@ class CrossingGuard:
         self.base = self.count(Y0)
 
     def _rebuild(self, Y: np.ndarray) -> None:
-        A, B = Y[self.S[:, 0]], Y[self.S[:, 1]]
+        A, B = Y.take(self._s0, axis=0), Y.take(self._s1, axis=0)
         lengths = row_norms(B - A)
-        self.margin = self.MARGIN * float(np.median(lengths)) if len(lengths) else 0.0
+        self.margin = self.MARGIN * median(lengths) if len(lengths) else 0.0
         # widened by m / 2 and a rounding slack, so that no pair whose computed distance is ≤ m is missed
         pad = self._pad(Y)
-        i, j, a, b = self._other_line_pairs(*_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
-        near = _segments_within(Y, a, b, self.margin)
-        self._i, self._j = i[near], j[near]
+        self._i, self._j = self._near_pairs(Y, *_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         self._ref = np.array(Y, dtype=np.float64)
         self._grids = {}
         self._lmax = float(lengths.max(initial=0.0))
@@ -560,11 +572,27 @@ class CrossingGuard:
                           & (lo[ai, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[ai, None, 1]))
         i = ai[p]
         once = ~touched[j] | (i < j)  # a pair of two touched segments is found from both: keep it once
-        i, j, a, b = self._other_line_pairs(i[once], j[once])
-        near = _segments_within(R, a, b, self.margin)
-        self._i = np.concatenate([self._i[keep], i[near]])
-        self._j = np.concatenate([self._j[keep], j[near]])
+        i, j = self._near_pairs(R, i[once], j[once])
+        self._i = np.concatenate([self._i[keep], i])
+        self._j = np.concatenate([self._j[keep], j])
         self._lmax = max(self._lmax, float(row_norms(B[ai] - A[ai]).max(initial=0.0)))
+
+    def _lengths(self, Y: np.ndarray) -> np.ndarray:
+        """(s,) lengths of the segments in layout ``Y`` (n, 2)."""
+        return row_norms(Y.take(self._s1, axis=0) - Y.take(self._s0, axis=0))
+
+    def _near_pairs(self, Y: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Of the pairs (i, j), those :meth:`_other_line_pairs` keeps whose segments are at most the margin
+        apart in ``Y`` (:func:`_segments_within`), without stacking their segments."""
+        sid = self.sid
+        keep = np.flatnonzero(sid.take(i) != sid.take(j))
+        i, j = i.take(keep), j.take(keep)
+        s0, s1 = self._s0, self._s1
+        a0, a1, b0, b1 = s0.take(i), s1.take(i), s0.take(j), s1.take(j)
+        apart = np.flatnonzero(~((a0 == b0) | (a0 == b1) | (a1 == b0) | (a1 == b1)))
+        a0, a1, b0, b1, i, j = (c.take(apart) for c in (a0, a1, b0, b1, i, j))
+        near = np.flatnonzero(_ends_within(Y, a0, a1, b0, b1, self.margin))
+        return i.take(near), j.take(near)
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
@@ -648,11 +676,17 @@ class CrossingGuard:
         assert self._ref is not None
         drift = float(row_norms(Ya - self._ref).max(initial=0.0))
         bound = max(self.margin - 2.0 * drift, self._bound)  # or the block test's (:meth:`_block_bound`)
-        a, b = self.S[self._i], self.S[self._j]
-        if len(a):
-            P = [Y[a[:, 0]], Y[a[:, 1]], Y[b[:, 0]], Y[b[:, 1]]]
-            d2 = np.minimum(np.minimum(_point_segment_sq(P[0], P[2], P[3]), _point_segment_sq(P[1], P[2], P[3])),
-                            np.minimum(_point_segment_sq(P[2], P[0], P[1]), _point_segment_sq(P[3], P[0], P[1])))
+        i, j = self._i, self._j
+        if len(i):
+            # :func:`_point_segment_sq`'s arithmetic on contiguous coordinate columns (gathers from the strided
+            # columns of (k, 2) arrays cost several times as much on the few candidates)
+            yx, yy = np.ascontiguousarray(Y[:, 0]), np.ascontiguousarray(Y[:, 1])
+            ids = (self._s0.take(i), self._s1.take(i), self._s0.take(j), self._s1.take(j))
+            X, Z = [yx.take(k) for k in ids], [yy.take(k) for k in ids]
+            d2 = np.minimum(np.minimum(_point_segment_sq_xy(X[0], Z[0], X[2], Z[2], X[3], Z[3]),
+                                       _point_segment_sq_xy(X[1], Z[1], X[2], Z[2], X[3], Z[3])),
+                            np.minimum(_point_segment_sq_xy(X[2], Z[2], X[0], Z[0], X[1], Z[1]),
+                                       _point_segment_sq_xy(X[3], Z[3], X[0], Z[0], X[1], Z[1])))
             apart = ~crossing
             if apart.any():
                 bound = min(bound, float(np.sqrt(d2[apart].min())))
@@ -665,14 +699,20 @@ class CrossingGuard:
         The last layout found to have no more crossings than the start is kept with its :meth:`clearance`
         ``c``; a layout whose every vertex lies less than ``c / 2`` from it cannot have more either and is
         answered without counting (late in an optimization most steps are that small)."""
-        if self._safe is not None:
-            Ys, c, lmax = self._safe
+        if self._safe is not None and self._safe[0].shape == Y.shape:
+            Ys, c, lmax, Ls = self._safe
             # first the moves as they are (no rigid fit: most small steps pass already), then aligned
-            if Ys.shape == Y.shape and 2.0 * float(row_norms(Y - Ys).max(initial=0.0)) < c:
+            if 2.0 * float(row_norms(Y - Ys).max(initial=0.0)) < c:
                 self.skipped += 1
                 self.line_crossings = self._safe_lines
                 return False
-            Ya = rigidly_onto(Y, Ys, 0.5 * c) if Ys.shape == Y.shape else None
+            # unless a segment's length has changed by c or more: no rigid motion then brings every vertex
+            # within c / 2 of Ys (a segment's two ends would have to move apart by less than c), and the block
+            # test cannot pass either (its ends lie in one block, whose spread is at least half their relative
+            # displacement: its bound is at most c less that); a rounding slack on the side of trying
+            L = self._lengths(Y)
+            hopeless = float(np.abs(L - Ls).max(initial=0.0)) >= c * (1 + 1e-6) + 1e-12 * lmax
+            Ya = None if hopeless else rigidly_onto(Y, Ys, 0.5 * c)
             if Ya is not None and (2.0 * float(row_norms(Ya - Ys).max(initial=0.0)) < c
                                    or self._block_bound(Ys, Ya, lmax, c, self._safe_grids) > 0.0):
                 self.skipped += 1
@@ -683,8 +723,8 @@ class CrossingGuard:
             return True
         self.line_crossings = self._counted_lines
         Ys = np.array(Y, dtype=np.float64)
-        lmax = float(row_norms(Ys[self.S[:, 1]] - Ys[self.S[:, 0]]).max(initial=0.0))
-        self._safe = (Ys, c, lmax) if c > 0 else None
+        Ls = self._lengths(Ys)
+        self._safe = (Ys, c, float(Ls.max(initial=0.0)), Ls) if c > 0 else None
         self._safe_lines = self._counted_lines
         self._safe_grids = {}
         return False

@@ -44,6 +44,21 @@ def point_segment_distance(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple
     return d, t, np.stack([wx / dd, wy / dd], axis=1)
 
 
+def median(x: np.ndarray) -> float:
+    """``float(np.median(x))`` of a 1-D float array ``x`` (the same value, NaN included: the middle one, or
+    the mean of the middle two), by one partition: several times faster on the short arrays of a candidate
+    search, where ``np.median``'s own checks cost more than its partition."""
+    n = len(x)
+    if n == 0:
+        return float(np.median(x))  # (nan, with numpy's warning)
+    h = n // 2
+    # the last position too: the largest entry, NaN if there is one (a NaN makes the median NaN)
+    p = np.partition(x, (h - 1, h, n - 1) if n % 2 == 0 else (h, n - 1))
+    if np.isnan(p[-1]):
+        return float("nan")
+    return float(p[h]) if n % 2 else float((p[h - 1] + p[h]) / 2)
+
+
 def row_norms(D: np.ndarray) -> np.ndarray:
     """(k,) lengths of the rows of ``D`` (k, 2) (per coordinate: faster than ``np.linalg.norm(D, axis=1)``)."""
     x, y = D[:, 0], D[:, 1]
@@ -75,10 +90,12 @@ def rigidly_onto(Y: np.ndarray, R: np.ndarray, within: float) -> np.ndarray:
     c, s = float(np.cos(th)), float(np.sin(th))
     moved = A @ np.array([[c, s], [-s, c]]) + cr
     w2 = within * within
-    D, E = moved - R, Y - R
-    if np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2) <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2):
+    D = moved - R
+    far = np.count_nonzero(np.einsum("ij,ij->i", D, D) > w2)
+    if far == 0:  # (no vertex of Y itself can be fewer)
         return moved
-    return Y
+    E = Y - R
+    return moved if far <= np.count_nonzero(np.einsum("ij,ij->i", E, E) > w2) else Y
 
 
 def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +117,7 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
     ox, oy = min(float(px.min()), float(lx.min())), min(float(py.min()), float(ly.min()))
     span = max(max(float(px.max()), float(hx.max())) - ox, max(float(py.max()), float(hy.max())) - oy)
     side = np.maximum(hx - lx, hy - ly)
-    h = max(float(np.median(side)), span / (2.0 * np.sqrt(max(k, n))), 1e-300)
+    h = max(median(side), span / (2.0 * np.sqrt(max(k, n))), 1e-300)
     while True:
         c0x, c1x = np.floor((lx - ox) / h).astype(np.int64), np.floor((hx - ox) / h).astype(np.int64)
         c0y, c1y = np.floor((ly - oy) / h).astype(np.int64), np.floor((hy - oy) / h).astype(np.int64)
@@ -129,14 +146,25 @@ def point_box_pairs(P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.n
     return v.take(inside), s.take(inside)
 
 
-def _block_grid(R: np.ndarray, side: float) -> tuple[float, np.ndarray, int, int, int]:
+def _frame(R: np.ndarray) -> tuple[list[np.ndarray], list[float], float, float]:
+    """``R`` (n, 2)'s coordinate columns (contiguous), its lower corner, its extent (the larger side) and its
+    largest absolute coordinate: what every level of :func:`drift_bound` takes from the reference."""
+    cols = [np.ascontiguousarray(R[:, c]) for c in range(2)]
+    lo = [float(c.min()) for c in cols]
+    hi = [float(c.max()) for c in cols]
+    span = max(hi[c] - lo[c] for c in range(2))
+    return cols, lo, span, float(np.abs(np.array(lo + hi)).max())  # (NaN if R has one, as np.abs(R).max())
+
+
+def _block_grid(R: np.ndarray, side: float, frame: tuple[Any, ...] | None = None
+                ) -> tuple[float, np.ndarray, int, int, int]:
     """The cells of :func:`block_spread` over ``R`` (n, 2) for ``side``: ``(the side used, the cell of every
     coordinate (2n,) — x then y, the y ones offset by the cells' count —, cells, columns, rows)``. They depend
-    on the reference alone: :func:`drift_bound` keeps them while it does not change (``grids``)."""
-    lo = [float(R[:, c].min()) for c in range(2)]
-    span = max(float(R[:, c].max()) - lo[c] for c in range(2))
+    on the reference alone: :func:`drift_bound` keeps them while it does not change (``grids``), and its
+    :func:`_frame` (``frame``)."""
+    cols, lo, span, _ = _frame(R) if frame is None else frame
     side = max(float(side), span / (2.0 * np.sqrt(len(R))), 1e-300)  # at most ~4 n cells
-    cx, cy = (np.minimum(np.floor((R[:, c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
+    cx, cy = (np.minimum(np.floor((cols[c] - lo[c]) / side), 1e9).astype(np.int64) for c in range(2))
     nx, ny = int(cx.max()) + 2, int(cy.max()) + 2  # an empty column and row beyond the last
     cid = cy * nx + cx
     return side, np.concatenate([cid, cid + nx * ny]), nx * ny, nx, ny
@@ -202,20 +230,21 @@ def drift_bound(R: np.ndarray, U: np.ndarray, extra: float, gap: float, unit: fl
     sw = _spread(U)
     if not np.isfinite(sw):  # a step that left the layout undefined somewhere: no bound
         return -np.inf
+    grids = {} if grids is None else grids
+    if "frame" not in grids:
+        grids["frame"] = _frame(R)
+    frame = grids["frame"]
+    span = frame[2]
     # a rounding slack on the safe side
-    slack = 1e-12 * (float(np.abs(R).max()) + float(np.abs(U).max()))
+    slack = 1e-12 * (frame[3] + float(np.abs(U).max()))
     if gap - 2.0 * sw > need:  # all points as one block: enough
         return (gap - 2.0 * sw) * (1 - 1e-9) - slack
-    grids = {} if grids is None else grids
-    if "span" not in grids:
-        grids["span"] = max(float(R[:, c].max() - R[:, c].min()) for c in range(2))
-    span = grids["span"]
     bound, near = np.inf, float(gap)  # ``near``: how far apart a pair not in one block of the last level was
     k = 0
     while True:
         side = extra + unit * 4.0 ** k
         if side not in grids:
-            grids[side] = _block_grid(R, side)
+            grids[side] = _block_grid(R, side, frame)
         sb, _, side = block_spread(R, U, side, grids[side], spread=False)  # the spread of all: ``sw``
         bound = min(bound, near - 2.0 * sb)
         if bound <= need:
@@ -317,9 +346,16 @@ class InjectivityBarrier:
             if k == 0:
                 self._far = self.delta + self._margin - 2.0 * float(drift.max(initial=0.0))
                 return self._v, self._s
-            # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound)
-            bound = drift_bound(self._ref, Ya - self._ref, self._lmax, self.delta + self._margin, self._margin,
-                                need=self.delta, grids=self._grids)
+            # or no pair that is not a candidate has come within reach (a smooth deformation: drift_bound), which
+            # cannot be shown once a segment's length has changed by the margin or more: its two ends lie in one
+            # block, whose spread is at least half their relative displacement, so the bound is at most reach +
+            # margin less that change (a rounding slack on the side of trying)
+            R = self._ref
+            change = float(np.abs(row_norms(Y.take(self._S1, axis=0) - Y.take(self._S0, axis=0))
+                                  - row_norms(R.take(self._S1, axis=0) - R.take(self._S0, axis=0))).max(initial=0.0))
+            bound = -np.inf if change >= self._margin * (1 + 1e-6) + 1e-12 * self._lmax else \
+                drift_bound(R, Ya - R, self._lmax, self.delta + self._margin, self._margin, need=self.delta,
+                            grids=self._grids)
             if bound > self.delta:
                 self._far = bound
                 return self._v, self._s
