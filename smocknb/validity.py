@@ -298,8 +298,30 @@ def _pleat_arcs(pleats: list[Any], vertex_line: np.ndarray) -> tuple[np.ndarray,
     return keys, np.concatenate([[0], np.cumsum(between[cand][keep] + 2)]).astype(np.int64), verts
 
 
+def side_arcs(ptr: np.ndarray, verts: np.ndarray, X: np.ndarray, on_chord: float) -> np.ndarray:
+    """(a,) bool — the arcs of :func:`_pleat_arcs` (``ptr``, ``verts``) whose inner corners all lie within
+    ``on_chord`` (over the chord's length) of the chord between their ends in the layout ``X`` (n, 2): the
+    pleat's straight side (RESCH-4 at 90°), along which the straight segment runs through other lines' points."""
+    lens = np.diff(ptr)
+    if len(lens) == 0:
+        return np.zeros(0, dtype=bool)
+    arc_of = np.repeat(np.arange(len(lens)), lens)
+    a, b = X[verts[ptr[:-1]]], X[verts[ptr[1:] - 1]]
+    d = b - a
+    L2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    w = X[verts] - a[arc_of]
+    off = np.abs(d[arc_of, 0] * w[:, 1] - d[arc_of, 1] * w[:, 0]) / L2[arc_of]
+    far = np.zeros(len(lens), dtype=bool)
+    np.logical_or.at(far, arc_of, off > on_chord)
+    return ~far
+
+
+CHORD_OFF = 0.15  # an arc's inner corner farther off the chord (over its length) at rest: the chord is guarded too
+
+
 def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int,
-                         straight: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                         straight: tuple[np.ndarray, np.ndarray] | None = None,
+                         rest: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(s, 2) stitching-line segments and (s,) their line ids, with a segment between two consecutive points
     of a line routed along the pleat face they share when the boundary between them passes only through
     points of neighbouring lines.
@@ -312,7 +334,12 @@ def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int,
     no crossing one cannot sew, while a line that really cuts through another line's pleat side still
     crosses it. Segments without such an arc (every segment when ``pleats`` is None) stay straight; the
     translational checks pass None. ``n``: number of fabric vertices. ``straight``: :func:`line_segments` of
-    ``lines`` when the caller has them already."""
+    ``lines`` when the caller has them already.
+
+    ``rest`` (n, 2), a layout in which the pleats have their shape (the optimizer's start): a routed segment
+    whose arc is not its pleat's straight side there (:func:`side_arcs` beyond :data:`CHORD_OFF`; RESCH-3's and
+    RESCH-6's arcs, through a corner well off the chord) keeps its straight chord beside the arc, since the
+    drawn line and the thread pulled tight follow the chord (``pattern.json`` writes the points only)."""
     S, sid = line_segments(lines) if straight is None else straight
     if not pleats or len(S) == 0:
         return S, sid
@@ -332,7 +359,11 @@ def routed_line_segments(lines: list[Any], pleats: list[Any] | None, n: int,
     lens = ptr[arc + 1] - ptr[arc] - 1  # edges on each arc
     idx = np.repeat(ptr[arc], lens) + np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
     routed = np.stack([verts[idx], verts[idx + 1]], axis=1)
-    return (np.concatenate([S[~hit], routed]), np.concatenate([sid[~hit], np.repeat(sid[hit], lens)]))
+    out, oid = np.concatenate([S[~hit], routed]), np.concatenate([sid[~hit], np.repeat(sid[hit], lens)])
+    if rest is None:
+        return out, oid
+    chord = ~side_arcs(ptr, verts, np.asarray(rest, dtype=np.float64), CHORD_OFF)[arc]
+    return np.concatenate([out, S[hit][chord]]), np.concatenate([oid, sid[hit][chord]])
 
 
 def stitch_crossings(Y: np.ndarray, lines: list[Any], edges: np.ndarray,
@@ -498,7 +529,7 @@ class CrossingGuard:
 
     def __init__(self, Y0: np.ndarray, lines: list[Any], edges: np.ndarray, pleats: list[Any] | None = None,
                  straight: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        S, sid = routed_line_segments(lines, pleats, len(Y0), straight)
+        S, sid = routed_line_segments(lines, pleats, len(Y0), straight, rest=Y0)
         E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self.S = np.concatenate([S, E])
         # edges get ids of their own, so that no edge pair is skipped as "the same line"

@@ -2,8 +2,11 @@
 E_pleat + E_seam with Eqs. 4a–4c through the seamless cut's hooks) and what it says about the seams.
 
 A seamless result reports ``E_seam`` (Eq. 4, unweighted) and the largest relative length mismatch of twin
-seam edges; it is converged only when the shared optimizer says so *and* every twin pair of seam edges
-agrees within :data:`SEAM_TOLERANCE` (the two sides must sew together).
+seam edges; it is converged only when the shared optimizer says so, every twin pair of seam edges agrees
+within :data:`SEAM_TOLERANCE` (the two sides must sew together) *and* the stitching lines as ``pattern.json``
+writes them cross nothing (:func:`smocknb.seamless.crossings.straight_crossings`: the straight segments that
+the drawings show and the tightened thread follows; the shared optimizer's guard and validity route them along
+their pleat faces). Its ``validity`` counts the crossings of both readings.
 """
 
 from __future__ import annotations
@@ -14,8 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from ..seamless.crossings import straight_crossings
+from ..validity import Validity
 from .base import Params
 from .optimize import OptimizeResult, optimize_tangram
+from .seam_energy import stitch_lines
 
 SEAM_TOLERANCE = 0.01  # twin seam edges agree within 1 %
 POLISH_ROUNDS = 30  # extra outer rounds (at most) once E_shape is met while a seam edge is still off
@@ -34,6 +40,8 @@ class SeamlessOptimizeResult(OptimizeResult):
     n_pieces : int — fabric pieces
     stall : str — when E_shape stayed above its tolerance and most of it lies next to one cone: where, and
         what to try ('' otherwise; :func:`shape_hotspot`)
+    written_crossings : (int, int) — crossings of the stitching lines as written (straight segments,
+        :func:`~smocknb.seamless.crossings.straight_crossings`): of two lines, of a line and an underlay edge
     """
 
     E_seam: float = float("nan")
@@ -41,12 +49,14 @@ class SeamlessOptimizeResult(OptimizeResult):
     edge_mismatch: float = float("nan")
     n_pieces: int = 1
     stall: str = ""
+    written_crossings: tuple[int, int] = (0, 0)
 
     def rows(self) -> list[tuple[str, str]]:
         return super().rows() + [("E_seam", f"{self.E_seam:.3g}"),
                                  ("largest seam-length mismatch", f"{self.seam_mismatch:.2%}"),
                                  ("largest seam-edge mismatch", f"{self.edge_mismatch:.2%}"),
-                                 ("fabric pieces", str(self.n_pieces))] + (
+                                 ("fabric pieces", str(self.n_pieces)),
+                                 ("crossings of the written (straight) lines", str(sum(self.written_crossings)))] + (
             [("where E_shape stalls", self.stall)] if self.stall else [])
 
 
@@ -164,19 +174,34 @@ def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
     mism = seam_mismatch(Y, cut.seams, cut.seam_data.chains)
     edge = edge_mismatch(Y, cut.seams)
     # the independent check (validity.check_seamless_pattern) asks both within the tolerance
-    converged = bool(res.converged and mism <= SEAM_TOLERANCE and edge <= SEAM_TOLERANCE)
-    if res.converged and not converged:
+    seams_ok = mism <= SEAM_TOLERANCE and edge <= SEAM_TOLERANCE
+    pt = cut.tangram
+    written = straight_crossings(Y, stitch_lines(cut), pt.rigid_edges, list(pt.pleat_faces), pt.X_open)
+    converged = bool(res.converged and seams_ok and sum(written) == 0)
+    if res.converged and not seams_ok:
         warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} and two "
                       f"twin seam edges by up to {edge:.1%} (tolerance {SEAM_TOLERANCE:.0%}), so the seams would not "
                       "sew together.", RuntimeWarning, stacklevel=3)
+    if res.converged and sum(written):
+        warnings.warn(f"optimize did not converge: the stitching lines as pattern.json writes them (straight segments "
+                      f"between their points) cross {written[0]} time(s) another line and {written[1]} time(s) an "
+                      "underlay edge, so the drawn pattern cannot be sewn as drawn; try another --lines "
+                      "(field__lines), which places the lattice differently.", RuntimeWarning, stacklevel=3)
+    val = res.validity
+    if val is not None and sum(written):
+        val = Validity(overlap_area=val.overlap_area, overlap_fraction=val.overlap_fraction,
+                       stitch_crossings=val.stitch_crossings + written[0],
+                       stitch_edge_crossings=val.stitch_edge_crossings + written[1], flipped=val.flipped)
     stall = shape_hotspot(res, cut)
     if stall:
         warnings.warn(f"optimize did not converge: {stall}.", RuntimeWarning, stacklevel=3)
     base = {f.name: getattr(res, f.name) for f in fields(OptimizeResult)}
     base["converged"] = converged
     base["Y_open"] = Y
+    base["validity"] = val
     return SeamlessOptimizeResult(**base, E_seam=term.energy(Y), seam_mismatch=mism,
-                                  edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces, stall=stall)
+                                  edge_mismatch=edge_mismatch(Y, cut.seams), n_pieces=cut.n_pieces, stall=stall,
+                                  written_crossings=written)
 
 
 def optimize_design(inputs: dict[str, Any], params: Params) -> OptimizeResult:
