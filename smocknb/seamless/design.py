@@ -24,7 +24,7 @@ from ..geometry.cones import ConeEdit
 from ..geometry.foldrepair import Repair, fold_free_map
 from ..geometry.latticeholes import Hole, holes
 from ..geometry.latticemesh import LatticeMesh, lattice_mesh
-from ..geometry.latticerelax import relax_near_cones
+from ..geometry.latticerelax import SQUEEZE, relax_near_cones
 from ..geometry.meshops import boundary_edges, turning_angles
 from ..geometry.nrosy import NField, direction_constraint, nfield
 from ..geometry.seamless import lattice_basis
@@ -81,6 +81,7 @@ class YcBuild:
     moved: np.ndarray | None = None  # (j, 3) int64: from vertex, to vertex, index numerator (fold recovery)
     relaxed: int = 0  # Y^c vertices moved along the surface next to squeezed cones (N = 3, 4)
     cones: ConeEdit | None = None  # cones cancelled / spread at the lattice's scale (fold recovery)
+    count: dict | None = None  # the line count's correction (:func:`_towards_lines`): asked, first, kept, why
 
 
 def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int = 0, rounds: int = 0,
@@ -102,8 +103,9 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
     _refuse_crowded_cones(nf, N, lines, V, F)  # a MeshError of its own (a ValueError too), not wrapped in the above
+    count: dict = {}
     try:
-        rep, lm, h, cones = _map_lattice(nf, V, F, N, lines)
+        rep, lm, h, cones = _map_lattice(nf, V, F, N, lines, count=count)
     except ValueError as e:
         raise MeshError(f"the {N}-direction field cannot serve this surface: {e}") from None
     if rep.sm.flipped > 0:
@@ -122,7 +124,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
         lm, relaxed = relax_near_cones(lm, V, F)
     sing = np.asarray(nf.singularities, dtype=np.int64).reshape(-1, 2)
     moved = np.array(rep.moves, dtype=np.int64).reshape(-1, 3)
-    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones)
+    return YcBuild(yc=lm, h=h, singularities=sing, N=N, moved=moved, relaxed=relaxed, cones=cones, count=count)
 
 
 def _refuse_crowded_cones(nf: NField, N: int, lines: int, V: np.ndarray | None = None,
@@ -154,22 +156,30 @@ def _euler(V: np.ndarray, F: np.ndarray) -> int:
     return int(len(V) - len(np.unique(e, axis=0)) + len(F))
 
 
-LINES_TOL = 0.03  # RESCH-6: a Y^c whose triangle count is off the lines asked by more is rebuilt (twice at most)
+LINES_TOL = 0.03  # a Y^c whose line count is off the lines asked by more is rebuilt (twice at most)
+CORRECT_LINES = True  # False: RESCH-3/4 keep the lattice unit of the area estimate (the rule before)
 
 
-def _map_lattice(nf: NField, V: np.ndarray, F: np.ndarray, N: int, lines: int, max_moves: int = 3
-                 ) -> tuple[Repair, LatticeMesh | None, float, ConeEdit | None]:
+def line_count(lm: LatticeMesh, N: int) -> int:
+    """Stitching lines of ``Y^c``: one per vertex (N = 3, 4), one per triangle (N = 6, RESCH-6)."""
+    return len(lm.F) if N == 6 else len(lm.V)
+
+
+def _map_lattice(nf: NField, V: np.ndarray, F: np.ndarray, N: int, lines: int, max_moves: int = 3,
+                 count: dict | None = None) -> tuple[Repair, LatticeMesh | None, float, ConeEdit | None]:
     """The repaired integer-grid map of ``nf`` for ``lines`` stitching lines and its ``Y^c`` (None when the map
     still folds), with the lattice unit and the cone edit; ``max_moves`` singularity moves at most (0: the
-    cheap recovery only, cones brought to the lattice's scale)."""
+    cheap recovery only, cones brought to the lattice's scale). ``count`` (a dict) receives what
+    :func:`_towards_lines` did."""
     h = lattice_spacing(V, F, N, max(lines // 2, 1) if N == 6 else lines)
     ff = fold_free_map(nf, h, max_moves=max_moves)  # rounding that folds: cones at the lattice's scale, moved
     rep, cones = ff.repair, ff.edit
     if rep.sm.flipped > 0:
         return rep, None, h, cones
     lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
-    if N == 6:  # one line per triangle: the lattice unit corrected towards the lines asked
-        rep, lm, h, cones = _towards_lines(nf, rep, lm, h, lines, cones, max_moves=max_moves)
+    if N == 6 or CORRECT_LINES:  # the lattice unit corrected towards the lines asked
+        rep, lm, h, cones = _towards_lines(nf, rep, lm, h, lines, cones, max_moves=max_moves, N=N, count=count,
+                                           V=V, F=F)
     return rep, lm, h, cones
 
 
@@ -209,25 +219,74 @@ def _refuse_holes(hs: list[Hole], V: np.ndarray, F: np.ndarray, remedy: str) -> 
                     f"triangles around one vertex, as at a UV sphere's poles, leaves such holes); {remedy}")
 
 
+SQUEEZE_KEPT = 0.8  # a rebuilt Y^c squeezing its cells at a cone below this share of the first's is not kept
+
+
+def _cone_squeeze(lm: LatticeMesh, V: np.ndarray, F: np.ndarray) -> float:
+    """Shortest side of a ``Y^c`` cell at a cone (an edge between the cone and its ring, or in the ring) over the
+    median side, after the relaxation
+    :func:`build_yc` applies (:func:`~smocknb.geometry.latticerelax.relax_near_cones`); 1 without cones.
+
+    Measured on an icosphere with one +1/3 singularity asked for (RESCH-3, 300 lines): the lattice unit
+    corrected from 237 to 289 lines left the cells at that cone at 18 % of the median side (the relaxation did
+    not lengthen them), where the first unit's relaxed to 42 %; the design then stalled at E_shape 8.6 (converged at
+    the first unit, 237 lines)."""
+    from ..geometry.latticerelax import _rings
+
+    cones = np.flatnonzero(lm.singular != 0)
+    if len(cones) == 0 or len(lm.F) == 0:
+        return 1.0
+    lm, _ = relax_near_cones(lm, V, F)
+    E = lm.edges()
+    L = np.linalg.norm(lm.V[E[:, 1]] - lm.V[E[:, 0]], axis=1)
+    near = _rings(E, len(lm.V), cones, 1)
+    m = near[E[:, 0]] & near[E[:, 1]]
+    return float(L[m].min() / np.median(L)) if m.any() else 1.0
+
+
 def _towards_lines(nf: NField, rep: Repair, lm: LatticeMesh, h: float, lines: int, cones: ConeEdit | None,
-                   rounds: int = 2, max_moves: int = 3) -> tuple[Repair, LatticeMesh, float, ConeEdit | None]:
-    """The map, ``Y^c`` and lattice unit of ``nf`` whose triangle count is nearest ``lines``: the first, or one
-    rebuilt at ``h·sqrt(t / lines)`` (``t`` triangles at ``h``; the surface's distortion, its cones and a rim
-    take lattice cells the area estimate counted), at most ``rounds`` times while the count is off by more than
-    ``LINES_TOL``. A rebuilt map that folds is not kept."""
+                   rounds: int = 2, max_moves: int = 3, N: int = 6, count: dict | None = None,
+                   V: np.ndarray | None = None, F: np.ndarray | None = None
+                   ) -> tuple[Repair, LatticeMesh, float, ConeEdit | None]:
+    """The map, ``Y^c`` and lattice unit of ``nf`` whose line count (:func:`line_count`) is nearest ``lines``:
+    the first, or one rebuilt at ``h·sqrt(t / lines)`` (``t`` lines at ``h``; the surface's distortion, its cones
+    and a rim take lattice cells the area estimate counted), at most ``rounds`` times while the count is off by
+    more than ``LINES_TOL``. A rebuilt map that folds, or whose lattice has holes or (N = 3, 4) squeezes the cells
+    at a cone (:func:`_cone_squeeze` below ``SQUEEZE`` and ``SQUEEZE_KEPT`` of the first's; with the surface ``V``,
+    ``F``), is not kept. ``count`` (a dict) receives ``asked``, ``first`` (the count at the area estimate's unit),
+    ``kept``, ``rebuilds`` and, when a rebuild was not kept, ``why``."""
     best = (rep, lm, h, cones)
+    first = line_count(lm, N)
+    why = ""
+    tried = 0
     for _ in range(rounds):
-        t = len(lm.F)
+        t = line_count(lm, N)
         if rep.sm.flipped > 0 or t == 0 or abs(t - lines) <= LINES_TOL * lines:
             break
         h = h * float(np.sqrt(t / lines))
+        tried += 1
         ff = fold_free_map(nf, h, max_moves=max_moves)
         rep = ff.repair
         if rep.sm.flipped > 0:
+            why = f"the map at the corrected lattice unit folds ({rep.sm.flipped} flipped face(s))"
             break
         lm = lattice_mesh(rep.nf, rep.cg, rep.sm)
-        if abs(len(lm.F) - lines) < abs(len(best[1].F) - lines):
+        if V is not None and F is not None and (len(lm.F) == 0 or holes(lm, V, F)):
+            why = "the lattice at the corrected unit has holes"
+            break
+        if V is not None and F is not None and N in (3, 4):
+            s0, s1 = _cone_squeeze(best[1], V, F), _cone_squeeze(lm, V, F)
+            if s1 < SQUEEZE and s1 < SQUEEZE_KEPT * s0:  # cells crushed at a cone: E_shape cannot close there
+                why = (f"the lattice at the corrected unit squeezes the cells at a cone (shortest side {s1:.0%} of "
+                       f"the median after relaxing, {s0:.0%} at the first unit)")
+                break
+        if abs(line_count(lm, N) - lines) < abs(line_count(best[1], N) - lines):
             best = (rep, lm, h, ff.edit)
+    if count is not None:
+        count.update(asked=int(lines), first=int(first), kept=int(line_count(best[1], N)), rebuilds=tried,
+                     tolerance=LINES_TOL)
+        if why:
+            count["why"] = why
     return best
 
 

@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from ..geometry.cones import ConeEdit
 from ..geometry.latticemesh import LatticeMesh
 from ..mesh import Mesh
-from ..seamless.design import build_yc, open_near, open_points
+from ..seamless.design import build_yc, line_count, open_near, open_points
 from ..seamless.openings import locate_openings, open_cells, parse_openings, remove_cells
 from .base import Params, ResultDisplay
 
@@ -154,6 +154,10 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         yc = remove_cells(yc, drop)
     rep = yc.report(mesh.V, mesh.F)
     rep["relaxed_vertices"] = int(b.relaxed)  # moved along the surface next to squeezed cones
+    if b.count:  # the lattice unit's correction towards field__lines: asked, first, kept, why a rebuild was not kept
+        rep["line_count"] = dict(b.count)
+        if drop.any():
+            rep["line_count"]["after_openings"] = line_count(yc, N)
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
                                open_fractions=shares,
