@@ -155,9 +155,10 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
     rep = yc.report(mesh.V, mesh.F)
     rep["relaxed_vertices"] = int(b.relaxed)  # moved along the surface next to squeezed cones
     if b.count:  # the lattice unit's correction towards field__lines: asked, first, kept, why a rebuild was not kept
-        rep["line_count"] = dict(b.count)
+        count = dict(b.count)
         if drop.any():
-            rep["line_count"]["after_openings"] = line_count(yc, N)
+            count["after_openings"] = line_count(yc, N)
+        rep["line_count"] = count
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
                                open_fractions=shares,

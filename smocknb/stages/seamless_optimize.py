@@ -177,18 +177,19 @@ def seamless_result(res: OptimizeResult, cut: Any) -> SeamlessOptimizeResult:
     seams_ok = mism <= SEAM_TOLERANCE and edge <= SEAM_TOLERANCE
     pt = cut.tangram
     written = straight_crossings(Y, stitch_lines(cut), pt.rigid_edges, list(pt.pleat_faces), pt.X_open)
-    converged = bool(res.converged and seams_ok and sum(written) == 0)
+    n_written = int(written[0]) + int(written[1])
+    converged = bool(res.converged and seams_ok and n_written == 0)
     if res.converged and not seams_ok:
         warnings.warn(f"optimize did not converge: the sides of a seam differ in length by up to {mism:.1%} and two "
                       f"twin seam edges by up to {edge:.1%} (tolerance {SEAM_TOLERANCE:.0%}), so the seams would not "
                       "sew together.", RuntimeWarning, stacklevel=3)
-    if res.converged and sum(written):
+    if res.converged and n_written:
         warnings.warn(f"optimize did not converge: the stitching lines as pattern.json writes them (straight segments "
                       f"between their points) cross {written[0]} time(s) another line and {written[1]} time(s) an "
                       "underlay edge, so the drawn pattern cannot be sewn as drawn; try another --lines "
                       "(field__lines), which places the lattice differently.", RuntimeWarning, stacklevel=3)
     val = res.validity
-    if val is not None and sum(written):
+    if val is not None and n_written:
         val = Validity(overlap_area=val.overlap_area, overlap_fraction=val.overlap_fraction,
                        stitch_crossings=val.stitch_crossings + written[0],
                        stitch_edge_crossings=val.stitch_edge_crossings + written[1], flipped=val.flipped)
