@@ -1,7 +1,7 @@
 """Seamless (RESCH) designs over a sweep of surfaces: the line count against ``--lines`` and the crossings of the
 stitching lines as ``pattern.json`` writes them.
 
-    OPENBLAS_NUM_THREADS=1 python bench/seamless_lines.py WORK [--cases icosphere torus ...] [--jobs 2]
+    OPENBLAS_NUM_THREADS=1 python bench/seamless_lines.py [WORK] [--cases icosphere torus ...] [--jobs 2]
                                                           [--against DIR] [--timeout 900]
 
 Every case is one ``smocknb design MESH --pattern P --lines N --no-preview`` run (a child process; with
@@ -205,7 +205,8 @@ def row(r: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("work", type=Path)
+    ap.add_argument("work", type=Path, nargs="?", default=None, help="folder for meshes and runs (default: a new "
+                    "temporary one)")
     ap.add_argument("--cases", nargs="+", default=None, help="case names (default: all)")
     ap.add_argument("--against", type=Path, default=None, help="another checkout, run alternating with this one")
     ap.add_argument("--jobs", type=int, default=2)
@@ -215,6 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     bad = [c for c in a.cases or [] if c not in names]
     if bad:
         ap.error(f"--cases {' '.join(bad)}: unknown (known: {' '.join(names)})")
+    if a.work is None:
+        import tempfile
+
+        a.work = Path(tempfile.mkdtemp(prefix="seamless_lines_"))
     meshes = build_meshes(a.work)
     cases = [c for c in CASES if (a.cases is None or c[0] in a.cases) and c[1] in meshes]
     roots = [(ROOT, "this")] + ([(a.against.resolve(), "against")] if a.against else [])

@@ -418,6 +418,7 @@ QUICK: list[tuple[str, list[str], int | str]] = [
     ("seamless_preview_seams", ["--cases", "pringle", "--subdivisions", "1"], 1),
     ("seamless_check", ["--self-test", str(SCRATCH / "seamless-check")], 9),
     ("seams", ["--lines", "100", "--patterns", "arrow", "--surfaces", "r/R = 0.2"], 1),
+    ("seamless_lines", ["--cases", "deep_shell", "--jobs", "1"], 1),
     ("side_by_side", ["--runs", "1", "--a", f"{sys.executable} -c pass", "--b", f"{sys.executable} -c pass"],
      r"CPU ratio A/B: median"),
     ("slide_stall", ["bumpy_cap", "arrow", "--lines", "100", "--vertices", "600"],
