@@ -12,9 +12,9 @@ written into ``WORK``; the decimated Stanford bunny is ``tests/data/bunny_1k.obj
 status, the lines asked and made (report.json's ``stitching_lines``), the file's ``converged``, the crossings
 of the stitching lines counted by ``smocknb.validity.stitch_crossings`` on the file's fabric with the lines'
 segments routed along their pleat faces, and by ``smocknb.seamless.crossings.straight_crossings`` with the
-segments as written (straight between consecutive points; a segment that is its pleat's straight side,
-RESCH-4's, read along the side, the written layout standing in for the rest layout; touches within 2 % of an
-end not counted) (line–line / line–edge), the straight crossings ``bench/independent_check.py`` (numpy and
+segments as written (straight between consecutive points; a RESCH-4 segment that is its pleat's straight
+side read along the side, the written layout standing in for the rest layout; touches within 2 % of an end not
+counted) (line–line / line–edge), the straight crossings ``bench/independent_check.py`` (numpy and
 json only) counts, and the largest seam-pair length error; then the run's wall seconds (beside other jobs:
 compare rows of one run only) and report.json's account of the line count
 (``distortion.lattice_mesh.line_count``: asked, first, kept, rebuilds, why a rebuild was not kept).
@@ -156,7 +156,11 @@ def straight_and_routed(out: Path) -> dict:
         b = np.linalg.norm(Y[S[:, 1, 1]] - Y[S[:, 1, 0]], axis=1)
         err = float(np.max(np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-300)))
     return {"converged": d.get("converged"), "lines": len(lines), "routed": stitch_crossings(Y, lines, E, pleats),
-            "straight": straight_crossings(Y, lines, E, pleats, Y), "seam_error": err}
+            # RESCH-4's sides read along them (the written layout standing in for the rest layout, which the file
+            # does not hold); every other segment straight: a folded RESCH-3 hexagon brings its neighbour's corner
+            # onto the chord, which the written layout would read as a side
+            "straight": straight_crossings(Y, lines, E, pleats, Y if d.get("symmetry") == 4 else None),
+            "seam_error": err}
 
 
 def run_case(case: tuple, meshes: dict[str, Path], work: Path, root: Path, tag: str, timeout: float) -> dict:

@@ -227,10 +227,10 @@ def _cone_squeeze(lm: LatticeMesh, V: np.ndarray, F: np.ndarray) -> float:
     median side, after the relaxation
     :func:`build_yc` applies (:func:`~smocknb.geometry.latticerelax.relax_near_cones`); 1 without cones.
 
-    Measured on an icosphere with one +1/3 singularity asked for (RESCH-3, 300 lines): the lattice unit
-    corrected from 237 to 289 lines left the cells at that cone at 18 % of the median side (the relaxation did
-    not lengthen them), where the first unit's relaxed to 42 %; the design then stalled at E_shape 8.6 (converged at
-    the first unit, 237 lines)."""
+    Seen on ``icosphere.obj`` of ``../shared/meshes`` with one +1/3 singularity asked for (RESCH-3, 300 lines,
+    ``bench/seamless_lines.py --cases icosphere_obj_sing``): the lattice unit corrected from 237 towards 300
+    lines left the cells at that cone at 18 % of the median side (the relaxation did not lengthen them), where
+    the first unit's relaxed to 42 %; that rebuilt design did not reach E_shape's tolerance."""
     from ..geometry.latticerelax import _rings
 
     cones = np.flatnonzero(lm.singular != 0)
