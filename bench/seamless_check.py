@@ -26,9 +26,11 @@ Checks (each prints a row; ``FAIL`` rows make the exit status 1):
   underlay faces with corners on different pieces.
 - ``flipped``: underlay triangles whose orientation is the minority one of their piece, or of zero area.
 - ``crossings``: segments of two different stitching lines of one piece that cross, or a segment that crosses an
-  underlay edge of another line; a segment between consecutive points of a line runs along the line's pleat
-  face where the face's boundary joins them through other lines' points only (a RESCH thread follows its pleat),
-  straight otherwise; a crossing closer than 2 % of a segment to its ends is a touch.
+  underlay edge of another line; the segments as the file writes them: straight between consecutive points of a
+  line (the drawings' and the tightened thread's path), except RESCH-4's (``symmetry`` 4), whose straight
+  segments are the sides of their square pleats through the neighbouring lines' corners: those run along the
+  pleat face where the face's boundary joins the two points through other lines' points only; a crossing closer
+  than 2 % of a segment to its ends is a touch.
 - ``3D files``: ``closed.obj`` holds ``closed.vertices``, ``preview.obj`` sits in the mesh's frame at the same
   scale, and neither has a vertex that no face, polyline or point element references.
 - ``converged``: the file's flag against the checks above.
@@ -451,7 +453,11 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
     ov = triangles_overlap(A2[pr[:, 0]], A2[pr[:, 1]], eps) if len(pr) else np.zeros(0, bool)
     rows.append(("overlap", not ov.any(), f"{int(ov.sum())} pairs of underlay triangles of one piece overlap"
                  + (f" (e.g. faces {pr[ov][0].tolist()})" if ov.any() else "")))
-    seg = routed_segments(lines, pleats, line_of)
+    if data.get("symmetry") == 4:
+        seg = routed_segments(lines, pleats, line_of)
+    else:
+        seg = np.array([(a, b, i) for i, ln in enumerate(lines) for a, b in zip(ln[:-1], ln[1:], strict=True)],
+                       np.int64).reshape(-1, 3)
     if len(seg):
         P0, P1 = Y[seg[:, 0]], Y[seg[:, 1]]
         pr = box_pairs(np.minimum(P0, P1) - eps, np.maximum(P0, P1) + eps)
@@ -472,7 +478,7 @@ def check(dirname: str, mesh: str | None) -> list[tuple[str, bool | None, str]]:
         nce = int(np.sum(ce))
         rows.append(("crossings", ncr == 0 and nce == 0,
                      f"{ncr} crossings of two stitching lines, {nce} of a stitching line and an underlay edge "
-                     "(segments along their pleat faces, cut 2 % from their ends)"
+                     "(segments as written, RESCH-4's along their pleat sides, cut 2 % from their ends)"
                      + (f" (e.g. lines {seg[pr[cr][0], 2].tolist()})" if ncr else "")))
 
     # converged flag against the checks
