@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+from smocknb.errors import SmockError
 from smocknb.pipeline import Pipeline
 from smocknb.stages.optimize import (
     EARLY_ABOVE,
@@ -122,3 +123,54 @@ def test_designs_with_seams_keep_todays_decays(monkeypatch):
     h = p.optimize.history
     assert len(h) >= 3
     assert {round(h[k + 1].w_pleat / h[k].w_pleat, 12) for k in range(len(h) - 1) if h[k].w_pleat > 1.0} == {0.8}
+
+
+def _rigidity_matrix(X: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    d = X[edges[:, 0]] - X[edges[:, 1]]
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    R = np.zeros((len(edges), 2 * len(X)))
+    rows = np.arange(len(edges))
+    for k in range(2):
+        R[rows, 2 * edges[:, 0] + k], R[rows, 2 * edges[:, 1] + k] = d[:, k], -d[:, k]
+    return R
+
+
+def test_gram_rank_is_the_svd_rank_on_every_library_pattern():
+    """stress_density's rank (pivoted Cholesky of the Gram matrix) equals the SVD's on the central patches of
+    every library pattern that opens, at three patch sizes, so the stressed/free decision is the SVD's."""
+    from smocknb.pattern import list_patterns
+    from smocknb.stages.optimize import gram_rank
+
+    seen = 0
+    for up in list_patterns():
+        p = Pipeline(mesh="builtin:saddle", pattern=up.name, field__lines=60, optimize__slide="never")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                p.run(until="open")
+        except SmockError:  # patterns that do not open on this disk (ill-constrained, wrapping pleat faces)
+            continue
+        X, E = p.open.X_open, p.open.rigid_edges
+        for m in (20, 60, 100):
+            near = np.argsort(((X - X.mean(axis=0)) ** 2).sum(axis=1), kind="stable")[:m]
+            idx = np.full(len(X), -1)
+            idx[near] = np.arange(len(near))
+            local = idx[E]
+            local = local[(local >= 0).all(axis=1)]
+            R = _rigidity_matrix(X[near], local)
+            assert gram_rank(R) == np.linalg.matrix_rank(R), (up.name, m)
+            dens = float(len(local) - np.linalg.matrix_rank(R)) / len(local)
+            assert stress_density(X, E, m) == dens, (up.name, m)
+        seen += 1
+    assert seen >= 10
+
+
+def test_gram_rank_of_small_and_degenerate_matrices():
+    from smocknb.stages.optimize import gram_rank
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((7, 3)) @ rng.standard_normal((3, 9))  # rank 3, wide
+    assert gram_rank(A) == 3 and gram_rank(A.T) == 3
+    assert gram_rank(np.zeros((4, 6))) == 0
+    assert gram_rank(np.zeros((0, 6))) == 0
+    assert gram_rank(np.eye(5)) == 5

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg.lapack import dpstrf as _pstrf
 
 from ..errors import ParameterError
 from ..geometry.barrier import CollapseBarrier, InjectivityBarrier
@@ -195,7 +196,30 @@ def stress_density(X: np.ndarray, edges: np.ndarray, m: int = STRESS_PATCH) -> f
     R = np.zeros((len(local), 2 * m))
     R[rows, 2 * local[:, 0]], R[rows, 2 * local[:, 0] + 1] = d[:, 0], d[:, 1]
     R[rows, 2 * local[:, 1]], R[rows, 2 * local[:, 1] + 1] = -d[:, 0], -d[:, 1]
-    return float(len(local) - np.linalg.matrix_rank(R)) / len(local)
+    # the rank from a pivoted Cholesky factorisation of the smaller Gram matrix (LAPACK ``pstrf``) rather than
+    # an SVD of R: cheaper, and the same rank as the SVD's on every library pattern (a test compares them on
+    # every pattern that opens on three meshes)
+    return float(len(local) - gram_rank(R)) / len(local)
+
+
+# pivots of the Gram matrix below this fraction of its largest diagonal entry count as zero in
+# :func:`gram_rank` (singular values below 1e-5 of the largest row norm)
+STRESS_RANK_TOL = 1e-10
+
+
+def gram_rank(R: np.ndarray, tol: float = STRESS_RANK_TOL) -> int:
+    """The rank of the dense matrix ``R`` (r, c): the number of pivots of a pivoted Cholesky factorisation of
+    its smaller Gram matrix (``R Rᵀ`` or ``Rᵀ R``) above ``tol`` times its largest diagonal entry. For
+    matrices whose nonzero singular values are well separated from zero (rigidity matrices of unit edge
+    directions) it equals ``np.linalg.matrix_rank(R)`` at a fraction of the cost of the SVD."""
+    R = np.asarray(R, dtype=np.float64)
+    if R.size == 0:
+        return 0
+    G = R @ R.T if R.shape[0] <= R.shape[1] else R.T @ R
+    top = float(np.max(np.diag(G)))
+    if not top > 0.0:
+        return 0
+    return int(_pstrf(G, tol=tol * top)[2])
 
 PARAMS = (
     Param("schedule", "fast", "Pleat-weight schedule: 'fast' (×0.5 while the pleat weight exceeds 10 × w_shape, "
