@@ -448,3 +448,45 @@ def test_damped_normal_keeps_the_fixed_block_as_data_and_makes_its_matrix_when_a
     J = sp.coo_matrix((vals, (rows, cols)), shape=(60, 40)).tocsc()[:, free]
     assert dn.data.shape == (dn.ne.nnz,)
     np.testing.assert_allclose(dn.H.toarray(), (J.T @ J).toarray(), rtol=1e-13, atol=1e-13)
+
+
+def _pairs_by_row_length(rows: np.ndarray, cmap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The upper pairs of entries in free columns, row by row (rows of fewer entries first, ties by row; pairs
+    (p ≤ q) by the entries' order in the row): the order the normal equations sum in, written out."""
+    a, b = [], []
+    counts = np.bincount(rows) if len(rows) else np.zeros(0, dtype=np.int64)
+    for k in sorted(set(counts[counts > 0].tolist())):
+        for r in np.flatnonzero(counts == k):
+            e = np.flatnonzero(rows == r)
+            for p in range(len(e)):
+                for q in range(p, len(e)):
+                    if cmap[e[p]] >= 0 and cmap[e[q]] >= 0:
+                        a.append(e[p])
+                        b.append(e[q])
+    return np.array(a, dtype=np.int64), np.array(b, dtype=np.int64)
+
+
+def test_the_upper_pairs_are_those_of_the_rows_in_order_of_length():
+    """The upper analysis pairs only the free entries, by counting sorts, yet gives the pairs of the plain loop
+    over the rows by length (the order the sums are made in), on shuffled rows, rows with columns held fixed
+    and rows of one column twice; the sums equal the full analysis'."""
+    rng = np.random.default_rng(21)
+    for trial in range(30):
+        m, n = int(rng.integers(1, 50)), int(rng.integers(2, 40))
+        rows = np.repeat(np.arange(m), rng.integers(0, 9, m))
+        rows = rows[rng.permutation(len(rows))] if trial % 2 else rows
+        cols = rng.integers(0, n, len(rows))
+        free = np.sort(rng.choice(n, int(rng.integers(1, n + 1)), replace=False))
+        upper = NormalEquations(free, n)
+        upper._analyse(rows, cols, m, full=False)
+        a, b = _pairs_by_row_length(rows, upper.colmap[cols])
+        twice = (cols[a] == cols[b]) & (a != b)
+        assert np.array_equal(upper.ia_u, np.concatenate([a, a[twice]]))
+        assert np.array_equal(upper.ib_u, np.concatenate([b, b[twice]]))
+        full = NormalEquations(free, n)
+        full._analyse(rows, cols, m)
+        v = rng.normal(size=len(rows))
+        got = np.bincount(upper.pos_u, weights=v[upper.ia_u] * v[upper.ib_u], minlength=upper.n_upper)[upper.src]
+        want = np.bincount(full.pos_u, weights=v[full.ia_u] * v[full.ib_u], minlength=full.n_upper)[full.src]
+        assert np.array_equal(upper.indptr, full.indptr) and np.array_equal(upper.indices, full.indices)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -188,10 +188,19 @@ class NormalEquations:
         pattern, which :meth:`assemble` compares its Jacobians with (a caller that never assembles skips the
         copies)."""
         nf = len(self.free)
+        cmap = self.colmap[col]  # the free column of every entry (−1: held fixed)
+        if not full:
+            a, b = self._upper_pairs(row, cmap, m)
+            self._upper_structure(a, b, cmap[a], cmap[b], nf)
+            gc = cmap
+            self.gsel = np.flatnonzero(gc >= 0)
+            self.gcol = gc[self.gsel]
+            if keep:
+                self._row, self._col = row.copy(), col.copy()
+            return
         order = np.argsort(row, kind="stable")
         counts = np.bincount(row, minlength=m)
         starts = np.concatenate([[0], np.cumsum(counts)])
-        cmap = self.colmap[col]  # the free column of every entry (−1: held fixed)
         ia: list[np.ndarray] = []
         ib: list[np.ndarray] = []
         ja: list[np.ndarray] = []
@@ -200,10 +209,7 @@ class NormalEquations:
             rs = np.flatnonzero(counts == k)
             E = order[starts[rs][:, None] + np.arange(k)]  # (rows, k) entry ids of the rows of length k
             CE = cmap[E]  # and their free columns: gathered per entry, not per pair
-            if full:
-                p, q = np.repeat(np.arange(k), k), np.tile(np.arange(k), k)
-            else:  # the pairs p ≤ q of positions in the row
-                p, q = np.triu_indices(int(k))
+            p, q = np.repeat(np.arange(k), k), np.tile(np.arange(k), k)
             # only the pairs of two free columns, in the row-major order of (row, pair) that filtering every pair
             # afterwards kept: each array gathered once at its kept pairs (half of the optimize loop's pairs
             # meet a held column)
@@ -222,73 +228,110 @@ class NormalEquations:
             return out
 
         a, b, ca, cb = joined(ia), joined(ib), joined(ja), joined(jb)
-        if full:
-            diag = np.arange(nf, dtype=np.int64) * (nf + 1)
-            self.ia, self.ib = a, b
-            key = np.concatenate([cb * nf + ca, diag])
-            uniq, inv = sorted_unique(key, return_inverse=True)
-            self.pos = inv[: len(self.ia)]
-            self.diagpos = inv[len(self.ia):]
-            # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
-            # mirror (the same products in the same row order, so the values are those of the full sum)
-            upper = ca <= cb
-            self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
-            srow, scol = uniq % nf, uniq // nf
-            self.src = np.where(srow <= scol, np.arange(len(uniq)), np.searchsorted(uniq, srow * nf + scol))
-            self.n_upper = len(uniq)
-            self.nnz = len(uniq)
-            self.indices = (uniq % nf).astype(np.int32)
-            self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
-        else:
-            # each pair oriented to the upper triangle (row ≤ column): the product is the same
-            # a column twice in one row (p < q, the same column) meets itself twice in the full product
-            twice = (ca == cb) & (a != b)
-            if twice.any():
-                a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
-            lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
-            self.ia_u, self.ib_u = a, b
-            # the distinct slots (column hi, row lo) in CSC order, by two counting sorts instead of a sort of
-            # the pairs' keys (:func:`lex_order`; the same slots and the same inverse as ``sorted_unique``)
-            every = np.arange(nf, dtype=np.int64)
-            H, L = np.concatenate([hi, every]), np.concatenate([lo, every])
-            perm = lex_order(H, L, nf)
-            sh, sl = H[perm], L[perm]
-            first = np.ones(len(perm), dtype=bool)
-            first[1:] = (sh[1:] != sh[:-1]) | (sl[1:] != sl[:-1])
-            inv_u = np.empty(len(perm), dtype=np.int64)
-            inv_u[perm] = np.cumsum(first) - 1
-            self.pos_u = inv_u[: len(a)]
-            ucol, urow = sh[first], sl[first]
-            off = np.flatnonzero(urow != ucol)
-            # the full structure in CSC order; every slot reads the sum of its upper twin. Column c holds its upper
-            # slots (rows ≤ c, in order, the diagonal last) and then the mirrors of the upper slots in row c (rows
-            # > c: their columns, in order), which one stable counting sort of the off-diagonal slots by row finds
-            n_up = np.bincount(ucol, minlength=nf)
-            by_row = off[_counting_order(urow[off], nf)]
-            n_lo = np.bincount(urow[off], minlength=nf)
-            ptr = np.zeros(nf + 1, dtype=np.int64)
-            np.cumsum(n_up + n_lo, out=ptr[1:])
-            up_start = np.cumsum(n_up) - n_up  # the first upper slot of every column
-            lo_start = np.cumsum(n_lo) - n_lo  # the first of every row's slots in ``by_row``
-            at_up = np.arange(len(ucol), dtype=np.int64) + (ptr[:-1] - up_start)[ucol]
-            lrow = urow[by_row]
-            at_lo = np.arange(len(by_row), dtype=np.int64) + (ptr[:-1] + n_up - lo_start)[lrow]
-            self.nnz = int(ptr[-1])
-            self.src = np.empty(self.nnz, dtype=np.int64)
-            self.src[at_up] = np.arange(len(ucol), dtype=np.int64)
-            self.src[at_lo] = by_row
-            indices = np.empty(self.nnz, dtype=np.int32)
-            indices[at_up] = urow
-            indices[at_lo] = ucol[by_row]
-            self.indices = indices
-            self.diagpos = ptr[:-1] + n_up - 1  # one diagonal slot per column (its last upper one), in column order
-            self.n_upper = len(ucol)
-            self.indptr = ptr.astype(np.int32)
-        gc = self.colmap[col]
+        diag = np.arange(nf, dtype=np.int64) * (nf + 1)
+        self.ia, self.ib = a, b
+        key = np.concatenate([cb * nf + ca, diag])
+        uniq, inv = sorted_unique(key, return_inverse=True)
+        self.pos = inv[: len(self.ia)]
+        self.diagpos = inv[len(self.ia):]
+        # JᵀJ is symmetric: only the pairs on or above the diagonal are summed, the slots below copy their
+        # mirror (the same products in the same row order, so the values are those of the full sum)
+        upper = ca <= cb
+        self.ia_u, self.ib_u, self.pos_u = self.ia[upper], self.ib[upper], self.pos[upper]
+        srow, scol = uniq % nf, uniq // nf
+        self.src = np.where(srow <= scol, np.arange(len(uniq)), np.searchsorted(uniq, srow * nf + scol))
+        self.n_upper = len(uniq)
+        self.nnz = len(uniq)
+        self.indices = (uniq % nf).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))]).astype(np.int32)
+        gc = cmap
         self.gsel = np.flatnonzero(gc >= 0)
         self.gcol = gc[self.gsel]
         if keep:
             self._row, self._col = row.copy(), col.copy()
+
+    @staticmethod
+    def _upper_pairs(row: np.ndarray, cmap: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs ``p ≤ q`` of entries of one row of ``J`` whose columns are both free (``cmap`` ≥ 0), as two
+        entry-index arrays, in the order that summing every row's pairs by row length makes: rows of fewer
+        entries first (ties by row), each row's pairs ``(p, q)`` lexicographically by the entries' order.
+
+        Only the free entries are paired (the optimize loop's rows hold as many entries of columns held fixed
+        as of free ones): one counting sort by the rows' rank in that order gives every row's free entries; the
+        rows grouped by their count of free entries give their pairs, each row's written at its place in the
+        order above (the order the normal equations' sums are made in, so the sums are the same bit for bit)."""
+        e0 = np.zeros(0, dtype=np.int64)
+        if not len(row):
+            return e0, e0
+        counts = np.bincount(row, minlength=m)
+        rorder = _counting_order(counts, int(counts.max()) + 1)  # the rows by their length, stably
+        rank = np.empty(m, dtype=np.int64)
+        rank[rorder] = np.arange(m, dtype=np.int64)
+        fe = np.flatnonzero(cmap >= 0)
+        rf = rank[row[fe]]
+        E = fe[_counting_order(rf, m)]  # the free entries by the rows' rank, in their own order within a row
+        kr = np.bincount(rf, minlength=m)  # free entries of the row of every rank
+        starts = np.cumsum(kr) - kr
+        npairs = kr * (kr + 1) // 2
+        total = int(npairs.sum())
+        at = np.cumsum(npairs) - npairs  # the first pair of every rank's row in the result
+        a, b = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
+        for k in np.flatnonzero(np.bincount(kr)[1:]) + 1:
+            rs = np.flatnonzero(kr == k)  # the ranks of the rows of k free entries, ascending
+            EE = E[starts[rs][:, None] + np.arange(k)]
+            p, q = np.triu_indices(int(k))
+            dest = (at[rs][:, None] + np.arange(len(p))).ravel()  # each row's pairs at its place in the order
+            a[dest] = EE[:, p].ravel()
+            b[dest] = EE[:, q].ravel()
+        return a, b
+
+    def _upper_structure(self, a: np.ndarray, b: np.ndarray, ca: np.ndarray, cb: np.ndarray, nf: int) -> None:
+        """The slots of the pairs ``(a, b)`` of entries in free columns ``(ca, cb)`` on or above the diagonal of
+        the CSC structure of ``JᵀJ`` (both triangles stored, every slot reading its upper twin)."""
+        # each pair oriented to the upper triangle (row ≤ column): the product is the same
+        # a column twice in one row (p < q, the same column) meets itself twice in the full product
+        twice = (ca == cb) & (a != b)
+        if twice.any():
+            a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
+        lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+        self.ia_u, self.ib_u = a, b
+        # the distinct slots (column hi, row lo) in CSC order, by two counting sorts instead of a sort of
+        # the pairs' keys (:func:`lex_order`; the same slots and the same inverse as ``sorted_unique``)
+        every = np.arange(nf, dtype=np.int64)
+        H, L = np.concatenate([hi, every]), np.concatenate([lo, every])
+        perm = lex_order(H, L, nf)
+        sh, sl = H[perm], L[perm]
+        first = np.ones(len(perm), dtype=bool)
+        first[1:] = (sh[1:] != sh[:-1]) | (sl[1:] != sl[:-1])
+        inv_u = np.empty(len(perm), dtype=np.int64)
+        inv_u[perm] = np.cumsum(first) - 1
+        self.pos_u = inv_u[: len(a)]
+        ucol, urow = sh[first], sl[first]
+        off = np.flatnonzero(urow != ucol)
+        # the full structure in CSC order; every slot reads the sum of its upper twin. Column c holds its upper
+        # slots (rows ≤ c, in order, the diagonal last) and then the mirrors of the upper slots in row c (rows
+        # > c: their columns, in order), which one stable counting sort of the off-diagonal slots by row finds
+        n_up = np.bincount(ucol, minlength=nf)
+        by_row = off[_counting_order(urow[off], nf)]
+        n_lo = np.bincount(urow[off], minlength=nf)
+        ptr = np.zeros(nf + 1, dtype=np.int64)
+        np.cumsum(n_up + n_lo, out=ptr[1:])
+        up_start = np.cumsum(n_up) - n_up  # the first upper slot of every column
+        lo_start = np.cumsum(n_lo) - n_lo  # the first of every row's slots in ``by_row``
+        at_up = np.arange(len(ucol), dtype=np.int64) + (ptr[:-1] - up_start)[ucol]
+        lrow = urow[by_row]
+        at_lo = np.arange(len(by_row), dtype=np.int64) + (ptr[:-1] + n_up - lo_start)[lrow]
+        self.nnz = int(ptr[-1])
+        self.src = np.empty(self.nnz, dtype=np.int64)
+        self.src[at_up] = np.arange(len(ucol), dtype=np.int64)
+        self.src[at_lo] = by_row
+        indices = np.empty(self.nnz, dtype=np.int32)
+        indices[at_up] = urow
+        indices[at_lo] = ucol[by_row]
+        self.indices = indices
+        self.diagpos = ptr[:-1] + n_up - 1  # one diagonal slot per column (its last upper one), in column order
+        self.n_upper = len(ucol)
+        self.indptr = ptr.astype(np.int32)
 
     def assemble(self, J: sp.spmatrix, r: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
         """(f, f) CSC ``JᵀJ`` and (f,) ``Jᵀr`` over the free columns."""
