@@ -140,12 +140,13 @@ def lex_order(major: np.ndarray, minor: np.ndarray, n: int) -> np.ndarray:
         raise ValueError(f"lex_order: {k} pairs must have both keys in [0, {n})")  # (the kernel does not check)
     if _coo_tocsr is None or k == 0:
         return np.lexsort((minor, major)).astype(np.int64)
+    # the kernel's column input and output are one array of zeros (it copies zeros onto zeros), and the first
+    # pass's payload takes the second pass's result: three arrays of k instead of five
     zeros = np.zeros(k, dtype=np.int64)
-    ptr, cols, out = np.empty(n + 1, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-    _coo_tocsr(n, 1, k, minor, zeros, np.arange(k, dtype=np.int64), ptr, cols, out)  # by minor
-    by_minor = out.copy()
-    _coo_tocsr(n, 1, k, major[by_minor], zeros, by_minor, ptr, cols, out)  # then by major, stably
-    return out
+    ids, by_minor, ptr = np.arange(k, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(n + 1, dtype=np.int64)
+    _coo_tocsr(n, 1, k, minor, zeros, ids, ptr, zeros, by_minor)  # by minor
+    _coo_tocsr(n, 1, k, major[by_minor], zeros, by_minor, ptr, zeros, ids)  # then by major, stably
+    return ids
 
 
 def _counting_order(key: np.ndarray, n: int) -> np.ndarray:
@@ -154,9 +155,9 @@ def _counting_order(key: np.ndarray, n: int) -> np.ndarray:
     k = len(key)
     if _coo_tocsr is None or k == 0:
         return np.argsort(key, kind="stable").astype(np.int64)
-    ptr, cols, out = np.empty(n + 1, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-    _coo_tocsr(n, 1, k, np.asarray(key, dtype=np.int64), np.zeros(k, dtype=np.int64), np.arange(k, dtype=np.int64),
-               ptr, cols, out)
+    zeros, out = np.zeros(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    _coo_tocsr(n, 1, k, np.asarray(key, dtype=np.int64), zeros, np.arange(k, dtype=np.int64),
+               np.empty(n + 1, dtype=np.int64), zeros, out)  # (zeros copied onto zeros: one array for both)
     return out
 
 
