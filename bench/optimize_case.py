@@ -27,7 +27,10 @@ another name, each with its own Pipeline of the same case), alternating, and pri
 of the paired ratios (this / other) and both runs' rounds, E_shape and E_pleat (all digits) and a hash of
 the final layout (equal for runs that are bit for bit the same). One process and alternating pairs:
 a machine's changing load hits both alike (separate processes of the same code vary by ±25 % on a shared
-machine, more than most changes to the loop save).
+machine, more than most changes to the loop save). With ``--parts`` too, two parts of the set-up are then
+timed the same way, 20 calls per pair: the analysis of the normal equations' fixed block (``DampedNormal`` on
+this case's block) and ``stress_density``, with the paired ratio and whether both checkouts give the same
+slots, pairs and structure (the same density).
 
 ``--parts`` also times the loop's parts (CPU seconds per run, medians over the repeats, each part exclusive
 of the timed parts it calls; the timers add a few µs per call): the residuals, the injectivity barrier (its
@@ -265,6 +268,60 @@ def against_table(p: smocknb.Pipeline, mesh_arg: str, args: argparse.Namespace) 
                   f"converged {r.converged}, layout {_layout_hash(r.Y_open)}")
         print(f"paired ratio this / other: median {statistics.median(ratios):.2f} "
               f"({min(ratios):.2f}-{max(ratios):.2f})")
+        if args.parts:
+            set_up_table(p, q, args.repeat)
+
+
+def set_up_table(p: smocknb.Pipeline, q: Any, repeat: int, inner: int = 20) -> None:
+    """With ``--against`` and ``--parts``: two parts of the optimize stage's set-up, this checkout's and the
+    other's, ``repeat`` pairs of ``inner`` calls each, alternating: the analysis of the normal equations'
+    fixed block (``DampedNormal``, on this case's block as this checkout's loop builds it) and
+    ``stress_density`` (on this case's open Tangram). Prints the CPU ms per call (medians), the median paired
+    ratio, and whether the two give the same result (the slots, pairs and structure; the density)."""
+    import importlib
+
+    import numpy as np
+
+    olsq = importlib.import_module("smocknb_other.geometry.lsq")
+    oopt = importlib.import_module("smocknb_other.stages.optimize")
+    got: list[tuple[Any, ...]] = []
+    init = lsq.DampedNormal.__init__
+
+    def keep(self: Any, *a: Any) -> None:
+        got.append(a)
+        init(self, *a)
+
+    lsq.DampedNormal.__init__ = keep  # type: ignore[method-assign]
+    try:
+        p._cache.pop("optimize", None)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            p.run(until="optimize")
+    finally:
+        lsq.DampedNormal.__init__ = init  # type: ignore[method-assign]
+    args = got[0]
+    op, oop = p.result("open"), q.result("open")
+    names = ("ia_u", "ib_u", "pos_u", "src", "indices", "indptr", "diagpos", "gsel", "gcol")
+    a, b = lsq.DampedNormal(*args).ne, olsq.DampedNormal(*args).ne
+    same_ne = all(np.array_equal(getattr(a, k), getattr(b, k)) for k in names) and a.n_upper == b.n_upper
+    dens = (optimize.stress_density(op.X_open, op.rigid_edges), oopt.stress_density(oop.X_open, oop.rigid_edges))
+    cases = [("normal analysis (DampedNormal)", lambda: lsq.DampedNormal(*args),
+              lambda: olsq.DampedNormal(*args), same_ne),
+             ("stress_density", lambda: optimize.stress_density(op.X_open, op.rigid_edges),
+              lambda: oopt.stress_density(oop.X_open, oop.rigid_edges), dens[0] == dens[1])]
+    print("| set-up part | this (ms) | other (ms) | paired ratio | same result |")
+    print("|---|---|---|---|---|")
+    for label, mine, theirs, same in cases:
+        t: dict[str, list[float]] = {"this": [], "other": []}
+        for _ in range(repeat):
+            for name, fn in (("this", mine), ("other", theirs)):
+                c0 = time.process_time()
+                for _ in range(inner):
+                    fn()
+                t[name].append(1e3 * (time.process_time() - c0) / inner)
+        ratios = [x / y for x, y in zip(t["this"], t["other"], strict=True)]
+        print(f"| {label} | {statistics.median(t['this']):.2f} | {statistics.median(t['other']):.2f} | "
+              f"{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f}) | {same} |")
 
 
 def factor_table(p: smocknb.Pipeline) -> None:
