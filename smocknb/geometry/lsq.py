@@ -294,19 +294,25 @@ class NormalEquations:
         twice = (ca == cb) & (a != b)
         if twice.any():
             a, b, ca, cb = (np.concatenate([x, x[twice]]) for x in (a, b, ca, cb))
-        lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
         self.ia_u, self.ib_u = a, b
         # the distinct slots (column hi, row lo) in CSC order, by two counting sorts instead of a sort of
-        # the pairs' keys (:func:`lex_order`; the same slots and the same inverse as ``sorted_unique``)
-        every = np.arange(nf, dtype=np.int64)
-        H, L = np.concatenate([hi, every]), np.concatenate([lo, every])
+        # the pairs' keys (:func:`lex_order`; the same slots and the same inverse as ``sorted_unique``); the
+        # pairs' (lo, hi) written into the sort's keys in place, the diagonal's slots after them
+        k = len(a)
+        H, L = np.empty(k + nf, dtype=np.int64), np.empty(k + nf, dtype=np.int64)
+        np.minimum(ca, cb, out=L[:k])
+        np.maximum(ca, cb, out=H[:k])
+        H[k:] = L[k:] = np.arange(nf, dtype=np.int64)
         perm = lex_order(H, L, nf)
         sh, sl = H[perm], L[perm]
         first = np.ones(len(perm), dtype=bool)
-        first[1:] = (sh[1:] != sh[:-1]) | (sl[1:] != sl[:-1])
+        np.not_equal(sh[1:], sh[:-1], out=first[1:])
+        first[1:] |= sl[1:] != sl[:-1]
+        rank = np.cumsum(first)
+        rank -= 1
         inv_u = np.empty(len(perm), dtype=np.int64)
-        inv_u[perm] = np.cumsum(first) - 1
-        self.pos_u = inv_u[: len(a)]
+        inv_u[perm] = rank
+        self.pos_u = inv_u[:k]
         ucol, urow = sh[first], sl[first]
         off = np.flatnonzero(urow != ucol)
         # the full structure in CSC order; every slot reads the sum of its upper twin. Column c holds its upper
