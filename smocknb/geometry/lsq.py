@@ -161,6 +161,14 @@ def _counting_order(key: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+@functools.cache
+def _triu(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(k)``, read-only, made once per ``k`` (rows hold a few distinct numbers of entries)."""
+    p, q = np.triu_indices(k)
+    p.flags.writeable = q.flags.writeable = False
+    return p, q
+
+
 class NormalEquations:
     """``JᵀJ`` and ``Jᵀr`` over a subset of columns for Jacobians that keep one sparsity pattern.
 
@@ -280,7 +288,7 @@ class NormalEquations:
         for k in np.flatnonzero(np.bincount(kr)[1:]) + 1:
             rs = np.flatnonzero(kr == k)  # the ranks of the rows of k free entries, ascending
             EE = E[starts[rs][:, None] + np.arange(k)]
-            p, q = np.triu_indices(int(k))
+            p, q = _triu(int(k))
             dest = (at[rs][:, None] + np.arange(len(p))).ravel()  # each row's pairs at its place in the order
             a[dest] = EE[:, p].ravel()
             b[dest] = EE[:, q].ravel()
