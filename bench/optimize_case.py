@@ -94,6 +94,7 @@ class PartTimer:
         self._stack: list[list[float]] = []  # per running part: [its start, CPU of nested parts]
         # CPU clock at the first round's start and at the last round's end (its work's ``serial_blas`` block)
         self.rounds: list[float] = []
+        self._saved: list[tuple[Any, str, Any]] = []  # (owner, attribute, original) of the installed timers
 
     def wrap(self, label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def timed(*a: Any, **k: Any) -> Any:
@@ -111,6 +112,9 @@ class PartTimer:
         return timed
 
     def install(self) -> None:
+        self._saved = [(owner, attr, owner.__dict__[attr]) for _, owner, attr in PARTS
+                       if attr in getattr(owner, "__dict__", {})]
+        self._saved.append((optimize, "serial_blas", optimize.serial_blas))
         for label, owner, attr in PARTS:
             if hasattr(owner, attr):  # a part the code under test does not have (an older checkout): 0 calls
                 setattr(owner, attr, self.wrap(label, getattr(owner, attr)))
@@ -125,6 +129,12 @@ class PartTimer:
             self.rounds[1] = time.process_time()
 
         optimize.serial_blas = round_block  # type: ignore[assignment]
+
+    def uninstall(self) -> None:
+        """Put the timed functions back (the runs paired with another checkout's, whose are not timed)."""
+        for owner, attr, fn in reversed(self._saved):
+            setattr(owner, attr, fn)
+        self._saved = []
 
     def reset(self) -> None:
         self.cpu.clear()
@@ -413,6 +423,7 @@ def main() -> None:
             per_run.append((spent, dict(timer.cpu), dict(timer.calls)))
             print(f"optimize CPU {spent:.3f} s, {res.iterations} rounds, "
                   f"E_shape {res.E_shape:.4g}, converged {res.converged}", flush=True)
+    timer.uninstall()  # the pairs below time both sides alike, without the parts' timers
     if args.without:
         ablation_table(p, args.without, args.repeat)
     if args.against:
