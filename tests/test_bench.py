@@ -445,6 +445,10 @@ SLOW: list[tuple[str, list[str], int | str]] = [
     ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1", "--factor"], r"banded: "),
     ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "1", "--without", "band", "once",
                        "quick"], r"paired ratio default / without"),
+    ("optimize_case", ["--mesh", "builtin:saddle", "--lines", "100", "--repeat", "2", "--against", str(ROOT),
+                       "--parts"],
+     r"\| normal analysis \(DampedNormal\) \| [\d.]+ \| [\d.]+ \| [\d.]+ \(.*\) \| True \|\n"
+     r"\| stress_density \| .* \| True \|"),
     ("optimize_inner", [], 12),
     ("optimize_rounds", ["--case", "sphere", "--max-cg", "6", "--reps", "1", "--history"], 1),
     ("preview", ["--sizes", "2000", "--iterations", "2", "--phases", "--compare"], 3),

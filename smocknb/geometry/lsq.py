@@ -273,6 +273,7 @@ class NormalEquations:
         if not len(row):
             return e0, e0
         counts = np.bincount(row, minlength=m)
+        m = len(counts)  # (rows beyond ``m``, should a caller count fewer, take their own ranks)
         rorder = _counting_order(counts, int(counts.max()) + 1)  # the rows by their length, stably
         rank = np.empty(m, dtype=np.int64)
         rank[rorder] = np.arange(m, dtype=np.int64)
