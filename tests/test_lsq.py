@@ -490,3 +490,16 @@ def test_the_upper_pairs_are_those_of_the_rows_in_order_of_length():
         want = np.bincount(full.pos_u, weights=v[full.ia_u] * v[full.ib_u], minlength=full.n_upper)[full.src]
         assert np.array_equal(upper.indptr, full.indptr) and np.array_equal(upper.indices, full.indices)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_the_upper_analysis_takes_rows_beyond_the_given_count():
+    """A caller that counts fewer rows than the entries reach gets the same pairs as with the right count."""
+    rng = np.random.default_rng(22)
+    rows = rng.permutation(np.repeat(np.arange(12), 3))
+    cols = rng.integers(0, 10, len(rows))
+    free = np.arange(1, 10)
+    short, right = NormalEquations(free, 10), NormalEquations(free, 10)
+    short._analyse(rows, cols, 5, full=False)
+    right._analyse(rows, cols, 12, full=False)
+    for name in ("ia_u", "ib_u", "pos_u", "src", "indices", "indptr"):
+        assert np.array_equal(getattr(short, name), getattr(right, name)), name
