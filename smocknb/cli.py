@@ -193,6 +193,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     for note in notes:
         if issubclass(note.category, MeshRepairWarning):
             print(f"smocknb: note: {clean_text(note.message, 300)}.", file=sys.stderr)
+        else:  # any other warning of the loader goes on as it was raised
+            warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
     params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import clean_text
+from .errors import SmockError, clean_text
 
 FORMAT = "smocknb-smocking-pattern"
 VERSION = 1
@@ -361,6 +361,10 @@ def write_design(pipe: Any, out: str | Path, size_mm: float, paper: str = "a4", 
     from .outdir import OutputFolder
 
     limits.check_size_mm(size_mm)
+    state = pipe.status().get("optimize")
+    if state not in ("ready", "stopped"):  # a parameter changed after optimize ran: its results are out of date
+        raise SmockError(f"the design's optimize stage is {state}, so there is no up-to-date pattern to write; "
+                         "run pipe.run(until='optimize') (or 'preview') first.")
     folder = OutputFolder(out, inputs=inputs, force=force)
     with folder as tmp:
         report = _write_design_files(pipe, tmp, size_mm, paper)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import limits
-from .errors import MeshError, ParameterError, SmockError, StageNotAvailableError, suggest
+from .errors import MeshError, ParameterError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -293,14 +293,15 @@ class Pipeline:
         """The error of a surface on which no complete cell fits at the lines asked for, with a count that
         covers it (:func:`lines_for_coverage`)."""
         asked = int(self.params("field").lines)
-        found = lines_for_coverage(self)
+        found, cover_found = lines_for_coverage(self)
         head = (f"no complete cell of pattern '{self.pattern.name}' fits on the surface at {asked} stitching lines "
                 "(its cells are wider than the surface's narrow parts)")
         if found is None:
-            return MeshError(f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of "
-                             "it; try another pattern or rotation, or a wider surface.")
-        cover = "not checked: the search ran out of time" if found[1] is None else f"which cover {found[1]:.0%} of it"
-        return MeshError(f"{head}; ask for {found[0]} lines (--lines {found[0]}, field__lines={found[0]}), {cover}.")
+            return MeshError(f"{head}, and none of the line counts tried up to {limits.MAX_LINES:,} covers "
+                             f"{REMEDY_COVERAGE:.0%} of it; try another pattern or rotation, or a wider surface.")
+        cover = ("not checked: the search ran out of time" if cover_found is None
+                 else f"which cover {cover_found:.0%} of it")
+        return MeshError(f"{head}; ask for {found} lines (--lines {found}, field__lines={found}), {cover}.")
 
     def _stopped_optimize(self, inputs: dict[str, Any], snaps: list[Any]) -> Any:
         import warnings
@@ -322,10 +323,12 @@ class Pipeline:
         new._probe = False
         return new.set_params(**params)
 
-    def verdict(self) -> Verdict | None:
+    def verdict(self, search: bool = True) -> Verdict | None:
         """Whether the optimized design is a usable pattern (converged and covering at least
-        :data:`MIN_COVERAGE` of the surface), why not, and for a design that leaves the surface bare the line
-        count that covers it (:func:`lines_for_coverage`). None until ``optimize`` is ready."""
+        :data:`MIN_COVERAGE` of the surface it smocks: the surface less the parts left open on purpose,
+        ``field__open_fraction`` / ``field__open_around``), why not, and for a design that leaves the surface
+        bare the line count that covers it (:func:`lines_for_coverage`; ``search=False``: not searched, as the
+        Pipeline's display shows it, unless an earlier call found it). None until ``optimize`` is ready."""
         if self.status().get("optimize") not in ("ready", "stopped"):
             return None
         fp = self.fingerprint("optimize") + str(self.status()["optimize"])
@@ -334,13 +337,18 @@ class Pipeline:
             return hit[1]
         opt, cut = self.optimize, self.cut
         cov = float(getattr(cut, "coverage", 1.0))
+        # the parts left open on purpose are no bare surface: coverage of what is meant to be smocked
+        opened = float(sum(float(f) for f in getattr(self.field, "open_fractions", ())))
+        meant = cov / max(1.0 - opened, 1e-12) if opened > 0 else cov
         if not opt.converged:
             v = Verdict(False, "not converged", cov)
-        elif cov >= MIN_COVERAGE:
+        elif meant >= MIN_COVERAGE:
             v = Verdict(True, "", cov)
+        elif not search:
+            return Verdict(False, "low coverage", cov, searched=False)
         else:
             found = lines_for_coverage(self)
-            v = Verdict(False, "low coverage", cov, *(found or (None, None)))
+            v = Verdict(False, "low coverage", cov, *found)
         self._verdict = (fp, v)
         return v
 
@@ -351,7 +359,7 @@ class Pipeline:
         for s in self.stages:
             p = ", ".join(f"{k}={_fmt(v)}" for k, v in self.params(s.name).items())
             rows.append((s.name, st[s.name] if s.run else f"{st[s.name]} (arrives with {s.arrives_with})", p))
-        v = self.verdict()
+        v = self.verdict(search=False)  # a display searches no line count (pipe.verdict() does)
         if v is not None:
             rows.append(("design", "usable" if v.usable else "NOT USABLE", v.text("set field__lines=")))
         return rows
@@ -388,8 +396,9 @@ class Verdict:
     reason : str — '' (usable), 'not converged' or 'low coverage'
     coverage : float — the cut's coverage (closed Tangram over the surface)
     lines : int or None — for 'low coverage': a line count whose cut covers ``lines_coverage`` ≥
-        :data:`REMEDY_COVERAGE` of the surface (None when none up to ``MAX_LINES`` does)
+        :data:`REMEDY_COVERAGE` of the surface (None when none of the counts tried up to ``MAX_LINES`` does)
     lines_coverage : float or None — None with ``lines`` set: a count the search had no time to check
+    searched : bool — False: no line count was searched for (:meth:`Pipeline.verdict` with ``search=False``)
     """
 
     usable: bool
@@ -397,6 +406,7 @@ class Verdict:
     coverage: float
     lines: int | None = None
     lines_coverage: float | None = None
+    searched: bool = True
 
     def text(self, how: str = "run again with --lines ") -> str:
         """One line for a user: '' when usable; the remedy is ``how`` followed by the line count (``run again
@@ -407,33 +417,37 @@ class Verdict:
             return "the optimization did not converge"
         head = (f"covers only {self.coverage:.0%} of the surface: its cells are large beside the surface's narrow "
                 "parts or rim")
+        if not self.searched:
+            return f"{head}; pipe.verdict() names a line count that covers it"
         if self.lines is None:
-            return (f"{head}, and no line count up to {limits.MAX_LINES:,} covers {REMEDY_COVERAGE:.0%} of it: "
-                    "try another pattern or rotation, or a wider surface")
+            return (f"{head}, and none of the line counts tried up to {limits.MAX_LINES:,} covers "
+                    f"{REMEDY_COVERAGE:.0%} of it: try another pattern or rotation, or a wider surface")
         if self.lines_coverage is None:
             return f"{head}; {how}{self.lines} or more (a count not checked: the search ran out of time)"
         return f"{head}; {how}{self.lines}, which covers {self.lines_coverage:.0%} of it"
 
 
-def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: int = 12,
-                       budget_s: float = 30.0) -> tuple[int, float | None] | None:
+def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE,
+                       budget_s: float = 30.0) -> tuple[int | None, float | None]:
     """(lines, coverage): the first line count tried whose ``cut`` covers at least ``target`` of the surface,
-    or None when none up to ``MAX_LINES`` does. Each try tiles the surface again (a disk's parameterization
-    and the closed cell are cached: a tenth of a second or less); a search that runs past ``budget_s`` seconds
-    (a seamless field computed afresh at every count) ends with (the next count, None): not checked.
+    or (None, None) when none of the counts tried up to ``MAX_LINES`` does. Each try tiles the surface again (a
+    disk's parameterization and the closed cell are cached: a tenth of a second or less); a search that runs
+    past ``budget_s`` seconds (a seamless field computed afresh at every count) ends with (the next count,
+    None): not checked. A try that fails (no line fits, or any other error at a count the user did not ask
+    for) counts as not covering.
 
     The first count follows the rim: the bare part is a band along the rim as wide as a fraction of a cell,
     so the bare fraction ``1 - c`` shrinks like the cell size, i.e. like ``lines^(-1/2)``, and ``lines ·
     ((1 - c) / (1 - target))²`` would just cover ``target``. The cells land differently on the rim at every
     count (the coverage is not monotone in the lines), so the count is checked and raised by 1.25x until it
-    covers ``target`` (at most ``tries`` counts, never above ``MAX_LINES``)."""
+    covers ``target`` (never above ``MAX_LINES``)."""
     cut = pipe.result("cut")
     cov = float(cut.coverage) if cut is not None and pipe.status()["cut"] == "ready" else 0.0
     asked = int(pipe.params("field").lines)
     lines = math.ceil(asked * ((1.0 - min(cov, target)) / (1.0 - target)) ** 2)
     lines = max(lines, asked + 1)
     t0 = time.perf_counter()
-    for _ in range(tries):
+    while True:
         lines = min(lines, limits.MAX_LINES)
         if time.perf_counter() - t0 > budget_s:
             return lines, None
@@ -441,14 +455,13 @@ def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE, tries: i
         probe._probe = True
         try:
             got = float(probe.run(until="cut").cut.coverage)
-        except SmockError:  # no line fits at this count (a surface far narrower than a cell): more lines
-            got = 0.0
+        except Exception:  # no line fits at this count (a surface far narrower than a cell), or a count that
+            got = 0.0  # fails otherwise: not a remedy (Ctrl-C still stops the search)
         if got >= target:
             return lines, got
         if lines >= limits.MAX_LINES:
-            return None
+            return None, None
         lines = math.ceil(1.25 * lines)
-    return None
 
 
 def _stopped(result: Any) -> bool:

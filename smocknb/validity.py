@@ -574,7 +574,7 @@ class CrossingGuard:
         pad = self._pad(Y)
         # only pairs closer than the margin can meet before the next rebuild (each vertex moves ≤ margin / 2):
         # the segments' distance, not their boxes, keeps the pairs that are tested on every step few
-        self._i, self._j = self._near_pairs(Y, *_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
+        self._i, self._j = self._close_pairs(Y, *_grid_box_pairs(np.minimum(A, B) - pad, np.maximum(A, B) + pad))
         self._ref = np.array(Y, dtype=np.float64)
         self._grids = {}
         self._lmax = float(lengths.max(initial=0.0))
@@ -603,7 +603,7 @@ class CrossingGuard:
                           & (lo[ai, None, 1] <= hi[None, :, 1]) & (lo[None, :, 1] <= hi[ai, None, 1]))
         i = ai[p]
         once = ~touched[j] | (i < j)  # a pair of two touched segments is found from both: keep it once
-        i, j = self._near_pairs(R, i[once], j[once])
+        i, j = self._close_pairs(R, i[once], j[once])
         self._i = np.concatenate([self._i[keep], i])
         self._j = np.concatenate([self._j[keep], j])
         self._lmax = max(self._lmax, float(row_norms(B[ai] - A[ai]).max(initial=0.0)))
@@ -612,31 +612,29 @@ class CrossingGuard:
         """(s,) lengths of the segments in layout ``Y`` (n, 2)."""
         return row_norms(Y.take(self._s1, axis=0) - Y.take(self._s0, axis=0))
 
-    def _near_pairs(self, Y: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _close_pairs(self, Y: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Of the pairs (i, j), those :meth:`_other_line_pairs` keeps whose segments are at most the margin
         apart in ``Y`` (:func:`_segments_within`), without stacking their segments."""
+        i, j, a0, a1, b0, b1 = self._apart(i, j)
+        near = np.flatnonzero(_ends_within(Y, a0, a1, b0, b1, self.margin))
+        return i.take(near), j.take(near)
+
+    def _apart(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Of the pairs (i, j), those of two different lines (or edges) that share no end point, with their
+        segments' end ids: ``(i, j, a0, a1, b0, b1)``."""
         sid = self.sid
         keep = np.flatnonzero(sid.take(i) != sid.take(j))
         i, j = i.take(keep), j.take(keep)
         s0, s1 = self._s0, self._s1
         a0, a1, b0, b1 = s0.take(i), s1.take(i), s0.take(j), s1.take(j)
         apart = np.flatnonzero(~((a0 == b0) | (a0 == b1) | (a1 == b0) | (a1 == b1)))
-        a0, a1, b0, b1, i, j = (c.take(apart) for c in (a0, a1, b0, b1, i, j))
-        near = np.flatnonzero(_ends_within(Y, a0, a1, b0, b1, self.margin))
-        return i.take(near), j.take(near)
+        return tuple(c.take(apart) for c in (i, j, a0, a1, b0, b1))
 
     def _other_line_pairs(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
         """Of the candidate pairs (i, j), those of two different lines (or edges) that share no end point;
         returns them with their segments (m, 2) each."""
-        sid = self.sid
-        keep = np.flatnonzero(sid.take(i) != sid.take(j))
-        i, j = i.take(keep), j.take(keep)
-        s0, s1 = self._s0, self._s1
-        a0, a1, b0, b1 = s0.take(i), s1.take(i), s0.take(j), s1.take(j)
-        apart = np.flatnonzero(~((a0 == b0) | (a0 == b1) | (a1 == b0) | (a1 == b1)))
-        a = np.stack([a0.take(apart), a1.take(apart)], axis=1)
-        b = np.stack([b0.take(apart), b1.take(apart)], axis=1)
-        return i.take(apart), j.take(apart), a, b
+        i, j, a0, a1, b0, b1 = self._apart(i, j)
+        return i, j, np.stack([a0, a1], axis=1), np.stack([b0, b1], axis=1)
 
     def _renewed(self, Y: np.ndarray) -> np.ndarray:
         """Renew the candidate pairs for ``Y`` (n, 2); returns ``Y`` in the reference's frame

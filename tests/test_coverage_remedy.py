@@ -69,3 +69,54 @@ def test_a_search_out_of_time_names_a_count_it_did_not_check(tmp_path, sweep):
     assert text.endswith(f"run again with --lines {lines} or more (a count not checked: the search ran out of time)")
     assert Verdict(False, "low coverage", 0.01).text().endswith("or a wider surface")
     assert Verdict(True, "", 0.9).text() == ""
+
+
+def test_parts_left_open_on_purpose_are_not_bare_surface():
+    from closed_surfaces import sphere
+
+    from smocknb.mesh import Mesh
+
+    V, F = sphere(18, seed=1)
+    pipe = Pipeline(mesh=Mesh(V, F, name="sphere"), pattern="resch_3", field__lines=150, field__open_fraction=0.5)
+    pipe.run(until="optimize")
+    assert pipe.optimize.converged and pipe.cut.coverage < 0.5  # half the sphere left open, as asked
+    v = pipe.verdict()
+    assert v.usable and v.reason == "" and v.lines is None
+
+
+def test_writing_a_stale_design_is_refused(tmp_path):
+    from smocknb.errors import SmockError
+    from smocknb.export import write_design
+
+    pipe = Pipeline(mesh="builtin:saddle", pattern="arrow", field__lines=100).run(until="optimize")
+    pipe.set_params(open__eta=0.9)
+    with pytest.raises(SmockError, match=r"optimize stage is stale.*run pipe\.run"):
+        write_design(pipe, tmp_path / "o", 200)
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_display_searches_no_line_count_and_a_failing_probe_is_no_remedy(monkeypatch, sweep):
+    import smocknb.pipeline as pl
+
+    V, F = sweep.strip(np.random.default_rng(7))
+    pipe = Pipeline(mesh=clean_mesh(V, F), pattern="twisted_square", field__lines=150).run(until="optimize")
+    assert pipe.optimize.converged and pipe.cut.coverage < 0.5
+
+    def no_search(*a, **k):
+        raise AssertionError("the display searched a line count")
+
+    monkeypatch.setattr(pl, "lines_for_coverage", no_search)
+    shown = repr(pipe) + pipe._repr_html_()
+    assert "NOT USABLE" in shown and "pipe.verdict() names a line count" in shown
+    monkeypatch.undo()
+    v = pipe.verdict()
+    assert v.lines is not None and v.lines_coverage >= pl.REMEDY_COVERAGE and v.lines > 150
+
+    class Failing:
+        _probe = False
+
+        def run(self, until):
+            raise ValueError("a count that fails")
+
+    monkeypatch.setattr(Pipeline, "copy", lambda self, **p: Failing())
+    assert pl.lines_for_coverage(pipe) == (None, None)  # every count up to MAX_LINES tried, none covers
