@@ -20,7 +20,9 @@ Tangrams before its early ×1/64 and its aimed late decay). A surface ``builtin:
 ``wavy``) to the realistic ones. A schedule ``NAME-unaimed`` runs the named schedule without its aimed late decay
 (``optimize.AIMED_DECAY`` emptied for that run, the stage called directly: the Pipeline's cache does not see a
 module constant), so ``--schedules fast-unaimed fast`` compares 'fast' with and without it in one process;
-``NAME-aim:FRACTION:CUT`` runs it with ``optimize.AIMED_DECAY[NAME] = (FRACTION, CUT)``.
+``NAME-aim:FRACTION:CUT`` runs it with ``optimize.AIMED_DECAY[NAME] = (FRACTION, CUT)``; ``NAME-withfirst`` runs it
+with the round at the initial pleat weight that ``optimize.FREE_START`` skips on the Tangrams of
+``optimize.FREE_DECAY`` (``--schedules fast-withfirst fast``).
 """
 
 from __future__ import annotations
@@ -46,8 +48,8 @@ SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart",
 def schedule_params(spec: str) -> dict[str, object]:
     """The optimize parameters of a schedule name, or of
     ``custom:DECAY:MAX_OUTER:LATE_DECAY[:EARLY_DECAY[:QUICK_DECAY]]``."""
-    if spec.endswith("-unaimed") or "-aim:" in spec:
-        return {"optimize__schedule": spec.split("-aim:")[0].removesuffix("-unaimed")}
+    if spec.endswith(("-unaimed", "-withfirst")) or "-aim:" in spec:
+        return {"optimize__schedule": spec.split("-aim:")[0].removesuffix("-unaimed").removesuffix("-withfirst")}
     if not spec.startswith("custom:"):
         return {"optimize__schedule": spec}
     decay, max_outer, late, *rest = spec.split(":")[1:]
@@ -59,7 +61,19 @@ def schedule_params(spec: str) -> dict[str, object]:
 def run_optimize(p: smocknb.Pipeline, spec: str) -> object:
     """The optimize result of ``p`` under the schedule ``spec`` (its parameters set already): the Pipeline's, or
     for ``NAME-unaimed`` (``NAME-aim:FRACTION:CUT``) the stage's own with ``optimize.AIMED_DECAY`` emptied (set)
-    for the run."""
+    for the run, for ``NAME-withfirst`` with ``optimize.FREE_START[NAME]`` off."""
+    if spec.endswith("-withfirst"):
+        name = spec.removesuffix("-withfirst")
+        was = optimize.FREE_START.get(name)
+        optimize.FREE_START[name] = False
+        try:
+            inputs = {k: getattr(p, k) for k in ("closing", "field", "cut", "open")}
+            return optimize_design(inputs, p.params("optimize"))
+        finally:
+            if was is None:
+                optimize.FREE_START.pop(name)
+            else:
+                optimize.FREE_START[name] = was
     if not spec.endswith("-unaimed") and "-aim:" not in spec:
         p.run(until="optimize")
         return p.optimize

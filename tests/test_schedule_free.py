@@ -77,7 +77,12 @@ def test_fast_starts_faster_only_on_free_tangrams(opened):
     for pattern, (e, d) in (("arrow", (early, middle)), ("twisted_square", (early, middle)),
                             ("box", (EARLY_DECAY["fast"], decay)), ("double_heart", (EARLY_DECAY["fast"], decay))):
         seen = _factors(opened[pattern], "fast")
-        assert {f for w, f in seen if w > EARLY_ABOVE} == {e}, pattern
+        if e == early:  # a free Tangram starts after the early cut (FREE_START): no round at the initial weight
+            assert opened[pattern].optimize.history[0].w_pleat == pytest.approx(100.0 * early), pattern
+            assert not [f for w, f in seen if w > EARLY_ABOVE], pattern
+        else:
+            assert opened[pattern].optimize.history[0].w_pleat == 100.0, pattern
+            assert {f for w, f in seen if w > EARLY_ABOVE} == {e}, pattern
         assert {f for w, f in seen if 1.0 < w <= EARLY_ABOVE} == {d}, pattern
     assert {f for w, f in _factors(opened["arrow"], "paper") if w > 1.0} == {0.8}
     assert free_decay_of(opened["arrow"].params("optimize")) is None  # 'paper' now
@@ -98,6 +103,27 @@ def test_the_faster_start_takes_fewer_rounds_to_the_same_folds(opened):
     assert fast.converged and before.converged
     assert fast.iterations < before.iterations
     assert fast.E_pleat == pytest.approx(before.E_pleat, rel=0.05)
+
+
+def test_skipping_the_first_round_keeps_the_folds(opened, monkeypatch):
+    """FREE_START: ARROW and TWISTED_SQUARE under 'fast' without the round at the initial pleat weight end with
+    the same E_pleat (to 0.5 %) and E_shape's tolerance in one round fewer than with it."""
+    import smocknb.stages.optimize as opt
+    from smocknb.stages.seamless_optimize import optimize_design
+
+    for pattern in ("arrow", "twisted_square"):
+        p = opened[pattern]
+        p.set_params(optimize__schedule="fast")
+        p.run(until="optimize")
+        inputs = {k: getattr(p, k) for k in ("closing", "field", "cut", "open")}
+        skipped = optimize_design(inputs, p.params("optimize"))
+        monkeypatch.setitem(opt.FREE_START, "fast", False)
+        kept = optimize_design(inputs, p.params("optimize"))
+        monkeypatch.undo()
+        assert skipped.converged and kept.converged, pattern
+        assert kept.history[0].w_pleat == 100.0 and skipped.history[0].w_pleat == kept.history[1].w_pleat
+        assert skipped.iterations == kept.iterations - 1, pattern
+        assert skipped.E_pleat == pytest.approx(kept.E_pleat, rel=5e-3), pattern
 
 
 def test_designs_with_seams_keep_todays_decays(monkeypatch):

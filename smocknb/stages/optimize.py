@@ -12,11 +12,11 @@ by ×0.5 once it does not (the folds are settled by then: ``python bench/schedul
 round that halved E_shape while the closed points do not slide (``QUICK_DECAY``; not for over-braced Tangrams
 such as BOX and BRICK, seamless designs or designs with seams). On translational designs on disks whose Tangram
 is neither over-braced nor stressed (``stress_density``; ARROW, LEAF, TWISTED_SQUARE …) it decays by ×1/64 above
-ten times the shape weight (from 100 to 1.5625 in one round) and by ×0.5 above the shape weight (``FREE_DECAY``:
-the same folds in fewer rounds), and late it takes the factor that a power law fitted to the last two rounds
-predicts to end the run a round sooner, where ×0.25 is predicted to just miss the tolerance (``AIMED_DECAY``):
-``python bench/schedules.py --builtins --patterns arrow braid diamond heart leaf leaf_reverse twisted_square
---schedules custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast``.
+ten times the shape weight (from 100 to 1.5625, before the first round: ``FREE_START``) and by ×0.5 above the shape
+weight (``FREE_DECAY``: the same folds in fewer rounds), and late it takes the factor that a power law fitted to
+the last two rounds predicts to end the run a round sooner, where ×0.25 is predicted to just miss the tolerance
+(``AIMED_DECAY``): ``python bench/schedules.py --builtins --patterns arrow braid diamond heart leaf leaf_reverse
+twisted_square --schedules custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast``.
 """
 
 from __future__ import annotations
@@ -94,6 +94,13 @@ FREE_DECAY = {"fast": (1.0 / 64.0, 0.5)}
 # instead of 0.5 (``fast-aim:0.3:0.0625``, measured before the early ×1/64 and AIM_ALPHA, with the early ×0.25 and
 # exponents from 1 on: not what that spec runs today) took the same rounds with E_pleat up to +5.2 % instead of +4.1 %
 AIMED_DECAY = {"fast": (0.5, 1.0 / 16.0)}
+# schedules whose fresh runs on the Tangrams of FREE_DECAY skip the round at the initial pleat weight and start at
+# the weight after its early cut (100 → 1.5625): that round's layout is overwritten by the next one, whose folds
+# come out the same (TWISTED_SQUARE on the reference hemisphere: E_pleat 1.2019 either way, 5 rounds instead of 6;
+# ARROW 7.5962, 8 instead of 9). Measured with ``python bench/schedules.py --builtins --patterns arrow braid
+# diamond heart leaf leaf_reverse twisted_square --schedules fast-withfirst fast`` (the first: 'fast' with the
+# round; README "Latest figures")
+FREE_START = {"fast": True}
 # the smallest fitted exponent the aim trusts: with 1.0 (set here, the command above), 819 rounds instead of 847, but
 # TWISTED_SQUARE on the shell +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART
 # +4 % on three surfaces
@@ -226,7 +233,8 @@ PARAMS = (
           "on disks without seams, ×0.8 while it exceeds w_shape, then ×0.5, or ×0.25 after a round that halved "
           "E_shape with the closed points not sliding, except on over-braced Tangrams and seamless designs; "
           "on disks without seams, Tangrams neither over-braced nor stressed (ARROW, LEAF, TWISTED_SQUARE …) "
-          "take ×1/64 and ×0.5 instead of the first two, the same folds in fewer rounds, and aim the last decay "
+          "take ×1/64 and ×0.5 instead of the first two, the ×1/64 before their first round (the round at the "
+          "initial weight would be overwritten by the next), the same folds in fewer rounds, and aim the last decay "
           "at the tolerance where ×0.25 is predicted to just miss it: python bench/schedules.py --builtins "
           "--patterns arrow braid diamond heart leaf leaf_reverse twisted_square --schedules "
           "custom:0.5:100:0.5:0.25:0.25 fast-unaimed fast; "
@@ -573,6 +581,12 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 f, w = f * d, w * d
         wa = wa * f
         wb = max(wb * f, params.w_barrier * 1e-2)
+    elif aim is not None and params.w_pleat > EARLY_ABOVE * params.w_shape and FREE_START.get(params.schedule):
+        # a fresh run of a free Tangram starts after the early cut (FREE_START): the weights as that round's end
+        # would have left them
+        d = round_decay(wp, ws, decay, late, early)
+        wp, wa = wp * d, wa * d
+        wb = max(wb * d, params.w_barrier * 1e-2)
     t0 = time.perf_counter() - elapsed0
     lam = 1e-6
     # a seamless design fixes the rigid motion of every fabric piece
