@@ -335,11 +335,9 @@ class Pipeline:
         hit = self._verdict
         if hit is not None and hit[0] == fp:
             return hit[1]
-        opt, cut = self.optimize, self.cut
-        cov = float(getattr(cut, "coverage", 1.0))
-        # the parts left open on purpose are no bare surface: coverage of what is meant to be smocked
-        opened = float(sum(float(f) for f in getattr(self.field, "open_fractions", ())))
-        meant = cov / max(1.0 - opened, 1e-12) if opened > 0 else cov
+        opt = self.optimize
+        cov = float(getattr(self.cut, "coverage", 1.0))
+        meant = meant_coverage(self)
         if not opt.converged:
             v = Verdict(False, "not converged", cov)
         elif meant >= MIN_COVERAGE:
@@ -427,9 +425,22 @@ class Verdict:
         return f"{head}; {how}{self.lines}, which covers {self.lines_coverage:.0%} of it"
 
 
+def meant_coverage(pipe: Pipeline) -> float:
+    """The cut's coverage of the surface that is meant to be smocked: the surface less the parts left open on
+    purpose (``field__open_fraction`` / ``field__open_around``: their cells' area, ``open_area_share``), 0 when
+    the cut is not ready."""
+    cut = pipe.result("cut")
+    if cut is None or pipe.status()["cut"] != "ready":
+        return 0.0
+    cov = float(getattr(cut, "coverage", 1.0))
+    opened = float(getattr(pipe.result("field"), "open_area_share", 0.0))
+    return min(cov / (1.0 - opened), 1.0) if 0.0 < opened < 1.0 else cov
+
+
 def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE,
                        budget_s: float = 30.0) -> tuple[int | None, float | None]:
-    """(lines, coverage): the first line count tried whose ``cut`` covers at least ``target`` of the surface,
+    """(lines, coverage): the first line count tried whose ``cut`` covers at least ``target`` of the surface
+    (:func:`meant_coverage`),
     or (None, None) when none of the counts tried up to ``MAX_LINES`` does. Each try tiles the surface again (a
     disk's parameterization and the closed cell are cached: a tenth of a second or less); a search that runs
     past ``budget_s`` seconds (a seamless field computed afresh at every count) ends with (the next count,
@@ -441,8 +452,7 @@ def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE,
     ((1 - c) / (1 - target))²`` would just cover ``target``. The cells land differently on the rim at every
     count (the coverage is not monotone in the lines), so the count is checked and raised by 1.25x until it
     covers ``target`` (never above ``MAX_LINES``)."""
-    cut = pipe.result("cut")
-    cov = float(cut.coverage) if cut is not None and pipe.status()["cut"] == "ready" else 0.0
+    cov = meant_coverage(pipe)
     asked = int(pipe.params("field").lines)
     lines = math.ceil(asked * ((1.0 - min(cov, target)) / (1.0 - target)) ** 2)
     lines = max(lines, asked + 1)
@@ -454,7 +464,9 @@ def lines_for_coverage(pipe: Pipeline, target: float = REMEDY_COVERAGE,
         probe = pipe.copy(field__lines=lines)
         probe._probe = True
         try:
-            got = float(probe.run(until="cut").cut.coverage)
+            got = meant_coverage(probe.run(until="cut"))
+        except MemoryError:  # the count is too much for this machine: as the command line says it
+            raise
         except Exception:  # no line fits at this count (a surface far narrower than a cell), or a count that
             got = 0.0  # fails otherwise: not a remedy (Ctrl-C still stops the search)
         if got >= target:

@@ -80,6 +80,11 @@ def test_parts_left_open_on_purpose_are_not_bare_surface():
     pipe = Pipeline(mesh=Mesh(V, F, name="sphere"), pattern="resch_3", field__lines=150, field__open_fraction=0.5)
     pipe.run(until="optimize")
     assert pipe.optimize.converged and pipe.cut.coverage < 0.5  # half the sphere left open, as asked
+    share = pipe.field.open_area_share  # the openings' cells over the surface, each once
+    assert 0.3 < share < 0.7
+    from smocknb.pipeline import meant_coverage
+
+    assert meant_coverage(pipe) == pytest.approx(min(pipe.cut.coverage / (1 - share), 1.0))
     v = pipe.verdict()
     assert v.usable and v.reason == "" and v.lines is None
 

@@ -126,6 +126,18 @@ def test_skipping_the_first_round_keeps_the_folds(opened, monkeypatch):
         assert skipped.E_pleat == pytest.approx(kept.E_pleat, rel=5e-3), pattern
 
 
+def test_no_round_is_skipped_where_the_cut_lands_below_the_shape_weight(opened):
+    """FREE_START only where w_pleat / 64 still exceeds w_shape: at w_pleat 50 the first round is at 50 (the
+    first late round's quick decay compares it with that round), at the default 100 at 1.5625."""
+    p = opened["arrow"]
+    p.set_params(optimize__schedule="fast", optimize__w_pleat=50.0)
+    p.run(until="optimize")
+    assert p.optimize.history[0].w_pleat == 50.0 and p.optimize.converged
+    p.set_params(optimize__w_pleat=100.0)
+    p.run(until="optimize")
+    assert p.optimize.history[0].w_pleat == pytest.approx(100.0 / 64.0)
+
+
 def test_designs_with_seams_keep_todays_decays(monkeypatch):
     """A design tiled across a seam (BRAID on a skirt) decays ×0.8 down to w_s as before: the faster start is
     measured on disks only, and its stress test is not even made."""

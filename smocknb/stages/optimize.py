@@ -100,7 +100,7 @@ AIMED_DECAY = {"fast": (0.5, 1.0 / 16.0)}
 # ARROW 7.5962, 8 instead of 9). Measured with ``python bench/schedules.py --builtins --patterns arrow braid
 # diamond heart leaf leaf_reverse twisted_square --schedules fast-withfirst fast`` (the first: 'fast' with the
 # round; README "Latest figures")
-FREE_START = {"fast": True}
+FREE_START = {"fast": True}  # (only where the weight after the cut still exceeds the shape weight: w_pleat > 64 w_s)
 # the smallest fitted exponent the aim trusts: with 1.0 (set here, the command above), 819 rounds instead of 847, but
 # TWISTED_SQUARE on the shell +18 % E_pleat (an aimed round ran into the stall before the points slide) and LEAF, HEART
 # +4 % on three surfaces
@@ -242,7 +242,9 @@ PARAMS = (
           "'authors' (×0.6, ≤70) or 'custom' (decay, early_decay, late_decay, max_outer below).", "choice",
           choices=("fast", "paper", "authors", "custom")),
     Param("w_shape", 1.0, "Weight w_s of E_shape (Eq. 5).", "float", 1e-6, 1e6),
-    Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5).", "float", 0.0, 1e6),
+    Param("w_pleat", 100.0, "Initial weight w_p of E_pleat (Eq. 5; the 'fast' schedule starts free Tangrams at "
+          "w_pleat/64 when that exceeds w_shape: the round at w_pleat would be overwritten by the next).", "float",
+          0.0, 1e6),
     Param("w_line", 0.0, "Weight keeping the stitching segments at a line point that no rigid edge reaches at "
           "their start length (not in the paper). 0: such points follow their line rigidly instead, which "
           "never competes with E_shape.", "float", 0.0, 1e3),
@@ -518,9 +520,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # come out the same
     faster = None if getattr(cut, "seamless", False) or len(cut.seams) or braced else free_decay_of(params)
     aim = None
+    free_tangram = False  # a Tangram of FREE_DECAY (FREE_START)
     if faster is not None and stress_density(op.X_open, op.rigid_edges) <= STRESSED_ABOVE:
         early, decay = faster
         aim = aimed_decay_of(params)
+        free_tangram = True
     Y = np.array(op.X_open, dtype=np.float64)
     n = len(Y)
     pt = cut.tangram
@@ -581,9 +585,11 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 f, w = f * d, w * d
         wa = wa * f
         wb = max(wb * f, params.w_barrier * 1e-2)
-    elif aim is not None and params.w_pleat > EARLY_ABOVE * params.w_shape and FREE_START.get(params.schedule):
+    elif (free_tangram and FREE_START.get(params.schedule) and params.w_pleat > EARLY_ABOVE * params.w_shape
+          and params.w_pleat * round_decay(wp, ws, decay, late, early) > params.w_shape):
         # a fresh run of a free Tangram starts after the early cut (FREE_START): the weights as that round's end
-        # would have left them
+        # would have left them, when they are still above the shape weight (below it, the quick late decay of
+        # the first late round compares it with the skipped round: without it that round would decay slower)
         d = round_decay(wp, ws, decay, late, early)
         wp, wa = wp * d, wa * d
         wb = max(wb * d, params.w_barrier * 1e-2)

@@ -19,7 +19,7 @@ from ..geometry.cones import ConeEdit
 from ..geometry.latticemesh import LatticeMesh
 from ..mesh import Mesh
 from ..seamless.design import build_yc, line_count, open_near, open_points
-from ..seamless.openings import locate_openings, open_cells, parse_openings, remove_cells
+from ..seamless.openings import _cell_areas, locate_openings, open_cells, parse_openings, remove_cells
 from .base import Params, ResultDisplay
 
 
@@ -46,6 +46,8 @@ class SeamlessFieldResult(ResultDisplay):
         unsmocked (``field__open_fraction`` around ``field__open_at``, then ``field__open_around``): their
         centres on the surface, radii (mesh units: the farthest centroid of a cell left out) and share of the
         lattice's area
+    open_area_share : float — the surface area the openings leave out (their cells together, each once) over the
+        mesh's area: what :meth:`smocknb.Pipeline.verdict` does not count as bare
     moved : (j, 3) int64 — singularities the fold recovery moved (from mesh vertex, to mesh vertex, index
         numerator over N), in order; empty when the rounded map did not fold
     cones : ConeEdit or None — the field's cones cancelled and spread at the lattice's scale by the fold
@@ -62,6 +64,7 @@ class SeamlessFieldResult(ResultDisplay):
     open_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     open_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     open_fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    open_area_share: float = 0.0
     moved: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     cones: ConeEdit | None = None
 
@@ -150,7 +153,11 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         drop |= d2
         centres, radii, shares = np.concatenate([centres, given]), np.concatenate([radii, r2]), np.concatenate(
             [shares, s2])
+    opened = 0.0
     if drop.any():
+        P = mesh.V[mesh.F]
+        mesh_area = 0.5 * float(np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1).sum())
+        opened = float(_cell_areas(yc)[0][drop].sum()) / max(mesh_area, 1e-300)
         yc = remove_cells(yc, drop)
     rep = yc.report(mesh.V, mesh.F)
     rep["relaxed_vertices"] = int(b.relaxed)  # moved along the surface next to squeezed cones
@@ -161,6 +168,6 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         rep["line_count"] = count
     return SeamlessFieldResult(mesh=mesh, symmetry=N, yc=yc, singularities=b.singularities, scale=b.h,
                                params=params, report=rep, open_centres=centres, open_radii=radii,
-                               open_fractions=shares,
+                               open_fractions=shares, open_area_share=min(opened, 1.0),
                                moved=b.moved if b.moved is not None else np.zeros((0, 3), dtype=np.int64),
                                cones=b.cones)
