@@ -419,6 +419,8 @@ QUICK: list[tuple[str, list[str], int | str]] = [
     ("seamless_check", ["--self-test", str(SCRATCH / "seamless-check")], 9),
     ("seams", ["--lines", "100", "--patterns", "arrow", "--surfaces", "r/R = 0.2"], 1),
     ("seamless_lines", ["--cases", "deep_shell", "--jobs", "1"], 1),
+    ("resch4_opening", ["--openings", "110", "--surfaces", "hemisphere", "--lines", "100"],
+     r"\| hemisphere \| 110 \| \d+ \| [\d.e+-]+ \| True \| ok \| 0 / 0 \|"),
     ("side_by_side", ["--runs", "1", "--a", f"{sys.executable} -c pass", "--b", f"{sys.executable} -c pass"],
      r"CPU ratio A/B: median"),
     ("slide_stall", ["bumpy_cap", "arrow", "--lines", "100", "--vertices", "600"],
