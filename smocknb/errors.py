@@ -27,6 +27,11 @@ class MeshError(SmockError):
     """A target mesh is unreadable or unsuitable."""
 
 
+class NothingFitsError(MeshError):
+    """No stitching line or lattice cell fits on the surface at the lines asked for (the Pipeline names a line
+    count that covers it)."""
+
+
 class StageNotAvailableError(SmockError):
     """A pipeline stage whose implementation is not part of this release."""
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import limits
-from .errors import MeshError, ParameterError, StageNotAvailableError, suggest
+from .errors import NothingFitsError, ParameterError, StageNotAvailableError, suggest
 from .mesh import Mesh, load_mesh
 from .pattern import FinitePattern, UnitPattern, load_pattern
 from .stages.base import Params, StageSpec
@@ -275,9 +275,9 @@ class Pipeline:
                 result = spec.run(inputs, self.params(name))
                 if name == "cut" and (result.n_lines == 0 or not float(result.coverage) > 0):
                     self._cache.pop(name, None)
-                    raise MeshError("no complete cell of the pattern fits on the surface")
-            except MeshError as exc:
-                if name in ("field", "cut") and "fits on the surface" in str(exc) and not self._probe:
+                    raise NothingFitsError("no complete cell of the pattern fits on the surface")
+            except NothingFitsError:
+                if not self._probe:
                     raise self._nothing_fits() from None
                 raise
             except KeyboardInterrupt:
@@ -289,7 +289,7 @@ class Pipeline:
             self._cache[name] = (fp, result)
         return self
 
-    def _nothing_fits(self) -> MeshError:
+    def _nothing_fits(self) -> NothingFitsError:
         """The error of a surface on which no complete cell fits at the lines asked for, with a count that
         covers it (:func:`lines_for_coverage`)."""
         asked = int(self.params("field").lines)
@@ -297,11 +297,11 @@ class Pipeline:
         head = (f"no complete cell of pattern '{self.pattern.name}' fits on the surface at {asked} stitching lines "
                 "(its cells are wider than the surface's narrow parts)")
         if found is None:
-            return MeshError(f"{head}, and none of the line counts tried up to {limits.MAX_LINES:,} covers "
+            return NothingFitsError(f"{head}, and none of the line counts tried up to {limits.MAX_LINES:,} covers "
                              f"{REMEDY_COVERAGE:.0%} of it; try another pattern or rotation, or a wider surface.")
         cover = ("not checked: the search ran out of time" if cover_found is None
                  else f"which cover {cover_found:.0%} of it")
-        return MeshError(f"{head}; ask for {found} lines (--lines {found}, field__lines={found}), {cover}.")
+        return NothingFitsError(f"{head}; ask for {found} lines (--lines {found}, field__lines={found}), {cover}.")
 
     def _stopped_optimize(self, inputs: dict[str, Any], snaps: list[Any]) -> Any:
         import warnings

@@ -125,3 +125,13 @@ def test_the_display_searches_no_line_count_and_a_failing_probe_is_no_remedy(mon
 
     monkeypatch.setattr(Pipeline, "copy", lambda self, **p: Failing())
     assert pl.lines_for_coverage(pipe) == (None, None)  # every count up to MAX_LINES tried, none covers
+
+
+def test_no_cell_fitting_is_its_own_error_with_a_count(sweep):
+    from smocknb.errors import MeshError, NothingFitsError
+
+    V, F = sweep.long_strip(np.random.default_rng(0))
+    pipe = Pipeline(mesh=clean_mesh(V, F), pattern="arrow", field__lines=100)
+    with pytest.raises(NothingFitsError, match=r"no complete cell .* ask for \d+ lines") as e:
+        pipe.run(until="cut")
+    assert isinstance(e.value, MeshError)  # the command line's status 2

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import MeshError
+from ..errors import MeshError, NothingFitsError
 from ..geometry.cones import ConeEdit
 from ..geometry.foldrepair import Repair, fold_free_map
 from ..geometry.latticeholes import Hole, holes
@@ -114,7 +114,7 @@ def build_yc(V: np.ndarray, F: np.ndarray, N: int, lines: int, singularity: int 
                         f"face(s); the field has {n_sing} singularities on this surface) and the rounding cannot "
                         f"be repaired at {lines} lines: {_remedy(nf, V, F, N, lines)}")
     if lm is None or len(lm.F) == 0:
-        raise MeshError("no lattice cell fits on the surface; raise field__lines.")
+        raise NothingFitsError("no lattice cell fits on the surface; raise field__lines.")
     hs = holes(lm, V, F)
     if hs:
         _refuse_holes(hs, V, F, _remedy(nf, V, F, N, lines))

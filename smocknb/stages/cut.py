@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import MeshError, PatternError
+from ..errors import NothingFitsError, PatternError
 from ..whole import PatternTangram, replicate
 from .base import Params, ResultDisplay
 
@@ -170,7 +170,7 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
     keep = field.keep.copy()
     pt = replicate(tg, keep, field.lattice_lo)
     if pt.n_lines == 0:
-        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+        raise NothingFitsError("no stitching line fits on the surface; raise field__lines.")
     n_comp, lab = _line_components(pt)
     dropped = 0
     if n_comp > 1:
@@ -217,7 +217,7 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
     tg = closing.tangram
     pt = seamed_tangram(tg, field.keep, field.lattice_lo, field.seam_translations)
     if pt.n_lines == 0:
-        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+        raise NothingFitsError("no stitching line fits on the surface; raise field__lines.")
     dropped = 0
     removed = 0
     for _ in range(3):  # components, then the rim (cleaning can cut a pendant line off)

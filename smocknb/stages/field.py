@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MeshError, ParameterError
+from ..errors import MeshError, NothingFitsError, ParameterError
 from ..geometry import field as _gfield
 from ..geometry.field import (
     CG_RATIO,
@@ -415,7 +415,7 @@ def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):
             break
         scale *= float(np.sqrt(ratio))
     if not keep.any():
-        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+        raise NothingFitsError("no stitching line fits on the surface; raise field__lines.")
     xyz = np.einsum("...k,...kd->...d", bary, mesh.V[mesh.F[np.maximum(tri, 0)]])
     return keep, lo, line_uv, xyz, scale
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MeshError
+from ..errors import MeshError, NothingFitsError
 from ..geometry.field import FaceFrames, coupled_curl_free_fields, distortion
 from ..geometry.locate import TriangleLocator
 from ..geometry.periodic import PeriodicCut, PeriodicMap, PeriodicPoisson, periodic_cut, round_translations
@@ -140,7 +140,7 @@ def periodic_tiling(mesh: Any, fr: FaceFrames, U0: np.ndarray, closing: Any, par
             break
         scale *= float(np.sqrt(ratio))
     if not keep.any():
-        raise MeshError("no stitching line fits on the surface; raise field__lines.")
+        raise NothingFitsError("no stitching line fits on the surface; raise field__lines.")
     if pm.flipped > 0.05 * len(F):
         raise MeshError(f"the parameterization of '{mesh.name}' folds over ({pm.flipped} flipped faces) once its "
                         "seam translations are rounded to the pattern's lattice; raise field__lines (a finer "
