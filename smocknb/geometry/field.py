@@ -780,6 +780,12 @@ def _cg_column(A: sp.csr_matrix, shift: np.ndarray, inv: np.ndarray, b: np.ndarr
     return None
 
 
+def quarter_angle(t: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """(m,) — the angle (in (−π/4, π/4]) from ``U`` to the nearest of ``t, i t, −t, −i t`` (complex, per face)."""
+    z = (t * np.conj(U)) ** 4
+    return np.angle(z) / 4
+
+
 def coupled_curl_free_fields(
     fr: FaceFrames,
     U0: np.ndarray,
@@ -793,6 +799,7 @@ def coupled_curl_free_fields(
     factors: ShiftedFactors | None = None,
     cg_ratio: float = 0.0,
     stats: dict[str, int] | None = None,
+    pull: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[FieldIteration]]:
     """Alg. 2: a coupled pair of unit, orthogonal, smooth, curl-free fields; returns (u, v, history).
 
@@ -826,6 +833,8 @@ def coupled_curl_free_fields(
     X: np.ndarray | None = None
     for k in range(iterations):
         Uk, _ = orthogonalize(U, V)
+        if pull is not None:
+            Uk = Uk * np.exp(1j * pull[1] * quarter_angle(pull[0], Uk))
         # the pair is (Uk, i Uk) and the system is complex-linear, so V's solution is i times U's: one column
         rhs = np.ascontiguousarray((lambda_c * fr.area * Uk)[:, None])
         Xn = None

@@ -61,6 +61,39 @@ def closed_edge_span(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndar
     return float(np.median(chord / np.maximum(local, 1e-300)))
 
 
+def _quadrics(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares quadrics ``w = a u² + b uv + c v² + d u + e v + f`` through the mesh vertices nearest each
+    point of ``Z`` (the ``k`` nearest, weighted by ``exp(−(r / h)²)``; None: about those within 2 h), in the
+    frame of each neighbourhood's principal axes: the coefficients (L, 6) and the frames (L, 3, 3), columns
+    (normal, v, u). Done in blocks of points, so the memory stays bounded on fine meshes."""
+    used = np.unique(np.asarray(F, dtype=np.int64))
+    P = np.asarray(V, dtype=np.float64)[used]
+    Z = np.asarray(Z, dtype=np.float64).reshape(-1, 3)
+    if k is None:
+        T = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
+        area = 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum())
+        k = int(len(P) / max(area, 1e-300) * np.pi * (2 * h) ** 2)
+    k = int(min(max(k, 12), 400, len(P)))
+    tree = cKDTree(P)
+    coef = np.empty((len(Z), 6))
+    frames = np.empty((len(Z), 3, 3))
+    step = max(1, 2_000_000 // (k * 6))  # points per block: about 2 million quadric rows
+    for s in range(0, len(Z), step):
+        z = Z[s:s + step]
+        d, idx = tree.query(z, k=k)
+        X = P[idx.reshape(len(z), k)] - z[:, None, :]  # (l, k, 3)
+        w = np.exp(-(d.reshape(len(z), k) / h) ** 2)
+        C = np.einsum("lk,lki,lkj->lij", w, X, X)
+        _, vec = np.linalg.eigh(C)  # ascending: the normal is the axis of least spread
+        L = np.einsum("lki,lij->lkj", X, vec)
+        wn, u, v = L[..., 0], L[..., 2], L[..., 1]
+        A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=2)  # (l, k, 6)
+        N = np.einsum("lk,lki,lkj->lij", w, A, A) + 1e-12 * h ** 4 * np.eye(6)
+        coef[s:s + step] = np.linalg.solve(N, np.einsum("lk,lki,lk->li", w, A, wn)[..., None])[..., 0]
+        frames[s:s + step] = vec
+    return coef, frames
+
+
 def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None = None) -> np.ndarray:
     """The surface's Gaussian curvature at the scale of a cell: ``K h²`` at every closed point.
 
@@ -83,27 +116,27 @@ def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int
     -------
     (L,) float64 — ``K h²``
     """
-    used = np.unique(np.asarray(F, dtype=np.int64))
-    P = np.asarray(V, dtype=np.float64)[used]
-    Z = np.asarray(Z, dtype=np.float64).reshape(-1, 3)
-    if k is None:
-        T = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
-        area = 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum())
-        k = int(len(P) / max(area, 1e-300) * np.pi * (2 * h) ** 2)
-    k = int(min(max(k, 12), 400, len(P)))
-    d, idx = cKDTree(P).query(Z, k=k)
-    X = P[idx] - Z[:, None, :]  # (L, k, 3)
-    w = np.exp(-(d.reshape(len(Z), k) / h) ** 2)
-    C = np.einsum("lk,lki,lkj->lij", w, X, X)
-    _, vec = np.linalg.eigh(C)  # ascending: the normal is the axis of least spread
-    L = np.einsum("lki,lij->lkj", X, vec)
-    wn, u, v = L[..., 0], L[..., 2], L[..., 1]
-    A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=2)  # (L, k, 6)
-    N = np.einsum("lk,lki,lkj->lij", w, A, A) + 1e-12 * h ** 4 * np.eye(6)
-    coef = np.linalg.solve(N, np.einsum("lk,lki,lk->li", w, A, wn)[..., None])[..., 0]
+    coef, _ = _quadrics(V, F, Z, h, k)
     a, b, c, du, dv = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
     K = (4 * a * c - b * b) / (1 + du * du + dv * dv) ** 2
     return K * h * h
+
+
+def principal_directions(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The surface's first principal direction and its anisotropy at the scale of a cell, at every point of
+    ``Z``: ``((L, 3) unit vectors, (L,) (k₁ − k₂)² h²)``, from the same fits as :func:`cell_curvature`.
+
+    ``(k₁ − k₂) h`` is about how far a square cell of side ``h`` whose sides make 45° with the principal
+    directions is from planar, relative to ``h`` (the twist ``II(u, v) = (k₂ − k₁) sin θ cos θ``); along the
+    principal directions (θ = 0) the twist vanishes. 0 on a plane or a sphere, where every direction is principal.
+    """
+    coef, frames = _quadrics(V, F, Z, h, k)
+    # arg q: twice the first principal angle in (u, v); |q| = (k₁ − k₂) / 2
+    q = (coef[:, 0] - coef[:, 2]) + 1j * coef[:, 1]
+    psi = 0.5 * np.angle(q)
+    d1 = np.cos(psi)[:, None] * frames[:, :, 2] + np.sin(psi)[:, None] * frames[:, :, 1]
+    return d1, 4.0 * np.abs(q) ** 2 * h * h
 
 
 # BRICK on smocknb's realistic surfaces with their heights scaled, at 300 and 1,000 lines (python
@@ -158,4 +191,4 @@ def coarse_mesh_advice(span: float, lines: int, coverage: float = 1.0) -> str:
 
 
 __all__ = ["COARSE_SPAN", "DOME_OK", "MIN_LINES", "SADDLE_FAIL", "SADDLE_OK", "SPREAD_COVERAGE", "cell_curvature",
-           "closed_edge_span", "coarse_mesh_advice", "saddle_advice", "saddle_at_cell_scale"]
+           "closed_edge_span", "coarse_mesh_advice", "principal_directions", "saddle_advice", "saddle_at_cell_scale"]

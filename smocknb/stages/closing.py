@@ -525,6 +525,47 @@ class ClosingResult(ResultDisplay):
         return np.asarray(out)
 
     @cached_property
+    def planarity_constraints(self) -> int:
+        """Conditions per cell that make closed points coplanar: over the underlay faces with k ≥ 4 distinct
+        closed corners, the rigid edges among those corners beyond the 2k − 3 that make a plane polygon rigid
+        (up to the 3k − 6 that fix k points in space). A quad braced across both diagonals (BOX, BRICK,
+        TWISTED_SQUARE) counts 1: its four closed points must lie in one plane."""
+        tg = self.tangram
+        if not tg.periodic:
+            return 0
+        E, S = tg.rigid_edges
+        rigid = {(int(a), int(b), int(x), int(y)) for (a, b), (x, y) in zip(E, S, strict=True)}
+        out = 0
+        for f in tg.faces:
+            if f.kind != "underlay" or not f.closed or len(f.loops) != 1:
+                continue
+            ids, shifts = (np.asarray(x) for x in f.loops[0])
+            X = self.lift(ids, shifts)
+            k = len(np.unique(np.round(X / max(float(np.abs(X).max()), 1.0), 9), axis=0))
+            if k < 4 or k != len(ids):
+                continue
+            bars = 0
+            for i in range(k):
+                for j in range(i + 1, k):
+                    d = shifts[j] - shifts[i]
+                    bars += ((int(ids[i]), int(ids[j]), int(d[0]), int(d[1])) in rigid
+                             or (int(ids[j]), int(ids[i]), int(-d[0]), int(-d[1])) in rigid)
+            out += max(0, min(bars, 3 * k - 6) - (2 * k - 3))
+        return out
+
+    @cached_property
+    def planar_quads(self) -> bool:
+        """True when the closed Tangram is a mesh of rigid planar faces: its underlay faces tile the closed cell
+        (no pleat area left when closed) and some of them must be planar (:attr:`planarity_constraints`), like
+        BRICK's. Such a mesh can lie on a curved surface only along its conjugate directions (planar-quad meshes
+        follow conjugate nets), so the field stage aligns its tiling to the principal curvature directions
+        (``field__align='auto'``)."""
+        if not self.tangram.periodic or self.planarity_constraints == 0:
+            return False
+        pleat = float(np.abs(self.face_areas(kind="pleat")).sum())
+        return pleat <= 1e-9 * abs(float(np.linalg.det(self.fully_closed.periods)))
+
+    @cached_property
     def area_ratio(self) -> float:
         """Closed over open fabric area: period parallelograms for a cell; face areas for a finite pattern."""
         if self.tangram.periodic:

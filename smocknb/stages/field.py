@@ -26,6 +26,7 @@ from ..geometry.field import (
     coupled_curl_free_fields,
     distortion,
     face_frames,
+    quarter_angle,
     shifted_factors,
     smoothest_field,
     smoothness_operator,
@@ -44,11 +45,14 @@ PARAMS = (
           "(the first lattice direction along the longest side of the mesh's bounding box).", "float", -180.0, 180.0),
     Param("shift_u", 0.0, "Shift of the tiling along its first period, in periods.", "float", -1.0, 1.0),
     Param("shift_v", 0.0, "Shift of the tiling along its second period, in periods.", "float", -1.0, 1.0),
-    Param("align", "none", "Align the field: 'boundary' (best global rotation to the boundary tangents; "
-          "rotational patterns: one of the N directions follows the boundary), 'direction' (to the world direction "
-          "at field__direction degrees in the xy-plane; rotational patterns: on every face it is not normal to) "
-          "or 'none'.",
-          "choice", choices=("none", "boundary", "direction")),
+    Param("align", "auto", "Align the field: 'curvature' (translational patterns, not in the paper: the best global "
+          "rotation to the surface's principal curvature directions, then each face's field pulled towards them "
+          "where the surface is anisotropic at the cell's scale, so that planar cells lie on it), 'boundary' (best "
+          "global rotation to the boundary tangents; rotational patterns: one of the N directions follows the "
+          "boundary), 'direction' (to the world direction at field__direction degrees in the xy-plane; rotational "
+          "patterns: on every face it is not normal to), 'none', or 'auto' (the default: 'curvature' for a "
+          "pattern whose closed Tangram is a mesh of rigid planar faces, such as BRICK; 'none' otherwise).",
+          "choice", choices=("auto", "none", "boundary", "direction", "curvature")),
     Param("direction", 0.0, "World direction for align='direction': angle in the xy-plane, degrees from +x.",
           "float", -180.0, 180.0),
     Param("iterations", 30, "Rounds of Alg. 2 with field__schedule 'paper' (λ_s ×0.8 per round; it stops earlier "
@@ -123,6 +127,8 @@ class FieldResult(ResultDisplay):
     uv_vertex: np.ndarray | None = None
     seam_translations: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
     seam_vertices: tuple[np.ndarray, ...] = ()
+    align: str = "none"  # the alignment applied (field__align with 'auto' resolved)
+    misalignment: float = float("nan")  # align 'curvature': RMS angle to the principal directions (degrees)
 
     @property
     def n_lines(self) -> int:
@@ -136,7 +142,9 @@ class FieldResult(ResultDisplay):
                 ("flipped faces", str(d.flipped)), ("iterations", str(len(self.history))),
                 ("seams", f"{len(self.seam_vertices)} chains, translations {self.chain_translations()}")
                 if self.uv_faces is not None else ("seams", "none (disk)"),
-                ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}")]
+                ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}"),
+                ("alignment", self.align if self.align != "curvature"
+                 else f"curvature (RMS {self.misalignment:.1f}° from the principal directions)")]
 
     def cell_stretch(self) -> float:
         """Ratio of the largest to the smallest cell size the tiling needs (2–98 % of the area; see
@@ -268,10 +276,11 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
         raise ParameterError(f"pattern '{closing.pattern.name}' is ill-constrained ({closing.reason}); choose "
                              "a pattern that closes (smocknb patterns).")
     check_topology(mesh)
+    align = resolve_align(params.align, closing)
     if not mesh.is_disk:
-        fr, _factors, U0, applied = _start_field(mesh, params, disk=False)
-        return _compute_periodic(mesh, fr, U0, closing, params, applied)
-    par = disk_parameterization(mesh, params)
+        fr, _factors, U0, applied, pull = _start_field(mesh, params, disk=False, align=align)
+        return _compute_periodic(mesh, fr, U0, closing, params, applied, pull, align)
+    par = disk_parameterization(mesh, params, align=align)
     if par.distortion.flipped > 0.05 * len(mesh.F):
         raise MeshError(f"the parameterization of '{mesh.name}' folds over ({par.distortion.flipped} flipped faces); "
                         "the surface is too curved for a singularity-free translational pattern.")
@@ -279,24 +288,95 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     return FieldResult(mesh=mesh, U=par.U, V=par.V, uv=par.uv, distortion=par.distortion, history=par.history,
                        symmetry=2, singularities=np.zeros((0, 2), dtype=np.int64), scale=scale,
                        rotation=par.rotation, keep=keep, lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz,
-                       params=params)
+                       params=params, align=align, misalignment=par.misalignment)
 
 
-def _start_field(mesh: Mesh, params: Params, disk: bool) -> tuple[Any, Any, np.ndarray, float]:
+def resolve_align(align: str, closing: Any) -> str:
+    """``field__align`` with 'auto' resolved for the pattern closed in ``closing``: 'curvature' when its closed
+    Tangram is a mesh of rigid planar faces (:attr:`ClosingResult.planar_quads`), 'none' otherwise."""
+    if align != "auto":
+        return align
+    return "curvature" if getattr(closing, "planar_quads", False) else "none"
+
+
+# where the surface is anisotropic at the cell's scale, Alg. 2's closeness targets turn towards the nearest
+# principal direction by the fraction min(1, CURVATURE_PULL · a / (a + a_ref)) of the angle between them, with
+# a = (k1 − k2)² h² per face and a_ref the larger of its median over the surface and CURVATURE_FLOOR (below
+# which a cell is planar to within 3 % of its side anyway; on a sphere or a plane nothing turns). BRICK on the
+# realistic surfaces (python bench/realistic.py --patterns brick --set field__align=none / curvature): README
+# "What BRICK needs: a tiling along the curvature"
+CURVATURE_PULL = 2.0
+CURVATURE_FLOOR = 1e-3
+# faces sampled for the curvature fits, per stitching line asked for (each face takes its nearest sample's fit)
+CURVATURE_SAMPLES = 8
+
+
+def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per face: the first principal direction as a unit complex number in the face frame, the pull's weight
+    β in [0, 1] and the anisotropy ``(k1 − k2)² h²`` at the cell's scale ``h = √(area / lines)``
+    (:func:`smocknb.geometry.resolution.principal_directions`, fitted at up to ``CURVATURE_SAMPLES · lines``
+    face centroids)."""
+    from scipy.spatial import cKDTree
+
+    from ..geometry.resolution import principal_directions
+
+    h = float(np.sqrt(fr.area.sum() / max(int(lines), 1)))
+    C = mesh.V[mesh.F].mean(axis=1)
+    m = len(C)
+    n_s = min(m, CURVATURE_SAMPLES * max(int(lines), 1))
+    sample = np.unique(np.linspace(0, m - 1, n_s).round().astype(np.int64))
+    d1, a = principal_directions(mesh.V, mesh.F, C[sample], h)
+    if len(sample) < m:
+        near = cKDTree(C[sample]).query(C)[1]
+        d1, a = d1[near], a[near]
+    t = fr.to_complex(d1)
+    t = t / np.maximum(np.abs(t), 1e-300)
+    ref = max(float(np.median(a)), CURVATURE_FLOOR)
+    beta = np.minimum(1.0, CURVATURE_PULL * a / (a + ref))
+    beta[a < CURVATURE_FLOOR] = 0.0
+    return t, beta, a
+
+
+def _curvature_phase(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray) -> float:
+    """Global rotation that best aligns U (4-fold) with the principal directions ``t``, faces weighted by area
+    and anisotropy ``a``: the twist of a cell at angle θ to them goes like (k1 − k2) sin 2θ, and
+    Σ w sin² 2θ is least at this phase (0 where the surface has no anisotropy)."""
+    z = np.sum(fr.area * a * (t * np.conj(U) / np.maximum(np.abs(U), 1e-300)) ** 4)
+    return float(np.angle(z) / 4) if abs(z) > 0 else 0.0
+
+
+def misalignment_deg(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray) -> float:
+    """Anisotropy- and area-weighted RMS angle (degrees) between ``U`` and the nearest principal direction."""
+    w = fr.area * a
+    if not w.sum() > 0:
+        return 0.0
+    d = quarter_angle(t, U)
+    return float(np.degrees(np.sqrt(w @ d ** 2 / w.sum())))
+
+
+def _start_field(mesh: Mesh, params: Params, disk: bool, align: str | None = None
+                 ) -> tuple[Any, Any, np.ndarray, float, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
     """(frames, shifted factors or None, the smoothest field turned to the canonical orientation and then by
-    the alignment and ``field__rotation``, that rotation in radians)."""
+    the alignment ``align`` (default ``params.align``) and ``field__rotation``, that rotation in radians, and
+    for 'curvature' the principal directions, the pull's weights and the anisotropy per face (None otherwise))."""
+    align = params.align if align is None else align
     fr = face_frames(mesh.V, mesh.F)
     D = smoothness_operator(fr)
     factors = shifted_factors(fr, D) if disk else None  # one ordering for the eigen-solve and Alg. 2
     U0 = smoothest_field(fr, D, factors)
     U0 = U0 * np.exp(1j * canonical_phase(mesh, fr, U0))  # no dependence on the eigen-solver's phase
     applied = 0.0
-    if params.align == "boundary":
+    pull = None
+    if align == "boundary":
         applied = _boundary_phase(mesh, fr, U0)
-    elif params.align == "direction":
+    elif align == "direction":
         applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
+    elif align == "curvature":
+        t, beta, a = curvature_pull(mesh, fr, params.lines)
+        applied = _curvature_phase(fr, U0, t, np.where(a >= CURVATURE_FLOOR, a, 0.0))  # a sphere: no turn
+        pull = (t, beta, a)
     applied += np.deg2rad(params.rotation)
-    return fr, factors, U0 * np.exp(1j * applied), float(applied)
+    return fr, factors, U0 * np.exp(1j * applied), float(applied), pull
 
 
 @dataclass(frozen=True, eq=False)
@@ -310,6 +390,7 @@ class DiskParameterization:
     distortion : Distortion
     history : tuple of FieldIteration
     rotation : float — the rotation applied to the field (radians, from the canonical orientation)
+    misalignment : float — with the curvature alignment, :func:`misalignment_deg` of ``U`` (NaN otherwise)
     """
 
     uv: np.ndarray
@@ -318,6 +399,7 @@ class DiskParameterization:
     distortion: Distortion
     history: tuple[FieldIteration, ...]
     rotation: float
+    misalignment: float = float("nan")
 
     @property
     def nbytes(self) -> int:
@@ -341,32 +423,43 @@ def clear_cache() -> None:
     _CACHE.clear()
 
 
-def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> DiskParameterization:
+def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align: str | None = None
+                          ) -> DiskParameterization:
     """The smoothest field (App. C), turned as ``params`` ask, integrated by Alg. 2 into ``uv`` on a disk.
 
     ``cache``: return the result of an earlier call on a mesh of the same vertices and faces with the same
     orienting and scheduling parameters (``field__symmetry, rotation, align, direction, iterations,
     schedule``) when this process still keeps it (at most :data:`CACHE_SIZE` results of together at most
     :data:`CACHE_BYTES`, besides the latest; :func:`clear_cache`), and keep this one. Cached or not, the
-    result is the same; its arrays are read-only."""
+    result is the same; its arrays are read-only. ``align``: ``params.align`` resolved (:func:`resolve_align`;
+    default ``params.align``, with 'auto' taken as 'none'). With 'curvature' the field also depends on
+    ``field__lines`` (the cell's scale of the curvature fits)."""
+    align = resolve_align(params.align, None) if align is None else align
     key = None
     if cache:
-        text = json.dumps([mesh.fingerprint, {k: params[k] for k in _FIELD_KEYS},
-                           [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY]], sort_keys=True,
+        keys = {k: params[k] for k in _FIELD_KEYS}
+        keys["align"] = align
+        if align == "curvature":
+            keys["lines"] = params.lines
+        text = json.dumps([mesh.fingerprint, keys,
+                           [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY,
+                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_SAMPLES]], sort_keys=True,
                           default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
         hit = _CACHE.get(key)
         if hit is not None:
             _CACHE.move_to_end(key)
             return hit
-    fr, factors, U0, applied = _start_field(mesh, params, disk=True)
+    fr, factors, U0, applied, pull = _start_field(mesh, params, disk=True, align=align)
     rounds, decay = disk_schedule(params.schedule, params.iterations)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO)
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO,
+                                          pull=_pulled(pull))
     dist = distortion(fr, u, v)
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
-    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied)
+    off = misalignment_deg(fr, arrays[1], pull[0], pull[2]) if pull is not None else float("nan")
+    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied, off)
     if key is not None:
         _CACHE[key] = par
         while len(_CACHE) > 1 and (len(_CACHE) > CACHE_SIZE
@@ -375,20 +468,28 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True) -> Dis
     return par
 
 
+def _pulled(pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The (directions, weights) that Alg. 2 turns its targets by, or None when nothing turns."""
+    return (pull[0], pull[1]) if pull is not None and pull[1].any() else None
+
+
 def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params: Params,
-                      applied: float) -> FieldResult:
+                      applied: float, pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                      align: str = "none") -> FieldResult:
     """The non-disk branch: Alg. 2 with period jumps, seam translations on the pattern's lattice."""
     from .periodic_field import periodic_distortion, periodic_tiling
 
-    pt = periodic_tiling(mesh, fr, U0, closing, params, _tile)
+    pt = periodic_tiling(mesh, fr, U0, closing, params, _tile, pull=_pulled(pull))
     dist = periodic_distortion(pt)
     uv = pt.map.uv
     U, V = pt.frames.gradient(uv[:, 0]), pt.frames.gradient(uv[:, 1])
+    off = misalignment_deg(fr, U, pull[0], pull[2]) if pull is not None else float("nan")
     return FieldResult(mesh=mesh, U=U, V=V, uv=uv, distortion=dist, history=tuple(pt.history), symmetry=2,
                        singularities=np.zeros((0, 2), dtype=np.int64), scale=pt.scale, rotation=float(applied),
                        keep=pt.keep, lattice_lo=pt.lattice_lo, line_uv=pt.line_uv, line_xyz=pt.line_xyz,
                        params=params, uv_faces=pt.map.faces, uv_vertex=pt.map.cut_to_vertex,
-                       seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices))
+                       seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices), align=align,
+                       misalignment=off)
 
 
 def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):

@@ -131,6 +131,9 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
         if params[name] != default:
             raise ParameterError(f"field__{name} applies to translational patterns; the seamless pipeline of "
                                  f"'{closing.pattern.name}' does not use it (leave it at {default!r}).")
+    if params.align == "curvature":
+        raise ParameterError(f"field__align='curvature' applies to translational patterns; the seamless field of "
+                             f"'{closing.pattern.name}' takes 'boundary', 'direction', 'none' or 'auto'.")
     if params.align == "direction" and params.singularity != 0:
         raise ParameterError("field__align='direction' and field__singularity both set the field's directions; "
                              "use one of them (leave field__singularity at 0 or field__align at 'none').")
