@@ -1,6 +1,8 @@
 """How much curvature at the cell's scale a pattern's Tangram can realise: one realistic surface with its height
 scaled (the same outline, triangulation and facet noise; the Gaussian curvature K scales about like the square
-of the factor), every pattern run with the defaults, and the curvature measured against the cell's size.
+of the factor), every pattern run with the defaults but an unaligned tiling (``--align none``, what the README's
+table was measured with; ``--align auto`` gives BRICK the curvature alignment), and the curvature measured
+against the cell's size.
 
     python bench/brick_curvature.py --surface monkey_saddle --scales 0.25 0.5 0.75 1 --patterns brick box
     python bench/brick_curvature.py --surface mixed --scales 0.5 0.75 --lines 300
@@ -80,9 +82,10 @@ def curvature_only(surface: str, pattern: str, lines: int, n_vertices: int, seed
           f"{k[3]:.4f} | {measured_negative(mesh, pipe.cut.Y_closed, h):.4f} | – | – | – | – |", flush=True)
 
 
-def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, seed: int) -> dict:
+def run(surface: str, pattern: str, scale: float, lines: int, n_vertices: int, seed: int,
+        align: str = "none") -> dict:
     mesh = realistic_surface(surface, n_vertices=n_vertices, seed=seed, height_scale=scale)
-    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines)
+    pipe = Pipeline(mesh=mesh, pattern=pattern, field__lines=lines, field__align=align)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -105,6 +108,9 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=300)
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--align", default="none", choices=("none", "auto", "curvature"),
+                    help="field__align (default none: the tiling the table in the README was measured with; "
+                         "auto aligns BRICK's tiling with the principal curvature directions)")
     ap.add_argument("--json", default=None, help="also write all rows to this file")
     ap.add_argument("--curvature-only", action="store_true",
                     help="the curvature columns of every surface at full height, without optimising")
@@ -121,7 +127,7 @@ def main() -> None:
     for s in a.scales:
         for p in a.patterns:
             try:
-                r = run(a.surface, p, s, a.lines, a.vertices, a.seed)
+                r = run(a.surface, p, s, a.lines, a.vertices, a.seed, a.align)
             except smocknb.SmockError as e:
                 print(f"| {a.surface} | {s:g} | {p} | refused: {str(e).split(';')[0]} ||||||||||", flush=True)
                 continue

@@ -534,6 +534,13 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         "mm_per_unit": scale / float(getattr(pipe.target(), "unit", 1.0)),
         "fabric_size_mm": np.round(np.ptp(V, axis=0), 3).tolist(),
         "distortion": fld.distortion.as_dict(),
+        # the field's alignment ('auto' resolved) and its rotation from the canonical orientation; with the
+        # curvature alignment, the RMS angle left between the tiling and the principal curvature directions
+        "field_alignment": str(getattr(fld, "align", "none")),
+        "field_rotation_deg": (round(float(np.rad2deg(fld.rotation)), 4)
+                               if np.isfinite(getattr(fld, "rotation", np.nan)) else None),
+        "curvature_misalignment_deg": (round(float(fld.misalignment), 3)
+                                       if np.isfinite(getattr(fld, "misalignment", np.nan)) else None),
         "timings_s": {k: round(v, 4) for k, v in pipe.timings.items()},
         "preview_vertices": None,
         # the field's symmetry as the design used it: a rotational (RESCH) pattern's own N, whatever the parameter

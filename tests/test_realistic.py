@@ -20,11 +20,10 @@ from smocknb.validity import check_pattern
 
 SHAPING = ["arrow", "box", "braid", "brick", "diamond", "double_heart", "heart", "leaf", "leaf_reverse",
            "twisted_square"]
-# measured with bench/realistic.py at 300 lines: BRICK, whose Tangram is over-braced, stays above the tolerance
-# on the two saddles (E_shape 4.8e-4 on monkey_saddle, 4.5e-4 on mixed; 4.2e-4 and 2.6e-4 after the automatic
-# smooth-start fallback) and is reported as not converged; every other shaping pattern converges on all six.
-# Every run ends untangled (injectivity barrier, crossing rejection).
-KNOWN = {("monkey_saddle", "brick"), ("mixed", "brick")}
+# measured with bench/realistic.py at 300 lines: every shaping pattern converges on all six, BRICK with its
+# tiling aligned to the principal curvature directions (field__align='auto'; without it BRICK stays above the
+# tolerance on the two saddles). Every run ends untangled (injectivity barrier, crossing rejection).
+KNOWN: set[tuple[str, str]] = set()
 # at 1,000 lines (bench/realistic.py --lines 1000 --patterns box brick) on the 1,500-vertex surfaces a closed edge
 # spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
 # coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
@@ -129,26 +128,32 @@ def test_a_mesh_coarser_than_the_pattern_is_named_with_its_remedy(tmp_path):
 
 
 @pytest.mark.slow
-def test_brick_on_the_saddle_names_a_pattern_that_converges_there(tmp_path):
-    pipe, rep, _data, _chk = design(tmp_path, "monkey_saddle", "brick")
+def test_brick_on_the_saddle_needs_the_curvature_alignment(tmp_path):
+    """Without the alignment BRICK misses the tolerance on the monkey saddle and says why (its closed Tangram is
+    a mesh of rigid planar quads; the saddle curvature at the cell's scale beyond what an unaligned tiling was
+    measured to realise), naming the alignment; the default design, aligned, converges there."""
+    pipe, rep, _data, _chk = design(tmp_path, "monkey_saddle", "brick", field__align="none")
     assert not pipe.optimize.converged and "over-braced" in rep["not_converged"]
+    assert "rigid planar quads" in pipe.optimize.advice and "field__align='curvature'" in pipe.optimize.advice
     assert "twisted_square" in pipe.optimize.advice
-    # the saddle curvature at the cell's scale, times the lines, beyond what BRICK was measured to realise
     product = float(re.search(r"(\S+) times the \d+ lines", pipe.optimize.advice).group(1))
     assert product >= SADDLE_FAIL, pipe.optimize.advice
-    pipe2, *_ = design(tmp_path / "ts", "monkey_saddle", "twisted_square")
-    assert pipe2.optimize.converged
+    pipe2, rep2, data2, chk2 = design(tmp_path / "aligned", "monkey_saddle", "brick")
+    assert pipe2.field.align == "curvature"
+    assert pipe2.optimize.converged, (pipe2.optimize.E_shape, chk2)
+    assert_honest(pipe2, rep2, data2, chk2)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("surface, height", [("monkey_saddle", 0.25), ("bumpy_cap", 2.0)])
 def test_brick_converges_on_a_flatter_saddle_and_on_a_steeper_dome(tmp_path, surface, height):
-    """What stops BRICK is saddle curvature at the cell's scale, not curvature as such (bench/brick_curvature.py):
+    """What stops an unaligned BRICK is saddle curvature at the cell's scale, not curvature as such
+    (bench/brick_curvature.py):
     the same saddle at a quarter of its height converges, and so does the bumpy cap at twice its height, whose
     largely positive curvature at the cell's scale exceeds the full saddle's."""
     import numpy as np
 
-    pipe, rep, data, chk = design(tmp_path, surface, "brick", height_scale=height)
+    pipe, rep, data, chk = design(tmp_path, surface, "brick", height_scale=height, field__align="none")
     assert_honest(pipe, rep, data, chk)
     assert pipe.optimize.converged, (pipe.optimize.E_shape, chk)
     pairs = np.unique(np.sort(pipe.cut.tangram.vertex_line[pipe.open.rigid_edges], axis=1), axis=0)

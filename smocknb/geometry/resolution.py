@@ -164,9 +164,10 @@ def saddle_advice(neg: float, lines: int) -> str:
     """The clause of an over-braced design's message about the saddle curvature ``neg`` at the cell's scale
     (:func:`saddle_at_cell_scale`) of a design with ``lines`` stitching lines."""
     return (f"the surface's saddle curvature at the cell's scale is |K|h² = {neg:.2g} (90th percentile over the "
-            f"closed points), {neg * lines:.2g} times the {lines} lines; BRICK converged wherever this product was "
-            f"at most {SADDLE_OK:g} and failed wherever it was at least {SADDLE_FAIL:g} (measured at 300 and 1,000 "
-            f"lines: more lines do not lower it), while domes up to {DOME_OK:g} did not stop it")
+            f"closed points), {neg * lines:.2g} times the {lines} lines; BRICK with a tiling not aligned to the "
+            f"curvature converged wherever this product was at most {SADDLE_OK:g} and failed wherever it was at "
+            f"least {SADDLE_FAIL:g} (measured at 300 and 1,000 lines: more lines do not lower it), while domes up to "
+            f"{DOME_OK:g} did not stop it")
 
 
 def coarse_mesh_advice(span: float, lines: int, coverage: float = 1.0) -> str:

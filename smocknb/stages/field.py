@@ -305,8 +305,10 @@ def resolve_align(align: str, closing: Any) -> str:
 # which a cell is planar to within 3 % of its side anyway; on a sphere or a plane nothing turns). BRICK on the
 # realistic surfaces (python bench/realistic.py --patterns brick --set field__align=none / curvature): README
 # "What BRICK needs: a tiling along the curvature"
-CURVATURE_PULL = 2.0
+CURVATURE_PULL = 1.5
 CURVATURE_FLOOR = 1e-3
+# the fits' scale, in cell sizes h
+CURVATURE_FIT = 1.0
 # faces sampled for the curvature fits, per stitching line asked for (each face takes its nearest sample's fit)
 CURVATURE_SAMPLES = 8
 
@@ -321,11 +323,13 @@ def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndar
     from ..geometry.resolution import principal_directions
 
     h = float(np.sqrt(fr.area.sum() / max(int(lines), 1)))
+    fit = CURVATURE_FIT * h
     C = mesh.V[mesh.F].mean(axis=1)
     m = len(C)
     n_s = min(m, CURVATURE_SAMPLES * max(int(lines), 1))
     sample = np.unique(np.linspace(0, m - 1, n_s).round().astype(np.int64))
-    d1, a = principal_directions(mesh.V, mesh.F, C[sample], h)
+    d1, a = principal_directions(mesh.V, mesh.F, C[sample], fit)
+    a = a * (h / fit) ** 2  # (k1 − k2)² h² at the cell's size h
     if len(sample) < m:
         near = cKDTree(C[sample]).query(C)[1]
         d1, a = d1[near], a[near]
@@ -443,7 +447,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
             keys["lines"] = params.lines
         text = json.dumps([mesh.fingerprint, keys,
                            [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY,
-                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_SAMPLES]], sort_keys=True,
+                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_SAMPLES, PULL_REPAIRS, PULL_REPAIR_RINGS]],
+                          sort_keys=True,
                           default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
         hit = _CACHE.get(key)
@@ -455,6 +460,19 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
     u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO,
                                           pull=_pulled(pull))
     dist = distortion(fr, u, v)
+    for _ in range(PULL_REPAIRS if pull is not None else 0):
+        # the pull must not fold the parameterization: where it did, the faces around stop pulling
+        folded = dist.sigma[:, 1] <= 0
+        if not folded.any():
+            break
+        near = _faces_near(mesh.F, folded, PULL_REPAIR_RINGS)
+        pull = (pull[0], np.where(near, 0.0, pull[1]), pull[2])
+        u2, v2, hist2 = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
+                                                 cg_ratio=CG_RATIO, pull=_pulled(pull))
+        dist2 = distortion(fr, u2, v2)
+        if dist2.flipped > dist.flipped:
+            break
+        u, v, hist, dist = u2, v2, hist2, dist2
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
@@ -466,6 +484,24 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
                                    or sum(p.nbytes for p in _CACHE.values()) > CACHE_BYTES):
             _CACHE.popitem(last=False)
     return par
+
+
+# a curvature-aligned parameterization that folds is solved again with no pull on the faces within
+# PULL_REPAIR_RINGS vertex rings of its folded ones, at most PULL_REPAIRS times (kept while it folds no more)
+PULL_REPAIRS = 3
+PULL_REPAIR_RINGS = 3
+
+
+def _faces_near(F: np.ndarray, mask: np.ndarray, rings: int) -> np.ndarray:
+    """(m,) bool — the faces within ``rings`` vertex rings of the faces in ``mask``."""
+    import scipy.sparse as sp
+
+    m, n = len(F), int(F.max()) + 1
+    A = sp.csr_matrix((np.ones(3 * m), (np.repeat(np.arange(m), 3), F.ravel())), shape=(m, n))
+    out = mask.copy()
+    for _ in range(rings):
+        out = (A @ (A.T @ out.astype(np.float64))) > 0
+    return out
 
 
 def _pulled(pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:

@@ -1023,19 +1023,32 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
 
 
 def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, motions: int) -> str:
-    """The remedy line of an over-braced Tangram that misses the tolerance, with the surface's saddle curvature
-    at the cell's scale where the mesh is known (``python bench/brick_curvature.py``)."""
+    """The remedy line of an over-braced Tangram that misses the tolerance: for a closed Tangram of rigid planar
+    faces (BRICK), what its tiling's alignment with the principal curvature directions was; otherwise, or with
+    the alignment off, the surface's saddle curvature at the cell's scale where the mesh is known (``python
+    bench/brick_curvature.py``)."""
     advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free motions of "
               "the fabric), and the rest of the error lies in length mismatches that the closed points sliding on "
               "this surface could remove only by large moves")
+    aligned = getattr(cut, "align", "none") == "curvature"
+    if getattr(cut, "planar_quads", False):
+        advice += ("; its closed Tangram is a mesh of rigid planar quads, which lies on a curved surface only "
+                   "along conjugate directions such as the principal curvature directions")
+        if aligned:
+            advice += (f", and the tiling follows those to within {cut.misalignment:.0f}° (RMS) as far as a smooth "
+                       "tiling without singularities can (around a flat point of a saddle, such as a monkey "
+                       "saddle's, none follows them everywhere)")
+        else:
+            advice += ": field__align='curvature' (this pattern's default) aligns the tiling with them"
     mesh = getattr(cut, "mesh", None)
-    if mesh is not None and len(op.rigid_edges):
+    if mesh is not None and len(op.rigid_edges) and not aligned:
         Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)
         pairs = np.unique(np.sort(cut.tangram.vertex_line[op.rigid_edges], axis=1), axis=0)
         neg = saddle_at_cell_scale(mesh.V, mesh.F, Zc, pairs[pairs[:, 0] != pairs[:, 1]])
         advice += "; " + saddle_advice(neg, int(cut.n_lines))
     return advice + (": try twisted_square (no two rigid edges join the same stitching lines) or box, which "
-                     "converge on all six of smocknb's realistic test surfaces, saddles included, at 300 lines")
+                     "converge on all six of smocknb's realistic test surfaces, saddles included, at 300 and 1,000 "
+                     "lines")
 
 
 # the last final check: (weak references to its layout, cut and open results; its Validity)
