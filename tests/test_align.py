@@ -146,3 +146,16 @@ def test_seamless_patterns_refuse_curvature_alignment():
     mesh = builtin_mesh("hemisphere")
     with pytest.raises(ParameterError, match="field__align='curvature' applies to translational"):
         Pipeline(mesh=mesh, pattern="resch_3", field__align="curvature").run(until="field")
+
+
+@pytest.mark.parametrize("unit", [1e-3, 1e3])
+def test_curvature_alignment_does_not_depend_on_units(unit):
+    """The fits' scale is the cell's (√(area / lines)) and the anisotropy (k1 − k2)² h² is unit-free, so the same
+    trough in other units turns the tiling by the same angle and leaves the same angle to the principal
+    directions (the whole design up to scale: tests/test_units.py)."""
+    mesh = trough(30.0)
+    scaled = clean_mesh(mesh.V * unit, mesh.F, name="scaled")
+    a, b = field(mesh), field(scaled)
+    assert np.isclose(a.rotation, b.rotation, atol=1e-6)
+    assert np.isclose(a.misalignment, b.misalignment, atol=1e-4)
+    assert a.n_lines == b.n_lines

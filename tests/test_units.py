@@ -12,8 +12,8 @@ from smocknb.mesh import Mesh, builtin_mesh
 from smocknb.stages.field import canonical_axis, canonical_phase
 
 
-def _run(mesh, until="optimize", **params):
-    p = smocknb.Pipeline(mesh=mesh, pattern="arrow", field__lines=80, **params)
+def _run(mesh, until="optimize", pattern="arrow", **params):
+    p = smocknb.Pipeline(mesh=mesh, pattern=pattern, field__lines=80, **params)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p.run(until=until)
@@ -45,11 +45,12 @@ def test_field_reports_the_rotation_it_applied():
     assert f.rotation != 0.0 and abs(f.rotation) <= np.pi
 
 
-def test_the_same_mesh_in_any_unit_gives_the_same_pattern_up_to_scale():
+@pytest.mark.parametrize("pattern", ["arrow", "brick"])  # brick: the curvature-aligned field (field__align='auto')
+def test_the_same_mesh_in_any_unit_gives_the_same_pattern_up_to_scale(pattern):
     m = builtin_mesh("saddle", resolution=16)
     runs = {}
     for s in (1e-3, 1.0, 1e3):
-        p = _run(Mesh(m.V * s, m.F, name=m.name))
+        p = _run(Mesh(m.V * s, m.F, name=m.name), pattern=pattern)
         Y = np.asarray(p.optimize.Y_open) * p.target().unit / s  # in the mesh's own units, then unscaled
         runs[s] = (p.cut.n_lines, p.optimize.iterations, p.optimize.E_shape, Y)
     n, its, E, Y = runs[1.0]
