@@ -129,6 +129,7 @@ class FieldResult(ResultDisplay):
     seam_vertices: tuple[np.ndarray, ...] = ()
     align: str = "none"  # the alignment applied (field__align with 'auto' resolved)
     misalignment: float = float("nan")  # align 'curvature': RMS angle to the principal directions (degrees)
+    pulled: bool = False  # align 'curvature': the field was pulled towards them face by face (else: rotated only)
 
     @property
     def n_lines(self) -> int:
@@ -144,7 +145,8 @@ class FieldResult(ResultDisplay):
                 if self.uv_faces is not None else ("seams", "none (disk)"),
                 ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}"),
                 ("alignment", self.align if self.align != "curvature"
-                 else f"curvature (RMS {self.misalignment:.1f}° from the principal directions)")]
+                 else f"curvature{'' if self.pulled else ', rotation only'} (RMS {self.misalignment:.1f}° from the "
+                 "principal directions)")]
 
     def cell_stretch(self) -> float:
         """Ratio of the largest to the smallest cell size the tiling needs (2–98 % of the area; see
@@ -288,7 +290,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     return FieldResult(mesh=mesh, U=par.U, V=par.V, uv=par.uv, distortion=par.distortion, history=par.history,
                        symmetry=2, singularities=np.zeros((0, 2), dtype=np.int64), scale=scale,
                        rotation=par.rotation, keep=keep, lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz,
-                       params=params, align=align, misalignment=par.misalignment)
+                       params=params, align=align, misalignment=par.misalignment, pulled=par.pulled)
 
 
 def resolve_align(align: str, closing: Any) -> str:
@@ -395,6 +397,9 @@ class DiskParameterization:
     history : tuple of FieldIteration
     rotation : float — the rotation applied to the field (radians, from the canonical orientation)
     misalignment : float — with the curvature alignment, :func:`misalignment_deg` of ``U`` (NaN otherwise)
+    pulled : bool — whether Alg. 2's targets were pulled towards the principal directions (curvature alignment:
+        not when the pull folded the parameterization more than the same field without it; then only the global
+        rotation is kept)
     """
 
     uv: np.ndarray
@@ -404,6 +409,7 @@ class DiskParameterization:
     history: tuple[FieldIteration, ...]
     rotation: float
     misalignment: float = float("nan")
+    pulled: bool = False
 
     @property
     def nbytes(self) -> int:
@@ -447,7 +453,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
             keys["lines"] = params.lines
         text = json.dumps([mesh.fingerprint, keys,
                            [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY,
-                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_SAMPLES, PULL_REPAIRS, PULL_REPAIR_RINGS]],
+                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_SAMPLES, PULL_REPAIRS,
+                            PULL_REPAIR_RINGS]],
                           sort_keys=True,
                           default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
@@ -473,11 +480,19 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
         if dist2.flipped > dist.flipped:
             break
         u, v, hist, dist = u2, v2, hist2, dist2
+    pulled = pull is not None and bool(pull[1].any())
+    if pulled and dist.flipped > 0:
+        # still folded: kept only if the field without the pull (the same global rotation) folds as much
+        u0, v0, hist0 = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
+                                                 cg_ratio=CG_RATIO)
+        dist0 = distortion(fr, u0, v0)
+        if dist.flipped > dist0.flipped:
+            u, v, hist, dist, pulled = u0, v0, hist0, dist0, False
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
     off = misalignment_deg(fr, arrays[1], pull[0], pull[2]) if pull is not None else float("nan")
-    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied, off)
+    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied, off, pulled)
     if key is not None:
         _CACHE[key] = par
         while len(_CACHE) > 1 and (len(_CACHE) > CACHE_SIZE
@@ -525,7 +540,7 @@ def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params:
                        keep=pt.keep, lattice_lo=pt.lattice_lo, line_uv=pt.line_uv, line_xyz=pt.line_xyz,
                        params=params, uv_faces=pt.map.faces, uv_vertex=pt.map.cut_to_vertex,
                        seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices), align=align,
-                       misalignment=off)
+                       misalignment=off, pulled=_pulled(pull) is not None)
 
 
 def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):
