@@ -454,7 +454,7 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
         text = json.dumps([mesh.fingerprint, keys,
                            [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY,
                             CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_SAMPLES, PULL_REPAIRS,
-                            PULL_REPAIR_RINGS]],
+                            PULL_REPAIR_RINGS, PULL_STRENGTHS]],
                           sort_keys=True,
                           default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
@@ -464,30 +464,17 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
             return hit
     fr, factors, U0, applied, pull = _start_field(mesh, params, disk=True, align=align)
     rounds, decay = disk_schedule(params.schedule, params.iterations)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors, cg_ratio=CG_RATIO,
-                                          pull=_pulled(pull))
-    dist = distortion(fr, u, v)
-    for _ in range(PULL_REPAIRS if pull is not None else 0):
-        # the pull must not fold the parameterization: where it did, the faces around stop pulling
-        folded = dist.sigma[:, 1] <= 0
-        if not folded.any():
-            break
-        near = _faces_near(mesh.F, folded, PULL_REPAIR_RINGS)
-        pull = (pull[0], np.where(near, 0.0, pull[1]), pull[2])
-        u2, v2, hist2 = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
-                                                 cg_ratio=CG_RATIO, pull=_pulled(pull))
-        dist2 = distortion(fr, u2, v2)
-        if dist2.flipped > dist.flipped:
-            break
-        u, v, hist, dist = u2, v2, hist2, dist2
-    pulled = pull is not None and bool(pull[1].any())
-    if pulled and dist.flipped > 0:
-        # still folded: kept only if the field without the pull (the same global rotation) folds as much
-        u0, v0, hist0 = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
-                                                 cg_ratio=CG_RATIO)
-        dist0 = distortion(fr, u0, v0)
-        if dist.flipped > dist0.flipped:
-            u, v, hist, dist, pulled = u0, v0, hist0, dist0, False
+    def solve(p: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray, list, Distortion]:
+        u_, v_, h_ = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
+                                              cg_ratio=CG_RATIO, pull=p)
+        return u_, v_, h_, distortion(fr, u_, v_)
+
+    if _pulled(pull) is None:
+        u, v, hist, dist = solve(None)
+        pulled = False
+    else:
+        assert pull is not None
+        u, v, hist, dist, pulled = _unfolded_pull(mesh, solve, pull)
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
@@ -505,6 +492,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
 # PULL_REPAIR_RINGS vertex rings of its folded ones, at most PULL_REPAIRS times (kept while it folds no more)
 PULL_REPAIRS = 3
 PULL_REPAIR_RINGS = 3
+# the pull's strengths tried in turn, as fractions of CURVATURE_PULL's
+PULL_STRENGTHS = (1.0, 0.5)
 
 
 def _faces_near(F: np.ndarray, mask: np.ndarray, rings: int) -> np.ndarray:
@@ -517,6 +506,36 @@ def _faces_near(F: np.ndarray, mask: np.ndarray, rings: int) -> np.ndarray:
     for _ in range(rings):
         out = (A @ (A.T @ out.astype(np.float64))) > 0
     return out
+
+
+def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple:
+    """Alg. 2 with the strongest pull that folds the parameterization no more than the same rotated field
+    without it: the pull ``pull[1]`` at full and at half strength (``PULL_STRENGTHS``), each repaired up to
+    ``PULL_REPAIRS`` times by dropping the pull within ``PULL_REPAIR_RINGS`` rings of its folded faces; else no
+    pull. ``solve(pull or None)`` runs Alg. 2. Returns ``(u, v, history, distortion, pulled)``."""
+    unpulled = None
+    for strength in PULL_STRENGTHS:
+        beta = strength * pull[1]
+        u, v, hist, dist = solve((pull[0], beta))
+        for _ in range(PULL_REPAIRS):
+            folded = dist.sigma[:, 1] <= 0
+            if not folded.any():
+                break
+            beta = np.where(_faces_near(mesh.F, folded, PULL_REPAIR_RINGS), 0.0, beta)
+            if not beta.any():
+                break
+            u2, v2, hist2, dist2 = solve((pull[0], beta))
+            if dist2.flipped > dist.flipped:
+                break
+            u, v, hist, dist = u2, v2, hist2, dist2
+        if dist.flipped == 0:
+            return u, v, hist, dist, True
+        if unpulled is None:
+            unpulled = solve(None)
+        if dist.flipped <= unpulled[3].flipped:
+            return u, v, hist, dist, True
+    assert unpulled is not None
+    return (*unpulled, False)
 
 
 def _pulled(pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
