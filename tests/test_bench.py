@@ -388,6 +388,8 @@ def test_rows_of_printed_tables():
 # (bench, arguments, what it must print: at least that many table rows, or a line matching that pattern).
 # QUICK: a few CPU seconds each on a procedural or tests/data mesh (the whole list well under a minute).
 QUICK: list[tuple[str, list[str], int | str]] = [
+    ("brick_alignment", ["--surfaces", "mixed", "--lines", "60", "--vertices", "400", "--rotations", "30",
+                         "--pulls", "1"], 2),
     ("brick_curvature", ["--surface", "monkey_saddle", "--scales", "0.5", "--patterns", "arrow", "--lines", "100",
                          "--vertices", "600"], 1),
     ("closing_factor", ["--cells"], 4),

@@ -1002,9 +1002,11 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
             # lies in the self-stresses of the over-braced fabric, which the sliding points reach only weakly
             # (removing it to first order needs moves of ~2 cell lengths). Neither a longer schedule (BRICK on
             # monkey_saddle: best 1.8e-4 in 300 rounds), more lines, sliding from the start nor a noise-free
-            # mesh (best 5.8e-4) brings BRICK on the saddles below the tolerance; BOX and TWISTED_SQUARE do. What
-            # BRICK cannot realise is saddle curvature at the cell's scale (bench/brick_curvature.py: the same
-            # surfaces at scaled heights), so the line names it
+            # mesh (best 5.8e-4) brings an unaligned BRICK on the saddles below the tolerance; BOX and
+            # TWISTED_SQUARE do. BRICK's closed Tangram is a mesh of rigid planar quads, which lies on a surface
+            # only along conjugate directions: aligned with the principal curvature directions (field__align
+            # 'auto', bench/brick_alignment.py) it converges there; unaligned, what stops it is saddle curvature at
+            # the cell's scale (bench/brick_curvature.py), so the line names whichever applies
             advice = _over_braced_advice(inputs["cut"], op, last.Y_closed, n_edges, motions)
         if advice:
             why += "; " + advice
