@@ -28,9 +28,9 @@ KNOWN: set[tuple[str, str]] = set()
 # spans about one mesh edge: BOX converges on bumpy_cap and shell only, BRICK on none, and the run says the mesh is
 # coarser than the pattern. On 6,000-vertex surfaces (--vertices 6000) BOX converges on five of six, BRICK on
 # turtle_shell and wavy_lily; with optimize__smooth_start=10 also BOX on wavy_lily and BRICK on shell and bumpy_cap
-# (not BRICK on the saddles). In the latest whole matrix (defaults, fallback on) every closing translational
-# pattern converges at 1,000 lines on the 6,000-vertex surfaces but BRICK on the two saddles; README "Realistic
-# surfaces"
+# (not BRICK on the saddles). In the latest whole matrix (defaults, fallback on, BRICK's tiling aligned with the
+# principal curvature directions) every closing translational pattern converges at 1,000 lines on the 6,000-vertex
+# surfaces; README "Realistic surfaces"
 
 
 def design(tmp_path, surface, pattern, lines=300, n_vertices=1500, height_scale=1.0, **params):
@@ -82,8 +82,10 @@ def test_box_converges_at_1000_lines_on_bumpy_cap(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("surface, pattern", [("monkey_saddle", "box"), ("mixed", "box"), ("turtle_shell", "box"),
-                                              ("turtle_shell", "brick"), ("wavy_lily", "brick")])
+                                              ("turtle_shell", "brick"), ("wavy_lily", "brick"),
+                                              ("monkey_saddle", "brick"), ("mixed", "brick")])
 def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface, pattern):
+    """BRICK on the two saddles with its tiling along the principal curvature directions (field__align='auto')."""
     pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
     assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
     assert_honest(pipe, rep, data, chk)

@@ -141,11 +141,11 @@ def principal_directions(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, 
 
 # BRICK with the unaligned tiling (field__align='none'; its default aligns it with the principal curvature
 # directions, which lifts this limit on the measured surfaces) on smocknb's realistic surfaces with their heights
-# scaled, at 300 and 1,000 lines (python
-# bench/brick_curvature.py; the run's own estimate at its closed points): it converged wherever the 90th
-# percentile of the negative part of K h², times the number of lines, was at most SADDLE_OK and failed wherever it
-# was at least SADDLE_FAIL (between the two, either; h² falls like 1/lines, so the product is about a property of
-# the surface and more lines do not lower it); positive curvature up to DOME_OK did not stop it
+# scaled, at 300 and 1,000 lines (python bench/brick_curvature.py; the run's own estimate at its closed points): it
+# converged wherever the 90th percentile of the negative part of K h², times the number of lines, was at most
+# SADDLE_OK and failed wherever it was at least SADDLE_FAIL (between the two, either; h² falls like 1/lines, so the
+# product is about a property of the surface and more lines do not lower it); positive curvature up to DOME_OK did
+# not stop it
 SADDLE_OK, SADDLE_FAIL, DOME_OK = 5.1, 9.0, 13.0
 
 

@@ -129,7 +129,7 @@ class FieldResult(ResultDisplay):
     seam_vertices: tuple[np.ndarray, ...] = ()
     align: str = "none"  # the alignment applied (field__align with 'auto' resolved)
     misalignment: float = float("nan")  # align 'curvature': RMS angle to the principal directions (degrees)
-    pulled: bool = False  # align 'curvature': the field was pulled towards them face by face (else: rotated only)
+    pulled: bool = False  # align 'curvature': the field was pulled towards them (else: the unaligned field)
 
     @property
     def n_lines(self) -> int:
@@ -145,8 +145,9 @@ class FieldResult(ResultDisplay):
                 if self.uv_faces is not None else ("seams", "none (disk)"),
                 ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}"),
                 ("alignment", self.align if self.align != "curvature"
-                 else f"curvature{'' if self.pulled else ', rotation only'} (RMS {self.misalignment:.1f}° from the "
-                 "principal directions)")]
+                 else f"curvature (RMS {self.misalignment:.1f}° from the principal directions)" if self.pulled
+                 else f"curvature dropped: its pull folded the parameterization (unaligned, RMS "
+                 f"{self.misalignment:.1f}° from the principal directions)")]
 
     def cell_stretch(self) -> float:
         """Ratio of the largest to the smallest cell size the tiling needs (2–98 % of the area; see
@@ -398,8 +399,8 @@ class DiskParameterization:
     rotation : float — the rotation applied to the field (radians, from the canonical orientation)
     misalignment : float — with the curvature alignment, :func:`misalignment_deg` of ``U`` (NaN otherwise)
     pulled : bool — whether Alg. 2's targets were pulled towards the principal directions (curvature alignment:
-        not when the pull folded the parameterization more than the same field without it; then only the global
-        rotation is kept)
+        not when the pull, at full and at half strength, folded the parameterization more than the unaligned
+        field does; then the result is the unaligned field, turned by ``field__rotation`` only)
     """
 
     uv: np.ndarray
@@ -464,8 +465,11 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
             return hit
     fr, factors, U0, applied, pull = _start_field(mesh, params, disk=True, align=align)
     rounds, decay = disk_schedule(params.schedule, params.iterations)
-    def solve(p: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray, list, Distortion]:
-        u_, v_, h_ = coupled_curl_free_fields(fr, U0, iterations=rounds, decay=decay, factors=factors,
+    turn = applied - float(np.deg2rad(params.rotation))  # the curvature alignment's global rotation
+
+    def solve(p: tuple[np.ndarray, np.ndarray] | None, start: np.ndarray = U0
+              ) -> tuple[np.ndarray, np.ndarray, list, Distortion]:
+        u_, v_, h_ = coupled_curl_free_fields(fr, start, iterations=rounds, decay=decay, factors=factors,
                                               cg_ratio=CG_RATIO, pull=p)
         return u_, v_, h_, distortion(fr, u_, v_)
 
@@ -474,7 +478,9 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
         pulled = False
     else:
         assert pull is not None
-        u, v, hist, dist, pulled = _unfolded_pull(mesh, solve, pull)
+        u, v, hist, dist, pulled = _unfolded_pull(mesh, solve, pull, U0 * np.exp(-1j * turn))
+        if not pulled:
+            applied -= turn  # the unaligned field: the canonical orientation turned by field__rotation only
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
@@ -508,12 +514,14 @@ def _faces_near(F: np.ndarray, mask: np.ndarray, rings: int) -> np.ndarray:
     return out
 
 
-def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple:
-    """Alg. 2 with the strongest pull that folds the parameterization no more than the same rotated field
-    without it: the pull ``pull[1]`` at full and at half strength (``PULL_STRENGTHS``), each repaired up to
-    ``PULL_REPAIRS`` times by dropping the pull within ``PULL_REPAIR_RINGS`` rings of its folded faces; else no
-    pull. ``solve(pull or None)`` runs Alg. 2. Returns ``(u, v, history, distortion, pulled)``."""
-    unpulled = None
+def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, np.ndarray],
+                   plain: np.ndarray) -> tuple:
+    """Alg. 2 with the strongest pull that folds the parameterization no more than the unaligned field (the
+    start ``plain``: canonical orientation and ``field__rotation`` only) does: the pull ``pull[1]`` at full and at
+    half strength (``PULL_STRENGTHS``), each repaired up to ``PULL_REPAIRS`` times by dropping the pull within
+    ``PULL_REPAIR_RINGS`` rings of its folded faces; else the unaligned field. ``solve(pull or None, start)``
+    runs Alg. 2. Returns ``(u, v, history, distortion, pulled)``."""
+    unaligned = None
     for strength in PULL_STRENGTHS:
         beta = strength * pull[1]
         u, v, hist, dist = solve((pull[0], beta))
@@ -530,12 +538,12 @@ def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, n
             u, v, hist, dist = u2, v2, hist2, dist2
         if dist.flipped == 0:
             return u, v, hist, dist, True
-        if unpulled is None:
-            unpulled = solve(None)
-        if dist.flipped <= unpulled[3].flipped:
+        if unaligned is None:
+            unaligned = solve(None, plain)
+        if dist.flipped <= unaligned[3].flipped:
             return u, v, hist, dist, True
-    assert unpulled is not None
-    return (*unpulled, False)
+    assert unaligned is not None
+    return (*unaligned, False)
 
 
 def _pulled(pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -549,7 +557,7 @@ def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params:
     """The non-disk branch: Alg. 2 with period jumps, seam translations on the pattern's lattice."""
     from .periodic_field import periodic_distortion, periodic_tiling
 
-    pt = periodic_tiling(mesh, fr, U0, closing, params, _tile, pull=_pulled(pull))
+    pt = periodic_tiling(mesh, fr, U0, closing, params, _tile)  # the curvature alignment: its rotation only
     dist = periodic_distortion(pt)
     uv = pt.map.uv
     U, V = pt.frames.gradient(uv[:, 0]), pt.frames.gradient(uv[:, 1])
@@ -559,7 +567,7 @@ def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params:
                        keep=pt.keep, lattice_lo=pt.lattice_lo, line_uv=pt.line_uv, line_xyz=pt.line_xyz,
                        params=params, uv_faces=pt.map.faces, uv_vertex=pt.map.cut_to_vertex,
                        seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices), align=align,
-                       misalignment=off, pulled=_pulled(pull) is not None)
+                       misalignment=off, pulled=False)
 
 
 def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):

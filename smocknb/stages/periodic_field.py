@@ -97,16 +97,14 @@ def dedupe(keep: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 def periodic_tiling(mesh: Any, fr: FaceFrames, U0: np.ndarray, closing: Any, params: Any,
-                    tile: Any, pull: tuple[np.ndarray, np.ndarray] | None = None) -> PeriodicTiling:
+                    tile: Any) -> PeriodicTiling:
     """Alg. 2 with period jumps, the lattice rounding of the seam translations and the pulled-back tiling.
 
-    ``tile`` is the disk branch's tiling function ``(uv, center, Y, T, scale, params, locator)``; ``pull``: the
-    curvature alignment's per-face pull of Alg. 2 (:func:`smocknb.geometry.field.coupled_curl_free_fields`)."""
+    ``tile`` is the disk branch's tiling function ``(uv, center, Y, T, scale, params, locator)``."""
     V, F = mesh.V, mesh.F
     cut = periodic_cut(V, F)
     pp = PeriodicPoisson(V, F, cut)
-    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations, poisson=pp, grad_frames=pp.frames,
-                                          pull=pull)
+    u, v, hist = coupled_curl_free_fields(fr, U0, iterations=params.iterations, poisson=pp, grad_frames=pp.frames)
     gf = pp.frames
     X = np.stack([gf.gradient(u), gf.gradient(v)], axis=1)
     T = np.asarray(closing.periods_closed, dtype=np.float64)
