@@ -13,7 +13,8 @@ Each row is one design of BRICK on a realistic surface (``smocknb.surfaces.reali
 - neither: the default design and the unaligned one.
 
 Columns: the field's alignment, whether Alg. 2 was pulled towards the principal directions, the RMS angle left
-to them (``FieldResult.misalignment``), the parameterization's folded faces, and the design's E_shape.
+to them (``FieldResult.misalignment``), the parameterization's folded faces, the field stage's seconds (wall clock,
+a fresh parameterization), and the design's E_shape.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ def field_row(surface: str, lines: int, n_vertices: int, seed: int, params: dict
     pipe = Pipeline(mesh=mesh, pattern="brick", field__lines=lines, **params)
     pipe.run(until="field")
     f = pipe.field
-    return {"align": f.align, "pulled": f.pulled, "misalignment": f.misalignment, "folded": f.distortion.flipped}
+    return {"align": f.align, "pulled": f.pulled, "misalignment": f.misalignment, "folded": f.distortion.flipped,
+            "field_s": pipe.timings["field"]}
 
 
 def main() -> None:
@@ -58,9 +60,9 @@ def main() -> None:
         variants += [(f"fit {f:g}", {}, {"CURVATURE_FIT": f}) for f in a.fits]
     if not variants:
         variants = [("default", {}, {}), ("none", {"field__align": "none"}, {})]
-    print("| surface | lines | variant | alignment | pulled | misalignment (°) | folded faces | E_shape | converged "
-          "| iterations | total (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| surface | lines | variant | alignment | pulled | misalignment (°) | folded faces | field (s) | E_shape "
+          "| converged | iterations | total (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     converged = total = 0
     for surface in a.surfaces:
         for name, params, constants in variants:
@@ -78,13 +80,14 @@ def main() -> None:
                     setattr(field_stage, k, v)
                 field_stage.clear_cache()
             if "error" in r:
-                print(f"| {surface} | {a.lines} | {name} | – | – | – | – | {r['error']} | – | – | – |")
+                print(f"| {surface} | {a.lines} | {name} | – | – | – | – | – | {r['error']} | – | – | – |")
                 continue
             total += 1
             converged += bool(r["converged"])
             conv = "yes" if r["converged"] else "**no**"
             print(f"| {surface} | {r['lines']} | {name} | {f['align']} | {f['pulled']} | {f['misalignment']:.1f} | "
-                  f"{f['folded']} | {r['E_shape']:.2g} | {conv} | {r['iterations']} | {dt:.1f} |", flush=True)
+                  f"{f['folded']} | {f['field_s']:.3f} | {r['E_shape']:.2g} | {conv} | {r['iterations']} | {dt:.1f} |",
+                  flush=True)
     print(f"\n{converged} of {total} converged")
 
 

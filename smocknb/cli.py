@@ -195,7 +195,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
             print(f"smocknb: note: {clean_text(note.message, 300)}.", file=sys.stderr)
         else:  # any other warning of the loader goes on as it was raised
             warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
-    params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation,
+    params: dict[str, Any] = {"field__lines": args.lines, "field__rotation": args.rotation, "field__align": args.align,
                               "optimize__schedule": args.schedule, "open__eta": args.eta,
                               "preview__side": args.side, "preview__subdivisions": args.subdivisions}
     if args.max_outer is not None:  # the chosen schedule, whole, with another cap on the outer iterations
@@ -295,6 +295,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=float, default=200.0,
                    help="longest side of the smocked result in mm (default 200)")
     p.add_argument("--rotation", type=float, default=0.0, help="rotation of the tiling in degrees")
+    p.add_argument("--align", default="auto", choices=("auto", "none", "boundary", "curvature"),
+                   help="orientation of the tiling: auto (the default: along the principal curvature directions "
+                        "for a pattern whose closed Tangram is rigid planar quads, such as brick; else none), none "
+                        "(the mesh's longest bounding-box side), boundary (along the rim), curvature")
     p.add_argument("--eta", type=float, default=1.0, help="start half-closed (Fig. 16): 0 < eta < 1")
     p.add_argument("--singularity", type=int, default=0, choices=(-2, -1, 0, 1, 2),
                    help="RESCH patterns: one singularity of index K/N near the middle of the surface")

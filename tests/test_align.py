@@ -66,7 +66,7 @@ def test_auto_resolves_by_pattern():
 
 
 def test_principal_directions_of_a_quadric():
-    """z = (k1 x'² + k2 y'²) / 2 in axes turned by 25°: the fitted first direction follows x' and the anisotropy
+    """z = (k1 x'² + k2 y'²) / 2 in axes turned by 25°: the fitted direction follows x' or y' and the anisotropy
     is (k1 − k2)² h² near the apex."""
     g = np.deg2rad(25.0)
     k1, k2 = 0.8, -0.3
@@ -76,9 +76,10 @@ def test_principal_directions_of_a_quadric():
     Z = np.array([[0.0, 0.0, 0.0], [0.1, -0.05, 0.0]])
     Z[:, 2] = 0.5 * (k1 * (Z[:, 0] * np.cos(g) + Z[:, 1] * np.sin(g)) ** 2
                      + k2 * (-Z[:, 0] * np.sin(g) + Z[:, 1] * np.cos(g)) ** 2)
-    d1, a = principal_directions(mesh.V, mesh.F, Z, h)
+    d1, a, noise = principal_directions(mesh.V, mesh.F, Z, h)
+    assert np.all(noise < 1e-6 * a)  # a smooth surface: the fits' residuals are tiny
     along = np.abs(d1[:, :2] @ np.array([np.cos(g), np.sin(g)]))
-    assert np.all(along > 0.99), d1
+    assert np.all(np.minimum(along, np.sqrt(1 - along ** 2)) < 0.05), d1  # along x' or y' (the fit's normal sign)
     assert np.allclose(a, (k1 - k2) ** 2 * h * h, rtol=0.15), a
 
 
@@ -86,7 +87,7 @@ def test_principal_directions_vanish_on_a_sphere_cap():
     P, T = disk()
     R = 2.0
     mesh = clean_mesh(np.column_stack([P, np.sqrt(R * R - (P ** 2).sum(axis=1))]), T, name="cap")
-    _, a = principal_directions(mesh.V, mesh.F, mesh.V[:50], 0.15)
+    _, a, _ = principal_directions(mesh.V, mesh.F, mesh.V[:50], 0.15)
     assert a.max() < field_stage.CURVATURE_FLOOR / 10, a.max()
 
 
@@ -159,3 +160,42 @@ def test_curvature_alignment_does_not_depend_on_units(unit):
     assert np.isclose(a.rotation, b.rotation, atol=1e-6)
     assert np.isclose(a.misalignment, b.misalignment, atol=1e-4)
     assert a.n_lines == b.n_lines
+
+
+def test_a_noisy_plane_is_neither_turned_nor_pulled():
+    """Facet noise on a plane shows as anisotropy in single fits, but no more of them pass the noise test than
+    noise alone would pass: the field is the unaligned one and says why."""
+    from smocknb.surfaces import realistic_surface
+
+    mesh = realistic_surface("wavy_lily", n_vertices=1500, height_scale=0.0, noise=0.15)
+    fr = face_frames(mesh.V, mesh.F)
+    _t, beta, a = field_stage.curvature_pull(mesh, fr, 300)
+    assert not a.any() and not beta.any()
+    p = Pipeline(mesh=mesh, pattern="brick", field__lines=300)
+    p.run(until="field")
+    q = Pipeline(mesh=mesh, pattern="brick", field__lines=300, field__align="none")
+    q.run(until="field")
+    assert p.field.align_state == "isotropic" and p.field.rotation == 0.0
+    assert np.allclose(p.field.uv, q.field.uv)
+    assert "none to follow" in dict(p.field.rows())["alignment"]
+
+
+def test_noise_estimate_of_a_noisy_plane():
+    """On a noisy plane the fits' anisotropy is about their own noise estimate (a chi-square of mean 1)."""
+    rng = np.random.default_rng(3)
+    P, T = disk(n=40)
+    mesh = clean_mesh(np.column_stack([P, 0.004 * rng.normal(size=len(P))]), T, name="noisy plane")
+    _, a, noise = principal_directions(mesh.V, mesh.F, mesh.V[::7], 0.15)
+    ratio = float(np.mean(a) / np.mean(noise))
+    assert 0.4 < ratio < 2.5, ratio
+
+
+def test_a_torus_is_turned_but_not_pulled():
+    """Not a disk: the periodic field takes the curvature alignment's rotation only, and says so."""
+    from closed_surfaces import torus
+
+    V, F = torus(36, 16, seed=4)
+    p = Pipeline(mesh=clean_mesh(V, F, name="torus"), pattern="brick", field__lines=120)
+    p.run(until="field")
+    assert p.field.align == "curvature" and p.field.align_state == "rotation only" and not p.field.pulled
+    assert "rotation only" in dict(p.field.rows())["alignment"]

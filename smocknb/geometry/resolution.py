@@ -61,11 +61,18 @@ def closed_edge_span(V: np.ndarray, F: np.ndarray, Z: np.ndarray, pairs: np.ndar
     return float(np.median(chord / np.maximum(local, 1e-300)))
 
 
-def _quadrics(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None) -> tuple[np.ndarray, np.ndarray]:
+# the most mesh vertices one quadric fit takes; on a finer mesh a stride subsample of them spans the fit's reach
+FIT_POINTS = 400
+
+
+def _quadrics(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None, noise: bool = False
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Least-squares quadrics ``w = a u² + b uv + c v² + d u + e v + f`` through the mesh vertices nearest each
-    point of ``Z`` (the ``k`` nearest, weighted by ``exp(−(r / h)²)``; None: about those within 2 h), in the
-    frame of each neighbourhood's principal axes: the coefficients (L, 6) and the frames (L, 3, 3), columns
-    (normal, v, u). Done in blocks of points, so the memory stays bounded on fine meshes."""
+    point of ``Z`` (the ``k`` nearest, weighted by ``exp(−(r / h)²)``; None: about those within 2 h, from a stride
+    subsample of the vertices when more than :data:`FIT_POINTS` lie there, so the fit keeps its reach on fine
+    meshes), in the frame of each neighbourhood's principal axes: the coefficients (L, 6), the frames (L, 3, 3),
+    columns (normal, v, u), and with ``noise`` the variance of ``(a − c) + i b`` that the fit's own residuals
+    imply (L,) (else None). Done in blocks of points, so the memory stays bounded on fine meshes."""
     used = np.unique(np.asarray(F, dtype=np.int64))
     P = np.asarray(V, dtype=np.float64)[used]
     Z = np.asarray(Z, dtype=np.float64).reshape(-1, 3)
@@ -73,10 +80,15 @@ def _quadrics(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | No
         T = np.asarray(V, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
         area = 0.5 * float(np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum())
         k = int(len(P) / max(area, 1e-300) * np.pi * (2 * h) ** 2)
-    k = int(min(max(k, 12), 400, len(P)))
+        if k > FIT_POINTS:
+            stride = int(np.ceil(k / FIT_POINTS))
+            P = P[::stride]
+            k //= stride
+    k = int(min(max(k, 12), FIT_POINTS, len(P)))
     tree = cKDTree(P)
     coef = np.empty((len(Z), 6))
     frames = np.empty((len(Z), 3, 3))
+    qvar = np.empty(len(Z)) if noise else None
     step = max(1, 2_000_000 // (k * 6))  # points per block: about 2 million quadric rows
     for s in range(0, len(Z), step):
         z = Z[s:s + step]
@@ -89,9 +101,17 @@ def _quadrics(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | No
         wn, u, v = L[..., 0], L[..., 2], L[..., 1]
         A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=2)  # (l, k, 6)
         N = np.einsum("lk,lki,lkj->lij", w, A, A) + 1e-12 * h ** 4 * np.eye(6)
-        coef[s:s + step] = np.linalg.solve(N, np.einsum("lk,lki,lk->li", w, A, wn)[..., None])[..., 0]
+        c = np.linalg.solve(N, np.einsum("lk,lki,lk->li", w, A, wn)[..., None])[..., 0]
+        coef[s:s + step] = c
         frames[s:s + step] = vec
-    return coef, frames
+        if qvar is not None:
+            # weighted least squares: Cov(c) = σ² N⁻¹ (Aᵀ W² A) N⁻¹, σ² the weighted mean squared residual
+            r = wn - np.einsum("lki,li->lk", A, c)
+            sig2 = np.einsum("lk,lk->l", w, r * r) / np.maximum(w.sum(axis=1) - 6, 1e-300)
+            Ni = np.linalg.inv(N)
+            cov = sig2[:, None, None] * (Ni @ np.einsum("lk,lki,lkj->lij", w * w, A, A) @ Ni)
+            qvar[s:s + step] = cov[:, 0, 0] + cov[:, 2, 2] - 2 * cov[:, 0, 2] + cov[:, 1, 1]
+    return coef, frames, qvar
 
 
 def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None = None) -> np.ndarray:
@@ -116,27 +136,32 @@ def cell_curvature(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int
     -------
     (L,) float64 — ``K h²``
     """
-    coef, _ = _quadrics(V, F, Z, h, k)
+    coef, _, _ = _quadrics(V, F, Z, h, k)
     a, b, c, du, dv = coef[:, 0], coef[:, 1], coef[:, 2], coef[:, 3], coef[:, 4]
     K = (4 * a * c - b * b) / (1 + du * du + dv * dv) ** 2
     return K * h * h
 
 
 def principal_directions(V: np.ndarray, F: np.ndarray, Z: np.ndarray, h: float, k: int | None = None
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """The surface's first principal direction and its anisotropy at the scale of a cell, at every point of
-    ``Z``: ``((L, 3) unit vectors, (L,) (k₁ − k₂)² h²)``, from the same fits as :func:`cell_curvature`.
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A principal direction of the surface (the first or the second, as the sign of the fit's normal has it:
+    uses that take the directions 4-fold do not care) and its anisotropy at the scale of a cell, at every point of
+    ``Z``: ``((L, 3) unit vectors, (L,) (k₁ − k₂)² h², (L,) the same that the fit's noise alone would give)``,
+    from the same fits as :func:`cell_curvature`.
 
     ``(k₁ − k₂) h`` is about how far a square cell of side ``h`` whose sides make 45° with the principal
     directions is from planar, relative to ``h`` (the twist ``II(u, v) = (k₂ − k₁) sin θ cos θ``); along the
     principal directions (θ = 0) the twist vanishes. 0 on a plane or a sphere, where every direction is principal.
+    The third array is ``4 h² Var((a − c) + i b)`` from the fit's residuals (the facets' noise): the anisotropy
+    a noisy plane would show, its mean (a chi-square of two degrees of freedom).
     """
-    coef, frames = _quadrics(V, F, Z, h, k)
+    coef, frames, qvar = _quadrics(V, F, Z, h, k, noise=True)
+    assert qvar is not None
     # arg q: twice the first principal angle in (u, v); |q| = (k₁ − k₂) / 2
     q = (coef[:, 0] - coef[:, 2]) + 1j * coef[:, 1]
     psi = 0.5 * np.angle(q)
     d1 = np.cos(psi)[:, None] * frames[:, :, 2] + np.sin(psi)[:, None] * frames[:, :, 1]
-    return d1, 4.0 * np.abs(q) ** 2 * h * h
+    return d1, 4.0 * np.abs(q) ** 2 * h * h, 4.0 * qvar * h * h
 
 
 # BRICK with the unaligned tiling (field__align='none'; its default aligns it with the principal curvature

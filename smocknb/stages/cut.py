@@ -57,6 +57,7 @@ class CutResult(ResultDisplay):
     align: str = "none"
     misalignment: float = float("nan")
     planar_quads: bool = False
+    align_state: str = ""  # FieldResult.align_state
 
     @property
     def n_lines(self) -> int:
@@ -271,4 +272,5 @@ def _alignment(field: Any, closing: Any) -> dict[str, Any]:
     """What the optimize stage's advice needs to know of the field's alignment and of the closed Tangram."""
     return {"align": str(getattr(field, "align", "none")),
             "misalignment": float(getattr(field, "misalignment", float("nan"))),
+            "align_state": str(getattr(field, "align_state", "")),
             "planar_quads": bool(getattr(closing, "planar_quads", False))}

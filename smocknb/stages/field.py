@@ -129,7 +129,10 @@ class FieldResult(ResultDisplay):
     seam_vertices: tuple[np.ndarray, ...] = ()
     align: str = "none"  # the alignment applied (field__align with 'auto' resolved)
     misalignment: float = float("nan")  # align 'curvature': RMS angle to the principal directions (degrees)
-    pulled: bool = False  # align 'curvature': the field was pulled towards them (else: the unaligned field)
+    # align 'curvature': 'pulled' (turned and pulled towards the principal directions), 'isotropic' (no anisotropy
+    # above the fits' noise: neither), 'rotation only' (not a disk: turned, not pulled) or 'dropped' (the pull
+    # folded the parameterization: the unaligned field); '' for the other alignments
+    align_state: str = ""
 
     @property
     def n_lines(self) -> int:
@@ -145,9 +148,20 @@ class FieldResult(ResultDisplay):
                 if self.uv_faces is not None else ("seams", "none (disk)"),
                 ("cell stretch (2–98 %)", f"×{self.cell_stretch():.2f}"),
                 ("alignment", self.align if self.align != "curvature"
-                 else f"curvature (RMS {self.misalignment:.1f}° from the principal directions)" if self.pulled
-                 else f"curvature dropped: its pull folded the parameterization (unaligned, RMS "
-                 f"{self.misalignment:.1f}° from the principal directions)")]
+                 else self._curvature_row())]
+
+    @property
+    def pulled(self) -> bool:
+        """Whether the curvature alignment pulled the field towards the principal directions."""
+        return self.align_state == "pulled"
+
+    def _curvature_row(self) -> str:
+        rms = f"RMS {self.misalignment:.1f}° from the principal directions"
+        return {"pulled": f"curvature ({rms})",
+                "isotropic": "curvature: none to follow (no anisotropy above the fits' noise)",
+                "rotation only": f"curvature, rotation only (not a disk; {rms})",
+                "dropped": f"curvature dropped: its pull folded the parameterization (unaligned, {rms})"
+                }.get(self.align_state, f"curvature ({rms})")
 
     def cell_stretch(self) -> float:
         """Ratio of the largest to the smallest cell size the tiling needs (2–98 % of the area; see
@@ -291,7 +305,7 @@ def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     return FieldResult(mesh=mesh, U=par.U, V=par.V, uv=par.uv, distortion=par.distortion, history=par.history,
                        symmetry=2, singularities=np.zeros((0, 2), dtype=np.int64), scale=scale,
                        rotation=par.rotation, keep=keep, lattice_lo=lo, line_uv=line_uv, line_xyz=line_xyz,
-                       params=params, align=align, misalignment=par.misalignment, pulled=par.pulled)
+                       params=params, align=align, misalignment=par.misalignment, align_state=par.align_state)
 
 
 def resolve_align(align: str, closing: Any) -> str:
@@ -312,6 +326,9 @@ CURVATURE_PULL = 1.5
 CURVATURE_FLOOR = 1e-3
 # the fits' scale, in cell sizes h
 CURVATURE_FIT = 1.0
+# a fit's anisotropy counts where it exceeds this many times its noise's mean (the noise's |q|² is a chi-square of
+# two degrees of freedom: a pure-noise fit exceeds 3 times its mean with probability e⁻³, 5 %)
+CURVATURE_NOISE = 3.0
 # faces sampled for the curvature fits, per stitching line asked for (each face takes its nearest sample's fit)
 CURVATURE_SAMPLES = 8
 
@@ -331,8 +348,13 @@ def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndar
     m = len(C)
     n_s = min(m, CURVATURE_SAMPLES * max(int(lines), 1))
     sample = np.unique(np.linspace(0, m - 1, n_s).round().astype(np.int64))
-    d1, a = principal_directions(mesh.V, mesh.F, C[sample], fit)
-    a = a * (h / fit) ** 2  # (k1 − k2)² h² at the cell's size h
+    d1, a, a_noise = principal_directions(mesh.V, mesh.F, C[sample], fit)
+    # only anisotropy well above what the fit's noise alone gives counts; where no more fits pass that test than
+    # twice the share pure noise would pass (a noisy plane), none does
+    real = a > CURVATURE_NOISE * a_noise
+    if real.mean() < 2 * np.exp(-CURVATURE_NOISE):
+        real[:] = False
+    a = np.where(real, a, 0.0) * (h / fit) ** 2  # (k1 − k2)² h² at the cell's size h
     if len(sample) < m:
         near = cKDTree(C[sample]).query(C)[1]
         d1, a = d1[near], a[near]
@@ -344,19 +366,25 @@ def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndar
     return t, beta, a
 
 
-def _curvature_phase(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray) -> float:
+def _curvature_phase(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray, group: float = 1.0) -> float:
     """Global rotation that best aligns U (4-fold) with the principal directions ``t``, faces weighted by area
     and anisotropy ``a``: the twist of a cell at angle θ to them goes like (k1 − k2) sin 2θ, and
-    Σ w sin² 2θ is least at this phase (0 where the surface has no anisotropy)."""
-    z = np.sum(fr.area * a * (t * np.conj(U) / np.maximum(np.abs(U), 1e-300)) ** 4)
-    return float(np.angle(z) / 4) if abs(z) > 0 else 0.0
+    Σ w sin² 2θ is least at this phase. 0 where the surface has no anisotropy, or where the directions do not
+    agree better than random ones would (|Σ w e^{4iθ}| within 3 standard deviations of a random walk of the
+    weights, ``group`` faces sharing one fit)."""
+    w = fr.area * a
+    z = np.sum(w * (t * np.conj(U) / np.maximum(np.abs(U), 1e-300)) ** 4)
+    if not abs(z) ** 2 > 9.0 * group * float(w @ w):
+        return 0.0
+    return float(np.angle(z) / 4)
 
 
 def misalignment_deg(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray) -> float:
-    """Anisotropy- and area-weighted RMS angle (degrees) between ``U`` and the nearest principal direction."""
+    """Anisotropy- and area-weighted RMS angle (degrees) between ``U`` and the nearest principal direction (NaN
+    where no face has any anisotropy)."""
     w = fr.area * a
     if not w.sum() > 0:
-        return 0.0
+        return float("nan")
     d = quarter_angle(t, U)
     return float(np.degrees(np.sqrt(w @ d ** 2 / w.sum())))
 
@@ -380,7 +408,8 @@ def _start_field(mesh: Mesh, params: Params, disk: bool, align: str | None = Non
         applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
     elif align == "curvature":
         t, beta, a = curvature_pull(mesh, fr, params.lines)
-        applied = _curvature_phase(fr, U0, t, np.where(a >= CURVATURE_FLOOR, a, 0.0))  # a sphere: no turn
+        group = len(mesh.F) / min(len(mesh.F), CURVATURE_SAMPLES * max(int(params.lines), 1))
+        applied = _curvature_phase(fr, U0, t, np.where(a >= CURVATURE_FLOOR, a, 0.0), group)  # a sphere: no turn
         pull = (t, beta, a)
     applied += np.deg2rad(params.rotation)
     return fr, factors, U0 * np.exp(1j * applied), float(applied), pull
@@ -398,9 +427,10 @@ class DiskParameterization:
     history : tuple of FieldIteration
     rotation : float — the rotation applied to the field (radians, from the canonical orientation)
     misalignment : float — with the curvature alignment, :func:`misalignment_deg` of ``U`` (NaN otherwise)
-    pulled : bool — whether Alg. 2's targets were pulled towards the principal directions (curvature alignment:
-        not when the pull, at full and at half strength, folded the parameterization more than the unaligned
-        field does; then the result is the unaligned field, turned by ``field__rotation`` only)
+    align_state : str — with the curvature alignment, 'pulled' (Alg. 2's targets pulled towards the principal
+        directions), 'isotropic' (no anisotropy above the fits' noise: neither turned nor pulled) or 'dropped'
+        (the pull, at full and at half strength, folded the parameterization more than the unaligned field does;
+        then the result is the unaligned field, turned by ``field__rotation`` only); '' otherwise
     """
 
     uv: np.ndarray
@@ -410,7 +440,7 @@ class DiskParameterization:
     history: tuple[FieldIteration, ...]
     rotation: float
     misalignment: float = float("nan")
-    pulled: bool = False
+    align_state: str = ""
 
     @property
     def nbytes(self) -> int:
@@ -454,8 +484,8 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
             keys["lines"] = params.lines
         text = json.dumps([mesh.fingerprint, keys,
                            [FAST_ROUNDS, PAPER_DECAY, PAPER_LAST, CG_RATIO, _gfield.FIELD_CHOLESKY,
-                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_SAMPLES, PULL_REPAIRS,
-                            PULL_REPAIR_RINGS, PULL_STRENGTHS]],
+                            CURVATURE_PULL, CURVATURE_FLOOR, CURVATURE_FIT, CURVATURE_NOISE, CURVATURE_SAMPLES,
+                            PULL_REPAIRS, PULL_REPAIR_RINGS, PULL_STRENGTHS]],
                           sort_keys=True,
                           default=repr)
         key = hashlib.sha1(text.encode()).hexdigest()
@@ -473,19 +503,20 @@ def disk_parameterization(mesh: Mesh, params: Params, cache: bool = True, align:
                                               cg_ratio=CG_RATIO, pull=p)
         return u_, v_, h_, distortion(fr, u_, v_)
 
+    state = "" if pull is None else "isotropic"
     if _pulled(pull) is None:
         u, v, hist, dist = solve(None)
-        pulled = False
     else:
         assert pull is not None
         u, v, hist, dist, pulled = _unfolded_pull(mesh, solve, pull, U0 * np.exp(-1j * turn))
+        state = "pulled" if pulled else "dropped"
         if not pulled:
             applied -= turn  # the unaligned field: the canonical orientation turned by field__rotation only
     arrays = (np.stack([u, v], axis=1), fr.gradient(u), fr.gradient(v), dist.sigma)
     for a in arrays:
         a.flags.writeable = False
     off = misalignment_deg(fr, arrays[1], pull[0], pull[2]) if pull is not None else float("nan")
-    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied, off, pulled)
+    par = DiskParameterization(arrays[0], arrays[1], arrays[2], dist, tuple(hist), applied, off, state)
     if key is not None:
         _CACHE[key] = par
         while len(_CACHE) > 1 and (len(_CACHE) > CACHE_SIZE
@@ -519,16 +550,23 @@ def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, n
     """Alg. 2 with the strongest pull that folds the parameterization no more than the unaligned field (the
     start ``plain``: canonical orientation and ``field__rotation`` only) does: the pull ``pull[1]`` at full and at
     half strength (``PULL_STRENGTHS``), each repaired up to ``PULL_REPAIRS`` times by dropping the pull within
-    ``PULL_REPAIR_RINGS`` rings of its folded faces; else the unaligned field. ``solve(pull or None, start)``
-    runs Alg. 2. Returns ``(u, v, history, distortion, pulled)``."""
-    unaligned = None
+    ``PULL_REPAIR_RINGS`` rings of the faces it folds (those the unaligned field does not fold); else the
+    unaligned field. ``solve(pull or None, start)`` runs Alg. 2 (the unaligned field only once a pull folds).
+    Returns ``(u, v, history, distortion, pulled)``."""
+    unaligned: list = []
+
+    def base() -> tuple:
+        if not unaligned:
+            unaligned.extend(solve(None, plain))
+        return tuple(unaligned)
+
     for strength in PULL_STRENGTHS:
         beta = strength * pull[1]
         u, v, hist, dist = solve((pull[0], beta))
-        for _ in range(PULL_REPAIRS):
-            folded = dist.sigma[:, 1] <= 0
-            if not folded.any():
-                break
+        for _ in range(PULL_REPAIRS + 1):
+            if dist.flipped == 0 or dist.flipped <= base()[3].flipped:
+                return u, v, hist, dist, True
+            folded = (dist.sigma[:, 1] <= 0) & ~(base()[3].sigma[:, 1] <= 0)
             beta = np.where(_faces_near(mesh.F, folded, PULL_REPAIR_RINGS), 0.0, beta)
             if not beta.any():
                 break
@@ -536,14 +574,7 @@ def _unfolded_pull(mesh: Mesh, solve: Any, pull: tuple[np.ndarray, np.ndarray, n
             if dist2.flipped > dist.flipped:
                 break
             u, v, hist, dist = u2, v2, hist2, dist2
-        if dist.flipped == 0:
-            return u, v, hist, dist, True
-        if unaligned is None:
-            unaligned = solve(None, plain)
-        if dist.flipped <= unaligned[3].flipped:
-            return u, v, hist, dist, True
-    assert unaligned is not None
-    return (*unaligned, False)
+    return (*base(), False)
 
 
 def _pulled(pull: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -567,7 +598,7 @@ def _compute_periodic(mesh: Mesh, fr: Any, U0: np.ndarray, closing: Any, params:
                        keep=pt.keep, lattice_lo=pt.lattice_lo, line_uv=pt.line_uv, line_xyz=pt.line_xyz,
                        params=params, uv_faces=pt.map.faces, uv_vertex=pt.map.cut_to_vertex,
                        seam_translations=pt.translations, seam_vertices=tuple(pt.cut.chain_vertices), align=align,
-                       misalignment=off, pulled=False)
+                       misalignment=off, align_state="" if pull is None else "rotation only")
 
 
 def _pullback(mesh: Mesh, uv: np.ndarray, closing: Any, params: Params):

@@ -1032,7 +1032,8 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
     advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free motions of "
               "the fabric), and the rest of the error lies in length mismatches that the closed points sliding on "
               "this surface could remove only by large moves")
-    aligned = getattr(cut, "align", "none") == "curvature"
+    state = getattr(cut, "align_state", "") if getattr(cut, "align", "none") == "curvature" else ""
+    aligned = state in ("pulled", "rotation only")
     if getattr(cut, "planar_quads", False):
         advice += ("; its closed Tangram is a mesh of rigid planar quads, which lies on a curved surface only "
                    "along conjugate directions such as the principal curvature directions")
@@ -1040,8 +1041,13 @@ def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, m
             advice += (f", and the tiling follows those to within {cut.misalignment:.0f}° (RMS) as far as a smooth "
                        "tiling without singularities can (around a flat point of a saddle, such as a monkey "
                        "saddle's, none follows them everywhere)")
+        elif state == "dropped":
+            advice += (", but pulling the tiling along them folded its parameterization here, so it is not "
+                       "aligned; another --lines count or --rotation tiles it afresh")
+        elif state == "isotropic":
+            advice += ", and this surface has no anisotropy above its facets' noise to align the tiling with"
         else:
-            advice += ": field__align='curvature' (this pattern's default) aligns the tiling with them"
+            advice += ": field__align='curvature' (this pattern's default; --align) aligns the tiling with them"
     mesh = getattr(cut, "mesh", None)
     if mesh is not None and len(op.rigid_edges) and not aligned:
         Zc = np.asarray(Z if Z is not None else cut.Y_closed, dtype=np.float64)

@@ -136,7 +136,7 @@ def compute_seamless_field(inputs: dict[str, Any], params: Params) -> SeamlessFi
                              f"'{closing.pattern.name}' takes 'boundary', 'direction', 'none' or 'auto'.")
     if params.align == "direction" and params.singularity != 0:
         raise ParameterError("field__align='direction' and field__singularity both set the field's directions; "
-                             "use one of them (leave field__singularity at 0 or field__align at 'none').")
+                             "use one of them (leave field__singularity at 0 or field__align at 'auto').")
     direction = None
     if params.align == "direction":
         a = np.radians(float(params.direction))
