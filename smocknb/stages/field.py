@@ -322,7 +322,7 @@ def resolve_align(align: str, closing: Any) -> str:
 # which a cell is planar to within 3 % of its side anyway; on a sphere or a plane nothing turns). BRICK on the
 # realistic surfaces (python bench/realistic.py --patterns brick --set field__align=none / curvature): README
 # "What BRICK needs: a tiling along the curvature"
-CURVATURE_PULL = 1.5
+CURVATURE_PULL = 1.0
 CURVATURE_FLOOR = 1e-3
 # the fits' scale, in cell sizes h
 CURVATURE_FIT = 1.0
