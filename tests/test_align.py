@@ -199,3 +199,22 @@ def test_a_torus_is_turned_but_not_pulled():
     p.run(until="field")
     assert p.field.align == "curvature" and p.field.align_state == "rotation only" and not p.field.pulled
     assert "rotation only" in dict(p.field.rows())["alignment"]
+
+
+def test_the_field_does_not_depend_on_the_blas_thread_count():
+    """The field stage runs with one BLAS thread whatever the machine: its parameterization with two threads is
+    the one with one, to the bit (before, BRICK's 1,000-line field on `mixed` differed in its last bits, enough to
+    flip the design across the tolerance)."""
+    from threadpoolctl import threadpool_limits
+
+    from smocknb.surfaces import realistic_surface
+
+    mesh = realistic_surface("mixed", n_vertices=6000)
+    uv = {}
+    for n in (2, 1):
+        field_stage.clear_cache()
+        with threadpool_limits(limits=n, user_api="blas"):
+            p = Pipeline(mesh=mesh, pattern="brick", field__lines=1000)
+            p.run(until="field")
+        uv[n] = np.asarray(p.field.uv).copy()
+    assert np.array_equal(uv[1], uv[2])

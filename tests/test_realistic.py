@@ -87,13 +87,10 @@ def test_box_converges_at_1000_lines_on_bumpy_cap(tmp_path):
 def test_1000_lines_converge_on_a_mesh_finer_than_the_pattern(tmp_path, surface, pattern):
     """BRICK on the two saddles with its tiling along the principal curvature directions (field__align='auto').
 
-    Run with one BLAS thread, as bench/realistic.py was measured (OPENBLAS_NUM_THREADS=1): BRICK on these two sits
-    near the tolerance, and the last bits that a second BLAS thread changes in the field stage decide it (`mixed`:
-    9.4e-5 with one thread, 3.3e-4 with two; README "What BRICK needs")."""
-    from smocknb.geometry.threads import serial_blas
-
-    with serial_blas():
-        pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
+    BRICK sits near the tolerance on these two, and the last bits of the field decide it (`mixed`: 9.4e-5 with
+    one BLAS thread, 3.3e-4 with two, before the field stage ran with one whatever the machine; README "What
+    BRICK needs")."""
+    pipe, rep, data, chk = design(tmp_path, surface, pattern, lines=1000, n_vertices=6000)
     assert pipe.optimize.converged, (surface, pattern, pipe.optimize.E_shape, chk)
     assert_honest(pipe, rep, data, chk)
 

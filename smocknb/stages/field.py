@@ -33,6 +33,7 @@ from ..geometry.field import (
 )
 from ..geometry.locate import TriangleLocator
 from ..geometry.meshops import triangle_areas
+from ..geometry.threads import serial_blas
 from ..mesh import Mesh
 from .base import Param, Params, ResultDisplay
 
@@ -268,12 +269,21 @@ def check_topology(mesh: Mesh, pattern: Any = None) -> None:
 
 def compute_field(inputs: dict[str, Any], params: Params) -> FieldResult:
     """Compute the field, the parameterization and the pulled-back tiled closed Tangram."""
-    mesh: Mesh = inputs["mesh"]
     closing = inputs["closing"]
     if closing.symmetry != 2:  # rotational (RESCH) patterns: the seamless pipeline
         from .seamless_field import compute_seamless_field
 
         return compute_seamless_field(inputs, params)  # type: ignore[return-value]
+    # one BLAS thread, as in the optimize rounds: the eigen-solve's and the solvers' reductions then add up in
+    # the same order on any machine, so a design does not depend on its core count (BRICK on `mixed` at 1,000
+    # lines converged with one thread and missed with two before; python bench/brick_alignment.py)
+    with serial_blas():
+        return _translational_field(inputs, params)
+
+
+def _translational_field(inputs: dict[str, Any], params: Params) -> FieldResult:
+    mesh: Mesh = inputs["mesh"]
+    closing = inputs["closing"]
     if params.open_fraction != 0.0 or params.open_around:
         raise ParameterError("field__open_fraction and field__open_around apply to rotational patterns (RESCH-3, "
                              "RESCH-4); leave a translational design open by cutting a hole in the mesh.")
