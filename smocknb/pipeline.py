@@ -206,7 +206,7 @@ class Pipeline:
         from .stages import optimize as opt_stage
 
         self.run(until="open")
-        inputs: dict[str, Any] = {"open": self.result("open"), "cut": self.result("cut")}
+        inputs: dict[str, Any] = {n: self.result(n) for n in ("open", "cut", "field", "closing")}
         params = self.params("optimize")
         fp = self.fingerprint("optimize")
         snaps: list[Any] = []

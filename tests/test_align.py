@@ -98,7 +98,7 @@ def test_curvature_alignment_follows_a_trough(angle):
     mesh = trough(angle)
     none = field(mesh, field__align="none")
     fr = face_frames(mesh.V, mesh.F)
-    t, _beta, a = field_stage.curvature_pull(mesh, fr, 120)
+    t, _beta, a, _group = field_stage.curvature_pull(mesh, fr, 120)
     before = field_stage.misalignment_deg(fr, none.U, t, a)
     aligned = field(mesh)  # 'auto': brick takes the curvature alignment
     assert aligned.align == "curvature" and none.align == "none"
@@ -169,7 +169,7 @@ def test_a_noisy_plane_is_neither_turned_nor_pulled():
 
     mesh = realistic_surface("wavy_lily", n_vertices=1500, height_scale=0.0, noise=0.15)
     fr = face_frames(mesh.V, mesh.F)
-    _t, beta, a = field_stage.curvature_pull(mesh, fr, 300)
+    _t, beta, a, _group = field_stage.curvature_pull(mesh, fr, 300)
     assert not a.any() and not beta.any()
     p = Pipeline(mesh=mesh, pattern="brick", field__lines=300)
     p.run(until="field")

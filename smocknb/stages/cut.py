@@ -52,12 +52,6 @@ class CutResult(ResultDisplay):
     mesh: Any = None
     dropped_points: int = 0
     seam_data: Any = None  # smocknb.seams.Seams when the surface was tiled across seams
-    # the field's alignment ('none', 'boundary', 'direction', 'curvature') and, for 'curvature', its RMS angle
-    # to the principal directions (degrees); whether the closed Tangram is a mesh of rigid planar faces
-    align: str = "none"
-    misalignment: float = float("nan")
-    planar_quads: bool = False
-    align_state: str = ""  # FieldResult.align_state
 
     @property
     def n_lines(self) -> int:
@@ -203,7 +197,7 @@ def cut_closed(inputs: dict[str, Any], params: Params) -> CutResult:
         a.flags.writeable = False
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=pt.seams, seam_rotation=pt.seam_rotation,
                      coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh,
-                     dropped_points=removed, **_alignment(field, closing))
+                     dropped_points=removed)
 
 
 def _cut_seamed(field: Any, closing: Any) -> CutResult:
@@ -265,12 +259,4 @@ def _cut_seamed(field: Any, closing: Any) -> CutResult:
         a.flags.writeable = False
     return CutResult(tangram=pt, X_closed=X_closed, Y_closed=Y_closed, seams=seams.pairs, seam_rotation=seams.rotation,
                      coverage=float(coverage), dropped_lines=dropped, mesh=field.mesh, dropped_points=removed,
-                     seam_data=seams, **_alignment(field, closing))
-
-
-def _alignment(field: Any, closing: Any) -> dict[str, Any]:
-    """What the optimize stage's advice needs to know of the field's alignment and of the closed Tangram."""
-    return {"align": str(getattr(field, "align", "none")),
-            "misalignment": float(getattr(field, "misalignment", float("nan"))),
-            "align_state": str(getattr(field, "align_state", "")),
-            "planar_quads": bool(getattr(closing, "planar_quads", False))}
+                     seam_data=seams)

@@ -343,9 +343,10 @@ CURVATURE_NOISE = 3.0
 CURVATURE_SAMPLES = 8
 
 
-def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per face: the first principal direction as a unit complex number in the face frame, the pull's weight
-    β in [0, 1] and the anisotropy ``(k1 − k2)² h²`` at the cell's scale ``h = √(area / lines)``
+def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Per face: a principal direction as a unit complex number in the face frame, the pull's weight β in [0, 1]
+    and the anisotropy ``(k1 − k2)² h²`` at the cell's scale ``h = √(area / lines)`` (0 where it is not above the
+    fits' noise or below :data:`CURVATURE_FLOOR`); and how many faces share one fit
     (:func:`smocknb.geometry.resolution.principal_directions`, fitted at up to ``CURVATURE_SAMPLES · lines``
     face centroids)."""
     from scipy.spatial import cKDTree
@@ -365,6 +366,7 @@ def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndar
     if real.mean() < 2 * np.exp(-CURVATURE_NOISE):
         real[:] = False
     a = np.where(real, a, 0.0) * (h / fit) ** 2  # (k1 − k2)² h² at the cell's size h
+    a[a < CURVATURE_FLOOR] = 0.0  # a sphere, or a cell planar to 3 % of its side anyway
     if len(sample) < m:
         near = cKDTree(C[sample]).query(C)[1]
         d1, a = d1[near], a[near]
@@ -372,8 +374,7 @@ def curvature_pull(mesh: Mesh, fr: Any, lines: int) -> tuple[np.ndarray, np.ndar
     t = t / np.maximum(np.abs(t), 1e-300)
     ref = max(float(np.median(a)), CURVATURE_FLOOR)
     beta = np.minimum(1.0, CURVATURE_PULL * a / (a + ref))
-    beta[a < CURVATURE_FLOOR] = 0.0
-    return t, beta, a
+    return t, beta, a, m / len(sample)
 
 
 def _curvature_phase(fr: Any, U: np.ndarray, t: np.ndarray, a: np.ndarray, group: float = 1.0) -> float:
@@ -417,9 +418,8 @@ def _start_field(mesh: Mesh, params: Params, disk: bool, align: str | None = Non
     elif align == "direction":
         applied = _direction_phase(fr, U0, np.deg2rad(params.direction))
     elif align == "curvature":
-        t, beta, a = curvature_pull(mesh, fr, params.lines)
-        group = len(mesh.F) / min(len(mesh.F), CURVATURE_SAMPLES * max(int(params.lines), 1))
-        applied = _curvature_phase(fr, U0, t, np.where(a >= CURVATURE_FLOOR, a, 0.0), group)  # a sphere: no turn
+        t, beta, a, group = curvature_pull(mesh, fr, params.lines)
+        applied = _curvature_phase(fr, U0, t, a, group)
         pull = (t, beta, a)
     applied += np.deg2rad(params.rotation)
     return fr, factors, U0 * np.exp(1j * applied), float(applied), pull

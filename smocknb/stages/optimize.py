@@ -1007,7 +1007,7 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
             # only along conjugate directions: aligned with the principal curvature directions (field__align
             # 'auto', bench/brick_alignment.py) it converges there; unaligned, what stops it is saddle curvature at
             # the cell's scale (bench/brick_curvature.py), so the line names whichever applies
-            advice = _over_braced_advice(inputs["cut"], op, last.Y_closed, n_edges, motions)
+            advice = _over_braced_advice(inputs, op, last.Y_closed, n_edges, motions)
         if advice:
             why += "; " + advice
         if not val.valid:
@@ -1024,21 +1024,24 @@ def result_from_snapshots(inputs: dict[str, Any], params: Params, snaps: list[Op
                           Y_closed=last.Y_closed if last.Y_closed is not None else inputs["cut"].Y_closed)
 
 
-def _over_braced_advice(cut: Any, op: Any, Z: np.ndarray | None, n_edges: int, motions: int) -> str:
+def _over_braced_advice(inputs: dict[str, Any], op: Any, Z: np.ndarray | None, n_edges: int, motions: int) -> str:
     """The remedy line of an over-braced Tangram that misses the tolerance: for a closed Tangram of rigid planar
-    faces (BRICK), what its tiling's alignment with the principal curvature directions was; otherwise, or with
-    the alignment off, the surface's saddle curvature at the cell's scale where the mesh is known (``python
-    bench/brick_curvature.py``)."""
+    faces (BRICK; ``inputs["closing"]``), what its tiling's alignment with the principal curvature directions was
+    (``inputs["field"]``); otherwise, or with the alignment off, the surface's saddle curvature at the cell's scale
+    where the mesh is known (``python bench/brick_curvature.py``). Without those two inputs (a caller that passes
+    only ``open`` and ``cut``) the saddle measure alone."""
+    cut, fld = inputs["cut"], inputs.get("field")
     advice = (f"this pattern's Tangram is over-braced here ({n_edges} rigid edges for {motions} free motions of "
               "the fabric), and the rest of the error lies in length mismatches that the closed points sliding on "
               "this surface could remove only by large moves")
-    state = getattr(cut, "align_state", "") if getattr(cut, "align", "none") == "curvature" else ""
+    state = getattr(fld, "align_state", "") if getattr(fld, "align", "none") == "curvature" else ""
     aligned = state in ("pulled", "rotation only")
-    if getattr(cut, "planar_quads", False):
+    if getattr(inputs.get("closing"), "planar_quads", False):
         advice += ("; its closed Tangram is a mesh of rigid planar quads, which lies on a curved surface only "
                    "along conjugate directions such as the principal curvature directions")
         if aligned:
-            advice += (f", and the tiling follows those to within {cut.misalignment:.0f}° (RMS) as far as a smooth "
+            off = float(getattr(fld, "misalignment", float("nan")))
+            advice += (f", and the tiling follows those to within {off:.0f}° (RMS) as far as a smooth "
                        "tiling without singularities can (around a flat point of a saddle, such as a monkey "
                        "saddle's, none follows them everywhere)")
         elif state == "dropped":

@@ -45,7 +45,7 @@ STAGES: tuple[StageSpec, ...] = (
         title="Optimize the smocking pattern",
         paper="Sec. 5.3, Eqs. (2)–(5)",
         params=optimize.PARAMS,
-        needs=("open", "cut"),
+        needs=("open", "cut", "field", "closing"),  # field and closing: only the advice of a run that misses
         run=seamless_optimize.optimize_design,  # the shared optimizer; seam report on seamless designs
     ),
     StageSpec(
