@@ -537,7 +537,7 @@ def design_report(pipe: Any, scale: float, data: dict[str, Any]) -> dict[str, An
         # the field's alignment ('auto' resolved) and its rotation from the canonical orientation; with the
         # curvature alignment, the RMS angle left between the tiling and the principal curvature directions
         "field_alignment": str(getattr(fld, "align", "none")),
-        "field_rotation_deg": (round(float(np.rad2deg(fld.rotation)), 4)
+        "field_rotation_deg": (round(float(np.rad2deg(fld.rotation)), 4) + 0.0  # no -0.0
                                if np.isfinite(getattr(fld, "rotation", np.nan)) else None),
         "curvature_misalignment_deg": (round(float(fld.misalignment), 3)
                                        if np.isfinite(getattr(fld, "misalignment", np.nan)) else None),

@@ -218,3 +218,24 @@ def test_the_field_does_not_depend_on_the_blas_thread_count():
             p.run(until="field")
         uv[n] = np.asarray(p.field.uv).copy()
     assert np.array_equal(uv[1], uv[2])
+
+
+def test_report_names_the_alignment(tmp_path):
+    """report.json says which alignment the design used, its rotation and the angle left (None when unaligned)."""
+    import json
+    import warnings
+
+    from smocknb.export import write_design
+
+    mesh = trough(30.0)
+    got = {}
+    for pattern in ("brick", "arrow"):
+        p = Pipeline(mesh=mesh, pattern=pattern, field__lines=80)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p.run(until="optimize")
+        write_design(p, tmp_path / pattern, 200.0)
+        r = json.loads((tmp_path / pattern / "report.json").read_text())
+        got[pattern] = (r["field_alignment"], r["field_rotation_deg"], r["curvature_misalignment_deg"])
+    assert got["brick"][0] == "curvature" and abs(got["brick"][1]) > 10 and got["brick"][2] < 5
+    assert got["arrow"] == ("none", 0.0, None)
