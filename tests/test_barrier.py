@@ -13,11 +13,14 @@ def _layout(rng, n=7):
 
 
 def _brute(Y0, Y, S, owner, vline, T, delta):
-    """Every (vertex, segment) pair the barrier should hold at Y: off the segment and its line, not a corner
-    and the opposite edge of one triangle, not already within reach at Y0, and within reach at Y."""
+    """Every (vertex, segment) pair the barrier should hold at Y: off the segment, and off its line unless the
+    vertex is on an underlay edge, not a corner and the opposite edge of one triangle, not already within reach
+    at Y0, and within reach at Y."""
     n, ns = len(Y), len(S)
     v, s = (x.ravel() for x in np.meshgrid(np.arange(n), np.arange(ns), indexing="ij"))
-    ok = (S[s, 0] != v) & (S[s, 1] != v) & ~((owner[s] >= 0) & (owner[s] == vline[v]))
+    edged = np.zeros(n, dtype=bool)
+    edged[S[owner < 0].ravel()] = True
+    ok = (S[s, 0] != v) & (S[s, 1] != v) & ~((owner[s] >= 0) & (owner[s] == vline[v]) & ~edged[v])
     tri = set()
     edge_id = {tuple(sorted(e)): k for k, e in enumerate(S.tolist())}
     for t in T.tolist():
@@ -70,6 +73,25 @@ def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed, renew, mo
         assert got.keys() == want.keys()
         assert np.allclose([got[k] for k in want], [want[k] for k in want], rtol=0, atol=1e-12)
     assert len(want) > 0
+
+
+def test_barrier_keeps_a_vertex_on_an_underlay_edge_off_its_own_lines_other_segments():
+    """A line a–b–c bent at b, with an underlay edge a–d: a folding onto segment b–c would take a–d across it
+    (a crossing the line search rejects), so the pair (a, b–c) is held; the end f of a line f–g–k on no
+    underlay edge may fold onto its own line freely."""
+    Y0 = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, -1.0], [-1.0, 1.0],  # a b c (a line), d (a's edge)
+                   [3.0, 1.0], [4.0, 0.0], [3.0, -1.0]])  # f g k: a line on no edge
+    S = np.array([[0, 1], [1, 2], [4, 5], [5, 6], [0, 3]])
+    owner = np.array([0, 0, 1, 1, -1])
+    vline = np.array([0, 0, 0, -1, 1, 1, 1])
+    bar = InjectivityBarrier(Y0, S, owner, vline, np.zeros((0, 3), dtype=np.int64), 0.3)
+    Y = Y0.copy()
+    Y[0] = [0.45, -0.4]  # a within 0.1 of segment b–c
+    Y[4] = [3.45, -0.4]  # f as close to segment g–k
+    r, _rows, cols, _vals = bar.triplets(Y)
+    assert len(r) == 1
+    assert set(cols.tolist()) >= {0, 1, 2, 3, 4, 5}  # a's and b's and c's coordinates
+    assert not set(cols.tolist()) & {8, 9, 10, 11, 12, 13}  # f, g and k are not held
 
 
 def test_collapse_barrier_takes_the_areas_the_caller_measured():

@@ -8,7 +8,8 @@ other. So a residual per (vertex, segment) pair that grows as their distance ``d
 pushes stitching lines and underlay edges apart before they meet (its square is C¹ in the layout). The
 optimizer's line search rejects any step that crosses anyway, so the barrier only has to steer. Pairs that
 are already closer than ``δ`` in the start layout, a vertex and a segment of the same underlay triangle
-(the flip guard covers those) and a vertex on the segment's own stitching line are left out.
+(the flip guard covers those) and a vertex on the segment's own stitching line are left out, unless that vertex
+is on an underlay edge: folding onto its line's segment it would take that edge across it.
 
 Candidate pairs come from one grid search with a margin (:func:`point_box_pairs`: every vertex in a segment's
 box widened by reach and margin) and are reused while no vertex has moved by more than half of it (the same
@@ -288,6 +289,10 @@ class InjectivityBarrier:
         self.owner = np.asarray(owner, dtype=np.int64)
         self.vline = np.asarray(vertex_line, dtype=np.int64)
         self.n = len(Y0)
+        # a vertex on an underlay edge keeps its pairs with its own line's other segments: passing through one,
+        # it takes its edges across that segment, a crossing the optimizer's line search rejects
+        self._edged = np.zeros(self.n, dtype=bool)
+        self._edged[self.S[self.owner < 0].ravel()] = True
         self.delta = float(delta)
         self.sw = float(np.sqrt(weight))
         ns = len(self.S)
@@ -397,7 +402,8 @@ class InjectivityBarrier:
         # the distance's arithmetic is :func:`point_segment_distance`'s
         S0, S1 = self._S0, self._S1
         own = self.owner.take(s)
-        ok = np.flatnonzero((S0.take(s) != v) & (S1.take(s) != v) & ~((own >= 0) & (own == self.vline.take(v))))
+        ok = np.flatnonzero((S0.take(s) != v) & (S1.take(s) != v)
+                            & ~((own >= 0) & (own == self.vline.take(v)) & ~self._edged.take(v)))
         v, s = v.take(ok), s.take(ok)
         rx, ry = np.ascontiguousarray(R[:, 0]), np.ascontiguousarray(R[:, 1])
         a, b = S0.take(s), S1.take(s)
