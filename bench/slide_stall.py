@@ -4,6 +4,7 @@
     python bench/slide_stall.py mixed brick --lines 300 --prox 1e-3
     python bench/slide_stall.py monkey_saddle brick --walk-steps --noise 0
     python bench/slide_stall.py monkey_saddle brick --chart-steps
+    python bench/slide_stall.py monkey_saddle brick --lines 1000 --vertices 6000 --seed 2 --max-outer 200
 
 Runs one design on a realistic surface with the optimizer instrumented (nothing in the library changes) and
 prints, for the rounds with sliding closed points: E_shape with the points still in their faces' tangent
@@ -321,6 +322,9 @@ def main() -> None:
     ap.add_argument("--vertices", type=int, default=1500)
     ap.add_argument("--prox", type=float, default=None)
     ap.add_argument("--noise", type=float, default=0.15, help="realistic_surface noise (0: no facet noise)")
+    ap.add_argument("--seed", type=int, default=0, help="realistic_surface seed")
+    ap.add_argument("--max-outer", type=int, default=None,
+                    help="schedule 'custom' (x0.8 per round) with this many rounds instead of the default schedule")
     ap.add_argument("--walk-steps", action="store_true",
                     help="variant: every trial step of the sliding points walked along the mesh at once (the line "
                          "search judges points on the surface; nothing is put back at the end of a round)")
@@ -337,8 +341,9 @@ def main() -> None:
     if a.walk_steps:
         walk_every_step()  # before instrument(), which wraps the return to the mesh
     log = instrument()
-    mesh = realistic_surface(a.surface, n_vertices=a.vertices, noise=a.noise)
-    pipe = Pipeline(mesh=mesh, pattern=a.pattern, field__lines=a.lines)
+    mesh = realistic_surface(a.surface, n_vertices=a.vertices, noise=a.noise, seed=a.seed)
+    sched = {} if a.max_outer is None else {"optimize__schedule": "custom", "optimize__max_outer": a.max_outer}
+    pipe = Pipeline(mesh=mesh, pattern=a.pattern, field__lines=a.lines, **sched)
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

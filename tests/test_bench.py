@@ -392,6 +392,7 @@ QUICK: list[tuple[str, list[str], int | str]] = [
                          "--pulls", "1"], 2),
     ("brick_curvature", ["--surface", "monkey_saddle", "--scales", "0.5", "--patterns", "arrow", "--lines", "100",
                          "--vertices", "600"], 1),
+    ("brick_floor", ["--surfaces", "mixed", "--lines", "60"], 1),
     ("closing_factor", ["--cells"], 4),
     ("default_design", ["--runs", "1", "--lines", "100"], r"smocknb design .*: median [\d.]+ s .*CPU median"),
     ("design_matrix", ["--lines", "100", "--patterns", "arrow", "--meshes", "/nonexistent"], 5),
