@@ -239,3 +239,23 @@ def test_report_names_the_alignment(tmp_path):
         got[pattern] = (r["field_alignment"], r["field_rotation_deg"], r["curvature_misalignment_deg"])
     assert got["brick"][0] == "curvature" and abs(got["brick"][1]) > 10 and got["brick"][2] < 5
     assert got["arrow"] == ("none", 0.0, None)
+
+
+@pytest.mark.parametrize("state, words", [("pulled", ("fewer --lines", "within 17°")),
+                                          ("dropped", ("folded its parameterization",)),
+                                          ("isotropic", ("no anisotropy",))])
+def test_the_advice_of_an_over_braced_miss_says_what_the_alignment_did(state, words):
+    """The remedy line of a BRICK run that misses names the alignment's outcome; an aligned tiling's line also
+    names the measured remedy (fewer lines) besides the patterns that are not over-braced."""
+    from types import SimpleNamespace
+
+    from smocknb.stages.optimize import _over_braced_advice
+
+    inputs = {"cut": SimpleNamespace(mesh=None), "closing": SimpleNamespace(planar_quads=True),
+              "field": SimpleNamespace(align="curvature", align_state=state, misalignment=17.2)}
+    op = SimpleNamespace(rigid_edges=np.zeros((0, 2), dtype=np.int64))
+    text = _over_braced_advice(inputs, op, None, 120, 100)
+    assert "rigid planar quads" in text and "twisted_square" in text
+    for w in words:
+        assert w in text, text
+    assert ("fewer --lines" in text) == (state == "pulled")

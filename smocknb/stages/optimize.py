@@ -1041,9 +1041,15 @@ def _over_braced_advice(inputs: dict[str, Any], op: Any, Z: np.ndarray | None, n
                    "along conjugate directions such as the principal curvature directions")
         if aligned:
             off = float(getattr(fld, "misalignment", float("nan")))
+            # python bench/brick_floor.py --surfaces monkey_saddle mixed --seeds 0 1 2 --lines 300 1000 (and
+            # --noise 0): the best round reaches 5e-5 to 6.5e-5 on the saddles without facet noise at either
+            # count, 2.5e-5 to 8.6e-5 with it at 300 lines, and 6.1e-5 to 1.4e-4 at 1,000
             advice += (f", and the tiling follows those to within {off:.0f}° (RMS) as far as a smooth "
                        "tiling without singularities can (around a flat point of a saddle, such as a monkey "
-                       "saddle's, none follows them everywhere)")
+                       "saddle's, none follows them everywhere); the rest of the error lies where it is off them "
+                       "and in the facets' noise, whose share grows with the number of lines: fewer --lines may "
+                       "converge (on smocknb's noisy test saddles BRICK does at 300 lines and sits at the "
+                       "tolerance at 1,000)")
         elif state == "dropped":
             advice += (", but pulling the tiling along them folded its parameterization here, so it is not "
                        "aligned; another --lines count or --rotation tiles it afresh")
