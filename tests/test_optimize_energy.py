@@ -453,3 +453,38 @@ def test_a_floating_placer_given_the_flattened_lines_places_as_one_that_flattens
     a = FloatingPlacer(X0, lines, floating)(Y)
     b = FloatingPlacer(X0, lines, floating, flat_lines(lines))(Y)
     assert np.array_equal(a, b) and not np.array_equal(a, Y)
+
+
+def test_a_sliding_run_that_misses_polishes_the_fabric_for_the_closed_points_where_they_ended():
+    """BRICK on a small monkey saddle with a short schedule ends its sliding rounds above the tolerance; then
+    the fabric alone is solved further for the closed points where they ended (fixed, on the mesh): the rounds
+    before it are those of a run without the polish, the polish rounds keep those closed points, their E_shape
+    is the chords' E_shape of Eq. 2 and ends lower."""
+    import warnings
+
+    from smocknb.pipeline import Pipeline
+    from smocknb.stages.optimize import iterate_optimize
+    from smocknb.surfaces import realistic_surface
+
+    pipe = Pipeline(mesh=realistic_surface("monkey_saddle", n_vertices=400), pattern="brick", field__lines=60,
+                    field__align="none", optimize__fallback="off", optimize__schedule="custom",
+                    optimize__max_outer=30, optimize__slide="always")
+    pipe.run(until="open")
+    inputs = {n: pipe.result(n) for n in ("open", "cut", "field", "closing")}
+    params = pipe.params("optimize")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        polished = list(iterate_optimize(dict(inputs), params))
+        plain = list(iterate_optimize({**inputs, "polish": False}, params))
+    assert plain[-1].E_shape > params.tolerance
+    assert len(plain) < len(polished)
+    assert [s.E_shape for s in polished[: len(plain)]] == [s.E_shape for s in plain]
+    tail = polished[len(plain):]
+    for s in tail:
+        assert np.array_equal(s.Y_closed, plain[-1].Y_closed)
+    assert tail[-1].E_shape < 0.5 * plain[-1].E_shape
+    Y, Z = tail[-1].Y, tail[-1].Y_closed
+    E = inputs["open"].rigid_edges
+    ends = inputs["cut"].tangram.vertex_line[E]
+    r = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1) / np.linalg.norm(Z[ends[:, 1]] - Z[ends[:, 0]], axis=1) - 1
+    assert np.isclose(r @ r, tail[-1].E_shape, rtol=1e-9)

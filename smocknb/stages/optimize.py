@@ -49,6 +49,15 @@ from .smooth_start import iterate_smooth_start, iterate_with_fallback
 # the noisy monkey saddle, 300 lines: 1e-3 stalls at E_shape 1.4e-4 with the tangent-plane model itself barely
 # improving; 1e-4 converges, 9.3e-5; 1e-5 too, but then the return to the mesh raises E_shape ~10x per round)
 PROX = 1e-4
+# a run whose closed points slid and that ends its schedule above the tolerance polishes the fabric alone for
+# the closed points where they ended: rounds of several damped Gauss–Newton steps (the guards and the barrier as
+# in every round), while a round lowers E_shape by POLISH_GAIN or more. Sliding rounds take one step for fabric
+# and closed points together and re-project the points after it, so the fabric's own part is never solved to a
+# standstill (python bench/slide_stall.py monkey_saddle brick --lines 1000 --vertices 6000 --seed 2 --max-outer
+# 200: the end's full Hessian has negative eigenvalues over the fabric, none after such a polish)
+POLISH_ROUNDS = 3
+POLISH_STEPS = 10
+POLISH_GAIN = 0.01
 # (decay per round while w_p > w_s, at most this many rounds, decay per round once w_p <= w_s)
 SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6, 70, 0.6)}
 # a schedule's decay per round while w_p > EARLY_ABOVE · w_s (the others: their first decay throughout)
@@ -257,8 +266,9 @@ PARAMS = (
           "w_shape, after a round that halved E_shape with the closed points not sliding (schedule 'custom'; "
           "0: late_decay).", "float", 0.0, 1.0),
     Param("max_outer", 0, "Maximum outer iterations (0: the schedule's own, 100 or for 'authors' 70; while "
-          "closed points slide, up to as many again as long as E_shape still falls by 10 % over 10 rounds).",
-          "int", 0, 10000),
+          "closed points slide, up to as many again as long as E_shape still falls by 10 % over 10 rounds, and "
+          "then, above the tolerance, up to 3 rounds that solve the fabric alone for the closed points where "
+          "they ended).", "int", 0, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
     Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
           "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
@@ -649,14 +659,29 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the final check then measures its overlap alone (``_GUARDED``)
     guarded = False
     placed: tuple[np.ndarray, np.ndarray] | None = None
+    # rounds of the fabric's polish (POLISH_ROUNDS) done, and the closed points it holds fixed
+    polished = 0
+    Z_fixed = Z0
     k = k0 - 1
     while True:
         k += 1
-        if k >= max_outer and not _still_falling(history, state is not None, k, max_outer):
-            return
+        if polished or (k >= max_outer and not _still_falling(history, state is not None, k, max_outer)):
+            if polished:
+                if polished >= POLISH_ROUNDS or history[-1] > (1 - POLISH_GAIN) * history[-2]:
+                    return
+            elif state is None or not history or history[-1] < params.tolerance or not inputs.get("polish", True):
+                return
+            else:
+                # the schedule is over, the closed points slid and E_shape missed the tolerance: the fabric
+                # alone, for the closed points where they are (on the mesh), to a standstill
+                Z_fixed = state.Z.copy()
+                en.t = en.t.copy()
+                en.t[: en.n_shape] = np.linalg.norm(Z_fixed[en.lb] - Z_fixed[en.la], axis=1)
+                state, evaluated = None, None
+            polished += 1
         if state is not None:
             Z_target = (wa * Z0 + PROX * state.Z) / (wa + PROX)
-        if state is None and can_slide and _stalled(history, wp, ws, params.tolerance):
+        if state is None and can_slide and not polished and _stalled(history, wp, ws, params.tolerance):
             state = _SlideState(mesh, Z0)
             wa = params.w_anchor
         free = fixed_free if state is None else slide_free
@@ -672,7 +697,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 ev = evaluate(Y, state)
             evaluated = ev
             cost = ev.cost
-            for _ in range(params.max_inner):
+            for _ in range(POLISH_STEPS if polished else params.max_inner):
                 g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb, ev.distinct)
                 D = D + 1e-12 * float(D.max(initial=1e-300))
                 step_ok = False
@@ -720,7 +745,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 E_shape, E_pleat = en.energies(Y, Z)
             history.append(E_shape)
             Yc = placed[1] if placed is not None and placed[0] is Y else placer(Y)
-        Zc = (Z if Z is not None else Z0).copy()
+        Zc = (Z if Z is not None else Z_fixed).copy()
         Zc.flags.writeable = False
         if guarded:
             _guarded(Yc, cut, op)

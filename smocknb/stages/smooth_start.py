@@ -64,7 +64,8 @@ def iterate_smooth_start(inputs: dict[str, Any], params: Params, specs: tuple,
     cut_s, op_s = _with_closed(cut, op, smooth, _carried(on_mesh, smooth, cut.Y_closed))
     first = Params("optimize", specs, {**params, "smooth_start": 0})
     snaps = []
-    for snap in iterate({**inputs, "open": op_s, "cut": cut_s}, first):
+    # no polish of the fabric at the end of the first phase: its closed points go on sliding on the mesh
+    for snap in iterate({**inputs, "open": op_s, "cut": cut_s, "polish": False}, first):
         snaps.append(snap)
         yield snap
     if not snaps:
