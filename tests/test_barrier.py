@@ -40,17 +40,25 @@ def _brute(Y0, Y, S, owner, vline, T, delta):
 @pytest.mark.parametrize("renew", [False, True])
 def test_barrier_holds_exactly_the_pairs_of_a_brute_force_search(seed, renew, monkeypatch):
     """Random moves small and large (beyond the candidates' margin, some vertices alone, most together,
-    the whole layout turned): the active residuals are those of the all-pairs search, value for value (with
-    and without the fresh searches for the clearance bound, ``RENEW_CLEAR``)."""
+    the whole layout turned, a line's point folded onto its own line): the active residuals are those of the
+    all-pairs search, value for value (with and without the fresh searches for the clearance bound,
+    ``RENEW_CLEAR``)."""
     monkeypatch.setattr(InjectivityBarrier, "RENEW_CLEAR", renew)
     rng = np.random.default_rng(seed)
     Y0, S, owner, vline, T = _layout(rng)
     delta = 0.15
     bar = InjectivityBarrier(Y0, S, owner, vline, T, delta)
     Y = Y0.copy()
-    for step in range(24):
-        kind = step % 4
-        if kind == 0:  # a few vertices far
+    lines = [np.flatnonzero(vline == k) for k in range(int(vline.max()) + 1)]
+    for step in range(30):
+        kind = step % 5
+        if kind == 4:  # a line's first point (on underlay edges) folded onto its line's second segment
+            ln = lines[(step // 5) % len(lines)]
+            a, b = Y[ln[1]], Y[ln[2]]
+            normal = np.array([b[1] - a[1], a[0] - b[0]]) / np.linalg.norm(b - a)
+            Y = Y.copy()
+            Y[ln[0]] = 0.5 * (a + b) + 0.3 * delta * normal
+        elif kind == 0:  # a few vertices far
             moved = rng.random(len(Y)) < 0.03
             Y = Y + moved[:, None] * rng.normal(scale=0.4, size=Y.shape)
         elif kind == 1:  # all a little

@@ -488,3 +488,28 @@ def test_a_sliding_run_that_misses_polishes_the_fabric_for_the_closed_points_whe
     ends = inputs["cut"].tangram.vertex_line[E]
     r = np.linalg.norm(Y[E[:, 1]] - Y[E[:, 0]], axis=1) / np.linalg.norm(Z[ends[:, 1]] - Z[ends[:, 0]], axis=1) - 1
     assert np.isclose(r @ r, tail[-1].E_shape, rtol=1e-9)
+
+
+def test_a_run_stopped_past_its_schedule_polishes_when_resumed():
+    """Stopped in its extra sliding rounds (past max_outer) and run on, a run has no schedule left: it polishes
+    the fabric for the closed points where the stopped run left them, instead of ending where it was stopped."""
+    import warnings
+
+    from smocknb.pipeline import Pipeline
+    from smocknb.surfaces import realistic_surface
+
+    kw = dict(pattern="brick", field__lines=60, field__align="none", optimize__fallback="off",
+              optimize__schedule="custom", optimize__max_outer=30, optimize__slide="always")
+    pipe = Pipeline(mesh=realistic_surface("monkey_saddle", n_vertices=400), **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        it = pipe.iterate_optimize()
+        for _ in range(36):
+            snap = next(it)
+        it.close()
+        assert pipe.optimize.stopped and snap.iteration >= 30
+        pipe.run(until="optimize")
+    o = pipe.optimize
+    assert not o.stopped and len(o.history) > 36
+    assert np.array_equal(o.Y_closed, snap.Y_closed)
+    assert o.E_shape < 0.5 * snap.E_shape

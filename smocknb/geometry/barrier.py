@@ -396,8 +396,8 @@ class InjectivityBarrier:
         self._v, self._s = v[o], s[o]
 
     def _keep(self, R: np.ndarray, v: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Of the pairs (v, s), those of a vertex off the segment and its line, within reach + margin at
-        ``R`` and not excluded."""
+        """Of the pairs (v, s), those of a vertex off the segment and off its line (unless the vertex is on an
+        underlay edge), within reach + margin at ``R`` and not excluded."""
         # gathers with ``take`` from contiguous columns (strided (k, 2) columns cost several times as much);
         # the distance's arithmetic is :func:`point_segment_distance`'s
         S0, S1 = self._S0, self._S1

@@ -50,14 +50,15 @@ from .smooth_start import iterate_smooth_start, iterate_with_fallback
 # improving; 1e-4 converges, 9.3e-5; 1e-5 too, but then the return to the mesh raises E_shape ~10x per round)
 PROX = 1e-4
 # a run whose closed points slid and that ends its schedule above the tolerance polishes the fabric alone for
-# the closed points where they ended: rounds of several damped Gauss–Newton steps (the guards and the barrier as
-# in every round), while a round lowers E_shape by POLISH_GAIN or more. Sliding rounds take one step for fabric
-# and closed points together and re-project the points after it, so the fabric's own part is never solved to a
-# standstill (python bench/slide_stall.py monkey_saddle brick --lines 1000 --vertices 6000 --seed 2 --max-outer
-# 200: the end's full Hessian has negative eigenvalues over the fabric, none after such a polish)
-POLISH_ROUNDS = 3
-POLISH_STEPS = 10
-POLISH_GAIN = 0.01
+# the closed points where they ended: up to FABRIC_POLISH_ROUNDS rounds of FABRIC_POLISH_STEPS damped Gauss–Newton
+# steps (the guards and the barrier as in every round), while a round lowers E_shape by FABRIC_POLISH_GAIN or
+# more. Sliding rounds take one step for fabric and closed points together and re-project the points after it, so
+# the fabric's own part is never solved to a standstill (python bench/slide_stall.py monkey_saddle brick --lines
+# 1000 --vertices 6000 --seed 2 --max-outer 200: the end's full Hessian has negative eigenvalues over the fabric,
+# none after such a polish)
+FABRIC_POLISH_ROUNDS = 3
+FABRIC_POLISH_STEPS = 10
+FABRIC_POLISH_GAIN = 0.01
 # (decay per round while w_p > w_s, at most this many rounds, decay per round once w_p <= w_s)
 SCHEDULES = {"fast": (0.8, 100, 0.5), "paper": (0.8, 100, 0.8), "authors": (0.6, 70, 0.6)}
 # a schedule's decay per round while w_p > EARLY_ABOVE · w_s (the others: their first decay throughout)
@@ -502,7 +503,10 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     """Run the optimization, yielding an immutable snapshot after every outer iteration.
 
     ``inputs["resume"]``, a stopped :class:`OptimizeResult` of the same inputs, warm-starts the run: it goes
-    on from that result's last fabric at its next outer iteration (weights decayed as far as it had got)."""
+    on from that result's last fabric at its next outer iteration (weights decayed as far as it had got).
+    A run whose closed points slid and that ends its schedule above the tolerance (or a resumed one past its
+    schedule) polishes the fabric alone for the closed points where they ended (:data:`FABRIC_POLISH_ROUNDS`);
+    ``inputs["polish"] = False`` leaves that out (the smooth start's first phase, whose points go on sliding)."""
     op = inputs["open"]
     cut = inputs["cut"]
     # a fresh run of a sliding design on a disk mesh may be continued from a smoothed copy of the mesh
@@ -569,6 +573,9 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     ws, wp = params.w_shape, params.w_pleat
     wa = params.w_anchor
     k0, elapsed0 = 0, 0.0
+    # a resumed run's closed points where its points slid to, and its last E_shape (for the polish)
+    resumed_Z: np.ndarray | None = None
+    resumed_E = np.inf
     resume = inputs.get("resume")
     if resume is not None and resume.history and resume.Y_open.shape == Y.shape:
         last = resume.history[-1]
@@ -582,6 +589,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
         slid = params.slide == "always" or (last.Y_closed is not None
                                              and not np.array_equal(last.Y_closed, cut.Y_closed))
         aim_E, aim_W = [s.E_shape for s in resume.history[-3:]], [s.w_pleat for s in resume.history[-3:]]
+        if slid and last.Y_closed is not None:
+            resumed_Z, resumed_E = last.Y_closed, float(last.E_shape)
         wp = last.w_pleat * _next_decay(last.w_pleat, params.w_shape, decay, late, early,
                                         quick if not slid and _falls_quickly(seed) else None,
                                         aim, aim_E, aim_W, params.tolerance)
@@ -659,22 +668,30 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
     # the final check then measures its overlap alone (``_GUARDED``)
     guarded = False
     placed: tuple[np.ndarray, np.ndarray] | None = None
-    # rounds of the fabric's polish (POLISH_ROUNDS) done, and the closed points it holds fixed
+    # rounds of the fabric's polish (FABRIC_POLISH_ROUNDS) done, the closed points it holds fixed and the E_shape
+    # it started from
     polished = 0
     Z_fixed = Z0
+    polish_from = np.inf
     k = k0 - 1
     while True:
         k += 1
         if polished or (k >= max_outer and not _still_falling(history, state is not None, k, max_outer)):
             if polished:
-                if polished >= POLISH_ROUNDS or history[-1] > (1 - POLISH_GAIN) * history[-2]:
+                prev = history[-2] if len(history) > 1 else polish_from
+                if polished >= FABRIC_POLISH_ROUNDS or history[-1] > (1 - FABRIC_POLISH_GAIN) * prev:
                     return
-            elif state is None or not history or history[-1] < params.tolerance or not inputs.get("polish", True):
-                return
             else:
-                # the schedule is over, the closed points slid and E_shape missed the tolerance: the fabric
-                # alone, for the closed points where they are (on the mesh), to a standstill
-                Z_fixed = state.Z.copy()
+                # the schedule is over: where the closed points slid to and the last E_shape (of a run resumed past
+                # its schedule, those of the run it goes on from)
+                Z_end, E_end = ((state.Z if state is not None else None), history[-1]) if history else \
+                    (resumed_Z, resumed_E)
+                if Z_end is None or not E_end >= params.tolerance or not inputs.get("polish", True):
+                    return
+                # they slid and E_shape missed the tolerance: the fabric alone, for the closed points where they
+                # are (on the mesh)
+                polish_from = E_end
+                Z_fixed = np.array(Z_end, dtype=np.float64)
                 en.t = en.t.copy()
                 en.t[: en.n_shape] = np.linalg.norm(Z_fixed[en.lb] - Z_fixed[en.la], axis=1)
                 state, evaluated = None, None
@@ -697,7 +714,7 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 ev = evaluate(Y, state)
             evaluated = ev
             cost = ev.cost
-            for _ in range(POLISH_STEPS if polished else params.max_inner):
+            for _ in range(FABRIC_POLISH_STEPS if polished else params.max_inner):
                 g, D = normal.load(ev.v, ev.r, ev.bi, ev.bj, ev.bv, ev.rb, ev.distinct)
                 D = D + 1e-12 * float(D.max(initial=1e-300))
                 step_ok = False
@@ -1068,7 +1085,7 @@ def _over_braced_advice(inputs: dict[str, Any], op: Any, Z: np.ndarray | None, n
             off = float(getattr(fld, "misalignment", float("nan")))
             # python bench/brick_floor.py --surfaces monkey_saddle mixed --seeds 0 1 2 --lines 300 1000 (and
             # --noise 0): the best round reaches 5e-5 to 6.5e-5 on the saddles without facet noise at either
-            # count, 2.5e-5 to 8.6e-5 with it at 300 lines, and 6.1e-5 to 1.4e-4 at 1,000
+            # count, 2.4e-5 to 8.5e-5 with it at 300 lines, and 5.7e-5 to 1.4e-4 at 1,000
             advice += (f", and the tiling follows those to within {off:.0f}° (RMS) as far as a smooth "
                        "tiling without singularities can (around a flat point of a saddle, such as a monkey "
                        "saddle's, none follows them everywhere); the rest of the error lies where it is off them "
