@@ -6,8 +6,9 @@
 Each row is one design of BRICK on a realistic surface (``smocknb.surfaces.realistic_surface``, 6 mesh vertices
 per stitching line asked for) with the tolerance lowered to 1e-7, so that the run does not stop at the first
 round below 1e-4 but goes on as far as the schedule takes it (defaults otherwise: the curvature alignment, the
-closed points sliding, the smooth-start fallback). ``best E`` is the lowest E_shape of any of its rounds: what a
-run could reach at best. With ``--noise 0`` the surfaces have no facet noise (the same triangulation).
+closed points sliding, the smooth-start fallback). ``best E`` is the lowest E_shape of any of its rounds with the
+closed points on the mesh (not the smooth start's first phase, measured on its smoothed copy): what a run could
+reach at best. With ``--noise 0`` the surfaces have no facet noise (the same triangulation).
 
 The next columns say where the rest lies. Every rigid edge of the last layout gets its face's anisotropy at the
 cell's scale ``a = (k1 − k2)² h²`` and the angle θ between the tiling and the nearest principal direction there
@@ -26,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from smocknb.geometry.field import face_frames, quarter_angle
+from smocknb.geometry.project import SurfaceProjector
 from smocknb.pipeline import Pipeline
 from smocknb.stages.field import curvature_pull
 from smocknb.surfaces import SURFACES, realistic_surface
@@ -38,8 +40,18 @@ def row(surface: str, seed: int, lines: int, noise: float) -> dict:
     pipe = Pipeline(mesh=mesh, pattern="brick", field__lines=lines, optimize__tolerance=1e-7)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        pipe.run(until="optimize")
+        snaps = list(pipe.iterate_optimize())
     o, op, cut, fld = pipe.optimize, pipe.open, pipe.cut, pipe.field
+    # the best round whose closed points are on the mesh (the smooth start's first phase measures E_shape on its
+    # smoothed copy)
+    proj = SurfaceProjector(mesh.V, mesh.F)
+    scale = float(np.mean(op.targets))
+    best = float("nan")
+    for i in np.argsort([s.E_shape for s in snaps]):
+        Zs = snaps[i].Y_closed
+        if Zs is not None and np.linalg.norm(proj.project(Zs)[0] - Zs, axis=1).max() < 1e-6 * scale:
+            best = snaps[i].E_shape
+            break
     Y, Z = o.Y_open, o.Y_closed
     E = op.rigid_edges
     ends = cut.tangram.vertex_line[E]
@@ -59,7 +71,7 @@ def row(surface: str, seed: int, lines: int, noise: float) -> dict:
     e2 = r * r
     total = float(e2.sum())
     return {"surface": surface, "seed": seed, "lines": cut.n_lines, "vertices": len(mesh.V), "noise": noise,
-            "misalignment": fld.misalignment, "best": min(s.E_shape for s in o.history), "last": o.E_shape,
+            "misalignment": fld.misalignment, "best": best, "last": o.E_shape,
             "top": float(e2[top].sum()) / total, "ratio": float(e2[top].mean() / max(e2[low].mean(), 1e-300)),
             "rim": float(e2[rim].sum()) / total}
 
