@@ -23,11 +23,11 @@ from __future__ import annotations
 import argparse
 import warnings
 
+import igl
 import numpy as np
 from scipy.spatial import cKDTree
 
 from smocknb.geometry.field import face_frames, quarter_angle
-from smocknb.geometry.project import SurfaceProjector
 from smocknb.pipeline import Pipeline
 from smocknb.stages.field import curvature_pull
 from smocknb.surfaces import SURFACES, realistic_surface
@@ -44,12 +44,12 @@ def row(surface: str, seed: int, lines: int, noise: float) -> dict:
     o, op, cut, fld = pipe.optimize, pipe.open, pipe.cut, pipe.field
     # the best round whose closed points are on the mesh (the smooth start's first phase measures E_shape on its
     # smoothed copy)
-    proj = SurfaceProjector(mesh.V, mesh.F)
     scale = float(np.mean(op.targets))
     best = float("nan")
     for i in np.argsort([s.E_shape for s in snaps]):
         Zs = snaps[i].Y_closed
-        if Zs is not None and np.linalg.norm(proj.project(Zs)[0] - Zs, axis=1).max() < 1e-6 * scale:
+        if Zs is not None and igl.point_mesh_squared_distance(np.ascontiguousarray(Zs), mesh.V, mesh.F)[0].max() \
+                < (1e-6 * scale) ** 2:
             best = snaps[i].E_shape
             break
     Y, Z = o.Y_open, o.Y_closed

@@ -1085,7 +1085,7 @@ def _over_braced_advice(inputs: dict[str, Any], op: Any, Z: np.ndarray | None, n
             off = float(getattr(fld, "misalignment", float("nan")))
             # python bench/brick_floor.py --surfaces monkey_saddle mixed --seeds 0 1 2 --lines 300 1000 (and
             # --noise 0): the best round reaches 5e-5 to 6.5e-5 on the saddles without facet noise at either
-            # count, 2.4e-5 to 8.5e-5 with it at 300 lines, and 5.7e-5 to 1.4e-4 at 1,000
+            # count, 2.4e-5 to 8.5e-5 with it at 300 lines, and 5.7e-5 to 1.5e-4 at 1,000
             advice += (f", and the tiling follows those to within {off:.0f}° (RMS) as far as a smooth "
                        "tiling without singularities can (around a flat point of a saddle, such as a monkey "
                        "saddle's, none follows them everywhere); the rest of the error lies where it is off them "
