@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import warnings
 
-import igl
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -31,6 +30,7 @@ from smocknb.geometry.field import face_frames, quarter_angle
 from smocknb.pipeline import Pipeline
 from smocknb.stages.field import curvature_pull
 from smocknb.surfaces import SURFACES, realistic_surface
+from smocknb.validity import _surface_distance  # the checker's own distance (libigl, exact)
 
 VERTICES_PER_LINE = 6
 
@@ -48,8 +48,7 @@ def row(surface: str, seed: int, lines: int, noise: float) -> dict:
     best = float("nan")
     for i in np.argsort([s.E_shape for s in snaps]):
         Zs = snaps[i].Y_closed
-        if Zs is not None and igl.point_mesh_squared_distance(np.ascontiguousarray(Zs), mesh.V, mesh.F)[0].max() \
-                < (1e-6 * scale) ** 2:
+        if Zs is not None and _surface_distance(Zs, mesh.V, mesh.F).max() < 1e-6 * scale:
             best = snaps[i].E_shape
             break
     Y, Z = o.Y_open, o.Y_closed

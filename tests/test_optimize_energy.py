@@ -513,3 +513,25 @@ def test_a_run_stopped_past_its_schedule_polishes_when_resumed():
     assert not o.stopped and len(o.history) > 36
     assert np.array_equal(o.Y_closed, snap.Y_closed)
     assert o.E_shape < 0.5 * snap.E_shape
+
+
+def test_the_smooth_starts_first_phase_does_not_polish_and_its_second_may():
+    """The smooth start runs its first phase with ``inputs["polish"] = False`` (its closed points go on sliding
+    on the mesh) and its second, the one that ends on the mesh, without that."""
+    from smocknb.pipeline import Pipeline
+    from smocknb.stages.optimize import PARAMS, OptimizeSnapshot
+    from smocknb.stages.smooth_start import iterate_smooth_start
+    from smocknb.surfaces import realistic_surface
+
+    pipe = Pipeline(mesh=realistic_surface("bumpy_cap", n_vertices=300), pattern="arrow", field__lines=40,
+                    optimize__smooth_start=5)
+    pipe.run(until="open")
+    inputs = {n: pipe.result(n) for n in ("open", "cut", "field", "closing")}
+    polish = []
+
+    def iterate(inp, params):
+        polish.append(inp.get("polish", True))
+        yield OptimizeSnapshot(0, 1.0, 0.0, 1.0, inp["open"].X_open, 0.0, inp["cut"].Y_closed)
+
+    list(iterate_smooth_start(inputs, pipe.params("optimize"), PARAMS, iterate, lambda *a, **k: None))
+    assert polish == [False, True]

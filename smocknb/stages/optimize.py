@@ -268,8 +268,8 @@ PARAMS = (
           "0: late_decay).", "float", 0.0, 1.0),
     Param("max_outer", 0, "Maximum outer iterations (0: the schedule's own, 100 or for 'authors' 70; while "
           "closed points slide, up to as many again as long as E_shape still falls by 10 % over 10 rounds, and "
-          "then, above the tolerance, up to 3 rounds that solve the fabric alone for the closed points where "
-          "they ended).", "int", 0, 10000),
+          f"then, above the tolerance, up to {FABRIC_POLISH_ROUNDS} rounds that solve the fabric alone for the "
+          "closed points where they ended).", "int", 0, 10000),
     Param("tolerance", 1e-4, "Stop when E_shape falls below this.", "float", 1e-14, 1.0),
     Param("slide", "auto", "Let the closed points slide on the surface while optimizing (not in the paper): their "
           "tangent-plane motions become unknowns, re-projected onto the mesh every round, so that Tangrams with "
@@ -683,7 +683,8 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                     return
             else:
                 # the schedule is over: where the closed points slid to and the last E_shape (of a run resumed past
-                # its schedule, those of the run it goes on from)
+                # its schedule, those of the run it goes on from; the smooth start's second phase, resumed from
+                # points on the smoothed copy, always has rounds of its own: its max_outer lies beyond them)
                 Z_end, E_end = ((state.Z if state is not None else None), history[-1]) if history else \
                     (resumed_Z, resumed_E)
                 if Z_end is None or not E_end >= params.tolerance or not inputs.get("polish", True):
@@ -692,7 +693,6 @@ def iterate_optimize(inputs: dict[str, Any], params: Params) -> Iterator[Optimiz
                 # are (on the mesh)
                 polish_from = E_end
                 Z_fixed = np.array(Z_end, dtype=np.float64)
-                en.t = en.t.copy()
                 en.t[: en.n_shape] = np.linalg.norm(Z_fixed[en.lb] - Z_fixed[en.la], axis=1)
                 state, evaluated = None, None
             polished += 1
